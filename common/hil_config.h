@@ -1,0 +1,55 @@
+/* Operator-edited INI config files, on GLib's GKeyFile, with errors that
+ * name the file and line.
+ *
+ * Every getter marks its key as used; hil_config_finish() then reports any
+ * key nobody asked for (a typo, a key of another version) as an error.
+ * Required keys have no defaults in code; the _opt getters take an explicit
+ * default that the caller documents beside the key in the shipped config.
+ *
+ * Every error is one line: "FILE:LINE: [group] key: what was expected".
+ */
+#pragma once
+
+#include <glib.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct hil_config hil_config_t;
+
+#define HIL_CONFIG_ERROR (hil_config_error_quark())
+GQuark hil_config_error_quark(void);
+
+/* Parse path. Returns NULL with *err set on a missing file or a syntax error.
+ * The caller must call hil_config_destroy(). */
+hil_config_t *hil_config_load(const char *path, GError **err);
+void hil_config_destroy(hil_config_t *cfg);
+const char *hil_config_path(const hil_config_t *cfg);
+int hil_config_has_group(const hil_config_t *cfg, const char *group);
+
+/* Required values: 0 on success, -1 with *err set. */
+int hil_config_get_double(hil_config_t *cfg, const char *group, const char *key, double *out, GError **err);
+/* A list of exactly n numbers separated by ';' (e.g. a 3-vector). */
+int hil_config_get_doubles(hil_config_t *cfg, const char *group, const char *key, double *out, int n, GError **err);
+int hil_config_get_int(hil_config_t *cfg, const char *group, const char *key, long *out, GError **err);
+int hil_config_get_bool(hil_config_t *cfg, const char *group, const char *key, int *out, GError **err);
+/* *out is owned by the config object and lives until hil_config_destroy(). */
+int hil_config_get_string(hil_config_t *cfg, const char *group, const char *key, const char **out, GError **err);
+
+/* Range-checked variant: the error names the interval. */
+int hil_config_get_double_in(hil_config_t *cfg, const char *group, const char *key, double lo, double hi, double *out,
+                             GError **err);
+
+/* Optional values: *out = dflt when the key is absent; a present but bad value is an error. */
+int hil_config_get_double_opt(hil_config_t *cfg, const char *group, const char *key, double dflt, double *out,
+                              GError **err);
+int hil_config_get_int_opt(hil_config_t *cfg, const char *group, const char *key, long dflt, long *out, GError **err);
+
+/* After all getters: -1 with *err naming the first key (in file order) that
+ * no getter asked for, or the first group none of whose keys were read. */
+int hil_config_finish(hil_config_t *cfg, GError **err);
+
+#ifdef __cplusplus
+}
+#endif

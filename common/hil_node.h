@@ -1,0 +1,112 @@
+/* One testbed process on the LCM bus: the LCM handle, SIGINT/SIGTERM,
+ * typed subscriptions that decode, validate and count rejects by reason,
+ * publishing with counters, and the HEARTBEAT message.
+ *
+ * Typical process shell (see plant/main_plant.c):
+ *
+ *   hil_node_t *node = hil_node_create("hil-plant", lcm_url, &err);
+ *   hil_node_subscribe(node, "JOINT_TORQUE", HIL_MSG(hil_joint_torque_t), on_torque, &st);
+ *   hil_clock_t *clk = hil_clock_create(node, lockstep, &err);
+ *   while (!hil_node_should_stop(node)) { ...; hil_clock_wait(clk, next); }
+ *   hil_clock_destroy(clk); hil_node_destroy(node);
+ */
+#pragma once
+
+#include <glib.h>
+#include <lcm/lcm.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Reject reasons; the values index heartbeat_t.rejects (REJECT_* there). */
+typedef enum hil_reject {
+    HIL_ACCEPT = -1,
+    HIL_REJECT_DECODE = 0,
+    HIL_REJECT_FINGERPRINT = 1,
+    HIL_REJECT_NONFINITE = 2,
+    HIL_REJECT_RANGE = 3,
+    HIL_REJECT_SIZE = 4,
+    HIL_REJECT_DUPLICATE = 5,
+    HIL_REJECT_REORDER = 6,
+    HIL_REJECT_STALE = 7,
+    HIL_REJECT_N = 8
+} hil_reject_t;
+
+const char *hil_reject_name(hil_reject_t r);
+
+/* An lcm-gen C type, described for generic decoding. Build one with HIL_MSG(t). */
+typedef struct hil_msg_type {
+    const char *name;
+    size_t size;
+    int (*decode)(const void *buf, int offset, int maxlen, void *msg);
+    int (*decode_cleanup)(void *msg);
+    int64_t (*get_hash)(void);
+    size_t utime_offset; /* every project type starts with int64_t utime, seq */
+    size_t seq_offset;
+} hil_msg_type_t;
+
+#define HIL_MSG(T)                                                                                                  \
+    (&(const hil_msg_type_t){#T, sizeof(T), (int (*)(const void *, int, int, void *))T##_decode,                  \
+                             (int (*)(void *))T##_decode_cleanup, __##T##_get_hash, offsetof(T, utime),            \
+                             offsetof(T, seq)})
+
+/* A validated message handler. msg points to the decoded struct (valid only
+ * during the call). Return HIL_ACCEPT to count it in, or the reason it is
+ * rejected (it is then counted under that reason and otherwise ignored). */
+typedef hil_reject_t (*hil_handler_t)(const void *msg, int64_t recv_utime, void *user);
+
+typedef struct hil_node hil_node_t;
+
+/* Create the node: LCM on url (NULL: $LCM_DEFAULT_URL, else LCM's default),
+ * SIGINT/SIGTERM handlers installed. Returns NULL with *err set if LCM cannot
+ * be created. The caller must call hil_node_destroy(). */
+hil_node_t *hil_node_create(const char *name, const char *url, GError **err);
+void hil_node_destroy(hil_node_t *node);
+
+lcm_t *hil_node_lcm(hil_node_t *node);
+const char *hil_node_name(const hil_node_t *node);
+
+/* Subscribe channel with type; handler gets only messages that decode, carry
+ * the right fingerprint and a sequence number newer than the last accepted
+ * one on this channel (a seq of 0 after others is taken as a producer
+ * restart). Returns 0, or -1 on LCM failure. */
+int hil_node_subscribe(hil_node_t *node, const char *channel, const hil_msg_type_t *type, hil_handler_t handler,
+                       void *user);
+
+/* Encode msg of type (the lcm-gen encode function and encoded size function)
+ * and publish it; counts msgs_out. Returns 0 or -1. */
+#define HIL_PUBLISH(node, channel, T, msg) hil_node_publish_raw((node), (channel), (msg), (int (*)(void *, int, int, const void *))T##_encode, (int (*)(const void *))T##_encoded_size)
+int hil_node_publish_raw(hil_node_t *node, const char *channel, const void *msg,
+                         int (*encode)(void *buf, int offset, int maxlen, const void *msg),
+                         int (*encoded_size)(const void *msg));
+
+/* Handle incoming messages for up to timeout_ms (0: only what is queued).
+ * Returns the number handled (>= 0); EINTR is not an error here. -1 on an
+ * LCM failure. */
+int hil_node_handle(hil_node_t *node, int timeout_ms);
+
+/* Nonzero once SIGINT or SIGTERM arrived (or hil_node_request_stop()). */
+int hil_node_should_stop(const hil_node_t *node);
+void hil_node_request_stop(hil_node_t *node);
+
+/* Counters. */
+void hil_node_count_reject(hil_node_t *node, hil_reject_t reason);
+int64_t hil_node_rejects(const hil_node_t *node, hil_reject_t reason);
+int64_t hil_node_msgs_in(const hil_node_t *node);
+int64_t hil_node_msgs_out(const hil_node_t *node);
+
+/* Heartbeat state (heartbeat_t.STATE_*) and detail text shown in it. */
+void hil_node_set_state(hil_node_t *node, int8_t state, const char *detail);
+/* Publish HEARTBEAT if at least period_us passed since the last one, or the
+ * state changed. utime is the process's clock "now". */
+void hil_node_heartbeat(hil_node_t *node, int64_t utime, int64_t period_us);
+
+/* Helpers for handlers' validation. */
+int hil_all_finite(const double *v, int n);
+
+#ifdef __cplusplus
+}
+#endif
