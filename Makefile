@@ -43,18 +43,25 @@ LDFLAGS  += $(SANFLAGS)
 LIBS_ALL := $(call pkg_libs,$(PKGS_ALL)) -lm -lpthread
 
 # ---- generated LCM types ----------------------------------------------------
+# lcm-gen C per type, plus the node library's typed descriptors
+# (hil_msgtypes.h/.c by tools/gen-msgtypes.sh: HIL_MSG(T) -> &hil_msgtype_T).
 LCM_SRC   := $(wildcard lcmtypes/*.lcm)
 GEN_C     := $(patsubst lcmtypes/%.lcm,$(BUILD)/gen/c/hil_%.c,$(LCM_SRC))
-GEN_O     := $(GEN_C:.c=.o)
+MSGTYPES_C := $(BUILD)/gen/c/hil_msgtypes.c
+MSGTYPES_H := $(BUILD)/gen/c/hil/hil_msgtypes.h
+GEN_O     := $(GEN_C:.c=.o) $(MSGTYPES_C:.c=.o)
 TYPES_LIB := $(BUILD)/lib/libhiltypes.a
 TYPES_JAR := $(BUILD)/share/java/hil_types.jar
 STAMP_C   := $(BUILD)/gen/c/.stamp
 
-$(STAMP_C): $(LCM_SRC)
+$(STAMP_C): $(LCM_SRC) tools/gen-msgtypes.sh
 	@mkdir -p $(BUILD)/gen/c/hil
 	lcm-gen -c --c-cpath $(BUILD)/gen/c --c-hpath $(BUILD)/gen/c/hil --cinclude hil $(LCM_SRC)
+	tools/gen-msgtypes.sh $(MSGTYPES_H) $(MSGTYPES_C) $(LCM_SRC)
 	@touch $@
-$(GEN_C): $(STAMP_C) ;
+$(GEN_C) $(MSGTYPES_C) $(MSGTYPES_H): $(STAMP_C) ;
+$(BUILD)/gen/c/hil_msgtypes.o: $(MSGTYPES_C) common/hil_node.h
+	$(CC) $(GENFLAGS) -I. -I$(BUILD)/gen/c -c $< -o $@
 $(BUILD)/gen/c/%.o: $(BUILD)/gen/c/%.c
 	$(CC) $(GENFLAGS) -I$(BUILD)/gen/c -c $< -o $@
 $(TYPES_LIB): $(GEN_O)

@@ -37,21 +37,37 @@ typedef enum hil_reject {
 
 const char *hil_reject_name(hil_reject_t r);
 
-/* An lcm-gen C type, described for generic decoding. Build one with HIL_MSG(t). */
+/* An lcm-gen C type, described for generic decoding and encoding. The
+ * descriptors are generated per type at build time (tools/gen-msgtypes.sh,
+ * build/gen/c/hil/hil_msgtypes.h) with properly typed wrappers, so nothing
+ * is called through a cast function pointer. Use HIL_MSG(hil_joint_cmd_t).
+ *
+ * decode() zeroes *msg first and, when it fails, releases what it had
+ * allocated: after a failure there is nothing to clean up; after a success
+ * the caller must call decode_cleanup(). */
 typedef struct hil_msg_type {
     const char *name;
     size_t size;
     int (*decode)(const void *buf, int offset, int maxlen, void *msg);
     int (*decode_cleanup)(void *msg);
+    int (*encode)(void *buf, int offset, int maxlen, const void *msg);
+    int (*encoded_size)(const void *msg);
     int64_t (*get_hash)(void);
     size_t utime_offset; /* every project type starts with int64_t utime, seq */
     size_t seq_offset;
 } hil_msg_type_t;
 
-#define HIL_MSG(T)                                                                                                  \
-    (&(const hil_msg_type_t){#T, sizeof(T), (int (*)(const void *, int, int, void *))T##_decode,                  \
-                             (int (*)(void *))T##_decode_cleanup, __##T##_get_hash, offsetof(T, utime),            \
-                             offsetof(T, seq)})
+#ifdef __cplusplus
+}
+#endif
+
+#include "hil/hil_msgtypes.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define HIL_MSG(T) (&hil_msgtype_##T)
 
 /* A validated message handler. msg points to the decoded struct (valid only
  * during the call). Return HIL_ACCEPT to count it in, or the reason it is
@@ -72,40 +88,61 @@ const char *hil_node_name(const hil_node_t *node);
 /* Subscribe channel with type; handler gets only messages that decode, carry
  * the right fingerprint and a sequence number newer than the last accepted
  * one on this channel (a seq of 0 after others is taken as a producer
- * restart). Returns 0, or -1 on LCM failure. */
+ * restart). Returns 0, or -1 on LCM failure. The subscription lives until
+ * hil_node_destroy(). A handler must not call hil_node_handle(). */
 int hil_node_subscribe(hil_node_t *node, const char *channel, const hil_msg_type_t *type, hil_handler_t handler,
                        void *user);
 
-/* Encode msg of type (the lcm-gen encode function and encoded size function)
- * and publish it; counts msgs_out. Returns 0 or -1. */
-#define HIL_PUBLISH(node, channel, T, msg) hil_node_publish_raw((node), (channel), (msg), (int (*)(void *, int, int, const void *))T##_encode, (int (*)(const void *))T##_encoded_size)
-int hil_node_publish_raw(hil_node_t *node, const char *channel, const void *msg,
-                         int (*encode)(void *buf, int offset, int maxlen, const void *msg),
-                         int (*encoded_size)(const void *msg));
+/* hil_node_subscribe() flags. */
+#define HIL_SUB_NO_SEQ_CHECK                                                                                           \
+    0x1 /* no duplicate/reorder check: several producers share the channel, or the                                     \
+           handler wants repeats (CLOCK resends, CLOCK_ACK) */
+int hil_node_subscribe_flags(hil_node_t *node, const char *channel, const hil_msg_type_t *type, unsigned flags,
+                             hil_handler_t handler, void *user);
 
-/* Handle incoming messages for up to timeout_ms (0: only what is queued).
- * Returns the number handled (>= 0); EINTR is not an error here. -1 on an
- * LCM failure. */
+/* Called from a handler: hil_node_handle() returns after this message
+ * instead of dispatching what else is queued (the lockstep clock stops at a
+ * tick so that messages sent after it wait for the next step). */
+void hil_node_break(hil_node_t *node);
+
+/* Encode msg (a const T *) and publish it on channel; counts msgs_out. The
+ * caller sets msg's utime and seq. Returns 0 or -1. HIL_PUBLISH checks at
+ * compile time that msg points to a T. */
+#define HIL_PUBLISH(node, channel, T, msg) hil_node_publish((node), (channel), HIL_MSG(T), (1 ? (msg) : (const T *)0))
+int hil_node_publish(hil_node_t *node, const char *channel, const hil_msg_type_t *type, const void *msg);
+
+/* Wait up to timeout_ms (0: do not wait) for a message, then dispatch it
+ * and whatever else is queued (until a handler calls hil_node_break()).
+ * Returns the number handled (>= 0); a signal (EINTR) ends the wait early
+ * and is not an error. -1 on an LCM failure. */
 int hil_node_handle(hil_node_t *node, int timeout_ms);
 
 /* Nonzero once SIGINT or SIGTERM arrived (or hil_node_request_stop()). */
 int hil_node_should_stop(const hil_node_t *node);
 void hil_node_request_stop(hil_node_t *node);
 
-/* Counters. */
+/* Counters. msgs_in counts accepted messages; a handler that rejects
+ * counts under its reason via its return value (count_reject() is for
+ * rejects found outside handlers, e.g. staleness). */
 void hil_node_count_reject(hil_node_t *node, hil_reject_t reason);
 int64_t hil_node_rejects(const hil_node_t *node, hil_reject_t reason);
 int64_t hil_node_msgs_in(const hil_node_t *node);
 int64_t hil_node_msgs_out(const hil_node_t *node);
 
-/* Heartbeat state (heartbeat_t.STATE_*) and detail text shown in it. */
+/* Heartbeat state (heartbeat_t.STATE_*, initially STARTING) and detail
+ * text shown in it (copied; NULL: empty). */
 void hil_node_set_state(hil_node_t *node, int8_t state, const char *detail);
-/* Publish HEARTBEAT if at least period_us passed since the last one, or the
- * state changed. utime is the process's clock "now". */
+/* Publish HEARTBEAT if none was published yet, at least period_us passed
+ * since the last one, or the state or detail changed. utime is the
+ * process's clock "now". hil_node_destroy() publishes a last one with
+ * STATE_STOPPING. */
 void hil_node_heartbeat(hil_node_t *node, int64_t utime, int64_t period_us);
 
 /* Helpers for handlers' validation. */
 int hil_all_finite(const double *v, int n);
+
+/* Wall clock, us since the Unix epoch (CLOCK_REALTIME). */
+int64_t hil_wall_utime(void);
 
 #ifdef __cplusplus
 }

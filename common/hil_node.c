@@ -1,0 +1,416 @@
+/* One testbed process on the LCM bus (common/hil_node.h). */
+#include "common/hil_node.h"
+
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <signal.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "hil/hil_heartbeat_t.h"
+
+/* Set by the signal handler; one per process, as signals are. */
+static volatile sig_atomic_t g_stop_signal;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    g_stop_signal = 1;
+}
+
+typedef struct hil_sub {
+    hil_node_t *node;
+    char *channel;
+    const hil_msg_type_t *type;
+    unsigned flags;
+    hil_handler_t handler;
+    void *user;
+    void *msg; /* decode target, type->size bytes */
+    int have_seq;
+    int64_t last_seq;
+    lcm_subscription_t *lsub;
+} hil_sub_t;
+
+struct hil_node {
+    char *name;
+    lcm_t *lcm;
+    GPtrArray *subs; /* of hil_sub_t *, owned */
+    int stop_requested;
+    int break_dispatch;
+
+    int64_t msgs_in;
+    int64_t msgs_out;
+    int64_t rejects[HIL_REJECT_N];
+
+    int8_t state;
+    char *detail;
+    int hb_published;
+    int8_t hb_state;
+    char *hb_detail;
+    int64_t hb_last_utime;
+    int64_t hb_seq;
+};
+
+const char *hil_reject_name(hil_reject_t r)
+{
+    switch (r) {
+    case HIL_ACCEPT:
+        return "accept";
+    case HIL_REJECT_DECODE:
+        return "decode";
+    case HIL_REJECT_FINGERPRINT:
+        return "fingerprint";
+    case HIL_REJECT_NONFINITE:
+        return "nonfinite";
+    case HIL_REJECT_RANGE:
+        return "range";
+    case HIL_REJECT_SIZE:
+        return "size";
+    case HIL_REJECT_DUPLICATE:
+        return "duplicate";
+    case HIL_REJECT_REORDER:
+        return "reorder";
+    case HIL_REJECT_STALE:
+        return "stale";
+    case HIL_REJECT_N:
+        break;
+    }
+    return "unknown";
+}
+
+int64_t hil_wall_utime(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+/* LCM's receive thread must not take SIGINT/SIGTERM: a signal delivered
+ * there would not interrupt the main thread's wait. Threads inherit the
+ * mask, so block the signals around every call that may start one. */
+static void block_stop_signals(sigset_t *old)
+{
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &set, old);
+}
+
+static void restore_signals(const sigset_t *old)
+{
+    pthread_sigmask(SIG_SETMASK, old, NULL);
+}
+
+static GQuark hil_node_error_quark(void)
+{
+    return g_quark_from_static_string("hil-node-error");
+}
+
+hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
+{
+    if (!url || !*url)
+        url = g_getenv("LCM_DEFAULT_URL");
+    sigset_t old;
+    block_stop_signals(&old);
+    lcm_t *lcm = lcm_create(url);
+    /* Getting the file descriptor sets up receiving now (udpm: its thread
+     * and the multicast self test), so that failures show here. */
+    int fd = lcm ? lcm_get_fileno(lcm) : -1;
+    restore_signals(&old);
+    if (!lcm || fd < 0) {
+        g_set_error(err, hil_node_error_quark(), 1, "%s: cannot %s LCM on %s%s", name, lcm ? "receive on" : "create",
+                    url ? url : "LCM's default URL",
+                    lcm ? " (multicast self test failed? ip route add 224.0.0.0/4 dev lo)" : "");
+        if (lcm)
+            lcm_destroy(lcm);
+        return NULL;
+    }
+
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = 0; /* no SA_RESTART: blocking waits return with EINTR */
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+
+    hil_node_t *node = g_new0(hil_node_t, 1);
+    node->name = g_strdup(name);
+    node->lcm = lcm;
+    node->subs = g_ptr_array_new();
+    node->state = HIL_HEARTBEAT_T_STATE_STARTING;
+    node->detail = g_strdup("");
+    return node;
+}
+
+void hil_node_destroy(hil_node_t *node)
+{
+    if (!node)
+        return;
+    if (node->hb_published) {
+        hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_STOPPING, node->detail);
+        hil_node_heartbeat(node, node->hb_last_utime, INT64_MAX);
+    }
+    for (guint i = 0; i < node->subs->len; i++) {
+        hil_sub_t *s = g_ptr_array_index(node->subs, i);
+        lcm_unsubscribe(node->lcm, s->lsub);
+        g_free(s->msg);
+        g_free(s->channel);
+        g_free(s);
+    }
+    g_ptr_array_free(node->subs, TRUE);
+    lcm_destroy(node->lcm);
+    g_free(node->detail);
+    g_free(node->hb_detail);
+    g_free(node->name);
+    g_free(node);
+}
+
+lcm_t *hil_node_lcm(hil_node_t *node)
+{
+    return node->lcm;
+}
+const char *hil_node_name(const hil_node_t *node)
+{
+    return node->name;
+}
+
+static int64_t read_i64(const void *p)
+{
+    int64_t v;
+    memcpy(&v, p, sizeof v);
+    return v;
+}
+
+static uint64_t read_be64(const uint8_t *b)
+{
+    uint64_t v = 0;
+    for (int i = 0; i < 8; i++)
+        v = (v << 8) | b[i];
+    return v;
+}
+
+static void on_raw(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    hil_sub_t *s = user;
+    hil_node_t *node = s->node;
+    const hil_msg_type_t *t = s->type;
+
+    if (rbuf->data_size < 8) {
+        hil_node_count_reject(node, HIL_REJECT_DECODE);
+        return;
+    }
+    if (read_be64(rbuf->data) != (uint64_t)t->get_hash()) {
+        hil_node_count_reject(node, HIL_REJECT_FINGERPRINT);
+        return;
+    }
+    if (rbuf->data_size > INT32_MAX) {
+        hil_node_count_reject(node, HIL_REJECT_DECODE);
+        return;
+    }
+    int n = t->decode(rbuf->data, 0, (int)rbuf->data_size, s->msg);
+    if (n < 0) {
+        hil_node_count_reject(node, HIL_REJECT_DECODE);
+        return;
+    }
+    if ((uint32_t)n != rbuf->data_size) { /* trailing bytes: not what any encoder writes */
+        t->decode_cleanup(s->msg);
+        hil_node_count_reject(node, HIL_REJECT_DECODE);
+        return;
+    }
+
+    int64_t seq = read_i64((const char *)s->msg + t->seq_offset);
+    if (!(s->flags & HIL_SUB_NO_SEQ_CHECK) && s->have_seq) {
+        hil_reject_t r = HIL_ACCEPT;
+        if (seq == s->last_seq)
+            r = HIL_REJECT_DUPLICATE;
+        else if (seq < s->last_seq && seq != 0) /* 0 after others: producer restarted */
+            r = HIL_REJECT_REORDER;
+        if (r != HIL_ACCEPT) {
+            t->decode_cleanup(s->msg);
+            hil_node_count_reject(node, r);
+            return;
+        }
+    }
+
+    hil_reject_t r = s->handler(s->msg, rbuf->recv_utime, s->user);
+    t->decode_cleanup(s->msg);
+    if (r == HIL_ACCEPT) {
+        node->msgs_in++;
+        s->have_seq = 1;
+        s->last_seq = seq;
+    } else {
+        hil_node_count_reject(node, r);
+    }
+}
+
+int hil_node_subscribe_flags(hil_node_t *node, const char *channel, const hil_msg_type_t *type, unsigned flags,
+                             hil_handler_t handler, void *user)
+{
+    hil_sub_t *s = g_new0(hil_sub_t, 1);
+    s->node = node;
+    s->channel = g_strdup(channel);
+    s->type = type;
+    s->flags = flags;
+    s->handler = handler;
+    s->user = user;
+    s->msg = g_malloc0(type->size);
+    sigset_t old;
+    block_stop_signals(&old);
+    s->lsub = lcm_subscribe(node->lcm, channel, on_raw, s);
+    restore_signals(&old);
+    if (!s->lsub) {
+        g_free(s->msg);
+        g_free(s->channel);
+        g_free(s);
+        return -1;
+    }
+    g_ptr_array_add(node->subs, s);
+    return 0;
+}
+
+int hil_node_subscribe(hil_node_t *node, const char *channel, const hil_msg_type_t *type, hil_handler_t handler,
+                       void *user)
+{
+    return hil_node_subscribe_flags(node, channel, type, 0, handler, user);
+}
+
+void hil_node_break(hil_node_t *node)
+{
+    node->break_dispatch = 1;
+}
+
+int hil_node_publish(hil_node_t *node, const char *channel, const hil_msg_type_t *type, const void *msg)
+{
+    int size = type->encoded_size(msg);
+    if (size <= 0)
+        return -1;
+    uint8_t stackbuf[4096];
+    uint8_t *buf = size <= (int)sizeof stackbuf ? stackbuf : g_malloc((gsize)size);
+    int n = type->encode(buf, 0, size, msg);
+    int rc = -1;
+    if (n == size && lcm_publish(node->lcm, channel, buf, (unsigned int)n) == 0) {
+        node->msgs_out++;
+        rc = 0;
+    }
+    if (buf != stackbuf)
+        g_free(buf);
+    return rc;
+}
+
+static int64_t mono_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+/* Upper bound on messages dispatched per call, so that a flood on the bus
+ * cannot keep the caller from its own work forever. */
+#define HIL_NODE_DRAIN_MAX 1000
+
+int hil_node_handle(hil_node_t *node, int timeout_ms)
+{
+    int handled = 0;
+    node->break_dispatch = 0;
+    int64_t deadline = mono_us() + (int64_t)(timeout_ms > 0 ? timeout_ms : 0) * 1000;
+    for (;;) {
+        int64_t left_us = deadline - mono_us();
+        int wait_ms = handled > 0 || left_us <= 0 ? 0 : (int)((left_us + 999) / 1000);
+        errno = 0;
+        int r = lcm_handle_timeout(node->lcm, wait_ms);
+        if (r < 0) {
+            if (errno == EINTR) {
+                if (hil_node_should_stop(node))
+                    return handled;
+                continue; /* another signal: go round again */
+            }
+            return -1;
+        }
+        if (r == 0) /* nothing within the wait */
+            return handled;
+        handled++;
+        if (node->break_dispatch || handled >= HIL_NODE_DRAIN_MAX)
+            return handled;
+    }
+}
+
+int hil_node_should_stop(const hil_node_t *node)
+{
+    return g_stop_signal || node->stop_requested;
+}
+void hil_node_request_stop(hil_node_t *node)
+{
+    node->stop_requested = 1;
+}
+
+void hil_node_count_reject(hil_node_t *node, hil_reject_t reason)
+{
+    if ((int)reason >= 0 && reason < HIL_REJECT_N)
+        node->rejects[reason]++;
+}
+
+int64_t hil_node_rejects(const hil_node_t *node, hil_reject_t reason)
+{
+    if ((int)reason < 0 || reason >= HIL_REJECT_N)
+        return 0;
+    return node->rejects[reason];
+}
+
+int64_t hil_node_msgs_in(const hil_node_t *node)
+{
+    return node->msgs_in;
+}
+int64_t hil_node_msgs_out(const hil_node_t *node)
+{
+    return node->msgs_out;
+}
+
+void hil_node_set_state(hil_node_t *node, int8_t state, const char *detail)
+{
+    char *d = g_strdup(detail ? detail : "");
+    g_free(node->detail);
+    node->detail = d;
+    node->state = state;
+}
+
+void hil_node_heartbeat(hil_node_t *node, int64_t utime, int64_t period_us)
+{
+    int changed = !node->hb_published || node->hb_state != node->state || strcmp(node->hb_detail, node->detail) != 0;
+    if (!changed && utime - node->hb_last_utime < period_us)
+        return;
+    hil_heartbeat_t hb;
+    memset(&hb, 0, sizeof hb);
+    hb.utime = utime;
+    hb.seq = node->hb_seq;
+    hb.name = node->name;
+    hb.pid = (int32_t)getpid();
+    hb.state = node->state;
+    hb.msgs_in = node->msgs_in;
+    /* count this heartbeat in the msgs_out it reports */
+    hb.msgs_out = node->msgs_out + 1;
+    for (int i = 0; i < HIL_REJECT_N; i++)
+        hb.rejects[i] = node->rejects[i];
+    hb.detail = node->detail;
+    if (HIL_PUBLISH(node, "HEARTBEAT", hil_heartbeat_t, &hb) != 0)
+        return;
+    node->hb_seq++;
+    node->hb_published = 1;
+    node->hb_state = node->state;
+    g_free(node->hb_detail);
+    node->hb_detail = g_strdup(node->detail);
+    node->hb_last_utime = utime;
+}
+
+int hil_all_finite(const double *v, int n)
+{
+    for (int i = 0; i < n; i++)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
