@@ -21,6 +21,15 @@ typedef struct hil_config hil_config_t;
 #define HIL_CONFIG_ERROR (hil_config_error_quark())
 GQuark hil_config_error_quark(void);
 
+/* GError codes in HIL_CONFIG_ERROR. */
+typedef enum hil_config_error_code {
+    HIL_CONFIG_ERROR_FILE = 1, /* the file cannot be read */
+    HIL_CONFIG_ERROR_SYNTAX,   /* not INI, or a group or key given twice */
+    HIL_CONFIG_ERROR_MISSING,  /* a required key or its group is absent */
+    HIL_CONFIG_ERROR_VALUE,    /* present but malformed, non-finite or out of range */
+    HIL_CONFIG_ERROR_UNKNOWN,  /* hil_config_finish(): a key or group nobody read */
+} hil_config_error_code_t;
+
 /* Parse path. Returns NULL with *err set on a missing file or a syntax error.
  * The caller must call hil_config_destroy(). */
 hil_config_t *hil_config_load(const char *path, GError **err);
@@ -40,6 +49,16 @@ int hil_config_get_string(hil_config_t *cfg, const char *group, const char *key,
 /* Range-checked variant: the error names the interval. */
 int hil_config_get_double_in(hil_config_t *cfg, const char *group, const char *key, double lo, double hi, double *out,
                              GError **err);
+
+/* Range-checked integer: lo <= *out <= hi. */
+int hil_config_get_int_in(hil_config_t *cfg, const char *group, const char *key, long lo, long hi, long *out,
+                          GError **err);
+
+/* For checks the getters cannot make (a zero axis, min >= max): sets *err to
+ * "FILE:LINE: [group] key: expected <expected>, got '<value as written>'"
+ * and returns -1. */
+int hil_config_error_value(const hil_config_t *cfg, const char *group, const char *key, const char *expected,
+                           GError **err);
 
 /* Optional values: *out = dflt when the key is absent; a present but bad value is an error. */
 int hil_config_get_double_opt(hil_config_t *cfg, const char *group, const char *key, double dflt, double *out,
