@@ -36,7 +36,7 @@ typedef enum hil_clock_mode {
 
 /* hil_clock_wait() results. */
 #define HIL_CLOCK_OK 0
-#define HIL_CLOCK_STOP 1    /* SIGINT/SIGTERM, or the master's orderly STOP */
+#define HIL_CLOCK_STOP 1     /* SIGINT/SIGTERM, or the master's orderly STOP */
 #define HIL_CLOCK_ABORT (-1) /* the master aborted, or an LCM failure */
 
 typedef struct hil_clock hil_clock_t;

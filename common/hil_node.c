@@ -54,6 +54,8 @@ struct hil_node {
     int64_t hb_seq;
 };
 
+static void sub_free(hil_node_t *node, hil_sub_t *s);
+
 const char *hil_reject_name(hil_reject_t r)
 {
     switch (r) {
@@ -155,13 +157,8 @@ void hil_node_destroy(hil_node_t *node)
         hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_STOPPING, node->detail);
         hil_node_heartbeat(node, node->hb_last_utime, INT64_MAX);
     }
-    for (guint i = 0; i < node->subs->len; i++) {
-        hil_sub_t *s = g_ptr_array_index(node->subs, i);
-        lcm_unsubscribe(node->lcm, s->lsub);
-        g_free(s->msg);
-        g_free(s->channel);
-        g_free(s);
-    }
+    for (guint i = 0; i < node->subs->len; i++)
+        sub_free(node, g_ptr_array_index(node->subs, i));
     g_ptr_array_free(node->subs, TRUE);
     lcm_destroy(node->lcm);
     g_free(node->detail);
@@ -278,6 +275,28 @@ int hil_node_subscribe(hil_node_t *node, const char *channel, const hil_msg_type
                        void *user)
 {
     return hil_node_subscribe_flags(node, channel, type, 0, handler, user);
+}
+
+static void sub_free(hil_node_t *node, hil_sub_t *s)
+{
+    lcm_unsubscribe(node->lcm, s->lsub);
+    g_free(s->msg);
+    g_free(s->channel);
+    g_free(s);
+}
+
+int hil_node_unsubscribe(hil_node_t *node, const char *channel)
+{
+    int n = 0;
+    for (guint i = node->subs->len; i-- > 0;) {
+        hil_sub_t *s = g_ptr_array_index(node->subs, i);
+        if (strcmp(s->channel, channel) == 0) {
+            sub_free(node, s);
+            g_ptr_array_remove_index(node->subs, i);
+            n++;
+        }
+    }
+    return n;
 }
 
 void hil_node_break(hil_node_t *node)

@@ -100,6 +100,11 @@ int hil_node_subscribe(hil_node_t *node, const char *channel, const hil_msg_type
 int hil_node_subscribe_flags(hil_node_t *node, const char *channel, const hil_msg_type_t *type, unsigned flags,
                              hil_handler_t handler, void *user);
 
+/* Remove every subscription of this node on channel (made by this node's
+ * subscribe functions). Never from inside a handler (LCM 1.3.1 overruns its
+ * handler array). Returns the number removed. */
+int hil_node_unsubscribe(hil_node_t *node, const char *channel);
+
 /* Called from a handler: hil_node_handle() returns after this message
  * instead of dispatching what else is queued (the lockstep clock stops at a
  * tick so that messages sent after it wait for the next step). */

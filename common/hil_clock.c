@@ -1,0 +1,225 @@
+/* Time for every process, real time or lockstep (common/hil_clock.h).
+ * The lockstep participant side of docs/LOCKSTEP.md. */
+#include "common/hil_clock.h"
+
+#include <errno.h>
+#include <string.h>
+#include <time.h>
+
+#include "hil/hil_clock_ack_t.h"
+#include "hil/hil_clock_tick_t.h"
+
+/* Longest single wait on LCM, so that a stop request is seen promptly even
+ * when a signal went to another thread. */
+#define HIL_CLOCK_POLL_MS 100
+
+struct hil_clock {
+    hil_node_t *node;
+    hil_clock_mode_t mode;
+
+    /* real time */
+    int64_t mono_to_epoch_us;
+
+    /* lockstep: the tick as last recorded by the handler ... */
+    int have_tick;
+    int64_t tick_seq;
+    int64_t tick_utime;
+    int8_t tick_state;
+    int resend_seen; /* a repeat of tick_seq arrived */
+
+    /* ... and the step being worked on by the process */
+    int started;
+    int64_t cur_seq;
+    int64_t now;
+    int acked;
+    int64_t ack_next;
+};
+
+static GQuark hil_clock_error_quark(void)
+{
+    return g_quark_from_static_string("hil-clock-error");
+}
+
+static int64_t mono_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+/* Only records the tick: acks and the process's work happen outside LCM's
+ * dispatch. Stops dispatch so that messages queued behind the tick (outputs
+ * of the new step) wait until the process has done its own work. */
+static hil_reject_t on_tick(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)recv_utime;
+    const hil_clock_tick_t *t = msg;
+    hil_clock_t *clk = user;
+    if (t->state != HIL_CLOCK_TICK_T_STATE_RUN) {
+        clk->tick_state = t->state;
+        clk->have_tick = 1;
+        hil_node_break(clk->node);
+        return HIL_ACCEPT;
+    }
+    if (clk->tick_state != HIL_CLOCK_TICK_T_STATE_RUN)
+        return HIL_ACCEPT; /* already ended */
+    if (clk->have_tick && t->seq == clk->tick_seq) {
+        clk->resend_seen = 1;
+        return HIL_ACCEPT;
+    }
+    if (clk->have_tick && t->seq < clk->tick_seq)
+        return HIL_REJECT_REORDER;
+    if (t->utime < 0 || (clk->have_tick && t->utime < clk->tick_utime))
+        return HIL_REJECT_RANGE;
+    clk->have_tick = 1;
+    clk->tick_seq = t->seq;
+    clk->tick_utime = t->utime;
+    clk->resend_seen = 0;
+    hil_node_break(clk->node);
+    return HIL_ACCEPT;
+}
+
+hil_clock_t *hil_clock_create(hil_node_t *node, hil_clock_mode_t mode, GError **err)
+{
+    if (mode != HIL_CLOCK_REALTIME && mode != HIL_CLOCK_LOCKSTEP) {
+        g_set_error(err, hil_clock_error_quark(), 1, "unknown clock mode %d", (int)mode);
+        return NULL;
+    }
+    hil_clock_t *clk = g_new0(hil_clock_t, 1);
+    clk->node = node;
+    clk->mode = mode;
+    clk->tick_state = HIL_CLOCK_TICK_T_STATE_RUN;
+    struct timespec rt;
+    clock_gettime(CLOCK_REALTIME, &rt);
+    clk->mono_to_epoch_us = (int64_t)rt.tv_sec * 1000000 + rt.tv_nsec / 1000 - mono_us();
+    if (mode == HIL_CLOCK_LOCKSTEP &&
+        hil_node_subscribe_flags(node, "CLOCK", HIL_MSG(hil_clock_tick_t), HIL_SUB_NO_SEQ_CHECK, on_tick, clk) != 0) {
+        g_set_error(err, hil_clock_error_quark(), 2, "%s: cannot subscribe CLOCK", hil_node_name(node));
+        g_free(clk);
+        return NULL;
+    }
+    return clk;
+}
+
+/* Not from inside a handler (it unsubscribes CLOCK). */
+void hil_clock_destroy(hil_clock_t *clk)
+{
+    if (!clk)
+        return;
+    if (clk->mode == HIL_CLOCK_LOCKSTEP)
+        hil_node_unsubscribe(clk->node, "CLOCK");
+    g_free(clk);
+}
+
+hil_clock_mode_t hil_clock_mode(const hil_clock_t *clk)
+{
+    return clk->mode;
+}
+
+int64_t hil_clock_now(const hil_clock_t *clk)
+{
+    if (clk->mode == HIL_CLOCK_REALTIME)
+        return mono_us() + clk->mono_to_epoch_us;
+    return clk->now;
+}
+
+int hil_clock_mode_parse(const char *s, hil_clock_mode_t *mode)
+{
+    if (s && strcmp(s, "realtime") == 0) {
+        *mode = HIL_CLOCK_REALTIME;
+        return 0;
+    }
+    if (s && strcmp(s, "lockstep") == 0) {
+        *mode = HIL_CLOCK_LOCKSTEP;
+        return 0;
+    }
+    return -1;
+}
+
+static int wait_realtime(hil_clock_t *clk, int64_t deadline)
+{
+    for (;;) {
+        if (hil_node_should_stop(clk->node))
+            return HIL_CLOCK_STOP;
+        int64_t left = deadline - hil_clock_now(clk);
+        if (left <= 0)
+            return HIL_CLOCK_OK;
+        if (left >= 1000) {
+            int ms = (int)(left / 1000);
+            if (hil_node_handle(clk->node, ms < HIL_CLOCK_POLL_MS ? ms : HIL_CLOCK_POLL_MS) < 0)
+                return HIL_CLOCK_ABORT;
+        } else {
+            /* under a millisecond: what is queued, then sleep to the deadline */
+            if (hil_node_handle(clk->node, 0) < 0)
+                return HIL_CLOCK_ABORT;
+            left = deadline - hil_clock_now(clk);
+            if (left > 0) {
+                struct timespec ts = {0, (long)(left * 1000)};
+                nanosleep(&ts, NULL);
+            }
+        }
+    }
+}
+
+static int send_ack(hil_clock_t *clk)
+{
+    hil_clock_ack_t ack;
+    memset(&ack, 0, sizeof ack);
+    ack.utime = clk->now;
+    ack.seq = clk->cur_seq;
+    ack.name = (char *)hil_node_name(clk->node);
+    ack.next_utime = clk->ack_next;
+    return HIL_PUBLISH(clk->node, "CLOCK_ACK", hil_clock_ack_t, &ack);
+}
+
+static int wait_lockstep(hil_clock_t *clk, int64_t deadline)
+{
+    if (clk->started && deadline <= clk->now)
+        return HIL_CLOCK_OK; /* more work at the same instant */
+    if (clk->started && !clk->acked) {
+        /* the work of step cur_seq is done and its outputs published */
+        clk->ack_next = deadline;
+        clk->acked = 1;
+        clk->resend_seen = 0;
+        if (send_ack(clk) != 0)
+            return HIL_CLOCK_ABORT;
+    }
+    for (;;) {
+        if (hil_node_should_stop(clk->node))
+            return HIL_CLOCK_STOP;
+        if (clk->tick_state == HIL_CLOCK_TICK_T_STATE_STOP)
+            return HIL_CLOCK_STOP;
+        if (clk->tick_state != HIL_CLOCK_TICK_T_STATE_RUN)
+            return HIL_CLOCK_ABORT;
+        if (clk->have_tick && (!clk->started || clk->tick_seq > clk->cur_seq)) {
+            clk->started = 1;
+            clk->cur_seq = clk->tick_seq;
+            clk->now = clk->tick_utime;
+            clk->acked = 0;
+            if (clk->now >= deadline)
+                return HIL_CLOCK_OK;
+            /* a step for others: nothing due here, acknowledge at once */
+            clk->ack_next = deadline;
+            clk->acked = 1;
+            clk->resend_seen = 0;
+            if (send_ack(clk) != 0)
+                return HIL_CLOCK_ABORT;
+            continue;
+        }
+        if (clk->resend_seen && clk->started && clk->acked) {
+            /* the master missed our ack: the same ack again, no work redone */
+            clk->resend_seen = 0;
+            if (send_ack(clk) != 0)
+                return HIL_CLOCK_ABORT;
+        }
+        if (hil_node_handle(clk->node, HIL_CLOCK_POLL_MS) < 0)
+            return HIL_CLOCK_ABORT;
+    }
+}
+
+int hil_clock_wait(hil_clock_t *clk, int64_t deadline_utime)
+{
+    if (clk->mode == HIL_CLOCK_REALTIME)
+        return wait_realtime(clk, deadline_utime);
+    return wait_lockstep(clk, deadline_utime);
+}
