@@ -97,12 +97,16 @@ LINK_LIBS = -Wl,--start-group $(ALL_LIBS) -Wl,--end-group $(LIBS_ALL)
 
 BINS := $(foreach m,$(MODULES),$(foreach f,$($(m)_MAIN),$(BUILD)/bin/hil-$(patsubst main_%,%,$(basename $(notdir $(f))))))
 
+# An executable links its own module's library, those its module names in
+# USES_<module>, common and the types (tests and benchmarks link them all).
+USES_controller := estimator
+bin_libs = $(foreach u,$(1) $(USES_$(1)),$($(u)_LIB)) $(common_LIB) $(TYPES_LIB)
 define bin_rule
-$(BUILD)/bin/hil-$(patsubst main_%,%,$(basename $(notdir $(1)))): $(BUILD)/obj/$(basename $(1)).o $(ALL_LIBS)
+$(BUILD)/bin/hil-$(patsubst main_%,%,$(basename $(notdir $(2)))): $(BUILD)/obj/$(basename $(2)).o $(call bin_libs,$(1))
 	@mkdir -p $$(@D)
-	$(CXX) $(LDFLAGS) $$< $(LINK_LIBS) -o $$@
+	$(CXX) $(LDFLAGS) $$< -Wl,--start-group $(call bin_libs,$(1)) -Wl,--end-group $(LIBS_ALL) -o $$@
 endef
-$(foreach m,$(MODULES),$(foreach f,$($(m)_MAIN),$(eval $(call bin_rule,$(f)))))
+$(foreach m,$(MODULES),$(foreach f,$($(m)_MAIN),$(eval $(call bin_rule,$(m),$(f)))))
 
 $(BUILD)/obj/%.o: %.c $(STAMP_C)
 	@mkdir -p $(@D)
