@@ -196,9 +196,11 @@ static int wait_lockstep(hil_clock_t *clk, int64_t deadline)
             clk->cur_seq = clk->tick_seq;
             clk->now = clk->tick_utime;
             clk->acked = 0;
-            if (clk->now >= deadline)
+            /* tick 0 is the join barrier: no work until every participant
+             * is up and subscribed, or early outputs would be lost */
+            if (clk->cur_seq > 0 && clk->now >= deadline)
                 return HIL_CLOCK_OK;
-            /* a step for others: nothing due here, acknowledge at once */
+            /* a step for others (or the join): nothing due here, ack at once */
             clk->ack_next = deadline;
             clk->acked = 1;
             clk->resend_seen = 0;

@@ -49,7 +49,8 @@ static hil_reject_t on_ack(const void *msg, int64_t recv_utime, void *user)
         return HIL_REJECT_DECODE;
     if (a->seq != m->seq)
         return HIL_ACCEPT; /* an old ack, or a resend's repeat: nothing to do */
-    if (a->utime != m->utime || a->next_utime <= a->utime)
+    /* next_utime > utime, except at the join (seq 0), where work may be due at 0 */
+    if (a->utime != m->utime || a->next_utime < a->utime || (a->seq > 0 && a->next_utime == a->utime))
         return HIL_REJECT_RANGE;
     for (int i = 0; i < m->n; i++) {
         participant_t *p = &m->p[i];
@@ -142,8 +143,9 @@ int main(int argc, char **argv)
     const int64_t duration_us = (int64_t)llround(duration_s * 1e6 / (double)step_us) * step_us;
     const int64_t timeout_us = (int64_t)llround(timeout_s * 1e6);
     const int64_t wall_start = mono_us();
-    int64_t sent_at = wall_start, step_start = wall_start;
+    int64_t sent_at = wall_start, step_start = wall_start, join_end = wall_start;
     int status = 0;
+    int64_t resends = 0; /* after the join: lost packets */
     m.seq = 0;
     m.utime = 0;
     publish_tick(&m, HIL_CLOCK_TICK_T_STATE_RUN);
@@ -166,8 +168,10 @@ int main(int argc, char **argv)
                 next = m.utime + max_step_us;
             /* round up to the quantum: next > utime, so at least one quantum on */
             next = (next + step_us - 1) / step_us * step_us;
-            if (next <= m.utime)
+            if (next <= m.utime && m.seq > 0)
                 next = m.utime + step_us;
+            if (m.seq == 0)
+                join_end = mono_us();
             m.seq++;
             m.n_acked = 0;
             if (next > duration_us) {
@@ -195,6 +199,8 @@ int main(int argc, char **argv)
         }
         int64_t resend = m.seq == 0 ? RESEND_START_US : RESEND_STEP_US;
         if (wall - sent_at >= resend) {
+            if (m.seq > 0)
+                resends++;
             publish_tick(&m, HIL_CLOCK_TICK_T_STATE_RUN);
             sent_at = wall;
         }
@@ -210,11 +216,14 @@ int main(int argc, char **argv)
         }
     }
 
-    double wall_s = (double)(mono_us() - wall_start) * 1e-6;
+    /* ticks 1 .. seq-1 were work steps (0 is the join, seq the STOP/missing one) */
+    int64_t steps = m.seq > 1 ? m.seq - 1 : 0;
+    double wall_s = (double)(mono_us() - join_end) * 1e-6;
     if (!quiet)
-        printf("hil-clock: %" G_GINT64_FORMAT " steps, sim %.6f s, wall %.3f s, real-time factor %.2f, %.0f steps/s\n",
-               m.seq, (double)m.utime * 1e-6, wall_s, wall_s > 0 ? (double)m.utime * 1e-6 / wall_s : 0.0,
-               wall_s > 0 ? (double)m.seq / wall_s : 0.0);
+        printf("hil-clock: %" G_GINT64_FORMAT " steps, sim %.6f s, wall %.3f s, real-time factor %.2f, %.0f steps/s, "
+               "%" G_GINT64_FORMAT " resends\n",
+               steps, (double)m.utime * 1e-6, wall_s, wall_s > 0 ? (double)m.utime * 1e-6 / wall_s : 0.0,
+               wall_s > 0 ? (double)steps / wall_s : 0.0, resends);
     fflush(stdout);
     hil_node_destroy(m.node);
     g_free(m.p);
