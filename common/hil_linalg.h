@@ -27,12 +27,15 @@ int hil_la_solve(int n, const double *A, const double *b, double *x);
 /* Singular values of A (min(m, n) of them, descending) into s. */
 int hil_la_singular_values(int m, int n, const double *A, double *s);
 
-/* 2-norm condition number sigma_max / sigma_min; INFINITY when singular. */
+/* 2-norm condition number sigma_max / sigma_min; INFINITY when singular,
+ * NAN for bad sizes or non-finite input. */
 double hil_la_cond(int m, int n, const double *A);
 
 /* Damped least squares x = A^T (A A^T + lambda^2 I)^-1 b, computed from the
  * SVD (A m x n, any shape). lambda = 0 gives the minimum-norm pseudo-inverse
- * solution. Never produces NaN for finite input. */
+ * solution. Never produces NaN for finite input. Singular values at or below
+ * sigma_max * max(m, n) * DBL_EPSILON count as zero. HIL_LA_EINVAL for a
+ * negative or non-finite lambda. */
 int hil_la_dls(int m, int n, const double *A, const double *b, double lambda, double *x);
 
 /* Damped pseudo-inverse (n x m) of A (m x n), as in hil_la_dls. */
