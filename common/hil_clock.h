@@ -8,6 +8,9 @@
  *    waiting acknowledges the current tick (outputs of this step are
  *    published by then) and handles LCM until a tick at or past the
  *    deadline arrives. Ticks before the deadline are acknowledged at once.
+ *    Tick 0 is the join barrier: it is acknowledged without returning, so
+ *    make every subscription before the first hil_clock_wait(). Protocol:
+ *    docs/LOCKSTEP.md.
  *
  * The loop of every process:
  *

@@ -19,6 +19,8 @@
 
 #include <lcm/lcm.h>
 
+#include "hil/hil_heartbeat_t.h"
+
 static int64_t mono_us(void)
 {
     struct timespec ts;
@@ -118,6 +120,58 @@ static int wait_exit(pid_t pid, int64_t timeout_us, lcm_t *lcm)
         else
             usleep(5000);
     }
+}
+
+/* ---- watching the bus ------------------------------------------------------ */
+
+typedef struct watch {
+    lcm_t *lcm;
+    GHashTable *seen; /* heartbeat names and channel names -> count */
+} watch_t;
+
+static void on_watch(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    watch_t *w = user;
+    char *key = g_strdup(channel);
+    if (strcmp(channel, "HEARTBEAT") == 0) {
+        hil_heartbeat_t hb;
+        if (hil_heartbeat_t_decode(rbuf->data, 0, (int)rbuf->data_size, &hb) < 0) {
+            g_free(key);
+            return;
+        }
+        g_free(key);
+        key = g_strdup_printf("HEARTBEAT:%s", hb.name);
+        hil_heartbeat_t_decode_cleanup(&hb);
+    }
+    int n = GPOINTER_TO_INT(g_hash_table_lookup(w->seen, key));
+    g_hash_table_replace(w->seen, key, GINT_TO_POINTER(n + 1));
+}
+
+static void watch_start(watch_t *w, const char *url)
+{
+    w->lcm = lcm_create(url);
+    ck_assert_ptr_nonnull(w->lcm);
+    w->seen = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, NULL);
+    lcm_subscribe(w->lcm, "HEARTBEAT|CHAIN_.*", on_watch, w);
+    lcm_handle_timeout(w->lcm, 0);
+}
+
+/* Handle until key was seen at least n times; 0 on timeout. */
+static int watch_for(watch_t *w, const char *key, int n, int64_t timeout_us)
+{
+    int64_t end = mono_us() + timeout_us;
+    while (GPOINTER_TO_INT(g_hash_table_lookup(w->seen, key)) < n) {
+        if (mono_us() > end)
+            return 0;
+        lcm_handle_timeout(w->lcm, 10);
+    }
+    return 1;
+}
+
+static void watch_stop(watch_t *w)
+{
+    lcm_destroy(w->lcm);
+    g_hash_table_destroy(w->seen);
 }
 
 /* ---- recorder ---------------------------------------------------------------- */
@@ -230,13 +284,18 @@ END_TEST
 START_TEST(missing_participant_named)
 {
     const char *url = "--lcm-url=udpm://239.255.76.68:7692?ttl=0";
+    watch_t w;
+    watch_start(&w, url + strlen("--lcm-url="));
     pid_t a = spawn("a", "hil-chainlink", "--name=link_a", "--out=CHAIN_A", url, NULL);
-    int64_t t0 = mono_us();
     pid_t m = spawn("master", "hil-clock", "--participants=link_a,ghost", "--timeout=1", url, NULL);
+    /* from the master's first heartbeat (process start-up is slow under ASan) */
+    ck_assert(watch_for(&w, "HEARTBEAT:hil-clock", 1, 5000000));
+    int64_t t0 = mono_us();
+    watch_stop(&w);
     int rc = wait_exit(m, 5000000, NULL);
     int64_t dt = mono_us() - t0;
     ck_assert_int_eq(rc, 2);
-    ck_assert_msg(dt < 2000000, "master took %lld us", (long long)dt);
+    ck_assert_msg(dt > 800000 && dt < 1500000, "master took %lld us for a 1 s timeout", (long long)dt);
     char *err = read_out("master", "err");
     ck_assert_msg(strstr(err, "ghost") && strstr(err, "step 0") && !strstr(err, "link_a"), "master said: %s", err);
     ck_assert_int_eq(strchr(err, '\n') - err + 1, (long)strlen(err)); /* one line */
@@ -248,10 +307,13 @@ END_TEST
 START_TEST(participant_dies_mid_run)
 {
     const char *url = "--lcm-url=udpm://239.255.76.68:7693?ttl=0";
+    watch_t w;
+    watch_start(&w, url + strlen("--lcm-url="));
     pid_t a = spawn("a", "hil-chainlink", "--name=link_a", "--out=CHAIN_A", url, NULL);
     pid_t b = spawn("b", "hil-chainlink", "--name=link_b", "--in=CHAIN_A", "--out=CHAIN_B", url, NULL);
     pid_t m = spawn("master", "hil-clock", "--participants=link_a,link_b", "--timeout=1", "--duration=1000", url, NULL);
-    usleep(400000);
+    ck_assert(watch_for(&w, "CHAIN_B", 20, 5000000)); /* well into the run */
+    watch_stop(&w);
     kill(b, SIGKILL);
     waitpid(b, NULL, 0);
     int rc = wait_exit(m, 4000000, NULL);
@@ -266,9 +328,11 @@ END_TEST
 START_TEST(sigterm_participant_exits_0)
 {
     const char *url = "--lcm-url=udpm://239.255.76.68:7694?ttl=0";
-    /* waiting for a master that never comes */
+    watch_t w;
+    watch_start(&w, url + strlen("--lcm-url="));
+    /* waiting for a master that never comes (its first heartbeat: signals are handled) */
     pid_t a = spawn("a", "hil-chainlink", "--name=link_a", "--out=CHAIN_A", url, NULL);
-    usleep(200000);
+    ck_assert(watch_for(&w, "HEARTBEAT:link_a", 1, 5000000));
     int64_t t0 = mono_us();
     kill(a, SIGTERM);
     ck_assert_int_eq(wait_exit(a, 2000000, NULL), 0);
@@ -277,7 +341,8 @@ START_TEST(sigterm_participant_exits_0)
     /* and in the middle of a run */
     pid_t b = spawn("b", "hil-chainlink", "--name=link_b", "--out=CHAIN_B", url, NULL);
     pid_t m = spawn("master", "hil-clock", "--participants=link_b", "--duration=1000", url, NULL);
-    usleep(300000);
+    ck_assert(watch_for(&w, "CHAIN_B", 20, 5000000));
+    watch_stop(&w);
     t0 = mono_us();
     kill(b, SIGTERM);
     ck_assert_int_eq(wait_exit(b, 2000000, NULL), 0);

@@ -88,6 +88,7 @@ int main(int argc, char **argv)
         return 1;
     }
     hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_RUNNING, NULL);
+    hil_node_heartbeat(node, hil_clock_now(clk), 1000000); /* "up, signals handled" */
 
     int64_t seq = 0;
     int64_t next = hil_clock_now(clk);
