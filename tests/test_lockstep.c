@@ -115,9 +115,12 @@ static int wait_exit(pid_t pid, int64_t timeout_us, lcm_t *lcm)
             waitpid(pid, &st, 0);
             return -1;
         }
-        if (lcm)
-            lcm_handle_timeout(lcm, 5);
-        else
+        if (lcm) {
+            /* one message per call: drain, so that the recorder keeps up */
+            if (lcm_handle_timeout(lcm, 5) > 0)
+                while (lcm_handle_timeout(lcm, 0) > 0)
+                    ;
+        } else
             usleep(5000);
     }
 }
@@ -216,7 +219,11 @@ static void run_ring(const char *url, int master_first, const char *duration, ru
         rec.count[i] = 0;
         rec.bytes[i] = 0;
     }
-    lcm_t *lcm = lcm_create(url);
+    /* The recorder is no participant and can fall behind the run: a socket
+     * buffer for a few thousand messages (capped by net.core.rmem_max). */
+    char *rec_url = g_strdup_printf("%s&recv_buf_size=4194304", url);
+    lcm_t *lcm = lcm_create(rec_url);
+    g_free(rec_url);
     ck_assert_ptr_nonnull(lcm);
     lcm_subscription_t *sub = lcm_subscribe(lcm, "CHAIN_.*", on_chain, &rec);
     lcm_subscription_set_queue_capacity(sub, 100000);
