@@ -9,6 +9,7 @@
 #include <glib.h>
 #include <glib/gstdio.h>
 #include <lcm/eventlog.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -57,6 +58,25 @@ static const struct {
     {"CONTROLLER_STATUS", HIL_MSG(hil_controller_status_t), report_add_controller_v},
     {"MASS_ESTIMATE", HIL_MSG(hil_mass_estimate_t), report_add_estimate_v},
 };
+
+/* The message's own utime (simulated time in lockstep), when the event is one
+ * of the project's types: every type starts with int64_t utime, encoded
+ * big-endian right after the 8-byte fingerprint. Else the log's time stamp. */
+static int64_t event_utime(const lcm_eventlog_event_t *ev)
+{
+    if (ev->datalen < 16)
+        return ev->timestamp;
+    const uint8_t *b = ev->data;
+    uint64_t hash = 0, t = 0;
+    for (int i = 0; i < 8; i++) {
+        hash = hash << 8 | b[i];
+        t = t << 8 | b[8 + i];
+    }
+    for (int i = 0; i < hil_msgtypes_count; i++)
+        if ((uint64_t)hil_msgtypes_all[i]->get_hash() == hash)
+            return (int64_t)t;
+    return ev->timestamp;
+}
 
 static int load_truth(report_t *r, const char *path)
 {
@@ -117,7 +137,7 @@ int main(int argc, char **argv)
         for (size_t i = 0; i < G_N_ELEMENTS(kChannels); i++)
             if (strcmp(ev->channel, kChannels[i].channel) == 0)
                 decoded = feed(r, ev, kChannels[i].type, kChannels[i].add);
-        report_count(r, ev->channel, ev->timestamp, decoded);
+        report_count(r, ev->channel, event_utime(ev), decoded);
         lcm_eventlog_free_event(ev);
         events++;
     }

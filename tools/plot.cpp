@@ -29,8 +29,8 @@ std::string format_tick(double v, double step)
     int decimals = step >= 1.0 ? 0 : static_cast<int>(std::ceil(-std::log10(step)));
     if (std::fabs(v) < step * 1e-6)
         v = 0.0;
-    if (std::fabs(v) >= 1e5 || (std::fabs(v) > 0 && std::fabs(v) < 1e-3))
-        std::snprintf(buf, sizeof buf, "%.2g", v);
+    if (step < 1e-3 || step >= 1e5)
+        std::snprintf(buf, sizeof buf, "%.3g", v);
     else
         std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
     return buf;
@@ -92,7 +92,7 @@ extern "C" int hil_plot_add(hil_plot_t *plot, const char *label, const double *x
 extern "C" int hil_plot_write_png(const hil_plot_t *plot, const char *path)
 {
     const int W = plot->width, H = plot->height;
-    const int left = 90, right = 20, top = 40, bottom = 60;
+    const int left = 90, right = plot->series.empty() ? 20 : 150, top = 40, bottom = 60;
     cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
     const int font = cv::FONT_HERSHEY_SIMPLEX;
     const cv::Scalar ink(40, 40, 40), grid(225, 225, 225);
@@ -155,9 +155,9 @@ extern "C" int hil_plot_write_png(const hil_plot_t *plot, const char *path)
             cv::polylines(img, pts, false, c, 2, cv::LINE_AA);
         else if (pts.size() == 1)
             cv::circle(img, pts[0], 3, c, cv::FILLED, cv::LINE_AA);
-        int ly = top + 18 + 20 * k;
-        cv::line(img, {left + pw - 170, ly - 5}, {left + pw - 145, ly - 5}, c, 2, cv::LINE_AA);
-        cv::putText(img, s.label, {left + pw - 140, ly}, font, 0.45, ink, 1, cv::LINE_AA);
+        int ly = top + 12 + 20 * k; // legend in the right margin, clear of the data
+        cv::line(img, {left + pw + 10, ly - 5}, {left + pw + 35, ly - 5}, c, 2, cv::LINE_AA);
+        cv::putText(img, s.label, {left + pw + 40, ly}, font, 0.45, ink, 1, cv::LINE_AA);
         k++;
     }
 

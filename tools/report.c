@@ -298,7 +298,7 @@ static gint str_cmp(gconstpointer a, gconstpointer b)
 
 void report_print_summary(const report_t *r, FILE *out)
 {
-    fprintf(out, "channels:\n");
+    fprintf(out, "channels (rates in message time):\n");
     GList *keys = g_list_sort(g_hash_table_get_keys(r->channels), (GCompareFunc)strcmp);
     for (GList *k = keys; k; k = k->next) {
         const channel_stats_t *s = g_hash_table_lookup(r->channels, k->data);
