@@ -103,7 +103,10 @@ int main(int argc, char **argv)
             break;
         }
         hil_node_heartbeat(node, now, 1000000);
-        next = now + period_us;
+        /* on the period grid (no drift in real time), skipping missed cycles */
+        next += period_us;
+        if (next <= now)
+            next = now + period_us;
     }
     if (rc == HIL_CLOCK_ABORT)
         fprintf(stderr, "%s: clock aborted at t=%.6f s\n", node_name, (double)hil_clock_now(clk) * 1e-6);
