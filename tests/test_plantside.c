@@ -1,0 +1,333 @@
+/* The plant side of the rig as processes on one bus (issue: plant side):
+ * hil-clock + hil-plant + hil-joints + hil-gyro + hil-jog in lockstep.
+ *  - the same run twice gives byte-identical payloads on every channel, and
+ *    another noise seed changes the telemetry (so identity is not vacuous);
+ *  - the run's physics holds across processes (centroid, momentum);
+ *  - bad input to hil-joints and hil-plant is counted by reason in their
+ *    heartbeats while they keep running, and SIGTERM ends them with 0;
+ *  - a bad config value stops start-up with one line naming file and line. */
+#include "tests/testproc.h"
+
+#include <math.h>
+
+#include "common/hil_math.h"
+#include "common/hil_node.h"
+#include "hil/hil_heartbeat_t.h"
+#include "hil/hil_joint_cmd_t.h"
+#include "hil/hil_joint_torque_t.h"
+#include "hil/hil_plant_truth_t.h"
+
+#define RUN_S "6"
+
+/* CLOCK is left out: how often the master resends tick 0 while the others
+ * join depends on start-up timing (docs/LOCKSTEP.md). */
+static const char *const kChannels[] = {"PLANT_TRUTH", "JOINT_TORQUE", "JOINT_STATE", "GYRO", "JOINT_CMD"};
+#define N_CH (sizeof kChannels / sizeof kChannels[0])
+
+typedef struct run {
+    char digest[N_CH][65];
+    long count[N_CH];
+    int rc_clock, rc[4];
+    /* physics seen on PLANT_TRUTH */
+    double com_drift, p_lin_max;
+    int have_com0;
+    hil_vec3_t com0;
+} run_t;
+
+static void on_truth(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    run_t *r = user;
+    hil_plant_truth_t m;
+    if (hil_plant_truth_t_decode(rbuf->data, 0, (int)rbuf->data_size, &m) < 0)
+        return;
+    hil_vec3_t com = hil_v3_load(m.com_I);
+    if (!r->have_com0) {
+        r->com0 = com;
+        r->have_com0 = 1;
+    }
+    r->com_drift = fmax(r->com_drift, hil_v3_norm(hil_v3_sub(com, r->com0)));
+    r->p_lin_max = fmax(r->p_lin_max, hil_v3_norm(hil_v3_load(m.p_lin_I)));
+    hil_plant_truth_t_decode_cleanup(&m);
+}
+
+static void run_plantside(int port, const char *joint_seed, run_t *res)
+{
+    memset(res, 0, sizeof *res);
+    char *url = tp_url(port);
+    char *dir = tp_dir_new("hil-test-plantside");
+    tp_recorder_t rec;
+    tp_recorder_start(&rec, url, "PLANT_TRUTH|JOINT_.*|GYRO|CLOCK");
+    lcm_subscription_t *ts = lcm_subscribe(rec.lcm, "PLANT_TRUTH", on_truth, res);
+    lcm_subscription_set_queue_capacity(ts, 1000000);
+
+    char url_arg[128], seed_arg[64], robot[512], scen[512], jcfg[512], gcfg[512], jog[512];
+    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
+    g_snprintf(seed_arg, sizeof seed_arg, "--seed=%s", joint_seed);
+    g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
+    g_snprintf(scen, sizeof scen, "--scenario=%s/config/scenario/paper.ini", tp_root());
+    g_snprintf(jcfg, sizeof jcfg, "--config=%s/config/joints.ini", tp_root());
+    g_snprintf(gcfg, sizeof gcfg, "--config=%s/config/gyro.ini", tp_root());
+    g_snprintf(jog, sizeof jog, "--config=%s/config/jog/step.ini", tp_root());
+    const char *plant[] = {"--clock=lockstep", robot, scen, url_arg, NULL};
+    const char *joints[] = {"--clock=lockstep", robot, jcfg, seed_arg, url_arg, NULL};
+    const char *gyro[] = {"--clock=lockstep", gcfg, "--seed=7", url_arg, NULL};
+    const char *jogger[] = {"--clock=lockstep", robot, jog, url_arg, NULL};
+    const char *clk[] = {"--participants=hil-plant,hil-joints,hil-gyro,hil-jog", "--duration=" RUN_S, "--timeout=10",
+                         url_arg, NULL};
+    pid_t pid[4] = {tp_spawn(dir, "plant", "hil-plant", plant), tp_spawn(dir, "joints", "hil-joints", joints),
+                    tp_spawn(dir, "gyro", "hil-gyro", gyro), tp_spawn(dir, "jog", "hil-jog", jogger)};
+    pid_t master = tp_spawn(dir, "clock", "hil-clock", clk);
+    res->rc_clock = tp_wait(master, 120 * 1000000LL, rec.lcm);
+    for (int i = 0; i < 4; i++)
+        res->rc[i] = tp_wait(pid[i], 10 * 1000000LL, rec.lcm);
+    if (res->rc_clock != 0) {
+        char *e = tp_read(dir, "clock", "err");
+        fprintf(stderr, "hil-clock failed (%d): %s\n", res->rc_clock, e);
+        g_free(e);
+    }
+    lcm_unsubscribe(rec.lcm, ts);
+    tp_recorder_stop(&rec, 300);
+    for (size_t c = 0; c < N_CH; c++) {
+        tp_channel_t *ch = tp_recorder_channel(&rec, kChannels[c]);
+        res->count[c] = ch ? ch->count : 0;
+        g_strlcpy(res->digest[c], ch ? g_checksum_get_string(ch->sum) : "", sizeof res->digest[c]);
+    }
+    tp_recorder_free(&rec);
+    tp_dir_remove(dir);
+    g_free(url);
+}
+
+START_TEST(lockstep_runs_are_byte_identical)
+{
+    run_t a, b, c;
+    run_plantside(1, "11", &a);
+    run_plantside(2, "11", &b);
+    run_plantside(3, "12", &c);
+    const run_t *runs[] = {&a, &b, &c};
+    for (int k = 0; k < 3; k++) {
+        ck_assert_int_eq(runs[k]->rc_clock, 0);
+        for (int i = 0; i < 4; i++)
+            ck_assert_msg(runs[k]->rc[i] == 0, "run %d: participant %d exited %d", k, i, runs[k]->rc[i]);
+    }
+    /* 6 s: truth and gyro at 100 Hz, joints at 40 Hz, jog at 4 Hz */
+    ck_assert_int_ge(a.count[0], 600);
+    ck_assert_int_ge(a.count[1], 240);
+    ck_assert_int_ge(a.count[2], 240);
+    ck_assert_int_ge(a.count[3], 590);
+    ck_assert_int_ge(a.count[4], 24);
+    for (size_t ch = 0; ch < N_CH; ch++) {
+        ck_assert_msg(a.count[ch] == b.count[ch], "%s: %ld vs %ld messages", kChannels[ch], a.count[ch], b.count[ch]);
+        ck_assert_msg(strcmp(a.digest[ch], b.digest[ch]) == 0, "%s payloads differ between identical runs",
+                      kChannels[ch]);
+    }
+    /* another joint-noise seed changes the telemetry */
+    ck_assert_str_ne(a.digest[2], c.digest[2]);
+    /* free floating across processes: no external force on the robot */
+    ck_assert_msg(a.com_drift < 1e-9, "centroid drift %g m", a.com_drift);
+    ck_assert_msg(a.p_lin_max < 1e-9, "linear momentum %g N s", a.p_lin_max);
+}
+END_TEST
+
+/* ---- bad input, process level ------------------------------------------------ */
+
+typedef struct hb_watch {
+    const char *name;
+    int64_t rejects[8];
+    int8_t state;
+    int seen;
+} hb_watch_t;
+
+static void on_hb(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    hb_watch_t *w = user;
+    hil_heartbeat_t hb;
+    if (hil_heartbeat_t_decode(rbuf->data, 0, (int)rbuf->data_size, &hb) < 0)
+        return;
+    if (strcmp(hb.name, w->name) == 0) {
+        memcpy(w->rejects, hb.rejects, sizeof w->rejects);
+        w->state = hb.state;
+        w->seen++;
+    }
+    hil_heartbeat_t_decode_cleanup(&hb);
+}
+
+/* Handle until the heartbeat of w->name shows at least want[r] rejects for
+ * every reason r; 0 on time-out. */
+static int wait_rejects(lcm_t *lcm, hb_watch_t *w, const int64_t want[8], int64_t timeout_us)
+{
+    int64_t end = tp_mono_us() + timeout_us;
+    for (;;) {
+        int ok = w->seen > 0;
+        for (int r = 0; r < 8 && ok; r++)
+            ok = w->rejects[r] >= want[r];
+        if (ok)
+            return 1;
+        if (tp_mono_us() > end)
+            return 0;
+        tp_pump(lcm, 20);
+    }
+}
+
+static void publish_raw(lcm_t *lcm, const char *ch, const void *buf, int len)
+{
+    ck_assert_int_eq(lcm_publish(lcm, ch, buf, len), 0);
+}
+
+START_TEST(joints_count_bad_commands_and_keep_running)
+{
+    char *url = tp_url(10);
+    char *dir = tp_dir_new("hil-test-badin");
+    lcm_t *lcm = lcm_create(url);
+    ck_assert_ptr_nonnull(lcm);
+    hb_watch_t w = {.name = "hil-joints"};
+    lcm_subscribe(lcm, "HEARTBEAT", on_hb, &w);
+    char url_arg[128], robot[512], jcfg[512];
+    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
+    g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
+    g_snprintf(jcfg, sizeof jcfg, "--config=%s/config/joints.ini", tp_root());
+    const char *args[] = {robot, jcfg, url_arg, NULL};
+    pid_t pid = tp_spawn(dir, "joints", "hil-joints", args);
+    int64_t none[8] = {0};
+    ck_assert_msg(wait_rejects(lcm, &w, none, 10000000), "no heartbeat from hil-joints");
+
+    uint8_t buf[4096];
+    hil_joint_cmd_t cmd;
+    memset(&cmd, 0, sizeof cmd);
+    cmd.utime = hil_wall_utime(); /* real time: a command must be current */
+    cmd.seq = 5;
+    int n = hil_joint_cmd_t_encode(buf, 0, sizeof buf, &cmd);
+    ck_assert_int_gt(n, 0);
+    publish_raw(lcm, "JOINT_CMD", buf, n - 9); /* truncated */
+    hil_joint_torque_t tq;
+    memset(&tq, 0, sizeof tq);
+    int nt = hil_joint_torque_t_encode(buf, 0, sizeof buf, &tq);
+    publish_raw(lcm, "JOINT_CMD", buf, nt); /* wrong type on the channel */
+    cmd.seq = 6;
+    cmd.theta_dot_d[2] = NAN;
+    n = hil_joint_cmd_t_encode(buf, 0, sizeof buf, &cmd);
+    publish_raw(lcm, "JOINT_CMD", buf, n); /* NaN */
+    cmd.seq = 7;
+    cmd.theta_dot_d[2] = 0.01;
+    n = hil_joint_cmd_t_encode(buf, 0, sizeof buf, &cmd);
+    publish_raw(lcm, "JOINT_CMD", buf, n); /* good */
+    publish_raw(lcm, "JOINT_CMD", buf, n); /* duplicate */
+    cmd.seq = 3;
+    n = hil_joint_cmd_t_encode(buf, 0, sizeof buf, &cmd);
+    publish_raw(lcm, "JOINT_CMD", buf, n); /* reordered */
+
+    int64_t want[8] = {0};
+    want[HIL_REJECT_DECODE] = 1;
+    want[HIL_REJECT_FINGERPRINT] = 1;
+    want[HIL_REJECT_NONFINITE] = 1;
+    want[HIL_REJECT_DUPLICATE] = 1;
+    want[HIL_REJECT_REORDER] = 1;
+    ck_assert_msg(wait_rejects(lcm, &w, want, 10000000),
+                  "rejects not counted: decode %ld fp %ld nan %ld dup %ld ro %ld", (long)w.rejects[0],
+                  (long)w.rejects[1], (long)w.rejects[2], (long)w.rejects[5], (long)w.rejects[6]);
+    ck_assert_int_eq(waitpid(pid, NULL, WNOHANG), 0); /* still running */
+    kill(pid, SIGTERM);
+    ck_assert_int_eq(tp_wait(pid, 5000000, lcm), 0);
+    lcm_destroy(lcm);
+    tp_dir_remove(dir);
+    g_free(url);
+}
+END_TEST
+
+START_TEST(plant_counts_bad_torques_and_keeps_running)
+{
+    char *url = tp_url(11);
+    char *dir = tp_dir_new("hil-test-badin");
+    lcm_t *lcm = lcm_create(url);
+    ck_assert_ptr_nonnull(lcm);
+    hb_watch_t w = {.name = "hil-plant"};
+    lcm_subscribe(lcm, "HEARTBEAT", on_hb, &w);
+    char url_arg[128], robot[512], scen[512];
+    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
+    g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
+    g_snprintf(scen, sizeof scen, "--scenario=%s/config/scenario/paper.ini", tp_root());
+    const char *args[] = {robot, scen, url_arg, NULL};
+    pid_t pid = tp_spawn(dir, "plant", "hil-plant", args);
+    int64_t none[8] = {0};
+    ck_assert_msg(wait_rejects(lcm, &w, none, 10000000), "no heartbeat from hil-plant");
+
+    uint8_t buf[4096];
+    hil_joint_torque_t tq;
+    memset(&tq, 0, sizeof tq);
+    tq.utime = hil_wall_utime();
+    tq.seq = 1;
+    tq.tau[0] = INFINITY;
+    int n = hil_joint_torque_t_encode(buf, 0, sizeof buf, &tq);
+    publish_raw(lcm, "JOINT_TORQUE", buf, n); /* Inf */
+    tq.seq = 2;
+    tq.tau[0] = 1e9;
+    n = hil_joint_torque_t_encode(buf, 0, sizeof buf, &tq);
+    publish_raw(lcm, "JOINT_TORQUE", buf, n); /* out of range */
+    publish_raw(lcm, "JOINT_TORQUE", "garbage!garbage!", 16);
+
+    int64_t want[8] = {0};
+    want[HIL_REJECT_NONFINITE] = 1;
+    want[HIL_REJECT_RANGE] = 1;
+    want[HIL_REJECT_FINGERPRINT] = 1; /* 16 bytes of text: no type's fingerprint */
+    ck_assert_msg(wait_rejects(lcm, &w, want, 10000000), "rejects not counted: nan %ld range %ld fp %ld",
+                  (long)w.rejects[2], (long)w.rejects[3], (long)w.rejects[1]);
+    ck_assert_int_eq(waitpid(pid, NULL, WNOHANG), 0);
+    kill(pid, SIGTERM);
+    ck_assert_int_eq(tp_wait(pid, 5000000, lcm), 0);
+    lcm_destroy(lcm);
+    tp_dir_remove(dir);
+    g_free(url);
+}
+END_TEST
+
+START_TEST(bad_config_value_is_one_line_with_file_and_line)
+{
+    char *dir = tp_dir_new("hil-test-badcfg");
+    char *src = g_build_filename(tp_root(), "config", "joints.ini", NULL);
+    char *text = NULL;
+    ck_assert(g_file_get_contents(src, &text, NULL, NULL));
+    /* append an unknown key to the last group: a typo an operator makes */
+    char *bad_text = g_strdup_printf("%s\nbandwith = 3\n", text);
+    char *bad = g_build_filename(dir, "joints-bad.ini", NULL);
+    ck_assert(g_file_set_contents(bad, bad_text, -1, NULL));
+    char cfg[600], robot[512];
+    g_snprintf(cfg, sizeof cfg, "--config=%s", bad);
+    g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
+    const char *args[] = {robot, cfg, NULL};
+    pid_t pid = tp_spawn(dir, "joints", "hil-joints", args);
+    ck_assert_int_eq(tp_wait(pid, 10000000, NULL), 2);
+    char *err = tp_read(dir, "joints", "err");
+    ck_assert_msg(strstr(err, "joints-bad.ini:") != NULL, "error does not name the file: %s", err);
+    ck_assert_msg(strstr(err, "bandwith") != NULL, "error does not name the key: %s", err);
+    /* one line */
+    size_t len = strlen(err);
+    ck_assert_msg(len > 0 && err[len - 1] == '\n' && memchr(err, '\n', len - 1) == NULL, "not one line: %s", err);
+    g_free(err);
+    g_free(bad);
+    g_free(bad_text);
+    g_free(text);
+    g_free(src);
+    tp_dir_remove(dir);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("plantside");
+    TCase *run = tcase_create("lockstep");
+    tcase_set_timeout(run, 600);
+    tcase_add_test(run, lockstep_runs_are_byte_identical);
+    suite_add_tcase(s, run);
+    TCase *bad = tcase_create("bad_input");
+    tcase_set_timeout(bad, 60);
+    tcase_add_test(bad, joints_count_bad_commands_and_keep_running);
+    tcase_add_test(bad, plant_counts_bad_torques_and_keeps_running);
+    tcase_add_test(bad, bad_config_value_is_one_line_with_file_and_line);
+    suite_add_tcase(s, bad);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed ? 1 : 0;
+}

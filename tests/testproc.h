@@ -1,0 +1,215 @@
+/* Helpers for tests that run the testbed's executables as processes:
+ * spawning with captured output, waiting with a time-out while handling
+ * LCM, and recording every channel's payloads as SHA-256 digests.
+ * Header-only (static) so that each test binary stays one file.
+ * Executables come from $HIL_BIN (tools/run-tests.sh), else build/bin. */
+#pragma once
+
+#include <check.h>
+#include <fcntl.h>
+#include <glib.h>
+#include <glib/gstdio.h>
+#include <lcm/lcm.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+static inline int64_t tp_mono_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+/* Path of an executable; the caller must g_free() it. */
+static inline char *tp_bin(const char *name)
+{
+    const char *dir = getenv("HIL_BIN");
+    return g_build_filename(dir && *dir ? dir : "build/bin", name, NULL);
+}
+
+/* Repository root: $HIL_ROOT, else the current directory. */
+static inline const char *tp_root(void)
+{
+    const char *r = getenv("HIL_ROOT");
+    return r && *r ? r : ".";
+}
+
+/* A scratch directory for process output; tp_dir_remove() deletes it. */
+static inline char *tp_dir_new(const char *prefix)
+{
+    char *tmpl = g_strdup_printf("%s-XXXXXX", prefix);
+    char *dir = g_dir_make_tmp(tmpl, NULL);
+    g_free(tmpl);
+    ck_assert_ptr_nonnull(dir);
+    return dir;
+}
+
+static inline void tp_dir_remove(char *dir)
+{
+    GDir *d = g_dir_open(dir, 0, NULL);
+    const char *f;
+    while (d && (f = g_dir_read_name(d))) {
+        char *p = g_build_filename(dir, f, NULL);
+        g_unlink(p);
+        g_free(p);
+    }
+    if (d)
+        g_dir_close(d);
+    g_rmdir(dir);
+    g_free(dir);
+}
+
+/* Start executable name with the NULL-terminated argv (argv[0] excluded),
+ * stdout and stderr into dir/<tag>.out and dir/<tag>.err. */
+static inline pid_t tp_spawn(const char *dir, const char *tag, const char *name, const char *const *args)
+{
+    const char *argv[40];
+    char *path = tp_bin(name);
+    int argc = 0;
+    argv[argc++] = path;
+    for (int i = 0; args && args[i] && argc < 39; i++)
+        argv[argc++] = args[i];
+    argv[argc] = NULL;
+    char *out = g_strdup_printf("%s/%s.out", dir, tag);
+    char *err = g_strdup_printf("%s/%s.err", dir, tag);
+    pid_t pid = fork();
+    ck_assert_int_ge(pid, 0);
+    if (pid == 0) {
+        int fo = open(out, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        int fe = open(err, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        if (fo < 0 || fe < 0)
+            _exit(126);
+        dup2(fo, 1);
+        dup2(fe, 2);
+        execv(path, (char *const *)argv);
+        _exit(127);
+    }
+    g_free(out);
+    g_free(err);
+    g_free(path);
+    return pid;
+}
+
+/* Contents of dir/<tag>.<ext> ("" if absent); the caller must g_free() it. */
+static inline char *tp_read(const char *dir, const char *tag, const char *ext)
+{
+    char *p = g_strdup_printf("%s/%s.%s", dir, tag, ext);
+    char *text = NULL;
+    if (!g_file_get_contents(p, &text, NULL, NULL))
+        text = g_strdup("");
+    g_free(p);
+    return text;
+}
+
+/* Drain what lcm has queued, waiting up to wait_ms for the first message. */
+static inline void tp_pump(lcm_t *lcm, int wait_ms)
+{
+    if (lcm_handle_timeout(lcm, wait_ms) > 0)
+        while (lcm_handle_timeout(lcm, 0) > 0)
+            ;
+}
+
+/* Wait for pid up to timeout_us while handling lcm (may be NULL). Returns
+ * its exit status (128 + signal if killed), or -1 on time-out, after which
+ * the process is killed. */
+static inline int tp_wait(pid_t pid, int64_t timeout_us, lcm_t *lcm)
+{
+    int64_t end = tp_mono_us() + timeout_us;
+    for (;;) {
+        int st;
+        if (waitpid(pid, &st, WNOHANG) == pid)
+            return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+        if (tp_mono_us() > end) {
+            kill(pid, SIGKILL);
+            waitpid(pid, &st, 0);
+            return -1;
+        }
+        if (lcm)
+            tp_pump(lcm, 5);
+        else
+            usleep(5000);
+    }
+}
+
+/* Records every channel matching a regex: message count, bytes and the
+ * SHA-256 of the payloads in arrival order. Per channel there is one
+ * producer, so the order is that producer's order. */
+typedef struct tp_recorder {
+    lcm_t *lcm;
+    lcm_subscription_t *sub;
+    GHashTable *channels; /* name -> tp_channel_t */
+} tp_recorder_t;
+
+typedef struct tp_channel {
+    GChecksum *sum;
+    long count;
+    long bytes;
+} tp_channel_t;
+
+static inline void tp_channel_free(gpointer p)
+{
+    tp_channel_t *c = p;
+    g_checksum_free(c->sum);
+    g_free(c);
+}
+
+static inline void tp_on_message(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    tp_recorder_t *r = user;
+    tp_channel_t *c = g_hash_table_lookup(r->channels, channel);
+    if (!c) {
+        c = g_new0(tp_channel_t, 1);
+        c->sum = g_checksum_new(G_CHECKSUM_SHA256);
+        g_hash_table_insert(r->channels, g_strdup(channel), c);
+    }
+    g_checksum_update(c->sum, rbuf->data, rbuf->data_size);
+    c->count++;
+    c->bytes += (long)rbuf->data_size;
+}
+
+/* Subscribe regex on url with a large socket buffer and queue: the recorder
+ * is no lockstep participant and may fall behind a fast run. */
+static inline void tp_recorder_start(tp_recorder_t *r, const char *url, const char *regex)
+{
+    char *u = g_strdup_printf("%s&recv_buf_size=8388608", url);
+    r->lcm = lcm_create(u);
+    g_free(u);
+    ck_assert_ptr_nonnull(r->lcm);
+    r->channels = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, tp_channel_free);
+    r->sub = lcm_subscribe(r->lcm, regex, tp_on_message, r);
+    lcm_subscription_set_queue_capacity(r->sub, 1000000);
+    lcm_handle_timeout(r->lcm, 0); /* join the group before anyone publishes */
+}
+
+static inline tp_channel_t *tp_recorder_channel(tp_recorder_t *r, const char *channel)
+{
+    return g_hash_table_lookup(r->channels, channel);
+}
+
+/* Handle for ms more milliseconds (the tail of a run), then close. */
+static inline void tp_recorder_stop(tp_recorder_t *r, int drain_ms)
+{
+    int64_t end = tp_mono_us() + (int64_t)drain_ms * 1000;
+    while (tp_mono_us() < end)
+        lcm_handle_timeout(r->lcm, 10);
+    lcm_unsubscribe(r->lcm, r->sub);
+    lcm_destroy(r->lcm);
+    r->lcm = NULL;
+}
+
+static inline void tp_recorder_free(tp_recorder_t *r)
+{
+    g_hash_table_destroy(r->channels);
+}
+
+/* An LCM URL of the test's own (ttl=0 stays on this host): a multicast
+ * port per test, so that runs never hear each other. */
+static inline char *tp_url(int port_offset)
+{
+    return g_strdup_printf("udpm://239.255.76.69:%d?ttl=0", 7800 + port_offset);
+}
