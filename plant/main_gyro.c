@@ -60,19 +60,21 @@ static int load(const char *path, gyro_config_t *cfg, GError **err)
 
 int main(int argc, char **argv)
 {
-    gchar *cfg_path = NULL, *robot_path = NULL, *lcm_url = NULL, *clock_s = NULL, *name = NULL;
+    g_autofree gchar *cfg_path = NULL;
+    g_autofree gchar *lcm_url = NULL;
+    g_autofree gchar *clock_s = NULL;
+    g_autofree gchar *name = NULL;
     gint64 seed = 1;
     GOptionEntry entries[] = {
         {"config", 'c', 0, G_OPTION_ARG_FILENAME, &cfg_path, "Gyro config (default config/gyro.ini)", "FILE"},
-        {"robot", 'r', 0, G_OPTION_ARG_FILENAME, &robot_path, "Accepted for a uniform command line; not used", "FILE"},
         {"lcm-url", 'u', 0, G_OPTION_ARG_STRING, &lcm_url, "LCM URL (default: $LCM_DEFAULT_URL or LCM's)", "URL"},
         {"clock", 'k', 0, G_OPTION_ARG_STRING, &clock_s, "realtime (default) or lockstep", "MODE"},
         {"seed", 's', 0, G_OPTION_ARG_INT64, &seed, "Seed of the gyro and attitude noise (default 1)", "N"},
         {"name", 'n', 0, G_OPTION_ARG_STRING, &name, "Node and lockstep participant name (default hil-gyro)", "NAME"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
-    GError *err = NULL;
-    GOptionContext *ctx = g_option_context_new("- gyro emulator of the carrier satellite");
+    g_autoptr(GError) err = NULL;
+    g_autoptr(GOptionContext) ctx = g_option_context_new("- gyro emulator of the carrier satellite");
     g_option_context_set_summary(ctx, "PLANT_TRUTH in; GYRO (rate with ARW, bias, bias random walk, scale "
                                       "factor, quantisation; attitude solution with noise) out "
                                       "(docs/JOINTS_GYRO.md).\n"
@@ -83,7 +85,6 @@ int main(int argc, char **argv)
         fprintf(stderr, "hil-gyro: %s\n", err->message);
         return 2;
     }
-    g_option_context_free(ctx);
     const char *node_name = name ? name : "hil-gyro";
     hil_clock_mode_t mode = HIL_CLOCK_REALTIME;
     if (clock_s && hil_clock_mode_parse(clock_s, &mode) != 0) {
@@ -157,10 +158,5 @@ int main(int argc, char **argv)
     hil_clock_destroy(a.clk);
     hil_node_destroy(node);
     gyro_destroy(gyro);
-    g_free(cfg_path);
-    g_free(robot_path);
-    g_free(lcm_url);
-    g_free(clock_s);
-    g_free(name);
     return rc == HIL_CLOCK_ABORT ? 2 : 0;
 }

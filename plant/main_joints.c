@@ -85,7 +85,11 @@ static int load(const char *cfg_path, const char *robot_path, joints_config_t *c
 
 int main(int argc, char **argv)
 {
-    gchar *cfg_path = NULL, *robot_path = NULL, *lcm_url = NULL, *clock_s = NULL, *name = NULL;
+    g_autofree gchar *cfg_path = NULL;
+    g_autofree gchar *robot_path = NULL;
+    g_autofree gchar *lcm_url = NULL;
+    g_autofree gchar *clock_s = NULL;
+    g_autofree gchar *name = NULL;
     gint64 seed = 1;
     GOptionEntry entries[] = {
         {"config", 'c', 0, G_OPTION_ARG_FILENAME, &cfg_path, "Joint simulator config (default config/joints.ini)",
@@ -98,8 +102,8 @@ int main(int argc, char **argv)
         {"name", 'n', 0, G_OPTION_ARG_STRING, &name, "Node and lockstep participant name (default hil-joints)", "NAME"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
-    GError *err = NULL;
-    GOptionContext *ctx = g_option_context_new("- joint electronic simulator");
+    g_autoptr(GError) err = NULL;
+    g_autoptr(GOptionContext) ctx = g_option_context_new("- joint electronic simulator");
     g_option_context_set_summary(ctx, "Velocity servo per joint on a 25 ms cycle: JOINT_CMD and PLANT_TRUTH in, "
                                       "JOINT_TORQUE and JOINT_STATE out (docs/JOINTS_GYRO.md).\n"
                                       "Exit: 0 on SIGINT/SIGTERM or the clock's STOP; 2 on a bad command line or "
@@ -109,7 +113,6 @@ int main(int argc, char **argv)
         fprintf(stderr, "hil-joints: %s\n", err->message);
         return 2;
     }
-    g_option_context_free(ctx);
     const char *node_name = name ? name : "hil-joints";
     hil_clock_mode_t mode = HIL_CLOCK_REALTIME;
     if (clock_s && hil_clock_mode_parse(clock_s, &mode) != 0) {
@@ -193,10 +196,5 @@ int main(int argc, char **argv)
     hil_clock_destroy(a.clk);
     hil_node_destroy(a.node);
     joints_destroy(a.joints);
-    g_free(cfg_path);
-    g_free(robot_path);
-    g_free(lcm_url);
-    g_free(clock_s);
-    g_free(name);
     return rc == HIL_CLOCK_ABORT ? 2 : 0;
 }

@@ -130,7 +130,11 @@ static void fill_truth(const plant_state_t *s, int64_t utime, int64_t seq, hil_p
 
 int main(int argc, char **argv)
 {
-    gchar *robot_path = NULL, *scn_path = NULL, *lcm_url = NULL, *clock_s = NULL, *name = NULL;
+    g_autofree gchar *robot_path = NULL;
+    g_autofree gchar *scn_path = NULL;
+    g_autofree gchar *lcm_url = NULL;
+    g_autofree gchar *clock_s = NULL;
+    g_autofree gchar *name = NULL;
     GOptionEntry entries[] = {
         {"robot", 'r', 0, G_OPTION_ARG_FILENAME, &robot_path, "Robot file (default config/robot/table1.ini)", "FILE"},
         {"scenario", 's', 0, G_OPTION_ARG_FILENAME, &scn_path, "Scenario file (default config/scenario/paper.ini)",
@@ -140,8 +144,8 @@ int main(int argc, char **argv)
         {"name", 'n', 0, G_OPTION_ARG_STRING, &name, "Node and lockstep participant name (default hil-plant)", "NAME"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
-    GError *err = NULL;
-    GOptionContext *ctx = g_option_context_new("- free-floating space-robot and target dynamics (ODE)");
+    g_autoptr(GError) err = NULL;
+    g_autoptr(GOptionContext) ctx = g_option_context_new("- free-floating space-robot and target dynamics (ODE)");
     g_option_context_set_summary(ctx, "Subscribes JOINT_TORQUE (zero-order hold from each message's utime), "
                                       "publishes PLANT_TRUTH at [plant] truth_rate_hz and HEARTBEAT at 1 Hz. "
                                       "Exit: 0 on STOP or SIGINT/SIGTERM, 2 on bad config, 1 on clock abort.");
@@ -150,7 +154,6 @@ int main(int argc, char **argv)
         fprintf(stderr, "hil-plant: %s\n", err->message);
         return 2;
     }
-    g_option_context_free(ctx);
     const char *node_name = name ? name : "hil-plant";
     hil_clock_mode_t mode = HIL_CLOCK_REALTIME;
     if (clock_s && hil_clock_mode_parse(clock_s, &mode) != 0) {
@@ -237,10 +240,5 @@ out_node:
 out_plant:
     plant_destroy(app.plant);
     plant_global_close();
-    g_free(robot_path);
-    g_free(scn_path);
-    g_free(lcm_url);
-    g_free(clock_s);
-    g_free(name);
     return status;
 }

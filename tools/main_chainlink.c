@@ -42,7 +42,11 @@ static void mix(const link_state_t *st, int64_t t_us, double out[6])
 
 int main(int argc, char **argv)
 {
-    gchar *name = NULL, *in_ch = NULL, *out_ch = NULL, *lcm_url = NULL, *clock_s = NULL;
+    g_autofree gchar *name = NULL;
+    g_autofree gchar *in_ch = NULL;
+    g_autofree gchar *out_ch = NULL;
+    g_autofree gchar *lcm_url = NULL;
+    g_autofree gchar *clock_s = NULL;
     gint64 period_us = 1000;
     GOptionEntry entries[] = {
         {"name", 'n', 0, G_OPTION_ARG_STRING, &name, "Node and participant name (default hil-chainlink)", "NAME"},
@@ -53,8 +57,8 @@ int main(int argc, char **argv)
         {"lcm-url", 'u', 0, G_OPTION_ARG_STRING, &lcm_url, "LCM URL (default: $LCM_DEFAULT_URL or LCM's)", "URL"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
-    GError *err = NULL;
-    GOptionContext *ctx = g_option_context_new("- diagnostic lockstep participant (tests of the clock protocol)");
+    g_autoptr(GError) err = NULL;
+    g_autoptr(GOptionContext) ctx = g_option_context_new("- diagnostic lockstep participant (tests of the clock protocol)");
     g_option_context_set_summary(ctx, "Publishes OUT every PERIOD: a deterministic function of the last IN and the "
                                       "time. Not part of the rig. Exit: 0 on STOP or SIGINT/SIGTERM, 2 on ABORT.");
     g_option_context_add_main_entries(ctx, entries, NULL);
@@ -62,7 +66,6 @@ int main(int argc, char **argv)
         fprintf(stderr, "hil-chainlink: %s\n", err->message);
         return 1;
     }
-    g_option_context_free(ctx);
     hil_clock_mode_t mode = HIL_CLOCK_LOCKSTEP;
     if (!out_ch || period_us <= 0 || (clock_s && hil_clock_mode_parse(clock_s, &mode) != 0)) {
         fprintf(stderr, "hil-chainlink: need --out, --period-us > 0, --clock lockstep|realtime (see --help)\n");
@@ -112,10 +115,5 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: clock aborted at t=%.6f s\n", node_name, (double)hil_clock_now(clk) * 1e-6);
     hil_clock_destroy(clk);
     hil_node_destroy(node);
-    g_free(name);
-    g_free(in_ch);
-    g_free(out_ch);
-    g_free(lcm_url);
-    g_free(clock_s);
     return rc == HIL_CLOCK_ABORT ? 2 : 0;
 }

@@ -83,7 +83,8 @@ static void publish_end(master_t *m, int8_t state)
 
 int main(int argc, char **argv)
 {
-    gchar *participants = NULL, *lcm_url = NULL;
+    g_autofree gchar *participants = NULL;
+    g_autofree gchar *lcm_url = NULL;
     gint64 step_us = 1000, max_step_us = 0;
     gdouble duration_s = 10.0, timeout_s = 5.0;
     gboolean quiet = FALSE;
@@ -100,8 +101,8 @@ int main(int argc, char **argv)
         {"quiet", 'q', 0, G_OPTION_ARG_NONE, &quiet, "No summary line", NULL},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
-    GError *err = NULL;
-    GOptionContext *ctx = g_option_context_new("- lockstep clock master of the HIL testbed");
+    g_autoptr(GError) err = NULL;
+    g_autoptr(GOptionContext) ctx = g_option_context_new("- lockstep clock master of the HIL testbed");
     g_option_context_set_summary(ctx, "Publishes CLOCK ticks, waits for every participant's CLOCK_ACK, and advances "
                                       "simulated time to the earliest next_utime. Protocol: docs/LOCKSTEP.md.");
     g_option_context_add_main_entries(ctx, entries, NULL);
@@ -109,7 +110,6 @@ int main(int argc, char **argv)
         fprintf(stderr, "hil-clock: %s\n", err->message);
         return 1;
     }
-    g_option_context_free(ctx);
     if (!participants || !*participants || step_us <= 0 || max_step_us < 0 || !(duration_s >= 0) || !(timeout_s > 0)) {
         fprintf(stderr, "hil-clock: need --participants, --step-us > 0, --duration >= 0, --timeout > 0 (see --help)\n");
         return 1;
@@ -228,7 +228,5 @@ int main(int argc, char **argv)
     hil_node_destroy(m.node);
     g_free(m.p);
     g_strfreev(names);
-    g_free(participants);
-    g_free(lcm_url);
     return status;
 }

@@ -31,8 +31,11 @@ static int load(const char *path, const char *robot_path, jog_profile_t *p, GErr
 
 int main(int argc, char **argv)
 {
-    gchar *cfg_path = NULL, *robot_path = NULL, *lcm_url = NULL, *clock_s = NULL, *name = NULL;
-    gint64 seed = 0;
+    g_autofree gchar *cfg_path = NULL;
+    g_autofree gchar *robot_path = NULL;
+    g_autofree gchar *lcm_url = NULL;
+    g_autofree gchar *clock_s = NULL;
+    g_autofree gchar *name = NULL;
     GOptionEntry entries[] = {
         {"config", 'c', 0, G_OPTION_ARG_FILENAME, &cfg_path, "Joint-rate profile (default config/jog/step.ini)",
          "FILE"},
@@ -40,13 +43,11 @@ int main(int argc, char **argv)
          "Robot config, to check the profile against theta_dot_max (default config/robot/table1.ini)", "FILE"},
         {"lcm-url", 'u', 0, G_OPTION_ARG_STRING, &lcm_url, "LCM URL (default: $LCM_DEFAULT_URL or LCM's)", "URL"},
         {"clock", 'k', 0, G_OPTION_ARG_STRING, &clock_s, "realtime (default) or lockstep", "MODE"},
-        {"seed", 's', 0, G_OPTION_ARG_INT64, &seed, "Accepted for a uniform command line; the profile has no noise",
-         "N"},
         {"name", 'n', 0, G_OPTION_ARG_STRING, &name, "Node and lockstep participant name (default hil-jog)", "NAME"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
-    GError *err = NULL;
-    GOptionContext *ctx = g_option_context_new("- publish JOINT_CMD from a joint-rate profile");
+    g_autoptr(GError) err = NULL;
+    g_autoptr(GOptionContext) ctx = g_option_context_new("- publish JOINT_CMD from a joint-rate profile");
     g_option_context_set_summary(ctx, "Stands in for the controller: JOINT_CMD at the profile's rate, rates from "
                                       "its segments or sinusoids, then MODE_HOLD at the end.\n"
                                       "Exit: 0 at the end of the profile (lockstep: at the master's STOP after it) "
@@ -57,8 +58,6 @@ int main(int argc, char **argv)
         fprintf(stderr, "hil-jog: %s\n", err->message);
         return 2;
     }
-    g_option_context_free(ctx);
-    (void)seed;
     const char *node_name = name ? name : "hil-jog";
     hil_clock_mode_t mode = HIL_CLOCK_REALTIME;
     if (clock_s && hil_clock_mode_parse(clock_s, &mode) != 0) {
@@ -122,10 +121,5 @@ int main(int argc, char **argv)
     hil_node_heartbeat(node, hil_clock_now(clk), 0);
     hil_clock_destroy(clk);
     hil_node_destroy(node);
-    g_free(cfg_path);
-    g_free(robot_path);
-    g_free(lcm_url);
-    g_free(clock_s);
-    g_free(name);
     return rc == HIL_CLOCK_ABORT ? 2 : 0;
 }

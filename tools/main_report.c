@@ -98,26 +98,24 @@ static int load_truth(report_t *r, const char *path)
 
 int main(int argc, char **argv)
 {
-    const char *out_dir = NULL, *scenario = NULL;
+    g_autofree char *out_dir = NULL;
+    g_autofree char *scenario = NULL;
     GOptionEntry entries[] = {
         {"out", 'o', 0, G_OPTION_ARG_FILENAME, &out_dir, "write summary.txt and PNG figures into DIR", "DIR"},
         {"scenario", 's', 0, G_OPTION_ARG_FILENAME, &scenario,
          "scenario file whose [truth] gives m0 and b0 for the estimation errors (Eq. 60)", "FILE"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
-    GOptionContext *ctx = g_option_context_new("LOG - summary and figures of a recorded run");
+    g_autoptr(GOptionContext) ctx = g_option_context_new("LOG - summary and figures of a recorded run");
     g_option_context_set_description(ctx, "LOG is an lcm-logger file. Prints the summary; with --out also writes\n"
                                           "DIR/summary.txt and the figures (joint rates, tracking, base rate,\n"
                                           "invariants, and the paper's Figures 7 and 8 when present).\n");
     g_option_context_add_main_entries(ctx, entries, NULL);
-    GError *err = NULL;
+    g_autoptr(GError) err = NULL;
     if (!g_option_context_parse(ctx, &argc, &argv, &err) || argc != 2) {
         fprintf(stderr, "hil-report: %s\n", err ? err->message : "expected exactly one LOG argument (see --help)");
-        g_clear_error(&err);
-        g_option_context_free(ctx);
         return 2;
     }
-    g_option_context_free(ctx);
 
     lcm_eventlog_t *log = lcm_eventlog_create(argv[1], "r");
     if (!log) {
