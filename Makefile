@@ -128,20 +128,19 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(ALL_LIBS)
 	$(CXX) $(LDFLAGS) $< $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
-.PHONY: all check bench run deps deps-check clean format types-java types-python
+.PHONY: all check bench run deps clean format types-java types-python
 .DEFAULT_GOAL := all
 
-all: deps-check $(BINS) $(TYPES_JAR) $(BUILD)/gen/python/.stamp
-
-types-java: $(TYPES_JAR)
-types-python: $(BUILD)/gen/python/.stamp
-
-# Install the Debian packages (idempotent; needs root, says so otherwise).
-deps:
-	@tools/deps.sh install
-# Cheap check before building: installs when root, tells the command otherwise.
-deps-check:
+# The entry points first make sure the Debian packages are there (installing
+# them when root), then run themselves again, so that the pkg-config flags are
+# read after the install and nothing compiles before it.
+ENTRY_GOALS := all check bench run
+ifneq ($(HIL_DEPS_CHECKED),1)
+$(ENTRY_GOALS):
 	@tools/deps.sh ensure
+	@$(MAKE) --no-print-directory HIL_DEPS_CHECKED=1 $@
+else
+all: $(BINS) $(TYPES_JAR) $(BUILD)/gen/python/.stamp
 
 # Tests run one binary at a time so that their LCM traffic and timing stay
 # apart; each prints Check's summary line. HIL_BIN lets them find the
@@ -150,10 +149,18 @@ check: all $(TESTS)
 	@tools/run-tests.sh $(BUILD) $(TESTS)
 
 bench: all $(BENCHES)
-	@set -e; for b in $(BENCHES); do echo "== $$b"; HIL_BIN=$(BUILD)/bin $$b; done
+	@set -e; for b in $(BENCHES); do echo "== $$b"; HIL_BIN=$(BUILD)/bin HIL_ROOT=$(CURDIR) $$b; done
 
 run: all
 	@tools/run-default.sh $(BUILD)
+endif
+
+types-java: $(TYPES_JAR)
+types-python: $(BUILD)/gen/python/.stamp
+
+# Install the Debian packages (idempotent; needs root, says so otherwise).
+deps:
+	@tools/deps.sh install
 
 format:
 	clang-format -i $(foreach m,$(MODULES) tests bench,$(wildcard $(m)/*.c $(m)/*.cpp $(m)/*.h))

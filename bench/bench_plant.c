@@ -64,45 +64,52 @@ static int bench_core(void)
     return 0;
 }
 
-/* hil-plant in lockstep under hil-clock, 20 simulated s. */
-static int bench_lockstep(void)
+/* hil-plant in lockstep under hil-clock, 20 simulated s; the real-time
+ * factor is hil-clock's own (from the end of the join). With one_cpu both
+ * processes are pinned to CPU 0 (taskset): a step is a strict hand-over
+ * between processes, and on one CPU that costs no cross-CPU wake-up. */
+static int bench_lockstep(int one_cpu)
 {
     const char *bin = getenv("HIL_BIN");
+    const char *label = one_cpu ? "plant_lockstep_rtf_one_cpu" : "plant_lockstep_rtf";
     if (!bin)
         return 0;
     char *clock_bin = g_build_filename(bin, "hil-clock", NULL), *plant_bin = g_build_filename(bin, "hil-plant", NULL);
     int rc = 0;
     if (!g_file_test(clock_bin, G_FILE_TEST_IS_EXECUTABLE) || !g_file_test(plant_bin, G_FILE_TEST_IS_EXECUTABLE)) {
-        printf("plant_lockstep_rtf skipped (no hil-clock or hil-plant in %s)\n", bin);
+        printf("%s skipped (no hil-clock or hil-plant in %s)\n", label, bin);
         goto out;
     }
     /* a bus of its own, away from a running rig */
     gchar **env = g_get_environ();
     env = g_environ_setenv(env, "LCM_DEFAULT_URL", "udpm://239.255.76.70:7670?ttl=0", TRUE);
-    gchar *pargv[] = {plant_bin, "--clock", "lockstep", "--name", "hil-plant", NULL};
-    gchar *cargv[] = {clock_bin, "--participants", "hil-plant", "--duration", "20", "--quiet", NULL};
+    gchar *pargv[] = {"taskset", "-c", "0", plant_bin, "--clock", "lockstep", "--name", "hil-plant", NULL};
+    gchar *cargv[] = {"taskset", "-c", "0", clock_bin, "--participants", "hil-plant", "--duration", "20", NULL};
+    int skip = one_cpu ? 0 : 3; /* without taskset */
     GPid pid;
     GError *err = NULL;
-    if (!g_spawn_async(NULL, pargv, env, G_SPAWN_DO_NOT_REAP_CHILD, NULL, NULL, &pid, &err)) {
+    gchar *out = NULL;
+    if (!g_spawn_async(NULL, pargv + skip, env, G_SPAWN_DO_NOT_REAP_CHILD | G_SPAWN_SEARCH_PATH, NULL, NULL, &pid,
+                       &err)) {
         fprintf(stderr, "bench_plant: %s\n", err->message);
         rc = 1;
         goto out_env;
     }
     g_usleep(300000); /* the plant subscribes before the first tick */
     int cstatus = 0;
-    double t0 = wall_s();
-    gboolean ok = g_spawn_sync(NULL, cargv, env, G_SPAWN_DEFAULT, NULL, NULL, NULL, NULL, &cstatus, &err);
-    double wall = wall_s() - t0;
+    gboolean ok = g_spawn_sync(NULL, cargv + skip, env, G_SPAWN_SEARCH_PATH, NULL, NULL, &out, NULL, &cstatus, &err);
     int pstatus = 0;
     waitpid(pid, &pstatus, 0);
     g_spawn_close_pid(pid);
-    if (!ok || !g_spawn_check_wait_status(cstatus, NULL) || !g_spawn_check_wait_status(pstatus, NULL)) {
+    const char *f = out ? strstr(out, "real-time factor ") : NULL;
+    if (!ok || !g_spawn_check_wait_status(cstatus, NULL) || !g_spawn_check_wait_status(pstatus, NULL) || !f) {
         fprintf(stderr, "bench_plant: lockstep run failed (clock %d, plant %d)\n", cstatus, pstatus);
         rc = 1;
         goto out_env;
     }
-    printf("plant_lockstep_rtf %.1f\n", 20.0 / wall);
+    printf("%s %.1f\n", label, g_ascii_strtod(f + strlen("real-time factor "), NULL));
 out_env:
+    g_free(out);
     g_clear_error(&err);
     g_strfreev(env);
 out:
@@ -120,6 +127,8 @@ int main(void)
     int rc = bench_core();
     plant_global_close();
     if (rc == 0)
-        rc = bench_lockstep();
+        rc = bench_lockstep(0);
+    if (rc == 0)
+        rc = bench_lockstep(1);
     return rc;
 }

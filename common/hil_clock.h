@@ -18,7 +18,8 @@
  *   while (hil_clock_wait(clk, next) == 0) {   // 0: time reached
  *       int64_t now = hil_clock_now(clk);
  *       ... work due at now, publish ...
- *       next = now + period;  (or the next due time of several activities)
+ *       next += period;  (on the grid, so that real time does not drift;
+ *                         or the next due time of several activities)
  *   }
  */
 #pragma once
@@ -41,6 +42,10 @@ typedef enum hil_clock_mode {
 #define HIL_CLOCK_OK 0
 #define HIL_CLOCK_STOP 1     /* SIGINT/SIGTERM, or the master's orderly STOP */
 #define HIL_CLOCK_ABORT (-1) /* the master aborted, or an LCM failure */
+
+/* A deadline for a participant with no work of its own (a recorder, a
+ * monitor): it acknowledges every step and never holds time back. */
+#define HIL_CLOCK_NEVER (INT64_MAX / 4)
 
 typedef struct hil_clock hil_clock_t;
 

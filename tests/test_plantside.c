@@ -3,11 +3,13 @@
  *  - the same run twice gives byte-identical payloads on every channel, and
  *    another noise seed changes the telemetry (so identity is not vacuous);
  *  - the run's physics holds across processes (centroid, momentum);
+ *  - hil-record, a participant, logs exactly what was on the bus;
  *  - bad input to hil-joints and hil-plant is counted by reason in their
  *    heartbeats while they keep running, and SIGTERM ends them with 0;
  *  - a bad config value stops start-up with one line naming file and line. */
 #include "tests/testproc.h"
 
+#include <lcm/eventlog.h>
 #include <math.h>
 
 #include "common/hil_math.h"
@@ -27,7 +29,9 @@ static const char *const kChannels[] = {"PLANT_TRUTH", "JOINT_TORQUE", "JOINT_ST
 typedef struct run {
     char digest[N_CH][65];
     long count[N_CH];
-    int rc_clock, rc[4];
+    char log_digest[N_CH][65]; /* the same, from hil-record's log */
+    long log_count[N_CH];
+    int rc_clock, rc[4], rc_record;
     /* physics seen on PLANT_TRUTH */
     double com_drift, p_lin_max;
     int have_com0;
@@ -49,6 +53,31 @@ static void on_truth(const lcm_recv_buf_t *rbuf, const char *channel, void *user
     r->com_drift = fmax(r->com_drift, hil_v3_norm(hil_v3_sub(com, r->com0)));
     r->p_lin_max = fmax(r->p_lin_max, hil_v3_norm(hil_v3_load(m.p_lin_I)));
     hil_plant_truth_t_decode_cleanup(&m);
+}
+
+/* Per-channel digests of a log file, as the live recorder makes them. */
+static void read_log(const char *path, run_t *res)
+{
+    lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
+    if (!log)
+        return;
+    GChecksum *sum[N_CH];
+    for (size_t c = 0; c < N_CH; c++)
+        sum[c] = g_checksum_new(G_CHECKSUM_SHA256);
+    lcm_eventlog_event_t *ev;
+    while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
+        for (size_t c = 0; c < N_CH; c++)
+            if (strcmp(ev->channel, kChannels[c]) == 0) {
+                g_checksum_update(sum[c], ev->data, ev->datalen);
+                res->log_count[c]++;
+            }
+        lcm_eventlog_free_event(ev);
+    }
+    lcm_eventlog_destroy(log);
+    for (size_t c = 0; c < N_CH; c++) {
+        g_strlcpy(res->log_digest[c], g_checksum_get_string(sum[c]), sizeof res->log_digest[c]);
+        g_checksum_free(sum[c]);
+    }
 }
 
 static void run_plantside(int port, const char *joint_seed, run_t *res)
@@ -73,14 +102,22 @@ static void run_plantside(int port, const char *joint_seed, run_t *res)
     const char *joints[] = {"--clock=lockstep", robot, jcfg, seed_arg, url_arg, NULL};
     const char *gyro[] = {"--clock=lockstep", gcfg, "--seed=7", url_arg, NULL};
     const char *jogger[] = {"--clock=lockstep", robot, jog, url_arg, NULL};
-    const char *clk[] = {"--participants=hil-plant,hil-joints,hil-gyro,hil-jog", "--duration=" RUN_S, "--timeout=10",
-                         url_arg, NULL};
+    const char *clk[] = {"--participants=hil-record,hil-plant,hil-joints,hil-gyro,hil-jog", "--duration=" RUN_S,
+                         "--timeout=10", url_arg, NULL};
     pid_t pid[4] = {tp_spawn(dir, "plant", "hil-plant", plant), tp_spawn(dir, "joints", "hil-joints", joints),
                     tp_spawn(dir, "gyro", "hil-gyro", gyro), tp_spawn(dir, "jog", "hil-jog", jogger)};
+    char *log = g_build_filename(dir, "run.lcmlog", NULL);
+    char out_arg[600];
+    g_snprintf(out_arg, sizeof out_arg, "--out=%s", log);
+    const char *recorder[] = {"--clock=lockstep", out_arg, url_arg, NULL};
+    pid_t rec_pid = tp_spawn(dir, "record", "hil-record", recorder);
     pid_t master = tp_spawn(dir, "clock", "hil-clock", clk);
     res->rc_clock = tp_wait(master, 120 * 1000000LL, rec.lcm);
     for (int i = 0; i < 4; i++)
         res->rc[i] = tp_wait(pid[i], 10 * 1000000LL, rec.lcm);
+    res->rc_record = tp_wait(rec_pid, 10 * 1000000LL, rec.lcm);
+    read_log(log, res);
+    g_free(log);
     if (res->rc_clock != 0) {
         char *e = tp_read(dir, "clock", "err");
         fprintf(stderr, "hil-clock failed (%d): %s\n", res->rc_clock, e);
@@ -120,6 +157,15 @@ START_TEST(lockstep_runs_are_byte_identical)
         ck_assert_msg(a.count[ch] == b.count[ch], "%s: %ld vs %ld messages", kChannels[ch], a.count[ch], b.count[ch]);
         ck_assert_msg(strcmp(a.digest[ch], b.digest[ch]) == 0, "%s payloads differ between identical runs",
                       kChannels[ch]);
+    }
+    /* hil-record wrote exactly what was on the bus */
+    for (int k = 0; k < 3; k++) {
+        ck_assert_int_eq(runs[k]->rc_record, 0);
+        for (size_t ch = 0; ch < N_CH; ch++) {
+            ck_assert_msg(runs[k]->log_count[ch] == runs[k]->count[ch], "run %d %s: log %ld vs bus %ld", k,
+                          kChannels[ch], runs[k]->log_count[ch], runs[k]->count[ch]);
+            ck_assert_str_eq(runs[k]->log_digest[ch], runs[k]->digest[ch]);
+        }
     }
     /* another joint-noise seed changes the telemetry */
     ck_assert_str_ne(a.digest[2], c.digest[2]);

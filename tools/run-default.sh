@@ -5,7 +5,8 @@
 # hil-controller, which are not built yet. Until they are, this runs the
 # plant-side checkout of the rig instead, as one checks out a rig before a
 # test: hil-clock + hil-plant + hil-joints + hil-gyro + hil-jog in lockstep,
-# recorded with lcm-logger, then summarised with figures by hil-report.
+# recorded by hil-record (a participant: nothing lost), then summarised with
+# figures by hil-report.
 #
 #   tools/run-default.sh BUILD_DIR [PROFILE]      (PROFILE: config/jog/*.ini)
 #
@@ -36,15 +37,21 @@ cleanup() {
 trap cleanup EXIT
 trap 'echo "run: interrupted" >&2; exit 130' INT TERM
 
-lcm-logger --lcm-url="$url" --quiet "$run/run.lcmlog" >"$run/logs/lcm-logger.log" 2>&1 &
-logger=$!
-sleep 0.3 # the logger subscribes before anything is published
+# A lockstep step is a hand-over from process to process: on one CPU that
+# costs no cross-CPU wake-up, and the set runs about 2-3x faster (make bench:
+# plant_lockstep_rtf vs plant_lockstep_rtf_one_cpu). HIL_CPUS="" turns it off.
+cpus=${HIL_CPUS-0}
+pin=()
+[ -n "$cpus" ] && pin=(taskset -c "$cpus")
 
 start() { # name, then the command
   local name=$1; shift
-  "$@" --lcm-url="$url" >"$run/logs/$name.log" 2>&1 &
+  "${pin[@]}" "$@" --lcm-url="$url" >"$run/logs/$name.log" 2>&1 &
   pids+=($!)
 }
+# The recorder is a lockstep participant: the run waits for it, so the log
+# is complete (lcm-logger, not being one, drops messages of a fast run).
+start hil-record "$bin/hil-record" --clock=lockstep --out="$run/run.lcmlog"
 start hil-plant "$bin/hil-plant" --clock=lockstep
 start hil-joints "$bin/hil-joints" --clock=lockstep --seed=1
 start hil-gyro "$bin/hil-gyro" --clock=lockstep --seed=2
@@ -52,16 +59,12 @@ start hil-jog "$bin/hil-jog" --clock=lockstep --config="$profile"
 
 echo "run: lockstep, ${duration} s simulated, profile $profile, LCM $url"
 rc=0
-"$bin/hil-clock" --lcm-url="$url" --participants=hil-plant,hil-joints,hil-gyro,hil-jog \
+"${pin[@]}" "$bin/hil-clock" --lcm-url="$url" --participants=hil-record,hil-plant,hil-joints,hil-gyro,hil-jog \
   --duration="$duration" 2>&1 | tee "$run/logs/hil-clock.log" || rc=$?
 
-# Participants exit on the master's STOP; then let the logger drain and stop it
-# last (lcm-logger 1.3.1 does not write what is still queued when it exits).
+# Participants, the recorder among them, exit on the master's STOP.
 for p in "${pids[@]}"; do wait "$p" || rc=$((rc ? rc : $?)); done
 pids=()
-sleep 0.5
-kill -INT "$logger" 2>/dev/null || true
-wait "$logger" 2>/dev/null || true
 
 if [ "$rc" -ne 0 ]; then
   echo "run: a process failed (exit $rc); see $run/logs/" >&2
