@@ -221,22 +221,52 @@ static void publish_raw(lcm_t *lcm, const char *ch, const void *buf, int len)
     ck_assert_int_eq(lcm_publish(lcm, ch, buf, len), 0);
 }
 
+/* One process under bad input: its own URL and scratch directory, a bus
+ * connection that watches its heartbeat, and the process itself, started
+ * with --robot, <opt>=<root>/<cfg> (its config or scenario) and --lcm-url. */
+typedef struct bad_input {
+    char *url, *dir;
+    lcm_t *lcm;
+    hb_watch_t w;
+    pid_t pid;
+} bad_input_t;
+
+/* Start it and wait for its first heartbeat. */
+static void bad_input_start(bad_input_t *b, int port_offset, const char *name, const char *tag, const char *opt,
+                            const char *cfg)
+{
+    b->url = tp_url(port_offset);
+    b->dir = tp_dir_new("hil-test-badin");
+    b->lcm = lcm_create(b->url);
+    ck_assert_ptr_nonnull(b->lcm);
+    b->w = (hb_watch_t){.name = name};
+    lcm_subscribe(b->lcm, "HEARTBEAT", on_hb, &b->w);
+    char url_arg[128], robot[512], cfg_arg[512];
+    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", b->url);
+    g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
+    g_snprintf(cfg_arg, sizeof cfg_arg, "%s=%s/%s", opt, tp_root(), cfg);
+    const char *args[] = {robot, cfg_arg, url_arg, NULL};
+    b->pid = tp_spawn(b->dir, tag, name, args);
+    int64_t none[8] = {0};
+    ck_assert_msg(wait_rejects(b->lcm, &b->w, none, 10000000), "no heartbeat from %s", name);
+}
+
+/* It is still running; SIGTERM ends it with 0. */
+static void bad_input_stop(bad_input_t *b)
+{
+    ck_assert_int_eq(waitpid(b->pid, NULL, WNOHANG), 0); /* still running */
+    kill(b->pid, SIGTERM);
+    ck_assert_int_eq(tp_wait(b->pid, 5000000, b->lcm), 0);
+    lcm_destroy(b->lcm);
+    tp_dir_remove(b->dir);
+    g_free(b->url);
+}
+
 START_TEST(joints_count_bad_commands_and_keep_running)
 {
-    char *url = tp_url(10);
-    char *dir = tp_dir_new("hil-test-badin");
-    lcm_t *lcm = lcm_create(url);
-    ck_assert_ptr_nonnull(lcm);
-    hb_watch_t w = {.name = "hil-joints"};
-    lcm_subscribe(lcm, "HEARTBEAT", on_hb, &w);
-    char url_arg[128], robot[512], jcfg[512];
-    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
-    g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
-    g_snprintf(jcfg, sizeof jcfg, "--config=%s/config/joints.ini", tp_root());
-    const char *args[] = {robot, jcfg, url_arg, NULL};
-    pid_t pid = tp_spawn(dir, "joints", "hil-joints", args);
-    int64_t none[8] = {0};
-    ck_assert_msg(wait_rejects(lcm, &w, none, 10000000), "no heartbeat from hil-joints");
+    bad_input_t b;
+    bad_input_start(&b, 10, "hil-joints", "joints", "--config", "config/joints.ini");
+    lcm_t *lcm = b.lcm;
 
     uint8_t buf[4096];
     hil_joint_cmd_t cmd;
@@ -269,34 +299,18 @@ START_TEST(joints_count_bad_commands_and_keep_running)
     want[HIL_REJECT_NONFINITE] = 1;
     want[HIL_REJECT_DUPLICATE] = 1;
     want[HIL_REJECT_REORDER] = 1;
-    ck_assert_msg(wait_rejects(lcm, &w, want, 10000000),
-                  "rejects not counted: decode %ld fp %ld nan %ld dup %ld ro %ld", (long)w.rejects[0],
-                  (long)w.rejects[1], (long)w.rejects[2], (long)w.rejects[5], (long)w.rejects[6]);
-    ck_assert_int_eq(waitpid(pid, NULL, WNOHANG), 0); /* still running */
-    kill(pid, SIGTERM);
-    ck_assert_int_eq(tp_wait(pid, 5000000, lcm), 0);
-    lcm_destroy(lcm);
-    tp_dir_remove(dir);
-    g_free(url);
+    ck_assert_msg(wait_rejects(lcm, &b.w, want, 10000000),
+                  "rejects not counted: decode %ld fp %ld nan %ld dup %ld ro %ld", (long)b.w.rejects[0],
+                  (long)b.w.rejects[1], (long)b.w.rejects[2], (long)b.w.rejects[5], (long)b.w.rejects[6]);
+    bad_input_stop(&b);
 }
 END_TEST
 
 START_TEST(plant_counts_bad_torques_and_keeps_running)
 {
-    char *url = tp_url(11);
-    char *dir = tp_dir_new("hil-test-badin");
-    lcm_t *lcm = lcm_create(url);
-    ck_assert_ptr_nonnull(lcm);
-    hb_watch_t w = {.name = "hil-plant"};
-    lcm_subscribe(lcm, "HEARTBEAT", on_hb, &w);
-    char url_arg[128], robot[512], scen[512];
-    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
-    g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
-    g_snprintf(scen, sizeof scen, "--scenario=%s/config/scenario/paper.ini", tp_root());
-    const char *args[] = {robot, scen, url_arg, NULL};
-    pid_t pid = tp_spawn(dir, "plant", "hil-plant", args);
-    int64_t none[8] = {0};
-    ck_assert_msg(wait_rejects(lcm, &w, none, 10000000), "no heartbeat from hil-plant");
+    bad_input_t b;
+    bad_input_start(&b, 11, "hil-plant", "plant", "--scenario", "config/scenario/paper.ini");
+    lcm_t *lcm = b.lcm;
 
     uint8_t buf[4096];
     hil_joint_torque_t tq;
@@ -316,14 +330,9 @@ START_TEST(plant_counts_bad_torques_and_keeps_running)
     want[HIL_REJECT_NONFINITE] = 1;
     want[HIL_REJECT_RANGE] = 1;
     want[HIL_REJECT_FINGERPRINT] = 1; /* 16 bytes of text: no type's fingerprint */
-    ck_assert_msg(wait_rejects(lcm, &w, want, 10000000), "rejects not counted: nan %ld range %ld fp %ld",
-                  (long)w.rejects[2], (long)w.rejects[3], (long)w.rejects[1]);
-    ck_assert_int_eq(waitpid(pid, NULL, WNOHANG), 0);
-    kill(pid, SIGTERM);
-    ck_assert_int_eq(tp_wait(pid, 5000000, lcm), 0);
-    lcm_destroy(lcm);
-    tp_dir_remove(dir);
-    g_free(url);
+    ck_assert_msg(wait_rejects(lcm, &b.w, want, 10000000), "rejects not counted: nan %ld range %ld fp %ld",
+                  (long)b.w.rejects[2], (long)b.w.rejects[3], (long)b.w.rejects[1]);
+    bad_input_stop(&b);
 }
 END_TEST
 

@@ -11,6 +11,7 @@
 #include <glib/gstdio.h>
 #include <lcm/lcm.h>
 #include <signal.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -95,15 +96,38 @@ static inline pid_t tp_spawn(const char *dir, const char *tag, const char *name,
     return pid;
 }
 
+/* tp_spawn() with the arguments as a va_list of const char *, ended by NULL. */
+static inline pid_t tp_spawnv(const char *dir, const char *tag, const char *name, va_list ap)
+{
+    const char *args[40];
+    int n = 0;
+    const char *a;
+    while (n < 39 && (a = va_arg(ap, const char *)) != NULL)
+        args[n++] = a;
+    args[n] = NULL;
+    return tp_spawn(dir, tag, name, args);
+}
+
+/* tp_spawn() with the arguments in the call, ended by NULL. */
+static inline pid_t tp_spawnl(const char *dir, const char *tag, const char *name, ...)
+{
+    va_list ap;
+    va_start(ap, name);
+    pid_t pid = tp_spawnv(dir, tag, name, ap);
+    va_end(ap);
+    return pid;
+}
+
 /* Contents of dir/<tag>.<ext> ("" if absent); the caller must g_free() it. */
 static inline char *tp_read(const char *dir, const char *tag, const char *ext)
 {
     char *p = g_strdup_printf("%s/%s.%s", dir, tag, ext);
     char *text = NULL;
-    if (!g_file_get_contents(p, &text, NULL, NULL))
-        text = g_strdup("");
+    /* the fallback is chosen at the return: assigned to text, GCC 12 warns at
+     * inlined callers that the result may point to text (-Wdangling-pointer) */
+    gboolean ok = g_file_get_contents(p, &text, NULL, NULL);
     g_free(p);
-    return text;
+    return ok ? text : g_strdup("");
 }
 
 /* Drain what lcm has queued, waiting up to wait_ms for the first message. */
@@ -189,6 +213,15 @@ static inline void tp_recorder_start(tp_recorder_t *r, const char *url, const ch
 static inline tp_channel_t *tp_recorder_channel(tp_recorder_t *r, const char *channel)
 {
     return g_hash_table_lookup(r->channels, channel);
+}
+
+/* Messages seen on channel and, into digest, the SHA-256 of their payloads
+ * ("" if none came); after tp_recorder_stop(). */
+static inline long tp_recorder_result(tp_recorder_t *r, const char *channel, char digest[65])
+{
+    tp_channel_t *c = tp_recorder_channel(r, channel);
+    g_strlcpy(digest, c ? g_checksum_get_string(c->sum) : "", 65);
+    return c ? c->count : 0;
 }
 
 /* Handle for ms more milliseconds (the tail of a run), then close. */
