@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "common/hil_cli.h"
 #include "common/hil_clock.h"
 #include "common/hil_config.h"
 #include "common/hil_node.h"
@@ -61,53 +62,43 @@ static int load(const char *path, gyro_config_t *cfg, GError **err)
 int main(int argc, char **argv)
 {
     g_autofree gchar *cfg_path = NULL;
-    g_autofree gchar *lcm_url = NULL;
-    g_autofree gchar *clock_s = NULL;
-    g_autofree gchar *name = NULL;
-    gint64 seed = 1;
     GOptionEntry entries[] = {
         {"config", 'c', 0, G_OPTION_ARG_FILENAME, &cfg_path, "Gyro config (default config/gyro.ini)", "FILE"},
-        {"lcm-url", 'u', 0, G_OPTION_ARG_STRING, &lcm_url, "LCM URL (default: $LCM_DEFAULT_URL or LCM's)", "URL"},
-        {"clock", 'k', 0, G_OPTION_ARG_STRING, &clock_s, "realtime (default) or lockstep", "MODE"},
-        {"seed", 's', 0, G_OPTION_ARG_INT64, &seed, "Seed of the gyro and attitude noise (default 1)", "N"},
-        {"name", 'n', 0, G_OPTION_ARG_STRING, &name, "Node and lockstep participant name (default hil-gyro)", "NAME"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
+    g_auto(hil_cli_t) cli = {
+        .prog = "hil-gyro",
+        .parameter = "- gyro emulator of the carrier satellite",
+        .summary = "PLANT_TRUTH in; GYRO (rate with ARW, bias, bias random walk, scale "
+                   "factor, quantisation; attitude solution with noise) out "
+                   "(docs/JOINTS_GYRO.md).\n"
+                   "Exit: 0 on SIGINT/SIGTERM or the clock's STOP; 2 on a bad command line or "
+                   "config, or a clock ABORT; 1 when LCM fails.",
+        .entries = entries,
+        .options = HIL_CLI_NODE | HIL_CLI_SEED,
+        .seed_help = "Seed of the gyro and attitude noise (default 1)",
+    };
+    if (hil_cli_parse(&cli, &argc, &argv) != 0)
+        return 2;
+    const char *node_name = cli.name;
     g_autoptr(GError) err = NULL;
-    g_autoptr(GOptionContext) ctx = g_option_context_new("- gyro emulator of the carrier satellite");
-    g_option_context_set_summary(ctx, "PLANT_TRUTH in; GYRO (rate with ARW, bias, bias random walk, scale "
-                                      "factor, quantisation; attitude solution with noise) out "
-                                      "(docs/JOINTS_GYRO.md).\n"
-                                      "Exit: 0 on SIGINT/SIGTERM or the clock's STOP; 2 on a bad command line or "
-                                      "config, or a clock ABORT; 1 when LCM fails.");
-    g_option_context_add_main_entries(ctx, entries, NULL);
-    if (!g_option_context_parse(ctx, &argc, &argv, &err)) {
-        fprintf(stderr, "hil-gyro: %s\n", err->message);
-        return 2;
-    }
-    const char *node_name = name ? name : "hil-gyro";
-    hil_clock_mode_t mode = HIL_CLOCK_REALTIME;
-    if (clock_s && hil_clock_mode_parse(clock_s, &mode) != 0) {
-        fprintf(stderr, "%s: --clock: expected realtime or lockstep, got '%s'\n", node_name, clock_s);
-        return 2;
-    }
     app_t a = {0};
     if (load(cfg_path ? cfg_path : "config/gyro.ini", &a.cfg, &err) != 0) {
         fprintf(stderr, "%s: %s\n", node_name, err->message);
         return 2;
     }
-    gyro_t *gyro = gyro_create(&a.cfg, (uint64_t)seed);
+    gyro_t *gyro = gyro_create(&a.cfg, (uint64_t)cli.seed);
     if (!gyro) {
         fprintf(stderr, "%s: the config does not make a gyro\n", node_name);
         return 2;
     }
-    hil_node_t *node = hil_node_create(node_name, lcm_url, &err);
+    hil_node_t *node = hil_node_create(node_name, cli.lcm_url, &err);
     if (!node) {
         fprintf(stderr, "%s: %s\n", node_name, err->message);
         gyro_destroy(gyro);
         return 1;
     }
-    a.clk = hil_clock_create(node, mode, &err);
+    a.clk = hil_clock_create(node, cli.clock, &err);
     if (!a.clk || hil_node_subscribe(node, "PLANT_TRUTH", HIL_MSG(hil_plant_truth_t), on_truth, &a) != 0) {
         fprintf(stderr, "%s: %s\n", node_name, err ? err->message : "cannot subscribe");
         if (a.clk)

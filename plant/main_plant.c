@@ -16,6 +16,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "common/hil_cli.h"
 #include "common/hil_clock.h"
 #include "common/hil_node.h"
 #include "common/hil_robot.h"
@@ -132,34 +133,26 @@ int main(int argc, char **argv)
 {
     g_autofree gchar *robot_path = NULL;
     g_autofree gchar *scn_path = NULL;
-    g_autofree gchar *lcm_url = NULL;
-    g_autofree gchar *clock_s = NULL;
-    g_autofree gchar *name = NULL;
     GOptionEntry entries[] = {
         {"robot", 'r', 0, G_OPTION_ARG_FILENAME, &robot_path, "Robot file (default config/robot/table1.ini)", "FILE"},
         {"scenario", 's', 0, G_OPTION_ARG_FILENAME, &scn_path, "Scenario file (default config/scenario/paper.ini)",
          "FILE"},
-        {"lcm-url", 'u', 0, G_OPTION_ARG_STRING, &lcm_url, "LCM URL (default: $LCM_DEFAULT_URL or LCM's)", "URL"},
-        {"clock", 'c', 0, G_OPTION_ARG_STRING, &clock_s, "realtime (default) or lockstep", "MODE"},
-        {"name", 'n', 0, G_OPTION_ARG_STRING, &name, "Node and lockstep participant name (default hil-plant)", "NAME"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
+    g_auto(hil_cli_t) cli = {
+        .prog = "hil-plant",
+        .parameter = "- free-floating space-robot and target dynamics (ODE)",
+        .summary = "Subscribes JOINT_TORQUE (zero-order hold from each message's utime), "
+                   "publishes PLANT_TRUTH at [plant] truth_rate_hz and HEARTBEAT at 1 Hz. "
+                   "Exit: 0 on STOP or SIGINT/SIGTERM, 2 on bad config, 1 on clock abort.",
+        .entries = entries,
+        .options = HIL_CLI_NODE,
+        .clock_short = 'c', /* -s is --scenario */
+    };
+    if (hil_cli_parse(&cli, &argc, &argv) != 0)
+        return 2;
+    const char *node_name = cli.name;
     g_autoptr(GError) err = NULL;
-    g_autoptr(GOptionContext) ctx = g_option_context_new("- free-floating space-robot and target dynamics (ODE)");
-    g_option_context_set_summary(ctx, "Subscribes JOINT_TORQUE (zero-order hold from each message's utime), "
-                                      "publishes PLANT_TRUTH at [plant] truth_rate_hz and HEARTBEAT at 1 Hz. "
-                                      "Exit: 0 on STOP or SIGINT/SIGTERM, 2 on bad config, 1 on clock abort.");
-    g_option_context_add_main_entries(ctx, entries, NULL);
-    if (!g_option_context_parse(ctx, &argc, &argv, &err)) {
-        fprintf(stderr, "hil-plant: %s\n", err->message);
-        return 2;
-    }
-    const char *node_name = name ? name : "hil-plant";
-    hil_clock_mode_t mode = HIL_CLOCK_REALTIME;
-    if (clock_s && hil_clock_mode_parse(clock_s, &mode) != 0) {
-        fprintf(stderr, "%s: --clock: expected realtime or lockstep, got '%s'\n", node_name, clock_s);
-        return 2;
-    }
 
     /* configuration: every error is one line and exit 2 */
     hil_robot_t robot;
@@ -186,7 +179,7 @@ int main(int argc, char **argv)
     const int64_t period_us = (int64_t)llround(1e6 / scn.truth_rate_hz);
 
     int status = 1;
-    hil_node_t *node = hil_node_create(node_name, lcm_url, &err);
+    hil_node_t *node = hil_node_create(node_name, cli.lcm_url, &err);
     if (!node) {
         fprintf(stderr, "%s: %s\n", node_name, err->message);
         goto out_plant;
@@ -195,7 +188,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: cannot subscribe JOINT_TORQUE\n", node_name);
         goto out_node;
     }
-    hil_clock_t *clk = hil_clock_create(node, mode, &err);
+    hil_clock_t *clk = hil_clock_create(node, cli.clock, &err);
     if (!clk) {
         fprintf(stderr, "%s: %s\n", node_name, err->message);
         goto out_node;

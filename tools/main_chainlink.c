@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "common/hil_cli.h"
 #include "common/hil_clock.h"
 #include "common/hil_node.h"
 #include "hil/hil_heartbeat_t.h"
@@ -45,35 +46,35 @@ int main(int argc, char **argv)
     g_autofree gchar *name = NULL;
     g_autofree gchar *in_ch = NULL;
     g_autofree gchar *out_ch = NULL;
-    g_autofree gchar *lcm_url = NULL;
-    g_autofree gchar *clock_s = NULL;
     gint64 period_us = 1000;
     GOptionEntry entries[] = {
         {"name", 'n', 0, G_OPTION_ARG_STRING, &name, "Node and participant name (default hil-chainlink)", "NAME"},
         {"in", 'i', 0, G_OPTION_ARG_STRING, &in_ch, "Input channel (joint_cmd_t); none if absent", "CHANNEL"},
         {"out", 'o', 0, G_OPTION_ARG_STRING, &out_ch, "Output channel (joint_cmd_t), required", "CHANNEL"},
         {"period-us", 'p', 0, G_OPTION_ARG_INT64, &period_us, "Publish period in us (default 1000)", "US"},
-        {"clock", 'c', 0, G_OPTION_ARG_STRING, &clock_s, "lockstep (default) or realtime", "MODE"},
-        {"lcm-url", 'u', 0, G_OPTION_ARG_STRING, &lcm_url, "LCM URL (default: $LCM_DEFAULT_URL or LCM's)", "URL"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
-    g_autoptr(GError) err = NULL;
-    g_autoptr(GOptionContext) ctx = g_option_context_new("- diagnostic lockstep participant (tests of the clock protocol)");
-    g_option_context_set_summary(ctx, "Publishes OUT every PERIOD: a deterministic function of the last IN and the "
-                                      "time. Not part of the rig. Exit: 0 on STOP or SIGINT/SIGTERM, 2 on ABORT.");
-    g_option_context_add_main_entries(ctx, entries, NULL);
-    if (!g_option_context_parse(ctx, &argc, &argv, &err)) {
-        fprintf(stderr, "hil-chainlink: %s\n", err->message);
+    /* --name stays its own entry: its help text differs and it is listed first. */
+    g_auto(hil_cli_t) cli = {
+        .prog = "hil-chainlink",
+        .parameter = "- diagnostic lockstep participant (tests of the clock protocol)",
+        .summary = "Publishes OUT every PERIOD: a deterministic function of the last IN and the "
+                   "time. Not part of the rig. Exit: 0 on STOP or SIGINT/SIGTERM, 2 on ABORT.",
+        .entries = entries,
+        .options = HIL_CLI_LCM_URL | HIL_CLI_CLOCK,
+        .clock_short = 'c',
+        .clock_default = HIL_CLOCK_LOCKSTEP,
+    };
+    if (hil_cli_parse(&cli, &argc, &argv) != 0)
         return 1;
-    }
-    hil_clock_mode_t mode = HIL_CLOCK_LOCKSTEP;
-    if (!out_ch || period_us <= 0 || (clock_s && hil_clock_mode_parse(clock_s, &mode) != 0)) {
+    if (!out_ch || period_us <= 0) {
         fprintf(stderr, "hil-chainlink: need --out, --period-us > 0, --clock lockstep|realtime (see --help)\n");
         return 1;
     }
 
     const char *node_name = name ? name : "hil-chainlink";
-    hil_node_t *node = hil_node_create(node_name, lcm_url, &err);
+    g_autoptr(GError) err = NULL;
+    hil_node_t *node = hil_node_create(node_name, cli.lcm_url, &err);
     if (!node) {
         fprintf(stderr, "hil-chainlink: %s\n", err->message);
         return 1;
@@ -84,7 +85,7 @@ int main(int argc, char **argv)
         hil_node_destroy(node);
         return 1;
     }
-    hil_clock_t *clk = hil_clock_create(node, mode, &err);
+    hil_clock_t *clk = hil_clock_create(node, cli.clock, &err);
     if (!clk) {
         fprintf(stderr, "%s: %s\n", node_name, err->message);
         hil_node_destroy(node);

@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "common/hil_cli.h"
 #include "common/hil_clock.h"
 #include "common/hil_config.h"
 #include "common/hil_node.h"
@@ -33,49 +34,40 @@ int main(int argc, char **argv)
 {
     g_autofree gchar *cfg_path = NULL;
     g_autofree gchar *robot_path = NULL;
-    g_autofree gchar *lcm_url = NULL;
-    g_autofree gchar *clock_s = NULL;
-    g_autofree gchar *name = NULL;
     GOptionEntry entries[] = {
         {"config", 'c', 0, G_OPTION_ARG_FILENAME, &cfg_path, "Joint-rate profile (default config/jog/step.ini)",
          "FILE"},
         {"robot", 'r', 0, G_OPTION_ARG_FILENAME, &robot_path,
          "Robot config, to check the profile against theta_dot_max (default config/robot/table1.ini)", "FILE"},
-        {"lcm-url", 'u', 0, G_OPTION_ARG_STRING, &lcm_url, "LCM URL (default: $LCM_DEFAULT_URL or LCM's)", "URL"},
-        {"clock", 'k', 0, G_OPTION_ARG_STRING, &clock_s, "realtime (default) or lockstep", "MODE"},
-        {"name", 'n', 0, G_OPTION_ARG_STRING, &name, "Node and lockstep participant name (default hil-jog)", "NAME"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
+    g_auto(hil_cli_t) cli = {
+        .prog = "hil-jog",
+        .parameter = "- publish JOINT_CMD from a joint-rate profile",
+        .summary = "Stands in for the controller: JOINT_CMD at the profile's rate, rates from "
+                   "its segments or sinusoids, then MODE_HOLD at the end.\n"
+                   "Exit: 0 at the end of the profile (lockstep: at the master's STOP after it) "
+                   "or on SIGINT/SIGTERM; 2 on a bad command line or profile, or a clock ABORT; "
+                   "1 when LCM fails.",
+        .entries = entries,
+        .options = HIL_CLI_NODE,
+    };
+    if (hil_cli_parse(&cli, &argc, &argv) != 0)
+        return 2;
+    const char *node_name = cli.name;
     g_autoptr(GError) err = NULL;
-    g_autoptr(GOptionContext) ctx = g_option_context_new("- publish JOINT_CMD from a joint-rate profile");
-    g_option_context_set_summary(ctx, "Stands in for the controller: JOINT_CMD at the profile's rate, rates from "
-                                      "its segments or sinusoids, then MODE_HOLD at the end.\n"
-                                      "Exit: 0 at the end of the profile (lockstep: at the master's STOP after it) "
-                                      "or on SIGINT/SIGTERM; 2 on a bad command line or profile, or a clock ABORT; "
-                                      "1 when LCM fails.");
-    g_option_context_add_main_entries(ctx, entries, NULL);
-    if (!g_option_context_parse(ctx, &argc, &argv, &err)) {
-        fprintf(stderr, "hil-jog: %s\n", err->message);
-        return 2;
-    }
-    const char *node_name = name ? name : "hil-jog";
-    hil_clock_mode_t mode = HIL_CLOCK_REALTIME;
-    if (clock_s && hil_clock_mode_parse(clock_s, &mode) != 0) {
-        fprintf(stderr, "%s: --clock: expected realtime or lockstep, got '%s'\n", node_name, clock_s);
-        return 2;
-    }
     jog_profile_t prof;
     if (load(cfg_path ? cfg_path : "config/jog/step.ini", robot_path ? robot_path : "config/robot/table1.ini", &prof,
              &err) != 0) {
         fprintf(stderr, "%s: %s\n", node_name, err->message);
         return 2;
     }
-    hil_node_t *node = hil_node_create(node_name, lcm_url, &err);
+    hil_node_t *node = hil_node_create(node_name, cli.lcm_url, &err);
     if (!node) {
         fprintf(stderr, "%s: %s\n", node_name, err->message);
         return 1;
     }
-    hil_clock_t *clk = hil_clock_create(node, mode, &err);
+    hil_clock_t *clk = hil_clock_create(node, cli.clock, &err);
     if (!clk) {
         fprintf(stderr, "%s: %s\n", node_name, err->message);
         hil_node_destroy(node);
@@ -111,7 +103,7 @@ int main(int argc, char **argv)
             break;
         }
         hil_node_heartbeat(node, now, 1000000);
-        if (held && mode == HIL_CLOCK_REALTIME)
+        if (held && cli.clock == HIL_CLOCK_REALTIME)
             break;
         next = held ? INT64_MAX / 2 : now + period_us;
     }

@@ -16,6 +16,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "common/hil_cli.h"
 #include "common/hil_clock.h"
 #include "common/hil_node.h"
 #include "hil/hil_heartbeat_t.h"
@@ -48,48 +49,40 @@ static void on_any(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 int main(int argc, char **argv)
 {
     g_autofree gchar *out = NULL;
-    g_autofree gchar *lcm_url = NULL;
-    g_autofree gchar *clock_s = NULL;
-    g_autofree gchar *name = NULL;
     g_autofree gchar *regex = NULL;
     GOptionEntry entries[] = {
         {"out", 'o', 0, G_OPTION_ARG_FILENAME, &out, "Log file to write (required; an existing file is replaced)",
          "FILE"},
         {"channels", 'e', 0, G_OPTION_ARG_STRING, &regex, "Channels to record, a POSIX regex (default .*)", "REGEX"},
-        {"lcm-url", 'u', 0, G_OPTION_ARG_STRING, &lcm_url, "LCM URL (default: $LCM_DEFAULT_URL or LCM's)", "URL"},
-        {"clock", 'k', 0, G_OPTION_ARG_STRING, &clock_s, "realtime (default) or lockstep", "MODE"},
-        {"name", 'n', 0, G_OPTION_ARG_STRING, &name, "Node and lockstep participant name (default hil-record)", "NAME"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
-    g_autoptr(GError) err = NULL;
-    g_autoptr(GOptionContext) ctx = g_option_context_new("- record the bus into an LCM log");
-    g_option_context_set_summary(ctx, "Writes every message on the channels into FILE, in lcm-logger's format. In\n"
-                                      "lockstep it is a participant: the run waits for it, nothing is lost, and\n"
-                                      "event times are simulated time.\n"
-                                      "Exit: 0 on SIGINT/SIGTERM or the clock's STOP; 1 on an LCM or write\n"
-                                      "failure or a clock ABORT; 2 on a bad command line.");
-    g_option_context_add_main_entries(ctx, entries, NULL);
-    if (!g_option_context_parse(ctx, &argc, &argv, &err)) {
-        fprintf(stderr, "hil-record: %s\n", err->message);
+    g_auto(hil_cli_t) cli = {
+        .prog = "hil-record",
+        .parameter = "- record the bus into an LCM log",
+        .summary = "Writes every message on the channels into FILE, in lcm-logger's format. In\n"
+                   "lockstep it is a participant: the run waits for it, nothing is lost, and\n"
+                   "event times are simulated time.\n"
+                   "Exit: 0 on SIGINT/SIGTERM or the clock's STOP; 1 on an LCM or write\n"
+                   "failure or a clock ABORT; 2 on a bad command line.",
+        .entries = entries,
+        .options = HIL_CLI_NODE,
+    };
+    if (hil_cli_parse(&cli, &argc, &argv) != 0)
         return 2;
-    }
-    const char *node_name = name ? name : "hil-record";
+    const char *node_name = cli.name;
     if (!out) {
         fprintf(stderr, "%s: --out FILE is required (see --help)\n", node_name);
         return 2;
     }
-    recorder_t r = {0};
-    if (clock_s && hil_clock_mode_parse(clock_s, &r.mode) != 0) {
-        fprintf(stderr, "%s: --clock: expected realtime or lockstep, got '%s'\n", node_name, clock_s);
-        return 2;
-    }
+    recorder_t r = {.mode = cli.clock};
+    g_autoptr(GError) err = NULL;
     r.log = lcm_eventlog_create(out, "w");
     if (!r.log) {
         fprintf(stderr, "%s: cannot write %s: %s\n", node_name, out, strerror(errno));
         return 1;
     }
     int status = 1;
-    hil_node_t *node = hil_node_create(node_name, lcm_url, &err);
+    hil_node_t *node = hil_node_create(node_name, cli.lcm_url, &err);
     if (!node) {
         fprintf(stderr, "%s: %s\n", node_name, err->message);
         goto out_log;
