@@ -116,9 +116,10 @@ int main(int argc, char **argv)
     }
 
     master_t m = {0};
-    gchar **names = g_strsplit(participants, ",", -1);
+    g_auto(GStrv) names = g_strsplit(participants, ",", -1);
     m.n = (int)g_strv_length(names);
-    m.p = g_new0(participant_t, m.n);
+    g_autofree participant_t *p = g_new0(participant_t, m.n);
+    m.p = p;
     for (int i = 0; i < m.n; i++) {
         m.p[i].name = g_strstrip(names[i]);
         m.p[i].acked_seq = -1;
@@ -136,6 +137,7 @@ int main(int argc, char **argv)
     if (hil_node_subscribe_flags(m.node, "CLOCK_ACK", HIL_MSG(hil_clock_ack_t), HIL_SUB_NO_SEQ_CHECK, on_ack, &m) !=
         0) {
         fprintf(stderr, "hil-clock: cannot subscribe CLOCK_ACK\n");
+        hil_node_destroy(m.node);
         return 1;
     }
     hil_node_set_state(m.node, HIL_HEARTBEAT_T_STATE_RUNNING, "lockstep master");
@@ -226,7 +228,5 @@ int main(int argc, char **argv)
                wall_s > 0 ? (double)steps / wall_s : 0.0, resends);
     fflush(stdout);
     hil_node_destroy(m.node);
-    g_free(m.p);
-    g_strfreev(names);
     return status;
 }
