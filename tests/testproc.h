@@ -266,8 +266,9 @@ static inline void tp_recorder_free(tp_recorder_t *r)
 }
 
 /* An LCM URL of the test's own (ttl=0 stays on this host): a multicast
- * port per test, so that runs never hear each other. */
+ * port per test and per test process (offsets 0..15), so that runs never
+ * hear each other, not even two test suites running at once. */
 static inline char *tp_url(int port_offset)
 {
-    return g_strdup_printf("udpm://239.255.76.69:%d?ttl=0", 7800 + port_offset);
+    return g_strdup_printf("udpm://239.255.76.69:%d?ttl=0", 7800 + (int)(getpid() % 200) * 16 + port_offset);
 }
