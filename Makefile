@@ -38,7 +38,7 @@ CPPFLAGS += -I. -I$(BUILD)/gen/c -D_GNU_SOURCE -MMD -MP
 CFLAGS   += -std=c11 $(OPT) $(CWARN) $(SANFLAGS) $(call pkg_cflags,$(PKGS_ALL))
 CXXFLAGS += -std=c++17 $(OPT) $(WARN) $(SANFLAGS) $(call pkg_cflags,$(PKGS_ALL))
 # lcm-gen output warns under strict flags: it gets its own, quieter ones.
-GENFLAGS := -std=c11 $(OPT) -w $(SANFLAGS) $(call pkg_cflags,lcm glib-2.0)
+GENFLAGS := -std=c11 $(OPT) -w $(SANFLAGS) -include tools/lcmgen-calloc.h $(call pkg_cflags,lcm glib-2.0)
 LDFLAGS  += $(SANFLAGS)
 LIBS_ALL := $(call pkg_libs,$(PKGS_ALL)) -lm -lpthread
 
@@ -62,7 +62,7 @@ $(STAMP_C): $(LCM_SRC) tools/gen-msgtypes.sh
 $(GEN_C) $(MSGTYPES_C) $(MSGTYPES_H): $(STAMP_C) ;
 $(BUILD)/gen/c/hil_msgtypes.o: $(MSGTYPES_C) common/hil_node.h
 	$(CC) $(GENFLAGS) -I. -I$(BUILD)/gen/c -c $< -o $@
-$(BUILD)/gen/c/%.o: $(BUILD)/gen/c/%.c
+$(BUILD)/gen/c/%.o: $(BUILD)/gen/c/%.c tools/lcmgen-calloc.h
 	$(CC) $(GENFLAGS) -I$(BUILD)/gen/c -c $< -o $@
 $(TYPES_LIB): $(GEN_O)
 	@mkdir -p $(@D)

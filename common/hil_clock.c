@@ -3,6 +3,7 @@
 #include "common/hil_clock.h"
 
 #include <errno.h>
+#include <stdio.h>
 #include <string.h>
 #include <time.h>
 
@@ -25,7 +26,10 @@ struct hil_clock {
     int64_t tick_seq;
     int64_t tick_utime;
     int8_t tick_state;
-    int resend_seen; /* a repeat of tick_seq arrived */
+    int resend_seen;     /* a repeat of tick_seq arrived */
+    GPtrArray *fence_ch; /* the last new tick's fence (char *, owned) */
+    GArray *fence_seq;   /* int64_t */
+    int fence_applied;   /* ... has been applied to the node */
 
     /* ... and the step being worked on by the process */
     int started;
@@ -33,7 +37,13 @@ struct hil_clock {
     int64_t now;
     int acked;
     int64_t ack_next;
+    GPtrArray *ack_ch; /* what the current ack says was published (resent as is) */
+    GArray *ack_seq;
 };
+
+/* Longest wait for a step's inputs once its tick is in: a message lost on
+ * the way (UDP) would otherwise hang the run. */
+#define HIL_CLOCK_FENCE_TIMEOUT_US 5000000
 
 static GQuark hil_clock_error_quark(void)
 {
@@ -50,12 +60,27 @@ static int64_t mono_us(void)
 /* Only records the tick: acks and the process's work happen outside LCM's
  * dispatch. Stops dispatch so that messages queued behind the tick (outputs
  * of the new step) wait until the process has done its own work. */
+static void record_fence(hil_clock_t *clk, const hil_clock_tick_t *t)
+{
+    g_ptr_array_set_size(clk->fence_ch, 0);
+    g_array_set_size(clk->fence_seq, 0);
+    for (int i = 0; i < t->n_fence; i++) {
+        g_ptr_array_add(clk->fence_ch, g_strdup(t->fence_channel[i]));
+        g_array_append_val(clk->fence_seq, t->fence_seq[i]);
+    }
+    clk->fence_applied = 0;
+}
+
 static hil_reject_t on_tick(const void *msg, int64_t recv_utime, void *user)
 {
     (void)recv_utime;
     const hil_clock_tick_t *t = msg;
     hil_clock_t *clk = user;
+    if (t->n_fence < 0)
+        return HIL_REJECT_SIZE;
     if (t->state != HIL_CLOCK_TICK_T_STATE_RUN) {
+        if (clk->tick_state == HIL_CLOCK_TICK_T_STATE_RUN && t->state == HIL_CLOCK_TICK_T_STATE_STOP)
+            record_fence(clk, t); /* the last step's outputs, for recorders */
         clk->tick_state = t->state;
         clk->have_tick = 1;
         hil_node_break(clk->node);
@@ -75,6 +100,7 @@ static hil_reject_t on_tick(const void *msg, int64_t recv_utime, void *user)
     clk->tick_seq = t->seq;
     clk->tick_utime = t->utime;
     clk->resend_seen = 0;
+    record_fence(clk, t);
     hil_node_break(clk->node);
     return HIL_ACCEPT;
 }
@@ -89,15 +115,21 @@ hil_clock_t *hil_clock_create(hil_node_t *node, hil_clock_mode_t mode, GError **
     clk->node = node;
     clk->mode = mode;
     clk->tick_state = HIL_CLOCK_TICK_T_STATE_RUN;
+    clk->fence_ch = g_ptr_array_new_with_free_func(g_free);
+    clk->fence_seq = g_array_new(FALSE, FALSE, sizeof(int64_t));
+    clk->ack_ch = g_ptr_array_new_with_free_func(g_free);
+    clk->ack_seq = g_array_new(FALSE, FALSE, sizeof(int64_t));
     struct timespec rt;
     clock_gettime(CLOCK_REALTIME, &rt);
     clk->mono_to_epoch_us = (int64_t)rt.tv_sec * 1000000 + rt.tv_nsec / 1000 - mono_us();
     if (mode == HIL_CLOCK_LOCKSTEP &&
         hil_node_subscribe_flags(node, "CLOCK", HIL_MSG(hil_clock_tick_t), HIL_SUB_NO_SEQ_CHECK, on_tick, clk) != 0) {
         g_set_error(err, hil_clock_error_quark(), 2, "%s: cannot subscribe CLOCK", hil_node_name(node));
-        g_free(clk);
+        hil_clock_destroy(clk);
         return NULL;
     }
+    if (mode == HIL_CLOCK_LOCKSTEP)
+        hil_node_fence_enable(node);
     return clk;
 }
 
@@ -108,6 +140,10 @@ void hil_clock_destroy(hil_clock_t *clk)
         return;
     if (clk->mode == HIL_CLOCK_LOCKSTEP)
         hil_node_unsubscribe(clk->node, "CLOCK");
+    g_ptr_array_free(clk->fence_ch, TRUE);
+    g_array_free(clk->fence_seq, TRUE);
+    g_ptr_array_free(clk->ack_ch, TRUE);
+    g_array_free(clk->ack_seq, TRUE);
     g_free(clk);
 }
 
@@ -161,6 +197,25 @@ static int wait_realtime(hil_clock_t *clk, int64_t deadline)
     }
 }
 
+/* What the ack of the current step reports as published: taken from the
+ * node once per step (a resent ack repeats it). At the join nothing is
+ * reported: a participant that starts later cannot have heard what others
+ * published before they joined. */
+static void take_published(hil_clock_t *clk)
+{
+    char **ch;
+    int64_t *seq;
+    int n = hil_node_fence_take_published(clk->node, &ch, &seq);
+    g_ptr_array_set_size(clk->ack_ch, 0);
+    g_array_set_size(clk->ack_seq, 0);
+    if (clk->cur_seq == 0)
+        return;
+    for (int i = 0; i < n; i++) {
+        g_ptr_array_add(clk->ack_ch, g_strdup(ch[i]));
+        g_array_append_val(clk->ack_seq, seq[i]);
+    }
+}
+
 static int send_ack(hil_clock_t *clk)
 {
     hil_clock_ack_t ack;
@@ -169,7 +224,38 @@ static int send_ack(hil_clock_t *clk)
     ack.seq = clk->cur_seq;
     ack.name = (char *)hil_node_name(clk->node);
     ack.next_utime = clk->ack_next;
+    ack.n_pub = (int16_t)clk->ack_ch->len;
+    ack.pub_channel = (char **)clk->ack_ch->pdata;
+    ack.pub_seq = (int64_t *)(void *)clk->ack_seq->data;
     return HIL_PUBLISH(clk->node, "CLOCK_ACK", hil_clock_ack_t, &ack);
+}
+
+/* Deliver what the latest tick's fence allows, then wait until every input
+ * it lists has arrived (normally it already has). */
+static int apply_fence(hil_clock_t *clk, int64_t tick_seq)
+{
+    if (clk->fence_applied)
+        return HIL_CLOCK_OK;
+    char *const *ch = (char *const *)clk->fence_ch->pdata;
+    const int64_t *seq = (const int64_t *)(const void *)clk->fence_seq->data;
+    int n = (int)clk->fence_ch->len;
+    hil_node_fence_allow(clk->node, n, ch, seq, tick_seq);
+    int64_t start = mono_us();
+    const char *missing = NULL;
+    while (!hil_node_fence_satisfied(clk->node, n, ch, seq, &missing)) {
+        if (hil_node_should_stop(clk->node))
+            return HIL_CLOCK_STOP;
+        if (mono_us() - start > HIL_CLOCK_FENCE_TIMEOUT_US) {
+            fprintf(stderr, "%s: step %" G_GINT64_FORMAT ": no %s within %d s (lost on the way?)\n",
+                    hil_node_name(clk->node), tick_seq, missing, HIL_CLOCK_FENCE_TIMEOUT_US / 1000000);
+            return HIL_CLOCK_ABORT;
+        }
+        if (hil_node_handle(clk->node, 10) < 0)
+            return HIL_CLOCK_ABORT;
+        hil_node_fence_allow(clk->node, n, ch, seq, tick_seq);
+    }
+    clk->fence_applied = 1;
+    return HIL_CLOCK_OK;
 }
 
 static int wait_lockstep(hil_clock_t *clk, int64_t deadline)
@@ -181,14 +267,18 @@ static int wait_lockstep(hil_clock_t *clk, int64_t deadline)
         clk->ack_next = deadline;
         clk->acked = 1;
         clk->resend_seen = 0;
+        take_published(clk);
         if (send_ack(clk) != 0)
             return HIL_CLOCK_ABORT;
     }
     for (;;) {
         if (hil_node_should_stop(clk->node))
             return HIL_CLOCK_STOP;
-        if (clk->tick_state == HIL_CLOCK_TICK_T_STATE_STOP)
-            return HIL_CLOCK_STOP;
+        if (clk->tick_state == HIL_CLOCK_TICK_T_STATE_STOP) {
+            /* the last step's outputs still reach this node's handlers */
+            int rc = apply_fence(clk, clk->tick_seq + 1);
+            return rc == HIL_CLOCK_ABORT ? HIL_CLOCK_ABORT : HIL_CLOCK_STOP;
+        }
         if (clk->tick_state != HIL_CLOCK_TICK_T_STATE_RUN)
             return HIL_CLOCK_ABORT;
         if (clk->have_tick && (!clk->started || clk->tick_seq > clk->cur_seq)) {
@@ -196,6 +286,9 @@ static int wait_lockstep(hil_clock_t *clk, int64_t deadline)
             clk->cur_seq = clk->tick_seq;
             clk->now = clk->tick_utime;
             clk->acked = 0;
+            int rc = apply_fence(clk, clk->cur_seq);
+            if (rc != HIL_CLOCK_OK)
+                return rc;
             /* tick 0 is the join barrier: no work until every participant
              * is up and subscribed, or early outputs would be lost */
             if (clk->cur_seq > 0 && clk->now >= deadline)
@@ -204,6 +297,7 @@ static int wait_lockstep(hil_clock_t *clk, int64_t deadline)
             clk->ack_next = deadline;
             clk->acked = 1;
             clk->resend_seen = 0;
+            take_published(clk);
             if (send_ack(clk) != 0)
                 return HIL_CLOCK_ABORT;
             continue;

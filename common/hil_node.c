@@ -24,7 +24,9 @@ static void on_signal(int sig)
 typedef struct hil_sub {
     hil_node_t *node;
     char *channel;
-    const hil_msg_type_t *type;
+    const hil_msg_type_t *type; /* NULL: a raw subscription */
+    lcm_msg_handler_t raw_handler;
+    GRegex *regex; /* raw subscriptions: the channel pattern, anchored */
     unsigned flags;
     hil_handler_t handler;
     void *user;
@@ -52,7 +54,34 @@ struct hil_node {
     char *hb_detail;
     int64_t hb_last_utime;
     int64_t hb_seq;
+
+    /* Lockstep fence (docs/LOCKSTEP.md, "Fence"). */
+    int fence_on;
+    GHashTable *allowed;   /* channel -> int64 seq: delivered up to here */
+    GHashTable *seen;      /* channel -> int64 seq: last delivered */
+    GHashTable *published; /* channel -> int64 seq: published since the last take */
+    GQueue *deferred;      /* of deferred_t *, in arrival order */
+    GPtrArray *take_names; /* what the last take returned */
+    GArray *take_seqs;
 };
+
+/* A message held back by the fence: a copy, delivered when a tick allows it. */
+typedef struct deferred {
+    hil_sub_t *sub;
+    char *channel;
+    void *data;
+    uint32_t size;
+    int64_t recv_utime;
+    int64_t since_tick; /* the tick seq at which it was held back */
+} deferred_t;
+
+static void deferred_free(gpointer p)
+{
+    deferred_t *d = p;
+    g_free(d->channel);
+    g_free(d->data);
+    g_free(d);
+}
 
 static void sub_free(hil_node_t *node, hil_sub_t *s);
 
@@ -146,6 +175,12 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
     node->subs = g_ptr_array_new();
     node->state = HIL_HEARTBEAT_T_STATE_STARTING;
     node->detail = g_strdup("");
+    node->allowed = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, g_free);
+    node->seen = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, g_free);
+    node->published = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, g_free);
+    node->deferred = g_queue_new();
+    node->take_names = g_ptr_array_new_with_free_func(g_free);
+    node->take_seqs = g_array_new(FALSE, FALSE, sizeof(int64_t));
     return node;
 }
 
@@ -160,6 +195,12 @@ void hil_node_destroy(hil_node_t *node)
     for (guint i = 0; i < node->subs->len; i++)
         sub_free(node, g_ptr_array_index(node->subs, i));
     g_ptr_array_free(node->subs, TRUE);
+    g_queue_free_full(node->deferred, deferred_free);
+    g_hash_table_destroy(node->allowed);
+    g_hash_table_destroy(node->seen);
+    g_hash_table_destroy(node->published);
+    g_ptr_array_free(node->take_names, TRUE);
+    g_array_free(node->take_seqs, TRUE);
     lcm_destroy(node->lcm);
     g_free(node->detail);
     g_free(node->hb_detail);
@@ -191,12 +232,80 @@ static uint64_t read_be64(const uint8_t *b)
     return v;
 }
 
+/* seq of a message of one of the project's types: every type starts with
+ * int64_t utime, int64_t seq, encoded big-endian after the 8-byte
+ * fingerprint. 0 if the buffer is not one of them. */
+static int raw_seq(const lcm_recv_buf_t *rbuf, int64_t *seq)
+{
+    if (rbuf->data_size < 24)
+        return 0;
+    uint64_t hash = read_be64(rbuf->data);
+    for (int i = 0; i < hil_msgtypes_count; i++)
+        if ((uint64_t)hil_msgtypes_all[i]->get_hash() == hash) {
+            *seq = (int64_t)read_be64((const uint8_t *)rbuf->data + 16);
+            return 1;
+        }
+    return 0;
+}
+
+/* The clock's own channels are the protocol, not data: never held back. */
+static int fence_exempt(const char *channel)
+{
+    return strcmp(channel, "CLOCK") == 0 || strcmp(channel, "CLOCK_ACK") == 0;
+}
+
+static int64_t *map_get(GHashTable *h, const char *channel)
+{
+    return g_hash_table_lookup(h, channel);
+}
+
+static void map_set_max(GHashTable *h, const char *channel, int64_t v)
+{
+    int64_t *p = map_get(h, channel);
+    if (p) {
+        if (v > *p)
+            *p = v;
+        return;
+    }
+    p = g_new(int64_t, 1);
+    *p = v;
+    g_hash_table_insert(h, g_strdup(channel), p);
+}
+
+static void deliver(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channel);
+
 static void on_raw(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
-    (void)channel;
     hil_sub_t *s = user;
     hil_node_t *node = s->node;
+    int64_t seq;
+    if (node->fence_on && !fence_exempt(channel) && raw_seq(rbuf, &seq)) {
+        int64_t *allowed = map_get(node->allowed, channel);
+        if (!allowed || seq > *allowed) {
+            deferred_t *d = g_new0(deferred_t, 1);
+            d->sub = s;
+            d->channel = g_strdup(channel);
+            d->data = g_memdup2(rbuf->data, rbuf->data_size);
+            d->size = rbuf->data_size;
+            d->recv_utime = rbuf->recv_utime;
+            d->since_tick = -1; /* stamped by the next hil_node_fence_allow() */
+            g_queue_push_tail(node->deferred, d);
+            return;
+        }
+        map_set_max(node->seen, channel, seq);
+    }
+    deliver(s, rbuf, channel);
+}
+
+static void deliver(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channel)
+{
+    hil_node_t *node = s->node;
     const hil_msg_type_t *t = s->type;
+    if (!t) {
+        s->raw_handler(rbuf, channel, s->user);
+        node->msgs_in++;
+        return;
+    }
 
     if (rbuf->data_size < 8) {
         hil_node_count_reject(node, HIL_REJECT_DECODE);
@@ -277,9 +386,48 @@ int hil_node_subscribe(hil_node_t *node, const char *channel, const hil_msg_type
     return hil_node_subscribe_flags(node, channel, type, 0, handler, user);
 }
 
+int hil_node_subscribe_raw(hil_node_t *node, const char *regex, lcm_msg_handler_t handler, void *user)
+{
+    char *anchored = g_strdup_printf("^(?:%s)$", regex);
+    GRegex *re = g_regex_new(anchored, G_REGEX_OPTIMIZE, 0, NULL);
+    g_free(anchored);
+    if (!re)
+        return -1;
+    hil_sub_t *s = g_new0(hil_sub_t, 1);
+    s->node = node;
+    s->channel = g_strdup(regex);
+    s->raw_handler = handler;
+    s->user = user;
+    s->regex = re;
+    sigset_t old;
+    block_stop_signals(&old);
+    s->lsub = lcm_subscribe(node->lcm, regex, on_raw, s);
+    restore_signals(&old);
+    if (!s->lsub) {
+        g_regex_unref(re);
+        g_free(s->channel);
+        g_free(s);
+        return -1;
+    }
+    g_ptr_array_add(node->subs, s);
+    return 0;
+}
+
 static void sub_free(hil_node_t *node, hil_sub_t *s)
 {
+    /* messages held back for this subscription go with it */
+    for (GList *l = node->deferred->head; l;) {
+        GList *next = l->next;
+        deferred_t *d = l->data;
+        if (d->sub == s) {
+            deferred_free(d);
+            g_queue_delete_link(node->deferred, l);
+        }
+        l = next;
+    }
     lcm_unsubscribe(node->lcm, s->lsub);
+    if (s->regex)
+        g_regex_unref(s->regex);
     g_free(s->msg);
     g_free(s->channel);
     g_free(s);
@@ -316,6 +464,8 @@ int hil_node_publish(hil_node_t *node, const char *channel, const hil_msg_type_t
     if (n == size && lcm_publish(node->lcm, channel, buf, (unsigned int)n) == 0) {
         node->msgs_out++;
         rc = 0;
+        if (!fence_exempt(channel))
+            map_set_max(node->published, channel, read_i64((const char *)msg + type->seq_offset));
     }
     if (buf != stackbuf)
         g_free(buf);
@@ -432,4 +582,101 @@ int hil_all_finite(const double *v, int n)
         if (!isfinite(v[i]))
             return 0;
     return 1;
+}
+
+/* ---- lockstep fence (docs/LOCKSTEP.md, "Fence") ---------------------------- */
+
+void hil_node_fence_enable(hil_node_t *node)
+{
+    node->fence_on = 1;
+}
+
+static gint by_name(gconstpointer a, gconstpointer b)
+{
+    return strcmp(*(const char *const *)a, *(const char *const *)b);
+}
+
+int hil_node_fence_take_published(hil_node_t *node, char ***channels, int64_t **seqs)
+{
+    g_ptr_array_set_size(node->take_names, 0);
+    g_array_set_size(node->take_seqs, 0);
+    GHashTableIter it;
+    gpointer k, v;
+    g_hash_table_iter_init(&it, node->published);
+    while (g_hash_table_iter_next(&it, &k, &v))
+        g_ptr_array_add(node->take_names, g_strdup(k));
+    /* sorted, so that an ack's payload does not depend on hashing */
+    g_ptr_array_sort(node->take_names, by_name);
+    for (guint i = 0; i < node->take_names->len; i++)
+        g_array_append_val(node->take_seqs, *map_get(node->published, g_ptr_array_index(node->take_names, i)));
+    g_hash_table_remove_all(node->published);
+    *channels = (char **)node->take_names->pdata;
+    *seqs = (int64_t *)(void *)node->take_seqs->data;
+    return (int)node->take_names->len;
+}
+
+/* Does some subscription of node receive channel? */
+static int receives(const hil_node_t *node, const char *channel)
+{
+    for (guint i = 0; i < node->subs->len; i++) {
+        const hil_sub_t *s = g_ptr_array_index(node->subs, i);
+        if (s->regex ? g_regex_match(s->regex, channel, 0, NULL) : strcmp(s->channel, channel) == 0)
+            return 1;
+    }
+    return 0;
+}
+
+void hil_node_fence_allow(hil_node_t *node, int n, char *const *channels, const int64_t *seqs, int64_t tick_seq)
+{
+    for (int i = 0; i < n; i++)
+        map_set_max(node->allowed, channels[i], seqs[i]);
+    for (GList *l = node->deferred->head; l;) {
+        GList *next = l->next;
+        deferred_t *d = l->data;
+        if (d->since_tick < 0)
+            d->since_tick = tick_seq;
+        lcm_recv_buf_t rb = {.data = d->data, .data_size = d->size, .recv_utime = d->recv_utime, .lcm = node->lcm};
+        int64_t seq = 0;
+        raw_seq(&rb, &seq);
+        const int64_t *allowed = map_get(node->allowed, d->channel);
+        if (allowed && seq <= *allowed) {
+            g_queue_unlink(node->deferred, l);
+            g_list_free_1(l);
+            map_set_max(node->seen, d->channel, seq);
+            deliver(d->sub, &rb, d->channel);
+            deferred_free(d);
+        } else if (tick_seq - d->since_tick >= 2) {
+            /* A participant's output of step k is in the fence of tick k+1;
+             * held over two ticks, it is from outside the lockstep set. */
+            g_queue_unlink(node->deferred, l);
+            g_list_free_1(l);
+            hil_node_count_reject(node, HIL_REJECT_STALE);
+            deferred_free(d);
+        }
+        l = next;
+    }
+}
+
+int hil_node_fence_satisfied(const hil_node_t *node, int n, char *const *channels, const int64_t *seqs,
+                             const char **missing)
+{
+    for (int i = 0; i < n; i++) {
+        if (fence_exempt(channels[i]) || !receives(node, channels[i]))
+            continue;
+        const int64_t *seen = g_hash_table_lookup(node->seen, channels[i]);
+        if (!seen || *seen < seqs[i]) {
+            if (missing)
+                *missing = channels[i];
+            return 0;
+        }
+    }
+    return 1;
+}
+
+lcm_subscription_t *hil_node_last_lcm_subscription(hil_node_t *node)
+{
+    if (node->subs->len == 0)
+        return NULL;
+    const hil_sub_t *s = g_ptr_array_index(node->subs, node->subs->len - 1);
+    return s->lsub;
 }

@@ -258,7 +258,6 @@ static Suite *lockstep_suite(void)
 
 int main(void)
 {
-    tp_pin_one_cpu(); /* see testproc.h: lockstep ordering on one CPU */
     SRunner *sr = srunner_create(lockstep_suite());
     srunner_run_all(sr, CK_NORMAL);
     int failed = srunner_ntests_failed(sr);

@@ -14,6 +14,7 @@
 
 #include "common/hil_node.h"
 #include "hil/hil_camera_pose_t.h"
+#include "hil/hil_clock_tick_t.h"
 #include "hil/hil_gyro_t.h"
 #include "hil/hil_heartbeat_t.h"
 #include "hil/hil_joint_cmd_t.h"
@@ -386,11 +387,110 @@ START_TEST(sigterm_to_process)
 }
 END_TEST
 
+/* ---- the lockstep fence (docs/LOCKSTEP.md, "Fence") ---------------------- */
+
+static hil_reject_t on_cmd_log(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)recv_utime;
+    g_array_append_val((GArray *)user, ((const hil_joint_cmd_t *)msg)->seq);
+    return HIL_ACCEPT;
+}
+
+static void on_raw_count(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)rbuf;
+    (void)channel;
+    (*(int *)user)++;
+}
+
+static hil_reject_t on_tick_count(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)msg;
+    (void)recv_utime;
+    (*(int *)user)++;
+    return HIL_ACCEPT;
+}
+
+static void drain(hil_node_t *node)
+{
+    for (int i = 0; i < 10; i++)
+        ck_assert_int_ge(hil_node_handle(node, 0), 0);
+}
+
+START_TEST(fence_holds_releases_and_drops)
+{
+    GError *err = NULL;
+    hil_node_t *node = hil_node_create("test-fence", "memq://", &err);
+    ck_assert_ptr_nonnull(node);
+    GArray *log = g_array_new(FALSE, FALSE, sizeof(int64_t));
+    int raw = 0, ticks = 0;
+    ck_assert_int_eq(hil_node_subscribe(node, "FENCE_X", HIL_MSG(hil_joint_cmd_t), on_cmd_log, log), 0);
+    ck_assert_int_eq(hil_node_subscribe_raw(node, "FENCE_.*", on_raw_count, &raw), 0);
+    ck_assert_int_eq(
+        hil_node_subscribe_flags(node, "CLOCK", HIL_MSG(hil_clock_tick_t), HIL_SUB_NO_SEQ_CHECK, on_tick_count, &ticks),
+        0);
+    hil_node_fence_enable(node);
+
+    for (int64_t q = 1; q <= 3; q++) {
+        hil_joint_cmd_t m = {.utime = q, .seq = q};
+        ck_assert_int_eq(HIL_PUBLISH(node, "FENCE_X", hil_joint_cmd_t, &m), 0);
+    }
+    hil_clock_tick_t t = {.utime = 0, .seq = 1};
+    ck_assert_int_eq(HIL_PUBLISH(node, "CLOCK", hil_clock_tick_t, &t), 0);
+    drain(node);
+    ck_assert_int_eq(log->len, 0); /* held back: no fence allows them yet */
+    ck_assert_int_eq(raw, 0);
+    ck_assert_int_eq(ticks, 1); /* the clock's own channel is never held */
+
+    char x[] = "FENCE_X", other[] = "OTHER";
+    char *ch[] = {x};
+    int64_t two = 2, three = 3;
+    hil_node_fence_allow(node, 1, ch, &two, 1);
+    ck_assert_int_eq(log->len, 2); /* released in arrival order */
+    ck_assert_int_eq(g_array_index(log, int64_t, 0), 1);
+    ck_assert_int_eq(g_array_index(log, int64_t, 1), 2);
+    ck_assert_int_eq(raw, 2);
+    const char *missing = NULL;
+    ck_assert(hil_node_fence_satisfied(node, 1, ch, &two, &missing));
+    ck_assert(!hil_node_fence_satisfied(node, 1, ch, &three, &missing));
+    ck_assert_str_eq(missing, "FENCE_X");
+    char *och[] = {other};
+    ck_assert(hil_node_fence_satisfied(node, 1, och, &three, NULL)); /* not subscribed: no wait */
+
+    /* seq 3 is newer than every fence: held one more tick, then dropped */
+    hil_node_fence_allow(node, 0, NULL, NULL, 2);
+    ck_assert_int_eq(log->len, 2);
+    ck_assert_int_eq(hil_node_rejects(node, HIL_REJECT_STALE), 0);
+    hil_node_fence_allow(node, 0, NULL, NULL, 3);
+    ck_assert_int_eq(log->len, 2);
+    ck_assert_int_eq(hil_node_rejects(node, HIL_REJECT_STALE), 2); /* one per subscription */
+
+    /* what the node published, per channel the last seq, sorted by name */
+    char **pch;
+    int64_t *pseq;
+    ck_assert_int_eq(hil_node_fence_take_published(node, &pch, &pseq), 1); /* FENCE_X; CLOCK is exempt */
+    hil_joint_cmd_t b7 = {.seq = 7}, a4 = {.seq = 4}, b8 = {.seq = 8};
+    ck_assert_int_eq(HIL_PUBLISH(node, "OUT_B", hil_joint_cmd_t, &b7), 0);
+    ck_assert_int_eq(HIL_PUBLISH(node, "OUT_A", hil_joint_cmd_t, &a4), 0);
+    ck_assert_int_eq(HIL_PUBLISH(node, "OUT_B", hil_joint_cmd_t, &b8), 0);
+    ck_assert_int_eq(hil_node_fence_take_published(node, &pch, &pseq), 2);
+    ck_assert_str_eq(pch[0], "OUT_A");
+    ck_assert_int_eq(pseq[0], 4);
+    ck_assert_str_eq(pch[1], "OUT_B");
+    ck_assert_int_eq(pseq[1], 8);
+    ck_assert_int_eq(hil_node_fence_take_published(node, &pch, &pseq), 0);
+
+    g_array_free(log, TRUE);
+    hil_node_destroy(node);
+}
+END_TEST
+
 static Suite *node_suite(void)
 {
     Suite *s = suite_create("node");
     TCase *tc = tcase_create("rejects");
     tcase_add_test(tc, rejects_memq);
+    tcase_add_test(tc, fence_holds_releases_and_drops);
     tcase_add_test(tc, rejects_udp);
     tcase_add_test(tc, publish_typed);
     tcase_add_test(tc, create_fails_cleanly);

@@ -369,7 +369,6 @@ END_TEST
 
 int main(void)
 {
-    tp_pin_one_cpu(); /* see testproc.h: lockstep ordering on one CPU */
     Suite *s = suite_create("plantside");
     TCase *run = tcase_create("lockstep");
     tcase_set_timeout(run, 600);

@@ -11,6 +11,7 @@
 #include "hil/hil_camera_image_t.h"
 #include "hil/hil_camera_pose_t.h"
 #include "hil/hil_clock_ack_t.h"
+#include "hil/hil_clock_tick_t.h"
 #include "hil/hil_heartbeat_t.h"
 #include "hil/hil_rig_fault_t.h"
 
@@ -18,6 +19,9 @@ static uint8_t image_data[37];
 static int32_t tag_ids[3] = {7, -12, 586};
 static char name_a[] = "participant-a";
 static char name_b[] = "why: RIG_STATE stale";
+static char chan_a[] = "PLANT_TRUTH", chan_b[] = "JOINT_TORQUE";
+static char *channels[] = {chan_a, chan_b};
+static int64_t seqs[] = {41, 7};
 
 /* Random bytes everywhere (every field non-zero, NaN bit patterns too: LCM
  * copies doubles bit for bit), then valid pointers and counts for the
@@ -39,7 +43,16 @@ static void fill(const hil_msg_type_t *t, void *msg, GRand *rng)
         m->n_tags = 3;
         m->tag_ids = tag_ids;
     } else if (t == HIL_MSG(hil_clock_ack_t)) {
-        ((hil_clock_ack_t *)msg)->name = name_a;
+        hil_clock_ack_t *m = msg;
+        m->name = name_a;
+        m->n_pub = 2;
+        m->pub_channel = channels;
+        m->pub_seq = seqs;
+    } else if (t == HIL_MSG(hil_clock_tick_t)) {
+        hil_clock_tick_t *m = msg;
+        m->n_fence = 2;
+        m->fence_channel = channels;
+        m->fence_seq = seqs;
     } else if (t == HIL_MSG(hil_heartbeat_t)) {
         ((hil_heartbeat_t *)msg)->name = name_a;
         ((hil_heartbeat_t *)msg)->detail = name_b;

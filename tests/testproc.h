@@ -10,7 +10,6 @@
 #include <glib.h>
 #include <glib/gstdio.h>
 #include <lcm/lcm.h>
-#include <sched.h>
 #include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -25,30 +24,6 @@ static inline int64_t tp_mono_us(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
-}
-
-/* Pin this process, and so every process it spawns, to one CPU (the first
- * it may use). A lockstep step is a hand-over between processes; on one CPU
- * all loopback packets go through one backlog queue in send order, which is
- * what the ordering argument of docs/LOCKSTEP.md needs. Across CPUs a
- * deferred softirq can deliver a tick before an output sent earlier from
- * another CPU (seen: about 1 ring run in 4 under ASan on 2 busy cores). */
-/* Called from main(), outside any test: no ck_assert here. */
-static inline void tp_pin_one_cpu(void)
-{
-    cpu_set_t set;
-    if (sched_getaffinity(0, sizeof set, &set) != 0)
-        return;
-    for (int c = 0; c < CPU_SETSIZE; c++)
-        if (CPU_ISSET(c, &set)) {
-            CPU_ZERO(&set);
-            CPU_SET(c, &set);
-            if (sched_setaffinity(0, sizeof set, &set) != 0) {
-                perror("sched_setaffinity");
-                exit(1);
-            }
-            return;
-        }
 }
 
 /* Path of an executable; the caller must g_free() it. */

@@ -31,7 +31,32 @@ typedef struct master {
     int64_t seq;
     int64_t utime;
     int n_acked;
+    GHashTable *collect; /* channel -> int64 seq published in this step, from the acks */
+    GPtrArray *fence_ch; /* the fence the next ticks carry (sorted channel names) */
+    GArray *fence_seq;
 } master_t;
+
+static gint by_name(gconstpointer a, gconstpointer b)
+{
+    return strcmp(*(const char *const *)a, *(const char *const *)b);
+}
+
+/* The outputs of the step just completed become the next tick's fence. */
+static void build_fence(master_t *m)
+{
+    g_ptr_array_set_size(m->fence_ch, 0);
+    g_array_set_size(m->fence_seq, 0);
+    GHashTableIter it;
+    gpointer k, v;
+    g_hash_table_iter_init(&it, m->collect);
+    while (g_hash_table_iter_next(&it, &k, &v))
+        g_ptr_array_add(m->fence_ch, g_strdup(k));
+    g_ptr_array_sort(m->fence_ch, by_name);
+    for (guint i = 0; i < m->fence_ch->len; i++)
+        g_array_append_val(m->fence_seq,
+                           *(int64_t *)g_hash_table_lookup(m->collect, g_ptr_array_index(m->fence_ch, i)));
+    g_hash_table_remove_all(m->collect);
+}
 
 static int64_t mono_us(void)
 {
@@ -45,7 +70,7 @@ static hil_reject_t on_ack(const void *msg, int64_t recv_utime, void *user)
     (void)recv_utime;
     const hil_clock_ack_t *a = msg;
     master_t *m = user;
-    if (!a->name)
+    if (!a->name || a->n_pub < 0)
         return HIL_REJECT_DECODE;
     if (a->seq != m->seq)
         return HIL_ACCEPT; /* an old ack, or a resend's repeat: nothing to do */
@@ -60,6 +85,16 @@ static hil_reject_t on_ack(const void *msg, int64_t recv_utime, void *user)
             p->acked_seq = m->seq;
             p->next_utime = a->next_utime;
             m->n_acked++;
+            for (int k = 0; k < a->n_pub; k++) {
+                int64_t *prev = g_hash_table_lookup(m->collect, a->pub_channel[k]);
+                if (!prev) {
+                    prev = g_new(int64_t, 1);
+                    *prev = a->pub_seq[k];
+                    g_hash_table_insert(m->collect, g_strdup(a->pub_channel[k]), prev);
+                } else if (a->pub_seq[k] > *prev) {
+                    *prev = a->pub_seq[k];
+                }
+            }
         }
         return HIL_ACCEPT;
     }
@@ -68,7 +103,12 @@ static hil_reject_t on_ack(const void *msg, int64_t recv_utime, void *user)
 
 static int publish_tick(master_t *m, int8_t state)
 {
-    hil_clock_tick_t t = {.utime = m->utime, .seq = m->seq, .state = state};
+    hil_clock_tick_t t = {.utime = m->utime,
+                          .seq = m->seq,
+                          .state = state,
+                          .n_fence = (int16_t)m->fence_ch->len,
+                          .fence_channel = (char **)m->fence_ch->pdata,
+                          .fence_seq = (int64_t *)(void *)m->fence_seq->data};
     return HIL_PUBLISH(m->node, "CLOCK", hil_clock_tick_t, &t);
 }
 
@@ -120,6 +160,12 @@ int main(int argc, char **argv)
     m.n = (int)g_strv_length(names);
     g_autofree participant_t *p = g_new0(participant_t, m.n);
     m.p = p;
+    g_autoptr(GHashTable) collect = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, g_free);
+    g_autoptr(GPtrArray) fence_ch = g_ptr_array_new_with_free_func(g_free);
+    g_autoptr(GArray) fence_seq = g_array_new(FALSE, FALSE, sizeof(int64_t));
+    m.collect = collect;
+    m.fence_ch = fence_ch;
+    m.fence_seq = fence_seq;
     for (int i = 0; i < m.n; i++) {
         m.p[i].name = g_strstrip(names[i]);
         m.p[i].acked_seq = -1;
@@ -174,6 +220,7 @@ int main(int argc, char **argv)
                 next = m.utime + step_us;
             if (m.seq == 0)
                 join_end = mono_us();
+            build_fence(&m);
             m.seq++;
             m.n_acked = 0;
             if (next > duration_us) {

@@ -4,8 +4,8 @@
  * Why not lcm-logger: a lockstep run goes as fast as its participants, and
  * a recorder that is not one of them falls behind and LCM drops what it
  * cannot queue (seen: 1-3 % of PLANT_TRUTH lost at 30x real time). As a
- * lockstep participant, hil-record acknowledges a step only after it has
- * written every message that arrived before the step's tick, so the run
+ * lockstep participant, hil-record works on each step only after the
+ * step's fence has delivered every output of the step before, so the run
  * waits for it and the log is complete. In lockstep, event time stamps are
  * simulated time, so lcm-logplayer replays a lockstep run at the pace it
  * would have had in real time. In real time it is a plain recorder.
@@ -92,13 +92,15 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: %s\n", node_name, err->message);
         goto out_node;
     }
-    lcm_subscription_t *sub = lcm_subscribe(hil_node_lcm(node), regex ? regex : ".*", on_any, &r);
-    if (!sub) {
+    /* Through the node, so that in lockstep the fence holds each message
+     * back until its step is over: every participant's output of a step is
+     * written before this recorder acknowledges the next one. */
+    if (hil_node_subscribe_raw(node, regex ? regex : ".*", on_any, &r) != 0) {
         fprintf(stderr, "%s: cannot subscribe '%s'\n", node_name, regex ? regex : ".*");
         goto out_clock;
     }
     /* A step's messages must all fit: LCM drops what overflows a queue. */
-    lcm_subscription_set_queue_capacity(sub, 100000);
+    lcm_subscription_set_queue_capacity(hil_node_last_lcm_subscription(node), 100000);
     hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_RUNNING, NULL);
 
     int rc = hil_clock_wait(r.clk, HIL_CLOCK_NEVER);
@@ -109,7 +111,6 @@ int main(int argc, char **argv)
     else
         status = 0;
     fprintf(stderr, "%s: %ld events, %ld bytes in %s\n", node_name, r.events, r.bytes, out);
-    lcm_unsubscribe(hil_node_lcm(node), sub);
 out_clock:
     hil_clock_destroy(r.clk);
 out_node:

@@ -37,9 +37,9 @@ cleanup() {
 trap cleanup EXIT
 trap 'echo "run: interrupted" >&2; exit 130' INT TERM
 
-# Lockstep's ordering argument needs the set on one CPU (docs/LOCKSTEP.md,
-# "Limits"); a step is a hand-over from process to process, so it is also
-# 2-3x faster there (make bench). HIL_CPUS="" turns pinning off.
+# A lockstep step is a hand-over from process to process: on one CPU it
+# needs no cross-CPU wake-up and the set runs 2-3x faster (make bench:
+# plant_lockstep_rtf vs plant_lockstep_rtf_one_cpu). HIL_CPUS="" turns it off.
 cpus=${HIL_CPUS-0}
 pin=()
 [ -n "$cpus" ] && pin=(taskset -c "$cpus")
