@@ -485,12 +485,47 @@ START_TEST(fence_holds_releases_and_drops)
 }
 END_TEST
 
+/* A negative array count (hostile or corrupt sender): LCM 1.3.1's decoder
+ * then asks malloc for a huge block; it must fail the decode, counted, and
+ * the handler must not run. (Under ASan this needs allocator_may_return_null,
+ * which tools/run-tests.sh sets, as release malloc returns NULL.) */
+START_TEST(negative_count_rejected)
+{
+    GError *err = NULL;
+    hil_node_t *node = hil_node_create("test-negative", "memq://", &err);
+    ck_assert_ptr_nonnull(node);
+    seen_t seen = {0};
+    ck_assert_int_eq(hil_node_subscribe(node, "CAMERA_POSE", HIL_MSG(hil_camera_pose_t), on_pose, &seen), 0);
+    hil_camera_pose_t m;
+    memset(&m, 0, sizeof m);
+    m.seq = 1;
+    m.q_CM[0] = 1.0;
+    int n = hil_camera_pose_t_encoded_size(&m);
+    ck_assert_int_gt(n, 0);
+    uint8_t *buf = g_malloc((gsize)n);
+    ck_assert_int_eq(hil_camera_pose_t_encode(buf, 0, n, &m), n);
+    /* n_tags follows fingerprint, utime, seq, frame_seq (8 bytes each) and
+     * status (1): make it -5, big-endian (the encoder refuses to) */
+    ck_assert_int_eq(buf[33], 0);
+    ck_assert_int_eq(buf[34], 0);
+    buf[33] = 0xff;
+    buf[34] = 0xfb;
+    publish_raw(hil_node_lcm(node), "CAMERA_POSE", buf, n);
+    ck_assert_int_ge(hil_node_handle(node, 0), 0);
+    ck_assert_int_eq(seen.calls, 0);
+    ck_assert_int_eq(hil_node_rejects(node, HIL_REJECT_DECODE), 1);
+    g_free(buf);
+    hil_node_destroy(node);
+}
+END_TEST
+
 static Suite *node_suite(void)
 {
     Suite *s = suite_create("node");
     TCase *tc = tcase_create("rejects");
     tcase_add_test(tc, rejects_memq);
     tcase_add_test(tc, fence_holds_releases_and_drops);
+    tcase_add_test(tc, negative_count_rejected);
     tcase_add_test(tc, rejects_udp);
     tcase_add_test(tc, publish_typed);
     tcase_add_test(tc, create_fails_cleanly);

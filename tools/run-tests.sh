@@ -8,6 +8,10 @@ export HIL_ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 # Tests use an LCM URL of their own (ttl=0: never leaves this host), so a rig
 # running on the default URL does not hear them.
 export LCM_DEFAULT_URL="${HIL_TEST_LCM_URL:-udpm://239.255.76.68:7668?ttl=0}"
+# Under ASan, a huge malloc (LCM's decoder given a negative array count by a
+# hostile message) returns NULL, as release malloc does, instead of aborting:
+# the decode then fails and is counted (tests/test_node.c).
+export ASAN_OPTIONS="allocator_may_return_null=1${ASAN_OPTIONS:+:$ASAN_OPTIONS}"
 pass=0; fail=0; failed=()
 for t in "$@"; do
   name=$(basename "$t")
