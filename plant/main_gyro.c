@@ -1,8 +1,8 @@
 /* hil-gyro: the carrier's gyro and attitude solution (plant/gyro.h).
  * PLANT_TRUTH in, GYRO out at the configured rate, one sample per new truth
  * and stamped with that truth's sample time. Exit: 0 on SIGINT/SIGTERM or
- * the clock's STOP; 2 on a bad command line or config, or a clock ABORT;
- * 1 when LCM fails. */
+ * the clock's STOP; 2 on a bad command line or config; 1 when LCM fails
+ * or on a clock ABORT. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -73,7 +73,7 @@ int main(int argc, char **argv)
                    "factor, quantisation; attitude solution with noise) out "
                    "(docs/JOINTS_GYRO.md).\n"
                    "Exit: 0 on SIGINT/SIGTERM or the clock's STOP; 2 on a bad command line or "
-                   "config, or a clock ABORT; 1 when LCM fails.",
+                   "config; 1 when LCM fails or on a clock ABORT.",
         .entries = entries,
         .options = HIL_CLI_NODE | HIL_CLI_SEED,
         .seed_help = "Seed of the gyro and attitude noise (default 1)",
@@ -149,5 +149,5 @@ int main(int argc, char **argv)
     hil_clock_destroy(a.clk);
     hil_node_destroy(node);
     gyro_destroy(gyro);
-    return rc == HIL_CLOCK_ABORT ? 2 : 0;
+    return rc == HIL_CLOCK_ABORT ? 1 : 0;
 }

@@ -1,8 +1,8 @@
 /* hil-joints: the joint electronic simulator process (plant/joints.h).
  * JOINT_CMD + PLANT_TRUTH in; JOINT_TORQUE (to the plant) and JOINT_STATE
  * (to the controller) out every control cycle. Exit: 0 on SIGINT/SIGTERM
- * or the clock's STOP; 2 on a bad command line or config, or a clock
- * ABORT; 1 when LCM fails. */
+ * or the clock's STOP; 2 on a bad command line or config; 1 when LCM
+ * fails or on a clock ABORT. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -101,7 +101,7 @@ int main(int argc, char **argv)
         .summary = "Velocity servo per joint on a 25 ms cycle: JOINT_CMD and PLANT_TRUTH in, "
                    "JOINT_TORQUE and JOINT_STATE out (docs/JOINTS_GYRO.md).\n"
                    "Exit: 0 on SIGINT/SIGTERM or the clock's STOP; 2 on a bad command line or "
-                   "config, or a clock ABORT; 1 when LCM fails.",
+                   "config; 1 when LCM fails or on a clock ABORT.",
         .entries = entries,
         .options = HIL_CLI_NODE | HIL_CLI_SEED,
         .seed_help = "Seed of the rate noise (default 1)",
@@ -187,5 +187,5 @@ int main(int argc, char **argv)
     hil_clock_destroy(a.clk);
     hil_node_destroy(a.node);
     joints_destroy(a.joints);
-    return rc == HIL_CLOCK_ABORT ? 2 : 0;
+    return rc == HIL_CLOCK_ABORT ? 1 : 0;
 }

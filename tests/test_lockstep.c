@@ -170,7 +170,7 @@ START_TEST(missing_participant_named)
     ck_assert_msg(strstr(err, "ghost") && strstr(err, "step 0") && !strstr(err, "link_a"), "master said: %s", err);
     ck_assert_int_eq(strchr(err, '\n') - err + 1, (long)strlen(err)); /* one line */
     g_free(err);
-    ck_assert_int_eq(tp_wait(a, 2000000, NULL), 2); /* ABORT -> non-zero */
+    ck_assert_int_eq(tp_wait(a, 2000000, NULL), 1); /* ABORT: a run-time failure */
 }
 END_TEST
 
@@ -192,7 +192,7 @@ START_TEST(participant_dies_mid_run)
     char *err = tp_read(tmpdir, "master", "err");
     ck_assert_msg(strstr(err, "from: link_b") && !strstr(err, "step 0 ("), "master said: %s", err);
     g_free(err);
-    ck_assert_int_eq(tp_wait(a, 2000000, NULL), 2);
+    ck_assert_int_eq(tp_wait(a, 2000000, NULL), 1);
 }
 END_TEST
 

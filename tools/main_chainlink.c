@@ -59,7 +59,7 @@ int main(int argc, char **argv)
         .prog = "hil-chainlink",
         .parameter = "- diagnostic lockstep participant (tests of the clock protocol)",
         .summary = "Publishes OUT every PERIOD: a deterministic function of the last IN and the "
-                   "time. Not part of the rig. Exit: 0 on STOP or SIGINT/SIGTERM, 2 on ABORT.",
+                   "time. Not part of the rig. Exit: 0 on STOP or SIGINT/SIGTERM, 1 on ABORT.",
         .entries = entries,
         .options = HIL_CLI_LCM_URL | HIL_CLI_CLOCK,
         .clock_short = 'c',
@@ -116,5 +116,5 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: clock aborted at t=%.6f s\n", node_name, (double)hil_clock_now(clk) * 1e-6);
     hil_clock_destroy(clk);
     hil_node_destroy(node);
-    return rc == HIL_CLOCK_ABORT ? 2 : 0;
+    return rc == HIL_CLOCK_ABORT ? 1 : 0;
 }

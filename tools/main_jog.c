@@ -2,8 +2,8 @@
  * config/jog/NAME.ini), to exercise the joints and the plant without the
  * controller. At the end of the profile it publishes MODE_HOLD; in real
  * time it then exits 0, in lockstep it idles (acknowledging steps) until
- * the master's STOP and exits 0 then. 2 on a bad command line or profile,
- * or a clock ABORT; 1 when LCM fails. */
+ * the master's STOP and exits 0 then. 2 on a bad command line or profile;
+ * 1 when LCM fails or on a clock ABORT. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -47,8 +47,8 @@ int main(int argc, char **argv)
         .summary = "Stands in for the controller: JOINT_CMD at the profile's rate, rates from "
                    "its segments or sinusoids, then MODE_HOLD at the end.\n"
                    "Exit: 0 at the end of the profile (lockstep: at the master's STOP after it) "
-                   "or on SIGINT/SIGTERM; 2 on a bad command line or profile, or a clock ABORT; "
-                   "1 when LCM fails.",
+                   "or on SIGINT/SIGTERM; 2 on a bad command line or profile; 1 when LCM fails or "
+                   "on a clock ABORT.",
         .entries = entries,
         .options = HIL_CLI_NODE,
     };
@@ -113,5 +113,5 @@ int main(int argc, char **argv)
     hil_node_heartbeat(node, hil_clock_now(clk), 0);
     hil_clock_destroy(clk);
     hil_node_destroy(node);
-    return rc == HIL_CLOCK_ABORT ? 2 : 0;
+    return rc == HIL_CLOCK_ABORT ? 1 : 0;
 }
