@@ -6,25 +6,12 @@
 #include <string.h>
 
 #include "common/hil_linalg.h"
+#include "tests/testrand.h"
 
 #define MX HIL_LA_MAX
 
 /* ---- helpers (row-major, as the API) --------------------------------------- */
 
-static uint64_t rng_state;
-static void rng_seed(uint64_t s)
-{
-    rng_state = s ? s : 1;
-}
-/* xorshift64*: uniform in [-1, 1) */
-static double rnd(void)
-{
-    rng_state ^= rng_state >> 12;
-    rng_state ^= rng_state << 25;
-    rng_state ^= rng_state >> 27;
-    uint64_t r = rng_state * 2685821657736338717ULL;
-    return (double)(r >> 11) / 9007199254740992.0 * 2.0 - 1.0;
-}
 static void rnd_fill(double *a, int count)
 {
     for (int i = 0; i < count; i++)

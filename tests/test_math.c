@@ -9,26 +9,13 @@
 #include <stdlib.h>
 
 #include "common/hil_math.h"
+#include "tests/testrand.h"
 
 #define N_SAMPLES 20000
 #define PI 3.14159265358979323846
 
 /* ---- helpers ------------------------------------------------------------------ */
 
-static uint64_t rng_state;
-static void rng_seed(uint64_t s)
-{
-    rng_state = s ? s : 1;
-}
-/* xorshift64*: uniform in [-1, 1) */
-static double rnd(void)
-{
-    rng_state ^= rng_state >> 12;
-    rng_state ^= rng_state << 25;
-    rng_state ^= rng_state >> 27;
-    uint64_t r = rng_state * 2685821657736338717ULL;
-    return (double)(r >> 11) / 9007199254740992.0 * 2.0 - 1.0;
-}
 static hil_vec3_t rnd_v3(double scale)
 {
     return hil_v3(scale * rnd(), scale * rnd(), scale * rnd());
