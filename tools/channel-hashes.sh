@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# SHA-256 of each data channel's payloads in a plant-side lockstep run:
+# hil-clock + hil-plant + hil-joints + hil-gyro + hil-jog, recorded by
+# hil-record (a participant, so the log is complete). Two builds that print
+# the same lines publish byte-identical payloads (e.g. before and after a
+# refactoring). HEARTBEAT (pid) and CLOCK (join resends) are not
+# deterministic and are left out.
+#
+#   tools/channel-hashes.sh BIN_DIR [DURATION_S] [LCM_URL]
+#
+# Output: one line per channel, "CHANNEL COUNT SHA256". Exit 0, or the
+# first non-zero exit status of a process of the run.
+set -euo pipefail
+bin=${1:?usage: channel-hashes.sh BIN_DIR [DURATION_S] [LCM_URL]}
+duration=${2:-6}
+url=${3:-"udpm://239.255.76.67:$((7700 + RANDOM % 200))?ttl=0"}
+here=$(cd "$(dirname "$0")/.." && pwd)
+cd "$here"
+dir=$(mktemp -d /tmp/hil-hashes.XXXXXX)
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+  rm -rf "$dir"
+}
+trap cleanup EXIT
+
+start() {
+  local name=$1; shift
+  "$@" --lcm-url="$url" >"$dir/$name.log" 2>&1 &
+  pids+=($!)
+}
+start record "$bin/hil-record" --clock=lockstep --out="$dir/run.lcmlog"
+start plant "$bin/hil-plant" --clock=lockstep
+start joints "$bin/hil-joints" --clock=lockstep --seed=11
+start gyro "$bin/hil-gyro" --clock=lockstep --seed=7
+start jog "$bin/hil-jog" --clock=lockstep --config=config/jog/step.ini
+rc=0
+"$bin/hil-clock" --lcm-url="$url" --quiet --timeout=20 \
+  --participants=hil-record,hil-plant,hil-joints,hil-gyro,hil-jog --duration="$duration" || rc=$?
+for p in "${pids[@]}"; do wait "$p" || rc=$((rc ? rc : $?)); done
+pids=()
+if [ "$rc" -ne 0 ]; then
+  cat "$dir"/*.log >&2
+  exit "$rc"
+fi
+
+# The lcm-logger format: per event sync word 0xEDA1DA01, int64 event
+# number, int64 timestamp, int32 channel length, int32 data length (all big
+# endian), channel, data.
+python3 - "$dir/run.lcmlog" <<'EOF'
+import hashlib, struct, sys
+keep = ["PLANT_TRUTH", "JOINT_TORQUE", "JOINT_STATE", "GYRO", "JOINT_CMD"]
+sums = {c: hashlib.sha256() for c in keep}
+count = dict.fromkeys(keep, 0)
+data = open(sys.argv[1], "rb").read()
+off = 0
+while off + 28 <= len(data):
+    sync, _num, _ts, clen, dlen = struct.unpack_from(">IqqII", data, off)
+    if sync != 0xEDA1DA01:
+        sys.exit("bad sync word at offset %d" % off)
+    off += 28
+    ch = data[off:off + clen].decode()
+    off += clen
+    if ch in sums:
+        sums[ch].update(data[off:off + dlen])
+        count[ch] += 1
+    off += dlen
+for c in keep:
+    print(c, count[c], sums[c].hexdigest())
+EOF
