@@ -1,0 +1,171 @@
+/* The process skeleton (common/hil_proc.h). */
+#include "common/hil_proc.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+
+#include "hil/hil_heartbeat_t.h"
+
+#define HIL_PROC_HEARTBEAT_US 1000000
+
+struct hil_proc {
+    const hil_proc_def_t *def;
+    hil_cli_t cli;
+    hil_node_t *node;
+    hil_clock_t *clk;
+    int failed;
+};
+
+const hil_cli_t *hil_proc_cli(const hil_proc_t *p)
+{
+    return &p->cli;
+}
+
+const char *hil_proc_name(const hil_proc_t *p)
+{
+    return p->cli.name;
+}
+
+hil_node_t *hil_proc_node(hil_proc_t *p)
+{
+    return p->node;
+}
+
+hil_clock_t *hil_proc_clock(hil_proc_t *p)
+{
+    return p->clk;
+}
+
+int64_t hil_proc_now(const hil_proc_t *p)
+{
+    return p->clk ? hil_clock_now(p->clk) : 0;
+}
+
+int hil_proc_publish(hil_proc_t *p, const char *channel, const hil_msg_type_t *type, const void *msg)
+{
+    if (hil_node_publish(p->node, channel, type, msg) == 0)
+        return 0;
+    fprintf(stderr, "%s: publish on %s failed\n", hil_proc_name(p), channel);
+    p->failed = 1;
+    return -1;
+}
+
+void hil_proc_fail(hil_proc_t *p, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    g_autofree gchar *msg = g_strdup_vprintf(fmt, ap);
+    va_end(ap);
+    fprintf(stderr, "%s: %s\n", hil_proc_name(p), msg);
+    p->failed = 1;
+}
+
+int hil_proc_read_config(const char *path, int (*read)(hil_config_t *cfg, void *out, GError **err), void *out,
+                         GError **err)
+{
+    hil_config_t *c = hil_config_load(path, err);
+    if (!c)
+        return -1;
+    int rc = read(c, out, err) != 0 || hil_config_finish(c, err) != 0 ? -1 : 0;
+    hil_config_destroy(c);
+    return rc;
+}
+
+/* The option strings GLib allocated into the process's entries. */
+static void free_option_strings(const GOptionEntry *e)
+{
+    for (; e && e->long_name; e++) {
+        if (e->arg == G_OPTION_ARG_STRING || e->arg == G_OPTION_ARG_FILENAME)
+            g_clear_pointer((gchar **)e->arg_data, g_free);
+        else if (e->arg == G_OPTION_ARG_STRING_ARRAY || e->arg == G_OPTION_ARG_FILENAME_ARRAY)
+            g_clear_pointer((gchar ***)e->arg_data, g_strfreev);
+    }
+}
+
+/* Steps 3 and 4 of hil_proc_main(); returns the exit status. */
+static int run(hil_proc_t *p, void *app)
+{
+    const hil_proc_def_t *def = p->def;
+    const char *name = hil_proc_name(p);
+    g_autoptr(GError) err = NULL;
+    p->node = hil_node_create(name, p->cli.lcm_url, &err);
+    if (!p->node) {
+        fprintf(stderr, "%s: %s\n", name, err->message);
+        return HIL_EXIT_FAILURE;
+    }
+    for (const hil_proc_sub_t *s = def->subs; s && s->channel; s++)
+        if (hil_node_subscribe_flags(p->node, s->channel, s->type, s->flags, s->handler, app) != 0) {
+            fprintf(stderr, "%s: cannot subscribe %s\n", name, s->channel);
+            return HIL_EXIT_FAILURE;
+        }
+    if (def->connect) {
+        int rc = def->connect(p, app, &err);
+        if (rc != 0) {
+            fprintf(stderr, "%s: %s\n", name, err ? err->message : "cannot connect");
+            return rc;
+        }
+    }
+    p->clk = hil_clock_create(p->node, p->cli.clock, &err);
+    if (!p->clk) {
+        fprintf(stderr, "%s: %s\n", name, err->message);
+        return HIL_EXIT_FAILURE;
+    }
+    const int64_t hb_us = def->heartbeat_us > 0 ? def->heartbeat_us : HIL_PROC_HEARTBEAT_US;
+    hil_node_heartbeat(p->node, hil_clock_now(p->clk), hb_us); /* up, signals handled */
+
+    int rc;
+    if (!def->step) {
+        rc = hil_clock_wait(p->clk, HIL_CLOCK_NEVER);
+    } else {
+        int64_t next = hil_clock_now(p->clk);
+        while ((rc = hil_clock_wait(p->clk, next)) == HIL_CLOCK_OK) {
+            int64_t now = hil_clock_now(p->clk);
+            next = def->step(p, app, now);
+            if (p->failed || next == HIL_PROC_DONE)
+                break;
+            hil_node_heartbeat(p->node, now, hb_us);
+        }
+    }
+    int status = HIL_EXIT_OK;
+    if (p->failed) {
+        status = HIL_EXIT_FAILURE;
+    } else if (rc == HIL_CLOCK_ABORT) {
+        fprintf(stderr, "%s: clock aborted at t=%.6f s\n", name, (double)hil_clock_now(p->clk) * 1e-6);
+        status = HIL_EXIT_FAILURE;
+    }
+    if (def->finish)
+        status = def->finish(p, app, status);
+    hil_node_set_state(p->node, HIL_HEARTBEAT_T_STATE_STOPPING, NULL);
+    hil_node_heartbeat(p->node, hil_clock_now(p->clk), 0);
+    return status;
+}
+
+int hil_proc_main(const hil_proc_def_t *def, void *app, int argc, char **argv)
+{
+    hil_proc_t p = {.def = def, .cli = def->cli};
+    int status;
+    if (hil_cli_parse(&p.cli, &argc, &argv) != 0) {
+        status = HIL_EXIT_USAGE;
+        goto out_cli;
+    }
+    if (def->configure) {
+        g_autoptr(GError) err = NULL;
+        status = def->configure(&p, app, &err);
+        if (status != 0) {
+            fprintf(stderr, "%s: %s\n", hil_proc_name(&p), err ? err->message : "bad configuration");
+            goto out_app;
+        }
+    }
+    status = run(&p, app);
+    if (p.clk)
+        hil_clock_destroy(p.clk);
+    if (p.node)
+        hil_node_destroy(p.node);
+out_app:
+    if (def->destroy)
+        def->destroy(app);
+out_cli:
+    hil_cli_clear(&p.cli);
+    free_option_strings(def->cli.entries);
+    return status;
+}

@@ -1,0 +1,292 @@
+/* The process skeleton (common/hil_proc.h), in-process on memq://: the
+ * order of the callbacks, the loop's due times, the table's subscriptions,
+ * exit statuses by path (clean end, failure, bad command line, bad
+ * config, signal), teardown on every path (callbacks called once, option
+ * strings freed; LeakSanitizer checks the rest), and the config helper. */
+#include <check.h>
+#include <glib.h>
+#include <glib/gstdio.h>
+#include <signal.h>
+#include <string.h>
+
+#include "common/hil_proc.h"
+#include "hil/hil_joint_cmd_t.h"
+#include "tests/testrand.h"
+
+typedef struct app {
+    gchar *str_opt; /* --str */
+    gint64 steps_wanted;
+    gint64 fail_at, stop_at; /* step numbers (1-based); 0: never */
+    gint64 period_us;
+    int configure_rc, connect_rc, finish_override;
+
+    int n_configure, n_connect, n_finish, n_destroy, finish_status;
+    int seen_node_in_configure, seen_node_in_connect;
+    char str_seen[64];
+    int64_t steps, nowlist_ok, prev_now;
+    int64_t received, last_seq, out_seq;
+} app_t;
+
+static hil_reject_t on_in(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)recv_utime;
+    const hil_joint_cmd_t *m = msg;
+    app_t *a = user;
+    if (m->seq != a->last_seq + 1)
+        return HIL_REJECT_REORDER;
+    a->last_seq = m->seq;
+    a->received++;
+    return HIL_ACCEPT;
+}
+
+static int configure(hil_proc_t *p, void *app, GError **err)
+{
+    app_t *a = app;
+    a->n_configure++;
+    a->seen_node_in_configure = hil_proc_node(p) != NULL;
+    g_strlcpy(a->str_seen, a->str_opt ? a->str_opt : "", sizeof a->str_seen);
+    a->last_seq = -1;
+    if (a->configure_rc)
+        g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "test.ini:3: [x] y: expected z, got 'w'");
+    return a->configure_rc;
+}
+
+static int connect_cb(hil_proc_t *p, void *app, GError **err)
+{
+    app_t *a = app;
+    a->n_connect++;
+    a->seen_node_in_connect = hil_proc_node(p) != NULL && hil_proc_clock(p) == NULL;
+    if (a->connect_rc)
+        g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "cannot connect (test)");
+    return a->connect_rc;
+}
+
+static int64_t step(hil_proc_t *p, void *app, int64_t now)
+{
+    app_t *a = app;
+    a->steps++;
+    /* due times are honoured: never earlier than asked */
+    if (a->steps == 1 || now >= a->prev_now + a->period_us)
+        a->nowlist_ok++;
+    a->prev_now = now;
+    hil_joint_cmd_t m = {.utime = now, .seq = a->out_seq++};
+    HIL_PROC_PUBLISH(p, "TEST_IN", hil_joint_cmd_t, &m);
+    if (a->steps == a->fail_at)
+        hil_proc_fail(p, "failing at step %" G_GINT64_FORMAT " (test)", a->steps);
+    if (a->steps == a->stop_at)
+        raise(SIGTERM);
+    if (a->steps >= a->steps_wanted)
+        return HIL_PROC_DONE;
+    return now + a->period_us;
+}
+
+static int finish(hil_proc_t *p, void *app, int status)
+{
+    app_t *a = app;
+    (void)p;
+    a->n_finish++;
+    a->finish_status = status;
+    return a->finish_override ? a->finish_override : status;
+}
+
+static void destroy(void *app)
+{
+    ((app_t *)app)->n_destroy++;
+}
+
+static const hil_proc_sub_t subs[] = {
+    {"TEST_IN", HIL_MSG(hil_joint_cmd_t), on_in, 0},
+    {NULL, NULL, NULL, 0},
+};
+
+/* Run the skeleton with the given extra arguments; returns the status. */
+static int run(app_t *a, const char *extra)
+{
+    GOptionEntry entries[] = {
+        {"str", 0, 0, G_OPTION_ARG_STRING, &a->str_opt, "A string option", "S"},
+        {NULL, 0, 0, 0, NULL, NULL, NULL},
+    };
+    const hil_proc_def_t def = {
+        .cli = {.prog = "test-proc", .parameter = "- test", .entries = entries, .options = HIL_CLI_NODE},
+        .subs = subs,
+        .configure = configure,
+        .connect = connect_cb,
+        .step = step,
+        .finish = finish,
+        .destroy = destroy,
+        .heartbeat_us = 1000,
+    };
+    g_autofree gchar *cmd = g_strdup_printf("test-proc --lcm-url=memq:// --clock=realtime %s", extra ? extra : "");
+    gchar **argv = NULL;
+    int argc = 0;
+    ck_assert(g_shell_parse_argv(cmd, &argc, &argv, NULL));
+    char **args = g_new0(char *, (size_t)argc + 1); /* GLib reorders the array it is given */
+    memcpy(args, argv, sizeof(char *) * (size_t)argc);
+    int rc = hil_proc_main(&def, a, argc, args);
+    g_free(args);
+    g_strfreev(argv);
+    return rc;
+}
+
+static void app_init(app_t *a, int64_t steps, int64_t period_us)
+{
+    memset(a, 0, sizeof *a);
+    a->steps_wanted = steps;
+    a->period_us = period_us;
+}
+
+/* Over random step counts and periods: every step runs, no earlier than its
+ * due time, what a step publishes reaches the table's handler in order (all
+ * but the last step's), the callbacks run once each, the exit is clean. */
+START_TEST(loop_runs_steps_delivers_and_tears_down)
+{
+    for (uint64_t seed = 1; seed <= 8; seed++) {
+        rng_seed(seed);
+        app_t a;
+        int64_t n = 1 + (int64_t)((rnd() + 1.0) * 12.0);
+        int64_t period = 200 + (int64_t)((rnd() + 1.0) * 1500.0);
+        app_init(&a, n, period);
+        g_autofree gchar *arg = g_strdup_printf("--str=s%" G_GUINT64_FORMAT, seed);
+        int rc = run(&a, arg);
+        ck_assert_int_eq(rc, HIL_EXIT_OK);
+        ck_assert_int_eq(a.steps, n);
+        ck_assert_int_eq(a.nowlist_ok, n);
+        ck_assert_int_eq(a.received, n - 1);
+        ck_assert_int_eq(a.last_seq, n - 2);
+        ck_assert_int_eq(a.n_configure, 1);
+        ck_assert_int_eq(a.n_connect, 1);
+        ck_assert_int_eq(a.n_finish, 1);
+        ck_assert_int_eq(a.n_destroy, 1);
+        ck_assert_int_eq(a.finish_status, HIL_EXIT_OK);
+        ck_assert(!a.seen_node_in_configure); /* configure runs before the bus */
+        ck_assert(a.seen_node_in_connect);    /* connect between node and clock */
+        g_autofree gchar *want = g_strdup_printf("s%" G_GUINT64_FORMAT, seed);
+        ck_assert_str_eq(a.str_seen, want);
+        ck_assert_ptr_null(a.str_opt); /* the skeleton freed the option string */
+    }
+}
+END_TEST
+
+START_TEST(bad_command_line_is_usage_and_runs_nothing)
+{
+    app_t a;
+    app_init(&a, 3, 1000);
+    ck_assert_int_eq(run(&a, "--bogus"), HIL_EXIT_USAGE);
+    ck_assert_int_eq(a.n_configure + a.n_connect + a.n_finish + a.n_destroy + (int)a.steps, 0);
+    app_init(&a, 3, 1000);
+    ck_assert_int_eq(run(&a, "--str=x --clock=sometimes"), HIL_EXIT_USAGE);
+    ck_assert_int_eq(a.n_configure, 0);
+    ck_assert_ptr_null(a.str_opt); /* freed on this path too */
+}
+END_TEST
+
+START_TEST(bad_config_is_usage_destroy_still_called)
+{
+    app_t a;
+    app_init(&a, 3, 1000);
+    a.configure_rc = HIL_EXIT_USAGE;
+    ck_assert_int_eq(run(&a, "--str=y"), HIL_EXIT_USAGE);
+    ck_assert_int_eq(a.n_configure, 1);
+    ck_assert_int_eq(a.n_destroy, 1);
+    ck_assert_int_eq(a.n_connect + a.n_finish + (int)a.steps, 0);
+    ck_assert_ptr_null(a.str_opt);
+
+    app_init(&a, 3, 1000);
+    a.connect_rc = HIL_EXIT_FAILURE;
+    ck_assert_int_eq(run(&a, NULL), HIL_EXIT_FAILURE);
+    ck_assert_int_eq(a.n_connect, 1);
+    ck_assert_int_eq(a.n_destroy, 1);
+    ck_assert_int_eq(a.n_finish + (int)a.steps, 0);
+}
+END_TEST
+
+/* A failure in step k ends the loop after step k with status 1, and the
+ * finish callback sees (and may change) it. */
+START_TEST(run_time_failure_is_1)
+{
+    for (int64_t k = 1; k <= 5; k++) {
+        app_t a;
+        app_init(&a, 10, 500);
+        a.fail_at = k;
+        ck_assert_int_eq(run(&a, NULL), HIL_EXIT_FAILURE);
+        ck_assert_int_eq(a.steps, k);
+        ck_assert_int_eq(a.finish_status, HIL_EXIT_FAILURE);
+        ck_assert_int_eq(a.n_destroy, 1);
+    }
+    app_t a;
+    app_init(&a, 4, 500);
+    a.finish_override = 3;
+    ck_assert_int_eq(run(&a, NULL), 3);
+    ck_assert_int_eq(a.finish_status, HIL_EXIT_OK);
+}
+END_TEST
+
+/* SIGTERM during step k: the clock's next wait returns STOP, exit 0. */
+START_TEST(signal_is_clean_stop)
+{
+    app_t a;
+    app_init(&a, 100, 500);
+    a.stop_at = 3;
+    ck_assert_int_eq(run(&a, NULL), HIL_EXIT_OK);
+    ck_assert_int_eq(a.steps, 3);
+    ck_assert_int_eq(a.n_finish, 1);
+    ck_assert_int_eq(a.finish_status, HIL_EXIT_OK);
+    ck_assert_int_eq(a.n_destroy, 1);
+}
+END_TEST
+
+typedef struct kv {
+    double x;
+} kv_t;
+
+static int read_kv(hil_config_t *c, void *out, GError **err)
+{
+    return hil_config_get_double(c, "g", "x", &((kv_t *)out)->x, err);
+}
+
+START_TEST(read_config_loads_reads_and_finishes)
+{
+    g_autofree gchar *dir = g_dir_make_tmp("hil-test-proc-XXXXXX", NULL);
+    ck_assert_ptr_nonnull(dir);
+    g_autofree gchar *good = g_build_filename(dir, "good.ini", NULL);
+    g_autofree gchar *typo = g_build_filename(dir, "typo.ini", NULL);
+    ck_assert(g_file_set_contents(good, "[g]\nx = 2.5\n", -1, NULL));
+    ck_assert(g_file_set_contents(typo, "[g]\nx = 1\nxx = 2\n", -1, NULL));
+    kv_t kv = {0};
+    GError *err = NULL;
+    ck_assert_int_eq(hil_proc_read_config(good, read_kv, &kv, &err), 0);
+    ck_assert_ptr_null(err);
+    ck_assert(kv.x == 2.5);
+    ck_assert_int_eq(hil_proc_read_config(typo, read_kv, &kv, &err), -1);
+    ck_assert_ptr_nonnull(err);
+    g_autofree gchar *want = g_strdup_printf("%s:3: [g] xx", typo);
+    ck_assert_msg(g_str_has_prefix(err->message, want), "got: %s", err->message);
+    g_clear_error(&err);
+    g_autofree gchar *none = g_build_filename(dir, "none.ini", NULL);
+    ck_assert_int_eq(hil_proc_read_config(none, read_kv, &kv, &err), -1);
+    ck_assert_ptr_nonnull(err);
+    g_clear_error(&err);
+    g_unlink(good);
+    g_unlink(typo);
+    g_rmdir(dir);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("proc");
+    TCase *tc = tcase_create("core");
+    tcase_set_timeout(tc, 60);
+    tcase_add_test(tc, loop_runs_steps_delivers_and_tears_down);
+    tcase_add_test(tc, bad_command_line_is_usage_and_runs_nothing);
+    tcase_add_test(tc, bad_config_is_usage_destroy_still_called);
+    tcase_add_test(tc, run_time_failure_is_1);
+    tcase_add_test(tc, signal_is_clean_stop);
+    tcase_add_test(tc, read_config_loads_reads_and_finishes);
+    suite_add_tcase(s, tc);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed ? 1 : 0;
+}
