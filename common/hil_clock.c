@@ -2,6 +2,9 @@
  * The lockstep participant side of docs/LOCKSTEP.md. */
 #include "common/hil_clock.h"
 
+#include "common/hil_fence.h"
+#include "common/hil_time.h"
+
 #include <errno.h>
 #include <stdio.h>
 #include <string.h>
@@ -48,13 +51,6 @@ struct hil_clock {
 static GQuark hil_clock_error_quark(void)
 {
     return g_quark_from_static_string("hil-clock-error");
-}
-
-static int64_t mono_us(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
 }
 
 /* Only records the tick: acks and the process's work happen outside LCM's
@@ -121,7 +117,7 @@ hil_clock_t *hil_clock_create(hil_node_t *node, hil_clock_mode_t mode, GError **
     clk->ack_seq = g_array_new(FALSE, FALSE, sizeof(int64_t));
     struct timespec rt;
     clock_gettime(CLOCK_REALTIME, &rt);
-    clk->mono_to_epoch_us = (int64_t)rt.tv_sec * 1000000 + rt.tv_nsec / 1000 - mono_us();
+    clk->mono_to_epoch_us = (int64_t)rt.tv_sec * 1000000 + rt.tv_nsec / 1000 - hil_mono_us();
     if (mode == HIL_CLOCK_LOCKSTEP &&
         hil_node_subscribe_flags(node, "CLOCK", HIL_MSG(hil_clock_tick_t), HIL_SUB_NO_SEQ_CHECK, on_tick, clk) != 0) {
         g_set_error(err, hil_clock_error_quark(), 2, "%s: cannot subscribe CLOCK", hil_node_name(node));
@@ -155,7 +151,7 @@ hil_clock_mode_t hil_clock_mode(const hil_clock_t *clk)
 int64_t hil_clock_now(const hil_clock_t *clk)
 {
     if (clk->mode == HIL_CLOCK_REALTIME)
-        return mono_us() + clk->mono_to_epoch_us;
+        return hil_mono_us() + clk->mono_to_epoch_us;
     return clk->now;
 }
 
@@ -240,12 +236,12 @@ static int apply_fence(hil_clock_t *clk, int64_t tick_seq)
     const int64_t *seq = (const int64_t *)(const void *)clk->fence_seq->data;
     int n = (int)clk->fence_ch->len;
     hil_node_fence_allow(clk->node, n, ch, seq, tick_seq);
-    int64_t start = mono_us();
+    int64_t start = hil_mono_us();
     const char *missing = NULL;
     while (!hil_node_fence_satisfied(clk->node, n, ch, seq, &missing)) {
         if (hil_node_should_stop(clk->node))
             return HIL_CLOCK_STOP;
-        if (mono_us() - start > HIL_CLOCK_FENCE_TIMEOUT_US) {
+        if (hil_mono_us() - start > HIL_CLOCK_FENCE_TIMEOUT_US) {
             fprintf(stderr, "%s: step %" G_GINT64_FORMAT ": no %s within %d s (lost on the way?)\n",
                     hil_node_name(clk->node), tick_seq, missing, HIL_CLOCK_FENCE_TIMEOUT_US / 1000000);
             return HIL_CLOCK_ABORT;

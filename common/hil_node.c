@@ -1,5 +1,7 @@
 /* One testbed process on the LCM bus (common/hil_node.h). */
 #include "common/hil_node.h"
+#include "common/hil_fence.h"
+#include "common/hil_time.h"
 
 #include <errno.h>
 #include <math.h>
@@ -472,13 +474,6 @@ int hil_node_publish(hil_node_t *node, const char *channel, const hil_msg_type_t
     return rc;
 }
 
-static int64_t mono_us(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
-}
-
 /* Upper bound on messages dispatched per call, so that a flood on the bus
  * cannot keep the caller from its own work forever. */
 #define HIL_NODE_DRAIN_MAX 1000
@@ -487,9 +482,9 @@ int hil_node_handle(hil_node_t *node, int timeout_ms)
 {
     int handled = 0;
     node->break_dispatch = 0;
-    int64_t deadline = mono_us() + (int64_t)(timeout_ms > 0 ? timeout_ms : 0) * 1000;
+    int64_t deadline = hil_mono_us() + (int64_t)(timeout_ms > 0 ? timeout_ms : 0) * 1000;
     for (;;) {
-        int64_t left_us = deadline - mono_us();
+        int64_t left_us = deadline - hil_mono_us();
         int wait_ms = handled > 0 || left_us <= 0 ? 0 : (int)((left_us + 999) / 1000);
         errno = 0;
         int r = lcm_handle_timeout(node->lcm, wait_ms);

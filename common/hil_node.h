@@ -17,23 +17,13 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "common/hil_valid.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-/* Reject reasons; the values index heartbeat_t.rejects (REJECT_* there). */
-typedef enum hil_reject {
-    HIL_ACCEPT = -1,
-    HIL_REJECT_DECODE = 0,
-    HIL_REJECT_FINGERPRINT = 1,
-    HIL_REJECT_NONFINITE = 2,
-    HIL_REJECT_RANGE = 3,
-    HIL_REJECT_SIZE = 4,
-    HIL_REJECT_DUPLICATE = 5,
-    HIL_REJECT_REORDER = 6,
-    HIL_REJECT_STALE = 7,
-    HIL_REJECT_N = 8
-} hil_reject_t;
+/* Reject reasons: hil_reject_t, HIL_ACCEPT, HIL_REJECT_* (common/hil_valid.h). */
 
 const char *hil_reject_name(hil_reject_t r);
 
@@ -151,25 +141,6 @@ int hil_node_subscribe_raw(hil_node_t *node, const char *regex, lcm_msg_handler_
 /* LCM's handle of the node's most recent subscription, e.g. for
  * lcm_subscription_set_queue_capacity(); NULL if there is none. */
 lcm_subscription_t *hil_node_last_lcm_subscription(hil_node_t *node);
-
-/* ---- lockstep fence: used by hil_clock.c (docs/LOCKSTEP.md, "Fence") ----
- * Once enabled, a message of a project type is delivered only when a tick's
- * fence has allowed its channel up to its seq; until then it is held back
- * (copied) in arrival order. Held over two ticks, it is dropped as stale
- * (it does not come from the lockstep set). CLOCK and CLOCK_ACK are exempt. */
-void hil_node_fence_enable(hil_node_t *node);
-/* What this node published since the last call (CLOCK_ACK excepted): per
- * channel, sorted by name, the seq of its last message. The arrays belong
- * to node and stay valid until the next call. Returns their length. */
-int hil_node_fence_take_published(hil_node_t *node, char ***channels, int64_t **seqs);
-/* Allow channels up to seqs (cumulative) and deliver, in arrival order, the
- * held-back messages that are now allowed; tick_seq dates the rest. */
-void hil_node_fence_allow(hil_node_t *node, int n, char *const *channels, const int64_t *seqs, int64_t tick_seq);
-/* 1 when, on every listed channel this node subscribes, the message with
- * the listed seq (or a later one) has been delivered; else 0 and *missing
- * names the first channel still missing (may be NULL). */
-int hil_node_fence_satisfied(const hil_node_t *node, int n, char *const *channels, const int64_t *seqs,
-                             const char **missing);
 
 /* Helpers for handlers' validation. */
 int hil_all_finite(const double *v, int n);

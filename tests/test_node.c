@@ -12,7 +12,9 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "common/hil_fence.h"
 #include "common/hil_node.h"
+#include "common/hil_time.h"
 #include "hil/hil_camera_pose_t.h"
 #include "hil/hil_clock_tick_t.h"
 #include "hil/hil_gyro_t.h"
@@ -21,13 +23,6 @@
 
 /* A port of its own, so that no other test's traffic mixes in. */
 #define UDP_URL "udpm://239.255.76.68:7681?ttl=0"
-
-static int64_t mono_us(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
-}
 
 typedef struct seen {
     int calls;
@@ -93,12 +88,12 @@ static uint8_t *encode_cmd(const hil_joint_cmd_t *m, int *n)
  * (UDP is asynchronous; memq is not). */
 static void handle_until(hil_node_t *node, int64_t want)
 {
-    int64_t end = mono_us() + 2000000;
+    int64_t end = hil_mono_us() + 2000000;
     for (;;) {
         int64_t total = hil_node_msgs_in(node);
         for (int r = 0; r < HIL_REJECT_N; r++)
             total += hil_node_rejects(node, (hil_reject_t)r);
-        if (total >= want || mono_us() > end)
+        if (total >= want || hil_mono_us() > end)
             return;
         ck_assert_int_ge(hil_node_handle(node, 20), 0);
     }
@@ -217,8 +212,8 @@ static void run_rejects(const char *url)
     /* the heartbeat carries all of it */
     hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE, "CMD stale");
     hil_node_heartbeat(node, 123456, 1000000);
-    int64_t end = mono_us() + 2000000;
-    while (hb.n < 1 && mono_us() < end)
+    int64_t end = hil_mono_us() + 2000000;
+    while (hb.n < 1 && hil_mono_us() < end)
         hil_node_handle(node, 20);
     ck_assert_int_eq(hb.n, 1);
     ck_assert_str_eq(hb.last.name, "test-node");
@@ -240,8 +235,8 @@ static void run_rejects(const char *url)
     ck_assert_int_eq(hb.n, 1);
     hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_RUNNING, NULL);
     hil_node_heartbeat(node, 123456 + 600000, 1000000);
-    end = mono_us() + 2000000;
-    while (hb.n < 2 && mono_us() < end)
+    end = hil_mono_us() + 2000000;
+    while (hb.n < 2 && hil_mono_us() < end)
         hil_node_handle(node, 20);
     ck_assert_int_eq(hb.n, 2);
     ck_assert_int_eq(hb.last.seq, 1);
@@ -333,9 +328,9 @@ START_TEST(eintr_goes_round_again)
     int sig = SIGUSR1;
     pthread_t th;
     pthread_create(&th, NULL, kick, &sig);
-    int64_t t0 = mono_us();
+    int64_t t0 = hil_mono_us();
     ck_assert_int_eq(hil_node_handle(node, 300), 0);
-    int64_t dt = mono_us() - t0;
+    int64_t dt = hil_mono_us() - t0;
     pthread_join(th, NULL);
     ck_assert_msg(dt >= 280000, "returned after %lld us", (long long)dt);
     ck_assert(!hil_node_should_stop(node));
@@ -353,9 +348,9 @@ START_TEST(sigterm_stops_wait)
     int sig = SIGTERM;
     pthread_t th;
     pthread_create(&th, NULL, kick, &sig);
-    int64_t t0 = mono_us();
+    int64_t t0 = hil_mono_us();
     ck_assert_int_eq(hil_node_handle(node, 3000), 0);
-    int64_t dt = mono_us() - t0;
+    int64_t dt = hil_mono_us() - t0;
     pthread_join(th, NULL);
     ck_assert_msg(dt < 1000000, "returned after %lld us", (long long)dt);
     ck_assert(hil_node_should_stop(node));
@@ -370,7 +365,7 @@ START_TEST(sigterm_to_process)
     GError *err = NULL;
     hil_node_t *node = hil_node_create("test-term2", UDP_URL, &err);
     ck_assert_ptr_nonnull(node);
-    int64_t t0 = mono_us();
+    int64_t t0 = hil_mono_us();
     pid_t pid = getpid();
     pid_t child = fork();
     if (child == 0) {
@@ -378,9 +373,9 @@ START_TEST(sigterm_to_process)
         kill(pid, SIGTERM);
         _exit(0);
     }
-    while (!hil_node_should_stop(node) && mono_us() - t0 < 3000000)
+    while (!hil_node_should_stop(node) && hil_mono_us() - t0 < 3000000)
         hil_node_handle(node, 3000);
-    int64_t dt = mono_us() - t0;
+    int64_t dt = hil_mono_us() - t0;
     ck_assert(hil_node_should_stop(node));
     ck_assert_msg(dt < 1000000, "stopped after %lld us", (long long)dt);
     hil_node_destroy(node);

@@ -19,11 +19,11 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "common/hil_time.h"
+
 static inline int64_t tp_mono_us(void)
 {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+    return hil_mono_us();
 }
 
 /* Path of an executable; the caller must g_free() it. */

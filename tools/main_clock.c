@@ -10,6 +10,7 @@
 #include <time.h>
 
 #include "common/hil_node.h"
+#include "common/hil_time.h"
 #include "hil/hil_clock_ack_t.h"
 #include "hil/hil_clock_tick_t.h"
 #include "hil/hil_heartbeat_t.h"
@@ -56,13 +57,6 @@ static void build_fence(master_t *m)
         g_array_append_val(m->fence_seq,
                            *(int64_t *)g_hash_table_lookup(m->collect, g_ptr_array_index(m->fence_ch, i)));
     g_hash_table_remove_all(m->collect);
-}
-
-static int64_t mono_us(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
 }
 
 static hil_reject_t on_ack(const void *msg, int64_t recv_utime, void *user)
@@ -190,7 +184,7 @@ int main(int argc, char **argv)
 
     const int64_t duration_us = (int64_t)llround(duration_s * 1e6 / (double)step_us) * step_us;
     const int64_t timeout_us = (int64_t)llround(timeout_s * 1e6);
-    const int64_t wall_start = mono_us();
+    const int64_t wall_start = hil_mono_us();
     int64_t sent_at = wall_start, step_start = wall_start, join_end = wall_start;
     int status = 0;
     int64_t resends = 0; /* after the join: lost packets */
@@ -199,7 +193,7 @@ int main(int argc, char **argv)
     publish_tick(&m, HIL_CLOCK_TICK_T_STATE_RUN);
 
     for (;;) {
-        int64_t wall = mono_us();
+        int64_t wall = hil_mono_us();
         hil_node_heartbeat(m.node, hil_wall_utime(), 1000000);
         if (hil_node_should_stop(m.node)) {
             fprintf(stderr, "hil-clock: interrupted at step %" G_GINT64_FORMAT " (t=%.6f s): STOP\n", m.seq,
@@ -219,7 +213,7 @@ int main(int argc, char **argv)
             if (next <= m.utime && m.seq > 0)
                 next = m.utime + step_us;
             if (m.seq == 0)
-                join_end = mono_us();
+                join_end = hil_mono_us();
             build_fence(&m);
             m.seq++;
             m.n_acked = 0;
@@ -230,7 +224,7 @@ int main(int argc, char **argv)
             }
             m.utime = next;
             publish_tick(&m, HIL_CLOCK_TICK_T_STATE_RUN);
-            sent_at = step_start = mono_us();
+            sent_at = step_start = hil_mono_us();
             continue;
         }
         if (wall - step_start >= timeout_us) {
@@ -256,7 +250,7 @@ int main(int argc, char **argv)
         int64_t wake = sent_at + resend;
         if (step_start + timeout_us < wake)
             wake = step_start + timeout_us;
-        int64_t left_ms = (wake - mono_us() + 999) / 1000;
+        int64_t left_ms = (wake - hil_mono_us() + 999) / 1000;
         if (hil_node_handle(m.node, left_ms > 0 ? (int)left_ms : 0) < 0) {
             fprintf(stderr, "hil-clock: LCM failure\n");
             publish_end(&m, HIL_CLOCK_TICK_T_STATE_ABORT);
@@ -267,7 +261,7 @@ int main(int argc, char **argv)
 
     /* ticks 1 .. seq-1 were work steps (0 is the join, seq the STOP/missing one) */
     int64_t steps = m.seq > 1 ? m.seq - 1 : 0;
-    double wall_s = (double)(mono_us() - join_end) * 1e-6;
+    double wall_s = (double)(hil_mono_us() - join_end) * 1e-6;
     if (!quiet)
         printf("hil-clock: %" G_GINT64_FORMAT " steps, sim %.6f s, wall %.3f s, real-time factor %.2f, %.0f steps/s, "
                "%" G_GINT64_FORMAT " resends\n",

@@ -1,0 +1,26 @@
+/* One validation vocabulary: the reasons a core or a handler rejects an
+ * input. Cores return them (no LCM needed to include this), shells pass
+ * them straight to the node's reject counters (common/hil_node.h), and the
+ * values index heartbeat_t.rejects (REJECT_* there). */
+#pragma once
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum hil_reject {
+    HIL_ACCEPT = -1,
+    HIL_REJECT_DECODE = 0,
+    HIL_REJECT_FINGERPRINT = 1,
+    HIL_REJECT_NONFINITE = 2,
+    HIL_REJECT_RANGE = 3,
+    HIL_REJECT_SIZE = 4,
+    HIL_REJECT_DUPLICATE = 5,
+    HIL_REJECT_REORDER = 6,
+    HIL_REJECT_STALE = 7,
+    HIL_REJECT_N = 8
+} hil_reject_t;
+
+#ifdef __cplusplus
+}
+#endif
