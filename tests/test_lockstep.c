@@ -164,7 +164,7 @@ START_TEST(missing_participant_named)
     watch_stop(&w);
     int rc = tp_wait(m, 5000000, NULL);
     int64_t dt = tp_mono_us() - t0;
-    ck_assert_int_eq(rc, 2);
+    ck_assert_int_eq(rc, 1); /* ABORT: a run-time failure of the run */
     ck_assert_msg(dt > 800000 && dt < 1500000, "master took %lld us for a 1 s timeout", (long long)dt);
     char *err = tp_read(tmpdir, "master", "err");
     ck_assert_msg(strstr(err, "ghost") && strstr(err, "step 0") && !strstr(err, "link_a"), "master said: %s", err);
@@ -188,7 +188,7 @@ START_TEST(participant_dies_mid_run)
     kill(b, SIGKILL);
     waitpid(b, NULL, 0);
     int rc = tp_wait(m, 4000000, NULL);
-    ck_assert_int_eq(rc, 2);
+    ck_assert_int_eq(rc, 1); /* ABORT: a run-time failure of the run */
     char *err = tp_read(tmpdir, "master", "err");
     ck_assert_msg(strstr(err, "from: link_b") && !strstr(err, "step 0 ("), "master said: %s", err);
     g_free(err);
@@ -236,8 +236,15 @@ START_TEST(help_works)
     out = tp_read(tmpdir, "link", "out");
     ck_assert_ptr_nonnull(strstr(out, "--period-us"));
     g_free(out);
+    /* a bad command line is status 2 in every process */
     pid_t bad = tp_spawnl(tmpdir, "bad", "hil-clock", "--duration=1", NULL); /* no participants */
-    ck_assert_int_eq(tp_wait(bad, 2000000, NULL), 1);
+    ck_assert_int_eq(tp_wait(bad, 2000000, NULL), 2);
+    pid_t bad_opt = tp_spawnl(tmpdir, "bad_opt", "hil-clock", "--participants=a", "--bogus", NULL);
+    ck_assert_int_eq(tp_wait(bad_opt, 2000000, NULL), 2);
+    pid_t bad_link = tp_spawnl(tmpdir, "bad_link", "hil-chainlink", "--period-us=5", NULL); /* no --out */
+    ck_assert_int_eq(tp_wait(bad_link, 2000000, NULL), 2);
+    pid_t bad_period = tp_spawnl(tmpdir, "bad_period", "hil-chainlink", "--out=X", "--period-us=0", NULL);
+    ck_assert_int_eq(tp_wait(bad_period, 2000000, NULL), 2);
 }
 END_TEST
 
