@@ -507,3 +507,59 @@ int hil_config_finish(hil_config_t *cfg, GError **err)
     g_strfreev(groups);
     return rc;
 }
+
+static int in_list(const char *const *list, const char *s)
+{
+    for (; list && *list; list++)
+        if (strcmp(*list, s) == 0)
+            return 1;
+    return 0;
+}
+
+int hil_config_finish_groups(hil_config_t *cfg, const char *const *known, const char *const *owned, GError **err)
+{
+    int rc = 0;
+    char **groups = g_key_file_get_groups(cfg->kf, NULL);
+    for (int g = 0; rc == 0 && groups[g]; g++) {
+        if (!in_list(known, groups[g])) {
+            rc = fail(cfg, groups[g], NULL, HIL_CONFIG_ERROR_UNKNOWN, err, "unknown group (nothing reads it)");
+            break;
+        }
+        if (!in_list(owned, groups[g]))
+            continue;
+        char **keys = g_key_file_get_keys(cfg->kf, groups[g], NULL, NULL);
+        for (int k = 0; keys && keys[k]; k++) {
+            char *id = entry_id(groups[g], keys[k]);
+            gboolean used = g_hash_table_contains(cfg->used, id);
+            g_free(id);
+            if (!used) {
+                rc = fail(cfg, groups[g], keys[k], HIL_CONFIG_ERROR_UNKNOWN, err, "unknown key (nothing reads it)");
+                break;
+            }
+        }
+        g_strfreev(keys);
+    }
+    g_strfreev(groups);
+    return rc;
+}
+
+int hil_config_get_vec3(hil_config_t *cfg, const char *group, const char *key, hil_vec3_t *out, GError **err)
+{
+    double d[3];
+    if (hil_config_get_doubles(cfg, group, key, d, 3, err) != 0)
+        return -1;
+    *out = hil_v3_load(d);
+    return 0;
+}
+
+int hil_config_get_unit_quat(hil_config_t *cfg, const char *group, const char *key, hil_quat_t *out, GError **err)
+{
+    double d[4];
+    if (hil_config_get_doubles(cfg, group, key, d, 4, err) != 0)
+        return -1;
+    hil_quat_t u = hil_quat_load(d);
+    if (!(fabs(hil_quat_norm(u) - 1.0) < 1e-6))
+        return hil_config_error_value(cfg, group, key, "a unit quaternion w;x;y;z (norm 1 to 1e-6)", err);
+    *out = hil_quat_normalize(u);
+    return 0;
+}

@@ -12,6 +12,8 @@
 
 #include <glib.h>
 
+#include "common/hil_math.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -68,6 +70,20 @@ int hil_config_get_int_opt(hil_config_t *cfg, const char *group, const char *key
 /* After all getters: -1 with *err naming the first key (in file order) that
  * no getter asked for, or the first group none of whose keys were read. */
 int hil_config_finish(hil_config_t *cfg, GError **err);
+
+/* hil_config_finish() for a reader that owns only some of a file's groups
+ * (the controller reads [nominal] of a scenario, never [truth]): a group
+ * not in known (NULL-terminated) is an error (a typo'd group name), a key
+ * of a group in owned that no getter asked for is an error (a typo'd key);
+ * the keys of known groups the caller does not own are not checked (their
+ * owner does). */
+int hil_config_finish_groups(hil_config_t *cfg, const char *const *known, const char *const *owned, GError **err);
+
+/* A 3-vector "x; y; z" (hil_config_get_doubles() with n = 3). */
+int hil_config_get_vec3(hil_config_t *cfg, const char *group, const char *key, hil_vec3_t *out, GError **err);
+/* A unit quaternion "w; x; y; z": its norm must be 1 to 1e-6 (else a value
+ * error); *out is normalised. */
+int hil_config_get_unit_quat(hil_config_t *cfg, const char *group, const char *key, hil_quat_t *out, GError **err);
 
 #ifdef __cplusplus
 }

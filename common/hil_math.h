@@ -34,6 +34,18 @@ typedef struct hil_xform {
     hil_vec3_t p;
 } hil_xform_t;
 
+/* ---- validation ---------------------------------------------------------- */
+
+/* 1 when all n values are finite (no NaN, no Inf), else 0: the first check
+ * of every input a core validates. */
+static inline int hil_finite_n(const double *v, int n)
+{
+    for (int i = 0; i < n; i++)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
+
 /* ---- vectors ------------------------------------------------------------ */
 
 static inline hil_vec3_t hil_v3(double x, double y, double z)

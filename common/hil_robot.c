@@ -38,22 +38,13 @@ static int get_inertia(hil_config_t *cfg, const char *group, hil_mat3_t *I, GErr
     return 0;
 }
 
-static int get_vec3(hil_config_t *cfg, const char *group, const char *key, hil_vec3_t *v, GError **err)
-{
-    double d[3];
-    if (hil_config_get_doubles(cfg, group, key, d, 3, err) < 0)
-        return -1;
-    *v = hil_v3_load(d);
-    return 0;
-}
-
 static int load_link(hil_config_t *cfg, int i, hil_robot_t *r, GError **err)
 {
     char group[16];
     g_snprintf(group, sizeof group, "link%d", i);
     if (get_positive(cfg, group, "mass", "a positive mass in kg", &r->m[i], err) < 0 ||
-        get_inertia(cfg, group, &r->I[i], err) < 0 || get_vec3(cfg, group, "a", &r->a[i], err) < 0 ||
-        get_vec3(cfg, group, "b", &r->b[i], err) < 0 || get_vec3(cfg, group, "axis", &r->k[i], err) < 0)
+        get_inertia(cfg, group, &r->I[i], err) < 0 || hil_config_get_vec3(cfg, group, "a", &r->a[i], err) < 0 ||
+        hil_config_get_vec3(cfg, group, "b", &r->b[i], err) < 0 || hil_config_get_vec3(cfg, group, "axis", &r->k[i], err) < 0)
         return -1;
     double n = hil_v3_norm(r->k[i]);
     if (!(n > 1e-9))
@@ -82,7 +73,7 @@ static int load(hil_config_t *cfg, hil_robot_t *r, GError **err)
     r->n = (int)joints;
 
     if (get_positive(cfg, "base", "mass", "a positive mass in kg", &r->m[0], err) < 0 ||
-        get_inertia(cfg, "base", &r->I[0], err) < 0 || get_vec3(cfg, "base", "b", &r->b[0], err) < 0)
+        get_inertia(cfg, "base", &r->I[0], err) < 0 || hil_config_get_vec3(cfg, "base", "b", &r->b[0], err) < 0)
         return -1;
     r->a[0] = hil_v3_zero();
     r->k[0] = hil_v3_zero();

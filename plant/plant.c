@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "common/hil_config.h"
+#include "common/hil_scenario.h"
 
 #define NB (HIL_NJ + 1) /* robot bodies: carrier + links */
 
@@ -556,68 +557,43 @@ void plant_get_state(const plant_t *plant, plant_state_t *s)
 
 /* ---- scenario file ------------------------------------------------------------------ */
 
-static int get_v3(hil_config_t *cfg, const char *g, const char *k, hil_vec3_t *v, GError **err)
-{
-    double a[3];
-    if (hil_config_get_doubles(cfg, g, k, a, 3, err) != 0)
-        return -1;
-    *v = hil_v3_load(a);
-    return 0;
-}
-
-static int get_unit_quat(hil_config_t *cfg, const char *g, const char *k, hil_quat_t *q, GError **err)
-{
-    double a[4];
-    if (hil_config_get_doubles(cfg, g, k, a, 4, err) != 0)
-        return -1;
-    hil_quat_t u = hil_quat_load(a);
-    double n = hil_quat_norm(u);
-    if (!(fabs(n - 1.0) < 1e-6))
-        return hil_config_error_value(cfg, g, k, "a unit quaternion w;x;y;z (norm 1 to 1e-6)", err);
-    *q = hil_quat_normalize(u);
-    return 0;
-}
-
 int plant_scenario_load(const char *path, plant_scenario_t *scn, GError **err)
 {
     memset(scn, 0, sizeof(*scn));
     hil_config_t *cfg = hil_config_load(path, err);
     if (!cfg)
         return -1;
-    plant_init_t *in = &scn->init;
-    double I6[6];
+    hil_scn_truth_t truth;
+    hil_scn_nominal_t nom;
+    hil_scn_initial_t ini;
+    hil_scn_target_t tgt;
+    hil_scn_plant_t pl;
     int rc = -1;
-    if (hil_config_get_double_in(cfg, "truth", "m0", 1.0, 1e6, &scn->m0_true, err) != 0 ||
-        get_v3(cfg, "truth", "b0", &scn->b0_true_B, err) != 0 ||
-        hil_config_get_double_in(cfg, "nominal", "m0", 1.0, 1e6, &scn->m0_nom, err) != 0 ||
-        get_v3(cfg, "nominal", "b0", &scn->b0_nom_B, err) != 0 ||
-        hil_config_get_doubles(cfg, "initial", "theta", in->theta, HIL_NJ, err) != 0 ||
-        hil_config_get_doubles(cfg, "initial", "theta_dot", in->theta_dot, HIL_NJ, err) != 0 ||
-        get_v3(cfg, "initial", "r0", &in->r0_I, err) != 0 ||
-        get_unit_quat(cfg, "initial", "q_IB", &in->q_IB, err) != 0 ||
-        get_v3(cfg, "initial", "omega0_B", &in->omega0_B, err) != 0 ||
-        hil_config_get_double_in(cfg, "target", "m", 1e-3, 1e6, &in->m_t, err) != 0 ||
-        hil_config_get_doubles(cfg, "target", "I", I6, 6, err) != 0 ||
-        get_v3(cfg, "target", "r", &in->rt_I, err) != 0 || get_unit_quat(cfg, "target", "q_IT", &in->q_IT, err) != 0 ||
-        get_v3(cfg, "target", "v", &in->vt_I, err) != 0 || get_v3(cfg, "target", "omega", &in->omegat_I, err) != 0 ||
-        get_v3(cfg, "target", "p_TG", &scn->p_TG, err) != 0 ||
-        get_unit_quat(cfg, "target", "q_TG", &scn->q_TG, err) != 0 ||
-        hil_config_get_double_in(cfg, "plant", "dt", 1e-6, 0.1, &scn->dt, err) != 0 ||
-        hil_config_get_double_in(cfg, "plant", "truth_rate_hz", 0.1, 10000.0, &scn->truth_rate_hz, err) != 0 ||
-        hil_config_get_double_in(cfg, "plant", "tau_abs_max", 0.0, 1e5, &scn->tau_abs_max, err) != 0 ||
-        hil_config_finish(cfg, err) != 0)
+    if (hil_scenario_read_truth(cfg, &truth, err) != 0 || hil_scenario_read_nominal(cfg, &nom, err) != 0 ||
+        hil_scenario_read_initial(cfg, &ini, err) != 0 || hil_scenario_read_target(cfg, &tgt, err) != 0 ||
+        hil_scenario_read_plant(cfg, &pl, err) != 0 || hil_scenario_finish(cfg, HIL_SCN_ALL, err) != 0)
         goto out;
-    in->I_t_T = (hil_mat3_t){{{I6[0], I6[3], I6[4]}, {I6[3], I6[1], I6[5]}, {I6[4], I6[5], I6[2]}}};
-    double dt_us = scn->dt * 1e6, per_us = 1e6 / scn->truth_rate_hz;
-    if (fabs(dt_us - round(dt_us)) > 1e-6) {
-        hil_config_error_value(cfg, "plant", "dt", "a whole number of microseconds", err);
-        goto out;
-    }
-    double ratio = per_us / round(dt_us);
-    if (fabs(per_us - round(per_us)) > 1e-6 || fabs(ratio - round(ratio)) > 1e-9) {
-        hil_config_error_value(cfg, "plant", "truth_rate_hz", "a rate whose period is a whole multiple of dt", err);
-        goto out;
-    }
+    scn->m0_true = truth.m0;
+    scn->b0_true_B = truth.b0_B;
+    scn->m0_nom = nom.m0;
+    scn->b0_nom_B = nom.b0_B;
+    plant_init_t *in = &scn->init;
+    memcpy(in->theta, ini.theta, sizeof in->theta);
+    memcpy(in->theta_dot, ini.theta_dot, sizeof in->theta_dot);
+    in->r0_I = ini.r0_I;
+    in->q_IB = ini.q_IB;
+    in->omega0_B = ini.omega0_B;
+    in->m_t = tgt.m;
+    in->I_t_T = tgt.I_T;
+    in->rt_I = tgt.r_I;
+    in->q_IT = tgt.q_IT;
+    in->vt_I = tgt.v_I;
+    in->omegat_I = tgt.omega_I;
+    scn->p_TG = tgt.p_TG;
+    scn->q_TG = tgt.q_TG;
+    scn->dt = pl.dt;
+    scn->truth_rate_hz = pl.truth_rate_hz;
+    scn->tau_abs_max = pl.tau_abs_max;
     rc = 0;
 out:
     hil_config_destroy(cfg);

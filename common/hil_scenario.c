@@ -1,0 +1,76 @@
+/* The scenario file, group by group (common/hil_scenario.h). */
+#include "common/hil_scenario.h"
+
+#include <math.h>
+
+static const char *const kGroups[] = {"truth", "nominal", "initial", "target", "plant", NULL};
+static const unsigned kBits[] = {HIL_SCN_TRUTH, HIL_SCN_NOMINAL, HIL_SCN_INITIAL, HIL_SCN_TARGET, HIL_SCN_PLANT};
+
+int hil_scenario_read_truth(hil_config_t *cfg, hil_scn_truth_t *out, GError **err)
+{
+    if (hil_config_get_double_in(cfg, "truth", "m0", 1.0, 1e6, &out->m0, err) != 0 ||
+        hil_config_get_vec3(cfg, "truth", "b0", &out->b0_B, err) != 0)
+        return -1;
+    return 0;
+}
+
+int hil_scenario_read_nominal(hil_config_t *cfg, hil_scn_nominal_t *out, GError **err)
+{
+    if (hil_config_get_double_in(cfg, "nominal", "m0", 1.0, 1e6, &out->m0, err) != 0 ||
+        hil_config_get_vec3(cfg, "nominal", "b0", &out->b0_B, err) != 0)
+        return -1;
+    return 0;
+}
+
+int hil_scenario_read_initial(hil_config_t *cfg, hil_scn_initial_t *out, GError **err)
+{
+    if (hil_config_get_doubles(cfg, "initial", "theta", out->theta, HIL_NJ, err) != 0 ||
+        hil_config_get_doubles(cfg, "initial", "theta_dot", out->theta_dot, HIL_NJ, err) != 0 ||
+        hil_config_get_vec3(cfg, "initial", "r0", &out->r0_I, err) != 0 ||
+        hil_config_get_unit_quat(cfg, "initial", "q_IB", &out->q_IB, err) != 0 ||
+        hil_config_get_vec3(cfg, "initial", "omega0_B", &out->omega0_B, err) != 0)
+        return -1;
+    return 0;
+}
+
+int hil_scenario_read_target(hil_config_t *cfg, hil_scn_target_t *out, GError **err)
+{
+    double I6[6];
+    if (hil_config_get_double_in(cfg, "target", "m", 1e-3, 1e6, &out->m, err) != 0 ||
+        hil_config_get_doubles(cfg, "target", "I", I6, 6, err) != 0 ||
+        hil_config_get_vec3(cfg, "target", "r", &out->r_I, err) != 0 ||
+        hil_config_get_unit_quat(cfg, "target", "q_IT", &out->q_IT, err) != 0 ||
+        hil_config_get_vec3(cfg, "target", "v", &out->v_I, err) != 0 ||
+        hil_config_get_vec3(cfg, "target", "omega", &out->omega_I, err) != 0 ||
+        hil_config_get_vec3(cfg, "target", "p_TG", &out->p_TG, err) != 0 ||
+        hil_config_get_unit_quat(cfg, "target", "q_TG", &out->q_TG, err) != 0)
+        return -1;
+    out->I_T = (hil_mat3_t){{{I6[0], I6[3], I6[4]}, {I6[3], I6[1], I6[5]}, {I6[4], I6[5], I6[2]}}};
+    return 0;
+}
+
+int hil_scenario_read_plant(hil_config_t *cfg, hil_scn_plant_t *out, GError **err)
+{
+    if (hil_config_get_double_in(cfg, "plant", "dt", 1e-6, 0.1, &out->dt, err) != 0 ||
+        hil_config_get_double_in(cfg, "plant", "truth_rate_hz", 0.1, 10000.0, &out->truth_rate_hz, err) != 0 ||
+        hil_config_get_double_in(cfg, "plant", "tau_abs_max", 0.0, 1e5, &out->tau_abs_max, err) != 0)
+        return -1;
+    double dt_us = out->dt * 1e6, per_us = 1e6 / out->truth_rate_hz;
+    if (fabs(dt_us - round(dt_us)) > 1e-6)
+        return hil_config_error_value(cfg, "plant", "dt", "a whole number of microseconds", err);
+    double ratio = per_us / round(dt_us);
+    if (fabs(per_us - round(per_us)) > 1e-6 || fabs(ratio - round(ratio)) > 1e-9)
+        return hil_config_error_value(cfg, "plant", "truth_rate_hz", "a rate whose period is a whole multiple of dt",
+                                      err);
+    return 0;
+}
+
+int hil_scenario_finish(hil_config_t *cfg, unsigned owned, GError **err)
+{
+    const char *own[G_N_ELEMENTS(kBits) + 1] = {NULL};
+    size_t n = 0;
+    for (size_t i = 0; i < G_N_ELEMENTS(kBits); i++)
+        if (owned & kBits[i])
+            own[n++] = kGroups[i];
+    return hil_config_finish_groups(cfg, kGroups, own, err);
+}

@@ -1,0 +1,89 @@
+/* The scenario file (config/scenario/paper.ini), read group by group, so
+ * that each process holds only what it may know: the plant reads [truth]
+ * (the carrier's true mass properties), the controller [nominal] (Eq. 58)
+ * and never [truth], the rig and report what they need. Each reader takes
+ * a loaded hil_config_t (hil_config.h) and checks ranges; the finish
+ * checks the keys of the groups its caller owns and that every group is a
+ * scenario group, so a typo'd key or group is still caught.
+ *
+ *   hil_config_t *c = hil_config_load(path, err);
+ *   hil_scn_nominal_t nom;
+ *   if (hil_scenario_read_nominal(c, &nom, err) || hil_scenario_finish(c, HIL_SCN_NOMINAL, err)) ...
+ *   hil_config_destroy(c);
+ *
+ * Units SI; frames as in docs/NOTATION.md. Every key is required. */
+#pragma once
+
+#include <glib.h>
+
+#include "common/hil_config.h"
+#include "common/hil_math.h"
+#include "common/hil_robot.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Groups, for hil_scenario_finish(). */
+#define HIL_SCN_TRUTH 0x01u
+#define HIL_SCN_NOMINAL 0x02u
+#define HIL_SCN_INITIAL 0x04u
+#define HIL_SCN_TARGET 0x08u
+#define HIL_SCN_PLANT 0x10u
+#define HIL_SCN_ALL 0x1fu
+
+/* [truth]: the carrier's true mass properties (the plant only). */
+typedef struct hil_scn_truth {
+    double m0;       /* kg, in [1, 1e6] */
+    hil_vec3_t b0_B; /* m, carrier centroid to joint 1, in B */
+} hil_scn_truth_t;
+
+/* [nominal]: what the estimator starts from (Eq. 58). */
+typedef struct hil_scn_nominal {
+    double m0;       /* kg, in [1, 1e6] */
+    hil_vec3_t b0_B; /* m */
+} hil_scn_nominal_t;
+
+/* [initial]: the robot at t = 0. */
+typedef struct hil_scn_initial {
+    double theta[HIL_NJ];     /* rad */
+    double theta_dot[HIL_NJ]; /* rad/s */
+    hil_vec3_t r0_I;          /* m, carrier centroid in I */
+    hil_quat_t q_IB;          /* carrier attitude (unit) */
+    hil_vec3_t omega0_B;      /* rad/s, carrier angular velocity in B */
+} hil_scn_initial_t;
+
+/* [target]: the target satellite and the capture frame on it. */
+typedef struct hil_scn_target {
+    double m;         /* kg, in [1e-3, 1e6] */
+    hil_mat3_t I_T;   /* kg m^2, about its centroid in T (from Ixx; Iyy; Izz; Ixy; Ixz; Iyz) */
+    hil_vec3_t r_I;   /* m, centroid in I at t = 0 */
+    hil_quat_t q_IT;  /* attitude at t = 0 (unit) */
+    hil_vec3_t v_I;   /* m/s, centroid velocity in I */
+    hil_vec3_t omega_I; /* rad/s, angular velocity in I */
+    hil_vec3_t p_TG;  /* m, capture point G in T */
+    hil_quat_t q_TG;  /* capture frame G relative to T (unit) */
+} hil_scn_target_t;
+
+/* [plant]: the plant's stepping. */
+typedef struct hil_scn_plant {
+    double dt;            /* s, in [1e-6, 0.1], a whole number of microseconds */
+    double truth_rate_hz; /* Hz, in [0.1, 1e4]; its period a whole multiple of dt */
+    double tau_abs_max;   /* N m, in [0, 1e5]: JOINT_TORQUE sanity bound */
+} hil_scn_plant_t;
+
+/* Each: 0, or -1 with *err set to one line "FILE:LINE: [group] key: ...". */
+int hil_scenario_read_truth(hil_config_t *cfg, hil_scn_truth_t *out, GError **err);
+int hil_scenario_read_nominal(hil_config_t *cfg, hil_scn_nominal_t *out, GError **err);
+int hil_scenario_read_initial(hil_config_t *cfg, hil_scn_initial_t *out, GError **err);
+int hil_scenario_read_target(hil_config_t *cfg, hil_scn_target_t *out, GError **err);
+int hil_scenario_read_plant(hil_config_t *cfg, hil_scn_plant_t *out, GError **err);
+
+/* After the readers: owned is the HIL_SCN_* groups the caller read. An
+ * unknown group, or a key of an owned group that no reader asked for, is
+ * an error (0, or -1 with *err set). */
+int hil_scenario_finish(hil_config_t *cfg, unsigned owned, GError **err);
+
+#ifdef __cplusplus
+}
+#endif

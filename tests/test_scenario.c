@@ -1,0 +1,278 @@
+/* The scenario module (common/hil_scenario.h): per-group readers against
+ * the raw getters on the shipped config/scenario/paper.ini; a finish that
+ * checks only the owned groups yet still catches a typo'd key in them and
+ * a typo'd group anywhere (over every key of the file and random sets of
+ * owned groups); the range checks; and the new config getters. */
+#include <check.h>
+#include <glib.h>
+#include <glib/gstdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common/hil_scenario.h"
+#include "tests/testrand.h"
+
+static const char *const kGroups[] = {"truth", "nominal", "initial", "target", "plant"};
+static const unsigned kBits[] = {HIL_SCN_TRUTH, HIL_SCN_NOMINAL, HIL_SCN_INITIAL, HIL_SCN_TARGET, HIL_SCN_PLANT};
+#define N_GROUPS 5
+
+static char *paper_path(void)
+{
+    const char *root = getenv("HIL_ROOT");
+    return g_build_filename(root && *root ? root : ".", "config/scenario/paper.ini", NULL);
+}
+
+static char *g_dir;
+
+static void setup(void)
+{
+    g_dir = g_dir_make_tmp("hil-test-scenario-XXXXXX", NULL);
+    ck_assert_ptr_nonnull(g_dir);
+}
+
+static void teardown(void)
+{
+    GDir *d = g_dir_open(g_dir, 0, NULL);
+    const char *f;
+    while (d && (f = g_dir_read_name(d))) {
+        char *p = g_build_filename(g_dir, f, NULL);
+        g_unlink(p);
+        g_free(p);
+    }
+    if (d)
+        g_dir_close(d);
+    g_rmdir(g_dir);
+    g_free(g_dir);
+}
+
+static char *write_file(const char *name, const char *text)
+{
+    char *p = g_build_filename(g_dir, name, NULL);
+    ck_assert(g_file_set_contents(p, text, -1, NULL));
+    return p;
+}
+
+/* Read the owned groups of path and finish; 0 or -1 with *err. */
+static int read_owned(const char *path, unsigned owned, GError **err)
+{
+    hil_config_t *c = hil_config_load(path, err);
+    if (!c)
+        return -1;
+    hil_scn_truth_t t;
+    hil_scn_nominal_t n;
+    hil_scn_initial_t i;
+    hil_scn_target_t g;
+    hil_scn_plant_t p;
+    int rc = ((owned & HIL_SCN_TRUTH) && hil_scenario_read_truth(c, &t, err) != 0) ||
+                     ((owned & HIL_SCN_NOMINAL) && hil_scenario_read_nominal(c, &n, err) != 0) ||
+                     ((owned & HIL_SCN_INITIAL) && hil_scenario_read_initial(c, &i, err) != 0) ||
+                     ((owned & HIL_SCN_TARGET) && hil_scenario_read_target(c, &g, err) != 0) ||
+                     ((owned & HIL_SCN_PLANT) && hil_scenario_read_plant(c, &p, err) != 0) ||
+                     hil_scenario_finish(c, owned, err) != 0
+                 ? -1
+                 : 0;
+    hil_config_destroy(c);
+    return rc;
+}
+
+/* The readers give what the raw getters read from the same keys. */
+START_TEST(readers_match_raw_getters)
+{
+    g_autofree char *path = paper_path();
+    GError *err = NULL;
+    hil_config_t *c = hil_config_load(path, &err);
+    ck_assert_ptr_nonnull(c);
+    hil_scn_truth_t t;
+    hil_scn_nominal_t n;
+    hil_scn_initial_t i;
+    hil_scn_target_t g;
+    hil_scn_plant_t p;
+    ck_assert_int_eq(hil_scenario_read_truth(c, &t, &err), 0);
+    ck_assert_int_eq(hil_scenario_read_nominal(c, &n, &err), 0);
+    ck_assert_int_eq(hil_scenario_read_initial(c, &i, &err), 0);
+    ck_assert_int_eq(hil_scenario_read_target(c, &g, &err), 0);
+    ck_assert_int_eq(hil_scenario_read_plant(c, &p, &err), 0);
+    ck_assert_int_eq(hil_scenario_finish(c, HIL_SCN_ALL, &err), 0);
+    double v[6];
+    ck_assert_int_eq(hil_config_get_double(c, "truth", "m0", &v[0], &err), 0);
+    ck_assert(v[0] == t.m0);
+    ck_assert_int_eq(hil_config_get_doubles(c, "nominal", "b0", v, 3, &err), 0);
+    ck_assert(v[0] == n.b0_B.x && v[1] == n.b0_B.y && v[2] == n.b0_B.z);
+    ck_assert_int_eq(hil_config_get_doubles(c, "initial", "theta", v, 6, &err), 0);
+    ck_assert_mem_eq(v, i.theta, sizeof i.theta);
+    ck_assert_int_eq(hil_config_get_doubles(c, "target", "I", v, 6, &err), 0);
+    /* Ixx; Iyy; Izz; Ixy; Ixz; Iyz into a symmetric matrix */
+    ck_assert(g.I_T.m[0][0] == v[0] && g.I_T.m[1][1] == v[1] && g.I_T.m[2][2] == v[2]);
+    ck_assert(g.I_T.m[0][1] == v[3] && g.I_T.m[1][0] == v[3] && g.I_T.m[0][2] == v[4] && g.I_T.m[2][1] == v[5]);
+    double q[4];
+    ck_assert_int_eq(hil_config_get_doubles(c, "target", "q_TG", q, 4, &err), 0);
+    ck_assert_double_eq_tol(g.q_TG.w, q[0], 1e-6);
+    ck_assert_double_eq_tol(hil_quat_norm(g.q_TG), 1.0, 1e-15);
+    ck_assert_int_eq(hil_config_get_double(c, "plant", "dt", &v[0], &err), 0);
+    ck_assert(v[0] == p.dt);
+    ck_assert_ptr_null(err);
+    hil_config_destroy(c);
+}
+END_TEST
+
+/* Over every key of the file, renamed (a typo) or doubled with a typo'd
+ * twin, and random sets of owned groups: the read fails exactly when the
+ * key's group is owned, naming the file, the line and the key. */
+START_TEST(finish_checks_owned_groups_and_catches_typos)
+{
+    g_autofree char *path = paper_path();
+    g_autofree gchar *text = NULL;
+    ck_assert(g_file_get_contents(path, &text, NULL, NULL));
+    g_auto(GStrv) lines = g_strsplit(text, "\n", -1);
+    int nl = (int)g_strv_length(lines);
+    int tried = 0;
+    for (uint64_t seed = 1; seed <= 6; seed++) {
+        rng_seed(seed);
+        const char *group = NULL;
+        for (int l = 0; l < nl; l++) {
+            const char *s = lines[l];
+            if (s[0] == '[') {
+                group = s;
+                continue;
+            }
+            const char *eq = strchr(s, '=');
+            if (s[0] == '#' || !eq || !group)
+                continue;
+            int gi = -1;
+            for (int k = 0; k < N_GROUPS; k++)
+                if (strncmp(group + 1, kGroups[k], strlen(kGroups[k])) == 0 && group[1 + strlen(kGroups[k])] == ']')
+                    gi = k;
+            ck_assert_int_ge(gi, 0);
+            unsigned owned = (unsigned)((rnd() + 1.0) * 16.0) & HIL_SCN_ALL;
+            g_autofree gchar *key = g_strstrip(g_strndup(s, (gsize)(eq - s)));
+            int twin = seed % 2 == 0;
+            /* the typo'd key: a renamed key, or a twin of it after the line */
+            GString *out = g_string_new(NULL);
+            for (int m = 0; m < nl; m++) {
+                if (m == l && !twin)
+                    g_string_append_printf(out, "%sx%s\n", key, eq);
+                else
+                    g_string_append_printf(out, "%s\n", lines[m]);
+                if (m == l && twin)
+                    g_string_append_printf(out, "%sx = 1\n", key);
+            }
+            g_autofree char *f = write_file("typo.ini", out->str);
+            g_string_free(out, TRUE);
+            GError *err = NULL;
+            int rc = read_owned(f, owned, &err);
+            int want_fail = (owned & kBits[gi]) != 0;
+            ck_assert_msg(rc == (want_fail ? -1 : 0), "key %s in [%s], owned 0x%x: rc %d (%s)", key, kGroups[gi],
+                          owned, rc, err ? err->message : "");
+            if (want_fail) {
+                /* renamed: the reader names the missing key's group; twin:
+                 * the finish names the twin and its line */
+                g_autofree gchar *want = twin ? g_strdup_printf("%s:%d: [%s] %sx", f, l + 2, kGroups[gi], key)
+                                              : g_strdup_printf("[%s]", kGroups[gi]);
+                ck_assert_msg(strstr(err->message, want), "want '%s' in: %s", want, err->message);
+            }
+            g_clear_error(&err);
+            tried++;
+        }
+    }
+    ck_assert_int_ge(tried, 6 * 20); /* every key of the file, each seed */
+    /* a typo'd group is caught whatever the caller owns */
+    GString *bad = g_string_new(text);
+    g_string_append(bad, "\n[nominla]\nm0 = 680\n");
+    g_autofree char *f = write_file("group.ini", bad->str);
+    g_string_free(bad, TRUE);
+    for (int k = 0; k < N_GROUPS; k++) {
+        GError *err = NULL;
+        ck_assert_int_eq(read_owned(f, kBits[k], &err), -1);
+        ck_assert_ptr_nonnull(strstr(err->message, "[nominla]"));
+        g_clear_error(&err);
+    }
+}
+END_TEST
+
+/* A controller-like reader holds [nominal] without reading [truth]. */
+START_TEST(nominal_alone)
+{
+    g_autofree char *path = paper_path();
+    GError *err = NULL;
+    hil_config_t *c = hil_config_load(path, &err);
+    hil_scn_nominal_t n;
+    ck_assert_int_eq(hil_scenario_read_nominal(c, &n, &err), 0);
+    ck_assert_int_eq(hil_scenario_finish(c, HIL_SCN_NOMINAL, &err), 0);
+    ck_assert(n.m0 >= 1.0 && n.m0 <= 1e6);
+    /* the plain finish would call the unread groups unknown */
+    ck_assert_int_eq(hil_config_finish(c, &err), -1);
+    g_clear_error(&err);
+    hil_config_destroy(c);
+}
+END_TEST
+
+START_TEST(bad_values_are_one_line_errors)
+{
+    const char *cases[][2] = {
+        {"[target]\nm = 1\nI = 1;1;1;0;0;0\nr = 0;0;0\nq_IT = 1;0;0;0.1\nv = 0;0;0\nomega = 0;0;0\np_TG = 0;0;0\n"
+         "q_TG = 1;0;0;0\n",
+         "[target] q_IT"},
+        {"[plant]\ndt = 0.0000015\ntruth_rate_hz = 100\ntau_abs_max = 1\n", "[plant] dt"},
+        {"[plant]\ndt = 0.001\ntruth_rate_hz = 300\ntau_abs_max = 1\n", "[plant] truth_rate_hz"},
+        {"[truth]\nm0 = 0.5\nb0 = 0;0;0\n", "[truth] m0"},
+        {"[nominal]\nm0 = 680\nb0 = 0;0\n", "[nominal] b0"},
+    };
+    for (size_t k = 0; k < G_N_ELEMENTS(cases); k++) {
+        g_autofree char *f = write_file("bad.ini", cases[k][0]);
+        GError *err = NULL;
+        unsigned owned = k == 0 ? HIL_SCN_TARGET : k < 3 ? HIL_SCN_PLANT : k == 3 ? HIL_SCN_TRUTH : HIL_SCN_NOMINAL;
+        ck_assert_int_eq(read_owned(f, owned, &err), -1);
+        ck_assert_msg(strstr(err->message, cases[k][1]) && g_str_has_prefix(err->message, f), "case %zu: %s", k,
+                      err->message);
+        ck_assert_ptr_null(strchr(err->message, '\n'));
+        g_clear_error(&err);
+    }
+}
+END_TEST
+
+/* The vector and quaternion getters against the list getter, random values. */
+START_TEST(vec3_and_quat_getters)
+{
+    for (uint64_t seed = 1; seed <= 50; seed++) {
+        rng_seed(seed);
+        double a[3] = {rnd() * 10, rnd() * 10, rnd() * 10};
+        hil_quat_t q0 = hil_quat_normalize((hil_quat_t){rnd(), rnd(), rnd(), rnd() + 2.0});
+        g_autofree gchar *text = g_strdup_printf("[g]\nv = %.17g; %.17g; %.17g\nq = %.17g; %.17g; %.17g; %.17g\n"
+                                                 "nq = 1; 0; 0; %.3g\n",
+                                                 a[0], a[1], a[2], q0.w, q0.x, q0.y, q0.z, 0.01 + fabs(rnd()));
+        g_autofree char *f = write_file("v.ini", text);
+        GError *err = NULL;
+        hil_config_t *c = hil_config_load(f, &err);
+        hil_vec3_t v;
+        hil_quat_t q, nq;
+        ck_assert_int_eq(hil_config_get_vec3(c, "g", "v", &v, &err), 0);
+        ck_assert(v.x == a[0] && v.y == a[1] && v.z == a[2]);
+        ck_assert_int_eq(hil_config_get_unit_quat(c, "g", "q", &q, &err), 0);
+        ck_assert_double_eq_tol(q.w, q0.w, 1e-15);
+        ck_assert_double_eq_tol(q.z, q0.z, 1e-15);
+        ck_assert_int_eq(hil_config_get_unit_quat(c, "g", "nq", &nq, &err), -1);
+        ck_assert_ptr_nonnull(strstr(err->message, ":4: [g] nq"));
+        g_clear_error(&err);
+        hil_config_destroy(c);
+    }
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("scenario");
+    TCase *tc = tcase_create("core");
+    tcase_add_checked_fixture(tc, setup, teardown);
+    tcase_set_timeout(tc, 60);
+    tcase_add_test(tc, readers_match_raw_getters);
+    tcase_add_test(tc, finish_checks_owned_groups_and_catches_typos);
+    tcase_add_test(tc, nominal_alone);
+    tcase_add_test(tc, bad_values_are_one_line_errors);
+    tcase_add_test(tc, vec3_and_quat_getters);
+    suite_add_tcase(s, tc);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed ? 1 : 0;
+}
