@@ -4,6 +4,8 @@
  * values index heartbeat_t.rejects (REJECT_* there). */
 #pragma once
 
+#include <stdint.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -20,6 +22,15 @@ typedef enum hil_reject {
     HIL_REJECT_STALE = 7,
     HIL_REJECT_N = 8
 } hil_reject_t;
+
+/* A message stamped utime (us) is stale at now (us) when it is further
+ * than max_age_s seconds from now, either way (another host's clock, a
+ * replayed log). */
+static inline int hil_is_stale(int64_t now, int64_t utime, double max_age_s)
+{
+    double age = (double)(now - utime) * 1e-6;
+    return age > max_age_s || age < -max_age_s;
+}
 
 #ifdef __cplusplus
 }

@@ -92,11 +92,11 @@ void gyro_sample(gyro_t *g, double dt, hil_vec3_t omega_B, hil_quat_t q_IB, hil_
     *q_meas_IB = hil_quat_normalize(hil_quat_mul(hil_quat_normalize(q_IB), hil_quat_exp(dphi)));
 }
 
-int gyro_check_truth(hil_vec3_t omega_B, hil_quat_t q_IB)
+hil_reject_t gyro_check_truth(hil_vec3_t omega_B, hil_quat_t q_IB)
 {
     if (!hil_v3_isfinite(omega_B) || !isfinite(q_IB.w) || !isfinite(q_IB.x) || !isfinite(q_IB.y) || !isfinite(q_IB.z))
-        return -1;
+        return HIL_REJECT_NONFINITE;
     if (hil_v3_norm(omega_B) > 10.0 || fabs(hil_quat_norm(q_IB) - 1.0) > 1e-3)
-        return -2;
-    return 0;
+        return HIL_REJECT_RANGE;
+    return HIL_ACCEPT;
 }

@@ -25,6 +25,7 @@
 
 #include "common/hil_config.h"
 #include "common/hil_math.h"
+#include "common/hil_valid.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -61,8 +62,8 @@ void gyro_sample(gyro_t *g, double dt, hil_vec3_t omega_B, hil_quat_t q_IB, hil_
 hil_vec3_t gyro_bias(const gyro_t *g);
 
 /* Validate truth for the gyro: finite, |omega| <= 10 rad/s, |q| within
- * 1e-3 of 1. 0 ok, -1 non-finite, -2 out of range. */
-int gyro_check_truth(hil_vec3_t omega_B, hil_quat_t q_IB);
+ * 1e-3 of 1. HIL_ACCEPT, HIL_REJECT_NONFINITE or HIL_REJECT_RANGE. */
+hil_reject_t gyro_check_truth(hil_vec3_t omega_B, hil_quat_t q_IB);
 
 #ifdef __cplusplus
 }

@@ -14,13 +14,11 @@ hil_reject_t gyro_app_on_truth(const void *msg, int64_t recv_utime, void *user)
     gyro_app_t *a = user;
     hil_vec3_t w = hil_v3_load(m->omega0_B);
     hil_quat_t q = hil_quat_load(m->q_IB);
-    int c = gyro_check_truth(w, q);
-    if (c == -1)
-        return HIL_REJECT_NONFINITE;
-    if (c != 0)
-        return HIL_REJECT_RANGE;
+    hil_reject_t r = gyro_check_truth(w, q);
+    if (r != HIL_ACCEPT)
+        return r;
     int64_t now = hil_proc_now(a->proc);
-    if (fabs((double)(now - m->utime) * 1e-6) > a->cfg.truth_timeout)
+    if (hil_is_stale(now, m->utime, a->cfg.truth_timeout))
         return HIL_REJECT_STALE;
     a->have_truth = 1;
     a->truth_recv = now;

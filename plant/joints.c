@@ -156,7 +156,7 @@ void joints_destroy(joints_t *j)
     free(j);
 }
 
-int joints_check_command(const joints_t *j, const double theta_dot_d[HIL_NJ], int mode)
+hil_reject_t joints_check_command(const joints_t *j, const double theta_dot_d[HIL_NJ], int mode)
 {
     if (!all_finite(theta_dot_d, HIL_NJ))
         return JOINTS_INPUT_NONFINITE;
@@ -176,7 +176,7 @@ void joints_set_command(joints_t *j, int64_t now_us, const double theta_dot_d[HI
     j->have_cmd = 1;
 }
 
-int joints_check_truth(const joints_truth_t *t)
+hil_reject_t joints_check_truth(const joints_truth_t *t)
 {
     if (!all_finite(t->theta, HIL_NJ) || !all_finite(t->theta_dot, HIL_NJ))
         return JOINTS_INPUT_NONFINITE;

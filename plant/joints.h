@@ -36,6 +36,7 @@
 
 #include "common/hil_config.h"
 #include "common/hil_robot.h"
+#include "common/hil_valid.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -44,10 +45,11 @@ extern "C" {
 #define JOINTS_MODE_RATE 0 /* joint_cmd_t.MODE_RATE */
 #define JOINTS_MODE_HOLD 1 /* joint_cmd_t.MODE_HOLD */
 
-/* joints_check_*() results. */
-#define JOINTS_INPUT_OK 0
-#define JOINTS_INPUT_NONFINITE (-1)
-#define JOINTS_INPUT_RANGE (-2)
+/* joints_check_*() results: the shared reasons (common/hil_valid.h), which
+ * the process passes straight to the node's reject counters. */
+#define JOINTS_INPUT_OK HIL_ACCEPT
+#define JOINTS_INPUT_NONFINITE HIL_REJECT_NONFINITE
+#define JOINTS_INPUT_RANGE HIL_REJECT_RANGE
 
 typedef struct joints_joint_config {
     double kt;              /* N m/A, motor torque constant */
@@ -116,12 +118,12 @@ void joints_destroy(joints_t *j);
 /* Validate a command before joints_set_command(): JOINTS_INPUT_OK, or
  * _NONFINITE, or _RANGE (a rate above cmd_rate_reject, an unknown mode).
  * Rates between theta_dot_max and cmd_rate_reject are accepted and clamped. */
-int joints_check_command(const joints_t *j, const double theta_dot_d[HIL_NJ], int mode);
+hil_reject_t joints_check_command(const joints_t *j, const double theta_dot_d[HIL_NJ], int mode);
 /* A valid command received at now_us (re-arms the watchdog). */
 void joints_set_command(joints_t *j, int64_t now_us, const double theta_dot_d[HIL_NJ], int mode);
 
 /* Validate truth: finite, |theta| <= 4 pi, |theta_dot| <= 10 rad/s. */
-int joints_check_truth(const joints_truth_t *t);
+hil_reject_t joints_check_truth(const joints_truth_t *t);
 /* Truth received at now_us (its age is judged from now_us, so producer
  * and consumer clocks need not agree). */
 void joints_set_truth(joints_t *j, int64_t now_us, const joints_truth_t *t);

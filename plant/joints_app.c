@@ -10,18 +10,11 @@
 #include "hil/hil_joint_torque_t.h"
 #include "hil/hil_plant_truth_t.h"
 
-static hil_reject_t reject_of(int check)
-{
-    return check == JOINTS_INPUT_NONFINITE ? HIL_REJECT_NONFINITE
-                                           : (check == JOINTS_INPUT_RANGE ? HIL_REJECT_RANGE : HIL_ACCEPT);
-}
-
 /* A message stamped further than max_age from now (either way: another
  * host's clock, a replayed log) is stale. */
 static int is_stale(const joints_app_t *a, int64_t utime, double max_age)
 {
-    double age = (double)(hil_proc_now(a->proc) - utime) * 1e-6;
-    return fabs(age) > max_age;
+    return hil_is_stale(hil_proc_now(a->proc), utime, max_age);
 }
 
 hil_reject_t joints_app_on_cmd(const void *msg, int64_t recv_utime, void *user)
@@ -29,7 +22,7 @@ hil_reject_t joints_app_on_cmd(const void *msg, int64_t recv_utime, void *user)
     (void)recv_utime;
     const hil_joint_cmd_t *m = msg;
     joints_app_t *a = user;
-    hil_reject_t r = reject_of(joints_check_command(a->joints, m->theta_dot_d, m->mode));
+    hil_reject_t r = joints_check_command(a->joints, m->theta_dot_d, m->mode);
     if (r != HIL_ACCEPT)
         return r;
     if (is_stale(a, m->utime, a->cfg.watchdog_timeout))
@@ -47,7 +40,7 @@ hil_reject_t joints_app_on_truth(const void *msg, int64_t recv_utime, void *user
     t.utime = m->utime;
     memcpy(t.theta, m->theta, sizeof t.theta);
     memcpy(t.theta_dot, m->theta_dot, sizeof t.theta_dot);
-    hil_reject_t r = reject_of(joints_check_truth(&t));
+    hil_reject_t r = joints_check_truth(&t);
     if (r != HIL_ACCEPT)
         return r;
     if (is_stale(a, m->utime, a->cfg.truth_timeout))

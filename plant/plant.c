@@ -557,6 +557,18 @@ void plant_get_state(const plant_t *plant, plant_state_t *s)
 
 /* ---- scenario file ------------------------------------------------------------------ */
 
+hil_reject_t plant_check_torque(const double tau[HIL_NJ], int64_t utime, double tau_abs_max)
+{
+    if (!hil_finite_n(tau, HIL_NJ))
+        return HIL_REJECT_NONFINITE;
+    for (int i = 0; i < HIL_NJ; i++)
+        if (fabs(tau[i]) > tau_abs_max)
+            return HIL_REJECT_RANGE;
+    if (utime < 0)
+        return HIL_REJECT_RANGE;
+    return HIL_ACCEPT;
+}
+
 int plant_scenario_load(const char *path, plant_scenario_t *scn, GError **err)
 {
     memset(scn, 0, sizeof(*scn));

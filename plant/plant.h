@@ -28,6 +28,7 @@
 
 #include "common/hil_math.h"
 #include "common/hil_robot.h"
+#include "common/hil_valid.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -148,6 +149,11 @@ void plant_get_body_ode(const plant_t *plant, int i, plant_body_t *body);
 
 /* The robot the plant was built from (its true mass properties). */
 const hil_robot_t *plant_robot(const plant_t *plant);
+
+/* Validate a JOINT_TORQUE before it is queued: finite (else
+ * HIL_REJECT_NONFINITE), |tau_i| <= tau_abs_max and utime >= 0 (else
+ * HIL_REJECT_RANGE); HIL_ACCEPT. */
+hil_reject_t plant_check_torque(const double tau[HIL_NJ], int64_t utime, double tau_abs_max);
 
 /* ---- scenario file (config/scenario/paper.ini, docs/PLANT.md) ----------- */
 

@@ -26,13 +26,9 @@ hil_reject_t plant_app_on_torque(const void *msg, int64_t recv_utime, void *user
     (void)recv_utime;
     const hil_joint_torque_t *m = msg;
     app_t *a = user;
-    if (!hil_all_finite(m->tau, HIL_NJ))
-        return HIL_REJECT_NONFINITE;
-    for (int i = 0; i < HIL_NJ; i++)
-        if (fabs(m->tau[i]) > a->tau_abs_max)
-            return HIL_REJECT_RANGE;
-    if (m->utime < 0)
-        return HIL_REJECT_RANGE;
+    hil_reject_t r = plant_check_torque(m->tau, m->utime, a->tau_abs_max);
+    if (r != HIL_ACCEPT)
+        return r;
     if (a->nq == QUEUE_MAX) { /* cannot happen at sane rates: the oldest takes effect now */
         if (a->started)
             apply_pending(a, &a->q[0]);

@@ -254,11 +254,11 @@ END_TEST
 
 START_TEST(test_truth_check)
 {
-    ck_assert_int_eq(gyro_check_truth(hil_v3(0.1, 0, 0), hil_quat_identity()), 0);
-    ck_assert_int_eq(gyro_check_truth(hil_v3(NAN, 0, 0), hil_quat_identity()), -1);
-    ck_assert_int_eq(gyro_check_truth(hil_v3(0, 0, 0), hil_quat(1, 0, 0, INFINITY)), -1);
-    ck_assert_int_eq(gyro_check_truth(hil_v3(20, 0, 0), hil_quat_identity()), -2);
-    ck_assert_int_eq(gyro_check_truth(hil_v3(0, 0, 0), hil_quat(1, 0.1, 0, 0)), -2);
+    ck_assert_int_eq(gyro_check_truth(hil_v3(0.1, 0, 0), hil_quat_identity()), HIL_ACCEPT);
+    ck_assert_int_eq(gyro_check_truth(hil_v3(NAN, 0, 0), hil_quat_identity()), HIL_REJECT_NONFINITE);
+    ck_assert_int_eq(gyro_check_truth(hil_v3(0, 0, 0), hil_quat(1, 0, 0, INFINITY)), HIL_REJECT_NONFINITE);
+    ck_assert_int_eq(gyro_check_truth(hil_v3(20, 0, 0), hil_quat_identity()), HIL_REJECT_RANGE);
+    ck_assert_int_eq(gyro_check_truth(hil_v3(0, 0, 0), hil_quat(1, 0.1, 0, 0)), HIL_REJECT_RANGE);
 }
 END_TEST
 

@@ -13,7 +13,7 @@ static hil_reject_t on_in(const void *msg, int64_t recv_utime, void *user)
     (void)recv_utime;
     const hil_joint_cmd_t *m = msg;
     link_state_t *st = user;
-    if (!hil_all_finite(m->theta_dot_d, 6))
+    if (!hil_finite_n(m->theta_dot_d, 6))
         return HIL_REJECT_NONFINITE;
     memcpy(st->in, m->theta_dot_d, sizeof st->in);
     st->in_utime = m->utime;
