@@ -22,24 +22,38 @@ CC  ?= cc
 CXX ?= g++
 OPT ?= -O2 -g
 
-# pkg-config packages: the base set links into everything, the others where needed.
-PKGS_BASE   := lcm glib-2.0
-PKGS_plant  := ode
-PKGS_camera := opencv4 apriltag osmesa
-PKGS_ALL    := $(PKGS_BASE) ode opencv4 apriltag osmesa eigen3 check
+# pkg-config packages per module: every module compiles with the base set
+# and its own PKGS_<module>, and an executable links the base set, its
+# module's and those of the modules it uses (USES_<module> below). Libraries
+# pkg-config would over-link (opencv4 names every OpenCV module) are given
+# by hand in LIBS_<module>. Tests and benchmarks link everything.
+PKGS_BASE       := lcm glib-2.0
+PKGS_common     := eigen3
+PKGS_plant      := ode
+PKGS_camera     := opencv4 apriltag osmesa
+LIBS_camera     := -lopencv_calib3d -lopencv_imgproc -lopencv_core
+PKGS_estimator  := eigen3
+PKGS_controller := eigen3
+PKGS_tools      := opencv4
+LIBS_tools      := -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
+PKGS_ALL        := $(PKGS_BASE) ode opencv4 apriltag osmesa eigen3 check
 
-# Dependencies' headers are system headers: our warnings must not fire in them.
+# Dependencies' headers are system headers: our warnings must not fire in
+# them. Every pkg-config call is made once, when the Makefile is read
+# (simply expanded variables), never per compile.
 pkg_cflags = $(shell pkg-config --cflags $(1) 2>/dev/null | sed -e 's/-I/-isystem /g')
 pkg_libs   = $(shell pkg-config --libs $(1) 2>/dev/null)
 
 WARN     := -Wall -Wextra -Werror -Wshadow -Wpointer-arith -Wformat=2 -Wundef -Wvla
 CWARN    := $(WARN) -Wstrict-prototypes -Wmissing-prototypes -Wold-style-definition
-CPPFLAGS += -I. -I$(BUILD)/gen/c -D_GNU_SOURCE -MMD -MP
-CFLAGS   += -std=c11 $(OPT) $(CWARN) $(SANFLAGS) $(call pkg_cflags,$(PKGS_ALL))
-CXXFLAGS += -std=c++17 $(OPT) $(WARN) $(SANFLAGS) $(call pkg_cflags,$(PKGS_ALL))
+CPPFLAGS := -I. -I$(BUILD)/gen/c -D_GNU_SOURCE -MMD -MP $(CPPFLAGS)
+CFLAGS   := -std=c11 $(OPT) $(CWARN) $(SANFLAGS) $(CFLAGS)
+CXXFLAGS := -std=c++17 $(OPT) $(WARN) $(SANFLAGS) $(CXXFLAGS)
+BASE_CFLAGS := $(call pkg_cflags,$(PKGS_BASE))
+ALL_CFLAGS  := $(call pkg_cflags,$(PKGS_ALL))
 # lcm-gen output warns under strict flags: it gets its own, quieter ones.
-GENFLAGS := -std=c11 $(OPT) -w $(SANFLAGS) -include tools/lcmgen-calloc.h $(call pkg_cflags,lcm glib-2.0)
-LDFLAGS  += $(SANFLAGS)
+GENFLAGS := -std=c11 $(OPT) -w $(SANFLAGS) -include tools/lcmgen-calloc.h $(BASE_CFLAGS)
+LDFLAGS  := $(SANFLAGS) $(LDFLAGS)
 LIBS_ALL := $(call pkg_libs,$(PKGS_ALL)) -lm -lpthread
 
 # ---- generated LCM types ----------------------------------------------------
@@ -54,13 +68,22 @@ TYPES_LIB := $(BUILD)/lib/libhiltypes.a
 TYPES_JAR := $(BUILD)/share/java/hil_types.jar
 STAMP_C   := $(BUILD)/gen/c/.stamp
 
-$(STAMP_C): $(LCM_SRC) tools/gen-msgtypes.sh
-	@mkdir -p $(BUILD)/gen/c/hil
-	lcm-gen -c --c-cpath $(BUILD)/gen/c --c-hpath $(BUILD)/gen/c/hil --cinclude hil $(LCM_SRC)
-	tools/gen-msgtypes.sh $(MSGTYPES_H) $(MSGTYPES_C) $(LCM_SRC)
+# Generated into a scratch directory, then only the files whose content
+# changed are moved in, so that editing one .lcm file rebuilds only what
+# includes its header (tools/move-if-changed.sh).
+$(STAMP_C): $(LCM_SRC) tools/gen-msgtypes.sh tools/move-if-changed.sh
+	@rm -rf $(BUILD)/gen/c.new && mkdir -p $(BUILD)/gen/c.new/hil $(BUILD)/gen/c/hil
+	lcm-gen -c --c-cpath $(BUILD)/gen/c.new --c-hpath $(BUILD)/gen/c.new/hil --cinclude hil $(LCM_SRC)
+	tools/gen-msgtypes.sh $(BUILD)/gen/c.new/hil/hil_msgtypes.h $(BUILD)/gen/c.new/hil_msgtypes.c $(LCM_SRC)
+	@tools/move-if-changed.sh $(BUILD)/gen/c.new $(BUILD)/gen/c
 	@touch $@
-$(GEN_C) $(MSGTYPES_C) $(MSGTYPES_H): $(STAMP_C) ;
-$(BUILD)/gen/c/hil_msgtypes.o: $(MSGTYPES_C) common/hil_node.h
+GEN_H     := $(patsubst lcmtypes/%.lcm,$(BUILD)/gen/c/hil/hil_%.h,$(LCM_SRC))
+# A recipe (not an empty one) so that make reads their times again after
+# the stamp's: the files lcm-gen left unchanged stay older than what was
+# built from them.
+$(GEN_C) $(GEN_H) $(MSGTYPES_C) $(MSGTYPES_H): $(STAMP_C)
+	@:
+$(BUILD)/gen/c/hil_msgtypes.o: $(MSGTYPES_C) $(GEN_H) common/hil_node.h common/hil_valid.h
 	$(CC) $(GENFLAGS) -I. -I$(BUILD)/gen/c -c $< -o $@
 $(BUILD)/gen/c/%.o: $(BUILD)/gen/c/%.c tools/lcmgen-calloc.h
 	$(CC) $(GENFLAGS) -I$(BUILD)/gen/c -c $< -o $@
@@ -80,16 +103,24 @@ $(BUILD)/gen/python/.stamp: $(LCM_SRC)
 	@touch $@
 
 # ---- project code -------------------------------------------------------------
-# Every object depends on the generated headers existing.
+# Objects need the generated headers to exist (order-only); which of them an
+# object includes is in its .d file (-MMD), so a changed type rebuilds only
+# its includers. A module's objects compile with its own packages' flags.
 define module_rules
 $(1)_SRC  := $$(filter-out $(1)/main_%,$$(wildcard $(1)/*.c $(1)/*.cpp))
 $(1)_OBJ  := $$(patsubst %,$(BUILD)/obj/%.o,$$(basename $$($(1)_SRC)))
 $(1)_MAIN := $$(wildcard $(1)/main_*.c $(1)/main_*.cpp)
 $(1)_LIB  := $$(if $$($(1)_SRC),$(BUILD)/lib/lib$(1).a)
+$(1)_PKGS := $(PKGS_BASE) $$(sort $$(PKGS_$(1)) $$(foreach u,$$(USES_$(1)),$$(PKGS_$$(u))))
+$(1)_PKG_CFLAGS := $$(call pkg_cflags,$$($(1)_PKGS))
+$(1)_PKG_LIBS := $$(call pkg_libs,$(PKGS_BASE) $$(filter-out opencv4,$$($(1)_PKGS))) \
+                 $$(LIBS_$(1)) $$(foreach u,$$(USES_$(1)),$$(LIBS_$$(u))) -lm -lpthread
+$(BUILD)/obj/$(1)/%.o: MOD_CFLAGS := $$($(1)_PKG_CFLAGS)
 $$($(1)_LIB): $$($(1)_OBJ)
 	@mkdir -p $$(@D)
 	ar rcs $$@ $$^
 endef
+USES_controller := estimator
 $(foreach m,$(MODULES),$(eval $(call module_rules,$(m))))
 
 ALL_LIBS := $(foreach m,$(filter-out common,$(MODULES)),$($(m)_LIB)) $(common_LIB) $(TYPES_LIB)
@@ -99,21 +130,22 @@ BINS := $(foreach m,$(MODULES),$(foreach f,$($(m)_MAIN),$(BUILD)/bin/hil-$(patsu
 
 # An executable links its own module's library, those its module names in
 # USES_<module>, common and the types (tests and benchmarks link them all).
-USES_controller := estimator
 bin_libs = $(foreach u,$(1) $(USES_$(1)),$($(u)_LIB)) $(common_LIB) $(TYPES_LIB)
 define bin_rule
 $(BUILD)/bin/hil-$(patsubst main_%,%,$(basename $(notdir $(2)))): $(BUILD)/obj/$(basename $(2)).o $(call bin_libs,$(1))
 	@mkdir -p $$(@D)
-	$(CXX) $(LDFLAGS) $$< -Wl,--start-group $(call bin_libs,$(1)) -Wl,--end-group $(LIBS_ALL) -o $$@
+	$(CXX) $(LDFLAGS) $$< -Wl,--start-group $(call bin_libs,$(1)) -Wl,--end-group $$($(1)_PKG_LIBS) -o $$@
 endef
 $(foreach m,$(MODULES),$(foreach f,$($(m)_MAIN),$(eval $(call bin_rule,$(m),$(f)))))
 
-$(BUILD)/obj/%.o: %.c $(STAMP_C)
+# Tests and benchmarks see every package (MOD_CFLAGS defaults to all).
+MOD_CFLAGS := $(ALL_CFLAGS)
+$(BUILD)/obj/%.o: %.c | $(STAMP_C)
 	@mkdir -p $(@D)
-	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
-$(BUILD)/obj/%.o: %.cpp $(STAMP_C)
+	$(CC) $(CPPFLAGS) $(CFLAGS) $(MOD_CFLAGS) -c $< -o $@
+$(BUILD)/obj/%.o: %.cpp | $(STAMP_C)
 	@mkdir -p $(@D)
-	$(CXX) $(CPPFLAGS) $(CXXFLAGS) -c $< -o $@
+	$(CXX) $(CPPFLAGS) $(CXXFLAGS) $(MOD_CFLAGS) -c $< -o $@
 
 TEST_SRC  := $(wildcard tests/test_*.c)
 TESTS     := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
@@ -128,7 +160,7 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(ALL_LIBS)
 	$(CXX) $(LDFLAGS) $< $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
-.PHONY: all check bench run deps clean format types-java types-python
+.PHONY: all check bench run deps clean format java spy types-java types-python
 .DEFAULT_GOAL := all
 
 # The entry points first make sure the Debian packages are there (installing
@@ -140,7 +172,8 @@ $(ENTRY_GOALS):
 	@tools/deps.sh ensure
 	@$(MAKE) --no-print-directory HIL_DEPS_CHECKED=1 $@
 else
-all: $(BINS) $(TYPES_JAR) $(BUILD)/gen/python/.stamp
+# C only: javac is needed by `make java` (the types jar) and `make spy`.
+all: $(BINS) $(BUILD)/gen/python/.stamp
 
 # Tests run one binary at a time so that their LCM traffic and timing stay
 # apart; each prints Check's summary line. HIL_BIN lets them find the
@@ -155,7 +188,9 @@ run: all
 	@tools/run-default.sh $(BUILD)
 endif
 
-types-java: $(TYPES_JAR)
+java types-java: $(TYPES_JAR)
+spy: $(TYPES_JAR)
+	tools/spy.sh $(if $(LCM_URL),--lcm-url=$(LCM_URL))
 types-python: $(BUILD)/gen/python/.stamp
 
 # Install the Debian packages (idempotent; needs root, says so otherwise).

@@ -5,6 +5,6 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 jar="$here/build/share/java/hil_types.jar"
-[ -f "$jar" ] || { echo "spy: $jar missing: run 'make' first" >&2; exit 1; }
+[ -f "$jar" ] || { echo "spy: $jar missing: run 'make java' first" >&2; exit 1; }
 exec java -Djava.net.preferIPv4Stack=true -Xmx256m \
   -cp "/usr/share/java/lcm.jar:/usr/share/java/jchart2d.jar:$jar" lcm.spy.Spy "$@"
