@@ -4,14 +4,18 @@
  * config, signal), teardown on every path (callbacks called once, option
  * strings freed; LeakSanitizer checks the rest), and the config helper. */
 #include <check.h>
+#include <math.h>
 #include <glib.h>
 #include <glib/gstdio.h>
 #include <signal.h>
 #include <string.h>
 
 #include "common/hil_proc.h"
+#include "hil/hil_heartbeat_t.h"
 #include "hil/hil_joint_cmd_t.h"
 #include "tests/testrand.h"
+
+#define MAX_EXTRA_STEPS 1000
 
 typedef struct app {
     gchar *str_opt; /* --str */
@@ -25,6 +29,8 @@ typedef struct app {
     char str_seen[64];
     int64_t steps, nowlist_ok, prev_now;
     int64_t received, last_seq, out_seq;
+    int bad_every; /* step k publishes a NaN command on TEST_BAD when k % bad_every == 0 (0: never) */
+    int64_t bad_sent, bad_seq, hb_seen, hb_nonfinite_max, hb_first_state;
 } app_t;
 
 static hil_reject_t on_in(const void *msg, int64_t recv_utime, void *user)
@@ -36,6 +42,26 @@ static hil_reject_t on_in(const void *msg, int64_t recv_utime, void *user)
         return HIL_REJECT_REORDER;
     a->last_seq = m->seq;
     a->received++;
+    return HIL_ACCEPT;
+}
+
+static hil_reject_t on_bad(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)recv_utime;
+    (void)user;
+    const hil_joint_cmd_t *m = msg;
+    return hil_finite_n(m->theta_dot_d, 6) ? HIL_ACCEPT : HIL_REJECT_NONFINITE;
+}
+
+static hil_reject_t on_hb(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)recv_utime;
+    const hil_heartbeat_t *hb = msg;
+    app_t *a = user;
+    if (a->hb_seen++ == 0)
+        a->hb_first_state = hb->state;
+    if (hb->rejects[HIL_REJECT_NONFINITE] > a->hb_nonfinite_max)
+        a->hb_nonfinite_max = hb->rejects[HIL_REJECT_NONFINITE];
     return HIL_ACCEPT;
 }
 
@@ -71,11 +97,22 @@ static int64_t step(hil_proc_t *p, void *app, int64_t now)
     a->prev_now = now;
     hil_joint_cmd_t m = {.utime = now, .seq = a->out_seq++};
     HIL_PROC_PUBLISH(p, "TEST_IN", hil_joint_cmd_t, &m);
+    if (a->bad_every && a->steps % a->bad_every == 0) {
+        hil_joint_cmd_t bad = {.utime = now, .seq = a->bad_seq++, .theta_dot_d = {NAN}};
+        HIL_PROC_PUBLISH(p, "TEST_BAD", hil_joint_cmd_t, &bad);
+        a->bad_sent++;
+    }
     if (a->steps == a->fail_at)
         hil_proc_fail(p, "failing at step %" G_GINT64_FORMAT " (test)", a->steps);
     if (a->steps == a->stop_at)
         raise(SIGTERM);
-    if (a->steps >= a->steps_wanted)
+    /* Done after steps_wanted steps, once everything published before this
+     * step has been handled (a late wake-up on a loaded machine may skip
+     * handling for a step; then a few more steps run) and the heartbeats
+     * have reported the bad messages of all but the last two steps. */
+    int all_in = a->received == a->out_seq - 1;
+    int hb_in = !a->bad_every || (a->hb_nonfinite_max > 0 && a->hb_nonfinite_max >= a->bad_sent - 2);
+    if ((a->steps >= a->steps_wanted && all_in && hb_in) || a->steps >= a->steps_wanted + MAX_EXTRA_STEPS)
         return HIL_PROC_DONE;
     return now + a->period_us;
 }
@@ -96,6 +133,8 @@ static void destroy(void *app)
 
 static const hil_proc_sub_t subs[] = {
     {"TEST_IN", HIL_MSG(hil_joint_cmd_t), on_in, 0},
+    {"TEST_BAD", HIL_MSG(hil_joint_cmd_t), on_bad, 0},
+    {"HEARTBEAT", HIL_MSG(hil_heartbeat_t), on_hb, HIL_SUB_NO_SEQ_CHECK},
     {NULL, NULL, NULL, 0},
 };
 
@@ -149,10 +188,11 @@ START_TEST(loop_runs_steps_delivers_and_tears_down)
         g_autofree gchar *arg = g_strdup_printf("--str=s%" G_GUINT64_FORMAT, seed);
         int rc = run(&a, arg);
         ck_assert_int_eq(rc, HIL_EXIT_OK);
-        ck_assert_int_eq(a.steps, n);
-        ck_assert_int_eq(a.nowlist_ok, n);
-        ck_assert_int_eq(a.received, n - 1);
-        ck_assert_int_eq(a.last_seq, n - 2);
+        ck_assert_int_ge(a.steps, n);
+        ck_assert_int_lt(a.steps, n + MAX_EXTRA_STEPS);
+        ck_assert_int_eq(a.nowlist_ok, a.steps);
+        ck_assert_int_eq(a.received, a.steps - 1); /* in order, none lost (on_in checks the seq) */
+        ck_assert_int_eq(a.last_seq, a.steps - 2);
         ck_assert_int_eq(a.n_configure, 1);
         ck_assert_int_eq(a.n_connect, 1);
         ck_assert_int_eq(a.n_finish, 1);
@@ -163,6 +203,28 @@ START_TEST(loop_runs_steps_delivers_and_tears_down)
         g_autofree gchar *want = g_strdup_printf("s%" G_GUINT64_FORMAT, seed);
         ck_assert_str_eq(a.str_seen, want);
         ck_assert_ptr_null(a.str_opt); /* the skeleton freed the option string */
+    }
+}
+END_TEST
+
+/* The skeleton's heartbeats (every heartbeat_us, the first one before the
+ * loop) carry the node's reject counts: bad inputs a handler rejected show
+ * up in them by reason. */
+START_TEST(heartbeats_carry_reject_counts)
+{
+    for (uint64_t seed = 1; seed <= 4; seed++) {
+        rng_seed(seed);
+        app_t a;
+        app_init(&a, 20 + (int64_t)((rnd() + 1.0) * 10.0), 1500);
+        a.bad_every = 1 + (int)((rnd() + 1.0) * 1.5);
+        ck_assert_int_eq(run(&a, NULL), HIL_EXIT_OK);
+        ck_assert_int_ge(a.hb_seen, 2);
+        ck_assert_int_eq(a.hb_first_state, HIL_HEARTBEAT_T_STATE_STARTING);
+        ck_assert_int_lt(a.steps, a.steps_wanted + MAX_EXTRA_STEPS); /* the counts did arrive */
+        ck_assert_int_gt(a.bad_sent, 0);
+        ck_assert_int_gt(a.hb_nonfinite_max, 0);
+        ck_assert_int_le(a.hb_nonfinite_max, a.bad_sent); /* only what was sent is counted */
+        ck_assert_int_ge(a.hb_nonfinite_max, a.bad_sent - 2);
     }
 }
 END_TEST
@@ -278,6 +340,7 @@ int main(void)
     TCase *tc = tcase_create("core");
     tcase_set_timeout(tc, 60);
     tcase_add_test(tc, loop_runs_steps_delivers_and_tears_down);
+    tcase_add_test(tc, heartbeats_carry_reject_counts);
     tcase_add_test(tc, bad_command_line_is_usage_and_runs_nothing);
     tcase_add_test(tc, bad_config_is_usage_destroy_still_called);
     tcase_add_test(tc, run_time_failure_is_1);
