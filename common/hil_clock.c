@@ -27,6 +27,9 @@ struct hil_clock {
     int64_t tick_utime;
     int8_t tick_state;
     int resend_seen;     /* a repeat of tick_seq arrived */
+    int have_cand;       /* ticks off the expected sequence (a monitor that lost one, or forged) */
+    int64_t cand_seq;
+    int cand_n;
     GPtrArray *fence_ch; /* the last new tick's fence (char *, owned) */
     GArray *fence_seq;   /* int64_t */
     int fence_applied;   /* ... has been applied to the node */
@@ -44,6 +47,16 @@ struct hil_clock {
 /* Longest wait for a step's inputs once its tick is in: a message lost on
  * the way (UDP) would otherwise hang the run. */
 #define HIL_CLOCK_FENCE_TIMEOUT_US 5000000
+
+/* A tick is at most one quantum past this participant's own next deadline
+ * (the master takes the earliest next_utime, rounded up to its quantum):
+ * beyond this it is forged (or from another set) and rejected as future.
+ * So hil-clock's --step-us must stay below it. */
+#define HIL_CLOCK_TICK_AHEAD_MAX_US 60000000
+
+/* A participant waiting for ticks still says it is alive, once per wall
+ * second. */
+#define HIL_CLOCK_IDLE_HEARTBEAT_US 1000000
 
 static GQuark hil_clock_error_quark(void)
 {
@@ -96,6 +109,31 @@ static hil_reject_t on_tick(const void *msg, int64_t recv_utime, void *user)
         return HIL_REJECT_REORDER;
     if (t->utime < 0 || (clk->have_tick && t->utime < clk->tick_utime))
         return HIL_REJECT_RANGE;
+    /* Between its tick and its ack a participant cannot see the next one
+     * (the master waits for the ack): a new tick then is not the master's. */
+    if (clk->started && !clk->acked)
+        return HIL_REJECT_SEQ_JUMP;
+    if (clk->started && clk->acked) {
+        int64_t bound = clk->ack_next > clk->tick_utime ? clk->ack_next : clk->tick_utime;
+        if (t->utime > bound && t->utime - bound > HIL_CLOCK_TICK_AHEAD_MAX_US)
+            return HIL_REJECT_FUTURE;
+    }
+    /* The master's ticks are 0, 1, 2, ... A tick off that sequence (one
+     * forged far ahead) is believed only when HIL_NODE_SEQ_CONFIRM
+     * consecutive ticks continue it (a monitor that joined late or lost a
+     * tick); a participant never sees that from a real master. */
+    int64_t expected = clk->have_tick ? clk->tick_seq + 1 : 0;
+    if (t->seq != expected) {
+        if (clk->have_cand && t->seq == clk->cand_seq + 1)
+            clk->cand_n++;
+        else
+            clk->cand_n = 1;
+        clk->have_cand = 1;
+        clk->cand_seq = t->seq;
+        if (clk->cand_n < HIL_NODE_SEQ_CONFIRM)
+            return HIL_REJECT_SEQ_JUMP;
+    }
+    clk->have_cand = 0;
     clk->have_tick = 1;
     clk->tick_seq = t->seq;
     clk->tick_utime = t->utime;
@@ -103,6 +141,12 @@ static hil_reject_t on_tick(const void *msg, int64_t recv_utime, void *user)
     record_fence(clk, t);
     hil_node_break(clk->node);
     return HIL_ACCEPT;
+}
+
+/* The node's local clock for its future-stamp check. */
+static int64_t clock_now_cb(void *user)
+{
+    return hil_clock_now(user);
 }
 
 hil_clock_t *hil_clock_create(hil_node_t *node, hil_clock_mode_t mode, GError **err)
@@ -130,6 +174,7 @@ hil_clock_t *hil_clock_create(hil_node_t *node, hil_clock_mode_t mode, GError **
     }
     if (mode == HIL_CLOCK_LOCKSTEP)
         hil_node_fence_enable(node);
+    hil_node_set_clock(node, clock_now_cb, clk);
     return clk;
 }
 
@@ -140,6 +185,7 @@ void hil_clock_destroy(hil_clock_t *clk)
         return;
     if (clk->mode == HIL_CLOCK_LOCKSTEP)
         hil_node_unsubscribe(clk->node, "CLOCK");
+    hil_node_set_clock(clk->node, NULL, NULL);
     g_ptr_array_free(clk->fence_ch, TRUE);
     g_array_free(clk->fence_seq, TRUE);
     g_ptr_array_free(clk->ack_ch, TRUE);
@@ -308,6 +354,7 @@ static int wait_lockstep(hil_clock_t *clk, int64_t deadline)
             if (send_ack(clk) != 0)
                 return HIL_CLOCK_ABORT;
         }
+        hil_node_heartbeat_idle(clk->node, clk->now, HIL_CLOCK_IDLE_HEARTBEAT_US);
         if (hil_node_handle(clk->node, HIL_CLOCK_POLL_MS) < 0)
             return HIL_CLOCK_ABORT;
     }

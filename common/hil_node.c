@@ -5,11 +5,13 @@
 #include <math.h>
 #include <pthread.h>
 #include <signal.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
 
+#include "common/hil_msg.h"
 #include "hil/hil_heartbeat_t.h"
 
 /* Set by the signal handler; one per process, as signals are. */
@@ -33,6 +35,9 @@ typedef struct hil_sub {
     void *msg; /* decode target, type->size bytes */
     int have_seq;
     int64_t last_seq;
+    int have_cand; /* a new sequence (restart?) seen, not yet confirmed */
+    int64_t cand_seq;
+    int cand_n;
     lcm_subscription_t *lsub;
 } hil_sub_t;
 
@@ -53,6 +58,7 @@ struct hil_node {
     int8_t hb_state;
     char *hb_detail;
     int64_t hb_last_utime;
+    int64_t hb_last_mono;
     int64_t hb_seq;
 
     /* Lockstep fence (docs/LOCKSTEP.md, "Fence"). */
@@ -63,6 +69,14 @@ struct hil_node {
     GQueue *deferred;      /* of deferred_t *, in arrival order */
     GPtrArray *take_names; /* what the last take returned */
     GArray *take_seqs;
+    int64_t held_bytes;
+    int64_t hold_max_msgs, hold_max_bytes;
+    int overflow_said;
+
+    /* the local clock, for the future-stamp check */
+    int64_t (*now)(void *user);
+    void *now_user;
+    int64_t future_tol_us;
 };
 
 /* A message held back by the fence: a copy, delivered when a tick allows it. */
@@ -106,6 +120,12 @@ const char *hil_reject_name(hil_reject_t r)
         return "reorder";
     case HIL_REJECT_STALE:
         return "stale";
+    case HIL_REJECT_FUTURE:
+        return "future";
+    case HIL_REJECT_SEQ_JUMP:
+        return "seq_jump";
+    case HIL_REJECT_OVERFLOW:
+        return "overflow";
     case HIL_REJECT_N:
         break;
     }
@@ -153,7 +173,8 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
     int fd = lcm ? lcm_get_fileno(lcm) : -1;
     restore_signals(&old);
     if (!lcm || fd < 0) {
-        g_set_error(err, hil_node_error_quark(), 1, "%s: cannot %s LCM on %s%s", name, lcm ? "receive on" : "create",
+        /* no name prefix: the caller prints "name: message" */
+        g_set_error(err, hil_node_error_quark(), 1, "cannot %s LCM on %s%s", lcm ? "receive on" : "create",
                     url ? url : "LCM's default URL",
                     lcm ? " (multicast self test failed? ip route add 224.0.0.0/4 dev lo)" : "");
         if (lcm)
@@ -181,6 +202,9 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
     node->deferred = g_queue_new();
     node->take_names = g_ptr_array_new_with_free_func(g_free);
     node->take_seqs = g_array_new(FALSE, FALSE, sizeof(int64_t));
+    node->hold_max_msgs = HIL_NODE_HOLD_MAX_MSGS;
+    node->hold_max_bytes = HIL_NODE_HOLD_MAX_BYTES;
+    node->future_tol_us = HIL_NODE_FUTURE_TOLERANCE_US;
     return node;
 }
 
@@ -224,28 +248,15 @@ static int64_t read_i64(const void *p)
     return v;
 }
 
-static uint64_t read_be64(const uint8_t *b)
-{
-    uint64_t v = 0;
-    for (int i = 0; i < 8; i++)
-        v = (v << 8) | b[i];
-    return v;
-}
-
-/* seq of a message of one of the project's types: every type starts with
- * int64_t utime, int64_t seq, encoded big-endian after the 8-byte
- * fingerprint. 0 if the buffer is not one of them. */
+/* seq of a message of one of the project's types (hil_msg_peek()); 0 if
+ * the buffer is not one of them. */
 static int raw_seq(const lcm_recv_buf_t *rbuf, int64_t *seq)
 {
-    if (rbuf->data_size < 24)
+    hil_msg_peek_t pk;
+    if (hil_msg_peek(rbuf->data, rbuf->data_size, &pk) != 0)
         return 0;
-    uint64_t hash = read_be64(rbuf->data);
-    for (int i = 0; i < hil_msgtypes_count; i++)
-        if ((uint64_t)hil_msgtypes_all[i]->get_hash() == hash) {
-            *seq = (int64_t)read_be64((const uint8_t *)rbuf->data + 16);
-            return 1;
-        }
-    return 0;
+    *seq = pk.seq;
+    return 1;
 }
 
 /* The clock's own channels are the protocol, not data: never held back. */
@@ -274,6 +285,44 @@ static void map_set_max(GHashTable *h, const char *channel, int64_t v)
 
 static void deliver(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channel);
 
+/* Stamps that are the clock's own, or may be wall time in lockstep. */
+static int future_exempt(const char *channel)
+{
+    return fence_exempt(channel) || strcmp(channel, "HEARTBEAT") == 0;
+}
+
+/* Is b within (a, a + HIL_NODE_SEQ_JUMP_MAX]? (no overflow for any a, b) */
+static int seq_ahead(int64_t a, int64_t b)
+{
+    return b > a && (uint64_t)b - (uint64_t)a <= (uint64_t)HIL_NODE_SEQ_JUMP_MAX;
+}
+
+/* Sequence check of one subscription that has accepted before. Normal
+ * traffic moves forward within the jump bound. Anything else (a forged seq
+ * far ahead or behind, or a producer that restarted) starts or continues a
+ * candidate sequence, adopted once HIL_NODE_SEQ_CONFIRM consecutive
+ * messages continue it; seq 0 is a restart at once. */
+static hil_reject_t seq_verdict(hil_sub_t *s, int64_t seq)
+{
+    if (seq == s->last_seq)
+        return HIL_REJECT_DUPLICATE;
+    if (seq_ahead(s->last_seq, seq) || seq == 0) {
+        s->have_cand = 0;
+        return HIL_ACCEPT;
+    }
+    if (s->have_cand && seq_ahead(s->cand_seq, seq))
+        s->cand_n++;
+    else
+        s->cand_n = 1;
+    s->have_cand = 1;
+    s->cand_seq = seq;
+    if (s->cand_n >= HIL_NODE_SEQ_CONFIRM) {
+        s->have_cand = 0;
+        return HIL_ACCEPT;
+    }
+    return seq < s->last_seq ? HIL_REJECT_REORDER : HIL_REJECT_SEQ_JUMP;
+}
+
 static void on_raw(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
     hil_sub_t *s = user;
@@ -282,6 +331,20 @@ static void on_raw(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
     if (node->fence_on && !fence_exempt(channel) && raw_seq(rbuf, &seq)) {
         int64_t *allowed = map_get(node->allowed, channel);
         if (!allowed || seq > *allowed) {
+            if ((int64_t)node->deferred->length >= node->hold_max_msgs ||
+                node->held_bytes + (int64_t)rbuf->data_size > node->hold_max_bytes) {
+                /* bounded: a waiting participant must not grow without end */
+                hil_node_count_reject(node, HIL_REJECT_OVERFLOW);
+                if (!node->overflow_said) {
+                    node->overflow_said = 1;
+                    fprintf(stderr,
+                            "%s: lockstep hold-back full (%u messages, %" G_GINT64_FORMAT
+                            " bytes): dropping what arrives (counted as overflow)\n",
+                            node->name, node->deferred->length, node->held_bytes);
+                }
+                return;
+            }
+            node->held_bytes += (int64_t)rbuf->data_size;
             deferred_t *d = g_new0(deferred_t, 1);
             d->sub = s;
             d->channel = g_strdup(channel);
@@ -307,36 +370,31 @@ static void deliver(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channe
         return;
     }
 
-    if (rbuf->data_size < 8) {
-        hil_node_count_reject(node, HIL_REJECT_DECODE);
-        return;
-    }
-    if (read_be64(rbuf->data) != (uint64_t)t->get_hash()) {
-        hil_node_count_reject(node, HIL_REJECT_FINGERPRINT);
-        return;
-    }
     if (rbuf->data_size > INT32_MAX) {
         hil_node_count_reject(node, HIL_REJECT_DECODE);
         return;
     }
-    int n = t->decode(rbuf->data, 0, (int)rbuf->data_size, s->msg);
-    if (n < 0) {
-        hil_node_count_reject(node, HIL_REJECT_DECODE);
+    /* validated before lcm-gen's decoder runs: it copies a negative string
+     * length as a huge count */
+    int rc = hil_msg_decode(t, rbuf->data, (int)rbuf->data_size, s->msg);
+    if (rc != HIL_MSG_OK) {
+        hil_node_count_reject(node, rc == HIL_MSG_ERR_FINGERPRINT ? HIL_REJECT_FINGERPRINT : HIL_REJECT_DECODE);
         return;
     }
-    if ((uint32_t)n != rbuf->data_size) { /* trailing bytes: not what any encoder writes */
-        t->decode_cleanup(s->msg);
-        hil_node_count_reject(node, HIL_REJECT_DECODE);
-        return;
+
+    if (node->now && !future_exempt(channel)) {
+        int64_t utime = read_i64((const char *)s->msg + t->utime_offset);
+        int64_t now = node->now(node->now_user);
+        if (utime > now && utime - now > node->future_tol_us) {
+            t->decode_cleanup(s->msg);
+            hil_node_count_reject(node, HIL_REJECT_FUTURE);
+            return;
+        }
     }
 
     int64_t seq = read_i64((const char *)s->msg + t->seq_offset);
     if (!(s->flags & HIL_SUB_NO_SEQ_CHECK) && s->have_seq) {
-        hil_reject_t r = HIL_ACCEPT;
-        if (seq == s->last_seq)
-            r = HIL_REJECT_DUPLICATE;
-        else if (seq < s->last_seq && seq != 0) /* 0 after others: producer restarted */
-            r = HIL_REJECT_REORDER;
+        hil_reject_t r = seq_verdict(s, seq);
         if (r != HIL_ACCEPT) {
             t->decode_cleanup(s->msg);
             hil_node_count_reject(node, r);
@@ -420,6 +478,7 @@ static void sub_free(hil_node_t *node, hil_sub_t *s)
         GList *next = l->next;
         deferred_t *d = l->data;
         if (d->sub == s) {
+            node->held_bytes -= d->size;
             deferred_free(d);
             g_queue_delete_link(node->deferred, l);
         }
@@ -548,11 +607,18 @@ void hil_node_set_state(hil_node_t *node, int8_t state, const char *detail)
     node->state = state;
 }
 
+static void publish_heartbeat(hil_node_t *node, int64_t utime);
+
 void hil_node_heartbeat(hil_node_t *node, int64_t utime, int64_t period_us)
 {
     int changed = !node->hb_published || node->hb_state != node->state || strcmp(node->hb_detail, node->detail) != 0;
     if (!changed && utime - node->hb_last_utime < period_us)
         return;
+    publish_heartbeat(node, utime);
+}
+
+static void publish_heartbeat(hil_node_t *node, int64_t utime)
+{
     hil_heartbeat_t hb;
     memset(&hb, 0, sizeof hb);
     hb.utime = utime;
@@ -574,6 +640,14 @@ void hil_node_heartbeat(hil_node_t *node, int64_t utime, int64_t period_us)
     g_free(node->hb_detail);
     node->hb_detail = g_strdup(node->detail);
     node->hb_last_utime = utime;
+    node->hb_last_mono = mono_us();
+}
+
+void hil_node_heartbeat_idle(hil_node_t *node, int64_t utime, int64_t wall_period_us)
+{
+    if (node->hb_published && mono_us() - node->hb_last_mono < wall_period_us)
+        return;
+    publish_heartbeat(node, utime);
 }
 
 int hil_all_finite(const double *v, int n)
@@ -642,6 +716,7 @@ void hil_node_fence_allow(hil_node_t *node, int n, char *const *channels, const 
         if (allowed && seq <= *allowed) {
             g_queue_unlink(node->deferred, l);
             g_list_free_1(l);
+            node->held_bytes -= d->size;
             map_set_max(node->seen, d->channel, seq);
             deliver(d->sub, &rb, d->channel);
             deferred_free(d);
@@ -650,6 +725,7 @@ void hil_node_fence_allow(hil_node_t *node, int n, char *const *channels, const 
              * held over two ticks, it is from outside the lockstep set. */
             g_queue_unlink(node->deferred, l);
             g_list_free_1(l);
+            node->held_bytes -= d->size;
             hil_node_count_reject(node, HIL_REJECT_STALE);
             deferred_free(d);
         }
@@ -671,6 +747,33 @@ int hil_node_fence_satisfied(const hil_node_t *node, int n, char *const *channel
         }
     }
     return 1;
+}
+
+void hil_node_set_clock(hil_node_t *node, int64_t (*now)(void *user), void *user)
+{
+    node->now = now;
+    node->now_user = user;
+}
+
+void hil_node_set_future_tolerance(hil_node_t *node, int64_t tolerance_us)
+{
+    node->future_tol_us = tolerance_us < 0 ? 0 : tolerance_us;
+}
+
+void hil_node_set_hold_limit(hil_node_t *node, int64_t max_msgs, int64_t max_bytes)
+{
+    node->hold_max_msgs = max_msgs;
+    node->hold_max_bytes = max_bytes;
+}
+
+int64_t hil_node_held_msgs(const hil_node_t *node)
+{
+    return (int64_t)node->deferred->length;
+}
+
+int64_t hil_node_held_bytes(const hil_node_t *node)
+{
+    return node->held_bytes;
 }
 
 lcm_subscription_t *hil_node_last_lcm_subscription(hil_node_t *node)

@@ -32,7 +32,10 @@ typedef enum hil_reject {
     HIL_REJECT_DUPLICATE = 5,
     HIL_REJECT_REORDER = 6,
     HIL_REJECT_STALE = 7,
-    HIL_REJECT_N = 8
+    HIL_REJECT_FUTURE = 8,    /* utime more than the tolerance ahead of the local clock */
+    HIL_REJECT_SEQ_JUMP = 9,  /* seq far ahead of the last accepted (one forged 2^50 must not silence a producer) */
+    HIL_REJECT_OVERFLOW = 10, /* lockstep hold-back memory full */
+    HIL_REJECT_N = 11
 } hil_reject_t;
 
 const char *hil_reject_name(hil_reject_t r);
@@ -55,6 +58,8 @@ typedef struct hil_msg_type {
     int64_t (*get_hash)(void);
     size_t utime_offset; /* every project type starts with int64_t utime, seq */
     size_t seq_offset;
+    const struct hil_msg_field *fields; /* wire layout, for hil_msg_check() (common/hil_msg.h) */
+    int n_fields;
 } hil_msg_type_t;
 
 #ifdef __cplusplus
@@ -85,10 +90,15 @@ void hil_node_destroy(hil_node_t *node);
 lcm_t *hil_node_lcm(hil_node_t *node);
 const char *hil_node_name(const hil_node_t *node);
 
-/* Subscribe channel with type; handler gets only messages that decode, carry
- * the right fingerprint and a sequence number newer than the last accepted
- * one on this channel (a seq of 0 after others is taken as a producer
- * restart). Returns 0, or -1 on LCM failure. The subscription lives until
+/* Subscribe channel with type; handler gets only messages that pass
+ * hil_msg_check() (common/hil_msg.h: fingerprint, counts, string lengths)
+ * before they are decoded, are not stamped too far ahead of the local clock
+ * (hil_node_set_clock()), and carry a sequence number newer than the last
+ * one this subscription accepted, by at most HIL_NODE_SEQ_JUMP_MAX. A
+ * producer restart is accepted: seq 0 at once, any other new sequence once
+ * HIL_NODE_SEQ_CONFIRM consecutive messages continue it (so one forged seq
+ * far ahead or behind silences nobody). Tracking is per subscription.
+ * Returns 0, or -1 on LCM failure. The subscription lives until
  * hil_node_destroy(). A handler must not call hil_node_handle(). */
 int hil_node_subscribe(hil_node_t *node, const char *channel, const hil_msg_type_t *type, hil_handler_t handler,
                        void *user);
@@ -142,6 +152,10 @@ void hil_node_set_state(hil_node_t *node, int8_t state, const char *detail);
  * process's clock "now". hil_node_destroy() publishes a last one with
  * STATE_STOPPING. */
 void hil_node_heartbeat(hil_node_t *node, int64_t utime, int64_t period_us);
+/* For a process that is waiting (a lockstep participant between ticks, or
+ * before its master starts): publish HEARTBEAT, stamped utime, when none was
+ * published for wall_period_us of wall (monotonic) time. */
+void hil_node_heartbeat_idle(hil_node_t *node, int64_t utime, int64_t wall_period_us);
 
 /* Subscribe every channel matching regex (LCM's anchored POSIX-style
  * pattern) without decoding: handler gets LCM's raw buffer. For recorders.
@@ -170,6 +184,31 @@ void hil_node_fence_allow(hil_node_t *node, int n, char *const *channels, const 
  * names the first channel still missing (may be NULL). */
 int hil_node_fence_satisfied(const hil_node_t *node, int n, char *const *channels, const int64_t *seqs,
                              const char **missing);
+
+/* Sequence tracking of hil_node_subscribe(): a forward gap larger than
+ * this is not believed from one message (SEQ_JUMP reject); a new sequence
+ * (restart) is adopted after this many consecutive messages of it. */
+#define HIL_NODE_SEQ_JUMP_MAX (INT64_C(1) << 20)
+#define HIL_NODE_SEQ_CONFIRM 3
+
+/* The local clock for the future-stamp check: now(user) in us, the time
+ * base of the messages' utime (hil_clock_create() sets it: wall time in
+ * real time, the tick's time in lockstep). A typed message stamped more
+ * than tolerance_us after now is rejected as HIL_REJECT_FUTURE (CLOCK,
+ * CLOCK_ACK and HEARTBEAT, whose stamps are the clock's own or may be wall
+ * time, are exempt). now NULL: no check. */
+void hil_node_set_clock(hil_node_t *node, int64_t (*now)(void *user), void *user);
+#define HIL_NODE_FUTURE_TOLERANCE_US 1000000
+void hil_node_set_future_tolerance(hil_node_t *node, int64_t tolerance_us);
+
+/* Bound on what the lockstep fence holds back (messages, bytes); beyond it
+ * an arriving message is dropped and counted as HIL_REJECT_OVERFLOW. */
+#define HIL_NODE_HOLD_MAX_MSGS 100000
+#define HIL_NODE_HOLD_MAX_BYTES (64 * 1024 * 1024)
+void hil_node_set_hold_limit(hil_node_t *node, int64_t max_msgs, int64_t max_bytes);
+/* What the fence holds back now. */
+int64_t hil_node_held_msgs(const hil_node_t *node);
+int64_t hil_node_held_bytes(const hil_node_t *node);
 
 /* Helpers for handlers' validation. */
 int hil_all_finite(const double *v, int n);

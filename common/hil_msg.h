@@ -1,0 +1,94 @@
+/* The project's LCM messages at the wire level: validate a buffer before
+ * lcm-gen's decoder sees it, and peek at the header every type shares.
+ *
+ * Why: LCM 1.3.1's generated string decoder copies a negative length as a
+ * huge count, and an unterminated string is copied as is, so one crafted
+ * message crashes (or overreads in) any process that decodes it. Every
+ * reader of the bus or of a log decodes through hil_msg_decode() (the
+ * node's subscriptions do), never through X_decode() directly.
+ *
+ * The wire layout of each type comes from lcm-gen's own parser at build
+ * time (tools/gen-msgtypes.sh): HIL_MSG(T)->fields. No LCM handle, no
+ * allocation: safe on any bytes. */
+#pragma once
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "common/hil_node.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Wire kinds of a member (LCM: byte and boolean are one byte). */
+typedef enum hil_field_kind {
+    HIL_FIELD_I8 = 1,
+    HIL_FIELD_I16 = 2,
+    HIL_FIELD_I32 = 4,
+    HIL_FIELD_I64 = 8,
+    HIL_FIELD_F32 = 0x14,
+    HIL_FIELD_F64 = 0x18,
+    HIL_FIELD_STRING = 0x20,
+} hil_field_kind_t;
+
+#define HIL_FIELD_MAX_DIMS 4
+
+/* One member of a type, in wire order. dim[i] is a fixed size when
+ * dim_ref[i] < 0, else the size is the value of member dim_ref[i] (an
+ * integer scalar earlier in the type). */
+typedef struct hil_msg_field {
+    const char *name;
+    int kind;
+    int ndim;
+    int32_t dim[HIL_FIELD_MAX_DIMS];
+    int16_t dim_ref[HIL_FIELD_MAX_DIMS];
+} hil_msg_field_t;
+
+/* hil_msg_check() results: 0, or one of these (negative). */
+#define HIL_MSG_OK 0
+#define HIL_MSG_ERR_TRUNCATED (-1)   /* shorter than its own counts say */
+#define HIL_MSG_ERR_FINGERPRINT (-2) /* not this type */
+#define HIL_MSG_ERR_COUNT (-3)       /* a negative array count */
+#define HIL_MSG_ERR_STRING (-4)      /* string length < 1 or no terminating NUL */
+#define HIL_MSG_ERR_TRAILING (-5)    /* bytes after the message (no encoder writes them) */
+#define HIL_MSG_ERR_DECODE (-6)      /* lcm-gen's decoder failed after the check passed */
+#define HIL_MSG_ERR_ARGS (-7)        /* NULL buffer or type, negative length */
+
+/* 0 when buf[0..len) is exactly one well-formed encoding of t (fingerprint
+ * included), else HIL_MSG_ERR_*. Then t->decode() on it cannot overrun, and
+ * every allocation it makes is bounded by len. */
+int hil_msg_check(const hil_msg_type_t *t, const void *buf, int len);
+/* The same; *bad_offset (may be NULL) gets the byte offset of the member
+ * at fault (0 for the fingerprint, len for trailing bytes). */
+int hil_msg_check_at(const hil_msg_type_t *t, const void *buf, int len, int *bad_offset);
+/* "truncated", "fingerprint", "count", "string", "trailing", "decode",
+ * "args"; "ok" for 0. Static strings. */
+const char *hil_msg_error_name(int err);
+
+/* hil_msg_check() then t->decode() into msg (t->size bytes). 0: the caller
+ * must call t->decode_cleanup(msg); negative HIL_MSG_ERR_*: nothing to clean
+ * up. */
+int hil_msg_decode(const hil_msg_type_t *t, const void *buf, int len, void *msg);
+
+/* The header every project type starts with: 8-byte fingerprint, then
+ * int64 utime and int64 seq, big-endian. */
+typedef struct hil_msg_peek {
+    uint64_t fingerprint;
+    const hil_msg_type_t *type; /* NULL: not a project type */
+    int64_t utime;
+    int64_t seq;
+} hil_msg_peek_t;
+
+/* Fill *out from buf: 0 when buf is at least 24 bytes with the fingerprint
+ * of one of the project's types (hil_msgtypes_all); -1 otherwise (then
+ * fingerprint is set if len >= 8, type is NULL, utime and seq 0). Does not
+ * validate the rest of the buffer. */
+int hil_msg_peek(const void *buf, size_t len, hil_msg_peek_t *out);
+
+/* The project type with this wire fingerprint, or NULL. */
+const hil_msg_type_t *hil_msg_type_by_fingerprint(uint64_t fingerprint);
+
+#ifdef __cplusplus
+}
+#endif
