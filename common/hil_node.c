@@ -213,7 +213,9 @@ void hil_node_destroy(hil_node_t *node)
     if (!node)
         return;
     if (node->hb_published) {
-        hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_STOPPING, node->detail);
+        /* a process that failed says so to the end */
+        if (node->state != HIL_HEARTBEAT_T_STATE_ERROR)
+            hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_STOPPING, node->detail);
         hil_node_heartbeat(node, node->hb_last_utime, INT64_MAX);
     }
     for (guint i = 0; i < node->subs->len; i++)

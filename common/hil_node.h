@@ -144,7 +144,8 @@ int64_t hil_node_rejects(const hil_node_t *node, hil_reject_t reason);
 int64_t hil_node_msgs_in(const hil_node_t *node);
 int64_t hil_node_msgs_out(const hil_node_t *node);
 
-/* Heartbeat state (heartbeat_t.STATE_*, initially STARTING) and detail
+/* Heartbeat state (heartbeat_t.STATE_*, initially STARTING; ERROR is kept
+ * by hil_node_destroy()'s last heartbeat, any other becomes STOPPING) and detail
  * text shown in it (copied; NULL: empty). */
 void hil_node_set_state(hil_node_t *node, int8_t state, const char *detail);
 /* Publish HEARTBEAT if none was published yet, at least period_us passed

@@ -10,9 +10,7 @@
  * simulated time, so lcm-logplayer replays a lockstep run at the pace it
  * would have had in real time. In real time it is a plain recorder.
  */
-#include <errno.h>
 #include <glib.h>
-#include <lcm/eventlog.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -20,30 +18,30 @@
 #include "common/hil_clock.h"
 #include "common/hil_node.h"
 #include "hil/hil_heartbeat_t.h"
+#include "tools/recorder.h"
 
 typedef struct recorder {
-    lcm_eventlog_t *log;
+    rec_log_t *log;
+    hil_node_t *node;
     hil_clock_t *clk;
     hil_clock_mode_t mode;
-    long events, bytes, write_errors;
 } recorder_t;
 
+/* A recorder that cannot write stops the run loudly (issue 7): error state
+ * in its heartbeat, and it stops acknowledging, so in lockstep the master
+ * aborts the run naming it; the process exits 1. */
 static void on_any(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
     recorder_t *r = user;
-    lcm_eventlog_event_t ev = {
-        .timestamp = r->mode == HIL_CLOCK_LOCKSTEP ? hil_clock_now(r->clk) : rbuf->recv_utime,
-        .channellen = (int32_t)strlen(channel),
-        .datalen = (int32_t)rbuf->data_size,
-        .channel = (char *)channel,
-        .data = rbuf->data,
-    };
-    if (lcm_eventlog_write_event(r->log, &ev) != 0) {
-        r->write_errors++;
+    if (rec_log_failed(r->log))
         return;
-    }
-    r->events++;
-    r->bytes += (long)rbuf->data_size;
+    int64_t t = r->mode == HIL_CLOCK_LOCKSTEP ? hil_clock_now(r->clk) : rbuf->recv_utime;
+    if (rec_log_write(r->log, t, channel, rbuf->data, rbuf->data_size) == 0 || !rec_log_failed(r->log))
+        return;
+    fprintf(stderr, "%s: write failed: %s; stopping the run\n", hil_node_name(r->node), rec_log_error(r->log));
+    hil_node_set_state(r->node, HIL_HEARTBEAT_T_STATE_ERROR, rec_log_error(r->log));
+    hil_node_heartbeat(r->node, hil_clock_now(r->clk), 0);
+    hil_node_request_stop(r->node);
 }
 
 int main(int argc, char **argv)
@@ -76,13 +74,13 @@ int main(int argc, char **argv)
     }
     recorder_t r = {.mode = cli.clock};
     g_autoptr(GError) err = NULL;
-    r.log = lcm_eventlog_create(out, "w");
+    r.log = rec_log_open(out, &err);
     if (!r.log) {
-        fprintf(stderr, "%s: cannot write %s: %s\n", node_name, out, strerror(errno));
+        fprintf(stderr, "%s: %s\n", node_name, err->message);
         return 1;
     }
     int status = 1;
-    hil_node_t *node = hil_node_create(node_name, cli.lcm_url, &err);
+    hil_node_t *node = r.node = hil_node_create(node_name, cli.lcm_url, &err);
     if (!node) {
         fprintf(stderr, "%s: %s\n", node_name, err->message);
         goto out_log;
@@ -104,18 +102,22 @@ int main(int argc, char **argv)
     hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_RUNNING, NULL);
 
     int rc = hil_clock_wait(r.clk, HIL_CLOCK_NEVER);
-    if (r.write_errors > 0)
-        fprintf(stderr, "%s: %ld events could not be written to %s\n", node_name, r.write_errors, out);
+    if (rec_log_failed(r.log))
+        fprintf(stderr, "%s: the log holds what came before the failure\n", node_name);
     else if (rc == HIL_CLOCK_ABORT)
         fprintf(stderr, "%s: clock aborted; the log holds what came before\n", node_name);
     else
         status = 0;
-    fprintf(stderr, "%s: %ld events, %ld bytes in %s\n", node_name, r.events, r.bytes, out);
+    fprintf(stderr, "%s: %" G_GINT64_FORMAT " events, %" G_GINT64_FORMAT " bytes in %s\n", node_name,
+            rec_log_events(r.log), rec_log_bytes(r.log), out);
 out_clock:
     hil_clock_destroy(r.clk);
 out_node:
     hil_node_destroy(node);
 out_log:
-    lcm_eventlog_destroy(r.log);
+    if (rec_log_close(r.log, status == 0 ? &err : NULL) != 0 && status == 0) {
+        fprintf(stderr, "%s: %s\n", node_name, err->message);
+        status = 1;
+    }
     return status;
 }
