@@ -38,6 +38,11 @@ int hil_cli_parse(hil_cli_t *cli, int *argc, char ***argv)
         fprintf(stderr, "%s: %s\n", cli->prog, err->message);
         return -1;
     }
+    if (*argc - 1 > cli->max_positional) {
+        /* silently ignored, a mistyped option ("-config x") would run with defaults */
+        fprintf(stderr, "%s: unexpected argument '%s' (see --help)\n", cli->prog, (*argv)[1 + cli->max_positional]);
+        return -1;
+    }
     if (cli->name_arg)
         cli->name = cli->name_arg;
     if (cli->clock_arg && hil_clock_mode_parse(cli->clock_arg, &cli->clock) != 0) {

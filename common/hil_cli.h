@@ -41,6 +41,7 @@ typedef struct hil_cli {
     char clock_short;            /* --clock's short letter; 0: 'k' */
     hil_clock_mode_t clock_default;
     const char *seed_help; /* --seed's help text (says what the seed draws) */
+    int max_positional;    /* arguments allowed after the options (0: none; more is an error) */
 
     /* Filled by hil_cli_parse(). */
     gchar *lcm_url; /* NULL: $LCM_DEFAULT_URL or LCM's default */
@@ -54,7 +55,9 @@ typedef struct hil_cli {
 /* Parse argv (GLib removes what it consumed) against cli->entries and the
  * common options, then --clock. 0, or -1 after printing one line to stderr
  * ("prog: Unknown option --bogus", "NAME: --clock: expected realtime or
- * lockstep, got 'x'"): the caller exits with its bad-command-line status.
+ * lockstep, got 'x'", "prog: unexpected argument 'x'"): the caller exits
+ * with its bad-command-line status. Arguments left after the options (in
+ * argv[1..]) are an error beyond cli->max_positional.
  * --help prints and exits 0 inside GLib, as before. Call hil_cli_clear()
  * (g_auto does) on every path. */
 int hil_cli_parse(hil_cli_t *cli, int *argc, char ***argv);

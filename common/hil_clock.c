@@ -168,7 +168,7 @@ hil_clock_t *hil_clock_create(hil_node_t *node, hil_clock_mode_t mode, GError **
     clk->mono_to_epoch_us = (int64_t)rt.tv_sec * 1000000 + rt.tv_nsec / 1000 - mono_us();
     if (mode == HIL_CLOCK_LOCKSTEP &&
         hil_node_subscribe_flags(node, "CLOCK", HIL_MSG(hil_clock_tick_t), HIL_SUB_NO_SEQ_CHECK, on_tick, clk) != 0) {
-        g_set_error(err, hil_clock_error_quark(), 2, "%s: cannot subscribe CLOCK", hil_node_name(node));
+        g_set_error(err, hil_clock_error_quark(), 2, "cannot subscribe CLOCK"); /* the caller prefixes its name */
         hil_clock_destroy(clk);
         return NULL;
     }

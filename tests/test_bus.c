@@ -16,6 +16,7 @@
 #include "hil/hil_heartbeat_t.h"
 #include "hil/hil_joint_cmd_t.h"
 #include "hil/hil_rig_fault_t.h"
+#include "tests/testproc.h"
 
 static uint64_t tr_next(uint64_t *s)
 {
@@ -341,6 +342,191 @@ START_TEST(hold_back_bounded_random)
 }
 END_TEST
 
+/* ---- processes: forged CLOCK ticks, hil-clock's command line, heartbeats ---- */
+
+static char *tmpdir;
+static void setup(void)
+{
+    tmpdir = tp_dir_new("test_bus");
+}
+static void teardown(void)
+{
+    tp_dir_remove(tmpdir);
+}
+
+static void on_tick_seq(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    hil_msg_peek_t pk;
+    if (hil_msg_peek(rbuf->data, rbuf->data_size, &pk) == 0 && pk.seq > *(int64_t *)user)
+        *(int64_t *)user = pk.seq;
+}
+
+typedef struct hbcount {
+    const char *name;
+    int n;
+} hbcount_t;
+
+static void on_hb_count(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    hbcount_t *c = user;
+    hil_heartbeat_t hb;
+    if (hil_msg_decode(HIL_MSG(hil_heartbeat_t), rbuf->data, (int)rbuf->data_size, &hb) != 0)
+        return;
+    if (strcmp(hb.name, c->name) == 0)
+        c->n++;
+    hil_heartbeat_t_decode_cleanup(&hb);
+}
+
+/* A forged CLOCK tick far ahead (in seq, in time, or both) while a lockstep
+ * run goes on: counted and ignored, the run ends normally. Before, a
+ * participant took it, acknowledged a step the master never sent, and the
+ * run stalled until the master aborted. */
+START_TEST(forged_ticks_do_not_stall)
+{
+    char *url = tp_url(2);
+    char *url_arg = g_strdup_printf("--lcm-url=%s", url);
+    lcm_t *lcm = lcm_create(url);
+    ck_assert_ptr_nonnull(lcm);
+    pid_t a = tp_spawnl(tmpdir, "a", "hil-chainlink", "--name=link_a", "--out=CHAIN_A", url_arg, NULL);
+    pid_t b = tp_spawnl(tmpdir, "b", "hil-chainlink", "--name=link_b", "--in=CHAIN_A", "--out=CHAIN_B", url_arg, NULL);
+    pid_t m = tp_spawnl(tmpdir, "master", "hil-clock", "--participants=link_a,link_b", "--timeout=3", "--duration=2",
+                        url_arg, NULL);
+    uint64_t rng = 11;
+    int rc = -1, forged = 0;
+    int64_t end = tp_mono_us() + 60000000;
+    while (tp_mono_us() < end) {
+        hil_clock_tick_t t = {.state = HIL_CLOCK_TICK_T_STATE_RUN};
+        switch (forged % 3) {
+        case 0: /* far ahead in both */
+            t.seq = 1000000 + forged;
+            t.utime = INT64_C(1000000000000);
+            break;
+        case 1: /* a plausible seq, far in time */
+            t.seq = (int64_t)(tr_next(&rng) % 3000);
+            t.utime = INT64_C(300000000) + (int64_t)(tr_next(&rng) % 1000000);
+            break;
+        default: /* far in seq, plausible time */
+            t.seq = 5000 + (int64_t)(tr_next(&rng) % 100000);
+            t.utime = (int64_t)(tr_next(&rng) % 2000000);
+        }
+        hil_clock_tick_t_publish(lcm, "CLOCK", &t);
+        forged++;
+        tp_pump(lcm, 2);
+        int st;
+        if (waitpid(m, &st, WNOHANG) == m) {
+            rc = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+            break;
+        }
+    }
+    if (rc < 0) {
+        kill(m, SIGKILL);
+        waitpid(m, NULL, 0);
+    }
+    char *merr = tp_read(tmpdir, "master", "err");
+    ck_assert_msg(rc == 0, "master exit %d after %d forged ticks: %s", rc, forged, merr);
+    ck_assert_int_gt(forged, 20);
+    ck_assert_int_eq(tp_wait(a, 5000000, NULL), 0);
+    ck_assert_int_eq(tp_wait(b, 5000000, NULL), 0);
+    g_free(merr);
+    lcm_destroy(lcm);
+    g_free(url_arg);
+    g_free(url);
+}
+END_TEST
+
+/* hil-clock: --timeout=inf waits (it aborted at once), --duration=inf runs
+ * on (it ended after one step); SIGTERM then ends it with STOP, status 0. */
+START_TEST(clock_infinite_timeout_and_duration)
+{
+    char *url = tp_url(3);
+    char *url_arg = g_strdup_printf("--lcm-url=%s", url);
+    lcm_t *lcm = lcm_create(url);
+    ck_assert_ptr_nonnull(lcm);
+    hbcount_t hb = {.name = "hil-clock"};
+    lcm_subscribe(lcm, "HEARTBEAT", on_hb_count, &hb);
+    /* ghost never comes: with an infinite timeout the master keeps waiting */
+    pid_t m = tp_spawnl(tmpdir, "m1", "hil-clock", "--participants=ghost", "--timeout=inf", url_arg, NULL);
+    ck_assert_int_eq(tp_wait(m, 2500000, lcm), -1); /* still running: killed by tp_wait */
+    ck_assert_int_ge(hb.n, 1);
+    int64_t max_seq = -1;
+    lcm_subscribe(lcm, "CLOCK", on_tick_seq, &max_seq);
+    pid_t a = tp_spawnl(tmpdir, "a", "hil-chainlink", "--name=link_a", "--out=CHAIN_A", "--period-us=100000", url_arg,
+                        NULL);
+    m = tp_spawnl(tmpdir, "m2", "hil-clock", "--participants=link_a", "--duration=inf", "--timeout=inf", "--quiet",
+                  url_arg, NULL);
+    int64_t end = tp_mono_us() + 20000000;
+    while (max_seq < 100 && tp_mono_us() < end)
+        tp_pump(lcm, 20);
+    ck_assert_msg(max_seq >= 100, "the master stopped at step %lld", (long long)max_seq);
+    int st;
+    ck_assert_int_eq(waitpid(m, &st, WNOHANG), 0); /* still running */
+    kill(m, SIGTERM);
+    ck_assert_int_eq(tp_wait(m, 5000000, NULL), 0);
+    ck_assert_int_eq(tp_wait(a, 5000000, NULL), 0); /* STOP */
+    lcm_destroy(lcm);
+    g_free(url_arg);
+    g_free(url);
+}
+END_TEST
+
+/* Command-line mistakes end start-up with one line: a participant named
+ * twice (the run then aborted naming one that had acknowledged), an extra
+ * argument (ignored before), and LCM errors say the program's name once. */
+START_TEST(command_line_mistakes)
+{
+    pid_t p = tp_spawnl(tmpdir, "dup", "hil-clock", "--participants=a,b,a", "--timeout=1", NULL);
+    ck_assert_int_eq(tp_wait(p, 10000000, NULL), 1);
+    char *e = tp_read(tmpdir, "dup", "err");
+    ck_assert_msg(strstr(e, "'a' given twice"), "%s", e);
+    g_free(e);
+    p = tp_spawnl(tmpdir, "extra", "hil-clock", "--participants=a", "stray", NULL);
+    ck_assert_int_eq(tp_wait(p, 10000000, NULL), 1);
+    e = tp_read(tmpdir, "extra", "err");
+    ck_assert_msg(strstr(e, "unexpected argument 'stray'"), "%s", e);
+    g_free(e);
+    p = tp_spawnl(tmpdir, "cli", "hil-chainlink", "--out=X", "stray", NULL);
+    ck_assert_int_eq(tp_wait(p, 10000000, NULL), 1);
+    e = tp_read(tmpdir, "cli", "err");
+    ck_assert_msg(strstr(e, "hil-chainlink: unexpected argument 'stray'"), "%s", e);
+    g_free(e);
+    p = tp_spawnl(tmpdir, "lcm", "hil-chainlink", "--out=X", "--lcm-url=nosuchprovider://x", NULL);
+    ck_assert_int_eq(tp_wait(p, 10000000, NULL), 1);
+    e = tp_read(tmpdir, "lcm", "err");
+    ck_assert_msg(strstr(e, "hil-chainlink: cannot") && !strstr(e, "hil-chainlink: hil-chainlink"), "%s", e);
+    g_free(e);
+}
+END_TEST
+
+/* A participant waiting for its master still sends its heartbeat (about
+ * once a second; before, one at start and then nothing). */
+START_TEST(waiting_participant_heartbeat)
+{
+    char *url = tp_url(4);
+    char *url_arg = g_strdup_printf("--lcm-url=%s", url);
+    lcm_t *lcm = lcm_create(url);
+    ck_assert_ptr_nonnull(lcm);
+    hbcount_t hb = {.name = "link_w"};
+    lcm_subscribe(lcm, "HEARTBEAT", on_hb_count, &hb);
+    pid_t a = tp_spawnl(tmpdir, "w", "hil-chainlink", "--name=link_w", "--out=CHAIN_W", url_arg, NULL);
+    int64_t end = tp_mono_us() + 20000000;
+    while (hb.n < 1 && tp_mono_us() < end)
+        tp_pump(lcm, 20);
+    ck_assert_int_ge(hb.n, 1);
+    int first = hb.n;
+    int64_t t0 = tp_mono_us();
+    while (tp_mono_us() - t0 < 3500000)
+        tp_pump(lcm, 20);
+    ck_assert_msg(hb.n - first >= 2, "%d heartbeats in 3.5 s of waiting", hb.n - first);
+    kill(a, SIGTERM);
+    ck_assert_int_eq(tp_wait(a, 5000000, NULL), 0);
+    lcm_destroy(lcm);
+    g_free(url_arg);
+    g_free(url);
+}
+END_TEST
+
 static Suite *bus_suite(void)
 {
     Suite *s = suite_create("bus");
@@ -353,6 +539,14 @@ static Suite *bus_suite(void)
     tcase_add_test(tc, hold_back_bounded_default);
     tcase_add_test(tc, hold_back_bounded_random);
     suite_add_tcase(s, tc);
+    TCase *tp = tcase_create("process");
+    tcase_add_checked_fixture(tp, setup, teardown);
+    tcase_set_timeout(tp, 150);
+    tcase_add_test(tp, forged_ticks_do_not_stall);
+    tcase_add_test(tp, clock_infinite_timeout_and_duration);
+    tcase_add_test(tp, command_line_mistakes);
+    tcase_add_test(tp, waiting_participant_heartbeat);
+    suite_add_tcase(s, tp);
     return s;
 }
 

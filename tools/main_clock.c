@@ -154,6 +154,10 @@ int main(int argc, char **argv)
         fprintf(stderr, "hil-clock: need --participants, --step-us > 0, --duration >= 0, --timeout > 0 (see --help)\n");
         return 1;
     }
+    if (argc > 1) {
+        fprintf(stderr, "hil-clock: unexpected argument '%s' (see --help)\n", argv[1]);
+        return 1;
+    }
 
     master_t m = {0};
     g_auto(GStrv) names = g_strsplit(participants, ",", -1);
@@ -173,6 +177,11 @@ int main(int argc, char **argv)
             fprintf(stderr, "hil-clock: empty participant name in --participants\n");
             return 1;
         }
+        for (int j = 0; j < i; j++)
+            if (strcmp(m.p[j].name, m.p[i].name) == 0) {
+                fprintf(stderr, "hil-clock: participant '%s' given twice in --participants\n", m.p[i].name);
+                return 1;
+            }
     }
 
     m.node = hil_node_create("hil-clock", lcm_url, &err);
@@ -188,8 +197,10 @@ int main(int argc, char **argv)
     }
     hil_node_set_state(m.node, HIL_HEARTBEAT_T_STATE_RUNNING, "lockstep master");
 
-    const int64_t duration_us = (int64_t)llround(duration_s * 1e6 / (double)step_us) * step_us;
-    const int64_t timeout_us = (int64_t)llround(timeout_s * 1e6);
+    /* inf (or beyond what int64 us hold): no end, no timeout */
+    const int64_t duration_us = duration_s * 1e6 >= 9e18 ? INT64_MAX
+                                                         : (int64_t)llround(duration_s * 1e6 / (double)step_us) * step_us;
+    const int64_t timeout_us = timeout_s * 1e6 >= 9e18 ? INT64_MAX / 2 : (int64_t)llround(timeout_s * 1e6);
     const int64_t wall_start = mono_us();
     int64_t sent_at = wall_start, step_start = wall_start, join_end = wall_start;
     int status = 0;
@@ -215,6 +226,8 @@ int main(int argc, char **argv)
             if (max_step_us > 0 && next > m.utime + max_step_us)
                 next = m.utime + max_step_us;
             /* round up to the quantum: next > utime, so at least one quantum on */
+            if (next > INT64_MAX - step_us)
+                next = INT64_MAX - step_us;
             next = (next + step_us - 1) / step_us * step_us;
             if (next <= m.utime && m.seq > 0)
                 next = m.utime + step_us;
