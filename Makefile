@@ -162,10 +162,43 @@ types-python: $(BUILD)/gen/python/.stamp
 deps:
 	@tools/deps.sh install
 
+# ---- fuzzing: clang libFuzzer + ASan/UBSan (fuzz/fuzz_<x>.c -> build/fuzz/fuzz_<x>) ----
+# `make fuzz` runs each target FUZZ_SECONDS (default 60) from its committed
+# seeds (fuzz/corpus/<x>/) into build/fuzz/corpus/<x>/; `make fuzz-ci` runs
+# each FUZZ_CI_SECONDS (default 12; three targets, under 60 s in all).
+# Project sources the targets exercise are compiled again with clang's
+# coverage instrumentation (tools/fuzz.sh prints executions and coverage).
+FUZZ_CC      ?= clang
+FUZZ_SECONDS ?= 60
+FUZZ_CI_SECONDS ?= 12
+FUZZ_DIR     := $(BUILD)/fuzz
+FUZZ_SRC     := $(wildcard fuzz/fuzz_*.c)
+FUZZ_BINS    := $(patsubst fuzz/%.c,$(FUZZ_DIR)/%,$(FUZZ_SRC))
+FUZZ_LIBSRC  := common/hil_msg.c common/hil_node.c common/hil_log.c common/hil_config.c common/hil_robot.c \
+                plant/joints.c plant/gyro.c common/hil_rand.c
+FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+FUZZ_GEN_O   := $(patsubst $(BUILD)/gen/c/%.c,$(FUZZ_DIR)/gen/%.o,$(GEN_C) $(MSGTYPES_C))
+FUZZ_LIB_O   := $(patsubst %.c,$(FUZZ_DIR)/obj/%.o,$(FUZZ_LIBSRC))
+$(FUZZ_DIR)/gen/%.o: $(BUILD)/gen/c/%.c $(STAMP_C) tools/lcmgen-calloc.h
+	@mkdir -p $(@D)
+	$(FUZZ_CC) -std=c11 -g -O1 -w $(FUZZ_SAN) -fsanitize=fuzzer-no-link -include tools/lcmgen-calloc.h -I. -I$(BUILD)/gen/c $(call pkg_cflags,lcm glib-2.0) -c $< -o $@
+$(FUZZ_DIR)/obj/%.o: %.c $(STAMP_C)
+	@mkdir -p $(@D)
+	$(FUZZ_CC) -std=c11 -g -O1 $(CWARN) $(FUZZ_SAN) -fsanitize=fuzzer-no-link -I. -I$(BUILD)/gen/c -D_GNU_SOURCE -MMD -MP $(call pkg_cflags,lcm glib-2.0) -c $< -o $@
+$(FUZZ_DIR)/fuzz_%: $(FUZZ_DIR)/obj/fuzz/fuzz_%.o $(FUZZ_LIB_O) $(FUZZ_GEN_O)
+	$(FUZZ_CC) $(FUZZ_SAN) -fsanitize=fuzzer $^ $(call pkg_libs,lcm glib-2.0) -lm -o $@
+
+.PHONY: fuzz fuzz-ci fuzz-build
+fuzz-build: $(FUZZ_BINS)
+fuzz: $(FUZZ_BINS)
+	@tools/fuzz.sh $(FUZZ_SECONDS) $(FUZZ_BINS)
+fuzz-ci: $(FUZZ_BINS)
+	@tools/fuzz.sh $(FUZZ_CI_SECONDS) $(FUZZ_BINS)
+
 format:
 	clang-format -i $(foreach m,$(MODULES) tests bench,$(wildcard $(m)/*.c $(m)/*.cpp $(m)/*.h))
 
 clean:
 	rm -rf build
 
--include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)
+-include $(shell find $(BUILD)/obj $(FUZZ_DIR)/obj -name '*.d' 2>/dev/null)

@@ -9,3 +9,14 @@
 #pragma once
 #include <stdlib.h> /* declared before the macro, so later includes keep it intact */
 #define malloc(n) calloc(1, (n))
+
+/* lcm_malloc(0) returns NULL, and the byte-array decoder then calls
+ * memcpy(NULL, buf, 0): undefined behaviour that UBSan stops a sanitized
+ * process on (found by fuzz/fuzz_node.c with a camera_image_t of size 0).
+ * A zero-size array gets a 1-byte block instead; decode_cleanup frees it. */
+#include <lcm/lcm_coretypes.h> /* its lcm_malloc defined before the macro */
+static inline void *hil_lcm_malloc_nonnull(size_t sz)
+{
+    return calloc(1, sz ? sz : 1);
+}
+#define lcm_malloc(n) hil_lcm_malloc_nonnull(n)
