@@ -73,6 +73,11 @@ struct hil_node {
     int64_t hold_max_msgs, hold_max_bytes;
     int overflow_said;
 
+    /* channels this node publishes, listened to for other publishers */
+    GHashTable *pubchk; /* channel -> pubchk_t, owned */
+    int pubchk_pending; /* some still to subscribe (outside dispatch) */
+    int64_t foreign_msgs;
+
     /* the local clock, for the future-stamp check */
     int64_t (*now)(void *user);
     void *now_user;
@@ -98,6 +103,36 @@ static void deferred_free(gpointer p)
 }
 
 static void sub_free(hil_node_t *node, hil_sub_t *s);
+
+/* A channel this node publishes: the digests of what it published lately,
+ * so that its own messages, heard back, are told from another process's. */
+#define PUBCHK_RING 256
+typedef struct pubchk {
+    hil_node_t *node;
+    char *channel;
+    uint64_t ring[PUBCHK_RING];
+    unsigned head;
+    lcm_subscription_t *lsub;
+    int warned;
+} pubchk_t;
+
+static void pubchk_free(gpointer p)
+{
+    pubchk_t *pc = p;
+    if (pc->lsub)
+        lcm_unsubscribe(pc->node->lcm, pc->lsub);
+    g_free(pc->channel);
+    g_free(pc);
+}
+
+static uint64_t digest(const void *data, size_t n)
+{
+    const uint8_t *b = data;
+    uint64_t h = 1469598103934665603ULL; /* FNV-1a */
+    for (size_t i = 0; i < n; i++)
+        h = (h ^ b[i]) * 1099511628211ULL;
+    return h | 1; /* never 0: 0 marks a free ring slot */
+}
 
 const char *hil_reject_name(hil_reject_t r)
 {
@@ -205,6 +240,7 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
     node->hold_max_msgs = HIL_NODE_HOLD_MAX_MSGS;
     node->hold_max_bytes = HIL_NODE_HOLD_MAX_BYTES;
     node->future_tol_us = HIL_NODE_FUTURE_TOLERANCE_US;
+    node->pubchk = g_hash_table_new_full(g_str_hash, g_str_equal, NULL, pubchk_free);
     return node;
 }
 
@@ -221,6 +257,7 @@ void hil_node_destroy(hil_node_t *node)
     for (guint i = 0; i < node->subs->len; i++)
         sub_free(node, g_ptr_array_index(node->subs, i));
     g_ptr_array_free(node->subs, TRUE);
+    g_hash_table_destroy(node->pubchk);
     g_queue_free_full(node->deferred, deferred_free);
     g_hash_table_destroy(node->allowed);
     g_hash_table_destroy(node->seen);
@@ -513,6 +550,69 @@ void hil_node_break(hil_node_t *node)
     node->break_dispatch = 1;
 }
 
+/* Channels every process publishes by design. */
+static int pubchk_exempt(const char *channel)
+{
+    return strcmp(channel, "HEARTBEAT") == 0 || strcmp(channel, "CLOCK_ACK") == 0;
+}
+
+static void on_echo(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    pubchk_t *pc = user;
+    uint64_t h = digest(rbuf->data, rbuf->data_size);
+    for (unsigned i = 0; i < PUBCHK_RING; i++)
+        if (pc->ring[i] == h) {
+            pc->ring[i] = 0; /* our own, heard back */
+            return;
+        }
+    pc->node->foreign_msgs++;
+    if (!pc->warned) {
+        pc->warned = 1;
+        hil_msg_peek_t pk;
+        int known = hil_msg_peek(rbuf->data, rbuf->data_size, &pk) == 0;
+        fprintf(stderr,
+                "%s: another process publishes %s, which this process publishes (a second set on the same LCM "
+                "URL?)%s%" G_GINT64_FORMAT "%s\n",
+                pc->node->name, channel, known ? " (its seq " : "", known ? pk.seq : (int64_t)0, known ? ")" : "");
+    }
+}
+
+static void pubchk_note(hil_node_t *node, const char *channel, const void *buf, int n)
+{
+    if (pubchk_exempt(channel))
+        return;
+    pubchk_t *pc = g_hash_table_lookup(node->pubchk, channel);
+    if (!pc) {
+        pc = g_new0(pubchk_t, 1);
+        pc->node = node;
+        pc->channel = g_strdup(channel);
+        g_hash_table_insert(node->pubchk, pc->channel, pc);
+        node->pubchk_pending = 1; /* subscribed by the next hil_node_handle(), outside dispatch */
+    }
+    pc->ring[pc->head++ % PUBCHK_RING] = digest(buf, (size_t)n);
+}
+
+static void pubchk_subscribe(hil_node_t *node)
+{
+    node->pubchk_pending = 0;
+    GHashTableIter it;
+    gpointer k, v;
+    g_hash_table_iter_init(&it, node->pubchk);
+    sigset_t old;
+    block_stop_signals(&old);
+    while (g_hash_table_iter_next(&it, &k, &v)) {
+        pubchk_t *pc = v;
+        if (!pc->lsub)
+            pc->lsub = lcm_subscribe(node->lcm, pc->channel, on_echo, pc);
+    }
+    restore_signals(&old);
+}
+
+int64_t hil_node_foreign_msgs(const hil_node_t *node)
+{
+    return node->foreign_msgs;
+}
+
 int hil_node_publish(hil_node_t *node, const char *channel, const hil_msg_type_t *type, const void *msg)
 {
     int size = type->encoded_size(msg);
@@ -525,6 +625,7 @@ int hil_node_publish(hil_node_t *node, const char *channel, const hil_msg_type_t
     if (n == size && lcm_publish(node->lcm, channel, buf, (unsigned int)n) == 0) {
         node->msgs_out++;
         rc = 0;
+        pubchk_note(node, channel, buf, n);
         if (!fence_exempt(channel))
             map_set_max(node->published, channel, read_i64((const char *)msg + type->seq_offset));
     }
@@ -548,6 +649,8 @@ int hil_node_handle(hil_node_t *node, int timeout_ms)
 {
     int handled = 0;
     node->break_dispatch = 0;
+    if (node->pubchk_pending)
+        pubchk_subscribe(node);
     int64_t deadline = mono_us() + (int64_t)(timeout_ms > 0 ? timeout_ms : 0) * 1000;
     for (;;) {
         int64_t left_us = deadline - mono_us();

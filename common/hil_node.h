@@ -211,6 +211,13 @@ void hil_node_set_hold_limit(hil_node_t *node, int64_t max_msgs, int64_t max_byt
 int64_t hil_node_held_msgs(const hil_node_t *node);
 int64_t hil_node_held_bytes(const hil_node_t *node);
 
+/* Messages heard on a channel this node publishes that it did not publish
+ * (another process publishes it too: a second set on the same URL, a
+ * second master). The node listens to every channel it publishes
+ * (HEARTBEAT and CLOCK_ACK excepted: everyone publishes those), from its
+ * next hil_node_handle() on, and names the channel on stderr once. */
+int64_t hil_node_foreign_msgs(const hil_node_t *node);
+
 /* Helpers for handlers' validation. */
 int hil_all_finite(const double *v, int n);
 

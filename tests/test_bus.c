@@ -342,6 +342,43 @@ START_TEST(hold_back_bounded_random)
 }
 END_TEST
 
+/* ---- a second publisher of a channel this process publishes ------------------ */
+
+START_TEST(second_publisher_named)
+{
+    GError *err = NULL;
+    hil_node_t *node = hil_node_create("test-pub", "memq://", &err);
+    ck_assert_ptr_nonnull(node);
+    uint64_t rng = 3;
+    int64_t foreign = 0;
+    hil_joint_cmd_t first = {.seq = -1};
+    ck_assert_int_eq(HIL_PUBLISH(node, "OUT", hil_joint_cmd_t, &first), 0);
+    drain(node); /* from here on the node listens to OUT */
+    ck_assert_int_eq(hil_node_foreign_msgs(node), 0);
+    for (int i = 0; i < 500; i++) {
+        /* our own, several between two handles (heard back: not foreign) */
+        int own = 1 + (int)(tr_next(&rng) % 20);
+        for (int k = 0; k < own; k++) {
+            hil_joint_cmd_t m = {.utime = i, .seq = i * 100 + k};
+            ck_assert_int_eq(HIL_PUBLISH(node, "OUT", hil_joint_cmd_t, &m), 0);
+        }
+        if (tr_next(&rng) % 4 == 0) { /* someone else's on the same channel */
+            hil_joint_cmd_t m = {.utime = i, .seq = i, .mode = 1};
+            uint8_t b[256];
+            int n = hil_joint_cmd_t_encode(b, 0, sizeof b, &m);
+            ck_assert_int_eq(lcm_publish(hil_node_lcm(node), "OUT", b, (unsigned)n), 0);
+            foreign++;
+        }
+        hil_heartbeat_t hb = {.utime = i, .seq = i, .name = "x", .detail = ""};
+        ck_assert_int_eq(HIL_PUBLISH(node, "HEARTBEAT", hil_heartbeat_t, &hb), 0); /* everyone's: exempt */
+        drain(node);
+    }
+    ck_assert_int_eq(hil_node_foreign_msgs(node), foreign);
+    ck_assert_int_gt(foreign, 50);
+    hil_node_destroy(node);
+}
+END_TEST
+
 /* ---- processes: forged CLOCK ticks, hil-clock's command line, heartbeats ---- */
 
 static char *tmpdir;
@@ -499,6 +536,35 @@ START_TEST(command_line_mistakes)
 }
 END_TEST
 
+/* Two real-time processes publishing one channel (a second set on the
+ * same URL): each names the channel. */
+START_TEST(second_publisher_process)
+{
+    char *url = tp_url(5);
+    char *url_arg = g_strdup_printf("--lcm-url=%s", url);
+    pid_t a = tp_spawnl(tmpdir, "pa", "hil-chainlink", "--name=pa", "--clock=realtime", "--out=SAME", "--period-us=20000",
+                        url_arg, NULL);
+    pid_t b = tp_spawnl(tmpdir, "pb", "hil-chainlink", "--name=pb", "--clock=realtime", "--out=SAME", "--period-us=20000",
+                        url_arg, NULL);
+    int64_t end = tp_mono_us() + 20000000;
+    int named = 0;
+    while (!named && tp_mono_us() < end) {
+        usleep(100000);
+        char *ea = tp_read(tmpdir, "pa", "err"), *eb = tp_read(tmpdir, "pb", "err");
+        named = strstr(ea, "another process publishes SAME") && strstr(eb, "another process publishes SAME");
+        g_free(ea);
+        g_free(eb);
+    }
+    kill(a, SIGTERM);
+    kill(b, SIGTERM);
+    ck_assert_int_eq(tp_wait(a, 5000000, NULL), 0);
+    ck_assert_int_eq(tp_wait(b, 5000000, NULL), 0);
+    ck_assert_msg(named, "the second publisher went unnoticed");
+    g_free(url_arg);
+    g_free(url);
+}
+END_TEST
+
 /* A participant waiting for its master still sends its heartbeat (about
  * once a second; before, one at start and then nothing). */
 START_TEST(waiting_participant_heartbeat)
@@ -538,6 +604,7 @@ static Suite *bus_suite(void)
     tcase_add_test(tc, future_stamps_rejected);
     tcase_add_test(tc, hold_back_bounded_default);
     tcase_add_test(tc, hold_back_bounded_random);
+    tcase_add_test(tc, second_publisher_named);
     suite_add_tcase(s, tc);
     TCase *tp = tcase_create("process");
     tcase_add_checked_fixture(tp, setup, teardown);
@@ -546,6 +613,7 @@ static Suite *bus_suite(void)
     tcase_add_test(tp, clock_infinite_timeout_and_duration);
     tcase_add_test(tp, command_line_mistakes);
     tcase_add_test(tp, waiting_participant_heartbeat);
+    tcase_add_test(tp, second_publisher_process);
     suite_add_tcase(s, tp);
     return s;
 }

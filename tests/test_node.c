@@ -281,12 +281,14 @@ START_TEST(publish_typed)
     ck_assert_int_eq(hil_node_handle(node, 0), 2);
     ck_assert_int_eq(cmd.calls, 2);
     ck_assert_int_eq(hil_node_handle(node, 0), 0);
-    /* unsubscribed: nothing delivered (memq drops it) */
+    /* unsubscribed: nothing delivered; the node still hears its own message
+     * (it listens to what it publishes, for other publishers) */
     ck_assert_int_eq(hil_node_unsubscribe(node, "CMD"), 1);
     m.seq = 3;
     HIL_PUBLISH(node, "CMD", hil_joint_cmd_t, &m);
-    ck_assert_int_eq(hil_node_handle(node, 0), 0);
+    ck_assert_int_eq(hil_node_handle(node, 0), 1);
     ck_assert_int_eq(cmd.calls, 2);
+    ck_assert_int_eq(hil_node_foreign_msgs(node), 0);
     hil_node_destroy(node);
 }
 END_TEST

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "common/hil_math.h"
+#include "common/hil_node.h" /* HIL_REJECT_N: heartbeat_t.rejects */
 #include "tools/plot.h"
 
 typedef struct channel_stats {
@@ -17,7 +18,7 @@ typedef struct proc_stats {
     char *name;
     int8_t state;
     int64_t msgs_in, msgs_out;
-    int64_t rejects[8];
+    int64_t rejects[HIL_REJECT_N];
     char *detail;
 } proc_stats_t;
 
@@ -346,15 +347,15 @@ void report_print_summary(const report_t *r, FILE *out)
     g_ptr_array_sort(names, str_cmp);
     if (names->len)
         fprintf(out, "processes (last heartbeat):\n");
-    static const char *const states[] = {"starting", "running", "safe", "stopping"};
+    static const char *const states[] = {"starting", "running", "safe", "stopping", "error"};
     for (unsigned i = 0; i < names->len; i++) {
         const proc_stats_t *s = g_hash_table_lookup(r->procs, g_ptr_array_index(names, i));
         int64_t rej = 0;
-        for (int k = 0; k < 8; k++)
+        for (int k = 0; k < HIL_REJECT_N; k++)
             rej += s->rejects[k];
         fprintf(out,
                 "  %-14s %-8s in %-8" G_GINT64_FORMAT " out %-8" G_GINT64_FORMAT " rejects %" G_GINT64_FORMAT "%s%s\n",
-                s->name, (s->state >= 0 && s->state < 4) ? states[s->state] : "?", s->msgs_in, s->msgs_out, rej,
+                s->name, (s->state >= 0 && s->state < 5) ? states[s->state] : "?", s->msgs_in, s->msgs_out, rej,
                 (s->detail && *s->detail) ? "  " : "", s->detail ? s->detail : "");
     }
     g_ptr_array_free(names, TRUE);
