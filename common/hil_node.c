@@ -602,8 +602,13 @@ static void pubchk_subscribe(hil_node_t *node)
     block_stop_signals(&old);
     while (g_hash_table_iter_next(&it, &k, &v)) {
         pubchk_t *pc = v;
-        if (!pc->lsub)
+        if (!pc->lsub) {
             pc->lsub = lcm_subscribe(node->lcm, pc->channel, on_echo, pc);
+            /* a few suffice to notice another publisher; more would only
+             * hold copies of our own (large) messages */
+            if (pc->lsub)
+                lcm_subscription_set_queue_capacity(pc->lsub, 8);
+        }
     }
     restore_signals(&old);
 }
