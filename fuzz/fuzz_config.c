@@ -23,9 +23,10 @@ static void ask_all(const char *path, const uint8_t *data, size_t size)
     GKeyFile *kf = g_key_file_new();
     if (g_key_file_load_from_data(kf, (const char *)data, size, G_KEY_FILE_NONE, NULL)) {
         gchar **groups = g_key_file_get_groups(kf, NULL);
+        int asked = 0; /* bounded: an error names its line, found by a scan */
         for (int g = 0; groups && groups[g]; g++) {
             gchar **keys = g_key_file_get_keys(kf, groups[g], NULL, NULL);
-            for (int k = 0; keys && keys[k]; k++) {
+            for (int k = 0; keys && keys[k] && asked < 64; k++, asked++) {
                 double d, v3[3];
                 long l;
                 int b;
