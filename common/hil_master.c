@@ -104,7 +104,10 @@ int hil_master_advance(hil_master_t *m)
             next = m->p[i].next_utime;
     if (m->max_step_us > 0 && next > m->utime + m->max_step_us)
         next = m->utime + m->max_step_us;
-    /* round up to the quantum: next > utime, so at least one quantum on */
+    /* round up to the quantum: next > utime, so at least one quantum on
+     * (no overflow when nobody has work: next INT64_MAX) */
+    if (next > INT64_MAX - m->step_us)
+        next = INT64_MAX - m->step_us;
     next = (next + m->step_us - 1) / m->step_us * m->step_us;
     if (next <= m->utime && m->seq > 0)
         next = m->utime + m->step_us;

@@ -113,14 +113,23 @@ int main(int argc, char **argv)
         return HIL_EXIT_USAGE;
     }
     g_auto(GStrv) names = g_strsplit(o.participants, ",", -1);
-    for (int i = 0; names[i]; i++)
+    for (int i = 0; names[i]; i++) {
         if (!*g_strstrip(names[i])) {
             fprintf(stderr, "hil-clock: empty participant name in --participants\n");
             return HIL_EXIT_USAGE;
         }
+        for (int j = 0; j < i; j++)
+            if (strcmp(names[j], names[i]) == 0) {
+                fprintf(stderr, "hil-clock: participant '%s' given twice in --participants\n", names[i]);
+                return HIL_EXIT_USAGE;
+            }
+    }
     const int64_t step_us = o.step_us;
-    const int64_t duration_us = (int64_t)llround(o.duration_s * 1e6 / (double)step_us) * step_us;
-    const int64_t timeout_us = (int64_t)llround(o.timeout_s * 1e6);
+    /* inf (or beyond what int64 us hold): no end, no timeout */
+    const int64_t duration_us = o.duration_s * 1e6 >= 9e18
+                                    ? INT64_MAX
+                                    : (int64_t)llround(o.duration_s * 1e6 / (double)step_us) * step_us;
+    const int64_t timeout_us = o.timeout_s * 1e6 >= 9e18 ? INT64_MAX / 2 : (int64_t)llround(o.timeout_s * 1e6);
     master_t m = {0};
     m.core = hil_master_create(names, (int)g_strv_length(names), step_us, o.max_step_us, duration_us);
     if (!m.core) {

@@ -9,23 +9,23 @@
 
 typedef record_app_t recorder_t;
 
+/* A recorder that cannot write stops the run loudly (issue 7): error state
+ * in its heartbeat, and it stops acknowledging, so in lockstep the master
+ * aborts the run naming it; the process exits 1. */
 static void on_any(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
     recorder_t *r = user;
-    lcm_eventlog_event_t ev = {
-        .timestamp = hil_clock_mode(hil_proc_clock(r->proc)) == HIL_CLOCK_LOCKSTEP ? hil_proc_now(r->proc)
-                                                                                   : rbuf->recv_utime,
-        .channellen = (int32_t)strlen(channel),
-        .datalen = (int32_t)rbuf->data_size,
-        .channel = (char *)channel,
-        .data = rbuf->data,
-    };
-    if (lcm_eventlog_write_event(r->log, &ev) != 0) {
-        r->write_errors++;
+    if (rec_log_failed(r->log))
         return;
-    }
-    r->events++;
-    r->bytes += (long)rbuf->data_size;
+    hil_proc_t *p = r->proc;
+    int64_t t = hil_clock_mode(hil_proc_clock(p)) == HIL_CLOCK_LOCKSTEP ? hil_proc_now(p) : rbuf->recv_utime;
+    if (rec_log_write(r->log, t, channel, rbuf->data, rbuf->data_size) == 0 || !rec_log_failed(r->log))
+        return;
+    hil_node_t *node = hil_proc_node(p);
+    fprintf(stderr, "%s: write failed: %s; stopping the run\n", hil_proc_name(p), rec_log_error(r->log));
+    hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_ERROR, rec_log_error(r->log));
+    hil_node_heartbeat(node, hil_proc_now(p), 0);
+    hil_node_request_stop(node);
 }
 
 int record_app_configure(hil_proc_t *p, void *app, GError **err)
@@ -36,11 +36,9 @@ int record_app_configure(hil_proc_t *p, void *app, GError **err)
         g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_MISSING, "--out FILE is required (see --help)");
         return HIL_EXIT_USAGE;
     }
-    r->log = lcm_eventlog_create(r->out, "w");
-    if (!r->log) {
-        g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_FILE, "cannot write %s: %s", r->out, strerror(errno));
+    r->log = rec_log_open(r->out, err);
+    if (!r->log)
         return HIL_EXIT_FAILURE;
-    }
     return 0;
 }
 
@@ -65,13 +63,21 @@ int record_app_finish(hil_proc_t *p, void *app, int status)
 {
     recorder_t *r = app;
     const char *name = hil_proc_name(p);
-    if (r->write_errors > 0) {
-        fprintf(stderr, "%s: %ld events could not be written to %s\n", name, r->write_errors, r->out);
+    if (rec_log_failed(r->log)) {
+        fprintf(stderr, "%s: the log holds what came before the failure\n", name);
         status = HIL_EXIT_FAILURE;
     } else if (status != HIL_EXIT_OK) {
         fprintf(stderr, "%s: the log holds what came before\n", name);
     }
-    fprintf(stderr, "%s: %ld events, %ld bytes in %s\n", name, r->events, r->bytes, r->out);
+    fprintf(stderr, "%s: %" G_GINT64_FORMAT " events, %" G_GINT64_FORMAT " bytes in %s\n", name,
+            rec_log_events(r->log), rec_log_bytes(r->log), r->out);
+    GError *err = NULL;
+    if (rec_log_close(r->log, status == HIL_EXIT_OK ? &err : NULL) != 0 && status == HIL_EXIT_OK) {
+        fprintf(stderr, "%s: %s\n", name, err->message);
+        g_error_free(err);
+        status = HIL_EXIT_FAILURE;
+    }
+    r->log = NULL;
     return status;
 }
 
@@ -79,6 +85,6 @@ void record_app_destroy(void *app)
 {
     recorder_t *r = app;
     if (r->log)
-        lcm_eventlog_destroy(r->log);
+        rec_log_close(r->log, NULL);
     r->log = NULL;
 }

@@ -4,9 +4,8 @@
  * tools/main_record.c through the skeleton (common/hil_proc.h). */
 #pragma once
 
-#include <lcm/eventlog.h>
-
 #include "common/hil_proc.h"
+#include "tools/recorder.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -17,8 +16,7 @@ typedef struct record_app {
     gchar *regex; /* --channels, NULL: .* */
 
     hil_proc_t *proc;
-    lcm_eventlog_t *log;
-    long events, bytes, write_errors;
+    rec_log_t *log; /* write-and-verify writer (tools/recorder.h) */
 } record_app_t;
 
 /* hil_proc_def_t callbacks; app is a record_app_t. */
