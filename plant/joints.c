@@ -57,11 +57,14 @@ int joints_config_load(hil_config_t *cfg, joints_config_t *out, GError **err)
     GET("servo", "beta", 0.0, 1.0, &out->beta);
     GET("servo", "setpoint_weight", 0.0, 1.0, &out->setpoint_weight);
     GET("servo", "friction_feedforward", 0.0, 1.0, &out->friction_ff);
+    GET("servo", "accel_max", 1e-4, 100.0, &out->accel_max);
+    GET("servo", "friction_stop", 1e-3, 1.0, &out->friction_stop);
     GET("watchdog", "timeout", 1e-3, 60.0, &out->watchdog_timeout);
     GET("watchdog", "hold_decel", 1e-4, 100.0, &out->hold_decel);
     GET("watchdog", "truth_timeout", 1e-3, 60.0, &out->truth_timeout);
     GET("limits", "brake_decel", 1e-4, 100.0, &out->limit_decel);
     GET("limits", "margin", 0.0, 1.0, &out->limit_margin);
+    GET("limits", "latency", 0.0, 10.0, &out->limit_latency);
     GET("limits", "cmd_rate_reject", 1e-3, 100.0, &out->cmd_rate_reject);
     for (int i = 0; i < HIL_NJ; i++) {
         char g[16];
@@ -118,6 +121,115 @@ double joints_axis_inertia(const hil_robot_t *robot, const double theta[HIL_NJ],
         J += robot->m[j + 1] * hil_v3_dot(perp, perp);
     }
     return J;
+}
+
+/* In-place Cholesky factorisation of the SPD n x n matrix A (row-major,
+ * lower triangle used); -1 if not positive definite. */
+static int chol(int n, double *A)
+{
+    for (int j = 0; j < n; j++) {
+        double d = A[j * n + j];
+        for (int k = 0; k < j; k++)
+            d -= A[j * n + k] * A[j * n + k];
+        if (!(d > 0.0))
+            return -1;
+        d = sqrt(d);
+        A[j * n + j] = d;
+        for (int i = j + 1; i < n; i++) {
+            double v = A[i * n + j];
+            for (int k = 0; k < j; k++)
+                v -= A[i * n + k] * A[j * n + k];
+            A[i * n + j] = v / d;
+        }
+    }
+    return 0;
+}
+
+/* Solve L L^T x = b in place, L from chol(). */
+static void chol_solve(int n, const double *L, double *x)
+{
+    for (int i = 0; i < n; i++) {
+        double v = x[i];
+        for (int k = 0; k < i; k++)
+            v -= L[i * n + k] * x[k];
+        x[i] = v / L[i * n + i];
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        double v = x[i];
+        for (int k = i + 1; k < n; k++)
+            v -= L[k * n + i] * x[k];
+        x[i] = v / L[i * n + i];
+    }
+}
+
+#define NU (6 + HIL_NJ) /* u = (v0, omega0, theta_dot), carrier at its centroid, in B */
+
+int joints_mass_matrix(const hil_robot_t *robot, const double theta[HIL_NJ], double H[HIL_NJ * HIL_NJ])
+{
+    const int n = HIL_NJ;
+    if (robot->n != n)
+        return -1;
+    /* Bodies in B (the carrier's centroid at the origin): attitude, centroid,
+     * and per generalized velocity column the linear (Jv) and angular (Jw)
+     * velocity of each body's centroid. */
+    hil_mat3_t R[HIL_NJ + 1];
+    hil_vec3_t c[HIL_NJ + 1], jp[HIL_NJ + 1], jk[HIL_NJ + 1];
+    R[0] = hil_m3_identity();
+    c[0] = hil_v3_zero();
+    for (int i = 1; i <= n; i++) {
+        jp[i] = hil_v3_add(c[i - 1], hil_m3_mul_v(R[i - 1], robot->b[i - 1]));
+        jk[i] = hil_m3_mul_v(R[i - 1], hil_v3_normalize(robot->k[i]));
+        R[i] = hil_m3_mul(R[i - 1], rot_axis(hil_v3_normalize(robot->k[i]), theta[i - 1]));
+        c[i] = hil_v3_add(jp[i], hil_m3_mul_v(R[i], robot->a[i]));
+    }
+    static const hil_vec3_t E3[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    double M[NU * NU] = {0};
+    for (int b = 0; b <= n; b++) {
+        hil_vec3_t Jv[NU], Jw[NU];
+        for (int q = 0; q < 3; q++) {
+            Jv[q] = E3[q];
+            Jw[q] = hil_v3_zero();
+            Jv[3 + q] = hil_v3_cross(E3[q], c[b]);
+            Jw[3 + q] = E3[q];
+        }
+        for (int i = 1; i <= n; i++) {
+            int on = b >= i;
+            Jv[5 + i] = on ? hil_v3_cross(jk[i], hil_v3_sub(c[b], jp[i])) : hil_v3_zero();
+            Jw[5 + i] = on ? jk[i] : hil_v3_zero();
+        }
+        hil_mat3_t Ib = hil_m3_mul(hil_m3_mul(R[b], robot->I[b]), hil_m3_transpose(R[b]));
+        for (int p = 0; p < NU; p++)
+            for (int q = 0; q <= p; q++)
+                M[p * NU + q] += robot->m[b] * hil_v3_dot(Jv[p], Jv[q]) + hil_v3_dot(Jw[p], hil_m3_mul_v(Ib, Jw[q]));
+    }
+    for (int p = 0; p < NU; p++)
+        for (int q = p + 1; q < NU; q++)
+            M[p * NU + q] = M[q * NU + p];
+    /* H* = H_mm - H_bm^T H_bb^-1 H_bm: the carrier floats, so the joint
+     * torques' reaction moves it, and the joints see less inertia. */
+    double Hbb[36];
+    for (int p = 0; p < 6; p++)
+        for (int q = 0; q < 6; q++)
+            Hbb[p * 6 + q] = M[p * NU + q];
+    if (chol(6, Hbb) != 0)
+        return -1;
+    for (int j = 0; j < n; j++) {
+        double x[6];
+        for (int p = 0; p < 6; p++)
+            x[p] = M[p * NU + 6 + j];
+        chol_solve(6, Hbb, x);
+        for (int i = 0; i < n; i++) {
+            double s = 0.0;
+            for (int p = 0; p < 6; p++)
+                s += M[p * NU + 6 + i] * x[p];
+            H[i * n + j] = M[(6 + i) * NU + 6 + j] - s;
+        }
+    }
+    /* symmetric to rounding; make it exact */
+    for (int i = 0; i < n; i++)
+        for (int j = i + 1; j < n; j++)
+            H[i * n + j] = H[j * n + i] = 0.5 * (H[i * n + j] + H[j * n + i]);
+    return 0;
 }
 
 int joints_settle_cycles(const joints_config_t *cfg)
@@ -207,36 +319,57 @@ static double quantise(double x, double lsb)
     return lsb * nearbyint(x / lsb);
 }
 
+#define JOINTS_LIMIT_RETURN 4.0
+
 /* Largest rate towards a limit at distance d (>= 0) from which the joint
- * can still stop at deceleration a: sqrt(2 a d), and never more than d per
- * cycle, so that one cycle cannot carry it past the limit. */
-static double brake_rate(double d, double a, double dt)
+ * still stops before it: the joint keeps its rate for the latency L (the
+ * truth's age, the cycle, the servo's lag behind a braking set point), then
+ * brakes at a, so it stops after r L + r^2 / (2 a); the rate whose
+ * predicted stop lands on the limit is r = a (sqrt(L^2 + 2 d / a) - L).
+ * Since r L <= d, one cycle (T <= L) cannot carry the joint past it. A
+ * joint pushed beyond the limit (d < 0) is asked back at -d / (4 L): a
+ * position loop slow enough for the rate loop under it. */
+static double brake_rate(double d, double a, double L)
 {
     if (d <= 0.0)
-        return 0.0;
-    double v = sqrt(2.0 * a * d);
-    return v < d / dt ? v : d / dt;
+        return d / (JOINTS_LIMIT_RETURN * L); /* beyond it: back, at a rate a position loop of 1 / (4 L) asks */
+    return a * (sqrt(L * L + 2.0 * d / a) - L);
+}
+
+/* The friction the joint simulator applies at rate w (regularised Coulomb
+ * + viscous, joints_step), N m: also what the servo feeds forward at its
+ * set point, so that the feedforward matches the friction it meets. */
+static double friction_at(const joints_config_t *c, int i, double Jown, double w)
+{
+    const joints_joint_config_t *jc = &c->joint[i];
+    return clamp(c->friction_stop * Jown * w / c->dt, -jc->coulomb, jc->coulomb) + jc->viscous * w;
 }
 
 void joints_step(joints_t *j, int64_t now_us, joints_output_t *out)
 {
     const joints_config_t *c = &j->cfg;
     const double T = c->dt;
+    const int n = HIL_NJ;
     memset(out, 0, sizeof(*out));
 
     /* Noise is drawn every cycle, used or not, so that the stream does not
      * depend on which branch ran. */
     double noise[HIL_NJ];
-    for (int i = 0; i < HIL_NJ; i++)
+    for (int i = 0; i < n; i++)
         noise[i] = hil_rand_normal(&j->rng);
 
     out->watchdog = !j->have_cmd || (double)(now_us - j->cmd_utime) * 1e-6 > c->watchdog_timeout;
     out->hold = j->have_cmd && j->cmd_mode == JOINTS_MODE_HOLD;
     out->truth_ok = j->have_truth && (double)(now_us - j->truth_recv) * 1e-6 <= c->truth_timeout;
 
-    if (!out->truth_ok) {
-        /* Producer silent: no torque, and the servo restarts from rest. */
-        for (int i = 0; i < HIL_NJ; i++) {
+    double H[HIL_NJ * HIL_NJ];
+    if (!out->truth_ok || joints_mass_matrix(&j->robot, j->truth.theta, H) != 0) {
+        /* Nothing true to servo on: no torque command at all, so that the
+         * joint brakes (the plant's brake model) hold the arm; the servo
+         * restarts from rest. */
+        out->truth_ok = 0;
+        out->brake = 1;
+        for (int i = 0; i < n; i++) {
             j->sp[i] = 0.0;
             j->s[i] = 0.0;
         }
@@ -244,7 +377,30 @@ void joints_step(joints_t *j, int64_t now_us, joints_output_t *out)
     }
     out->truth_utime = j->truth.utime;
 
-    for (int i = 0; i < HIL_NJ; i++) {
+    /* The inertia each joint's own torque sees with the other joints free:
+     * 1 / (H*^-1)_ii, at most H*_ii (in a folded arm several times less). */
+    double Jown[HIL_NJ];
+    {
+        double L[HIL_NJ * HIL_NJ];
+        memcpy(L, H, sizeof L);
+        for (int i = 0; i < n; i++)
+            L[i * n + i] += c->joint[i].inertia_extra;
+        if (chol(n, L) != 0) {
+            for (int i = 0; i < n; i++)
+                Jown[i] = H[i * n + i] + c->joint[i].inertia_extra;
+        } else {
+            for (int i = 0; i < n; i++) {
+                double e[HIL_NJ] = {0};
+                e[i] = 1.0;
+                chol_solve(n, L, e);
+                Jown[i] = 1.0 / e[i];
+            }
+        }
+    }
+
+    /* Set points and the acceleration each joint's PI asks for. */
+    double acc[HIL_NJ], s_new[HIL_NJ], ff[HIL_NJ], r_all[HIL_NJ];
+    for (int i = 0; i < n; i++) {
         const joints_joint_config_t *jc = &c->joint[i];
         const double theta = j->truth.theta[i];
         const double w = j->truth.theta_dot[i];
@@ -254,54 +410,91 @@ void joints_step(joints_t *j, int64_t now_us, joints_output_t *out)
         out->theta_dot_meas[i] = w + jc->rate_noise * noise[i];
         const double wm = out->theta_dot_meas[i];
 
-        /* Set point: command, or the ramp to zero. */
+        /* Set point: command, or the ramp to zero; slewed at accel_max. */
         double r;
         if (out->watchdog || out->hold)
             r = move_toward_zero(j->sp[i], c->hold_decel * T);
         else
-            r = j->cmd[i];
+            r = j->sp[i] + clamp(j->cmd[i] - j->sp[i], -c->accel_max * T, c->accel_max * T);
         double vmax = j->robot.theta_dot_max[i];
-        if (fabs(r) > vmax) {
+        if (fabs(r) > vmax || (!out->watchdog && !out->hold && fabs(j->cmd[i]) > vmax)) {
             r = clamp(r, -vmax, vmax);
             out->flags_rate |= 1u << i;
         }
-        double up = brake_rate(j->robot.theta_max[i] - c->limit_margin - out->theta_meas[i], c->limit_decel, T);
-        double dn = brake_rate(out->theta_meas[i] - (j->robot.theta_min[i] + c->limit_margin), c->limit_decel, T);
+        /* Angle limits on the predicted stopping position. */
+        double up = brake_rate(j->robot.theta_max[i] - c->limit_margin - out->theta_meas[i], c->limit_decel,
+                               c->limit_latency);
+        double dn = brake_rate(out->theta_meas[i] - (j->robot.theta_min[i] + c->limit_margin), c->limit_decel,
+                               c->limit_latency);
         if (r > up || r < -dn) {
             r = clamp(r, -dn, up);
             out->flags_angle |= 1u << i;
         }
+        /* the set point's own acceleration, fed forward: a ramp (slew,
+         * hold, braking) is then followed without the lag that the
+         * weighted PI alone would build up and release as overshoot */
+        double r_acc = clamp(r - j->sp[i], -c->hold_decel * T, c->hold_decel * T) / T;
         j->sp[i] = r;
+        r_all[i] = r;
         out->theta_dot_sp[i] = r;
 
-        /* PI servo, gains scheduled on the inertia the joint moves. */
-        double J = joints_axis_inertia(&j->robot, j->truth.theta, i) + jc->inertia_extra;
-        out->inertia[i] = J;
-        double kp = c->alpha * J / T;
-        double ki = c->beta * J / (T * T);
-        double e = r - wm;
-        double s_new = j->s[i] + ki * T * e;
-        double ff = c->friction_ff * (jc->coulomb * (r > 0.0 ? 1.0 : (r < 0.0 ? -1.0 : 0.0)) + jc->viscous * r);
-        double u = kp * (c->setpoint_weight * r - wm) + s_new + ff;
-        if (fabs(u) > jc->tau_max) {
-            out->flags_torque |= 1u << i;
-            /* Anti-windup: no integration that pushes further into the limit. */
-            if ((u > 0.0) == (e > 0.0))
-                s_new = j->s[i];
-            u = clamp(u, -jc->tau_max, jc->tau_max);
-        }
-        /* The integrator's steady state is tau_f - ff + kp (1 - b) r, which
-         * can exceed tau_max itself: bound it by what it may need. */
-        double s_lim = jc->tau_max + kp * (1.0 - c->setpoint_weight) * fabs(r) + fabs(ff);
-        j->s[i] = clamp(s_new, -s_lim, s_lim);
-        out->tau_motor[i] = u;
+        /* PI on rate in units of rate per cycle: the acceleration this
+         * joint needs, alpha (b r - w) + s per T, s += beta (r - w). */
+        s_new[i] = j->s[i] + c->beta * (r - wm);
+        acc[i] = (c->alpha * (c->setpoint_weight * r - wm) + s_new[i]) / T + r_acc;
+        ff[i] = c->friction_ff * friction_at(c, i, Jown[i], r);
+    }
 
-        /* Friction over the hold, implicit in the rate at the end of the
-         * cycle w+ = (w + (u - f_c) T/J) / (1 + b T/J): the Coulomb part
-         * f_c is whatever stops the joint within the cycle, up to coulomb. */
-        double f_stop = u + J * w / T;
-        double f_c = clamp(f_stop, -jc->coulomb, jc->coulomb);
-        double w_next = (w + (u - f_c) * T / J) / (1.0 + jc->viscous * T / J);
+    /* Torques that give those accelerations on the coupled, free-floating
+     * arm: tau = H*(theta) acc (+ friction feedforward). Scheduling each
+     * joint on its own inertia alone ignores that a joint's torque also
+     * accelerates the others and that the carrier recoils; the coupled
+     * loop then has gains several times the design (docs/JOINTS_GYRO.md). */
+    double tq[HIL_NJ];
+    for (int i = 0; i < n; i++) {
+        tq[i] = 0.0;
+        for (int k = 0; k < n; k++)
+            tq[i] += H[i * n + k] * acc[k];
+        tq[i] += c->joint[i].inertia_extra * acc[i];
+    }
+    /* Torque limits: scale the whole acceleration vector down until every
+     * joint is within its limit, so that the joints stay coordinated (no
+     * joint is driven by another's saturation). */
+    double scale = 1.0;
+    for (int i = 0; i < n; i++) {
+        double lim = fmax(c->joint[i].tau_max - fabs(ff[i]), 0.0);
+        if (fabs(tq[i]) > lim)
+            scale = fmin(scale, lim / fabs(tq[i]));
+    }
+    for (int i = 0; i < n; i++) {
+        const joints_joint_config_t *jc = &c->joint[i];
+        double Hii = H[i * n + i] + jc->inertia_extra;
+        double u = clamp(scale * tq[i] + ff[i], -jc->tau_max, jc->tau_max);
+        if (scale < 1.0) {
+            /* Anti-windup: no integration while the output is limited. */
+            double lim = fmax(jc->tau_max - fabs(ff[i]), 0.0);
+            if (fabs(tq[i]) * scale >= lim * (1.0 - 1e-9))
+                out->flags_torque |= 1u << i; /* the joint whose limit binds */
+            s_new[i] = j->s[i];
+        }
+        /* The integrator's steady state is alpha (1 - b) r plus what the
+         * friction residue needs; bound it by what full torque could. */
+        double s_lim = c->alpha * (1.0 - c->setpoint_weight) * fabs(r_all[i]) + jc->tau_max * T / Hii;
+        j->s[i] = clamp(s_new[i], -s_lim, s_lim);
+        out->tau_motor[i] = u;
+        out->inertia[i] = Hii;
+
+        /* Friction over the hold: Coulomb regularised to a slope that
+         * takes at most friction_stop of the rate away in one cycle
+         * (f_c = clamp(friction_stop Jown w / T, +-coulomb), Jown the
+         * inertia the joint's own torque sees), so that friction, applied
+         * for 25 ms on 5-10 ms old truth and to a joint coupled to five
+         * others, opposes motion without ever reversing it or chattering;
+         * viscous implicit in the rate at the end of the cycle. */
+        const double w = j->truth.theta_dot[i];
+        const double Jf = Jown[i];
+        double f_c = friction_at(c, i, Jf, w) - jc->viscous * w;
+        double w_next = (w + (u - f_c) * T / Jf) / (1.0 + jc->viscous * T / Jf);
         out->tau[i] = u - f_c - jc->viscous * w_next;
     }
 }

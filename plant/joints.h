@@ -68,11 +68,14 @@ typedef struct joints_config {
     double beta;             /* ki T^2 / J, normalised integral gain */
     double setpoint_weight;  /* b in u = kp (b r - w) + ki int(r - w) */
     double friction_ff;      /* fraction of the modelled friction at the set point fed forward */
+    double friction_stop;    /* share of a joint's rate friction may take away in one cycle, (0, 1] */
+    double accel_max;        /* rad/s^2, set point slew limit (command changes become ramps) */
     double watchdog_timeout; /* s, no valid command for longer -> hold */
     double hold_decel;       /* rad/s^2, set point ramp to zero under watchdog or MODE_HOLD */
     double truth_timeout;    /* s, PLANT_TRUTH older than this -> zero torque */
     double limit_decel;      /* rad/s^2, braking deceleration assumed before an angle limit */
     double limit_margin;     /* rad, stop this far inside theta_min / theta_max */
+    double limit_latency;    /* s, time a joint keeps its rate before braking: truth age + cycle + servo lag */
     double cmd_rate_reject;  /* rad/s, |command| above this is rejected (not clamped) */
     joints_joint_config_t joint[HIL_NJ];
 } joints_config_t;
@@ -99,7 +102,8 @@ typedef struct joints_output {
     double theta_dot_sp[HIL_NJ];   /* rad/s, set point in force after watchdog and limits */
     double inertia[HIL_NJ];        /* kg m^2, J_i the gains were scheduled on */
     int64_t truth_utime;           /* us, sample time of the truth used (0: none) */
-    int truth_ok;                  /* 0: no fresh truth, torques held at zero */
+    int truth_ok;                  /* 0: no fresh truth: no torque command (brake = 1) */
+    int brake;                     /* 1: send no JOINT_TORQUE, so that the plant's joint brakes hold */
     int watchdog;                  /* 1 while no valid command within watchdog_timeout */
     int hold;                      /* 1 while the last command was MODE_HOLD */
     uint32_t flags_rate;           /* bit i: set point clamped at theta_dot_max */
@@ -133,6 +137,13 @@ void joints_step(joints_t *j, int64_t now_us, joints_output_t *out);
  * the joints beyond locked, fixed carrier, at angles theta: the diagonal of
  * the fixed-base joint-space mass matrix. kg m^2. */
 double joints_axis_inertia(const hil_robot_t *robot, const double theta[HIL_NJ], int i);
+
+/* The free-floating joint-space inertia H* (row-major 6 x 6, kg m^2) at
+ * angles theta: H_mm - H_bm^T H_bb^-1 H_bm of the whole robot's mass
+ * matrix in u = (v0, omega0, theta_dot), i.e. tau = H* theta_ddot for
+ * the arm with the carrier floating free, at rest (no velocity terms).
+ * Returns 0, or -1 if the robot's mass matrix is not positive definite. */
+int joints_mass_matrix(const hil_robot_t *robot, const double theta[HIL_NJ], double H[HIL_NJ * HIL_NJ]);
 
 /* Nominal settling of the servo in cycles to a 2 % band after a set-point
  * step: from the closed-loop poles of the discrete loop (integrator plant
