@@ -149,9 +149,12 @@ int main(int argc, char **argv)
         joints_output_t out;
         joints_step(a.joints, now, &out);
 
-        hil_joint_torque_t tq = {.utime = now, .seq = seq_torque++};
-        memcpy(tq.tau, out.tau, sizeof tq.tau);
-        int pub = HIL_PUBLISH(a.node, "JOINT_TORQUE", hil_joint_torque_t, &tq);
+        int pub = 0;
+        if (!out.brake) { /* else no torque command: the plant's joint brakes hold */
+            hil_joint_torque_t tq = {.utime = now, .seq = seq_torque++};
+            memcpy(tq.tau, out.tau, sizeof tq.tau);
+            pub = HIL_PUBLISH(a.node, "JOINT_TORQUE", hil_joint_torque_t, &tq);
+        }
         if (out.truth_ok) {
             /* Stamped with the sample time of the truth it was measured from. */
             hil_joint_state_t js = {.utime = out.truth_utime, .seq = seq_state++};
@@ -170,7 +173,7 @@ int main(int argc, char **argv)
         }
 
         if (!out.truth_ok)
-            hil_node_set_state(a.node, HIL_HEARTBEAT_T_STATE_SAFE, "no fresh PLANT_TRUTH: zero torque");
+            hil_node_set_state(a.node, HIL_HEARTBEAT_T_STATE_SAFE, "no fresh PLANT_TRUTH: torque off, joint brakes hold");
         else if (out.watchdog)
             hil_node_set_state(a.node, HIL_HEARTBEAT_T_STATE_SAFE, "no valid JOINT_CMD: watchdog ramps to zero");
         else if (out.hold)

@@ -176,6 +176,7 @@ int main(int argc, char **argv)
         plant_global_close();
         return 2;
     }
+    plant_set_safety(app.plant, &scn.safety); /* checked by plant_scenario_load */
     const int64_t period_us = (int64_t)llround(1e6 / scn.truth_rate_hz);
 
     int status = 1;
@@ -206,6 +207,10 @@ int main(int argc, char **argv)
             hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_RUNNING, NULL);
         }
         advance(&app, now);
+        if (plant_braking(app.plant))
+            hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE, "no JOINT_TORQUE: joint brakes hold the arm");
+        else
+            hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_RUNNING, NULL);
         if (now >= next_pub) {
             plant_state_t s;
             hil_plant_truth_t m;

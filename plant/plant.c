@@ -22,6 +22,10 @@ struct plant {
     double tau[HIL_NJ];      /* torques in force */
     double tau_last[HIL_NJ]; /* torques of the last step taken */
     double theta[HIL_NJ];    /* unwrapped joint angles after the last step */
+    plant_safety_t safety;
+    int64_t torque_timeout_us; /* 0: brakes off */
+    int64_t t_torque_us;       /* plant time of the last plant_set_torques() */
+    int braking;               /* the last step was braked */
 };
 
 GQuark plant_error_quark(void)
@@ -306,7 +310,35 @@ int plant_set_torques(plant_t *plant, const double tau[HIL_NJ])
         if (!isfinite(tau[i]))
             return PLANT_EINVAL;
     memcpy(plant->tau, tau, sizeof(plant->tau));
+    plant->t_torque_us = plant->t_us;
     return PLANT_OK;
+}
+
+int plant_set_safety(plant_t *plant, const plant_safety_t *safety)
+{
+    if (!isfinite(safety->torque_timeout) || safety->torque_timeout < 0.0 || safety->torque_timeout > 1e6)
+        return PLANT_EINVAL;
+    for (int i = 0; i < HIL_NJ; i++)
+        if (!isfinite(safety->brake_torque[i]) || safety->brake_torque[i] < 0.0)
+            return PLANT_EINVAL;
+    plant->safety = *safety;
+    plant->torque_timeout_us = (int64_t)llround(safety->torque_timeout * 1e6);
+    return PLANT_OK;
+}
+
+int plant_braking(const plant_t *plant)
+{
+    return plant->braking;
+}
+
+/* The brakes as ODE hinge motors: target rate 0, torque up to fmax (0
+ * switches the motor off). */
+static void set_brakes(plant_t *p, int on)
+{
+    for (int i = 0; i < HIL_NJ; i++) {
+        dJointSetHingeParam(p->hinge[i], dParamVel, 0.0);
+        dJointSetHingeParam(p->hinge[i], dParamFMax, on ? p->safety.brake_torque[i] : 0.0);
+    }
 }
 
 /* The hinge angle from ODE is in (-pi, pi]; keep theta continuous. */
@@ -321,10 +353,18 @@ static void update_theta(plant_t *p)
 
 static void step_us(plant_t *p, int64_t h_us)
 {
-    for (int i = 0; i < HIL_NJ; i++)
-        dJointAddHingeTorque(p->hinge[i], p->tau[i]);
+    int brake = p->torque_timeout_us > 0 && p->t_us - p->t_torque_us > p->torque_timeout_us;
+    if (brake != p->braking)
+        set_brakes(p, brake);
+    p->braking = brake;
+    if (brake) {
+        memset(p->tau_last, 0, sizeof(p->tau_last)); /* no motor torque; the brake's is a constraint force */
+    } else {
+        for (int i = 0; i < HIL_NJ; i++)
+            dJointAddHingeTorque(p->hinge[i], p->tau[i]);
+        memcpy(p->tau_last, p->tau, sizeof(p->tau));
+    }
     dWorldStep(p->world, (dReal)h_us * 1e-6);
-    memcpy(p->tau_last, p->tau, sizeof(p->tau));
     p->t_us += h_us;
     update_theta(p);
 }
@@ -605,8 +645,15 @@ int plant_scenario_load(const char *path, plant_scenario_t *scn, GError **err)
         hil_config_get_double_in(cfg, "plant", "dt", 1e-6, 0.1, &scn->dt, err) != 0 ||
         hil_config_get_double_in(cfg, "plant", "truth_rate_hz", 0.1, 10000.0, &scn->truth_rate_hz, err) != 0 ||
         hil_config_get_double_in(cfg, "plant", "tau_abs_max", 0.0, 1e5, &scn->tau_abs_max, err) != 0 ||
+        hil_config_get_double_in(cfg, "plant", "torque_timeout", 0.0, 60.0, &scn->safety.torque_timeout, err) != 0 ||
+        hil_config_get_doubles(cfg, "plant", "brake_torque", scn->safety.brake_torque, HIL_NJ, err) != 0 ||
         hil_config_finish(cfg, err) != 0)
         goto out;
+    for (int i = 0; i < HIL_NJ; i++)
+        if (!(scn->safety.brake_torque[i] >= 0.0 && scn->safety.brake_torque[i] <= 1e5)) {
+            hil_config_error_value(cfg, "plant", "brake_torque", "6 holding torques in [0, 1e5] N m", err);
+            goto out;
+        }
     in->I_t_T = (hil_mat3_t){{{I6[0], I6[3], I6[4]}, {I6[3], I6[1], I6[5]}, {I6[4], I6[5], I6[2]}}};
     double dt_us = scn->dt * 1e6, per_us = 1e6 / scn->truth_rate_hz;
     if (fabs(dt_us - round(dt_us)) > 1e-6) {

@@ -126,6 +126,27 @@ void plant_destroy(plant_t *plant);
  * from now until changed. PLANT_EINVAL (and no change) if any is non-finite. */
 int plant_set_torques(plant_t *plant, const double tau[HIL_NJ]);
 
+/* Joint brakes (a fail-safe holding brake in every joint). When no
+ * torques have been set for longer than torque_timeout (plant time; the
+ * joint simulator fell silent, or stopped commanding torque because it
+ * lost its truth), the plant stops applying the last torques and brakes
+ * every joint: a velocity constraint of zero relative rate whose torque is
+ * limited to brake_torque (ODE's hinge motor, solved with the step), so
+ * the arm comes to rest within the brake's torque and is then held. The
+ * next plant_set_torques() releases the brakes. Off until configured. */
+typedef struct plant_safety {
+    double torque_timeout;       /* s, > 0; 0 disables the brakes */
+    double brake_torque[HIL_NJ]; /* N m, >= 0, holding torque of each joint's brake */
+} plant_safety_t;
+
+/* Configure the brakes; PLANT_EINVAL (and no change) on a negative or
+ * non-finite value. The timeout counts from the last plant_set_torques(),
+ * or from plant_create() if there was none. */
+int plant_set_safety(plant_t *plant, const plant_safety_t *safety);
+
+/* 1 while the brakes hold (the last step was braked), else 0. */
+int plant_braking(const plant_t *plant);
+
 /* One internal step of dt (dWorldStep). */
 void plant_step(plant_t *plant);
 
@@ -162,6 +183,7 @@ typedef struct plant_scenario {
     double dt;            /* s, [plant] internal step */
     double truth_rate_hz; /* Hz, [plant] PLANT_TRUTH publication rate */
     double tau_abs_max;   /* N m, [plant] JOINT_TORQUE sanity bound on |tau_i| */
+    plant_safety_t safety; /* [plant] torque_timeout, brake_torque */
 } plant_scenario_t;
 
 /* Load a scenario file: every key of the groups [truth], [nominal],

@@ -25,6 +25,7 @@ typedef struct servo_sim {
     int64_t truth_period_us; /* 10 ms: the plant's truth rate */
     int64_t joint_period_us; /* cfg.dt */
     int joints_alive;        /* 0: the joint simulator is dead (sends nothing) */
+    int truth_blocked;       /* 1: PLANT_TRUTH no longer reaches the joints */
     joints_truth_t visible;  /* newest truth the joints may use */
     int have_visible;
     double cmd[HIL_NJ];
@@ -59,7 +60,7 @@ static inline void servo_sim_step(servo_sim_t *s)
 {
     s->new_state = 0;
     if (s->joints_alive && s->t_us % s->joint_period_us == 0) {
-        if (s->have_visible)
+        if (s->have_visible && !s->truth_blocked)
             joints_set_truth(s->joints, s->t_us, &s->visible);
         if (s->cmd_valid)
             joints_set_command(s->joints, s->t_us, s->cmd, s->cmd_mode);
@@ -69,10 +70,12 @@ static inline void servo_sim_step(servo_sim_t *s)
     }
     if (s->t_us % s->truth_period_us == 0) {
         plant_get_state(s->plant, &s->state);
-        s->visible.utime = s->t_us;
-        memcpy(s->visible.theta, s->state.theta, sizeof s->visible.theta);
-        memcpy(s->visible.theta_dot, s->state.theta_dot, sizeof s->visible.theta_dot);
-        s->have_visible = 1;
+        if (!s->truth_blocked) {
+            s->visible.utime = s->t_us;
+            memcpy(s->visible.theta, s->state.theta, sizeof s->visible.theta);
+            memcpy(s->visible.theta_dot, s->state.theta_dot, sizeof s->visible.theta_dot);
+            s->have_visible = 1;
+        }
         s->new_state = 1;
     }
     plant_step(s->plant);

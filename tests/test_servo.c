@@ -179,6 +179,162 @@ START_TEST(test_jog_all_to_limits)
 }
 END_TEST
 
+
+/* ---- defect 4: producers that fall silent ---------------------------------------- */
+
+static plant_t *paper_plant(void)
+{
+    GError *err = NULL;
+    plant_t *p = plant_create(&robot, &scn.init, scn.dt, &err);
+    ck_assert_msg(p, "%s", err ? err->message : "?");
+    ck_assert_int_eq(plant_set_safety(p, &scn.safety), PLANT_OK);
+    return p;
+}
+
+static double max_abs_rate(const plant_state_t *s)
+{
+    double m = 0.0;
+    for (int i = 0; i < HIL_NJ; i++)
+        m = fmax(m, fabs(s->theta_dot[i]));
+    return m;
+}
+
+/* The plant core given one torque and then nothing (the joint simulator
+ * died): after torque_timeout it brakes every joint to rest and holds it,
+ * the brakes being internal forces (momentum unchanged); the next torque
+ * releases them. Without the brakes joint 4 reached 2.8 rad/s in 5 s. */
+START_TEST(test_torque_timeout_brakes)
+{
+    ck_assert_double_gt(scn.safety.torque_timeout, 0.0);
+    plant_t *p = paper_plant();
+    const double tau[HIL_NJ] = {0.5, -1.0, 0.5, 0.5, -0.3, 0.2};
+    ck_assert_int_eq(plant_set_torques(p, tau), PLANT_OK);
+    plant_state_t s0, s;
+    plant_get_state(p, &s0);
+    const int64_t t_to = llround(scn.safety.torque_timeout * 1e6);
+    double rate_at_timeout = 0.0, rate_late = 0.0, drift = 0.0, dP = 0.0, dH = 0.0, th_hold[HIL_NJ];
+    int64_t t_brake = -1;
+    for (int64_t t = 0; t < 35000000; t += 10000) {
+        ck_assert_int_eq(plant_advance_to(p, t + 10000), PLANT_OK);
+        plant_get_state(p, &s);
+        if (t_brake < 0 && plant_braking(p))
+            t_brake = s.t_us;
+        if (s.t_us == t_to)
+            rate_at_timeout = max_abs_rate(&s);
+        if (s.t_us == 1000000)
+            memcpy(th_hold, s.theta, sizeof th_hold);
+        if (s.t_us > 1000000) {
+            rate_late = fmax(rate_late, max_abs_rate(&s));
+            for (int i = 0; i < HIL_NJ; i++)
+                drift = fmax(drift, fabs(s.theta[i] - th_hold[i]));
+        }
+        dP = fmax(dP, hil_v3_norm(hil_v3_sub(s.p_lin_I, s0.p_lin_I)));
+        dH = fmax(dH, hil_v3_norm(hil_v3_sub(s.h_ang_I, s0.h_ang_I)));
+    }
+    printf("servo_test torque_timeout brake_at_s %.3f rate_at_timeout %.4f rate_after_1s %.2e drift_34s %.2e dP %.1e "
+           "dH %.1e\n",
+           t_brake * 1e-6, rate_at_timeout, rate_late, drift, dP, dH);
+    /* it moved, braked right after the timeout, and stays at rest */
+    ck_assert_double_gt(rate_at_timeout, 1e-3);
+    ck_assert(t_brake > t_to && t_brake <= t_to + 10000); /* sampled every 10 ms */
+    ck_assert_double_lt(rate_late, 1e-6);
+    ck_assert_double_lt(drift, 1e-5);
+    ck_assert_double_lt(dP, 1e-9);
+    ck_assert_double_lt(dH, 1e-4);
+    for (int i = 0; i < HIL_NJ; i++)
+        ck_assert_double_eq(s.tau[i], 0.0);
+    /* a new torque releases the brakes */
+    ck_assert_int_eq(plant_set_torques(p, tau), PLANT_OK);
+    plant_step(p);
+    ck_assert_int_eq(plant_braking(p), 0);
+    plant_get_state(p, &s);
+    ck_assert_double_eq(s.tau[3], tau[3]);
+    plant_destroy(p);
+}
+END_TEST
+
+/* Joint 3 jogging (the defect 2 profile) when the joint simulator dies
+ * (kill -9): the arm comes to rest and is held for 30 s. */
+START_TEST(test_joints_death_brakes)
+{
+    plant_t *p = paper_plant();
+    joints_t *j = joints_create(&cfg, &robot, 1);
+    servo_sim_t s;
+    servo_sim_init(&s, p, j, &robot, llround(cfg.dt * 1e6));
+    const double rate[HIL_NJ] = {0, 0, -0.08, 0, 0, 0};
+    servo_sim_command(&s, rate, JOINTS_MODE_RATE);
+    double rate_before = 0.0, rate_late = 0.0, drift = 0.0, th_hold[HIL_NJ];
+    while (s.t_us <= 33000000) {
+        if (s.t_us == 3000000)
+            s.joints_alive = 0;
+        servo_sim_step(&s);
+        if (!s.new_state)
+            continue;
+        if (s.t_us == 3000000 + 1000)
+            rate_before = max_abs_rate(&s.state);
+        if (s.t_us == 4000000 + 1000)
+            memcpy(th_hold, s.state.theta, sizeof th_hold);
+        if (s.t_us > 4000000 + 1000) {
+            rate_late = fmax(rate_late, max_abs_rate(&s.state));
+            for (int i = 0; i < HIL_NJ; i++)
+                drift = fmax(drift, fabs(s.state.theta[i] - th_hold[i]));
+        }
+    }
+    printf("servo_test joints_death rate_before %.4f rate_after_1s %.2e drift_29s %.2e\n", rate_before, rate_late,
+           drift);
+    ck_assert_double_gt(rate_before, 0.07);
+    ck_assert_int_eq(plant_braking(p), 1);
+    ck_assert_double_lt(rate_late, 1e-6);
+    ck_assert_double_lt(drift, 1e-5);
+    joints_destroy(j);
+    plant_destroy(p);
+}
+END_TEST
+
+/* PLANT_TRUTH stops reaching the joint simulator (the plant lives): it
+ * stops commanding torque (out.brake), the plant's brakes hold the arm
+ * (before: zero torque, and the frictionless arm coasted: joint 4 1.0 ->
+ * 2.8 rad in 40 s); when truth returns the servo resumes. */
+START_TEST(test_truth_outage_holds)
+{
+    plant_t *p = paper_plant();
+    joints_t *j = joints_create(&cfg, &robot, 1);
+    servo_sim_t s;
+    servo_sim_init(&s, p, j, &robot, llround(cfg.dt * 1e6));
+    const double rate[HIL_NJ] = {0, 0, 0, 0.08, 0, 0};
+    servo_sim_command(&s, rate, JOINTS_MODE_RATE);
+    double rate_late = 0.0, th4_out = 0.0, th4_end = 0.0;
+    int brake_seen = 0;
+    while (s.t_us <= 44000000) {
+        if (s.t_us == 2000000)
+            s.truth_blocked = 1;
+        if (s.t_us == 42000000)
+            s.truth_blocked = 0;
+        servo_sim_step(&s);
+        if (!s.new_state)
+            continue;
+        if (s.t_us == 3000000 + 1000)
+            th4_out = s.state.theta[3];
+        if (s.t_us > 3000000 && s.t_us < 42000000) {
+            rate_late = fmax(rate_late, max_abs_rate(&s.state));
+            brake_seen |= s.out.brake && !s.out.truth_ok && plant_braking(p);
+        }
+        th4_end = s.state.theta[3];
+    }
+    printf("servo_test truth_outage rate_during %.2e theta4_at_3s %.4f theta4_after_resume %.4f\n", rate_late, th4_out,
+           th4_end);
+    ck_assert(brake_seen);
+    ck_assert_double_lt(rate_late, 1e-6);
+    /* resumed: joint 4 moves again at 0.08 rad/s for the last 2 s */
+    ck_assert_int_eq(s.out.truth_ok, 1);
+    ck_assert_int_eq(plant_braking(p), 0);
+    ck_assert_double_gt(th4_end - th4_out, 0.08 * 1.0);
+    ck_assert_double_lt(th4_end - th4_out, 0.08 * 2.2);
+    joints_destroy(j);
+    plant_destroy(p);
+}
+END_TEST
+
 /* ---- the property test ------------------------------------------------------- */
 
 #define PROP_RUNS 1000
@@ -339,6 +495,9 @@ int main(void)
     tcase_add_test(tc, test_mass_matrix_vs_plant);
     tcase_add_test(tc, test_jog_joint3_to_limit);
     tcase_add_test(tc, test_jog_all_to_limits);
+    tcase_add_test(tc, test_torque_timeout_brakes);
+    tcase_add_test(tc, test_joints_death_brakes);
+    tcase_add_test(tc, test_truth_outage_holds);
     tcase_add_test(tc, test_servo_property);
     suite_add_tcase(su, tc);
     SRunner *sr = srunner_create(su);
