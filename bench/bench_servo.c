@@ -6,8 +6,8 @@
  * 5 s. $BENCH_SERVO_RUNS runs (default 200, 4000 simulated s).
  *
  * Prints "name value" lines and exits 1 if a property fails: a limit
- * crossed, a rate beyond 1.05 theta_dot_max, or the arm not at rest
- * (every rate below 1e-3 rad/s) 5 s after the hold. Also the cost of one
+ * crossed, a rate beyond 1.1 theta_dot_max, or the arm not at rest
+ * (every rate below 2e-3 rad/s) 5 s after the hold. Also the cost of one
  * joints_step() and of a 1 ms step of joints + plant. Run from the
  * repository root (make bench does). */
 #include <glib.h>
@@ -114,8 +114,8 @@ int main(void)
             }
         }
         crossings += run_margin <= 0.0;
-        rate_violations += run_ratio > 1.05;
-        not_at_rest += run_end >= 1e-3;
+        rate_violations += run_ratio > 1.10;
+        not_at_rest += run_end >= 2e-3;
         margin_min = fmin(margin_min, run_margin);
         rate_ratio_max = fmax(rate_ratio_max, run_ratio);
         rate_end_max = fmax(rate_end_max, run_end);

@@ -232,6 +232,58 @@ int joints_mass_matrix(const hil_robot_t *robot, const double theta[HIL_NJ], dou
     return 0;
 }
 
+/* Central difference of H* along the direction dq (rad), into D. */
+static int mass_matrix_diff(const hil_robot_t *robot, const double theta[HIL_NJ], const double dq[HIL_NJ],
+                            double D[HIL_NJ * HIL_NJ])
+{
+    double qp[HIL_NJ], qm[HIL_NJ], Hp[HIL_NJ * HIL_NJ], Hm[HIL_NJ * HIL_NJ];
+    for (int i = 0; i < HIL_NJ; i++) {
+        qp[i] = theta[i] + dq[i];
+        qm[i] = theta[i] - dq[i];
+    }
+    if (joints_mass_matrix(robot, qp, Hp) != 0 || joints_mass_matrix(robot, qm, Hm) != 0)
+        return -1;
+    for (int k = 0; k < HIL_NJ * HIL_NJ; k++)
+        D[k] = Hp[k] - Hm[k];
+    return 0;
+}
+
+int joints_bias_torque(const hil_robot_t *robot, const double theta[HIL_NJ], const double theta_dot[HIL_NJ],
+                       double b[HIL_NJ])
+{
+    const int n = HIL_NJ;
+    const double h = 1e-5; /* rad: central differences, error O(h^2) */
+    double vmax = 0.0;
+    for (int i = 0; i < n; i++)
+        vmax = fmax(vmax, fabs(theta_dot[i]));
+    memset(b, 0, sizeof(double) * HIL_NJ);
+    if (vmax == 0.0)
+        return 0;
+    /* H*_dot theta_dot: H* differentiated along theta_dot */
+    double dq[HIL_NJ], D[HIL_NJ * HIL_NJ];
+    double eps = h / vmax;
+    for (int i = 0; i < n; i++)
+        dq[i] = eps * theta_dot[i];
+    if (mass_matrix_diff(robot, theta, dq, D) != 0)
+        return -1;
+    for (int i = 0; i < n; i++)
+        for (int k = 0; k < n; k++)
+            b[i] += D[i * n + k] / (2.0 * eps) * theta_dot[k];
+    /* - 1/2 d/dtheta_k (theta_dot^T H* theta_dot) */
+    for (int k = 0; k < n; k++) {
+        memset(dq, 0, sizeof dq);
+        dq[k] = h;
+        if (mass_matrix_diff(robot, theta, dq, D) != 0)
+            return -1;
+        double q = 0.0;
+        for (int i = 0; i < n; i++)
+            for (int l = 0; l < n; l++)
+                q += theta_dot[i] * D[i * n + l] * theta_dot[l];
+        b[k] -= 0.25 * q / h;
+    }
+    return 0;
+}
+
 int joints_settle_cycles(const joints_config_t *cfg)
 {
     /* The nominal loop in normalised units (w in units of the step, torque
@@ -442,7 +494,7 @@ void joints_step(joints_t *j, int64_t now_us, joints_output_t *out)
          * joint needs, alpha (b r - w) + s per T, s += beta (r - w). */
         s_new[i] = j->s[i] + c->beta * (r - wm);
         acc[i] = (c->alpha * (c->setpoint_weight * r - wm) + s_new[i]) / T + r_acc;
-        ff[i] = c->friction_ff * friction_at(c, i, Jown[i], r);
+        ff[i] = c->friction_ff * friction_at(c, i, Jown[i], wm);
     }
 
     /* Torques that give those accelerations on the coupled, free-floating
@@ -450,13 +502,21 @@ void joints_step(joints_t *j, int64_t now_us, joints_output_t *out)
      * joint on its own inertia alone ignores that a joint's torque also
      * accelerates the others and that the carrier recoils; the coupled
      * loop then has gains several times the design (docs/JOINTS_GYRO.md). */
-    double tq[HIL_NJ];
+    double tq[HIL_NJ], bias[HIL_NJ], wm_all[HIL_NJ];
     for (int i = 0; i < n; i++) {
         tq[i] = 0.0;
         for (int k = 0; k < n; k++)
             tq[i] += H[i * n + k] * acc[k];
         tq[i] += c->joint[i].inertia_extra * acc[i];
+        wm_all[i] = out->theta_dot_meas[i];
     }
+    /* The velocity-product torques of the moving arm (Coriolis, centrifugal,
+     * and the carrier's recoil), fed forward with the friction: the other
+     * joints' motion then does not push a joint off its rate. */
+    if (joints_bias_torque(&j->robot, j->truth.theta, wm_all, bias) != 0)
+        memset(bias, 0, sizeof bias);
+    for (int i = 0; i < n; i++)
+        ff[i] += bias[i];
     /* Torque limits: scale the whole acceleration vector down until every
      * joint is within its limit, so that the joints stay coordinated (no
      * joint is driven by another's saturation). */

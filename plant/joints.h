@@ -145,6 +145,16 @@ double joints_axis_inertia(const hil_robot_t *robot, const double theta[HIL_NJ],
  * Returns 0, or -1 if the robot's mass matrix is not positive definite. */
 int joints_mass_matrix(const hil_robot_t *robot, const double theta[HIL_NJ], double H[HIL_NJ * HIL_NJ]);
 
+/* The velocity-product joint torques b (N m) of the free-floating arm with
+ * zero total momentum (it starts at rest and only internal forces act):
+ * H* theta_ddot + b = tau with b = H*_dot theta_dot - 1/2 grad_theta
+ * (theta_dot^T H* theta_dot), the Euler-Lagrange equations of the reduced
+ * kinetic energy 1/2 theta_dot^T H*(theta) theta_dot (Routh reduction at
+ * zero momentum), by central differences of joints_mass_matrix() (14 of
+ * them). Returns 0, or -1 as joints_mass_matrix(). */
+int joints_bias_torque(const hil_robot_t *robot, const double theta[HIL_NJ], const double theta_dot[HIL_NJ],
+                       double b[HIL_NJ]);
+
 /* Nominal settling of the servo in cycles to a 2 % band after a set-point
  * step: from the closed-loop poles of the discrete loop (integrator plant
  * with zero-order hold, J = J_i, no delay), ceil(ln 0.02 / ln |p|max).

@@ -486,6 +486,53 @@ START_TEST(test_mass_matrix_vs_plant)
 }
 END_TEST
 
+
+/* joints_bias_torque() against the plant: drive the arm from rest (zero
+ * momentum) to random rates, then with zero torque the plant's joint
+ * acceleration over one 0.1 ms step is -H*^-1 b, on random states. */
+START_TEST(test_bias_torque_vs_plant)
+{
+    rng_seed(78);
+    double worst = 0.0, b_norm_min = INFINITY;
+    for (int k = 0; k < 20; k++) {
+        plant_init_t in = scn.init;
+        double tau[HIL_NJ];
+        for (int i = 0; i < HIL_NJ; i++) {
+            in.theta[i] = 2.5 * rnd();
+            in.theta_dot[i] = 0.0;
+            tau[i] = (i < 3 ? 20.0 : 3.0) * rnd();
+        }
+        GError *err = NULL;
+        plant_t *p = plant_create(&robot, &in, 1e-4, &err);
+        ck_assert_msg(p, "%s", err ? err->message : "?");
+        ck_assert_int_eq(plant_set_torques(p, tau), PLANT_OK);
+        ck_assert_int_eq(plant_advance_to(p, 300000), PLANT_OK);
+        const double zero[HIL_NJ] = {0};
+        ck_assert_int_eq(plant_set_torques(p, zero), PLANT_OK);
+        plant_state_t s0, s1;
+        plant_get_state(p, &s0);
+        plant_step(p);
+        plant_get_state(p, &s1);
+        double H[HIL_NJ * HIL_NJ], b[HIL_NJ], acc[HIL_NJ];
+        ck_assert_int_eq(joints_mass_matrix(&robot, s0.theta, H), 0);
+        ck_assert_int_eq(joints_bias_torque(&robot, s0.theta, s0.theta_dot, b), 0);
+        ck_assert_int_eq(hil_la_solve(HIL_NJ, H, b, acc), 0);
+        double num = 0.0, den = 0.0;
+        for (int i = 0; i < HIL_NJ; i++) {
+            double a = (s1.theta_dot[i] - s0.theta_dot[i]) / 1e-4;
+            num += (a + acc[i]) * (a + acc[i]);
+            den += acc[i] * acc[i];
+        }
+        ck_assert_double_gt(den, 1e-8); /* the arm moved: there is something to compare */
+        worst = fmax(worst, sqrt(num / den));
+        b_norm_min = fmin(b_norm_min, sqrt(den));
+        plant_destroy(p);
+    }
+    printf("servo_test bias_torque_vs_plant rel_err_max %.2e (|H^-1 b| >= %.2e rad/s^2)\n", worst, b_norm_min);
+    ck_assert_double_lt(worst, 1e-2);
+}
+END_TEST
+
 int main(void)
 {
     Suite *su = suite_create("servo");
@@ -493,6 +540,7 @@ int main(void)
     tcase_add_checked_fixture(tc, setup, teardown);
     tcase_set_timeout(tc, 600);
     tcase_add_test(tc, test_mass_matrix_vs_plant);
+    tcase_add_test(tc, test_bias_torque_vs_plant);
     tcase_add_test(tc, test_jog_joint3_to_limit);
     tcase_add_test(tc, test_jog_all_to_limits);
     tcase_add_test(tc, test_torque_timeout_brakes);
