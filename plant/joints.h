@@ -6,21 +6,27 @@
  * microseconds passed in by the caller.
  *
  * Per cycle (joints_step):
- *   set point  <- JOINT_CMD rates, or a ramp to zero at hold_decel while the
- *                 command watchdog holds (no valid command for
- *                 watchdog_timeout) or the command's mode is MODE_HOLD;
- *                 clamped to theta_dot_max and, near an angle limit, to the
- *                 rate that can still brake at limit_decel before it.
- *   servo      <- PI on rate with set-point weight b and anti-windup,
- *                 kp = alpha J_i(theta) / T, ki = beta J_i(theta) / T^2,
- *                 J_i the composite inertia the joint moves (scheduled on
- *                 the configuration); output limited to the joint torque
- *                 limit eta N k_t i_max; plus a feedforward of a
- *                 fraction of the modelled friction at the set point.
- *   friction   <- Coulomb + viscous loss inside the joint, subtracted from
- *                 the motor torque before it reaches the plant (the plant
- *                 has no joint friction), solved implicitly over the hold
- *                 so that friction can stop a joint but never reverse it.
+ *   set point  <- JOINT_CMD rates slewed at accel_max, or a ramp to zero at
+ *                 hold_decel while the command watchdog holds (no valid
+ *                 command for watchdog_timeout) or the command's mode is
+ *                 MODE_HOLD; clamped to theta_dot_max and, near an angle
+ *                 limit, to the rate whose predicted stop (rate kept for
+ *                 limit_latency, then braking at limit_decel) lands at the
+ *                 limit less limit_margin.
+ *   servo      <- per joint a PI on rate with set-point weight b giving an
+ *                 acceleration demand, plus the set point's own
+ *                 acceleration; torques tau = H*(theta) a + b(theta, w) +
+ *                 friction feedforward, H* the joint-space inertia of the
+ *                 free-floating arm and b its velocity-product torques, so
+ *                 the joints are decoupled; at the torque limits the whole
+ *                 demand is scaled down (coordinated) and the integrators
+ *                 hold (anti-windup).
+ *   friction   <- regularised Coulomb + viscous loss inside the joint,
+ *                 subtracted from the motor torque before it reaches the
+ *                 plant (the plant has no joint friction); it can stop a
+ *                 joint but never reverse it.
+ *   no truth   <- no torque command at all (out.brake): the plant's joint
+ *                 brakes hold the arm (plant_set_safety()).
  *
  * Typical use:
  *   joints_t *j = joints_create(&cfg, &robot, seed);
