@@ -6,8 +6,9 @@
  * 5 s. $BENCH_SERVO_RUNS runs (default 200, 4000 simulated s).
  *
  * Prints "name value" lines and exits 1 if a property fails: a limit
- * crossed, a rate beyond 1.1 theta_dot_max, or the arm not at rest
- * (every rate below 2e-3 rad/s) 5 s after the hold. Also the cost of one
+ * crossed, a rate beyond 1.1 theta_dot_max, or the arm not at rest 4.5 s
+ * after the hold (a joint moving more than 5e-4 rad in the last 0.5 s;
+ * rate noise alone walks a rate-servoed joint by about 1e-4 rad). Also the cost of one
  * joints_step() and of a 1 ms step of joints + plant. Run from the
  * repository root (make bench does). */
 #include <glib.h>
@@ -63,7 +64,7 @@ int main(void)
         runs = 1;
 
     long crossings = 0, rate_violations = 0, not_at_rest = 0, steps = 0, joint_cycles = 0;
-    double margin_min = INFINITY, rate_ratio_max = 0.0, rate_end_max = 0.0, t_joints = 0.0;
+    double margin_min = INFINITY, rate_ratio_max = 0.0, rate_end_max = 0.0, move_end_max = 0.0, t_joints = 0.0;
     double t0 = wall_s();
     for (int run = 1; run <= runs; run++) {
         rng_seed((uint64_t)run * 0x9e3779b97f4a7c15ULL + 12345);
@@ -87,7 +88,8 @@ int main(void)
         servo_sim_init(&s, p, j, &robot, llround(cfg.dt * 1e6));
         double cmd[HIL_NJ] = {0};
         const double zero[HIL_NJ] = {0};
-        double run_margin = INFINITY, run_ratio = 0.0, run_end = 0.0;
+        double run_margin = INFINITY, run_ratio = 0.0, run_end = 0.0, run_move = 0.0, th_end0[HIL_NJ] = {0};
+        int have_end0 = 0;
         while (s.t_us <= END_US) {
             if (s.t_us % SEGMENT_US == 0)
                 for (int i = 0; i < HIL_NJ; i++) {
@@ -109,13 +111,19 @@ int main(void)
                 double th = s.state.theta[i], w = fabs(s.state.theta_dot[i]);
                 run_margin = fmin(run_margin, fmin(th - robot.theta_min[i], robot.theta_max[i] - th));
                 run_ratio = fmax(run_ratio, w / robot.theta_dot_max[i]);
-                if (s.t_us > END_US - 500000)
+                if (s.t_us > END_US - 500000) {
                     run_end = fmax(run_end, w);
+                    if (!have_end0)
+                        th_end0[i] = th;
+                    run_move = fmax(run_move, fabs(th - th_end0[i]));
+                }
             }
+            have_end0 |= s.t_us > END_US - 500000;
         }
         crossings += run_margin <= 0.0;
         rate_violations += run_ratio > 1.10;
-        not_at_rest += run_end >= 2e-3;
+        not_at_rest += run_move >= 5e-4;
+        move_end_max = fmax(move_end_max, run_move);
         margin_min = fmin(margin_min, run_margin);
         rate_ratio_max = fmax(rate_ratio_max, run_ratio);
         rate_end_max = fmax(rate_end_max, run_end);
@@ -131,6 +139,7 @@ int main(void)
     printf("servo_rate_ratio_max %.4f\n", rate_ratio_max);
     printf("servo_rate_violations %ld\n", rate_violations);
     printf("servo_rate_end_max %.2e\n", rate_end_max);
+    printf("servo_move_end_max_rad %.2e\n", move_end_max);
     printf("servo_not_at_rest %ld\n", not_at_rest);
     printf("servo_step_us %.2f\n", step_us);
     printf("joints_step_us %.2f\n", t_joints / (double)joint_cycles * 1e6 - step_us);

@@ -379,12 +379,16 @@ static double quantise(double x, double lsb)
  * brakes at a, so it stops after r L + r^2 / (2 a); the rate whose
  * predicted stop lands on the limit is r = a (sqrt(L^2 + 2 d / a) - L).
  * Since r L <= d, one cycle (T <= L) cannot carry the joint past it. A
- * joint pushed beyond the limit (d < 0) is asked back at -d / (4 L): a
- * position loop slow enough for the rate loop under it. */
-static double brake_rate(double d, double a, double L)
+ * joint pushed more than deadband beyond the limit is asked back at
+ * (-d - deadband) / (4 L): a position loop slow enough for the rate loop
+ * under it; the deadband (a tenth of the margin) keeps a joint held at
+ * the limit from chattering between pushed back and free. */
+static double brake_rate(double d, double a, double L, double deadband)
 {
+    if (d < -deadband) /* beyond it: back, at a rate a position loop of 1 / (4 L) asks */
+        return (d + deadband) / (JOINTS_LIMIT_RETURN * L);
     if (d <= 0.0)
-        return d / (JOINTS_LIMIT_RETURN * L); /* beyond it: back, at a rate a position loop of 1 / (4 L) asks */
+        return 0.0;
     return a * (sqrt(L * L + 2.0 * d / a) - L);
 }
 
@@ -475,9 +479,9 @@ void joints_step(joints_t *j, int64_t now_us, joints_output_t *out)
         }
         /* Angle limits on the predicted stopping position. */
         double up = brake_rate(j->robot.theta_max[i] - c->limit_margin - out->theta_meas[i], c->limit_decel,
-                               c->limit_latency);
+                               c->limit_latency, 0.1 * c->limit_margin);
         double dn = brake_rate(out->theta_meas[i] - (j->robot.theta_min[i] + c->limit_margin), c->limit_decel,
-                               c->limit_latency);
+                               c->limit_latency, 0.1 * c->limit_margin);
         if (r > up || r < -dn) {
             r = clamp(r, -dn, up);
             out->flags_angle |= 1u << i;

@@ -157,11 +157,10 @@ START_TEST(test_step_settles_as_config_implies)
         int n = settle_cycles(&s, r, 30, &ov);
         printf("# step, truth %3lld ms old: settled in %d cycles (%.0f ms), implied %d; overshoot %.1f %%\n",
                (long long)(delays[d] / 1000), n, n * cfg.dt * 1e3, implied, ov * 100.0);
-        /* Friction (whose low-speed, regularised part the feedforward at
-         * the set point does not cancel while the joint is still slow),
-         * noise and the 1 ms plant are not in the implied number: at most
-         * twice it (measured: 16 cycles; 11 without friction). */
-        ck_assert_int_le(n, 2 * implied);
+        /* Friction (fed forward at the noisy measured rate), noise and
+         * the 1 ms plant are not in the implied number: allow three
+         * cycles (measured: 12). */
+        ck_assert_int_le(n, implied + 3);
         ck_assert_int_eq((int)s.out.flags_torque, 0);
         ck_assert_int_eq(s.out.watchdog, 0);
         ck_assert_int_eq(s.out.truth_ok, 1);
@@ -247,7 +246,7 @@ START_TEST(test_watchdog_ramps_to_zero)
         t_flag * 1e-6, cfg.watchdog_timeout, t_sp0 * 1e-6, ramp, t_w0 * 1e-6);
     ck_assert(t_flag * 1e-6 > cfg.watchdog_timeout && t_flag * 1e-6 <= cfg.watchdog_timeout + cfg.dt);
     ck_assert(t_sp0 >= 0 && (t_sp0 - t_flag) * 1e-6 <= ramp + cfg.dt);
-    ck_assert(t_w0 >= 0 && (t_w0 - t_sp0) * 1e-6 <= 48 * cfg.dt); /* measured 40 cycles: the friction tail */
+    ck_assert(t_w0 >= 0 && (t_w0 - t_sp0) * 1e-6 <= 20 * cfg.dt); /* measured 15 cycles */
     ck_assert_int_eq(s.out.watchdog, 1);
 
     /* The next valid command resumes. */

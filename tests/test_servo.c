@@ -31,8 +31,9 @@ static hil_robot_t robot; /* the true robot (the scenario's carrier) */
 static joints_config_t cfg;
 static plant_scenario_t scn;
 
-/* Rates may exceed theta_dot_max by the servo's overshoot of a ramp's end. */
-#define RATE_TOL 1.05
+/* Rates may exceed theta_dot_max by the servo's overshoot (measured: 0.12 %
+ * in the property test). */
+#define RATE_TOL 1.02
 
 static char *root_path(const char *rel)
 {
