@@ -133,7 +133,7 @@ int main(void)
     double wall = wall_s() - t0;
     double step_us = wall / (double)steps * 1e6;
     printf("servo_runs %d\n", runs);
-    printf("servo_simulated_s %.0f\n", runs * END_US * 1e-6);
+    printf("servo_simulated_s %.0f\n", (double)runs * END_US * 1e-6);
     printf("servo_limit_crossings %ld\n", crossings);
     printf("servo_margin_min_rad %.5f\n", margin_min);
     printf("servo_rate_ratio_max %.4f\n", rate_ratio_max);
@@ -143,7 +143,7 @@ int main(void)
     printf("servo_not_at_rest %ld\n", not_at_rest);
     printf("servo_step_us %.2f\n", step_us);
     printf("joints_step_us %.2f\n", t_joints / (double)joint_cycles * 1e6 - step_us);
-    printf("servo_rtf %.1f\n", runs * END_US * 1e-6 / wall);
+    printf("servo_rtf %.1f\n", (double)runs * END_US * 1e-6 / wall);
     plant_global_close();
     return crossings || rate_violations || not_at_rest ? 1 : 0;
 }
