@@ -8,9 +8,9 @@
  * Prints "name value" lines and exits 1 if a property fails: a limit
  * crossed, a rate beyond 1.1 theta_dot_max, or the arm not at rest 4.5 s
  * after the hold (a joint moving more than 5e-4 rad in the last 0.5 s;
- * rate noise alone walks a rate-servoed joint by about 1e-4 rad). Also the cost of one
- * joints_step() and of a 1 ms step of joints + plant. Run from the
- * repository root (make bench does). */
+ * rate noise alone walks a rate-servoed joint by about 1e-4 rad). Also
+ * the cost of one joints_step() and of a 1 ms step of joints + plant. Run
+ * from the repository root (make bench does). */
 #include <glib.h>
 #include <math.h>
 #include <stdio.h>

@@ -173,7 +173,7 @@ int main(int argc, char **argv)
         }
 
         if (!out.truth_ok)
-            hil_node_set_state(a.node, HIL_HEARTBEAT_T_STATE_SAFE, "no fresh PLANT_TRUTH: torque off, joint brakes hold");
+            hil_node_set_state(a.node, HIL_HEARTBEAT_T_STATE_SAFE, "no fresh PLANT_TRUTH: no torque, brakes hold");
         else if (out.watchdog)
             hil_node_set_state(a.node, HIL_HEARTBEAT_T_STATE_SAFE, "no valid JOINT_CMD: watchdog ramps to zero");
         else if (out.hold)
