@@ -62,6 +62,12 @@ int hil_scenario_read_plant(hil_config_t *cfg, hil_scn_plant_t *out, GError **er
     if (fabs(per_us - round(per_us)) > 1e-6 || fabs(ratio - round(ratio)) > 1e-9)
         return hil_config_error_value(cfg, "plant", "truth_rate_hz", "a rate whose period is a whole multiple of dt",
                                       err);
+    if (hil_config_get_double_in(cfg, "plant", "torque_timeout", 0.0, 60.0, &out->torque_timeout, err) != 0 ||
+        hil_config_get_doubles(cfg, "plant", "brake_torque", out->brake_torque, 6, err) != 0)
+        return -1;
+    for (int i = 0; i < 6; i++)
+        if (!(out->brake_torque[i] >= 0.0 && out->brake_torque[i] <= 1e5))
+            return hil_config_error_value(cfg, "plant", "brake_torque", "6 holding torques in [0, 1e5] N m", err);
     return 0;
 }
 

@@ -70,6 +70,8 @@ typedef struct hil_scn_plant {
     double dt;            /* s, in [1e-6, 0.1], a whole number of microseconds */
     double truth_rate_hz; /* Hz, in [0.1, 1e4]; its period a whole multiple of dt */
     double tau_abs_max;   /* N m, in [0, 1e5]: JOINT_TORQUE sanity bound */
+    double torque_timeout;  /* s, in [0, 60]: JOINT_TORQUE silent this long -> joint brakes */
+    double brake_torque[6]; /* N m, each in [0, 1e5]: holding torque of each joint's brake */
 } hil_scn_plant_t;
 
 /* Each: 0, or -1 with *err set to one line "FILE:LINE: [group] key: ...". */

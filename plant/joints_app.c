@@ -79,10 +79,12 @@ int64_t joints_app_step(hil_proc_t *p, void *app, int64_t now)
     joints_output_t out;
     joints_step(a->joints, now, &out);
 
-    hil_joint_torque_t tq = {.utime = now, .seq = a->seq_torque++};
-    memcpy(tq.tau, out.tau, sizeof tq.tau);
-    if (HIL_PROC_PUBLISH(p, "JOINT_TORQUE", hil_joint_torque_t, &tq) != 0)
-        return HIL_CLOCK_NEVER;
+    if (!out.brake) { /* else no torque command: the plant's joint brakes hold */
+        hil_joint_torque_t tq = {.utime = now, .seq = a->seq_torque++};
+        memcpy(tq.tau, out.tau, sizeof tq.tau);
+        if (HIL_PROC_PUBLISH(p, "JOINT_TORQUE", hil_joint_torque_t, &tq) != 0)
+            return HIL_CLOCK_NEVER;
+    }
     if (out.truth_ok) {
         /* Stamped with the sample time of the truth it was measured from. */
         hil_joint_state_t js = {.utime = out.truth_utime, .seq = a->seq_state++};
@@ -96,7 +98,7 @@ int64_t joints_app_step(hil_proc_t *p, void *app, int64_t now)
     }
 
     if (!out.truth_ok)
-        hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE, "no fresh PLANT_TRUTH: zero torque");
+        hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE, "no fresh PLANT_TRUTH: no torque, brakes hold");
     else if (out.watchdog)
         hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE, "no valid JOINT_CMD: watchdog ramps to zero");
     else if (out.hold)

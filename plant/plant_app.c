@@ -122,6 +122,7 @@ int plant_app_configure(hil_proc_t *p, void *app, GError **err)
         g_error_free(perr);
         return HIL_EXIT_USAGE;
     }
+    plant_set_safety(a->plant, &scn.safety); /* checked by plant_scenario_load */
     a->period_us = (int64_t)llround(1e6 / scn.truth_rate_hz);
     return 0;
 }
@@ -136,6 +137,10 @@ int64_t plant_app_step(hil_proc_t *p, void *app, int64_t now)
         hil_node_set_state(hil_proc_node(p), HIL_HEARTBEAT_T_STATE_RUNNING, NULL);
     }
     advance(a, now);
+    if (plant_braking(a->plant))
+        hil_node_set_state(hil_proc_node(p), HIL_HEARTBEAT_T_STATE_SAFE, "no JOINT_TORQUE: joint brakes hold the arm");
+    else
+        hil_node_set_state(hil_proc_node(p), HIL_HEARTBEAT_T_STATE_RUNNING, NULL);
     if (now >= a->next_pub) {
         plant_state_t s;
         hil_plant_truth_t m;

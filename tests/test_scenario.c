@@ -214,13 +214,16 @@ START_TEST(bad_values_are_one_line_errors)
          "[target] q_IT"},
         {"[plant]\ndt = 0.0000015\ntruth_rate_hz = 100\ntau_abs_max = 1\n", "[plant] dt"},
         {"[plant]\ndt = 0.001\ntruth_rate_hz = 300\ntau_abs_max = 1\n", "[plant] truth_rate_hz"},
+        {"[plant]\ndt = 0.001\ntruth_rate_hz = 100\ntau_abs_max = 1\ntorque_timeout = 0.2\n"
+         "brake_torque = 64; 64; -1; 12; 12; 12\n",
+         "[plant] brake_torque"},
         {"[truth]\nm0 = 0.5\nb0 = 0;0;0\n", "[truth] m0"},
         {"[nominal]\nm0 = 680\nb0 = 0;0\n", "[nominal] b0"},
     };
     for (size_t k = 0; k < G_N_ELEMENTS(cases); k++) {
         g_autofree char *f = write_file("bad.ini", cases[k][0]);
         GError *err = NULL;
-        unsigned owned = k == 0 ? HIL_SCN_TARGET : k < 3 ? HIL_SCN_PLANT : k == 3 ? HIL_SCN_TRUTH : HIL_SCN_NOMINAL;
+        unsigned owned = k == 0 ? HIL_SCN_TARGET : k < 4 ? HIL_SCN_PLANT : k == 4 ? HIL_SCN_TRUTH : HIL_SCN_NOMINAL;
         ck_assert_int_eq(read_owned(f, owned, &err), -1);
         ck_assert_msg(strstr(err->message, cases[k][1]) && g_str_has_prefix(err->message, f), "case %zu: %s", k,
                       err->message);
