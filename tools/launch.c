@@ -1,0 +1,159 @@
+/* hil-launch's pure core (tools/launch.h). */
+#include "tools/launch.h"
+
+#include <errno.h>
+#include <math.h>
+#include <string.h>
+#include <sys/stat.h>
+
+static const struct {
+    const char *name;
+    int status;
+    const char *what;
+} kEnds[LAUNCH_END_N] = {
+    [LAUNCH_END_NONE] = {"running", 1, "(not an end)"},
+    [LAUNCH_END_DONE] = {"captured", 0, "--until done: the controller reported CAPTURED"},
+    [LAUNCH_END_DURATION] = {"duration", 0, "the duration ran out (lockstep: the clock's STOP)"},
+    [LAUNCH_END_FINISHED] = {"finished", 0, "every process ended by itself with status 0"},
+    [LAUNCH_END_FAILURE] = {"failure", 1, "hil-launch failed (LCM, run directory, spawn)"},
+    [LAUNCH_END_ABORT] = {"abort", 3, "--until done: the controller reported ABORT"},
+    [LAUNCH_END_TIMEOUT] = {"timeout", 4, "--timeout passed, or the duration ran out before --until done"},
+    [LAUNCH_END_CRASHED] = {"crashed", 5, "a process died (non-zero exit or signal; restarts used up)"},
+    [LAUNCH_END_SILENT] = {"silent", 6, "a process's heartbeats stopped for longer than its silence"},
+    [LAUNCH_END_NEVER_READY] = {"never-ready", 7, "a process sent no heartbeat within its ready_timeout"},
+    [LAUNCH_END_LOCKSTEP] = {"lockstep", 8, "the lockstep master aborted (a participant missed its ack)"},
+    [LAUNCH_END_BUSY] = {"busy", 9, "another set is on the LCM URL (named): nothing started"},
+    [LAUNCH_END_INTERRUPTED] = {"interrupted", 130, "SIGINT/SIGTERM: the set was stopped, the run is truncated"},
+};
+
+int launch_exit_status(launch_end_t end)
+{
+    return end >= 0 && end < LAUNCH_END_N ? kEnds[end].status : 1;
+}
+
+const char *launch_end_name(launch_end_t end)
+{
+    return end >= 0 && end < LAUNCH_END_N ? kEnds[end].name : "?";
+}
+
+char *launch_exit_table(void)
+{
+    GString *s = g_string_new("  0    captured, duration, finished\n");
+    g_string_append_printf(s, "  %-4d %s: %s\n", kEnds[LAUNCH_END_FAILURE].status, kEnds[LAUNCH_END_FAILURE].name,
+                           kEnds[LAUNCH_END_FAILURE].what);
+    g_string_append(s, "  2    bad command line or set file (one line names file, group, key): nothing started\n");
+    for (int e = LAUNCH_END_ABORT; e < LAUNCH_END_FAILURE; e++)
+        g_string_append_printf(s, "  %-4d %s: %s\n", kEnds[e].status, kEnds[e].name, kEnds[e].what);
+    return g_string_free(s, FALSE);
+}
+
+launch_end_t launch_until_done(int mode)
+{
+    if (mode == LAUNCH_MODE_CAPTURED)
+        return LAUNCH_END_DONE;
+    if (mode == LAUNCH_MODE_ABORT)
+        return LAUNCH_END_ABORT;
+    return LAUNCH_END_NONE;
+}
+
+launch_health_t launch_health(const hil_set_proc_t *p, const launch_watch_t *w, int64_t now_us)
+{
+    if (!w->running)
+        return LAUNCH_HEALTH_EXITED;
+    int watched = p->ready == HIL_SET_READY_HEARTBEAT || p->silence_s > 0;
+    if (w->first_hb_us == 0) {
+        if (p->ready != HIL_SET_READY_HEARTBEAT)
+            return watched ? LAUNCH_HEALTH_STARTING : LAUNCH_HEALTH_UNWATCHED;
+        return now_us - w->started_us > (int64_t)(p->ready_timeout_s * 1e6) ? LAUNCH_HEALTH_NEVER_READY
+                                                                             : LAUNCH_HEALTH_STARTING;
+    }
+    if (p->silence_s > 0 && now_us - w->last_hb_us > (int64_t)(p->silence_s * 1e6))
+        return LAUNCH_HEALTH_SILENT;
+    return LAUNCH_HEALTH_OK;
+}
+
+const char *launch_health_name(launch_health_t h)
+{
+    static const char *const names[] = {"starting", "ok", "never-ready", "silent", "exited", "up"};
+    return h >= 0 && h <= LAUNCH_HEALTH_UNWATCHED ? names[h] : "?";
+}
+
+int launch_stop_order(const hil_set_t *set, int *order)
+{
+    int n = 0;
+    int *taken = g_new0(int, set->n ? set->n : 1);
+    for (int i = 0; i < set->n; i++)
+        if (set->procs[i].selected && set->procs[i].role == HIL_SET_ROLE_CLOCK && !taken[i])
+            order[n++] = i, taken[i] = 1;
+    for (int k = 0; set->safe_first && set->safe_first[k]; k++)
+        for (int i = 0; i < set->n; i++)
+            if (set->procs[i].selected && !taken[i] && strcmp(set->procs[i].name, set->safe_first[k]) == 0)
+                order[n++] = i, taken[i] = 1;
+    for (int i = set->n - 1; i >= 0; i--)
+        if (set->procs[i].selected && !taken[i] && set->procs[i].role != HIL_SET_ROLE_RECORDER)
+            order[n++] = i, taken[i] = 1;
+    for (int i = set->n - 1; i >= 0; i--)
+        if (set->procs[i].selected && !taken[i])
+            order[n++] = i, taken[i] = 1;
+    g_free(taken);
+    return n;
+}
+
+char *launch_run_dir_create(const char *parent, GDateTime *when, GError **err)
+{
+    if (g_mkdir_with_parents(parent, 0755) != 0) {
+        int e = errno;
+        g_set_error(err, G_FILE_ERROR, g_file_error_from_errno(e), "cannot create %s: %s", parent, g_strerror(e));
+        return NULL;
+    }
+    char *stamp = g_date_time_format(when, "%Y%m%d-%H%M%S");
+    for (int k = 1; k < 1000; k++) {
+        char *leaf = k == 1 ? g_strdup(stamp) : g_strdup_printf("%s-%d", stamp, k);
+        char *path = g_build_filename(parent, leaf, NULL);
+        g_free(leaf);
+        if (mkdir(path, 0755) == 0) {
+            g_free(stamp);
+            return path;
+        }
+        int e = errno;
+        if (e != EEXIST) {
+            g_set_error(err, G_FILE_ERROR, g_file_error_from_errno(e), "cannot create %s: %s", path, g_strerror(e));
+            g_free(path);
+            g_free(stamp);
+            return NULL;
+        }
+        g_free(path);
+    }
+    g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_EXIST, "%s: 999 runs in one second", parent);
+    g_free(stamp);
+    return NULL;
+}
+
+char *launch_status_format(const launch_status_t *s)
+{
+    GString *g = g_string_new(NULL);
+    if (isfinite(s->sim_s))
+        g_string_append_printf(g, "t %.1f s", s->sim_s);
+    else
+        g_string_append(g, "t -");
+    if (isfinite(s->rtf))
+        g_string_append_printf(g, "  RTF %.1f", s->rtf);
+    else
+        g_string_append(g, "  RTF -");
+    if (isfinite(s->dP_m))
+        g_string_append_printf(g, "  |dP| %.4f m", s->dP_m);
+    else
+        g_string_append(g, "  |dP| -");
+    if (isfinite(s->m0_kg))
+        g_string_append_printf(g, "  m0 %.1f kg", s->m0_kg);
+    else
+        g_string_append(g, "  m0 -");
+    g_string_append(g, " |");
+    for (int i = 0; i < s->n; i++) {
+        const char *nm = s->names[i];
+        if (g_str_has_prefix(nm, "hil-"))
+            nm += 4;
+        g_string_append_printf(g, " %s:%s", nm, launch_health_name(s->health[i]));
+    }
+    return g_string_free(g, FALSE);
+}
