@@ -1,0 +1,185 @@
+/* hil-launch's pure core (tools/launch.h): exit statuses, --until done,
+ * health from heartbeat times, stop order, run directories that two runs
+ * in one second never share, the status line. No processes, no bus. */
+#include <check.h>
+#include <glib.h>
+#include <glib/gstdio.h>
+#include <math.h>
+#include <string.h>
+
+#include "tools/launch.h"
+
+START_TEST(exit_statuses_are_distinct_per_failure)
+{
+    /* success ends are 0; every failure has a status of its own */
+    ck_assert_int_eq(launch_exit_status(LAUNCH_END_DONE), 0);
+    ck_assert_int_eq(launch_exit_status(LAUNCH_END_DURATION), 0);
+    ck_assert_int_eq(launch_exit_status(LAUNCH_END_FINISHED), 0);
+    launch_end_t fail[] = {LAUNCH_END_ABORT,    LAUNCH_END_TIMEOUT, LAUNCH_END_CRASHED,     LAUNCH_END_SILENT,
+                           LAUNCH_END_NEVER_READY, LAUNCH_END_LOCKSTEP, LAUNCH_END_BUSY, LAUNCH_END_INTERRUPTED,
+                           LAUNCH_END_FAILURE};
+    for (size_t i = 0; i < G_N_ELEMENTS(fail); i++) {
+        int st = launch_exit_status(fail[i]);
+        ck_assert_msg(st != 0 && st != 2, "%s: %d", launch_end_name(fail[i]), st);
+        for (size_t j = 0; j < i; j++)
+            ck_assert_msg(st != launch_exit_status(fail[j]), "%s and %s share %d", launch_end_name(fail[i]),
+                          launch_end_name(fail[j]), st);
+    }
+    /* Ctrl-C is never "done" */
+    ck_assert_int_ne(launch_exit_status(LAUNCH_END_INTERRUPTED), 0);
+    /* the --help table lists every status */
+    char *t = launch_exit_table();
+    for (size_t i = 0; i < G_N_ELEMENTS(fail); i++)
+        ck_assert_msg(strstr(t, launch_end_name(fail[i])) != NULL, "%s not in the table", launch_end_name(fail[i]));
+    g_free(t);
+}
+END_TEST
+
+START_TEST(until_done_reads_the_controller_mode)
+{
+    ck_assert_int_eq(launch_until_done(LAUNCH_MODE_CAPTURED), LAUNCH_END_DONE);
+    ck_assert_int_eq(launch_until_done(LAUNCH_MODE_ABORT), LAUNCH_END_ABORT);
+    for (int m = 0; m < 2; m++) /* WAIT, APPROACH */
+        ck_assert_int_eq(launch_until_done(m), LAUNCH_END_NONE);
+    ck_assert_int_eq(launch_until_done(3), LAUNCH_END_NONE); /* SAFE: the run goes on */
+    /* the first cause stays */
+    ck_assert_int_eq(launch_end_merge(LAUNCH_END_CRASHED, LAUNCH_END_INTERRUPTED), LAUNCH_END_CRASHED);
+    ck_assert_int_eq(launch_end_merge(LAUNCH_END_NONE, LAUNCH_END_SILENT), LAUNCH_END_SILENT);
+}
+END_TEST
+
+START_TEST(health_from_heartbeats)
+{
+    hil_set_proc_t p = {.ready = HIL_SET_READY_HEARTBEAT, .ready_timeout_s = 2.0, .silence_s = 3.0};
+    launch_watch_t w = {.started_us = 1000000, .running = 1};
+    ck_assert_int_eq(launch_health(&p, &w, 2000000), LAUNCH_HEALTH_STARTING);
+    ck_assert_int_eq(launch_health(&p, &w, 3000001), LAUNCH_HEALTH_NEVER_READY);
+    w.first_hb_us = w.last_hb_us = 2500000;
+    ck_assert_int_eq(launch_health(&p, &w, 5000000), LAUNCH_HEALTH_OK);
+    ck_assert_int_eq(launch_health(&p, &w, 5500001), LAUNCH_HEALTH_SILENT);
+    w.last_hb_us = 5400000; /* it beat again */
+    ck_assert_int_eq(launch_health(&p, &w, 5500001), LAUNCH_HEALTH_OK);
+    w.running = 0;
+    ck_assert_int_eq(launch_health(&p, &w, 5500001), LAUNCH_HEALTH_EXITED);
+    /* ready = started, silence 0: only alive or dead */
+    hil_set_proc_t q = {.ready = HIL_SET_READY_STARTED, .ready_timeout_s = 2.0, .silence_s = 0};
+    launch_watch_t v = {.started_us = 0, .running = 1};
+    ck_assert_int_eq(launch_health(&q, &v, 100000000), LAUNCH_HEALTH_UNWATCHED);
+    /* ready = started but watched once it beats (a lockstep participant) */
+    q.silence_s = 1.0;
+    ck_assert_int_eq(launch_health(&q, &v, 100000000), LAUNCH_HEALTH_STARTING);
+    v.first_hb_us = v.last_hb_us = 100000000;
+    ck_assert_int_eq(launch_health(&q, &v, 101500000), LAUNCH_HEALTH_SILENT);
+}
+END_TEST
+
+START_TEST(stop_order_clock_safe_first_producers_recorder_last)
+{
+    hil_set_proc_t procs[] = {
+        {.name = "rec", .role = HIL_SET_ROLE_RECORDER, .selected = 1},
+        {.name = "plant", .selected = 1},
+        {.name = "rig", .selected = 1},
+        {.name = "ctl", .selected = 1},
+        {.name = "cam", .selected = 0},
+        {.name = "clock", .role = HIL_SET_ROLE_CLOCK, .selected = 1},
+    };
+    char *safe[] = {"rig", "plant", NULL};
+    hil_set_t set = {.n = 6, .procs = procs, .safe_first = safe};
+    int order[6];
+    int n = launch_stop_order(&set, order);
+    ck_assert_int_eq(n, 5); /* cam is not selected */
+    const char *want[] = {"clock", "rig", "plant", "ctl", "rec"};
+    for (int i = 0; i < n; i++)
+        ck_assert_str_eq(procs[order[i]].name, want[i]);
+    /* without safe_first: reverse start order */
+    set.safe_first = NULL;
+    n = launch_stop_order(&set, order);
+    const char *want2[] = {"clock", "ctl", "rig", "plant", "rec"};
+    for (int i = 0; i < n; i++)
+        ck_assert_str_eq(procs[order[i]].name, want2[i]);
+    procs[3].selected = 0;
+    n = launch_stop_order(&set, order);
+    ck_assert_int_eq(n, 4);
+    ck_assert_str_eq(procs[order[n - 1]].name, "rec");
+}
+END_TEST
+
+START_TEST(run_dirs_of_one_second_differ)
+{
+    char *parent = g_dir_make_tmp("hil-test-rundir-XXXXXX", NULL);
+    GDateTime *t = g_date_time_new_utc(2026, 12, 13, 21, 40, 5.0);
+    GError *err = NULL;
+    char *a = launch_run_dir_create(parent, t, &err);
+    char *b = launch_run_dir_create(parent, t, &err);
+    char *c = launch_run_dir_create(parent, t, &err);
+    ck_assert_ptr_nonnull(a);
+    ck_assert_ptr_nonnull(b);
+    ck_assert_ptr_nonnull(c);
+    ck_assert_str_ne(a, b);
+    ck_assert_str_ne(b, c);
+    ck_assert(g_str_has_suffix(a, "20261213-214005"));
+    ck_assert(g_str_has_suffix(b, "20261213-214005-2"));
+    ck_assert(g_file_test(c, G_FILE_TEST_IS_DIR));
+    g_rmdir(a);
+    g_rmdir(b);
+    g_rmdir(c);
+    /* a parent that cannot be made is an error, not a crash */
+    char *file = g_build_filename(parent, "f", NULL);
+    g_file_set_contents(file, "x", 1, NULL);
+    char *sub = g_build_filename(file, "runs", NULL);
+    ck_assert_ptr_null(launch_run_dir_create(sub, t, &err));
+    ck_assert_ptr_nonnull(err);
+    g_clear_error(&err);
+    g_unlink(file);
+    g_free(sub);
+    g_free(file);
+    g_free(a);
+    g_free(b);
+    g_free(c);
+    g_date_time_unref(t);
+    g_rmdir(parent);
+    g_free(parent);
+}
+END_TEST
+
+START_TEST(status_line_shows_what_is_known)
+{
+    const char *names[] = {"hil-plant", "hil-camera"};
+    launch_health_t h[] = {LAUNCH_HEALTH_OK, LAUNCH_HEALTH_SILENT};
+    launch_status_t s = {.sim_s = 12.34, .rtf = 28.04, .dP_m = 0.41234, .m0_kg = 671.25, .n = 2, .names = names,
+                         .health = h};
+    char *line = launch_status_format(&s);
+    ck_assert_ptr_nonnull(strstr(line, "t 12.3 s"));
+    ck_assert_ptr_nonnull(strstr(line, "RTF 28.0"));
+    ck_assert_ptr_nonnull(strstr(line, "|dP| 0.4123 m"));
+    ck_assert_ptr_nonnull(strstr(line, "m0 671.2 kg"));
+    ck_assert_ptr_nonnull(strstr(line, "plant:ok"));
+    ck_assert_ptr_nonnull(strstr(line, "camera:silent"));
+    ck_assert_ptr_null(strchr(line, '\n'));
+    g_free(line);
+    s.dP_m = NAN;
+    s.m0_kg = NAN;
+    line = launch_status_format(&s);
+    ck_assert_ptr_nonnull(strstr(line, "|dP| -"));
+    ck_assert_ptr_nonnull(strstr(line, "m0 -"));
+    g_free(line);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("launch_core");
+    TCase *tc = tcase_create("core");
+    tcase_add_test(tc, exit_statuses_are_distinct_per_failure);
+    tcase_add_test(tc, until_done_reads_the_controller_mode);
+    tcase_add_test(tc, health_from_heartbeats);
+    tcase_add_test(tc, stop_order_clock_safe_first_producers_recorder_last);
+    tcase_add_test(tc, run_dirs_of_one_second_differ);
+    tcase_add_test(tc, status_line_shows_what_is_known);
+    suite_add_tcase(s, tc);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed ? 1 : 0;
+}
