@@ -1,7 +1,8 @@
 /* Cost of the plant: one plant_step (us), the core's real-time factor at the
  * 1 ms step, the cost of plant_get_state (the truth projection), and, when
- * $HIL_BIN holds hil-clock and hil-plant, the real-time factor of the plant
- * process in lockstep with the clock master over 20 simulated seconds.
+ * $HIL_BIN is set, the real-time factor of the plant process in lockstep
+ * with the clock master over 20 simulated seconds, both started as the
+ * plant-side set (config/sets/plant-side.ini) names them.
  * Prints "name value" lines (docs/PLANT.md). Run from the repository root
  * (make bench does). */
 #include <glib.h>
@@ -13,6 +14,7 @@
 #include <time.h>
 
 #include "common/hil_robot.h"
+#include "common/hil_set.h"
 #include "plant/plant.h"
 
 static double wall_s(void)
@@ -64,40 +66,76 @@ static int bench_core(void)
     return 0;
 }
 
-/* hil-plant in lockstep under hil-clock, 20 simulated s; the real-time
- * factor is hil-clock's own (from the end of the join). With one_cpu both
- * processes are pinned to CPU 0 (taskset): a step is a strict hand-over
- * between processes, and on one CPU that costs no cross-CPU wake-up. */
+/* argv of one process of the plant-side set (config/sets/plant-side.ini),
+ * prefixed with taskset -c 0 when one_cpu; g_strfreev() it. */
+static char **set_argv(const hil_set_t *set, const char *name, const hil_set_vars_t *v, int one_cpu)
+{
+    GError *err = NULL;
+    char **a = hil_set_argv(set, hil_set_find(set, name), v, &err);
+    if (!a) {
+        fprintf(stderr, "bench_plant: %s\n", err->message);
+        g_error_free(err);
+        return NULL;
+    }
+    if (!one_cpu)
+        return a;
+    GStrvBuilder *b = g_strv_builder_new();
+    g_strv_builder_add_many(b, "taskset", "-c", "0", NULL);
+    g_strv_builder_addv(b, (const char **)a);
+    g_strfreev(a);
+    char **out = g_strv_builder_end(b);
+    g_strv_builder_unref(b);
+    return out;
+}
+
+/* hil-plant in lockstep under hil-clock, 20 simulated s, both as the
+ * plant-side set names them (--only hil-plant,hil-clock: the clock waits
+ * for the plant alone); the real-time factor is hil-clock's own (from the
+ * end of the join). With one_cpu both processes are pinned to CPU 0
+ * (taskset): a step is a strict hand-over between processes, and on one
+ * CPU that costs no cross-CPU wake-up. */
 static int bench_lockstep(int one_cpu)
 {
     const char *bin = getenv("HIL_BIN");
     const char *label = one_cpu ? "plant_lockstep_rtf_one_cpu" : "plant_lockstep_rtf";
     if (!bin)
         return 0;
-    char *clock_bin = g_build_filename(bin, "hil-clock", NULL), *plant_bin = g_build_filename(bin, "hil-plant", NULL);
-    int rc = 0;
-    if (!g_file_test(clock_bin, G_FILE_TEST_IS_EXECUTABLE) || !g_file_test(plant_bin, G_FILE_TEST_IS_EXECUTABLE)) {
-        printf("%s skipped (no hil-clock or hil-plant in %s)\n", label, bin);
-        goto out;
+    GError *err = NULL;
+    hil_set_t *set = hil_set_load("config/sets/plant-side.ini", bin, &err);
+    if (!set || hil_set_select(set, HIL_SET_LOCKSTEP, "hil-plant,hil-clock", NULL, &err) != 2) {
+        fprintf(stderr, "bench_plant: %s\n", err ? err->message : "plant-side set: no hil-plant and hil-clock");
+        g_clear_error(&err);
+        hil_set_destroy(set);
+        return 1;
     }
     /* a bus of its own, away from a running rig */
+    const char *url = "udpm://239.255.76.70:7670?ttl=0";
+    char *participants = hil_set_participants(set, HIL_SET_LOCKSTEP, 0);
+    hil_set_vars_t v = {.clock = "lockstep",
+                        .lcm_url = url,
+                        .run_dir = "/tmp",
+                        .scenario = "config/scenario/paper.ini",
+                        .duration = "20",
+                        .participants = participants,
+                        .seed = 1};
+    char **pargv = set_argv(set, "hil-plant", &v, one_cpu), **cargv = set_argv(set, "hil-clock", &v, one_cpu);
+    int rc = 0;
     gchar **env = g_get_environ();
-    env = g_environ_setenv(env, "LCM_DEFAULT_URL", "udpm://239.255.76.70:7670?ttl=0", TRUE);
-    gchar *pargv[] = {"taskset", "-c", "0", plant_bin, "--clock", "lockstep", "--name", "hil-plant", NULL};
-    gchar *cargv[] = {"taskset", "-c", "0", clock_bin, "--participants", "hil-plant", "--duration", "20", NULL};
-    int skip = one_cpu ? 0 : 3; /* without taskset */
+    env = g_environ_setenv(env, "LCM_DEFAULT_URL", url, TRUE);
     GPid pid;
-    GError *err = NULL;
     gchar *out = NULL;
-    if (!g_spawn_async(NULL, pargv + skip, env, G_SPAWN_DO_NOT_REAP_CHILD | G_SPAWN_SEARCH_PATH, NULL, NULL, &pid,
-                       &err)) {
+    if (!pargv || !cargv) {
+        rc = 1;
+        goto out;
+    }
+    if (!g_spawn_async(NULL, pargv, env, G_SPAWN_DO_NOT_REAP_CHILD | G_SPAWN_SEARCH_PATH, NULL, NULL, &pid, &err)) {
         fprintf(stderr, "bench_plant: %s\n", err->message);
         rc = 1;
-        goto out_env;
+        goto out;
     }
     g_usleep(300000); /* the plant subscribes before the first tick */
     int cstatus = 0;
-    gboolean ok = g_spawn_sync(NULL, cargv + skip, env, G_SPAWN_SEARCH_PATH, NULL, NULL, &out, NULL, &cstatus, &err);
+    gboolean ok = g_spawn_sync(NULL, cargv, env, G_SPAWN_SEARCH_PATH, NULL, NULL, &out, NULL, &cstatus, &err);
     int pstatus = 0;
     waitpid(pid, &pstatus, 0);
     g_spawn_close_pid(pid);
@@ -105,16 +143,17 @@ static int bench_lockstep(int one_cpu)
     if (!ok || !g_spawn_check_wait_status(cstatus, NULL) || !g_spawn_check_wait_status(pstatus, NULL) || !f) {
         fprintf(stderr, "bench_plant: lockstep run failed (clock %d, plant %d)\n", cstatus, pstatus);
         rc = 1;
-        goto out_env;
+        goto out;
     }
     printf("%s %.1f\n", label, g_ascii_strtod(f + strlen("real-time factor "), NULL));
-out_env:
+out:
     g_free(out);
     g_clear_error(&err);
     g_strfreev(env);
-out:
-    g_free(clock_bin);
-    g_free(plant_bin);
+    g_strfreev(pargv);
+    g_strfreev(cargv);
+    g_free(participants);
+    hil_set_destroy(set);
     return rc;
 }
 

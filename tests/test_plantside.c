@@ -14,6 +14,7 @@
 
 #include "common/hil_math.h"
 #include "common/hil_node.h"
+#include "common/hil_set.h"
 #include "hil/hil_heartbeat_t.h"
 #include "hil/hil_joint_cmd_t.h"
 #include "hil/hil_joint_torque_t.h"
@@ -80,6 +81,31 @@ static void read_log(const char *path, run_t *res)
     }
 }
 
+/* Start argv (argv[0] an executable path) in the repository root, output
+ * into dir/<tag>.out and .err. */
+static pid_t spawn_argv(const char *dir, const char *tag, char **argv)
+{
+    char *out = g_strdup_printf("%s/%s.out", dir, tag);
+    char *err = g_strdup_printf("%s/%s.err", dir, tag);
+    pid_t pid = fork();
+    ck_assert_int_ge(pid, 0);
+    if (pid == 0) {
+        int fo = open(out, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        int fe = open(err, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        if (fo < 0 || fe < 0 || chdir(tp_root()) != 0)
+            _exit(126);
+        dup2(fo, 1);
+        dup2(fe, 2);
+        execv(argv[0], argv);
+        _exit(127);
+    }
+    g_free(out);
+    g_free(err);
+    return pid;
+}
+
+/* The plant-side set as config/sets/plant-side.ini names it (processes,
+ * arguments, the clock's participants), on the test's own URL and seed. */
 static void run_plantside(int port, const char *joint_seed, run_t *res)
 {
     memset(res, 0, sizeof *res);
@@ -90,36 +116,57 @@ static void run_plantside(int port, const char *joint_seed, run_t *res)
     lcm_subscription_t *ts = lcm_subscribe(rec.lcm, "PLANT_TRUTH", on_truth, res);
     lcm_subscription_set_queue_capacity(ts, 1000000);
 
-    char url_arg[128], seed_arg[64], robot[512], scen[512], jcfg[512], gcfg[512], jog[512];
-    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
-    g_snprintf(seed_arg, sizeof seed_arg, "--seed=%s", joint_seed);
-    g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
-    g_snprintf(scen, sizeof scen, "--scenario=%s/config/scenario/paper.ini", tp_root());
-    g_snprintf(jcfg, sizeof jcfg, "--config=%s/config/joints.ini", tp_root());
-    g_snprintf(gcfg, sizeof gcfg, "--config=%s/config/gyro.ini", tp_root());
-    g_snprintf(jog, sizeof jog, "--config=%s/config/jog/step.ini", tp_root());
-    const char *plant[] = {"--clock=lockstep", robot, scen, url_arg, NULL};
-    const char *joints[] = {"--clock=lockstep", robot, jcfg, seed_arg, url_arg, NULL};
-    const char *gyro[] = {"--clock=lockstep", gcfg, "--seed=7", url_arg, NULL};
-    const char *jogger[] = {"--clock=lockstep", robot, jog, url_arg, NULL};
-    const char *clk[] = {"--participants=hil-record,hil-plant,hil-joints,hil-gyro,hil-jog", "--duration=" RUN_S,
-                         "--timeout=10", url_arg, NULL};
-    pid_t pid[4] = {tp_spawn(dir, "plant", "hil-plant", plant), tp_spawn(dir, "joints", "hil-joints", joints),
-                    tp_spawn(dir, "gyro", "hil-gyro", gyro), tp_spawn(dir, "jog", "hil-jog", jogger)};
+    char *set_path = g_build_filename(tp_root(), "config", "sets", "plant-side.ini", NULL);
+    char *rel_bin = tp_bin("");
+    char *bin = g_canonicalize_filename(rel_bin, NULL);
+    g_free(rel_bin);
+    GError *err = NULL;
+    hil_set_t *set = hil_set_load(set_path, bin, &err);
+    ck_assert_msg(set != NULL, "%s", err ? err->message : "");
+    ck_assert_int_eq(hil_set_select(set, HIL_SET_LOCKSTEP, NULL, NULL, &err), 6);
+    char *participants = hil_set_participants(set, HIL_SET_LOCKSTEP, 1);
+    char *scenario = g_build_filename(tp_root(), "config", "scenario", "paper.ini", NULL);
+    hil_set_vars_t v = {.clock = "lockstep",
+                        .lcm_url = url,
+                        .run_dir = dir,
+                        .scenario = scenario,
+                        .duration = RUN_S,
+                        .participants = participants,
+                        .seed = g_ascii_strtoll(joint_seed, NULL, 10)};
+    /* participants in the set's start order, the master last (its --timeout covers the join) */
+    pid_t pid[4] = {0}, rec_pid = 0, master = 0;
+    const char *const order[4] = {"hil-plant", "hil-joints", "hil-gyro", "hil-jog"};
+    for (int i = 0; i < set->n; i++) {
+        const hil_set_proc_t *p = &set->procs[i];
+        char **argv = hil_set_argv(set, p, &v, &err);
+        ck_assert_msg(argv != NULL, "%s", err ? err->message : "");
+        pid_t child = spawn_argv(dir, p->name, argv);
+        if (p->role == HIL_SET_ROLE_CLOCK)
+            master = child;
+        else if (p->role == HIL_SET_ROLE_RECORDER)
+            rec_pid = child;
+        for (int k = 0; k < 4; k++)
+            if (strcmp(p->name, order[k]) == 0)
+                pid[k] = child;
+        g_strfreev(argv);
+    }
+    for (int k = 0; k < 4; k++)
+        ck_assert_msg(pid[k] > 0, "the plant-side set lacks %s", order[k]);
+    ck_assert(master > 0 && rec_pid > 0);
     char *log = g_build_filename(dir, "run.lcmlog", NULL);
-    char out_arg[600];
-    g_snprintf(out_arg, sizeof out_arg, "--out=%s", log);
-    const char *recorder[] = {"--clock=lockstep", out_arg, url_arg, NULL};
-    pid_t rec_pid = tp_spawn(dir, "record", "hil-record", recorder);
-    pid_t master = tp_spawn(dir, "clock", "hil-clock", clk);
     res->rc_clock = tp_wait(master, 120 * 1000000LL, rec.lcm);
     for (int i = 0; i < 4; i++)
         res->rc[i] = tp_wait(pid[i], 10 * 1000000LL, rec.lcm);
     res->rc_record = tp_wait(rec_pid, 10 * 1000000LL, rec.lcm);
+    hil_set_destroy(set);
+    g_free(scenario);
+    g_free(participants);
+    g_free(bin);
+    g_free(set_path);
     read_log(log, res);
     g_free(log);
     if (res->rc_clock != 0) {
-        char *e = tp_read(dir, "clock", "err");
+        char *e = tp_read(dir, "hil-clock", "err");
         fprintf(stderr, "hil-clock failed (%d): %s\n", res->rc_clock, e);
         g_free(e);
     }
