@@ -128,13 +128,13 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(ALL_LIBS)
 	$(CXX) $(LDFLAGS) $< $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
-.PHONY: all check bench run deps clean format types-java types-python
+.PHONY: all check bench run soak check-distributed deps clean format types-java types-python
 .DEFAULT_GOAL := all
 
 # The entry points first make sure the Debian packages are there (installing
 # them when root), then run themselves again, so that the pkg-config flags are
 # read after the install and nothing compiles before it.
-ENTRY_GOALS := all check bench run
+ENTRY_GOALS := all check bench run soak check-distributed
 ifneq ($(HIL_DEPS_CHECKED),1)
 $(ENTRY_GOALS):
 	@tools/deps.sh ensure
@@ -153,6 +153,14 @@ bench: all $(BENCHES)
 
 run: all
 	@tools/run-default.sh $(BUILD)
+
+# Long lockstep run, memory and rejects checked (not part of check).
+soak: all
+	@tools/soak.sh $(BUILD)
+
+# The set across network namespaces as hosts (root; says so otherwise).
+check-distributed: all
+	@tools/check-distributed.sh $(BUILD)
 endif
 
 types-java: $(TYPES_JAR)

@@ -50,13 +50,17 @@ typedef struct child {
     FILE *log;
     int64_t restart_at;
     int64_t crashed_at; /* lockstep: a non-zero exit, judged a moment later */
+    /* resources and rejects, for the manifest (make soak reads them) */
+    long rss_first_kib, rss_warm_kib, rss_last_kib, rss_max_kib;
+    int64_t rejects; /* sum over reasons, from its last HEARTBEAT */
+    int64_t msgs_in, msgs_out;
     GArray *pids; /* every pid it had (process groups to clean up) */
 } child_t;
 
 typedef struct opts {
     gchar *scenario, *until, *only, *host, *run_dir, *lcm_url, *bin, *mode_arg;
     gboolean lockstep, realtime, dry_run;
-    gdouble duration, timeout, probe;
+    gdouble duration, timeout, probe, warmup;
     gint64 seed;
 } opts_t;
 
@@ -87,6 +91,8 @@ typedef struct launcher {
     double last_sim_s;
     int64_t last_status_us, last_rtf_us;
     int tty;
+    double warmup_s; /* --warmup */
+    int64_t last_rss_us;
     FILE *console; /* launch.log */
     GHashTable *foreign; /* names of heartbeats not from this launch, warned once */
     char *start_iso;
@@ -377,6 +383,11 @@ static hil_reject_t on_heartbeat(const void *msg, int64_t recv_utime, void *user
             c->ready = 1;
         }
         c->w.last_hb_us = now;
+        c->rejects = 0;
+        for (int r = 0; r < 8; r++)
+            c->rejects += hb->rejects[r];
+        c->msgs_in = hb->msgs_in;
+        c->msgs_out = hb->msgs_out;
         return HIL_ACCEPT;
     }
     /* from something this launch did not start */
@@ -560,6 +571,46 @@ static void stop_step(launcher_t *L)
     g_main_loop_quit(L->loop); /* all stopped (or killed and not reaped: cleaned up at exit) */
 }
 
+/* Resident memory of pid in KiB (VmRSS), or -1. */
+static long rss_kib(GPid pid)
+{
+    char path[64], *text = NULL;
+    g_snprintf(path, sizeof path, "/proc/%d/status", (int)pid);
+    long kib = -1;
+    if (g_file_get_contents(path, &text, NULL, NULL)) {
+        const char *l = strstr(text, "VmRSS:");
+        if (l)
+            kib = strtol(l + 6, NULL, 10);
+    }
+    g_free(text);
+    return kib;
+}
+
+/* Once a second: every running child's RSS; the sample at the warm-up
+ * (--warmup seconds after its start)
+ * is the baseline that make soak compares the end against. */
+static void sample_rss(launcher_t *L, int64_t now)
+{
+    if (now - L->last_rss_us < 1000000)
+        return;
+    L->last_rss_us = now;
+    for (int i = 0; i < L->n; i++) {
+        child_t *c = &L->c[i];
+        if (c->state != C_RUNNING)
+            continue;
+        long k = rss_kib(c->pid);
+        if (k < 0)
+            continue;
+        if (!c->rss_first_kib)
+            c->rss_first_kib = k;
+        if (!c->rss_warm_kib && now - c->w.started_us >= (int64_t)(L->warmup_s * 1e6))
+            c->rss_warm_kib = k;
+        c->rss_last_kib = k;
+        if (k > c->rss_max_kib)
+            c->rss_max_kib = k;
+    }
+}
+
 static gboolean on_tick(gpointer user)
 {
     launcher_t *L = user;
@@ -618,6 +669,8 @@ static gboolean on_tick(gpointer user)
                 begin_stop(L, LAUNCH_END_FINISHED, "every process ended by itself");
         }
     }
+    if (!L->stopping)
+        sample_rss(L, now);
     if (L->stopping)
         stop_step(L);
     if (!L->stopping || others_running(L))
@@ -735,8 +788,18 @@ static void write_manifest(launcher_t *L, const char *end_iso)
         const char *st = c->state == C_SKIPPED ? "not started" : c->state == C_PENDING ? "not started" : NULL;
         char *how = st ? g_strdup(st) : c->state == C_RUNNING ? g_strdup("running") : describe_status(c->status);
         g_key_file_set_string(kf, g, "status", how);
-        if (c->w.first_hb_us)
+        if (c->w.first_hb_us) {
             g_key_file_set_double(kf, g, "first_heartbeat_s", (double)(c->w.first_hb_us - c->w.started_us) * 1e-6);
+            g_key_file_set_int64(kf, g, "rejects", c->rejects);
+            g_key_file_set_int64(kf, g, "msgs_in", c->msgs_in);
+            g_key_file_set_int64(kf, g, "msgs_out", c->msgs_out);
+        }
+        if (c->rss_first_kib) {
+            g_key_file_set_int64(kf, g, "rss_first_kib", c->rss_first_kib);
+            g_key_file_set_int64(kf, g, "rss_warm_kib", c->rss_warm_kib);
+            g_key_file_set_int64(kf, g, "rss_last_kib", c->rss_last_kib);
+            g_key_file_set_int64(kf, g, "rss_max_kib", c->rss_max_kib);
+        }
         g_free(how);
         g_string_free(pids, TRUE);
         g_free(cmd);
@@ -805,6 +868,7 @@ int main(int argc, char **argv)
     opts_t *o = &L.o;
     o->seed = 1;
     o->probe = 1.5;
+    o->warmup = 10.0;
     GOptionEntry entries[] = {
         {"scenario", 0, 0, G_OPTION_ARG_FILENAME, &o->scenario,
          "Scenario file for {scenario} (default config/scenario/paper.ini)", "FILE"},
@@ -828,6 +892,8 @@ int main(int argc, char **argv)
          "Where executables named without '/' are found first (default: hil-launch's directory)", "DIR"},
         {"probe", 0, 0, G_OPTION_ARG_DOUBLE, &o->probe,
          "Seconds to listen for another set on the URL before starting (default 1.5; 0: no check)", "S"},
+        {"warmup", 0, 0, G_OPTION_ARG_DOUBLE, &o->warmup,
+         "Wall s after a process's start at which its RSS baseline is taken for the manifest (default 10)", "S"},
         {"dry-run", 'n', 0, G_OPTION_ARG_NONE, &o->dry_run, "Check the set and print the commands; start nothing", NULL},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
@@ -855,7 +921,7 @@ int main(int argc, char **argv)
         goto out_opts;
     }
     if ((o->lockstep && o->realtime) || (o->until && strcmp(o->until, "done") != 0) || !(o->duration >= 0) ||
-        !(o->timeout >= 0) || !(o->probe >= 0) || !isfinite(o->duration) || !isfinite(o->timeout)) {
+        !(o->timeout >= 0) || !(o->probe >= 0) || !(o->warmup >= 0) || !isfinite(o->duration) || !isfinite(o->timeout)) {
         fprintf(stderr, PROG ": --lockstep and --realtime exclude each other; --until takes 'done'; --duration, "
                         "--timeout and --probe are finite seconds >= 0\n");
         goto out_opts;
@@ -878,6 +944,7 @@ int main(int argc, char **argv)
     L.loop = g_main_loop_new(NULL, FALSE);
     L.foreign = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, NULL);
     L.tty = isatty(STDOUT_FILENO);
+    L.warmup_s = o->warmup;
 
     /* the URL */
     if (o->lcm_url && strcmp(o->lcm_url, "auto") == 0) {
