@@ -486,26 +486,70 @@ END_TEST
 
 static const char *const kData[] = {"PLANT_TRUTH", "JOINT_TORQUE", "JOINT_STATE", "GYRO", "JOINT_CMD"};
 
-static void count_log(const char *path, long counts[5])
+/* Per data channel, the seq of every message in arrival order: on the bus
+ * (a subscriber of the test's own) and in the run's log. Every project
+ * type starts with its fingerprint, then int64 utime and int64 seq. */
+typedef struct tally {
+    GArray *bus[5], *log[5];
+} tally_t;
+
+static int64_t seq_of(const uint8_t *data, size_t len)
 {
-    memset(counts, 0, 5 * sizeof counts[0]);
+    if (len < 24)
+        return -1;
+    uint64_t v = 0;
+    for (int i = 16; i < 24; i++)
+        v = v << 8 | data[i];
+    return (int64_t)v;
+}
+
+static int channel_index(const char *channel)
+{
+    for (int c = 0; c < 5; c++)
+        if (strcmp(channel, kData[c]) == 0)
+            return c;
+    return -1;
+}
+
+static void on_bus(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    tally_t *t = user;
+    int c = channel_index(channel);
+    if (c >= 0) {
+        int64_t q = seq_of(rbuf->data, rbuf->data_size);
+        g_array_append_val(t->bus[c], q);
+    }
+}
+
+static void read_log_seqs(const char *path, tally_t *t)
+{
     lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
     ck_assert_msg(log != NULL, "no log %s", path);
     lcm_eventlog_event_t *ev;
     while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
-        for (int c = 0; c < 5; c++)
-            if (strcmp(ev->channel, kData[c]) == 0)
-                counts[c]++;
+        int c = channel_index(ev->channel);
+        if (c >= 0) {
+            int64_t q = seq_of(ev->data, (size_t)ev->datalen);
+            g_array_append_val(t->log[c], q);
+        }
         lcm_eventlog_free_event(ev);
     }
     lcm_eventlog_destroy(log);
 }
 
+static void tally_free(tally_t *t)
+{
+    for (int c = 0; c < 5; c++) {
+        g_array_free(t->bus[c], TRUE);
+        g_array_free(t->log[c], TRUE);
+    }
+}
+
 /* The plant-side set (config/sets/SET) under hil-launch; interrupt_after_us
- * > 0: SIGINT then, else it ends by --duration. Returns hil-launch's status;
- * bus[] and logged[] are per data channel. */
-static int plant_side(const char *set_name, int port, const char *duration, int64_t interrupt_after_us, long bus[5],
-                      long logged[5], char **run_dir)
+ * > 0: SIGINT once 200 PLANT_TRUTH were seen or after that long, else it
+ * ends by --duration. Returns hil-launch's status. */
+static int plant_side(const char *set_name, int port, const char *duration, int64_t interrupt_after_us, tally_t *t,
+                      char **run_dir)
 {
     char *set = g_build_filename("config", "sets", set_name, NULL);
     *run_dir = g_strdup_printf("%s/%s-%d", tmpdir, set_name, port);
@@ -513,32 +557,41 @@ static int plant_side(const char *set_name, int port, const char *duration, int6
     char *url = tp_url(port);
     char *u = g_strdup_printf("--lcm-url=%s", url);
     char *d = g_strdup_printf("--duration=%s", duration);
-    tp_recorder_t rec;
-    tp_recorder_start(&rec, url, "PLANT_TRUTH|JOINT_.*|GYRO");
+    for (int c = 0; c < 5; c++) {
+        t->bus[c] = g_array_new(FALSE, FALSE, sizeof(int64_t));
+        t->log[c] = g_array_new(FALSE, FALSE, sizeof(int64_t));
+    }
+    char *big = g_strdup_printf("%s&recv_buf_size=8388608", url);
+    lcm_t *lcm = lcm_create(big);
+    ck_assert_ptr_nonnull(lcm);
+    lcm_subscription_t *sub = lcm_subscribe(lcm, "PLANT_TRUTH|JOINT_.*|GYRO", on_bus, t);
+    lcm_subscription_set_queue_capacity(sub, 1000000);
+    lcm_handle_timeout(lcm, 0);
     const char *args[] = {set, rd_arg, u, d, "--probe=0", NULL};
     pid_t pid = launch(set_name, args);
     if (interrupt_after_us > 0) {
-        ck_assert(wait_output(set_name, "hil-jog: started", 30000000));
+        /* interrupt mid-run: once the plant has published for a while (a
+         * loaded machine may take long to get there) */
         int64_t end = tp_mono_us() + interrupt_after_us;
-        while (tp_mono_us() < end)
-            tp_pump(rec.lcm, 5);
+        while (tp_mono_us() < end && t->bus[0]->len < 200)
+            tp_pump(lcm, 5);
         kill(pid, SIGINT);
     }
-    int rc = tp_wait(pid, 120000000, rec.lcm);
-    tp_recorder_stop(&rec, 300);
-    for (int c = 0; c < 5; c++) {
-        tp_channel_t *ch = tp_recorder_channel(&rec, kData[c]);
-        bus[c] = ch ? ch->count : 0;
-    }
-    tp_recorder_free(&rec);
+    int rc = tp_wait(pid, 120000000, lcm);
+    int64_t end = tp_mono_us() + 300000;
+    while (tp_mono_us() < end)
+        lcm_handle_timeout(lcm, 10);
+    lcm_unsubscribe(lcm, sub);
+    lcm_destroy(lcm);
     char *log = g_build_filename(*run_dir, "run.lcmlog", NULL);
-    count_log(log, logged);
+    read_log_seqs(log, t);
     if (rc != 0 && interrupt_after_us == 0) {
         char *o = tp_read(tmpdir, set_name, "out");
         fprintf(stderr, "hil-launch %s: %d\n%s\n", set_name, rc, o);
         g_free(o);
     }
     g_free(log);
+    g_free(big);
     g_free(d);
     g_free(u);
     g_free(url);
@@ -547,23 +600,39 @@ static int plant_side(const char *set_name, int port, const char *duration, int6
     return rc;
 }
 
-/* slack: messages per channel the log may lack (see the interrupted run) */
-static void assert_nothing_lost(const long bus[5], const long logged[5], long min_truth, long slack)
+/* Every message published from the log's first one on is in the log, in
+ * order (at most slack per channel missing at the end, see the interrupted
+ * run); from_start: the log also begins with the first message published. */
+static void assert_nothing_lost(const tally_t *t, long min_truth, long slack, int from_start)
 {
-    ck_assert_msg(bus[0] >= min_truth, "only %ld PLANT_TRUTH on the bus", bus[0]);
+    ck_assert_msg((long)t->bus[0]->len >= min_truth, "only %u PLANT_TRUTH on the bus", t->bus[0]->len);
     for (int c = 0; c < 5; c++) {
-        ck_assert_msg(bus[c] > 0, "%s: nothing on the bus", kData[c]);
-        ck_assert_msg(logged[c] <= bus[c] && logged[c] >= bus[c] - slack, "%s: %ld published, %ld in the log",
-                      kData[c], bus[c], logged[c]);
+        const GArray *b = t->bus[c], *l = t->log[c];
+        ck_assert_msg(b->len > 0 && l->len > 0, "%s: %u on the bus, %u in the log", kData[c], b->len, l->len);
+        int64_t first = g_array_index(l, int64_t, 0);
+        if (from_start)
+            ck_assert_msg(first == g_array_index(b, int64_t, 0), "%s: the log starts at seq %" G_GINT64_FORMAT
+                          ", the bus at %" G_GINT64_FORMAT, kData[c], first, g_array_index(b, int64_t, 0));
+        guint k = 0;
+        while (k < b->len && g_array_index(b, int64_t, k) != first)
+            k++;
+        ck_assert_msg(k < b->len, "%s: the log's first seq %" G_GINT64_FORMAT " was never on the bus", kData[c], first);
+        guint after = b->len - k; /* published from the log's first message on */
+        ck_assert_msg(l->len <= after && l->len + (guint)slack >= after, "%s: %u published, %u in the log", kData[c],
+                      after, l->len);
+        for (guint i = 0; i < l->len; i++)
+            ck_assert_msg(g_array_index(l, int64_t, i) == g_array_index(b, int64_t, k + i),
+                          "%s: log and bus differ at message %u", kData[c], i);
     }
 }
 
 START_TEST(plant_side_lockstep_run_loses_nothing)
 {
-    long bus[5], logged[5];
+    tally_t t;
     char *rd;
-    ck_assert_int_eq(plant_side("plant-side.ini", 10, "3", 0, bus, logged, &rd), 0);
-    assert_nothing_lost(bus, logged, 300, 0);
+    ck_assert_int_eq(plant_side("plant-side.ini", 10, "3", 0, &t, &rd), 0);
+    assert_nothing_lost(&t, 300, 0, 1);
+    tally_free(&t);
     char *reason = manifest_get(rd, "run", "exit_reason");
     ck_assert_str_eq(reason, "duration");
     char *commit = manifest_get(rd, "run", "git_commit");
@@ -587,15 +656,16 @@ END_TEST
 
 START_TEST(plant_side_lockstep_interrupted_is_truncated_not_done)
 {
-    long bus[5], logged[5];
+    tally_t t;
     char *rd;
-    int rc = plant_side("plant-side.ini", 11, "1000", 1500000, bus, logged, &rd);
+    int rc = plant_side("plant-side.ini", 11, "1000", 60000000, &t, &rd);
     ck_assert_int_eq(rc, launch_exit_status(LAUNCH_END_INTERRUPTED));
     /* hil-clock, signalled, publishes STOP at once with the fence of the
      * step before: outputs of the step in progress (at most one message per
      * channel) are held back by the recorder's fence and not written. The
      * fix is in hil-clock (finish the step, then STOP with its fence). */
-    assert_nothing_lost(bus, logged, 10, 1);
+    assert_nothing_lost(&t, 200, 1, 1);
+    tally_free(&t);
     char *out = tp_read(tmpdir, "plant-side.ini", "out");
     ck_assert_msg(strstr(out, "truncated") != NULL && strstr(out, ": done") == NULL, "%s", out);
     assert_no_orphans(rd);
@@ -606,10 +676,14 @@ END_TEST
 
 START_TEST(plant_side_realtime_run_loses_nothing)
 {
-    long bus[5], logged[5];
+    tally_t t;
     char *rd;
-    ck_assert_int_eq(plant_side("plant-realtime.ini", 12, "3", 0, bus, logged, &rd), 0);
-    assert_nothing_lost(bus, logged, 150, 0);
+    ck_assert_int_eq(plant_side("plant-realtime.ini", 12, "8", 0, &t, &rd), 0);
+    /* real time: the recorder is ready ready_delay after its start, a guess
+     * (hil-record sends no heartbeat before its exit yet), so the log is
+     * checked from its first message on; the stop loses nothing */
+    assert_nothing_lost(&t, 10, 0, 0);
+    tally_free(&t);
     assert_no_orphans(rd);
     g_free(rd);
 }

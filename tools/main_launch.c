@@ -375,8 +375,12 @@ static hil_reject_t on_heartbeat(const void *msg, int64_t recv_utime, void *user
     if (!hb->name || hb->pid == (int32_t)getpid())
         return HIL_ACCEPT;
     child_t *c = child_by_name(L, hb->name);
-    int ours = c && c->state == C_RUNNING && c->pid == hb->pid;
-    if (ours) {
+    int ever = 0; /* a pid this launch gave it (its last heartbeat comes after its exit) */
+    for (guint k = 0; c && k < c->pids->len; k++)
+        ever |= g_array_index(c->pids, GPid, k) == hb->pid;
+    if (ever && !(c->state == C_RUNNING && c->pid == hb->pid))
+        return HIL_ACCEPT;
+    if (ever) {
         int64_t now = mono_us();
         if (!c->w.first_hb_us) {
             c->w.first_hb_us = now;
