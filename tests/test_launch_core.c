@@ -70,6 +70,15 @@ START_TEST(health_from_heartbeats)
     ck_assert_int_eq(launch_health(&q, &v, 100000000), LAUNCH_HEALTH_STARTING);
     v.first_hb_us = v.last_hb_us = 100000000;
     ck_assert_int_eq(launch_health(&q, &v, 101500000), LAUNCH_HEALTH_SILENT);
+    /* a lockstep participant on a slow run: 5 s of wall without a beat, but
+     * simulated time moved only 0.5 s: not silent; once it moves on by more
+     * than the silence without a beat from it, silent */
+    launch_watch_t ls = {.started_us = 0, .running = 1, .sim_paced = 1, .first_hb_us = 1000000,
+                         .last_hb_us = 1000000, .sim_last_hb_s = 10.0, .sim_now_s = 10.5};
+    ck_assert_int_eq(launch_health(&q, &ls, 6000000), LAUNCH_HEALTH_OK);
+    ls.sim_now_s = 11.2;
+    ck_assert_int_eq(launch_health(&q, &ls, 6000000), LAUNCH_HEALTH_SILENT);
+    ck_assert_int_eq(launch_health(&q, &ls, 1500000), LAUNCH_HEALTH_OK); /* and the wall gap counts too */
 }
 END_TEST
 

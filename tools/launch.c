@@ -67,7 +67,8 @@ launch_health_t launch_health(const hil_set_proc_t *p, const launch_watch_t *w, 
         return now_us - w->started_us > (int64_t)(p->ready_timeout_s * 1e6) ? LAUNCH_HEALTH_NEVER_READY
                                                                              : LAUNCH_HEALTH_STARTING;
     }
-    if (p->silence_s > 0 && now_us - w->last_hb_us > (int64_t)(p->silence_s * 1e6))
+    if (p->silence_s > 0 && now_us - w->last_hb_us > (int64_t)(p->silence_s * 1e6) &&
+        (!w->sim_paced || w->sim_now_s - w->sim_last_hb_s > p->silence_s))
         return LAUNCH_HEALTH_SILENT;
     return LAUNCH_HEALTH_OK;
 }

@@ -60,6 +60,14 @@ typedef struct launch_watch {
     int64_t first_hb_us;
     int64_t last_hb_us;
     int running; /* its process is alive */
+    /* A lockstep participant beats once per simulated second, so a slow
+     * run (a loaded machine) spaces its heartbeats out in wall time: it is
+     * silent only when simulated time also went on by more than its
+     * silence since its last heartbeat (a stalled run is the clock's to
+     * report, by its ack timeout). */
+    int sim_paced;
+    double sim_now_s;     /* the run's simulated time */
+    double sim_last_hb_s; /* simulated time of its last heartbeat */
 } launch_watch_t;
 
 typedef enum launch_health {

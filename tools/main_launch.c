@@ -237,7 +237,9 @@ static int spawn(launcher_t *L, int i)
     c->pid = pid;
     g_array_append_val(c->pids, pid);
     c->state = C_RUNNING;
-    c->w = (launch_watch_t){.started_us = mono_us(), .running = 1};
+    c->w = (launch_watch_t){.started_us = mono_us(),
+                            .running = 1,
+                            .sim_paced = L->mode == HIL_SET_LOCKSTEP && c->p->lockstep};
     c->ready = 0; /* on_tick: ready = started after ready_delay; heartbeat: on_heartbeat */
     int fds[2] = {out, err};
     for (int k = 0; k < 2; k++) {
@@ -387,6 +389,7 @@ static hil_reject_t on_heartbeat(const void *msg, int64_t recv_utime, void *user
             c->ready = 1;
         }
         c->w.last_hb_us = now;
+        c->w.sim_last_hb_s = (double)hb->utime * 1e-6;
         c->rejects = 0;
         for (int r = 0; r < 8; r++)
             c->rejects += hb->rejects[r];
@@ -651,6 +654,7 @@ static gboolean on_tick(gpointer user)
             }
             if (c->state != C_RUNNING)
                 continue;
+            c->w.sim_now_s = isfinite(L->sim_s) ? L->sim_s : 0.0;
             launch_health_t h = launch_health(c->p, &c->w, now);
             if (h == LAUNCH_HEALTH_NEVER_READY)
                 begin_stop(L, LAUNCH_END_NEVER_READY, "%s sent no heartbeat within %.1f s of its start", c->p->name,
