@@ -423,6 +423,54 @@ START_TEST(second_set_on_a_url_refuses_naming_the_first)
 }
 END_TEST
 
+/* --lcm-url auto takes a port nobody talks on: with traffic on three of
+ * the four ports of its range, it must end up on the fourth (without the
+ * check it would pick a busy one three times in four). */
+START_TEST(auto_url_avoids_a_busy_port)
+{
+    int lo = 7800 + (int)(getpid() % 200) * 16 + 12;
+    lcm_t *busy[3];
+    for (int k = 0; k < 3; k++) {
+        char *bu = g_strdup_printf("udpm://239.255.76.67:%d?ttl=0", lo + k);
+        busy[k] = lcm_create(bu);
+        ck_assert_ptr_nonnull(busy[k]);
+        g_free(bu);
+    }
+    char *set = write_set("auto.ini", "[set]\nmode = realtime\n"
+                                      "[process s]\nexec = /bin/sleep\nargs = 0.2\nready = started\nsilence = 0\n");
+    char *rd = g_strdup_printf("%s/auto-run", tmpdir);
+    char *rd_arg = g_strdup_printf("--run-dir=%s", rd);
+    char *ports = g_strdup_printf("--auto-ports=%d-%d", lo, lo + 3);
+    const char *args[] = {set, rd_arg, "--lcm-url=auto", ports, "--probe=0.5", NULL};
+    pid_t pid = launch("auto", args);
+    int rc = -1;
+    int64_t end = tp_mono_us() + 30000000;
+    while (rc < 0 && tp_mono_us() < end) {
+        for (int k = 0; k < 3; k++)
+            lcm_publish(busy[k], "SOMEONE_ELSE", "x", 1);
+        int st;
+        if (waitpid(pid, &st, WNOHANG) == pid)
+            rc = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+        else
+            usleep(20000);
+    }
+    if (rc < 0)
+        rc = tp_wait(pid, 1000, NULL);
+    ck_assert_int_eq(rc, 0);
+    char *url = manifest_get(rd, "run", "lcm_url");
+    char *want = g_strdup_printf(":%d?", lo + 3);
+    ck_assert_msg(strstr(url, want) != NULL, "auto chose %s with traffic on ports %d-%d", url, lo, lo + 2);
+    g_free(want);
+    g_free(url);
+    g_free(ports);
+    g_free(rd_arg);
+    g_free(rd);
+    g_free(set);
+    for (int k = 0; k < 3; k++)
+        lcm_destroy(busy[k]);
+}
+END_TEST
+
 static void publish_status(lcm_t *lcm, int8_t mode, int64_t seq)
 {
     hil_controller_status_t s;
@@ -712,6 +760,7 @@ int main(void)
     tcase_add_test(stop, sigterm_stops_in_order_and_leaves_nothing);
     tcase_add_test(stop, second_set_on_a_url_refuses_naming_the_first);
     tcase_add_test(stop, until_done_ends_on_captured_or_abort);
+    tcase_add_test(stop, auto_url_avoids_a_busy_port);
     suite_add_tcase(s, stop);
     TCase *plant = tcase_create("plant_side");
     tcase_add_checked_fixture(plant, setup, teardown);

@@ -58,7 +58,8 @@ typedef struct child {
 } child_t;
 
 typedef struct opts {
-    gchar *scenario, *until, *only, *host, *run_dir, *lcm_url, *bin, *mode_arg;
+    gchar *scenario, *until, *only, *host, *run_dir, *lcm_url, *bin, *mode_arg, *auto_ports;
+    int auto_lo, auto_hi;
     gboolean lockstep, realtime, dry_run;
     gdouble duration, timeout, probe, warmup;
     gint64 seed;
@@ -839,16 +840,23 @@ static const char *default_url(void)
     return u && *u ? u : "udpm://239.255.76.67:7667?ttl=0";
 }
 
-/* --lcm-url auto: a port of its own, with nothing heard on it. */
+/* --lcm-url auto: a port of its own in --auto-ports, with nothing heard on
+ * it for the probe time; from a random port on, each port of the range is
+ * tried once (at most 20). */
 static char *pick_url(launcher_t *L, GError **err)
 {
+    int lo = L->o.auto_lo, hi = L->o.auto_hi;
+    int span = hi - lo + 1;
     GRand *r = g_rand_new();
-    for (int attempt = 0; attempt < 10; attempt++) {
-        char *url = g_strdup_printf("udpm://239.255.76.67:%d?ttl=0", g_rand_int_range(r, 7700, 7900));
+    int first = g_rand_int_range(r, 0, span);
+    g_rand_free(r);
+    for (int attempt = 0; attempt < span && attempt < 20; attempt++) {
+        int port = lo + (first + attempt) % span;
+        char *url = g_strdup_printf("udpm://239.255.76.67:%d?ttl=0", port);
         hil_node_t *node = hil_node_create(PROG, url, err);
         if (!node) {
             g_free(url);
-            break;
+            return NULL;
         }
         L->node = node;
         L->probe_msgs = 0;
@@ -858,15 +866,12 @@ static char *pick_url(launcher_t *L, GError **err)
         g_source_remove(src);
         hil_node_destroy(node);
         L->node = NULL;
-        if (L->probe_msgs == 0) {
-            g_rand_free(r);
+        if (L->probe_msgs == 0)
             return url;
-        }
+        say(L, "--lcm-url auto: port %d carries traffic (%ld messages); trying another", port, L->probe_msgs);
         g_free(url);
     }
-    g_rand_free(r);
-    if (err && !*err)
-        g_set_error(err, HIL_SET_ERROR, 0, "--lcm-url auto: every port tried carries traffic");
+    g_set_error(err, HIL_SET_ERROR, 0, "--lcm-url auto: every port tried in %d-%d carries traffic", lo, hi);
     return NULL;
 }
 
@@ -895,6 +900,8 @@ int main(int argc, char **argv)
          "Run directory to create (default runs/<UTC time>, -2, -3 ... if taken)", "DIR"},
         {"lcm-url", 'u', 0, G_OPTION_ARG_STRING, &o->lcm_url,
          "LCM URL of the set; 'auto': a free port of its own (default $LCM_DEFAULT_URL, else LCM's)", "URL"},
+        {"auto-ports", 0, 0, G_OPTION_ARG_STRING, &o->auto_ports,
+         "Port range of --lcm-url auto on 239.255.76.67 (default 7700-7899)", "LO-HI"},
         {"seed", 's', 0, G_OPTION_ARG_INT64, &o->seed, "Seed for {seed} and {seed+N} (default 1)", "N"},
         {"bin", 0, 0, G_OPTION_ARG_FILENAME, &o->bin,
          "Where executables named without '/' are found first (default: hil-launch's directory)", "DIR"},
@@ -932,6 +939,13 @@ int main(int argc, char **argv)
         !(o->timeout >= 0) || !(o->probe >= 0) || !(o->warmup >= 0) || !isfinite(o->duration) || !isfinite(o->timeout)) {
         fprintf(stderr, PROG ": --lockstep and --realtime exclude each other; --until takes 'done'; --duration, "
                         "--timeout and --probe are finite seconds >= 0\n");
+        goto out_opts;
+    }
+    o->auto_lo = 7700;
+    o->auto_hi = 7899;
+    if (o->auto_ports && (sscanf(o->auto_ports, "%d-%d", &o->auto_lo, &o->auto_hi) != 2 || o->auto_lo < 1024 ||
+                          o->auto_hi > 65535 || o->auto_lo > o->auto_hi)) {
+        fprintf(stderr, PROG ": --auto-ports: expected LO-HI within 1024-65535, got '%s'\n", o->auto_ports);
         goto out_opts;
     }
     char *bin = o->bin ? g_strdup(o->bin) : self_bin_dir();
@@ -1068,7 +1082,7 @@ int main(int argc, char **argv)
     }
     lcm_subscription_set_queue_capacity(hil_node_last_lcm_subscription(L.node), 1000);
     guint lcm_src = g_unix_fd_add(lcm_get_fileno(hil_node_lcm(L.node)), G_IO_IN, on_lcm, &L);
-    if (o->probe > 0)
+    if (o->probe > 0 && !(o->lcm_url && strcmp(o->lcm_url, "auto") == 0)) /* auto: probed already */
         probe(&L, o->probe);
     if (L.busy) {
         fprintf(stderr, PROG ": %s is in use by another set: %s; nothing started\n", L.url, L.busy);
@@ -1181,5 +1195,6 @@ out_opts:
     g_free(o->lcm_url);
     g_free(o->bin);
     g_free(o->mode_arg);
+    g_free(o->auto_ports);
     return status;
 }
