@@ -113,6 +113,55 @@ START_TEST(stop_order_clock_safe_first_producers_recorder_last)
 }
 END_TEST
 
+/* The ordered stop, step by step: the clock first and a settle for the
+ * participants to end on its STOP, a process that ignores its signal
+ * killed after its grace, the recorder last after the drain. */
+START_TEST(stopper_walks_the_order_with_drain_grace_and_kill)
+{
+    hil_set_proc_t procs[] = {
+        {.name = "rec", .role = HIL_SET_ROLE_RECORDER, .selected = 1, .stop_grace_s = 1.0},
+        {.name = "plant", .selected = 1, .stop_grace_s = 1.0},
+        {.name = "stubborn", .selected = 1, .stop_grace_s = 1.0},
+        {.name = "clock", .role = HIL_SET_ROLE_CLOCK, .selected = 1, .stop_grace_s = 1.0},
+    };
+    hil_set_t set = {.n = 4, .procs = procs, .drain_s = 0.5};
+    launch_stopper_t st;
+    launch_stopper_init(&st, &set);
+    int run[4] = {1, 1, 1, 1};
+    int who = -1;
+    ck_assert_int_eq(launch_stopper_next(&st, run, 0, &who), LAUNCH_STOP_SIGNAL);
+    ck_assert_int_eq(who, 3); /* the clock */
+    ck_assert_int_eq(launch_stopper_next(&st, run, 0, &who), LAUNCH_STOP_WAIT);
+    run[3] = 0; /* the clock ended (its STOP went out) */
+    ck_assert_int_eq(launch_stopper_next(&st, run, 100000, &who), LAUNCH_STOP_WAIT);
+    run[1] = 0; /* the plant ended on the STOP */
+    ck_assert_int_eq(launch_stopper_next(&st, run, 300000, &who), LAUNCH_STOP_WAIT);
+    ck_assert_int_eq(launch_stopper_next(&st, run, 1000000, &who), LAUNCH_STOP_WAIT); /* settle: 1 s */
+    ck_assert_int_eq(launch_stopper_next(&st, run, 1200000, &who), LAUNCH_STOP_SIGNAL);
+    ck_assert_int_eq(who, 2); /* stubborn; the plant, gone, is skipped */
+    ck_assert_int_eq(launch_stopper_next(&st, run, 2100000, &who), LAUNCH_STOP_WAIT);
+    ck_assert_int_eq(launch_stopper_next(&st, run, 2300000, &who), LAUNCH_STOP_KILL);
+    ck_assert_int_eq(who, 2);
+    ck_assert_int_eq(launch_stopper_next(&st, run, 2300000, &who), LAUNCH_STOP_WAIT);
+    run[2] = 0;
+    ck_assert_int_eq(launch_stopper_next(&st, run, 2400000, &who), LAUNCH_STOP_WAIT); /* the drain */
+    ck_assert_int_eq(launch_stopper_next(&st, run, 2800000, &who), LAUNCH_STOP_WAIT);
+    ck_assert_int_eq(launch_stopper_next(&st, run, 2950000, &who), LAUNCH_STOP_SIGNAL);
+    ck_assert_int_eq(who, 0); /* the recorder, last */
+    run[0] = 0;
+    ck_assert_int_eq(launch_stopper_next(&st, run, 3000000, &who), LAUNCH_STOP_DONE);
+    launch_stopper_clear(&st);
+
+    /* a recorder that ends by itself during the drain is not signalled */
+    int run2[4] = {1, 0, 0, 0};
+    launch_stopper_init(&st, &set);
+    ck_assert_int_eq(launch_stopper_next(&st, run2, 0, &who), LAUNCH_STOP_WAIT);
+    run2[0] = 0;
+    ck_assert_int_eq(launch_stopper_next(&st, run2, 100000, &who), LAUNCH_STOP_DONE);
+    launch_stopper_clear(&st);
+}
+END_TEST
+
 START_TEST(run_dirs_of_one_second_differ)
 {
     char *parent = g_dir_make_tmp("hil-test-rundir-XXXXXX", NULL);
@@ -183,6 +232,7 @@ int main(void)
     tcase_add_test(tc, until_done_reads_the_controller_mode);
     tcase_add_test(tc, health_from_heartbeats);
     tcase_add_test(tc, stop_order_clock_safe_first_producers_recorder_last);
+    tcase_add_test(tc, stopper_walks_the_order_with_drain_grace_and_kill);
     tcase_add_test(tc, run_dirs_of_one_second_differ);
     tcase_add_test(tc, status_line_shows_what_is_known);
     suite_add_tcase(s, tc);

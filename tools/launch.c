@@ -100,6 +100,91 @@ int launch_stop_order(const hil_set_t *set, int *order)
     return n;
 }
 
+void launch_stopper_init(launch_stopper_t *s, const hil_set_t *set)
+{
+    *s = (launch_stopper_t){.set = set, .order = g_new0(int, set->n ? set->n : 1)};
+    s->n = launch_stop_order(set, s->order);
+}
+
+void launch_stopper_clear(launch_stopper_t *s)
+{
+    g_free(s->order);
+    s->order = NULL;
+}
+
+enum { PH_NEXT, PH_DRAIN, PH_GRACE, PH_KILLED, PH_SETTLE };
+
+static int any_running(const launch_stopper_t *s, const int *running)
+{
+    for (int i = 0; i < s->set->n; i++)
+        if (running[i])
+            return 1;
+    return 0;
+}
+
+launch_stop_do_t launch_stopper_next(launch_stopper_t *s, const int *running, int64_t now_us, int *who)
+{
+    while (s->k < s->n) {
+        int i = s->order[s->k];
+        const hil_set_proc_t *p = &s->set->procs[i];
+        *who = i;
+        switch (s->phase) {
+        case PH_NEXT:
+            if (!running[i]) {
+                s->k++;
+                continue;
+            }
+            if (p->role == HIL_SET_ROLE_RECORDER && s->set->drain_s > 0) {
+                s->phase = PH_DRAIN;
+                s->until = now_us + (int64_t)(s->set->drain_s * 1e6);
+                continue;
+            }
+            s->phase = PH_GRACE;
+            s->until = now_us + (int64_t)(p->stop_grace_s * 1e6);
+            return LAUNCH_STOP_SIGNAL;
+        case PH_DRAIN: /* it may end by itself meanwhile */
+            if (!running[i]) {
+                s->phase = PH_NEXT;
+                s->k++;
+                continue;
+            }
+            if (now_us < s->until)
+                return LAUNCH_STOP_WAIT;
+            s->phase = PH_GRACE;
+            s->until = now_us + (int64_t)(p->stop_grace_s * 1e6);
+            return LAUNCH_STOP_SIGNAL;
+        case PH_GRACE:
+            if (!running[i]) {
+                s->k++;
+                if (p->role == HIL_SET_ROLE_CLOCK) {
+                    s->phase = PH_SETTLE;
+                    s->until = now_us + (int64_t)(fmax(s->set->drain_s, 1.0) * 1e6);
+                } else {
+                    s->phase = PH_NEXT;
+                }
+                continue;
+            }
+            if (now_us < s->until)
+                return LAUNCH_STOP_WAIT;
+            s->phase = PH_KILLED;
+            s->until = now_us + LAUNCH_KILL_WAIT_US;
+            return LAUNCH_STOP_KILL;
+        case PH_KILLED:
+            if (running[i] && now_us < s->until)
+                return LAUNCH_STOP_WAIT;
+            s->phase = PH_NEXT;
+            s->k++;
+            continue;
+        case PH_SETTLE: /* after the clock: participants end on its STOP */
+            if (any_running(s, running) && now_us < s->until)
+                return LAUNCH_STOP_WAIT;
+            s->phase = PH_NEXT;
+            continue;
+        }
+    }
+    return LAUNCH_STOP_DONE;
+}
+
 char *launch_run_dir_create(const char *parent, GDateTime *when, GError **err)
 {
     if (g_mkdir_with_parents(parent, 0755) != 0) {

@@ -88,6 +88,33 @@ const char *launch_health_name(launch_health_t h);
  * order has room for set->n. Returns the count. */
 int launch_stop_order(const hil_set_t *set, int *order);
 
+/* The ordered stop as a state machine: in launch_stop_order()'s order,
+ * each process gets its stop_signal, then SIGKILL after its stop_grace;
+ * the recorder first gets the set's drain to end by itself (a lockstep
+ * run's STOP ends it), and after the clock has ended the others get
+ * max(drain, 1 s) to end by themselves on its STOP. */
+typedef enum launch_stop_do {
+    LAUNCH_STOP_WAIT = 0, /* nothing to do now: call again later */
+    LAUNCH_STOP_SIGNAL,   /* send *who its stop_signal, then call again */
+    LAUNCH_STOP_KILL,     /* SIGKILL *who's process group, then call again */
+    LAUNCH_STOP_DONE,     /* every process has been dealt with */
+} launch_stop_do_t;
+
+#define LAUNCH_KILL_WAIT_US 2000000 /* after SIGKILL, the wait for its exit */
+
+typedef struct launch_stopper {
+    const hil_set_t *set;
+    int *order, n;
+    int k, phase;
+    int64_t until;
+} launch_stopper_t;
+
+/* s->order is allocated: launch_stopper_clear() frees it. */
+void launch_stopper_init(launch_stopper_t *s, const hil_set_t *set);
+void launch_stopper_clear(launch_stopper_t *s);
+/* running[i]: set->procs[i] is alive. */
+launch_stop_do_t launch_stopper_next(launch_stopper_t *s, const int *running, int64_t now_us, int *who);
+
 /* Create a new run directory under parent, named after the UTC time
  * (YYYYmmdd-HHMMSS), with "-2", "-3" ... when that exists already (two runs
  * started in the same second). mkdir() decides, so two launchers racing

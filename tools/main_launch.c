@@ -29,7 +29,6 @@
 
 #define PROG "hil-launch"
 #define TICK_MS 50
-#define KILL_WAIT_US 2000000 /* after SIGKILL, how long to wait for the exit */
 #define RESTART_DELAY_US 500000
 #define CRASH_JUDGE_US 300000 /* lockstep: time for the clock's ABORT to be seen */
 
@@ -79,9 +78,8 @@ typedef struct launcher {
     launch_end_t end;
     char *end_detail;
     /* stopping */
-    int stopping, *order, n_order, stop_k;
-    int64_t wait_until; /* deadline of the current stop step */
-    int stop_phase;     /* 0 signal next, 1 drain wait, 2 grace wait, 3 kill wait, 4 settle */
+    int stopping;
+    launch_stopper_t stopper;
     /* probe */
     int clock_aborted; /* a CLOCK tick with state ABORT was seen */
     int probing;
@@ -190,8 +188,6 @@ static void begin_stop(launcher_t *L, launch_end_t why, const char *fmt, ...)
     if (L->stopping)
         return;
     L->stopping = 1;
-    L->stop_k = 0;
-    L->stop_phase = 0;
     for (int i = 0; i < L->n; i++)
         if (L->c[i].state == C_PENDING)
             L->c[i].state = C_SKIPPED;
@@ -516,67 +512,26 @@ static int others_running(launcher_t *L)
 static void stop_step(launcher_t *L)
 {
     int64_t now = mono_us();
-    while (L->stop_k < L->n_order) {
-        child_t *c = &L->c[L->order[L->stop_k]];
-        switch (L->stop_phase) {
-        case 0: /* next process */
-            if (c->state != C_RUNNING) {
-                L->stop_k++;
-                continue;
-            }
-            if (c->p->role == HIL_SET_ROLE_RECORDER && L->set->drain_s > 0) {
-                L->stop_phase = 1;
-                L->wait_until = now + (int64_t)(L->set->drain_s * 1e6);
-                return;
-            }
-            L->stop_phase = 2;
-            signal_group(c, c->p->stop_signal);
-            L->wait_until = now + (int64_t)(c->p->stop_grace_s * 1e6);
-            return;
-        case 1: /* drain before the recorder: it may end by itself (the clock's STOP) */
-            if (c->state != C_RUNNING || now >= L->wait_until) {
-                L->stop_phase = 0;
-                if (c->state == C_RUNNING) {
-                    L->stop_phase = 2;
-                    signal_group(c, c->p->stop_signal);
-                    L->wait_until = now + (int64_t)(c->p->stop_grace_s * 1e6);
-                }
-                if (c->state != C_RUNNING)
-                    L->stop_k++;
-                continue;
-            }
-            return;
-        case 2: /* grace */
-            if (c->state != C_RUNNING) {
-                L->stop_phase = c->p->role == HIL_SET_ROLE_CLOCK ? 4 : 0;
-                L->wait_until = now + (int64_t)(fmax(L->set->drain_s, 1.0) * 1e6);
-                L->stop_k++;
-                continue;
-            }
-            if (now >= L->wait_until) {
-                say(L, "%s: no exit %.1f s after SIG%s: SIGKILL", c->p->name, c->p->stop_grace_s,
-                    hil_set_signal_name(c->p->stop_signal));
-                signal_group(c, SIGKILL);
-                L->stop_phase = 3;
-                L->wait_until = now + KILL_WAIT_US;
-            }
-            return;
-        case 3: /* killed */
-            if (c->state != C_RUNNING || now >= L->wait_until) {
-                L->stop_phase = 0;
-                L->stop_k++;
-                continue;
-            }
-            return;
-        case 4: /* after the clock: lockstep participants end by themselves on its STOP */
-            if (!others_running(L) || now >= L->wait_until) {
-                L->stop_phase = 0;
-                continue;
-            }
-            return;
+    int *running = g_new0(int, L->n);
+    for (;;) {
+        for (int i = 0; i < L->n; i++)
+            running[i] = L->c[i].state == C_RUNNING;
+        int who = -1;
+        launch_stop_do_t a = launch_stopper_next(&L->stopper, running, now, &who);
+        if (a == LAUNCH_STOP_SIGNAL) {
+            signal_group(&L->c[who], L->c[who].p->stop_signal);
+        } else if (a == LAUNCH_STOP_KILL) {
+            child_t *c = &L->c[who];
+            say(L, "%s: no exit %.1f s after SIG%s: SIGKILL", c->p->name, c->p->stop_grace_s,
+                hil_set_signal_name(c->p->stop_signal));
+            signal_group(c, SIGKILL);
+        } else {
+            if (a == LAUNCH_STOP_DONE)
+                g_main_loop_quit(L->loop); /* all stopped (or killed and not reaped: cleaned up at exit) */
+            break;
         }
     }
-    g_main_loop_quit(L->loop); /* all stopped (or killed and not reaped: cleaned up at exit) */
+    g_free(running);
 }
 
 /* Resident memory of pid in KiB (VmRSS), or -1. */
@@ -1116,8 +1071,7 @@ int main(int argc, char **argv)
     say(&L, "set %s, %s, %s s%s, LCM %s, run directory %s", L.set->name, L.vars.clock, L.duration_arg,
         o->until ? ", until done" : "", L.url, L.run_dir);
 
-    L.order = g_new0(int, L.n);
-    L.n_order = launch_stop_order(L.set, L.order);
+    launch_stopper_init(&L.stopper, L.set);
     guint tick = g_timeout_add(TICK_MS, on_tick, &L);
     on_tick(&L);
     g_main_loop_run(L.loop);
@@ -1167,7 +1121,7 @@ out_children:
                 g_string_free(c->partial[k], TRUE);
     }
     g_free(L.c);
-    g_free(L.order);
+    launch_stopper_clear(&L.stopper);
     if (L.console)
         fclose(L.console);
 out_loop:
