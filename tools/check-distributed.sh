@@ -6,6 +6,8 @@
 # tags (main: recorder; plant: plant, joints, gyro, clock; control: jog),
 # one `hil-launch SET --host TAG` per namespace, in lockstep; its log must
 # carry the same payloads on every data channel as the same run on one host.
+# Then the same split in real time: every data channel must reach the
+# recorder's host.
 # Namespaces, bridge and processes are removed whatever happens.
 #
 #   tools/check-distributed.sh BUILD_DIR      (needs root; says so otherwise)
@@ -104,4 +106,23 @@ cat "$tmp/dist.sha" | awk '{ printf "  %-13s %6d messages  %s\n", $1, $2, substr
 grep -q " 0 " "$tmp/dist.sha" && fail "a channel is empty in the distributed log"
 cmp -s "$tmp/one.sha" "$tmp/dist.sha" || { diff "$tmp/one.sha" "$tmp/dist.sha"; fail "payloads differ from the one-host run"; }
 for h in "${hosts[@]}"; do grep -h "hil-launch: done" "$tmp/$h.out" | sed "s/^/  $h: /"; done
-echo "check-distributed: ok: ${#hosts[@]} hosts give the same payloads as one host on every data channel"
+echo "check-distributed: lockstep ok: ${#hosts[@]} hosts give the same payloads as one host on every data channel"
+
+# Real time, as in the lab: the same split, $dur wall seconds; every data
+# channel crosses from its host to the recorder's.
+echo "check-distributed: ${#hosts[@]} hosts, $dur s real time"
+for i in "${!hosts[@]}"; do
+  ip netns exec "hil$id-$i" "$bin/hil-launch" "$set_file" --realtime --host="${hosts[$i]}" --duration="$dur" \
+    --lcm-url="$dist" --run-dir="$tmp/rt-${hosts[$i]}" --probe=1 >"$tmp/rt-${hosts[$i]}.out" 2>&1 &
+  pids+=($!)
+done
+rc=0
+for i in "${!hosts[@]}"; do
+  wait "${pids[$i]}" || { rc=$?; echo "check-distributed: host ${hosts[$i]}: hil-launch exit $rc"; tail -n 15 "$tmp/rt-${hosts[$i]}.out"; }
+done
+pids=()
+[ "$rc" -eq 0 ] || fail "a host's part of the real-time set failed"
+digest "$tmp/rt-main/run.lcmlog" >"$tmp/rt.sha" || fail "cannot read the real-time log"
+awk '{ printf "  %-13s %6d messages\n", $1, $2 }' "$tmp/rt.sha"
+grep -q " 0 " "$tmp/rt.sha" && fail "a channel did not reach the recorder's host in real time"
+echo "check-distributed: ok: lockstep identical to one host; real time crosses all ${#hosts[@]} hosts"
