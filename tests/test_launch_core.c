@@ -162,6 +162,30 @@ START_TEST(stopper_walks_the_order_with_drain_grace_and_kill)
 }
 END_TEST
 
+START_TEST(heartbeats_of_the_same_set_on_other_hosts_are_no_collision)
+{
+    hil_set_proc_t procs[] = {{.name = "hil-plant", .selected = 1}, {.name = "hil-camera", .selected = 0}};
+    hil_set_t set = {.name = "capture", .n = 2, .procs = procs};
+    char *mine = launch_detail("capture", "camera", "runs/x");
+    char *other_set = launch_detail("capture-bench", "camera", "runs/y");
+    char *other_set2 = launch_detail("plant-side", NULL, "runs/z");
+    /* one host's part: the set's other processes and launchers are expected */
+    ck_assert(launch_heartbeat_same_set(&set, "plant", "hil-camera", ""));
+    ck_assert(launch_heartbeat_same_set(&set, "plant", "hil-launch", mine));
+    /* a process this host runs itself, a stranger, another set: a collision */
+    ck_assert(!launch_heartbeat_same_set(&set, "plant", "hil-plant", ""));
+    ck_assert(!launch_heartbeat_same_set(&set, "plant", "hil-gyro", ""));
+    ck_assert(!launch_heartbeat_same_set(&set, "plant", "hil-launch", other_set)); /* a name prefix is not the name */
+    ck_assert(!launch_heartbeat_same_set(&set, "plant", "hil-launch", other_set2));
+    /* the whole set here: every heartbeat not ours is another set's */
+    ck_assert(!launch_heartbeat_same_set(&set, NULL, "hil-camera", ""));
+    ck_assert(!launch_heartbeat_same_set(&set, NULL, "hil-launch", mine));
+    g_free(mine);
+    g_free(other_set);
+    g_free(other_set2);
+}
+END_TEST
+
 START_TEST(run_dirs_of_one_second_differ)
 {
     char *parent = g_dir_make_tmp("hil-test-rundir-XXXXXX", NULL);
@@ -233,6 +257,7 @@ int main(void)
     tcase_add_test(tc, health_from_heartbeats);
     tcase_add_test(tc, stop_order_clock_safe_first_producers_recorder_last);
     tcase_add_test(tc, stopper_walks_the_order_with_drain_grace_and_kill);
+    tcase_add_test(tc, heartbeats_of_the_same_set_on_other_hosts_are_no_collision);
     tcase_add_test(tc, run_dirs_of_one_second_differ);
     tcase_add_test(tc, status_line_shows_what_is_known);
     suite_add_tcase(s, tc);

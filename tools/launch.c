@@ -185,6 +185,24 @@ launch_stop_do_t launch_stopper_next(launch_stopper_t *s, const int *running, in
     return LAUNCH_STOP_DONE;
 }
 
+char *launch_detail(const char *set_name, const char *host, const char *run_dir)
+{
+    return g_strdup_printf("set %s host %s run %s", set_name, host ? host : "all", run_dir);
+}
+
+int launch_heartbeat_same_set(const hil_set_t *set, const char *host, const char *name, const char *detail)
+{
+    if (!host || !name)
+        return 0;
+    if (strcmp(name, "hil-launch") == 0) {
+        size_t n = strlen(set->name);
+        return detail && g_str_has_prefix(detail, "set ") && strncmp(detail + 4, set->name, n) == 0 &&
+               detail[4 + n] == ' ';
+    }
+    const hil_set_proc_t *p = hil_set_find(set, name);
+    return p && !p->selected;
+}
+
 char *launch_run_dir_create(const char *parent, GDateTime *when, GError **err)
 {
     if (g_mkdir_with_parents(parent, 0755) != 0) {

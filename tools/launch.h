@@ -115,6 +115,15 @@ void launch_stopper_clear(launch_stopper_t *s);
 /* running[i]: set->procs[i] is alive. */
 launch_stop_do_t launch_stopper_next(launch_stopper_t *s, const int *running, int64_t now_us, int *who);
 
+/* Two sets on one URL. A launcher's own HEARTBEAT (name "hil-launch")
+ * carries launch_detail() as its detail. A heartbeat that this launch did
+ * not start belongs to the same distributed set, and is no reason to
+ * refuse, only when this launch runs one host's part (host != NULL) and it
+ * comes from a process of the set that is not selected here, or from a
+ * launcher of the same set. */
+char *launch_detail(const char *set_name, const char *host, const char *run_dir); /* g_free() */
+int launch_heartbeat_same_set(const hil_set_t *set, const char *host, const char *name, const char *detail);
+
 /* Create a new run directory under parent, named after the UTC time
  * (YYYYmmdd-HHMMSS), with "-2", "-3" ... when that exists already (two runs
  * started in the same second). mkdir() decides, so two launchers racing

@@ -395,12 +395,7 @@ static hil_reject_t on_heartbeat(const void *msg, int64_t recv_utime, void *user
         return HIL_ACCEPT;
     }
     /* from something this launch did not start */
-    int other_host_of_ours = L->o.host && c && !c->p->selected;
-    int same_set_launcher = L->o.host && strcmp(hb->name, PROG) == 0 && hb->detail &&
-                            g_str_has_prefix(hb->detail, "set ") &&
-                            strncmp(hb->detail + 4, L->set->name, strlen(L->set->name)) == 0 &&
-                            hb->detail[4 + strlen(L->set->name)] == ' ';
-    if (other_host_of_ours || same_set_launcher)
+    if (launch_heartbeat_same_set(L->set, L->o.host, hb->name, hb->detail))
         return HIL_ACCEPT;
     char *who = strcmp(hb->name, PROG) == 0 ? g_strdup_printf("%s (hil-launch pid %d)", hb->detail ? hb->detail : "",
                                                               (int)hb->pid)
@@ -1065,7 +1060,7 @@ int main(int argc, char **argv)
     g_free(logs);
     copy_configs(&L);
     write_manifest(&L, NULL);
-    char *detail = g_strdup_printf("set %s host %s run %s", L.set->name, o->host ? o->host : "all", L.run_dir);
+    char *detail = launch_detail(L.set->name, o->host, L.run_dir);
     hil_node_set_state(L.node, HIL_HEARTBEAT_T_STATE_RUNNING, detail);
     g_free(detail);
     say(&L, "set %s, %s, %s s%s, LCM %s, run directory %s", L.set->name, L.vars.clock, L.duration_arg,
