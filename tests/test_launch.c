@@ -13,6 +13,7 @@
 #include <lcm/eventlog.h>
 
 #include "hil/hil_controller_status_t.h"
+#include "hil/hil_mass_estimate_t.h"
 #include "tools/launch.h"
 
 /* ---- helpers ------------------------------------------------------------------ */
@@ -498,6 +499,15 @@ static int until_done_with(int port, int8_t mode, const char *tag)
     pid_t pid = launch(tag, args);
     ck_assert(wait_output(tag, "s: started", 20000000));
     int64_t seq = 1;
+    hil_mass_estimate_t me;
+    memset(&me, 0, sizeof me);
+    me.utime = 250000;
+    me.seq = 1;
+    me.m0 = 671.5;
+    uint8_t buf[1024];
+    int n = hil_mass_estimate_t_encode(buf, 0, sizeof buf, &me);
+    ck_assert_int_gt(n, 0);
+    lcm_publish(lcm, "MASS_ESTIMATE", buf, n);
     publish_status(lcm, 1, seq++); /* APPROACH: nothing happens */
     usleep(300000);
     ck_assert_int_eq(waitpid(pid, NULL, WNOHANG), 0);
@@ -525,6 +535,10 @@ START_TEST(until_done_ends_on_captured_or_abort)
     ck_assert_int_eq(until_done_with(8, LAUNCH_MODE_CAPTURED, "captured"), 0);
     char *out = tp_read(tmpdir, "captured", "out");
     ck_assert_msg(strstr(out, "CAPTURED") != NULL && strstr(out, "done (captured)") != NULL, "%s", out);
+    /* the status line shows the controller's |Delta P| and the m0 estimate */
+    ck_assert_msg(strstr(out, "at the end: ") != NULL && strstr(out, "|dP| 0.3000 m") != NULL &&
+                      strstr(out, "m0 671.5 kg") != NULL,
+                  "%s", out);
     g_free(out);
     ck_assert_int_eq(until_done_with(9, LAUNCH_MODE_ABORT, "aborted"), launch_exit_status(LAUNCH_END_ABORT));
 }

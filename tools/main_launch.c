@@ -138,7 +138,7 @@ static void child_line(launcher_t *L, child_t *c, const char *line)
         fprintf(L->console, "%s | %s\n", c->p->name, line);
 }
 
-static void status_line(launcher_t *L, int force)
+static void status_line(launcher_t *L, int force, const char *label)
 {
     int64_t now = mono_us();
     int64_t period = L->tty ? 250000 : 5000000;
@@ -159,7 +159,9 @@ static void status_line(launcher_t *L, int force)
     launch_status_t s = {
         .sim_s = L->sim_s, .rtf = L->rtf, .dP_m = L->dP, .m0_kg = L->m0, .n = k, .names = names, .health = h};
     char *line = launch_status_format(&s);
-    if (L->tty) {
+    if (label) {
+        say(L, "%s: %s", label, line);
+    } else if (L->tty) {
         fprintf(stdout, "\r\033[K%s", line);
         fflush(stdout);
     } else {
@@ -183,6 +185,7 @@ static void begin_stop(launcher_t *L, launch_end_t why, const char *fmt, ...)
         L->end_detail = g_strdup_vprintf(fmt, ap);
         va_end(ap);
         L->end = why;
+        status_line(L, 1, "at the end");
         say(L, "%s: %s; stopping the set", launch_end_name(why), L->end_detail);
     }
     if (L->stopping)
@@ -633,7 +636,7 @@ static gboolean on_tick(gpointer user)
     if (L->stopping)
         stop_step(L);
     if (!L->stopping || others_running(L))
-        status_line(L, 0);
+        status_line(L, 0, NULL);
     return G_SOURCE_CONTINUE;
 }
 
