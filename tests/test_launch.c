@@ -317,6 +317,41 @@ START_TEST(lockstep_abort_is_named)
 }
 END_TEST
 
+/* A clock stopped from outside ends its run with STOP and status 0 before
+ * the duration: the run is truncated, not done. */
+START_TEST(clock_stopped_early_is_not_done)
+{
+    char *set = write_set("early.ini",
+                          "[set]\nmode = lockstep\nduration = 50\n"
+                          "[process ghost]\nexec = /bin/sleep\nargs = 30\nlockstep = true\nready = started\n"
+                          "silence = 0\n"
+                          "[process hil-clock]\nexec = hil-clock\nrole = clock\nready = started\nafter = ghost\n"
+                          "args = --lcm-url={lcm_url} --participants={participants} --duration={duration} --timeout=60\n");
+    char *rd = g_strdup_printf("%s/early-run", tmpdir);
+    char *rd_arg = g_strdup_printf("--run-dir=%s", rd);
+    char *u = url_arg(13);
+    const char *args[] = {set, rd_arg, u, "--probe=0", NULL};
+    pid_t pid = launch("early", args);
+    const char *tag = "hil-clock: started (pid ";
+    ck_assert_msg(wait_output("early", tag, 20000000), "no clock");
+    char *out = tp_read(tmpdir, "early", "out");
+    int clk = atoi(strstr(out, tag) + strlen(tag));
+    g_free(out);
+    ck_assert_int_gt(clk, 1);
+    usleep(300000);
+    kill(clk, SIGTERM); /* an operator's kill: the clock publishes STOP and exits 0 */
+    ck_assert_int_eq(tp_wait(pid, 30000000, NULL), launch_exit_status(LAUNCH_END_INTERRUPTED));
+    out = tp_read(tmpdir, "early", "out");
+    ck_assert_msg(strstr(out, "stopped from outside") != NULL && strstr(out, ": done") == NULL, "%s", out);
+    assert_no_orphans(rd);
+    g_free(out);
+    g_free(u);
+    g_free(rd_arg);
+    g_free(rd);
+    g_free(set);
+}
+END_TEST
+
 /* A real process that stops beating (SIGSTOP) is named as silent. */
 START_TEST(silent_process_is_named)
 {
@@ -767,6 +802,7 @@ int main(void)
     tcase_add_test(fail, never_ready_is_named);
     tcase_add_test(fail, lockstep_abort_is_named);
     tcase_add_test(fail, silent_process_is_named);
+    tcase_add_test(fail, clock_stopped_early_is_not_done);
     suite_add_tcase(s, fail);
     TCase *stop = tcase_create("stop_and_bus");
     tcase_add_checked_fixture(stop, setup, teardown);

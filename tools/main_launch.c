@@ -81,7 +81,8 @@ typedef struct launcher {
     int stopping;
     launch_stopper_t stopper;
     /* probe */
-    int clock_aborted; /* a CLOCK tick with state ABORT was seen */
+    int clock_aborted;      /* a CLOCK tick with state ABORT was seen */
+    int64_t clock_ended_at; /* the clock exited 0 */
     int probing;
     char *busy; /* who else is on the URL */
     long probe_msgs;
@@ -331,10 +332,7 @@ static void on_exit_cb(GPid pid, gint status, gpointer user)
     say(L, "%s: ended (%s)", c->p->name, how);
     if (c->p->role == HIL_SET_ROLE_CLOCK) {
         if (ok)
-            begin_stop(L, L->o.until ? LAUNCH_END_TIMEOUT : LAUNCH_END_DURATION,
-                       L->o.until ? "the duration (%s s) ran out before the controller's CAPTURED or ABORT"
-                                  : "%s simulated s done",
-                       L->duration_arg);
+            L->clock_ended_at = mono_us(); /* judged in on_tick, once its STOP has been read */
         else if ((WIFEXITED(status) && WEXITSTATUS(status) == 2) || L->clock_aborted)
             begin_stop(L, LAUNCH_END_LOCKSTEP, "%s aborted the lockstep run (see its lines above)", c->p->name);
         else
@@ -595,6 +593,18 @@ static gboolean on_tick(gpointer user)
                 if (spawn(L, i) != 0)
                     begin_stop(L, LAUNCH_END_FAILURE, "%s could not be started", c->p->name);
         }
+        double sim_dur = g_ascii_strtod(L->duration_arg, NULL);
+        int at_end = isfinite(L->sim_s) && L->sim_s >= sim_dur - 1e-3;
+        if (L->clock_ended_at && (at_end || now - L->clock_ended_at > CRASH_JUDGE_US)) {
+            if (at_end)
+                begin_stop(L, L->o.until ? LAUNCH_END_TIMEOUT : LAUNCH_END_DURATION,
+                           L->o.until ? "the duration (%s s) ran out before the controller's CAPTURED or ABORT"
+                                      : "%s simulated s done",
+                           L->duration_arg);
+            else
+                begin_stop(L, LAUNCH_END_INTERRUPTED, "the clock was stopped from outside at t=%.3f s, before %s s",
+                           isfinite(L->sim_s) ? L->sim_s : 0.0, L->duration_arg);
+        }
         for (int i = 0; i < L->n && !L->stopping; i++) {
             child_t *c = &L->c[i];
             if (c->crashed_at && now - c->crashed_at > CRASH_JUDGE_US) {
@@ -623,7 +633,7 @@ static gboolean on_tick(gpointer user)
         if (!L->stopping && L->mode == HIL_SET_REALTIME && dur > 0 && L->t0_us &&
             now - L->t0_us > (int64_t)(dur * 1e6))
             begin_stop(L, L->o.until ? LAUNCH_END_TIMEOUT : LAUNCH_END_DURATION, "%.1f s done", dur);
-        if (!L->stopping) {
+        if (!L->stopping && !L->clock_ended_at) {
             int any = 0;
             for (int i = 0; i < L->n; i++)
                 any |= L->c[i].state == C_RUNNING || L->c[i].state == C_PENDING;
