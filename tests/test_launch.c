@@ -329,7 +329,10 @@ START_TEST(clock_stopped_early_is_not_done)
                           "args = --lcm-url={lcm_url} --participants={participants} --duration={duration} --timeout=60\n");
     char *rd = g_strdup_printf("%s/early-run", tmpdir);
     char *rd_arg = g_strdup_printf("--run-dir=%s", rd);
-    char *u = url_arg(13);
+    char *url = tp_url(13);
+    char *u = g_strdup_printf("--lcm-url=%s", url);
+    tp_recorder_t ticks;
+    tp_recorder_start(&ticks, url, "CLOCK");
     const char *args[] = {set, rd_arg, u, "--probe=0", NULL};
     pid_t pid = launch("early", args);
     const char *tag = "hil-clock: started (pid ";
@@ -338,7 +341,13 @@ START_TEST(clock_stopped_early_is_not_done)
     int clk = atoi(strstr(out, tag) + strlen(tag));
     g_free(out);
     ck_assert_int_gt(clk, 1);
-    usleep(300000);
+    /* it runs (its signal handlers are in place) once it ticks */
+    int64_t end = tp_mono_us() + 20000000;
+    while (!tp_recorder_channel(&ticks, "CLOCK") && tp_mono_us() < end)
+        tp_pump(ticks.lcm, 10);
+    ck_assert_msg(tp_recorder_channel(&ticks, "CLOCK") != NULL, "the clock never ticked");
+    tp_recorder_stop(&ticks, 0);
+    tp_recorder_free(&ticks);
     kill(clk, SIGTERM); /* an operator's kill: the clock publishes STOP and exits 0 */
     ck_assert_int_eq(tp_wait(pid, 30000000, NULL), launch_exit_status(LAUNCH_END_INTERRUPTED));
     out = tp_read(tmpdir, "early", "out");
@@ -346,6 +355,7 @@ START_TEST(clock_stopped_early_is_not_done)
     assert_no_orphans(rd);
     g_free(out);
     g_free(u);
+    g_free(url);
     g_free(rd_arg);
     g_free(rd);
     g_free(set);
