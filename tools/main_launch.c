@@ -82,7 +82,8 @@ typedef struct launcher {
     launch_stopper_t stopper;
     /* probe */
     int clock_aborted;      /* a CLOCK tick with state ABORT was seen */
-    int64_t clock_ended_at; /* the clock exited 0 */
+    int64_t clock_ended_at; /* the clock exited */
+    int clock_status;       /* its wait status */
     int probing;
     char *busy; /* who else is on the URL */
     long probe_msgs;
@@ -331,12 +332,9 @@ static void on_exit_cb(GPid pid, gint status, gpointer user)
     }
     say(L, "%s: ended (%s)", c->p->name, how);
     if (c->p->role == HIL_SET_ROLE_CLOCK) {
-        if (ok)
-            L->clock_ended_at = mono_us(); /* judged in on_tick, once its STOP has been read */
-        else if ((WIFEXITED(status) && WEXITSTATUS(status) == 2) || L->clock_aborted)
-            begin_stop(L, LAUNCH_END_LOCKSTEP, "%s aborted the lockstep run (see its lines above)", c->p->name);
-        else
-            begin_stop(L, LAUNCH_END_CRASHED, "%s (the clock) %s", c->p->name, how);
+        /* judged in on_tick, once its last ticks (STOP or ABORT) have been read */
+        L->clock_ended_at = mono_us();
+        L->clock_status = status;
     } else if (!ok && L->mode == HIL_SET_LOCKSTEP && c->p->lockstep) {
         /* the clock's ABORT ends every participant non-zero too: whether this
          * is the cause or a consequence is judged once the clock has had time
@@ -595,7 +593,16 @@ static gboolean on_tick(gpointer user)
         }
         double sim_dur = g_ascii_strtod(L->duration_arg, NULL);
         int at_end = isfinite(L->sim_s) && L->sim_s >= sim_dur - 1e-3;
-        if (L->clock_ended_at && (at_end || now - L->clock_ended_at > CRASH_JUDGE_US)) {
+        int clock_ok = WIFEXITED(L->clock_status) && WEXITSTATUS(L->clock_status) == 0;
+        if (L->clock_ended_at && !clock_ok && now - L->clock_ended_at > CRASH_JUDGE_US) {
+            char *how = describe_status(L->clock_status);
+            if ((WIFEXITED(L->clock_status) && WEXITSTATUS(L->clock_status) == 2) || L->clock_aborted)
+                begin_stop(L, LAUNCH_END_LOCKSTEP, "the clock aborted the lockstep run (%s; see its lines above)",
+                           how);
+            else
+                begin_stop(L, LAUNCH_END_CRASHED, "the clock %s", how);
+            g_free(how);
+        } else if (L->clock_ended_at && clock_ok && (at_end || now - L->clock_ended_at > CRASH_JUDGE_US)) {
             if (at_end)
                 begin_stop(L, L->o.until ? LAUNCH_END_TIMEOUT : LAUNCH_END_DURATION,
                            L->o.until ? "the duration (%s s) ran out before the controller's CAPTURED or ABORT"
