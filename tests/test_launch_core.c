@@ -6,6 +6,7 @@
 #include <glib/gstdio.h>
 #include <math.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "tools/launch.h"
 
@@ -224,6 +225,53 @@ START_TEST(run_dirs_of_one_second_differ)
 }
 END_TEST
 
+/* The run directory keeps a copy of every config file a process was
+ * given, and nothing else. */
+START_TEST(config_files_given_are_copied)
+{
+    char *base = g_dir_make_tmp("hil-test-copy-XXXXXX", NULL);
+    char *run = g_build_filename(base, "run", NULL);
+    char *src_dir = g_build_filename(base, "config", "jog", NULL);
+    ck_assert_int_eq(g_mkdir_with_parents(src_dir, 0755), 0);
+    ck_assert_int_eq(g_mkdir_with_parents(run, 0755), 0);
+    char *cfg = g_build_filename(src_dir, "step.ini", NULL);
+    ck_assert(g_file_set_contents(cfg, "[profile]\nduration = 3\n", -1, NULL));
+    char *out_in_run = g_build_filename(run, "run.lcmlog", NULL);
+    char *opt = g_strdup_printf("--config=%s", cfg);
+    char *out_opt = g_strdup_printf("--out=%s", out_in_run);
+    ck_assert(g_file_set_contents(out_in_run, "x", 1, NULL));
+    char *args[] = {"--clock=lockstep", opt, out_opt, "/bin/sh", "--seed=3", "no-such-file.ini", NULL};
+    GError *err = NULL;
+    ck_assert_int_eq(launch_copy_configs(run, args, &err), 1); /* the profile only */
+    char *copy = g_build_filename(run, "config", cfg + 1, NULL); /* absolute: the leading / dropped */
+    char *text = NULL;
+    ck_assert_msg(g_file_get_contents(copy, &text, NULL, NULL), "no copy at %s", copy);
+    ck_assert_str_eq(text, "[profile]\nduration = 3\n");
+    ck_assert_int_eq(launch_copy_configs(run, args, &err), 0); /* there already */
+    /* a relative config/ path keeps its place under run/config/ */
+    char *cwd = g_get_current_dir();
+    ck_assert_int_eq(chdir(base), 0);
+    ck_assert_int_eq(launch_copy_file("run", "config/jog/step.ini", &err), 1);
+    ck_assert(g_file_test("run/config/jog/step.ini", G_FILE_TEST_IS_REGULAR));
+    ck_assert_int_eq(launch_copy_file("run", "config/jog/none.ini", &err), -1);
+    ck_assert_ptr_nonnull(err);
+    g_clear_error(&err);
+    ck_assert_int_eq(chdir(cwd), 0);
+    g_free(cwd);
+    g_free(text);
+    g_free(copy);
+    g_free(out_opt);
+    g_free(opt);
+    g_free(out_in_run);
+    g_free(cfg);
+    g_free(src_dir);
+    g_free(run);
+    char *rm[] = {"rm", "-rf", base, NULL};
+    ck_assert(g_spawn_sync(NULL, rm, NULL, G_SPAWN_SEARCH_PATH, NULL, NULL, NULL, NULL, NULL, NULL));
+    g_free(base);
+}
+END_TEST
+
 START_TEST(status_line_shows_what_is_known)
 {
     const char *names[] = {"hil-plant", "hil-camera"};
@@ -259,6 +307,7 @@ int main(void)
     tcase_add_test(tc, stopper_walks_the_order_with_drain_grace_and_kill);
     tcase_add_test(tc, heartbeats_of_the_same_set_on_other_hosts_are_no_collision);
     tcase_add_test(tc, run_dirs_of_one_second_differ);
+    tcase_add_test(tc, config_files_given_are_copied);
     tcase_add_test(tc, status_line_shows_what_is_known);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);

@@ -233,6 +233,52 @@ char *launch_run_dir_create(const char *parent, GDateTime *when, GError **err)
     return NULL;
 }
 
+int launch_copy_file(const char *run_dir, const char *src, GError **err)
+{
+    const char *r = g_str_has_prefix(src, "/") ? src + 1 : g_str_has_prefix(src, "config/") ? src + 7 : src;
+    char *rel = g_strdup(r);
+    for (char *q; (q = strstr(rel, "../")) != NULL;)
+        memcpy(q, "up/", 3);
+    char *dst = g_build_filename(run_dir, "config", rel, NULL);
+    char *dir = g_path_get_dirname(dst);
+    char *text = NULL;
+    gsize len = 0;
+    int rc = 0;
+    if (!g_file_test(dst, G_FILE_TEST_EXISTS)) {
+        rc = 1;
+        if (g_mkdir_with_parents(dir, 0755) != 0) {
+            int e = errno;
+            g_set_error(err, G_FILE_ERROR, g_file_error_from_errno(e), "cannot create %s: %s", dir, g_strerror(e));
+            rc = -1;
+        } else if (!g_file_get_contents(src, &text, &len, err) || !g_file_set_contents(dst, text, (gssize)len, err)) {
+            rc = -1;
+        }
+    }
+    g_free(text);
+    g_free(dir);
+    g_free(dst);
+    g_free(rel);
+    return rc;
+}
+
+int launch_copy_configs(const char *run_dir, char *const *args, GError **err)
+{
+    int n = 0;
+    for (int k = 0; args[k]; k++) {
+        const char *a = args[k];
+        const char *eq = g_str_has_prefix(a, "--") ? strchr(a, '=') : NULL;
+        const char *path = eq ? eq + 1 : a;
+        if (!*path || g_str_has_prefix(path, run_dir) || !g_file_test(path, G_FILE_TEST_IS_REGULAR) ||
+            g_file_test(path, G_FILE_TEST_IS_EXECUTABLE))
+            continue;
+        int rc = launch_copy_file(run_dir, path, err);
+        if (rc < 0)
+            return -1;
+        n += rc;
+    }
+    return n;
+}
+
 char *launch_status_format(const launch_status_t *s)
 {
     GString *g = g_string_new(NULL);

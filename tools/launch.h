@@ -130,6 +130,17 @@ int launch_heartbeat_same_set(const hil_set_t *set, const char *host, const char
  * never share one. Returns the path (g_free()), or NULL with *err. */
 char *launch_run_dir_create(const char *parent, GDateTime *when, GError **err);
 
+/* Copy src into run_dir/config/ under its own path (a leading "config/"
+ * or "/" dropped, "../" written as "up/"); a file copied already is kept.
+ * 1 if copied, 0 if it was there, -1 with *err when it cannot be read or
+ * written. */
+int launch_copy_file(const char *run_dir, const char *src, GError **err);
+/* The config files among args (NULL-terminated, argv[0] excluded): every
+ * argument, or VALUE of --opt=VALUE, naming a regular, non-executable file
+ * outside run_dir, copied with launch_copy_file(). The number copied, or
+ * -1 with *err at the first failure. */
+int launch_copy_configs(const char *run_dir, char *const *args, GError **err);
+
 /* The live status: simulated time, real-time factor, |Delta P|, m0 and the
  * health of every process; NAN for what is not known yet. */
 typedef struct launch_status {

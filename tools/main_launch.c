@@ -675,42 +675,19 @@ static void probe(launcher_t *L, double seconds)
 
 /* ---- the run directory ------------------------------------------------------ */
 
-static void copy_file(launcher_t *L, const char *src)
-{
-    const char *r = g_str_has_prefix(src, "/") ? src + 1 : g_str_has_prefix(src, "config/") ? src + 7 : src;
-    char *rel = g_strdup(r);
-    for (char *q; (q = strstr(rel, "../")) != NULL;)
-        memcpy(q, "up/", 3);
-    char *dst = g_build_filename(L->run_dir, "config", rel, NULL);
-    char *dir = g_path_get_dirname(dst);
-    char *text = NULL;
-    gsize len = 0;
-    if (!g_file_test(dst, G_FILE_TEST_EXISTS) && g_mkdir_with_parents(dir, 0755) == 0 &&
-        g_file_get_contents(src, &text, &len, NULL))
-        g_file_set_contents(dst, text, (gssize)len, NULL);
-    g_free(text);
-    g_free(dir);
-    g_free(dst);
-    g_free(rel);
-}
-
-/* The config files a process is given: every argument (or --opt=VALUE
- * value) that names a regular, non-executable file outside the run dir. */
+/* The set file and the config files each process is given, copied. */
 static void copy_configs(launcher_t *L)
 {
-    copy_file(L, L->set->path);
-    for (int i = 0; i < L->n; i++) {
-        if (!L->c[i].p->selected)
-            continue;
-        for (int k = 1; L->c[i].argv[k]; k++) {
-            const char *a = L->c[i].argv[k];
-            const char *eq = g_str_has_prefix(a, "--") ? strchr(a, '=') : NULL;
-            const char *path = eq ? eq + 1 : a;
-            if (*path && !g_str_has_prefix(path, L->run_dir) && g_file_test(path, G_FILE_TEST_IS_REGULAR) &&
-                !g_file_test(path, G_FILE_TEST_IS_EXECUTABLE))
-                copy_file(L, path);
-        }
+    GError *e = NULL;
+    if (launch_copy_file(L->run_dir, L->set->path, &e) < 0) {
+        say(L, "warning: %s", e->message);
+        g_clear_error(&e);
     }
+    for (int i = 0; i < L->n; i++)
+        if (L->c[i].p->selected && launch_copy_configs(L->run_dir, L->c[i].argv + 1, &e) < 0) {
+            say(L, "warning: %s", e->message);
+            g_clear_error(&e);
+        }
 }
 
 static char *run_cmd(const char *cmd)
