@@ -206,6 +206,34 @@ START_TEST(bad_set_starts_nothing)
 }
 END_TEST
 
+/* The command line fills the set's placeholders: --dry-run prints the
+ * commands and starts nothing. */
+START_TEST(dry_run_shows_the_expanded_commands)
+{
+    char *u = url_arg(14);
+    const char *args[] = {"config/sets/plant-side.ini", "--dry-run", "--seed=8", "--scenario=my-scenario.ini",
+                          "--duration=12.5", u, NULL};
+    ck_assert_int_eq(tp_wait(launch("dry", args), 20000000, NULL), 0);
+    char *out = tp_read(tmpdir, "dry", "out");
+    const char *want[] = {"hil-joints: ",  "--seed=8\n",
+                          "--seed=9",     "--scenario=my-scenario.ini",
+                          "--duration=12.5", "--participants=hil-record,hil-plant,hil-joints,hil-gyro,hil-jog",
+                          "--clock=lockstep", u};
+    for (size_t i = 0; i < G_N_ELEMENTS(want); i++)
+        ck_assert_msg(strstr(out, want[i]) != NULL, "'%s' missing:\n%s", want[i], out);
+    ck_assert_ptr_null(strstr(out, "started"));
+    g_free(out);
+    /* --realtime: no clock, and the processes on the wall clock */
+    const char *args2[] = {"config/sets/plant-side.ini", "--dry-run", "--realtime", u, NULL};
+    ck_assert_int_eq(tp_wait(launch("dry2", args2), 20000000, NULL), 0);
+    out = tp_read(tmpdir, "dry2", "out");
+    ck_assert_ptr_null(strstr(out, "hil-clock:"));
+    ck_assert_ptr_nonnull(strstr(out, "--clock=realtime"));
+    g_free(out);
+    g_free(u);
+}
+END_TEST
+
 /* ---- failures, each named with its own status ------------------------------------ */
 
 /* Run set text with extra args; returns the exit status; run dir tmpdir/<tag>-run. */
@@ -231,13 +259,13 @@ START_TEST(crash_is_named_and_the_rest_stopped)
     int rc = run_set("crash",
                      "[set]\nmode = realtime\n"
                      "[process sleeper]\nexec = /bin/sleep\nargs = 30\nready = started\nsilence = 0\n"
-                     "[process dies]\nexec = /bin/sh\nargs = -c 'echo going; sleep 0.3; exit 3'\nready = started\n"
-                     "silence = 0\n",
+                     "[process dies]\nexec = /bin/sh\nargs = -c 'echo going $GREETING; sleep 0.3; exit 3'\n"
+                     "ready = started\nsilence = 0\nenv = GREETING=hi-{name}\n",
                      1, NULL, &rd);
     ck_assert_int_eq(rc, launch_exit_status(LAUNCH_END_CRASHED));
     char *out = tp_read(tmpdir, "crash", "out");
     ck_assert_msg(strstr(out, "crashed: dies exit status 3") != NULL, "%s", out);
-    ck_assert_msg(strstr(out, "dies | going") != NULL, "output not prefixed: %s", out);
+    ck_assert_msg(strstr(out, "dies | going hi-dies") != NULL, "output not prefixed or env not set: %s", out);
     char *st = manifest_get(rd, "process sleeper", "status");
     ck_assert_str_eq(st, "killed by SIGTERM");
     char *reason = manifest_get(rd, "run", "exit_reason");
@@ -246,7 +274,7 @@ START_TEST(crash_is_named_and_the_rest_stopped)
     char *log = g_build_filename(rd, "logs", "dies.log", NULL);
     char *text = NULL;
     ck_assert(g_file_get_contents(log, &text, NULL, NULL));
-    ck_assert_str_eq(text, "going\n");
+    ck_assert_str_eq(text, "going hi-dies\n");
     assert_no_orphans(rd);
     g_free(text);
     g_free(log);
@@ -803,6 +831,7 @@ int main(void)
     tcase_add_checked_fixture(bad, setup, teardown);
     tcase_set_timeout(bad, 60);
     tcase_add_test(bad, bad_set_starts_nothing);
+    tcase_add_test(bad, dry_run_shows_the_expanded_commands);
     suite_add_tcase(s, bad);
     TCase *fail = tcase_create("failures");
     tcase_add_checked_fixture(fail, setup, teardown);
