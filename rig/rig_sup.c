@@ -1,0 +1,356 @@
+/* Servo emulation, mapping and the safety supervisor (docs/RIG.md). */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "rig/rig.h"
+
+/* ---- servo ------------------------------------------------------------------ */
+
+void rig_servo_init(rig_servo_t *s, const rig_servo_config_t *cfg, const rig_robot_t *robot, const double q0[RIG_NJ])
+{
+    memset(s, 0, sizeof *s);
+    s->cfg = *cfg;
+    s->robot = robot;
+    long nd = lround(cfg->delay / cfg->cycle);
+    s->ndelay = nd < 0 ? 0 : (nd >= RIG_DELAY_MAX ? RIG_DELAY_MAX - 1 : (int)nd);
+    for (int k = 0; k <= s->ndelay; k++)
+        memcpy(s->fifo[k], q0, sizeof(double) * RIG_NJ);
+    memcpy(s->q, q0, sizeof(double) * RIG_NJ);
+}
+
+static double clamp(double x, double lo, double hi)
+{
+    return x < lo ? lo : (x > hi ? hi : x);
+}
+
+void rig_servo_step(rig_servo_t *s, const double q_cmd[RIG_NJ])
+{
+    const double dt = s->cfg.cycle;
+    const int len = s->ndelay + 1;
+    memcpy(s->fifo[s->head], q_cmd, sizeof(double) * RIG_NJ);
+    const double *ref = s->fifo[(s->head + 1) % len]; /* written ndelay cycles ago */
+    s->head = (s->head + 1) % len;
+    /* exact discrete first-order step */
+    const double k1 = s->cfg.order == 1 && s->cfg.tau > 0.0 ? (1.0 - exp(-dt / s->cfg.tau)) : 1.0;
+    for (int j = 0; j < RIG_NJ; j++) {
+        double e = ref[j] - s->q[j], v;
+        if (s->cfg.order == 2) {
+            double w = s->cfg.omega_n;
+            v = s->qd[j] + dt * (w * w * e - 2.0 * s->cfg.zeta * w * s->qd[j]);
+        } else {
+            v = k1 * e / dt;
+        }
+        double a = s->robot->qdd_max[j] * dt;
+        v = clamp(v, s->qd[j] - a, s->qd[j] + a);
+        v = clamp(v, -s->robot->qd_max[j], s->robot->qd_max[j]);
+        s->q[j] += v * dt;
+        s->qd[j] = v;
+    }
+}
+
+/* ---- mapping ------------------------------------------------------------------ */
+
+rig_anchor_t rig_anchor_at(const rig_config_t *cfg, hil_xform_t T_IG)
+{
+    rig_anchor_t a = {hil_xform_mul(cfg->T_LG0, hil_xform_inverse(T_IG))};
+    return a;
+}
+
+void rig_map(const rig_config_t *cfg, const rig_anchor_t *a, hil_xform_t T_IE, hil_xform_t T_IG, hil_xform_t *T_LE,
+             hil_xform_t *T_LG)
+{
+    if (cfg->mode == RIG_MODE_HOLD) {
+        /* G stays at its place; E moves by the relative pose G -> E. */
+        *T_LG = cfg->T_LG0;
+        *T_LE = hil_xform_mul(cfg->T_LG0, hil_xform_mul(hil_xform_inverse(T_IG), T_IE));
+    } else {
+        *T_LG = hil_xform_mul(a->T_LI, T_IG);
+        *T_LE = hil_xform_mul(a->T_LI, T_IE);
+    }
+}
+
+void rig_flange_targets(const rig_config_t *cfg, hil_xform_t T_LE, hil_xform_t T_LG, hil_xform_t T_bF[2])
+{
+    T_bF[0] = hil_xform_mul(hil_xform_inverse(cfg->T_Lb[0]), hil_xform_mul(T_LE, hil_xform_inverse(cfg->T_FE)));
+    T_bF[1] = hil_xform_mul(hil_xform_inverse(cfg->T_Lb[1]), hil_xform_mul(T_LG, hil_xform_inverse(cfg->T_FG)));
+}
+
+/* ---- geometry ------------------------------------------------------------------ */
+
+/* Distance between segments p1-q1 and p2-q2 (closest points by the
+ * clamped normal equations). */
+static double seg_dist(hil_vec3_t p1, hil_vec3_t q1, hil_vec3_t p2, hil_vec3_t q2)
+{
+    hil_vec3_t d1 = hil_v3_sub(q1, p1), d2 = hil_v3_sub(q2, p2), r = hil_v3_sub(p1, p2);
+    double a = hil_v3_dot(d1, d1), e = hil_v3_dot(d2, d2), f = hil_v3_dot(d2, r);
+    double s, t;
+    const double eps = 1e-18;
+    if (a <= eps && e <= eps)
+        return hil_v3_norm(r);
+    if (a <= eps) {
+        s = 0.0;
+        t = clamp(f / e, 0.0, 1.0);
+    } else {
+        double c = hil_v3_dot(d1, r);
+        if (e <= eps) {
+            t = 0.0;
+            s = clamp(-c / a, 0.0, 1.0);
+        } else {
+            double b = hil_v3_dot(d1, d2), den = a * e - b * b;
+            s = den > eps ? clamp((b * f - c * e) / den, 0.0, 1.0) : 0.0;
+            t = (b * s + f) / e;
+            if (t < 0.0) {
+                t = 0.0;
+                s = clamp(-c / a, 0.0, 1.0);
+            } else if (t > 1.0) {
+                t = 1.0;
+                s = clamp((b - c) / a, 0.0, 1.0);
+            }
+        }
+    }
+    hil_vec3_t c1 = hil_v3_axpy(p1, s, d1), c2 = hil_v3_axpy(p2, t, d2);
+    return hil_v3_norm(hil_v3_sub(c1, c2));
+}
+
+void rig_geom_eval(const rig_config_t *cfg, const double (*q)[RIG_NJ], rig_geom_t *g)
+{
+    hil_xform_t T_LF[2];
+    for (int r = 0; r < 2; r++) {
+        T_LF[r] = hil_xform_mul(cfg->T_Lb[r], rig_fk(&cfg->robot[r], q[r]));
+        g->flange_L[r] = T_LF[r].p;
+    }
+    g->T_LE = hil_xform_mul(T_LF[0], cfg->T_FE);
+    g->T_LG = hil_xform_mul(T_LF[1], cfg->T_FG);
+    g->E_L = g->T_LE.p;
+    g->G_L = g->T_LG.p;
+    const rig_sup_config_t *sc = &cfg->sup;
+    hil_vec3_t xG = hil_m3_col(g->T_LG.R, 0);
+    hil_vec3_t d = hil_v3_sub(g->E_L, g->G_L);
+    double ax = hil_v3_dot(d, xG);
+    double rad = hil_v3_norm(hil_v3_axpy(d, -ax, xG));
+    g->in_corridor = ax >= -sc->corridor_depth && ax <= sc->corridor_length && rad <= sc->corridor_radius;
+    g->clearance = g->in_corridor ? INFINITY
+                                  : seg_dist(g->flange_L[0], g->E_L, g->flange_L[1], g->G_L) - sc->tool_radius -
+                                        sc->mockup_radius;
+}
+
+static int in_box(const rig_sup_config_t *sc, hil_vec3_t p, double m)
+{
+    return p.x >= sc->box_min.x + m && p.y >= sc->box_min.y + m && p.z >= sc->box_min.z + m &&
+           p.x <= sc->box_max.x - m && p.y <= sc->box_max.y - m && p.z <= sc->box_max.z - m;
+}
+
+/* ---- supervisor ------------------------------------------------------------------ */
+
+const char *rig_fault_name(int code)
+{
+    static const char *const names[] = {"none",       "input_stale", "ik",        "joint_limit",
+                                        "rate",       "workspace",   "jump",      "flange_speed",
+                                        "clearance",  "accel",       "input"};
+    return code >= 0 && code <= RIG_FAULT_INPUT ? names[code] : "?";
+}
+
+void rig_sup_init(rig_sup_t *s, const double (*q0)[RIG_NJ])
+{
+    memset(s, 0, sizeof *s);
+    s->state = RIG_SUP_IDLE;
+    s->fault_robot = -1;
+    memcpy(s->q, q0, sizeof s->q);
+}
+
+void rig_sup_fault(rig_sup_t *s, int code, int robot, const char *text)
+{
+    if (s->fault != RIG_FAULT_NONE)
+        return; /* the first fault is the one latched */
+    s->fault = code;
+    s->fault_robot = robot;
+    snprintf(s->fault_text, sizeof s->fault_text, "%s", text ? text : rig_fault_name(code));
+    s->state = RIG_SUP_SAFE;
+}
+
+int rig_sup_reset(rig_sup_t *s)
+{
+    if (s->state != RIG_SUP_SAFE)
+        return -1;
+    for (int r = 0; r < 2; r++)
+        for (int j = 0; j < RIG_NJ; j++)
+            if (s->qd[r][j] != 0.0)
+                return -1;
+    s->fault = RIG_FAULT_NONE;
+    s->fault_robot = -1;
+    s->fault_text[0] = '\0';
+    s->state = RIG_SUP_ALIGNING;
+    return 0;
+}
+
+/* Braking: every joint of both robots towards rest at its acceleration limit. */
+static void brake(rig_sup_t *s, const rig_config_t *cfg)
+{
+    const double dt = cfg->servo.cycle;
+    for (int r = 0; r < 2; r++)
+        for (int j = 0; j < RIG_NJ; j++) {
+            double v = s->qd[r][j], dv = cfg->robot[r].qdd_max[j] * dt;
+            v = fabs(v) <= dv ? 0.0 : v - copysign(dv, v);
+            s->qd[r][j] = v;
+            s->q[r][j] += v * dt;
+        }
+}
+
+/* Where the joints come to rest if braking starts after moving to q at qd. */
+static void brake_point(const rig_config_t *cfg, int r, const double q[RIG_NJ], const double qd[RIG_NJ],
+                        double qs[RIG_NJ])
+{
+    const double dt = cfg->servo.cycle;
+    for (int j = 0; j < RIG_NJ; j++) {
+        double v = fabs(qd[j]);
+        qs[j] = q[j] + copysign(v * v / (2.0 * cfg->robot[r].qdd_max[j]) + v * dt, qd[j]);
+    }
+}
+
+/* Check a candidate command c (rates cd) against everything; 0 or a fault
+ * code with *robot and text filled. */
+static int check(const rig_sup_t *s, const rig_config_t *cfg, const double (*c)[RIG_NJ], const double (*cd)[RIG_NJ],
+                 int *robot, char *text, size_t ntext)
+{
+    const rig_sup_config_t *sc = &cfg->sup;
+    const double dt = cfg->servo.cycle;
+    double stop[2][RIG_NJ];
+    for (int r = 0; r < 2; r++) {
+        const rig_robot_t *rb = &cfg->robot[r];
+        *robot = r;
+        for (int j = 0; j < RIG_NJ; j++) {
+            if (!isfinite(c[r][j]) || !isfinite(cd[r][j])) {
+                snprintf(text, ntext, "robot %c joint %d: non-finite command", 'A' + r, j + 1);
+                return RIG_FAULT_INPUT;
+            }
+            if (fabs(cd[r][j]) > sc->rate_frac * rb->qd_max[j]) {
+                snprintf(text, ntext, "robot %c joint %d: rate %.3f rad/s beyond %.3f", 'A' + r, j + 1, cd[r][j],
+                         sc->rate_frac * rb->qd_max[j]);
+                return RIG_FAULT_RATE;
+            }
+            if (fabs(cd[r][j] - s->qd[r][j]) > rb->qdd_max[j] * dt) {
+                snprintf(text, ntext, "robot %c joint %d: acceleration %.2f rad/s^2 beyond %.2f", 'A' + r, j + 1,
+                         (cd[r][j] - s->qd[r][j]) / dt, rb->qdd_max[j]);
+                return RIG_FAULT_ACCEL;
+            }
+        }
+        brake_point(cfg, r, c[r], cd[r], stop[r]);
+        for (int j = 0; j < RIG_NJ; j++) {
+            double lo = rb->q_min[j] + sc->limit_margin, hi = rb->q_max[j] - sc->limit_margin;
+            if (!(c[r][j] >= lo && c[r][j] <= hi && stop[r][j] >= lo && stop[r][j] <= hi)) {
+                snprintf(text, ntext, "robot %c joint %d: %.4f rad (stopping at %.4f) outside [%.4f, %.4f]", 'A' + r,
+                         j + 1, c[r][j], stop[r][j], lo, hi);
+                return RIG_FAULT_JOINT_LIMIT;
+            }
+        }
+    }
+    rig_geom_t gc, gs, gp;
+    rig_geom_eval(cfg, c, &gc);
+    rig_geom_eval(cfg, stop, &gs);
+    rig_geom_eval(cfg, s->q, &gp);
+    const rig_geom_t *gg[2] = {&gc, &gs};
+    for (int k = 0; k < 2; k++) {
+        const rig_geom_t *g = gg[k];
+        const hil_vec3_t pts[4] = {g->flange_L[0], g->flange_L[1], g->E_L, g->G_L};
+        static const char *const pname[4] = {"flange A", "flange B", "tool tip E", "capture point G"};
+        for (int i = 0; i < 4; i++)
+            if (!in_box(sc, pts[i], sc->margin_m)) {
+                *robot = i == 0 || i == 2 ? 0 : 1;
+                snprintf(text, ntext, "%s at %.3f; %.3f; %.3f m outside the cell%s", pname[i], pts[i].x, pts[i].y,
+                         pts[i].z, k ? " (braking path)" : "");
+                return RIG_FAULT_WORKSPACE;
+            }
+        if (!(g->clearance >= sc->clearance_min + sc->margin_m)) {
+            *robot = 0;
+            snprintf(text, ntext, "tool-mockup clearance %.3f m below %.3f m outside the capture corridor%s",
+                     g->clearance, sc->clearance_min + sc->margin_m, k ? " (braking path)" : "");
+            return RIG_FAULT_CLEARANCE;
+        }
+    }
+    for (int r = 0; r < 2; r++) {
+        double v = hil_v3_norm(hil_v3_sub(gc.flange_L[r], gp.flange_L[r])) / dt;
+        if (v > sc->flange_speed_max) {
+            *robot = r;
+            snprintf(text, ntext, "robot %c flange speed %.3f m/s beyond %.3f", 'A' + r, v, sc->flange_speed_max);
+            return RIG_FAULT_FLANGE_SPEED;
+        }
+    }
+    return RIG_FAULT_NONE;
+}
+
+int rig_sup_step(rig_sup_t *s, const rig_config_t *cfg, int have_target, hil_xform_t T_LE, hil_xform_t T_LG,
+                 double (*q_out)[RIG_NJ])
+{
+    const double dt = cfg->servo.cycle;
+    int raised = RIG_FAULT_NONE;
+    if (s->state == RIG_SUP_TRACKING || s->state == RIG_SUP_ALIGNING) {
+        char text[160];
+        int robot = -1, code = RIG_FAULT_NONE;
+        double c[2][RIG_NJ], cd[2][RIG_NJ];
+        if (!have_target) {
+            code = RIG_FAULT_INPUT_STALE;
+            snprintf(text, sizeof text, "no target while %s", s->state == RIG_SUP_TRACKING ? "tracking" : "aligning");
+        }
+        hil_xform_t T_bF[2];
+        if (code == RIG_FAULT_NONE) {
+            const double *chk[4] = {&T_LE.p.x, &T_LG.p.x, &T_LE.R.m[0][0], &T_LG.R.m[0][0]};
+            const int nchk[4] = {3, 3, 9, 9};
+            for (int i = 0; i < 4 && code == RIG_FAULT_NONE; i++)
+                for (int k = 0; k < nchk[i]; k++)
+                    if (!isfinite(chk[i][k])) {
+                        code = RIG_FAULT_INPUT;
+                        snprintf(text, sizeof text, "non-finite target");
+                        break;
+                    }
+            rig_flange_targets(cfg, T_LE, T_LG, T_bF);
+        }
+        for (int r = 0; r < 2 && code == RIG_FAULT_NONE; r++) {
+            int rc = rig_ik_nearest(&cfg->robot[r], T_bF[r], s->q[r], c[r]);
+            if (rc != RIG_OK) {
+                code = RIG_FAULT_IK;
+                robot = r;
+                snprintf(text, sizeof text, "robot %c: flange target %s", 'A' + r,
+                         rc == RIG_EUNREACHABLE ? "out of reach" : "reachable only beyond the joint limits");
+            }
+        }
+        if (code == RIG_FAULT_NONE) {
+            int done = 1;
+            for (int r = 0; r < 2; r++)
+                for (int j = 0; j < RIG_NJ; j++) {
+                    if (s->state == RIG_SUP_TRACKING) {
+                        cd[r][j] = (c[r][j] - s->q[r][j]) / dt;
+                        continue;
+                    }
+                    /* aligning: towards the target at align_frac of the limits */
+                    double f = cfg->sup.align_frac, vm = f * cfg->sup.rate_frac * cfg->robot[r].qd_max[j];
+                    double am = f * cfg->robot[r].qdd_max[j], e = c[r][j] - s->q[r][j];
+                    double v = fmin(fmin(vm, sqrt(2.0 * am * fabs(e))), fabs(e) / dt);
+                    v = clamp(copysign(v, e), s->qd[r][j] - am * dt, s->qd[r][j] + am * dt);
+                    cd[r][j] = v;
+                    c[r][j] = s->q[r][j] + v * dt;
+                    if (fabs(e) > 1e-7 || fabs(v) > am * dt)
+                        done = 0;
+                }
+            code = check(s, cfg, c, cd, &robot, text, sizeof text);
+            if (code == RIG_FAULT_NONE) {
+                memcpy(s->q, c, sizeof s->q);
+                memcpy(s->qd, cd, sizeof s->qd);
+                if (s->state == RIG_SUP_ALIGNING && done)
+                    s->state = RIG_SUP_TRACKING;
+            }
+        }
+        if (code != RIG_FAULT_NONE) {
+            rig_sup_fault(s, code, robot, text);
+            raised = code;
+            s->n_refused++;
+            brake(s, cfg);
+        } else {
+            s->n_forwarded++;
+        }
+    } else if (s->state == RIG_SUP_SAFE) {
+        brake(s, cfg);
+    }
+    memcpy(q_out, s->q, sizeof s->q);
+    return raised;
+}
