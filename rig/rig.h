@@ -306,6 +306,23 @@ const rig_margins_t *rig_margins(const rig_t *rig);
 /* Print the margins, one line per robot and quantity. */
 void rig_margins_print(const rig_t *rig, FILE *f);
 
+/* ---- a scripted capture approach (tests, benchmarks, --script) ------------------- */
+
+/* A synthetic PLANT_TRUTH stream: the target (T) drifts at v_t without
+ * turning; E starts 0.55 m in front of G (along +x_G, slightly off axis)
+ * with its attitude 15 deg off G's and closes to 0.05 m from G, aligned,
+ * with a smooth (3 s^2 - 2 s^3) profile over duration seconds, then holds
+ * relative to G. speed scales the profile (1: nominal). Velocities by
+ * central differences. Pure function of t. */
+typedef struct rig_script {
+    double duration; /* s */
+    hil_vec3_t v_t;  /* m/s, target drift in I */
+    hil_xform_t T_IT0; /* target at t = 0 */
+    hil_xform_t T_TG;  /* capture frame G in T */
+} rig_script_t;
+rig_script_t rig_script_default(const rig_config_t *cfg);
+void rig_script_truth(const rig_script_t *s, int64_t t_us, rig_truth_t *tr);
+
 #ifdef __cplusplus
 }
 #endif

@@ -328,8 +328,10 @@ int rig_sup_step(rig_sup_t *s, const rig_config_t *cfg, int have_target, hil_xfo
                     double v = fmin(fmin(vm, sqrt(2.0 * am * fabs(e))), fabs(e) / dt);
                     v = clamp(copysign(v, e), s->qd[r][j] - am * dt, s->qd[r][j] + am * dt);
                     cd[r][j] = v;
+                    double target = c[r][j];
                     c[r][j] = s->q[r][j] + v * dt;
-                    if (fabs(e) > 1e-7 || fabs(v) > am * dt)
+                    /* tracking may take over once the next step needs little acceleration */
+                    if (fabs(target - c[r][j]) > 0.25 * cfg->robot[r].qdd_max[j] * dt * dt)
                         done = 0;
                 }
             code = check(s, cfg, c, cd, &robot, text, sizeof text);
