@@ -199,6 +199,8 @@ typedef enum rig_sup_state {
 typedef struct rig_sup {
     rig_sup_state_t state;
     double q[2][RIG_NJ], qd[2][RIG_NJ]; /* last forwarded command and its rate */
+    double tgt[2][RIG_NJ];              /* last IK target (aligning: its rate is fed forward) */
+    int have_tgt;
     int fault, fault_robot;             /* latched */
     char fault_text[160];
     int64_t n_forwarded, n_refused;

@@ -180,6 +180,7 @@ int rig_sup_reset(rig_sup_t *s)
     s->fault = RIG_FAULT_NONE;
     s->fault_robot = -1;
     s->fault_text[0] = '\0';
+    s->have_tgt = 0;
     s->state = RIG_SUP_ALIGNING;
     return 0;
 }
@@ -325,13 +326,19 @@ int rig_sup_step(rig_sup_t *s, const rig_config_t *cfg, int have_target, hil_xfo
                     /* aligning: towards the target at align_frac of the limits */
                     double f = cfg->sup.align_frac, vm = f * cfg->sup.rate_frac * cfg->robot[r].qd_max[j];
                     double am = f * cfg->robot[r].qdd_max[j], e = c[r][j] - s->q[r][j];
-                    double v = fmin(fmin(vm, sqrt(2.0 * am * fabs(e))), fabs(e) / dt);
-                    v = clamp(copysign(v, e), s->qd[r][j] - am * dt, s->qd[r][j] + am * dt);
+                    /* the target's own rate fed forward, plus a braking-distance law on the error */
+                    double v_ff = s->have_tgt ? clamp((c[r][j] - s->tgt[r][j]) / dt, -vm, vm) : 0.0;
+                    double v = v_ff + copysign(sqrt(2.0 * am * fabs(e)), e);
+                    if ((e >= 0.0 && v * dt > e) || (e < 0.0 && v * dt < e))
+                        v = e / dt; /* land on it */
+                    v = clamp(clamp(v, -vm, vm), s->qd[r][j] - am * dt, s->qd[r][j] + am * dt);
                     cd[r][j] = v;
                     double target = c[r][j];
+                    s->tgt[r][j] = target;
                     c[r][j] = s->q[r][j] + v * dt;
                     /* tracking may take over once the next step needs little acceleration */
-                    if (fabs(target - c[r][j]) > 0.25 * cfg->robot[r].qdd_max[j] * dt * dt)
+                    if (fabs(target - c[r][j]) > 0.25 * cfg->robot[r].qdd_max[j] * dt * dt ||
+                        fabs(v - v_ff) > 0.25 * cfg->robot[r].qdd_max[j] * dt)
                         done = 0;
                 }
             code = check(s, cfg, c, cd, &robot, text, sizeof text);
@@ -340,6 +347,7 @@ int rig_sup_step(rig_sup_t *s, const rig_config_t *cfg, int have_target, hil_xfo
                 memcpy(s->qd, cd, sizeof s->qd);
                 if (s->state == RIG_SUP_ALIGNING && done)
                     s->state = RIG_SUP_TRACKING;
+                s->have_tgt = s->state == RIG_SUP_ALIGNING;
             }
         }
         if (code != RIG_FAULT_NONE) {
