@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "rig/draw.h"
 #include "rig/rig.h"
 
 struct rig {
@@ -194,7 +195,9 @@ void rig_step(rig_t *rig, int64_t t_us, rig_out_t *out)
     }
     hil_xform_t T_IE = hil_xform_identity(), T_IG = hil_xform_identity(), T_LE = T_IE, T_LG = T_IE;
     if (have_target) {
-        truth_poses(cfg, &rig->truth, fmax(age, 0.0), &T_IE, &T_IG);
+        /* a truth stamped slightly ahead of this cycle (clocks of two hosts or
+         * two clock sources) is taken back along its velocities too */
+        truth_poses(cfg, &rig->truth, fmax(age, -cfg->sup.truth_timeout), &T_IE, &T_IG);
         if (!rig->anchored) {
             rig->anchor = rig_anchor_at(cfg, T_IG);
             rig->anchored = 1;
@@ -226,6 +229,7 @@ void rig_step(rig_t *rig, int64_t t_us, rig_out_t *out)
     int r2 = rig_sup_step(&rig->sup, cfg, have_target, T_LE, T_LG, out->q_cmd);
     if (raised == RIG_FAULT_NONE)
         raised = r2;
+    memcpy(out->qd_cmd, rig->sup.qd, sizeof out->qd_cmd);
     for (int r = 0; r < 2; r++) {
         rig_servo_step(&rig->servo[r], out->q_cmd[r]);
         memcpy(out->q[r], rig->servo[r].q, sizeof out->q[r]);
@@ -291,4 +295,25 @@ void rig_margins_print(const rig_t *rig, FILE *f)
     fprintf(f, "rig_margin clearance_min_m %.4f (limit %.4f)\n", m->clearance_min, rig->cfg.sup.clearance_min);
     fprintf(f, "rig_margin track_err_peak_mm %.4f deg %.4f over %lld cycles\n", m->err_m_peak * 1e3,
             m->err_rad_peak * d, (long long)m->cycles);
+}
+
+void rig_draw_frame_fill(const rig_config_t *cfg, double t, const double (*q)[RIG_NJ], rig_draw_frame_t *f)
+{
+    f->t = t;
+    for (int r = 0; r < 2; r++) {
+        hil_vec3_t pts[RIG_NPTS];
+        rig_fk_points(&cfg->robot[r], q[r], pts);
+        for (int i = 0; i < RIG_NPTS; i++)
+            hil_v3_store(hil_xform_apply(cfg->T_Lb[r], pts[i]), f->arm[r][i]);
+    }
+    rig_geom_t g;
+    rig_geom_eval(cfg, q, &g);
+    hil_v3_store(g.E_L, f->arm[0][RIG_NPTS]);
+    hil_v3_store(g.G_L, f->arm[1][RIG_NPTS]);
+    hil_xform_t T_LC = hil_xform_mul(g.T_LE, cfg->T_EC), T_LM = hil_xform_mul(g.T_LG, cfg->T_GM);
+    hil_v3_store(T_LC.p, f->cam[0]);
+    hil_v3_store(hil_v3_axpy(T_LC.p, 0.25, hil_m3_col(T_LC.R, 2)), f->cam[1]);
+    const double c[4][2] = {{-0.1, -0.1}, {0.1, -0.1}, {0.1, 0.1}, {-0.1, 0.1}};
+    for (int i = 0; i < 4; i++)
+        hil_v3_store(hil_xform_apply(T_LM, hil_v3(c[i][0], c[i][1], 0.0)), f->tag[i]);
 }

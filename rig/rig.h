@@ -259,6 +259,7 @@ const char *rig_truth_reject_name(rig_truth_reject_t r);
 
 typedef struct rig_out {
     double q_cmd[2][RIG_NJ];   /* rad, commands forwarded this cycle */
+    double qd_cmd[2][RIG_NJ];  /* rad/s, their rate (feed-forward of robot_cmd_t) */
     double q[2][RIG_NJ];       /* rad, actual joints (after this cycle) */
     double qd[2][RIG_NJ];      /* rad/s */
     hil_xform_t T_bF[2];       /* actual flanges in the base frames */
@@ -314,8 +315,7 @@ void rig_margins_print(const rig_t *rig, FILE *f);
  * turning; E starts 0.55 m in front of G (along +x_G, slightly off axis)
  * with its attitude 15 deg off G's and closes to 0.05 m from G, aligned,
  * with a smooth (3 s^2 - 2 s^3) profile over duration seconds, then holds
- * relative to G. speed scales the profile (1: nominal). Velocities by
- * central differences. Pure function of t. */
+ * relative to G. Velocities by central differences. Pure function of t. */
 typedef struct rig_script {
     double duration; /* s */
     hil_vec3_t v_t;  /* m/s, target drift in I */
@@ -324,6 +324,10 @@ typedef struct rig_script {
 } rig_script_t;
 rig_script_t rig_script_default(const rig_config_t *cfg);
 void rig_script_truth(const rig_script_t *s, int64_t t_us, rig_truth_t *tr);
+
+/* The picture's numbers for joints q[2] at time t (rig/draw.h). */
+struct rig_draw_frame;
+void rig_draw_frame_fill(const rig_config_t *cfg, double t, const double (*q)[RIG_NJ], struct rig_draw_frame *f);
 
 #ifdef __cplusplus
 }
