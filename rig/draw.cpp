@@ -91,11 +91,11 @@ extern "C" int rig_draw_png(const char *path, const double box_min[3], const dou
 {
     if (n < 1 || n > 8)
         return -1;
-    const int W = 1500, H = 760, margin = 60;
+    const int W = 1500, H = 640, margin = 60;
     cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
     double xlo = box_min[0] - 0.2, xhi = box_max[0] + 0.2;
     double zlo = 0.0, zhi = box_max[2] + 0.2, ylo = box_min[1] - 0.2, yhi = box_max[1] + 0.2;
-    double panel_w = (W - 3 * margin) / 2.0, panel_h = H - 2 * margin - 80;
+    double panel_w = (W - 3 * margin) / 2.0, panel_h = H - 2 * margin - 120;
     double s_side = std::fmin(panel_w / (xhi - xlo), panel_h / (zhi - zlo));
     double s_top = std::fmin(panel_w / (xhi - xlo), panel_h / (yhi - ylo));
     double s = std::fmin(s_side, s_top);
@@ -114,7 +114,7 @@ extern "C" int rig_draw_png(const char *path, const double box_min[3], const dou
         draw_frame(img, top, frames[i], col);
         char lab[48];
         std::snprintf(lab, sizeof lab, "t = %.1f s", frames[i].t);
-        cv::putText(img, lab, cv::Point(margin + 130 * i, H - 18), cv::FONT_HERSHEY_SIMPLEX, 0.55, col, 2,
+        cv::putText(img, lab, cv::Point(margin + 130 * i, H - 24), cv::FONT_HERSHEY_SIMPLEX, 0.55, col, 2,
                     cv::LINE_AA);
     }
     cv::putText(img, "hil-rig: robot A (left, tool + camera: green), robot B (right, mockup + tag bundle: magenta), cell box",
