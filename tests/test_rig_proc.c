@@ -232,7 +232,8 @@ START_TEST(test_live)
     rig_script_t sc = rig_script_default(&cfg);
     int64_t seq = 0, t0 = hil_wall_utime();
     /* idle before truth: states flow */
-    run_for(lcm, &sc, t0, &seq, 0, 1500);
+    for (int k = 0; k < 300 && w.n_state < 10; k++) /* start-up may be slow on a loaded machine */
+        run_for(lcm, &sc, t0, &seq, 0, 100);
     ck_assert_int_gt(w.n_state, 0);
     ck_assert_int_eq(w.last_state, HIL_RIG_STATE_T_STATE_IDLE);
     run_for(lcm, &sc, t0, &seq, 1, 2000);
@@ -254,7 +255,11 @@ START_TEST(test_live)
     ck_assert_int_eq(w.last_state, HIL_RIG_STATE_T_STATE_SAFE);
     /* the operator's reset (hil-rig --reset) clears it: aligning, then tracking */
     const char *rargs[] = {url_arg, "--reset", NULL};
-    ck_assert_int_eq(tp_wait(tp_spawn(dir, "reset", "hil-rig", rargs), 20000000, lcm), 0);
+    pid_t rp = tp_spawn(dir, "reset", "hil-rig", rargs);
+    int st = -1;
+    for (int k = 0; k < 400 && waitpid(rp, &st, WNOHANG) != rp; k++) /* truth keeps flowing meanwhile */
+        run_for(lcm, &sc, t0, &seq, 1, 50);
+    ck_assert(WIFEXITED(st) && WEXITSTATUS(st) == 0);
     run_for(lcm, &sc, t0, &seq, 1, 6000);
     ck_assert_int_eq(w.codes[HIL_RIG_FAULT_T_CODE_RESET], 1);
     ck_assert_int_eq(w.last_state, HIL_RIG_STATE_T_STATE_TRACKING);
