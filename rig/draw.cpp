@@ -117,7 +117,8 @@ extern "C" int rig_draw_png(const char *path, const double box_min[3], const dou
         cv::putText(img, lab, cv::Point(margin + 130 * i, H - 24), cv::FONT_HERSHEY_SIMPLEX, 0.55, col, 2,
                     cv::LINE_AA);
     }
-    cv::putText(img, "hil-rig: robot A (left, tool + camera: green), robot B (right, mockup + tag bundle: magenta), cell box",
+    cv::putText(img,
+                "hil-rig: robot A (left, tool + camera: green), robot B (right, mockup + tag bundle: magenta), cell",
                 cv::Point(margin, 30), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     cv::putText(img, "side view (x-z)", cv::Point(side.area.x, side.area.y - 8), cv::FONT_HERSHEY_SIMPLEX, 0.5,
                 cv::Scalar(0, 0, 0), 1, cv::LINE_AA);

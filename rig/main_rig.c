@@ -175,7 +175,8 @@ static int offline_log(offline_t *o, const char *path, const char *name)
     int64_t n = 0, rejected = 0, first = -1;
     lcm_eventlog_event_t *ev;
     while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
-        if (ev->datalen >= 0 && (int64_t)ev->datalen <= (int64_t)sb.st_size && strcmp(ev->channel, "PLANT_TRUTH") == 0) {
+        if (ev->datalen >= 0 && (int64_t)ev->datalen <= (int64_t)sb.st_size &&
+            strcmp(ev->channel, "PLANT_TRUTH") == 0) {
             hil_plant_truth_t m;
             if (hil_plant_truth_t_decode(ev->data, 0, (int)ev->datalen, &m) >= 0) {
                 rig_truth_t tr;
@@ -231,15 +232,22 @@ int main(int argc, char **argv)
     gdouble script_s = 0.0;
     GOptionEntry entries[] = {
         {"config", 'c', 0, G_OPTION_ARG_FILENAME, &rig_path, "Rig config (default config/rig/rig.ini)", "FILE"},
-        {"robot", 'r', 0, G_OPTION_ARG_FILENAME, &robot_path, "Robot geometry and limits, both robots (default config/rig/kr16.ini)", "FILE"},
-        {"frames", 'f', 0, G_OPTION_ARG_FILENAME, &frames_path, "Hand-eye and mockup transforms (default config/frames.ini)", "FILE"},
+        {"robot", 'r', 0, G_OPTION_ARG_FILENAME, &robot_path,
+         "Robot geometry and limits, both robots (default config/rig/kr16.ini)", "FILE"},
+        {"frames", 'f', 0, G_OPTION_ARG_FILENAME, &frames_path,
+         "Hand-eye and mockup transforms (default config/frames.ini)", "FILE"},
         {"scenario", 'S', 0, G_OPTION_ARG_FILENAME, &scenario_path,
          "Scenario; only [target] p_TG, q_TG are read (default config/scenario/paper.ini)", "FILE"},
-        {"script", 0, 0, G_OPTION_ARG_NONE, &script, "Offline: run the scripted capture approach (no bus), print the margins", NULL},
-        {"script-seconds", 0, 0, G_OPTION_ARG_DOUBLE, &script_s, "Length of the --script run (default: approach + 10 s)", "S"},
-        {"log", 'l', 0, G_OPTION_ARG_FILENAME, &log_path, "Offline: run over the PLANT_TRUTH of an lcm log, print the margins", "LOG"},
-        {"draw", 'd', 0, G_OPTION_ARG_FILENAME, &draw_path, "Offline: draw the rig at --draw-times into this PNG", "FILE.png"},
-        {"draw-times", 0, 0, G_OPTION_ARG_STRING, &draw_times, "Times (s from the start, ascending, up to 8) to draw (default 0,40,80)", "T1,T2,..."},
+        {"script", 0, 0, G_OPTION_ARG_NONE, &script,
+         "Offline: run the scripted capture approach (no bus), print the margins", NULL},
+        {"script-seconds", 0, 0, G_OPTION_ARG_DOUBLE, &script_s,
+         "Length of the --script run (default: approach + 10 s)", "S"},
+        {"log", 'l', 0, G_OPTION_ARG_FILENAME, &log_path,
+         "Offline: run over the PLANT_TRUTH of an lcm log, print the margins", "LOG"},
+        {"draw", 'd', 0, G_OPTION_ARG_FILENAME, &draw_path, "Offline: draw the rig at --draw-times into this PNG",
+         "FILE.png"},
+        {"draw-times", 0, 0, G_OPTION_ARG_STRING, &draw_times,
+         "Times (s from the start, ascending, up to 8) to draw (default 0,40,80)", "T1,T2,..."},
         {"reset", 0, 0, G_OPTION_ARG_NONE, &reset, "Send one RIG_RESET request to a running hil-rig and exit", NULL},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
@@ -340,7 +348,8 @@ int main(int argc, char **argv)
     }
     hil_clock_t *clk = hil_clock_create(node, cli.clock, &err);
     if (!clk || hil_node_subscribe(node, "PLANT_TRUTH", HIL_MSG(hil_plant_truth_t), on_truth, &a) != 0 ||
-        hil_node_subscribe_flags(node, "RIG_RESET", HIL_MSG(hil_rig_fault_t), HIL_SUB_NO_SEQ_CHECK, on_reset, &a) != 0) {
+        hil_node_subscribe_flags(node, "RIG_RESET", HIL_MSG(hil_rig_fault_t), HIL_SUB_NO_SEQ_CHECK, on_reset, &a) !=
+            0) {
         fprintf(stderr, "%s: %s\n", name, err ? err->message : "cannot subscribe");
         if (clk)
             hil_clock_destroy(clk);

@@ -101,7 +101,8 @@ rig_truth_reject_t rig_set_truth(rig_t *rig, const rig_truth_t *tr)
     for (size_t i = 0; i < sizeof v / sizeof v[0]; i++)
         if (!isfinite(v[i]))
             rej = RIG_TRUTH_NONFINITE;
-    if (rej == RIG_TRUTH_OK && (fabs(hil_quat_norm(tr->q_IE) - 1.0) > 1e-6 || fabs(hil_quat_norm(tr->q_IT) - 1.0) > 1e-6))
+    if (rej == RIG_TRUTH_OK &&
+        (fabs(hil_quat_norm(tr->q_IE) - 1.0) > 1e-6 || fabs(hil_quat_norm(tr->q_IT) - 1.0) > 1e-6))
         rej = RIG_TRUTH_NONUNIT;
     if (rej == RIG_TRUTH_OK && rig->have_truth && tr->utime <= rig->truth.utime)
         rej = RIG_TRUTH_REORDER;

@@ -21,7 +21,8 @@ static hil_xform_t rel_GE(const rig_script_t *s, double t)
     hil_vec3_t p0 = hil_v3(0.55, 0.04, -0.03), p1 = hil_v3(0.05, 0.0, 0.0);
     hil_vec3_t axis = hil_v3_normalize(hil_v3(0.3, -0.5, 0.8));
     double angle = (1.0 - sm) * 15.0 * M_PI / 180.0;
-    return hil_xform(hil_quat_to_mat3(hil_quat_from_axis_angle(axis, angle)), hil_v3_add(p0, hil_v3_scale(hil_v3_sub(p1, p0), sm)));
+    return hil_xform(hil_quat_to_mat3(hil_quat_from_axis_angle(axis, angle)),
+                     hil_v3_add(p0, hil_v3_scale(hil_v3_sub(p1, p0), sm)));
 }
 
 static void poses(const rig_script_t *s, double t, hil_xform_t *T_IE, hil_xform_t *T_IT)

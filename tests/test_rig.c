@@ -233,7 +233,8 @@ START_TEST(test_servo_limits)
     rig_robot_t r = test_robot();
     rng_seed(23);
     for (int order = 0; order <= 2; order++) {
-        rig_servo_config_t c = {.cycle = 0.004, .delay = 0.004, .order = order, .tau = 0.01, .omega_n = 60, .zeta = 0.7};
+        rig_servo_config_t c = {
+            .cycle = 0.004, .delay = 0.004, .order = order, .tau = 0.01, .omega_n = 60, .zeta = 0.7};
         double q0[6] = {0};
         rig_servo_t s;
         rig_servo_init(&s, &c, &r, q0);

@@ -45,7 +45,8 @@ static inline void sup_load_default(rig_config_t *cfg)
     const char *r = getenv("HIL_ROOT");
     r = r && *r ? r : ".";
     char *ri = g_build_filename(r, "config/rig/rig.ini", NULL), *ro = g_build_filename(r, "config/rig/kr16.ini", NULL);
-    char *fr = g_build_filename(r, "config/frames.ini", NULL), *sc = g_build_filename(r, "config/scenario/paper.ini", NULL);
+    char *fr = g_build_filename(r, "config/frames.ini", NULL);
+    char *sc = g_build_filename(r, "config/scenario/paper.ini", NULL);
     GError *err = NULL;
     int rc = rig_config_load(ri, ro, fr, sc, cfg, &err);
     if (rc != 0) {
