@@ -276,6 +276,58 @@ START_TEST(test_live)
 }
 END_TEST
 
+/* Lockstep with the plant: two runs give byte-identical RIG_STATE and robot
+ * states, one every 4 ms of simulated time. */
+static void run_lockstep(int port, long count[3], char digest[3][65])
+{
+    static const char *const ch[3] = {"RIG_STATE", "ROBOT_A_STATE", "ROBOT_B_STATE"};
+    char *url = tp_url(port);
+    char *dir = tp_dir_new("hil-test-rig");
+    tp_recorder_t rec;
+    tp_recorder_start(&rec, url, "RIG_STATE|ROBOT_._STATE");
+    char url_arg[128], robot[600], scen[600], fa[4][600], ini[600];
+    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
+    g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
+    g_snprintf(scen, sizeof scen, "--scenario=%s/config/scenario/paper.ini", tp_root());
+    g_snprintf(ini, sizeof ini, "%s/config/rig/rig.ini", tp_root());
+    file_args(fa, ini);
+    const char *plant[] = {"--clock=lockstep", robot, scen, url_arg, NULL};
+    const char *rig[] = {"--clock=lockstep", fa[0], fa[1], fa[2], fa[3], url_arg, NULL};
+    const char *clk[] = {"--participants=hil-plant,hil-rig", "--duration=3", "--timeout=20", url_arg, NULL};
+    pid_t pp = tp_spawn(dir, "plant", "hil-plant", plant), pr = tp_spawn(dir, "rig", "hil-rig", rig);
+    pid_t master = tp_spawn(dir, "clock", "hil-clock", clk);
+    ck_assert_int_eq(tp_wait(master, 120 * 1000000LL, rec.lcm), 0);
+    ck_assert_int_eq(tp_wait(pp, 20 * 1000000LL, rec.lcm), 0);
+    ck_assert_int_eq(tp_wait(pr, 20 * 1000000LL, rec.lcm), 0);
+    char *out = tp_read(dir, "rig", "out");
+    ck_assert_msg(strstr(out, "rig_margin robot A joint_limit_deg") != NULL, "%s", out);
+    g_free(out);
+    char *err = tp_read(dir, "rig", "err");
+    ck_assert_msg(strstr(err, "fault") == NULL, "%s", err);
+    g_free(err);
+    tp_recorder_stop(&rec, 300);
+    for (int i = 0; i < 3; i++)
+        count[i] = tp_recorder_result(&rec, ch[i], digest[i]);
+    tp_recorder_free(&rec);
+    tp_dir_remove(dir);
+    g_free(url);
+}
+
+START_TEST(test_lockstep_repeatable)
+{
+    long n1[3], n2[3];
+    char d1[3][65], d2[3][65];
+    run_lockstep(5, n1, d1);
+    run_lockstep(6, n2, d2);
+    for (int i = 0; i < 3; i++) {
+        ck_assert_int_ge(n1[i], 740); /* 3 s / 4 ms */
+        ck_assert_int_le(n1[i], 760);
+        ck_assert_int_eq(n1[i], n2[i]);
+        ck_assert_str_eq(d1[i], d2[i]);
+    }
+}
+END_TEST
+
 static Suite *suite(void)
 {
     Suite *s = suite_create("rig_proc");
@@ -284,6 +336,7 @@ static Suite *suite(void)
     tcase_add_test(tc, test_bad_config_and_cli);
     tcase_add_test(tc, test_script_margins_and_picture);
     tcase_add_test(tc, test_live);
+    tcase_add_test(tc, test_lockstep_repeatable);
     suite_add_tcase(s, tc);
     return s;
 }
