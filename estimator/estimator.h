@@ -118,17 +118,18 @@ typedef struct est_estimate {
     double gamma;       /* 1/kg, -1/M (Eq. 7) */
     double m0;          /* kg, -1/gamma - M_m (Eq. 59) */
     hil_vec3_t b0_B;    /* m, carrier centroid to joint 1, in B */
-    double sigma_gamma; /* 1/kg, Cramer-Rao 1 sigma of the data used (see above) */
+    double sigma_gamma; /* 1/kg, Cramer-Rao 1 sigma of the data used (see above); < 0: not available yet */
     double sigma_m0;    /* kg */
     double sigma_b0_B[3]; /* m, per axis of B */
     double cond_A;      /* condition number of the equilibrated normal matrix (unit-free) */
     double cond_A_raw;  /* condition number of A as in Eq. 55 (mixed units) */
-    double bound_abs;   /* Eq. A8: bound on ||delta X||, X the method's parameter vector (mixed units) */
-    double bound_rel;   /* Eq. A9: bound on ||delta X|| / ||X|| */
+    double bound_rel;   /* Eq. A9: bound on ||delta X|| / ||X|| (equilibrated X, see estimator.c) */
+    double bound_m0;    /* kg, Eq. A8 carried to |m0 error| */
+    double bound_b0;    /* m, Eq. A8 carried to |b0 error| (vector norm) */
     double residual;    /* m/s (PAPER, RLS) or m (INTEGRAL): RMS residual per axis of the solve */
     int n_samples;      /* samples in the data of the solve */
     double window_s;    /* s, time spanned by those samples */
-    double carrier_rot_rad; /* rad, largest carrier rotation between two samples of the data */
+    double carrier_rot_rad; /* rad, largest carrier rotation of the data relative to its first sample */
 } est_estimate_t;
 
 typedef struct est est_t;
@@ -136,12 +137,17 @@ typedef struct est est_t;
 /* The values of config/estimator.ini's defaults (documented there). */
 void est_config_default(est_config_t *cfg);
 
-/* Read group `group` (e.g. "estimator") of an open config: method (paper |
- * rls | integral), window_s, update_period_s, gn_iterations, forgetting,
- * cond_max, min_samples, sigma_camera, sigma_gyro, bound_k_sigma, v_t,
- * m0_min, m0_max, b0_max, dP_max, omega0_max, gap_max_s. Every key is
- * required. -1 with *err set to one line FILE:LINE: [group] key: ... */
-int est_config_load(hil_config_t *cfg, const char *group, est_config_t *out, GError **err);
+/* Read the settings of `method` from an open config/estimator.ini: the
+ * common keys of [estimator] (sigma_camera, sigma_gyro, bound_k_sigma, v_t,
+ * m0_min, m0_max, b0_max, dP_max, omega0_max, gap_max_s; method is checked
+ * too) and the method's own group: [paper] window_s, gn_iterations; [rls]
+ * forgetting; [integral] window_s; each with update_period_s, cond_max,
+ * min_samples. Every key is required. -1 with *err set to one line
+ * FILE:LINE: [group] key: ... */
+int est_config_load(hil_config_t *cfg, est_method_t method, est_config_t *out, GError **err);
+
+/* [estimator] method: the method whose estimate the controller uses. */
+int est_config_method_in_use(hil_config_t *cfg, est_method_t *method, GError **err);
 
 /* A new estimator starting from the nominal values m0_nom, b0_nom_B
  * (Eq. 58). Only the arm of *robot is used (m[1..n], a, b[1..n], k): the
@@ -209,19 +215,23 @@ int est_sample_from_measurements(const hil_robot_t *robot, const est_frames_t *f
 /* ---- identification manoeuvre ------------------------------------------------ */
 
 /* A joint-rate excitation that raises the information on m0 and b0: joint i
- * follows theta_dot_i = amp_frac_i * theta_dot_max_i * sin(2 pi (t - t_start) / period_i)
- * for t in [t_start, t_start + duration] (a whole number of periods returns
- * each joint to where it started), zero outside. */
+ * follows theta_dot_i = amp_frac_i * theta_dot_max_i * sat(sharpness * sin(2 pi (t - t_start) / period_i))
+ * (sat clips to [-1, 1]: sharpness 1 is a sine, larger sweeps at the rate
+ * limit most of the time) for t in [t_start, t_start + duration], zero
+ * outside. The waveform is odd about each half period, so a whole number
+ * of periods returns each joint to where it started; the sign of amp_frac
+ * picks the first direction (away from a near joint limit). */
 typedef struct est_excite {
     int enabled;
     double t_start_s;          /* s */
     double duration_s;         /* s */
-    double amp_frac[HIL_NJ];   /* fraction of each joint's rate limit, in [0, 1] */
+    double amp_frac[HIL_NJ];   /* signed fraction of each joint's rate limit, in [-1, 1] */
     double period_s[HIL_NJ];   /* s, > 0 */
+    double sharpness;          /* >= 1 */
 } est_excite_t;
 
 /* Read group `group` (e.g. "excitation"): enabled, t_start, duration,
- * amp_frac (6), period (6). -1 with *err. */
+ * amp_frac (6), period (6), sharpness. -1 with *err. */
 int est_excite_load(hil_config_t *cfg, const char *group, est_excite_t *out, GError **err);
 
 /* The excitation rates at time t into theta_dot[robot->n] (zeros when off

@@ -1,0 +1,1101 @@
+/* The mass-property estimator (estimator.h): the paper's windowed,
+ * linearised least squares (Li, Wang, Liu 2016, Eq. 38-58, Appendix A), an
+ * exact RLS on the linear form of Eq. 27, and the position-level form.
+ *
+ * Regressors, per sample k (every vector in I, R = R_IB):
+ *   velocity level, y = v_e - v_eo - omega0 x L_1e   (Eq. 27 rearranged)
+ *     RLS:   y = gamma u + omega0~ R c_B,  u = v_ec + omega0 x L_hat_1e
+ *     PAPER: v_e - f(gamma_tem, b0_tem) = v_hat(b0_tem) dgamma
+ *                                        + omega_hat(gamma_tem)~ R db0_B   (Eq. 48-49)
+ *   position level (Eq. 8 + Eq. 9: P_e = r_g + L_1e + gamma L_hat_1e + (1 + gamma M_m) b0):
+ *     y = -Delta P + v_t (t - t0) - L_1e = gamma L_hat_1e + R c_B + d,  d = r_g - P_G(t0)
+ * The integrals of Eq. 50-56 are sums over the samples (uniform camera
+ * rate), which scales A and B alike and leaves X, cond(A) and Eq. A9 as they are.
+ */
+#include "estimator/estimator.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common/hil_linalg.h"
+#include "common/hil_model.h"
+
+#define NPV 4 /* velocity-level parameters (gamma, c_B or dgamma, db0_B) */
+#define NPP 7 /* position-level parameters (gamma, c_B, d) */
+
+/* One accepted sample with the model quantities that do not depend on the
+ * mass properties (L_ie and L_hat_ie for i >= 1 do not, hil_model.h). */
+typedef struct est_pt {
+    double t;
+    hil_quat_t q_IB;
+    hil_mat3_t R_IB;
+    hil_vec3_t omega0, dP, L_1e, L_hat_1e, v_eo, v_ec;
+    int has_v_e;
+    hil_vec3_t v_e;
+} est_pt_t;
+
+/* Normal equations A X = B of an n-parameter least squares, with y^T y. */
+typedef struct est_normal {
+    int n;
+    double A[NPP * NPP];
+    double B[NPP];
+    double yy;
+    int rows; /* samples (3 rows each) */
+    /* Appendix A: variances of the first-order noise terms of each entry of A and B */
+    double varA[NPP * NPP];
+    double varB[NPP];
+} est_normal_t;
+
+struct est {
+    est_config_t cfg;
+    hil_robot_t robot;
+    double M_m;
+    double gamma_nom;
+    hil_vec3_t b0_nom_B;
+
+    /* current estimate; for PAPER also the temporary estimates of Eq. 40 */
+    double gamma;
+    hil_vec3_t b0_B;
+    est_estimate_t last;
+
+    /* accepted samples: all within the window (PAPER, windowed INTEGRAL), else the last 5 */
+    est_pt_t *pts;
+    int npts, cap;
+    double t0; /* time of the first accepted sample: origin of v_t (t - t0) */
+    /* position-level regressor of the first sample: later rows are taken
+     * relative to it (a change of the nuisance d only), which keeps the sums small */
+    double Phi_ref[3 * NPP], y_ref[3];
+    int have_t0;
+    double t_last_solve;
+    int have_solve;
+
+    /* running sums for the history methods (RLS, INTEGRAL with window 0) */
+    est_normal_t run;     /* the method's own normal equations */
+    est_normal_t run_pos; /* position-level information for the Cramer-Rao bound */
+    double run_t_first;   /* time of the oldest sample in the sums */
+    hil_quat_t q_first;   /* attitude of the oldest sample in the data */
+    double rot_max;       /* largest rotation from q_first over the history */
+
+    unsigned long skipped[EST_SKIP_COUNT];
+};
+
+/* ---- small helpers --------------------------------------------------------- */
+
+static void normal_init(est_normal_t *ne, int n)
+{
+    memset(ne, 0, sizeof *ne);
+    ne->n = n;
+}
+
+static void normal_scale(est_normal_t *ne, double lambda)
+{
+    for (int i = 0; i < ne->n * ne->n; i++)
+        ne->A[i] *= lambda;
+    for (int i = 0; i < ne->n; i++)
+        ne->B[i] *= lambda;
+    ne->yy *= lambda;
+    for (int i = 0; i < ne->n * ne->n; i++)
+        ne->varA[i] *= lambda * lambda;
+    for (int i = 0; i < ne->n; i++)
+        ne->varB[i] *= lambda * lambda;
+}
+
+/* Add one 3-row block: Phi (3 x n, row-major), y (3). */
+static void normal_add(est_normal_t *ne, const double *Phi, const double *y)
+{
+    int n = ne->n;
+    for (int r = 0; r < 3; r++) {
+        const double *row = Phi + r * n;
+        for (int i = 0; i < n; i++) {
+            for (int j = 0; j < n; j++)
+                ne->A[i * n + j] += row[i] * row[j];
+            ne->B[i] += row[i] * y[r];
+        }
+        ne->yy += y[r] * y[r];
+    }
+    ne->rows++;
+}
+
+static double mat_norm2(int n, const double *A)
+{
+    double s[NPP];
+    if (hil_la_singular_values(n, n, A, s) != 0)
+        return NAN;
+    return s[0];
+}
+
+/* Solve the equilibrated system D A D z = D B, X = D z (D = diag(A_ii^-1/2)),
+ * so that the units of the parameters do not enter cond(A). */
+static int solve_equilibrated(int n, const double *A, const double *B, double *X, double *cond_eq, double *cond_raw)
+{
+    double D[NPP], As[NPP * NPP], Bs[NPP], z[NPP];
+    for (int i = 0; i < n; i++) {
+        double a = A[i * n + i];
+        if (!(a > 0.0) || !isfinite(a)) {
+            *cond_eq = INFINITY;
+            *cond_raw = INFINITY;
+            return -1;
+        }
+        D[i] = 1.0 / sqrt(a);
+    }
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++)
+            As[i * n + j] = D[i] * A[i * n + j] * D[j];
+        Bs[i] = D[i] * B[i];
+    }
+    *cond_eq = hil_la_cond(n, n, As);
+    *cond_raw = hil_la_cond(n, n, A);
+    if (!isfinite(*cond_eq))
+        return -1;
+    if (hil_la_solve(n, As, Bs, z) != 0)
+        return -1;
+    for (int i = 0; i < n; i++)
+        X[i] = D[i] * z[i];
+    return 0;
+}
+
+/* The inverse of the equilibrated A, unequilibrated: A^-1. */
+static int invert_equilibrated(int n, const double *A, double *Ainv)
+{
+    double D[NPP], As[NPP * NPP], e[NPP], col[NPP];
+    for (int i = 0; i < n; i++) {
+        double a = A[i * n + i];
+        if (!(a > 0.0) || !isfinite(a))
+            return -1;
+        D[i] = 1.0 / sqrt(a);
+    }
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++)
+            As[i * n + j] = D[i] * A[i * n + j] * D[j];
+    for (int c = 0; c < n; c++) {
+        for (int i = 0; i < n; i++)
+            e[i] = (i == c);
+        if (hil_la_solve(n, As, e, col) != 0)
+            return -1;
+        for (int r = 0; r < n; r++)
+            Ainv[r * n + c] = D[r] * col[r] * D[c];
+    }
+    return 0;
+}
+
+static void put_col(double *Phi, int n, int c, hil_vec3_t v)
+{
+    Phi[0 * n + c] = v.x;
+    Phi[1 * n + c] = v.y;
+    Phi[2 * n + c] = v.z;
+}
+
+static void put_mat(double *Phi, int n, int c, hil_mat3_t M)
+{
+    for (int r = 0; r < 3; r++)
+        for (int j = 0; j < 3; j++)
+            Phi[r * n + c + j] = M.m[r][j];
+}
+
+/* Camera noise sig (per axis of y) on one 3-row block: var(B_a) += sig^2 sum_r Phi_ra^2. */
+static void var_camera(est_normal_t *ne, const double *Phi, double sig)
+{
+    for (int a = 0; a < ne->n; a++)
+        for (int r = 0; r < 3; r++)
+            ne->varB[a] += sig * sig * Phi[r * ne->n + a] * Phi[r * ne->n + a];
+}
+
+/* ---- regressors -------------------------------------------------------------- */
+
+/* Position level: Phi = [L_hat_1e, R_IB, E] (3 x 7), y = -Delta P + v_t (t - t0) - L_1e. */
+static void row_pos_abs(const est_t *est, const est_pt_t *p, double *Phi, double *y)
+{
+    put_col(Phi, NPP, 0, p->L_hat_1e);
+    put_mat(Phi, NPP, 1, p->R_IB);
+    put_mat(Phi, NPP, 4, hil_m3_identity());
+    hil_vec3_t yy = hil_v3_sub(hil_v3_axpy(hil_v3_neg(p->dP), p->t - est->t0, est->cfg.v_t_I), p->L_1e);
+    hil_v3_store(yy, y);
+}
+
+/* The same relative to the first sample: [L_hat_1e - L_hat_1e(t0), R_IB - R_IB(t0), E],
+ * y - y(t0); the offset becomes d' = d + L_hat_1e(t0) gamma + R_IB(t0) c_B - y(t0). */
+static void row_pos(const est_t *est, const est_pt_t *p, double *Phi, double *y)
+{
+    row_pos_abs(est, p, Phi, y);
+    for (int r = 0; r < 3; r++) {
+        for (int c = 0; c < 4; c++)
+            Phi[r * NPP + c] -= est->Phi_ref[r * NPP + c];
+        y[r] -= est->y_ref[r];
+    }
+}
+
+/* Velocity level for RLS at carrier rate w: Phi = [u, w~ R_IB], y = v_e - v_eo - w x L_1e. */
+static void row_rls(const est_pt_t *p, hil_vec3_t w, hil_vec3_t v_e, double *Phi, double *y)
+{
+    hil_vec3_t u = hil_v3_add(p->v_ec, hil_v3_cross(w, p->L_hat_1e));
+    put_col(Phi, NPV, 0, u);
+    put_mat(Phi, NPV, 1, hil_m3_mul(hil_m3_skew(w), p->R_IB));
+    hil_v3_store(hil_v3_sub(hil_v3_sub(v_e, p->v_eo), hil_v3_cross(w, p->L_1e)), y);
+}
+
+/* Velocity level for the paper at carrier rate w, linearised about
+ * (gamma_tem, b0_tem_B): Phi = [v_hat(b0_tem) (Eq. 43), omega_hat(gamma_tem)~ R_IB (Eq. 46-47)],
+ * y = v_e - v_e_tem with v_e_tem = f(gamma_tem, b0_tem) of Eq. 27 (Eq. 49). */
+static void row_paper(const est_t *est, const est_pt_t *p, hil_vec3_t w, hil_vec3_t v_e, double gamma_tem,
+                      hil_vec3_t b0_tem_B, double *Phi, double *y)
+{
+    hil_vec3_t b0_I = hil_m3_mul_v(p->R_IB, b0_tem_B);
+    hil_vec3_t u = hil_v3_add(p->v_ec, hil_v3_cross(w, p->L_hat_1e));
+    hil_vec3_t v_hat = hil_v3_add(u, hil_v3_scale(hil_v3_cross(w, b0_I), est->M_m));  /* Eq. 43 */
+    hil_vec3_t omega_hat = hil_v3_scale(w, 1.0 + est->M_m * gamma_tem);                  /* Eq. 46 */
+    put_col(Phi, NPV, 0, v_hat);
+    put_mat(Phi, NPV, 1, hil_m3_mul(hil_m3_skew(omega_hat), p->R_IB));
+    /* Eq. 27 at the temporary estimates */
+    hil_vec3_t f = hil_v3_add(hil_v3_add(p->v_eo, hil_v3_cross(w, p->L_1e)), hil_v3_scale(u, gamma_tem));
+    f = hil_v3_add(f, hil_v3_scale(hil_v3_cross(w, b0_I), 1.0 + gamma_tem * est->M_m));
+    hil_v3_store(hil_v3_sub(v_e, f), y);
+}
+
+/* Velocity of sample i: given (has_v_e), or Eq. 30 with dDelta P/dt by
+ * the five-point central difference over samples i-2..i+2 (fourth order:
+ * at 4 Hz the three-point one's (w h)^2 / 6 error biased m0 by tens of kg,
+ * docs/ESTIMATOR.md); noise std of that velocity per axis in *sig_v. 0 when
+ * it cannot be formed (end of data, a gap, uneven spacing). */
+static int velocity_at(const est_t *est, const est_pt_t *pts, int n, int i, hil_vec3_t *v_e, double *sig_v)
+{
+    const est_pt_t *p = &pts[i];
+    if (p->has_v_e) {
+        *v_e = p->v_e;
+        *sig_v = 0.0;
+        return 1;
+    }
+    if (i < 2 || i + 2 >= n)
+        return 0;
+    double h = (pts[i + 2].t - pts[i - 2].t) / 4.0;
+    for (int k = i - 2; k < i + 2; k++) {
+        double d = pts[k + 1].t - pts[k].t;
+        if (d > est->cfg.gap_max_s || fabs(d - h) > 0.1 * h)
+            return 0;
+    }
+    hil_vec3_t d = hil_v3_scale(hil_v3_sub(pts[i - 2].dP, pts[i + 2].dP), 1.0);
+    d = hil_v3_axpy(d, 8.0, hil_v3_sub(pts[i + 1].dP, pts[i - 1].dP));
+    /* Eq. 30: v_e = -dDelta P/dt + v_t */
+    *v_e = hil_v3_add(hil_v3_scale(d, -1.0 / (12.0 * h)), est->cfg.v_t_I);
+    *sig_v = est->cfg.sigma_camera_m * sqrt(130.0) / (12.0 * h);
+    return 1;
+}
+
+/* Squared first-order noise terms of one velocity-level block for
+ * Appendix A: dA = dPhi^T Phi + Phi^T dPhi and dB = dPhi^T y + Phi^T dy for
+ * a gyro error on each axis (Phi and y are affine in omega0, so
+ * dPhi = Phi(w + e_j) - Phi(w) exactly), and dB = Phi^T e_j for a velocity
+ * error on each axis (Eq. A11-A15 to first order). */
+static void appendix_a_terms(const est_t *est, const est_pt_t *p, hil_vec3_t v_e, double sig_v, double gamma_tem,
+                             hil_vec3_t b0_tem_B, est_normal_t *ne)
+{
+    double Phi[3 * NPV], y[3], Phi1[3 * NPV], y1[3];
+    int paper = est->cfg.method == EST_METHOD_PAPER;
+    if (paper)
+        row_paper(est, p, p->omega0, v_e, gamma_tem, b0_tem_B, Phi, y);
+    else
+        row_rls(p, p->omega0, v_e, Phi, y);
+    double sg2 = est->cfg.sigma_gyro_rad_s * est->cfg.sigma_gyro_rad_s;
+    for (int j = 0; j < 3; j++) {
+        hil_vec3_t w = p->omega0;
+        if (j == 0)
+            w.x += 1.0;
+        else if (j == 1)
+            w.y += 1.0;
+        else
+            w.z += 1.0;
+        if (paper)
+            row_paper(est, p, w, v_e, gamma_tem, b0_tem_B, Phi1, y1);
+        else
+            row_rls(p, w, v_e, Phi1, y1);
+        double dPhi[3 * NPV], dy[3], dA[NPV * NPV], dB[NPV];
+        for (int i = 0; i < 3 * NPV; i++)
+            dPhi[i] = Phi1[i] - Phi[i];
+        for (int i = 0; i < 3; i++)
+            dy[i] = y1[i] - y[i];
+        for (int a = 0; a < NPV; a++) {
+            dB[a] = 0.0;
+            for (int b = 0; b < NPV; b++) {
+                double s = 0.0;
+                for (int r = 0; r < 3; r++)
+                    s += dPhi[r * NPV + a] * Phi[r * NPV + b] + Phi[r * NPV + a] * dPhi[r * NPV + b];
+                dA[a * NPV + b] = s;
+            }
+            for (int r = 0; r < 3; r++)
+                dB[a] += dPhi[r * NPV + a] * y[r] + Phi[r * NPV + a] * dy[r];
+        }
+        for (int a = 0; a < NPV * NPV; a++)
+            ne->varA[a] += sg2 * dA[a] * dA[a];
+        for (int a = 0; a < NPV; a++)
+            ne->varB[a] += sg2 * dB[a] * dB[a];
+    }
+    var_camera(ne, Phi, sig_v);
+}
+
+/* ---- the estimate's own uncertainty ---------------------------------------------- */
+
+/* Cramer-Rao bound of (gamma, c_B) from the position-level information F
+ * (already divided by sigma^2), carried to (m0, b0_B) at (gamma, b0_B). */
+static void fill_sigmas(const est_t *est, const est_normal_t *F, double gamma, hil_vec3_t b0_B, est_estimate_t *out)
+{
+    double Finv[NPP * NPP];
+    out->sigma_gamma = out->sigma_m0 = -1.0;
+    for (int i = 0; i < 3; i++)
+        out->sigma_b0_B[i] = -1.0;
+    if (F->rows < 3 || invert_equilibrated(NPP, F->A, Finv) != 0)
+        return;
+    double s = 1.0 + gamma * est->M_m; /* m0 / M */
+    double c[3] = {s * b0_B.x, s * b0_B.y, s * b0_B.z};
+    /* G = d(m0, b0_B) / d(gamma, c_B): m0 = -1/gamma - M_m, b0 = c / (1 + gamma M_m) */
+    double G[4][4] = {{0}};
+    G[0][0] = 1.0 / (gamma * gamma);
+    for (int i = 0; i < 3; i++) {
+        G[1 + i][0] = -est->M_m * c[i] / (s * s);
+        G[1 + i][1 + i] = 1.0 / s;
+    }
+    double C[4][4];
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 4; j++) {
+            double v = 0.0;
+            for (int a = 0; a < 4; a++)
+                for (int b = 0; b < 4; b++)
+                    v += G[i][a] * Finv[a * NPP + b] * G[j][b];
+            C[i][j] = v;
+        }
+    out->sigma_gamma = sqrt(fmax(Finv[0], 0.0));
+    out->sigma_m0 = sqrt(fmax(C[0][0], 0.0));
+    for (int i = 0; i < 3; i++)
+        out->sigma_b0_B[i] = sqrt(fmax(C[1 + i][1 + i], 0.0));
+}
+
+/* Eq. A8-A10 for A X = B, applied to the equilibrated system
+ * (D A D) z = D B, z = D^-1 X, D = diag(A_ii^-1/2), so that the norms do
+ * not add 1/kg to m; epsilon_A, epsilon_B are k_sigma times the expected
+ * Frobenius norms of the first-order noise terms (varA, varB). The bound on
+ * ||delta z|| gives |delta X_i| <= D_i ||delta z||, carried to m0 and b0:
+ * X = (dgamma, db0_B) for the paper, (gamma, c_B[, d]) for the others. */
+static void appendix_a_bound(const est_t *est, const est_normal_t *ne, const double *X, double gamma,
+                             hil_vec3_t b0_B, est_estimate_t *out)
+{
+    int n = ne->n;
+    double D[NPP], As[NPP * NPP], Asinv[NPP * NPP], Bs[NPP], z[NPP];
+    out->bound_rel = out->bound_m0 = out->bound_b0 = INFINITY;
+    for (int i = 0; i < n; i++) {
+        if (!(ne->A[i * n + i] > 0.0))
+            return;
+        D[i] = 1.0 / sqrt(ne->A[i * n + i]);
+    }
+    double eA2 = 0.0, eB2 = 0.0;
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++) {
+            As[i * n + j] = D[i] * ne->A[i * n + j] * D[j];
+            eA2 += D[i] * D[i] * D[j] * D[j] * ne->varA[i * n + j];
+        }
+        Bs[i] = D[i] * ne->B[i];
+        z[i] = X[i] / D[i];
+        eB2 += D[i] * D[i] * ne->varB[i];
+    }
+    double k = est->cfg.bound_k_sigma, epsA = k * sqrt(eA2), epsB = k * sqrt(eB2);
+    if (invert_equilibrated(n, As, Asinv) != 0)
+        return;
+    double nr2 = 0.0, nz2 = 0.0, nB2 = 0.0;
+    for (int i = 0; i < n; i++) {
+        double r = Bs[i]; /* r = B - A X (Eq. A10) */
+        for (int j = 0; j < n; j++)
+            r -= As[i * n + j] * z[j];
+        nr2 += r * r;
+        nz2 += z[i] * z[i];
+        nB2 += Bs[i] * Bs[i];
+    }
+    double nAinv = mat_norm2(n, Asinv), nA = mat_norm2(n, As);
+    double nr = sqrt(nr2), nz = sqrt(nz2), nB = sqrt(nB2);
+    /* Eq. A8 (second-order terms N_1eps dropped) */
+    double dz = nAinv * nAinv * nr * epsA + nAinv * (nz * epsA + epsB);
+    /* Eq. A9 with Eq. A10 */
+    if (nz > 0.0 && nA > 0.0 && nB > 0.0) {
+        double kappa = nAinv * nA, zeta = nr / (nA * nz), gam = nB / (nA * nz);
+        out->bound_rel = kappa * kappa * (epsA / nA) * zeta + kappa * (epsA / nA + (epsB / nB) * gam);
+    }
+    double dgamma = D[0] * dz;
+    double dv = sqrt(D[1] * D[1] + D[2] * D[2] + D[3] * D[3]) * dz;
+    out->bound_m0 = dgamma / (gamma * gamma); /* m0 = -1/gamma - M_m */
+    if (est->cfg.method == EST_METHOD_PAPER) {
+        out->bound_b0 = dv;
+    } else {
+        double s = 1.0 + gamma * est->M_m; /* b0 = c / s */
+        out->bound_b0 = dv / fabs(s) + s * hil_v3_norm(b0_B) * est->M_m * dgamma / (s * s);
+    }
+}
+
+/* ---- configuration -------------------------------------------------------------- */
+
+void est_config_default(est_config_t *cfg)
+{
+    memset(cfg, 0, sizeof *cfg);
+    cfg->method = EST_METHOD_INTEGRAL;
+    cfg->window_s = 0.0;
+    cfg->update_period_s = 0.0;
+    cfg->gn_iterations = 1;
+    cfg->forgetting = 1.0;
+    cfg->cond_max = 1e8;
+    cfg->min_samples = 20;
+    cfg->sigma_camera_m = 1e-3;
+    cfg->sigma_gyro_rad_s = 3e-5;
+    cfg->bound_k_sigma = 3.0;
+    cfg->v_t_I = hil_v3_zero();
+    cfg->m0_min = 100.0;
+    cfg->m0_max = 5000.0;
+    cfg->b0_max = 5.0;
+    cfg->dP_max = 5.0;
+    cfg->omega0_max = 0.5;
+    cfg->gap_max_s = 1.0;
+}
+
+int est_config_check(const est_config_t *cfg, const char **why)
+{
+    const char *w = NULL;
+    if (!cfg)
+        w = "no config";
+    else if (cfg->method < 0 || cfg->method >= EST_NMETHODS)
+        w = "method";
+    else if (!(cfg->window_s >= 0.0) || !isfinite(cfg->window_s) ||
+             (cfg->method == EST_METHOD_PAPER && !(cfg->window_s > 0.0)))
+        w = "window_s (> 0 for the paper's method)";
+    else if (!(cfg->update_period_s >= 0.0) || !isfinite(cfg->update_period_s))
+        w = "update_period_s";
+    else if (cfg->gn_iterations < 1 || cfg->gn_iterations > 50)
+        w = "gn_iterations";
+    else if (!(cfg->forgetting > 0.0 && cfg->forgetting <= 1.0))
+        w = "forgetting";
+    else if (!(cfg->cond_max > 1.0))
+        w = "cond_max";
+    else if (cfg->min_samples < 3)
+        w = "min_samples";
+    else if (!(cfg->sigma_camera_m > 0.0) || !isfinite(cfg->sigma_camera_m))
+        w = "sigma_camera";
+    else if (!(cfg->sigma_gyro_rad_s >= 0.0) || !isfinite(cfg->sigma_gyro_rad_s))
+        w = "sigma_gyro";
+    else if (!(cfg->bound_k_sigma > 0.0) || !isfinite(cfg->bound_k_sigma))
+        w = "bound_k_sigma";
+    else if (!hil_v3_isfinite(cfg->v_t_I))
+        w = "v_t";
+    else if (!(cfg->m0_min > 0.0 && cfg->m0_max > cfg->m0_min) || !isfinite(cfg->m0_max))
+        w = "m0_min, m0_max";
+    else if (!(cfg->b0_max > 0.0) || !(cfg->dP_max > 0.0) || !(cfg->omega0_max > 0.0) || !(cfg->gap_max_s > 0.0))
+        w = "b0_max, dP_max, omega0_max, gap_max_s";
+    if (why)
+        *why = w;
+    return w ? EST_EINVAL : 0;
+}
+
+int est_config_method_in_use(hil_config_t *cfg, est_method_t *method, GError **err)
+{
+    const char *m = NULL;
+    if (hil_config_get_string(cfg, "estimator", "method", &m, err) != 0)
+        return -1;
+    int mi = est_method_from_name(m);
+    if (mi < 0)
+        return hil_config_error_value(cfg, "estimator", "method", "paper, rls or integral", err);
+    *method = (est_method_t)mi;
+    return 0;
+}
+
+int est_config_load(hil_config_t *cfg, est_method_t method, est_config_t *out, GError **err)
+{
+    est_config_t c;
+    est_config_default(&c);
+    if (method < 0 || method >= EST_NMETHODS) {
+        g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "%s: no estimator method %d",
+                    hil_config_path(cfg), (int)method);
+        return -1;
+    }
+    c.method = method;
+    const char *E = "estimator", *G = est_method_name(method);
+    est_method_t in_use;
+    double v[3];
+    long it = 1, ms = 0;
+    if (est_config_method_in_use(cfg, &in_use, err) != 0 ||
+        hil_config_get_double_in(cfg, E, "sigma_camera", 1e-12, 1.0, &c.sigma_camera_m, err) != 0 ||
+        hil_config_get_double_in(cfg, E, "sigma_gyro", 0.0, 1.0, &c.sigma_gyro_rad_s, err) != 0 ||
+        hil_config_get_double_in(cfg, E, "bound_k_sigma", 1e-3, 100.0, &c.bound_k_sigma, err) != 0 ||
+        hil_config_get_doubles(cfg, E, "v_t", v, 3, err) != 0 ||
+        hil_config_get_double_in(cfg, E, "m0_min", 1e-3, 1e9, &c.m0_min, err) != 0 ||
+        hil_config_get_double_in(cfg, E, "m0_max", 1e-3, 1e9, &c.m0_max, err) != 0 ||
+        hil_config_get_double_in(cfg, E, "b0_max", 1e-6, 1e3, &c.b0_max, err) != 0 ||
+        hil_config_get_double_in(cfg, E, "dP_max", 1e-6, 1e3, &c.dP_max, err) != 0 ||
+        hil_config_get_double_in(cfg, E, "omega0_max", 1e-9, 1e3, &c.omega0_max, err) != 0 ||
+        hil_config_get_double_in(cfg, E, "gap_max_s", 1e-6, 1e6, &c.gap_max_s, err) != 0 ||
+        hil_config_get_double_in(cfg, G, "update_period_s", 0.0, 1e6, &c.update_period_s, err) != 0 ||
+        hil_config_get_double_in(cfg, G, "cond_max", 1.0 + 1e-9, 1e300, &c.cond_max, err) != 0 ||
+        hil_config_get_int_in(cfg, G, "min_samples", 3, 1000000, &ms, err) != 0)
+        return -1;
+    if (!isfinite(v[0]) || !isfinite(v[1]) || !isfinite(v[2]))
+        return hil_config_error_value(cfg, E, "v_t", "3 finite numbers (m/s)", err);
+    c.v_t_I = hil_v3_load(v);
+    c.min_samples = (int)ms;
+    if (!(c.m0_max > c.m0_min))
+        return hil_config_error_value(cfg, E, "m0_max", "a value above m0_min", err);
+    switch (method) {
+    case EST_METHOD_PAPER:
+        if (hil_config_get_double_in(cfg, G, "window_s", 1e-3, 1e6, &c.window_s, err) != 0 ||
+            hil_config_get_int_in(cfg, G, "gn_iterations", 1, 50, &it, err) != 0)
+            return -1;
+        break;
+    case EST_METHOD_RLS:
+        if (hil_config_get_double_in(cfg, G, "forgetting", 1e-6, 1.0, &c.forgetting, err) != 0)
+            return -1;
+        break;
+    case EST_METHOD_INTEGRAL:
+        if (hil_config_get_double_in(cfg, G, "window_s", 0.0, 1e6, &c.window_s, err) != 0)
+            return -1;
+        break;
+    }
+    c.gn_iterations = (int)it;
+    *out = c;
+    return 0;
+}
+
+/* ---- lifetime -------------------------------------------------------------------- */
+
+static int keeps_window(const est_config_t *c)
+{
+    return c->method == EST_METHOD_PAPER || (c->method == EST_METHOD_INTEGRAL && c->window_s > 0.0);
+}
+
+void est_reset(est_t *est)
+{
+    est->gamma = est->gamma_nom;
+    est->b0_B = est->b0_nom_B;
+    est->npts = 0;
+    est->have_t0 = 0;
+    est->have_solve = 0;
+    normal_init(&est->run, est->cfg.method == EST_METHOD_INTEGRAL ? NPP : NPV);
+    normal_init(&est->run_pos, NPP);
+    est->rot_max = 0.0;
+    memset(est->skipped, 0, sizeof est->skipped);
+    memset(&est->last, 0, sizeof est->last);
+    est_estimate_t *e = &est->last;
+    e->method = est->cfg.method;
+    e->status = EST_STATUS_NOMINAL;
+    e->gamma = est->gamma;
+    e->m0 = -1.0 / est->gamma - est->M_m;
+    e->b0_B = est->b0_B;
+    e->sigma_gamma = e->sigma_m0 = -1.0;
+    for (int i = 0; i < 3; i++)
+        e->sigma_b0_B[i] = -1.0;
+    e->cond_A = e->cond_A_raw = INFINITY;
+    e->bound_rel = e->bound_m0 = e->bound_b0 = INFINITY;
+}
+
+est_t *est_create(const est_config_t *cfg, const hil_robot_t *robot, double m0_nom, hil_vec3_t b0_nom_B)
+{
+    if (est_config_check(cfg, NULL) != 0 || !robot || robot->n < 1 || robot->n > HIL_NJ || !(m0_nom > 0.0) ||
+        !isfinite(m0_nom) || !hil_v3_isfinite(b0_nom_B))
+        return NULL;
+    est_t *est = calloc(1, sizeof *est);
+    if (!est)
+        return NULL;
+    est->cfg = *cfg;
+    est->robot = *robot;
+    est->M_m = hil_robot_arm_mass(robot);
+    est->gamma_nom = -1.0 / (m0_nom + est->M_m); /* Eq. 7, Eq. 4 */
+    est->b0_nom_B = b0_nom_B;
+    est_reset(est);
+    return est;
+}
+
+void est_destroy(est_t *est)
+{
+    if (!est)
+        return;
+    free(est->pts);
+    free(est);
+}
+
+unsigned long est_skip_count(const est_t *est, est_skip_t r)
+{
+    return (r >= 0 && r < EST_SKIP_COUNT) ? est->skipped[r] : 0;
+}
+
+void est_current(const est_t *est, est_estimate_t *out)
+{
+    *out = est->last;
+}
+
+hil_vec3_t est_b0_I(const est_estimate_t *e, hil_quat_t q_IB)
+{
+    return hil_quat_rotate(q_IB, e->b0_B);
+}
+
+const char *est_method_name(int method)
+{
+    switch (method) {
+    case EST_METHOD_PAPER:
+        return "paper";
+    case EST_METHOD_RLS:
+        return "rls";
+    case EST_METHOD_INTEGRAL:
+        return "integral";
+    default:
+        return "?";
+    }
+}
+
+int est_method_from_name(const char *name)
+{
+    if (!name)
+        return -1;
+    for (int m = 0; m < EST_NMETHODS; m++)
+        if (strcmp(name, est_method_name(m)) == 0)
+            return m;
+    return -1;
+}
+
+const char *est_status_name(int status)
+{
+    static const char *names[] = {"nominal", "updated", "ill_conditioned", "skipped", "held", "implausible"};
+    return (status >= 0 && status < 6) ? names[status] : "?";
+}
+
+const char *est_skip_name(int reason)
+{
+    static const char *names[] = {"none", "invalid", "nonfinite", "quaternion", "time", "range"};
+    return (reason >= 0 && reason < EST_SKIP_COUNT) ? names[reason] : "?";
+}
+
+/* ---- one sample -------------------------------------------------------------------- */
+
+static est_skip_t validate(const est_t *est, const est_sample_t *s)
+{
+    if (!s->valid)
+        return EST_SKIP_INVALID;
+    int n = est->robot.n;
+    int fin = isfinite(s->t) && isfinite(s->q_IB.w) && isfinite(s->q_IB.x) && isfinite(s->q_IB.y) &&
+              isfinite(s->q_IB.z) && hil_v3_isfinite(s->omega0_I) && hil_v3_isfinite(s->dP_I) &&
+              (!s->has_v_e || hil_v3_isfinite(s->v_e_I));
+    for (int i = 0; i < n; i++)
+        fin = fin && isfinite(s->theta[i]) && isfinite(s->theta_dot[i]);
+    if (!fin)
+        return EST_SKIP_NONFINITE;
+    if (fabs(hil_quat_norm(s->q_IB) - 1.0) > 1e-6)
+        return EST_SKIP_QUAT;
+    if (est->npts > 0 && !(s->t > est->pts[est->npts - 1].t))
+        return EST_SKIP_TIME;
+    if (hil_v3_norm(s->dP_I) > est->cfg.dP_max || hil_v3_norm(s->omega0_I) > est->cfg.omega0_max)
+        return EST_SKIP_RANGE;
+    for (int i = 0; i < n; i++)
+        if (fabs(s->theta_dot[i]) > 2.0 * est->robot.theta_dot_max[i] && est->robot.theta_dot_max[i] > 0.0)
+            return EST_SKIP_RANGE;
+    return EST_SKIP_NONE;
+}
+
+static int make_pt(const est_t *est, const est_sample_t *s, est_pt_t *p)
+{
+    hil_kin_t kin;
+    p->t = s->t;
+    p->q_IB = hil_quat_normalize(s->q_IB);
+    p->R_IB = hil_quat_to_mat3(p->q_IB);
+    if (hil_kin_compute(&est->robot, p->R_IB, hil_v3_zero(), s->theta, &kin) != 0)
+        return -1;
+    p->omega0 = s->omega0_I;
+    p->dP = s->dP_I;
+    p->L_1e = kin.L_ie[1];
+    p->L_hat_1e = kin.L_hat_ie[1];
+    p->v_eo = hil_model_v_eo(&kin, s->theta_dot); /* Eq. 26 */
+    p->v_ec = hil_model_v_ec(&kin, s->theta_dot); /* Eq. 26 */
+    p->has_v_e = s->has_v_e;
+    p->v_e = s->v_e_I;
+    return 0;
+}
+
+static int push_pt(est_t *est, const est_pt_t *p)
+{
+    if (est->npts == est->cap) {
+        int cap = est->cap ? 2 * est->cap : 64;
+        est_pt_t *np = realloc(est->pts, (size_t)cap * sizeof *np);
+        if (!np)
+            return EST_ENOMEM;
+        est->pts = np;
+        est->cap = cap;
+    }
+    est->pts[est->npts++] = *p;
+    return 0;
+}
+
+static void drop_front(est_t *est, int k)
+{
+    if (k <= 0)
+        return;
+    memmove(est->pts, est->pts + k, (size_t)(est->npts - k) * sizeof *est->pts);
+    est->npts -= k;
+}
+
+/* Add the newest information to the running sums of the history methods. */
+static void accumulate(est_t *est)
+{
+    int n = est->npts;
+    double Phi[3 * NPP], y[3];
+    double lam = est->cfg.method == EST_METHOD_RLS ? est->cfg.forgetting : 1.0;
+    /* position-level information of the newest sample (Cramer-Rao) */
+    normal_scale(&est->run_pos, lam);
+    row_pos(est, &est->pts[n - 1], Phi, y);
+    for (int i = 0; i < 3 * NPP; i++)
+        Phi[i] /= est->cfg.sigma_camera_m;
+    for (int i = 0; i < 3; i++)
+        y[i] /= est->cfg.sigma_camera_m;
+    normal_add(&est->run_pos, Phi, y);
+    if (est->cfg.method == EST_METHOD_INTEGRAL) {
+        row_pos(est, &est->pts[n - 1], Phi, y);
+        normal_add(&est->run, Phi, y);
+        var_camera(&est->run, Phi, est->cfg.sigma_camera_m);
+        return;
+    }
+    /* RLS: the velocity point that became available (the newest sample
+     * itself when its v_e is given, else the one two back, Eq. 30 by the
+     * five-point difference) */
+    int i = est->pts[n - 1].has_v_e ? n - 1 : n - 3;
+    hil_vec3_t v_e;
+    double sig_v;
+    if (i < 0 || !velocity_at(est, est->pts, n, i, &v_e, &sig_v))
+        return;
+    normal_scale(&est->run, lam);
+    row_rls(&est->pts[i], est->pts[i].omega0, v_e, Phi, y);
+    normal_add(&est->run, Phi, y);
+    appendix_a_terms(est, &est->pts[i], v_e, sig_v, 0.0, hil_v3_zero(), &est->run);
+}
+
+static double rot_from(hil_quat_t q0, const est_pt_t *pts, int n)
+{
+    double m = 0.0;
+    for (int i = 0; i < n; i++)
+        m = fmax(m, hil_quat_angle_between(q0, pts[i].q_IB));
+    return m;
+}
+
+/* Accept or refuse a candidate (gamma, b0_B) from a solve. */
+static int judge(const est_t *est, int rows, double cond, int solved, double gamma, hil_vec3_t b0_B)
+{
+    if (rows < est->cfg.min_samples || !solved || !(cond <= est->cfg.cond_max))
+        return EST_STATUS_ILL_CONDITIONED;
+    double m0 = -1.0 / gamma - est->M_m;
+    if (!isfinite(m0) || !(gamma < 0.0) || m0 < est->cfg.m0_min || m0 > est->cfg.m0_max ||
+        !hil_v3_isfinite(b0_B) || hil_v3_norm(b0_B) > est->cfg.b0_max)
+        return EST_STATUS_IMPLAUSIBLE;
+    return EST_STATUS_UPDATED;
+}
+
+static double rms(const est_normal_t *ne, const double *X)
+{
+    /* |y - Phi X|^2 = y^T y - 2 X^T B + X^T A X */
+    int n = ne->n;
+    double s = ne->yy;
+    for (int i = 0; i < n; i++) {
+        s -= 2.0 * X[i] * ne->B[i];
+        for (int j = 0; j < n; j++)
+            s += X[i] * ne->A[i * n + j] * X[j];
+    }
+    return ne->rows > 0 ? sqrt(fmax(s, 0.0) / (3.0 * ne->rows)) : 0.0;
+}
+
+/* The paper's update (Eq. 50-58) over the window held in est->pts. */
+static int solve_paper(est_t *est, est_estimate_t *out)
+{
+    int n = est->npts;
+    double gamma_tem = est->gamma;
+    hil_vec3_t b0_tem = est->b0_B;
+    est_normal_t ne;
+    double X[NPV] = {0}, cond = INFINITY, cond_raw = INFINITY;
+    int solved = 0;
+    double t_first = est->pts[0].t;
+    for (int it = 0; it < est->cfg.gn_iterations; it++) {
+        normal_init(&ne, NPV);
+        for (int i = 0; i < n; i++) {
+            hil_vec3_t v_e;
+            double sig_v, Phi[3 * NPV], y[3];
+            if (!velocity_at(est, est->pts, n, i, &v_e, &sig_v))
+                continue;
+            if (ne.rows == 0)
+                t_first = est->pts[i].t;
+            row_paper(est, &est->pts[i], est->pts[i].omega0, v_e, gamma_tem, b0_tem, Phi, y);
+            normal_add(&ne, Phi, y); /* Eq. 55, 56 */
+            appendix_a_terms(est, &est->pts[i], v_e, sig_v, gamma_tem, b0_tem, &ne);
+        }
+        solved = ne.rows >= 1 && solve_equilibrated(NPV, ne.A, ne.B, X, &cond, &cond_raw) == 0; /* Eq. 57 */
+        if (!solved)
+            break;
+        gamma_tem += X[0]; /* Eq. 41, 53 */
+        b0_tem = hil_v3_add(b0_tem, hil_v3(X[1], X[2], X[3]));
+    }
+    out->n_samples = ne.rows;
+    out->window_s = ne.rows > 0 ? est->pts[n - 1].t - t_first : 0.0;
+    out->cond_A = cond;
+    out->cond_A_raw = cond_raw;
+    int st = judge(est, ne.rows, cond, solved, gamma_tem, b0_tem);
+    if (solved) {
+        out->residual = rms(&ne, X);
+        appendix_a_bound(est, &ne, X, gamma_tem, b0_tem, out);
+    }
+    if (st == EST_STATUS_UPDATED) {
+        est->gamma = gamma_tem; /* the temporary estimates follow (Eq. 58 onwards) */
+        est->b0_B = b0_tem;
+    }
+    return st;
+}
+
+/* Window least squares of the position-level form over est->pts. */
+static int solve_integral_window(est_t *est, est_estimate_t *out)
+{
+    est_normal_t ne;
+    normal_init(&ne, NPP);
+    for (int i = 0; i < est->npts; i++) {
+        double Phi[3 * NPP], y[3];
+        row_pos(est, &est->pts[i], Phi, y);
+        normal_add(&ne, Phi, y);
+        var_camera(&ne, Phi, est->cfg.sigma_camera_m);
+    }
+    double X[NPP] = {0}, cond, cond_raw;
+    int solved = solve_equilibrated(NPP, ne.A, ne.B, X, &cond, &cond_raw) == 0;
+    out->n_samples = ne.rows;
+    out->window_s = est->pts[est->npts - 1].t - est->pts[0].t;
+    out->cond_A = cond;
+    out->cond_A_raw = cond_raw;
+    double gamma = X[0], s = 1.0 + gamma * est->M_m;
+    hil_vec3_t b0 = hil_v3_scale(hil_v3(X[1], X[2], X[3]), 1.0 / s);
+    int st = judge(est, ne.rows, cond, solved, gamma, b0);
+    if (solved) {
+        out->residual = rms(&ne, X);
+        appendix_a_bound(est, &ne, X, gamma, b0, out);
+    }
+    if (st == EST_STATUS_UPDATED) {
+        est->gamma = gamma;
+        est->b0_B = b0;
+    }
+    return st;
+}
+
+/* Solve the running sums (RLS on (gamma, c_B); INTEGRAL on (gamma, c_B, d)). */
+static int solve_history(est_t *est, est_estimate_t *out)
+{
+    const est_normal_t *ne = &est->run;
+    int n = ne->n;
+    double X[NPP] = {0}, cond, cond_raw;
+    int solved = ne->rows >= 1 && solve_equilibrated(n, ne->A, ne->B, X, &cond, &cond_raw) == 0;
+    if (ne->rows < 1)
+        cond = cond_raw = INFINITY;
+    out->n_samples = ne->rows;
+    out->window_s = est->pts[est->npts - 1].t - est->run_t_first;
+    out->cond_A = cond;
+    out->cond_A_raw = cond_raw;
+    double gamma = X[0], s = 1.0 + gamma * est->M_m;
+    hil_vec3_t b0 = hil_v3_scale(hil_v3(X[1], X[2], X[3]), 1.0 / s); /* c = (1 + gamma M_m) b0 */
+    int st = judge(est, ne->rows, cond, solved, gamma, b0);
+    if (solved) {
+        out->residual = rms(ne, X);
+        appendix_a_bound(est, ne, X, gamma, b0, out);
+    }
+    if (st == EST_STATUS_UPDATED) {
+        est->gamma = gamma;
+        est->b0_B = b0;
+    }
+    return st;
+}
+
+int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
+{
+    if (!est || !sample || !out)
+        return EST_EINVAL;
+    est_estimate_t e = est->last;
+    e.skip_reason = EST_SKIP_NONE;
+
+    est_skip_t why = validate(est, sample);
+    est_pt_t p;
+    if (why == EST_SKIP_NONE && make_pt(est, sample, &p) != 0)
+        why = EST_SKIP_NONFINITE;
+    if (why != EST_SKIP_NONE) {
+        est->skipped[why]++;
+        e.status = EST_STATUS_SKIPPED;
+        e.skip_reason = why;
+        *out = e;
+        return 0;
+    }
+    if (!est->have_t0) {
+        est->t0 = p.t;
+        est->have_t0 = 1;
+        est->run_t_first = p.t;
+        est->q_first = p.q_IB;
+        memset(est->Phi_ref, 0, sizeof est->Phi_ref);
+        memset(est->y_ref, 0, sizeof est->y_ref);
+        row_pos_abs(est, &p, est->Phi_ref, est->y_ref);
+    }
+    if (push_pt(est, &p) != 0) {
+        e.status = EST_STATUS_SKIPPED;
+        e.skip_reason = EST_SKIP_INVALID;
+        *out = e;
+        return EST_ENOMEM;
+    }
+    if (keeps_window(&est->cfg)) {
+        int k = 0;
+        while (k < est->npts - 1 && est->pts[k].t < p.t - est->cfg.window_s)
+            k++;
+        drop_front(est, k);
+    } else {
+        accumulate(est);
+        est->rot_max = fmax(est->rot_max, hil_quat_angle_between(est->q_first, p.q_IB));
+        if (est->npts > 5)
+            drop_front(est, est->npts - 5);
+    }
+
+    e.t = p.t;
+    if (est->have_solve && est->cfg.update_period_s > 0.0 &&
+        p.t - est->t_last_solve < est->cfg.update_period_s - 1e-9) {
+        e.status = EST_STATUS_HELD;
+        est->last.t = e.t;
+        *out = e;
+        return 0;
+    }
+    est->have_solve = 1;
+    est->t_last_solve = p.t;
+
+    int st;
+    if (est->cfg.method == EST_METHOD_PAPER)
+        st = solve_paper(est, &e);
+    else if (keeps_window(&est->cfg))
+        st = solve_integral_window(est, &e);
+    else
+        st = solve_history(est, &e);
+
+    /* the data's information (Cramer-Rao) and excitation */
+    if (keeps_window(&est->cfg)) {
+        est_normal_t F;
+        normal_init(&F, NPP);
+        for (int i = 0; i < est->npts; i++) {
+            double Phi[3 * NPP], y[3];
+            row_pos(est, &est->pts[i], Phi, y);
+            for (int j = 0; j < 3 * NPP; j++)
+                Phi[j] /= est->cfg.sigma_camera_m;
+            normal_add(&F, Phi, y);
+        }
+        fill_sigmas(est, &F, est->gamma, est->b0_B, &e);
+        e.carrier_rot_rad = rot_from(est->pts[0].q_IB, est->pts, est->npts);
+    } else {
+        fill_sigmas(est, &est->run_pos, est->gamma, est->b0_B, &e);
+        e.carrier_rot_rad = est->rot_max;
+    }
+
+    e.status = st;
+    if (st == EST_STATUS_UPDATED)
+        e.ever_updated = 1;
+    e.gamma = est->gamma;
+    e.m0 = -1.0 / est->gamma - est->M_m; /* Eq. 59 */
+    e.b0_B = est->b0_B;
+    est->last = e;
+    *out = e;
+    return 0;
+}
+
+/* ---- forming a sample (Eq. 28-30) ------------------------------------------------- */
+
+static int load_xform(hil_config_t *cfg, const char *group, const char *pk, const char *qk, hil_xform_t *T,
+                      GError **err)
+{
+    double p[3], q[4];
+    if (hil_config_get_doubles(cfg, group, pk, p, 3, err) != 0 || hil_config_get_doubles(cfg, group, qk, q, 4, err) != 0)
+        return -1;
+    hil_quat_t qq = hil_quat_load(q);
+    if (!(hil_quat_norm(qq) > 0.5 && hil_quat_norm(qq) < 1.5))
+        return hil_config_error_value(cfg, group, qk, "a unit quaternion w; x; y; z", err);
+    *T = hil_xform(hil_quat_to_mat3(hil_quat_normalize(qq)), hil_v3_load(p));
+    return 0;
+}
+
+int est_frames_load(hil_config_t *cfg, est_frames_t *out, GError **err)
+{
+    est_frames_t f;
+    if (load_xform(cfg, "hand_eye", "p_EC", "q_EC", &f.T_EC, err) != 0 ||
+        load_xform(cfg, "mockup", "p_GM", "q_GM", &f.T_GM, err) != 0)
+        return -1;
+    *out = f;
+    return 0;
+}
+
+int est_relative_pose(const hil_robot_t *robot, const est_frames_t *frames, const double *theta, hil_quat_t q_IB,
+                      hil_vec3_t p_CM, hil_quat_t q_CM, hil_vec3_t *dP_I, hil_vec3_t *dPhi_I)
+{
+    if (!robot || !frames || !theta || !dP_I || !hil_v3_isfinite(p_CM) || !isfinite(hil_quat_norm(q_CM)) ||
+        !(hil_quat_norm(q_CM) > 0.5) || !isfinite(hil_quat_norm(q_IB)) || !(hil_quat_norm(q_IB) > 0.5))
+        return EST_EINVAL;
+    hil_kin_t kin;
+    if (hil_kin_compute(robot, hil_quat_to_mat3(hil_quat_normalize(q_IB)), hil_v3_zero(), theta, &kin) != 0)
+        return EST_EINVAL;
+    hil_xform_t T_CM = hil_xform(hil_quat_to_mat3(hil_quat_normalize(q_CM)), p_CM);
+    hil_xform_t T_EG = hil_xform_mul(hil_xform_mul(frames->T_EC, T_CM), hil_xform_inverse(frames->T_GM));
+    *dP_I = hil_m3_mul_v(kin.R_IE, T_EG.p); /* Eq. 28 */
+    if (dPhi_I)
+        *dPhi_I = hil_m3_mul_v(kin.R_IE, hil_quat_log(hil_mat3_to_quat(T_EG.R))); /* Eq. 28, 29 */
+    return 0;
+}
+
+int est_sample_from_measurements(const hil_robot_t *robot, const est_frames_t *frames, double t, const double *theta,
+                                 const double *theta_dot, hil_quat_t q_IB, hil_vec3_t omega_B, hil_vec3_t p_CM,
+                                 hil_quat_t q_CM, est_sample_t *out)
+{
+    if (!out)
+        return EST_EINVAL;
+    memset(out, 0, sizeof *out);
+    out->valid = 0;
+    if (!robot || !theta || !theta_dot || !isfinite(t) || !hil_v3_isfinite(omega_B))
+        return EST_EINVAL;
+    out->t = t;
+    for (int i = 0; i < robot->n; i++) {
+        out->theta[i] = theta[i];
+        out->theta_dot[i] = theta_dot[i];
+    }
+    out->q_IB = q_IB;
+    out->omega0_I = hil_quat_rotate(hil_quat_normalize(q_IB), omega_B);
+    int rc = est_relative_pose(robot, frames, theta, q_IB, p_CM, q_CM, &out->dP_I, NULL);
+    if (rc != 0)
+        return rc;
+    out->valid = 1;
+    return 0;
+}
+
+/* ---- identification manoeuvre ------------------------------------------------------ */
+
+int est_excite_load(hil_config_t *cfg, const char *group, est_excite_t *out, GError **err)
+{
+    est_excite_t x;
+    memset(&x, 0, sizeof x);
+    if (hil_config_get_bool(cfg, group, "enabled", &x.enabled, err) != 0 ||
+        hil_config_get_double_in(cfg, group, "t_start", 0.0, 1e6, &x.t_start_s, err) != 0 ||
+        hil_config_get_double_in(cfg, group, "duration", 0.0, 1e6, &x.duration_s, err) != 0 ||
+        hil_config_get_doubles(cfg, group, "amp_frac", x.amp_frac, HIL_NJ, err) != 0 ||
+        hil_config_get_doubles(cfg, group, "period", x.period_s, HIL_NJ, err) != 0 ||
+        hil_config_get_double_in(cfg, group, "sharpness", 1.0, 100.0, &x.sharpness, err) != 0)
+        return -1;
+    for (int i = 0; i < HIL_NJ; i++) {
+        if (!(x.amp_frac[i] >= -1.0 && x.amp_frac[i] <= 1.0))
+            return hil_config_error_value(cfg, group, "amp_frac", "6 signed fractions of the rate limit in [-1, 1]",
+                                          err);
+        if (!(x.period_s[i] > 0.0) || !isfinite(x.period_s[i]))
+            return hil_config_error_value(cfg, group, "period", "6 periods > 0 s", err);
+    }
+    *out = x;
+    return 0;
+}
+
+int est_excite_rates(const est_excite_t *ex, const hil_robot_t *robot, double t, double *theta_dot)
+{
+    int n = robot ? robot->n : 0;
+    for (int i = 0; i < n; i++)
+        theta_dot[i] = 0.0;
+    if (!ex || !robot || !ex->enabled || !(t >= ex->t_start_s) || !(t <= ex->t_start_s + ex->duration_s))
+        return 0;
+    double tau = t - ex->t_start_s, sharp = ex->sharpness >= 1.0 ? ex->sharpness : 1.0;
+    for (int i = 0; i < n; i++) {
+        double w = sharp * sin(2.0 * M_PI * tau / ex->period_s[i]);
+        w = w > 1.0 ? 1.0 : (w < -1.0 ? -1.0 : w);
+        theta_dot[i] = ex->amp_frac[i] * robot->theta_dot_max[i] * w;
+    }
+    return 1;
+}

@@ -1,0 +1,584 @@
+/* Tests of the mass-property estimator (estimator/estimator.h) on
+ * synthetic, noise-free data from the model library (estimator/est_synth.h,
+ * no bus): exact recovery by each method from the nominal start, the
+ * paper's A X = B (Eq. 55-57) against an independent build from
+ * hil_model_v_hat / hil_model_omega_hat, sample forming (Eq. 28) against
+ * direct geometry, skipped and refused samples, config and the
+ * identification manoeuvre. The noisy Monte Carlo is in
+ * tests/test_estimator_mc.c. */
+#include "tests/test_estimator_common.h"
+
+#include <unistd.h>
+
+#include "common/hil_config.h"
+#include "common/hil_linalg.h"
+#include "common/hil_model.h"
+
+#define REL_TOL 1e-9
+
+static double rel_err_gamma(const est_estimate_t *e, const hil_robot_t *truth)
+{
+    double g = hil_robot_gamma(truth);
+    return fabs(e->gamma - g) / fabs(g);
+}
+
+static double rel_err_b0(const est_estimate_t *e, const hil_robot_t *truth)
+{
+    return hil_v3_norm(hil_v3_sub(e->b0_B, truth->b[0])) / hil_v3_norm(truth->b[0]);
+}
+
+/* ---- noise-free recovery ------------------------------------------------------- */
+
+START_TEST(noise_free_recovery_each_method)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    est_synth_cfg_t c;
+    t_synth_manoeuvre(&c, 60.0);
+    int n;
+    est_synth_pt_t *pts = t_make_run(&rb, &c, &n);
+    for (int m = 0; m < EST_NMETHODS; m++) {
+        est_config_t cfg;
+        t_est_config(&cfg, (est_method_t)m, 1e-3, 3e-5);
+        est_estimate_t e;
+        /* the velocity-level methods get the exact v_e (Eq. 27), the
+         * integral method only positions */
+        t_run(&cfg, &rb, pts, n, 1, 0.0, 0.0, m != EST_METHOD_INTEGRAL, &e);
+        ck_assert_int_eq(e.status, EST_STATUS_UPDATED);
+        ck_assert_int_eq(e.ever_updated, 1);
+        ck_assert_msg(rel_err_gamma(&e, &rb) < REL_TOL, "%s: gamma rel err %g", est_method_name(m),
+                      rel_err_gamma(&e, &rb));
+        ck_assert_msg(rel_err_b0(&e, &rb) < REL_TOL, "%s: b0 rel err %g", est_method_name(m), rel_err_b0(&e, &rb));
+        ck_assert_double_eq_tol(e.m0, 648.0, 648.0 * 1e-8);
+        ck_assert(e.sigma_m0 > 0.0 && isfinite(e.sigma_m0));
+        ck_assert(e.carrier_rot_rad > 0.05);
+    }
+    g_free(pts);
+}
+END_TEST
+
+/* Property: other true mass properties (+-30 % in m0, +-60 mm in b0), other
+ * start configurations and target drifts: each method still recovers them
+ * exactly from the same nominal start. */
+START_TEST(noise_free_recovery_random_truths)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    hil_rand_t r;
+    hil_rand_seed(&r, 2024, 3);
+    for (int trial = 0; trial < 8; trial++) {
+        hil_robot_t truth = rb;
+        double m0 = 648.0 * (0.7 + 0.6 * hil_rand_uniform(&r));
+        hil_vec3_t b0 = hil_v3_add(rb.b[0], hil_v3(0.12 * (hil_rand_uniform(&r) - 0.5),
+                                                   0.12 * (hil_rand_uniform(&r) - 0.5),
+                                                   0.12 * (hil_rand_uniform(&r) - 0.5)));
+        hil_robot_set_base(&truth, m0, b0);
+        est_synth_cfg_t c;
+        t_synth_manoeuvre(&c, 60.0);
+        for (int i = 0; i < 6; i++)
+            c.theta0[i] += 0.3 * (hil_rand_uniform(&r) - 0.5);
+        c.v_t_I = hil_v3(0.004 * (hil_rand_uniform(&r) - 0.5), 0.004 * (hil_rand_uniform(&r) - 0.5), 0.0);
+        int n;
+        est_synth_pt_t *pts = t_make_run(&truth, &c, &n);
+        for (int m = 0; m < EST_NMETHODS; m++) {
+            est_config_t cfg;
+            t_est_config(&cfg, (est_method_t)m, 1e-3, 3e-5);
+            cfg.v_t_I = c.v_t_I;
+            est_estimate_t e;
+            t_run(&cfg, &rb, pts, n, 1, 0.0, 0.0, m != EST_METHOD_INTEGRAL, &e);
+            ck_assert_int_eq(e.status, EST_STATUS_UPDATED);
+            ck_assert_msg(rel_err_gamma(&e, &truth) < REL_TOL && rel_err_b0(&e, &truth) < REL_TOL,
+                          "trial %d %s (m0 %.1f): gamma %g b0 %g", trial, est_method_name(m), m0,
+                          rel_err_gamma(&e, &truth), rel_err_b0(&e, &truth));
+        }
+        g_free(pts);
+    }
+}
+END_TEST
+
+/* The paper's first update (one Gauss-Newton step from the nominal values,
+ * Eq. 58) against A and B of Eq. 55-56 built here from the model library's
+ * own v_hat (Eq. 43) and omega_hat (Eq. 46) and solved by LU. */
+START_TEST(paper_first_update_matches_eq55_57)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    est_synth_cfg_t c;
+    t_synth_manoeuvre(&c, 10.0);
+    int n;
+    est_synth_pt_t *pts = t_make_run(&rb, &c, &n);
+    est_config_t cfg;
+    t_est_config(&cfg, EST_METHOD_PAPER, 1e-3, 3e-5);
+    est_t *est = est_create(&cfg, &rb, T_M0_NOM, t_b0_nom());
+    ck_assert_ptr_nonnull(est);
+    double Mm = hil_robot_arm_mass(&rb);
+    double g_nom = -1.0 / (T_M0_NOM + Mm);
+    hil_vec3_t b0n = t_b0_nom();
+    double A[16] = {0}, B[4] = {0};
+    hil_robot_t nom = rb;
+    hil_robot_set_base(&nom, T_M0_NOM, b0n);
+    int k;
+    est_estimate_t e;
+    for (k = 0; k < n; k++) {
+        est_sample_t s;
+        est_synth_sample(&pts[k], hil_v3_zero(), hil_v3_zero(), 1, &s);
+        hil_kin_t kin;
+        ck_assert_int_eq(hil_kin_compute(&nom, hil_quat_to_mat3(s.q_IB), hil_v3_zero(), s.theta, &kin), 0);
+        hil_vec3_t b0_I = kin.b[0];
+        hil_vec3_t vh = hil_model_v_hat(&kin, b0_I, s.theta_dot, s.omega0_I);            /* Eq. 43 */
+        hil_vec3_t wh = hil_model_omega_hat(&kin, g_nom, s.omega0_I);                     /* Eq. 46 */
+        hil_vec3_t f = hil_model_v_e_eq27(&kin, g_nom, b0_I, s.theta_dot, s.omega0_I);    /* Eq. 27 */
+        hil_mat3_t W = hil_m3_mul(hil_m3_skew(wh), hil_quat_to_mat3(s.q_IB)); /* d/d b0_B */
+        double Phi[3][4];
+        for (int r = 0; r < 3; r++) {
+            Phi[r][0] = hil_v3_get(vh, r);
+            for (int j = 0; j < 3; j++)
+                Phi[r][1 + j] = W.m[r][j];
+        }
+        double y[3] = {s.v_e_I.x - f.x, s.v_e_I.y - f.y, s.v_e_I.z - f.z};
+        for (int a = 0; a < 4; a++) {
+            for (int b = 0; b < 4; b++)
+                for (int r = 0; r < 3; r++)
+                    A[a * 4 + b] += Phi[r][a] * Phi[r][b];
+            for (int r = 0; r < 3; r++)
+                B[a] += Phi[r][a] * y[r];
+        }
+        ck_assert_int_eq(est_update(est, &s, &e), 0);
+        if (e.status != EST_STATUS_ILL_CONDITIONED)
+            break;
+    }
+    ck_assert_int_eq(e.status, EST_STATUS_UPDATED);
+    ck_assert_int_eq(e.n_samples, cfg.min_samples);
+    double X[4];
+    ck_assert_int_eq(hil_la_solve(4, A, B, X), 0); /* Eq. 57 */
+    ck_assert_double_eq_tol(e.gamma, g_nom + X[0], 1e-12 * fabs(g_nom));
+    ck_assert_double_eq_tol(e.b0_B.x, b0n.x + X[1], 1e-10);
+    ck_assert_double_eq_tol(e.b0_B.y, b0n.y + X[2], 1e-10);
+    ck_assert_double_eq_tol(e.b0_B.z, b0n.z + X[3], 1e-10);
+    /* one step from the nominal values already moves towards the truth */
+    ck_assert(fabs(e.m0 - 648.0) < fabs(T_M0_NOM - 648.0));
+    est_destroy(est);
+    g_free(pts);
+}
+END_TEST
+
+/* ---- sample forming (Eq. 28) ------------------------------------------------------ */
+
+static hil_quat_t rand_quat(hil_rand_t *r)
+{
+    hil_quat_t q = hil_quat(hil_rand_normal(r), hil_rand_normal(r), hil_rand_normal(r), hil_rand_normal(r));
+    return hil_quat_normalize(q);
+}
+
+/* A camera measurement made from the true geometry (E and G placed in I,
+ * T_CM = T_IC^-1 T_IM) turns back into Delta P = P_G - P_e and a Delta Phi
+ * that rotates E onto G, for random configurations and mounting frames. */
+START_TEST(relative_pose_matches_geometry)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    hil_rand_t r;
+    hil_rand_seed(&r, 77, 1);
+    for (int trial = 0; trial < 300; trial++) {
+        double theta[6], theta_dot[6];
+        for (int i = 0; i < 6; i++) {
+            theta[i] = 3.0 * (2.0 * hil_rand_uniform(&r) - 1.0);
+            theta_dot[i] = 0.08 * (2.0 * hil_rand_uniform(&r) - 1.0);
+        }
+        hil_quat_t q_IB = rand_quat(&r);
+        est_frames_t fr = {
+            .T_EC = hil_xform(hil_quat_to_mat3(rand_quat(&r)), hil_v3(hil_rand_normal(&r) * 0.2,
+                                                                        hil_rand_normal(&r) * 0.2, 0.1)),
+            .T_GM = hil_xform(hil_quat_to_mat3(rand_quat(&r)), hil_v3(0.05 * hil_rand_normal(&r), 0.0, 0.02)),
+        };
+        hil_kin_t kin;
+        ck_assert_int_eq(hil_kin_compute(&rb, hil_quat_to_mat3(q_IB), hil_v3(1, 2, 3), theta, &kin), 0);
+        hil_xform_t T_IE = hil_xform(kin.R_IE, kin.P_e);
+        hil_vec3_t P_G = hil_v3_add(kin.P_e, hil_v3(hil_rand_normal(&r), hil_rand_normal(&r), hil_rand_normal(&r)));
+        hil_quat_t q_IG = rand_quat(&r);
+        hil_xform_t T_IG = hil_xform(hil_quat_to_mat3(q_IG), P_G);
+        hil_xform_t T_CM = hil_xform_mul(hil_xform_inverse(hil_xform_mul(T_IE, fr.T_EC)), hil_xform_mul(T_IG, fr.T_GM));
+        hil_vec3_t dP, dPhi;
+        ck_assert_int_eq(est_relative_pose(&rb, &fr, theta, q_IB, T_CM.p, hil_mat3_to_quat(T_CM.R), &dP, &dPhi), 0);
+        hil_vec3_t want = hil_v3_sub(P_G, kin.P_e);
+        ck_assert_double_le(hil_v3_norm(hil_v3_sub(dP, want)), 1e-12);
+        /* exp(Delta Phi in I) R_IE = R_IG */
+        hil_quat_t q_IE = hil_mat3_to_quat(kin.R_IE);
+        hil_quat_t q = hil_quat_mul(hil_quat_exp(dPhi), q_IE);
+        ck_assert_double_le(hil_quat_angle_between(q, q_IG), 1e-9);
+
+        hil_vec3_t w_B = hil_v3(1e-3 * hil_rand_normal(&r), 1e-3 * hil_rand_normal(&r), 1e-3 * hil_rand_normal(&r));
+        est_sample_t s;
+        ck_assert_int_eq(est_sample_from_measurements(&rb, &fr, 1.5, theta, theta_dot, q_IB, w_B, T_CM.p,
+                                                      hil_mat3_to_quat(T_CM.R), &s),
+                         0);
+        ck_assert_int_eq(s.valid, 1);
+        ck_assert_int_eq(s.has_v_e, 0);
+        ck_assert_double_le(hil_v3_norm(hil_v3_sub(s.dP_I, want)), 1e-12);
+        hil_vec3_t w_I = hil_m3_mul_v(hil_quat_to_mat3(q_IB), w_B);
+        ck_assert_double_le(hil_v3_norm(hil_v3_sub(s.omega0_I, w_I)), 1e-15);
+    }
+    /* non-finite camera input: refused, sample marked invalid */
+    est_frames_t fr = {.T_EC = hil_xform_identity(), .T_GM = hil_xform_identity()};
+    double th[6] = {0}, thd[6] = {0};
+    est_sample_t s;
+    ck_assert_int_eq(est_sample_from_measurements(&rb, &fr, 0.0, th, thd, hil_quat(1, 0, 0, 0), hil_v3_zero(),
+                                                  hil_v3(NAN, 0, 0), hil_quat(1, 0, 0, 0), &s),
+                     EST_EINVAL);
+    ck_assert_int_eq(s.valid, 0);
+}
+END_TEST
+
+/* config/frames.ini loads and gives the hand-eye and mockup transforms. */
+START_TEST(frames_ini_loads)
+{
+    char *p = t_repo_path("config/frames.ini");
+    GError *err = NULL;
+    hil_config_t *cfg = hil_config_load(p, &err);
+    ck_assert_msg(cfg != NULL, "%s", err ? err->message : "?");
+    est_frames_t fr;
+    ck_assert_int_eq(est_frames_load(cfg, &fr, &err), 0);
+    ck_assert_int_eq(hil_config_finish(cfg, &err), 0);
+    /* q_EC: z_C = -x_E */
+    hil_vec3_t zC_E = hil_m3_col(fr.T_EC.R, 2);
+    ck_assert_double_le(hil_v3_norm(hil_v3_sub(zC_E, hil_v3(-1, 0, 0))), 1e-9);
+    hil_config_destroy(cfg);
+    g_free(p);
+}
+END_TEST
+
+/* ---- bad samples, refusals ----------------------------------------------------------- */
+
+/* Bad samples between good ones are skipped with their reason, counted, do
+ * not change the estimate, and do not stop exact recovery. */
+START_TEST(bad_samples_skipped_and_counted)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    est_synth_cfg_t c;
+    t_synth_manoeuvre(&c, 60.0);
+    int n;
+    est_synth_pt_t *pts = t_make_run(&rb, &c, &n);
+    for (int m = 0; m < EST_NMETHODS; m++) {
+        est_config_t cfg;
+        t_est_config(&cfg, (est_method_t)m, 1e-3, 3e-5);
+        est_t *est = est_create(&cfg, &rb, T_M0_NOM, t_b0_nom());
+        est_estimate_t e, before;
+        unsigned long expect[EST_SKIP_COUNT] = {0};
+        for (int k = 0; k < n; k++) {
+            est_sample_t s;
+            est_synth_sample(&pts[k], hil_v3_zero(), hil_v3_zero(), m != EST_METHOD_INTEGRAL, &s);
+            ck_assert_int_eq(est_update(est, &s, &e), 0);
+            ck_assert_int_ne(e.status, EST_STATUS_SKIPPED);
+            if (k % 17 != 5)
+                continue;
+            est_current(est, &before);
+            est_sample_t bad = s;
+            int why = 1 + (k / 17) % 5;
+            switch (why) {
+            case EST_SKIP_INVALID:
+                bad.valid = 0;
+                break;
+            case EST_SKIP_NONFINITE:
+                bad.theta[2] = NAN;
+                break;
+            case EST_SKIP_QUAT:
+                bad.q_IB = hil_quat(2, 0, 0, 0);
+                break;
+            case EST_SKIP_TIME:
+                break; /* the same time again */
+            case EST_SKIP_RANGE:
+                bad.t += 0.01;
+                bad.dP_I = hil_v3(10, 0, 0);
+                break;
+            }
+            ck_assert_int_eq(est_update(est, &bad, &e), 0);
+            ck_assert_int_eq(e.status, EST_STATUS_SKIPPED);
+            ck_assert_int_eq(e.skip_reason, why);
+            ck_assert(e.m0 == before.m0 && e.b0_B.x == before.b0_B.x);
+            expect[why]++;
+        }
+        for (int w = 1; w < EST_SKIP_COUNT; w++)
+            ck_assert_uint_eq(est_skip_count(est, (est_skip_t)w), expect[w]);
+        ck_assert_int_eq(e.status, EST_STATUS_UPDATED);
+        ck_assert_msg(rel_err_gamma(&e, &rb) < REL_TOL && rel_err_b0(&e, &rb) < REL_TOL, "%s", est_method_name(m));
+        est_reset(est);
+        ck_assert_uint_eq(est_skip_count(est, EST_SKIP_RANGE), 0);
+        est_current(est, &e);
+        ck_assert_int_eq(e.status, EST_STATUS_NOMINAL);
+        ck_assert_double_eq_tol(e.m0, T_M0_NOM, 1e-9);
+        est_destroy(est);
+    }
+    g_free(pts);
+}
+END_TEST
+
+/* No arm motion: no information, every solve refused, the nominal values
+ * kept; a cond_max that good data exceeds refuses too; a plausible range
+ * that excludes the truth refuses as implausible. */
+START_TEST(refusals_keep_the_estimate)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    est_synth_cfg_t still;
+    t_synth_base(&still, 20.0);
+    int n;
+    est_synth_pt_t *pts = t_make_run(&rb, &still, &n);
+    for (int m = 0; m < EST_NMETHODS; m++) {
+        est_config_t cfg;
+        t_est_config(&cfg, (est_method_t)m, 1e-3, 3e-5);
+        est_estimate_t e;
+        t_run(&cfg, &rb, pts, n, 1, 0.0, 0.0, 0, &e);
+        ck_assert_int_eq(e.status, EST_STATUS_ILL_CONDITIONED);
+        ck_assert_int_eq(e.ever_updated, 0);
+        ck_assert(e.m0 == -1.0 / (-1.0 / (T_M0_NOM + hil_robot_arm_mass(&rb))) - hil_robot_arm_mass(&rb));
+        ck_assert(e.b0_B.x == 0.5 && e.b0_B.y == 0.0 && e.b0_B.z == 0.8);
+    }
+    g_free(pts);
+
+    est_synth_cfg_t c;
+    t_synth_manoeuvre(&c, 30.0);
+    pts = t_make_run(&rb, &c, &n);
+    for (int m = 0; m < EST_NMETHODS; m++) {
+        est_config_t cfg;
+        t_est_config(&cfg, (est_method_t)m, 1e-3, 3e-5);
+        cfg.cond_max = 1.5;
+        est_estimate_t e;
+        t_run(&cfg, &rb, pts, n, 1, 0.0, 0.0, m != EST_METHOD_INTEGRAL, &e);
+        ck_assert_int_eq(e.status, EST_STATUS_ILL_CONDITIONED);
+        ck_assert(e.cond_A > 1.5 && isfinite(e.cond_A));
+        ck_assert_int_eq(e.ever_updated, 0);
+        ck_assert_double_eq_tol(e.m0, T_M0_NOM, 1e-9);
+
+        t_est_config(&cfg, (est_method_t)m, 1e-3, 3e-5);
+        cfg.m0_min = 660.0; /* the truth, 648 kg, is outside */
+        t_run(&cfg, &rb, pts, n, 1, 0.0, 0.0, m != EST_METHOD_INTEGRAL, &e);
+        ck_assert_int_eq(e.status, EST_STATUS_IMPLAUSIBLE);
+        ck_assert(e.m0 >= 660.0);
+    }
+    g_free(pts);
+}
+END_TEST
+
+/* update_period_s: at 4 Hz with a 1 s period, three samples of four are held. */
+START_TEST(update_period_holds)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    est_synth_cfg_t c;
+    t_synth_manoeuvre(&c, 20.0);
+    int n;
+    est_synth_pt_t *pts = t_make_run(&rb, &c, &n);
+    est_config_t cfg;
+    t_est_config(&cfg, EST_METHOD_INTEGRAL, 1e-3, 3e-5);
+    cfg.update_period_s = 1.0;
+    est_t *est = est_create(&cfg, &rb, T_M0_NOM, t_b0_nom());
+    int held = 0, solved = 0;
+    for (int k = 0; k < n; k++) {
+        est_sample_t s;
+        est_estimate_t e;
+        est_synth_sample(&pts[k], hil_v3_zero(), hil_v3_zero(), 0, &s);
+        est_update(est, &s, &e);
+        if (e.status == EST_STATUS_HELD)
+            held++;
+        else
+            solved++;
+        ck_assert_double_eq_tol(e.t, s.t, 1e-12);
+    }
+    ck_assert_int_eq(solved, (n + 3) / 4);
+    ck_assert_int_eq(held, n - solved);
+    est_destroy(est);
+    g_free(pts);
+}
+END_TEST
+
+/* ---- config ------------------------------------------------------------------------ */
+
+START_TEST(estimator_ini_loads_every_method)
+{
+    char *p = t_repo_path("config/estimator.ini");
+    GError *err = NULL;
+    hil_config_t *cfg = hil_config_load(p, &err);
+    ck_assert_msg(cfg != NULL, "%s", err ? err->message : "?");
+    est_method_t in_use;
+    ck_assert_int_eq(est_config_method_in_use(cfg, &in_use, &err), 0);
+    ck_assert_int_eq(in_use, EST_METHOD_INTEGRAL);
+    for (int m = 0; m < EST_NMETHODS; m++) {
+        est_config_t c;
+        ck_assert_msg(est_config_load(cfg, (est_method_t)m, &c, &err) == 0, "%s", err ? err->message : "?");
+        ck_assert_int_eq(c.method, m);
+        ck_assert_int_eq(est_config_check(&c, NULL), 0);
+        ck_assert_double_eq_tol(c.sigma_camera_m, 1e-3, 1e-15);
+    }
+    est_excite_t ex;
+    ck_assert_int_eq(est_excite_load(cfg, "excitation", &ex, &err), 0);
+    ck_assert_int_eq(ex.enabled, 0);
+    ck_assert_msg(hil_config_finish(cfg, &err) == 0, "%s", err ? err->message : "?");
+    hil_config_destroy(cfg);
+    g_free(p);
+}
+END_TEST
+
+static char *write_tmp(const char *text)
+{
+    char *path = NULL;
+    int fd = g_file_open_tmp("hil-est-XXXXXX.ini", &path, NULL);
+    ck_assert_int_ge(fd, 0);
+    ck_assert(write(fd, text, strlen(text)) == (ssize_t)strlen(text));
+    close(fd);
+    return path;
+}
+
+START_TEST(bad_config_one_line_errors)
+{
+    char *p = t_repo_path("config/estimator.ini");
+    gchar *text = NULL;
+    ck_assert(g_file_get_contents(p, &text, NULL, NULL));
+    struct {
+        const char *from, *to, *group, *key;
+    } cases[] = {
+        {"method = integral", "method = kalman", "[estimator] method", "paper, rls or integral"},
+        {"forgetting = 0.999", "forgetting = 1.5", "[rls] forgetting", NULL},
+        {"window_s = 30", "window_s = 0", "[paper] window_s", NULL},
+        {"amp_frac = -1; 1; 1; 0; 0; 0", "amp_frac = -1; 1; 2; 0; 0; 0", "[excitation] amp_frac", NULL},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        ck_assert_ptr_nonnull(strstr(text, cases[i].from));
+        GString *g = g_string_new(text);
+        g_string_replace(g, cases[i].from, cases[i].to, 1);
+        char *tmp = write_tmp(g->str);
+        GError *err = NULL;
+        hil_config_t *cfg = hil_config_load(tmp, &err);
+        ck_assert_ptr_nonnull(cfg);
+        int rc = 0;
+        est_method_t in_use;
+        rc |= est_config_method_in_use(cfg, &in_use, &err) != 0;
+        for (int m = 0; m < EST_NMETHODS && !rc; m++) {
+            est_config_t c;
+            rc |= est_config_load(cfg, (est_method_t)m, &c, &err) != 0;
+        }
+        est_excite_t ex;
+        if (!rc)
+            rc |= est_excite_load(cfg, "excitation", &ex, &err) != 0;
+        ck_assert_msg(rc, "case %zu accepted", i);
+        ck_assert_ptr_nonnull(err);
+        ck_assert_msg(strstr(err->message, cases[i].group) != NULL, "%s", err->message);
+        ck_assert_msg(strncmp(err->message, tmp, strlen(tmp)) == 0 && err->message[strlen(tmp)] == ':', "%s",
+                      err->message);
+        ck_assert_ptr_null(strchr(err->message, '\n'));
+        if (cases[i].key)
+            ck_assert_ptr_nonnull(strstr(err->message, cases[i].key));
+        g_error_free(err);
+        hil_config_destroy(cfg);
+        unlink(tmp);
+        g_free(tmp);
+        g_string_free(g, TRUE);
+    }
+    /* an unknown key is an error of hil_config_finish */
+    GString *g = g_string_new(text);
+    g_string_replace(g, "[rls]\n", "[rls]\nforgeting = 0.99\n", 1);
+    char *tmp = write_tmp(g->str);
+    GError *err = NULL;
+    hil_config_t *cfg = hil_config_load(tmp, &err);
+    est_method_t in_use;
+    ck_assert_int_eq(est_config_method_in_use(cfg, &in_use, &err), 0);
+    for (int m = 0; m < EST_NMETHODS; m++) {
+        est_config_t c;
+        ck_assert_int_eq(est_config_load(cfg, (est_method_t)m, &c, &err), 0);
+    }
+    est_excite_t ex;
+    ck_assert_int_eq(est_excite_load(cfg, "excitation", &ex, &err), 0);
+    ck_assert_int_ne(hil_config_finish(cfg, &err), 0);
+    ck_assert_ptr_nonnull(strstr(err->message, "forgeting"));
+    g_error_free(err);
+    hil_config_destroy(cfg);
+    unlink(tmp);
+    g_free(tmp);
+    g_string_free(g, TRUE);
+    g_free(text);
+    g_free(p);
+}
+END_TEST
+
+/* ---- identification manoeuvre ---------------------------------------------------------- */
+
+START_TEST(excitation_within_limits_and_returns)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    est_synth_cfg_t c;
+    t_synth_manoeuvre(&c, 60.0);
+    est_excite_t ex = c.excite;
+    ex.t_start_s = 5.0;
+    double angle[6] = {0}, peak[6] = {0}, dt = 1e-3, rates[6];
+    for (double t = 0.0; t < 70.0; t += dt) {
+        int on = est_excite_rates(&ex, &rb, t, rates);
+        ck_assert_int_eq(on, t >= 5.0 && t <= 65.0);
+        for (int i = 0; i < 6; i++) {
+            ck_assert_double_le(fabs(rates[i]), rb.theta_dot_max[i] * (1.0 + 1e-12));
+            if (!on)
+                ck_assert(rates[i] == 0.0);
+            angle[i] += rates[i] * dt;
+            peak[i] = fmax(peak[i], fabs(angle[i]));
+        }
+    }
+    for (int i = 0; i < 6; i++)
+        ck_assert_double_le(fabs(angle[i]), 1e-3 * (peak[i] + 1e-9) + 1e-6); /* back where it started */
+    ck_assert_double_gt(peak[0], 1.5); /* joint 1 sweeps more than 1.5 rad */
+    ck_assert(est_excite_rates(&ex, &rb, 10.0, rates) == 1 && rates[0] < 0.0); /* away from its +limit first */
+    ex.enabled = 0;
+    ck_assert_int_eq(est_excite_rates(&ex, &rb, 10.0, rates), 0);
+    for (int i = 0; i < 6; i++)
+        ck_assert(rates[i] == 0.0);
+}
+END_TEST
+
+START_TEST(names_round_trip)
+{
+    for (int m = 0; m < EST_NMETHODS; m++)
+        ck_assert_int_eq(est_method_from_name(est_method_name(m)), m);
+    ck_assert_int_eq(est_method_from_name("kalman"), -1);
+    ck_assert_str_eq(est_status_name(EST_STATUS_SKIPPED), "skipped");
+    ck_assert_str_eq(est_skip_name(EST_SKIP_QUAT), "quaternion");
+    est_config_t c;
+    est_config_default(&c);
+    ck_assert_int_eq(est_config_check(&c, NULL), 0);
+    c.forgetting = 0.0;
+    const char *why = NULL;
+    ck_assert_int_eq(est_config_check(&c, &why), EST_EINVAL);
+    ck_assert_str_eq(why, "forgetting");
+    hil_robot_t rb;
+    t_robot(&rb);
+    ck_assert_ptr_null(est_create(&c, &rb, 680.0, t_b0_nom()));
+}
+END_TEST
+
+static Suite *suite(void)
+{
+    Suite *s = suite_create("estimator");
+    TCase *tc = tcase_create("core");
+    tcase_set_timeout(tc, 120);
+    tcase_add_test(tc, noise_free_recovery_each_method);
+    tcase_add_test(tc, noise_free_recovery_random_truths);
+    tcase_add_test(tc, paper_first_update_matches_eq55_57);
+    tcase_add_test(tc, relative_pose_matches_geometry);
+    tcase_add_test(tc, frames_ini_loads);
+    tcase_add_test(tc, bad_samples_skipped_and_counted);
+    tcase_add_test(tc, refusals_keep_the_estimate);
+    tcase_add_test(tc, update_period_holds);
+    tcase_add_test(tc, estimator_ini_loads_every_method);
+    tcase_add_test(tc, bad_config_one_line_errors);
+    tcase_add_test(tc, excitation_within_limits_and_returns);
+    tcase_add_test(tc, names_round_trip);
+    suite_add_tcase(s, tc);
+    return s;
+}
+
+int main(void)
+{
+    SRunner *sr = srunner_create(suite());
+    srunner_run_all(sr, CK_NORMAL);
+    int failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed ? EXIT_FAILURE : EXIT_SUCCESS;
+}
