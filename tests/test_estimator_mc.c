@@ -1,0 +1,228 @@
+/* Monte Carlo of the mass-property estimator on synthetic data
+ * (estimator/est_synth.h, no bus): 200 seeded trials of the 60 s
+ * identification manoeuvre with the paper's 1 mm camera and the gyro noise
+ * of config/gyro.ini; every method on the same noisy runs. Asserts: the
+ * best method (position-level) unbiased (|mean| < 0.3 sigma) with its
+ * spread within 1.5x of the Cramer-Rao bound it reports; no method beating
+ * the bound of its own data; the errors inside the Appendix A bound
+ * (Eq. A8) in >= 95 % of the trials. Measures (printed, and asserted where
+ * the physics says which way): the sensitivity to an error in v_t, to a
+ * camera bias and a range-scale error, and what the manoeuvre buys. */
+#include "tests/test_estimator_common.h"
+
+#include "common/hil_model.h"
+
+#define N_TRIALS 200
+#define SIGMA_P 1e-3  /* m, the paper's camera */
+#define SIGMA_W 3e-5  /* rad/s, config/gyro.ini arw at 100 Hz */
+
+typedef struct stats {
+    double sum[4], sum2[4], sig[4];
+    int inside_m0, inside_b0, n;
+} stats_t;
+
+static void add(stats_t *s, const est_estimate_t *e, const hil_robot_t *truth)
+{
+    double err[4] = {e->m0 - truth->m[0], e->b0_B.x - truth->b[0].x, e->b0_B.y - truth->b[0].y,
+                     e->b0_B.z - truth->b[0].z};
+    double sig[4] = {e->sigma_m0, e->sigma_b0_B[0], e->sigma_b0_B[1], e->sigma_b0_B[2]};
+    for (int i = 0; i < 4; i++) {
+        s->sum[i] += err[i];
+        s->sum2[i] += err[i] * err[i];
+        s->sig[i] += sig[i];
+    }
+    double eb = sqrt(err[1] * err[1] + err[2] * err[2] + err[3] * err[3]);
+    s->inside_m0 += fabs(err[0]) <= e->bound_m0;
+    s->inside_b0 += eb <= e->bound_b0;
+    s->n++;
+}
+
+static double mean(const stats_t *s, int i) { return s->sum[i] / s->n; }
+static double sdev(const stats_t *s, int i)
+{
+    double m = mean(s, i);
+    return sqrt(fmax(s->sum2[i] / s->n - m * m, 0.0) * s->n / (s->n - 1));
+}
+static double msig(const stats_t *s, int i) { return s->sig[i] / s->n; }
+
+START_TEST(monte_carlo_200_trials)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    est_synth_cfg_t c;
+    t_synth_manoeuvre(&c, 60.0);
+    int n;
+    est_synth_pt_t *pts = t_make_run(&rb, &c, &n);
+    stats_t st[EST_NMETHODS];
+    memset(st, 0, sizeof st);
+    est_estimate_t last[EST_NMETHODS];
+    for (int trial = 0; trial < N_TRIALS; trial++) {
+        for (int m = 0; m < EST_NMETHODS; m++) {
+            est_config_t cfg;
+            t_est_config(&cfg, (est_method_t)m, SIGMA_P, SIGMA_W);
+            /* same seed for every method: the same noisy run */
+            t_run(&cfg, &rb, pts, n, 1000 + (uint64_t)trial, SIGMA_P, SIGMA_W, 0, &last[m]);
+            ck_assert_int_eq(last[m].ever_updated, 1);
+            add(&st[m], &last[m], &rb);
+        }
+    }
+    const char *ax[4] = {"m0 [kg]", "b0x [mm]", "b0y [mm]", "b0z [mm]"};
+    const double sc[4] = {1.0, 1e3, 1e3, 1e3};
+    /* the bound of all the data: the whole-history position-level CRB */
+    const stats_t *best = &st[EST_METHOD_INTEGRAL];
+    printf("estimator MC: %d trials, 60 s manoeuvre, camera %.1f mm, gyro %.0e rad/s\n", N_TRIALS, SIGMA_P * 1e3,
+           SIGMA_W);
+    printf("%-9s %-9s %10s %10s %10s %12s %10s\n", "method", "param", "mean err", "spread", "CRB(all)", "CRB(own)",
+           "spr/CRB");
+    for (int m = 0; m < EST_NMETHODS; m++)
+        for (int i = 0; i < 4; i++)
+            printf("%-9s %-9s %10.3f %10.3f %10.3f %12.3f %10.2f\n", est_method_name(m), ax[i],
+                   mean(&st[m], i) * sc[i], sdev(&st[m], i) * sc[i], msig(best, i) * sc[i],
+                   msig(&st[m], i) * sc[i], sdev(&st[m], i) / msig(best, i));
+    for (int m = 0; m < EST_NMETHODS; m++)
+        printf("%-9s Appendix A (k=3): m0 inside %d/%d, b0 inside %d/%d; last bound m0 %.0f kg, b0 %.0f mm\n",
+               est_method_name(m), st[m].inside_m0, N_TRIALS, st[m].inside_b0, N_TRIALS, last[m].bound_m0,
+               last[m].bound_b0 * 1e3);
+
+    for (int i = 0; i < 4; i++) {
+        /* the best method: unbiased, spread within 1.5x of the CRB it reports */
+        ck_assert_msg(fabs(mean(best, i)) < 0.3 * msig(best, i), "%s: mean %g vs sigma %g", ax[i], mean(best, i),
+                      msig(best, i));
+        double ratio = sdev(best, i) / msig(best, i);
+        ck_assert_msg(ratio < 1.5 && ratio > 0.75, "%s: spread/CRB %g", ax[i], ratio);
+        /* no method beats the information of its own data */
+        for (int m = 0; m < EST_NMETHODS; m++)
+            ck_assert_msg(sdev(&st[m], i) > 0.75 * msig(&st[m], i), "%s %s below its bound", est_method_name(m),
+                          ax[i]);
+    }
+    /* the position-level method is the best on m0 */
+    ck_assert(sdev(best, 0) < sdev(&st[EST_METHOD_RLS], 0));
+    ck_assert(sdev(best, 0) < sdev(&st[EST_METHOD_PAPER], 0));
+    for (int m = 0; m < EST_NMETHODS; m++) {
+        ck_assert_int_ge(st[m].inside_m0, (95 * N_TRIALS + 99) / 100);
+        ck_assert_int_ge(st[m].inside_b0, (95 * N_TRIALS + 99) / 100);
+    }
+    g_free(pts);
+}
+END_TEST
+
+/* Noise-free runs with one systematic error each: how far each method moves. */
+typedef enum { ERR_VT, ERR_BIAS_E, ERR_SCALE } err_kind_t;
+
+static void run_with_error(const hil_robot_t *rb, const est_synth_pt_t *pts, int n, est_method_t m, err_kind_t kind,
+                           double size, est_estimate_t *out)
+{
+    est_config_t cfg;
+    t_est_config(&cfg, m, SIGMA_P, SIGMA_W);
+    if (kind == ERR_VT)
+        cfg.v_t_I = hil_v3_add(cfg.v_t_I, hil_v3(size, size, size)); /* v_t known wrong by size per axis */
+    est_t *est = est_create(&cfg, rb, T_M0_NOM, t_b0_nom());
+    for (int k = 0; k < n; k++) {
+        est_sample_t s;
+        est_synth_sample(&pts[k], hil_v3_zero(), hil_v3_zero(), 0, &s);
+        if (kind == ERR_BIAS_E) { /* a constant bias along each axis of E (the camera turns with E) */
+            hil_kin_t kin;
+            ck_assert_int_eq(hil_kin_compute(rb, hil_quat_to_mat3(s.q_IB), hil_v3_zero(), s.theta, &kin), 0);
+            s.dP_I = hil_v3_add(s.dP_I, hil_m3_mul_v(kin.R_IE, hil_v3(size, size, size)));
+        } else if (kind == ERR_SCALE) {
+            s.dP_I = hil_v3_scale(s.dP_I, 1.0 + size);
+        }
+        est_update(est, &s, out);
+    }
+    est_destroy(est);
+}
+
+START_TEST(sensitivity_to_systematic_errors)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    est_synth_cfg_t c;
+    t_synth_manoeuvre(&c, 60.0);
+    int n;
+    est_synth_pt_t *pts = t_make_run(&rb, &c, &n);
+    const struct {
+        err_kind_t kind;
+        double size;
+        const char *what;
+    } errs[] = {{ERR_VT, 1e-4, "v_t +0.1 mm/s per axis"},
+                {ERR_BIAS_E, 2e-4, "camera bias 0.2 mm per axis of E"},
+                {ERR_SCALE, 1e-3, "range scale +0.1 %"}};
+    printf("sensitivity (noise-free 60 s manoeuvre; shift of the final estimate):\n");
+    for (size_t k = 0; k < sizeof errs / sizeof errs[0]; k++) {
+        for (int m = 0; m < EST_NMETHODS; m++) {
+            est_estimate_t e0, e1, e2;
+            run_with_error(&rb, pts, n, (est_method_t)m, errs[k].kind, 0.0, &e0);
+            run_with_error(&rb, pts, n, (est_method_t)m, errs[k].kind, errs[k].size, &e1);
+            run_with_error(&rb, pts, n, (est_method_t)m, errs[k].kind, 2.0 * errs[k].size, &e2);
+            double d1 = e1.m0 - e0.m0, d2 = e2.m0 - e0.m0;
+            hil_vec3_t db = hil_v3_sub(e1.b0_B, e0.b0_B);
+            printf("  %-34s %-9s dm0 %+8.2f kg  db0 (%+6.2f %+6.2f %+6.2f) mm\n", errs[k].what,
+                   est_method_name(m), d1, db.x * 1e3, db.y * 1e3, db.z * 1e3);
+            /* the error does move the estimate, and (small errors) proportionally */
+            ck_assert_double_gt(fabs(d1), 1e-3);
+            if (m == EST_METHOD_INTEGRAL)
+                ck_assert_msg(fabs(d2 - 2.0 * d1) < 0.1 * fabs(d1), "%s: %g vs %g", errs[k].what, d2, 2.0 * d1);
+        }
+    }
+    g_free(pts);
+}
+END_TEST
+
+/* What the manoeuvre buys: the Cramer-Rao sigma of the whole history for a
+ * 60 s approach alone and for the 60 s manoeuvre followed by the same
+ * approach, at 1 mm and (the bound scales with the noise) 0.3 mm. */
+START_TEST(manoeuvre_buys_information)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    est_estimate_t e[2];
+    const char *name[2] = {"approach 60 s", "manoeuvre 60 s + approach 60 s"};
+    for (int w = 0; w < 2; w++) {
+        est_synth_cfg_t c;
+        if (w == 0) {
+            t_synth_approach(&c, 60.0, 0);
+        } else {
+            t_synth_approach(&c, 120.0, 1);
+            c.excite.duration_s = 60.0;
+            c.approach_start_s = 60.0;
+        }
+        int n;
+        est_synth_pt_t *pts = t_make_run(&rb, &c, &n);
+        ck_assert_double_lt(hil_v3_norm(pts[n - 1].dP_I), 0.02); /* the approach does arrive */
+        est_config_t cfg;
+        t_est_config(&cfg, EST_METHOD_INTEGRAL, SIGMA_P, SIGMA_W);
+        t_run(&cfg, &rb, pts, n, 1, 0.0, 0.0, 0, &e[w]);
+        printf("CRB %-32s 1 mm: m0 %6.1f kg, b0 (%5.1f %5.1f %5.1f) mm; 0.3 mm: m0 %5.1f kg, b0 (%4.1f %4.1f %4.1f) "
+               "mm; carrier rotation %.3f rad\n",
+               name[w], e[w].sigma_m0, e[w].sigma_b0_B[0] * 1e3, e[w].sigma_b0_B[1] * 1e3, e[w].sigma_b0_B[2] * 1e3,
+               0.3 * e[w].sigma_m0, 0.3e3 * e[w].sigma_b0_B[0], 0.3e3 * e[w].sigma_b0_B[1],
+               0.3e3 * e[w].sigma_b0_B[2], e[w].carrier_rot_rad);
+        g_free(pts);
+    }
+    ck_assert_double_lt(e[1].sigma_m0, 0.5 * e[0].sigma_m0);
+    for (int i = 0; i < 3; i++)
+        ck_assert_double_lt(e[1].sigma_b0_B[i], e[0].sigma_b0_B[i]);
+    ck_assert_double_gt(e[1].carrier_rot_rad, e[0].carrier_rot_rad);
+}
+END_TEST
+
+static Suite *suite(void)
+{
+    Suite *s = suite_create("estimator_mc");
+    TCase *tc = tcase_create("mc");
+    tcase_set_timeout(tc, 300);
+    tcase_add_test(tc, monte_carlo_200_trials);
+    tcase_add_test(tc, sensitivity_to_systematic_errors);
+    tcase_add_test(tc, manoeuvre_buys_information);
+    suite_add_tcase(s, tc);
+    return s;
+}
+
+int main(void)
+{
+    SRunner *sr = srunner_create(suite());
+    srunner_run_all(sr, CK_NORMAL);
+    int failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed ? EXIT_FAILURE : EXIT_SUCCESS;
+}
