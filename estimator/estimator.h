@@ -212,6 +212,36 @@ int est_sample_from_measurements(const hil_robot_t *robot, const est_frames_t *f
                                  const double *theta_dot, hil_quat_t q_IB, hil_vec3_t omega_B, hil_vec3_t p_CM,
                                  hil_quat_t q_CM, est_sample_t *out);
 
+/* Pairing the three streams into samples, one copy for hil-controller
+ * (live) and hil-estimate (a log): each camera measurement waits until a
+ * joint state and a gyro sample at or after its mid-exposure time t have
+ * arrived, then theta, theta_dot, q_IB (normalised lerp) and omega_B are
+ * interpolated to t between the two bracketing messages of each stream.
+ * A sample therefore depends only on the messages around t, not on how the
+ * streams interleave or when the caller asks, so live and offline runs
+ * form the same samples. Messages of one stream must come in time order
+ * (a message not after the last of its stream is ignored). A camera time
+ * outside the kept history, a bracketing gap above stream_gap_max_s, or a
+ * pending queue overflow gives a sample with valid = 0 (the estimator
+ * skips and counts it). */
+typedef struct est_asm est_asm_t;
+
+/* [samples] stream_gap_max_s (s) of config/estimator.ini. -1 with *err. */
+int est_asm_config_load(hil_config_t *cfg, double *stream_gap_max_s, GError **err);
+
+/* The caller must call est_asm_destroy(). robot and frames are copied. */
+est_asm_t *est_asm_create(const hil_robot_t *robot, const est_frames_t *frames, double stream_gap_max_s);
+void est_asm_destroy(est_asm_t *a);
+
+/* t in s (the messages' utime * 1e-6). */
+void est_asm_joint(est_asm_t *a, double t, const double *theta, const double *theta_dot);
+void est_asm_gyro(est_asm_t *a, double t, hil_quat_t q_IB, hil_vec3_t omega_B);
+/* Only valid camera poses (camera_pose_t STATUS_OK); the caller drops the rest. */
+void est_asm_camera(est_asm_t *a, double t, hil_vec3_t p_CM, hil_quat_t q_CM);
+
+/* The next sample in camera-time order: 1 and *out filled, or 0 when none is ready. */
+int est_asm_next(est_asm_t *a, est_sample_t *out);
+
 /* ---- identification manoeuvre ------------------------------------------------ */
 
 /* A joint-rate excitation that raises the information on m0 and b0: joint i

@@ -413,6 +413,9 @@ START_TEST(estimator_ini_loads_every_method)
     est_excite_t ex;
     ck_assert_int_eq(est_excite_load(cfg, "excitation", &ex, &err), 0);
     ck_assert_int_eq(ex.enabled, 0);
+    double gap = 0.0;
+    ck_assert_int_eq(est_asm_config_load(cfg, &gap, &err), 0);
+    ck_assert_double_gt(gap, 0.0);
     ck_assert_msg(hil_config_finish(cfg, &err) == 0, "%s", err ? err->message : "?");
     hil_config_destroy(cfg);
     g_free(p);
@@ -488,6 +491,8 @@ START_TEST(bad_config_one_line_errors)
     }
     est_excite_t ex;
     ck_assert_int_eq(est_excite_load(cfg, "excitation", &ex, &err), 0);
+    double gap;
+    ck_assert_int_eq(est_asm_config_load(cfg, &gap, &err), 0);
     ck_assert_int_ne(hil_config_finish(cfg, &err), 0);
     ck_assert_ptr_nonnull(strstr(err->message, "forgeting"));
     g_error_free(err);
