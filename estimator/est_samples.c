@@ -5,7 +5,7 @@
 
 #include "estimator/estimator.h"
 
-#define ASM_HIST 64    /* joint (40 Hz) and gyro (100 Hz) messages kept: 0.64-1.6 s */
+#define ASM_HIST 256   /* joint (40 Hz) and gyro (100 Hz) messages kept: 2.56-6.4 s */
 #define ASM_PENDING 16 /* camera measurements waiting for their bracketing messages */
 
 typedef struct asm_joint {
