@@ -49,17 +49,21 @@ LCM_SRC   := $(wildcard lcmtypes/*.lcm)
 GEN_C     := $(patsubst lcmtypes/%.lcm,$(BUILD)/gen/c/hil_%.c,$(LCM_SRC))
 MSGTYPES_C := $(BUILD)/gen/c/hil_msgtypes.c
 MSGTYPES_H := $(BUILD)/gen/c/hil/hil_msgtypes.h
-GEN_O     := $(GEN_C:.c=.o) $(MSGTYPES_C:.c=.o)
+# CSV writers per type (hil-report --csv), by tools/gen-csv.sh.
+CSV_C     := $(BUILD)/gen/c/hil_csv.c
+CSV_H     := $(BUILD)/gen/c/hil/hil_csv.h
+GEN_O     := $(GEN_C:.c=.o) $(MSGTYPES_C:.c=.o) $(CSV_C:.c=.o)
 TYPES_LIB := $(BUILD)/lib/libhiltypes.a
 TYPES_JAR := $(BUILD)/share/java/hil_types.jar
 STAMP_C   := $(BUILD)/gen/c/.stamp
 
-$(STAMP_C): $(LCM_SRC) tools/gen-msgtypes.sh
+$(STAMP_C): $(LCM_SRC) tools/gen-msgtypes.sh tools/gen-csv.sh
 	@mkdir -p $(BUILD)/gen/c/hil
 	lcm-gen -c --c-cpath $(BUILD)/gen/c --c-hpath $(BUILD)/gen/c/hil --cinclude hil $(LCM_SRC)
 	tools/gen-msgtypes.sh $(MSGTYPES_H) $(MSGTYPES_C) $(LCM_SRC)
+	tools/gen-csv.sh $(CSV_H) $(CSV_C) $(LCM_SRC)
 	@touch $@
-$(GEN_C) $(MSGTYPES_C) $(MSGTYPES_H): $(STAMP_C) ;
+$(GEN_C) $(MSGTYPES_C) $(MSGTYPES_H) $(CSV_C) $(CSV_H): $(STAMP_C) ;
 $(BUILD)/gen/c/hil_msgtypes.o: $(MSGTYPES_C) common/hil_node.h
 	$(CC) $(GENFLAGS) -I. -I$(BUILD)/gen/c -c $< -o $@
 $(BUILD)/gen/c/%.o: $(BUILD)/gen/c/%.c tools/lcmgen-calloc.h

@@ -1,30 +1,24 @@
-/* Report core and plot shim: invariants computed from synthetic truth, the
- * summary, and PNG figures that exist and are PNG. */
+/* Run report: the core against independent computations on synthetic runs
+ * (invariants, relative pose from truth, camera error, estimates per method,
+ * JSON), the careful log reader on damaged logs (every truncation point,
+ * hostile headers, random bytes), and hil-report end to end on good, damaged
+ * and hostile logs (figures are PNG and PDF; exit codes). */
 #include <check.h>
 #include <glib.h>
 #include <glib/gstdio.h>
+#include <lcm/eventlog.h>
 #include <math.h>
+#include <signal.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
-#include "tools/plot.h"
+#include "common/hil_math.h"
+#include "common/hil_rand.h"
+#include "testproc.h"
+#include "tools/logread.h"
 #include "tools/report.h"
-
-START_TEST(tick_step_is_round_and_covers_span)
-{
-    const double spans[] = {1e-9, 3.7e-4, 0.02, 1.0, 7.3, 120.0, 648.0, 5e6};
-    for (size_t i = 0; i < sizeof spans / sizeof spans[0]; i++) {
-        double s = hil_plot_tick_step(spans[i], 6);
-        double mant = s / pow(10.0, floor(log10(s)));
-        ck_assert_msg(fabs(mant - 1) < 1e-9 || fabs(mant - 2) < 1e-9 || fabs(mant - 5) < 1e-9,
-                      "step %g for span %g is not 1, 2 or 5 x 10^k", s, spans[i]);
-        double ticks = spans[i] / s;
-        ck_assert_msg(ticks >= 2.0 && ticks <= 12.0, "%g ticks for span %g", ticks, spans[i]);
-    }
-    ck_assert_double_eq(hil_plot_tick_step(0.0, 6), 1.0);
-    ck_assert_double_eq(hil_plot_tick_step(NAN, 6), 1.0);
-}
-END_TEST
 
 static hil_plant_truth_t truth_at(double t)
 {
@@ -36,14 +30,28 @@ static hil_plant_truth_t truth_at(double t)
     m.com_I[1] = -2.0;
     m.h_ang_I[2] = 0.5 + 1e-3 * t;
     m.p_lin_I[1] = 1e-8 * sin(t);
-    m.q_IB[0] = 1.0;
+    m.q_IB[0] = m.q_IE[0] = m.q_IT[0] = 1.0;
     return m;
+}
+
+/* Not inlined: GCC 12 then sees open_memstream's buffer as dangling. */
+__attribute__((noinline)) static char *summary_of(const report_t *r, int json)
+{
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&buf, &len);
+    if (json)
+        report_write_json(r, f);
+    else
+        report_print_summary(r, f);
+    fclose(f);
+    return buf;
 }
 
 START_TEST(invariants_from_truth)
 {
     report_t *r = report_create();
-    ck_assert_double_eq(report_com_drift(r), -1.0);
+    ck_assert(isnan(report_com_drift(r)));
     double pmax = 0.0;
     for (int k = 0; k <= 1000; k++) {
         double t = 0.01 * k;
@@ -55,37 +63,215 @@ START_TEST(invariants_from_truth)
     ck_assert_double_eq_tol(report_com_drift(r), 1e-6 * 100.0, 1e-15);
     ck_assert_double_eq_tol(report_angular_momentum_drift(r), 1e-3 * 10.0, 1e-12);
     ck_assert_double_eq_tol(report_max_linear_momentum(r), pmax, 1e-20);
-
-    char *buf = NULL;
-    size_t len = 0;
-    FILE *f = open_memstream(&buf, &len);
-    report_print_summary(r, f);
-    fclose(f);
-    ck_assert_ptr_nonnull(strstr(buf, "PLANT_TRUTH"));
-    ck_assert_ptr_nonnull(strstr(buf, "1001 msgs"));
-    ck_assert_ptr_nonnull(strstr(buf, "100.0 Hz"));
-    ck_assert_ptr_nonnull(strstr(buf, "com_drift_m: 1.000e-04"));
-    free(buf);
+    char *s = summary_of(r, 0);
+    ck_assert_ptr_nonnull(strstr(s, "1001 msgs"));
+    ck_assert_ptr_nonnull(strstr(s, "100.0 Hz"));
+    ck_assert_ptr_nonnull(strstr(s, "com_drift_m: 1.000e-04"));
+    free(s);
     report_destroy(r);
 }
 END_TEST
 
-static int is_png(const char *path)
+/* Regression (issue 7, defect 6): all-NaN truth printed com_drift_m: -1. */
+START_TEST(all_nan_truth_is_not_a_number)
 {
-    static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-    unsigned char b[8];
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return 0;
-    size_t n = fread(b, 1, 8, f);
-    fclose(f);
-    return n == 8 && memcmp(b, sig, 8) == 0;
+    report_t *r = report_create();
+    for (int k = 0; k < 20; k++) {
+        hil_plant_truth_t m = truth_at(0.01 * k);
+        m.com_I[0] = m.h_ang_I[2] = m.p_lin_I[1] = NAN;
+        report_add_truth(r, &m);
+    }
+    ck_assert(isnan(report_com_drift(r)));
+    ck_assert(isnan(report_angular_momentum_drift(r)));
+    char *s = summary_of(r, 0);
+    ck_assert_ptr_null(strstr(s, "-1"));
+    ck_assert_ptr_nonnull(strstr(s, "com_drift_m: n/a"));
+    free(s);
+    s = summary_of(r, 1);
+    ck_assert_ptr_nonnull(strstr(s, "\"com_drift_m\": null"));
+    free(s);
+    report_destroy(r);
+}
+END_TEST
+
+static hil_quat_t rand_quat(hil_rand_t *st)
+{
+    hil_quat_t q = {hil_rand_normal(st), hil_rand_normal(st), hil_rand_normal(st), hil_rand_normal(st)};
+    return hil_quat_normalize(q);
+}
+static hil_xform_t rand_xform(hil_rand_t *st, double scale)
+{
+    hil_xform_t T = {hil_quat_to_mat3(rand_quat(st)),
+                     hil_v3(scale * hil_rand_normal(st), scale * hil_rand_normal(st), scale * hil_rand_normal(st))};
+    return T;
 }
 
-START_TEST(figures_are_png_and_only_for_present_data)
+/* Fig. 7's truth: G relative to E from E's pose, the target's pose and the
+ * scenario's T_TG, against T_EG built first and composed the other way. */
+START_TEST(relative_pose_from_truth_matches_composition)
 {
-    char *dir = g_dir_make_tmp("hil-report-XXXXXX", NULL);
-    ck_assert_ptr_nonnull(dir);
+    hil_rand_t st;
+    hil_rand_seed(&st, 0x5eed0001, 0);
+    for (int trial = 0; trial < 500; trial++) {
+        report_scene_t sc = {0};
+        sc.have_capture = 1;
+        sc.T_TG = rand_xform(&st, 0.5);
+        hil_xform_t T_IE = rand_xform(&st, 2.0);
+        /* A relative pose of up to ~0.5 m and any angle below pi. */
+        hil_vec3_t axis = hil_v3_normalize(hil_v3(hil_rand_normal(&st), hil_rand_normal(&st), hil_rand_normal(&st)));
+        double chi = 3.0 * hil_rand_uniform(&st);
+        hil_xform_t T_EG = {hil_quat_to_mat3(hil_quat_from_axis_angle(axis, chi)),
+                            hil_v3(0.3 * hil_rand_normal(&st), 0.3 * hil_rand_normal(&st), 0.3 * hil_rand_normal(&st))};
+        hil_xform_t T_IG = hil_xform_mul(T_IE, T_EG);
+        hil_xform_t T_IT = hil_xform_mul(T_IG, hil_xform_inverse(sc.T_TG));
+        hil_plant_truth_t m = truth_at(1.0);
+        hil_v3_store(T_IE.p, m.pe_I);
+        hil_quat_store(hil_mat3_to_quat(T_IE.R), m.q_IE);
+        hil_v3_store(T_IT.p, m.rt_I);
+        hil_quat_store(hil_mat3_to_quat(T_IT.R), m.q_IT);
+        report_t *r = report_create();
+        report_set_scene(r, &sc);
+        report_add_truth(r, &m);
+        ck_assert_double_eq_tol(report_final_dP(r), hil_v3_norm(T_EG.p), 1e-12);
+        ck_assert_double_eq_tol(report_final_dPhi(r), chi, 1e-9);
+        report_destroy(r);
+    }
+}
+END_TEST
+
+/* Camera error: a measurement off the rig's pose by a known offset is
+ * reported with that offset, and against space truth through the frames. */
+START_TEST(camera_error_against_rig_and_truth)
+{
+    hil_rand_t st;
+    hil_rand_seed(&st, 0x5eed0002, 0);
+    report_scene_t sc = {0};
+    sc.have_capture = sc.have_frames = 1;
+    sc.T_TG = rand_xform(&st, 0.5);
+    sc.T_EC = rand_xform(&st, 0.2);
+    sc.T_GM = rand_xform(&st, 0.1);
+    report_t *r = report_create();
+    report_set_scene(r, &sc);
+    hil_vec3_t off = hil_v3(0.001, -0.002, 0.0005);
+    for (int k = 0; k < 50; k++) {
+        double t = 0.25 * k;
+        hil_xform_t T_LC = rand_xform(&st, 1.0), T_LM = rand_xform(&st, 1.0);
+        hil_rig_state_t rs;
+        memset(&rs, 0, sizeof rs);
+        rs.utime = (int64_t)llround((t - 0.004) * 1e6);
+        hil_v3_store(T_LC.p, rs.p_LC);
+        hil_quat_store(hil_mat3_to_quat(T_LC.R), rs.q_LC);
+        hil_v3_store(T_LM.p, rs.p_LM);
+        hil_quat_store(hil_mat3_to_quat(T_LM.R), rs.q_LM);
+        report_add_rig_state(r, &rs);
+        /* Space truth with the same relative pose as the rig's. */
+        hil_xform_t T_CM = hil_xform_mul(hil_xform_inverse(T_LC), T_LM);
+        hil_xform_t T_IE = rand_xform(&st, 2.0);
+        hil_xform_t T_IG = hil_xform_mul(hil_xform_mul(hil_xform_mul(T_IE, sc.T_EC), T_CM), hil_xform_inverse(sc.T_GM));
+        hil_xform_t T_IT = hil_xform_mul(T_IG, hil_xform_inverse(sc.T_TG));
+        hil_plant_truth_t m = truth_at(t - 0.002);
+        hil_v3_store(T_IE.p, m.pe_I);
+        hil_quat_store(hil_mat3_to_quat(T_IE.R), m.q_IE);
+        hil_v3_store(T_IT.p, m.rt_I);
+        hil_quat_store(hil_mat3_to_quat(T_IT.R), m.q_IT);
+        report_add_truth(r, &m);
+        hil_camera_pose_t c;
+        memset(&c, 0, sizeof c);
+        c.utime = (int64_t)llround(t * 1e6);
+        c.status = HIL_CAMERA_POSE_T_STATUS_OK;
+        hil_v3_store(hil_v3_add(T_CM.p, off), c.p_CM);
+        hil_quat_store(hil_mat3_to_quat(T_CM.R), c.q_CM);
+        report_add_camera(r, &c);
+    }
+    char *s = summary_of(r, 0);
+    double rms = NAN, e2e = NAN, bx = NAN;
+    const char *p = strstr(s, "pos_err_rms_mm (vs rig): ");
+    ck_assert_ptr_nonnull(p);
+    rms = atof(p + strlen("pos_err_rms_mm (vs rig): "));
+    p = strstr(s, "pos_err_rms_mm (vs space truth): ");
+    ck_assert_ptr_nonnull(p);
+    e2e = atof(p + strlen("pos_err_rms_mm (vs space truth): "));
+    p = strstr(s, "pos_bias_mm x: ");
+    ck_assert_ptr_nonnull(p);
+    bx = atof(p + strlen("pos_bias_mm x: "));
+    ck_assert_double_eq_tol(rms, hil_v3_norm(off) * 1e3, 2e-3);
+    ck_assert_double_eq_tol(e2e, hil_v3_norm(off) * 1e3, 2e-3);
+    ck_assert_double_eq_tol(bx, 1.0, 2e-3);
+    free(s);
+    report_destroy(r);
+}
+END_TEST
+
+/* Estimates of two methods: final values, errors per method, capture time
+ * and the JSON keys scripts read. */
+START_TEST(estimates_per_method_and_json)
+{
+    report_t *r = report_create();
+    const double b0[3] = {0.539, 0.005, 0.813};
+    report_set_truth(r, 648.0, b0);
+    for (int k = 0; k <= 100; k++) {
+        for (int method = 0; method < 2; method++) {
+            hil_mass_estimate_t e;
+            memset(&e, 0, sizeof e);
+            e.utime = (int64_t)k * 250000;
+            e.method = (int8_t)method;
+            e.in_use = method == 1;
+            e.m0 = 648.0 + (method ? 2.0 : 32.0) * exp(-0.1 * k);
+            e.b0_B[0] = b0[0] + 0.001 * method;
+            e.b0_B[1] = b0[1];
+            e.b0_B[2] = b0[2] - 0.002;
+            e.sigma_m0 = 5.0;
+            report_add_estimate(r, &e);
+        }
+        hil_controller_status_t c;
+        memset(&c, 0, sizeof c);
+        c.utime = (int64_t)k * 250000;
+        c.mode = k >= 80 ? HIL_CONTROLLER_STATUS_T_MODE_CAPTURED : HIL_CONTROLLER_STATUS_T_MODE_APPROACH;
+        report_add_controller(r, &c);
+    }
+    ck_assert_double_eq_tol(report_final_m0(r, 0), 648.0 + 32.0 * exp(-10.0), 1e-9);
+    ck_assert_double_eq_tol(report_final_m0(r, 1), 648.0 + 2.0 * exp(-10.0), 1e-9);
+    ck_assert(isnan(report_final_m0(r, 2)));
+    ck_assert(report_captured(r));
+    ck_assert_double_eq_tol(report_capture_time(r), 20.0, 1e-9);
+    char *j = summary_of(r, 1);
+    const char *keys[] = {"\"captured\": true", "\"capture_time_s\": 20", "\"final_dP_m\": null",
+                          "\"m0_true_kg\": 648", "\"m0_est_kg\": {\"paper\": ", "\"rls\": ", "\"b0_err_m\": {",
+                          "\"sim_s\": 25", "\"rtf\": null", "\"rejects\": 0", "\"faults\": 0",
+                          "\"method_in_use\": \"rls\""};
+    for (size_t i = 0; i < G_N_ELEMENTS(keys); i++)
+        ck_assert_msg(strstr(j, keys[i]), "JSON lacks %s:\n%s", keys[i], j);
+    /* b0 error of rls: +1 mm, 0, -2 mm, in metres */
+    const char *b = strstr(j, "\"b0_err_m\": {");
+    ck_assert_ptr_nonnull(b);
+    const char *rb = strstr(b, "\"rls\": [");
+    ck_assert_ptr_nonnull(rb);
+    double x, y, z;
+    ck_assert_int_eq(sscanf(rb + strlen("\"rls\": ["), "%lf, %lf, %lf", &x, &y, &z), 3);
+    ck_assert_double_eq_tol(x, 0.001, 1e-9);
+    ck_assert_double_eq_tol(y, 0.0, 1e-9);
+    ck_assert_double_eq_tol(z, -0.002, 1e-9);
+    free(j);
+    report_destroy(r);
+}
+END_TEST
+
+static int file_starts_with(const char *dir, const char *name, const void *sig, size_t n)
+{
+    char *p = g_build_filename(dir, name, NULL);
+    unsigned char b[16];
+    FILE *f = fopen(p, "rb");
+    g_free(p);
+    if (!f)
+        return 0;
+    size_t got = fread(b, 1, n, f);
+    fclose(f);
+    return got == n && memcmp(b, sig, n) == 0;
+}
+
+START_TEST(figures_are_png_pdf_csv_gp_and_only_for_present_data)
+{
+    char *dir = tp_dir_new("hil-report-fig");
     report_t *r = report_create();
     const double b0[3] = {0.539, 0.005, 0.813};
     report_set_truth(r, 648.0, b0);
@@ -101,26 +287,249 @@ START_TEST(figures_are_png_and_only_for_present_data)
         report_add_estimate(r, &e);
     }
     int n = report_write_figures(r, dir);
-    /* truth gives base_rate, com_drift, angular_momentum_drift; estimates fig8a, fig8b */
-    ck_assert_int_eq(n, 5);
-    const char *expect[] = {"base_rate.png", "com_drift.png", "angular_momentum_drift.png", "fig8a_m0_error.png",
-                            "fig8b_b0_error.png"};
-    for (size_t i = 0; i < 5; i++) {
-        char *p = g_build_filename(dir, expect[i], NULL);
-        ck_assert_msg(is_png(p), "%s is not a PNG", p);
-        g_remove(p);
-        g_free(p);
+    /* truth gives carrier_rate and invariants; the estimates fig8 */
+    ck_assert_int_eq(n, 3);
+    static const unsigned char png[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    const char *figs[] = {"carrier_rate", "invariants", "fig8_estimation"};
+    for (size_t i = 0; i < G_N_ELEMENTS(figs); i++) {
+        char *f = g_strdup_printf("%s.png", figs[i]);
+        ck_assert_msg(file_starts_with(dir, f, png, 8), "%s is not a PNG", f);
+        g_free(f);
+        f = g_strdup_printf("%s.pdf", figs[i]);
+        ck_assert_msg(file_starts_with(dir, f, "%PDF", 4), "%s is not a PDF", f);
+        g_free(f);
+        f = g_strdup_printf("%s.gp", figs[i]);
+        ck_assert_msg(file_starts_with(dir, f, "# ", 2), "%s is not a script", f);
+        g_free(f);
     }
-    char *absent = g_build_filename(dir, "joint_rates.png", NULL);
+    ck_assert(file_starts_with(dir, "fig8_estimation_paper.csv", "t_s,dm0_kg", 10));
+    char *absent = g_build_filename(dir, "fig7_closed_loop.png", NULL);
     ck_assert(!g_file_test(absent, G_FILE_TEST_EXISTS));
     g_free(absent);
-    hil_plot_t *p = hil_plot_create(300, 200, "t", "x", "y");
-    ck_assert_int_eq(hil_plot_write_png(p, "/nonexistent-dir/x.png"), -1);
-    hil_plot_destroy(p);
-    ck_assert_ptr_null(hil_plot_create(10, 10, "too small", "x", "y"));
+    ck_assert_int_eq(report_write_figures(r, "/nonexistent-dir"), -1);
     report_destroy(r);
-    g_rmdir(dir);
-    g_free(dir);
+    tp_dir_remove(dir);
+}
+END_TEST
+
+/* ---- the log reader ---------------------------------------------------------- */
+
+/* A log of n events with channel names and payloads of varying length;
+ * ends[k] gets the byte offset just past event k. */
+static char *write_log(const char *dir, int n, int64_t *ends)
+{
+    char *path = g_build_filename(dir, "good.lcmlog", NULL);
+    lcm_eventlog_t *log = lcm_eventlog_create(path, "w");
+    ck_assert_ptr_nonnull(log);
+    for (int k = 0; k < n; k++) {
+        char ch[32], data[64];
+        g_snprintf(ch, sizeof ch, "CH%d", k % 3);
+        for (int i = 0; i < (k * 7) % 50; i++)
+            data[i] = (char)(k + i);
+        lcm_eventlog_event_t ev = {.eventnum = k,
+                                   .timestamp = 1000 * k,
+                                   .channellen = (int32_t)strlen(ch),
+                                   .datalen = (k * 7) % 50,
+                                   .channel = ch,
+                                   .data = data};
+        ck_assert_int_eq(lcm_eventlog_write_event(log, &ev), 0);
+        ends[k] = 28 + ev.channellen + ev.datalen + (k ? ends[k - 1] : 0);
+    }
+    lcm_eventlog_destroy(log);
+    return path;
+}
+
+static int read_all(const char *path, int64_t *events, int64_t *damage)
+{
+    const char *why;
+    logread_t *lr = logread_open(path, &why);
+    ck_assert_ptr_nonnull(lr);
+    logread_event_t ev;
+    int st;
+    while ((st = logread_next(lr, &ev)) == LOGREAD_EVENT)
+        ck_assert_int_ge(ev.datalen, 0);
+    *events = logread_events(lr);
+    *damage = logread_damage_offset(lr);
+    logread_destroy(lr);
+    return st;
+}
+
+/* Every truncation point of a good log: the complete events before it are
+ * read, and the reader says damaged exactly when the cut is inside an event. */
+START_TEST(logread_every_truncation)
+{
+    char *dir = tp_dir_new("hil-logread");
+    int64_t ends[40];
+    char *path = write_log(dir, 40, ends);
+    gchar *all = NULL;
+    gsize len = 0;
+    ck_assert(g_file_get_contents(path, &all, &len, NULL));
+    ck_assert_int_eq((int64_t)len, ends[39]);
+    char *cut = g_build_filename(dir, "cut.lcmlog", NULL);
+    for (gsize L = 0; L <= len; L++) {
+        ck_assert(g_file_set_contents(cut, all, (gssize)L, NULL));
+        int64_t n = 0, dmg = 0;
+        int st = read_all(cut, &n, &dmg);
+        int complete = 0, boundary = L == 0;
+        while (complete < 40 && ends[complete] <= (int64_t)L)
+            complete++;
+        for (int k = 0; k < 40; k++)
+            boundary |= ends[k] == (int64_t)L;
+        ck_assert_int_eq(n, complete);
+        ck_assert_int_eq(st, boundary ? LOGREAD_END : LOGREAD_DAMAGED);
+        if (!boundary)
+            ck_assert_int_eq(dmg, complete ? ends[complete - 1] : 0);
+    }
+    g_free(all);
+    g_free(cut);
+    g_free(path);
+    tp_dir_remove(dir);
+}
+END_TEST
+
+/* Hostile headers and random bytes: never a crash or an allocation from a
+ * bad length; the damage is found where it is. */
+START_TEST(logread_hostile_headers_and_random_files)
+{
+    char *dir = tp_dir_new("hil-logread-h");
+    int64_t ends[10];
+    char *path = write_log(dir, 10, ends);
+    gchar *all = NULL;
+    gsize len = 0;
+    ck_assert(g_file_get_contents(path, &all, &len, NULL));
+    char *bad = g_build_filename(dir, "bad.lcmlog", NULL);
+    /* datalen 0x7fffffff, -1, channel length 0 and huge, in event 5's header */
+    const uint32_t lens[][2] = {{3, 0x7fffffff}, {3, 0xffffffff}, {0, 4}, {0x7fffffff, 4}};
+    for (size_t i = 0; i < G_N_ELEMENTS(lens); i++) {
+        gchar *copy = g_memdup2(all, len);
+        uint8_t *h = (uint8_t *)copy + ends[4];
+        for (int b = 0; b < 4; b++) {
+            h[20 + b] = (uint8_t)(lens[i][0] >> (24 - 8 * b));
+            h[24 + b] = (uint8_t)(lens[i][1] >> (24 - 8 * b));
+        }
+        ck_assert(g_file_set_contents(bad, copy, (gssize)len, NULL));
+        int64_t n, dmg;
+        ck_assert_int_eq(read_all(bad, &n, &dmg), LOGREAD_DAMAGED);
+        ck_assert_int_eq(n, 5);
+        ck_assert_int_eq(dmg, ends[4]);
+        g_free(copy);
+    }
+    /* Random files: damaged at 0 (no sync word) unless they happen to hold one. */
+    hil_rand_t st;
+    hil_rand_seed(&st, 0x5eed0003, 0);
+    for (int trial = 0; trial < 200; trial++) {
+        gsize n = (gsize)(hil_rand_uniform(&st) * 3000);
+        gchar *junk = g_malloc(n + 1);
+        for (gsize i = 0; i < n; i++)
+            junk[i] = (gchar)(hil_rand_u64(&st) & 0xff);
+        ck_assert(g_file_set_contents(bad, junk, (gssize)n, NULL));
+        int64_t ev, dmg;
+        int rc = read_all(bad, &ev, &dmg);
+        ck_assert(n == 0 ? rc == LOGREAD_END : rc == LOGREAD_DAMAGED);
+        ck_assert_int_eq(ev, 0);
+        g_free(junk);
+    }
+    g_free(all);
+    g_free(bad);
+    g_free(path);
+    tp_dir_remove(dir);
+}
+END_TEST
+
+/* ---- hil-report end to end -------------------------------------------------------- */
+
+/* Run hil-report with args in dir; its exit status (-1: killed after 60 s). */
+static int run_report(const char *dir, const char *tag, const char *const *args)
+{
+    pid_t pid = tp_spawn(dir, tag, "hil-report", args);
+    return tp_wait(pid, 60 * 1000000LL, NULL);
+}
+
+static void log_truth(lcm_eventlog_t *log, const hil_plant_truth_t *m, int64_t k)
+{
+    int len = hil_plant_truth_t_encoded_size(m);
+    char *buf = g_malloc((gsize)len);
+    ck_assert_int_eq(hil_plant_truth_t_encode(buf, 0, len, m), len);
+    lcm_eventlog_event_t ev = {.eventnum = k,
+                               .timestamp = m->utime,
+                               .channellen = (int32_t)strlen("PLANT_TRUTH"),
+                               .datalen = len,
+                               .channel = (char *)"PLANT_TRUTH",
+                               .data = buf};
+    ck_assert_int_eq(lcm_eventlog_write_event(log, &ev), 0);
+    g_free(buf);
+}
+
+START_TEST(report_process_exit_codes)
+{
+    char *dir = tp_dir_new("hil-report-e2e");
+    char *good = g_build_filename(dir, "good.lcmlog", NULL);
+    lcm_eventlog_t *log = lcm_eventlog_create(good, "w");
+    for (int k = 0; k < 300; k++) {
+        hil_plant_truth_t m = truth_at(0.01 * k);
+        m.seq = k;
+        log_truth(log, &m, k);
+    }
+    lcm_eventlog_destroy(log);
+    char *out = g_build_filename(dir, "out", NULL);
+    const char *a1[] = {good, "--out", out, NULL};
+    ck_assert_int_eq(run_report(dir, "good", a1), 0);
+    char *png = g_build_filename(out, "invariants.png", NULL);
+    ck_assert(g_file_test(png, G_FILE_TEST_EXISTS));
+    g_free(png);
+
+    /* Truncated mid-event: exit 3, the summary names the damage. */
+    gchar *all = NULL;
+    gsize len = 0;
+    ck_assert(g_file_get_contents(good, &all, &len, NULL));
+    char *cut = g_build_filename(dir, "cut.lcmlog", NULL);
+    ck_assert(g_file_set_contents(cut, all, (gssize)(len * 2 / 3), NULL));
+    const char *a2[] = {cut, NULL};
+    ck_assert_int_eq(run_report(dir, "cut", a2), 3);
+    char *o = tp_read(dir, "cut", "out");
+    ck_assert_ptr_nonnull(strstr(o, "DAMAGED at byte"));
+    g_free(o);
+
+    /* Not a log, and an empty file: exit 2. */
+    char *junk = g_build_filename(dir, "junk.lcmlog", NULL);
+    ck_assert(g_file_set_contents(junk, "this is not an lcm log at all, just some text\n", -1, NULL));
+    const char *a3[] = {junk, NULL};
+    ck_assert_int_eq(run_report(dir, "junk", a3), 2);
+    ck_assert(g_file_set_contents(junk, "", 0, NULL));
+    ck_assert_int_eq(run_report(dir, "empty", a3), 2);
+
+    /* Regression (issue 7, defect 6): finite +-1e308 values once hung the
+     * report; it must end, figures drawn or a clear gnuplot failure. */
+    char *huge = g_build_filename(dir, "huge.lcmlog", NULL);
+    log = lcm_eventlog_create(huge, "w");
+    for (int k = 0; k < 2; k++) {
+        hil_plant_truth_t m = truth_at(0.01 * k);
+        m.omega0_B[0] = k ? -1e308 : 1e308;
+        log_truth(log, &m, k);
+    }
+    lcm_eventlog_destroy(log);
+    const char *a4[] = {huge, "--out", out, NULL};
+    int rc = run_report(dir, "huge", a4);
+    ck_assert_msg(rc == 0 || rc == 1, "exit %d", rc);
+
+    /* Regression: a header with datalen 0x7fffffff once crashed the report. */
+    gchar *copy = g_memdup2(all, len);
+    uint8_t *h = (uint8_t *)copy; /* first event's header */
+    h[24] = 0x7f;
+    h[25] = h[26] = h[27] = 0xff;
+    ck_assert(g_file_set_contents(cut, copy, (gssize)len, NULL));
+    ck_assert_int_eq(run_report(dir, "segv", a2), 2);
+    g_free(copy);
+
+    const char *a5[] = {"--bogus", NULL};
+    ck_assert_int_eq(run_report(dir, "usage", a5), 2);
+    g_free(all);
+    g_free(huge);
+    g_free(junk);
+    g_free(cut);
+    g_free(out);
+    g_free(good);
+    tp_dir_remove(dir);
 }
 END_TEST
 
@@ -128,10 +537,23 @@ int main(void)
 {
     Suite *s = suite_create("report");
     TCase *tc = tcase_create("core");
-    tcase_add_test(tc, tick_step_is_round_and_covers_span);
+    tcase_set_timeout(tc, 120);
     tcase_add_test(tc, invariants_from_truth);
-    tcase_add_test(tc, figures_are_png_and_only_for_present_data);
+    tcase_add_test(tc, all_nan_truth_is_not_a_number);
+    tcase_add_test(tc, relative_pose_from_truth_matches_composition);
+    tcase_add_test(tc, camera_error_against_rig_and_truth);
+    tcase_add_test(tc, estimates_per_method_and_json);
+    tcase_add_test(tc, figures_are_png_pdf_csv_gp_and_only_for_present_data);
     suite_add_tcase(s, tc);
+    TCase *tl = tcase_create("logread");
+    tcase_set_timeout(tl, 120);
+    tcase_add_test(tl, logread_every_truncation);
+    tcase_add_test(tl, logread_hostile_headers_and_random_files);
+    suite_add_tcase(s, tl);
+    TCase *te = tcase_create("process");
+    tcase_set_timeout(te, 300);
+    tcase_add_test(te, report_process_exit_codes);
+    suite_add_tcase(s, te);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
     int failed = srunner_ntests_failed(sr);

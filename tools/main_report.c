@@ -1,37 +1,33 @@
-/* hil-report: summary and figures of a recorded run (an lcm-logger log).
+/* hil-report: the summary and the paper's figures of a recorded run.
  *
- *   hil-report LOG [--out DIR] [--scenario FILE]
+ *   hil-report RUN_DIR_OR_LOG [--out DIR] [--scenario FILE] [--frames FILE]
+ *              [--json] [--csv CHANNEL[,CHANNEL...]] [--no-figures]
  *
- * Reads the log with LCM's eventlog API (its own timestamps, no bus), so the
- * report of a log is the same every time it is made.
+ * Reads the log with a careful reader of its own (tools/logread.h: lengths
+ * checked against the file, damage located), decodes every message through
+ * hil_msg_decode() (validated before lcm-gen's decoder runs), and feeds the
+ * report core (tools/report.h). Deterministic: the same log gives the same
+ * report.
  */
 #include <errno.h>
 #include <glib.h>
 #include <glib/gstdio.h>
-#include <lcm/eventlog.h>
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "common/hil_config.h"
+#include "common/hil_msg.h"
 #include "common/hil_node.h"
+#include "hil/hil_csv.h"
+#include "tools/logread.h"
 #include "tools/report.h"
 
-/* Decode ev with type and hand it to add(); 1 if it decoded. */
-static int feed(report_t *r, const lcm_eventlog_event_t *ev, const hil_msg_type_t *type,
-                void (*add)(report_t *, const void *))
-{
-    void *msg = g_malloc0(type->size);
-    int ok = type->decode(ev->data, 0, (int)ev->datalen, msg) >= 0;
-    if (ok) {
-        add(r, msg);
-        type->decode_cleanup(msg);
-    }
-    g_free(msg);
-    return ok;
-}
+/* Exit status (docs/OPERATIONS.md). */
+enum { EXIT_OK = 0, EXIT_RUNTIME = 1, EXIT_USAGE = 2, EXIT_DAMAGED = 3 };
 
-/* Typed adders behind one signature. */
+/* Typed adders behind one signature, dispatched on the message's type. */
 #define ADDER(fn, T)                                                                                                   \
     static void fn##_v(report_t *r, const void *m)                                                                     \
     {                                                                                                                  \
@@ -44,129 +40,414 @@ ADDER(report_add_gyro, hil_gyro_t)
 ADDER(report_add_heartbeat, hil_heartbeat_t)
 ADDER(report_add_controller, hil_controller_status_t)
 ADDER(report_add_estimate, hil_mass_estimate_t)
+ADDER(report_add_camera, hil_camera_pose_t)
+ADDER(report_add_rig_state, hil_rig_state_t)
+ADDER(report_add_rig_fault, hil_rig_fault_t)
 
 static const struct {
-    const char *channel;
     const hil_msg_type_t *type;
     void (*add)(report_t *, const void *);
-} kChannels[] = {
-    {"PLANT_TRUTH", HIL_MSG(hil_plant_truth_t), report_add_truth_v},
-    {"JOINT_STATE", HIL_MSG(hil_joint_state_t), report_add_joint_state_v},
-    {"JOINT_CMD", HIL_MSG(hil_joint_cmd_t), report_add_joint_cmd_v},
-    {"GYRO", HIL_MSG(hil_gyro_t), report_add_gyro_v},
-    {"HEARTBEAT", HIL_MSG(hil_heartbeat_t), report_add_heartbeat_v},
-    {"CONTROLLER_STATUS", HIL_MSG(hil_controller_status_t), report_add_controller_v},
-    {"MASS_ESTIMATE", HIL_MSG(hil_mass_estimate_t), report_add_estimate_v},
+} kAdders[] = {
+    {HIL_MSG(hil_plant_truth_t), report_add_truth_v},
+    {HIL_MSG(hil_joint_state_t), report_add_joint_state_v},
+    {HIL_MSG(hil_joint_cmd_t), report_add_joint_cmd_v},
+    {HIL_MSG(hil_gyro_t), report_add_gyro_v},
+    {HIL_MSG(hil_heartbeat_t), report_add_heartbeat_v},
+    {HIL_MSG(hil_controller_status_t), report_add_controller_v},
+    {HIL_MSG(hil_mass_estimate_t), report_add_estimate_v},
+    {HIL_MSG(hil_camera_pose_t), report_add_camera_v},
+    {HIL_MSG(hil_rig_state_t), report_add_rig_state_v},
+    {HIL_MSG(hil_rig_fault_t), report_add_rig_fault_v},
 };
 
-/* The message's own utime (simulated time in lockstep), when the event is one
- * of the project's types: every type starts with int64_t utime, encoded
- * big-endian right after the 8-byte fingerprint. Else the log's time stamp. */
-static int64_t event_utime(const lcm_eventlog_event_t *ev)
+/* --csv: one open file per exported channel. */
+typedef struct csv_out {
+    char *channel;
+    FILE *f;
+    const hil_msg_type_t *type; /* of the channel's first message */
+    long rows, skipped;
+} csv_out_t;
+
+static int load_xform(hil_config_t *c, const char *group, const char *pk, const char *qk, hil_xform_t *T,
+                      GError **err)
 {
-    if (ev->datalen < 16)
-        return ev->timestamp;
-    const uint8_t *b = ev->data;
-    uint64_t hash = 0, t = 0;
-    for (int i = 0; i < 8; i++) {
-        hash = hash << 8 | b[i];
-        t = t << 8 | b[8 + i];
-    }
-    for (int i = 0; i < hil_msgtypes_count; i++)
-        if ((uint64_t)hil_msgtypes_all[i]->get_hash() == hash)
-            return (int64_t)t;
-    return ev->timestamp;
+    double p[3], q[4];
+    if (hil_config_get_doubles(c, group, pk, p, 3, err) || hil_config_get_doubles(c, group, qk, q, 4, err))
+        return -1;
+    T->R = hil_quat_to_mat3(hil_quat_normalize(hil_quat_load(q)));
+    T->p = hil_v3_load(p);
+    return 0;
 }
 
-static int load_truth(report_t *r, const char *path)
+/* The scenario's [truth] and [target] p_TG, q_TG (the report reads only
+ * these: the rest is the plant's). */
+static int load_scenario(const char *path, report_scene_t *s)
 {
     GError *err = NULL;
-    hil_config_t *cfg = hil_config_load(path, &err);
-    double m0, b0[3];
-    if (!cfg || hil_config_get_double(cfg, "truth", "m0", &m0, &err) ||
-        hil_config_get_doubles(cfg, "truth", "b0", b0, 3, &err)) {
-        fprintf(stderr, "hil-report: %s\n", err->message);
-        g_error_free(err);
-        hil_config_destroy(cfg);
-        return -1;
+    hil_config_t *c = hil_config_load(path, &err);
+    int rc = -1;
+    if (c && !hil_config_get_double(c, "truth", "m0", &s->m0, &err) &&
+        !hil_config_get_doubles(c, "truth", "b0", s->b0_B, 3, &err) &&
+        !load_xform(c, "target", "p_TG", "q_TG", &s->T_TG, &err)) {
+        s->have_mass = s->have_capture = 1;
+        rc = 0;
     }
-    /* Only [truth] is read here: the rest of the scenario is the plant's. */
-    report_set_truth(r, m0, b0);
-    hil_config_destroy(cfg);
-    return 0;
+    if (rc)
+        fprintf(stderr, "hil-report: %s\n", err->message);
+    g_clear_error(&err);
+    hil_config_destroy(c);
+    return rc;
+}
+
+static int load_frames(const char *path, report_scene_t *s)
+{
+    GError *err = NULL;
+    hil_config_t *c = hil_config_load(path, &err);
+    int rc = -1;
+    if (c && !load_xform(c, "hand_eye", "p_EC", "q_EC", &s->T_EC, &err) &&
+        !load_xform(c, "mockup", "p_GM", "q_GM", &s->T_GM, &err)) {
+        s->have_frames = 1;
+        rc = 0;
+    }
+    if (rc)
+        fprintf(stderr, "hil-report: %s\n", err->message);
+    g_clear_error(&err);
+    hil_config_destroy(c);
+    return rc;
+}
+
+/* The first file under dir (depth <= 2, names sorted) for which pred holds. */
+static char *find_file(const char *dir, int depth, gboolean (*pred)(const char *path))
+{
+    GDir *d = g_dir_open(dir, 0, NULL);
+    if (!d)
+        return NULL;
+    GPtrArray *names = g_ptr_array_new_with_free_func(g_free);
+    const char *n;
+    while ((n = g_dir_read_name(d)) != NULL)
+        g_ptr_array_add(names, g_strdup(n));
+    g_dir_close(d);
+    g_ptr_array_sort(names, (GCompareFunc)g_strcmp0);
+    char *found = NULL;
+    for (guint pass = 0; pass < 2 && !found; pass++)
+        for (guint i = 0; i < names->len && !found; i++) {
+            char *p = g_build_filename(dir, (char *)g_ptr_array_index(names, i), NULL);
+            gboolean is_dir = g_file_test(p, G_FILE_TEST_IS_DIR);
+            if (pass == 0 && !is_dir && pred(p))
+                found = g_strdup(p);
+            else if (pass == 1 && is_dir && depth > 0)
+                found = find_file(p, depth - 1, pred);
+            g_free(p);
+        }
+    g_ptr_array_free(names, TRUE);
+    return found;
+}
+
+static gboolean ini_with_group(const char *path, const char *group)
+{
+    if (!g_str_has_suffix(path, ".ini"))
+        return FALSE;
+    GKeyFile *kf = g_key_file_new();
+    gboolean ok = g_key_file_load_from_file(kf, path, G_KEY_FILE_NONE, NULL) && g_key_file_has_group(kf, group);
+    g_key_file_free(kf);
+    return ok;
+}
+static gboolean is_scenario(const char *path)
+{
+    return ini_with_group(path, "truth") && ini_with_group(path, "target");
+}
+static gboolean is_frames(const char *path)
+{
+    return ini_with_group(path, "hand_eye");
+}
+static gboolean is_log(const char *path)
+{
+    return g_str_has_suffix(path, ".lcmlog");
+}
+
+/* The run's real-time factor, from a line "rtf = X" or "rtf: X" of the run
+ * directory's manifest, if it has one. */
+static double run_rtf(const char *dir)
+{
+    const char *names[] = {"manifest.ini", "manifest.txt", "manifest"};
+    for (size_t i = 0; i < G_N_ELEMENTS(names); i++) {
+        char *p = g_build_filename(dir, names[i], NULL);
+        gchar *text = NULL;
+        double v = NAN;
+        if (g_file_get_contents(p, &text, NULL, NULL)) {
+            for (char *line = strtok(text, "\n"); line; line = strtok(NULL, "\n")) {
+                char *l = g_strstrip(line);
+                if (g_str_has_prefix(l, "rtf") && strchr("=: \t", l[3])) {
+                    char *e = NULL;
+                    double x = g_ascii_strtod(l + 3 + strspn(l + 3, "=: \t"), &e);
+                    if (e && e != l + 3)
+                        v = x;
+                }
+            }
+        }
+        g_free(text);
+        g_free(p);
+        if (isfinite(v))
+            return v;
+    }
+    return NAN;
+}
+
+static csv_out_t *csv_for(GPtrArray *outs, const char *channel)
+{
+    for (guint i = 0; i < outs->len; i++) {
+        csv_out_t *o = g_ptr_array_index(outs, i);
+        if (strcmp(o->channel, channel) == 0)
+            return o;
+    }
+    return NULL;
+}
+
+static void csv_free(gpointer p)
+{
+    csv_out_t *o = p;
+    if (o->f)
+        fclose(o->f);
+    g_free(o->channel);
+    g_free(o);
 }
 
 int main(int argc, char **argv)
 {
     g_autofree char *out_dir = NULL;
     g_autofree char *scenario = NULL;
+    g_autofree char *frames = NULL;
+    gboolean json = FALSE, no_figures = FALSE;
+    g_autofree char *at = NULL;
+    g_auto(GStrv) csv_channels = NULL;
     GOptionEntry entries[] = {
-        {"out", 'o', 0, G_OPTION_ARG_FILENAME, &out_dir, "write summary.txt and PNG figures into DIR", "DIR"},
+        {"out", 'o', 0, G_OPTION_ARG_FILENAME, &out_dir,
+         "write summary.txt, summary.json, the figures and --csv exports into DIR (default for a run directory: "
+         "RUN_DIR/report)",
+         "DIR"},
         {"scenario", 's', 0, G_OPTION_ARG_FILENAME, &scenario,
-         "scenario file whose [truth] gives m0 and b0 for the estimation errors (Eq. 60)", "FILE"},
+         "scenario file: [truth] m0, b0 and [target] p_TG, q_TG, for the errors against truth (default: the one "
+         "copied into the run directory)",
+         "FILE"},
+        {"frames", 'f', 0, G_OPTION_ARG_FILENAME, &frames,
+         "mounting transforms (config/frames.ini) for the camera's error against space truth (default: the run "
+         "directory's copy)",
+         "FILE"},
+        {"json", 'j', 0, G_OPTION_ARG_NONE, &json, "print the summary as JSON instead of text", NULL},
+        {"csv", 'c', 0, G_OPTION_ARG_STRING_ARRAY, &csv_channels,
+         "export CHANNEL (repeatable, or comma-separated) as DIR/CHANNEL.csv, one row per message, every field",
+         "CHANNEL"},
+        {"no-figures", 0, 0, G_OPTION_ARG_NONE, &no_figures, "do not draw figures", NULL},
+        {"at", 0, 0, G_OPTION_ARG_STRING, &at,
+         "sample each method's m0 error at these times (s, comma-separated, at most 8) into the JSON summary",
+         "T1,T2"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
-    g_autoptr(GOptionContext) ctx = g_option_context_new("LOG - summary and figures of a recorded run");
-    g_option_context_set_description(ctx, "LOG is an lcm-logger file. Prints the summary; with --out also writes\n"
-                                          "DIR/summary.txt and the figures (joint rates, tracking, base rate,\n"
-                                          "invariants, and the paper's Figures 7 and 8 when present).\n");
+    g_autoptr(GOptionContext) ctx = g_option_context_new("RUN_DIR_OR_LOG - summary and figures of a recorded run");
+    g_option_context_set_description(
+        ctx, "RUN_DIR_OR_LOG is a run directory of hil-launch (its log, scenario and frames are found in it) or an\n"
+             "lcm-logger file. Prints the summary; with an output directory also writes summary.txt,\n"
+             "summary.json and the figures, each as NAME.csv + NAME.gp (gnuplot script) -> NAME.png + NAME.pdf:\n"
+             "  fig7_closed_loop   Fig. 7: (a) position errors, (b) angle errors, from PLANT_TRUTH + scenario\n"
+             "  fig8_estimation    Fig. 8: (a) delta m0, (b) delta b0, one curve per estimator method\n"
+             "  camera_error       CAMERA_POSE against the rig's actual poses and against space truth\n"
+             "  rig_equivalence    RIG_STATE equivalence error\n"
+             "  joints, carrier_rate, invariants   plant-side checks\n"
+             "Truth for every error comes from PLANT_TRUTH and the scenario, never from the controller.\n"
+             "A damaged or truncated log is read up to the damage, which the summary names.\n"
+             "Exit: 0 done; 1 a file could not be written or gnuplot failed; 2 bad command line, unreadable\n"
+             "file or not an lcm-logger log; 3 the log is damaged (the report covers what precedes the damage).\n");
     g_option_context_add_main_entries(ctx, entries, NULL);
     g_autoptr(GError) err = NULL;
     if (!g_option_context_parse(ctx, &argc, &argv, &err) || argc != 2) {
-        fprintf(stderr, "hil-report: %s\n", err ? err->message : "expected exactly one LOG argument (see --help)");
-        return 2;
+        fprintf(stderr, "hil-report: %s\n", err ? err->message : "expected exactly one RUN_DIR_OR_LOG (see --help)");
+        return EXIT_USAGE;
     }
 
-    lcm_eventlog_t *log = lcm_eventlog_create(argv[1], "r");
+    const char *arg = argv[1];
+    g_autofree char *log_path = NULL;
+    g_autofree char *run_dir = NULL;
+    if (g_file_test(arg, G_FILE_TEST_IS_DIR)) {
+        run_dir = g_strdup(arg);
+        log_path = find_file(arg, 1, is_log);
+        if (!log_path) {
+            fprintf(stderr, "hil-report: %s: no *.lcmlog in this run directory\n", arg);
+            return EXIT_USAGE;
+        }
+        if (!scenario)
+            scenario = find_file(arg, 2, is_scenario);
+        if (!frames)
+            frames = find_file(arg, 2, is_frames);
+        if (!out_dir)
+            out_dir = g_build_filename(arg, "report", NULL);
+    } else {
+        log_path = g_strdup(arg);
+    }
+
+    double times[8];
+    int n_times = 0;
+    if (at) {
+        g_auto(GStrv) parts = g_strsplit(at, ",", -1);
+        for (char **p = parts; *p; p++) {
+            char *e = NULL;
+            double v = g_ascii_strtod(*p, &e);
+            if (n_times == 8 || !e || e == *p || *e || !isfinite(v)) {
+                fprintf(stderr, "hil-report: --at: expected up to 8 comma-separated times in s, got '%s'\n", at);
+                return EXIT_USAGE;
+            }
+            times[n_times++] = v;
+        }
+    }
+    const char *why = NULL;
+    logread_t *log = logread_open(log_path, &why);
     if (!log) {
-        fprintf(stderr, "hil-report: cannot open log %s: %s\n", argv[1], strerror(errno));
-        return 2;
+        fprintf(stderr, "hil-report: cannot open log %s: %s\n", log_path, why);
+        return EXIT_USAGE;
+    }
+    report_scene_t scene = {0};
+    if ((scenario && load_scenario(scenario, &scene) != 0) || (frames && load_frames(frames, &scene) != 0)) {
+        logread_destroy(log);
+        return EXIT_USAGE;
     }
     report_t *r = report_create();
-    if (scenario && load_truth(r, scenario) != 0) {
-        report_destroy(r);
-        lcm_eventlog_destroy(log);
-        return 2;
-    }
-    lcm_eventlog_event_t *ev;
-    long events = 0;
-    while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
-        int decoded = 1;
-        for (size_t i = 0; i < G_N_ELEMENTS(kChannels); i++)
-            if (strcmp(ev->channel, kChannels[i].channel) == 0)
-                decoded = feed(r, ev, kChannels[i].type, kChannels[i].add);
-        report_count(r, ev->channel, event_utime(ev), decoded);
-        lcm_eventlog_free_event(ev);
-        events++;
-    }
-    lcm_eventlog_destroy(log);
+    report_set_scene(r, &scene);
+    report_set_sample_times(r, times, n_times);
+    if (run_dir)
+        report_set_rtf(r, run_rtf(run_dir));
 
-    int rc = 0;
-    printf("log: %s (%ld events)\n", argv[1], events);
-    report_print_summary(r, stdout);
-    if (out_dir) {
-        if (g_mkdir_with_parents(out_dir, 0755) != 0) {
-            fprintf(stderr, "hil-report: cannot create %s: %s\n", out_dir, strerror(errno));
-            rc = 2;
-        } else {
-            char *path = g_build_filename(out_dir, "summary.txt", NULL);
+    int rc = EXIT_OK;
+    if (out_dir && g_mkdir_with_parents(out_dir, 0755) != 0) {
+        fprintf(stderr, "hil-report: cannot create %s: %s\n", out_dir, strerror(errno));
+        rc = EXIT_RUNTIME;
+    }
+    GPtrArray *csvs = g_ptr_array_new_with_free_func(csv_free);
+    for (char **c = csv_channels; c && *c; c++) {
+        g_auto(GStrv) parts = g_strsplit(*c, ",", -1);
+        for (char **p = parts; *p; p++)
+            if (**p && !csv_for(csvs, *p)) {
+                csv_out_t *o = g_new0(csv_out_t, 1);
+                o->channel = g_strdup(*p);
+                g_ptr_array_add(csvs, o);
+            }
+    }
+
+    logread_event_t ev;
+    int st;
+    void *msg = NULL;
+    size_t msg_cap = 0;
+    while ((st = logread_next(log, &ev)) == LOGREAD_EVENT) {
+        hil_msg_peek_t pk;
+        int64_t utime = ev.timestamp;
+        int decoded = 0;
+        if (hil_msg_peek(ev.data, (size_t)ev.datalen, &pk) == 0) {
+            utime = pk.utime;
+            if (pk.type->size > msg_cap) {
+                msg_cap = pk.type->size;
+                msg = g_realloc(msg, msg_cap);
+            }
+            if (hil_msg_decode(pk.type, ev.data, ev.datalen, msg) == 0) {
+                decoded = 1;
+                for (size_t i = 0; i < G_N_ELEMENTS(kAdders); i++)
+                    if (kAdders[i].type == pk.type)
+                        kAdders[i].add(r, msg);
+                csv_out_t *o = csv_for(csvs, ev.channel);
+                if (o && rc == EXIT_OK) {
+                    const hil_csv_type_t *w = hil_csv_find(pk.type->name);
+                    if (!o->f && w) {
+                        o->type = pk.type;
+                        char *file = g_strdup_printf("%s.csv", o->channel);
+                        char *path = g_build_filename(out_dir ? out_dir : ".", file, NULL);
+                        o->f = fopen(path, "w");
+                        if (!o->f) {
+                            fprintf(stderr, "hil-report: cannot write %s: %s\n", path, strerror(errno));
+                            rc = EXIT_RUNTIME;
+                        } else {
+                            w->header(o->f);
+                        }
+                        g_free(path);
+                        g_free(file);
+                    }
+                    if (o->f && o->type == pk.type) {
+                        w->row(o->f, msg);
+                        o->rows++;
+                    } else {
+                        o->skipped++;
+                    }
+                }
+                pk.type->decode_cleanup(msg);
+            }
+        }
+        report_count(r, ev.channel, utime, decoded);
+    }
+    g_free(msg);
+    int64_t events = logread_events(log);
+    if (st == LOGREAD_DAMAGED) {
+        report_set_damage(r, logread_damage_offset(log), logread_damage_reason(log));
+        fprintf(stderr, "hil-report: %s: damaged at byte %" G_GINT64_FORMAT " of %" G_GINT64_FORMAT ": %s\n",
+                log_path, logread_damage_offset(log), logread_file_size(log), logread_damage_reason(log));
+        if (events == 0) {
+            fprintf(stderr, "hil-report: %s is not an lcm-logger log (no event could be read)\n", log_path);
+            logread_destroy(log);
+            report_destroy(r);
+            g_ptr_array_free(csvs, TRUE);
+            return EXIT_USAGE;
+        }
+        if (rc == EXIT_OK)
+            rc = EXIT_DAMAGED;
+    } else if (events == 0) {
+        fprintf(stderr, "hil-report: %s is empty: no events\n", log_path);
+        logread_destroy(log);
+        report_destroy(r);
+        g_ptr_array_free(csvs, TRUE);
+        return EXIT_USAGE;
+    }
+    logread_destroy(log);
+
+    for (guint i = 0; i < csvs->len; i++) {
+        csv_out_t *o = g_ptr_array_index(csvs, i);
+        if (!o->f && rc != EXIT_RUNTIME)
+            fprintf(stderr, "hil-report: --csv %s: no decodable message on that channel\n", o->channel);
+        else if (o->f && (ferror(o->f) || fclose(o->f) != 0)) {
+            fprintf(stderr, "hil-report: cannot write %s.csv\n", o->channel);
+            rc = EXIT_RUNTIME;
+        }
+        o->f = NULL;
+    }
+    g_ptr_array_free(csvs, TRUE);
+
+    if (json) {
+        report_write_json(r, stdout);
+    } else {
+        printf("log: %s (%" G_GINT64_FORMAT " events)\n", log_path, events);
+        if (scenario)
+            printf("scenario: %s\n", scenario);
+        report_print_summary(r, stdout);
+    }
+    if (out_dir && rc != EXIT_RUNTIME) {
+        const char *names[] = {"summary.txt", "summary.json"};
+        for (int k = 0; k < 2; k++) {
+            char *path = g_build_filename(out_dir, names[k], NULL);
             FILE *f = fopen(path, "w");
             if (f) {
-                fprintf(f, "log: %s (%ld events)\n", argv[1], events);
-                report_print_summary(r, f);
-                fclose(f);
-            } else {
-                fprintf(stderr, "hil-report: cannot write %s: %s\n", path, strerror(errno));
-                rc = 2;
+                if (k == 0) {
+                    fprintf(f, "log: %s (%" G_GINT64_FORMAT " events)\n", log_path, events);
+                    report_print_summary(r, f);
+                } else {
+                    report_write_json(r, f);
+                }
+            }
+            if (!f || ferror(f) || fclose(f) != 0) {
+                fprintf(stderr, "hil-report: cannot write %s\n", path);
+                rc = EXIT_RUNTIME;
             }
             g_free(path);
+        }
+        if (!no_figures) {
             int n = report_write_figures(r, out_dir);
-            if (n < 0) {
-                fprintf(stderr, "hil-report: cannot write figures into %s\n", out_dir);
-                rc = 2;
-            } else {
-                printf("figures: %d PNG files in %s\n", n, out_dir);
-            }
+            if (n < 0)
+                rc = EXIT_RUNTIME;
+            else if (!json)
+                printf("figures: %d (PNG + PDF + CSV + gnuplot script each) in %s\n", n, out_dir);
         }
     }
     report_destroy(r);

@@ -1,12 +1,20 @@
-/* Run report: turns the messages of a recorded run into a summary and PNG
- * figures. The core is fed decoded messages (no LCM, no files of its own
- * besides the figures it is asked to write); tools/main_report.c reads the
- * log with LCM's eventlog API and feeds it.
+/* Run report: turns the messages of a recorded run into a summary (text and
+ * JSON) and the paper's figures. The core is fed decoded messages (no LCM, no
+ * log reading of its own); tools/main_report.c reads the log (tools/logread.h)
+ * and feeds it. Figures are written as data (CSV) plus a gnuplot script each,
+ * which gnuplot turns into PNG and PDF, so a user can restyle any figure.
+ *
+ * Truth for every error comes from PLANT_TRUTH in the log and from the
+ * scenario and frames of the run (report_set_scene), never from what the
+ * controller believed.
  */
 #pragma once
 
+#include <stdint.h>
 #include <stdio.h>
 
+#include "common/hil_math.h"
+#include "hil/hil_camera_pose_t.h"
 #include "hil/hil_controller_status_t.h"
 #include "hil/hil_gyro_t.h"
 #include "hil/hil_heartbeat_t.h"
@@ -14,6 +22,8 @@
 #include "hil/hil_joint_state_t.h"
 #include "hil/hil_mass_estimate_t.h"
 #include "hil/hil_plant_truth_t.h"
+#include "hil/hil_rig_fault_t.h"
+#include "hil/hil_rig_state_t.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -21,13 +31,32 @@ extern "C" {
 
 typedef struct report report_t;
 
+/* What the run was set up with, for the errors against truth. */
+typedef struct report_scene {
+    int have_mass;      /* scenario [truth]: m0, b0_B */
+    double m0;          /* kg */
+    double b0_B[3];     /* m */
+    int have_capture;   /* scenario [target]: p_TG, q_TG */
+    hil_xform_t T_TG;   /* capture frame G in the target body T */
+    int have_frames;    /* config/frames.ini */
+    hil_xform_t T_EC;   /* camera C in the end-effector E */
+    hil_xform_t T_GM;   /* tag bundle M in the capture frame G */
+} report_scene_t;
+
 /* The caller must call report_destroy(). */
 report_t *report_create(void);
 void report_destroy(report_t *r);
 
-/* True carrier mass properties (from the scenario), for the estimation
- * errors of Eq. 60; without them the errors are not reported. */
+void report_set_scene(report_t *r, const report_scene_t *scene);
+/* Shorthand for the mass properties alone. */
 void report_set_truth(report_t *r, double m0, const double b0_B[3]);
+/* Real-time factor of the run, when the run directory tells it (else NaN). */
+void report_set_rtf(report_t *r, double rtf);
+/* Times (s since the start of the log, at most 8) at which the JSON summary
+ * samples each method's m0 error ("m0_err_at_kg"), for campaigns. */
+void report_set_sample_times(report_t *r, const double *t_s, int n);
+/* The log was damaged at byte offset (what came before was read). */
+void report_set_damage(report_t *r, int64_t offset, const char *reason);
 
 /* Count one log event on channel (any channel, decoded or not). */
 void report_count(report_t *r, const char *channel, int64_t utime, int decoded);
@@ -39,19 +68,38 @@ void report_add_gyro(report_t *r, const hil_gyro_t *m);
 void report_add_heartbeat(report_t *r, const hil_heartbeat_t *m);
 void report_add_controller(report_t *r, const hil_controller_status_t *m);
 void report_add_estimate(report_t *r, const hil_mass_estimate_t *m);
+void report_add_camera(report_t *r, const hil_camera_pose_t *m);
+void report_add_rig_state(report_t *r, const hil_rig_state_t *m);
+void report_add_rig_fault(report_t *r, const hil_rig_fault_t *m);
 
-/* Figures of the run into out_dir (must exist); file names are listed in the
- * summary. Returns the number of figures written, or -1 on a write error. */
+/* Figures of the run into out_dir (must exist): per figure NAME.csv,
+ * NAME.gp and, drawn by gnuplot, NAME.png and NAME.pdf. Only figures with
+ * data are written. Returns the number of figures, or -1 (with a line on
+ * stderr) when a file cannot be written or gnuplot fails. */
 int report_write_figures(report_t *r, const char *out_dir);
 
 /* The summary, human-readable, key: value lines. */
 void report_print_summary(const report_t *r, FILE *out);
+/* The summary as one JSON object (docs/OPERATIONS.md lists the keys). */
+void report_write_json(const report_t *r, FILE *out);
 
 /* Largest |r_g(t) - r_g(0)| (m) and |p_lin| (N s), and the angular
- * momentum drift |h(t) - h(0)| (N m s) seen in PLANT_TRUTH; -1 when none. */
+ * momentum drift |h(t) - h(0)| (N m s) seen in PLANT_TRUTH; NaN when no
+ * finite sample was seen. */
 double report_com_drift(const report_t *r);
 double report_max_linear_momentum(const report_t *r);
 double report_angular_momentum_drift(const report_t *r);
+
+/* Capture outcome: 1 once CONTROLLER_STATUS reported CAPTURED; its first
+ * time (s since the start of the log) or NaN. */
+int report_captured(const report_t *r);
+double report_capture_time(const report_t *r);
+/* Last relative pose of G to E from PLANT_TRUTH and the scene (|Delta P| m,
+ * |Delta Phi| rad); NaN without truth or capture frame. */
+double report_final_dP(const report_t *r);
+double report_final_dPhi(const report_t *r);
+/* Last m0 estimate of method (mass_estimate_t.METHOD_*); NaN if none. */
+double report_final_m0(const report_t *r, int method);
 
 #ifdef __cplusplus
 }

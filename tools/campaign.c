@@ -1,0 +1,374 @@
+/* Monte Carlo campaign core (tools/campaign.h). */
+#include "tools/campaign.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common/hil_config.h"
+
+static void var_clear(campaign_var_t *v)
+{
+    g_free(v->group);
+    g_free(v->key);
+}
+
+void campaign_destroy(campaign_t *c)
+{
+    if (!c)
+        return;
+    for (int i = 0; i < c->n_vars; i++)
+        var_clear(&c->vars[i]);
+    g_free(c->vars);
+    g_free(c->path);
+    g_free(c->scenario);
+    g_free(c->set);
+    g_free(c);
+}
+
+/* "uniform LO HI", "normal MEAN SD" or "fixed VALUE". */
+static int parse_dist(const char *text, campaign_dist_t *d, double *a, double *b)
+{
+    char name[16];
+    double x, y;
+    char extra;
+    int n = sscanf(text, " %15s %lf %lf %c", name, &x, &y, &extra);
+    if (n == 3 && strcmp(name, "uniform") == 0 && isfinite(x) && isfinite(y) && x <= y) {
+        *d = CAMPAIGN_UNIFORM;
+    } else if (n == 3 && strcmp(name, "normal") == 0 && isfinite(x) && isfinite(y) && y >= 0) {
+        *d = CAMPAIGN_NORMAL;
+    } else if (n == 2 && strcmp(name, "fixed") == 0 && isfinite(x)) {
+        *d = CAMPAIGN_FIXED;
+        y = 0;
+    } else {
+        return -1;
+    }
+    *a = x;
+    *b = y;
+    return 0;
+}
+
+campaign_t *campaign_load(const char *path, GError **err)
+{
+    hil_config_t *cfg = hil_config_load(path, err);
+    if (!cfg)
+        return NULL;
+    campaign_t *c = g_new0(campaign_t, 1);
+    c->path = g_strdup(path);
+    const char *s = NULL, *set = NULL;
+    long seed = 1;
+    if (hil_config_get_string(cfg, "campaign", "scenario", &s, err) ||
+        hil_config_get_string(cfg, "campaign", "set", &set, err) ||
+        hil_config_get_int_in(cfg, "campaign", "runs", 1, 100000, &c->runs, err) ||
+        hil_config_get_int_in(cfg, "campaign", "parallel", 1, 64, &c->parallel, err) ||
+        hil_config_get_int_in(cfg, "campaign", "seed", 0, G_MAXINT64, &seed, err))
+        goto fail;
+    c->scenario = g_strdup(s);
+    c->set = g_strdup(set);
+    c->seed = (uint64_t)seed;
+    /* times: up to CAMPAIGN_MAX_TIMES values, ';'-separated */
+    const char *ts = NULL;
+    if (hil_config_get_string(cfg, "campaign", "times", &ts, err))
+        goto fail;
+    gchar **tparts = g_strsplit(ts, ";", -1);
+    int tbad = g_strv_length(tparts) > CAMPAIGN_MAX_TIMES;
+    for (gchar **t = tparts; !tbad && *t; t++) {
+        char *e = NULL;
+        double v = g_ascii_strtod(*t, &e);
+        tbad = !e || e == *t || *g_strstrip(e) || !isfinite(v) || v < 0;
+        c->times[c->n_times++] = v;
+    }
+    g_strfreev(tparts);
+    if (tbad) {
+        hil_config_error_value(cfg, "campaign", "times", "up to 8 times (s, >= 0), ';'-separated", err);
+        goto fail;
+    }
+
+    /* The keys of [vary], in file order. */
+    GKeyFile *kf = g_key_file_new();
+    gchar **keys = NULL;
+    if (g_key_file_load_from_file(kf, path, G_KEY_FILE_NONE, NULL))
+        keys = g_key_file_get_keys(kf, "vary", NULL, NULL);
+    g_key_file_free(kf);
+
+    /* [vary]: every key is GROUP.KEY with a distribution per component. */
+    hil_config_t *base = hil_config_load(c->scenario, err);
+    if (!base) {
+        g_strfreev(keys);
+        goto fail;
+    }
+    for (gchar **k = keys; k && *k; k++) {
+        const char *val = NULL;
+        if (hil_config_get_string(cfg, "vary", *k, &val, err))
+            break;
+        char *dot = strchr(*k, '.');
+        if (!dot || dot == *k || !dot[1]) {
+            hil_config_error_value(cfg, "vary", *k, "a key named GROUP.KEY of the scenario", err);
+            break;
+        }
+        campaign_var_t v = {0};
+        v.group = g_strndup(*k, (gsize)(dot - *k));
+        v.key = g_strdup(dot + 1);
+        gchar **parts = g_strsplit(val, ";", -1);
+        v.n = (int)g_strv_length(parts);
+        int bad = v.n < 1 || v.n > CAMPAIGN_MAX_COMPONENTS;
+        for (int i = 0; !bad && i < v.n; i++)
+            bad = parse_dist(parts[i], &v.dist[i], &v.a[i], &v.b[i]) != 0;
+        g_strfreev(parts);
+        double probe[CAMPAIGN_MAX_COMPONENTS];
+        if (bad) {
+            hil_config_error_value(cfg, "vary", *k,
+                                   "one 'uniform LO HI', 'normal MEAN SD' or 'fixed VALUE' per component", err);
+        } else if (hil_config_get_doubles(base, v.group, v.key, probe, v.n, NULL) != 0) {
+            char *want = g_strdup_printf("a key of %s with %d component(s)", c->scenario, v.n);
+            hil_config_error_value(cfg, "vary", *k, want, err);
+            g_free(want);
+            bad = 1;
+        }
+        if (bad) {
+            var_clear(&v);
+            break;
+        }
+        c->vars = g_renew(campaign_var_t, c->vars, c->n_vars + 1);
+        c->vars[c->n_vars++] = v;
+    }
+    int incomplete = keys && (int)g_strv_length(keys) != c->n_vars;
+    g_strfreev(keys);
+    hil_config_destroy(base);
+    if (incomplete || hil_config_finish(cfg, err) != 0)
+        goto fail;
+    hil_config_destroy(cfg);
+    return c;
+fail:
+    hil_config_destroy(cfg);
+    campaign_destroy(c);
+    return NULL;
+}
+
+void campaign_draw(const campaign_t *c, long k, double out[][CAMPAIGN_MAX_COMPONENTS])
+{
+    /* One stream per run: run k's values do not depend on the other runs. */
+    hil_rand_t rng;
+    hil_rand_seed(&rng, c->seed, (uint64_t)k);
+    for (int v = 0; v < c->n_vars; v++)
+        for (int i = 0; i < c->vars[v].n; i++) {
+            const campaign_var_t *var = &c->vars[v];
+            switch (var->dist[i]) {
+            case CAMPAIGN_UNIFORM:
+                out[v][i] = var->a[i] + (var->b[i] - var->a[i]) * hil_rand_uniform(&rng);
+                break;
+            case CAMPAIGN_NORMAL:
+                out[v][i] = var->a[i] + var->b[i] * hil_rand_normal(&rng);
+                break;
+            default:
+                out[v][i] = var->a[i];
+            }
+        }
+}
+
+int campaign_write_scenario(const campaign_t *c, long k, const char *path, GError **err)
+{
+    GKeyFile *kf = g_key_file_new();
+    g_key_file_set_list_separator(kf, ';');
+    int rc = -1;
+    if (g_key_file_load_from_file(kf, c->scenario, G_KEY_FILE_KEEP_COMMENTS, err)) {
+        double (*vals)[CAMPAIGN_MAX_COMPONENTS] =
+            g_malloc0(sizeof(double[CAMPAIGN_MAX_COMPONENTS]) * (gsize)(c->n_vars ? c->n_vars : 1));
+        campaign_draw(c, k, vals);
+        for (int v = 0; v < c->n_vars; v++) {
+            /* %.17g: the drawn value, exactly */
+            GString *s = g_string_new(NULL);
+            for (int i = 0; i < c->vars[v].n; i++)
+                g_string_append_printf(s, "%s%.17g", i ? "; " : "", vals[v][i]);
+            g_key_file_set_value(kf, c->vars[v].group, c->vars[v].key, s->str);
+            g_string_free(s, TRUE);
+        }
+        g_free(vals);
+        char *comment = g_strdup_printf(" Drawn by hil-campaign from %s: run %ld, seed %" G_GUINT64_FORMAT, c->path,
+                                        k, c->seed);
+        g_key_file_set_comment(kf, NULL, NULL, comment, NULL);
+        g_free(comment);
+        rc = g_key_file_save_to_file(kf, path, err) ? 0 : -1;
+    }
+    g_key_file_free(kf);
+    return rc;
+}
+
+/* Where the value of "key" starts (after the colon), or NULL. */
+static const char *json_value(const char *json, const char *key)
+{
+    char *pat = g_strdup_printf("\"%s\":", key);
+    const char *p = json ? strstr(json, pat) : NULL;
+    if (p)
+        p += strlen(pat);
+    g_free(pat);
+    while (p && (*p == ' ' || *p == '\n' || *p == '\t'))
+        p++;
+    return p;
+}
+
+double campaign_json_number(const char *json, const char *key, const char *sub, int idx)
+{
+    const char *p = json_value(json, key);
+    if (p && sub) {
+        if (*p != '{')
+            return NAN;
+        const char *end = strchr(p, '}');
+        char *obj = end ? g_strndup(p, (gsize)(end - p + 1)) : NULL;
+        const char *q = obj ? json_value(obj, sub) : NULL;
+        double v = NAN;
+        if (q) {
+            char *inner = g_strdup_printf("{\"x\": %s", q);
+            v = campaign_json_number(inner, "x", NULL, idx);
+            g_free(inner);
+        }
+        g_free(obj);
+        return v;
+    }
+    if (p && idx >= 0) {
+        if (*p != '[')
+            return NAN;
+        p++;
+        for (int i = 0; i < idx && p; i++) {
+            p = strpbrk(p, ",]");
+            if (!p || *p == ']')
+                return NAN;
+            p++;
+        }
+        while (p && *p == ' ')
+            p++;
+    }
+    if (!p || strncmp(p, "null", 4) == 0)
+        return NAN;
+    char *e = NULL;
+    double v = g_ascii_strtod(p, &e);
+    return e && e != p ? v : NAN;
+}
+
+int campaign_json_string(const char *json, const char *key, char *out, size_t n)
+{
+    const char *p = json_value(json, key);
+    if (!p || *p != '"')
+        return -1;
+    const char *e = strchr(p + 1, '"');
+    if (!e)
+        return -1;
+    g_strlcpy(out, p + 1, MIN(n, (size_t)(e - p)));
+    return 0;
+}
+
+void campaign_parse_summary(const char *json, campaign_result_t *r)
+{
+    int code = r->exit_code;
+    memset(r, 0, sizeof *r);
+    r->exit_code = code;
+    r->capture_time_s = r->final_dP_m = r->final_dPhi_deg = r->m0_true_kg = r->m0_err_kg = NAN;
+    for (int i = 0; i < 3; i++)
+        r->b0_err_m[i] = NAN;
+    for (int i = 0; i < CAMPAIGN_MAX_TIMES; i++)
+        r->m0_err_at[i] = NAN;
+    const char *cap = json_value(json, "captured");
+    if (!cap)
+        return;
+    r->ok = 1;
+    r->captured = strncmp(cap, "true", 4) == 0;
+    r->capture_time_s = campaign_json_number(json, "capture_time_s", NULL, -1);
+    r->final_dP_m = campaign_json_number(json, "final_dP_m", NULL, -1);
+    r->final_dPhi_deg = campaign_json_number(json, "final_dPhi_deg", NULL, -1);
+    r->m0_true_kg = campaign_json_number(json, "m0_true_kg", NULL, -1);
+    if (campaign_json_string(json, "method_in_use", r->method, sizeof r->method) == 0) {
+        r->m0_err_kg = campaign_json_number(json, "m0_est_kg", r->method, -1) - r->m0_true_kg;
+        for (int i = 0; i < 3; i++)
+            r->b0_err_m[i] = campaign_json_number(json, "b0_err_m", r->method, i);
+        for (int i = 0; i < CAMPAIGN_MAX_TIMES; i++)
+            r->m0_err_at[i] = campaign_json_number(json, "m0_err_at_kg", r->method, i);
+    }
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+double campaign_quantile(const double *v, long n, double p)
+{
+    double *s = g_new(double, n > 0 ? n : 1);
+    long m = 0;
+    for (long i = 0; i < n; i++)
+        if (isfinite(v[i]))
+            s[m++] = v[i];
+    double q = NAN;
+    if (m) {
+        qsort(s, (size_t)m, sizeof s[0], cmp_double);
+        double pos = fmin(fmax(p, 0.0), 1.0) * (double)(m - 1);
+        long lo = (long)floor(pos);
+        long hi = lo + 1 < m ? lo + 1 : lo;
+        q = s[lo] + (pos - (double)lo) * (s[hi] - s[lo]);
+    }
+    g_free(s);
+    return q;
+}
+
+/* One table row: median, p95 and max of |x| over the runs. */
+static void row(FILE *out, const char *name, const double *x, long n, double scale)
+{
+    double *a = g_new(double, n > 0 ? n : 1);
+    for (long i = 0; i < n; i++)
+        a[i] = fabs(x[i]) * scale;
+    fprintf(out, "  %-28s", name);
+    const double ps[] = {0.5, 0.95, 1.0};
+    for (int i = 0; i < 3; i++) {
+        double q = campaign_quantile(a, n, ps[i]);
+        if (isfinite(q))
+            fprintf(out, " %10.3f", q);
+        else
+            fprintf(out, " %10s", "n/a");
+    }
+    fputc('\n', out);
+    g_free(a);
+}
+
+void campaign_print_table(const campaign_t *c, const campaign_result_t *res, long n, FILE *out)
+{
+    long ok = 0, captured = 0;
+    double tcap = 0;
+    double *dp = g_new(double, n), *dphi = g_new(double, n), *dm = g_new(double, n), *db = g_new(double, n);
+    double *ct = g_new(double, n);
+    for (long i = 0; i < n; i++) {
+        ok += res[i].ok;
+        captured += res[i].captured;
+        if (res[i].captured)
+            tcap += res[i].capture_time_s;
+        dp[i] = res[i].final_dP_m;
+        dphi[i] = res[i].final_dPhi_deg;
+        dm[i] = res[i].m0_err_kg;
+        db[i] = sqrt(res[i].b0_err_m[0] * res[i].b0_err_m[0] + res[i].b0_err_m[1] * res[i].b0_err_m[1] +
+                     res[i].b0_err_m[2] * res[i].b0_err_m[2]);
+        ct[i] = res[i].captured ? res[i].capture_time_s : NAN;
+    }
+    fprintf(out, "campaign: %s (%ld runs, seed %" G_GUINT64_FORMAT ")\n", c->path, n, c->seed);
+    fprintf(out, "  runs with a summary: %ld, captured: %ld (%.1f %%)\n", ok, captured,
+            n ? 100.0 * (double)captured / (double)n : 0.0);
+    fprintf(out, "  %-28s %10s %10s %10s\n", "quantity (|x| over runs)", "median", "p95", "max");
+    row(out, "final |Delta P| (mm)", dp, n, 1e3);
+    row(out, "final |Delta Phi| (deg)", dphi, n, 1.0);
+    row(out, "time to capture (s)", ct, n, 1.0);
+    row(out, "final m0 error (kg)", dm, n, 1.0);
+    row(out, "final |b0 error| (mm)", db, n, 1e3);
+    for (int t = 0; t < c->n_times; t++) {
+        for (long i = 0; i < n; i++)
+            dm[i] = res[i].m0_err_at[t];
+        char name[48];
+        g_snprintf(name, sizeof name, "m0 error at %.0f s (kg)", c->times[t]);
+        row(out, name, dm, n, 1.0);
+    }
+    if (captured)
+        fprintf(out, "  mean time to capture: %.2f s\n", tcap / (double)captured);
+    g_free(dp);
+    g_free(dphi);
+    g_free(dm);
+    g_free(db);
+    g_free(ct);
+}

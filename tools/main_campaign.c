@@ -1,0 +1,324 @@
+/* hil-campaign: N seeded lockstep runs of a scenario with chosen keys drawn
+ * from ranges, P at a time, then their statistics (tools/campaign.h).
+ *
+ *   hil-campaign CAMPAIGN.ini [--out DIR] [--runs N] [--parallel P]
+ *
+ * Each run k: its scenario DIR/scenarios/run-K.ini (the base with run k's
+ * draws), `hil-launch SET --scenario ... --lockstep --until done --run-dir
+ * DIR/run-K --seed S+k --lcm-url (a port of its own)`, then `hil-report
+ * DIR/run-K --json --no-figures --at TIMES` into DIR/run-K.json. At the end:
+ * DIR/campaign.txt (the table, also printed), DIR/results.csv (one row per
+ * run: the draws and the outcome) and histograms (CSV + gnuplot script +
+ * PNG) of the final errors and the time to capture.
+ */
+#include <errno.h>
+#include <fcntl.h>
+#include <glib.h>
+#include <glib/gstdio.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "tools/campaign.h"
+
+enum { EXIT_OK = 0, EXIT_RUNTIME = 1, EXIT_USAGE = 2 };
+
+static volatile sig_atomic_t g_stop;
+static void on_signal(int sig)
+{
+    (void)sig;
+    g_stop = 1;
+}
+
+/* Directory of this executable: the other hil-* tools sit beside it. */
+static char *bin_dir(void)
+{
+    const char *env = g_getenv("HIL_BIN");
+    if (env && *env)
+        return g_strdup(env);
+    char *exe = g_file_read_link("/proc/self/exe", NULL);
+    char *dir = exe ? g_path_get_dirname(exe) : g_strdup(".");
+    g_free(exe);
+    return dir;
+}
+
+/* Start argv with stdout and stderr into log_path; the pid, or -1. */
+static pid_t start(char **argv, const char *log_path)
+{
+    int fd = open(log_path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd < 0) {
+        fprintf(stderr, "hil-campaign: cannot write %s: %s\n", log_path, strerror(errno));
+        return -1;
+    }
+    pid_t pid = fork();
+    if (pid == 0) {
+        dup2(fd, 1);
+        dup2(fd, 2);
+        setpgid(0, 0); /* its own group: a stop reaches the whole set */
+        execv(argv[0], argv);
+        fprintf(stderr, "hil-campaign: cannot run %s: %s\n", argv[0], strerror(errno));
+        _exit(127);
+    }
+    close(fd);
+    return pid;
+}
+
+static int wait_status(int st)
+{
+    return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+/* Run argv to completion (output into log_path); its exit status. */
+static int run_sync(char **argv, const char *log_path)
+{
+    pid_t pid = start(argv, log_path);
+    if (pid < 0)
+        return -1;
+    int st;
+    while (waitpid(pid, &st, 0) < 0)
+        if (errno != EINTR)
+            return -1;
+    return wait_status(st);
+}
+
+typedef struct slot {
+    pid_t pid;
+    long run;
+} slot_t;
+
+static void histogram(const char *dir, const char *name, const char *title, int col, const char *xlabel)
+{
+    char *path = g_strdup_printf("%s/%s.gp", dir, name);
+    FILE *f = fopen(path, "w");
+    if (!f) {
+        g_free(path);
+        return;
+    }
+    fprintf(f,
+            "# %s: histogram over the campaign's runs, from results.csv column %d.\n"
+            "# Remake %s.png: gnuplot %s.gp\n"
+            "set datafile separator ','\n"
+            "stats 'results.csv' skip 1 using %d nooutput\n"
+            "w = (STATS_max > STATS_min) ? (STATS_max - STATS_min) / 20.0 : 1.0\n"
+            "bin(x) = w * floor(x / w) + w / 2\n"
+            "set terminal pngcairo size 800,480 font ',11'\n"
+            "set output '%s.png'\n"
+            "set title '%s'\nset xlabel '%s'\nset ylabel 'runs'\nset grid\nset style fill solid 0.6\n"
+            "set boxwidth w\n"
+            "plot 'results.csv' skip 1 using (bin($%d)):(1.0) smooth freq with boxes lc rgb '#1f77b4' notitle\n",
+            title, col, name, name, col, name, title, xlabel, col);
+    fclose(f);
+    char *gp = g_strdup_printf("%s.gp", name);
+    gchar *argv[] = {(gchar *)"gnuplot", gp, NULL};
+    gint status = 0;
+    gchar *err_out = NULL;
+    if (!g_spawn_sync(dir, argv, NULL, G_SPAWN_SEARCH_PATH | G_SPAWN_STDOUT_TO_DEV_NULL, NULL, NULL, NULL, &err_out,
+                      &status, NULL) ||
+        !g_spawn_check_wait_status(status, NULL))
+        fprintf(stderr, "hil-campaign: gnuplot could not draw %s/%s.png (no finite values?)\n", dir, name);
+    g_free(err_out);
+    g_free(gp);
+    g_free(path);
+}
+
+int main(int argc, char **argv)
+{
+    g_autofree char *out = NULL;
+    gint runs = 0, parallel = 0;
+    GOptionEntry entries[] = {
+        {"out", 'o', 0, G_OPTION_ARG_FILENAME, &out, "campaign directory (default campaigns/<UTC time>)", "DIR"},
+        {"runs", 'n', 0, G_OPTION_ARG_INT, &runs, "number of runs (default: the file's [campaign] runs)", "N"},
+        {"parallel", 'j', 0, G_OPTION_ARG_INT, &parallel,
+         "runs at a time (default: the file's [campaign] parallel)", "P"},
+        {NULL, 0, 0, 0, NULL, NULL, NULL},
+    };
+    g_autoptr(GOptionContext) ctx = g_option_context_new("CAMPAIGN.ini - a Monte Carlo campaign of lockstep runs");
+    g_option_context_set_description(
+        ctx, "CAMPAIGN.ini names a base scenario, a process set, the number of runs, their seed and\n"
+             "which scenario keys to draw from which ranges (tools/campaign.h, config/campaign/).\n"
+             "Each run is a lockstep run of hil-launch ... --until done; its summary comes from\n"
+             "hil-report --json. Writes DIR/campaign.txt, DIR/results.csv and histogram PNGs.\n"
+             "Exit: 0 every run was launched and reported (whatever its outcome); 1 a run could not be\n"
+             "started or reported, or SIGINT/SIGTERM stopped the campaign; 2 bad command line or\n"
+             "campaign file.\n");
+    g_option_context_add_main_entries(ctx, entries, NULL);
+    g_autoptr(GError) err = NULL;
+    if (!g_option_context_parse(ctx, &argc, &argv, &err) || argc != 2 || runs < 0 || parallel < 0) {
+        fprintf(stderr, "hil-campaign: %s\n",
+                err ? err->message : "expected one CAMPAIGN.ini and non-negative --runs/--parallel (see --help)");
+        return EXIT_USAGE;
+    }
+    campaign_t *c = campaign_load(argv[1], &err);
+    if (!c) {
+        fprintf(stderr, "hil-campaign: %s\n", err->message);
+        return EXIT_USAGE;
+    }
+    if (runs)
+        c->runs = runs;
+    if (parallel)
+        c->parallel = parallel;
+    if (!out) {
+        g_autoptr(GDateTime) now = g_date_time_new_now_utc();
+        g_autofree char *stamp = g_date_time_format(now, "%Y%m%d-%H%M%S");
+        out = g_strdup_printf("campaigns/%s-%d", stamp, (int)getpid());
+    }
+    char *scen_dir = g_build_filename(out, "scenarios", NULL);
+    if (g_mkdir_with_parents(scen_dir, 0755) != 0) {
+        fprintf(stderr, "hil-campaign: cannot create %s: %s\n", scen_dir, strerror(errno));
+        campaign_destroy(c);
+        return EXIT_RUNTIME;
+    }
+    struct sigaction sa = {0};
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+
+    char *bin = bin_dir();
+    char *launch = g_build_filename(bin, "hil-launch", NULL);
+    char *report = g_build_filename(bin, "hil-report", NULL);
+    GString *at = g_string_new(NULL);
+    for (int i = 0; i < c->n_times; i++)
+        g_string_append_printf(at, "%s%g", i ? "," : "", c->times[i]);
+    campaign_result_t *res = g_new0(campaign_result_t, c->runs);
+    slot_t *slots = g_new0(slot_t, c->parallel);
+    long next = 0, done = 0;
+    int rc = EXIT_OK;
+    printf("hil-campaign: %ld runs of %s (set %s), %ld at a time, into %s\n", c->runs, c->scenario, c->set,
+           c->parallel, out);
+    fflush(stdout);
+    while (done < c->runs) {
+        for (long s = 0; s < c->parallel && next < c->runs && !g_stop; s++) {
+            if (slots[s].pid > 0)
+                continue;
+            long k = next++;
+            char *scen = g_strdup_printf("%s/run-%04ld.ini", scen_dir, k);
+            if (campaign_write_scenario(c, k, scen, &err) != 0) {
+                fprintf(stderr, "hil-campaign: %s\n", err->message);
+                g_clear_error(&err);
+                g_free(scen);
+                rc = EXIT_RUNTIME;
+                done++;
+                continue;
+            }
+            char *run_dir = g_strdup_printf("%s/run-%04ld", out, k);
+            char *seed = g_strdup_printf("%" G_GUINT64_FORMAT, c->seed * 100000 + (uint64_t)k);
+            /* A port of its own per run: concurrent sets never hear each other. */
+            char *url = g_strdup_printf("udpm://239.255.76.67:%ld?ttl=0", 7300 + (long)getpid() % 40 * 16 + k % 16);
+            char *log = g_strdup_printf("%s/run-%04ld.launch.log", out, k);
+            char *args[] = {launch,   c->set,   (char *)"--scenario", scen, (char *)"--lockstep",
+                            (char *)"--until", (char *)"done", (char *)"--run-dir", run_dir, (char *)"--seed",
+                            seed,     (char *)"--lcm-url", url, NULL};
+            slots[s].pid = start(args, log);
+            slots[s].run = k;
+            if (slots[s].pid < 0) {
+                rc = EXIT_RUNTIME;
+                done++;
+                slots[s].pid = 0;
+            }
+            g_free(scen);
+            g_free(run_dir);
+            g_free(seed);
+            g_free(url);
+            g_free(log);
+        }
+        if (g_stop && next < c->runs) {
+            c->runs = next; /* launch no more */
+            rc = EXIT_RUNTIME;
+            for (long s = 0; s < c->parallel; s++)
+                if (slots[s].pid > 0)
+                    kill(-slots[s].pid, SIGTERM);
+        }
+        int st;
+        pid_t pid = waitpid(-1, &st, 0);
+        if (pid < 0) {
+            if (errno == EINTR)
+                continue;
+            break;
+        }
+        for (long s = 0; s < c->parallel; s++) {
+            if (slots[s].pid != pid)
+                continue;
+            long k = slots[s].run;
+            slots[s].pid = 0;
+            res[k].exit_code = wait_status(st);
+            char *run_dir = g_strdup_printf("%s/run-%04ld", out, k);
+            char *json = g_strdup_printf("%s/run-%04ld.json", out, k);
+            char *rargs[] = {report, run_dir, (char *)"--json", (char *)"--no-figures", (char *)"--at",
+                             at->len ? at->str : (char *)"0", NULL};
+            int rrc = run_sync(rargs, json);
+            gchar *text = NULL;
+            if (g_file_get_contents(json, &text, NULL, NULL))
+                campaign_parse_summary(text, &res[k]);
+            if (!res[k].ok || (rrc != 0 && rrc != 3)) {
+                fprintf(stderr, "hil-campaign: run %ld: no summary (launcher exit %d, report exit %d; see %s)\n", k,
+                        res[k].exit_code, rrc, json);
+                rc = EXIT_RUNTIME;
+            }
+            printf("run %4ld: launcher exit %d, %s, |dP| %.3f mm, m0 error %.2f kg\n", k, res[k].exit_code,
+                   res[k].captured ? "captured" : "not captured", res[k].final_dP_m * 1e3, res[k].m0_err_kg);
+            fflush(stdout);
+            g_free(text);
+            g_free(json);
+            g_free(run_dir);
+            done++;
+        }
+    }
+
+    /* results.csv: one row per run, the draws then the outcome. */
+    char *csv = g_build_filename(out, "results.csv", NULL);
+    FILE *f = fopen(csv, "w");
+    if (f) {
+        fprintf(f, "run");
+        for (int v = 0; v < c->n_vars; v++)
+            for (int i = 0; i < c->vars[v].n; i++)
+                fprintf(f, ",%s.%s_%d", c->vars[v].group, c->vars[v].key, i);
+        fprintf(f, ",exit,captured,capture_time_s,final_dP_mm,final_dPhi_deg,m0_err_kg,b0_err_mm\n");
+        double (*vals)[CAMPAIGN_MAX_COMPONENTS] =
+            g_malloc0(sizeof(double[CAMPAIGN_MAX_COMPONENTS]) * (gsize)(c->n_vars ? c->n_vars : 1));
+        for (long k = 0; k < c->runs; k++) {
+            campaign_draw(c, k, vals);
+            fprintf(f, "%ld", k);
+            for (int v = 0; v < c->n_vars; v++)
+                for (int i = 0; i < c->vars[v].n; i++)
+                    fprintf(f, ",%.9g", vals[v][i]);
+            const campaign_result_t *r = &res[k];
+            double b = sqrt(r->b0_err_m[0] * r->b0_err_m[0] + r->b0_err_m[1] * r->b0_err_m[1] +
+                            r->b0_err_m[2] * r->b0_err_m[2]);
+            fprintf(f, ",%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g\n", r->exit_code, r->captured, r->capture_time_s,
+                    r->final_dP_m * 1e3, r->final_dPhi_deg, r->m0_err_kg, b * 1e3);
+        }
+        g_free(vals);
+        fclose(f);
+        int col0 = 1; /* results.csv column of the last draw */
+        for (int v = 0; v < c->n_vars; v++)
+            col0 += c->vars[v].n;
+        histogram(out, "hist_final_dP", "Final |Delta P| over the runs", col0 + 4, "mm");
+        histogram(out, "hist_m0_err", "Final m0 estimation error over the runs", col0 + 6, "kg");
+        histogram(out, "hist_capture_time", "Time to capture over the runs", col0 + 3, "s");
+    } else {
+        fprintf(stderr, "hil-campaign: cannot write %s\n", csv);
+        rc = EXIT_RUNTIME;
+    }
+    g_free(csv);
+    char *table = g_build_filename(out, "campaign.txt", NULL);
+    campaign_print_table(c, res, c->runs, stdout);
+    FILE *t = fopen(table, "w");
+    if (t) {
+        campaign_print_table(c, res, c->runs, t);
+        fclose(t);
+    }
+    printf("campaign: %s\n", out);
+    g_free(table);
+    g_string_free(at, TRUE);
+    g_free(res);
+    g_free(slots);
+    g_free(launch);
+    g_free(report);
+    g_free(bin);
+    g_free(scen_dir);
+    campaign_destroy(c);
+    return rc;
+}
