@@ -132,7 +132,7 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(ALL_LIBS)
 	$(CXX) $(LDFLAGS) $< $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
-.PHONY: all check bench run deps clean format types-java types-python
+.PHONY: all check bench run deps clean format types-java types-python spy
 .DEFAULT_GOAL := all
 
 # The entry points first make sure the Debian packages are there (installing
@@ -160,6 +160,10 @@ run: all
 endif
 
 types-java: $(TYPES_JAR)
+# lcm-spy with the project's types (Debian's wrapper does not start on JDK 17).
+# SPY_URL: the set's LCM URL (default: $LCM_DEFAULT_URL, else LCM's default).
+spy: $(TYPES_JAR)
+	tools/spy.sh $(if $(SPY_URL),--lcm-url=$(SPY_URL))
 types-python: $(BUILD)/gen/python/.stamp
 
 # Install the Debian packages (idempotent; needs root, says so otherwise).
