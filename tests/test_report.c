@@ -1,7 +1,6 @@
 /* Run report: the core against independent computations on synthetic runs
  * (invariants, relative pose from truth, camera error, estimates per method,
- * JSON), the careful log reader on damaged logs (every truncation point,
- * hostile headers, random bytes), and hil-report end to end on good, damaged
+ * JSON), and hil-report end to end on good, damaged
  * and hostile logs (figures are PNG and PDF; exit codes). */
 #include <check.h>
 #include <glib.h>
@@ -17,7 +16,6 @@
 #include "common/hil_math.h"
 #include "common/hil_rand.h"
 #include "testproc.h"
-#include "tools/logread.h"
 #include "tools/report.h"
 
 static hil_plant_truth_t truth_at(double t)
@@ -312,130 +310,6 @@ START_TEST(figures_are_png_pdf_csv_gp_and_only_for_present_data)
 }
 END_TEST
 
-/* ---- the log reader ---------------------------------------------------------- */
-
-/* A log of n events with channel names and payloads of varying length;
- * ends[k] gets the byte offset just past event k. */
-static char *write_log(const char *dir, int n, int64_t *ends)
-{
-    char *path = g_build_filename(dir, "good.lcmlog", NULL);
-    lcm_eventlog_t *log = lcm_eventlog_create(path, "w");
-    ck_assert_ptr_nonnull(log);
-    for (int k = 0; k < n; k++) {
-        char ch[32], data[64];
-        g_snprintf(ch, sizeof ch, "CH%d", k % 3);
-        for (int i = 0; i < (k * 7) % 50; i++)
-            data[i] = (char)(k + i);
-        lcm_eventlog_event_t ev = {.eventnum = k,
-                                   .timestamp = 1000 * k,
-                                   .channellen = (int32_t)strlen(ch),
-                                   .datalen = (k * 7) % 50,
-                                   .channel = ch,
-                                   .data = data};
-        ck_assert_int_eq(lcm_eventlog_write_event(log, &ev), 0);
-        ends[k] = 28 + ev.channellen + ev.datalen + (k ? ends[k - 1] : 0);
-    }
-    lcm_eventlog_destroy(log);
-    return path;
-}
-
-static int read_all(const char *path, int64_t *events, int64_t *damage)
-{
-    const char *why;
-    logread_t *lr = logread_open(path, &why);
-    ck_assert_ptr_nonnull(lr);
-    logread_event_t ev;
-    int st;
-    while ((st = logread_next(lr, &ev)) == LOGREAD_EVENT)
-        ck_assert_int_ge(ev.datalen, 0);
-    *events = logread_events(lr);
-    *damage = logread_damage_offset(lr);
-    logread_destroy(lr);
-    return st;
-}
-
-/* Every truncation point of a good log: the complete events before it are
- * read, and the reader says damaged exactly when the cut is inside an event. */
-START_TEST(logread_every_truncation)
-{
-    char *dir = tp_dir_new("hil-logread");
-    int64_t ends[40];
-    char *path = write_log(dir, 40, ends);
-    gchar *all = NULL;
-    gsize len = 0;
-    ck_assert(g_file_get_contents(path, &all, &len, NULL));
-    ck_assert_int_eq((int64_t)len, ends[39]);
-    char *cut = g_build_filename(dir, "cut.lcmlog", NULL);
-    for (gsize L = 0; L <= len; L++) {
-        ck_assert(g_file_set_contents(cut, all, (gssize)L, NULL));
-        int64_t n = 0, dmg = 0;
-        int st = read_all(cut, &n, &dmg);
-        int complete = 0, boundary = L == 0;
-        while (complete < 40 && ends[complete] <= (int64_t)L)
-            complete++;
-        for (int k = 0; k < 40; k++)
-            boundary |= ends[k] == (int64_t)L;
-        ck_assert_int_eq(n, complete);
-        ck_assert_int_eq(st, boundary ? LOGREAD_END : LOGREAD_DAMAGED);
-        if (!boundary)
-            ck_assert_int_eq(dmg, complete ? ends[complete - 1] : 0);
-    }
-    g_free(all);
-    g_free(cut);
-    g_free(path);
-    tp_dir_remove(dir);
-}
-END_TEST
-
-/* Hostile headers and random bytes: never a crash or an allocation from a
- * bad length; the damage is found where it is. */
-START_TEST(logread_hostile_headers_and_random_files)
-{
-    char *dir = tp_dir_new("hil-logread-h");
-    int64_t ends[10];
-    char *path = write_log(dir, 10, ends);
-    gchar *all = NULL;
-    gsize len = 0;
-    ck_assert(g_file_get_contents(path, &all, &len, NULL));
-    char *bad = g_build_filename(dir, "bad.lcmlog", NULL);
-    /* datalen 0x7fffffff, -1, channel length 0 and huge, in event 5's header */
-    const uint32_t lens[][2] = {{3, 0x7fffffff}, {3, 0xffffffff}, {0, 4}, {0x7fffffff, 4}};
-    for (size_t i = 0; i < G_N_ELEMENTS(lens); i++) {
-        gchar *copy = g_memdup2(all, len);
-        uint8_t *h = (uint8_t *)copy + ends[4];
-        for (int b = 0; b < 4; b++) {
-            h[20 + b] = (uint8_t)(lens[i][0] >> (24 - 8 * b));
-            h[24 + b] = (uint8_t)(lens[i][1] >> (24 - 8 * b));
-        }
-        ck_assert(g_file_set_contents(bad, copy, (gssize)len, NULL));
-        int64_t n, dmg;
-        ck_assert_int_eq(read_all(bad, &n, &dmg), LOGREAD_DAMAGED);
-        ck_assert_int_eq(n, 5);
-        ck_assert_int_eq(dmg, ends[4]);
-        g_free(copy);
-    }
-    /* Random files: damaged at 0 (no sync word) unless they happen to hold one. */
-    hil_rand_t st;
-    hil_rand_seed(&st, 0x5eed0003, 0);
-    for (int trial = 0; trial < 200; trial++) {
-        gsize n = (gsize)(hil_rand_uniform(&st) * 3000);
-        gchar *junk = g_malloc(n + 1);
-        for (gsize i = 0; i < n; i++)
-            junk[i] = (gchar)(hil_rand_u64(&st) & 0xff);
-        ck_assert(g_file_set_contents(bad, junk, (gssize)n, NULL));
-        int64_t ev, dmg;
-        int rc = read_all(bad, &ev, &dmg);
-        ck_assert(n == 0 ? rc == LOGREAD_END : rc == LOGREAD_DAMAGED);
-        ck_assert_int_eq(ev, 0);
-        g_free(junk);
-    }
-    g_free(all);
-    g_free(bad);
-    g_free(path);
-    tp_dir_remove(dir);
-}
-END_TEST
-
 /* ---- hil-report end to end -------------------------------------------------------- */
 
 /* Run hil-report with args in dir; its exit status (-1: killed after 60 s). */
@@ -483,7 +357,7 @@ START_TEST(report_process_exit_codes)
     gsize len = 0;
     ck_assert(g_file_get_contents(good, &all, &len, NULL));
     char *cut = g_build_filename(dir, "cut.lcmlog", NULL);
-    ck_assert(g_file_set_contents(cut, all, (gssize)(len * 2 / 3), NULL));
+    ck_assert(g_file_set_contents(cut, all, (gssize)(len * 2 / 3 + 7), NULL));
     const char *a2[] = {cut, NULL};
     ck_assert_int_eq(run_report(dir, "cut", a2), 3);
     char *o = tp_read(dir, "cut", "out");
@@ -512,13 +386,17 @@ START_TEST(report_process_exit_codes)
     int rc = run_report(dir, "huge", a4);
     ck_assert_msg(rc == 0 || rc == 1, "exit %d", rc);
 
-    /* Regression: a header with datalen 0x7fffffff once crashed the report. */
+    /* Regression: a header with datalen 0x7fffffff once crashed the report;
+     * now that event is skipped as damage and the rest is read (exit 3). */
     gchar *copy = g_memdup2(all, len);
     uint8_t *h = (uint8_t *)copy; /* first event's header */
     h[24] = 0x7f;
     h[25] = h[26] = h[27] = 0xff;
     ck_assert(g_file_set_contents(cut, copy, (gssize)len, NULL));
-    ck_assert_int_eq(run_report(dir, "segv", a2), 2);
+    ck_assert_int_eq(run_report(dir, "segv", a2), 3);
+    o = tp_read(dir, "segv", "out");
+    ck_assert_ptr_nonnull(strstr(o, "299 msgs"));
+    g_free(o);
     g_free(copy);
 
     const char *a5[] = {"--bogus", NULL};
@@ -545,11 +423,6 @@ int main(void)
     tcase_add_test(tc, estimates_per_method_and_json);
     tcase_add_test(tc, figures_are_png_pdf_csv_gp_and_only_for_present_data);
     suite_add_tcase(s, tc);
-    TCase *tl = tcase_create("logread");
-    tcase_set_timeout(tl, 120);
-    tcase_add_test(tl, logread_every_truncation);
-    tcase_add_test(tl, logread_hostile_headers_and_random_files);
-    suite_add_tcase(s, tl);
     TCase *te = tcase_create("process");
     tcase_set_timeout(te, 300);
     tcase_add_test(te, report_process_exit_codes);

@@ -3,8 +3,8 @@
  *   hil-report RUN_DIR_OR_LOG [--out DIR] [--scenario FILE] [--frames FILE]
  *              [--json] [--csv CHANNEL[,CHANNEL...]] [--no-figures]
  *
- * Reads the log with a careful reader of its own (tools/logread.h: lengths
- * checked against the file, damage located), decodes every message through
+ * Reads the log with common/hil_log.h (lengths checked against the file,
+ * damage located and skipped), decodes every message through
  * hil_msg_decode() (validated before lcm-gen's decoder runs), and feeds the
  * report core (tools/report.h). Deterministic: the same log gives the same
  * report.
@@ -18,10 +18,10 @@
 #include <string.h>
 
 #include "common/hil_config.h"
+#include "common/hil_log.h"
 #include "common/hil_msg.h"
 #include "common/hil_node.h"
 #include "hil/hil_csv.h"
-#include "tools/logread.h"
 #include "tools/report.h"
 
 /* Exit status (docs/OPERATIONS.md). */
@@ -254,9 +254,9 @@ int main(int argc, char **argv)
              "  rig_equivalence    RIG_STATE equivalence error\n"
              "  joints, carrier_rate, invariants   plant-side checks\n"
              "Truth for every error comes from PLANT_TRUTH and the scenario, never from the controller.\n"
-             "A damaged or truncated log is read up to the damage, which the summary names.\n"
+             "A damaged or truncated log is read around the damage, which the summary names.\n"
              "Exit: 0 done; 1 a file could not be written or gnuplot failed; 2 bad command line, unreadable\n"
-             "file or not an lcm-logger log; 3 the log is damaged (the report covers what precedes the damage).\n");
+             "file or not an lcm-logger log; 3 the log is damaged (the report covers the events that could be read).\n");
     g_option_context_add_main_entries(ctx, entries, NULL);
     g_autoptr(GError) err = NULL;
     if (!g_option_context_parse(ctx, &argc, &argv, &err) || argc != 2) {
@@ -298,15 +298,14 @@ int main(int argc, char **argv)
             times[n_times++] = v;
         }
     }
-    const char *why = NULL;
-    logread_t *log = logread_open(log_path, &why);
+    hil_log_t *log = hil_log_open(log_path, &err);
     if (!log) {
-        fprintf(stderr, "hil-report: cannot open log %s: %s\n", log_path, why);
+        fprintf(stderr, "hil-report: cannot open log %s: %s\n", log_path, err->message);
         return EXIT_USAGE;
     }
     report_scene_t scene = {0};
     if ((scenario && load_scenario(scenario, &scene) != 0) || (frames && load_frames(frames, &scene) != 0)) {
-        logread_destroy(log);
+        hil_log_close(log);
         return EXIT_USAGE;
     }
     report_t *r = report_create();
@@ -331,11 +330,19 @@ int main(int argc, char **argv)
             }
     }
 
-    logread_event_t ev;
+    hil_log_event_t ev;
     int st;
     void *msg = NULL;
     size_t msg_cap = 0;
-    while ((st = logread_next(log, &ev)) == LOGREAD_EVENT) {
+    while ((st = hil_log_next(log, &ev)) != HIL_LOG_END) {
+        if (st == HIL_LOG_DAMAGED) {
+            const hil_log_damage_t *d = hil_log_damage(log);
+            fprintf(stderr, "hil-report: %s: damaged at byte %" G_GINT64_FORMAT " (%" G_GINT64_FORMAT " bytes: %s)\n",
+                    log_path, d->offset, d->length, d->reason);
+            if (hil_log_damaged_count(log) == 1)
+                report_set_damage(r, d->offset, d->reason);
+            continue;
+        }
         hil_msg_peek_t pk;
         int64_t utime = ev.timestamp;
         int decoded = 0;
@@ -380,28 +387,24 @@ int main(int argc, char **argv)
         report_count(r, ev.channel, utime, decoded);
     }
     g_free(msg);
-    int64_t events = logread_events(log);
-    if (st == LOGREAD_DAMAGED) {
-        report_set_damage(r, logread_damage_offset(log), logread_damage_reason(log));
-        fprintf(stderr, "hil-report: %s: damaged at byte %" G_GINT64_FORMAT " of %" G_GINT64_FORMAT ": %s\n",
-                log_path, logread_damage_offset(log), logread_file_size(log), logread_damage_reason(log));
-        if (events == 0) {
-            fprintf(stderr, "hil-report: %s is not an lcm-logger log (no event could be read)\n", log_path);
-            logread_destroy(log);
-            report_destroy(r);
-            g_ptr_array_free(csvs, TRUE);
-            return EXIT_USAGE;
-        }
-        if (rc == EXIT_OK)
-            rc = EXIT_DAMAGED;
-    } else if (events == 0) {
-        fprintf(stderr, "hil-report: %s is empty: no events\n", log_path);
-        logread_destroy(log);
+    int64_t events = hil_log_events(log);
+    int64_t damaged = hil_log_damaged_count(log);
+    if (events == 0) {
+        fprintf(stderr, "hil-report: %s %s\n", log_path,
+                damaged ? "is not an lcm-logger log (no event could be read)" : "is empty: no events");
+        hil_log_close(log);
         report_destroy(r);
         g_ptr_array_free(csvs, TRUE);
         return EXIT_USAGE;
     }
-    logread_destroy(log);
+    if (damaged) {
+        fprintf(stderr, "hil-report: %s: %" G_GINT64_FORMAT " damaged stretch(es), %" G_GINT64_FORMAT
+                        " bytes skipped; the report covers the %" G_GINT64_FORMAT " events that could be read\n",
+                log_path, damaged, hil_log_damaged_bytes(log), events);
+        if (rc == EXIT_OK)
+            rc = EXIT_DAMAGED;
+    }
+    hil_log_close(log);
 
     for (guint i = 0; i < csvs->len; i++) {
         csv_out_t *o = g_ptr_array_index(csvs, i);

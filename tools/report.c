@@ -222,7 +222,8 @@ void report_set_damage(report_t *r, int64_t offset, const char *reason)
     r->damage_reason = g_strdup(reason);
 }
 
-/* Seconds since the first event of the run. */
+/* Seconds since the first data message of the run (heartbeats and LCM's
+ * self test are not data: hil-clock stamps its heartbeat with wall time). */
 static double rel_t(report_t *r, int64_t utime)
 {
     if (!r->have_t0) {
@@ -246,7 +247,6 @@ void report_count(report_t *r, const char *channel, int64_t utime, int decoded)
     if (!decoded)
         s->n_bad++;
     s->last_utime = utime;
-    (void)rel_t(r, utime);
 }
 
 static hil_xform_t xform_of(const double p[3], const double q[4])
@@ -747,7 +747,7 @@ int report_write_figures(report_t *r, const char *dir)
         }
         const table_t *t[] = {src7};
         const char *files[] = {csv};
-        const char *title = src7 == &r->fig7 ? "Fig. 7  Closed-loop responses (truth: PLANT_TRUTH and the scenario)"
+        const char *title = src7 == &r->fig7 ? "Fig. 7  Closed-loop responses (truth: PLANT\\_TRUTH and the scenario)"
                                              : "Fig. 7  Closed-loop responses (as the controller measured them)";
         if (figure(dir, "fig7_closed_loop", title, p, 2, t, files, 1, &n))
             return -1;
@@ -791,7 +791,7 @@ int report_write_figures(report_t *r, const char *dir)
         panel_add(&p[1], csv, 7, "camera - space truth", 3, 2);
         const table_t *t[] = {&r->cam};
         const char *files[] = {csv};
-        if (figure(dir, "camera_error", "Camera: measured against true pose (CAMERA_POSE)", p, 2, t, files, 1, &n))
+        if (figure(dir, "camera_error", "Camera: measured against true pose (CAMERA\\_POSE)", p, 2, t, files, 1, &n))
             return -1;
     }
     if (table_rows(&r->rig)) {
@@ -802,12 +802,12 @@ int report_write_figures(report_t *r, const char *dir)
         panel_add(&p[1], csv, 3, "|reproduced - commanded|", 1, 1);
         const table_t *t[] = {&r->rig};
         const char *files[] = {csv};
-        if (figure(dir, "rig_equivalence", "Rig: kinematic-equivalence error (RIG_STATE)", p, 2, t, files, 1, &n))
+        if (figure(dir, "rig_equivalence", "Rig: kinematic-equivalence error (RIG\\_STATE)", p, 2, t, files, 1, &n))
             return -1;
     }
     if (table_rows(&r->js)) {
         const char *csv = "joints.csv";
-        panel_t p[2] = {{"(a) Joint rates (JOINT_STATE)", "rad/s", {{0}}, 0},
+        panel_t p[2] = {{"(a) Joint rates (JOINT\\_STATE)", "rad/s", {{0}}, 0},
                         {"(b) Rate tracking error (measured - set point)", "rad/s", {{0}}, 0}};
         for (int j = 0; j < 6; j++) {
             char lab[16];
@@ -836,7 +836,7 @@ int report_write_figures(report_t *r, const char *dir)
                         {"(b) Angular momentum drift |h(t) - h(0)|", "N m s", {{0}}, 0}};
         panel_add(&q[0], "carrier_truth.csv", 2, "centroid", 0, 1);
         panel_add(&q[1], "carrier_truth.csv", 4, "angular momentum", 1, 1);
-        if (figure(dir, "invariants", "Invariants of the free-floating plant (PLANT_TRUTH)", q, 2, t, files, 1, &n))
+        if (figure(dir, "invariants", "Invariants of the free-floating plant (PLANT\\_TRUTH)", q, 2, t, files, 1, &n))
             return -1;
     }
     return n;
@@ -877,7 +877,7 @@ static void print_num(FILE *out, const char *key, double v, int prec)
 void report_print_summary(const report_t *r, FILE *out)
 {
     if (r->damage_offset >= 0)
-        fprintf(out, "log: DAMAGED at byte %" G_GINT64_FORMAT " (%s); everything before it is reported\n",
+        fprintf(out, "log: DAMAGED at byte %" G_GINT64_FORMAT " (%s); the events that could be read are reported\n",
                 r->damage_offset, r->damage_reason ? r->damage_reason : "");
     fprintf(out, "channels (rates in message time):\n");
     GList *keys = g_list_sort(g_hash_table_get_keys(r->channels), (GCompareFunc)strcmp);
@@ -910,7 +910,12 @@ void report_print_summary(const report_t *r, FILE *out)
         fprintf(out, "  limit_flag_fraction: %.3f\n", (double)r->limit_samples / (double)r->js_samples);
         fprintf(out, "  joint_cmds: %ld\n", r->cmd_count);
     }
-    if (table_rows(&r->ctl) || table_rows(&r->fig7)) {
+    if (!table_rows(&r->ctl) && table_rows(&r->fig7)) {
+        fprintf(out, "relative pose G to E (truth, no controller in this run):\n");
+        print_num(out, "final_dP_mm", report_final_dP(r) * 1e3, 3);
+        print_num(out, "final_dPhi_deg", report_final_dPhi(r) * kRad2Deg, 3);
+    }
+    if (table_rows(&r->ctl)) {
         fprintf(out, "capture:\n");
         fprintf(out, "  captured: %s\n", r->captured ? "yes" : "no");
         print_num(out, "capture_time_s", r->capture_time, 2);

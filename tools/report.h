@@ -1,6 +1,6 @@
 /* Run report: turns the messages of a recorded run into a summary (text and
  * JSON) and the paper's figures. The core is fed decoded messages (no LCM, no
- * log reading of its own); tools/main_report.c reads the log (tools/logread.h)
+ * log reading of its own); tools/main_report.c reads the log (common/hil_log.h)
  * and feeds it. Figures are written as data (CSV) plus a gnuplot script each,
  * which gnuplot turns into PNG and PDF, so a user can restyle any figure.
  *
@@ -55,7 +55,7 @@ void report_set_rtf(report_t *r, double rtf);
 /* Times (s since the start of the log, at most 8) at which the JSON summary
  * samples each method's m0 error ("m0_err_at_kg"), for campaigns. */
 void report_set_sample_times(report_t *r, const double *t_s, int n);
-/* The log was damaged at byte offset (what came before was read). */
+/* The log was first damaged at byte offset (the events around it were read). */
 void report_set_damage(report_t *r, int64_t offset, const char *reason);
 
 /* Count one log event on channel (any channel, decoded or not). */
