@@ -411,6 +411,42 @@ START_TEST(report_process_exit_codes)
 }
 END_TEST
 
+/* hil-truthdiff: two logs whose truth differs by known amounts. */
+START_TEST(truthdiff_finds_known_differences)
+{
+    char *dir = tp_dir_new("hil-truthdiff");
+    char *pa = g_build_filename(dir, "a.lcmlog", NULL), *pb = g_build_filename(dir, "b.lcmlog", NULL);
+    lcm_eventlog_t *la = lcm_eventlog_create(pa, "w"), *lb = lcm_eventlog_create(pb, "w");
+    for (int k = 0; k < 100; k++) {
+        hil_plant_truth_t m = truth_at(0.01 * k);
+        m.theta[2] = 0.1 * k;
+        m.pe_I[0] = 1.0;
+        log_truth(la, &m, k);
+        /* B: joint 3 off by 1e-4 k rad, end-effector by 2e-5 k m; every other sample */
+        m.theta[2] += 1e-4 * k;
+        m.pe_I[1] += 2e-5 * k;
+        if (k % 2 == 0)
+            log_truth(lb, &m, k);
+    }
+    lcm_eventlog_destroy(la);
+    lcm_eventlog_destroy(lb);
+    const char *args[] = {pa, pb, NULL};
+    pid_t pid = tp_spawn(dir, "diff", "hil-truthdiff", args);
+    ck_assert_int_eq(tp_wait(pid, 30 * 1000000LL, NULL), 0);
+    char *o = tp_read(dir, "diff", "out");
+    ck_assert_msg(strstr(o, "common samples: 50"), "%s", o);
+    ck_assert_msg(strstr(o, "9.800e-03 rad at t = 0.98 s"), "%s", o);
+    ck_assert_msg(strstr(o, "1.960e-03 m at t = 0.98 s"), "%s", o);
+    g_free(o);
+    const char *bad[] = {pa, NULL};
+    pid = tp_spawn(dir, "bad", "hil-truthdiff", bad);
+    ck_assert_int_eq(tp_wait(pid, 30 * 1000000LL, NULL), 2);
+    g_free(pa);
+    g_free(pb);
+    tp_dir_remove(dir);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("report");
@@ -426,6 +462,7 @@ int main(void)
     TCase *te = tcase_create("process");
     tcase_set_timeout(te, 300);
     tcase_add_test(te, report_process_exit_codes);
+    tcase_add_test(te, truthdiff_finds_known_differences);
     suite_add_tcase(s, te);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
