@@ -36,8 +36,6 @@ PKGS_rig        := opencv4
 LIBS_rig        := -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
 PKGS_estimator  := eigen3
 PKGS_controller := eigen3
-PKGS_tools      := opencv4
-LIBS_tools      := -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
 PKGS_ALL        := $(PKGS_BASE) ode opencv4 apriltag osmesa eigen3 check
 
 # Dependencies' headers are system headers: our warnings must not fire in
@@ -65,7 +63,10 @@ LCM_SRC   := $(wildcard lcmtypes/*.lcm)
 GEN_C     := $(patsubst lcmtypes/%.lcm,$(BUILD)/gen/c/hil_%.c,$(LCM_SRC))
 MSGTYPES_C := $(BUILD)/gen/c/hil_msgtypes.c
 MSGTYPES_H := $(BUILD)/gen/c/hil/hil_msgtypes.h
-GEN_O     := $(GEN_C:.c=.o) $(MSGTYPES_C:.c=.o)
+# CSV writers per type (hil-report --csv), by tools/gen-csv.sh.
+CSV_C     := $(BUILD)/gen/c/hil_csv.c
+CSV_H     := $(BUILD)/gen/c/hil/hil_csv.h
+GEN_O     := $(GEN_C:.c=.o) $(MSGTYPES_C:.c=.o) $(CSV_C:.c=.o)
 TYPES_LIB := $(BUILD)/lib/libhiltypes.a
 TYPES_JAR := $(BUILD)/share/java/hil_types.jar
 STAMP_C   := $(BUILD)/gen/c/.stamp
@@ -73,17 +74,18 @@ STAMP_C   := $(BUILD)/gen/c/.stamp
 # Generated into a scratch directory, then only the files whose content
 # changed are moved in, so that editing one .lcm file rebuilds only what
 # includes its header (tools/move-if-changed.sh).
-$(STAMP_C): $(LCM_SRC) tools/gen-msgtypes.sh tools/move-if-changed.sh
+$(STAMP_C): $(LCM_SRC) tools/gen-msgtypes.sh tools/gen-csv.sh tools/move-if-changed.sh
 	@rm -rf $(BUILD)/gen/c.new && mkdir -p $(BUILD)/gen/c.new/hil $(BUILD)/gen/c/hil
 	lcm-gen -c --c-cpath $(BUILD)/gen/c.new --c-hpath $(BUILD)/gen/c.new/hil --cinclude hil $(LCM_SRC)
 	tools/gen-msgtypes.sh $(BUILD)/gen/c.new/hil/hil_msgtypes.h $(BUILD)/gen/c.new/hil_msgtypes.c $(LCM_SRC)
+	tools/gen-csv.sh $(BUILD)/gen/c.new/hil/hil_csv.h $(BUILD)/gen/c.new/hil_csv.c $(LCM_SRC)
 	@tools/move-if-changed.sh $(BUILD)/gen/c.new $(BUILD)/gen/c
 	@touch $@
 GEN_H     := $(patsubst lcmtypes/%.lcm,$(BUILD)/gen/c/hil/hil_%.h,$(LCM_SRC))
 # A recipe (not an empty one) so that make reads their times again after
 # the stamp's: the files lcm-gen left unchanged stay older than what was
 # built from them.
-$(GEN_C) $(GEN_H) $(MSGTYPES_C) $(MSGTYPES_H): $(STAMP_C)
+$(GEN_C) $(GEN_H) $(MSGTYPES_C) $(MSGTYPES_H) $(CSV_C) $(CSV_H): $(STAMP_C)
 	@:
 $(BUILD)/gen/c/hil_msgtypes.o: $(MSGTYPES_C) $(GEN_H) common/hil_node.h common/hil_valid.h
 	$(CC) $(GENFLAGS) -I. -I$(BUILD)/gen/c -c $< -o $@
