@@ -1,0 +1,238 @@
+/* The central controller of Li, Wang, Liu (Sensors 2016, 16, 1383),
+ * Section 3: the kinematics calculator (Eq. 28-30), the motion controller
+ * (Eq. 31-33) and the inverse kinematics (Eq. 34-37) with the measured
+ * carrier rate and the mass properties in use (the estimator's, or the
+ * nominal ones of Eq. 58 for the fixed-nominal controller), the mode logic
+ * (wait / approach / captured / safe / abort), and a model-only approach
+ * that checks a scenario before a run (docs/CONTROLLER.md).
+ *
+ * A pure core: no LCM, no clock, no globals. Times are integer us given by
+ * the caller (the process's clock). Every vector is in I unless its name
+ * says otherwise. Status: 0 ok, negative CTL_E* otherwise.
+ */
+#pragma once
+
+#include <glib.h>
+#include <stdint.h>
+
+#include "common/hil_config.h"
+#include "common/hil_math.h"
+#include "common/hil_model.h"
+#include "common/hil_robot.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define CTL_EINVAL (-1)
+
+/* Modes; the values are controller_status_t.MODE_*. */
+#define CTL_MODE_WAIT 0     /* no valid inputs yet: zero rates */
+#define CTL_MODE_APPROACH 1 /* closing on the target */
+#define CTL_MODE_CAPTURED 2 /* within the capture tolerance for the dwell time (latched) */
+#define CTL_MODE_SAFE 3     /* an input fell silent or went bad: zero rates until it returns */
+#define CTL_MODE_ABORT 4    /* latched: joints to zero rate */
+
+/* Why the controller is not commanding (controller_status_t.reason). */
+#define CTL_WHY_NONE 0
+#define CTL_WHY_NO_JOINTS 1     /* no fresh JOINT_STATE */
+#define CTL_WHY_NO_GYRO 2       /* no fresh valid GYRO */
+#define CTL_WHY_NO_CAMERA 3     /* no fresh camera measurement */
+#define CTL_WHY_TARGET_LOST 4   /* abort: no camera measurement for [abort] target_lost */
+#define CTL_WHY_INPUT_LOST 5    /* abort: joints or gyro missing for [abort] input_lost */
+#define CTL_WHY_ESTIMATE 6      /* abort: estimate outside the plausible range */
+#define CTL_WHY_NONFINITE 7     /* abort: the command would not be finite */
+#define CTL_WHY_JOINT_LIMIT 8   /* abort: a joint came within [abort] joint_margin of its limit */
+
+/* Input validation (the process maps these onto its reject reasons). */
+typedef enum ctl_input {
+    CTL_IN_OK = 0,
+    CTL_IN_NONFINITE = 1, /* NaN or Inf */
+    CTL_IN_RANGE = 2,     /* implausible value, or stamped in the future */
+    CTL_IN_STALE = 3,     /* too old to use, or flagged invalid by its producer */
+} ctl_input_t;
+
+/* Mounting transforms of config/frames.ini. */
+typedef struct ctl_frames {
+    hil_xform_t T_EC; /* camera C in E ([hand_eye] p_EC, q_EC) */
+    hil_xform_t T_GM; /* bundle M in capture frame G ([mockup] p_GM, q_GM) */
+} ctl_frames_t;
+
+/* What the controller takes from a scenario file: [nominal] (Eq. 58),
+ * [initial] and the target placement of [target]. [truth] is never read. */
+typedef struct ctl_scenario {
+    double m0_nom;            /* kg */
+    hil_vec3_t b0_nom_B;      /* m, B */
+    double theta[HIL_NJ];     /* rad, initial joint angles */
+    double theta_dot[HIL_NJ]; /* rad/s */
+    hil_vec3_t r0_I;          /* m */
+    hil_quat_t q_IB;
+    hil_vec3_t omega0_B; /* rad/s, B */
+    hil_vec3_t rt_I;     /* m, target centroid at t = 0 */
+    hil_quat_t q_IT;
+    hil_vec3_t v_t_I;     /* m/s, target velocity v_t (Eq. 30, 33: "assumed known") */
+    hil_vec3_t omega_t_I; /* rad/s */
+    hil_vec3_t p_TG;      /* m, capture point G in T */
+    hil_quat_t q_TG;
+} ctl_scenario_t;
+
+typedef struct ctl_config {
+    double period;      /* s, instruction cycle (250 ms in the paper) */
+    int fixed_nominal;  /* 1: estimator off, nominal gamma and b0 in the IK */
+    double K[6];        /* 1/s, diagonal of K (Eq. 32, 33): 3 position, 3 attitude */
+    double v_max;       /* m/s, |v_d| limit (direction kept) */
+    double omega_max;   /* rad/s, |omega_d| limit */
+    double sigma_threshold, lambda_max; /* damping near singularities (hil_model_ik_opts_t) */
+    double rate_fraction;               /* share of each joint's theta_dot_max the IK may use */
+    double theta_dot_max[HIL_NJ];       /* rad/s, rate_fraction * robot limit (filled from the robot) */
+    double theta_min[HIL_NJ], theta_max[HIL_NJ]; /* rad, from the robot */
+    double tol_position; /* m, capture tolerance on the dwell-window mean of |Delta P| */
+    double tol_attitude; /* rad, on the mean of |Delta Phi| */
+    double dwell;        /* s */
+    double joint_timeout, gyro_timeout, camera_timeout; /* s, input freshness */
+    double future_slack;     /* s, an input stamped later than now + this is rejected */
+    double camera_range_max; /* m, |p_CM| beyond this is implausible */
+    double target_lost;      /* s, abort after this long without a camera measurement (after the first) */
+    double input_lost;       /* s, abort after this long without joints or gyro, or waiting at start */
+    double m0_min, m0_max;   /* kg, plausible estimated carrier mass */
+    double b0_dev_max;       /* m, plausible |b0_hat - b0_nom| */
+    double joint_margin;     /* rad, abort when a joint comes this close to its limit */
+    int v_t_from_scenario;   /* 1: v_t is the scenario's [target] v; 0: [target] v_t below */
+    hil_vec3_t v_t_I;        /* m/s */
+    double check_duration;   /* s, model-only approach of ctl_check_scenario(): time allowed to capture */
+    double check_after;      /* s, tracking the target after capture, still checked */
+    double check_margin;     /* rad, required margin to every joint limit along it */
+    double check_sigma_min;  /* smallest singular value of J_theta required along it */
+} ctl_config_t;
+
+/* Load config/controller.ini (every key required; unknown keys are errors
+ * after hil_config_finish()). Joint limits come from robot. */
+int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *out, GError **err);
+/* config/frames.ini ([hand_eye], [mockup]; other groups are not read). */
+int ctl_frames_load(hil_config_t *cfg, ctl_frames_t *out, GError **err);
+/* The scenario groups of ctl_scenario_t from path. */
+int ctl_scenario_load(const char *path, ctl_scenario_t *out, GError **err);
+
+/* ---- kinematics calculator (Eq. 28-29) ------------------------------------ */
+
+/* Delta P^e, Delta Phi^e: G relative to E, in E, from the camera's M in C:
+ * T_EG = T_EC T_CM T_GM^-1, Delta P^e = p_EG, Delta Phi^e = log R_EG (Eq. 29). */
+void ctl_relative_pose_E(const ctl_frames_t *fr, hil_vec3_t p_CM, hil_quat_t q_CM, hil_vec3_t *dP_E,
+                         hil_vec3_t *dPhi_E);
+/* Eq. 28: Delta P = R_IE Delta P^e, Delta Phi = R_IE Delta Phi^e. */
+void ctl_relative_pose_I(hil_mat3_t R_IE, hil_vec3_t dP_E, hil_vec3_t dPhi_E, hil_vec3_t *dP_I, hil_vec3_t *dPhi_I);
+/* The camera's M in C for E and G given in I (an ideal camera; the inverse
+ * of the two functions above). */
+void ctl_camera_ideal(const ctl_frames_t *fr, hil_xform_t T_IE, hil_xform_t T_IG, hil_vec3_t *p_CM, hil_quat_t *q_CM);
+
+/* ---- motion controller (Eq. 31-33) --------------------------------------- */
+
+/* [v_d; omega_d] = K [Delta P; Delta Phi] + [v_t; 0], with |v_d - v_t| and
+ * |omega_d| limited to v_max and omega_max (direction kept). */
+void ctl_motion(const ctl_config_t *c, hil_vec3_t dP_I, hil_vec3_t dPhi_I, hil_vec3_t v_t_I, hil_vec3_t *v_d_I,
+                hil_vec3_t *omega_d_I);
+
+/* ---- the controller ------------------------------------------------------- */
+
+typedef struct ctl ctl_t;
+
+typedef struct ctl_output {
+    int mode;               /* CTL_MODE_* */
+    int why;                /* CTL_WHY_* while WAIT, SAFE or ABORT */
+    int hold;               /* 1: zero rates (JOINT_CMD MODE_HOLD) */
+    double theta_dot_d[HIL_NJ]; /* rad/s, Eq. 37 (zeros when hold) */
+    int have_pose;          /* Delta P, Delta Phi below are from a measurement */
+    hil_vec3_t dP_I, dPhi_I; /* m, rad: last measured relative pose (Eq. 28) */
+    double dP_mean, dPhi_mean; /* m, rad: |mean| over the dwell window */
+    hil_vec3_t v_d_I, omega_d_I; /* Eq. 33 */
+    hil_model_ik_info_t ik;
+    double gamma;           /* 1/kg, in use in Eq. 37 */
+    hil_vec3_t b0_B;        /* m, in use */
+    int64_t camera_age_us;  /* age of the camera measurement used */
+} ctl_output_t;
+
+/* Create the controller for robot (its carrier mass and b0 are replaced by
+ * the nominal ones), config c and frames fr; v_t_I is the target velocity
+ * the controller assumes. The caller must call ctl_destroy(). NULL on bad
+ * input. */
+ctl_t *ctl_create(const hil_robot_t *robot, const ctl_config_t *c, const ctl_frames_t *fr, double m0_nom,
+                  hil_vec3_t b0_nom_B, hil_vec3_t v_t_I);
+void ctl_destroy(ctl_t *ctl);
+
+/* Inputs; now_us is the caller's clock. A rejected input is not used. */
+ctl_input_t ctl_set_joints(ctl_t *ctl, int64_t now_us, int64_t utime, const double *theta, const double *theta_dot);
+ctl_input_t ctl_set_gyro(ctl_t *ctl, int64_t now_us, int64_t utime, int valid, hil_vec3_t omega_B, hil_quat_t q_IB);
+/* ok = 0: the camera saw no target (a valid message, no measurement). */
+ctl_input_t ctl_set_camera(ctl_t *ctl, int64_t now_us, int64_t utime, int ok, hil_vec3_t p_CM, hil_quat_t q_CM);
+
+/* The estimator's current (gamma, b0_B). Used unless fixed_nominal;
+ * outside the plausible range it aborts the run at the next cycle. */
+void ctl_set_estimate(ctl_t *ctl, double gamma, hil_vec3_t b0_B);
+
+/* One instruction cycle at now_us: mode, Eq. 28-37, output. */
+int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out);
+
+/* The latest accepted measurement state, for the estimator's samples. */
+typedef struct ctl_meas {
+    int have_joints, have_gyro, have_camera;
+    int64_t joints_utime, gyro_utime, camera_utime;
+    double theta[HIL_NJ], theta_dot[HIL_NJ];
+    hil_vec3_t omega0_B;
+    hil_quat_t q_IB;
+    hil_vec3_t dP_I, dPhi_I; /* from the last camera measurement, Eq. 28 */
+} ctl_meas_t;
+void ctl_get_meas(const ctl_t *ctl, ctl_meas_t *m);
+
+const char *ctl_mode_name(int mode);
+const char *ctl_why_name(int why);
+
+/* ---- model-only approach and the pre-run scenario check ------------------ */
+
+/* The free-floating robot moved kinematically (zero momentum, Umetani &
+ * Yoshida's base twist from common/hil_genjac.h) with the joint rates held
+ * over each step, and the target drifting at constant velocity. */
+typedef struct ctl_sim {
+    const hil_robot_t *robot; /* with the mass properties the motion uses */
+    double theta[HIL_NJ];
+    hil_quat_t q_IB;
+    hil_vec3_t r0_I;
+    hil_xform_t T_IG; /* capture frame */
+    hil_vec3_t v_t_I, omega_t_I;
+} ctl_sim_t;
+
+/* Place the robot and target of scn; robot must outlive sim. */
+void ctl_sim_init(ctl_sim_t *sim, const hil_robot_t *robot, const ctl_scenario_t *scn);
+/* Advance dt s with joint rates theta_dot (substeps of at most 10 ms). */
+int ctl_sim_step(ctl_sim_t *sim, const double *theta_dot, double dt);
+/* E in I and the carrier rate of the last step. */
+void ctl_sim_ee(const ctl_sim_t *sim, hil_xform_t *T_IE);
+int ctl_sim_base_rate(const ctl_sim_t *sim, const double *theta_dot, hil_vec3_t *omega0_I);
+
+typedef struct ctl_check {
+    int captured;          /* reached CAPTURED within check_duration */
+    double t_captured;     /* s */
+    double final_dP, final_dPhi; /* m, rad at the end */
+    double min_margin;     /* rad, smallest distance of a joint to its limit */
+    int min_margin_joint;  /* 1..n */
+    double min_sigma;      /* smallest sigma_min of J_theta along the way */
+    double max_rate_ratio; /* largest |theta_dot_i| / robot limit */
+    double dP0, dPhi0;     /* m, rad: initial error */
+    double theta_end[HIL_NJ]; /* rad, joint angles at the end */
+    int ok;                /* every requirement met */
+    char why[160];         /* what failed, one sentence */
+} ctl_check_t;
+
+/* Run the controller on the model from the scenario's initial state with
+ * ideal measurements (nominal mass properties, which is all the controller
+ * knows) for c->check_duration, and judge: captured, margin to every joint
+ * limit >= c->check_margin, sigma_min >= c->check_sigma_min. 0, or
+ * CTL_EINVAL on bad input; the verdict is in *res. */
+int ctl_check_scenario(const hil_robot_t *robot, const ctl_config_t *c, const ctl_frames_t *fr,
+                       const ctl_scenario_t *scn, ctl_check_t *res);
+
+/* The capture frame of a scenario at t = 0: T_IG = T_IT T_TG. */
+hil_xform_t ctl_scenario_T_IG(const ctl_scenario_t *scn);
+
+#ifdef __cplusplus
+}
+#endif
