@@ -57,6 +57,15 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
     for (int i = 0; i < 6; i++)
         if (!(c->K[i] > 0.0) || c->K[i] * c->period >= 1.0)
             return hil_config_error_value(cfg, G, "K", "six gains in 1/s with 0 < K period < 1 (Eq. 32 sampled)", err);
+    if (hil_config_get_doubles(cfg, G, "Ki", c->Ki, 6, err) != 0)
+        return -1;
+    for (int i = 0; i < 6; i++)
+        if (!(c->Ki[i] >= 0.0) || c->Ki[i] > 0.25 * c->K[i] * c->K[i])
+            return hil_config_error_value(cfg, G, "Ki", "six gains in 1/s^2 with 0 <= Ki <= K^2/4 (no overshoot)", err);
+    if (get_pos(cfg, G, "i_zone_position", 1.0, &c->i_zone_position, err) ||
+        get_pos(cfg, G, "i_zone_attitude", 1.0, &c->i_zone_attitude, err) ||
+        get_pos(cfg, G, "i_max_v", 1.0, &c->i_max_v, err) || get_pos(cfg, G, "i_max_omega", 1.0, &c->i_max_omega, err))
+        return -1;
     if (get_pos(cfg, G, "v_max", 1.0, &c->v_max, err) || get_pos(cfg, G, "omega_max", 1.0, &c->omega_max, err) ||
         hil_config_get_double_in(cfg, IK, "sigma_threshold", 0.0, 1.0, &c->sigma_threshold, err) ||
         hil_config_get_double_in(cfg, IK, "lambda_max", 0.0, 1.0, &c->lambda_max, err) ||
@@ -169,14 +178,14 @@ static hil_vec3_t clamp_norm(hil_vec3_t v, double max)
     return n > max ? hil_v3_scale(v, max / n) : v;
 }
 
-void ctl_motion(const ctl_config_t *c, hil_vec3_t dP_I, hil_vec3_t dPhi_I, hil_vec3_t v_t_I, hil_vec3_t *v_d_I,
-                hil_vec3_t *omega_d_I)
+void ctl_motion(const ctl_config_t *c, hil_vec3_t dP_I, hil_vec3_t dPhi_I, hil_vec3_t v_t_I, hil_vec3_t v_i_I,
+                hil_vec3_t omega_i_I, hil_vec3_t *v_d_I, hil_vec3_t *omega_d_I)
 {
     /* Eq. 33 with K diagonal; the feedback parts limited in size. */
     hil_vec3_t v = hil_v3(c->K[0] * dP_I.x, c->K[1] * dP_I.y, c->K[2] * dP_I.z);
     hil_vec3_t w = hil_v3(c->K[3] * dPhi_I.x, c->K[4] * dPhi_I.y, c->K[5] * dPhi_I.z);
-    *v_d_I = hil_v3_add(clamp_norm(v, c->v_max), v_t_I);
-    *omega_d_I = clamp_norm(w, c->omega_max);
+    *v_d_I = hil_v3_add(hil_v3_add(clamp_norm(v, c->v_max), v_t_I), v_i_I);
+    *omega_d_I = hil_v3_add(clamp_norm(w, c->omega_max), omega_i_I);
 }
 
 /* ---- the controller --------------------------------------------------------- */
@@ -204,6 +213,8 @@ struct ctl {
     int64_t t_first, t_inputs_ok, t_camera_ok;
     win_sample_t win[WIN_N];
     int win_head, win_count;
+    int64_t integ_utime;      /* camera time of the last measurement integrated */
+    hil_vec3_t v_i_I, omega_i_I; /* m/s, rad/s: Ki times the integrals of Delta P, Delta Phi */
 };
 
 ctl_t *ctl_create(const hil_robot_t *robot, const ctl_config_t *c, const ctl_frames_t *fr, double m0_nom,
@@ -448,8 +459,27 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
     ctl->m.dPhi_I = out->dPhi_I;
     hil_vec3_t omega0_bar_I = hil_m3_mul_v(R_IB, ctl->m.omega0_B); /* Eq. 34 input */
 
+    /* Integral action (beyond the paper): once per new measurement, only
+     * close to the target, limited in size. It removes the steady offset
+     * that the joint servo's and the model's velocity errors leave. */
+    if (ctl->m.camera_utime != ctl->integ_utime) {
+        ctl->integ_utime = ctl->m.camera_utime;
+        if (hil_v3_norm(out->dP_I) < c->i_zone_position && hil_v3_norm(out->dPhi_I) < c->i_zone_attitude) {
+            double T = c->period;
+            ctl->v_i_I = clamp_norm(hil_v3_add(ctl->v_i_I, hil_v3(c->Ki[0] * T * out->dP_I.x, c->Ki[1] * T * out->dP_I.y,
+                                                                 c->Ki[2] * T * out->dP_I.z)),
+                                    c->i_max_v);
+            ctl->omega_i_I = clamp_norm(hil_v3_add(ctl->omega_i_I, hil_v3(c->Ki[3] * T * out->dPhi_I.x,
+                                                                         c->Ki[4] * T * out->dPhi_I.y,
+                                                                         c->Ki[5] * T * out->dPhi_I.z)),
+                                        c->i_max_omega);
+        }
+    }
+    out->v_i_I = ctl->v_i_I;
+    out->omega_i_I = ctl->omega_i_I;
+
     /* Motion controller (Eq. 33) and inverse kinematics (Eq. 37). */
-    ctl_motion(c, out->dP_I, out->dPhi_I, ctl->v_t_I, &out->v_d_I, &out->omega_d_I);
+    ctl_motion(c, out->dP_I, out->dPhi_I, ctl->v_t_I, ctl->v_i_I, ctl->omega_i_I, &out->v_d_I, &out->omega_d_I);
     hil_model_ik_opts_t opts = {c->sigma_threshold, c->lambda_max, c->theta_dot_max};
     hil_vec3_t b0_I = hil_m3_mul_v(R_IB, out->b0_B);
     int rc = hil_model_ik(&kin, out->gamma, b0_I, out->v_d_I, out->omega_d_I, omega0_bar_I, &opts, out->theta_dot_d,

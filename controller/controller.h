@@ -80,6 +80,10 @@ typedef struct ctl_config {
     double period;      /* s, instruction cycle (250 ms in the paper) */
     int fixed_nominal;  /* 1: estimator off, nominal gamma and b0 in the IK */
     double K[6];        /* 1/s, diagonal of K (Eq. 32, 33): 3 position, 3 attitude */
+    double Ki[6];       /* 1/s^2, integral gains (beyond the paper: 0 gives Eq. 33 as printed) */
+    double i_zone_position; /* m, the integral runs only while |Delta P| is below this */
+    double i_zone_attitude; /* rad, and |Delta Phi| below this */
+    double i_max_v, i_max_omega; /* m/s, rad/s: limits on |Ki int Delta P| and |Ki int Delta Phi| */
     double v_max;       /* m/s, |v_d| limit (direction kept) */
     double omega_max;   /* rad/s, |omega_d| limit */
     double sigma_threshold, lambda_max; /* damping near singularities (hil_model_ik_opts_t) */
@@ -127,10 +131,12 @@ void ctl_camera_ideal(const ctl_frames_t *fr, hil_xform_t T_IE, hil_xform_t T_IG
 
 /* ---- motion controller (Eq. 31-33) --------------------------------------- */
 
-/* [v_d; omega_d] = K [Delta P; Delta Phi] + [v_t; 0], with |v_d - v_t| and
- * |omega_d| limited to v_max and omega_max (direction kept). */
-void ctl_motion(const ctl_config_t *c, hil_vec3_t dP_I, hil_vec3_t dPhi_I, hil_vec3_t v_t_I, hil_vec3_t *v_d_I,
-                hil_vec3_t *omega_d_I);
+/* [v_d; omega_d] = K [Delta P; Delta Phi] + [v_t; 0] (Eq. 33), with
+ * |K Delta P| and |K Delta Phi| limited to v_max and omega_max (direction
+ * kept), plus the integral terms u_i_I (m/s, rad/s: Ki times the integrals
+ * of Delta P and Delta Phi, already limited; zero for the paper's law). */
+void ctl_motion(const ctl_config_t *c, hil_vec3_t dP_I, hil_vec3_t dPhi_I, hil_vec3_t v_t_I, hil_vec3_t v_i_I,
+                hil_vec3_t omega_i_I, hil_vec3_t *v_d_I, hil_vec3_t *omega_d_I);
 
 /* ---- the controller ------------------------------------------------------- */
 
@@ -145,6 +151,7 @@ typedef struct ctl_output {
     hil_vec3_t dP_I, dPhi_I; /* m, rad: last measured relative pose (Eq. 28) */
     double dP_mean, dPhi_mean; /* m, rad: |mean| over the dwell window */
     hil_vec3_t v_d_I, omega_d_I; /* Eq. 33 */
+    hil_vec3_t v_i_I, omega_i_I; /* m/s, rad/s: the integral terms in them */
     hil_model_ik_info_t ik;
     double gamma;           /* 1/kg, in use in Eq. 37 */
     hil_vec3_t b0_B;        /* m, in use */

@@ -1,0 +1,266 @@
+/* The controller closed loop on the plant side, in lockstep (issue 11,
+ * "Must be shown"): hil-clock + hil-plant + hil-joints + hil-gyro +
+ * hil-fakecam (the TEST STAND-IN camera: CAMERA_POSE from truth with the
+ * paper's 1 mm / 1 deg noise at 4 Hz) + hil-controller. The test itself
+ * watches PLANT_TRUTH (the true relative pose of G and E), JOINT_STATE and
+ * CONTROLLER_STATUS.
+ *
+ *  - default scenario: CAPTURED, final true |Delta P| <= 1 mm and
+ *    |Delta Phi| <= 1 deg, joint rates inside their limits;
+ *  - the fixed-nominal controller on the same run, and the approach error
+ *    of the two compared (printed for docs/CONTROLLER.md);
+ *  - an off-nominal start and three scenarios nobody tuned on.
+ *
+ * Lines "controller_loop ..." carry the numbers of the docs' table. */
+#include "tests/testproc.h"
+
+#include <math.h>
+
+#include "common/hil_math.h"
+#include "common/hil_robot.h"
+#include "controller/controller.h"
+#include "hil/hil_controller_status_t.h"
+#include "hil/hil_joint_state_t.h"
+#include "hil/hil_mass_estimate_t.h"
+#include "hil/hil_plant_truth_t.h"
+
+#define RUN_S 70.0
+
+typedef struct loop {
+    ctl_scenario_t scn;
+    hil_robot_t robot;
+    /* truth */
+    int n_truth;
+    double dP, dPhi;             /* m, rad: last true error */
+    double dP_at_capture, dPhi_at_capture;
+    double err_integral;         /* m s: integral of the true |Delta P| (approach error) */
+    int64_t last_truth_utime;
+    double min_margin;           /* rad, joints to their limits */
+    hil_vec3_t tail_sum;         /* sum of the true Delta P (in E) over the last 20 s */
+    double tail_sq;              /* sum of |Delta P|^2 there */
+    int tail_n;
+    /* controller */
+    int n_status, mode, reason, captured;
+    double t_capture;
+    double m0_used, b0_used[3];
+    int aborted;
+    /* joints */
+    double max_rate_ratio;
+    int n_est;
+    int rc_clock, rc[5];
+} loop_t;
+
+static hil_vec3_t true_error(const loop_t *L, const hil_plant_truth_t *m, double *dP, double *dPhi)
+{
+    hil_xform_t T_IE = hil_xform(hil_quat_to_mat3(hil_quat_load(m->q_IE)), hil_v3_load(m->pe_I));
+    hil_xform_t T_IT = hil_xform(hil_quat_to_mat3(hil_quat_load(m->q_IT)), hil_v3_load(m->rt_I));
+    hil_xform_t T_TG = hil_xform(hil_quat_to_mat3(L->scn.q_TG), L->scn.p_TG);
+    hil_xform_t T_EG = hil_xform_mul(hil_xform_inverse(T_IE), hil_xform_mul(T_IT, T_TG));
+    *dP = hil_v3_norm(T_EG.p);
+    *dPhi = hil_v3_norm(hil_quat_log(hil_mat3_to_quat(T_EG.R)));
+    return T_EG.p;
+}
+
+static void on_truth(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    loop_t *L = user;
+    hil_plant_truth_t m;
+    if (hil_plant_truth_t_decode(rbuf->data, 0, (int)rbuf->data_size, &m) < 0)
+        return;
+    double dP, dPhi;
+    hil_vec3_t dP_E = true_error(L, &m, &dP, &dPhi);
+    if ((double)m.utime * 1e-6 > RUN_S - 20.0) {
+        L->tail_sum = hil_v3_add(L->tail_sum, dP_E);
+        L->tail_sq += dP * dP;
+        L->tail_n++;
+    }
+    if (L->n_truth > 0)
+        L->err_integral += dP * (double)(m.utime - L->last_truth_utime) * 1e-6;
+    L->last_truth_utime = m.utime;
+    L->dP = dP;
+    L->dPhi = dPhi;
+    for (int i = 0; i < HIL_NJ; i++)
+        L->min_margin = fmin(L->min_margin, fmin(m.theta[i] - L->robot.theta_min[i], L->robot.theta_max[i] - m.theta[i]));
+    L->n_truth++;
+    hil_plant_truth_t_decode_cleanup(&m);
+}
+
+static void on_status(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    loop_t *L = user;
+    hil_controller_status_t m;
+    if (hil_controller_status_t_decode(rbuf->data, 0, (int)rbuf->data_size, &m) < 0)
+        return;
+    L->n_status++;
+    L->mode = m.mode;
+    L->reason = m.reason;
+    if (m.mode == HIL_CONTROLLER_STATUS_T_MODE_ABORT)
+        L->aborted = 1;
+    if (m.mode == HIL_CONTROLLER_STATUS_T_MODE_CAPTURED && !L->captured) {
+        L->captured = 1;
+        L->t_capture = (double)m.utime * 1e-6;
+        L->dP_at_capture = L->dP;
+        L->dPhi_at_capture = L->dPhi;
+    }
+    L->m0_used = m.m0;
+    memcpy(L->b0_used, m.b0_B, sizeof L->b0_used);
+    hil_controller_status_t_decode_cleanup(&m);
+}
+
+static void on_joints(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    loop_t *L = user;
+    hil_joint_state_t m;
+    if (hil_joint_state_t_decode(rbuf->data, 0, (int)rbuf->data_size, &m) < 0)
+        return;
+    for (int i = 0; i < HIL_NJ; i++)
+        L->max_rate_ratio = fmax(L->max_rate_ratio, fabs(m.theta_dot[i]) / L->robot.theta_dot_max[i]);
+    hil_joint_state_t_decode_cleanup(&m);
+}
+
+static void on_est(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)rbuf;
+    (void)channel;
+    ((loop_t *)user)->n_est++;
+}
+
+/* One closed-loop run of scenario (relative to the root) with the extra
+ * controller argument ctl_arg (or NULL). */
+static void run_loop(int port, const char *scenario, const char *ctl_arg, loop_t *L)
+{
+    memset(L, 0, sizeof *L);
+    L->min_margin = INFINITY;
+    char scn_path[512], robot_path[512];
+    g_snprintf(scn_path, sizeof scn_path, "%s/%s", tp_root(), scenario);
+    g_snprintf(robot_path, sizeof robot_path, "%s/config/robot/table1.ini", tp_root());
+    GError *err = NULL;
+    ck_assert_msg(ctl_scenario_load(scn_path, &L->scn, &err) == 0, "%s", err ? err->message : "?");
+    ck_assert_msg(hil_robot_load(robot_path, &L->robot, &err) == 0, "%s", err ? err->message : "?");
+
+    char *url = tp_url(port);
+    char *dir = tp_dir_new("hil-test-ctlloop");
+    lcm_t *lcm = lcm_create(url);
+    ck_assert_ptr_nonnull(lcm);
+    lcm_subscription_t *s1 = lcm_subscribe(lcm, "PLANT_TRUTH", on_truth, L);
+    lcm_subscription_t *s2 = lcm_subscribe(lcm, "CONTROLLER_STATUS", on_status, L);
+    lcm_subscription_t *s3 = lcm_subscribe(lcm, "JOINT_STATE", on_joints, L);
+    lcm_subscription_t *s4 = lcm_subscribe(lcm, "MASS_ESTIMATE", on_est, L);
+    lcm_subscription_set_queue_capacity(s1, 1000000);
+    lcm_subscription_set_queue_capacity(s2, 1000000);
+    lcm_subscription_set_queue_capacity(s3, 1000000);
+    lcm_subscription_set_queue_capacity(s4, 1000000);
+    lcm_handle_timeout(lcm, 0);
+
+    char url_arg[128], robot[600], scen[600], jcfg[512], gcfg[512], ccfg[512], frames[512], dur[64];
+    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
+    g_snprintf(robot, sizeof robot, "--robot=%s", robot_path);
+    g_snprintf(scen, sizeof scen, "--scenario=%s", scn_path);
+    g_snprintf(jcfg, sizeof jcfg, "--config=%s/config/joints.ini", tp_root());
+    g_snprintf(gcfg, sizeof gcfg, "--config=%s/config/gyro.ini", tp_root());
+    g_snprintf(ccfg, sizeof ccfg, "--config=%s/config/controller.ini", tp_root());
+    g_snprintf(frames, sizeof frames, "--frames=%s/config/frames.ini", tp_root());
+    g_snprintf(dur, sizeof dur, "--duration=%.1f", RUN_S);
+    const char *plant[] = {"--clock=lockstep", robot, scen, url_arg, NULL};
+    const char *joints[] = {"--clock=lockstep", robot, jcfg, "--seed=3", url_arg, NULL};
+    const char *gyro[] = {"--clock=lockstep", gcfg, "--seed=4", url_arg, NULL};
+    const char *cam[] = {"--clock=lockstep", frames, scen, "--seed=5", url_arg, NULL};
+    const char *ctl[] = {"--clock=lockstep", robot, ccfg, frames, scen, url_arg, ctl_arg, NULL};
+    const char *clk[] = {"--participants=hil-plant,hil-joints,hil-gyro,hil-fakecam,hil-controller", dur,
+                         "--timeout=20", url_arg, NULL};
+    pid_t pid[5] = {tp_spawn(dir, "plant", "hil-plant", plant), tp_spawn(dir, "joints", "hil-joints", joints),
+                    tp_spawn(dir, "gyro", "hil-gyro", gyro), tp_spawn(dir, "cam", "hil-fakecam", cam),
+                    tp_spawn(dir, "ctl", "hil-controller", ctl)};
+    pid_t master = tp_spawn(dir, "clock", "hil-clock", clk);
+    L->rc_clock = tp_wait(master, 300 * 1000000LL, lcm);
+    for (int i = 0; i < 5; i++)
+        L->rc[i] = tp_wait(pid[i], 20 * 1000000LL, lcm);
+    tp_pump(lcm, 200);
+    if (L->rc_clock != 0 || L->rc[4] != 0) {
+        char *e = tp_read(dir, "clock", "err"), *c = tp_read(dir, "ctl", "err");
+        fprintf(stderr, "run %s: clock %d: %s\ncontroller %d: %s\n", scenario, L->rc_clock, e, L->rc[4], c);
+        g_free(e);
+        g_free(c);
+    }
+    lcm_unsubscribe(lcm, s1);
+    lcm_unsubscribe(lcm, s2);
+    lcm_unsubscribe(lcm, s3);
+    lcm_unsubscribe(lcm, s4);
+    lcm_destroy(lcm);
+    tp_dir_remove(dir);
+    g_free(url);
+    printf("controller_loop scenario=%s controller=%s captured=%d t_capture_s=%.2f dP_capture_mm=%.3f "
+           "dPhi_capture_deg=%.3f final_dP_mm=%.3f final_dPhi_deg=%.3f approach_err_m_s=%.4f max_rate_of_limit=%.2f "
+           "min_joint_margin_deg=%.1f m0_used=%.1f aborted=%d last20s_mean_mm=%.3f last20s_rms_mm=%.3f\n",
+           scenario, ctl_arg ? ctl_arg : "self-tuning", L->captured, L->t_capture, L->dP_at_capture * 1e3,
+           L->dPhi_at_capture * 180.0 / M_PI, L->dP * 1e3, L->dPhi * 180.0 / M_PI, L->err_integral,
+           L->max_rate_ratio, L->min_margin * 180.0 / M_PI, L->m0_used, L->aborted,
+           L->tail_n ? hil_v3_norm(hil_v3_scale(L->tail_sum, 1.0 / L->tail_n)) * 1e3 : NAN,
+           L->tail_n ? sqrt(L->tail_sq / L->tail_n) * 1e3 : NAN);
+    fflush(stdout);
+}
+
+static void assert_captured(const loop_t *L, const char *what)
+{
+    ck_assert_msg(L->rc_clock == 0, "%s: hil-clock exited %d", what, L->rc_clock);
+    for (int i = 0; i < 5; i++)
+        ck_assert_msg(L->rc[i] == 0, "%s: participant %d exited %d", what, i, L->rc[i]);
+    /* 100 Hz truth and 4 Hz status over the run */
+    ck_assert_int_ge(L->n_truth, (int)(RUN_S * 100) - 5);
+    ck_assert_int_ge(L->n_status, (int)(RUN_S * 4) - 2);
+    ck_assert_int_ge(L->n_est, (int)(RUN_S * 4) - 2);
+    ck_assert_msg(!L->aborted, "%s: aborted (reason %d)", what, L->reason);
+    ck_assert_msg(L->captured, "%s: never captured (mode %d, reason %d, |dP| %.1f mm)", what, L->mode, L->reason,
+                  L->dP * 1e3);
+    ck_assert_msg(L->dP <= 1e-3, "%s: final |Delta P| %.3f mm > 1 mm", what, L->dP * 1e3);
+    ck_assert_msg(L->dPhi <= M_PI / 180.0, "%s: final |Delta Phi| %.3f deg > 1 deg", what, L->dPhi * 180.0 / M_PI);
+    ck_assert_msg(L->dP_at_capture <= 2e-3, "%s: |Delta P| %.3f mm when CAPTURED was declared", what,
+                  L->dP_at_capture * 1e3);
+    /* joint rates inside their limits (the servo's overshoot allowed) */
+    ck_assert_msg(L->max_rate_ratio <= 1.0, "%s: a joint rate reached %.2f of its limit", what, L->max_rate_ratio);
+    ck_assert_msg(L->min_margin >= 10.0 * M_PI / 180.0, "%s: a joint came %.1f deg near its limit", what,
+                  L->min_margin * 180.0 / M_PI);
+}
+
+START_TEST(paper_scenario_self_tuning_and_fixed_nominal)
+{
+    loop_t st, fx;
+    run_loop(1, "config/scenario/paper.ini", NULL, &st);
+    run_loop(2, "config/scenario/paper.ini", "--fixed-nominal", &fx);
+    assert_captured(&st, "paper self-tuning");
+    assert_captured(&fx, "paper fixed-nominal");
+    ck_assert_double_eq_tol(fx.m0_used, 680.0, 1e-9); /* nominal: Eq. 58 */
+    printf("controller_loop compare paper approach_err self_tuning=%.4f fixed_nominal=%.4f t_capture %.2f vs %.2f\n",
+           st.err_integral, fx.err_integral, st.t_capture, fx.t_capture);
+}
+END_TEST
+
+START_TEST(other_scenarios)
+{
+    static const char *const scn[] = {"config/scenario/offnominal.ini", "config/scenario/heavy_drift.ini",
+                                      "config/scenario/light_crosswise.ini", "config/scenario/turned_carrier.ini"};
+    for (int k = 0; k < 4; k++) {
+        loop_t L;
+        run_loop(3 + k, scn[k], NULL, &L);
+        assert_captured(&L, scn[k]);
+    }
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("controller_loop");
+    TCase *t = tcase_create("loop");
+    tcase_set_timeout(t, 900);
+    tcase_add_test(t, paper_scenario_self_tuning_and_fixed_nominal);
+    tcase_add_test(t, other_scenarios);
+    suite_add_tcase(s, t);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed ? 1 : 0;
+}

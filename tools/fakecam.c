@@ -1,0 +1,68 @@
+/* Test camera from truth (tools/fakecam.h). Written with quaternions, apart
+ * from the controller's matrices, so that tests can cross-check the two. */
+#include "tools/fakecam.h"
+
+static int vec3(hil_config_t *c, const char *g, const char *k, hil_vec3_t *v, GError **err)
+{
+    double a[3];
+    if (hil_config_get_doubles(c, g, k, a, 3, err) != 0)
+        return -1;
+    *v = hil_v3_load(a);
+    return 0;
+}
+
+static int quat(hil_config_t *c, const char *g, const char *k, hil_quat_t *q, GError **err)
+{
+    double a[4];
+    if (hil_config_get_doubles(c, g, k, a, 4, err) != 0)
+        return -1;
+    hil_quat_t r = hil_quat_load(a);
+    if (!(fabs(hil_quat_norm(r) - 1.0) < 1e-6))
+        return hil_config_error_value(c, g, k, "a unit quaternion w; x; y; z", err);
+    *q = hil_quat_normalize(r);
+    return 0;
+}
+
+int fakecam_geom_load(const char *frames_path, const char *scenario_path, fakecam_geom_t *g, GError **err)
+{
+    hil_config_t *f = hil_config_load(frames_path, err);
+    if (!f)
+        return -1;
+    int rc = vec3(f, "hand_eye", "p_EC", &g->p_EC, err) || quat(f, "hand_eye", "q_EC", &g->q_EC, err) ||
+                     vec3(f, "mockup", "p_GM", &g->p_GM, err) || quat(f, "mockup", "q_GM", &g->q_GM, err)
+                 ? -1
+                 : 0;
+    hil_config_destroy(f);
+    if (rc != 0)
+        return -1;
+    hil_config_t *s = hil_config_load(scenario_path, err);
+    if (!s)
+        return -1;
+    rc = vec3(s, "target", "p_TG", &g->p_TG, err) || quat(s, "target", "q_TG", &g->q_TG, err) ? -1 : 0;
+    hil_config_destroy(s);
+    return rc;
+}
+
+int fakecam_pose(const fakecam_geom_t *g, hil_vec3_t p_IE, hil_quat_t q_IE, hil_vec3_t p_IT, hil_quat_t q_IT,
+                 hil_vec3_t *p_CM, hil_quat_t *q_CM)
+{
+    hil_quat_t q_IC = hil_quat_mul(q_IE, g->q_EC);
+    hil_vec3_t p_IC = hil_v3_add(p_IE, hil_quat_rotate(q_IE, g->p_EC));
+    hil_quat_t q_IG = hil_quat_mul(q_IT, g->q_TG);
+    hil_vec3_t p_IG = hil_v3_add(p_IT, hil_quat_rotate(q_IT, g->p_TG));
+    hil_quat_t q_IM = hil_quat_mul(q_IG, g->q_GM);
+    hil_vec3_t p_IM = hil_v3_add(p_IG, hil_quat_rotate(q_IG, g->p_GM));
+    *q_CM = hil_quat_normalize(hil_quat_mul(hil_quat_conj(q_IC), q_IM));
+    *p_CM = hil_quat_rotate(hil_quat_conj(q_IC), hil_v3_sub(p_IM, p_IC));
+    return p_CM->z > 0.0;
+}
+
+void fakecam_noise(hil_rand_t *rng, double sigma_p, double sigma_phi, hil_vec3_t *p_CM, hil_quat_t *q_CM)
+{
+    double n[6];
+    for (int i = 0; i < 6; i++)
+        n[i] = hil_rand_normal(rng);
+    *p_CM = hil_v3_add(*p_CM, hil_v3(sigma_p * n[0], sigma_p * n[1], sigma_p * n[2]));
+    hil_vec3_t d = hil_v3(sigma_phi * n[3], sigma_phi * n[4], sigma_phi * n[5]);
+    *q_CM = hil_quat_normalize(hil_quat_mul(hil_quat_exp(d), *q_CM));
+}
