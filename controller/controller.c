@@ -210,7 +210,7 @@ struct ctl {
     hil_vec3_t dP_E, dPhi_E;
 
     int mode, why, captured, started;
-    int64_t t_first, t_inputs_ok, t_camera_ok;
+    int64_t t_first, t_inputs_ok;
     win_sample_t win[WIN_N];
     int win_head, win_count;
     int64_t integ_utime;      /* camera time of the last measurement integrated */
@@ -403,7 +403,7 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
     out->ik.scale = 1.0;
     if (!ctl->started) {
         ctl->started = 1;
-        ctl->t_first = ctl->t_inputs_ok = ctl->t_camera_ok = now_us;
+        ctl->t_first = ctl->t_inputs_ok = now_us;
     }
     if (ctl->m.have_camera) {
         out->have_pose = 1;
@@ -419,8 +419,6 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
     int idle = !ctl->m.have_joints || !ctl->m.have_gyro || !ctl->m.have_camera ? CTL_MODE_WAIT : CTL_MODE_SAFE;
     if (fresh_j && fresh_g)
         ctl->t_inputs_ok = now_us;
-    if (fresh_c)
-        ctl->t_camera_ok = now_us;
     if (!fresh_j || !fresh_g) {
         if ((double)(now_us - ctl->t_inputs_ok) * US > c->input_lost)
             hold(ctl, out, CTL_MODE_ABORT, CTL_WHY_INPUT_LOST);
@@ -429,8 +427,9 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
         return 0;
     }
     if (!fresh_c) {
-        double lost = ctl->m.have_camera ? c->target_lost : c->input_lost;
-        if ((double)(now_us - ctl->t_camera_ok) * US > lost)
+        /* lost since the last measurement, or since start-up if none came */
+        double since = (double)(now_us - (ctl->m.have_camera ? ctl->m.camera_utime : ctl->t_first)) * US;
+        if (since > (ctl->m.have_camera ? c->target_lost : c->input_lost))
             hold(ctl, out, CTL_MODE_ABORT, CTL_WHY_TARGET_LOST);
         else
             hold(ctl, out, idle, CTL_WHY_NO_CAMERA);

@@ -1,0 +1,918 @@
+/* The controller core (controller/controller.h), without a bus:
+ *  - kinematics calculator (Eq. 28-29) against an independent camera model
+ *    (tools/fakecam.h, quaternions) and its own inverse, random poses;
+ *  - motion controller (Eq. 33): K e + v_t, limits keep direction;
+ *  - inverse kinematics in the loop (Eq. 37): with the true mass properties
+ *    the commanded twist is what the generalized Jacobian (hil_genjac.h,
+ *    momentum conservation, written apart from hil_model) produces;
+ *  - modes: wait, approach, captured after the dwell, safe on stale input,
+ *    abort on lost target / lost inputs / implausible estimate / joint
+ *    limit / non-finite command, zero rates whenever not commanding;
+ *  - input validation by reason;
+ *  - the pre-run scenario check: every shipped scenario passes, also with
+ *    the true mass properties; the old placement and a far target are
+ *    refused; [truth] is never read.
+ * And the process: hil-controller counts bad input by reason, keeps
+ * running, holds the joints and aborts after the configured time; it never
+ * subscribes to truth or rig channels; config errors are one line. */
+#include "tests/testproc.h"
+#include "tests/testrand.h"
+
+#include <math.h>
+
+#include "common/hil_genjac.h"
+#include "common/hil_node.h"
+#include "controller/controller.h"
+#include "hil/hil_camera_pose_t.h"
+#include "hil/hil_controller_status_t.h"
+#include "hil/hil_gyro_t.h"
+#include "hil/hil_heartbeat_t.h"
+#include "hil/hil_joint_cmd_t.h"
+#include "hil/hil_joint_state_t.h"
+#include "hil/hil_plant_truth_t.h"
+#include "tools/fakecam.h"
+
+#define DEG (M_PI / 180.0)
+
+static char *root_path(const char *rel) { return g_build_filename(tp_root(), rel, NULL); }
+
+typedef struct fixture {
+    hil_robot_t robot;
+    ctl_config_t c;
+    ctl_frames_t fr;
+    ctl_scenario_t scn;
+} fixture_t;
+
+static void load_fixture(fixture_t *f, const char *scenario)
+{
+    GError *err = NULL;
+    char *rp = root_path("config/robot/table1.ini"), *cp = root_path("config/controller.ini"),
+         *fp = root_path("config/frames.ini"), *sp = root_path(scenario);
+    ck_assert_msg(hil_robot_load(rp, &f->robot, &err) == 0, "%s", err ? err->message : "?");
+    hil_config_t *cfg = hil_config_load(cp, &err);
+    ck_assert_ptr_nonnull(cfg);
+    ck_assert_msg(ctl_config_load(cfg, &f->robot, &f->c, &err) == 0, "%s", err ? err->message : "?");
+    ck_assert_msg(hil_config_finish(cfg, &err) == 0, "%s", err ? err->message : "?");
+    hil_config_destroy(cfg);
+    cfg = hil_config_load(fp, &err);
+    ck_assert_ptr_nonnull(cfg);
+    ck_assert_int_eq(ctl_frames_load(cfg, &f->fr, &err), 0);
+    hil_config_destroy(cfg);
+    ck_assert_msg(ctl_scenario_load(sp, &f->scn, &err) == 0, "%s", err ? err->message : "?");
+    g_free(rp);
+    g_free(cp);
+    g_free(fp);
+    g_free(sp);
+}
+
+static hil_quat_t rand_quat(void)
+{
+    return hil_quat_normalize(hil_quat(rnd(), rnd(), rnd(), rnd()));
+}
+
+static hil_vec3_t rand_vec(double s) { return hil_v3(s * rnd(), s * rnd(), s * rnd()); }
+
+/* ---- kinematics calculator ------------------------------------------------- */
+
+START_TEST(relative_pose_matches_independent_camera_model)
+{
+    fixture_t f;
+    load_fixture(&f, "config/scenario/paper.ini");
+    fakecam_geom_t g;
+    GError *err = NULL;
+    char *fp = root_path("config/frames.ini"), *sp = root_path("config/scenario/paper.ini");
+    ck_assert_int_eq(fakecam_geom_load(fp, sp, &g, &err), 0);
+    rng_seed(11);
+    double worst_p = 0.0, worst_a = 0.0, worst_rt = 0.0;
+    for (int k = 0; k < 500; k++) {
+        hil_quat_t q_IE = rand_quat(), q_IT = rand_quat();
+        hil_vec3_t p_IE = rand_vec(2.0), p_IT = rand_vec(2.0);
+        /* independent model: quaternions, from the target body T */
+        hil_vec3_t p_CM;
+        hil_quat_t q_CM;
+        fakecam_pose(&g, p_IE, q_IE, p_IT, q_IT, &p_CM, &q_CM);
+        /* the controller's: T_EG from the camera, then Eq. 28 */
+        hil_vec3_t dP_E, dPhi_E, dP_I, dPhi_I;
+        ctl_relative_pose_E(&f.fr, p_CM, q_CM, &dP_E, &dPhi_E);
+        hil_mat3_t R_IE = hil_quat_to_mat3(q_IE);
+        ctl_relative_pose_I(R_IE, dP_E, dPhi_E, &dP_I, &dPhi_I);
+        /* truth: G in I minus E in I; attitude of G relative to E in I */
+        hil_quat_t q_IG = hil_quat_mul(q_IT, f.scn.q_TG);
+        hil_vec3_t p_IG = hil_v3_add(p_IT, hil_quat_rotate(q_IT, f.scn.p_TG));
+        hil_vec3_t dP_true = hil_v3_sub(p_IG, p_IE);
+        /* Delta Phi in I is the rotation vector of R_IG R_IE^T */
+        hil_vec3_t dPhi_true = hil_quat_log(hil_quat_mul(q_IG, hil_quat_conj(q_IE)));
+        worst_p = fmax(worst_p, hil_v3_norm(hil_v3_sub(dP_I, dP_true)));
+        if (hil_v3_norm(dPhi_true) < M_PI - 1e-3) /* the axis flips at 180 deg */
+            worst_a = fmax(worst_a, hil_v3_norm(hil_v3_sub(dPhi_I, dPhi_true)));
+        /* round trip through the controller's ideal camera */
+        hil_vec3_t p2;
+        hil_quat_t q2;
+        ctl_camera_ideal(&f.fr, hil_xform(R_IE, p_IE), hil_xform(hil_quat_to_mat3(q_IG), p_IG), &p2, &q2);
+        worst_rt = fmax(worst_rt, hil_v3_norm(hil_v3_sub(p2, p_CM)) + hil_quat_angle_between(q2, q_CM));
+    }
+    printf("controller_test relative_pose worst_dP %.3g m worst_dPhi %.3g rad round_trip %.3g\n", worst_p, worst_a,
+           worst_rt);
+    ck_assert_double_lt(worst_p, 1e-12);
+    ck_assert_double_lt(worst_a, 1e-9);
+    ck_assert_double_lt(worst_rt, 1e-9);
+    g_free(fp);
+    g_free(sp);
+}
+END_TEST
+
+START_TEST(capture_pose_gives_zero_error_and_frames_agree_with_docs)
+{
+    /* At capture E = G: the camera sees M face-on 0.30 m ahead (frames.ini). */
+    fixture_t f;
+    load_fixture(&f, "config/scenario/paper.ini");
+    hil_xform_t T = hil_xform(hil_quat_to_mat3(rand_quat()), hil_v3(0.3, -1, 2));
+    hil_vec3_t p_CM, dP, dPhi;
+    hil_quat_t q_CM;
+    ctl_camera_ideal(&f.fr, T, T, &p_CM, &q_CM);
+    ck_assert_double_eq_tol(p_CM.z, 0.30, 1e-12);
+    ck_assert_double_eq_tol(hil_quat_angle_between(q_CM, hil_quat_identity()), 0.0, 1e-9);
+    ctl_relative_pose_E(&f.fr, p_CM, q_CM, &dP, &dPhi);
+    ck_assert_double_lt(hil_v3_norm(dP) + hil_v3_norm(dPhi), 1e-12);
+}
+END_TEST
+
+/* ---- motion controller --------------------------------------------------------- */
+
+START_TEST(motion_is_K_e_plus_v_t_and_limits_keep_direction)
+{
+    fixture_t f;
+    load_fixture(&f, "config/scenario/paper.ini");
+    ctl_config_t c = f.c;
+    rng_seed(5);
+    for (int k = 0; k < 1000; k++) {
+        for (int i = 0; i < 6; i++)
+            c.K[i] = 0.05 + 0.5 * fabs(rnd());
+        hil_vec3_t dP = rand_vec(0.5), dPhi = rand_vec(0.5), v_t = rand_vec(0.01), vi = rand_vec(0.001),
+                   wi = rand_vec(0.001);
+        hil_vec3_t v, w;
+        ctl_motion(&c, dP, dPhi, v_t, vi, wi, &v, &w);
+        hil_vec3_t Ke = hil_v3(c.K[0] * dP.x, c.K[1] * dP.y, c.K[2] * dP.z);
+        hil_vec3_t Kf = hil_v3(c.K[3] * dPhi.x, c.K[4] * dPhi.y, c.K[5] * dPhi.z);
+        hil_vec3_t fb = hil_v3_sub(hil_v3_sub(v, v_t), vi), fa = hil_v3_sub(w, wi);
+        /* the feedback part is parallel to K e and no longer than the limit */
+        ck_assert_double_lt(hil_v3_norm(hil_v3_cross(fb, Ke)), 1e-12 * (1.0 + hil_v3_norm(Ke)));
+        ck_assert_double_le(hil_v3_norm(fb), c.v_max * (1.0 + 1e-12));
+        ck_assert_double_le(hil_v3_norm(fa), c.omega_max * (1.0 + 1e-12));
+        ck_assert_double_gt(hil_v3_dot(fb, Ke), 0.0);
+        ck_assert_double_gt(hil_v3_dot(fa, Kf), 0.0);
+        if (hil_v3_norm(Ke) < c.v_max) /* unlimited: Eq. 33 exactly */
+            ck_assert_double_lt(hil_v3_norm(hil_v3_sub(fb, Ke)), 1e-15);
+    }
+}
+END_TEST
+
+/* ---- the controller in the loop with the model ----------------------------------- */
+
+typedef struct feed {
+    ctl_sim_t sim;
+    double td[HIL_NJ];
+} feed_t;
+
+/* Ideal measurements of the model at time t into the controller. */
+static void feed_ideal(ctl_t *ctl, const ctl_frames_t *fr, feed_t *F, int64_t t)
+{
+    hil_xform_t T_IE;
+    ctl_sim_ee(&F->sim, &T_IE);
+    hil_vec3_t w0;
+    ck_assert_int_eq(ctl_sim_base_rate(&F->sim, F->td, &w0), 0);
+    hil_vec3_t p;
+    hil_quat_t q;
+    ctl_camera_ideal(fr, T_IE, F->sim.T_IG, &p, &q);
+    ck_assert_int_eq(ctl_set_joints(ctl, t, t, F->sim.theta, F->td), CTL_IN_OK);
+    ck_assert_int_eq(ctl_set_gyro(ctl, t, t, 1, hil_m3_tmul_v(hil_quat_to_mat3(F->sim.q_IB), w0), F->sim.q_IB),
+                     CTL_IN_OK);
+    ck_assert_int_eq(ctl_set_camera(ctl, t, t, 1, p, q), CTL_IN_OK);
+}
+
+START_TEST(ik_with_true_mass_properties_gives_the_commanded_twist)
+{
+    /* The controller with the true gamma, b0 (as the estimator would give)
+     * and the measured carrier rate: the end-effector twist of its joint
+     * rates on the free-floating robot (generalized Jacobian, momentum
+     * conservation) is the commanded one, Eq. 36/37. */
+    fixture_t f;
+    load_fixture(&f, "config/scenario/paper.ini");
+    hil_robot_t truth = f.robot; /* table1: the true 648 kg, b0 */
+    ctl_t *ctl = ctl_create(&f.robot, &f.c, &f.fr, f.scn.m0_nom, f.scn.b0_nom_B, f.scn.v_t_I);
+    ck_assert_ptr_nonnull(ctl);
+    ctl_set_estimate(ctl, hil_robot_gamma(&truth), truth.b[0]);
+    feed_t F = {0};
+    ctl_sim_init(&F.sim, &truth, &f.scn);
+    int checked = 0;
+    double worst = 0.0;
+    for (int64_t t = 0; t <= 20000000; t += 250000) {
+        feed_ideal(ctl, &f.fr, &F, t);
+        ctl_output_t o;
+        ck_assert_int_eq(ctl_cycle(ctl, t, &o), 0);
+        ck_assert_int_ne(o.mode, CTL_MODE_ABORT);
+        ck_assert_double_eq_tol(o.gamma, hil_robot_gamma(&truth), 1e-15);
+        if (!o.hold && !(o.ik.flags & (HIL_MODEL_IK_RATE_LIMITED | HIL_MODEL_IK_DAMPED))) {
+            /* carry the rates to E with the generalized Jacobian, zero momentum */
+            hil_gj_state_t st = {.q_IB = F.sim.q_IB, .r0_I = F.sim.r0_I};
+            memcpy(st.theta, F.sim.theta, sizeof st.theta);
+            memcpy(st.theta_dot, o.theta_dot_d, sizeof st.theta_dot);
+            /* the controller used the carrier rate of the previous rates (the gyro's):
+             * compare with the linear-momentum-only form for that omega0 (Eq. 27) */
+            hil_vec3_t w0;
+            ck_assert_int_eq(ctl_sim_base_rate(&F.sim, F.td, &w0), 0);
+            st.omega0_I = w0;
+            hil_vec3_t v_e, w_e;
+            ck_assert_int_eq(hil_gj_ee_velocity_linear(&truth, &st, hil_v3_zero(), &v_e, &w_e, NULL), 0);
+            double e = hil_v3_norm(hil_v3_sub(v_e, o.v_d_I)) + hil_v3_norm(hil_v3_sub(w_e, o.omega_d_I));
+            worst = fmax(worst, e / (hil_v3_norm(o.v_d_I) + hil_v3_norm(o.omega_d_I)));
+            checked++;
+        }
+        memcpy(F.td, o.theta_dot_d, sizeof F.td);
+        ck_assert_int_eq(ctl_sim_step(&F.sim, F.td, 0.25), 0);
+    }
+    printf("controller_test ik_twist relative_error %.3g over %d cycles\n", worst, checked);
+    ck_assert_int_ge(checked, 10);
+    ck_assert_double_lt(worst, 1e-9);
+    ctl_destroy(ctl);
+}
+END_TEST
+
+START_TEST(model_loop_captures_from_random_offsets)
+{
+    /* Property: from 40 seeded random starts (G 0.3-0.5 m ahead within a
+     * 20 deg cone, attitude 5-20 deg about a random axis, random drift up
+     * to 3 mm/s) the controller captures on the model, with the true and
+     * with 25 % wrong mass properties, and the final error is small. */
+    fixture_t f;
+    load_fixture(&f, "config/scenario/paper.ini");
+    rng_seed(2024);
+    int n = 0;
+    for (int k = 0; k < 40; k++) {
+        ctl_scenario_t s = f.scn;
+        hil_kin_t kin;
+        ck_assert_int_eq(hil_kin_compute(&f.robot, hil_quat_to_mat3(s.q_IB), s.r0_I, s.theta, &kin), 0);
+        hil_vec3_t dir = hil_v3_normalize(hil_v3_add(hil_v3_neg(hil_m3_col(kin.R_IE, 0)), rand_vec(0.25)));
+        double dist = 0.4 + 0.1 * rnd();
+        hil_quat_t q_IG = hil_quat_mul(hil_mat3_to_quat(kin.R_IE),
+                                       hil_quat_from_axis_angle(rand_vec(1.0), (12.5 + 7.5 * rnd()) * DEG));
+        s.q_IT = hil_quat_normalize(hil_quat_mul(q_IG, hil_quat_conj(s.q_TG)));
+        s.rt_I = hil_v3_sub(hil_v3_axpy(kin.P_e, dist, dir), hil_quat_rotate(s.q_IT, s.p_TG));
+        s.v_t_I = rand_vec(0.0017);
+        int wrong = k % 2;
+        ctl_t *ctl = ctl_create(&f.robot, &f.c, &f.fr, wrong ? 648.0 * 1.25 : 648.0,
+                                wrong ? hil_v3_add(f.robot.b[0], hil_v3(0.04, -0.03, 0.02)) : f.robot.b[0], s.v_t_I);
+        ck_assert_ptr_nonnull(ctl);
+        feed_t F = {0};
+        ctl_sim_init(&F.sim, &f.robot, &s);
+        int captured = 0;
+        for (int64_t t = 0; t <= 60000000 && !captured; t += 250000) {
+            feed_ideal(ctl, &f.fr, &F, t);
+            ctl_output_t o;
+            ctl_cycle(ctl, t, &o);
+            ck_assert_msg(o.mode != CTL_MODE_ABORT, "start %d aborted: %s", k, ctl_why_name(o.why));
+            for (int i = 0; i < HIL_NJ; i++)
+                ck_assert_double_le(fabs(o.theta_dot_d[i]), f.c.theta_dot_max[i] * (1.0 + 1e-12));
+            captured = o.mode == CTL_MODE_CAPTURED;
+            memcpy(F.td, o.theta_dot_d, sizeof F.td);
+            ctl_sim_step(&F.sim, F.td, 0.25);
+        }
+        ck_assert_msg(captured, "start %d not captured in 60 s", k);
+        hil_xform_t T_IE;
+        ctl_sim_ee(&F.sim, &T_IE);
+        hil_xform_t T_EG = hil_xform_mul(hil_xform_inverse(T_IE), F.sim.T_IG);
+        ck_assert_double_lt(hil_v3_norm(T_EG.p), f.c.tol_position);
+        ck_assert_double_lt(hil_v3_norm(hil_quat_log(hil_mat3_to_quat(T_EG.R))), f.c.tol_attitude);
+        n++;
+        ctl_destroy(ctl);
+    }
+    ck_assert_int_eq(n, 40);
+}
+END_TEST
+
+/* ---- modes -------------------------------------------------------------------- */
+
+static ctl_t *mode_ctl(fixture_t *f, feed_t *F)
+{
+    load_fixture(f, "config/scenario/paper.ini");
+    ctl_t *ctl = ctl_create(&f->robot, &f->c, &f->fr, f->scn.m0_nom, f->scn.b0_nom_B, f->scn.v_t_I);
+    ck_assert_ptr_nonnull(ctl);
+    memset(F, 0, sizeof *F);
+    ctl_sim_init(&F->sim, &f->robot, &f->scn);
+    return ctl;
+}
+
+static void assert_hold(const ctl_output_t *o)
+{
+    ck_assert_int_eq(o->hold, 1);
+    for (int i = 0; i < HIL_NJ; i++)
+        ck_assert_double_eq(o->theta_dot_d[i], 0.0);
+}
+
+START_TEST(waits_for_every_input_then_approaches)
+{
+    fixture_t f;
+    feed_t F;
+    ctl_t *ctl = mode_ctl(&f, &F);
+    ctl_output_t o;
+    ctl_cycle(ctl, 0, &o);
+    ck_assert_int_eq(o.mode, CTL_MODE_WAIT);
+    ck_assert_int_eq(o.why, CTL_WHY_NO_JOINTS);
+    assert_hold(&o);
+    ck_assert_int_eq(ctl_set_joints(ctl, 250000, 250000, F.sim.theta, F.td), CTL_IN_OK);
+    ctl_cycle(ctl, 250000, &o);
+    ck_assert_int_eq(o.why, CTL_WHY_NO_GYRO);
+    assert_hold(&o);
+    feed_ideal(ctl, &f.fr, &F, 500000);
+    ctl_cycle(ctl, 500000, &o);
+    ck_assert_int_eq(o.mode, CTL_MODE_APPROACH);
+    ck_assert_int_eq(o.hold, 0);
+    double s = 0;
+    for (int i = 0; i < HIL_NJ; i++)
+        s += fabs(o.theta_dot_d[i]);
+    ck_assert_double_gt(s, 1e-4);
+    ctl_destroy(ctl);
+}
+END_TEST
+
+START_TEST(waiting_too_long_aborts)
+{
+    fixture_t f;
+    feed_t F;
+    ctl_t *ctl = mode_ctl(&f, &F);
+    ctl_output_t o;
+    int64_t t = 0;
+    for (; t <= (int64_t)(f.c.input_lost * 1e6); t += 250000) {
+        ctl_cycle(ctl, t, &o);
+        ck_assert_int_eq(o.mode, CTL_MODE_WAIT);
+    }
+    ctl_cycle(ctl, t + 250000, &o);
+    ck_assert_int_eq(o.mode, CTL_MODE_ABORT);
+    ck_assert_int_eq(o.why, CTL_WHY_INPUT_LOST);
+    assert_hold(&o);
+    /* latched: good inputs do not bring it back */
+    feed_ideal(ctl, &f.fr, &F, t + 500000);
+    ctl_cycle(ctl, t + 500000, &o);
+    ck_assert_int_eq(o.mode, CTL_MODE_ABORT);
+    ctl_destroy(ctl);
+}
+END_TEST
+
+START_TEST(lost_target_is_safe_then_abort)
+{
+    fixture_t f;
+    feed_t F;
+    ctl_t *ctl = mode_ctl(&f, &F);
+    ctl_output_t o;
+    feed_ideal(ctl, &f.fr, &F, 0);
+    ctl_cycle(ctl, 0, &o);
+    ck_assert_int_eq(o.mode, CTL_MODE_APPROACH);
+    /* joints and gyro keep coming; the camera sees nothing */
+    int64_t t = 250000, lost_at = 0;
+    hil_quat_t qid = hil_quat_identity();
+    for (; t < 20000000; t += 250000) {
+        ctl_set_joints(ctl, t, t, F.sim.theta, F.td);
+        ctl_set_gyro(ctl, t, t, 1, hil_v3_zero(), F.sim.q_IB);
+        ck_assert_int_eq(ctl_set_camera(ctl, t, t, 0, hil_v3_zero(), qid), CTL_IN_OK);
+        ctl_cycle(ctl, t, &o);
+        if (o.mode == CTL_MODE_ABORT) {
+            lost_at = t;
+            break;
+        }
+        if ((double)t * 1e-6 > f.c.camera_timeout + 0.25) {
+            ck_assert_int_eq(o.mode, CTL_MODE_SAFE);
+            ck_assert_int_eq(o.why, CTL_WHY_NO_CAMERA);
+            assert_hold(&o);
+        }
+    }
+    ck_assert_int_eq(o.why, CTL_WHY_TARGET_LOST);
+    assert_hold(&o);
+    ck_assert_double_ge((double)lost_at * 1e-6, f.c.target_lost);
+    ck_assert_double_le((double)lost_at * 1e-6, f.c.target_lost + 0.5);
+    ctl_destroy(ctl);
+}
+END_TEST
+
+START_TEST(stale_gyro_is_safe_and_recovers)
+{
+    fixture_t f;
+    feed_t F;
+    ctl_t *ctl = mode_ctl(&f, &F);
+    ctl_output_t o;
+    feed_ideal(ctl, &f.fr, &F, 0);
+    ctl_cycle(ctl, 0, &o);
+    ck_assert_int_eq(o.mode, CTL_MODE_APPROACH);
+    /* the gyro says invalid: rejected as stale, and then it is missing */
+    ck_assert_int_eq(ctl_set_gyro(ctl, 250000, 250000, 0, hil_v3_zero(), F.sim.q_IB), CTL_IN_STALE);
+    ck_assert_int_eq(ctl_set_joints(ctl, 500000, 500000, F.sim.theta, F.td), CTL_IN_OK);
+    ctl_cycle(ctl, 500000, &o);
+    ck_assert_int_eq(o.mode, CTL_MODE_SAFE);
+    ck_assert_int_eq(o.why, CTL_WHY_NO_GYRO);
+    assert_hold(&o);
+    feed_ideal(ctl, &f.fr, &F, 750000);
+    ctl_cycle(ctl, 750000, &o);
+    ck_assert_int_eq(o.mode, CTL_MODE_APPROACH);
+    ctl_destroy(ctl);
+}
+END_TEST
+
+START_TEST(implausible_estimate_aborts_unless_fixed_nominal)
+{
+    for (int fixed = 0; fixed <= 1; fixed++) {
+        fixture_t f;
+        feed_t F;
+        ctl_t *tmp = mode_ctl(&f, &F);
+        ctl_destroy(tmp);
+        f.c.fixed_nominal = fixed;
+        ctl_t *ctl = ctl_create(&f.robot, &f.c, &f.fr, f.scn.m0_nom, f.scn.b0_nom_B, f.scn.v_t_I);
+        ctl_output_t o;
+        double M_m = hil_robot_arm_mass(&f.robot);
+        /* a plausible estimate is used, unless fixed-nominal */
+        ctl_set_estimate(ctl, -1.0 / (700.0 + M_m), hil_v3(0.52, 0.0, 0.81));
+        feed_ideal(ctl, &f.fr, &F, 0);
+        ctl_cycle(ctl, 0, &o);
+        ck_assert_int_eq(o.mode, CTL_MODE_APPROACH);
+        ck_assert_double_eq_tol(-1.0 / o.gamma - M_m, fixed ? f.scn.m0_nom : 700.0, 1e-9);
+        ctl_set_estimate(ctl, -1.0 / (5000.0 + M_m), hil_v3(0.52, 0.0, 0.81)); /* 5 t carrier */
+        feed_ideal(ctl, &f.fr, &F, 250000);
+        ctl_cycle(ctl, 250000, &o);
+        ck_assert_int_eq(o.mode, fixed ? CTL_MODE_APPROACH : CTL_MODE_ABORT);
+        if (!fixed) {
+            ck_assert_int_eq(o.why, CTL_WHY_ESTIMATE);
+            assert_hold(&o);
+        }
+        ctl_destroy(ctl);
+    }
+}
+END_TEST
+
+START_TEST(joint_near_limit_aborts)
+{
+    fixture_t f;
+    feed_t F;
+    ctl_t *ctl = mode_ctl(&f, &F);
+    ctl_output_t o;
+    F.sim.theta[2] = f.c.theta_min[2] + 0.5 * f.c.joint_margin;
+    feed_ideal(ctl, &f.fr, &F, 0);
+    ctl_cycle(ctl, 0, &o);
+    ck_assert_int_eq(o.mode, CTL_MODE_ABORT);
+    ck_assert_int_eq(o.why, CTL_WHY_JOINT_LIMIT);
+    assert_hold(&o);
+    ctl_destroy(ctl);
+}
+END_TEST
+
+START_TEST(inputs_are_validated_by_reason)
+{
+    fixture_t f;
+    feed_t F;
+    ctl_t *ctl = mode_ctl(&f, &F);
+    double th[HIL_NJ], td[HIL_NJ] = {0};
+    memcpy(th, F.sim.theta, sizeof th);
+    int64_t now = 10000000;
+    th[1] = NAN;
+    ck_assert_int_eq(ctl_set_joints(ctl, now, now, th, td), CTL_IN_NONFINITE);
+    th[1] = 3.5; /* beyond +-170 deg */
+    ck_assert_int_eq(ctl_set_joints(ctl, now, now, th, td), CTL_IN_RANGE);
+    th[1] = F.sim.theta[1];
+    ck_assert_int_eq(ctl_set_joints(ctl, now, now - 5000000, th, td), CTL_IN_STALE);
+    ck_assert_int_eq(ctl_set_joints(ctl, now, now + 5000000, th, td), CTL_IN_RANGE); /* from the future */
+    ck_assert_int_eq(ctl_set_joints(ctl, now, now, th, td), CTL_IN_OK);
+    ck_assert_int_eq(ctl_set_gyro(ctl, now, now, 1, hil_v3(INFINITY, 0, 0), F.sim.q_IB), CTL_IN_NONFINITE);
+    ck_assert_int_eq(ctl_set_gyro(ctl, now, now, 1, hil_v3_zero(), hil_quat(1, 0.2, 0, 0)), CTL_IN_RANGE);
+    ck_assert_int_eq(ctl_set_gyro(ctl, now, now, 1, hil_v3(2.0, 0, 0), F.sim.q_IB), CTL_IN_RANGE);
+    ck_assert_int_eq(ctl_set_gyro(ctl, now, now, 1, hil_v3_zero(), F.sim.q_IB), CTL_IN_OK);
+    hil_quat_t q = hil_quat_identity();
+    ck_assert_int_eq(ctl_set_camera(ctl, now, now, 1, hil_v3(0, NAN, 0.5), q), CTL_IN_NONFINITE);
+    ck_assert_int_eq(ctl_set_camera(ctl, now, now, 1, hil_v3(0, 0, -0.5), q), CTL_IN_RANGE); /* behind */
+    ck_assert_int_eq(ctl_set_camera(ctl, now, now, 1, hil_v3(0, 0, 50.0), q), CTL_IN_RANGE);  /* too far */
+    ck_assert_int_eq(ctl_set_camera(ctl, now, now, 1, hil_v3(0, 0, 0.5), hil_quat(2, 0, 0, 0)), CTL_IN_RANGE);
+    ck_assert_int_eq(ctl_set_camera(ctl, now, now - 3000000, 1, hil_v3(0, 0, 0.5), q), CTL_IN_STALE);
+    ck_assert_int_eq(ctl_set_camera(ctl, now, now, 1, hil_v3(0, 0, 0.5), q), CTL_IN_OK);
+    ck_assert_int_eq(ctl_set_camera(ctl, now, now, 1, hil_v3(0, 0, 0.5), q), CTL_IN_STALE); /* same frame again */
+    ctl_destroy(ctl);
+}
+END_TEST
+
+START_TEST(captured_needs_the_whole_dwell_window)
+{
+    /* Start at the capture pose: CAPTURED only once the camera has covered
+     * a whole dwell window, and not with a window whose mean is off. */
+    fixture_t f;
+    load_fixture(&f, "config/scenario/paper.ini");
+    ctl_scenario_t s = f.scn;
+    hil_kin_t kin;
+    hil_kin_compute(&f.robot, hil_quat_to_mat3(s.q_IB), s.r0_I, s.theta, &kin);
+    hil_quat_t q_IG = hil_mat3_to_quat(kin.R_IE);
+    s.q_IT = hil_quat_normalize(hil_quat_mul(q_IG, hil_quat_conj(s.q_TG)));
+    /* 1.3 tolerances away along the tool axis: outside */
+    s.rt_I = hil_v3_sub(hil_v3_axpy(kin.P_e, -1.3 * f.c.tol_position, hil_m3_col(kin.R_IE, 0)),
+                        hil_quat_rotate(s.q_IT, s.p_TG));
+    s.v_t_I = hil_v3_zero();
+    f.c.K[0] = f.c.K[1] = f.c.K[2] = 1e-3; /* barely moving */
+    f.c.Ki[0] = f.c.Ki[1] = f.c.Ki[2] = 0.0;
+    ctl_t *ctl = ctl_create(&f.robot, &f.c, &f.fr, 648.0, f.robot.b[0], s.v_t_I);
+    feed_t F = {0};
+    ctl_sim_init(&F.sim, &f.robot, &s);
+    ctl_output_t o;
+    for (int64_t t = 0; t <= 10000000; t += 250000) {
+        feed_ideal(ctl, &f.fr, &F, t);
+        ctl_cycle(ctl, t, &o);
+        ck_assert_int_eq(o.mode, CTL_MODE_APPROACH);
+        memcpy(F.td, o.theta_dot_d, sizeof F.td);
+        ctl_sim_step(&F.sim, F.td, 0.25);
+    }
+    ctl_destroy(ctl);
+    /* inside the tolerance: captured exactly when the window is covered */
+    s.rt_I = hil_v3_sub(hil_v3_axpy(kin.P_e, -0.5 * f.c.tol_position, hil_m3_col(kin.R_IE, 0)),
+                        hil_quat_rotate(s.q_IT, s.p_TG));
+    ctl = ctl_create(&f.robot, &f.c, &f.fr, 648.0, f.robot.b[0], s.v_t_I);
+    memset(&F, 0, sizeof F);
+    ctl_sim_init(&F.sim, &f.robot, &s);
+    double t_cap = -1;
+    for (int64_t t = 0; t <= 10000000 && t_cap < 0; t += 250000) {
+        feed_ideal(ctl, &f.fr, &F, t);
+        ctl_cycle(ctl, t, &o);
+        if (o.mode == CTL_MODE_CAPTURED)
+            t_cap = (double)t * 1e-6;
+        memcpy(F.td, o.theta_dot_d, sizeof F.td);
+        ctl_sim_step(&F.sim, F.td, 0.25);
+    }
+    ck_assert_double_gt(t_cap, f.c.dwell - 1e-9);
+    ck_assert_double_le(t_cap, f.c.dwell + 0.5);
+    ctl_destroy(ctl);
+}
+END_TEST
+
+/* ---- scenario check ------------------------------------------------------------- */
+
+START_TEST(every_shipped_scenario_passes_the_check)
+{
+    static const char *const scn[] = {"config/scenario/paper.ini", "config/scenario/offnominal.ini",
+                                      "config/scenario/heavy_drift.ini", "config/scenario/light_crosswise.ini",
+                                      "config/scenario/turned_carrier.ini"};
+    for (size_t k = 0; k < sizeof scn / sizeof scn[0]; k++) {
+        fixture_t f;
+        load_fixture(&f, scn[k]);
+        ctl_check_t r;
+        ck_assert_int_eq(ctl_check_scenario(&f.robot, &f.c, &f.fr, &f.scn, &r), 0);
+        printf("controller_test check %s ok %d t_capture %.1f s margin %.1f deg (joint %d) sigma_min %.3f\n", scn[k],
+               r.ok, r.t_captured, r.min_margin / DEG, r.min_margin_joint, r.min_sigma);
+        ck_assert_msg(r.ok, "%s: %s", scn[k], r.why);
+        ck_assert_double_ge(r.min_margin, f.c.check_margin);
+        ck_assert_double_eq_tol(r.dPhi0, 15.0 * DEG, 1e-6);
+        /* G starts in front of the camera, roughly along -x_E */
+        hil_kin_t kin;
+        hil_kin_compute(&f.robot, hil_quat_to_mat3(f.scn.q_IB), f.scn.r0_I, f.scn.theta, &kin);
+        hil_vec3_t G = ctl_scenario_T_IG(&f.scn).p;
+        hil_vec3_t d = hil_m3_tmul_v(kin.R_IE, hil_v3_sub(G, kin.P_e));
+        ck_assert_double_lt(d.x, -0.95 * hil_v3_norm(d));
+    }
+}
+END_TEST
+
+START_TEST(old_placement_and_far_target_are_refused)
+{
+    fixture_t f;
+    load_fixture(&f, "config/scenario/paper.ini");
+    /* the first paper.ini: theta 2.6; 0.9; -2.0; 0.5; 1.0; 0.3 and G along 0.35; 0.2; 0.2 m */
+    ctl_scenario_t s = f.scn;
+    const double th[HIL_NJ] = {2.6, 0.9, -2.0, 0.5, 1.0, 0.3};
+    memcpy(s.theta, th, sizeof th);
+    s.rt_I = hil_v3(1.9080, 0.2146, 2.7878);
+    s.q_IT = hil_quat_normalize(hil_quat(0.942809042, 0, -0.235702260, 0.235702260));
+    s.q_TG = hil_quat_normalize(hil_quat(0.110832218, 0.454794672, 0.207391320, 0.858991773));
+    ctl_check_t r;
+    ck_assert_int_eq(ctl_check_scenario(&f.robot, &f.c, &f.fr, &s, &r), 0);
+    printf("controller_test check old_placement: %s\n", r.why);
+    ck_assert_int_eq(r.ok, 0);
+    ck_assert(strlen(r.why) > 10);
+    /* a target 2.5 m ahead: out of reach */
+    s = f.scn;
+    hil_xform_t T_IG = ctl_scenario_T_IG(&s);
+    hil_vec3_t dir = hil_v3_normalize(hil_v3_sub(T_IG.p, hil_v3(0.001, -0.863, 1.718)));
+    s.rt_I = hil_v3_axpy(s.rt_I, 2.0, dir);
+    ck_assert_int_eq(ctl_check_scenario(&f.robot, &f.c, &f.fr, &s, &r), 0);
+    printf("controller_test check far_target: %s\n", r.why);
+    ck_assert_int_eq(r.ok, 0);
+    /* behind the camera */
+    s = f.scn;
+    s.rt_I = hil_v3_axpy(s.rt_I, -1.0, dir);
+    ck_assert_int_eq(ctl_check_scenario(&f.robot, &f.c, &f.fr, &s, &r), 0);
+    ck_assert_int_eq(r.ok, 0);
+}
+END_TEST
+
+START_TEST(scenario_without_truth_loads_and_checks)
+{
+    /* The controller never reads [truth]: a copy of paper.ini without it
+     * loads, and hil-controller checks it (exit 0). */
+    char *sp = root_path("config/scenario/paper.ini");
+    char *text = NULL;
+    ck_assert(g_file_get_contents(sp, &text, NULL, NULL));
+    char *a = strstr(text, "[truth]"), *b = strstr(text, "[nominal]");
+    ck_assert(a && b && b > a);
+    memmove(a, b, strlen(b) + 1);
+    ck_assert_ptr_null(strstr(text, "[truth]"));
+    char *dir = tp_dir_new("hil-test-ctl");
+    char *path = g_build_filename(dir, "notruth.ini", NULL);
+    ck_assert(g_file_set_contents(path, text, -1, NULL));
+    ctl_scenario_t s;
+    GError *err = NULL;
+    ck_assert_msg(ctl_scenario_load(path, &s, &err) == 0, "%s", err ? err->message : "?");
+    ck_assert_double_eq(s.m0_nom, 680.0);
+    char arg[600], robot[512], cfg[512], frames[512];
+    g_snprintf(arg, sizeof arg, "--check-scenario=%s", path);
+    g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
+    g_snprintf(cfg, sizeof cfg, "--config=%s/config/controller.ini", tp_root());
+    g_snprintf(frames, sizeof frames, "--frames=%s/config/frames.ini", tp_root());
+    pid_t pid = tp_spawnl(dir, "check", "hil-controller", robot, cfg, frames, arg, NULL);
+    ck_assert_int_eq(tp_wait(pid, 30000000, NULL), 0);
+    char *out = tp_read(dir, "check", "out");
+    ck_assert_msg(strstr(out, "reachable") != NULL, "%s", out);
+    g_free(out);
+    g_free(path);
+    g_free(text);
+    g_free(sp);
+    tp_dir_remove(dir);
+}
+END_TEST
+
+START_TEST(source_never_names_truth_or_rig_channels)
+{
+    /* Static: the controller's sources name no truth, rig or robot channel
+     * and no [truth] group (the process test below checks it live). */
+    static const char *const files[] = {"controller/controller.c", "controller/main_controller.c",
+                                        "controller/controller.h"};
+    static const char *const banned[] = {"PLANT_TRUTH", "RIG_STATE", "ROBOT_A", "ROBOT_B", "\"truth\"", "plant_truth"};
+    for (size_t i = 0; i < sizeof files / sizeof files[0]; i++) {
+        char *p = root_path(files[i]), *text = NULL;
+        ck_assert_msg(g_file_get_contents(p, &text, NULL, NULL), "%s", p);
+        for (size_t k = 0; k < sizeof banned / sizeof banned[0]; k++)
+            ck_assert_msg(strstr(text, banned[k]) == NULL, "%s names %s", files[i], banned[k]);
+        ck_assert_ptr_nonnull(strstr(text, i == 2 ? "ctl_set_camera" : "CAMERA"));
+        g_free(text);
+        g_free(p);
+    }
+}
+END_TEST
+
+/* ---- the process ------------------------------------------------------------------ */
+
+typedef struct watch {
+    int64_t rejects[8];
+    int64_t msgs_in;
+    int hb;
+    int status_n, mode, reason;
+    int cmd_n, cmd_hold_zero, cmd_moving;
+} watch_t;
+
+static void on_hb(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    watch_t *w = user;
+    hil_heartbeat_t hb;
+    if (hil_heartbeat_t_decode(rbuf->data, 0, (int)rbuf->data_size, &hb) < 0)
+        return;
+    if (strcmp(hb.name, "hil-controller") == 0) {
+        memcpy(w->rejects, hb.rejects, sizeof w->rejects);
+        w->msgs_in = hb.msgs_in;
+        w->hb++;
+    }
+    hil_heartbeat_t_decode_cleanup(&hb);
+}
+
+static void on_status(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    watch_t *w = user;
+    hil_controller_status_t m;
+    if (hil_controller_status_t_decode(rbuf->data, 0, (int)rbuf->data_size, &m) < 0)
+        return;
+    w->status_n++;
+    w->mode = m.mode;
+    w->reason = m.reason;
+    hil_controller_status_t_decode_cleanup(&m);
+}
+
+static void on_cmd(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    watch_t *w = user;
+    hil_joint_cmd_t m;
+    if (hil_joint_cmd_t_decode(rbuf->data, 0, (int)rbuf->data_size, &m) < 0)
+        return;
+    w->cmd_n++;
+    int zero = 1;
+    for (int i = 0; i < 6; i++)
+        zero = zero && m.theta_dot_d[i] == 0.0;
+    if (zero && m.mode == HIL_JOINT_CMD_T_MODE_HOLD)
+        w->cmd_hold_zero++;
+    else
+        w->cmd_moving++;
+    hil_joint_cmd_t_decode_cleanup(&m);
+}
+
+static int pump_until(lcm_t *lcm, watch_t *w, int (*done)(const watch_t *, const void *), const void *arg,
+                      int64_t timeout_us)
+{
+    int64_t end = tp_mono_us() + timeout_us;
+    while (!done(w, arg)) {
+        if (tp_mono_us() > end)
+            return 0;
+        tp_pump(lcm, 20);
+    }
+    return 1;
+}
+
+static int have_rejects(const watch_t *w, const void *arg)
+{
+    const int64_t *want = arg;
+    if (!w->hb)
+        return 0;
+    for (int r = 0; r < 8; r++)
+        if (w->rejects[r] < want[r])
+            return 0;
+    return 1;
+}
+
+static int is_abort(const watch_t *w, const void *arg)
+{
+    (void)arg;
+    return w->mode == HIL_CONTROLLER_STATUS_T_MODE_ABORT;
+}
+
+static void publish(lcm_t *lcm, const char *ch, const void *buf, int n) { ck_assert_int_eq(lcm_publish(lcm, ch, buf, n), 0); }
+
+START_TEST(process_counts_bad_input_holds_and_aborts)
+{
+    char *url = tp_url(0);
+    char *dir = tp_dir_new("hil-test-ctlproc");
+    /* a config that aborts 2 s after the inputs stop */
+    char *cp = root_path("config/controller.ini"), *text = NULL;
+    ck_assert(g_file_get_contents(cp, &text, NULL, NULL));
+    GString *g = g_string_new(text);
+    ck_assert_int_eq(g_string_replace(g, "input_lost = 5", "input_lost = 2", 1), 1);
+    char *cfg = g_build_filename(dir, "ctl.ini", NULL);
+    ck_assert(g_file_set_contents(cfg, g->str, -1, NULL));
+    lcm_t *lcm = lcm_create(url);
+    ck_assert_ptr_nonnull(lcm);
+    watch_t w = {0};
+    lcm_subscribe(lcm, "HEARTBEAT", on_hb, &w);
+    lcm_subscribe(lcm, "CONTROLLER_STATUS", on_status, &w);
+    lcm_subscribe(lcm, "JOINT_CMD", on_cmd, &w);
+    char url_arg[128], robot[512], cfg_arg[600], frames[512], scen[512];
+    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
+    g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
+    g_snprintf(cfg_arg, sizeof cfg_arg, "--config=%s", cfg);
+    g_snprintf(frames, sizeof frames, "--frames=%s/config/frames.ini", tp_root());
+    g_snprintf(scen, sizeof scen, "--scenario=%s/config/scenario/paper.ini", tp_root());
+    pid_t pid = tp_spawnl(dir, "ctl", "hil-controller", robot, cfg_arg, frames, scen, url_arg, NULL);
+    int64_t none[8] = {0};
+    ck_assert_msg(pump_until(lcm, &w, have_rejects, none, 20000000), "no heartbeat");
+
+    uint8_t buf[8192];
+    int64_t now = hil_wall_utime();
+    hil_joint_state_t js = {.utime = now, .seq = 1};
+    js.theta[0] = NAN;
+    int n = hil_joint_state_t_encode(buf, 0, sizeof buf, &js);
+    publish(lcm, "JOINT_STATE", buf, n); /* NaN */
+    publish(lcm, "JOINT_STATE", buf, n - 7); /* truncated */
+    hil_gyro_t gy = {.utime = now, .seq = 1, .valid = 1, .q_IB = {1, 0, 0, 0}};
+    int ng = hil_gyro_t_encode(buf, 0, sizeof buf, &gy);
+    publish(lcm, "JOINT_STATE", buf, ng); /* wrong type on the channel */
+    gy.seq = 2;
+    gy.q_IB[1] = 0.5; /* not a unit quaternion */
+    ng = hil_gyro_t_encode(buf, 0, sizeof buf, &gy);
+    publish(lcm, "GYRO", buf, ng);
+    gy.seq = 3;
+    gy.q_IB[1] = 0.0;
+    gy.utime = now - 60000000; /* a minute old */
+    ng = hil_gyro_t_encode(buf, 0, sizeof buf, &gy);
+    publish(lcm, "GYRO", buf, ng);
+    int32_t ids[1] = {3};
+    hil_camera_pose_t cam = {.utime = now, .seq = 1, .status = 0, .n_tags = 1, .tag_ids = ids, .q_CM = {1, 0, 0, 0}};
+    cam.p_CM[2] = -0.4; /* behind the camera */
+    int nc = hil_camera_pose_t_encode(buf, 0, sizeof buf, &cam);
+    publish(lcm, "CAMERA_POSE", buf, nc);
+    cam.seq = 2;
+    cam.status = HIL_CAMERA_POSE_T_STATUS_NO_DETECTION; /* a valid message: target not seen */
+    nc = hil_camera_pose_t_encode(buf, 0, sizeof buf, &cam);
+    publish(lcm, "CAMERA_POSE", buf, nc);
+    publish(lcm, "CAMERA_POSE", buf, nc); /* duplicate */
+    int64_t want[8] = {0};
+    want[HIL_REJECT_NONFINITE] = 1;
+    want[HIL_REJECT_DECODE] = 1;
+    want[HIL_REJECT_FINGERPRINT] = 1;
+    want[HIL_REJECT_RANGE] = 2;
+    want[HIL_REJECT_STALE] = 1;
+    want[HIL_REJECT_DUPLICATE] = 1;
+    ck_assert_msg(pump_until(lcm, &w, have_rejects, want, 10000000),
+                  "rejects: decode %ld fp %ld nan %ld range %ld dup %ld stale %ld", (long)w.rejects[0],
+                  (long)w.rejects[1], (long)w.rejects[2], (long)w.rejects[3], (long)w.rejects[5], (long)w.rejects[7]);
+    ck_assert_int_le(w.msgs_in, 1); /* only the no-detection message was taken */
+
+    /* Truth, rig and robot channels: a subscriber would count these
+     * garbage buffers as rejects; the controller hears nothing. */
+    int64_t rej_before = 0;
+    for (int r = 0; r < 8; r++)
+        rej_before += w.rejects[r];
+    static const char *const foreign[] = {"PLANT_TRUTH", "RIG_STATE", "ROBOT_A_STATE", "ROBOT_B_STATE", "ROBOT_A_CMD"};
+    for (int k = 0; k < 5; k++)
+        publish(lcm, foreign[k], "garbage-garbage-garbage", 23);
+    /* a positive control on a channel it does subscribe */
+    publish(lcm, "GYRO", "garbage-garbage-garbage", 23);
+    want[HIL_REJECT_FINGERPRINT] = 2;
+    ck_assert(pump_until(lcm, &w, have_rejects, want, 10000000));
+    int64_t rej_after = 0;
+    for (int r = 0; r < 8; r++)
+        rej_after += w.rejects[r];
+    ck_assert_int_eq(rej_after, rej_before + 1);
+
+    /* nothing valid arrived: zero rates, held; abort after input_lost */
+    ck_assert(pump_until(lcm, &w, is_abort, NULL, 20000000));
+    ck_assert_int_eq(w.reason, HIL_CONTROLLER_STATUS_T_REASON_INPUT_LOST);
+    ck_assert_int_ge(w.cmd_n, 4);
+    ck_assert_int_eq(w.cmd_moving, 0);
+    ck_assert_int_eq(waitpid(pid, NULL, WNOHANG), 0); /* still running */
+    kill(pid, SIGTERM);
+    ck_assert_int_eq(tp_wait(pid, 10000000, lcm), 0);
+    lcm_destroy(lcm);
+    g_string_free(g, TRUE);
+    g_free(cfg);
+    g_free(text);
+    g_free(cp);
+    tp_dir_remove(dir);
+    g_free(url);
+}
+END_TEST
+
+START_TEST(bad_config_is_one_line_and_exit_2)
+{
+    char *dir = tp_dir_new("hil-test-ctlcfg");
+    char *cp = root_path("config/controller.ini"), *text = NULL;
+    ck_assert(g_file_get_contents(cp, &text, NULL, NULL));
+    static const char *const edits[][2] = {
+        {"[check]\n", "[check]\nmargn = 3\n"},          /* unknown key */
+        {"dwell = 3", "dwell = fast"},                  /* not a number */
+        {"K = 0.3; 0.3; 0.3;", "K = 0.3; -0.3; 0.3;"}, /* out of range */
+    };
+    static const char *const names[] = {"margn", "dwell", "K"};
+    for (int k = 0; k < 3; k++) {
+        GString *g = g_string_new(text);
+        ck_assert_int_eq(g_string_replace(g, edits[k][0], edits[k][1], 1), 1);
+        char *bad = g_build_filename(dir, "bad.ini", NULL);
+        ck_assert(g_file_set_contents(bad, g->str, -1, NULL));
+        char cfg[600], robot[512];
+        g_snprintf(cfg, sizeof cfg, "--config=%s", bad);
+        g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
+        pid_t pid = tp_spawnl(dir, "ctl", "hil-controller", robot, cfg, NULL);
+        ck_assert_int_eq(tp_wait(pid, 20000000, NULL), 2);
+        char *err = tp_read(dir, "ctl", "err");
+        size_t len = strlen(err);
+        ck_assert_msg(strstr(err, "bad.ini:") && strstr(err, names[k]), "%s", err);
+        ck_assert_msg(len > 0 && err[len - 1] == '\n' && memchr(err, '\n', len - 1) == NULL, "not one line: %s", err);
+        g_free(err);
+        g_free(bad);
+        g_string_free(g, TRUE);
+    }
+    g_free(text);
+    g_free(cp);
+    tp_dir_remove(dir);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("controller");
+    TCase *core = tcase_create("core");
+    tcase_set_timeout(core, 120);
+    tcase_add_test(core, relative_pose_matches_independent_camera_model);
+    tcase_add_test(core, capture_pose_gives_zero_error_and_frames_agree_with_docs);
+    tcase_add_test(core, motion_is_K_e_plus_v_t_and_limits_keep_direction);
+    tcase_add_test(core, ik_with_true_mass_properties_gives_the_commanded_twist);
+    tcase_add_test(core, model_loop_captures_from_random_offsets);
+    tcase_add_test(core, waits_for_every_input_then_approaches);
+    tcase_add_test(core, waiting_too_long_aborts);
+    tcase_add_test(core, lost_target_is_safe_then_abort);
+    tcase_add_test(core, stale_gyro_is_safe_and_recovers);
+    tcase_add_test(core, implausible_estimate_aborts_unless_fixed_nominal);
+    tcase_add_test(core, joint_near_limit_aborts);
+    tcase_add_test(core, inputs_are_validated_by_reason);
+    tcase_add_test(core, captured_needs_the_whole_dwell_window);
+    tcase_add_test(core, every_shipped_scenario_passes_the_check);
+    tcase_add_test(core, old_placement_and_far_target_are_refused);
+    tcase_add_test(core, source_never_names_truth_or_rig_channels);
+    suite_add_tcase(s, core);
+    TCase *proc = tcase_create("process");
+    tcase_set_timeout(proc, 120);
+    tcase_add_test(proc, scenario_without_truth_loads_and_checks);
+    tcase_add_test(proc, process_counts_bad_input_holds_and_aborts);
+    tcase_add_test(proc, bad_config_is_one_line_and_exit_2);
+    suite_add_tcase(s, proc);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed ? 1 : 0;
+}
