@@ -81,6 +81,8 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
         get_pos(cfg, AB, "input_lost", 600.0, &c->input_lost, err) ||
         get_pos(cfg, AB, "m0_min", 1e6, &c->m0_min, err) || get_pos(cfg, AB, "m0_max", 1e6, &c->m0_max, err) ||
         get_pos(cfg, AB, "b0_dev_max", 10.0, &c->b0_dev_max, err) ||
+        get_pos(cfg, "estimate", "use_sigma_m0", 1e6, &c->use_sigma_m0, err) ||
+        get_pos(cfg, "estimate", "use_sigma_b0", 10.0, &c->use_sigma_b0, err) ||
         hil_config_get_double_in(cfg, AB, "joint_margin", 0.0, 1.0, &c->joint_margin, err) ||
         hil_config_get_bool(cfg, T, "v_t_from_scenario", &c->v_t_from_scenario, err) ||
         get_vec3(cfg, T, "v_t", &c->v_t_I, err) || get_pos(cfg, CH, "duration", 3600.0, &c->check_duration, err) ||
@@ -190,6 +192,19 @@ void ctl_motion(const ctl_config_t *c, hil_vec3_t dP_I, hil_vec3_t dPhi_I, hil_v
 
 /* ---- the controller --------------------------------------------------------- */
 
+#define HIST_N 64 /* joint telemetry and gyro history: 1.6 s at 40 Hz, 0.64 s at 100 Hz */
+
+typedef struct joint_sample {
+    int64_t utime;
+    double theta[HIL_NJ], theta_dot[HIL_NJ];
+} joint_sample_t;
+
+typedef struct gyro_sample {
+    int64_t utime;
+    hil_quat_t q_IB;
+    hil_vec3_t omega_B;
+} gyro_sample_t;
+
 typedef struct win_sample {
     int64_t utime;
     hil_vec3_t dP_E, dPhi_E;
@@ -213,6 +228,9 @@ struct ctl {
     int64_t t_first, t_inputs_ok;
     win_sample_t win[WIN_N];
     int win_head, win_count;
+    joint_sample_t jh[HIST_N];
+    gyro_sample_t gh[HIST_N];
+    int jh_head, jh_count, gh_head, gh_count;
     int64_t integ_utime;      /* camera time of the last measurement integrated */
     hil_vec3_t v_i_I, omega_i_I; /* m/s, rad/s: Ki times the integrals of Delta P, Delta Phi */
 };
@@ -270,6 +288,13 @@ ctl_input_t ctl_set_joints(ctl_t *ctl, int64_t now_us, int64_t utime, const doub
     ctl->m.joints_utime = utime;
     memcpy(ctl->m.theta, theta, sizeof ctl->m.theta);
     memcpy(ctl->m.theta_dot, theta_dot, sizeof ctl->m.theta_dot);
+    joint_sample_t *h = &ctl->jh[ctl->jh_head];
+    h->utime = utime;
+    memcpy(h->theta, theta, sizeof h->theta);
+    memcpy(h->theta_dot, theta_dot, sizeof h->theta_dot);
+    ctl->jh_head = (ctl->jh_head + 1) % HIST_N;
+    if (ctl->jh_count < HIST_N)
+        ctl->jh_count++;
     return CTL_IN_OK;
 }
 
@@ -291,6 +316,13 @@ ctl_input_t ctl_set_gyro(ctl_t *ctl, int64_t now_us, int64_t utime, int valid, h
     ctl->m.gyro_utime = utime;
     ctl->m.omega0_B = omega_B;
     ctl->m.q_IB = hil_quat_normalize(q_IB);
+    gyro_sample_t *h = &ctl->gh[ctl->gh_head];
+    h->utime = utime;
+    h->q_IB = ctl->m.q_IB;
+    h->omega_B = omega_B;
+    ctl->gh_head = (ctl->gh_head + 1) % HIST_N;
+    if (ctl->gh_count < HIST_N)
+        ctl->gh_count++;
     return CTL_IN_OK;
 }
 
@@ -310,6 +342,8 @@ ctl_input_t ctl_set_camera(ctl_t *ctl, int64_t now_us, int64_t utime, int ok, hi
         return CTL_IN_STALE;
     ctl->m.have_camera = 1;
     ctl->m.camera_utime = utime;
+    ctl->m.p_CM = p_CM;
+    ctl->m.q_CM = hil_quat_normalize(q_CM);
     ctl_relative_pose_E(&ctl->fr, p_CM, q_CM, &ctl->dP_E, &ctl->dPhi_E);
     win_sample_t *w = &ctl->win[ctl->win_head];
     w->utime = utime;
@@ -321,8 +355,13 @@ ctl_input_t ctl_set_camera(ctl_t *ctl, int64_t now_us, int64_t utime, int ok, hi
     return CTL_IN_OK;
 }
 
-void ctl_set_estimate(ctl_t *ctl, double gamma, hil_vec3_t b0_B)
+void ctl_set_estimate(ctl_t *ctl, double gamma, hil_vec3_t b0_B, double sigma_m0, const double *sigma_b0_B)
 {
+    int confident = sigma_m0 >= 0.0 && sigma_m0 <= ctl->c.use_sigma_m0 && sigma_b0_B;
+    for (int i = 0; confident && i < 3; i++)
+        confident = sigma_b0_B[i] >= 0.0 && sigma_b0_B[i] <= ctl->c.use_sigma_b0;
+    if (!confident)
+        return;
     ctl->have_est = 1;
     ctl->gamma_est = gamma;
     ctl->b0_est_B = b0_B;
@@ -333,6 +372,61 @@ void ctl_set_estimate(ctl_t *ctl, double gamma, hil_vec3_t b0_B)
 }
 
 void ctl_get_meas(const ctl_t *ctl, ctl_meas_t *m) { *m = ctl->m; }
+
+/* The two samples of a ring (newest first) around t: *a at or before t,
+ * *b after it (b < 0 when t is at or past the newest). -1 when none is
+ * within 0.1 s. */
+static int bracket(int64_t t, int head, int count, int64_t (*utime_of)(const void *, int), const void *ring,
+                   int *a, int *b)
+{
+    const int64_t near = 100000;
+    *a = *b = -1;
+    for (int k = 0; k < count; k++) {
+        int i = (head - 1 - k + HIST_N) % HIST_N;
+        int64_t u = utime_of(ring, i);
+        if (u <= t) {
+            *a = i;
+            break;
+        }
+        *b = i;
+    }
+    if (*a >= 0 && (*b >= 0 || t - utime_of(ring, *a) <= near))
+        return 0;
+    if (*a < 0 && *b >= 0 && utime_of(ring, *b) - t <= near)
+        return 0;
+    return -1;
+}
+
+static int64_t jh_utime(const void *ring, int i) { return ((const joint_sample_t *)ring)[i].utime; }
+static int64_t gh_utime(const void *ring, int i) { return ((const gyro_sample_t *)ring)[i].utime; }
+
+int ctl_meas_at(const ctl_t *ctl, int64_t t_us, double *theta, double *theta_dot, hil_quat_t *q_IB,
+                hil_vec3_t *omega0_B)
+{
+    int a, b, c, d;
+    if (bracket(t_us, ctl->jh_head, ctl->jh_count, jh_utime, ctl->jh, &a, &b) != 0 ||
+        bracket(t_us, ctl->gh_head, ctl->gh_count, gh_utime, ctl->gh, &c, &d) != 0)
+        return CTL_EINVAL;
+    const joint_sample_t *ja = &ctl->jh[a >= 0 ? a : b], *jb = &ctl->jh[b >= 0 ? b : a];
+    double s = jb->utime > ja->utime ? (double)(t_us - ja->utime) / (double)(jb->utime - ja->utime) : 0.0;
+    if (a < 0 || b < 0)
+        s = 0.0;
+    for (int i = 0; i < HIL_NJ; i++) {
+        theta[i] = ja->theta[i] + s * (jb->theta[i] - ja->theta[i]);
+        theta_dot[i] = ja->theta_dot[i] + s * (jb->theta_dot[i] - ja->theta_dot[i]);
+    }
+    const gyro_sample_t *ga = &ctl->gh[c >= 0 ? c : d], *gb = &ctl->gh[d >= 0 ? d : c];
+    double u = gb->utime > ga->utime ? (double)(t_us - ga->utime) / (double)(gb->utime - ga->utime) : 0.0;
+    if (c < 0 || d < 0)
+        u = 0.0;
+    hil_quat_t qa = ga->q_IB, qb = gb->q_IB;
+    if (qa.w * qb.w + qa.x * qb.x + qa.y * qb.y + qa.z * qb.z < 0.0)
+        qb = hil_quat(-qb.w, -qb.x, -qb.y, -qb.z);
+    *q_IB = hil_quat_normalize(hil_quat(qa.w + u * (qb.w - qa.w), qa.x + u * (qb.x - qa.x), qa.y + u * (qb.y - qa.y),
+                                        qa.z + u * (qb.z - qa.z)));
+    *omega0_B = hil_v3_add(ga->omega_B, hil_v3_scale(hil_v3_sub(gb->omega_B, ga->omega_B), u));
+    return 0;
+}
 
 const char *ctl_mode_name(int mode)
 {

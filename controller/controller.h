@@ -19,6 +19,7 @@
 #include "common/hil_math.h"
 #include "common/hil_model.h"
 #include "common/hil_robot.h"
+#include "estimator/estimator.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -100,6 +101,8 @@ typedef struct ctl_config {
     double input_lost;       /* s, abort after this long without joints or gyro, or waiting at start */
     double m0_min, m0_max;   /* kg, plausible estimated carrier mass */
     double b0_dev_max;       /* m, plausible |b0_hat - b0_nom| */
+    double use_sigma_m0;     /* kg, an estimate is used only when its sigma of m0 is at most this */
+    double use_sigma_b0;     /* m, and every axis' sigma of b0 at most this */
     double joint_margin;     /* rad, abort when a joint comes this close to its limit */
     int v_t_from_scenario;   /* 1: v_t is the scenario's [target] v; 0: [target] v_t below */
     hil_vec3_t v_t_I;        /* m/s */
@@ -172,9 +175,13 @@ ctl_input_t ctl_set_gyro(ctl_t *ctl, int64_t now_us, int64_t utime, int valid, h
 /* ok = 0: the camera saw no target (a valid message, no measurement). */
 ctl_input_t ctl_set_camera(ctl_t *ctl, int64_t now_us, int64_t utime, int ok, hil_vec3_t p_CM, hil_quat_t q_CM);
 
-/* The estimator's current (gamma, b0_B). Used unless fixed_nominal;
- * outside the plausible range it aborts the run at the next cycle. */
-void ctl_set_estimate(ctl_t *ctl, double gamma, hil_vec3_t b0_B);
+/* The estimator's current (gamma, b0_B) with its 1-sigma uncertainty
+ * (sigma_m0 in kg, sigma_b0_B in m; negative: unknown). Used in Eq. 37
+ * unless fixed_nominal, and only when it is confident (sigmas within
+ * use_sigma_m0, use_sigma_b0); otherwise the last confident estimate, or
+ * the nominal values, stay in use. A confident estimate outside the
+ * plausible range aborts the run at the next cycle. */
+void ctl_set_estimate(ctl_t *ctl, double gamma, hil_vec3_t b0_B, double sigma_m0, const double *sigma_b0_B);
 
 /* One instruction cycle at now_us: mode, Eq. 28-37, output. */
 int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out);
@@ -187,8 +194,18 @@ typedef struct ctl_meas {
     hil_vec3_t omega0_B;
     hil_quat_t q_IB;
     hil_vec3_t dP_I, dPhi_I; /* from the last camera measurement, Eq. 28 */
+    hil_vec3_t p_CM;         /* m, the last camera measurement as received */
+    hil_quat_t q_CM;
 } ctl_meas_t;
 void ctl_get_meas(const ctl_t *ctl, ctl_meas_t *m);
+
+/* Joint telemetry and gyro at time t_us (e.g. a camera's mid-exposure
+ * time), linearly interpolated between the accepted samples around it
+ * (attitude: normalised linear interpolation), or the nearest sample when
+ * t_us lies at most 0.1 s outside them. 0, or CTL_EINVAL when there is no
+ * sample near t_us. */
+int ctl_meas_at(const ctl_t *ctl, int64_t t_us, double *theta, double *theta_dot, hil_quat_t *q_IB,
+                hil_vec3_t *omega0_B);
 
 const char *ctl_mode_name(int mode);
 const char *ctl_why_name(int why);
@@ -239,6 +256,30 @@ int ctl_check_scenario(const hil_robot_t *robot, const ctl_config_t *c, const ct
 
 /* The capture frame of a scenario at t = 0: T_IG = T_IT T_TG. */
 hil_xform_t ctl_scenario_T_IG(const ctl_scenario_t *scn);
+
+/* ---- the online estimator in the loop (estimator/estimator.h) ------------ */
+
+/* Every method of the estimator fed from the controller's measurements:
+ * at each new camera measurement one sample (Eq. 28-30, joints and gyro
+ * interpolated to the camera's mid-exposure time) to all methods; the
+ * estimate of the method in use goes to the controller (Eq. 37) once that
+ * method has produced one, unless the controller is fixed-nominal. */
+typedef struct ctl_est ctl_est_t;
+
+/* cfg[EST_NMETHODS]: the settings of each method; in_use: the method whose
+ * estimate the controller uses. The robot's arm, frames and nominal values
+ * (Eq. 58) as for ctl_create(). NULL on bad input. ctl_est_destroy() frees. */
+ctl_est_t *ctl_est_create(const est_config_t *cfg, int in_use, const hil_robot_t *robot, const ctl_frames_t *fr,
+                          double m0_nom, hil_vec3_t b0_nom_B);
+void ctl_est_destroy(ctl_est_t *ce);
+
+/* Feed ctl's newest camera measurement if it has not been fed: fills
+ * out[EST_NMETHODS] and returns 1; 0 when there was nothing new (or no
+ * joints and gyro around its time: the sample is skipped, counted in
+ * ctl_est_skipped()). */
+int ctl_est_step(ctl_est_t *ce, ctl_t *ctl, est_estimate_t *out);
+int ctl_est_in_use(const ctl_est_t *ce);
+long ctl_est_skipped(const ctl_est_t *ce);
 
 #ifdef __cplusplus
 }

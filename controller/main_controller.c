@@ -100,6 +100,53 @@ static int load_all(const char *robot_path, const char *cfg_path, const char *fr
     return ctl_scenario_load(scn_path, scn, err);
 }
 
+/* Every method's settings and the method in use, from config/estimator.ini. */
+static int load_estimator(const char *path, est_config_t *cfg, est_method_t *in_use, GError **err)
+{
+    hil_config_t *c = hil_config_load(path, err);
+    if (!c)
+        return -1;
+    int rc = est_config_method_in_use(c, in_use, err);
+    for (int m = 0; m < EST_NMETHODS && rc == 0; m++)
+        rc = est_config_load(c, (est_method_t)m, &cfg[m], err);
+    /* [excitation] belongs to the manoeuvre, which this controller does not run yet */
+    if (rc == 0 && hil_config_has_group(c, "excitation")) {
+        est_excite_t ex;
+        rc = est_excite_load(c, "excitation", &ex, err);
+    }
+    if (rc == 0)
+        rc = hil_config_finish(c, err);
+    hil_config_destroy(c);
+    return rc;
+}
+
+/* MASS_ESTIMATE of one method's estimate. */
+static void mass_estimate_msg(const est_estimate_t *e, int in_use, int64_t seq, hil_mass_estimate_t *m)
+{
+    memset(m, 0, sizeof *m);
+    m->utime = (int64_t)llround(e->t * 1e6);
+    m->seq = seq;
+    m->gamma = e->gamma;
+    m->m0 = e->m0;
+    hil_v3_store(e->b0_B, m->b0_B);
+    m->cond_A = e->cond_A;
+    m->err_bound = e->bound_rel;
+    m->residual = e->residual;
+    m->window_s = e->window_s;
+    m->n_samples = e->n_samples;
+    m->status = (int8_t)e->status;
+    m->method = (int8_t)e->method;
+    m->in_use = (int8_t)in_use;
+    m->skip_reason = (int8_t)e->skip_reason;
+    m->sigma_gamma = e->sigma_gamma;
+    m->sigma_m0 = e->sigma_m0;
+    memcpy(m->sigma_b0_B, e->sigma_b0_B, sizeof m->sigma_b0_B);
+    m->cond_A_raw = e->cond_A_raw;
+    m->err_bound_m0 = e->bound_m0;
+    m->err_bound_b0 = e->bound_b0;
+    m->carrier_rot_rad = e->carrier_rot_rad;
+}
+
 static void print_check(const char *prog, const char *scn_path, const ctl_check_t *r)
 {
     if (r->ok)
@@ -114,7 +161,7 @@ static void print_check(const char *prog, const char *scn_path, const ctl_check_
 int main(int argc, char **argv)
 {
     g_autofree gchar *robot_path = NULL, *cfg_path = NULL, *frames_path = NULL, *scn_path = NULL,
-                     *check_path = NULL;
+                     *check_path = NULL, *est_path = NULL;
     gboolean fixed_nominal = FALSE, no_check = FALSE;
     GOptionEntry entries[] = {
         {"robot", 'r', 0, G_OPTION_ARG_FILENAME, &robot_path, "Robot file (default config/robot/table1.ini)", "FILE"},
@@ -125,6 +172,8 @@ int main(int argc, char **argv)
         {"scenario", 'S', 0, G_OPTION_ARG_FILENAME, &scn_path,
          "Scenario: [nominal], [initial], [target] are read, never [truth] (default config/scenario/paper.ini)",
          "FILE"},
+        {"estimator", 'e', 0, G_OPTION_ARG_FILENAME, &est_path,
+         "Estimator settings, every method (default config/estimator.ini)", "FILE"},
         {"fixed-nominal", 'N', 0, G_OPTION_ARG_NONE, &fixed_nominal,
          "Estimator off: the nominal gamma and b0 (Eq. 58) in Eq. 37, whatever the config says", NULL},
         {"check-scenario", 'C', 0, G_OPTION_ARG_FILENAME, &check_path,
@@ -173,16 +222,30 @@ int main(int argc, char **argv)
             return r.ok ? 0 : 2;
     }
 
+    const hil_vec3_t v_t = c.v_t_from_scenario ? scn.v_t_I : c.v_t_I;
+    est_config_t ecfg[EST_NMETHODS];
+    est_method_t in_use;
+    if (load_estimator(est_path ? est_path : "config/estimator.ini", ecfg, &in_use, &err) != 0) {
+        fprintf(stderr, "%s: %s\n", prog, err->message);
+        return 2;
+    }
+    /* One v_t for the whole controller (Eq. 30 in the estimator, Eq. 33 here). */
+    for (int m = 0; m < EST_NMETHODS; m++)
+        ecfg[m].v_t_I = v_t;
     app_t a = {0};
-    a.ctl = ctl_create(&robot, &c, &fr, scn.m0_nom, scn.b0_nom_B, c.v_t_from_scenario ? scn.v_t_I : c.v_t_I);
-    if (!a.ctl) {
-        fprintf(stderr, "%s: the config does not make a controller\n", prog);
+    a.ctl = ctl_create(&robot, &c, &fr, scn.m0_nom, scn.b0_nom_B, v_t);
+    ctl_est_t *ce = ctl_est_create(ecfg, in_use, &robot, &fr, scn.m0_nom, scn.b0_nom_B);
+    if (!a.ctl || !ce) {
+        fprintf(stderr, "%s: the config does not make a controller and estimator\n", prog);
+        ctl_destroy(a.ctl);
+        ctl_est_destroy(ce);
         return 2;
     }
     hil_node_t *node = hil_node_create(prog, cli.lcm_url, &err);
     if (!node) {
         fprintf(stderr, "%s: %s\n", prog, err->message);
         ctl_destroy(a.ctl);
+        ctl_est_destroy(ce);
         return 1;
     }
     a.clk = hil_clock_create(node, cli.clock, &err);
@@ -194,16 +257,19 @@ int main(int argc, char **argv)
             hil_clock_destroy(a.clk);
         hil_node_destroy(node);
         ctl_destroy(a.ctl);
+        ctl_est_destroy(ce);
         return 1;
     }
 
     const int64_t period_us = (int64_t)llround(c.period * 1e6);
     const double M_m = hil_robot_arm_mass(&robot);
-    int64_t seq = 0;
+    int64_t seq = 0, est_seq = 0;
     int rc, last_mode = -1, last_why = -1;
     int64_t next = hil_clock_now(a.clk);
     while ((rc = hil_clock_wait(a.clk, next)) == HIL_CLOCK_OK) {
         int64_t now = hil_clock_now(a.clk);
+        est_estimate_t e[EST_NMETHODS];
+        int fresh = ctl_est_step(ce, a.ctl, e);
         ctl_output_t o;
         ctl_cycle(a.ctl, now, &o);
 
@@ -231,12 +297,14 @@ int main(int argc, char **argv)
         st.sigma_min = o.ik.sigma_min;
         st.rate_scale = o.ik.scale;
 
-        hil_mass_estimate_t est = {.utime = now, .seq = seq, .gamma = o.gamma, .m0 = st.m0};
-        hil_v3_store(o.b0_B, est.b0_B);
-        est.status = HIL_MASS_ESTIMATE_T_STATUS_NOMINAL;
-        if (HIL_PUBLISH(node, "JOINT_CMD", hil_joint_cmd_t, &cmd) != 0 ||
-            HIL_PUBLISH(node, "CONTROLLER_STATUS", hil_controller_status_t, &st) != 0 ||
-            HIL_PUBLISH(node, "MASS_ESTIMATE", hil_mass_estimate_t, &est) != 0) {
+        int pub_err = HIL_PUBLISH(node, "JOINT_CMD", hil_joint_cmd_t, &cmd) != 0 ||
+                      HIL_PUBLISH(node, "CONTROLLER_STATUS", hil_controller_status_t, &st) != 0;
+        for (int m = 0; fresh && m < EST_NMETHODS && !pub_err; m++) {
+            hil_mass_estimate_t me;
+            mass_estimate_msg(&e[m], m == (int)in_use && !c.fixed_nominal, est_seq++, &me);
+            pub_err = HIL_PUBLISH(node, "MASS_ESTIMATE", hil_mass_estimate_t, &me) != 0;
+        }
+        if (pub_err) {
             fprintf(stderr, "%s: publish failed\n", prog);
             rc = HIL_CLOCK_ABORT;
             break;
@@ -264,5 +332,6 @@ int main(int argc, char **argv)
     hil_clock_destroy(a.clk);
     hil_node_destroy(node);
     ctl_destroy(a.ctl);
+    ctl_est_destroy(ce);
     return rc == HIL_CLOCK_ABORT ? 1 : 0;
 }

@@ -201,7 +201,8 @@ START_TEST(ik_with_true_mass_properties_gives_the_commanded_twist)
     hil_robot_t truth = f.robot; /* table1: the true 648 kg, b0 */
     ctl_t *ctl = ctl_create(&f.robot, &f.c, &f.fr, f.scn.m0_nom, f.scn.b0_nom_B, f.scn.v_t_I);
     ck_assert_ptr_nonnull(ctl);
-    ctl_set_estimate(ctl, hil_robot_gamma(&truth), truth.b[0]);
+    const double sig0[3] = {0, 0, 0};
+    ctl_set_estimate(ctl, hil_robot_gamma(&truth), truth.b[0], 0.0, sig0);
     feed_t F = {0};
     ctl_sim_init(&F.sim, &truth, &f.scn);
     int checked = 0;
@@ -427,13 +428,20 @@ START_TEST(implausible_estimate_aborts_unless_fixed_nominal)
         ctl_t *ctl = ctl_create(&f.robot, &f.c, &f.fr, f.scn.m0_nom, f.scn.b0_nom_B, f.scn.v_t_I);
         ctl_output_t o;
         double M_m = hil_robot_arm_mass(&f.robot);
-        /* a plausible estimate is used, unless fixed-nominal */
-        ctl_set_estimate(ctl, -1.0 / (700.0 + M_m), hil_v3(0.52, 0.0, 0.81));
+        /* an unconfident estimate is not used */
+        const double sb[3] = {0.005, 0.005, 0.005}, sb_wide[3] = {0.005, 0.5, 0.005};
+        ctl_set_estimate(ctl, -1.0 / (700.0 + M_m), hil_v3(0.52, 0.0, 0.81), 2.0 * f.c.use_sigma_m0, sb);
+        ctl_set_estimate(ctl, -1.0 / (700.0 + M_m), hil_v3(0.52, 0.0, 0.81), 1.0, sb_wide);
         feed_ideal(ctl, &f.fr, &F, 0);
         ctl_cycle(ctl, 0, &o);
+        ck_assert_double_eq_tol(-1.0 / o.gamma - M_m, f.scn.m0_nom, 1e-9);
+        /* a confident plausible estimate is used, unless fixed-nominal */
+        ctl_set_estimate(ctl, -1.0 / (700.0 + M_m), hil_v3(0.52, 0.0, 0.81), 1.0, sb);
+        feed_ideal(ctl, &f.fr, &F, 125000);
+        ctl_cycle(ctl, 125000, &o);
         ck_assert_int_eq(o.mode, CTL_MODE_APPROACH);
         ck_assert_double_eq_tol(-1.0 / o.gamma - M_m, fixed ? f.scn.m0_nom : 700.0, 1e-9);
-        ctl_set_estimate(ctl, -1.0 / (5000.0 + M_m), hil_v3(0.52, 0.0, 0.81)); /* 5 t carrier */
+        ctl_set_estimate(ctl, -1.0 / (5000.0 + M_m), hil_v3(0.52, 0.0, 0.81), 1.0, sb); /* 5 t carrier */
         feed_ideal(ctl, &f.fr, &F, 250000);
         ctl_cycle(ctl, 250000, &o);
         ck_assert_int_eq(o.mode, fixed ? CTL_MODE_APPROACH : CTL_MODE_ABORT);

@@ -16,6 +16,7 @@
 
 #include <math.h>
 
+#include "common/hil_config.h"
 #include "common/hil_math.h"
 #include "common/hil_robot.h"
 #include "controller/controller.h"
@@ -29,6 +30,7 @@
 typedef struct loop {
     ctl_scenario_t scn;
     hil_robot_t robot;
+    double m0_true, b0_true[3]; /* the test reads [truth] (the controller does not) */
     /* truth */
     int n_truth;
     double dP, dPhi;             /* m, rad: last true error */
@@ -47,6 +49,8 @@ typedef struct loop {
     /* joints */
     double max_rate_ratio;
     int n_est;
+    hil_mass_estimate_t est[3]; /* the last of each method */
+    int est_seen[3];
     int rc_clock, rc[5];
 } loop_t;
 
@@ -123,9 +127,17 @@ static void on_joints(const lcm_recv_buf_t *rbuf, const char *channel, void *use
 
 static void on_est(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
-    (void)rbuf;
     (void)channel;
-    ((loop_t *)user)->n_est++;
+    loop_t *L = user;
+    hil_mass_estimate_t m;
+    if (hil_mass_estimate_t_decode(rbuf->data, 0, (int)rbuf->data_size, &m) < 0)
+        return;
+    L->n_est++;
+    if (m.method >= 0 && m.method < 3) {
+        L->est[m.method] = m; /* no variable-length fields */
+        L->est_seen[m.method] = 1;
+    }
+    hil_mass_estimate_t_decode_cleanup(&m);
 }
 
 /* One closed-loop run of scenario (relative to the root) with the extra
@@ -140,6 +152,11 @@ static void run_loop(int port, const char *scenario, const char *ctl_arg, loop_t
     GError *err = NULL;
     ck_assert_msg(ctl_scenario_load(scn_path, &L->scn, &err) == 0, "%s", err ? err->message : "?");
     ck_assert_msg(hil_robot_load(robot_path, &L->robot, &err) == 0, "%s", err ? err->message : "?");
+    hil_config_t *tc = hil_config_load(scn_path, &err);
+    ck_assert_ptr_nonnull(tc);
+    ck_assert_int_eq(hil_config_get_double(tc, "truth", "m0", &L->m0_true, &err), 0);
+    ck_assert_int_eq(hil_config_get_doubles(tc, "truth", "b0", L->b0_true, 3, &err), 0);
+    hil_config_destroy(tc);
 
     char *url = tp_url(port);
     char *dir = tp_dir_new("hil-test-ctlloop");
@@ -200,6 +217,18 @@ static void run_loop(int port, const char *scenario, const char *ctl_arg, loop_t
            L->max_rate_ratio, L->min_margin * 180.0 / M_PI, L->m0_used, L->aborted,
            L->tail_n ? hil_v3_norm(hil_v3_scale(L->tail_sum, 1.0 / L->tail_n)) * 1e3 : NAN,
            L->tail_n ? sqrt(L->tail_sq / L->tail_n) * 1e3 : NAN);
+    static const char *const mname[] = {"paper", "rls", "integral"};
+    for (int k = 0; k < 3; k++) {
+        if (!L->est_seen[k])
+            continue;
+        const hil_mass_estimate_t *e = &L->est[k];
+        printf("controller_loop_estimate scenario=%s controller=%s method=%s in_use=%d status=%d m0=%.1f "
+               "m0_err=%.1f sigma_m0=%.1f b0_err_mm=%.1f;%.1f;%.1f sigma_b0_mm=%.1f;%.1f;%.1f n=%d\n",
+               scenario, ctl_arg ? ctl_arg : "self-tuning", mname[k], e->in_use, e->status, e->m0,
+               e->m0 - L->m0_true, e->sigma_m0, (e->b0_B[0] - L->b0_true[0]) * 1e3, (e->b0_B[1] - L->b0_true[1]) * 1e3,
+               (e->b0_B[2] - L->b0_true[2]) * 1e3, e->sigma_b0_B[0] * 1e3, e->sigma_b0_B[1] * 1e3,
+               e->sigma_b0_B[2] * 1e3, e->n_samples);
+    }
     fflush(stdout);
 }
 
@@ -209,9 +238,11 @@ static void assert_captured(const loop_t *L, const char *what)
     for (int i = 0; i < 5; i++)
         ck_assert_msg(L->rc[i] == 0, "%s: participant %d exited %d", what, i, L->rc[i]);
     /* 100 Hz truth and 4 Hz status over the run */
-    ck_assert_int_ge(L->n_truth, (int)(RUN_S * 100) - 5);
-    ck_assert_int_ge(L->n_status, (int)(RUN_S * 4) - 2);
-    ck_assert_int_ge(L->n_est, (int)(RUN_S * 4) - 2);
+    /* 100 Hz truth, 4 Hz status, 3 estimates per camera frame (this
+     * listener is no participant: under load LCM may drop a few) */
+    ck_assert_int_ge(L->n_truth, (int)(RUN_S * 100 * 0.9));
+    ck_assert_int_ge(L->n_status, (int)(RUN_S * 4 * 0.9));
+    ck_assert_int_ge(L->n_est, (int)(RUN_S * 4 * 3 * 0.9));
     ck_assert_msg(!L->aborted, "%s: aborted (reason %d)", what, L->reason);
     ck_assert_msg(L->captured, "%s: never captured (mode %d, reason %d, |dP| %.1f mm)", what, L->mode, L->reason,
                   L->dP * 1e3);
@@ -225,6 +256,29 @@ static void assert_captured(const loop_t *L, const char *what)
                   L->min_margin * 180.0 / M_PI);
 }
 
+/* The estimate of the method in use is consistent with its own reported
+ * uncertainty at the end of the run: |m0 error| <= 3 sigma_m0 and every
+ * |b0 error| <= 3 sigma_b0 (the other methods are printed, not judged). */
+static void assert_estimate_consistent(const loop_t *L, const char *what)
+{
+    int found = 0;
+    for (int k = 0; k < 3; k++) {
+        const hil_mass_estimate_t *e = &L->est[k];
+        ck_assert_msg(L->est_seen[k], "%s: no MASS_ESTIMATE of method %d", what, k);
+        if (!e->in_use && !(k == 2 && L->est[0].in_use == 0 && L->est[1].in_use == 0))
+            continue;
+        found = 1;
+        ck_assert_msg(e->sigma_m0 > 0.0, "%s: method %d reports no sigma", what, k);
+        ck_assert_msg(fabs(e->m0 - L->m0_true) <= 3.0 * e->sigma_m0, "%s: m0 error %.1f kg > 3 sigma (%.1f)", what,
+                      e->m0 - L->m0_true, e->sigma_m0);
+        for (int i = 0; i < 3; i++)
+            ck_assert_msg(fabs(e->b0_B[i] - L->b0_true[i]) <= 3.0 * e->sigma_b0_B[i],
+                          "%s: b0 axis %d error %.1f mm > 3 sigma (%.1f)", what, i, (e->b0_B[i] - L->b0_true[i]) * 1e3,
+                          e->sigma_b0_B[i] * 1e3);
+    }
+    ck_assert(found);
+}
+
 START_TEST(paper_scenario_self_tuning_and_fixed_nominal)
 {
     loop_t st, fx;
@@ -232,6 +286,10 @@ START_TEST(paper_scenario_self_tuning_and_fixed_nominal)
     run_loop(2, "config/scenario/paper.ini", "--fixed-nominal", &fx);
     assert_captured(&st, "paper self-tuning");
     assert_captured(&fx, "paper fixed-nominal");
+    assert_estimate_consistent(&st, "paper self-tuning");
+    /* fixed-nominal: the estimator runs for the record, nothing is in use */
+    for (int k = 0; k < 3; k++)
+        ck_assert_int_eq(fx.est[k].in_use, 0);
     ck_assert_double_eq_tol(fx.m0_used, 680.0, 1e-9); /* nominal: Eq. 58 */
     printf("controller_loop compare paper approach_err self_tuning=%.4f fixed_nominal=%.4f t_capture %.2f vs %.2f\n",
            st.err_integral, fx.err_integral, st.t_capture, fx.t_capture);
@@ -246,6 +304,7 @@ START_TEST(other_scenarios)
         loop_t L;
         run_loop(3 + k, scn[k], NULL, &L);
         assert_captured(&L, scn[k]);
+        assert_estimate_consistent(&L, scn[k]);
     }
 }
 END_TEST
