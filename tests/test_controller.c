@@ -552,6 +552,108 @@ START_TEST(captured_needs_the_whole_dwell_window)
 }
 END_TEST
 
+START_TEST(measurements_interpolate_to_the_camera_time)
+{
+    /* Property: joint angles and rates linear in time, a carrier turning at
+     * a constant rate: ctl_meas_at() reproduces them at random times between
+     * samples (joints exactly; attitude to the nlerp error), and refuses a
+     * time far outside the history. */
+    fixture_t f;
+    feed_t F;
+    ctl_t *ctl = mode_ctl(&f, &F);
+    rng_seed(77);
+    double th0[HIL_NJ], rate[HIL_NJ];
+    for (int i = 0; i < HIL_NJ; i++) {
+        th0[i] = 0.5 * rnd();
+        rate[i] = 0.05 * rnd();
+    }
+    hil_vec3_t w_B = hil_v3(0.002, -0.001, 0.0015);
+    hil_quat_t q0 = rand_quat();
+    const int64_t T = 2000000;
+    for (int64_t t = 0; t <= T; t += 10000) {
+        if (t % 25000 == 0) {
+            double th[HIL_NJ];
+            for (int i = 0; i < HIL_NJ; i++)
+                th[i] = th0[i] + rate[i] * (double)t * 1e-6;
+            ck_assert_int_eq(ctl_set_joints(ctl, t, t, th, rate), CTL_IN_OK);
+        }
+        /* constant body rate: q(t) = q0 exp(w_B t) */
+        hil_quat_t q = hil_quat_mul(q0, hil_quat_exp(hil_v3_scale(w_B, (double)t * 1e-6)));
+        ck_assert_int_eq(ctl_set_gyro(ctl, t, t, 1, w_B, q), CTL_IN_OK);
+    }
+    double worst_th = 0, worst_q = 0;
+    for (int k = 0; k < 200; k++) {
+        int64_t t = T - 500000 + (int64_t)(250000.0 * (1.0 + rnd()));
+        double th[HIL_NJ], td[HIL_NJ];
+        hil_quat_t q;
+        hil_vec3_t w;
+        ck_assert_int_eq(ctl_meas_at(ctl, t, th, td, &q, &w), 0);
+        for (int i = 0; i < HIL_NJ; i++) {
+            worst_th = fmax(worst_th, fabs(th[i] - (th0[i] + rate[i] * (double)t * 1e-6)));
+            ck_assert_double_eq_tol(td[i], rate[i], 1e-15);
+        }
+        hil_quat_t q_true = hil_quat_mul(q0, hil_quat_exp(hil_v3_scale(w_B, (double)t * 1e-6)));
+        worst_q = fmax(worst_q, hil_quat_angle_between(q, q_true));
+        ck_assert_double_lt(hil_v3_norm(hil_v3_sub(w, w_B)), 1e-15);
+    }
+    ck_assert_double_lt(worst_th, 1e-12);
+    ck_assert_double_lt(worst_q, 1e-9);
+    double th[HIL_NJ], td[HIL_NJ];
+    hil_quat_t q;
+    hil_vec3_t w;
+    ck_assert_int_eq(ctl_meas_at(ctl, T + 500000, th, td, &q, &w), CTL_EINVAL);
+    ck_assert_int_eq(ctl_meas_at(ctl, T - 5000000, th, td, &q, &w), CTL_EINVAL);
+    ctl_destroy(ctl);
+}
+END_TEST
+
+START_TEST(estimator_in_the_loop_gets_one_sample_per_frame)
+{
+    /* ctl_est feeds every method once per new camera frame, at the frame's
+     * time, and the estimate starts at the nominal values (Eq. 58). */
+    fixture_t f;
+    feed_t F;
+    ctl_t *ctl = mode_ctl(&f, &F);
+    est_config_t cfg[EST_NMETHODS];
+    char *ep = root_path("config/estimator.ini");
+    GError *err = NULL;
+    hil_config_t *ec = hil_config_load(ep, &err);
+    ck_assert_ptr_nonnull(ec);
+    for (int m = 0; m < EST_NMETHODS; m++) {
+        ck_assert_msg(est_config_load(ec, (est_method_t)m, &cfg[m], &err) == 0, "%s", err ? err->message : "?");
+        cfg[m].v_t_I = f.scn.v_t_I;
+    }
+    hil_config_destroy(ec);
+    g_free(ep);
+    ctl_est_t *ce = ctl_est_create(cfg, EST_METHOD_INTEGRAL, &f.robot, &f.fr, f.scn.m0_nom, f.scn.b0_nom_B);
+    ck_assert_ptr_nonnull(ce);
+    est_estimate_t e[EST_NMETHODS];
+    ck_assert_int_eq(ctl_est_step(ce, ctl, e), 0); /* nothing yet */
+    int fed = 0;
+    for (int64_t t = 0; t <= 5000000; t += 250000) {
+        feed_ideal(ctl, &f.fr, &F, t);
+        int r = ctl_est_step(ce, ctl, e);
+        ck_assert_int_eq(r, 1);
+        fed += r;
+        ck_assert_int_eq(ctl_est_step(ce, ctl, e), 0); /* the same frame is not fed twice */
+        for (int m = 0; m < EST_NMETHODS; m++) {
+            ck_assert_int_eq(e[m].method, m);
+            ck_assert_double_eq_tol(e[m].t, (double)t * 1e-6, 1e-9);
+            if (!e[m].ever_updated)
+                ck_assert_double_eq_tol(e[m].m0, f.scn.m0_nom, 1e-9);
+        }
+        ctl_output_t o;
+        ctl_cycle(ctl, t, &o);
+        memcpy(F.td, o.theta_dot_d, sizeof F.td);
+        ctl_sim_step(&F.sim, F.td, 0.25);
+    }
+    ck_assert_int_eq(fed, 21);
+    ck_assert_int_eq(ctl_est_skipped(ce), 0);
+    ctl_est_destroy(ce);
+    ctl_destroy(ctl);
+}
+END_TEST
+
 /* ---- scenario check ------------------------------------------------------------- */
 
 START_TEST(every_shipped_scenario_passes_the_check)
@@ -908,6 +1010,8 @@ int main(void)
     tcase_add_test(core, joint_near_limit_aborts);
     tcase_add_test(core, inputs_are_validated_by_reason);
     tcase_add_test(core, captured_needs_the_whole_dwell_window);
+    tcase_add_test(core, measurements_interpolate_to_the_camera_time);
+    tcase_add_test(core, estimator_in_the_loop_gets_one_sample_per_frame);
     tcase_add_test(core, every_shipped_scenario_passes_the_check);
     tcase_add_test(core, old_placement_and_far_target_are_refused);
     tcase_add_test(core, source_never_names_truth_or_rig_channels);
