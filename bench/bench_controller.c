@@ -20,7 +20,7 @@ static double wall_s(void)
 }
 
 static int load(hil_robot_t *robot, ctl_config_t *c, ctl_frames_t *fr, ctl_scenario_t *scn, est_config_t *ecfg,
-                est_method_t *in_use)
+                est_method_t *in_use, double *gap)
 {
     GError *err = NULL;
     hil_config_t *cc = NULL, *fc = NULL, *ec = NULL;
@@ -29,7 +29,8 @@ static int load(hil_robot_t *robot, ctl_config_t *c, ctl_frames_t *fr, ctl_scena
         !(cc = hil_config_load("config/controller.ini", &err)) || ctl_config_load(cc, robot, c, &err) != 0 ||
         !(fc = hil_config_load("config/frames.ini", &err)) || ctl_frames_load(fc, fr, &err) != 0 ||
         ctl_scenario_load("config/scenario/paper.ini", scn, &err) != 0 ||
-        !(ec = hil_config_load("config/estimator.ini", &err)) || est_config_method_in_use(ec, in_use, &err) != 0)
+        !(ec = hil_config_load("config/estimator.ini", &err)) || est_config_method_in_use(ec, in_use, &err) != 0 ||
+        est_asm_config_load(ec, gap, &err) != 0)
         goto out;
     for (int m = 0; m < EST_NMETHODS; m++)
         if (est_config_load(ec, (est_method_t)m, &ecfg[m], &err) != 0)
@@ -71,8 +72,13 @@ static double run(const hil_robot_t *robot, const ctl_config_t *c, const ctl_fra
         ctl_set_gyro(ctl, t, t, 1, hil_m3_tmul_v(hil_quat_to_mat3(sim.q_IB), w0), sim.q_IB);
         ctl_set_camera(ctl, t, t, 1, p, q);
         est_estimate_t e[EST_NMETHODS];
-        if (ce)
-            ctl_est_step(ce, ctl, e);
+        if (ce) {
+            ctl_est_joints(ce, t, sim.theta, td);
+            ctl_est_gyro(ce, t, sim.q_IB, hil_m3_tmul_v(hil_quat_to_mat3(sim.q_IB), w0));
+            ctl_est_camera(ce, t, p, q);
+            while (ctl_est_next(ce, ctl, e))
+                ;
+        }
         ctl_output_t o;
         ctl_cycle(ctl, t, &o);
         spent += wall_s() - t0;
@@ -92,7 +98,8 @@ int main(void)
     ctl_scenario_t scn;
     est_config_t ecfg[EST_NMETHODS];
     est_method_t in_use;
-    if (load(&robot, &c, &fr, &scn, ecfg, &in_use) != 0)
+    double gap;
+    if (load(&robot, &c, &fr, &scn, ecfg, &in_use, &gap) != 0)
         return 1;
     const int n = 240; /* 60 s of 250 ms cycles */
     int cap;
@@ -103,7 +110,7 @@ int main(void)
     printf("controller_captured %d\n", cap);
     double best_e = INFINITY;
     for (int rep = 0; rep < 3; rep++) {
-        ctl_est_t *ce = ctl_est_create(ecfg, in_use, &robot, &fr, scn.m0_nom, scn.b0_nom_B);
+        ctl_est_t *ce = ctl_est_create(ecfg, in_use, &robot, &fr, scn.m0_nom, scn.b0_nom_B, gap);
         if (!ce)
             return 1;
         best_e = fmin(best_e, run(&robot, &c, &fr, &scn, ce, n, &cap));

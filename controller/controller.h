@@ -259,27 +259,33 @@ hil_xform_t ctl_scenario_T_IG(const ctl_scenario_t *scn);
 
 /* ---- the online estimator in the loop (estimator/estimator.h) ------------ */
 
-/* Every method of the estimator fed from the controller's measurements:
- * at each new camera measurement one sample (Eq. 28-30, joints and gyro
- * interpolated to the camera's mid-exposure time) to all methods; the
- * estimate of the method in use goes to the controller (Eq. 37) once that
- * method has produced one, unless the controller is fixed-nominal. */
+/* Every method of the estimator fed from the controller's accepted
+ * measurements: the streams are paired into samples by the estimator's own
+ * assembler (est_asm_*: joints and gyro interpolated to each camera frame's
+ * mid-exposure time, independent of how the streams interleave), the one
+ * copy hil-estimate uses too, so that it reproduces the live MASS_ESTIMATE
+ * stream. The estimate of the method in use goes to the controller
+ * (ctl_set_estimate(), gated there by its sigma). */
 typedef struct ctl_est ctl_est_t;
 
 /* cfg[EST_NMETHODS]: the settings of each method; in_use: the method whose
- * estimate the controller uses. The robot's arm, frames and nominal values
- * (Eq. 58) as for ctl_create(). NULL on bad input. ctl_est_destroy() frees. */
+ * estimate the controller uses; stream_gap_max_s: [samples] of
+ * config/estimator.ini. The robot's arm, frames and nominal values (Eq. 58)
+ * as for ctl_create(). NULL on bad input. ctl_est_destroy() frees. */
 ctl_est_t *ctl_est_create(const est_config_t *cfg, int in_use, const hil_robot_t *robot, const ctl_frames_t *fr,
-                          double m0_nom, hil_vec3_t b0_nom_B);
+                          double m0_nom, hil_vec3_t b0_nom_B, double stream_gap_max_s);
 void ctl_est_destroy(ctl_est_t *ce);
 
-/* Feed ctl's newest camera measurement if it has not been fed: fills
- * out[EST_NMETHODS] and returns 1; 0 when there was nothing new (or no
- * joints and gyro around its time: the sample is skipped, counted in
- * ctl_est_skipped()). */
-int ctl_est_step(ctl_est_t *ce, ctl_t *ctl, est_estimate_t *out);
+/* Accepted inputs, in each stream's time order (us). */
+void ctl_est_joints(ctl_est_t *ce, int64_t utime, const double *theta, const double *theta_dot);
+void ctl_est_gyro(ctl_est_t *ce, int64_t utime, hil_quat_t q_IB, hil_vec3_t omega_B);
+void ctl_est_camera(ctl_est_t *ce, int64_t utime, hil_vec3_t p_CM, hil_quat_t q_CM);
+
+/* The next sample that is ready, to every method: fills out[EST_NMETHODS]
+ * and returns 1 (and hands the in-use estimate to ctl, which may be NULL);
+ * 0 when none is ready. Call until 0 each cycle. */
+int ctl_est_next(ctl_est_t *ce, ctl_t *ctl, est_estimate_t *out);
 int ctl_est_in_use(const ctl_est_t *ce);
-long ctl_est_skipped(const ctl_est_t *ce);
 
 #ifdef __cplusplus
 }

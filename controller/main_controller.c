@@ -14,6 +14,7 @@
 #include "common/hil_config.h"
 #include "common/hil_node.h"
 #include "controller/controller.h"
+#include "estimator/est_msg.h"
 #include "hil/hil_camera_pose_t.h"
 #include "hil/hil_controller_status_t.h"
 #include "hil/hil_gyro_t.h"
@@ -25,6 +26,7 @@
 typedef struct app {
     hil_clock_t *clk;
     ctl_t *ctl;
+    ctl_est_t *ce;
 } app_t;
 
 static hil_reject_t map(ctl_input_t r)
@@ -47,7 +49,10 @@ static hil_reject_t on_joints(const void *msg, int64_t recv_utime, void *user)
     (void)recv_utime;
     const hil_joint_state_t *m = msg;
     app_t *a = user;
-    return map(ctl_set_joints(a->ctl, hil_clock_now(a->clk), m->utime, m->theta, m->theta_dot));
+    ctl_input_t r = ctl_set_joints(a->ctl, hil_clock_now(a->clk), m->utime, m->theta, m->theta_dot);
+    if (r == CTL_IN_OK)
+        ctl_est_joints(a->ce, m->utime, m->theta, m->theta_dot);
+    return map(r);
 }
 
 static hil_reject_t on_gyro(const void *msg, int64_t recv_utime, void *user)
@@ -55,8 +60,11 @@ static hil_reject_t on_gyro(const void *msg, int64_t recv_utime, void *user)
     (void)recv_utime;
     const hil_gyro_t *m = msg;
     app_t *a = user;
-    return map(ctl_set_gyro(a->ctl, hil_clock_now(a->clk), m->utime, m->valid, hil_v3_load(m->omega_B),
-                            hil_quat_load(m->q_IB)));
+    ctl_input_t r = ctl_set_gyro(a->ctl, hil_clock_now(a->clk), m->utime, m->valid, hil_v3_load(m->omega_B),
+                                 hil_quat_load(m->q_IB));
+    if (r == CTL_IN_OK)
+        ctl_est_gyro(a->ce, m->utime, hil_quat_load(m->q_IB), hil_v3_load(m->omega_B));
+    return map(r);
 }
 
 static hil_reject_t on_camera(const void *msg, int64_t recv_utime, void *user)
@@ -68,8 +76,12 @@ static hil_reject_t on_camera(const void *msg, int64_t recv_utime, void *user)
         return HIL_REJECT_SIZE;
     if (m->status < HIL_CAMERA_POSE_T_STATUS_OK || m->status > HIL_CAMERA_POSE_T_STATUS_REJECTED)
         return HIL_REJECT_RANGE;
-    return map(ctl_set_camera(a->ctl, hil_clock_now(a->clk), m->utime, m->status == HIL_CAMERA_POSE_T_STATUS_OK,
-                              hil_v3_load(m->p_CM), hil_quat_load(m->q_CM)));
+    int ok = m->status == HIL_CAMERA_POSE_T_STATUS_OK;
+    ctl_input_t r = ctl_set_camera(a->ctl, hil_clock_now(a->clk), m->utime, ok, hil_v3_load(m->p_CM),
+                                   hil_quat_load(m->q_CM));
+    if (r == CTL_IN_OK && ok)
+        ctl_est_camera(a->ce, m->utime, hil_v3_load(m->p_CM), hil_quat_load(m->q_CM));
+    return map(r);
 }
 
 static int load_config(const char *path, hil_config_t **cfg_out, GError **err)
@@ -101,7 +113,7 @@ static int load_all(const char *robot_path, const char *cfg_path, const char *fr
 }
 
 /* Every method's settings and the method in use, from config/estimator.ini. */
-static int load_estimator(const char *path, est_config_t *cfg, est_method_t *in_use, GError **err)
+static int load_estimator(const char *path, est_config_t *cfg, est_method_t *in_use, double *gap, GError **err)
 {
     hil_config_t *c = hil_config_load(path, err);
     if (!c)
@@ -115,36 +127,11 @@ static int load_estimator(const char *path, est_config_t *cfg, est_method_t *in_
         rc = est_excite_load(c, "excitation", &ex, err);
     }
     if (rc == 0)
+        rc = est_asm_config_load(c, gap, err);
+    if (rc == 0)
         rc = hil_config_finish(c, err);
     hil_config_destroy(c);
     return rc;
-}
-
-/* MASS_ESTIMATE of one method's estimate. */
-static void mass_estimate_msg(const est_estimate_t *e, int in_use, int64_t seq, hil_mass_estimate_t *m)
-{
-    memset(m, 0, sizeof *m);
-    m->utime = (int64_t)llround(e->t * 1e6);
-    m->seq = seq;
-    m->gamma = e->gamma;
-    m->m0 = e->m0;
-    hil_v3_store(e->b0_B, m->b0_B);
-    m->cond_A = e->cond_A;
-    m->err_bound = e->bound_rel;
-    m->residual = e->residual;
-    m->window_s = e->window_s;
-    m->n_samples = e->n_samples;
-    m->status = (int8_t)e->status;
-    m->method = (int8_t)e->method;
-    m->in_use = (int8_t)in_use;
-    m->skip_reason = (int8_t)e->skip_reason;
-    m->sigma_gamma = e->sigma_gamma;
-    m->sigma_m0 = e->sigma_m0;
-    memcpy(m->sigma_b0_B, e->sigma_b0_B, sizeof m->sigma_b0_B);
-    m->cond_A_raw = e->cond_A_raw;
-    m->err_bound_m0 = e->bound_m0;
-    m->err_bound_b0 = e->bound_b0;
-    m->carrier_rot_rad = e->carrier_rot_rad;
 }
 
 static void print_check(const char *prog, const char *scn_path, const ctl_check_t *r)
@@ -225,7 +212,8 @@ int main(int argc, char **argv)
     const hil_vec3_t v_t = c.v_t_from_scenario ? scn.v_t_I : c.v_t_I;
     est_config_t ecfg[EST_NMETHODS];
     est_method_t in_use;
-    if (load_estimator(est_path ? est_path : "config/estimator.ini", ecfg, &in_use, &err) != 0) {
+    double gap;
+    if (load_estimator(est_path ? est_path : "config/estimator.ini", ecfg, &in_use, &gap, &err) != 0) {
         fprintf(stderr, "%s: %s\n", prog, err->message);
         return 2;
     }
@@ -234,7 +222,8 @@ int main(int argc, char **argv)
         ecfg[m].v_t_I = v_t;
     app_t a = {0};
     a.ctl = ctl_create(&robot, &c, &fr, scn.m0_nom, scn.b0_nom_B, v_t);
-    ctl_est_t *ce = ctl_est_create(ecfg, in_use, &robot, &fr, scn.m0_nom, scn.b0_nom_B);
+    ctl_est_t *ce = ctl_est_create(ecfg, in_use, &robot, &fr, scn.m0_nom, scn.b0_nom_B, gap);
+    a.ce = ce;
     if (!a.ctl || !ce) {
         fprintf(stderr, "%s: the config does not make a controller and estimator\n", prog);
         ctl_destroy(a.ctl);
@@ -268,8 +257,11 @@ int main(int argc, char **argv)
     int64_t next = hil_clock_now(a.clk);
     while ((rc = hil_clock_wait(a.clk, next)) == HIL_CLOCK_OK) {
         int64_t now = hil_clock_now(a.clk);
-        est_estimate_t e[EST_NMETHODS];
-        int fresh = ctl_est_step(ce, a.ctl, e);
+        /* the estimator first, so that a new estimate is used this cycle */
+        est_estimate_t e[8][EST_NMETHODS];
+        int ns = 0;
+        while (ns < 8 && ctl_est_next(ce, a.ctl, e[ns]))
+            ns++;
         ctl_output_t o;
         ctl_cycle(a.ctl, now, &o);
 
@@ -299,9 +291,11 @@ int main(int argc, char **argv)
 
         int pub_err = HIL_PUBLISH(node, "JOINT_CMD", hil_joint_cmd_t, &cmd) != 0 ||
                       HIL_PUBLISH(node, "CONTROLLER_STATUS", hil_controller_status_t, &st) != 0;
-        for (int m = 0; fresh && m < EST_NMETHODS && !pub_err; m++) {
+        for (int k = 0; k < ns * EST_NMETHODS && !pub_err; k++) {
+            int m = k % EST_NMETHODS;
+            const est_estimate_t *ek = &e[k / EST_NMETHODS][m];
             hil_mass_estimate_t me;
-            mass_estimate_msg(&e[m], m == (int)in_use && !c.fixed_nominal, est_seq++, &me);
+            est_to_mass_estimate(ek, m == (int)in_use && !c.fixed_nominal, est_seq++, &me);
             pub_err = HIL_PUBLISH(node, "MASS_ESTIMATE", hil_mass_estimate_t, &me) != 0;
         }
         if (pub_err) {

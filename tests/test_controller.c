@@ -30,6 +30,7 @@
 #include "hil/hil_joint_cmd_t.h"
 #include "hil/hil_joint_state_t.h"
 #include "hil/hil_plant_truth_t.h"
+#include "plant/plant.h"
 #include "tools/fakecam.h"
 
 #define DEG (M_PI / 180.0)
@@ -607,10 +608,25 @@ START_TEST(measurements_interpolate_to_the_camera_time)
 }
 END_TEST
 
+/* The same ideal measurements into the estimator's streams. */
+static void feed_est(ctl_est_t *ce, const ctl_frames_t *fr, feed_t *F, int64_t t)
+{
+    hil_xform_t T_IE;
+    ctl_sim_ee(&F->sim, &T_IE);
+    hil_vec3_t w0, p;
+    hil_quat_t q;
+    ck_assert_int_eq(ctl_sim_base_rate(&F->sim, F->td, &w0), 0);
+    ctl_camera_ideal(fr, T_IE, F->sim.T_IG, &p, &q);
+    ctl_est_joints(ce, t, F->sim.theta, F->td);
+    ctl_est_gyro(ce, t, F->sim.q_IB, hil_m3_tmul_v(hil_quat_to_mat3(F->sim.q_IB), w0));
+    ctl_est_camera(ce, t, p, q);
+}
+
 START_TEST(estimator_in_the_loop_gets_one_sample_per_frame)
 {
-    /* ctl_est feeds every method once per new camera frame, at the frame's
-     * time, and the estimate starts at the nominal values (Eq. 58). */
+    /* ctl_est feeds every method once per camera frame, at the frame's
+     * time; the estimate starts at the nominal values (Eq. 58); an estimate
+     * reaches the controller only through its sigma gate. */
     fixture_t f;
     feed_t F;
     ctl_t *ctl = mode_ctl(&f, &F);
@@ -619,36 +635,44 @@ START_TEST(estimator_in_the_loop_gets_one_sample_per_frame)
     GError *err = NULL;
     hil_config_t *ec = hil_config_load(ep, &err);
     ck_assert_ptr_nonnull(ec);
+    double gap = 0;
     for (int m = 0; m < EST_NMETHODS; m++) {
         ck_assert_msg(est_config_load(ec, (est_method_t)m, &cfg[m], &err) == 0, "%s", err ? err->message : "?");
         cfg[m].v_t_I = f.scn.v_t_I;
     }
+    ck_assert_int_eq(est_asm_config_load(ec, &gap, &err), 0);
     hil_config_destroy(ec);
     g_free(ep);
-    ctl_est_t *ce = ctl_est_create(cfg, EST_METHOD_INTEGRAL, &f.robot, &f.fr, f.scn.m0_nom, f.scn.b0_nom_B);
+    ctl_est_t *ce = ctl_est_create(cfg, EST_METHOD_INTEGRAL, &f.robot, &f.fr, f.scn.m0_nom, f.scn.b0_nom_B, gap);
     ck_assert_ptr_nonnull(ce);
+    ck_assert_int_eq(ctl_est_in_use(ce), EST_METHOD_INTEGRAL);
     est_estimate_t e[EST_NMETHODS];
-    ck_assert_int_eq(ctl_est_step(ce, ctl, e), 0); /* nothing yet */
+    ck_assert_int_eq(ctl_est_next(ce, ctl, e), 0); /* nothing yet */
     int fed = 0;
     for (int64_t t = 0; t <= 5000000; t += 250000) {
         feed_ideal(ctl, &f.fr, &F, t);
-        int r = ctl_est_step(ce, ctl, e);
+        feed_est(ce, &f.fr, &F, t);
+        int r = ctl_est_next(ce, ctl, e);
         ck_assert_int_eq(r, 1);
         fed += r;
-        ck_assert_int_eq(ctl_est_step(ce, ctl, e), 0); /* the same frame is not fed twice */
+        ck_assert_int_eq(ctl_est_next(ce, ctl, e), 0); /* one sample per frame */
+        ctl_output_t o;
+        ctl_cycle(ctl, t, &o);
         for (int m = 0; m < EST_NMETHODS; m++) {
             ck_assert_int_eq(e[m].method, m);
             ck_assert_double_eq_tol(e[m].t, (double)t * 1e-6, 1e-9);
             if (!e[m].ever_updated)
                 ck_assert_double_eq_tol(e[m].m0, f.scn.m0_nom, 1e-9);
         }
-        ctl_output_t o;
-        ctl_cycle(ctl, t, &o);
+        /* the gate: in use only with a small sigma */
+        int confident = e[EST_METHOD_INTEGRAL].ever_updated && e[EST_METHOD_INTEGRAL].sigma_m0 >= 0 &&
+                        e[EST_METHOD_INTEGRAL].sigma_m0 <= f.c.use_sigma_m0;
+        if (!confident)
+            ck_assert_double_eq_tol(-1.0 / o.gamma - hil_robot_arm_mass(&f.robot), f.scn.m0_nom, 1e-9);
         memcpy(F.td, o.theta_dot_d, sizeof F.td);
         ctl_sim_step(&F.sim, F.td, 0.25);
     }
     ck_assert_int_eq(fed, 21);
-    ck_assert_int_eq(ctl_est_skipped(ce), 0);
     ctl_est_destroy(ce);
     ctl_destroy(ctl);
 }
@@ -664,6 +688,13 @@ START_TEST(every_shipped_scenario_passes_the_check)
     for (size_t k = 0; k < sizeof scn / sizeof scn[0]; k++) {
         fixture_t f;
         load_fixture(&f, scn[k]);
+        /* the plant takes it too (every key of its groups) */
+        plant_scenario_t ps;
+        GError *err = NULL;
+        char *sp = root_path(scn[k]);
+        ck_assert_msg(plant_scenario_load(sp, &ps, &err) == 0, "%s", err ? err->message : "?");
+        g_free(sp);
+        ck_assert_double_eq(ps.m0_nom, f.scn.m0_nom);
         ctl_check_t r;
         ck_assert_int_eq(ctl_check_scenario(&f.robot, &f.c, &f.fr, &f.scn, &r), 0);
         printf("controller_test check %s ok %d t_capture %.1f s margin %.1f deg (joint %d) sigma_min %.3f\n", scn[k],

@@ -52,6 +52,8 @@ typedef struct loop {
     hil_mass_estimate_t est[3]; /* the last of each method */
     int est_seen[3];
     int rc_clock, rc[5];
+    int rc_record, rc_compare; /* when recorded: hil-record, hil-estimate --compare */
+    char compare_out[512];
 } loop_t;
 
 static hil_vec3_t true_error(const loop_t *L, const hil_plant_truth_t *m, double *dP, double *dPhi)
@@ -142,7 +144,7 @@ static void on_est(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 
 /* One closed-loop run of scenario (relative to the root) with the extra
  * controller argument ctl_arg (or NULL). */
-static void run_loop(int port, const char *scenario, const char *ctl_arg, loop_t *L)
+static void run_loop(int port, const char *scenario, const char *ctl_arg, int record, loop_t *L)
 {
     memset(L, 0, sizeof *L);
     L->min_margin = INFINITY;
@@ -186,8 +188,13 @@ static void run_loop(int port, const char *scenario, const char *ctl_arg, loop_t
     const char *gyro[] = {"--clock=lockstep", gcfg, "--seed=4", url_arg, NULL};
     const char *cam[] = {"--clock=lockstep", frames, scen, "--seed=5", url_arg, NULL};
     const char *ctl[] = {"--clock=lockstep", robot, ccfg, frames, scen, url_arg, ctl_arg, NULL};
-    const char *clk[] = {"--participants=hil-plant,hil-joints,hil-gyro,hil-fakecam,hil-controller", dur,
-                         "--timeout=20", url_arg, NULL};
+    const char *clk[] = {record ? "--participants=hil-plant,hil-joints,hil-gyro,hil-fakecam,hil-controller,hil-record"
+                                : "--participants=hil-plant,hil-joints,hil-gyro,hil-fakecam,hil-controller",
+                         dur, "--timeout=20", url_arg, NULL};
+    char *log = g_build_filename(dir, "run.lcmlog", NULL);
+    char out_arg[600];
+    g_snprintf(out_arg, sizeof out_arg, "--out=%s", log);
+    pid_t rec = record ? tp_spawnl(dir, "record", "hil-record", "--clock=lockstep", out_arg, url_arg, NULL) : 0;
     pid_t pid[5] = {tp_spawn(dir, "plant", "hil-plant", plant), tp_spawn(dir, "joints", "hil-joints", joints),
                     tp_spawn(dir, "gyro", "hil-gyro", gyro), tp_spawn(dir, "cam", "hil-fakecam", cam),
                     tp_spawn(dir, "ctl", "hil-controller", ctl)};
@@ -196,6 +203,24 @@ static void run_loop(int port, const char *scenario, const char *ctl_arg, loop_t
     for (int i = 0; i < 5; i++)
         L->rc[i] = tp_wait(pid[i], 20 * 1000000LL, lcm);
     tp_pump(lcm, 200);
+    if (record) {
+        /* hil-estimate over the log reproduces the live MASS_ESTIMATE stream */
+        L->rc_record = tp_wait(rec, 20 * 1000000LL, lcm);
+        char ecfg[512], fr2[512], rb[512], sc[600];
+        g_snprintf(ecfg, sizeof ecfg, "--config=%s/config/estimator.ini", tp_root());
+        g_snprintf(fr2, sizeof fr2, "--frames=%s/config/frames.ini", tp_root());
+        g_snprintf(rb, sizeof rb, "--robot=%s", robot_path);
+        g_snprintf(sc, sizeof sc, "--scenario=%s", scn_path);
+        pid_t est = tp_spawnl(dir, "estimate", "hil-estimate", log, "--compare", "--out=/dev/null", ecfg, fr2, rb, sc,
+                              NULL);
+        L->rc_compare = tp_wait(est, 120 * 1000000LL, NULL);
+        char *o = tp_read(dir, "estimate", "out");
+        char *line = strstr(o, "compare:");
+        g_strlcpy(L->compare_out, line ? line : o, sizeof L->compare_out);
+        g_free(o);
+        printf("controller_loop hil-estimate %s", L->compare_out);
+    }
+    g_free(log);
     if (L->rc_clock != 0 || L->rc[4] != 0) {
         char *e = tp_read(dir, "clock", "err"), *c = tp_read(dir, "ctl", "err");
         fprintf(stderr, "run %s: clock %d: %s\ncontroller %d: %s\n", scenario, L->rc_clock, e, L->rc[4], c);
@@ -282,11 +307,14 @@ static void assert_estimate_consistent(const loop_t *L, const char *what)
 START_TEST(paper_scenario_self_tuning_and_fixed_nominal)
 {
     loop_t st, fx;
-    run_loop(1, "config/scenario/paper.ini", NULL, &st);
-    run_loop(2, "config/scenario/paper.ini", "--fixed-nominal", &fx);
+    run_loop(1, "config/scenario/paper.ini", NULL, 1, &st);
+    run_loop(2, "config/scenario/paper.ini", "--fixed-nominal", 0, &fx);
     assert_captured(&st, "paper self-tuning");
     assert_captured(&fx, "paper fixed-nominal");
     assert_estimate_consistent(&st, "paper self-tuning");
+    ck_assert_int_eq(st.rc_record, 0);
+    ck_assert_msg(st.rc_compare == 0 && strstr(st.compare_out, " 0 not reproduced, 0 differ"),
+                  "hil-estimate does not reproduce the live MASS_ESTIMATE (%d): %s", st.rc_compare, st.compare_out);
     /* fixed-nominal: the estimator runs for the record, nothing is in use */
     for (int k = 0; k < 3; k++)
         ck_assert_int_eq(fx.est[k].in_use, 0);
@@ -302,7 +330,7 @@ START_TEST(other_scenarios)
                                       "config/scenario/light_crosswise.ini", "config/scenario/turned_carrier.ini"};
     for (int k = 0; k < 4; k++) {
         loop_t L;
-        run_loop(3 + k, scn[k], NULL, &L);
+        run_loop(3 + k, scn[k], NULL, 0, &L);
         assert_captured(&L, scn[k]);
         assert_estimate_consistent(&L, scn[k]);
     }
