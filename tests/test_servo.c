@@ -48,6 +48,10 @@ static void setup(void)
     if (hil_robot_load(rp, &robot, &err) != 0 || plant_scenario_load(sp, &scn, &err) != 0)
         ck_abort_msg("config: %s", err->message);
     hil_robot_set_base(&robot, scn.m0_true, scn.b0_true_B);
+    /* The defect's repro start: the paper scenario's initial pose before
+     * issue 11 moved it (the jog thresholds below were set there). */
+    const double repro_theta[HIL_NJ] = {2.6, 0.9, -2.0, 0.5, 1.0, 0.3};
+    memcpy(scn.init.theta, repro_theta, sizeof repro_theta);
     hil_config_t *c = hil_config_load(jp, &err);
     ck_assert_msg(c, "joints.ini: %s", err ? err->message : "?");
     if (joints_config_load(c, &cfg, &err) != 0 || hil_config_finish(c, &err) != 0)
