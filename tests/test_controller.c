@@ -902,13 +902,14 @@ START_TEST(process_counts_bad_input_holds_and_aborts)
     lcm_subscribe(lcm, "HEARTBEAT", on_hb, &w);
     lcm_subscribe(lcm, "CONTROLLER_STATUS", on_status, &w);
     lcm_subscribe(lcm, "JOINT_CMD", on_cmd, &w);
-    char url_arg[128], robot[512], cfg_arg[600], frames[512], scen[512];
+    char url_arg[128], robot[512], cfg_arg[600], frames[512], scen[512], est[512];
+    g_snprintf(est, sizeof est, "--estimator=%s/config/estimator.ini", tp_root());
     g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
     g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
     g_snprintf(cfg_arg, sizeof cfg_arg, "--config=%s", cfg);
     g_snprintf(frames, sizeof frames, "--frames=%s/config/frames.ini", tp_root());
     g_snprintf(scen, sizeof scen, "--scenario=%s/config/scenario/paper.ini", tp_root());
-    pid_t pid = tp_spawnl(dir, "ctl", "hil-controller", robot, cfg_arg, frames, scen, url_arg, NULL);
+    pid_t pid = tp_spawnl(dir, "ctl", "hil-controller", robot, cfg_arg, frames, scen, est, url_arg, NULL);
     int64_t none[8] = {0};
     ck_assert_msg(pump_until(lcm, &w, have_rejects, none, 20000000), "no heartbeat");
 

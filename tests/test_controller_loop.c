@@ -174,7 +174,7 @@ static void run_loop(int port, const char *scenario, const char *ctl_arg, int re
     lcm_subscription_set_queue_capacity(s4, 1000000);
     lcm_handle_timeout(lcm, 0);
 
-    char url_arg[128], robot[600], scen[600], jcfg[512], gcfg[512], ccfg[512], frames[512], dur[64];
+    char url_arg[128], robot[600], scen[600], jcfg[512], gcfg[512], ccfg[512], frames[512], dur[64], est_arg[512];
     g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
     g_snprintf(robot, sizeof robot, "--robot=%s", robot_path);
     g_snprintf(scen, sizeof scen, "--scenario=%s", scn_path);
@@ -183,11 +183,12 @@ static void run_loop(int port, const char *scenario, const char *ctl_arg, int re
     g_snprintf(ccfg, sizeof ccfg, "--config=%s/config/controller.ini", tp_root());
     g_snprintf(frames, sizeof frames, "--frames=%s/config/frames.ini", tp_root());
     g_snprintf(dur, sizeof dur, "--duration=%.1f", RUN_S);
+    g_snprintf(est_arg, sizeof est_arg, "--estimator=%s/config/estimator.ini", tp_root());
     const char *plant[] = {"--clock=lockstep", robot, scen, url_arg, NULL};
     const char *joints[] = {"--clock=lockstep", robot, jcfg, "--seed=3", url_arg, NULL};
     const char *gyro[] = {"--clock=lockstep", gcfg, "--seed=4", url_arg, NULL};
     const char *cam[] = {"--clock=lockstep", frames, scen, "--seed=5", url_arg, NULL};
-    const char *ctl[] = {"--clock=lockstep", robot, ccfg, frames, scen, url_arg, ctl_arg, NULL};
+    const char *ctl[] = {"--clock=lockstep", robot, ccfg, frames, scen, est_arg, url_arg, ctl_arg, NULL};
     const char *clk[] = {record ? "--participants=hil-plant,hil-joints,hil-gyro,hil-fakecam,hil-controller,hil-record"
                                 : "--participants=hil-plant,hil-joints,hil-gyro,hil-fakecam,hil-controller",
                          dur, "--timeout=20", url_arg, NULL};
