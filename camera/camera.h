@@ -1,0 +1,271 @@
+/* The eye-in-hand camera (issue 12): camera model, tag bundle, and the pure
+ * pipeline stages render -> distort -> noise -> detect -> pose, with no LCM,
+ * no clock and no globals. hil-camera (camera/main_camera.c) and
+ * hil-tagpose (camera/main_tagpose.c) are thin shells around it.
+ *
+ * Frames (docs/CAMERA.md, docs/NOTATION.md): C camera (OpenCV: x right,
+ * y down, z forward; pixel centres on integers, (0, 0) the centre of the
+ * top-left pixel), M tag bundle (tags in its z = 0 plane, facing -z_M, x_M
+ * right and y_M down as a face-on camera sees them). A tag's own frame has
+ * M's axes and its origin at the tag centre.
+ *
+ * Images are 8-bit grey, row 0 at the top, stride = width. */
+#pragma once
+
+#include <glib.h>
+#include <stdint.h>
+
+#include "common/hil_config.h"
+#include "common/hil_math.h"
+#include "common/hil_rand.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define CAMERA_MAX_TAGS 32
+#define CAMERA_MAX_DETECTIONS 64
+
+/* Pinhole + Brown-Conrady (OpenCV's k1, k2, p1, p2; k3 = 0) camera. */
+typedef struct camera_intrinsics {
+    int width, height;      /* px */
+    double fx, fy, cx, cy;  /* px */
+    double k1, k2, p1, p2;  /* OpenCV distortion coefficients */
+} camera_intrinsics_t;
+
+/* Sensor: the image is scene reflectance (0..1 of full scale) times the
+ * full well, with shot (Poisson, as Gaussian) and read noise, quantised
+ * to 8 bits. */
+typedef struct camera_sensor {
+    double exposure_s;   /* s, exposure time; the pose is stamped at its middle */
+    double full_well_e;  /* electrons at DN 255 */
+    double read_noise_e; /* electrons, 1 sigma */
+    int noise;           /* 0: noise-free image */
+} camera_sensor_t;
+
+/* Scene reflectances (0..1 of full scale). */
+typedef struct camera_scene {
+    double white, black, background;
+} camera_scene_t;
+
+/* One tag36h11 tag of the bundle, axis-aligned in M's z = 0 plane. */
+typedef struct camera_tag {
+    int id;
+    double size;   /* m, edge of the black square (AprilTag's "tag size") */
+    double x, y;   /* m, tag centre in M */
+} camera_tag_t;
+
+typedef struct camera_bundle {
+    int n;
+    camera_tag_t tag[CAMERA_MAX_TAGS];
+    double plate_w, plate_h; /* m, mockup face centred on M's origin */
+} camera_bundle_t;
+
+/* AprilTag detector settings. */
+typedef struct camera_detector_cfg {
+    double quad_decimate;
+    double quad_sigma;
+    int refine_edges;
+    int max_hamming;          /* detections with more corrected bits are dropped */
+    double min_margin;        /* decision margin below this: dropped */
+    int refine_corners;       /* camera_refine_corners() after detection */
+} camera_detector_cfg_t;
+
+/* Pose gates. */
+typedef struct camera_pose_cfg {
+    double max_reproj_px;     /* bundle reprojection RMS above this: rejected */
+    double min_ambiguity;     /* ratio second/first below this (one tag): ambiguous */
+    double prior_max_angle;   /* rad: a prior farther than this from both solutions does not resolve */
+} camera_pose_cfg_t;
+
+/* [camera] [sensor] [scene] [detector] [pose] of a camera config file.
+ * 0, or -1 with *err set (one line FILE:LINE: [group] key: ...). */
+int camera_config_load(hil_config_t *cfg, camera_intrinsics_t *K, camera_sensor_t *sensor, camera_scene_t *scene,
+                       camera_detector_cfg_t *det, camera_pose_cfg_t *pose, GError **err);
+/* [camera] alone (hil-tagpose --camera). */
+int camera_intrinsics_load(hil_config_t *cfg, camera_intrinsics_t *K, GError **err);
+/* A bundle file: [bundle] plate_w, plate_h; [tag0] .. [tag31] id, size, center.
+ * Rejects an empty bundle, a repeated id and tags that overlap (their white
+ * borders included) or leave the plate. */
+int camera_bundle_load(hil_config_t *cfg, camera_bundle_t *b, GError **err);
+/* Intrinsics sane (positive focal lengths, principal point inside the
+ * image, distortion monotonic over the image): 0, or -1 and *what says why. */
+int camera_intrinsics_check(const camera_intrinsics_t *K, const char **what);
+
+/* Corner j (0..3) of tag t in M, in AprilTag's and OpenCV IPPE_SQUARE's
+ * order: (-s/2, +s/2), (+s/2, +s/2), (+s/2, -s/2), (-s/2, -s/2) about the
+ * tag centre. */
+hil_vec3_t camera_tag_corner_M(const camera_tag_t *t, int j);
+/* Index of id in b, or -1. */
+int camera_bundle_find(const camera_bundle_t *b, int id);
+
+/* OpenCV's distortion model on normalised coordinates, and its inverse
+ * (fixed-point iteration; *resid is the re-distortion error, may be NULL). */
+void camera_distort_normalized(const camera_intrinsics_t *K, double x, double y, double *xd, double *yd);
+void camera_undistort_normalized(const camera_intrinsics_t *K, double xd, double yd, double *x, double *y,
+                                 double *resid);
+/* Project a point in C to distorted pixels; 0, or -1 behind the camera. */
+int camera_project(const camera_intrinsics_t *K, hil_vec3_t X_C, double *u, double *v);
+
+/* ---- renderer back ends: an ideal pinhole image of the mockup ----------- */
+
+/* A back end renders the scene seen by an undistorted pinhole camera with
+ * intrinsics *P (set up by camera_distort_create()) into a grey image of
+ * P->width x P->height. */
+typedef struct camera_backend camera_backend_t;
+typedef struct camera_backend_ops {
+    const char *name;
+    /* T_CM: bundle M in camera C. 0 or -1. */
+    int (*render)(camera_backend_t *be, hil_xform_t T_CM, uint8_t *out);
+    void (*destroy)(camera_backend_t *be);
+} camera_backend_ops_t;
+struct camera_backend {
+    const camera_backend_ops_t *ops;
+};
+
+/* The OSMesa (llvmpipe) back end. NULL with *err set when OSMesa cannot
+ * make a context. The caller must call camera_backend_destroy(). One per
+ * thread (an OSMesa context is current per thread). */
+camera_backend_t *camera_backend_osmesa_create(const camera_intrinsics_t *P, const camera_bundle_t *b,
+                                               const camera_scene_t *scene, GError **err);
+static inline int camera_backend_render(camera_backend_t *be, hil_xform_t T_CM, uint8_t *out)
+{
+    return be->ops->render(be, T_CM, out);
+}
+static inline void camera_backend_destroy(camera_backend_t *be)
+{
+    if (be)
+        be->ops->destroy(be);
+}
+
+/* ---- distortion: pinhole render -> the camera's distorted image --------- */
+
+typedef struct camera_distort camera_distort_t;
+/* Precompute the map for K; *P receives the pinhole canvas (same focal
+ * lengths, large enough for the whole distorted field of view) that the
+ * back end must render. The caller must call camera_distort_destroy(). */
+camera_distort_t *camera_distort_create(const camera_intrinsics_t *K, camera_intrinsics_t *P);
+void camera_distort_destroy(camera_distort_t *d);
+/* Bilinear resampling of the pinhole image into the K image. */
+void camera_distort_apply(const camera_distort_t *d, const uint8_t *pinhole, uint8_t *out);
+
+/* ---- the whole image chain: back end + distortion ---------------------- */
+
+/* The OSMesa back end rendering the pinhole canvas, then the distortion
+ * map: noise-free images of the camera K. NULL with *err set. The caller
+ * must call camera_sim_destroy(). */
+typedef struct camera_sim camera_sim_t;
+camera_sim_t *camera_sim_create(const camera_intrinsics_t *K, const camera_bundle_t *b, const camera_scene_t *scene,
+                                GError **err);
+void camera_sim_destroy(camera_sim_t *s);
+/* The two stages apart (for timing): render the canvas, then distort into
+ * out (K->width x K->height). camera_sim_image() does both. 0 or -1. */
+int camera_sim_render(camera_sim_t *s, hil_xform_t T_CM);
+void camera_sim_distort(camera_sim_t *s, uint8_t *out);
+int camera_sim_image(camera_sim_t *s, hil_xform_t T_CM, uint8_t *out);
+
+/* ---- sensor noise ---------------------------------------------------------- */
+
+/* Shot + read noise on a K-sized image in place, quantised, from rng. */
+void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_t *rng);
+
+/* ---- detection (AprilTag 3.3, tag36h11) ------------------------------------ */
+
+typedef struct camera_detection {
+    int id;
+    int hamming;
+    double margin;      /* AprilTag decision margin */
+    double c[4][2];     /* px, corners in OpenCV's convention, order of camera_tag_corner_M() */
+    double u[4][2];     /* px, the same undistorted (ideal pinhole, same fx fy cx cy): camera_undistort_detections() */
+} camera_detection_t;
+
+typedef struct camera_detector camera_detector_t;
+camera_detector_t *camera_detector_create(const camera_detector_cfg_t *cfg);
+void camera_detector_destroy(camera_detector_t *d);
+/* Detect in img; up to max into out. Returns the number kept; *dropped (may
+ * be NULL) counts those dropped by the hamming/margin gates. */
+int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int height, int stride,
+                  camera_detection_t *out, int max, int *dropped);
+
+/* Sub-pixel corner refinement in the distorted image: each tag edge is
+ * re-located along its normal at many points (the crossing of the local
+ * mid-grey level, on the bilinearly interpolated image), a straight line
+ * is fitted to them in undistorted coordinates, and the corners become
+ * the lines' intersections, mapped back to distorted pixels. A corner that
+ * would move by more than max_shift px keeps its AprilTag value. */
+void camera_refine_corners(const camera_intrinsics_t *K, const uint8_t *img, int stride, camera_detection_t *det,
+                           int n_det, double max_shift);
+
+/* AprilTag 3.3 returns corners with pixel centres at +0.5: the correction
+ * to OpenCV's convention (docs/CAMERA.md, tests/test_camera.c proves it). */
+#define CAMERA_APRILTAG_CORNER_OFFSET 0.5
+
+/* ---- pose (OpenCV 4.6, camera/pose.cpp) ------------------------------------ */
+
+/* Statuses (= camera_pose_t.STATUS_*). */
+enum {
+    CAMERA_OK = 0,
+    CAMERA_NO_DETECTION = 1, /* lost: no tag of the bundle in view */
+    CAMERA_AMBIGUOUS = 2,
+    CAMERA_REJECTED = 3,     /* a pose was found but fails the gates */
+    CAMERA_STALE_INPUT = 4,  /* hil-camera: no valid, recent RIG_STATE */
+};
+
+typedef struct camera_tag_pose {
+    int id;
+    hil_xform_t T_CT[2];   /* tag in C, the two IPPE_SQUARE solutions, best first */
+    double rms[2];         /* px, their reprojection RMS over the tag's corners */
+} camera_tag_pose_t;
+
+typedef struct camera_pose {
+    int status;
+    hil_xform_t T_CM;     /* bundle M in C */
+    double reproj_rms_px; /* over all corners of the bundle tags found */
+    double ambiguity;     /* second-best / best candidate RMS (>= 1) */
+    double cov[36];       /* 6x6 row-major of (phi_C rad, p_CM m): left rotation error in C, position */
+    int n_tags, n_corners;
+    int tag_ids[CAMERA_MAX_DETECTIONS];
+    int n_tag_poses;
+    camera_tag_pose_t tag_pose[CAMERA_MAX_DETECTIONS];
+} camera_pose_t;
+
+/* Fill det[i].u from det[i].c (OpenCV's cv::undistortPoints). */
+void camera_undistort_detections(const camera_intrinsics_t *K, camera_detection_t *det, int n_det);
+
+/* Estimate M in C from the detections, after camera_undistort_detections()
+ * (those not in the bundle are ignored). prior (may be NULL): a recent pose that resolves an ambiguous
+ * single tag by continuity. Fills *out; returns its status. */
+int camera_pose_estimate(const camera_intrinsics_t *K, const camera_bundle_t *b, const camera_pose_cfg_t *cfg,
+                         const camera_detection_t *det, int n_det, const hil_xform_t *prior, camera_pose_t *out);
+
+/* OpenCV's cv::projectPoints of n points X_M under T_CM with K's
+ * distortion, into uv[2n] (an independent check of camera_project()). */
+void camera_project_points_cv(const camera_intrinsics_t *K, hil_xform_t T_CM, const hil_vec3_t *X_M, int n,
+                              double *uv);
+
+/* ---- one measurement: detect, refine, undistort, pose -------------------- */
+
+typedef struct camera_measurer {
+    const camera_intrinsics_t *K;
+    const camera_bundle_t *bundle;
+    const camera_detector_cfg_t *det_cfg;
+    const camera_pose_cfg_t *pose_cfg;
+    camera_detector_t *det;
+} camera_measurer_t;
+
+/* All stages on a K-sized image. det (CAMERA_MAX_DETECTIONS long) receives
+ * the detections; *n_dropped (may be NULL) those dropped by the gates.
+ * Returns the status (out->status). */
+int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior,
+                   camera_detection_t *det, int *n_det, int *n_dropped, camera_pose_t *out);
+
+/* ---- images ---------------------------------------------------------------- */
+
+/* Write / read a grey image (PNG or JPEG by extension / content).
+ * camera_image_read allocates *img (g_free()). 0 or -1. */
+int camera_image_write(const char *path, const uint8_t *img, int width, int height);
+int camera_image_read(const char *path, uint8_t **img, int *width, int *height);
+
+#ifdef __cplusplus
+}
+#endif

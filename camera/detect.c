@@ -1,0 +1,68 @@
+/* AprilTag 3.3 detection of tag36h11 (camera.h). One detector per thread,
+ * nthreads = 1 (3.3.0 has a data race with more, and on 2 cores they gave
+ * nothing: docs/CAMERA.md). */
+#include <apriltag/apriltag.h>
+#include <apriltag/tag36h11.h>
+#include <stdlib.h>
+
+#include "camera/camera.h"
+
+struct camera_detector {
+    apriltag_detector_t *td;
+    apriltag_family_t *tf;
+    camera_detector_cfg_t cfg;
+};
+
+camera_detector_t *camera_detector_create(const camera_detector_cfg_t *cfg)
+{
+    camera_detector_t *d = calloc(1, sizeof *d);
+    d->cfg = *cfg;
+    d->tf = tag36h11_create();
+    d->td = apriltag_detector_create();
+    apriltag_detector_add_family_bits(d->td, d->tf, cfg->max_hamming);
+    d->td->quad_decimate = (float)cfg->quad_decimate;
+    d->td->quad_sigma = (float)cfg->quad_sigma;
+    d->td->refine_edges = cfg->refine_edges != 0;
+    d->td->nthreads = 1;
+    return d;
+}
+
+void camera_detector_destroy(camera_detector_t *d)
+{
+    if (!d)
+        return;
+    apriltag_detector_destroy(d->td);
+    tag36h11_destroy(d->tf);
+    free(d);
+}
+
+int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int height, int stride,
+                  camera_detection_t *out, int max, int *dropped)
+{
+    /* AprilTag does not write to the image; its struct is not const. */
+    image_u8_t im = {.width = width, .height = height, .stride = stride, .buf = (uint8_t *)(uintptr_t)img};
+    zarray_t *dets = apriltag_detector_detect(d->td, &im);
+    int n = 0, drop = 0;
+    for (int i = 0; i < zarray_size(dets); i++) {
+        apriltag_detection_t *a;
+        zarray_get(dets, i, &a);
+        if (a->hamming > d->cfg.max_hamming || a->decision_margin < d->cfg.min_margin || n >= max) {
+            drop++;
+            continue;
+        }
+        camera_detection_t *o = &out[n++];
+        o->id = a->id;
+        o->hamming = a->hamming;
+        o->margin = a->decision_margin;
+        for (int j = 0; j < 4; j++) {
+            o->c[j][0] = a->p[j][0] - CAMERA_APRILTAG_CORNER_OFFSET;
+            o->c[j][1] = a->p[j][1] - CAMERA_APRILTAG_CORNER_OFFSET;
+            o->u[j][0] = o->c[j][0];
+            o->u[j][1] = o->c[j][1];
+        }
+    }
+    apriltag_detections_destroy(dets);
+    if (dropped)
+        *dropped = drop;
+    return n;
+}

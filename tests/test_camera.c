@@ -1,0 +1,508 @@
+/* Camera core (camera/camera.h), no LCM:
+ *  - the distortion model against OpenCV (cv::projectPoints and
+ *    cv::undistortPoints), over seeded random points;
+ *  - projection consistency: on noise-free renders over the envelope the
+ *    detected corners match cv::projectPoints of the same 3-D corners to
+ *    <= 0.1 px RMS, and AprilTag's raw corners after the 0.5 px correction
+ *    have no offset left (proving the correction);
+ *  - the accuracy table with noise and distortion (docs/CAMERA.md): bounds
+ *    asserted; the table printed, and written to $HIL_CAMERA_TABLE if set;
+ *  - loss handling: the bundle leaves the view and comes back;
+ *  - sensor noise statistics and seeding; config errors are one line. */
+#include <check.h>
+#include <unistd.h>
+#include <glib/gstdio.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "camera/camera.h"
+#include "tests/testrand.h"
+
+typedef struct rig {
+    camera_intrinsics_t K;
+    camera_sensor_t sensor;
+    camera_scene_t scene;
+    camera_detector_cfg_t det_cfg;
+    camera_pose_cfg_t pose_cfg;
+    camera_bundle_t bundle;
+    camera_sim_t *sim;
+    camera_measurer_t m;
+    uint8_t *img;
+} rig_t;
+
+static const char *root(void)
+{
+    const char *r = getenv("HIL_ROOT");
+    return r && *r ? r : ".";
+}
+
+static void rig_open(rig_t *r, int with_sim)
+{
+    memset(r, 0, sizeof *r);
+    GError *err = NULL;
+    char *p = g_build_filename(root(), "config/camera/camera.ini", NULL);
+    hil_config_t *c = hil_config_load(p, &err);
+    ck_assert_msg(c != NULL, "%s", err ? err->message : "");
+    ck_assert_int_eq(camera_config_load(c, &r->K, &r->sensor, &r->scene, &r->det_cfg, &r->pose_cfg, &err), 0);
+    ck_assert_int_eq(hil_config_finish(c, &err), 0);
+    hil_config_destroy(c);
+    g_free(p);
+    p = g_build_filename(root(), "config/camera/bundle.ini", NULL);
+    c = hil_config_load(p, &err);
+    ck_assert_ptr_nonnull(c);
+    ck_assert_int_eq(camera_bundle_load(c, &r->bundle, &err), 0);
+    ck_assert_int_eq(hil_config_finish(c, &err), 0);
+    hil_config_destroy(c);
+    g_free(p);
+    if (with_sim) {
+        r->sim = camera_sim_create(&r->K, &r->bundle, &r->scene, &err);
+        ck_assert_msg(r->sim != NULL, "%s", err ? err->message : "");
+        r->img = malloc((size_t)r->K.width * (size_t)r->K.height);
+        r->m = (camera_measurer_t){&r->K, &r->bundle, &r->det_cfg, &r->pose_cfg, camera_detector_create(&r->det_cfg)};
+    }
+}
+
+static void rig_close(rig_t *r)
+{
+    camera_sim_destroy(r->sim);
+    camera_detector_destroy(r->m.det);
+    free(r->img);
+}
+
+/* Camera at distance d from M's origin, view angle a (rad) off the tag
+ * normal about an in-plane axis at azimuth phi, rolled by roll, aimed at
+ * M's origin shifted by (ox, oy) in M. Returns T_CM. */
+static hil_xform_t view(double d, double a, double phi, double roll, double ox, double oy)
+{
+    hil_mat3_t Ra = hil_quat_to_mat3(hil_quat_exp(hil_v3(a * cos(phi), a * sin(phi), 0)));
+    hil_mat3_t R_MC = hil_m3_mul(Ra, hil_quat_to_mat3(hil_quat_exp(hil_v3(0, 0, roll))));
+    hil_vec3_t aim = hil_v3(ox, oy, 0);
+    hil_vec3_t c_M = hil_v3_add(aim, hil_m3_mul_v(R_MC, hil_v3(0, 0, -d)));
+    return hil_xform_inverse(hil_xform(R_MC, c_M));
+}
+
+/* Rotation error vector (rad, in C) and position error (m) of est. */
+static void pose_error(hil_xform_t est, hil_xform_t truth, hil_vec3_t *phi, hil_vec3_t *dp)
+{
+    *phi = hil_quat_log(hil_mat3_to_quat(hil_m3_mul(est.R, hil_m3_transpose(truth.R))));
+    *dp = hil_v3_sub(est.p, truth.p);
+}
+
+START_TEST(test_distortion_matches_opencv)
+{
+    rig_t r;
+    rig_open(&r, 0);
+    rng_seed(12);
+    double worst_proj = 0, worst_undist = 0, worst_round = 0;
+    for (int k = 0; k < 500; k++) {
+        hil_vec3_t X = hil_v3(0.6 * rnd(), 0.45 * rnd(), 1.0);
+        double u, v, uv[2];
+        ck_assert_int_eq(camera_project(&r.K, X, &u, &v), 0);
+        camera_project_points_cv(&r.K, hil_xform_identity(), &X, 1, uv);
+        worst_proj = fmax(worst_proj, hypot(u - uv[0], v - uv[1]));
+        /* our Newton inverse vs cv::undistortPoints, and the round trip */
+        double x, y, resid;
+        camera_undistort_normalized(&r.K, (u - r.K.cx) / r.K.fx, (v - r.K.cy) / r.K.fy, &x, &y, &resid);
+        worst_round = fmax(worst_round, hypot(x - X.x, y - X.y));
+        camera_detection_t d = {0};
+        for (int j = 0; j < 4; j++) {
+            d.c[j][0] = u;
+            d.c[j][1] = v;
+        }
+        camera_undistort_detections(&r.K, &d, 1);
+        worst_undist = fmax(worst_undist, hypot(d.u[0][0] - (r.K.fx * x + r.K.cx), d.u[0][1] - (r.K.fy * y + r.K.cy)));
+    }
+    ck_assert_double_lt(worst_proj, 1e-9);
+    ck_assert_double_lt(worst_round, 1e-12);
+    ck_assert_double_lt(worst_undist, 1e-6);
+    /* distortion is on: the same points without it land elsewhere */
+    camera_intrinsics_t K0 = r.K;
+    K0.k1 = K0.k2 = K0.p1 = K0.p2 = 0;
+    double u0, v0, u1, v1;
+    camera_project(&K0, hil_v3(0.6, 0.45, 1), &u0, &v0);
+    camera_project(&r.K, hil_v3(0.6, 0.45, 1), &u1, &v1);
+    ck_assert_double_gt(hypot(u1 - u0, v1 - v0), 5.0);
+    rig_close(&r);
+}
+END_TEST
+
+/* Corner residuals of the detections against cv::projectPoints under T. */
+static void corner_stats(const rig_t *r, hil_xform_t T, const camera_detection_t *det, int n, double *sse,
+                         double *sum_dx, double *sum_dy, int *count)
+{
+    for (int i = 0; i < n; i++) {
+        int t = camera_bundle_find(&r->bundle, det[i].id);
+        ck_assert_int_ge(t, 0);
+        hil_vec3_t X[4];
+        for (int j = 0; j < 4; j++)
+            X[j] = camera_tag_corner_M(&r->bundle.tag[t], j);
+        double uv[8];
+        camera_project_points_cv(&r->K, T, X, 4, uv);
+        for (int j = 0; j < 4; j++) {
+            double dx = det[i].c[j][0] - uv[2 * j], dy = det[i].c[j][1] - uv[2 * j + 1];
+            *sse += dx * dx + dy * dy;
+            *sum_dx += dx;
+            *sum_dy += dy;
+            (*count)++;
+        }
+    }
+}
+
+START_TEST(test_projection_consistency)
+{
+    rig_t r;
+    rig_open(&r, 1);
+    rng_seed(7);
+    camera_detector_t *raw = camera_detector_create(&r.det_cfg);
+    double sse = 0, sx = 0, sy = 0, rsse = 0, rsx = 0, rsy = 0;
+    int cnt = 0, rcnt = 0, frames = 0;
+    const double dist[] = {0.2, 0.3, 0.5, 0.8, 1.1, 1.5};
+    for (int di = 0; di < 6; di++)
+        for (int k = 0; k < 4; k++) {
+            double a = (k / 3.0) * 40.0 * M_PI / 180;
+            hil_xform_t T = view(dist[di], a, M_PI * rnd(), 0.3 * rnd(), 0.01 * rnd(), 0.01 * rnd());
+            ck_assert_int_eq(camera_sim_image(r.sim, T, r.img), 0);
+            camera_detection_t det[CAMERA_MAX_DETECTIONS];
+            int n, dropped;
+            camera_pose_t pose;
+            camera_measure(&r.m, r.img, NULL, det, &n, &dropped, &pose);
+            ck_assert_int_ge(n, 3);
+            double s1 = 0, x1 = 0, y1 = 0;
+            int c1 = 0;
+            corner_stats(&r, T, det, n, &s1, &x1, &y1, &c1);
+            /* small tags far off at a slant are the worst case, under 0.2 px */
+            ck_assert_msg(sqrt(s1 / c1) <= 0.2, "d %.2f a %.0f deg: corner RMS %.3f px", dist[di], a * 180 / M_PI,
+                          sqrt(s1 / c1));
+            sse += s1;
+            sx += x1;
+            sy += y1;
+            cnt += c1;
+            /* AprilTag's own corners, corrected by CAMERA_APRILTAG_CORNER_OFFSET only */
+            n = camera_detect(raw, r.img, r.K.width, r.K.height, r.K.width, det, CAMERA_MAX_DETECTIONS, NULL);
+            corner_stats(&r, T, det, n, &rsse, &rsx, &rsy, &rcnt);
+            frames++;
+        }
+    double rms = sqrt(sse / cnt), raw_rms = sqrt(rsse / rcnt);
+    printf("projection consistency over %d frames: refined corners %.4f px RMS (mean %+.4f, %+.4f); "
+           "AprilTag corners -0.5: %.4f px RMS (mean %+.4f, %+.4f)\n",
+           frames, rms, sx / cnt, sy / cnt, raw_rms, rsx / rcnt, rsy / rcnt);
+    ck_assert_double_le(rms, 0.1);
+    /* Without the correction the raw mean would sit at +0.5 px in both axes. */
+    ck_assert_double_lt(fabs(rsx / rcnt), 0.1);
+    ck_assert_double_lt(fabs(rsy / rcnt), 0.1);
+    ck_assert_double_lt(raw_rms, 0.4);
+    camera_detector_destroy(raw);
+    rig_close(&r);
+}
+END_TEST
+
+typedef struct cell {
+    double max_dp, max_dphi;         /* m, rad: worst single-frame error */
+    double bias_p, bias_phi;         /* worst per-geometry mean error */
+    double spread_p, spread_phi;     /* RMS about the per-geometry means */
+    double range_scale;              /* mean (|p| - |p_true|) / |p_true| */
+    double rms_px;
+    int n_ok, n;
+} cell_t;
+
+START_TEST(test_accuracy_table)
+{
+    rig_t r;
+    rig_open(&r, 1);
+    ck_assert_int_eq(r.sensor.noise, 1);
+    rng_seed(2016);
+    hil_rand_t noise;
+    hil_rand_seed(&noise, 99, 12);
+    const double dist[] = {0.2, 0.3, 0.5, 0.8, 1.1, 1.5};
+    const double ang[] = {0, 10, 20, 30, 40};
+    enum { ND = 6, NA = 5, NG = 2, NS = 2 };
+    cell_t cells[ND][NA];
+    memset(cells, 0, sizeof cells);
+    for (int di = 0; di < ND; di++)
+        for (int ai = 0; ai < NA; ai++) {
+            cell_t *c = &cells[di][ai];
+            double ss_p = 0, ss_phi = 0, rs = 0, px = 0;
+            int nss = 0;
+            for (int g = 0; g < NG; g++) {
+                hil_xform_t T = view(dist[di], ang[ai] * M_PI / 180, M_PI * rnd(), 0.3 * rnd(), 0.01 * rnd(),
+                                     0.01 * rnd());
+                ck_assert_int_eq(camera_sim_render(r.sim, T), 0);
+                hil_vec3_t e_p[NS], e_phi[NS], m_p = hil_v3_zero(), m_phi = hil_v3_zero();
+                for (int s = 0; s < NS; s++) {
+                    camera_sim_distort(r.sim, r.img);
+                    camera_noise_apply(&r.sensor, r.img, r.K.width * r.K.height, &noise);
+                    camera_detection_t det[CAMERA_MAX_DETECTIONS];
+                    int n, dropped;
+                    camera_pose_t pose;
+                    int st = camera_measure(&r.m, r.img, NULL, det, &n, &dropped, &pose);
+                    c->n++;
+                    ck_assert_msg(st == CAMERA_OK, "d %.2f a %.0f: status %d (%d tags)", dist[di], ang[ai], st,
+                                  pose.n_tags);
+                    c->n_ok++;
+                    pose_error(pose.T_CM, T, &e_phi[s], &e_p[s]);
+                    m_p = hil_v3_add(m_p, hil_v3_scale(e_p[s], 1.0 / NS));
+                    m_phi = hil_v3_add(m_phi, hil_v3_scale(e_phi[s], 1.0 / NS));
+                    c->max_dp = fmax(c->max_dp, hil_v3_norm(e_p[s]));
+                    c->max_dphi = fmax(c->max_dphi, hil_v3_norm(e_phi[s]));
+                    rs += (hil_v3_norm(pose.T_CM.p) - hil_v3_norm(T.p)) / hil_v3_norm(T.p);
+                    px += pose.reproj_rms_px;
+                }
+                c->bias_p = fmax(c->bias_p, hil_v3_norm(m_p));
+                c->bias_phi = fmax(c->bias_phi, hil_v3_norm(m_phi));
+                for (int s = 0; s < NS; s++) {
+                    ss_p += pow(hil_v3_norm(hil_v3_sub(e_p[s], m_p)), 2);
+                    ss_phi += pow(hil_v3_norm(hil_v3_sub(e_phi[s], m_phi)), 2);
+                    nss++;
+                }
+            }
+            c->spread_p = sqrt(ss_p / (nss - NG));
+            c->spread_phi = sqrt(ss_phi / (nss - NG));
+            c->range_scale = rs / c->n;
+            c->rms_px = px / c->n;
+        }
+
+    GString *t = g_string_new("");
+    g_string_append_printf(t, "| distance m | view deg | max pos err mm | max att err deg | pos bias mm | pos spread mm "
+                              "| att bias deg | att spread deg | range scale %% | reproj px |\n");
+    g_string_append(t, "|---|---|---|---|---|---|---|---|---|---|\n");
+    for (int di = 0; di < ND; di++)
+        for (int ai = 0; ai < NA; ai++) {
+            const cell_t *c = &cells[di][ai];
+            g_string_append_printf(t, "| %.1f | %.0f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %+.3f | %.3f |\n",
+                                   dist[di], ang[ai], c->max_dp * 1e3, c->max_dphi * 180 / M_PI, c->bias_p * 1e3,
+                                   c->spread_p * 1e3, c->bias_phi * 180 / M_PI, c->spread_phi * 180 / M_PI,
+                                   c->range_scale * 100, c->rms_px);
+        }
+    printf("%s", t->str);
+    const char *out = getenv("HIL_CAMERA_TABLE");
+    if (out && *out)
+        g_file_set_contents(out, t->str, -1, NULL);
+    g_string_free(t, TRUE);
+
+    for (int di = 0; di < ND; di++)
+        for (int ai = 0; ai < NA; ai++) {
+            const cell_t *c = &cells[di][ai];
+            double lim_p = dist[di] <= 0.5 ? 0.3e-3 : 1e-3, lim_phi = (dist[di] <= 0.5 ? 0.1 : 1.0) * M_PI / 180;
+            ck_assert_msg(c->max_dp <= lim_p, "d %.1f a %.0f: position error %.3f mm", dist[di], ang[ai],
+                          c->max_dp * 1e3);
+            ck_assert_msg(c->max_dphi <= lim_phi, "d %.1f a %.0f: attitude error %.3f deg", dist[di], ang[ai],
+                          c->max_dphi * 180 / M_PI);
+        }
+    rig_close(&r);
+}
+END_TEST
+
+START_TEST(test_loss_and_recovery)
+{
+    rig_t r;
+    rig_open(&r, 1);
+    hil_rand_t noise;
+    hil_rand_seed(&noise, 5, 12);
+    /* Slide the bundle sideways out of the view at 0.5 m and back. */
+    int seen_lost = 0, ok_after = 0, ok_before = 0;
+    for (int k = 0; k <= 40; k++) {
+        double x = 0.6 * (k <= 20 ? k / 20.0 : (40 - k) / 20.0);
+        hil_xform_t T = hil_xform(hil_m3_identity(), hil_v3(x, 0.02, 0.5));
+        ck_assert_int_eq(camera_sim_image(r.sim, T, r.img), 0);
+        camera_noise_apply(&r.sensor, r.img, r.K.width * r.K.height, &noise);
+        camera_detection_t det[CAMERA_MAX_DETECTIONS];
+        int n, dropped;
+        camera_pose_t pose;
+        int st = camera_measure(&r.m, r.img, NULL, det, &n, &dropped, &pose);
+        if (x >= 0.55)
+            ck_assert_int_eq(st, CAMERA_NO_DETECTION);
+        if (st == CAMERA_NO_DETECTION) {
+            seen_lost = 1;
+            ck_assert_int_eq(pose.n_tags, 0);
+        }
+        if (st == CAMERA_OK) {
+            hil_vec3_t phi, dp;
+            pose_error(pose.T_CM, T, &phi, &dp);
+            /* no bogus pose: every OK one is within the paper's bound */
+            ck_assert_double_le(hil_v3_norm(dp), 1e-3);
+            ck_assert_double_le(hil_v3_norm(phi), M_PI / 180);
+            if (seen_lost)
+                ok_after++;
+            else
+                ok_before++;
+        }
+    }
+    ck_assert(seen_lost);
+    ck_assert_int_ge(ok_before, 5);
+    ck_assert_int_ge(ok_after, 5);
+    /* an empty (all background) image: lost */
+    memset(r.img, 60, (size_t)r.K.width * (size_t)r.K.height);
+    camera_detection_t det[CAMERA_MAX_DETECTIONS];
+    int n;
+    camera_pose_t pose;
+    ck_assert_int_eq(camera_measure(&r.m, r.img, NULL, det, &n, NULL, &pose), CAMERA_NO_DETECTION);
+    rig_close(&r);
+}
+END_TEST
+
+START_TEST(test_single_tag_ambiguity_and_continuity)
+{
+    rig_t s;
+    rig_open(&s, 0);
+    /* One small tag: IPPE_SQUARE gives two solutions. With the threshold
+     * above any ratio every view is ambiguous; a prior near the truth must
+     * pick the right solution, a prior far from both must not pick any. */
+    s.bundle = (camera_bundle_t){.n = 1, .tag = {{.id = 4, .size = 0.04, .x = 0, .y = 0}}, .plate_w = 0.1, .plate_h = 0.1};
+    s.pose_cfg.min_ambiguity = 1e4;
+    GError *err = NULL;
+    s.sim = camera_sim_create(&s.K, &s.bundle, &s.scene, &err);
+    ck_assert_ptr_nonnull(s.sim);
+    s.img = malloc((size_t)s.K.width * (size_t)s.K.height);
+    s.m = (camera_measurer_t){&s.K, &s.bundle, &s.det_cfg, &s.pose_cfg, camera_detector_create(&s.det_cfg)};
+    hil_rand_t noise;
+    hil_rand_seed(&noise, 3, 12);
+    rng_seed(44);
+    for (int k = 0; k < 6; k++) {
+        hil_xform_t T = view(0.6 + 0.15 * k, (10 + 5 * k) * M_PI / 180, M_PI * rnd(), 0, 0, 0);
+        ck_assert_int_eq(camera_sim_image(s.sim, T, s.img), 0);
+        camera_noise_apply(&s.sensor, s.img, s.K.width * s.K.height, &noise);
+        camera_detection_t det[CAMERA_MAX_DETECTIONS];
+        int n;
+        camera_pose_t pose;
+        ck_assert_int_eq(camera_measure(&s.m, s.img, NULL, det, &n, NULL, &pose), CAMERA_AMBIGUOUS);
+        ck_assert_int_eq(pose.n_tags, 1);
+        ck_assert_int_eq(pose.n_tag_poses, 1);
+        ck_assert_double_ge(pose.ambiguity, 1.0);
+        /* the two solutions differ: the flip about the line of sight */
+        ck_assert_double_gt(hil_v3_norm(hil_quat_log(hil_mat3_to_quat(
+                                hil_m3_mul(pose.tag_pose[0].T_CT[0].R, hil_m3_transpose(pose.tag_pose[0].T_CT[1].R))))),
+                            0.02);
+        hil_xform_t prior = T;
+        prior.R = hil_m3_mul(hil_quat_to_mat3(hil_quat_exp(hil_v3(0.01, -0.01, 0))), T.R);
+        ck_assert_int_eq(camera_measure(&s.m, s.img, &prior, det, &n, NULL, &pose), CAMERA_OK);
+        hil_vec3_t phi, dp;
+        pose_error(pose.T_CM, T, &phi, &dp);
+        ck_assert_double_lt(hil_v3_norm(phi), 2 * M_PI / 180);
+        hil_xform_t far = T;
+        far.R = hil_m3_mul(hil_quat_to_mat3(hil_quat_exp(hil_v3(0, 0, M_PI / 2))), T.R);
+        ck_assert_int_eq(camera_measure(&s.m, s.img, &far, det, &n, NULL, &pose), CAMERA_AMBIGUOUS);
+    }
+    rig_close(&s);
+}
+END_TEST
+
+START_TEST(test_noise_statistics_and_seed)
+{
+    rig_t r;
+    rig_open(&r, 0);
+    const int n = 200000;
+    uint8_t *a = malloc((size_t)n), *b = malloc((size_t)n);
+    const int level = 200;
+    hil_rand_t r1, r2;
+    hil_rand_seed(&r1, 1, 12);
+    hil_rand_seed(&r2, 1, 12);
+    memset(a, level, (size_t)n);
+    memset(b, level, (size_t)n);
+    camera_noise_apply(&r.sensor, a, n, &r1);
+    camera_noise_apply(&r.sensor, b, n, &r2);
+    ck_assert_int_eq(memcmp(a, b, (size_t)n), 0);
+    hil_rand_seed(&r2, 2, 12);
+    memset(b, level, (size_t)n);
+    camera_noise_apply(&r.sensor, b, n, &r2);
+    ck_assert_int_ne(memcmp(a, b, (size_t)n), 0);
+    double s = 0, ss = 0;
+    for (int k = 0; k < n; k++) {
+        s += a[k];
+        ss += (double)a[k] * a[k];
+    }
+    double mean = s / n, sd = sqrt(ss / n - mean * mean);
+    double e = level * r.sensor.full_well_e / 255.0;
+    double want = sqrt(e + r.sensor.read_noise_e * r.sensor.read_noise_e) * 255.0 / r.sensor.full_well_e;
+    want = sqrt(want * want + 1.0 / 12.0); /* + quantisation */
+    ck_assert_double_lt(fabs(mean - level), 0.05);
+    ck_assert_double_lt(fabs(sd / want - 1), 0.02);
+    free(a);
+    free(b);
+    rig_close(&r);
+}
+END_TEST
+
+/* Load text as a config of the given kind; returns the error message (g_free) or NULL. */
+static char *load_error(const char *text, int bundle)
+{
+    char *path = NULL;
+    int fd = g_file_open_tmp("camcfg-XXXXXX.ini", &path, NULL);
+    ck_assert_int_ge(fd, 0);
+    ck_assert(g_file_set_contents(path, text, -1, NULL));
+    close(fd);
+    GError *err = NULL;
+    hil_config_t *c = hil_config_load(path, &err);
+    ck_assert_ptr_nonnull(c);
+    int rc;
+    if (bundle) {
+        camera_bundle_t b;
+        rc = camera_bundle_load(c, &b, &err);
+    } else {
+        camera_intrinsics_t K;
+        rc = camera_intrinsics_load(c, &K, &err);
+    }
+    char *msg = rc ? g_strdup(err->message) : NULL;
+    g_clear_error(&err);
+    hil_config_destroy(c);
+    g_unlink(path);
+    g_free(path);
+    return msg;
+}
+
+START_TEST(test_config_errors_are_one_line)
+{
+    const char *good_cam = "[camera]\nwidth = 1280\nheight = 960\nfx = 1000\nfy = 1000\ncx = 639.5\ncy = 479.5\n"
+                           "k1 = -0.05\nk2 = 0.01\np1 = 0\np2 = 0\n";
+    char *m = load_error(good_cam, 0);
+    ck_assert_ptr_null(m);
+    const struct {
+        const char *text;
+        int bundle;
+        const char *want;
+    } bad[] = {
+        {"[camera]\nwidth = 1280\nheight = 960\nfx = -3\nfy = 1000\ncx = 639.5\ncy = 479.5\nk1 = 0\nk2 = 0\np1 = 0\np2 = 0\n",
+         0, ":4: [camera] fx:"},
+        {"[camera]\nwidth = 1280\nheight = 960\nfx = 1000\nfy = 1000\ncx = 2000\ncy = 479.5\nk1 = 0\nk2 = 0\np1 = 0\np2 = 0\n",
+         0, ":6: [camera] cx:"},
+        {"[camera]\nwidth = 1280\nheight = 960\nfx = 1000\nfy = 1000\ncx = 639.5\ncy = 479.5\nk1 = -0.9\nk2 = 0\np1 = 0\np2 = 0\n",
+         0, ":8: [camera] k1: expected distortion"},
+        {"[bundle]\nplate_w = 0.3\nplate_h = 0.3\n", 1, ":1: [tag0]: expected at least one tag"},
+        {"[bundle]\nplate_w = 0.3\nplate_h = 0.3\n[tag0]\nid = 1\nsize = 0.05\ncenter = 0; 0\n[tag1]\nid = 2\nsize = 0.05\n"
+         "center = 0.06; 0\n",
+         1, ":11: [tag1] center: expected a tag that does not overlap"},
+        {"[bundle]\nplate_w = 0.3\nplate_h = 0.3\n[tag0]\nid = 1\nsize = 0.05\ncenter = 0; 0\n[tag1]\nid = 1\nsize = 0.05\n"
+         "center = 0.1; 0\n",
+         1, ":9: [tag1] id: expected an id no other tag"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        m = load_error(bad[i].text, bad[i].bundle);
+        ck_assert_msg(m != NULL, "case %zu accepted", i);
+        ck_assert_msg(strstr(m, bad[i].want) != NULL, "case %zu: '%s' lacks '%s'", i, m, bad[i].want);
+        ck_assert_ptr_null(strchr(m, '\n'));
+        g_free(m);
+    }
+}
+END_TEST
+
+int main(void)
+{
+    setenv("LP_NUM_THREADS", "1", 0);
+    Suite *s = suite_create("camera");
+    TCase *tc = tcase_create("core");
+    tcase_set_timeout(tc, 600);
+    tcase_add_test(tc, test_distortion_matches_opencv);
+    tcase_add_test(tc, test_projection_consistency);
+    tcase_add_test(tc, test_accuracy_table);
+    tcase_add_test(tc, test_loss_and_recovery);
+    tcase_add_test(tc, test_single_tag_ambiguity_and_continuity);
+    tcase_add_test(tc, test_noise_statistics_and_seed);
+    tcase_add_test(tc, test_config_errors_are_one_line);
+    suite_add_tcase(s, tc);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed ? 1 : 0;
+}
