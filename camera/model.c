@@ -314,16 +314,55 @@ void camera_distort_apply(const camera_distort_t *d, const uint8_t *src, uint8_t
 
 /* ---- sensor noise -------------------------------------------------------------- */
 
+/* Standard normal quantiles at the centres of 4096 equal-probability bins
+ * (Acklam's rational approximation of the inverse normal CDF, relative
+ * error 1e-9), for drawing four deviates per 64-bit random number: the
+ * noise of a 1.2 Mpx frame costs a few ms instead of tens with Box-Muller.
+ * Binning the tails at 1/4096 caps |z| at 3.5, far beyond what 8-bit
+ * quantisation of a few-DN noise resolves. */
+#define NOISE_BINS 4096
+static double inv_norm(double p)
+{
+    static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
+                               1.383577518672690e+02, -3.066479806614716e+01, 2.506628277459239e+00};
+    static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
+                               6.680131188771972e+01, -1.328068155288572e+01};
+    static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
+                               -2.549732539343734e+00, 4.374664141464968e+00, 2.938163982698783e+00};
+    static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
+                               3.754408661907416e+00};
+    double q, r;
+    if (p < 0.02425) {
+        q = sqrt(-2 * log(p));
+        return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
+               ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
+    }
+    if (p > 1 - 0.02425)
+        return -inv_norm(1 - p);
+    q = p - 0.5;
+    r = q * q;
+    return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
+           (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1);
+}
+
 void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_t *rng)
 {
     if (!s->noise)
         return;
+    /* z[k]: the quantile of bin k; sig[v]: the noise in DN at level v */
+    float z[NOISE_BINS], sig[256];
+    for (int k = 0; k < NOISE_BINS; k++)
+        z[k] = (float)inv_norm((k + 0.5) / NOISE_BINS);
     const double e_per_dn = s->full_well_e / 255.0;
-    for (int k = 0; k < n; k++) {
-        double e = img[k] * e_per_dn;
-        double sigma = sqrt(e + s->read_noise_e * s->read_noise_e);
-        double dn = (e + sigma * hil_rand_normal(rng)) / e_per_dn;
-        long q = lround(dn);
-        img[k] = (uint8_t)(q < 0 ? 0 : q > 255 ? 255 : q);
+    for (int v = 0; v < 256; v++)
+        sig[v] = (float)(sqrt(v * e_per_dn + s->read_noise_e * s->read_noise_e) / e_per_dn);
+    for (int k = 0; k < n; k += 4) {
+        uint64_t r = hil_rand_u64(rng);
+        for (int j = 0; j < 4 && k + j < n; j++) {
+            uint8_t v = img[k + j];
+            float dn = (float)v + sig[v] * z[(r >> (16 * j)) & (NOISE_BINS - 1)];
+            long q = lrintf(dn);
+            img[k + j] = (uint8_t)(q < 0 ? 0 : q > 255 ? 255 : q);
+        }
     }
 }

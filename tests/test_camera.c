@@ -46,7 +46,7 @@ static void rig_open(rig_t *r, int with_sim)
     hil_config_t *c = hil_config_load(p, &err);
     ck_assert_msg(c != NULL, "%s", err ? err->message : "");
     ck_assert_int_eq(camera_config_load(c, &r->K, &r->sensor, &r->scene, &r->det_cfg, &r->pose_cfg, &err), 0);
-    ck_assert_int_eq(hil_config_finish(c, &err), 0);
+    /* no hil_config_finish(): [output] is hil-camera's (test_camera_proc loads it all) */
     hil_config_destroy(c);
     g_free(p);
     p = g_build_filename(root(), "config/camera/bundle.ini", NULL);

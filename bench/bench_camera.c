@@ -1,0 +1,195 @@
+/* Cost of the camera pipeline at the default 1280x960 (docs/CAMERA.md), by
+ * stage: render (OSMesa canvas), distort (image warp), noise, detect
+ * (AprilTag 3.3), refine (sub-pixel edges), undistort (corner points),
+ * pose (IPPE_SQUARE + LM + covariance). Median over frames at distances
+ * 0.3-0.8 m; wall time and the process's CPU time (llvmpipe renders in
+ * its own thread; the machine may be shared). Then detect at quad_decimate 2 for comparison, and the
+ * exposure-to-publication latency of hil-camera in real time (CAMERA_POSE
+ * latency_s, fed by hil-rigfeed) when $HIL_BIN holds them.
+ * Prints "name value" lines. Run from the repository root (make bench does). */
+#include <glib.h>
+#include <lcm/lcm.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "camera/camera.h"
+#include "hil/hil_camera_pose_t.h"
+
+#define NF 40
+
+static double now_s(clockid_t c)
+{
+    struct timespec ts;
+    clock_gettime(c, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int cmp(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double median(double *v, int n)
+{
+    qsort(v, (size_t)n, sizeof *v, cmp);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+enum { S_RENDER, S_DISTORT, S_NOISE, S_DETECT, S_REFINE, S_UNDIST, S_POSE, S_DETECT2, NS };
+static const char *kStage[NS] = {"render", "distort", "noise", "detect", "refine", "undistort", "pose", "detect_decimate2"};
+
+static void on_pose(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    GArray *lat = user;
+    hil_camera_pose_t m;
+    if (hil_camera_pose_t_decode(rbuf->data, 0, (int)rbuf->data_size, &m) < 0)
+        return;
+    if (m.status != HIL_CAMERA_POSE_T_STATUS_STALE_INPUT) {
+        double l = m.latency_s;
+        g_array_append_val(lat, l);
+    }
+    hil_camera_pose_t_decode_cleanup(&m);
+}
+
+static void bench_latency(void)
+{
+    const char *bin = getenv("HIL_BIN");
+    char *cam = g_build_filename(bin && *bin ? bin : "build/bin", "hil-camera", NULL);
+    char *feed = g_build_filename(bin && *bin ? bin : "build/bin", "hil-rigfeed", NULL);
+    if (!g_file_test(cam, G_FILE_TEST_IS_EXECUTABLE) || !g_file_test(feed, G_FILE_TEST_IS_EXECUTABLE)) {
+        printf("camera_latency skipped (no hil-camera or hil-rigfeed)\n");
+        g_free(cam);
+        g_free(feed);
+        return;
+    }
+    char url[128];
+    g_snprintf(url, sizeof url, "udpm://239.255.76.69:%d?ttl=0", 7600 + (int)(getpid() % 150));
+    char url_arg[160];
+    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
+    lcm_t *lcm = lcm_create(url);
+    GArray *lat = g_array_new(FALSE, FALSE, sizeof(double));
+    lcm_subscribe(lcm, "CAMERA_POSE", on_pose, lat);
+    lcm_handle_timeout(lcm, 0);
+    pid_t pf = fork();
+    if (pf == 0) {
+        execl(feed, feed, url_arg, "--approach=30", (char *)NULL);
+        _exit(127);
+    }
+    pid_t pc = fork();
+    if (pc == 0) {
+        execl(cam, cam, url_arg, (char *)NULL);
+        _exit(127);
+    }
+    double end = now_s(CLOCK_MONOTONIC) + 30;
+    while (lat->len < 20 && now_s(CLOCK_MONOTONIC) < end)
+        lcm_handle_timeout(lcm, 100);
+    kill(pc, SIGTERM);
+    kill(pf, SIGTERM);
+    waitpid(pc, NULL, 0);
+    waitpid(pf, NULL, 0);
+    if (lat->len > 0) {
+        double *v = (double *)(void *)lat->data;
+        int n = (int)lat->len;
+        double mx = 0;
+        for (int i = 0; i < n; i++)
+            mx = fmax(mx, v[i]);
+        printf("camera_latency_median_ms %.2f\ncamera_latency_max_ms %.2f\ncamera_latency_frames %d\n",
+               median(v, n) * 1e3, mx * 1e3, n);
+    } else {
+        printf("camera_latency failed (no CAMERA_POSE)\n");
+    }
+    g_array_free(lat, TRUE);
+    lcm_destroy(lcm);
+    g_free(cam);
+    g_free(feed);
+}
+
+int main(void)
+{
+    setenv("LP_NUM_THREADS", "1", 0);
+    GError *err = NULL;
+    camera_intrinsics_t K;
+    camera_sensor_t sensor;
+    camera_scene_t scene;
+    camera_detector_cfg_t dc;
+    camera_pose_cfg_t pc;
+    camera_bundle_t b;
+    hil_config_t *c = hil_config_load("config/camera/camera.ini", &err);
+    if (!c || camera_config_load(c, &K, &sensor, &scene, &dc, &pc, &err) != 0) {
+        fprintf(stderr, "bench_camera: %s\n", err->message);
+        return 1;
+    }
+    hil_config_destroy(c);
+    c = hil_config_load("config/camera/bundle.ini", &err);
+    if (!c || camera_bundle_load(c, &b, &err) != 0) {
+        fprintf(stderr, "bench_camera: %s\n", err->message);
+        return 1;
+    }
+    hil_config_destroy(c);
+    camera_sim_t *sim = camera_sim_create(&K, &b, &scene, &err);
+    if (!sim) {
+        fprintf(stderr, "bench_camera: %s\n", err->message);
+        return 1;
+    }
+    camera_detector_t *det = camera_detector_create(&dc);
+    camera_detector_cfg_t dc2 = dc;
+    dc2.quad_decimate = 2;
+    camera_detector_t *det2 = camera_detector_create(&dc2);
+    uint8_t *img = malloc((size_t)K.width * (size_t)K.height);
+    hil_rand_t rng;
+    hil_rand_seed(&rng, 1, 12);
+    static double wall[NS][NF], cpu[NS][NF];
+    int ok = 0;
+    for (int f = 0; f < NF; f++) {
+        double d = 0.3 + 0.5 * f / (NF - 1), a = 0.3 * sin(f);
+        hil_xform_t T = hil_xform(hil_quat_to_mat3(hil_quat_exp(hil_v3(0.2 * cos(f), a, 0.1))), hil_v3(0.01, 0.03, d));
+        double w0[NS + 1], c0[NS + 1];
+        camera_detection_t dets[CAMERA_MAX_DETECTIONS], dets2[CAMERA_MAX_DETECTIONS];
+        camera_pose_t pose;
+        int n = 0;
+        for (int s = 0; s <= NS; s++) {
+            w0[s] = now_s(CLOCK_MONOTONIC);
+            c0[s] = now_s(CLOCK_PROCESS_CPUTIME_ID);
+            switch (s) {
+            case S_RENDER: camera_sim_render(sim, T); break;
+            case S_DISTORT: camera_sim_distort(sim, img); break;
+            case S_NOISE: camera_noise_apply(&sensor, img, K.width * K.height, &rng); break;
+            case S_DETECT: n = camera_detect(det, img, K.width, K.height, K.width, dets, CAMERA_MAX_DETECTIONS, NULL); break;
+            case S_REFINE: camera_refine_corners(&K, img, K.width, dets, n, 1.5); break;
+            case S_UNDIST: camera_undistort_detections(&K, dets, n); break;
+            case S_POSE: ok += camera_pose_estimate(&K, &b, &pc, dets, n, NULL, &pose) == CAMERA_OK; break;
+            case S_DETECT2: camera_detect(det2, img, K.width, K.height, K.width, dets2, CAMERA_MAX_DETECTIONS, NULL); break;
+            default: break;
+            }
+        }
+        for (int s = 0; s < NS; s++) {
+            wall[s][f] = w0[s + 1] - w0[s];
+            cpu[s][f] = c0[s + 1] - c0[s];
+        }
+    }
+    printf("camera_frame_size %dx%d\ncamera_frames %d\ncamera_frames_ok %d\n", K.width, K.height, NF, ok);
+    double tot_w = 0, tot_c = 0;
+    for (int s = 0; s < NS; s++) {
+        double mw = median(wall[s], NF) * 1e3, mc = median(cpu[s], NF) * 1e3;
+        printf("camera_%s_ms %.2f\ncamera_%s_cpu_ms %.2f\n", kStage[s], mw, kStage[s], mc);
+        if (s != S_DETECT2) {
+            tot_w += mw;
+            tot_c += mc;
+        }
+    }
+    printf("camera_frame_ms %.2f\ncamera_frame_cpu_ms %.2f\ncamera_fps_one_core %.1f\n", tot_w, tot_c, 1e3 / tot_c);
+    free(img);
+    camera_detector_destroy(det);
+    camera_detector_destroy(det2);
+    camera_sim_destroy(sim);
+    bench_latency();
+    return 0;
+}
