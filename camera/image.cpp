@@ -23,8 +23,19 @@ extern "C" int camera_image_write(const char *path, const uint8_t *img, int widt
 
 extern "C" int camera_image_read(const char *path, uint8_t **img, int *width, int *height)
 {
+    // The file's bytes through imdecode: imread warns on stderr about a
+    // missing file, and the caller's one-line error should be the only one.
+    gchar *bytes = nullptr;
+    gsize len = 0;
+    if (!g_file_get_contents(path, &bytes, &len, nullptr) || len == 0) {
+        g_free(bytes);
+        return -1;
+    }
     try {
-        cv::Mat m = cv::imread(path, cv::IMREAD_GRAYSCALE);
+        cv::Mat buf(1, (int)len, CV_8UC1, bytes);
+        cv::Mat m = cv::imdecode(buf, cv::IMREAD_GRAYSCALE);
+        g_free(bytes);
+        bytes = nullptr;
         if (m.empty() || m.type() != CV_8UC1)
             return -1;
         *width = m.cols;
@@ -34,6 +45,7 @@ extern "C" int camera_image_read(const char *path, uint8_t **img, int *width, in
             std::memcpy(*img + (size_t)r * (size_t)m.cols, m.ptr(r), (size_t)m.cols);
         return 0;
     } catch (const cv::Exception &) {
+        g_free(bytes);
         return -1;
     }
 }

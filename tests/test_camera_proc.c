@@ -4,11 +4,15 @@
  *    (NO_DETECTION) with no pose, then OK; stamps at mid-exposure;
  *  - bad RIG_STATE (NaN, non-unit quaternion) counted by reason, and no
  *    RIG_STATE at all gives STALE_INPUT; SIGTERM ends it with 0;
- *  - a bad config is one line with file and line, exit 2; --help works. */
+ *  - a bad config is one line with file and line, exit 2; --help works;
+ *  - hil-tagpose on PNG and JPEG files finds the bundle and its pose
+ *    (rendered images: no real photograph of tag36h11 tags is available
+ *    on this machine, docs/CAMERA.md), and an unreadable image is exit 2. */
 #include "tests/testproc.h"
 
 #include <math.h>
 
+#include "camera/camera.h"
 #include "hil/hil_camera_pose_t.h"
 #include "hil/hil_heartbeat_t.h"
 #include "hil/hil_rig_state_t.h"
@@ -239,6 +243,75 @@ START_TEST(bad_config_is_one_line_and_help)
 }
 END_TEST
 
+START_TEST(tagpose_on_png_and_jpeg)
+{
+    setenv("LP_NUM_THREADS", "1", 0);
+    GError *err = NULL;
+    char *cam_ini = g_build_filename(tp_root(), "config/camera/camera.ini", NULL);
+    char *bun_ini = g_build_filename(tp_root(), "config/camera/bundle.ini", NULL);
+    hil_config_t *c = hil_config_load(cam_ini, &err);
+    camera_intrinsics_t K;
+    camera_sensor_t sensor;
+    camera_scene_t scene;
+    camera_detector_cfg_t dc;
+    camera_pose_cfg_t pc;
+    ck_assert_int_eq(camera_config_load(c, &K, &sensor, &scene, &dc, &pc, &err), 0);
+    hil_config_destroy(c);
+    c = hil_config_load(bun_ini, &err);
+    camera_bundle_t b;
+    ck_assert_int_eq(camera_bundle_load(c, &b, &err), 0);
+    hil_config_destroy(c);
+    camera_sim_t *sim = camera_sim_create(&K, &b, &scene, &err);
+    ck_assert_ptr_nonnull(sim);
+    uint8_t *img = malloc((size_t)K.width * (size_t)K.height);
+    hil_rand_t rng;
+    hil_rand_seed(&rng, 8, 1);
+    char *dir = tp_dir_new("hil-test-tagpose");
+    const char *ext[] = {"png", "jpg"};
+    for (int k = 0; k < 2; k++) {
+        hil_xform_t T = hil_xform(hil_quat_to_mat3(hil_quat_exp(hil_v3(0.1, -0.25 + 0.4 * k, 0.05))),
+                                  hil_v3(0.02 - 0.03 * k, -0.01, 0.45 + 0.2 * k));
+        ck_assert_int_eq(camera_sim_image(sim, T, img), 0);
+        camera_noise_apply(&sensor, img, K.width * K.height, &rng);
+        char *path = g_strdup_printf("%s/frame.%s", dir, ext[k]);
+        ck_assert_int_eq(camera_image_write(path, img, K.width, K.height), 0);
+        char cam_arg[600], bun_arg[600];
+        g_snprintf(cam_arg, sizeof cam_arg, "--camera=%s", cam_ini);
+        g_snprintf(bun_arg, sizeof bun_arg, "--bundle=%s", bun_ini);
+        pid_t p = tp_spawnl(dir, "tagpose", "hil-tagpose", path, cam_arg, bun_arg, "--json", NULL);
+        ck_assert_int_eq(tp_wait(p, 60000000, NULL), 0);
+        char *out = tp_read(dir, "tagpose", "out");
+        const char *bp = strstr(out, "\"bundle\": {\"status\": \"ok\", \"n_tags\": 5, \"pose\": {\"p\": [");
+        ck_assert_msg(bp != NULL, "%s: %s", ext[k], out);
+        double x, y, z;
+        ck_assert_int_eq(sscanf(strchr(bp, '[') + 1, "%lf, %lf, %lf", &x, &y, &z), 3);
+        double e = sqrt(pow(x - T.p.x, 2) + pow(y - T.p.y, 2) + pow(z - T.p.z, 2));
+        ck_assert_msg(e < 0.5e-3, "%s: bundle position error %.3f mm", ext[k], e * 1e3);
+        /* every tag's four corners are printed */
+        int n_corners = 0;
+        for (const char *q = out; (q = strstr(q, "\"corners\"")); q++)
+            n_corners++;
+        ck_assert_int_eq(n_corners, 5);
+        g_free(out);
+        g_free(path);
+    }
+    char *bad = g_strdup_printf("%s/bad.png", dir);
+    ck_assert(g_file_set_contents(bad, "not an image", -1, NULL));
+    pid_t p = tp_spawnl(dir, "bad", "hil-tagpose", bad, NULL);
+    ck_assert_int_eq(tp_wait(p, 20000000, NULL), 2);
+    char *e = tp_read(dir, "bad", "err");
+    ck_assert_ptr_nonnull(strstr(e, "cannot read the image"));
+    ck_assert_int_eq((int)(strchr(e, '\n') - e), (int)strlen(e) - 1);
+    g_free(e);
+    g_free(bad);
+    tp_dir_remove(dir);
+    free(img);
+    camera_sim_destroy(sim);
+    g_free(cam_ini);
+    g_free(bun_ini);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("camera_proc");
@@ -247,6 +320,7 @@ int main(void)
     tcase_add_test(tc, lockstep_repeats_and_loses_and_recovers);
     tcase_add_test(tc, bad_rig_state_counted_and_stale_input);
     tcase_add_test(tc, bad_config_is_one_line_and_help);
+    tcase_add_test(tc, tagpose_on_png_and_jpeg);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
