@@ -40,7 +40,11 @@ CXXFLAGS += -std=c++17 $(OPT) $(WARN) $(SANFLAGS) $(call pkg_cflags,$(PKGS_ALL))
 # lcm-gen output warns under strict flags: it gets its own, quieter ones.
 GENFLAGS := -std=c11 $(OPT) -w $(SANFLAGS) -include tools/lcmgen-calloc.h $(call pkg_cflags,lcm glib-2.0)
 LDFLAGS  += $(SANFLAGS)
-LIBS_ALL := $(call pkg_libs,$(PKGS_ALL)) -lm -lpthread
+# OpenCV: only the modules used (calib3d: PnP and undistortion in camera/;
+# imgcodecs, imgproc: PNG/JPEG and drawing in camera/ and tools/plot.cpp),
+# not the ~50 libraries `pkg-config --libs opencv4` names.
+OPENCV_LIBS := -lopencv_calib3d -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
+LIBS_ALL := $(call pkg_libs,$(filter-out opencv4,$(PKGS_ALL))) $(OPENCV_LIBS) -lm -lpthread
 
 # ---- generated LCM types ----------------------------------------------------
 # lcm-gen C per type, plus the node library's typed descriptors
