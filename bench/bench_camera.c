@@ -2,7 +2,7 @@
  * stage: render (OSMesa canvas), distort (image warp), noise, detect
  * (AprilTag 3.3), refine (sub-pixel edges), undistort (corner points),
  * pose (IPPE_SQUARE + LM + covariance). Median over frames at distances
- * 0.3-0.8 m; wall time and the process's CPU time (llvmpipe renders in
+ * 0.3-0.8 m; detection also at quad_decimate 1 and 3 (tags found counted); wall time and the process's CPU time (llvmpipe renders in
  * its own thread; the machine may be shared). Then detect at quad_decimate 2 for comparison, and the
  * exposure-to-publication latency of hil-camera in real time (CAMERA_POSE
  * latency_s, fed by hil-rigfeed) when $HIL_BIN holds them.
@@ -42,8 +42,8 @@ static double median(double *v, int n)
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-enum { S_RENDER, S_DISTORT, S_NOISE, S_DETECT, S_REFINE, S_UNDIST, S_POSE, S_DETECT2, NS };
-static const char *kStage[NS] = {"render", "distort", "noise", "detect", "refine", "undistort", "pose", "detect_decimate2"};
+enum { S_RENDER, S_DISTORT, S_NOISE, S_DETECT, S_REFINE, S_UNDIST, S_POSE, S_DETECT1, S_DETECT3, NS };
+static const char *kStage[NS] = {"render", "distort", "noise", "detect", "refine", "undistort", "pose", "detect_decimate1", "detect_decimate3"};
 
 static void on_pose(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
@@ -140,9 +140,11 @@ int main(void)
         return 1;
     }
     camera_detector_t *det = camera_detector_create(&dc);
-    camera_detector_cfg_t dc2 = dc;
-    dc2.quad_decimate = 2;
-    camera_detector_t *det2 = camera_detector_create(&dc2);
+    camera_detector_cfg_t dc1 = dc, dc3 = dc;
+    dc1.quad_decimate = 1;
+    dc3.quad_decimate = 3;
+    camera_detector_t *det1 = camera_detector_create(&dc1), *det3 = camera_detector_create(&dc3);
+    int found[3] = {0};
     uint8_t *img = malloc((size_t)K.width * (size_t)K.height);
     hil_rand_t rng;
     hil_rand_seed(&rng, 1, 12);
@@ -162,11 +164,19 @@ int main(void)
             case S_RENDER: camera_sim_render(sim, T); break;
             case S_DISTORT: camera_sim_distort(sim, img); break;
             case S_NOISE: camera_noise_apply(&sensor, img, K.width * K.height, &rng); break;
-            case S_DETECT: n = camera_detect(det, img, K.width, K.height, K.width, dets, CAMERA_MAX_DETECTIONS, NULL); break;
+            case S_DETECT:
+                n = camera_detect(det, img, K.width, K.height, K.width, dets, CAMERA_MAX_DETECTIONS, NULL);
+                found[1] += n;
+                break;
             case S_REFINE: camera_refine_corners(&K, img, K.width, dets, n, 1.5); break;
             case S_UNDIST: camera_undistort_detections(&K, dets, n); break;
             case S_POSE: ok += camera_pose_estimate(&K, &b, &pc, dets, n, NULL, &pose) == CAMERA_OK; break;
-            case S_DETECT2: camera_detect(det2, img, K.width, K.height, K.width, dets2, CAMERA_MAX_DETECTIONS, NULL); break;
+            case S_DETECT1:
+                found[0] += camera_detect(det1, img, K.width, K.height, K.width, dets2, CAMERA_MAX_DETECTIONS, NULL);
+                break;
+            case S_DETECT3:
+                found[2] += camera_detect(det3, img, K.width, K.height, K.width, dets2, CAMERA_MAX_DETECTIONS, NULL);
+                break;
             default: break;
             }
         }
@@ -175,20 +185,24 @@ int main(void)
             cpu[s][f] = c0[s + 1] - c0[s];
         }
     }
-    printf("camera_frame_size %dx%d\ncamera_frames %d\ncamera_frames_ok %d\n", K.width, K.height, NF, ok);
+    printf("camera_frame_size %dx%d\ncamera_frames %d\ncamera_frames_ok %d\ncamera_quad_decimate %.0f\n", K.width,
+           K.height, NF, ok, dc.quad_decimate);
     double tot_w = 0, tot_c = 0;
     for (int s = 0; s < NS; s++) {
         double mw = median(wall[s], NF) * 1e3, mc = median(cpu[s], NF) * 1e3;
         printf("camera_%s_ms %.2f\ncamera_%s_cpu_ms %.2f\n", kStage[s], mw, kStage[s], mc);
-        if (s != S_DETECT2) {
+        if (s < S_DETECT1) {
             tot_w += mw;
             tot_c += mc;
         }
     }
+    printf("camera_tags_found_decimate1 %d\ncamera_tags_found_decimate2 %d\ncamera_tags_found_decimate3 %d\n", found[0],
+           found[1], found[2]);
     printf("camera_frame_ms %.2f\ncamera_frame_cpu_ms %.2f\ncamera_fps_one_core %.1f\n", tot_w, tot_c, 1e3 / tot_c);
     free(img);
     camera_detector_destroy(det);
-    camera_detector_destroy(det2);
+    camera_detector_destroy(det1);
+    camera_detector_destroy(det3);
     camera_sim_destroy(sim);
     bench_latency();
     return 0;
