@@ -19,6 +19,7 @@
 #include <unistd.h>
 
 #include "camera/camera.h"
+#include "camera/lsan_mesa.h"
 #include "hil/hil_camera_pose_t.h"
 
 #define NF 40

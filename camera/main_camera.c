@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "camera/camera.h"
+#include "camera/lsan_mesa.h"
 #include "common/hil_cli.h"
 #include "common/hil_clock.h"
 #include "common/hil_config.h"

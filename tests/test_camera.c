@@ -18,6 +18,7 @@
 #include <string.h>
 
 #include "camera/camera.h"
+#include "camera/lsan_mesa.h"
 #include "tests/testrand.h"
 
 typedef struct rig {

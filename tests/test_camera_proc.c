@@ -13,6 +13,7 @@
 #include <math.h>
 
 #include "camera/camera.h"
+#include "camera/lsan_mesa.h"
 #include "hil/hil_camera_pose_t.h"
 #include "hil/hil_heartbeat_t.h"
 #include "hil/hil_rig_state_t.h"
