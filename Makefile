@@ -64,7 +64,9 @@ $(STAMP_C): $(LCM_SRC) tools/gen-msgtypes.sh
 	tools/gen-msgtypes.sh $(MSGTYPES_H) $(MSGTYPES_C) $(LCM_SRC)
 	@touch $@
 $(GEN_C) $(MSGTYPES_C) $(MSGTYPES_H): $(STAMP_C) ;
-$(BUILD)/gen/c/hil_msgtypes.o: $(MSGTYPES_C) common/hil_node.h
+# (and on the stamp: the descriptors hold sizeof of every type, which changes
+# when a type gains a field while hil_msgtypes.c itself stays the same)
+$(BUILD)/gen/c/hil_msgtypes.o: $(MSGTYPES_C) common/hil_node.h $(STAMP_C)
 	$(CC) $(GENFLAGS) -I. -I$(BUILD)/gen/c -c $< -o $@
 $(BUILD)/gen/c/%.o: $(BUILD)/gen/c/%.c tools/lcmgen-calloc.h
 	$(CC) $(GENFLAGS) -I$(BUILD)/gen/c -c $< -o $@
