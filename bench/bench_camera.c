@@ -2,7 +2,8 @@
  * stage: render (OSMesa canvas), distort (image warp), noise, detect
  * (AprilTag 3.3), refine (sub-pixel edges), undistort (corner points),
  * pose (IPPE_SQUARE + LM + covariance). Median over frames at distances
- * 0.3-0.8 m; detection also at quad_decimate 1 and 3 (tags found counted); wall time and the process's CPU time (llvmpipe renders in
+ * 0.3-0.8 m; detection also at quad_decimate 1 and 3 (tags found counted);
+ * detect..pose as hil-camera runs them, in the region of a prior pose; wall time and the process's CPU time (llvmpipe renders in
  * its own thread; the machine may be shared). Then detect at quad_decimate 2 for comparison, and the
  * exposure-to-publication latency of hil-camera in real time (CAMERA_POSE
  * latency_s, fed by hil-rigfeed) when $HIL_BIN holds them.
@@ -43,8 +44,9 @@ static double median(double *v, int n)
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-enum { S_RENDER, S_DISTORT, S_NOISE, S_DETECT, S_REFINE, S_UNDIST, S_POSE, S_DETECT1, S_DETECT3, NS };
-static const char *kStage[NS] = {"render", "distort", "noise", "detect", "refine", "undistort", "pose", "detect_decimate1", "detect_decimate3"};
+enum { S_RENDER, S_DISTORT, S_NOISE, S_DETECT, S_REFINE, S_UNDIST, S_POSE, S_DETECT1, S_DETECT3, S_MEAS_ROI, NS };
+static const char *kStage[NS] = {"render", "distort", "noise", "detect", "refine", "undistort", "pose", "detect_decimate1", "detect_decimate3",
+                                 "measure_roi"};
 
 static void on_pose(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
@@ -146,6 +148,7 @@ int main(void)
     dc3.quad_decimate = 3;
     camera_detector_t *det1 = camera_detector_create(&dc1), *det3 = camera_detector_create(&dc3);
     int found[3] = {0};
+    camera_measurer_t roi = {&K, &b, &dc, &pc, det, 1};
     uint8_t *img = malloc((size_t)K.width * (size_t)K.height);
     hil_rand_t rng;
     hil_rand_seed(&rng, 1, 12);
@@ -175,6 +178,13 @@ int main(void)
             case S_DETECT1:
                 found[0] += camera_detect(det1, img, K.width, K.height, K.width, dets2, CAMERA_MAX_DETECTIONS, NULL);
                 break;
+            case S_MEAS_ROI: {
+                /* hil-camera's path: detect..pose with the region from a prior */
+                int nr;
+                camera_pose_t pr;
+                camera_measure(&roi, img, &T, dets2, &nr, NULL, &pr);
+                break;
+            }
             case S_DETECT3:
                 found[2] += camera_detect(det3, img, K.width, K.height, K.width, dets2, CAMERA_MAX_DETECTIONS, NULL);
                 break;
@@ -200,6 +210,9 @@ int main(void)
     printf("camera_tags_found_decimate1 %d\ncamera_tags_found_decimate2 %d\ncamera_tags_found_decimate3 %d\n", found[0],
            found[1], found[2]);
     printf("camera_frame_ms %.2f\ncamera_frame_cpu_ms %.2f\ncamera_fps_one_core %.1f\n", tot_w, tot_c, 1e3 / tot_c);
+    double roi_c = median(cpu[S_RENDER], NF) + median(cpu[S_DISTORT], NF) + median(cpu[S_NOISE], NF) +
+                   median(cpu[S_MEAS_ROI], NF);
+    printf("camera_frame_roi_cpu_ms %.2f\ncamera_fps_roi_one_core %.1f\n", roi_c * 1e3, 1.0 / roi_c);
     free(img);
     camera_detector_destroy(det);
     camera_detector_destroy(det1);

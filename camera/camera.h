@@ -69,6 +69,7 @@ typedef struct camera_detector_cfg {
     int max_hamming;          /* detections with more corrected bits are dropped */
     double min_margin;        /* decision margin below this: dropped */
     int refine_corners;       /* camera_refine_corners() after detection */
+    int roi;                  /* hil-camera: detect first around the last pose (camera_measurer_t.roi) */
 } camera_detector_cfg_t;
 
 /* Pose gates. */
@@ -251,9 +252,13 @@ typedef struct camera_measurer {
     const camera_detector_cfg_t *det_cfg;
     const camera_pose_cfg_t *pose_cfg;
     camera_detector_t *det;
+    int roi; /* nonzero: with a prior, detect first in the region where it puts the bundle */
 } camera_measurer_t;
 
-/* All stages on a K-sized image. det (CAMERA_MAX_DETECTIONS long) receives
+/* All stages on a K-sized image. With m->roi and a prior, detection runs
+ * first on the bounding box of the bundle projected with the prior (grown
+ * by a quarter and 24 px), and again on the whole image unless that finds
+ * every tag of the bundle. det (CAMERA_MAX_DETECTIONS long) receives
  * the detections; *n_dropped (may be NULL) those dropped by the gates.
  * Returns the status (out->status). */
 int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior,

@@ -179,7 +179,8 @@ int main(int argc, char **argv)
         g_free(a);
         return 1;
     }
-    camera_measurer_t meas = {&a->K, &a->bundle, &a->det_cfg, &a->pose_cfg, camera_detector_create(&a->det_cfg)};
+    camera_measurer_t meas = {&a->K, &a->bundle, &a->det_cfg, &a->pose_cfg, camera_detector_create(&a->det_cfg),
+                             a->det_cfg.roi};
     uint8_t *img = g_malloc((size_t)a->K.width * (size_t)a->K.height);
     camera_detection_t *det = g_new0(camera_detection_t, CAMERA_MAX_DETECTIONS);
     camera_pose_t *pose = g_new0(camera_pose_t, 1);

@@ -1,14 +1,75 @@
 /* One measurement from one image (camera.h: camera_measure). */
+#include <math.h>
+
 #include "camera/camera.h"
 
 /* px: a refined corner farther than this from AprilTag's keeps AprilTag's */
 #define REFINE_MAX_SHIFT 1.5
 
+/* Bounding box [x0, x1) x [y0, y1) of the bundle (white borders included)
+ * under prior, grown; *in_view: tags whose corners all project inside
+ * (none: no region).
+ * 0, or -1 when the box is not worth it (behind the camera, most of the image). */
+static int roi_from_prior(const camera_measurer_t *m, const hil_xform_t *prior, int *x0, int *y0, int *x1, int *y1,
+                          int *in_view)
+{
+    const camera_intrinsics_t *K = m->K;
+    double umin = 1e9, umax = -1e9, vmin = 1e9, vmax = -1e9;
+    *in_view = 0;
+    for (int i = 0; i < m->bundle->n; i++) {
+        camera_tag_t t = m->bundle->tag[i];
+        int inside = 1;
+        for (int j = 0; j < 4; j++) {
+            t.size = m->bundle->tag[i].size * 10.0 / 8.0;
+            double u, v;
+            if (camera_project(K, hil_xform_apply(*prior, camera_tag_corner_M(&t, j)), &u, &v) != 0)
+                return -1;
+            umin = fmin(umin, u);
+            umax = fmax(umax, u);
+            vmin = fmin(vmin, v);
+            vmax = fmax(vmax, v);
+            inside = inside && u >= 0 && v >= 0 && u <= K->width - 1 && v <= K->height - 1;
+        }
+        *in_view += inside;
+    }
+    double gu = 0.125 * (umax - umin) + 24, gv = 0.125 * (vmax - vmin) + 24;
+    *x0 = (int)fmax(0, floor(umin - gu));
+    *y0 = (int)fmax(0, floor(vmin - gv));
+    *x1 = (int)fmin(K->width, ceil(umax + gu));
+    *y1 = (int)fmin(K->height, ceil(vmax + gv));
+    if (*x1 - *x0 < 32 || *y1 - *y0 < 32 || *in_view == 0)
+        return -1;
+    return (double)(*x1 - *x0) * (*y1 - *y0) < 0.6 * K->width * K->height ? 0 : -1;
+}
+
+static int bundle_tags(const camera_bundle_t *b, const camera_detection_t *det, int n)
+{
+    int k = 0;
+    for (int i = 0; i < n; i++)
+        k += camera_bundle_find(b, det[i].id) >= 0;
+    return k;
+}
+
 int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior,
                    camera_detection_t *det, int *n_det, int *n_dropped, camera_pose_t *out)
 {
     const camera_intrinsics_t *K = m->K;
-    int n = camera_detect(m->det, img, K->width, K->height, K->width, det, CAMERA_MAX_DETECTIONS, n_dropped);
+    int n = -1, x0, y0, x1, y1, in_view;
+    if (m->roi && prior && roi_from_prior(m, prior, &x0, &y0, &x1, &y1, &in_view) == 0) {
+        n = camera_detect(m->det, img + (size_t)y0 * (size_t)K->width + (size_t)x0, x1 - x0, y1 - y0, K->width, det,
+                          CAMERA_MAX_DETECTIONS, n_dropped);
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < 4; j++) {
+                det[i].c[j][0] += x0;
+                det[i].c[j][1] += y0;
+            }
+        /* only a complete bundle counts: a partial one may be a region that
+         * missed (the prior off, the bundle leaving the view) */
+        if (bundle_tags(m->bundle, det, n) < m->bundle->n)
+            n = -1;
+    }
+    if (n < 0)
+        n = camera_detect(m->det, img, K->width, K->height, K->width, det, CAMERA_MAX_DETECTIONS, n_dropped);
     if (m->det_cfg->refine_corners)
         camera_refine_corners(K, img, K->width, det, n, REFINE_MAX_SHIFT);
     camera_undistort_detections(K, det, n);

@@ -88,6 +88,7 @@ int camera_config_load(hil_config_t *cfg, camera_intrinsics_t *K, camera_sensor_
         hil_config_get_int_in(cfg, "detector", "max_hamming", 0, 2, &v, err) ||
         hil_config_get_double_in(cfg, "detector", "min_margin", 0, 1000, &det->min_margin, err) ||
         hil_config_get_bool(cfg, "detector", "refine_corners", &det->refine_corners, err) ||
+        hil_config_get_bool(cfg, "detector", "roi", &det->roi, err) ||
         hil_config_get_double_in(cfg, "pose", "max_reproj", 0.01, 100, &pose->max_reproj_px, err) ||
         hil_config_get_double_in(cfg, "pose", "min_ambiguity", 1, 100, &pose->min_ambiguity, err) ||
         hil_config_get_double_in(cfg, "pose", "prior_max_angle", 0, M_PI, &pose->prior_max_angle, err))

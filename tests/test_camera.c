@@ -61,7 +61,7 @@ static void rig_open(rig_t *r, int with_sim)
         r->sim = camera_sim_create(&r->K, &r->bundle, &r->scene, &err);
         ck_assert_msg(r->sim != NULL, "%s", err ? err->message : "");
         r->img = malloc((size_t)r->K.width * (size_t)r->K.height);
-        r->m = (camera_measurer_t){&r->K, &r->bundle, &r->det_cfg, &r->pose_cfg, camera_detector_create(&r->det_cfg)};
+        r->m = (camera_measurer_t){&r->K, &r->bundle, &r->det_cfg, &r->pose_cfg, camera_detector_create(&r->det_cfg), 0};
     }
 }
 
@@ -301,7 +301,11 @@ START_TEST(test_loss_and_recovery)
     rig_open(&r, 1);
     hil_rand_t noise;
     hil_rand_seed(&noise, 5, 12);
-    /* Slide the bundle sideways out of the view at 0.5 m and back. */
+    /* Slide the bundle sideways out of the view at 0.5 m and back, with
+     * the region of interest from the last OK pose, as hil-camera runs. */
+    r.m.roi = 1;
+    hil_xform_t last;
+    int have_last = 0;
     int seen_lost = 0, ok_after = 0, ok_before = 0;
     for (int k = 0; k <= 40; k++) {
         double x = 0.6 * (k <= 20 ? k / 20.0 : (40 - k) / 20.0);
@@ -311,7 +315,11 @@ START_TEST(test_loss_and_recovery)
         camera_detection_t det[CAMERA_MAX_DETECTIONS];
         int n, dropped;
         camera_pose_t pose;
-        int st = camera_measure(&r.m, r.img, NULL, det, &n, &dropped, &pose);
+        int st = camera_measure(&r.m, r.img, have_last ? &last : NULL, det, &n, &dropped, &pose);
+        if (st == CAMERA_OK) {
+            last = pose.T_CM;
+            have_last = 1;
+        }
         if (x >= 0.55)
             ck_assert_int_eq(st, CAMERA_NO_DETECTION);
         if (st == CAMERA_NO_DETECTION) {
@@ -356,7 +364,7 @@ START_TEST(test_single_tag_ambiguity_and_continuity)
     s.sim = camera_sim_create(&s.K, &s.bundle, &s.scene, &err);
     ck_assert_ptr_nonnull(s.sim);
     s.img = malloc((size_t)s.K.width * (size_t)s.K.height);
-    s.m = (camera_measurer_t){&s.K, &s.bundle, &s.det_cfg, &s.pose_cfg, camera_detector_create(&s.det_cfg)};
+    s.m = (camera_measurer_t){&s.K, &s.bundle, &s.det_cfg, &s.pose_cfg, camera_detector_create(&s.det_cfg), 0};
     hil_rand_t noise;
     hil_rand_seed(&noise, 3, 12);
     rng_seed(44);
@@ -487,6 +495,43 @@ START_TEST(test_config_errors_are_one_line)
 }
 END_TEST
 
+START_TEST(test_roi_matches_full_frame)
+{
+    rig_t r;
+    rig_open(&r, 1);
+    hil_rand_t noise;
+    hil_rand_seed(&noise, 21, 12);
+    rng_seed(77);
+    camera_measurer_t roi = r.m;
+    roi.roi = 1;
+    for (int k = 0; k < 8; k++) {
+        double d = 0.3 + 1.2 * k / 7.0;
+        hil_xform_t T = view(d, 0.5 * fabs(rnd()), M_PI * rnd(), 0.3 * rnd(), 0.02 * rnd(), 0.02 * rnd());
+        ck_assert_int_eq(camera_sim_image(r.sim, T, r.img), 0);
+        camera_noise_apply(&r.sensor, r.img, r.K.width * r.K.height, &noise);
+        /* a prior as old as a frame: 1 cm and 2 deg off */
+        hil_xform_t prior = T;
+        prior.p = hil_v3_add(T.p, hil_v3(0.01 * rnd(), 0.01 * rnd(), 0.01 * rnd()));
+        prior.R = hil_m3_mul(hil_quat_to_mat3(hil_quat_exp(hil_v3(0.035 * rnd(), 0.035 * rnd(), 0.035 * rnd()))), T.R);
+        camera_detection_t det[CAMERA_MAX_DETECTIONS];
+        int n1, n2;
+        camera_pose_t full, part;
+        ck_assert_int_eq(camera_measure(&r.m, r.img, &prior, det, &n1, NULL, &full), CAMERA_OK);
+        ck_assert_int_eq(camera_measure(&roi, r.img, &prior, det, &n2, NULL, &part), CAMERA_OK);
+        ck_assert_int_eq(part.n_tags, full.n_tags);
+        /* AprilTag seeds the refinement a little differently in the region: the
+         * same pose within the noise (spread 0.001-0.05 mm) */
+        ck_assert_double_lt(hil_v3_norm(hil_v3_sub(part.T_CM.p, full.T_CM.p)), 1e-4);
+        /* a prior far off: the region misses, the whole image is searched */
+        hil_xform_t off = T;
+        off.p = hil_v3_add(T.p, hil_v3(0.15, 0.1, 0));
+        ck_assert_int_eq(camera_measure(&roi, r.img, &off, det, &n2, NULL, &part), CAMERA_OK);
+        ck_assert_int_eq(part.n_tags, full.n_tags);
+    }
+    rig_close(&r);
+}
+END_TEST
+
 int main(void)
 {
     setenv("LP_NUM_THREADS", "1", 0);
@@ -497,6 +542,7 @@ int main(void)
     tcase_add_test(tc, test_projection_consistency);
     tcase_add_test(tc, test_accuracy_table);
     tcase_add_test(tc, test_loss_and_recovery);
+    tcase_add_test(tc, test_roi_matches_full_frame);
     tcase_add_test(tc, test_single_tag_ambiguity_and_continuity);
     tcase_add_test(tc, test_noise_statistics_and_seed);
     tcase_add_test(tc, test_config_errors_are_one_line);
