@@ -30,6 +30,7 @@
 #define PROG "hil-launch"
 #define TICK_MS 50
 #define RESTART_DELAY_US 500000
+#define LAUNCH_DONE_AFTER_S 0.1 /* lockstep: simulated time run on after the controller's verdict */
 #define CRASH_JUDGE_US 300000 /* lockstep: time for the clock's ABORT to be seen */
 
 typedef enum cstate { C_PENDING, C_RUNNING, C_EXITED, C_SKIPPED } cstate_t;
@@ -77,6 +78,10 @@ typedef struct launcher {
     int64_t t0_us; /* monotonic start of the run (first spawn) */
     launch_end_t end;
     char *end_detail;
+    /* lockstep --until done: the controller's verdict, acted on once the
+     * clock has moved on past it (so the recorder has its step's messages) */
+    launch_end_t pending;
+    double pending_sim_s;
     /* stopping */
     int stopping;
     launch_stopper_t stopper;
@@ -421,11 +426,15 @@ static hil_reject_t on_controller(const void *msg, int64_t recv_utime, void *use
     const hil_controller_status_t *s = msg;
     launcher_t *L = user;
     L->dP = sqrt(s->dP_I[0] * s->dP_I[0] + s->dP_I[1] * s->dP_I[1] + s->dP_I[2] * s->dP_I[2]);
-    if (L->o.until && !L->stopping) {
+    if (L->o.until && !L->stopping && L->pending == LAUNCH_END_NONE) {
         launch_end_t e = launch_until_done(s->mode);
-        if (e != LAUNCH_END_NONE)
+        if (e != LAUNCH_END_NONE && L->mode == HIL_SET_LOCKSTEP) {
+            L->pending = e;
+            L->pending_sim_s = (double)s->utime * 1e-6;
+        } else if (e != LAUNCH_END_NONE) {
             begin_stop(L, e, "the controller reported %s at t=%.3f s", e == LAUNCH_END_DONE ? "CAPTURED" : "ABORT",
                        (double)s->utime * 1e-6);
+        }
     }
     return HIL_ACCEPT;
 }
@@ -447,6 +456,11 @@ static hil_reject_t on_clock(const void *msg, int64_t recv_utime, void *user)
     int64_t now = mono_us();
     if (t > L->sim_s || !isfinite(L->sim_s))
         L->sim_s = t;
+    /* A tick LAUNCH_DONE_AFTER_S past the verdict: every message of the
+     * verdict's step has passed the recorder's fence by now. */
+    if (L->pending != LAUNCH_END_NONE && !L->stopping && t >= L->pending_sim_s + LAUNCH_DONE_AFTER_S)
+        begin_stop(L, L->pending, "the controller reported %s at t=%.3f s",
+                   L->pending == LAUNCH_END_DONE ? "CAPTURED" : "ABORT", L->pending_sim_s);
     if (!L->last_rtf_us) {
         L->last_rtf_us = now;
         L->last_sim_s = L->sim_s;
@@ -603,7 +617,10 @@ static gboolean on_tick(gpointer user)
                 begin_stop(L, LAUNCH_END_CRASHED, "the clock %s", how);
             g_free(how);
         } else if (L->clock_ended_at && clock_ok && (at_end || now - L->clock_ended_at > CRASH_JUDGE_US)) {
-            if (at_end)
+            if (L->pending != LAUNCH_END_NONE) /* the verdict came in the run's last moments */
+                begin_stop(L, L->pending, "the controller reported %s at t=%.3f s",
+                           L->pending == LAUNCH_END_DONE ? "CAPTURED" : "ABORT", L->pending_sim_s);
+            else if (at_end)
                 begin_stop(L, L->o.until ? LAUNCH_END_TIMEOUT : LAUNCH_END_DURATION,
                            L->o.until ? "the duration (%s s) ran out before the controller's CAPTURED or ABORT"
                                       : "%s simulated s done",

@@ -165,32 +165,26 @@ static gboolean is_log(const char *path)
     return g_str_has_suffix(path, ".lcmlog");
 }
 
-/* The run's real-time factor, from a line "rtf = X" or "rtf: X" of the run
- * directory's manifest, if it has one. */
+/* The run's real-time factor: hil-clock's closing line in the run
+ * directory's logs/hil-clock.log ("... real-time factor X, ..."). NaN when
+ * absent (a real-time run, or a run without its clock's log). */
 static double run_rtf(const char *dir)
 {
-    const char *names[] = {"manifest.ini", "manifest.txt", "manifest"};
-    for (size_t i = 0; i < G_N_ELEMENTS(names); i++) {
-        char *p = g_build_filename(dir, names[i], NULL);
-        gchar *text = NULL;
-        double v = NAN;
-        if (g_file_get_contents(p, &text, NULL, NULL)) {
-            for (char *line = strtok(text, "\n"); line; line = strtok(NULL, "\n")) {
-                char *l = g_strstrip(line);
-                if (g_str_has_prefix(l, "rtf") && strchr("=: \t", l[3])) {
-                    char *e = NULL;
-                    double x = g_ascii_strtod(l + 3 + strspn(l + 3, "=: \t"), &e);
-                    if (e && e != l + 3)
-                        v = x;
-                }
-            }
+    char *p = g_build_filename(dir, "logs", "hil-clock.log", NULL);
+    gchar *text = NULL;
+    double v = NAN;
+    if (g_file_get_contents(p, &text, NULL, NULL)) {
+        const char *key = "real-time factor ";
+        for (const char *q = strstr(text, key); q; q = strstr(q + 1, key)) {
+            char *e = NULL;
+            double x = g_ascii_strtod(q + strlen(key), &e);
+            if (e && e != q + strlen(key) && isfinite(x))
+                v = x; /* the last one: the run's summary */
         }
-        g_free(text);
-        g_free(p);
-        if (isfinite(v))
-            return v;
     }
-    return NAN;
+    g_free(text);
+    g_free(p);
+    return v;
 }
 
 static csv_out_t *csv_for(GPtrArray *outs, const char *channel)

@@ -408,8 +408,9 @@ void report_add_estimate(report_t *r, const hil_mass_estimate_t *m)
 
 void report_add_rig_state(report_t *r, const hil_rig_state_t *m)
 {
-    double row[G_N_ELEMENTS(kRigCols)] = {rel_t(r, m->utime), m->track_err_m * 1e3, m->track_err_rad * kRad2Deg,
-                                          (double)m->state};
+    /* track_err_* are -1 while the rig has no truth to reproduce */
+    double row[G_N_ELEMENTS(kRigCols)] = {rel_t(r, m->utime), m->track_err_m >= 0 ? m->track_err_m * 1e3 : NAN,
+                                          m->track_err_rad >= 0 ? m->track_err_rad * kRad2Deg : NAN, (double)m->state};
     table_row(&r->rig, row);
     stamped_t s = {m->utime, xform_of(m->p_LC, m->q_LC), xform_of(m->p_LM, m->q_LM)};
     if (!r->rig_poses->len || m->utime > g_array_index(r->rig_poses, stamped_t, r->rig_poses->len - 1).utime)
