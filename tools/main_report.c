@@ -211,7 +211,7 @@ int main(int argc, char **argv)
     g_autofree char *out_dir = NULL;
     g_autofree char *scenario = NULL;
     g_autofree char *frames = NULL;
-    gboolean json = FALSE, no_figures = FALSE;
+    gboolean json = FALSE, no_figures = FALSE, brief = FALSE;
     g_autofree char *at = NULL;
     g_auto(GStrv) csv_channels = NULL;
     GOptionEntry entries[] = {
@@ -228,6 +228,8 @@ int main(int argc, char **argv)
          "directory's copy)",
          "FILE"},
         {"json", 'j', 0, G_OPTION_ARG_NONE, &json, "print the summary as JSON instead of text", NULL},
+        {"brief", 'b', 0, G_OPTION_ARG_NONE, &brief,
+         "print only the headline table of a capture run (the files written are the same)", NULL},
         {"csv", 'c', 0, G_OPTION_ARG_STRING_ARRAY, &csv_channels,
          "export CHANNEL (repeatable, or comma-separated) as DIR/CHANNEL.csv, one row per message, every field",
          "CHANNEL"},
@@ -414,6 +416,9 @@ int main(int argc, char **argv)
 
     if (json) {
         report_write_json(r, stdout);
+    } else if (brief) {
+        printf("run: %s\n", run_dir ? run_dir : log_path);
+        report_print_brief(r, stdout);
     } else {
         printf("log: %s (%" G_GINT64_FORMAT " events)\n", log_path, events);
         if (scenario)
@@ -445,6 +450,8 @@ int main(int argc, char **argv)
                 rc = EXIT_RUNTIME;
             else if (!json)
                 printf("figures: %d (PNG + PDF + CSV + gnuplot script each) in %s\n", n, out_dir);
+            if (!json && brief && n > 0)
+                printf("  Figure 7: %s/fig7_closed_loop.png\n  Figure 8: %s/fig8_estimation.png\n", out_dir, out_dir);
         }
     }
     report_destroy(r);

@@ -988,6 +988,43 @@ void report_print_summary(const report_t *r, FILE *out)
     g_ptr_array_free(names, TRUE);
 }
 
+void report_print_brief(const report_t *r, FILE *out)
+{
+    char buf[64];
+    fprintf(out, "  %-34s %s\n", "captured", r->captured ? "yes" : (r->aborted ? "no (controller ABORT)" : "no"));
+    if (isfinite(r->capture_time))
+        g_snprintf(buf, sizeof buf, "%.2f s", r->capture_time);
+    else
+        g_strlcpy(buf, "n/a", sizeof buf);
+    fprintf(out, "  %-34s %s\n", "time to capture", buf);
+    fprintf(out, "  %-34s %.3f mm\n", "final |Delta P| (truth)", report_final_dP(r) * 1e3);
+    fprintf(out, "  %-34s %.3f deg\n", "final |Delta Phi| (truth)", report_final_dPhi(r) * kRad2Deg);
+    if (r->scene.have_mass)
+        fprintf(out, "  %-34s m0 %.1f kg, b0 %.1f; %.1f; %.1f mm\n", "true carrier (scenario [truth])", r->scene.m0,
+                r->scene.b0_B[0] * 1e3, r->scene.b0_B[1] * 1e3, r->scene.b0_B[2] * 1e3);
+    for (int k = 0; k < N_METHODS; k++) {
+        const table_t *e = &r->est[k];
+        long n = table_rows(e);
+        if (!n)
+            continue;
+        g_snprintf(buf, sizeof buf, "estimate %s%s", method_name(k), k == r->method_in_use ? " (in use)" : "");
+        fprintf(out, "  %-34s dm0 %+.1f kg (sigma %.1f), db0 %+.1f; %+.1f; %+.1f mm (sigma %.1f; %.1f; %.1f), "
+                     "settled at %.1f s\n",
+                buf, table_at(e, n - 1, 1), table_at(e, n - 1, 5), table_at(e, n - 1, 2), table_at(e, n - 1, 3),
+                table_at(e, n - 1, 4), table_at(e, n - 1, 6), table_at(e, n - 1, 7), table_at(e, n - 1, 8),
+                settle_time(e));
+    }
+    fprintf(out, "  %-34s %.1f s\n", "simulated", sim_seconds(r));
+    if (isfinite(r->rtf))
+        fprintf(out, "  %-34s %.1f\n", "real-time factor", r->rtf);
+    fprintf(out, "  %-34s %" G_GINT64_FORMAT "\n", "rejects (all processes)", total_rejects(r));
+    fprintf(out, "  %-34s %ld%s%s\n", "rig faults", r->rig_faults, r->first_fault ? "  first: " : "",
+            r->first_fault ? r->first_fault : "");
+    if (r->damage_offset >= 0)
+        fprintf(out, "  %-34s at byte %" G_GINT64_FORMAT " (%s)\n", "LOG DAMAGED", r->damage_offset,
+                r->damage_reason ? r->damage_reason : "");
+}
+
 /* JSON numbers: non-finite values are null. */
 static void jnum(FILE *f, double v)
 {
