@@ -164,13 +164,13 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(ALL_LIBS)
 	$(CXX) $(LDFLAGS) $< $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
-.PHONY: all check bench run soak check-distributed deps clean format java spy types-java types-python
+.PHONY: all check bench run checkout soak check-distributed deps clean format java spy types-java types-python
 .DEFAULT_GOAL := all
 
 # The entry points first make sure the Debian packages are there (installing
 # them when root), then run themselves again, so that the pkg-config flags are
 # read after the install and nothing compiles before it.
-ENTRY_GOALS := all check bench run soak check-distributed
+ENTRY_GOALS := all check bench run checkout soak check-distributed
 ifneq ($(HIL_DEPS_CHECKED),1)
 $(ENTRY_GOALS):
 	@tools/deps.sh ensure
@@ -188,8 +188,14 @@ check: all $(TESTS)
 bench: all $(BENCHES)
 	@set -e; for b in $(BENCHES); do echo "== $$b"; HIL_BIN=$(BUILD)/bin HIL_ROOT=$(CURDIR) $$b; done
 
+# The capture run of SCENARIO (default config/scenario/paper.ini) in lockstep,
+# or in real time with REALTIME=1; `make checkout`: the plant side alone.
 run: all
-	@tools/run-default.sh $(BUILD)
+	@tools/run-default.sh $(BUILD) config/sets/capture.ini --until=done \
+	  $(if $(filter 1,$(REALTIME)),--realtime --timeout=600,--lockstep) $(if $(SCENARIO),--scenario=$(SCENARIO))
+
+checkout: all
+	@tools/run-default.sh $(BUILD) config/sets/plant-side.ini
 
 # Long lockstep run, memory and rejects checked (not part of check).
 soak: all

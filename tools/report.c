@@ -1007,7 +1007,7 @@ void report_print_brief(const report_t *r, FILE *out)
         long n = table_rows(e);
         if (!n)
             continue;
-        g_snprintf(buf, sizeof buf, "estimate %s%s", method_name(k), k == r->method_in_use ? " (in use)" : "");
+        g_snprintf(buf, sizeof buf, "estimate %s%s", method_name(k), k == r->method_in_use ? " (controller's method)" : "");
         fprintf(out, "  %-34s dm0 %+.1f kg (sigma %.1f), db0 %+.1f; %+.1f; %+.1f mm (sigma %.1f; %.1f; %.1f), "
                      "settled at %.1f s\n",
                 buf, table_at(e, n - 1, 1), table_at(e, n - 1, 5), table_at(e, n - 1, 2), table_at(e, n - 1, 3),

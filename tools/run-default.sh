@@ -1,45 +1,53 @@
 #!/usr/bin/env bash
-# make run: the main job.
+# make run: the main job, the paper's capture experiment on the emulated rig.
 #
-# Runs a process set with hil-launch (default: the plant-side checkout,
-# config/sets/plant-side.ini, until the capture set's processes exist), then
-# summarises the log with figures by hil-report.
+# Launches a process set with hil-launch (default: the full capture rig,
+# config/sets/capture.ini: plant, joints, gyro, rig, camera, controller,
+# recorder, in lockstep until the controller's CAPTURED or ABORT), then
+# prints the run's headline table and writes the figures with hil-report.
 #
 #   tools/run-default.sh BUILD_DIR [SET] [hil-launch options...]
+#   make run [SCENARIO=FILE] [REALTIME=1]      make checkout (plant side)
 #
 # Output: runs/<UTC time>-XXXX/ with run.lcmlog, manifest.ini, launch.log,
-# logs/<process>.log, config/ (the files used), summary.txt, *.png.
-# Exit status: hil-launch's (docs/OPERATIONS.md); Ctrl-C gives 130, and a
-# truncated run is never reported as done.
+# logs/<process>.log, config/ (the files used) and report/ (summary.txt,
+# summary.json, Figures 7 and 8 and the others as PNG + PDF + CSV + .gp).
+# Exit status: hil-launch's (docs/OPERATIONS.md: 0 captured or done, 3 abort,
+# 4 timeout, ...); Ctrl-C gives 130, and a truncated run is never reported
+# as done. The report is made whenever there is a log.
 set -euo pipefail
 build=${1:-build}
-set_file=${2:-config/sets/plant-side.ini}
+set_file=${2:-config/sets/capture.ini}
 shift $(($# > 2 ? 2 : $#))
 bin="$build/bin"
 here=$(cd "$(dirname "$0")/.." && pwd)
 cd "$here"
-
-case "$set_file" in
-*plant-side*) echo "run: the capture run (controller, camera, rig) is not built yet; running the plant-side checkout instead." ;;
-esac
 
 # A directory of its own even for two runs started in the same second.
 mkdir -p runs
 run=$(mktemp -d "runs/$(date -u +%Y%m%d-%H%M%S)-XXXX")
 
 # A lockstep step is a hand-over from process to process: on one CPU it
-# needs no cross-CPU wake-up and the set runs 2-3x faster (make bench:
+# needs no cross-CPU wake-up and the set runs faster (make bench:
 # plant_lockstep_rtf vs plant_lockstep_rtf_one_cpu). HIL_CPUS="" turns it off.
 cpus=${HIL_CPUS-0}
 pin=()
-[ -n "$cpus" ] && pin=(taskset -c "$cpus")
+[ -n "$cpus" ] && command -v taskset >/dev/null && pin=(taskset -c "$cpus")
 
 # --lcm-url auto: a port of its own, checked to be quiet before the start.
 rc=0
+trap 'echo "run: interrupted; the run in $run is truncated" >&2' INT TERM
 "${pin[@]}" "$bin/hil-launch" "$set_file" --run-dir="$run" --lcm-url=auto "$@" || rc=$?
-if [ "$rc" -ne 0 ]; then
-  echo "run: hil-launch ended with status $rc; see $run/launch.log and $run/logs/" >&2
+trap - INT TERM
+if [ ! -s "$run/run.lcmlog" ]; then
+  echo "run: hil-launch ended with status $rc and left no log; see $run/launch.log and $run/logs/" >&2
   exit "$rc"
 fi
-"$bin/hil-report" "$run/run.lcmlog" --out "$run" --scenario config/scenario/paper.ini
-echo "run: done: $run"
+echo
+echo "== run summary ($(basename "$set_file" .ini), hil-launch exit $rc)"
+rrc=0
+"$bin/hil-report" "$run" --brief || rrc=$?
+[ "$rrc" -eq 0 ] || echo "run: hil-report ended with status $rrc" >&2
+echo "run directory: $run (full summary: $run/report/summary.txt)"
+[ "$rc" -eq 0 ] || echo "run: hil-launch ended with status $rc (docs/OPERATIONS.md, 'Exit status')" >&2
+exit "$rc"
