@@ -164,13 +164,13 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(ALL_LIBS)
 	$(CXX) $(LDFLAGS) $< $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
-.PHONY: all check bench run checkout soak check-distributed deps clean format java spy types-java types-python
+.PHONY: all check bench run checkout results soak check-distributed deps clean format java spy types-java types-python
 .DEFAULT_GOAL := all
 
 # The entry points first make sure the Debian packages are there (installing
 # them when root), then run themselves again, so that the pkg-config flags are
 # read after the install and nothing compiles before it.
-ENTRY_GOALS := all check bench run checkout soak check-distributed
+ENTRY_GOALS := all check bench run checkout results soak check-distributed
 ifneq ($(HIL_DEPS_CHECKED),1)
 $(ENTRY_GOALS):
 	@tools/deps.sh ensure
@@ -196,6 +196,10 @@ run: all
 
 checkout: all
 	@tools/run-default.sh $(BUILD) config/sets/plant-side.ini
+
+# docs/RESULTS.md and docs/img/results/ from real runs (RESULTS_RUNS campaign runs).
+results: all
+	@tools/results.sh $(BUILD)
 
 # Long lockstep run, memory and rejects checked (not part of check).
 soak: all

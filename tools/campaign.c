@@ -65,7 +65,9 @@ campaign_t *campaign_load(const char *path, GError **err)
         hil_config_get_int_in(cfg, "campaign", "seed", 0, G_MAXINT64, &seed, err))
         goto fail;
     c->scenario = g_strdup(s);
-    c->set = g_strdup(set);
+    /* a bare name is a set of config/sets/ */
+    c->set = strchr(set, '/') || g_str_has_suffix(set, ".ini") ? g_strdup(set)
+                                                                : g_strdup_printf("config/sets/%s.ini", set);
     c->seed = (uint64_t)seed;
     /* times: up to CAMPAIGN_MAX_TIMES values, ';'-separated */
     const char *ts = NULL;

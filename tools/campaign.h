@@ -8,7 +8,7 @@
  * Campaign file (GKeyFile, config/campaign/NAME.ini):
  *   [campaign]
  *   scenario = config/scenario/paper.ini   base scenario
- *   set = capture                          process set (config/sets/NAME.ini)
+ *   set = capture                          process set: config/sets/capture.ini, or a path
  *   runs = 50
  *   parallel = 2                           runs at a time
  *   seed = 1
