@@ -1,0 +1,399 @@
+/* The hil-rig process (rig/rig_app.h). */
+#include "rig/rig_app.h"
+
+#include <lcm/eventlog.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "hil/hil_heartbeat_t.h"
+#include "hil/hil_plant_truth_t.h"
+#include "hil/hil_rig_fault_t.h"
+#include "hil/hil_rig_state_t.h"
+#include "hil/hil_robot_cmd_t.h"
+#include "hil/hil_robot_state_t.h"
+#include "rig/draw.h"
+
+typedef rig_app_t app_t;
+
+static void truth_from_msg(const hil_plant_truth_t *m, rig_truth_t *tr)
+{
+    tr->utime = m->utime;
+    tr->pe_I = hil_v3_load(m->pe_I);
+    tr->ve_I = hil_v3_load(m->ve_I);
+    tr->omegae_I = hil_v3_load(m->omegae_I);
+    tr->q_IE = hil_quat_load(m->q_IE);
+    tr->rt_I = hil_v3_load(m->rt_I);
+    tr->vt_I = hil_v3_load(m->vt_I);
+    tr->omegat_I = hil_v3_load(m->omegat_I);
+    tr->q_IT = hil_quat_load(m->q_IT);
+}
+
+hil_reject_t rig_app_check_truth(rig_truth_reject_t r)
+{
+    switch (r) {
+    case RIG_TRUTH_OK:
+        return HIL_ACCEPT;
+    case RIG_TRUTH_NONFINITE:
+        return HIL_REJECT_NONFINITE;
+    case RIG_TRUTH_REORDER:
+        return HIL_REJECT_REORDER;
+    default: /* non-unit quaternions, jumps (counted by the core under their own names too) */
+        return HIL_REJECT_RANGE;
+    }
+}
+
+hil_reject_t rig_app_check_reset(int32_t code)
+{
+    return code == HIL_RIG_FAULT_T_CODE_RESET ? HIL_ACCEPT : HIL_REJECT_RANGE;
+}
+
+hil_reject_t rig_app_on_truth(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)recv_utime;
+    app_t *a = user;
+    rig_truth_t tr;
+    truth_from_msg(msg, &tr);
+    return rig_app_check_truth(rig_set_truth(a->rig, &tr));
+}
+
+hil_reject_t rig_app_on_reset(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)recv_utime;
+    const hil_rig_fault_t *m = msg;
+    hil_reject_t r = rig_app_check_reset(m->code);
+    if (r == HIL_ACCEPT)
+        ((app_t *)user)->reset_requested = 1;
+    return r;
+}
+
+static void publish_cycle(hil_proc_t *p, int64_t now, int64_t seq, const rig_out_t *o, int latched_fault,
+                          int latched_robot)
+{
+    static const char *const cmd_ch[2] = {"ROBOT_A_CMD", "ROBOT_B_CMD"};
+    static const char *const st_ch[2] = {"ROBOT_A_STATE", "ROBOT_B_STATE"};
+    for (int r = 0; r < 2; r++) {
+        hil_robot_cmd_t c = {.utime = now, .seq = seq, .robot = (int8_t)r};
+        memcpy(c.q, o->q_cmd[r], sizeof c.q);
+        memcpy(c.qd, o->qd_cmd[r], sizeof c.qd);
+        HIL_PROC_PUBLISH(p, cmd_ch[r], hil_robot_cmd_t, &c);
+        hil_robot_state_t s = {.utime = now, .seq = seq, .robot = (int8_t)r};
+        memcpy(s.q, o->q[r], sizeof s.q);
+        memcpy(s.qd, o->qd[r], sizeof s.qd);
+        hil_v3_store(o->T_bF[r].p, s.p_flange);
+        hil_quat_store(hil_mat3_to_quat(o->T_bF[r].R), s.q_flange);
+        s.fault_flags = latched_fault > 0 && latched_fault < 31 && (latched_robot == r || latched_robot < 0)
+                            ? (int32_t)(1u << latched_fault)
+                            : 0;
+        HIL_PROC_PUBLISH(p, st_ch[r], hil_robot_state_t, &s);
+    }
+    hil_rig_state_t rs = {.utime = now, .seq = seq, .state = (int8_t)o->state};
+    hil_v3_store(o->T_LC.p, rs.p_LC);
+    hil_quat_store(hil_mat3_to_quat(o->T_LC.R), rs.q_LC);
+    hil_v3_store(o->T_LM.p, rs.p_LM);
+    hil_quat_store(hil_mat3_to_quat(o->T_LM.R), rs.q_LM);
+    rs.track_err_m = isfinite(o->track_err_m) ? o->track_err_m : -1.0;
+    rs.track_err_rad = isfinite(o->track_err_rad) ? o->track_err_rad : -1.0;
+    HIL_PROC_PUBLISH(p, "RIG_STATE", hil_rig_state_t, &rs);
+}
+
+static void publish_fault(hil_proc_t *p, int64_t now, int64_t *seq, int robot, int code, const char *text)
+{
+    hil_rig_fault_t f = {.utime = now, .seq = (*seq)++, .robot = (int8_t)robot, .code = code, .text = (char *)text};
+    HIL_PROC_PUBLISH(p, "RIG_FAULT", hil_rig_fault_t, &f);
+}
+
+static int parse_times(const char *s, double *out, int max)
+{
+    int n = 0;
+    gchar **parts = g_strsplit(s, ",", -1);
+    for (int i = 0; parts[i]; i++) {
+        char *end;
+        double v = g_ascii_strtod(parts[i], &end);
+        if (end == parts[i] || *end != '\0' || !isfinite(v) || v < 0.0 || n >= max || (n > 0 && v < out[n - 1])) {
+            n = -1;
+            break;
+        }
+        out[n++] = v;
+    }
+    g_strfreev(parts);
+    return n;
+}
+
+/* The options' checks, the config and the core, live and offline: 0 or an
+ * exit status with *err set. */
+static int setup(app_t *a, GError **err)
+{
+    if ((a->script && a->log_path) || (a->draw_path && !a->script && !a->log_path) ||
+        (a->script_s != 0.0 && !a->script) || !(a->script_s >= 0.0 && a->script_s <= 1e5)) {
+        g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE,
+                    "--draw and --script-seconds need --script or --log (one of them), seconds within 1e5");
+        return HIL_EXIT_USAGE;
+    }
+    const double def_times[3] = {0, 40, 80};
+    memcpy(a->times, def_times, sizeof def_times);
+    a->ntimes = 3;
+    if (a->draw_times && (a->ntimes = parse_times(a->draw_times, a->times, 8)) < 1) {
+        g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE,
+                    "--draw-times: expected up to 8 ascending times >= 0 s, got '%s'", a->draw_times);
+        return HIL_EXIT_USAGE;
+    }
+    if (rig_config_load(a->rig_path ? a->rig_path : "config/rig/rig.ini",
+                        a->robot_path ? a->robot_path : "config/rig/kr16.ini",
+                        a->frames_path ? a->frames_path : "config/frames.ini",
+                        a->scenario_path ? a->scenario_path : "config/scenario/paper.ini", &a->cfg, err) != 0)
+        return HIL_EXIT_USAGE;
+    a->rig = rig_create(&a->cfg);
+    if (!a->rig) {
+        g_set_error(err, HIL_CONFIG_ERROR, 0, "out of memory");
+        return HIL_EXIT_FAILURE;
+    }
+    a->cyc = llround(a->cfg.servo.cycle * 1e6);
+    return 0;
+}
+
+/* ---- live ------------------------------------------------------------------------ */
+
+int rig_app_configure(hil_proc_t *p, void *app, GError **err)
+{
+    app_t *a = app;
+    a->proc = p;
+    a->latched = RIG_FAULT_NONE;
+    a->latched_robot = -1;
+    return setup(a, err);
+}
+
+int64_t rig_app_step(hil_proc_t *p, void *app, int64_t wake)
+{
+    app_t *a = app;
+    const char *name = hil_proc_name(p);
+    hil_node_t *node = hil_proc_node(p);
+    if (!a->started) {
+        a->started = 1;
+        a->next = wake;
+    }
+    /* The cycle is computed for its grid time, not the (possibly late)
+     * wake-up time: the RSI cycle is nominal, and late wake-ups in real
+     * time catch up cycle by cycle instead of jerking the robots. */
+    const int64_t now = a->next;
+    if (a->reset_requested) {
+        a->reset_requested = 0;
+        if (rig_reset(a->rig) == 0) {
+            publish_fault(p, now, &a->fault_seq, -1, HIL_RIG_FAULT_T_CODE_RESET,
+                          "reset: latched fault cleared, aligning to the targets");
+            a->latched = RIG_FAULT_NONE;
+            a->latched_robot = -1;
+        } else {
+            fprintf(stderr, "%s: reset refused (no fault latched, or still braking)\n", name);
+        }
+    }
+    rig_out_t o;
+    rig_step(a->rig, now, &o);
+    if (o.fault != RIG_FAULT_NONE) {
+        a->latched = o.fault;
+        a->latched_robot = o.fault_robot;
+        fprintf(stderr, "%s: t=%.3f s fault %s: %s\n", name, (double)now * 1e-6, rig_fault_name(o.fault),
+                o.fault_text);
+        publish_fault(p, now, &a->fault_seq, o.fault_robot, o.fault, o.fault_text);
+    }
+    publish_cycle(p, now, a->seq++, &o, a->latched, a->latched_robot);
+    if (o.state == RIG_SUP_SAFE)
+        hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE, rig_fault_name(a->latched));
+    else
+        hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_RUNNING,
+                           o.state == RIG_SUP_IDLE ? "waiting for PLANT_TRUTH"
+                                                   : (o.state == RIG_SUP_ALIGNING ? "aligning" : NULL));
+    a->next += a->cyc;
+    if (hil_proc_cli(p)->clock == HIL_CLOCK_REALTIME && a->next < wake - 100 * a->cyc)
+        a->next = wake; /* far behind (suspended): skip; the supervisor will see the jump */
+    return a->next;
+}
+
+/* The margins and the truth rejects, on every end of a live run. */
+int rig_app_finish(hil_proc_t *p, void *app, int status)
+{
+    (void)p;
+    app_t *a = app;
+    rig_margins_print(a->rig, stdout);
+    for (int k = RIG_TRUTH_NONFINITE; k < RIG_TRUTH_NREJ; k++)
+        printf("rig_reject %s %lld\n", rig_truth_reject_name(k), (long long)rig_truth_rejects(a->rig, k));
+    return status;
+}
+
+void rig_app_destroy(void *app)
+{
+    app_t *a = app;
+    rig_destroy(a->rig);
+    a->rig = NULL;
+}
+
+/* ---- one-shot tools ------------------------------------------------------------ */
+
+static int send_reset(const char *name, const char *url)
+{
+    GError *err = NULL;
+    hil_node_t *node = hil_node_create(name, url, &err);
+    if (!node) {
+        fprintf(stderr, "%s: %s\n", name, err->message);
+        g_error_free(err);
+        return HIL_EXIT_FAILURE;
+    }
+    hil_rig_fault_t f = {.utime = hil_wall_utime(), .seq = 0, .robot = -1, .code = HIL_RIG_FAULT_T_CODE_RESET,
+                         .text = (char *)"operator reset"};
+    int rc = HIL_PUBLISH(node, "RIG_RESET", hil_rig_fault_t, &f);
+    hil_node_destroy(node);
+    if (rc != 0)
+        fprintf(stderr, "%s: publish failed\n", name);
+    return rc != 0 ? HIL_EXIT_FAILURE : HIL_EXIT_OK;
+}
+
+typedef struct offline {
+    rig_t *rig;
+    int64_t t, cyc, end;
+    double draw_at[8];
+    int ndraw, drawn;
+    rig_draw_frame_t frames[8];
+    int faults;
+} offline_t;
+
+static void offline_step_to(offline_t *o, int64_t until)
+{
+    while (o->t <= until) {
+        rig_out_t out;
+        rig_step(o->rig, o->t, &out);
+        if (out.fault != RIG_FAULT_NONE) {
+            printf("rig_fault t %.3f s %s: %s\n", (double)o->t * 1e-6, rig_fault_name(out.fault), out.fault_text);
+            o->faults++;
+        }
+        while (o->drawn < o->ndraw && (double)o->t * 1e-6 >= o->draw_at[o->drawn])
+            rig_draw_frame_fill(rig_config(o->rig), (double)o->t * 1e-6, (const double(*)[RIG_NJ])out.q,
+                                &o->frames[o->drawn++]);
+        o->t += o->cyc;
+    }
+}
+
+/* The PLANT_TRUTH of a log, by its own utime. 0, or -1 (unreadable). */
+static int offline_log(offline_t *o, const char *path, const char *name)
+{
+    struct stat sb;
+    if (stat(path, &sb) != 0) {
+        fprintf(stderr, "%s: %s: cannot read the log\n", name, path);
+        return -1;
+    }
+    lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
+    if (!log) {
+        fprintf(stderr, "%s: %s: cannot read the log\n", name, path);
+        return -1;
+    }
+    int64_t n = 0, rejected = 0, first = -1;
+    lcm_eventlog_event_t *ev;
+    while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
+        if (ev->datalen >= 0 && (int64_t)ev->datalen <= (int64_t)sb.st_size &&
+            strcmp(ev->channel, "PLANT_TRUTH") == 0) {
+            hil_plant_truth_t m;
+            if (hil_plant_truth_t_decode(ev->data, 0, (int)ev->datalen, &m) >= 0) {
+                rig_truth_t tr;
+                truth_from_msg(&m, &tr);
+                if (first < 0) {
+                    first = m.utime;
+                    o->t = m.utime;
+                    for (int i = 0; i < o->ndraw; i++)
+                        o->draw_at[i] += (double)first * 1e-6;
+                }
+                offline_step_to(o, m.utime - 1);
+                if (rig_set_truth(o->rig, &tr) == RIG_TRUTH_OK)
+                    n++;
+                else
+                    rejected++;
+                hil_plant_truth_t_decode_cleanup(&m);
+            } else {
+                rejected++;
+            }
+        }
+        lcm_eventlog_free_event(ev);
+    }
+    lcm_eventlog_destroy(log);
+    if (n > 0)
+        offline_step_to(o, o->t); /* the last truth's cycle */
+    printf("rig_log truth %lld rejected %lld span %.3f s\n", (long long)n, (long long)rejected,
+           first < 0 ? 0.0 : (double)(o->t - first) * 1e-6);
+    return n > 0 ? 0 : -1;
+}
+
+/* --script or --log, with --draw: the exit status. */
+static int offline(app_t *a, const char *name)
+{
+    g_autoptr(GError) err = NULL;
+    int st = setup(a, &err);
+    if (st != 0) {
+        fprintf(stderr, "%s: %s\n", name, err->message);
+        return st;
+    }
+    rig_t *rig = a->rig;
+    offline_t o = {.rig = rig, .cyc = a->cyc, .ndraw = a->draw_path ? a->ntimes : 0};
+    memcpy(o.draw_at, a->times, sizeof a->times);
+    int rc = 0;
+    if (a->script) {
+        rig_script_t sc = rig_script_default(&a->cfg);
+        int64_t end = llround((a->script_s > 0.0 ? a->script_s : sc.duration + 10.0) * 1e6);
+        for (int64_t tt = 0; tt <= end; tt += 10000) {
+            rig_truth_t tr;
+            rig_script_truth(&sc, tt, &tr);
+            offline_step_to(&o, tt - 1);
+            rig_set_truth(rig, &tr);
+        }
+        offline_step_to(&o, end);
+    } else if (offline_log(&o, a->log_path, name) != 0) {
+        fprintf(stderr, "%s: %s: no usable PLANT_TRUTH in the log\n", name, a->log_path);
+        rc = 1;
+    }
+    rig_margins_print(rig, stdout);
+    for (int k = RIG_TRUTH_NONFINITE; k < RIG_TRUTH_NREJ; k++)
+        if (rig_truth_rejects(rig, k))
+            printf("rig_reject %s %lld\n", rig_truth_reject_name(k), (long long)rig_truth_rejects(rig, k));
+    if (a->draw_path) {
+        double lo[3], hi[3];
+        hil_v3_store(a->cfg.sup.box_min, lo);
+        hil_v3_store(a->cfg.sup.box_max, hi);
+        if (o.drawn == 0 || rig_draw_png(a->draw_path, lo, hi, o.frames, o.drawn) != 0) {
+            fprintf(stderr, "%s: %s: cannot draw (%d frames in the run's span)\n", name, a->draw_path, o.drawn);
+            rc = 1;
+        } else {
+            printf("rig_draw %s frames %d\n", a->draw_path, o.drawn);
+        }
+    }
+    return rc != 0 || o.faults ? HIL_EXIT_FAILURE : HIL_EXIT_OK;
+}
+
+static void clear_strings(app_t *a)
+{
+    gchar **s[] = {&a->rig_path, &a->robot_path, &a->frames_path, &a->scenario_path,
+                   &a->log_path, &a->draw_path,  &a->draw_times};
+    for (size_t i = 0; i < G_N_ELEMENTS(s); i++)
+        g_clear_pointer(s[i], g_free);
+}
+
+int rig_app_tool(const hil_proc_def_t *def, rig_app_t *a, int argc, char **argv, int *status)
+{
+    /* Parsed here on a copy of argv, and again by hil_proc_main() for a live run. */
+    hil_cli_t cli = def->cli;
+    char **args = g_new0(char *, (gsize)argc + 1);
+    memcpy(args, argv, sizeof(char *) * (size_t)argc);
+    char **pa = args;
+    int n = argc, tool = 1;
+    if (hil_cli_parse(&cli, &n, &pa) != 0)
+        *status = HIL_EXIT_USAGE;
+    else if (a->reset)
+        *status = send_reset(cli.name, cli.lcm_url);
+    else if (a->script || a->log_path)
+        *status = offline(a, cli.name);
+    else
+        tool = 0;
+    hil_cli_clear(&cli);
+    g_free(args);
+    clear_strings(a);
+    if (tool)
+        rig_app_destroy(a);
+    return tool;
+}

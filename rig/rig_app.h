@@ -1,0 +1,66 @@
+/* The hil-rig process around the rig core (rig/rig.h): PLANT_TRUTH and
+ * RIG_RESET in; every 4 ms (the servo cycle, on its own grid) ROBOT_A_CMD,
+ * ROBOT_B_CMD, ROBOT_A_STATE, ROBOT_B_STATE and RIG_STATE out, RIG_FAULT on
+ * a fault and on a reset. Used by rig/main_rig.c through the skeleton
+ * (common/hil_proc.h).
+ *
+ * The one-shot tools are no participants and run without the skeleton's
+ * node, clock and loop: --reset (one RIG_RESET on the bus) and the offline
+ * runs --script and --log (no bus), with --draw. rig_app_tool() decides. */
+#pragma once
+
+#include "common/hil_proc.h"
+#include "common/hil_valid.h"
+#include "rig/rig.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct rig_app {
+    /* the command line; strings NULL until given (the skeleton frees them) */
+    gchar *rig_path;      /* --config, NULL: config/rig/rig.ini */
+    gchar *robot_path;    /* --robot, NULL: config/rig/kr16.ini */
+    gchar *frames_path;   /* --frames, NULL: config/frames.ini */
+    gchar *scenario_path; /* --scenario, NULL: config/scenario/paper.ini */
+    gchar *log_path;      /* --log: offline over a log's PLANT_TRUTH */
+    gchar *draw_path;     /* --draw: offline picture */
+    gchar *draw_times;    /* --draw-times, NULL: 0,40,80 */
+    gboolean script, reset;
+    gdouble script_s;
+
+    double times[8]; /* --draw-times, parsed */
+    int ntimes;
+    rig_config_t cfg;
+    rig_t *rig;
+    int64_t cyc; /* us, the servo cycle */
+
+    /* live */
+    hil_proc_t *proc;
+    int reset_requested;
+    int started;
+    int64_t next; /* us, the cycle's grid time */
+    int64_t seq, fault_seq;
+    int latched, latched_robot;
+} rig_app_t;
+
+/* Checks of the inputs: HIL_ACCEPT or the reason. */
+hil_reject_t rig_app_check_truth(rig_truth_reject_t r);
+hil_reject_t rig_app_check_reset(int32_t code);
+
+/* The one-shot tools: when argv asks for --reset, --script or --log (or is
+ * a bad command line), runs it, sets *status and returns 1; otherwise
+ * returns 0 and the process is a participant (hil_proc_main(def, ...)). */
+int rig_app_tool(const hil_proc_def_t *def, rig_app_t *a, int argc, char **argv, int *status);
+
+/* hil_proc_def_t callbacks and the handlers; app is a rig_app_t. */
+int rig_app_configure(hil_proc_t *p, void *app, GError **err);
+hil_reject_t rig_app_on_truth(const void *msg, int64_t recv_utime, void *app);
+hil_reject_t rig_app_on_reset(const void *msg, int64_t recv_utime, void *app);
+int64_t rig_app_step(hil_proc_t *p, void *app, int64_t now);
+int rig_app_finish(hil_proc_t *p, void *app, int status);
+void rig_app_destroy(void *app);
+
+#ifdef __cplusplus
+}
+#endif
