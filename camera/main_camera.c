@@ -26,6 +26,7 @@
 typedef struct rig_sample {
     int64_t utime;
     hil_xform_t T_LC, T_LM;
+    int8_t state; /* rig_state_t.STATE_* */
 } rig_sample_t;
 
 typedef struct app {
@@ -64,6 +65,7 @@ static hil_reject_t on_rig(const void *msg, int64_t recv_utime, void *user)
     s->utime = m->utime;
     s->T_LC = hil_xform(hil_quat_to_mat3(hil_quat_load(m->q_LC)), hil_v3_load(m->p_LC));
     s->T_LM = hil_xform(hil_quat_to_mat3(hil_quat_load(m->q_LM)), hil_v3_load(m->p_LM));
+    s->state = m->state;
     a->head = (a->head + 1) % RIG_RING;
     if (a->n_ring < RIG_RING)
         a->n_ring++;
@@ -220,6 +222,13 @@ int main(int argc, char **argv)
             if (a->n_ring > 0)
                 hil_node_count_reject(node, HIL_REJECT_STALE);
             hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE, "no fresh RIG_STATE: CAMERA_POSE stale input");
+        } else if (rs->state != HIL_RIG_STATE_T_STATE_TRACKING) {
+            /* A rig that does not track (aligning, or stopped by its
+             * supervisor) no longer shows the space scene: what the camera
+             * sees then is no measurement of it. */
+            m.status = HIL_CAMERA_POSE_T_STATUS_STALE_INPUT;
+            hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE,
+                               "rig not tracking (aligning or stopped): CAMERA_POSE stale input");
         } else {
             hil_xform_t T_CM = hil_xform_mul(hil_xform_inverse(rs->T_LC), rs->T_LM);
             if (camera_sim_image(sim, T_CM, img) != 0) {

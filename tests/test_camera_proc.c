@@ -204,6 +204,56 @@ START_TEST(bad_rig_state_counted_and_stale_input)
 }
 END_TEST
 
+/* Publish a face-on bundle 0.5 m ahead at wall time, in rig state, for s seconds. */
+static void feed_rig(lcm_t *lcm, int8_t state, double seconds, int64_t *seq, poses_t *poses)
+{
+    int64_t end = tp_mono_us() + (int64_t)(seconds * 1e6);
+    while (tp_mono_us() < end) {
+        hil_rig_state_t m = {.utime = g_get_real_time(), .seq = (*seq)++, .q_LC = {1, 0, 0, 0},
+                             .q_LM = {1, 0, 0, 0}, .p_LM = {0, 0, 0.5}, .state = state};
+        uint8_t buf[512];
+        int len = hil_rig_state_t_encode(buf, 0, sizeof buf, &m);
+        ck_assert_int_eq(lcm_publish(lcm, "RIG_STATE", buf, len), 0);
+        tp_pump(lcm, 20);
+        (void)poses;
+    }
+}
+
+/* A rig that is not tracking (its supervisor stopped it, or it is aligning)
+ * no longer shows the space scene: no valid pose from it, and valid ones
+ * again once it tracks. */
+START_TEST(rig_not_tracking_gives_no_pose)
+{
+    char *url = tp_url(6);
+    char *dir = tp_dir_new("hil-test-camera-rigsafe");
+    lcm_t *lcm = lcm_create(url);
+    ck_assert_ptr_nonnull(lcm);
+    poses_t poses = {0};
+    lcm_subscribe(lcm, "CAMERA_POSE", on_pose, &poses);
+    char url_arg[128], cfg[512], bundle[512];
+    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
+    g_snprintf(cfg, sizeof cfg, "--config=%s/config/camera/camera.ini", tp_root());
+    g_snprintf(bundle, sizeof bundle, "--bundle=%s/config/camera/bundle.ini", tp_root());
+    pid_t cam = tp_spawnl(dir, "camera", "hil-camera", cfg, bundle, url_arg, NULL);
+    int64_t seq = 1;
+    feed_rig(lcm, HIL_RIG_STATE_T_STATE_SAFE, 3.0, &seq, &poses);
+    int n_safe = poses.n;
+    ck_assert_int_ge(n_safe, 4);
+    for (int i = 0; i < n_safe; i++)
+        ck_assert_int_ne(poses.status[i], HIL_CAMERA_POSE_T_STATUS_OK);
+    feed_rig(lcm, HIL_RIG_STATE_T_STATE_TRACKING, 3.0, &seq, &poses);
+    int ok = 0;
+    for (int i = n_safe; i < poses.n; i++)
+        ok += poses.status[i] == HIL_CAMERA_POSE_T_STATUS_OK;
+    ck_assert_int_ge(ok, 3);
+    kill(cam, SIGTERM);
+    ck_assert_int_eq(tp_wait(cam, 10000000, lcm), 0);
+    lcm_destroy(lcm);
+    tp_dir_remove(dir);
+    g_free(url);
+}
+END_TEST
+
 START_TEST(bad_config_is_one_line_and_help)
 {
     char *dir = tp_dir_new("hil-test-camera-cfg");
@@ -320,6 +370,7 @@ int main(void)
     tcase_set_timeout(tc, 900);
     tcase_add_test(tc, lockstep_repeats_and_loses_and_recovers);
     tcase_add_test(tc, bad_rig_state_counted_and_stale_input);
+    tcase_add_test(tc, rig_not_tracking_gives_no_pose);
     tcase_add_test(tc, bad_config_is_one_line_and_help);
     tcase_add_test(tc, tagpose_on_png_and_jpeg);
     suite_add_tcase(s, tc);
