@@ -92,12 +92,40 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
         return -1;
     if (c->m0_min >= c->m0_max)
         return hil_config_error_value(cfg, AB, "m0_max", "a mass above m0_min", err);
+    const char *MA = "manoeuvre";
+    double vang_deg = 0.0;
+    if (hil_config_get_bool(cfg, MA, "enabled", &c->man_enabled, err) ||
+        get_pos(cfg, MA, "duration", 3600.0, &c->man_duration, err) ||
+        get_pos(cfg, MA, "standoff", 1.0, &c->man_standoff, err) ||
+        hil_config_get_doubles(cfg, MA, "amp_position", c->man_amp_position, 3, err) ||
+        hil_config_get_doubles(cfg, MA, "period_position", c->man_period_position, 3, err) ||
+        hil_config_get_doubles(cfg, MA, "amp_attitude", c->man_amp_attitude, 3, err) ||
+        hil_config_get_doubles(cfg, MA, "period_attitude", c->man_period_attitude, 3, err) ||
+        get_pos(cfg, MA, "view_min", 10.0, &c->man_view_min, err) ||
+        get_pos(cfg, MA, "view_max", 10.0, &c->man_view_max, err) ||
+        get_pos(cfg, MA, "view_angle", 89.0, &vang_deg, err) ||
+        get_pos(cfg, MA, "rate_fraction", 1.0, &c->man_rate_fraction, err))
+        return -1;
+    c->man_view_angle = vang_deg * M_PI / 180.0;
+    for (int i = 0; i < 3; i++) {
+        if (!(fabs(c->man_amp_position[i]) <= 0.5))
+            return hil_config_error_value(cfg, MA, "amp_position", "three amplitudes in m, each at most 0.5", err);
+        if (!(fabs(c->man_amp_attitude[i]) <= 1.0))
+            return hil_config_error_value(cfg, MA, "amp_attitude", "three amplitudes in rad, each at most 1", err);
+        if (!(c->man_period_position[i] >= 1.0) || !(c->man_period_attitude[i] >= 1.0))
+            return hil_config_error_value(cfg, MA, !(c->man_period_position[i] >= 1.0) ? "period_position"
+                                                                                         : "period_attitude",
+                                          "three periods in s, each at least 1", err);
+    }
+    if (c->man_view_min >= c->man_view_max)
+        return hil_config_error_value(cfg, MA, "view_max", "a distance above view_min", err);
     if (c->dwell < c->period)
         return hil_config_error_value(cfg, CA, "dwell", "at least one period", err);
     if (!robot || robot->n != HIL_NJ)
         return -1;
     for (int i = 0; i < HIL_NJ; i++) {
         c->theta_dot_max[i] = c->rate_fraction * robot->theta_dot_max[i];
+        c->man_theta_dot_max[i] = c->man_rate_fraction * robot->theta_dot_max[i];
         c->theta_min[i] = robot->theta_min[i];
         c->theta_max[i] = robot->theta_max[i];
     }
@@ -190,6 +218,40 @@ void ctl_motion(const ctl_config_t *c, hil_vec3_t dP_I, hil_vec3_t dPhi_I, hil_v
     *omega_d_I = hil_v3_add(clamp_norm(w, c->omega_max), omega_i_I);
 }
 
+/* ---- the identification manoeuvre ------------------------------------------ */
+
+static void man_pose_at(const ctl_config_t *c, double t, hil_xform_t *T_GD)
+{
+    double T = c->man_duration;
+    double w = 0.0;
+    if (t > 0.0 && t < T) {
+        double s = sin(M_PI * t / T);
+        w = s * s; /* window: zero with zero slope at both ends */
+    }
+    double phi[3], p[3];
+    for (int i = 0; i < 3; i++) {
+        phi[i] = w * c->man_amp_attitude[i] * sin(2.0 * M_PI * t / c->man_period_attitude[i]);
+        p[i] = w * c->man_amp_position[i] * sin(2.0 * M_PI * t / c->man_period_position[i]);
+    }
+    /* the standoff pose turned about G's origin: the camera, behind E on
+     * the approach axis, keeps looking at the bundle at G */
+    hil_mat3_t R = hil_quat_to_mat3(hil_quat_exp(hil_v3(phi[0], phi[1], phi[2])));
+    hil_vec3_t ps = hil_m3_mul_v(R, hil_v3(c->man_standoff, 0.0, 0.0));
+    *T_GD = hil_xform(R, hil_v3_add(ps, hil_v3(p[0], p[1], p[2])));
+}
+
+void ctl_manoeuvre_pose(const ctl_config_t *c, double t, hil_xform_t *T_GD, hil_vec3_t *v_G, hil_vec3_t *omega_G)
+{
+    const double h = 0.01;
+    hil_xform_t a, b;
+    man_pose_at(c, t, T_GD);
+    man_pose_at(c, t - h, &a);
+    man_pose_at(c, t + h, &b);
+    *v_G = hil_v3_scale(hil_v3_sub(b.p, a.p), 0.5 / h);
+    /* R(t+h) = exp(omega 2h) R(t-h), omega in G */
+    *omega_G = hil_v3_scale(hil_quat_log(hil_mat3_to_quat(hil_m3_mul(b.R, hil_m3_transpose(a.R)))), 0.5 / h);
+}
+
 /* ---- the controller --------------------------------------------------------- */
 
 #define HIST_N 64 /* joint telemetry and gyro history: 1.6 s at 40 Hz, 0.64 s at 100 Hz */
@@ -233,6 +295,8 @@ struct ctl {
     int jh_head, jh_count, gh_head, gh_count;
     int64_t integ_utime;      /* camera time of the last measurement integrated */
     hil_vec3_t v_i_I, omega_i_I; /* m/s, rad/s: Ki times the integrals of Delta P, Delta Phi */
+    int man_started, man_done;   /* identification manoeuvre ([manoeuvre]) */
+    int64_t man_t0;              /* us, its start: the first commanding cycle */
 };
 
 ctl_t *ctl_create(const hil_robot_t *robot, const ctl_config_t *c, const ctl_frames_t *fr, double m0_nom,
@@ -552,12 +616,43 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
     ctl->m.dPhi_I = out->dPhi_I;
     hil_vec3_t omega0_bar_I = hil_m3_mul_v(R_IB, ctl->m.omega0_B); /* Eq. 34 input */
 
+    /* The identification manoeuvre: for its duration the motion controller
+     * drives E to the desired pose D(t) in G instead of to G (error
+     * T_ED = T_EG T_GD, Eq. 28-29 applied to D), with the feed-forward of
+     * D's velocity; the target's v_t stays in Eq. 33. */
+    hil_vec3_t e_P = out->dP_I, e_Phi = out->dPhi_I, v_ff = hil_v3_zero(), w_ff = hil_v3_zero();
+    int man = 0;
+    if (c->man_enabled && !ctl->man_done) {
+        if (!ctl->man_started) {
+            ctl->man_started = 1;
+            ctl->man_t0 = now_us;
+        }
+        double tm = (double)(now_us - ctl->man_t0) * US;
+        if (tm >= c->man_duration) {
+            ctl->man_done = 1;
+            ctl->v_i_I = ctl->omega_i_I = hil_v3_zero();
+        } else {
+            man = 1;
+            hil_xform_t T_GD;
+            hil_vec3_t v_G, w_G;
+            ctl_manoeuvre_pose(c, tm, &T_GD, &v_G, &w_G);
+            hil_xform_t T_EG = hil_xform(hil_quat_to_mat3(hil_quat_exp(ctl->dPhi_E)), ctl->dP_E);
+            hil_xform_t T_ED = hil_xform_mul(T_EG, T_GD);
+            hil_vec3_t eP_E = T_ED.p, ePhi_E = hil_quat_log(hil_mat3_to_quat(T_ED.R));
+            ctl_relative_pose_I(kin.R_IE, eP_E, ePhi_E, &e_P, &e_Phi);
+            hil_mat3_t R_IG = hil_m3_mul(kin.R_IE, T_EG.R);
+            v_ff = hil_m3_mul_v(R_IG, v_G);
+            w_ff = hil_m3_mul_v(R_IG, w_G);
+        }
+    }
+    out->manoeuvre = man;
+
     /* Integral action (beyond the paper): once per new measurement, only
      * close to the target, limited in size. It removes the steady offset
      * that the joint servo's and the model's velocity errors leave. */
     if (ctl->m.camera_utime != ctl->integ_utime) {
         ctl->integ_utime = ctl->m.camera_utime;
-        if (hil_v3_norm(out->dP_I) < c->i_zone_position && hil_v3_norm(out->dPhi_I) < c->i_zone_attitude) {
+        if (!man && hil_v3_norm(out->dP_I) < c->i_zone_position && hil_v3_norm(out->dPhi_I) < c->i_zone_attitude) {
             double T = c->period;
             ctl->v_i_I = clamp_norm(hil_v3_add(ctl->v_i_I, hil_v3(c->Ki[0] * T * out->dP_I.x, c->Ki[1] * T * out->dP_I.y,
                                                                  c->Ki[2] * T * out->dP_I.z)),
@@ -572,8 +667,9 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
     out->omega_i_I = ctl->omega_i_I;
 
     /* Motion controller (Eq. 33) and inverse kinematics (Eq. 37). */
-    ctl_motion(c, out->dP_I, out->dPhi_I, ctl->v_t_I, ctl->v_i_I, ctl->omega_i_I, &out->v_d_I, &out->omega_d_I);
-    hil_model_ik_opts_t opts = {c->sigma_threshold, c->lambda_max, c->theta_dot_max};
+    ctl_motion(c, e_P, e_Phi, hil_v3_add(ctl->v_t_I, v_ff), ctl->v_i_I, hil_v3_add(ctl->omega_i_I, w_ff), &out->v_d_I,
+               &out->omega_d_I);
+    hil_model_ik_opts_t opts = {c->sigma_threshold, c->lambda_max, man ? c->man_theta_dot_max : c->theta_dot_max};
     hil_vec3_t b0_I = hil_m3_mul_v(R_IB, out->b0_B);
     int rc = hil_model_ik(&kin, out->gamma, b0_I, out->v_d_I, out->omega_d_I, omega0_bar_I, &opts, out->theta_dot_d,
                           &out->ik);
@@ -585,7 +681,7 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
         return 0;
     }
 
-    if (window_mean(ctl, now_us, &out->dP_mean, &out->dPhi_mean) && out->dP_mean <= c->tol_position &&
+    if (window_mean(ctl, now_us, &out->dP_mean, &out->dPhi_mean) && !man && out->dP_mean <= c->tol_position &&
         out->dPhi_mean <= c->tol_attitude)
         ctl->captured = 1;
     ctl->mode = out->mode = ctl->captured ? CTL_MODE_CAPTURED : CTL_MODE_APPROACH;
@@ -675,7 +771,9 @@ int ctl_check_scenario(const hil_robot_t *robot, const ctl_config_t *c, const ct
     res->min_sigma = INFINITY;
     double td[HIL_NJ] = {0};
     const int64_t period = (int64_t)llround(c->period * 1e6);
-    const int64_t end = (int64_t)llround(c->check_duration * 1e6);
+    /* the manoeuvre comes first: the approach has check_duration after it */
+    const int64_t end = (int64_t)llround((c->check_duration + (c->man_enabled ? c->man_duration : 0.0)) * 1e6);
+    res->view_min = c->man_enabled ? INFINITY : 0.0;
     hil_xform_t T_IE;
     hil_vec3_t p_CM;
     hil_quat_t q_CM;
@@ -713,6 +811,12 @@ int ctl_check_scenario(const hil_robot_t *robot, const ctl_config_t *c, const ct
         ctl_set_camera(ctl, t, t, 1, p_CM, q_CM);
         ctl_output_t out;
         ctl_cycle(ctl, t, &out);
+        if (out.manoeuvre) {
+            double d = hil_v3_norm(p_CM), ang = acos(fmin(1.0, fmax(-1.0, p_CM.z / d)));
+            res->view_min = fmin(res->view_min, d);
+            res->view_max = fmax(res->view_max, d);
+            res->view_angle = fmax(res->view_angle, ang);
+        }
         if (out.mode == CTL_MODE_ABORT) {
             g_snprintf(res->why, sizeof res->why,
                        "the model-only approach aborted at t = %.2f s: %s (closest: joint %d, %.1f deg from its limit)",
@@ -746,6 +850,13 @@ int ctl_check_scenario(const hil_robot_t *robot, const ctl_config_t *c, const ct
         g_snprintf(res->why, sizeof res->why,
                    "joint %d comes within %.1f deg of its limit on the approach (required: %.1f deg)",
                    res->min_margin_joint, res->min_margin * 180.0 / M_PI, c->check_margin * 180.0 / M_PI);
+    else if (c->man_enabled &&
+             (res->view_min < c->man_view_min || res->view_max > c->man_view_max || res->view_angle > c->man_view_angle))
+        g_snprintf(res->why, sizeof res->why,
+                   "the manoeuvre takes the bundle out of the camera's view (distance %.3f..%.3f m, off-axis %.1f "
+                   "deg; allowed %.2f..%.2f m, %.1f deg)",
+                   res->view_min, res->view_max, res->view_angle * 180.0 / M_PI, c->man_view_min, c->man_view_max,
+                   c->man_view_angle * 180.0 / M_PI);
     else if (res->min_sigma < c->check_sigma_min)
         g_snprintf(res->why, sizeof res->why,
                    "the arm passes near a singularity (sigma_min %.3f, required %.3f)", res->min_sigma,

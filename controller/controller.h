@@ -110,6 +110,25 @@ typedef struct ctl_config {
     double check_after;      /* s, tracking the target after capture, still checked */
     double check_margin;     /* rad, required margin to every joint limit along it */
     double check_sigma_min;  /* smallest singular value of J_theta required along it */
+    /* [manoeuvre]: the identification manoeuvre (beyond the paper; off by
+     * default). From the first commanding cycle for man_duration s the
+     * controller tracks a time-varying desired pose D(t) of E in the
+     * capture frame G instead of G itself: the standoff pose (man_standoff
+     * back along +x_G) turned about G's origin by phi(t) (so the camera
+     * keeps looking at the bundle) plus a translation p(t); phi and p are
+     * sums of sines windowed by sin^2(pi t / duration). Then the normal
+     * approach to capture. */
+    int man_enabled;
+    double man_duration;          /* s */
+    double man_standoff;          /* m */
+    double man_amp_position[3];   /* m, in G */
+    double man_period_position[3]; /* s */
+    double man_amp_attitude[3];   /* rad, rotation vector in G */
+    double man_period_attitude[3]; /* s */
+    double man_view_min, man_view_max; /* m, camera-to-bundle distance required along the check's manoeuvre */
+    double man_view_angle;        /* rad, largest angle of the bundle off the optical axis there */
+    double man_rate_fraction;     /* share of each joint's rate limit the IK may use during it */
+    double man_theta_dot_max[HIL_NJ]; /* rad/s, man_rate_fraction * robot limit (filled from the robot) */
 } ctl_config_t;
 
 /* Load config/controller.ini (every key required; unknown keys are errors
@@ -141,6 +160,10 @@ void ctl_camera_ideal(const ctl_frames_t *fr, hil_xform_t T_IE, hil_xform_t T_IG
 void ctl_motion(const ctl_config_t *c, hil_vec3_t dP_I, hil_vec3_t dPhi_I, hil_vec3_t v_t_I, hil_vec3_t v_i_I,
                 hil_vec3_t omega_i_I, hil_vec3_t *v_d_I, hil_vec3_t *omega_d_I);
 
+/* The manoeuvre's desired pose of E in G at t s after its start, and its
+ * velocity in G (v_G, omega_G: spatial, by central differences). */
+void ctl_manoeuvre_pose(const ctl_config_t *c, double t, hil_xform_t *T_GD, hil_vec3_t *v_G, hil_vec3_t *omega_G);
+
 /* ---- the controller ------------------------------------------------------- */
 
 typedef struct ctl ctl_t;
@@ -159,6 +182,7 @@ typedef struct ctl_output {
     double gamma;           /* 1/kg, in use in Eq. 37 */
     hil_vec3_t b0_B;        /* m, in use */
     int64_t camera_age_us;  /* age of the camera measurement used */
+    int manoeuvre;          /* 1: tracking the identification manoeuvre's D(t), not G */
 } ctl_output_t;
 
 /* Create the controller for robot (its carrier mass and b0 are replaced by
@@ -242,6 +266,8 @@ typedef struct ctl_check {
     double max_rate_ratio; /* largest |theta_dot_i| / robot limit */
     double dP0, dPhi0;     /* m, rad: initial error */
     double theta_end[HIL_NJ]; /* rad, joint angles at the end */
+    double view_min, view_max; /* m, camera-to-bundle distance along the manoeuvre (0 when off) */
+    double view_angle;     /* rad, largest off-axis angle of the bundle along the manoeuvre */
     int ok;                /* every requirement met */
     char why[160];         /* what failed, one sentence */
 } ctl_check_t;

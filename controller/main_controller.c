@@ -141,7 +141,10 @@ static void print_check(const char *prog, const char *scn_path, const ctl_check_
                "closest joint limit %.1f deg (joint %d); sigma_min %.3f; peak rate %.0f %% of the limit\n",
                prog, scn_path, r->t_captured, r->dP0 * 1e3, r->dPhi0 * 180.0 / M_PI, r->min_margin * 180.0 / M_PI,
                r->min_margin_joint, r->min_sigma, r->max_rate_ratio * 100.0);
-    else
+    if (r->ok && r->view_max > 0.0)
+        printf("%s: %s: identification manoeuvre: camera to bundle %.3f..%.3f m, at most %.1f deg off axis\n", prog,
+               scn_path, r->view_min, r->view_max, r->view_angle * 180.0 / M_PI);
+    if (!r->ok)
         fprintf(stderr, "%s: %s: scenario refused: %s\n", prog, scn_path, r->why);
 }
 

@@ -712,6 +712,71 @@ START_TEST(every_shipped_scenario_passes_the_check)
 }
 END_TEST
 
+/* The identification manoeuvre (config/controller_ident.ini): D(t) starts
+ * and ends at the standoff pose with zero velocity, its velocity is the
+ * derivative of its pose, the pre-run check runs it on every shipped
+ * scenario (capture after it, joint margins, the bundle in view), and a
+ * manoeuvre that turns the camera away is refused. */
+START_TEST(identification_manoeuvre_is_checked)
+{
+    fixture_t f;
+    load_fixture(&f, "config/scenario/paper.ini");
+    ck_assert_int_eq(f.c.man_enabled, 0); /* off in the default config */
+    GError *err = NULL;
+    char *cp = root_path("config/controller_ident.ini");
+    hil_config_t *cfg = hil_config_load(cp, &err);
+    ck_assert_ptr_nonnull(cfg);
+    ctl_config_t ci;
+    ck_assert_msg(ctl_config_load(cfg, &f.robot, &ci, &err) == 0, "%s", err ? err->message : "?");
+    ck_assert_msg(hil_config_finish(cfg, &err) == 0, "%s", err ? err->message : "?");
+    hil_config_destroy(cfg);
+    g_free(cp);
+    ck_assert_int_eq(ci.man_enabled, 1);
+    hil_xform_t T;
+    hil_vec3_t v, w;
+    for (int e = 0; e < 2; e++) {
+        ctl_manoeuvre_pose(&ci, e ? ci.man_duration : 0.0, &T, &v, &w);
+        ck_assert_double_eq_tol(hil_v3_norm(hil_v3_sub(T.p, hil_v3(ci.man_standoff, 0, 0))), 0.0, 1e-12);
+        ck_assert_double_lt(hil_v3_norm(v) + hil_v3_norm(w), 1e-4);
+    }
+    for (double t = 1.0; t < ci.man_duration; t += 7.3) {
+        hil_xform_t a, b;
+        hil_vec3_t va, wa;
+        ctl_manoeuvre_pose(&ci, t, &T, &v, &w);
+        ctl_manoeuvre_pose(&ci, t - 1e-3, &a, &va, &wa);
+        ctl_manoeuvre_pose(&ci, t + 1e-3, &b, &va, &wa);
+        hil_vec3_t vn = hil_v3_scale(hil_v3_sub(b.p, a.p), 0.5e3);
+        hil_vec3_t wn = hil_v3_scale(hil_quat_log(hil_mat3_to_quat(hil_m3_mul(b.R, hil_m3_transpose(a.R)))), 0.5e3);
+        ck_assert_double_lt(hil_v3_norm(hil_v3_sub(v, vn)), 1e-4);
+        ck_assert_double_lt(hil_v3_norm(hil_v3_sub(w, wn)), 1e-4);
+    }
+    static const char *const scn[] = {"config/scenario/paper.ini", "config/scenario/offnominal.ini",
+                                      "config/scenario/heavy_drift.ini", "config/scenario/light_crosswise.ini",
+                                      "config/scenario/turned_carrier.ini"};
+    for (size_t k = 0; k < sizeof scn / sizeof scn[0]; k++) {
+        fixture_t g;
+        load_fixture(&g, scn[k]);
+        ctl_check_t r;
+        ck_assert_int_eq(ctl_check_scenario(&g.robot, &ci, &g.fr, &g.scn, &r), 0);
+        printf("controller_test check_ident %s ok %d t_capture %.1f s margin %.1f deg (joint %d) sigma_min %.3f "
+               "view %.3f..%.3f m %.1f deg peak_rate %.2f\n",
+               scn[k], r.ok, r.t_captured, r.min_margin / DEG, r.min_margin_joint, r.min_sigma, r.view_min,
+               r.view_max, r.view_angle / DEG, r.max_rate_ratio);
+        ck_assert_msg(r.ok, "%s: %s", scn[k], r.why);
+        ck_assert_double_gt(r.t_captured, ci.man_duration);
+        ck_assert_double_le(r.max_rate_ratio, ci.man_rate_fraction + 1e-9);
+    }
+    /* the camera turned away: refused, with a sentence */
+    ctl_config_t bad = ci;
+    bad.man_view_angle = 5.0 * DEG; /* the lateral excursions take the bundle 12-14 deg off axis */
+    ctl_check_t r;
+    ck_assert_int_eq(ctl_check_scenario(&f.robot, &bad, &f.fr, &f.scn, &r), 0);
+    printf("controller_test check_ident refused: %s\n", r.why);
+    ck_assert_int_eq(r.ok, 0);
+    ck_assert_ptr_nonnull(strstr(r.why, "view"));
+}
+END_TEST
+
 START_TEST(old_placement_and_far_target_are_refused)
 {
     fixture_t f;
@@ -1046,6 +1111,7 @@ int main(void)
     tcase_add_test(core, estimator_in_the_loop_gets_one_sample_per_frame);
     tcase_add_test(core, every_shipped_scenario_passes_the_check);
     tcase_add_test(core, old_placement_and_far_target_are_refused);
+    tcase_add_test(core, identification_manoeuvre_is_checked);
     tcase_add_test(core, source_never_names_truth_or_rig_channels);
     suite_add_tcase(s, core);
     TCase *proc = tcase_create("process");
