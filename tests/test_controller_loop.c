@@ -26,8 +26,8 @@
 #include "hil/hil_plant_truth_t.h"
 
 #define RUN_S 70.0
-#define IDENT_RUN_S 150.0 /* 90 s identification manoeuvre, then the approach */
-#define IDENT_SIGMA_M0_KG 10.0 /* kg: measured 8.4-9.1 on seeds 3, 13, 23 (docs/CONTROLLER.md) */
+#define IDENT_AFTER_S 60.0 /* s after the identification manoeuvre: the approach (about 25 s) and tracking */
+#define IDENT_SIGMA_M0_KG 10.0 /* kg: measured 6.4 on seed 3 (120 s; 3 seeds in docs) (docs/CONTROLLER.md) */
 #define IDENT_SIGMA_B0_M 0.004 /* m: measured 2.2-3.2 mm */
 
 typedef struct loop {
@@ -380,11 +380,21 @@ START_TEST(paper_identification_manoeuvre)
     const char *cf = getenv("HIL_IDENT_CONFIG"); /* another manoeuvre: absolute, or relative to the root */
     if (!cf)
         cf = "config/controller_ident.ini";
+    /* the run: the manoeuvre, then IDENT_AFTER_S for the approach and tracking */
+    char *cpath = cf[0] == '/' ? g_strdup(cf) : g_strdup_printf("%s/%s", tp_root(), cf);
+    GError *err = NULL;
+    hil_config_t *cc = hil_config_load(cpath, &err);
+    ck_assert_msg(cc != NULL, "%s", err ? err->message : "?");
+    double man_s = 0.0;
+    ck_assert_int_eq(hil_config_get_double(cc, "manoeuvre", "duration", &man_s, &err), 0);
+    hil_config_destroy(cc);
+    g_free(cpath);
+    const double run_s = man_s + IDENT_AFTER_S;
     for (int k = 0; k < nseeds; k++) {
         loop_t st, fx;
         int seed = 3 + 10 * k;
-        run_loop_ex(8, "config/scenario/paper.ini", cf, NULL, 0, seed, IDENT_RUN_S, &st);
-        run_loop_ex(9, "config/scenario/paper.ini", cf, "--fixed-nominal", 0, seed, IDENT_RUN_S, &fx);
+        run_loop_ex(8, "config/scenario/paper.ini", cf, NULL, 0, seed, run_s, &st);
+        run_loop_ex(9, "config/scenario/paper.ini", cf, "--fixed-nominal", 0, seed, run_s, &fx);
         printf("controller_loop compare paper_ident seed=%d approach_err self_tuning=%.4f fixed_nominal=%.4f "
                "t_capture %.2f vs %.2f final_dP_mm %.3f vs %.3f m0_used %.1f vs %.1f t_est_used %.2f\n",
                seed, st.err_integral, fx.err_integral, st.t_capture, fx.t_capture, st.dP * 1e3, fx.dP * 1e3,
