@@ -368,7 +368,8 @@ END_TEST
  * IDENT_SIGMA_M0 / IDENT_SIGMA_B0 (what these runs achieve, not the
  * issue's goal: docs/CONTROLLER.md), and the controller uses it, so the
  * self-tuning run differs from the fixed-nominal one. HIL_IDENT_SEEDS=N runs
- * N seeds (default 1) for the docs' table. */
+ * N seeds (default 1) for the docs' table; HIL_IDENT_SCENARIO=FILE another
+ * scenario. */
 #define IDENT_SIGMA_M0 IDENT_SIGMA_M0_KG
 #define IDENT_SIGMA_B0 IDENT_SIGMA_B0_M
 START_TEST(paper_identification_manoeuvre)
@@ -380,6 +381,9 @@ START_TEST(paper_identification_manoeuvre)
     const char *cf = getenv("HIL_IDENT_CONFIG"); /* another manoeuvre: absolute, or relative to the root */
     if (!cf)
         cf = "config/controller_ident.ini";
+    const char *sc = getenv("HIL_IDENT_SCENARIO"); /* another scenario, relative to the root */
+    if (!sc)
+        sc = "config/scenario/paper.ini";
     /* the run: the manoeuvre, then IDENT_AFTER_S for the approach and tracking */
     char *cpath = cf[0] == '/' ? g_strdup(cf) : g_strdup_printf("%s/%s", tp_root(), cf);
     GError *err = NULL;
@@ -389,15 +393,16 @@ START_TEST(paper_identification_manoeuvre)
     ck_assert_int_eq(hil_config_get_double(cc, "manoeuvre", "duration", &man_s, &err), 0);
     hil_config_destroy(cc);
     g_free(cpath);
-    const double run_s = man_s + IDENT_AFTER_S;
+    const char *af = getenv("HIL_IDENT_AFTER"); /* s after the manoeuvre, instead of IDENT_AFTER_S */
+    const double run_s = man_s + (af ? atof(af) : IDENT_AFTER_S);
     for (int k = 0; k < nseeds; k++) {
         loop_t st, fx;
         int seed = 3 + 10 * k;
-        run_loop_ex(8, "config/scenario/paper.ini", cf, NULL, 0, seed, run_s, &st);
-        run_loop_ex(9, "config/scenario/paper.ini", cf, "--fixed-nominal", 0, seed, run_s, &fx);
-        printf("controller_loop compare paper_ident seed=%d approach_err self_tuning=%.4f fixed_nominal=%.4f "
+        run_loop_ex(8, sc, cf, NULL, 0, seed, run_s, &st);
+        run_loop_ex(9, sc, cf, "--fixed-nominal", 0, seed, run_s, &fx);
+        printf("controller_loop compare ident scenario=%s seed=%d approach_err self_tuning=%.4f fixed_nominal=%.4f "
                "t_capture %.2f vs %.2f final_dP_mm %.3f vs %.3f m0_used %.1f vs %.1f t_est_used %.2f\n",
-               seed, st.err_integral, fx.err_integral, st.t_capture, fx.t_capture, st.dP * 1e3, fx.dP * 1e3,
+               sc, seed, st.err_integral, fx.err_integral, st.t_capture, fx.t_capture, st.dP * 1e3, fx.dP * 1e3,
                st.m0_used, fx.m0_used, st.t_est_used);
         fflush(stdout);
         assert_captured(&st, "paper_ident self-tuning");
@@ -410,9 +415,9 @@ START_TEST(paper_identification_manoeuvre)
             ck_assert_msg(e->sigma_b0_B[i] <= IDENT_SIGMA_B0, "paper_ident seed %d: sigma b0 axis %d %.1f mm", seed, i,
                           e->sigma_b0_B[i] * 1e3);
         /* the estimate entered Eq. 37: self-tuning is no longer fixed-nominal */
-        ck_assert_msg(st.t_est_used > 0.0 && fabs(st.m0_used - 680.0) > 1e-6,
+        ck_assert_msg(st.t_est_used > 0.0 && fabs(st.m0_used - st.scn.m0_nom) > 1e-6,
                       "paper_ident seed %d: the estimate never entered Eq. 37", seed);
-        ck_assert_double_eq_tol(fx.m0_used, 680.0, 1e-9);
+        ck_assert_double_eq_tol(fx.m0_used, fx.scn.m0_nom, 1e-9);
         ck_assert_msg(fabs(st.err_integral - fx.err_integral) > 0.0, "paper_ident: the two runs are identical");
     }
 }
