@@ -9,7 +9,10 @@
  *    |Delta Phi| <= 1 deg, joint rates inside their limits;
  *  - the fixed-nominal controller on the same run, and the approach error
  *    of the two compared (printed for docs/CONTROLLER.md);
- *  - an off-nominal start and three scenarios nobody tuned on.
+ *  - an off-nominal start and three scenarios nobody tuned on;
+ *  - the identification manoeuvre (config/controller_ident.ini, case
+ *    "ident"): the information is there (sigma of m0 and b0), the estimate
+ *    is consistent with it and enters Eq. 37.
  *
  * Lines "controller_loop ..." carry the numbers of the docs' table. */
 #include "tests/testproc.h"
