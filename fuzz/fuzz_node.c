@@ -15,6 +15,7 @@
 #include <string.h>
 
 #include "common/hil_msg.h"
+#include "common/hil_fence.h"
 #include "common/hil_node.h"
 
 static hil_node_t *plain, *fenced;
@@ -97,7 +98,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         /* a tick: allow the channel up to the message's own seq (or not) */
         hil_msg_peek_t pk;
         int64_t seq = hil_msg_peek(msg, n, &pk) == 0 ? pk.seq : (int64_t)mode;
-        if (mode & 0x8)
+        if ((mode & 0x8) && seq > INT64_MIN) /* the harness's own arithmetic must not overflow */
             seq -= 1;
         char *chs[] = {chan[k]};
         hil_node_fence_allow(fenced, (mode & 0x10) ? 1 : 0, chs, &seq, ++tick);

@@ -34,6 +34,20 @@ cp "$cap/report/fig8_estimation.png" "$img/fig8_estimation.png"
 cp "$cap/report/camera_error.png" "$img/camera_error.png"
 cp "$cap/report/rig_equivalence.png" "$img/rig_equivalence.png"
 
+# ---- 1b. identification manoeuvre (test camera) --------------------------------
+say "identification manoeuvre with the test camera (config/sets/ident-fakecam.ini)"
+idn=$(mktemp -d "runs/$(date -u +%Y%m%d-%H%M%S)-ident-XXXX")
+irc=0
+"$bin/hil-launch" config/sets/ident-fakecam.ini --lockstep --until=done --run-dir="$idn" --lcm-url=auto >"$idn.out" 2>&1 || irc=$?
+"$bin/hil-report" "$idn" --brief >"$idn/brief.txt" 2>&1 || true
+cp "$idn/report/fig8_estimation.png" "$img/fig8_estimation_ident.png"
+cp "$idn/report/fig7_closed_loop.png" "$img/fig7_closed_loop_ident.png"
+# and with the full rig, where the rig's supervisor stops it today
+idr=$(mktemp -d "runs/$(date -u +%Y%m%d-%H%M%S)-identrig-XXXX")
+rrc=0
+"$bin/hil-launch" config/sets/capture-ident.ini --lockstep --until=done --run-dir="$idr" --lcm-url=auto >"$idr.out" 2>&1 || rrc=$?
+"$bin/hil-report" "$idr" --brief >"$idr/brief.txt" 2>&1 || true
+
 # ---- 2. integration error -----------------------------------------------------
 say "plant-side checkout at dt = 1 ms and 0.125 ms"
 fine_scn=$(mktemp --suffix=.ini)
@@ -79,6 +93,26 @@ done
   echo "![Camera error](img/results/camera_error.png)"
   echo
   echo "![Rig equivalence error](img/results/rig_equivalence.png)"
+  echo
+  echo "## The identification manoeuvre"
+  echo
+  echo "\`config/controller_ident.ini\` ([manoeuvre] enabled: 120 s of end-effector excursions about the target,"
+  echo "camera kept on the bundle, before the approach). With the test camera \`hil-fakecam\` (CAMERA_POSE from"
+  echo "truth, 1 mm / 1 deg noise), \`config/sets/ident-fakecam.ini\` (hil-launch exit $irc), run \`$idn\`:"
+  echo
+  echo '```'
+  cat "$idn/brief.txt"
+  echo '```'
+  echo
+  echo "![Figure 8 with the manoeuvre](img/results/fig8_estimation_ident.png)"
+  echo
+  echo "With the full rig and the rendered camera, \`config/sets/capture-ident.ini\` (hil-launch exit $rrc), run"
+  echo "\`$idr\`: the rig's safety supervisor stops the robots during the manoeuvre, the camera then reports"
+  echo "stale input and the controller aborts (the safety chain working; the manoeuvre is not yet rig-aware):"
+  echo
+  echo '```'
+  cat "$idr/brief.txt"
+  echo '```'
   echo
   echo "## The plant's integration error"
   echo
