@@ -84,6 +84,25 @@ static int run_sync(char **argv, const char *log_path)
     return wait_status(st);
 }
 
+/* [run] exit_status of RUN_DIR/manifest.ini, or -1. */
+static int manifest_exit_status(const char *run_dir)
+{
+    char *man = g_build_filename(run_dir, "manifest.ini", NULL);
+    GKeyFile *kf = g_key_file_new();
+    int v = -1;
+    GError *e = NULL;
+    if (g_key_file_load_from_file(kf, man, G_KEY_FILE_NONE, NULL)) {
+        v = g_key_file_get_integer(kf, "run", "exit_status", &e);
+        if (e) {
+            v = -1;
+            g_error_free(e);
+        }
+    }
+    g_key_file_free(kf);
+    g_free(man);
+    return v;
+}
+
 typedef struct slot {
     pid_t pid;
     long run;
@@ -128,11 +147,14 @@ int main(int argc, char **argv)
 {
     g_autofree char *out = NULL;
     gint runs = 0, parallel = 0;
+    gboolean report_only = FALSE;
     GOptionEntry entries[] = {
         {"out", 'o', 0, G_OPTION_ARG_FILENAME, &out, "campaign directory (default campaigns/<UTC time>)", "DIR"},
         {"runs", 'n', 0, G_OPTION_ARG_INT, &runs, "number of runs (default: the file's [campaign] runs)", "N"},
         {"parallel", 'j', 0, G_OPTION_ARG_INT, &parallel,
          "runs at a time (default: the file's [campaign] parallel)", "P"},
+        {"report-only", 0, 0, G_OPTION_ARG_NONE, &report_only,
+         "launch nothing: remake each run's summary from DIR/run-K/ (--out required) and aggregate again", NULL},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
     g_autoptr(GOptionContext) ctx = g_option_context_new("CAMPAIGN.ini - a Monte Carlo campaign of lockstep runs");
@@ -160,6 +182,11 @@ int main(int argc, char **argv)
         c->runs = runs;
     if (parallel)
         c->parallel = parallel;
+    if (report_only && !out) {
+        fprintf(stderr, "hil-campaign: --report-only needs --out DIR of an earlier campaign\n");
+        campaign_destroy(c);
+        return EXIT_USAGE;
+    }
     if (!out) {
         g_autoptr(GDateTime) now = g_date_time_new_now_utc();
         g_autofree char *stamp = g_date_time_format(now, "%Y%m%d-%H%M%S");
@@ -208,6 +235,18 @@ int main(int argc, char **argv)
             /* A port of its own per run: concurrent sets never hear each other. */
             char *url = g_strdup_printf("udpm://239.255.76.67:%ld?ttl=0", 7300 + (long)getpid() % 40 * 16 + k % 16);
             char *log = g_strdup_printf("%s/run-%04ld.launch.log", out, k);
+            if (report_only) {
+                /* a stand-in child that exits at once with the launcher's recorded status 0 */
+                char *args0[] = {(char *)"/bin/true", NULL};
+                slots[s].pid = start(args0, "/dev/null");
+                slots[s].run = k;
+                g_free(scen);
+                g_free(run_dir);
+                g_free(seed);
+                g_free(url);
+                g_free(log);
+                continue;
+            }
             char *args[] = {launch,   c->set,   (char *)"--scenario", scen, (char *)"--lockstep",
                             (char *)"--until", (char *)"done", (char *)"--run-dir", run_dir, (char *)"--seed",
                             seed,     (char *)"--lcm-url", url, NULL};
@@ -245,6 +284,8 @@ int main(int argc, char **argv)
             slots[s].pid = 0;
             res[k].exit_code = wait_status(st);
             char *run_dir = g_strdup_printf("%s/run-%04ld", out, k);
+            if (report_only) /* the launcher's status as its manifest recorded it */
+                res[k].exit_code = manifest_exit_status(run_dir);
             char *json = g_strdup_printf("%s/run-%04ld.json", out, k);
             char *rargs[] = {report, run_dir, (char *)"--json", (char *)"--no-figures", (char *)"--at",
                              at->len ? at->str : (char *)"0", NULL};

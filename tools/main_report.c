@@ -270,6 +270,21 @@ int main(int argc, char **argv)
             fprintf(stderr, "hil-report: %s: no *.lcmlog in this run directory\n", arg);
             return EXIT_USAGE;
         }
+        if (!scenario) {
+            /* the launcher's manifest names the scenario; its copy is under config/ */
+            char *man = g_build_filename(arg, "manifest.ini", NULL);
+            GKeyFile *kf = g_key_file_new();
+            if (g_key_file_load_from_file(kf, man, G_KEY_FILE_NONE, NULL)) {
+                char *rel = g_key_file_get_string(kf, "run", "scenario", NULL);
+                char *copy = rel ? g_build_filename(arg, "config", rel, NULL) : NULL;
+                if (copy && is_scenario(copy))
+                    scenario = g_strdup(copy);
+                g_free(copy);
+                g_free(rel);
+            }
+            g_key_file_free(kf);
+            g_free(man);
+        }
         if (!scenario)
             scenario = find_file(arg, 2, is_scenario);
         if (!frames)

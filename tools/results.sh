@@ -129,7 +129,7 @@ done
   echo "drift drawn from the ranges of that file; each run a lockstep capture run. Directory \`$camp\`:"
   echo
   echo '```'
-  sed -n '/^campaign:/,$p' "$camp.out" | head -n 20
+  sed -n '/^campaign: config/,$p' "$camp.out" | head -n 20
   echo '```'
   echo
   for h in hist_final_dP hist_m0_err hist_capture_time; do
