@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "common/hil_chol.h"
 #include "common/hil_math.h"
 #include "common/hil_rand.h"
 
@@ -123,45 +124,6 @@ double joints_axis_inertia(const hil_robot_t *robot, const double theta[HIL_NJ],
     return J;
 }
 
-/* In-place Cholesky factorisation of the SPD n x n matrix A (row-major,
- * lower triangle used); -1 if not positive definite. */
-static int chol(int n, double *A)
-{
-    for (int j = 0; j < n; j++) {
-        double d = A[j * n + j];
-        for (int k = 0; k < j; k++)
-            d -= A[j * n + k] * A[j * n + k];
-        if (!(d > 0.0))
-            return -1;
-        d = sqrt(d);
-        A[j * n + j] = d;
-        for (int i = j + 1; i < n; i++) {
-            double v = A[i * n + j];
-            for (int k = 0; k < j; k++)
-                v -= A[i * n + k] * A[j * n + k];
-            A[i * n + j] = v / d;
-        }
-    }
-    return 0;
-}
-
-/* Solve L L^T x = b in place, L from chol(). */
-static void chol_solve(int n, const double *L, double *x)
-{
-    for (int i = 0; i < n; i++) {
-        double v = x[i];
-        for (int k = 0; k < i; k++)
-            v -= L[i * n + k] * x[k];
-        x[i] = v / L[i * n + i];
-    }
-    for (int i = n - 1; i >= 0; i--) {
-        double v = x[i];
-        for (int k = i + 1; k < n; k++)
-            v -= L[k * n + i] * x[k];
-        x[i] = v / L[i * n + i];
-    }
-}
-
 #define NU (6 + HIL_NJ) /* u = (v0, omega0, theta_dot), carrier at its centroid, in B */
 
 int joints_mass_matrix(const hil_robot_t *robot, const double theta[HIL_NJ], double H[HIL_NJ * HIL_NJ])
@@ -211,13 +173,13 @@ int joints_mass_matrix(const hil_robot_t *robot, const double theta[HIL_NJ], dou
     for (int p = 0; p < 6; p++)
         for (int q = 0; q < 6; q++)
             Hbb[p * 6 + q] = M[p * NU + q];
-    if (chol(6, Hbb) != 0)
+    if (hil_chol_factor(6, Hbb) != 0)
         return -1;
     for (int j = 0; j < n; j++) {
         double x[6];
         for (int p = 0; p < 6; p++)
             x[p] = M[p * NU + 6 + j];
-        chol_solve(6, Hbb, x);
+        hil_chol_solve(6, Hbb, x);
         for (int i = 0; i < n; i++) {
             double s = 0.0;
             for (int p = 0; p < 6; p++)
@@ -441,14 +403,14 @@ void joints_step(joints_t *j, int64_t now_us, joints_output_t *out)
         memcpy(L, H, sizeof L);
         for (int i = 0; i < n; i++)
             L[i * n + i] += c->joint[i].inertia_extra;
-        if (chol(n, L) != 0) {
+        if (hil_chol_factor(n, L) != 0) {
             for (int i = 0; i < n; i++)
                 Jown[i] = H[i * n + i] + c->joint[i].inertia_extra;
         } else {
             for (int i = 0; i < n; i++) {
                 double e[HIL_NJ] = {0};
                 e[i] = 1.0;
-                chol_solve(n, L, e);
+                hil_chol_solve(n, L, e);
                 Jown[i] = 1.0 / e[i];
             }
         }

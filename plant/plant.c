@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "common/hil_chol.h"
 #include "common/hil_config.h"
 #include "common/hil_scenario.h"
 
@@ -410,39 +411,6 @@ static void body_get(dBodyID b, plant_body_t *out)
     out->omega_I = v3_ode(dBodyGetAngularVel(b));
 }
 
-/* In-place Cholesky solve of the SPD system A x = b (n <= 12); -1 if not SPD. */
-static int chol_solve(int n, double *A, double *x)
-{
-    for (int j = 0; j < n; j++) {
-        double d = A[j * n + j];
-        for (int k = 0; k < j; k++)
-            d -= A[j * n + k] * A[j * n + k];
-        if (!(d > 0.0))
-            return -1;
-        d = sqrt(d);
-        A[j * n + j] = d;
-        for (int i = j + 1; i < n; i++) {
-            double v = A[i * n + j];
-            for (int k = 0; k < j; k++)
-                v -= A[i * n + k] * A[j * n + k];
-            A[i * n + j] = v / d;
-        }
-    }
-    for (int i = 0; i < n; i++) { /* L y = b */
-        double v = x[i];
-        for (int k = 0; k < i; k++)
-            v -= A[i * n + k] * x[k];
-        x[i] = v / A[i * n + i];
-    }
-    for (int i = n - 1; i >= 0; i--) { /* L^T x = y */
-        double v = x[i];
-        for (int k = i + 1; k < n; k++)
-            v -= A[k * n + i] * x[k];
-        x[i] = v / A[i * n + i];
-    }
-    return 0;
-}
-
 #define NU (6 + HIL_NJ) /* generalized velocity u = (v0, omega0, theta_dot) */
 
 /* The truth velocities. ODE's dWorldStep is semi-implicit Euler: the
@@ -504,8 +472,9 @@ static void bodies_truth(const plant_t *p, plant_body_t b[NB], double u_out[NU])
             H[c * NU + d] = H[d * NU + c] = h;
         }
     }
-    if (chol_solve(NU, H, g) != 0) /* cannot happen for positive masses; keep ODE's velocities */
+    if (hil_chol_factor(NU, H) != 0) /* cannot happen for positive masses; keep ODE's velocities */
         return;
+    hil_chol_solve(NU, H, g);
     for (int j = 0; j < NB; j++) {
         hil_vec3_t v = hil_v3_zero(), w = hil_v3_zero();
         for (int c = 0; c < NU; c++) {
