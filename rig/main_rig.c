@@ -2,7 +2,7 @@
  * run by the process skeleton (common/hil_proc.h) around rig/rig_app.h.
  * Live: PLANT_TRUTH and RIG_RESET in; ROBOT_A_CMD, ROBOT_B_CMD,
  * ROBOT_A_STATE, ROBOT_B_STATE and RIG_STATE every 4 ms, RIG_FAULT on a
- * fault and a reset. One-shot, without the skeleton: --reset, and offline
+ * fault and a reset (in lockstep several cycles per wake, rig/rig_app.h). One-shot, without the skeleton: --reset, and offline
  * (no bus) --script or --log with --draw. Exit: 0 on SIGINT/SIGTERM or the
  * clock's STOP (or an offline run within the limits); 2 on a bad command
  * line or config; 1 when LCM fails, on a clock ABORT, or an offline fault. */
@@ -27,7 +27,7 @@ int main(int argc, char **argv)
         {"frames", 'f', 0, G_OPTION_ARG_FILENAME, &a.frames_path,
          "Hand-eye and mockup transforms (default config/frames.ini)", "FILE"},
         {"scenario", 'S', 0, G_OPTION_ARG_FILENAME, &a.scenario_path,
-         "Scenario; only [target] p_TG, q_TG are read (default config/scenario/paper.ini)", "FILE"},
+         "Scenario; only [target] p_TG, q_TG and [plant] truth_rate_hz are read (default config/scenario/paper.ini)", "FILE"},
         {"script", 0, 0, G_OPTION_ARG_NONE, &a.script,
          "Offline: run the scripted capture approach (no bus), print the margins", NULL},
         {"script-seconds", 0, 0, G_OPTION_ARG_DOUBLE, &a.script_s,
@@ -39,6 +39,10 @@ int main(int argc, char **argv)
         {"draw-times", 0, 0, G_OPTION_ARG_STRING, &a.draw_times,
          "Times (s from the start, ascending, up to 8) to draw (default 0,40,80)", "T1,T2,..."},
         {"reset", 0, 0, G_OPTION_ARG_NONE, &a.reset, "Send one RIG_RESET request to a running hil-rig and exit", NULL},
+        {"per-cycle", 0, 0, G_OPTION_ARG_NONE, &a.per_cycle,
+         "Lockstep: wake at every 4 ms cycle instead of once per truth period (the reference for the batched "
+         "waking: the same payloads, more steps; real time always wakes per cycle)",
+         NULL},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
     const hil_proc_def_t def = {
@@ -51,6 +55,10 @@ int main(int argc, char **argv)
                     "4 ms; RIG_FAULT on a fault (latched: both robots brake and hold) and on a reset. A reset is "
                     "a RIG_RESET message (rig_fault_t, code CODE_RESET; `hil-rig --reset`) or a restart. The "
                     "margins to the robots' limits are printed at exit (docs/RIG.md).\n"
+                    "Lockstep: hil-rig wakes only at the multiples of the truth period T (the scenario's [plant] "
+                    "truth_rate_hz; every cycle if the key is absent) and runs every cycle due by then, each "
+                    "stamped with its own cycle time and given the PLANT_TRUTH stamped before it: the payloads "
+                    "are those of --per-cycle. A RIG_RESET is taken at the first cycle of the next wake.\n"
                     "Offline (no bus): --script or --log LOG, with --draw FILE.png.\n"
                     "Exit: 0 on SIGINT/SIGTERM or the clock's STOP, or an offline run without a fault; 2 on a "
                     "bad command line or config; 1 when LCM fails, on a clock ABORT, or an offline run faulted.",

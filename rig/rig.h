@@ -136,6 +136,7 @@ typedef struct rig_config {
     hil_xform_t T_EC;                 /* config/frames.ini [hand_eye] */
     hil_xform_t T_GM;                 /* config/frames.ini [mockup] */
     hil_xform_t T_TG;                 /* scenario [target] p_TG, q_TG */
+    int64_t truth_period_us;          /* scenario [plant] truth_rate_hz as a period; 0: absent or not whole us */
     hil_xform_t T_LG0;                /* G's place in the lab at the start (and after a reset) */
     rig_mode_t mode;
     rig_servo_config_t servo;
@@ -144,7 +145,8 @@ typedef struct rig_config {
 
 /* Load the rig: rig_path (config/rig/rig.ini), robot_path (both robots),
  * frames_path ([hand_eye], [mockup]), scenario_path (only [target] p_TG
- * and q_TG). Checks units, unit quaternions and that both robots reach
+ * and q_TG, and [plant] truth_rate_hz if present: the rhythm of the
+ * PLANT_TRUTH the rig will get, for the lockstep wakes). Checks units, unit quaternions and that both robots reach
  * their start within limits. 0 or -1 with *err one line
  * "FILE:LINE: [group] key: ...". */
 int rig_config_load(const char *rig_path, const char *robot_path, const char *frames_path, const char *scenario_path,

@@ -55,7 +55,41 @@ hil_reject_t rig_app_on_truth(const void *msg, int64_t recv_utime, void *user)
     app_t *a = user;
     rig_truth_t tr;
     truth_from_msg(msg, &tr);
-    return rig_app_check_truth(rig_set_truth(a->rig, &tr));
+    if (!a->batched)
+        return rig_app_check_truth(rig_set_truth(a->rig, &tr));
+    /* Batched: the core gets it just before the first cycle after its
+     * stamp (apply_truths()), so that the cycles run later in one wake see
+     * the inputs a rig woken at every cycle would. A message delivered at
+     * step now was published before now: a stamp not older than that is
+     * taken as now - 1. */
+    if (a->queue->len >= RIG_APP_QUEUE_MAX) {
+        if (a->queue_full++ == 0)
+            fprintf(stderr,
+                    "%s: PLANT_TRUTH queue full (%d samples between two wakes: hil-plant runs faster than "
+                    "this scenario's truth_rate_hz?): dropping, counted as overflow\n",
+                    hil_proc_name(a->proc), RIG_APP_QUEUE_MAX);
+        return HIL_REJECT_OVERFLOW;
+    }
+    const int64_t now = hil_proc_now(a->proc);
+    rig_app_truth_t q = {.at = tr.utime < now ? tr.utime : now - 1, .tr = tr};
+    g_array_append_val(a->queue, q);
+    return HIL_ACCEPT;
+}
+
+/* Batched: give the core, in arrival order, the queued truths stamped
+ * before cycle c; a refused one is counted in the node (it was accepted
+ * into the queue). */
+static void apply_truths(app_t *a, int64_t c)
+{
+    guint n = 0;
+    while (n < a->queue->len && g_array_index(a->queue, rig_app_truth_t, n).at < c) {
+        rig_truth_reject_t r = rig_set_truth(a->rig, &g_array_index(a->queue, rig_app_truth_t, n).tr);
+        if (r != RIG_TRUTH_OK)
+            hil_node_count_reject(hil_proc_node(a->proc), rig_app_check_truth(r));
+        n++;
+    }
+    if (n > 0)
+        g_array_remove_range(a->queue, 0, n);
 }
 
 hil_reject_t rig_app_on_reset(const void *msg, int64_t recv_utime, void *user)
@@ -161,22 +195,28 @@ int rig_app_configure(hil_proc_t *p, void *app, GError **err)
     a->proc = p;
     a->latched = RIG_FAULT_NONE;
     a->latched_robot = -1;
-    return setup(a, err);
+    int st = setup(a, err);
+    if (st != 0)
+        return st;
+    a->batched = hil_proc_cli(p)->clock == HIL_CLOCK_LOCKSTEP && !a->per_cycle;
+    if (a->batched) {
+        /* Without a known truth period the batched rig wakes every cycle
+         * (still queueing the truth by stamp, which keeps it exact). */
+        a->wake_period = a->cfg.truth_period_us > a->cyc ? a->cfg.truth_period_us : 0;
+        a->queue = g_array_new(FALSE, FALSE, sizeof(rig_app_truth_t));
+        if (a->cfg.truth_period_us == 0)
+            fprintf(stderr, "%s: no usable [plant] truth_rate_hz in %s: waking every cycle\n", hil_proc_name(p),
+                    a->scenario_path ? a->scenario_path : "config/scenario/paper.ini");
+    }
+    return 0;
 }
 
-int64_t rig_app_step(hil_proc_t *p, void *app, int64_t wake)
+/* One RSI cycle at its grid time now: the pending reset, the core, the
+ * outputs stamped now. */
+static void run_cycle(hil_proc_t *p, app_t *a, int64_t now)
 {
-    app_t *a = app;
     const char *name = hil_proc_name(p);
     hil_node_t *node = hil_proc_node(p);
-    if (!a->started) {
-        a->started = 1;
-        a->next = wake;
-    }
-    /* The cycle is computed for its grid time, not the (possibly late)
-     * wake-up time: the RSI cycle is nominal, and late wake-ups in real
-     * time catch up cycle by cycle instead of jerking the robots. */
-    const int64_t now = a->next;
     if (a->reset_requested) {
         a->reset_requested = 0;
         if (rig_reset(a->rig) == 0) {
@@ -204,6 +244,38 @@ int64_t rig_app_step(hil_proc_t *p, void *app, int64_t wake)
         hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_RUNNING,
                            o.state == RIG_SUP_IDLE ? "waiting for PLANT_TRUTH"
                                                    : (o.state == RIG_SUP_ALIGNING ? "aligning" : NULL));
+}
+
+int64_t rig_app_step(hil_proc_t *p, void *app, int64_t wake)
+{
+    app_t *a = app;
+    if (!a->started) {
+        a->started = 1;
+        a->next = wake;
+    }
+    if (a->batched) {
+        /* Every cycle due by this step, in order. Each sees the truths
+         * stamped before it; all of them were published before this step
+         * (stamp < cycle <= wake), so they have been delivered. A reset
+         * is taken at the first cycle of the wake after it arrived. */
+        while (a->next <= wake) {
+            apply_truths(a, a->next);
+            run_cycle(p, a, a->next);
+            a->next += a->cyc;
+        }
+        if (a->wake_period == 0)
+            return a->next;
+        /* The first multiple of T at or after the next cycle: the truths
+         * come at multiples of T (hil-plant's grid from its first step, 0
+         * in lockstep), so no input arrives between a wake and the cycles
+         * it runs, and the truth of step kT is in time for the cycles after kT.
+         * A wake the master rounds up to its quantum only makes the batch longer. */
+        return (a->next + a->wake_period - 1) / a->wake_period * a->wake_period;
+    }
+    /* The cycle is computed for its grid time, not the (possibly late)
+     * wake-up time: the RSI cycle is nominal, and late wake-ups in real
+     * time catch up cycle by cycle instead of jerking the robots. */
+    run_cycle(p, a, a->next);
     a->next += a->cyc;
     if (hil_proc_cli(p)->clock == HIL_CLOCK_REALTIME && a->next < wake - 100 * a->cyc)
         a->next = wake; /* far behind (suspended): skip; the supervisor will see the jump */
@@ -226,6 +298,9 @@ void rig_app_destroy(void *app)
     app_t *a = app;
     rig_destroy(a->rig);
     a->rig = NULL;
+    if (a->queue)
+        g_array_free(a->queue, TRUE);
+    a->queue = NULL;
 }
 
 /* ---- one-shot tools ------------------------------------------------------------ */

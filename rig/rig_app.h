@@ -4,6 +4,14 @@
  * a fault and on a reset. Used by rig/main_rig.c through the skeleton
  * (common/hil_proc.h).
  *
+ * In real time it wakes once per cycle. In lockstep it wakes only at the
+ * multiples of the truth period T (the scenario's [plant] truth_rate_hz)
+ * and runs every cycle due by then, in order, each published stamped with
+ * its own cycle time: the PLANT_TRUTH samples are queued by stamp and each
+ * cycle c gets exactly those stamped before c, as a rig woken at every
+ * cycle would (docs/RIG.md, "Lockstep waking"). --per-cycle wakes every
+ * cycle in lockstep too (the reference).
+ *
  * The one-shot tools are no participants and run without the skeleton's
  * node, clock and loop: --reset (one RIG_RESET on the bus) and the offline
  * runs --script and --log (no bus), with --draw. rig_app_tool() decides. */
@@ -27,6 +35,7 @@ typedef struct rig_app {
     gchar *draw_path;     /* --draw: offline picture */
     gchar *draw_times;    /* --draw-times, NULL: 0,40,80 */
     gboolean script, reset;
+    gboolean per_cycle; /* --per-cycle: lockstep wakes every cycle */
     gdouble script_s;
 
     double times[8]; /* --draw-times, parsed */
@@ -42,7 +51,23 @@ typedef struct rig_app {
     int64_t next; /* us, the cycle's grid time */
     int64_t seq, fault_seq;
     int latched, latched_robot;
+
+    /* lockstep, batched (not --per-cycle): the wakes and the truth queue */
+    int batched;
+    int64_t wake_period; /* us, T: the wakes are its multiples; 0: every cycle */
+    GArray *queue;       /* rig_app_truth_t by arrival (= stamp) order, not yet given to the core */
+    int64_t queue_full;  /* truths dropped on a full queue */
 } rig_app_t;
+
+/* A queued PLANT_TRUTH: given to the core before the first cycle after at. */
+typedef struct rig_app_truth {
+    int64_t at; /* us: its stamp, or (a stamp not older than its delivery) the delivery step - 1 */
+    rig_truth_t tr;
+} rig_app_truth_t;
+
+/* Most queued truths (one or two per wake with the plant at its scenario's
+ * rate; more only when hil-plant and hil-rig were given different rates). */
+#define RIG_APP_QUEUE_MAX 4096
 
 /* Checks of the inputs: HIL_ACCEPT or the reason. */
 hil_reject_t rig_app_check_truth(rig_truth_reject_t r);

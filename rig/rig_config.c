@@ -87,13 +87,24 @@ static int load_frames(const char *path, rig_config_t *cfg, GError **err)
     return rc;
 }
 
-/* Only [target] p_TG, q_TG: the rig never reads the scenario's truth. */
+/* Only [target] p_TG, q_TG and [plant] truth_rate_hz (optional): the rig
+ * never reads the scenario's truth. A rate whose period is no whole number
+ * of microseconds (hil-plant refuses it) leaves the period unknown (0). */
 static int load_scenario(const char *path, rig_config_t *cfg, GError **err)
 {
     hil_config_t *c = hil_config_load(path, err);
     if (!c)
         return -1;
+    double rate = 0.0;
     int rc = rig_config_xform(c, "target", "p_TG", "q_TG", &cfg->T_TG, err);
+    if (rc == 0)
+        rc = hil_config_get_double_opt(c, "plant", "truth_rate_hz", 0.0, &rate, err);
+    if (rc == 0 && rate != 0.0 && !(rate >= 0.1 && rate <= 10000.0))
+        rc = hil_config_error_value(c, "plant", "truth_rate_hz", "a rate in [0.1, 10000] Hz", err);
+    if (rc == 0 && rate != 0.0) {
+        double per = 1e6 / rate;
+        cfg->truth_period_us = fabs(per - round(per)) <= 1e-6 ? llround(per) : 0;
+    }
     hil_config_destroy(c);
     return rc;
 }
