@@ -269,8 +269,10 @@ int64_t rig_app_step(hil_proc_t *p, void *app, int64_t wake)
          * come at multiples of T (hil-plant's grid from its first step, 0
          * in lockstep), so no input arrives between a wake and the cycles
          * it runs, and the truth of step kT is in time for the cycles after kT.
-         * A wake the master rounds up to its quantum only makes the batch longer. */
-        return (a->next + a->wake_period - 1) / a->wake_period * a->wake_period;
+         * A wake the master rounds up to its quantum only makes the batch
+         * longer; a long T is cut into batches of RIG_APP_BATCH_MAX cycles. */
+        int64_t w = (a->next + a->wake_period - 1) / a->wake_period * a->wake_period;
+        return w < a->next + (RIG_APP_BATCH_MAX - 1) * a->cyc ? w : a->next + (RIG_APP_BATCH_MAX - 1) * a->cyc;
     }
     /* The cycle is computed for its grid time, not the (possibly late)
      * wake-up time: the RSI cycle is nominal, and late wake-ups in real

@@ -68,6 +68,9 @@ typedef struct rig_app_truth {
 /* Most queued truths (one or two per wake with the plant at its scenario's
  * rate; more only when hil-plant and hil-rig were given different rates). */
 #define RIG_APP_QUEUE_MAX 4096
+/* Most cycles per lockstep wake: a consumer gets a wake's messages in one
+ * step, and LCM 1.3.1 drops beyond a subscription's queue (30 by default). */
+#define RIG_APP_BATCH_MAX 8
 
 /* Checks of the inputs: HIL_ACCEPT or the reason. */
 hil_reject_t rig_app_check_truth(rig_truth_reject_t r);

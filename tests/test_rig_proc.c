@@ -387,20 +387,21 @@ static void feed_on_raw(const lcm_recv_buf_t *rb, const char *channel, void *u)
 }
 
 /* Case seed: 1, 2 the rig is told the feed's period (when it divides the
- * run), 3..8 each of the other wake periods (0: not told), 9 a quantum that
+ * run), 3..9 each of the other wake periods (0: not told; 40 ms: more
+ * cycles than RIG_APP_BATCH_MAX), 10 a quantum that
  * is no divisor of the wake period (the master rounds the wakes up; no
  * resets then, their steps being the master's choice). */
 static void feed_draw(feed_t *f, uint64_t seed)
 {
     static const int64_t periods[] = {10000, 5000, 20000, 7000, 3000};
-    static const int64_t wakes[] = {10000, 6000, 20000, 3000, 5000, 0};
+    static const int64_t wakes[] = {10000, 6000, 20000, 3000, 5000, 0, 40000};
     memset(f, 0, sizeof *f);
     rng_seed(seed * 7919);
     f->quantum = seed % 2 ? 500 : 1000;
     f->period = periods[(int)((rnd() + 1.0) * 2.5) % 5];
     if (seed <= 2)
         f->wake_T = FEED_DUR % f->period == 0 ? f->period : wakes[0];
-    else if (seed <= 8)
+    else if (seed <= 9)
         f->wake_T = wakes[seed - 3];
     else {
         f->quantum = 4000;
@@ -447,12 +448,17 @@ static void feed_run(feed_t *f, int port, int per_cycle, long *steps)
     const char *clk[] = {"--participants=hil-rig,test-feed", "--duration=3.6", "--timeout=20", q_arg, url_arg, NULL};
 
     GError *err = NULL;
-    hil_node_t *node = hil_node_create("test-feed", url, &err);
+    /* a large socket buffer and queue: on a loaded machine this process may
+     * not be scheduled for a while (LCM drops beyond a subscription's queue) */
+    char *big = g_strdup_printf("%s&recv_buf_size=8388608", url);
+    hil_node_t *node = hil_node_create("test-feed", big, &err);
+    g_free(big);
     ck_assert_ptr_nonnull(node);
     f->rec.channels = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, tp_channel_free);
     f->valid = g_array_new(FALSE, FALSE, sizeof(int64_t));
     ck_assert_int_eq(hil_node_subscribe_raw(node, "RIG_STATE|RIG_FAULT|ROBOT_._CMD|ROBOT_._STATE", feed_on_raw, f),
                      0);
+    lcm_subscription_set_queue_capacity(hil_node_last_lcm_subscription(node), 100000);
     hil_clock_t *clk_p = hil_clock_create(node, HIL_CLOCK_LOCKSTEP, &err);
     ck_assert_ptr_nonnull(clk_p);
     pid_t pr = tp_spawn(dir, "rig", "hil-rig", rig);
@@ -545,7 +551,7 @@ START_TEST(test_lockstep_feed_property)
 {
     static const char *const ch[] = {"RIG_STATE", "RIG_FAULT", "ROBOT_A_CMD", "ROBOT_B_CMD", "ROBOT_A_STATE",
                                      "ROBOT_B_STATE"};
-    for (uint64_t seed = 1; seed <= 9; seed++) {
+    for (uint64_t seed = 1; seed <= 10; seed++) {
         feed_t fb, fp;
         long sb, sp;
         feed_draw(&fb, seed);
