@@ -201,9 +201,11 @@ checkout: all
 results: all
 	@tools/results.sh $(BUILD)
 
-# Long lockstep run, memory and rejects checked (not part of check).
+# The full capture set in lockstep for SOAK_S simulated s (two hours by
+# default): RSS flat, no rejects, no lockstep timeouts (not part of check).
+SOAK_S ?= 7200
 soak: all
-	@tools/soak.sh $(BUILD)
+	@SOAK_S=$(SOAK_S) tools/soak.sh $(BUILD)
 
 # The set across network namespaces as hosts (root; says so otherwise).
 check-distributed: all
