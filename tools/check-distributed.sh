@@ -2,22 +2,47 @@
 # make check-distributed: one set across several "hosts" on one machine.
 # Each host is a network namespace with a veth pair on one bridge and a
 # multicast route, so LCM's UDP multicast (ttl=1) crosses between them as
-# it would across a lab network. The plant-side set runs split by its host
-# tags (main: recorder; plant: plant, joints, gyro, clock; control: jog),
-# one `hil-launch SET --host TAG` per namespace, in lockstep; its log must
-# carry the same payloads on every data channel as the same run on one host.
-# Then the same split in real time: every data channel must reach the
-# recorder's host.
-# Namespaces, bridge and processes are removed whatever happens.
+# it would across a lab network; one `hil-launch SET --host TAG` runs per
+# namespace, the host tags taken from the set file. Two sets:
 #
-#   tools/check-distributed.sh BUILD_DIR      (needs root; says so otherwise)
+#   plant side (config/sets/plant-side.ini; main: recorder; plant: plant,
+#     joints, gyro, clock; control: jog), DIST_S simulated s (default 4);
+#   capture (config/sets/capture.ini; plant: recorder, plant, joints, gyro,
+#     rig, clock; camera: camera; controller: controller), DIST_CAPTURE_S
+#     simulated s (default 8): the loop closes across all three hosts.
+#
+# For each set:
+#   1. lockstep on one host (all of the set in the first namespace, ttl=0),
+#      seed 1;
+#   2. lockstep across the namespaces, seed 1: the recorder's log must carry
+#      the same payloads (count and SHA-256 per channel, every channel but
+#      HEARTBEAT, CLOCK, CLOCK_ACK and LCM_SELF_TEST, which carry pids, wall
+#      times and resends) as the one-host log;
+#   3. real time across the namespaces (DIST_RT_S wall s, default 4; capture
+#      DIST_CAPTURE_RT_S, default 10): every hil-launch ends with status 0
+#      (none of its processes died or fell silent), every channel of the
+#      lockstep log reaches the recorder's host, and every process's
+#      HEARTBEAT does, none in state ERROR; for capture also the
+#      controller's CONTROLLER_STATUS: in APPROACH or CAPTURED, never SAFE or
+#      ABORT, |dP| smaller at the end than at the start. A real-time capture
+#      itself (CAPTURED) takes about 24 s and is not required here.
+#
+# Every run is inside the namespaces, so nothing here hears or disturbs an
+# LCM set on this machine's own network (or another check-distributed).
+# Namespaces, bridge, veths and processes are removed whatever happens.
+#
+#   tools/check-distributed.sh BUILD_DIR [SET...]   (default: both sets; needs root, says so otherwise)
+#   DIST_PORT: the LCM port (default 7900 + pid % 100); DIST_NS_PREFIX: namespace name prefix (default hil)
+#   Wall time measured here (2 busy cores shared with other runs): plant side 25 s, capture 37-40 s.
 set -uo pipefail
 build=${1:-build}
+shift $(($# > 0 ? 1 : 0))
 here=$(cd "$(dirname "$0")/.." && pwd)
 cd "$here"
 bin="$(cd "$build/bin" && pwd)"
-set_file=config/sets/plant-side.ini
-dur=${DIST_S:-4}
+gen_py="$(cd "$build/gen/python" && pwd)"
+sets=("$@")
+[ ${#sets[@]} -gt 0 ] || sets=(config/sets/plant-side.ini config/sets/capture.ini)
 
 if [ "$(id -u)" -ne 0 ]; then
   echo "check-distributed: NOT RUN: network namespaces need root (run as root, as CI does)"
@@ -29,8 +54,9 @@ if ! command -v ip >/dev/null || ! ip netns list >/dev/null 2>&1; then
 fi
 
 id=$$
+prefix=${DIST_NS_PREFIX:-hil}
 br="hilbr$id"
-hosts=(main plant control)
+nhosts=3
 tmp=$(mktemp -d /tmp/hil-dist-XXXXXX)
 pids=()
 cleanup() {
@@ -38,7 +64,7 @@ cleanup() {
   sleep 0.5
   for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null; done
   wait 2>/dev/null
-  for i in "${!hosts[@]}"; do ip netns del "hil$id-$i" 2>/dev/null; done
+  for ((i = 0; i < nhosts; i++)); do ip netns del "$prefix$id-$i" 2>/dev/null; done
   ip link del "$br" 2>/dev/null
   rm -rf "$tmp"
 }
@@ -50,8 +76,8 @@ fail() { echo "check-distributed: FAILED: $*"; exit 1; }
 ip link add "$br" type bridge || fail "cannot create a bridge"
 ip link set "$br" type bridge mcast_snooping 0
 ip link set "$br" up
-for i in "${!hosts[@]}"; do
-  ns="hil$id-$i"
+for ((i = 0; i < nhosts; i++)); do
+  ns="$prefix$id-$i"
   ip netns add "$ns" || fail "cannot create namespace $ns"
   ip link add "hv$id-$i" type veth peer name "hp$id-$i" || fail "cannot create veth"
   ip link set "hp$id-$i" netns "$ns"
@@ -63,66 +89,149 @@ for i in "${!hosts[@]}"; do
   ip -n "$ns" route add 224.0.0.0/4 dev eth0
 done
 
-port1=$((7900 + id % 50))
-port2=$((7950 + id % 50))
-one="udpm://239.255.76.71:$port1?ttl=0"
-dist="udpm://239.255.76.71:$port2?ttl=1"
+port=${DIST_PORT:-$((7900 + id % 100))}
+one="udpm://239.255.76.71:$port?ttl=0"
+dist="udpm://239.255.76.71:$port?ttl=1"
 
-echo "check-distributed: one host, $dur s lockstep"
-"$bin/hil-launch" "$set_file" --duration="$dur" --lcm-url="$one" --run-dir="$tmp/one" --probe=0 \
-  >"$tmp/one.out" 2>&1 || { tail -n 20 "$tmp/one.out"; fail "the one-host run failed"; }
+# Host tags of a set in order of first use ("main" when a process has none),
+# and the tag of its recorder.
+set_hosts() {
+  awk '/^\[process /{ if (p) print h; p = 1; h = "main"; next }
+       /^\[/{ if (p) print h; p = 0; next }
+       p && /^host[ \t]*=/{ sub(/^host[ \t]*=[ \t]*/, ""); sub(/[ \t]+$/, ""); h = $0 }
+       END { if (p) print h }' "$1" | awk '!seen[$0]++'
+}
+recorder_host() {
+  awk '/^\[/{ if (r) exit; p = /^\[process /; h = "main"; next }
+       p && /^host[ \t]*=/{ sub(/^host[ \t]*=[ \t]*/, ""); sub(/[ \t]+$/, ""); h = $0 }
+       p && /^role[ \t]*=[ \t]*recorder/{ r = 1 }
+       END { if (r) print h }' "$1"
+}
 
-echo "check-distributed: ${#hosts[@]} hosts (namespaces), $dur s lockstep, $dist"
-for i in "${!hosts[@]}"; do
-  ip netns exec "hil$id-$i" "$bin/hil-launch" "$set_file" --host="${hosts[$i]}" --duration="$dur" \
-    --lcm-url="$dist" --run-dir="$tmp/${hosts[$i]}" --probe=1 >"$tmp/${hosts[$i]}.out" 2>&1 &
-  pids+=($!)
-done
-rc=0
-for i in "${!hosts[@]}"; do
-  wait "${pids[$i]}" || { rc=$?; echo "check-distributed: host ${hosts[$i]}: hil-launch exit $rc"; tail -n 15 "$tmp/${hosts[$i]}.out"; }
-done
-pids=()
-[ "$rc" -eq 0 ] || fail "a host's part of the set failed"
-
-# Per data channel: message count and SHA-256 of the payloads, from each log.
+# Per channel (all but the non-deterministic ones): count and SHA-256.
 digest() {
   python3 - "$1" <<'PY'
 import hashlib, struct, sys
-chans = ["PLANT_TRUTH", "JOINT_TORQUE", "JOINT_STATE", "GYRO", "JOINT_CMD"]
-h = {c: hashlib.sha256() for c in chans}; n = {c: 0 for c in chans}
+skip = {"HEARTBEAT", "CLOCK", "CLOCK_ACK", "LCM_SELF_TEST"}
+h, n = {}, {}
 data = open(sys.argv[1], "rb").read(); off = 0
 while off + 28 <= len(data):
     sync, _, _, cl, dl = struct.unpack_from(">IqqII", data, off)
     if sync != 0xEDA1DA01: sys.exit("bad sync word at %d" % off)
     off += 28; ch = data[off:off + cl].decode(); off += cl; payload = data[off:off + dl]; off += dl
-    if ch in h: h[ch].update(payload); n[ch] += 1
-for c in chans: print(c, n[c], h[c].hexdigest())
+    if ch in skip: continue
+    h.setdefault(ch, hashlib.sha256()).update(payload); n[ch] = n.get(ch, 0) + 1
+for c in sorted(h): print(c, n[c], h[c].hexdigest())
 PY
 }
-digest "$tmp/one/run.lcmlog" >"$tmp/one.sha" || fail "cannot read the one-host log"
-digest "$tmp/main/run.lcmlog" >"$tmp/dist.sha" || fail "cannot read the distributed log"
-cat "$tmp/dist.sha" | awk '{ printf "  %-13s %6d messages  %s\n", $1, $2, substr($3, 1, 16) }'
-grep -q " 0 " "$tmp/dist.sha" && fail "a channel is empty in the distributed log"
-cmp -s "$tmp/one.sha" "$tmp/dist.sha" || { diff "$tmp/one.sha" "$tmp/dist.sha"; fail "payloads differ from the one-host run"; }
-for h in "${hosts[@]}"; do grep -h "hil-launch: done" "$tmp/$h.out" | sed "s/^/  $h: /"; done
-echo "check-distributed: lockstep ok: ${#hosts[@]} hosts give the same payloads as one host on every data channel"
 
-# Real time, as in the lab: the same split, $dur wall seconds; every data
-# channel crosses from its host to the recorder's.
-echo "check-distributed: ${#hosts[@]} hosts, $dur s real time"
-for i in "${!hosts[@]}"; do
-  ip netns exec "hil$id-$i" "$bin/hil-launch" "$set_file" --realtime --host="${hosts[$i]}" --duration="$dur" \
-    --lcm-url="$dist" --run-dir="$tmp/rt-${hosts[$i]}" --probe=1 >"$tmp/rt-${hosts[$i]}.out" 2>&1 &
-  pids+=($!)
+# Launch SET on every host (namespace) at once: run_hosts LABEL SET TAGS... -- hil-launch options
+run_hosts() {
+  local label=$1 set_file=$2; shift 2
+  local tags=()
+  while [ "$1" != "--" ]; do tags+=("$1"); shift; done
+  shift
+  pids=()
+  for i in "${!tags[@]}"; do
+    ip netns exec "$prefix$id-$i" "$bin/hil-launch" "$set_file" --host="${tags[$i]}" --lcm-url="$dist" \
+      --run-dir="$tmp/$label-${tags[$i]}" --probe=1 "$@" >"$tmp/$label-${tags[$i]}.out" 2>&1 &
+    pids+=($!)
+  done
+  local rc=0 r
+  for i in "${!tags[@]}"; do
+    wait "${pids[$i]}"
+    r=$?
+    if [ "$r" -ne 0 ]; then
+      rc=$r
+      echo "check-distributed: host ${tags[$i]}: hil-launch exit $r"
+      grep -v '| rig_' "$tmp/$label-${tags[$i]}.out" | tail -n 15
+    fi
+  done
+  pids=()
+  return "$rc"
+}
+
+check_set() {
+  local set_file=$1 dur=$2 rt=$3 name t0
+  name=$(basename "$set_file" .ini)
+  local tags=()
+  mapfile -t tags < <(set_hosts "$set_file")
+  local rec
+  rec=$(recorder_host "$set_file")
+  [ ${#tags[@]} -ge 2 ] || fail "$set_file: fewer than two host tags (${tags[*]}): nothing to distribute"
+  [ ${#tags[@]} -le $nhosts ] || fail "$set_file: ${#tags[@]} host tags, more than the $nhosts namespaces"
+  [ -n "$rec" ] || fail "$set_file: no process with role = recorder"
+
+  t0=$(date +%s)
+  echo "check-distributed: $name: one host, $dur s lockstep"
+  ip netns exec "${prefix}$id-0" "$bin/hil-launch" "$set_file" --lockstep --duration="$dur" --lcm-url="$one" \
+    --run-dir="$tmp/$name-one" --probe=0 >"$tmp/$name-one.out" 2>&1 || { grep -v '| rig_' "$tmp/$name-one.out" | tail -n 20; fail "$name: the one-host run failed"; }
+
+  echo "check-distributed: $name: ${#tags[@]} hosts (namespaces: ${tags[*]}), $dur s lockstep, $dist"
+  run_hosts "$name-ls" "$set_file" "${tags[@]}" -- --lockstep --duration="$dur" ||
+    fail "$name: a host's part of the lockstep set failed"
+  digest "$tmp/$name-one/run.lcmlog" >"$tmp/$name-one.sha" || fail "$name: cannot read the one-host log"
+  digest "$tmp/$name-ls-$rec/run.lcmlog" >"$tmp/$name-dist.sha" || fail "$name: cannot read the distributed log"
+  awk '{ printf "  %-17s %6d messages  %s\n", $1, $2, substr($3, 1, 16) }' "$tmp/$name-dist.sha"
+  [ -s "$tmp/$name-dist.sha" ] || fail "$name: no data channel in the distributed log"
+  cmp -s "$tmp/$name-one.sha" "$tmp/$name-dist.sha" ||
+    { diff "$tmp/$name-one.sha" "$tmp/$name-dist.sha"; fail "$name: payloads differ from the one-host run"; }
+  grep -h "steps, sim" "$tmp/$name-ls-"*/logs/hil-clock.log | sed 's/^/  /'
+  echo "check-distributed: $name: lockstep ok: ${#tags[@]} hosts give the same payloads as one host on all" \
+    "$(wc -l <"$tmp/$name-dist.sha") data channels ($(($(date +%s) - t0)) s wall)"
+
+  # Real time, as in the lab: the same split for $rt wall seconds.
+  t0=$(date +%s)
+  echo "check-distributed: $name: ${#tags[@]} hosts, $rt s real time"
+  run_hosts "$name-rt" "$set_file" "${tags[@]}" -- --realtime --duration="$rt" ||
+    fail "$name: a host's part of the real-time set failed"
+  python3 - "$gen_py" "$tmp/$name-rt-$rec/run.lcmlog" "$tmp/$name-dist.sha" "$set_file" <<'PY' ||
+import re, struct, sys
+sys.path.insert(0, sys.argv[1])
+from hil.heartbeat_t import heartbeat_t
+from hil.controller_status_t import controller_status_t as cs
+want = [l.split()[0] for l in open(sys.argv[3])]
+procs = [m.group(1) for m in re.finditer(r"^\[process ([^\]]+)\]", open(sys.argv[4]).read(), re.M)]
+modes = ["wait", "approach", "captured", "safe", "abort"]
+n, hb, status = {}, {}, []
+data = open(sys.argv[2], "rb").read(); off = 0
+while off + 28 <= len(data):
+    sync, _, _, cl, dl = struct.unpack_from(">IqqII", data, off)
+    if sync != 0xEDA1DA01: sys.exit("bad sync word at %d" % off)
+    off += 28; ch = data[off:off + cl].decode(); off += cl; p = data[off:off + dl]; off += dl
+    n[ch] = n.get(ch, 0) + 1
+    if ch == "HEARTBEAT":
+        m = heartbeat_t.decode(p); hb.setdefault(m.name, []).append(m.state)
+    elif ch == "CONTROLLER_STATUS":
+        m = cs.decode(p); status.append((m.mode, sum(x * x for x in m.dP_I) ** 0.5))
+bad = []
+for c in want:
+    print("  %-17s %6d messages" % (c, n.get(c, 0)))
+    if not n.get(c): bad.append("%s did not reach the recorder's host" % c)
+for p in procs:
+    if p == "hil-clock" and p not in hb: continue  # the lockstep master: not run in real time
+    if p not in hb: bad.append("no HEARTBEAT of %s reached the recorder's host" % p)
+    elif heartbeat_t.STATE_ERROR in hb[p]: bad.append("%s reported ERROR" % p)
+if "CONTROLLER_STATUS" in want:
+    seen = sorted({modes[m] if 0 <= m < len(modes) else str(m) for m, _ in status})
+    dP = [d for m, d in status if m in (cs.MODE_APPROACH, cs.MODE_CAPTURED)]  # WAIT has no pose yet
+    print("  controller: modes %s; |dP| %s" % (", ".join(seen), "%.4f m -> %.4f m over %d cycles" % (dP[0], dP[-1], len(dP))
+                                               if dP else "never computed"))
+    if not dP: bad.append("the controller never approached")
+    elif not dP[-1] < dP[0]: bad.append("|dP| did not shrink")
+    if any(m in (cs.MODE_SAFE, cs.MODE_ABORT) for m, _ in status): bad.append("the controller went SAFE or ABORT")
+for b in bad: print("check-distributed: " + b)
+sys.exit(1 if bad else 0)
+PY
+    fail "$name: the real-time run across hosts"
+  echo "check-distributed: $name: real time ok: every channel and heartbeat crossed the ${#tags[@]} hosts" \
+    "($(($(date +%s) - t0)) s wall)"
+}
+
+for s in "${sets[@]}"; do
+  case "$(basename "$s")" in
+  capture*) check_set "$s" "${DIST_CAPTURE_S:-8}" "${DIST_CAPTURE_RT_S:-10}" ;;
+  *) check_set "$s" "${DIST_S:-4}" "${DIST_RT_S:-4}" ;;
+  esac
 done
-rc=0
-for i in "${!hosts[@]}"; do
-  wait "${pids[$i]}" || { rc=$?; echo "check-distributed: host ${hosts[$i]}: hil-launch exit $rc"; tail -n 15 "$tmp/rt-${hosts[$i]}.out"; }
-done
-pids=()
-[ "$rc" -eq 0 ] || fail "a host's part of the real-time set failed"
-digest "$tmp/rt-main/run.lcmlog" >"$tmp/rt.sha" || fail "cannot read the real-time log"
-awk '{ printf "  %-13s %6d messages\n", $1, $2 }' "$tmp/rt.sha"
-grep -q " 0 " "$tmp/rt.sha" && fail "a channel did not reach the recorder's host in real time"
-echo "check-distributed: ok: lockstep identical to one host; real time crosses all ${#hosts[@]} hosts"
+echo "check-distributed: ok: ${#sets[@]} sets; lockstep identical to one host, real time crosses every host"
