@@ -63,31 +63,34 @@ wall=$(($(date +%s) - start))
 grep -v '^hil-rig | rig_' "$console" | tail -n 3
 echo "soak: hil-launch exit $rc after $wall s wall"
 
-python3 - "$run" "$warmup" "$rc" <<'PY' | tee "$run/soak.txt"
+python3 - "$run" "$warmup" "$rc" "$build/gen/python" <<'PY' | tee "$run/soak.txt"
 import csv, os, re, struct, sys
 
 run, warmup, launch_rc = sys.argv[1], float(sys.argv[2]), int(sys.argv[3])
+sys.path.insert(0, sys.argv[4])
+from hil.heartbeat_t import heartbeat_t
+from hil.controller_status_t import controller_status_t as cs
+
 LIMIT_KIB = 1024
 REASONS = ["decode", "fingerprint", "nonfinite", "range", "size", "duplicate", "reorder", "stale", "future",
            "seq_jump", "overflow"]
+STATES = ["starting", "running", "safe", "stopping", "error"]
+MODES = ["wait", "approach", "captured", "safe", "abort"]
 bad = []
 
-# RSS series per process.
+# RSS series per process: (wall s, sim s, pid, KiB).
 series = {}
 with open(os.path.join(run, "rss.csv")) as f:
     for r in csv.DictReader(f):
-        series.setdefault(r["process"], []).append((float(r["wall_s"]), r["sim_s"], int(r["pid"]), int(r["rss_kib"])))
+        sim = float(r["sim_s"]) if r["sim_s"] else 0.0
+        series.setdefault(r["process"], []).append((float(r["wall_s"]), sim, int(r["pid"]), int(r["rss_kib"])))
+# The simulated time at the end of the warm-up (the launcher's status line).
+warm_sim = next((x[1] for x in series.get("hil-launch", []) if x[0] >= warmup), None)
 
-# Last HEARTBEAT of each process in the log (heartbeat_t on the wire after
-# the 8-byte fingerprint: utime, seq, name, pid, state, msgs_in, msgs_out,
-# rejects[11], detail), and when its first reject was seen.
-hb, first_rej = {}, {}
-STATES = ["starting", "running", "safe", "stopping", "error"]
-
-def string_at(p, o):
-    n, = struct.unpack_from(">i", p, o)
-    return p[o + 4:o + 4 + n - 1].decode(errors="replace"), o + 4 + n
-
+# From the log: each process's last HEARTBEAT, its reject counts at the end
+# of the warm-up and when its first reject was seen; the controller's modes.
+hb, at_warm, first_rej = {}, {}, {}
+ctl = {"n": 0, "captured_at": None, "after": 0, "last": None, "modes": set()}
 log = os.path.join(run, "run.lcmlog")
 with open(log, "rb") as f:
     while True:
@@ -99,74 +102,77 @@ with open(log, "rb") as f:
             bad.append("run.lcmlog: bad sync word at offset %d" % (f.tell() - 28))
             break
         ch = f.read(clen)
-        if ch != b"HEARTBEAT":
+        if ch == b"HEARTBEAT":
+            m = heartbeat_t.decode(f.read(dlen))
+            hb[m.name] = m
+            if warm_sim is not None and ts * 1e-6 <= warm_sim:
+                at_warm[m.name] = sum(m.rejects)
+            if any(m.rejects) and m.name not in first_rej:
+                first_rej[m.name] = ts * 1e-6
+        elif ch == b"CONTROLLER_STATUS":
+            m = cs.decode(f.read(dlen))
+            ctl["n"] += 1
+            ctl["modes"].add(MODES[m.mode] if 0 <= m.mode < len(MODES) else str(m.mode))
+            if m.mode == cs.MODE_CAPTURED and ctl["captured_at"] is None:
+                ctl["captured_at"] = m.utime * 1e-6
+            if ctl["captured_at"] is not None:
+                ctl["after"] += 1
+            ctl["last"] = m
+        else:
             f.seek(dlen, 1)
-            continue
-        p = f.read(dlen)
-        utime, _seq = struct.unpack_from(">qq", p, 8)
-        name, o = string_at(p, 24)
-        _pid, state = struct.unpack_from(">ib", p, o)
-        o += 5 + 16
-        rej = struct.unpack_from(">11q", p, o)
-        hb[name] = (state, rej, ts)
-        if any(rej) and name not in first_rej:
-            first_rej[name] = ts * 1e-6
 
-# The clock's summary line and any ABORT.
+# The clock's summary line and any ABORT of its own.
 clock = {"summary": None, "abort": []}
-for fn in ("logs/hil-clock.log",):
-    path = os.path.join(run, fn)
-    if not os.path.exists(path):
-        continue
+path = os.path.join(run, "logs/hil-clock.log")
+if os.path.exists(path):
     for line in open(path, errors="replace"):
         m = re.search(r"hil-clock: (\d+) steps, sim ([0-9.]+) s, wall ([0-9.]+) s, real-time factor ([0-9.]+)"
                       r".*?(\d+) resends", line)
         if m:
             clock["summary"] = m.groups()
-        if "ABORT" in line and "hil-clock" in line:
+        if "ABORT" in line:
             clock["abort"].append(line.strip())
 
 # How each process ended, from the manifest.
-ended = {}
-cur = None
+ended, cur, detail = {}, None, ""
 for line in open(os.path.join(run, "manifest.ini"), errors="replace"):
     m = re.match(r"\[process (.*)\]", line)
     if m:
         cur = m.group(1)
     elif cur and line.startswith("status="):
         ended[cur] = line.strip()[7:]
+    elif not cur and line.startswith("exit_detail="):
+        detail = line.strip()[12:]
 
-print("soak: per process (RSS in KiB; warm: first sample %g wall s after the start)" % warmup)
-print("%-15s %9s %9s %9s %8s %8s  %-9s %s" % ("process", "warm", "end", "max", "growth", "samples", "state",
-                                            "rejects"))
-names = [n for n in ended] + ["hil-launch"]
-for name in names:
+print("soak: per process: RSS in KiB at the first sample %g wall s after its start (warm), at the last (end);"
+      " rejects in all, and after the warm-up (t > %s s)" % (warmup, "%.0f" % warm_sim if warm_sim is not None else "?"))
+print("%-15s %9s %9s %9s %8s %7s  %-8s %7s %6s  %s" % ("process", "warm", "end", "max", "growth", "samples", "state",
+                                                    "rejects", "after", "reasons"))
+for name in list(ended) + ["hil-launch"]:
     s = series.get(name, [])
     t0 = s[0][0] if s else 0.0
     warm = [x for x in s if x[0] - t0 >= warmup]
     if len(warm) >= 2:
         w, e, mx = warm[0][3], warm[-1][3], max(x[3] for x in warm)
-        g = e - w
-        cols = (w, e, mx, g)
-        if g >= LIMIT_KIB:
-            bad.append("%s: RSS grew %d KiB after the warm-up (limit %d)" % (name, g, LIMIT_KIB))
+        cols = (w, e, mx, e - w)
+        if e - w >= LIMIT_KIB:
+            bad.append("%s: RSS grew %d KiB after the warm-up (limit %d)" % (name, e - w, LIMIT_KIB))
     else:
         cols = ("-", "-", "-", "-")
         bad.append("%s: fewer than 2 RSS samples after the warm-up (run shorter than SOAK_WARMUP?)" % name)
     if name in hb:
-        state, rej, _ = hb[name]
-        st = STATES[state] if 0 <= state < len(STATES) else str(state)
-        nrej = sum(rej)
-        rtxt = str(nrej)
+        m = hb[name]
+        st = STATES[m.state] if 0 <= m.state < len(STATES) else str(m.state)
+        nrej = sum(m.rejects)
+        after = nrej - at_warm.get(name, 0) if warm_sim is not None else "-"
+        why = ", ".join("%s %d" % (REASONS[i] if i < len(REASONS) else str(i), n) for i, n in enumerate(m.rejects) if n)
         if nrej:
-            rtxt += " (" + ", ".join("%s %d" % (REASONS[i], n) for i, n in enumerate(rej) if n) + \
-                    "; first by t=%.2f s)" % first_rej[name]
+            why += "; first by t=%.2f s" % first_rej[name]
             bad.append("%s: %d rejected messages" % (name, nrej))
     else:
-        st, rtxt = "-", "no heartbeat in the log"
-        if name != "hil-launch":
-            bad.append("%s: no HEARTBEAT in the log" % name)
-    print("%-15s %9s %9s %9s %8s %8d  %-9s %s" % ((name,) + cols + (len(s), st, rtxt)))
+        st, nrej, after, why = "-", "-", "-", "no HEARTBEAT in the log"
+        bad.append("%s: no HEARTBEAT in the log" % name)
+    print("%-15s %9s %9s %9s %8s %7d  %-8s %7s %6s  %s" % ((name,) + cols + (len(s), st, nrej, after, why)))
     if name in ended and ended[name] != "exit status 0":
         bad.append("%s: ended with %s" % (name, ended[name]))
 
@@ -178,8 +184,15 @@ else:
     bad.append("hil-clock: no summary line (it did not end its run)")
 for line in clock["abort"]:
     bad.append("lockstep timeout: " + line)
+last = ctl["last"]
+if last is not None:
+    print("soak: hil-controller: %d cycles, modes %s; CAPTURED at t=%s s, %d cycles after it; at the end t=%.1f s %s,"
+          " |dP| %.4f m" % (ctl["n"], ", ".join(sorted(ctl["modes"])),
+                           "%.2f" % ctl["captured_at"] if ctl["captured_at"] is not None else "never",
+                           ctl["after"], last.utime * 1e-6, MODES[last.mode] if 0 <= last.mode < len(MODES) else last.mode,
+                           sum(x * x for x in last.dP_I) ** 0.5))
 if launch_rc != 0:
-    bad.append("hil-launch exit status %d (0: the duration ran out)" % launch_rc)
+    bad.append("hil-launch exit status %d (0: the duration ran out): %s" % (launch_rc, detail))
 for b in bad:
     print("soak: " + b)
 print("soak: FAILED" if bad else "soak: ok: RSS flat after the warm-up, no rejects, no lockstep timeouts")
