@@ -207,7 +207,8 @@ SOAK_S ?= 7200
 soak: all
 	@SOAK_S=$(SOAK_S) tools/soak.sh $(BUILD)
 
-# The set across network namespaces as hosts (root; says so otherwise).
+# The plant side and the capture set across network namespaces as hosts,
+# lockstep against one host and real time (root; says so otherwise).
 check-distributed: all
 	@tools/check-distributed.sh $(BUILD)
 endif
