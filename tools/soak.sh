@@ -90,7 +90,7 @@ warm_sim = next((x[1] for x in series.get("hil-launch", []) if x[0] >= warmup), 
 # From the log: each process's last HEARTBEAT, its reject counts at the end
 # of the warm-up and when its first reject was seen; the controller's modes.
 hb, at_warm, first_rej = {}, {}, {}
-ctl = {"n": 0, "captured_at": None, "after": 0, "last": None, "modes": set()}
+ctl = {"n": 0, "captured_at": None, "after": 0, "last": None, "modes": set(), "ended_at": None}
 log = os.path.join(run, "run.lcmlog")
 with open(log, "rb") as f:
     while True:
@@ -117,6 +117,8 @@ with open(log, "rb") as f:
                 ctl["captured_at"] = m.utime * 1e-6
             if ctl["captured_at"] is not None:
                 ctl["after"] += 1
+            if m.mode in (cs.MODE_SAFE, cs.MODE_ABORT) and ctl["ended_at"] is None:
+                ctl["ended_at"] = (m.utime * 1e-6, MODES[m.mode], m.reason)
             ctl["last"] = m
         else:
             f.seek(dlen, 1)
@@ -186,11 +188,15 @@ for line in clock["abort"]:
     bad.append("lockstep timeout: " + line)
 last = ctl["last"]
 if last is not None:
-    print("soak: hil-controller: %d cycles, modes %s; CAPTURED at t=%s s, %d cycles after it; at the end t=%.1f s %s,"
-          " |dP| %.4f m" % (ctl["n"], ", ".join(sorted(ctl["modes"])),
-                           "%.2f" % ctl["captured_at"] if ctl["captured_at"] is not None else "never",
-                           ctl["after"], last.utime * 1e-6, MODES[last.mode] if 0 <= last.mode < len(MODES) else last.mode,
-                           sum(x * x for x in last.dP_I) ** 0.5))
+    tracking = last.mode in (cs.MODE_APPROACH, cs.MODE_CAPTURED)
+    print("soak: hil-controller: %d cycles, modes %s; CAPTURED at t=%s s, %d cycles after it; at the end t=%.1f s %s%s"
+          % (ctl["n"], ", ".join(sorted(ctl["modes"])),
+             "%.2f" % ctl["captured_at"] if ctl["captured_at"] is not None else "never", ctl["after"],
+             last.utime * 1e-6, MODES[last.mode] if 0 <= last.mode < len(MODES) else last.mode,
+             ", |dP| %.4f m" % sum(x * x for x in last.dP_I) ** 0.5 if tracking else ""))
+    if ctl["ended_at"] is not None:
+        print("soak: hil-controller: first SAFE or ABORT at t=%.2f s (%s, reason %d: controller_status_t.REASON_*);"
+              " the set ran on with the joints held" % ctl["ended_at"])
 if launch_rc != 0:
     bad.append("hil-launch exit status %d (0: the duration ran out): %s" % (launch_rc, detail))
 for b in bad:
