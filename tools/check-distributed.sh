@@ -33,7 +33,7 @@
 #
 #   tools/check-distributed.sh BUILD_DIR [SET...]   (default: both sets; needs root, says so otherwise)
 #   DIST_PORT: the LCM port (default 7900 + pid % 100); DIST_NS_PREFIX: namespace name prefix (default hil)
-#   Wall time measured here (2 busy cores shared with other runs): plant side 25 s, capture 37-40 s.
+#   Wall time measured here (2 cores shared with other runs, load about 20): 45 s, 11 s of it the plant side.
 set -uo pipefail
 build=${1:-build}
 shift $(($# > 0 ? 1 : 0))
