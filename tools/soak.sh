@@ -82,10 +82,12 @@ bad = []
 series = {}
 with open(os.path.join(run, "rss.csv")) as f:
     for r in csv.DictReader(f):
-        sim = float(r["sim_s"]) if r["sim_s"] else 0.0
+        sim = float(r["sim_s"]) if r["sim_s"] else None  # before the launcher's first status line
         series.setdefault(r["process"], []).append((float(r["wall_s"]), sim, int(r["pid"]), int(r["rss_kib"])))
-# The simulated time at the end of the warm-up (the launcher's status line).
-warm_sim = next((x[1] for x in series.get("hil-launch", []) if x[0] >= warmup), None)
+# The simulated time at the end of the warm-up: the last one the launcher's
+# status lines (every 5 wall s) gave before it, so that "after" errs long.
+known = [x[1] for x in series.get("hil-launch", []) if x[0] <= warmup and x[1] is not None]
+warm_sim = known[-1] if known else None
 
 # From the log: each process's last HEARTBEAT, its reject counts at the end
 # of the warm-up and when its first reject was seen; the controller's modes.
@@ -189,9 +191,10 @@ for line in clock["abort"]:
 last = ctl["last"]
 if last is not None:
     tracking = last.mode in (cs.MODE_APPROACH, cs.MODE_CAPTURED)
-    print("soak: hil-controller: %d cycles, modes %s; CAPTURED at t=%s s, %d cycles after it; at the end t=%.1f s %s%s"
+    print("soak: hil-controller: %d cycles, modes %s; %s; at the end t=%.1f s %s%s"
           % (ctl["n"], ", ".join(sorted(ctl["modes"])),
-             "%.2f" % ctl["captured_at"] if ctl["captured_at"] is not None else "never", ctl["after"],
+             "CAPTURED at t=%.2f s, %d cycles after it" % (ctl["captured_at"], ctl["after"])
+             if ctl["captured_at"] is not None else "not CAPTURED",
              last.utime * 1e-6, MODES[last.mode] if 0 <= last.mode < len(MODES) else last.mode,
              ", |dP| %.4f m" % sum(x * x for x in last.dP_I) ** 0.5 if tracking else ""))
     if ctl["ended_at"] is not None:
