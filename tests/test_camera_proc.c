@@ -1,18 +1,31 @@
-/* hil-camera as a process (issue 12):
+/* hil-camera as a process (issue 12; latency as lookahead):
  *  - a lockstep run fed by hil-rigfeed's scripted RIG_STATE repeats byte
- *    for byte; the bundle leaves the view and comes back: OK, then lost
- *    (NO_DETECTION) with no pose, then OK; stamps at mid-exposure;
+ *    for byte, also with the camera's two threads pinned to one CPU (the
+ *    worker's timing changes, its results must not); the bundle leaves the
+ *    view and comes back: OK, then lost (NO_DETECTION) with no pose, then
+ *    OK; stamps at mid-exposure, latency_s = latency + exposure/2;
+ *  - the rig's batched publication (every cycle since the last wake at
+ *    once, each with its own stamp) gives the same CAMERA_POSE payloads as
+ *    cycle-by-cycle publication;
+ *  - the rig at a time from the ring (camera_ring_at): exact at stamps,
+ *    linear in position and along the great arc in attitude between two
+ *    samples, held across a gap, over seeded random samples;
  *  - bad RIG_STATE (NaN, non-unit quaternion) counted by reason, and no
- *    RIG_STATE at all gives STALE_INPUT; SIGTERM ends it with 0;
- *  - a bad config is one line with file and line, exit 2; --help works;
+ *    RIG_STATE at all gives STALE_INPUT; in real time no CAMERA_POSE is
+ *    published before its exposure end + latency; SIGTERM ends it with 0,
+ *    also with a frame in the worker;
+ *  - a bad config is one line with file and line, exit 2 (a latency
+ *    against the frame period too); --help works;
  *  - hil-tagpose on PNG and JPEG files finds the bundle and its pose
  *    (rendered images: no real photograph of tag36h11 tags is available
  *    on this machine, docs/CAMERA.md), and an unreadable image is exit 2. */
 #include "tests/testproc.h"
 
 #include <math.h>
+#include <sched.h>
 
 #include "camera/camera.h"
+#include "camera/camera_app.h"
 #include "camera/lsan_mesa.h"
 #include "hil/hil_camera_pose_t.h"
 #include "hil/hil_heartbeat_t.h"
@@ -49,9 +62,17 @@ typedef struct run {
     long count;
     poses_t poses;
     int rc_clock, rc_feed, rc_cam;
+    char counters[512]; /* hil-camera's stdout: its counters at exit */
 } run_t;
 
-static void run_lockstep(int port, const char *seed, run_t *res)
+/* The camera's latency model (config/camera/camera.ini): exposure 4 ms, latency 30 ms. */
+#define HALF_EXP_US 2000
+#define LATENCY_S 0.030
+
+/* A lockstep run of hil-rigfeed (rate_arg, batch_arg: its options, batch_arg may be NULL) and hil-camera;
+ * pin: the camera (both its threads) on CPU 0. */
+static void run_lockstep(int port, const char *seed, const char *rate_arg, const char *batch_arg, int pin,
+                         run_t *res)
 {
     memset(res, 0, sizeof *res);
     char *url = tp_url(port);
@@ -64,9 +85,15 @@ static void run_lockstep(int port, const char *seed, run_t *res)
     g_snprintf(seed_arg, sizeof seed_arg, "--seed=%s", seed);
     g_snprintf(cfg, sizeof cfg, "--config=%s/config/camera/camera.ini", tp_root());
     g_snprintf(bundle, sizeof bundle, "--bundle=%s/config/camera/bundle.ini", tp_root());
-    pid_t feed = tp_spawnl(dir, "feed", "hil-rigfeed", "--clock=lockstep", "--rate=50", "--from=0.7", "--to=0.4",
-                           "--approach=3", "--lost-from=1.2", "--lost-to=2.0", url_arg, NULL);
+    pid_t feed = tp_spawnl(dir, "feed", "hil-rigfeed", "--clock=lockstep", rate_arg, "--from=0.7", "--to=0.4",
+                           "--approach=3", "--lost-from=1.2", "--lost-to=2.0", url_arg, batch_arg, NULL);
     pid_t cam = tp_spawnl(dir, "camera", "hil-camera", "--clock=lockstep", cfg, bundle, seed_arg, url_arg, NULL);
+    if (pin) { /* before the worker thread starts (it inherits the mask) */
+        cpu_set_t set;
+        CPU_ZERO(&set);
+        CPU_SET(0, &set);
+        ck_assert_int_eq(sched_setaffinity(cam, sizeof set, &set), 0);
+    }
     pid_t master = tp_spawnl(dir, "clock", "hil-clock", "--participants=hil-rigfeed,hil-camera", "--duration=3.2",
                              "--timeout=30", url_arg, NULL);
     res->rc_clock = tp_wait(master, 240 * 1000000LL, rec.lcm);
@@ -78,6 +105,9 @@ static void run_lockstep(int port, const char *seed, run_t *res)
         g_free(e);
         g_free(c);
     }
+    char *out = tp_read(dir, "camera", "out");
+    g_strlcpy(res->counters, out, sizeof res->counters);
+    g_free(out);
     tp_recorder_stop(&rec, 300);
     (void)ps;
     res->count = tp_recorder_result(&rec, "CAMERA_POSE", res->digest);
@@ -89,8 +119,8 @@ static void run_lockstep(int port, const char *seed, run_t *res)
 START_TEST(lockstep_repeats_and_loses_and_recovers)
 {
     run_t a, b;
-    run_lockstep(1, "3", &a);
-    run_lockstep(2, "3", &b);
+    run_lockstep(1, "3", "--rate=50", NULL, 0, &a);
+    run_lockstep(2, "3", "--rate=50", NULL, 1, &b);
     ck_assert_int_eq(a.rc_clock, 0);
     ck_assert_int_eq(a.rc_cam, 0);
     ck_assert_int_eq(a.rc_feed, 0);
@@ -104,37 +134,167 @@ START_TEST(lockstep_repeats_and_loses_and_recovers)
     int phase = 0; /* 0: before loss, 1: lost, 2: back */
     int n_ok[3] = {0}, n_lost = 0;
     for (int i = 0; i < p->n; i++) {
-        double t = (double)(p->utime[i] + 2000) * 1e-6; /* frame time (exposure end) */
-        /* stamped at mid-exposure: 2 ms before the frame's step */
-        ck_assert_int_eq((p->utime[i] + 2000) % 250000, 0);
-        ck_assert_double_eq_tol(p->latency[i], 0.002, 1e-9);
+        double t = (double)(p->utime[i] + HALF_EXP_US) * 1e-6; /* frame time (exposure end) */
+        /* stamped at mid-exposure: 2 ms before the exposure end on the 4 Hz grid, published latency later */
+        ck_assert_int_eq((p->utime[i] + HALF_EXP_US) % 250000, 0);
+        ck_assert_double_eq_tol(p->latency[i], LATENCY_S + HALF_EXP_US * 1e-6, 1e-9);
         if (t < 0.01) {
             ck_assert_int_eq(p->status[i], HIL_CAMERA_POSE_T_STATUS_STALE_INPUT);
             continue;
         }
-        if (t > 1.2 + 0.03 && t < 2.0 + 0.03) { /* the rig sample used is up to 22 ms old */
+        double t_mid = t - HALF_EXP_US * 1e-6;
+        if (t_mid > 2.0 - 0.02 && t_mid < 2.0)
+            continue; /* interpolated across the jump back into view (samples 20 ms apart): either */
+        if (t_mid >= 1.2 && t_mid <= 2.0 - 0.02) {
             ck_assert_int_eq(p->status[i], HIL_CAMERA_POSE_T_STATUS_NO_DETECTION);
             ck_assert_int_eq(p->n_tags[i], 0);
             phase = 1;
             n_lost++;
         } else {
-            if (t >= 2.03)
+            if (t_mid >= 2.0)
                 phase = 2;
             ck_assert_msg(p->status[i] == HIL_CAMERA_POSE_T_STATUS_OK, "t %.2f: status %d", t, p->status[i]);
-            /* the scripted distance, 0.7 -> 0.4 m over 3 s (a frame's data is <= 20 ms old) */
-            double want = 0.7 - 0.1 * t;
-            ck_assert_double_lt(fabs(p->z[i] - want), 0.005);
+            /* the scripted distance, 0.7 -> 0.4 m over 3 s, at the rig time used: mid-exposure when
+             * the 50 Hz sample after it is in by the input step (exposure end + 1 ms: frames at
+             * whole half seconds), else the sample before it, held */
+            double t_rig = fmod(t, 0.5) < 1e-9 ? t_mid : floor(t_mid / 0.02 + 1e-9) * 0.02;
+            double want = 0.7 - 0.1 * t_rig;
+            ck_assert_msg(fabs(p->z[i] - want) < 0.3e-3, "t %.2f: z %.5f, want %.5f", t, p->z[i], want);
             n_ok[phase]++;
         }
     }
     ck_assert_int_ge(n_ok[0], 3);
     ck_assert_int_ge(n_lost, 2);
     ck_assert_int_ge(n_ok[2], 3);
+    /* 12 frames rendered: 6 at whole half seconds interpolated, 6 held (above) */
+    long n_frames, n_rendered, n_interp, n_held, n_exact;
+    ck_assert_int_eq(sscanf(a.counters, "camera_frames %ld rendered %ld", &n_frames, &n_rendered), 2);
+    ck_assert_int_eq(n_frames, a.count);
+    ck_assert_int_eq(n_rendered, a.count - 1);
+    const char *cr = strstr(a.counters, "camera_rig ");
+    ck_assert_ptr_nonnull(cr);
+    ck_assert_int_eq(sscanf(cr, "camera_rig interpolated %ld held %ld exact %ld", &n_interp, &n_held, &n_exact), 3);
+    ck_assert_int_eq(n_rendered, 12);
+    ck_assert_int_eq(n_interp, 6);
+    ck_assert_int_eq(n_held, 6);
+    ck_assert_int_eq(n_exact, 0);
     /* another noise seed changes the payloads (the identity is not vacuous) */
     run_t c;
-    run_lockstep(3, "4", &c);
+    run_lockstep(3, "4", "--rate=50", NULL, 0, &c);
     ck_assert_int_eq(c.rc_clock, 0);
     ck_assert_str_ne(a.digest, c.digest);
+}
+END_TEST
+
+/* hil-rig in lockstep wakes at PLANT_TRUTH times (10 ms) and publishes the
+ * 4 ms cycles since its last wake at once, each with its own stamp: taking
+ * the input one quantum after the exposure end, the camera sees the same
+ * samples as from a rig publishing cycle by cycle, and publishes the same
+ * bytes. A batch grid the exposure end is not on (30 ms) delays samples
+ * past the input step: then the payloads differ (the check is not vacuous). */
+START_TEST(batched_rig_gives_the_same_poses)
+{
+    run_t a, b, c;
+    run_lockstep(7, "5", "--rate=250", NULL, 0, &a);
+    run_lockstep(8, "5", "--rate=250", "--batch=0.01", 0, &b);
+    run_lockstep(9, "5", "--rate=250", "--batch=0.03", 0, &c);
+    ck_assert_int_eq(a.rc_clock, 0);
+    ck_assert_int_eq(b.rc_clock, 0);
+    ck_assert_int_eq(c.rc_clock, 0);
+    ck_assert_int_ge(a.count, 12);
+    ck_assert_int_eq(a.count, b.count);
+    ck_assert_str_eq(a.digest, b.digest);
+    ck_assert_int_eq(a.count, c.count);
+    ck_assert_str_ne(a.digest, c.digest);
+}
+END_TEST
+
+/* A random walk of the rig (C and M) sampled at random increasing stamps. */
+static void random_samples(uint64_t seed, camera_rig_sample_t *s, int n)
+{
+    hil_rand_t rng;
+    hil_rand_seed(&rng, seed, 17);
+    int64_t t = (int64_t)(hil_rand_uniform(&rng) * 1e5);
+    hil_quat_t qc = hil_quat_exp(hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng), hil_rand_normal(&rng)));
+    hil_quat_t qm = hil_quat_exp(hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng), hil_rand_normal(&rng)));
+    for (int i = 0; i < n; i++) {
+        t += 1 + (int64_t)(hil_rand_uniform(&rng) * 8000);
+        qc = hil_quat_mul(qc, hil_quat_exp(hil_v3_scale(hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng),
+                                                               hil_rand_normal(&rng)), 0.3)));
+        qm = hil_quat_mul(qm, hil_quat_exp(hil_v3_scale(hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng),
+                                                               hil_rand_normal(&rng)), 0.3)));
+        s[i] = (camera_rig_sample_t){.utime = t,
+                                     .p_LC = hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng), hil_rand_normal(&rng)),
+                                     .p_LM = hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng), hil_rand_normal(&rng)),
+                                     /* sign flips: the interpolation takes the shorter arc anyway */
+                                     .q_LC = hil_rand_uniform(&rng) < 0.5 ? qc : hil_quat(-qc.w, -qc.x, -qc.y, -qc.z),
+                                     .q_LM = qm,
+                                     .state = hil_rand_uniform(&rng) < 0.8 ? HIL_RIG_STATE_T_STATE_TRACKING
+                                                                         : HIL_RIG_STATE_T_STATE_SAFE};
+    }
+}
+
+static double rot_err(hil_mat3_t A, hil_quat_t q)
+{
+    return hil_quat_angle_between(hil_mat3_to_quat(A), q);
+}
+
+START_TEST(ring_interpolates_exact_at_stamps_and_holds_across_gaps)
+{
+    static camera_ring_t r;
+    enum { N = 300 };
+    camera_rig_sample_t s[N];
+    for (uint64_t seed = 1; seed <= 20; seed++) {
+        memset(&r, 0, sizeof r);
+        random_samples(seed, s, N);
+        ck_assert_int_eq(camera_ring_at(&r, s[0].utime, 10000, &(camera_rig_view_t){0}), -1);
+        for (int i = 0; i < N; i++) {
+            ck_assert_int_eq(camera_ring_push(&r, &s[i]), 0);
+            ck_assert_int_eq(camera_ring_push(&r, &s[i]), -1); /* same stamp: reorder */
+        }
+        ck_assert_int_eq(r.n, CAMERA_RING_N);
+        int first = N - CAMERA_RING_N; /* the oldest kept */
+        camera_rig_view_t v;
+        ck_assert_int_eq(camera_ring_at(&r, s[first].utime - 1, 10000, &v), -1);
+        hil_rand_t rng;
+        hil_rand_seed(&rng, seed, 99);
+        for (int k = 0; k < 200; k++) {
+            int i = first + (int)(hil_rand_uniform(&rng) * (CAMERA_RING_N - 1));
+            /* at a stamp: that sample, bit for bit */
+            ck_assert_int_eq(camera_ring_at(&r, s[i].utime, 10000, &v), 0);
+            ck_assert_int_eq(v.t0, s[i].utime);
+            ck_assert_int_eq(v.t1, s[i].utime);
+            hil_xform_t T = hil_xform(hil_quat_to_mat3(s[i].q_LC), s[i].p_LC);
+            ck_assert_mem_eq(&v.T_LC, &T, sizeof T);
+            ck_assert_int_eq(v.tracking, s[i].state == HIL_RIG_STATE_T_STATE_TRACKING);
+            /* between samples i and i+1 at fraction w */
+            int64_t gap = s[i + 1].utime - s[i].utime;
+            if (gap < 2)
+                continue;
+            int64_t t = s[i].utime + 1 + (int64_t)(hil_rand_uniform(&rng) * (double)(gap - 1));
+            double w = (double)(t - s[i].utime) / (double)gap;
+            ck_assert_int_eq(camera_ring_at(&r, t, 10000, &v), 0);
+            ck_assert_int_eq(v.t0, s[i].utime);
+            ck_assert_int_eq(v.t1, s[i + 1].utime);
+            ck_assert_int_eq(v.tracking, s[i].state == HIL_RIG_STATE_T_STATE_TRACKING &&
+                                             s[i + 1].state == HIL_RIG_STATE_T_STATE_TRACKING);
+            hil_vec3_t p = hil_v3_add(hil_v3_scale(s[i].p_LM, 1 - w), hil_v3_scale(s[i + 1].p_LM, w));
+            ck_assert_double_lt(hil_v3_norm(hil_v3_sub(v.T_LM.p, p)), 1e-12);
+            /* on the great arc: the angles to both ends add up to the arc, split w : 1 - w */
+            double arc = hil_quat_angle_between(s[i].q_LC, s[i + 1].q_LC);
+            double a0 = rot_err(v.T_LC.R, s[i].q_LC), a1 = rot_err(v.T_LC.R, s[i + 1].q_LC);
+            ck_assert_double_lt(fabs(a0 - w * arc), 1e-7);
+            ck_assert_double_lt(fabs(a1 - (1 - w) * arc), 1e-7);
+            /* across a gap longer than max_gap: sample i held */
+            ck_assert_int_eq(camera_ring_at(&r, t, gap - 1, &v), 0);
+            ck_assert_int_eq(v.t1, s[i].utime);
+            ck_assert_mem_eq(&v.T_LC, &T, sizeof T);
+        }
+        /* after the newest: held */
+        ck_assert_int_eq(camera_ring_at(&r, s[N - 1].utime + 5, 10000, &v), 0);
+        ck_assert_int_eq(v.t0, s[N - 1].utime);
+        ck_assert_int_eq(v.t1, s[N - 1].utime);
+    }
 }
 END_TEST
 
@@ -241,13 +401,79 @@ START_TEST(rig_not_tracking_gives_no_pose)
     ck_assert_int_ge(n_safe, 4);
     for (int i = 0; i < n_safe; i++)
         ck_assert_int_ne(poses.status[i], HIL_CAMERA_POSE_T_STATUS_OK);
+    /* never published before exposure end + latency (it waits for the worker, never the reverse) */
+    for (int i = 0; i < poses.n; i++)
+        ck_assert_double_ge(poses.latency[i], LATENCY_S + HALF_EXP_US * 1e-6);
     feed_rig(lcm, HIL_RIG_STATE_T_STATE_TRACKING, 3.0, &seq, &poses);
     int ok = 0;
-    for (int i = n_safe; i < poses.n; i++)
+    for (int i = n_safe; i < poses.n; i++) {
         ok += poses.status[i] == HIL_CAMERA_POSE_T_STATUS_OK;
+        ck_assert_double_ge(poses.latency[i], LATENCY_S + HALF_EXP_US * 1e-6);
+    }
     ck_assert_int_ge(ok, 3);
     kill(cam, SIGTERM);
     ck_assert_int_eq(tp_wait(cam, 10000000, lcm), 0);
+    lcm_destroy(lcm);
+    tp_dir_remove(dir);
+    g_free(url);
+}
+END_TEST
+
+/* The shipped camera config with one line's text replaced, into dir/name; the path (g_free). */
+static char *config_with(const char *dir, const char *name, const char *from, const char *to, int *line)
+{
+    char *src = g_build_filename(tp_root(), "config/camera/camera.ini", NULL);
+    char *text = NULL;
+    ck_assert(g_file_get_contents(src, &text, NULL, NULL));
+    char *at = strstr(text, from);
+    ck_assert_ptr_nonnull(at);
+    *line = 1;
+    for (char *q = text; q < at; q++)
+        *line += *q == '\n';
+    GString *s = g_string_new_len(text, at - text);
+    g_string_append(s, to);
+    g_string_append(s, at + strlen(from));
+    char *path = g_build_filename(dir, name, NULL);
+    ck_assert(g_file_set_contents(path, s->str, -1, NULL));
+    g_string_free(s, TRUE);
+    g_free(text);
+    g_free(src);
+    return path;
+}
+
+/* At 20 Hz the worker is busy most of the time (a frame takes 20-100 ms
+ * here): SIGTERM at several moments ends the process with 0, its worker
+ * joined and its counters printed. */
+START_TEST(sigterm_with_a_frame_in_the_worker)
+{
+    char *url = tp_url(10);
+    char *dir = tp_dir_new("hil-test-camera-term");
+    lcm_t *lcm = lcm_create(url);
+    ck_assert_ptr_nonnull(lcm);
+    poses_t poses = {0};
+    lcm_subscribe(lcm, "CAMERA_POSE", on_pose, &poses);
+    int line;
+    char *fast = config_with(dir, "fast.ini", "rate = 4\n", "rate = 20\n", &line);
+    char url_arg[128], cfg[600], bundle[512];
+    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
+    g_snprintf(cfg, sizeof cfg, "--config=%s", fast);
+    g_snprintf(bundle, sizeof bundle, "--bundle=%s/config/camera/bundle.ini", tp_root());
+    int64_t seq = 1;
+    for (int k = 0; k < 3; k++) {
+        pid_t cam = tp_spawnl(dir, "camera", "hil-camera", cfg, bundle, url_arg, NULL);
+        int n0 = poses.n;
+        int64_t end = tp_mono_us() + 30000000;
+        while (poses.n - n0 < 2 && tp_mono_us() < end)
+            feed_rig(lcm, HIL_RIG_STATE_T_STATE_TRACKING, 0.05, &seq, &poses);
+        ck_assert_int_ge(poses.n - n0, 2);
+        feed_rig(lcm, HIL_RIG_STATE_T_STATE_TRACKING, 0.013 * k, &seq, &poses);
+        kill(cam, SIGTERM);
+        ck_assert_int_eq(tp_wait(cam, 10000000, lcm), 0);
+        char *out = tp_read(dir, "camera", "out");
+        ck_assert_ptr_nonnull(strstr(out, "camera_worker waited "));
+        g_free(out);
+    }
+    g_free(fast);
     lcm_destroy(lcm);
     tp_dir_remove(dir);
     g_free(url);
@@ -279,12 +505,26 @@ START_TEST(bad_config_is_one_line_and_help)
     ck_assert_msg(strstr(err, want) != NULL, "'%s' lacks '%s'", err, want);
     ck_assert_int_eq((int)(strchr(err, '\n') - err), (int)strlen(err) - 1); /* one line */
     g_free(err);
+    /* one frame in flight at most: a latency of a whole period or more is refused */
+    int lat_line;
+    char *slow = config_with(dir, "slow.ini", "latency = 0.030\n", "latency = 0.250\n", &lat_line);
+    g_snprintf(cfg, sizeof cfg, "--config=%s", slow);
+    p = tp_spawnl(dir, "slow", "hil-camera", cfg, "--lcm-url=udpm://239.255.76.69:7999?ttl=0", NULL);
+    ck_assert_int_eq(tp_wait(p, 20000000, NULL), 2);
+    err = tp_read(dir, "slow", "err");
+    g_snprintf(want, sizeof want, ":%d: [output] latency:", lat_line);
+    ck_assert_msg(strstr(err, want) != NULL, "'%s' lacks '%s'", err, want);
+    ck_assert_ptr_nonnull(strstr(err, "below the frame period"));
+    ck_assert_int_eq((int)(strchr(err, '\n') - err), (int)strlen(err) - 1);
+    g_free(err);
+    g_free(slow);
     p = tp_spawnl(dir, "help", "hil-camera", "--help", NULL);
     ck_assert_int_eq(tp_wait(p, 20000000, NULL), 0);
     char *out = tp_read(dir, "help", "out");
     ck_assert_ptr_nonnull(strstr(out, "--save-frames"));
     ck_assert_ptr_nonnull(strstr(out, "--seed"));
     ck_assert_ptr_nonnull(strstr(out, "--clock"));
+    ck_assert_ptr_nonnull(strstr(out, "latency"));
     g_free(out);
     g_string_free(s, TRUE);
     g_free(text);
@@ -368,9 +608,12 @@ int main(void)
     Suite *s = suite_create("camera_proc");
     TCase *tc = tcase_create("proc");
     tcase_set_timeout(tc, 900);
+    tcase_add_test(tc, ring_interpolates_exact_at_stamps_and_holds_across_gaps);
     tcase_add_test(tc, lockstep_repeats_and_loses_and_recovers);
+    tcase_add_test(tc, batched_rig_gives_the_same_poses);
     tcase_add_test(tc, bad_rig_state_counted_and_stale_input);
     tcase_add_test(tc, rig_not_tracking_gives_no_pose);
+    tcase_add_test(tc, sigterm_with_a_frame_in_the_worker);
     tcase_add_test(tc, bad_config_is_one_line_and_help);
     tcase_add_test(tc, tagpose_on_png_and_jpeg);
     suite_add_tcase(s, tc);

@@ -1,0 +1,514 @@
+/* The hil-camera process (camera/camera_app.h). */
+#include "camera/camera_app.h"
+
+#include <lcm/lcm.h>
+#include <math.h>
+#include <pthread.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common/hil_time.h"
+#include "hil/hil_camera_image_t.h"
+#include "hil/hil_camera_pose_t.h"
+#include "hil/hil_heartbeat_t.h"
+#include "hil/hil_rig_state_t.h"
+
+typedef camera_app_t app_t;
+
+/* ---- the ring ------------------------------------------------------------ */
+
+static const camera_rig_sample_t *ring_get(const camera_ring_t *r, int k) /* k = 0: the oldest */
+{
+    return &r->s[(r->head + CAMERA_RING_N - r->n + k) % CAMERA_RING_N];
+}
+
+int camera_ring_push(camera_ring_t *r, const camera_rig_sample_t *s)
+{
+    if (r->n > 0 && s->utime <= ring_get(r, r->n - 1)->utime)
+        return -1;
+    r->s[r->head] = *s;
+    r->head = (r->head + 1) % CAMERA_RING_N;
+    if (r->n < CAMERA_RING_N)
+        r->n++;
+    return 0;
+}
+
+/* q0 turned towards q1 by the fraction w of the shorter arc. */
+static hil_quat_t quat_interp(hil_quat_t q0, hil_quat_t q1, double w)
+{
+    hil_vec3_t phi = hil_quat_log(hil_quat_mul(hil_quat_conj(q0), q1));
+    return hil_quat_normalize(hil_quat_mul(q0, hil_quat_exp(hil_v3_scale(phi, w))));
+}
+
+static hil_xform_t xform_of(hil_quat_t q, hil_vec3_t p)
+{
+    return hil_xform(hil_quat_to_mat3(q), p);
+}
+
+int camera_ring_at(const camera_ring_t *r, int64_t t, int64_t max_gap, camera_rig_view_t *out)
+{
+    int k = r->n - 1;
+    while (k >= 0 && ring_get(r, k)->utime > t)
+        k--;
+    if (k < 0)
+        return -1;
+    const camera_rig_sample_t *s0 = ring_get(r, k);
+    const camera_rig_sample_t *s1 = k + 1 < r->n ? ring_get(r, k + 1) : NULL;
+    out->t0 = out->t1 = s0->utime;
+    out->tracking = s0->state == HIL_RIG_STATE_T_STATE_TRACKING;
+    if (s0->utime == t || !s1 || s1->utime - s0->utime > max_gap) {
+        out->T_LC = xform_of(s0->q_LC, s0->p_LC);
+        out->T_LM = xform_of(s0->q_LM, s0->p_LM);
+        return 0;
+    }
+    double w = (double)(t - s0->utime) / (double)(s1->utime - s0->utime);
+    out->t1 = s1->utime;
+    out->tracking = out->tracking && s1->state == HIL_RIG_STATE_T_STATE_TRACKING;
+    out->T_LC = xform_of(quat_interp(s0->q_LC, s1->q_LC, w),
+                         hil_v3_add(s0->p_LC, hil_v3_scale(hil_v3_sub(s1->p_LC, s0->p_LC), w)));
+    out->T_LM = xform_of(quat_interp(s0->q_LM, s1->q_LM, w),
+                         hil_v3_add(s0->p_LM, hil_v3_scale(hil_v3_sub(s1->p_LM, s0->p_LM), w)));
+    return 0;
+}
+
+/* ---- the worker thread ----------------------------------------------------- */
+
+/* The frame's work, off the process's thread. The worker owns the image
+ * chain (its OSMesa context is current in the worker only), the detector
+ * and the noise generator: frames reach it one at a time in frame order,
+ * so its draws do not depend on thread timing. */
+struct camera_worker {
+    GThread *thread;
+    GMutex mu;
+    GCond cv;
+    enum { W_STARTING, W_IDLE, W_JOB, W_DONE, W_FAILED } state;
+    int quit;
+    const app_t *a; /* config, read only */
+    gchar *name, *err;
+
+    /* the job, set by the process while W_IDLE */
+    hil_xform_t T_CM, prior;
+    int have_prior, want_image;
+    int64_t frame_seq;
+    /* the result, read by the process after W_DONE */
+    int render_failed, status;
+    camera_pose_t *pose;
+    uint8_t *small; /* CAMERA_IMAGE data (want_image) */
+    int small_w, small_h;
+
+    /* owned by the thread */
+    camera_sim_t *sim;
+    camera_measurer_t meas;
+    uint8_t *img;
+    camera_detection_t *det;
+    hil_rand_t rng;
+};
+
+static void downscale(const app_t *a, const uint8_t *img, uint8_t *small, int w, int h)
+{
+    int s = (int)a->image_scale;
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            unsigned sum = 0;
+            for (int dy = 0; dy < s; dy++)
+                for (int dx = 0; dx < s; dx++)
+                    sum += img[(size_t)(y * s + dy) * (size_t)a->K.width + (size_t)(x * s + dx)];
+            small[y * w + x] = (uint8_t)(sum / (unsigned)(s * s));
+        }
+}
+
+static void worker_frame(camera_worker_t *w)
+{
+    const app_t *a = w->a;
+    w->render_failed = camera_sim_image(w->sim, w->T_CM, w->img) != 0;
+    if (w->render_failed)
+        return;
+    camera_noise_apply(&a->sensor, w->img, a->K.width * a->K.height, &w->rng);
+    int n_det, n_drop;
+    w->status = camera_measure(&w->meas, w->img, w->have_prior ? &w->prior : NULL, w->det, &n_det, &n_drop, w->pose);
+    if (a->save_dir) {
+        char *path = g_strdup_printf("%s/frame_%06lld.png", a->save_dir, (long long)w->frame_seq);
+        if (camera_image_write(path, w->img, a->K.width, a->K.height) != 0)
+            fprintf(stderr, "%s: cannot write %s\n", w->name, path);
+        g_free(path);
+    }
+    if (w->want_image)
+        downscale(a, w->img, w->small, w->small_w, w->small_h);
+}
+
+static gpointer worker_main(gpointer data)
+{
+    camera_worker_t *w = data;
+    const app_t *a = w->a;
+    GError *err = NULL;
+    w->sim = camera_sim_create(&a->K, &a->bundle, &a->scene, &err);
+    g_mutex_lock(&w->mu);
+    if (!w->sim) {
+        w->err = g_strdup(err->message);
+        g_error_free(err);
+        w->state = W_FAILED;
+        g_cond_broadcast(&w->cv);
+        g_mutex_unlock(&w->mu);
+        return NULL;
+    }
+    w->meas = (camera_measurer_t){&a->K, &a->bundle, &a->det_cfg, &a->pose_cfg, camera_detector_create(&a->det_cfg),
+                                  a->det_cfg.roi};
+    w->img = g_malloc((size_t)a->K.width * (size_t)a->K.height);
+    w->det = g_new0(camera_detection_t, CAMERA_MAX_DETECTIONS);
+    w->state = W_IDLE;
+    g_cond_broadcast(&w->cv);
+    for (;;) {
+        while (w->state != W_JOB && !w->quit)
+            g_cond_wait(&w->cv, &w->mu);
+        if (w->quit)
+            break;
+        g_mutex_unlock(&w->mu);
+        worker_frame(w);
+        g_mutex_lock(&w->mu);
+        w->state = W_DONE;
+        g_cond_broadcast(&w->cv);
+    }
+    g_mutex_unlock(&w->mu);
+    camera_detector_destroy(w->meas.det);
+    camera_sim_destroy(w->sim);
+    g_free(w->img);
+    g_free(w->det);
+    return NULL;
+}
+
+static void worker_stop(camera_worker_t *w)
+{
+    if (!w)
+        return;
+    if (w->thread) {
+        g_mutex_lock(&w->mu);
+        w->quit = 1;
+        g_cond_broadcast(&w->cv);
+        g_mutex_unlock(&w->mu);
+        g_thread_join(w->thread); /* a frame in progress is finished first (tens of ms) */
+    }
+    g_mutex_clear(&w->mu);
+    g_cond_clear(&w->cv);
+    g_free(w->pose);
+    g_free(w->small);
+    g_free(w->name);
+    g_free(w->err);
+    g_free(w);
+}
+
+/* Start the worker and wait until its image chain is up: the worker, or
+ * NULL with *err set (OSMesa failed). */
+static camera_worker_t *worker_start(const app_t *a, const char *name, uint64_t seed, GError **err)
+{
+    camera_worker_t *w = g_new0(camera_worker_t, 1);
+    g_mutex_init(&w->mu);
+    g_cond_init(&w->cv);
+    w->a = a;
+    w->name = g_strdup(name);
+    w->pose = g_new0(camera_pose_t, 1);
+    w->small_w = a->K.width / (int)a->image_scale;
+    w->small_h = a->K.height / (int)a->image_scale;
+    w->small = g_malloc((size_t)w->small_w * (size_t)w->small_h);
+    hil_rand_seed(&w->rng, seed, hil_rand_hash("hil-camera"));
+    /* SIGINT/SIGTERM are the process thread's: its wait must see them. */
+    sigset_t set, old;
+    sigemptyset(&set);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &set, &old);
+    GError *terr = NULL;
+    w->thread = g_thread_try_new("camera-worker", worker_main, w, &terr);
+    pthread_sigmask(SIG_SETMASK, &old, NULL);
+    if (!w->thread) {
+        g_set_error(err, HIL_CONFIG_ERROR, 0, "cannot start the worker thread: %s", terr->message);
+        g_error_free(terr);
+        worker_stop(w);
+        return NULL;
+    }
+    g_mutex_lock(&w->mu);
+    while (w->state == W_STARTING)
+        g_cond_wait(&w->cv, &w->mu);
+    int failed = w->state == W_FAILED;
+    g_mutex_unlock(&w->mu);
+    if (failed) {
+        g_set_error(err, HIL_CONFIG_ERROR, 0, "%s", w->err);
+        worker_stop(w);
+        return NULL;
+    }
+    return w;
+}
+
+static void worker_submit(camera_worker_t *w)
+{
+    g_mutex_lock(&w->mu);
+    w->state = W_JOB;
+    g_cond_broadcast(&w->cv);
+    g_mutex_unlock(&w->mu);
+}
+
+/* Wait for the job's result; returns 1 when it was not done yet. */
+static int worker_join(camera_worker_t *w)
+{
+    g_mutex_lock(&w->mu);
+    int waited = w->state != W_DONE;
+    while (w->state != W_DONE)
+        g_cond_wait(&w->cv, &w->mu);
+    w->state = W_IDLE;
+    g_mutex_unlock(&w->mu);
+    return waited;
+}
+
+/* ---- config ------------------------------------------------------------------ */
+
+int camera_app_output_load(hil_config_t *c, app_t *a, GError **err)
+{
+    if (hil_config_get_double_in(c, "output", "rate", 0.1, 200, &a->rate_hz, err) ||
+        hil_config_get_double_in(c, "output", "rig_timeout", 1e-3, 10, &a->rig_timeout, err) ||
+        hil_config_get_double_in(c, "output", "input_delay", 0.0, 1.0, &a->input_delay, err) ||
+        hil_config_get_double_in(c, "output", "latency", 0.0, 10.0, &a->latency, err) ||
+        hil_config_get_int_in(c, "output", "image_every", 0, 1000000, &a->image_every, err) ||
+        hil_config_get_int_in(c, "output", "image_scale", 1, 16, &a->image_scale, err))
+        return -1;
+    a->period_us = llround(1e6 / a->rate_hz);
+    a->latency_us = llround(a->latency * 1e6);
+    a->input_delay_us = llround(a->input_delay * 1e6);
+    a->rig_timeout_us = llround(a->rig_timeout * 1e6);
+    /* One frame in flight: published before the next one is exposed. */
+    if (a->latency_us < a->input_delay_us || a->latency_us >= a->period_us) {
+        g_autofree gchar *want = g_strdup_printf("a latency >= [output] input_delay (%g s) and below the frame "
+                                                 "period 1/rate (%g s)",
+                                                 a->input_delay, 1.0 / a->rate_hz);
+        return hil_config_error_value(c, "output", "latency", want, err);
+    }
+    return 0;
+}
+
+static int read_camera(hil_config_t *c, void *out, GError **err)
+{
+    app_t *a = out;
+    return camera_config_load(c, &a->K, &a->sensor, &a->scene, &a->det_cfg, &a->pose_cfg, err) ||
+                   camera_app_output_load(c, a, err)
+               ? -1
+               : 0;
+}
+
+static int read_bundle(hil_config_t *c, void *out, GError **err)
+{
+    return camera_bundle_load(c, &((app_t *)out)->bundle, err);
+}
+
+int camera_app_configure(hil_proc_t *p, void *app, GError **err)
+{
+    app_t *a = app;
+    a->proc = p;
+    a->last_ok = INT64_MIN;
+    a->last_T = hil_xform_identity();
+    if (hil_proc_read_config(a->cfg_path ? a->cfg_path : "config/camera/camera.ini", read_camera, a, err) != 0 ||
+        hil_proc_read_config(a->bundle_path ? a->bundle_path : "config/camera/bundle.ini", read_bundle, a, err) != 0)
+        return HIL_EXIT_USAGE;
+    a->half_exp_us = llround(0.5e6 * a->sensor.exposure_s);
+    if (a->save_dir && !g_file_test(a->save_dir, G_FILE_TEST_IS_DIR)) {
+        g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "--save-frames: '%s' is not a directory",
+                    a->save_dir);
+        return HIL_EXIT_USAGE;
+    }
+    /* llvmpipe's threads: one (2 cores shared by the whole set; and one
+     * thread keeps the image bit-identical run to run). Before any thread. */
+    setenv("LP_NUM_THREADS", "1", 0);
+    a->worker = worker_start(a, hil_proc_name(p), (uint64_t)hil_proc_cli(p)->seed, err);
+    return a->worker ? 0 : HIL_EXIT_FAILURE;
+}
+
+/* RIG_STATE comes in batches of up to a rig wake's cycles: a deep queue. */
+int camera_app_connect(hil_proc_t *p, void *app, GError **err)
+{
+    (void)app;
+    (void)err;
+    lcm_subscription_set_queue_capacity(hil_node_last_lcm_subscription(hil_proc_node(p)), 1000);
+    return 0;
+}
+
+/* ---- live ---------------------------------------------------------------------- */
+
+static int unit_quat(const double q[4])
+{
+    double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    return fabs(n - 1.0) <= 1e-6;
+}
+
+hil_reject_t camera_app_on_rig(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)recv_utime;
+    const hil_rig_state_t *m = msg;
+    app_t *a = user;
+    if (!hil_all_finite(m->p_LC, 3) || !hil_all_finite(m->q_LC, 4) || !hil_all_finite(m->p_LM, 3) ||
+        !hil_all_finite(m->q_LM, 4))
+        return HIL_REJECT_NONFINITE;
+    if (!unit_quat(m->q_LC) || !unit_quat(m->q_LM) || fabs(m->p_LC[0]) > 100 || fabs(m->p_LC[1]) > 100 ||
+        fabs(m->p_LC[2]) > 100 || fabs(m->p_LM[0]) > 100 || fabs(m->p_LM[1]) > 100 || fabs(m->p_LM[2]) > 100)
+        return HIL_REJECT_RANGE;
+    camera_rig_sample_t s = {.utime = m->utime,
+                             .p_LC = hil_v3_load(m->p_LC),
+                             .p_LM = hil_v3_load(m->p_LM),
+                             .q_LC = hil_quat_normalize(hil_quat_load(m->q_LC)),
+                             .q_LM = hil_quat_normalize(hil_quat_load(m->q_LM)),
+                             .state = m->state};
+    return camera_ring_push(&a->ring, &s) == 0 ? HIL_ACCEPT : HIL_REJECT_REORDER;
+}
+
+/* The input step of the frame exposed until t_e: the rig at mid-exposure
+ * from the ring, and the frame handed to the worker. */
+static void take_frame(hil_proc_t *p, app_t *a, int64_t t_e)
+{
+    hil_node_t *node = hil_proc_node(p);
+    camera_frame_t *f = &a->frame;
+    *f = (camera_frame_t){.active = 1, .t_e = t_e, .t_mid = t_e - a->half_exp_us, .t_pub = t_e + a->latency_us};
+    a->n_frames++;
+    camera_rig_view_t v;
+    int have = camera_ring_at(&a->ring, f->t_mid, a->rig_timeout_us, &v) == 0;
+    if (!have || f->t_mid - v.t0 > a->rig_timeout_us) {
+        f->state_detail = "no fresh RIG_STATE: CAMERA_POSE stale input";
+        if (a->ring.n > 0)
+            hil_node_count_reject(node, HIL_REJECT_STALE);
+        a->n_stale++;
+        return;
+    }
+    if (!v.tracking) {
+        /* A rig that does not track (aligning, or stopped by its
+         * supervisor) no longer shows the space scene: what the camera
+         * sees then is no measurement of it. */
+        f->state_detail = "rig not tracking (aligning or stopped): CAMERA_POSE stale input";
+        a->n_stale++;
+        return;
+    }
+    if (v.t1 != v.t0)
+        a->n_interp++;
+    else if (v.t0 != f->t_mid)
+        a->n_held++;
+    camera_worker_t *w = a->worker;
+    f->rendered = 1;
+    w->T_CM = hil_xform_mul(hil_xform_inverse(v.T_LC), v.T_LM);
+    w->have_prior = a->last_ok != INT64_MIN && f->t_mid - a->last_ok <= 1000000;
+    w->prior = a->last_T;
+    w->frame_seq = a->frame_seq++;
+    w->want_image = a->image_every > 0 && w->frame_seq % a->image_every == 0;
+    worker_submit(w);
+}
+
+/* The publication step: the worker's result (waited for if need be) as
+ * CAMERA_POSE (and CAMERA_IMAGE), stamped at mid-exposure. */
+static void publish_frame(hil_proc_t *p, app_t *a)
+{
+    hil_node_t *node = hil_proc_node(p);
+    camera_frame_t *f = &a->frame;
+    const int realtime = hil_proc_cli(p)->clock == HIL_CLOCK_REALTIME;
+    f->active = 0;
+    hil_camera_pose_t m = {.utime = f->t_mid, .seq = a->seq++, .frame_seq = -1, .q_CM = {1, 0, 0, 0},
+                           .exposure_s = a->sensor.exposure_s};
+    int32_t ids[CAMERA_MAX_DETECTIONS];
+    m.tag_ids = ids;
+    if (!f->rendered) {
+        m.status = HIL_CAMERA_POSE_T_STATUS_STALE_INPUT;
+        hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE, f->state_detail);
+    } else {
+        camera_worker_t *w = a->worker;
+        int64_t t0 = hil_mono_us();
+        if (worker_join(w)) {
+            if (realtime) {
+                if (a->n_overrun++ == 0)
+                    fprintf(stderr,
+                            "%s: frame %lld was not done at its publication time (exposure end + latency "
+                            "%.3f s): published late; overruns are counted (camera_worker at exit)\n",
+                            hil_proc_name(p), (long long)w->frame_seq, a->latency);
+            } else {
+                a->n_waited++;
+                a->wait_ms += (double)(hil_mono_us() - t0) * 1e-3;
+            }
+        }
+        if (w->render_failed) {
+            hil_proc_fail(p, "render failed");
+            return;
+        }
+        const camera_pose_t *pose = w->pose;
+        int st = w->status;
+        m.frame_seq = w->frame_seq;
+        m.status = (int8_t)st;
+        m.n_tags = (int16_t)pose->n_tags;
+        for (int i = 0; i < pose->n_tags; i++)
+            ids[i] = pose->tag_ids[i];
+        m.n_corners = (int16_t)pose->n_corners;
+        if (st != CAMERA_NO_DETECTION) {
+            hil_v3_store(pose->T_CM.p, m.p_CM);
+            hil_quat_store(hil_mat3_to_quat(pose->T_CM.R), m.q_CM);
+            m.reproj_rms_px = pose->reproj_rms_px;
+            m.ambiguity = pose->ambiguity;
+            memcpy(m.cov, pose->cov, sizeof m.cov);
+        }
+        if (st == CAMERA_OK) {
+            a->last_ok = f->t_mid;
+            a->last_T = pose->T_CM;
+        }
+        hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_RUNNING,
+                           st == CAMERA_OK ? NULL : st == CAMERA_NO_DETECTION ? "bundle lost" : "pose not valid");
+        if (w->want_image) {
+            hil_camera_image_t im = {.utime = f->t_mid, .seq = a->img_seq++, .frame_seq = w->frame_seq,
+                                     .width = w->small_w, .height = w->small_h, .stride = w->small_w,
+                                     .size = w->small_w * w->small_h, .data = w->small};
+            if (HIL_PROC_PUBLISH(p, "CAMERA_IMAGE", hil_camera_image_t, &im) != 0)
+                return;
+        }
+    }
+    /* The publication time: the step's in lockstep (t_pub, or the quantum
+     * after it); the wall clock's now in real time. */
+    int64_t pub = hil_proc_now(p);
+    if (realtime && (double)(pub - f->t_pub) * 1e-3 > a->max_late_ms)
+        a->max_late_ms = (double)(pub - f->t_pub) * 1e-3;
+    m.latency_s = (double)(pub - f->t_mid) * 1e-6;
+    HIL_PROC_PUBLISH(p, "CAMERA_POSE", hil_camera_pose_t, &m);
+}
+
+int64_t camera_app_step(hil_proc_t *p, void *app, int64_t now)
+{
+    app_t *a = app;
+    if (!a->started) {
+        a->started = 1;
+        a->next_te = (now + a->period_us - 1) / a->period_us * a->period_us;
+    }
+    if (a->frame.active && now >= a->frame.t_pub)
+        publish_frame(p, a);
+    if (!a->frame.active && now >= a->next_te + a->input_delay_us) {
+        if (hil_proc_cli(p)->clock == HIL_CLOCK_REALTIME)
+            while (now >= a->next_te + a->period_us + a->input_delay_us) { /* fell behind: skip, on the grid */
+                a->next_te += a->period_us;
+                a->n_skipped++;
+            }
+        take_frame(p, a, a->next_te);
+        a->next_te += a->period_us;
+        if (now >= a->frame.t_pub) /* latency == input_delay: no overlap */
+            publish_frame(p, a);
+    }
+    return a->frame.active ? a->frame.t_pub : a->next_te + a->input_delay_us;
+}
+
+int camera_app_finish(hil_proc_t *p, void *app, int status)
+{
+    (void)p;
+    const app_t *a = app;
+    printf("camera_frames %lld rendered %lld stale %lld skipped %lld\n", (long long)a->n_frames,
+           (long long)a->frame_seq, (long long)a->n_stale, (long long)a->n_skipped);
+    printf("camera_rig interpolated %lld held %lld exact %lld\n", (long long)a->n_interp, (long long)a->n_held,
+           (long long)(a->frame_seq - a->n_interp - a->n_held));
+    printf("camera_worker waited %lld wait_ms %.1f overruns %lld late_max_ms %.1f\n", (long long)a->n_waited,
+           a->wait_ms, (long long)a->n_overrun, a->max_late_ms);
+    fflush(stdout);
+    return status;
+}
+
+void camera_app_destroy(void *app)
+{
+    app_t *a = app;
+    worker_stop(a->worker);
+    a->worker = NULL;
+}

@@ -1,0 +1,118 @@
+/* The hil-camera process around the camera core (camera/camera.h,
+ * docs/CAMERA.md), run by camera/main_camera.c through the skeleton
+ * (common/hil_proc.h).
+ *
+ * RIG_STATE in (C and M in the lab L; never PLANT_TRUTH), CAMERA_POSE and
+ * a decimated CAMERA_IMAGE out. Frame k is exposed until t_e = k / rate
+ * (mid-exposure t_m = t_e - exposure/2, the stamp of its outputs); its
+ * input is taken at t_e + input_delay, and it is published at
+ * t_e + latency. Between the two a worker thread renders, noises, detects
+ * and poses the frame, while the process acknowledges the clock and the
+ * rest of the set runs on: the camera's latency is the lookahead of a
+ * conservative parallel simulation (docs/CAMERA.md, "Latency"). */
+#pragma once
+
+#include <stdint.h>
+
+#include "camera/camera.h"
+#include "common/hil_proc.h"
+#include "common/hil_valid.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- the rig samples: a ring by stamp, and the rig at a time (pure) ---- */
+
+#define CAMERA_RING_N 256 /* > 1 s of RIG_STATE at 250 Hz */
+
+typedef struct camera_rig_sample {
+    int64_t utime;       /* us, the sample's own stamp (its RSI cycle) */
+    hil_vec3_t p_LC, p_LM;
+    hil_quat_t q_LC, q_LM;
+    int8_t state;        /* rig_state_t.STATE_* */
+} camera_rig_sample_t;
+
+typedef struct camera_ring {
+    camera_rig_sample_t s[CAMERA_RING_N];
+    int n, head; /* head: the next slot */
+} camera_ring_t;
+
+/* Append s; stamps must increase: 0, or -1 (s not newer than the last;
+ * nothing stored). The oldest is overwritten when full. */
+int camera_ring_push(camera_ring_t *r, const camera_rig_sample_t *s);
+
+typedef struct camera_rig_view {
+    int64_t t0, t1;  /* us, stamps of the samples used (t1 == t0: one sample, held or exact) */
+    hil_xform_t T_LC, T_LM;
+    int tracking;    /* every sample used was TRACKING */
+} camera_rig_view_t;
+
+/* The rig at time t. With s0 the latest sample at or before t and s1 the
+ * next one: exactly s0 when t == s0's stamp; interpolated when s1 is in the
+ * ring and s1 - s0 <= max_gap (positions linearly, rotations along the
+ * great arc, each of C and M); else s0 held. Returns 0 with *out, or -1
+ * when no sample is at or before t. */
+int camera_ring_at(const camera_ring_t *r, int64_t t, int64_t max_gap, camera_rig_view_t *out);
+
+/* ---- the process ------------------------------------------------------- */
+
+typedef struct camera_worker camera_worker_t;
+
+/* A frame from its input step to its publication. */
+typedef struct camera_frame {
+    int active;
+    int64_t t_e, t_mid, t_pub; /* us: exposure end, mid-exposure (the stamp), publication */
+    int rendered;              /* 0: STALE_INPUT, no job for the worker */
+    const char *state_detail;  /* heartbeat text for a STALE_INPUT frame */
+} camera_frame_t;
+
+typedef struct camera_app {
+    /* the command line; strings NULL until given (the skeleton frees them) */
+    gchar *cfg_path;    /* --config, NULL: config/camera/camera.ini */
+    gchar *bundle_path; /* --bundle, NULL: config/camera/bundle.ini */
+    gchar *save_dir;    /* --save-frames DIR */
+
+    /* config */
+    camera_intrinsics_t K;
+    camera_sensor_t sensor;
+    camera_scene_t scene;
+    camera_detector_cfg_t det_cfg;
+    camera_pose_cfg_t pose_cfg;
+    camera_bundle_t bundle;
+    double rate_hz, rig_timeout, latency, input_delay; /* Hz, s, s, s */
+    long image_every, image_scale;
+    int64_t period_us, half_exp_us, latency_us, input_delay_us, rig_timeout_us;
+
+    /* live */
+    hil_proc_t *proc;
+    camera_ring_t ring;
+    camera_worker_t *worker;
+    camera_frame_t frame; /* in flight: taken, not published yet */
+    int started;
+    int64_t next_te; /* us, exposure end of the next frame to take */
+    int64_t seq, frame_seq, img_seq;
+    int64_t last_ok; /* mid-exposure of the last OK pose, INT64_MIN: none */
+    hil_xform_t last_T;
+
+    /* counters, printed at the end (camera_app_finish) */
+    int64_t n_frames, n_stale, n_held, n_interp, n_skipped, n_overrun, n_waited;
+    double wait_ms;   /* lockstep: wall ms the process waited for the worker at publication */
+    double max_late_ms; /* real time: largest publication after t_pub */
+} camera_app_t;
+
+/* [output] of a camera config: rate, rig_timeout, latency, input_delay,
+ * image_every, image_scale (into a). 0, or -1 with *err (FILE:LINE). */
+int camera_app_output_load(hil_config_t *cfg, camera_app_t *a, GError **err);
+
+/* hil_proc_def_t callbacks and the handler; app is a camera_app_t. */
+int camera_app_configure(hil_proc_t *p, void *app, GError **err);
+int camera_app_connect(hil_proc_t *p, void *app, GError **err);
+hil_reject_t camera_app_on_rig(const void *msg, int64_t recv_utime, void *app);
+int64_t camera_app_step(hil_proc_t *p, void *app, int64_t now);
+int camera_app_finish(hil_proc_t *p, void *app, int status);
+void camera_app_destroy(void *app);
+
+#ifdef __cplusplus
+}
+#endif
