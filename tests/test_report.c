@@ -97,6 +97,10 @@ static hil_quat_t rand_quat(hil_rand_t *st)
     hil_quat_t q = {hil_rand_normal(st), hil_rand_normal(st), hil_rand_normal(st), hil_rand_normal(st)};
     return hil_quat_normalize(q);
 }
+static hil_vec3_t rand_v3(hil_rand_t *st, double scale)
+{
+    return hil_v3(scale * hil_rand_normal(st), scale * hil_rand_normal(st), scale * hil_rand_normal(st));
+}
 static hil_xform_t rand_xform(hil_rand_t *st, double scale)
 {
     hil_xform_t T = {hil_quat_to_mat3(rand_quat(st)),
@@ -139,6 +143,59 @@ END_TEST
 
 /* Camera error: a measurement off the rig's pose by a known offset is
  * reported with that offset, and against space truth through the frames. */
+/* The camera renders the rig at mid-exposure, between two 4 ms RIG_STATE
+ * samples: its error is taken against the rig interpolated at the stamp.
+ * The mockup moves at 0.1 m/s and turns at 0.5 rad/s about a fixed axis
+ * (linear and great-arc interpolation are exact for that): the error is
+ * the offset alone, where the sample before the stamp would add 0.2 mm. */
+START_TEST(camera_error_at_the_stamp_between_rig_samples)
+{
+    hil_rand_t st;
+    hil_rand_seed(&st, 0x5eed0003, 0);
+    for (int trial = 0; trial < 10; trial++) {
+        report_t *r = report_create();
+        hil_xform_t T_LC = rand_xform(&st, 1.0), T_LM0 = rand_xform(&st, 1.0);
+        hil_vec3_t v = hil_v3_scale(hil_v3_normalize(rand_v3(&st, 1.0)), 0.1);
+        hil_vec3_t w = hil_v3_scale(hil_v3_normalize(rand_v3(&st, 1.0)), 0.5);
+        hil_vec3_t off = rand_v3(&st, 0.002);
+        int64_t next_cam = 2000;
+        for (int64_t t = 0; t <= 2000000; t += 4000) {
+            double ts = (double)t * 1e-6;
+            hil_xform_t T_LM = hil_xform(hil_m3_mul(hil_quat_to_mat3(hil_quat_exp(hil_v3_scale(w, ts))), T_LM0.R),
+                                         hil_v3_add(T_LM0.p, hil_v3_scale(v, ts)));
+            hil_rig_state_t rs;
+            memset(&rs, 0, sizeof rs);
+            rs.utime = t;
+            hil_v3_store(T_LC.p, rs.p_LC);
+            hil_quat_store(hil_mat3_to_quat(T_LC.R), rs.q_LC);
+            hil_v3_store(T_LM.p, rs.p_LM);
+            hil_quat_store(hil_mat3_to_quat(T_LM.R), rs.q_LM);
+            report_add_rig_state(r, &rs);
+            for (; next_cam < t; next_cam += 250000) { /* stamps 2 ms after a sample, once the next one is in */
+                double tc = (double)next_cam * 1e-6;
+                hil_xform_t T_LMc = hil_xform(hil_m3_mul(hil_quat_to_mat3(hil_quat_exp(hil_v3_scale(w, tc))), T_LM0.R),
+                                             hil_v3_add(T_LM0.p, hil_v3_scale(v, tc)));
+                hil_xform_t T_CM = hil_xform_mul(hil_xform_inverse(T_LC), T_LMc);
+                hil_camera_pose_t c;
+                memset(&c, 0, sizeof c);
+                c.utime = next_cam;
+                c.status = HIL_CAMERA_POSE_T_STATUS_OK;
+                hil_v3_store(hil_v3_add(T_CM.p, off), c.p_CM);
+                hil_quat_store(hil_mat3_to_quat(T_CM.R), c.q_CM);
+                report_add_camera(r, &c);
+            }
+        }
+        char *s = summary_of(r, 0);
+        const char *p = strstr(s, "pos_err_rms_mm (vs rig): ");
+        ck_assert_ptr_nonnull(p);
+        double rms = atof(p + strlen("pos_err_rms_mm (vs rig): "));
+        ck_assert_double_eq_tol(rms, hil_v3_norm(off) * 1e3, 2e-3);
+        free(s);
+        report_destroy(r);
+    }
+}
+END_TEST
+
 START_TEST(camera_error_against_rig_and_truth)
 {
     hil_rand_t st;
@@ -456,6 +513,7 @@ int main(void)
     tcase_add_test(tc, all_nan_truth_is_not_a_number);
     tcase_add_test(tc, relative_pose_from_truth_matches_composition);
     tcase_add_test(tc, camera_error_against_rig_and_truth);
+    tcase_add_test(tc, camera_error_at_the_stamp_between_rig_samples);
     tcase_add_test(tc, estimates_per_method_and_json);
     tcase_add_test(tc, figures_are_png_pdf_csv_gp_and_only_for_present_data);
     suite_add_tcase(s, tc);

@@ -75,6 +75,38 @@ static const stamped_t *stamped_at(GArray *arr, int64_t t)
     return &s[lo];
 }
 
+/* The pair (a, b) at t: between the last element at or before t and the
+ * next one when they are at most max_gap apart (positions linearly,
+ * rotations along the great arc), else the last one held (hil-camera's own
+ * rule for the rig at mid-exposure, docs/CAMERA.md). 0, or -1 (none at or
+ * before t). */
+static int stamped_interp(GArray *arr, int64_t t, int64_t max_gap, hil_xform_t *a, hil_xform_t *b)
+{
+    const stamped_t *s0 = stamped_at(arr, t);
+    if (!s0)
+        return -1;
+    *a = s0->a;
+    *b = s0->b;
+    const stamped_t *end = (const stamped_t *)(void *)arr->data + arr->len;
+    const stamped_t *s1 = s0 + 1;
+    if (s0->utime == t || s1 >= end || s1->utime - s0->utime > max_gap)
+        return 0;
+    double w = (double)(t - s0->utime) / (double)(s1->utime - s0->utime);
+    const hil_xform_t *x0[2] = {&s0->a, &s0->b}, *x1[2] = {&s1->a, &s1->b};
+    hil_xform_t *out[2] = {a, b};
+    for (int k = 0; k < 2; k++) {
+        hil_quat_t q0 = hil_mat3_to_quat(x0[k]->R), q1 = hil_mat3_to_quat(x1[k]->R);
+        hil_vec3_t phi = hil_quat_log(hil_quat_mul(hil_quat_conj(q0), q1));
+        hil_quat_t q = hil_quat_normalize(hil_quat_mul(q0, hil_quat_exp(hil_v3_scale(phi, w))));
+        *out[k] = hil_xform(hil_quat_to_mat3(q), hil_v3_add(x0[k]->p, hil_v3_scale(hil_v3_sub(x1[k]->p, x0[k]->p), w)));
+    }
+    return 0;
+}
+
+/* Largest gap interpolated across for the camera error: hil-camera's
+ * [output] rig_timeout default (RIG_STATE 4 ms, PLANT_TRUTH 10 ms apart). */
+#define CAM_REF_GAP_US 50000
+
 typedef struct channel_stats {
     long n, n_bad;
     int64_t first_utime, last_utime;
@@ -441,10 +473,11 @@ void report_add_camera(report_t *r, const hil_camera_pose_t *m)
     r->cam_ok++;
     hil_xform_t meas = xform_of(m->p_CM, m->q_CM);
     double row[G_N_ELEMENTS(kCamCols)] = {t, NAN, NAN, NAN, NAN, NAN, NAN, (double)m->n_tags, m->reproj_rms_px};
-    /* Against what the camera looked at: the rig's actual camera and mockup. */
-    const stamped_t *rs = stamped_at(r->rig_poses, m->utime);
-    if (rs) {
-        hil_xform_t T_CM = hil_xform_mul(hil_xform_inverse(rs->a), rs->b);
+    /* Against what the camera looked at: the rig's actual camera and mockup
+     * at the stamp (mid-exposure). */
+    hil_xform_t A, B;
+    if (stamped_interp(r->rig_poses, m->utime, CAM_REF_GAP_US, &A, &B) == 0) {
+        hil_xform_t T_CM = hil_xform_mul(hil_xform_inverse(A), B);
         hil_vec3_t dp;
         double ang;
         pose_error(meas, T_CM, &dp, &ang);
@@ -454,9 +487,8 @@ void report_add_camera(report_t *r, const hil_camera_pose_t *m)
         row[4] = ang * kRad2Deg;
     }
     /* End to end, against space truth: rig reproduction and camera together. */
-    const stamped_t *ts = r->scene.have_frames ? stamped_at(r->truth_poses, m->utime) : NULL;
-    if (ts) {
-        hil_xform_t T_EG = hil_xform_mul(hil_xform_inverse(ts->a), ts->b);
+    if (r->scene.have_frames && stamped_interp(r->truth_poses, m->utime, CAM_REF_GAP_US, &A, &B) == 0) {
+        hil_xform_t T_EG = hil_xform_mul(hil_xform_inverse(A), B);
         hil_xform_t T_CM =
             hil_xform_mul(hil_xform_mul(hil_xform_inverse(r->scene.T_EC), T_EG), r->scene.T_GM);
         hil_vec3_t dp;
