@@ -396,7 +396,10 @@ START_TEST(rig_not_tracking_gives_no_pose)
     g_snprintf(bundle, sizeof bundle, "--bundle=%s/config/camera/bundle.ini", tp_root());
     pid_t cam = tp_spawnl(dir, "camera", "hil-camera", cfg, bundle, url_arg, NULL);
     int64_t seq = 1;
-    feed_rig(lcm, HIL_RIG_STATE_T_STATE_SAFE, 3.0, &seq, &poses);
+    /* until 4 poses came (the camera's start-up takes seconds on a loaded machine) */
+    int64_t end = tp_mono_us() + 60000000;
+    while (poses.n < 4 && tp_mono_us() < end)
+        feed_rig(lcm, HIL_RIG_STATE_T_STATE_SAFE, 0.1, &seq, &poses);
     int n_safe = poses.n;
     ck_assert_int_ge(n_safe, 4);
     for (int i = 0; i < n_safe; i++)
@@ -404,7 +407,9 @@ START_TEST(rig_not_tracking_gives_no_pose)
     /* never published before exposure end + latency (it waits for the worker, never the reverse) */
     for (int i = 0; i < poses.n; i++)
         ck_assert_double_ge(poses.latency[i], LATENCY_S + HALF_EXP_US * 1e-6);
-    feed_rig(lcm, HIL_RIG_STATE_T_STATE_TRACKING, 3.0, &seq, &poses);
+    end = tp_mono_us() + 60000000;
+    while (poses.n < n_safe + 8 && tp_mono_us() < end)
+        feed_rig(lcm, HIL_RIG_STATE_T_STATE_TRACKING, 0.1, &seq, &poses);
     int ok = 0;
     for (int i = n_safe; i < poses.n; i++) {
         ok += poses.status[i] == HIL_CAMERA_POSE_T_STATUS_OK;
