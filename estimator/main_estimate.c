@@ -252,8 +252,11 @@ static void note_seq(live_t *l, const char *channel, int64_t seq)
         l->missed += seq; /* the first message of a producer is seq 0 */
         return;
     }
-    if (seq > *last + 1)
+    if (seq > *last + 1) {
+        if (!l->missed)
+            fprintf(stderr, PROG ": first message lost: %s seq %" G_GINT64_FORMAT "\n", channel, *last + 1);
         l->missed += seq - *last - 1;
+    }
     if (seq > *last)
         *last = seq;
 }
@@ -332,13 +335,29 @@ static int stop_fence_in(const live_t *l)
 
 #define LIVE_STOP_WAIT_US 5000000 /* for the inputs STOP's fence lists */
 
+/* A replay comes in bursts faster than real time, and a loaded machine may
+ * not run the receiver for a while: on udpm ask for a 4 MB socket buffer
+ * (the kernel caps it at net.core.rmem_max) unless the URL sets one. The
+ * caller must g_free() the result. */
+static char *live_url(const char *url)
+{
+    if (!url || !*url)
+        url = g_getenv("LCM_DEFAULT_URL");
+    if (!url || !*url)
+        url = "udpm://239.255.76.67:7667?ttl=0"; /* LCM's default */
+    if (!g_str_has_prefix(url, "udpm://") || strstr(url, "recv_buf_size="))
+        return g_strdup(url);
+    return g_strdup_printf("%s%crecv_buf_size=4194304", url, strchr(url, '?') ? '&' : '?');
+}
+
 /* Subscribe, handle until STOP (and its fence) or a signal. 0, or 1 when
  * messages were missed or LCM failed. */
 static int run_live(run_t *r, const char *url, FILE *sum)
 {
     g_autoptr(GError) err = NULL;
     live_t l = {.r = r};
-    l.node = hil_node_create(PROG, url, &err);
+    g_autofree char *u = live_url(url);
+    l.node = hil_node_create(PROG, u, &err);
     if (!l.node) {
         fprintf(stderr, PROG ": %s\n", err->message);
         return 1;
@@ -420,7 +439,9 @@ int main(int argc, char **argv)
          "CLOCK's STOP or SIGINT/SIGTERM",
          NULL},
         {"lcm-url", 'u', 0, G_OPTION_ARG_STRING, &lcm_url,
-         "with --live: LCM URL (default $LCM_DEFAULT_URL, else LCM's)", "URL"},
+         "with --live: LCM URL (default $LCM_DEFAULT_URL, else LCM's; udpm: a 4 MB socket buffer is asked for "
+         "unless the URL sets recv_buf_size)",
+         "URL"},
         {"method", 'm', 0, G_OPTION_ARG_STRING, &method, "paper, rls, integral or all (default all)", "M"},
         {"out", 'o', 0, G_OPTION_ARG_FILENAME, &out, "write the estimate history as CSV to FILE (default: stdout)",
          "FILE.csv"},
