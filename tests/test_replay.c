@@ -15,7 +15,8 @@
  *    CONTROLLER_STATUS and MASS_ESTIMATE are the recorded ones byte for
  *    byte (hil-replay --compare, and the SHA-256 of the JOINT_CMD the test
  *    hears against the SHA-256 of the log's); a changed controller config
- *    (v_max) is caught as different. */
+ *    (v_max) is caught as different; tools/replay-controller.sh does the
+ *    same from a run directory's manifest. */
 #include "tests/testproc.h"
 
 #include <math.h>
@@ -364,6 +365,50 @@ START_TEST(controller_replay_equals_live)
 }
 END_TEST
 
+/* tools/replay-controller.sh on a run directory (manifest.ini + run.lcmlog,
+ * as hil-launch leaves them): the controller's command line from the
+ * manifest, the verdict from hil-replay. */
+START_TEST(replay_script_on_a_run_directory)
+{
+    ck_assert_msg(!s_why[0], "%s", s_why);
+    char *url = tp_url(3);
+    char url_arg[160];
+    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
+    const char *ctl[12];
+    ctl_args(ctl, s_ctl_cfg, "--lcm-url=udpm://239.255.76.67:7667?ttl=0"); /* the run's URL, replaced */
+    char *argv_line = g_strjoinv(" ", (char **)ctl);
+    char *manifest = g_strdup_printf("[run]\nset=test\n[process hil-controller]\nargv=/nowhere/hil-controller %s\n"
+                                     "pids=1\n[process hil-clock]\nargv=/nowhere/hil-clock --duration=10\n",
+                                     argv_line);
+    char *mp = g_build_filename(s_dir, "manifest.ini", NULL);
+    ck_assert(g_file_set_contents(mp, manifest, -1, NULL));
+    char *script = g_build_filename(tp_root(), "tools", "replay-controller.sh", NULL);
+    char *bin = tp_bin("");
+    char bin_arg[600];
+    g_snprintf(bin_arg, sizeof bin_arg, "--bin=%s", bin);
+    const char *args[] = {script, bin_arg, url_arg, s_dir, NULL};
+    char *dir = tp_dir_new("hil-test-replay-sh");
+    int rc = tp_wait(spawn_path(dir, "script", args), 300 * 1000000LL, NULL);
+    char *out = tp_read(dir, "script", "out"), *err = tp_read(dir, "script", "err");
+    ck_assert_msg(rc == 0, "replay-controller.sh exited %d: %s%s", rc, out, err);
+    ck_assert_ptr_nonnull(strstr(out, "compare JOINT_CMD: "));
+    ck_assert_ptr_null(strstr(out, "DIFFERENT"));
+    /* a run without a controller is refused */
+    ck_assert(g_file_set_contents(mp, "[run]\nset=test\n", -1, NULL));
+    ck_assert_int_eq(tp_wait(spawn_path(dir, "script2", args), 60 * 1000000LL, NULL), 2);
+    g_unlink(mp);
+    g_free(out);
+    g_free(err);
+    tp_dir_remove(dir);
+    g_free(bin);
+    g_free(script);
+    g_free(mp);
+    g_free(manifest);
+    g_free(argv_line);
+    g_free(url);
+}
+END_TEST
+
 static Suite *suite(void)
 {
     Suite *s = suite_create("replay");
@@ -372,6 +417,7 @@ static Suite *suite(void)
     tcase_set_timeout(tc, 600);
     tcase_add_test(tc, estimator_replay_equals_live);
     tcase_add_test(tc, controller_replay_equals_live);
+    tcase_add_test(tc, replay_script_on_a_run_directory);
     suite_add_tcase(s, tc);
     return s;
 }
