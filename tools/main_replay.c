@@ -15,7 +15,7 @@
  * against the recorded ones (the open-loop regression of a change).
  * Exit: 0 done (and identical); 1 a difference, a participant missed
  * --timeout, LCM failed; 2 bad command line, unreadable or damaged log,
- * not a lockstep log. */
+ * not a lockstep log; 130 SIGINT/SIGTERM (STOP sent, no comparison). */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -150,10 +150,8 @@ static int wait_step(replay_t *r, GBytes *tick, int64_t timeout_us)
     gsize len;
     const void *data = g_bytes_get_data(tick, &len);
     while (!all_in(r, &missing)) {
-        if (hil_node_should_stop(r->node)) {
-            fprintf(stderr, PROG ": interrupted at step %" G_GINT64_FORMAT "\n", r->cur_seq);
-            return 1;
-        }
+        if (hil_node_should_stop(r->node))
+            return 1; /* the caller says so */
         int64_t now = hil_mono_us();
         if (now - start > timeout_us) {
             fprintf(stderr, PROG ": step %" G_GINT64_FORMAT " (t=%.6f s): nothing from %s within %.3g s\n",
@@ -251,8 +249,9 @@ int main(int argc, char **argv)
             "what it did in the recorded run, at its own pace. --compare checks its outputs bit for bit.\n"
             "A played channel must not be published by a participant, and a participant must get every\n"
             "channel it subscribes (its fence waits 5 s for a missing one, then it exits 1).\n"
-            "Exit: 0 replayed (and identical); 1 a difference, a participant missed --timeout, LCM failed,\n"
-            "SIGINT/SIGTERM; 2 bad command line, unreadable or damaged log, not a lockstep log.",
+            "Exit: 0 replayed (and identical); 1 a difference, a participant missed --timeout (ABORT sent),\n"
+            "LCM failed; 2 bad command line, unreadable or damaged log, not a lockstep log; 130 SIGINT/SIGTERM\n"
+            "(STOP sent: the participants end in order; no comparison).",
         .entries = entries,
         .options = HIL_CLI_LCM_URL,
         .max_positional = 1,
@@ -325,7 +324,7 @@ int main(int argc, char **argv)
     int stopped = 0;
     hil_log_event_t ev;
     int rc;
-    while (status == HIL_EXIT_OK && (rc = hil_log_next(log, &ev)) != HIL_LOG_END) {
+    while (status == HIL_EXIT_OK && !hil_node_should_stop(r.node) && (rc = hil_log_next(log, &ev)) != HIL_LOG_END) {
         if (rc == HIL_LOG_DAMAGED) {
             const hil_log_damage_t *d = hil_log_damage(log);
             fprintf(stderr, PROG ": %s: damaged at byte %" G_GINT64_FORMAT " (%s): an exact replay is impossible\n",
@@ -403,13 +402,20 @@ int main(int argc, char **argv)
         }
         ticks += !stopped;
     }
-    if (status == HIL_EXIT_OK && r.cur_seq < 0) {
+    const int interrupted = hil_node_should_stop(r.node);
+    if (interrupted) {
+        fprintf(stderr, PROG ": interrupted at step %" G_GINT64_FORMAT " (t=%.6f s): STOP, no comparison\n",
+                r.cur_seq, (double)r.cur_utime * 1e-6);
+        status = HIL_EXIT_OK; /* the participants end in order (STOP) */
+    }
+    if (status == HIL_EXIT_OK && !interrupted && r.cur_seq < 0) {
         fprintf(stderr, PROG ": %s: no CLOCK ticks: not a lockstep recording (replay it with lcm-logplayer)\n",
                 argv[1]);
         status = HIL_EXIT_USAGE;
     }
-    if (status == HIL_EXIT_OK && !stopped && wait_step(&r, tick, timeout_us) != 0)
-        status = HIL_EXIT_FAILURE; /* a log without STOP (a truncated run): the last step still counts */
+    if (status == HIL_EXIT_OK && !interrupted && !stopped && r.cur_seq >= 0 && wait_step(&r, tick, timeout_us) != 0)
+        status = hil_node_should_stop(r.node) ? HIL_EXIT_OK : HIL_EXIT_FAILURE; /* a log without STOP: the last step */
+    const int stop_now = interrupted || hil_node_should_stop(r.node);
     if (r.cur_seq >= 0) {
         /* STOP ends the participants (status 0) after a replay, ABORT (status 1) after a failure */
         hil_clock_tick_t end = {.utime = r.cur_utime,
@@ -417,7 +423,7 @@ int main(int argc, char **argv)
                                 .state = status == HIL_EXIT_OK ? HIL_CLOCK_TICK_T_STATE_STOP
                                                                : HIL_CLOCK_TICK_T_STATE_ABORT};
         for (int i = 0; i < END_REPEATS; i++) {
-            if (status == HIL_EXIT_OK && stopped) {
+            if (status == HIL_EXIT_OK && stopped && !stop_now) {
                 gsize len;
                 const void *d = g_bytes_get_data(tick, &len);
                 publish(&r, "CLOCK", d, (int)len);
@@ -435,7 +441,9 @@ int main(int argc, char **argv)
            ticks, (double)(r.cur_seq >= 0 ? r.cur_utime : 0) * 1e-6, played, wall_s,
            wall_s > 0 ? (double)(r.cur_seq >= 0 ? r.cur_utime : 0) * 1e-6 / wall_s : 0.0,
            r.bad_acks ? " (some acks rejected: wrong time)" : "");
-    if (status == HIL_EXIT_OK && o.compare && report_compare(&r) != 0)
+    if (stop_now)
+        status = 130; /* as hil-launch: the replay is incomplete */
+    else if (status == HIL_EXIT_OK && o.compare && report_compare(&r) != 0)
         status = HIL_EXIT_FAILURE;
     fflush(stdout);
 out:
