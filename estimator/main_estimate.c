@@ -45,6 +45,7 @@ typedef struct run {
     FILE *csv;
     est_asm_t *as;
     int compare;
+    int fixed_nominal; /* the run's controller had the estimator off: no estimate is in use */
     GArray *mine;   /* hil_mass_estimate_t produced here (for --compare) */
     GArray *logged; /* hil_mass_estimate_t of the log or the bus (for --compare) */
     long rows;
@@ -84,10 +85,10 @@ static void feed_sample(run_t *r, const est_sample_t *s)
         est_estimate_t e;
         est_update(r->est[m], s, &e);
         if (r->csv)
-            csv_row(r->csv, &e, m == (int)r->in_use);
+            csv_row(r->csv, &e, m == (int)r->in_use && !r->fixed_nominal);
         /* seq as hil-controller numbers its MASS_ESTIMATE: every method of every sample */
         hil_mass_estimate_t msg;
-        est_to_mass_estimate(&e, m == (int)r->in_use, r->samples * EST_NMETHODS + m, &msg);
+        est_to_mass_estimate(&e, m == (int)r->in_use && !r->fixed_nominal, r->samples * EST_NMETHODS + m, &msg);
         g_array_append_val(r->mine, msg);
         r->rows++;
     }
@@ -432,7 +433,7 @@ int main(int argc, char **argv)
     g_autofree char *method = NULL, *out = NULL, *config = NULL, *frames_path = NULL, *robot_path = NULL,
                     *scenario = NULL;
     g_autofree char *lcm_url = NULL;
-    gboolean do_compare = FALSE, live = FALSE;
+    gboolean do_compare = FALSE, live = FALSE, fixed_nominal = FALSE;
     GOptionEntry entries[] = {
         {"live", 0, 0, G_OPTION_ARG_NONE, &live,
          "no LOG: take JOINT_STATE, GYRO, CAMERA_POSE (and with --compare MASS_ESTIMATE) from the bus, until the "
@@ -454,6 +455,10 @@ int main(int argc, char **argv)
         {"compare", 0, 0, G_OPTION_ARG_NONE, &do_compare,
          "check the result against the log's (or the bus's) MASS_ESTIMATE messages, payload for payload (exit 1 on a "
          "difference)",
+         NULL},
+        {"fixed-nominal", 0, 0, G_OPTION_ARG_NONE, &fixed_nominal,
+         "the run's controller had the estimator off (hil-controller --fixed-nominal, or [controller] fixed_nominal): "
+         "its estimates carry in_use 0, and so do these",
          NULL},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
@@ -550,6 +555,7 @@ int main(int argc, char **argv)
             r.est[m] = est_create(&ecfg[m], &robot, m0_nom, b0_nom);
     r.as = est_asm_create(&robot, &frames, gap);
     r.compare = do_compare;
+    r.fixed_nominal = fixed_nominal;
     r.mine = g_array_new(FALSE, TRUE, sizeof(hil_mass_estimate_t));
     r.logged = g_array_new(FALSE, TRUE, sizeof(hil_mass_estimate_t));
     if (out) {

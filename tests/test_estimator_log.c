@@ -366,11 +366,32 @@ START_TEST(hil_estimate_reproduces_the_library)
     ck_assert_int_eq(run_tool(args2, &out), 0);
     ck_assert_ptr_nonnull(strstr(out, " 0 not reproduced, 0 differ"));
     g_free(out);
+    const double m0_kept = live[nlive / 2].m0;
     live[nlive / 2].m0 += 1e-9;
     write_log(logp, m, nm, live, nlive);
     ck_assert_int_eq(run_tool(args2, &out), 1);
     ck_assert_ptr_nonnull(strstr(out, "1 differ"));
     g_free(out);
+
+    /* --fixed-nominal: no estimate in use (as the controller publishes them then), so the
+     * "live" stream above, which had one in use, differs in every in_use byte */
+    live[nlive / 2].m0 = m0_kept;
+    write_log(logp, m, nm, live, nlive);
+    const char *args7[] = {logp, "--compare", "--fixed-nominal", "--out", csvp, NULL};
+    ck_assert_int_eq(run_tool(args7, &out), 1);
+    char diff_line[64];
+    g_snprintf(diff_line, sizeof diff_line, " %d differ", nlive / EST_NMETHODS);
+    ck_assert_msg(strstr(out, diff_line), "%s", out);
+    g_free(out);
+    ck_assert(g_file_get_contents(csvp, &csv, NULL, NULL));
+    lines = g_strsplit(csv, "\n", -1);
+    for (int k = 1; lines[k] && lines[k][0]; k++) {
+        gchar **f = g_strsplit(lines[k], ",", -1);
+        ck_assert_int_eq(atoi(f[4]), 0);
+        g_strfreev(f);
+    }
+    g_strfreev(lines);
+    g_free(csv);
 
     /* one method only; a bad --method; a config error is one line and exit 2 */
     const char *args3[] = {logp, "--method", "paper", "--out", csvp, NULL};
