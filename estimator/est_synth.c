@@ -7,6 +7,7 @@
 #include "common/hil_genjac.h"
 #include "common/hil_linalg.h"
 #include "common/hil_model.h"
+#include "common/hil_rand.h"
 
 /* Joint rates at the state *st: the approach through the generalized
  * Jacobian plus the manoeuvre, scaled into the rate limits. */
@@ -49,6 +50,18 @@ int est_synth_run(const hil_robot_t *truth, const est_synth_cfg_t *cfg, est_synt
     long per = lround(cfg->dt_cam_s / cfg->dt_int_s);
     if (fabs((double)per * cfg->dt_int_s - cfg->dt_cam_s) > 1e-9)
         return EST_EINVAL;
+    long cmd_per = 1;
+    if (cfg->cmd_period_s > 0.0) {
+        cmd_per = lround(cfg->cmd_period_s / cfg->dt_int_s);
+        if (cmd_per < 1 || fabs((double)cmd_per * cfg->dt_int_s - cfg->cmd_period_s) > 1e-9)
+            return EST_EINVAL;
+    }
+    if (!(cfg->cam_sigma_m >= 0.0))
+        return EST_EINVAL;
+    hil_rand_t rng;
+    hil_rand_seed(&rng, cfg->cam_seed, 23);
+    hil_vec3_t dP_meas = hil_v3_zero(); /* the latest camera measurement */
+    int have_meas = 0;
     int n = truth->n;
     double gamma = hil_robot_gamma(truth);
     hil_gj_state_t st;
@@ -69,12 +82,26 @@ int est_synth_run(const hil_robot_t *truth, const est_synth_cfg_t *cfg, est_synt
         st.r0_I = kin.r[0];
         hil_vec3_t P_G = hil_v3_axpy(P_G0, t, cfg->v_t_I);
         hil_vec3_t dP = hil_v3_sub(P_G, kin.P_e);
-        if (rates(truth, cfg, &st, t, dP, st.theta_dot) != 0)
+        int cam = s % per == 0;
+        hil_vec3_t noise = hil_v3_zero();
+        if (cam && cfg->cam_sigma_m > 0.0) {
+            noise.x = cfg->cam_sigma_m * hil_rand_normal(&rng);
+            noise.y = cfg->cam_sigma_m * hil_rand_normal(&rng);
+            noise.z = cfg->cam_sigma_m * hil_rand_normal(&rng);
+        }
+        /* open loop: the true Delta P; closed loop: the last camera sample before now */
+        if (s % cmd_per == 0 &&
+            rates(truth, cfg, &st, t, cfg->cam_sigma_m > 0.0 && have_meas ? dP_meas : hil_v3_add(dP, noise),
+                  st.theta_dot) != 0)
             return EST_EINVAL;
+        if (cam) {
+            dP_meas = hil_v3_add(dP, noise);
+            have_meas = 1;
+        }
         hil_vec3_t v0, w0;
         if (hil_gj_base_twist(truth, &st, hil_v3_zero(), hil_v3_zero(), &v0, &w0) != 0)
             return EST_EINVAL;
-        if (s % per == 0) {
+        if (cam) {
             if (k >= max)
                 break;
             est_synth_pt_t *p = &out[k++];
@@ -89,6 +116,7 @@ int est_synth_run(const hil_robot_t *truth, const est_synth_cfg_t *cfg, est_synt
             p->v_e_I = hil_model_v_e_eq27(&kin, gamma, kin.b[0], st.theta_dot, w0); /* Eq. 27 */
             p->P_G_I = P_G;
             p->dP_I = dP;
+            p->dP_noise_I = noise;
         }
         /* explicit step: joints at constant rate, carrier at constant omega0 */
         for (int i = 0; i < n; i++)
@@ -110,7 +138,7 @@ void est_synth_sample(const est_synth_pt_t *p, hil_vec3_t dP_noise_I, hil_vec3_t
     }
     s->q_IB = p->q_IB;
     s->omega0_I = hil_v3_add(p->omega0_I, omega_noise_I);
-    s->dP_I = hil_v3_add(p->dP_I, dP_noise_I);
+    s->dP_I = hil_v3_add(hil_v3_add(p->dP_I, p->dP_noise_I), dP_noise_I);
     s->has_v_e = give_v_e;
     s->v_e_I = p->v_e_I;
     s->valid = 1;

@@ -4,7 +4,9 @@
  *
  * Regressors, per sample k (every vector in I, R = R_IB):
  *   velocity level, y = v_e - v_eo - omega0 x L_1e   (Eq. 27 rearranged)
- *     RLS:   y = gamma u + omega0~ R c_B,  u = v_ec + omega0 x L_hat_1e
+ *     RLS:   y = gamma u + omega0~ R c_B,  u = v_ec + omega0 x L_hat_1e, taken as its
+ *            integral between two samples 2 s apart (rls_row): the difference quotient
+ *            of the position-level identity below, with its own covariance
  *     PAPER: v_e - f(gamma_tem, b0_tem) = v_hat(b0_tem) dgamma
  *                                        + omega_hat(gamma_tem)~ R db0_B   (Eq. 48-49)
  *   position level (Eq. 8 + Eq. 9: P_e = r_g + L_1e + gamma L_hat_1e + (1 + gamma M_m) b0):
@@ -24,11 +26,16 @@
 
 #define NPV 4 /* velocity-level parameters (gamma, c_B or dgamma, db0_B) */
 #define NPP 7 /* position-level parameters (gamma, c_B, d) */
+/* RLS's difference reaches RLS_K samples either side (rls_row): at the
+ * paper's 4 Hz camera +-1 s, a 2 s baseline */
+#define RLS_K 8
+#define RLS_SPAN (2 * RLS_K + 1)
 
 /* One accepted sample with the model quantities that do not depend on the
  * mass properties (L_ie and L_hat_ie for i >= 1 do not, hil_model.h). */
 typedef struct est_pt {
     double t;
+    long g; /* index among all accepted samples since the reset (camera noise of RLS rows) */
     hil_quat_t q_IB;
     hil_mat3_t R_IB;
     hil_vec3_t omega0, dP, L_1e, L_hat_1e, v_eo, v_ec;
@@ -60,7 +67,7 @@ struct est {
     hil_vec3_t b0_B;
     est_estimate_t last;
 
-    /* accepted samples: all within the window (PAPER, windowed INTEGRAL), else the last 5 */
+    /* accepted samples: all within the window (PAPER, windowed INTEGRAL), else the last RLS_SPAN */
     est_pt_t *pts;
     int npts, cap;
     double t0; /* time of the first accepted sample: origin of v_t (t - t0) */
@@ -74,6 +81,17 @@ struct est {
     /* running sums for the history methods (RLS, INTEGRAL with window 0) */
     est_normal_t run;     /* the method's own normal equations */
     est_normal_t run_pos; /* position-level information for the Cramer-Rao bound */
+    long n_acc;           /* samples accepted since the reset */
+    /* RLS: covariance of its B from the camera noise, divided by
+     * sigma_camera^2 (its rows share camera samples, see rls_noise_add),
+     * and the last rows that can still share one with a new row */
+    double rls_SB[NPV * NPV];
+    struct {
+        long g;
+        double w, Phi[3 * NPV]; /* current forgetting weight; the row */
+    } rls_recent[2 * RLS_K];
+    int rls_nrecent;
+    int rls_given_v; /* a row with a given v_e (has_v_e) is in the sums: its noise is unknown */
     double run_t_first;   /* time of the oldest sample in the sums */
     hil_quat_t q_first;   /* attitude of the oldest sample in the data */
     double rot_max;       /* largest rotation from q_first over the history */
@@ -282,6 +300,92 @@ static int velocity_at(const est_t *est, const est_pt_t *pts, int n, int i, hil_
     return 1;
 }
 
+/* RLS's row of sample i: Eq. 27 integrated from t_(i-K) to t_(i+K), i.e.
+ * the difference quotient of both sides of the position-level identity
+ * (row_pos_abs) over those two samples (K = RLS_K):
+ *   y = D[-Delta P + v_t (t - t0) - L_1e],  Phi = [D[L_hat_1e], D[R_IB]] on (gamma, c_B),
+ * D[f] = (f(t_(i+K)) - f(t_(i-K))) / (t_(i+K) - t_(i-K)); D of the constant
+ * d is zero. D[-Delta P] + v_t is the end-effector velocity of Eq. 30
+ * averaged over the baseline, and D[L_1e], D[L_hat_1e], D[R_IB] c_B are
+ * the same averages of v_eo + omega0 x L_1e, u and omega0~ R_IB c_B of
+ * Eq. 27, so the equation holds exactly whatever the joint rates do
+ * between the samples (no difference error; the gyro rate is not needed).
+ * Not the five-point derivative of velocity_at() against Eq. 27 at an
+ * instant: on the 4 Hz rate steps of a closed-loop run that mismatch biased
+ * m0 by far more than the sigma; and not a five-point difference of both
+ * sides either: on recorded manoeuvres it was biased where this 2 s
+ * baseline is not (docs/ESTIMATOR.md, "RLS"). The row's noise
+ * is -a (n_(i+K) - n_(i-K)), a = 1 / (t_(i+K) - t_(i-K)), shared with the
+ * rows 2K samples away (rls_noise_add). 0 when it cannot be formed (fewer
+ * samples, a gap above gap_max_s, or spacing off by more than 10 %). */
+static int rls_row(const est_t *est, const est_pt_t *pts, int n, int i, double *Phi, double *y, double *a_out)
+{
+    if (i < RLS_K || i + RLS_K >= n)
+        return 0;
+    double h = (pts[i + RLS_K].t - pts[i - RLS_K].t) / (2.0 * RLS_K);
+    for (int k = i - RLS_K; k < i + RLS_K; k++) {
+        double d = pts[k + 1].t - pts[k].t;
+        if (d > est->cfg.gap_max_s || fabs(d - h) > 0.1 * h)
+            return 0;
+    }
+    double a = 1.0 / (pts[i + RLS_K].t - pts[i - RLS_K].t);
+    double P0[3 * NPP], y0[3], P1[3 * NPP], y1[3];
+    row_pos_abs(est, &pts[i - RLS_K], P0, y0);
+    row_pos_abs(est, &pts[i + RLS_K], P1, y1);
+    for (int r = 0; r < 3; r++) {
+        for (int c = 0; c < NPV; c++)
+            Phi[r * NPV + c] = a * (P1[r * NPP + c] - P0[r * NPP + c]);
+        y[r] = a * (y1[r] - y0[r]);
+    }
+    *a_out = a;
+    return 1;
+}
+
+/* Correlation of the camera noise of two RLS rows d samples apart (their
+ * noise per axis is a (n_(g+K) - n_(g-K)) each): 2 at d = 0, -1 at 2K. */
+static double rls_noise_corr(long d)
+{
+    return d == 0 ? 2.0 : (d == 2 * RLS_K || d == -2 * RLS_K) ? -1.0 : 0.0;
+}
+
+/* The camera noise of a new RLS row Phi (weight 1, sample index g, noise
+ * factor a, n white with sigma_camera) in the covariance of
+ * B = sum_k w_k Phi_k^T y_k: the row's own variance and its covariance with
+ * the last rows that share a camera sample with it (rls_noise_corr).
+ * Called after the sums were forgotten by lambda (rls_SB by lambda^2). */
+static void rls_noise_add(est_t *est, long g, double a, const double *Phi, double lambda)
+{
+    for (int k = 0; k < est->rls_nrecent; k++)
+        est->rls_recent[k].w *= lambda;
+    for (int k = -1; k < est->rls_nrecent; k++) {
+        const double *Q = k < 0 ? Phi : est->rls_recent[k].Phi;
+        double c = rls_noise_corr(k < 0 ? 0 : g - est->rls_recent[k].g);
+        if (c == 0.0)
+            continue;
+        /* a stored row's w is its a times its forgetting weight */
+        double f = c * a * (k < 0 ? a : est->rls_recent[k].w);
+        for (int i = 0; i < NPV; i++)
+            for (int j = 0; j < NPV; j++) {
+                double v = 0.0;
+                for (int r = 0; r < 3; r++)
+                    v += Phi[r * NPV + i] * Q[r * NPV + j];
+                est->rls_SB[i * NPV + j] += f * v;
+                if (k >= 0) /* Phi^T Q + Q^T Phi */
+                    est->rls_SB[j * NPV + i] += f * v;
+            }
+    }
+    /* keep the last 2K */
+    const int keep = 2 * RLS_K;
+    if (est->rls_nrecent == keep) {
+        memmove(&est->rls_recent[0], &est->rls_recent[1], (size_t)(keep - 1) * sizeof est->rls_recent[0]);
+        est->rls_nrecent = keep - 1;
+    }
+    est->rls_recent[est->rls_nrecent].g = g;
+    est->rls_recent[est->rls_nrecent].w = a;
+    memcpy(est->rls_recent[est->rls_nrecent].Phi, Phi, sizeof est->rls_recent[0].Phi);
+    est->rls_nrecent++;
+}
+
 /* Squared first-order noise terms of one velocity-level block for
  * Appendix A: dA = dPhi^T Phi + Phi^T dPhi and dB = dPhi^T y + Phi^T dy for
  * a gyro error on each axis (Phi and y are affine in omega0, so
@@ -335,16 +439,11 @@ static void appendix_a_terms(const est_t *est, const est_pt_t *p, hil_vec3_t v_e
 
 /* ---- the estimate's own uncertainty ---------------------------------------------- */
 
-/* Cramer-Rao bound of (gamma, c_B) from the position-level information F
- * (already divided by sigma^2), carried to (m0, b0_B) at (gamma, b0_B). */
-static void fill_sigmas(const est_t *est, const est_normal_t *F, double gamma, hil_vec3_t b0_B, est_estimate_t *out)
+/* The covariance Cxx (stride ld) of (gamma, c_B) carried to (m0, b0_B) at
+ * (gamma, b0_B). */
+static void sigmas_from_cov(const est_t *est, const double *Cxx, int ld, double gamma, hil_vec3_t b0_B,
+                            est_estimate_t *out)
 {
-    double Finv[NPP * NPP];
-    out->sigma_gamma = out->sigma_m0 = -1.0;
-    for (int i = 0; i < 3; i++)
-        out->sigma_b0_B[i] = -1.0;
-    if (F->rows < 3 || invert_equilibrated(NPP, F->A, Finv) != 0)
-        return;
     double s = 1.0 + gamma * est->M_m; /* m0 / M */
     double c[3] = {s * b0_B.x, s * b0_B.y, s * b0_B.z};
     /* G = d(m0, b0_B) / d(gamma, c_B): m0 = -1/gamma - M_m, b0 = c / (1 + gamma M_m) */
@@ -360,13 +459,58 @@ static void fill_sigmas(const est_t *est, const est_normal_t *F, double gamma, h
             double v = 0.0;
             for (int a = 0; a < 4; a++)
                 for (int b = 0; b < 4; b++)
-                    v += G[i][a] * Finv[a * NPP + b] * G[j][b];
+                    v += G[i][a] * Cxx[a * ld + b] * G[j][b];
             C[i][j] = v;
         }
-    out->sigma_gamma = sqrt(fmax(Finv[0], 0.0));
+    out->sigma_gamma = sqrt(fmax(Cxx[0], 0.0));
     out->sigma_m0 = sqrt(fmax(C[0][0], 0.0));
     for (int i = 0; i < 3; i++)
         out->sigma_b0_B[i] = sqrt(fmax(C[1 + i][1 + i], 0.0));
+}
+
+static void sigmas_unknown(est_estimate_t *out)
+{
+    out->sigma_gamma = out->sigma_m0 = -1.0;
+    for (int i = 0; i < 3; i++)
+        out->sigma_b0_B[i] = -1.0;
+}
+
+/* Cramer-Rao bound of (gamma, c_B) from the position-level information F
+ * (already divided by sigma^2), carried to (m0, b0_B) at (gamma, b0_B). */
+static void fill_sigmas(const est_t *est, const est_normal_t *F, double gamma, hil_vec3_t b0_B, est_estimate_t *out)
+{
+    double Finv[NPP * NPP];
+    sigmas_unknown(out);
+    if (F->rows < 3 || invert_equilibrated(NPP, F->A, Finv) != 0)
+        return;
+    sigmas_from_cov(est, Finv, NPP, gamma, b0_B, out);
+}
+
+/* RLS's own covariance: X = A^-1 B with B's noise covariance
+ * sigma_camera^2 rls_SB, so Cov X = sigma_camera^2 A^-1 rls_SB A^-1 (the
+ * sandwich: its rows are not independent, see rls_noise_add). */
+static void fill_sigmas_rls(const est_t *est, double gamma, hil_vec3_t b0_B, est_estimate_t *out)
+{
+    double Ainv[NPV * NPV], T[NPV * NPV], C[NPV * NPV];
+    sigmas_unknown(out);
+    if (est->run.rows < 3 || invert_equilibrated(NPV, est->run.A, Ainv) != 0)
+        return;
+    double s2 = est->cfg.sigma_camera_m * est->cfg.sigma_camera_m;
+    for (int i = 0; i < NPV; i++)
+        for (int j = 0; j < NPV; j++) {
+            double v = 0.0;
+            for (int k = 0; k < NPV; k++)
+                v += est->rls_SB[i * NPV + k] * Ainv[k * NPV + j];
+            T[i * NPV + j] = v;
+        }
+    for (int i = 0; i < NPV; i++)
+        for (int j = 0; j < NPV; j++) {
+            double v = 0.0;
+            for (int k = 0; k < NPV; k++)
+                v += Ainv[i * NPV + k] * T[k * NPV + j];
+            C[i * NPV + j] = s2 * v;
+        }
+    sigmas_from_cov(est, C, NPV, gamma, b0_B, out);
 }
 
 /* Eq. A8-A10 for A X = B, applied to the equilibrated system
@@ -572,6 +716,10 @@ void est_reset(est_t *est)
     est->have_solve = 0;
     normal_init(&est->run, est->cfg.method == EST_METHOD_INTEGRAL ? NPP : NPV);
     normal_init(&est->run_pos, NPP);
+    est->n_acc = 0;
+    memset(est->rls_SB, 0, sizeof est->rls_SB);
+    est->rls_nrecent = 0;
+    est->rls_given_v = 0;
     est->rot_max = 0.0;
     memset(est->skipped, 0, sizeof est->skipped);
     memset(&est->last, 0, sizeof est->last);
@@ -751,18 +899,30 @@ static void accumulate(est_t *est)
         var_camera(&est->run, Phi, est->cfg.sigma_camera_m);
         return;
     }
-    /* RLS: the velocity point that became available (the newest sample
-     * itself when its v_e is given, else the one two back, Eq. 30 by the
-     * five-point difference) */
-    int i = est->pts[n - 1].has_v_e ? n - 1 : n - 3;
-    hil_vec3_t v_e;
-    double sig_v;
-    if (i < 0 || !velocity_at(est, est->pts, n, i, &v_e, &sig_v))
+    /* RLS: the row that became available: the newest sample itself when
+     * its v_e is given (Eq. 27 as it stands), else the one RLS_K back
+     * (rls_row) */
+    if (est->pts[n - 1].has_v_e) {
+        hil_vec3_t v_e;
+        double sig_v;
+        velocity_at(est, est->pts, n, n - 1, &v_e, &sig_v);
+        normal_scale(&est->run, lam);
+        row_rls(&est->pts[n - 1], est->pts[n - 1].omega0, v_e, Phi, y);
+        normal_add(&est->run, Phi, y);
+        appendix_a_terms(est, &est->pts[n - 1], v_e, sig_v, 0.0, hil_v3_zero(), &est->run);
+        est->rls_given_v = 1;
+        return;
+    }
+    int i = n - 1 - RLS_K;
+    double a;
+    if (i < 0 || !rls_row(est, est->pts, n, i, Phi, y, &a))
         return;
     normal_scale(&est->run, lam);
-    row_rls(&est->pts[i], est->pts[i].omega0, v_e, Phi, y);
+    for (int k = 0; k < NPV * NPV; k++)
+        est->rls_SB[k] *= lam * lam;
     normal_add(&est->run, Phi, y);
-    appendix_a_terms(est, &est->pts[i], v_e, sig_v, 0.0, hil_v3_zero(), &est->run);
+    var_camera(&est->run, Phi, est->cfg.sigma_camera_m * a * sqrt(rls_noise_corr(0))); /* Appendix A */
+    rls_noise_add(est, est->pts[i].g, a, Phi, lam);
 }
 
 static double rot_from(hil_quat_t q0, const est_pt_t *pts, int n)
@@ -928,6 +1088,7 @@ int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
         memset(est->y_ref, 0, sizeof est->y_ref);
         row_pos_abs(est, &p, est->Phi_ref, est->y_ref);
     }
+    p.g = est->n_acc;
     if (push_pt(est, &p) != 0) {
         e.status = EST_STATUS_SKIPPED;
         e.skip_reason = EST_SKIP_INVALID;
@@ -940,10 +1101,11 @@ int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
             k++;
         drop_front(est, k);
     } else {
+        est->n_acc++;
         accumulate(est);
         est->rot_max = fmax(est->rot_max, hil_quat_angle_between(est->q_first, p.q_IB));
-        if (est->npts > 5)
-            drop_front(est, est->npts - 5);
+        if (est->npts > RLS_SPAN)
+            drop_front(est, est->npts - RLS_SPAN);
     }
 
     e.t = p.t;
@@ -979,7 +1141,10 @@ int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
         fill_sigmas(est, &F, est->gamma, est->b0_B, &e);
         e.carrier_rot_rad = rot_from(est->pts[0].q_IB, est->pts, est->npts);
     } else {
-        fill_sigmas(est, &est->run_pos, est->gamma, est->b0_B, &e);
+        if (est->cfg.method == EST_METHOD_RLS && !est->rls_given_v)
+            fill_sigmas_rls(est, est->gamma, est->b0_B, &e);
+        else
+            fill_sigmas(est, &est->run_pos, est->gamma, est->b0_B, &e);
         e.carrier_rot_rad = est->rot_max;
     }
 

@@ -17,6 +17,9 @@
  *    c = (1 + gamma M_m) b0, so recursive least squares with exponential
  *    forgetting solves it exactly, without linearisation (kept in
  *    information form: no prior, no drift of a covariance recursion).
+ *    Each row is Eq. 27 integrated between two camera samples 2 s apart
+ *    (the mean velocity over the baseline on both sides), so rate steps
+ *    between samples leave no difference error.
  *  - EST_METHOD_INTEGRAL: Eq. 27 integrated over time, i.e. the
  *    position-level identity of a fixed system centroid (Eq. 5, 8):
  *    P_e - L_1e = r_g + gamma L_hat_1e + R_IB c_B. With P_e = P_G - Delta P
@@ -24,9 +27,11 @@
  *    parameters; camera positions are used as measured, never
  *    differentiated.
  *
- * Every estimate carries its uncertainty: the Cramer-Rao bound of the data
- * the method used (its window or its forgotten history), from the
- * position-level regressor and the configured camera noise; the condition
+ * Every estimate carries its uncertainty: for PAPER and INTEGRAL the
+ * Cramer-Rao bound of the data the method used (its window or its
+ * forgotten history), from the position-level regressor and the configured
+ * camera noise; for RLS its own covariance under that noise (its rows
+ * share camera samples: the sandwich A^-1 Cov(B) A^-1); the condition
  * number of its normal matrix; the perturbation bound of Appendix A
  * (Eq. A8-A10) from the configured camera and gyro noise; and the carrier
  * rotation over the data (the excitation that makes b0 visible).
@@ -118,7 +123,7 @@ typedef struct est_estimate {
     double gamma;       /* 1/kg, -1/M (Eq. 7) */
     double m0;          /* kg, -1/gamma - M_m (Eq. 59) */
     hil_vec3_t b0_B;    /* m, carrier centroid to joint 1, in B */
-    double sigma_gamma; /* 1/kg, Cramer-Rao 1 sigma of the data used (see above); < 0: not available yet */
+    double sigma_gamma; /* 1/kg, 1 sigma: Cramer-Rao of the data used, RLS its own (see above); < 0: none yet */
     double sigma_m0;    /* kg */
     double sigma_b0_B[3]; /* m, per axis of B */
     double cond_A;      /* condition number of the equilibrated normal matrix (unit-free) */

@@ -96,6 +96,62 @@ START_TEST(noise_free_recovery_random_truths)
 }
 END_TEST
 
+/* Property: from camera positions alone (no v_e given), on runs whose
+ * joint rates step every 0.25 s as hil-controller commands them (the
+ * closed-loop manoeuvre of est_synth.h, noise-free), RLS and the
+ * position-level method recover random true mass properties exactly: RLS's
+ * rows are differences of both sides of the same identity, so the steps
+ * leave no difference error. The five-point derivative the rows used
+ * before is checked to miss here, so the runs do have that error to avoid. */
+START_TEST(rls_exact_from_positions_with_rate_steps)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    hil_rand_t r;
+    hil_rand_seed(&r, 77, 5);
+    for (int trial = 0; trial < 4; trial++) {
+        hil_robot_t truth = rb;
+        double m0 = 648.0 * (0.7 + 0.6 * hil_rand_uniform(&r));
+        hil_vec3_t b0 = hil_v3_add(rb.b[0], hil_v3(0.12 * (hil_rand_uniform(&r) - 0.5),
+                                                   0.12 * (hil_rand_uniform(&r) - 0.5),
+                                                   0.12 * (hil_rand_uniform(&r) - 0.5)));
+        hil_robot_set_base(&truth, m0, b0);
+        est_synth_cfg_t c;
+        t_synth_closed_loop(&c, 40.0, 0.0, 0);
+        for (int i = 0; i < 6; i++)
+            c.theta0[i] += 0.3 * (hil_rand_uniform(&r) - 0.5);
+        int n;
+        est_synth_pt_t *pts = t_make_run(&truth, &c, &n);
+        /* the rates do step: somewhere a joint rate changes between two samples by more than 1e-3 rad/s
+         * while the five-point velocity then misses Eq. 27's v_e by more than 0.1 mm/s */
+        double max_step = 0.0, max_v_err = 0.0;
+        for (int k = 2; k + 2 < n; k++) {
+            for (int i = 0; i < 6; i++)
+                max_step = fmax(max_step, fabs(pts[k + 1].theta_dot[i] - pts[k].theta_dot[i]));
+            hil_vec3_t d = hil_v3_sub(pts[k - 2].dP_I, pts[k + 2].dP_I);
+            d = hil_v3_axpy(d, 8.0, hil_v3_sub(pts[k + 1].dP_I, pts[k - 1].dP_I));
+            hil_vec3_t v5 = hil_v3_add(hil_v3_scale(d, -1.0 / (12.0 * c.dt_cam_s)), c.v_t_I);
+            max_v_err = fmax(max_v_err, hil_v3_norm(hil_v3_sub(v5, pts[k].v_e_I)));
+        }
+        ck_assert_double_gt(max_step, 1e-3);
+        ck_assert_double_gt(max_v_err, 1e-4);
+        const est_method_t ms[2] = {EST_METHOD_RLS, EST_METHOD_INTEGRAL};
+        for (int k = 0; k < 2; k++) {
+            est_config_t cfg;
+            t_est_config(&cfg, ms[k], 1e-3, 3e-5);
+            est_estimate_t e;
+            t_run(&cfg, &rb, pts, n, 1, 0.0, 0.0, 0, &e);
+            ck_assert_int_eq(e.status, EST_STATUS_UPDATED);
+            ck_assert_msg(rel_err_gamma(&e, &truth) < 1e-7 && rel_err_b0(&e, &truth) < 1e-7,
+                          "trial %d %s (m0 %.1f): gamma %g b0 %g", trial, est_method_name(ms[k]), m0,
+                          rel_err_gamma(&e, &truth), rel_err_b0(&e, &truth));
+            ck_assert(e.sigma_m0 > 0.0 && isfinite(e.sigma_m0));
+        }
+        g_free(pts);
+    }
+}
+END_TEST
+
 /* The paper's first update (one Gauss-Newton step from the nominal values,
  * Eq. 58) against A and B of Eq. 55-56 built here from the model library's
  * own v_hat (Eq. 43) and omega_hat (Eq. 46) and solved by LU. */
@@ -565,6 +621,7 @@ static Suite *suite(void)
     tcase_set_timeout(tc, 120);
     tcase_add_test(tc, noise_free_recovery_each_method);
     tcase_add_test(tc, noise_free_recovery_random_truths);
+    tcase_add_test(tc, rls_exact_from_positions_with_rate_steps);
     tcase_add_test(tc, paper_first_update_matches_eq55_57);
     tcase_add_test(tc, relative_pose_matches_geometry);
     tcase_add_test(tc, frames_ini_loads);

@@ -80,6 +80,22 @@ static inline void t_synth_approach(est_synth_cfg_t *c, double duration, int wit
     c->k_approach = 0.08;
 }
 
+/* The manoeuvre as hil-controller flies it (config/controller_ident.ini):
+ * the joint sweeps with the end-effector held on the capture point by
+ * feedback of the camera's noisy Delta P (gain 0.3 1/s, [gains] K),
+ * commands every 0.25 s ([controller] period) held in between; camera
+ * noise sigma_p drawn from seed inside the run (est_synth.h, closed loop);
+ * 10 ms integration step. */
+static inline void t_synth_closed_loop(est_synth_cfg_t *c, double duration, double sigma_p, uint64_t seed)
+{
+    t_synth_manoeuvre(c, duration);
+    c->k_approach = 0.3;
+    c->cmd_period_s = 0.25;
+    c->dt_int_s = 0.01;
+    c->cam_sigma_m = sigma_p;
+    c->cam_seed = seed;
+}
+
 static inline void t_est_config(est_config_t *c, est_method_t m, double sigma_p, double sigma_w)
 {
     est_config_default(c);

@@ -15,6 +15,7 @@
 #define N_TRIALS 200
 #define SIGMA_P 1e-3  /* m, the paper's camera */
 #define SIGMA_W 3e-5  /* rad/s, config/gyro.ini arw at 100 Hz */
+#define N_CL_TRIALS 40
 
 typedef struct stats {
     double sum[4], sum2[4], sig[4];
@@ -103,6 +104,61 @@ START_TEST(monte_carlo_200_trials)
         ck_assert_int_ge(st[m].inside_b0, (95 * N_TRIALS + 99) / 100);
     }
     g_free(pts);
+}
+END_TEST
+
+/* The closed-loop manoeuvre (t_synth_closed_loop): the arm's motion
+ * depends on the camera noise, as in a run of hil-controller. */
+START_TEST(closed_loop_manoeuvre)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    stats_t st[EST_NMETHODS];
+    memset(st, 0, sizeof st);
+    int n_in3[EST_NMETHODS] = {0};
+    const int trials = N_CL_TRIALS;
+    for (int trial = 0; trial < trials; trial++) {
+        est_synth_cfg_t c;
+        t_synth_closed_loop(&c, 60.0, SIGMA_P, 5000 + (uint64_t)trial);
+        int n;
+        est_synth_pt_t *pts = t_make_run(&rb, &c, &n);
+        for (int m = 0; m < EST_NMETHODS; m++) {
+            est_config_t cfg;
+            t_est_config(&cfg, (est_method_t)m, SIGMA_P, SIGMA_W);
+            est_estimate_t e;
+            t_run(&cfg, &rb, pts, n, 7000 + (uint64_t)trial, 0.0, SIGMA_W, 0, &e); /* camera noise: in the run */
+            ck_assert_int_eq(e.ever_updated, 1);
+            add(&st[m], &e, &rb);
+            n_in3[m] += fabs(e.m0 - rb.m[0]) <= 3.0 * e.sigma_m0;
+        }
+        g_free(pts);
+    }
+    printf("closed-loop manoeuvre: %d trials, 60 s, camera %.1f mm fed back (gain 0.3 1/s, 0.25 s commands)\n", trials,
+           SIGMA_P * 1e3);
+    for (int m = 0; m < EST_NMETHODS; m++)
+        printf("%-9s m0 mean err %+7.2f kg, spread %6.2f, mean sigma %6.2f, |err| <= 3 sigma %d/%d; b0 spread/sigma "
+               "%.2f %.2f %.2f\n",
+               est_method_name(m), mean(&st[m], 0), sdev(&st[m], 0), msig(&st[m], 0), n_in3[m], trials,
+               sdev(&st[m], 1) / msig(&st[m], 1), sdev(&st[m], 2) / msig(&st[m], 2), sdev(&st[m], 3) / msig(&st[m], 3));
+    /* RLS and the position-level method: the sigma each reports is its
+     * spread, and their errors are inside 3 of it (the five-point RLS of
+     * before reported 13 kg here with a mean error of -199 kg, 0 of 40
+     * inside: the paper's method still does, not asserted) */
+    const est_method_t honest[2] = {EST_METHOD_RLS, EST_METHOD_INTEGRAL};
+    for (int k = 0; k < 2; k++) {
+        const stats_t *s = &st[honest[k]];
+        const char *name = est_method_name(honest[k]);
+        ck_assert_msg(n_in3[honest[k]] >= (95 * trials + 99) / 100, "%s: %d of %d inside 3 sigma", name,
+                      n_in3[honest[k]], trials);
+        ck_assert_msg(fabs(mean(s, 0)) < 0.5 * msig(s, 0), "%s: m0 mean error %g, sigma %g", name, mean(s, 0),
+                      msig(s, 0));
+        for (int i = 0; i < 4; i++) {
+            double ratio = sdev(s, i) / msig(s, i);
+            ck_assert_msg(ratio > 0.7 && ratio < 1.5, "%s: parameter %d spread / sigma %g", name, i, ratio);
+        }
+    }
+    /* the data hold more than RLS takes from them, and RLS knows it */
+    ck_assert(msig(&st[EST_METHOD_INTEGRAL], 0) < msig(&st[EST_METHOD_RLS], 0));
 }
 END_TEST
 
@@ -212,6 +268,7 @@ static Suite *suite(void)
     TCase *tc = tcase_create("mc");
     tcase_set_timeout(tc, 300);
     tcase_add_test(tc, monte_carlo_200_trials);
+    tcase_add_test(tc, closed_loop_manoeuvre);
     tcase_add_test(tc, sensitivity_to_systematic_errors);
     tcase_add_test(tc, manoeuvre_buys_information);
     suite_add_tcase(s, tc);
