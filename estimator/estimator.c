@@ -5,7 +5,7 @@
  * Regressors, per sample k (every vector in I, R = R_IB):
  *   velocity level, y = v_e - v_eo - omega0 x L_1e   (Eq. 27 rearranged)
  *     RLS:   y = gamma u + omega0~ R c_B,  u = v_ec + omega0 x L_hat_1e, taken as its
- *            integral between two samples 2 s apart (rls_row): the difference quotient
+ *            integral between two samples 4 s apart (rls_row): the difference quotient
  *            of the position-level identity below, with its own covariance
  *     PAPER: v_e - f(gamma_tem, b0_tem) = v_hat(b0_tem) dgamma
  *                                        + omega_hat(gamma_tem)~ R db0_B   (Eq. 48-49)
@@ -27,7 +27,9 @@
 #define NPV 4 /* velocity-level parameters (gamma, c_B or dgamma, db0_B) */
 #define NPP 7 /* position-level parameters (gamma, c_B, d) */
 /* RLS's difference reaches RLS_K samples either side (rls_row): at the
- * paper's 4 Hz camera +-1 s, a 2 s baseline */
+ * paper's 4 Hz camera +-2 s, a 4 s baseline: longer than the
+ * closed loop's time constant (3.3 s at the gain 0.3 1/s of [gains] K), short against the manoeuvre's
+ * periods (20 s and more); docs/ESTIMATOR.md has the other baselines tried */
 #define RLS_K 8
 #define RLS_SPAN (2 * RLS_K + 1)
 
@@ -313,7 +315,7 @@ static int velocity_at(const est_t *est, const est_pt_t *pts, int n, int i, hil_
  * Not the five-point derivative of velocity_at() against Eq. 27 at an
  * instant: on the 4 Hz rate steps of a closed-loop run that mismatch biased
  * m0 by far more than the sigma; and not a five-point difference of both
- * sides either: on recorded manoeuvres it was biased where this 2 s
+ * sides either: on recorded manoeuvres it was biased where a 2 s or 4 s
  * baseline is not (docs/ESTIMATOR.md, "RLS"). The row's noise
  * is -a (n_(i+K) - n_(i-K)), a = 1 / (t_(i+K) - t_(i-K)), shared with the
  * rows 2K samples away (rls_noise_add). 0 when it cannot be formed (fewer

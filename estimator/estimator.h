@@ -17,7 +17,7 @@
  *    c = (1 + gamma M_m) b0, so recursive least squares with exponential
  *    forgetting solves it exactly, without linearisation (kept in
  *    information form: no prior, no drift of a covariance recursion).
- *    Each row is Eq. 27 integrated between two camera samples 2 s apart
+ *    Each row is Eq. 27 integrated between two camera samples 4 s apart
  *    (the mean velocity over the baseline on both sides), so rate steps
  *    between samples leave no difference error.
  *  - EST_METHOD_INTEGRAL: Eq. 27 integrated over time, i.e. the

@@ -141,9 +141,10 @@ START_TEST(closed_loop_manoeuvre)
                est_method_name(m), mean(&st[m], 0), sdev(&st[m], 0), msig(&st[m], 0), n_in3[m], trials,
                sdev(&st[m], 1) / msig(&st[m], 1), sdev(&st[m], 2) / msig(&st[m], 2), sdev(&st[m], 3) / msig(&st[m], 3));
     /* RLS and the position-level method: the sigma each reports is its
-     * spread, and their errors are inside 3 of it (the five-point RLS of
-     * before reported 13 kg here with a mean error of -199 kg, 0 of 40
-     * inside: the paper's method still does, not asserted) */
+     * spread, and their errors are inside 3 of it (RLS's five-point rows of
+     * before, on 60 such runs at a 5 ms step: mean error -199 kg at a
+     * reported 13 kg, none inside; the paper's method is still like that,
+     * not asserted) */
     const est_method_t honest[2] = {EST_METHOD_RLS, EST_METHOD_INTEGRAL};
     for (int k = 0; k < 2; k++) {
         const stats_t *s = &st[honest[k]];
