@@ -53,6 +53,8 @@ hil_reject_t controller_app_on_gyro(const void *msg, int64_t recv_utime, void *u
                                  hil_quat_load(m->q_IB));
     if (r == CTL_IN_OK)
         ctl_est_gyro(a->ce, m->utime, hil_quat_load(m->q_IB), hil_v3_load(m->omega_B));
+    if (r == CTL_IN_STALE && !m->valid)
+        return HIL_ACCEPT; /* the gyro says it has no data yet (its first sample): unused, but nothing is wrong */
     return controller_app_check_input(r);
 }
 
@@ -63,7 +65,7 @@ hil_reject_t controller_app_on_camera(const void *msg, int64_t recv_utime, void 
     app_t *a = user;
     if (m->n_tags < 0)
         return HIL_REJECT_SIZE;
-    if (m->status < HIL_CAMERA_POSE_T_STATUS_OK || m->status > HIL_CAMERA_POSE_T_STATUS_REJECTED)
+    if (m->status < HIL_CAMERA_POSE_T_STATUS_OK || m->status > HIL_CAMERA_POSE_T_STATUS_STALE_INPUT)
         return HIL_REJECT_RANGE;
     int ok = m->status == HIL_CAMERA_POSE_T_STATUS_OK;
     ctl_input_t r = ctl_set_camera(a->ctl, hil_proc_now(a->proc), m->utime, ok, hil_v3_load(m->p_CM),

@@ -392,7 +392,7 @@ static hil_reject_t on_heartbeat(const void *msg, int64_t recv_utime, void *user
         c->w.last_hb_us = now;
         c->w.sim_last_hb_s = (double)hb->utime * 1e-6;
         c->rejects = 0;
-        for (int r = 0; r < 8; r++)
+        for (int r = 0; r < (int)(sizeof hb->rejects / sizeof hb->rejects[0]); r++)
             c->rejects += hb->rejects[r];
         c->msgs_in = hb->msgs_in;
         c->msgs_out = hb->msgs_out;
