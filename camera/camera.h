@@ -70,7 +70,15 @@ typedef struct camera_detector_cfg {
     double min_margin;        /* decision margin below this: dropped */
     int refine_corners;       /* camera_refine_corners() after detection */
     int roi;                  /* hil-camera: detect first around the last pose (camera_measurer_t.roi) */
+    double roi_decimate;      /* quad_decimate around the last pose when every bundle tag is at least
+                                 CAMERA_ROI_MIN_DECIMATED_PX decimated px there (0: quad_decimate) */
 } camera_detector_cfg_t;
+
+/* The smallest edge of a tag, in decimated pixels, that roi_decimate is used
+ * for: AprilTag 3.3 at quad_decimate 3 found every tag of 40 px and more
+ * (13 decimated px) in 240 noisy frames at 0.6-0.8 m and 0-40 deg, and lost
+ * 1 in 6 of the 40 mm tag at 1.5 m (20 px): docs/CAMERA.md. */
+#define CAMERA_ROI_MIN_DECIMATED_PX 13.0
 
 /* Pose gates. */
 typedef struct camera_pose_cfg {
@@ -110,9 +118,11 @@ int camera_project(const camera_intrinsics_t *K, hil_vec3_t X_C, double *u, doub
 
 /* ---- renderer back ends: an ideal pinhole image of the mockup ----------- */
 
-/* A back end renders the scene seen by an undistorted pinhole camera with
- * intrinsics *P (set up by camera_distort_create()) into a grey image of
- * P->width x P->height. */
+/* A back end renders the scene seen by the camera *P into a grey image of
+ * P->width x P->height, P's distortion included (the OSMesa back end
+ * distorts the vertices of a tessellation finer than 16 px; with zero
+ * distortion it is the ideal pinhole image that camera_distort_create()
+ * asks for). */
 typedef struct camera_backend camera_backend_t;
 typedef struct camera_backend_ops {
     const char *name;
@@ -152,15 +162,24 @@ void camera_distort_apply(const camera_distort_t *d, const uint8_t *pinhole, uin
 
 /* ---- the whole image chain: back end + distortion ---------------------- */
 
-/* The OSMesa back end rendering the pinhole canvas, then the distortion
- * map: noise-free images of the camera K. NULL with *err set. The caller
- * must call camera_sim_destroy(). */
+/* How the chain gets the distortion: DIRECT, the back end renders the
+ * distorted image (no canvas, no resampling: hil-camera's); WARP, the back
+ * end renders the pinhole canvas and camera_distort_apply() resamples it
+ * (the former chain, kept as an independent cross-check). */
+typedef enum camera_sim_mode { CAMERA_SIM_DIRECT = 0, CAMERA_SIM_WARP = 1 } camera_sim_mode_t;
+
+/* The OSMesa back end and the distortion: noise-free images of the camera
+ * K. NULL with *err set. The caller must call camera_sim_destroy().
+ * camera_sim_create() is camera_sim_create_mode(..., CAMERA_SIM_DIRECT, ...). */
 typedef struct camera_sim camera_sim_t;
 camera_sim_t *camera_sim_create(const camera_intrinsics_t *K, const camera_bundle_t *b, const camera_scene_t *scene,
                                 GError **err);
+camera_sim_t *camera_sim_create_mode(const camera_intrinsics_t *K, const camera_bundle_t *b,
+                                     const camera_scene_t *scene, camera_sim_mode_t mode, GError **err);
 void camera_sim_destroy(camera_sim_t *s);
-/* The two stages apart (for timing): render the canvas, then distort into
- * out (K->width x K->height). camera_sim_image() does both. 0 or -1. */
+/* The two stages apart (for timing, and for several noise draws of one
+ * render): render, then write the K-sized image into out (WARP: the
+ * resampling; DIRECT: a copy). camera_sim_image() does both. 0 or -1. */
 int camera_sim_render(camera_sim_t *s, hil_xform_t T_CM);
 void camera_sim_distort(camera_sim_t *s, uint8_t *out);
 int camera_sim_image(camera_sim_t *s, hil_xform_t T_CM, uint8_t *out);
@@ -187,6 +206,9 @@ void camera_detector_destroy(camera_detector_t *d);
  * be NULL) counts those dropped by the hamming/margin gates. */
 int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int height, int stride,
                   camera_detection_t *out, int max, int *dropped);
+/* Set the detector's quad_decimate for the next detections (camera_measure()
+ * switches between [detector] quad_decimate and roi_decimate). */
+void camera_detector_set_decimate(camera_detector_t *d, double quad_decimate);
 
 /* Sub-pixel corner refinement in the distorted image: each tag edge is
  * re-located along its normal at many points (the crossing of the local
@@ -257,7 +279,9 @@ typedef struct camera_measurer {
 
 /* All stages on a K-sized image. With m->roi and a prior, detection runs
  * first on the bounding box of the bundle projected with the prior (grown
- * by a quarter and 24 px), and again on the whole image unless that finds
+ * by a quarter and 24 px; the whole image when that box is most of it), at
+ * roi_decimate if the prior puts every tag at CAMERA_ROI_MIN_DECIMATED_PX or
+ * more, and again on the whole image at quad_decimate unless that finds
  * every tag of the bundle. det (CAMERA_MAX_DETECTIONS long) receives
  * the detections; *n_dropped (may be NULL) those dropped by the gates.
  * Returns the status (out->status). */

@@ -36,6 +36,11 @@ void camera_detector_destroy(camera_detector_t *d)
     free(d);
 }
 
+void camera_detector_set_decimate(camera_detector_t *d, double quad_decimate)
+{
+    d->td->quad_decimate = (float)quad_decimate;
+}
+
 int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int height, int stride,
                   camera_detection_t *out, int max, int *dropped)
 {

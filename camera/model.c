@@ -89,6 +89,7 @@ int camera_config_load(hil_config_t *cfg, camera_intrinsics_t *K, camera_sensor_
         hil_config_get_double_in(cfg, "detector", "min_margin", 0, 1000, &det->min_margin, err) ||
         hil_config_get_bool(cfg, "detector", "refine_corners", &det->refine_corners, err) ||
         hil_config_get_bool(cfg, "detector", "roi", &det->roi, err) ||
+        hil_config_get_double_in(cfg, "detector", "roi_decimate", 1, 8, &det->roi_decimate, err) ||
         hil_config_get_double_in(cfg, "pose", "max_reproj", 0.01, 100, &pose->max_reproj_px, err) ||
         hil_config_get_double_in(cfg, "pose", "min_ambiguity", 1, 100, &pose->min_ambiguity, err) ||
         hil_config_get_double_in(cfg, "pose", "prior_max_angle", 0, M_PI, &pose->prior_max_angle, err))
@@ -346,6 +347,12 @@ static double inv_norm(double p)
            (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1);
 }
 
+static inline uint8_t noisy(uint8_t v, const float *sig, const float *z, unsigned bits)
+{
+    int q = (int)((float)v + sig[v] * z[bits & (NOISE_BINS - 1)] + 256.5f) - 256;
+    return (uint8_t)(q < 0 ? 0 : q > 255 ? 255 : q);
+}
+
 void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_t *rng)
 {
     if (!s->noise)
@@ -357,13 +364,18 @@ void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_
     const double e_per_dn = s->full_well_e / 255.0;
     for (int v = 0; v < 256; v++)
         sig[v] = (float)(sqrt(v * e_per_dn + s->read_noise_e * s->read_noise_e) / e_per_dn);
-    for (int k = 0; k < n; k += 4) {
+    /* Rounding to nearest as floor(dn + 0.5) on dn + 256 > 0 (|noise| <
+     * 3.5 sigma, far below 256 DN): a truncating conversion, where lrintf()
+     * is a libm call per pixel that cost more than the rest of the loop. */
+    int k = 0;
+    for (; k + 4 <= n; k += 4) {
         uint64_t r = hil_rand_u64(rng);
-        for (int j = 0; j < 4 && k + j < n; j++) {
-            uint8_t v = img[k + j];
-            float dn = (float)v + sig[v] * z[(r >> (16 * j)) & (NOISE_BINS - 1)];
-            long q = lrintf(dn);
-            img[k + j] = (uint8_t)(q < 0 ? 0 : q > 255 ? 255 : q);
-        }
+        for (int j = 0; j < 4; j++)
+            img[k + j] = noisy(img[k + j], sig, z, (unsigned)(r >> (16 * j)));
+    }
+    if (k < n) {
+        uint64_t r = hil_rand_u64(rng);
+        for (int j = 0; k + j < n; j++)
+            img[k + j] = noisy(img[k + j], sig, z, (unsigned)(r >> (16 * j)));
     }
 }

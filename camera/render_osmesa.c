@@ -1,43 +1,147 @@
 /* OSMesa (Mesa llvmpipe) back end of the renderer (camera.h): the mockup
- * plate and its tags as textured quads, seen by an ideal pinhole camera.
+ * plate and its tags as textured rectangles, seen by the camera P with its
+ * distortion.
  *
- * Projection from intrinsics with OpenCV pixel centres on integers
- * (docs/CAMERA.md): x scale 2fx/W, offset 1 - 2(cx + 0.5)/W; y scale
- * 2fy/H, offset 2(cy + 0.5)/H - 1; modelview diag(1, -1, -1) [R | t] of
- * T_CM; OSMESA_Y_UP = 0 so that row 0 of the buffer is the top.
+ * The distortion is in the geometry: each rectangle is tessellated finely
+ * enough (SAG_PX) that the rasteriser's projective interpolation inside a
+ * triangle follows the distorted image, and every vertex is projected with
+ * OpenCV's model (clip_coords()). So the back end renders the camera's
+ * distorted image itself, with no canvas and no resampling. Pixel
+ * convention as in docs/CAMERA.md (OpenCV pixel centres on integers): ndc_x
+ * = 2 (u + 0.5) / W - 1, ndc_y = 1 - 2 (v + 0.5) / H, OSMESA_Y_UP = 0 so
+ * that row 0 of the buffer is the top.
  *
  * Each tag texture is its 10 x 10 cells magnified to 64 texels a cell,
- * with trilinear mipmaps and 16x anisotropic filtering: a texel is smaller
- * than a pixel everywhere in the envelope (0.2 m and beyond), and the
- * mipmaps make the minified edges area-correct, not aliased. */
+ * with trilinear mipmaps: a texel is smaller than a pixel everywhere in the
+ * envelope (0.2 m and beyond), and the box-filtered levels keep every cell
+ * edge where it is (64 = 2^6 texels a cell). LOD_BIAS picks levels half a
+ * step coarser than the pixel footprint: an edge spread over about 1.4 px,
+ * as a lens and pixel would, instead of one that aliases. No anisotropic
+ * filtering: at <= 40 deg off face-on the footprint is at most 1.3 times
+ * longer one way than the other, and llvmpipe's anisotropic path cost
+ * 3.7 ms a frame (docs/CAMERA.md gives what each choice measured). */
 #include <GL/osmesa.h>
 #include <GL/gl.h>
 #include <apriltag/apriltag.h>
 #include <apriltag/tag36h11.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "camera/camera.h"
 
 #define CELL_TEXELS 64
-#ifndef GL_TEXTURE_MAX_ANISOTROPY_EXT
-#define GL_TEXTURE_MAX_ANISOTROPY_EXT 0x84FE
-#endif
+#define LOD_BIAS 0.5f
+
+/* px: how far a tessellated edge may leave the distorted curve. Inside a
+ * triangle the rasteriser interpolates projectively between vertices that
+ * carry the distortion, so an edge of length L there is off the true curve
+ * by at most kappa L^2 / 8, kappa the largest second derivative of the
+ * distortion map in the cell (px^-1): 0.01 px is a sixth of the corner
+ * refinement's scatter on clean renders (docs/CAMERA.md). */
+#define SAG_PX 0.01
+/* The plate is one colour under the tags (their white borders cover its
+ * edges where they meet): only its outline against the background, which
+ * nothing measures, may bend 25 times as far (0.25 px). */
+#define PLATE_SAG_PX 0.25
+#define MAX_CELLS 64
+#define NEAR_M 0.01
 
 typedef struct osmesa_backend {
     camera_backend_t base;
     OSMesaContext ctx;
     camera_intrinsics_t P;
+    int distorted;  /* P has distortion: tessellate and distort the vertices */
+    double r_clamp; /* normalised radius beyond which the distortion is frozen */
     camera_bundle_t bundle;
     camera_scene_t scene;
     uint8_t *rgba;
     GLuint tex[CAMERA_MAX_TAGS];
+    GLfloat *pos, *uv; /* (MAX_CELLS + 1)^2 vertices: clip coordinates, texture coordinates */
+    GLuint *tri;       /* MAX_CELLS^2 * 6 indices */
 } osmesa_backend_t;
 
 static void make_current(osmesa_backend_t *be)
 {
     OSMesaMakeCurrent(be->ctx, be->rgba, GL_UNSIGNED_BYTE, be->P.width, be->P.height);
     OSMesaPixelStore(OSMESA_Y_UP, 0);
+}
+
+/* Clip coordinates of X_C: the camera's projection with its distortion, w =
+ * z_C (so that the rasteriser interpolates texture coordinates in
+ * perspective), z_clip = w - 2 NEAR_M (the near plane at z_C = NEAR_M). The
+ * distortion is the displacement of the point clamped to r_clamp, a radius
+ * beyond the field of view: continuous, bounded, and it never folds a point
+ * from far outside back into the image. Behind the camera (z_C <= 0, clipped
+ * anyway) the pinhole. */
+static void clip_coords(const osmesa_backend_t *be, hil_vec3_t X, GLfloat out[4])
+{
+    const camera_intrinsics_t *P = &be->P;
+    double dx = 0, dy = 0;
+    if (be->distorted && X.z > 1e-9) {
+        double x = X.x / X.z, y = X.y / X.z, r = hypot(x, y), s = r > be->r_clamp ? be->r_clamp / r : 1.0;
+        double xd, yd;
+        camera_distort_normalized(P, x * s, y * s, &xd, &yd);
+        dx = xd - x * s;
+        dy = yd - y * s;
+    }
+    const double W = P->width, H = P->height;
+    /* ndc_x = 2 (u + 0.5) / W - 1, ndc_y = 1 - 2 (v + 0.5) / H (row 0 on top) */
+    out[0] = (GLfloat)(2 * P->fx / W * (X.x + dx * X.z) + (2 * (P->cx + 0.5) / W - 1) * X.z);
+    out[1] = (GLfloat)(-2 * P->fy / H * (X.y + dy * X.z) + (1 - 2 * (P->cy + 0.5) / H) * X.z);
+    out[2] = (GLfloat)(X.z - 2 * NEAR_M);
+    out[3] = (GLfloat)X.z;
+}
+
+/* Cells per side for the M-plane rectangle of corners c[4] (in C): cells
+ * of at most sqrt(8 sag / kappa) px on the pinhole image, kappa bounding
+ * the distortion's second derivatives at the rectangle's largest
+ * normalised radius r (at a corner: r is convex):
+ * (6 |k1| r + 20 |k2| r^3 + 6 (|p1| + |p2|)) / f. One without distortion. */
+static int cells_for(const osmesa_backend_t *be, const hil_vec3_t c[4], double sag_px)
+{
+    if (!be->distorted)
+        return 1;
+    const camera_intrinsics_t *P = &be->P;
+    double L = 0, r = 0;
+    for (int j = 0; j < 4; j++) {
+        hil_vec3_t a = c[j], b = c[(j + 1) % 4];
+        if (a.z < NEAR_M || b.z < NEAR_M)
+            return MAX_CELLS;
+        L = fmax(L, hypot(P->fx * (a.x / a.z - b.x / b.z), P->fy * (a.y / a.z - b.y / b.z)));
+        r = fmax(r, hypot(a.x / a.z, a.y / a.z));
+    }
+    r = fmin(r, be->r_clamp);
+    double kappa = (6 * fabs(P->k1) * r + 20 * fabs(P->k2) * r * r * r + 6 * (fabs(P->p1) + fabs(P->p2))) /
+                   fmin(P->fx, P->fy);
+    int n = (int)ceil(L / sqrt(8 * sag_px / kappa));
+    return n < 1 ? 1 : n > MAX_CELLS ? MAX_CELLS : n;
+}
+
+/* The rectangle [x0, x1] x [y0, y1] at z in M, texture (0, 0) at (x0, y0)
+ * and (1, 1) at (x1, y1), as n x n cells of two triangles. */
+static void draw_rect(osmesa_backend_t *be, hil_xform_t T_CM, double x0, double y0, double x1, double y1, double z,
+                      double sag_px)
+{
+    hil_vec3_t c[4] = {hil_xform_apply(T_CM, hil_v3(x0, y0, z)), hil_xform_apply(T_CM, hil_v3(x1, y0, z)),
+                       hil_xform_apply(T_CM, hil_v3(x1, y1, z)), hil_xform_apply(T_CM, hil_v3(x0, y1, z))};
+    const int n = cells_for(be, c, sag_px);
+    for (int j = 0; j <= n; j++)
+        for (int i = 0; i <= n; i++) {
+            int k = j * (n + 1) + i;
+            double s = (double)i / n, t = (double)j / n;
+            clip_coords(be, hil_xform_apply(T_CM, hil_v3(x0 + (x1 - x0) * s, y0 + (y1 - y0) * t, z)), &be->pos[4 * k]);
+            be->uv[2 * k] = (GLfloat)s;
+            be->uv[2 * k + 1] = (GLfloat)t;
+        }
+    GLuint *e = be->tri;
+    for (int j = 0; j < n; j++)
+        for (int i = 0; i < n; i++) {
+            GLuint a = (GLuint)(j * (n + 1) + i), b = a + 1, d = a + (GLuint)(n + 1), f = d + 1;
+            *e++ = a, *e++ = b, *e++ = f;
+            *e++ = a, *e++ = f, *e++ = d;
+        }
+    glDrawElements(GL_TRIANGLES, 6 * n * n, GL_UNSIGNED_INT, be->tri);
 }
 
 static int osmesa_render(camera_backend_t *base, hil_xform_t T_CM, uint8_t *out)
@@ -48,66 +152,44 @@ static int osmesa_render(camera_backend_t *base, hil_xform_t T_CM, uint8_t *out)
     glViewport(0, 0, P->width, P->height);
     GLfloat bg = (GLfloat)be->scene.background;
     glClearColor(bg, bg, bg, 1.0f);
-    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-
-    const double n = 0.02, f = 20.0, W = P->width, H = P->height;
-    double proj[16] = {0}; /* column-major */
-    proj[0] = 2 * P->fx / W;
-    proj[8] = 1 - 2 * (P->cx + 0.5) / W;
-    proj[5] = 2 * P->fy / H;
-    proj[9] = 2 * (P->cy + 0.5) / H - 1;
-    proj[10] = -(f + n) / (f - n);
-    proj[11] = -1;
-    proj[14] = -2 * f * n / (f - n);
+    glClear(GL_COLOR_BUFFER_BIT);
+    /* vertices come in clip coordinates (clip_coords()) */
     glMatrixMode(GL_PROJECTION);
-    glLoadMatrixd(proj);
-    double mv[16] = {0};
-    const double flip[3] = {1, -1, -1};
-    const double t[3] = {T_CM.p.x, T_CM.p.y, T_CM.p.z};
-    for (int r = 0; r < 3; r++) {
-        for (int c = 0; c < 3; c++)
-            mv[c * 4 + r] = flip[r] * T_CM.R.m[r][c];
-        mv[12 + r] = flip[r] * t[r];
-    }
-    mv[15] = 1;
+    glLoadIdentity();
     glMatrixMode(GL_MODELVIEW);
-    glLoadMatrixd(mv);
+    glLoadIdentity();
+    glEnableClientState(GL_VERTEX_ARRAY);
+    glEnableClientState(GL_TEXTURE_COORD_ARRAY);
+    glVertexPointer(4, GL_FLOAT, 0, be->pos);
+    glTexCoordPointer(2, GL_FLOAT, 0, be->uv);
 
-    glEnable(GL_DEPTH_TEST);
-    /* The plate, 1 mm behind the tag plane (into the mockup, +z_M). */
+    /* The plate, 1 mm behind the tag plane (into the mockup, +z_M), then the
+     * tags over it. Seen from behind (the camera on the +z_M side) only the
+     * plate's back, in the plate's colour. */
     const camera_bundle_t *b = &be->bundle;
     double hw = 0.5 * b->plate_w, hh = 0.5 * b->plate_h;
     glDisable(GL_TEXTURE_2D);
     GLfloat wh = (GLfloat)be->scene.white;
     glColor3f(wh, wh, wh);
-    glBegin(GL_QUADS);
-    glVertex3d(-hw, -hh, 1e-3);
-    glVertex3d(hw, -hh, 1e-3);
-    glVertex3d(hw, hh, 1e-3);
-    glVertex3d(-hw, hh, 1e-3);
-    glEnd();
-    glEnable(GL_TEXTURE_2D);
-    glColor3f(1, 1, 1);
-    for (int i = 0; i < b->n; i++) {
-        const camera_tag_t *tg = &b->tag[i];
-        double s = 0.5 * tg->size * 10.0 / 8.0;
-        glBindTexture(GL_TEXTURE_2D, be->tex[i]);
-        /* texture row 0 = the tag image's top row = -y_M */
-        glBegin(GL_QUADS);
-        glTexCoord2d(0, 0);
-        glVertex3d(tg->x - s, tg->y - s, 0);
-        glTexCoord2d(1, 0);
-        glVertex3d(tg->x + s, tg->y - s, 0);
-        glTexCoord2d(1, 1);
-        glVertex3d(tg->x + s, tg->y + s, 0);
-        glTexCoord2d(0, 1);
-        glVertex3d(tg->x - s, tg->y + s, 0);
-        glEnd();
+    draw_rect(be, T_CM, -hw, -hh, hw, hh, 1e-3, PLATE_SAG_PX);
+    hil_vec3_t cam_M = hil_xform_apply(hil_xform_inverse(T_CM), hil_v3_zero());
+    if (cam_M.z < 0) {
+        glEnable(GL_TEXTURE_2D);
+        glColor3f(1, 1, 1);
+        for (int i = 0; i < b->n; i++) {
+            const camera_tag_t *tg = &b->tag[i];
+            double s = 0.5 * tg->size * 10.0 / 8.0;
+            glBindTexture(GL_TEXTURE_2D, be->tex[i]);
+            /* texture row 0 = the tag image's top row = -y_M */
+            draw_rect(be, T_CM, tg->x - s, tg->y - s, tg->x + s, tg->y + s, 0, SAG_PX);
+        }
     }
     glFinish();
+    /* the green byte of each RGBA pixel (little-endian words) */
     size_t np = (size_t)P->width * (size_t)P->height;
+    const uint32_t *px = (const uint32_t *)(const void *)be->rgba;
     for (size_t k = 0; k < np; k++)
-        out[k] = be->rgba[4 * k + 1];
+        out[k] = (uint8_t)(px[k] >> 8);
     return glGetError() == GL_NO_ERROR ? 0 : -1;
 }
 
@@ -120,6 +202,9 @@ static void osmesa_destroy(camera_backend_t *base)
         OSMesaDestroyContext(be->ctx);
     }
     free(be->rgba);
+    free(be->pos);
+    free(be->uv);
+    free(be->tri);
     free(be);
 }
 
@@ -146,7 +231,7 @@ static int upload_tag(osmesa_backend_t *be, apriltag_family_t *tf, int id, GLuin
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-    glTexParameterf(GL_TEXTURE_2D, GL_TEXTURE_MAX_ANISOTROPY_EXT, 16.0f);
+    glTexParameterf(GL_TEXTURE_2D, GL_TEXTURE_LOD_BIAS, LOD_BIAS);
     glTexParameteri(GL_TEXTURE_2D, GL_GENERATE_MIPMAP, GL_TRUE);
     glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_REPLACE);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
@@ -163,8 +248,17 @@ camera_backend_t *camera_backend_osmesa_create(const camera_intrinsics_t *P, con
     be->P = *P;
     be->bundle = *b;
     be->scene = *scene;
+    be->distorted = P->k1 != 0 || P->k2 != 0 || P->p1 != 0 || P->p2 != 0;
+    /* 1.25 x the radius of the image's farthest corner, undistorted */
+    double xs = fmax(P->cx, P->width - 1 - P->cx) / P->fx, ys = fmax(P->cy, P->height - 1 - P->cy) / P->fy, x, y;
+    camera_undistort_normalized(P, xs, ys, &x, &y, NULL);
+    be->r_clamp = 1.25 * fmax(hypot(x, y), hypot(xs, ys));
     be->rgba = malloc((size_t)P->width * (size_t)P->height * 4);
-    be->ctx = OSMesaCreateContextExt(OSMESA_RGBA, 24, 0, 0, NULL);
+    be->pos = malloc(sizeof(GLfloat) * 4 * (MAX_CELLS + 1) * (MAX_CELLS + 1));
+    be->uv = malloc(sizeof(GLfloat) * 2 * (MAX_CELLS + 1) * (MAX_CELLS + 1));
+    be->tri = malloc(sizeof(GLuint) * 6 * MAX_CELLS * MAX_CELLS);
+    /* no depth buffer: the plate is drawn first, the tags over it */
+    be->ctx = OSMesaCreateContextExt(OSMESA_RGBA, 0, 0, 0, NULL);
     if (!be->ctx) {
         g_set_error(err, g_quark_from_static_string("camera-error"), 1, "OSMesa: cannot create a context");
         osmesa_destroy(&be->base);

@@ -1,6 +1,8 @@
 /* Camera core (camera/camera.h), no LCM:
  *  - the distortion model against OpenCV (cv::projectPoints and
  *    cv::undistortPoints), over seeded random points;
+ *  - the distortion rendered in the geometry against the distortion applied
+ *    to a pinhole render by resampling (two independent image chains);
  *  - projection consistency: on noise-free renders over the envelope the
  *    detected corners match cv::projectPoints of the same 3-D corners to
  *    <= 0.1 px RMS, and AprilTag's raw corners after the 0.5 px correction
@@ -195,6 +197,103 @@ START_TEST(test_projection_consistency)
     ck_assert_double_lt(fabs(rsy / rcnt), 0.1);
     ck_assert_double_lt(raw_rms, 0.4);
     camera_detector_destroy(raw);
+    rig_close(&r);
+}
+END_TEST
+
+/* The distortion rendered in the geometry (CAMERA_SIM_DIRECT: tessellated,
+ * every vertex through OpenCV's model) against the distortion applied to
+ * the image (CAMERA_SIM_WARP: a pinhole canvas resampled by the map of
+ * Newton inverses), two independent computations of the same camera image.
+ * Seeded random views at 0.25-1.2 m, aimed so that tags reach the image
+ * corners where the distortion is largest (9 px): the refined corners of
+ * both agree with cv::projectPoints and with each other, and the images
+ * differ only along edges (the warp's resampling blur). */
+START_TEST(test_direct_render_matches_warp)
+{
+    rig_t r;
+    rig_open(&r, 1);
+    GError *err = NULL;
+    camera_sim_t *warp = camera_sim_create_mode(&r.K, &r.bundle, &r.scene, CAMERA_SIM_WARP, &err);
+    ck_assert_msg(warp != NULL, "%s", err ? err->message : "");
+    uint8_t *img2 = malloc((size_t)r.K.width * (size_t)r.K.height);
+    rng_seed(31);
+    double sse_d = 0, sse_w = 0, sse_dw = 0, far_px = 0;
+    int cnt = 0, corner_tags = 0;
+    const size_t np = (size_t)r.K.width * (size_t)r.K.height;
+    for (int k = 0; k < 12; k++) {
+        double d = 0.25 + 0.95 * fabs(rnd());
+        /* odd frames: a corner tag near an image corner (at 80 % of the
+         * half width and height); even ones: aimed anywhere near the bundle */
+        const camera_tag_t *tg = &r.bundle.tag[k % 4];
+        double sx = tg->x > 0 ? 1 : -1, sy = tg->y > 0 ? 1 : -1;
+        double ox = k % 2 ? tg->x - d * sx * 0.8 * r.K.cx / r.K.fx : 0.3 * d * rnd();
+        double oy = k % 2 ? tg->y - d * sy * 0.8 * r.K.cy / r.K.fy : 0.22 * d * rnd();
+        hil_xform_t T = k % 2 ? view(d, 0.1 * fabs(rnd()), M_PI * rnd(), 0, ox, oy)
+                              : view(d, 0.6 * fabs(rnd()), M_PI * rnd(), 0.3 * rnd(), ox, oy);
+        ck_assert_int_eq(camera_sim_image(r.sim, T, r.img), 0);
+        ck_assert_int_eq(camera_sim_image(warp, T, img2), 0);
+        long diff = 0, big = 0;
+        for (size_t i = 0; i < np; i++) {
+            int e = abs((int)r.img[i] - (int)img2[i]);
+            diff += e;
+            big += e > 24;
+        }
+        /* same scene, same place: a mean difference of a fraction of a DN,
+         * large ones only on the edges' few percent of the pixels */
+        ck_assert_msg((double)diff / (double)np < 1.0, "frame %d: mean |direct - warp| %.2f DN", k,
+                      (double)diff / (double)np);
+        ck_assert_msg((double)big / (double)np < 0.02, "frame %d: %.3f of the pixels differ by > 24 DN", k,
+                      (double)big / (double)np);
+        camera_detection_t dd[CAMERA_MAX_DETECTIONS], dw[CAMERA_MAX_DETECTIONS];
+        int nd, nw;
+        camera_pose_t pd, pw;
+        camera_measure(&r.m, r.img, NULL, dd, &nd, NULL, &pd);
+        camera_measure(&r.m, img2, NULL, dw, &nw, NULL, &pw);
+        for (int i = 0; i < nd; i++) {
+            int t = camera_bundle_find(&r.bundle, dd[i].id);
+            int w = -1;
+            for (int j = 0; j < nw; j++)
+                if (dw[j].id == dd[i].id)
+                    w = j;
+            if (t < 0 || w < 0)
+                continue;
+            hil_vec3_t X[4];
+            for (int j = 0; j < 4; j++)
+                X[j] = camera_tag_corner_M(&r.bundle.tag[t], j);
+            double uv[8];
+            camera_project_points_cv(&r.K, T, X, 4, uv);
+            /* tags wholly inside (AprilTag also reports some cut by the
+             * border, a corner off by pixels in both images alike) */
+            int inside = 1;
+            for (int j = 0; j < 4; j++)
+                inside = inside && uv[2 * j] >= 8 && uv[2 * j + 1] >= 8 && uv[2 * j] <= r.K.width - 9 &&
+                         uv[2 * j + 1] <= r.K.height - 9;
+            if (!inside)
+                continue;
+            for (int j = 0; j < 4; j++) {
+                sse_d += pow(dd[i].c[j][0] - uv[2 * j], 2) + pow(dd[i].c[j][1] - uv[2 * j + 1], 2);
+                sse_w += pow(dw[w].c[j][0] - uv[2 * j], 2) + pow(dw[w].c[j][1] - uv[2 * j + 1], 2);
+                sse_dw += pow(dd[i].c[j][0] - dw[w].c[j][0], 2) + pow(dd[i].c[j][1] - dw[w].c[j][1], 2);
+                cnt++;
+                double ru = (uv[2 * j] - r.K.cx) / r.K.fx, rv = (uv[2 * j + 1] - r.K.cy) / r.K.fy;
+                far_px = fmax(far_px, hypot(ru, rv) * r.K.fx);
+            }
+            double u0 = (uv[0] - r.K.cx) / r.K.cx, v0 = (uv[1] - r.K.cy) / r.K.cy;
+            corner_tags += fabs(u0) > 0.6 && fabs(v0) > 0.6;
+        }
+    }
+    double rd = sqrt(sse_d / cnt), rw = sqrt(sse_w / cnt), rdw = sqrt(sse_dw / cnt);
+    printf("direct vs warp over 12 frames, %d corners (out to %.0f px from the centre, %d tags near an image "
+           "corner): direct %.4f px RMS, warp %.4f px RMS against cv::projectPoints, direct - warp %.4f px RMS\n",
+           cnt, far_px, corner_tags, rd, rw, rdw);
+    ck_assert_int_ge(cnt, 150);
+    ck_assert_int_ge(corner_tags, 2);
+    ck_assert_double_le(rd, 0.06);
+    ck_assert_double_le(rw, 0.1);
+    ck_assert_double_le(rdw, 0.1);
+    free(img2);
+    camera_sim_destroy(warp);
     rig_close(&r);
 }
 END_TEST
@@ -416,17 +515,26 @@ START_TEST(test_noise_statistics_and_seed)
     memset(b, level, (size_t)n);
     camera_noise_apply(&r.sensor, b, n, &r2);
     ck_assert_int_ne(memcmp(a, b, (size_t)n), 0);
-    double s = 0, ss = 0;
-    for (int k = 0; k < n; k++) {
-        s += a[k];
-        ss += (double)a[k] * a[k];
+    /* mean and spread at seeded random levels against the sensor model
+     * (shot + read noise, plus 1/12 DN^2 of quantisation), away from the
+     * clipping at 0 and 255 */
+    rng_seed(5);
+    for (int t = 0; t < 8; t++) {
+        const int lv = t == 0 ? level : 40 + (int)(90 * (1 + rnd()));
+        memset(a, lv, (size_t)n);
+        camera_noise_apply(&r.sensor, a, n, &r1);
+        double s = 0, ss = 0;
+        for (int k = 0; k < n; k++) {
+            s += a[k];
+            ss += (double)a[k] * a[k];
+        }
+        double mean = s / n, sd = sqrt(ss / n - mean * mean);
+        double e = lv * r.sensor.full_well_e / 255.0;
+        double want = sqrt(e + r.sensor.read_noise_e * r.sensor.read_noise_e) * 255.0 / r.sensor.full_well_e;
+        want = sqrt(want * want + 1.0 / 12.0); /* + quantisation */
+        ck_assert_msg(fabs(mean - lv) < 0.05, "level %d: mean %.3f", lv, mean);
+        ck_assert_msg(fabs(sd / want - 1) < 0.02, "level %d: sd %.3f, model %.3f", lv, sd, want);
     }
-    double mean = s / n, sd = sqrt(ss / n - mean * mean);
-    double e = level * r.sensor.full_well_e / 255.0;
-    double want = sqrt(e + r.sensor.read_noise_e * r.sensor.read_noise_e) * 255.0 / r.sensor.full_well_e;
-    want = sqrt(want * want + 1.0 / 12.0); /* + quantisation */
-    ck_assert_double_lt(fabs(mean - level), 0.05);
-    ck_assert_double_lt(fabs(sd / want - 1), 0.02);
     free(a);
     free(b);
     rig_close(&r);
@@ -540,6 +648,7 @@ int main(void)
     tcase_set_timeout(tc, 600);
     tcase_add_test(tc, test_distortion_matches_opencv);
     tcase_add_test(tc, test_projection_consistency);
+    tcase_add_test(tc, test_direct_render_matches_warp);
     tcase_add_test(tc, test_accuracy_table);
     tcase_add_test(tc, test_loss_and_recovery);
     tcase_add_test(tc, test_roi_matches_full_frame);
