@@ -1,12 +1,15 @@
 /* Cost of the camera pipeline at the default 1280x960 (docs/CAMERA.md), by
- * stage: render (OSMesa canvas), distort (image warp), noise, detect
- * (AprilTag 3.3), refine (sub-pixel edges), undistort (corner points),
- * pose (IPPE_SQUARE + LM + covariance). Median over frames at distances
- * 0.3-0.8 m; detection also at quad_decimate 1 and 3 (tags found counted);
- * detect..pose as hil-camera runs them, in the region of a prior pose; wall time and the process's CPU time (llvmpipe renders in
- * its own thread; the machine may be shared). Then detect at quad_decimate 2 for comparison, and the
- * exposure-to-publication latency of hil-camera in real time (CAMERA_POSE
- * latency_s, fed by hil-rigfeed) when $HIL_BIN holds them.
+ * stage: render (OSMesa, the distorted image directly), distort (now a
+ * copy), noise, detect (AprilTag 3.3, whole image), refine (sub-pixel
+ * edges), undistort (corner points), pose (IPPE_SQUARE + LM + covariance);
+ * render_warp + distort_warp: the former chain (pinhole canvas, then the
+ * distortion map). Medians over 40 frames at 0.3-0.8 m of the process's CPU
+ * time (llvmpipe renders in its own thread; the machine may be shared) and
+ * wall time; detection also at quad_decimate 1 and 3 (tags found counted);
+ * detect..pose as hil-camera runs them (camera_measure() in the region of a
+ * prior: the true pose, and one 1 cm and 2 deg off), with the mean frame on
+ * that path. Then the exposure-to-publication latency of hil-camera in real
+ * time (CAMERA_POSE latency_s, fed by hil-rigfeed) when $HIL_BIN holds them.
  * Prints "name value" lines. Run from the repository root (make bench does). */
 #include <glib.h>
 #include <lcm/lcm.h>
@@ -44,9 +47,13 @@ static double median(double *v, int n)
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-enum { S_RENDER, S_DISTORT, S_NOISE, S_DETECT, S_REFINE, S_UNDIST, S_POSE, S_DETECT1, S_DETECT3, S_MEAS_ROI, NS };
-static const char *kStage[NS] = {"render", "distort", "noise", "detect", "refine", "undistort", "pose", "detect_decimate1", "detect_decimate3",
-                                 "measure_roi"};
+enum {
+    S_RENDER, S_DISTORT, S_NOISE, S_DETECT, S_REFINE, S_UNDIST, S_POSE, S_DETECT1, S_DETECT3, S_MEAS_ROI,
+    S_MEAS_ROI_OFF, S_RENDER_WARP, S_DISTORT_WARP, NS
+};
+static const char *kStage[NS] = {"render", "distort", "noise", "detect", "refine", "undistort", "pose",
+                                 "detect_decimate1", "detect_decimate3", "measure_roi", "measure_roi_off",
+                                 "render_warp", "distort_warp"};
 
 static void on_pose(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
@@ -142,6 +149,13 @@ int main(void)
         fprintf(stderr, "bench_camera: %s\n", err->message);
         return 1;
     }
+    /* the former chain (pinhole canvas, then the distortion map), for comparison */
+    camera_sim_t *warp = camera_sim_create_mode(&K, &b, &scene, CAMERA_SIM_WARP, &err);
+    if (!warp) {
+        fprintf(stderr, "bench_camera: %s\n", err->message);
+        return 1;
+    }
+    uint8_t *img_warp = malloc((size_t)K.width * (size_t)K.height);
     camera_detector_t *det = camera_detector_create(&dc);
     camera_detector_cfg_t dc1 = dc, dc3 = dc;
     dc1.quad_decimate = 1;
@@ -185,6 +199,18 @@ int main(void)
                 camera_measure(&roi, img, &T, dets2, &nr, NULL, &pr);
                 break;
             }
+            case S_MEAS_ROI_OFF: {
+                /* the same with a prior as old as a frame: 1 cm and 2 deg off */
+                int nr;
+                camera_pose_t pr;
+                hil_xform_t off = T;
+                off.p = hil_v3_add(T.p, hil_v3(0.006 * cos(f), 0.006 * sin(f), 0.005));
+                off.R = hil_m3_mul(hil_quat_to_mat3(hil_quat_exp(hil_v3(0.02 * sin(f), 0.02 * cos(f), 0.02))), T.R);
+                camera_measure(&roi, img, &off, dets2, &nr, NULL, &pr);
+                break;
+            }
+            case S_RENDER_WARP: camera_sim_render(warp, T); break;
+            case S_DISTORT_WARP: camera_sim_distort(warp, img_warp); break;
             case S_DETECT3:
                 found[2] += camera_detect(det3, img, K.width, K.height, K.width, dets2, CAMERA_MAX_DETECTIONS, NULL);
                 break;
@@ -210,10 +236,23 @@ int main(void)
     printf("camera_tags_found_decimate1 %d\ncamera_tags_found_decimate2 %d\ncamera_tags_found_decimate3 %d\n", found[0],
            found[1], found[2]);
     printf("camera_frame_ms %.2f\ncamera_frame_cpu_ms %.2f\ncamera_fps_one_core %.1f\n", tot_w, tot_c, 1e3 / tot_c);
+    /* means as well: a lockstep run pays the mean frame, not the median one */
+    double mean_path = 0, mean_off = 0;
+    for (int f = 0; f < NF; f++) {
+        double chain = cpu[S_RENDER][f] + cpu[S_DISTORT][f] + cpu[S_NOISE][f];
+        mean_path += (chain + cpu[S_MEAS_ROI][f]) / NF;
+        mean_off += (chain + cpu[S_MEAS_ROI_OFF][f]) / NF;
+    }
+    printf("camera_frame_roi_cpu_mean_ms %.2f\ncamera_frame_roi_off_cpu_mean_ms %.2f\n", mean_path * 1e3,
+           mean_off * 1e3);
     double roi_c = median(cpu[S_RENDER], NF) + median(cpu[S_DISTORT], NF) + median(cpu[S_NOISE], NF) +
                    median(cpu[S_MEAS_ROI], NF);
-    printf("camera_frame_roi_cpu_ms %.2f\ncamera_fps_roi_one_core %.1f\n", roi_c * 1e3, 1.0 / roi_c);
+    double roi_off = roi_c - median(cpu[S_MEAS_ROI], NF) + median(cpu[S_MEAS_ROI_OFF], NF);
+    printf("camera_frame_roi_cpu_ms %.2f\ncamera_fps_roi_one_core %.1f\ncamera_frame_roi_off_cpu_ms %.2f\n",
+           roi_c * 1e3, 1.0 / roi_c, roi_off * 1e3);
     free(img);
+    free(img_warp);
+    camera_sim_destroy(warp);
     camera_detector_destroy(det);
     camera_detector_destroy(det1);
     camera_detector_destroy(det3);
