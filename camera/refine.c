@@ -6,9 +6,13 @@
 
 #include "camera/camera.h"
 
-#define PROFILE_R 3.0     /* px, half length of the profile across an edge */
 #define PROFILE_STEP 0.25 /* px */
-#define PROFILE_N 25      /* 2 * R / step + 1 */
+#define PROFILE_N 25      /* samples across an edge, at most: 3 px either side */
+/* The profile's inner end must stay on the tag's black border, one cell
+ * (an eighth of the edge) wide: beyond it a white data cell, blurred in,
+ * lifts the black level and moves the mid-grey crossing outwards (seen on
+ * the 20-27 px tags at 1.5 m). */
+#define PROFILE_CELL_FRACTION 0.6
 #define MIN_CONTRAST 20.0 /* DN, weaker profiles are not used */
 
 
@@ -48,7 +52,12 @@ static int fit_edge(const camera_intrinsics_t *K, const uint8_t *img, int stride
     if (L < 8)
         return -1;
     double t[2] = {dx / L, dy / L}, nrm[2] = {-t[1], t[0]};
-    double margin = fmax(0.12 * L, PROFILE_R + 1.5);
+    const int half = (int)fmin((PROFILE_N - 1) / 2, floor(PROFILE_CELL_FRACTION * L / 8 / PROFILE_STEP));
+    const int np = 2 * half + 1;
+    const double R = half * PROFILE_STEP;
+    if (half < 4)
+        return -1;
+    double margin = fmax(0.12 * L, R + 1.5);
     int ns = (int)fmin(60, floor((L - 2 * margin) / 1.0));
     if (ns < 4)
         return -1;
@@ -59,29 +68,29 @@ static int fit_edge(const camera_intrinsics_t *K, const uint8_t *img, int stride
         double mx = q0[0] + t[0] * s, my = q0[1] + t[1] * s;
         double prof[PROFILE_N];
         int ok = 1;
-        for (int k = 0; k < PROFILE_N && ok; k++) {
-            double o = -PROFILE_R + k * PROFILE_STEP, u, v;
+        for (int k = 0; k < np && ok; k++) {
+            double o = -R + k * PROFILE_STEP, u, v;
             to_image(K, mx + nrm[0] * o, my + nrm[1] * o, &u, &v);
             prof[k] = sample(K, img, stride, u, v);
             ok = prof[k] >= 0;
         }
         if (!ok)
             continue;
-        double lo = (prof[0] + prof[1] + prof[2]) / 3, hi = (prof[PROFILE_N - 1] + prof[PROFILE_N - 2] + prof[PROFILE_N - 3]) / 3;
+        double lo = (prof[0] + prof[1] + prof[2]) / 3, hi = (prof[np - 1] + prof[np - 2] + prof[np - 3]) / 3;
         if (fabs(hi - lo) < MIN_CONTRAST)
             continue;
         double mid = 0.5 * (lo + hi), sgn = hi > lo ? 1 : -1;
         /* the crossing nearest the profile centre */
         double best = 1e9;
-        for (int k = 0; k + 1 < PROFILE_N; k++) {
+        for (int k = 0; k + 1 < np; k++) {
             double a = sgn * (prof[k] - mid), b = sgn * (prof[k + 1] - mid);
             if (a <= 0 && b > 0) {
-                double o = -PROFILE_R + (k + a / (a - b)) * PROFILE_STEP;
+                double o = -R + (k + a / (a - b)) * PROFILE_STEP;
                 if (fabs(o) < fabs(best))
                     best = o;
             }
         }
-        if (fabs(best) > PROFILE_R - 0.5)
+        if (fabs(best) > R - 0.5)
             continue;
         double ex = mx + nrm[0] * best, ey = my + nrm[1] * best;
         sx += ex;
