@@ -46,7 +46,7 @@ static int roi_from_prior(const camera_measurer_t *m, const hil_xform_t *prior, 
     *y1 = (int)fmin(K->height, ceil(vmax + gv));
     if (*x1 - *x0 < 32 || *y1 - *y0 < 32 || in_view == 0)
         return -1;
-    return (double)(*x1 - *x0) * (*y1 - *y0) < 0.6 * K->width * K->height ? 0 : 1;
+    return (double)(*x1 - *x0) * (*y1 - *y0) < 0.9 * K->width * K->height ? 0 : 1;
 }
 
 static int bundle_tags(const camera_bundle_t *b, const camera_detection_t *det, int n)
