@@ -75,9 +75,10 @@ typedef struct camera_detector_cfg {
 } camera_detector_cfg_t;
 
 /* The smallest edge of a tag, in decimated pixels, that roi_decimate is used
- * for: AprilTag 3.3 at quad_decimate 3 found every tag of 40 px and more
- * (13 decimated px) in 240 noisy frames at 0.6-0.8 m and 0-40 deg, and lost
- * 1 in 6 of the 40 mm tag at 1.5 m (20 px): docs/CAMERA.md. */
+ * for (13: 40 px at quad_decimate 3). AprilTag 3.3 at quad_decimate 3 found
+ * all 600 tags of 120 noisy frames at 0.6-1.0 m and 0-40 deg (the 40 mm
+ * tag's shortest edge 31-51 px), and 99 of 120 at 1.5 m (20 px):
+ * docs/CAMERA.md. */
 #define CAMERA_ROI_MIN_DECIMATED_PX 13.0
 
 /* Pose gates. */
