@@ -184,6 +184,13 @@ void camera_sim_destroy(camera_sim_t *s);
 int camera_sim_render(camera_sim_t *s, hil_xform_t T_CM);
 void camera_sim_distort(camera_sim_t *s, uint8_t *out);
 int camera_sim_image(camera_sim_t *s, hil_xform_t T_CM, uint8_t *out);
+/* Motion blur over the exposure: the mean of n_sub (1..256) renders at the
+ * middles of n_sub equal slices of the exposure, the bundle moving from
+ * T_start (exposure start) to T_end (its end) at a constant twist. Costs
+ * n_sub renders; n_sub = 1 is camera_sim_image() at the mid-exposure pose.
+ * Noise goes on afterwards (the sensor integrates the whole exposure).
+ * 0 or -1. */
+int camera_sim_image_blur(camera_sim_t *s, hil_xform_t T_start, hil_xform_t T_end, int n_sub, uint8_t *out);
 
 /* ---- sensor noise ---------------------------------------------------------- */
 

@@ -12,6 +12,8 @@ struct camera_sim {
     camera_backend_t *be;
     camera_distort_t *dist; /* CAMERA_SIM_WARP only */
     uint8_t *canvas;        /* P-sized: the back end's last render */
+    uint8_t *sub;           /* K-sized: one sub-exposure (camera_sim_image_blur) */
+    uint16_t *acc;          /* K-sized: their sum */
 };
 
 camera_sim_t *camera_sim_create_mode(const camera_intrinsics_t *K, const camera_bundle_t *b,
@@ -46,6 +48,8 @@ void camera_sim_destroy(camera_sim_t *s)
     camera_backend_destroy(s->be);
     camera_distort_destroy(s->dist);
     free(s->canvas);
+    free(s->sub);
+    free(s->acc);
     free(s);
 }
 
@@ -64,5 +68,33 @@ int camera_sim_image(camera_sim_t *s, hil_xform_t T_CM, uint8_t *out)
     if (camera_sim_render(s, T_CM) != 0)
         return -1;
     camera_sim_distort(s, out);
+    return 0;
+}
+
+int camera_sim_image_blur(camera_sim_t *s, hil_xform_t T_start, hil_xform_t T_end, int n_sub, uint8_t *out)
+{
+    if (n_sub < 1 || n_sub > 256)
+        return -1;
+    const size_t np = (size_t)s->K.width * (size_t)s->K.height;
+    if (!s->sub) {
+        s->sub = malloc(np);
+        s->acc = malloc(np * sizeof *s->acc);
+    }
+    memset(s->acc, 0, np * sizeof *s->acc);
+    /* the relative motion as a constant twist: rotation about the axis of
+     * R_start^T R_end (in M), position along the straight line */
+    hil_vec3_t phi = hil_quat_log(hil_mat3_to_quat(hil_m3_mul(hil_m3_transpose(T_start.R), T_end.R)));
+    for (int i = 0; i < n_sub; i++) {
+        double t = (i + 0.5) / n_sub; /* the middle of slice i of the exposure */
+        hil_xform_t T = {hil_m3_mul(T_start.R, hil_quat_to_mat3(hil_quat_exp(hil_v3_scale(phi, t)))),
+                         hil_v3_add(hil_v3_scale(T_start.p, 1 - t), hil_v3_scale(T_end.p, t))};
+        if (camera_sim_image(s, T, s->sub) != 0)
+            return -1;
+        for (size_t k = 0; k < np; k++)
+            s->acc[k] = (uint16_t)(s->acc[k] + s->sub[k]);
+    }
+    const uint32_t half = (uint32_t)n_sub / 2;
+    for (size_t k = 0; k < np; k++)
+        out[k] = (uint8_t)((s->acc[k] + half) / (uint32_t)n_sub);
     return 0;
 }

@@ -10,6 +10,7 @@
  *  - the accuracy table with noise and distortion (docs/CAMERA.md): bounds
  *    asserted; the table printed, and written to $HIL_CAMERA_TABLE if set;
  *  - loss handling: the bundle leaves the view and comes back;
+ *  - motion blur: blurred, and located at mid-exposure;
  *  - sensor noise statistics and seeding; config errors are one line. */
 #include <check.h>
 #include <unistd.h>
@@ -450,6 +451,71 @@ START_TEST(test_loss_and_recovery)
 }
 END_TEST
 
+/* Motion blur (camera_sim_image_blur): seeded random lateral motions of
+ * 4-8 px over the exposure at 0.4-0.9 m, with a little rotation. One slice
+ * is the still image at mid-exposure, byte for byte; 16 slices smear the
+ * edges (at least twice the still image's pixels away from the scene's levels)
+ * and still give an OK pose at the mid-exposure pose, within 1 mm / 1 deg
+ * and nearer it than a quarter of the travel. */
+START_TEST(test_motion_blur_located_at_mid_exposure)
+{
+    rig_t r;
+    rig_open(&r, 1);
+    hil_rand_t noise;
+    hil_rand_seed(&noise, 17, 12);
+    rng_seed(1383);
+    uint8_t *still = malloc((size_t)r.K.width * (size_t)r.K.height);
+    const size_t np = (size_t)r.K.width * (size_t)r.K.height;
+    /* a pixel "on an edge": more than 12 DN from each of the scene's three levels */
+    const int lv[3] = {(int)lround(r.scene.black * 255), (int)lround(r.scene.background * 255),
+                       (int)lround(r.scene.white * 255)};
+    for (int k = 0; k < 4; k++) {
+        double d = 0.4 + 0.5 * fabs(rnd()), travel_px = 6 + 2 * rnd(), dir = M_PI * rnd();
+        double dx = travel_px * d / r.K.fx;
+        hil_xform_t mid = view(d, 0.4 * fabs(rnd()), M_PI * rnd(), 0.3 * rnd(), 0.01 * rnd(), 0.01 * rnd());
+        hil_vec3_t half = hil_v3(0.5 * dx * cos(dir), 0.5 * dx * sin(dir), 0.1 * dx * rnd());
+        hil_xform_t t0 = {mid.R, hil_v3_sub(mid.p, half)}, t1 = {mid.R, hil_v3_add(mid.p, half)};
+        /* one slice: the still image at mid-exposure (pure translation, so
+         * the mid pose is the mean of the two) */
+        ck_assert_int_eq(camera_sim_image(r.sim, mid, still), 0);
+        ck_assert_int_eq(camera_sim_image_blur(r.sim, t0, t1, 1, r.img), 0);
+        ck_assert_int_eq(memcmp(still, r.img, np), 0);
+        /* now with a rotation as well: 0.5 deg about a random axis over the exposure */
+        hil_vec3_t w = hil_v3_scale(hil_v3(rnd(), rnd(), rnd()), 0.25 * M_PI / 180);
+        t0.R = hil_m3_mul(mid.R, hil_quat_to_mat3(hil_quat_exp(hil_v3_scale(w, -1))));
+        t1.R = hil_m3_mul(mid.R, hil_quat_to_mat3(hil_quat_exp(w)));
+        ck_assert_int_eq(camera_sim_image_blur(r.sim, t0, t1, 16, r.img), 0);
+        long n_still = 0, n_blur = 0;
+        for (size_t i = 0; i < np; i++) {
+            int es = 1, eb = 1;
+            for (int j = 0; j < 3; j++) {
+                es = es && abs(still[i] - lv[j]) > 12;
+                eb = eb && abs(r.img[i] - lv[j]) > 12;
+            }
+            n_still += es;
+            n_blur += eb;
+        }
+        ck_assert_msg(n_blur >= 2 * n_still, "motion %d: %ld edge pixels blurred, %ld still", k, n_blur, n_still);
+        camera_noise_apply(&r.sensor, r.img, (int)np, &noise);
+        camera_detection_t det[CAMERA_MAX_DETECTIONS];
+        int n;
+        camera_pose_t pose;
+        ck_assert_int_eq(camera_measure(&r.m, r.img, NULL, det, &n, NULL, &pose), CAMERA_OK);
+        ck_assert_int_eq(pose.n_tags, r.bundle.n);
+        hil_vec3_t phi, dp;
+        pose_error(pose.T_CM, mid, &phi, &dp);
+        printf("motion blur %d: %.1f px at %.2f m, %.2f mm travel: pose %.3f mm, %.3f deg from mid-exposure\n", k,
+               travel_px, d, 2 * hil_v3_norm(half) * 1e3, hil_v3_norm(dp) * 1e3, hil_v3_norm(phi) * 180 / M_PI);
+        ck_assert_double_le(hil_v3_norm(dp), 1e-3);
+        ck_assert_double_le(hil_v3_norm(phi), M_PI / 180);
+        ck_assert_double_lt(hil_v3_norm(dp), 0.25 * 2 * hil_v3_norm(half));
+    }
+    ck_assert_int_eq(camera_sim_image_blur(r.sim, hil_xform_identity(), hil_xform_identity(), 0, r.img), -1);
+    free(still);
+    rig_close(&r);
+}
+END_TEST
+
 START_TEST(test_single_tag_ambiguity_and_continuity)
 {
     rig_t s;
@@ -652,6 +718,7 @@ int main(void)
     tcase_add_test(tc, test_accuracy_table);
     tcase_add_test(tc, test_loss_and_recovery);
     tcase_add_test(tc, test_roi_matches_full_frame);
+    tcase_add_test(tc, test_motion_blur_located_at_mid_exposure);
     tcase_add_test(tc, test_single_tag_ambiguity_and_continuity);
     tcase_add_test(tc, test_noise_statistics_and_seed);
     tcase_add_test(tc, test_config_errors_are_one_line);
