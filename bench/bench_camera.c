@@ -3,7 +3,7 @@
  * copy), noise, detect (AprilTag 3.3, whole image), refine (sub-pixel
  * edges), undistort (corner points), pose (IPPE_SQUARE + LM + covariance);
  * render_warp + distort_warp: the former chain (pinhole canvas, then the
- * distortion map). Medians over 40 frames at 0.3-0.8 m of the process's CPU
+ * distortion map); image_blur4: motion blur of 4 slices (camera_sim_image_blur). Medians over 40 frames at 0.3-0.8 m of the process's CPU
  * time (llvmpipe renders in its own thread; the machine may be shared) and
  * wall time; detection also at quad_decimate 1 and 3 (tags found counted);
  * detect..pose as hil-camera runs them (camera_measure() in the region of a
@@ -49,11 +49,11 @@ static double median(double *v, int n)
 
 enum {
     S_RENDER, S_DISTORT, S_NOISE, S_DETECT, S_REFINE, S_UNDIST, S_POSE, S_DETECT1, S_DETECT3, S_MEAS_ROI,
-    S_MEAS_ROI_OFF, S_RENDER_WARP, S_DISTORT_WARP, NS
+    S_MEAS_ROI_OFF, S_RENDER_WARP, S_DISTORT_WARP, S_BLUR4, NS
 };
 static const char *kStage[NS] = {"render", "distort", "noise", "detect", "refine", "undistort", "pose",
                                  "detect_decimate1", "detect_decimate3", "measure_roi", "measure_roi_off",
-                                 "render_warp", "distort_warp"};
+                                 "render_warp", "distort_warp", "image_blur4"};
 
 static void on_pose(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
@@ -211,6 +211,13 @@ int main(void)
             }
             case S_RENDER_WARP: camera_sim_render(warp, T); break;
             case S_DISTORT_WARP: camera_sim_distort(warp, img_warp); break;
+            case S_BLUR4: {
+                /* motion blur, 4 slices: 5 mm and 1 deg over the exposure */
+                hil_xform_t t1 = {hil_m3_mul(hil_quat_to_mat3(hil_quat_exp(hil_v3(0, 0.017, 0))), T.R),
+                                  hil_v3_add(T.p, hil_v3(0.005, 0, 0))};
+                camera_sim_image_blur(sim, T, t1, 4, img_warp);
+                break;
+            }
             case S_DETECT3:
                 found[2] += camera_detect(det3, img, K.width, K.height, K.width, dets2, CAMERA_MAX_DETECTIONS, NULL);
                 break;
