@@ -41,6 +41,7 @@ typedef struct camera_sensor {
     double full_well_e;  /* electrons at DN 255 */
     double read_noise_e; /* electrons, 1 sigma */
     int noise;           /* 0: noise-free image */
+    int blur_slices;     /* renders along the motion over the exposure, averaged; <= 1: one render at mid-exposure */
 } camera_sensor_t;
 
 /* Scene reflectances (0..1 of full scale). */

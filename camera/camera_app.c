@@ -90,6 +90,7 @@ struct camera_worker {
 
     /* the job, set by the process while W_IDLE */
     hil_xform_t T_CM, prior;
+    hil_xform_t T_CM_start, T_CM_end; /* exposure start and end (blur_slices > 1) */
     int have_prior, want_image;
     int64_t frame_seq;
     /* the result, read by the process after W_DONE */
@@ -122,7 +123,11 @@ static void downscale(const app_t *a, const uint8_t *img, uint8_t *small, int w,
 static void worker_frame(camera_worker_t *w)
 {
     const app_t *a = w->a;
-    w->render_failed = camera_sim_image(w->sim, w->T_CM, w->img) != 0;
+    if (a->sensor.blur_slices > 1)
+        w->render_failed =
+            camera_sim_image_blur(w->sim, w->T_CM_start, w->T_CM_end, a->sensor.blur_slices, w->img) != 0;
+    else
+        w->render_failed = camera_sim_image(w->sim, w->T_CM, w->img) != 0;
     if (w->render_failed)
         return;
     camera_noise_apply(&a->sensor, w->img, a->K.width * a->K.height, &w->rng);
@@ -390,6 +395,20 @@ static void take_frame(hil_proc_t *p, app_t *a, int64_t t_e)
     camera_worker_t *w = a->worker;
     f->rendered = 1;
     w->T_CM = hil_xform_mul(hil_xform_inverse(v.T_LC), v.T_LM);
+    w->T_CM_start = w->T_CM_end = w->T_CM;
+    if (a->sensor.blur_slices > 1) {
+        /* Motion blur: the scene at the exposure's start from the ring,
+         * and its end mirrored through mid-exposure (constant motion over
+         * the exposure, as camera_sim_image_blur() assumes), so the blur
+         * is centred where the pose is stamped. The ring's sample after
+         * the exposure end is often not in by the input step; holding the
+         * last one would shift the blur early. No start: the still scene. */
+        camera_rig_view_t v0;
+        if (camera_ring_at(&a->ring, t_e - 2 * a->half_exp_us, a->rig_timeout_us, &v0) == 0) {
+            w->T_CM_start = hil_xform_mul(hil_xform_inverse(v0.T_LC), v0.T_LM);
+            w->T_CM_end = hil_xform_mul(w->T_CM, hil_xform_mul(hil_xform_inverse(w->T_CM_start), w->T_CM));
+        }
+    }
     w->have_prior = a->last_ok != INT64_MIN && f->t_mid - a->last_ok <= 1000000;
     w->prior = a->last_T;
     w->frame_seq = a->frame_seq++;

@@ -73,12 +73,13 @@ int camera_intrinsics_load(hil_config_t *cfg, camera_intrinsics_t *K, GError **e
 int camera_config_load(hil_config_t *cfg, camera_intrinsics_t *K, camera_sensor_t *sensor, camera_scene_t *scene,
                        camera_detector_cfg_t *det, camera_pose_cfg_t *pose, GError **err)
 {
-    long v;
+    long v, blur;
     if (camera_intrinsics_load(cfg, K, err) ||
         hil_config_get_double_in(cfg, "sensor", "exposure", 1e-6, 0.1, &sensor->exposure_s, err) ||
         hil_config_get_double_in(cfg, "sensor", "full_well", 100, 1e7, &sensor->full_well_e, err) ||
         hil_config_get_double_in(cfg, "sensor", "read_noise", 0, 1e4, &sensor->read_noise_e, err) ||
         hil_config_get_bool(cfg, "sensor", "noise", &sensor->noise, err) ||
+        hil_config_get_int_opt(cfg, "sensor", "blur_slices", 1, &blur, err) ||
         hil_config_get_double_in(cfg, "scene", "white", 0, 1, &scene->white, err) ||
         hil_config_get_double_in(cfg, "scene", "black", 0, 1, &scene->black, err) ||
         hil_config_get_double_in(cfg, "scene", "background", 0, 1, &scene->background, err) ||
@@ -95,6 +96,9 @@ int camera_config_load(hil_config_t *cfg, camera_intrinsics_t *K, camera_sensor_
         hil_config_get_double_in(cfg, "pose", "prior_max_angle", 0, M_PI, &pose->prior_max_angle, err))
         return -1;
     det->max_hamming = (int)v;
+    if (blur < 0 || blur > 64)
+        return hil_config_error_value(cfg, "sensor", "blur_slices", "0 to 64 renders per exposure", err);
+    sensor->blur_slices = (int)blur;
     if (scene->white <= scene->black + 0.1)
         return hil_config_error_value(cfg, "scene", "white", "white > black + 0.1", err);
     return 0;

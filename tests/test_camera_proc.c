@@ -69,6 +69,9 @@ typedef struct run {
 #define HALF_EXP_US 2000
 #define LATENCY_S 0.030
 
+/* hil-camera's --config for run_lockstep(); NULL: the shipped config/camera/camera.ini. */
+static const char *g_cfg_path;
+
 /* A lockstep run of hil-rigfeed (rate_arg, batch_arg: its options, batch_arg may be NULL) and hil-camera;
  * pin: the camera (both its threads) on CPU 0. */
 static void run_lockstep(int port, const char *seed, const char *rate_arg, const char *batch_arg, int pin,
@@ -83,7 +86,10 @@ static void run_lockstep(int port, const char *seed, const char *rate_arg, const
     char url_arg[128], seed_arg[64], cfg[512], bundle[512];
     g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
     g_snprintf(seed_arg, sizeof seed_arg, "--seed=%s", seed);
-    g_snprintf(cfg, sizeof cfg, "--config=%s/config/camera/camera.ini", tp_root());
+    if (g_cfg_path)
+        g_snprintf(cfg, sizeof cfg, "--config=%s", g_cfg_path);
+    else
+        g_snprintf(cfg, sizeof cfg, "--config=%s/config/camera/camera.ini", tp_root());
     g_snprintf(bundle, sizeof bundle, "--bundle=%s/config/camera/bundle.ini", tp_root());
     pid_t feed = tp_spawnl(dir, "feed", "hil-rigfeed", "--clock=lockstep", rate_arg, "--from=0.7", "--to=0.4",
                            "--approach=3", "--lost-from=1.2", "--lost-to=2.0", url_arg, batch_arg, NULL);
@@ -446,6 +452,45 @@ static char *config_with(const char *dir, const char *name, const char *from, co
     return path;
 }
 
+/* Motion blur on the bus ([sensor] blur_slices): the camera renders the
+ * scripted approach (0.1 m/s, 0.4 mm over the 4 ms exposure) from the rig
+ * at the exposure's start to its end, averaged. The same frames come out
+ * with the same statuses, the images differ (the payloads are not the still
+ * ones), and every OK pose is within 0.1 mm of the still mid-exposure pose:
+ * the blurred image is located at mid-exposure, where it is stamped. */
+START_TEST(motion_blur_on_the_bus)
+{
+    char *dir = tp_dir_new("hil-test-camera-blur");
+    int line;
+    char *cfg = config_with(dir, "blur.ini", "blur_slices = 1", "blur_slices = 4", &line);
+    run_t still, blur;
+    run_lockstep(10, "6", "--rate=250", NULL, 0, &still);
+    g_cfg_path = cfg;
+    run_lockstep(11, "6", "--rate=250", NULL, 0, &blur);
+    g_cfg_path = NULL;
+    ck_assert_int_eq(blur.rc_clock, 0);
+    ck_assert_int_eq(blur.rc_cam, 0);
+    ck_assert_int_eq(still.count, blur.count);
+    ck_assert_str_ne(still.digest, blur.digest);
+    int n_ok = 0;
+    for (int i = 0; i < still.poses.n; i++) {
+        ck_assert_int_eq(still.poses.utime[i], blur.poses.utime[i]);
+        double t_mid = (double)still.poses.utime[i] * 1e-6;
+        if (fabs(t_mid - 1.2) < 0.02 || fabs(t_mid - 2.0) < 0.02)
+            continue; /* the exposure spans the scripted jump out of view or back: either status */
+        ck_assert_int_eq(still.poses.status[i], blur.poses.status[i]);
+        if (still.poses.status[i] != HIL_CAMERA_POSE_T_STATUS_OK)
+            continue;
+        ck_assert_msg(fabs(still.poses.z[i] - blur.poses.z[i]) < 0.1e-3, "frame %d: z still %.5f blurred %.5f", i,
+                      still.poses.z[i], blur.poses.z[i]);
+        n_ok++;
+    }
+    ck_assert_int_ge(n_ok, 6);
+    g_free(cfg);
+    tp_dir_remove(dir);
+}
+END_TEST
+
 /* At 20 Hz the worker is busy most of the time (a frame takes 20-100 ms
  * here): SIGTERM at several moments ends the process with 0, its worker
  * joined and its counters printed. */
@@ -618,6 +663,7 @@ int main(void)
     tcase_add_test(tc, batched_rig_gives_the_same_poses);
     tcase_add_test(tc, bad_rig_state_counted_and_stale_input);
     tcase_add_test(tc, rig_not_tracking_gives_no_pose);
+    tcase_add_test(tc, motion_blur_on_the_bus);
     tcase_add_test(tc, sigterm_with_a_frame_in_the_worker);
     tcase_add_test(tc, bad_config_is_one_line_and_help);
     tcase_add_test(tc, tagpose_on_png_and_jpeg);
