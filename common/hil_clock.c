@@ -6,9 +6,16 @@
 #include "common/hil_time.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <time.h>
+#include <unistd.h>
+
+#include "common/hil_master.h"
+#include "common/hil_seqlist.h"
 
 #include "hil/hil_clock_ack_t.h"
 #include "hil/hil_clock_tick_t.h"
@@ -24,27 +31,36 @@ struct hil_clock {
     /* real time */
     int64_t mono_to_epoch_us;
 
-    /* lockstep: the tick as last recorded by the handler ... */
+    /* lockstep: the last tick as recorded by the handler ... */
     int have_tick;
     int64_t tick_seq;
     int64_t tick_utime;
     int8_t tick_state;
-    int resend_seen;     /* a repeat of tick_seq arrived */
-    int have_cand;       /* ticks off the expected sequence (a monitor that lost one, or forged) */
+    int tick_n_fence;        /* the length of that tick's own fence */
+    int resend_seen;         /* a repeat of tick_seq arrived */
+    int have_cand;           /* ticks off the expected sequence (a monitor that lost one, or forged) */
     int64_t cand_seq;
     int cand_n;
-    GPtrArray *fence_ch; /* the last new tick's fence (char *, owned) */
-    GArray *fence_seq;   /* int64_t */
-    int fence_applied;   /* ... has been applied to the node */
+    hil_seqlist_t *pending;  /* the fences of the ticks heard and not yet applied, merged */
 
     /* ... and the step being worked on by the process */
     int started;
     int64_t cur_seq;
     int64_t now;
-    int acked;
-    int64_t ack_next;
-    GPtrArray *ack_ch; /* what the current ack says was published (resent as is) */
+    int working;             /* hil_clock_wait() returned OK for cur_seq, not yet acked */
+    int acked;               /* cur_seq is acked (else: not due, or working) */
+    int64_t ack_next;        /* the next_utime the master has from us (our deadline) */
+    int64_t last_ack_seq;    /* the step of our last ack (-1: none) */
+    int outside_said;        /* warned once: published while not in a step */
+    GPtrArray *ack_ch;       /* what the current ack says was published (resent as is) */
     GArray *ack_seq;
+
+    /* CPU accounting (HIL_CLOCK_STATS): process CPU time spent outside
+     * hil_clock_wait() (the process's own work) and inside it */
+    int64_t cpu_mark_us;     /* at the last entry to or exit from hil_clock_wait() */
+    int64_t cpu_work_us, cpu_wait_us;
+    int64_t n_work, n_acks;
+    int in_wait;
 };
 
 /* Longest wait for a step's inputs once its tick is in: a message lost on
@@ -61,6 +77,12 @@ struct hil_clock {
  * second. */
 #define HIL_CLOCK_IDLE_HEARTBEAT_US 1000000
 
+/* One value on both sides of the protocol (hil_master_due()). */
+_Static_assert(HIL_CLOCK_NEVER == HIL_MASTER_NEVER, "HIL_CLOCK_NEVER is the master's follower deadline");
+
+static int64_t cpu_now_us(void);
+static void write_stats(hil_clock_t *clk);
+
 static GQuark hil_clock_error_quark(void)
 {
     return g_quark_from_static_string("hil-clock-error");
@@ -68,16 +90,15 @@ static GQuark hil_clock_error_quark(void)
 
 /* Only records the tick: acks and the process's work happen outside LCM's
  * dispatch. Stops dispatch so that messages queued behind the tick (outputs
- * of the new step) wait until the process has done its own work. */
+ * of the new step) wait until the process has done its own work. A
+ * participant that is not due may hear a tick before it has applied the one
+ * before (while it waits for that one's inputs): the fences are merged, per
+ * channel the largest seq, which allows the same as applying them in turn. */
 static void record_fence(hil_clock_t *clk, const hil_clock_tick_t *t)
 {
-    g_ptr_array_set_size(clk->fence_ch, 0);
-    g_array_set_size(clk->fence_seq, 0);
-    for (int i = 0; i < t->n_fence; i++) {
-        g_ptr_array_add(clk->fence_ch, g_strdup(t->fence_channel[i]));
-        g_array_append_val(clk->fence_seq, t->fence_seq[i]);
-    }
-    clk->fence_applied = 0;
+    for (int i = 0; i < t->n_fence; i++)
+        hil_seqlist_add(clk->pending, t->fence_channel[i], t->fence_seq[i]);
+    clk->tick_n_fence = t->n_fence;
 }
 
 static hil_reject_t on_tick(const void *msg, int64_t recv_utime, void *user)
@@ -107,9 +128,9 @@ static hil_reject_t on_tick(const void *msg, int64_t recv_utime, void *user)
         return HIL_REJECT_RANGE;
     /* Between its tick and its ack a participant cannot see the next one
      * (the master waits for the ack): a new tick then is not the master's. */
-    if (clk->started && !clk->acked)
+    if (clk->started && clk->working)
         return HIL_REJECT_SEQ_JUMP;
-    if (clk->started && clk->acked) {
+    if (clk->started) {
         int64_t bound = clk->ack_next > clk->tick_utime ? clk->ack_next : clk->tick_utime;
         if (t->utime > bound && t->utime - bound > HIL_CLOCK_TICK_AHEAD_MAX_US)
             return HIL_REJECT_FUTURE;
@@ -135,6 +156,7 @@ static hil_reject_t on_tick(const void *msg, int64_t recv_utime, void *user)
     clk->tick_utime = t->utime;
     clk->resend_seen = 0;
     record_fence(clk, t);
+    hil_node_fence_heard(clk->node, t->seq);
     hil_node_break(clk->node);
     return HIL_ACCEPT;
 }
@@ -155,8 +177,9 @@ hil_clock_t *hil_clock_create(hil_node_t *node, hil_clock_mode_t mode, GError **
     clk->node = node;
     clk->mode = mode;
     clk->tick_state = HIL_CLOCK_TICK_T_STATE_RUN;
-    clk->fence_ch = g_ptr_array_new_with_free_func(g_free);
-    clk->fence_seq = g_array_new(FALSE, FALSE, sizeof(int64_t));
+    clk->pending = hil_seqlist_create();
+    clk->cpu_mark_us = cpu_now_us();
+    clk->last_ack_seq = -1;
     clk->ack_ch = g_ptr_array_new_with_free_func(g_free);
     clk->ack_seq = g_array_new(FALSE, FALSE, sizeof(int64_t));
     struct timespec rt;
@@ -182,8 +205,8 @@ void hil_clock_destroy(hil_clock_t *clk)
     if (clk->mode == HIL_CLOCK_LOCKSTEP)
         hil_node_unsubscribe(clk->node, "CLOCK");
     hil_node_set_clock(clk->node, NULL, NULL);
-    g_ptr_array_free(clk->fence_ch, TRUE);
-    g_array_free(clk->fence_seq, TRUE);
+    write_stats(clk);
+    hil_seqlist_destroy(clk->pending);
     g_ptr_array_free(clk->ack_ch, TRUE);
     g_array_free(clk->ack_seq, TRUE);
     g_free(clk);
@@ -272,15 +295,14 @@ static int send_ack(hil_clock_t *clk)
     return HIL_PUBLISH(clk->node, "CLOCK_ACK", hil_clock_ack_t, &ack);
 }
 
-/* Deliver what the latest tick's fence allows, then wait until every input
- * it lists has arrived (normally it already has). */
+/* Deliver what the fences heard since the last call allow, then wait until
+ * every input they list has arrived (normally it already has). */
 static int apply_fence(hil_clock_t *clk, int64_t tick_seq)
 {
-    if (clk->fence_applied)
-        return HIL_CLOCK_OK;
-    char *const *ch = (char *const *)clk->fence_ch->pdata;
-    const int64_t *seq = (const int64_t *)(const void *)clk->fence_seq->data;
-    int n = (int)clk->fence_ch->len;
+    char *const *ch;
+    const int64_t *seq;
+    /* the arrays stay valid while on_tick() adds to pending meanwhile */
+    int n = hil_seqlist_take(clk->pending, &ch, &seq);
     hil_node_fence_allow(clk->node, n, ch, seq, tick_seq);
     int64_t start = hil_mono_us();
     const char *missing = NULL;
@@ -296,23 +318,28 @@ static int apply_fence(hil_clock_t *clk, int64_t tick_seq)
             return HIL_CLOCK_ABORT;
         hil_node_fence_allow(clk->node, n, ch, seq, tick_seq);
     }
-    clk->fence_applied = 1;
     return HIL_CLOCK_OK;
+}
+
+/* Ack step cur_seq with next_utime = deadline. */
+static int ack_step(hil_clock_t *clk, int64_t deadline)
+{
+    clk->ack_next = deadline;
+    clk->acked = 1;
+    clk->working = 0;
+    clk->last_ack_seq = clk->cur_seq;
+    clk->resend_seen = 0;
+    clk->n_acks++;
+    take_published(clk);
+    return send_ack(clk) != 0 ? HIL_CLOCK_ABORT : HIL_CLOCK_OK;
 }
 
 static int wait_lockstep(hil_clock_t *clk, int64_t deadline)
 {
     if (clk->started && deadline <= clk->now)
         return HIL_CLOCK_OK; /* more work at the same instant */
-    if (clk->started && !clk->acked) {
-        /* the work of step cur_seq is done and its outputs published */
-        clk->ack_next = deadline;
-        clk->acked = 1;
-        clk->resend_seen = 0;
-        take_published(clk);
-        if (send_ack(clk) != 0)
-            return HIL_CLOCK_ABORT;
-    }
+    if (clk->working && ack_step(clk, deadline) != HIL_CLOCK_OK)
+        return HIL_CLOCK_ABORT; /* (the work of step cur_seq is done and its outputs published) */
     for (;;) {
         if (hil_node_should_stop(clk->node))
             return HIL_CLOCK_STOP;
@@ -328,37 +355,106 @@ static int wait_lockstep(hil_clock_t *clk, int64_t deadline)
             clk->cur_seq = clk->tick_seq;
             clk->now = clk->tick_utime;
             clk->acked = 0;
+            clk->ack_next = deadline;
             int rc = apply_fence(clk, clk->cur_seq);
             if (rc != HIL_CLOCK_OK)
                 return rc;
             /* tick 0 is the join barrier: no work until every participant
              * is up and subscribed, or early outputs would be lost */
-            if (clk->cur_seq > 0 && clk->now >= deadline)
+            if (clk->cur_seq > 0 && clk->now >= deadline) {
+                clk->working = 1;
                 return HIL_CLOCK_OK;
-            /* a step for others (or the join): nothing due here, ack at once */
-            clk->ack_next = deadline;
-            clk->acked = 1;
-            clk->resend_seen = 0;
-            take_published(clk);
-            if (send_ack(clk) != 0)
-                return HIL_CLOCK_ABORT;
+            }
+            /* A step for others (or the join). Ack only when the master
+             * waits for it (the join, a follower with outputs to take, or
+             * the window): the same rule on both sides. */
+            if (hil_master_due(clk->cur_seq, clk->now, deadline, clk->last_ack_seq, clk->tick_n_fence)) {
+                if (ack_step(clk, deadline) != HIL_CLOCK_OK)
+                    return HIL_CLOCK_ABORT;
+            } else if (!clk->outside_said && hil_node_fence_n_published(clk->node) > 0) {
+                /* reported with the next ack, possibly several ticks late:
+                 * the others may drop it as stale */
+                clk->outside_said = 1;
+                fprintf(stderr,
+                        "%s: published outside its own lockstep step (at step %" G_GINT64_FORMAT
+                        "); publish only from work done after hil_clock_wait() returns\n",
+                        hil_node_name(clk->node), clk->cur_seq);
+            }
             continue;
         }
-        if (clk->resend_seen && clk->started && clk->acked) {
+        if (clk->resend_seen && clk->started && clk->acked && clk->last_ack_seq == clk->tick_seq) {
             /* the master missed our ack: the same ack again, no work redone */
             clk->resend_seen = 0;
             if (send_ack(clk) != 0)
                 return HIL_CLOCK_ABORT;
         }
+        clk->resend_seen = 0;
         hil_node_heartbeat_idle(clk->node, clk->now, HIL_CLOCK_IDLE_HEARTBEAT_US);
         if (hil_node_handle(clk->node, HIL_CLOCK_POLL_MS) < 0)
             return HIL_CLOCK_ABORT;
     }
 }
 
+/* Process CPU time (all threads), us. */
+static int64_t cpu_now_us(void)
+{
+    struct timespec ts;
+    if (clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts) != 0)
+        return 0;
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+/* With HIL_CLOCK_STATS=FILE in the environment, one line appended at
+ * hil_clock_destroy() (docs/LOCKSTEP.md, "Cost"):
+ *   NAME work_cpu_us WAIT_US total_cpu_us TOTAL_US steps N acks N
+ * work: CPU time outside hil_clock_wait() (the process's own work, from
+ * the clock's creation on); wait: inside it (the protocol: ticks, fences,
+ * acks, handlers of inputs); total: getrusage(RUSAGE_SELF) user + sys
+ * from the start of the process. One write(2) with O_APPEND, so that the
+ * lines of concurrent processes do not mix. */
+static void write_stats(hil_clock_t *clk)
+{
+    const char *path = getenv("HIL_CLOCK_STATS");
+    if (!path || !*path)
+        return;
+    int64_t now = cpu_now_us();
+    if (clk->in_wait)
+        clk->cpu_wait_us += now - clk->cpu_mark_us;
+    else
+        clk->cpu_work_us += now - clk->cpu_mark_us;
+    clk->cpu_mark_us = now;
+    struct rusage ru;
+    int64_t total = 0;
+    if (getrusage(RUSAGE_SELF, &ru) == 0)
+        total = (int64_t)ru.ru_utime.tv_sec * 1000000 + ru.ru_utime.tv_usec + (int64_t)ru.ru_stime.tv_sec * 1000000 +
+                ru.ru_stime.tv_usec;
+    char line[512];
+    int len = snprintf(line, sizeof line,
+                       "%s mode %s work_cpu_us %" G_GINT64_FORMAT " wait_cpu_us %" G_GINT64_FORMAT
+                       " total_cpu_us %" G_GINT64_FORMAT " steps %" G_GINT64_FORMAT " acks %" G_GINT64_FORMAT "\n",
+                       hil_node_name(clk->node), clk->mode == HIL_CLOCK_LOCKSTEP ? "lockstep" : "realtime",
+                       clk->cpu_work_us, clk->cpu_wait_us, total, clk->n_work, clk->n_acks);
+    int fd = open(path, O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) {
+        fprintf(stderr, "%s: HIL_CLOCK_STATS: cannot open %s: %s\n", hil_node_name(clk->node), path, strerror(errno));
+        return;
+    }
+    if (len > 0 && write(fd, line, (size_t)(len < (int)sizeof line ? len : (int)sizeof line - 1)) < 0)
+        fprintf(stderr, "%s: HIL_CLOCK_STATS: cannot write %s: %s\n", hil_node_name(clk->node), path, strerror(errno));
+    close(fd);
+}
+
 int hil_clock_wait(hil_clock_t *clk, int64_t deadline_utime)
 {
-    if (clk->mode == HIL_CLOCK_REALTIME)
-        return wait_realtime(clk, deadline_utime);
-    return wait_lockstep(clk, deadline_utime);
+    int64_t t0 = cpu_now_us();
+    clk->cpu_work_us += t0 - clk->cpu_mark_us;
+    clk->in_wait = 1;
+    int rc = clk->mode == HIL_CLOCK_REALTIME ? wait_realtime(clk, deadline_utime) : wait_lockstep(clk, deadline_utime);
+    int64_t t1 = cpu_now_us();
+    clk->cpu_wait_us += t1 - t0;
+    clk->cpu_mark_us = t1;
+    clk->in_wait = 0;
+    if (rc == HIL_CLOCK_OK)
+        clk->n_work++;
+    return rc;
 }

@@ -7,8 +7,9 @@
 
 typedef struct participant {
     char *name;
-    int64_t acked_seq; /* -1: none yet */
+    int64_t acked_seq; /* the last step it acked; -1: none yet */
     int64_t next_utime;
+    int due;           /* due at the current step */
 } participant_t;
 
 struct hil_master {
@@ -16,7 +17,7 @@ struct hil_master {
     int n;
     int64_t step_us, max_step_us, duration_us;
     int64_t seq, utime;
-    int n_acked;
+    int n_acked, n_due;
     hil_seqlist_t *collect; /* what the acks of this step list as published */
     int n_fence;            /* the fence of the current tick (in collect's last take) */
     char *const *fence_ch;
@@ -37,7 +38,9 @@ hil_master_t *hil_master_create(char *const *names, int n, int64_t step_us, int6
     for (int i = 0; i < n; i++) {
         m->p[i].name = g_strdup(names[i]);
         m->p[i].acked_seq = -1;
+        m->p[i].due = 1; /* the join: everyone */
     }
+    m->n_due = n;
     m->step_us = step_us;
     m->max_step_us = max_step_us;
     m->duration_us = duration_us;
@@ -54,6 +57,15 @@ void hil_master_destroy(hil_master_t *m)
     g_free(m->p);
     hil_seqlist_destroy(m->collect);
     g_free(m);
+}
+
+int hil_master_due(int64_t seq, int64_t utime, int64_t next_utime, int64_t last_ack_seq, int n_fence)
+{
+    if (seq == 0 || next_utime <= utime)
+        return 1;
+    if (next_utime >= HIL_MASTER_NEVER && n_fence > 0)
+        return 1;
+    return seq - last_ack_seq >= HIL_MASTER_ACK_WINDOW;
 }
 
 int64_t hil_master_seq(const hil_master_t *m)
@@ -79,21 +91,22 @@ hil_reject_t hil_master_ack(hil_master_t *m, const hil_master_ack_t *a)
         participant_t *p = &m->p[i];
         if (strcmp(p->name, a->name) != 0)
             continue;
-        if (p->acked_seq != m->seq) {
+        if (p->due && p->acked_seq != m->seq) {
             p->acked_seq = m->seq;
             p->next_utime = a->next_utime;
             m->n_acked++;
             for (int k = 0; k < a->n_pub; k++)
                 hil_seqlist_add(m->collect, a->pub_channel[k], a->pub_seq[k]);
         }
-        return HIL_ACCEPT;
+        return HIL_ACCEPT; /* a repeat, or not due (ignored, so that the run
+                            * does not depend on when it arrived) */
     }
     return HIL_ACCEPT; /* not in the set (a monitor): ignored */
 }
 
 int hil_master_all_acked(const hil_master_t *m)
 {
-    return m->n_acked == m->n;
+    return m->n_acked == m->n_due;
 }
 
 int hil_master_advance(hil_master_t *m)
@@ -115,12 +128,15 @@ int hil_master_advance(hil_master_t *m)
     m->n_fence = hil_seqlist_take(m->collect, &m->fence_ch, &m->fence_seq);
     m->seq++;
     m->n_acked = 0;
-    if (next > m->duration_us) {
-        m->utime = m->duration_us;
-        return 0;
+    int run = next <= m->duration_us;
+    m->utime = run ? next : m->duration_us;
+    m->n_due = 0;
+    for (int i = 0; i < m->n; i++) {
+        participant_t *p = &m->p[i];
+        p->due = run && hil_master_due(m->seq, m->utime, p->next_utime, p->acked_seq, m->n_fence);
+        m->n_due += p->due;
     }
-    m->utime = next;
-    return 1;
+    return run;
 }
 
 int hil_master_fence(const hil_master_t *m, char *const **channels, const int64_t **seqs)
@@ -145,11 +161,21 @@ int hil_master_acked(const hil_master_t *m, int i)
     return m->p[i].acked_seq == m->seq;
 }
 
+int hil_master_is_due(const hil_master_t *m, int i)
+{
+    return m->p[i].due;
+}
+
+int hil_master_n_due(const hil_master_t *m)
+{
+    return m->n_due;
+}
+
 char *hil_master_missing(const hil_master_t *m)
 {
     GString *s = g_string_new(NULL);
     for (int i = 0; i < m->n; i++)
-        if (m->p[i].acked_seq != m->seq)
+        if (m->p[i].due && m->p[i].acked_seq != m->seq)
             g_string_append_printf(s, "%s%s", s->len ? ", " : "", m->p[i].name);
     return g_string_free(s, FALSE);
 }

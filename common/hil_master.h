@@ -7,7 +7,7 @@
  *   hil_master_t *m = hil_master_create(names, n, step_us, max_step_us, duration_us);
  *   publish tick (seq 0, utime 0, no fence)
  *   on every ack:  hil_master_ack(m, &ack);
- *   when hil_master_all_acked(m):
+ *   when hil_master_all_acked(m):   (every participant due at this step acked)
  *       if (hil_master_advance(m)) publish RUN tick (seq, utime, fence)
  *       else                       publish STOP (seq, utime = duration, fence)
  *   hil_master_destroy(m);
@@ -24,6 +24,27 @@ extern "C" {
 #endif
 
 typedef struct hil_master hil_master_t;
+
+/* next_utime of a participant with no work of its own (a recorder):
+ * equal to HIL_CLOCK_NEVER (common/hil_clock.h). Such a follower is due at
+ * every step whose tick carries a non-empty fence. */
+#define HIL_MASTER_NEVER (INT64_MAX / 4)
+
+/* A participant is due at least every HIL_MASTER_ACK_WINDOW steps, so that
+ * the master never runs further ahead of it: what is queued for it (ticks,
+ * inputs) stays well below LCM's per-subscription queue of 30. */
+#define HIL_MASTER_ACK_WINDOW 8
+
+/* The rule of who acks a step (docs/LOCKSTEP.md, "Protocol"), one function
+ * for both sides: the master (which waits for exactly these acks) and the
+ * participant (which sends an ack exactly then). A participant is due at
+ * step seq (time utime, whose tick carries n_fence fence entries), given
+ * next_utime and last_ack_seq from its last ack (-1: none), when
+ *   seq == 0 (the join), or next_utime <= utime (it has work), or
+ *   next_utime >= HIL_MASTER_NEVER and n_fence > 0 (a follower, outputs to
+ *   take), or seq - last_ack_seq >= HIL_MASTER_ACK_WINDOW.
+ * Returns 1 when due. */
+int hil_master_due(int64_t seq, int64_t utime, int64_t next_utime, int64_t last_ack_seq, int n_fence);
 
 /* One CLOCK_ACK's content (clock_ack_t). */
 typedef struct hil_master_ack {
@@ -47,18 +68,18 @@ int64_t hil_master_seq(const hil_master_t *m);   /* the current step k */
 int64_t hil_master_utime(const hil_master_t *m); /* its time t_k, us */
 
 /* Take an ack. An ack of another step (old, or a resend's repeat), a
- * repeated ack and one from a name not in the set (a monitor) change
- * nothing and return HIL_ACCEPT. An ack of this step whose utime differs or
+ * repeated ack, one from a participant not due at this step and one from a
+ * name not in the set (a monitor) change nothing and return HIL_ACCEPT. An ack of this step whose utime differs or
  * whose next_utime is before utime (or equal after the join) is
  * HIL_REJECT_RANGE; a missing name or negative n_pub HIL_REJECT_DECODE. */
 hil_reject_t hil_master_ack(hil_master_t *m, const hil_master_ack_t *ack);
 
-/* 1 when every participant has acked the current step. */
+/* 1 when every participant due at the current step has acked it. */
 int hil_master_all_acked(const hil_master_t *m);
 
 /* After all acks: seq + 1, the fence becomes what the acks of the step just
- * completed listed, and the time t_{k+1} = min of the participants'
- * next_utime, capped at t_k + max_step_us, rounded up to the quantum, at
+ * completed listed, and the time t_{k+1} = min of all participants' last
+ * next_utime (due or not), capped at t_k + max_step_us, rounded up to the quantum, at
  * least t_k + quantum after the join. Returns 1 to run that step, or 0 when
  * it would pass the duration: then utime is the duration and the tick is
  * the STOP (carrying the last step's fence). */
@@ -69,12 +90,15 @@ int hil_master_advance(hil_master_t *m);
  * and stay valid until the next hil_master_advance(). Returns the length. */
 int hil_master_fence(const hil_master_t *m, char *const **channels, const int64_t **seqs);
 
-/* Number of participants, the i-th name, whether it acked the current step. */
+/* Number of participants, the i-th name, whether it acked the current
+ * step, whether it is due at it (hil_master_due()), how many are due. */
 int hil_master_n(const hil_master_t *m);
 const char *hil_master_name(const hil_master_t *m, int i);
 int hil_master_acked(const hil_master_t *m, int i);
+int hil_master_is_due(const hil_master_t *m, int i);
+int hil_master_n_due(const hil_master_t *m);
 
-/* "a, c": the participants that have not acked the current step, or ""
+/* "a, c": the participants due at the current step that have not acked it, or ""
  * (the caller must g_free() it). */
 char *hil_master_missing(const hil_master_t *m);
 

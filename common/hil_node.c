@@ -74,6 +74,7 @@ struct hil_node {
     int64_t held_bytes;
     int64_t hold_max_msgs, hold_max_bytes;
     int overflow_said;
+    int64_t heard_tick; /* the last tick the clock has heard (-1: none) */
 
     /* channels this node publishes, listened to for other publishers */
     GHashTable *pubchk; /* channel -> pubchk_t, owned */
@@ -93,7 +94,7 @@ typedef struct deferred {
     void *data;
     uint32_t size;
     int64_t recv_utime;
-    int64_t since_tick; /* the tick seq at which it was held back */
+    int64_t since_tick; /* the first tick that may allow it (see hil_node_fence_allow()) */
 } deferred_t;
 
 static void deferred_free(gpointer p)
@@ -240,6 +241,7 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
     node->take_names = g_ptr_array_new_with_free_func(g_free);
     node->take_seqs = g_array_new(FALSE, FALSE, sizeof(int64_t));
     node->hold_max_msgs = HIL_NODE_HOLD_MAX_MSGS;
+    node->heard_tick = -1;
     node->hold_max_bytes = HIL_NODE_HOLD_MAX_BYTES;
     node->future_tol_us = HIL_NODE_FUTURE_TOLERANCE_US;
     node->pubchk = g_hash_table_new_full(g_str_hash, g_str_equal, NULL, pubchk_free);
@@ -300,10 +302,12 @@ static int raw_seq(const lcm_recv_buf_t *rbuf, int64_t *seq)
     return 1;
 }
 
-/* The clock's own channels are the protocol, not data: never held back. */
+/* The clock's own channels are the protocol, not data, and HEARTBEAT is
+ * status that no participant acts on (it is published while waiting, at
+ * wall-clock times, outside any step): never held back. */
 static int fence_exempt(const char *channel)
 {
-    return strcmp(channel, "CLOCK") == 0 || strcmp(channel, "CLOCK_ACK") == 0;
+    return strcmp(channel, "CLOCK") == 0 || strcmp(channel, "CLOCK_ACK") == 0 || strcmp(channel, "HEARTBEAT") == 0;
 }
 
 static int64_t *map_get(GHashTable *h, const char *channel)
@@ -392,7 +396,11 @@ static void on_raw(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
             d->data = g_memdup2(rbuf->data, rbuf->data_size);
             d->size = rbuf->data_size;
             d->recv_utime = rbuf->recv_utime;
-            d->since_tick = -1; /* stamped by the next hil_node_fence_allow() */
+            /* An output of step j arrives after tick j-1 was heard (tick j-1
+             * went out a whole round of acks before tick j, which its
+             * producer waited for), so tick j+1 <= heard + 2 allows it.
+             * Without a heard tick: the next hil_node_fence_allow(). */
+            d->since_tick = node->heard_tick >= 0 ? node->heard_tick + 1 : -1;
             g_queue_push_tail(node->deferred, d);
             return;
         }
@@ -770,6 +778,17 @@ void hil_node_fence_enable(hil_node_t *node)
     node->fence_on = 1;
 }
 
+void hil_node_fence_heard(hil_node_t *node, int64_t tick_seq)
+{
+    if (tick_seq > node->heard_tick)
+        node->heard_tick = tick_seq;
+}
+
+int hil_node_fence_n_published(const hil_node_t *node)
+{
+    return (int)g_hash_table_size(node->published);
+}
+
 static gint by_name(gconstpointer a, gconstpointer b)
 {
     return strcmp(*(const char *const *)a, *(const char *const *)b);
@@ -827,7 +846,10 @@ void hil_node_fence_allow(hil_node_t *node, int n, char *const *channels, const 
             deferred_free(d);
         } else if (tick_seq - d->since_tick >= 2) {
             /* A participant's output of step k is in the fence of tick k+1;
-             * held over two ticks, it is from outside the lockstep set. */
+             * held two ticks past the first that could allow it, it is from
+             * outside the lockstep set. since_tick counts from the ticks
+             * heard, not applied: a participant that is not due may apply
+             * ticks later than it hears them (docs/LOCKSTEP.md, "Fence"). */
             g_queue_unlink(node->deferred, l);
             g_list_free_1(l);
             node->held_bytes -= d->size;

@@ -20,6 +20,7 @@
 #include "hil/hil_gyro_t.h"
 #include "hil/hil_heartbeat_t.h"
 #include "hil/hil_joint_cmd_t.h"
+#include "tests/testrand.h"
 
 /* A port of its own, so that no other test's traffic mixes in. */
 #define UDP_URL "udpm://239.255.76.68:7681?ttl=0"
@@ -482,6 +483,55 @@ START_TEST(fence_holds_releases_and_drops)
 }
 END_TEST
 
+/* A participant that is not due may apply ticks later than it hears them
+ * (docs/LOCKSTEP.md, "Fence"): a message that arrives when the last tick
+ * heard is h must survive until tick h+2 allows it, however far behind the
+ * applied ticks are, and a message no fence allows is dropped as stale from
+ * tick h+3 on, not before. Over random h and lags. HEARTBEAT is never held. */
+START_TEST(fence_counts_from_heard_ticks)
+{
+    for (uint64_t seed = 1; seed <= 40; seed++) {
+        rng_seed(seed);
+        GError *err = NULL;
+        hil_node_t *node = hil_node_create("test-fence-heard", "memq://", &err);
+        ck_assert_ptr_nonnull(node);
+        GArray *log = g_array_new(FALSE, FALSE, sizeof(int64_t));
+        ck_assert_int_eq(hil_node_subscribe(node, "FENCE_X", HIL_MSG(hil_joint_cmd_t), on_cmd_log, log), 0);
+        ck_assert_int_eq(hil_node_subscribe(node, "FENCE_Y", HIL_MSG(hil_joint_cmd_t), on_cmd_log, log), 0);
+        int hb = 0;
+        ck_assert_int_eq(hil_node_subscribe_raw(node, "HEARTBEAT", on_raw_count, &hb), 0);
+        hil_node_fence_enable(node);
+        int64_t applied = (int64_t)((rnd() + 1.0) * 5.0);           /* 0 .. 9 */
+        int64_t h = applied + (int64_t)((rnd() + 1.0) * 3.0);       /* heard ahead by 0 .. 5 */
+        for (int64_t k = 1; k <= applied; k++)
+            hil_node_fence_allow(node, 0, NULL, NULL, k);
+        hil_node_fence_heard(node, h);
+        hil_joint_cmd_t x = {.seq = 1}, y = {.seq = 1};
+        ck_assert_int_eq(HIL_PUBLISH(node, "FENCE_X", hil_joint_cmd_t, &x), 0); /* allowed by tick h+2 */
+        ck_assert_int_eq(HIL_PUBLISH(node, "FENCE_Y", hil_joint_cmd_t, &y), 0); /* never allowed */
+        hil_node_heartbeat(node, 0, 0);
+        drain(node);
+        ck_assert_int_eq(hb, 1); /* status, never held back */
+        ck_assert_int_eq(log->len, 0);
+        char fx[] = "FENCE_X";
+        char *ch[] = {fx};
+        int64_t one = 1;
+        for (int64_t k = applied + 1; k <= h + 2; k++) {
+            int allow = k == h + 2;
+            hil_node_fence_allow(node, allow, allow ? ch : NULL, allow ? &one : NULL, k);
+            ck_assert_int_eq(hil_node_rejects(node, HIL_REJECT_STALE), 0);
+        }
+        ck_assert_int_eq(log->len, 1); /* X delivered at h+2, Y still held */
+        ck_assert_int_eq(hil_node_held_msgs(node), 1);
+        hil_node_fence_allow(node, 0, NULL, NULL, h + 3);
+        ck_assert_int_eq(hil_node_rejects(node, HIL_REJECT_STALE), 1);
+        ck_assert_int_eq(hil_node_held_msgs(node), 0);
+        g_array_free(log, TRUE);
+        hil_node_destroy(node);
+    }
+}
+END_TEST
+
 /* A negative array count (hostile or corrupt sender): LCM 1.3.1's decoder
  * then asks malloc for a huge block; it must fail the decode, counted, and
  * the handler must not run. (Under ASan this needs allocator_may_return_null,
@@ -522,6 +572,7 @@ static Suite *node_suite(void)
     TCase *tc = tcase_create("rejects");
     tcase_add_test(tc, rejects_memq);
     tcase_add_test(tc, fence_holds_releases_and_drops);
+    tcase_add_test(tc, fence_counts_from_heard_ticks);
     tcase_add_test(tc, negative_count_rejected);
     tcase_add_test(tc, rejects_udp);
     tcase_add_test(tc, publish_typed);

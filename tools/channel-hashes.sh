@@ -7,10 +7,35 @@
 # deterministic and are left out.
 #
 #   tools/channel-hashes.sh BIN_DIR [DURATION_S] [LCM_URL]
+#   tools/channel-hashes.sh --log RUN.lcmlog
 #
 # Output: one line per channel, "CHANNEL COUNT SHA256". Exit 0, or the
-# first non-zero exit status of a process of the run.
+# first non-zero exit status of a process of the run. With --log, the same
+# for every channel of an existing log (e.g. a hil-launch run directory's
+# run.lcmlog), HEARTBEAT, CLOCK, CLOCK_ACK and LCM_SELF_TEST left out.
 set -euo pipefail
+if [ "${1:-}" = --log ]; then
+  exec python3 - "${2:?usage: channel-hashes.sh --log RUN.lcmlog}" <<'EOF'
+import hashlib, struct, sys
+skip = {"HEARTBEAT", "CLOCK", "CLOCK_ACK", "LCM_SELF_TEST"}
+sums, count = {}, {}
+data = open(sys.argv[1], "rb").read()
+off = 0
+while off + 28 <= len(data):
+    sync, _num, _ts, clen, dlen = struct.unpack_from(">IqqII", data, off)
+    if sync != 0xEDA1DA01:
+        sys.exit("bad sync word at offset %d" % off)
+    off += 28
+    ch = data[off:off + clen].decode()
+    off += clen
+    if ch not in skip:
+        sums.setdefault(ch, hashlib.sha256()).update(data[off:off + dlen])
+        count[ch] = count.get(ch, 0) + 1
+    off += dlen
+for c in sorted(sums):
+    print(c, count[c], sums[c].hexdigest())
+EOF
+fi
 bin=${1:?usage: channel-hashes.sh BIN_DIR [DURATION_S] [LCM_URL]}
 duration=${2:-6}
 url=${3:-"udpm://239.255.76.67:$((7700 + RANDOM % 200))?ttl=0"}
