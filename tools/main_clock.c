@@ -1,6 +1,6 @@
 /* hil-clock: the lockstep clock master (docs/LOCKSTEP.md). Advances
  * simulated time on CLOCK, waits on CLOCK_ACK for every named participant
- * before the next step, and jumps straight to the earliest time anyone has
+ * due at the step (hil_master_due()) before the next step, and jumps straight to the earliest time anyone has
  * work; the protocol's logic is the core common/hil_master.h. Exit: 0
  * after --duration (or SIGINT/SIGTERM), 1 when a participant missed
  * --timeout (ABORT published) or LCM fails, 2 on a bad command line. */
@@ -26,6 +26,7 @@
 typedef struct master {
     hil_node_t *node;
     hil_master_t *core;
+    int64_t acks_heard; /* CLOCK_ACKs after the join, for the summary */
 } master_t;
 
 static hil_reject_t on_ack(const void *msg, int64_t recv_utime, void *user)
@@ -40,6 +41,8 @@ static hil_reject_t on_ack(const void *msg, int64_t recv_utime, void *user)
                                   .n_pub = a->n_pub,
                                   .pub_channel = a->pub_channel,
                                   .pub_seq = a->pub_seq};
+    if (a->seq > 0)
+        m->acks_heard++;
     return hil_master_ack(m->core, &ack);
 }
 
@@ -79,7 +82,9 @@ int main(int argc, char **argv)
     opts_t o = {.step_us = 1000, .duration_s = 10.0, .timeout_s = 5.0};
     GOptionEntry entries[] = {
         {"participants", 'p', 0, G_OPTION_ARG_STRING, &o.participants,
-         "Comma-separated participant names (their node names); all must ack every step", "A,B,C"},
+         "Comma-separated participant names (their node names); each acks the steps it is due at "
+         "(docs/LOCKSTEP.md)",
+         "A,B,C"},
         {"step-us", 's', 0, G_OPTION_ARG_INT64, &o.step_us,
          "Time quantum in us; all times are multiples (default 1000)", "US"},
         {"max-step-us", 0, 0, G_OPTION_ARG_INT64, &o.max_step_us,
@@ -95,8 +100,10 @@ int main(int argc, char **argv)
     g_auto(hil_cli_t) cli = {
         .prog = "hil-clock",
         .parameter = "- lockstep clock master of the HIL testbed",
-        .summary = "Publishes CLOCK ticks, waits for every participant's CLOCK_ACK, and advances "
-                   "simulated time to the earliest next_utime. Protocol: docs/LOCKSTEP.md.\n"
+        .summary = "Publishes CLOCK ticks, waits for the CLOCK_ACK of every participant due at the step "
+                   "(work at that time, the join, a recorder with outputs to take, or at least every 8 "
+                   "steps), and advances simulated time to the earliest next_utime. Its HEARTBEAT (once "
+                   "per wall second) is stamped with the simulated time of the current step. Protocol: docs/LOCKSTEP.md.\n"
                    "Exit: 0 after --duration or on SIGINT/SIGTERM (STOP published); 1 when a "
                    "participant missed --timeout (ABORT published) or LCM fails; 2 on a bad "
                    "command line.",
@@ -162,7 +169,9 @@ int main(int argc, char **argv)
     for (;;) {
         int64_t wall = hil_mono_us();
         int64_t seq = hil_master_seq(m.core);
-        hil_node_heartbeat(m.node, hil_wall_utime(), 1000000);
+        /* once per wall second, stamped with simulated time like a waiting
+         * participant's (lcmtypes/heartbeat_t.lcm) */
+        hil_node_heartbeat_idle(m.node, hil_master_utime(m.core), 1000000);
         if (hil_node_should_stop(m.node)) {
             fprintf(stderr, "hil-clock: interrupted at step %" G_GINT64_FORMAT " (t=%.6f s): STOP\n", seq,
                     (double)hil_master_utime(m.core) * 1e-6);
@@ -215,9 +224,9 @@ int main(int argc, char **argv)
     double wall_s = (double)(hil_mono_us() - join_end) * 1e-6;
     if (!o.quiet)
         printf("hil-clock: %" G_GINT64_FORMAT " steps, sim %.6f s, wall %.3f s, real-time factor %.2f, %.0f steps/s, "
-               "%" G_GINT64_FORMAT " resends\n",
+               "%" G_GINT64_FORMAT " resends, %.2f acks/step\n",
                steps, sim_s, wall_s, wall_s > 0 ? sim_s / wall_s : 0.0, wall_s > 0 ? (double)steps / wall_s : 0.0,
-               resends);
+               resends, steps > 0 ? (double)m.acks_heard / (double)steps : 0.0);
     fflush(stdout);
     hil_node_destroy(m.node);
     hil_master_destroy(m.core);

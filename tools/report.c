@@ -223,7 +223,7 @@ void report_set_damage(report_t *r, int64_t offset, const char *reason)
 }
 
 /* Seconds since the first data message of the run (heartbeats and LCM's
- * self test are not data: hil-clock stamps its heartbeat with wall time). */
+ * self test are not data: hil-launch stamps its heartbeat with wall time). */
 static double rel_t(report_t *r, int64_t utime)
 {
     if (!r->have_t0) {
