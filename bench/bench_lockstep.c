@@ -1,0 +1,203 @@
+/* Speed and protocol overhead of whole lockstep sets (docs/LOCKSTEP.md,
+ * "Cost"): the capture set (config/sets/capture.ini --until done, the
+ * camera at 4 Hz) and the plant-side set (config/sets/plant-side.ini, its
+ * duration), each started by hil-launch, unpinned and pinned to one CPU
+ * (taskset -c 0, which every child inherits).
+ *
+ * Per run it prints "name value" lines, prefixed lockstep_<set>[_one_cpu]_:
+ *   sim_s, wall_s, rtf, steps, steps_per_s, acks_per_step  from hil-clock's
+ *       summary line (wall: from the end of the join to the STOP);
+ *   work_cpu_s   the sum over participants of the CPU time (process CPU
+ *       clock, all threads) spent outside hil_clock_wait(): each process's
+ *       own work, written by common/hil_clock.c at exit (HIL_CLOCK_STATS);
+ *   wait_cpu_s   the same inside hil_clock_wait() (ticks, fences, acks,
+ *       input handlers), and cpu_s the user + sys time of every process of
+ *       the run (hil-launch and hil-clock included), from wait4();
+ *   overhead     wall_s / work_cpu_s - 1: the wall time of the run against
+ *       the sum of the processes' compute (0: the run took exactly as long
+ *       as its work done one after another; negative when work of
+ *       different processes overlapped on two CPUs);
+ *   protocol_cpu_share  1 - work_cpu_s / cpu_s: the part of all the CPU
+ *       time of the run not spent in the processes' own work (the
+ *       protocol, the launcher, LCM's receive threads); unlike overhead it
+ *       does not depend on what else the machine runs.
+ * Needs $HIL_BIN (make bench sets it); $HIL_BENCH_LCM_URL overrides the
+ * bus. Run from the repository root. */
+#include <errno.h>
+#include <fcntl.h>
+#include <glib.h>
+#include <glib/gstdio.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+typedef struct stats {
+    double work_s, wait_s, total_s;
+    int n;
+} stats_t;
+
+/* Sum the lines HIL_CLOCK_STATS collected. */
+static int read_stats(const char *path, stats_t *st)
+{
+    gchar *text = NULL;
+    if (!g_file_get_contents(path, &text, NULL, NULL))
+        return -1;
+    memset(st, 0, sizeof *st);
+    gchar **lines = g_strsplit(text, "\n", -1);
+    for (int i = 0; lines[i]; i++) {
+        char name[128], mode[16];
+        long long work, wait, total, steps, acks;
+        if (sscanf(lines[i], "%127s mode %15s work_cpu_us %lld wait_cpu_us %lld total_cpu_us %lld steps %lld acks %lld",
+                   name, mode, &work, &wait, &total, &steps, &acks) == 7 &&
+            strcmp(mode, "lockstep") == 0) {
+            st->work_s += (double)work * 1e-6;
+            st->wait_s += (double)wait * 1e-6;
+            st->total_s += (double)total * 1e-6;
+            st->n++;
+        }
+    }
+    g_strfreev(lines);
+    g_free(text);
+    return 0;
+}
+
+static double tv_s(struct timeval tv)
+{
+    return (double)tv.tv_sec + 1e-6 * (double)tv.tv_usec;
+}
+
+static int run_set(const char *bin, const char *label, const char *set, int until_done, int one_cpu, const char *url)
+{
+    char tmpl[] = "/tmp/bench-lockstep.XXXXXX";
+    if (!g_mkdtemp(tmpl)) {
+        fprintf(stderr, "bench_lockstep: mkdtemp: %s\n", strerror(errno));
+        return 1;
+    }
+    gchar *run_dir = g_build_filename(tmpl, "run", NULL);
+    gchar *stats_path = g_build_filename(tmpl, "stats", NULL);
+    gchar *launch = g_build_filename(bin, "hil-launch", NULL);
+    gchar *url_arg = g_strdup_printf("--lcm-url=%s", url);
+    gchar *dir_arg = g_strdup_printf("--run-dir=%s", run_dir);
+    const char *argv[16];
+    int a = 0;
+    if (one_cpu) {
+        argv[a++] = "taskset";
+        argv[a++] = "-c";
+        argv[a++] = "0";
+    }
+    argv[a++] = launch;
+    argv[a++] = set;
+    argv[a++] = "--lockstep";
+    if (until_done)
+        argv[a++] = "--until=done";
+    argv[a++] = dir_arg;
+    argv[a++] = url_arg;
+    argv[a++] = "--probe=0";
+    argv[a++] = "--timeout=300";
+    argv[a] = NULL;
+
+    struct rusage before, after;
+    getrusage(RUSAGE_CHILDREN, &before);
+    int rc = 1;
+    pid_t pid = fork();
+    if (pid < 0) {
+        fprintf(stderr, "bench_lockstep: fork: %s\n", strerror(errno));
+        goto out;
+    }
+    if (pid == 0) {
+        setenv("HIL_CLOCK_STATS", stats_path, 1);
+        int devnull = open("/dev/null", O_WRONLY);
+        if (devnull >= 0) {
+            dup2(devnull, STDOUT_FILENO);
+            close(devnull);
+        }
+        execvp(argv[0], (char *const *)argv);
+        _exit(127);
+    }
+    int status = 0;
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR)
+        ;
+    getrusage(RUSAGE_CHILDREN, &after);
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+        fprintf(stderr, "bench_lockstep: %s: hil-launch exit status %d (run directory %s)\n", label,
+                WIFEXITED(status) ? WEXITSTATUS(status) : -1, run_dir);
+        goto out;
+    }
+    gchar *clock_log_path = g_build_filename(run_dir, "logs", "hil-clock.log", NULL);
+    gchar *clock_log = NULL;
+    g_file_get_contents(clock_log_path, &clock_log, NULL, NULL);
+    g_free(clock_log_path);
+    gchar **lines = g_strsplit(clock_log ? clock_log : "", "\n", -1);
+    const char *line = NULL;
+    for (int i = 0; lines[i]; i++)
+        if (g_str_has_prefix(lines[i], "hil-clock: ") && strstr(lines[i], " steps, sim "))
+            line = lines[i];
+    stats_t st;
+    if (!line || read_stats(stats_path, &st) != 0 || st.n == 0) {
+        fprintf(stderr, "bench_lockstep: %s: no summary of hil-clock or no HIL_CLOCK_STATS lines (%s)\n", label,
+                run_dir);
+        g_free(clock_log);
+        g_strfreev(lines);
+        goto out;
+    }
+    double steps = -1, sim = -1, wall = -1, rtf = -1, sps = -1, resends = -1, acks = -1;
+    if (sscanf(line, "hil-clock: %lf steps, sim %lf s, wall %lf s, real-time factor %lf, %lf steps/s, %lf resends, %lf",
+               &steps, &sim, &wall, &rtf, &sps, &resends, &acks) < 6) {
+        fprintf(stderr, "bench_lockstep: %s: cannot read hil-clock's summary: %s\n", label, line);
+        g_free(clock_log);
+        g_strfreev(lines);
+        goto out;
+    }
+    double cpu = tv_s(after.ru_utime) - tv_s(before.ru_utime) + tv_s(after.ru_stime) - tv_s(before.ru_stime);
+    const char *suffix = one_cpu ? "_one_cpu" : "";
+    printf("lockstep_%s%s_sim_s %.3f\n", label, suffix, sim);
+    printf("lockstep_%s%s_wall_s %.3f\n", label, suffix, wall);
+    printf("lockstep_%s%s_rtf %.2f\n", label, suffix, rtf);
+    printf("lockstep_%s%s_steps %.0f\n", label, suffix, steps);
+    printf("lockstep_%s%s_steps_per_s %.0f\n", label, suffix, sps);
+    printf("lockstep_%s%s_acks_per_step %.2f\n", label, suffix, acks);
+    printf("lockstep_%s%s_resends %.0f\n", label, suffix, resends);
+    printf("lockstep_%s%s_participants %d\n", label, suffix, st.n);
+    printf("lockstep_%s%s_work_cpu_s %.3f\n", label, suffix, st.work_s);
+    printf("lockstep_%s%s_wait_cpu_s %.3f\n", label, suffix, st.wait_s);
+    printf("lockstep_%s%s_cpu_s %.3f\n", label, suffix, cpu);
+    printf("lockstep_%s%s_overhead %.3f\n", label, suffix, st.work_s > 0 ? wall / st.work_s - 1.0 : -1.0);
+    printf("lockstep_%s%s_protocol_cpu_share %.3f\n", label, suffix, cpu > 0 ? 1.0 - st.work_s / cpu : -1.0);
+    fflush(stdout);
+    g_free(clock_log);
+    g_strfreev(lines);
+    rc = 0;
+out:
+    if (rc == 0) { /* keep a failed run for a look */
+        gchar *rm[] = {"rm", "-rf", tmpl, NULL};
+        g_spawn_sync(NULL, rm, NULL, G_SPAWN_SEARCH_PATH, NULL, NULL, NULL, NULL, NULL, NULL);
+    }
+    g_free(run_dir);
+    g_free(stats_path);
+    g_free(launch);
+    g_free(url_arg);
+    g_free(dir_arg);
+    return rc;
+}
+
+int main(void)
+{
+    const char *bin = getenv("HIL_BIN");
+    if (!bin) {
+        fprintf(stderr, "bench_lockstep: needs HIL_BIN (the directory of hil-launch; make bench sets it)\n");
+        return 1;
+    }
+    const char *url = getenv("HIL_BENCH_LCM_URL");
+    if (!url || !*url)
+        url = "udpm://239.255.76.71:7671?ttl=0"; /* a bus of its own, away from a running rig */
+    int rc = 0;
+    for (int one_cpu = 0; one_cpu <= 1 && rc == 0; one_cpu++) {
+        rc = run_set(bin, "capture", "config/sets/capture.ini", 1, one_cpu, url);
+        if (rc == 0)
+            rc = run_set(bin, "plant_side", "config/sets/plant-side.ini", 0, one_cpu, url);
+    }
+    return rc;
+}
