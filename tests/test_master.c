@@ -268,7 +268,8 @@ START_TEST(follower_due_when_fence_nonempty)
     ck_assert(hil_master_is_due(m, 1));
     g_autofree char *missing = hil_master_missing(m);
     ck_assert_str_eq(missing, "plant, rec");
-    hil_master_ack_t b = {"plant", 2, 20000, 30000, 0, NULL, NULL}, r = {"rec", 2, 20000, HIL_MASTER_NEVER, 0, NULL, NULL};
+    hil_master_ack_t b = {"plant", 2, 20000, 30000, 0, NULL, NULL};
+    hil_master_ack_t r = {"rec", 2, 20000, HIL_MASTER_NEVER, 0, NULL, NULL};
     hil_master_ack(m, &b);
     ck_assert(!hil_master_all_acked(m));
     hil_master_ack(m, &r);

@@ -103,7 +103,9 @@ int main(int argc, char **argv)
         .summary = "Publishes CLOCK ticks, waits for the CLOCK_ACK of every participant due at the step "
                    "(work at that time, the join, a recorder with outputs to take, or at least every 8 "
                    "steps), and advances simulated time to the earliest next_utime. Its HEARTBEAT (once "
-                   "per wall second) is stamped with the simulated time of the current step. Protocol: docs/LOCKSTEP.md.\n"
+                   "per wall second) is stamped with the simulated time of the current step. At the end it "
+                   "prints one line: steps, simulated and wall time, real-time factor, steps/s, resends, "
+                   "acks/step. Protocol: docs/LOCKSTEP.md.\n"
                    "Exit: 0 after --duration or on SIGINT/SIGTERM (STOP published); 1 when a "
                    "participant missed --timeout (ABORT published) or LCM fails; 2 on a bad "
                    "command line.",
