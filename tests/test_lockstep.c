@@ -2,7 +2,8 @@
  * hil-clock and a ring of three hil-chainlink participants, recorded by a
  * subscriber in this test. Same run twice -> byte-identical payloads; a
  * participant that never runs or dies -> the master names it and exits 2;
- * SIGTERM to a participant -> it exits 0 promptly.
+ * SIGTERM to a participant -> it exits 0 promptly; the links ack only the
+ * steps they are due at (hil-clock's count against a brute-force schedule).
  * Executables from $HIL_BIN (tools/run-tests.sh), else build/bin. Every
  * test has a multicast port of its own so that runs never cross. */
 #include "tests/testproc.h"
@@ -122,6 +123,42 @@ static void run_ring(const char *url, int master_first, const char *duration, ru
     res->master_out = tp_read(tmpdir, "master", "out");
 }
 
+/* The ring's schedule by brute force from the protocol's rules
+ * (docs/LOCKSTEP.md, "Protocol"): a step at every time some link has work
+ * (all of them work at 0 and then on their period grid), and at each step
+ * the links due (work then, or no ack for HIL_MASTER_ACK_WINDOW = 8 steps).
+ * Gives the work steps and the acks after the join. */
+static void ring_schedule(int64_t duration_us, int64_t *steps, int64_t *acks)
+{
+    const int64_t period[N_LINKS] = {1000, 2500, 4000};
+    int64_t next[N_LINKS] = {0, 0, 0}, last_ack[N_LINKS] = {0, 0, 0};
+    *steps = *acks = 0;
+    int64_t t = -1;
+    for (int64_t k = 1;; k++) {
+        int64_t c = t < 0 ? 0 : t + 500; /* the quantum */
+        for (;; c += 500) {
+            int any = 0;
+            for (int i = 0; i < N_LINKS; i++)
+                any |= next[i] <= c;
+            if (any)
+                break;
+        }
+        if (c > duration_us)
+            return;
+        t = c;
+        (*steps)++;
+        for (int i = 0; i < N_LINKS; i++) {
+            int work = next[i] <= t;
+            if (work)
+                next[i] += period[i];
+            if (work || k - last_ack[i] >= 8) {
+                (*acks)++;
+                last_ack[i] = k;
+            }
+        }
+    }
+}
+
 START_TEST(ring_is_deterministic)
 {
     const char *url = "udpm://239.255.76.68:7691?ttl=0";
@@ -146,6 +183,27 @@ START_TEST(ring_is_deterministic)
     fprintf(stderr, "ring: CHAIN_A %ld msgs sha256 %.16s..., CHAIN_B %ld %.16s..., CHAIN_C %ld %.16s... (both runs)\n",
             r1.count[0], r1.digest[0], r1.count[1], r1.digest[1], r1.count[2], r1.digest[2]);
     ck_assert_ptr_nonnull(strstr(r1.master_out, "sim 2.000000 s"));
+    /* the participants ack exactly the steps they are due at (not every
+     * tick): hil-clock's count of the acks it heard against the schedule */
+    int64_t want_steps, want_acks;
+    ring_schedule(2000000, &want_steps, &want_acks);
+    for (int run = 0; run < 2; run++) {
+        const char *out = run ? r2.master_out : r1.master_out;
+        long long steps = -1, resends = -1;
+        double acks_per_step = -1;
+        const char *line = strstr(out, "hil-clock: ");
+        ck_assert_ptr_nonnull(line);
+        ck_assert_int_eq(sscanf(line, "hil-clock: %lld steps, sim %*f s, wall %*f s, real-time factor %*f, %*f steps/s, "
+                                      "%lld resends, %lf acks/step",
+                                &steps, &resends, &acks_per_step),
+                         3);
+        ck_assert_int_eq(steps, want_steps);
+        double want_aps = (double)want_acks / (double)want_steps;
+        ck_assert_double_lt(want_aps, 2.0); /* the rule skips acks here: 3 links, fewer than 2 acks a step */
+        ck_assert_double_ge(acks_per_step, want_aps - 0.006);
+        if (resends == 0) /* a resent tick has its acks sent again */
+            ck_assert_double_le(acks_per_step, want_aps + 0.006);
+    }
     g_free(r1.master_out);
     g_free(r2.master_out);
 }
