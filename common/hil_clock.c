@@ -59,7 +59,7 @@ struct hil_clock {
      * hil_clock_wait() (the process's own work) and inside it */
     int64_t cpu_mark_us;     /* at the last entry to or exit from hil_clock_wait() */
     int64_t cpu_work_us, cpu_wait_us;
-    int64_t n_work, n_acks;
+    int64_t n_work, n_acks, n_ack_resends;
     int in_wait;
 };
 
@@ -385,6 +385,7 @@ static int wait_lockstep(hil_clock_t *clk, int64_t deadline)
         if (clk->resend_seen && clk->started && clk->acked && clk->last_ack_seq == clk->tick_seq) {
             /* the master missed our ack: the same ack again, no work redone */
             clk->resend_seen = 0;
+            clk->n_ack_resends += clk->cur_seq > 0; /* the join's resends wait for late starters */
             if (send_ack(clk) != 0)
                 return HIL_CLOCK_ABORT;
         }
@@ -406,12 +407,16 @@ static int64_t cpu_now_us(void)
 
 /* With HIL_CLOCK_STATS=FILE in the environment, one line appended at
  * hil_clock_destroy() (docs/LOCKSTEP.md, "Cost"):
- *   NAME work_cpu_us WAIT_US total_cpu_us TOTAL_US steps N acks N
+ *   NAME mode MODE work_cpu_us W wait_cpu_us X total_cpu_us T steps N acks A
+ *   ack_resends R
  * work: CPU time outside hil_clock_wait() (the process's own work, from
  * the clock's creation on); wait: inside it (the protocol: ticks, fences,
  * acks, handlers of inputs); total: getrusage(RUSAGE_SELF) user + sys
- * from the start of the process. One write(2) with O_APPEND, so that the
- * lines of concurrent processes do not mix. */
+ * from the start of the process; steps: returns of HIL_CLOCK_OK; acks:
+ * acks sent; ack_resends: acks of steps >= 1 sent again because the
+ * master resent the tick after the first (the master had not got it: lost
+ * on the way, or it arrived as the resend went out). One write(2) with
+ * O_APPEND, so that the lines of concurrent processes do not mix. */
 static void write_stats(hil_clock_t *clk)
 {
     const char *path = getenv("HIL_CLOCK_STATS");
@@ -431,9 +436,10 @@ static void write_stats(hil_clock_t *clk)
     char line[512];
     int len = snprintf(line, sizeof line,
                        "%s mode %s work_cpu_us %" G_GINT64_FORMAT " wait_cpu_us %" G_GINT64_FORMAT
-                       " total_cpu_us %" G_GINT64_FORMAT " steps %" G_GINT64_FORMAT " acks %" G_GINT64_FORMAT "\n",
+                       " total_cpu_us %" G_GINT64_FORMAT " steps %" G_GINT64_FORMAT " acks %" G_GINT64_FORMAT
+                       " ack_resends %" G_GINT64_FORMAT "\n",
                        hil_node_name(clk->node), clk->mode == HIL_CLOCK_LOCKSTEP ? "lockstep" : "realtime",
-                       clk->cpu_work_us, clk->cpu_wait_us, total, clk->n_work, clk->n_acks);
+                       clk->cpu_work_us, clk->cpu_wait_us, total, clk->n_work, clk->n_acks, clk->n_ack_resends);
     int fd = open(path, O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
     if (fd < 0) {
         fprintf(stderr, "%s: HIL_CLOCK_STATS: cannot open %s: %s\n", hil_node_name(clk->node), path, strerror(errno));
