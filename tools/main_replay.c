@@ -23,10 +23,12 @@
 
 #include "common/hil_cli.h"
 #include "common/hil_log.h"
+#include "common/hil_master.h"
 #include "common/hil_msg.h"
 #include "common/hil_node.h"
 #include "common/hil_proc.h"
 #include "common/hil_time.h"
+#include "common/hil_master.h"
 #include "hil/hil_clock_ack_t.h"
 #include "hil/hil_clock_tick_t.h"
 #include "hil/hil_heartbeat_t.h"
@@ -50,6 +52,11 @@ typedef struct replay {
     int n;
     int64_t cur_seq, cur_utime; /* the tick being acknowledged; -1 before the first */
     int *acked;
+    /* per participant, from its last ack: its next due time and that ack's
+     * seq; and whether it is due at the current tick (hil_master_due(), the
+     * rule hil-clock and the participants share: only those ack) */
+    int64_t *next_utime, *last_ack_seq;
+    int *due;
     GRegex *play_re, *cmp_re;
     GHashTable *cmp; /* channel -> cmp_ch_t */
     long bad_acks;
@@ -84,13 +91,15 @@ static hil_reject_t on_ack(const void *msg, int64_t recv_utime, void *user)
     if (a->seq != r->cur_seq)
         return HIL_ACCEPT; /* an older step's, or a resend's repeat */
     for (int i = 0; i < r->n; i++) {
-        if (strcmp(a->name, r->names[i]) != 0 || r->acked[i])
-            continue;
+        if (strcmp(a->name, r->names[i]) != 0 || r->acked[i] || !r->due[i])
+            continue; /* a repeat, or an ack not due (ignored, as hil-clock does) */
         if (a->utime != r->cur_utime || a->n_pub < 0) {
             r->bad_acks++;
             return HIL_REJECT_RANGE;
         }
         r->acked[i] = 1;
+        r->next_utime[i] = a->next_utime;
+        r->last_ack_seq[i] = a->seq;
         /* what it published in this step: wait for it before going on */
         for (int k = 0; k < a->n_pub; k++)
             if (g_regex_match(r->cmp_re, a->pub_channel[k], 0, NULL)) {
@@ -116,7 +125,7 @@ static void on_output(const lcm_recv_buf_t *rbuf, const char *channel, void *use
 static int all_in(const replay_t *r, const char **missing)
 {
     for (int i = 0; i < r->n; i++)
-        if (!r->acked[i]) {
+        if (r->due[i] && !r->acked[i]) {
             *missing = r->names[i];
             return 0;
         }
@@ -223,8 +232,8 @@ int main(int argc, char **argv)
     opts_t o = {.timeout_s = 10.0};
     GOptionEntry entries[] = {
         {"participants", 'p', 0, G_OPTION_ARG_STRING, &o.participants,
-         "Comma-separated names of the live participants to feed (their node names, e.g. hil-controller); all must "
-         "ack every tick",
+         "Comma-separated names of the live participants to feed (their node names, e.g. hil-controller); each "
+         "must ack the ticks it is due at, as under hil-clock",
          "A,B"},
         {"channels", 'e', 0, G_OPTION_ARG_STRING, &o.channels,
          "Channels to play besides CLOCK, a regex (default JOINT_STATE|GYRO|CAMERA_POSE)", "REGEX"},
@@ -297,6 +306,11 @@ int main(int argc, char **argv)
         return HIL_EXIT_USAGE;
     }
     r.acked = g_new0(int, r.n);
+    r.due = g_new0(int, r.n);
+    r.next_utime = g_new0(int64_t, r.n);
+    r.last_ack_seq = g_new(int64_t, r.n);
+    for (int i = 0; i < r.n; i++)
+        r.last_ack_seq[i] = -1;
     r.cmp = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, cmp_free);
     int status = HIL_EXIT_OK;
     r.node = hil_node_create(PROG, cli.lcm_url, &err);
@@ -364,6 +378,7 @@ int main(int argc, char **argv)
         }
         int8_t state = t.state;
         int64_t seq = t.seq, utime = t.utime;
+        const int n_fence = t.n_fence;
         HIL_MSG(hil_clock_tick_t)->decode_cleanup(&t);
         if (state == HIL_CLOCK_TICK_T_STATE_RUN && seq <= r.cur_seq)
             continue; /* a resend in the recording */
@@ -393,6 +408,8 @@ int main(int argc, char **argv)
             r.cur_seq = seq;
             r.cur_utime = utime;
             memset(r.acked, 0, sizeof(int) * (size_t)r.n);
+            for (int i = 0; i < r.n; i++)
+                r.due[i] = hil_master_due(seq, utime, r.next_utime[i], r.last_ack_seq[i], n_fence);
         }
         gsize len;
         const void *d = g_bytes_get_data(tick, &len);
@@ -451,6 +468,9 @@ out:
     hil_log_close(log);
     g_hash_table_destroy(r.cmp);
     g_free(r.acked);
+    g_free(r.due);
+    g_free(r.next_utime);
+    g_free(r.last_ack_seq);
     g_regex_unref(r.play_re);
     g_regex_unref(r.cmp_re);
     g_strfreev(r.names);
