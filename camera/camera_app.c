@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "common/hil_math.h"
 #include "common/hil_time.h"
 #include "hil/hil_camera_image_t.h"
 #include "hil/hil_camera_pose_t.h"
@@ -348,8 +349,8 @@ hil_reject_t camera_app_on_rig(const void *msg, int64_t recv_utime, void *user)
     (void)recv_utime;
     const hil_rig_state_t *m = msg;
     app_t *a = user;
-    if (!hil_all_finite(m->p_LC, 3) || !hil_all_finite(m->q_LC, 4) || !hil_all_finite(m->p_LM, 3) ||
-        !hil_all_finite(m->q_LM, 4))
+    if (!hil_finite_n(m->p_LC, 3) || !hil_finite_n(m->q_LC, 4) || !hil_finite_n(m->p_LM, 3) ||
+        !hil_finite_n(m->q_LM, 4))
         return HIL_REJECT_NONFINITE;
     if (!unit_quat(m->q_LC) || !unit_quat(m->q_LM) || fabs(m->p_LC[0]) > 100 || fabs(m->p_LC[1]) > 100 ||
         fabs(m->p_LC[2]) > 100 || fabs(m->p_LM[0]) > 100 || fabs(m->p_LM[1]) > 100 || fabs(m->p_LM[2]) > 100)

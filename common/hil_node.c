@@ -763,14 +763,6 @@ void hil_node_heartbeat_idle(hil_node_t *node, int64_t utime, int64_t wall_perio
     publish_heartbeat(node, utime);
 }
 
-int hil_all_finite(const double *v, int n)
-{
-    for (int i = 0; i < n; i++)
-        if (!isfinite(v[i]))
-            return 0;
-    return 1;
-}
-
 /* ---- lockstep fence (docs/LOCKSTEP.md, "Fence") ---------------------------- */
 
 void hil_node_fence_enable(hil_node_t *node)

@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "common/hil_fence.h"
+#include "common/hil_math.h"
 #include "common/hil_node.h"
 #include "common/hil_time.h"
 #include "hil/hil_camera_pose_t.h"
@@ -36,7 +37,7 @@ static hil_reject_t on_cmd(const void *msg, int64_t recv_utime, void *user)
     (void)recv_utime;
     const hil_joint_cmd_t *m = msg;
     seen_t *s = user;
-    if (!hil_all_finite(m->theta_dot_d, 6))
+    if (!hil_finite_n(m->theta_dot_d, 6))
         return HIL_REJECT_NONFINITE;
     s->calls++;
     s->last_seq = m->seq;

@@ -9,6 +9,7 @@
 
 #include "common/hil_cli.h"
 #include "common/hil_clock.h"
+#include "common/hil_math.h"
 #include "common/hil_node.h"
 #include "common/hil_rand.h"
 #include "hil/hil_camera_pose_t.h"
@@ -28,8 +29,8 @@ static hil_reject_t on_truth(const void *msg, int64_t recv_utime, void *user)
     (void)recv_utime;
     const hil_plant_truth_t *m = msg;
     app_t *a = user;
-    if (!hil_all_finite(m->pe_I, 3) || !hil_all_finite(m->q_IE, 4) || !hil_all_finite(m->rt_I, 3) ||
-        !hil_all_finite(m->q_IT, 4))
+    if (!hil_finite_n(m->pe_I, 3) || !hil_finite_n(m->q_IE, 4) || !hil_finite_n(m->rt_I, 3) ||
+        !hil_finite_n(m->q_IT, 4))
         return HIL_REJECT_NONFINITE;
     a->have = 1;
     a->utime = m->utime;
