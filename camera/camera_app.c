@@ -366,18 +366,18 @@ hil_reject_t camera_app_on_rig(const void *msg, int64_t recv_utime, void *user)
 
 /* The input step of the frame exposed until t_e: the rig at mid-exposure
  * from the ring, and the frame handed to the worker. */
-static void take_frame(hil_proc_t *p, app_t *a, int64_t t_e)
+static void take_frame(app_t *a, int64_t t_e)
 {
-    hil_node_t *node = hil_proc_node(p);
     camera_frame_t *f = &a->frame;
     *f = (camera_frame_t){.active = 1, .t_e = t_e, .t_mid = t_e - a->half_exp_us, .t_pub = t_e + a->latency_us};
     a->n_frames++;
     camera_rig_view_t v;
     int have = camera_ring_at(&a->ring, f->t_mid, a->rig_timeout_us, &v) == 0;
     if (!have || f->t_mid - v.t0 > a->rig_timeout_us) {
+        /* No message was dropped: the frame says so (STALE_INPUT) and is
+         * counted as stale; the first frame, before the rig's first cycle,
+         * is one of them on every run. */
         f->state_detail = "no fresh RIG_STATE: CAMERA_POSE stale input";
-        if (a->ring.n > 0)
-            hil_node_count_reject(node, HIL_REJECT_STALE);
         a->n_stale++;
         return;
     }
@@ -504,7 +504,7 @@ int64_t camera_app_step(hil_proc_t *p, void *app, int64_t now)
                 a->next_te += a->period_us;
                 a->n_skipped++;
             }
-        take_frame(p, a, a->next_te);
+        take_frame(a, a->next_te);
         a->next_te += a->period_us;
         if (now >= a->frame.t_pub) /* latency == input_delay: no overlap */
             publish_frame(p, a);
