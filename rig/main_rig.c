@@ -1,7 +1,7 @@
 /* hil-rig: the two-robot kinematic-equivalence rig (rig/rig.h, docs/RIG.md),
  * run by the process skeleton (common/hil_proc.h) around rig/rig_app.h.
- * Live: PLANT_TRUTH and RIG_RESET in; ROBOT_A_CMD, ROBOT_B_CMD,
- * ROBOT_A_STATE, ROBOT_B_STATE and RIG_STATE every 4 ms, RIG_FAULT on a
+ * Live: PLANT_TRUTH and RIG_RESET in; RIG_STATE every 4 ms, ROBOT_A_CMD,
+ * ROBOT_B_CMD, ROBOT_A_STATE and ROBOT_B_STATE every [servo] robot_every cycles, RIG_FAULT on a
  * fault and a reset (in lockstep several cycles per wake, rig/rig_app.h). One-shot, without the skeleton: --reset, and offline
  * (no bus) --script or --log with --draw. Exit: 0 on SIGINT/SIGTERM or the
  * clock's STOP (or an offline run within the limits); 2 on a bad command
@@ -51,8 +51,8 @@ int main(int argc, char **argv)
                 .prog = "hil-rig",
                 .parameter = "- two-robot kinematic-equivalence rig (robot A: tool + camera, robot B: mockup)",
                 .summary =
-                    "Live: PLANT_TRUTH in; ROBOT_A_CMD, ROBOT_B_CMD, ROBOT_A_STATE, ROBOT_B_STATE and RIG_STATE every "
-                    "4 ms; RIG_FAULT on a fault (latched: both robots brake and hold) and on a reset. A reset is "
+                    "Live: PLANT_TRUTH in; RIG_STATE every 4 ms, ROBOT_A_CMD, ROBOT_B_CMD, ROBOT_A_STATE and "
+                    "ROBOT_B_STATE every [servo] robot_every cycles (config); RIG_FAULT on a fault (latched: both robots brake and hold) and on a reset. A reset is "
                     "a RIG_RESET message (rig_fault_t, code CODE_RESET; `hil-rig --reset`) or a restart. The "
                     "margins to the robots' limits are printed at exit (docs/RIG.md).\n"
                     "Lockstep: hil-rig wakes only at the multiples of the truth period T (the scenario's [plant] "

@@ -102,17 +102,20 @@ hil_reject_t rig_app_on_reset(const void *msg, int64_t recv_utime, void *user)
     return r;
 }
 
-static void publish_cycle(hil_proc_t *p, int64_t now, int64_t seq, const rig_out_t *o, int latched_fault,
-                          int latched_robot)
+/* One cycle's RIG_STATE (seq: the cycle), and the robots' ROBOT_*_CMD and
+ * ROBOT_*_STATE when robot_seq >= 0 (their own count: every robot_every
+ * cycles, the RSI telemetry decimated for the bus). */
+static void publish_cycle(hil_proc_t *p, int64_t now, int64_t seq, int64_t robot_seq, const rig_out_t *o,
+                          int latched_fault, int latched_robot)
 {
     static const char *const cmd_ch[2] = {"ROBOT_A_CMD", "ROBOT_B_CMD"};
     static const char *const st_ch[2] = {"ROBOT_A_STATE", "ROBOT_B_STATE"};
-    for (int r = 0; r < 2; r++) {
-        hil_robot_cmd_t c = {.utime = now, .seq = seq, .robot = (int8_t)r};
+    for (int r = 0; r < 2 && robot_seq >= 0; r++) {
+        hil_robot_cmd_t c = {.utime = now, .seq = robot_seq, .robot = (int8_t)r};
         memcpy(c.q, o->q_cmd[r], sizeof c.q);
         memcpy(c.qd, o->qd_cmd[r], sizeof c.qd);
         HIL_PROC_PUBLISH(p, cmd_ch[r], hil_robot_cmd_t, &c);
-        hil_robot_state_t s = {.utime = now, .seq = seq, .robot = (int8_t)r};
+        hil_robot_state_t s = {.utime = now, .seq = robot_seq, .robot = (int8_t)r};
         memcpy(s.q, o->q[r], sizeof s.q);
         memcpy(s.qd, o->qd[r], sizeof s.qd);
         hil_v3_store(o->T_bF[r].p, s.p_flange);
@@ -237,7 +240,9 @@ static void run_cycle(hil_proc_t *p, app_t *a, int64_t now)
                 o.fault_text);
         publish_fault(p, now, &a->fault_seq, o.fault_robot, o.fault, o.fault_text);
     }
-    publish_cycle(p, now, a->seq++, &o, a->latched, a->latched_robot);
+    const int every = a->cfg.robot_every > 1 ? a->cfg.robot_every : 1;
+    const int64_t robot_seq = a->seq % every == 0 ? a->robot_seq++ : -1;
+    publish_cycle(p, now, a->seq++, robot_seq, &o, a->latched, a->latched_robot);
     if (o.state == RIG_SUP_SAFE)
         hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE, rig_fault_name(a->latched));
     else

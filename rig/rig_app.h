@@ -1,6 +1,7 @@
 /* The hil-rig process around the rig core (rig/rig.h): PLANT_TRUTH and
- * RIG_RESET in; every 4 ms (the servo cycle, on its own grid) ROBOT_A_CMD,
- * ROBOT_B_CMD, ROBOT_A_STATE, ROBOT_B_STATE and RIG_STATE out, RIG_FAULT on
+ * RIG_RESET in; every 4 ms (the servo cycle, on its own grid) RIG_STATE out,
+ * ROBOT_A_CMD, ROBOT_B_CMD, ROBOT_A_STATE and ROBOT_B_STATE every [servo]
+ * robot_every cycles, RIG_FAULT on
  * a fault and on a reset. Used by rig/main_rig.c through the skeleton
  * (common/hil_proc.h).
  *
@@ -50,6 +51,7 @@ typedef struct rig_app {
     int started;
     int64_t next; /* us, the cycle's grid time */
     int64_t seq, fault_seq;
+    int64_t robot_seq; /* ROBOT_* messages published (every [servo] robot_every cycles) */
     int latched, latched_robot;
 
     /* lockstep, batched (not --per-cycle): the wakes and the truth queue */

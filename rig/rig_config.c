@@ -143,6 +143,12 @@ static int load_rig(hil_config_t *c, rig_config_t *cfg, GError **err)
         hil_config_get_double_in(c, "servo", "zeta", 0.0, 10.0, &s->zeta, err) != 0)
         return -1;
     s->order = (int)order;
+    long every;
+    if (hil_config_get_int_opt(c, "servo", "robot_every", 1, &every, err) != 0)
+        return -1;
+    if (every < 1 || every > 1000)
+        return hil_config_error_value(c, "servo", "robot_every", "a whole number of cycles, 1 to 1000", err);
+    cfg->robot_every = (int)every;
     double nd = s->delay / s->cycle;
     if (fabs(nd - round(nd)) > 1e-6 || round(nd) >= RIG_DELAY_MAX)
         return hil_config_error_value(c, "servo", "delay", "a whole number of cycles, fewer than 256", err);

@@ -110,6 +110,8 @@ START_TEST(test_config_errors)
         {"config/rig/rig.ini", "p_LG0 = 1.6; 0; 1.1", "p_LG0 = 1.6; 0; 4.1", "[tool_a] p_FE: expected a mounting"},
         {"config/rig/rig.ini", "mode = hold", "mode = hover", "[scene] mode: expected hold or follow"},
         {"config/rig/rig.ini", "delay = 0.012", "delay = 0.013", "[servo] delay: expected a whole number"},
+        {"config/rig/rig.ini", "robot_every = 5", "robot_every = 0", "[servo] robot_every: expected a whole number"},
+        {"config/rig/rig.ini", "robot_every = 5", "robot_every = 2.5", "[servo] robot_every: expected an integer"},
         {"config/rig/rig.ini", "box_max = 4.0; 1.6; 2.4", "box_max = 4.0; -1.7; 2.4", "[supervisor] box_max"},
         {"config/rig/rig.ini", "align_frac = 0.2", "align_frac = 0.2\nbogus = 1", "bogus"},
         {"config/rig/kr16.ini", "c2 = 0.680", "c2 = -0.680", "[geometry] c2"},

@@ -301,7 +301,10 @@ static void run_lockstep(int port, int per_cycle, long count[3], char digest[3][
     g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
     g_snprintf(robot, sizeof robot, "--robot=%s/config/robot/table1.ini", tp_root());
     g_snprintf(scen, sizeof scen, "--scenario=%s/config/scenario/paper.ini", tp_root());
-    g_snprintf(ini, sizeof ini, "%s/config/rig/rig.ini", tp_root());
+    /* every cycle's ROBOT_* too (the shipped robot_every decimates them) */
+    char *ini1 = copy_with(dir, "config/rig/rig.ini", "robot_every = 5", "robot_every = 1");
+    g_strlcpy(ini, ini1, sizeof ini);
+    g_free(ini1);
     file_args(fa, ini);
     const char *plant[] = {"--clock=lockstep", robot, scen, url_arg, NULL};
     const char *rig[] = {"--clock=lockstep", fa[0], fa[1], fa[2], fa[3], url_arg, per_cycle ? "--per-cycle" : NULL,
@@ -439,7 +442,9 @@ static void feed_run(feed_t *f, int port, int per_cycle, long *steps)
     char *scn = copy_as(dir, "scenario.ini", "config/scenario/paper.ini", "truth_rate_hz = 100", rate);
     char url_arg[128], fa[4][600], ini[600], scen_arg[700], q_arg[64];
     g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
-    g_snprintf(ini, sizeof ini, "%s/config/rig/rig.ini", tp_root());
+    char *ini1 = copy_with(dir, "config/rig/rig.ini", "robot_every = 5", "robot_every = 1");
+    g_strlcpy(ini, ini1, sizeof ini);
+    g_free(ini1);
     file_args(fa, ini);
     g_snprintf(scen_arg, sizeof scen_arg, "--scenario=%s", scn);
     g_snprintf(q_arg, sizeof q_arg, "--step-us=%lld", (long long)f->quantum);
