@@ -27,10 +27,11 @@ cd "$here"
 mkdir -p runs
 run=$(mktemp -d "runs/$(date -u +%Y%m%d-%H%M%S)-XXXX")
 
-# A lockstep step is a hand-over from process to process: on one CPU it
-# needs no cross-CPU wake-up and the set runs faster (make bench:
-# plant_lockstep_rtf vs plant_lockstep_rtf_one_cpu). HIL_CPUS="" turns it off.
-cpus=${HIL_CPUS-0}
+# Unpinned by default: the camera's worker then overlaps the rest of the
+# set on the other core (capture set: RTF 5.3-5.9 unpinned, 4.2-4.7 on one
+# CPU, docs/LOCKSTEP.md "Cost"). HIL_CPUS=0 pins the set to CPU 0 (the
+# plant side alone gains from that: no cross-CPU wake-ups).
+cpus=${HIL_CPUS-}
 pin=()
 [ -n "$cpus" ] && command -v taskset >/dev/null && pin=(taskset -c "$cpus")
 

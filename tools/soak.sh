@@ -17,7 +17,7 @@
 #
 #   tools/soak.sh BUILD_DIR [SET]
 #   SOAK_S (simulated s, 7200)  SOAK_WARMUP (wall s, 60)  SOAK_PERIOD (wall s, 5)
-#   SOAK_LCM_URL (default auto: a quiet port of its own)  HIL_CPUS (as make run: 0)
+#   SOAK_LCM_URL (default auto: a quiet port of its own)  HIL_CPUS (as make run: unpinned)
 #
 # Leaves runs/soak-<UTC time>-XXXX/ (hil-launch's run directory, plus
 # soak-console.log, rss.csv and soak.txt, the table below). Exit 0 pass,
@@ -32,7 +32,7 @@ soak_s=${SOAK_S:-7200}
 warmup=${SOAK_WARMUP:-60}
 period=${SOAK_PERIOD:-5}
 url=${SOAK_LCM_URL:-auto}
-cpus=${HIL_CPUS-0}
+cpus=${HIL_CPUS-}
 pin=()
 [ -n "$cpus" ] && command -v taskset >/dev/null && pin=(taskset -c "$cpus")
 
