@@ -101,6 +101,8 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
         hil_config_get_doubles(cfg, MA, "period_position", c->man_period_position, 3, err) ||
         hil_config_get_doubles(cfg, MA, "amp_attitude", c->man_amp_attitude, 3, err) ||
         hil_config_get_doubles(cfg, MA, "period_attitude", c->man_period_attitude, 3, err) ||
+        hil_config_get_doubles(cfg, MA, "offset_attitude", c->man_offset_attitude, 3, err) ||
+        get_pos(cfg, MA, "accel_max", 10.0, &c->man_accel_max, err) ||
         get_pos(cfg, MA, "view_min", 10.0, &c->man_view_min, err) ||
         get_pos(cfg, MA, "view_max", 10.0, &c->man_view_max, err) ||
         get_pos(cfg, MA, "view_angle", 89.0, &vang_deg, err) ||
@@ -112,6 +114,8 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
             return hil_config_error_value(cfg, MA, "amp_position", "three amplitudes in m, each at most 0.5", err);
         if (!(fabs(c->man_amp_attitude[i]) <= 1.0))
             return hil_config_error_value(cfg, MA, "amp_attitude", "three amplitudes in rad, each at most 1", err);
+        if (!(fabs(c->man_offset_attitude[i]) <= 1.0))
+            return hil_config_error_value(cfg, MA, "offset_attitude", "three offsets in rad, each at most 1", err);
         if (!(c->man_period_position[i] >= 1.0) || !(c->man_period_attitude[i] >= 1.0))
             return hil_config_error_value(cfg, MA, !(c->man_period_position[i] >= 1.0) ? "period_position"
                                                                                          : "period_attitude",
@@ -230,7 +234,7 @@ static void man_pose_at(const ctl_config_t *c, double t, hil_xform_t *T_GD)
     }
     double phi[3], p[3];
     for (int i = 0; i < 3; i++) {
-        phi[i] = w * c->man_amp_attitude[i] * sin(2.0 * M_PI * t / c->man_period_attitude[i]);
+        phi[i] = w * (c->man_offset_attitude[i] + c->man_amp_attitude[i] * sin(2.0 * M_PI * t / c->man_period_attitude[i]));
         p[i] = w * c->man_amp_position[i] * sin(2.0 * M_PI * t / c->man_period_position[i]);
     }
     /* the standoff pose turned about G's origin: the camera, behind E on
@@ -297,6 +301,7 @@ struct ctl {
     hil_vec3_t v_i_I, omega_i_I; /* m/s, rad/s: Ki times the integrals of Delta P, Delta Phi */
     int man_started, man_done;   /* identification manoeuvre ([manoeuvre]) */
     int64_t man_t0;              /* us, its start: the first commanding cycle */
+    double td_prev[HIL_NJ];      /* rad/s, the last commanded rates (zero while holding) */
 };
 
 ctl_t *ctl_create(const hil_robot_t *robot, const ctl_config_t *c, const ctl_frames_t *fr, double m0_nom,
@@ -548,6 +553,7 @@ static void hold(ctl_t *ctl, ctl_output_t *out, int mode, int why)
     out->why = why;
     out->hold = 1;
     memset(out->theta_dot_d, 0, sizeof out->theta_dot_d);
+    memset(ctl->td_prev, 0, sizeof ctl->td_prev);
     out->v_d_I = out->omega_d_I = hil_v3_zero();
 }
 
@@ -680,6 +686,23 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
         hold(ctl, out, CTL_MODE_ABORT, CTL_WHY_NONFINITE);
         return 0;
     }
+    if (man) {
+        /* A bounded step of the commanded rates per cycle: the joint servo
+         * turns a step into a ramp at its own (large) acceleration limit, and
+         * the rig's robots, reproducing E relative to G from 100 Hz truth,
+         * see those ramps amplified (docs/CONTROLLER.md). One factor for
+         * the whole step keeps its direction; both ends are within the rate
+         * limits, so the result is too. */
+        double step = c->man_accel_max * c->period, s = 1.0;
+        for (int i = 0; i < HIL_NJ; i++) {
+            double d = fabs(out->theta_dot_d[i] - ctl->td_prev[i]);
+            if (d * s > step)
+                s = step / d;
+        }
+        for (int i = 0; i < HIL_NJ; i++)
+            out->theta_dot_d[i] = ctl->td_prev[i] + s * (out->theta_dot_d[i] - ctl->td_prev[i]);
+    }
+    memcpy(ctl->td_prev, out->theta_dot_d, sizeof ctl->td_prev);
 
     if (window_mean(ctl, now_us, &out->dP_mean, &out->dPhi_mean) && !man && out->dP_mean <= c->tol_position &&
         out->dPhi_mean <= c->tol_attitude)

@@ -116,19 +116,23 @@ typedef struct ctl_config {
      * capture frame G instead of G itself: the standoff pose (man_standoff
      * back along +x_G) turned about G's origin by phi(t) (so the camera
      * keeps looking at the bundle) plus a translation p(t); phi and p are
-     * sums of sines windowed by sin^2(pi t / duration). Then the normal
-     * approach to capture. */
+     * sums of sines (phi with an offset each) windowed by sin^2(pi t /
+     * duration). The commanded joint rates change by a bounded step per
+     * cycle while it runs. Then the normal approach to capture. */
     int man_enabled;
     double man_duration;          /* s */
     double man_standoff;          /* m */
     double man_amp_position[3];   /* m, in G */
     double man_period_position[3]; /* s */
     double man_amp_attitude[3];   /* rad, rotation vector in G */
+    double man_offset_attitude[3]; /* rad, added to each sine before the window (one-sided tilts) */
     double man_period_attitude[3]; /* s */
     double man_view_min, man_view_max; /* m, camera-to-bundle distance required along the check's manoeuvre */
     double man_view_angle;        /* rad, largest angle of the bundle off the optical axis there */
     double man_rate_fraction;     /* share of each joint's rate limit the IK may use during it */
     double man_theta_dot_max[HIL_NJ]; /* rad/s, man_rate_fraction * robot limit (filled from the robot) */
+    double man_accel_max;         /* rad/s^2: during the manoeuvre each joint's commanded rate changes by at
+                                   * most man_accel_max * period per cycle (the whole change vector scaled) */
 } ctl_config_t;
 
 /* Load config/controller.ini (every key required; unknown keys are errors
