@@ -31,6 +31,7 @@
 #include "hil/hil_joint_state_t.h"
 #include "hil/hil_plant_truth_t.h"
 #include "plant/plant.h"
+#include "rig/rig.h"
 #include "tools/fakecam.h"
 
 #define DEG (M_PI / 180.0)
@@ -750,18 +751,25 @@ START_TEST(identification_manoeuvre_is_checked)
         ck_assert_double_lt(hil_v3_norm(hil_v3_sub(v, vn)), 1e-4);
         ck_assert_double_lt(hil_v3_norm(hil_v3_sub(w, wn)), 1e-4);
     }
+    /* heavy_drift and light_crosswise start with the arm elsewhere; with the
+     * rig-aware (one-sided) tilt their joint 6 comes too close to its limit
+     * and the check refuses them, saying so (docs/CONTROLLER.md). */
     static const char *const scn[] = {"config/scenario/paper.ini", "config/scenario/offnominal.ini",
-                                      "config/scenario/heavy_drift.ini", "config/scenario/light_crosswise.ini",
-                                      "config/scenario/turned_carrier.ini"};
+                                      "config/scenario/turned_carrier.ini", "config/scenario/heavy_drift.ini",
+                                      "config/scenario/light_crosswise.ini"};
     for (size_t k = 0; k < sizeof scn / sizeof scn[0]; k++) {
         fixture_t g;
         load_fixture(&g, scn[k]);
         ctl_check_t r;
         ck_assert_int_eq(ctl_check_scenario(&g.robot, &ci, &g.fr, &g.scn, &r), 0);
         printf("controller_test check_ident %s ok %d t_capture %.1f s margin %.1f deg (joint %d) sigma_min %.3f "
-               "view %.3f..%.3f m %.1f deg peak_rate %.2f\n",
+               "view %.3f..%.3f m %.1f deg peak_rate %.2f%s%s\n",
                scn[k], r.ok, r.t_captured, r.min_margin / DEG, r.min_margin_joint, r.min_sigma, r.view_min,
-               r.view_max, r.view_angle / DEG, r.max_rate_ratio);
+               r.view_max, r.view_angle / DEG, r.max_rate_ratio, r.ok ? "" : ": ", r.why);
+        if (k >= 3) {
+            ck_assert(r.ok || strlen(r.why) > 0);
+            continue;
+        }
         ck_assert_msg(r.ok, "%s: %s", scn[k], r.why);
         ck_assert_double_gt(r.t_captured, ci.man_duration);
         ck_assert_double_le(r.max_rate_ratio, ci.man_rate_fraction + 1e-9);
@@ -774,6 +782,203 @@ START_TEST(identification_manoeuvre_is_checked)
     printf("controller_test check_ident refused: %s\n", r.why);
     ck_assert_int_eq(r.ok, 0);
     ck_assert_ptr_nonnull(strstr(r.why, "view"));
+}
+END_TEST
+
+/* ---- the manoeuvre against the rig, offline ----------------------------------- */
+
+/* What the two-robot rig makes of a run of the controller on the model. */
+typedef struct rig_follow {
+    int faults;           /* supervisor faults raised */
+    char first[160];      /* the first one's text */
+    double t_fault;       /* s */
+    int captured;
+    double t_captured;    /* s */
+    double acc_use[RIG_NJ];  /* robot A: peak joint acceleration of the actual joints / qdd_max */
+    double limit_min_deg; /* robot A: smallest distance of a joint to its limit */
+    double q5_min_deg;    /* robot A: smallest |q5| while tracking (the wrist singularity is q5 = 0) */
+    double step_max;      /* rad/s: largest change of a commanded joint rate from one cycle to the next, manoeuvre */
+} rig_follow_t;
+
+/* The controller (config c) on the model of scn with the scenario's true
+ * carrier for the motion; the joint servo of config/joints.ini approximated
+ * by its set-point slew (a rate step becomes a ramp within one servo cycle,
+ * at most accel_max); truth at 100 Hz with its velocities into the rig core
+ * (config/rig/, hold mode, supervisor on) at its 4 ms cycle; a camera with
+ * sigma_p, sigma_rad of uniform noise per axis (seeded). The rig's own
+ * acceleration check sees what the robots would be asked to do. */
+static void rig_follow_run(const fixture_t *f, const char *scenario, const ctl_config_t *c, double sigma_p,
+                           double sigma_rad, uint64_t seed, rig_follow_t *res)
+{
+    GError *err = NULL;
+    memset(res, 0, sizeof *res);
+    res->limit_min_deg = res->q5_min_deg = INFINITY;
+    char *sp = root_path(scenario), *jp = root_path("config/joints.ini"), *rp = root_path("config/rig/rig.ini"),
+         *kp = root_path("config/rig/kr16.ini"), *fp = root_path("config/frames.ini");
+    hil_config_t *h = hil_config_load(sp, &err);
+    ck_assert_ptr_nonnull(h);
+    double m0_true, a[3];
+    ck_assert_int_eq(hil_config_get_double(h, "truth", "m0", &m0_true, &err), 0);
+    ck_assert_int_eq(hil_config_get_doubles(h, "truth", "b0", a, 3, &err), 0);
+    hil_config_destroy(h);
+    h = hil_config_load(jp, &err);
+    ck_assert_ptr_nonnull(h);
+    double servo_dt, servo_acc;
+    ck_assert_int_eq(hil_config_get_double(h, "servo", "dt", &servo_dt, &err), 0);
+    ck_assert_int_eq(hil_config_get_double(h, "servo", "accel_max", &servo_acc, &err), 0);
+    hil_config_destroy(h);
+    rig_config_t rc;
+    ck_assert_msg(rig_config_load(rp, kp, fp, sp, &rc, &err) == 0, "%s", err ? err->message : "?");
+    rig_t *rig = rig_create(&rc);
+    ck_assert_ptr_nonnull(rig);
+    hil_robot_t tru = f->robot;
+    hil_robot_set_base(&tru, m0_true, hil_v3_load(a));
+    hil_vec3_t v_t = c->v_t_from_scenario ? f->scn.v_t_I : c->v_t_I;
+    ctl_t *ctl = ctl_create(&f->robot, c, &f->fr, f->scn.m0_nom, f->scn.b0_nom_B, v_t);
+    ck_assert_ptr_nonnull(ctl);
+    ctl_sim_t sim;
+    ctl_sim_init(&sim, &tru, &f->scn);
+    hil_xform_t T_GT = hil_xform_inverse(hil_xform(hil_quat_to_mat3(f->scn.q_TG), f->scn.p_TG));
+    double cmd[HIL_NJ] = {0}, prev[HIL_NJ] = {0}, sp_r[HIL_NJ] = {0}, w[HIL_NJ] = {0}, acc[HIL_NJ] = {0};
+    const int64_t P = llround(c->period * 1e6), S = llround(servo_dt * 1e6), H = 1000;
+    double t_end = c->check_duration + (c->man_enabled ? c->man_duration : 0.0);
+    int64_t t_rig = 0;
+    hil_xform_t E_prev;
+    ctl_sim_ee(&sim, &E_prev);
+    rng_seed(seed);
+    for (int64_t t = 0; (double)t * 1e-6 <= t_end; t += H) {
+        hil_xform_t T_IE;
+        ctl_sim_ee(&sim, &T_IE);
+        if (t % S == 0) /* the joint servo: slewed set point, reached within the cycle */
+            for (int j = 0; j < HIL_NJ; j++) {
+                double d = cmd[j] - sp_r[j], m = servo_acc * servo_dt;
+                sp_r[j] += fmax(-m, fmin(m, d));
+                acc[j] = (sp_r[j] - w[j]) / servo_dt;
+            }
+        if (t % 10000 == 0) {
+            rig_truth_t tr = {.utime = t + 1, .pe_I = T_IE.p, .q_IE = hil_mat3_to_quat(T_IE.R)};
+            tr.ve_I = hil_v3_scale(hil_v3_sub(T_IE.p, E_prev.p), 1e6 / (double)H);
+            tr.omegae_I = hil_v3_scale(hil_quat_log(hil_mat3_to_quat(hil_m3_mul(T_IE.R, hil_m3_transpose(E_prev.R)))),
+                                       1e6 / (double)H);
+            hil_xform_t T_IT = hil_xform_mul(sim.T_IG, T_GT);
+            tr.rt_I = T_IT.p;
+            tr.q_IT = hil_mat3_to_quat(T_IT.R);
+            tr.vt_I = sim.v_t_I;
+            tr.omegat_I = sim.omega_t_I;
+            for (; t_rig <= t; t_rig += llround(rc.servo.cycle * 1e6)) {
+                rig_out_t o;
+                rig_step(rig, t_rig, &o);
+                if (o.fault != RIG_FAULT_NONE && res->faults++ == 0) {
+                    g_strlcpy(res->first, o.fault_text, sizeof res->first);
+                    res->t_fault = (double)t_rig * 1e-6;
+                }
+                if (o.state == RIG_SUP_TRACKING)
+                    res->q5_min_deg = fmin(res->q5_min_deg, fabs(o.q[0][4]) / DEG);
+            }
+            ck_assert_int_eq(rig_set_truth(rig, &tr), RIG_TRUTH_OK);
+        }
+        if (t % P == 0) {
+            hil_vec3_t w0_I, p_CM;
+            hil_quat_t q_CM;
+            ck_assert_int_eq(ctl_sim_base_rate(&sim, w, &w0_I), 0);
+            ctl_camera_ideal(&f->fr, T_IE, sim.T_IG, &p_CM, &q_CM);
+            p_CM = hil_v3_add(p_CM, rand_vec(sigma_p * sqrt(3.0)));
+            q_CM = hil_quat_mul(hil_quat_exp(rand_vec(sigma_rad * sqrt(3.0))), q_CM);
+            ctl_set_joints(ctl, t, t, sim.theta, w);
+            ctl_set_gyro(ctl, t, t, 1, hil_m3_tmul_v(hil_quat_to_mat3(sim.q_IB), w0_I), sim.q_IB);
+            ctl_set_camera(ctl, t, t, 1, p_CM, q_CM);
+            ctl_output_t out;
+            ck_assert_int_eq(ctl_cycle(ctl, t, &out), 0);
+            ck_assert_msg(out.mode != CTL_MODE_ABORT, "%s: the controller aborted at %.2f s: %s", scenario,
+                          (double)t * 1e-6, ctl_why_name(out.why));
+            for (int j = 0; j < HIL_NJ; j++) {
+                if (out.manoeuvre)
+                    res->step_max = fmax(res->step_max, fabs(out.theta_dot_d[j] - prev[j]));
+                prev[j] = cmd[j] = out.theta_dot_d[j];
+            }
+            if (out.mode == CTL_MODE_CAPTURED && !res->captured) {
+                res->captured = 1;
+                res->t_captured = (double)t * 1e-6;
+                t_end = res->t_captured + c->check_after;
+            }
+        }
+        E_prev = T_IE;
+        for (int j = 0; j < HIL_NJ; j++) {
+            double wn = w[j] + acc[j] * (double)H * 1e-6;
+            w[j] = (acc[j] > 0.0 && wn > sp_r[j]) || (acc[j] < 0.0 && wn < sp_r[j]) ? sp_r[j] : wn;
+        }
+        ck_assert_int_eq(ctl_sim_step(&sim, w, (double)H * 1e-6), 0);
+    }
+    const rig_margins_t *m = rig_margins(rig);
+    for (int j = 0; j < RIG_NJ; j++) {
+        res->acc_use[j] = m->acc_peak[0][j] / rc.robot[0].qdd_max[j];
+        res->limit_min_deg = fmin(res->limit_min_deg, m->joint_min[0][j] / DEG);
+    }
+    ctl_destroy(ctl);
+    rig_destroy(rig);
+    g_free(sp);
+    g_free(jp);
+    g_free(rp);
+    g_free(kp);
+    g_free(fp);
+}
+
+static void load_ident(const fixture_t *f, ctl_config_t *ci)
+{
+    GError *err = NULL;
+    char *cp = root_path("config/controller_ident.ini");
+    hil_config_t *cfg = hil_config_load(cp, &err);
+    ck_assert_ptr_nonnull(cfg);
+    ck_assert_msg(ctl_config_load(cfg, &f->robot, ci, &err) == 0, "%s", err ? err->message : "?");
+    ck_assert_msg(hil_config_finish(cfg, &err) == 0, "%s", err ? err->message : "?");
+    hil_config_destroy(cfg);
+    g_free(cp);
+}
+
+/* The shipped manoeuvre, run on the model with the real camera's noise
+ * level (docs/CAMERA.md: <= 0.3 mm, 0.1 deg within 0.5 m; 0.2 mm and 0.05
+ * deg here), is followed by the rig without a supervisor fault, with room
+ * to spare; the manoeuvre before it (symmetric 0.9 rad tilts, no step
+ * bound) is stopped by the supervisor, so the check can fail. */
+START_TEST(manoeuvre_stays_within_the_rig)
+{
+    static const char *const scn[] = {"config/scenario/paper.ini", "config/scenario/offnominal.ini",
+                                      "config/scenario/turned_carrier.ini"};
+    for (size_t k = 0; k < sizeof scn / sizeof scn[0]; k++) {
+        fixture_t f;
+        load_fixture(&f, scn[k]);
+        ctl_config_t ci;
+        load_ident(&f, &ci);
+        rig_follow_t r;
+        rig_follow_run(&f, scn[k], &ci, 2e-4, 0.05 * DEG, 11 + k, &r);
+        printf("controller_test rig_ident %s faults %d captured %.2f s accel_use %.2f %.2f %.2f %.2f %.2f %.2f "
+               "limit_min %.1f deg q5_min %.1f deg step_max %.5f rad/s\n",
+               scn[k], r.faults, r.t_captured, r.acc_use[0], r.acc_use[1], r.acc_use[2], r.acc_use[3], r.acc_use[4],
+               r.acc_use[5], r.limit_min_deg, r.q5_min_deg, r.step_max);
+        ck_assert_msg(r.faults == 0, "%s: the rig stops the manoeuvre at %.3f s: %s", scn[k], r.t_fault, r.first);
+        ck_assert_int_eq(r.captured, 1);
+        for (int j = 0; j < RIG_NJ; j++)
+            ck_assert_double_le(r.acc_use[j], 0.5);
+        ck_assert_double_ge(r.limit_min_deg, 4.0); /* the supervisor keeps 2 deg */
+        ck_assert_double_ge(r.q5_min_deg, 10.0);
+        ck_assert_double_le(r.step_max, ci.man_accel_max * ci.period * (1.0 + 1e-9));
+        ck_assert_double_gt(r.step_max, 0.5 * ci.man_accel_max * ci.period); /* the bound is reached: it acts */
+    }
+    fixture_t f;
+    load_fixture(&f, "config/scenario/paper.ini");
+    ctl_config_t old;
+    load_ident(&f, &old);
+    const double amp[3] = {0.9, 0.9, 0.9}, pos[3] = {0.15, 0.3, 0.3};
+    memcpy(old.man_amp_attitude, amp, sizeof amp);
+    memcpy(old.man_amp_position, pos, sizeof pos);
+    memset(old.man_offset_attitude, 0, sizeof old.man_offset_attitude);
+    old.man_standoff = 0.5;
+    old.man_accel_max = 10.0;
+    rig_follow_t r;
+    rig_follow_run(&f, "config/scenario/paper.ini", &old, 2e-4, 0.05 * DEG, 11, &r);
+    printf("controller_test rig_ident old manoeuvre: faults %d, first at %.3f s: %s (q5_min %.1f deg)\n", r.faults,
+           r.t_fault, r.first, r.q5_min_deg);
+    ck_assert_int_gt(r.faults, 0);
 }
 END_TEST
 
@@ -1112,6 +1317,7 @@ int main(void)
     tcase_add_test(core, every_shipped_scenario_passes_the_check);
     tcase_add_test(core, old_placement_and_far_target_are_refused);
     tcase_add_test(core, identification_manoeuvre_is_checked);
+    tcase_add_test(core, manoeuvre_stays_within_the_rig);
     tcase_add_test(core, source_never_names_truth_or_rig_channels);
     suite_add_tcase(s, core);
     TCase *proc = tcase_create("process");
