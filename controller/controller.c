@@ -234,7 +234,8 @@ static void man_pose_at(const ctl_config_t *c, double t, hil_xform_t *T_GD)
     }
     double phi[3], p[3];
     for (int i = 0; i < 3; i++) {
-        phi[i] = w * (c->man_offset_attitude[i] + c->man_amp_attitude[i] * sin(2.0 * M_PI * t / c->man_period_attitude[i]));
+        double wave = c->man_amp_attitude[i] * sin(2.0 * M_PI * t / c->man_period_attitude[i]);
+        phi[i] = w * (c->man_offset_attitude[i] + wave);
         p[i] = w * c->man_amp_position[i] * sin(2.0 * M_PI * t / c->man_period_position[i]);
     }
     /* the standoff pose turned about G's origin: the camera, behind E on
