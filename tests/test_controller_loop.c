@@ -30,8 +30,8 @@
 
 #define RUN_S 70.0
 #define IDENT_AFTER_S 60.0 /* s after the identification manoeuvre: the approach (about 25 s) and tracking */
-#define IDENT_SIGMA_M0_KG 10.0 /* kg: measured 6.4 on seed 3 (120 s; 3 seeds in docs) (docs/CONTROLLER.md) */
-#define IDENT_SIGMA_B0_M 0.004 /* m: measured 2.2-3.2 mm */
+#define IDENT_SIGMA_M0_KG 10.0 /* kg: measured 5.6-5.9 on seeds 3, 13, 23 (docs/CONTROLLER.md) */
+#define IDENT_SIGMA_B0_M 0.004 /* m: measured 1.5-2.4 mm */
 
 typedef struct loop {
     double run_s; /* s, simulated */
@@ -364,7 +364,7 @@ START_TEST(other_scenarios)
 }
 END_TEST
 
-/* The identification manoeuvre (config/controller_ident.ini): 90 s of
+/* The identification manoeuvre (config/controller_ident.ini): 120 s of
  * large slow swings of the end-effector about a standoff pose with the
  * camera on the bundle, then the approach. Capture as on the default run;
  * the estimate in use is consistent with its sigma, its sigma is within
