@@ -62,8 +62,13 @@ START_TEST(test_config_default)
     load_default(&cfg);
     ck_assert_double_eq_tol(cfg.servo.cycle, 0.004, 1e-12);
     ck_assert_int_eq(cfg.mode, RIG_MODE_HOLD);
-    /* the tool points along -x_E = +z_F; G's x axis along +z_F of B */
-    ck_assert_double_le(hil_v3_norm(hil_v3_sub(hil_m3_col(cfg.T_FE.R, 0), hil_v3(0, 0, -1))), 1e-12);
+    /* placement (docs/RIG.md, "Placement"): the tool's axis -x_E is bent
+     * 18 deg off z_F about y_F, its tip 0.35 m out along it; G's x axis
+     * along +z_F of B */
+    hil_vec3_t tool = hil_v3_scale(hil_m3_col(cfg.T_FE.R, 0), -1.0);
+    ck_assert_double_eq_tol(acos(tool.z), 18.0 * M_PI / 180.0, 1e-9);
+    ck_assert_double_eq_tol(tool.y, 0.0, 1e-12);
+    ck_assert_double_le(hil_v3_norm(hil_v3_sub(cfg.T_FE.p, hil_v3_scale(tool, 0.35))), 1e-9);
     ck_assert_double_le(hil_v3_norm(hil_v3_sub(hil_m3_col(cfg.T_FG.R, 0), hil_v3(0, 0, 1))), 1e-12);
 }
 END_TEST
@@ -104,10 +109,10 @@ START_TEST(test_config_errors)
     struct {
         const char *file, *from, *to, *expect;
     } cases[] = {
-        {"config/rig/rig.ini", "q_FE = 0.70710678118654752; 0; 0.70710678118654752; 0", "q_FE = 1; 0; 1; 0",
+        {"config/rig/rig.ini", "q_FE = 0.809016994375; 0; 0.587785252292; 0", "q_FE = 1; 0; 1; 0",
          "[tool_a] q_FE: expected a unit quaternion"},
         {"config/rig/rig.ini", "p_FG = 0; 0; 0.30", "p_FG = 0; 0; 3.5", "[mockup_b] p_FG: expected a mounting"},
-        {"config/rig/rig.ini", "p_LG0 = 1.6; 0; 1.1", "p_LG0 = 1.6; 0; 4.1", "[tool_a] p_FE: expected a mounting"},
+        {"config/rig/rig.ini", "p_LG0 = 1.65; 0; 1.18", "p_LG0 = 1.65; 0; 4.18", "[tool_a] p_FE: expected a mounting"},
         {"config/rig/rig.ini", "mode = hold", "mode = hover", "[scene] mode: expected hold or follow"},
         {"config/rig/rig.ini", "delay = 0.012", "delay = 0.013", "[servo] delay: expected a whole number"},
         {"config/rig/rig.ini", "box_max = 4.0; 1.6; 2.4", "box_max = 4.0; -1.7; 2.4", "[supervisor] box_max"},
