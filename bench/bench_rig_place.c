@@ -43,6 +43,7 @@ typedef struct cand {
     double score;
     place_eval_t env, extra;
     double q_cap[RIG_NJ], qB[RIG_NJ];
+    double start_q5;
 } cand_t;
 
 static hil_mat3_t rot_y(double t)
@@ -247,6 +248,16 @@ int main(void)
                 rej[2] += k->extra.box_out > 0, rej[3] += k->extra.clear_out > 0;
                 continue;
             }
+            /* the starts alone: |q5| there sets how much the wrist amplifies
+             * the first command steps (BENCH_PLACE_START_Q5 deg, default 0) */
+            place_eval_t st;
+            place_eval_init(&cfg, &st);
+            eval_extra(&cfg, &st, extra, NSCN);
+            double sq = getenv("BENCH_PLACE_START_Q5") ? atof(getenv("BENCH_PLACE_START_Q5")) : 0.0;
+            if (st.q5_min < sq * DEG) {
+                rej[4]++;
+                continue;
+            }
             place_eval_env(&cfg, &env, N, 1, &k->env);
             eval_extra(&cfg, &k->env, extra, NSCN);
             k->score = score_of(&k->env, &k->extra);
@@ -260,6 +271,11 @@ int main(void)
                 rej[4]++;
                 continue;
             }
+            k->start_q5 = st.q5_min;
+            if (getenv("BENCH_PLACE_SCORE_STARTS")) /* the starts' |q5|, the envelope only as a constraint */
+                k->score = k->env.q5_min >= 5 * DEG && k->env.limit_min >= 5 * DEG ? st.q5_min : -1.0;
+            if (k->score < 0)
+                continue;
             k->gamma = pg, k->beta = pb, k->psi = pp, k->alpha = pa, k->X = px, k->Z = pz, k->DB = pd, k->branch = b;
             memcpy(k->q_cap, sol[b], sizeof sol[b]);
             memcpy(k->qB, qB, sizeof qB);
@@ -271,10 +287,10 @@ int main(void)
     for (size_t k = 0; k < nc && (int)k < TOP; k++) {
         cand_t *p = &c[k];
         printf("bench_rig_place top %zu score %.1f deg gamma %.1f beta %.1f psi %.1f alpha %.1f X %.3f Z %.3f DB %.3f | env q5 "
-               "%.1f lim %.1f (j%d) sig %.3f | man q5 %.1f lim %.1f (j%d) unr %d flip %d box %d | B q5 %.1f lim %.1f | q_cap %.2f %.2f "
+               "%.1f lim %.1f (j%d) sig %.3f starts q5 %.1f | man q5 %.1f lim %.1f (j%d) unr %d flip %d box %d | B q5 %.1f lim %.1f | q_cap %.2f %.2f "
                "%.2f %.2f %.2f %.2f\n",
                k, p->score / DEG, p->gamma, p->beta, p->psi, p->alpha, p->X, p->Z, p->DB, p->env.q5_min / DEG,
-               p->env.limit_min / DEG, p->env.limit_joint + 1, p->env.sigma_min, p->extra.q5_min / DEG,
+               p->env.limit_min / DEG, p->env.limit_joint + 1, p->env.sigma_min, p->start_q5 / DEG, p->extra.q5_min / DEG,
                p->extra.limit_min / DEG, p->extra.limit_joint + 1, p->extra.unreachable, p->extra.flipped, p->extra.box_out, p->env.B_q5 / DEG, p->env.B_limit / DEG,
                p->q_cap[0], p->q_cap[1], p->q_cap[2], p->q_cap[3], p->q_cap[4], p->q_cap[5]);
     }

@@ -202,3 +202,20 @@ static inline void place_eval_env(const rig_config_t *cfg, const place_env_t *e,
     for (int k = 0; k < n; k++)
         place_eval_pose(cfg, ev, place_env_draw(e), NULL);
 }
+
+/* The placement before the shipped one (config/rig/rig.ini until
+ * 2026-12): G 1.6 m in front of A at 1.1 m height facing it (x_G = -x_L),
+ * robot B 2.9 m from A facing it, the tool straight out of A's flange, both
+ * homes 0; 0.3; 1.3; 0; 0; 0. Its wrist is near q5 = 0 in the capture
+ * geometry (docs/RIG.md, "Placement"). */
+static inline void place_previous(rig_config_t *cfg)
+{
+    const double home[RIG_NJ] = {0, 0.3, 1.3, 0, 0, 0};
+    for (int r = 0; r < 2; r++)
+        memcpy(cfg->home[r], home, sizeof home);
+    cfg->T_Lb[0] = hil_xform_identity();
+    cfg->T_Lb[1] = hil_xform(hil_quat_to_mat3(hil_quat(0, 0, 0, 1)), hil_v3(2.9, 0, 0));
+    cfg->T_FE = hil_xform(hil_quat_to_mat3(hil_quat_normalize(hil_quat(1, 0, 1, 0))), hil_v3(0, 0, 0.35));
+    cfg->T_FG = hil_xform(hil_quat_to_mat3(hil_quat_normalize(hil_quat(1, 0, -1, 0))), hil_v3(0, 0, 0.30));
+    cfg->T_LG0 = hil_xform(hil_quat_to_mat3(hil_quat(0, 0, 0, 1)), hil_v3(1.6, 0, 1.1));
+}

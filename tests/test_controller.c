@@ -15,6 +15,7 @@
  * And the process: hil-controller counts bad input by reason, keeps
  * running, holds the joints and aborts after the configured time; it never
  * subscribes to truth or rig channels; config errors are one line. */
+#include "tests/rig_place.h"
 #include "tests/testproc.h"
 #include "tests/testrand.h"
 
@@ -796,6 +797,7 @@ typedef struct rig_follow {
     double t_captured;    /* s */
     double acc_use[RIG_NJ];  /* robot A: peak joint acceleration of the actual joints / qdd_max */
     double limit_min_deg; /* robot A: smallest distance of a joint to its limit */
+    int limit_joint;      /* which (1-6) */
     double q5_min_deg;    /* robot A: smallest |q5| while tracking (the wrist singularity is q5 = 0) */
     double step_max;      /* rad/s: largest change of a commanded joint rate from one cycle to the next, manoeuvre */
 } rig_follow_t;
@@ -808,7 +810,7 @@ typedef struct rig_follow {
  * sigma_p, sigma_rad of uniform noise per axis (seeded). The rig's own
  * acceleration check sees what the robots would be asked to do. */
 static void rig_follow_run(const fixture_t *f, const char *scenario, const ctl_config_t *c, double sigma_p,
-                           double sigma_rad, uint64_t seed, rig_follow_t *res)
+                           double sigma_rad, uint64_t seed, int previous_placement, rig_follow_t *res)
 {
     GError *err = NULL;
     memset(res, 0, sizeof *res);
@@ -829,6 +831,8 @@ static void rig_follow_run(const fixture_t *f, const char *scenario, const ctl_c
     hil_config_destroy(h);
     rig_config_t rc;
     ck_assert_msg(rig_config_load(rp, kp, fp, sp, &rc, &err) == 0, "%s", err ? err->message : "?");
+    if (previous_placement)
+        place_previous(&rc); /* tests/rig_place.h */
     rig_t *rig = rig_create(&rc);
     ck_assert_ptr_nonnull(rig);
     hil_robot_t tru = f->robot;
@@ -912,7 +916,10 @@ static void rig_follow_run(const fixture_t *f, const char *scenario, const ctl_c
     const rig_margins_t *m = rig_margins(rig);
     for (int j = 0; j < RIG_NJ; j++) {
         res->acc_use[j] = m->acc_peak[0][j] / rc.robot[0].qdd_max[j];
-        res->limit_min_deg = fmin(res->limit_min_deg, m->joint_min[0][j] / DEG);
+        if (m->joint_min[0][j] / DEG < res->limit_min_deg) {
+            res->limit_min_deg = m->joint_min[0][j] / DEG;
+            res->limit_joint = j + 1;
+        }
     }
     ctl_destroy(ctl);
     rig_destroy(rig);
@@ -939,7 +946,8 @@ static void load_ident(const fixture_t *f, ctl_config_t *ci)
  * level (docs/CAMERA.md: <= 0.3 mm, 0.1 deg within 0.5 m; 0.2 mm and 0.05
  * deg here), is followed by the rig without a supervisor fault, with room
  * to spare; the manoeuvre before it (symmetric 0.9 rad tilts, no step
- * bound) is stopped by the supervisor, so the check can fail. */
+ * bound) is stopped by the supervisor on the previous rig placement, so the
+ * check can fail. */
 START_TEST(manoeuvre_stays_within_the_rig)
 {
     static const char *const scn[] = {"config/scenario/paper.ini", "config/scenario/offnominal.ini",
@@ -950,11 +958,11 @@ START_TEST(manoeuvre_stays_within_the_rig)
         ctl_config_t ci;
         load_ident(&f, &ci);
         rig_follow_t r;
-        rig_follow_run(&f, scn[k], &ci, 2e-4, 0.05 * DEG, 11 + k, &r);
+        rig_follow_run(&f, scn[k], &ci, 2e-4, 0.05 * DEG, 11 + k, 0, &r);
         printf("controller_test rig_ident %s faults %d captured %.2f s accel_use %.2f %.2f %.2f %.2f %.2f %.2f "
-               "limit_min %.1f deg q5_min %.1f deg step_max %.5f rad/s\n",
+               "limit_min %.1f deg (joint %d) q5_min %.1f deg step_max %.5f rad/s\n",
                scn[k], r.faults, r.t_captured, r.acc_use[0], r.acc_use[1], r.acc_use[2], r.acc_use[3], r.acc_use[4],
-               r.acc_use[5], r.limit_min_deg, r.q5_min_deg, r.step_max);
+               r.acc_use[5], r.limit_min_deg, r.limit_joint, r.q5_min_deg, r.step_max);
         ck_assert_msg(r.faults == 0, "%s: the rig stops the manoeuvre at %.3f s: %s", scn[k], r.t_fault, r.first);
         ck_assert_int_eq(r.captured, 1);
         for (int j = 0; j < RIG_NJ; j++)
@@ -974,11 +982,18 @@ START_TEST(manoeuvre_stays_within_the_rig)
     memset(old.man_offset_attitude, 0, sizeof old.man_offset_attitude);
     old.man_standoff = 0.5;
     old.man_accel_max = 10.0;
+    /* on the previous rig placement (tests/rig_place.h: robot A's wrist near
+     * q5 = 0) the supervisor stops it; the shipped placement takes it */
     rig_follow_t r;
-    rig_follow_run(&f, "config/scenario/paper.ini", &old, 2e-4, 0.05 * DEG, 11, &r);
-    printf("controller_test rig_ident old manoeuvre: faults %d, first at %.3f s: %s (q5_min %.1f deg)\n", r.faults,
-           r.t_fault, r.first, r.q5_min_deg);
+    rig_follow_run(&f, "config/scenario/paper.ini", &old, 2e-4, 0.05 * DEG, 11, 1, &r);
+    printf("controller_test rig_ident old manoeuvre, previous placement: faults %d, first at %.3f s: %s (q5_min %.1f "
+           "deg)\n",
+           r.faults, r.t_fault, r.first, r.q5_min_deg);
     ck_assert_int_gt(r.faults, 0);
+    rig_follow_run(&f, "config/scenario/paper.ini", &old, 2e-4, 0.05 * DEG, 11, 0, &r);
+    printf("controller_test rig_ident old manoeuvre, shipped placement: faults %d%s%s (q5_min %.1f deg, limit_min "
+           "%.1f deg, joint %d)\n",
+           r.faults, r.faults ? ": " : "", r.first, r.q5_min_deg, r.limit_min_deg, r.limit_joint);
 }
 END_TEST
 

@@ -151,14 +151,7 @@ START_TEST(previous_placement_fails)
 {
     rig_config_t cfg;
     load_shipped(&cfg);
-    const double home[RIG_NJ] = {0, 0.3, 1.3, 0, 0, 0};
-    for (int r = 0; r < 2; r++)
-        memcpy(cfg.home[r], home, sizeof home);
-    cfg.T_Lb[0] = hil_xform_identity();
-    cfg.T_Lb[1] = hil_xform(hil_quat_to_mat3(hil_quat(0, 0, 0, 1)), hil_v3(2.9, 0, 0));
-    cfg.T_FE = hil_xform(hil_quat_to_mat3(hil_quat_normalize(hil_quat(1, 0, 1, 0))), hil_v3(0, 0, 0.35));
-    cfg.T_FG = hil_xform(hil_quat_to_mat3(hil_quat_normalize(hil_quat(1, 0, -1, 0))), hil_v3(0, 0, 0.30));
-    cfg.T_LG0 = hil_xform(hil_quat_to_mat3(hil_quat(0, 0, 0, 1)), hil_v3(1.6, 0, 1.1));
+    place_previous(&cfg);
     place_eval_t e;
     place_eval_env(&cfg, &PLACE_ENV, 1000, 1, &e);
     print_eval("previous placement", &e);

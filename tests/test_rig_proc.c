@@ -42,7 +42,7 @@ static void file_args(char out[4][600], const char *rig_ini)
 START_TEST(test_bad_config_and_cli)
 {
     char *dir = tp_dir_new("hil-test-rig");
-    char *ini = copy_with(dir, "config/rig/rig.ini", "q_FE = 0.70710678118654752; 0; 0.70710678118654752; 0",
+    char *ini = copy_with(dir, "config/rig/rig.ini", "q_FE = 0.809016994375; 0; 0.587785252292; 0",
                           "q_FE = 0.7; 0; 0.7; 0");
     char fa[4][600];
     file_args(fa, ini);
