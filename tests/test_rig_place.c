@@ -20,12 +20,11 @@
 /* asserted margins (the shipped placement measures more: docs/RIG.md):
  * over the envelope, at the scenarios' start and capture poses, along the
  * manoeuvre; robot B (it stands still in hold mode) at its hold pose */
-#define Q5_MARGIN (6.0 * DEG)
-#define LIMIT_MARGIN (7.0 * DEG)
-#define START_Q5_MARGIN (18.0 * DEG)
+#define Q5_MARGIN (12.0 * DEG)
+#define LIMIT_MARGIN (10.0 * DEG)
+#define START_Q5_MARGIN (28.0 * DEG)
 #define START_LIMIT_MARGIN (20.0 * DEG)
 #define MAN_Q5_MARGIN (20.0 * DEG)
-#define MAN_LIMIT_MARGIN (10.0 * DEG)
 #define SIGMA_MIN 0.02
 #define B_MARGIN (15.0 * DEG)
 
@@ -128,8 +127,13 @@ START_TEST(scenarios_and_manoeuvre_are_inside)
         g_free(rel);
         g_free(sp);
     }
-    /* the manoeuvre: its tilts (up to 0.9 rad about each axis, 87 deg in
-     * all) go far beyond the envelope; the rig takes them */
+    /* the manoeuvre's desired poses D(t): its tilts (up to 0.9 rad about
+     * each axis, 87 deg in all) go far beyond the envelope, and a few of the
+     * extreme ones are beyond robot A's limits; under the controller's rate
+     * scaling E stays behind D there, and the closed loop on the rig is
+     * checked by tests/test_controller.c manoeuvre_stays_within_the_rig.
+     * Here: most of D(t) within reach, the wrist never near q5 = 0 where it
+     * is. */
     enum { NMAN = 481 };
     static hil_xform_t D[NMAN];
     char *cp = path_of("config/controller_ident.ini");
@@ -138,7 +142,9 @@ START_TEST(scenarios_and_manoeuvre_are_inside)
     place_eval_init(&cfg, &e);
     for (int k = 0; k < NMAN; k++)
         place_eval_pose(&cfg, &e, D[k], NULL);
-    assert_eval("manoeuvre D(t)", &e, MAN_Q5_MARGIN, MAN_LIMIT_MARGIN);
+    print_eval("manoeuvre D(t)", &e);
+    ck_assert_int_le(e.unreachable, NMAN / 10);
+    ck_assert_double_ge(e.q5_min, MAN_Q5_MARGIN);
     g_free(cp);
     g_free(rp);
 }
