@@ -3,24 +3,31 @@
  * envelope of tests/rig_place.h (seeded draws), the shipped scenarios'
  * start poses and the identification manoeuvre's D(t):
  *
+ *   gamma  azimuth of x_G from the direction to A, deg;
  *   beta   elevation of the approach axis x_G above the horizontal (the tool
- *          then points down at G by beta), -15..30 deg;
- *   gamma  azimuth of x_G from the direction to A, -30..30 deg;
- *   psi    roll of G about x_G, 0/90/180/270 deg;
+ *          then points down at G by beta), deg;
+ *   psi    roll of G about x_G, deg;
  *   alpha  bend of the tool on A's flange (the tool's axis alpha off z_F,
- *          about y_F; the tip 0.35 m out along it), -60..60 deg;
- *   X, Z   G's distance from A's base axis (1.4..1.8) and its height (0.9..1.3), m;
- *   DB     robot B's base DB m behind G (facing A), m;
+ *          about y_F; the tip 0.35 m out along it), deg;
+ *   X, Z   G's distance from A's base axis and its height, m;
+ *   DB     robot B's base DB m behind G horizontally, facing G, m;
  *   and robot A's IK branch at the capture pose (any within the limits).
+ * A grid (see main) and BENCH_PLACE_RANDOM seeded draws (wide ranges; with
+ * BENCH_PLACE_LOCAL near the previous placement, BENCH_PLACE_REFINE around
+ * gamma 10..35, psi -35..0, alpha -25..0 deg), or one placement
+ * BENCH_PLACE_FIXED=gamma,beta,psi,alpha,X,Z,DB (prints its numbers).
  *
- * Score: the smallest of robot A's |q5| and joint-limit margin over all
- * poses, for placements where every pose is reachable on the capture
- * branch without crossing q5 = 0, inside the cell and clear, and robot B
- * holds G with |q5| and its joint margins >= 15 deg (it stands still in
- * hold mode), and along the manoeuvre |q5| >= 15 deg and the joints 8 deg
- * from their limits. Prints the shipped
- * placement's numbers, the best BENCH_PLACE_TOP (10) and the best one's
- * rig.ini values. BENCH_PLACE_N sets the draws per placement (300). */
+ * Feasible: every pose reachable on the capture branch without crossing
+ * q5 = 0, inside the cell and clear; robot B holds G with |q5| and its
+ * joint margins >= 15 deg (it stands still in hold mode); along D(t) |q5|
+ * and the joint margins >= BENCH_PLACE_MAN_Q5, _MAN_LIM deg (12, 8; not
+ * checked with BENCH_PLACE_NOMAN); at the starts |q5| >= BENCH_PLACE_START_Q5
+ * (0). Score: the smallest of robot A's |q5| and joint-limit margin over
+ * the envelope and the starts (BENCH_PLACE_SCORE_STARTS: the starts' |q5|).
+ * The envelope: BENCH_PLACE_D_MAX, _ATT_DEG, _LAT_PER_M override
+ * tests/rig_place.h's. Prints the shipped placement's numbers, the best
+ * BENCH_PLACE_TOP (10) and the best one's rig.ini values. BENCH_PLACE_N
+ * sets the draws per placement (300). Run from the repository root. */
 #include <glib.h>
 #include <math.h>
 #include <stdio.h>
@@ -89,7 +96,8 @@ static int ok(const place_eval_t *e)
 
 static double score_of(const place_eval_t *env, const place_eval_t *man)
 {
-    if (!ok(env) || (!getenv("BENCH_PLACE_NOMAN") && !ok(man)) || !env->B_ok || env->B_q5 < 15 * DEG || env->B_limit < 15 * DEG)
+    if (!ok(env) || (!getenv("BENCH_PLACE_NOMAN") && !ok(man)) || !env->B_ok || env->B_q5 < 15 * DEG ||
+        env->B_limit < 15 * DEG)
         return -1.0;
     /* the manoeuvre's tilts (up to 52 deg about each axis) exceed the envelope */
     /* the manoeuvre (tilts up to 52 deg about each axis, beyond the
@@ -136,7 +144,8 @@ int main(void)
                extra[s].p.y, extra[s].p.z, hil_v3_norm(rv) / DEG, rv.x / DEG, rv.y / DEG, rv.z / DEG);
         g_free(p);
     }
-    if (place_manoeuvre_poses("config/robot/table1.ini", "config/controller_ident.ini", NMAN, extra + NSCN, &err) != 0) {
+    if (place_manoeuvre_poses("config/robot/table1.ini", "config/controller_ident.ini", NMAN, extra + NSCN, &err) !=
+        0) {
         fprintf(stderr, "%s\n", err->message);
         return 1;
     }
@@ -283,16 +292,19 @@ int main(void)
         }
     }
     qsort(c, nc, sizeof *c, cmp_cand);
-    printf("bench_rig_place feasible %zu (manoeuvre: unreachable %ld flipped %ld box %ld clearance %ld; envelope or robot B %ld)\n", nc, rej[0], rej[1], rej[2], rej[3], rej[4]);
+    printf("bench_rig_place feasible %zu (manoeuvre: unreachable %ld flipped %ld box %ld clearance %ld; envelope, "
+           "starts or robot B %ld)\n",
+           nc, rej[0], rej[1], rej[2], rej[3], rej[4]);
     for (size_t k = 0; k < nc && (int)k < TOP; k++) {
         cand_t *p = &c[k];
-        printf("bench_rig_place top %zu score %.1f deg gamma %.1f beta %.1f psi %.1f alpha %.1f X %.3f Z %.3f DB %.3f | env q5 "
-               "%.1f lim %.1f (j%d) sig %.3f starts q5 %.1f | man q5 %.1f lim %.1f (j%d) unr %d flip %d box %d | B q5 %.1f lim %.1f | q_cap %.2f %.2f "
-               "%.2f %.2f %.2f %.2f\n",
+        printf("bench_rig_place top %zu score %.1f deg gamma %.1f beta %.1f psi %.1f alpha %.1f X %.3f Z %.3f "
+               "DB %.3f | env q5 %.1f lim %.1f (j%d) sig %.3f starts q5 %.1f | man q5 %.1f lim %.1f (j%d) "
+               "unr %d flip %d box %d | B q5 %.1f lim %.1f | q_cap %.2f %.2f %.2f %.2f %.2f %.2f\n",
                k, p->score / DEG, p->gamma, p->beta, p->psi, p->alpha, p->X, p->Z, p->DB, p->env.q5_min / DEG,
-               p->env.limit_min / DEG, p->env.limit_joint + 1, p->env.sigma_min, p->start_q5 / DEG, p->extra.q5_min / DEG,
-               p->extra.limit_min / DEG, p->extra.limit_joint + 1, p->extra.unreachable, p->extra.flipped, p->extra.box_out, p->env.B_q5 / DEG, p->env.B_limit / DEG,
-               p->q_cap[0], p->q_cap[1], p->q_cap[2], p->q_cap[3], p->q_cap[4], p->q_cap[5]);
+               p->env.limit_min / DEG, p->env.limit_joint + 1, p->env.sigma_min, p->start_q5 / DEG,
+               p->extra.q5_min / DEG, p->extra.limit_min / DEG, p->extra.limit_joint + 1, p->extra.unreachable,
+               p->extra.flipped, p->extra.box_out, p->env.B_q5 / DEG, p->env.B_limit / DEG, p->q_cap[0], p->q_cap[1],
+               p->q_cap[2], p->q_cap[3], p->q_cap[4], p->q_cap[5]);
     }
     if (nc) {
         rig_config_t cfg = base;
@@ -303,7 +315,8 @@ int main(void)
                cfg.T_FE.p.y, cfg.T_FE.p.z, qFE.w, qFE.x, qFE.y, qFE.z);
         printf("bench_rig_place best p_LG0 %.17g; %.17g; %.17g q_LG0 %.17g; %.17g; %.17g; %.17g\n", cfg.T_LG0.p.x,
                cfg.T_LG0.p.y, cfg.T_LG0.p.z, qLG.w, qLG.x, qLG.y, qLG.z);
-        printf("bench_rig_place best home_a %.2f; %.2f; %.2f; %.2f; %.2f; %.2f home_b %.2f; %.2f; %.2f; %.2f; %.2f; %.2f\n",
+        printf("bench_rig_place best home_a %.2f; %.2f; %.2f; %.2f; %.2f; %.2f "
+               "home_b %.2f; %.2f; %.2f; %.2f; %.2f; %.2f\n",
                c[0].q_cap[0], c[0].q_cap[1], c[0].q_cap[2], c[0].q_cap[3], c[0].q_cap[4], c[0].q_cap[5], c[0].qB[0],
                c[0].qB[1], c[0].qB[2], c[0].qB[3], c[0].qB[4], c[0].qB[5]);
         printf("bench_rig_place best B p_Lb %.17g; %.17g; %.17g q_Lb %.17g; %.17g; %.17g; %.17g\n", cfg.T_Lb[1].p.x,
