@@ -107,8 +107,11 @@ done
   echo "![Figure 8 with the manoeuvre](img/results/fig8_estimation_ident.png)"
   echo
   echo "With the full rig and the rendered camera, \`config/sets/capture-ident.ini\` (hil-launch exit $rrc), run"
-  echo "\`$idr\`: the rig's safety supervisor stops the robots during the manoeuvre, the camera then reports"
-  echo "stale input and the controller aborts (the safety chain working; the manoeuvre is not yet rig-aware):"
+  if [ "$rrc" -eq 0 ]; then
+    echo "\`$idr\` (the manoeuvre shaped for the rig, docs/CONTROLLER.md; the rig's placement, docs/RIG.md):"
+  else
+    echo "\`$idr\`: the run did not capture (hil-launch's exit codes: docs/OPERATIONS.md); its summary:"
+  fi
   echo
   echo '```'
   cat "$idr/brief.txt"
