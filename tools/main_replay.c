@@ -253,7 +253,8 @@ int main(int argc, char **argv)
         .summary =
             "Plays the CLOCK ticks of a lockstep LOG (hil-record --clock=lockstep) and its messages on the\n"
             "played channels, in log order, to live participants started with --clock=lockstep (not their\n"
-            "master: hil-replay is), waiting for their acks before each next tick. A participant's work at\n"
+            "master: hil-replay is), waiting before each next tick for the acks of those due at the tick\n"
+            "(the rule hil-clock uses, docs/LOCKSTEP.md) and for what they published. A participant's work at\n"
             "step k depends only on the messages of steps < k, which the log holds after tick k, so it does\n"
             "what it did in the recorded run, at its own pace. --compare checks its outputs bit for bit.\n"
             "A played channel must not be published by a participant, and a participant must get every\n"
