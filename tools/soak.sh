@@ -40,7 +40,7 @@ mkdir -p runs
 run=$(mktemp -d "runs/soak-$(date -u +%Y%m%d-%H%M%S)-XXXX")
 console="$run/soak-console.log"
 echo "soak: $set_file, $soak_s simulated s in lockstep, warm-up $warmup wall s, run directory $run"
-echo "soak: the capture set's log grows by about 0.7 MB per simulated s ($((soak_s * 7 / 10)) MB for this run)"
+echo "soak: the capture set's log grows by about 0.27 MB per simulated s ($((soak_s * 27 / 100)) MB for this run)"
 start=$(date +%s)
 "${pin[@]}" "$bin/hil-launch" "$set_file" --lockstep --duration="$soak_s" --run-dir="$run" --lcm-url="$url" \
   --warmup="$warmup" >"$console" 2>&1 &
