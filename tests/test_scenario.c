@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "common/hil_scenario.h"
+#include "tests/testproc.h"
 #include "tests/testrand.h"
 
 static const char *const kGroups[] = {"truth", "nominal", "initial", "target", "plant"};
@@ -26,23 +27,12 @@ static char *g_dir;
 
 static void setup(void)
 {
-    g_dir = g_dir_make_tmp("hil-test-scenario-XXXXXX", NULL);
-    ck_assert_ptr_nonnull(g_dir);
+    g_dir = tp_dir_new("hil-test-scenario");
 }
 
 static void teardown(void)
 {
-    GDir *d = g_dir_open(g_dir, 0, NULL);
-    const char *f;
-    while (d && (f = g_dir_read_name(d))) {
-        char *p = g_build_filename(g_dir, f, NULL);
-        g_unlink(p);
-        g_free(p);
-    }
-    if (d)
-        g_dir_close(d);
-    g_rmdir(g_dir);
-    g_free(g_dir);
+    tp_dir_remove(g_dir);
 }
 
 static char *write_file(const char *name, const char *text)

@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "common/hil_set.h"
+#include "tests/testproc.h"
 
 static const char *root(void)
 {
@@ -26,23 +27,12 @@ static char *tmpdir;
 
 static void setup(void)
 {
-    tmpdir = g_dir_make_tmp("hil-test-set-XXXXXX", NULL);
-    ck_assert_ptr_nonnull(tmpdir);
+    tmpdir = tp_dir_new("hil-test-set");
 }
 
 static void teardown(void)
 {
-    GDir *d = g_dir_open(tmpdir, 0, NULL);
-    const char *f;
-    while (d && (f = g_dir_read_name(d))) {
-        char *p = g_build_filename(tmpdir, f, NULL);
-        g_unlink(p);
-        g_free(p);
-    }
-    if (d)
-        g_dir_close(d);
-    g_rmdir(tmpdir);
-    g_free(tmpdir);
+    tp_dir_remove(tmpdir);
 }
 
 /* Write text to tmpdir/name; the caller frees the path. */
