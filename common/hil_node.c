@@ -5,6 +5,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <poll.h>
 #include <pthread.h>
 #include <signal.h>
 #include <stdio.h>
@@ -40,12 +41,20 @@ typedef struct hil_sub {
     int have_cand; /* a new sequence (restart?) seen, not yet confirmed */
     int64_t cand_seq;
     int cand_n;
-    lcm_subscription_t *lsub;
+    lcm_subscription_t *lsub[HIL_NODE_LANES]; /* one per lane it listens on */
 } hil_sub_t;
 
 struct hil_node {
     char *name;
-    lcm_t *lcm;
+    lcm_t *lcm; /* lane 0: the URL as given */
+    /* lanes (docs/LOCKSTEP.md, "Lanes"): lane[i] on port + i * stride,
+     * created when first used; recv: receiving set up */
+    int lanes_on;
+    char *lane_host, *lane_opts;
+    int lane_port;
+    lcm_t *lane[HIL_NODE_LANES];
+    int lane_fd[HIL_NODE_LANES]; /* receiving: its notify fd, else -1 */
+    int lane_failed[HIL_NODE_LANES];
     GPtrArray *subs; /* of hil_sub_t *, owned */
     int stop_requested;
     int break_dispatch;
@@ -95,6 +104,7 @@ typedef struct deferred {
     uint32_t size;
     int64_t recv_utime;
     int64_t since_tick; /* the first tick that may allow it (see hil_node_fence_allow()) */
+    int64_t held_mono;  /* when it was held back (monotonic us) */
 } deferred_t;
 
 static void deferred_free(gpointer p)
@@ -115,6 +125,7 @@ typedef struct pubchk {
     char *channel;
     uint64_t ring[PUBCHK_RING];
     unsigned head;
+    int lane;
     lcm_subscription_t *lsub;
     int warned;
 } pubchk_t;
@@ -123,7 +134,7 @@ static void pubchk_free(gpointer p)
 {
     pubchk_t *pc = p;
     if (pc->lsub)
-        lcm_unsubscribe(pc->node->lcm, pc->lsub);
+        lcm_unsubscribe(pc->node->lane[pc->lane], pc->lsub);
     g_free(pc->channel);
     g_free(pc);
 }
@@ -199,10 +210,157 @@ static GQuark hil_node_error_quark(void)
     return g_quark_from_static_string("hil-node-error");
 }
 
+/* ---- lanes (docs/LOCKSTEP.md, "Lanes") ------------------------------------ */
+
+/* A held message is judged to be from outside the set (stale) only after
+ * this much wall time as well, with lanes on (hil_node_fence_allow()). */
+#define HIL_NODE_LANE_STALE_US 2000000
+
+/* The channels that leave lane 0 when lanes are on, and their lanes. A lane
+ * is a UDP port of its own on the URL's multicast group; a socket receives
+ * only its port's packets, so a process wakes only for the lanes it listens
+ * on (LCM drops a packet without handlers in its receive thread, but only
+ * after that thread woke for it). */
+static const struct {
+    const char *channel;
+    int lane;
+} kLaneChannels[] = {
+    {"CLOCK", 1},         {"CLOCK_ACK", 2},   {"PLANT_TRUTH", 3},   {"RIG_STATE", 4},
+    {"ROBOT_A_CMD", 5},   {"ROBOT_A_STATE", 5}, {"ROBOT_B_CMD", 5}, {"ROBOT_B_STATE", 5},
+    {"GYRO", 6},          {"JOINT_STATE", 6}, {"JOINT_TORQUE", 6},
+};
+
+int hil_node_lane_of(const char *channel)
+{
+    for (size_t i = 0; i < G_N_ELEMENTS(kLaneChannels); i++)
+        if (strcmp(kLaneChannels[i].channel, channel) == 0)
+            return kLaneChannels[i].lane;
+    return 0;
+}
+
+int hil_node_lanes_env(void)
+{
+    const char *v = g_getenv("HIL_LCM_LANES");
+    if (!v || !*v || strcmp(v, "0") == 0 || strcmp(v, "off") == 0)
+        return 0;
+    if (strcmp(v, "1") == 0 || strcmp(v, "on") == 0)
+        return 1;
+    return -1;
+}
+
+static int lane_of(const hil_node_t *node, const char *channel)
+{
+    return node->lanes_on ? hil_node_lane_of(channel) : 0;
+}
+
+/* Lanes of url (udpm only: other providers, e.g. memq, keep one lane). */
+static int lanes_parse(hil_node_t *node, const char *url, GError **err)
+{
+    static const char prefix[] = "udpm://";
+    if (!url || !*url)
+        url = "udpm://239.255.76.67:7667"; /* LCM's default */
+    if (!g_str_has_prefix(url, prefix))
+        return 0;
+    const char *hp = url + strlen(prefix);
+    const char *q = strchr(hp, '?');
+    char *host = q ? g_strndup(hp, (gsize)(q - hp)) : g_strdup(hp);
+    char *colon = strrchr(host, ':');
+    long port = 7667; /* LCM's default port */
+    if (colon) {
+        char *end = NULL;
+        errno = 0;
+        port = strtol(colon + 1, &end, 10);
+        if (errno || end == colon + 1 || *end || port < 1)
+            port = -1;
+        *colon = '\0';
+    }
+    long top = port + (long)(HIL_NODE_LANES - 1) * HIL_NODE_LANE_STRIDE;
+    if (port < 1 || top > 65535) {
+        g_set_error(err, hil_node_error_quark(), 2,
+                    "HIL_LCM_LANES=on: the lanes of %s need ports %ld..%ld (port + lane * %d), within 1..65535",
+                    url, port, top, HIL_NODE_LANE_STRIDE);
+        g_free(host);
+        return -1;
+    }
+    node->lanes_on = 1;
+    node->lane_host = host;
+    node->lane_opts = g_strdup(q ? q : "");
+    node->lane_port = (int)port;
+    return 0;
+}
+
+char *hil_node_lane_url(const hil_node_t *node, int lane)
+{
+    if (!node->lanes_on || lane < 0 || lane >= HIL_NODE_LANES)
+        return NULL;
+    return g_strdup_printf("udpm://%s:%d%s", node->lane_host, node->lane_port + lane * HIL_NODE_LANE_STRIDE,
+                           node->lane_opts);
+}
+
+/* Lane i's LCM, created when first used; recv: with its receiving set up
+ * (the receive thread, the multicast join). NULL on failure (said once). */
+static lcm_t *lane_get(hil_node_t *node, int i, int recv)
+{
+    if (!node->lane[i] && !node->lane_failed[i]) {
+        char *url = hil_node_lane_url(node, i);
+        sigset_t old;
+        block_stop_signals(&old);
+        node->lane[i] = lcm_create(url);
+        restore_signals(&old);
+        if (!node->lane[i]) {
+            node->lane_failed[i] = 1;
+            fprintf(stderr, "%s: cannot create LCM on %s (lane %d)\n", node->name, url, i);
+        }
+        g_free(url);
+    }
+    if (!node->lane[i])
+        return NULL;
+    if (recv && node->lane_fd[i] < 0 && !node->lane_failed[i]) {
+        sigset_t old;
+        block_stop_signals(&old);
+        int fd = lcm_get_fileno(node->lane[i]);
+        restore_signals(&old);
+        if (fd < 0) {
+            node->lane_failed[i] = 1;
+            char *url = hil_node_lane_url(node, i);
+            fprintf(stderr, "%s: cannot receive on %s (lane %d; multicast self test failed?)\n", node->name, url, i);
+            g_free(url);
+        }
+        node->lane_fd[i] = fd;
+    }
+    return recv && node->lane_fd[i] < 0 ? NULL : node->lane[i];
+}
+
+int hil_node_fds(const hil_node_t *node, int *fds, int max)
+{
+    int n = 0;
+    for (int i = 0; i < HIL_NODE_LANES; i++)
+        if (node->lane_fd[i] >= 0) {
+            if (n < max)
+                fds[n] = node->lane_fd[i];
+            n++;
+        }
+    return n;
+}
+
+int hil_node_lanes_on(const hil_node_t *node)
+{
+    return node->lanes_on;
+}
+
 hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
 {
     if (!url || !*url)
         url = g_getenv("LCM_DEFAULT_URL");
+    int lanes = hil_node_lanes_env();
+    if (lanes < 0) {
+        g_set_error(err, hil_node_error_quark(), 2, "HIL_LCM_LANES: expected on or off (1 or 0), got '%s'",
+                    g_getenv("HIL_LCM_LANES"));
+        return NULL;
+    }
+    hil_node_t probe = {0};
+    if (lanes && lanes_parse(&probe, url, err) != 0)
+        return NULL;
     sigset_t old;
     block_stop_signals(&old);
     lcm_t *lcm = lcm_create(url);
@@ -217,6 +375,8 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
                     lcm ? " (multicast self test failed? ip route add 224.0.0.0/4 dev lo)" : "");
         if (lcm)
             lcm_destroy(lcm);
+        g_free(probe.lane_host);
+        g_free(probe.lane_opts);
         return NULL;
     }
 
@@ -231,6 +391,14 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
     hil_node_t *node = g_new0(hil_node_t, 1);
     node->name = g_strdup(name);
     node->lcm = lcm;
+    node->lanes_on = probe.lanes_on;
+    node->lane_host = probe.lane_host;
+    node->lane_opts = probe.lane_opts;
+    node->lane_port = probe.lane_port;
+    for (int i = 0; i < HIL_NODE_LANES; i++)
+        node->lane_fd[i] = -1;
+    node->lane[0] = lcm;
+    node->lane_fd[0] = fd;
     node->subs = g_ptr_array_new();
     node->state = HIL_HEARTBEAT_T_STATE_STARTING;
     node->detail = g_strdup("");
@@ -268,7 +436,12 @@ void hil_node_destroy(hil_node_t *node)
     g_hash_table_destroy(node->published);
     g_ptr_array_free(node->take_names, TRUE);
     g_array_free(node->take_seqs, TRUE);
+    for (int i = 1; i < HIL_NODE_LANES; i++)
+        if (node->lane[i])
+            lcm_destroy(node->lane[i]);
     lcm_destroy(node->lcm);
+    g_free(node->lane_host);
+    g_free(node->lane_opts);
     g_free(node->detail);
     g_free(node->hb_detail);
     g_free(node->name);
@@ -401,6 +574,7 @@ static void on_raw(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
              * producer waited for), so tick j+1 <= heard + 2 allows it.
              * Without a heard tick: the next hil_node_fence_allow(). */
             d->since_tick = node->heard_tick >= 0 ? node->heard_tick + 1 : -1;
+            d->held_mono = hil_mono_us();
             g_queue_push_tail(node->deferred, d);
             return;
         }
@@ -473,11 +647,13 @@ int hil_node_subscribe_flags(hil_node_t *node, const char *channel, const hil_ms
     s->handler = handler;
     s->user = user;
     s->msg = g_malloc0(type->size);
+    int lane = lane_of(node, channel);
+    lcm_t *lcm = lane_get(node, lane, 1);
     sigset_t old;
     block_stop_signals(&old);
-    s->lsub = lcm_subscribe(node->lcm, channel, on_raw, s);
+    s->lsub[lane] = lcm ? lcm_subscribe(lcm, channel, on_raw, s) : NULL;
     restore_signals(&old);
-    if (!s->lsub) {
+    if (!s->lsub[lane]) {
         g_free(s->msg);
         g_free(s->channel);
         g_free(s);
@@ -506,11 +682,25 @@ int hil_node_subscribe_raw(hil_node_t *node, const char *regex, lcm_msg_handler_
     s->raw_handler = handler;
     s->user = user;
     s->regex = re;
-    sigset_t old;
-    block_stop_signals(&old);
-    s->lsub = lcm_subscribe(node->lcm, regex, on_raw, s);
-    restore_signals(&old);
-    if (!s->lsub) {
+    /* lane 0, and every lane with a channel the pattern matches */
+    int ok = 1;
+    for (int i = 0; ok && i < HIL_NODE_LANES; i++) {
+        int wanted = i == 0;
+        for (size_t k = 0; !wanted && node->lanes_on && k < G_N_ELEMENTS(kLaneChannels); k++)
+            wanted = kLaneChannels[k].lane == i && g_regex_match(re, kLaneChannels[k].channel, 0, NULL);
+        if (!wanted)
+            continue;
+        lcm_t *lcm = lane_get(node, i, 1);
+        sigset_t old;
+        block_stop_signals(&old);
+        s->lsub[i] = lcm ? lcm_subscribe(lcm, regex, on_raw, s) : NULL;
+        restore_signals(&old);
+        ok = s->lsub[i] != NULL;
+    }
+    if (!ok) {
+        for (int i = 0; i < HIL_NODE_LANES; i++)
+            if (s->lsub[i])
+                lcm_unsubscribe(node->lane[i], s->lsub[i]);
         g_regex_unref(re);
         g_free(s->channel);
         g_free(s);
@@ -533,7 +723,9 @@ static void sub_free(hil_node_t *node, hil_sub_t *s)
         }
         l = next;
     }
-    lcm_unsubscribe(node->lcm, s->lsub);
+    for (int i = 0; i < HIL_NODE_LANES; i++)
+        if (s->lsub[i])
+            lcm_unsubscribe(node->lane[i], s->lsub[i]);
     if (s->regex)
         g_regex_unref(s->regex);
     g_free(s->msg);
@@ -613,7 +805,9 @@ static void pubchk_subscribe(hil_node_t *node)
     while (g_hash_table_iter_next(&it, &k, &v)) {
         pubchk_t *pc = v;
         if (!pc->lsub) {
-            pc->lsub = lcm_subscribe(node->lcm, pc->channel, on_echo, pc);
+            pc->lane = lane_of(node, pc->channel);
+            lcm_t *lcm = lane_get(node, pc->lane, 1);
+            pc->lsub = lcm ? lcm_subscribe(lcm, pc->channel, on_echo, pc) : NULL;
             /* a few suffice to notice another publisher; more would only
              * hold copies of our own (large) messages */
             if (pc->lsub)
@@ -637,7 +831,8 @@ int hil_node_publish(hil_node_t *node, const char *channel, const hil_msg_type_t
     uint8_t *buf = size <= (int)sizeof stackbuf ? stackbuf : g_malloc((gsize)size);
     int n = type->encode(buf, 0, size, msg);
     int rc = -1;
-    if (n == size && lcm_publish(node->lcm, channel, buf, (unsigned int)n) == 0) {
+    lcm_t *lcm = lane_get(node, lane_of(node, channel), 0);
+    if (n == size && lcm && lcm_publish(lcm, channel, buf, (unsigned int)n) == 0) {
         node->msgs_out++;
         rc = 0;
         pubchk_note(node, channel, buf, n);
@@ -647,6 +842,12 @@ int hil_node_publish(hil_node_t *node, const char *channel, const hil_msg_type_t
     if (buf != stackbuf)
         g_free(buf);
     return rc;
+}
+
+int hil_node_publish_raw(hil_node_t *node, const char *channel, const void *data, unsigned int size)
+{
+    lcm_t *lcm = lane_get(node, lane_of(node, channel), 0);
+    return lcm && lcm_publish(lcm, channel, data, size) == 0 ? 0 : -1;
 }
 
 /* Upper bound on messages dispatched per call, so that a flood on the bus
@@ -663,8 +864,17 @@ int hil_node_handle(hil_node_t *node, int timeout_ms)
     for (;;) {
         int64_t left_us = deadline - hil_mono_us();
         int wait_ms = handled > 0 || left_us <= 0 ? 0 : (int)((left_us + 999) / 1000);
-        errno = 0;
-        int r = lcm_handle_timeout(node->lcm, wait_ms);
+        /* every lane that receives; one message from each ready one per
+         * round, so that a busy lane does not starve the others */
+        struct pollfd pfd[HIL_NODE_LANES];
+        lcm_t *lane[HIL_NODE_LANES];
+        int n = 0;
+        for (int i = 0; i < HIL_NODE_LANES; i++)
+            if (node->lane_fd[i] >= 0) {
+                pfd[n] = (struct pollfd){.fd = node->lane_fd[i], .events = POLLIN};
+                lane[n++] = node->lane[i];
+            }
+        int r = poll(pfd, (nfds_t)n, wait_ms);
         if (r < 0) {
             if (errno == EINTR) {
                 if (hil_node_should_stop(node))
@@ -675,9 +885,19 @@ int hil_node_handle(hil_node_t *node, int timeout_ms)
         }
         if (r == 0) /* nothing within the wait */
             return handled;
-        handled++;
-        if (node->break_dispatch || handled >= HIL_NODE_DRAIN_MAX)
-            return handled;
+        for (int k = 0; k < n; k++) {
+            if (!(pfd[k].revents & POLLIN)) {
+                if (pfd[k].revents & (POLLERR | POLLHUP | POLLNVAL))
+                    return -1;
+                continue;
+            }
+            /* the fd is LCM's notify pipe: readable, so this does not block */
+            if (lcm_handle(lane[k]) != 0)
+                return -1;
+            handled++;
+            if (node->break_dispatch || handled >= HIL_NODE_DRAIN_MAX)
+                return handled;
+        }
     }
 }
 
@@ -836,12 +1056,18 @@ void hil_node_fence_allow(hil_node_t *node, int n, char *const *channels, const 
             map_set_max(node->seen, d->channel, seq);
             deliver(d->sub, &rb, d->channel);
             deferred_free(d);
-        } else if (tick_seq - d->since_tick >= 2) {
+        } else if (tick_seq - d->since_tick >= 2 &&
+                   (!node->lanes_on || hil_mono_us() - d->held_mono >= HIL_NODE_LANE_STALE_US)) {
             /* A participant's output of step k is in the fence of tick k+1;
              * held two ticks past the first that could allow it, it is from
              * outside the lockstep set. since_tick counts from the ticks
              * heard, not applied: a participant that is not due may apply
-             * ticks later than it hears them (docs/LOCKSTEP.md, "Fence"). */
+             * ticks later than it hears them (docs/LOCKSTEP.md, "Fence").
+             * With lanes the ticks come on a socket of their own, and a
+             * process's receive threads may run in any order: an output can
+             * be handled before ticks sent ahead of it, so the tick count
+             * alone proves nothing; held that long in wall time as well, it
+             * is no output of a step the set is at. */
             g_queue_unlink(node->deferred, l);
             g_list_free_1(l);
             node->held_bytes -= d->size;
@@ -900,5 +1126,19 @@ lcm_subscription_t *hil_node_last_lcm_subscription(hil_node_t *node)
     if (node->subs->len == 0)
         return NULL;
     const hil_sub_t *s = g_ptr_array_index(node->subs, node->subs->len - 1);
-    return s->lsub;
+    for (int i = 0; i < HIL_NODE_LANES; i++)
+        if (s->lsub[i])
+            return s->lsub[i];
+    return NULL;
+}
+
+int hil_node_set_queue_capacity(hil_node_t *node, int capacity)
+{
+    if (node->subs->len == 0)
+        return -1;
+    const hil_sub_t *s = g_ptr_array_index(node->subs, node->subs->len - 1);
+    for (int i = 0; i < HIL_NODE_LANES; i++)
+        if (s->lsub[i])
+            lcm_subscription_set_queue_capacity(s->lsub[i], capacity);
+    return 0;
 }

@@ -74,7 +74,32 @@ typedef struct hil_node hil_node_t;
 hil_node_t *hil_node_create(const char *name, const char *url, GError **err);
 void hil_node_destroy(hil_node_t *node);
 
+/* LCM of lane 0 (with lanes off: the only one). */
 lcm_t *hil_node_lcm(hil_node_t *node);
+
+/* Lanes (docs/LOCKSTEP.md, "Lanes"): with HIL_LCM_LANES=on in the
+ * environment at hil_node_create() and a udpm URL, the busiest channels
+ * (hil_node_lane_of()) go on ports of their own, port + lane *
+ * HIL_NODE_LANE_STRIDE on the URL's group, so that a process wakes only for
+ * the packets of the lanes it listens on. Every process of a set must
+ * agree (hil-launch sets it from the set's [set] lanes). Subscriptions,
+ * publications and hil_node_handle() follow the lanes by themselves; a
+ * raw (regex) subscription listens on lane 0 and on every lane with a
+ * channel it matches. Other providers (memq, file) keep one lane. */
+#define HIL_NODE_LANES 7
+#define HIL_NODE_LANE_STRIDE 3216
+/* The lane a channel takes when lanes are on (0: the URL's own port). */
+int hil_node_lane_of(const char *channel);
+/* $HIL_LCM_LANES: 1 (on, 1), 0 (unset, empty, off, 0), -1 (anything else:
+ * hil_node_create() fails naming it). */
+int hil_node_lanes_env(void);
+int hil_node_lanes_on(const hil_node_t *node);
+/* URL of a lane (g_free()), NULL with lanes off. */
+char *hil_node_lane_url(const hil_node_t *node, int lane);
+/* The file descriptors to wait on (one per receiving lane) for an outside
+ * main loop (readable: call hil_node_handle(node, 0)). Writes at most max,
+ * returns how many there are. */
+int hil_node_fds(const hil_node_t *node, int *fds, int max);
 const char *hil_node_name(const hil_node_t *node);
 
 /* Subscribe channel with type; handler gets only messages that pass
@@ -112,6 +137,9 @@ void hil_node_break(hil_node_t *node);
  * compile time that msg points to a T. */
 #define HIL_PUBLISH(node, channel, T, msg) hil_node_publish((node), (channel), HIL_MSG(T), (1 ? (msg) : (const T *)0))
 int hil_node_publish(hil_node_t *node, const char *channel, const hil_msg_type_t *type, const void *msg);
+/* Publish an encoded message as it is, on channel's lane (replaying a log):
+ * no counters, no fence bookkeeping. 0 or -1. */
+int hil_node_publish_raw(hil_node_t *node, const char *channel, const void *data, unsigned int size);
 
 /* Wait up to timeout_ms (0: do not wait) for a message, then dispatch it
  * and whatever else is queued (until a handler calls hil_node_break()).
@@ -150,9 +178,13 @@ void hil_node_heartbeat_idle(hil_node_t *node, int64_t utime, int64_t wall_perio
  * In lockstep its messages pass the fence like any other. 0 or -1. */
 int hil_node_subscribe_raw(hil_node_t *node, const char *regex, lcm_msg_handler_t handler, void *user);
 
-/* LCM's handle of the node's most recent subscription, e.g. for
- * lcm_subscription_set_queue_capacity(); NULL if there is none. */
+/* LCM's handle of the node's most recent subscription (with lanes, of the
+ * first lane it listens on); NULL if there is none. */
 lcm_subscription_t *hil_node_last_lcm_subscription(hil_node_t *node);
+/* LCM's queue capacity (messages received, not yet dispatched, beyond
+ * which LCM drops) of the node's most recent subscription, on every lane it
+ * listens on. 0, or -1 if there is no subscription. */
+int hil_node_set_queue_capacity(hil_node_t *node, int capacity);
 
 /* Sequence tracking of hil_node_subscribe(): a forward gap larger than
  * this is not believed from one message (SEQ_JUMP reject); a new sequence

@@ -388,7 +388,7 @@ static int run_live(run_t *r, const char *url, FILE *sum)
             break;
         }
         /* a replay may come faster than real time: queue rather than drop */
-        lcm_subscription_set_queue_capacity(hil_node_last_lcm_subscription(l.node), 1000000);
+        hil_node_set_queue_capacity(l.node, 1000000);
     }
     hil_node_set_state(l.node, HIL_HEARTBEAT_T_STATE_RUNNING, "estimating live");
     int64_t stop_at = 0;

@@ -463,7 +463,7 @@ static void feed_run(feed_t *f, int port, int per_cycle, long *steps)
     f->valid = g_array_new(FALSE, FALSE, sizeof(int64_t));
     ck_assert_int_eq(hil_node_subscribe_raw(node, "RIG_STATE|RIG_FAULT|ROBOT_._CMD|ROBOT_._STATE", feed_on_raw, f),
                      0);
-    lcm_subscription_set_queue_capacity(hil_node_last_lcm_subscription(node), 100000);
+    hil_node_set_queue_capacity(node, 100000);
     hil_clock_t *clk_p = hil_clock_create(node, HIL_CLOCK_LOCKSTEP, &err);
     ck_assert_ptr_nonnull(clk_p);
     pid_t pr = tp_spawn(dir, "rig", "hil-rig", rig);

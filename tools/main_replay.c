@@ -144,7 +144,7 @@ static int all_in(const replay_t *r, const char **missing)
 
 static int publish(replay_t *r, const char *channel, const void *data, int len)
 {
-    return lcm_publish(hil_node_lcm(r->node), channel, data, (unsigned)len) == 0 ? 0 : -1;
+    return hil_node_publish_raw(r->node, channel, data, (unsigned)len);
 }
 
 /* Wait until every participant has acked the current tick (resent as
@@ -328,7 +328,7 @@ int main(int argc, char **argv)
             goto out;
         }
         /* paced by the acks, but a step may publish many */
-        lcm_subscription_set_queue_capacity(hil_node_last_lcm_subscription(r.node), 1000000);
+        hil_node_set_queue_capacity(r.node, 1000000);
     }
     hil_node_set_state(r.node, HIL_HEARTBEAT_T_STATE_RUNNING, "replay master");
 

@@ -54,7 +54,7 @@ int record_app_connect(hil_proc_t *p, void *app, GError **err)
         return HIL_EXIT_FAILURE;
     }
     /* A step's messages must all fit: LCM drops what overflows a queue. */
-    lcm_subscription_set_queue_capacity(hil_node_last_lcm_subscription(hil_proc_node(p)), 100000);
+    hil_node_set_queue_capacity(hil_proc_node(p), 100000);
     hil_node_set_state(hil_proc_node(p), HIL_HEARTBEAT_T_STATE_RUNNING, NULL);
     return 0;
 }
