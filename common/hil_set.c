@@ -409,7 +409,7 @@ char **hil_set_env(const hil_set_t *set, const hil_set_proc_t *proc, const hil_s
 
 /* ---- loading ------------------------------------------------------------------- */
 
-static const char *const kSetKeys[] = {"description", "mode", "duration", "drain", "safe_first", NULL};
+static const char *const kSetKeys[] = {"description", "mode", "duration", "drain", "safe_first", "lanes", NULL};
 static const char *const kProcKeys[] = {"exec",          "args",     "env",         "after",     "ready",     "ready_delay",
                                         "ready_timeout", "silence",  "restart",     "restart_limit",
                                         "stop_signal",   "stop_grace", "host",      "lockstep",  "role",
@@ -684,6 +684,18 @@ hil_set_t *hil_set_load(const char *path, const char *bin_dir, GError **err)
             if (rc == 0)
                 safe = get_list(&ld, g, "safe_first");
             set->safe_first = safe;
+            if (rc == 0) {
+                char *lanes = get_str(&ld, g, "lanes", "auto");
+                set->lanes = strcmp(lanes, "on") == 0    ? HIL_SET_LANES_ON
+                             : strcmp(lanes, "off") == 0 ? HIL_SET_LANES_OFF
+                             : strcmp(lanes, "auto") == 0 ? HIL_SET_LANES_AUTO
+                                                          : -1;
+                if (set->lanes < 0) {
+                    fail(&ld, g, "lanes", HIL_SET_ERROR_VALUE, err, "expected on, off or auto, got '%s'", lanes);
+                    rc = -1;
+                }
+                g_free(lanes);
+            }
         } else if (g_str_has_prefix(g, PROC_PREFIX)) {
             hil_set_proc_t p = {0};
             rc = read_proc(&ld, g, bin_dir, &p, err);

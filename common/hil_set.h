@@ -86,6 +86,9 @@ typedef struct hil_set_proc {
     int line;       /* of its group header */
 } hil_set_proc_t;
 
+/* [set] lanes (common/hil_node.h, docs/LOCKSTEP.md "Lanes"). */
+enum { HIL_SET_LANES_AUTO = 0, HIL_SET_LANES_ON = 1, HIL_SET_LANES_OFF = 2 };
+
 /* The set. Read-only for callers; owned by the set. */
 typedef struct hil_set {
     char *path;
@@ -95,6 +98,7 @@ typedef struct hil_set {
     double duration_s; /* [set] duration, simulated s (0: until stopped) */
     double drain_s;    /* [set] drain: wall s between the last producer's stop and the recorder's */
     char **safe_first; /* [set] safe_first: stopped first, in this order, when a process fails */
+    int lanes;         /* [set] lanes: HIL_SET_LANES_* (auto: on in lockstep, off in real time) */
     int n;
     hil_set_proc_t *procs; /* in start order: every process after those it names in after,
                               otherwise in file order */

@@ -58,7 +58,7 @@ typedef struct child {
 } child_t;
 
 typedef struct opts {
-    gchar *scenario, *until, *only, *host, *run_dir, *lcm_url, *bin, *mode_arg, *auto_ports;
+    gchar *scenario, *until, *only, *host, *run_dir, *lcm_url, *bin, *mode_arg, *auto_ports, *lanes;
     int auto_lo, auto_hi;
     gboolean lockstep, realtime, dry_run;
     gdouble duration, timeout, probe, warmup;
@@ -74,6 +74,7 @@ typedef struct launcher {
     hil_node_t *node;
     GMainLoop *loop;
     char *url, *run_dir, *participants, *duration_arg;
+    int lanes; /* HIL_LCM_LANES of the set's processes and of the launcher */
     hil_set_vars_t vars;
     int64_t t0_us; /* monotonic start of the run (first spawn) */
     launch_end_t end;
@@ -734,6 +735,7 @@ static void write_manifest(launcher_t *L, const char *end_iso)
     g_key_file_set_string(kf, "run", "duration", L->duration_arg);
     g_key_file_set_string(kf, "run", "until", L->o.until ? L->o.until : "duration");
     g_key_file_set_string(kf, "run", "lcm_url", L->url);
+    g_key_file_set_string(kf, "run", "lanes", L->lanes ? "on" : "off");
     g_key_file_set_string(kf, "run", "host", g_get_host_name());
     g_key_file_set_string(kf, "run", "host_tag", L->o.host ? L->o.host : "(all)");
     g_key_file_set_string(kf, "run", "only", L->o.only ? L->o.only : "(all)");
@@ -825,9 +827,14 @@ static char *pick_url(launcher_t *L, GError **err)
         L->node = node;
         L->probe_msgs = 0;
         hil_node_subscribe_raw(node, ".*", on_raw, L);
-        guint src = g_unix_fd_add(lcm_get_fileno(hil_node_lcm(node)), G_IO_IN, on_lcm, L);
+        int fds[HIL_NODE_LANES];
+        int nfd = hil_node_fds(node, fds, HIL_NODE_LANES);
+        guint src[HIL_NODE_LANES];
+        for (int k = 0; k < nfd; k++)
+            src[k] = g_unix_fd_add(fds[k], G_IO_IN, on_lcm, L);
         probe(L, L->o.probe > 0 ? L->o.probe : 1.0);
-        g_source_remove(src);
+        for (int k = 0; k < nfd; k++)
+            g_source_remove(src[k]);
         hil_node_destroy(node);
         L->node = NULL;
         if (L->probe_msgs == 0)
@@ -866,6 +873,10 @@ int main(int argc, char **argv)
          "LCM URL of the set; 'auto': a free port of its own (default $LCM_DEFAULT_URL, else LCM's)", "URL"},
         {"auto-ports", 0, 0, G_OPTION_ARG_STRING, &o->auto_ports,
          "Port range of --lcm-url auto on 239.255.76.67 (default 7700-7899)", "LO-HI"},
+        {"lanes", 0, 0, G_OPTION_ARG_STRING, &o->lanes,
+         "on: the busiest channels on ports of their own (HIL_LCM_LANES, docs/LOCKSTEP.md); off: one port; "
+         "auto: on in lockstep (default: the set's [set] lanes, else auto)",
+         "on|off|auto"},
         {"seed", 's', 0, G_OPTION_ARG_INT64, &o->seed, "Seed for {seed} and {seed+N} (default 1)", "N"},
         {"bin", 0, 0, G_OPTION_ARG_FILENAME, &o->bin,
          "Where executables named without '/' are found first (default: hil-launch's directory)", "DIR"},
@@ -920,6 +931,19 @@ int main(int argc, char **argv)
         goto out_opts;
     }
     L.mode = o->lockstep ? HIL_SET_LOCKSTEP : o->realtime ? HIL_SET_REALTIME : L.set->mode;
+    int lanes = L.set->lanes;
+    if (o->lanes)
+        lanes = strcmp(o->lanes, "on") == 0    ? HIL_SET_LANES_ON
+                : strcmp(o->lanes, "off") == 0 ? HIL_SET_LANES_OFF
+                : strcmp(o->lanes, "auto") == 0 ? HIL_SET_LANES_AUTO
+                                                : -1;
+    if (lanes < 0) {
+        fprintf(stderr, PROG ": --lanes: expected on, off or auto, got '%s'\n", o->lanes);
+        goto out_set;
+    }
+    L.lanes = lanes == HIL_SET_LANES_ON || (lanes == HIL_SET_LANES_AUTO && L.mode == HIL_SET_LOCKSTEP);
+    /* the launcher's own node and, through the environment, every process */
+    g_setenv("HIL_LCM_LANES", L.lanes ? "on" : "off", TRUE);
     if (hil_set_select(L.set, L.mode, o->only, o->host, &err) < 0) {
         fprintf(stderr, PROG ": %s\n", err->message);
         goto out_set;
@@ -1044,15 +1068,20 @@ int main(int argc, char **argv)
         status = launch_exit_status(LAUNCH_END_FAILURE);
         goto out_node;
     }
-    lcm_subscription_set_queue_capacity(hil_node_last_lcm_subscription(L.node), 1000);
-    guint lcm_src = g_unix_fd_add(lcm_get_fileno(hil_node_lcm(L.node)), G_IO_IN, on_lcm, &L);
+    hil_node_set_queue_capacity(L.node, 1000);
+    int lcm_fds[HIL_NODE_LANES];
+    int n_lcm_fds = hil_node_fds(L.node, lcm_fds, HIL_NODE_LANES);
+    guint lcm_src[HIL_NODE_LANES];
+    for (int k = 0; k < n_lcm_fds; k++)
+        lcm_src[k] = g_unix_fd_add(lcm_fds[k], G_IO_IN, on_lcm, &L);
     if (o->probe > 0 && !(o->lcm_url && strcmp(o->lcm_url, "auto") == 0)) /* auto: probed already */
         probe(&L, o->probe);
     if (L.busy) {
         fprintf(stderr, PROG ": %s is in use by another set: %s; nothing started\n", L.url, L.busy);
         g_rmdir(L.run_dir); /* still empty */
         status = launch_exit_status(LAUNCH_END_BUSY);
-        g_source_remove(lcm_src);
+        for (int k = 0; k < n_lcm_fds; k++)
+            g_source_remove(lcm_src[k]);
         goto out_node;
     }
 
@@ -1097,7 +1126,8 @@ int main(int argc, char **argv)
             }
     if (L.tty)
         fputs("\r\033[K", stdout);
-    g_source_remove(lcm_src);
+    for (int k = 0; k < n_lcm_fds; k++)
+        g_source_remove(lcm_src[k]);
 
     GDateTime *end = g_date_time_new_now_utc();
     char *end_iso = g_date_time_format_iso8601(end);
@@ -1159,5 +1189,6 @@ out_opts:
     g_free(o->bin);
     g_free(o->mode_arg);
     g_free(o->auto_ports);
+    g_free(o->lanes);
     return status;
 }
