@@ -360,7 +360,9 @@ START_TEST(clock_stopped_early_is_not_done)
     char *url = tp_url(13);
     char *u = g_strdup_printf("--lcm-url=%s", url);
     tp_recorder_t ticks;
-    tp_recorder_start(&ticks, url, "CLOCK");
+    char *clock_url = tp_url_lane(13, hil_node_lane_of("CLOCK")); /* lockstep: lanes on */
+    tp_recorder_start(&ticks, clock_url, "CLOCK");
+    g_free(clock_url);
     const char *args[] = {set, rd_arg, u, "--probe=0", NULL};
     pid_t pid = launch("early", args);
     const char *tag = "hil-clock: started (pid ";
@@ -697,11 +699,15 @@ static int plant_side(const char *set_name, int port, const char *duration, int6
         t->log[c] = g_array_new(FALSE, FALSE, sizeof(int64_t));
     }
     char *big = g_strdup_printf("%s&recv_buf_size=8388608", url);
-    lcm_t *lcm = lcm_create(big);
-    ck_assert_ptr_nonnull(lcm);
-    lcm_subscription_t *sub = lcm_subscribe(lcm, "PLANT_TRUTH|JOINT_.*|GYRO", on_bus, t);
-    lcm_subscription_set_queue_capacity(sub, 1000000);
-    lcm_handle_timeout(lcm, 0);
+    /* on every lane, as hil-launch runs lockstep sets (docs/LOCKSTEP.md, "Lanes") */
+    g_setenv("HIL_LCM_LANES", "on", TRUE);
+    GError *err = NULL;
+    hil_node_t *bus = hil_node_create("test-launch-bus", big, &err);
+    g_unsetenv("HIL_LCM_LANES");
+    ck_assert_ptr_nonnull(bus);
+    ck_assert_int_eq(hil_node_subscribe_raw(bus, "PLANT_TRUTH|JOINT_.*|GYRO", on_bus, t), 0);
+    hil_node_set_queue_capacity(bus, 1000000);
+    hil_node_handle(bus, 0);
     const char *args[] = {set, rd_arg, u, d, "--probe=0", NULL};
     pid_t pid = launch(set_name, args);
     if (interrupt_after_us > 0) {
@@ -709,15 +715,28 @@ static int plant_side(const char *set_name, int port, const char *duration, int6
          * loaded machine may take long to get there) */
         int64_t end = tp_mono_us() + interrupt_after_us;
         while (tp_mono_us() < end && t->bus[0]->len < 200)
-            tp_pump(lcm, 5);
+            hil_node_handle(bus, 5);
         kill(pid, SIGINT);
     }
-    int rc = tp_wait(pid, 120000000, lcm);
+    int rc = -1;
+    int64_t deadline = tp_mono_us() + 120000000;
+    for (;;) {
+        int st;
+        if (waitpid(pid, &st, WNOHANG) == pid) {
+            rc = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+            break;
+        }
+        if (tp_mono_us() > deadline) {
+            kill(pid, SIGKILL);
+            waitpid(pid, &st, 0);
+            break;
+        }
+        hil_node_handle(bus, 5);
+    }
     int64_t end = tp_mono_us() + 300000;
     while (tp_mono_us() < end)
-        lcm_handle_timeout(lcm, 10);
-    lcm_unsubscribe(lcm, sub);
-    lcm_destroy(lcm);
+        hil_node_handle(bus, 10);
+    hil_node_destroy(bus);
     char *log = g_build_filename(*run_dir, "run.lcmlog", NULL);
     read_log_seqs(log, t);
     if (rc != 0 && interrupt_after_us == 0) {

@@ -19,6 +19,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "common/hil_node.h"
 #include "common/hil_time.h"
 
 static inline int64_t tp_mono_us(void)
@@ -246,4 +247,13 @@ static inline void tp_recorder_free(tp_recorder_t *r)
 static inline char *tp_url(int port_offset)
 {
     return g_strdup_printf("udpm://239.255.76.69:%d?ttl=0", 7800 + (int)(getpid() % 200) * 16 + port_offset);
+}
+
+/* tp_url()'s lane (common/hil_node.h, docs/LOCKSTEP.md "Lanes"): where a
+ * plain LCM listener hears a lane's channels of a set run with lanes on
+ * (hil-launch's default in lockstep). */
+static inline char *tp_url_lane(int port_offset, int lane)
+{
+    return g_strdup_printf("udpm://239.255.76.69:%d?ttl=0",
+                           7800 + (int)(getpid() % 200) * 16 + port_offset + lane * HIL_NODE_LANE_STRIDE);
 }
