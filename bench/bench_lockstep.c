@@ -7,12 +7,16 @@
  * Per run it prints "name value" lines, prefixed lockstep_<set>[_one_cpu]_:
  *   sim_s, wall_s, rtf, steps, steps_per_s, acks_per_step  from hil-clock's
  *       summary line (wall: from the end of the join to the STOP);
- *   work_cpu_s   the sum over participants of the CPU time (process CPU
- *       clock, all threads) spent outside hil_clock_wait(): each process's
- *       own work, written by common/hil_clock.c at exit (HIL_CLOCK_STATS);
- *   wait_cpu_s   the same inside hil_clock_wait() (ticks, fences, acks,
- *       input handlers), and cpu_s the user + sys time of every process of
- *       the run (hil-launch and hil-clock included), from wait4();
+ *   work_cpu_s   the sum over participants of the CPU time of their own
+ *       computing threads: the waiting thread's outside hil_clock_wait()
+ *       plus the worker threads' (hil-camera's frames, reported through
+ *       hil_clock_add_work_cpu()), written by common/hil_clock.c at exit
+ *       (HIL_CLOCK_STATS);
+ *   wait_cpu_s   the waiting thread's CPU inside hil_clock_wait() (ticks,
+ *       fences, acks, input handlers); LCM's receive threads are in
+ *       neither (the lines' other_cpu_us), but in cpu_s, the user + sys
+ *       time of every process of the run (hil-launch and hil-clock
+ *       included), from wait4();
  *   overhead     wall_s / work_cpu_s - 1: the wall time of the run against
  *       the sum of the processes' compute (0: the run took exactly as long
  *       as its work done one after another; negative when work of

@@ -7,6 +7,7 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -55,10 +56,12 @@ struct hil_clock {
     GPtrArray *ack_ch;       /* what the current ack says was published (resent as is) */
     GArray *ack_seq;
 
-    /* CPU accounting (HIL_CLOCK_STATS): process CPU time spent outside
-     * hil_clock_wait() (the process's own work) and inside it */
+    /* CPU accounting (HIL_CLOCK_STATS): the CPU time of the thread that
+     * calls hil_clock_wait() outside it (the process's own work) and inside
+     * it, and the work of its other computing threads as they report it */
     int64_t cpu_mark_us;     /* at the last entry to or exit from hil_clock_wait() */
     int64_t cpu_work_us, cpu_wait_us;
+    _Atomic int64_t cpu_added_us; /* hil_clock_add_work_cpu() */
     int64_t n_work, n_acks, n_ack_resends;
     int in_wait;
 };
@@ -396,11 +399,12 @@ static int wait_lockstep(hil_clock_t *clk, int64_t deadline)
     }
 }
 
-/* Process CPU time (all threads), us. */
+/* The calling thread's CPU time, us: LCM's receive threads and the
+ * process's other threads are not in it. */
 static int64_t cpu_now_us(void)
 {
     struct timespec ts;
-    if (clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts) != 0)
+    if (clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts) != 0)
         return 0;
     return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
 }
@@ -408,11 +412,15 @@ static int64_t cpu_now_us(void)
 /* With HIL_CLOCK_STATS=FILE in the environment, one line appended at
  * hil_clock_destroy() (docs/LOCKSTEP.md, "Cost"):
  *   NAME mode MODE work_cpu_us W wait_cpu_us X total_cpu_us T steps N acks A
- *   ack_resends R
- * work: CPU time outside hil_clock_wait() (the process's own work, from
- * the clock's creation on); wait: inside it (the protocol: ticks, fences,
- * acks, handlers of inputs); total: getrusage(RUSAGE_SELF) user + sys
- * from the start of the process; steps: returns of HIL_CLOCK_OK; acks:
+ *   ack_resends R other_cpu_us O
+ * work: the CPU time of the process's own computing, from the clock's
+ * creation on: its waiting thread's outside hil_clock_wait() plus what
+ * hil_clock_add_work_cpu() added (worker threads); wait: the waiting
+ * thread's inside hil_clock_wait() (the protocol: ticks, fences, acks,
+ * handlers of inputs); total: getrusage(RUSAGE_SELF) user + sys from the
+ * start of the process; other: total - work - wait (LCM's receive
+ * threads, which are protocol too, and the start-up before the clock);
+ * steps: returns of HIL_CLOCK_OK; acks:
  * acks sent; ack_resends: acks of steps >= 1 sent again because the
  * master resent the tick after the first (the master had not got it: lost
  * on the way, or it arrived as the resend went out). One write(2) with
@@ -433,13 +441,15 @@ static void write_stats(hil_clock_t *clk)
     if (getrusage(RUSAGE_SELF, &ru) == 0)
         total = (int64_t)ru.ru_utime.tv_sec * 1000000 + ru.ru_utime.tv_usec + (int64_t)ru.ru_stime.tv_sec * 1000000 +
                 ru.ru_stime.tv_usec;
+    int64_t work = clk->cpu_work_us + atomic_load_explicit(&clk->cpu_added_us, memory_order_relaxed);
     char line[512];
     int len = snprintf(line, sizeof line,
                        "%s mode %s work_cpu_us %" G_GINT64_FORMAT " wait_cpu_us %" G_GINT64_FORMAT
                        " total_cpu_us %" G_GINT64_FORMAT " steps %" G_GINT64_FORMAT " acks %" G_GINT64_FORMAT
-                       " ack_resends %" G_GINT64_FORMAT "\n",
-                       hil_node_name(clk->node), clk->mode == HIL_CLOCK_LOCKSTEP ? "lockstep" : "realtime",
-                       clk->cpu_work_us, clk->cpu_wait_us, total, clk->n_work, clk->n_acks, clk->n_ack_resends);
+                       " ack_resends %" G_GINT64_FORMAT " other_cpu_us %" G_GINT64_FORMAT "\n",
+                       hil_node_name(clk->node), clk->mode == HIL_CLOCK_LOCKSTEP ? "lockstep" : "realtime", work,
+                       clk->cpu_wait_us, total, clk->n_work, clk->n_acks, clk->n_ack_resends,
+                       total - work - clk->cpu_wait_us);
     int fd = open(path, O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
     if (fd < 0) {
         fprintf(stderr, "%s: HIL_CLOCK_STATS: cannot open %s: %s\n", hil_node_name(clk->node), path, strerror(errno));
@@ -448,6 +458,12 @@ static void write_stats(hil_clock_t *clk)
     if (len > 0 && write(fd, line, (size_t)(len < (int)sizeof line ? len : (int)sizeof line - 1)) < 0)
         fprintf(stderr, "%s: HIL_CLOCK_STATS: cannot write %s: %s\n", hil_node_name(clk->node), path, strerror(errno));
     close(fd);
+}
+
+void hil_clock_add_work_cpu(hil_clock_t *clk, int64_t cpu_us)
+{
+    if (clk && cpu_us > 0)
+        atomic_fetch_add_explicit(&clk->cpu_added_us, cpu_us, memory_order_relaxed);
 }
 
 int hil_clock_wait(hil_clock_t *clk, int64_t deadline_utime)

@@ -63,6 +63,15 @@ int64_t hil_clock_now(const hil_clock_t *clk);
  * Returns HIL_CLOCK_OK, HIL_CLOCK_STOP or HIL_CLOCK_ABORT. */
 int hil_clock_wait(hil_clock_t *clk, int64_t deadline_utime);
 
+/* Count cpu_us (us of CPU time) as the process's work in the
+ * HIL_CLOCK_STATS line (docs/LOCKSTEP.md, "Cost"). The clock measures the
+ * CPU of the thread that calls hil_clock_wait() (the one that created the
+ * clock) itself; a thread that computes for the process meanwhile (a
+ * worker) reports its own CPU through this, or it counts as neither work
+ * nor wait. Thread-safe; only before hil_clock_destroy(), which writes the
+ * line. */
+void hil_clock_add_work_cpu(hil_clock_t *clk, int64_t cpu_us);
+
 /* Parse "realtime" or "lockstep". Returns 0 or -1. */
 int hil_clock_mode_parse(const char *s, hil_clock_mode_t *mode);
 
