@@ -1,6 +1,7 @@
 /* The hil-camera process (camera/camera_app.h). */
 #include "camera/camera_app.h"
 
+#include <dirent.h>
 #include <lcm/lcm.h>
 #include <math.h>
 #include <pthread.h>
@@ -8,6 +9,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
 
 #include "common/hil_math.h"
 #include "common/hil_time.h"
@@ -96,11 +100,13 @@ struct camera_worker {
     int64_t frame_seq;
     /* the result, read by the process after W_DONE */
     int render_failed, status;
+    int64_t cpu_us; /* the frame's CPU time: the worker's and its helpers' */
     camera_pose_t *pose;
     uint8_t *small; /* CAMERA_IMAGE data (want_image) */
     int small_w, small_h;
 
     /* owned by the thread */
+    GArray *helpers; /* pid_t: llvmpipe's threads (they render while the worker waits) */
     camera_sim_t *sim;
     camera_measurer_t meas;
     uint8_t *img;
@@ -119,6 +125,54 @@ static void downscale(const app_t *a, const uint8_t *img, uint8_t *small, int w,
                     sum += img[(size_t)(y * s + dy) * (size_t)a->K.width + (size_t)(x * s + dx)];
             small[y * w + x] = (uint8_t)(sum / (unsigned)(s * s));
         }
+}
+
+/* ---- the frame's CPU time (HIL_CLOCK_STATS work) ---- */
+
+static int64_t ts_us(const struct timespec *ts)
+{
+    return (int64_t)ts->tv_sec * 1000000 + ts->tv_nsec / 1000;
+}
+
+/* The CPU clock of thread tid of this process: Linux's encoding
+ * (CPUCLOCK_SCHED | CPUCLOCK_PERTHREAD_MASK of ~tid), which glibc's
+ * pthread_getcpuclockid() returns for a thread's kernel id. */
+static clockid_t tid_cpu_clock(pid_t tid)
+{
+    return (clockid_t)((~(unsigned)tid << 3) | 6u);
+}
+
+/* The threads the image chain started (llvmpipe's rasterizer, Mesa's
+ * queues): every thread but the process's and the worker's when the chain
+ * is up. The process's node, and with it LCM's receive threads, does not
+ * exist yet (hil_proc.h: configure comes before the bus). Empty without
+ * /proc. */
+static GArray *helper_threads(void)
+{
+    GArray *tids = g_array_new(FALSE, FALSE, sizeof(pid_t));
+    DIR *d = opendir("/proc/self/task");
+    if (!d)
+        return tids;
+    const pid_t self = (pid_t)syscall(SYS_gettid), main_tid = getpid();
+    struct dirent *e;
+    while ((e = readdir(d)) != NULL) {
+        pid_t tid = (pid_t)atoi(e->d_name);
+        if (tid > 0 && tid != self && tid != main_tid)
+            g_array_append_val(tids, tid);
+    }
+    closedir(d);
+    return tids;
+}
+
+/* CPU time of the worker (the calling thread) and its helpers, us. */
+static int64_t worker_cpu_us(const camera_worker_t *w)
+{
+    struct timespec ts;
+    int64_t sum = clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts) == 0 ? ts_us(&ts) : 0;
+    for (guint i = 0; i < w->helpers->len; i++)
+        if (clock_gettime(tid_cpu_clock(g_array_index(w->helpers, pid_t, i)), &ts) == 0)
+            sum += ts_us(&ts);
+    return sum;
 }
 
 static void worker_frame(camera_worker_t *w)
@@ -163,6 +217,7 @@ static gpointer worker_main(gpointer data)
                                   a->det_cfg.roi};
     w->img = g_malloc((size_t)a->K.width * (size_t)a->K.height);
     w->det = g_new0(camera_detection_t, CAMERA_MAX_DETECTIONS);
+    w->helpers = helper_threads();
     w->state = W_IDLE;
     g_cond_broadcast(&w->cv);
     for (;;) {
@@ -171,7 +226,9 @@ static gpointer worker_main(gpointer data)
         if (w->quit)
             break;
         g_mutex_unlock(&w->mu);
+        int64_t cpu0 = worker_cpu_us(w);
         worker_frame(w);
+        w->cpu_us = worker_cpu_us(w) - cpu0;
         g_mutex_lock(&w->mu);
         w->state = W_DONE;
         g_cond_broadcast(&w->cv);
@@ -181,6 +238,7 @@ static gpointer worker_main(gpointer data)
     camera_sim_destroy(w->sim);
     g_free(w->img);
     g_free(w->det);
+    g_array_free(w->helpers, TRUE);
     return NULL;
 }
 
@@ -254,15 +312,21 @@ static void worker_submit(camera_worker_t *w)
     g_mutex_unlock(&w->mu);
 }
 
-/* Wait for the job's result; returns 1 when it was not done yet. */
-static int worker_join(camera_worker_t *w)
+/* Wait for the job's result; returns 1 when it was not done yet. The
+ * frame's CPU time is the process's work (HIL_CLOCK_STATS): the clock
+ * measures only the thread that waits in it, which idles meanwhile. */
+static int worker_join(hil_proc_t *p, app_t *a)
 {
+    camera_worker_t *w = a->worker;
     g_mutex_lock(&w->mu);
     int waited = w->state != W_DONE;
     while (w->state != W_DONE)
         g_cond_wait(&w->cv, &w->mu);
     w->state = W_IDLE;
+    int64_t cpu_us = w->cpu_us;
     g_mutex_unlock(&w->mu);
+    hil_clock_add_work_cpu(hil_proc_clock(p), cpu_us);
+    a->worker_cpu_ms += (double)cpu_us * 1e-3;
     return waited;
 }
 
@@ -435,7 +499,7 @@ static void publish_frame(hil_proc_t *p, app_t *a)
     } else {
         camera_worker_t *w = a->worker;
         int64_t t0 = hil_mono_us();
-        if (worker_join(w)) {
+        if (worker_join(p, a)) {
             if (realtime) {
                 if (a->n_overrun++ == 0)
                     fprintf(stderr,
@@ -514,14 +578,19 @@ int64_t camera_app_step(hil_proc_t *p, void *app, int64_t now)
 
 int camera_app_finish(hil_proc_t *p, void *app, int status)
 {
-    (void)p;
-    const app_t *a = app;
+    app_t *a = app;
+    /* a frame still in the worker (stopped before its publication): its
+     * CPU is counted while the clock is up (tens of ms) */
+    if (a->frame.active && a->frame.rendered) {
+        worker_join(p, a);
+        a->frame.active = 0;
+    }
     printf("camera_frames %lld rendered %lld stale %lld skipped %lld\n", (long long)a->n_frames,
            (long long)a->frame_seq, (long long)a->n_stale, (long long)a->n_skipped);
     printf("camera_rig interpolated %lld held %lld exact %lld\n", (long long)a->n_interp, (long long)a->n_held,
            (long long)(a->frame_seq - a->n_interp - a->n_held));
-    printf("camera_worker waited %lld wait_ms %.1f overruns %lld late_max_ms %.1f\n", (long long)a->n_waited,
-           a->wait_ms, (long long)a->n_overrun, a->max_late_ms);
+    printf("camera_worker waited %lld wait_ms %.1f overruns %lld late_max_ms %.1f cpu_ms %.1f\n",
+           (long long)a->n_waited, a->wait_ms, (long long)a->n_overrun, a->max_late_ms, a->worker_cpu_ms);
     fflush(stdout);
     return status;
 }

@@ -99,6 +99,7 @@ typedef struct camera_app {
     int64_t n_frames, n_stale, n_held, n_interp, n_skipped, n_overrun, n_waited;
     double wait_ms;   /* lockstep: wall ms the process waited for the worker at publication */
     double max_late_ms; /* real time: largest publication after t_pub */
+    double worker_cpu_ms; /* CPU of the frames joined (the worker's and llvmpipe's threads) */
 } camera_app_t;
 
 /* [output] of a camera config: rate, rig_timeout, latency, input_delay,

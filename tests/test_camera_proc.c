@@ -491,6 +491,69 @@ START_TEST(motion_blur_on_the_bus)
 }
 END_TEST
 
+/* The worker's CPU is the camera's work in HIL_CLOCK_STATS
+ * (docs/LOCKSTEP.md, "Cost"), not the wait: in real time the process's
+ * thread sleeps in hil_clock_wait() while the worker computes the frame,
+ * so a process CPU clock split at the wait (the accounting before
+ * 2026-12) counted nearly all of it as wait, a few ms of work in all. */
+START_TEST(worker_cpu_is_counted_as_work)
+{
+    char *url = tp_url(12);
+    char *dir = tp_dir_new("hil-test-camera-work");
+    gchar *stats = g_build_filename(dir, "stats", NULL);
+    lcm_t *lcm = lcm_create(url);
+    ck_assert_ptr_nonnull(lcm);
+    poses_t poses = {0};
+    lcm_subscribe(lcm, "CAMERA_POSE", on_pose, &poses);
+    char url_arg[128], cfg[512], bundle[512];
+    g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
+    g_snprintf(cfg, sizeof cfg, "--config=%s/config/camera/camera.ini", tp_root());
+    g_snprintf(bundle, sizeof bundle, "--bundle=%s/config/camera/bundle.ini", tp_root());
+    g_setenv("HIL_CLOCK_STATS", stats, TRUE);
+    pid_t cam = tp_spawnl(dir, "camera", "hil-camera", cfg, bundle, url_arg, NULL);
+    g_unsetenv("HIL_CLOCK_STATS");
+    int64_t seq = 1;
+    int64_t end = tp_mono_us() + 60000000;
+    while (poses.n < 8 && tp_mono_us() < end)
+        feed_rig(lcm, HIL_RIG_STATE_T_STATE_TRACKING, 0.1, &seq, &poses);
+    ck_assert_int_ge(poses.n, 8);
+    kill(cam, SIGTERM);
+    ck_assert_int_eq(tp_wait(cam, 10000000, lcm), 0);
+    char *out = tp_read(dir, "camera", "out");
+    gchar *line = NULL;
+    ck_assert(g_file_get_contents(stats, &line, NULL, NULL));
+    long long rendered = -1, work = -1, wait = -1, total = -1, other = -1;
+    double cpu_ms = -1;
+    const char *r = strstr(out, " rendered "), *c = strstr(out, " cpu_ms ");
+    ck_assert_msg(r && c, "no counters in '%s'", out);
+    rendered = atoll(r + strlen(" rendered "));
+    cpu_ms = atof(c + strlen(" cpu_ms "));
+    ck_assert_msg(sscanf(line, "hil-camera mode realtime work_cpu_us %lld wait_cpu_us %lld total_cpu_us %lld", &work,
+                         &wait, &total) == 3,
+                  "'%s'", line);
+    /* rendered frames (a face-on bundle: render, noise, detection, pose)
+     * take 10-20 ms of CPU each here; 2 ms is a floor on any machine */
+    ck_assert_int_ge(rendered, 6);
+    ck_assert_msg(cpu_ms >= (double)rendered * 2.0, "worker %.1f ms for %lld frames", cpu_ms, rendered);
+    ck_assert_msg(work >= rendered * 2000, "work %lld us for %lld frames ('%s')", work, rendered, line);
+    /* all of the worker's (and llvmpipe's) CPU is in it, apart from a
+     * frame still in the worker at SIGTERM (joined before the line) */
+    ck_assert_msg((double)work >= 0.95 * cpu_ms * 1e3, "work %lld us, worker %.1f ms", work, cpu_ms);
+    ck_assert_int_ge(wait, 0);
+    const char *o = strstr(line, " other_cpu_us ");
+    ck_assert_ptr_nonnull(o);
+    other = atoll(o + strlen(" other_cpu_us "));
+    ck_assert_int_eq(other, total - work - wait);
+    ck_assert_msg(other >= -2000, "work + wait above the process's CPU: '%s'", line); /* clock granularities */
+    g_free(line);
+    g_free(out);
+    lcm_destroy(lcm);
+    g_free(stats);
+    tp_dir_remove(dir);
+    g_free(url);
+}
+END_TEST
+
 /* At 20 Hz the worker is busy most of the time (a frame takes 20-100 ms
  * here): SIGTERM at several moments ends the process with 0, its worker
  * joined and its counters printed. */
@@ -664,6 +727,7 @@ int main(void)
     tcase_add_test(tc, bad_rig_state_counted_and_stale_input);
     tcase_add_test(tc, rig_not_tracking_gives_no_pose);
     tcase_add_test(tc, motion_blur_on_the_bus);
+    tcase_add_test(tc, worker_cpu_is_counted_as_work);
     tcase_add_test(tc, sigterm_with_a_frame_in_the_worker);
     tcase_add_test(tc, bad_config_is_one_line_and_help);
     tcase_add_test(tc, tagpose_on_png_and_jpeg);
