@@ -65,9 +65,9 @@ typedef struct run {
     char counters[512]; /* hil-camera's stdout: its counters at exit */
 } run_t;
 
-/* The camera's latency model (config/camera/camera.ini): exposure 4 ms, latency 30 ms. */
+/* The camera's latency model (config/camera/camera.ini): exposure 4 ms, latency 200 ms. */
 #define HALF_EXP_US 2000
-#define LATENCY_S 0.030
+#define LATENCY_S 0.200
 
 /* hil-camera's --config for run_lockstep(); NULL: the shipped config/camera/camera.ini. */
 static const char *g_cfg_path;
@@ -431,7 +431,10 @@ START_TEST(rig_not_tracking_gives_no_pose)
 END_TEST
 
 /* The shipped camera config with one line's text replaced, into dir/name; the path (g_free). */
-static char *config_with(const char *dir, const char *name, const char *from, const char *to, int *line)
+/* The shipped config with from replaced by to, and from2 by to2 when
+ * from2 is not NULL; *line: the line of from. */
+static char *config_with2(const char *dir, const char *name, const char *from, const char *to, const char *from2,
+                          const char *to2, int *line)
 {
     char *src = g_build_filename(tp_root(), "config/camera/camera.ini", NULL);
     char *text = NULL;
@@ -444,12 +447,24 @@ static char *config_with(const char *dir, const char *name, const char *from, co
     GString *s = g_string_new_len(text, at - text);
     g_string_append(s, to);
     g_string_append(s, at + strlen(from));
+    if (from2) {
+        at = strstr(s->str, from2);
+        ck_assert_ptr_nonnull(at);
+        gssize pos = at - s->str;
+        g_string_erase(s, pos, (gssize)strlen(from2));
+        g_string_insert(s, pos, to2);
+    }
     char *path = g_build_filename(dir, name, NULL);
     ck_assert(g_file_set_contents(path, s->str, -1, NULL));
     g_string_free(s, TRUE);
     g_free(text);
     g_free(src);
     return path;
+}
+
+static char *config_with(const char *dir, const char *name, const char *from, const char *to, int *line)
+{
+    return config_with2(dir, name, from, to, NULL, NULL, line);
 }
 
 /* Motion blur on the bus ([sensor] blur_slices): the camera renders the
@@ -566,7 +581,9 @@ START_TEST(sigterm_with_a_frame_in_the_worker)
     poses_t poses = {0};
     lcm_subscribe(lcm, "CAMERA_POSE", on_pose, &poses);
     int line;
-    char *fast = config_with(dir, "fast.ini", "rate = 4\n", "rate = 20\n", &line);
+    /* (a latency below the 50 ms period) */
+    char *fast = config_with2(dir, "fast.ini", "rate = 4\n", "rate = 20\n", "latency = 0.200\n", "latency = 0.030\n",
+                              &line);
     char url_arg[128], cfg[600], bundle[512];
     g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
     g_snprintf(cfg, sizeof cfg, "--config=%s", fast);
@@ -620,7 +637,7 @@ START_TEST(bad_config_is_one_line_and_help)
     g_free(err);
     /* one frame in flight at most: a latency of a whole period or more is refused */
     int lat_line;
-    char *slow = config_with(dir, "slow.ini", "latency = 0.030\n", "latency = 0.250\n", &lat_line);
+    char *slow = config_with(dir, "slow.ini", "latency = 0.200\n", "latency = 0.250\n", &lat_line);
     g_snprintf(cfg, sizeof cfg, "--config=%s", slow);
     p = tp_spawnl(dir, "slow", "hil-camera", cfg, "--lcm-url=udpm://239.255.76.69:7999?ttl=0", NULL);
     ck_assert_int_eq(tp_wait(p, 20000000, NULL), 2);
