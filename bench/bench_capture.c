@@ -1,7 +1,7 @@
 /* The capture set (config/sets/capture.ini) in lockstep, `hil-launch
  * --until done`, with hil-camera's latency as lookahead (the shipped
- * config/camera/camera.ini: input 1 ms, publication 30 ms after the
- * exposure, the frame computed by the worker in between while the rest of
+ * config/camera/camera.ini: input 1 ms, publication [output] latency
+ * (200 ms) after the exposure, the frame computed by the worker in between while the rest of
  * the set runs on) and without it (latency = input_delay = 1 ms: the frame
  * work inside one step, the set waits), each unpinned and pinned to one CPU
  * (taskset -c 0). Per case: the real-time factor (hil-clock's summary
@@ -25,8 +25,9 @@ static double children_cpu_s(void)
            (double)ru.ru_stime.tv_usec * 1e-6;
 }
 
-/* src with the one occurrence of from replaced by to, written to path. 0 or -1. */
-static int write_replaced(const char *src, const char *from, const char *to, const char *path)
+/* src with the one occurrence of from replaced by to, written to path;
+ * whole_line: from is the start of a line, replaced up to its end. 0 or -1. */
+static int write_replaced_any(const char *src, const char *from, const char *to, int whole_line, const char *path)
 {
     gchar *text = NULL;
     if (!g_file_get_contents(src, &text, NULL, NULL))
@@ -34,9 +35,12 @@ static int write_replaced(const char *src, const char *from, const char *to, con
     char *at = strstr(text, from);
     int rc = -1;
     if (at) {
+        const char *rest = at + strlen(from);
+        if (whole_line)
+            rest += strcspn(rest, "\n");
         GString *s = g_string_new_len(text, at - text);
         g_string_append(s, to);
-        g_string_append(s, at + strlen(from));
+        g_string_append(s, rest);
         rc = g_file_set_contents(path, s->str, -1, NULL) ? 0 : -1;
         g_string_free(s, TRUE);
     }
@@ -44,6 +48,11 @@ static int write_replaced(const char *src, const char *from, const char *to, con
     if (rc != 0)
         fprintf(stderr, "bench_capture: cannot make %s from %s\n", path, src);
     return rc;
+}
+
+static int write_replaced(const char *src, const char *from, const char *to, const char *path)
+{
+    return write_replaced_any(src, from, to, 0, path);
 }
 
 /* The number after key in file path, or -1. */
@@ -114,10 +123,10 @@ int main(void)
     char *cam_sync = g_build_filename(tmp, "camera_sync.ini", NULL);
     char *set_sync = g_build_filename(tmp, "capture_sync.ini", NULL);
     char *cam_arg = g_strdup_printf("--config=%s", cam_sync);
-    int rc = write_replaced("config/camera/camera.ini", "\nlatency = 0.030\n", "\nlatency = 0.001\n", cam_sync) ||
+    int rc = write_replaced_any("config/camera/camera.ini", "\nlatency = ", "\nlatency = 0.001", 1, cam_sync) ||
              write_replaced("config/sets/capture.ini", "--config=config/camera/camera.ini", cam_arg, set_sync);
     for (int one_cpu = 0; one_cpu < 2 && rc == 0; one_cpu++) {
-        rc = run_case(bin, tmp, "latency30ms", "config/sets/capture.ini", one_cpu) ||
+        rc = run_case(bin, tmp, "latency", "config/sets/capture.ini", one_cpu) ||
              run_case(bin, tmp, "sync", set_sync, one_cpu);
     }
     g_unlink(cam_sync);

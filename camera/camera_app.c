@@ -396,7 +396,7 @@ int camera_app_connect(hil_proc_t *p, void *app, GError **err)
 {
     (void)app;
     (void)err;
-    lcm_subscription_set_queue_capacity(hil_node_last_lcm_subscription(hil_proc_node(p)), 1000);
+    hil_node_set_queue_capacity(hil_proc_node(p), 1000);
     return 0;
 }
 

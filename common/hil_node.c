@@ -1121,17 +1121,6 @@ int64_t hil_node_held_bytes(const hil_node_t *node)
     return node->held_bytes;
 }
 
-lcm_subscription_t *hil_node_last_lcm_subscription(hil_node_t *node)
-{
-    if (node->subs->len == 0)
-        return NULL;
-    const hil_sub_t *s = g_ptr_array_index(node->subs, node->subs->len - 1);
-    for (int i = 0; i < HIL_NODE_LANES; i++)
-        if (s->lsub[i])
-            return s->lsub[i];
-    return NULL;
-}
-
 int hil_node_set_queue_capacity(hil_node_t *node, int capacity)
 {
     if (node->subs->len == 0)

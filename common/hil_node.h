@@ -178,9 +178,6 @@ void hil_node_heartbeat_idle(hil_node_t *node, int64_t utime, int64_t wall_perio
  * In lockstep its messages pass the fence like any other. 0 or -1. */
 int hil_node_subscribe_raw(hil_node_t *node, const char *regex, lcm_msg_handler_t handler, void *user);
 
-/* LCM's handle of the node's most recent subscription (with lanes, of the
- * first lane it listens on); NULL if there is none. */
-lcm_subscription_t *hil_node_last_lcm_subscription(hil_node_t *node);
 /* LCM's queue capacity (messages received, not yet dispatched, beyond
  * which LCM drops) of the node's most recent subscription, on every lane it
  * listens on. 0, or -1 if there is no subscription. */
