@@ -24,7 +24,16 @@
  *   protocol_cpu_share  1 - work_cpu_s / cpu_s: the part of all the CPU
  *       time of the run not spent in the processes' own work (the
  *       protocol, the launcher, LCM's receive threads); unlike overhead it
- *       does not depend on what else the machine runs.
+ *       does not depend on what else the machine runs;
+ *   max_work_process, max_work_cpu_s  the participant with the most work;
+ *   rtf_bound_work  sim_s / max(max_work_cpu_s, work_cpu_s / 2): the
+ *       real-time factor no protocol could beat on 2 CPUs, as that process
+ *       runs on one CPU and all the work needs both;
+ *   rtf_vs_goal_20, overhead_vs_goal_0.15  the figures against issue 9's
+ *       goals (>= 1 and <= 1 meet them).
+ * The sets run with hil-launch's default lanes (on in lockstep); the
+ * *_lanes_off runs (unpinned) are the same sets on one port
+ * (docs/LOCKSTEP.md, "Lanes").
  * Needs $HIL_BIN (make bench sets it); $HIL_BENCH_LCM_URL overrides the
  * bus. Run from the repository root. */
 #include <errno.h>
@@ -40,6 +49,8 @@
 
 typedef struct stats {
     double work_s, wait_s, total_s;
+    double max_work_s; /* the largest one process's work (the camera's in a capture) */
+    char max_name[128];
     int n;
 } stats_t;
 
@@ -58,6 +69,10 @@ static int read_stats(const char *path, stats_t *st)
                    name, mode, &work, &wait, &total, &steps, &acks) == 7 &&
             strcmp(mode, "lockstep") == 0) {
             st->work_s += (double)work * 1e-6;
+            if ((double)work * 1e-6 > st->max_work_s) {
+                st->max_work_s = (double)work * 1e-6;
+                g_strlcpy(st->max_name, name, sizeof st->max_name);
+            }
             st->wait_s += (double)wait * 1e-6;
             st->total_s += (double)total * 1e-6;
             st->n++;
@@ -73,7 +88,8 @@ static double tv_s(struct timeval tv)
     return (double)tv.tv_sec + 1e-6 * (double)tv.tv_usec;
 }
 
-static int run_set(const char *bin, const char *label, const char *set, int until_done, int one_cpu, const char *url)
+static int run_set(const char *bin, const char *label, const char *set, int until_done, int one_cpu, const char *lanes,
+                   const char *url)
 {
     char tmpl[] = "/tmp/bench-lockstep.XXXXXX";
     if (!g_mkdtemp(tmpl)) {
@@ -100,6 +116,8 @@ static int run_set(const char *bin, const char *label, const char *set, int unti
     argv[a++] = dir_arg;
     argv[a++] = url_arg;
     argv[a++] = "--probe=0";
+    gchar *lanes_arg = g_strdup_printf("--lanes=%s", lanes);
+    argv[a++] = lanes_arg;
     argv[a++] = "--timeout=300";
     argv[a] = NULL;
 
@@ -170,6 +188,16 @@ static int run_set(const char *bin, const char *label, const char *set, int unti
     printf("lockstep_%s%s_cpu_s %.3f\n", label, suffix, cpu);
     printf("lockstep_%s%s_overhead %.3f\n", label, suffix, st.work_s > 0 ? wall / st.work_s - 1.0 : -1.0);
     printf("lockstep_%s%s_protocol_cpu_share %.3f\n", label, suffix, cpu > 0 ? 1.0 - st.work_s / cpu : -1.0);
+    /* what bounds the real-time factor on this machine's 2 CPUs, whatever
+     * the protocol: the largest process's work on one CPU, and all the
+     * work spread over both */
+    printf("lockstep_%s%s_max_work_process %s\n", label, suffix, st.max_name);
+    printf("lockstep_%s%s_max_work_cpu_s %.3f\n", label, suffix, st.max_work_s);
+    double bound = st.max_work_s > st.work_s / 2 ? st.max_work_s : st.work_s / 2;
+    printf("lockstep_%s%s_rtf_bound_work %.2f\n", label, suffix, bound > 0 ? sim / bound : -1.0);
+    printf("lockstep_%s%s_rtf_vs_goal_20 %.3f\n", label, suffix, rtf / 20.0);
+    printf("lockstep_%s%s_overhead_vs_goal_0.15 %.2f\n", label, suffix,
+           st.work_s > 0 ? (wall / st.work_s - 1.0) / 0.15 : -1.0);
     fflush(stdout);
     g_free(clock_log);
     g_strfreev(lines);
@@ -184,6 +212,7 @@ out:
     g_free(launch);
     g_free(url_arg);
     g_free(dir_arg);
+    g_free(lanes_arg);
     return rc;
 }
 
@@ -199,9 +228,14 @@ int main(void)
         url = "udpm://239.255.76.71:7671?ttl=0"; /* a bus of its own, away from a running rig */
     int rc = 0;
     for (int one_cpu = 0; one_cpu <= 1 && rc == 0; one_cpu++) {
-        rc = run_set(bin, "capture", "config/sets/capture.ini", 1, one_cpu, url);
+        rc = run_set(bin, "capture", "config/sets/capture.ini", 1, one_cpu, "auto", url);
         if (rc == 0)
-            rc = run_set(bin, "plant_side", "config/sets/plant-side.ini", 0, one_cpu, url);
+            rc = run_set(bin, "plant_side", "config/sets/plant-side.ini", 0, one_cpu, "auto", url);
     }
+    /* the same without lanes (docs/LOCKSTEP.md, "Lanes"), unpinned */
+    if (rc == 0)
+        rc = run_set(bin, "capture_lanes_off", "config/sets/capture.ini", 1, 0, "off", url);
+    if (rc == 0)
+        rc = run_set(bin, "plant_side_lanes_off", "config/sets/plant-side.ini", 0, 0, "off", url);
     return rc;
 }
