@@ -245,6 +245,9 @@ static int wait_realtime(hil_clock_t *clk, int64_t deadline)
     for (;;) {
         if (hil_node_should_stop(clk->node))
             return HIL_CLOCK_STOP;
+        /* a process that waits long (a recorder waits for ever) still says
+         * it is alive, as in lockstep */
+        hil_node_heartbeat_idle(clk->node, hil_clock_now(clk), HIL_CLOCK_IDLE_HEARTBEAT_US);
         int64_t left = deadline - hil_clock_now(clk);
         if (left <= 0)
             return HIL_CLOCK_OK;

@@ -352,6 +352,56 @@ START_TEST(record_full_disk_realtime)
 }
 END_TEST
 
+typedef struct hbn {
+    int running;   /* hil-record's RUNNING heartbeats */
+    int64_t first; /* their stamps, us */
+    int64_t last;
+} hbn_t;
+
+static void on_hb_count(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    hbn_t *w = user;
+    hil_heartbeat_t hb;
+    if (hil_heartbeat_t_decode(rbuf->data, 0, (int)rbuf->data_size, &hb) < 0)
+        return;
+    if (strcmp(hb.name, "hil-record") == 0 && hb.state == HIL_HEARTBEAT_T_STATE_RUNNING) {
+        if (!w->running++)
+            w->first = hb.utime;
+        w->last = hb.utime;
+    }
+    hil_heartbeat_t_decode_cleanup(&hb);
+}
+
+/* In real time a recorder only waits (it has no steps of its own); it must
+ * still say it is alive about once a second, or nothing can watch it
+ * (a set's silence check, hil-launch's health line, its own log). */
+START_TEST(record_realtime_heartbeats_while_waiting)
+{
+    char *url = tp_url(2);
+    char *url_arg = g_strdup_printf("--lcm-url=%s", url);
+    char *out = g_strdup_printf("--out=%s/hb.lcmlog", tmpdir);
+    lcm_t *lcm = lcm_create(url);
+    ck_assert_ptr_nonnull(lcm);
+    hbn_t w = {0};
+    lcm_subscribe(lcm, "HEARTBEAT", on_hb_count, &w);
+    lcm_handle_timeout(lcm, 0);
+    pid_t rec = tp_spawnl(tmpdir, "rech", "hil-record", out, url_arg, NULL);
+    int64_t end = tp_mono_us() + 3500000;
+    while (tp_mono_us() < end)
+        tp_pump(lcm, 20);
+    kill(rec, SIGTERM);
+    ck_assert_int_eq(tp_wait(rec, 10000000, lcm), 0);
+    /* 3.5 s: its first heartbeat and then one a second */
+    ck_assert_msg(w.running >= 3, "%d RUNNING heartbeats of hil-record in 3.5 s", w.running);
+    ck_assert_int_ge(w.last - w.first, 1500000);
+    lcm_destroy(lcm);
+    g_free(out);
+    g_free(url_arg);
+    g_free(url);
+}
+END_TEST
+
 START_TEST(record_full_disk_lockstep_aborts)
 {
     char *url = tp_url(1);
@@ -393,6 +443,7 @@ static Suite *record_suite(void)
     tcase_add_checked_fixture(tp, setup, teardown);
     tcase_set_timeout(tp, 120);
     tcase_add_test(tp, record_full_disk_realtime);
+    tcase_add_test(tp, record_realtime_heartbeats_while_waiting);
     tcase_add_test(tp, record_full_disk_lockstep_aborts);
     suite_add_tcase(s, tp);
     return s;
