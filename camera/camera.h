@@ -212,7 +212,8 @@ typedef struct camera_detector camera_detector_t;
 camera_detector_t *camera_detector_create(const camera_detector_cfg_t *cfg);
 void camera_detector_destroy(camera_detector_t *d);
 /* Detect in img; up to max into out. Returns the number kept; *dropped (may
- * be NULL) counts those dropped by the hamming/margin gates. */
+ * be NULL) counts those dropped by the hamming/margin gates. Tags cut by the
+ * border are among those kept: camera_gate_border() after the refinement. */
 int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int height, int stride,
                   camera_detection_t *out, int max, int *dropped);
 /* Set the detector's quad_decimate for the next detections (camera_measure()
@@ -227,6 +228,22 @@ void camera_detector_set_decimate(camera_detector_t *d, double quad_decimate);
  * would move by more than max_shift px keeps its AprilTag value. */
 void camera_refine_corners(const camera_intrinsics_t *K, const uint8_t *img, int stride, camera_detection_t *det,
                            int n_det, double max_shift);
+
+/* The border gate. AprilTag also reports tags cut by the image border, with
+ * corners extrapolated (seen off by 11 px) where the tag's are not in the
+ * image, and the edge profiles need the white border outside the black
+ * square. camera_border_margin_px(): the margin corner j of det needs,
+ * max(sqrt(2) cells, the refinement's profile) + 1 px, a cell being an
+ * eighth of the longer edge at the corner (docs/CAMERA.md). camera_gate_border():
+ * keep the detections whose four corners are all that far inside the box
+ * [x0, x1) x [y0, y1) the detector saw (pixel centres; a corner outside or
+ * NaN fails), det compacted in order; returns the number kept and adds the
+ * number dropped to *rejected (may be NULL). */
+double camera_border_margin_px(const camera_detection_t *det, int j);
+int camera_gate_border(int x0, int y0, int x1, int y1, camera_detection_t *det, int n, int *rejected);
+/* px: half the length of the refinement's edge profiles on an edge of
+ * edge_px (+-3 px, or 0.6 of the border cell, edge_px / 8, if shorter). */
+double camera_refine_profile_px(double edge_px);
 
 /* AprilTag 3.3 returns corners with pixel centres at +0.5: the correction
  * to OpenCV's convention (docs/CAMERA.md, tests/test_camera.c proves it). */
@@ -291,8 +308,12 @@ typedef struct camera_measurer {
  * by a quarter and 24 px; the whole image when that box is most of it), at
  * roi_decimate if the prior puts every tag at CAMERA_ROI_MIN_DECIMATED_PX or
  * more, and again on the whole image at quad_decimate unless that finds
- * every tag of the bundle. det (CAMERA_MAX_DETECTIONS long) receives
- * the detections; *n_dropped (may be NULL) those dropped by the gates.
+ * every tag of the bundle. Only detections that pass camera_gate_border()
+ * (against the region in the region, after the refinement against the
+ * image) are kept and count towards the complete bundle. det
+ * (CAMERA_MAX_DETECTIONS long) receives the detections; *n_dropped (may be
+ * NULL) those dropped by the gates (hamming, margin, border) of the
+ * detection used.
  * Returns the status (out->status). */
 int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior,
                    camera_detection_t *det, int *n_det, int *n_dropped, camera_pose_t *out);

@@ -3,6 +3,7 @@
  * nothing: docs/CAMERA.md). */
 #include <apriltag/apriltag.h>
 #include <apriltag/tag36h11.h>
+#include <math.h>
 #include <stdlib.h>
 
 #include "camera/camera.h"
@@ -70,4 +71,38 @@ int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int heigh
     if (dropped)
         *dropped = drop;
     return n;
+}
+
+double camera_border_margin_px(const camera_detection_t *det, int j)
+{
+    /* tag36h11's black square is 8 cells across; the white border one more
+     * cell outside it, whose outer corner lies up to sqrt(2) cells from the
+     * black corner whatever the tag's roll in the image. The longer edge at
+     * the corner: under perspective the cell there is the larger one. */
+    const double *c = det->c[j], *a = det->c[(j + 3) % 4], *b = det->c[(j + 1) % 4];
+    double cell = fmax(hypot(c[0] - a[0], c[1] - a[1]), hypot(b[0] - c[0], b[1] - c[1])) / 8;
+    /* + 1 px: the bilinear sample at u needs pixels floor(u) and floor(u) + 1 */
+    return fmax(M_SQRT2 * cell, camera_refine_profile_px(8 * cell)) + 1;
+}
+
+int camera_gate_border(int x0, int y0, int x1, int y1, camera_detection_t *det, int n, int *rejected)
+{
+    int k = 0;
+    for (int i = 0; i < n; i++) {
+        int inside = 1;
+        for (int j = 0; j < 4 && inside; j++) {
+            double m = camera_border_margin_px(&det[i], j), u = det[i].c[j][0], v = det[i].c[j][1];
+            /* written so that a NaN corner fails */
+            inside = u - m >= x0 && v - m >= y0 && u + m <= x1 - 1 && v + m <= y1 - 1;
+        }
+        if (!inside) {
+            if (rejected)
+                (*rejected)++;
+            continue;
+        }
+        if (k != i)
+            det[k] = det[i];
+        k++;
+    }
+    return k;
 }

@@ -109,6 +109,8 @@ int main(int argc, char **argv)
     int n = camera_detect(det, img, w, h, w, d, CAMERA_MAX_DETECTIONS, NULL);
     if (dc.refine_corners)
         camera_refine_corners(&K, img, w, d, n, 1.5);
+    /* tags cut by the border are not reported: their corners are not the tag's */
+    n = camera_gate_border(0, 0, w, h, d, n, NULL);
     camera_undistort_detections(&K, d, n);
 
     GString *o = g_string_new(json ? "{\"image\": \"" : "");

@@ -61,7 +61,7 @@ int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xfo
                    camera_detection_t *det, int *n_det, int *n_dropped, camera_pose_t *out)
 {
     const camera_intrinsics_t *K = m->K;
-    int n = -1, x0, y0, x1, y1, region;
+    int n = -1, x0, y0, x1, y1, region, dropped = 0;
     double min_edge;
     const double dec_roi = m->det_cfg->roi_decimate > 0 ? m->det_cfg->roi_decimate : m->det_cfg->quad_decimate;
     if (m->roi && prior && (region = roi_from_prior(m, prior, &x0, &y0, &x1, &y1, &min_edge)) >= 0) {
@@ -78,7 +78,7 @@ int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xfo
             camera_detector_set_decimate(m->det, dec_roi);
         if (x1 > x0)
             n = camera_detect(m->det, img + (size_t)y0 * (size_t)K->width + (size_t)x0, x1 - x0, y1 - y0, K->width,
-                              det, CAMERA_MAX_DETECTIONS, n_dropped);
+                              det, CAMERA_MAX_DETECTIONS, &dropped);
         if (coarse)
             camera_detector_set_decimate(m->det, m->det_cfg->quad_decimate);
         for (int i = 0; i < n; i++)
@@ -86,15 +86,25 @@ int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xfo
                 det[i].c[j][0] += x0;
                 det[i].c[j][1] += y0;
             }
+        /* AprilTag saw the region only: a tag cut by its border has the
+         * corners of a cut tag, though the image goes on */
+        if (n > 0)
+            n = camera_gate_border(x0, y0, x1, y1, det, n, &dropped);
         /* only a complete bundle counts: a partial one may be a region that
          * missed (the prior off, the bundle leaving the view) */
         if (bundle_tags(m->bundle, det, n) < m->bundle->n)
             n = -1;
     }
-    if (n < 0)
-        n = camera_detect(m->det, img, K->width, K->height, K->width, det, CAMERA_MAX_DETECTIONS, n_dropped);
+    if (n < 0) {
+        dropped = 0;
+        n = camera_detect(m->det, img, K->width, K->height, K->width, det, CAMERA_MAX_DETECTIONS, &dropped);
+    }
     if (m->det_cfg->refine_corners)
         camera_refine_corners(K, img, K->width, det, n, REFINE_MAX_SHIFT);
+    /* after the refinement, on the corners the pose will use */
+    n = camera_gate_border(0, 0, K->width, K->height, det, n, &dropped);
+    if (n_dropped)
+        *n_dropped = dropped;
     camera_undistort_detections(K, det, n);
     *n_det = n;
     return camera_pose_estimate(K, m->bundle, m->pose_cfg, det, n, prior, out);

@@ -43,6 +43,17 @@ static double sample(const camera_intrinsics_t *K, const uint8_t *img, int strid
     return (1 - fv) * ((1 - fu) * p[0] + fu * p[1]) + fv * ((1 - fu) * p[stride] + fu * p[stride + 1]);
 }
 
+/* Samples either side of the edge on a profile across an edge of L px. */
+static int profile_half(double L)
+{
+    return (int)fmin((PROFILE_N - 1) / 2, floor(PROFILE_CELL_FRACTION * L / 8 / PROFILE_STEP));
+}
+
+double camera_refine_profile_px(double edge_px)
+{
+    return profile_half(edge_px) * PROFILE_STEP;
+}
+
 /* Line through the edge q0 -> q1 (ideal px) as n . x = c with unit n;
  * 0, or -1 with too few crossings. */
 static int fit_edge(const camera_intrinsics_t *K, const uint8_t *img, int stride, const double q0[2],
@@ -52,7 +63,7 @@ static int fit_edge(const camera_intrinsics_t *K, const uint8_t *img, int stride
     if (L < 8)
         return -1;
     double t[2] = {dx / L, dy / L}, nrm[2] = {-t[1], t[0]};
-    const int half = (int)fmin((PROFILE_N - 1) / 2, floor(PROFILE_CELL_FRACTION * L / 8 / PROFILE_STEP));
+    const int half = profile_half(L);
     const int np = 2 * half + 1;
     const double R = half * PROFILE_STEP;
     if (half < 4)

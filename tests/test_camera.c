@@ -9,6 +9,9 @@
  *    have no offset left (proving the correction);
  *  - the accuracy table with noise and distortion (docs/CAMERA.md): bounds
  *    asserted; the table printed, and written to $HIL_CAMERA_TABLE if set;
+ *  - tags cut by the image border are not used (camera_gate_border): their
+ *    corners are pixels off, the remaining tags' are not, and the pose from
+ *    what remains meets the bounds or the frame says why not;
  *  - loss handling: the bundle leaves the view and comes back;
  *  - motion blur: blurred, and located at mid-exposure;
  *  - sensor noise statistics and seeding; config errors are one line. */
@@ -172,7 +175,9 @@ START_TEST(test_projection_consistency)
             int n, dropped;
             camera_pose_t pose;
             camera_measure(&r.m, r.img, NULL, det, &n, &dropped, &pose);
-            ck_assert_int_ge(n, 3);
+            /* at 0.2 m, rolled, the bundle's corners leave the image: two tags
+             * or more wholly in it, white border included (camera_gate_border) */
+            ck_assert_int_ge(n, 2);
             double s1 = 0, x1 = 0, y1 = 0;
             int c1 = 0;
             corner_stats(&r, T, det, n, &s1, &x1, &y1, &c1);
@@ -264,14 +269,8 @@ START_TEST(test_direct_render_matches_warp)
                 X[j] = camera_tag_corner_M(&r.bundle.tag[t], j);
             double uv[8];
             camera_project_points_cv(&r.K, T, X, 4, uv);
-            /* tags wholly inside (AprilTag also reports some cut by the
-             * border, a corner off by pixels in both images alike) */
-            int inside = 1;
-            for (int j = 0; j < 4; j++)
-                inside = inside && uv[2 * j] >= 8 && uv[2 * j + 1] >= 8 && uv[2 * j] <= r.K.width - 9 &&
-                         uv[2 * j + 1] <= r.K.height - 9;
-            if (!inside)
-                continue;
+            /* every tag the pipeline keeps: those cut by the border (a corner
+             * off by pixels in both images alike) are gone (camera_gate_border) */
             for (int j = 0; j < 4; j++) {
                 sse_d += pow(dd[i].c[j][0] - uv[2 * j], 2) + pow(dd[i].c[j][1] - uv[2 * j + 1], 2);
                 sse_w += pow(dw[w].c[j][0] - uv[2 * j], 2) + pow(dw[w].c[j][1] - uv[2 * j + 1], 2);
@@ -391,6 +390,157 @@ START_TEST(test_accuracy_table)
             ck_assert_msg(c->max_dphi <= lim_phi, "d %.1f a %.0f: attitude error %.3f deg", dist[di], ang[ai],
                           c->max_dphi * 180 / M_PI);
         }
+    rig_close(&r);
+}
+END_TEST
+
+/* Tags cut by the image border (camera_gate_border). Seeded random views at
+ * 0.3-1.0 m, 0-30 deg, the camera turned so that the bundle's centre lands
+ * near an image edge or corner: part of the bundle out of the view. On the
+ * noise-free image (1) every accepted tag's white border, projected from
+ * the truth, is inside the image, (2) its corners agree with
+ * cv::projectPoints to 0.3 px, while the same detections without the gate
+ * include corners several px off (the defect the gate removes), and (3) on
+ * the noisy image a pose from two or more tags is OK within 1 mm / 1 deg,
+ * one tag is OK within the same bounds or AMBIGUOUS, none is NO_DETECTION. */
+START_TEST(test_border_cut_tags_not_used)
+{
+    rig_t r;
+    rig_open(&r, 1);
+    hil_rand_t noise;
+    hil_rand_seed(&noise, 29, 12);
+    rng_seed(2026);
+    camera_detector_t *raw = camera_detector_create(&r.det_cfg);
+    const int W = r.K.width, H = r.K.height;
+    double worst_gated = 0, worst_ungated = 0, worst_dp = 0, worst_dphi = 0;
+    int cut_frames = 0, n_rejected = 0, n_accepted = 0, by_tags[6] = {0}, lost_cut = 0;
+    const int N = 48;
+    for (int k = 0; k < N; k++) {
+        double d = 0.3 + 0.7 * fabs(rnd());
+        /* one tag's centre at (u0, v0), between 0.2 and 1.0 of its size in
+         * px inside an image edge (k % 4) or corner (k % 8 >= 4): from its
+         * black square cut to wholly in. An outer tag on the side of that
+         * edge, so that the rest of the bundle is in the view; every sixth
+         * view the centre tag (its neighbours partly out), every sixth one on
+         * the far side (the rest out: one tag or none). */
+        int side = k % 4, at_corner = k % 8 >= 4;
+        double sx = side == 0 ? 1 : side == 2 ? -1 : 0, sy = side == 1 ? 1 : side == 3 ? -1 : 0;
+        if (at_corner) {
+            sx = side < 2 ? 1 : -1;
+            sy = side % 2 ? 1 : -1;
+        }
+        int cand[CAMERA_MAX_TAGS], nc = 0, centre = 0, flip = k % 6 == 2 ? -1 : 1;
+        for (int t = 0; t < r.bundle.n; t++) {
+            const camera_tag_t *c = &r.bundle.tag[t];
+            if (c->x == 0 && c->y == 0)
+                centre = t;
+            else if ((sx == 0 || c->x * sx * flip > 0) && (sy == 0 || c->y * sy * flip > 0))
+                cand[nc++] = t;
+        }
+        ck_assert_int_gt(nc, 0);
+        const camera_tag_t *tg = &r.bundle.tag[k % 6 == 5 ? centre : cand[(int)(nc * fabs(rnd())) % nc]];
+        hil_xform_t T = view(d, 30 * M_PI / 180 * fabs(rnd()), M_PI * rnd(), 0.3 * rnd(), tg->x, tg->y);
+        double s_px = tg->size * r.K.fx / d;
+        double u0 = sx > 0   ? W - 1 - s_px * (0.6 + 0.4 * rnd())
+                    : sx < 0 ? s_px * (0.6 + 0.4 * rnd())
+                             : r.K.cx + 0.3 * r.K.cx * rnd();
+        double v0 = sy > 0   ? H - 1 - s_px * (0.6 + 0.4 * rnd())
+                    : sy < 0 ? s_px * (0.6 + 0.4 * rnd())
+                             : r.K.cy + 0.3 * r.K.cy * rnd();
+        /* turn the camera so that the tag's centre, on the optical axis, is seen along (u0, v0) */
+        hil_vec3_t ray = hil_v3_normalize(hil_v3((u0 - r.K.cx) / r.K.fx, (v0 - r.K.cy) / r.K.fy, 1));
+        hil_vec3_t axis = hil_v3_normalize(hil_v3(-ray.y, ray.x, 0));
+        hil_mat3_t Rt = hil_quat_to_mat3(hil_quat_exp(hil_v3_scale(axis, acos(ray.z))));
+        T = hil_xform(hil_m3_mul(Rt, T.R), hil_m3_mul_v(Rt, T.p));
+        ck_assert_int_eq(camera_sim_image(r.sim, T, r.img), 0);
+
+        /* the pipeline's detections: gated */
+        camera_detection_t det[CAMERA_MAX_DETECTIONS];
+        int n, dropped;
+        camera_pose_t pose;
+        camera_measure(&r.m, r.img, NULL, det, &n, &dropped, &pose);
+        for (int i = 0; i < n; i++) {
+            int t = camera_bundle_find(&r.bundle, det[i].id);
+            ck_assert_int_ge(t, 0);
+            camera_tag_t white = r.bundle.tag[t];
+            white.size *= 10.0 / 8.0;
+            hil_vec3_t X[4];
+            for (int j = 0; j < 4; j++) {
+                double u, v;
+                ck_assert_int_eq(camera_project(&r.K, hil_xform_apply(T, camera_tag_corner_M(&white, j)), &u, &v), 0);
+                /* (1) the tag's white border is in the image */
+                ck_assert_msg(u >= 0 && v >= 0 && u <= W - 1 && v <= H - 1,
+                              "view %d: tag %d accepted, its white border's corner %d at (%.1f, %.1f) px", k,
+                              det[i].id, j, u, v);
+                X[j] = camera_tag_corner_M(&r.bundle.tag[t], j);
+            }
+            double uv[8];
+            camera_project_points_cv(&r.K, T, X, 4, uv);
+            for (int j = 0; j < 4; j++)
+                worst_gated = fmax(worst_gated, hypot(det[i].c[j][0] - uv[2 * j], det[i].c[j][1] - uv[2 * j + 1]));
+        }
+        n_accepted += n;
+
+        /* the same detections without the gate */
+        camera_detection_t all[CAMERA_MAX_DETECTIONS];
+        int na = camera_detect(raw, r.img, W, H, W, all, CAMERA_MAX_DETECTIONS, NULL);
+        camera_refine_corners(&r.K, r.img, W, all, na, 1.5);
+        int cut = 0;
+        for (int i = 0; i < na; i++) {
+            int t = camera_bundle_find(&r.bundle, all[i].id);
+            if (t < 0)
+                continue;
+            hil_vec3_t X[4];
+            for (int j = 0; j < 4; j++)
+                X[j] = camera_tag_corner_M(&r.bundle.tag[t], j);
+            double uv[8];
+            camera_project_points_cv(&r.K, T, X, 4, uv);
+            for (int j = 0; j < 4; j++)
+                worst_ungated =
+                    fmax(worst_ungated, hypot(all[i].c[j][0] - uv[2 * j], all[i].c[j][1] - uv[2 * j + 1]));
+        }
+        cut = na - camera_gate_border(0, 0, W, H, all, na, NULL);
+        cut_frames += cut > 0;
+        n_rejected += cut;
+        ck_assert_int_ge(dropped, cut);
+
+        /* (3) the pose from what remains, with noise */
+        camera_noise_apply(&r.sensor, r.img, W * H, &noise);
+        int st = camera_measure(&r.m, r.img, NULL, det, &n, NULL, &pose);
+        by_tags[pose.n_tags <= 5 ? pose.n_tags : 5]++;
+        if (pose.n_tags == 0) {
+            ck_assert_int_eq(st, CAMERA_NO_DETECTION);
+            lost_cut += cut > 0;
+        }
+        else if (pose.n_tags == 1)
+            ck_assert_msg(st == CAMERA_OK || st == CAMERA_AMBIGUOUS, "view %d: one tag, status %d", k, st);
+        else
+            ck_assert_msg(st == CAMERA_OK, "view %d: %d tags, status %d", k, pose.n_tags, st);
+        if (st == CAMERA_OK) {
+            hil_vec3_t phi, dp;
+            pose_error(pose.T_CM, T, &phi, &dp);
+            ck_assert_msg(hil_v3_norm(dp) <= 1e-3 && hil_v3_norm(phi) <= M_PI / 180,
+                          "view %d at %.2f m, %d tags: %.3f mm, %.3f deg", k, d, pose.n_tags, hil_v3_norm(dp) * 1e3,
+                          hil_v3_norm(phi) * 180 / M_PI);
+            worst_dp = fmax(worst_dp, hil_v3_norm(dp));
+            worst_dphi = fmax(worst_dphi, hil_v3_norm(phi));
+        }
+    }
+    printf("border-cut views: %d of %d with tags rejected (%d rejected, %d accepted); worst corner against "
+           "cv::projectPoints: accepted %.3f px, without the gate %.3f px; poses from 0..5 tags: %d %d %d %d %d %d, "
+           "worst OK pose %.3f mm, %.3f deg; %d views NO_DETECTION with only cut tags found\n",
+           cut_frames, N, n_rejected, n_accepted, worst_gated, worst_ungated, by_tags[0], by_tags[1], by_tags[2],
+           by_tags[3], by_tags[4], by_tags[5], worst_dp * 1e3, worst_dphi * 180 / M_PI, lost_cut);
+    /* (2) */
+    ck_assert_double_le(worst_gated, 0.3);
+    /* the views do cut tags, and the cut ones would have been wrong */
+    ck_assert_int_ge(cut_frames, N / 4);
+    ck_assert_double_ge(worst_ungated, 3.0);
+    /* partial bundles are posed, not only whole ones or none */
+    ck_assert_int_ge(by_tags[2] + by_tags[3] + by_tags[4], N / 8);
+    /* and frames whose only tags were cut are lost, not posed from them */
+    ck_assert_int_ge(lost_cut, 1);
+    camera_detector_destroy(raw);
     rig_close(&r);
 }
 END_TEST
@@ -716,6 +866,7 @@ int main(void)
     tcase_add_test(tc, test_projection_consistency);
     tcase_add_test(tc, test_direct_render_matches_warp);
     tcase_add_test(tc, test_accuracy_table);
+    tcase_add_test(tc, test_border_cut_tags_not_used);
     tcase_add_test(tc, test_loss_and_recovery);
     tcase_add_test(tc, test_roi_matches_full_frame);
     tcase_add_test(tc, test_motion_blur_located_at_mid_exposure);
