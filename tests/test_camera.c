@@ -394,6 +394,48 @@ START_TEST(test_accuracy_table)
 }
 END_TEST
 
+/* The border gate's rule on made-up detections: an axis-aligned 80 px tag
+ * (cell 10 px: margin sqrt(2) 10 + 1 = 15.1 px) kept exactly at its margin
+ * from each side of a box, dropped 0.1 px nearer, outside, or with a NaN
+ * corner; the kept ones compacted in order and the dropped ones counted. */
+START_TEST(test_border_gate_rule)
+{
+    const double L = 80, m = M_SQRT2 * L / 8 + 1;
+    const int x0 = 100, y0 = 50, x1 = 400, y1 = 300;
+    /* top-left corner of the tag's square at (u, v); corners in camera_tag_corner_M()'s order */
+    const struct {
+        double u, v;
+        int keep;
+    } c[] = {
+        {x0 + m, y0 + m, 1},           {x1 - 1 - m - L, y1 - 1 - m - L, 1}, {x0 + m - 0.1, 200, 0},
+        {200, y0 + m - 0.1, 0},        {x1 - 1 - m - L + 0.1, 200, 0},     {200, y1 - 1 - m - L + 0.1, 0},
+        {x0 - 30, 200, 0},             {200, 200, 1},                       {NAN, 200, 0},
+    };
+    const int n = (int)(sizeof c / sizeof c[0]);
+    camera_detection_t det[16];
+    for (int i = 0; i < n; i++) {
+        det[i] = (camera_detection_t){.id = i};
+        const double du[4] = {0, L, L, 0}, dv[4] = {L, L, 0, 0};
+        for (int j = 0; j < 4; j++) {
+            det[i].c[j][0] = c[i].u + du[j];
+            det[i].c[j][1] = c[i].v + dv[j];
+        }
+        if (!isnan(c[i].u))
+            ck_assert_double_eq_tol(camera_border_margin_px(&det[i], 0), m, 1e-9);
+    }
+    int rejected = 2, kept = camera_gate_border(x0, y0, x1, y1, det, n, &rejected);
+    int want = 0;
+    for (int i = 0; i < n; i++)
+        if (c[i].keep)
+            ck_assert_int_eq(det[want++].id, i);
+    ck_assert_int_eq(kept, want);
+    ck_assert_int_eq(rejected, 2 + n - want);
+    /* the profile stays inside the white cell: it never sets the margin */
+    for (double e = 8; e < 400; e *= 1.3)
+        ck_assert_double_lt(camera_refine_profile_px(e), M_SQRT2 * e / 8);
+}
+END_TEST
+
 /* Tags cut by the image border (camera_gate_border). Seeded random views at
  * 0.3-1.0 m, 0-30 deg, the camera turned so that the bundle's centre lands
  * near an image edge or corner: part of the bundle out of the view. On the
@@ -411,6 +453,8 @@ START_TEST(test_border_cut_tags_not_used)
     hil_rand_seed(&noise, 29, 12);
     rng_seed(2026);
     camera_detector_t *raw = camera_detector_create(&r.det_cfg);
+    camera_measurer_t roi = r.m;
+    roi.roi = 1;
     const int W = r.K.width, H = r.K.height;
     double worst_gated = 0, worst_ungated = 0, worst_dp = 0, worst_dphi = 0;
     int cut_frames = 0, n_rejected = 0, n_accepted = 0, by_tags[6] = {0}, lost_cut = 0;
@@ -480,6 +524,15 @@ START_TEST(test_border_cut_tags_not_used)
                 worst_gated = fmax(worst_gated, hypot(det[i].c[j][0] - uv[2 * j], det[i].c[j][1] - uv[2 * j + 1]));
         }
         n_accepted += n;
+        /* with the region of interest from the true pose, as hil-camera runs:
+         * the same tags (a tag cut by the region is no more used than one cut
+         * by the image) */
+        camera_detection_t det_roi[CAMERA_MAX_DETECTIONS];
+        int n_roi;
+        camera_measure(&roi, r.img, &T, det_roi, &n_roi, NULL, &pose);
+        ck_assert_msg(n_roi == n, "view %d: %d tags in the region, %d in the image", k, n_roi, n);
+        for (int i = 0; i < n; i++)
+            ck_assert_int_eq(det_roi[i].id, det[i].id);
 
         /* the same detections without the gate */
         camera_detection_t all[CAMERA_MAX_DETECTIONS];
@@ -866,6 +919,7 @@ int main(void)
     tcase_add_test(tc, test_projection_consistency);
     tcase_add_test(tc, test_direct_render_matches_warp);
     tcase_add_test(tc, test_accuracy_table);
+    tcase_add_test(tc, test_border_gate_rule);
     tcase_add_test(tc, test_border_cut_tags_not_used);
     tcase_add_test(tc, test_loss_and_recovery);
     tcase_add_test(tc, test_roi_matches_full_frame);
