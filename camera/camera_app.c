@@ -112,6 +112,10 @@ struct camera_worker {
     uint8_t *img;
     camera_detection_t *det;
     hil_rand_t rng;
+    /* tags of all frames: used, and dropped by the detector's gates
+     * (hamming, margin, cut by the image border); worker-owned, read after
+     * the last join */
+    int64_t tags_kept, tags_dropped;
 };
 
 static void downscale(const app_t *a, const uint8_t *img, uint8_t *small, int w, int h)
@@ -186,8 +190,10 @@ static void worker_frame(camera_worker_t *w)
     if (w->render_failed)
         return;
     camera_noise_apply(&a->sensor, w->img, a->K.width * a->K.height, &w->rng);
-    int n_det, n_drop;
+    int n_det = 0, n_drop = 0;
     w->status = camera_measure(&w->meas, w->img, w->have_prior ? &w->prior : NULL, w->det, &n_det, &n_drop, w->pose);
+    w->tags_kept += n_det;
+    w->tags_dropped += n_drop;
     if (a->save_dir) {
         char *path = g_strdup_printf("%s/frame_%06lld.png", a->save_dir, (long long)w->frame_seq);
         if (camera_image_write(path, w->img, a->K.width, a->K.height) != 0)
@@ -589,6 +595,9 @@ int camera_app_finish(hil_proc_t *p, void *app, int status)
            (long long)a->frame_seq, (long long)a->n_stale, (long long)a->n_skipped);
     printf("camera_rig interpolated %lld held %lld exact %lld\n", (long long)a->n_interp, (long long)a->n_held,
            (long long)(a->frame_seq - a->n_interp - a->n_held));
+    if (a->worker)
+        printf("camera_tags kept %lld dropped %lld\n", (long long)a->worker->tags_kept,
+               (long long)a->worker->tags_dropped);
     printf("camera_worker waited %lld wait_ms %.1f overruns %lld late_max_ms %.1f cpu_ms %.1f\n",
            (long long)a->n_waited, a->wait_ms, (long long)a->n_overrun, a->max_late_ms, a->worker_cpu_ms);
     fflush(stdout);
