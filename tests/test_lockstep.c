@@ -159,9 +159,20 @@ static void ring_schedule(int64_t duration_us, int64_t *steps, int64_t *acks)
     }
 }
 
+/* "--lcm-url=URL" of the test's own bus k (0..3, tests/testproc.h: tp_url),
+ * so that two suites running at once do not hear each other. */
+static const char *url_arg(int k)
+{
+    static char buf[4][128];
+    char *u = tp_url(k);
+    snprintf(buf[k], sizeof buf[k], "--lcm-url=%s", u);
+    g_free(u);
+    return buf[k];
+}
+
 START_TEST(ring_is_deterministic)
 {
-    const char *url = "udpm://239.255.76.68:7691?ttl=0";
+    const char *url = url_arg(0) + strlen("--lcm-url=");
     run_result_t r1, r2;
     run_ring(url, 0, "2", &r1);
     run_ring(url, 1, "2", &r2);
@@ -211,7 +222,7 @@ END_TEST
 
 START_TEST(missing_participant_named)
 {
-    const char *url = "--lcm-url=udpm://239.255.76.68:7692?ttl=0";
+    const char *url = url_arg(1);
     watch_t w;
     watch_start(&w, url + strlen("--lcm-url="));
     pid_t a = tp_spawnl(tmpdir, "a", "hil-chainlink", "--name=link_a", "--out=CHAIN_A", url, NULL);
@@ -234,7 +245,7 @@ END_TEST
 
 START_TEST(participant_dies_mid_run)
 {
-    const char *url = "--lcm-url=udpm://239.255.76.68:7693?ttl=0";
+    const char *url = url_arg(2);
     watch_t w;
     watch_start(&w, url + strlen("--lcm-url="));
     pid_t a = tp_spawnl(tmpdir, "a", "hil-chainlink", "--name=link_a", "--out=CHAIN_A", url, NULL);
@@ -256,7 +267,7 @@ END_TEST
 
 START_TEST(sigterm_participant_exits_0)
 {
-    const char *url = "--lcm-url=udpm://239.255.76.68:7694?ttl=0";
+    const char *url = url_arg(3);
     watch_t w;
     watch_start(&w, url + strlen("--lcm-url="));
     /* waiting for a master that never comes (its first heartbeat: signals are handled) */
