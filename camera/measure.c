@@ -6,18 +6,27 @@
 /* px: a refined corner farther than this from AprilTag's keeps AprilTag's */
 #define REFINE_MAX_SHIFT 1.5
 
+/* Where the prior puts each tag of the bundle: its black square's corners
+ * (distorted px) and whether the border gate would keep it there. */
+typedef struct roi_pred {
+    camera_detection_t tag[CAMERA_MAX_TAGS];
+    int kept[CAMERA_MAX_TAGS];
+    int n_kept;
+} roi_pred_t;
+
 /* Bounding box [x0, x1) x [y0, y1) of the bundle (white borders included)
  * under prior, grown; *min_edge: the shortest projected edge of a tag's
- * black square (px).
+ * black square (px); *pred: every tag where the prior puts it.
  * 0: the box; 1: the box is most of the image, search it all; -1: no region
  * (behind the camera, no tag wholly in view, too small). */
 static int roi_from_prior(const camera_measurer_t *m, const hil_xform_t *prior, int *x0, int *y0, int *x1, int *y1,
-                          double *min_edge)
+                          double *min_edge, roi_pred_t *pred)
 {
     const camera_intrinsics_t *K = m->K;
     double umin = 1e9, umax = -1e9, vmin = 1e9, vmax = -1e9;
     int in_view = 0;
     *min_edge = 1e9;
+    pred->n_kept = 0;
     for (int i = 0; i < m->bundle->n; i++) {
         camera_tag_t t = m->bundle->tag[i];
         t.size = m->bundle->tag[i].size * 10.0 / 8.0;
@@ -38,6 +47,14 @@ static int roi_from_prior(const camera_measurer_t *m, const hil_xform_t *prior, 
         for (int j = 0; j < 4; j++)
             *min_edge = fmin(*min_edge, hypot(c[(j + 1) % 4][0] - c[j][0], c[(j + 1) % 4][1] - c[j][1]));
         in_view += inside;
+        pred->tag[i] = (camera_detection_t){.id = m->bundle->tag[i].id};
+        for (int j = 0; j < 4; j++) {
+            pred->tag[i].c[j][0] = c[j][0];
+            pred->tag[i].c[j][1] = c[j][1];
+        }
+        camera_detection_t probe = pred->tag[i];
+        pred->kept[i] = camera_gate_border(0, 0, K->width, K->height, &probe, 1, NULL);
+        pred->n_kept += pred->kept[i];
     }
     double gu = 0.125 * (umax - umin) + 24, gv = 0.125 * (vmax - vmin) + 24;
     *x0 = (int)fmax(0, floor(umin - gu));
@@ -49,12 +66,33 @@ static int roi_from_prior(const camera_measurer_t *m, const hil_xform_t *prior, 
     return (double)(*x1 - *x0) * (*y1 - *y0) < 0.9 * K->width * K->height ? 0 : 1;
 }
 
-static int bundle_tags(const camera_bundle_t *b, const camera_detection_t *det, int n)
+/* Does what the region found stand for the frame? The whole bundle does,
+ * as before the border gate. Fewer tags stand only if the missing ones are
+ * those the prior puts where the border gate drops them (cut by the image
+ * border: the whole image would not give them either, and searching it
+ * costs about 30 ms) and every tag found lies within an edge of where the
+ * prior puts it: a prior far off (the bundle left the view, a wrong pose)
+ * puts tags where they are not, and its region may hold only some. */
+static int region_stands(const camera_bundle_t *b, const roi_pred_t *pred, const camera_detection_t *det, int n)
 {
-    int k = 0;
-    for (int i = 0; i < n; i++)
-        k += camera_bundle_find(b, det[i].id) >= 0;
-    return k;
+    int found = 0, cut = 0, near = 1;
+    for (int i = 0; i < n; i++) {
+        int t = camera_bundle_find(b, det[i].id);
+        if (t < 0)
+            continue;
+        found++;
+        const camera_detection_t *p = &pred->tag[t];
+        for (int j = 0; j < 4; j++) {
+            double edge = fmax(hypot(p->c[(j + 1) % 4][0] - p->c[j][0], p->c[(j + 1) % 4][1] - p->c[j][1]),
+                               hypot(p->c[(j + 3) % 4][0] - p->c[j][0], p->c[(j + 3) % 4][1] - p->c[j][1]));
+            near = near && hypot(det[i].c[j][0] - p->c[j][0], det[i].c[j][1] - p->c[j][1]) <= edge;
+        }
+    }
+    if (found == b->n)
+        return 1;
+    for (int t = 0; t < b->n; t++)
+        cut += !pred->kept[t];
+    return near && found > 0 && found >= b->n - cut;
 }
 
 int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior,
@@ -63,8 +101,9 @@ int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xfo
     const camera_intrinsics_t *K = m->K;
     int n = -1, x0, y0, x1, y1, region, dropped = 0;
     double min_edge;
+    roi_pred_t pred;
     const double dec_roi = m->det_cfg->roi_decimate > 0 ? m->det_cfg->roi_decimate : m->det_cfg->quad_decimate;
-    if (m->roi && prior && (region = roi_from_prior(m, prior, &x0, &y0, &x1, &y1, &min_edge)) >= 0) {
+    if (m->roi && prior && (region = roi_from_prior(m, prior, &x0, &y0, &x1, &y1, &min_edge, &pred)) >= 0) {
         if (region == 1) {
             x0 = y0 = 0;
             x1 = K->width;
@@ -90,9 +129,9 @@ int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xfo
          * corners of a cut tag, though the image goes on */
         if (n > 0)
             n = camera_gate_border(x0, y0, x1, y1, det, n, &dropped);
-        /* only a complete bundle counts: a partial one may be a region that
-         * missed (the prior off, the bundle leaving the view) */
-        if (bundle_tags(m->bundle, det, n) < m->bundle->n)
+        /* a partial bundle may be a region that missed (the prior off,
+         * the bundle leaving the view): then the whole image */
+        if (!region_stands(m->bundle, &pred, det, n))
             n = -1;
     }
     if (n < 0) {
