@@ -392,6 +392,38 @@ START_TEST(clock_stopped_early_is_not_done)
 }
 END_TEST
 
+/* hil-launch itself stopped (SIGSTOP) for longer than a process's silence,
+ * then continued: the process beat all along, so the run goes on to its
+ * end and the stall is said, not blamed on the process. */
+START_TEST(launcher_stall_is_not_silence)
+{
+    char *set = write_set("stall.ini", "[set]\nmode = realtime\n"
+                                       "[process hil-gyro]\nexec = hil-gyro\nsilence = 1.5\nstop_grace = 0.5\n"
+                                       "args = --clock={clock} --lcm-url={lcm_url} --config=config/gyro.ini\n");
+    char *rd = g_strdup_printf("%s/stall-run", tmpdir);
+    char *rd_arg = g_strdup_printf("--run-dir=%s", rd);
+    char *u = url_arg(15);
+    const char *args[] = {set, rd_arg, u, "--probe=0", "--duration=7", NULL};
+    pid_t pid = launch("stall", args);
+    ck_assert_msg(wait_output("stall", "hil-gyro: started (pid ", 20000000), "not started");
+    usleep(1500000); /* it runs and beats (1 Hz) */
+    ck_assert_int_eq(waitpid(pid, NULL, WNOHANG), 0);
+    kill(pid, SIGSTOP);
+    usleep(3500000); /* more than twice the silence */
+    kill(pid, SIGCONT);
+    ck_assert_int_eq(tp_wait(pid, 30000000, NULL), launch_exit_status(LAUNCH_END_DURATION));
+    char *out = tp_read(tmpdir, "stall", "out");
+    ck_assert_msg(strstr(out, "fell silent") == NULL, "%s", out);
+    ck_assert_msg(strstr(out, "hil-launch did not run for") != NULL, "%s", out);
+    assert_no_orphans(rd);
+    g_free(out);
+    g_free(u);
+    g_free(rd_arg);
+    g_free(rd);
+    g_free(set);
+}
+END_TEST
+
 /* A real process that stops beating (SIGSTOP) is named as silent. */
 START_TEST(silent_process_is_named)
 {
@@ -860,6 +892,7 @@ int main(void)
     tcase_add_test(fail, never_ready_is_named);
     tcase_add_test(fail, lockstep_abort_is_named);
     tcase_add_test(fail, silent_process_is_named);
+    tcase_add_test(fail, launcher_stall_is_not_silence);
     tcase_add_test(fail, clock_stopped_early_is_not_done);
     suite_add_tcase(s, fail);
     TCase *stop = tcase_create("stop_and_bus");

@@ -29,6 +29,8 @@
 
 #define PROG "hil-launch"
 #define TICK_MS 50
+/* on_tick() this late: hil-launch itself did not run (stopped, or starved) */
+#define STALL_US 1000000
 #define RESTART_DELAY_US 500000
 #define LAUNCH_DONE_AFTER_S 0.1 /* lockstep: simulated time run on after the controller's verdict */
 #define CRASH_JUDGE_US 300000 /* lockstep: time for the clock's ABORT to be seen */
@@ -91,6 +93,7 @@ typedef struct launcher {
     int64_t clock_ended_at; /* the clock exited */
     int clock_status;       /* its wait status */
     int probing;
+    int64_t last_tick_us; /* monotonic time of the last on_tick() */
     char *busy; /* who else is on the URL */
     long probe_msgs;
     /* status */
@@ -589,6 +592,23 @@ static gboolean on_tick(gpointer user)
     int64_t now = mono_us();
     if (L->probing)
         return G_SOURCE_CONTINUE;
+    /* hil-launch did not run for a while (SIGSTOP, a machine that starved
+     * it): the heartbeats sent meanwhile may be lost in its socket's
+     * buffer, and its silence is not the others'. Their silence and
+     * readiness clocks go on without that time. */
+    int64_t gap = L->last_tick_us ? now - L->last_tick_us - TICK_MS * 1000 : 0;
+    L->last_tick_us = now;
+    if (gap > STALL_US) {
+        say(L, "warning: hil-launch did not run for %.1f s (stopped or starved); silence and readiness are counted "
+               "without that time",
+            (double)gap * 1e-6);
+        for (int i = 0; i < L->n; i++) {
+            if (L->c[i].w.last_hb_us)
+                L->c[i].w.last_hb_us += gap;
+            if (L->c[i].w.started_us)
+                L->c[i].w.started_us += gap;
+        }
+    }
     hil_node_heartbeat(L->node, hil_wall_utime(), 1000000);
     if (hil_node_should_stop(L->node) && !L->stopping) {
         begin_stop(L, LAUNCH_END_INTERRUPTED, "signal received at t=%.3f s", isfinite(L->sim_s) ? L->sim_s : 0.0);
