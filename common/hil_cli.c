@@ -14,7 +14,10 @@ int hil_cli_parse(hil_cli_t *cli, int *argc, char ***argv)
     const char *clock_help =
         cli->clock_default == HIL_CLOCK_LOCKSTEP ? "lockstep (default) or realtime" : "realtime (default) or lockstep";
     const GOptionEntry all[] = {
-        {"lcm-url", 'u', 0, G_OPTION_ARG_STRING, &cli->lcm_url, "LCM URL (default: $LCM_DEFAULT_URL or LCM's)", "URL"},
+        {"lcm-url", 'u', 0, G_OPTION_ARG_STRING, &cli->lcm_url,
+         "LCM URL (default: $LCM_DEFAULT_URL or LCM's); with $HIL_LCM_LANES=on the busiest channels on ports of "
+         "their own (docs/LOCKSTEP.md, Lanes)",
+         "URL"},
         {"clock", cli->clock_short ? cli->clock_short : 'k', 0, G_OPTION_ARG_STRING, &cli->clock_arg, clock_help,
          "MODE"},
         {"seed", 's', 0, G_OPTION_ARG_INT64, &cli->seed, cli->seed_help, "N"},
