@@ -68,22 +68,7 @@ static pid_t launch(const char *tag, const char *const *args)
     for (int i = 0; args[i] && argc < 39; i++)
         argv[argc++] = args[i];
     argv[argc] = NULL;
-    char *out = g_strdup_printf("%s/%s.out", tmpdir, tag);
-    char *err = g_strdup_printf("%s/%s.err", tmpdir, tag);
-    pid_t pid = fork();
-    ck_assert_int_ge(pid, 0);
-    if (pid == 0) {
-        int fo = open(out, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        int fe = open(err, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        if (fo < 0 || fe < 0 || chdir(tp_root()) != 0)
-            _exit(126);
-        dup2(fo, 1);
-        dup2(fe, 2);
-        execv(abs, (char *const *)argv);
-        _exit(127);
-    }
-    g_free(out);
-    g_free(err);
+    pid_t pid = tp_spawn_argv(tmpdir, tag, argv, tp_root());
     g_free(path);
     g_free(abs);
     return pid;
@@ -392,20 +377,41 @@ START_TEST(clock_stopped_early_is_not_done)
 }
 END_TEST
 
+/* hil-launch on a real-time set of hil-gyro alone, silence 1.5 s, in
+ * tmpdir/<tag>-run (*rd); extra: one more argument or NULL. Returns once
+ * the gyro has started, its pid in *gyro. */
+static pid_t gyro_set(const char *tag, int port, const char *extra, char **rd, int *gyro)
+{
+    char *name = g_strdup_printf("%s.ini", tag);
+    char *set = write_set(name, "[set]\nmode = realtime\n"
+                                "[process hil-gyro]\nexec = hil-gyro\nsilence = 1.5\nstop_grace = 0.5\n"
+                                "args = --clock={clock} --lcm-url={lcm_url} --config=config/gyro.ini\n");
+    *rd = g_strdup_printf("%s/%s-run", tmpdir, tag);
+    char *rd_arg = g_strdup_printf("--run-dir=%s", *rd);
+    char *u = url_arg(port);
+    const char *args[] = {set, rd_arg, u, "--probe=0", extra, NULL};
+    pid_t pid = launch(tag, args);
+    const char *started = "hil-gyro: started (pid ";
+    ck_assert_msg(wait_output(tag, started, 20000000), "not started");
+    char *out = tp_read(tmpdir, tag, "out");
+    *gyro = atoi(strstr(out, started) + strlen(started));
+    ck_assert_int_gt(*gyro, 1);
+    g_free(out);
+    g_free(u);
+    g_free(rd_arg);
+    g_free(set);
+    g_free(name);
+    return pid;
+}
+
 /* hil-launch itself stopped (SIGSTOP) for longer than a process's silence,
  * then continued: the process beat all along, so the run goes on to its
  * end and the stall is said, not blamed on the process. */
 START_TEST(launcher_stall_is_not_silence)
 {
-    char *set = write_set("stall.ini", "[set]\nmode = realtime\n"
-                                       "[process hil-gyro]\nexec = hil-gyro\nsilence = 1.5\nstop_grace = 0.5\n"
-                                       "args = --clock={clock} --lcm-url={lcm_url} --config=config/gyro.ini\n");
-    char *rd = g_strdup_printf("%s/stall-run", tmpdir);
-    char *rd_arg = g_strdup_printf("--run-dir=%s", rd);
-    char *u = url_arg(15);
-    const char *args[] = {set, rd_arg, u, "--probe=0", "--duration=7", NULL};
-    pid_t pid = launch("stall", args);
-    ck_assert_msg(wait_output("stall", "hil-gyro: started (pid ", 20000000), "not started");
+    char *rd;
+    int gyro;
+    pid_t pid = gyro_set("stall", 15, "--duration=7", &rd, &gyro);
     usleep(1500000); /* it runs and beats (1 Hz) */
     ck_assert_int_eq(waitpid(pid, NULL, WNOHANG), 0);
     kill(pid, SIGSTOP);
@@ -417,41 +423,25 @@ START_TEST(launcher_stall_is_not_silence)
     ck_assert_msg(strstr(out, "hil-launch did not run for") != NULL, "%s", out);
     assert_no_orphans(rd);
     g_free(out);
-    g_free(u);
-    g_free(rd_arg);
     g_free(rd);
-    g_free(set);
 }
 END_TEST
 
 /* A real process that stops beating (SIGSTOP) is named as silent. */
 START_TEST(silent_process_is_named)
 {
-    char *set = write_set("silent.ini", "[set]\nmode = realtime\n"
-                                        "[process hil-gyro]\nexec = hil-gyro\nsilence = 1.5\nstop_grace = 0.5\n"
-                                        "args = --clock={clock} --lcm-url={lcm_url} --config=config/gyro.ini\n");
-    char *rd = g_strdup_printf("%s/silent-run", tmpdir);
-    char *rd_arg = g_strdup_printf("--run-dir=%s", rd);
-    char *u = url_arg(5);
-    const char *args[] = {set, rd_arg, u, "--probe=0", NULL};
-    pid_t pid = launch("silent", args);
-    ck_assert_msg(wait_output("silent", "hil-gyro: started (pid ", 20000000), "not started");
-    char *out = tp_read(tmpdir, "silent", "out");
-    int gyro = atoi(strstr(out, "hil-gyro: started (pid ") + strlen("hil-gyro: started (pid "));
-    g_free(out);
-    ck_assert_int_gt(gyro, 1);
+    char *rd;
+    int gyro;
+    pid_t pid = gyro_set("silent", 5, NULL, &rd, &gyro);
     usleep(2500000); /* it runs and beats (1 Hz) */
     ck_assert_int_eq(waitpid(pid, NULL, WNOHANG), 0);
     kill(gyro, SIGSTOP);
     ck_assert_int_eq(tp_wait(pid, 30000000, NULL), launch_exit_status(LAUNCH_END_SILENT));
-    out = tp_read(tmpdir, "silent", "out");
+    char *out = tp_read(tmpdir, "silent", "out");
     ck_assert_msg(strstr(out, "silent: hil-gyro fell silent") != NULL, "%s", out);
     assert_no_orphans(rd);
     g_free(out);
-    g_free(u);
-    g_free(rd_arg);
     g_free(rd);
-    g_free(set);
 }
 END_TEST
 

@@ -129,28 +129,6 @@ static void sha256_of(GPtrArray *a, char digest[65])
     g_checksum_free(c);
 }
 
-/* Start an executable given by its full path (argv[0] included in args). */
-static pid_t spawn_path(const char *dir, const char *tag, const char *const *args)
-{
-    char *out = g_strdup_printf("%s/%s.out", dir, tag);
-    char *err = g_strdup_printf("%s/%s.err", dir, tag);
-    pid_t pid = fork();
-    ck_assert_int_ge(pid, 0);
-    if (pid == 0) {
-        int fo = open(out, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        int fe = open(err, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        if (fo < 0 || fe < 0)
-            _exit(126);
-        dup2(fo, 1);
-        dup2(fe, 2);
-        execv(args[0], (char *const *)args);
-        _exit(127);
-    }
-    g_free(out);
-    g_free(err);
-    return pid;
-}
-
 /* Until a HEARTBEAT of name is heard on lcm (the process is subscribed). */
 typedef struct hb_wait {
     const char *name;
@@ -220,7 +198,7 @@ START_TEST(estimator_replay_equals_live)
                                                                                           : "lcm-logplayer";
     const char *play[] = {player, "-s", "4", "-e", "^(CLOCK|JOINT_STATE|GYRO|CAMERA_POSE|MASS_ESTIMATE)$",
                           "-l", url, s_log, NULL};
-    ck_assert_int_eq(tp_wait(spawn_path(dir, "player", play), 120 * 1000000LL, NULL), 0);
+    ck_assert_int_eq(tp_wait(tp_spawn_argv(dir, "player", play, NULL), 120 * 1000000LL, NULL), 0);
     int rc = tp_wait(est, 60 * 1000000LL, NULL);
     o = tp_read(dir, "live", "out");
     ck_assert_msg(rc == 0, "hil-estimate --live exited %d: %s", rc, o);
@@ -388,14 +366,14 @@ START_TEST(replay_script_on_a_run_directory)
     g_snprintf(bin_arg, sizeof bin_arg, "--bin=%s", bin);
     const char *args[] = {script, bin_arg, url_arg, s_dir, NULL};
     char *dir = tp_dir_new("hil-test-replay-sh");
-    int rc = tp_wait(spawn_path(dir, "script", args), 300 * 1000000LL, NULL);
+    int rc = tp_wait(tp_spawn_argv(dir, "script", args, NULL), 300 * 1000000LL, NULL);
     char *out = tp_read(dir, "script", "out"), *err = tp_read(dir, "script", "err");
     ck_assert_msg(rc == 0, "replay-controller.sh exited %d: %s%s", rc, out, err);
     ck_assert_ptr_nonnull(strstr(out, "compare JOINT_CMD: "));
     ck_assert_ptr_null(strstr(out, "DIFFERENT"));
     /* a run without a controller is refused */
     ck_assert(g_file_set_contents(mp, "[run]\nset=test\n", -1, NULL));
-    ck_assert_int_eq(tp_wait(spawn_path(dir, "script2", args), 60 * 1000000LL, NULL), 2);
+    ck_assert_int_eq(tp_wait(tp_spawn_argv(dir, "script2", args, NULL), 60 * 1000000LL, NULL), 2);
     g_unlink(mp);
     g_free(out);
     g_free(err);

@@ -66,8 +66,32 @@ static inline void tp_dir_remove(char *dir)
     g_free(dir);
 }
 
-/* Start executable name with the NULL-terminated argv (argv[0] excluded),
- * stdout and stderr into dir/<tag>.out and dir/<tag>.err. */
+/* Start argv (NULL-terminated, argv[0] the executable's path), stdout and
+ * stderr into dir/<tag>.out and dir/<tag>.err, in directory cwd (NULL: this
+ * one). */
+static inline pid_t tp_spawn_argv(const char *dir, const char *tag, const char *const *argv, const char *cwd)
+{
+    char *out = g_strdup_printf("%s/%s.out", dir, tag);
+    char *err = g_strdup_printf("%s/%s.err", dir, tag);
+    pid_t pid = fork();
+    ck_assert_int_ge(pid, 0);
+    if (pid == 0) {
+        int fo = open(out, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        int fe = open(err, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        if (fo < 0 || fe < 0 || (cwd && chdir(cwd) != 0))
+            _exit(126);
+        dup2(fo, 1);
+        dup2(fe, 2);
+        execv(argv[0], (char *const *)argv);
+        _exit(127);
+    }
+    g_free(out);
+    g_free(err);
+    return pid;
+}
+
+/* Start executable name (tp_bin()) with the NULL-terminated args (argv[0]
+ * excluded), stdout and stderr into dir/<tag>.out and dir/<tag>.err. */
 static inline pid_t tp_spawn(const char *dir, const char *tag, const char *name, const char *const *args)
 {
     const char *argv[40];
@@ -77,22 +101,7 @@ static inline pid_t tp_spawn(const char *dir, const char *tag, const char *name,
     for (int i = 0; args && args[i] && argc < 39; i++)
         argv[argc++] = args[i];
     argv[argc] = NULL;
-    char *out = g_strdup_printf("%s/%s.out", dir, tag);
-    char *err = g_strdup_printf("%s/%s.err", dir, tag);
-    pid_t pid = fork();
-    ck_assert_int_ge(pid, 0);
-    if (pid == 0) {
-        int fo = open(out, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        int fe = open(err, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        if (fo < 0 || fe < 0)
-            _exit(126);
-        dup2(fo, 1);
-        dup2(fe, 2);
-        execv(path, (char *const *)argv);
-        _exit(127);
-    }
-    g_free(out);
-    g_free(err);
+    pid_t pid = tp_spawn_argv(dir, tag, argv, NULL);
     g_free(path);
     return pid;
 }
