@@ -53,7 +53,7 @@ int main(int argc, char **argv)
     hil_node_t *node = hil_node_create(cli.name, cli.lcm_url, &err);
     if (!node) {
         fprintf(stderr, "%s: %s\n", cli.name, err->message);
-        return 1;
+        return hil_node_error_exit(err);
     }
     hil_clock_t *clk = hil_clock_create(node, cli.clock, &err);
     if (!clk) {

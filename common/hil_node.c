@@ -276,7 +276,7 @@ static int lanes_parse(hil_node_t *node, const char *url, GError **err)
     }
     long top = port + (long)(HIL_NODE_LANES - 1) * HIL_NODE_LANE_STRIDE;
     if (port < 1 || top > 65535) {
-        g_set_error(err, hil_node_error_quark(), 2,
+        g_set_error(err, hil_node_error_quark(), HIL_NODE_ERROR_CONFIG,
                     "HIL_LCM_LANES=on: the lanes of %s need ports %ld..%ld (port + lane * %d), within 1..65535",
                     url, port, top, HIL_NODE_LANE_STRIDE);
         g_free(host);
@@ -348,13 +348,18 @@ int hil_node_lanes_on(const hil_node_t *node)
     return node->lanes_on;
 }
 
+int hil_node_error_exit(const GError *err)
+{
+    return err && err->domain == hil_node_error_quark() && err->code == HIL_NODE_ERROR_CONFIG ? 2 : 1;
+}
+
 hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
 {
     if (!url || !*url)
         url = g_getenv("LCM_DEFAULT_URL");
     int lanes = hil_node_lanes_env();
     if (lanes < 0) {
-        g_set_error(err, hil_node_error_quark(), 2, "HIL_LCM_LANES: expected on or off (1 or 0), got '%s'",
+        g_set_error(err, hil_node_error_quark(), HIL_NODE_ERROR_CONFIG, "HIL_LCM_LANES: expected on or off (1 or 0), got '%s'",
                     g_getenv("HIL_LCM_LANES"));
         return NULL;
     }
@@ -370,7 +375,7 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
     restore_signals(&old);
     if (!lcm || fd < 0) {
         /* no name prefix: the caller prints "name: message" */
-        g_set_error(err, hil_node_error_quark(), 1, "cannot %s LCM on %s%s", lcm ? "receive on" : "create",
+        g_set_error(err, hil_node_error_quark(), HIL_NODE_ERROR_LCM, "cannot %s LCM on %s%s", lcm ? "receive on" : "create",
                     url ? url : "LCM's default URL",
                     lcm ? " (multicast self test failed? ip route add 224.0.0.0/4 dev lo)" : "");
         if (lcm)

@@ -69,9 +69,15 @@ typedef hil_reject_t (*hil_handler_t)(const void *msg, int64_t recv_utime, void 
 typedef struct hil_node hil_node_t;
 
 /* Create the node: LCM on url (NULL: $LCM_DEFAULT_URL, else LCM's default),
- * SIGINT/SIGTERM handlers installed. Returns NULL with *err set if LCM cannot
- * be created. The caller must call hil_node_destroy(). */
+ * SIGINT/SIGTERM handlers installed. Returns NULL with *err set:
+ * err->code HIL_NODE_ERROR_CONFIG for a bad $HIL_LCM_LANES or lanes beyond
+ * port 65535 (a usage error: exit 2), HIL_NODE_ERROR_LCM if LCM cannot be
+ * created or cannot receive (exit 1); hil_node_error_exit() maps it. The
+ * caller must call hil_node_destroy(). */
+enum { HIL_NODE_ERROR_LCM = 1, HIL_NODE_ERROR_CONFIG = 2 };
 hil_node_t *hil_node_create(const char *name, const char *url, GError **err);
+/* The exit status for a hil_node_create() failure: 2 (config), else 1. */
+int hil_node_error_exit(const GError *err);
 void hil_node_destroy(hil_node_t *node);
 
 /* LCM of lane 0 (with lanes off: the only one). */

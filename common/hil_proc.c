@@ -91,7 +91,7 @@ static int run(hil_proc_t *p, void *app)
     p->node = hil_node_create(name, p->cli.lcm_url, &err);
     if (!p->node) {
         fprintf(stderr, "%s: %s\n", name, err->message);
-        return HIL_EXIT_FAILURE;
+        return hil_node_error_exit(err);
     }
     for (const hil_proc_sub_t *s = def->subs; s && s->channel; s++)
         if (hil_node_subscribe_flags(p->node, s->channel, s->type, s->flags, s->handler, app) != 0) {

@@ -361,7 +361,7 @@ static int run_live(run_t *r, const char *url, FILE *sum)
     l.node = hil_node_create(PROG, u, &err);
     if (!l.node) {
         fprintf(stderr, PROG ": %s\n", err->message);
-        return 1;
+        return hil_node_error_exit(err);
     }
     l.last_seq = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, g_free);
     l.stop_ch = g_ptr_array_new_with_free_func(g_free);

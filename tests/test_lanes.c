@@ -64,12 +64,24 @@ START_TEST(lanes_env_and_url)
     ck_assert_ptr_null(hil_node_create("test-lanes", url, &err));
     ck_assert_ptr_nonnull(err);
     ck_assert_ptr_nonnull(strstr(err->message, "HIL_LCM_LANES"));
+    ck_assert_int_eq(hil_node_error_exit(err), 2); /* a usage error, not LCM's */
     g_clear_error(&err);
+    /* a process says so and exits 2, having run nothing */
+    char *dir = tp_dir_new("test-lanes-env");
+    char *ua = g_strdup_printf("--lcm-url=%s", url);
+    const char *args[] = {ua, NULL};
+    ck_assert_int_eq(tp_wait(tp_spawn(dir, "gyro", "hil-gyro", args), 20000000, NULL), 2);
+    char *e = tp_read(dir, "gyro", "err");
+    ck_assert_msg(strstr(e, "HIL_LCM_LANES: expected on or off") != NULL, "%s", e);
+    g_free(e);
+    g_free(ua);
+    tp_dir_remove(dir);
     /* lanes beyond port 65535 */
     lanes_env("on");
     ck_assert_ptr_null(hil_node_create("test-lanes", "udpm://239.255.76.69:60000?ttl=0", &err));
     ck_assert_ptr_nonnull(err);
     ck_assert_ptr_nonnull(strstr(err->message, "lanes"));
+    ck_assert_int_eq(hil_node_error_exit(err), 2);
     g_clear_error(&err);
     /* memq keeps one lane */
     hil_node_t *m = hil_node_create("test-lanes", "memq://", &err);

@@ -151,14 +151,14 @@ int main(int argc, char **argv)
     if (!m.node) {
         fprintf(stderr, "hil-clock: %s\n", err->message);
         hil_master_destroy(m.core);
-        return HIL_EXIT_FAILURE;
+        return hil_node_error_exit(err);
     }
     if (hil_node_subscribe_flags(m.node, "CLOCK_ACK", HIL_MSG(hil_clock_ack_t), HIL_SUB_NO_SEQ_CHECK, on_ack, &m) !=
         0) {
         fprintf(stderr, "hil-clock: cannot subscribe CLOCK_ACK\n");
         hil_node_destroy(m.node);
         hil_master_destroy(m.core);
-        return HIL_EXIT_FAILURE;
+        return hil_node_error_exit(err);
     }
     hil_node_set_state(m.node, HIL_HEARTBEAT_T_STATE_RUNNING, "lockstep master");
 

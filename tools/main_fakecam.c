@@ -92,7 +92,7 @@ int main(int argc, char **argv)
     hil_node_t *node = hil_node_create(prog, cli.lcm_url, &err);
     if (!node) {
         fprintf(stderr, "%s: %s\n", prog, err->message);
-        return 1;
+        return hil_node_error_exit(err);
     }
     app_t a = {0};
     hil_clock_t *clk = hil_clock_create(node, cli.clock, &err);

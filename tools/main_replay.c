@@ -318,7 +318,7 @@ int main(int argc, char **argv)
     if (!r.node || hil_node_subscribe_flags(r.node, "CLOCK_ACK", HIL_MSG(hil_clock_ack_t), HIL_SUB_NO_SEQ_CHECK,
                                             on_ack, &r) != 0) {
         fprintf(stderr, PROG ": %s\n", err ? err->message : "cannot subscribe CLOCK_ACK");
-        status = HIL_EXIT_FAILURE;
+        status = err ? hil_node_error_exit(err) : HIL_EXIT_FAILURE;
         goto out;
     }
     if (o.compare) {
