@@ -73,8 +73,11 @@ static int load(hil_config_t *cfg, hil_robot_t *r, GError **err)
     r->n = (int)joints;
 
     if (get_positive(cfg, "base", "mass", "a positive mass in kg", &r->m[0], err) < 0 ||
-        get_inertia(cfg, "base", &r->I[0], err) < 0 || hil_config_get_vec3(cfg, "base", "b", &r->b[0], err) < 0)
+        get_inertia(cfg, "base", &r->I[0], err) < 0 || hil_config_get_vec3(cfg, "base", "b", &r->b[0], err) < 0 ||
+        hil_config_get_vec3(cfg, "base", "size", &r->size_B, err) < 0)
         return -1;
+    if (!(r->size_B.x > 0.0 && r->size_B.y > 0.0 && r->size_B.z > 0.0) || !hil_v3_isfinite(r->size_B))
+        return hil_config_error_value(cfg, "base", "size", "three positive edge lengths in m", err);
     r->a[0] = hil_v3_zero();
     r->k[0] = hil_v3_zero();
 
@@ -104,6 +107,12 @@ int hil_robot_load(const char *path, hil_robot_t *robot, GError **err)
     if (rc == 0)
         *robot = r;
     return rc;
+}
+
+int hil_robot_b0_in_envelope(const hil_robot_t *robot, hil_vec3_t b0_B)
+{
+    return hil_v3_isfinite(b0_B) && fabs(b0_B.x) <= robot->size_B.x && fabs(b0_B.y) <= robot->size_B.y &&
+           fabs(b0_B.z) <= robot->size_B.z;
 }
 
 void hil_robot_set_base(hil_robot_t *robot, double m0, hil_vec3_t b0_B)

@@ -30,7 +30,14 @@ typedef struct hil_robot {
     double theta_max[HIL_NJ];     /* rad */
     double theta_dot_max[HIL_NJ]; /* rad/s, joint rate limit */
     hil_quat_t q_6E;              /* end-effector frame E relative to the link-6 frame */
+    hil_vec3_t size_B;            /* m, edges of the carrier body's bounding box along x, y, z of B: its
+                                   * centroid is inside and joint 1 on it, so |b0_B| <= size_B per axis */
 } hil_robot_t;
+
+/* 1 when b0_B fits the carrier's geometric envelope: finite and
+ * |b0_B_i| <= size_B_i on every axis (centroid and joint 1 both lie in the
+ * carrier's bounding box). */
+int hil_robot_b0_in_envelope(const hil_robot_t *robot, hil_vec3_t b0_B);
 
 /* Load a robot config file into *robot. Returns 0, or -1 with *err set to
  * one line naming file, line, group, key and what was expected (unknown

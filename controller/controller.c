@@ -79,9 +79,7 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
         get_pos(cfg, IN, "camera_range_max", 100.0, &c->camera_range_max, err) ||
         get_pos(cfg, AB, "target_lost", 600.0, &c->target_lost, err) ||
         get_pos(cfg, AB, "input_lost", 600.0, &c->input_lost, err) ||
-        get_pos(cfg, AB, "m0_min", 1e6, &c->m0_min, err) || get_pos(cfg, AB, "m0_max", 1e6, &c->m0_max, err) ||
-        get_pos(cfg, AB, "b0_dev_max", 10.0, &c->b0_dev_max, err) ||
-        get_pos(cfg, "estimate", "use_sigma_m0", 1e6, &c->use_sigma_m0, err) ||
+        get_pos(cfg, "estimate", "use_sigma_m0_rel", 1.0, &c->use_sigma_m0_rel, err) ||
         get_pos(cfg, "estimate", "use_sigma_b0", 10.0, &c->use_sigma_b0, err) ||
         hil_config_get_double_in(cfg, AB, "joint_margin", 0.0, 1.0, &c->joint_margin, err) ||
         hil_config_get_bool(cfg, T, "v_t_from_scenario", &c->v_t_from_scenario, err) ||
@@ -90,8 +88,6 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
         hil_config_get_double_in(cfg, CH, "margin", 0.0, 1.5, &c->check_margin, err) ||
         hil_config_get_double_in(cfg, CH, "sigma_min", 0.0, 10.0, &c->check_sigma_min, err))
         return -1;
-    if (c->m0_min >= c->m0_max)
-        return hil_config_error_value(cfg, AB, "m0_max", "a mass above m0_min", err);
     const char *MA = "manoeuvre";
     double vang_deg = 0.0;
     if (hil_config_get_bool(cfg, MA, "enabled", &c->man_enabled, err) ||
@@ -285,7 +281,7 @@ struct ctl {
     hil_vec3_t b0_nom_B, v_t_I;
     double gamma_est;
     hil_vec3_t b0_est_B;
-    int have_est, est_bad;
+    int have_est, est_refused;
 
     ctl_meas_t m;
     int gyro_valid;
@@ -425,21 +421,28 @@ ctl_input_t ctl_set_camera(ctl_t *ctl, int64_t now_us, int64_t utime, int ok, hi
     return CTL_IN_OK;
 }
 
-void ctl_set_estimate(ctl_t *ctl, double gamma, hil_vec3_t b0_B, double sigma_m0, const double *sigma_b0_B)
+int ctl_set_estimate(ctl_t *ctl, double gamma, hil_vec3_t b0_B, double sigma_m0, const double *sigma_b0_B)
 {
-    int confident = sigma_m0 >= 0.0 && sigma_m0 <= ctl->c.use_sigma_m0 && sigma_b0_B;
+    double M_m = hil_robot_arm_mass(&ctl->robot);
+    double m0 = isfinite(gamma) && gamma < 0.0 ? -1.0 / gamma - M_m : NAN; /* Eq. 59 */
+    if (!(m0 > 0.0) || !isfinite(m0) || !hil_robot_b0_in_envelope(&ctl->robot, b0_B)) {
+        ctl->est_refused++;
+        return -1;
+    }
+    int confident = sigma_m0 >= 0.0 && sigma_m0 <= ctl->c.use_sigma_m0_rel * m0 && sigma_b0_B;
     for (int i = 0; confident && i < 3; i++)
         confident = sigma_b0_B[i] >= 0.0 && sigma_b0_B[i] <= ctl->c.use_sigma_b0;
     if (!confident)
-        return;
+        return 0;
     ctl->have_est = 1;
     ctl->gamma_est = gamma;
     ctl->b0_est_B = b0_B;
-    double M_m = hil_robot_arm_mass(&ctl->robot);
-    double m0 = isfinite(gamma) && gamma < 0.0 ? -1.0 / gamma - M_m : NAN; /* Eq. 59 */
-    ctl->est_bad = !(m0 >= ctl->c.m0_min && m0 <= ctl->c.m0_max) || !hil_v3_isfinite(b0_B) ||
-                   hil_v3_norm(hil_v3_sub(b0_B, ctl->b0_nom_B)) > ctl->c.b0_dev_max;
+    return 1;
 }
+
+int ctl_est_refused(const ctl_t *ctl) { return ctl->est_refused; }
+
+int ctl_estimate_in_use(const ctl_t *ctl) { return !ctl->c.fixed_nominal && ctl->have_est; }
 
 void ctl_get_meas(const ctl_t *ctl, ctl_meas_t *m) { *m = ctl->m; }
 
@@ -562,7 +565,7 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
 {
     const ctl_config_t *c = &ctl->c;
     memset(out, 0, sizeof *out);
-    int use_est = !c->fixed_nominal && ctl->have_est && !ctl->est_bad;
+    int use_est = !c->fixed_nominal && ctl->have_est;
     out->gamma = use_est ? ctl->gamma_est : ctl->gamma_nom;
     out->b0_B = use_est ? ctl->b0_est_B : ctl->b0_nom_B;
     out->ik.scale = 1.0;
@@ -598,10 +601,6 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
             hold(ctl, out, CTL_MODE_ABORT, CTL_WHY_TARGET_LOST);
         else
             hold(ctl, out, idle, CTL_WHY_NO_CAMERA);
-        return 0;
-    }
-    if (!c->fixed_nominal && ctl->have_est && ctl->est_bad) {
-        hold(ctl, out, CTL_MODE_ABORT, CTL_WHY_ESTIMATE);
         return 0;
     }
     for (int i = 0; i < HIL_NJ; i++)

@@ -41,7 +41,7 @@ extern "C" {
 #define CTL_WHY_NO_CAMERA 3     /* no fresh camera measurement */
 #define CTL_WHY_TARGET_LOST 4   /* abort: no camera measurement for [abort] target_lost */
 #define CTL_WHY_INPUT_LOST 5    /* abort: joints or gyro missing for [abort] input_lost */
-#define CTL_WHY_ESTIMATE 6      /* abort: estimate outside the plausible range */
+#define CTL_WHY_ESTIMATE 6      /* not used since estimates are refused, never a reason to abort */
 #define CTL_WHY_NONFINITE 7     /* abort: the command would not be finite */
 #define CTL_WHY_JOINT_LIMIT 8   /* abort: a joint came within [abort] joint_margin of its limit */
 
@@ -99,9 +99,7 @@ typedef struct ctl_config {
     double camera_range_max; /* m, |p_CM| beyond this is implausible */
     double target_lost;      /* s, abort after this long without a camera measurement (after the first) */
     double input_lost;       /* s, abort after this long without joints or gyro, or waiting at start */
-    double m0_min, m0_max;   /* kg, plausible estimated carrier mass */
-    double b0_dev_max;       /* m, plausible |b0_hat - b0_nom| */
-    double use_sigma_m0;     /* kg, an estimate is used only when its sigma of m0 is at most this */
+    double use_sigma_m0_rel; /* an estimate is used only when its sigma of m0 is at most this share of its m0 */
     double use_sigma_b0;     /* m, and every axis' sigma of b0 at most this */
     double joint_margin;     /* rad, abort when a joint comes this close to its limit */
     int v_t_from_scenario;   /* 1: v_t is the scenario's [target] v; 0: [target] v_t below */
@@ -205,11 +203,20 @@ ctl_input_t ctl_set_camera(ctl_t *ctl, int64_t now_us, int64_t utime, int ok, hi
 
 /* The estimator's current (gamma, b0_B) with its 1-sigma uncertainty
  * (sigma_m0 in kg, sigma_b0_B in m; negative: unknown). Used in Eq. 37
- * unless fixed_nominal, and only when it is confident (sigmas within
- * use_sigma_m0, use_sigma_b0); otherwise the last confident estimate, or
- * the nominal values, stay in use. A confident estimate outside the
- * plausible range aborts the run at the next cycle. */
-void ctl_set_estimate(ctl_t *ctl, double gamma, hil_vec3_t b0_B, double sigma_m0, const double *sigma_b0_B);
+ * unless fixed_nominal, and only when it is physically possible (m0 > 0,
+ * b0_B in the carrier's envelope, hil_robot_b0_in_envelope) and confident
+ * (sigma_m0 within use_sigma_m0_rel of its m0, every sigma of b0 within
+ * use_sigma_b0); otherwise the last accepted estimate, or the nominal
+ * values, stay in use. An estimate is never a reason to abort: an
+ * impossible one is refused and counted (ctl_est_refused()). Returns 1
+ * when the estimate is now in use, 0 when not confident, -1 refused. */
+int ctl_set_estimate(ctl_t *ctl, double gamma, hil_vec3_t b0_B, double sigma_m0, const double *sigma_b0_B);
+
+/* Estimates refused by ctl_set_estimate() since creation. */
+int ctl_est_refused(const ctl_t *ctl);
+
+/* 1 when an accepted estimate (not the nominal values) is in use in Eq. 37. */
+int ctl_estimate_in_use(const ctl_t *ctl);
 
 /* One instruction cycle at now_us: mode, Eq. 28-37, output. */
 int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out);

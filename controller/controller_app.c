@@ -214,6 +214,8 @@ static void status_from_output(const app_t *a, int64_t now, const ctl_output_t *
     st->camera_age_s = (double)o->camera_age_us * 1e-6;
     st->sigma_min = o->ik.sigma_min;
     st->rate_scale = o->ik.scale;
+    st->est_refused = ctl_est_refused(a->ctl);
+    st->est_in_use = (int8_t)ctl_estimate_in_use(a->ctl);
 }
 
 int64_t controller_app_step(hil_proc_t *p, void *app, int64_t now)

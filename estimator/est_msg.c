@@ -29,4 +29,8 @@ void est_to_mass_estimate(const est_estimate_t *e, int in_use, int64_t seq, hil_
     m->err_bound_m0 = e->bound_m0;
     m->err_bound_b0 = e->bound_b0;
     m->carrier_rot_rad = e->carrier_rot_rad;
+    m->crb_m0 = e->crb_m0;
+    for (int i = 0; i < 3; i++)
+        m->crb_b0_B[i] = e->crb_b0_B[i];
+    m->n_refused = e->n_refused;
 }

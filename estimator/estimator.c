@@ -32,6 +32,10 @@
  * periods (20 s and more); docs/ESTIMATOR.md has the other baselines tried */
 #define RLS_K 8
 #define RLS_SPAN (2 * RLS_K + 1)
+/* RLS rows whose camera noise can still correlate with a new row's: 2K for
+ * white noise; with a Gauss-Markov camera error up to this many (whichever
+ * first, rls_noise_add: beyond 14 tau the correlation is below 1e-6) */
+#define RLS_RECENT_MAX 512
 
 /* One accepted sample with the model quantities that do not depend on the
  * mass properties (L_ie and L_hat_ie for i >= 1 do not, hil_model.h). */
@@ -41,9 +45,19 @@ typedef struct est_pt {
     hil_quat_t q_IB;
     hil_mat3_t R_IB;
     hil_vec3_t omega0, dP, L_1e, L_hat_1e, v_eo, v_ec;
+    /* PAPER: v_eo and v_ec per unit rate of joint j (columns of J_m, J_hat_m,
+     * Eq. 26): the measured joint rates' noise in its regressors */
+    hil_vec3_t Jm[HIL_NJ], Jhm[HIL_NJ];
     int has_v_e;
     hil_vec3_t v_e;
 } est_pt_t;
+
+/* An RLS row kept for the correlation of its camera noise with later rows. */
+typedef struct est_rls_row {
+    long g;                 /* sample index of the row's centre */
+    double t0, t1;          /* times of its two camera samples (t_(g-K), t_(g+K)) */
+    double w, Phi[3 * NPV]; /* a times the current forgetting weight; the row */
+} est_rls_row_t;
 
 /* Normal equations A X = B of an n-parameter least squares, with y^T y. */
 typedef struct est_normal {
@@ -88,11 +102,15 @@ struct est {
      * sigma_camera^2 (its rows share camera samples, see rls_noise_add),
      * and the last rows that can still share one with a new row */
     double rls_SB[NPV * NPV];
-    struct {
-        long g;
-        double w, Phi[3 * NPV]; /* current forgetting weight; the row */
-    } rls_recent[2 * RLS_K];
+    est_rls_row_t rls_recent[RLS_RECENT_MAX];
     int rls_nrecent;
+    /* position-level row of the previous sample (for the camera's
+     * Gauss-Markov pre-whitening, whiten_pos) */
+    double prev_Phi[3 * NPP], prev_y[3], prev_t;
+    int have_prev;
+    int n_refused;
+    struct paper_row *prow; /* PAPER: scratch rows of a solve */
+    int prow_cap;
     int rls_given_v; /* a row with a given v_e (has_v_e) is in the sums: its noise is unknown */
     double run_t_first;   /* time of the oldest sample in the sums */
     hil_quat_t q_first;   /* attitude of the oldest sample in the data */
@@ -258,19 +276,91 @@ static void row_rls(const est_pt_t *p, hil_vec3_t w, hil_vec3_t v_e, double *Phi
 /* Velocity level for the paper at carrier rate w, linearised about
  * (gamma_tem, b0_tem_B): Phi = [v_hat(b0_tem) (Eq. 43), omega_hat(gamma_tem)~ R_IB (Eq. 46-47)],
  * y = v_e - v_e_tem with v_e_tem = f(gamma_tem, b0_tem) of Eq. 27 (Eq. 49). */
-static void row_paper(const est_t *est, const est_pt_t *p, hil_vec3_t w, hil_vec3_t v_e, double gamma_tem,
-                      hil_vec3_t b0_tem_B, double *Phi, double *y)
+static void row_paper_at(const est_t *est, const est_pt_t *p, hil_vec3_t w, hil_vec3_t v_eo, hil_vec3_t v_ec,
+                         hil_vec3_t v_e, double gamma_tem, hil_vec3_t b0_tem_B, double *Phi, double *y)
 {
     hil_vec3_t b0_I = hil_m3_mul_v(p->R_IB, b0_tem_B);
-    hil_vec3_t u = hil_v3_add(p->v_ec, hil_v3_cross(w, p->L_hat_1e));
+    hil_vec3_t u = hil_v3_add(v_ec, hil_v3_cross(w, p->L_hat_1e));
     hil_vec3_t v_hat = hil_v3_add(u, hil_v3_scale(hil_v3_cross(w, b0_I), est->M_m));  /* Eq. 43 */
     hil_vec3_t omega_hat = hil_v3_scale(w, 1.0 + est->M_m * gamma_tem);                  /* Eq. 46 */
     put_col(Phi, NPV, 0, v_hat);
     put_mat(Phi, NPV, 1, hil_m3_mul(hil_m3_skew(omega_hat), p->R_IB));
     /* Eq. 27 at the temporary estimates */
-    hil_vec3_t f = hil_v3_add(hil_v3_add(p->v_eo, hil_v3_cross(w, p->L_1e)), hil_v3_scale(u, gamma_tem));
+    hil_vec3_t f = hil_v3_add(hil_v3_add(v_eo, hil_v3_cross(w, p->L_1e)), hil_v3_scale(u, gamma_tem));
     f = hil_v3_add(f, hil_v3_scale(hil_v3_cross(w, b0_I), 1.0 + gamma_tem * est->M_m));
     hil_v3_store(hil_v3_sub(v_e, f), y);
+}
+
+static void row_paper(const est_t *est, const est_pt_t *p, hil_vec3_t w, hil_vec3_t v_e, double gamma_tem,
+                      hil_vec3_t b0_tem_B, double *Phi, double *y)
+{
+    row_paper_at(est, p, w, p->v_eo, p->v_ec, v_e, gamma_tem, b0_tem_B, Phi, y);
+}
+
+/* The measured quantities in the paper's row besides the camera: the joint
+ * rates (xi < n) and the carrier rate's axes (xi = n, n + 1, n + 2). */
+#define NXI (HIL_NJ + 3)
+
+/* The derivative of the paper's row (Phi, y) with respect to measured
+ * quantity xi (NXI above): Phi and y are affine in each, so the difference
+ * with a unit perturbation is exact. */
+static void row_paper_d(const est_t *est, const est_pt_t *p, int xi, hil_vec3_t v_e, double gamma_tem,
+                        hil_vec3_t b0_tem_B, const double *Phi, const double *y, double *dPhi, double *dy)
+{
+    hil_vec3_t w = p->omega0, v_eo = p->v_eo, v_ec = p->v_ec;
+    int n = est->robot.n;
+    if (xi < n) {
+        v_eo = hil_v3_add(v_eo, p->Jm[xi]);
+        v_ec = hil_v3_add(v_ec, p->Jhm[xi]);
+    } else if (xi == n) {
+        w.x += 1.0;
+    } else if (xi == n + 1) {
+        w.y += 1.0;
+    } else {
+        w.z += 1.0;
+    }
+    double P1[3 * NPV], y1[3];
+    row_paper_at(est, p, w, v_eo, v_ec, v_e, gamma_tem, b0_tem_B, P1, y1);
+    for (int i = 0; i < 3 * NPV; i++)
+        dPhi[i] = P1[i] - Phi[i];
+    for (int i = 0; i < 3; i++)
+        dy[i] = y1[i] - y[i];
+}
+
+/* 1 sigma of measured quantity xi of the paper's row. */
+static double sigma_xi(const est_t *est, int xi)
+{
+    return xi < est->robot.n ? est->cfg.sigma_joint_rate_rad_s : est->cfg.sigma_gyro_rad_s;
+}
+
+/* Correlation of the camera errors of two samples (index g, time t): 1 for
+ * the same sample; for a first-order Gauss-Markov error exp(-|ta - tb| /
+ * tau_camera), for white noise 0. */
+static double cam_corr(const est_t *est, long ga, double ta, long gb, double tb)
+{
+    if (ga == gb)
+        return 1.0;
+    if (!(est->cfg.tau_camera_s > 0.0))
+        return 0.0;
+    return exp(-fabs(ta - tb) / est->cfg.tau_camera_s);
+}
+
+/* Pre-whiten a position-level row (Phi, y, 3 x NPP) for the camera's
+ * Gauss-Markov error, given the raw row of the previous sample dt before
+ * (Prais-Winsten): (r_k - rho r_(k-1)) / sqrt(1 - rho^2), rho =
+ * exp(-dt / tau), whose noise is white with sigma_camera. The first row
+ * (prev NULL), and every row for white noise, stays as it is. */
+static void whiten_pos(const est_t *est, const double *Phi_prev, const double *y_prev, double dt, double *Phi,
+                       double *y)
+{
+    double tau = est->cfg.tau_camera_s;
+    if (!Phi_prev || !(tau > 0.0))
+        return;
+    double rho = exp(-fmax(dt, 0.0) / tau), k = 1.0 / sqrt(fmax(1.0 - rho * rho, 1e-300));
+    for (int i = 0; i < 3 * NPP; i++)
+        Phi[i] = k * (Phi[i] - rho * Phi_prev[i]);
+    for (int i = 0; i < 3; i++)
+        y[i] = k * (y[i] - rho * y_prev[i]);
 }
 
 /* Velocity of sample i: given (has_v_e), or Eq. 30 with dDelta P/dt by
@@ -343,25 +433,29 @@ static int rls_row(const est_t *est, const est_pt_t *pts, int n, int i, double *
     return 1;
 }
 
-/* Correlation of the camera noise of two RLS rows d samples apart (their
- * noise per axis is a (n_(g+K) - n_(g-K)) each): 2 at d = 0, -1 at 2K. */
-static double rls_noise_corr(long d)
+/* Covariance / sigma_camera^2 of the camera noise of two RLS rows, each
+ * a (n(g+K) - n(g-K)) per axis (without the a's): white noise 2 for the
+ * same row, -1 for rows 2K apart (one shared sample), else 0. */
+static double rls_noise_corr(const est_t *est, long ga, double ta0, double ta1, long gb, double tb0, double tb1)
 {
-    return d == 0 ? 2.0 : (d == 2 * RLS_K || d == -2 * RLS_K) ? -1.0 : 0.0;
+    return cam_corr(est, ga + RLS_K, ta1, gb + RLS_K, tb1) - cam_corr(est, ga + RLS_K, ta1, gb - RLS_K, tb0) -
+           cam_corr(est, ga - RLS_K, ta0, gb + RLS_K, tb1) + cam_corr(est, ga - RLS_K, ta0, gb - RLS_K, tb0);
 }
 
-/* The camera noise of a new RLS row Phi (weight 1, sample index g, noise
- * factor a, n white with sigma_camera) in the covariance of
+/* The camera noise of a new RLS row Phi (centre sample g, camera samples
+ * at t0 and t1, noise factor a, weight 1) in the covariance of
  * B = sum_k w_k Phi_k^T y_k: the row's own variance and its covariance with
- * the last rows that share a camera sample with it (rls_noise_corr).
+ * the earlier rows whose noise correlates with it (rls_noise_corr).
  * Called after the sums were forgotten by lambda (rls_SB by lambda^2). */
-static void rls_noise_add(est_t *est, long g, double a, const double *Phi, double lambda)
+static void rls_noise_add(est_t *est, long g, double t0, double t1, double a, const double *Phi, double lambda)
 {
     for (int k = 0; k < est->rls_nrecent; k++)
         est->rls_recent[k].w *= lambda;
     for (int k = -1; k < est->rls_nrecent; k++) {
         const double *Q = k < 0 ? Phi : est->rls_recent[k].Phi;
-        double c = rls_noise_corr(k < 0 ? 0 : g - est->rls_recent[k].g);
+        double c = k < 0 ? rls_noise_corr(est, g, t0, t1, g, t0, t1)
+                         : rls_noise_corr(est, g, t0, t1, est->rls_recent[k].g, est->rls_recent[k].t0,
+                                          est->rls_recent[k].t1);
         if (c == 0.0)
             continue;
         /* a stored row's w is its a times its forgetting weight */
@@ -376,13 +470,26 @@ static void rls_noise_add(est_t *est, long g, double a, const double *Phi, doubl
                     est->rls_SB[j * NPV + i] += f * v;
             }
     }
-    /* keep the last 2K */
-    const int keep = 2 * RLS_K;
-    if (est->rls_nrecent == keep) {
-        memmove(&est->rls_recent[0], &est->rls_recent[1], (size_t)(keep - 1) * sizeof est->rls_recent[0]);
-        est->rls_nrecent = keep - 1;
+    /* drop the rows no later row can correlate with: white, 2K samples
+     * back; Gauss-Markov, 14 tau back (exp(-14) < 1e-6); at most
+     * RLS_RECENT_MAX kept */
+    double tau = est->cfg.tau_camera_s;
+    int drop = 0;
+    while (drop < est->rls_nrecent) {
+        const est_rls_row_t *o = &est->rls_recent[drop];
+        int old = tau > 0.0 ? t0 - o->t1 > 14.0 * tau : g - o->g >= 2 * RLS_K;
+        if (!old && est->rls_nrecent - drop < RLS_RECENT_MAX)
+            break;
+        drop++;
+    }
+    if (drop > 0) {
+        memmove(&est->rls_recent[0], &est->rls_recent[drop],
+                (size_t)(est->rls_nrecent - drop) * sizeof est->rls_recent[0]);
+        est->rls_nrecent -= drop;
     }
     est->rls_recent[est->rls_nrecent].g = g;
+    est->rls_recent[est->rls_nrecent].t0 = t0;
+    est->rls_recent[est->rls_nrecent].t1 = t1;
     est->rls_recent[est->rls_nrecent].w = a;
     memcpy(est->rls_recent[est->rls_nrecent].Phi, Phi, sizeof est->rls_recent[0].Phi);
     est->rls_nrecent++;
@@ -587,12 +694,11 @@ void est_config_default(est_config_t *cfg)
     cfg->cond_max = 1e8;
     cfg->min_samples = 20;
     cfg->sigma_camera_m = 1e-3;
+    cfg->tau_camera_s = 0.0;
     cfg->sigma_gyro_rad_s = 3e-5;
+    cfg->sigma_joint_rate_rad_s = 0.0;
     cfg->bound_k_sigma = 3.0;
     cfg->v_t_I = hil_v3_zero();
-    cfg->m0_min = 100.0;
-    cfg->m0_max = 5000.0;
-    cfg->b0_max = 5.0;
     cfg->dP_max = 5.0;
     cfg->omega0_max = 0.5;
     cfg->gap_max_s = 1.0;
@@ -620,16 +726,18 @@ int est_config_check(const est_config_t *cfg, const char **why)
         w = "min_samples";
     else if (!(cfg->sigma_camera_m > 0.0) || !isfinite(cfg->sigma_camera_m))
         w = "sigma_camera";
+    else if (!(cfg->tau_camera_s >= 0.0) || !isfinite(cfg->tau_camera_s))
+        w = "tau_camera";
     else if (!(cfg->sigma_gyro_rad_s >= 0.0) || !isfinite(cfg->sigma_gyro_rad_s))
         w = "sigma_gyro";
+    else if (!(cfg->sigma_joint_rate_rad_s >= 0.0) || !isfinite(cfg->sigma_joint_rate_rad_s))
+        w = "sigma_joint_rate";
     else if (!(cfg->bound_k_sigma > 0.0) || !isfinite(cfg->bound_k_sigma))
         w = "bound_k_sigma";
     else if (!hil_v3_isfinite(cfg->v_t_I))
         w = "v_t";
-    else if (!(cfg->m0_min > 0.0 && cfg->m0_max > cfg->m0_min) || !isfinite(cfg->m0_max))
-        w = "m0_min, m0_max";
-    else if (!(cfg->b0_max > 0.0) || !(cfg->dP_max > 0.0) || !(cfg->omega0_max > 0.0) || !(cfg->gap_max_s > 0.0))
-        w = "b0_max, dP_max, omega0_max, gap_max_s";
+    else if (!(cfg->dP_max > 0.0) || !(cfg->omega0_max > 0.0) || !(cfg->gap_max_s > 0.0))
+        w = "dP_max, omega0_max, gap_max_s";
     if (why)
         *why = w;
     return w ? EST_EINVAL : 0;
@@ -663,12 +771,11 @@ int est_config_load(hil_config_t *cfg, est_method_t method, est_config_t *out, G
     long it = 1, ms = 0;
     if (est_config_method_in_use(cfg, &in_use, err) != 0 ||
         hil_config_get_double_in(cfg, E, "sigma_camera", 1e-12, 1.0, &c.sigma_camera_m, err) != 0 ||
+        hil_config_get_double_in(cfg, E, "tau_camera", 0.0, 1e6, &c.tau_camera_s, err) != 0 ||
         hil_config_get_double_in(cfg, E, "sigma_gyro", 0.0, 1.0, &c.sigma_gyro_rad_s, err) != 0 ||
+        hil_config_get_double_in(cfg, E, "sigma_joint_rate", 0.0, 1.0, &c.sigma_joint_rate_rad_s, err) != 0 ||
         hil_config_get_double_in(cfg, E, "bound_k_sigma", 1e-3, 100.0, &c.bound_k_sigma, err) != 0 ||
         hil_config_get_doubles(cfg, E, "v_t", v, 3, err) != 0 ||
-        hil_config_get_double_in(cfg, E, "m0_min", 1e-3, 1e9, &c.m0_min, err) != 0 ||
-        hil_config_get_double_in(cfg, E, "m0_max", 1e-3, 1e9, &c.m0_max, err) != 0 ||
-        hil_config_get_double_in(cfg, E, "b0_max", 1e-6, 1e3, &c.b0_max, err) != 0 ||
         hil_config_get_double_in(cfg, E, "dP_max", 1e-6, 1e3, &c.dP_max, err) != 0 ||
         hil_config_get_double_in(cfg, E, "omega0_max", 1e-9, 1e3, &c.omega0_max, err) != 0 ||
         hil_config_get_double_in(cfg, E, "gap_max_s", 1e-6, 1e6, &c.gap_max_s, err) != 0 ||
@@ -680,8 +787,6 @@ int est_config_load(hil_config_t *cfg, est_method_t method, est_config_t *out, G
         return hil_config_error_value(cfg, E, "v_t", "3 finite numbers (m/s)", err);
     c.v_t_I = hil_v3_load(v);
     c.min_samples = (int)ms;
-    if (!(c.m0_max > c.m0_min))
-        return hil_config_error_value(cfg, E, "m0_max", "a value above m0_min", err);
     switch (method) {
     case EST_METHOD_PAPER:
         if (hil_config_get_double_in(cfg, G, "window_s", 1e-3, 1e6, &c.window_s, err) != 0 ||
@@ -722,6 +827,8 @@ void est_reset(est_t *est)
     memset(est->rls_SB, 0, sizeof est->rls_SB);
     est->rls_nrecent = 0;
     est->rls_given_v = 0;
+    est->have_prev = 0;
+    est->n_refused = 0;
     est->rot_max = 0.0;
     memset(est->skipped, 0, sizeof est->skipped);
     memset(&est->last, 0, sizeof est->last);
@@ -731,9 +838,9 @@ void est_reset(est_t *est)
     e->gamma = est->gamma;
     e->m0 = -1.0 / est->gamma - est->M_m;
     e->b0_B = est->b0_B;
-    e->sigma_gamma = e->sigma_m0 = -1.0;
+    e->sigma_gamma = e->sigma_m0 = e->crb_m0 = -1.0;
     for (int i = 0; i < 3; i++)
-        e->sigma_b0_B[i] = -1.0;
+        e->sigma_b0_B[i] = e->crb_b0_B[i] = -1.0;
     e->cond_A = e->cond_A_raw = INFINITY;
     e->bound_rel = e->bound_m0 = e->bound_b0 = INFINITY;
 }
@@ -760,6 +867,7 @@ void est_destroy(est_t *est)
     if (!est)
         return;
     free(est->pts);
+    free(est->prow);
     free(est);
 }
 
@@ -854,6 +962,14 @@ static int make_pt(const est_t *est, const est_sample_t *s, est_pt_t *p)
     p->L_hat_1e = kin.L_hat_ie[1];
     p->v_eo = hil_model_v_eo(&kin, s->theta_dot); /* Eq. 26 */
     p->v_ec = hil_model_v_ec(&kin, s->theta_dot); /* Eq. 26 */
+    if (est->cfg.method == EST_METHOD_PAPER) {
+        for (int j = 0; j < est->robot.n; j++) {
+            double e[HIL_NJ] = {0};
+            e[j] = 1.0;
+            p->Jm[j] = hil_model_v_eo(&kin, e);
+            p->Jhm[j] = hil_model_v_ec(&kin, e);
+        }
+    }
     p->has_v_e = s->has_v_e;
     p->v_e = s->v_e_I;
     return 0;
@@ -885,33 +1001,42 @@ static void drop_front(est_t *est, int k)
 static void accumulate(est_t *est)
 {
     int n = est->npts;
-    double Phi[3 * NPP], y[3];
+    const est_pt_t *p = &est->pts[n - 1];
+    double Phi[3 * NPP], y[3], raw_Phi[3 * NPP], raw_y[3];
     double lam = est->cfg.method == EST_METHOD_RLS ? est->cfg.forgetting : 1.0;
-    /* position-level information of the newest sample (Cramer-Rao) */
+    /* position-level information of the newest sample (Cramer-Rao), its
+     * row pre-whitened for the camera's correlation */
+    row_pos(est, p, raw_Phi, raw_y);
+    memcpy(Phi, raw_Phi, sizeof Phi);
+    memcpy(y, raw_y, sizeof y);
+    whiten_pos(est, est->have_prev ? est->prev_Phi : NULL, est->prev_y, p->t - est->prev_t, Phi, y);
+    memcpy(est->prev_Phi, raw_Phi, sizeof raw_Phi);
+    memcpy(est->prev_y, raw_y, sizeof raw_y);
+    est->prev_t = p->t;
+    est->have_prev = 1;
+    if (est->cfg.method == EST_METHOD_INTEGRAL) {
+        normal_add(&est->run, Phi, y);
+        var_camera(&est->run, Phi, est->cfg.sigma_camera_m);
+    }
     normal_scale(&est->run_pos, lam);
-    row_pos(est, &est->pts[n - 1], Phi, y);
     for (int i = 0; i < 3 * NPP; i++)
         Phi[i] /= est->cfg.sigma_camera_m;
     for (int i = 0; i < 3; i++)
         y[i] /= est->cfg.sigma_camera_m;
     normal_add(&est->run_pos, Phi, y);
-    if (est->cfg.method == EST_METHOD_INTEGRAL) {
-        row_pos(est, &est->pts[n - 1], Phi, y);
-        normal_add(&est->run, Phi, y);
-        var_camera(&est->run, Phi, est->cfg.sigma_camera_m);
+    if (est->cfg.method == EST_METHOD_INTEGRAL)
         return;
-    }
     /* RLS: the row that became available: the newest sample itself when
      * its v_e is given (Eq. 27 as it stands), else the one RLS_K back
      * (rls_row) */
-    if (est->pts[n - 1].has_v_e) {
+    if (p->has_v_e) {
         hil_vec3_t v_e;
         double sig_v;
         velocity_at(est, est->pts, n, n - 1, &v_e, &sig_v);
         normal_scale(&est->run, lam);
-        row_rls(&est->pts[n - 1], est->pts[n - 1].omega0, v_e, Phi, y);
+        row_rls(p, p->omega0, v_e, Phi, y);
         normal_add(&est->run, Phi, y);
-        appendix_a_terms(est, &est->pts[n - 1], v_e, sig_v, 0.0, hil_v3_zero(), &est->run);
+        appendix_a_terms(est, p, v_e, sig_v, 0.0, hil_v3_zero(), &est->run);
         est->rls_given_v = 1;
         return;
     }
@@ -923,8 +1048,8 @@ static void accumulate(est_t *est)
     for (int k = 0; k < NPV * NPV; k++)
         est->rls_SB[k] *= lam * lam;
     normal_add(&est->run, Phi, y);
-    var_camera(&est->run, Phi, est->cfg.sigma_camera_m * a * sqrt(rls_noise_corr(0))); /* Appendix A */
-    rls_noise_add(est, est->pts[i].g, a, Phi, lam);
+    var_camera(&est->run, Phi, est->cfg.sigma_camera_m * a * sqrt(2.0)); /* Appendix A (white) */
+    rls_noise_add(est, est->pts[i].g, est->pts[i - RLS_K].t, est->pts[i + RLS_K].t, a, Phi, lam);
 }
 
 static double rot_from(hil_quat_t q0, const est_pt_t *pts, int n)
@@ -935,16 +1060,20 @@ static double rot_from(hil_quat_t q0, const est_pt_t *pts, int n)
     return m;
 }
 
+/* A candidate is physically possible: m0 = -1/gamma - M_m > 0 (so
+ * -1/M_m < gamma < 0) and b0_B in the carrier's envelope (config/robot
+ * [base] size). No other limit: any carrier mass is allowed. */
+static int plausible(const est_t *est, double gamma, hil_vec3_t b0_B)
+{
+    return isfinite(gamma) && gamma < 0.0 && gamma > -1.0 / est->M_m && hil_robot_b0_in_envelope(&est->robot, b0_B);
+}
+
 /* Accept or refuse a candidate (gamma, b0_B) from a solve. */
 static int judge(const est_t *est, int rows, double cond, int solved, double gamma, hil_vec3_t b0_B)
 {
     if (rows < est->cfg.min_samples || !solved || !(cond <= est->cfg.cond_max))
         return EST_STATUS_ILL_CONDITIONED;
-    double m0 = -1.0 / gamma - est->M_m;
-    if (!isfinite(m0) || !(gamma < 0.0) || m0 < est->cfg.m0_min || m0 > est->cfg.m0_max ||
-        !hil_v3_isfinite(b0_B) || hil_v3_norm(b0_B) > est->cfg.b0_max)
-        return EST_STATUS_IMPLAUSIBLE;
-    return EST_STATUS_UPDATED;
+    return plausible(est, gamma, b0_B) ? EST_STATUS_UPDATED : EST_STATUS_IMPLAUSIBLE;
 }
 
 static double rms(const est_normal_t *ne, const double *X)
@@ -960,31 +1089,117 @@ static double rms(const est_normal_t *ne, const double *X)
     return ne->rows > 0 ? sqrt(fmax(s, 0.0) / (3.0 * ne->rows)) : 0.0;
 }
 
-/* The paper's update (Eq. 50-58) over the window held in est->pts. */
-static int solve_paper(est_t *est, est_estimate_t *out)
+/* One row of the paper's window with what its covariance needs. */
+typedef struct paper_row {
+    int i;                              /* index in est->pts */
+    double Phi[3 * NPV], y[3];          /* Eq. 49 at the linearisation point */
+    double dPhi[NXI][3 * NPV], dy[NXI][3]; /* derivatives by each measured quantity (row_paper_d) */
+} paper_row_t;
+
+/* Camera-noise covariance (per axis) of the five-point velocities of
+ * samples i and l (velocity_at: v_e = -(dP_(i-2) - 8 dP_(i-1) + 8 dP_(i+1)
+ * - dP_(i+2)) / 12h + v_t), from the camera's correlation (cam_corr). */
+static double ve_cov(const est_t *est, int i, int l)
+{
+    static const double c[5] = {1.0, -8.0, 0.0, 8.0, -1.0};
+    const est_pt_t *P = est->pts;
+    if (P[i].has_v_e || P[l].has_v_e)
+        return 0.0;
+    double hi = (P[i + 2].t - P[i - 2].t) / 4.0, hl = (P[l + 2].t - P[l - 2].t) / 4.0, s = 0.0;
+    for (int a = 0; a < 5; a++) {
+        if (c[a] == 0.0)
+            continue;
+        for (int b = 0; b < 5; b++) {
+            if (c[b] == 0.0)
+                continue;
+            const est_pt_t *pa = &P[i - 2 + a], *pb = &P[l - 2 + b];
+            s += c[a] * c[b] * cam_corr(est, pa->g, pa->t, pb->g, pb->t);
+        }
+    }
+    double sc = est->cfg.sigma_camera_m;
+    return s * sc * sc / (144.0 * hi * hl);
+}
+
+/* The paper's update (Eq. 50-58) over the window held in est->pts, with
+ * two repairs (docs/ESTIMATOR.md, "The paper's method, repaired"):
+ *  - errors in variables: its regressors hold the measured joint rates and
+ *    gyro rate; the expected products of their noise are taken out of the
+ *    normal equations (bias-corrected least squares), A_c = A - sum
+ *    sigma^2 dPhi^T dPhi, B_c = B - sum sigma^2 dPhi^T dy;
+ *  - a step that leaves the physical range is halved until it does not
+ *    (damped Gauss-Newton), so that one bad window cannot freeze the
+ *    linearisation point.
+ * Its covariance (*cov, 4 x 4 on (gamma, b0_B)) is the sandwich
+ * A_c^-1 S A_c^-1 with S from the camera noise of the five-point
+ * velocities (correlated across neighbouring samples, and through the
+ * camera's own correlation) and the joint-rate and gyro noise of each
+ * row. */
+static int solve_paper(est_t *est, est_estimate_t *out, double *cov, int *have_cov)
 {
     int n = est->npts;
     double gamma_tem = est->gamma;
     hil_vec3_t b0_tem = est->b0_B;
     est_normal_t ne;
-    double X[NPV] = {0}, cond = INFINITY, cond_raw = INFINITY;
-    int solved = 0;
+    double X[NPV] = {0}, Ac[NPV * NPV], Bc[NPV], cond = INFINITY, cond_raw = INFINITY;
+    int solved = 0, nr = 0, st = EST_STATUS_ILL_CONDITIONED;
     double t_first = est->pts[0].t;
+    *have_cov = 0;
+    if (est->prow_cap < n) {
+        paper_row_t *r = realloc(est->prow, (size_t)n * sizeof *r);
+        if (!r)
+            return EST_STATUS_ILL_CONDITIONED;
+        est->prow = r;
+        est->prow_cap = n;
+    }
+    paper_row_t *rows = est->prow;
+    normal_init(&ne, NPV);
     for (int it = 0; it < est->cfg.gn_iterations; it++) {
         normal_init(&ne, NPV);
+        memset(Ac, 0, sizeof Ac);
+        memset(Bc, 0, sizeof Bc);
+        nr = 0;
         for (int i = 0; i < n; i++) {
             hil_vec3_t v_e;
-            double sig_v, Phi[3 * NPV], y[3];
+            double sig_v;
             if (!velocity_at(est, est->pts, n, i, &v_e, &sig_v))
                 continue;
             if (ne.rows == 0)
                 t_first = est->pts[i].t;
-            row_paper(est, &est->pts[i], est->pts[i].omega0, v_e, gamma_tem, b0_tem, Phi, y);
-            normal_add(&ne, Phi, y); /* Eq. 55, 56 */
+            paper_row_t *r = &rows[nr++];
+            r->i = i;
+            row_paper(est, &est->pts[i], est->pts[i].omega0, v_e, gamma_tem, b0_tem, r->Phi, r->y);
+            normal_add(&ne, r->Phi, r->y); /* Eq. 55, 56 */
             appendix_a_terms(est, &est->pts[i], v_e, sig_v, gamma_tem, b0_tem, &ne);
+            for (int xi = 0; xi < NXI; xi++) {
+                double s2 = sigma_xi(est, xi) * sigma_xi(est, xi);
+                row_paper_d(est, &est->pts[i], xi, v_e, gamma_tem, b0_tem, r->Phi, r->y, r->dPhi[xi], r->dy[xi]);
+                if (s2 == 0.0)
+                    continue;
+                for (int a = 0; a < NPV; a++)
+                    for (int q = 0; q < 3; q++) {
+                        double da = r->dPhi[xi][q * NPV + a];
+                        for (int b = 0; b < NPV; b++)
+                            Ac[a * NPV + b] -= s2 * da * r->dPhi[xi][q * NPV + b];
+                        Bc[a] -= s2 * da * r->dy[xi][q];
+                    }
+            }
         }
-        solved = ne.rows >= 1 && solve_equilibrated(NPV, ne.A, ne.B, X, &cond, &cond_raw) == 0; /* Eq. 57 */
-        if (!solved)
+        for (int k = 0; k < NPV * NPV; k++)
+            Ac[k] += ne.A[k];
+        for (int k = 0; k < NPV; k++)
+            Bc[k] += ne.B[k];
+        solved = ne.rows >= 1 && solve_equilibrated(NPV, Ac, Bc, X, &cond, &cond_raw) == 0; /* Eq. 57 */
+        st = judge(est, ne.rows, cond, solved, gamma_tem + X[0], hil_v3_add(b0_tem, hil_v3(X[1], X[2], X[3])));
+        if (st == EST_STATUS_IMPLAUSIBLE) {
+            /* damped step: halve it until the candidate is physical */
+            for (int h = 0; h < 30 && st == EST_STATUS_IMPLAUSIBLE; h++) {
+                for (int k = 0; k < NPV; k++)
+                    X[k] *= 0.5;
+                st = judge(est, ne.rows, cond, solved, gamma_tem + X[0],
+                           hil_v3_add(b0_tem, hil_v3(X[1], X[2], X[3])));
+            }
+        }
+        if (st != EST_STATUS_UPDATED)
             break;
         gamma_tem += X[0]; /* Eq. 41, 53 */
         b0_tem = hil_v3_add(b0_tem, hil_v3(X[1], X[2], X[3]));
@@ -993,29 +1208,96 @@ static int solve_paper(est_t *est, est_estimate_t *out)
     out->window_s = ne.rows > 0 ? est->pts[n - 1].t - t_first : 0.0;
     out->cond_A = cond;
     out->cond_A_raw = cond_raw;
-    int st = judge(est, ne.rows, cond, solved, gamma_tem, b0_tem);
     if (solved) {
         out->residual = rms(&ne, X);
         appendix_a_bound(est, &ne, X, gamma_tem, b0_tem, out);
     }
-    if (st == EST_STATUS_UPDATED) {
-        est->gamma = gamma_tem; /* the temporary estimates follow (Eq. 58 onwards) */
-        est->b0_B = b0_tem;
+    if (st != EST_STATUS_UPDATED)
+        return st;
+    est->gamma = gamma_tem; /* the temporary estimates follow (Eq. 58 onwards) */
+    est->b0_B = b0_tem;
+
+    /* the sandwich: S = Cov(sum_k Phi_k^T e_k) */
+    double S[NPV * NPV] = {0}, Ainv[NPV * NPV];
+    for (int k = 0; k < nr; k++) {
+        const paper_row_t *r = &rows[k];
+        for (int xi = 0; xi < NXI; xi++) {
+            double s2 = sigma_xi(est, xi) * sigma_xi(est, xi), g[NPV] = {0};
+            if (s2 == 0.0)
+                continue;
+            for (int q = 0; q < 3; q++) {
+                double e = r->dy[xi][q]; /* d(y - Phi X) / dxi */
+                for (int b = 0; b < NPV; b++)
+                    e -= r->dPhi[xi][q * NPV + b] * X[b];
+                for (int a = 0; a < NPV; a++)
+                    g[a] += r->Phi[q * NPV + a] * e;
+            }
+            for (int a = 0; a < NPV; a++)
+                for (int b = 0; b < NPV; b++)
+                    S[a * NPV + b] += s2 * g[a] * g[b];
+        }
+        for (int l = k; l < nr; l++) {
+            const paper_row_t *u = &rows[l];
+            if (!(est->cfg.tau_camera_s > 0.0) && u->i - r->i > 4)
+                break;
+            double c = ve_cov(est, r->i, u->i);
+            if (c == 0.0)
+                continue;
+            for (int a = 0; a < NPV; a++)
+                for (int b = 0; b < NPV; b++) {
+                    double v = 0.0;
+                    for (int q = 0; q < 3; q++)
+                        v += r->Phi[q * NPV + a] * u->Phi[q * NPV + b];
+                    S[a * NPV + b] += c * v;
+                    if (l != k)
+                        S[b * NPV + a] += c * v;
+                }
+        }
     }
+    if (invert_equilibrated(NPV, Ac, Ainv) != 0)
+        return st;
+    for (int i = 0; i < NPV; i++)
+        for (int j = 0; j < NPV; j++) {
+            double v = 0.0;
+            for (int a = 0; a < NPV; a++)
+                for (int b = 0; b < NPV; b++)
+                    v += Ainv[i * NPV + a] * S[a * NPV + b] * Ainv[j * NPV + b];
+            cov[i * NPV + j] = v;
+        }
+    *have_cov = 1;
     return st;
+}
+
+/* The position-level normal equations of the window held in est->pts,
+ * pre-whitened (whiten_pos), each row divided by `scale`. */
+static void window_pos_normal(const est_t *est, double scale, est_normal_t *ne)
+{
+    double prev_Phi[3 * NPP], prev_y[3];
+    normal_init(ne, NPP);
+    for (int i = 0; i < est->npts; i++) {
+        double Phi[3 * NPP], y[3];
+        row_pos(est, &est->pts[i], Phi, y);
+        double raw_Phi[3 * NPP], raw_y[3];
+        memcpy(raw_Phi, Phi, sizeof Phi);
+        memcpy(raw_y, y, sizeof y);
+        whiten_pos(est, i > 0 ? prev_Phi : NULL, prev_y, i > 0 ? est->pts[i].t - est->pts[i - 1].t : 0.0, Phi, y);
+        memcpy(prev_Phi, raw_Phi, sizeof raw_Phi);
+        memcpy(prev_y, raw_y, sizeof raw_y);
+        for (int j = 0; j < 3 * NPP; j++)
+            Phi[j] /= scale;
+        for (int j = 0; j < 3; j++)
+            y[j] /= scale;
+        normal_add(ne, Phi, y);
+        if (scale == 1.0)
+            var_camera(ne, Phi, est->cfg.sigma_camera_m);
+    }
 }
 
 /* Window least squares of the position-level form over est->pts. */
 static int solve_integral_window(est_t *est, est_estimate_t *out)
 {
     est_normal_t ne;
-    normal_init(&ne, NPP);
-    for (int i = 0; i < est->npts; i++) {
-        double Phi[3 * NPP], y[3];
-        row_pos(est, &est->pts[i], Phi, y);
-        normal_add(&ne, Phi, y);
-        var_camera(&ne, Phi, est->cfg.sigma_camera_m);
-    }
+    window_pos_normal(est, 1.0, &ne);
     double X[NPP] = {0}, cond, cond_raw;
     int solved = solve_equilibrated(NPP, ne.A, ne.B, X, &cond, &cond_raw) == 0;
     out->n_samples = ne.rows;
@@ -1063,6 +1345,15 @@ static int solve_history(est_t *est, est_estimate_t *out)
     return st;
 }
 
+/* The paper's covariance on (gamma, b0_B) carried to (m0, b0_B). */
+static void sigmas_paper(const double *cov, double gamma, est_estimate_t *out)
+{
+    out->sigma_gamma = sqrt(fmax(cov[0], 0.0));
+    out->sigma_m0 = out->sigma_gamma / (gamma * gamma); /* m0 = -1/gamma - M_m */
+    for (int i = 0; i < 3; i++)
+        out->sigma_b0_B[i] = sqrt(fmax(cov[(1 + i) * NPV + 1 + i], 0.0));
+}
+
 int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
 {
     if (!est || !sample || !out)
@@ -1097,13 +1388,13 @@ int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
         *out = e;
         return EST_ENOMEM;
     }
+    est->n_acc++;
     if (keeps_window(&est->cfg)) {
         int k = 0;
         while (k < est->npts - 1 && est->pts[k].t < p.t - est->cfg.window_s)
             k++;
         drop_front(est, k);
     } else {
-        est->n_acc++;
         accumulate(est);
         est->rot_max = fmax(est->rot_max, hil_quat_angle_between(est->q_first, p.q_IB));
         if (est->npts > RLS_SPAN)
@@ -1121,38 +1412,58 @@ int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
     est->have_solve = 1;
     est->t_last_solve = p.t;
 
-    int st;
+    double cov[NPV * NPV];
+    int have_cov = 0, st;
     if (est->cfg.method == EST_METHOD_PAPER)
-        st = solve_paper(est, &e);
+        st = solve_paper(est, &e, cov, &have_cov);
     else if (keeps_window(&est->cfg))
         st = solve_integral_window(est, &e);
     else
         st = solve_history(est, &e);
 
-    /* the data's information (Cramer-Rao) and excitation */
-    if (keeps_window(&est->cfg)) {
-        est_normal_t F;
-        normal_init(&F, NPP);
-        for (int i = 0; i < est->npts; i++) {
-            double Phi[3 * NPP], y[3];
-            row_pos(est, &est->pts[i], Phi, y);
-            for (int j = 0; j < 3 * NPP; j++)
-                Phi[j] /= est->cfg.sigma_camera_m;
-            normal_add(&F, Phi, y);
-        }
-        fill_sigmas(est, &F, est->gamma, est->b0_B, &e);
-        e.carrier_rot_rad = rot_from(est->pts[0].q_IB, est->pts, est->npts);
-    } else {
-        if (est->cfg.method == EST_METHOD_RLS && !est->rls_given_v)
-            fill_sigmas_rls(est, est->gamma, est->b0_B, &e);
-        else
-            fill_sigmas(est, &est->run_pos, est->gamma, est->b0_B, &e);
-        e.carrier_rot_rad = est->rot_max;
+    e.status = st;
+    if (st != EST_STATUS_UPDATED) {
+        /* refused: the estimate and its sigmas stay those of the last
+         * accepted solve (cond_A, residual, n_samples describe this one) */
+        if (st == EST_STATUS_IMPLAUSIBLE || e.n_samples >= est->cfg.min_samples)
+            est->n_refused++;
+        e.n_refused = est->n_refused;
+        est->last = e;
+        *out = e;
+        return 0;
     }
 
-    e.status = st;
-    if (st == EST_STATUS_UPDATED)
-        e.ever_updated = 1;
+    /* accepted: the bound of its data (Cramer-Rao under the noise model)
+     * and its own sigmas, both at the new estimate */
+    est_estimate_t bound = e;
+    if (keeps_window(&est->cfg)) {
+        est_normal_t F;
+        window_pos_normal(est, est->cfg.sigma_camera_m, &F);
+        fill_sigmas(est, &F, est->gamma, est->b0_B, &bound);
+        e.carrier_rot_rad = rot_from(est->pts[0].q_IB, est->pts, est->npts);
+    } else {
+        fill_sigmas(est, &est->run_pos, est->gamma, est->b0_B, &bound);
+        e.carrier_rot_rad = est->rot_max;
+    }
+    e.crb_m0 = bound.sigma_m0;
+    for (int i = 0; i < 3; i++)
+        e.crb_b0_B[i] = bound.sigma_b0_B[i];
+    if (est->cfg.method == EST_METHOD_PAPER) {
+        if (have_cov)
+            sigmas_paper(cov, est->gamma, &e);
+        else
+            sigmas_unknown(&e);
+    } else if (est->cfg.method == EST_METHOD_RLS && !est->rls_given_v) {
+        fill_sigmas_rls(est, est->gamma, est->b0_B, &e);
+    } else {
+        /* INTEGRAL: its generalised least squares covariance is the bound */
+        e.sigma_gamma = bound.sigma_gamma;
+        e.sigma_m0 = bound.sigma_m0;
+        for (int i = 0; i < 3; i++)
+            e.sigma_b0_B[i] = bound.sigma_b0_B[i];
+    }
+    e.ever_updated = 1;
+    e.n_refused = est->n_refused;
     e.gamma = est->gamma;
     e.m0 = -1.0 / est->gamma - est->M_m; /* Eq. 59 */
     e.b0_B = est->b0_B;

@@ -27,11 +27,15 @@
  *    parameters; camera positions are used as measured, never
  *    differentiated.
  *
- * Every estimate carries its uncertainty: for PAPER and INTEGRAL the
- * Cramer-Rao bound of the data the method used (its window or its
- * forgotten history), from the position-level regressor and the configured
- * camera noise; for RLS its own covariance under that noise (its rows
- * share camera samples: the sandwich A^-1 Cov(B) A^-1); the condition
+ * Every estimate carries its uncertainty, that of the solve it came from,
+ * under the configured noise model (camera white or first-order
+ * Gauss-Markov, gyro, joint rates): for INTEGRAL its generalised least
+ * squares covariance (the rows pre-whitened for the camera's correlation),
+ * which is also the Cramer-Rao bound of its data; for RLS its own sandwich
+ * A^-1 Cov(B) A^-1 (its rows share camera samples); for PAPER the sandwich
+ * of its bias-corrected solve (the noise of the measured joint rates and
+ * gyro in its regressors, the five-point derivative's correlated camera
+ * noise). Beside it the Cramer-Rao bound of the same data (crb_*); the condition
  * number of its normal matrix; the perturbation bound of Appendix A
  * (Eq. A8-A10) from the configured camera and gyro noise; and the carrier
  * rotation over the data (the excitation that makes b0 visible).
@@ -68,7 +72,8 @@ typedef enum est_status {
     EST_STATUS_ILL_CONDITIONED = 2, /* cond(A) above cond_max (or too few samples): refused, estimate kept */
     EST_STATUS_SKIPPED = 3,         /* the sample failed validation (skip_reason): not used */
     EST_STATUS_HELD = 4,            /* sample accepted, no solve due yet (update_period_s): estimate kept */
-    EST_STATUS_IMPLAUSIBLE = 5,     /* the solve left the plausible range: refused, estimate kept */
+    EST_STATUS_IMPLAUSIBLE = 5,     /* the solve is physically impossible (m0 <= 0, b0 outside the carrier's
+                                     * envelope, non-finite): refused, estimate kept */
 } est_status_t;
 
 /* Why a sample was skipped (est_estimate_t.skip_reason; counted per reason). */
@@ -90,12 +95,12 @@ typedef struct est_config {
     double forgetting;      /* RLS: per-sample forgetting factor lambda in (0, 1]; 1 = none */
     double cond_max;        /* refuse a solve when cond(A) of the equilibrated normal matrix exceeds this */
     int min_samples;        /* refuse before this many samples are in the data */
-    double sigma_camera_m;  /* m, 1 sigma per axis of the camera position Delta P (white) */
+    double sigma_camera_m;  /* m, 1 sigma per axis of the camera position Delta P (stationary) */
+    double tau_camera_s;    /* s, first-order Gauss-Markov correlation time of that error; 0: white */
     double sigma_gyro_rad_s;  /* rad/s, 1 sigma per axis of the measured carrier rate omega0 */
+    double sigma_joint_rate_rad_s; /* rad/s, 1 sigma of each measured joint rate (PAPER's regressors) */
     double bound_k_sigma;   /* multiple of the noise used for epsilon_A, epsilon_B in Eq. A8-A9 */
     hil_vec3_t v_t_I;       /* m/s, target centroid velocity v_t in I (Eq. 30, 33; the paper: known) */
-    double m0_min, m0_max;  /* kg, plausible carrier mass; a solve outside is refused */
-    double b0_max;          /* m, plausible |b0|; a solve outside is refused */
     double dP_max;          /* m, a sample with |Delta P| above this is skipped */
     double omega0_max;      /* rad/s, a sample with |omega0| above this is skipped */
     double gap_max_s;       /* s, PAPER/RLS: no velocity is differentiated across a longer gap */
@@ -123,9 +128,13 @@ typedef struct est_estimate {
     double gamma;       /* 1/kg, -1/M (Eq. 7) */
     double m0;          /* kg, -1/gamma - M_m (Eq. 59) */
     hil_vec3_t b0_B;    /* m, carrier centroid to joint 1, in B */
-    double sigma_gamma; /* 1/kg, 1 sigma: Cramer-Rao of the data used, RLS its own (see above); < 0: none yet */
+    double sigma_gamma; /* 1/kg, 1 sigma of the accepted estimate above, from the solve it came from
+                         * (each method's own covariance, see above); < 0: no accepted solve yet */
     double sigma_m0;    /* kg */
     double sigma_b0_B[3]; /* m, per axis of B */
+    double crb_m0;      /* kg, Cramer-Rao bound of m0 from the same data and noise model (< 0: none) */
+    double crb_b0_B[3]; /* m, the same per axis of b0_B */
+    int n_refused;      /* solves refused (ill-conditioned or implausible) since creation or reset */
     double cond_A;      /* condition number of the equilibrated normal matrix (unit-free) */
     double cond_A_raw;  /* condition number of A as in Eq. 55 (mixed units) */
     double bound_rel;   /* Eq. A9: bound on ||delta X|| / ||X|| (equilibrated X, see estimator.c) */
@@ -143,8 +152,8 @@ typedef struct est est_t;
 void est_config_default(est_config_t *cfg);
 
 /* Read the settings of `method` from an open config/estimator.ini: the
- * common keys of [estimator] (sigma_camera, sigma_gyro, bound_k_sigma, v_t,
- * m0_min, m0_max, b0_max, dP_max, omega0_max, gap_max_s; method is checked
+ * common keys of [estimator] (sigma_camera, tau_camera, sigma_gyro,
+ * sigma_joint_rate, bound_k_sigma, v_t, dP_max, omega0_max, gap_max_s; method is checked
  * too) and the method's own group: [paper] window_s, gn_iterations; [rls]
  * forgetting; [integral] window_s; each with update_period_s, cond_max,
  * min_samples. Every key is required. -1 with *err set to one line
@@ -155,8 +164,11 @@ int est_config_load(hil_config_t *cfg, est_method_t method, est_config_t *out, G
 int est_config_method_in_use(hil_config_t *cfg, est_method_t *method, GError **err);
 
 /* A new estimator starting from the nominal values m0_nom, b0_nom_B
- * (Eq. 58). Only the arm of *robot is used (m[1..n], a, b[1..n], k): the
- * carrier's mass and b0 in it are ignored. The config and robot are copied.
+ * (Eq. 58). Only the arm of *robot (m[1..n], a, b[1..n], k) and the
+ * carrier's envelope (size_B) are used: the carrier's mass and b0 in it are
+ * ignored. A solve is refused only for a physical or numerical reason:
+ * m0 <= 0, b0 outside the envelope (hil_robot_b0_in_envelope), non-finite,
+ * too few samples or cond(A) above cond_max. The config and robot are copied.
  * NULL on a bad config (est_config_check()). Free with est_destroy(). */
 est_t *est_create(const est_config_t *cfg, const hil_robot_t *robot, double m0_nom, hil_vec3_t b0_nom_B);
 void est_destroy(est_t *est);

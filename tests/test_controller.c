@@ -23,6 +23,7 @@
 
 #include "common/hil_genjac.h"
 #include "common/hil_node.h"
+#include "common/hil_rand.h"
 #include "controller/controller.h"
 #include "hil/hil_camera_pose_t.h"
 #include "hil/hil_controller_status_t.h"
@@ -420,7 +421,7 @@ START_TEST(stale_gyro_is_safe_and_recovers)
 }
 END_TEST
 
-START_TEST(implausible_estimate_aborts_unless_fixed_nominal)
+START_TEST(implausible_estimate_refused_never_aborts)
 {
     for (int fixed = 0; fixed <= 1; fixed++) {
         fixture_t f;
@@ -433,25 +434,49 @@ START_TEST(implausible_estimate_aborts_unless_fixed_nominal)
         double M_m = hil_robot_arm_mass(&f.robot);
         /* an unconfident estimate is not used */
         const double sb[3] = {0.005, 0.005, 0.005}, sb_wide[3] = {0.005, 0.5, 0.005};
-        ctl_set_estimate(ctl, -1.0 / (700.0 + M_m), hil_v3(0.52, 0.0, 0.81), 2.0 * f.c.use_sigma_m0, sb);
-        ctl_set_estimate(ctl, -1.0 / (700.0 + M_m), hil_v3(0.52, 0.0, 0.81), 1.0, sb_wide);
+        ck_assert_int_eq(ctl_set_estimate(ctl, -1.0 / (700.0 + M_m), hil_v3(0.52, 0.0, 0.81),
+                                          2.0 * f.c.use_sigma_m0_rel * 700.0, sb),
+                         0);
+        ck_assert_int_eq(ctl_set_estimate(ctl, -1.0 / (700.0 + M_m), hil_v3(0.52, 0.0, 0.81), 1.0, sb_wide), 0);
         feed_ideal(ctl, &f.fr, &F, 0);
         ctl_cycle(ctl, 0, &o);
         ck_assert_double_eq_tol(-1.0 / o.gamma - M_m, f.scn.m0_nom, 1e-9);
-        /* a confident plausible estimate is used, unless fixed-nominal */
-        ctl_set_estimate(ctl, -1.0 / (700.0 + M_m), hil_v3(0.52, 0.0, 0.81), 1.0, sb);
+        /* a confident physical estimate is used, unless fixed-nominal; any
+         * mass is physical (a 5 t carrier too) */
+        ck_assert_int_eq(ctl_set_estimate(ctl, -1.0 / (5000.0 + M_m), hil_v3(0.52, 0.0, 0.81), 1.0, sb), 1);
+        ck_assert_int_eq(ctl_set_estimate(ctl, -1.0 / (700.0 + M_m), hil_v3(0.52, 0.0, 0.81), 1.0, sb), 1);
         feed_ideal(ctl, &f.fr, &F, 125000);
         ctl_cycle(ctl, 125000, &o);
         ck_assert_int_eq(o.mode, CTL_MODE_APPROACH);
         ck_assert_double_eq_tol(-1.0 / o.gamma - M_m, fixed ? f.scn.m0_nom : 700.0, 1e-9);
-        ctl_set_estimate(ctl, -1.0 / (5000.0 + M_m), hil_v3(0.52, 0.0, 0.81), 1.0, sb); /* 5 t carrier */
-        feed_ideal(ctl, &f.fr, &F, 250000);
-        ctl_cycle(ctl, 250000, &o);
-        ck_assert_int_eq(o.mode, fixed ? CTL_MODE_APPROACH : CTL_MODE_ABORT);
-        if (!fixed) {
-            ck_assert_int_eq(o.why, CTL_WHY_ESTIMATE);
-            assert_hold(&o);
+        ck_assert_int_eq(ctl_estimate_in_use(ctl), !fixed);
+        /* seeded impossible estimates (negative or non-finite mass, b0
+         * outside the carrier's envelope), confident or not: refused and
+         * counted, the last accepted values stay, the run goes on */
+        hil_rand_t r;
+        hil_rand_seed(&r, 17, (uint64_t)fixed);
+        int refused = 0;
+        for (int k = 0; k < 200; k++) {
+            double gamma = -1.0 / (700.0 + M_m);
+            hil_vec3_t b0 = hil_v3(0.52, 0.0, 0.81);
+            int kind = k % 4;
+            if (kind == 0)
+                gamma = hil_rand_uniform(&r) * 0.1; /* gamma >= 0: no mass */
+            else if (kind == 1)
+                gamma = -1.0 / (M_m * hil_rand_uniform(&r)); /* M < M_m: m0 < 0 */
+            else if (kind == 2)
+                b0.x = (hil_rand_uniform(&r) < 0.5 ? -1.0 : 1.0) * f.robot.size_B.x * (1.001 + hil_rand_uniform(&r));
+            else
+                b0.z = NAN;
+            ck_assert_int_eq(ctl_set_estimate(ctl, gamma, b0, hil_rand_uniform(&r) < 0.5 ? 1.0 : -1.0, sb), -1);
+            refused++;
+            int64_t t = 250000 + 125000 * (int64_t)k;
+            feed_ideal(ctl, &f.fr, &F, t);
+            ctl_cycle(ctl, t, &o);
+            ck_assert_int_eq(o.mode, CTL_MODE_APPROACH);
+            ck_assert_double_eq_tol(-1.0 / o.gamma - M_m, fixed ? f.scn.m0_nom : 700.0, 1e-9);
         }
+        ck_assert_int_eq(ctl_est_refused(ctl), refused);
         ctl_destroy(ctl);
     }
 }
@@ -668,7 +693,7 @@ START_TEST(estimator_in_the_loop_gets_one_sample_per_frame)
         }
         /* the gate: in use only with a small sigma */
         int confident = e[EST_METHOD_INTEGRAL].ever_updated && e[EST_METHOD_INTEGRAL].sigma_m0 >= 0 &&
-                        e[EST_METHOD_INTEGRAL].sigma_m0 <= f.c.use_sigma_m0;
+                        e[EST_METHOD_INTEGRAL].sigma_m0 <= f.c.use_sigma_m0_rel * e[EST_METHOD_INTEGRAL].m0;
         if (!confident)
             ck_assert_double_eq_tol(-1.0 / o.gamma - hil_robot_arm_mass(&f.robot), f.scn.m0_nom, 1e-9);
         memcpy(F.td, o.theta_dot_d, sizeof F.td);
@@ -1323,7 +1348,7 @@ int main(void)
     tcase_add_test(core, waiting_too_long_aborts);
     tcase_add_test(core, lost_target_is_safe_then_abort);
     tcase_add_test(core, stale_gyro_is_safe_and_recovers);
-    tcase_add_test(core, implausible_estimate_aborts_unless_fixed_nominal);
+    tcase_add_test(core, implausible_estimate_refused_never_aborts);
     tcase_add_test(core, joint_near_limit_aborts);
     tcase_add_test(core, inputs_are_validated_by_reason);
     tcase_add_test(core, captured_needs_the_whole_dwell_window);

@@ -107,9 +107,6 @@ static inline void t_est_config(est_config_t *c, est_method_t m, double sigma_p,
     c->sigma_camera_m = sigma_p;
     c->sigma_gyro_rad_s = sigma_w;
     c->v_t_I = hil_v3(0.002, -0.001, 0.0005);
-    c->m0_min = 300;
-    c->m0_max = 1500;
-    c->b0_max = 2.0;
     c->dP_max = 3.0;
     c->omega0_max = 0.2;
     c->gap_max_s = 0.6;
