@@ -130,8 +130,15 @@ static const char *const kCtlCols[] = {"t_s", "dPx_mm", "dPy_mm", "dPz_mm", "dPh
 static const char *const kJsCols[] = {"t_s", "rate1", "rate2", "rate3", "rate4", "rate5", "rate6",
                                       "err1", "err2", "err3", "err4", "err5", "err6"};
 static const char *const kGyCols[] = {"t_s", "omega_Bx_rad_s", "omega_By_rad_s", "omega_Bz_rad_s"};
-static const char *const kEstCols[] = {"t_s", "dm0_kg", "db0x_mm", "db0y_mm", "db0z_mm", "sigma_m0_kg",
-                                       "sigma_b0x_mm", "sigma_b0y_mm", "sigma_b0z_mm", "in_use", "m0_kg"};
+/* Figure 8's data per method: errors against the scenario's [truth], the
+ * method's own 1 sigma and the Cramer-Rao bound of the same data, NaN where
+ * the estimate has none (mass_estimate_t: sigma < 0 not yet, crb <= 0 none). */
+static const char *const kEstCols[] = {"t_s",          "dm0_kg",       "db0x_mm",      "db0y_mm",
+                                       "db0z_mm",      "sigma_m0_kg",  "sigma_b0x_mm", "sigma_b0y_mm",
+                                       "sigma_b0z_mm", "in_use",       "m0_kg",        "crb_m0_kg",
+                                       "crb_b0x_mm",   "crb_b0y_mm",   "crb_b0z_mm",   "n_refused"};
+enum { EST_T, EST_DM0, EST_DB0, EST_SIG_M0 = 5, EST_SIG_B0, EST_IN_USE = 9, EST_M0, EST_CRB_M0, EST_CRB_B0,
+       EST_N_REFUSED = 15 };
 static const char *const kCamCols[] = {"t_s", "ex_mm", "ey_mm", "ez_mm", "eang_deg", "e2e_pos_mm", "e2e_ang_deg",
                                        "n_tags", "reproj_px"};
 static const char *const kRigCols[] = {"t_s", "track_err_mm", "track_err_deg", "state"};
@@ -415,6 +422,14 @@ void report_add_controller(report_t *r, const hil_controller_status_t *m)
     r->last_mode = m->mode;
 }
 
+/* A sigma or bound of mass_estimate_t: <= 0 (or not finite) means none. A
+ * sigma of 0 is taken as none too: no estimator from noisy data has one, and
+ * a message that predates the field carries 0. */
+static double positive_or_nan(double v)
+{
+    return isfinite(v) && v > 0 ? v : NAN;
+}
+
 void report_add_estimate(report_t *r, const hil_mass_estimate_t *m)
 {
     int k = ((m->method % N_METHODS) + N_METHODS) % N_METHODS;
@@ -429,12 +444,17 @@ void report_add_estimate(report_t *r, const hil_mass_estimate_t *m)
                                           (m->b0_B[0] - r->scene.b0_B[0]) * 1e3,
                                           (m->b0_B[1] - r->scene.b0_B[1]) * 1e3,
                                           (m->b0_B[2] - r->scene.b0_B[2]) * 1e3,
-                                          m->sigma_m0,
-                                          m->sigma_b0_B[0] * 1e3,
-                                          m->sigma_b0_B[1] * 1e3,
-                                          m->sigma_b0_B[2] * 1e3,
+                                          positive_or_nan(m->sigma_m0),
+                                          positive_or_nan(m->sigma_b0_B[0]) * 1e3,
+                                          positive_or_nan(m->sigma_b0_B[1]) * 1e3,
+                                          positive_or_nan(m->sigma_b0_B[2]) * 1e3,
                                           (double)m->in_use,
-                                          m->m0};
+                                          m->m0,
+                                          positive_or_nan(m->crb_m0),
+                                          positive_or_nan(m->crb_b0_B[0]) * 1e3,
+                                          positive_or_nan(m->crb_b0_B[1]) * 1e3,
+                                          positive_or_nan(m->crb_b0_B[2]) * 1e3,
+                                          (double)m->n_refused};
     table_row(&r->est[k], row);
 }
 
@@ -567,6 +587,53 @@ static double settle_time(const table_t *e)
     return table_at(e, i, 0);
 }
 
+/* The final estimate of a method against its own uncertainty, per
+ * component (m0 in kg, then b0 x, y, z in mm): z = error / sigma (NaN
+ * without a sigma) and the efficiency sigma / CRB (NaN without either). */
+#define Z_LIMIT 3.0
+typedef struct est_check {
+    double err[4], sigma[4], crb[4], z[4], eff[4];
+} est_check_t;
+
+static void est_check(const table_t *e, est_check_t *c)
+{
+    long n = table_rows(e);
+    for (int i = 0; i < 4; i++) {
+        int a = i - 1;
+        c->err[i] = n ? table_at(e, n - 1, i ? EST_DB0 + a : EST_DM0) : NAN;
+        c->sigma[i] = n ? table_at(e, n - 1, i ? EST_SIG_B0 + a : EST_SIG_M0) : NAN;
+        c->crb[i] = n ? table_at(e, n - 1, i ? EST_CRB_B0 + a : EST_CRB_M0) : NAN;
+        c->z[i] = c->err[i] / c->sigma[i];
+        c->eff[i] = c->sigma[i] / c->crb[i];
+    }
+}
+
+/* "INCONSISTENT" when some |z| > 3 (the truth outside the 3 sigma band),
+ * else "no sigma" when a component has no z, else "consistent". */
+static const char *est_verdict(const est_check_t *c)
+{
+    int missing = 0;
+    for (int i = 0; i < 4; i++) {
+        if (isfinite(c->z[i]) && fabs(c->z[i]) > Z_LIMIT)
+            return "INCONSISTENT";
+        missing |= !isfinite(c->z[i]);
+    }
+    return missing ? "no sigma" : "consistent";
+}
+
+/* v with prec decimals (and its sign when sign) into buf, or "n/a" when v
+ * is not finite. */
+static const char *fmt_num(char *buf, size_t n, double v, int prec, int sign)
+{
+    if (!isfinite(v))
+        g_strlcpy(buf, "n/a", n);
+    else if (sign)
+        g_snprintf(buf, n, "%+.*f", prec, v);
+    else
+        g_snprintf(buf, n, "%.*f", prec, v);
+    return buf;
+}
+
 static int64_t total_rejects(const report_t *r)
 {
     int64_t n = 0;
@@ -628,12 +695,17 @@ typedef struct series {
     int col;         /* 1-based gnuplot column of y; x is column 1 */
     char title[48];
     int color, dash;
+    int band_col; /* > 0: a shaded band y +- 3 * this column instead of a line */
 } series_t;
 
 typedef struct panel {
     const char *title, *ylabel;
     series_t s[24];
     int n;
+    double ymin, ymax; /* the y range when ymin < ymax, else autoscaled */
+    int zero;          /* draw the zero line (truth, for an error) */
+    int nokey;
+    char title_buf[112]; /* a title made for this figure (title points here) */
 } panel_t;
 
 static void panel_add(panel_t *p, const char *csv, int col, const char *title, int color, int dash)
@@ -686,9 +758,19 @@ static int write_csv(const char *dir, const char *file, const table_t *t)
 static const char *const kColors[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",
                                       "#17becf"};
 
-/* Write name.gp for panels and run gnuplot on it in dir. */
-static int draw(const char *dir, const char *name, const char *title, const panel_t *panels, int np)
+/* s for a single-quoted gnuplot string (a quote doubled); g_free() it. */
+static char *gp_esc(const char *s)
 {
+    char **parts = g_strsplit(s ? s : "", "'", -1);
+    char *e = g_strjoinv("''", parts);
+    g_strfreev(parts);
+    return e;
+}
+
+/* Write name.gp for panels (ncols to a row) and run gnuplot on it in dir. */
+static int draw(const char *dir, const char *name, const char *title, const panel_t *panels, int np, int ncols)
+{
+    int nrows = (np + ncols - 1) / ncols;
     char *gp = g_strdup_printf("%s.gp", name);
     char *path = g_build_filename(dir, gp, NULL);
     FILE *f = fopen(path, "w");
@@ -701,21 +783,59 @@ static int draw(const char *dir, const char *name, const char *title, const pane
     fprintf(f, "# %s\n# Written by hil-report from the run's log. Data: the CSV files named below\n"
                "# (first line: column names). Remake %s.png and %s.pdf: gnuplot %s.gp\n",
             title, name, name, name);
-    fprintf(f, "set datafile separator ','\n");
+    fprintf(f, "set datafile separator ','\nset encoding utf8\n");
     fprintf(f, "do for [fmt in \"png pdf\"] {\n");
-    fprintf(f, "  if (fmt eq \"png\") { set terminal pngcairo size 1100,%d font ',11' linewidth 1.2 } "
-               "else { set terminal pdfcairo size 8in,%gin font ',9' }\n",
-            np > 1 ? 820 : 460, np > 1 ? 6.0 : 3.4);
+    if (ncols > 1)
+        fprintf(f, "  if (fmt eq \"png\") { set terminal pngcairo size %d,%d font ',10' linewidth 1.2 } "
+                   "else { set terminal pdfcairo size %gin,%gin font ',8' }\n",
+                500 * ncols, 290 * nrows + 90, 3.8 * ncols, 2.35 * nrows + 0.7);
+    else
+        fprintf(f, "  if (fmt eq \"png\") { set terminal pngcairo size 1100,%d font ',11' linewidth 1.2 } "
+                   "else { set terminal pdfcairo size 8in,%gin font ',9' }\n",
+                np > 1 ? 820 : 460, np > 1 ? 6.0 : 3.4);
     fprintf(f, "  set output '%s.'.fmt\n", name);
-    fprintf(f, "  set multiplot layout %d,1 title '%s'\n", np, title);
-    fprintf(f, "  set grid\n  set key outside right top\n  set xlabel 'time (s)'\n");
+    char *te = gp_esc(title);
+    if (ncols > 1) /* room at the top for the title and one key for all panels */
+        fprintf(f, "  set multiplot layout %d,%d rowsfirst title '%s' margins 0.06,0.985,0.05,%.3f spacing 0.06,%.3f\n",
+                nrows, ncols, te, 1.0 - 100.0 / (290.0 * nrows + 90.0), 105.0 / (290.0 * nrows + 90.0));
+    else
+        fprintf(f, "  set multiplot layout %d,1 title '%s'\n", np, te);
+    g_free(te);
+    fprintf(f, "  set grid\n  set xlabel 'time (s)'\n");
     for (int p = 0; p < np; p++) {
-        fprintf(f, "  set title '%s'\n  set ylabel '%s'\n  plot ", panels[p].title, panels[p].ylabel);
-        for (int k = 0; k < panels[p].n; k++) {
-            const series_t *s = &panels[p].s[k];
-            fprintf(f, "%s'%s' skip 1 using 1:%d with lines lw 1.5 lc rgb '%s' dt %d title '%s'", k ? ", \\\n       " : "",
-                    s->csv, s->col, kColors[s->color % (int)G_N_ELEMENTS(kColors)], s->dash, s->title);
+        const panel_t *pa = &panels[p];
+        char *pt = gp_esc(pa->title), *yl = gp_esc(pa->ylabel);
+        fprintf(f, "  set title '%s'\n  set ylabel '%s'\n", pt, yl);
+        g_free(pt);
+        g_free(yl);
+        if (pa->nokey)
+            fprintf(f, "  unset key\n");
+        else if (ncols > 1)
+            fprintf(f, "  set key at screen 0.99,%.3f right top vertical samplen 2 font ',9'\n",
+                    1.0 - 4.0 / (290.0 * nrows + 90.0));
+        else
+            fprintf(f, "  set key outside right top\n");
+        if (pa->ymin < pa->ymax)
+            fprintf(f, "  set yrange [%.6g:%.6g]\n", pa->ymin, pa->ymax);
+        else
+            fprintf(f, "  set autoscale y\n");
+        fprintf(f, "  plot ");
+        for (int k = 0; k < pa->n; k++) {
+            const series_t *s = &pa->s[k];
+            const char *color = kColors[s->color % (int)G_N_ELEMENTS(kColors)];
+            char *st = gp_esc(s->title);
+            fputs(k ? ", \\\n       " : "", f);
+            if (s->band_col > 0)
+                fprintf(f, "'%s' skip 1 using 1:($%d-3*$%d):($%d+3*$%d) with filledcurves "
+                           "fs transparent solid 0.25 noborder lc rgb '%s' title '%s'",
+                        s->csv, s->col, s->band_col, s->col, s->band_col, color, st);
+            else
+                fprintf(f, "'%s' skip 1 using 1:%d with lines lw 1.5 lc rgb '%s' dt %d title '%s'", s->csv, s->col,
+                        color, s->dash, st);
+            g_free(st);
         }
+        if (pa->zero)
+            fprintf(f, "%s0 with lines lw 1.5 lc rgb 'black' dt 2 title 'truth (error 0)'", pa->n ? ", \\\n       " : "");
         fprintf(f, "\n");
     }
     fprintf(f, "  unset multiplot\n  set output\n}\n");
@@ -751,16 +871,23 @@ static int draw(const char *dir, const char *name, const char *title, const pane
 }
 
 /* One figure: its tables as CSV files, then the script and the drawing. */
-static int figure(const char *dir, const char *name, const char *title, const panel_t *panels, int np,
-                  const table_t *const *tables, const char *const *files, int nt, int *written)
+static int figure_grid(const char *dir, const char *name, const char *title, const panel_t *panels, int np,
+                       int ncols, const table_t *const *tables, const char *const *files, int nt, int *written)
 {
     for (int i = 0; i < nt; i++)
         if (write_csv(dir, files[i], tables[i]) != 0)
             return -1;
-    if (draw(dir, name, title, panels, np) != 0)
+    if (draw(dir, name, title, panels, np, ncols) != 0)
         return -1;
     (*written)++;
     return 0;
+}
+
+/* The same, one panel to a row. */
+static int figure(const char *dir, const char *name, const char *title, const panel_t *panels, int np,
+                  const table_t *const *tables, const char *const *files, int nt, int *written)
+{
+    return figure_grid(dir, name, title, panels, np, 1, tables, files, nt, written);
 }
 
 int report_write_figures(report_t *r, const char *dir)
@@ -772,8 +899,8 @@ int report_write_figures(report_t *r, const char *dir)
     const table_t *src7 = table_rows(&r->fig7) ? &r->fig7 : &r->ctl;
     if (table_rows(src7)) {
         const char *csv = "fig7_closed_loop.csv";
-        panel_t p[2] = {{"(a) Position errors {/Symbol D}P (G relative to E, in I)", "mm", {{0}}, 0},
-                        {"(b) Angle errors {/Symbol DF} = {/Symbol c}{/Symbol r} (in I)", "deg", {{0}}, 0}};
+        panel_t p[2] = {{.title = "(a) Position errors {/Symbol D}P (G relative to E, in I)", .ylabel = "mm"},
+                        {.title = "(b) Angle errors {/Symbol DF} = {/Symbol c}{/Symbol r} (in I)", .ylabel = "deg"}};
         for (int a = 0; a < 3; a++) {
             panel_add(&p[0], csv, 2 + a, xyz[a], a, 1);
             panel_add(&p[1], csv, 5 + a, xyz[a], a, 1);
@@ -786,37 +913,63 @@ int report_write_figures(report_t *r, const char *dir)
             return -1;
     }
 
-    /* Figure 8: estimation errors, one curve per method present. */
+    /* Figure 8: estimation errors, a column per method present and a row per
+     * component, each with the method's own +-3 sigma band about the
+     * estimate: the truth (error 0) inside the band or not is the check. */
     {
-        panel_t p[2] = {{"(a) Estimation error of m_0", "kg", {{0}}, 0},
-                        {"(b) Estimation error of b_0 (in B)", "mm", {{0}}, 0}};
+        static const char *const comp[] = {"m_0", "b_0 x", "b_0 y", "b_0 z"};
         const table_t *t[N_METHODS];
         const char *files[N_METHODS];
         char names[N_METHODS][48];
-        int nt = 0;
+        int ks[N_METHODS], nt = 0;
         for (int k = 0; k < N_METHODS; k++) {
             if (!table_rows(&r->est[k]))
                 continue;
             g_snprintf(names[nt], sizeof names[nt], "fig8_estimation_%s.csv", method_name(k));
             t[nt] = &r->est[k];
             files[nt] = names[nt];
-            char lab[48];
-            g_snprintf(lab, sizeof lab, "%s", method_name(k));
-            panel_add(&p[0], names[nt], 2, lab, nt, 1);
-            for (int a = 0; a < 3; a++) {
-                g_snprintf(lab, sizeof lab, "%s %s", method_name(k), xyz[a]);
-                panel_add(&p[1], names[nt], 3 + a, lab, a, 1 + nt);
-            }
-            nt++;
+            ks[nt++] = k;
         }
-        if (nt && figure(dir, "fig8_estimation", "Fig. 8  Property estimation errors", p, 2, t, files, nt, &n))
+        panel_t *p = g_new0(panel_t, 4 * (nt ? nt : 1));
+        for (int m = 0; m < nt; m++) {
+            est_check_t c;
+            est_check(t[m], &c);
+            for (int i = 0; i < 4; i++) {
+                panel_t *pa = &p[i * nt + m];
+                char z[16], eff[16];
+                g_snprintf(pa->title_buf, sizeof pa->title_buf, "(%c) %s, %s: final z = %s, σ/CRB %s", 'a' + i,
+                           comp[i], method_name(ks[m]), fmt_num(z, sizeof z, c.z[i], 2, 1),
+                           fmt_num(eff, sizeof eff, c.eff[i], 2, 0));
+                pa->title = pa->title_buf;
+                pa->ylabel = i ? "error (mm)" : "error (kg)";
+                int col = 1 + (i ? EST_DB0 + i - 1 : EST_DM0), scol = 1 + (i ? EST_SIG_B0 + i - 1 : EST_SIG_M0);
+                panel_add(pa, files[m], col, "error ± 3σ (the method's own σ)", m, 1);
+                pa->s[pa->n - 1].band_col = scol;
+                panel_add(pa, files[m], col, "error = estimate - truth", m, 1);
+                pa->zero = 1;
+                pa->nokey = i > 0 || m > 0;
+                /* Early sigmas are huge: show the converged part. */
+                double lim = 2.0 * (fabs(c.err[i]) + (isfinite(c.sigma[i]) ? 3.0 * c.sigma[i] : 0.0));
+                if (isfinite(lim) && lim > 0) {
+                    pa->ymin = -lim;
+                    pa->ymax = lim;
+                }
+            }
+        }
+        int rc = nt ? figure_grid(dir, "fig8_estimation",
+                                  "Fig. 8  Estimation errors, each with its method's own ±3σ band; y clipped per panel to "
+                                  "±2 (|final error| + 3 final σ)",
+                                  p, 4 * nt, nt, t, files, nt, &n)
+                    : 0;
+        g_free(p);
+        if (rc)
             return -1;
     }
 
     if (table_rows(&r->cam)) {
         const char *csv = "camera_error.csv";
-        panel_t p[2] = {{"(a) Position error of M in C (camera - rig)", "mm", {{0}}, 0},
-                        {"(b) Attitude error", "deg", {{0}}, 0}};
+        panel_t p[2] = {{.title = "(a) Position error of M in C (camera - rig)", .ylabel = "mm"},
+                        {.title = "(b) Attitude error", .ylabel = "deg"}};
         for (int a = 0; a < 3; a++)
             panel_add(&p[0], csv, 2 + a, xyz[a], a, 1);
         panel_add(&p[0], csv, 6, "|camera - space truth|", 3, 2);
@@ -829,8 +982,8 @@ int report_write_figures(report_t *r, const char *dir)
     }
     if (table_rows(&r->rig)) {
         const char *csv = "rig_equivalence.csv";
-        panel_t p[2] = {{"(a) Equivalence error, position", "mm", {{0}}, 0},
-                        {"(b) Equivalence error, attitude", "deg", {{0}}, 0}};
+        panel_t p[2] = {{.title = "(a) Equivalence error, position", .ylabel = "mm"},
+                        {.title = "(b) Equivalence error, attitude", .ylabel = "deg"}};
         panel_add(&p[0], csv, 2, "|reproduced - commanded|", 0, 1);
         panel_add(&p[1], csv, 3, "|reproduced - commanded|", 1, 1);
         const table_t *t[] = {&r->rig};
@@ -840,8 +993,8 @@ int report_write_figures(report_t *r, const char *dir)
     }
     if (table_rows(&r->js)) {
         const char *csv = "joints.csv";
-        panel_t p[2] = {{"(a) Joint rates (JOINT\\_STATE)", "rad/s", {{0}}, 0},
-                        {"(b) Rate tracking error (measured - set point)", "rad/s", {{0}}, 0}};
+        panel_t p[2] = {{.title = "(a) Joint rates (JOINT\\_STATE)", .ylabel = "rad/s"},
+                        {.title = "(b) Rate tracking error (measured - set point)", .ylabel = "rad/s"}};
         for (int j = 0; j < 6; j++) {
             char lab[16];
             g_snprintf(lab, sizeof lab, "joint %d", j + 1);
@@ -854,8 +1007,8 @@ int report_write_figures(report_t *r, const char *dir)
             return -1;
     }
     if (table_rows(&r->truth)) {
-        panel_t p[2] = {{"(a) Carrier angular rate in B (truth)", "rad/s", {{0}}, 0},
-                        {"(b) Gyro rate in B (measured)", "rad/s", {{0}}, 0}};
+        panel_t p[2] = {{.title = "(a) Carrier angular rate in B (truth)", .ylabel = "rad/s"},
+                        {.title = "(b) Gyro rate in B (measured)", .ylabel = "rad/s"}};
         for (int a = 0; a < 3; a++) {
             panel_add(&p[0], "carrier_truth.csv", 5 + a, xyz[a], a, 1);
             panel_add(&p[1], "carrier_gyro.csv", 2 + a, xyz[a], a, 1);
@@ -865,8 +1018,8 @@ int report_write_figures(report_t *r, const char *dir)
         int np = table_rows(&r->gy) ? 2 : 1;
         if (figure(dir, "carrier_rate", "Carrier rate", p, np, t, files, np, &n))
             return -1;
-        panel_t q[2] = {{"(a) System centroid drift |r_g(t) - r_g(0)|", "m", {{0}}, 0},
-                        {"(b) Angular momentum drift |h(t) - h(0)|", "N m s", {{0}}, 0}};
+        panel_t q[2] = {{.title = "(a) System centroid drift |r_g(t) - r_g(0)|", .ylabel = "m"},
+                        {.title = "(b) Angular momentum drift |h(t) - h(0)|", .ylabel = "N m s"}};
         panel_add(&q[0], "carrier_truth.csv", 2, "centroid", 0, 1);
         panel_add(&q[1], "carrier_truth.csv", 4, "angular momentum", 1, 1);
         if (figure(dir, "invariants", "Invariants of the free-floating plant (PLANT\\_TRUTH)", q, 2, t, files, 1, &n))
@@ -980,10 +1133,29 @@ void report_print_summary(const report_t *r, FILE *out)
                 continue;
             const table_t *e = &r->est[k];
             double sb = fmax(table_at(e, n - 1, 6), fmax(table_at(e, n - 1, 7), table_at(e, n - 1, 8)));
-            fprintf(out, "  %-9s %10.2f %10.2f %9.2f %9.2f %9.2f %9.2f %9.2f %9.2f%s\n", method_name(k),
-                    table_at(e, n - 1, 10), table_at(e, n - 1, 1), table_at(e, n - 1, 5), table_at(e, n - 1, 2),
-                    table_at(e, n - 1, 3), table_at(e, n - 1, 4), sb, settle_time(e),
-                    k == r->method_in_use ? "  (in use)" : "");
+            char sm[24], sbs[24];
+            fprintf(out, "  %-9s %10.2f %10.2f %9s %9.2f %9.2f %9.2f %9s %9.2f%s\n", method_name(k),
+                    table_at(e, n - 1, 10), table_at(e, n - 1, 1), fmt_num(sm, sizeof sm, table_at(e, n - 1, 5), 2, 0),
+                    table_at(e, n - 1, 2), table_at(e, n - 1, 3), table_at(e, n - 1, 4),
+                    fmt_num(sbs, sizeof sbs, sb, 2, 0), settle_time(e), k == r->method_in_use ? "  (in use)" : "");
+        }
+        fprintf(out, "estimates against their own sigma (final; z = error / sigma, |z| > %g: INCONSISTENT; "
+                     "efficiency = sigma / CRB of the same data):\n",
+                Z_LIMIT);
+        fprintf(out, "  %-9s %7s %7s %7s %7s %7s %7s %7s %7s  %s\n", "method", "z_m0", "z_b0x", "z_b0y", "z_b0z",
+                "eff_m0", "eff_b0x", "eff_b0y", "eff_b0z", "verdict");
+        for (int k = 0; k < N_METHODS; k++) {
+            if (!table_rows(&r->est[k]))
+                continue;
+            est_check_t c;
+            est_check(&r->est[k], &c);
+            char b[8][24];
+            fprintf(out, "  %-9s %7s %7s %7s %7s %7s %7s %7s %7s  %s\n", method_name(k),
+                    fmt_num(b[0], sizeof b[0], c.z[0], 2, 1), fmt_num(b[1], sizeof b[1], c.z[1], 2, 1),
+                    fmt_num(b[2], sizeof b[2], c.z[2], 2, 1), fmt_num(b[3], sizeof b[3], c.z[3], 2, 1),
+                    fmt_num(b[4], sizeof b[4], c.eff[0], 2, 0), fmt_num(b[5], sizeof b[5], c.eff[1], 2, 0),
+                    fmt_num(b[6], sizeof b[6], c.eff[2], 2, 0), fmt_num(b[7], sizeof b[7], c.eff[3], 2, 0),
+                    est_verdict(&c));
         }
     }
     if (table_rows(&r->cam) || r->cam_not_ok) {
@@ -1040,11 +1212,24 @@ void report_print_brief(const report_t *r, FILE *out)
         if (!n)
             continue;
         g_snprintf(buf, sizeof buf, "estimate %s%s", method_name(k), k == r->method_in_use ? " (controller's method)" : "");
-        fprintf(out, "  %-34s dm0 %+.1f kg (sigma %.1f), db0 %+.1f; %+.1f; %+.1f mm (sigma %.1f; %.1f; %.1f), "
+        est_check_t c;
+        est_check(e, &c);
+        char b[8][24];
+        fprintf(out, "  %-34s dm0 %+.1f kg (sigma %s), db0 %+.1f; %+.1f; %+.1f mm (sigma %s; %s; %s), "
                      "settled at %.1f s\n",
-                buf, table_at(e, n - 1, 1), table_at(e, n - 1, 5), table_at(e, n - 1, 2), table_at(e, n - 1, 3),
-                table_at(e, n - 1, 4), table_at(e, n - 1, 6), table_at(e, n - 1, 7), table_at(e, n - 1, 8),
-                settle_time(e));
+                buf, c.err[0], fmt_num(b[0], sizeof b[0], c.sigma[0], 1, 0), c.err[1], c.err[2], c.err[3],
+                fmt_num(b[1], sizeof b[1], c.sigma[1], 1, 0), fmt_num(b[2], sizeof b[2], c.sigma[2], 1, 0),
+                fmt_num(b[3], sizeof b[3], c.sigma[3], 1, 0), settle_time(e));
+        g_snprintf(buf, sizeof buf, "consistency %s", method_name(k));
+        fprintf(out, "  %-34s %s: z m0 %s, b0 %s; %s; %s (error / own sigma)", buf, est_verdict(&c),
+                fmt_num(b[0], sizeof b[0], c.z[0], 2, 1), fmt_num(b[1], sizeof b[1], c.z[1], 2, 1),
+                fmt_num(b[2], sizeof b[2], c.z[2], 2, 1), fmt_num(b[3], sizeof b[3], c.z[3], 2, 1));
+        if (isfinite(c.eff[0]) || isfinite(c.eff[1]) || isfinite(c.eff[2]) || isfinite(c.eff[3]))
+            fprintf(out, ", sigma/CRB m0 %s, b0 %s; %s; %s\n", fmt_num(b[4], sizeof b[4], c.eff[0], 2, 0),
+                    fmt_num(b[5], sizeof b[5], c.eff[1], 2, 0), fmt_num(b[6], sizeof b[6], c.eff[2], 2, 0),
+                    fmt_num(b[7], sizeof b[7], c.eff[3], 2, 0));
+        else
+            fprintf(out, ", no CRB\n");
     }
     fprintf(out, "  %-34s %.1f s\n", "simulated", sim_seconds(r));
     if (isfinite(r->rtf))
@@ -1111,6 +1296,38 @@ static void jmethods(FILE *f, const report_t *r, const char *key, int col, doubl
     fputc('}', f);
 }
 
+/* "key": {"method": z or efficiency, ...}: which 0 z, 1 sigma / CRB; of m0,
+ * or (vec) of b0 per axis. */
+static void jchecks(FILE *f, const report_t *r, const char *key, int which, int vec)
+{
+    fprintf(f, ",\n  ");
+    jstr(f, key);
+    fputs(": {", f);
+    int first = 1;
+    for (int k = 0; k < N_METHODS; k++) {
+        if (!table_rows(&r->est[k]))
+            continue;
+        est_check_t c;
+        est_check(&r->est[k], &c);
+        const double *v = which ? c.eff : c.z;
+        fputs(first ? "" : ", ", f);
+        first = 0;
+        jstr(f, method_name(k));
+        fputs(": ", f);
+        if (vec) {
+            fputc('[', f);
+            for (int a = 1; a < 4; a++) {
+                fputs(a > 1 ? ", " : "", f);
+                jnum(f, v[a]);
+            }
+            fputc(']', f);
+        } else {
+            jnum(f, v[0]);
+        }
+    }
+    fputc('}', f);
+}
+
 void report_write_json(const report_t *r, FILE *f)
 {
     fprintf(f, "{\n  \"captured\": %s", r->captured ? "true" : "false");
@@ -1134,6 +1351,25 @@ void report_write_json(const report_t *r, FILE *f)
     jmethods(f, r, "sigma_m0_kg", 5, 1.0, 0);
     jmethods(f, r, "sigma_b0_m", 6, 1e-3, 1);
     jmethods(f, r, "settle_time_s", -1, 1.0, 0);
+    jmethods(f, r, "crb_m0_kg", EST_CRB_M0, 1.0, 0);
+    jmethods(f, r, "crb_b0_m", EST_CRB_B0, 1e-3, 1);
+    jchecks(f, r, "z_m0", 0, 0);
+    jchecks(f, r, "z_b0", 0, 1);
+    jchecks(f, r, "efficiency_m0", 1, 0);
+    jchecks(f, r, "efficiency_b0", 1, 1);
+    fputs(",\n  \"consistency\": {", f);
+    for (int k = 0, first = 1; k < N_METHODS; k++) {
+        if (!table_rows(&r->est[k]))
+            continue;
+        est_check_t c;
+        est_check(&r->est[k], &c);
+        fputs(first ? "" : ", ", f);
+        first = 0;
+        jstr(f, method_name(k));
+        fputs(": ", f);
+        jstr(f, est_verdict(&c));
+    }
+    fputc('}', f);
     if (r->n_times) {
         fputs(",\n  \"times_s\": [", f);
         for (int i = 0; i < r->n_times; i++) {

@@ -81,7 +81,9 @@ int report_write_figures(report_t *r, const char *out_dir);
 /* The summary, human-readable, key: value lines. */
 void report_print_summary(const report_t *r, FILE *out);
 /* The headline of a capture run as a short table: outcome, final errors,
- * estimates per method, real-time factor, rejects and faults. */
+ * estimates per method (each with its final error in its own sigmas, z,
+ * sigma / CRB and INCONSISTENT when some |z| > 3), real-time factor,
+ * rejects and faults. */
 void report_print_brief(const report_t *r, FILE *out);
 /* The summary as one JSON object (docs/OPERATIONS.md lists the keys). */
 void report_write_json(const report_t *r, FILE *out);
