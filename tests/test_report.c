@@ -16,6 +16,7 @@
 #include "common/hil_math.h"
 #include "common/hil_rand.h"
 #include "testproc.h"
+#include "tools/campaign.h"
 #include "tools/report.h"
 
 static hil_plant_truth_t truth_at(double t)
@@ -32,13 +33,16 @@ static hil_plant_truth_t truth_at(double t)
     return m;
 }
 
-/* Not inlined: GCC 12 then sees open_memstream's buffer as dangling. */
+/* Not inlined: GCC 12 then sees open_memstream's buffer as dangling.
+ * json: 0 the summary, 1 the JSON, 2 the brief. */
 __attribute__((noinline)) static char *summary_of(const report_t *r, int json)
 {
     char *buf = NULL;
     size_t len = 0;
     FILE *f = open_memstream(&buf, &len);
-    if (json)
+    if (json == 2)
+        report_print_brief(r, f);
+    else if (json)
         report_write_json(r, f);
     else
         report_print_summary(r, f);
@@ -311,6 +315,238 @@ START_TEST(estimates_per_method_and_json)
 }
 END_TEST
 
+/* "key": {"sub": "value"} of the JSON summary into out; 0, or -1. */
+static int json_method_string(const char *json, const char *key, const char *sub, char *out, size_t n)
+{
+    char *pat = g_strdup_printf("\"%s\": {", key);
+    const char *p = strstr(json, pat);
+    g_free(pat);
+    const char *end = p ? strchr(p, '}') : NULL;
+    if (!end)
+        return -1;
+    char *obj = g_strndup(p, (gsize)(end - p));
+    char *spat = g_strdup_printf("\"%s\": \"", sub);
+    const char *q = strstr(obj, spat);
+    int rc = -1;
+    if (q) {
+        q += strlen(spat);
+        const char *e = strchr(q, '"');
+        if (e) {
+            g_strlcpy(out, q, MIN(n, (size_t)(e - q + 1)));
+            rc = 0;
+        }
+    }
+    g_free(spat);
+    g_free(obj);
+    return rc;
+}
+
+/* The line of text that starts with prefix (after leading blanks), or NULL;
+ * g_free() it. */
+static char *line_starting(const char *text, const char *prefix)
+{
+    char **lines = g_strsplit(text, "\n", -1);
+    char *found = NULL;
+    for (int i = 0; lines[i] && !found; i++)
+        if (g_str_has_prefix(g_strchug(lines[i]), prefix))
+            found = g_strdup(lines[i]);
+    g_strfreev(lines);
+    return found;
+}
+
+static int count_of(const char *text, const char *needle)
+{
+    int n = 0;
+    for (const char *p = strstr(text, needle); p; p = strstr(p + 1, needle))
+        n++;
+    return n;
+}
+
+/* Expected |v - want| within the JSON's 9 significant digits; NaN = none. */
+static void check_value(double got, double want, const char *what, const char *method)
+{
+    if (isnan(want))
+        ck_assert_msg(isnan(got), "%s of %s: %g, expected none", what, method, got);
+    else
+        ck_assert_msg(fabs(got - want) <= 1e-7 * fabs(want) + 1e-12, "%s of %s: %.12g, expected %.12g", what, method,
+                      got, want);
+}
+
+/* The final estimate of each method against its own sigma: errors of a
+ * drawn number of sigmas (below 3 or above 3, and sometimes no sigma at
+ * all), sigma / CRB for a drawn efficiency or no bound; z, efficiency and
+ * the verdict against the same computed here, and the figure CSV carries
+ * the sigmas and bounds given. */
+START_TEST(estimates_against_their_own_sigma)
+{
+    static const char *const names[] = {"paper", "rls", "integral"};
+    hil_rand_t st;
+    hil_rand_seed(&st, 0x5eed0008, 0);
+    int seen_inconsistent = 0, seen_consistent = 0, seen_none = 0;
+    for (int trial = 0; trial < 40; trial++) {
+        report_t *r = report_create();
+        double m0 = 300.0 + 600.0 * hil_rand_uniform(&st);
+        double b0[3] = {0.5 * hil_rand_normal(&st), 0.5 * hil_rand_normal(&st), 0.5 * hil_rand_normal(&st)};
+        report_set_truth(r, m0, b0);
+        /* per method and component (m0 kg, b0 x, y, z m): what the last message says */
+        double est[3][4], sig[3][4], crb[3][4];
+        double want_z[3][4], want_eff[3][4], want_sig_csv[3][4], want_crb_csv[3][4];
+        const char *want_verdict[3];
+        int n_inconsistent = 0;
+        for (int k = 0; k < 3; k++) {
+            int bad = 0, missing = 0;
+            for (int i = 0; i < 4; i++) {
+                double truth = i ? b0[i - 1] : m0;
+                double u = hil_rand_uniform(&st);
+                sig[k][i] = (i ? 1e-3 : 1.0) * (1.0 + 40.0 * hil_rand_uniform(&st));
+                if (u < 0.15)
+                    sig[k][i] = u < 0.05 ? 0.0 : -1.0; /* none (yet) */
+                /* |error| of 0..2.9 sigma or 3.1..8 sigma, either sign */
+                double nz = hil_rand_uniform(&st) < 0.7 ? 2.9 * hil_rand_uniform(&st)
+                                                         : 3.1 + 4.9 * hil_rand_uniform(&st);
+                double s = sig[k][i] > 0 ? sig[k][i] : (i ? 1e-2 : 10.0);
+                est[k][i] = truth + (hil_rand_uniform(&st) < 0.5 ? -nz : nz) * s;
+                double v = hil_rand_uniform(&st);
+                crb[k][i] = v < 0.3 ? (v < 0.15 ? 0.0 : -1.0) : s / (1.0 + 3.0 * hil_rand_uniform(&st));
+                double err = est[k][i] - truth;
+                int has = sig[k][i] > 0;
+                want_z[k][i] = has ? err / sig[k][i] : NAN;
+                want_eff[k][i] = has && crb[k][i] > 0 ? sig[k][i] / crb[k][i] : NAN;
+                want_sig_csv[k][i] = has ? sig[k][i] * (i ? 1e3 : 1.0) : NAN;
+                want_crb_csv[k][i] = crb[k][i] > 0 ? crb[k][i] * (i ? 1e3 : 1.0) : NAN;
+                bad |= has && fabs(err / sig[k][i]) > 3.0;
+                missing |= !has;
+            }
+            want_verdict[k] = bad ? "INCONSISTENT" : (missing ? "no sigma" : "consistent");
+            n_inconsistent += bad;
+            seen_inconsistent += bad;
+            seen_consistent += !bad && !missing;
+            seen_none += !bad && missing;
+        }
+        /* Earlier messages of other values first: only the last one counts. */
+        for (int step = 0; step <= 6; step++) {
+            for (int k = 0; k < 3; k++) {
+                hil_mass_estimate_t e;
+                memset(&e, 0, sizeof e);
+                e.utime = (int64_t)step * 250000;
+                e.method = (int8_t)k;
+                e.in_use = k == 2;
+                int last = step == 6;
+                e.m0 = last ? est[k][0] : m0 + 100.0 * hil_rand_normal(&st);
+                e.sigma_m0 = last ? sig[k][0] : (step < 2 ? -1.0 : 3.0);
+                e.crb_m0 = last ? crb[k][0] : 0.5;
+                for (int a = 0; a < 3; a++) {
+                    e.b0_B[a] = last ? est[k][1 + a] : b0[a] + 0.1 * hil_rand_normal(&st);
+                    e.sigma_b0_B[a] = last ? sig[k][1 + a] : (step < 2 ? -1.0 : 1e-3);
+                    e.crb_b0_B[a] = last ? crb[k][1 + a] : 1e-4;
+                }
+                report_add_estimate(r, &e);
+            }
+        }
+
+        char *j = summary_of(r, 1);
+        char *brief = summary_of(r, 2);
+        char *text = summary_of(r, 0);
+        for (int k = 0; k < 3; k++) {
+            check_value(campaign_json_number(j, "z_m0", names[k], -1), want_z[k][0], "z_m0", names[k]);
+            check_value(campaign_json_number(j, "efficiency_m0", names[k], -1), want_eff[k][0], "efficiency_m0",
+                        names[k]);
+            check_value(campaign_json_number(j, "crb_m0_kg", names[k], -1), crb[k][0] > 0 ? crb[k][0] : NAN,
+                        "crb_m0_kg", names[k]);
+            check_value(campaign_json_number(j, "sigma_m0_kg", names[k], -1), sig[k][0] > 0 ? sig[k][0] : NAN,
+                        "sigma_m0_kg", names[k]);
+            for (int a = 0; a < 3; a++) {
+                check_value(campaign_json_number(j, "z_b0", names[k], a), want_z[k][1 + a], "z_b0", names[k]);
+                check_value(campaign_json_number(j, "efficiency_b0", names[k], a), want_eff[k][1 + a],
+                            "efficiency_b0", names[k]);
+                check_value(campaign_json_number(j, "crb_b0_m", names[k], a), crb[k][1 + a] > 0 ? crb[k][1 + a] : NAN,
+                            "crb_b0_m", names[k]);
+                check_value(campaign_json_number(j, "b0_err_m", names[k], a), est[k][1 + a] - b0[a], "b0_err_m",
+                            names[k]);
+            }
+            char verdict[32];
+            ck_assert_int_eq(json_method_string(j, "consistency", names[k], verdict, sizeof verdict), 0);
+            ck_assert_str_eq(verdict, want_verdict[k]);
+            /* the brief's line of the method and the summary's table row */
+            char *key = g_strdup_printf("consistency %s ", names[k]);
+            char *line = line_starting(brief, key);
+            ck_assert_msg(line, "brief lacks \"%s\":\n%s", key, brief);
+            ck_assert_msg(strstr(line, want_verdict[k]), "%s, expected %s", line, want_verdict[k]);
+            g_free(line);
+            g_free(key);
+            key = g_strdup_printf("%s ", names[k]);
+            line = NULL;
+            const char *tab = strstr(text, "estimates against their own sigma");
+            ck_assert_ptr_nonnull(tab);
+            line = line_starting(tab, key);
+            ck_assert_ptr_nonnull(line);
+            ck_assert_msg(g_str_has_suffix(line, want_verdict[k]), "%s, expected %s", line, want_verdict[k]);
+            g_free(line);
+            g_free(key);
+        }
+        ck_assert_int_eq(count_of(brief, "INCONSISTENT"), n_inconsistent);
+        ck_assert_int_eq(count_of(text, "  INCONSISTENT\n"), n_inconsistent);
+        ck_assert_int_eq(count_of(j, "\"INCONSISTENT\""), n_inconsistent);
+        free(j);
+        free(brief);
+        free(text);
+
+        /* The figure's CSV carries the sigmas and bounds of the last message. */
+        if (trial < 3) {
+            char *dir = tp_dir_new("hil-report-fig8");
+            ck_assert_int_eq(report_write_figures(r, dir), 1);
+            for (int k = 0; k < 3; k++) {
+                char *csv = g_strdup_printf("%s/fig8_estimation_%s.csv", dir, names[k]);
+                gchar *all = NULL;
+                ck_assert(g_file_get_contents(csv, &all, NULL, NULL));
+                char **lines = g_strsplit(g_strstrip(all), "\n", -1);
+                guint nl = g_strv_length(lines);
+                ck_assert_uint_eq(nl, 1 + 7);
+                char **head = g_strsplit(lines[0], ",", -1), **last = g_strsplit(lines[nl - 1], ",", -1);
+                ck_assert_uint_eq(g_strv_length(head), g_strv_length(last));
+                static const char *const sig_cols[] = {"sigma_m0_kg", "sigma_b0x_mm", "sigma_b0y_mm", "sigma_b0z_mm"};
+                static const char *const crb_cols[] = {"crb_m0_kg", "crb_b0x_mm", "crb_b0y_mm", "crb_b0z_mm"};
+                static const char *const err_cols[] = {"dm0_kg", "db0x_mm", "db0y_mm", "db0z_mm"};
+                for (int i = 0; i < 4; i++) {
+                    int cs = -1, cc = -1, ce = -1;
+                    for (int c = 0; head[c]; c++) {
+                        cs = strcmp(head[c], sig_cols[i]) ? cs : c;
+                        cc = strcmp(head[c], crb_cols[i]) ? cc : c;
+                        ce = strcmp(head[c], err_cols[i]) ? ce : c;
+                    }
+                    ck_assert_msg(cs >= 0 && cc >= 0 && ce >= 0, "%s lacks %s, %s or %s", csv, sig_cols[i],
+                                  crb_cols[i], err_cols[i]);
+                    check_value(g_ascii_strtod(last[cs], NULL), want_sig_csv[k][i], sig_cols[i], names[k]);
+                    check_value(g_ascii_strtod(last[cc], NULL), want_crb_csv[k][i], crb_cols[i], names[k]);
+                    double truth = i ? b0[i - 1] : m0;
+                    check_value(g_ascii_strtod(last[ce], NULL), (est[k][i] - truth) * (i ? 1e3 : 1.0), err_cols[i],
+                                names[k]);
+                }
+                g_strfreev(head);
+                g_strfreev(last);
+                g_strfreev(lines);
+                g_free(all);
+                g_free(csv);
+            }
+            /* the script draws each band from those columns */
+            char *gp = NULL;
+            char *gpath = g_build_filename(dir, "fig8_estimation.gp", NULL);
+            ck_assert(g_file_get_contents(gpath, &gp, NULL, NULL));
+            ck_assert_msg(strstr(gp, "using 1:($2-3*$6):($2+3*$6) with filledcurves"), "%s", gp);
+            ck_assert_msg(strstr(gp, "using 1:($5-3*$9):($5+3*$9) with filledcurves"), "%s", gp);
+            g_free(gp);
+            g_free(gpath);
+            tp_dir_remove(dir);
+        }
+        report_destroy(r);
+    }
+    /* the draws covered every verdict */
+    ck_assert_int_gt(seen_inconsistent, 0);
+    ck_assert_int_gt(seen_consistent, 0);
+    ck_assert_int_gt(seen_none, 0);
+}
+END_TEST
+
 static int file_starts_with(const char *dir, const char *name, const void *sig, size_t n)
 {
     char *p = g_build_filename(dir, name, NULL);
@@ -515,6 +751,7 @@ int main(void)
     tcase_add_test(tc, camera_error_against_rig_and_truth);
     tcase_add_test(tc, camera_error_at_the_stamp_between_rig_samples);
     tcase_add_test(tc, estimates_per_method_and_json);
+    tcase_add_test(tc, estimates_against_their_own_sigma);
     tcase_add_test(tc, figures_are_png_pdf_csv_gp_and_only_for_present_data);
     suite_add_tcase(s, tc);
     TCase *te = tcase_create("process");
