@@ -58,18 +58,19 @@ static void csv_header(FILE *f)
 {
     fprintf(f, "t_s,method,status,skip_reason,in_use,gamma,m0,b0x_B,b0y_B,b0z_B,sigma_gamma,sigma_m0,sigma_b0x_B,"
                "sigma_b0y_B,sigma_b0z_B,cond_A,cond_A_raw,bound_rel,bound_m0,bound_b0,residual,n_samples,window_s,"
-               "carrier_rot_rad\n");
+               "carrier_rot_rad,crb_m0,crb_b0x_B,crb_b0y_B,crb_b0z_B,n_refused\n");
 }
 
 static void csv_row(FILE *f, const est_estimate_t *e, int in_use)
 {
     fprintf(f,
             "%.6f,%s,%s,%s,%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,"
-            "%.17g,%.17g,%d,%.6f,%.17g\n",
+            "%.17g,%.17g,%d,%.6f,%.17g,%.17g,%.17g,%.17g,%.17g,%d\n",
             e->t, est_method_name(e->method), est_status_name(e->status), est_skip_name(e->skip_reason), in_use,
             e->gamma, e->m0, e->b0_B.x, e->b0_B.y, e->b0_B.z, e->sigma_gamma, e->sigma_m0, e->sigma_b0_B[0],
             e->sigma_b0_B[1], e->sigma_b0_B[2], e->cond_A, e->cond_A_raw, e->bound_rel, e->bound_m0, e->bound_b0,
-            e->residual, e->n_samples, e->window_s, e->carrier_rot_rad);
+            e->residual, e->n_samples, e->window_s, e->carrier_rot_rad, e->crb_m0, e->crb_b0_B[0], e->crb_b0_B[1],
+            e->crb_b0_B[2], e->n_refused);
 }
 
 static int decode(const void *data, int32_t len, const hil_msg_type_t *type, void *msg)
@@ -611,7 +612,18 @@ int main(int argc, char **argv)
                 e.sigma_b0_B[2] * 1e3, est_status_name(e.status), e.cond_A);
         for (int k = 1; k < EST_SKIP_COUNT; k++)
             fprintf(sum, " %s %lu", est_skip_name(k), est_skip_count(r.est[m], (est_skip_t)k));
-        fprintf(sum, "\n");
+        fprintf(sum, ", refused %d\n", e.n_refused);
+        /* what these data can identify at all, whatever the method */
+        if (e.crb_m0 > 0.0)
+            fprintf(sum,
+                    "%-8s  bound (Cramer-Rao of its data, camera %.3g mm tau %.3g s) m0 %.2f kg, b0_B (%.1f %.1f "
+                    "%.1f) mm; efficiency sigma/bound m0 %.2f, b0 %.2f %.2f %.2f\n",
+                    est_method_name(m), ecfg[m].sigma_camera_m * 1e3, ecfg[m].tau_camera_s, e.crb_m0,
+                    e.crb_b0_B[0] * 1e3, e.crb_b0_B[1] * 1e3, e.crb_b0_B[2] * 1e3, e.sigma_m0 / e.crb_m0,
+                    e.sigma_b0_B[0] / e.crb_b0_B[0], e.sigma_b0_B[1] / e.crb_b0_B[1],
+                    e.sigma_b0_B[2] / e.crb_b0_B[2]);
+        else
+            fprintf(sum, "%-8s  bound: none (no accepted solve)\n", est_method_name(m));
     }
     if (do_compare && compare(live ? "heard" : "in the log", r.logged, r.mine) != 0 && rc == 0)
         rc = 1;
