@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "common/hil_config.h"
+#include "common/hil_set.h"
 
 static void var_clear(campaign_var_t *v)
 {
@@ -27,7 +28,7 @@ void campaign_destroy(campaign_t *c)
     g_free(c);
 }
 
-/* "uniform LO HI", "normal MEAN SD" or "fixed VALUE". */
+/* "uniform LO HI", "loguniform LO HI", "normal MEAN SD" or "fixed VALUE". */
 static int parse_dist(const char *text, campaign_dist_t *d, double *a, double *b)
 {
     char name[16];
@@ -36,6 +37,8 @@ static int parse_dist(const char *text, campaign_dist_t *d, double *a, double *b
     int n = sscanf(text, " %15s %lf %lf %c", name, &x, &y, &extra);
     if (n == 3 && strcmp(name, "uniform") == 0 && isfinite(x) && isfinite(y) && x <= y) {
         *d = CAMPAIGN_UNIFORM;
+    } else if (n == 3 && strcmp(name, "loguniform") == 0 && isfinite(x) && isfinite(y) && x > 0 && x <= y) {
+        *d = CAMPAIGN_LOGUNIFORM;
     } else if (n == 3 && strcmp(name, "normal") == 0 && isfinite(x) && isfinite(y) && y >= 0) {
         *d = CAMPAIGN_NORMAL;
     } else if (n == 2 && strcmp(name, "fixed") == 0 && isfinite(x)) {
@@ -47,6 +50,65 @@ static int parse_dist(const char *text, campaign_dist_t *d, double *a, double *b
     *a = x;
     *b = y;
     return 0;
+}
+
+/* One component, "[GROUP.KEY +|*] DIST": the reference (g_free()d by the
+ * caller, NULL when none) and its op, then the distribution. */
+static int parse_component(const char *text, char **ref, campaign_op_t *op, campaign_dist_t *d, double *a, double *b)
+{
+    *ref = NULL;
+    *op = CAMPAIGN_OP_NONE;
+    char name[128], sym[4];
+    int used = 0;
+    if (sscanf(text, " %127s %3s %n", name, sym, &used) == 2 && strchr(name, '.') &&
+        (strcmp(sym, "+") == 0 || strcmp(sym, "*") == 0)) {
+        *ref = g_strdup(name);
+        *op = sym[0] == '+' ? CAMPAIGN_OP_ADD : CAMPAIGN_OP_MUL;
+        text += used;
+    }
+    if (parse_dist(text, d, a, b) != 0) {
+        g_clear_pointer(ref, g_free);
+        return -1;
+    }
+    return 0;
+}
+
+/* Resolve component i's reference name of v: a var drawn above (c->vars),
+ * else the base scenario's value (also for v's own key). below: the [vary]
+ * keys after v's. NULL, or what is wrong with it. */
+static const char *resolve_ref(const campaign_t *c, hil_config_t *base, gchar **below, campaign_var_t *v, int i,
+                               const char *name)
+{
+    const char *dot = strchr(name, '.');
+    if (dot == name || !dot[1])
+        return "a reference named GROUP.KEY";
+    /* the key itself is not among the vars drawn above: its base value */
+    for (int r = 0; r < c->n_vars; r++) {
+        const campaign_var_t *w = &c->vars[r];
+        if (strlen(w->group) == (size_t)(dot - name) && strncmp(w->group, name, (size_t)(dot - name)) == 0 &&
+            strcmp(w->key, dot + 1) == 0) {
+            if (w->n != v->n && w->n != 1)
+                return "a reference with as many components, or one";
+            v->ref_var[i] = r;
+            v->ref_comp[i] = w->n == 1 ? 0 : i;
+            return NULL;
+        }
+    }
+    for (gchar **k = below; k && *k; k++)
+        if (strcmp(*k, name) == 0)
+            return "a reference drawn above this key, or not varied";
+    char *group = g_strndup(name, (gsize)(dot - name));
+    double probe[CAMPAIGN_MAX_COMPONENTS];
+    const char *bad = NULL;
+    v->ref_var[i] = -1;
+    if (hil_config_get_doubles(base, group, dot + 1, probe, v->n, NULL) == 0)
+        v->ref_base[i] = probe[i];
+    else if (hil_config_get_doubles(base, group, dot + 1, probe, 1, NULL) == 0)
+        v->ref_base[i] = probe[0];
+    else
+        bad = "a reference to a key of the base scenario with as many components, or one";
+    g_free(group);
+    return bad;
 }
 
 campaign_t *campaign_load(const char *path, GError **err)
@@ -115,19 +177,31 @@ campaign_t *campaign_load(const char *path, GError **err)
         gchar **parts = g_strsplit(val, ";", -1);
         v.n = (int)g_strv_length(parts);
         int bad = v.n < 1 || v.n > CAMPAIGN_MAX_COMPONENTS;
+        char *refs[CAMPAIGN_MAX_COMPONENTS] = {NULL};
         for (int i = 0; !bad && i < v.n; i++)
-            bad = parse_dist(parts[i], &v.dist[i], &v.a[i], &v.b[i]) != 0;
+            bad = parse_component(parts[i], &refs[i], &v.op[i], &v.dist[i], &v.a[i], &v.b[i]) != 0;
         g_strfreev(parts);
         double probe[CAMPAIGN_MAX_COMPONENTS];
         if (bad) {
             hil_config_error_value(cfg, "vary", *k,
-                                   "one 'uniform LO HI', 'normal MEAN SD' or 'fixed VALUE' per component", err);
+                                   "one '[GROUP.KEY +|*] DIST' per component, DIST 'uniform LO HI', 'loguniform LO "
+                                   "HI' (0 < LO), 'normal MEAN SD' or 'fixed VALUE'",
+                                   err);
         } else if (hil_config_get_doubles(base, v.group, v.key, probe, v.n, NULL) != 0) {
             char *want = g_strdup_printf("a key of %s with %d component(s)", c->scenario, v.n);
             hil_config_error_value(cfg, "vary", *k, want, err);
             g_free(want);
             bad = 1;
         }
+        for (int i = 0; !bad && i < v.n; i++) {
+            const char *why = refs[i] ? resolve_ref(c, base, k + 1, &v, i, refs[i]) : NULL;
+            if (why) {
+                hil_config_error_value(cfg, "vary", *k, why, err);
+                bad = 1;
+            }
+        }
+        for (int i = 0; i < CAMPAIGN_MAX_COMPONENTS; i++)
+            g_free(refs[i]);
         if (bad) {
             var_clear(&v);
             break;
@@ -156,16 +230,27 @@ void campaign_draw(const campaign_t *c, long k, double out[][CAMPAIGN_MAX_COMPON
     for (int v = 0; v < c->n_vars; v++)
         for (int i = 0; i < c->vars[v].n; i++) {
             const campaign_var_t *var = &c->vars[v];
+            double x;
             switch (var->dist[i]) {
             case CAMPAIGN_UNIFORM:
-                out[v][i] = var->a[i] + (var->b[i] - var->a[i]) * hil_rand_uniform(&rng);
+                x = var->a[i] + (var->b[i] - var->a[i]) * hil_rand_uniform(&rng);
+                break;
+            case CAMPAIGN_LOGUNIFORM:
+                x = exp(log(var->a[i]) + (log(var->b[i]) - log(var->a[i])) * hil_rand_uniform(&rng));
+                x = fmin(fmax(x, var->a[i]), var->b[i]); /* exp(log(a)) may miss a by an ulp */
                 break;
             case CAMPAIGN_NORMAL:
-                out[v][i] = var->a[i] + var->b[i] * hil_rand_normal(&rng);
+                x = var->a[i] + var->b[i] * hil_rand_normal(&rng);
                 break;
             default:
-                out[v][i] = var->a[i];
+                x = var->a[i];
             }
+            if (var->op[i] != CAMPAIGN_OP_NONE) {
+                /* a var drawn above this one: its value of this run is already in out */
+                double ref = var->ref_var[i] >= 0 ? out[var->ref_var[i]][var->ref_comp[i]] : var->ref_base[i];
+                x = var->op[i] == CAMPAIGN_OP_ADD ? ref + x : ref * x;
+            }
+            out[v][i] = x;
         }
 }
 
@@ -195,6 +280,77 @@ int campaign_write_scenario(const campaign_t *c, long k, const char *path, GErro
     }
     g_key_file_free(kf);
     return rc;
+}
+
+char **campaign_check_argv(const campaign_t *c, const char *scenario, const char *bin_dir, GError **err)
+{
+    hil_set_t *set = hil_set_load(c->set, bin_dir, err);
+    if (!set)
+        return NULL;
+    char **argv = NULL;
+    const hil_set_proc_t *ctl = hil_set_find(set, "hil-controller");
+    if (ctl) {
+        /* --check-scenario runs no bus and no clock: the rest only has to expand */
+        hil_set_vars_t vars = {.clock = "lockstep",
+                               .lcm_url = "udpm://239.255.76.67:7667?ttl=0",
+                               .run_dir = ".",
+                               .scenario = scenario,
+                               .duration = "0",
+                               .participants = "",
+                               .seed = (int64_t)c->seed};
+        char **a = hil_set_argv(set, ctl, &vars, err);
+        if (a) {
+            guint n = g_strv_length(a);
+            argv = g_new0(char *, n + 2);
+            memcpy(argv, a, sizeof(char *) * n);
+            argv[n] = g_strdup_printf("--check-scenario=%s", scenario);
+            g_free(a); /* its strings now belong to argv */
+        }
+    }
+    hil_set_destroy(set);
+    return argv;
+}
+
+campaign_check_t campaign_check_verdict(int exit_code, const char *output, char *why, size_t n)
+{
+    if (n)
+        why[0] = 0;
+    static const char kRefused[] = "scenario refused: ";
+    const char *r = output ? strstr(output, kRefused) : NULL;
+    if (exit_code == 0 && !r)
+        return CAMPAIGN_CHECK_OK;
+    if (r) {
+        r += strlen(kRefused);
+        size_t len = strcspn(r, "\n");
+        g_strlcpy(why, r, MIN(n, len + 1));
+        return CAMPAIGN_CHECK_REFUSED;
+    }
+    /* the last non-empty line says what went wrong */
+    gchar **lines = g_strsplit(output ? output : "", "\n", -1);
+    const char *last = NULL;
+    for (gchar **l = lines; *l; l++)
+        if (**l)
+            last = *l;
+    if (last)
+        g_snprintf(why, n, "exit %d: %s", exit_code, last);
+    else
+        g_snprintf(why, n, "exit %d, no output", exit_code);
+    g_strfreev(lines);
+    return CAMPAIGN_CHECK_ERROR;
+}
+
+const char *campaign_check_name(campaign_check_t v)
+{
+    switch (v) {
+    case CAMPAIGN_CHECK_OK:
+        return "ok";
+    case CAMPAIGN_CHECK_REFUSED:
+        return "refused";
+    case CAMPAIGN_CHECK_ERROR:
+        return "error";
+    default:
+        return "none";
+    }
 }
 
 /* Where the value of "key" starts (after the colon), or NULL. */
@@ -263,8 +419,13 @@ int campaign_json_string(const char *json, const char *key, char *out, size_t n)
 void campaign_parse_summary(const char *json, campaign_result_t *r)
 {
     int code = r->exit_code;
+    campaign_check_t check = r->check;
+    char why[sizeof r->why];
+    g_strlcpy(why, r->why, sizeof why);
     memset(r, 0, sizeof *r);
     r->exit_code = code;
+    r->check = check;
+    g_strlcpy(r->why, why, sizeof r->why);
     r->capture_time_s = r->final_dP_m = r->final_dPhi_deg = r->m0_true_kg = r->m0_err_kg = NAN;
     for (int i = 0; i < 3; i++)
         r->b0_err_m[i] = NAN;
@@ -353,6 +514,17 @@ void campaign_print_table(const campaign_t *c, const campaign_result_t *res, lon
     fprintf(out, "campaign: %s (%ld runs, seed %" G_GUINT64_FORMAT ")\n", c->path, n, c->seed);
     fprintf(out, "  runs with a summary: %ld, captured: %ld (%.1f %%)\n", ok, captured,
             n ? 100.0 * (double)captured / (double)n : 0.0);
+    long nchk[4] = {0};
+    for (long i = 0; i < n; i++)
+        nchk[res[i].check]++;
+    if (nchk[CAMPAIGN_CHECK_NONE] == n)
+        fprintf(out, "  pre-run check: none (the set has no hil-controller)\n");
+    else
+        fprintf(out,
+                "  pre-run check: %ld passed, %ld not capturable by the model (not launched), %ld could not be "
+                "checked; captured %.1f %% of those launched\n",
+                nchk[CAMPAIGN_CHECK_OK], nchk[CAMPAIGN_CHECK_REFUSED], nchk[CAMPAIGN_CHECK_ERROR],
+                nchk[CAMPAIGN_CHECK_OK] ? 100.0 * (double)captured / (double)nchk[CAMPAIGN_CHECK_OK] : 0.0);
     fprintf(out, "  %-28s %10s %10s %10s\n", "quantity (|x| over runs)", "median", "p95", "max");
     row(out, "final |Delta P| (mm)", dp, n, 1e3);
     row(out, "final |Delta Phi| (deg)", dphi, n, 1.0);
@@ -368,6 +540,11 @@ void campaign_print_table(const campaign_t *c, const campaign_result_t *res, lon
     }
     if (captured)
         fprintf(out, "  mean time to capture: %.2f s\n", tcap / (double)captured);
+    for (long i = 0; i < n; i++)
+        if (res[i].check == CAMPAIGN_CHECK_REFUSED || res[i].check == CAMPAIGN_CHECK_ERROR)
+            fprintf(out, "  run %ld: %s: %s\n", i,
+                    res[i].check == CAMPAIGN_CHECK_REFUSED ? "not capturable by the model" : "not checked",
+                    res[i].why);
     g_free(dp);
     g_free(dphi);
     g_free(dm);

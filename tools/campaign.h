@@ -14,10 +14,20 @@
  *   seed = 1
  *   times = 20; 40; 60                     s, when to sample estimation errors
  *   [vary]
- *   # GROUP.KEY = one DIST per component, ';'-separated:
- *   #   uniform LO HI | normal MEAN SD | fixed VALUE
+ *   # GROUP.KEY = one component per ';', each [REF OP] DIST:
+ *   #   DIST: uniform LO HI | loguniform LO HI (0 < LO) | normal MEAN SD | fixed VALUE
+ *   #   REF OP: GROUP.KEY + or GROUP.KEY * : the draw is added to, or
+ *   #   multiplies, that key's value in this run (its draw if it is varied
+ *   #   above, else the base scenario's), component by component (a
+ *   #   one-component REF for every component)
  *   truth.m0 = uniform 550 750
  *   truth.b0 = uniform 0.49 0.59; uniform -0.02 0.02; uniform 0.78 0.85
+ *   nominal.m0 = truth.m0 * uniform 0.5 1.5
+ *
+ * Before a run is launched, the set's hil-controller checks its scenario
+ * alone (hil-controller --check-scenario, the model-only approach that it
+ * also runs at start-up): a draw it refuses is not launched and is counted
+ * as not capturable by the model, with the controller's sentence.
  */
 #pragma once
 
@@ -34,13 +44,26 @@ extern "C" {
 #define CAMPAIGN_MAX_COMPONENTS 8
 #define CAMPAIGN_MAX_TIMES 8
 
-typedef enum campaign_dist { CAMPAIGN_FIXED, CAMPAIGN_UNIFORM, CAMPAIGN_NORMAL } campaign_dist_t;
+typedef enum campaign_dist {
+    CAMPAIGN_FIXED,
+    CAMPAIGN_UNIFORM,
+    CAMPAIGN_NORMAL,
+    CAMPAIGN_LOGUNIFORM, /* log of the value uniform on [log a, log b] */
+} campaign_dist_t;
+
+/* How a component's draw combines with a reference key's value. */
+typedef enum campaign_op { CAMPAIGN_OP_NONE, CAMPAIGN_OP_ADD, CAMPAIGN_OP_MUL } campaign_op_t;
 
 typedef struct campaign_var {
     char *group, *key;
     int n; /* components */
     campaign_dist_t dist[CAMPAIGN_MAX_COMPONENTS];
     double a[CAMPAIGN_MAX_COMPONENTS], b[CAMPAIGN_MAX_COMPONENTS];
+    campaign_op_t op[CAMPAIGN_MAX_COMPONENTS];
+    /* with an op: the reference is var ref_var (drawn above, component
+     * ref_comp), or when ref_var < 0 the base scenario's value ref_base */
+    int ref_var[CAMPAIGN_MAX_COMPONENTS], ref_comp[CAMPAIGN_MAX_COMPONENTS];
+    double ref_base[CAMPAIGN_MAX_COMPONENTS];
 } campaign_var_t;
 
 typedef struct campaign {
@@ -70,8 +93,33 @@ void campaign_draw(const campaign_t *c, long k, double out[][CAMPAIGN_MAX_COMPON
  * Returns 0, or -1 with *err set. */
 int campaign_write_scenario(const campaign_t *c, long k, const char *path, GError **err);
 
+/* The pre-run check of a run's scenario. */
+typedef enum campaign_check {
+    CAMPAIGN_CHECK_NONE = 0, /* not checked (the set has no hil-controller) */
+    CAMPAIGN_CHECK_OK,       /* the model-only approach captures: launched */
+    CAMPAIGN_CHECK_REFUSED,  /* not capturable by the model: not launched */
+    CAMPAIGN_CHECK_ERROR,    /* the check could not run (a bad drawn value, ...): not launched */
+} campaign_check_t;
+
+/* argv of the pre-run check of scenario under c's set: the set's
+ * hil-controller with its own arguments ({scenario} = scenario, other
+ * placeholders filled with harmless values) and --check-scenario=scenario.
+ * bin_dir as for hil_set_load() (NULL: executables not looked up). NULL
+ * with *err set when the set cannot be read; NULL with *err untouched when
+ * the set has no hil-controller (nothing to check with). The caller must
+ * g_strfreev() it. */
+char **campaign_check_argv(const campaign_t *c, const char *scenario, const char *bin_dir, GError **err);
+
+/* The verdict of a check from its exit status and output: OK on exit 0,
+ * REFUSED on the controller's "scenario refused: WHY" (WHY into why),
+ * otherwise ERROR with the output's last line in why. why has size n. */
+campaign_check_t campaign_check_verdict(int exit_code, const char *output, char *why, size_t n);
+const char *campaign_check_name(campaign_check_t v); /* "ok", "refused", ... */
+
 /* What one run's summary (hil-report --json) says. NaN when absent. */
 typedef struct campaign_result {
+    campaign_check_t check; /* the pre-run check (kept by campaign_parse_summary) */
+    char why[256];          /* its sentence when not OK */
     int ok;       /* the summary was read */
     int captured; /* "captured": true */
     int exit_code;
@@ -89,11 +137,13 @@ double campaign_json_number(const char *json, const char *key, const char *sub, 
 /* The string value of "key" into out (size n); 0, or -1 when absent. */
 int campaign_json_string(const char *json, const char *key, char *out, size_t n);
 
-/* Fill r from summary text (hil-report --json). */
+/* Fill r from summary text (hil-report --json); exit_code, check and why
+ * are kept. */
 void campaign_parse_summary(const char *json, campaign_result_t *r);
 
 /* Aggregate: success rate, median and 95th percentile of the final errors
- * and of |m0 error| at each time, mean time to capture, printed as a table. */
+ * and of |m0 error| at each time, mean time to capture, printed as a table;
+ * then each run the pre-run check did not let through, with its sentence. */
 void campaign_print_table(const campaign_t *c, const campaign_result_t *res, long n, FILE *out);
 
 /* p-quantile (0..1) of the finite values among v[0..n) (linear between

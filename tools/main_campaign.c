@@ -4,12 +4,15 @@
  *   hil-campaign CAMPAIGN.ini [--out DIR] [--runs N] [--parallel P]
  *
  * Each run k: its scenario DIR/scenarios/run-K.ini (the base with run k's
- * draws), `hil-launch SET --scenario ... --lockstep --until done --run-dir
- * DIR/run-K --seed S+k --lcm-url (a port of its own)`, then `hil-report
- * DIR/run-K --json --no-figures --at TIMES` into DIR/run-K.json. At the end:
- * DIR/campaign.txt (the table, also printed), DIR/results.csv (one row per
- * run: the draws and the outcome) and histograms (CSV + gnuplot script +
- * PNG) of the final errors and the time to capture.
+ * draws), the pre-run check (the set's hil-controller --check-scenario,
+ * output into DIR/run-K.check.log; a draw it refuses is not launched), then
+ * `hil-launch SET --scenario ... --lockstep --until done --run-dir DIR/run-K
+ * --seed S+k --lcm-url (a port of its own)` and `hil-report DIR/run-K --json
+ * --no-figures --at TIMES` into DIR/run-K.json. At the end: DIR/campaign.txt
+ * (the table, also printed, with the refused draws and why), DIR/results.csv
+ * (one row per run: the draws, the outcome, the check and why) and
+ * histograms (CSV + gnuplot script + PNG) of the final errors and the time
+ * to capture.
  */
 #include <errno.h>
 #include <fcntl.h>
@@ -103,6 +106,36 @@ static int manifest_exit_status(const char *run_dir)
     return v;
 }
 
+/* The pre-run check of run k's scenario scen (the set's hil-controller
+ * --check-scenario, output into DIR/run-K.check.log) into r->check and
+ * r->why; 1 when the run is to be launched. */
+static int check_run(const campaign_t *c, long k, const char *scen, const char *bin, const char *out,
+                     campaign_result_t *r)
+{
+    GError *err = NULL;
+    char **argv = campaign_check_argv(c, scen, bin, &err);
+    if (!argv) {
+        r->check = CAMPAIGN_CHECK_ERROR;
+        g_strlcpy(r->why, err ? err->message : "the set has no hil-controller", sizeof r->why);
+        g_clear_error(&err);
+    } else {
+        char *log = g_strdup_printf("%s/run-%04ld.check.log", out, k);
+        int st = run_sync(argv, log);
+        gchar *text = NULL;
+        g_file_get_contents(log, &text, NULL, NULL);
+        r->check = campaign_check_verdict(st, text, r->why, sizeof r->why);
+        g_free(text);
+        g_free(log);
+        g_strfreev(argv);
+    }
+    if (r->check == CAMPAIGN_CHECK_OK)
+        return 1;
+    printf("run %4ld: %s (not launched): %s\n", k,
+           r->check == CAMPAIGN_CHECK_REFUSED ? "not capturable by the model" : "could not be checked", r->why);
+    fflush(stdout);
+    return 0;
+}
+
 typedef struct slot {
     pid_t pid;
     long run;
@@ -163,9 +196,12 @@ int main(int argc, char **argv)
              "which scenario keys to draw from which ranges (tools/campaign.h, config/campaign/).\n"
              "Each run is a lockstep run of hil-launch ... --until done; its summary comes from\n"
              "hil-report --json. Writes DIR/campaign.txt, DIR/results.csv and histogram PNGs.\n"
-             "Exit: 0 every run was launched and reported (whatever its outcome); 1 a run could not be\n"
-             "started or reported, or SIGINT/SIGTERM stopped the campaign; 2 bad command line or\n"
-             "campaign file.\n");
+             "Before a run is launched the set's hil-controller checks its scenario (--check-scenario):\n"
+             "a draw the model-only approach cannot capture is not launched, and is listed as not\n"
+             "capturable by the model with the controller's reason (DIR/run-K.check.log).\n"
+             "Exit: 0 every run was checked, and launched and reported unless refused by the check\n"
+             "(whatever its outcome); 1 a run could not be checked, started or reported, or\n"
+             "SIGINT/SIGTERM stopped the campaign; 2 bad command line, campaign file or set.\n");
     g_option_context_add_main_entries(ctx, entries, NULL);
     g_autoptr(GError) err = NULL;
     if (!g_option_context_parse(ctx, &argc, &argv, &err) || argc != 2 || runs < 0 || parallel < 0) {
@@ -204,12 +240,29 @@ int main(int argc, char **argv)
     sigaction(SIGTERM, &sa, NULL);
 
     char *bin = bin_dir();
+    /* The pre-run check needs the set's hil-controller: without one, runs go unchecked. */
+    char **probe = campaign_check_argv(c, c->scenario, bin, &err);
+    int checked = probe != NULL;
+    g_strfreev(probe);
+    if (!checked && err) {
+        fprintf(stderr, "hil-campaign: %s\n", err->message);
+        g_free(bin);
+        g_free(scen_dir);
+        campaign_destroy(c);
+        return EXIT_USAGE;
+    }
+    if (!checked)
+        printf("hil-campaign: %s has no hil-controller: the runs' scenarios are not checked before launch\n", c->set);
     char *launch = g_build_filename(bin, "hil-launch", NULL);
     char *report = g_build_filename(bin, "hil-report", NULL);
     GString *at = g_string_new(NULL);
     for (int i = 0; i < c->n_times; i++)
         g_string_append_printf(at, "%s%g", i ? "," : "", c->times[i]);
     campaign_result_t *res = g_new0(campaign_result_t, c->runs);
+    for (long k = 0; k < c->runs; k++) { /* not launched (yet): no exit status, no values */
+        res[k].exit_code = -1;
+        campaign_parse_summary(NULL, &res[k]);
+    }
     slot_t *slots = g_new0(slot_t, c->parallel);
     long next = 0, done = 0;
     int rc = EXIT_OK;
@@ -227,6 +280,13 @@ int main(int argc, char **argv)
                 g_clear_error(&err);
                 g_free(scen);
                 rc = EXIT_RUNTIME;
+                done++;
+                continue;
+            }
+            if (checked && !check_run(c, k, scen, bin, out, &res[k])) {
+                if (res[k].check == CAMPAIGN_CHECK_ERROR)
+                    rc = EXIT_RUNTIME;
+                g_free(scen);
                 done++;
                 continue;
             }
@@ -316,7 +376,7 @@ int main(int argc, char **argv)
         for (int v = 0; v < c->n_vars; v++)
             for (int i = 0; i < c->vars[v].n; i++)
                 fprintf(f, ",%s.%s_%d", c->vars[v].group, c->vars[v].key, i);
-        fprintf(f, ",exit,captured,capture_time_s,final_dP_mm,final_dPhi_deg,m0_err_kg,b0_err_mm\n");
+        fprintf(f, ",exit,captured,capture_time_s,final_dP_mm,final_dPhi_deg,m0_err_kg,b0_err_mm,check,why\n");
         double (*vals)[CAMPAIGN_MAX_COMPONENTS] =
             g_malloc0(sizeof(double[CAMPAIGN_MAX_COMPONENTS]) * (gsize)(c->n_vars ? c->n_vars : 1));
         for (long k = 0; k < c->runs; k++) {
@@ -328,8 +388,14 @@ int main(int argc, char **argv)
             const campaign_result_t *r = &res[k];
             double b = sqrt(r->b0_err_m[0] * r->b0_err_m[0] + r->b0_err_m[1] * r->b0_err_m[1] +
                             r->b0_err_m[2] * r->b0_err_m[2]);
-            fprintf(f, ",%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g\n", r->exit_code, r->captured, r->capture_time_s,
-                    r->final_dP_m * 1e3, r->final_dPhi_deg, r->m0_err_kg, b * 1e3);
+            fprintf(f, ",%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%s,\"", r->exit_code, r->captured, r->capture_time_s,
+                    r->final_dP_m * 1e3, r->final_dPhi_deg, r->m0_err_kg, b * 1e3, campaign_check_name(r->check));
+            for (const char *w = r->why; *w; w++) { /* a CSV field: quotes doubled */
+                if (*w == '"')
+                    fputc('"', f);
+                fputc(*w, f);
+            }
+            fputs("\"\n", f);
         }
         g_free(vals);
         fclose(f);
