@@ -23,6 +23,7 @@
 #include "common/hil_node.h"
 #include "hil/hil_csv.h"
 #include "tools/report.h"
+#include "tools/run_dir.h"
 
 /* Exit status (docs/OPERATIONS.md). */
 enum { EXIT_OK = 0, EXIT_RUNTIME = 1, EXIT_USAGE = 2, EXIT_DAMAGED = 3 };
@@ -68,17 +69,6 @@ typedef struct csv_out {
     long rows, skipped;
 } csv_out_t;
 
-static int load_xform(hil_config_t *c, const char *group, const char *pk, const char *qk, hil_xform_t *T,
-                      GError **err)
-{
-    double p[3], q[4];
-    if (hil_config_get_doubles(c, group, pk, p, 3, err) || hil_config_get_doubles(c, group, qk, q, 4, err))
-        return -1;
-    T->R = hil_quat_to_mat3(hil_quat_normalize(hil_quat_load(q)));
-    T->p = hil_v3_load(p);
-    return 0;
-}
-
 /* The scenario's [truth] and [target] p_TG, q_TG (the report reads only
  * these: the rest is the plant's). */
 static int load_scenario(const char *path, report_scene_t *s)
@@ -88,7 +78,7 @@ static int load_scenario(const char *path, report_scene_t *s)
     int rc = -1;
     if (c && !hil_config_get_double(c, "truth", "m0", &s->m0, &err) &&
         !hil_config_get_doubles(c, "truth", "b0", s->b0_B, 3, &err) &&
-        !load_xform(c, "target", "p_TG", "q_TG", &s->T_TG, &err)) {
+        !run_dir_load_xform(c, "target", "p_TG", "q_TG", &s->T_TG, &err)) {
         s->have_mass = s->have_capture = 1;
         rc = 0;
     }
@@ -104,8 +94,8 @@ static int load_frames(const char *path, report_scene_t *s)
     GError *err = NULL;
     hil_config_t *c = hil_config_load(path, &err);
     int rc = -1;
-    if (c && !load_xform(c, "hand_eye", "p_EC", "q_EC", &s->T_EC, &err) &&
-        !load_xform(c, "mockup", "p_GM", "q_GM", &s->T_GM, &err)) {
+    if (c && !run_dir_load_xform(c, "hand_eye", "p_EC", "q_EC", &s->T_EC, &err) &&
+        !run_dir_load_xform(c, "mockup", "p_GM", "q_GM", &s->T_GM, &err)) {
         s->have_frames = 1;
         rc = 0;
     }
@@ -114,55 +104,6 @@ static int load_frames(const char *path, report_scene_t *s)
     g_clear_error(&err);
     hil_config_destroy(c);
     return rc;
-}
-
-/* The first file under dir (depth <= 2, names sorted) for which pred holds. */
-static char *find_file(const char *dir, int depth, gboolean (*pred)(const char *path))
-{
-    GDir *d = g_dir_open(dir, 0, NULL);
-    if (!d)
-        return NULL;
-    GPtrArray *names = g_ptr_array_new_with_free_func(g_free);
-    const char *n;
-    while ((n = g_dir_read_name(d)) != NULL)
-        g_ptr_array_add(names, g_strdup(n));
-    g_dir_close(d);
-    g_ptr_array_sort(names, (GCompareFunc)g_strcmp0);
-    char *found = NULL;
-    for (guint pass = 0; pass < 2 && !found; pass++)
-        for (guint i = 0; i < names->len && !found; i++) {
-            char *p = g_build_filename(dir, (char *)g_ptr_array_index(names, i), NULL);
-            gboolean is_dir = g_file_test(p, G_FILE_TEST_IS_DIR);
-            if (pass == 0 && !is_dir && pred(p))
-                found = g_strdup(p);
-            else if (pass == 1 && is_dir && depth > 0)
-                found = find_file(p, depth - 1, pred);
-            g_free(p);
-        }
-    g_ptr_array_free(names, TRUE);
-    return found;
-}
-
-static gboolean ini_with_group(const char *path, const char *group)
-{
-    if (!g_str_has_suffix(path, ".ini"))
-        return FALSE;
-    GKeyFile *kf = g_key_file_new();
-    gboolean ok = g_key_file_load_from_file(kf, path, G_KEY_FILE_NONE, NULL) && g_key_file_has_group(kf, group);
-    g_key_file_free(kf);
-    return ok;
-}
-static gboolean is_scenario(const char *path)
-{
-    return ini_with_group(path, "truth") && ini_with_group(path, "target");
-}
-static gboolean is_frames(const char *path)
-{
-    return ini_with_group(path, "hand_eye");
-}
-static gboolean is_log(const char *path)
-{
-    return g_str_has_suffix(path, ".lcmlog");
 }
 
 /* The run's real-time factor: hil-clock's closing line in the run
@@ -265,30 +206,15 @@ int main(int argc, char **argv)
     g_autofree char *run_dir = NULL;
     if (g_file_test(arg, G_FILE_TEST_IS_DIR)) {
         run_dir = g_strdup(arg);
-        log_path = find_file(arg, 1, is_log);
+        log_path = run_dir_find_log(arg);
         if (!log_path) {
             fprintf(stderr, "hil-report: %s: no *.lcmlog in this run directory\n", arg);
             return EXIT_USAGE;
         }
-        if (!scenario) {
-            /* the launcher's manifest names the scenario; its copy is under config/ */
-            char *man = g_build_filename(arg, "manifest.ini", NULL);
-            GKeyFile *kf = g_key_file_new();
-            if (g_key_file_load_from_file(kf, man, G_KEY_FILE_NONE, NULL)) {
-                char *rel = g_key_file_get_string(kf, "run", "scenario", NULL);
-                char *copy = rel ? g_build_filename(arg, "config", rel, NULL) : NULL;
-                if (copy && is_scenario(copy))
-                    scenario = g_strdup(copy);
-                g_free(copy);
-                g_free(rel);
-            }
-            g_key_file_free(kf);
-            g_free(man);
-        }
         if (!scenario)
-            scenario = find_file(arg, 2, is_scenario);
+            scenario = run_dir_find_scenario(arg);
         if (!frames)
-            frames = find_file(arg, 2, is_frames);
+            frames = run_dir_find_frames(arg);
         if (!out_dir)
             out_dir = g_build_filename(arg, "report", NULL);
     } else {
