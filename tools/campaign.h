@@ -116,6 +116,21 @@ char **campaign_check_argv(const campaign_t *c, const char *scenario, const char
 campaign_check_t campaign_check_verdict(int exit_code, const char *output, char *why, size_t n);
 const char *campaign_check_name(campaign_check_t v); /* "ok", "refused", ... */
 
+/* The estimator methods of a summary (hil-report's names, mass_estimate_t
+ * METHOD_*) and the components of an estimate: m0, then b0 in B per axis. */
+#define CAMPAIGN_N_METHODS 3
+#define CAMPAIGN_N_COMPS 4
+extern const char *const campaign_method_names[CAMPAIGN_N_METHODS]; /* "paper", "rls", "integral" */
+extern const char *const campaign_comp_names[CAMPAIGN_N_COMPS];     /* "m0", "b0x", "b0y", "b0z" */
+
+/* One method's final estimate in one run, per component (m0 kg, b0 m):
+ * error = estimate - truth, the method's own 1 sigma and the Cramer-Rao
+ * bound of the same data. NaN when the summary has none. */
+typedef struct campaign_est {
+    int present; /* the summary has estimates of this method */
+    double err[CAMPAIGN_N_COMPS], sigma[CAMPAIGN_N_COMPS], crb[CAMPAIGN_N_COMPS];
+} campaign_est_t;
+
 /* What one run's summary (hil-report --json) says. NaN when absent. */
 typedef struct campaign_result {
     campaign_check_t check; /* the pre-run check (kept by campaign_parse_summary) */
@@ -127,6 +142,7 @@ typedef struct campaign_result {
     char method[16]; /* the method in use ("" if none) */
     double m0_err_kg, b0_err_m[3]; /* final, of the method in use */
     double m0_err_at[CAMPAIGN_MAX_TIMES]; /* at the campaign's times, of the method in use */
+    campaign_est_t est[CAMPAIGN_N_METHODS]; /* every method's final estimate, sigma and bound */
 } campaign_result_t;
 
 /* The number value of "key" in a JSON text, or of "key": {"sub": value}
@@ -149,6 +165,64 @@ void campaign_print_table(const campaign_t *c, const campaign_result_t *res, lon
 /* p-quantile (0..1) of the finite values among v[0..n) (linear between
  * order statistics); NaN when none. */
 double campaign_quantile(const double *v, long n, double p);
+
+/* ---- Estimator consistency over the runs (issue 17, "sigmas that cover
+ * the error"). Per method and component, over the runs with a summary:
+ * z = error / the method's own sigma of that run. A method's sigma covers
+ * its error when z is N(0, 1) across runs: RMS z near 1 and 99.73 % of
+ * the |z| within 3. */
+#define CAMPAIGN_Z_LIMIT 3.0    /* |z| <= this: the truth within the 3 sigma band */
+#define CAMPAIGN_RMS_Z_LO 0.8   /* RMS z accepted as 1 within [LO, HI] */
+#define CAMPAIGN_RMS_Z_HI 1.25
+#define CAMPAIGN_SHARE_MIN 0.97 /* share of |z| <= 3 required */
+#define CAMPAIGN_MIN_RUNS 10    /* fewer runs with a sigma: no verdict */
+
+typedef enum campaign_verdict {
+    CAMPAIGN_VERDICT_NO_SIGMA,         /* no run with a sigma */
+    CAMPAIGN_VERDICT_FEW_RUNS,         /* fewer than CAMPAIGN_MIN_RUNS with a sigma */
+    CAMPAIGN_VERDICT_CONSISTENT,       /* RMS z's interval meets [LO, HI], the share's reaches SHARE_MIN */
+    CAMPAIGN_VERDICT_SIGMA_TOO_SMALL,  /* RMS z's interval above HI */
+    CAMPAIGN_VERDICT_TOO_CONSERVATIVE, /* RMS z's interval below LO */
+    CAMPAIGN_VERDICT_TAILS,            /* RMS z fits, but too many |z| > 3 (the share's interval below SHARE_MIN) */
+} campaign_verdict_t;
+const char *campaign_verdict_name(campaign_verdict_t v); /* "consistent", "sigma too small", ... */
+
+typedef struct campaign_consistency {
+    int method, comp;
+    long n_summary;     /* runs with a summary */
+    long n;             /* of those, with a finite error and a sigma > 0 */
+    long uninformative; /* n_summary - n: the method gave no estimate or no sigma */
+    double bias, bias_se; /* mean error and its standard error (sd / sqrt n) */
+    double rms_err;       /* RMS of the error (about 0) */
+    double rms_z, rms_z_lo, rms_z_hi; /* RMS z and its 95 % interval (chi-square, n degrees, z normal) */
+    long n_within;                    /* runs with |z| <= CAMPAIGN_Z_LIMIT */
+    double share, share_lo, share_hi; /* n_within / n and its Wilson 95 % interval */
+    long n_eff;                       /* of the n, with a Cramer-Rao bound > 0 */
+    double eff_median, eff_min;       /* sigma / bound over those; NaN when none */
+    long n_below_crb;                 /* of those, sigma / bound < 1 (beyond round-off): a sigma below the bound */
+    campaign_verdict_t verdict;
+} campaign_consistency_t;
+
+/* The consistency of method (0..CAMPAIGN_N_METHODS) and component
+ * (0..CAMPAIGN_N_COMPS) over res[0..n). Errors and sigmas in the units of
+ * campaign_est_t (kg, m). */
+void campaign_consistency(const campaign_result_t *res, long n, int method, int comp, campaign_consistency_t *out);
+
+/* The p-quantile (0 < p < 1) of the chi-square distribution with k > 0
+ * degrees of freedom (NaN otherwise). */
+double campaign_chi2_quantile(double p, double k);
+/* Wilson score interval of a share k of n at the normal quantile zq (1.96
+ * for 95 %) into lo, hi; [0, 1] when n is 0. */
+void campaign_wilson(long k, long n, double zq, double *lo, double *hi);
+
+/* The table of every method and component of res[0..n): text (campaign.txt)
+ * or, when markdown, a Markdown table (docs/ESTIMATOR.md). b0 in mm. */
+void campaign_print_consistency(const campaign_result_t *res, long n, int markdown, FILE *out);
+/* The same as CSV, one row per method and component (SI units: kg, m). */
+void campaign_write_consistency_csv(const campaign_result_t *res, long n, FILE *out);
+/* Every run's every method and component, one row each: run, method,
+ * component, error, sigma, bound, z, sigma / bound (kg, m). */
+void campaign_write_estimates_csv(const campaign_result_t *res, long n, FILE *out);
 
 #ifdef __cplusplus
 }
