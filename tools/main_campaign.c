@@ -1,16 +1,20 @@
 /* hil-campaign: N seeded lockstep runs of a scenario with chosen keys drawn
  * from ranges, P at a time, then their statistics (tools/campaign.h).
  *
- *   hil-campaign CAMPAIGN.ini [--out DIR] [--runs N] [--parallel P]
+ *   hil-campaign CAMPAIGN.ini [--out DIR] [--runs N] [--parallel P] [--report-only | --check-only]
  *
  * Each run k: its scenario DIR/scenarios/run-K.ini (the base with run k's
  * draws), the pre-run check (the set's hil-controller --check-scenario,
  * output into DIR/run-K.check.log; a draw it refuses is not launched), then
  * `hil-launch SET --scenario ... --lockstep --until done --run-dir DIR/run-K
- * --seed S+k --lcm-url (a port of its own)` and `hil-report DIR/run-K --json
- * --no-figures --at TIMES` into DIR/run-K.json. At the end: DIR/campaign.txt
- * (the table, also printed, with the refused draws and why), DIR/results.csv
- * (one row per run: the draws, the outcome, the check and why) and
+ * --seed S+k --lcm-url auto (a quiet port of its own)` and `hil-report
+ * DIR/run-K --json --no-figures --at TIMES` into DIR/run-K.json. At the end:
+ * DIR/campaign.txt (the table, also printed, with the refused draws and why,
+ * then the estimator consistency table), DIR/results.csv (one row per run:
+ * the draws, the outcome, the check and why), DIR/estimator_consistency.csv
+ * and .md (per method and component: bias, RMS error, RMS z, share within
+ * 3 sigma, sigma / Cramer-Rao bound, verdict), DIR/estimates.csv (every
+ * run's final error, sigma and bound per method and component) and
  * histograms (CSV + gnuplot script + PNG) of the final errors and the time
  * to capture.
  */
@@ -28,6 +32,9 @@
 #include "tools/campaign.h"
 
 enum { EXIT_OK = 0, EXIT_RUNTIME = 1, EXIT_USAGE = 2 };
+
+/* hil-launch's own --lcm-url auto range, shared out among the slots */
+static const long kAutoLo = 7700, kAutoHi = 7899;
 
 static volatile sig_atomic_t g_stop;
 static void on_signal(int sig)
@@ -180,7 +187,7 @@ int main(int argc, char **argv)
 {
     g_autofree char *out = NULL;
     gint runs = 0, parallel = 0;
-    gboolean report_only = FALSE;
+    gboolean report_only = FALSE, check_only = FALSE;
     GOptionEntry entries[] = {
         {"out", 'o', 0, G_OPTION_ARG_FILENAME, &out, "campaign directory (default campaigns/<UTC time>)", "DIR"},
         {"runs", 'n', 0, G_OPTION_ARG_INT, &runs, "number of runs (default: the file's [campaign] runs)", "N"},
@@ -188,6 +195,8 @@ int main(int argc, char **argv)
          "runs at a time (default: the file's [campaign] parallel)", "P"},
         {"report-only", 0, 0, G_OPTION_ARG_NONE, &report_only,
          "launch nothing: remake each run's summary from DIR/run-K/ (--out required) and aggregate again", NULL},
+        {"check-only", 0, 0, G_OPTION_ARG_NONE, &check_only,
+         "launch nothing: only the pre-run check of every draw (how many the set's controller lets through)", NULL},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
     g_autoptr(GOptionContext) ctx = g_option_context_new("CAMPAIGN.ini - a Monte Carlo campaign of lockstep runs");
@@ -195,7 +204,8 @@ int main(int argc, char **argv)
         ctx, "CAMPAIGN.ini names a base scenario, a process set, the number of runs, their seed and\n"
              "which scenario keys to draw from which ranges (tools/campaign.h, config/campaign/).\n"
              "Each run is a lockstep run of hil-launch ... --until done; its summary comes from\n"
-             "hil-report --json. Writes DIR/campaign.txt, DIR/results.csv and histogram PNGs.\n"
+             "hil-report --json. Writes DIR/campaign.txt, DIR/results.csv, histogram PNGs and the\n"
+             "estimator consistency table (DIR/estimator_consistency.csv and .md, DIR/estimates.csv).\n"
              "Before a run is launched the set's hil-controller checks its scenario (--check-scenario):\n"
              "a draw the model-only approach cannot capture is not launched, and is listed as not\n"
              "capturable by the model with the controller's reason (DIR/run-K.check.log).\n"
@@ -204,9 +214,9 @@ int main(int argc, char **argv)
              "SIGINT/SIGTERM stopped the campaign; 2 bad command line, campaign file or set.\n");
     g_option_context_add_main_entries(ctx, entries, NULL);
     g_autoptr(GError) err = NULL;
-    if (!g_option_context_parse(ctx, &argc, &argv, &err) || argc != 2 || runs < 0 || parallel < 0) {
+    if (!g_option_context_parse(ctx, &argc, &argv, &err) || argc != 2 || runs < 0 || parallel < 0 || parallel > 64) {
         fprintf(stderr, "hil-campaign: %s\n",
-                err ? err->message : "expected one CAMPAIGN.ini and non-negative --runs/--parallel (see --help)");
+                err ? err->message : "expected one CAMPAIGN.ini, --runs >= 0 and --parallel 0..64 (see --help)");
         return EXIT_USAGE;
     }
     campaign_t *c = campaign_load(argv[1], &err);
@@ -270,58 +280,69 @@ int main(int argc, char **argv)
            c->parallel, out);
     fflush(stdout);
     while (done < c->runs) {
-        for (long s = 0; s < c->parallel && next < c->runs && !g_stop; s++) {
-            if (slots[s].pid > 0)
-                continue;
-            long k = next++;
-            char *scen = g_strdup_printf("%s/run-%04ld.ini", scen_dir, k);
-            if (campaign_write_scenario(c, k, scen, &err) != 0) {
-                fprintf(stderr, "hil-campaign: %s\n", err->message);
-                g_clear_error(&err);
-                g_free(scen);
-                rc = EXIT_RUNTIME;
-                done++;
-                continue;
-            }
-            if (checked && !check_run(c, k, scen, bin, out, &res[k])) {
-                if (res[k].check == CAMPAIGN_CHECK_ERROR)
+        /* fill every free slot: a draw the check refuses frees it again for the next one */
+        for (long s = 0; s < c->parallel; s++) {
+            while (slots[s].pid <= 0 && next < c->runs && !g_stop) {
+                long k = next++;
+                char *scen = g_strdup_printf("%s/run-%04ld.ini", scen_dir, k);
+                if (campaign_write_scenario(c, k, scen, &err) != 0) {
+                    fprintf(stderr, "hil-campaign: %s\n", err->message);
+                    g_clear_error(&err);
+                    g_free(scen);
                     rc = EXIT_RUNTIME;
-                g_free(scen);
-                done++;
-                continue;
-            }
-            char *run_dir = g_strdup_printf("%s/run-%04ld", out, k);
-            char *seed = g_strdup_printf("%" G_GUINT64_FORMAT, c->seed * 100000 + (uint64_t)k);
-            /* A port of its own per run: concurrent sets never hear each other. */
-            char *url = g_strdup_printf("udpm://239.255.76.67:%ld?ttl=0", 7300 + (long)getpid() % 40 * 16 + k % 16);
-            char *log = g_strdup_printf("%s/run-%04ld.launch.log", out, k);
-            if (report_only) {
-                /* a stand-in child that exits at once with the launcher's recorded status 0 */
-                char *args0[] = {(char *)"/bin/true", NULL};
-                slots[s].pid = start(args0, "/dev/null");
+                    done++;
+                    continue;
+                }
+                if (checked && !check_run(c, k, scen, bin, out, &res[k])) {
+                    if (res[k].check == CAMPAIGN_CHECK_ERROR)
+                        rc = EXIT_RUNTIME;
+                    g_free(scen);
+                    done++;
+                    continue;
+                }
+                if (check_only) {
+                    printf("run %4ld: %s\n", k, checked ? "passed the pre-run check" : "not checked");
+                    g_free(scen);
+                    done++;
+                    continue;
+                }
+                char *run_dir = g_strdup_printf("%s/run-%04ld", out, k);
+                char *seed = g_strdup_printf("%" G_GUINT64_FORMAT, c->seed * 100000 + (uint64_t)k);
+                /* A port of its own per run: hil-launch --lcm-url auto takes one that
+                 * is quiet (other builders' sets and tests), each slot from a share
+                 * of the range of its own so that two runs of this campaign
+                 * starting together cannot take the same one. */
+                long span = (kAutoHi - kAutoLo + 1) / c->parallel;
+                char *ports = g_strdup_printf("--auto-ports=%ld-%ld", kAutoLo + s * span, kAutoLo + (s + 1) * span - 1);
+                char *log = g_strdup_printf("%s/run-%04ld.launch.log", out, k);
+                if (report_only) {
+                    /* a stand-in child that exits at once with the launcher's recorded status 0 */
+                    char *args0[] = {(char *)"/bin/true", NULL};
+                    slots[s].pid = start(args0, "/dev/null");
+                    slots[s].run = k;
+                    g_free(scen);
+                    g_free(run_dir);
+                    g_free(seed);
+                    g_free(ports);
+                    g_free(log);
+                    continue;
+                }
+                char *args[] = {launch,   c->set,   (char *)"--scenario", scen, (char *)"--lockstep",
+                                (char *)"--until", (char *)"done", (char *)"--run-dir", run_dir, (char *)"--seed",
+                                seed,     (char *)"--lcm-url=auto", ports, NULL};
+                slots[s].pid = start(args, log);
                 slots[s].run = k;
+                if (slots[s].pid < 0) {
+                    rc = EXIT_RUNTIME;
+                    done++;
+                    slots[s].pid = 0;
+                }
                 g_free(scen);
                 g_free(run_dir);
                 g_free(seed);
-                g_free(url);
+                g_free(ports);
                 g_free(log);
-                continue;
             }
-            char *args[] = {launch,   c->set,   (char *)"--scenario", scen, (char *)"--lockstep",
-                            (char *)"--until", (char *)"done", (char *)"--run-dir", run_dir, (char *)"--seed",
-                            seed,     (char *)"--lcm-url", url, NULL};
-            slots[s].pid = start(args, log);
-            slots[s].run = k;
-            if (slots[s].pid < 0) {
-                rc = EXIT_RUNTIME;
-                done++;
-                slots[s].pid = 0;
-            }
-            g_free(scen);
-            g_free(run_dir);
-            g_free(seed);
-            g_free(url);
-            g_free(log);
         }
         if (g_stop && next < c->runs) {
             c->runs = next; /* launch no more */
@@ -412,10 +433,31 @@ int main(int argc, char **argv)
     g_free(csv);
     char *table = g_build_filename(out, "campaign.txt", NULL);
     campaign_print_table(c, res, c->runs, stdout);
+    campaign_print_consistency(res, c->runs, 0, stdout);
     FILE *t = fopen(table, "w");
     if (t) {
         campaign_print_table(c, res, c->runs, t);
+        campaign_print_consistency(res, c->runs, 0, t);
         fclose(t);
+    }
+    /* the consistency table as CSV and Markdown, and every run's estimates */
+    static const char *const names[] = {"estimator_consistency.csv", "estimator_consistency.md", "estimates.csv"};
+    for (int i = 0; i < 3; i++) {
+        char *path = g_build_filename(out, names[i], NULL);
+        FILE *g = fopen(path, "w");
+        if (!g) {
+            fprintf(stderr, "hil-campaign: cannot write %s\n", path);
+            rc = EXIT_RUNTIME;
+        } else {
+            if (i == 0)
+                campaign_write_consistency_csv(res, c->runs, g);
+            else if (i == 1)
+                campaign_print_consistency(res, c->runs, 1, g);
+            else
+                campaign_write_estimates_csv(res, c->runs, g);
+            fclose(g);
+        }
+        g_free(path);
     }
     printf("campaign: %s\n", out);
     g_free(table);
