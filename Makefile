@@ -197,9 +197,12 @@ run: all
 checkout: all
 	@tools/run-default.sh $(BUILD) config/sets/plant-side.ini
 
-# docs/RESULTS.md and docs/img/results/ from real runs (RESULTS_RUNS campaign runs).
+# docs/RESULTS.md and docs/img/results/ from real runs (RESULTS_RUNS campaign runs),
+# and docs/ESTIMATOR.md's consistency tables (config/campaign/ident_span.ini,
+# ident_rig.ini; RESULTS_RIG=0 skips the rig's). PARTS=results or PARTS=estimator:
+# one of the two. QUICK=1: a small smoke run into runs/results-quick/, docs/ untouched.
 results: all
-	@tools/results.sh $(BUILD)
+	@QUICK=$(QUICK) tools/results.sh $(BUILD) $(PARTS)
 
 # The full capture set in lockstep for SOAK_S simulated s (two hours by
 # default): RSS flat, no rejects, no lockstep timeouts (not part of check).
