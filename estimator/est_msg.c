@@ -33,4 +33,7 @@ void est_to_mass_estimate(const est_estimate_t *e, int in_use, int64_t seq, hil_
     for (int i = 0; i < 3; i++)
         m->crb_b0_B[i] = e->crb_b0_B[i];
     m->n_refused = e->n_refused;
+    hil_v3_store(e->v_t_I, m->v_t_I);
+    for (int i = 0; i < 3; i++)
+        m->sigma_v_t_I[i] = e->sigma_v_t_I[i];
 }

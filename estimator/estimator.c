@@ -25,7 +25,8 @@
 #include "common/hil_model.h"
 
 #define NPV 4 /* velocity-level parameters (gamma, c_B or dgamma, db0_B) */
-#define NPP 7 /* position-level parameters (gamma, c_B, d) */
+#define NPP 7      /* position-level parameters (gamma, c_B, d) */
+#define NPP_MAX 10 /* and the target velocity's correction dv_t ([integral] estimate_v_t) */
 /* RLS's difference reaches RLS_K samples either side (rls_row): at the
  * paper's 4 Hz camera +-2 s, a 4 s baseline: longer than the
  * closed loop's time constant (3.3 s at the gain 0.3 1/s of [gains] K), short against the manoeuvre's
@@ -62,17 +63,19 @@ typedef struct est_rls_row {
 /* Normal equations A X = B of an n-parameter least squares, with y^T y. */
 typedef struct est_normal {
     int n;
-    double A[NPP * NPP];
-    double B[NPP];
+    double A[NPP_MAX * NPP_MAX];
+    double B[NPP_MAX];
     double yy;
     int rows; /* samples (3 rows each) */
     /* Appendix A: variances of the first-order noise terms of each entry of A and B */
-    double varA[NPP * NPP];
-    double varB[NPP];
+    double varA[NPP_MAX * NPP_MAX];
+    double varB[NPP_MAX];
 } est_normal_t;
 
 struct est {
     est_config_t cfg;
+    int np; /* position-level parameters: NPP, or NPP_MAX with estimate_v_t */
+    hil_vec3_t dv_t; /* INTEGRAL with estimate_v_t: accepted correction of the configured v_t */
     hil_robot_t robot;
     double M_m;
     double gamma_nom;
@@ -89,7 +92,7 @@ struct est {
     double t0; /* time of the first accepted sample: origin of v_t (t - t0) */
     /* position-level regressor of the first sample: later rows are taken
      * relative to it (a change of the nuisance d only), which keeps the sums small */
-    double Phi_ref[3 * NPP], y_ref[3];
+    double Phi_ref[3 * NPP_MAX], y_ref[3];
     int have_t0;
     double t_last_solve;
     int have_solve;
@@ -106,11 +109,24 @@ struct est {
     int rls_nrecent;
     /* position-level row of the previous sample (for the camera's
      * Gauss-Markov pre-whitening, whiten_pos) */
-    double prev_Phi[3 * NPP], prev_y[3], prev_t;
+    double prev_Phi[3 * NPP_MAX], prev_y[3], prev_t;
     int have_prev;
     int n_refused;
     struct paper_row *prow; /* PAPER: scratch rows of a solve */
     int prow_cap;
+    /* RLS, INTEGRAL (history): the accepted solution in the method's own
+     * parameters and its covariance, for the innovation gate (row_outlier) */
+    double X_acc[NPP_MAX], C_acc[NPP_MAX * NPP_MAX];
+    int have_acc;
+    /* a measurement the gate failed, held back one step: dropped (an
+     * outlier) when the next one passes, taken in before it when the next
+     * one fails too (a lasting change, not a spike) */
+    int have_suspect;
+    est_pt_t suspect;          /* INTEGRAL: the sample */
+    struct {
+        long g;
+        double Phi[3 * NPV], y[3], a, t0, t1;
+    } rls_suspect;             /* RLS: the row */
     int rls_given_v; /* a row with a given v_e (has_v_e) is in the sums: its noise is unknown */
     double run_t_first;   /* time of the oldest sample in the sums */
     hil_quat_t q_first;   /* attitude of the oldest sample in the data */
@@ -158,7 +174,7 @@ static void normal_add(est_normal_t *ne, const double *Phi, const double *y)
 
 static double mat_norm2(int n, const double *A)
 {
-    double s[NPP];
+    double s[NPP_MAX];
     if (hil_la_singular_values(n, n, A, s) != 0)
         return NAN;
     return s[0];
@@ -168,7 +184,7 @@ static double mat_norm2(int n, const double *A)
  * so that the units of the parameters do not enter cond(A). */
 static int solve_equilibrated(int n, const double *A, const double *B, double *X, double *cond_eq, double *cond_raw)
 {
-    double D[NPP], As[NPP * NPP], Bs[NPP], z[NPP];
+    double D[NPP_MAX], As[NPP_MAX * NPP_MAX], Bs[NPP_MAX], z[NPP_MAX];
     for (int i = 0; i < n; i++) {
         double a = A[i * n + i];
         if (!(a > 0.0) || !isfinite(a)) {
@@ -197,7 +213,7 @@ static int solve_equilibrated(int n, const double *A, const double *B, double *X
 /* The inverse of the equilibrated A, unequilibrated: A^-1. */
 static int invert_equilibrated(int n, const double *A, double *Ainv)
 {
-    double D[NPP], As[NPP * NPP], e[NPP], col[NPP];
+    double D[NPP_MAX], As[NPP_MAX * NPP_MAX], e[NPP_MAX], col[NPP_MAX];
     for (int i = 0; i < n; i++) {
         double a = A[i * n + i];
         if (!(a > 0.0) || !isfinite(a))
@@ -245,9 +261,12 @@ static void var_camera(est_normal_t *ne, const double *Phi, double sig)
 /* Position level: Phi = [L_hat_1e, R_IB, E] (3 x 7), y = -Delta P + v_t (t - t0) - L_1e. */
 static void row_pos_abs(const est_t *est, const est_pt_t *p, double *Phi, double *y)
 {
-    put_col(Phi, NPP, 0, p->L_hat_1e);
-    put_mat(Phi, NPP, 1, p->R_IB);
-    put_mat(Phi, NPP, 4, hil_m3_identity());
+    int np = est->np;
+    put_col(Phi, np, 0, p->L_hat_1e);
+    put_mat(Phi, np, 1, p->R_IB);
+    put_mat(Phi, np, 4, hil_m3_identity());
+    if (np > NPP) /* v_t = v_t (config) + dv_t: -dv_t (t - t0) moves to the right-hand side */
+        put_mat(Phi, np, NPP, hil_m3_scale(hil_m3_identity(), -(p->t - est->t0)));
     hil_vec3_t yy = hil_v3_sub(hil_v3_axpy(hil_v3_neg(p->dP), p->t - est->t0, est->cfg.v_t_I), p->L_1e);
     hil_v3_store(yy, y);
 }
@@ -259,7 +278,7 @@ static void row_pos(const est_t *est, const est_pt_t *p, double *Phi, double *y)
     row_pos_abs(est, p, Phi, y);
     for (int r = 0; r < 3; r++) {
         for (int c = 0; c < 4; c++)
-            Phi[r * NPP + c] -= est->Phi_ref[r * NPP + c];
+            Phi[r * est->np + c] -= est->Phi_ref[r * est->np + c];
         y[r] -= est->y_ref[r];
     }
 }
@@ -357,7 +376,7 @@ static void whiten_pos(const est_t *est, const double *Phi_prev, const double *y
     if (!Phi_prev || !(tau > 0.0))
         return;
     double rho = exp(-fmax(dt, 0.0) / tau), k = 1.0 / sqrt(fmax(1.0 - rho * rho, 1e-300));
-    for (int i = 0; i < 3 * NPP; i++)
+    for (int i = 0; i < 3 * est->np; i++)
         Phi[i] = k * (Phi[i] - rho * Phi_prev[i]);
     for (int i = 0; i < 3; i++)
         y[i] = k * (y[i] - rho * y_prev[i]);
@@ -421,12 +440,12 @@ static int rls_row(const est_t *est, const est_pt_t *pts, int n, int i, double *
             return 0;
     }
     double a = 1.0 / (pts[i + RLS_K].t - pts[i - RLS_K].t);
-    double P0[3 * NPP], y0[3], P1[3 * NPP], y1[3];
+    double P0[3 * NPP_MAX], y0[3], P1[3 * NPP_MAX], y1[3];
     row_pos_abs(est, &pts[i - RLS_K], P0, y0);
     row_pos_abs(est, &pts[i + RLS_K], P1, y1);
     for (int r = 0; r < 3; r++) {
         for (int c = 0; c < NPV; c++)
-            Phi[r * NPV + c] = a * (P1[r * NPP + c] - P0[r * NPP + c]);
+            Phi[r * NPV + c] = a * (P1[r * est->np + c] - P0[r * est->np + c]);
         y[r] = a * (y1[r] - y0[r]);
     }
     *a_out = a;
@@ -581,29 +600,31 @@ static void sigmas_unknown(est_estimate_t *out)
 {
     out->sigma_gamma = out->sigma_m0 = -1.0;
     for (int i = 0; i < 3; i++)
-        out->sigma_b0_B[i] = -1.0;
+        out->sigma_b0_B[i] = out->sigma_v_t_I[i] = -1.0;
 }
 
 /* Cramer-Rao bound of (gamma, c_B) from the position-level information F
  * (already divided by sigma^2), carried to (m0, b0_B) at (gamma, b0_B). */
 static void fill_sigmas(const est_t *est, const est_normal_t *F, double gamma, hil_vec3_t b0_B, est_estimate_t *out)
 {
-    double Finv[NPP * NPP];
+    double Finv[NPP_MAX * NPP_MAX];
+    int np = est->np;
     sigmas_unknown(out);
-    if (F->rows < 3 || invert_equilibrated(NPP, F->A, Finv) != 0)
+    if (F->rows < 3 || invert_equilibrated(np, F->A, Finv) != 0)
         return;
-    sigmas_from_cov(est, Finv, NPP, gamma, b0_B, out);
+    sigmas_from_cov(est, Finv, np, gamma, b0_B, out);
+    for (int i = 0; np > NPP && i < 3; i++)
+        out->sigma_v_t_I[i] = sqrt(fmax(Finv[(NPP + i) * np + NPP + i], 0.0));
 }
 
 /* RLS's own covariance: X = A^-1 B with B's noise covariance
  * sigma_camera^2 rls_SB, so Cov X = sigma_camera^2 A^-1 rls_SB A^-1 (the
  * sandwich: its rows are not independent, see rls_noise_add). */
-static void fill_sigmas_rls(const est_t *est, double gamma, hil_vec3_t b0_B, est_estimate_t *out)
+static int rls_cov(const est_t *est, double *C)
 {
-    double Ainv[NPV * NPV], T[NPV * NPV], C[NPV * NPV];
-    sigmas_unknown(out);
+    double Ainv[NPV * NPV], T[NPV * NPV];
     if (est->run.rows < 3 || invert_equilibrated(NPV, est->run.A, Ainv) != 0)
-        return;
+        return -1;
     double s2 = est->cfg.sigma_camera_m * est->cfg.sigma_camera_m;
     for (int i = 0; i < NPV; i++)
         for (int j = 0; j < NPV; j++) {
@@ -619,7 +640,47 @@ static void fill_sigmas_rls(const est_t *est, double gamma, hil_vec3_t b0_B, est
                 v += Ainv[i * NPV + k] * T[k * NPV + j];
             C[i * NPV + j] = s2 * v;
         }
-    sigmas_from_cov(est, C, NPV, gamma, b0_B, out);
+    return 0;
+}
+
+static void fill_sigmas_rls(const est_t *est, double gamma, hil_vec3_t b0_B, est_estimate_t *out)
+{
+    double C[NPV * NPV];
+    sigmas_unknown(out);
+    if (rls_cov(est, C) == 0)
+        sigmas_from_cov(est, C, NPV, gamma, b0_B, out);
+}
+
+/* chi-square with 3 degrees of freedom exceeded with probability 1e-6 */
+#define EST_GATE_CHI2 30.66
+
+/* The innovation gate of the history methods: 1 when a new 3-row block
+ * (Phi, y; n parameters; noise white per axis with variance s2) disagrees
+ * with the accepted solution X_acc by more than EST_GATE_CHI2 in the
+ * Mahalanobis distance of r = y - Phi X_acc, whose covariance is
+ * s2 I + Phi C_acc Phi^T (the measurement's noise and the solution's own
+ * uncertainty). 0 before any accepted solve. */
+static int row_outlier(const est_t *est, int n, const double *Phi, const double *y, double s2)
+{
+    if (!est->have_acc)
+        return 0;
+    double r[3], S[9], z[3];
+    for (int q = 0; q < 3; q++) {
+        r[q] = y[q];
+        for (int b = 0; b < n; b++)
+            r[q] -= Phi[q * n + b] * est->X_acc[b];
+    }
+    for (int q = 0; q < 3; q++)
+        for (int u = 0; u < 3; u++) {
+            double v = q == u ? s2 : 0.0;
+            for (int a = 0; a < n; a++)
+                for (int b = 0; b < n; b++)
+                    v += Phi[q * n + a] * est->C_acc[a * n + b] * Phi[u * n + b];
+            S[q * 3 + u] = v;
+        }
+    if (hil_la_solve(3, S, r, z) != 0)
+        return 0;
+    return r[0] * z[0] + r[1] * z[1] + r[2] * z[2] > EST_GATE_CHI2;
 }
 
 /* Eq. A8-A10 for A X = B, applied to the equilibrated system
@@ -632,7 +693,7 @@ static void appendix_a_bound(const est_t *est, const est_normal_t *ne, const dou
                              hil_vec3_t b0_B, est_estimate_t *out)
 {
     int n = ne->n;
-    double D[NPP], As[NPP * NPP], Asinv[NPP * NPP], Bs[NPP], z[NPP];
+    double D[NPP_MAX], As[NPP_MAX * NPP_MAX], Asinv[NPP_MAX * NPP_MAX], Bs[NPP_MAX], z[NPP_MAX];
     out->bound_rel = out->bound_m0 = out->bound_b0 = INFINITY;
     for (int i = 0; i < n; i++) {
         if (!(ne->A[i * n + i] > 0.0))
@@ -738,6 +799,8 @@ int est_config_check(const est_config_t *cfg, const char **why)
         w = "v_t";
     else if (!(cfg->dP_max > 0.0) || !(cfg->omega0_max > 0.0) || !(cfg->gap_max_s > 0.0))
         w = "dP_max, omega0_max, gap_max_s";
+    else if (cfg->estimate_v_t && cfg->method != EST_METHOD_INTEGRAL)
+        w = "estimate_v_t (the integral method only)";
     if (why)
         *why = w;
     return w ? EST_EINVAL : 0;
@@ -798,7 +861,8 @@ int est_config_load(hil_config_t *cfg, est_method_t method, est_config_t *out, G
             return -1;
         break;
     case EST_METHOD_INTEGRAL:
-        if (hil_config_get_double_in(cfg, G, "window_s", 0.0, 1e6, &c.window_s, err) != 0)
+        if (hil_config_get_double_in(cfg, G, "window_s", 0.0, 1e6, &c.window_s, err) != 0 ||
+            hil_config_get_bool(cfg, G, "estimate_v_t", &c.estimate_v_t, err) != 0)
             return -1;
         break;
     }
@@ -821,14 +885,17 @@ void est_reset(est_t *est)
     est->npts = 0;
     est->have_t0 = 0;
     est->have_solve = 0;
-    normal_init(&est->run, est->cfg.method == EST_METHOD_INTEGRAL ? NPP : NPV);
-    normal_init(&est->run_pos, NPP);
+    normal_init(&est->run, est->cfg.method == EST_METHOD_INTEGRAL ? est->np : NPV);
+    normal_init(&est->run_pos, est->np);
     est->n_acc = 0;
     memset(est->rls_SB, 0, sizeof est->rls_SB);
     est->rls_nrecent = 0;
     est->rls_given_v = 0;
     est->have_prev = 0;
+    est->have_acc = 0;
+    est->have_suspect = 0;
     est->n_refused = 0;
+    est->dv_t = hil_v3_zero();
     est->rot_max = 0.0;
     memset(est->skipped, 0, sizeof est->skipped);
     memset(&est->last, 0, sizeof est->last);
@@ -843,6 +910,9 @@ void est_reset(est_t *est)
         e->sigma_b0_B[i] = e->crb_b0_B[i] = -1.0;
     e->cond_A = e->cond_A_raw = INFINITY;
     e->bound_rel = e->bound_m0 = e->bound_b0 = INFINITY;
+    e->v_t_I = est->cfg.v_t_I;
+    for (int i = 0; i < 3; i++)
+        e->sigma_v_t_I[i] = -1.0;
 }
 
 est_t *est_create(const est_config_t *cfg, const hil_robot_t *robot, double m0_nom, hil_vec3_t b0_nom_B)
@@ -854,6 +924,7 @@ est_t *est_create(const est_config_t *cfg, const hil_robot_t *robot, double m0_n
     if (!est)
         return NULL;
     est->cfg = *cfg;
+    est->np = cfg->estimate_v_t ? NPP_MAX : NPP;
     est->robot = *robot;
     est->M_m = hil_robot_arm_mass(robot);
     est->gamma_nom = -1.0 / (m0_nom + est->M_m); /* Eq. 7, Eq. 4 */
@@ -918,7 +989,7 @@ const char *est_status_name(int status)
 
 const char *est_skip_name(int reason)
 {
-    static const char *names[] = {"none", "invalid", "nonfinite", "quaternion", "time", "range"};
+    static const char *names[] = {"none", "invalid", "nonfinite", "quaternion", "time", "range", "outlier"};
     return (reason >= 0 && reason < EST_SKIP_COUNT) ? names[reason] : "?";
 }
 
@@ -998,11 +1069,24 @@ static void drop_front(est_t *est, int k)
 }
 
 /* Add the newest information to the running sums of the history methods. */
+/* One RLS row (centre sample g, camera samples at t0, t1, noise factor a)
+ * into the forgotten sums and their noise covariance. */
+static void rls_add_row(est_t *est, long g, double t0, double t1, double a, const double *Phi, const double *y,
+                        double lam)
+{
+    normal_scale(&est->run, lam);
+    for (int k = 0; k < NPV * NPV; k++)
+        est->rls_SB[k] *= lam * lam;
+    normal_add(&est->run, Phi, y);
+    var_camera(&est->run, Phi, est->cfg.sigma_camera_m * a * sqrt(2.0)); /* Appendix A (white) */
+    rls_noise_add(est, g, t0, t1, a, Phi, lam);
+}
+
 static void accumulate(est_t *est)
 {
     int n = est->npts;
     const est_pt_t *p = &est->pts[n - 1];
-    double Phi[3 * NPP], y[3], raw_Phi[3 * NPP], raw_y[3];
+    double Phi[3 * NPP_MAX], y[3], raw_Phi[3 * NPP_MAX], raw_y[3];
     double lam = est->cfg.method == EST_METHOD_RLS ? est->cfg.forgetting : 1.0;
     /* position-level information of the newest sample (Cramer-Rao), its
      * row pre-whitened for the camera's correlation */
@@ -1019,7 +1103,7 @@ static void accumulate(est_t *est)
         var_camera(&est->run, Phi, est->cfg.sigma_camera_m);
     }
     normal_scale(&est->run_pos, lam);
-    for (int i = 0; i < 3 * NPP; i++)
+    for (int i = 0; i < 3 * est->np; i++)
         Phi[i] /= est->cfg.sigma_camera_m;
     for (int i = 0; i < 3; i++)
         y[i] /= est->cfg.sigma_camera_m;
@@ -1044,12 +1128,29 @@ static void accumulate(est_t *est)
     double a;
     if (i < 0 || !rls_row(est, est->pts, n, i, Phi, y, &a))
         return;
-    normal_scale(&est->run, lam);
-    for (int k = 0; k < NPV * NPV; k++)
-        est->rls_SB[k] *= lam * lam;
-    normal_add(&est->run, Phi, y);
-    var_camera(&est->run, Phi, est->cfg.sigma_camera_m * a * sqrt(2.0)); /* Appendix A (white) */
-    rls_noise_add(est, est->pts[i].g, est->pts[i - RLS_K].t, est->pts[i + RLS_K].t, a, Phi, lam);
+    const est_pt_t *p0 = &est->pts[i - RLS_K], *p1 = &est->pts[i + RLS_K];
+    long g = est->pts[i].g;
+    double s2 = a * a * est->cfg.sigma_camera_m * est->cfg.sigma_camera_m *
+                rls_noise_corr(est, g, p0->t, p1->t, g, p0->t, p1->t);
+    int out = row_outlier(est, NPV, Phi, y, s2);
+    if (est->have_suspect) {
+        est->have_suspect = 0;
+        if (out) /* two in a row: a lasting change, not a spike */
+            rls_add_row(est, est->rls_suspect.g, est->rls_suspect.t0, est->rls_suspect.t1, est->rls_suspect.a,
+                        est->rls_suspect.Phi, est->rls_suspect.y, lam);
+        else
+            est->skipped[EST_SKIP_OUTLIER]++;
+    } else if (out) {
+        est->have_suspect = 1;
+        est->rls_suspect.g = g;
+        est->rls_suspect.t0 = p0->t;
+        est->rls_suspect.t1 = p1->t;
+        est->rls_suspect.a = a;
+        memcpy(est->rls_suspect.Phi, Phi, sizeof est->rls_suspect.Phi);
+        memcpy(est->rls_suspect.y, y, sizeof est->rls_suspect.y);
+        return;
+    }
+    rls_add_row(est, g, p0->t, p1->t, a, Phi, y, lam);
 }
 
 static double rot_from(hil_quat_t q0, const est_pt_t *pts, int n)
@@ -1272,18 +1373,18 @@ static int solve_paper(est_t *est, est_estimate_t *out, double *cov, int *have_c
  * pre-whitened (whiten_pos), each row divided by `scale`. */
 static void window_pos_normal(const est_t *est, double scale, est_normal_t *ne)
 {
-    double prev_Phi[3 * NPP], prev_y[3];
-    normal_init(ne, NPP);
+    double prev_Phi[3 * NPP_MAX], prev_y[3];
+    normal_init(ne, est->np);
     for (int i = 0; i < est->npts; i++) {
-        double Phi[3 * NPP], y[3];
+        double Phi[3 * NPP_MAX], y[3];
         row_pos(est, &est->pts[i], Phi, y);
-        double raw_Phi[3 * NPP], raw_y[3];
+        double raw_Phi[3 * NPP_MAX], raw_y[3];
         memcpy(raw_Phi, Phi, sizeof Phi);
         memcpy(raw_y, y, sizeof y);
         whiten_pos(est, i > 0 ? prev_Phi : NULL, prev_y, i > 0 ? est->pts[i].t - est->pts[i - 1].t : 0.0, Phi, y);
         memcpy(prev_Phi, raw_Phi, sizeof raw_Phi);
         memcpy(prev_y, raw_y, sizeof raw_y);
-        for (int j = 0; j < 3 * NPP; j++)
+        for (int j = 0; j < 3 * est->np; j++)
             Phi[j] /= scale;
         for (int j = 0; j < 3; j++)
             y[j] /= scale;
@@ -1298,8 +1399,8 @@ static int solve_integral_window(est_t *est, est_estimate_t *out)
 {
     est_normal_t ne;
     window_pos_normal(est, 1.0, &ne);
-    double X[NPP] = {0}, cond, cond_raw;
-    int solved = solve_equilibrated(NPP, ne.A, ne.B, X, &cond, &cond_raw) == 0;
+    double X[NPP_MAX] = {0}, cond, cond_raw;
+    int solved = solve_equilibrated(est->np, ne.A, ne.B, X, &cond, &cond_raw) == 0;
     out->n_samples = ne.rows;
     out->window_s = est->pts[est->npts - 1].t - est->pts[0].t;
     out->cond_A = cond;
@@ -1314,6 +1415,8 @@ static int solve_integral_window(est_t *est, est_estimate_t *out)
     if (st == EST_STATUS_UPDATED) {
         est->gamma = gamma;
         est->b0_B = b0;
+        if (est->np > NPP)
+            est->dv_t = hil_v3(X[NPP], X[NPP + 1], X[NPP + 2]);
     }
     return st;
 }
@@ -1323,7 +1426,7 @@ static int solve_history(est_t *est, est_estimate_t *out)
 {
     const est_normal_t *ne = &est->run;
     int n = ne->n;
-    double X[NPP] = {0}, cond, cond_raw;
+    double X[NPP_MAX] = {0}, cond, cond_raw;
     int solved = ne->rows >= 1 && solve_equilibrated(n, ne->A, ne->B, X, &cond, &cond_raw) == 0;
     if (ne->rows < 1)
         cond = cond_raw = INFINITY;
@@ -1341,6 +1444,20 @@ static int solve_history(est_t *est, est_estimate_t *out)
     if (st == EST_STATUS_UPDATED) {
         est->gamma = gamma;
         est->b0_B = b0;
+        if (n > NPP)
+            est->dv_t = hil_v3(X[NPP], X[NPP + 1], X[NPP + 2]);
+        /* for the innovation gate: X and its covariance (INTEGRAL: whitened
+         * rows, white noise sigma_camera^2, so sigma^2 A^-1) */
+        double C[NPP_MAX * NPP_MAX];
+        int ok = est->cfg.method == EST_METHOD_RLS ? (est->rls_given_v ? -1 : rls_cov(est, C))
+                                                   : invert_equilibrated(n, ne->A, C);
+        if (ok == 0) {
+            double s2 = est->cfg.method == EST_METHOD_RLS ? 1.0 : est->cfg.sigma_camera_m * est->cfg.sigma_camera_m;
+            memcpy(est->X_acc, X, (size_t)n * sizeof X[0]);
+            for (int k = 0; k < n * n; k++)
+                est->C_acc[k] = s2 * C[k];
+            est->have_acc = 1;
+        }
     }
     return st;
 }
@@ -1380,6 +1497,32 @@ int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
         memset(est->Phi_ref, 0, sizeof est->Phi_ref);
         memset(est->y_ref, 0, sizeof est->y_ref);
         row_pos_abs(est, &p, est->Phi_ref, est->y_ref);
+    }
+    if (est->cfg.method == EST_METHOD_INTEGRAL && !keeps_window(&est->cfg) && est->have_prev) {
+        /* the innovation gate on the sample's whitened position-level row */
+        double Phi[3 * NPP_MAX], y[3];
+        row_pos(est, &p, Phi, y);
+        whiten_pos(est, est->prev_Phi, est->prev_y, p.t - est->prev_t, Phi, y);
+        int bad = row_outlier(est, est->np, Phi, y, est->cfg.sigma_camera_m * est->cfg.sigma_camera_m);
+        if (est->have_suspect) {
+            est->have_suspect = 0;
+            if (bad) { /* two in a row: a lasting change, not a spike: the held one first */
+                est_pt_t q = est->suspect;
+                q.g = est->n_acc++;
+                if (push_pt(est, &q) == 0)
+                    accumulate(est);
+            } else {
+                est->skipped[EST_SKIP_OUTLIER]++;
+            }
+        } else if (bad) {
+            est->have_suspect = 1;
+            est->suspect = p;
+            e.status = EST_STATUS_HELD;
+            e.t = p.t;
+            est->last.t = p.t;
+            *out = e;
+            return 0;
+        }
     }
     p.g = est->n_acc;
     if (push_pt(est, &p) != 0) {
@@ -1459,9 +1602,12 @@ int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
         /* INTEGRAL: its generalised least squares covariance is the bound */
         e.sigma_gamma = bound.sigma_gamma;
         e.sigma_m0 = bound.sigma_m0;
-        for (int i = 0; i < 3; i++)
+        for (int i = 0; i < 3; i++) {
             e.sigma_b0_B[i] = bound.sigma_b0_B[i];
+            e.sigma_v_t_I[i] = est->np > NPP ? bound.sigma_v_t_I[i] : -1.0;
+        }
     }
+    e.v_t_I = hil_v3_add(est->cfg.v_t_I, est->dv_t);
     e.ever_updated = 1;
     e.n_refused = est->n_refused;
     e.gamma = est->gamma;

@@ -84,6 +84,9 @@ typedef enum est_skip {
     EST_SKIP_QUAT,      /* q_IB not a unit quaternion (|1 - |q|| > 1e-6) */
     EST_SKIP_TIME,      /* t not after the previous accepted sample */
     EST_SKIP_RANGE,     /* |Delta P| > dP_max, |omega0| > omega0_max or |theta_dot_i| > 2 x rate limit */
+    EST_SKIP_OUTLIER,   /* RLS, INTEGRAL (whole history): its row disagrees with the accepted estimate beyond
+                         * chi-square(3) at 1e-6, counting the estimate's own uncertainty (a wild measurement
+                         * would otherwise stay in the sums for ever); for RLS the rows holding it */
     EST_SKIP_COUNT
 } est_skip_t;
 
@@ -101,6 +104,7 @@ typedef struct est_config {
     double sigma_joint_rate_rad_s; /* rad/s, 1 sigma of each measured joint rate (PAPER's regressors) */
     double bound_k_sigma;   /* multiple of the noise used for epsilon_A, epsilon_B in Eq. A8-A9 */
     hil_vec3_t v_t_I;       /* m/s, target centroid velocity v_t in I (Eq. 30, 33; the paper: known) */
+    int estimate_v_t;       /* INTEGRAL: v_t among the unknowns (3 more: v_t_I above is its starting value) */
     double dP_max;          /* m, a sample with |Delta P| above this is skipped */
     double omega0_max;      /* rad/s, a sample with |omega0| above this is skipped */
     double gap_max_s;       /* s, PAPER/RLS: no velocity is differentiated across a longer gap */
@@ -135,6 +139,8 @@ typedef struct est_estimate {
     double crb_m0;      /* kg, Cramer-Rao bound of m0 from the same data and noise model (< 0: none) */
     double crb_b0_B[3]; /* m, the same per axis of b0_B */
     int n_refused;      /* solves refused (ill-conditioned or implausible) since creation or reset */
+    hil_vec3_t v_t_I;   /* m/s, the target velocity the estimate assumes: configured, or estimated (estimate_v_t) */
+    double sigma_v_t_I[3]; /* m/s, its 1 sigma per axis when estimated, else < 0 */
     double cond_A;      /* condition number of the equilibrated normal matrix (unit-free) */
     double cond_A_raw;  /* condition number of A as in Eq. 55 (mixed units) */
     double bound_rel;   /* Eq. A9: bound on ||delta X|| / ||X|| (equilibrated X, see estimator.c) */
@@ -155,7 +161,7 @@ void est_config_default(est_config_t *cfg);
  * common keys of [estimator] (sigma_camera, tau_camera, sigma_gyro,
  * sigma_joint_rate, bound_k_sigma, v_t, dP_max, omega0_max, gap_max_s; method is checked
  * too) and the method's own group: [paper] window_s, gn_iterations; [rls]
- * forgetting; [integral] window_s; each with update_period_s, cond_max,
+ * forgetting; [integral] window_s, estimate_v_t; each with update_period_s, cond_max,
  * min_samples. Every key is required. -1 with *err set to one line
  * FILE:LINE: [group] key: ... */
 int est_config_load(hil_config_t *cfg, est_method_t method, est_config_t *out, GError **err);

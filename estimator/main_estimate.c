@@ -28,6 +28,7 @@
 #include "common/hil_msg.h"
 #include "common/hil_node.h"
 #include "common/hil_robot.h"
+#include "common/hil_scenario.h"
 #include "estimator/est_msg.h"
 #include "estimator/estimator.h"
 #include "hil/hil_camera_pose_t.h"
@@ -164,20 +165,25 @@ static void take_event(run_t *r, const char *channel, const void *data, int32_t 
     }
 }
 
-static int load_nominal(const char *path, double *m0, hil_vec3_t *b0)
+/* The scenario's [nominal] (Eq. 58) and [target] v, with the scenario's
+ * own reader: hil-controller's default ([target] v_t_from_scenario) takes
+ * v_t from there too. */
+static int load_scenario(const char *path, double *m0, hil_vec3_t *b0, hil_vec3_t *v_t)
 {
     GError *err = NULL;
     hil_config_t *cfg = hil_config_load(path, &err);
-    double b[3];
-    if (!cfg || hil_config_get_double_in(cfg, "nominal", "m0", 1e-3, 1e9, m0, &err) != 0 ||
-        hil_config_get_doubles(cfg, "nominal", "b0", b, 3, &err) != 0) {
+    hil_scn_nominal_t nom;
+    hil_scn_target_t tg;
+    if (!cfg || hil_scenario_read_nominal(cfg, &nom, &err) != 0 || hil_scenario_read_target(cfg, &tg, &err) != 0 ||
+        hil_scenario_finish(cfg, HIL_SCN_NOMINAL | HIL_SCN_TARGET, &err) != 0) {
         fprintf(stderr, PROG ": %s\n", err->message);
         g_error_free(err);
         hil_config_destroy(cfg);
         return -1;
     }
-    /* only [nominal] is read: the rest of the scenario is the plant's and the controller's */
-    *b0 = hil_v3_load(b);
+    *m0 = nom.m0;
+    *b0 = nom.b0_B;
+    *v_t = tg.v_I;
     hil_config_destroy(cfg);
     return 0;
 }
@@ -452,7 +458,9 @@ int main(int argc, char **argv)
          "hand-eye and mockup transforms (default config/frames.ini)", "FILE"},
         {"robot", 'r', 0, G_OPTION_ARG_FILENAME, &robot_path, "robot (default config/robot/table1.ini)", "FILE"},
         {"scenario", 's', 0, G_OPTION_ARG_FILENAME, &scenario,
-         "scenario whose [nominal] m0, b0 start the estimator (Eq. 58; default config/scenario/paper.ini)", "FILE"},
+         "the run's scenario: [nominal] m0, b0 start the estimator (Eq. 58), [target] v is v_t as in hil-controller "
+         "(default config/scenario/paper.ini)",
+         "FILE"},
         {"compare", 0, 0, G_OPTION_ARG_NONE, &do_compare,
          "check the result against the log's (or the bus's) MASS_ESTIMATE messages, payload for payload (exit 1 on a "
          "difference)",
@@ -539,8 +547,11 @@ int main(int argc, char **argv)
             return 2;
         }
         hil_config_destroy(cc);
-        if (load_nominal(scenario ? scenario : "config/scenario/paper.ini", &m0_nom, &b0_nom) != 0)
+        hil_vec3_t v_t;
+        if (load_scenario(scenario ? scenario : "config/scenario/paper.ini", &m0_nom, &b0_nom, &v_t) != 0)
             return 2;
+        for (int m = 0; m < EST_NMETHODS; m++)
+            ecfg[m].v_t_I = v_t; /* as hil-controller: one v_t, the scenario's */
     }
 
     hil_log_t *log = NULL;

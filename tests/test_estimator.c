@@ -371,6 +371,121 @@ START_TEST(bad_samples_skipped_and_counted)
 }
 END_TEST
 
+/* v_t unknown ([integral] estimate_v_t): from a configured v_t wrong by
+ * several mm/s the method recovers v_t and the mass properties exactly
+ * (noise-free), where the known-v_t method is biased; and not knowing v_t
+ * can only cost information: its Cramer-Rao bound of m0 and b0 is never
+ * below the known-v_t one, over seeded wrong v_t and truths. */
+START_TEST(v_t_estimated_when_unknown)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    hil_rand_t r;
+    hil_rand_seed(&r, 23, 5);
+    for (int trial = 0; trial < 4; trial++) {
+        hil_robot_t truth = rb;
+        hil_robot_set_base(&truth, 648.0 * (0.5 + hil_rand_uniform(&r)),
+                           hil_v3_add(rb.b[0], hil_v3(0.05 * hil_rand_normal(&r), 0.05 * hil_rand_normal(&r),
+                                                      0.05 * hil_rand_normal(&r))));
+        est_synth_cfg_t c;
+        t_synth_manoeuvre(&c, 60.0);
+        int n;
+        est_synth_pt_t *pts = t_make_run(&truth, &c, &n);
+        hil_vec3_t wrong = hil_v3_add(c.v_t_I, hil_v3(0.004 * hil_rand_normal(&r), 0.004 * hil_rand_normal(&r),
+                                                     0.004 * hil_rand_normal(&r)));
+        est_config_t known, unknown;
+        t_est_config(&known, EST_METHOD_INTEGRAL, 1e-3, 0.0);
+        known.v_t_I = wrong;
+        unknown = known;
+        unknown.estimate_v_t = 1;
+        est_estimate_t ek, eu, ec;
+        t_run(&unknown, &rb, pts, n, 1, 0.0, 0.0, 0, &eu);
+        t_run(&known, &rb, pts, n, 1, 0.0, 0.0, 0, &ek);
+        ck_assert_int_eq(eu.status, EST_STATUS_UPDATED);
+        ck_assert_msg(fabs(eu.m0 - truth.m[0]) < 1e-6 * truth.m[0], "m0 %g vs %g", eu.m0, truth.m[0]);
+        ck_assert(hil_v3_norm(hil_v3_sub(eu.b0_B, truth.b[0])) < 1e-7);
+        ck_assert_msg(hil_v3_norm(hil_v3_sub(eu.v_t_I, c.v_t_I)) < 1e-9, "v_t off by %g",
+                      hil_v3_norm(hil_v3_sub(eu.v_t_I, c.v_t_I)));
+        for (int i = 0; i < 3; i++)
+            ck_assert(eu.sigma_v_t_I[i] > 0.0 && ek.sigma_v_t_I[i] < 0.0);
+        /* the known-v_t method believes the wrong drift */
+        ck_assert(fabs(ek.m0 - truth.m[0]) > 100.0 * fabs(eu.m0 - truth.m[0]));
+        ck_assert(hil_v3_norm(hil_v3_sub(ek.v_t_I, wrong)) == 0.0);
+        /* information: the bound with v_t known, on the same data */
+        est_config_t right = known;
+        right.v_t_I = c.v_t_I;
+        t_run(&right, &rb, pts, n, 1, 0.0, 0.0, 0, &ec);
+        ck_assert(eu.crb_m0 >= ec.crb_m0 * (1.0 - 1e-9));
+        for (int i = 0; i < 3; i++)
+            ck_assert(eu.crb_b0_B[i] >= ec.crb_b0_B[i] * (1.0 - 1e-9));
+        if (trial == 0)
+            printf("v_t unknown, 60 s manoeuvre, 1 mm: CRB m0 %.2f kg (known %.2f), b0 %.2f %.2f %.2f mm (known %.2f "
+                   "%.2f %.2f), v_t %.3f %.3f %.3f mm/s\n",
+                   eu.crb_m0, ec.crb_m0, eu.crb_b0_B[0] * 1e3, eu.crb_b0_B[1] * 1e3, eu.crb_b0_B[2] * 1e3,
+                   ec.crb_b0_B[0] * 1e3, ec.crb_b0_B[1] * 1e3, ec.crb_b0_B[2] * 1e3, eu.sigma_v_t_I[0] * 1e3,
+                   eu.sigma_v_t_I[1] * 1e3, eu.sigma_v_t_I[2] * 1e3);
+        g_free(pts);
+    }
+}
+END_TEST
+
+/* A refused candidate never freezes a method: one wild camera sample in
+ * the middle of a noise-free run (Delta P 0.25 m off, inside the range
+ * check) may make solves impossible (refused, counted) while it is in the
+ * data; the methods then recover: the paper's once its window has passed
+ * it, the others at once (they never held a bad linearisation point). */
+START_TEST(one_wild_sample_then_recovery)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    est_synth_cfg_t c;
+    t_synth_manoeuvre(&c, 120.0);
+    int n;
+    est_synth_pt_t *pts = t_make_run(&rb, &c, &n);
+    for (int m = 0; m < EST_NMETHODS; m++) {
+        est_config_t cfg;
+        t_est_config(&cfg, (est_method_t)m, 1e-3, 0.0);
+        est_t *est = est_create(&cfg, &rb, T_M0_NOM, t_b0_nom());
+        est_estimate_t e;
+        int wild = n / 3;
+        for (int k = 0; k < n; k++) {
+            est_sample_t s;
+            est_synth_sample(&pts[k], k == wild ? hil_v3(0.25, -0.15, 0.1) : hil_v3_zero(), hil_v3_zero(), 0, &s);
+            ck_assert_int_eq(est_update(est, &s, &e), 0);
+            ck_assert(e.m0 > 0.0 && hil_robot_b0_in_envelope(&rb, e.b0_B));
+        }
+        printf("wild sample: %-8s final m0 %.3f kg, b0 %.2f %.2f %.2f mm, status %s, refused %d, outliers %lu\n",
+               est_method_name(m), e.m0, e.b0_B.x * 1e3, e.b0_B.y * 1e3, e.b0_B.z * 1e3, est_status_name(e.status),
+               e.n_refused, est_skip_count(est, EST_SKIP_OUTLIER));
+        ck_assert_int_eq(e.status, EST_STATUS_UPDATED);
+        est_estimate_t clean;
+        t_run(&cfg, &rb, pts, n, 1, 0.0, 0.0, 0, &clean);
+        if (m == EST_METHOD_PAPER) {
+            /* the window has passed the wild sample: back where the clean run is */
+            ck_assert_msg(fabs(e.m0 - clean.m0) < 1.0, "paper: %g vs clean %g", e.m0, clean.m0);
+            ck_assert(hil_v3_norm(hil_v3_sub(e.b0_B, clean.b0_B)) < 1e-3);
+        } else {
+            /* the history methods' innovation gate kept it out of the sums */
+            ck_assert_uint_ge(est_skip_count(est, EST_SKIP_OUTLIER), 1);
+            ck_assert_msg(fabs(e.m0 - 648.0) < 648.0 * 1e-6, "%s: m0 %g", est_method_name(m), e.m0);
+            ck_assert(hil_v3_norm(hil_v3_sub(e.b0_B, rb.b[0])) < 1e-6);
+        }
+        est_destroy(est);
+        /* a lasting change (the same offset from the wild sample on) is
+         * not a spike: no sample is dropped for it */
+        est = est_create(&cfg, &rb, T_M0_NOM, t_b0_nom());
+        for (int k = 0; k < n; k++) {
+            est_sample_t s;
+            est_synth_sample(&pts[k], k >= wild ? hil_v3(0.05, -0.03, 0.02) : hil_v3_zero(), hil_v3_zero(), 0, &s);
+            ck_assert_int_eq(est_update(est, &s, &e), 0);
+        }
+        ck_assert_uint_eq(est_skip_count(est, EST_SKIP_OUTLIER), 0);
+        est_destroy(est);
+    }
+    g_free(pts);
+}
+END_TEST
+
 /* No arm motion: no information, every solve refused, the nominal values
  * kept; a cond_max that good data exceeds refuses too; a plausible range
  * that excludes the truth refuses as implausible. */
@@ -635,6 +750,8 @@ static Suite *suite(void)
     tcase_add_test(tc, frames_ini_loads);
     tcase_add_test(tc, bad_samples_skipped_and_counted);
     tcase_add_test(tc, refusals_keep_the_estimate);
+    tcase_add_test(tc, v_t_estimated_when_unknown);
+    tcase_add_test(tc, one_wild_sample_then_recovery);
     tcase_add_test(tc, update_period_holds);
     tcase_add_test(tc, estimator_ini_loads_every_method);
     tcase_add_test(tc, bad_config_one_line_errors);
