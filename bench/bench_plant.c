@@ -34,7 +34,7 @@ static int bench_core(void)
         fprintf(stderr, "bench_plant: %s\n", err->message);
         return 1;
     }
-    hil_robot_set_base(&robot, scn.m0_true, scn.b0_true_B);
+    plant_scenario_set_carrier(&scn, &robot);
     plant_t *p = plant_create(&robot, &scn.init, 0.001, &err);
     if (!p) {
         fprintf(stderr, "bench_plant: %s\n", err->message);

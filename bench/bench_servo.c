@@ -47,7 +47,7 @@ int main(void)
         fprintf(stderr, "bench_servo: %s\n", err->message);
         return 1;
     }
-    hil_robot_set_base(&robot, scn.m0_true, scn.b0_true_B);
+    plant_scenario_set_carrier(&scn, &robot);
     hil_config_t *c = hil_config_load("config/joints.ini", &err);
     if (!c || joints_config_load(c, &cfg, &err) != 0 || hil_config_finish(c, &err) != 0) {
         fprintf(stderr, "bench_servo: %s\n", err->message);

@@ -6,11 +6,26 @@
 static const char *const kGroups[] = {"truth", "nominal", "initial", "target", "plant", NULL};
 static const unsigned kBits[] = {HIL_SCN_TRUTH, HIL_SCN_NOMINAL, HIL_SCN_INITIAL, HIL_SCN_TARGET, HIL_SCN_PLANT};
 
+/* As the robot file's inertias (common/hil_robot.c): the triangle
+ * inequality allows rounding of the printed values. */
+#define INERTIA_TRIANGLE_TOL 1e-9
+
 int hil_scenario_read_truth(hil_config_t *cfg, hil_scn_truth_t *out, GError **err)
 {
+    double d[3];
     if (hil_config_get_double_in(cfg, "truth", "m0", 1.0, 1e6, &out->m0, err) != 0 ||
-        hil_config_get_vec3(cfg, "truth", "b0", &out->b0_B, err) != 0)
+        hil_config_get_vec3(cfg, "truth", "b0", &out->b0_B, err) != 0 ||
+        hil_config_get_doubles(cfg, "truth", "inertia", d, 3, err) != 0)
         return -1;
+    if (!(d[0] > 0.0 && d[1] > 0.0 && d[2] > 0.0))
+        return hil_config_error_value(cfg, "truth", "inertia", "3 positive principal moments Ixx; Iyy; Izz in kg m^2",
+                                      err);
+    for (int i = 0; i < 3; i++)
+        if (d[i] > (d[(i + 1) % 3] + d[(i + 2) % 3]) * (1.0 + INERTIA_TRIANGLE_TOL))
+            return hil_config_error_value(cfg, "truth", "inertia",
+                                          "principal moments of a rigid body (each at most the sum of the other two)",
+                                          err);
+    out->I0_B = hil_m3_diag(d[0], d[1], d[2]);
     return 0;
 }
 

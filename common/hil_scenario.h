@@ -36,6 +36,9 @@ extern "C" {
 typedef struct hil_scn_truth {
     double m0;       /* kg, in [1, 1e6] */
     hil_vec3_t b0_B; /* m, carrier centroid to joint 1, in B */
+    hil_mat3_t I0_B; /* kg m^2, about the carrier centroid in B: diagonal, from
+                      * the principal moments Ixx; Iyy; Izz (positive, finite,
+                      * each at most the sum of the other two: a rigid body's) */
 } hil_scn_truth_t;
 
 /* [nominal]: what the estimator starts from (Eq. 58). */

@@ -596,6 +596,7 @@ int plant_scenario_load(const char *path, plant_scenario_t *scn, GError **err)
         goto out;
     scn->m0_true = truth.m0;
     scn->b0_true_B = truth.b0_B;
+    scn->I0_true_B = truth.I0_B;
     scn->m0_nom = nom.m0;
     scn->b0_nom_B = nom.b0_B;
     plant_init_t *in = &scn->init;
@@ -621,4 +622,10 @@ int plant_scenario_load(const char *path, plant_scenario_t *scn, GError **err)
 out:
     hil_config_destroy(cfg);
     return rc;
+}
+
+void plant_scenario_set_carrier(const plant_scenario_t *scn, hil_robot_t *robot)
+{
+    hil_robot_set_base(robot, scn->m0_true, scn->b0_true_B);
+    robot->I[0] = scn->I0_true_B;
 }

@@ -181,6 +181,7 @@ hil_reject_t plant_check_torque(const double tau[HIL_NJ], int64_t utime, double 
 typedef struct plant_scenario {
     double m0_true;       /* kg, [truth] m0: true carrier mass */
     hil_vec3_t b0_true_B; /* m, [truth] b0: true carrier centroid to joint 1, in B */
+    hil_mat3_t I0_true_B; /* kg m^2, [truth] inertia: true carrier inertia about its centroid, in B */
     double m0_nom;        /* kg, [nominal] m0 (Eq. 58; for the controller) */
     hil_vec3_t b0_nom_B;  /* m, [nominal] b0 */
     plant_init_t init;    /* [initial] and [target] */
@@ -196,6 +197,10 @@ typedef struct plant_scenario {
  * [initial], [target] and [plant]; unknown keys are errors. Returns 0, or -1
  * with *err set to one line "FILE:LINE: [group] key: ...". */
 int plant_scenario_load(const char *path, plant_scenario_t *scn, GError **err);
+
+/* The true carrier of scn into robot (loaded from the robot file): its mass,
+ * b0 and inertia replace the robot file's [base] ones; the links stay. */
+void plant_scenario_set_carrier(const plant_scenario_t *scn, hil_robot_t *robot);
 
 #ifdef __cplusplus
 }

@@ -108,7 +108,7 @@ int plant_app_configure(hil_proc_t *p, void *app, GError **err)
     if (hil_robot_load(a->robot_path ? a->robot_path : "config/robot/table1.ini", &robot, err) != 0 ||
         plant_scenario_load(scn_path, &scn, err) != 0)
         return HIL_EXIT_USAGE;
-    hil_robot_set_base(&robot, scn.m0_true, scn.b0_true_B);
+    plant_scenario_set_carrier(&scn, &robot);
     if (plant_global_init() != PLANT_OK) {
         g_set_error(err, HIL_CONFIG_ERROR, 0, "ODE initialisation failed");
         return HIL_EXIT_FAILURE;

@@ -527,7 +527,9 @@ START_TEST(test_paper_scenario)
     ck_assert_double_eq(scn.m0_nom, 680.0);
     ck_assert_double_eq_tol(scn.b0_true_B.x, 0.539, 1e-15);
     ck_assert_double_eq_tol(scn.b0_nom_B.z, 0.8, 1e-15);
-    hil_robot_set_base(&r, scn.m0_true, scn.b0_true_B);
+    /* the paper's carrier inertia is Table 1's, the robot file's */
+    ck_assert_mem_eq(&scn.I0_true_B, &r.I[0], sizeof r.I[0]);
+    plant_scenario_set_carrier(&scn, &r);
     plant_t *p = plant_create(&r, &scn.init, scn.dt, &err);
     ck_assert_msg(p != NULL, "%s", err ? err->message : "?");
     plant_state_t s;
@@ -566,6 +568,79 @@ static char *write_tmp(const char *text)
     return path;
 }
 
+/* The carrier of a scenario whose [truth] is not Table 1's (200 kg, an
+ * anisotropic inertia): the plant's carrier has the scenario's mass
+ * properties, and the arm's reaction turns it as the angular-momentum
+ * balance with the scenario's inertia says. The system starts at rest, so
+ * h = R I0 R^T omega0 + m0 (r0 - r_g) x v0 + (the links' h about r_g) = 0:
+ * the carrier's rate solved from it with the scenario's inertia and the
+ * links' states (plant_get_body, the robot file's link inertias) is the
+ * plant's; solved with Table 1's 198 kg m^2 it is not. */
+START_TEST(test_scenario_carrier_inertia)
+{
+    char *rp = root_path("config/robot/table1.ini"), *sp = root_path("config/scenario/paper.ini");
+    char *text = NULL;
+    ck_assert(g_file_get_contents(sp, &text, NULL, NULL));
+    GString *g = g_string_new(text);
+    ck_assert_int_eq(g_string_replace(g, "\nm0 = 648\n", "\nm0 = 200\n", 0), 1);
+    ck_assert_int_eq(g_string_replace(g, "\ninertia = 198; 198; 198\n", "\ninertia = 45; 70; 105\n", 0), 1);
+    char *tp = write_tmp(g->str);
+    g_string_free(g, TRUE);
+    hil_robot_t r;
+    plant_scenario_t scn;
+    GError *err = NULL;
+    ck_assert_msg(hil_robot_load(rp, &r, &err) == 0, "%s", err ? err->message : "?");
+    ck_assert_msg(plant_scenario_load(tp, &scn, &err) == 0, "%s", err ? err->message : "?");
+    const hil_mat3_t I_scn = hil_m3_diag(45, 70, 105), I_table1 = r.I[0];
+    ck_assert_mem_eq(&scn.I0_true_B, &I_scn, sizeof I_scn);
+    plant_scenario_set_carrier(&scn, &r);
+    ck_assert_mem_eq(&r.I[0], &I_scn, sizeof I_scn);
+    ck_assert(r.m[0] == 200.0 && r.b[0].x == scn.b0_true_B.x && r.b[0].z == scn.b0_true_B.z);
+    plant_t *p = plant_create(&r, &scn.init, scn.dt, &err);
+    ck_assert_msg(p != NULL, "%s", err ? err->message : "?");
+    ck_assert_mem_eq(&plant_robot(p)->I[0], &I_scn, sizeof I_scn);
+
+    /* spin the arm: every joint driven, joint 1 (about z_B) the hardest */
+    const double tau[HIL_NJ] = {3.0, -2.0, 1.5, 0.4, -0.3, 0.2};
+    ck_assert_int_eq(plant_set_torques(p, tau), PLANT_OK);
+    double err_scn = 0.0, err_t1 = 0.0, w_max = 0.0;
+    for (int k = 1; k <= 4; k++) {
+        ck_assert_int_eq(plant_advance_to(p, k * 500000), PLANT_OK); /* 0.5 .. 2 s */
+        plant_state_t s;
+        plant_get_state(p, &s);
+        hil_vec3_t h_rest = hil_v3_zero(); /* links 1..6 and the carrier's translation */
+        for (int i = 1; i < NB; i++) {
+            plant_body_t b;
+            plant_get_body(p, i, &b);
+            h_rest = hil_v3_add(h_rest, body_h(&r, i, &b, s.com_I));
+        }
+        plant_body_t b0;
+        plant_get_body(p, 0, &b0);
+        h_rest = hil_v3_add(h_rest, hil_v3_cross(hil_v3_sub(b0.r_I, s.com_I), hil_v3_scale(b0.v_I, r.m[0])));
+        hil_mat3_t R = hil_quat_to_mat3(b0.q_I);
+        /* omega0 = -(R I0 R^T)^-1 h_rest = -R I0^-1 R^T h_rest, I0 diagonal */
+        hil_vec3_t hB = hil_m3_tmul_v(R, h_rest), w_scn, w_t1;
+        w_scn = hil_m3_mul_v(R, hil_v3(-hB.x / I_scn.m[0][0], -hB.y / I_scn.m[1][1], -hB.z / I_scn.m[2][2]));
+        w_t1 = hil_m3_mul_v(R, hil_v3(-hB.x / I_table1.m[0][0], -hB.y / I_table1.m[1][1], -hB.z / I_table1.m[2][2]));
+        w_max = fmax(w_max, hil_v3_norm(b0.omega_I));
+        err_scn = fmax(err_scn, hil_v3_norm(hil_v3_sub(w_scn, b0.omega_I)));
+        err_t1 = fmax(err_t1, hil_v3_norm(hil_v3_sub(w_t1, b0.omega_I)));
+    }
+    printf("plant_test scenario_inertia omega0_max_radps %.4e balance_err_scenario %.3e table1 %.3e\n", w_max, err_scn,
+           err_t1);
+    ck_assert_msg(w_max > 1e-3, "the carrier barely turned (%g rad/s)", w_max);
+    ck_assert_msg(err_scn < 1e-3 * w_max, "carrier rate off the balance with the scenario's inertia: %g rad/s",
+                  err_scn);
+    ck_assert_msg(err_t1 > 0.3 * w_max, "Table 1's inertia fits as well (%g rad/s): the test cannot tell", err_t1);
+    plant_destroy(p);
+    unlink(tp);
+    g_free(tp);
+    g_free(text);
+    g_free(rp);
+    g_free(sp);
+}
+END_TEST
+
 START_TEST(test_scenario_errors)
 {
     char *sp = root_path("config/scenario/paper.ini");
@@ -591,6 +666,17 @@ START_TEST(test_scenario_errors)
     ck_assert_msg(strstr(err->message, "q_IB") != NULL, "%s", err->message);
     printf("plant_test scenario_error %s\n", err->message);
     g_clear_error(&err);
+
+    /* a scenario without the carrier's inertia */
+    g_string_assign(g, text);
+    ck_assert_int_eq(g_string_replace(g, "inertia = 198; 198; 198\n", "", 1), 1);
+    char *p4 = write_tmp(g->str);
+    ck_assert_int_eq(plant_scenario_load(p4, &scn, &err), -1);
+    ck_assert_msg(strstr(err->message, "[truth] inertia") != NULL, "%s", err->message);
+    printf("plant_test scenario_error %s\n", err->message);
+    g_clear_error(&err);
+    unlink(p4);
+    g_free(p4);
 
     /* a truth rate that is not a whole number of steps */
     g_string_assign(g, text);
@@ -646,6 +732,7 @@ int main(void)
     tcase_set_timeout(tf, 30);
     tcase_add_test(tf, test_paper_scenario);
     tcase_add_test(tf, test_scenario_errors);
+    tcase_add_test(tf, test_scenario_carrier_inertia);
     suite_add_tcase(s, tf);
 
     SRunner *sr = srunner_create(s);

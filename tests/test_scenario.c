@@ -86,6 +86,10 @@ START_TEST(readers_match_raw_getters)
     double v[6];
     ck_assert_int_eq(hil_config_get_double(c, "truth", "m0", &v[0], &err), 0);
     ck_assert(v[0] == t.m0);
+    /* Ixx; Iyy; Izz onto the diagonal (Table 1's 198 kg m^2 in paper.ini) */
+    ck_assert_int_eq(hil_config_get_doubles(c, "truth", "inertia", v, 3, &err), 0);
+    ck_assert(t.I0_B.m[0][0] == v[0] && t.I0_B.m[1][1] == v[1] && t.I0_B.m[2][2] == v[2] && v[0] == 198.0);
+    ck_assert(t.I0_B.m[0][1] == 0.0 && t.I0_B.m[1][0] == 0.0 && t.I0_B.m[0][2] == 0.0 && t.I0_B.m[2][1] == 0.0);
     ck_assert_int_eq(hil_config_get_doubles(c, "nominal", "b0", v, 3, &err), 0);
     ck_assert(v[0] == n.b0_B.x && v[1] == n.b0_B.y && v[2] == n.b0_B.z);
     ck_assert_int_eq(hil_config_get_doubles(c, "initial", "theta", v, 6, &err), 0);
@@ -207,7 +211,7 @@ START_TEST(bad_values_are_one_line_errors)
         {"[plant]\ndt = 0.001\ntruth_rate_hz = 100\ntau_abs_max = 1\ntorque_timeout = 0.2\n"
          "brake_torque = 64; 64; -1; 12; 12; 12\n",
          "[plant] brake_torque"},
-        {"[truth]\nm0 = 0.5\nb0 = 0;0;0\n", "[truth] m0"},
+        {"[truth]\nm0 = 0.5\nb0 = 0;0;0\ninertia = 198; 198; 198\n", "[truth] m0"},
         {"[nominal]\nm0 = 680\nb0 = 0;0\n", "[nominal] b0"},
     };
     for (size_t k = 0; k < G_N_ELEMENTS(cases); k++) {
@@ -220,6 +224,86 @@ START_TEST(bad_values_are_one_line_errors)
         ck_assert_ptr_null(strchr(err->message, '\n'));
         g_clear_error(&err);
     }
+}
+END_TEST
+
+/* [truth] inertia: seeded rigid-body moments are taken onto the diagonal,
+ * and seeded bad ones (a moment not positive, not finite, one above the
+ * sum of the other two, a wrong count, the key missing) are refused with
+ * one line naming the file, the key's line and what was expected. */
+START_TEST(truth_inertia_refused_unless_a_rigid_body)
+{
+    enum { K_GOOD, K_NONPOS, K_NONFINITE, K_TRIANGLE, K_COUNT, K_MISSING, N_KINDS };
+    static const char *const want[N_KINDS] = {
+        NULL,
+        ":4: [truth] inertia: expected 3 positive principal moments Ixx; Iyy; Izz in kg m^2, got",
+        ":4: [truth] inertia: expected 3 numbers separated by ';' (item",
+        ":4: [truth] inertia: expected principal moments of a rigid body (each at most the sum of the other two), got",
+        ":4: [truth] inertia: expected 3 numbers separated by ';' (found",
+        "[truth] inertia",
+    };
+    int tried[N_KINDS] = {0};
+    for (uint64_t seed = 1; seed <= 60; seed++) {
+        rng_seed(seed);
+        int kind = (int)(seed % N_KINDS), j = (int)((rnd() + 1.0) * 1.5); /* the axis to spoil, 0..2 */
+        /* a rigid body's moments: 1..2000 kg m^2 each, the largest then
+         * capped at the sum of the other two (on it: a flat body) */
+        double d[3];
+        for (int i = 0; i < 3; i++)
+            d[i] = exp((rnd() + 1.0) * 0.5 * log(2000.0));
+        for (int i = 0; i < 3; i++)
+            d[i] = fmin(d[i], d[(i + 1) % 3] + d[(i + 2) % 3]);
+        GString *v = g_string_new(NULL);
+        switch (kind) {
+        case K_NONPOS:
+            d[j] = seed % 2 ? 0.0 : -d[j];
+            break;
+        case K_TRIANGLE:
+            d[j] = (d[(j + 1) % 3] + d[(j + 2) % 3]) * (1.0 + 1e-6 + (rnd() + 1.0));
+            break;
+        default:
+            break;
+        }
+        for (int i = 0; i < 3; i++) {
+            if (kind == K_NONFINITE && i == j)
+                g_string_append(v, seed % 2 ? "inf" : "nan");
+            else
+                g_string_append_printf(v, "%.17g", d[i]);
+            g_string_append(v, i < 2 ? "; " : "");
+        }
+        if (kind == K_COUNT)
+            g_string_append(v, seed % 2 ? "; 1" : "");
+        if (kind == K_COUNT && seed % 2 == 0)
+            g_string_truncate(v, (gsize)(strrchr(v->str, ';') - v->str));
+        g_autofree gchar *text =
+            kind == K_MISSING ? g_strdup("[truth]\nm0 = 648\nb0 = 0.539; 0.005; 0.813\n")
+                              : g_strdup_printf("[truth]\nm0 = 648\nb0 = 0.539; 0.005; 0.813\ninertia = %s\n", v->str);
+        g_string_free(v, TRUE);
+        g_autofree char *f = write_file("inertia.ini", text);
+        GError *err = NULL;
+        hil_config_t *c = hil_config_load(f, &err);
+        ck_assert_ptr_nonnull(c);
+        hil_scn_truth_t t;
+        int rc = hil_scenario_read_truth(c, &t, &err);
+        if (rc == 0)
+            rc = hil_scenario_finish(c, HIL_SCN_TRUTH, &err);
+        hil_config_destroy(c);
+        if (kind == K_GOOD) {
+            ck_assert_msg(rc == 0, "seed %llu: %s", (unsigned long long)seed, err ? err->message : "");
+            for (int i = 0; i < 3; i++)
+                ck_assert(t.I0_B.m[i][i] == d[i] && t.I0_B.m[i][(i + 1) % 3] == 0.0);
+        } else {
+            ck_assert_msg(rc == -1, "seed %llu kind %d: %s accepted", (unsigned long long)seed, kind, text);
+            ck_assert_msg(g_str_has_prefix(err->message, f) && strstr(err->message, want[kind]),
+                          "seed %llu kind %d: want '%s' in: %s", (unsigned long long)seed, kind, want[kind],
+                          err->message);
+            ck_assert_ptr_null(strchr(err->message, '\n'));
+            g_clear_error(&err);
+        }
+        tried[kind]++;
+    }
+    for (int k = 0; k < N_KINDS; k++)
+        ck_assert_int_ge(tried[k], 10);
 }
 END_TEST
 
@@ -261,6 +345,7 @@ int main(void)
     tcase_add_test(tc, finish_checks_owned_groups_and_catches_typos);
     tcase_add_test(tc, nominal_alone);
     tcase_add_test(tc, bad_values_are_one_line_errors);
+    tcase_add_test(tc, truth_inertia_refused_unless_a_rigid_body);
     tcase_add_test(tc, vec3_and_quat_getters);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);

@@ -48,7 +48,7 @@ static void setup(void)
          *jp = root_path("config/joints.ini");
     if (hil_robot_load(rp, &robot, &err) != 0 || plant_scenario_load(sp, &scn, &err) != 0)
         ck_abort_msg("config: %s", err->message);
-    hil_robot_set_base(&robot, scn.m0_true, scn.b0_true_B);
+    plant_scenario_set_carrier(&scn, &robot);
     /* The defect's repro start: the paper scenario's initial pose before
      * issue 11 moved it (the jog thresholds below were set there). */
     const double repro_theta[HIL_NJ] = {2.6, 0.9, -2.0, 0.5, 1.0, 0.3};
