@@ -196,7 +196,7 @@ consistency() {
   shift
   local camp
   camp=$(mktemp -d "runs/$(date -u +%Y%m%d-%H%M%S)-$name-XXXX")
-  local cmd="hil-campaign config/campaign/$name.ini $*"
+  local cmd="hil-campaign config/campaign/$name.ini${*:+ $*}"
   say "$cmd (into $camp)"
   local t0 t1 crc=0
   t0=$(date +%s)
