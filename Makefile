@@ -222,6 +222,16 @@ types-python: $(BUILD)/gen/python/.stamp
 deps:
 	@tools/deps.sh install
 
+# Every program, library and runtime file that the build and the tests use
+# comes from a package of deps/debian.txt, or one that it pulls in, or the
+# build (tools/check-deps.sh: offline, seconds; names the line to add).
+# check-deps-selftest: the check refuses copies of the list lacking a package.
+.PHONY: check-deps check-deps-selftest
+check-deps:
+	@tools/check-deps.sh
+check-deps-selftest:
+	@tools/check-deps.sh --selftest
+
 # ---- fuzzing: clang libFuzzer + ASan/UBSan (fuzz/fuzz_<x>.c -> build/fuzz/fuzz_<x>) ----
 # `make fuzz` runs each target FUZZ_SECONDS (default 60) from its committed
 # seeds (fuzz/corpus/<x>/) into build/fuzz/corpus/<x>/; `make fuzz-ci` runs
