@@ -95,6 +95,14 @@ extern "C" int hil_la_solve(int n, const double *A, const double *b, double *x)
     return 0;
 }
 
+extern "C" int hil_la_posdef(int n, const double *A)
+{
+    if (!matrix_ok(n, n, A))
+        return 0;
+    Eigen::LLT<Mat> llt(load(n, n, A));
+    return llt.info() == Eigen::Success ? 1 : 0;
+}
+
 extern "C" int hil_la_singular_values(int m, int n, const double *A, double *s)
 {
     if (!matrix_ok(m, n, A) || !s)

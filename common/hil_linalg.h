@@ -24,6 +24,10 @@ int hil_la_lstsq(int m, int n, const double *A, const double *b, double *x);
  * reciprocal condition estimate is below 1e-14. */
 int hil_la_solve(int n, const double *A, const double *b, double *x);
 
+/* 1 when the symmetric A (n x n, its lower triangle read) is positive
+ * definite (its Cholesky factorisation exists), else 0 (also for bad input). */
+int hil_la_posdef(int n, const double *A);
+
 /* Singular values of A (min(m, n) of them, descending) into s. */
 int hil_la_singular_values(int m, int n, const double *A, double *s);
 

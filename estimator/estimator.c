@@ -567,6 +567,21 @@ static void appendix_a_terms(const est_t *est, const est_pt_t *p, hil_vec3_t v_e
 
 /* ---- the estimate's own uncertainty ---------------------------------------------- */
 
+/* sigma of m0 = -1/gamma - M_m from sigma_gamma: m0 is far from linear in
+ * gamma once sigma_gamma is not small against |gamma| (m0 grows without
+ * bound as gamma -> 0-), so it is taken from the 3-sigma interval of gamma,
+ * on its wider (upper) side: (m0(gamma + 3 sigma_gamma) - m0) / 3, and
+ * INFINITY when that interval reaches gamma >= 0 (the data bound no mass
+ * from above: uninformative, never confidently wrong). To first order it
+ * is sigma_gamma / gamma^2. */
+static double sigma_m0_of(double gamma, double sigma_gamma)
+{
+    double g_hi = gamma + 3.0 * sigma_gamma;
+    if (!(g_hi < 0.0) || !(gamma < 0.0))
+        return INFINITY;
+    return (1.0 / gamma - 1.0 / g_hi) / 3.0;
+}
+
 /* The covariance Cxx (stride ld) of (gamma, c_B) carried to (m0, b0_B) at
  * (gamma, b0_B). */
 static void sigmas_from_cov(const est_t *est, const double *Cxx, int ld, double gamma, hil_vec3_t b0_B,
@@ -591,7 +606,7 @@ static void sigmas_from_cov(const est_t *est, const double *Cxx, int ld, double 
             C[i][j] = v;
         }
     out->sigma_gamma = sqrt(fmax(Cxx[0], 0.0));
-    out->sigma_m0 = sqrt(fmax(C[0][0], 0.0));
+    out->sigma_m0 = sigma_m0_of(gamma, out->sigma_gamma);
     for (int i = 0; i < 3; i++)
         out->sigma_b0_B[i] = sqrt(fmax(C[1 + i][1 + i], 0.0));
 }
@@ -1285,11 +1300,22 @@ static int solve_paper(est_t *est, est_estimate_t *out, double *cov, int *have_c
                     }
             }
         }
+        /* Ac holds -N (N: the expected noise products); the correction is
+         * meaningful only where the data's signal exceeds the noise in
+         * every direction, A - 2N = (A - N) - N > 0; else the window does
+         * not identify the parameters (refused as ill-conditioned) */
+        double A2N[NPV * NPV], D[NPV];
+        for (int k = 0; k < NPV; k++)
+            D[k] = ne.A[k * NPV + k] > 0.0 ? 1.0 / sqrt(ne.A[k * NPV + k]) : 0.0;
+        for (int a = 0; a < NPV; a++)
+            for (int b = 0; b < NPV; b++)
+                A2N[a * NPV + b] = D[a] * (ne.A[a * NPV + b] + 2.0 * Ac[a * NPV + b]) * D[b];
         for (int k = 0; k < NPV * NPV; k++)
             Ac[k] += ne.A[k];
         for (int k = 0; k < NPV; k++)
             Bc[k] += ne.B[k];
-        solved = ne.rows >= 1 && solve_equilibrated(NPV, Ac, Bc, X, &cond, &cond_raw) == 0; /* Eq. 57 */
+        solved = ne.rows >= 1 && hil_la_posdef(NPV, A2N) &&
+                 solve_equilibrated(NPV, Ac, Bc, X, &cond, &cond_raw) == 0; /* Eq. 57 */
         st = judge(est, ne.rows, cond, solved, gamma_tem + X[0], hil_v3_add(b0_tem, hil_v3(X[1], X[2], X[3])));
         if (st == EST_STATUS_IMPLAUSIBLE) {
             /* damped step: halve it until the candidate is physical */
@@ -1466,7 +1492,7 @@ static int solve_history(est_t *est, est_estimate_t *out)
 static void sigmas_paper(const double *cov, double gamma, est_estimate_t *out)
 {
     out->sigma_gamma = sqrt(fmax(cov[0], 0.0));
-    out->sigma_m0 = out->sigma_gamma / (gamma * gamma); /* m0 = -1/gamma - M_m */
+    out->sigma_m0 = sigma_m0_of(gamma, out->sigma_gamma);
     for (int i = 0; i < 3; i++)
         out->sigma_b0_B[i] = sqrt(fmax(cov[(1 + i) * NPV + 1 + i], 0.0));
 }
@@ -1555,6 +1581,15 @@ int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
     est->have_solve = 1;
     est->t_last_solve = p.t;
 
+    /* what a refusal restores (a solve commits its candidate) */
+    const double gamma_prev = est->gamma, *X_prev = NULL;
+    const hil_vec3_t b0_prev = est->b0_B, dv_prev = est->dv_t;
+    double X_keep[NPP_MAX], C_keep[NPP_MAX * NPP_MAX];
+    int acc_prev = est->have_acc;
+    memcpy(X_keep, est->X_acc, sizeof X_keep);
+    memcpy(C_keep, est->C_acc, sizeof C_keep);
+    X_prev = X_keep;
+
     double cov[NPV * NPV];
     int have_cov = 0, st;
     if (est->cfg.method == EST_METHOD_PAPER)
@@ -1563,6 +1598,44 @@ int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
         st = solve_integral_window(est, &e);
     else
         st = solve_history(est, &e);
+
+    /* a candidate's own sigmas and the bound of its data (Cramer-Rao under
+     * the noise model), both at the candidate */
+    est_estimate_t own = e, bound = e;
+    if (st == EST_STATUS_UPDATED) {
+        if (keeps_window(&est->cfg)) {
+            est_normal_t F;
+            window_pos_normal(est, est->cfg.sigma_camera_m, &F);
+            fill_sigmas(est, &F, est->gamma, est->b0_B, &bound);
+        } else {
+            fill_sigmas(est, &est->run_pos, est->gamma, est->b0_B, &bound);
+        }
+        if (est->cfg.method == EST_METHOD_PAPER) {
+            if (have_cov)
+                sigmas_paper(cov, est->gamma, &own);
+            else
+                sigmas_unknown(&own);
+        } else if (est->cfg.method == EST_METHOD_RLS && !est->rls_given_v) {
+            fill_sigmas_rls(est, est->gamma, est->b0_B, &own);
+        } else {
+            /* INTEGRAL: its generalised least squares covariance is the bound */
+            own = bound;
+            for (int i = 0; i < 3; i++)
+                own.sigma_v_t_I[i] = est->np > NPP ? bound.sigma_v_t_I[i] : -1.0;
+        }
+        /* a candidate whose own interval does not bound the mass (sigma_m0
+         * infinite, sigma_m0_of) or that has no covariance says nothing:
+         * refused as uninformative, not adopted */
+        if (!(own.sigma_m0 >= 0.0) || !isfinite(own.sigma_m0)) {
+            st = EST_STATUS_ILL_CONDITIONED;
+            est->gamma = gamma_prev;
+            est->b0_B = b0_prev;
+            est->dv_t = dv_prev;
+            est->have_acc = acc_prev;
+            memcpy(est->X_acc, X_prev, sizeof X_keep);
+            memcpy(est->C_acc, C_keep, sizeof C_keep);
+        }
+    }
 
     e.status = st;
     if (st != EST_STATUS_UPDATED) {
@@ -1575,37 +1648,15 @@ int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
         *out = e;
         return 0;
     }
-
-    /* accepted: the bound of its data (Cramer-Rao under the noise model)
-     * and its own sigmas, both at the new estimate */
-    est_estimate_t bound = e;
-    if (keeps_window(&est->cfg)) {
-        est_normal_t F;
-        window_pos_normal(est, est->cfg.sigma_camera_m, &F);
-        fill_sigmas(est, &F, est->gamma, est->b0_B, &bound);
-        e.carrier_rot_rad = rot_from(est->pts[0].q_IB, est->pts, est->npts);
-    } else {
-        fill_sigmas(est, &est->run_pos, est->gamma, est->b0_B, &bound);
-        e.carrier_rot_rad = est->rot_max;
-    }
+    e.carrier_rot_rad = keeps_window(&est->cfg) ? rot_from(est->pts[0].q_IB, est->pts, est->npts) : est->rot_max;
     e.crb_m0 = bound.sigma_m0;
     for (int i = 0; i < 3; i++)
         e.crb_b0_B[i] = bound.sigma_b0_B[i];
-    if (est->cfg.method == EST_METHOD_PAPER) {
-        if (have_cov)
-            sigmas_paper(cov, est->gamma, &e);
-        else
-            sigmas_unknown(&e);
-    } else if (est->cfg.method == EST_METHOD_RLS && !est->rls_given_v) {
-        fill_sigmas_rls(est, est->gamma, est->b0_B, &e);
-    } else {
-        /* INTEGRAL: its generalised least squares covariance is the bound */
-        e.sigma_gamma = bound.sigma_gamma;
-        e.sigma_m0 = bound.sigma_m0;
-        for (int i = 0; i < 3; i++) {
-            e.sigma_b0_B[i] = bound.sigma_b0_B[i];
-            e.sigma_v_t_I[i] = est->np > NPP ? bound.sigma_v_t_I[i] : -1.0;
-        }
+    e.sigma_gamma = own.sigma_gamma;
+    e.sigma_m0 = own.sigma_m0;
+    for (int i = 0; i < 3; i++) {
+        e.sigma_b0_B[i] = own.sigma_b0_B[i];
+        e.sigma_v_t_I[i] = own.sigma_v_t_I[i];
     }
     e.v_t_I = hil_v3_add(est->cfg.v_t_I, est->dv_t);
     e.ever_updated = 1;

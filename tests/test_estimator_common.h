@@ -113,15 +113,18 @@ static inline void t_est_config(est_config_t *c, est_method_t m, double sigma_p,
 }
 
 /* Feed the run pts[0..n-1] to a new estimator (nominal start of Eq. 58)
- * with camera noise sigma_p and gyro noise sigma_w drawn from seed; the
- * last estimate into *out. */
-static inline void t_run(const est_config_t *cfg, const hil_robot_t *robot, const est_synth_pt_t *pts, int n,
-                         uint64_t seed, double sigma_p, double sigma_w, int give_v_e, est_estimate_t *out)
+ * with camera noise sigma_p, gyro noise sigma_w and joint-rate noise
+ * sigma_jr (rad/s, each measured rate) drawn from seed; the last estimate
+ * into *out. */
+static inline void t_run_jr(const est_config_t *cfg, const hil_robot_t *robot, const est_synth_pt_t *pts, int n,
+                            uint64_t seed, double sigma_p, double sigma_w, double sigma_jr, int give_v_e,
+                            est_estimate_t *out)
 {
     est_t *est = est_create(cfg, robot, T_M0_NOM, t_b0_nom());
     ck_assert_ptr_nonnull(est);
-    hil_rand_t r;
+    hil_rand_t r, rj;
     hil_rand_seed(&r, seed, 11);
+    hil_rand_seed(&rj, seed, 12);
     for (int k = 0; k < n; k++) {
         hil_vec3_t np = hil_v3(sigma_p * hil_rand_normal(&r), sigma_p * hil_rand_normal(&r),
                                sigma_p * hil_rand_normal(&r));
@@ -129,9 +132,18 @@ static inline void t_run(const est_config_t *cfg, const hil_robot_t *robot, cons
                                sigma_w * hil_rand_normal(&r));
         est_sample_t s;
         est_synth_sample(&pts[k], np, nw, give_v_e, &s);
+        for (int i = 0; sigma_jr > 0.0 && i < HIL_NJ; i++)
+            s.theta_dot[i] += sigma_jr * hil_rand_normal(&rj);
         ck_assert_int_eq(est_update(est, &s, out), 0);
     }
     est_destroy(est);
+}
+
+/* t_run_jr without joint-rate noise. */
+static inline void t_run(const est_config_t *cfg, const hil_robot_t *robot, const est_synth_pt_t *pts, int n,
+                         uint64_t seed, double sigma_p, double sigma_w, int give_v_e, est_estimate_t *out)
+{
+    t_run_jr(cfg, robot, pts, n, seed, sigma_p, sigma_w, 0.0, give_v_e, out);
 }
 
 /* The synthetic run of *c for the true robot *truth into a new array (g_free). */

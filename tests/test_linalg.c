@@ -174,6 +174,46 @@ START_TEST(solve_multiplies_back)
 }
 END_TEST
 
+/* hil_la_posdef against the eigenvalues it implies: Q diag(l) Q^T with a
+ * random orthogonal Q (Gram-Schmidt of a random matrix) is positive
+ * definite exactly when every l > 0. */
+START_TEST(posdef_by_eigenvalues)
+{
+    rng_seed(900 + (uint64_t)_i);
+    int n = 1 + _i % MX;
+    double Q[MX * MX], l[MX], A[MX * MX];
+    rnd_fill(Q, n * n);
+    for (int c = 0; c < n; c++) { /* columns orthonormal */
+        for (int p = 0; p < c; p++) {
+            double d = 0.0;
+            for (int r = 0; r < n; r++)
+                d += Q[r * n + c] * Q[r * n + p];
+            for (int r = 0; r < n; r++)
+                Q[r * n + c] -= d * Q[r * n + p];
+        }
+        double nn = 0.0;
+        for (int r = 0; r < n; r++)
+            nn += Q[r * n + c] * Q[r * n + c];
+        for (int r = 0; r < n; r++)
+            Q[r * n + c] /= sqrt(nn);
+    }
+    /* rnd() is uniform in [-1, 1): one eigenvalue below zero, or none */
+    int neg = _i % 3 == 0 ? (int)((rnd() + 1.0) * 0.5 * n) % n : -1;
+    for (int i = 0; i < n; i++)
+        l[i] = i == neg ? -(0.01 + (rnd() + 1.0)) : 0.01 + 10.0 * (rnd() + 1.0);
+    for (int r = 0; r < n; r++)
+        for (int c = 0; c < n; c++) {
+            double v = 0.0;
+            for (int k = 0; k < n; k++)
+                v += Q[r * n + k] * l[k] * Q[c * n + k];
+            A[r * n + c] = v;
+        }
+    ck_assert_int_eq(hil_la_posdef(n, A), neg < 0);
+    A[0] = NAN;
+    ck_assert_int_eq(hil_la_posdef(n, A), 0);
+}
+END_TEST
+
 START_TEST(solve_singular)
 {
     double b[3] = {1, 2, 3}, x[3] = {42, 42, 42};
@@ -373,6 +413,7 @@ static Suite *linalg_suite(void)
     tcase_add_test(tc, lstsq_rank_deficient_and_bad);
     tcase_add_loop_test(tc, solve_multiplies_back, 0, 24);
     tcase_add_test(tc, solve_singular);
+    tcase_add_loop_test(tc, posdef_by_eigenvalues, 0, 36);
     suite_add_tcase(s, tc);
 
     tc = tcase_create("svd");
