@@ -284,7 +284,9 @@ static void run_loop(int port, const char *scenario, const char *ctl_arg, int re
     run_loop_ex(port, scenario, "config/controller.ini", ctl_arg, record, 3, RUN_S, L);
 }
 
-static void assert_captured(const loop_t *L, const char *what)
+/* at_capture_max: bound on the true |Delta P| at the instant CAPTURED is
+ * declared (the decision is on the camera's mean over the dwell window) */
+static void assert_captured_at(const loop_t *L, const char *what, double at_capture_max)
 {
     ck_assert_msg(L->rc_clock == 0, "%s: hil-clock exited %d", what, L->rc_clock);
     for (int i = 0; i < 5; i++)
@@ -300,7 +302,7 @@ static void assert_captured(const loop_t *L, const char *what)
                   L->dP * 1e3);
     ck_assert_msg(L->dP <= 1e-3, "%s: final |Delta P| %.3f mm > 1 mm", what, L->dP * 1e3);
     ck_assert_msg(L->dPhi <= M_PI / 180.0, "%s: final |Delta Phi| %.3f deg > 1 deg", what, L->dPhi * 180.0 / M_PI);
-    ck_assert_msg(L->dP_at_capture <= 2e-3, "%s: |Delta P| %.3f mm when CAPTURED was declared", what,
+    ck_assert_msg(L->dP_at_capture <= at_capture_max, "%s: |Delta P| %.3f mm when CAPTURED was declared", what,
                   L->dP_at_capture * 1e3);
     /* joint rates inside their limits (the servo's overshoot allowed) */
     ck_assert_msg(L->max_rate_ratio <= 1.0, "%s: a joint rate reached %.2f of its limit", what, L->max_rate_ratio);
@@ -308,25 +310,36 @@ static void assert_captured(const loop_t *L, const char *what)
                   L->min_margin * 180.0 / M_PI);
 }
 
+static void assert_captured(const loop_t *L, const char *what)
+{
+    assert_captured_at(L, what, 2e-3);
+}
+
 /* The estimate of the method in use is consistent with its own reported
  * uncertainty at the end of the run: |m0 error| <= 3 sigma_m0 and every
  * |b0 error| <= 3 sigma_b0 (the other methods are printed, not judged). */
+/* Every method is within 3 of its own sigmas of the truth (m0 and each
+ * axis of b0), or says it knows nothing (no accepted solve: sigma < 0, or
+ * an interval that bounds no mass: sigma infinite); never confidently
+ * wrong. (An approach alone with the 1 mm camera does not bound the mass:
+ * docs/ESTIMATOR.md.) One method is flagged in use. */
 static void assert_estimate_consistent(const loop_t *L, const char *what)
 {
     int found = 0;
     for (int k = 0; k < 3; k++) {
         const hil_mass_estimate_t *e = &L->est[k];
         ck_assert_msg(L->est_seen[k], "%s: no MASS_ESTIMATE of method %d", what, k);
-        if (!e->in_use && !(k == 2 && L->est[0].in_use == 0 && L->est[1].in_use == 0))
-            continue;
-        found = 1;
-        ck_assert_msg(e->sigma_m0 > 0.0, "%s: method %d reports no sigma", what, k);
-        ck_assert_msg(fabs(e->m0 - L->m0_true) <= 3.0 * e->sigma_m0, "%s: m0 error %.1f kg > 3 sigma (%.1f)", what,
-                      e->m0 - L->m0_true, e->sigma_m0);
+        int in_use = e->in_use || (k == 2 && L->est[0].in_use == 0 && L->est[1].in_use == 0);
+        if (in_use)
+            found = 1;
+        if (e->sigma_m0 > 0.0 && isfinite(e->sigma_m0))
+            ck_assert_msg(fabs(e->m0 - L->m0_true) <= 3.0 * e->sigma_m0, "%s: method %d m0 error %.1f kg > 3 sigma (%.1f)",
+                          what, k, e->m0 - L->m0_true, e->sigma_m0);
         for (int i = 0; i < 3; i++)
-            ck_assert_msg(fabs(e->b0_B[i] - L->b0_true[i]) <= 3.0 * e->sigma_b0_B[i],
-                          "%s: b0 axis %d error %.1f mm > 3 sigma (%.1f)", what, i, (e->b0_B[i] - L->b0_true[i]) * 1e3,
-                          e->sigma_b0_B[i] * 1e3);
+            if (e->sigma_b0_B[i] > 0.0 && isfinite(e->sigma_b0_B[i]))
+                ck_assert_msg(fabs(e->b0_B[i] - L->b0_true[i]) <= 3.0 * e->sigma_b0_B[i],
+                              "%s: method %d b0 axis %d error %.1f mm > 3 sigma (%.1f)", what, k, i,
+                              (e->b0_B[i] - L->b0_true[i]) * 1e3, e->sigma_b0_B[i] * 1e3);
     }
     ck_assert(found);
 }
@@ -353,12 +366,21 @@ END_TEST
 
 START_TEST(other_scenarios)
 {
-    static const char *const scn[] = {"config/scenario/offnominal.ini", "config/scenario/heavy_drift.ini",
-                                      "config/scenario/light_crosswise.ini", "config/scenario/turned_carrier.ini"};
-    for (int k = 0; k < 4; k++) {
+    /* the last two: carriers unlike the paper's (200 kg and 1700 kg, nominal
+     * mass 50 % and 30 % off, b0 0.25 m and 0.2 m off): no kg gate refuses
+     * them, the controller never aborts for an estimate */
+    static const char *const scn[] = {"config/scenario/offnominal.ini",     "config/scenario/heavy_drift.ini",
+                                      "config/scenario/light_crosswise.ini", "config/scenario/turned_carrier.ini",
+                                      "config/scenario/light_carrier.ini",   "config/scenario/heavy_carrier.ini"};
+    for (int k = 0; k < 6; k++) {
         loop_t L;
         run_loop(3 + k, scn[k], NULL, 0, &L);
-        assert_captured(&L, scn[k]);
+        /* the new carriers' targets drift at 5.4 and 6.2 mm/s (the paper's
+         * 2.3): the true error at the decision may exceed the camera mean's
+         * 1.5 mm tolerance by the drift over a camera period (1.4-1.6 mm)
+         * on top of the dwell mean's noise (3 sigma 0.87 mm); the final
+         * error stays within 1 mm */
+        assert_captured_at(&L, scn[k], k < 4 ? 2e-3 : 1.5e-3 + 0.87e-3 + 6.2e-3 * 0.25);
         assert_estimate_consistent(&L, scn[k]);
     }
 }

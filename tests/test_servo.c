@@ -26,6 +26,7 @@
 #include "plant/plant.h"
 #include "tests/servo_sim.h"
 #include "tests/testrand.h"
+#include "tests/testscale.h"
 
 static hil_robot_t robot; /* the true robot (the scenario's carrier) */
 static joints_config_t cfg;
@@ -342,7 +343,7 @@ END_TEST
 
 /* ---- the property test ------------------------------------------------------- */
 
-#define PROP_RUNS 1000
+#define PROP_RUNS t_cases(1000) /* tests/testscale.h */
 #define PROP_SEGMENT_US 250000 /* a new random command every controller cycle */
 #define PROP_JOG_US 1000000    /* random commands, then MODE_HOLD */
 #define PROP_END_US 1750000
@@ -416,7 +417,7 @@ START_TEST(test_servo_property)
     stats_init(&all);
     double rate_end_worst = 0.0, rate_ratio_worst = 0.0;
     int reached = 0; /* runs in which some joint came within 2 margins of a limit */
-    for (uint64_t seed = 1; seed <= PROP_RUNS; seed++) {
+    for (uint64_t seed = 1; seed <= (uint64_t)PROP_RUNS; seed++) {
         run_stats_t st;
         stats_init(&st);
         double rate_mid, rate_end;
