@@ -73,13 +73,13 @@ START_TEST(monte_carlo_200_trials)
     const stats_t *best = &st[EST_METHOD_INTEGRAL];
     printf("estimator MC: %d trials, 60 s manoeuvre, camera %.1f mm, gyro %.0e rad/s\n", N_TRIALS, SIGMA_P * 1e3,
            SIGMA_W);
-    printf("%-9s %-9s %10s %10s %10s %12s %10s\n", "method", "param", "mean err", "spread", "CRB(all)", "CRB(own)",
-           "spr/CRB");
+    printf("%-9s %-9s %10s %10s %10s %12s %10s %10s\n", "method", "param", "mean err", "spread", "CRB(all)",
+           "own sigma", "spr/CRB", "spr/sigma");
     for (int m = 0; m < EST_NMETHODS; m++)
         for (int i = 0; i < 4; i++)
-            printf("%-9s %-9s %10.3f %10.3f %10.3f %12.3f %10.2f\n", est_method_name(m), ax[i],
+            printf("%-9s %-9s %10.3f %10.3f %10.3f %12.3f %10.2f %10.2f\n", est_method_name(m), ax[i],
                    mean(&st[m], i) * sc[i], sdev(&st[m], i) * sc[i], msig(best, i) * sc[i],
-                   msig(&st[m], i) * sc[i], sdev(&st[m], i) / msig(best, i));
+                   msig(&st[m], i) * sc[i], sdev(&st[m], i) / msig(best, i), sdev(&st[m], i) / msig(&st[m], i));
     for (int m = 0; m < EST_NMETHODS; m++)
         printf("%-9s Appendix A (k=3): m0 inside %d/%d, b0 inside %d/%d; last bound m0 %.0f kg, b0 %.0f mm\n",
                est_method_name(m), st[m].inside_m0, N_TRIALS, st[m].inside_b0, N_TRIALS, last[m].bound_m0,
@@ -91,10 +91,15 @@ START_TEST(monte_carlo_200_trials)
                       msig(best, i));
         double ratio = sdev(best, i) / msig(best, i);
         ck_assert_msg(ratio < 1.5 && ratio > 0.75, "%s: spread/CRB %g", ax[i], ratio);
-        /* no method beats the information of its own data */
-        for (int m = 0; m < EST_NMETHODS; m++)
-            ck_assert_msg(sdev(&st[m], i) > 0.75 * msig(&st[m], i), "%s %s below its bound", est_method_name(m),
-                          ax[i]);
+        /* every method's own sigma is its spread (the paper's too: its
+         * bias-corrected sandwich), and no method's sigma is below the
+         * bound of all the data, which no unbiased method can beat */
+        for (int m = 0; m < EST_NMETHODS; m++) {
+            double r = sdev(&st[m], i) / msig(&st[m], i);
+            ck_assert_msg(r > 0.75 && r < 1.3, "%s %s: spread / own sigma %g", est_method_name(m), ax[i], r);
+            ck_assert_msg(msig(&st[m], i) >= 0.99 * msig(best, i), "%s %s: sigma %g below the bound %g",
+                          est_method_name(m), ax[i], msig(&st[m], i), msig(best, i));
+        }
     }
     /* the position-level method is the best on m0 */
     ck_assert(sdev(best, 0) < sdev(&st[EST_METHOD_RLS], 0));
