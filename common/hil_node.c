@@ -253,12 +253,18 @@ static int lane_of(const hil_node_t *node, const char *channel)
     return node->lanes_on ? hil_node_lane_of(channel) : 0;
 }
 
+const char *hil_node_default_url(void)
+{
+    const char *u = g_getenv("LCM_DEFAULT_URL");
+    return u && *u ? u : HIL_LCM_DEFAULT_URL;
+}
+
 /* Lanes of url (udpm only: other providers, e.g. memq, keep one lane). */
 static int lanes_parse(hil_node_t *node, const char *url, GError **err)
 {
     static const char prefix[] = "udpm://";
     if (!url || !*url)
-        url = "udpm://239.255.76.67:7667"; /* LCM's default */
+        url = hil_node_default_url();
     if (!g_str_has_prefix(url, prefix))
         return 0;
     const char *hp = url + strlen(prefix);

@@ -68,6 +68,14 @@ typedef hil_reject_t (*hil_handler_t)(const void *msg, int64_t recv_utime, void 
 
 typedef struct hil_node hil_node_t;
 
+/* LCM 1.3.1's own default URL, when neither a URL nor $LCM_DEFAULT_URL is
+ * given (ttl=0: the host only). */
+#define HIL_LCM_DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
+
+/* The URL a process uses when given none: $LCM_DEFAULT_URL if set and not
+ * empty, else HIL_LCM_DEFAULT_URL (the string is not to be freed). */
+const char *hil_node_default_url(void);
+
 /* Create the node: LCM on url (NULL: $LCM_DEFAULT_URL, else LCM's default),
  * SIGINT/SIGTERM handlers installed. Returns NULL with *err set:
  * err->code HIL_NODE_ERROR_CONFIG for a bad $HIL_LCM_LANES or lanes beyond

@@ -350,9 +350,7 @@ static int stop_fence_in(const live_t *l)
 static char *live_url(const char *url)
 {
     if (!url || !*url)
-        url = g_getenv("LCM_DEFAULT_URL");
-    if (!url || !*url)
-        url = "udpm://239.255.76.67:7667?ttl=0"; /* LCM's default */
+        url = hil_node_default_url();
     if (!g_str_has_prefix(url, "udpm://") || strstr(url, "recv_buf_size="))
         return g_strdup(url);
     return g_strdup_printf("%s%crecv_buf_size=4194304", url, strchr(url, '?') ? '&' : '?');

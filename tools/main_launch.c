@@ -820,11 +820,6 @@ static char *self_bin_dir(void)
     return dir;
 }
 
-static const char *default_url(void)
-{
-    const char *u = g_getenv("LCM_DEFAULT_URL");
-    return u && *u ? u : "udpm://239.255.76.67:7667?ttl=0";
-}
 
 /* --lcm-url auto: a port of its own in --auto-ports, with nothing heard on
  * it for the probe time; from a random port on, each port of the range is
@@ -989,7 +984,7 @@ int main(int argc, char **argv)
             }
         }
     } else {
-        L.url = g_strdup(o->lcm_url && *o->lcm_url ? o->lcm_url : default_url());
+        L.url = g_strdup(o->lcm_url && *o->lcm_url ? o->lcm_url : hil_node_default_url());
     }
 
     /* the run directory */
