@@ -93,6 +93,8 @@ typedef struct camera_pose_cfg {
  * 0, or -1 with *err set (one line FILE:LINE: [group] key: ...). */
 int camera_config_load(hil_config_t *cfg, camera_intrinsics_t *K, camera_sensor_t *sensor, camera_scene_t *scene,
                        camera_detector_cfg_t *det, camera_pose_cfg_t *pose, GError **err);
+/* [pose] alone: the pose gates (hil-tagpose takes hil-camera's). */
+int camera_pose_cfg_load(hil_config_t *cfg, camera_pose_cfg_t *pose, GError **err);
 /* [camera] alone (hil-tagpose --camera). */
 int camera_intrinsics_load(hil_config_t *cfg, camera_intrinsics_t *K, GError **err);
 /* A bundle file: [bundle] plate_w, plate_h; [tag0] .. [tag31] id, size, center.

@@ -35,7 +35,9 @@ int main(int argc, char **argv)
     gint max_hamming = 1;
     GOptionEntry entries[] = {
         {"camera", 'c', 0, G_OPTION_ARG_FILENAME, &cam_path,
-         "Camera model: the [camera] group of a camera config (config/camera/camera.ini)", "FILE"},
+         "Camera model: the [camera] group of a camera config (config/camera/camera.ini), and its [pose] gates "
+         "if it has them (else those of config/camera/camera.ini, hil-camera's)",
+         "FILE"},
         {"bundle", 'b', 0, G_OPTION_ARG_FILENAME, &bundle_path, "Tag bundle (config/camera/bundle.ini layout)",
          "FILE"},
         {"tag-size", 't', 0, G_OPTION_ARG_DOUBLE, &tag_size,
@@ -80,9 +82,17 @@ int main(int argc, char **argv)
     }
     camera_intrinsics_t K = {.width = w, .height = h, .fx = 1000, .fy = 1000, .cx = 0.5 * (w - 1), .cy = 0.5 * (h - 1)};
     camera_bundle_t bundle = {0};
+    camera_pose_cfg_t pc = {0};
     if (cam_path) {
         hil_config_t *c = hil_config_load(cam_path, &err);
         int rc = !c || camera_intrinsics_load(c, &K, &err) != 0;
+        /* the pose gates of hil-camera: the file's [pose], else the shipped camera's */
+        if (!rc && !hil_config_has_group(c, "pose")) {
+            hil_config_destroy(c);
+            c = hil_config_load("config/camera/camera.ini", &err);
+            rc = !c;
+        }
+        rc = rc || camera_pose_cfg_load(c, &pc, &err) != 0;
         hil_config_destroy(c);
         if (!rc && (K.width != w || K.height != h)) {
             fprintf(stderr, "hil-tagpose: %s: [camera] is %dx%d, the image %dx%d\n", cam_path, K.width, K.height, w, h);
@@ -103,7 +113,6 @@ int main(int argc, char **argv)
     }
     camera_detector_cfg_t dc = {.quad_decimate = decimate, .quad_sigma = 0, .refine_edges = 1,
                                 .max_hamming = max_hamming, .min_margin = min_margin, .refine_corners = !no_refine};
-    camera_pose_cfg_t pc = {.max_reproj_px = 2.0, .min_ambiguity = 2.0, .prior_max_angle = 0.35};
     camera_detector_t *det = camera_detector_create(&dc);
     camera_detection_t *d = g_new0(camera_detection_t, CAMERA_MAX_DETECTIONS);
     int n = camera_detect(det, img, w, h, w, d, CAMERA_MAX_DETECTIONS, NULL);

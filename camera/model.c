@@ -70,6 +70,15 @@ int camera_intrinsics_load(hil_config_t *cfg, camera_intrinsics_t *K, GError **e
     return 0;
 }
 
+int camera_pose_cfg_load(hil_config_t *cfg, camera_pose_cfg_t *pose, GError **err)
+{
+    return hil_config_get_double_in(cfg, "pose", "max_reproj", 0.01, 100, &pose->max_reproj_px, err) ||
+                   hil_config_get_double_in(cfg, "pose", "min_ambiguity", 1, 100, &pose->min_ambiguity, err) ||
+                   hil_config_get_double_in(cfg, "pose", "prior_max_angle", 0, M_PI, &pose->prior_max_angle, err)
+               ? -1
+               : 0;
+}
+
 int camera_config_load(hil_config_t *cfg, camera_intrinsics_t *K, camera_sensor_t *sensor, camera_scene_t *scene,
                        camera_detector_cfg_t *det, camera_pose_cfg_t *pose, GError **err)
 {
@@ -91,9 +100,7 @@ int camera_config_load(hil_config_t *cfg, camera_intrinsics_t *K, camera_sensor_
         hil_config_get_bool(cfg, "detector", "refine_corners", &det->refine_corners, err) ||
         hil_config_get_bool(cfg, "detector", "roi", &det->roi, err) ||
         hil_config_get_double_in(cfg, "detector", "roi_decimate", 1, 8, &det->roi_decimate, err) ||
-        hil_config_get_double_in(cfg, "pose", "max_reproj", 0.01, 100, &pose->max_reproj_px, err) ||
-        hil_config_get_double_in(cfg, "pose", "min_ambiguity", 1, 100, &pose->min_ambiguity, err) ||
-        hil_config_get_double_in(cfg, "pose", "prior_max_angle", 0, M_PI, &pose->prior_max_angle, err))
+        camera_pose_cfg_load(cfg, pose, err))
         return -1;
     det->max_hamming = (int)v;
     if (blur < 0 || blur > 64)
