@@ -1671,26 +1671,13 @@ int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
 
 /* ---- forming a sample (Eq. 28-30) ------------------------------------------------- */
 
-static int load_xform(hil_config_t *cfg, const char *group, const char *pk, const char *qk, hil_xform_t *T,
-                      GError **err)
+int est_frames_load(const char *path, est_frames_t *out, GError **err)
 {
-    double p[3], q[4];
-    if (hil_config_get_doubles(cfg, group, pk, p, 3, err) != 0 || hil_config_get_doubles(cfg, group, qk, q, 4, err) != 0)
+    hil_frames_t f;
+    if (hil_frames_load(path, &f, err) != 0)
         return -1;
-    hil_quat_t qq = hil_quat_load(q);
-    if (!(hil_quat_norm(qq) > 0.5 && hil_quat_norm(qq) < 1.5))
-        return hil_config_error_value(cfg, group, qk, "a unit quaternion w; x; y; z", err);
-    *T = hil_xform(hil_quat_to_mat3(hil_quat_normalize(qq)), hil_v3_load(p));
-    return 0;
-}
-
-int est_frames_load(hil_config_t *cfg, est_frames_t *out, GError **err)
-{
-    est_frames_t f;
-    if (load_xform(cfg, "hand_eye", "p_EC", "q_EC", &f.T_EC, err) != 0 ||
-        load_xform(cfg, "mockup", "p_GM", "q_GM", &f.T_GM, err) != 0)
-        return -1;
-    *out = f;
+    out->T_EC = hil_frames_T_EC(&f);
+    out->T_GM = hil_frames_T_GM(&f);
     return 0;
 }
 

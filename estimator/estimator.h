@@ -48,6 +48,7 @@
 #include <glib.h>
 
 #include "common/hil_config.h"
+#include "common/hil_frames.h"
 #include "common/hil_math.h"
 #include "common/hil_robot.h"
 
@@ -214,8 +215,9 @@ typedef struct est_frames {
     hil_xform_t T_GM;
 } est_frames_t;
 
-/* Read [hand_eye] and [mockup] of an open frames config. -1 with *err. */
-int est_frames_load(hil_config_t *cfg, est_frames_t *out, GError **err);
+/* The frames file at path, read by hil_frames_load() (every process reads
+ * it there). -1 with *err. */
+int est_frames_load(const char *path, est_frames_t *out, GError **err);
 
 /* The relative pose of the paper from a camera measurement (M in C):
  * T_EG = T_EC T_CM T_GM^-1, Delta P^e = p_EG, and in I (Eq. 28)

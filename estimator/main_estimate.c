@@ -525,14 +525,11 @@ int main(int argc, char **argv)
             g_error_free(e);
             return 2;
         }
-        hil_config_t *fc = hil_config_load(frames_path ? frames_path : "config/frames.ini", &e);
-        if (!fc || est_frames_load(fc, &frames, &e) != 0 || hil_config_finish(fc, &e) != 0) {
+        if (est_frames_load(frames_path ? frames_path : "config/frames.ini", &frames, &e) != 0) {
             fprintf(stderr, PROG ": %s\n", e->message);
             g_error_free(e);
-            hil_config_destroy(fc);
             return 2;
         }
-        hil_config_destroy(fc);
         hil_config_t *cc = hil_config_load(config ? config : "config/estimator.ini", &e);
         int bad = !cc || est_config_method_in_use(cc, &r.in_use, &e) != 0;
         for (int m = 0; m < EST_NMETHODS && !bad; m++)

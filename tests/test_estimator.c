@@ -292,15 +292,11 @@ START_TEST(frames_ini_loads)
 {
     char *p = t_repo_path("config/frames.ini");
     GError *err = NULL;
-    hil_config_t *cfg = hil_config_load(p, &err);
-    ck_assert_msg(cfg != NULL, "%s", err ? err->message : "?");
     est_frames_t fr;
-    ck_assert_int_eq(est_frames_load(cfg, &fr, &err), 0);
-    ck_assert_int_eq(hil_config_finish(cfg, &err), 0);
+    ck_assert_msg(est_frames_load(p, &fr, &err) == 0, "%s", err ? err->message : "?");
     /* q_EC: z_C = -x_E */
     hil_vec3_t zC_E = hil_m3_col(fr.T_EC.R, 2);
     ck_assert_double_le(hil_v3_norm(hil_v3_sub(zC_E, hil_v3(-1, 0, 0))), 1e-9);
-    hil_config_destroy(cfg);
     g_free(p);
 }
 END_TEST

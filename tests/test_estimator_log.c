@@ -40,10 +40,7 @@ static void load_frames(est_frames_t *fr)
 {
     char *p = t_repo_path("config/frames.ini");
     GError *e = NULL;
-    hil_config_t *cfg = hil_config_load(p, &e);
-    ck_assert_ptr_nonnull(cfg);
-    ck_assert_int_eq(est_frames_load(cfg, fr, &e), 0);
-    hil_config_destroy(cfg);
+    ck_assert_int_eq(est_frames_load(p, fr, &e), 0);
     g_free(p);
 }
 
