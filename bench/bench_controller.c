@@ -23,11 +23,11 @@ static int load(hil_robot_t *robot, ctl_config_t *c, ctl_frames_t *fr, ctl_scena
                 est_method_t *in_use, double *gap)
 {
     GError *err = NULL;
-    hil_config_t *cc = NULL, *fc = NULL, *ec = NULL;
+    hil_config_t *cc = NULL, *ec = NULL;
     int rc = -1;
     if (hil_robot_load("config/robot/table1.ini", robot, &err) != 0 ||
         !(cc = hil_config_load("config/controller.ini", &err)) || ctl_config_load(cc, robot, c, &err) != 0 ||
-        !(fc = hil_config_load("config/frames.ini", &err)) || ctl_frames_load(fc, fr, &err) != 0 ||
+        ctl_frames_load("config/frames.ini", fr, &err) != 0 ||
         ctl_scenario_load("config/scenario/paper.ini", scn, &err) != 0 ||
         !(ec = hil_config_load("config/estimator.ini", &err)) || est_config_method_in_use(ec, in_use, &err) != 0 ||
         est_asm_config_load(ec, gap, &err) != 0)
@@ -42,8 +42,6 @@ out:
     g_clear_error(&err);
     if (cc)
         hil_config_destroy(cc);
-    if (fc)
-        hil_config_destroy(fc);
     if (ec)
         hil_config_destroy(ec);
     return rc;

@@ -132,15 +132,13 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
     return 0;
 }
 
-int ctl_frames_load(hil_config_t *cfg, ctl_frames_t *fr, GError **err)
+int ctl_frames_load(const char *path, ctl_frames_t *fr, GError **err)
 {
-    hil_vec3_t p_EC, p_GM;
-    hil_quat_t q_EC, q_GM;
-    if (get_vec3(cfg, "hand_eye", "p_EC", &p_EC, err) || get_quat(cfg, "hand_eye", "q_EC", &q_EC, err) ||
-        get_vec3(cfg, "mockup", "p_GM", &p_GM, err) || get_quat(cfg, "mockup", "q_GM", &q_GM, err))
+    hil_frames_t f;
+    if (hil_frames_load(path, &f, err) != 0)
         return -1;
-    fr->T_EC = hil_xform(hil_quat_to_mat3(q_EC), p_EC);
-    fr->T_GM = hil_xform(hil_quat_to_mat3(q_GM), p_GM);
+    fr->T_EC = hil_frames_T_EC(&f);
+    fr->T_GM = hil_frames_T_GM(&f);
     return 0;
 }
 

@@ -16,6 +16,7 @@
 #include <stdint.h>
 
 #include "common/hil_config.h"
+#include "common/hil_frames.h"
 #include "common/hil_math.h"
 #include "common/hil_model.h"
 #include "common/hil_robot.h"
@@ -136,8 +137,8 @@ typedef struct ctl_config {
 /* Load config/controller.ini (every key required; unknown keys are errors
  * after hil_config_finish()). Joint limits come from robot. */
 int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *out, GError **err);
-/* config/frames.ini ([hand_eye], [mockup]; other groups are not read). */
-int ctl_frames_load(hil_config_t *cfg, ctl_frames_t *out, GError **err);
+/* The frames file at path (config/frames.ini), read by hil_frames_load(). */
+int ctl_frames_load(const char *path, ctl_frames_t *out, GError **err);
 /* The scenario groups of ctl_scenario_t from path. */
 int ctl_scenario_load(const char *path, ctl_scenario_t *out, GError **err);
 

@@ -96,13 +96,7 @@ static int load_all(const app_t *a, const char *scn_path, hil_robot_t *robot, ct
     cfg_read_t r = {robot, c};
     if (hil_proc_read_config(a->cfg_path ? a->cfg_path : "config/controller.ini", read_controller, &r, err) != 0)
         return -1;
-    /* the frames file holds more than the controller reads: no finish */
-    hil_config_t *cfg = hil_config_load(a->frames_path ? a->frames_path : "config/frames.ini", err);
-    if (!cfg)
-        return -1;
-    int rc = ctl_frames_load(cfg, fr, err);
-    hil_config_destroy(cfg);
-    if (rc != 0)
+    if (ctl_frames_load(a->frames_path ? a->frames_path : "config/frames.ini", fr, err) != 0)
         return -1;
     return ctl_scenario_load(scn_path, scn, err);
 }

@@ -58,10 +58,7 @@ static void load_fixture(fixture_t *f, const char *scenario)
     ck_assert_msg(ctl_config_load(cfg, &f->robot, &f->c, &err) == 0, "%s", err ? err->message : "?");
     ck_assert_msg(hil_config_finish(cfg, &err) == 0, "%s", err ? err->message : "?");
     hil_config_destroy(cfg);
-    cfg = hil_config_load(fp, &err);
-    ck_assert_ptr_nonnull(cfg);
-    ck_assert_int_eq(ctl_frames_load(cfg, &f->fr, &err), 0);
-    hil_config_destroy(cfg);
+    ck_assert_msg(ctl_frames_load(fp, &f->fr, &err) == 0, "%s", err ? err->message : "?");
     ck_assert_msg(ctl_scenario_load(sp, &f->scn, &err) == 0, "%s", err ? err->message : "?");
     g_free(rp);
     g_free(cp);
