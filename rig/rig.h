@@ -145,7 +145,7 @@ typedef struct rig_config {
 } rig_config_t;
 
 /* Load the rig: rig_path (config/rig/rig.ini), robot_path (both robots),
- * frames_path ([hand_eye], [mockup]), scenario_path (only [target] p_TG
+ * frames_path (hil_frames_load()), scenario_path (only [target] p_TG
  * and q_TG, and [plant] truth_rate_hz if present: the rhythm of the
  * PLANT_TRUTH the rig will get, for the lockstep wakes). Checks units, unit quaternions and that both robots reach
  * their start within limits. 0 or -1 with *err one line

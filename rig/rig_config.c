@@ -3,6 +3,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "common/hil_frames.h"
 #include "rig/rig.h"
 
 static int get_vec(hil_config_t *c, const char *g, const char *k, hil_vec3_t *v, GError **err)
@@ -75,16 +76,12 @@ static int load_robot_file(const char *path, rig_robot_t *r, GError **err)
 
 static int load_frames(const char *path, rig_config_t *cfg, GError **err)
 {
-    hil_config_t *c = hil_config_load(path, err);
-    if (!c)
+    hil_frames_t f;
+    if (hil_frames_load(path, &f, err) != 0)
         return -1;
-    int rc = rig_config_xform(c, "hand_eye", "p_EC", "q_EC", &cfg->T_EC, err) != 0 ||
-                     rig_config_xform(c, "mockup", "p_GM", "q_GM", &cfg->T_GM, err) != 0 ||
-                     hil_config_finish(c, err) != 0
-                 ? -1
-                 : 0;
-    hil_config_destroy(c);
-    return rc;
+    cfg->T_EC = hil_frames_T_EC(&f);
+    cfg->T_GM = hil_frames_T_GM(&f);
+    return 0;
 }
 
 /* Only [target] p_TG, q_TG and [plant] truth_rate_hz (optional): the rig
