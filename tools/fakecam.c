@@ -2,6 +2,8 @@
  * from the controller's matrices, so that tests can cross-check the two. */
 #include "tools/fakecam.h"
 
+#include "common/hil_frames.h"
+
 static int vec3(hil_config_t *c, const char *g, const char *k, hil_vec3_t *v, GError **err)
 {
     double a[3];
@@ -25,20 +27,17 @@ static int quat(hil_config_t *c, const char *g, const char *k, hil_quat_t *q, GE
 
 int fakecam_geom_load(const char *frames_path, const char *scenario_path, fakecam_geom_t *g, GError **err)
 {
-    hil_config_t *f = hil_config_load(frames_path, err);
-    if (!f)
+    hil_frames_t f;
+    if (hil_frames_load(frames_path, &f, err) != 0)
         return -1;
-    int rc = vec3(f, "hand_eye", "p_EC", &g->p_EC, err) || quat(f, "hand_eye", "q_EC", &g->q_EC, err) ||
-                     vec3(f, "mockup", "p_GM", &g->p_GM, err) || quat(f, "mockup", "q_GM", &g->q_GM, err)
-                 ? -1
-                 : 0;
-    hil_config_destroy(f);
-    if (rc != 0)
-        return -1;
+    g->p_EC = f.p_EC;
+    g->q_EC = f.q_EC;
+    g->p_GM = f.p_GM;
+    g->q_GM = f.q_GM;
     hil_config_t *s = hil_config_load(scenario_path, err);
     if (!s)
         return -1;
-    rc = vec3(s, "target", "p_TG", &g->p_TG, err) || quat(s, "target", "q_TG", &g->q_TG, err) ? -1 : 0;
+    int rc = vec3(s, "target", "p_TG", &g->p_TG, err) || quat(s, "target", "q_TG", &g->q_TG, err) ? -1 : 0;
     hil_config_destroy(s);
     return rc;
 }

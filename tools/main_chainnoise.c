@@ -21,6 +21,7 @@
 #include <sys/stat.h>
 
 #include "common/hil_config.h"
+#include "common/hil_frames.h"
 #include "common/hil_log.h"
 #include "common/hil_msg.h"
 #include "tools/chainnoise.h"
@@ -44,20 +45,22 @@ typedef struct input {
 static int load_frames(input_t *in)
 {
     GError *err = NULL;
-    /* Only [target] p_TG, q_TG of the scenario (the plant owns the rest), and
-     * the two mountings of the frames file: no hil_config_finish(). */
+    /* Only [target] p_TG, q_TG of the scenario (the plant owns the rest): no
+     * hil_config_finish() there. */
     hil_config_t *s = hil_config_load(in->scenario, &err);
-    hil_config_t *f = s ? hil_config_load(in->frames, &err) : NULL;
-    int rc = s && f && !run_dir_load_xform(s, "target", "p_TG", "q_TG", &in->fr.T_TG, &err) &&
-                     !run_dir_load_xform(f, "hand_eye", "p_EC", "q_EC", &in->fr.T_EC, &err) &&
-                     !run_dir_load_xform(f, "mockup", "p_GM", "q_GM", &in->fr.T_GM, &err)
+    hil_frames_t f;
+    int rc = s && !run_dir_load_xform(s, "target", "p_TG", "q_TG", &in->fr.T_TG, &err) &&
+                     hil_frames_load(in->frames, &f, &err) == 0
                  ? 0
                  : -1;
-    if (rc)
+    if (rc) {
         fprintf(stderr, PROG ": %s\n", err->message);
+    } else {
+        in->fr.T_EC = hil_frames_T_EC(&f);
+        in->fr.T_GM = hil_frames_T_GM(&f);
+    }
     g_clear_error(&err);
     hil_config_destroy(s);
-    hil_config_destroy(f);
     return rc;
 }
 

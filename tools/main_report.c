@@ -18,6 +18,7 @@
 #include <string.h>
 
 #include "common/hil_config.h"
+#include "common/hil_frames.h"
 #include "common/hil_log.h"
 #include "common/hil_msg.h"
 #include "common/hil_node.h"
@@ -92,18 +93,16 @@ static int load_scenario(const char *path, report_scene_t *s)
 static int load_frames(const char *path, report_scene_t *s)
 {
     GError *err = NULL;
-    hil_config_t *c = hil_config_load(path, &err);
-    int rc = -1;
-    if (c && !run_dir_load_xform(c, "hand_eye", "p_EC", "q_EC", &s->T_EC, &err) &&
-        !run_dir_load_xform(c, "mockup", "p_GM", "q_GM", &s->T_GM, &err)) {
-        s->have_frames = 1;
-        rc = 0;
-    }
-    if (rc)
+    hil_frames_t f;
+    if (hil_frames_load(path, &f, &err) != 0) {
         fprintf(stderr, "hil-report: %s\n", err->message);
-    g_clear_error(&err);
-    hil_config_destroy(c);
-    return rc;
+        g_error_free(err);
+        return -1;
+    }
+    s->T_EC = hil_frames_T_EC(&f);
+    s->T_GM = hil_frames_T_GM(&f);
+    s->have_frames = 1;
+    return 0;
 }
 
 /* The run's real-time factor: hil-clock's closing line in the run
@@ -236,14 +235,13 @@ int main(int argc, char **argv)
             times[n_times++] = v;
         }
     }
+    /* the configs before the log, as every process reads its configs first */
+    report_scene_t scene = {0};
+    if ((scenario && load_scenario(scenario, &scene) != 0) || (frames && load_frames(frames, &scene) != 0))
+        return EXIT_USAGE;
     hil_log_t *log = hil_log_open(log_path, &err);
     if (!log) {
         fprintf(stderr, "hil-report: cannot open log %s: %s\n", log_path, err->message);
-        return EXIT_USAGE;
-    }
-    report_scene_t scene = {0};
-    if ((scenario && load_scenario(scenario, &scene) != 0) || (frames && load_frames(frames, &scene) != 0)) {
-        hil_log_close(log);
         return EXIT_USAGE;
     }
     report_t *r = report_create();
