@@ -1,0 +1,370 @@
+/* One run of a process set (tools/launch_run.h): its options, its set-up
+ * (the set, the URL, the run directory, every command line, the bus), the
+ * main loop (tools/launch_loop.c) and what is left at the end. The
+ * decisions are elsewhere: exit statuses, health and stop order in
+ * tools/launch.c, what ends the run in tools/launch_judge.c; processes in
+ * tools/launch_child.c, the run directory in tools/launch_rundir.c. */
+#include "tools/launch_run.h"
+
+#include <glib-unix.h>
+#include <glib/gstdio.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "hil/hil_heartbeat_t.h"
+#include "tools/launch_internal.h"
+#include "tools/launch_rundir.h"
+
+/* ---- options ----------------------------------------------------------------- */
+
+void launch_opts_init(launch_opts_t *o)
+{
+    *o = (launch_opts_t){.seed = 1, .probe = 1.5, .warmup = 10.0};
+}
+
+void launch_opts_clear(launch_opts_t *o)
+{
+    g_free(o->scenario);
+    g_free(o->until);
+    g_free(o->only);
+    g_free(o->host);
+    g_free(o->run_dir);
+    g_free(o->lcm_url);
+    g_free(o->bin);
+    g_free(o->auto_ports);
+    g_free(o->lanes);
+}
+
+int launch_opts_check(launch_opts_t *o, GError **err)
+{
+    if ((o->lockstep && o->realtime) || (o->until && strcmp(o->until, "done") != 0) || !(o->duration >= 0) ||
+        !(o->timeout >= 0) || !(o->probe >= 0) || !(o->warmup >= 0) || !isfinite(o->duration) || !isfinite(o->timeout)) {
+        g_set_error(err, HIL_SET_ERROR, 0,
+                    "--lockstep and --realtime exclude each other; --until takes 'done'; --duration, "
+                    "--timeout and --probe are finite seconds >= 0");
+        return -1;
+    }
+    o->auto_lo = 7700;
+    o->auto_hi = 7899;
+    if (o->auto_ports && (sscanf(o->auto_ports, "%d-%d", &o->auto_lo, &o->auto_hi) != 2 || o->auto_lo < 1024 ||
+                          o->auto_hi > 65535 || o->auto_lo > o->auto_hi)) {
+        g_set_error(err, HIL_SET_ERROR, 0, "--auto-ports: expected LO-HI within 1024-65535, got '%s'", o->auto_ports);
+        return -1;
+    }
+    return 0;
+}
+
+char *launch_help_description(void)
+{
+    char *table = launch_exit_table();
+    char *desc = g_strdup_printf(
+        "Starts the processes of SET (config/sets/*.ini; format in config/sets/README.md) in\n"
+        "dependency order, prefixes each one's output with its name, watches their\n"
+        "HEARTBEATs, and stops the set in order (clock and producers first, recorder last\n"
+        "after a drain) at the end: --until done, the duration, --timeout, a failure or\n"
+        "SIGINT/SIGTERM. The run directory holds run.lcmlog (the set's recorder),\n"
+        "logs/NAME.log, config/ (copies of the files used), launch.log and manifest.ini.\n\n"
+        "Exit status:\n%s",
+        table);
+    g_free(table);
+    return desc;
+}
+
+/* ---- the URL ------------------------------------------------------------------ */
+
+static gboolean on_probe_end(gpointer user)
+{
+    launcher_t *L = user;
+    g_main_loop_quit(L->loop);
+    return G_SOURCE_REMOVE;
+}
+
+/* Listen on the URL for seconds before starting anything. */
+static void probe(launcher_t *L, double seconds)
+{
+    L->probing = 1;
+    g_timeout_add((guint)(seconds * 1000), on_probe_end, L);
+    g_main_loop_run(L->loop);
+    L->probing = 0;
+}
+
+/* --lcm-url auto: a port of its own in --auto-ports, with nothing heard on
+ * it for the probe time; from a random port on, each port of the range is
+ * tried once (at most 20). */
+static char *pick_url(launcher_t *L, GError **err)
+{
+    int lo = L->o->auto_lo, hi = L->o->auto_hi;
+    int span = hi - lo + 1;
+    GRand *r = g_rand_new();
+    int first = g_rand_int_range(r, 0, span);
+    g_rand_free(r);
+    for (int attempt = 0; attempt < span && attempt < 20; attempt++) {
+        int port = lo + (first + attempt) % span;
+        char *url = g_strdup_printf("udpm://239.255.76.67:%d?ttl=0", port);
+        hil_node_t *node = hil_node_create(LAUNCH_PROG, url, err);
+        if (!node) {
+            g_free(url);
+            return NULL;
+        }
+        L->node = node;
+        L->probe_msgs = 0;
+        hil_node_subscribe_raw(node, ".*", launch_on_raw, L);
+        int fds[HIL_NODE_LANES];
+        int nfd = hil_node_fds(node, fds, HIL_NODE_LANES);
+        guint src[HIL_NODE_LANES];
+        for (int k = 0; k < nfd; k++)
+            src[k] = g_unix_fd_add(fds[k], G_IO_IN, launch_on_lcm, L);
+        probe(L, L->o->probe > 0 ? L->o->probe : 1.0);
+        for (int k = 0; k < nfd; k++)
+            g_source_remove(src[k]);
+        hil_node_destroy(node);
+        L->node = NULL;
+        if (L->probe_msgs == 0)
+            return url;
+        launch_say(L, "--lcm-url auto: port %d carries traffic (%ld messages); trying another", port, L->probe_msgs);
+        g_free(url);
+    }
+    g_set_error(err, HIL_SET_ERROR, 0, "--lcm-url auto: every port tried in %d-%d carries traffic", lo, hi);
+    return NULL;
+}
+
+/* ---- the run ------------------------------------------------------------------ */
+
+static char *self_bin_dir(void)
+{
+    char *exe = g_file_read_link("/proc/self/exe", NULL);
+    char *dir = exe ? g_path_get_dirname(exe) : g_strdup("build/bin");
+    g_free(exe);
+    return dir;
+}
+
+/* --lanes, else the set's [set] lanes: 1 if on in mode, -1 if bad. */
+static int lanes_on(const launch_opts_t *o, const hil_set_t *set, unsigned mode)
+{
+    int lanes = set->lanes;
+    if (o->lanes)
+        lanes = strcmp(o->lanes, "on") == 0     ? HIL_SET_LANES_ON
+                : strcmp(o->lanes, "off") == 0  ? HIL_SET_LANES_OFF
+                : strcmp(o->lanes, "auto") == 0 ? HIL_SET_LANES_AUTO
+                                                : -1;
+    if (lanes < 0)
+        return -1;
+    return lanes == HIL_SET_LANES_ON || (lanes == HIL_SET_LANES_AUTO && mode == HIL_SET_LOCKSTEP);
+}
+
+static void dry_run(const launcher_t *L)
+{
+    printf("set %s (%s): %s, duration %s, LCM %s\n", L->set->name, L->set->description, L->vars.clock,
+           L->duration_arg, L->url);
+    for (int i = 0; i < L->n; i++) {
+        if (!L->c[i].p->selected)
+            continue;
+        char *cmd = g_strjoinv(" ", L->c[i].argv);
+        printf("%s: %s\n", L->c[i].p->name, cmd);
+        g_free(cmd);
+    }
+}
+
+static void write_manifest(launcher_t *L, const char *end_iso)
+{
+    launch_manifest_t m = {.set = L->set,
+                           .vars = &L->vars,
+                           .seed = L->o->seed,
+                           .duration_arg = L->duration_arg,
+                           .until = L->o->until,
+                           .url = L->url,
+                           .host = L->o->host,
+                           .only = L->o->only,
+                           .lanes = L->lanes,
+                           .start_iso = L->start_iso,
+                           .end_iso = end_iso,
+                           .end = L->end,
+                           .end_detail = L->end_detail,
+                           .c = L->c,
+                           .n = L->n};
+    GError *e = NULL;
+    if (launch_rundir_write_manifest(L->run_dir, &m, &e) < 0) {
+        launch_say(L, "%s", e->message);
+        g_error_free(e);
+    }
+}
+
+static char *now_iso(void)
+{
+    GDateTime *t = g_date_time_new_now_utc();
+    char *iso = g_date_time_format_iso8601(t);
+    g_date_time_unref(t);
+    return iso;
+}
+
+/* From the bus up: another set on the URL, the run directory's files, the
+ * main loop, the output drained, the manifest's end. L's exit status. */
+static int run_set(launcher_t *L)
+{
+    GError *err = NULL;
+    int status;
+    L->node = hil_node_create(LAUNCH_PROG, L->url, &err);
+    if (!L->node) {
+        fprintf(stderr, LAUNCH_PROG ": %s\n", err->message);
+        g_error_free(err);
+        return launch_exit_status(LAUNCH_END_FAILURE);
+    }
+    if (launch_subscribe(L) != 0) {
+        fprintf(stderr, LAUNCH_PROG ": cannot subscribe on %s\n", L->url);
+        return launch_exit_status(LAUNCH_END_FAILURE);
+    }
+    hil_node_set_queue_capacity(L->node, 1000);
+    int lcm_fds[HIL_NODE_LANES];
+    int n_lcm_fds = hil_node_fds(L->node, lcm_fds, HIL_NODE_LANES);
+    guint lcm_src[HIL_NODE_LANES];
+    for (int k = 0; k < n_lcm_fds; k++)
+        lcm_src[k] = g_unix_fd_add(lcm_fds[k], G_IO_IN, launch_on_lcm, L);
+    if (L->o->probe > 0 && !(L->o->lcm_url && strcmp(L->o->lcm_url, "auto") == 0)) /* auto: probed already */
+        probe(L, L->o->probe);
+    if (L->busy) {
+        fprintf(stderr, LAUNCH_PROG ": %s is in use by another set: %s; nothing started\n", L->url, L->busy);
+        g_rmdir(L->run_dir); /* still empty */
+        for (int k = 0; k < n_lcm_fds; k++)
+            g_source_remove(lcm_src[k]);
+        return launch_exit_status(LAUNCH_END_BUSY);
+    }
+
+    L->start_iso = now_iso();
+    L->console = launch_rundir_open_logs(L->run_dir, L->c, L->n);
+    char **warn = launch_rundir_copy_configs(L->run_dir, L->set, L->c, L->n);
+    for (int k = 0; warn[k]; k++)
+        launch_say(L, "warning: %s", warn[k]);
+    g_strfreev(warn);
+    write_manifest(L, NULL);
+    char *detail = launch_detail(L->set->name, L->o->host, L->run_dir);
+    hil_node_set_state(L->node, HIL_HEARTBEAT_T_STATE_RUNNING, detail);
+    g_free(detail);
+    launch_say(L, "set %s, %s, %s s%s, LCM %s, run directory %s", L->set->name, L->vars.clock, L->duration_arg,
+               L->o->until ? ", until done" : "", L->url, L->run_dir);
+
+    launch_stopper_init(&L->stopper, L->set);
+    guint tick = g_timeout_add(LAUNCH_TICK_MS, launch_on_tick, L);
+    launch_on_tick(L);
+    g_main_loop_run(L->loop);
+    g_source_remove(tick);
+    /* drain what the processes wrote last */
+    for (int i = 0; i < L->n; i++)
+        launch_child_drain(&L->c[i]);
+    if (L->tty)
+        fputs("\r\033[K", stdout);
+    for (int k = 0; k < n_lcm_fds; k++)
+        g_source_remove(lcm_src[k]);
+
+    char *end_iso = now_iso();
+    status = launch_exit_status(L->end);
+    write_manifest(L, end_iso);
+    g_free(end_iso);
+    if (L->end == LAUNCH_END_INTERRUPTED)
+        launch_say(L, "interrupted: the run in %s is truncated (exit %d)", L->run_dir, status);
+    else if (status == 0)
+        launch_say(L, "done (%s): %s", launch_end_name(L->end), L->run_dir);
+    else
+        launch_say(L, "failed (%s, exit %d): %s; see %s/logs/", launch_end_name(L->end), status, L->end_detail,
+                   L->run_dir);
+    return status;
+}
+
+/* The set, the URL, the run directory and every command line, so that
+ * nothing starts if one cannot be made; then the run, or the dry run. */
+static int prepare_and_run(launcher_t *L, const char *set_file)
+{
+    const launch_opts_t *o = L->o;
+    GError *err = NULL;
+    int status = 2;
+    char *bin = o->bin ? g_strdup(o->bin) : self_bin_dir();
+    L->set = hil_set_load(set_file, bin, &err);
+    g_free(bin);
+    if (!L->set)
+        goto fail;
+    L->mode = o->lockstep ? HIL_SET_LOCKSTEP : o->realtime ? HIL_SET_REALTIME : L->set->mode;
+    L->lanes = lanes_on(o, L->set, L->mode);
+    if (L->lanes < 0) {
+        fprintf(stderr, LAUNCH_PROG ": --lanes: expected on, off or auto, got '%s'\n", o->lanes);
+        return 2;
+    }
+    /* the launcher's own node and, through the environment, every process */
+    g_setenv("HIL_LCM_LANES", L->lanes ? "on" : "off", TRUE);
+    if (hil_set_select(L->set, L->mode, o->only, o->host, &err) < 0)
+        goto fail;
+    double dur = o->duration > 0 ? o->duration : L->set->duration_s;
+    L->duration_arg = dur > 0 ? g_strdup_printf("%g", dur) : g_strdup("1e7");
+    L->participants = hil_set_participants(L->set, L->mode, o->only == NULL);
+    L->loop = g_main_loop_new(NULL, FALSE);
+    L->foreign = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, NULL);
+    L->tty = isatty(STDOUT_FILENO);
+
+    if (o->lcm_url && strcmp(o->lcm_url, "auto") == 0) {
+        if (o->dry_run) {
+            L->url = g_strdup("udpm://239.255.76.67:(auto)?ttl=0");
+        } else if (!(L->url = pick_url(L, &err))) {
+            status = launch_exit_status(LAUNCH_END_FAILURE);
+            goto fail;
+        }
+    } else {
+        L->url = g_strdup(o->lcm_url && *o->lcm_url ? o->lcm_url : hil_node_default_url());
+    }
+
+    if (o->dry_run)
+        L->run_dir = g_strdup(o->run_dir ? o->run_dir : "runs/<UTC time>");
+    else if (!(L->run_dir = launch_rundir_open(o->run_dir, &err))) {
+        /* a --run-dir of the command line is the user's to fix */
+        status = o->run_dir ? 2 : launch_exit_status(LAUNCH_END_FAILURE);
+        goto fail;
+    }
+    L->vars = (hil_set_vars_t){.clock = L->mode == HIL_SET_LOCKSTEP ? "lockstep" : "realtime",
+                               .lcm_url = L->url,
+                               .run_dir = L->run_dir,
+                               .scenario = o->scenario ? o->scenario : "config/scenario/paper.ini",
+                               .duration = L->duration_arg,
+                               .participants = L->participants,
+                               .seed = o->seed};
+    L->n = L->set->n;
+    L->c = g_new0(launch_child_t, L->n);
+    for (int i = 0; i < L->n; i++)
+        launch_child_init(&L->c[i], &L->set->procs[i], launch_on_child_line, launch_on_child_exit, L);
+    for (int i = 0; i < L->n; i++)
+        if (launch_child_prepare(&L->c[i], L->set, &L->vars, L->url, &err) != 0)
+            goto fail;
+    if (o->dry_run) {
+        dry_run(L);
+        return 0;
+    }
+    return run_set(L);
+fail:
+    fprintf(stderr, LAUNCH_PROG ": %s\n", err->message);
+    g_error_free(err);
+    return status;
+}
+
+int launch_run(const launch_opts_t *o, const char *set_file)
+{
+    launcher_t L = {.o = o, .end = LAUNCH_END_NONE, .sim_s = NAN, .rtf = NAN, .dP = NAN, .m0 = NAN};
+    int status = prepare_and_run(&L, set_file);
+    hil_node_destroy(L.node);
+    for (int i = 0; i < L.n; i++)
+        launch_child_clear(&L.c[i]);
+    g_free(L.c);
+    launch_stopper_clear(&L.stopper);
+    if (L.console)
+        fclose(L.console);
+    g_free(L.url);
+    g_free(L.run_dir);
+    g_free(L.participants);
+    g_free(L.duration_arg);
+    g_free(L.end_detail);
+    g_free(L.busy);
+    g_free(L.start_iso);
+    if (L.foreign)
+        g_hash_table_destroy(L.foreign);
+    if (L.loop)
+        g_main_loop_unref(L.loop);
+    hil_set_destroy(L.set);
+    return status;
+}

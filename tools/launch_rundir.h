@@ -1,0 +1,54 @@
+/* The run directory hil-launch writes (docs/OPERATIONS.md): made or
+ * checked before anything starts, then logs/NAME.log and launch.log,
+ * config/ (copies of the files used) and manifest.ini, written at the
+ * start and again at the end. Reading a recorded run is tools/run_dir.h's. */
+#pragma once
+
+#include <stdio.h>
+
+#include <glib.h>
+
+#include "common/hil_set.h"
+#include "tools/launch.h"
+#include "tools/launch_child.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* given (--run-dir) made if missing and refused if it holds a run
+ * (manifest.ini) already; NULL: a new one under runs/
+ * (launch_run_dir_create()). The path (g_free()), or NULL with *err. */
+char *launch_rundir_open(const char *given, GError **err);
+
+/* run_dir/logs/NAME.log for each selected child (c->log) and
+ * run_dir/launch.log, returned (NULL if it cannot be opened). */
+FILE *launch_rundir_open_logs(const char *run_dir, launch_child_t *c, int n);
+
+/* The set file and the config files each selected process is given,
+ * copied into run_dir/config/. What could not be copied, one message each
+ * (NULL-terminated, g_strfreev()). */
+char **launch_rundir_copy_configs(const char *run_dir, const hil_set_t *set, const launch_child_t *c, int n);
+
+/* What manifest.ini says of the run. */
+typedef struct launch_manifest {
+    const hil_set_t *set;
+    const hil_set_vars_t *vars;
+    gint64 seed;
+    const char *duration_arg, *until, *url, *host, *only;
+    int lanes;
+    const char *start_iso;
+    const char *end_iso; /* NULL: the run is still going */
+    launch_end_t end;
+    const char *end_detail;
+    const launch_child_t *c;
+    int n;
+} launch_manifest_t;
+
+/* run_dir/manifest.ini, with the git commit and the package versions of
+ * this host. -1 with *err when it cannot be written. */
+int launch_rundir_write_manifest(const char *run_dir, const launch_manifest_t *m, GError **err);
+
+#ifdef __cplusplus
+}
+#endif
