@@ -1,14 +1,18 @@
 /* hil-launch's pure core (tools/launch.h): exit statuses, --until done,
  * health from heartbeat times, stop order, run directories that two runs
- * in one second never share, the status line. No processes, no bus. */
+ * in one second never share, the status line; and the end-of-run judge
+ * (tools/launch_judge.h), rule by rule. No processes, no bus. */
 #include <check.h>
 #include <glib.h>
 #include <glib/gstdio.h>
 #include <math.h>
+#include <signal.h>
 #include <string.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "tools/launch.h"
+#include "tools/launch_judge.h"
 
 START_TEST(exit_statuses_are_distinct_per_failure)
 {
@@ -296,6 +300,207 @@ START_TEST(status_line_shows_what_is_known)
 }
 END_TEST
 
+/* ---- the end-of-run judge ---------------------------------------------------- */
+
+#define NOW_US 100000000 /* 100 s on the launcher's clock */
+
+static const hil_set_proc_t kPlant = {
+    .name = "hil-plant", .ready = HIL_SET_READY_HEARTBEAT, .ready_timeout_s = 2.0, .silence_s = 3.0};
+
+/* hil-clock: watched only for being alive */
+static const hil_set_proc_t kClock = {.name = "hil-clock", .ready = HIL_SET_READY_STARTED};
+
+/* A lockstep run at t = 5 s of 20: q[0] beating, q[1] (the clock) running,
+ * nothing ending it. */
+static void judge_base(launch_judge_in_t *in, launch_judge_proc_t *q)
+{
+    q[1] = (launch_judge_proc_t){.p = &kClock, .w = {.started_us = NOW_US - 10000000, .running = 1}, .running = 1};
+    q[0] = (launch_judge_proc_t){.p = &kPlant,
+                               .w = {.started_us = NOW_US - 10000000,
+                                     .first_hb_us = NOW_US - 9000000,
+                                     .last_hb_us = NOW_US - 100000,
+                                     .running = 1},
+                               .running = 1};
+    *in = (launch_judge_in_t){.now_us = NOW_US,
+                              .t0_us = NOW_US - 10000000,
+                              .mode = HIL_SET_LOCKSTEP,
+                              .duration_arg = "20",
+                              .sim_s = 5.0,
+                              .pending = LAUNCH_END_NONE,
+                              .n = 2,
+                              .procs = q};
+}
+
+/* The judge's end for in, its detail checked to hold want (NULL: no end). */
+static void judge_expect(const launch_judge_in_t *in, launch_end_t end, const char *want)
+{
+    char *detail = NULL;
+    launch_end_t e = launch_judge(in, &detail);
+    ck_assert_msg(e == end, "ended %s, expected %s (%s)", launch_end_name(e), launch_end_name(end),
+                  detail ? detail : "no detail");
+    if (want)
+        ck_assert_msg(detail && strstr(detail, want), "detail '%s' lacks '%s'", detail ? detail : "", want);
+    else
+        ck_assert_ptr_null(detail);
+    g_free(detail);
+}
+
+START_TEST(judge_nothing_ends_a_healthy_run)
+{
+    launch_judge_in_t in;
+    launch_judge_proc_t q[2];
+    judge_base(&in, q);
+    judge_expect(&in, LAUNCH_END_NONE, NULL);
+}
+END_TEST
+
+START_TEST(judge_a_clock_that_failed)
+{
+    launch_judge_in_t in;
+    launch_judge_proc_t q[2];
+    judge_base(&in, q);
+    /* exit 2 is the clock's abort: judged only once its ABORT had time to be seen */
+    in.clock_status = W_EXITCODE(2, 0);
+    in.clock_ended_us = NOW_US - LAUNCH_CRASH_JUDGE_US / 2;
+    judge_expect(&in, LAUNCH_END_NONE, NULL);
+    in.clock_ended_us = NOW_US - LAUNCH_CRASH_JUDGE_US - 1;
+    judge_expect(&in, LAUNCH_END_LOCKSTEP, "the clock aborted the lockstep run (exit status 2;");
+    /* another non-zero exit is a crash, unless an ABORT tick was seen */
+    in.clock_status = W_EXITCODE(1, 0);
+    judge_expect(&in, LAUNCH_END_CRASHED, "the clock exit status 1");
+    in.clock_aborted = 1;
+    judge_expect(&in, LAUNCH_END_LOCKSTEP, "the clock aborted the lockstep run (exit status 1;");
+    in.clock_aborted = 0;
+    in.clock_status = SIGKILL;
+    judge_expect(&in, LAUNCH_END_CRASHED, "the clock killed by SIGKILL");
+}
+END_TEST
+
+START_TEST(judge_a_clock_that_stopped)
+{
+    launch_judge_in_t in;
+    launch_judge_proc_t q[2];
+    judge_base(&in, q);
+    in.clock_status = 0;
+    /* at the duration: ended at once */
+    in.clock_ended_us = NOW_US - 1000;
+    in.sim_s = 20.0 - 0.5e-3;
+    judge_expect(&in, LAUNCH_END_DURATION, "20 simulated s done");
+    in.until_done = 1;
+    judge_expect(&in, LAUNCH_END_TIMEOUT, "the duration (20 s) ran out before the controller's CAPTURED or ABORT");
+    /* a verdict not acted on yet wins over the duration */
+    in.pending = LAUNCH_END_DONE;
+    in.pending_sim_s = 19.95;
+    judge_expect(&in, LAUNCH_END_DONE, "the controller reported CAPTURED at t=19.950 s");
+    in.pending = LAUNCH_END_ABORT;
+    judge_expect(&in, LAUNCH_END_ABORT, "the controller reported ABORT at t=19.950 s");
+    in.pending = LAUNCH_END_NONE;
+    /* before the duration: stopped from outside, once that is sure */
+    in.sim_s = 5.0;
+    judge_expect(&in, LAUNCH_END_NONE, NULL);
+    in.clock_ended_us = NOW_US - LAUNCH_CRASH_JUDGE_US - 1;
+    judge_expect(&in, LAUNCH_END_INTERRUPTED, "the clock was stopped from outside at t=5.000 s, before 20 s");
+    in.sim_s = NAN;
+    judge_expect(&in, LAUNCH_END_INTERRUPTED, "at t=0.000 s");
+}
+END_TEST
+
+START_TEST(judge_a_crashed_lockstep_participant)
+{
+    launch_judge_in_t in;
+    launch_judge_proc_t q[2];
+    judge_base(&in, q);
+    q[0].running = 0;
+    q[0].w.running = 0;
+    q[0].status = W_EXITCODE(1, 0);
+    q[0].crashed_at_us = NOW_US - LAUNCH_CRASH_JUDGE_US / 2;
+    judge_expect(&in, LAUNCH_END_NONE, NULL);
+    q[0].crashed_at_us = NOW_US - LAUNCH_CRASH_JUDGE_US - 1;
+    judge_expect(&in, LAUNCH_END_CRASHED, "hil-plant exit status 1");
+    in.clock_aborted = 1; /* a consequence of the clock's ABORT */
+    judge_expect(&in, LAUNCH_END_LOCKSTEP, "the clock aborted the run (hil-plant then exit status 1)");
+}
+END_TEST
+
+START_TEST(judge_heartbeats_never_ready_and_silent)
+{
+    launch_judge_in_t in;
+    launch_judge_proc_t q[2];
+    judge_base(&in, q);
+    q[0].w.first_hb_us = q[0].w.last_hb_us = 0;
+    q[0].w.started_us = NOW_US - 2500000;
+    judge_expect(&in, LAUNCH_END_NEVER_READY, "hil-plant sent no heartbeat within 2.0 s of its start");
+    judge_base(&in, q);
+    q[0].w.last_hb_us = NOW_US - 3500000;
+    judge_expect(&in, LAUNCH_END_SILENT, "hil-plant fell silent: no heartbeat for 3.5 s");
+    /* only a running process is watched */
+    q[0].running = 0;
+    judge_expect(&in, LAUNCH_END_NONE, NULL);
+}
+END_TEST
+
+START_TEST(judge_wall_timeout_and_realtime_duration)
+{
+    launch_judge_in_t in;
+    launch_judge_proc_t q[2];
+    judge_base(&in, q);
+    in.timeout_s = 12.0;
+    judge_expect(&in, LAUNCH_END_NONE, NULL);
+    in.t0_us = NOW_US - 12000001;
+    judge_expect(&in, LAUNCH_END_TIMEOUT, "--timeout 12.0 s (wall) passed");
+    in.t0_us = 0; /* nothing started yet */
+    judge_expect(&in, LAUNCH_END_NONE, NULL);
+    judge_base(&in, q);
+    in.duration_s = 9.5;
+    judge_expect(&in, LAUNCH_END_NONE, NULL); /* lockstep: the clock's STOP ends it */
+    in.mode = HIL_SET_REALTIME;
+    judge_expect(&in, LAUNCH_END_DURATION, "9.5 s done");
+    in.until_done = 1;
+    judge_expect(&in, LAUNCH_END_TIMEOUT, "9.5 s done");
+    in.duration_s = 10.5;
+    judge_expect(&in, LAUNCH_END_NONE, NULL);
+}
+END_TEST
+
+START_TEST(judge_every_process_ended_by_itself)
+{
+    launch_judge_in_t in;
+    launch_judge_proc_t q[2];
+    judge_base(&in, q);
+    for (int i = 0; i < 2; i++)
+        q[i].running = q[i].w.running = 0;
+    judge_expect(&in, LAUNCH_END_FINISHED, "every process ended by itself");
+    q[0].pending = 1; /* a restart to come */
+    judge_expect(&in, LAUNCH_END_NONE, NULL);
+    q[0].pending = 0;
+    in.clock_ended_us = NOW_US - 1000; /* the clock's end is judged by its own rules */
+    judge_expect(&in, LAUNCH_END_NONE, NULL);
+}
+END_TEST
+
+START_TEST(judge_the_first_rule_wins)
+{
+    launch_judge_in_t in;
+    launch_judge_proc_t q[2];
+    judge_base(&in, q);
+    /* the clock's failure before a silent process */
+    q[0].w.last_hb_us = NOW_US - 3500000;
+    in.clock_status = W_EXITCODE(1, 0);
+    in.clock_ended_us = NOW_US - LAUNCH_CRASH_JUDGE_US - 1;
+    judge_expect(&in, LAUNCH_END_CRASHED, "the clock exit status 1");
+    /* a silent process before the wall timeout */
+    in.clock_ended_us = 0;
+    in.timeout_s = 1.0;
+    judge_expect(&in, LAUNCH_END_SILENT, "hil-plant fell silent");
+    /* the wall timeout before the realtime duration */
+    judge_base(&in, q);
+    in.mode = HIL_SET_REALTIME;
+    in.timeout_s = 1.0;
+    in.duration_s = 1.0;
+    judge_expect(&in, LAUNCH_END_TIMEOUT, "--timeout 1.0 s (wall) passed");
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("launch_core");
@@ -309,6 +514,14 @@ int main(void)
     tcase_add_test(tc, run_dirs_of_one_second_differ);
     tcase_add_test(tc, config_files_given_are_copied);
     tcase_add_test(tc, status_line_shows_what_is_known);
+    tcase_add_test(tc, judge_nothing_ends_a_healthy_run);
+    tcase_add_test(tc, judge_a_clock_that_failed);
+    tcase_add_test(tc, judge_a_clock_that_stopped);
+    tcase_add_test(tc, judge_a_crashed_lockstep_participant);
+    tcase_add_test(tc, judge_heartbeats_never_ready_and_silent);
+    tcase_add_test(tc, judge_wall_timeout_and_realtime_duration);
+    tcase_add_test(tc, judge_every_process_ended_by_itself);
+    tcase_add_test(tc, judge_the_first_rule_wins);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
