@@ -810,6 +810,7 @@ START_TEST(tool_on_synthetic_logs)
     gsize len = 0;
     ck_assert(g_file_get_contents(log1, &bytes, &len, NULL));
     ck_assert(g_file_set_contents(rlog, bytes, (gssize)len, NULL));
+    g_free(bytes);
     char *man = write_ini(run, "manifest.ini", "[run]\nscenario=scn.ini\n");
     char *rscn = write_ini(cfg, "scn.ini", scn->str), *rfrm = write_ini(cfg, "frames.ini", frm->str);
     const char *a4[] = {run, NULL};
@@ -839,6 +840,7 @@ START_TEST(tool_on_synthetic_logs)
     ck_assert(g_file_get_contents(log1, &bytes, &len, NULL));
     char *cut = g_build_filename(dir, "cut.lcmlog", NULL);
     ck_assert(g_file_set_contents(cut, bytes, (gssize)(len * 2 / 3 + 7), NULL));
+    g_free(bytes);
     const char *a6[] = {cut, "-s", scn_path, "-f", frm_path, NULL};
     ck_assert_int_eq(run_tool(dir, "cut", a6, &out, &err), 3);
     ck_assert_msg(strstr(err, "damaged at byte "), "%s", err);
