@@ -776,8 +776,14 @@ void ctl_sim_ee(const ctl_sim_t *sim, hil_xform_t *T_IE)
 int ctl_check_scenario(const hil_robot_t *robot, const ctl_config_t *c, const ctl_frames_t *fr,
                        const ctl_scenario_t *scn, ctl_check_t *res)
 {
+    return ctl_check_run(robot, c, fr, scn, NULL, res);
+}
+
+int ctl_check_run(const hil_robot_t *robot, const ctl_config_t *c, const ctl_frames_t *fr, const ctl_scenario_t *scn,
+                  const ctl_check_opts_t *opts, ctl_check_t *res)
+{
     memset(res, 0, sizeof *res);
-    if (!robot || !c || !fr || !scn || robot->n != HIL_NJ)
+    if (!robot || !c || !fr || !scn || robot->n != HIL_NJ || (opts && opts->plant && opts->plant->n != HIL_NJ))
         return CTL_EINVAL;
     hil_robot_t nom = *robot;
     hil_robot_set_base(&nom, scn->m0_nom, scn->b0_nom_B);
@@ -789,7 +795,7 @@ int ctl_check_scenario(const hil_robot_t *robot, const ctl_config_t *c, const ct
     if (!ctl)
         return CTL_EINVAL;
     ctl_sim_t sim;
-    ctl_sim_init(&sim, &nom, scn);
+    ctl_sim_init(&sim, opts && opts->plant ? opts->plant : &nom, scn);
     res->min_margin = INFINITY;
     res->min_sigma = INFINITY;
     double td[HIL_NJ] = {0};
@@ -834,6 +840,11 @@ int ctl_check_scenario(const hil_robot_t *robot, const ctl_config_t *c, const ct
         ctl_set_camera(ctl, t, t, 1, p_CM, q_CM);
         ctl_output_t out;
         ctl_cycle(ctl, t, &out);
+        if (opts && opts->observe) {
+            ctl_check_cycle_t cyc = {.t = t * US, .sim = &sim, .theta_dot = td, .omega0_I = w0_I, .p_CM = p_CM,
+                                     .q_CM = q_CM, .out = &out};
+            opts->observe(opts->user, &cyc);
+        }
         if (out.manoeuvre) {
             double d = hil_v3_norm(p_CM), ang = acos(fmin(1.0, fmax(-1.0, p_CM.z / d)));
             res->view_min = fmin(res->view_min, d);

@@ -291,6 +291,37 @@ typedef struct ctl_check {
 int ctl_check_scenario(const hil_robot_t *robot, const ctl_config_t *c, const ctl_frames_t *fr,
                        const ctl_scenario_t *scn, ctl_check_t *res);
 
+/* One cycle of the model-only run, as ctl_check_run() shows it to an
+ * observer: the model's state at t (before the cycle's step), what the
+ * controller was given and what it commanded. Valid during the call only. */
+typedef struct ctl_check_cycle {
+    double t;                /* s since the start */
+    const ctl_sim_t *sim;    /* the model at t */
+    const double *theta_dot; /* rad/s, the rates held over the step that ended at t (the joint telemetry) */
+    hil_vec3_t omega0_I;     /* rad/s, the carrier rate with them (the gyro, in I) */
+    hil_vec3_t p_CM;         /* m, the ideal camera's M in C at t */
+    hil_quat_t q_CM;
+    const ctl_output_t *out; /* this cycle's output; out->theta_dot_d is held over the next step */
+} ctl_check_cycle_t;
+
+/* Options of ctl_check_run(); a NULL opts is ctl_check_scenario(). */
+typedef struct ctl_check_opts {
+    /* the mass properties the model moves with (robot's arm with another
+     * carrier, e.g. a mass the nominal one may be wrong about); NULL: the
+     * nominal ones, all the controller knows. The controller keeps the
+     * nominal ones either way. */
+    const hil_robot_t *plant;
+    /* called once per cycle after the controller's (NULL: none) */
+    void (*observe)(void *user, const ctl_check_cycle_t *cyc);
+    void *user;
+} ctl_check_opts_t;
+
+/* ctl_check_scenario() with options: the same run and verdict, the model
+ * moved with opts->plant, every cycle shown to opts->observe (the
+ * identification design, controller/ctl_design.h, reads the run this way). */
+int ctl_check_run(const hil_robot_t *robot, const ctl_config_t *c, const ctl_frames_t *fr, const ctl_scenario_t *scn,
+                  const ctl_check_opts_t *opts, ctl_check_t *res);
+
 /* The capture frame of a scenario at t = 0: T_IG = T_IT T_TG. */
 hil_xform_t ctl_scenario_T_IG(const ctl_scenario_t *scn);
 
