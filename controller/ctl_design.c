@@ -26,6 +26,8 @@ void ctl_design_spec_default(ctl_design_spec_t *spec)
     spec->rig_accel_share = 0.5;
     spec->rig_limit_margin = 4.0 * DEG;
     spec->rig_q5_min = 10.0 * DEG;
+    spec->robust_joint_margin = 5.0 * DEG;
+    spec->rig_bias_z_max = 1.0;
     spec->servo_dt = 0.025;
     spec->servo_accel_max = 0.35;
     est_config_default(&spec->est);
@@ -66,6 +68,9 @@ typedef struct run_ctx {
     ctl_design_case_t *cs;
     est_estimate_t last;
     int have_last, est_done, in_man, seen_first;
+    est_t *est_rig;            /* the same on the rig's camera (feed_rig_sample) */
+    est_estimate_t last_rig;
+    int have_last_rig;
     /* rig model */
     rig_t *rig;
     double period;      /* s, the controller's cycle */
@@ -116,17 +121,48 @@ static void rig_plant_step(run_ctx_t *x, int64_t t_us, const double *cmd)
     ctl_sim_step(&x->rsim, mean, h);
 }
 
+/* The estimator on what the rendered camera would measure on the rig: the
+ * rig-side plant's joints and attitude with M in C from the rig's actual
+ * robots (servo lag, IK), noise-free. Against the ideal samples' estimate
+ * its estimate is the bias the rig's equivalence error puts on it. */
+static void feed_rig_sample(run_ctx_t *x, double t, const ctl_sim_t *sim, const double *w, hil_xform_t T_LC,
+                            hil_xform_t T_LM)
+{
+    hil_xform_t T_CM = hil_xform_mul(hil_xform_inverse(T_LC), T_LM);
+    hil_vec3_t w0_I;
+    if (ctl_sim_base_rate(sim, w, &w0_I) != 0)
+        return;
+    hil_vec3_t omega_B = hil_m3_tmul_v(hil_quat_to_mat3(sim->q_IB), w0_I);
+    est_sample_t s;
+    if (est_sample_from_measurements(x->nom, &x->efr, t, sim->theta, w, sim->q_IB, omega_B, T_CM.p,
+                                     hil_mat3_to_quat(T_CM.R), &s) != 0)
+        return;
+    est_estimate_t e;
+    est_update(x->est_rig, &s, &e);
+    if (e.ever_updated) {
+        x->last_rig = e;
+        x->have_last_rig = 1;
+    }
+}
+
 /* The rig core fed the rig-side plant's end-effector and target at 100 Hz
  * over the step that follows this cycle (with the rates the controller
  * just commanded), each truth sample with the velocities that carry it to
  * the next; the rig steps at its own cycle in between. */
-static void rig_advance(run_ctx_t *x, const ctl_check_cycle_t *cyc)
+static void rig_advance(run_ctx_t *x, const ctl_check_cycle_t *cyc, int feed)
 {
     ctl_design_case_t *cs = x->cs;
     if (!x->rsim_init) {
         x->rsim = *cyc->sim;
         x->rsim_init = 1;
     }
+    /* the rig-side plant at this camera time, and what the camera would
+     * see of the rig's actual robots then */
+    const ctl_sim_t at0 = x->rsim;
+    double w0[HIL_NJ];
+    memcpy(w0, x->w, sizeof w0);
+    int have_cam = 0;
+    hil_xform_t T_LC = {0}, T_LM = {0};
     const int n = (int)llround(x->period * 1e6 / TRUTH_US);
     const double h = TRUTH_US * 1e-6;
     const int64_t t0 = llround(cyc->t * 1e6);
@@ -149,7 +185,14 @@ static void rig_advance(run_ctx_t *x, const ctl_check_cycle_t *cyc)
             }
             if (o.state == RIG_SUP_TRACKING)
                 cs->rig_q5_min = fmin(cs->rig_q5_min, fabs(o.q[0][4]));
+            if (x->t_rig == t0 && o.state == RIG_SUP_TRACKING && o.track_err_m < 0.01) {
+                T_LC = o.T_LC;
+                T_LM = o.T_LM;
+                have_cam = 1;
+            }
         }
+        if (k == 0 && have_cam && feed && x->est_rig)
+            feed_rig_sample(x, cyc->t, &at0, w0, T_LC, T_LM);
         rig_truth_t tr = {.utime = tk + 1, .pe_I = E0.p, .q_IE = hil_mat3_to_quat(E0.R)};
         tr.ve_I = hil_v3_scale(hil_v3_sub(E1.p, E0.p), 1.0 / h);
         tr.omegae_I = hil_v3_scale(hil_quat_log(hil_mat3_to_quat(hil_m3_mul(E1.R, hil_m3_transpose(E0.R)))), 1.0 / h);
@@ -177,6 +220,7 @@ static void observe(void *user, const ctl_check_cycle_t *cyc)
         cs->view0_angle = acos(fmin(1.0, fmax(-1.0, cyc->p_CM.z / d)));
         x->seen_first = 1;
     }
+    const int feed = !x->est_done;
     if (!x->est_done) {
         est_sample_t s;
         hil_vec3_t omega_B = hil_m3_tmul_v(hil_quat_to_mat3(cyc->sim->q_IB), cyc->omega0_I);
@@ -206,7 +250,7 @@ static void observe(void *user, const ctl_check_cycle_t *cyc)
             x->est_done = 1; /* a run ends at capture (hil-launch --until done) */
     }
     if (x->rig)
-        rig_advance(x, cyc);
+        rig_advance(x, cyc, feed);
 }
 
 /* Shortfall of v below lo as a share of lo (0 when met). */
@@ -222,13 +266,20 @@ static double case_violation(const ctl_design_spec_t *spec, const ctl_config_t *
         v += 2.0;
         g_strlcpy(cs->why, k->why[0] ? k->why : "the model-only run does not capture", sizeof cs->why);
     }
-    double t = short_of(k->min_margin, c->check_margin) + short_of(k->min_sigma, c->check_sigma_min);
+    /* the nominal case is the pre-run check exactly (hil-controller refuses
+     * the run otherwise); another carrier is a run that must not abort
+     * (its joint_margin), with room: spec->robust_joint_margin */
+    int nominal = cs->factor == 1.0 && hil_v3_norm(cs->b0_off_B) == 0.0;
+    double margin = nominal ? c->check_margin : fmin(c->check_margin, spec->robust_joint_margin);
+    double t = short_of(k->min_margin, margin) + short_of(k->min_sigma, c->check_sigma_min);
+    if (t > 0.0 && !cs->why[0] && !nominal && k->min_margin < margin)
+        g_snprintf(cs->why, sizeof cs->why, "joint %d comes within %.1f deg of its limit (required %.1f deg)",
+                   k->min_margin_joint, k->min_margin / DEG, margin / DEG);
     if (c->man_enabled) {
         /* a carrier other than the nominal one starts the bundle where its
          * scenario puts it: the view the manoeuvre is judged by is the
          * check's, or that start if it lies outside (the manoeuvre cannot
-         * change it; the nominal case is the check exactly) */
-        int nominal = cs->factor == 1.0 && hil_v3_norm(cs->b0_off_B) == 0.0;
+         * change it) */
         double vmin = nominal ? c->man_view_min : fmin(c->man_view_min, cs->view0_dist);
         double vmax = nominal ? c->man_view_max : fmax(c->man_view_max, cs->view0_dist);
         double vang = nominal ? c->man_view_angle : fmax(c->man_view_angle, cs->view0_angle);
@@ -250,7 +301,8 @@ static double case_violation(const ctl_design_spec_t *spec, const ctl_config_t *
         double rc_acc = short_of(-cs->rig_accel_share, -spec->rig_accel_share);
         double rc_lim = short_of(cs->rig_limit_min, spec->rig_limit_margin);
         double rc_q5 = short_of(cs->rig_q5_min, spec->rig_q5_min);
-        r += rc_cl + rc_acc + rc_lim + rc_q5;
+        double rc_bias = isfinite(cs->rig_bias_z) ? short_of(-cs->rig_bias_z, -spec->rig_bias_z_max) : 1.0;
+        r += rc_cl + rc_acc + rc_lim + rc_q5 + rc_bias;
         if (r > 0.0 && !cs->why[0]) {
             if (cs->rig_faults)
                 g_snprintf(cs->why, sizeof cs->why, "the rig model faults at %.2f s: %s", cs->rig_t_fault,
@@ -264,9 +316,13 @@ static double case_violation(const ctl_design_spec_t *spec, const ctl_config_t *
             else if (rc_lim > 0.0)
                 g_snprintf(cs->why, sizeof cs->why, "a rig joint comes within %.1f deg of its limit (required %.1f)",
                            cs->rig_limit_min / DEG, spec->rig_limit_margin / DEG);
-            else
+            else if (rc_q5 > 0.0)
                 g_snprintf(cs->why, sizeof cs->why, "robot A's wrist comes within %.1f deg of q5 = 0 (required %.1f)",
                            cs->rig_q5_min / DEG, spec->rig_q5_min / DEG);
+            else
+                g_snprintf(cs->why, sizeof cs->why,
+                           "the rig's equivalence error biases the estimate by %.2f of its bound (allowed %.2f)",
+                           cs->rig_bias_z, spec->rig_bias_z_max);
         }
         v += r;
     }
@@ -311,6 +367,7 @@ static int run_case(const ctl_design_spec_t *spec, const ctl_config_t *cfg, int 
             return CTL_EINVAL;
         }
         x.rig_cycle = llround(spec->rig[i]->servo.cycle * 1e6);
+        x.est_rig = est_create(&ec, &nom, scn->m0_nom, scn->b0_nom_B);
         x.T_GT = hil_xform_inverse(hil_xform(hil_quat_to_mat3(scn->q_TG), scn->p_TG));
         cs->rig_run = 1;
     }
@@ -337,8 +394,19 @@ static int run_case(const ctl_design_spec_t *spec, const ctl_config_t *cfg, int 
             cs->rig_limit_min = fmin(cs->rig_limit_min, fmin(m->joint_min[0][k], m->joint_min[1][k]));
         }
         rig_destroy(x.rig);
+        if (x.have_last_rig && x.have_last) {
+            cs->rig_bias_m0 = x.last_rig.m0 - x.last.m0;
+            cs->rig_bias_z = cs->crb_m0 > 0.0 ? fabs(cs->rig_bias_m0) / cs->crb_m0 : INFINITY;
+            for (int a = 0; a < 3; a++) {
+                cs->rig_bias_b0_B[a] = hil_v3_get(x.last_rig.b0_B, a) - hil_v3_get(x.last.b0_B, a);
+                cs->rig_bias_z = fmax(cs->rig_bias_z, fabs(cs->rig_bias_b0_B[a]) / cs->crb_b0_B[a]);
+            }
+        } else {
+            cs->rig_bias_z = INFINITY;
+        }
     }
     est_destroy(x.est);
+    est_destroy(x.est_rig);
     return rc;
 }
 

@@ -20,7 +20,10 @@
  * given, the rig model: the rig core (rig/rig.h: mapping, IK of both
  * robots, supervisor, servo) fed the run's end-effector and target at
  * 100 Hz through the joint servo's slew, with no supervisor fault and the
- * margins of the spec.
+ * margins of the spec; the same estimator on what the camera would see of
+ * the rig's actual robots (its servo lag) gives the bias the rig's
+ * equivalence error puts on the estimate, which must stay within a share of
+ * the bound.
  *
  * Pure: no LCM, no clock, no globals. Deterministic for a seed. Status: 0
  * ok, CTL_EINVAL on bad input.
@@ -59,12 +62,20 @@ typedef struct ctl_design_spec {
     hil_vec3_t b0_off_B[CTL_DESIGN_NB0_MAX]; /* m, the model's b0 = nominal b0 + this (zero: the check) */
     double want_m0_rel; /* wanted sigma of m0 as a share of m0 (0.05) */
     double want_b0;     /* m, wanted sigma of each axis of b0 (0.005) */
+    /* rad, margin to every joint limit required of the cases other than
+     * the nominal one (which must pass the check's own [check] margin):
+     * such a run must not abort ([abort] joint_margin), with room */
+    double robust_joint_margin;
     /* margins required of the rig model beyond the supervisor's own limits,
      * because a closed-loop run does not follow the model exactly */
     double rig_clearance_extra; /* m above the supervisor's clearance_min + margin */
     double rig_accel_share;     /* robot A's peak joint acceleration at most this share of its limit */
     double rig_limit_margin;    /* rad, every joint of both robots at least this from its limits */
     double rig_q5_min;          /* rad, robot A's |q5| at least this while tracking (its wrist singularity) */
+    /* the estimate on what the camera would see of the rig's actual robots
+     * (servo lag, IK) against the ideal one: that bias at most this many of
+     * its bound, per parameter */
+    double rig_bias_z_max;
     /* the space arm's joint servo as the rig model sees it (config/joints.ini
      * [servo] dt, accel_max: the set point slews, the rate ramps to it);
      * servo_dt 0: the commanded rates as they come */
@@ -73,7 +84,8 @@ typedef struct ctl_design_spec {
 } ctl_design_spec_t;
 
 /* The defaults for everything but the pointers: factors 0.5, 1, 1.5, b0
- * offsets 0 and 0.25 m either way along each axis of B (21 cases), 5 %
+ * offsets 0 and 0.25 m either way along each axis of B (21 cases), robust
+ * joint margin 5 deg, rig bias 1 bound, 5 %
  * and 5 mm, rig extras 0.03 m, 0.5, 4 deg, 10 deg, servo 0.025 s and
  * 0.35 rad/s^2 (config/joints.ini); est from
  * est_config_default() with method integral. */
@@ -105,6 +117,9 @@ typedef struct ctl_design_case {
     double rig_accel_share; /* robot A's largest peak joint acceleration / its limit */
     double rig_limit_min; /* rad, closest joint of either robot to its limit */
     double rig_q5_min;    /* rad, robot A's smallest |q5| while tracking */
+    double rig_bias_m0;   /* kg, the rig camera's estimate minus the ideal one (noise-free, at t_bound) */
+    double rig_bias_b0_B[3]; /* m */
+    double rig_bias_z;    /* largest |bias| / bound over m0 and b0 (INFINITY: no estimate) */
     int ok;               /* the check passed and the rig model (if run) within the spec's margins */
     char why[240];        /* the first failure, one sentence */
     GArray *samples;      /* est_sample_t fed to the estimator, when spec->keep_samples (else NULL) */

@@ -65,6 +65,9 @@ static void print_case(const ctl_design_spec_t *sp, const ctl_design_case_t *c)
                c->rig_clearance, 100.0 * c->rig_accel_share, c->rig_limit_min / DEG, c->rig_q5_min / DEG);
         if (c->rig_faults)
             printf(" (fault at %.2f s: %s)", c->rig_t_fault, c->rig_fault);
+        else if (isfinite(c->rig_bias_z))
+            printf("; rig camera's bias m0 %+.2f kg, b0 %+.2f; %+.2f; %+.2f mm (%.2f bound)", c->rig_bias_m0,
+                   c->rig_bias_b0_B[0] * 1e3, c->rig_bias_b0_B[1] * 1e3, c->rig_bias_b0_B[2] * 1e3, c->rig_bias_z);
     }
     printf("%s%s\n", c->ok ? "" : "; REFUSED: ", c->ok ? "" : c->why);
     if (c->crb_m0_man > 0.0)
