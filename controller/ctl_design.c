@@ -27,7 +27,7 @@ void ctl_design_spec_default(ctl_design_spec_t *spec)
     spec->rig_limit_margin = 4.0 * DEG;
     spec->rig_q5_min = 10.0 * DEG;
     spec->robust_joint_margin = 5.0 * DEG;
-    spec->rig_bias_z_max = 1.0;
+    spec->rig_bias_z_max = 1.5;
     spec->servo_dt = 0.025;
     spec->servo_accel_max = 0.35;
     est_config_default(&spec->est);
@@ -301,7 +301,7 @@ static double case_violation(const ctl_design_spec_t *spec, const ctl_config_t *
         double rc_acc = short_of(-cs->rig_accel_share, -spec->rig_accel_share);
         double rc_lim = short_of(cs->rig_limit_min, spec->rig_limit_margin);
         double rc_q5 = short_of(cs->rig_q5_min, spec->rig_q5_min);
-        double rc_bias = isfinite(cs->rig_bias_z) ? short_of(-cs->rig_bias_z, -spec->rig_bias_z_max) : 1.0;
+        double rc_bias = isfinite(cs->rig_bias_z) ? 0.0 : 1.0; /* its size is in the score */
         r += rc_cl + rc_acc + rc_lim + rc_q5 + rc_bias;
         if (r > 0.0 && !cs->why[0]) {
             if (cs->rig_faults)
@@ -320,9 +320,7 @@ static double case_violation(const ctl_design_spec_t *spec, const ctl_config_t *
                 g_snprintf(cs->why, sizeof cs->why, "robot A's wrist comes within %.1f deg of q5 = 0 (required %.1f)",
                            cs->rig_q5_min / DEG, spec->rig_q5_min / DEG);
             else
-                g_snprintf(cs->why, sizeof cs->why,
-                           "the rig's equivalence error biases the estimate by %.2f of its bound (allowed %.2f)",
-                           cs->rig_bias_z, spec->rig_bias_z_max);
+                g_strlcpy(cs->why, "no estimate from the rig camera's samples", sizeof cs->why);
         }
         v += r;
     }
@@ -382,6 +380,7 @@ static int run_case(const ctl_design_spec_t *spec, const ctl_config_t *cfg, int 
             for (int a = 0; a < 3; a++)
                 cs->score = fmax(cs->score, cs->crb_b0_B[a] / spec->want_b0);
         }
+        cs->score_precision = cs->score;
     }
     if (cs->crb_m0_man < 0.0 && x.have_last) /* the manoeuvre did not end before the run: the whole run's */
         take_bound(&x.last, &cs->crb_m0_man, cs->crb_b0_man_B);
@@ -401,6 +400,10 @@ static int run_case(const ctl_design_spec_t *spec, const ctl_config_t *cfg, int 
                 cs->rig_bias_b0_B[a] = hil_v3_get(x.last_rig.b0_B, a) - hil_v3_get(x.last.b0_B, a);
                 cs->rig_bias_z = fmax(cs->rig_bias_z, fabs(cs->rig_bias_b0_B[a]) / cs->crb_b0_B[a]);
             }
+            /* consistency on the rig: the bias within rig_bias_z_max bounds
+             * (then an estimate within 3 sigma is likely) scores <= 1 */
+            cs->score_precision = cs->score;
+            cs->score = fmax(cs->score, (cs->rig_bias_z + 3.0 - spec->rig_bias_z_max) / 3.0);
         } else {
             cs->rig_bias_z = INFINITY;
         }
@@ -456,7 +459,7 @@ static int evaluate(const ctl_design_spec_t *spec, const ctl_config_t *cfg, int 
             break;
         }
     }
-    *viol = v;
+    *viol = res->violation = v;
     return 0;
 }
 

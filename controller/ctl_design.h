@@ -22,8 +22,9 @@
  * 100 Hz through the joint servo's slew, with no supervisor fault and the
  * margins of the spec; the same estimator on what the camera would see of
  * the rig's actual robots (its servo lag) gives the bias the rig's
- * equivalence error puts on the estimate, which must stay within a share of
- * the bound.
+ * equivalence error puts on the estimate: with the rig model the score is
+ * also the bias in bounds (scaled so that rig_bias_z_max scores 1), since
+ * the bound is worth nothing when the estimate misses the truth by more.
  *
  * Pure: no LCM, no clock, no globals. Deterministic for a seed. Status: 0
  * ok, CTL_EINVAL on bad input.
@@ -73,8 +74,8 @@ typedef struct ctl_design_spec {
     double rig_limit_margin;    /* rad, every joint of both robots at least this from its limits */
     double rig_q5_min;          /* rad, robot A's |q5| at least this while tracking (its wrist singularity) */
     /* the estimate on what the camera would see of the rig's actual robots
-     * (servo lag, IK) against the ideal one: that bias at most this many of
-     * its bound, per parameter */
+     * (servo lag, IK) against the ideal one: a bias of this many bounds
+     * scores 1 (the score's consistency part, see ctl_design_case_t) */
     double rig_bias_z_max;
     /* the space arm's joint servo as the rig model sees it (config/joints.ini
      * [servo] dt, accel_max: the set point slews, the rate ramps to it);
@@ -85,7 +86,7 @@ typedef struct ctl_design_spec {
 
 /* The defaults for everything but the pointers: factors 0.5, 1, 1.5, b0
  * offsets 0 and 0.25 m either way along each axis of B (21 cases), robust
- * joint margin 5 deg, rig bias 1 bound, 5 %
+ * joint margin 5 deg, rig bias 1.5 bounds scoring 1, 5 %
  * and 5 mm, rig extras 0.03 m, 0.5, 4 deg, 10 deg, servo 0.025 s and
  * 0.35 rad/s^2 (config/joints.ini); est from
  * est_config_default() with method integral. */
@@ -108,7 +109,9 @@ typedef struct ctl_design_case {
     double crb_b0_man_B[3];
     double m0_est;        /* kg, the noise-free estimate at t_bound (the model's m0 if all is consistent) */
     hil_vec3_t b0_est_B;  /* m */
-    double score;         /* max(crb_m0 / (want_m0_rel m0), crb_b0_i / want_b0); INFINITY without a bound */
+    double score_precision; /* max(crb_m0 / (want_m0_rel m0), crb_b0_i / want_b0); INFINITY without a bound */
+    double score;         /* score_precision, and with the rig model at least (rig_bias_z + 3 - rig_bias_z_max) / 3:
+                           * <= 1 when the bound is the wanted one and the rig's bias within rig_bias_z_max bounds */
     int rig_run;          /* 1: the rig model was run on this case */
     int rig_faults;       /* supervisor faults (the first latches) */
     double rig_t_fault;   /* s */
@@ -130,6 +133,8 @@ typedef struct ctl_design_eval {
     ctl_design_case_t c[CTL_DESIGN_NCASE_MAX];
     int ok;               /* every case ok */
     int complete;         /* every case evaluated (the search stops a hopeless candidate early) */
+    double violation;     /* how far from feasible, summed over the cases (0: ok); the search ranks by
+                           * (violation, score) */
     double score;         /* worst case score: the objective (<= 1: the wanted precision is reached) */
     int worst;            /* index of the worst case */
     char why[300];        /* when not ok: the first failing case's sentence */

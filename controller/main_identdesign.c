@@ -55,8 +55,9 @@ static void print_case(const ctl_design_spec_t *sp, const ctl_design_case_t *c)
     else
         printf("no capture; ");
     if (c->crb_m0 > 0.0)
-        printf("bound m0 %.2f kg (%.2f %%), b0 %.2f; %.2f; %.2f mm; score %.3f", c->crb_m0, 100.0 * c->crb_m0 / c->m0,
-               c->crb_b0_B[0] * 1e3, c->crb_b0_B[1] * 1e3, c->crb_b0_B[2] * 1e3, c->score);
+        printf("bound m0 %.2f kg (%.2f %%), b0 %.2f; %.2f; %.2f mm (%.3f of the wanted); score %.3f", c->crb_m0,
+               100.0 * c->crb_m0 / c->m0, c->crb_b0_B[0] * 1e3, c->crb_b0_B[1] * 1e3, c->crb_b0_B[2] * 1e3,
+               c->score_precision, c->score);
     else
         printf("no bound");
     if (c->rig_run)
