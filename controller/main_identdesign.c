@@ -226,9 +226,10 @@ int main(int argc, char **argv)
         ctx, "Runs the controller's pre-run check (the controller on the model) with each candidate [manoeuvre], feeds "
              "the run's samples to the position-level estimator and takes its Cramer-Rao bound on m0 and b0 "
              "(docs/CONTROLLER.md, \"Designing the manoeuvre for the carrier at hand\"). The objective is the worst "
-             "of sigma m0 / (want-m0 m0) and sigma b0_i / want-b0 over every scenario and carrier mass; every case "
-             "must pass the check and the rig model (rig/rig.h: both robots, the supervisor, the servo, fed the "
-             "model's end-effector at 100 Hz) with margins. Deterministic for a seed.\n"
+             "of sigma m0 / (want-m0 m0) and sigma b0_i / want-b0 over every scenario, carrier mass and centroid, "
+             "with the rig model also of the bias the rig's servo lag puts on the estimate (1.5 of its bound scores "
+             "1); every case must pass the check and the rig model (rig/rig.h: both robots, the supervisor, the "
+             "servo, fed the model's end-effector at 100 Hz) with margins. Deterministic for a seed.\n"
              "Exit: 0 a feasible manoeuvre; 1 none found (--evaluate: the given one is refused); 2 bad command "
              "line or config.");
     g_option_context_add_main_entries(ctx, entries, NULL);
