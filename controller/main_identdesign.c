@@ -274,12 +274,8 @@ int main(int argc, char **argv)
         rc = ctl_config_load(c, &robot, &cfg, &err) || hil_config_finish(c, &err) ? -1 : 0;
     hil_config_destroy(c);
     c = NULL;
-    if (rc == 0 && !(c = hil_config_load(frames_path, &err)))
-        rc = -1;
     if (rc == 0)
-        rc = ctl_frames_load(c, &fr, &err);
-    hil_config_destroy(c);
-    c = NULL;
+        rc = ctl_frames_load(frames_path, &fr, &err); /* hil_frames_load: the one reader of the file */
     if (rc == 0 && !(c = hil_config_load(o.joints ? o.joints : "config/joints.ini", &err)))
         rc = -1;
     if (rc == 0)

@@ -44,11 +44,8 @@ static void load_fixture(fixture_t *f)
     char *rp = root_path("config/robot/table1.ini"), *fp = root_path("config/frames.ini"),
          *ep = root_path("config/estimator.ini");
     ck_assert_msg(hil_robot_load(rp, &f->robot, &err) == 0, "%s", err ? err->message : "?");
-    hil_config_t *cfg = hil_config_load(fp, &err);
-    ck_assert_ptr_nonnull(cfg);
-    ck_assert_int_eq(ctl_frames_load(cfg, &f->fr, &err), 0);
-    hil_config_destroy(cfg);
-    cfg = hil_config_load(ep, &err);
+    ck_assert_msg(ctl_frames_load(fp, &f->fr, &err) == 0, "%s", err ? err->message : "?");
+    hil_config_t *cfg = hil_config_load(ep, &err);
     ck_assert_ptr_nonnull(cfg);
     ck_assert_msg(est_config_load(cfg, EST_METHOD_INTEGRAL, &f->est, &err) == 0, "%s", err ? err->message : "?");
     hil_config_destroy(cfg);
