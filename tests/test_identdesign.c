@@ -161,7 +161,12 @@ static void crb_independent(const hil_robot_t *arm, GArray *samples, double sigm
                 v += G[i][a] * C[a * 7 + b] * G[i][b];
         out[i] = sqrt(v);
     }
-    *s_m0 = out[0];
+    /* m0 = -1/gamma - M_m from the 3-sigma interval of gamma on its wider
+     * side, as the estimator reports it (docs/ESTIMATOR.md); out[0] is the
+     * linear propagation sigma_gamma / gamma^2 */
+    double sg = sqrt(C[0]), g_hi = gamma + 3.0 * sg;
+    *s_m0 = g_hi < 0.0 ? (1.0 / gamma - 1.0 / g_hi) / 3.0 : INFINITY;
+    ck_assert(*s_m0 >= out[0]);
     for (int i = 0; i < 3; i++)
         s_b0[i] = out[1 + i];
 }
