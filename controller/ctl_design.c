@@ -736,10 +736,12 @@ char *ctl_design_apply_text(const char *text, const ctl_config_t *cfg)
         } else if (in_man && *p != '#') {
             for (int k = 0; k < NKEYS; k++) {
                 size_t n = strlen(kKeys[k]);
+                if (strncmp(p, kKeys[k], n) != 0) /* first: a shorter line ends before p + n */
+                    continue;
                 const char *q = p + n;
                 while (*q == ' ' || *q == '\t')
                     q++;
-                if (strncmp(p, kKeys[k], n) == 0 && *q == '=') {
+                if (*q == '=') {
                     key_line(&c, k, o);
                     seen[k] = 1;
                     goto next;

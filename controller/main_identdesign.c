@@ -177,7 +177,8 @@ static int parse_factors(const char *s, ctl_design_spec_t *sp)
 
 int main(int argc, char **argv)
 {
-    opts_t o = {.seed = 1, .iterations = 60, .want_m0_pct = 5.0, .want_b0_mm = 5.0};
+    /* static: the option strings stay reachable until exit (every return path) */
+    static opts_t o = {.seed = 1, .iterations = 60, .want_m0_pct = 5.0, .want_b0_mm = 5.0};
     GOptionEntry entries[] = {
         {"scenario", 'S', 0, G_OPTION_ARG_FILENAME_ARRAY, &o.scenarios,
          "Scenario to design for ([nominal], [initial], [target]; never [truth]); repeat for one design for several "
