@@ -182,8 +182,11 @@ all: $(BINS) $(BUILD)/gen/python/.stamp
 # Tests run one binary at a time so that their LCM traffic and timing stay
 # apart; each prints Check's summary line. HIL_BIN lets them find the
 # executables they launch.
+# `make check -jN` runs N test binaries at a time (tools/run-tests.sh: each
+# on an LCM URL of its own).
+TEST_JOBS = $(or $(patsubst -j%,%,$(filter -j%,$(MAKEFLAGS))),1)
 check: all $(TESTS)
-	@tools/run-tests.sh $(BUILD) $(TESTS)
+	@tools/run-tests.sh -j $(TEST_JOBS) $(BUILD) $(TESTS)
 
 bench: all $(BENCHES)
 	@set -e; for b in $(BENCHES); do echo "== $$b"; HIL_BIN=$(BUILD)/bin HIL_ROOT=$(CURDIR) $$b; done
