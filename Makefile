@@ -8,7 +8,7 @@
 #   bench/bench_<x>.c            -> build/bench/bench_<x> (run by `make bench`)
 #   lcmtypes/<t>.lcm             -> lcm-gen C (compiled into libhiltypes.a), Java jar, Python
 
-MODULES := common plant camera estimator controller rig tools
+MODULES := common plant camera estimator controller rig tools report
 
 ifeq ($(SANITIZE),1)
 BUILD ?= build/san
@@ -125,6 +125,8 @@ $$($(1)_LIB): $$($(1)_OBJ)
 	ar rcs $$@ $$^
 endef
 USES_controller := estimator rig
+# the report reads a run directory's files through tools/run_dir.h
+USES_report := tools
 $(foreach m,$(MODULES),$(eval $(call module_rules,$(m))))
 
 ALL_LIBS := $(foreach m,$(filter-out common,$(MODULES)),$($(m)_LIB)) $(common_LIB) $(TYPES_LIB)

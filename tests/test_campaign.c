@@ -19,7 +19,7 @@
 #include "testproc.h"
 #include "testrand.h"
 #include "tools/campaign.h"
-#include "tools/report.h"
+#include "report/report.h"
 
 static char *write_file(const char *dir, const char *name, const char *text)
 {

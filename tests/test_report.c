@@ -17,7 +17,7 @@
 #include "common/hil_rand.h"
 #include "testproc.h"
 #include "tools/campaign.h"
-#include "tools/report.h"
+#include "report/report.h"
 
 static hil_plant_truth_t truth_at(double t)
 {

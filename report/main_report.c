@@ -23,7 +23,7 @@
 #include "common/hil_msg.h"
 #include "common/hil_node.h"
 #include "hil/hil_csv.h"
-#include "tools/report.h"
+#include "report/report.h"
 #include "tools/run_dir.h"
 
 /* Exit status (docs/OPERATIONS.md). */

@@ -1,5 +1,5 @@
 /* Run report core (tools/report.h). */
-#include "tools/report.h"
+#include "report/report.h"
 
 #include <errno.h>
 #include <glib.h>
