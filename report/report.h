@@ -1,8 +1,9 @@
 /* Run report: turns the messages of a recorded run into a summary (text and
- * JSON) and the paper's figures. The core is fed decoded messages (no LCM, no
- * log reading of its own); tools/main_report.c reads the log (common/hil_log.h)
- * and feeds it. Figures are written as data (CSV) plus a gnuplot script each,
- * which gnuplot turns into PNG and PDF, so a user can restyle any figure.
+ * JSON) and the paper's figures. The core is fed decoded messages
+ * (report_add_*, no LCM); report_run() is hil-report itself: it reads a
+ * run's log (common/hil_log.h) and feeds them. Figures are written as data
+ * (CSV) plus a gnuplot script each, which gnuplot turns into PNG and PDF, so
+ * a user can restyle any figure. report/report_internal.h lists the files.
  *
  * Truth for every error comes from PLANT_TRUTH in the log and from the
  * scenario and frames of the run (report_set_scene), never from what the
@@ -105,6 +106,27 @@ double report_final_dP(const report_t *r);
 double report_final_dPhi(const report_t *r);
 /* Last m0 estimate of method (mass_estimate_t.METHOD_*); NaN if none. */
 double report_final_m0(const report_t *r, int method);
+
+/* ---- hil-report -------------------------------------------------------------- */
+
+/* Exit status (docs/OPERATIONS.md). */
+enum { REPORT_EXIT_OK = 0, REPORT_EXIT_RUNTIME = 1, REPORT_EXIT_USAGE = 2, REPORT_EXIT_DAMAGED = 3 };
+
+/* hil-report's command line (report/main_report.c has its help). */
+typedef struct report_args {
+    const char *input;             /* RUN_DIR_OR_LOG */
+    const char *out_dir;           /* NULL: RUN_DIR/report for a run directory, no files for a log */
+    const char *scenario, *frames; /* NULL: the run directory's copies */
+    int json, brief, no_figures;
+    const char *at;      /* --at T1,T2,... (s), or NULL */
+    char **csv_channels; /* the --csv values (each comma-separated), NULL-terminated, or NULL */
+} report_args_t;
+
+/* The report of a run directory or log: the summary (text, brief or JSON)
+ * on stdout and, with an output directory, summary.txt, summary.json, the
+ * figures and the --csv exports. Messages on stderr; returns the exit status
+ * (REPORT_EXIT_*). */
+int report_run(const report_args_t *args);
 
 #ifdef __cplusplus
 }
