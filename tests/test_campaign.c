@@ -16,10 +16,10 @@
 
 #include "common/hil_config.h"
 #include "common/hil_rand.h"
+#include "report/report.h"
 #include "testproc.h"
 #include "testrand.h"
 #include "tools/campaign.h"
-#include "report/report.h"
 
 static char *write_file(const char *dir, const char *name, const char *text)
 {

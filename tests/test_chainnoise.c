@@ -16,6 +16,7 @@
 
 #include "common/hil_math.h"
 #include "common/hil_rand.h"
+#include "testlog.h"
 #include "testproc.h"
 #include "tools/chainnoise.h"
 
@@ -522,35 +523,6 @@ END_TEST
 
 /* ---- hil-chainnoise end to end ---------------------------------------------------- */
 
-static void log_event(lcm_eventlog_t *log, const char *channel, const void *buf, int len, int64_t utime, int64_t *k)
-{
-    lcm_eventlog_event_t ev = {.eventnum = (*k)++,
-                               .timestamp = utime,
-                               .channellen = (int32_t)strlen(channel),
-                               .datalen = len,
-                               .channel = (char *)channel,
-                               .data = (void *)buf};
-    ck_assert_int_eq(lcm_eventlog_write_event(log, &ev), 0);
-}
-
-static void log_truth(lcm_eventlog_t *log, const hil_plant_truth_t *m, int64_t *k)
-{
-    int len = hil_plant_truth_t_encoded_size(m);
-    char *buf = g_malloc((gsize)len);
-    ck_assert_int_eq(hil_plant_truth_t_encode(buf, 0, len, m), len);
-    log_event(log, "PLANT_TRUTH", buf, len, m->utime, k);
-    g_free(buf);
-}
-
-static void log_camera(lcm_eventlog_t *log, const hil_camera_pose_t *m, int64_t *k)
-{
-    int len = hil_camera_pose_t_encoded_size(m);
-    char *buf = g_malloc((gsize)len);
-    ck_assert_int_eq(hil_camera_pose_t_encode(buf, 0, len, m), len);
-    log_event(log, "CAMERA_POSE", buf, len, m->utime + 200000, k); /* logged at publication */
-    g_free(buf);
-}
-
 /* The error put into one synthetic log: per camera frame its time since the
  * first truth, whether it is OK, and e_C, e_I. */
 typedef struct put {
@@ -574,7 +546,7 @@ static void write_log(const char *path, hil_rand_t *st, const motion_t *m, const
 {
     lcm_eventlog_t *log = lcm_eventlog_create(path, "w");
     ck_assert_ptr_nonnull(log);
-    int64_t k = 0, t0 = 500000, end = t0 + (int64_t)llround(duration_s * 1e6);
+    int64_t t0 = 500000, end = t0 + (int64_t)llround(duration_s * 1e6);
     int64_t next_cam = t0 + 3000;
     double x[3];
     for (int a = 0; a < 3; a++)
@@ -582,7 +554,7 @@ static void write_log(const char *path, hil_rand_t *st, const motion_t *m, const
     put->n = 0;
     for (int64_t u = t0; u <= end; u += 10000) {
         hil_plant_truth_t p = truth_msg(m, u);
-        log_truth(log, &p, &k);
+        testlog_truth(log, &p);
         /* the camera frames whose truth is in: those stamped before this sample */
         for (; with_camera && next_cam < u && next_cam + 10000 <= end; next_cam += 250000) {
             int i = put->n++;
@@ -604,7 +576,8 @@ static void write_log(const char *path, hil_rand_t *st, const motion_t *m, const
             hil_camera_pose_t c = camera_msg(m, fr, next_cam, e_C, hil_v3_zero(),
                                              put->ok[i] ? HIL_CAMERA_POSE_T_STATUS_OK
                                                         : HIL_CAMERA_POSE_T_STATUS_NO_DETECTION);
-            log_camera(log, &c, &k);
+            /* logged at publication */
+            testlog_msg(log, "CAMERA_POSE", HIL_MSG(hil_camera_pose_t), &c, c.utime + 200000);
         }
     }
     lcm_eventlog_destroy(log);

@@ -15,9 +15,10 @@
 
 #include "common/hil_math.h"
 #include "common/hil_rand.h"
+#include "report/report.h"
+#include "testlog.h"
 #include "testproc.h"
 #include "tools/campaign.h"
-#include "report/report.h"
 
 static hil_plant_truth_t truth_at(double t)
 {
@@ -612,21 +613,6 @@ static int run_report(const char *dir, const char *tag, const char *const *args)
     return tp_wait(pid, 60 * 1000000LL, NULL);
 }
 
-static void log_truth(lcm_eventlog_t *log, const hil_plant_truth_t *m, int64_t k)
-{
-    int len = hil_plant_truth_t_encoded_size(m);
-    char *buf = g_malloc((gsize)len);
-    ck_assert_int_eq(hil_plant_truth_t_encode(buf, 0, len, m), len);
-    lcm_eventlog_event_t ev = {.eventnum = k,
-                               .timestamp = m->utime,
-                               .channellen = (int32_t)strlen("PLANT_TRUTH"),
-                               .datalen = len,
-                               .channel = (char *)"PLANT_TRUTH",
-                               .data = buf};
-    ck_assert_int_eq(lcm_eventlog_write_event(log, &ev), 0);
-    g_free(buf);
-}
-
 START_TEST(report_process_exit_codes)
 {
     char *dir = tp_dir_new("hil-report-e2e");
@@ -635,7 +621,7 @@ START_TEST(report_process_exit_codes)
     for (int k = 0; k < 300; k++) {
         hil_plant_truth_t m = truth_at(0.01 * k);
         m.seq = k;
-        log_truth(log, &m, k);
+        testlog_truth(log, &m);
     }
     lcm_eventlog_destroy(log);
     char *out = g_build_filename(dir, "out", NULL);
@@ -672,7 +658,7 @@ START_TEST(report_process_exit_codes)
     for (int k = 0; k < 2; k++) {
         hil_plant_truth_t m = truth_at(0.01 * k);
         m.omega0_B[0] = k ? -1e308 : 1e308;
-        log_truth(log, &m, k);
+        testlog_truth(log, &m);
     }
     lcm_eventlog_destroy(log);
     const char *a4[] = {huge, "--out", out, NULL};
@@ -714,12 +700,12 @@ START_TEST(truthdiff_finds_known_differences)
         hil_plant_truth_t m = truth_at(0.01 * k);
         m.theta[2] = 0.1 * k;
         m.pe_I[0] = 1.0;
-        log_truth(la, &m, k);
+        testlog_truth(la, &m);
         /* B: joint 3 off by 1e-4 k rad, end-effector by 2e-5 k m; every other sample */
         m.theta[2] += 1e-4 * k;
         m.pe_I[1] += 2e-5 * k;
         if (k % 2 == 0)
-            log_truth(lb, &m, k);
+            testlog_truth(lb, &m);
     }
     lcm_eventlog_destroy(la);
     lcm_eventlog_destroy(lb);
