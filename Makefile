@@ -126,7 +126,7 @@ $$($(1)_LIB): $$($(1)_OBJ)
 endef
 USES_controller := estimator rig
 # the report reads a run directory's files through tools/run_dir.h
-USES_report := tools
+USES_report := tools estimator
 $(foreach m,$(MODULES),$(eval $(call module_rules,$(m))))
 
 ALL_LIBS := $(foreach m,$(filter-out common,$(MODULES)),$($(m)_LIB)) $(common_LIB) $(TYPES_LIB)

@@ -249,6 +249,24 @@ double est_sigma_m0_of(double gamma, double sigma_gamma)
     return (1.0 / gamma - 1.0 / g_hi) / 3.0;
 }
 
+void est_sigma_m0_sides(double gamma, double sigma_gamma, double *below, double *above)
+{
+    *below = *above = NAN;
+    if (!(gamma < 0.0) || !isfinite(sigma_gamma) || !(sigma_gamma >= 0.0))
+        return;
+    *above = est_sigma_m0_of(gamma, sigma_gamma);
+    *below = (1.0 / (gamma - 3.0 * sigma_gamma) - 1.0 / gamma) / 3.0;
+}
+
+double est_m0_z(double gamma, double sigma_gamma, double m0, double m0_true)
+{
+    if (!(gamma < 0.0) || !(sigma_gamma > 0.0) || !isfinite(sigma_gamma) || !isfinite(m0) || !isfinite(m0_true))
+        return NAN;
+    double M_m = -1.0 / gamma - m0, M_true = m0_true + M_m;
+    double gamma_true = M_true > 0.0 ? -1.0 / M_true : -INFINITY; /* a true mass below -M_m: far below */
+    return (gamma - gamma_true) / sigma_gamma;
+}
+
 /* The covariance Cxx (stride ld) of (gamma, c_B) carried to (m0, b0_B) at
  * (gamma, b0_B). */
 void est_sigmas_from_cov(const est_t *est, const double *Cxx, int ld, double gamma, hil_vec3_t b0_B,

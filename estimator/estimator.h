@@ -201,6 +201,24 @@ unsigned long est_skip_count(const est_t *est, est_skip_t r);
 hil_vec3_t est_b0_I(const est_estimate_t *e, hil_quat_t q_IB);
 
 const char *est_method_name(int method); /* "paper", "rls", "integral" */
+
+/* The 1-sigma uncertainty of m0 = -1/gamma - M_m on each side, from gamma
+ * and its sigma (mass_estimate_t carries both): m0 is convex in gamma, so
+ * its interval is asymmetric, wider above. Each side is a third of the
+ * 3-sigma interval of gamma carried to m0: *above = (m0(gamma + 3 sigma) -
+ * m0) / 3 (the published sigma_m0; INFINITY when that reaches gamma >= 0:
+ * no upper bound on the mass), *below = (m0 - m0(gamma - 3 sigma)) / 3.
+ * Both NaN when gamma >= 0 or sigma is not finite. */
+void est_sigma_m0_sides(double gamma, double sigma_gamma, double *below, double *above);
+
+/* The error of an m0 estimate against a known m0_true in its own sigmas,
+ * measured in gamma, where the estimate is Gaussian: (gamma - gamma_true) /
+ * sigma_gamma with gamma_true = -1 / (m0_true + M_m) (M_m = -1/gamma - m0,
+ * from the estimate itself). Its sign is that of m0 - m0_true; |z| <= 3
+ * exactly when m0_true is inside [m0 - 3 below, m0 + 3 above]; to first
+ * order it is (m0 - m0_true) / sigma_m0. hil-report's and hil-campaign's
+ * z of m0 (docs/ESTIMATOR.md). NaN without a gamma < 0 and a sigma > 0. */
+double est_m0_z(double gamma, double sigma_gamma, double m0, double m0_true);
 int est_method_from_name(const char *name); /* est_method_t, or -1 */
 const char *est_status_name(int status);
 const char *est_skip_name(int reason);

@@ -33,6 +33,8 @@ int report_fig8_estimation(const report_t *r, const char *dir, int *written)
             int col = 1 + (i ? EST_DB0 + i - 1 : EST_DM0), scol = 1 + (i ? EST_SIG_B0 + i - 1 : EST_SIG_M0);
             report_panel_add(pa, files[m], col, "error ± 3σ (the method's own σ)", m, 1);
             pa->s[pa->n - 1].band_col = scol;
+            if (i == 0) /* m0's interval is wider above (est_sigma_m0_sides()) */
+                pa->s[pa->n - 1].band_lo_col = 1 + EST_SIG_M0_BELOW;
             report_panel_add(pa, files[m], col, "error = estimate - truth", m, 1);
             pa->zero = 1;
             pa->nokey = i > 0 || m > 0;

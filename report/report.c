@@ -2,6 +2,8 @@
  * computations that several of the outputs share (report_internal.h). */
 #include "report/report_internal.h"
 
+#include "estimator/estimator.h"
+
 #include <string.h>
 
 void report_set_scene(report_t *r, const report_scene_t *scene)
@@ -109,8 +111,14 @@ void report_est_check(const table_t *e, report_est_check_t *c)
         c->err[i] = n ? table_at(e, n - 1, i ? EST_DB0 + a : EST_DM0) : NAN;
         c->sigma[i] = n ? table_at(e, n - 1, i ? EST_SIG_B0 + a : EST_SIG_M0) : NAN;
         c->crb[i] = n ? table_at(e, n - 1, i ? EST_CRB_B0 + a : EST_CRB_M0) : NAN;
-        c->z[i] = c->err[i] / c->sigma[i];
         c->eff[i] = c->sigma[i] / c->crb[i];
+        c->z[i] = c->err[i] / c->sigma[i];
+    }
+    if (n && isfinite(c->z[0])) { /* m0 in gamma, where it is Gaussian (a log without sigma_gamma: as is) */
+        double m0 = table_at(e, n - 1, EST_M0);
+        double zg = est_m0_z(table_at(e, n - 1, EST_GAMMA), table_at(e, n - 1, EST_SIG_GAMMA), m0, m0 - c->err[0]);
+        if (isfinite(zg))
+            c->z[0] = zg;
     }
 }
 

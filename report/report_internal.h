@@ -91,7 +91,7 @@ typedef struct proc_stats {
 
 /* The columns of an estimate's table (kEstCols in report_log.c). */
 enum { EST_T, EST_DM0, EST_DB0, EST_SIG_M0 = 5, EST_SIG_B0, EST_IN_USE = 9, EST_M0, EST_CRB_M0, EST_CRB_B0,
-       EST_N_REFUSED = 15 };
+       EST_N_REFUSED = 15, EST_SIG_M0_BELOW, EST_GAMMA, EST_SIG_GAMMA };
 
 struct report {
     GHashTable *channels; /* name -> channel_stats_t */
@@ -137,7 +137,10 @@ double report_settle_time(const table_t *e);
 
 /* The final estimate of a method against its own uncertainty, per
  * component (m0 in kg, then b0 x, y, z in mm): z = error / sigma (NaN
- * without a sigma) and the efficiency sigma / CRB (NaN without either). */
+ * without a sigma) and the efficiency sigma / CRB (NaN without either).
+ * m0's interval is asymmetric (est_sigma_m0_sides()): its z is measured
+ * in gamma (est_m0_z()), sigma[0] and the efficiency are the published
+ * (upper) sigma. */
 #define Z_LIMIT 3.0
 typedef struct report_est_check {
     double err[4], sigma[4], crb[4], z[4], eff[4];
@@ -223,6 +226,7 @@ typedef struct series {
     char title[48];
     int color, dash;
     int band_col; /* > 0: a shaded band y +- 3 * this column instead of a line */
+    int band_lo_col; /* > 0: the band's lower side y - 3 * this column instead */
 } series_t;
 
 typedef struct panel {

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "common/hil_msg.h"
+#include "estimator/estimator.h"
 
 /* The controller's abort mode (controller_status_t), should this build's
  * type predate it. */
@@ -86,7 +87,8 @@ static const char *const kGyCols[] = {"t_s", "omega_Bx_rad_s", "omega_By_rad_s",
 static const char *const kEstCols[] = {"t_s",          "dm0_kg",       "db0x_mm",      "db0y_mm",
                                        "db0z_mm",      "sigma_m0_kg",  "sigma_b0x_mm", "sigma_b0y_mm",
                                        "sigma_b0z_mm", "in_use",       "m0_kg",        "crb_m0_kg",
-                                       "crb_b0x_mm",   "crb_b0y_mm",   "crb_b0z_mm",   "n_refused"};
+                                       "crb_b0x_mm",   "crb_b0y_mm",   "crb_b0z_mm",   "n_refused",
+                                       "sigma_m0_below_kg", "gamma_per_kg", "sigma_gamma_per_kg"};
 static const char *const kCamCols[] = {"t_s", "ex_mm", "ey_mm", "ez_mm", "eang_deg", "e2e_pos_mm", "e2e_ang_deg",
                                        "n_tags", "reproj_px"};
 static const char *const kRigCols[] = {"t_s", "track_err_mm", "track_err_deg", "state"};
@@ -331,7 +333,14 @@ void report_add_estimate(report_t *r, const hil_mass_estimate_t *m)
                                           positive_or_nan(m->crb_b0_B[0]) * 1e3,
                                           positive_or_nan(m->crb_b0_B[1]) * 1e3,
                                           positive_or_nan(m->crb_b0_B[2]) * 1e3,
-                                          (double)m->n_refused};
+                                          (double)m->n_refused,
+                                          NAN,
+                                          m->gamma,
+                                          m->sigma_gamma > 0.0 ? m->sigma_gamma : NAN};
+    double below, above;
+    est_sigma_m0_sides(m->gamma, m->sigma_gamma, &below, &above);
+    if (m->sigma_gamma >= 0.0 && m->sigma_m0 > 0.0)
+        row[EST_SIG_M0_BELOW] = below;
     table_row(&r->est[k], row);
 }
 

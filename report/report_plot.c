@@ -130,7 +130,8 @@ static int draw(const char *dir, const char *name, const char *title, const pane
             if (s->band_col > 0)
                 fprintf(f, "'%s' skip 1 using 1:($%d-3*$%d):($%d+3*$%d) with filledcurves "
                            "fs transparent solid 0.25 noborder lc rgb '%s' title '%s'",
-                        s->csv, s->col, s->band_col, s->col, s->band_col, color, st);
+                        s->csv, s->col, s->band_lo_col > 0 ? s->band_lo_col : s->band_col, s->col, s->band_col,
+                        color, st);
             else
                 fprintf(f, "'%s' skip 1 using 1:%d with lines lw 1.5 lc rgb '%s' dt %d title '%s'", s->csv, s->col,
                         color, s->dash, st);

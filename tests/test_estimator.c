@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "common/hil_config.h"
+#include "tests/testscale.h"
 #include "common/hil_linalg.h"
 #include "common/hil_model.h"
 
@@ -713,6 +714,69 @@ START_TEST(excitation_within_limits_and_returns)
 }
 END_TEST
 
+/* m0's two-sided sigma and z (est_sigma_m0_sides, est_m0_z): over seeded
+ * carriers (150-2000 kg) and relative sigmas of gamma from 0.1 % to 30 %,
+ * each side is a third of the 3-sigma interval of gamma carried to m0
+ * (checked against m0(gamma) itself), below <= above, both -> sigma /
+ * gamma^2 as sigma -> 0; with gamma estimates drawn N(gamma, sigma), |z| <= 3
+ * exactly when the truth is inside [m0 - 3 below, m0 + 3 above], z has the
+ * error's sign, an RMS within [0.9, 1.1] and >= 99 % within 3, where error /
+ * published sigma is too conservative once the relative sigma is large. */
+START_TEST(m0_sigma_sides_and_z_cover_the_truth)
+{
+    hil_rand_t r;
+    hil_rand_seed(&r, 4242, 1);
+    const double M_m = 109.0; /* kg, an arm's mass: any positive value */
+    for (int c = 0; c < t_cases(200); c++) {
+        double m0 = exp(log(150.0) + (log(2000.0) - log(150.0)) * hil_rand_uniform(&r));
+        double gamma = -1.0 / (m0 + M_m);
+        double rel = exp(log(1e-3) + (log(0.3) - log(1e-3)) * hil_rand_uniform(&r));
+        double sg = rel * fabs(gamma); /* 3 sigma below 90 % of abs(gamma): the upper side finite */
+        double below, above;
+        est_sigma_m0_sides(gamma, sg, &below, &above);
+        double m0_of_hi = -1.0 / (gamma + 3.0 * sg) - M_m, m0_of_lo = -1.0 / (gamma - 3.0 * sg) - M_m;
+        ck_assert_double_eq_tol(m0 + 3.0 * above, m0_of_hi, 1e-9 * m0_of_hi);
+        ck_assert_double_eq_tol(m0 - 3.0 * below, m0_of_lo, 1e-9 * m0);
+        ck_assert_double_le(below, above);
+        ck_assert_double_eq_tol(below, sg / (gamma * gamma), 3.5 * rel * sg / (gamma * gamma));
+        double s2 = 0.0, s2_pub = 0.0;
+        int in3 = 0, n = 0;
+        for (int k = 0; k < t_cases(400); k++) {
+            double gh = gamma + sg * hil_rand_normal(&r);
+            if (!(gh < 0.0))
+                continue;
+            double mh = -1.0 / gh - M_m, lo, hi;
+            est_sigma_m0_sides(gh, sg, &lo, &hi);
+            double z = est_m0_z(gh, sg, mh, m0), err = mh - m0;
+            ck_assert(isfinite(z));
+            ck_assert(z * err >= 0.0);
+            int inside = m0 >= mh - 3.0 * lo && m0 <= mh + 3.0 * hi;
+            if (fabs(fabs(z) - 3.0) > 1e-9)
+                ck_assert_msg(inside == (fabs(z) <= 3.0), "z %.6f, m0 %.3f in [%.3f, %.3f]", z, m0, mh - 3.0 * lo,
+                              mh + 3.0 * hi);
+            s2 += z * z;
+            s2_pub += isfinite(hi) ? (err / hi) * (err / hi) : 0.0;
+            in3 += fabs(z) <= 3.0;
+            n++;
+        }
+        if (n >= 380) {
+            double rms = sqrt(s2 / n);
+            ck_assert_msg(rms > 0.9 && rms < 1.1, "rel %.3g: RMS z %.3f", rel, rms);
+            ck_assert_int_ge(in3, (99 * n) / 100);
+            if (rel > 0.2)
+                ck_assert_msg(sqrt(s2_pub / n) < 0.9, "rel %.3g: error / published sigma has RMS %.3f", rel,
+                              sqrt(s2_pub / n));
+        }
+    }
+    double b, a;
+    est_sigma_m0_sides(0.01, 1e-4, &b, &a); /* gamma >= 0: no mass */
+    ck_assert(isnan(b) && isnan(a));
+    ck_assert(isnan(est_m0_z(0.01, 1e-4, 100.0, 100.0)));
+    est_sigma_m0_sides(-1e-3, 4e-4, &b, &a); /* the 3-sigma interval reaches gamma = 0: no upper bound */
+    ck_assert(isinf(a) && isfinite(b) && b > 0.0);
+}
+END_TEST
+
 START_TEST(names_round_trip)
 {
     for (int m = 0; m < EST_NMETHODS; m++)
@@ -753,6 +817,7 @@ static Suite *suite(void)
     tcase_add_test(tc, bad_config_one_line_errors);
     tcase_add_test(tc, excitation_within_limits_and_returns);
     tcase_add_test(tc, names_round_trip);
+    tcase_add_test(tc, m0_sigma_sides_and_z_cover_the_truth);
     suite_add_tcase(s, tc);
     return s;
 }

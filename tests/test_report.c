@@ -378,6 +378,7 @@ static void check_value(double got, double want, const char *what, const char *m
  * all), sigma / CRB for a drawn efficiency or no bound; z, efficiency and
  * the verdict against the same computed here, and the figure CSV carries
  * the sigmas and bounds given. */
+#define M_M 109.0 /* kg, the arm's mass the messages' gamma assume */
 START_TEST(estimates_against_their_own_sigma)
 {
     static const char *const names[] = {"paper", "rls", "integral"};
@@ -391,7 +392,7 @@ START_TEST(estimates_against_their_own_sigma)
         report_set_truth(r, m0, b0);
         /* per method and component (m0 kg, b0 x, y, z m): what the last message says */
         double est[3][4], sig[3][4], crb[3][4];
-        double want_z[3][4], want_eff[3][4], want_sig_csv[3][4], want_crb_csv[3][4];
+        double want_z[3][4], want_eff[3][4], want_sig_csv[3][4], want_crb_csv[3][4], sig_gamma[3] = {0.0, 0.0, 0.0};
         const char *want_verdict[3];
         int n_inconsistent = 0;
         for (int k = 0; k < 3; k++) {
@@ -412,10 +413,17 @@ START_TEST(estimates_against_their_own_sigma)
                 double err = est[k][i] - truth;
                 int has = sig[k][i] > 0;
                 want_z[k][i] = has ? err / sig[k][i] : NAN;
+                if (!i && has && k != 0) {
+                    /* m0's z is in gamma = -1/(m0 + M_m) (the paper method's
+                     * message below carries no sigma_gamma: err / sigma) */
+                    double g = -1.0 / (est[k][0] + M_M), g_true = -1.0 / (truth + M_M);
+                    sig_gamma[k] = sig[k][0] * g * g;
+                    want_z[k][0] = (g - g_true) / sig_gamma[k];
+                }
                 want_eff[k][i] = has && crb[k][i] > 0 ? sig[k][i] / crb[k][i] : NAN;
                 want_sig_csv[k][i] = has ? sig[k][i] * (i ? 1e3 : 1.0) : NAN;
                 want_crb_csv[k][i] = crb[k][i] > 0 ? crb[k][i] * (i ? 1e3 : 1.0) : NAN;
-                bad |= has && fabs(err / sig[k][i]) > 3.0;
+                bad |= has && fabs(want_z[k][i]) > 3.0;
                 missing |= !has;
             }
             want_verdict[k] = bad ? "INCONSISTENT" : (missing ? "no sigma" : "consistent");
@@ -435,6 +443,9 @@ START_TEST(estimates_against_their_own_sigma)
                 int last = step == 6;
                 e.m0 = last ? est[k][0] : m0 + 100.0 * hil_rand_normal(&st);
                 e.sigma_m0 = last ? sig[k][0] : (step < 2 ? -1.0 : 3.0);
+                e.gamma = -1.0 / (e.m0 + M_M);
+                e.sigma_gamma = last && sig_gamma[k] > 0.0 ? sig_gamma[k]
+                                : (step < 2 || k == 0 ? -1.0 : 3.0 * e.gamma * e.gamma);
                 e.crb_m0 = last ? crb[k][0] : 0.5;
                 for (int a = 0; a < 3; a++) {
                     e.b0_B[a] = last ? est[k][1 + a] : b0[a] + 0.1 * hil_rand_normal(&st);
@@ -523,6 +534,15 @@ START_TEST(estimates_against_their_own_sigma)
                     check_value(g_ascii_strtod(last[ce], NULL), (est[k][i] - truth) * (i ? 1e3 : 1.0), err_cols[i],
                                 names[k]);
                 }
+                /* m0's lower side: a third of m0 - m0(gamma - 3 sigma_gamma), computed here */
+                int cb = -1;
+                for (int c = 0; head[c]; c++)
+                    cb = strcmp(head[c], "sigma_m0_below_kg") ? cb : c;
+                ck_assert_int_eq(cb, 16);
+                double g = -1.0 / (est[k][0] + M_M), sg = sig_gamma[k];
+                double want_below =
+                    sg > 0.0 && sig[k][0] > 0.0 ? (est[k][0] - (-1.0 / (g - 3.0 * sg) - M_M)) / 3.0 : NAN;
+                check_value(g_ascii_strtod(last[cb], NULL), want_below, "sigma_m0_below_kg", names[k]);
                 g_strfreev(head);
                 g_strfreev(last);
                 g_strfreev(lines);
@@ -533,7 +553,8 @@ START_TEST(estimates_against_their_own_sigma)
             char *gp = NULL;
             char *gpath = g_build_filename(dir, "fig8_estimation.gp", NULL);
             ck_assert(g_file_get_contents(gpath, &gp, NULL, NULL));
-            ck_assert_msg(strstr(gp, "using 1:($2-3*$6):($2+3*$6) with filledcurves"), "%s", gp);
+            /* m0's band is wider above: its lower side from sigma_m0_below_kg (column 17) */
+            ck_assert_msg(strstr(gp, "using 1:($2-3*$17):($2+3*$6) with filledcurves"), "%s", gp);
             ck_assert_msg(strstr(gp, "using 1:($5-3*$9):($5+3*$9) with filledcurves"), "%s", gp);
             g_free(gp);
             g_free(gpath);
