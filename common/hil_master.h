@@ -1,7 +1,7 @@
 /* The lockstep master's logic (docs/LOCKSTEP.md, "Protocol" and "Fence"),
  * as a pure core: the participants' acks of the current step, the choice of
  * the next step's time, and the fence the next tick carries. No LCM, no
- * clock: tools/main_clock.c (hil-clock) feeds it the CLOCK_ACKs it hears
+ * clock: tools/clock_app.c (hil-clock) feeds it the CLOCK_ACKs it hears
  * and publishes the ticks it describes; tests drive it directly.
  *
  *   hil_master_t *m = hil_master_create(names, n, step_us, max_step_us, duration_us);
