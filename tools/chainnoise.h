@@ -11,7 +11,7 @@
  * reproduction, rendering, detection, pose) is in it, no joint or gyro
  * noise.
  *
- * Pure: fed decoded messages (tools/main_chainnoise.c reads the logs); no
+ * Pure: fed decoded messages (tools/chainnoise_tool.c reads the logs); no
  * LCM, no clock, no globals.
  */
 #pragma once
