@@ -18,12 +18,12 @@ extern "C" {
 
 /* hil-clock's own options (the command line checked them). */
 typedef struct clock_app_opts {
-    gchar *participants;    /* comma-separated node names, not empty */
-    gint64 step_us;         /* > 0 */
-    gint64 max_step_us;     /* >= 0, 0: no limit */
-    gdouble duration_s;     /* >= 0; inf: no end */
-    gdouble timeout_s;      /* > 0; inf: none */
-    gboolean quiet;         /* no summary line */
+    gchar *participants; /* comma-separated node names, not empty */
+    gint64 step_us;      /* > 0 */
+    gint64 max_step_us;  /* >= 0, 0: no limit */
+    gdouble duration_s;  /* >= 0; inf: no end */
+    gdouble timeout_s;   /* > 0; inf: none */
+    gboolean quiet;      /* no summary line */
 } clock_app_opts_t;
 
 /* Run the master on lcm_url (NULL: the default) until the duration, a

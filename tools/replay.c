@@ -48,10 +48,10 @@ typedef struct replay {
     const char *path; /* the log's */
     hil_log_t *log;
     int64_t timeout_us;
-    int64_t join_end;   /* wall time is counted from the end of the join, as hil-clock does */
-    GBytes *tick;       /* the current tick as recorded */
+    int64_t join_end; /* wall time is counted from the end of the join, as hil-clock does */
+    GBytes *tick;     /* the current tick as recorded */
     long ticks, played;
-    int stopped;        /* the recorded STOP or ABORT was played */
+    int stopped;      /* the recorded STOP or ABORT was played */
 } replay_t;
 
 static void cmp_free(gpointer p)
