@@ -16,6 +16,7 @@
  *
  * Lines "controller_loop ..." carry the numbers of the docs' table. */
 #include "tests/testproc.h"
+#include "tests/testscale.h"
 
 #include <math.h>
 
@@ -373,6 +374,11 @@ START_TEST(other_scenarios)
                                       "config/scenario/light_crosswise.ini", "config/scenario/turned_carrier.ini",
                                       "config/scenario/light_carrier.ini",   "config/scenario/heavy_carrier.ini"};
     for (int k = 0; k < 6; k++) {
+        /* under the sanitizers (a pass for memory errors and undefined
+         * behaviour in the processes, tests/testscale.h) two of them: one
+         * near the paper's carrier and the heaviest new one */
+        if (T_SANITIZED && k != 0 && k != 5)
+            continue;
         loop_t L;
         run_loop(3 + k, scn[k], NULL, 0, &L);
         /* the new carriers' targets drift at 5.4 and 6.2 mm/s (the paper's
