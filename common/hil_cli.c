@@ -34,6 +34,8 @@ int hil_cli_parse(hil_cli_t *cli, int *argc, char ***argv)
     g_autoptr(GOptionContext) ctx = g_option_context_new(cli->parameter);
     if (cli->summary)
         g_option_context_set_summary(ctx, cli->summary);
+    if (cli->description)
+        g_option_context_set_description(ctx, cli->description);
     if (cli->entries)
         g_option_context_add_main_entries(ctx, cli->entries, NULL);
     g_option_context_add_main_entries(ctx, common, NULL); /* appended: listed after the process's own */

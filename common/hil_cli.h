@@ -36,6 +36,7 @@ typedef struct hil_cli {
     const char *prog;            /* "hil-joints": default --name, prefix of messages */
     const char *parameter;       /* g_option_context_new()'s text: "- joint electronic simulator" */
     const char *summary;         /* --help's summary, or NULL */
+    const char *description;     /* --help's text after the options, or NULL */
     const GOptionEntry *entries; /* the process's own, NULL-terminated, or NULL */
     unsigned options;            /* HIL_CLI_* bits */
     char clock_short;            /* --clock's short letter; 0: 'k' */

@@ -14,6 +14,8 @@ struct hil_proc {
     hil_node_t *node;
     hil_clock_t *clk;
     int failed;
+    int nargs;        /* the arguments after the options */
+    char **args;
 };
 
 const hil_cli_t *hil_proc_cli(const hil_proc_t *p)
@@ -24,6 +26,22 @@ const hil_cli_t *hil_proc_cli(const hil_proc_t *p)
 const char *hil_proc_name(const hil_proc_t *p)
 {
     return p->cli.name;
+}
+
+int hil_proc_nargs(const hil_proc_t *p)
+{
+    return p->nargs;
+}
+
+const char *hil_proc_arg(const hil_proc_t *p, int i)
+{
+    return i >= 0 && i < p->nargs ? p->args[i] : NULL;
+}
+
+void hil_proc_set_lcm_url(hil_proc_t *p, const char *url)
+{
+    g_free(p->cli.lcm_url);
+    p->cli.lcm_url = g_strdup(url);
 }
 
 hil_node_t *hil_proc_node(hil_proc_t *p)
@@ -38,7 +56,9 @@ hil_clock_t *hil_proc_clock(hil_proc_t *p)
 
 int64_t hil_proc_now(const hil_proc_t *p)
 {
-    return p->clk ? hil_clock_now(p->clk) : 0;
+    if (p->clk)
+        return hil_clock_now(p->clk);
+    return p->def->poll && p->node ? hil_wall_utime() : 0;
 }
 
 int hil_proc_publish(hil_proc_t *p, const char *channel, const hil_msg_type_t *type, const void *msg)
@@ -82,7 +102,54 @@ static void free_option_strings(const GOptionEntry *e)
     }
 }
 
-/* Steps 3 and 4 of hil_proc_main(); returns the exit status. */
+/* The loop of a process driven by the bus (def->poll); returns the exit
+ * status. */
+static int poll_loop(hil_proc_t *p, void *app, int64_t hb_us)
+{
+    while (!hil_node_should_stop(p->node)) {
+        if (hil_node_handle(p->node, HIL_PROC_POLL_MS) < 0) {
+            fprintf(stderr, "%s: LCM failure\n", hil_proc_name(p));
+            return HIL_EXIT_FAILURE;
+        }
+        int64_t now = hil_proc_now(p);
+        int done = p->def->poll(p, app, now);
+        if (p->failed)
+            return HIL_EXIT_FAILURE;
+        if (done)
+            break;
+        hil_node_heartbeat(p->node, now, hb_us);
+    }
+    return HIL_EXIT_OK;
+}
+
+/* The loop paced by the clock (def->step, or none: follow the clock);
+ * returns the exit status. */
+static int clock_loop(hil_proc_t *p, void *app, int64_t hb_us)
+{
+    const hil_proc_def_t *def = p->def;
+    int rc;
+    if (!def->step) {
+        rc = hil_clock_wait(p->clk, HIL_CLOCK_NEVER);
+    } else {
+        int64_t next = hil_clock_now(p->clk);
+        while ((rc = hil_clock_wait(p->clk, next)) == HIL_CLOCK_OK) {
+            int64_t now = hil_clock_now(p->clk);
+            next = def->step(p, app, now);
+            if (p->failed || next == HIL_PROC_DONE)
+                break;
+            hil_node_heartbeat(p->node, now, hb_us);
+        }
+    }
+    if (p->failed)
+        return HIL_EXIT_FAILURE;
+    if (rc == HIL_CLOCK_ABORT) {
+        fprintf(stderr, "%s: clock aborted at t=%.6f s\n", hil_proc_name(p), (double)hil_clock_now(p->clk) * 1e-6);
+        return HIL_EXIT_FAILURE;
+    }
+    return HIL_EXIT_OK;
+}
+
+/* Steps 4 to 6 of hil_proc_main(); returns the exit status. */
 static int run(hil_proc_t *p, void *app)
 {
     const hil_proc_def_t *def = p->def;
@@ -105,38 +172,20 @@ static int run(hil_proc_t *p, void *app)
             return rc;
         }
     }
-    p->clk = hil_clock_create(p->node, p->cli.clock, &err);
-    if (!p->clk) {
-        fprintf(stderr, "%s: %s\n", name, err->message);
-        return HIL_EXIT_FAILURE;
-    }
-    const int64_t hb_us = def->heartbeat_us > 0 ? def->heartbeat_us : HIL_PROC_HEARTBEAT_US;
-    hil_node_heartbeat(p->node, hil_clock_now(p->clk), hb_us); /* up, signals handled */
-
-    int rc;
-    if (!def->step) {
-        rc = hil_clock_wait(p->clk, HIL_CLOCK_NEVER);
-    } else {
-        int64_t next = hil_clock_now(p->clk);
-        while ((rc = hil_clock_wait(p->clk, next)) == HIL_CLOCK_OK) {
-            int64_t now = hil_clock_now(p->clk);
-            next = def->step(p, app, now);
-            if (p->failed || next == HIL_PROC_DONE)
-                break;
-            hil_node_heartbeat(p->node, now, hb_us);
+    if (!def->poll) {
+        p->clk = hil_clock_create(p->node, p->cli.clock, &err);
+        if (!p->clk) {
+            fprintf(stderr, "%s: %s\n", name, err->message);
+            return HIL_EXIT_FAILURE;
         }
     }
-    int status = HIL_EXIT_OK;
-    if (p->failed) {
-        status = HIL_EXIT_FAILURE;
-    } else if (rc == HIL_CLOCK_ABORT) {
-        fprintf(stderr, "%s: clock aborted at t=%.6f s\n", name, (double)hil_clock_now(p->clk) * 1e-6);
-        status = HIL_EXIT_FAILURE;
-    }
+    const int64_t hb_us = def->heartbeat_us > 0 ? def->heartbeat_us : HIL_PROC_HEARTBEAT_US;
+    hil_node_heartbeat(p->node, hil_proc_now(p), hb_us); /* up, signals handled */
+    int status = def->poll ? poll_loop(p, app, hb_us) : clock_loop(p, app, hb_us);
     if (def->finish)
         status = def->finish(p, app, status);
     hil_node_set_state(p->node, HIL_HEARTBEAT_T_STATE_STOPPING, NULL);
-    hil_node_heartbeat(p->node, hil_clock_now(p->clk), 0);
+    hil_node_heartbeat(p->node, hil_proc_now(p), 0);
     return status;
 }
 
@@ -147,6 +196,17 @@ int hil_proc_main(const hil_proc_def_t *def, void *app, int argc, char **argv)
     if (hil_cli_parse(&p.cli, &argc, &argv) != 0) {
         status = HIL_EXIT_USAGE;
         goto out_cli;
+    }
+    p.nargs = argc - 1;
+    p.args = argv + 1;
+    if (def->parsed) {
+        g_autoptr(GError) err = NULL;
+        status = def->parsed(&p, app, &err);
+        if (status != HIL_PROC_CONTINUE) {
+            if (err)
+                fprintf(stderr, "%s: %s\n", hil_proc_name(&p), err->message);
+            goto out_app;
+        }
     }
     if (def->configure) {
         g_autoptr(GError) err = NULL;

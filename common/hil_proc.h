@@ -20,17 +20,25 @@
  * hil_proc_main() runs, in this order, returning on the first failure:
  *   1. the command line (hil_cli.h: the process's entries and the common
  *      options); a bad one: one line, HIL_EXIT_USAGE;
- *   2. def->configure(p, app, err): read config files (hil_proc_read_config()
+ *   2. def->parsed(p, app, err): what the parse alone cannot check (ranges,
+ *      combinations of options, the arguments after them: hil_proc_arg()),
+ *      and a tool's one-shot job instead of the run (hil-controller
+ *      --check-scenario, hil-estimate LOG). It returns HIL_PROC_CONTINUE, or
+ *      the exit status to end with before any bus;
+ *   3. def->configure(p, app, err): read config files (hil_proc_read_config()
  *      does load + read + finish), create the core. No bus yet;
- *   3. the node (hil_node.h), def->subs (user = app), def->connect(p, app,
+ *   4. the node (hil_node.h), def->subs (user = app), def->connect(p, app,
  *      err) for subscriptions that depend on the command line, the clock
  *      (hil_clock.h) and a first HEARTBEAT ("up, signals handled");
- *   4. the loop: wait for the due time, call def->step(p, app, now), which
+ *   5. the loop: wait for the due time, call def->step(p, app, now), which
  *      does the work due at now, publishes, and returns the next due time;
  *      then HEARTBEAT (with the node's reject counts) at most every
  *      def->heartbeat_us. Without a step (a recorder) the process only
- *      follows the clock (HIL_CLOCK_NEVER) until STOP or a signal;
- *   5. def->finish(p, app, status) with node and clock still up (a last
+ *      follows the clock (HIL_CLOCK_NEVER) until STOP or a signal. A
+ *      process driven by the bus rather than paced by a clock (a listener,
+ *      hil-estimate --live) gives def->poll instead of step: no clock,
+ *      handle what arrives, poll, until poll says its work is over;
+ *   6. def->finish(p, app, status) with node and clock still up (a last
  *      word, a summary), a STOPPING heartbeat, then teardown of clock,
  *      node, def->destroy(app) and the option strings, on every path.
  *
@@ -62,6 +70,11 @@ typedef enum hil_exit {
 
 /* def->step's return value for "my work is over": the loop ends, exit 0. */
 #define HIL_PROC_DONE INT64_MIN
+/* def->parsed's return value for "go on with the run" (any other value is
+ * the exit status to end with). */
+#define HIL_PROC_CONTINUE (-1)
+/* def->poll mode: the longest wait for a message before poll is called. */
+#define HIL_PROC_POLL_MS 100
 
 typedef struct hil_proc hil_proc_t;
 
@@ -83,9 +96,14 @@ typedef struct hil_proc_def {
     hil_cli_t cli;
     const hil_proc_sub_t *subs; /* or NULL */
 
-    /* Each may be NULL. configure and connect return 0, or an exit status
+    /* Each may be NULL. parsed returns HIL_PROC_CONTINUE, or the exit
+     * status to end with: a one-shot job's (it printed what it had to say),
+     * or HIL_EXIT_USAGE for a bad command line with *err set to the
+     * message. configure and connect return 0, or an exit status
      * (HIL_EXIT_USAGE for a bad config, HIL_EXIT_FAILURE otherwise) with
-     * *err set to the message (printed as "NAME: message"). */
+     * *err set to the message. A message in *err is printed as
+     * "NAME: message". */
+    int (*parsed)(hil_proc_t *p, void *app, GError **err);
     int (*configure)(hil_proc_t *p, void *app, GError **err);
     int (*connect)(hil_proc_t *p, void *app, GError **err);
     /* Work due at now (the clock's time, us); publish with
@@ -93,9 +111,19 @@ typedef struct hil_proc_def {
      * more work at the same instant; HIL_CLOCK_NEVER: none) or
      * HIL_PROC_DONE. */
     int64_t (*step)(hil_proc_t *p, void *app, int64_t now);
+    /* Instead of step, for a process driven by the bus, not paced by a
+     * clock (it follows what arrives at whatever speed: hil-estimate
+     * --live). No clock is created (--clock, if offered, is unused;
+     * hil_proc_clock() is NULL, hil_proc_now() the wall clock); the loop
+     * waits for messages up to HIL_PROC_POLL_MS, handles them, then calls
+     * poll(p, app, now) with the wall clock's now (us), which returns 0 to
+     * go on, or nonzero when the work is over (exit 0). SIGINT/SIGTERM and
+     * a failure end it too; an LCM failure is HIL_EXIT_FAILURE. */
+    int (*poll)(hil_proc_t *p, void *app, int64_t now);
     /* After the loop; returns the exit status (status, or another). */
     int (*finish)(hil_proc_t *p, void *app, int status);
-    /* Always called once configure was (even if it failed part way). */
+    /* Always called once the command line was parsed (after parsed,
+     * configure or connect, even if they ended the run or failed part way). */
     void (*destroy)(void *app);
 
     int64_t heartbeat_us; /* HEARTBEAT period; 0: 1 s */
@@ -107,10 +135,19 @@ int hil_proc_main(const hil_proc_def_t *def, void *app, int argc, char **argv);
 /* The parsed command line (name, lcm_url, clock, seed). */
 const hil_cli_t *hil_proc_cli(const hil_proc_t *p);
 const char *hil_proc_name(const hil_proc_t *p);
+/* The arguments left after the options (cli.max_positional at most): how
+ * many, and the i-th (0-based; NULL past the last). */
+int hil_proc_nargs(const hil_proc_t *p);
+const char *hil_proc_arg(const hil_proc_t *p, int i);
+/* From def->parsed or def->configure: create the node on url (copied)
+ * instead of --lcm-url's (a listener that asks for a larger socket
+ * buffer). NULL: $LCM_DEFAULT_URL, else LCM's default. */
+void hil_proc_set_lcm_url(hil_proc_t *p, const char *url);
 /* NULL before connect (during configure). */
 hil_node_t *hil_proc_node(hil_proc_t *p);
 hil_clock_t *hil_proc_clock(hil_proc_t *p);
-/* The clock's now (us); 0 before the clock exists. For handlers. */
+/* The clock's now (us); 0 before the clock exists; with def->poll the
+ * wall clock once the node exists. For handlers. */
 int64_t hil_proc_now(const hil_proc_t *p);
 
 /* Publish through the node. On failure prints "NAME: publish on CHANNEL

@@ -2,7 +2,9 @@
  * order of the callbacks, the loop's due times, the table's subscriptions,
  * exit statuses by path (clean end, failure, bad command line, bad
  * config, signal), teardown on every path (callbacks called once, option
- * strings freed; LeakSanitizer checks the rest), and the config helper. */
+ * strings freed; LeakSanitizer checks the rest), the parsed hook (a tool's
+ * own checks, the arguments after the options, a one-shot job, another
+ * URL), the bus-driven loop (poll: no clock) and the config helper. */
 #include <check.h>
 #include <math.h>
 #include <glib.h>
@@ -23,8 +25,15 @@ typedef struct app {
     gint64 fail_at, stop_at; /* step numbers (1-based); 0: never */
     gint64 period_us;
     int configure_rc, connect_rc, finish_override;
+    /* the parsed hook: ends the run with parsed_rc (else HIL_PROC_CONTINUE), with an error message; a URL */
+    int parsed_end, parsed_rc, parsed_err;
+    const char *parsed_url;
+    int polls_wanted, poll_fail_at, poll_stop_at; /* poll mode (no step): polls before it says done */
 
-    int n_configure, n_connect, n_finish, n_destroy, finish_status;
+    int n_parsed, n_configure, n_connect, n_finish, n_destroy, finish_status;
+    int configure_after_parsed, node_in_parsed, nargs;
+    char arg0[64];
+    int64_t polls, poll_now_ok, poll_no_clock;
     int seen_node_in_configure, seen_node_in_connect;
     char str_seen[64];
     int64_t steps, nowlist_ok, prev_now;
@@ -65,10 +74,27 @@ static hil_reject_t on_hb(const void *msg, int64_t recv_utime, void *user)
     return HIL_ACCEPT;
 }
 
+static int parsed(hil_proc_t *p, void *app, GError **err)
+{
+    app_t *a = app;
+    a->n_parsed++;
+    a->node_in_parsed = hil_proc_node(p) != NULL;
+    a->nargs = hil_proc_nargs(p);
+    g_strlcpy(a->arg0, hil_proc_arg(p, 0) ? hil_proc_arg(p, 0) : "", sizeof a->arg0);
+    ck_assert_ptr_null(hil_proc_arg(p, a->nargs)); /* past the last */
+    ck_assert_ptr_null(hil_proc_arg(p, -1));
+    if (a->parsed_url)
+        hil_proc_set_lcm_url(p, a->parsed_url);
+    if (a->parsed_err)
+        g_set_error(err, G_OPTION_ERROR, G_OPTION_ERROR_BAD_VALUE, "--str out of range (test)");
+    return a->parsed_end ? a->parsed_rc : HIL_PROC_CONTINUE;
+}
+
 static int configure(hil_proc_t *p, void *app, GError **err)
 {
     app_t *a = app;
     a->n_configure++;
+    a->configure_after_parsed = a->n_parsed == 1;
     a->seen_node_in_configure = hil_proc_node(p) != NULL;
     g_strlcpy(a->str_seen, a->str_opt ? a->str_opt : "", sizeof a->str_seen);
     a->last_seq = -1;
@@ -117,6 +143,23 @@ static int64_t step(hil_proc_t *p, void *app, int64_t now)
     return now + a->period_us;
 }
 
+/* The bus-driven loop: publishes on TEST_IN every poll, as step does. */
+static int poll_cb(hil_proc_t *p, void *app, int64_t now)
+{
+    app_t *a = app;
+    a->polls++;
+    a->poll_no_clock += hil_proc_clock(p) == NULL;
+    int64_t wall = hil_wall_utime();
+    a->poll_now_ok += now <= wall && now > wall - 1000000 && hil_proc_now(p) >= now; /* the wall clock's now */
+    hil_joint_cmd_t m = {.utime = now, .seq = a->out_seq++};
+    HIL_PROC_PUBLISH(p, "TEST_IN", hil_joint_cmd_t, &m);
+    if (a->polls == a->poll_fail_at)
+        hil_proc_fail(p, "failing at poll %" G_GINT64_FORMAT " (test)", a->polls);
+    if (a->polls == a->poll_stop_at)
+        raise(SIGTERM);
+    return a->polls >= a->polls_wanted && a->received == a->out_seq - 1;
+}
+
 static int finish(hil_proc_t *p, void *app, int status)
 {
     app_t *a = app;
@@ -138,24 +181,29 @@ static const hil_proc_sub_t subs[] = {
     {NULL, NULL, NULL, 0},
 };
 
-/* Run the skeleton with the given extra arguments; returns the status. */
-static int run(app_t *a, const char *extra)
+/* Run the skeleton with the given extra arguments (after the options: at
+ * most one argument), with the parsed hook or not, and step or poll;
+ * returns the status. */
+static int run_def(app_t *a, const char *extra, int with_parsed, int poll_mode, const char *url)
 {
     GOptionEntry entries[] = {
         {"str", 0, 0, G_OPTION_ARG_STRING, &a->str_opt, "A string option", "S"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
     const hil_proc_def_t def = {
-        .cli = {.prog = "test-proc", .parameter = "- test", .entries = entries, .options = HIL_CLI_NODE},
+        .cli = {.prog = "test-proc", .parameter = "- test", .entries = entries, .options = HIL_CLI_NODE,
+                .max_positional = 1},
         .subs = subs,
+        .parsed = with_parsed ? parsed : NULL,
         .configure = configure,
         .connect = connect_cb,
-        .step = step,
+        .step = poll_mode ? NULL : step,
+        .poll = poll_mode ? poll_cb : NULL,
         .finish = finish,
         .destroy = destroy,
         .heartbeat_us = 1000,
     };
-    g_autofree gchar *cmd = g_strdup_printf("test-proc --lcm-url=memq:// --clock=realtime %s", extra ? extra : "");
+    g_autofree gchar *cmd = g_strdup_printf("test-proc --lcm-url=%s --clock=realtime %s", url, extra ? extra : "");
     gchar **argv = NULL;
     int argc = 0;
     ck_assert(g_shell_parse_argv(cmd, &argc, &argv, NULL));
@@ -165,6 +213,11 @@ static int run(app_t *a, const char *extra)
     g_free(args);
     g_strfreev(argv);
     return rc;
+}
+
+static int run(app_t *a, const char *extra)
+{
+    return run_def(a, extra, 0, 0, "memq://");
 }
 
 static void app_init(app_t *a, int64_t steps, int64_t period_us)
@@ -297,6 +350,116 @@ START_TEST(signal_is_clean_stop)
 }
 END_TEST
 
+/* The parsed hook runs once, after the parse and before configure and any
+ * bus, sees the arguments after the options, and either lets the run go on
+ * or ends it with its status: a one-shot job's, or a bad command line's
+ * with its message. destroy and the option strings are cleaned up on every
+ * path. */
+START_TEST(parsed_hook_checks_and_may_end_the_run)
+{
+    app_t a;
+    app_init(&a, 3, 1000);
+    ck_assert_int_eq(run_def(&a, "--str=go LOGFILE", 1, 0, "memq://"), HIL_EXIT_OK);
+    ck_assert_int_eq(a.n_parsed, 1);
+    ck_assert(a.configure_after_parsed);
+    ck_assert(!a.node_in_parsed);
+    ck_assert_int_eq(a.nargs, 1);
+    ck_assert_str_eq(a.arg0, "LOGFILE");
+    ck_assert_int_eq(a.n_finish, 1);
+    ck_assert_int_eq(a.n_destroy, 1);
+    ck_assert_int_ge(a.steps, 3);
+    ck_assert_ptr_null(a.str_opt);
+
+    app_init(&a, 3, 1000); /* no argument; more than max_positional is the parse's usage error */
+    ck_assert_int_eq(run_def(&a, NULL, 1, 0, "memq://"), HIL_EXIT_OK);
+    ck_assert_int_eq(a.nargs, 0);
+    app_init(&a, 3, 1000);
+    ck_assert_int_eq(run_def(&a, "A B", 1, 0, "memq://"), HIL_EXIT_USAGE);
+    ck_assert_int_eq(a.n_parsed + a.n_destroy, 0);
+
+    /* a bad option: usage, nothing run, destroy still called */
+    app_init(&a, 3, 1000);
+    a.parsed_end = 1;
+    a.parsed_rc = HIL_EXIT_USAGE;
+    a.parsed_err = 1;
+    ck_assert_int_eq(run_def(&a, "--str=bad", 1, 0, "memq://"), HIL_EXIT_USAGE);
+    ck_assert_int_eq(a.n_parsed, 1);
+    ck_assert_int_eq(a.n_configure + a.n_connect + a.n_finish + (int)a.steps, 0);
+    ck_assert_int_eq(a.n_destroy, 1);
+    ck_assert_ptr_null(a.str_opt);
+
+    /* a one-shot job done in the hook: its status, 0 or another, and no bus */
+    const int job_status[] = {HIL_EXIT_OK, HIL_EXIT_FAILURE, 7};
+    for (size_t k = 0; k < G_N_ELEMENTS(job_status); k++) {
+        app_init(&a, 3, 1000);
+        a.parsed_end = 1;
+        a.parsed_rc = job_status[k];
+        ck_assert_int_eq(run_def(&a, "--str=job", 1, 0, "memq://"), job_status[k]);
+        ck_assert_int_eq(a.n_parsed, 1);
+        ck_assert_int_eq(a.n_configure + a.n_connect + a.n_finish + (int)a.steps + (int)a.hb_seen, 0);
+        ck_assert_int_eq(a.n_destroy, 1);
+        ck_assert_ptr_null(a.str_opt);
+    }
+}
+END_TEST
+
+/* The hook may give the node another URL than --lcm-url's: a URL the node
+ * could not be created on is not used. */
+START_TEST(parsed_hook_sets_the_url)
+{
+    app_t a;
+    app_init(&a, 3, 1000);
+    a.parsed_url = "memq://";
+    ck_assert_int_eq(run_def(&a, NULL, 1, 0, "nonsense://x"), HIL_EXIT_OK);
+    ck_assert_int_ge(a.steps, 3);
+    app_init(&a, 3, 1000); /* and without it, that URL fails at the node (a run-time failure, not a crash) */
+    ck_assert_int_ne(run_def(&a, NULL, 1, 0, "nonsense://x"), HIL_EXIT_OK);
+    ck_assert_int_eq(a.n_connect + (int)a.steps, 0);
+    ck_assert_int_eq(a.n_destroy, 1);
+}
+END_TEST
+
+/* poll instead of step: no clock, now is the wall clock, messages are
+ * handled between polls (what a poll publishes reaches the table's
+ * handler), the loop ends when poll says so (0), on a signal (0) or a
+ * failure (1); finish and destroy once each. */
+START_TEST(poll_loop_is_bus_driven_without_a_clock)
+{
+    for (int n = 1; n <= 12; n += 5) {
+        app_t a;
+        app_init(&a, 0, 0);
+        a.polls_wanted = n;
+        ck_assert_int_eq(run_def(&a, NULL, 0, 1, "memq://"), HIL_EXIT_OK);
+        ck_assert_int_ge(a.polls, n);
+        ck_assert_int_eq(a.poll_no_clock, a.polls);
+        ck_assert_int_eq(a.poll_now_ok, a.polls);
+        ck_assert_int_eq(a.steps, 0);
+        ck_assert_int_eq(a.received, a.out_seq - 1);
+        ck_assert_int_eq(a.last_seq, a.out_seq - 2);
+        ck_assert_int_eq(a.n_connect, 1);
+        ck_assert_int_eq(a.n_finish, 1);
+        ck_assert_int_eq(a.finish_status, HIL_EXIT_OK);
+        ck_assert_int_eq(a.n_destroy, 1);
+        ck_assert(a.hb_seen >= 1); /* the first heartbeat, before the loop */
+    }
+    app_t a;
+    app_init(&a, 0, 0);
+    a.polls_wanted = 1000000;
+    a.poll_fail_at = 3;
+    ck_assert_int_eq(run_def(&a, NULL, 0, 1, "memq://"), HIL_EXIT_FAILURE);
+    ck_assert_int_eq(a.polls, 3);
+    ck_assert_int_eq(a.finish_status, HIL_EXIT_FAILURE);
+    ck_assert_int_eq(a.n_destroy, 1);
+    app_init(&a, 0, 0); /* last: the signal stays seen for the rest of the process */
+    a.polls_wanted = 1000000;
+    a.poll_stop_at = 4;
+    ck_assert_int_eq(run_def(&a, NULL, 0, 1, "memq://"), HIL_EXIT_OK);
+    ck_assert_int_eq(a.polls, 4);
+    ck_assert_int_eq(a.n_finish, 1);
+    ck_assert_int_eq(a.finish_status, HIL_EXIT_OK);
+}
+END_TEST
+
 typedef struct kv {
     double x;
 } kv_t;
@@ -345,6 +508,9 @@ int main(void)
     tcase_add_test(tc, bad_config_is_usage_destroy_still_called);
     tcase_add_test(tc, run_time_failure_is_1);
     tcase_add_test(tc, signal_is_clean_stop);
+    tcase_add_test(tc, parsed_hook_checks_and_may_end_the_run);
+    tcase_add_test(tc, parsed_hook_sets_the_url);
+    tcase_add_test(tc, poll_loop_is_bus_driven_without_a_clock);
     tcase_add_test(tc, read_config_loads_reads_and_finishes);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
