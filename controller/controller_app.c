@@ -294,29 +294,9 @@ static int check_only(app_t *a, const char *name)
     return r.ok ? HIL_EXIT_OK : HIL_EXIT_USAGE;
 }
 
-static void clear_strings(app_t *a)
+int controller_app_parsed(hil_proc_t *p, void *app, GError **err)
 {
-    gchar **s[] = {&a->robot_path, &a->cfg_path, &a->frames_path, &a->scn_path, &a->check_path, &a->est_path};
-    for (size_t i = 0; i < G_N_ELEMENTS(s); i++)
-        g_clear_pointer(s[i], g_free);
-}
-
-int controller_app_tool(const hil_proc_def_t *def, controller_app_t *a, int argc, char **argv, int *status)
-{
-    /* Parsed here on a copy of argv, and again by hil_proc_main() for a live run. */
-    hil_cli_t cli = def->cli;
-    char **args = g_new0(char *, (gsize)argc + 1);
-    memcpy(args, argv, sizeof(char *) * (size_t)argc);
-    char **pa = args;
-    int n = argc, tool = 1;
-    if (hil_cli_parse(&cli, &n, &pa) != 0)
-        *status = HIL_EXIT_USAGE;
-    else if (a->check_path)
-        *status = check_only(a, cli.name);
-    else
-        tool = 0;
-    hil_cli_clear(&cli);
-    g_free(args);
-    clear_strings(a);
-    return tool;
+    (void)err;
+    app_t *a = app;
+    return a->check_path ? check_only(a, hil_proc_name(p)) : HIL_PROC_CONTINUE;
 }

@@ -5,7 +5,7 @@
  * controller/main_controller.c through the skeleton (common/hil_proc.h).
  *
  * The pre-run check alone (--check-scenario FILE) is no participant and
- * runs without the skeleton's node, clock and loop: controller_app_tool()
+ * runs without the skeleton's node, clock and loop: controller_app_parsed()
  * decides. At start-up a participant runs the same check (unless
  * --no-check) and refuses a scenario whose capture pose is out of reach. */
 #pragma once
@@ -46,13 +46,11 @@ typedef struct controller_app {
 /* The core's verdict on an input as a reject reason. */
 hil_reject_t controller_app_check_input(ctl_input_t r);
 
-/* The one-shot check: when argv asks for --check-scenario (or is a bad
- * command line), runs it, sets *status (0 reachable, 2 refused or bad) and
- * returns 1; otherwise returns 0 and the process is a participant
- * (hil_proc_main(def, ...)). */
-int controller_app_tool(const hil_proc_def_t *def, controller_app_t *a, int argc, char **argv, int *status);
-
-/* hil_proc_def_t callbacks and the handlers; app is a controller_app_t. */
+/* hil_proc_def_t callbacks and the handlers; app is a controller_app_t.
+ * parsed: with --check-scenario, the one-shot check (its exit status: 0
+ * reachable, 2 refused or a bad config); else HIL_PROC_CONTINUE and the
+ * process is a participant. */
+int controller_app_parsed(hil_proc_t *p, void *app, GError **err);
 int controller_app_configure(hil_proc_t *p, void *app, GError **err);
 hil_reject_t controller_app_on_joints(const void *msg, int64_t recv_utime, void *app);
 hil_reject_t controller_app_on_gyro(const void *msg, int64_t recv_utime, void *app);

@@ -3,7 +3,7 @@
  * controller/controller_app.h. JOINT_STATE, GYRO and CAMERA_POSE in (and
  * the clock); every period JOINT_CMD, CONTROLLER_STATUS and MASS_ESTIMATE
  * out. It never subscribes to truth, and reads only [nominal], [initial]
- * and [target] of the scenario. One-shot, without the skeleton:
+ * and [target] of the scenario. One-shot, without node and clock:
  * --check-scenario. Exit: 0 on SIGINT/SIGTERM or the clock's STOP; 2 on a
  * bad command line or config, or a scenario the pre-run check refuses; 1
  * when LCM fails or on a clock ABORT. */
@@ -59,12 +59,10 @@ int main(int argc, char **argv)
                 .options = HIL_CLI_NODE,
             },
         .subs = subs,
+        .parsed = controller_app_parsed, /* --check-scenario: no participant */
         .configure = controller_app_configure,
         .step = controller_app_step,
         .destroy = controller_app_destroy,
     };
-    int status;
-    if (controller_app_tool(&def, &a, argc, argv, &status)) /* --check-scenario: no participant */
-        return status;
     return hil_proc_main(&def, &a, argc, argv);
 }

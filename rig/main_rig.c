@@ -1,11 +1,13 @@
 /* hil-rig: the two-robot kinematic-equivalence rig (rig/rig.h, docs/RIG.md),
  * run by the process skeleton (common/hil_proc.h) around rig/rig_app.h.
  * Live: PLANT_TRUTH and RIG_RESET in; RIG_STATE every 4 ms, ROBOT_A_CMD,
- * ROBOT_B_CMD, ROBOT_A_STATE and ROBOT_B_STATE every [servo] robot_every cycles, RIG_FAULT on a
- * fault and a reset (in lockstep several cycles per wake, rig/rig_app.h). One-shot, without the skeleton: --reset, and offline
- * (no bus) --script or --log with --draw. Exit: 0 on SIGINT/SIGTERM or the
- * clock's STOP (or an offline run within the limits); 2 on a bad command
- * line or config; 1 when LCM fails, on a clock ABORT, or an offline fault. */
+ * ROBOT_B_CMD, ROBOT_A_STATE and ROBOT_B_STATE every [servo] robot_every
+ * cycles, RIG_FAULT on a fault and a reset (in lockstep several cycles per
+ * wake, rig/rig_app.h). One-shot, without node and clock (rig_app_parsed):
+ * --reset, and offline (no bus) --script or --log with --draw. Exit: 0 on
+ * SIGINT/SIGTERM or the clock's STOP (or an offline run within the
+ * limits); 2 on a bad command line or config; 1 when LCM fails, on a clock
+ * ABORT, or an offline fault. */
 #include "common/hil_proc.h"
 #include "hil/hil_plant_truth_t.h"
 #include "hil/hil_rig_fault_t.h"
@@ -67,13 +69,11 @@ int main(int argc, char **argv)
                 .options = HIL_CLI_NODE,
             },
         .subs = subs,
+        .parsed = rig_app_parsed, /* --reset, --script, --log: no participant */
         .configure = rig_app_configure,
         .step = rig_app_step,
         .finish = rig_app_finish,
         .destroy = rig_app_destroy,
     };
-    int status;
-    if (rig_app_tool(&def, &a, argc, argv, &status)) /* --reset, --script, --log: no participant */
-        return status;
     return hil_proc_main(&def, &a, argc, argv);
 }

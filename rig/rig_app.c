@@ -448,34 +448,14 @@ static int offline(app_t *a, const char *name)
     return rc != 0 || o.faults ? HIL_EXIT_FAILURE : HIL_EXIT_OK;
 }
 
-static void clear_strings(app_t *a)
+int rig_app_parsed(hil_proc_t *p, void *app, GError **err)
 {
-    gchar **s[] = {&a->rig_path, &a->robot_path, &a->frames_path, &a->scenario_path,
-                   &a->log_path, &a->draw_path,  &a->draw_times};
-    for (size_t i = 0; i < G_N_ELEMENTS(s); i++)
-        g_clear_pointer(s[i], g_free);
-}
-
-int rig_app_tool(const hil_proc_def_t *def, rig_app_t *a, int argc, char **argv, int *status)
-{
-    /* Parsed here on a copy of argv, and again by hil_proc_main() for a live run. */
-    hil_cli_t cli = def->cli;
-    char **args = g_new0(char *, (gsize)argc + 1);
-    memcpy(args, argv, sizeof(char *) * (size_t)argc);
-    char **pa = args;
-    int n = argc, tool = 1;
-    if (hil_cli_parse(&cli, &n, &pa) != 0)
-        *status = HIL_EXIT_USAGE;
-    else if (a->reset)
-        *status = send_reset(cli.name, cli.lcm_url);
-    else if (a->script || a->log_path)
-        *status = offline(a, cli.name);
-    else
-        tool = 0;
-    hil_cli_clear(&cli);
-    g_free(args);
-    clear_strings(a);
-    if (tool)
-        rig_app_destroy(a);
-    return tool;
+    (void)err;
+    app_t *a = app;
+    const hil_cli_t *cli = hil_proc_cli(p);
+    if (a->reset)
+        return send_reset(cli->name, cli->lcm_url);
+    if (a->script || a->log_path)
+        return offline(a, cli->name);
+    return HIL_PROC_CONTINUE;
 }

@@ -15,7 +15,7 @@
  *
  * The one-shot tools are no participants and run without the skeleton's
  * node, clock and loop: --reset (one RIG_RESET on the bus) and the offline
- * runs --script and --log (no bus), with --draw. rig_app_tool() decides. */
+ * runs --script and --log (no bus), with --draw. rig_app_parsed() decides. */
 #pragma once
 
 #include "common/hil_proc.h"
@@ -78,12 +78,10 @@ typedef struct rig_app_truth {
 hil_reject_t rig_app_check_truth(rig_truth_reject_t r);
 hil_reject_t rig_app_check_reset(int32_t code);
 
-/* The one-shot tools: when argv asks for --reset, --script or --log (or is
- * a bad command line), runs it, sets *status and returns 1; otherwise
- * returns 0 and the process is a participant (hil_proc_main(def, ...)). */
-int rig_app_tool(const hil_proc_def_t *def, rig_app_t *a, int argc, char **argv, int *status);
-
-/* hil_proc_def_t callbacks and the handlers; app is a rig_app_t. */
+/* hil_proc_def_t callbacks and the handlers; app is a rig_app_t.
+ * parsed: with --reset, --script or --log, the one-shot tool (its exit
+ * status); else HIL_PROC_CONTINUE and the process is a participant. */
+int rig_app_parsed(hil_proc_t *p, void *app, GError **err);
 int rig_app_configure(hil_proc_t *p, void *app, GError **err);
 hil_reject_t rig_app_on_truth(const void *msg, int64_t recv_utime, void *app);
 hil_reject_t rig_app_on_reset(const void *msg, int64_t recv_utime, void *app);
