@@ -148,7 +148,7 @@ int estimate_app_connect(hil_proc_t *p, void *app, GError **err)
         if (strcmp(subs[i].channel, "MASS_ESTIMATE") == 0 && !a->compare)
             continue;
         if (hil_node_subscribe_flags(node, subs[i].channel, subs[i].type, subs[i].flags, subs[i].handler, a) != 0) {
-            g_set_error(err, G_OPTION_ERROR, G_OPTION_ERROR_FAILED, "cannot subscribe %s", subs[i].channel);
+            g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "cannot subscribe %s", subs[i].channel);
             return HIL_EXIT_FAILURE;
         }
         /* a replay may come faster than real time: queue rather than drop */
