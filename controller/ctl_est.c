@@ -1,9 +1,46 @@
-/* The estimator in the controller's loop (controller.h, "online
- * estimator"): the estimator's own stream assembler, every method. */
+/* The estimator glue (controller.h): the gate on the estimates the
+ * controller is given (ctl_set_estimate) and the mass properties in use in
+ * Eq. 37; the estimator in the controller's loop ("online estimator"): the
+ * estimator's own stream assembler, every method. */
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "controller/controller.h"
+#include "controller/ctl_internal.h"
+
+/* ---- estimates in ----------------------------------------------------------- */
+
+int ctl_set_estimate(ctl_t *ctl, double gamma, hil_vec3_t b0_B, double sigma_m0, const double *sigma_b0_B)
+{
+    double M_m = hil_robot_arm_mass(&ctl->robot);
+    double m0 = isfinite(gamma) && gamma < 0.0 ? -1.0 / gamma - M_m : NAN; /* Eq. 59 */
+    if (!(m0 > 0.0) || !isfinite(m0) || !hil_robot_b0_in_envelope(&ctl->robot, b0_B)) {
+        ctl->est_refused++;
+        return -1;
+    }
+    int confident = sigma_m0 >= 0.0 && sigma_m0 <= ctl->c.use_sigma_m0_rel * m0 && sigma_b0_B;
+    for (int i = 0; confident && i < 3; i++)
+        confident = sigma_b0_B[i] >= 0.0 && sigma_b0_B[i] <= ctl->c.use_sigma_b0;
+    if (!confident)
+        return 0;
+    ctl->have_est = 1;
+    ctl->gamma_est = gamma;
+    ctl->b0_est_B = b0_B;
+    return 1;
+}
+
+int ctl_est_refused(const ctl_t *ctl) { return ctl->est_refused; }
+
+int ctl_estimate_in_use(const ctl_t *ctl) { return !ctl->c.fixed_nominal && ctl->have_est; }
+
+void ctl_mass_in_use(const ctl_t *ctl, double *gamma, hil_vec3_t *b0_B)
+{
+    int use_est = ctl_estimate_in_use(ctl);
+    *gamma = use_est ? ctl->gamma_est : ctl->gamma_nom;
+    *b0_B = use_est ? ctl->b0_est_B : ctl->b0_nom_B;
+}
+
+/* ---- the estimator in the loop ------------------------------------------------ */
 
 struct ctl_est {
     est_t *est[EST_NMETHODS];

@@ -1089,16 +1089,20 @@ END_TEST
 START_TEST(source_never_names_truth_or_rig_channels)
 {
     /* Static: the controller's sources name no truth, rig or robot channel
-     * and no [truth] group (the process test below checks it live). */
+     * and no [truth] group (the process test below checks it live). The
+     * first three name the camera (they are the files meant). */
     static const char *const files[] = {"controller/controller.c", "controller/main_controller.c",
-                                        "controller/controller.h"};
+                                        "controller/controller.h",  "controller/ctl_internal.h",
+                                        "controller/ctl_motion.c",  "controller/ctl_mode.c",
+                                        "controller/ctl_est.c",     "controller/ctl_check.c"};
     static const char *const banned[] = {"PLANT_TRUTH", "RIG_STATE", "ROBOT_A", "ROBOT_B", "\"truth\"", "plant_truth"};
     for (size_t i = 0; i < sizeof files / sizeof files[0]; i++) {
         char *p = root_path(files[i]), *text = NULL;
         ck_assert_msg(g_file_get_contents(p, &text, NULL, NULL), "%s", p);
         for (size_t k = 0; k < sizeof banned / sizeof banned[0]; k++)
             ck_assert_msg(strstr(text, banned[k]) == NULL, "%s names %s", files[i], banned[k]);
-        ck_assert_ptr_nonnull(strstr(text, i == 2 ? "ctl_set_camera" : "CAMERA"));
+        if (i < 3)
+            ck_assert_ptr_nonnull(strstr(text, i == 1 ? "CAMERA" : "ctl_set_camera"));
         g_free(text);
         g_free(p);
     }
