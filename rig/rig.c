@@ -1,5 +1,6 @@
-/* The whole rig: truth in, mapping, supervisor, two emulated robots, the
- * camera and mockup frames out, margins kept (docs/RIG.md). */
+/* The whole rig: truth in, mapping (rig_map.c), supervisor (rig_sup.c), two
+ * emulated robots (rig_servo.c), the camera and mockup frames out, margins
+ * kept (docs/RIG.md). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -172,6 +173,35 @@ static void margins_update(rig_t *rig, const rig_out_t *o, const rig_geom_t *g)
     m->cycles++;
 }
 
+/* The run starts with both robots at the start pose (an operator jogs
+ * them there before a real run), on the branches of home, and the
+ * supervisor tracking from there: for the first targets E and G in L.
+ * RIG_FAULT_IK (raised) when a robot cannot reach it, else RIG_FAULT_NONE. */
+static int place(rig_t *rig, hil_xform_t T_LE, hil_xform_t T_LG)
+{
+    const rig_config_t *cfg = &rig->cfg;
+    int raised = RIG_FAULT_NONE;
+    hil_xform_t T_bF[2];
+    double q0[2][RIG_NJ];
+    rig_flange_targets(cfg, T_LE, T_LG, T_bF);
+    int ok = 1;
+    for (int r = 0; r < 2 && ok; r++)
+        if (rig_ik_nearest(&cfg->robot[r], T_bF[r], cfg->home[r], q0[r]) != RIG_OK) {
+            snprintf(rig->text, sizeof rig->text, "robot %c cannot reach the start pose", 'A' + r);
+            rig_sup_fault(&rig->sup, RIG_FAULT_IK, r, rig->text);
+            raised = RIG_FAULT_IK;
+            ok = 0;
+        }
+    if (ok) {
+        rig_sup_init(&rig->sup, q0);
+        rig->sup.state = RIG_SUP_TRACKING;
+        for (int r = 0; r < 2; r++)
+            rig_servo_init(&rig->servo[r], &cfg->servo, &cfg->robot[r], q0[r]);
+    }
+    rig->placed = 1;
+    return raised;
+}
+
 void rig_step(rig_t *rig, int64_t t_us, rig_out_t *out)
 {
     const rig_config_t *cfg = &rig->cfg;
@@ -205,26 +235,9 @@ void rig_step(rig_t *rig, int64_t t_us, rig_out_t *out)
         }
         rig_map(cfg, &rig->anchor, T_IE, T_IG, &T_LE, &T_LG);
         if (!rig->placed && rig->sup.state == RIG_SUP_IDLE) {
-            /* The run starts with both robots at the start pose (an operator
-             * jogs them there before a real run), on the branches of home. */
-            hil_xform_t T_bF[2];
-            double q0[2][RIG_NJ];
-            rig_flange_targets(cfg, T_LE, T_LG, T_bF);
-            int ok = 1;
-            for (int r = 0; r < 2 && ok; r++)
-                if (rig_ik_nearest(&cfg->robot[r], T_bF[r], cfg->home[r], q0[r]) != RIG_OK) {
-                    snprintf(rig->text, sizeof rig->text, "robot %c cannot reach the start pose", 'A' + r);
-                    rig_sup_fault(&rig->sup, RIG_FAULT_IK, r, rig->text);
-                    raised = RIG_FAULT_IK;
-                    ok = 0;
-                }
-            if (ok) {
-                rig_sup_init(&rig->sup, q0);
-                rig->sup.state = RIG_SUP_TRACKING;
-                for (int r = 0; r < 2; r++)
-                    rig_servo_init(&rig->servo[r], &cfg->servo, &cfg->robot[r], q0[r]);
-            }
-            rig->placed = 1;
+            int rp = place(rig, T_LE, T_LG);
+            if (rp != RIG_FAULT_NONE)
+                raised = rp;
         }
     }
     int r2 = rig_sup_step(&rig->sup, cfg, have_target, T_LE, T_LG, out->q_cmd);

@@ -4,17 +4,22 @@
  * of the capture frame G in the end-effector frame E that the plant
  * computes in space (docs/RIG.md).
  *
- * A pure core: no LCM, no clock, no globals. Pieces, each usable alone:
+ * A pure core: no LCM, no clock, no globals. Pieces, each usable alone
+ * (and the file that holds it):
  *  - rig_fk / rig_ik_*: a 6-axis arm with an ortho-parallel shoulder and a
- *    spherical wrist (KUKA KR 16 class), closed-form IK with all 8 branches;
+ *    spherical wrist (KUKA KR 16 class), closed-form IK with all 8 branches
+ *    (rig_kin.c);
  *  - rig_map: PLANT_TRUTH's E and G in I -> E and G in the lab L (modes
  *    HOLD: B keeps the mockup still, A moves relative to it; FOLLOW: the
- *    scene is anchored in the lab once, B follows the target's drift);
+ *    scene is anchored in the lab once, B follows the target's drift), and
+ *    the flange targets for them (rig_map.c);
  *  - rig_servo: an RSI-style joint position interface (4 ms cycle,
  *    transport delay, first or second order lag, rate and acceleration
- *    limits);
- *  - rig_sup: the safety supervisor between mapping and robots;
- *  - rig_t: all of it, one rig_step() per command cycle.
+ *    limits; rig_servo.c);
+ *  - rig_sup: the safety supervisor between mapping and robots (rig_sup.c);
+ *  - rig_t: all of it, one rig_step() per command cycle (rig.c).
+ * The configuration is read in rig_config.c, the scripted approach is
+ * rig_script.c, the picture draw.cpp.
  *
  * Joint angles are in the model's convention (docs/RIG.md, "Robot"): at
  * q = 0 the arm stands upright, q1 about the base z axis, q2 and q3 tilt the

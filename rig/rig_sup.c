@@ -1,79 +1,16 @@
-/* Servo emulation, mapping and the safety supervisor (docs/RIG.md). */
+/* The safety supervisor between the mapping and the robots (rig.h,
+ * "supervisor"; docs/RIG.md, "Safety supervisor"): the cell's geometry for a
+ * command, the checks, braking and the fault latch. The mapping is
+ * rig_map.c, the servos rig_servo.c, the whole rig's step rig.c. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "rig/rig.h"
 
-/* ---- servo ------------------------------------------------------------------ */
-
-void rig_servo_init(rig_servo_t *s, const rig_servo_config_t *cfg, const rig_robot_t *robot, const double q0[RIG_NJ])
-{
-    memset(s, 0, sizeof *s);
-    s->cfg = *cfg;
-    s->robot = robot;
-    long nd = lround(cfg->delay / cfg->cycle);
-    s->ndelay = nd < 0 ? 0 : (nd >= RIG_DELAY_MAX ? RIG_DELAY_MAX - 1 : (int)nd);
-    for (int k = 0; k <= s->ndelay; k++)
-        memcpy(s->fifo[k], q0, sizeof(double) * RIG_NJ);
-    memcpy(s->q, q0, sizeof(double) * RIG_NJ);
-}
-
 static double clamp(double x, double lo, double hi)
 {
     return x < lo ? lo : (x > hi ? hi : x);
-}
-
-void rig_servo_step(rig_servo_t *s, const double q_cmd[RIG_NJ])
-{
-    const double dt = s->cfg.cycle;
-    const int len = s->ndelay + 1;
-    memcpy(s->fifo[s->head], q_cmd, sizeof(double) * RIG_NJ);
-    const double *ref = s->fifo[(s->head + 1) % len]; /* written ndelay cycles ago */
-    s->head = (s->head + 1) % len;
-    /* exact discrete first-order step */
-    const double k1 = s->cfg.order == 1 && s->cfg.tau > 0.0 ? (1.0 - exp(-dt / s->cfg.tau)) : 1.0;
-    for (int j = 0; j < RIG_NJ; j++) {
-        double e = ref[j] - s->q[j], v;
-        if (s->cfg.order == 2) {
-            double w = s->cfg.omega_n;
-            v = s->qd[j] + dt * (w * w * e - 2.0 * s->cfg.zeta * w * s->qd[j]);
-        } else {
-            v = k1 * e / dt;
-        }
-        double a = s->robot->qdd_max[j] * dt;
-        v = clamp(v, s->qd[j] - a, s->qd[j] + a);
-        v = clamp(v, -s->robot->qd_max[j], s->robot->qd_max[j]);
-        s->q[j] += v * dt;
-        s->qd[j] = v;
-    }
-}
-
-/* ---- mapping ------------------------------------------------------------------ */
-
-rig_anchor_t rig_anchor_at(const rig_config_t *cfg, hil_xform_t T_IG)
-{
-    rig_anchor_t a = {hil_xform_mul(cfg->T_LG0, hil_xform_inverse(T_IG))};
-    return a;
-}
-
-void rig_map(const rig_config_t *cfg, const rig_anchor_t *a, hil_xform_t T_IE, hil_xform_t T_IG, hil_xform_t *T_LE,
-             hil_xform_t *T_LG)
-{
-    if (cfg->mode == RIG_MODE_HOLD) {
-        /* G stays at its place; E moves by the relative pose G -> E. */
-        *T_LG = cfg->T_LG0;
-        *T_LE = hil_xform_mul(cfg->T_LG0, hil_xform_mul(hil_xform_inverse(T_IG), T_IE));
-    } else {
-        *T_LG = hil_xform_mul(a->T_LI, T_IG);
-        *T_LE = hil_xform_mul(a->T_LI, T_IE);
-    }
-}
-
-void rig_flange_targets(const rig_config_t *cfg, hil_xform_t T_LE, hil_xform_t T_LG, hil_xform_t T_bF[2])
-{
-    T_bF[0] = hil_xform_mul(hil_xform_inverse(cfg->T_Lb[0]), hil_xform_mul(T_LE, hil_xform_inverse(cfg->T_FE)));
-    T_bF[1] = hil_xform_mul(hil_xform_inverse(cfg->T_Lb[1]), hil_xform_mul(T_LG, hil_xform_inverse(cfg->T_FG)));
 }
 
 /* ---- geometry ------------------------------------------------------------------ */
