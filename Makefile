@@ -8,7 +8,9 @@
 #   bench/bench_<x>.c            -> build/bench/bench_<x> (run by `make bench`)
 #   lcmtypes/<t>.lcm             -> lcm-gen C (compiled into libhiltypes.a), Java jar, Python
 
-MODULES := common plant camera estimator controller rig tools
+# In layer order: a module uses only modules before it (USES_<module>), so
+# libraries link in the reverse of this order without --start-group.
+MODULES := common plant camera estimator rig controller launch tools campaign
 
 ifeq ($(SANITIZE),1)
 BUILD ?= build/san
@@ -125,6 +127,8 @@ $$($(1)_LIB): $$($(1)_OBJ)
 	ar rcs $$@ $$^
 endef
 USES_controller := estimator rig
+USES_tools      := launch
+USES_campaign   := launch
 $(foreach m,$(MODULES),$(eval $(call module_rules,$(m))))
 
 ALL_LIBS := $(foreach m,$(filter-out common,$(MODULES)),$($(m)_LIB)) $(common_LIB) $(TYPES_LIB)

@@ -14,7 +14,7 @@
 #include <time.h>
 
 #include "common/hil_robot.h"
-#include "common/hil_set.h"
+#include "launch/hil_set.h"
 #include "plant/plant.h"
 
 static double wall_s(void)

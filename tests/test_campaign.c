@@ -18,7 +18,7 @@
 #include "common/hil_rand.h"
 #include "testproc.h"
 #include "testrand.h"
-#include "tools/campaign.h"
+#include "campaign/campaign.h"
 #include "tools/report.h"
 
 static char *write_file(const char *dir, const char *name, const char *text)

@@ -14,7 +14,7 @@
 
 #include "hil/hil_controller_status_t.h"
 #include "hil/hil_mass_estimate_t.h"
-#include "tools/launch.h"
+#include "launch/launch.h"
 
 /* ---- helpers ------------------------------------------------------------------ */
 

@@ -1,7 +1,7 @@
-/* hil-launch's pure core (tools/launch.h): exit statuses, --until done,
+/* hil-launch's pure core (launch/launch.h): exit statuses, --until done,
  * health from heartbeat times, stop order, run directories that two runs
  * in one second never share, the status line; and the end-of-run judge
- * (tools/launch_judge.h), rule by rule. No processes, no bus. */
+ * (launch/launch_judge.h), rule by rule. No processes, no bus. */
 #include <check.h>
 #include <glib.h>
 #include <glib/gstdio.h>
@@ -11,8 +11,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "tools/launch.h"
-#include "tools/launch_judge.h"
+#include "launch/launch.h"
+#include "launch/launch_judge.h"
 
 START_TEST(exit_statuses_are_distinct_per_failure)
 {

@@ -14,7 +14,7 @@
 
 #include "common/hil_math.h"
 #include "common/hil_node.h"
-#include "common/hil_set.h"
+#include "launch/hil_set.h"
 #include "hil/hil_heartbeat_t.h"
 #include "hil/hil_joint_cmd_t.h"
 #include "hil/hil_joint_torque_t.h"

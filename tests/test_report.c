@@ -16,7 +16,7 @@
 #include "common/hil_math.h"
 #include "common/hil_rand.h"
 #include "testproc.h"
-#include "tools/campaign.h"
+#include "campaign/campaign.h"
 #include "tools/report.h"
 
 static hil_plant_truth_t truth_at(double t)

@@ -1,4 +1,4 @@
-/* Process-set files (common/hil_set.h): the shipped sets parse and say what
+/* Process-set files (launch/hil_set.h): the shipped sets parse and say what
  * the run script used to spell out; start order follows the dependencies;
  * placeholders expand; every kind of bad file is one line naming file,
  * line, group and key. Pure: no processes, no bus. */
@@ -9,7 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "common/hil_set.h"
+#include "launch/hil_set.h"
 #include "tests/testproc.h"
 
 static const char *root(void)

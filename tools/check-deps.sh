@@ -58,7 +58,7 @@ trap 'rm -rf "$tmp"' EXIT
 # NAME KIND WHERE. KIND: cmd (required), optional (reported, never fails),
 # skip (not part of the build or the tests: listed, not checked).
 cat >"$tmp/extra" <<'EOF'
-git          optional  tools/launch_rundir.c run_cmd("git rev-parse HEAD"): a run's manifest git_commit ("unknown" without git; results.sh and this script do without it too)
+git          optional  launch/launch_rundir.c run_cmd("git rev-parse HEAD"): a run's manifest git_commit ("unknown" without git; results.sh and this script do without it too)
 taskset      cmd       bench/bench_*.c argv built element by element (and tools/run-default.sh, tools/soak.sh with HIL_CPUS)
 sh           cmd       make runs every recipe with /bin/sh
 clang-format skip      Makefile `make format`: a developer's tool, not run by the build or the tests

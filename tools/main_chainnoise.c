@@ -25,7 +25,7 @@
 #include "common/hil_log.h"
 #include "common/hil_msg.h"
 #include "tools/chainnoise.h"
-#include "tools/run_dir.h"
+#include "launch/run_dir.h"
 
 #define PROG "hil-chainnoise"
 

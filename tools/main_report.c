@@ -24,7 +24,7 @@
 #include "common/hil_node.h"
 #include "hil/hil_csv.h"
 #include "tools/report.h"
-#include "tools/run_dir.h"
+#include "launch/run_dir.h"
 
 /* Exit status (docs/OPERATIONS.md). */
 enum { EXIT_OK = 0, EXIT_RUNTIME = 1, EXIT_USAGE = 2, EXIT_DAMAGED = 3 };

@@ -1,9 +1,9 @@
-/* One run of a process set, the life of hil-launch (tools/main_launch.c):
+/* One run of a process set, the life of hil-launch (launch/main_launch.c):
  * the LCM URL (given, or picked free with --lcm-url auto), another set on
  * it refused, the processes started in dependency order and watched by
- * their heartbeats, the run ended by tools/launch_judge.h's rules (or the
+ * their heartbeats, the run ended by launch/launch_judge.h's rules (or the
  * controller's verdict, a crash, a signal), the set stopped in order, the
- * run directory written (tools/launch_rundir.h). Runs a GLib main loop on
+ * run directory written (launch/launch_rundir.h). Runs a GLib main loop on
  * the default context. */
 #pragma once
 

@@ -1,6 +1,6 @@
-/* A run of hil-launch while it goes (tools/launch_internal.h): the console,
+/* A run of hil-launch while it goes (launch/launch_internal.h): the console,
  * the processes' exits, what the bus says, and the tick that starts, watches,
- * judges (tools/launch_judge.h) and stops the set. */
+ * judges (launch/launch_judge.h) and stops the set. */
 #include <math.h>
 #include <signal.h>
 #include <stdio.h>
@@ -12,8 +12,8 @@
 #include "hil/hil_controller_status_t.h"
 #include "hil/hil_heartbeat_t.h"
 #include "hil/hil_mass_estimate_t.h"
-#include "tools/launch_internal.h"
-#include "tools/launch_judge.h"
+#include "launch/launch_internal.h"
+#include "launch/launch_judge.h"
 
 /* launch_on_tick() this late: hil-launch itself did not run (stopped, or starved) */
 #define STALL_US 1000000

@@ -1,5 +1,5 @@
-/* Files of a run directory (tools/run_dir.h). */
-#include "tools/run_dir.h"
+/* Files of a run directory (launch/run_dir.h). */
+#include "launch/run_dir.h"
 
 #include <string.h>
 

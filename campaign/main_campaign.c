@@ -1,5 +1,5 @@
 /* hil-campaign: N seeded lockstep runs of a scenario with chosen keys drawn
- * from ranges, P at a time, then their statistics (tools/campaign.h).
+ * from ranges, P at a time, then their statistics (campaign/campaign.h).
  *
  *   hil-campaign CAMPAIGN.ini [--out DIR] [--runs N] [--parallel P] [--report-only | --check-only]
  *
@@ -29,7 +29,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "tools/campaign.h"
+#include "campaign/campaign.h"
 
 enum { EXIT_OK = 0, EXIT_RUNTIME = 1, EXIT_USAGE = 2 };
 
@@ -202,7 +202,7 @@ int main(int argc, char **argv)
     g_autoptr(GOptionContext) ctx = g_option_context_new("CAMPAIGN.ini - a Monte Carlo campaign of lockstep runs");
     g_option_context_set_description(
         ctx, "CAMPAIGN.ini names a base scenario, a process set, the number of runs, their seed and\n"
-             "which scenario keys to draw from which ranges (tools/campaign.h, config/campaign/).\n"
+             "which scenario keys to draw from which ranges (campaign/campaign.h, config/campaign/).\n"
              "Each run is a lockstep run of hil-launch ... --until done; its summary comes from\n"
              "hil-report --json. Writes DIR/campaign.txt, DIR/results.csv, histogram PNGs and the\n"
              "estimator consistency table (DIR/estimator_consistency.csv and .md, DIR/estimates.csv).\n"

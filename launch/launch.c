@@ -1,5 +1,5 @@
-/* hil-launch's pure core (tools/launch.h). */
-#include "tools/launch.h"
+/* hil-launch's pure core (launch/launch.h). */
+#include "launch/launch.h"
 
 #include <errno.h>
 #include <math.h>

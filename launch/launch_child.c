@@ -1,5 +1,5 @@
-/* One process of a hil-launch set (tools/launch_child.h). */
-#include "tools/launch_child.h"
+/* One process of a hil-launch set (launch/launch_child.h). */
+#include "launch/launch_child.h"
 
 #include <errno.h>
 #include <fcntl.h>

@@ -1,10 +1,10 @@
-/* One run of a process set (tools/launch_run.h): its options, its set-up
+/* One run of a process set (launch/launch_run.h): its options, its set-up
  * (the set, the URL, the run directory, every command line, the bus), the
- * main loop (tools/launch_loop.c) and what is left at the end. The
+ * main loop (launch/launch_loop.c) and what is left at the end. The
  * decisions are elsewhere: exit statuses, health and stop order in
- * tools/launch.c, what ends the run in tools/launch_judge.c; processes in
- * tools/launch_child.c, the run directory in tools/launch_rundir.c. */
-#include "tools/launch_run.h"
+ * launch/launch.c, what ends the run in launch/launch_judge.c; processes in
+ * launch/launch_child.c, the run directory in launch/launch_rundir.c. */
+#include "launch/launch_run.h"
 
 #include <glib-unix.h>
 #include <glib/gstdio.h>
@@ -14,8 +14,8 @@
 #include <unistd.h>
 
 #include "hil/hil_heartbeat_t.h"
-#include "tools/launch_internal.h"
-#include "tools/launch_rundir.h"
+#include "launch/launch_internal.h"
+#include "launch/launch_rundir.h"
 
 /* ---- options ----------------------------------------------------------------- */
 

@@ -1,4 +1,4 @@
-/* One process of a hil-launch set (tools/launch_run.c): its command line
+/* One process of a hil-launch set (launch/launch_run.c): its command line
  * and environment, its start in a process group of its own, its output
  * read line by line, signals to its group, its reaping, and what the
  * launcher keeps of it for the manifest. The launcher hears of each output
@@ -10,8 +10,8 @@
 
 #include <glib.h>
 
-#include "common/hil_set.h"
-#include "tools/launch.h"
+#include "launch/hil_set.h"
+#include "launch/launch.h"
 
 #ifdef __cplusplus
 extern "C" {

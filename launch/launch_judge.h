@@ -7,8 +7,8 @@
 
 #include <stdint.h>
 
-#include "common/hil_set.h"
-#include "tools/launch.h"
+#include "launch/hil_set.h"
+#include "launch/launch.h"
 
 #ifdef __cplusplus
 extern "C" {

@@ -1,5 +1,5 @@
-/* The run directory hil-launch writes (tools/launch_rundir.h). */
-#include "tools/launch_rundir.h"
+/* The run directory hil-launch writes (launch/launch_rundir.h). */
+#include "launch/launch_rundir.h"
 
 #include <glib/gstdio.h>
 #include <string.h>

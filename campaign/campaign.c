@@ -1,5 +1,5 @@
-/* Monte Carlo campaign core (tools/campaign.h). */
-#include "tools/campaign.h"
+/* Monte Carlo campaign core (campaign/campaign.h). */
+#include "campaign/campaign.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -7,7 +7,7 @@
 #include <string.h>
 
 #include "common/hil_config.h"
-#include "common/hil_set.h"
+#include "launch/hil_set.h"
 
 static void var_clear(campaign_var_t *v)
 {

@@ -1,4 +1,4 @@
-/* Process-set files (common/hil_set.h, config/sets/README.md).
+/* Process-set files (launch/hil_set.h, config/sets/README.md).
  *
  * GKeyFile holds the values but merges a group given twice (two processes
  * of one name) and reports no line numbers, so the text is scanned here
@@ -7,7 +7,7 @@
  * format knows, the executables are looked up, the dependencies ordered,
  * and every template expanded once with dummy values, so that a bad file
  * stops before anything is started. */
-#include "common/hil_set.h"
+#include "launch/hil_set.h"
 
 #include <signal.h>
 #include <stdarg.h>

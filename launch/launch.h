@@ -1,4 +1,4 @@
-/* The pure part of hil-launch (tools/main_launch.c): how a run ends and
+/* The pure part of hil-launch (launch/main_launch.c): how a run ends and
  * with which exit status, what a process's heartbeats say about its
  * health, the order in which a set is stopped, the run directory's name,
  * and the status line. No LCM, no processes, no clock of its own: every
@@ -10,7 +10,7 @@
 
 #include <glib.h>
 
-#include "common/hil_set.h"
+#include "launch/hil_set.h"
 
 #ifdef __cplusplus
 extern "C" {

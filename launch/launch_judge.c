@@ -1,10 +1,10 @@
-/* The end-of-run judge of hil-launch (tools/launch_judge.h). */
-#include "tools/launch_judge.h"
+/* The end-of-run judge of hil-launch (launch/launch_judge.h). */
+#include "launch/launch_judge.h"
 
 #include <math.h>
 #include <sys/wait.h>
 
-#include "tools/launch_child.h"
+#include "launch/launch_child.h"
 
 char *launch_judge_verdict_detail(launch_end_t verdict, double t_s)
 {

@@ -1,13 +1,13 @@
-/* hil-launch: run a process set (a config/sets/ file, common/hil_set.h) as
+/* hil-launch: run a process set (a config/sets/ file, launch/hil_set.h) as
  * one run of the testbed: start it in dependency order, watch every
  * process's heartbeats, end the run by itself (--until done, a duration, a
  * timeout, a failure), stop the set in order (clock and producers first,
  * the recorder last after a drain) and leave a run directory with the
  * log, the configs used, every process's output and a manifest.
- * This is its command line; the run is tools/launch_run.h's. */
+ * This is its command line; the run is launch/launch_run.h's. */
 #include <stdio.h>
 
-#include "tools/launch_run.h"
+#include "launch/launch_run.h"
 
 int main(int argc, char **argv)
 {

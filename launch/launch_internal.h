@@ -1,5 +1,5 @@
-/* Private to hil-launch's launch module (tools/launch_run.c sets a run up
- * and tears it down, tools/launch_loop.c runs it): the launcher's state
+/* Private to hil-launch's launch module (launch/launch_run.c sets a run up
+ * and tears it down, launch/launch_loop.c runs it): the launcher's state
  * and the handlers the set-up installs. Not a public header. */
 #pragma once
 
@@ -9,10 +9,10 @@
 #include <glib.h>
 
 #include "common/hil_node.h"
-#include "common/hil_set.h"
-#include "tools/launch.h"
-#include "tools/launch_child.h"
-#include "tools/launch_run.h"
+#include "launch/hil_set.h"
+#include "launch/launch.h"
+#include "launch/launch_child.h"
+#include "launch/launch_run.h"
 
 #define LAUNCH_PROG "hil-launch"
 #define LAUNCH_TICK_MS 50

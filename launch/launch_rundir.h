@@ -1,16 +1,16 @@
 /* The run directory hil-launch writes (docs/OPERATIONS.md): made or
  * checked before anything starts, then logs/NAME.log and launch.log,
  * config/ (copies of the files used) and manifest.ini, written at the
- * start and again at the end. Reading a recorded run is tools/run_dir.h's. */
+ * start and again at the end. Reading a recorded run is launch/run_dir.h's. */
 #pragma once
 
 #include <stdio.h>
 
 #include <glib.h>
 
-#include "common/hil_set.h"
-#include "tools/launch.h"
-#include "tools/launch_child.h"
+#include "launch/hil_set.h"
+#include "launch/launch.h"
+#include "launch/launch_child.h"
 
 #ifdef __cplusplus
 extern "C" {
