@@ -7,6 +7,7 @@
 #   tests/test_<x>.c             -> build/tests/test_<x>  (run by `make check`)
 #   bench/bench_<x>.c            -> build/bench/bench_<x> (run by `make bench`)
 #   lcmtypes/<t>.lcm             -> lcm-gen C (compiled into libhiltypes.a), Java jar, Python
+#   lcmtypes/hil_msgtype.h       -> the descriptor every generated type fills (the types layer)
 
 # In layer order: a module uses only modules before it (USES_<module>), so
 # libraries link in the reverse of this order without --start-group.
@@ -59,8 +60,10 @@ LDFLAGS  := $(SANFLAGS) $(LDFLAGS)
 LIBS_ALL := $(call pkg_libs,$(PKGS_ALL)) -lm -lpthread
 
 # ---- generated LCM types ----------------------------------------------------
-# lcm-gen C per type, plus the node library's typed descriptors
-# (hil_msgtypes.h/.c by tools/gen-msgtypes.sh: HIL_MSG(T) -> &hil_msgtype_T).
+# lcm-gen C per type, plus the typed descriptors (hil_msgtypes.h/.c by
+# tools/gen-msgtypes.sh: HIL_MSG(T) -> &hil_msgtype_T). The types layer,
+# below common: the generated code includes only lcm-gen's headers and
+# lcmtypes/hil_msgtype.h, and needs no symbol of common.
 LCM_SRC   := $(wildcard lcmtypes/*.lcm)
 GEN_C     := $(patsubst lcmtypes/%.lcm,$(BUILD)/gen/c/hil_%.c,$(LCM_SRC))
 MSGTYPES_C := $(BUILD)/gen/c/hil_msgtypes.c
@@ -89,7 +92,7 @@ GEN_H     := $(patsubst lcmtypes/%.lcm,$(BUILD)/gen/c/hil/hil_%.h,$(LCM_SRC))
 # built from them.
 $(GEN_C) $(GEN_H) $(MSGTYPES_C) $(MSGTYPES_H) $(CSV_C) $(CSV_H): $(STAMP_C)
 	@:
-$(BUILD)/gen/c/hil_msgtypes.o: $(MSGTYPES_C) $(GEN_H) common/hil_node.h common/hil_valid.h
+$(BUILD)/gen/c/hil_msgtypes.o: $(MSGTYPES_C) $(GEN_H) lcmtypes/hil_msgtype.h
 	$(CC) $(GENFLAGS) -I. -I$(BUILD)/gen/c -c $< -o $@
 $(BUILD)/gen/c/%.o: $(BUILD)/gen/c/%.c tools/lcmgen-calloc.h
 	$(CC) $(GENFLAGS) -I$(BUILD)/gen/c -c $< -o $@
@@ -131,18 +134,23 @@ USES_tools      := launch
 USES_campaign   := launch
 $(foreach m,$(MODULES),$(eval $(call module_rules,$(m))))
 
-ALL_LIBS := $(foreach m,$(filter-out common,$(MODULES)),$($(m)_LIB)) $(common_LIB) $(TYPES_LIB)
-LINK_LIBS = -Wl,--start-group $(ALL_LIBS) -Wl,--end-group $(LIBS_ALL)
+# Link order: the reverse of MODULES (each library before those it uses),
+# then the types.
+reverse = $(if $(1),$(call reverse,$(wordlist 2,$(words $(1)),$(1))) $(firstword $(1)))
+LINK_ORDER := $(call reverse,$(MODULES))
+ALL_LIBS := $(strip $(foreach m,$(LINK_ORDER),$($(m)_LIB)) $(TYPES_LIB))
+LINK_LIBS = $(ALL_LIBS) $(LIBS_ALL)
 
 BINS := $(foreach m,$(MODULES),$(foreach f,$($(m)_MAIN),$(BUILD)/bin/hil-$(patsubst main_%,%,$(basename $(notdir $(f))))))
 
 # An executable links its own module's library, those its module names in
-# USES_<module>, common and the types (tests and benchmarks link them all).
-bin_libs = $(foreach u,$(1) $(USES_$(1)),$($(u)_LIB)) $(common_LIB) $(TYPES_LIB)
+# USES_<module>, common and the types, in link order (tests and benchmarks
+# link them all).
+bin_libs = $(strip $(foreach m,$(LINK_ORDER),$(if $(filter $(m),$(1) $(USES_$(1)) common),$($(m)_LIB))) $(TYPES_LIB))
 define bin_rule
 $(BUILD)/bin/hil-$(patsubst main_%,%,$(basename $(notdir $(2)))): $(BUILD)/obj/$(basename $(2)).o $(call bin_libs,$(1))
 	@mkdir -p $$(@D)
-	$(CXX) $(LDFLAGS) $$< -Wl,--start-group $(call bin_libs,$(1)) -Wl,--end-group $$($(1)_PKG_LIBS) -o $$@
+	$(CXX) $(LDFLAGS) $$< $(call bin_libs,$(1)) $$($(1)_PKG_LIBS) -o $$@
 endef
 $(foreach m,$(MODULES),$(foreach f,$($(m)_MAIN),$(eval $(call bin_rule,$(m),$(f)))))
 

@@ -16,34 +16,11 @@
 #include <stdint.h>
 
 #include "common/hil_node.h"
+#include "lcmtypes/hil_msgtype.h" /* hil_msg_field_t, HIL_FIELD_* */
 
 #ifdef __cplusplus
 extern "C" {
 #endif
-
-/* Wire kinds of a member (LCM: byte and boolean are one byte). */
-typedef enum hil_field_kind {
-    HIL_FIELD_I8 = 1,
-    HIL_FIELD_I16 = 2,
-    HIL_FIELD_I32 = 4,
-    HIL_FIELD_I64 = 8,
-    HIL_FIELD_F32 = 0x14,
-    HIL_FIELD_F64 = 0x18,
-    HIL_FIELD_STRING = 0x20,
-} hil_field_kind_t;
-
-#define HIL_FIELD_MAX_DIMS 4
-
-/* One member of a type, in wire order. dim[i] is a fixed size when
- * dim_ref[i] < 0, else the size is the value of member dim_ref[i] (an
- * integer scalar earlier in the type). */
-typedef struct hil_msg_field {
-    const char *name;
-    int kind;
-    int ndim;
-    int32_t dim[HIL_FIELD_MAX_DIMS];
-    int16_t dim_ref[HIL_FIELD_MAX_DIMS];
-} hil_msg_field_t;
 
 /* hil_msg_check() results: 0, or one of these (negative). */
 #define HIL_MSG_OK 0

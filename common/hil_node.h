@@ -18,6 +18,8 @@
 #include <stdint.h>
 
 #include "common/hil_valid.h"
+/* the types layer: hil_msg_type_t and the descriptors hil_msgtype_<T> */
+#include "hil/hil_msgtypes.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -27,38 +29,8 @@ extern "C" {
 
 const char *hil_reject_name(hil_reject_t r);
 
-/* An lcm-gen C type, described for generic decoding and encoding. The
- * descriptors are generated per type at build time (tools/gen-msgtypes.sh,
- * build/gen/c/hil/hil_msgtypes.h) with properly typed wrappers, so nothing
- * is called through a cast function pointer. Use HIL_MSG(hil_joint_cmd_t).
- *
- * decode() zeroes *msg first and, when it fails, releases what it had
- * allocated: after a failure there is nothing to clean up; after a success
- * the caller must call decode_cleanup(). */
-typedef struct hil_msg_type {
-    const char *name;
-    size_t size;
-    int (*decode)(const void *buf, int offset, int maxlen, void *msg);
-    int (*decode_cleanup)(void *msg);
-    int (*encode)(void *buf, int offset, int maxlen, const void *msg);
-    int (*encoded_size)(const void *msg);
-    int64_t (*get_hash)(void);
-    size_t utime_offset; /* every project type starts with int64_t utime, seq */
-    size_t seq_offset;
-    const struct hil_msg_field *fields; /* wire layout, for hil_msg_check() (common/hil_msg.h) */
-    int n_fields;
-} hil_msg_type_t;
-
-#ifdef __cplusplus
-}
-#endif
-
-#include "hil/hil_msgtypes.h"
-
-#ifdef __cplusplus
-extern "C" {
-#endif
-
+/* An lcm-gen C type's descriptor, generated per type (hil_msg_type_t:
+ * lcmtypes/hil_msgtype.h). */
 #define HIL_MSG(T) (&hil_msgtype_##T)
 
 /* A validated message handler. msg points to the decoded struct (valid only
