@@ -3,7 +3,7 @@
  * processes and no bus: it reads the campaign file, draws each run's values
  * (repeatably from the campaign's seed and the run's index), writes the
  * run's scenario, reads each run's summary (hil-report --json) and
- * aggregates. campaign/main_campaign.c runs the launcher.
+ * aggregates. campaign/campaign_run.h runs the processes.
  *
  * Campaign file (GKeyFile, config/campaign/NAME.ini):
  *   [campaign]

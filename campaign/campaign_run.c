@@ -1,23 +1,7 @@
-/* hil-campaign: N seeded lockstep runs of a scenario with chosen keys drawn
- * from ranges, P at a time, then their statistics (campaign/campaign.h).
- *
- *   hil-campaign CAMPAIGN.ini [--out DIR] [--runs N] [--parallel P] [--report-only | --check-only]
- *
- * Each run k: its scenario DIR/scenarios/run-K.ini (the base with run k's
- * draws), the pre-run check (the set's hil-controller --check-scenario,
- * output into DIR/run-K.check.log; a draw it refuses is not launched), then
- * `hil-launch SET --scenario ... --lockstep --until done --run-dir DIR/run-K
- * --seed S+k --lcm-url auto (a quiet port of its own)` and `hil-report
- * DIR/run-K --json --no-figures --at TIMES` into DIR/run-K.json. At the end:
- * DIR/campaign.txt (the table, also printed, with the refused draws and why,
- * then the estimator consistency table), DIR/results.csv (one row per run:
- * the draws, the outcome, the check and why), DIR/estimator_consistency.csv
- * and .md (per method and component: bias, RMS error, RMS z, share within
- * 3 sigma, sigma / Cramer-Rao bound, verdict), DIR/estimates.csv (every
- * run's final error, sigma and bound per method and component) and
- * histograms (CSV + gnuplot script + PNG) of the final errors and the time
- * to capture.
- */
+/* A campaign's processes (campaign/campaign_run.h): each run's check,
+ * launch and report, P at a time, then the aggregate files. */
+#include "campaign/campaign_run.h"
+
 #include <errno.h>
 #include <fcntl.h>
 #include <glib.h>
@@ -29,9 +13,6 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "campaign/campaign.h"
-
-enum { EXIT_OK = 0, EXIT_RUNTIME = 1, EXIT_USAGE = 2 };
 
 /* hil-launch's own --lcm-url auto range, shared out among the slots */
 static const long kAutoLo = 7700, kAutoHi = 7899;
@@ -183,57 +164,233 @@ static void histogram(const char *dir, const char *name, const char *title, int 
     g_free(path);
 }
 
-int main(int argc, char **argv)
+/* What one campaign's loop holds. */
+typedef struct run_ctx {
+    campaign_t *c;
+    const campaign_run_opts_t *o;
+    const char *out, *scen_dir, *bin, *launch, *report, *at;
+    int checked; /* the set has a hil-controller: every draw is checked before launch */
+    campaign_result_t *res;
+    slot_t *slots;
+    long next, done;
+    int rc;
+} run_ctx_t;
+
+/* Fill slot s: a draw the check refuses frees it again for the next one. */
+static void fill_slot(run_ctx_t *x, long s)
 {
-    g_autofree char *out = NULL;
-    gint runs = 0, parallel = 0;
-    gboolean report_only = FALSE, check_only = FALSE;
-    GOptionEntry entries[] = {
-        {"out", 'o', 0, G_OPTION_ARG_FILENAME, &out, "campaign directory (default campaigns/<UTC time>)", "DIR"},
-        {"runs", 'n', 0, G_OPTION_ARG_INT, &runs, "number of runs (default: the file's [campaign] runs)", "N"},
-        {"parallel", 'j', 0, G_OPTION_ARG_INT, &parallel,
-         "runs at a time (default: the file's [campaign] parallel)", "P"},
-        {"report-only", 0, 0, G_OPTION_ARG_NONE, &report_only,
-         "launch nothing: remake each run's summary from DIR/run-K/ (--out required) and aggregate again", NULL},
-        {"check-only", 0, 0, G_OPTION_ARG_NONE, &check_only,
-         "launch nothing: only the pre-run check of every draw (how many the set's controller lets through)", NULL},
-        {NULL, 0, 0, 0, NULL, NULL, NULL},
-    };
-    g_autoptr(GOptionContext) ctx = g_option_context_new("CAMPAIGN.ini - a Monte Carlo campaign of lockstep runs");
-    g_option_context_set_description(
-        ctx, "CAMPAIGN.ini names a base scenario, a process set, the number of runs, their seed and\n"
-             "which scenario keys to draw from which ranges (campaign/campaign.h, config/campaign/).\n"
-             "Each run is a lockstep run of hil-launch ... --until done; its summary comes from\n"
-             "hil-report --json. Writes DIR/campaign.txt, DIR/results.csv, histogram PNGs and the\n"
-             "estimator consistency table (DIR/estimator_consistency.csv and .md, DIR/estimates.csv).\n"
-             "Before a run is launched the set's hil-controller checks its scenario (--check-scenario):\n"
-             "a draw the model-only approach cannot capture is not launched, and is listed as not\n"
-             "capturable by the model with the controller's reason (DIR/run-K.check.log).\n"
-             "Exit: 0 every run was checked, and launched and reported unless refused by the check\n"
-             "(whatever its outcome); 1 a run could not be checked, started or reported, or\n"
-             "SIGINT/SIGTERM stopped the campaign; 2 bad command line, campaign file or set.\n");
-    g_option_context_add_main_entries(ctx, entries, NULL);
-    g_autoptr(GError) err = NULL;
-    if (!g_option_context_parse(ctx, &argc, &argv, &err) || argc != 2 || runs < 0 || parallel < 0 || parallel > 64) {
-        fprintf(stderr, "hil-campaign: %s\n",
-                err ? err->message : "expected one CAMPAIGN.ini, --runs >= 0 and --parallel 0..64 (see --help)");
-        return EXIT_USAGE;
+    campaign_t *c = x->c;
+    GError *err = NULL;
+    while (x->slots[s].pid <= 0 && x->next < c->runs && !g_stop) {
+        long k = x->next++;
+        char *scen = g_strdup_printf("%s/run-%04ld.ini", x->scen_dir, k);
+        if (campaign_write_scenario(c, k, scen, &err) != 0) {
+            fprintf(stderr, "hil-campaign: %s\n", err->message);
+            g_clear_error(&err);
+            g_free(scen);
+            x->rc = CAMPAIGN_EXIT_RUNTIME;
+            x->done++;
+            continue;
+        }
+        if (x->checked && !check_run(c, k, scen, x->bin, x->out, &x->res[k])) {
+            if (x->res[k].check == CAMPAIGN_CHECK_ERROR)
+                x->rc = CAMPAIGN_EXIT_RUNTIME;
+            g_free(scen);
+            x->done++;
+            continue;
+        }
+        if (x->o->check_only) {
+            printf("run %4ld: %s\n", k, x->checked ? "passed the pre-run check" : "not checked");
+            g_free(scen);
+            x->done++;
+            continue;
+        }
+        char *run_dir = g_strdup_printf("%s/run-%04ld", x->out, k);
+        char *seed = g_strdup_printf("%" G_GUINT64_FORMAT, c->seed * 100000 + (uint64_t)k);
+        /* A port of its own per run: hil-launch --lcm-url auto takes one that
+         * is quiet (other builders' sets and tests), each slot from a share
+         * of the range of its own so that two runs of this campaign
+         * starting together cannot take the same one. */
+        long span = (kAutoHi - kAutoLo + 1) / c->parallel;
+        char *ports = g_strdup_printf("--auto-ports=%ld-%ld", kAutoLo + s * span, kAutoLo + (s + 1) * span - 1);
+        char *log = g_strdup_printf("%s/run-%04ld.launch.log", x->out, k);
+        if (x->o->report_only) {
+            /* a stand-in child that exits at once with the launcher's recorded status 0 */
+            char *args0[] = {(char *)"/bin/true", NULL};
+            x->slots[s].pid = start(args0, "/dev/null");
+            x->slots[s].run = k;
+        } else {
+            char *args[] = {(char *)x->launch, c->set,   (char *)"--scenario", scen, (char *)"--lockstep",
+                            (char *)"--until",  (char *)"done", (char *)"--run-dir", run_dir, (char *)"--seed",
+                            seed,               (char *)"--lcm-url=auto", ports, NULL};
+            x->slots[s].pid = start(args, log);
+            x->slots[s].run = k;
+            if (x->slots[s].pid < 0) {
+                x->rc = CAMPAIGN_EXIT_RUNTIME;
+                x->done++;
+                x->slots[s].pid = 0;
+            }
+        }
+        g_free(scen);
+        g_free(run_dir);
+        g_free(seed);
+        g_free(ports);
+        g_free(log);
     }
-    campaign_t *c = campaign_load(argv[1], &err);
-    if (!c) {
-        fprintf(stderr, "hil-campaign: %s\n", err->message);
-        return EXIT_USAGE;
+}
+
+/* pid ended with wait status st: if it is a slot's run, its summary
+ * (hil-report --json) into x->res. */
+static void reap(run_ctx_t *x, pid_t pid, int st)
+{
+    for (long s = 0; s < x->c->parallel; s++) {
+        if (x->slots[s].pid != pid)
+            continue;
+        long k = x->slots[s].run;
+        campaign_result_t *r = &x->res[k];
+        x->slots[s].pid = 0;
+        r->exit_code = wait_status(st);
+        char *run_dir = g_strdup_printf("%s/run-%04ld", x->out, k);
+        if (x->o->report_only) /* the launcher's status as its manifest recorded it */
+            r->exit_code = manifest_exit_status(run_dir);
+        char *json = g_strdup_printf("%s/run-%04ld.json", x->out, k);
+        char *rargs[] = {(char *)x->report, run_dir, (char *)"--json", (char *)"--no-figures", (char *)"--at",
+                         *x->at ? (char *)x->at : (char *)"0", NULL};
+        int rrc = run_sync(rargs, json);
+        gchar *text = NULL;
+        if (g_file_get_contents(json, &text, NULL, NULL))
+            campaign_parse_summary(text, r);
+        if (!r->ok || (rrc != 0 && rrc != 3)) {
+            fprintf(stderr, "hil-campaign: run %ld: no summary (launcher exit %d, report exit %d; see %s)\n", k,
+                    r->exit_code, rrc, json);
+            x->rc = CAMPAIGN_EXIT_RUNTIME;
+        }
+        printf("run %4ld: launcher exit %d, %s, |dP| %.3f mm, m0 error %.2f kg\n", k, r->exit_code,
+               r->captured ? "captured" : "not captured", r->final_dP_m * 1e3, r->m0_err_kg);
+        fflush(stdout);
+        g_free(text);
+        g_free(json);
+        g_free(run_dir);
+        x->done++;
     }
-    if (runs)
-        c->runs = runs;
-    if (parallel)
-        c->parallel = parallel;
-    if (report_only && !out) {
-        fprintf(stderr, "hil-campaign: --report-only needs --out DIR of an earlier campaign\n");
-        campaign_destroy(c);
-        return EXIT_USAGE;
+}
+
+/* Every run launched (P at a time) and reaped, or stopped by a signal. */
+static void run_all(run_ctx_t *x)
+{
+    campaign_t *c = x->c;
+    while (x->done < c->runs) {
+        for (long s = 0; s < c->parallel; s++)
+            fill_slot(x, s);
+        if (g_stop && x->next < c->runs) {
+            c->runs = x->next; /* launch no more */
+            x->rc = CAMPAIGN_EXIT_RUNTIME;
+            for (long s = 0; s < c->parallel; s++)
+                if (x->slots[s].pid > 0)
+                    kill(-x->slots[s].pid, SIGTERM);
+        }
+        int st;
+        pid_t pid = waitpid(-1, &st, 0);
+        if (pid < 0) {
+            if (errno == EINTR)
+                continue;
+            break;
+        }
+        reap(x, pid, st);
     }
-    if (!out) {
+}
+
+/* results.csv: one row per run, the draws then the outcome; and the
+ * histograms drawn from it. 0, or -1 when it cannot be written. */
+static int write_results(const campaign_t *c, const campaign_result_t *res, const char *out)
+{
+    char *csv = g_build_filename(out, "results.csv", NULL);
+    FILE *f = fopen(csv, "w");
+    if (!f) {
+        fprintf(stderr, "hil-campaign: cannot write %s\n", csv);
+        g_free(csv);
+        return -1;
+    }
+    fprintf(f, "run");
+    for (int v = 0; v < c->n_vars; v++)
+        for (int i = 0; i < c->vars[v].n; i++)
+            fprintf(f, ",%s.%s_%d", c->vars[v].group, c->vars[v].key, i);
+    fprintf(f, ",exit,captured,capture_time_s,final_dP_mm,final_dPhi_deg,m0_err_kg,b0_err_mm,check,why\n");
+    double (*vals)[CAMPAIGN_MAX_COMPONENTS] =
+        g_malloc0(sizeof(double[CAMPAIGN_MAX_COMPONENTS]) * (gsize)(c->n_vars ? c->n_vars : 1));
+    for (long k = 0; k < c->runs; k++) {
+        campaign_draw(c, k, vals);
+        fprintf(f, "%ld", k);
+        for (int v = 0; v < c->n_vars; v++)
+            for (int i = 0; i < c->vars[v].n; i++)
+                fprintf(f, ",%.9g", vals[v][i]);
+        const campaign_result_t *r = &res[k];
+        double b =
+            sqrt(r->b0_err_m[0] * r->b0_err_m[0] + r->b0_err_m[1] * r->b0_err_m[1] + r->b0_err_m[2] * r->b0_err_m[2]);
+        fprintf(f, ",%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%s,\"", r->exit_code, r->captured, r->capture_time_s,
+                r->final_dP_m * 1e3, r->final_dPhi_deg, r->m0_err_kg, b * 1e3, campaign_check_name(r->check));
+        for (const char *w = r->why; *w; w++) { /* a CSV field: quotes doubled */
+            if (*w == '"')
+                fputc('"', f);
+            fputc(*w, f);
+        }
+        fputs("\"\n", f);
+    }
+    g_free(vals);
+    fclose(f);
+    g_free(csv);
+    int col0 = 1; /* results.csv column of the last draw */
+    for (int v = 0; v < c->n_vars; v++)
+        col0 += c->vars[v].n;
+    histogram(out, "hist_final_dP", "Final |Delta P| over the runs", col0 + 4, "mm");
+    histogram(out, "hist_m0_err", "Final m0 estimation error over the runs", col0 + 6, "kg");
+    histogram(out, "hist_capture_time", "Time to capture over the runs", col0 + 3, "s");
+    return 0;
+}
+
+/* campaign.txt (also printed), the consistency table as CSV and Markdown,
+ * and every run's estimates. 0, or -1 when one of the last three cannot be
+ * written. */
+static int write_tables(const campaign_t *c, const campaign_result_t *res, const char *out)
+{
+    int rc = 0;
+    char *table = g_build_filename(out, "campaign.txt", NULL);
+    campaign_print_table(c, res, c->runs, stdout);
+    campaign_print_consistency(res, c->runs, 0, stdout);
+    FILE *t = fopen(table, "w");
+    if (t) {
+        campaign_print_table(c, res, c->runs, t);
+        campaign_print_consistency(res, c->runs, 0, t);
+        fclose(t);
+    }
+    g_free(table);
+    static const char *const names[] = {"estimator_consistency.csv", "estimator_consistency.md", "estimates.csv"};
+    for (int i = 0; i < 3; i++) {
+        char *path = g_build_filename(out, names[i], NULL);
+        FILE *g = fopen(path, "w");
+        if (!g) {
+            fprintf(stderr, "hil-campaign: cannot write %s\n", path);
+            rc = -1;
+        } else {
+            if (i == 0)
+                campaign_write_consistency_csv(res, c->runs, g);
+            else if (i == 1)
+                campaign_print_consistency(res, c->runs, 1, g);
+            else
+                campaign_write_estimates_csv(res, c->runs, g);
+            fclose(g);
+        }
+        g_free(path);
+    }
+    return rc;
+}
+
+int campaign_run(campaign_t *c, const campaign_run_opts_t *o)
+{
+    char *out = NULL;
+    if (o->out) {
+        out = g_strdup(o->out);
+    } else {
         g_autoptr(GDateTime) now = g_date_time_new_now_utc();
         g_autofree char *stamp = g_date_time_format(now, "%Y%m%d-%H%M%S");
         out = g_strdup_printf("campaigns/%s-%d", stamp, (int)getpid());
@@ -241,8 +398,9 @@ int main(int argc, char **argv)
     char *scen_dir = g_build_filename(out, "scenarios", NULL);
     if (g_mkdir_with_parents(scen_dir, 0755) != 0) {
         fprintf(stderr, "hil-campaign: cannot create %s: %s\n", scen_dir, strerror(errno));
-        campaign_destroy(c);
-        return EXIT_RUNTIME;
+        g_free(scen_dir);
+        g_free(out);
+        return CAMPAIGN_EXIT_RUNTIME;
     }
     struct sigaction sa = {0};
     sa.sa_handler = on_signal;
@@ -251,15 +409,17 @@ int main(int argc, char **argv)
 
     char *bin = bin_dir();
     /* The pre-run check needs the set's hil-controller: without one, runs go unchecked. */
+    GError *err = NULL;
     char **probe = campaign_check_argv(c, c->scenario, bin, &err);
     int checked = probe != NULL;
     g_strfreev(probe);
     if (!checked && err) {
         fprintf(stderr, "hil-campaign: %s\n", err->message);
+        g_error_free(err);
         g_free(bin);
         g_free(scen_dir);
-        campaign_destroy(c);
-        return EXIT_USAGE;
+        g_free(out);
+        return CAMPAIGN_EXIT_USAGE;
     }
     if (!checked)
         printf("hil-campaign: %s has no hil-controller: the runs' scenarios are not checked before launch\n", c->set);
@@ -273,201 +433,35 @@ int main(int argc, char **argv)
         res[k].exit_code = -1;
         campaign_parse_summary(NULL, &res[k]);
     }
-    slot_t *slots = g_new0(slot_t, c->parallel);
-    long next = 0, done = 0;
-    int rc = EXIT_OK;
+    run_ctx_t x = {.c = c,
+                   .o = o,
+                   .out = out,
+                   .scen_dir = scen_dir,
+                   .bin = bin,
+                   .launch = launch,
+                   .report = report,
+                   .at = at->str,
+                   .checked = checked,
+                   .res = res,
+                   .slots = g_new0(slot_t, c->parallel),
+                   .rc = CAMPAIGN_EXIT_OK};
     printf("hil-campaign: %ld runs of %s (set %s), %ld at a time, into %s\n", c->runs, c->scenario, c->set,
            c->parallel, out);
     fflush(stdout);
-    while (done < c->runs) {
-        /* fill every free slot: a draw the check refuses frees it again for the next one */
-        for (long s = 0; s < c->parallel; s++) {
-            while (slots[s].pid <= 0 && next < c->runs && !g_stop) {
-                long k = next++;
-                char *scen = g_strdup_printf("%s/run-%04ld.ini", scen_dir, k);
-                if (campaign_write_scenario(c, k, scen, &err) != 0) {
-                    fprintf(stderr, "hil-campaign: %s\n", err->message);
-                    g_clear_error(&err);
-                    g_free(scen);
-                    rc = EXIT_RUNTIME;
-                    done++;
-                    continue;
-                }
-                if (checked && !check_run(c, k, scen, bin, out, &res[k])) {
-                    if (res[k].check == CAMPAIGN_CHECK_ERROR)
-                        rc = EXIT_RUNTIME;
-                    g_free(scen);
-                    done++;
-                    continue;
-                }
-                if (check_only) {
-                    printf("run %4ld: %s\n", k, checked ? "passed the pre-run check" : "not checked");
-                    g_free(scen);
-                    done++;
-                    continue;
-                }
-                char *run_dir = g_strdup_printf("%s/run-%04ld", out, k);
-                char *seed = g_strdup_printf("%" G_GUINT64_FORMAT, c->seed * 100000 + (uint64_t)k);
-                /* A port of its own per run: hil-launch --lcm-url auto takes one that
-                 * is quiet (other builders' sets and tests), each slot from a share
-                 * of the range of its own so that two runs of this campaign
-                 * starting together cannot take the same one. */
-                long span = (kAutoHi - kAutoLo + 1) / c->parallel;
-                char *ports = g_strdup_printf("--auto-ports=%ld-%ld", kAutoLo + s * span, kAutoLo + (s + 1) * span - 1);
-                char *log = g_strdup_printf("%s/run-%04ld.launch.log", out, k);
-                if (report_only) {
-                    /* a stand-in child that exits at once with the launcher's recorded status 0 */
-                    char *args0[] = {(char *)"/bin/true", NULL};
-                    slots[s].pid = start(args0, "/dev/null");
-                    slots[s].run = k;
-                    g_free(scen);
-                    g_free(run_dir);
-                    g_free(seed);
-                    g_free(ports);
-                    g_free(log);
-                    continue;
-                }
-                char *args[] = {launch,   c->set,   (char *)"--scenario", scen, (char *)"--lockstep",
-                                (char *)"--until", (char *)"done", (char *)"--run-dir", run_dir, (char *)"--seed",
-                                seed,     (char *)"--lcm-url=auto", ports, NULL};
-                slots[s].pid = start(args, log);
-                slots[s].run = k;
-                if (slots[s].pid < 0) {
-                    rc = EXIT_RUNTIME;
-                    done++;
-                    slots[s].pid = 0;
-                }
-                g_free(scen);
-                g_free(run_dir);
-                g_free(seed);
-                g_free(ports);
-                g_free(log);
-            }
-        }
-        if (g_stop && next < c->runs) {
-            c->runs = next; /* launch no more */
-            rc = EXIT_RUNTIME;
-            for (long s = 0; s < c->parallel; s++)
-                if (slots[s].pid > 0)
-                    kill(-slots[s].pid, SIGTERM);
-        }
-        int st;
-        pid_t pid = waitpid(-1, &st, 0);
-        if (pid < 0) {
-            if (errno == EINTR)
-                continue;
-            break;
-        }
-        for (long s = 0; s < c->parallel; s++) {
-            if (slots[s].pid != pid)
-                continue;
-            long k = slots[s].run;
-            slots[s].pid = 0;
-            res[k].exit_code = wait_status(st);
-            char *run_dir = g_strdup_printf("%s/run-%04ld", out, k);
-            if (report_only) /* the launcher's status as its manifest recorded it */
-                res[k].exit_code = manifest_exit_status(run_dir);
-            char *json = g_strdup_printf("%s/run-%04ld.json", out, k);
-            char *rargs[] = {report, run_dir, (char *)"--json", (char *)"--no-figures", (char *)"--at",
-                             at->len ? at->str : (char *)"0", NULL};
-            int rrc = run_sync(rargs, json);
-            gchar *text = NULL;
-            if (g_file_get_contents(json, &text, NULL, NULL))
-                campaign_parse_summary(text, &res[k]);
-            if (!res[k].ok || (rrc != 0 && rrc != 3)) {
-                fprintf(stderr, "hil-campaign: run %ld: no summary (launcher exit %d, report exit %d; see %s)\n", k,
-                        res[k].exit_code, rrc, json);
-                rc = EXIT_RUNTIME;
-            }
-            printf("run %4ld: launcher exit %d, %s, |dP| %.3f mm, m0 error %.2f kg\n", k, res[k].exit_code,
-                   res[k].captured ? "captured" : "not captured", res[k].final_dP_m * 1e3, res[k].m0_err_kg);
-            fflush(stdout);
-            g_free(text);
-            g_free(json);
-            g_free(run_dir);
-            done++;
-        }
-    }
+    run_all(&x);
 
-    /* results.csv: one row per run, the draws then the outcome. */
-    char *csv = g_build_filename(out, "results.csv", NULL);
-    FILE *f = fopen(csv, "w");
-    if (f) {
-        fprintf(f, "run");
-        for (int v = 0; v < c->n_vars; v++)
-            for (int i = 0; i < c->vars[v].n; i++)
-                fprintf(f, ",%s.%s_%d", c->vars[v].group, c->vars[v].key, i);
-        fprintf(f, ",exit,captured,capture_time_s,final_dP_mm,final_dPhi_deg,m0_err_kg,b0_err_mm,check,why\n");
-        double (*vals)[CAMPAIGN_MAX_COMPONENTS] =
-            g_malloc0(sizeof(double[CAMPAIGN_MAX_COMPONENTS]) * (gsize)(c->n_vars ? c->n_vars : 1));
-        for (long k = 0; k < c->runs; k++) {
-            campaign_draw(c, k, vals);
-            fprintf(f, "%ld", k);
-            for (int v = 0; v < c->n_vars; v++)
-                for (int i = 0; i < c->vars[v].n; i++)
-                    fprintf(f, ",%.9g", vals[v][i]);
-            const campaign_result_t *r = &res[k];
-            double b = sqrt(r->b0_err_m[0] * r->b0_err_m[0] + r->b0_err_m[1] * r->b0_err_m[1] +
-                            r->b0_err_m[2] * r->b0_err_m[2]);
-            fprintf(f, ",%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%s,\"", r->exit_code, r->captured, r->capture_time_s,
-                    r->final_dP_m * 1e3, r->final_dPhi_deg, r->m0_err_kg, b * 1e3, campaign_check_name(r->check));
-            for (const char *w = r->why; *w; w++) { /* a CSV field: quotes doubled */
-                if (*w == '"')
-                    fputc('"', f);
-                fputc(*w, f);
-            }
-            fputs("\"\n", f);
-        }
-        g_free(vals);
-        fclose(f);
-        int col0 = 1; /* results.csv column of the last draw */
-        for (int v = 0; v < c->n_vars; v++)
-            col0 += c->vars[v].n;
-        histogram(out, "hist_final_dP", "Final |Delta P| over the runs", col0 + 4, "mm");
-        histogram(out, "hist_m0_err", "Final m0 estimation error over the runs", col0 + 6, "kg");
-        histogram(out, "hist_capture_time", "Time to capture over the runs", col0 + 3, "s");
-    } else {
-        fprintf(stderr, "hil-campaign: cannot write %s\n", csv);
-        rc = EXIT_RUNTIME;
-    }
-    g_free(csv);
-    char *table = g_build_filename(out, "campaign.txt", NULL);
-    campaign_print_table(c, res, c->runs, stdout);
-    campaign_print_consistency(res, c->runs, 0, stdout);
-    FILE *t = fopen(table, "w");
-    if (t) {
-        campaign_print_table(c, res, c->runs, t);
-        campaign_print_consistency(res, c->runs, 0, t);
-        fclose(t);
-    }
-    /* the consistency table as CSV and Markdown, and every run's estimates */
-    static const char *const names[] = {"estimator_consistency.csv", "estimator_consistency.md", "estimates.csv"};
-    for (int i = 0; i < 3; i++) {
-        char *path = g_build_filename(out, names[i], NULL);
-        FILE *g = fopen(path, "w");
-        if (!g) {
-            fprintf(stderr, "hil-campaign: cannot write %s\n", path);
-            rc = EXIT_RUNTIME;
-        } else {
-            if (i == 0)
-                campaign_write_consistency_csv(res, c->runs, g);
-            else if (i == 1)
-                campaign_print_consistency(res, c->runs, 1, g);
-            else
-                campaign_write_estimates_csv(res, c->runs, g);
-            fclose(g);
-        }
-        g_free(path);
-    }
+    if (write_results(c, res, out) != 0)
+        x.rc = CAMPAIGN_EXIT_RUNTIME;
+    if (write_tables(c, res, out) != 0)
+        x.rc = CAMPAIGN_EXIT_RUNTIME;
     printf("campaign: %s\n", out);
-    g_free(table);
     g_string_free(at, TRUE);
     g_free(res);
-    g_free(slots);
+    g_free(x.slots);
     g_free(launch);
     g_free(report);
     g_free(bin);
     g_free(scen_dir);
-    campaign_destroy(c);
-    return rc;
+    g_free(out);
+    return x.rc;
 }
