@@ -13,6 +13,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "launch/launch_child.h"
+
 
 /* hil-launch's own --lcm-url auto range, shared out among the slots */
 static const long kAutoLo = 7700, kAutoHi = 7899;
@@ -36,24 +38,16 @@ static char *bin_dir(void)
     return dir;
 }
 
-/* Start argv with stdout and stderr into log_path; the pid, or -1. */
+/* Start argv with stdout and stderr into log_path, in a process group of
+ * its own (a stop reaches the whole set); the pid, or -1. */
 static pid_t start(char **argv, const char *log_path)
 {
-    int fd = open(log_path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd < 0) {
-        fprintf(stderr, "hil-campaign: cannot write %s: %s\n", log_path, strerror(errno));
-        return -1;
+    GError *err = NULL;
+    GPid pid = launch_child_spawn_plain((const char *const *)argv, log_path, log_path, NULL, 1, &err);
+    if (pid < 0) {
+        fprintf(stderr, "hil-campaign: %s\n", err->message);
+        g_error_free(err);
     }
-    pid_t pid = fork();
-    if (pid == 0) {
-        dup2(fd, 1);
-        dup2(fd, 2);
-        setpgid(0, 0); /* its own group: a stop reaches the whole set */
-        execv(argv[0], argv);
-        fprintf(stderr, "hil-campaign: cannot run %s: %s\n", argv[0], strerror(errno));
-        _exit(127);
-    }
-    close(fd);
     return pid;
 }
 

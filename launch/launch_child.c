@@ -161,6 +161,43 @@ int launch_child_spawn(launch_child_t *c, int sim_paced, GError **err)
     return 0;
 }
 
+static void plain_setup(gpointer user)
+{
+    if (GPOINTER_TO_INT(user))
+        setpgid(0, 0);
+}
+
+static int open_out(const char *path, GError **err)
+{
+    int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0)
+        g_set_error(err, G_FILE_ERROR, g_file_error_from_errno(errno), "cannot write %s: %s", path, strerror(errno));
+    return fd;
+}
+
+GPid launch_child_spawn_plain(const char *const *argv, const char *out_path, const char *err_path, const char *cwd,
+                              int own_group, GError **err)
+{
+    int out = open_out(out_path, err);
+    if (out < 0)
+        return -1;
+    int errfd = strcmp(err_path, out_path) == 0 ? out : open_out(err_path, err);
+    if (errfd < 0) {
+        close(out);
+        return -1;
+    }
+    GPid pid = -1;
+    if (!g_spawn_async_with_fds(cwd, (gchar **)argv, NULL, G_SPAWN_DO_NOT_REAP_CHILD, plain_setup,
+                                GINT_TO_POINTER(own_group), &pid, -1, out, errfd, err))
+        pid = -1;
+    else if (own_group)
+        setpgid(pid, pid); /* also from here: no race with the first kill */
+    if (errfd != out)
+        close(errfd);
+    close(out);
+    return pid;
+}
+
 void launch_child_signal(launch_child_t *c, int sig)
 {
     if (kill(-c->pid, sig) != 0)

@@ -77,6 +77,16 @@ int launch_child_prepare(launch_child_t *c, const hil_set_t *set, const hil_set_
  * context. sim_paced: see launch_watch_t. -1 with *err. */
 int launch_child_spawn(launch_child_t *c, int sim_paced, GError **err);
 
+/* A plain process, outside a set (hil-campaign's runs, the tests' and
+ * benchmarks' processes, tests/testproc.h), started by the same GLib
+ * spawner: argv[0] a path, stdout into out_path and stderr into err_path
+ * (the same path: one file for both; truncated, made if missing), in
+ * directory cwd (NULL: this one), in a process group of its own when
+ * own_group. Not reaped: the caller waits for it (waitpid()). The pid, or
+ * -1 with *err ("cannot write PATH: ..." or why it could not be run). */
+GPid launch_child_spawn_plain(const char *const *argv, const char *out_path, const char *err_path, const char *cwd,
+                              int own_group, GError **err);
+
 /* sig to its process group, else to the process alone. */
 void launch_child_signal(launch_child_t *c, int sig);
 
