@@ -6,6 +6,8 @@
 #   <module>/other .c|.cpp       -> build/lib/lib<module>.a
 #   tests/test_<x>.c             -> build/tests/test_<x>  (run by `make check`)
 #   bench/bench_<x>.c            -> build/bench/bench_<x> (run by `make bench`)
+#   tests/lib/<x>.c              -> build/lib/libtesthelp.a (helpers, declared in tests/<x>.h;
+#                                   every test and benchmark links it)
 #   lcmtypes/<t>.lcm             -> lcm-gen C (compiled into libhiltypes.a), Java jar, Python
 #   lcmtypes/hil_msgtype.h       -> the descriptor every generated type fills (the types layer)
 
@@ -168,12 +170,19 @@ TESTS     := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
 BENCH_SRC := $(wildcard bench/bench_*.c)
 BENCHES   := $(patsubst bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 
-$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(ALL_LIBS)
+# The tests' helpers: a library above every module (tests and benchmarks only).
+TESTHELP_SRC := $(wildcard tests/lib/*.c)
+TESTHELP_LIB := $(BUILD)/lib/libtesthelp.a
+$(TESTHELP_LIB): $(patsubst %.c,$(BUILD)/obj/%.o,$(TESTHELP_SRC))
 	@mkdir -p $(@D)
-	$(CXX) $(LDFLAGS) $< $(LINK_LIBS) -o $@
-$(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(ALL_LIBS)
+	ar rcs $@ $^
+
+$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(TESTHELP_LIB) $(ALL_LIBS)
 	@mkdir -p $(@D)
-	$(CXX) $(LDFLAGS) $< $(LINK_LIBS) -o $@
+	$(CXX) $(LDFLAGS) $< $(TESTHELP_LIB) $(LINK_LIBS) -o $@
+$(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(TESTHELP_LIB) $(ALL_LIBS)
+	@mkdir -p $(@D)
+	$(CXX) $(LDFLAGS) $< $(TESTHELP_LIB) $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
 .PHONY: all check bench run checkout results soak check-distributed deps clean format java spy types-java types-python
@@ -281,7 +290,7 @@ fuzz-ci: $(FUZZ_BINS)
 	@tools/fuzz.sh $(FUZZ_CI_SECONDS) $(FUZZ_BINS)
 
 format:
-	clang-format -i $(foreach m,$(MODULES) tests bench,$(wildcard $(m)/*.c $(m)/*.cpp $(m)/*.h))
+	clang-format -i $(foreach m,$(MODULES) tests tests/lib bench,$(wildcard $(m)/*.c $(m)/*.cpp $(m)/*.h))
 
 clean:
 	rm -rf build

@@ -1,7 +1,7 @@
 /* E in G at a shipped scenario's start (the plant's arm at [initial] theta,
  * the target at [target] r, q_IT, G at p_TG, q_TG) and along the controller's
  * identification manoeuvre D(t) (config/controller_ident.ini), for
- * tests/rig_place.h. Header-only (static). */
+ * tests/rig_place.h. The bodies: tests/lib/rig_place_scn.c. */
 #pragma once
 
 #include <glib.h>
@@ -12,39 +12,9 @@
 
 /* T_GE at t = 0 of scenario_path (robot_path: config/robot/table1.ini).
  * 0 or -1 with *err. */
-static inline int place_scenario_T_GE(const char *robot_path, const char *scenario_path, hil_xform_t *T_GE,
-                                      GError **err)
-{
-    hil_robot_t robot;
-    ctl_scenario_t scn;
-    if (hil_robot_load(robot_path, &robot, err) != 0 || ctl_scenario_load(scenario_path, &scn, err) != 0)
-        return -1;
-    hil_kin_t kin;
-    if (hil_kin_compute(&robot, hil_quat_to_mat3(scn.q_IB), scn.r0_I, scn.theta, &kin) != 0)
-        return -1;
-    hil_xform_t T_IE = hil_xform(kin.R_IE, kin.P_e), T_IG = ctl_scenario_T_IG(&scn);
-    *T_GE = hil_xform_mul(hil_xform_inverse(T_IG), T_IE);
-    return 0;
-}
+int place_scenario_T_GE(const char *robot_path, const char *scenario_path, hil_xform_t *T_GE,
+                        GError **err);
 
 /* The manoeuvre's desired E in G, D(t) = T_GD, at n instants over its duration. */
-static inline int place_manoeuvre_poses(const char *robot_path, const char *ctl_path, int n, hil_xform_t *T_GD,
-                                        GError **err)
-{
-    hil_robot_t robot;
-    if (hil_robot_load(robot_path, &robot, err) != 0)
-        return -1;
-    hil_config_t *c = hil_config_load(ctl_path, err);
-    if (!c)
-        return -1;
-    ctl_config_t cc;
-    int rc = ctl_config_load(c, &robot, &cc, err);
-    hil_config_destroy(c);
-    if (rc != 0)
-        return -1;
-    for (int k = 0; k < n; k++) {
-        hil_vec3_t v, w;
-        ctl_manoeuvre_pose(&cc, cc.man_duration * (double)k / (double)(n - 1), &T_GD[k], &v, &w);
-    }
-    return 0;
-}
+int place_manoeuvre_poses(const char *robot_path, const char *ctl_path, int n, hil_xform_t *T_GD,
+                          GError **err);

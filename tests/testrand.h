@@ -1,10 +1,12 @@
 /* The tests' own small PRNG (xorshift64*), shared so that every test that
- * draws random inputs repeats them from its seed. Header-only (static). */
+ * draws random inputs repeats them from its seed. One state per test binary
+ * (tests/lib/testrand.c), shared with the helpers of libtesthelp.a that draw
+ * (tests/rig_place.h, tests/test_rig_sup.h). */
 #pragma once
 
 #include <stdint.h>
 
-static uint64_t rng_state;
+extern uint64_t rng_state;
 
 static inline void rng_seed(uint64_t s)
 {
