@@ -25,6 +25,7 @@
 #include "camera/camera.h"
 #include "camera/lsan_mesa.h"
 #include "hil/hil_camera_pose_t.h"
+#include "launch/launch_child.h"
 
 #define NF 40
 
@@ -88,23 +89,19 @@ static void bench_latency(void)
     GArray *lat = g_array_new(FALSE, FALSE, sizeof(double));
     lcm_subscribe(lcm, "CAMERA_POSE", on_pose, lat);
     lcm_handle_timeout(lcm, 0);
-    pid_t pf = fork();
-    if (pf == 0) {
-        execl(feed, feed, url_arg, "--approach=30", (char *)NULL);
-        _exit(127);
-    }
-    pid_t pc = fork();
-    if (pc == 0) {
-        execl(cam, cam, url_arg, (char *)NULL);
-        _exit(127);
-    }
+    const char *fargv[] = {feed, url_arg, "--approach=30", NULL}, *cargv[] = {cam, url_arg, NULL};
+    pid_t pf = launch_child_spawn_plain(fargv, NULL, NULL, NULL, 0, NULL);
+    pid_t pc = launch_child_spawn_plain(cargv, NULL, NULL, NULL, 0, NULL);
     double end = now_s(CLOCK_MONOTONIC) + 30;
-    while (lat->len < 20 && now_s(CLOCK_MONOTONIC) < end)
+    while (pf > 0 && pc > 0 && lat->len < 20 && now_s(CLOCK_MONOTONIC) < end)
         lcm_handle_timeout(lcm, 100);
-    kill(pc, SIGTERM);
-    kill(pf, SIGTERM);
-    waitpid(pc, NULL, 0);
-    waitpid(pf, NULL, 0);
+    for (int k = 0; k < 2; k++) { /* never kill(-1): a process that did not start has no pid */
+        pid_t p = k ? pf : pc;
+        if (p > 0) {
+            kill(p, SIGTERM);
+            waitpid(p, NULL, 0);
+        }
+    }
     if (lat->len > 0) {
         double *v = (double *)(void *)lat->data;
         int n = (int)lat->len;

@@ -178,12 +178,13 @@ static int open_out(const char *path, GError **err)
 GPid launch_child_spawn_plain(const char *const *argv, const char *out_path, const char *err_path, const char *cwd,
                               int own_group, GError **err)
 {
-    int out = open_out(out_path, err);
-    if (out < 0)
+    int out = out_path ? open_out(out_path, err) : -1;
+    if (out_path && out < 0)
         return -1;
-    int errfd = strcmp(err_path, out_path) == 0 ? out : open_out(err_path, err);
-    if (errfd < 0) {
-        close(out);
+    int errfd = !err_path ? -1 : out_path && strcmp(err_path, out_path) == 0 ? out : open_out(err_path, err);
+    if (err_path && errfd < 0) {
+        if (out >= 0)
+            close(out);
         return -1;
     }
     GPid pid = -1;
@@ -192,9 +193,10 @@ GPid launch_child_spawn_plain(const char *const *argv, const char *out_path, con
         pid = -1;
     else if (own_group)
         setpgid(pid, pid); /* also from here: no race with the first kill */
-    if (errfd != out)
+    if (errfd >= 0 && errfd != out)
         close(errfd);
-    close(out);
+    if (out >= 0)
+        close(out);
     return pid;
 }
 

@@ -80,7 +80,8 @@ int launch_child_spawn(launch_child_t *c, int sim_paced, GError **err);
 /* A plain process, outside a set (hil-campaign's runs, the tests' and
  * benchmarks' processes, tests/testproc.h), started by the same GLib
  * spawner: argv[0] a path, stdout into out_path and stderr into err_path
- * (the same path: one file for both; truncated, made if missing), in
+ * (the same path: one file for both; truncated, made if missing; NULL:
+ * this process's), in
  * directory cwd (NULL: this one), in a process group of its own when
  * own_group. Not reaped: the caller waits for it (waitpid()). The pid, or
  * -1 with *err ("cannot write PATH: ..." or why it could not be run). */

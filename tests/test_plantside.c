@@ -81,29 +81,6 @@ static void read_log(const char *path, run_t *res)
     }
 }
 
-/* Start argv (argv[0] an executable path) in the repository root, output
- * into dir/<tag>.out and .err. */
-static pid_t spawn_argv(const char *dir, const char *tag, char **argv)
-{
-    char *out = g_strdup_printf("%s/%s.out", dir, tag);
-    char *err = g_strdup_printf("%s/%s.err", dir, tag);
-    pid_t pid = fork();
-    ck_assert_int_ge(pid, 0);
-    if (pid == 0) {
-        int fo = open(out, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        int fe = open(err, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        if (fo < 0 || fe < 0 || chdir(tp_root()) != 0)
-            _exit(126);
-        dup2(fo, 1);
-        dup2(fe, 2);
-        execv(argv[0], argv);
-        _exit(127);
-    }
-    g_free(out);
-    g_free(err);
-    return pid;
-}
-
 /* The plant-side set as config/sets/plant-side.ini names it (processes,
  * arguments, the clock's participants), on the test's own URL and seed. */
 static void run_plantside(int port, const char *joint_seed, run_t *res)
@@ -140,7 +117,7 @@ static void run_plantside(int port, const char *joint_seed, run_t *res)
         const hil_set_proc_t *p = &set->procs[i];
         char **argv = hil_set_argv(set, p, &v, &err);
         ck_assert_msg(argv != NULL, "%s", err ? err->message : "");
-        pid_t child = spawn_argv(dir, p->name, argv);
+        pid_t child = tp_spawn_argv(dir, p->name, (const char *const *)argv, tp_root()); /* in the repository root */
         if (p->role == HIL_SET_ROLE_CLOCK)
             master = child;
         else if (p->role == HIL_SET_ROLE_RECORDER)
