@@ -45,7 +45,8 @@ void tp_dir_remove(char *dir);
 
 /* Start argv (NULL-terminated, argv[0] the executable's path), stdout and
  * stderr into dir/<tag>.out and dir/<tag>.err, in directory cwd (NULL: this
- * one). */
+ * one), by the launcher's spawner (launch_child_spawn_plain(),
+ * launch/launch_child.h); one that cannot be started fails the test. */
 pid_t tp_spawn_argv(const char *dir, const char *tag, const char *const *argv, const char *cwd);
 
 /* Start executable name (tp_bin()) with the NULL-terminated args (argv[0]
