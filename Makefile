@@ -13,7 +13,7 @@
 
 # In layer order: a module uses only modules before it (USES_<module>), so
 # libraries link in the reverse of this order without --start-group.
-MODULES := common plant camera estimator rig controller launch tools campaign
+MODULES := common plant camera estimator rig controller launch tools report campaign
 
 ifeq ($(SANITIZE),1)
 BUILD ?= build/san
@@ -132,7 +132,10 @@ $$($(1)_LIB): $$($(1)_OBJ)
 	ar rcs $$@ $$^
 endef
 USES_controller := estimator rig
+# the report and hil-chainnoise read a run directory's files through
+# launch/run_dir.h, the campaign reads sets through launch/hil_set.h
 USES_tools      := launch
+USES_report     := launch
 USES_campaign   := launch
 $(foreach m,$(MODULES),$(eval $(call module_rules,$(m))))
 
@@ -203,8 +206,11 @@ all: $(BINS) $(BUILD)/gen/python/.stamp
 # Tests run one binary at a time so that their LCM traffic and timing stay
 # apart; each prints Check's summary line. HIL_BIN lets them find the
 # executables they launch.
+# `make check -jN` runs N test binaries at a time (tools/run-tests.sh: each
+# on an LCM URL of its own).
+TEST_JOBS = $(or $(patsubst -j%,%,$(filter -j%,$(MAKEFLAGS))),1)
 check: all $(TESTS)
-	@tools/run-tests.sh $(BUILD) $(TESTS)
+	@tools/run-tests.sh -j $(TEST_JOBS) $(BUILD) $(TESTS)
 
 bench: all $(BENCHES)
 	@set -e; for b in $(BENCHES); do echo "== $$b"; HIL_BIN=$(BUILD)/bin HIL_ROOT=$(CURDIR) $$b; done

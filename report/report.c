@@ -1,0 +1,164 @@
+/* Run report core (report/report.h): the settings, the answers, and the
+ * computations that several of the outputs share (report_internal.h). */
+#include "report/report_internal.h"
+
+#include <string.h>
+
+void report_set_scene(report_t *r, const report_scene_t *scene)
+{
+    r->scene = *scene;
+}
+
+void report_set_truth(report_t *r, double m0, const double b0_B[3])
+{
+    r->scene.have_mass = 1;
+    r->scene.m0 = m0;
+    memcpy(r->scene.b0_B, b0_B, sizeof r->scene.b0_B);
+}
+
+void report_set_rtf(report_t *r, double rtf)
+{
+    r->rtf = rtf;
+}
+
+void report_set_sample_times(report_t *r, const double *t_s, int n)
+{
+    r->n_times = n < 0 ? 0 : (n > 8 ? 8 : n);
+    memcpy(r->times, t_s, sizeof r->times[0] * (size_t)r->n_times);
+}
+
+void report_set_damage(report_t *r, int64_t offset, const char *reason)
+{
+    r->damage_offset = offset;
+    g_free(r->damage_reason);
+    r->damage_reason = g_strdup(reason);
+}
+
+double report_com_drift(const report_t *r)
+{
+    return r->com_drift;
+}
+double report_max_linear_momentum(const report_t *r)
+{
+    return r->p_lin_max;
+}
+double report_angular_momentum_drift(const report_t *r)
+{
+    return r->h_drift;
+}
+int report_captured(const report_t *r)
+{
+    return r->captured;
+}
+double report_capture_time(const report_t *r)
+{
+    return r->capture_time;
+}
+double report_final_dP(const report_t *r)
+{
+    long n = table_rows(&r->fig7);
+    return n ? table_at(&r->fig7, n - 1, 7) * 1e-3 : NAN;
+}
+double report_final_dPhi(const report_t *r)
+{
+    long n = table_rows(&r->fig7);
+    return n ? table_at(&r->fig7, n - 1, 8) / REPORT_RAD2DEG : NAN;
+}
+double report_final_m0(const report_t *r, int method)
+{
+    if (method < 0 || method >= N_METHODS)
+        return NAN;
+    long n = table_rows(&r->est[method]);
+    return n ? table_at(&r->est[method], n - 1, 10) : NAN;
+}
+
+const char *report_method_name(int k)
+{
+    static const char *const names[] = {"paper", "rls", "integral"};
+    static const char *const other[] = {"method3", "method4", "method5", "method6", "method7"};
+    return k < 3 ? names[k] : other[k - 3];
+}
+
+/* Settling time of method k's estimate: the first time after which m0 stays
+ * within 1 % and every b0 axis within 5 mm of its final value. NaN if none. */
+double report_settle_time(const table_t *e)
+{
+    long n = table_rows(e);
+    if (!n)
+        return NAN;
+    double m_f = table_at(e, n - 1, 1), b_f[3] = {table_at(e, n - 1, 2), table_at(e, n - 1, 3), table_at(e, n - 1, 4)};
+    double m0_f = table_at(e, n - 1, 10);
+    long i = n - 1;
+    while (i > 0) {
+        long j = i - 1;
+        int in = fabs(table_at(e, j, 1) - m_f) <= 0.01 * fabs(m0_f);
+        for (int a = 0; a < 3; a++)
+            in = in && fabs(table_at(e, j, 2 + a) - b_f[a]) <= 5.0;
+        if (!in)
+            break;
+        i = j;
+    }
+    return table_at(e, i, 0);
+}
+
+void report_est_check(const table_t *e, report_est_check_t *c)
+{
+    long n = table_rows(e);
+    for (int i = 0; i < 4; i++) {
+        int a = i - 1;
+        c->err[i] = n ? table_at(e, n - 1, i ? EST_DB0 + a : EST_DM0) : NAN;
+        c->sigma[i] = n ? table_at(e, n - 1, i ? EST_SIG_B0 + a : EST_SIG_M0) : NAN;
+        c->crb[i] = n ? table_at(e, n - 1, i ? EST_CRB_B0 + a : EST_CRB_M0) : NAN;
+        c->z[i] = c->err[i] / c->sigma[i];
+        c->eff[i] = c->sigma[i] / c->crb[i];
+    }
+}
+
+/* "INCONSISTENT" when some |z| > 3 (the truth outside the 3 sigma band),
+ * else "no sigma" when a component has no z, else "consistent". */
+const char *report_est_verdict(const report_est_check_t *c)
+{
+    int missing = 0;
+    for (int i = 0; i < 4; i++) {
+        if (isfinite(c->z[i]) && fabs(c->z[i]) > Z_LIMIT)
+            return "INCONSISTENT";
+        missing |= !isfinite(c->z[i]);
+    }
+    return missing ? "no sigma" : "consistent";
+}
+int64_t report_total_rejects(const report_t *r)
+{
+    int64_t n = 0;
+    GHashTableIter it;
+    gpointer key, val;
+    g_hash_table_iter_init(&it, r->procs);
+    while (g_hash_table_iter_next(&it, &key, &val)) {
+        const proc_stats_t *s = val;
+        for (int k = 0; k < s->n_rejects; k++)
+            n += s->rejects[k];
+    }
+    return n;
+}
+
+double report_sim_seconds(const report_t *r)
+{
+    return r->have_t0 ? (double)(r->t_last - r->t0) * 1e-6 : 0.0;
+}
+
+static gint str_cmp(gconstpointer a, gconstpointer b)
+{
+    return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+GPtrArray *report_sorted_procs(const report_t *r)
+{
+    GPtrArray *names = g_ptr_array_new();
+    GHashTableIter it;
+    gpointer key, val;
+    g_hash_table_iter_init(&it, r->procs);
+    while (g_hash_table_iter_next(&it, &key, &val))
+        g_ptr_array_add(names, key);
+    g_ptr_array_sort(names, str_cmp);
+    return names;
+}
+
