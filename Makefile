@@ -6,9 +6,14 @@
 #   <module>/other .c|.cpp       -> build/lib/lib<module>.a
 #   tests/test_<x>.c             -> build/tests/test_<x>  (run by `make check`)
 #   bench/bench_<x>.c            -> build/bench/bench_<x> (run by `make bench`)
+#   tests/lib/<x>.c              -> build/lib/libtesthelp.a (helpers, declared in tests/<x>.h;
+#                                   every test and benchmark links it)
 #   lcmtypes/<t>.lcm             -> lcm-gen C (compiled into libhiltypes.a), Java jar, Python
+#   lcmtypes/hil_msgtype.h       -> the descriptor every generated type fills (the types layer)
 
-MODULES := common plant camera estimator controller rig tools report
+# In layer order: a module uses only modules before it (USES_<module>), so
+# libraries link in the reverse of this order without --start-group.
+MODULES := common plant camera estimator rig controller launch tools report campaign
 
 ifeq ($(SANITIZE),1)
 BUILD ?= build/san
@@ -57,8 +62,10 @@ LDFLAGS  := $(SANFLAGS) $(LDFLAGS)
 LIBS_ALL := $(call pkg_libs,$(PKGS_ALL)) -lm -lpthread
 
 # ---- generated LCM types ----------------------------------------------------
-# lcm-gen C per type, plus the node library's typed descriptors
-# (hil_msgtypes.h/.c by tools/gen-msgtypes.sh: HIL_MSG(T) -> &hil_msgtype_T).
+# lcm-gen C per type, plus the typed descriptors (hil_msgtypes.h/.c by
+# tools/gen-msgtypes.sh: HIL_MSG(T) -> &hil_msgtype_T). The types layer,
+# below common: the generated code includes only lcm-gen's headers and
+# lcmtypes/hil_msgtype.h, and needs no symbol of common.
 LCM_SRC   := $(wildcard lcmtypes/*.lcm)
 GEN_C     := $(patsubst lcmtypes/%.lcm,$(BUILD)/gen/c/hil_%.c,$(LCM_SRC))
 MSGTYPES_C := $(BUILD)/gen/c/hil_msgtypes.c
@@ -87,7 +94,7 @@ GEN_H     := $(patsubst lcmtypes/%.lcm,$(BUILD)/gen/c/hil/hil_%.h,$(LCM_SRC))
 # built from them.
 $(GEN_C) $(GEN_H) $(MSGTYPES_C) $(MSGTYPES_H) $(CSV_C) $(CSV_H): $(STAMP_C)
 	@:
-$(BUILD)/gen/c/hil_msgtypes.o: $(MSGTYPES_C) $(GEN_H) common/hil_node.h common/hil_valid.h
+$(BUILD)/gen/c/hil_msgtypes.o: $(MSGTYPES_C) $(GEN_H) lcmtypes/hil_msgtype.h
 	$(CC) $(GENFLAGS) -I. -I$(BUILD)/gen/c -c $< -o $@
 $(BUILD)/gen/c/%.o: $(BUILD)/gen/c/%.c tools/lcmgen-calloc.h
 	$(CC) $(GENFLAGS) -I$(BUILD)/gen/c -c $< -o $@
@@ -125,22 +132,31 @@ $$($(1)_LIB): $$($(1)_OBJ)
 	ar rcs $$@ $$^
 endef
 USES_controller := estimator rig
-# the report reads a run directory's files through tools/run_dir.h
-USES_report := tools estimator
+# the report and hil-chainnoise read a run directory's files through
+# launch/run_dir.h, the campaign reads sets through launch/hil_set.h; the
+# report's z of m0 is estimator/estimator.h's
+USES_tools      := launch
+USES_report     := launch estimator
+USES_campaign   := launch
 $(foreach m,$(MODULES),$(eval $(call module_rules,$(m))))
 
-ALL_LIBS := $(foreach m,$(filter-out common,$(MODULES)),$($(m)_LIB)) $(common_LIB) $(TYPES_LIB)
-LINK_LIBS = -Wl,--start-group $(ALL_LIBS) -Wl,--end-group $(LIBS_ALL)
+# Link order: the reverse of MODULES (each library before those it uses),
+# then the types.
+reverse = $(if $(1),$(call reverse,$(wordlist 2,$(words $(1)),$(1))) $(firstword $(1)))
+LINK_ORDER := $(call reverse,$(MODULES))
+ALL_LIBS := $(strip $(foreach m,$(LINK_ORDER),$($(m)_LIB)) $(TYPES_LIB))
+LINK_LIBS = $(ALL_LIBS) $(LIBS_ALL)
 
 BINS := $(foreach m,$(MODULES),$(foreach f,$($(m)_MAIN),$(BUILD)/bin/hil-$(patsubst main_%,%,$(basename $(notdir $(f))))))
 
 # An executable links its own module's library, those its module names in
-# USES_<module>, common and the types (tests and benchmarks link them all).
-bin_libs = $(foreach u,$(1) $(USES_$(1)),$($(u)_LIB)) $(common_LIB) $(TYPES_LIB)
+# USES_<module>, common and the types, in link order (tests and benchmarks
+# link them all).
+bin_libs = $(strip $(foreach m,$(LINK_ORDER),$(if $(filter $(m),$(1) $(USES_$(1)) common),$($(m)_LIB))) $(TYPES_LIB))
 define bin_rule
 $(BUILD)/bin/hil-$(patsubst main_%,%,$(basename $(notdir $(2)))): $(BUILD)/obj/$(basename $(2)).o $(call bin_libs,$(1))
 	@mkdir -p $$(@D)
-	$(CXX) $(LDFLAGS) $$< -Wl,--start-group $(call bin_libs,$(1)) -Wl,--end-group $$($(1)_PKG_LIBS) -o $$@
+	$(CXX) $(LDFLAGS) $$< $(call bin_libs,$(1)) $$($(1)_PKG_LIBS) -o $$@
 endef
 $(foreach m,$(MODULES),$(foreach f,$($(m)_MAIN),$(eval $(call bin_rule,$(m),$(f)))))
 
@@ -158,12 +174,19 @@ TESTS     := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
 BENCH_SRC := $(wildcard bench/bench_*.c)
 BENCHES   := $(patsubst bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 
-$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(ALL_LIBS)
+# The tests' helpers: a library above every module (tests and benchmarks only).
+TESTHELP_SRC := $(wildcard tests/lib/*.c)
+TESTHELP_LIB := $(BUILD)/lib/libtesthelp.a
+$(TESTHELP_LIB): $(patsubst %.c,$(BUILD)/obj/%.o,$(TESTHELP_SRC))
 	@mkdir -p $(@D)
-	$(CXX) $(LDFLAGS) $< $(LINK_LIBS) -o $@
-$(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(ALL_LIBS)
+	ar rcs $@ $^
+
+$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(TESTHELP_LIB) $(ALL_LIBS)
 	@mkdir -p $(@D)
-	$(CXX) $(LDFLAGS) $< $(LINK_LIBS) -o $@
+	$(CXX) $(LDFLAGS) $< $(TESTHELP_LIB) $(LINK_LIBS) -o $@
+$(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(TESTHELP_LIB) $(ALL_LIBS)
+	@mkdir -p $(@D)
+	$(CXX) $(LDFLAGS) $< $(TESTHELP_LIB) $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
 .PHONY: all check bench run checkout results soak check-distributed deps clean format java spy types-java types-python
@@ -274,7 +297,7 @@ fuzz-ci: $(FUZZ_BINS)
 	@tools/fuzz.sh $(FUZZ_CI_SECONDS) $(FUZZ_BINS)
 
 format:
-	clang-format -i $(foreach m,$(MODULES) tests bench,$(wildcard $(m)/*.c $(m)/*.cpp $(m)/*.h))
+	clang-format -i $(foreach m,$(MODULES) tests tests/lib bench,$(wildcard $(m)/*.c $(m)/*.cpp $(m)/*.h))
 
 clean:
 	rm -rf build

@@ -11,7 +11,7 @@
 
 #include "common/hil_config.h"
 #include "common/hil_frames.h"
-#include "tools/run_dir.h"
+#include "launch/run_dir.h"
 
 /* The scenario's [truth] and [target] p_TG, q_TG (the report reads only
  * these: the rest is the plant's). */

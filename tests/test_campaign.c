@@ -19,7 +19,7 @@
 #include "report/report.h"
 #include "testproc.h"
 #include "testrand.h"
-#include "tools/campaign.h"
+#include "campaign/campaign.h"
 
 static char *write_file(const char *dir, const char *name, const char *text)
 {

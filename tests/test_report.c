@@ -18,7 +18,7 @@
 #include "report/report.h"
 #include "testlog.h"
 #include "testproc.h"
-#include "tools/campaign.h"
+#include "campaign/campaign.h"
 
 static hil_plant_truth_t truth_at(double t)
 {

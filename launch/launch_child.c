@@ -1,5 +1,5 @@
-/* One process of a hil-launch set (tools/launch_child.h). */
-#include "tools/launch_child.h"
+/* One process of a hil-launch set (launch/launch_child.h). */
+#include "launch/launch_child.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -159,6 +159,45 @@ int launch_child_spawn(launch_child_t *c, int sim_paced, GError **err)
     }
     g_child_watch_add_full(G_PRIORITY_DEFAULT, pid, on_reaped, c, NULL);
     return 0;
+}
+
+static void plain_setup(gpointer user)
+{
+    if (GPOINTER_TO_INT(user))
+        setpgid(0, 0);
+}
+
+static int open_out(const char *path, GError **err)
+{
+    int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0)
+        g_set_error(err, G_FILE_ERROR, g_file_error_from_errno(errno), "cannot write %s: %s", path, strerror(errno));
+    return fd;
+}
+
+GPid launch_child_spawn_plain(const char *const *argv, const char *out_path, const char *err_path, const char *cwd,
+                              int own_group, GError **err)
+{
+    int out = out_path ? open_out(out_path, err) : -1;
+    if (out_path && out < 0)
+        return -1;
+    int errfd = !err_path ? -1 : out_path && strcmp(err_path, out_path) == 0 ? out : open_out(err_path, err);
+    if (err_path && errfd < 0) {
+        if (out >= 0)
+            close(out);
+        return -1;
+    }
+    GPid pid = -1;
+    if (!g_spawn_async_with_fds(cwd, (gchar **)argv, NULL, G_SPAWN_DO_NOT_REAP_CHILD, plain_setup,
+                                GINT_TO_POINTER(own_group), &pid, -1, out, errfd, err))
+        pid = -1;
+    else if (own_group)
+        setpgid(pid, pid); /* also from here: no race with the first kill */
+    if (errfd >= 0 && errfd != out)
+        close(errfd);
+    if (out >= 0)
+        close(out);
+    return pid;
 }
 
 void launch_child_signal(launch_child_t *c, int sig)

@@ -1,4 +1,4 @@
-/* One process of a hil-launch set (tools/launch_run.c): its command line
+/* One process of a hil-launch set (launch/launch_run.c): its command line
  * and environment, its start in a process group of its own, its output
  * read line by line, signals to its group, its reaping, and what the
  * launcher keeps of it for the manifest. The launcher hears of each output
@@ -10,8 +10,8 @@
 
 #include <glib.h>
 
-#include "common/hil_set.h"
-#include "tools/launch.h"
+#include "launch/hil_set.h"
+#include "launch/launch.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -76,6 +76,17 @@ int launch_child_prepare(launch_child_t *c, const hil_set_t *set, const hil_set_
  * (PR_SET_PDEATHSIG); its output and exit are watched on the default main
  * context. sim_paced: see launch_watch_t. -1 with *err. */
 int launch_child_spawn(launch_child_t *c, int sim_paced, GError **err);
+
+/* A plain process, outside a set (hil-campaign's runs, the tests' and
+ * benchmarks' processes, tests/testproc.h), started by the same GLib
+ * spawner: argv[0] a path, stdout into out_path and stderr into err_path
+ * (the same path: one file for both; truncated, made if missing; NULL:
+ * this process's), in
+ * directory cwd (NULL: this one), in a process group of its own when
+ * own_group. Not reaped: the caller waits for it (waitpid()). The pid, or
+ * -1 with *err ("cannot write PATH: ..." or why it could not be run). */
+GPid launch_child_spawn_plain(const char *const *argv, const char *out_path, const char *err_path, const char *cwd,
+                              int own_group, GError **err);
 
 /* sig to its process group, else to the process alone. */
 void launch_child_signal(launch_child_t *c, int sig);

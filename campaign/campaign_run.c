@@ -1,0 +1,461 @@
+/* A campaign's processes (campaign/campaign_run.h): each run's check,
+ * launch and report, P at a time, then the aggregate files. */
+#include "campaign/campaign_run.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <glib.h>
+#include <glib/gstdio.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "launch/launch_child.h"
+
+
+/* hil-launch's own --lcm-url auto range, shared out among the slots */
+static const long kAutoLo = 7700, kAutoHi = 7899;
+
+static volatile sig_atomic_t g_stop;
+static void on_signal(int sig)
+{
+    (void)sig;
+    g_stop = 1;
+}
+
+/* Directory of this executable: the other hil-* tools sit beside it. */
+static char *bin_dir(void)
+{
+    const char *env = g_getenv("HIL_BIN");
+    if (env && *env)
+        return g_strdup(env);
+    char *exe = g_file_read_link("/proc/self/exe", NULL);
+    char *dir = exe ? g_path_get_dirname(exe) : g_strdup(".");
+    g_free(exe);
+    return dir;
+}
+
+/* Start argv with stdout and stderr into log_path, in a process group of
+ * its own (a stop reaches the whole set); the pid, or -1. */
+static pid_t start(char **argv, const char *log_path)
+{
+    GError *err = NULL;
+    GPid pid = launch_child_spawn_plain((const char *const *)argv, log_path, log_path, NULL, 1, &err);
+    if (pid < 0) {
+        fprintf(stderr, "hil-campaign: %s\n", err->message);
+        g_error_free(err);
+    }
+    return pid;
+}
+
+static int wait_status(int st)
+{
+    return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+/* Run argv to completion (output into log_path); its exit status. */
+static int run_sync(char **argv, const char *log_path)
+{
+    pid_t pid = start(argv, log_path);
+    if (pid < 0)
+        return -1;
+    int st;
+    while (waitpid(pid, &st, 0) < 0)
+        if (errno != EINTR)
+            return -1;
+    return wait_status(st);
+}
+
+/* [run] exit_status of RUN_DIR/manifest.ini, or -1. */
+static int manifest_exit_status(const char *run_dir)
+{
+    char *man = g_build_filename(run_dir, "manifest.ini", NULL);
+    GKeyFile *kf = g_key_file_new();
+    int v = -1;
+    GError *e = NULL;
+    if (g_key_file_load_from_file(kf, man, G_KEY_FILE_NONE, NULL)) {
+        v = g_key_file_get_integer(kf, "run", "exit_status", &e);
+        if (e) {
+            v = -1;
+            g_error_free(e);
+        }
+    }
+    g_key_file_free(kf);
+    g_free(man);
+    return v;
+}
+
+/* The pre-run check of run k's scenario scen (the set's hil-controller
+ * --check-scenario, output into DIR/run-K.check.log) into r->check and
+ * r->why; 1 when the run is to be launched. */
+static int check_run(const campaign_t *c, long k, const char *scen, const char *bin, const char *out,
+                     campaign_result_t *r)
+{
+    GError *err = NULL;
+    char **argv = campaign_check_argv(c, scen, bin, &err);
+    if (!argv) {
+        r->check = CAMPAIGN_CHECK_ERROR;
+        g_strlcpy(r->why, err ? err->message : "the set has no hil-controller", sizeof r->why);
+        g_clear_error(&err);
+    } else {
+        char *log = g_strdup_printf("%s/run-%04ld.check.log", out, k);
+        int st = run_sync(argv, log);
+        gchar *text = NULL;
+        g_file_get_contents(log, &text, NULL, NULL);
+        r->check = campaign_check_verdict(st, text, r->why, sizeof r->why);
+        g_free(text);
+        g_free(log);
+        g_strfreev(argv);
+    }
+    if (r->check == CAMPAIGN_CHECK_OK)
+        return 1;
+    printf("run %4ld: %s (not launched): %s\n", k,
+           r->check == CAMPAIGN_CHECK_REFUSED ? "not capturable by the model" : "could not be checked", r->why);
+    fflush(stdout);
+    return 0;
+}
+
+typedef struct slot {
+    pid_t pid;
+    long run;
+} slot_t;
+
+static void histogram(const char *dir, const char *name, const char *title, int col, const char *xlabel)
+{
+    char *path = g_strdup_printf("%s/%s.gp", dir, name);
+    FILE *f = fopen(path, "w");
+    if (!f) {
+        g_free(path);
+        return;
+    }
+    fprintf(f,
+            "# %s: histogram over the campaign's runs, from results.csv column %d.\n"
+            "# Remake %s.png: gnuplot %s.gp\n"
+            "set datafile separator ','\n"
+            "stats 'results.csv' skip 1 using %d nooutput\n"
+            "w = (STATS_max > STATS_min) ? (STATS_max - STATS_min) / 20.0 : 1.0\n"
+            "bin(x) = w * floor(x / w) + w / 2\n"
+            "set terminal pngcairo size 800,480 font ',11'\n"
+            "set output '%s.png'\n"
+            "set title '%s'\nset xlabel '%s'\nset ylabel 'runs'\nset grid\nset style fill solid 0.6\n"
+            "set boxwidth w\n"
+            "plot 'results.csv' skip 1 using (bin($%d)):(1.0) smooth freq with boxes lc rgb '#1f77b4' notitle\n",
+            title, col, name, name, col, name, title, xlabel, col);
+    fclose(f);
+    char *gp = g_strdup_printf("%s.gp", name);
+    gchar *argv[] = {(gchar *)"gnuplot", gp, NULL};
+    gint status = 0;
+    gchar *err_out = NULL;
+    if (!g_spawn_sync(dir, argv, NULL, G_SPAWN_SEARCH_PATH | G_SPAWN_STDOUT_TO_DEV_NULL, NULL, NULL, NULL, &err_out,
+                      &status, NULL) ||
+        !g_spawn_check_wait_status(status, NULL))
+        fprintf(stderr, "hil-campaign: gnuplot could not draw %s/%s.png (no finite values?)\n", dir, name);
+    g_free(err_out);
+    g_free(gp);
+    g_free(path);
+}
+
+/* What one campaign's loop holds. */
+typedef struct run_ctx {
+    campaign_t *c;
+    const campaign_run_opts_t *o;
+    const char *out, *scen_dir, *bin, *launch, *report, *at;
+    int checked; /* the set has a hil-controller: every draw is checked before launch */
+    campaign_result_t *res;
+    slot_t *slots;
+    long next, done;
+    int rc;
+} run_ctx_t;
+
+/* Fill slot s: a draw the check refuses frees it again for the next one. */
+static void fill_slot(run_ctx_t *x, long s)
+{
+    campaign_t *c = x->c;
+    GError *err = NULL;
+    while (x->slots[s].pid <= 0 && x->next < c->runs && !g_stop) {
+        long k = x->next++;
+        char *scen = g_strdup_printf("%s/run-%04ld.ini", x->scen_dir, k);
+        if (campaign_write_scenario(c, k, scen, &err) != 0) {
+            fprintf(stderr, "hil-campaign: %s\n", err->message);
+            g_clear_error(&err);
+            g_free(scen);
+            x->rc = CAMPAIGN_EXIT_RUNTIME;
+            x->done++;
+            continue;
+        }
+        if (x->checked && !check_run(c, k, scen, x->bin, x->out, &x->res[k])) {
+            if (x->res[k].check == CAMPAIGN_CHECK_ERROR)
+                x->rc = CAMPAIGN_EXIT_RUNTIME;
+            g_free(scen);
+            x->done++;
+            continue;
+        }
+        if (x->o->check_only) {
+            printf("run %4ld: %s\n", k, x->checked ? "passed the pre-run check" : "not checked");
+            g_free(scen);
+            x->done++;
+            continue;
+        }
+        char *run_dir = g_strdup_printf("%s/run-%04ld", x->out, k);
+        char *seed = g_strdup_printf("%" G_GUINT64_FORMAT, c->seed * 100000 + (uint64_t)k);
+        /* A port of its own per run: hil-launch --lcm-url auto takes one that
+         * is quiet (other builders' sets and tests), each slot from a share
+         * of the range of its own so that two runs of this campaign
+         * starting together cannot take the same one. */
+        long span = (kAutoHi - kAutoLo + 1) / c->parallel;
+        char *ports = g_strdup_printf("--auto-ports=%ld-%ld", kAutoLo + s * span, kAutoLo + (s + 1) * span - 1);
+        char *log = g_strdup_printf("%s/run-%04ld.launch.log", x->out, k);
+        if (x->o->report_only) {
+            /* a stand-in child that exits at once with the launcher's recorded status 0 */
+            char *args0[] = {(char *)"/bin/true", NULL};
+            x->slots[s].pid = start(args0, "/dev/null");
+            x->slots[s].run = k;
+        } else {
+            char *args[] = {(char *)x->launch, c->set,   (char *)"--scenario", scen, (char *)"--lockstep",
+                            (char *)"--until",  (char *)"done", (char *)"--run-dir", run_dir, (char *)"--seed",
+                            seed,               (char *)"--lcm-url=auto", ports, NULL};
+            x->slots[s].pid = start(args, log);
+            x->slots[s].run = k;
+            if (x->slots[s].pid < 0) {
+                x->rc = CAMPAIGN_EXIT_RUNTIME;
+                x->done++;
+                x->slots[s].pid = 0;
+            }
+        }
+        g_free(scen);
+        g_free(run_dir);
+        g_free(seed);
+        g_free(ports);
+        g_free(log);
+    }
+}
+
+/* pid ended with wait status st: if it is a slot's run, its summary
+ * (hil-report --json) into x->res. */
+static void reap(run_ctx_t *x, pid_t pid, int st)
+{
+    for (long s = 0; s < x->c->parallel; s++) {
+        if (x->slots[s].pid != pid)
+            continue;
+        long k = x->slots[s].run;
+        campaign_result_t *r = &x->res[k];
+        x->slots[s].pid = 0;
+        r->exit_code = wait_status(st);
+        char *run_dir = g_strdup_printf("%s/run-%04ld", x->out, k);
+        if (x->o->report_only) /* the launcher's status as its manifest recorded it */
+            r->exit_code = manifest_exit_status(run_dir);
+        char *json = g_strdup_printf("%s/run-%04ld.json", x->out, k);
+        char *rargs[] = {(char *)x->report, run_dir, (char *)"--json", (char *)"--no-figures", (char *)"--at",
+                         *x->at ? (char *)x->at : (char *)"0", NULL};
+        int rrc = run_sync(rargs, json);
+        gchar *text = NULL;
+        if (g_file_get_contents(json, &text, NULL, NULL))
+            campaign_parse_summary(text, r);
+        if (!r->ok || (rrc != 0 && rrc != 3)) {
+            fprintf(stderr, "hil-campaign: run %ld: no summary (launcher exit %d, report exit %d; see %s)\n", k,
+                    r->exit_code, rrc, json);
+            x->rc = CAMPAIGN_EXIT_RUNTIME;
+        }
+        printf("run %4ld: launcher exit %d, %s, |dP| %.3f mm, m0 error %.2f kg\n", k, r->exit_code,
+               r->captured ? "captured" : "not captured", r->final_dP_m * 1e3, r->m0_err_kg);
+        fflush(stdout);
+        g_free(text);
+        g_free(json);
+        g_free(run_dir);
+        x->done++;
+    }
+}
+
+/* Every run launched (P at a time) and reaped, or stopped by a signal. */
+static void run_all(run_ctx_t *x)
+{
+    campaign_t *c = x->c;
+    while (x->done < c->runs) {
+        for (long s = 0; s < c->parallel; s++)
+            fill_slot(x, s);
+        if (g_stop && x->next < c->runs) {
+            c->runs = x->next; /* launch no more */
+            x->rc = CAMPAIGN_EXIT_RUNTIME;
+            for (long s = 0; s < c->parallel; s++)
+                if (x->slots[s].pid > 0)
+                    kill(-x->slots[s].pid, SIGTERM);
+        }
+        int st;
+        pid_t pid = waitpid(-1, &st, 0);
+        if (pid < 0) {
+            if (errno == EINTR)
+                continue;
+            break;
+        }
+        reap(x, pid, st);
+    }
+}
+
+/* results.csv: one row per run, the draws then the outcome; and the
+ * histograms drawn from it. 0, or -1 when it cannot be written. */
+static int write_results(const campaign_t *c, const campaign_result_t *res, const char *out)
+{
+    char *csv = g_build_filename(out, "results.csv", NULL);
+    FILE *f = fopen(csv, "w");
+    if (!f) {
+        fprintf(stderr, "hil-campaign: cannot write %s\n", csv);
+        g_free(csv);
+        return -1;
+    }
+    fprintf(f, "run");
+    for (int v = 0; v < c->n_vars; v++)
+        for (int i = 0; i < c->vars[v].n; i++)
+            fprintf(f, ",%s.%s_%d", c->vars[v].group, c->vars[v].key, i);
+    fprintf(f, ",exit,captured,capture_time_s,final_dP_mm,final_dPhi_deg,m0_err_kg,b0_err_mm,check,why\n");
+    double (*vals)[CAMPAIGN_MAX_COMPONENTS] =
+        g_malloc0(sizeof(double[CAMPAIGN_MAX_COMPONENTS]) * (gsize)(c->n_vars ? c->n_vars : 1));
+    for (long k = 0; k < c->runs; k++) {
+        campaign_draw(c, k, vals);
+        fprintf(f, "%ld", k);
+        for (int v = 0; v < c->n_vars; v++)
+            for (int i = 0; i < c->vars[v].n; i++)
+                fprintf(f, ",%.9g", vals[v][i]);
+        const campaign_result_t *r = &res[k];
+        double b =
+            sqrt(r->b0_err_m[0] * r->b0_err_m[0] + r->b0_err_m[1] * r->b0_err_m[1] + r->b0_err_m[2] * r->b0_err_m[2]);
+        fprintf(f, ",%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%s,\"", r->exit_code, r->captured, r->capture_time_s,
+                r->final_dP_m * 1e3, r->final_dPhi_deg, r->m0_err_kg, b * 1e3, campaign_check_name(r->check));
+        for (const char *w = r->why; *w; w++) { /* a CSV field: quotes doubled */
+            if (*w == '"')
+                fputc('"', f);
+            fputc(*w, f);
+        }
+        fputs("\"\n", f);
+    }
+    g_free(vals);
+    fclose(f);
+    g_free(csv);
+    int col0 = 1; /* results.csv column of the last draw */
+    for (int v = 0; v < c->n_vars; v++)
+        col0 += c->vars[v].n;
+    histogram(out, "hist_final_dP", "Final |Delta P| over the runs", col0 + 4, "mm");
+    histogram(out, "hist_m0_err", "Final m0 estimation error over the runs", col0 + 6, "kg");
+    histogram(out, "hist_capture_time", "Time to capture over the runs", col0 + 3, "s");
+    return 0;
+}
+
+/* campaign.txt (also printed), the consistency table as CSV and Markdown,
+ * and every run's estimates. 0, or -1 when one of the last three cannot be
+ * written. */
+static int write_tables(const campaign_t *c, const campaign_result_t *res, const char *out)
+{
+    int rc = 0;
+    char *table = g_build_filename(out, "campaign.txt", NULL);
+    campaign_print_table(c, res, c->runs, stdout);
+    campaign_print_consistency(res, c->runs, 0, stdout);
+    FILE *t = fopen(table, "w");
+    if (t) {
+        campaign_print_table(c, res, c->runs, t);
+        campaign_print_consistency(res, c->runs, 0, t);
+        fclose(t);
+    }
+    g_free(table);
+    static const char *const names[] = {"estimator_consistency.csv", "estimator_consistency.md", "estimates.csv"};
+    for (int i = 0; i < 3; i++) {
+        char *path = g_build_filename(out, names[i], NULL);
+        FILE *g = fopen(path, "w");
+        if (!g) {
+            fprintf(stderr, "hil-campaign: cannot write %s\n", path);
+            rc = -1;
+        } else {
+            if (i == 0)
+                campaign_write_consistency_csv(res, c->runs, g);
+            else if (i == 1)
+                campaign_print_consistency(res, c->runs, 1, g);
+            else
+                campaign_write_estimates_csv(res, c->runs, g);
+            fclose(g);
+        }
+        g_free(path);
+    }
+    return rc;
+}
+
+int campaign_run(campaign_t *c, const campaign_run_opts_t *o)
+{
+    char *out = NULL;
+    if (o->out) {
+        out = g_strdup(o->out);
+    } else {
+        g_autoptr(GDateTime) now = g_date_time_new_now_utc();
+        g_autofree char *stamp = g_date_time_format(now, "%Y%m%d-%H%M%S");
+        out = g_strdup_printf("campaigns/%s-%d", stamp, (int)getpid());
+    }
+    char *scen_dir = g_build_filename(out, "scenarios", NULL);
+    if (g_mkdir_with_parents(scen_dir, 0755) != 0) {
+        fprintf(stderr, "hil-campaign: cannot create %s: %s\n", scen_dir, strerror(errno));
+        g_free(scen_dir);
+        g_free(out);
+        return CAMPAIGN_EXIT_RUNTIME;
+    }
+    struct sigaction sa = {0};
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+
+    char *bin = bin_dir();
+    /* The pre-run check needs the set's hil-controller: without one, runs go unchecked. */
+    GError *err = NULL;
+    char **probe = campaign_check_argv(c, c->scenario, bin, &err);
+    int checked = probe != NULL;
+    g_strfreev(probe);
+    if (!checked && err) {
+        fprintf(stderr, "hil-campaign: %s\n", err->message);
+        g_error_free(err);
+        g_free(bin);
+        g_free(scen_dir);
+        g_free(out);
+        return CAMPAIGN_EXIT_USAGE;
+    }
+    if (!checked)
+        printf("hil-campaign: %s has no hil-controller: the runs' scenarios are not checked before launch\n", c->set);
+    char *launch = g_build_filename(bin, "hil-launch", NULL);
+    char *report = g_build_filename(bin, "hil-report", NULL);
+    GString *at = g_string_new(NULL);
+    for (int i = 0; i < c->n_times; i++)
+        g_string_append_printf(at, "%s%g", i ? "," : "", c->times[i]);
+    campaign_result_t *res = g_new0(campaign_result_t, c->runs);
+    for (long k = 0; k < c->runs; k++) { /* not launched (yet): no exit status, no values */
+        res[k].exit_code = -1;
+        campaign_parse_summary(NULL, &res[k]);
+    }
+    run_ctx_t x = {.c = c,
+                   .o = o,
+                   .out = out,
+                   .scen_dir = scen_dir,
+                   .bin = bin,
+                   .launch = launch,
+                   .report = report,
+                   .at = at->str,
+                   .checked = checked,
+                   .res = res,
+                   .slots = g_new0(slot_t, c->parallel),
+                   .rc = CAMPAIGN_EXIT_OK};
+    printf("hil-campaign: %ld runs of %s (set %s), %ld at a time, into %s\n", c->runs, c->scenario, c->set,
+           c->parallel, out);
+    fflush(stdout);
+    run_all(&x);
+
+    if (write_results(c, res, out) != 0)
+        x.rc = CAMPAIGN_EXIT_RUNTIME;
+    if (write_tables(c, res, out) != 0)
+        x.rc = CAMPAIGN_EXIT_RUNTIME;
+    printf("campaign: %s\n", out);
+    g_string_free(at, TRUE);
+    g_free(res);
+    g_free(x.slots);
+    g_free(launch);
+    g_free(report);
+    g_free(bin);
+    g_free(scen_dir);
+    g_free(out);
+    return x.rc;
+}
