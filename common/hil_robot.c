@@ -121,6 +121,15 @@ void hil_robot_set_base(hil_robot_t *robot, double m0, hil_vec3_t b0_B)
     robot->b[0] = b0_B;
 }
 
+void hil_robot_set_base_scaled(hil_robot_t *robot, double m0, hil_vec3_t b0_B)
+{
+    double k = m0 / robot->m[0];
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+            robot->I[0].m[r][c] *= k;
+    hil_robot_set_base(robot, m0, b0_B);
+}
+
 double hil_robot_arm_mass(const hil_robot_t *robot)
 {
     double M_m = 0.0;

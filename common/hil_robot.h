@@ -48,6 +48,14 @@ int hil_robot_load(const char *path, hil_robot_t *robot, GError **err);
  * nominal ones of Eq. 58 that the controller starts from. */
 void hil_robot_set_base(hil_robot_t *robot, double m0, hil_vec3_t b0_B);
 
+/* The same, for a carrier of the robot's size and mass distribution at
+ * mass m0: its inertia I[0] scaled by m0 / the robot's m0 (I = k m s^2 with
+ * the same k and s; the shipped scenarios' [truth] inertia is Table 1's so
+ * scaled). For a model of a carrier whose inertia is not known (the pre-run
+ * check, hil-identdesign): b0 is seen only through the carrier's rotation
+ * under the arm's reaction, which its inertia sets. */
+void hil_robot_set_base_scaled(hil_robot_t *robot, double m0, hil_vec3_t b0_B);
+
 /* M_m, the total mass of the arm (Eq. 23), kg. */
 double hil_robot_arm_mass(const hil_robot_t *robot);
 

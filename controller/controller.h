@@ -286,7 +286,9 @@ typedef struct ctl_check {
 
 /* Run the controller on the model from the scenario's initial state with
  * ideal measurements (nominal mass properties, which is all the controller
- * knows) for c->check_duration, and judge: captured, margin to every joint
+ * knows; the model's carrier inertia is the robot file's scaled to the
+ * nominal mass, hil_robot_set_base_scaled(), as the controller never knows
+ * it) for c->check_duration, and judge: captured, margin to every joint
  * limit >= c->check_margin, sigma_min >= c->check_sigma_min. 0, or
  * CTL_EINVAL on bad input; the verdict is in *res. */
 int ctl_check_scenario(const hil_robot_t *robot, const ctl_config_t *c, const ctl_frames_t *fr,

@@ -89,8 +89,13 @@ int ctl_check_run(const hil_robot_t *robot, const ctl_config_t *c, const ctl_fra
     ctl_t *ctl = ctl_create(&nom, &cc, fr, scn->m0_nom, scn->b0_nom_B, v_t);
     if (!ctl)
         return CTL_EINVAL;
+    /* the model's carrier: the nominal one, of the robot file's size and
+     * mass distribution (its inertia, which the controller never uses,
+     * scaled to the nominal mass: hil_robot_set_base_scaled()) */
+    hil_robot_t plant_nom = *robot;
+    hil_robot_set_base_scaled(&plant_nom, scn->m0_nom, scn->b0_nom_B);
     ctl_sim_t sim;
-    ctl_sim_init(&sim, opts && opts->plant ? opts->plant : &nom, scn);
+    ctl_sim_init(&sim, opts && opts->plant ? opts->plant : &plant_nom, scn);
     res->min_margin = INFINITY;
     res->min_sigma = INFINITY;
     double td[HIL_NJ] = {0};

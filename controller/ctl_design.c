@@ -58,6 +58,12 @@ void ctl_design_search_default(ctl_design_search_t *s)
     s->screen = 1;
 }
 
+void ctl_design_plant(const hil_robot_t *robot, double m0, hil_vec3_t b0_B, hil_robot_t *plant)
+{
+    *plant = *robot;
+    hil_robot_set_base_scaled(plant, m0, b0_B);
+}
+
 /* ---- one run: the check, the estimator on its samples, the rig model -------- */
 
 typedef struct run_ctx {
@@ -346,9 +352,9 @@ static int run_case(const ctl_design_spec_t *spec, const ctl_config_t *cfg, int 
     if (spec->keep_samples)
         cs->samples = g_array_new(FALSE, FALSE, sizeof(est_sample_t));
 
-    hil_robot_t nom = *spec->robot, plant = *spec->robot;
+    hil_robot_t nom = *spec->robot, plant;
     hil_robot_set_base(&nom, scn->m0_nom, scn->b0_nom_B);
-    hil_robot_set_base(&plant, cs->m0, b0_B);
+    ctl_design_plant(spec->robot, cs->m0, b0_B, &plant);
     est_config_t ec = spec->est;
     ec.method = EST_METHOD_INTEGRAL;
     ec.v_t_I = cfg->v_t_from_scenario ? scn->v_t_I : cfg->v_t_I; /* one v_t, as hil-controller */

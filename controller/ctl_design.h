@@ -47,6 +47,13 @@ extern "C" {
 #define CTL_DESIGN_NB0_MAX 7     /* carrier centroids per mass */
 #define CTL_DESIGN_NCASE_MAX (CTL_DESIGN_NSCN_MAX * CTL_DESIGN_NFACTOR_MAX * CTL_DESIGN_NB0_MAX)
 
+/* The carrier a case's model moves with: robot's arm, mass m0, centroid
+ * b0_B, robot's carrier inertia scaled to m0 (hil_robot_set_base_scaled(),
+ * as the pre-run check's nominal carrier). With Table 1's 198 kg m^2 at any
+ * mass the model promised a 1700 kg carrier a 4 mm bound on b0 that the run
+ * (519 kg m^2) measured at 8-9 mm. */
+void ctl_design_plant(const hil_robot_t *robot, double m0, hil_vec3_t b0_B, hil_robot_t *plant);
+
 /* What the design works from. Pointers are the caller's and must outlive
  * every call that takes the spec. */
 typedef struct ctl_design_spec {
