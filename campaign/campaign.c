@@ -463,6 +463,8 @@ void campaign_parse_summary(const char *json, campaign_result_t *r)
         e->err[0] = m0 - r->m0_true_kg;
         e->sigma[0] = campaign_json_number(json, "sigma_m0_kg", m, -1);
         e->crb[0] = campaign_json_number(json, "crb_m0_kg", m, -1);
+        e->z_m0 = campaign_json_number(json, "z_m0", m, -1);
+        e->have_z_m0 = isfinite(e->z_m0);
         for (int i = 0; i < 3; i++) {
             e->err[1 + i] = campaign_json_number(json, "b0_err_m", m, i);
             e->sigma[1 + i] = campaign_json_number(json, "sigma_b0_m", m, i);
@@ -572,4 +574,11 @@ void campaign_print_table(const campaign_t *c, const campaign_result_t *res, lon
     g_free(dm);
     g_free(db);
     g_free(ct);
+}
+
+double campaign_est_z(const campaign_est_t *e, int comp)
+{
+    if (comp == 0 && e->have_z_m0)
+        return e->z_m0;
+    return e->sigma[comp] > 0 ? e->err[comp] / e->sigma[comp] : NAN;
 }

@@ -129,7 +129,15 @@ extern const char *const campaign_comp_names[CAMPAIGN_N_COMPS];     /* "m0", "b0
 typedef struct campaign_est {
     int present; /* the summary has estimates of this method */
     double err[CAMPAIGN_N_COMPS], sigma[CAMPAIGN_N_COMPS], crb[CAMPAIGN_N_COMPS];
+    /* hil-report's z of m0, measured in gamma where the estimate is Gaussian
+     * (estimator/estimator.h est_m0_z()); have_z_m0 0: err / sigma */
+    double z_m0;
+    int have_z_m0;
 } campaign_est_t;
+
+/* The z of component comp of e: hil-report's z of m0 when it has one, else
+ * err / sigma (NaN without a sigma). */
+double campaign_est_z(const campaign_est_t *e, int comp);
 
 /* What one run's summary (hil-report --json) says. NaN when absent. */
 typedef struct campaign_result {

@@ -115,7 +115,7 @@ void campaign_consistency(const campaign_result_t *res, long n, int method, int 
         double err = e->err[comp], sig = e->sigma[comp], crb = e->crb[comp];
         if (!e->present || !isfinite(err) || !(isfinite(sig) && sig > 0))
             continue;
-        double z = err / sig;
+        double z = campaign_est_z(e, comp);
         o->n++;
         se += err;
         se2 += err * err;
@@ -177,7 +177,7 @@ void campaign_print_consistency(const campaign_result_t *res, long n, int markdo
     else
         fprintf(out,
                 "estimator consistency (final estimates of every run with a summary; z = error / the method's own "
-                "1 sigma;\n  RMS z interval: chi-square with n degrees, 95 %%, z taken as normal; share "
+                "1 sigma, m0's in gamma;\n  RMS z interval: chi-square with n degrees, 95 %%, z taken as normal; share "
                 "interval: Wilson 95 %%;\n  consistent: RMS z's interval meets [%.2f, %.2f] and the share's "
                 "reaches %.0f %%; uninformative: no sigma)\n"
                 "  %-9s %-5s %4s %6s %21s %9s %21s %24s %7s %7s  %s\n",
@@ -267,7 +267,7 @@ void campaign_write_estimates_csv(const campaign_result_t *res, long n, FILE *ou
                 csv_num(out, e->err[i]);
                 csv_num(out, e->sigma[i]);
                 csv_num(out, e->crb[i]);
-                csv_num(out, e->sigma[i] > 0 ? e->err[i] / e->sigma[i] : NAN);
+                csv_num(out, campaign_est_z(e, i));
                 csv_num(out, e->crb[i] > 0 ? e->sigma[i] / e->crb[i] : NAN);
                 fputc('\n', out);
             }
