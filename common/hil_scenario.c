@@ -2,6 +2,7 @@
 #include "common/hil_scenario.h"
 
 #include <math.h>
+#include <string.h>
 
 static const char *const kGroups[] = {"truth", "nominal", "initial", "target", "plant", NULL};
 static const unsigned kBits[] = {HIL_SCN_TRUTH, HIL_SCN_NOMINAL, HIL_SCN_INITIAL, HIL_SCN_TARGET, HIL_SCN_PLANT};
@@ -57,8 +58,11 @@ int hil_scenario_read_target(hil_config_t *cfg, hil_scn_target_t *out, GError **
         hil_config_get_unit_quat(cfg, "target", "q_IT", &out->q_IT, err) != 0 ||
         hil_config_get_vec3(cfg, "target", "v", &out->v_I, err) != 0 ||
         hil_config_get_vec3(cfg, "target", "omega", &out->omega_I, err) != 0 ||
-        hil_config_get_vec3(cfg, "target", "p_TG", &out->p_TG, err) != 0 ||
-        hil_config_get_unit_quat(cfg, "target", "q_TG", &out->q_TG, err) != 0)
+        hil_config_get_vec3(cfg, "target", "p_TG", &out->p_TG, err) != 0)
+        return -1;
+    if (!(hil_v3_norm(out->p_TG) <= HIL_SCN_P_TG_MAX))
+        return hil_config_error_value(cfg, "target", "p_TG", "three values in m, within 100 m", err);
+    if (hil_config_get_unit_quat(cfg, "target", "q_TG", &out->q_TG, err) != 0)
         return -1;
     out->I_T = (hil_mat3_t){{{I6[0], I6[3], I6[4]}, {I6[3], I6[1], I6[5]}, {I6[4], I6[5], I6[2]}}};
     return 0;
@@ -94,4 +98,24 @@ int hil_scenario_finish(hil_config_t *cfg, unsigned owned, GError **err)
         if (owned & kBits[i])
             own[n++] = kGroups[i];
     return hil_config_finish_groups(cfg, kGroups, own, err);
+}
+
+int hil_scenario_load(const char *path, unsigned groups, hil_scenario_t *out, GError **err)
+{
+    memset(out, 0, sizeof *out);
+    hil_config_t *c = hil_config_load(path, err);
+    if (!c)
+        return -1;
+    int rc = ((groups & HIL_SCN_TRUTH) && hil_scenario_read_truth(c, &out->truth, err) != 0) ||
+                     ((groups & HIL_SCN_NOMINAL) && hil_scenario_read_nominal(c, &out->nominal, err) != 0) ||
+                     ((groups & HIL_SCN_INITIAL) && hil_scenario_read_initial(c, &out->initial, err) != 0) ||
+                     ((groups & HIL_SCN_TARGET) && hil_scenario_read_target(c, &out->target, err) != 0) ||
+                     ((groups & HIL_SCN_PLANT) && hil_scenario_read_plant(c, &out->plant, err) != 0) ||
+                     hil_scenario_finish(c, groups, err) != 0
+                 ? -1
+                 : 0;
+    hil_config_destroy(c);
+    if (rc != 0)
+        memset(out, 0, sizeof *out);
+    return rc;
 }

@@ -6,10 +6,8 @@
  * checks the keys of the groups its caller owns and that every group is a
  * scenario group, so a typo'd key or group is still caught.
  *
- *   hil_config_t *c = hil_config_load(path, err);
- *   hil_scn_nominal_t nom;
- *   if (hil_scenario_read_nominal(c, &nom, err) || hil_scenario_finish(c, HIL_SCN_NOMINAL, err)) ...
- *   hil_config_destroy(c);
+ *   hil_scenario_t s;
+ *   if (hil_scenario_load(path, HIL_SCN_NOMINAL | HIL_SCN_TARGET, &s, err) != 0) ... err->message
  *
  * Units SI; frames as in docs/NOTATION.md. Every key is required. */
 #pragma once
@@ -24,7 +22,10 @@
 extern "C" {
 #endif
 
-/* Groups, for hil_scenario_finish(). */
+/* m, the largest |p_TG| (a capture point on the target, not beside it). */
+#define HIL_SCN_P_TG_MAX 100.0
+
+/* Groups, for hil_scenario_load() and hil_scenario_finish(). */
 #define HIL_SCN_TRUTH 0x01u
 #define HIL_SCN_NOMINAL 0x02u
 #define HIL_SCN_INITIAL 0x04u
@@ -64,7 +65,7 @@ typedef struct hil_scn_target {
     hil_quat_t q_IT;  /* attitude at t = 0 (unit) */
     hil_vec3_t v_I;   /* m/s, centroid velocity in I */
     hil_vec3_t omega_I; /* rad/s, angular velocity in I */
-    hil_vec3_t p_TG;  /* m, capture point G in T */
+    hil_vec3_t p_TG;  /* m, capture point G in T, within HIL_SCN_P_TG_MAX */
     hil_quat_t q_TG;  /* capture frame G relative to T (unit) */
 } hil_scn_target_t;
 
@@ -76,6 +77,24 @@ typedef struct hil_scn_plant {
     double torque_timeout;  /* s, in [0, 60]: JOINT_TORQUE silent this long -> joint brakes */
     double brake_torque[6]; /* N m, each in [0, 1e5]: holding torque of each joint's brake */
 } hil_scn_plant_t;
+
+/* The groups a reader asked hil_scenario_load() for; the others are zero. */
+typedef struct hil_scenario {
+    hil_scn_truth_t truth;
+    hil_scn_nominal_t nominal;
+    hil_scn_initial_t initial;
+    hil_scn_target_t target;
+    hil_scn_plant_t plant;
+} hil_scenario_t;
+
+/* The one loader of a scenario file, for every process and tool that reads
+ * one: load path, read the groups in `groups` (HIL_SCN_*) with the readers
+ * below, in the order truth, nominal, initial, target, plant, and finish
+ * them (hil_scenario_finish()). A group not asked for is never read (the
+ * controller's [truth]) and stays zero in *out. 0, or -1 with *err set to
+ * one line "FILE:LINE: [group] key: ..."; the same defect gives the same
+ * message to every caller that asked for its group. */
+int hil_scenario_load(const char *path, unsigned groups, hil_scenario_t *out, GError **err);
 
 /* Each: 0, or -1 with *err set to one line "FILE:LINE: [group] key: ...". */
 int hil_scenario_read_truth(hil_config_t *cfg, hil_scn_truth_t *out, GError **err);

@@ -2,6 +2,7 @@
 #include "controller/controller.h"
 
 #include "common/hil_genjac.h"
+#include "common/hil_scenario.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -18,19 +19,6 @@ static int get_vec3(hil_config_t *cfg, const char *g, const char *k, hil_vec3_t 
     if (hil_config_get_doubles(cfg, g, k, a, 3, err) != 0)
         return -1;
     *v = hil_v3_load(a);
-    return 0;
-}
-
-static int get_quat(hil_config_t *cfg, const char *g, const char *k, hil_quat_t *q, GError **err)
-{
-    double a[4];
-    if (hil_config_get_doubles(cfg, g, k, a, 4, err) != 0)
-        return -1;
-    hil_quat_t r = hil_quat_load(a);
-    double n = hil_quat_norm(r);
-    if (!(fabs(n - 1.0) < 1e-6))
-        return hil_config_error_value(cfg, g, k, "a unit quaternion w; x; y; z (norm 1 within 1e-6)", err);
-    *q = hil_quat_normalize(r);
     return 0;
 }
 
@@ -144,27 +132,26 @@ int ctl_frames_load(const char *path, ctl_frames_t *fr, GError **err)
 
 int ctl_scenario_load(const char *path, ctl_scenario_t *s, GError **err)
 {
-    hil_config_t *cfg = hil_config_load(path, err);
-    if (!cfg)
-        return -1;
     memset(s, 0, sizeof *s);
-    int rc = -1;
-    if (hil_config_get_double_in(cfg, "nominal", "m0", 1.0, 1e6, &s->m0_nom, err) ||
-        get_vec3(cfg, "nominal", "b0", &s->b0_nom_B, err) ||
-        hil_config_get_doubles(cfg, "initial", "theta", s->theta, HIL_NJ, err) ||
-        hil_config_get_doubles(cfg, "initial", "theta_dot", s->theta_dot, HIL_NJ, err) ||
-        get_vec3(cfg, "initial", "r0", &s->r0_I, err) || get_quat(cfg, "initial", "q_IB", &s->q_IB, err) ||
-        get_vec3(cfg, "initial", "omega0_B", &s->omega0_B, err) || get_vec3(cfg, "target", "r", &s->rt_I, err) ||
-        get_quat(cfg, "target", "q_IT", &s->q_IT, err) || get_vec3(cfg, "target", "v", &s->v_t_I, err) ||
-        get_vec3(cfg, "target", "omega", &s->omega_t_I, err) || get_vec3(cfg, "target", "p_TG", &s->p_TG, err) ||
-        get_quat(cfg, "target", "q_TG", &s->q_TG, err))
-        goto out;
-    /* The plant validates the whole file (hil_config_finish there); here
-     * only what the controller may know is read, [truth] never. */
-    rc = 0;
-out:
-    hil_config_destroy(cfg);
-    return rc;
+    /* Only what the controller may know: [truth] is never read (the plant
+     * reads and checks it, with the same loader). */
+    hil_scenario_t f;
+    if (hil_scenario_load(path, HIL_SCN_NOMINAL | HIL_SCN_INITIAL | HIL_SCN_TARGET, &f, err) != 0)
+        return -1;
+    s->m0_nom = f.nominal.m0;
+    s->b0_nom_B = f.nominal.b0_B;
+    memcpy(s->theta, f.initial.theta, sizeof s->theta);
+    memcpy(s->theta_dot, f.initial.theta_dot, sizeof s->theta_dot);
+    s->r0_I = f.initial.r0_I;
+    s->q_IB = f.initial.q_IB;
+    s->omega0_B = f.initial.omega0_B;
+    s->rt_I = f.target.r_I;
+    s->q_IT = f.target.q_IT;
+    s->v_t_I = f.target.v_I;
+    s->omega_t_I = f.target.omega_I;
+    s->p_TG = f.target.p_TG;
+    s->q_TG = f.target.q_TG;
+    return 0;
 }
 
 hil_xform_t ctl_scenario_T_IG(const ctl_scenario_t *scn)

@@ -101,29 +101,6 @@ static int load_all(const app_t *a, const char *scn_path, hil_robot_t *robot, ct
     return ctl_scenario_load(scn_path, scn, err);
 }
 
-/* Every method's settings and the method in use, from config/estimator.ini. */
-typedef struct est_read {
-    est_config_t *cfg;
-    est_method_t *in_use;
-    double *gap;
-} est_read_t;
-
-static int read_estimator(hil_config_t *c, void *out, GError **err)
-{
-    est_read_t *r = out;
-    int rc = est_config_method_in_use(c, r->in_use, err);
-    for (int m = 0; m < EST_NMETHODS && rc == 0; m++)
-        rc = est_config_load(c, (est_method_t)m, &r->cfg[m], err);
-    /* [excitation] belongs to the manoeuvre, which this controller does not run yet */
-    if (rc == 0 && hil_config_has_group(c, "excitation")) {
-        est_excite_t ex;
-        rc = est_excite_load(c, "excitation", &ex, err);
-    }
-    if (rc == 0)
-        rc = est_asm_config_load(c, r->gap, err);
-    return rc;
-}
-
 static void print_check(const char *prog, const char *scn_path, const ctl_check_t *r)
 {
     if (r->ok)
@@ -167,11 +144,13 @@ int controller_app_configure(hil_proc_t *p, void *app, GError **err)
     }
 
     const hil_vec3_t v_t = a->c.v_t_from_scenario ? scn.v_t_I : a->c.v_t_I;
-    est_config_t ecfg[EST_NMETHODS];
-    double gap;
-    est_read_t er = {ecfg, &a->in_use, &gap};
-    if (hil_proc_read_config(a->est_path ? a->est_path : "config/estimator.ini", read_estimator, &er, err) != 0)
+    /* [excitation] belongs to the manoeuvre, which this controller does not run yet */
+    est_file_t ef;
+    if (est_file_load(a->est_path ? a->est_path : "config/estimator.ini", &ef, err) != 0)
         return HIL_EXIT_USAGE;
+    a->in_use = ef.in_use;
+    est_config_t *ecfg = ef.cfg;
+    const double gap = ef.stream_gap_max_s;
     /* One v_t for the whole controller (Eq. 30 in the estimator, Eq. 33 here). */
     for (int m = 0; m < EST_NMETHODS; m++)
         ecfg[m].v_t_I = v_t;

@@ -26,6 +26,7 @@
 
 #include "common/hil_config.h"
 #include "common/hil_robot.h"
+#include "common/hil_scenario.h"
 #include "controller/controller.h"
 #include "controller/ctl_design.h"
 #include "estimator/estimator.h"
@@ -91,19 +92,17 @@ static int print_truth(const ctl_design_spec_t *sp, const ctl_config_t *cfg, con
 {
     for (int i = 0; i < sp->n_scn; i++) {
         GError *err = NULL;
-        hil_config_t *h = hil_config_load(scns[i], &err);
-        double m0, b0[3];
-        if (!h || hil_config_get_double(h, "truth", "m0", &m0, &err) ||
-            hil_config_get_doubles(h, "truth", "b0", b0, 3, &err)) {
-            fprintf(stderr, PROG ": %s\n", err ? err->message : scns[i]);
-            hil_config_destroy(h);
+        hil_scenario_t s;
+        if (hil_scenario_load(scns[i], HIL_SCN_TRUTH, &s, &err) != 0) {
+            fprintf(stderr, PROG ": %s\n", err->message);
+            g_error_free(err);
             return -1;
         }
-        hil_config_destroy(h);
+        const hil_vec3_t b0 = s.truth.b0_B;
         ctl_design_case_t c;
-        if (ctl_design_evaluate_case(sp, cfg, i, m0, hil_v3_load(b0), with_rig, &c) != 0)
+        if (ctl_design_evaluate_case(sp, cfg, i, s.truth.m0, b0, with_rig, &c) != 0)
             return -1;
-        printf("  with the [truth] carrier (b0 %.3f; %.3f; %.3f m), not part of the design:\n", b0[0], b0[1], b0[2]);
+        printf("  with the [truth] carrier (b0 %.3f; %.3f; %.3f m), not part of the design:\n", b0.x, b0.y, b0.z);
         print_case(sp, &c);
     }
     return 0;
@@ -286,12 +285,10 @@ int main(int argc, char **argv)
                  : 0;
     hil_config_destroy(c);
     c = NULL;
-    /* only [estimator] and [integral] are read: hil-controller validates the rest */
-    if (rc == 0 && !(c = hil_config_load(o.estimator ? o.estimator : "config/estimator.ini", &err)))
-        rc = -1;
-    if (rc == 0)
-        rc = est_config_load(c, EST_METHOD_INTEGRAL, &sp.est, &err);
-    hil_config_destroy(c);
+    /* [integral] is the one used; est_file_load() checks the whole file */
+    est_file_t ef;
+    if (rc == 0 && (rc = est_file_load(o.estimator ? o.estimator : "config/estimator.ini", &ef, &err)) == 0)
+        sp.est = ef.cfg[EST_METHOD_INTEGRAL];
     if (rc != 0) {
         fprintf(stderr, PROG ": %s\n", err ? err->message : "cannot load the configs");
         return EXIT_USAGE;

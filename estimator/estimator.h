@@ -289,6 +289,24 @@ typedef struct est_excite {
  * amp_frac (6), period (6), sharpness. -1 with *err. */
 int est_excite_load(hil_config_t *cfg, const char *group, est_excite_t *out, GError **err);
 
+/* ---- the estimator's config file --------------------------------------------------- */
+
+/* Everything of config/estimator.ini. */
+typedef struct est_file {
+    est_method_t in_use;              /* [estimator] method */
+    est_config_t cfg[EST_NMETHODS];   /* each method's settings (v_t_I: the caller's, see est_config_load()) */
+    int has_excitation;               /* 1: the file has [excitation] (optional: the manoeuvre's) */
+    est_excite_t excitation;          /* [excitation], when has_excitation */
+    double stream_gap_max_s;          /* s, [samples] stream_gap_max_s */
+} est_file_t;
+
+/* The one loader of the estimator's config file, for hil-controller,
+ * hil-estimate and hil-identdesign: [estimator] method, every method's
+ * group (est_config_load()), [excitation] when present, [samples], and no
+ * other key or group. 0, or -1 with *err set to one line
+ * "FILE:LINE: [group] key: ...". */
+int est_file_load(const char *path, est_file_t *out, GError **err);
+
 /* The excitation rates at time t into theta_dot[robot->n] (zeros when off
  * or outside its interval). Returns 1 while active, 0 otherwise. */
 int est_excite_rates(const est_excite_t *ex, const hil_robot_t *robot, double t, double *theta_dot);

@@ -171,20 +171,15 @@ static void take_event(run_t *r, const char *channel, const void *data, int32_t 
 static int load_scenario(const char *path, double *m0, hil_vec3_t *b0, hil_vec3_t *v_t)
 {
     GError *err = NULL;
-    hil_config_t *cfg = hil_config_load(path, &err);
-    hil_scn_nominal_t nom;
-    hil_scn_target_t tg;
-    if (!cfg || hil_scenario_read_nominal(cfg, &nom, &err) != 0 || hil_scenario_read_target(cfg, &tg, &err) != 0 ||
-        hil_scenario_finish(cfg, HIL_SCN_NOMINAL | HIL_SCN_TARGET, &err) != 0) {
+    hil_scenario_t s;
+    if (hil_scenario_load(path, HIL_SCN_NOMINAL | HIL_SCN_TARGET, &s, &err) != 0) {
         fprintf(stderr, PROG ": %s\n", err->message);
         g_error_free(err);
-        hil_config_destroy(cfg);
         return -1;
     }
-    *m0 = nom.m0;
-    *b0 = nom.b0_B;
-    *v_t = tg.v_I;
-    hil_config_destroy(cfg);
+    *m0 = s.nominal.m0;
+    *b0 = s.nominal.b0_B;
+    *v_t = s.target.v_I;
     return 0;
 }
 
@@ -528,20 +523,15 @@ int main(int argc, char **argv)
             g_error_free(e);
             return 2;
         }
-        hil_config_t *cc = hil_config_load(config ? config : "config/estimator.ini", &e);
-        int bad = !cc || est_config_method_in_use(cc, &r.in_use, &e) != 0;
-        for (int m = 0; m < EST_NMETHODS && !bad; m++)
-            bad = est_config_load(cc, (est_method_t)m, &ecfg[m], &e) != 0;
-        est_excite_t ex;
-        bad = bad || est_excite_load(cc, "excitation", &ex, &e) != 0 || est_asm_config_load(cc, &gap, &e) != 0 ||
-              hil_config_finish(cc, &e) != 0;
-        if (bad) {
+        est_file_t ef;
+        if (est_file_load(config ? config : "config/estimator.ini", &ef, &e) != 0) {
             fprintf(stderr, PROG ": %s\n", e->message);
             g_error_free(e);
-            hil_config_destroy(cc);
             return 2;
         }
-        hil_config_destroy(cc);
+        r.in_use = ef.in_use;
+        memcpy(ecfg, ef.cfg, sizeof ecfg);
+        gap = ef.stream_gap_max_s;
         hil_vec3_t v_t;
         if (load_scenario(scenario ? scenario : "config/scenario/paper.ini", &m0_nom, &b0_nom, &v_t) != 0)
             return 2;

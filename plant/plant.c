@@ -581,19 +581,14 @@ hil_reject_t plant_check_torque(const double tau[HIL_NJ], int64_t utime, double 
 int plant_scenario_load(const char *path, plant_scenario_t *scn, GError **err)
 {
     memset(scn, 0, sizeof(*scn));
-    hil_config_t *cfg = hil_config_load(path, err);
-    if (!cfg)
+    hil_scenario_t s;
+    if (hil_scenario_load(path, HIL_SCN_ALL, &s, err) != 0)
         return -1;
-    hil_scn_truth_t truth;
-    hil_scn_nominal_t nom;
-    hil_scn_initial_t ini;
-    hil_scn_target_t tgt;
-    hil_scn_plant_t pl;
-    int rc = -1;
-    if (hil_scenario_read_truth(cfg, &truth, err) != 0 || hil_scenario_read_nominal(cfg, &nom, err) != 0 ||
-        hil_scenario_read_initial(cfg, &ini, err) != 0 || hil_scenario_read_target(cfg, &tgt, err) != 0 ||
-        hil_scenario_read_plant(cfg, &pl, err) != 0 || hil_scenario_finish(cfg, HIL_SCN_ALL, err) != 0)
-        goto out;
+    const hil_scn_truth_t truth = s.truth;
+    const hil_scn_nominal_t nom = s.nominal;
+    const hil_scn_initial_t ini = s.initial;
+    const hil_scn_target_t tgt = s.target;
+    const hil_scn_plant_t pl = s.plant;
     scn->m0_true = truth.m0;
     scn->b0_true_B = truth.b0_B;
     scn->I0_true_B = truth.I0_B;
@@ -618,10 +613,7 @@ int plant_scenario_load(const char *path, plant_scenario_t *scn, GError **err)
     scn->tau_abs_max = pl.tau_abs_max;
     scn->safety.torque_timeout = pl.torque_timeout;
     memcpy(scn->safety.brake_torque, pl.brake_torque, sizeof scn->safety.brake_torque);
-    rc = 0;
-out:
-    hil_config_destroy(cfg);
-    return rc;
+    return 0;
 }
 
 void plant_scenario_set_carrier(const plant_scenario_t *scn, hil_robot_t *robot)

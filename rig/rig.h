@@ -136,7 +136,7 @@ typedef struct rig_config {
     hil_xform_t T_EC;                 /* config/frames.ini [hand_eye] */
     hil_xform_t T_GM;                 /* config/frames.ini [mockup] */
     hil_xform_t T_TG;                 /* scenario [target] p_TG, q_TG */
-    int64_t truth_period_us;          /* scenario [plant] truth_rate_hz as a period; 0: absent or not whole us */
+    int64_t truth_period_us;          /* us, scenario [plant] truth_rate_hz as a period (0: not known) */
     int robot_every;                  /* [servo] robot_every: ROBOT_*_CMD/STATE every this many cycles */
     hil_xform_t T_LG0;                /* G's place in the lab at the start (and after a reset) */
     rig_mode_t mode;

@@ -1,9 +1,10 @@
 /* The rig's config files (config/rig/ files, config/frames.ini, the
- * scenario's [target] p_TG and q_TG), with one-line errors. */
+ * scenario's [target] and [plant]), with one-line errors. */
 #include <math.h>
 #include <string.h>
 
 #include "common/hil_frames.h"
+#include "common/hil_scenario.h"
 #include "rig/rig.h"
 
 static int get_vec(hil_config_t *c, const char *g, const char *k, hil_vec3_t *v, GError **err)
@@ -84,26 +85,17 @@ static int load_frames(const char *path, rig_config_t *cfg, GError **err)
     return 0;
 }
 
-/* Only [target] p_TG, q_TG and [plant] truth_rate_hz (optional): the rig
- * never reads the scenario's truth. A rate whose period is no whole number
- * of microseconds (hil-plant refuses it) leaves the period unknown (0). */
+/* [target] (for p_TG, q_TG) and [plant] (for truth_rate_hz) with the
+ * scenario's loader: the rig never reads the scenario's truth. The loader
+ * refuses a truth period that is no whole number of microseconds. */
 static int load_scenario(const char *path, rig_config_t *cfg, GError **err)
 {
-    hil_config_t *c = hil_config_load(path, err);
-    if (!c)
+    hil_scenario_t s;
+    if (hil_scenario_load(path, HIL_SCN_TARGET | HIL_SCN_PLANT, &s, err) != 0)
         return -1;
-    double rate = 0.0;
-    int rc = rig_config_xform(c, "target", "p_TG", "q_TG", &cfg->T_TG, err);
-    if (rc == 0)
-        rc = hil_config_get_double_opt(c, "plant", "truth_rate_hz", 0.0, &rate, err);
-    if (rc == 0 && rate != 0.0 && !(rate >= 0.1 && rate <= 10000.0))
-        rc = hil_config_error_value(c, "plant", "truth_rate_hz", "a rate in [0.1, 10000] Hz", err);
-    if (rc == 0 && rate != 0.0) {
-        double per = 1e6 / rate;
-        cfg->truth_period_us = fabs(per - round(per)) <= 1e-6 ? llround(per) : 0;
-    }
-    hil_config_destroy(c);
-    return rc;
+    cfg->T_TG = hil_xform(hil_quat_to_mat3(s.target.q_TG), s.target.p_TG);
+    cfg->truth_period_us = llround(1e6 / s.plant.truth_rate_hz);
+    return 0;
 }
 
 static int load_rig(hil_config_t *c, rig_config_t *cfg, GError **err)

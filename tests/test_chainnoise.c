@@ -752,7 +752,10 @@ START_TEST(tool_on_synthetic_logs)
     hil_rand_t st;
     hil_rand_seed(&st, 0xc4a1, 5);
     chainnoise_frames_t fr = {rand_xform(&st, 0.3), rand_xform(&st, 0.2), rand_xform(&st, 0.05)};
-    GString *scn = g_string_new("[truth]\nm0 = 648\nb0 = 0.539; 0.005; 0.813\n[target]\n");
+    /* a whole [target] group: the tool reads it with the scenario's loader */
+    GString *scn = g_string_new("[truth]\nm0 = 648\nb0 = 0.539; 0.005; 0.813\n[target]\nm = 500\n"
+                                "I = 60; 80; 70; 0; 0; 0\nr = 2; 0; 0\nq_IT = 1; 0; 0; 0\nv = 0; 0; 0\n"
+                                "omega = 0; 0; 0\n");
     xform_keys(scn, "p_TG", "q_TG", fr.T_TG);
     GString *frm = g_string_new("[hand_eye]\n");
     xform_keys(frm, "p_EC", "q_EC", fr.T_EC);

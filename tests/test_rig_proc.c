@@ -362,7 +362,7 @@ END_TEST
  * phase + k period, stamped with its step as hil-plant does, with a gap
  * (the watchdog), a NaN sample, a jumped sample, and RIG_RESETs at steps
  * where the batched rig wakes; the rig is told the truth period wake_T
- * (0: no truth_rate_hz in its scenario), which need not be the feed's. */
+ * (its scenario's truth_rate_hz), which need not be the feed's. */
 typedef struct feed {
     int64_t period, phase, quantum, wake_T;
     int64_t gap_at, gap_len, nan_at, jump_at;
@@ -390,14 +390,14 @@ static void feed_on_raw(const lcm_recv_buf_t *rb, const char *channel, void *u)
 }
 
 /* Case seed: 1, 2 the rig is told the feed's period (when it divides the
- * run), 3..9 each of the other wake periods (0: not told; 40 ms: more
+ * run), 3..9 each of the other wake periods (40 ms: more
  * cycles than RIG_APP_BATCH_MAX), 10 a quantum that
  * is no divisor of the wake period (the master rounds the wakes up; no
  * resets then, their steps being the master's choice). */
 static void feed_draw(feed_t *f, uint64_t seed)
 {
     static const int64_t periods[] = {10000, 5000, 20000, 7000, 3000};
-    static const int64_t wakes[] = {10000, 6000, 20000, 3000, 5000, 0, 40000};
+    static const int64_t wakes[] = {10000, 6000, 20000, 3000, 5000, 8000, 40000};
     memset(f, 0, sizeof *f);
     rng_seed(seed * 7919);
     f->quantum = seed % 2 ? 500 : 1000;

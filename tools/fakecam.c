@@ -3,27 +3,7 @@
 #include "tools/fakecam.h"
 
 #include "common/hil_frames.h"
-
-static int vec3(hil_config_t *c, const char *g, const char *k, hil_vec3_t *v, GError **err)
-{
-    double a[3];
-    if (hil_config_get_doubles(c, g, k, a, 3, err) != 0)
-        return -1;
-    *v = hil_v3_load(a);
-    return 0;
-}
-
-static int quat(hil_config_t *c, const char *g, const char *k, hil_quat_t *q, GError **err)
-{
-    double a[4];
-    if (hil_config_get_doubles(c, g, k, a, 4, err) != 0)
-        return -1;
-    hil_quat_t r = hil_quat_load(a);
-    if (!(fabs(hil_quat_norm(r) - 1.0) < 1e-6))
-        return hil_config_error_value(c, g, k, "a unit quaternion w; x; y; z", err);
-    *q = hil_quat_normalize(r);
-    return 0;
-}
+#include "common/hil_scenario.h"
 
 int fakecam_geom_load(const char *frames_path, const char *scenario_path, fakecam_geom_t *g, GError **err)
 {
@@ -34,12 +14,12 @@ int fakecam_geom_load(const char *frames_path, const char *scenario_path, fakeca
     g->q_EC = f.q_EC;
     g->p_GM = f.p_GM;
     g->q_GM = f.q_GM;
-    hil_config_t *s = hil_config_load(scenario_path, err);
-    if (!s)
+    hil_scenario_t s;
+    if (hil_scenario_load(scenario_path, HIL_SCN_TARGET, &s, err) != 0)
         return -1;
-    int rc = vec3(s, "target", "p_TG", &g->p_TG, err) || quat(s, "target", "q_TG", &g->q_TG, err) ? -1 : 0;
-    hil_config_destroy(s);
-    return rc;
+    g->p_TG = s.target.p_TG;
+    g->q_TG = s.target.q_TG;
+    return 0;
 }
 
 int fakecam_pose(const fakecam_geom_t *g, hil_vec3_t p_IE, hil_quat_t q_IE, hil_vec3_t p_IT, hil_quat_t q_IT,

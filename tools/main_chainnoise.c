@@ -22,6 +22,7 @@
 
 #include "common/hil_config.h"
 #include "common/hil_frames.h"
+#include "common/hil_scenario.h"
 #include "common/hil_log.h"
 #include "common/hil_msg.h"
 #include "tools/chainnoise.h"
@@ -45,22 +46,21 @@ typedef struct input {
 static int load_frames(input_t *in)
 {
     GError *err = NULL;
-    /* Only [target] p_TG, q_TG of the scenario (the plant owns the rest): no
-     * hil_config_finish() there. */
-    hil_config_t *s = hil_config_load(in->scenario, &err);
+    /* [target] of the scenario, for p_TG and q_TG (hil_scenario_load()) */
+    hil_scenario_t s;
     hil_frames_t f;
-    int rc = s && !run_dir_load_xform(s, "target", "p_TG", "q_TG", &in->fr.T_TG, &err) &&
+    int rc = hil_scenario_load(in->scenario, HIL_SCN_TARGET, &s, &err) == 0 &&
                      hil_frames_load(in->frames, &f, &err) == 0
                  ? 0
                  : -1;
     if (rc) {
         fprintf(stderr, PROG ": %s\n", err->message);
     } else {
+        in->fr.T_TG = hil_xform(hil_quat_to_mat3(s.target.q_TG), s.target.p_TG);
         in->fr.T_EC = hil_frames_T_EC(&f);
         in->fr.T_GM = hil_frames_T_GM(&f);
     }
     g_clear_error(&err);
-    hil_config_destroy(s);
     return rc;
 }
 

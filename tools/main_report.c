@@ -19,6 +19,7 @@
 
 #include "common/hil_config.h"
 #include "common/hil_frames.h"
+#include "common/hil_scenario.h"
 #include "common/hil_log.h"
 #include "common/hil_msg.h"
 #include "common/hil_node.h"
@@ -70,24 +71,22 @@ typedef struct csv_out {
     long rows, skipped;
 } csv_out_t;
 
-/* The scenario's [truth] and [target] p_TG, q_TG (the report reads only
- * these: the rest is the plant's). */
+/* The scenario's [truth] m0, b0 and [target] p_TG, q_TG (hil_scenario_load()
+ * of [truth] and [target]). */
 static int load_scenario(const char *path, report_scene_t *s)
 {
     GError *err = NULL;
-    hil_config_t *c = hil_config_load(path, &err);
-    int rc = -1;
-    if (c && !hil_config_get_double(c, "truth", "m0", &s->m0, &err) &&
-        !hil_config_get_doubles(c, "truth", "b0", s->b0_B, 3, &err) &&
-        !run_dir_load_xform(c, "target", "p_TG", "q_TG", &s->T_TG, &err)) {
-        s->have_mass = s->have_capture = 1;
-        rc = 0;
-    }
-    if (rc)
+    hil_scenario_t f;
+    if (hil_scenario_load(path, HIL_SCN_TRUTH | HIL_SCN_TARGET, &f, &err) != 0) {
         fprintf(stderr, "hil-report: %s\n", err->message);
-    g_clear_error(&err);
-    hil_config_destroy(c);
-    return rc;
+        g_error_free(err);
+        return -1;
+    }
+    s->m0 = f.truth.m0;
+    hil_v3_store(f.truth.b0_B, s->b0_B);
+    s->T_TG = hil_xform(hil_quat_to_mat3(f.target.q_TG), f.target.p_TG);
+    s->have_mass = s->have_capture = 1;
+    return 0;
 }
 
 static int load_frames(const char *path, report_scene_t *s)

@@ -80,14 +80,3 @@ char *run_dir_find_frames(const char *dir)
 {
     return find_file(dir, 2, is_frames);
 }
-
-int run_dir_load_xform(hil_config_t *c, const char *group, const char *pk, const char *qk, hil_xform_t *T,
-                       GError **err)
-{
-    double p[3], q[4];
-    if (hil_config_get_doubles(c, group, pk, p, 3, err) || hil_config_get_doubles(c, group, qk, q, 4, err))
-        return -1;
-    T->R = hil_quat_to_mat3(hil_quat_normalize(hil_quat_load(q)));
-    T->p = hil_v3_load(p);
-    return 0;
-}
