@@ -124,7 +124,7 @@ $$($(1)_LIB): $$($(1)_OBJ)
 	@mkdir -p $$(@D)
 	ar rcs $$@ $$^
 endef
-USES_controller := estimator rig
+USES_controller := estimator rig plant
 $(foreach m,$(MODULES),$(eval $(call module_rules,$(m))))
 
 ALL_LIBS := $(foreach m,$(filter-out common,$(MODULES)),$($(m)_LIB)) $(common_LIB) $(TYPES_LIB)

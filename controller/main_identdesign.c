@@ -30,6 +30,7 @@
 #include "controller/controller.h"
 #include "controller/ctl_design.h"
 #include "estimator/estimator.h"
+#include "plant/joints.h"
 #include "rig/rig.h"
 
 #define PROG "hil-identdesign"
@@ -276,15 +277,11 @@ int main(int argc, char **argv)
     c = NULL;
     if (rc == 0)
         rc = ctl_frames_load(frames_path, &fr, &err); /* hil_frames_load: the one reader of the file */
-    if (rc == 0 && !(c = hil_config_load(o.joints ? o.joints : "config/joints.ini", &err)))
-        rc = -1;
-    if (rc == 0)
-        rc = hil_config_get_double(c, "servo", "dt", &sp.servo_dt, &err) ||
-                     hil_config_get_double(c, "servo", "accel_max", &sp.servo_accel_max, &err)
-                 ? -1
-                 : 0;
-    hil_config_destroy(c);
-    c = NULL;
+    joints_config_t jc; /* the joint simulator's own loader: [servo] dt, accel_max are the slew modelled */
+    if (rc == 0 && (rc = joints_config_read(o.joints ? o.joints : "config/joints.ini", &jc, &err)) == 0) {
+        sp.servo_dt = jc.dt;
+        sp.servo_accel_max = jc.accel_max;
+    }
     /* [integral] is the one used; est_file_load() checks the whole file */
     est_file_t ef;
     if (rc == 0 && (rc = est_file_load(o.estimator ? o.estimator : "config/estimator.ini", &ef, &err)) == 0)

@@ -87,6 +87,16 @@ int joints_config_load(hil_config_t *cfg, joints_config_t *out, GError **err)
     return 0;
 }
 
+int joints_config_read(const char *path, joints_config_t *out, GError **err)
+{
+    hil_config_t *c = hil_config_load(path, err);
+    if (!c)
+        return -1;
+    int rc = joints_config_load(c, out, err) != 0 || hil_config_finish(c, err) != 0 ? -1 : 0;
+    hil_config_destroy(c);
+    return rc;
+}
+
 /* ---- kinematics for the gain schedule -------------------------------------- */
 
 static hil_mat3_t rot_axis(hil_vec3_t k, double t)

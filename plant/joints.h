@@ -93,6 +93,11 @@ typedef struct joints_config {
  * hil_config_finish(). Returns 0, or -1 with *err set (one line). */
 int joints_config_load(hil_config_t *cfg, joints_config_t *out, GError **err);
 
+/* The one loader of a joint simulator file (config/joints.ini), for
+ * hil-joints and hil-identdesign: joints_config_load() and no other key or
+ * group. 0, or -1 with *err set (one line). */
+int joints_config_read(const char *path, joints_config_t *out, GError **err);
+
 typedef struct joints joints_t;
 
 /* Plant truth the simulator needs, as received. */

@@ -49,18 +49,13 @@ hil_reject_t joints_app_on_truth(const void *msg, int64_t recv_utime, void *user
     return HIL_ACCEPT;
 }
 
-static int read_config(hil_config_t *c, void *out, GError **err)
-{
-    return joints_config_load(c, out, err);
-}
-
 int joints_app_configure(hil_proc_t *p, void *app, GError **err)
 {
     joints_app_t *a = app;
     a->proc = p;
     hil_robot_t robot;
     if (hil_robot_load(a->robot_path ? a->robot_path : "config/robot/table1.ini", &robot, err) != 0 ||
-        hil_proc_read_config(a->cfg_path ? a->cfg_path : "config/joints.ini", read_config, &a->cfg, err) != 0)
+        joints_config_read(a->cfg_path ? a->cfg_path : "config/joints.ini", &a->cfg, err) != 0)
         return HIL_EXIT_USAGE;
     a->joints = joints_create(&a->cfg, &robot, (uint64_t)hil_proc_cli(p)->seed);
     if (!a->joints) {

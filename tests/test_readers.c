@@ -147,8 +147,16 @@ static const bad_case_t kCameraCases[] = {{"fx = 1000", "fx = -1000", "[camera] 
 static const reader_t kBundleReaders[] = {{"hil-camera", "--bundle", {NULL}, 0}, {NULL, NULL, {NULL}, 0}};
 static const bad_case_t kBundleCases[] = {{"plate_w = 0.30", "plate_w = 0.30\nplate_v = 1", "[bundle] plate_v", 0},
                                           {NULL, NULL, NULL, 0}};
-static const reader_t kJointsReaders[] = {{"hil-joints", "--config", {NULL}, 0}, {NULL, NULL, {NULL}, 0}};
-static const bad_case_t kJointsCases[] = {{"alpha = 0.4", "alpha = x", "[servo] alpha", 0}, {NULL, NULL, NULL, 0}};
+static const reader_t kJointsReaders[] = {
+    {"hil-joints", "--config", {NULL}, 0},
+    {"hil-identdesign", "--joints", {NULL}, 0},
+    {NULL, NULL, {NULL}, 0},
+};
+static const bad_case_t kJointsCases[] = {
+    {"accel_max = 0.35", "accel_max = -0.35", "[servo] accel_max", 0},
+    {"alpha = 0.4", "alpha = 0.4\nalfa = 0.4", "[servo] alfa", 0},
+    {NULL, NULL, NULL, 0},
+};
 static const reader_t kGyroReaders[] = {{"hil-gyro", "--config", {NULL}, 0}, {NULL, NULL, {NULL}, 0}};
 static const bad_case_t kGyroCases[] = {{"rate = 100", "rate = 100\nrat = 1", "[gyro] rat", 0}, {NULL, NULL, NULL, 0}};
 static const reader_t kSetReaders[] = {{"hil-launch", NULL, {"--dry-run", NULL}, 0}, {NULL, NULL, {NULL}, 0}};
