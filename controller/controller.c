@@ -120,6 +120,16 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
     return 0;
 }
 
+int ctl_config_read(const char *path, const hil_robot_t *robot, ctl_config_t *out, GError **err)
+{
+    hil_config_t *cfg = hil_config_load(path, err);
+    if (!cfg)
+        return -1;
+    int rc = ctl_config_load(cfg, robot, out, err) != 0 || hil_config_finish(cfg, err) != 0 ? -1 : 0;
+    hil_config_destroy(cfg);
+    return rc;
+}
+
 int ctl_frames_load(const char *path, ctl_frames_t *fr, GError **err)
 {
     hil_frames_t f;

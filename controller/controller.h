@@ -137,6 +137,9 @@ typedef struct ctl_config {
 /* Load config/controller.ini (every key required; unknown keys are errors
  * after hil_config_finish()). Joint limits come from robot. */
 int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *out, GError **err);
+/* The one loader of a controller config file, for hil-controller and
+ * hil-identdesign: ctl_config_load() and no other key or group. */
+int ctl_config_read(const char *path, const hil_robot_t *robot, ctl_config_t *out, GError **err);
 /* The frames file at path (config/frames.ini), read by hil_frames_load(). */
 int ctl_frames_load(const char *path, ctl_frames_t *out, GError **err);
 /* The scenario groups of ctl_scenario_t from path. */

@@ -75,26 +75,13 @@ hil_reject_t controller_app_on_camera(const void *msg, int64_t recv_utime, void 
     return controller_app_check_input(r);
 }
 
-/* The controller config's reader for hil_proc_read_config(). */
-typedef struct cfg_read {
-    const hil_robot_t *robot;
-    ctl_config_t *c;
-} cfg_read_t;
-
-static int read_controller(hil_config_t *cfg, void *out, GError **err)
-{
-    cfg_read_t *r = out;
-    return ctl_config_load(cfg, r->robot, r->c, err);
-}
-
 /* Load robot, controller config, frames and scenario. */
 static int load_all(const app_t *a, const char *scn_path, hil_robot_t *robot, ctl_config_t *c, ctl_frames_t *fr,
                     ctl_scenario_t *scn, GError **err)
 {
     if (hil_robot_load(a->robot_path ? a->robot_path : "config/robot/table1.ini", robot, err) != 0)
         return -1;
-    cfg_read_t r = {robot, c};
-    if (hil_proc_read_config(a->cfg_path ? a->cfg_path : "config/controller.ini", read_controller, &r, err) != 0)
+    if (ctl_config_read(a->cfg_path ? a->cfg_path : "config/controller.ini", robot, c, err) != 0)
         return -1;
     if (ctl_frames_load(a->frames_path ? a->frames_path : "config/frames.ini", fr, err) != 0)
         return -1;

@@ -267,14 +267,9 @@ int main(int argc, char **argv)
     ctl_frames_t fr;
     static ctl_scenario_t scn[CTL_DESIGN_NSCN_MAX];
     static rig_config_t rig[CTL_DESIGN_NSCN_MAX];
-    hil_config_t *c = NULL;
     int rc = hil_robot_load(o.robot ? o.robot : "config/robot/table1.ini", &robot, &err);
-    if (rc == 0 && !(c = hil_config_load(cfg_path, &err)))
-        rc = -1;
     if (rc == 0)
-        rc = ctl_config_load(c, &robot, &cfg, &err) || hil_config_finish(c, &err) ? -1 : 0;
-    hil_config_destroy(c);
-    c = NULL;
+        rc = ctl_config_read(cfg_path, &robot, &cfg, &err);
     if (rc == 0)
         rc = ctl_frames_load(frames_path, &fr, &err); /* hil_frames_load: the one reader of the file */
     joints_config_t jc; /* the joint simulator's own loader: [servo] dt, accel_max are the slew modelled */

@@ -27,7 +27,7 @@ int main(int argc, char **argv)
         {"frames", 'f', 0, G_OPTION_ARG_FILENAME, &a.frames_path,
          "Hand-eye and mockup transforms (default config/frames.ini)", "FILE"},
         {"scenario", 'S', 0, G_OPTION_ARG_FILENAME, &a.scenario_path,
-         "Scenario; only [target] p_TG, q_TG and [plant] truth_rate_hz are read (default config/scenario/paper.ini)", "FILE"},
+         "Scenario; [target] and [plant] are read, for p_TG, q_TG and truth_rate_hz (default config/scenario/paper.ini)", "FILE"},
         {"script", 0, 0, G_OPTION_ARG_NONE, &a.script,
          "Offline: run the scripted capture approach (no bus), print the margins", NULL},
         {"script-seconds", 0, 0, G_OPTION_ARG_DOUBLE, &a.script_s,

@@ -145,9 +145,9 @@ typedef struct rig_config {
 } rig_config_t;
 
 /* Load the rig: rig_path (config/rig/rig.ini), robot_path (both robots),
- * frames_path (hil_frames_load()), scenario_path (only [target] p_TG
- * and q_TG, and [plant] truth_rate_hz if present: the rhythm of the
- * PLANT_TRUTH the rig will get, for the lockstep wakes). Checks units, unit quaternions and that both robots reach
+ * frames_path (hil_frames_load()), scenario_path (hil_scenario_load() of
+ * [target] and [plant], for p_TG, q_TG and truth_rate_hz: the rhythm of
+ * the PLANT_TRUTH the rig will get, for the lockstep wakes). Checks units, unit quaternions and that both robots reach
  * their start within limits. 0 or -1 with *err one line
  * "FILE:LINE: [group] key: ...". */
 int rig_config_load(const char *rig_path, const char *robot_path, const char *frames_path, const char *scenario_path,
