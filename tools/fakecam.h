@@ -29,7 +29,8 @@ typedef struct fakecam_geom {
 } fakecam_geom_t;
 
 /* [hand_eye] and [mockup] of a frames file (hil_frames_load()), [target]
- * p_TG and q_TG of a scenario file (hil_scenario_load(), [target] read). 0, or -1 with *err one line naming file, line and key. */
+ * p_TG and q_TG of a scenario file (hil_scenario_load(), [target] read).
+ * 0, or -1 with *err one line naming file, line and key. */
 int fakecam_geom_load(const char *frames_path, const char *scenario_path, fakecam_geom_t *g, GError **err);
 
 /* The exact M in C for the end-effector (p_IE, q_IE) and the target
