@@ -8,7 +8,7 @@
 #   bench/bench_<x>.c            -> build/bench/bench_<x> (run by `make bench`)
 #   lcmtypes/<t>.lcm             -> lcm-gen C (compiled into libhiltypes.a), Java jar, Python
 
-MODULES := common plant camera estimator controller rig tools
+MODULES := common plant camera estimator controller rig tools report
 
 ifeq ($(SANITIZE),1)
 BUILD ?= build/san
@@ -125,6 +125,8 @@ $$($(1)_LIB): $$($(1)_OBJ)
 	ar rcs $$@ $$^
 endef
 USES_controller := estimator rig plant
+# the report reads a run directory's files through tools/run_dir.h
+USES_report := tools estimator
 $(foreach m,$(MODULES),$(eval $(call module_rules,$(m))))
 
 ALL_LIBS := $(foreach m,$(filter-out common,$(MODULES)),$($(m)_LIB)) $(common_LIB) $(TYPES_LIB)
@@ -182,8 +184,11 @@ all: $(BINS) $(BUILD)/gen/python/.stamp
 # Tests run one binary at a time so that their LCM traffic and timing stay
 # apart; each prints Check's summary line. HIL_BIN lets them find the
 # executables they launch.
+# `make check -jN` runs N test binaries at a time (tools/run-tests.sh: each
+# on an LCM URL of its own).
+TEST_JOBS = $(or $(patsubst -j%,%,$(filter -j%,$(MAKEFLAGS))),1)
 check: all $(TESTS)
-	@tools/run-tests.sh $(BUILD) $(TESTS)
+	@tools/run-tests.sh -j $(TEST_JOBS) $(BUILD) $(TESTS)
 
 bench: all $(BENCHES)
 	@set -e; for b in $(BENCHES); do echo "== $$b"; HIL_BIN=$(BUILD)/bin HIL_ROOT=$(CURDIR) $$b; done
