@@ -131,7 +131,7 @@ $$($(1)_LIB): $$($(1)_OBJ)
 	@mkdir -p $$(@D)
 	ar rcs $$@ $$^
 endef
-USES_controller := estimator rig
+USES_controller := estimator rig plant
 # the report and hil-chainnoise read a run directory's files through
 # launch/run_dir.h, the campaign reads sets through launch/hil_set.h; the
 # report's z of m0 is estimator/estimator.h's

@@ -9,9 +9,11 @@
 
 #include "common/hil_config.h"
 #include "common/hil_robot.h"
+#include "common/hil_scenario.h"
 #include "controller/controller.h"
 #include "controller/ctl_design.h"
 #include "estimator/estimator.h"
+#include "plant/joints.h"
 #include "rig/rig.h"
 
 #define PROG "hil-identdesign"
@@ -76,19 +78,17 @@ static int print_truth(const ctl_design_spec_t *sp, const ctl_config_t *cfg, con
 {
     for (int i = 0; i < sp->n_scn; i++) {
         GError *err = NULL;
-        hil_config_t *h = hil_config_load(scns[i], &err);
-        double m0, b0[3];
-        if (!h || hil_config_get_double(h, "truth", "m0", &m0, &err) ||
-            hil_config_get_doubles(h, "truth", "b0", b0, 3, &err)) {
-            fprintf(stderr, PROG ": %s\n", err ? err->message : scns[i]);
-            hil_config_destroy(h);
+        hil_scenario_t s;
+        if (hil_scenario_load(scns[i], HIL_SCN_TRUTH, &s, &err) != 0) {
+            fprintf(stderr, PROG ": %s\n", err->message);
+            g_error_free(err);
             return -1;
         }
-        hil_config_destroy(h);
+        const hil_vec3_t b0 = s.truth.b0_B;
         ctl_design_case_t c;
-        if (ctl_design_evaluate_case(sp, cfg, i, m0, hil_v3_load(b0), with_rig, &c) != 0)
+        if (ctl_design_evaluate_case(sp, cfg, i, s.truth.m0, b0, with_rig, &c) != 0)
             return -1;
-        printf("  with the [truth] carrier (b0 %.3f; %.3f; %.3f m), not part of the design:\n", b0[0], b0[1], b0[2]);
+        printf("  with the [truth] carrier (b0 %.3f; %.3f; %.3f m), not part of the design:\n", b0.x, b0.y, b0.z);
         print_case(sp, &c);
     }
     return 0;
@@ -201,31 +201,20 @@ static int design_load(design_t *d, const ctl_identdesign_opts_t *o)
     static ctl_scenario_t scn[CTL_DESIGN_NSCN_MAX];
     static rig_config_t rig[CTL_DESIGN_NSCN_MAX];
     g_autoptr(GError) err = NULL;
-    hil_config_t *c = NULL;
     int rc = hil_robot_load(o->robot ? o->robot : "config/robot/table1.ini", &d->robot, &err);
-    if (rc == 0 && !(c = hil_config_load(d->cfg_path, &err)))
-        rc = -1;
     if (rc == 0)
-        rc = ctl_config_load(c, &d->robot, &d->cfg, &err) || hil_config_finish(c, &err) ? -1 : 0;
-    hil_config_destroy(c);
-    c = NULL;
+        rc = ctl_config_read(d->cfg_path, &d->robot, &d->cfg, &err);
     if (rc == 0)
         rc = ctl_frames_load(frames_path, &d->fr, &err); /* hil_frames_load: the one reader of the file */
-    if (rc == 0 && !(c = hil_config_load(o->joints ? o->joints : "config/joints.ini", &err)))
-        rc = -1;
-    if (rc == 0)
-        rc = hil_config_get_double(c, "servo", "dt", &sp->servo_dt, &err) ||
-                     hil_config_get_double(c, "servo", "accel_max", &sp->servo_accel_max, &err)
-                 ? -1
-                 : 0;
-    hil_config_destroy(c);
-    c = NULL;
-    /* only [estimator] and [integral] are read: hil-controller validates the rest */
-    if (rc == 0 && !(c = hil_config_load(o->estimator ? o->estimator : "config/estimator.ini", &err)))
-        rc = -1;
-    if (rc == 0)
-        rc = est_config_load(c, EST_METHOD_INTEGRAL, &sp->est, &err);
-    hil_config_destroy(c);
+    joints_config_t jc; /* the joint simulator's own loader: [servo] dt, accel_max are the slew modelled */
+    if (rc == 0 && (rc = joints_config_read(o->joints ? o->joints : "config/joints.ini", &jc, &err)) == 0) {
+        sp->servo_dt = jc.dt;
+        sp->servo_accel_max = jc.accel_max;
+    }
+    /* [integral] is the one used; est_file_load() checks the whole file */
+    est_file_t ef;
+    if (rc == 0 && (rc = est_file_load(o->estimator ? o->estimator : "config/estimator.ini", &ef, &err)) == 0)
+        sp->est = ef.cfg[EST_METHOD_INTEGRAL];
     if (rc != 0) {
         fprintf(stderr, PROG ": %s\n", err ? err->message : "cannot load the configs");
         return CTL_IDENTDESIGN_EXIT_USAGE;

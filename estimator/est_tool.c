@@ -145,38 +145,30 @@ void est_tool_event(est_tool_t *r, const char *channel, const void *data, int32_
 }
 
 /* The scenario's [nominal] (Eq. 58) and [target] v, with the scenario's
- * own reader: hil-controller's default ([target] v_t_from_scenario) takes
- * v_t from there too. */
+ * one loader (hil_scenario_load()): hil-controller's default ([target]
+ * v_t_from_scenario) takes v_t from there too. */
 static int load_scenario(const char *path, double *m0, hil_vec3_t *b0, hil_vec3_t *v_t, GError **err)
 {
-    hil_config_t *cfg = hil_config_load(path, err);
-    hil_scn_nominal_t nom;
-    hil_scn_target_t tg;
-    if (!cfg || hil_scenario_read_nominal(cfg, &nom, err) != 0 || hil_scenario_read_target(cfg, &tg, err) != 0 ||
-        hil_scenario_finish(cfg, HIL_SCN_NOMINAL | HIL_SCN_TARGET, err) != 0) {
-        hil_config_destroy(cfg);
+    hil_scenario_t s;
+    if (hil_scenario_load(path, HIL_SCN_NOMINAL | HIL_SCN_TARGET, &s, err) != 0)
         return -1;
-    }
-    *m0 = nom.m0;
-    *b0 = nom.b0_B;
-    *v_t = tg.v_I;
-    hil_config_destroy(cfg);
+    *m0 = s.nominal.m0;
+    *b0 = s.nominal.b0_B;
+    *v_t = s.target.v_I;
     return 0;
 }
 
-/* config/estimator.ini: the method in use, every method's settings, and the
- * pairing's gap. */
+/* config/estimator.ini through its one loader (est_file_load()): the method
+ * in use, every method's settings, and the pairing's gap. */
 static int load_estimator(const char *path, est_tool_t *r, double *gap, GError **err)
 {
-    hil_config_t *cc = hil_config_load(path, err);
-    int bad = !cc || est_config_method_in_use(cc, &r->in_use, err) != 0;
-    for (int m = 0; m < EST_NMETHODS && !bad; m++)
-        bad = est_config_load(cc, (est_method_t)m, &r->ecfg[m], err) != 0;
-    est_excite_t ex;
-    bad = bad || est_excite_load(cc, "excitation", &ex, err) != 0 || est_asm_config_load(cc, gap, err) != 0 ||
-          hil_config_finish(cc, err) != 0;
-    hil_config_destroy(cc);
-    return bad ? -1 : 0;
+    est_file_t ef;
+    if (est_file_load(path, &ef, err) != 0)
+        return -1;
+    r->in_use = ef.in_use;
+    memcpy(r->ecfg, ef.cfg, sizeof r->ecfg);
+    *gap = ef.stream_gap_max_s;
+    return 0;
 }
 
 int est_tool_check_method(const char *method, GError **err)

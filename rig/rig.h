@@ -141,7 +141,7 @@ typedef struct rig_config {
     hil_xform_t T_EC;                 /* config/frames.ini [hand_eye] */
     hil_xform_t T_GM;                 /* config/frames.ini [mockup] */
     hil_xform_t T_TG;                 /* scenario [target] p_TG, q_TG */
-    int64_t truth_period_us;          /* scenario [plant] truth_rate_hz as a period; 0: absent or not whole us */
+    int64_t truth_period_us;          /* us, scenario [plant] truth_rate_hz as a period (0: not known) */
     int robot_every;                  /* [servo] robot_every: ROBOT_*_CMD/STATE every this many cycles */
     hil_xform_t T_LG0;                /* G's place in the lab at the start (and after a reset) */
     rig_mode_t mode;
@@ -150,9 +150,9 @@ typedef struct rig_config {
 } rig_config_t;
 
 /* Load the rig: rig_path (config/rig/rig.ini), robot_path (both robots),
- * frames_path (hil_frames_load()), scenario_path (only [target] p_TG
- * and q_TG, and [plant] truth_rate_hz if present: the rhythm of the
- * PLANT_TRUTH the rig will get, for the lockstep wakes). Checks units, unit quaternions and that both robots reach
+ * frames_path (hil_frames_load()), scenario_path (hil_scenario_load() of
+ * [target] and [plant], for p_TG, q_TG and truth_rate_hz: the rhythm of
+ * the PLANT_TRUTH the rig will get, for the lockstep wakes). Checks units, unit quaternions and that both robots reach
  * their start within limits. 0 or -1 with *err one line
  * "FILE:LINE: [group] key: ...". */
 int rig_config_load(const char *rig_path, const char *robot_path, const char *frames_path, const char *scenario_path,
