@@ -100,7 +100,7 @@ $(BUILD)/gen/c/%.o: $(BUILD)/gen/c/%.c tools/lcmgen-calloc.h
 	$(CC) $(GENFLAGS) -I$(BUILD)/gen/c -c $< -o $@
 $(TYPES_LIB): $(GEN_O)
 	@mkdir -p $(@D)
-	ar rcs $@ $^
+	rm -f $@ && ar rcs $@ $^
 
 # Java jar (for lcm-spy) and Python modules (for analysis scripts).
 $(TYPES_JAR): $(LCM_SRC)
@@ -127,9 +127,15 @@ $(1)_PKG_CFLAGS := $$(call pkg_cflags,$$($(1)_PKGS))
 $(1)_PKG_LIBS := $$(call pkg_libs,$(PKGS_BASE) $$(filter-out opencv4,$$($(1)_PKGS))) \
                  $$(LIBS_$(1)) $$(foreach u,$$(USES_$(1)),$$(LIBS_$$(u))) -lm -lpthread
 $(BUILD)/obj/$(1)/%.o: MOD_CFLAGS := $$($(1)_PKG_CFLAGS)
-$$($(1)_LIB): $$($(1)_OBJ)
+# The list of the library's objects, rewritten when it changes (a deleted
+# or moved source then rebuilds the library, which is made anew: ar never
+# drops a member by itself).
+$(1)_LIST := $(BUILD)/lib/lib$(1).objs
+$$(if $$($(1)_LIB),$$(shell mkdir -p $(BUILD)/lib && { echo '$$($(1)_OBJ)' | cmp -s - $$($(1)_LIST) || \
+    echo '$$($(1)_OBJ)' > $$($(1)_LIST); }))
+$$($(1)_LIB): $$($(1)_OBJ) $$($(1)_LIST)
 	@mkdir -p $$(@D)
-	ar rcs $$@ $$^
+	rm -f $$@ && ar rcs $$@ $$(filter %.o,$$^)
 endef
 USES_controller := estimator rig plant
 # the report and hil-chainnoise read a run directory's files through
@@ -179,7 +185,7 @@ TESTHELP_SRC := $(wildcard tests/lib/*.c)
 TESTHELP_LIB := $(BUILD)/lib/libtesthelp.a
 $(TESTHELP_LIB): $(patsubst %.c,$(BUILD)/obj/%.o,$(TESTHELP_SRC))
 	@mkdir -p $(@D)
-	ar rcs $@ $^
+	rm -f $@ && ar rcs $@ $^
 
 $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(TESTHELP_LIB) $(ALL_LIBS)
 	@mkdir -p $(@D)
