@@ -195,7 +195,7 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(TESTHELP_LIB) $(ALL_LIBS)
 	$(CXX) $(LDFLAGS) $< $(TESTHELP_LIB) $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
-.PHONY: all check bench run checkout results soak check-distributed deps clean format java spy types-java types-python
+.PHONY: all check bench run checkout results soak check-distributed deps clean format format-check java spy types-java types-python
 .DEFAULT_GOAL := all
 
 # The entry points first make sure the Debian packages are there (installing
@@ -302,8 +302,15 @@ fuzz: $(FUZZ_BINS)
 fuzz-ci: $(FUZZ_BINS)
 	@tools/fuzz.sh $(FUZZ_CI_SECONDS) $(FUZZ_BINS)
 
+# The style is .clang-format's: `make format` applies it, `make
+# format-check` (run by .ci/run) fails naming each file that differs.
+FORMAT_SRC := $(sort $(foreach m,$(MODULES) tests tests/lib bench fuzz lcmtypes,$(wildcard $(m)/*.c $(m)/*.cpp $(m)/*.h)))
 format:
-	clang-format -i $(foreach m,$(MODULES) tests tests/lib bench,$(wildcard $(m)/*.c $(m)/*.cpp $(m)/*.h))
+	clang-format -i $(FORMAT_SRC)
+format-check:
+	@bad=0; for f in $(FORMAT_SRC); do clang-format --dry-run -Werror $$f >/dev/null 2>&1 || \
+	  { echo "format-check: $$f is not formatted (make format)"; bad=1; }; done; \
+	[ $$bad = 0 ] && echo "format-check: $(words $(FORMAT_SRC)) files formatted"
 
 clean:
 	rm -rf build
