@@ -49,12 +49,27 @@ static double median(double *v, int n)
 }
 
 enum {
-    S_RENDER, S_DISTORT, S_NOISE, S_DETECT, S_REFINE, S_UNDIST, S_POSE, S_DETECT1, S_DETECT3, S_MEAS_ROI,
-    S_MEAS_ROI_OFF, S_RENDER_WARP, S_DISTORT_WARP, S_BLUR4, NS
+    S_RENDER,
+    S_DISTORT,
+    S_NOISE,
+    S_DETECT,
+    S_REFINE,
+    S_UNDIST,
+    S_POSE,
+    S_DETECT1,
+    S_DETECT3,
+    S_MEAS_ROI,
+    S_MEAS_ROI_OFF,
+    S_RENDER_WARP,
+    S_DISTORT_WARP,
+    S_BLUR4,
+    NS
 };
-static const char *kStage[NS] = {"render", "distort", "noise", "detect", "refine", "undistort", "pose",
-                                 "detect_decimate1", "detect_decimate3", "measure_roi", "measure_roi_off",
-                                 "render_warp", "distort_warp", "image_blur4"};
+static const char *kStage[NS] = {"render",       "distort",          "noise",
+                                 "detect",       "refine",           "undistort",
+                                 "pose",         "detect_decimate1", "detect_decimate3",
+                                 "measure_roi",  "measure_roi_off",  "render_warp",
+                                 "distort_warp", "image_blur4"};
 
 static void on_pose(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
@@ -249,8 +264,8 @@ int main(void)
     }
     printf("camera_frame_roi_cpu_mean_ms %.2f\ncamera_frame_roi_off_cpu_mean_ms %.2f\n", mean_path * 1e3,
            mean_off * 1e3);
-    double roi_c = median(cpu[S_RENDER], NF) + median(cpu[S_DISTORT], NF) + median(cpu[S_NOISE], NF) +
-                   median(cpu[S_MEAS_ROI], NF);
+    double roi_c =
+        median(cpu[S_RENDER], NF) + median(cpu[S_DISTORT], NF) + median(cpu[S_NOISE], NF) + median(cpu[S_MEAS_ROI], NF);
     double roi_off = roi_c - median(cpu[S_MEAS_ROI], NF) + median(cpu[S_MEAS_ROI_OFF], NF);
     printf("camera_frame_roi_cpu_ms %.2f\ncamera_fps_roi_one_core %.1f\ncamera_frame_roi_off_cpu_ms %.2f\n",
            roi_c * 1e3, 1.0 / roi_c, roi_off * 1e3);

@@ -73,14 +73,14 @@ static int run_case(const char *bin, const char *tmp, const char *label, const c
 {
     char *run_dir = g_strdup_printf("%s/run_%s%s", tmp, label, one_cpu ? "_one_cpu" : "");
     char *launch = g_build_filename(bin, "hil-launch", NULL);
-    const char *argv[] = {"taskset",  "-c",      "0",    launch,    set,    "--until=done",
-                          "--run-dir", run_dir, "--lcm-url=auto", NULL};
+    const char *argv[] = {"taskset",      "-c",        "0",     launch,           set,
+                          "--until=done", "--run-dir", run_dir, "--lcm-url=auto", NULL};
     const char **args = one_cpu ? argv : argv + 3;
     double cpu0 = children_cpu_s();
     int status = 0;
     GError *err = NULL;
-    gboolean ok = g_spawn_sync(NULL, (char **)args, NULL, G_SPAWN_SEARCH_PATH | G_SPAWN_STDOUT_TO_DEV_NULL, NULL,
-                               NULL, NULL, NULL, &status, &err);
+    gboolean ok = g_spawn_sync(NULL, (char **)args, NULL, G_SPAWN_SEARCH_PATH | G_SPAWN_STDOUT_TO_DEV_NULL, NULL, NULL,
+                               NULL, NULL, &status, &err);
     double cpu = children_cpu_s() - cpu0;
     int rc = 0;
     if (!ok || !g_spawn_check_wait_status(status, NULL)) {

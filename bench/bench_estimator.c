@@ -95,8 +95,8 @@ static double run(const est_config_t *c, const hil_robot_t *rb, const est_synth_
         *t_sigma8 = -1.0;
     for (int k = 0; k < n; k++) {
         est_sample_t s;
-        hil_vec3_t np = hil_v3(sigma_p * hil_rand_normal(&r), sigma_p * hil_rand_normal(&r),
-                               sigma_p * hil_rand_normal(&r));
+        hil_vec3_t np =
+            hil_v3(sigma_p * hil_rand_normal(&r), sigma_p * hil_rand_normal(&r), sigma_p * hil_rand_normal(&r));
         est_synth_sample(&pts[k], np, hil_v3_zero(), 0, &s);
         double t0 = wall_s();
         est_update(est, &s, last);

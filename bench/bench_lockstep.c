@@ -83,10 +83,7 @@ static int read_stats(const char *path, stats_t *st)
     return 0;
 }
 
-static double tv_s(struct timeval tv)
-{
-    return (double)tv.tv_sec + 1e-6 * (double)tv.tv_usec;
-}
+static double tv_s(struct timeval tv) { return (double)tv.tv_sec + 1e-6 * (double)tv.tv_usec; }
 
 static int run_set(const char *bin, const char *label, const char *set, int until_done, int one_cpu, const char *lanes,
                    const char *url)

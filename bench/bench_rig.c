@@ -127,9 +127,8 @@ int main(void)
             if (lag == 0)
                 c.servo.order = 0;
             run_t r = run_script(&c);
-            printf("bench_rig delay_table %s | %.0f | %.4f | %.4f | %.5f | %d\n",
-                   lag ? "first order 12 ms" : "none", c.servo.delay * 1e3, r.err_m * 1e3, r.rms_m * 1e3,
-                   r.err_rad * 180.0 / M_PI, r.faults);
+            printf("bench_rig delay_table %s | %.0f | %.4f | %.4f | %.5f | %d\n", lag ? "first order 12 ms" : "none",
+                   c.servo.delay * 1e3, r.err_m * 1e3, r.rms_m * 1e3, r.err_rad * 180.0 / M_PI, r.faults);
         }
 
     /* ---- supervisor long run ---- */

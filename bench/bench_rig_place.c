@@ -53,18 +53,9 @@ typedef struct cand {
     double start_q5;
 } cand_t;
 
-static hil_mat3_t rot_y(double t)
-{
-    return hil_quat_to_mat3(hil_quat_from_axis_angle(hil_v3(0, 1, 0), t));
-}
-static hil_mat3_t rot_x(double t)
-{
-    return hil_quat_to_mat3(hil_quat_from_axis_angle(hil_v3(1, 0, 0), t));
-}
-static hil_mat3_t rot_z(double t)
-{
-    return hil_quat_to_mat3(hil_quat_from_axis_angle(hil_v3(0, 0, 1), t));
-}
+static hil_mat3_t rot_y(double t) { return hil_quat_to_mat3(hil_quat_from_axis_angle(hil_v3(0, 1, 0), t)); }
+static hil_mat3_t rot_x(double t) { return hil_quat_to_mat3(hil_quat_from_axis_angle(hil_v3(1, 0, 0), t)); }
+static hil_mat3_t rot_z(double t) { return hil_quat_to_mat3(hil_quat_from_axis_angle(hil_v3(0, 0, 1), t)); }
 
 /* The placement's transforms into cfg (robot B's base, tool mount, scene). */
 static void place(rig_config_t *cfg, double gamma, double beta, double psi, double alpha, double X, double Z, double DB)
@@ -194,9 +185,9 @@ int main(void)
     long nrand = nr ? atol(nr) : 0;
     size_t ngrid = ncap / 8;
     double fixed[7];
-    int have_fixed = getenv("BENCH_PLACE_FIXED") &&
-                     sscanf(getenv("BENCH_PLACE_FIXED"), "%lf,%lf,%lf,%lf,%lf,%lf,%lf", &fixed[0], &fixed[1], &fixed[2],
-                            &fixed[3], &fixed[4], &fixed[5], &fixed[6]) == 7;
+    int have_fixed =
+        getenv("BENCH_PLACE_FIXED") && sscanf(getenv("BENCH_PLACE_FIXED"), "%lf,%lf,%lf,%lf,%lf,%lf,%lf", &fixed[0],
+                                              &fixed[1], &fixed[2], &fixed[3], &fixed[4], &fixed[5], &fixed[6]) == 7;
     if (have_fixed) /* one placement: gamma,beta,psi,alpha,X,Z,DB */
         ngrid = 0, nrand = 1;
     c = g_renew(cand_t, c, 8 * (ngrid + (size_t)nrand));

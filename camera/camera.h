@@ -28,9 +28,9 @@ extern "C" {
 
 /* Pinhole + Brown-Conrady (OpenCV's k1, k2, p1, p2; k3 = 0) camera. */
 typedef struct camera_intrinsics {
-    int width, height;      /* px */
-    double fx, fy, cx, cy;  /* px */
-    double k1, k2, p1, p2;  /* OpenCV distortion coefficients */
+    int width, height;     /* px */
+    double fx, fy, cx, cy; /* px */
+    double k1, k2, p1, p2; /* OpenCV distortion coefficients */
 } camera_intrinsics_t;
 
 /* Sensor: the image is scene reflectance (0..1 of full scale) times the
@@ -52,8 +52,8 @@ typedef struct camera_scene {
 /* One tag36h11 tag of the bundle, axis-aligned in M's z = 0 plane. */
 typedef struct camera_tag {
     int id;
-    double size;   /* m, edge of the black square (AprilTag's "tag size") */
-    double x, y;   /* m, tag centre in M */
+    double size; /* m, edge of the black square (AprilTag's "tag size") */
+    double x, y; /* m, tag centre in M */
 } camera_tag_t;
 
 typedef struct camera_bundle {
@@ -67,11 +67,11 @@ typedef struct camera_detector_cfg {
     double quad_decimate;
     double quad_sigma;
     int refine_edges;
-    int max_hamming;          /* detections with more corrected bits are dropped */
-    double min_margin;        /* decision margin below this: dropped */
-    int refine_corners;       /* camera_refine_corners() after detection */
-    int roi;                  /* hil-camera: detect first around the last pose (camera_measurer_t.roi) */
-    double roi_decimate;      /* quad_decimate around the last pose when every bundle tag is at least
+    int max_hamming;     /* detections with more corrected bits are dropped */
+    double min_margin;   /* decision margin below this: dropped */
+    int refine_corners;  /* camera_refine_corners() after detection */
+    int roi;             /* hil-camera: detect first around the last pose (camera_measurer_t.roi) */
+    double roi_decimate; /* quad_decimate around the last pose when every bundle tag is at least
                                  CAMERA_ROI_MIN_DECIMATED_PX decimated px there (0: quad_decimate) */
 } camera_detector_cfg_t;
 
@@ -84,9 +84,9 @@ typedef struct camera_detector_cfg {
 
 /* Pose gates. */
 typedef struct camera_pose_cfg {
-    double max_reproj_px;     /* bundle reprojection RMS above this: rejected */
-    double min_ambiguity;     /* ratio second/first below this (one tag): ambiguous */
-    double prior_max_angle;   /* rad: a prior farther than this from both solutions does not resolve */
+    double max_reproj_px;   /* bundle reprojection RMS above this: rejected */
+    double min_ambiguity;   /* ratio second/first below this (one tag): ambiguous */
+    double prior_max_angle; /* rad: a prior farther than this from both solutions does not resolve */
 } camera_pose_cfg_t;
 
 /* [camera] [sensor] [scene] [detector] [pose] of a camera config file.
@@ -205,9 +205,9 @@ void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_
 typedef struct camera_detection {
     int id;
     int hamming;
-    double margin;      /* AprilTag decision margin */
-    double c[4][2];     /* px, corners in OpenCV's convention, order of camera_tag_corner_M() */
-    double u[4][2];     /* px, the same undistorted (ideal pinhole, same fx fy cx cy): camera_undistort_detections() */
+    double margin;  /* AprilTag decision margin */
+    double c[4][2]; /* px, corners in OpenCV's convention, order of camera_tag_corner_M() */
+    double u[4][2]; /* px, the same undistorted (ideal pinhole, same fx fy cx cy): camera_undistort_detections() */
 } camera_detection_t;
 
 typedef struct camera_detector camera_detector_t;
@@ -216,8 +216,8 @@ void camera_detector_destroy(camera_detector_t *d);
 /* Detect in img; up to max into out. Returns the number kept; *dropped (may
  * be NULL) counts those dropped by the hamming/margin gates. Tags cut by the
  * border are among those kept: camera_gate_border() after the refinement. */
-int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int height, int stride,
-                  camera_detection_t *out, int max, int *dropped);
+int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int height, int stride, camera_detection_t *out,
+                  int max, int *dropped);
 /* Set the detector's quad_decimate for the next detections (camera_measure()
  * switches between [detector] quad_decimate and roi_decimate). */
 void camera_detector_set_decimate(camera_detector_t *d, double quad_decimate);
@@ -258,14 +258,14 @@ enum {
     CAMERA_OK = 0,
     CAMERA_NO_DETECTION = 1, /* lost: no tag of the bundle in view */
     CAMERA_AMBIGUOUS = 2,
-    CAMERA_REJECTED = 3,     /* a pose was found but fails the gates */
-    CAMERA_STALE_INPUT = 4,  /* hil-camera: no valid, recent RIG_STATE */
+    CAMERA_REJECTED = 3,    /* a pose was found but fails the gates */
+    CAMERA_STALE_INPUT = 4, /* hil-camera: no valid, recent RIG_STATE */
 };
 
 typedef struct camera_tag_pose {
     int id;
-    hil_xform_t T_CT[2];   /* tag in C, the two IPPE_SQUARE solutions, best first */
-    double rms[2];         /* px, their reprojection RMS over the tag's corners */
+    hil_xform_t T_CT[2]; /* tag in C, the two IPPE_SQUARE solutions, best first */
+    double rms[2];       /* px, their reprojection RMS over the tag's corners */
 } camera_tag_pose_t;
 
 typedef struct camera_pose {
@@ -291,8 +291,7 @@ int camera_pose_estimate(const camera_intrinsics_t *K, const camera_bundle_t *b,
 
 /* OpenCV's cv::projectPoints of n points X_M under T_CM with K's
  * distortion, into uv[2n] (an independent check of camera_project()). */
-void camera_project_points_cv(const camera_intrinsics_t *K, hil_xform_t T_CM, const hil_vec3_t *X_M, int n,
-                              double *uv);
+void camera_project_points_cv(const camera_intrinsics_t *K, hil_xform_t T_CM, const hil_vec3_t *X_M, int n, double *uv);
 
 /* ---- one measurement: detect, refine, undistort, pose -------------------- */
 
@@ -317,8 +316,8 @@ typedef struct camera_measurer {
  * NULL) those dropped by the gates (hamming, margin, border) of the
  * detection used.
  * Returns the status (out->status). */
-int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior,
-                   camera_detection_t *det, int *n_det, int *n_dropped, camera_pose_t *out);
+int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior, camera_detection_t *det,
+                   int *n_det, int *n_dropped, camera_pose_t *out);
 
 /* ---- images ---------------------------------------------------------------- */
 

@@ -47,10 +47,7 @@ static hil_quat_t quat_interp(hil_quat_t q0, hil_quat_t q1, double w)
     return hil_quat_normalize(hil_quat_mul(q0, hil_quat_exp(hil_v3_scale(phi, w))));
 }
 
-static hil_xform_t xform_of(hil_quat_t q, hil_vec3_t p)
-{
-    return hil_xform(hil_quat_to_mat3(q), p);
-}
+static hil_xform_t xform_of(hil_quat_t q, hil_vec3_t p) { return hil_xform(hil_quat_to_mat3(q), p); }
 
 int camera_ring_at(const camera_ring_t *r, int64_t t, int64_t max_gap, camera_rig_view_t *out)
 {
@@ -133,18 +130,12 @@ static void downscale(const app_t *a, const uint8_t *img, uint8_t *small, int w,
 
 /* ---- the frame's CPU time (HIL_CLOCK_STATS work) ---- */
 
-static int64_t ts_us(const struct timespec *ts)
-{
-    return (int64_t)ts->tv_sec * 1000000 + ts->tv_nsec / 1000;
-}
+static int64_t ts_us(const struct timespec *ts) { return (int64_t)ts->tv_sec * 1000000 + ts->tv_nsec / 1000; }
 
 /* The CPU clock of thread tid of this process: Linux's encoding
  * (CPUCLOCK_SCHED | CPUCLOCK_PERTHREAD_MASK of ~tid), which glibc's
  * pthread_getcpuclockid() returns for a thread's kernel id. */
-static clockid_t tid_cpu_clock(pid_t tid)
-{
-    return (clockid_t)((~(unsigned)tid << 3) | 6u);
-}
+static clockid_t tid_cpu_clock(pid_t tid) { return (clockid_t)((~(unsigned)tid << 3) | 6u); }
 
 /* The threads the image chain started (llvmpipe's rasterizer, Mesa's
  * queues): every thread but the process's and the worker's when the chain
@@ -219,8 +210,8 @@ static gpointer worker_main(gpointer data)
         g_mutex_unlock(&w->mu);
         return NULL;
     }
-    w->meas = (camera_measurer_t){&a->K, &a->bundle, &a->det_cfg, &a->pose_cfg, camera_detector_create(&a->det_cfg),
-                                  a->det_cfg.roi};
+    w->meas = (camera_measurer_t){
+        &a->K, &a->bundle, &a->det_cfg, &a->pose_cfg, camera_detector_create(&a->det_cfg), a->det_cfg.roi};
     w->img = g_malloc((size_t)a->K.width * (size_t)a->K.height);
     w->det = g_new0(camera_detection_t, CAMERA_MAX_DETECTIONS);
     w->helpers = helper_threads();
@@ -495,8 +486,8 @@ static void publish_frame(hil_proc_t *p, app_t *a)
     camera_frame_t *f = &a->frame;
     const int realtime = hil_proc_cli(p)->clock == HIL_CLOCK_REALTIME;
     f->active = 0;
-    hil_camera_pose_t m = {.utime = f->t_mid, .seq = a->seq++, .frame_seq = -1, .q_CM = {1, 0, 0, 0},
-                           .exposure_s = a->sensor.exposure_s};
+    hil_camera_pose_t m = {
+        .utime = f->t_mid, .seq = a->seq++, .frame_seq = -1, .q_CM = {1, 0, 0, 0}, .exposure_s = a->sensor.exposure_s};
     int32_t ids[CAMERA_MAX_DETECTIONS];
     m.tag_ids = ids;
     if (!f->rendered) {
@@ -541,11 +532,18 @@ static void publish_frame(hil_proc_t *p, app_t *a)
             a->last_T = pose->T_CM;
         }
         hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_RUNNING,
-                           st == CAMERA_OK ? NULL : st == CAMERA_NO_DETECTION ? "bundle lost" : "pose not valid");
+                           st == CAMERA_OK             ? NULL
+                           : st == CAMERA_NO_DETECTION ? "bundle lost"
+                                                       : "pose not valid");
         if (w->want_image) {
-            hil_camera_image_t im = {.utime = f->t_mid, .seq = a->img_seq++, .frame_seq = w->frame_seq,
-                                     .width = w->small_w, .height = w->small_h, .stride = w->small_w,
-                                     .size = w->small_w * w->small_h, .data = w->small};
+            hil_camera_image_t im = {.utime = f->t_mid,
+                                     .seq = a->img_seq++,
+                                     .frame_seq = w->frame_seq,
+                                     .width = w->small_w,
+                                     .height = w->small_h,
+                                     .stride = w->small_w,
+                                     .size = w->small_w * w->small_h,
+                                     .data = w->small};
             if (HIL_PROC_PUBLISH(p, "CAMERA_IMAGE", hil_camera_image_t, &im) != 0)
                 return;
         }

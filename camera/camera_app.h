@@ -27,10 +27,10 @@ extern "C" {
 #define CAMERA_RING_N 256 /* > 1 s of RIG_STATE at 250 Hz */
 
 typedef struct camera_rig_sample {
-    int64_t utime;       /* us, the sample's own stamp (its RSI cycle) */
+    int64_t utime; /* us, the sample's own stamp (its RSI cycle) */
     hil_vec3_t p_LC, p_LM;
     hil_quat_t q_LC, q_LM;
-    int8_t state;        /* rig_state_t.STATE_* */
+    int8_t state; /* rig_state_t.STATE_* */
 } camera_rig_sample_t;
 
 typedef struct camera_ring {
@@ -43,9 +43,9 @@ typedef struct camera_ring {
 int camera_ring_push(camera_ring_t *r, const camera_rig_sample_t *s);
 
 typedef struct camera_rig_view {
-    int64_t t0, t1;  /* us, stamps of the samples used (t1 == t0: one sample, held or exact) */
+    int64_t t0, t1; /* us, stamps of the samples used (t1 == t0: one sample, held or exact) */
     hil_xform_t T_LC, T_LM;
-    int tracking;    /* every sample used was TRACKING */
+    int tracking; /* every sample used was TRACKING */
 } camera_rig_view_t;
 
 /* The rig at time t. With s0 the latest sample at or before t and s1 the
@@ -97,8 +97,8 @@ typedef struct camera_app {
 
     /* counters, printed at the end (camera_app_finish) */
     int64_t n_frames, n_stale, n_held, n_interp, n_skipped, n_overrun, n_waited;
-    double wait_ms;   /* lockstep: wall ms the process waited for the worker at publication */
-    double max_late_ms; /* real time: largest publication after t_pub */
+    double wait_ms;       /* lockstep: wall ms the process waited for the worker at publication */
+    double max_late_ms;   /* real time: largest publication after t_pub */
     double worker_cpu_ms; /* CPU of the frames joined (the worker's and llvmpipe's threads) */
 } camera_app_t;
 

@@ -42,8 +42,8 @@ void camera_detector_set_decimate(camera_detector_t *d, double quad_decimate)
     d->td->quad_decimate = (float)quad_decimate;
 }
 
-int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int height, int stride,
-                  camera_detection_t *out, int max, int *dropped)
+int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int height, int stride, camera_detection_t *out,
+                  int max, int *dropped)
 {
     /* AprilTag does not write to the image; its struct is not const. */
     image_u8_t im = {.width = width, .height = height, .stride = stride, .buf = (uint8_t *)(uintptr_t)img};

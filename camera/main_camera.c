@@ -33,16 +33,15 @@ int main(int argc, char **argv)
             {
                 .prog = "hil-camera",
                 .parameter = "- eye-in-hand camera: OSMesa render, AprilTag detection, OpenCV pose",
-                .summary =
-                    "RIG_STATE in (camera and tag bundle in the lab frame); CAMERA_POSE (bundle M in camera C, "
-                    "stamped at mid-exposure, with status, reprojection RMS, covariance and latency) out at "
-                    "[output] rate, and CAMERA_IMAGE (grey, downscaled) every [output] image_every frames. "
-                    "A frame exposed until t is rendered from the rig at mid-exposure, its input taken at t + "
-                    "[output] input_delay, and published at t + [output] latency; a worker thread computes it "
-                    "in between while the rest of the set runs on (docs/CAMERA.md). Counters at exit on "
-                    "stdout. Sets LP_NUM_THREADS=1 unless given.\n"
-                    "Exit: 0 on SIGINT/SIGTERM or the clock's STOP; 2 on a bad command line or config; 1 when "
-                    "LCM or OSMesa fails or on a clock ABORT.",
+                .summary = "RIG_STATE in (camera and tag bundle in the lab frame); CAMERA_POSE (bundle M in camera C, "
+                           "stamped at mid-exposure, with status, reprojection RMS, covariance and latency) out at "
+                           "[output] rate, and CAMERA_IMAGE (grey, downscaled) every [output] image_every frames. "
+                           "A frame exposed until t is rendered from the rig at mid-exposure, its input taken at t + "
+                           "[output] input_delay, and published at t + [output] latency; a worker thread computes it "
+                           "in between while the rest of the set runs on (docs/CAMERA.md). Counters at exit on "
+                           "stdout. Sets LP_NUM_THREADS=1 unless given.\n"
+                           "Exit: 0 on SIGINT/SIGTERM or the clock's STOP; 2 on a bad command line or config; 1 when "
+                           "LCM or OSMesa fails or on a clock ABORT.",
                 .entries = entries,
                 .options = HIL_CLI_NODE | HIL_CLI_SEED,
                 .seed_help = "Seed of the sensor noise (default 1)",

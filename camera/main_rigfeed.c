@@ -15,8 +15,8 @@ int main(int argc, char **argv)
         {"from", 0, 0, G_OPTION_ARG_DOUBLE, &a.from, "Start distance camera to bundle, m (default 0.8)", "M"},
         {"to", 0, 0, G_OPTION_ARG_DOUBLE, &a.to, "End distance, m (default 0.3)", "M"},
         {"approach", 0, 0, G_OPTION_ARG_DOUBLE, &a.approach, "Approach time, s (default 10)", "S"},
-        {"lost-from", 0, 0, G_OPTION_ARG_DOUBLE, &a.lost_from,
-         "Bundle out of view from this time, s (default never)", "S"},
+        {"lost-from", 0, 0, G_OPTION_ARG_DOUBLE, &a.lost_from, "Bundle out of view from this time, s (default never)",
+         "S"},
         {"lost-to", 0, 0, G_OPTION_ARG_DOUBLE, &a.lost_to, "... until this time, s", "S"},
         {"batch", 0, 0, G_OPTION_ARG_DOUBLE, &a.batch,
          "Wake every this many seconds (on its grid) and publish the cycles since the last wake at once, each "

@@ -95,8 +95,8 @@ static int region_stands(const camera_bundle_t *b, const roi_pred_t *pred, const
     return near && found > 0 && found >= b->n - cut;
 }
 
-int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior,
-                   camera_detection_t *det, int *n_det, int *n_dropped, camera_pose_t *out)
+int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior, camera_detection_t *det,
+                   int *n_det, int *n_dropped, camera_pose_t *out)
 {
     const camera_intrinsics_t *K = m->K;
     int n = -1, x0, y0, x1, y1, region, dropped = 0;
@@ -116,8 +116,8 @@ int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xfo
         if (coarse)
             camera_detector_set_decimate(m->det, dec_roi);
         if (x1 > x0)
-            n = camera_detect(m->det, img + (size_t)y0 * (size_t)K->width + (size_t)x0, x1 - x0, y1 - y0, K->width,
-                              det, CAMERA_MAX_DETECTIONS, &dropped);
+            n = camera_detect(m->det, img + (size_t)y0 * (size_t)K->width + (size_t)x0, x1 - x0, y1 - y0, K->width, det,
+                              CAMERA_MAX_DETECTIONS, &dropped);
         if (coarse)
             camera_detector_set_decimate(m->det, m->det_cfg->quad_decimate);
         for (int i = 0; i < n; i++)

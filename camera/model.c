@@ -51,7 +51,8 @@ int camera_intrinsics_load(hil_config_t *cfg, camera_intrinsics_t *K, GError **e
 {
     long w, h;
     const char *g = "camera";
-    if (hil_config_get_int_in(cfg, g, "width", 16, 8192, &w, err) || hil_config_get_int_in(cfg, g, "height", 16, 8192, &h, err))
+    if (hil_config_get_int_in(cfg, g, "width", 16, 8192, &w, err) ||
+        hil_config_get_int_in(cfg, g, "height", 16, 8192, &h, err))
         return -1;
     K->width = (int)w;
     K->height = (int)h;
@@ -149,8 +150,8 @@ int camera_bundle_load(hil_config_t *cfg, camera_bundle_t *b, GError **err)
             const camera_tag_t *o = &b->tag[j];
             double ow = 0.5 * o->size * TAG_WHITE_RATIO;
             if (fabs(t->x - o->x) < hw + ow && fabs(t->y - o->y) < hw + ow)
-                return hil_config_error_value(cfg, g, "center", "a tag that does not overlap another (white borders included)",
-                                              err);
+                return hil_config_error_value(cfg, g, "center",
+                                              "a tag that does not overlap another (white borders included)", err);
         }
         b->n++;
     }
@@ -336,12 +337,12 @@ void camera_distort_apply(const camera_distort_t *d, const uint8_t *src, uint8_t
 #define NOISE_BINS 4096
 static double inv_norm(double p)
 {
-    static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
-                               1.383577518672690e+02, -3.066479806614716e+01, 2.506628277459239e+00};
+    static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,  -2.759285104469687e+02,
+                               1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
     static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
                                6.680131188771972e+01, -1.328068155288572e+01};
     static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
-                               -2.549732539343734e+00, 4.374664141464968e+00, 2.938163982698783e+00};
+                               -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
     static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
                                3.754408661907416e+00};
     double q, r;

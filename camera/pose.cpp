@@ -17,7 +17,8 @@
 #include "camera/camera.h"
 #pragma GCC diagnostic pop
 
-namespace {
+namespace
+{
 
 cv::Matx33d camera_matrix(const camera_intrinsics_t *K)
 {
@@ -239,8 +240,8 @@ extern "C" int camera_pose_estimate(const camera_intrinsics_t *K, const camera_b
     return status;
 }
 
-extern "C" void camera_project_points_cv(const camera_intrinsics_t *K, hil_xform_t T_CM, const hil_vec3_t *X_M,
-                                         int n, double *uv)
+extern "C" void camera_project_points_cv(const camera_intrinsics_t *K, hil_xform_t T_CM, const hil_vec3_t *X_M, int n,
+                                         double *uv)
 {
     std::vector<cv::Point3d> obj;
     for (int i = 0; i < n; i++)

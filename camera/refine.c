@@ -15,7 +15,6 @@
 #define PROFILE_CELL_FRACTION 0.6
 #define MIN_CONTRAST 20.0 /* DN, weaker profiles are not used */
 
-
 static void to_ideal(const camera_intrinsics_t *K, double u, double v, double *x, double *y)
 {
     double xn, yn;
@@ -49,10 +48,7 @@ static int profile_half(double L)
     return (int)fmin((PROFILE_N - 1) / 2, floor(PROFILE_CELL_FRACTION * L / 8 / PROFILE_STEP));
 }
 
-double camera_refine_profile_px(double edge_px)
-{
-    return profile_half(edge_px) * PROFILE_STEP;
-}
+double camera_refine_profile_px(double edge_px) { return profile_half(edge_px) * PROFILE_STEP; }
 
 /* Line through the edge q0 -> q1 (ideal px) as n . x = c with unit n;
  * 0, or -1 with too few crossings. */

@@ -112,8 +112,8 @@ static int cells_for(const osmesa_backend_t *be, const hil_vec3_t c[4], double s
         r = fmax(r, hypot(a.x / a.z, a.y / a.z));
     }
     r = fmin(r, be->r_clamp);
-    double kappa = (6 * fabs(P->k1) * r + 20 * fabs(P->k2) * r * r * r + 6 * (fabs(P->p1) + fabs(P->p2))) /
-                   fmin(P->fx, P->fy);
+    double kappa =
+        (6 * fabs(P->k1) * r + 20 * fabs(P->k2) * r * r * r + 6 * (fabs(P->p1) + fabs(P->p2))) / fmin(P->fx, P->fy);
     int n = (int)ceil(L / sqrt(8 * sag_px / kappa));
     return n < 1 ? 1 : n > MAX_CELLS ? MAX_CELLS : n;
 }

@@ -30,8 +30,8 @@ int64_t rigfeed_app_step(hil_proc_t *p, void *app, int64_t now)
     for (; a->cycle <= now; a->cycle += a->period) {
         double t = (double)(a->cycle - a->t0) * 1e-6, s = fmin(1.0, t / a->approach);
         double d = a->from + (a->to - a->from) * s;
-        hil_rig_state_t m = {.utime = a->cycle, .seq = a->seq++, .q_LC = {1, 0, 0, 0},
-                             .state = HIL_RIG_STATE_T_STATE_TRACKING};
+        hil_rig_state_t m = {
+            .utime = a->cycle, .seq = a->seq++, .q_LC = {1, 0, 0, 0}, .state = HIL_RIG_STATE_T_STATE_TRACKING};
         m.p_LM[0] = 0.02 * sin(0.7 * t) + (t >= a->lost_from && t < a->lost_to ? 1.0 : 0.0);
         m.p_LM[1] = 0.01 * cos(0.5 * t);
         m.p_LM[2] = d;

@@ -19,7 +19,7 @@ extern "C" {
 
 typedef struct rigfeed_app {
     /* the command line (main sets the defaults) */
-    double rate, from, to, approach; /* Hz, m, m, s */
+    double rate, from, to, approach;  /* Hz, m, m, s */
     double lost_from, lost_to, batch; /* s */
 
     int64_t period, batch_us; /* us */

@@ -13,8 +13,7 @@ static void print_xform(GString *o, hil_xform_t T, int json)
         g_string_append_printf(o, "{\"p\": [%.6f, %.6f, %.6f], \"q\": [%.8f, %.8f, %.8f, %.8f]}", T.p.x, T.p.y, T.p.z,
                                q.w, q.x, q.y, q.z);
     else
-        g_string_append_printf(o, "p %.6f %.6f %.6f m  q %.8f %.8f %.8f %.8f", T.p.x, T.p.y, T.p.z, q.w, q.x, q.y,
-                               q.z);
+        g_string_append_printf(o, "p %.6f %.6f %.6f m  q %.8f %.8f %.8f %.8f", T.p.x, T.p.y, T.p.z, q.w, q.x, q.y, q.z);
 }
 
 /* --camera's [camera] into K (which must be w x h), its [pose] (else the
@@ -117,11 +116,14 @@ int camera_tagpose_run(const camera_tagpose_opts_t *o, const char *path, FILE *o
         return -1;
 
     /* the camera's pipeline: detect, refine, border gate, undistort, bundle pose */
-    camera_detector_cfg_t dc = {.quad_decimate = o->decimate, .quad_sigma = 0, .refine_edges = 1,
-                                .max_hamming = o->max_hamming, .min_margin = o->min_margin,
+    camera_detector_cfg_t dc = {.quad_decimate = o->decimate,
+                                .quad_sigma = 0,
+                                .refine_edges = 1,
+                                .max_hamming = o->max_hamming,
+                                .min_margin = o->min_margin,
                                 .refine_corners = o->refine};
-    camera_measurer_t m = {.K = &K, .bundle = &bundle, .det_cfg = &dc, .pose_cfg = &pc,
-                           .det = camera_detector_create(&dc), .roi = 0};
+    camera_measurer_t m = {
+        .K = &K, .bundle = &bundle, .det_cfg = &dc, .pose_cfg = &pc, .det = camera_detector_create(&dc), .roi = 0};
     g_autofree camera_detection_t *d = g_new0(camera_detection_t, CAMERA_MAX_DETECTIONS);
     int n = 0;
     camera_pose_t bp;

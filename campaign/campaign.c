@@ -128,8 +128,8 @@ campaign_t *campaign_load(const char *path, GError **err)
         goto fail;
     c->scenario = g_strdup(s);
     /* a bare name is a set of config/sets/ */
-    c->set = strchr(set, '/') || g_str_has_suffix(set, ".ini") ? g_strdup(set)
-                                                                : g_strdup_printf("config/sets/%s.ini", set);
+    c->set =
+        strchr(set, '/') || g_str_has_suffix(set, ".ini") ? g_strdup(set) : g_strdup_printf("config/sets/%s.ini", set);
     c->seed = (uint64_t)seed;
     /* times: up to CAMPAIGN_MAX_TIMES values, ';'-separated */
     const char *ts = NULL;
@@ -232,18 +232,13 @@ void campaign_draw(const campaign_t *c, long k, double out[][CAMPAIGN_MAX_COMPON
             const campaign_var_t *var = &c->vars[v];
             double x;
             switch (var->dist[i]) {
-            case CAMPAIGN_UNIFORM:
-                x = var->a[i] + (var->b[i] - var->a[i]) * hil_rand_uniform(&rng);
-                break;
+            case CAMPAIGN_UNIFORM: x = var->a[i] + (var->b[i] - var->a[i]) * hil_rand_uniform(&rng); break;
             case CAMPAIGN_LOGUNIFORM:
                 x = exp(log(var->a[i]) + (log(var->b[i]) - log(var->a[i])) * hil_rand_uniform(&rng));
                 x = fmin(fmax(x, var->a[i]), var->b[i]); /* exp(log(a)) may miss a by an ulp */
                 break;
-            case CAMPAIGN_NORMAL:
-                x = var->a[i] + var->b[i] * hil_rand_normal(&rng);
-                break;
-            default:
-                x = var->a[i];
+            case CAMPAIGN_NORMAL: x = var->a[i] + var->b[i] * hil_rand_normal(&rng); break;
+            default: x = var->a[i];
             }
             if (var->op[i] != CAMPAIGN_OP_NONE) {
                 /* a var drawn above this one: its value of this run is already in out */
@@ -260,7 +255,7 @@ int campaign_write_scenario(const campaign_t *c, long k, const char *path, GErro
     g_key_file_set_list_separator(kf, ';');
     int rc = -1;
     if (g_key_file_load_from_file(kf, c->scenario, G_KEY_FILE_KEEP_COMMENTS, err)) {
-        double (*vals)[CAMPAIGN_MAX_COMPONENTS] =
+        double(*vals)[CAMPAIGN_MAX_COMPONENTS] =
             g_malloc0(sizeof(double[CAMPAIGN_MAX_COMPONENTS]) * (gsize)(c->n_vars ? c->n_vars : 1));
         campaign_draw(c, k, vals);
         for (int v = 0; v < c->n_vars; v++) {
@@ -272,8 +267,8 @@ int campaign_write_scenario(const campaign_t *c, long k, const char *path, GErro
             g_string_free(s, TRUE);
         }
         g_free(vals);
-        char *comment = g_strdup_printf(" Drawn by hil-campaign from %s: run %ld, seed %" G_GUINT64_FORMAT, c->path,
-                                        k, c->seed);
+        char *comment =
+            g_strdup_printf(" Drawn by hil-campaign from %s: run %ld, seed %" G_GUINT64_FORMAT, c->path, k, c->seed);
         g_key_file_set_comment(kf, NULL, NULL, comment, NULL);
         g_free(comment);
         rc = g_key_file_save_to_file(kf, path, err) ? 0 : -1;
@@ -342,14 +337,10 @@ campaign_check_t campaign_check_verdict(int exit_code, const char *output, char 
 const char *campaign_check_name(campaign_check_t v)
 {
     switch (v) {
-    case CAMPAIGN_CHECK_OK:
-        return "ok";
-    case CAMPAIGN_CHECK_REFUSED:
-        return "refused";
-    case CAMPAIGN_CHECK_ERROR:
-        return "error";
-    default:
-        return "none";
+    case CAMPAIGN_CHECK_OK: return "ok";
+    case CAMPAIGN_CHECK_REFUSED: return "refused";
+    case CAMPAIGN_CHECK_ERROR: return "error";
+    default: return "none";
     }
 }
 
@@ -567,8 +558,7 @@ void campaign_print_table(const campaign_t *c, const campaign_result_t *res, lon
     for (long i = 0; i < n; i++)
         if (res[i].check == CAMPAIGN_CHECK_REFUSED || res[i].check == CAMPAIGN_CHECK_ERROR)
             fprintf(out, "  run %ld: %s: %s\n", i,
-                    res[i].check == CAMPAIGN_CHECK_REFUSED ? "not capturable by the model" : "not checked",
-                    res[i].why);
+                    res[i].check == CAMPAIGN_CHECK_REFUSED ? "not capturable by the model" : "not checked", res[i].why);
     g_free(dp);
     g_free(dphi);
     g_free(dm);

@@ -143,13 +143,13 @@ double campaign_est_z(const campaign_est_t *e, int comp);
 typedef struct campaign_result {
     campaign_check_t check; /* the pre-run check (kept by campaign_parse_summary) */
     char why[256];          /* its sentence when not OK */
-    int ok;       /* the summary was read */
-    int captured; /* "captured": true */
+    int ok;                 /* the summary was read */
+    int captured;           /* "captured": true */
     int exit_code;
     double capture_time_s, final_dP_m, final_dPhi_deg, m0_true_kg;
-    char method[16]; /* the method in use ("" if none) */
-    double m0_err_kg, b0_err_m[3]; /* final, of the method in use */
-    double m0_err_at[CAMPAIGN_MAX_TIMES]; /* at the campaign's times, of the method in use */
+    char method[16];                        /* the method in use ("" if none) */
+    double m0_err_kg, b0_err_m[3];          /* final, of the method in use */
+    double m0_err_at[CAMPAIGN_MAX_TIMES];   /* at the campaign's times, of the method in use */
     campaign_est_t est[CAMPAIGN_N_METHODS]; /* every method's final estimate, sigma and bound */
 } campaign_result_t;
 
@@ -179,8 +179,8 @@ double campaign_quantile(const double *v, long n, double p);
  * z = error / the method's own sigma of that run. A method's sigma covers
  * its error when z is N(0, 1) across runs: RMS z near 1 and 99.73 % of
  * the |z| within 3. */
-#define CAMPAIGN_Z_LIMIT 3.0    /* |z| <= this: the truth within the 3 sigma band */
-#define CAMPAIGN_RMS_Z_LO 0.8   /* RMS z accepted as 1 within [LO, HI] */
+#define CAMPAIGN_Z_LIMIT 3.0  /* |z| <= this: the truth within the 3 sigma band */
+#define CAMPAIGN_RMS_Z_LO 0.8 /* RMS z accepted as 1 within [LO, HI] */
 #define CAMPAIGN_RMS_Z_HI 1.25
 #define CAMPAIGN_SHARE_MIN 0.97 /* share of |z| <= 3 required */
 #define CAMPAIGN_MIN_RUNS 10    /* fewer runs with a sigma: no verdict */
@@ -197,11 +197,11 @@ const char *campaign_verdict_name(campaign_verdict_t v); /* "consistent", "sigma
 
 typedef struct campaign_consistency {
     int method, comp;
-    long n_summary;     /* runs with a summary */
-    long n;             /* of those, with a finite error and a sigma > 0 */
-    long uninformative; /* n_summary - n: the method gave no estimate or no sigma */
-    double bias, bias_se; /* mean error and its standard error (sd / sqrt n) */
-    double rms_err;       /* RMS of the error (about 0) */
+    long n_summary;                   /* runs with a summary */
+    long n;                           /* of those, with a finite error and a sigma > 0 */
+    long uninformative;               /* n_summary - n: the method gave no estimate or no sigma */
+    double bias, bias_se;             /* mean error and its standard error (sd / sqrt n) */
+    double rms_err;                   /* RMS of the error (about 0) */
     double rms_z, rms_z_lo, rms_z_hi; /* RMS z and its 95 % interval (chi-square, n degrees, z normal) */
     long n_within;                    /* runs with |z| <= CAMPAIGN_Z_LIMIT */
     double share, share_lo, share_hi; /* n_within / n and its Wilson 95 % interval */

@@ -12,18 +12,12 @@
 const char *campaign_verdict_name(campaign_verdict_t v)
 {
     switch (v) {
-    case CAMPAIGN_VERDICT_FEW_RUNS:
-        return "too few runs";
-    case CAMPAIGN_VERDICT_CONSISTENT:
-        return "consistent";
-    case CAMPAIGN_VERDICT_SIGMA_TOO_SMALL:
-        return "sigma too small";
-    case CAMPAIGN_VERDICT_TOO_CONSERVATIVE:
-        return "too conservative";
-    case CAMPAIGN_VERDICT_TAILS:
-        return "too many beyond 3 sigma";
-    default:
-        return "no sigma";
+    case CAMPAIGN_VERDICT_FEW_RUNS: return "too few runs";
+    case CAMPAIGN_VERDICT_CONSISTENT: return "consistent";
+    case CAMPAIGN_VERDICT_SIGMA_TOO_SMALL: return "sigma too small";
+    case CAMPAIGN_VERDICT_TOO_CONSERVATIVE: return "too conservative";
+    case CAMPAIGN_VERDICT_TAILS: return "too many beyond 3 sigma";
+    default: return "no sigma";
     }
 }
 

@@ -15,7 +15,6 @@
 
 #include "launch/launch_child.h"
 
-
 /* hil-launch's own --lcm-url auto range, shared out among the slots */
 static const long kAutoLo = 7700, kAutoHi = 7899;
 
@@ -51,10 +50,7 @@ static pid_t start(char **argv, const char *log_path)
     return pid;
 }
 
-static int wait_status(int st)
-{
-    return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-}
+static int wait_status(int st) { return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st); }
 
 /* Run argv to completion (output into log_path); its exit status. */
 static int run_sync(char **argv, const char *log_path)
@@ -214,9 +210,20 @@ static void fill_slot(run_ctx_t *x, long s)
             x->slots[s].pid = start(args0, "/dev/null");
             x->slots[s].run = k;
         } else {
-            char *args[] = {(char *)x->launch, c->set,   (char *)"--scenario", scen, (char *)"--lockstep",
-                            (char *)"--until",  (char *)"done", (char *)"--run-dir", run_dir, (char *)"--seed",
-                            seed,               (char *)"--lcm-url=auto", ports, NULL};
+            char *args[] = {(char *)x->launch,
+                            c->set,
+                            (char *)"--scenario",
+                            scen,
+                            (char *)"--lockstep",
+                            (char *)"--until",
+                            (char *)"done",
+                            (char *)"--run-dir",
+                            run_dir,
+                            (char *)"--seed",
+                            seed,
+                            (char *)"--lcm-url=auto",
+                            ports,
+                            NULL};
             x->slots[s].pid = start(args, log);
             x->slots[s].run = k;
             if (x->slots[s].pid < 0) {
@@ -248,8 +255,13 @@ static void reap(run_ctx_t *x, pid_t pid, int st)
         if (x->o->report_only) /* the launcher's status as its manifest recorded it */
             r->exit_code = manifest_exit_status(run_dir);
         char *json = g_strdup_printf("%s/run-%04ld.json", x->out, k);
-        char *rargs[] = {(char *)x->report, run_dir, (char *)"--json", (char *)"--no-figures", (char *)"--at",
-                         *x->at ? (char *)x->at : (char *)"0", NULL};
+        char *rargs[] = {(char *)x->report,
+                         run_dir,
+                         (char *)"--json",
+                         (char *)"--no-figures",
+                         (char *)"--at",
+                         *x->at ? (char *)x->at : (char *)"0",
+                         NULL};
         int rrc = run_sync(rargs, json);
         gchar *text = NULL;
         if (g_file_get_contents(json, &text, NULL, NULL))
@@ -310,7 +322,7 @@ static int write_results(const campaign_t *c, const campaign_result_t *res, cons
         for (int i = 0; i < c->vars[v].n; i++)
             fprintf(f, ",%s.%s_%d", c->vars[v].group, c->vars[v].key, i);
     fprintf(f, ",exit,captured,capture_time_s,final_dP_mm,final_dPhi_deg,m0_err_kg,b0_err_mm,check,why\n");
-    double (*vals)[CAMPAIGN_MAX_COMPONENTS] =
+    double(*vals)[CAMPAIGN_MAX_COMPONENTS] =
         g_malloc0(sizeof(double[CAMPAIGN_MAX_COMPONENTS]) * (gsize)(c->n_vars ? c->n_vars : 1));
     for (long k = 0; k < c->runs; k++) {
         campaign_draw(c, k, vals);
@@ -439,8 +451,8 @@ int campaign_run(campaign_t *c, const campaign_run_opts_t *o)
                    .res = res,
                    .slots = g_new0(slot_t, c->parallel),
                    .rc = CAMPAIGN_EXIT_OK};
-    printf("hil-campaign: %ld runs of %s (set %s), %ld at a time, into %s\n", c->runs, c->scenario, c->set,
-           c->parallel, out);
+    printf("hil-campaign: %ld runs of %s (set %s), %ld at a time, into %s\n", c->runs, c->scenario, c->set, c->parallel,
+           out);
     fflush(stdout);
     run_all(&x);
 

@@ -31,9 +31,9 @@ enum {
 };
 
 typedef struct campaign_run_opts {
-    const char *out;  /* campaign directory; NULL: campaigns/<UTC time>-<pid> */
-    int report_only;  /* launch nothing: remake each run's summary from out/run-K/ (out required) */
-    int check_only;   /* launch nothing: only the pre-run check of every draw */
+    const char *out; /* campaign directory; NULL: campaigns/<UTC time>-<pid> */
+    int report_only; /* launch nothing: remake each run's summary from out/run-K/ (out required) */
+    int check_only;  /* launch nothing: only the pre-run check of every draw */
 } campaign_run_opts_t;
 
 /* Run campaign c (c->runs, c->parallel as given) as above, SIGINT and

@@ -17,8 +17,8 @@ int main(int argc, char **argv)
     GOptionEntry entries[] = {
         {"out", 'o', 0, G_OPTION_ARG_FILENAME, &out, "campaign directory (default campaigns/<UTC time>)", "DIR"},
         {"runs", 'n', 0, G_OPTION_ARG_INT, &runs, "number of runs (default: the file's [campaign] runs)", "N"},
-        {"parallel", 'j', 0, G_OPTION_ARG_INT, &parallel,
-         "runs at a time (default: the file's [campaign] parallel)", "P"},
+        {"parallel", 'j', 0, G_OPTION_ARG_INT, &parallel, "runs at a time (default: the file's [campaign] parallel)",
+         "P"},
         {"report-only", 0, 0, G_OPTION_ARG_NONE, &report_only,
          "launch nothing: remake each run's summary from DIR/run-K/ (--out required) and aggregate again", NULL},
         {"check-only", 0, 0, G_OPTION_ARG_NONE, &check_only,

@@ -37,29 +37,29 @@ struct hil_clock {
     int64_t tick_seq;
     int64_t tick_utime;
     int8_t tick_state;
-    int tick_n_fence;        /* the length of that tick's own fence */
-    int resend_seen;         /* a repeat of tick_seq arrived */
-    int have_cand;           /* ticks off the expected sequence (a monitor that lost one, or forged) */
+    int tick_n_fence; /* the length of that tick's own fence */
+    int resend_seen;  /* a repeat of tick_seq arrived */
+    int have_cand;    /* ticks off the expected sequence (a monitor that lost one, or forged) */
     int64_t cand_seq;
     int cand_n;
-    hil_seqlist_t *pending;  /* the fences of the ticks heard and not yet applied, merged */
+    hil_seqlist_t *pending; /* the fences of the ticks heard and not yet applied, merged */
 
     /* ... and the step being worked on by the process */
     int started;
     int64_t cur_seq;
     int64_t now;
-    int working;             /* hil_clock_wait() returned OK for cur_seq, not yet acked */
-    int acked;               /* cur_seq is acked (else: not due, or working) */
-    int64_t ack_next;        /* the next_utime the master has from us (our deadline) */
-    int64_t last_ack_seq;    /* the step of our last ack (-1: none) */
-    int outside_said;        /* warned once: published while not in a step */
-    GPtrArray *ack_ch;       /* what the current ack says was published (resent as is) */
+    int working;          /* hil_clock_wait() returned OK for cur_seq, not yet acked */
+    int acked;            /* cur_seq is acked (else: not due, or working) */
+    int64_t ack_next;     /* the next_utime the master has from us (our deadline) */
+    int64_t last_ack_seq; /* the step of our last ack (-1: none) */
+    int outside_said;     /* warned once: published while not in a step */
+    GPtrArray *ack_ch;    /* what the current ack says was published (resent as is) */
     GArray *ack_seq;
 
     /* CPU accounting (HIL_CLOCK_STATS): the CPU time of the thread that
      * calls hil_clock_wait() outside it (the process's own work) and inside
      * it, and the work of its other computing threads as they report it */
-    int64_t cpu_mark_us;     /* at the last entry to or exit from hil_clock_wait() */
+    int64_t cpu_mark_us; /* at the last entry to or exit from hil_clock_wait() */
     int64_t cpu_work_us, cpu_wait_us;
     _Atomic int64_t cpu_added_us; /* hil_clock_add_work_cpu() */
     int64_t n_work, n_acks, n_ack_resends;
@@ -86,10 +86,7 @@ _Static_assert(HIL_CLOCK_NEVER == HIL_MASTER_NEVER, "HIL_CLOCK_NEVER is the mast
 static int64_t cpu_now_us(void);
 static void write_stats(hil_clock_t *clk);
 
-static GQuark hil_clock_error_quark(void)
-{
-    return g_quark_from_static_string("hil-clock-error");
-}
+static GQuark hil_clock_error_quark(void) { return g_quark_from_static_string("hil-clock-error"); }
 
 /* Only records the tick: acks and the process's work happen outside LCM's
  * dispatch. Stops dispatch so that messages queued behind the tick (outputs
@@ -165,10 +162,7 @@ static hil_reject_t on_tick(const void *msg, int64_t recv_utime, void *user)
 }
 
 /* The node's local clock for its future-stamp check. */
-static int64_t clock_now_cb(void *user)
-{
-    return hil_clock_now(user);
-}
+static int64_t clock_now_cb(void *user) { return hil_clock_now(user); }
 
 hil_clock_t *hil_clock_create(hil_node_t *node, hil_clock_mode_t mode, GError **err)
 {
@@ -215,10 +209,7 @@ void hil_clock_destroy(hil_clock_t *clk)
     g_free(clk);
 }
 
-hil_clock_mode_t hil_clock_mode(const hil_clock_t *clk)
-{
-    return clk->mode;
-}
+hil_clock_mode_t hil_clock_mode(const hil_clock_t *clk) { return clk->mode; }
 
 int64_t hil_clock_now(const hil_clock_t *clk)
 {

@@ -75,10 +75,7 @@ static int fail(const hil_config_t *cfg, const char *group, const char *key, int
 
 /* ---- loading ----------------------------------------------------------------- */
 
-static gboolean is_blank_or_comment(const char *s)
-{
-    return *s == '\0' || *s == '#';
-}
+static gboolean is_blank_or_comment(const char *s) { return *s == '\0' || *s == '#'; }
 
 /* Group and key names: GKeyFile refuses brackets and control characters
  * (and reads "key[locale]" as a translation, which no config here uses). */
@@ -235,15 +232,9 @@ void hil_config_destroy(hil_config_t *cfg)
     g_free(cfg);
 }
 
-const char *hil_config_path(const hil_config_t *cfg)
-{
-    return cfg->path;
-}
+const char *hil_config_path(const hil_config_t *cfg) { return cfg->path; }
 
-int hil_config_has_group(const hil_config_t *cfg, const char *group)
-{
-    return g_key_file_has_group(cfg->kf, group);
-}
+int hil_config_has_group(const hil_config_t *cfg, const char *group) { return g_key_file_has_group(cfg->kf, group); }
 
 /* ---- value parsing ------------------------------------------------------------- */
 

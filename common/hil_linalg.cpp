@@ -20,10 +20,7 @@ using Svd = Eigen::JacobiSVD<Mat>;
 // Reciprocal condition below which hil_la_solve calls A singular (the header's 1e-14).
 constexpr double kSolveRcondMin = 1e-14;
 
-bool size_ok(int k)
-{
-    return k >= 1 && k <= HIL_LA_MAX;
-}
+bool size_ok(int k) { return k >= 1 && k <= HIL_LA_MAX; }
 
 bool finite(const double *p, int count)
 {
@@ -33,15 +30,9 @@ bool finite(const double *p, int count)
     return true;
 }
 
-bool matrix_ok(int m, int n, const double *A)
-{
-    return size_ok(m) && size_ok(n) && A && finite(A, m * n);
-}
+bool matrix_ok(int m, int n, const double *A) { return size_ok(m) && size_ok(n) && A && finite(A, m * n); }
 
-Mat load(int m, int n, const double *A)
-{
-    return RowMajorMap(A, m, n);
-}
+Mat load(int m, int n, const double *A) { return RowMajorMap(A, m, n); }
 
 // Singular values at or below this are zero to working precision (the
 // usual pseudo-inverse cutoff, as in numpy.linalg.pinv).

@@ -11,17 +11,14 @@ struct hil_log {
     int fd;             /* -1: in memory */
     const uint8_t *mem; /* in memory */
     int64_t size;
-    int64_t pos; /* next header */
+    int64_t pos;  /* next header */
     uint8_t *buf; /* channel + NUL + data of the current event */
     size_t buf_cap;
     hil_log_damage_t damage;
     int64_t events, damaged, damaged_bytes;
 };
 
-static GQuark hil_log_error_quark(void)
-{
-    return g_quark_from_static_string("hil-log-error");
-}
+static GQuark hil_log_error_quark(void) { return g_quark_from_static_string("hil-log-error"); }
 
 hil_log_t *hil_log_open(const char *path, GError **err)
 {
@@ -190,24 +187,9 @@ int hil_log_next(hil_log_t *log, hil_log_event_t *ev)
     return HIL_LOG_EVENT;
 }
 
-const hil_log_damage_t *hil_log_damage(const hil_log_t *log)
-{
-    return &log->damage;
-}
+const hil_log_damage_t *hil_log_damage(const hil_log_t *log) { return &log->damage; }
 
-int64_t hil_log_size(const hil_log_t *log)
-{
-    return log->size;
-}
-int64_t hil_log_events(const hil_log_t *log)
-{
-    return log->events;
-}
-int64_t hil_log_damaged_count(const hil_log_t *log)
-{
-    return log->damaged;
-}
-int64_t hil_log_damaged_bytes(const hil_log_t *log)
-{
-    return log->damaged_bytes;
-}
+int64_t hil_log_size(const hil_log_t *log) { return log->size; }
+int64_t hil_log_events(const hil_log_t *log) { return log->events; }
+int64_t hil_log_damaged_count(const hil_log_t *log) { return log->damaged; }
+int64_t hil_log_damaged_bytes(const hil_log_t *log) { return log->damaged_bytes; }

@@ -38,7 +38,7 @@ typedef struct hil_log hil_log_t;
 
 typedef struct hil_log_event {
     int64_t eventnum;
-    int64_t timestamp; /* us */
+    int64_t timestamp;   /* us */
     const char *channel; /* NUL-terminated copy, valid until the next hil_log_next() */
     int32_t channellen;
     const uint8_t *data; /* valid until the next hil_log_next() */

@@ -9,7 +9,7 @@ typedef struct participant {
     char *name;
     int64_t acked_seq; /* the last step it acked; -1: none yet */
     int64_t next_utime;
-    int due;           /* due at the current step */
+    int due; /* due at the current step */
 } participant_t;
 
 struct hil_master {
@@ -24,8 +24,7 @@ struct hil_master {
     const int64_t *fence_seq;
 };
 
-hil_master_t *hil_master_create(char *const *names, int n, int64_t step_us, int64_t max_step_us,
-                                int64_t duration_us)
+hil_master_t *hil_master_create(char *const *names, int n, int64_t step_us, int64_t max_step_us, int64_t duration_us)
 {
     if (n < 1 || step_us <= 0 || max_step_us < 0 || duration_us < 0)
         return NULL;
@@ -68,15 +67,9 @@ int hil_master_due(int64_t seq, int64_t utime, int64_t next_utime, int64_t last_
     return seq - last_ack_seq >= HIL_MASTER_ACK_WINDOW;
 }
 
-int64_t hil_master_seq(const hil_master_t *m)
-{
-    return m->seq;
-}
+int64_t hil_master_seq(const hil_master_t *m) { return m->seq; }
 
-int64_t hil_master_utime(const hil_master_t *m)
-{
-    return m->utime;
-}
+int64_t hil_master_utime(const hil_master_t *m) { return m->utime; }
 
 hil_reject_t hil_master_ack(hil_master_t *m, const hil_master_ack_t *a)
 {
@@ -104,10 +97,7 @@ hil_reject_t hil_master_ack(hil_master_t *m, const hil_master_ack_t *a)
     return HIL_ACCEPT; /* not in the set (a monitor): ignored */
 }
 
-int hil_master_all_acked(const hil_master_t *m)
-{
-    return m->n_acked == m->n_due;
-}
+int hil_master_all_acked(const hil_master_t *m) { return m->n_acked == m->n_due; }
 
 int hil_master_advance(hil_master_t *m)
 {
@@ -146,30 +136,15 @@ int hil_master_fence(const hil_master_t *m, char *const **channels, const int64_
     return m->n_fence;
 }
 
-int hil_master_n(const hil_master_t *m)
-{
-    return m->n;
-}
+int hil_master_n(const hil_master_t *m) { return m->n; }
 
-const char *hil_master_name(const hil_master_t *m, int i)
-{
-    return m->p[i].name;
-}
+const char *hil_master_name(const hil_master_t *m, int i) { return m->p[i].name; }
 
-int hil_master_acked(const hil_master_t *m, int i)
-{
-    return m->p[i].acked_seq == m->seq;
-}
+int hil_master_acked(const hil_master_t *m, int i) { return m->p[i].acked_seq == m->seq; }
 
-int hil_master_is_due(const hil_master_t *m, int i)
-{
-    return m->p[i].due;
-}
+int hil_master_is_due(const hil_master_t *m, int i) { return m->p[i].due; }
 
-int hil_master_n_due(const hil_master_t *m)
-{
-    return m->n_due;
-}
+int hil_master_n_due(const hil_master_t *m) { return m->n_due; }
 
 char *hil_master_missing(const hil_master_t *m)
 {

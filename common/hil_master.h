@@ -60,8 +60,7 @@ typedef struct hil_master_ack {
  * multiple of step_us). At step 0 (the join), utime 0. NULL if n < 1,
  * step_us <= 0, max_step_us < 0, duration_us < 0 or a name is empty. The
  * caller must call hil_master_destroy(). */
-hil_master_t *hil_master_create(char *const *names, int n, int64_t step_us, int64_t max_step_us,
-                                int64_t duration_us);
+hil_master_t *hil_master_create(char *const *names, int n, int64_t step_us, int64_t max_step_us, int64_t duration_us);
 void hil_master_destroy(hil_master_t *m);
 
 int64_t hil_master_seq(const hil_master_t *m);   /* the current step k */

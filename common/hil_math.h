@@ -167,7 +167,8 @@ static inline hil_mat3_t hil_m3_skew(hil_vec3_t a)
 /* a b^T */
 static inline hil_mat3_t hil_m3_outer(hil_vec3_t a, hil_vec3_t b)
 {
-    hil_mat3_t M = {{{a.x * b.x, a.x * b.y, a.x * b.z}, {a.y * b.x, a.y * b.y, a.y * b.z}, {a.z * b.x, a.z * b.y, a.z * b.z}}};
+    hil_mat3_t M = {
+        {{a.x * b.x, a.x * b.y, a.x * b.z}, {a.y * b.x, a.y * b.y, a.y * b.z}, {a.z * b.x, a.z * b.y, a.z * b.z}}};
     return M;
 }
 static inline double hil_m3_det(hil_mat3_t A)

@@ -14,10 +14,7 @@ static int all_finite(const double *x, int n)
     return 1;
 }
 
-static int m3_isfinite(hil_mat3_t A)
-{
-    return all_finite(&A.m[0][0], 9);
-}
+static int m3_isfinite(hil_mat3_t A) { return all_finite(&A.m[0][0], 9); }
 
 /* Store column c of a 3 x n row-major matrix. */
 static void set_col3(double *J, int n, int c, hil_vec3_t v)
@@ -161,10 +158,7 @@ void hil_model_J_m(const hil_kin_t *kin, double *J_m)
         set_col3(J_m, kin->n, i - 1, hil_v3_cross(kin->k[i], kin->L_ie[i]));
 }
 
-hil_mat3_t hil_model_J_r(const hil_kin_t *kin)
-{
-    return hil_m3_scale(hil_m3_skew(kin->L_ie[1]), -1.0); /* Eq. 17 */
-}
+hil_mat3_t hil_model_J_r(const hil_kin_t *kin) { return hil_m3_scale(hil_m3_skew(kin->L_ie[1]), -1.0); /* Eq. 17 */ }
 
 void hil_model_J_hat_m(const hil_kin_t *kin, double *J_hat_m)
 {

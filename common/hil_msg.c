@@ -20,10 +20,7 @@ static int64_t be_s(const uint8_t *b, int n)
     return (int64_t)v;
 }
 
-static int kind_size(int kind)
-{
-    return kind == HIL_FIELD_STRING ? 0 : (kind & 0x0f);
-}
+static int kind_size(int kind) { return kind == HIL_FIELD_STRING ? 0 : (kind & 0x0f); }
 
 static int fail(int *bad_offset, int at, int err)
 {
@@ -86,32 +83,20 @@ int hil_msg_check_at(const hil_msg_type_t *t, const void *buf, int len, int *bad
     return HIL_MSG_OK;
 }
 
-int hil_msg_check(const hil_msg_type_t *t, const void *buf, int len)
-{
-    return hil_msg_check_at(t, buf, len, NULL);
-}
+int hil_msg_check(const hil_msg_type_t *t, const void *buf, int len) { return hil_msg_check_at(t, buf, len, NULL); }
 
 const char *hil_msg_error_name(int err)
 {
     switch (err) {
-    case HIL_MSG_OK:
-        return "ok";
-    case HIL_MSG_ERR_TRUNCATED:
-        return "truncated";
-    case HIL_MSG_ERR_FINGERPRINT:
-        return "fingerprint";
-    case HIL_MSG_ERR_COUNT:
-        return "count";
-    case HIL_MSG_ERR_STRING:
-        return "string";
-    case HIL_MSG_ERR_TRAILING:
-        return "trailing";
-    case HIL_MSG_ERR_DECODE:
-        return "decode";
-    case HIL_MSG_ERR_ARGS:
-        return "args";
-    default:
-        return "unknown";
+    case HIL_MSG_OK: return "ok";
+    case HIL_MSG_ERR_TRUNCATED: return "truncated";
+    case HIL_MSG_ERR_FINGERPRINT: return "fingerprint";
+    case HIL_MSG_ERR_COUNT: return "count";
+    case HIL_MSG_ERR_STRING: return "string";
+    case HIL_MSG_ERR_TRAILING: return "trailing";
+    case HIL_MSG_ERR_DECODE: return "decode";
+    case HIL_MSG_ERR_ARGS: return "args";
+    default: return "unknown";
     }
 }
 

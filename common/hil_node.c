@@ -151,32 +151,19 @@ static uint64_t digest(const void *data, size_t n)
 const char *hil_reject_name(hil_reject_t r)
 {
     switch (r) {
-    case HIL_ACCEPT:
-        return "accept";
-    case HIL_REJECT_DECODE:
-        return "decode";
-    case HIL_REJECT_FINGERPRINT:
-        return "fingerprint";
-    case HIL_REJECT_NONFINITE:
-        return "nonfinite";
-    case HIL_REJECT_RANGE:
-        return "range";
-    case HIL_REJECT_SIZE:
-        return "size";
-    case HIL_REJECT_DUPLICATE:
-        return "duplicate";
-    case HIL_REJECT_REORDER:
-        return "reorder";
-    case HIL_REJECT_STALE:
-        return "stale";
-    case HIL_REJECT_FUTURE:
-        return "future";
-    case HIL_REJECT_SEQ_JUMP:
-        return "seq_jump";
-    case HIL_REJECT_OVERFLOW:
-        return "overflow";
-    case HIL_REJECT_N:
-        break;
+    case HIL_ACCEPT: return "accept";
+    case HIL_REJECT_DECODE: return "decode";
+    case HIL_REJECT_FINGERPRINT: return "fingerprint";
+    case HIL_REJECT_NONFINITE: return "nonfinite";
+    case HIL_REJECT_RANGE: return "range";
+    case HIL_REJECT_SIZE: return "size";
+    case HIL_REJECT_DUPLICATE: return "duplicate";
+    case HIL_REJECT_REORDER: return "reorder";
+    case HIL_REJECT_STALE: return "stale";
+    case HIL_REJECT_FUTURE: return "future";
+    case HIL_REJECT_SEQ_JUMP: return "seq_jump";
+    case HIL_REJECT_OVERFLOW: return "overflow";
+    case HIL_REJECT_N: break;
     }
     return "unknown";
 }
@@ -200,15 +187,9 @@ static void block_stop_signals(sigset_t *old)
     pthread_sigmask(SIG_BLOCK, &set, old);
 }
 
-static void restore_signals(const sigset_t *old)
-{
-    pthread_sigmask(SIG_SETMASK, old, NULL);
-}
+static void restore_signals(const sigset_t *old) { pthread_sigmask(SIG_SETMASK, old, NULL); }
 
-static GQuark hil_node_error_quark(void)
-{
-    return g_quark_from_static_string("hil-node-error");
-}
+static GQuark hil_node_error_quark(void) { return g_quark_from_static_string("hil-node-error"); }
 
 /* ---- lanes (docs/LOCKSTEP.md, "Lanes") ------------------------------------ */
 
@@ -225,9 +206,9 @@ static const struct {
     const char *channel;
     int lane;
 } kLaneChannels[] = {
-    {"CLOCK", 1},         {"CLOCK_ACK", 2},   {"PLANT_TRUTH", 3},   {"RIG_STATE", 4},
-    {"ROBOT_A_CMD", 5},   {"ROBOT_A_STATE", 5}, {"ROBOT_B_CMD", 5}, {"ROBOT_B_STATE", 5},
-    {"GYRO", 6},          {"JOINT_STATE", 6}, {"JOINT_TORQUE", 6},
+    {"CLOCK", 1},       {"CLOCK_ACK", 2},     {"PLANT_TRUTH", 3},  {"RIG_STATE", 4},
+    {"ROBOT_A_CMD", 5}, {"ROBOT_A_STATE", 5}, {"ROBOT_B_CMD", 5},  {"ROBOT_B_STATE", 5},
+    {"GYRO", 6},        {"JOINT_STATE", 6},   {"JOINT_TORQUE", 6},
 };
 
 int hil_node_lane_of(const char *channel)
@@ -283,8 +264,8 @@ static int lanes_parse(hil_node_t *node, const char *url, GError **err)
     long top = port + (long)(HIL_NODE_LANES - 1) * HIL_NODE_LANE_STRIDE;
     if (port < 1 || top > 65535) {
         g_set_error(err, hil_node_error_quark(), HIL_NODE_ERROR_CONFIG,
-                    "HIL_LCM_LANES=on: the lanes of %s need ports %ld..%ld (port + lane * %d), within 1..65535",
-                    url, port, top, HIL_NODE_LANE_STRIDE);
+                    "HIL_LCM_LANES=on: the lanes of %s need ports %ld..%ld (port + lane * %d), within 1..65535", url,
+                    port, top, HIL_NODE_LANE_STRIDE);
         g_free(host);
         return -1;
     }
@@ -349,10 +330,7 @@ int hil_node_fds(const hil_node_t *node, int *fds, int max)
     return n;
 }
 
-int hil_node_lanes_on(const hil_node_t *node)
-{
-    return node->lanes_on;
-}
+int hil_node_lanes_on(const hil_node_t *node) { return node->lanes_on; }
 
 int hil_node_error_exit(const GError *err)
 {
@@ -365,8 +343,8 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
         url = g_getenv("LCM_DEFAULT_URL");
     int lanes = hil_node_lanes_env();
     if (lanes < 0) {
-        g_set_error(err, hil_node_error_quark(), HIL_NODE_ERROR_CONFIG, "HIL_LCM_LANES: expected on or off (1 or 0), got '%s'",
-                    g_getenv("HIL_LCM_LANES"));
+        g_set_error(err, hil_node_error_quark(), HIL_NODE_ERROR_CONFIG,
+                    "HIL_LCM_LANES: expected on or off (1 or 0), got '%s'", g_getenv("HIL_LCM_LANES"));
         return NULL;
     }
     hil_node_t probe = {0};
@@ -381,8 +359,8 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
     restore_signals(&old);
     if (!lcm || fd < 0) {
         /* no name prefix: the caller prints "name: message" */
-        g_set_error(err, hil_node_error_quark(), HIL_NODE_ERROR_LCM, "cannot %s LCM on %s%s", lcm ? "receive on" : "create",
-                    url ? url : "LCM's default URL",
+        g_set_error(err, hil_node_error_quark(), HIL_NODE_ERROR_LCM, "cannot %s LCM on %s%s",
+                    lcm ? "receive on" : "create", url ? url : "LCM's default URL",
                     lcm ? " (multicast self test failed? ip route add 224.0.0.0/4 dev lo)" : "");
         if (lcm)
             lcm_destroy(lcm);
@@ -459,14 +437,8 @@ void hil_node_destroy(hil_node_t *node)
     g_free(node);
 }
 
-lcm_t *hil_node_lcm(hil_node_t *node)
-{
-    return node->lcm;
-}
-const char *hil_node_name(const hil_node_t *node)
-{
-    return node->name;
-}
+lcm_t *hil_node_lcm(hil_node_t *node) { return node->lcm; }
+const char *hil_node_name(const hil_node_t *node) { return node->name; }
 
 static int64_t read_i64(const void *p)
 {
@@ -494,10 +466,7 @@ static int fence_exempt(const char *channel)
     return strcmp(channel, "CLOCK") == 0 || strcmp(channel, "CLOCK_ACK") == 0 || strcmp(channel, "HEARTBEAT") == 0;
 }
 
-static int64_t *map_get(GHashTable *h, const char *channel)
-{
-    return g_hash_table_lookup(h, channel);
-}
+static int64_t *map_get(GHashTable *h, const char *channel) { return g_hash_table_lookup(h, channel); }
 
 static void map_set_max(GHashTable *h, const char *channel, int64_t v)
 {
@@ -515,10 +484,7 @@ static void map_set_max(GHashTable *h, const char *channel, int64_t v)
 static void deliver(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channel);
 
 /* Stamps that are the clock's own, or may be wall time in lockstep. */
-static int future_exempt(const char *channel)
-{
-    return fence_exempt(channel) || strcmp(channel, "HEARTBEAT") == 0;
-}
+static int future_exempt(const char *channel) { return fence_exempt(channel) || strcmp(channel, "HEARTBEAT") == 0; }
 
 /* Is b within (a, a + HIL_NODE_SEQ_JUMP_MAX]? (no overflow for any a, b) */
 static int seq_ahead(int64_t a, int64_t b)
@@ -758,10 +724,7 @@ int hil_node_unsubscribe(hil_node_t *node, const char *channel)
     return n;
 }
 
-void hil_node_break(hil_node_t *node)
-{
-    node->break_dispatch = 1;
-}
+void hil_node_break(hil_node_t *node) { node->break_dispatch = 1; }
 
 /* Channels every process publishes by design. */
 static int pubchk_exempt(const char *channel)
@@ -828,10 +791,7 @@ static void pubchk_subscribe(hil_node_t *node)
     restore_signals(&old);
 }
 
-int64_t hil_node_foreign_msgs(const hil_node_t *node)
-{
-    return node->foreign_msgs;
-}
+int64_t hil_node_foreign_msgs(const hil_node_t *node) { return node->foreign_msgs; }
 
 int hil_node_publish(hil_node_t *node, const char *channel, const hil_msg_type_t *type, const void *msg)
 {
@@ -912,14 +872,8 @@ int hil_node_handle(hil_node_t *node, int timeout_ms)
     }
 }
 
-int hil_node_should_stop(const hil_node_t *node)
-{
-    return g_stop_signal || node->stop_requested;
-}
-void hil_node_request_stop(hil_node_t *node)
-{
-    node->stop_requested = 1;
-}
+int hil_node_should_stop(const hil_node_t *node) { return g_stop_signal || node->stop_requested; }
+void hil_node_request_stop(hil_node_t *node) { node->stop_requested = 1; }
 
 void hil_node_count_reject(hil_node_t *node, hil_reject_t reason)
 {
@@ -934,14 +888,8 @@ int64_t hil_node_rejects(const hil_node_t *node, hil_reject_t reason)
     return node->rejects[reason];
 }
 
-int64_t hil_node_msgs_in(const hil_node_t *node)
-{
-    return node->msgs_in;
-}
-int64_t hil_node_msgs_out(const hil_node_t *node)
-{
-    return node->msgs_out;
-}
+int64_t hil_node_msgs_in(const hil_node_t *node) { return node->msgs_in; }
+int64_t hil_node_msgs_out(const hil_node_t *node) { return node->msgs_out; }
 
 void hil_node_set_state(hil_node_t *node, int8_t state, const char *detail)
 {
@@ -996,10 +944,7 @@ void hil_node_heartbeat_idle(hil_node_t *node, int64_t utime, int64_t wall_perio
 
 /* ---- lockstep fence (docs/LOCKSTEP.md, "Fence") ---------------------------- */
 
-void hil_node_fence_enable(hil_node_t *node)
-{
-    node->fence_on = 1;
-}
+void hil_node_fence_enable(hil_node_t *node) { node->fence_on = 1; }
 
 void hil_node_fence_heard(hil_node_t *node, int64_t tick_seq)
 {
@@ -1007,10 +952,7 @@ void hil_node_fence_heard(hil_node_t *node, int64_t tick_seq)
         node->heard_tick = tick_seq;
 }
 
-int hil_node_fence_n_published(const hil_node_t *node)
-{
-    return (int)g_hash_table_size(node->published);
-}
+int hil_node_fence_n_published(const hil_node_t *node) { return (int)g_hash_table_size(node->published); }
 
 static gint by_name(gconstpointer a, gconstpointer b)
 {
@@ -1122,15 +1064,9 @@ void hil_node_set_hold_limit(hil_node_t *node, int64_t max_msgs, int64_t max_byt
     node->hold_max_bytes = max_bytes;
 }
 
-int64_t hil_node_held_msgs(const hil_node_t *node)
-{
-    return (int64_t)node->deferred->length;
-}
+int64_t hil_node_held_msgs(const hil_node_t *node) { return (int64_t)node->deferred->length; }
 
-int64_t hil_node_held_bytes(const hil_node_t *node)
-{
-    return node->held_bytes;
-}
+int64_t hil_node_held_bytes(const hil_node_t *node) { return node->held_bytes; }
 
 int hil_node_set_queue_capacity(hil_node_t *node, int capacity)
 {

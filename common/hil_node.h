@@ -201,7 +201,6 @@ int64_t hil_node_held_bytes(const hil_node_t *node);
  * next hil_node_handle() on, and names the channel on stderr once. */
 int64_t hil_node_foreign_msgs(const hil_node_t *node);
 
-
 /* Wall clock, us since the Unix epoch (CLOCK_REALTIME). */
 int64_t hil_wall_utime(void);
 

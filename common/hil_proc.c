@@ -14,29 +14,17 @@ struct hil_proc {
     hil_node_t *node;
     hil_clock_t *clk;
     int failed;
-    int nargs;        /* the arguments after the options */
+    int nargs; /* the arguments after the options */
     char **args;
 };
 
-const hil_cli_t *hil_proc_cli(const hil_proc_t *p)
-{
-    return &p->cli;
-}
+const hil_cli_t *hil_proc_cli(const hil_proc_t *p) { return &p->cli; }
 
-const char *hil_proc_name(const hil_proc_t *p)
-{
-    return p->cli.name;
-}
+const char *hil_proc_name(const hil_proc_t *p) { return p->cli.name; }
 
-int hil_proc_nargs(const hil_proc_t *p)
-{
-    return p->nargs;
-}
+int hil_proc_nargs(const hil_proc_t *p) { return p->nargs; }
 
-const char *hil_proc_arg(const hil_proc_t *p, int i)
-{
-    return i >= 0 && i < p->nargs ? p->args[i] : NULL;
-}
+const char *hil_proc_arg(const hil_proc_t *p, int i) { return i >= 0 && i < p->nargs ? p->args[i] : NULL; }
 
 void hil_proc_set_lcm_url(hil_proc_t *p, const char *url)
 {
@@ -44,15 +32,9 @@ void hil_proc_set_lcm_url(hil_proc_t *p, const char *url)
     p->cli.lcm_url = g_strdup(url);
 }
 
-hil_node_t *hil_proc_node(hil_proc_t *p)
-{
-    return p->node;
-}
+hil_node_t *hil_proc_node(hil_proc_t *p) { return p->node; }
 
-hil_clock_t *hil_proc_clock(hil_proc_t *p)
-{
-    return p->clk;
-}
+hil_clock_t *hil_proc_clock(hil_proc_t *p) { return p->clk; }
 
 int64_t hil_proc_now(const hil_proc_t *p)
 {

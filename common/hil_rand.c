@@ -11,10 +11,7 @@ static uint64_t splitmix64(uint64_t *x)
     return z ^ (z >> 31);
 }
 
-static inline uint64_t rotl(uint64_t x, int k)
-{
-    return (x << k) | (x >> (64 - k));
-}
+static inline uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
 
 void hil_rand_seed(hil_rand_t *r, uint64_t seed, uint64_t stream)
 {
@@ -42,10 +39,7 @@ uint64_t hil_rand_u64(hil_rand_t *r)
     return result;
 }
 
-double hil_rand_uniform(hil_rand_t *r)
-{
-    return (double)(hil_rand_u64(r) >> 11) * 0x1.0p-53;
-}
+double hil_rand_uniform(hil_rand_t *r) { return (double)(hil_rand_u64(r) >> 11) * 0x1.0p-53; }
 
 double hil_rand_normal(hil_rand_t *r)
 {

@@ -44,7 +44,8 @@ static int load_link(hil_config_t *cfg, int i, hil_robot_t *r, GError **err)
     g_snprintf(group, sizeof group, "link%d", i);
     if (get_positive(cfg, group, "mass", "a positive mass in kg", &r->m[i], err) < 0 ||
         get_inertia(cfg, group, &r->I[i], err) < 0 || hil_config_get_vec3(cfg, group, "a", &r->a[i], err) < 0 ||
-        hil_config_get_vec3(cfg, group, "b", &r->b[i], err) < 0 || hil_config_get_vec3(cfg, group, "axis", &r->k[i], err) < 0)
+        hil_config_get_vec3(cfg, group, "b", &r->b[i], err) < 0 ||
+        hil_config_get_vec3(cfg, group, "axis", &r->k[i], err) < 0)
         return -1;
     double n = hil_v3_norm(r->k[i]);
     if (!(n > 1e-9))
@@ -138,12 +139,6 @@ double hil_robot_arm_mass(const hil_robot_t *robot)
     return M_m;
 }
 
-double hil_robot_total_mass(const hil_robot_t *robot)
-{
-    return robot->m[0] + hil_robot_arm_mass(robot);
-}
+double hil_robot_total_mass(const hil_robot_t *robot) { return robot->m[0] + hil_robot_arm_mass(robot); }
 
-double hil_robot_gamma(const hil_robot_t *robot)
-{
-    return -1.0 / hil_robot_total_mass(robot);
-}
+double hil_robot_gamma(const hil_robot_t *robot) { return -1.0 / hil_robot_total_mass(robot); }

@@ -59,21 +59,21 @@ typedef struct hil_scn_initial {
 
 /* [target]: the target satellite and the capture frame on it. */
 typedef struct hil_scn_target {
-    double m;         /* kg, in [1e-3, 1e6] */
-    hil_mat3_t I_T;   /* kg m^2, about its centroid in T (from Ixx; Iyy; Izz; Ixy; Ixz; Iyz) */
-    hil_vec3_t r_I;   /* m, centroid in I at t = 0 */
-    hil_quat_t q_IT;  /* attitude at t = 0 (unit) */
-    hil_vec3_t v_I;   /* m/s, centroid velocity in I */
+    double m;           /* kg, in [1e-3, 1e6] */
+    hil_mat3_t I_T;     /* kg m^2, about its centroid in T (from Ixx; Iyy; Izz; Ixy; Ixz; Iyz) */
+    hil_vec3_t r_I;     /* m, centroid in I at t = 0 */
+    hil_quat_t q_IT;    /* attitude at t = 0 (unit) */
+    hil_vec3_t v_I;     /* m/s, centroid velocity in I */
     hil_vec3_t omega_I; /* rad/s, angular velocity in I */
-    hil_vec3_t p_TG;  /* m, capture point G in T, within HIL_SCN_P_TG_MAX */
-    hil_quat_t q_TG;  /* capture frame G relative to T (unit) */
+    hil_vec3_t p_TG;    /* m, capture point G in T, within HIL_SCN_P_TG_MAX */
+    hil_quat_t q_TG;    /* capture frame G relative to T (unit) */
 } hil_scn_target_t;
 
 /* [plant]: the plant's stepping. */
 typedef struct hil_scn_plant {
-    double dt;            /* s, in [1e-6, 0.1], a whole number of microseconds */
-    double truth_rate_hz; /* Hz, in [0.1, 1e4]; its period a whole multiple of dt */
-    double tau_abs_max;   /* N m, in [0, 1e5]: JOINT_TORQUE sanity bound */
+    double dt;              /* s, in [1e-6, 0.1], a whole number of microseconds */
+    double truth_rate_hz;   /* Hz, in [0.1, 1e4]; its period a whole multiple of dt */
+    double tau_abs_max;     /* N m, in [0, 1e5]: JOINT_TORQUE sanity bound */
     double torque_timeout;  /* s, in [0, 60]: JOINT_TORQUE silent this long -> joint brakes */
     double brake_torque[6]; /* N m, each in [0, 1e5]: holding torque of each joint's brake */
 } hil_scn_plant_t;

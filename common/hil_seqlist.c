@@ -40,10 +40,7 @@ void hil_seqlist_add(hil_seqlist_t *l, const char *channel, int64_t seq)
     }
 }
 
-int hil_seqlist_len(const hil_seqlist_t *l)
-{
-    return (int)g_hash_table_size(l->noted);
-}
+int hil_seqlist_len(const hil_seqlist_t *l) { return (int)g_hash_table_size(l->noted); }
 
 static gint by_name(gconstpointer a, gconstpointer b)
 {

@@ -35,7 +35,8 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
     memset(c, 0, sizeof *c);
     const char *C = "controller", *G = "gains", *IK = "ik", *CA = "capture", *IN = "inputs", *AB = "abort",
                *T = "target", *CH = "check";
-    if (get_pos(cfg, C, "period", 10.0, &c->period, err) || hil_config_get_bool(cfg, C, "fixed_nominal", &c->fixed_nominal, err))
+    if (get_pos(cfg, C, "period", 10.0, &c->period, err) ||
+        hil_config_get_bool(cfg, C, "fixed_nominal", &c->fixed_nominal, err))
         return -1;
     if (fabs(c->period * 1e6 - round(c->period * 1e6)) > 1e-6)
         return hil_config_error_value(cfg, C, "period", "a whole number of microseconds", err);
@@ -58,7 +59,8 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
         hil_config_get_double_in(cfg, IK, "lambda_max", 0.0, 1.0, &c->lambda_max, err) ||
         get_pos(cfg, IK, "rate_fraction", 1.0, &c->rate_fraction, err) ||
         get_pos(cfg, CA, "tol_position", 0.1, &c->tol_position, err) ||
-        get_pos(cfg, CA, "tol_attitude", 0.5, &c->tol_attitude, err) || get_pos(cfg, CA, "dwell", 60.0, &c->dwell, err) ||
+        get_pos(cfg, CA, "tol_attitude", 0.5, &c->tol_attitude, err) ||
+        get_pos(cfg, CA, "dwell", 60.0, &c->dwell, err) ||
         get_pos(cfg, IN, "joint_timeout", 10.0, &c->joint_timeout, err) ||
         get_pos(cfg, IN, "gyro_timeout", 10.0, &c->gyro_timeout, err) ||
         get_pos(cfg, IN, "camera_timeout", 10.0, &c->camera_timeout, err) ||
@@ -100,8 +102,8 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
         if (!(fabs(c->man_offset_attitude[i]) <= 1.0))
             return hil_config_error_value(cfg, MA, "offset_attitude", "three offsets in rad, each at most 1", err);
         if (!(c->man_period_position[i] >= 1.0) || !(c->man_period_attitude[i] >= 1.0))
-            return hil_config_error_value(cfg, MA, !(c->man_period_position[i] >= 1.0) ? "period_position"
-                                                                                         : "period_attitude",
+            return hil_config_error_value(cfg, MA,
+                                          !(c->man_period_position[i] >= 1.0) ? "period_position" : "period_attitude",
                                           "three periods in s, each at least 1", err);
     }
     if (c->man_view_min >= c->man_view_max)
@@ -237,8 +239,7 @@ ctl_input_t ctl_set_joints(ctl_t *ctl, int64_t now_us, int64_t utime, const doub
 
 ctl_input_t ctl_set_gyro(ctl_t *ctl, int64_t now_us, int64_t utime, int valid, hil_vec3_t omega_B, hil_quat_t q_IB)
 {
-    if (!hil_v3_isfinite(omega_B) || !isfinite(q_IB.w) || !isfinite(q_IB.x) || !isfinite(q_IB.y) ||
-        !isfinite(q_IB.z))
+    if (!hil_v3_isfinite(omega_B) || !isfinite(q_IB.w) || !isfinite(q_IB.x) || !isfinite(q_IB.y) || !isfinite(q_IB.z))
         return CTL_IN_NONFINITE;
     if (!valid)
         return CTL_IN_STALE; /* the gyro says it has no fresh data */
@@ -297,8 +298,8 @@ void ctl_get_meas(const ctl_t *ctl, ctl_meas_t *m) { *m = ctl->m; }
 /* The two samples of a ring (newest first) around t: *a at or before t,
  * *b after it (b < 0 when t is at or past the newest). -1 when none is
  * within 0.1 s. */
-static int bracket(int64_t t, int head, int count, int64_t (*utime_of)(const void *, int), const void *ring,
-                   int *a, int *b)
+static int bracket(int64_t t, int head, int count, int64_t (*utime_of)(const void *, int), const void *ring, int *a,
+                   int *b)
 {
     const int64_t near = 100000;
     *a = *b = -1;
@@ -348,4 +349,3 @@ int ctl_meas_at(const ctl_t *ctl, int64_t t_us, double *theta, double *theta_dot
     *omega0_B = hil_v3_add(ga->omega_B, hil_v3_scale(hil_v3_sub(gb->omega_B, ga->omega_B), u));
     return 0;
 }
-

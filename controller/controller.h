@@ -37,14 +37,14 @@ extern "C" {
 
 /* Why the controller is not commanding (controller_status_t.reason). */
 #define CTL_WHY_NONE 0
-#define CTL_WHY_NO_JOINTS 1     /* no fresh JOINT_STATE */
-#define CTL_WHY_NO_GYRO 2       /* no fresh valid GYRO */
-#define CTL_WHY_NO_CAMERA 3     /* no fresh camera measurement */
-#define CTL_WHY_TARGET_LOST 4   /* abort: no camera measurement for [abort] target_lost */
-#define CTL_WHY_INPUT_LOST 5    /* abort: joints or gyro missing for [abort] input_lost */
-#define CTL_WHY_ESTIMATE 6      /* not used since estimates are refused, never a reason to abort */
-#define CTL_WHY_NONFINITE 7     /* abort: the command would not be finite */
-#define CTL_WHY_JOINT_LIMIT 8   /* abort: a joint came within [abort] joint_margin of its limit */
+#define CTL_WHY_NO_JOINTS 1   /* no fresh JOINT_STATE */
+#define CTL_WHY_NO_GYRO 2     /* no fresh valid GYRO */
+#define CTL_WHY_NO_CAMERA 3   /* no fresh camera measurement */
+#define CTL_WHY_TARGET_LOST 4 /* abort: no camera measurement for [abort] target_lost */
+#define CTL_WHY_INPUT_LOST 5  /* abort: joints or gyro missing for [abort] input_lost */
+#define CTL_WHY_ESTIMATE 6    /* not used since estimates are refused, never a reason to abort */
+#define CTL_WHY_NONFINITE 7   /* abort: the command would not be finite */
+#define CTL_WHY_JOINT_LIMIT 8 /* abort: a joint came within [abort] joint_margin of its limit */
 
 /* Input validation (the process maps these onto its reject reasons). */
 typedef enum ctl_input {
@@ -79,25 +79,25 @@ typedef struct ctl_scenario {
 } ctl_scenario_t;
 
 typedef struct ctl_config {
-    double period;      /* s, instruction cycle (250 ms in the paper) */
-    int fixed_nominal;  /* 1: estimator off, nominal gamma and b0 in the IK */
-    double K[6];        /* 1/s, diagonal of K (Eq. 32, 33): 3 position, 3 attitude */
-    double Ki[6];       /* 1/s^2, integral gains (beyond the paper: 0 gives Eq. 33 as printed) */
-    double i_zone_position; /* m, the integral runs only while |Delta P| is below this */
-    double i_zone_attitude; /* rad, and |Delta Phi| below this */
-    double i_max_v, i_max_omega; /* m/s, rad/s: limits on |Ki int Delta P| and |Ki int Delta Phi| */
-    double v_max;       /* m/s, |v_d| limit (direction kept) */
-    double omega_max;   /* rad/s, |omega_d| limit */
+    double period;                      /* s, instruction cycle (250 ms in the paper) */
+    int fixed_nominal;                  /* 1: estimator off, nominal gamma and b0 in the IK */
+    double K[6];                        /* 1/s, diagonal of K (Eq. 32, 33): 3 position, 3 attitude */
+    double Ki[6];                       /* 1/s^2, integral gains (beyond the paper: 0 gives Eq. 33 as printed) */
+    double i_zone_position;             /* m, the integral runs only while |Delta P| is below this */
+    double i_zone_attitude;             /* rad, and |Delta Phi| below this */
+    double i_max_v, i_max_omega;        /* m/s, rad/s: limits on |Ki int Delta P| and |Ki int Delta Phi| */
+    double v_max;                       /* m/s, |v_d| limit (direction kept) */
+    double omega_max;                   /* rad/s, |omega_d| limit */
     double sigma_threshold, lambda_max; /* damping near singularities (hil_model_ik_opts_t) */
     double rate_fraction;               /* share of each joint's theta_dot_max the IK may use */
     double theta_dot_max[HIL_NJ];       /* rad/s, rate_fraction * robot limit (filled from the robot) */
-    double theta_min[HIL_NJ], theta_max[HIL_NJ]; /* rad, from the robot */
-    double tol_position; /* m, capture tolerance on the dwell-window mean of |Delta P| */
-    double tol_attitude; /* rad, on the mean of |Delta Phi| */
-    double dwell;        /* s */
+    double theta_min[HIL_NJ], theta_max[HIL_NJ];        /* rad, from the robot */
+    double tol_position;                                /* m, capture tolerance on the dwell-window mean of |Delta P| */
+    double tol_attitude;                                /* rad, on the mean of |Delta Phi| */
+    double dwell;                                       /* s */
     double joint_timeout, gyro_timeout, camera_timeout; /* s, input freshness */
-    double future_slack;     /* s, an input stamped later than now + this is rejected */
-    double camera_range_max; /* m, |p_CM| beyond this is implausible */
+    double future_slack;                                /* s, an input stamped later than now + this is rejected */
+    double camera_range_max;                            /* m, |p_CM| beyond this is implausible */
     double target_lost;      /* s, abort after this long without a camera measurement (after the first) */
     double input_lost;       /* s, abort after this long without joints or gyro, or waiting at start */
     double use_sigma_m0_rel; /* an estimate is used only when its sigma of m0 is at most this share of its m0 */
@@ -119,18 +119,18 @@ typedef struct ctl_config {
      * duration). The commanded joint rates change by a bounded step per
      * cycle while it runs. Then the normal approach to capture. */
     int man_enabled;
-    double man_duration;          /* s */
-    double man_standoff;          /* m */
-    double man_amp_position[3];   /* m, in G */
-    double man_period_position[3]; /* s */
-    double man_amp_attitude[3];   /* rad, rotation vector in G */
-    double man_offset_attitude[3]; /* rad, added to each sine before the window (one-sided tilts) */
-    double man_period_attitude[3]; /* s */
+    double man_duration;               /* s */
+    double man_standoff;               /* m */
+    double man_amp_position[3];        /* m, in G */
+    double man_period_position[3];     /* s */
+    double man_amp_attitude[3];        /* rad, rotation vector in G */
+    double man_offset_attitude[3];     /* rad, added to each sine before the window (one-sided tilts) */
+    double man_period_attitude[3];     /* s */
     double man_view_min, man_view_max; /* m, camera-to-bundle distance required along the check's manoeuvre */
-    double man_view_angle;        /* rad, largest angle of the bundle off the optical axis there */
-    double man_rate_fraction;     /* share of each joint's rate limit the IK may use during it */
-    double man_theta_dot_max[HIL_NJ]; /* rad/s, man_rate_fraction * robot limit (filled from the robot) */
-    double man_accel_max;         /* rad/s^2: during the manoeuvre each joint's commanded rate changes by at
+    double man_view_angle;             /* rad, largest angle of the bundle off the optical axis there */
+    double man_rate_fraction;          /* share of each joint's rate limit the IK may use during it */
+    double man_theta_dot_max[HIL_NJ];  /* rad/s, man_rate_fraction * robot limit (filled from the robot) */
+    double man_accel_max;              /* rad/s^2: during the manoeuvre each joint's commanded rate changes by at
                                    * most man_accel_max * period per cycle (the whole change vector scaled) */
 } ctl_config_t;
 
@@ -175,20 +175,20 @@ void ctl_manoeuvre_pose(const ctl_config_t *c, double t, hil_xform_t *T_GD, hil_
 typedef struct ctl ctl_t;
 
 typedef struct ctl_output {
-    int mode;               /* CTL_MODE_* */
-    int why;                /* CTL_WHY_* while WAIT, SAFE or ABORT */
-    int hold;               /* 1: zero rates (JOINT_CMD MODE_HOLD) */
-    double theta_dot_d[HIL_NJ]; /* rad/s, Eq. 37 (zeros when hold) */
-    int have_pose;          /* Delta P, Delta Phi below are from a measurement */
-    hil_vec3_t dP_I, dPhi_I; /* m, rad: last measured relative pose (Eq. 28) */
-    double dP_mean, dPhi_mean; /* m, rad: |mean| over the dwell window */
+    int mode;                    /* CTL_MODE_* */
+    int why;                     /* CTL_WHY_* while WAIT, SAFE or ABORT */
+    int hold;                    /* 1: zero rates (JOINT_CMD MODE_HOLD) */
+    double theta_dot_d[HIL_NJ];  /* rad/s, Eq. 37 (zeros when hold) */
+    int have_pose;               /* Delta P, Delta Phi below are from a measurement */
+    hil_vec3_t dP_I, dPhi_I;     /* m, rad: last measured relative pose (Eq. 28) */
+    double dP_mean, dPhi_mean;   /* m, rad: |mean| over the dwell window */
     hil_vec3_t v_d_I, omega_d_I; /* Eq. 33 */
     hil_vec3_t v_i_I, omega_i_I; /* m/s, rad/s: the integral terms in them */
     hil_model_ik_info_t ik;
-    double gamma;           /* 1/kg, in use in Eq. 37 */
-    hil_vec3_t b0_B;        /* m, in use */
-    int64_t camera_age_us;  /* age of the camera measurement used */
-    int manoeuvre;          /* 1: tracking the identification manoeuvre's D(t), not G */
+    double gamma;          /* 1/kg, in use in Eq. 37 */
+    hil_vec3_t b0_B;       /* m, in use */
+    int64_t camera_age_us; /* age of the camera measurement used */
+    int manoeuvre;         /* 1: tracking the identification manoeuvre's D(t), not G */
 } ctl_output_t;
 
 /* Create the controller for robot (its carrier mass and b0 are replaced by
@@ -272,19 +272,19 @@ void ctl_sim_ee(const ctl_sim_t *sim, hil_xform_t *T_IE);
 int ctl_sim_base_rate(const ctl_sim_t *sim, const double *theta_dot, hil_vec3_t *omega0_I);
 
 typedef struct ctl_check {
-    int captured;          /* reached CAPTURED within check_duration */
-    double t_captured;     /* s */
+    int captured;                /* reached CAPTURED within check_duration */
+    double t_captured;           /* s */
     double final_dP, final_dPhi; /* m, rad at the end */
-    double min_margin;     /* rad, smallest distance of a joint to its limit */
-    int min_margin_joint;  /* 1..n */
-    double min_sigma;      /* smallest sigma_min of J_theta along the way */
-    double max_rate_ratio; /* largest |theta_dot_i| / robot limit */
-    double dP0, dPhi0;     /* m, rad: initial error */
-    double theta_end[HIL_NJ]; /* rad, joint angles at the end */
-    double view_min, view_max; /* m, camera-to-bundle distance along the manoeuvre (0 when off) */
-    double view_angle;     /* rad, largest off-axis angle of the bundle along the manoeuvre */
-    int ok;                /* every requirement met */
-    char why[160];         /* what failed, one sentence */
+    double min_margin;           /* rad, smallest distance of a joint to its limit */
+    int min_margin_joint;        /* 1..n */
+    double min_sigma;            /* smallest sigma_min of J_theta along the way */
+    double max_rate_ratio;       /* largest |theta_dot_i| / robot limit */
+    double dP0, dPhi0;           /* m, rad: initial error */
+    double theta_end[HIL_NJ];    /* rad, joint angles at the end */
+    double view_min, view_max;   /* m, camera-to-bundle distance along the manoeuvre (0 when off) */
+    double view_angle;           /* rad, largest off-axis angle of the bundle along the manoeuvre */
+    int ok;                      /* every requirement met */
+    char why[160];               /* what failed, one sentence */
 } ctl_check_t;
 
 /* Run the controller on the model from the scenario's initial state with

@@ -21,15 +21,11 @@ typedef controller_app_t app_t;
 hil_reject_t controller_app_check_input(ctl_input_t r)
 {
     switch (r) {
-    case CTL_IN_OK:
-        return HIL_ACCEPT;
-    case CTL_IN_NONFINITE:
-        return HIL_REJECT_NONFINITE;
-    case CTL_IN_RANGE:
-        return HIL_REJECT_RANGE;
+    case CTL_IN_OK: return HIL_ACCEPT;
+    case CTL_IN_NONFINITE: return HIL_REJECT_NONFINITE;
+    case CTL_IN_RANGE: return HIL_REJECT_RANGE;
     case CTL_IN_STALE:
-    default:
-        return HIL_REJECT_STALE;
+    default: return HIL_REJECT_STALE;
     }
 }
 
@@ -68,8 +64,8 @@ hil_reject_t controller_app_on_camera(const void *msg, int64_t recv_utime, void 
     if (m->status < HIL_CAMERA_POSE_T_STATUS_OK || m->status > HIL_CAMERA_POSE_T_STATUS_STALE_INPUT)
         return HIL_REJECT_RANGE;
     int ok = m->status == HIL_CAMERA_POSE_T_STATUS_OK;
-    ctl_input_t r = ctl_set_camera(a->ctl, hil_proc_now(a->proc), m->utime, ok, hil_v3_load(m->p_CM),
-                                   hil_quat_load(m->q_CM));
+    ctl_input_t r =
+        ctl_set_camera(a->ctl, hil_proc_now(a->proc), m->utime, ok, hil_v3_load(m->p_CM), hil_quat_load(m->q_CM));
     if (r == CTL_IN_OK && ok)
         ctl_est_camera(a->ce, m->utime, hil_v3_load(m->p_CM), hil_quat_load(m->q_CM));
     return controller_app_check_input(r);
@@ -120,8 +116,7 @@ int controller_app_configure(hil_proc_t *p, void *app, GError **err)
     if (!a->no_check) {
         ctl_check_t r;
         if (ctl_check_scenario(&robot, &a->c, &fr, &scn, &r) != 0) {
-            g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "%s: the scenario cannot be checked",
-                        scenario);
+            g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "%s: the scenario cannot be checked", scenario);
             return HIL_EXIT_USAGE;
         }
         if (!r.ok) {
@@ -203,8 +198,7 @@ int64_t controller_app_step(hil_proc_t *p, void *app, int64_t now)
     for (int k = 0; k < ns * EST_NMETHODS && !pub_err; k++) {
         int m = k % EST_NMETHODS;
         hil_mass_estimate_t me;
-        est_to_mass_estimate(&e[k / EST_NMETHODS][m], m == (int)a->in_use && !a->c.fixed_nominal, a->est_seq++,
-                             &me);
+        est_to_mass_estimate(&e[k / EST_NMETHODS][m], m == (int)a->in_use && !a->c.fixed_nominal, a->est_seq++, &me);
         pub_err = HIL_PROC_PUBLISH(p, "MASS_ESTIMATE", hil_mass_estimate_t, &me) != 0;
     }
     if (pub_err)

@@ -141,8 +141,8 @@ int ctl_check_run(const hil_robot_t *robot, const ctl_config_t *c, const ctl_fra
         ctl_output_t out;
         ctl_cycle(ctl, t, &out);
         if (opts && opts->observe) {
-            ctl_check_cycle_t cyc = {.t = t * US, .sim = &sim, .theta_dot = td, .omega0_I = w0_I, .p_CM = p_CM,
-                                     .q_CM = q_CM, .out = &out};
+            ctl_check_cycle_t cyc = {
+                .t = t * US, .sim = &sim, .theta_dot = td, .omega0_I = w0_I, .p_CM = p_CM, .q_CM = q_CM, .out = &out};
             opts->observe(opts->user, &cyc);
         }
         if (out.manoeuvre) {
@@ -184,17 +184,16 @@ int ctl_check_run(const hil_robot_t *robot, const ctl_config_t *c, const ctl_fra
         g_snprintf(res->why, sizeof res->why,
                    "joint %d comes within %.1f deg of its limit on the approach (required: %.1f deg)",
                    res->min_margin_joint, res->min_margin * 180.0 / M_PI, c->check_margin * 180.0 / M_PI);
-    else if (c->man_enabled &&
-             (res->view_min < c->man_view_min || res->view_max > c->man_view_max || res->view_angle > c->man_view_angle))
+    else if (c->man_enabled && (res->view_min < c->man_view_min || res->view_max > c->man_view_max ||
+                                res->view_angle > c->man_view_angle))
         g_snprintf(res->why, sizeof res->why,
                    "the manoeuvre takes the bundle out of the camera's view (distance %.3f..%.3f m, off-axis %.1f "
                    "deg; allowed %.2f..%.2f m, %.1f deg)",
                    res->view_min, res->view_max, res->view_angle * 180.0 / M_PI, c->man_view_min, c->man_view_max,
                    c->man_view_angle * 180.0 / M_PI);
     else if (res->min_sigma < c->check_sigma_min)
-        g_snprintf(res->why, sizeof res->why,
-                   "the arm passes near a singularity (sigma_min %.3f, required %.3f)", res->min_sigma,
-                   c->check_sigma_min);
+        g_snprintf(res->why, sizeof res->why, "the arm passes near a singularity (sigma_min %.3f, required %.3f)",
+                   res->min_sigma, c->check_sigma_min);
     else
         res->ok = 1;
     return 0;

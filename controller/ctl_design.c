@@ -74,16 +74,16 @@ typedef struct run_ctx {
     ctl_design_case_t *cs;
     est_estimate_t last;
     int have_last, est_done, in_man, seen_first;
-    est_t *est_rig;            /* the same on the rig's camera (feed_rig_sample) */
+    est_t *est_rig; /* the same on the rig's camera (feed_rig_sample) */
     est_estimate_t last_rig;
     int have_last_rig;
     /* rig model */
     rig_t *rig;
-    double period;      /* s, the controller's cycle */
-    int64_t t_rig;      /* us, the rig's next cycle */
-    int64_t rig_cycle;  /* us */
+    double period;     /* s, the controller's cycle */
+    int64_t t_rig;     /* us, the rig's next cycle */
+    int64_t rig_cycle; /* us */
     hil_xform_t T_GT;
-    ctl_sim_t rsim;     /* the rig-side plant (rig_plant_step) */
+    ctl_sim_t rsim; /* the rig-side plant (rig_plant_step) */
     int rsim_init;
     double sp[HIL_NJ], w[HIL_NJ], acc[HIL_NJ]; /* its servo: set point, joint rate, ramp */
 } run_ctx_t;
@@ -186,8 +186,7 @@ static void rig_advance(run_ctx_t *x, const ctl_check_cycle_t *cyc, int feed)
             if (o.fault != RIG_FAULT_NONE) {
                 cs->rig_faults++;
                 cs->rig_t_fault = (double)x->t_rig * 1e-6;
-                g_strlcpy(cs->rig_fault, o.fault_text ? o.fault_text : rig_fault_name(o.fault),
-                          sizeof cs->rig_fault);
+                g_strlcpy(cs->rig_fault, o.fault_text ? o.fault_text : rig_fault_name(o.fault), sizeof cs->rig_fault);
             }
             if (o.state == RIG_SUP_TRACKING)
                 cs->rig_q5_min = fmin(cs->rig_q5_min, fabs(o.q[0][4]));
@@ -317,8 +316,10 @@ static double case_violation(const ctl_design_spec_t *spec, const ctl_config_t *
                 g_snprintf(cs->why, sizeof cs->why, "the rig model's tool-mockup clearance %.3f m is below %.3f m",
                            cs->rig_clearance, cl);
             else if (rc_acc > 0.0)
-                g_snprintf(cs->why, sizeof cs->why, "robot A's joints reach %.0f %% of their acceleration limits "
-                           "(allowed %.0f %%)", cs->rig_accel_share * 100.0, spec->rig_accel_share * 100.0);
+                g_snprintf(cs->why, sizeof cs->why,
+                           "robot A's joints reach %.0f %% of their acceleration limits "
+                           "(allowed %.0f %%)",
+                           cs->rig_accel_share * 100.0, spec->rig_accel_share * 100.0);
             else if (rc_lim > 0.0)
                 g_snprintf(cs->why, sizeof cs->why, "a rig joint comes within %.1f deg of its limit (required %.1f)",
                            cs->rig_limit_min / DEG, spec->rig_limit_margin / DEG);
@@ -669,53 +670,26 @@ static void put3(GString *o, const char *key, const double *v)
 
 /* The value text of each [manoeuvre] key, in the file's order. */
 #define NKEYS 13
-static const char *const kKeys[NKEYS] = {"enabled",         "duration",        "standoff",        "amp_position",
-                                         "period_position", "amp_attitude",    "period_attitude", "offset_attitude",
-                                         "accel_max",       "view_min",        "view_max",        "view_angle",
-                                         "rate_fraction"};
+static const char *const kKeys[NKEYS] = {
+    "enabled",         "duration",  "standoff", "amp_position", "period_position", "amp_attitude", "period_attitude",
+    "offset_attitude", "accel_max", "view_min", "view_max",     "view_angle",      "rate_fraction"};
 
 static void key_line(const ctl_config_t *c, int k, GString *o)
 {
     switch (k) {
-    case 0:
-        g_string_append_printf(o, "enabled = %s\n", c->man_enabled ? "true" : "false");
-        break;
-    case 1:
-        g_string_append_printf(o, "duration = %.6g\n", c->man_duration);
-        break;
-    case 2:
-        g_string_append_printf(o, "standoff = %.6g\n", c->man_standoff);
-        break;
-    case 3:
-        put3(o, "amp_position", c->man_amp_position);
-        break;
-    case 4:
-        put3(o, "period_position", c->man_period_position);
-        break;
-    case 5:
-        put3(o, "amp_attitude", c->man_amp_attitude);
-        break;
-    case 6:
-        put3(o, "period_attitude", c->man_period_attitude);
-        break;
-    case 7:
-        put3(o, "offset_attitude", c->man_offset_attitude);
-        break;
-    case 8:
-        g_string_append_printf(o, "accel_max = %.6g\n", c->man_accel_max);
-        break;
-    case 9:
-        g_string_append_printf(o, "view_min = %.6g\n", c->man_view_min);
-        break;
-    case 10:
-        g_string_append_printf(o, "view_max = %.6g\n", c->man_view_max);
-        break;
-    case 11:
-        g_string_append_printf(o, "view_angle = %.6g\n", c->man_view_angle / DEG);
-        break;
-    default:
-        g_string_append_printf(o, "rate_fraction = %.6g\n", c->man_rate_fraction);
-        break;
+    case 0: g_string_append_printf(o, "enabled = %s\n", c->man_enabled ? "true" : "false"); break;
+    case 1: g_string_append_printf(o, "duration = %.6g\n", c->man_duration); break;
+    case 2: g_string_append_printf(o, "standoff = %.6g\n", c->man_standoff); break;
+    case 3: put3(o, "amp_position", c->man_amp_position); break;
+    case 4: put3(o, "period_position", c->man_period_position); break;
+    case 5: put3(o, "amp_attitude", c->man_amp_attitude); break;
+    case 6: put3(o, "period_attitude", c->man_period_attitude); break;
+    case 7: put3(o, "offset_attitude", c->man_offset_attitude); break;
+    case 8: g_string_append_printf(o, "accel_max = %.6g\n", c->man_accel_max); break;
+    case 9: g_string_append_printf(o, "view_min = %.6g\n", c->man_view_min); break;
+    case 10: g_string_append_printf(o, "view_max = %.6g\n", c->man_view_max); break;
+    case 11: g_string_append_printf(o, "view_angle = %.6g\n", c->man_view_angle / DEG); break;
+    default: g_string_append_printf(o, "rate_fraction = %.6g\n", c->man_rate_fraction); break;
     }
 }
 

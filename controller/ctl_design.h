@@ -63,13 +63,13 @@ typedef struct ctl_design_spec {
     const ctl_scenario_t *scn[CTL_DESIGN_NSCN_MAX]; /* [nominal], [initial], [target] only: never a truth */
     const char *scn_name[CTL_DESIGN_NSCN_MAX];      /* for the report (may be NULL) */
     const rig_config_t *rig[CTL_DESIGN_NSCN_MAX];   /* the rig loaded for each scenario; NULL: no rig model */
-    est_config_t est;  /* the position-level method's settings (camera noise); v_t is set per scenario */
+    est_config_t est; /* the position-level method's settings (camera noise); v_t is set per scenario */
     int n_factor;
     double factor[CTL_DESIGN_NFACTOR_MAX]; /* the model's carrier mass = factor x nominal m0 (1: the check) */
     int n_b0;
     hil_vec3_t b0_off_B[CTL_DESIGN_NB0_MAX]; /* m, the model's b0 = nominal b0 + this (zero: the check) */
-    double want_m0_rel; /* wanted sigma of m0 as a share of m0 (0.05) */
-    double want_b0;     /* m, wanted sigma of each axis of b0 (0.005) */
+    double want_m0_rel;                      /* wanted sigma of m0 as a share of m0 (0.05) */
+    double want_b0;                          /* m, wanted sigma of each axis of b0 (0.005) */
     /* rad, margin to every joint limit required of the cases other than
      * the nominal one (which must pass the check's own [check] margin):
      * such a run must not abort ([abort] joint_margin), with room */
@@ -88,7 +88,7 @@ typedef struct ctl_design_spec {
      * [servo] dt, accel_max: the set point slews, the rate ramps to it);
      * servo_dt 0: the commanded rates as they come */
     double servo_dt, servo_accel_max; /* s, rad/s^2 */
-    int keep_samples;           /* 1: keep each case's estimator samples (ctl_design_case_t.samples) */
+    int keep_samples;                 /* 1: keep each case's estimator samples (ctl_design_case_t.samples) */
 } ctl_design_spec_t;
 
 /* The defaults for everything but the pointers: factors 0.5, 1, 1.5, b0
@@ -101,50 +101,50 @@ void ctl_design_spec_default(ctl_design_spec_t *spec);
 
 /* One case: one scenario, one carrier mass. */
 typedef struct ctl_design_case {
-    int scn;              /* index into spec->scn */
-    double factor;        /* the model's m0 / nominal m0 */
-    double m0;            /* kg, the model's carrier mass */
-    hil_vec3_t b0_B;      /* m, the model's carrier centroid to joint 1 */
-    hil_vec3_t b0_off_B;  /* m, its offset from the nominal one */
-    ctl_check_t check;    /* the pre-run check's verdict on that model */
+    int scn;                        /* index into spec->scn */
+    double factor;                  /* the model's m0 / nominal m0 */
+    double m0;                      /* kg, the model's carrier mass */
+    hil_vec3_t b0_B;                /* m, the model's carrier centroid to joint 1 */
+    hil_vec3_t b0_off_B;            /* m, its offset from the nominal one */
+    ctl_check_t check;              /* the pre-run check's verdict on that model */
     double view0_dist, view0_angle; /* m, rad: the bundle in the camera at the start */
-    int n_samples;        /* camera samples the estimator took (to capture) */
-    double t_bound;       /* s, the bound is of the samples up to here: capture, else the end of the run */
-    double crb_m0;        /* kg, Cramer-Rao sigma of m0 of those samples (< 0: none) */
-    double crb_b0_B[3];   /* m */
-    double crb_m0_man;    /* kg, the same at the end of the manoeuvre */
+    int n_samples;                  /* camera samples the estimator took (to capture) */
+    double t_bound;                 /* s, the bound is of the samples up to here: capture, else the end of the run */
+    double crb_m0;                  /* kg, Cramer-Rao sigma of m0 of those samples (< 0: none) */
+    double crb_b0_B[3];             /* m */
+    double crb_m0_man;              /* kg, the same at the end of the manoeuvre */
     double crb_b0_man_B[3];
-    double m0_est;        /* kg, the noise-free estimate at t_bound (the model's m0 if all is consistent) */
-    hil_vec3_t b0_est_B;  /* m */
+    double m0_est;          /* kg, the noise-free estimate at t_bound (the model's m0 if all is consistent) */
+    hil_vec3_t b0_est_B;    /* m */
     double score_precision; /* max(crb_m0 / (want_m0_rel m0), crb_b0_i / want_b0); INFINITY without a bound */
-    double score;         /* score_precision, and with the rig model at least (rig_bias_z + 3 - rig_bias_z_max) / 3:
+    double score;           /* score_precision, and with the rig model at least (rig_bias_z + 3 - rig_bias_z_max) / 3:
                            * <= 1 when the bound is the wanted one and the rig's bias within rig_bias_z_max bounds */
-    int rig_run;          /* 1: the rig model was run on this case */
-    int rig_faults;       /* supervisor faults (the first latches) */
-    double rig_t_fault;   /* s */
+    int rig_run;            /* 1: the rig model was run on this case */
+    int rig_faults;         /* supervisor faults (the first latches) */
+    double rig_t_fault;     /* s */
     char rig_fault[160];
-    double rig_clearance; /* m, smallest tool-mockup clearance outside the corridor (inf: never outside) */
-    double rig_accel_share; /* robot A's largest peak joint acceleration / its limit */
-    double rig_limit_min; /* rad, closest joint of either robot to its limit */
-    double rig_q5_min;    /* rad, robot A's smallest |q5| while tracking */
-    double rig_bias_m0;   /* kg, the rig camera's estimate minus the ideal one (noise-free, at t_bound) */
+    double rig_clearance;    /* m, smallest tool-mockup clearance outside the corridor (inf: never outside) */
+    double rig_accel_share;  /* robot A's largest peak joint acceleration / its limit */
+    double rig_limit_min;    /* rad, closest joint of either robot to its limit */
+    double rig_q5_min;       /* rad, robot A's smallest |q5| while tracking */
+    double rig_bias_m0;      /* kg, the rig camera's estimate minus the ideal one (noise-free, at t_bound) */
     double rig_bias_b0_B[3]; /* m */
-    double rig_bias_z;    /* largest |bias| / bound over m0 and b0 (INFINITY: no estimate) */
-    int ok;               /* the check passed and the rig model (if run) within the spec's margins */
-    char why[240];        /* the first failure, one sentence */
-    GArray *samples;      /* est_sample_t fed to the estimator, when spec->keep_samples (else NULL) */
+    double rig_bias_z;       /* largest |bias| / bound over m0 and b0 (INFINITY: no estimate) */
+    int ok;                  /* the check passed and the rig model (if run) within the spec's margins */
+    char why[240];           /* the first failure, one sentence */
+    GArray *samples;         /* est_sample_t fed to the estimator, when spec->keep_samples (else NULL) */
 } ctl_design_case_t;
 
 typedef struct ctl_design_eval {
-    int n;                /* cases: n_scn x n_factor x n_b0, scenario-major, then mass */
+    int n; /* cases: n_scn x n_factor x n_b0, scenario-major, then mass */
     ctl_design_case_t c[CTL_DESIGN_NCASE_MAX];
-    int ok;               /* every case ok */
-    int complete;         /* every case evaluated (the search stops a hopeless candidate early) */
-    double violation;     /* how far from feasible, summed over the cases (0: ok); the search ranks by
+    int ok;           /* every case ok */
+    int complete;     /* every case evaluated (the search stops a hopeless candidate early) */
+    double violation; /* how far from feasible, summed over the cases (0: ok); the search ranks by
                            * (violation, score) */
-    double score;         /* worst case score: the objective (<= 1: the wanted precision is reached) */
-    int worst;            /* index of the worst case */
-    char why[300];        /* when not ok: the first failing case's sentence */
+    double score;     /* worst case score: the objective (<= 1: the wanted precision is reached) */
+    int worst;        /* index of the worst case */
+    char why[300];    /* when not ok: the first failing case's sentence */
 } ctl_design_eval_t;
 
 /* Judge the [manoeuvre] of cfg (every other key of cfg as the controller
@@ -171,16 +171,16 @@ int ctl_design_evaluate_case(const ctl_design_spec_t *spec, const ctl_config_t *
 typedef struct ctl_design_search {
     guint32 seed;
     int iterations;
-    double duration_min, duration_max;   /* s */
-    double standoff_min, standoff_max;   /* m */
-    double amp_position_max[3];          /* m (signed amplitudes within +-this) */
-    double amp_attitude_max[3];          /* rad */
-    double offset_attitude_max;          /* rad */
-    double period_min, period_max;       /* s, every period */
-    double accel_min, accel_max;         /* rad/s^2, the step bound accel_max of [manoeuvre] */
+    double duration_min, duration_max;           /* s */
+    double standoff_min, standoff_max;           /* m */
+    double amp_position_max[3];                  /* m (signed amplitudes within +-this) */
+    double amp_attitude_max[3];                  /* rad */
+    double offset_attitude_max;                  /* rad */
+    double period_min, period_max;               /* s, every period */
+    double accel_min, accel_max;                 /* rad/s^2, the step bound accel_max of [manoeuvre] */
     double rate_fraction_min, rate_fraction_max; /* [manoeuvre] rate_fraction */
-    double step0;                        /* initial step, share of each range */
-    int screen;                          /* 1: the first iterations try the start shorter (0.75, 0.5,
+    double step0;                                /* initial step, share of each range */
+    int screen;                                  /* 1: the first iterations try the start shorter (0.75, 0.5,
                                           * 0.35 of its duration, periods kept or scaled with it) */
 } ctl_design_search_t;
 
@@ -188,8 +188,8 @@ void ctl_design_search_default(ctl_design_search_t *s);
 
 /* Called after each evaluated candidate (iteration 0: the start); accepted
  * = 1 when it became the best. */
-typedef void (*ctl_design_progress_fn)(void *user, int iteration, const ctl_config_t *cand,
-                                       const ctl_design_eval_t *ev, int accepted);
+typedef void (*ctl_design_progress_fn)(void *user, int iteration, const ctl_config_t *cand, const ctl_design_eval_t *ev,
+                                       int accepted);
 
 /* Search from start; *best gets the best config found (start itself when
  * nothing feasible beat it) and *best_ev its evaluation with the rig model

@@ -47,8 +47,7 @@ static void print_case(const ctl_design_spec_t *sp, const ctl_design_case_t *c)
                c->score_precision, c->score);
     else
         printf("no bound");
-    if (c->rig_run)
-    {
+    if (c->rig_run) {
         printf("; rig: %d faults, clearance %.3f m, accel %.0f %%, joint margin %.1f deg, q5 %.1f deg", c->rig_faults,
                c->rig_clearance, 100.0 * c->rig_accel_share, c->rig_limit_min / DEG, c->rig_q5_min / DEG);
         if (c->rig_faults)
@@ -228,8 +227,8 @@ static int design_load(design_t *d, const ctl_identdesign_opts_t *o)
         }
         if (ctl_scenario_load(d->scns[i], &scn[i], &err) != 0 ||
             (!o->no_rig && rig_config_load(o->rig ? o->rig : "config/rig/rig.ini",
-                                           o->rig_robot ? o->rig_robot : "config/rig/kr16.ini", frames_path,
-                                           d->scns[i], &rig[i], &err) != 0)) {
+                                           o->rig_robot ? o->rig_robot : "config/rig/kr16.ini", frames_path, d->scns[i],
+                                           &rig[i], &err) != 0)) {
             fprintf(stderr, PROG ": %s\n", err ? err->message : d->scns[i]);
             return CTL_IDENTDESIGN_EXIT_USAGE;
         }
@@ -289,15 +288,18 @@ static int write_config(const design_t *d, const ctl_identdesign_opts_t *o, cons
         return CTL_IDENTDESIGN_EXIT_USAGE;
     }
     g_autoptr(GString) hdr = g_string_new(NULL);
-    g_string_append_printf(hdr, "# [manoeuvre] designed by " PROG " (docs/CONTROLLER.md, \"Designing the "
-                                "manoeuvre\") from %s for", d->cfg_path);
+    g_string_append_printf(hdr,
+                           "# [manoeuvre] designed by " PROG " (docs/CONTROLLER.md, \"Designing the "
+                           "manoeuvre\") from %s for",
+                           d->cfg_path);
     for (int i = 0; i < d->sp.n_scn; i++)
         g_string_append_printf(hdr, " %s", d->scns[i]);
     g_string_append_printf(hdr, ",\n# carrier mass x");
     for (int j = 0; j < d->sp.n_factor; j++)
         g_string_append_printf(hdr, "%s%g", j ? ", " : " ", d->sp.factor[j]);
-    g_string_append_printf(hdr, " of nominal, --seed %d --iterations %d%s: worst bound %.3f of the wanted "
-                                "(sigma m0 %g %% of m0, b0 %g mm).\n",
+    g_string_append_printf(hdr,
+                           " of nominal, --seed %d --iterations %d%s: worst bound %.3f of the wanted "
+                           "(sigma m0 %g %% of m0, b0 %g mm).\n",
                            o->seed, o->iterations, o->no_rig ? " --no-rig" : "", after->score, o->want_m0_pct,
                            o->want_b0_mm);
     g_string_append(hdr, out);

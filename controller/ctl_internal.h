@@ -19,7 +19,7 @@
 #include "controller/controller.h"
 
 #define US 1e-6
-#define WIN_N 64 /* dwell window ring: 16 s at 4 Hz */
+#define WIN_N 64  /* dwell window ring: 16 s at 4 Hz */
 #define HIST_N 64 /* joint telemetry and gyro history: 1.6 s at 40 Hz, 0.64 s at 100 Hz */
 
 typedef struct joint_sample {
@@ -59,7 +59,7 @@ struct ctl {
     joint_sample_t jh[HIST_N];
     gyro_sample_t gh[HIST_N];
     int jh_head, jh_count, gh_head, gh_count;
-    int64_t integ_utime;      /* camera time of the last measurement integrated */
+    int64_t integ_utime;         /* camera time of the last measurement integrated */
     hil_vec3_t v_i_I, omega_i_I; /* m/s, rad/s: Ki times the integrals of Delta P, Delta Phi */
     int man_started, man_done;   /* identification manoeuvre ([manoeuvre]) */
     int64_t man_t0;              /* us, its start: the first commanding cycle */

@@ -108,7 +108,8 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
         return 0;
     }
     for (int i = 0; i < HIL_NJ; i++)
-        if (ctl->m.theta[i] < c->theta_min[i] + c->joint_margin || ctl->m.theta[i] > c->theta_max[i] - c->joint_margin) {
+        if (ctl->m.theta[i] < c->theta_min[i] + c->joint_margin ||
+            ctl->m.theta[i] > c->theta_max[i] - c->joint_margin) {
             hold(ctl, out, CTL_MODE_ABORT, CTL_WHY_JOINT_LIMIT);
             return 0;
         }

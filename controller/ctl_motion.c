@@ -7,8 +7,7 @@
 #include <math.h>
 #include <string.h>
 
-void ctl_relative_pose_E(const ctl_frames_t *fr, hil_vec3_t p_CM, hil_quat_t q_CM, hil_vec3_t *dP_E,
-                         hil_vec3_t *dPhi_E)
+void ctl_relative_pose_E(const ctl_frames_t *fr, hil_vec3_t p_CM, hil_quat_t q_CM, hil_vec3_t *dP_E, hil_vec3_t *dPhi_E)
 {
     hil_xform_t T_CM = hil_xform(hil_quat_to_mat3(hil_quat_normalize(q_CM)), p_CM);
     hil_xform_t T_EG = hil_xform_mul(hil_xform_mul(fr->T_EC, T_CM), hil_xform_inverse(fr->T_GM));
@@ -127,13 +126,14 @@ int ctl_command(ctl_t *ctl, const hil_kin_t *kin, hil_mat3_t R_IB, int man, doub
         ctl->integ_utime = ctl->m.camera_utime;
         if (!man && hil_v3_norm(out->dP_I) < c->i_zone_position && hil_v3_norm(out->dPhi_I) < c->i_zone_attitude) {
             double T = c->period;
-            ctl->v_i_I = clamp_norm(hil_v3_add(ctl->v_i_I, hil_v3(c->Ki[0] * T * out->dP_I.x, c->Ki[1] * T * out->dP_I.y,
-                                                                 c->Ki[2] * T * out->dP_I.z)),
-                                    c->i_max_v);
-            ctl->omega_i_I = clamp_norm(hil_v3_add(ctl->omega_i_I, hil_v3(c->Ki[3] * T * out->dPhi_I.x,
-                                                                         c->Ki[4] * T * out->dPhi_I.y,
-                                                                         c->Ki[5] * T * out->dPhi_I.z)),
-                                        c->i_max_omega);
+            ctl->v_i_I =
+                clamp_norm(hil_v3_add(ctl->v_i_I, hil_v3(c->Ki[0] * T * out->dP_I.x, c->Ki[1] * T * out->dP_I.y,
+                                                         c->Ki[2] * T * out->dP_I.z)),
+                           c->i_max_v);
+            ctl->omega_i_I =
+                clamp_norm(hil_v3_add(ctl->omega_i_I, hil_v3(c->Ki[3] * T * out->dPhi_I.x, c->Ki[4] * T * out->dPhi_I.y,
+                                                             c->Ki[5] * T * out->dPhi_I.z)),
+                           c->i_max_omega);
         }
     }
     out->v_i_I = ctl->v_i_I;

@@ -24,8 +24,7 @@ int main(int argc, char **argv)
 {
     controller_app_t a = {0};
     GOptionEntry entries[] = {
-        {"robot", 'r', 0, G_OPTION_ARG_FILENAME, &a.robot_path, "Robot file (default config/robot/table1.ini)",
-         "FILE"},
+        {"robot", 'r', 0, G_OPTION_ARG_FILENAME, &a.robot_path, "Robot file (default config/robot/table1.ini)", "FILE"},
         {"config", 'c', 0, G_OPTION_ARG_FILENAME, &a.cfg_path, "Controller config (default config/controller.ini)",
          "FILE"},
         {"frames", 'f', 0, G_OPTION_ARG_FILENAME, &a.frames_path,
@@ -38,8 +37,7 @@ int main(int argc, char **argv)
         {"fixed-nominal", 'N', 0, G_OPTION_ARG_NONE, &a.fixed_nominal,
          "Estimator off: the nominal gamma and b0 (Eq. 58) in Eq. 37, whatever the config says", NULL},
         {"check-scenario", 'C', 0, G_OPTION_ARG_FILENAME, &a.check_path,
-         "Only check FILE: run the model-only approach, print the verdict, exit 0 (reachable) or 2 (refused)",
-         "FILE"},
+         "Only check FILE: run the model-only approach, print the verdict, exit 0 (reachable) or 2 (refused)", "FILE"},
         {"no-check", 0, 0, G_OPTION_ARG_NONE, &a.no_check, "Skip the pre-run check of the scenario at start-up", NULL},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };

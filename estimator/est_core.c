@@ -97,8 +97,8 @@ int est_config_load(hil_config_t *cfg, est_method_t method, est_config_t *out, G
     est_config_t c;
     est_config_default(&c);
     if (method < 0 || method >= EST_NMETHODS) {
-        g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "%s: no estimator method %d",
-                    hil_config_path(cfg), (int)method);
+        g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "%s: no estimator method %d", hil_config_path(cfg),
+                    (int)method);
         return -1;
     }
     c.method = method;
@@ -221,27 +221,17 @@ unsigned long est_skip_count(const est_t *est, est_skip_t r)
     return (r >= 0 && r < EST_SKIP_COUNT) ? est->skipped[r] : 0;
 }
 
-void est_current(const est_t *est, est_estimate_t *out)
-{
-    *out = est->last;
-}
+void est_current(const est_t *est, est_estimate_t *out) { *out = est->last; }
 
-hil_vec3_t est_b0_I(const est_estimate_t *e, hil_quat_t q_IB)
-{
-    return hil_quat_rotate(q_IB, e->b0_B);
-}
+hil_vec3_t est_b0_I(const est_estimate_t *e, hil_quat_t q_IB) { return hil_quat_rotate(q_IB, e->b0_B); }
 
 const char *est_method_name(int method)
 {
     switch (method) {
-    case EST_METHOD_PAPER:
-        return "paper";
-    case EST_METHOD_RLS:
-        return "rls";
-    case EST_METHOD_INTEGRAL:
-        return "integral";
-    default:
-        return "?";
+    case EST_METHOD_PAPER: return "paper";
+    case EST_METHOD_RLS: return "rls";
+    case EST_METHOD_INTEGRAL: return "integral";
+    default: return "?";
     }
 }
 

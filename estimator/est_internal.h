@@ -27,7 +27,7 @@
 
 #include "estimator/estimator.h"
 
-#define NPV 4 /* velocity-level parameters (gamma, c_B or dgamma, db0_B) */
+#define NPV 4      /* velocity-level parameters (gamma, c_B or dgamma, db0_B) */
 #define NPP 7      /* position-level parameters (gamma, c_B, d) */
 #define NPP_MAX 10 /* and the target velocity's correction dv_t ([integral] estimate_v_t) */
 /* RLS's difference reaches RLS_K samples either side (rls_row): at the
@@ -77,7 +77,7 @@ typedef struct est_normal {
 
 struct est {
     est_config_t cfg;
-    int np; /* position-level parameters: NPP, or NPP_MAX with estimate_v_t */
+    int np;          /* position-level parameters: NPP, or NPP_MAX with estimate_v_t */
     hil_vec3_t dv_t; /* INTEGRAL with estimate_v_t: accepted correction of the configured v_t */
     hil_robot_t robot;
     double M_m;
@@ -125,15 +125,15 @@ struct est {
      * outlier) when the next one passes, taken in before it when the next
      * one fails too (a lasting change, not a spike) */
     int have_suspect;
-    est_pt_t suspect;          /* INTEGRAL: the sample */
+    est_pt_t suspect; /* INTEGRAL: the sample */
     struct {
         long g;
         double Phi[3 * NPV], y[3], a, t0, t1;
-    } rls_suspect;             /* RLS: the row */
-    int rls_given_v; /* a row with a given v_e (has_v_e) is in the sums: its noise is unknown */
-    double run_t_first;   /* time of the oldest sample in the sums */
-    hil_quat_t q_first;   /* attitude of the oldest sample in the data */
-    double rot_max;       /* largest rotation from q_first over the history */
+    } rls_suspect;      /* RLS: the row */
+    int rls_given_v;    /* a row with a given v_e (has_v_e) is in the sums: its noise is unknown */
+    double run_t_first; /* time of the oldest sample in the sums */
+    hil_quat_t q_first; /* attitude of the oldest sample in the data */
+    double rot_max;     /* largest rotation from q_first over the history */
 
     unsigned long skipped[EST_SKIP_COUNT];
 };

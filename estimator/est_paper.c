@@ -23,8 +23,8 @@ static void row_paper_at(const est_t *est, const est_pt_t *p, hil_vec3_t w, hil_
 {
     hil_vec3_t b0_I = hil_m3_mul_v(p->R_IB, b0_tem_B);
     hil_vec3_t u = hil_v3_add(v_ec, hil_v3_cross(w, p->L_hat_1e));
-    hil_vec3_t v_hat = hil_v3_add(u, hil_v3_scale(hil_v3_cross(w, b0_I), est->M_m));  /* Eq. 43 */
-    hil_vec3_t omega_hat = hil_v3_scale(w, 1.0 + est->M_m * gamma_tem);                  /* Eq. 46 */
+    hil_vec3_t v_hat = hil_v3_add(u, hil_v3_scale(hil_v3_cross(w, b0_I), est->M_m)); /* Eq. 43 */
+    hil_vec3_t omega_hat = hil_v3_scale(w, 1.0 + est->M_m * gamma_tem);              /* Eq. 46 */
     est_put_col(Phi, NPV, 0, v_hat);
     est_put_mat(Phi, NPV, 1, hil_m3_mul(hil_m3_skew(omega_hat), p->R_IB));
     /* Eq. 27 at the temporary estimates */
@@ -106,8 +106,8 @@ int est_velocity_at(const est_t *est, const est_pt_t *pts, int n, int i, hil_vec
 
 /* One row of the paper's window with what its covariance needs. */
 typedef struct paper_row {
-    int i;                              /* index in est->pts */
-    double Phi[3 * NPV], y[3];          /* Eq. 49 at the linearisation point */
+    int i;                                 /* index in est->pts */
+    double Phi[3 * NPV], y[3];             /* Eq. 49 at the linearisation point */
     double dPhi[NXI][3 * NPV], dy[NXI][3]; /* derivatives by each measured quantity (row_paper_d) */
 } paper_row_t;
 

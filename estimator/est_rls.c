@@ -82,9 +82,9 @@ static void rls_noise_add(est_t *est, long g, double t0, double t1, double a, co
         est->rls_recent[k].w *= lambda;
     for (int k = -1; k < est->rls_nrecent; k++) {
         const double *Q = k < 0 ? Phi : est->rls_recent[k].Phi;
-        double c = k < 0 ? rls_noise_corr(est, g, t0, t1, g, t0, t1)
-                         : rls_noise_corr(est, g, t0, t1, est->rls_recent[k].g, est->rls_recent[k].t0,
-                                          est->rls_recent[k].t1);
+        double c =
+            k < 0 ? rls_noise_corr(est, g, t0, t1, g, t0, t1)
+                  : rls_noise_corr(est, g, t0, t1, est->rls_recent[k].g, est->rls_recent[k].t0, est->rls_recent[k].t1);
         if (c == 0.0)
             continue;
         /* a stored row's w is its a times its forgetting weight */

@@ -57,19 +57,10 @@ est_asm_t *est_asm_create(const hil_robot_t *robot, const est_frames_t *frames, 
     return a;
 }
 
-void est_asm_destroy(est_asm_t *a)
-{
-    free(a);
-}
+void est_asm_destroy(est_asm_t *a) { free(a); }
 
-static const asm_joint_t *joint_at(const est_asm_t *a, int i)
-{
-    return &a->joint[(a->hj + i) % ASM_HIST];
-}
-static const asm_gyro_t *gyro_at(const est_asm_t *a, int i)
-{
-    return &a->gyro[(a->hg + i) % ASM_HIST];
-}
+static const asm_joint_t *joint_at(const est_asm_t *a, int i) { return &a->joint[(a->hj + i) % ASM_HIST]; }
+static const asm_gyro_t *gyro_at(const est_asm_t *a, int i) { return &a->gyro[(a->hg + i) % ASM_HIST]; }
 
 void est_asm_joint(est_asm_t *a, double t, const double *theta, const double *theta_dot)
 {
@@ -142,14 +133,8 @@ static int bracket(int n, double (*time_of)(const est_asm_t *, int), const est_a
     return -1;
 }
 
-static double jt(const est_asm_t *a, int i)
-{
-    return joint_at(a, i)->t;
-}
-static double gt(const est_asm_t *a, int i)
-{
-    return gyro_at(a, i)->t;
-}
+static double jt(const est_asm_t *a, int i) { return joint_at(a, i)->t; }
+static double gt(const est_asm_t *a, int i) { return gyro_at(a, i)->t; }
 
 int est_asm_next(est_asm_t *a, est_sample_t *out)
 {

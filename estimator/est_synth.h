@@ -43,10 +43,10 @@ typedef struct est_synth_pt {
 } est_synth_pt_t;
 
 typedef struct est_synth_cfg {
-    double duration_s;        /* s */
-    double dt_cam_s;          /* s, sample (camera) period */
-    double dt_int_s;          /* s, integration step; dt_cam_s must be a whole multiple */
-    double theta0[HIL_NJ];    /* rad */
+    double duration_s;     /* s */
+    double dt_cam_s;       /* s, sample (camera) period */
+    double dt_int_s;       /* s, integration step; dt_cam_s must be a whole multiple */
+    double theta0[HIL_NJ]; /* rad */
     hil_quat_t q_IB0;
     hil_vec3_t goal_offset_I; /* m, P_G(0) - P_e(0) */
     hil_vec3_t v_t_I;         /* m/s, drift of the capture point */

@@ -101,10 +101,7 @@ void est_tool_camera(est_tool_t *r, const hil_camera_pose_t *c)
     drain(r);
 }
 
-void est_tool_logged(est_tool_t *r, const hil_mass_estimate_t *me)
-{
-    g_array_append_val(r->logged, *me);
-}
+void est_tool_logged(est_tool_t *r, const hil_mass_estimate_t *me) { g_array_append_val(r->logged, *me); }
 
 /* One event of a log (or a message of the bus) by channel. */
 void est_tool_event(est_tool_t *r, const char *channel, const void *data, int32_t len)
@@ -301,9 +298,9 @@ static void summary(const est_tool_t *r, FILE *sum)
         fprintf(sum,
                 "%-8s%s m0 %.2f kg (sigma %.2f), b0_B (%.1f %.1f %.1f) mm (sigma %.1f %.1f %.1f), last status %s, "
                 "cond %.3g, skipped:",
-                est_method_name(m), m == (int)r->in_use ? "*" : " ", e.m0, e.sigma_m0, e.b0_B.x * 1e3,
-                e.b0_B.y * 1e3, e.b0_B.z * 1e3, e.sigma_b0_B[0] * 1e3, e.sigma_b0_B[1] * 1e3,
-                e.sigma_b0_B[2] * 1e3, est_status_name(e.status), e.cond_A);
+                est_method_name(m), m == (int)r->in_use ? "*" : " ", e.m0, e.sigma_m0, e.b0_B.x * 1e3, e.b0_B.y * 1e3,
+                e.b0_B.z * 1e3, e.sigma_b0_B[0] * 1e3, e.sigma_b0_B[1] * 1e3, e.sigma_b0_B[2] * 1e3,
+                est_status_name(e.status), e.cond_A);
         for (int k = 1; k < EST_SKIP_COUNT; k++)
             fprintf(sum, " %s %lu", est_skip_name(k), est_skip_count(r->est[m], (est_skip_t)k));
         fprintf(sum, ", refused %d\n", e.n_refused);
@@ -314,8 +311,7 @@ static void summary(const est_tool_t *r, FILE *sum)
                     "%.1f) mm; efficiency sigma/bound m0 %.2f, b0 %.2f %.2f %.2f\n",
                     est_method_name(m), r->ecfg[m].sigma_camera_m * 1e3, r->ecfg[m].tau_camera_s, e.crb_m0,
                     e.crb_b0_B[0] * 1e3, e.crb_b0_B[1] * 1e3, e.crb_b0_B[2] * 1e3, e.sigma_m0 / e.crb_m0,
-                    e.sigma_b0_B[0] / e.crb_b0_B[0], e.sigma_b0_B[1] / e.crb_b0_B[1],
-                    e.sigma_b0_B[2] / e.crb_b0_B[2]);
+                    e.sigma_b0_B[0] / e.crb_b0_B[0], e.sigma_b0_B[1] / e.crb_b0_B[1], e.sigma_b0_B[2] / e.crb_b0_B[2]);
         else
             fprintf(sum, "%-8s  bound: none (no accepted solve)\n", est_method_name(m));
     }
@@ -354,8 +350,8 @@ int est_tool_run_log(const est_tool_opts_t *o, const char *path, GError **err)
     while ((lr = hil_log_next(log, &ev)) != HIL_LOG_END) {
         if (lr == HIL_LOG_DAMAGED) {
             const hil_log_damage_t *d = hil_log_damage(log);
-            fprintf(stderr, "%s: %s: damaged at byte %" G_GINT64_FORMAT " (%" G_GINT64_FORMAT " bytes, %s)\n",
-                    o->prog, path, d->offset, d->length, d->reason);
+            fprintf(stderr, "%s: %s: damaged at byte %" G_GINT64_FORMAT " (%" G_GINT64_FORMAT " bytes, %s)\n", o->prog,
+                    path, d->offset, d->length, d->reason);
             rc = 2;
             continue;
         }

@@ -21,9 +21,15 @@ int estimate_app_parsed(hil_proc_t *p, void *app, GError **err)
         g_set_error(err, G_OPTION_ERROR, G_OPTION_ERROR_FAILED, "--lcm-url needs --live");
         return HIL_EXIT_USAGE;
     }
-    a->opts = (est_tool_opts_t){.prog = hil_proc_name(p), .method = a->method, .out = a->out, .config = a->config,
-                                .frames = a->frames_path, .robot = a->robot_path, .scenario = a->scenario,
-                                .compare = a->compare, .fixed_nominal = a->fixed_nominal};
+    a->opts = (est_tool_opts_t){.prog = hil_proc_name(p),
+                                .method = a->method,
+                                .out = a->out,
+                                .config = a->config,
+                                .frames = a->frames_path,
+                                .robot = a->robot_path,
+                                .scenario = a->scenario,
+                                .compare = a->compare,
+                                .fixed_nominal = a->fixed_nominal};
     if (!a->live) /* the one-shot job: over the log, no bus */
         return est_tool_run_log(&a->opts, hil_proc_arg(p, 0), err);
     return est_tool_check_method(a->method, err) != 0 ? HIL_EXIT_USAGE : HIL_PROC_CONTINUE;
@@ -68,8 +74,7 @@ static void note_seq(app_t *a, const char *channel, int64_t seq)
     }
     if (seq > *last + 1) {
         if (!a->missed)
-            fprintf(stderr, "%s: first message lost: %s seq %" G_GINT64_FORMAT "\n", a->opts.prog, channel,
-                    *last + 1);
+            fprintf(stderr, "%s: first message lost: %s seq %" G_GINT64_FORMAT "\n", a->opts.prog, channel, *last + 1);
         a->missed += seq - *last - 1;
     }
     if (seq > *last)
@@ -200,11 +205,12 @@ int estimate_app_finish(hil_proc_t *p, void *app, int status)
     for (int k = 0; k < HIL_REJECT_N; k++)
         if (k != HIL_ACCEPT)
             rejected += (long)hil_node_rejects(node, (hil_reject_t)k);
-    fprintf(sum, "live: %" G_GINT64_FORMAT " messages, %ld rejected (decode, duplicate, reorder ...), %ld missed (seq "
-           "gaps)%s; ended by %s\n",
-           hil_node_msgs_in(node), rejected, a->missed,
-           a->missed || rejected ? ": the estimates are not those of the run (replay slower)" : "",
-           a->stop ? "the CLOCK's STOP" : "a signal");
+    fprintf(sum,
+            "live: %" G_GINT64_FORMAT " messages, %ld rejected (decode, duplicate, reorder ...), %ld missed (seq "
+            "gaps)%s; ended by %s\n",
+            hil_node_msgs_in(node), rejected, a->missed,
+            a->missed || rejected ? ": the estimates are not those of the run (replay slower)" : "",
+            a->stop ? "the CLOCK's STOP" : "a signal");
     if (a->missed || rejected)
         status = HIL_EXIT_FAILURE;
     return est_tool_finish(a->tool, "live: ", "heard", sum, status);

@@ -168,8 +168,7 @@ double est_cam_corr(const est_t *est, long ga, double ta, long gb, double tb)
  * (Prais-Winsten): (r_k - rho r_(k-1)) / sqrt(1 - rho^2), rho =
  * exp(-dt / tau), whose noise is white with sigma_camera. The first row
  * (prev NULL), and every row for white noise, stays as it is. */
-void est_whiten_pos(const est_t *est, const double *Phi_prev, const double *y_prev, double dt, double *Phi,
-                    double *y)
+void est_whiten_pos(const est_t *est, const double *Phi_prev, const double *y_prev, double dt, double *Phi, double *y)
 {
     double tau = est->cfg.tau_camera_s;
     if (!Phi_prev || !(tau > 0.0))
@@ -355,8 +354,8 @@ int est_row_outlier(const est_t *est, int n, const double *Phi, const double *y,
  * Frobenius norms of the first-order noise terms (varA, varB). The bound on
  * ||delta z|| gives |delta X_i| <= D_i ||delta z||, carried to m0 and b0:
  * X = (dgamma, db0_B) for the paper, (gamma, c_B[, d]) for the others. */
-void est_appendix_a_bound(const est_t *est, const est_normal_t *ne, const double *X, double gamma,
-                          hil_vec3_t b0_B, est_estimate_t *out)
+void est_appendix_a_bound(const est_t *est, const est_normal_t *ne, const double *X, double gamma, hil_vec3_t b0_B,
+                          est_estimate_t *out)
 {
     int n = ne->n;
     double D[NPP_MAX], As[NPP_MAX * NPP_MAX], Asinv[NPP_MAX * NPP_MAX], Bs[NPP_MAX], z[NPP_MAX];

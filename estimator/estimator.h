@@ -93,22 +93,22 @@ typedef enum est_skip {
 
 typedef struct est_config {
     est_method_t method;
-    double window_s;        /* s, Delta t of Eq. 50 (PAPER, INTEGRAL); INTEGRAL: 0 = whole history */
-    double update_period_s; /* s, a solve at most this often (0: every sample) */
-    int gn_iterations;      /* PAPER: relinearisations per solve (1 = the paper: one step from gamma_tem, b0_tem) */
-    double forgetting;      /* RLS: per-sample forgetting factor lambda in (0, 1]; 1 = none */
-    double cond_max;        /* refuse a solve when cond(A) of the equilibrated normal matrix exceeds this */
-    int min_samples;        /* refuse before this many samples are in the data */
-    double sigma_camera_m;  /* m, 1 sigma per axis of the camera position Delta P (stationary) */
-    double tau_camera_s;    /* s, first-order Gauss-Markov correlation time of that error; 0: white */
-    double sigma_gyro_rad_s;  /* rad/s, 1 sigma per axis of the measured carrier rate omega0 */
+    double window_s;         /* s, Delta t of Eq. 50 (PAPER, INTEGRAL); INTEGRAL: 0 = whole history */
+    double update_period_s;  /* s, a solve at most this often (0: every sample) */
+    int gn_iterations;       /* PAPER: relinearisations per solve (1 = the paper: one step from gamma_tem, b0_tem) */
+    double forgetting;       /* RLS: per-sample forgetting factor lambda in (0, 1]; 1 = none */
+    double cond_max;         /* refuse a solve when cond(A) of the equilibrated normal matrix exceeds this */
+    int min_samples;         /* refuse before this many samples are in the data */
+    double sigma_camera_m;   /* m, 1 sigma per axis of the camera position Delta P (stationary) */
+    double tau_camera_s;     /* s, first-order Gauss-Markov correlation time of that error; 0: white */
+    double sigma_gyro_rad_s; /* rad/s, 1 sigma per axis of the measured carrier rate omega0 */
     double sigma_joint_rate_rad_s; /* rad/s, 1 sigma of each measured joint rate (PAPER's regressors) */
-    double bound_k_sigma;   /* multiple of the noise used for epsilon_A, epsilon_B in Eq. A8-A9 */
-    hil_vec3_t v_t_I;       /* m/s, target centroid velocity v_t in I (Eq. 30, 33; the paper: known) */
-    int estimate_v_t;       /* INTEGRAL: v_t among the unknowns (3 more: v_t_I above is its starting value) */
-    double dP_max;          /* m, a sample with |Delta P| above this is skipped */
-    double omega0_max;      /* rad/s, a sample with |omega0| above this is skipped */
-    double gap_max_s;       /* s, PAPER/RLS: no velocity is differentiated across a longer gap */
+    double bound_k_sigma;          /* multiple of the noise used for epsilon_A, epsilon_B in Eq. A8-A9 */
+    hil_vec3_t v_t_I;              /* m/s, target centroid velocity v_t in I (Eq. 30, 33; the paper: known) */
+    int estimate_v_t;              /* INTEGRAL: v_t among the unknowns (3 more: v_t_I above is its starting value) */
+    double dP_max;                 /* m, a sample with |Delta P| above this is skipped */
+    double omega0_max;             /* rad/s, a sample with |omega0| above this is skipped */
+    double gap_max_s;              /* s, PAPER/RLS: no velocity is differentiated across a longer gap */
 } est_config_t;
 
 /* One estimator input, formed at a camera time (est_sample_from_measurements()). */
@@ -125,31 +125,31 @@ typedef struct est_sample {
 } est_sample_t;
 
 typedef struct est_estimate {
-    double t;           /* s, time of the sample that produced it (end of the window) */
-    int method;         /* est_method_t */
-    int status;         /* est_status_t of this call */
-    int skip_reason;    /* est_skip_t when status == EST_STATUS_SKIPPED */
-    int ever_updated;   /* 1 once a solve has been accepted (the values below are not nominal) */
-    double gamma;       /* 1/kg, -1/M (Eq. 7) */
-    double m0;          /* kg, -1/gamma - M_m (Eq. 59) */
-    hil_vec3_t b0_B;    /* m, carrier centroid to joint 1, in B */
-    double sigma_gamma; /* 1/kg, 1 sigma of the accepted estimate above, from the solve it came from
+    double t;               /* s, time of the sample that produced it (end of the window) */
+    int method;             /* est_method_t */
+    int status;             /* est_status_t of this call */
+    int skip_reason;        /* est_skip_t when status == EST_STATUS_SKIPPED */
+    int ever_updated;       /* 1 once a solve has been accepted (the values below are not nominal) */
+    double gamma;           /* 1/kg, -1/M (Eq. 7) */
+    double m0;              /* kg, -1/gamma - M_m (Eq. 59) */
+    hil_vec3_t b0_B;        /* m, carrier centroid to joint 1, in B */
+    double sigma_gamma;     /* 1/kg, 1 sigma of the accepted estimate above, from the solve it came from
                          * (each method's own covariance, see above); < 0: no accepted solve yet */
-    double sigma_m0;    /* kg */
-    double sigma_b0_B[3]; /* m, per axis of B */
-    double crb_m0;      /* kg, Cramer-Rao bound of m0 from the same data and noise model (< 0: none) */
-    double crb_b0_B[3]; /* m, the same per axis of b0_B */
-    int n_refused;      /* solves refused (ill-conditioned or implausible) since creation or reset */
-    hil_vec3_t v_t_I;   /* m/s, the target velocity the estimate assumes: configured, or estimated (estimate_v_t) */
-    double sigma_v_t_I[3]; /* m/s, its 1 sigma per axis when estimated, else < 0 */
-    double cond_A;      /* condition number of the equilibrated normal matrix (unit-free) */
-    double cond_A_raw;  /* condition number of A as in Eq. 55 (mixed units) */
-    double bound_rel;   /* Eq. A9: bound on ||delta X|| / ||X|| (equilibrated X, see estimator.c) */
-    double bound_m0;    /* kg, Eq. A8 carried to |m0 error| */
-    double bound_b0;    /* m, Eq. A8 carried to |b0 error| (vector norm) */
-    double residual;    /* m/s (PAPER, RLS) or m (INTEGRAL): RMS residual per axis of the solve */
-    int n_samples;      /* samples in the data of the solve */
-    double window_s;    /* s, time spanned by those samples */
+    double sigma_m0;        /* kg */
+    double sigma_b0_B[3];   /* m, per axis of B */
+    double crb_m0;          /* kg, Cramer-Rao bound of m0 from the same data and noise model (< 0: none) */
+    double crb_b0_B[3];     /* m, the same per axis of b0_B */
+    int n_refused;          /* solves refused (ill-conditioned or implausible) since creation or reset */
+    hil_vec3_t v_t_I;       /* m/s, the target velocity the estimate assumes: configured, or estimated (estimate_v_t) */
+    double sigma_v_t_I[3];  /* m/s, its 1 sigma per axis when estimated, else < 0 */
+    double cond_A;          /* condition number of the equilibrated normal matrix (unit-free) */
+    double cond_A_raw;      /* condition number of A as in Eq. 55 (mixed units) */
+    double bound_rel;       /* Eq. A9: bound on ||delta X|| / ||X|| (equilibrated X, see estimator.c) */
+    double bound_m0;        /* kg, Eq. A8 carried to |m0 error| */
+    double bound_b0;        /* m, Eq. A8 carried to |b0 error| (vector norm) */
+    double residual;        /* m/s (PAPER, RLS) or m (INTEGRAL): RMS residual per axis of the solve */
+    int n_samples;          /* samples in the data of the solve */
+    double window_s;        /* s, time spanned by those samples */
     double carrier_rot_rad; /* rad, largest carrier rotation of the data relative to its first sample */
 } est_estimate_t;
 
@@ -296,11 +296,11 @@ int est_asm_next(est_asm_t *a, est_sample_t *out);
  * picks the first direction (away from a near joint limit). */
 typedef struct est_excite {
     int enabled;
-    double t_start_s;          /* s */
-    double duration_s;         /* s */
-    double amp_frac[HIL_NJ];   /* signed fraction of each joint's rate limit, in [-1, 1] */
-    double period_s[HIL_NJ];   /* s, > 0 */
-    double sharpness;          /* >= 1 */
+    double t_start_s;        /* s */
+    double duration_s;       /* s */
+    double amp_frac[HIL_NJ]; /* signed fraction of each joint's rate limit, in [-1, 1] */
+    double period_s[HIL_NJ]; /* s, > 0 */
+    double sharpness;        /* >= 1 */
 } est_excite_t;
 
 /* Read group `group` (e.g. "excitation"): enabled, t_start, duration,
@@ -311,11 +311,11 @@ int est_excite_load(hil_config_t *cfg, const char *group, est_excite_t *out, GEr
 
 /* Everything of config/estimator.ini. */
 typedef struct est_file {
-    est_method_t in_use;              /* [estimator] method */
-    est_config_t cfg[EST_NMETHODS];   /* each method's settings (v_t_I: the caller's, see est_config_load()) */
-    int has_excitation;               /* 1: the file has [excitation] (optional: the manoeuvre's) */
-    est_excite_t excitation;          /* [excitation], when has_excitation */
-    double stream_gap_max_s;          /* s, [samples] stream_gap_max_s */
+    est_method_t in_use;            /* [estimator] method */
+    est_config_t cfg[EST_NMETHODS]; /* each method's settings (v_t_I: the caller's, see est_config_load()) */
+    int has_excitation;             /* 1: the file has [excitation] (optional: the manoeuvre's) */
+    est_excite_t excitation;        /* [excitation], when has_excitation */
+    double stream_gap_max_s;        /* s, [samples] stream_gap_max_s */
 } est_file_t;
 
 /* The one loader of the estimator's config file, for hil-controller,

@@ -22,10 +22,7 @@ static hil_node_t *plain, *fenced;
 static int64_t fake_now = 1000000000;
 static int64_t tick;
 
-static int64_t now_cb(void *user)
-{
-    return *(int64_t *)user;
-}
+static int64_t now_cb(void *user) { return *(int64_t *)user; }
 
 static hil_reject_t on_msg(const void *msg, int64_t recv_utime, void *user)
 {

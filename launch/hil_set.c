@@ -237,8 +237,8 @@ static int get_choice(const loader_t *ld, const char *group, const char *key, co
     return found < 0 ? -1 : 0;
 }
 
-static int get_modes(const loader_t *ld, const char *group, const char *key, unsigned dflt, int single,
-                     unsigned *out, GError **err)
+static int get_modes(const loader_t *ld, const char *group, const char *key, unsigned dflt, int single, unsigned *out,
+                     GError **err)
 {
     *out = dflt;
     if (!has(ld, group, key))
@@ -257,8 +257,8 @@ static int get_modes(const loader_t *ld, const char *group, const char *key, uns
     g_strfreev(l);
     if (!ok) {
         char *v = get_str(ld, group, key, "");
-        fail(ld, group, key, HIL_SET_ERROR_VALUE, err, single ? "expected realtime or lockstep, got '%s'"
-                                                              : "expected realtime and/or lockstep (';'), got '%s'",
+        fail(ld, group, key, HIL_SET_ERROR_VALUE, err,
+             single ? "expected realtime or lockstep, got '%s'" : "expected realtime and/or lockstep (';'), got '%s'",
              v);
         g_free(v);
         return -1;
@@ -270,7 +270,7 @@ static int get_modes(const loader_t *ld, const char *group, const char *key, uns
 static const struct {
     const char *name;
     int sig;
-} kSignals[] = {{"TERM", SIGTERM}, {"INT", SIGINT}, {"HUP", SIGHUP}, {"QUIT", SIGQUIT},
+} kSignals[] = {{"TERM", SIGTERM}, {"INT", SIGINT},   {"HUP", SIGHUP},  {"QUIT", SIGQUIT},
                 {"USR1", SIGUSR1}, {"USR2", SIGUSR2}, {"KILL", SIGKILL}};
 
 const char *hil_set_signal_name(int sig)
@@ -410,10 +410,10 @@ char **hil_set_env(const hil_set_t *set, const hil_set_proc_t *proc, const hil_s
 /* ---- loading ------------------------------------------------------------------- */
 
 static const char *const kSetKeys[] = {"description", "mode", "duration", "drain", "safe_first", "lanes", NULL};
-static const char *const kProcKeys[] = {"exec",          "args",     "env",         "after",     "ready",     "ready_delay",
-                                        "ready_timeout", "silence",  "restart",     "restart_limit",
-                                        "stop_signal",   "stop_grace", "host",      "lockstep",  "role",
-                                        "modes",         NULL};
+static const char *const kProcKeys[] = {
+    "exec",          "args",     "env",     "after",         "ready",       "ready_delay",
+    "ready_timeout", "silence",  "restart", "restart_limit", "stop_signal", "stop_grace",
+    "host",          "lockstep", "role",    "modes",         NULL};
 static const char *const kReady[] = {"heartbeat", "started", NULL};
 static const char *const kRestart[] = {"never", "on-failure", NULL};
 static const char *const kRole[] = {"process", "clock", "recorder", NULL};
@@ -456,9 +456,8 @@ static int valid_name(const char *s)
 static char *find_exec(const char *exec, const char *bin_dir)
 {
     if (strchr(exec, '/'))
-        return g_file_test(exec, G_FILE_TEST_IS_EXECUTABLE) && !g_file_test(exec, G_FILE_TEST_IS_DIR)
-                   ? g_strdup(exec)
-                   : NULL;
+        return g_file_test(exec, G_FILE_TEST_IS_EXECUTABLE) && !g_file_test(exec, G_FILE_TEST_IS_DIR) ? g_strdup(exec)
+                                                                                                      : NULL;
     if (bin_dir) {
         char *p = g_build_filename(bin_dir, exec, NULL);
         if (g_file_test(p, G_FILE_TEST_IS_EXECUTABLE) && !g_file_test(p, G_FILE_TEST_IS_DIR))
@@ -517,7 +516,8 @@ static int read_proc(loader_t *ld, const char *group, const char *bin_dir, hil_s
         fail(ld, group, "host", HIL_SET_ERROR_VALUE, err, "a host tag is letters, digits, '-', '_' or '.'");
         return -1;
     }
-    if (get_choice(ld, group, "ready", kReady, 0, &ready, err) || get_choice(ld, group, "restart", kRestart, 0, &restart, err) ||
+    if (get_choice(ld, group, "ready", kReady, 0, &ready, err) ||
+        get_choice(ld, group, "restart", kRestart, 0, &restart, err) ||
         get_choice(ld, group, "role", kRole, 0, &role, err) ||
         get_seconds(ld, group, "ready_delay", 0.0, 0.0, 60.0, &p->ready_delay_s, err) ||
         get_seconds(ld, group, "ready_timeout", 10.0, 0.1, 3600.0, &p->ready_timeout_s, err) ||
@@ -525,8 +525,9 @@ static int read_proc(loader_t *ld, const char *group, const char *bin_dir, hil_s
         get_int(ld, group, "restart_limit", 3, 0, 1000, &p->restart_limit, err) ||
         get_seconds(ld, group, "stop_grace", 3.0, 0.0, 600.0, &p->stop_grace_s, err) ||
         get_bool(ld, group, "lockstep", 0, &p->lockstep, err) ||
-        get_modes(ld, group, "modes", role == HIL_SET_ROLE_CLOCK ? HIL_SET_LOCKSTEP : HIL_SET_REALTIME | HIL_SET_LOCKSTEP,
-                  0, &p->modes, err))
+        get_modes(ld, group, "modes",
+                  role == HIL_SET_ROLE_CLOCK ? HIL_SET_LOCKSTEP : HIL_SET_REALTIME | HIL_SET_LOCKSTEP, 0, &p->modes,
+                  err))
         return -1;
     p->ready = (hil_set_ready_t)ready;
     p->restart = (hil_set_restart_t)restart;
@@ -648,9 +649,8 @@ hil_set_t *hil_set_load(const char *path, const char *bin_dir, GError **err)
         g_error_free(e);
         return NULL;
     }
-    loader_t ld = {.path = path,
-                   .kf = g_key_file_new(),
-                   .lines = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, NULL)};
+    loader_t ld = {
+        .path = path, .kf = g_key_file_new(), .lines = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, NULL)};
     hil_set_t *set = g_new0(hil_set_t, 1);
     set->path = g_strdup(path);
     char *base = g_path_get_basename(path);
@@ -686,8 +686,8 @@ hil_set_t *hil_set_load(const char *path, const char *bin_dir, GError **err)
             set->safe_first = safe;
             if (rc == 0) {
                 char *lanes = get_str(&ld, g, "lanes", "auto");
-                set->lanes = strcmp(lanes, "on") == 0    ? HIL_SET_LANES_ON
-                             : strcmp(lanes, "off") == 0 ? HIL_SET_LANES_OFF
+                set->lanes = strcmp(lanes, "on") == 0     ? HIL_SET_LANES_ON
+                             : strcmp(lanes, "off") == 0  ? HIL_SET_LANES_OFF
                              : strcmp(lanes, "auto") == 0 ? HIL_SET_LANES_AUTO
                                                           : -1;
                 if (set->lanes < 0) {
@@ -754,8 +754,7 @@ int hil_set_select(hil_set_t *set, unsigned mode, const char *only, const char *
     for (int k = 0; names && names[k]; k++) {
         g_strstrip(names[k]);
         if (*names[k] && !hil_set_find(set, names[k])) {
-            g_set_error(err, HIL_SET_ERROR, HIL_SET_ERROR_SELECT, "--only: no process '%s' in %s", names[k],
-                        set->path);
+            g_set_error(err, HIL_SET_ERROR, HIL_SET_ERROR_SELECT, "--only: no process '%s' in %s", names[k], set->path);
             g_strfreev(names);
             return -1;
         }

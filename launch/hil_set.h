@@ -78,7 +78,7 @@ typedef struct hil_set_proc {
     int restart_limit;
     int stop_signal; /* SIGTERM unless stop_signal = INT, HUP, ... */
     double stop_grace_s;
-    char *host; /* host tag */
+    char *host;   /* host tag */
     int lockstep; /* a lockstep participant */
     hil_set_role_t role;
     unsigned modes; /* HIL_SET_REALTIME | HIL_SET_LOCKSTEP: the modes it runs in */

@@ -23,18 +23,13 @@ static const struct {
     [LAUNCH_END_NEVER_READY] = {"never-ready", 7, "a process sent no heartbeat within its ready_timeout"},
     [LAUNCH_END_LOCKSTEP] = {"lockstep", 8, "the lockstep master aborted (a participant missed its ack)"},
     [LAUNCH_END_BUSY] = {"busy", 9, "another set is on the LCM URL (named): nothing started"},
-    [LAUNCH_END_INTERRUPTED] = {"interrupted", 130, "SIGINT/SIGTERM (or the clock stopped early): the run is truncated"},
+    [LAUNCH_END_INTERRUPTED] = {"interrupted", 130,
+                                "SIGINT/SIGTERM (or the clock stopped early): the run is truncated"},
 };
 
-int launch_exit_status(launch_end_t end)
-{
-    return end >= 0 && end < LAUNCH_END_N ? kEnds[end].status : 1;
-}
+int launch_exit_status(launch_end_t end) { return end >= 0 && end < LAUNCH_END_N ? kEnds[end].status : 1; }
 
-const char *launch_end_name(launch_end_t end)
-{
-    return end >= 0 && end < LAUNCH_END_N ? kEnds[end].name : "?";
-}
+const char *launch_end_name(launch_end_t end) { return end >= 0 && end < LAUNCH_END_N ? kEnds[end].name : "?"; }
 
 char *launch_exit_table(void)
 {
@@ -65,7 +60,7 @@ launch_health_t launch_health(const hil_set_proc_t *p, const launch_watch_t *w, 
         if (p->ready != HIL_SET_READY_HEARTBEAT)
             return watched ? LAUNCH_HEALTH_STARTING : LAUNCH_HEALTH_UNWATCHED;
         return now_us - w->started_us > (int64_t)(p->ready_timeout_s * 1e6) ? LAUNCH_HEALTH_NEVER_READY
-                                                                             : LAUNCH_HEALTH_STARTING;
+                                                                            : LAUNCH_HEALTH_STARTING;
     }
     if (p->silence_s > 0 && now_us - w->last_hb_us > (int64_t)(p->silence_s * 1e6) &&
         (!w->sim_paced || w->sim_now_s - w->sim_last_hb_s > p->silence_s))

@@ -154,8 +154,8 @@ int launch_child_spawn(launch_child_t *c, int sim_paced, GError **err)
         c->fd[k] = fds[k];
         fdref_t *r = g_new(fdref_t, 1);
         *r = (fdref_t){c, k};
-        c->fd_src[k] = g_unix_fd_add_full(G_PRIORITY_DEFAULT, fds[k], G_IO_IN | G_IO_HUP | G_IO_ERR, on_output, r,
-                                          g_free);
+        c->fd_src[k] =
+            g_unix_fd_add_full(G_PRIORITY_DEFAULT, fds[k], G_IO_IN | G_IO_HUP | G_IO_ERR, on_output, r, g_free);
     }
     g_child_watch_add_full(G_PRIORITY_DEFAULT, pid, on_reaped, c, NULL);
     return 0;

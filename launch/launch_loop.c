@@ -67,8 +67,8 @@ static void status_line(launcher_t *L, int force, const char *label)
         if (!L->c[i].p->selected)
             continue;
         names[k] = L->c[i].p->name;
-        h[k] = L->c[i].state == LAUNCH_CHILD_PENDING ? LAUNCH_HEALTH_STARTING
-                                                     : launch_health(L->c[i].p, &L->c[i].w, now);
+        h[k] =
+            L->c[i].state == LAUNCH_CHILD_PENDING ? LAUNCH_HEALTH_STARTING : launch_health(L->c[i].p, &L->c[i].w, now);
         k++;
     }
     if (L->mode == HIL_SET_REALTIME && L->t0_us)
@@ -225,9 +225,9 @@ static hil_reject_t on_heartbeat(const void *msg, int64_t recv_utime, void *user
     /* from something this launch did not start */
     if (launch_heartbeat_same_set(L->set, L->o->host, hb->name, hb->detail))
         return HIL_ACCEPT;
-    char *who = strcmp(hb->name, LAUNCH_PROG) == 0 ? g_strdup_printf("%s (hil-launch pid %d)", hb->detail ? hb->detail : "",
-                                                              (int)hb->pid)
-                                            : g_strdup_printf("%s (pid %d)", hb->name, (int)hb->pid);
+    char *who = strcmp(hb->name, LAUNCH_PROG) == 0
+                    ? g_strdup_printf("%s (hil-launch pid %d)", hb->detail ? hb->detail : "", (int)hb->pid)
+                    : g_strdup_printf("%s (pid %d)", hb->name, (int)hb->pid);
     if (L->probing) {
         if (!L->busy)
             L->busy = who;
@@ -317,8 +317,8 @@ int launch_subscribe(launcher_t *L)
 {
     if (hil_node_subscribe_flags(L->node, "HEARTBEAT", HIL_MSG(hil_heartbeat_t), HIL_SUB_NO_SEQ_CHECK, on_heartbeat,
                                  L) != 0 ||
-        hil_node_subscribe_flags(L->node, "CONTROLLER_STATUS", HIL_MSG(hil_controller_status_t), 0, on_controller,
-                                 L) != 0 ||
+        hil_node_subscribe_flags(L->node, "CONTROLLER_STATUS", HIL_MSG(hil_controller_status_t), 0, on_controller, L) !=
+            0 ||
         hil_node_subscribe_flags(L->node, "MASS_ESTIMATE", HIL_MSG(hil_mass_estimate_t), 0, on_mass, L) != 0 ||
         hil_node_subscribe_flags(L->node, "CLOCK", HIL_MSG(hil_clock_tick_t), HIL_SUB_NO_SEQ_CHECK, on_clock, L) != 0)
         return -1;
@@ -349,7 +349,7 @@ static void stop_step(launcher_t *L)
         } else if (a == LAUNCH_STOP_KILL) {
             launch_child_t *c = &L->c[who];
             launch_say(L, "%s: no exit %.1f s after SIG%s: SIGKILL", c->p->name, c->p->stop_grace_s,
-                hil_set_signal_name(c->p->stop_signal));
+                       hil_set_signal_name(c->p->stop_signal));
             launch_child_signal(c, SIGKILL);
         } else {
             if (a == LAUNCH_STOP_DONE)
@@ -411,9 +411,10 @@ gboolean launch_on_tick(gpointer user)
     int64_t gap = L->last_tick_us ? now - L->last_tick_us - LAUNCH_TICK_MS * 1000 : 0;
     L->last_tick_us = now;
     if (gap > STALL_US) {
-        launch_say(L, "warning: hil-launch did not run for %.1f s (stopped or starved); silence and readiness are counted "
-               "without that time",
-            (double)gap * 1e-6);
+        launch_say(L,
+                   "warning: hil-launch did not run for %.1f s (stopped or starved); silence and readiness are counted "
+                   "without that time",
+                   (double)gap * 1e-6);
         for (int i = 0; i < L->n; i++) {
             if (L->c[i].w.last_hb_us)
                 L->c[i].w.last_hb_us += gap;
@@ -449,4 +450,3 @@ gboolean launch_on_tick(gpointer user)
         status_line(L, 0, NULL);
     return G_SOURCE_CONTINUE;
 }
-

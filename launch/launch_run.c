@@ -19,10 +19,7 @@
 
 /* ---- options ----------------------------------------------------------------- */
 
-void launch_opts_init(launch_opts_t *o)
-{
-    *o = (launch_opts_t){.seed = 1, .probe = 1.5, .warmup = 10.0};
-}
+void launch_opts_init(launch_opts_t *o) { *o = (launch_opts_t){.seed = 1, .probe = 1.5, .warmup = 10.0}; }
 
 void launch_opts_clear(launch_opts_t *o)
 {
@@ -40,7 +37,8 @@ void launch_opts_clear(launch_opts_t *o)
 int launch_opts_check(launch_opts_t *o, GError **err)
 {
     if ((o->lockstep && o->realtime) || (o->until && strcmp(o->until, "done") != 0) || !(o->duration >= 0) ||
-        !(o->timeout >= 0) || !(o->probe >= 0) || !(o->warmup >= 0) || !isfinite(o->duration) || !isfinite(o->timeout)) {
+        !(o->timeout >= 0) || !(o->probe >= 0) || !(o->warmup >= 0) || !isfinite(o->duration) ||
+        !isfinite(o->timeout)) {
         g_set_error(err, HIL_SET_ERROR, 0,
                     "--lockstep and --realtime exclude each other; --until takes 'done'; --duration, "
                     "--timeout and --probe are finite seconds >= 0");
@@ -59,15 +57,14 @@ int launch_opts_check(launch_opts_t *o, GError **err)
 char *launch_help_description(void)
 {
     char *table = launch_exit_table();
-    char *desc = g_strdup_printf(
-        "Starts the processes of SET (config/sets/*.ini; format in config/sets/README.md) in\n"
-        "dependency order, prefixes each one's output with its name, watches their\n"
-        "HEARTBEATs, and stops the set in order (clock and producers first, recorder last\n"
-        "after a drain) at the end: --until done, the duration, --timeout, a failure or\n"
-        "SIGINT/SIGTERM. The run directory holds run.lcmlog (the set's recorder),\n"
-        "logs/NAME.log, config/ (copies of the files used), launch.log and manifest.ini.\n\n"
-        "Exit status:\n%s",
-        table);
+    char *desc = g_strdup_printf("Starts the processes of SET (config/sets/*.ini; format in config/sets/README.md) in\n"
+                                 "dependency order, prefixes each one's output with its name, watches their\n"
+                                 "HEARTBEATs, and stops the set in order (clock and producers first, recorder last\n"
+                                 "after a drain) at the end: --until done, the duration, --timeout, a failure or\n"
+                                 "SIGINT/SIGTERM. The run directory holds run.lcmlog (the set's recorder),\n"
+                                 "logs/NAME.log, config/ (copies of the files used), launch.log and manifest.ini.\n\n"
+                                 "Exit status:\n%s",
+                                 table);
     g_free(table);
     return desc;
 }
@@ -156,8 +153,8 @@ static int lanes_on(const launch_opts_t *o, const hil_set_t *set, unsigned mode)
 
 static void dry_run(const launcher_t *L)
 {
-    printf("set %s (%s): %s, duration %s, LCM %s\n", L->set->name, L->set->description, L->vars.clock,
-           L->duration_arg, L->url);
+    printf("set %s (%s): %s, duration %s, LCM %s\n", L->set->name, L->set->description, L->vars.clock, L->duration_arg,
+           L->url);
     for (int i = 0; i < L->n; i++) {
         if (!L->c[i].p->selected)
             continue;

@@ -22,8 +22,8 @@ int main(int argc, char **argv)
          "done: end at the controller's CAPTURED (exit 0) or ABORT (exit 3)", "done"},
         {"duration", 'd', 0, G_OPTION_ARG_DOUBLE, &o->duration,
          "Seconds to run (lockstep: simulated; default: the set's duration; 0 and none: until stopped)", "S"},
-        {"timeout", 't', 0, G_OPTION_ARG_DOUBLE, &o->timeout, "Wall seconds after which the run ends as timeout (exit 4)",
-         "S"},
+        {"timeout", 't', 0, G_OPTION_ARG_DOUBLE, &o->timeout,
+         "Wall seconds after which the run ends as timeout (exit 4)", "S"},
         {"only", 0, 0, G_OPTION_ARG_STRING, &o->only, "Start only these processes (comma-separated names)", "NAMES"},
         {"host", 0, 0, G_OPTION_ARG_STRING, &o->host,
          "Start only the processes with this host tag (the rest run on other hosts)", "TAG"},
@@ -44,7 +44,8 @@ int main(int argc, char **argv)
          "Seconds to listen for another set on the URL before starting (default 1.5; 0: no check)", "S"},
         {"warmup", 0, 0, G_OPTION_ARG_DOUBLE, &o->warmup,
          "Wall s after a process's start at which its RSS baseline is taken for the manifest (default 10)", "S"},
-        {"dry-run", 'n', 0, G_OPTION_ARG_NONE, &o->dry_run, "Check the set and print the commands; start nothing", NULL},
+        {"dry-run", 'n', 0, G_OPTION_ARG_NONE, &o->dry_run, "Check the set and print the commands; start nothing",
+         NULL},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
     char *desc = launch_help_description();

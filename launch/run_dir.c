@@ -43,19 +43,10 @@ static gboolean is_scenario(const char *path)
 {
     return ini_with_group(path, "truth") && ini_with_group(path, "target");
 }
-static gboolean is_frames(const char *path)
-{
-    return ini_with_group(path, "hand_eye");
-}
-static gboolean is_log(const char *path)
-{
-    return g_str_has_suffix(path, ".lcmlog");
-}
+static gboolean is_frames(const char *path) { return ini_with_group(path, "hand_eye"); }
+static gboolean is_log(const char *path) { return g_str_has_suffix(path, ".lcmlog"); }
 
-char *run_dir_find_log(const char *dir)
-{
-    return find_file(dir, 1, is_log);
-}
+char *run_dir_find_log(const char *dir) { return find_file(dir, 1, is_log); }
 
 char *run_dir_find_scenario(const char *dir)
 {
@@ -76,7 +67,4 @@ char *run_dir_find_scenario(const char *dir)
     return found ? found : find_file(dir, 2, is_scenario);
 }
 
-char *run_dir_find_frames(const char *dir)
-{
-    return find_file(dir, 2, is_frames);
-}
+char *run_dir_find_frames(const char *dir) { return find_file(dir, 2, is_frames); }

@@ -7,7 +7,6 @@
 
 #include <glib.h>
 
-
 #ifdef __cplusplus
 extern "C" {
 #endif

@@ -51,15 +51,9 @@ gyro_t *gyro_create(const gyro_config_t *cfg, uint64_t seed)
     return g;
 }
 
-void gyro_destroy(gyro_t *g)
-{
-    free(g);
-}
+void gyro_destroy(gyro_t *g) { free(g); }
 
-hil_vec3_t gyro_bias(const gyro_t *g)
-{
-    return hil_v3_add(g->cfg.bias_B, hil_v3_load(g->walk));
-}
+hil_vec3_t gyro_bias(const gyro_t *g) { return hil_v3_add(g->cfg.bias_B, hil_v3_load(g->walk)); }
 
 void gyro_sample(gyro_t *g, double dt, hil_vec3_t omega_B, hil_quat_t q_IB, hil_vec3_t *omega_meas_B,
                  hil_quat_t *q_meas_IB)

@@ -28,10 +28,7 @@ hil_reject_t gyro_app_on_truth(const void *msg, int64_t recv_utime, void *user)
     return HIL_ACCEPT;
 }
 
-static int read_config(hil_config_t *c, void *out, GError **err)
-{
-    return gyro_config_load(c, out, err);
-}
+static int read_config(hil_config_t *c, void *out, GError **err) { return gyro_config_load(c, out, err); }
 
 int gyro_app_configure(hil_proc_t *p, void *app, GError **err)
 {

@@ -38,10 +38,7 @@ static int all_finite(const double *v, int n)
     return 1;
 }
 
-static double clamp(double x, double lo, double hi)
-{
-    return x < lo ? lo : (x > hi ? hi : x);
-}
+static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
 /* ---- config --------------------------------------------------------------- */
 
@@ -287,10 +284,7 @@ joints_t *joints_create(const joints_config_t *cfg, const hil_robot_t *robot, ui
     return j;
 }
 
-void joints_destroy(joints_t *j)
-{
-    free(j);
-}
+void joints_destroy(joints_t *j) { free(j); }
 
 hil_reject_t joints_check_command(const joints_t *j, const double theta_dot_d[HIL_NJ], int mode)
 {
@@ -338,10 +332,7 @@ static double move_toward_zero(double x, double step)
     return 0.0;
 }
 
-static double quantise(double x, double lsb)
-{
-    return lsb * nearbyint(x / lsb);
-}
+static double quantise(double x, double lsb) { return lsb * nearbyint(x / lsb); }
 
 #define JOINTS_LIMIT_RETURN 4.0
 

@@ -18,8 +18,7 @@ int main(int argc, char **argv)
 {
     plant_app_t a = {0};
     GOptionEntry entries[] = {
-        {"robot", 'r', 0, G_OPTION_ARG_FILENAME, &a.robot_path, "Robot file (default config/robot/table1.ini)",
-         "FILE"},
+        {"robot", 'r', 0, G_OPTION_ARG_FILENAME, &a.robot_path, "Robot file (default config/robot/table1.ini)", "FILE"},
         {"scenario", 's', 0, G_OPTION_ARG_FILENAME, &a.scn_path, "Scenario file (default config/scenario/paper.ini)",
          "FILE"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},

@@ -30,10 +30,7 @@ struct plant {
     int braking;               /* the last step was braked */
 };
 
-GQuark plant_error_quark(void)
-{
-    return g_quark_from_static_string("plant-error-quark");
-}
+GQuark plant_error_quark(void) { return g_quark_from_static_string("plant-error-quark"); }
 
 int plant_global_init(void)
 {
@@ -46,17 +43,11 @@ int plant_global_init(void)
     return PLANT_OK;
 }
 
-void plant_global_close(void)
-{
-    dCloseODE();
-}
+void plant_global_close(void) { dCloseODE(); }
 
 /* ---- small conversions between ODE and hil_math ---------------------------- */
 
-static hil_vec3_t v3_ode(const dReal *v)
-{
-    return hil_v3(v[0], v[1], v[2]);
-}
+static hil_vec3_t v3_ode(const dReal *v) { return hil_v3(v[0], v[1], v[2]); }
 
 static hil_mat3_t m3_ode(const dReal *R)
 {
@@ -328,10 +319,7 @@ int plant_set_safety(plant_t *plant, const plant_safety_t *safety)
     return PLANT_OK;
 }
 
-int plant_braking(const plant_t *plant)
-{
-    return plant->braking;
-}
+int plant_braking(const plant_t *plant) { return plant->braking; }
 
 /* The brakes as ODE hinge motors: target rate 0, torque up to fmax (0
  * switches the motor off). */
@@ -371,10 +359,7 @@ static void step_us(plant_t *p, int64_t h_us)
     update_theta(p);
 }
 
-void plant_step(plant_t *plant)
-{
-    step_us(plant, plant->dt_us);
-}
+void plant_step(plant_t *plant) { step_us(plant, plant->dt_us); }
 
 int plant_advance_to(plant_t *plant, int64_t t_us)
 {
@@ -387,18 +372,9 @@ int plant_advance_to(plant_t *plant, int64_t t_us)
     return PLANT_OK;
 }
 
-int64_t plant_time_us(const plant_t *plant)
-{
-    return plant->t_us;
-}
-int64_t plant_dt_us(const plant_t *plant)
-{
-    return plant->dt_us;
-}
-const hil_robot_t *plant_robot(const plant_t *plant)
-{
-    return &plant->robot;
-}
+int64_t plant_time_us(const plant_t *plant) { return plant->t_us; }
+int64_t plant_dt_us(const plant_t *plant) { return plant->dt_us; }
+const hil_robot_t *plant_robot(const plant_t *plant) { return &plant->robot; }
 
 /* ---- state ------------------------------------------------------------------------ */
 

@@ -179,17 +179,17 @@ hil_reject_t plant_check_torque(const double tau[HIL_NJ], int64_t utime, double 
 /* ---- scenario file (config/scenario/paper.ini, docs/PLANT.md) ----------- */
 
 typedef struct plant_scenario {
-    double m0_true;       /* kg, [truth] m0: true carrier mass */
-    hil_vec3_t b0_true_B; /* m, [truth] b0: true carrier centroid to joint 1, in B */
-    hil_mat3_t I0_true_B; /* kg m^2, [truth] inertia: true carrier inertia about its centroid, in B */
-    double m0_nom;        /* kg, [nominal] m0 (Eq. 58; for the controller) */
-    hil_vec3_t b0_nom_B;  /* m, [nominal] b0 */
-    plant_init_t init;    /* [initial] and [target] */
-    hil_vec3_t p_TG;      /* m, [target] capture point G in T */
-    hil_quat_t q_TG;      /* [target] capture frame G relative to T */
-    double dt;            /* s, [plant] internal step */
-    double truth_rate_hz; /* Hz, [plant] PLANT_TRUTH publication rate */
-    double tau_abs_max;   /* N m, [plant] JOINT_TORQUE sanity bound on |tau_i| */
+    double m0_true;        /* kg, [truth] m0: true carrier mass */
+    hil_vec3_t b0_true_B;  /* m, [truth] b0: true carrier centroid to joint 1, in B */
+    hil_mat3_t I0_true_B;  /* kg m^2, [truth] inertia: true carrier inertia about its centroid, in B */
+    double m0_nom;         /* kg, [nominal] m0 (Eq. 58; for the controller) */
+    hil_vec3_t b0_nom_B;   /* m, [nominal] b0 */
+    plant_init_t init;     /* [initial] and [target] */
+    hil_vec3_t p_TG;       /* m, [target] capture point G in T */
+    hil_quat_t q_TG;       /* [target] capture frame G relative to T */
+    double dt;             /* s, [plant] internal step */
+    double truth_rate_hz;  /* Hz, [plant] PLANT_TRUTH publication rate */
+    double tau_abs_max;    /* N m, [plant] JOINT_TORQUE sanity bound on |tau_i| */
     plant_safety_t safety; /* [plant] torque_timeout, brake_torque */
 } plant_scenario_t;
 

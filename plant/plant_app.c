@@ -61,14 +61,8 @@ static void advance(app_t *a, int64_t now)
     plant_advance_to(a->plant, now - a->t0);
 }
 
-static void v3(hil_vec3_t v, double out[3])
-{
-    hil_v3_store(v, out);
-}
-static void q4(hil_quat_t q, double out[4])
-{
-    hil_quat_store(q, out);
-}
+static void v3(hil_vec3_t v, double out[3]) { hil_v3_store(v, out); }
+static void q4(hil_quat_t q, double out[4]) { hil_quat_store(q, out); }
 
 static void fill_truth(const plant_state_t *s, int64_t utime, int64_t seq, hil_plant_truth_t *m)
 {

@@ -25,8 +25,8 @@ int report_fig8_estimation(const report_t *r, const char *dir, int *written)
         for (int i = 0; i < 4; i++) {
             panel_t *pa = &p[i * nt + m];
             char z[16], eff[16];
-            g_snprintf(pa->title_buf, sizeof pa->title_buf, "(%c) %s, %s: final z = %s, σ/CRB %s", 'a' + i,
-                       comp[i], report_method_name(ks[m]), fmt_num(z, sizeof z, c.z[i], 2, 1),
+            g_snprintf(pa->title_buf, sizeof pa->title_buf, "(%c) %s, %s: final z = %s, σ/CRB %s", 'a' + i, comp[i],
+                       report_method_name(ks[m]), fmt_num(z, sizeof z, c.z[i], 2, 1),
                        fmt_num(eff, sizeof eff, c.eff[i], 2, 0));
             pa->title = pa->title_buf;
             pa->ylabel = i ? "error (mm)" : "error (kg)";

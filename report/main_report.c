@@ -39,8 +39,7 @@ int main(int argc, char **argv)
          "CHANNEL"},
         {"no-figures", 0, 0, G_OPTION_ARG_NONE, &no_figures, "do not draw figures", NULL},
         {"at", 0, 0, G_OPTION_ARG_STRING, &at,
-         "sample each method's m0 error at these times (s, comma-separated, at most 8) into the JSON summary",
-         "T1,T2"},
+         "sample each method's m0 error at these times (s, comma-separated, at most 8) into the JSON summary", "T1,T2"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
     g_autoptr(GOptionContext) ctx = g_option_context_new("RUN_DIR_OR_LOG - summary and figures of a recorded run");
@@ -65,7 +64,14 @@ int main(int argc, char **argv)
         fprintf(stderr, "hil-report: %s\n", err ? err->message : "expected exactly one RUN_DIR_OR_LOG (see --help)");
         return REPORT_EXIT_USAGE;
     }
-    report_args_t a = {.input = argv[1], .out_dir = out_dir, .scenario = scenario, .frames = frames, .json = json,
-                       .brief = brief, .no_figures = no_figures, .at = at, .csv_channels = csv_channels};
+    report_args_t a = {.input = argv[1],
+                       .out_dir = out_dir,
+                       .scenario = scenario,
+                       .frames = frames,
+                       .json = json,
+                       .brief = brief,
+                       .no_figures = no_figures,
+                       .at = at,
+                       .csv_channels = csv_channels};
     return report_run(&a);
 }

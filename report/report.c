@@ -6,10 +6,7 @@
 
 #include <string.h>
 
-void report_set_scene(report_t *r, const report_scene_t *scene)
-{
-    r->scene = *scene;
-}
+void report_set_scene(report_t *r, const report_scene_t *scene) { r->scene = *scene; }
 
 void report_set_truth(report_t *r, double m0, const double b0_B[3])
 {
@@ -18,10 +15,7 @@ void report_set_truth(report_t *r, double m0, const double b0_B[3])
     memcpy(r->scene.b0_B, b0_B, sizeof r->scene.b0_B);
 }
 
-void report_set_rtf(report_t *r, double rtf)
-{
-    r->rtf = rtf;
-}
+void report_set_rtf(report_t *r, double rtf) { r->rtf = rtf; }
 
 void report_set_sample_times(report_t *r, const double *t_s, int n)
 {
@@ -36,26 +30,11 @@ void report_set_damage(report_t *r, int64_t offset, const char *reason)
     r->damage_reason = g_strdup(reason);
 }
 
-double report_com_drift(const report_t *r)
-{
-    return r->com_drift;
-}
-double report_max_linear_momentum(const report_t *r)
-{
-    return r->p_lin_max;
-}
-double report_angular_momentum_drift(const report_t *r)
-{
-    return r->h_drift;
-}
-int report_captured(const report_t *r)
-{
-    return r->captured;
-}
-double report_capture_time(const report_t *r)
-{
-    return r->capture_time;
-}
+double report_com_drift(const report_t *r) { return r->com_drift; }
+double report_max_linear_momentum(const report_t *r) { return r->p_lin_max; }
+double report_angular_momentum_drift(const report_t *r) { return r->h_drift; }
+int report_captured(const report_t *r) { return r->captured; }
+double report_capture_time(const report_t *r) { return r->capture_time; }
 double report_final_dP(const report_t *r)
 {
     long n = table_rows(&r->fig7);
@@ -148,15 +127,9 @@ int64_t report_total_rejects(const report_t *r)
     return n;
 }
 
-double report_sim_seconds(const report_t *r)
-{
-    return r->have_t0 ? (double)(r->t_last - r->t0) * 1e-6 : 0.0;
-}
+double report_sim_seconds(const report_t *r) { return r->have_t0 ? (double)(r->t_last - r->t0) * 1e-6 : 0.0; }
 
-static gint str_cmp(gconstpointer a, gconstpointer b)
-{
-    return strcmp(*(char *const *)a, *(char *const *)b);
-}
+static gint str_cmp(gconstpointer a, gconstpointer b) { return strcmp(*(char *const *)a, *(char *const *)b); }
 
 GPtrArray *report_sorted_procs(const report_t *r)
 {
@@ -169,4 +142,3 @@ GPtrArray *report_sorted_procs(const report_t *r)
     g_ptr_array_sort(names, str_cmp);
     return names;
 }
-

@@ -34,14 +34,14 @@ typedef struct report report_t;
 
 /* What the run was set up with, for the errors against truth. */
 typedef struct report_scene {
-    int have_mass;      /* scenario [truth]: m0, b0_B */
-    double m0;          /* kg */
-    double b0_B[3];     /* m */
-    int have_capture;   /* scenario [target]: p_TG, q_TG */
-    hil_xform_t T_TG;   /* capture frame G in the target body T */
-    int have_frames;    /* config/frames.ini */
-    hil_xform_t T_EC;   /* camera C in the end-effector E */
-    hil_xform_t T_GM;   /* tag bundle M in the capture frame G */
+    int have_mass;    /* scenario [truth]: m0, b0_B */
+    double m0;        /* kg */
+    double b0_B[3];   /* m */
+    int have_capture; /* scenario [target]: p_TG, q_TG */
+    hil_xform_t T_TG; /* capture frame G in the target body T */
+    int have_frames;  /* config/frames.ini */
+    hil_xform_t T_EC; /* camera C in the end-effector E */
+    hil_xform_t T_GM; /* tag bundle M in the capture frame G */
 } report_scene_t;
 
 /* The caller must call report_destroy(). */

@@ -54,14 +54,8 @@ static inline void table_free(table_t *t)
     if (t->v)
         g_array_free(t->v, TRUE);
 }
-static inline void table_row(table_t *t, const double *row)
-{
-    g_array_append_vals(t->v, row, (guint)t->ncol);
-}
-static inline long table_rows(const table_t *t)
-{
-    return t->v ? (long)(t->v->len / (guint)t->ncol) : 0;
-}
+static inline void table_row(table_t *t, const double *row) { g_array_append_vals(t->v, row, (guint)t->ncol); }
+static inline long table_rows(const table_t *t) { return t->v ? (long)(t->v->len / (guint)t->ncol) : 0; }
 static inline double table_at(const table_t *t, long row, int col)
 {
     return g_array_index(t->v, double, (guint)(row * t->ncol + col));
@@ -90,8 +84,21 @@ typedef struct proc_stats {
 } proc_stats_t;
 
 /* The columns of an estimate's table (kEstCols in report_log.c). */
-enum { EST_T, EST_DM0, EST_DB0, EST_SIG_M0 = 5, EST_SIG_B0, EST_IN_USE = 9, EST_M0, EST_CRB_M0, EST_CRB_B0,
-       EST_N_REFUSED = 15, EST_SIG_M0_BELOW, EST_GAMMA, EST_SIG_GAMMA };
+enum {
+    EST_T,
+    EST_DM0,
+    EST_DB0,
+    EST_SIG_M0 = 5,
+    EST_SIG_B0,
+    EST_IN_USE = 9,
+    EST_M0,
+    EST_CRB_M0,
+    EST_CRB_B0,
+    EST_N_REFUSED = 15,
+    EST_SIG_M0_BELOW,
+    EST_GAMMA,
+    EST_SIG_GAMMA
+};
 
 struct report {
     GHashTable *channels; /* name -> channel_stats_t */
@@ -225,7 +232,7 @@ typedef struct series {
     int col;         /* 1-based gnuplot column of y; x is column 1 */
     char title[48];
     int color, dash;
-    int band_col; /* > 0: a shaded band y +- 3 * this column instead of a line */
+    int band_col;    /* > 0: a shaded band y +- 3 * this column instead of a line */
     int band_lo_col; /* > 0: the band's lower side y - 3 * this column instead */
 } series_t;
 
@@ -246,8 +253,8 @@ void report_panel_add(panel_t *p, const char *csv, int col, const char *title, i
 /* One figure: its tables as CSV files (thinned to about 20000 rows), then
  * NAME.gp for panels (ncols to a row) and gnuplot on it in dir, which draws
  * NAME.png and NAME.pdf; *written counts it. 0, or -1 with a line on stderr. */
-int report_figure_grid(const char *dir, const char *name, const char *title, const panel_t *panels, int np,
-                       int ncols, const table_t *const *tables, const char *const *files, int nt, int *written);
+int report_figure_grid(const char *dir, const char *name, const char *title, const panel_t *panels, int np, int ncols,
+                       const table_t *const *tables, const char *const *files, int nt, int *written);
 /* The same, one panel to a row. */
 int report_figure(const char *dir, const char *name, const char *title, const panel_t *panels, int np,
                   const table_t *const *tables, const char *const *files, int nt, int *written);

@@ -72,25 +72,39 @@ static int stamped_interp(GArray *arr, int64_t t, int64_t max_gap, hil_xform_t *
  * [output] rig_timeout default (RIG_STATE 4 ms, PLANT_TRUTH 10 ms apart). */
 #define CAM_REF_GAP_US 50000
 
-static const char *const kTruthCols[] = {"t_s", "com_drift_m", "p_lin_Ns", "h_drift_Nms", "omega0_Bx_rad_s",
-                                         "omega0_By_rad_s", "omega0_Bz_rad_s"};
-static const char *const kFig7Cols[] = {"t_s", "dPx_mm", "dPy_mm", "dPz_mm", "dPhix_deg", "dPhiy_deg", "dPhiz_deg",
-                                        "dP_norm_mm", "chi_deg"};
-static const char *const kCtlCols[] = {"t_s", "dPx_mm", "dPy_mm", "dPz_mm", "dPhix_deg", "dPhiy_deg", "dPhiz_deg",
-                                       "mode"};
-static const char *const kJsCols[] = {"t_s", "rate1", "rate2", "rate3", "rate4", "rate5", "rate6",
-                                      "err1", "err2", "err3", "err4", "err5", "err6"};
+static const char *const kTruthCols[] = {
+    "t_s", "com_drift_m", "p_lin_Ns", "h_drift_Nms", "omega0_Bx_rad_s", "omega0_By_rad_s", "omega0_Bz_rad_s"};
+static const char *const kFig7Cols[] = {"t_s",       "dPx_mm",    "dPy_mm",     "dPz_mm", "dPhix_deg",
+                                        "dPhiy_deg", "dPhiz_deg", "dP_norm_mm", "chi_deg"};
+static const char *const kCtlCols[] = {"t_s",       "dPx_mm",    "dPy_mm",    "dPz_mm",
+                                       "dPhix_deg", "dPhiy_deg", "dPhiz_deg", "mode"};
+static const char *const kJsCols[] = {"t_s",  "rate1", "rate2", "rate3", "rate4", "rate5", "rate6",
+                                      "err1", "err2",  "err3",  "err4",  "err5",  "err6"};
 static const char *const kGyCols[] = {"t_s", "omega_Bx_rad_s", "omega_By_rad_s", "omega_Bz_rad_s"};
 /* Figure 8's data per method: errors against the scenario's [truth], the
  * method's own 1 sigma and the Cramer-Rao bound of the same data, NaN where
  * the estimate has none (mass_estimate_t: sigma < 0 not yet, crb <= 0 none). */
-static const char *const kEstCols[] = {"t_s",          "dm0_kg",       "db0x_mm",      "db0y_mm",
-                                       "db0z_mm",      "sigma_m0_kg",  "sigma_b0x_mm", "sigma_b0y_mm",
-                                       "sigma_b0z_mm", "in_use",       "m0_kg",        "crb_m0_kg",
-                                       "crb_b0x_mm",   "crb_b0y_mm",   "crb_b0z_mm",   "n_refused",
-                                       "sigma_m0_below_kg", "gamma_per_kg", "sigma_gamma_per_kg"};
-static const char *const kCamCols[] = {"t_s", "ex_mm", "ey_mm", "ez_mm", "eang_deg", "e2e_pos_mm", "e2e_ang_deg",
-                                       "n_tags", "reproj_px"};
+static const char *const kEstCols[] = {"t_s",
+                                       "dm0_kg",
+                                       "db0x_mm",
+                                       "db0y_mm",
+                                       "db0z_mm",
+                                       "sigma_m0_kg",
+                                       "sigma_b0x_mm",
+                                       "sigma_b0y_mm",
+                                       "sigma_b0z_mm",
+                                       "in_use",
+                                       "m0_kg",
+                                       "crb_m0_kg",
+                                       "crb_b0x_mm",
+                                       "crb_b0y_mm",
+                                       "crb_b0z_mm",
+                                       "n_refused",
+                                       "sigma_m0_below_kg",
+                                       "gamma_per_kg",
+                                       "sigma_gamma_per_kg"};
+static const char *const kCamCols[] = {"t_s",        "ex_mm",       "ey_mm",  "ez_mm",    "eang_deg",
+                                       "e2e_pos_mm", "e2e_ang_deg", "n_tags", "reproj_px"};
 static const char *const kRigCols[] = {"t_s", "track_err_mm", "track_err_deg", "state"};
 
 enum { TR_T, TR_COM, TR_PLIN, TR_H, TR_W0 };
@@ -304,10 +318,7 @@ void report_add_controller(report_t *r, const hil_controller_status_t *m)
 /* A sigma or bound of mass_estimate_t: <= 0 (or not finite) means none. A
  * sigma of 0 is taken as none too: no estimator from noisy data has one, and
  * a message that predates the field carries 0. */
-static double positive_or_nan(double v)
-{
-    return isfinite(v) && v > 0 ? v : NAN;
-}
+static double positive_or_nan(double v) { return isfinite(v) && v > 0 ? v : NAN; }
 
 void report_add_estimate(report_t *r, const hil_mass_estimate_t *m)
 {
@@ -396,8 +407,7 @@ void report_add_camera(report_t *r, const hil_camera_pose_t *m)
     /* End to end, against space truth: rig reproduction and camera together. */
     if (r->scene.have_frames && stamped_interp(r->truth_poses, m->utime, CAM_REF_GAP_US, &A, &B) == 0) {
         hil_xform_t T_EG = hil_xform_mul(hil_xform_inverse(A), B);
-        hil_xform_t T_CM =
-            hil_xform_mul(hil_xform_mul(hil_xform_inverse(r->scene.T_EC), T_EG), r->scene.T_GM);
+        hil_xform_t T_CM = hil_xform_mul(hil_xform_mul(hil_xform_inverse(r->scene.T_EC), T_EG), r->scene.T_GM);
         hil_vec3_t dp;
         double ang;
         pose_error(meas, T_CM, &dp, &ang);
@@ -410,10 +420,7 @@ void report_add_camera(report_t *r, const hil_camera_pose_t *m)
 
 /* Typed adders behind one signature, dispatched on the message's type. */
 #define ADDER(fn, T)                                                                                                   \
-    static void fn##_v(report_t *r, const void *m)                                                                     \
-    {                                                                                                                  \
-        fn(r, (const T *)m);                                                                                           \
-    }
+    static void fn##_v(report_t *r, const void *m) { fn(r, (const T *)m); }
 ADDER(report_add_truth, hil_plant_truth_t)
 ADDER(report_add_joint_state, hil_joint_state_t)
 ADDER(report_add_joint_cmd, hil_joint_cmd_t)
@@ -429,16 +436,11 @@ static const struct {
     const hil_msg_type_t *type;
     void (*add)(report_t *, const void *);
 } kAdders[] = {
-    {HIL_MSG(hil_plant_truth_t), report_add_truth_v},
-    {HIL_MSG(hil_joint_state_t), report_add_joint_state_v},
-    {HIL_MSG(hil_joint_cmd_t), report_add_joint_cmd_v},
-    {HIL_MSG(hil_gyro_t), report_add_gyro_v},
-    {HIL_MSG(hil_heartbeat_t), report_add_heartbeat_v},
-    {HIL_MSG(hil_controller_status_t), report_add_controller_v},
-    {HIL_MSG(hil_mass_estimate_t), report_add_estimate_v},
-    {HIL_MSG(hil_camera_pose_t), report_add_camera_v},
-    {HIL_MSG(hil_rig_state_t), report_add_rig_state_v},
-    {HIL_MSG(hil_rig_fault_t), report_add_rig_fault_v},
+    {HIL_MSG(hil_plant_truth_t), report_add_truth_v},      {HIL_MSG(hil_joint_state_t), report_add_joint_state_v},
+    {HIL_MSG(hil_joint_cmd_t), report_add_joint_cmd_v},    {HIL_MSG(hil_gyro_t), report_add_gyro_v},
+    {HIL_MSG(hil_heartbeat_t), report_add_heartbeat_v},    {HIL_MSG(hil_controller_status_t), report_add_controller_v},
+    {HIL_MSG(hil_mass_estimate_t), report_add_estimate_v}, {HIL_MSG(hil_camera_pose_t), report_add_camera_v},
+    {HIL_MSG(hil_rig_state_t), report_add_rig_state_v},    {HIL_MSG(hil_rig_fault_t), report_add_rig_fault_v},
 };
 
 void report_read_log(report_t *r, hil_log_t *log, const char *path, report_csv_t *csv, int *rc)

@@ -57,8 +57,8 @@ static int write_csv(const char *dir, const char *file, const table_t *t)
     return 0;
 }
 
-static const char *const kColors[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",
-                                      "#17becf"};
+static const char *const kColors[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd",
+                                      "#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
 
 /* s for a single-quoted gnuplot string (a quote doubled); g_free() it. */
 static char *gp_esc(const char *s)
@@ -82,18 +82,21 @@ static int draw(const char *dir, const char *name, const char *title, const pane
         g_free(gp);
         return -1;
     }
-    fprintf(f, "# %s\n# Written by hil-report from the run's log. Data: the CSV files named below\n"
-               "# (first line: column names). Remake %s.png and %s.pdf: gnuplot %s.gp\n",
+    fprintf(f,
+            "# %s\n# Written by hil-report from the run's log. Data: the CSV files named below\n"
+            "# (first line: column names). Remake %s.png and %s.pdf: gnuplot %s.gp\n",
             title, name, name, name);
     fprintf(f, "set datafile separator ','\nset encoding utf8\n");
     fprintf(f, "do for [fmt in \"png pdf\"] {\n");
     if (ncols > 1)
-        fprintf(f, "  if (fmt eq \"png\") { set terminal pngcairo size %d,%d font ',10' linewidth 1.2 } "
-                   "else { set terminal pdfcairo size %gin,%gin font ',8' }\n",
+        fprintf(f,
+                "  if (fmt eq \"png\") { set terminal pngcairo size %d,%d font ',10' linewidth 1.2 } "
+                "else { set terminal pdfcairo size %gin,%gin font ',8' }\n",
                 500 * ncols, 290 * nrows + 90, 3.8 * ncols, 2.35 * nrows + 0.7);
     else
-        fprintf(f, "  if (fmt eq \"png\") { set terminal pngcairo size 1100,%d font ',11' linewidth 1.2 } "
-                   "else { set terminal pdfcairo size 8in,%gin font ',9' }\n",
+        fprintf(f,
+                "  if (fmt eq \"png\") { set terminal pngcairo size 1100,%d font ',11' linewidth 1.2 } "
+                "else { set terminal pdfcairo size 8in,%gin font ',9' }\n",
                 np > 1 ? 820 : 460, np > 1 ? 6.0 : 3.4);
     fprintf(f, "  set output '%s.'.fmt\n", name);
     char *te = gp_esc(title);
@@ -128,10 +131,11 @@ static int draw(const char *dir, const char *name, const char *title, const pane
             char *st = gp_esc(s->title);
             fputs(k ? ", \\\n       " : "", f);
             if (s->band_col > 0)
-                fprintf(f, "'%s' skip 1 using 1:($%d-3*$%d):($%d+3*$%d) with filledcurves "
-                           "fs transparent solid 0.25 noborder lc rgb '%s' title '%s'",
-                        s->csv, s->col, s->band_lo_col > 0 ? s->band_lo_col : s->band_col, s->col, s->band_col,
-                        color, st);
+                fprintf(f,
+                        "'%s' skip 1 using 1:($%d-3*$%d):($%d+3*$%d) with filledcurves "
+                        "fs transparent solid 0.25 noborder lc rgb '%s' title '%s'",
+                        s->csv, s->col, s->band_lo_col > 0 ? s->band_lo_col : s->band_col, s->col, s->band_col, color,
+                        st);
             else
                 fprintf(f, "'%s' skip 1 using 1:%d with lines lw 1.5 lc rgb '%s' dt %d title '%s'", s->csv, s->col,
                         color, s->dash, st);
@@ -175,8 +179,8 @@ static int draw(const char *dir, const char *name, const char *title, const pane
 }
 
 /* One figure: its tables as CSV files, then the script and the drawing. */
-int report_figure_grid(const char *dir, const char *name, const char *title, const panel_t *panels, int np,
-                       int ncols, const table_t *const *tables, const char *const *files, int nt, int *written)
+int report_figure_grid(const char *dir, const char *name, const char *title, const panel_t *panels, int np, int ncols,
+                       const table_t *const *tables, const char *const *files, int nt, int *written)
 {
     for (int i = 0; i < nt; i++)
         if (write_csv(dir, files[i], tables[i]) != 0)
@@ -195,7 +199,7 @@ int report_figure(const char *dir, const char *name, const char *title, const pa
 }
 /* In the order the figures are counted. */
 static int (*const kFigures[])(const report_t *, const char *, int *) = {
-    report_fig7_closed_loop, report_fig8_estimation, report_fig_camera_error, report_fig_rig_equivalence,
+    report_fig7_closed_loop, report_fig8_estimation,  report_fig_camera_error, report_fig_rig_equivalence,
     report_fig_joints,       report_fig_carrier_rate, report_fig_invariants,
 };
 

@@ -173,8 +173,9 @@ int report_run(const report_args_t *a)
         return REPORT_EXIT_USAGE;
     }
     if (damaged) {
-        fprintf(stderr, "hil-report: %s: %" G_GINT64_FORMAT " damaged stretch(es), %" G_GINT64_FORMAT
-                        " bytes skipped; the report covers the %" G_GINT64_FORMAT " events that could be read\n",
+        fprintf(stderr,
+                "hil-report: %s: %" G_GINT64_FORMAT " damaged stretch(es), %" G_GINT64_FORMAT
+                " bytes skipped; the report covers the %" G_GINT64_FORMAT " events that could be read\n",
                 log_path, damaged, hil_log_damaged_bytes(log), events);
         if (rc == REPORT_EXIT_OK)
             rc = REPORT_EXIT_DAMAGED;

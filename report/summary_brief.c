@@ -25,8 +25,9 @@ void report_print_brief(const report_t *r, FILE *out)
         report_est_check_t c;
         report_est_check(e, &c);
         char b[8][24];
-        fprintf(out, "  %-34s dm0 %+.1f kg (sigma %s), db0 %+.1f; %+.1f; %+.1f mm (sigma %s; %s; %s), "
-                     "settled at %.1f s\n",
+        fprintf(out,
+                "  %-34s dm0 %+.1f kg (sigma %s), db0 %+.1f; %+.1f; %+.1f mm (sigma %s; %s; %s), "
+                "settled at %.1f s\n",
                 buf, c.err[0], fmt_num(b[0], sizeof b[0], c.sigma[0], 1, 0), c.err[1], c.err[2], c.err[3],
                 fmt_num(b[1], sizeof b[1], c.sigma[1], 1, 0), fmt_num(b[2], sizeof b[2], c.sigma[2], 1, 0),
                 fmt_num(b[3], sizeof b[3], c.sigma[3], 1, 0), report_settle_time(e));

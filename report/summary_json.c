@@ -169,9 +169,9 @@ void report_write_json(const report_t *r, FILE *f)
     jnum(f, r->rtf);
     fprintf(f, ",\n  \"rejects\": %" G_GINT64_FORMAT ",\n  \"faults\": %ld", report_total_rejects(r), r->rig_faults);
     fputs(",\n  \"camera_pos_err_rms_mm\": ", f);
-    jnum(f, table_rows(&r->cam) ? sqrt(pow(col_rms(&r->cam, 1), 2) + pow(col_rms(&r->cam, 2), 2) +
-                                       pow(col_rms(&r->cam, 3), 2))
-                                : NAN);
+    jnum(f, table_rows(&r->cam)
+                ? sqrt(pow(col_rms(&r->cam, 1), 2) + pow(col_rms(&r->cam, 2), 2) + pow(col_rms(&r->cam, 3), 2))
+                : NAN);
     fputs(",\n  \"rig_equivalence_err_max_mm\": ", f);
     jnum(f, col_max_abs(&r->rig, 1));
     fputs(",\n  \"com_drift_m\": ", f);

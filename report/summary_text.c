@@ -95,8 +95,8 @@ void report_print_summary(const report_t *r, FILE *out)
         any_est |= table_rows(&r->est[k]) > 0;
     if (any_est) {
         fprintf(out, "estimates (final, against the scenario's [truth]; settle: within 1 %% / 5 mm of final):\n");
-        fprintf(out, "  %-9s %10s %10s %9s %9s %9s %9s %9s %9s\n", "method", "m0_kg", "dm0_kg", "sig_m0",
-                "db0x_mm", "db0y_mm", "db0z_mm", "sig_b0_mm", "settle_s");
+        fprintf(out, "  %-9s %10s %10s %9s %9s %9s %9s %9s %9s\n", "method", "m0_kg", "dm0_kg", "sig_m0", "db0x_mm",
+                "db0y_mm", "db0z_mm", "sig_b0_mm", "settle_s");
         for (int k = 0; k < N_METHODS; k++) {
             long n = table_rows(&r->est[k]);
             if (!n)
@@ -110,8 +110,9 @@ void report_print_summary(const report_t *r, FILE *out)
                     fmt_num(sbs, sizeof sbs, sb, 2, 0), report_settle_time(e),
                     k == r->method_in_use ? "  (in use)" : "");
         }
-        fprintf(out, "estimates against their own sigma (final; z = error / sigma, |z| > %g: INCONSISTENT; "
-                     "efficiency = sigma / CRB of the same data):\n",
+        fprintf(out,
+                "estimates against their own sigma (final; z = error / sigma, |z| > %g: INCONSISTENT; "
+                "efficiency = sigma / CRB of the same data):\n",
                 Z_LIMIT);
         fprintf(out, "  %-9s %7s %7s %7s %7s %7s %7s %7s %7s  %s\n", "method", "z_m0", "z_b0x", "z_b0y", "z_b0z",
                 "eff_m0", "eff_b0x", "eff_b0y", "eff_b0z", "verdict");
@@ -132,8 +133,7 @@ void report_print_summary(const report_t *r, FILE *out)
     if (table_rows(&r->cam) || r->cam_not_ok) {
         fprintf(out, "camera:\n  frames_ok: %ld  not_ok: %ld\n", r->cam_ok, r->cam_not_ok);
         print_num(out, "pos_err_rms_mm (vs rig)",
-                  sqrt(pow(col_rms(&r->cam, 1), 2) + pow(col_rms(&r->cam, 2), 2) + pow(col_rms(&r->cam, 3), 2)),
- 3);
+                  sqrt(pow(col_rms(&r->cam, 1), 2) + pow(col_rms(&r->cam, 2), 2) + pow(col_rms(&r->cam, 3), 2)), 3);
         print_num(out, "pos_bias_mm x", col_mean(&r->cam, 1), 3);
         print_num(out, "pos_bias_mm y", col_mean(&r->cam, 2), 3);
         print_num(out, "pos_bias_mm z", col_mean(&r->cam, 3), 3);

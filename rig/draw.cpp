@@ -7,12 +7,13 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
-namespace {
+namespace
+{
 
 struct View {
-    cv::Rect area;   /* pixels */
-    double u0, v0;   /* lab coordinates at the area's left/bottom */
-    double scale;    /* px per m */
+    cv::Rect area;      /* pixels */
+    double u0, v0;      /* lab coordinates at the area's left/bottom */
+    double scale;       /* px per m */
     int axis_u, axis_v; /* lab axes shown: 0 x, 1 y, 2 z */
     cv::Point px(const double a[3]) const
     {
@@ -100,8 +101,12 @@ extern "C" int rig_draw_png(const char *path, const double box_min[3], const dou
     double s_top = std::fmin(panel_w / (xhi - xlo), panel_h / (yhi - ylo));
     double s = std::fmin(s_side, s_top);
     View side{cv::Rect(margin, margin + 40, (int)((xhi - xlo) * s), (int)((zhi - zlo) * s)), xlo, zlo, s, 0, 2};
-    View top{cv::Rect(2 * margin + (int)panel_w, margin + 40, (int)((xhi - xlo) * s), (int)((yhi - ylo) * s)), xlo,
-             ylo, s, 0, 1};
+    View top{cv::Rect(2 * margin + (int)panel_w, margin + 40, (int)((xhi - xlo) * s), (int)((yhi - ylo) * s)),
+             xlo,
+             ylo,
+             s,
+             0,
+             1};
     draw_grid(img, side, xhi, zhi, "x", "z");
     draw_grid(img, top, xhi, yhi, "x", "y");
     draw_box(img, side, box_min, box_max);
@@ -114,8 +119,7 @@ extern "C" int rig_draw_png(const char *path, const double box_min[3], const dou
         draw_frame(img, top, frames[i], col);
         char lab[48];
         std::snprintf(lab, sizeof lab, "t = %.1f s", frames[i].t);
-        cv::putText(img, lab, cv::Point(margin + 130 * i, H - 24), cv::FONT_HERSHEY_SIMPLEX, 0.55, col, 2,
-                    cv::LINE_AA);
+        cv::putText(img, lab, cv::Point(margin + 130 * i, H - 24), cv::FONT_HERSHEY_SIMPLEX, 0.55, col, 2, cv::LINE_AA);
     }
     cv::putText(img,
                 "hil-rig: robot A (left, tool + camera: green), robot B (right, mockup + tag bundle: magenta), cell",

@@ -13,10 +13,10 @@ extern "C" {
 #define RIG_DRAW_NARM 6 /* base, shoulder, elbow, wrist centre, flange, tool tip E (A) / G (B) */
 
 typedef struct rig_draw_frame {
-    double t;                            /* s, shown in the legend */
-    double arm[2][RIG_DRAW_NARM][3];     /* m, in L */
-    double cam[2][3];                    /* m, camera C and C + 0.25 m along z_C */
-    double tag[4][3];                    /* m, corners of a 0.2 m square in the bundle plane */
+    double t;                        /* s, shown in the legend */
+    double arm[2][RIG_DRAW_NARM][3]; /* m, in L */
+    double cam[2][3];                /* m, camera C and C + 0.25 m along z_C */
+    double tag[4][3];                /* m, corners of a 0.2 m square in the bundle plane */
 } rig_draw_frame_t;
 
 /* Write the PNG of n frames (1 to 8) with the cell box [box_min, box_max]

@@ -55,7 +55,8 @@ int main(int argc, char **argv)
                 .parameter = "- two-robot kinematic-equivalence rig (robot A: tool + camera, robot B: mockup)",
                 .summary =
                     "Live: PLANT_TRUTH in; RIG_STATE every 4 ms, ROBOT_A_CMD, ROBOT_B_CMD, ROBOT_A_STATE and "
-                    "ROBOT_B_STATE every [servo] robot_every cycles (config); RIG_FAULT on a fault (latched: both robots brake and hold) and on a reset. A reset is "
+                    "ROBOT_B_STATE every [servo] robot_every cycles (config); RIG_FAULT on a fault (latched: both "
+                    "robots brake and hold) and on a reset. A reset is "
                     "a RIG_RESET message (rig_fault_t, code CODE_RESET; `hil-rig --reset`) or a restart. The "
                     "margins to the robots' limits are printed at exit (docs/RIG.md).\n"
                     "Lockstep: hil-rig wakes only at the multiples of the truth period T (the scenario's [plant] "

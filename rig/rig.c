@@ -56,25 +56,16 @@ rig_t *rig_create(const rig_config_t *cfg)
     return rig;
 }
 
-void rig_destroy(rig_t *rig)
-{
-    free(rig);
-}
+void rig_destroy(rig_t *rig) { free(rig); }
 
-const rig_config_t *rig_config(const rig_t *rig)
-{
-    return &rig->cfg;
-}
+const rig_config_t *rig_config(const rig_t *rig) { return &rig->cfg; }
 
 int64_t rig_truth_rejects(const rig_t *rig, rig_truth_reject_t r)
 {
     return r >= 0 && r < RIG_TRUTH_NREJ ? rig->rejects[r] : 0;
 }
 
-const rig_margins_t *rig_margins(const rig_t *rig)
-{
-    return &rig->m;
-}
+const rig_margins_t *rig_margins(const rig_t *rig) { return &rig->m; }
 
 /* E and G in I of tr, extrapolated by dt seconds with its velocities. */
 static void truth_poses(const rig_config_t *cfg, const rig_truth_t *tr, double dt, hil_xform_t *T_IE, hil_xform_t *T_IG)
@@ -93,10 +84,10 @@ static double rot_angle(hil_mat3_t A, hil_mat3_t B)
 
 rig_truth_reject_t rig_set_truth(rig_t *rig, const rig_truth_t *tr)
 {
-    const double v[] = {tr->pe_I.x,     tr->pe_I.y,     tr->pe_I.z,     tr->ve_I.x,     tr->ve_I.y,     tr->ve_I.z,
-                        tr->omegae_I.x, tr->omegae_I.y, tr->omegae_I.z, tr->q_IE.w,     tr->q_IE.x,     tr->q_IE.y,
-                        tr->q_IE.z,     tr->rt_I.x,     tr->rt_I.y,     tr->rt_I.z,     tr->vt_I.x,     tr->vt_I.y,
-                        tr->vt_I.z,     tr->omegat_I.x, tr->omegat_I.y, tr->omegat_I.z, tr->q_IT.w,     tr->q_IT.x,
+    const double v[] = {tr->pe_I.x,     tr->pe_I.y,     tr->pe_I.z,     tr->ve_I.x,     tr->ve_I.y, tr->ve_I.z,
+                        tr->omegae_I.x, tr->omegae_I.y, tr->omegae_I.z, tr->q_IE.w,     tr->q_IE.x, tr->q_IE.y,
+                        tr->q_IE.z,     tr->rt_I.x,     tr->rt_I.y,     tr->rt_I.z,     tr->vt_I.x, tr->vt_I.y,
+                        tr->vt_I.z,     tr->omegat_I.x, tr->omegat_I.y, tr->omegat_I.z, tr->q_IT.w, tr->q_IT.x,
                         tr->q_IT.y,     tr->q_IT.z};
     rig_truth_reject_t rej = RIG_TRUTH_OK;
     for (size_t i = 0; i < sizeof v / sizeof v[0]; i++)

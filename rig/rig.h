@@ -133,17 +133,17 @@ typedef struct rig_sup_config {
 } rig_sup_config_t;
 
 typedef struct rig_config {
-    rig_robot_t robot[2];             /* A, B */
-    hil_xform_t T_Lb[2];              /* robot base A, B in L */
-    double home[2][RIG_NJ];           /* rad: idle pose, and the IK branch seed */
-    hil_xform_t T_FE;                 /* A: end-effector tool E on the flange */
-    hil_xform_t T_FG;                 /* B: capture frame G of the mockup on the flange */
-    hil_xform_t T_EC;                 /* config/frames.ini [hand_eye] */
-    hil_xform_t T_GM;                 /* config/frames.ini [mockup] */
-    hil_xform_t T_TG;                 /* scenario [target] p_TG, q_TG */
-    int64_t truth_period_us;          /* us, scenario [plant] truth_rate_hz as a period (0: not known) */
-    int robot_every;                  /* [servo] robot_every: ROBOT_*_CMD/STATE every this many cycles */
-    hil_xform_t T_LG0;                /* G's place in the lab at the start (and after a reset) */
+    rig_robot_t robot[2];    /* A, B */
+    hil_xform_t T_Lb[2];     /* robot base A, B in L */
+    double home[2][RIG_NJ];  /* rad: idle pose, and the IK branch seed */
+    hil_xform_t T_FE;        /* A: end-effector tool E on the flange */
+    hil_xform_t T_FG;        /* B: capture frame G of the mockup on the flange */
+    hil_xform_t T_EC;        /* config/frames.ini [hand_eye] */
+    hil_xform_t T_GM;        /* config/frames.ini [mockup] */
+    hil_xform_t T_TG;        /* scenario [target] p_TG, q_TG */
+    int64_t truth_period_us; /* us, scenario [plant] truth_rate_hz as a period (0: not known) */
+    int robot_every;         /* [servo] robot_every: ROBOT_*_CMD/STATE every this many cycles */
+    hil_xform_t T_LG0;       /* G's place in the lab at the start (and after a reset) */
     rig_mode_t mode;
     rig_servo_config_t servo;
     rig_sup_config_t sup;
@@ -209,7 +209,7 @@ typedef struct rig_sup {
     double q[2][RIG_NJ], qd[2][RIG_NJ]; /* last forwarded command and its rate */
     double tgt[2][RIG_NJ];              /* last IK target (aligning: its rate is fed forward) */
     int have_tgt;
-    int fault, fault_robot;             /* latched */
+    int fault, fault_robot; /* latched */
     char fault_text[160];
     int64_t n_forwarded, n_refused;
 } rig_sup_t;
@@ -266,28 +266,28 @@ typedef enum rig_truth_reject {
 const char *rig_truth_reject_name(rig_truth_reject_t r);
 
 typedef struct rig_out {
-    double q_cmd[2][RIG_NJ];   /* rad, commands forwarded this cycle */
-    double qd_cmd[2][RIG_NJ];  /* rad/s, their rate (feed-forward of robot_cmd_t) */
-    double q[2][RIG_NJ];       /* rad, actual joints (after this cycle) */
-    double qd[2][RIG_NJ];      /* rad/s */
-    hil_xform_t T_bF[2];       /* actual flanges in the base frames */
-    hil_xform_t T_LC, T_LM;    /* camera and tag bundle in L, from the actual joints */
-    double track_err_m;        /* |p_EG actual - p_EG truth| at this cycle's time */
-    double track_err_rad;      /* attitude error of the same */
+    double q_cmd[2][RIG_NJ];  /* rad, commands forwarded this cycle */
+    double qd_cmd[2][RIG_NJ]; /* rad/s, their rate (feed-forward of robot_cmd_t) */
+    double q[2][RIG_NJ];      /* rad, actual joints (after this cycle) */
+    double qd[2][RIG_NJ];     /* rad/s */
+    hil_xform_t T_bF[2];      /* actual flanges in the base frames */
+    hil_xform_t T_LC, T_LM;   /* camera and tag bundle in L, from the actual joints */
+    double track_err_m;       /* |p_EG actual - p_EG truth| at this cycle's time */
+    double track_err_rad;     /* attitude error of the same */
     rig_sup_state_t state;
-    int fault;                 /* raised this cycle (RIG_FAULT_NONE if none) */
-    int fault_robot;           /* 0 A, 1 B, -1 the rig */
-    const char *fault_text;    /* valid until the next rig call */
+    int fault;              /* raised this cycle (RIG_FAULT_NONE if none) */
+    int fault_robot;        /* 0 A, 1 B, -1 the rig */
+    const char *fault_text; /* valid until the next rig call */
 } rig_out_t;
 
 /* Margins to the limits over a run. */
 typedef struct rig_margins {
-    double joint_min[2][RIG_NJ]; /* rad, smallest distance to a limit */
-    double rate_peak[2][RIG_NJ]; /* rad/s, largest |qd| */
-    double acc_peak[2][RIG_NJ];  /* rad/s^2, largest |qdd| */
-    double flange_speed_peak[2]; /* m/s */
-    double box_min;              /* m, smallest distance of a checked point to the cell walls */
-    double clearance_min;        /* m, outside the corridor (inf if always inside) */
+    double joint_min[2][RIG_NJ];     /* rad, smallest distance to a limit */
+    double rate_peak[2][RIG_NJ];     /* rad/s, largest |qd| */
+    double acc_peak[2][RIG_NJ];      /* rad/s^2, largest |qdd| */
+    double flange_speed_peak[2];     /* m/s */
+    double box_min;                  /* m, smallest distance of a checked point to the cell walls */
+    double clearance_min;            /* m, outside the corridor (inf if always inside) */
     double err_m_peak, err_rad_peak; /* while tracking */
     int64_t cycles;
 } rig_margins_t;
@@ -325,8 +325,8 @@ void rig_margins_print(const rig_t *rig, FILE *f);
  * with a smooth (3 s^2 - 2 s^3) profile over duration seconds, then holds
  * relative to G. Velocities by central differences. Pure function of t. */
 typedef struct rig_script {
-    double duration; /* s */
-    hil_vec3_t v_t;  /* m/s, target drift in I */
+    double duration;   /* s */
+    hil_vec3_t v_t;    /* m/s, target drift in I */
     hil_xform_t T_IT0; /* target at t = 0 */
     hil_xform_t T_TG;  /* capture frame G in T */
 } rig_script_t;

@@ -33,14 +33,10 @@ static void truth_from_msg(const hil_plant_truth_t *m, rig_truth_t *tr)
 hil_reject_t rig_app_check_truth(rig_truth_reject_t r)
 {
     switch (r) {
-    case RIG_TRUTH_OK:
-        return HIL_ACCEPT;
-    case RIG_TRUTH_NONFINITE:
-        return HIL_REJECT_NONFINITE;
-    case RIG_TRUTH_REORDER:
-        return HIL_REJECT_REORDER;
-    default: /* non-unit quaternions, jumps (counted by the core under their own names too) */
-        return HIL_REJECT_RANGE;
+    case RIG_TRUTH_OK: return HIL_ACCEPT;
+    case RIG_TRUTH_NONFINITE: return HIL_REJECT_NONFINITE;
+    case RIG_TRUTH_REORDER: return HIL_REJECT_REORDER;
+    default: /* non-unit quaternions, jumps (counted by the core under their own names too) */ return HIL_REJECT_RANGE;
     }
 }
 
@@ -236,8 +232,7 @@ static void run_cycle(hil_proc_t *p, app_t *a, int64_t now)
     if (o.fault != RIG_FAULT_NONE) {
         a->latched = o.fault;
         a->latched_robot = o.fault_robot;
-        fprintf(stderr, "%s: t=%.3f s fault %s: %s\n", name, (double)now * 1e-6, rig_fault_name(o.fault),
-                o.fault_text);
+        fprintf(stderr, "%s: t=%.3f s fault %s: %s\n", name, (double)now * 1e-6, rig_fault_name(o.fault), o.fault_text);
         publish_fault(p, now, &a->fault_seq, o.fault_robot, o.fault, o.fault_text);
     }
     const int every = a->cfg.robot_every > 1 ? a->cfg.robot_every : 1;
@@ -321,7 +316,10 @@ static int send_reset(const char *name, const char *url)
         g_error_free(err);
         return HIL_EXIT_FAILURE;
     }
-    hil_rig_fault_t f = {.utime = hil_wall_utime(), .seq = 0, .robot = -1, .code = HIL_RIG_FAULT_T_CODE_RESET,
+    hil_rig_fault_t f = {.utime = hil_wall_utime(),
+                         .seq = 0,
+                         .robot = -1,
+                         .code = HIL_RIG_FAULT_T_CODE_RESET,
                          .text = (char *)"operator reset"};
     int rc = HIL_PUBLISH(node, "RIG_RESET", hil_rig_fault_t, &f);
     hil_node_destroy(node);

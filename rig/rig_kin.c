@@ -44,8 +44,8 @@ void rig_fk_points(const rig_robot_t *r, const double q[RIG_NJ], hil_vec3_t pts[
     pts[1] = hil_m3_mul_v(R1, hil_v3(r->a1, 0.0, r->c1));
     pts[2] = hil_m3_mul_v(R1, hil_v3(r->a1 + ex, 0.0, r->c1 + ez));
     pts[3] = hil_m3_mul_v(R1, hil_v3(r->a1 + ex + fx, 0.0, r->c1 + ez + fz));
-    hil_mat3_t R = hil_m3_mul(hil_m3_mul(R1, rot_y(q[1] + q[2])),
-                              hil_m3_mul(hil_m3_mul(rot_z(q[3]), rot_y(q[4])), rot_z(q[5])));
+    hil_mat3_t R =
+        hil_m3_mul(hil_m3_mul(R1, rot_y(q[1] + q[2])), hil_m3_mul(hil_m3_mul(rot_z(q[3]), rot_y(q[4])), rot_z(q[5])));
     pts[4] = hil_v3_axpy(pts[3], r->c4, hil_m3_col(R, 2));
 }
 
@@ -59,10 +59,7 @@ hil_xform_t rig_fk(const rig_robot_t *r, const double q[RIG_NJ])
 }
 
 /* a moved by whole turns to lie nearest ref */
-static double nearest_turn(double a, double ref)
-{
-    return a + 2.0 * M_PI * round((ref - a) / (2.0 * M_PI));
-}
+static double nearest_turn(double a, double ref) { return a + 2.0 * M_PI * round((ref - a) / (2.0 * M_PI)); }
 
 int rig_ik_all(const rig_robot_t *r, hil_xform_t T, const double q_ref[RIG_NJ], double sol[RIG_NSOL][RIG_NJ])
 {

@@ -18,10 +18,7 @@ void rig_servo_init(rig_servo_t *s, const rig_servo_config_t *cfg, const rig_rob
     memcpy(s->q, q0, sizeof(double) * RIG_NJ);
 }
 
-static double clamp(double x, double lo, double hi)
-{
-    return x < lo ? lo : (x > hi ? hi : x);
-}
+static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
 void rig_servo_step(rig_servo_t *s, const double q_cmd[RIG_NJ])
 {

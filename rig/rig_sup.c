@@ -8,10 +8,7 @@
 
 #include "rig/rig.h"
 
-static double clamp(double x, double lo, double hi)
-{
-    return x < lo ? lo : (x > hi ? hi : x);
-}
+static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
 /* ---- geometry ------------------------------------------------------------------ */
 
@@ -67,9 +64,9 @@ void rig_geom_eval(const rig_config_t *cfg, const double (*q)[RIG_NJ], rig_geom_
     double ax = hil_v3_dot(d, xG);
     double rad = hil_v3_norm(hil_v3_axpy(d, -ax, xG));
     g->in_corridor = ax >= -sc->corridor_depth && ax <= sc->corridor_length && rad <= sc->corridor_radius;
-    g->clearance = g->in_corridor ? INFINITY
-                                  : seg_dist(g->flange_L[0], g->E_L, g->flange_L[1], g->G_L) - sc->tool_radius -
-                                        sc->mockup_radius;
+    g->clearance = g->in_corridor
+                       ? INFINITY
+                       : seg_dist(g->flange_L[0], g->E_L, g->flange_L[1], g->G_L) - sc->tool_radius - sc->mockup_radius;
 }
 
 static int in_box(const rig_sup_config_t *sc, hil_vec3_t p, double m)
@@ -82,9 +79,8 @@ static int in_box(const rig_sup_config_t *sc, hil_vec3_t p, double m)
 
 const char *rig_fault_name(int code)
 {
-    static const char *const names[] = {"none",       "input_stale", "ik",        "joint_limit",
-                                        "rate",       "workspace",   "jump",      "flange_speed",
-                                        "clearance",  "accel",       "input"};
+    static const char *const names[] = {"none", "input_stale",  "ik",        "joint_limit", "rate", "workspace",
+                                        "jump", "flange_speed", "clearance", "accel",       "input"};
     return code >= 0 && code <= RIG_FAULT_INPUT ? names[code] : "?";
 }
 

@@ -57,8 +57,7 @@ void place_eval_init(const rig_config_t *cfg, place_eval_t *ev);
 int place_eval_pose(const rig_config_t *cfg, place_eval_t *ev, hil_xform_t T_GE, double *q_out);
 
 /* n seeded draws from the envelope, and the capture pose itself. */
-void place_eval_env(const rig_config_t *cfg, const place_env_t *e, int n, uint64_t seed,
-                    place_eval_t *ev);
+void place_eval_env(const rig_config_t *cfg, const place_env_t *e, int n, uint64_t seed, place_eval_t *ev);
 
 /* The placement before the shipped one (config/rig/rig.ini until
  * 2026-12): G 1.6 m in front of A at 1.1 m height facing it (x_G = -x_L),

@@ -12,9 +12,7 @@
 
 /* T_GE at t = 0 of scenario_path (robot_path: config/robot/table1.ini).
  * 0 or -1 with *err. */
-int place_scenario_T_GE(const char *robot_path, const char *scenario_path, hil_xform_t *T_GE,
-                        GError **err);
+int place_scenario_T_GE(const char *robot_path, const char *scenario_path, hil_xform_t *T_GE, GError **err);
 
 /* The manoeuvre's desired E in G, D(t) = T_GD, at n instants over its duration. */
-int place_manoeuvre_poses(const char *robot_path, const char *ctl_path, int n, hil_xform_t *T_GD,
-                          GError **err);
+int place_manoeuvre_poses(const char *robot_path, const char *ctl_path, int n, hil_xform_t *T_GD, GError **err);

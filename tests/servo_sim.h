@@ -36,8 +36,7 @@ typedef struct servo_sim {
     int new_state;       /* 1 after a step that produced truth */
 } servo_sim_t;
 
-void servo_sim_init(servo_sim_t *s, plant_t *p, joints_t *j, const hil_robot_t *robot,
-                    int64_t joint_period_us);
+void servo_sim_init(servo_sim_t *s, plant_t *p, joints_t *j, const hil_robot_t *robot, int64_t joint_period_us);
 
 void servo_sim_command(servo_sim_t *s, const double rate[HIL_NJ], int mode);
 

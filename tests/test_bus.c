@@ -76,12 +76,12 @@ START_TEST(negative_string_length_rejected)
             put_be(b, (uint64_t)types[i]->get_hash(), 8);
             n = 8 + 16; /* utime, seq */
             if (i == 0) {
-                b[n++] = 0;         /* state RUN */
+                b[n++] = 0;          /* state RUN */
                 put_be(b + n, 1, 2); /* n_fence 1 */
                 n += 2;
             } else if (i == 3) {
-                b[n++] = 0;        /* robot */
-                n += 4;            /* code */
+                b[n++] = 0; /* robot */
+                n += 4;     /* code */
             }
             put_be(b + n, (uint32_t)neglen, 4);
             n += 4;
@@ -153,9 +153,9 @@ START_TEST(seq_poison_never_silences)
             } else if (r < 10 && i > 0 && since_restart >= HIL_NODE_SEQ_CONFIRM &&
                        forged_row < HIL_NODE_SEQ_CONFIRM - 1) { /* forged */
                 forged_row++;
-                int64_t f = (tr_next(&rng) & 1) ? seq + HIL_NODE_SEQ_JUMP_MAX + 1 +
-                                                      (int64_t)(tr_next(&rng) % (UINT64_C(1) << 61))
-                                                : seq - (INT64_C(1) << 30) - (int64_t)(tr_next(&rng) % 1000);
+                int64_t f = (tr_next(&rng) & 1)
+                                ? seq + HIL_NODE_SEQ_JUMP_MAX + 1 + (int64_t)(tr_next(&rng) % (UINT64_C(1) << 61))
+                                : seq - (INT64_C(1) << 30) - (int64_t)(tr_next(&rng) % 1000);
                 if (tr_next(&rng) % 4 == 0)
                     f = INT64_C(1) << 50; /* the repro's */
                 pub_cmd(node, "CMD", f);
@@ -172,7 +172,9 @@ START_TEST(seq_poison_never_silences)
         }
         for (guint i = 0; i < want->len && i < a.seqs->len; i++)
             if (g_array_index(a.seqs, int64_t, i) != g_array_index(want, int64_t, i)) {
-                fprintf(stderr, "seed %d i %u got %ld want %ld prev %ld\n", (int)seed, i, (long)g_array_index(a.seqs, int64_t, i), (long)g_array_index(want, int64_t, i), i ? (long)g_array_index(want, int64_t, i-1) : -1L);
+                fprintf(stderr, "seed %d i %u got %ld want %ld prev %ld\n", (int)seed, i,
+                        (long)g_array_index(a.seqs, int64_t, i), (long)g_array_index(want, int64_t, i),
+                        i ? (long)g_array_index(want, int64_t, i - 1) : -1L);
                 break;
             }
         ck_assert_int_eq(a.seqs->len, want->len);
@@ -226,10 +228,7 @@ END_TEST
 
 /* ---- defect 5: future stamps ------------------------------------------------- */
 
-static int64_t fake_now(void *user)
-{
-    return *(const int64_t *)user;
-}
+static int64_t fake_now(void *user) { return *(const int64_t *)user; }
 
 START_TEST(future_stamps_rejected)
 {
@@ -383,14 +382,8 @@ END_TEST
 /* ---- processes: forged CLOCK ticks, hil-clock's command line, heartbeats ---- */
 
 static char *tmpdir;
-static void setup(void)
-{
-    tmpdir = tp_dir_new("test_bus");
-}
-static void teardown(void)
-{
-    tp_dir_remove(tmpdir);
-}
+static void setup(void) { tmpdir = tp_dir_new("test_bus"); }
+static void teardown(void) { tp_dir_remove(tmpdir); }
 
 static void on_tick_seq(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
@@ -490,8 +483,8 @@ START_TEST(clock_infinite_timeout_and_duration)
     ck_assert_int_ge(hb.n, 1);
     int64_t max_seq = -1;
     lcm_subscribe(lcm, "CLOCK", on_tick_seq, &max_seq);
-    pid_t a = tp_spawnl(tmpdir, "a", "hil-chainlink", "--name=link_a", "--out=CHAIN_A", "--period-us=100000", url_arg,
-                        NULL);
+    pid_t a =
+        tp_spawnl(tmpdir, "a", "hil-chainlink", "--name=link_a", "--out=CHAIN_A", "--period-us=100000", url_arg, NULL);
     m = tp_spawnl(tmpdir, "m2", "hil-clock", "--participants=link_a", "--duration=inf", "--timeout=inf", "--quiet",
                   url_arg, NULL);
     int64_t end = tp_mono_us() + 20000000;
@@ -543,10 +536,10 @@ START_TEST(second_publisher_process)
 {
     char *url = tp_url(5);
     char *url_arg = g_strdup_printf("--lcm-url=%s", url);
-    pid_t a = tp_spawnl(tmpdir, "pa", "hil-chainlink", "--name=pa", "--clock=realtime", "--out=SAME", "--period-us=20000",
-                        url_arg, NULL);
-    pid_t b = tp_spawnl(tmpdir, "pb", "hil-chainlink", "--name=pb", "--clock=realtime", "--out=SAME", "--period-us=20000",
-                        url_arg, NULL);
+    pid_t a = tp_spawnl(tmpdir, "pa", "hil-chainlink", "--name=pa", "--clock=realtime", "--out=SAME",
+                        "--period-us=20000", url_arg, NULL);
+    pid_t b = tp_spawnl(tmpdir, "pb", "hil-chainlink", "--name=pb", "--clock=realtime", "--out=SAME",
+                        "--period-us=20000", url_arg, NULL);
     int64_t end = tp_mono_us() + 20000000;
     int named = 0;
     while (!named && tp_mono_us() < end) {

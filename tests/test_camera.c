@@ -67,7 +67,8 @@ static void rig_open(rig_t *r, int with_sim)
         r->sim = camera_sim_create(&r->K, &r->bundle, &r->scene, &err);
         ck_assert_msg(r->sim != NULL, "%s", err ? err->message : "");
         r->img = malloc((size_t)r->K.width * (size_t)r->K.height);
-        r->m = (camera_measurer_t){&r->K, &r->bundle, &r->det_cfg, &r->pose_cfg, camera_detector_create(&r->det_cfg), 0};
+        r->m =
+            (camera_measurer_t){&r->K, &r->bundle, &r->det_cfg, &r->pose_cfg, camera_detector_create(&r->det_cfg), 0};
     }
 }
 
@@ -299,10 +300,10 @@ START_TEST(test_direct_render_matches_warp)
 END_TEST
 
 typedef struct cell {
-    double max_dp, max_dphi;         /* m, rad: worst single-frame error */
-    double bias_p, bias_phi;         /* worst per-geometry mean error */
-    double spread_p, spread_phi;     /* RMS about the per-geometry means */
-    double range_scale;              /* mean (|p| - |p_true|) / |p_true| */
+    double max_dp, max_dphi;     /* m, rad: worst single-frame error */
+    double bias_p, bias_phi;     /* worst per-geometry mean error */
+    double spread_p, spread_phi; /* RMS about the per-geometry means */
+    double range_scale;          /* mean (|p| - |p_true|) / |p_true| */
     double rms_px;
     int n_ok, n;
 } cell_t;
@@ -326,8 +327,8 @@ START_TEST(test_accuracy_table)
             double ss_p = 0, ss_phi = 0, rs = 0, px = 0;
             int nss = 0;
             for (int g = 0; g < NG; g++) {
-                hil_xform_t T = view(dist[di], ang[ai] * M_PI / 180, M_PI * rnd(), 0.3 * rnd(), 0.01 * rnd(),
-                                     0.01 * rnd());
+                hil_xform_t T =
+                    view(dist[di], ang[ai] * M_PI / 180, M_PI * rnd(), 0.3 * rnd(), 0.01 * rnd(), 0.01 * rnd());
                 ck_assert_int_eq(camera_sim_render(r.sim, T), 0);
                 hil_vec3_t e_p[NS], e_phi[NS], m_p = hil_v3_zero(), m_phi = hil_v3_zero();
                 for (int s = 0; s < NS; s++) {
@@ -364,8 +365,9 @@ START_TEST(test_accuracy_table)
         }
 
     GString *t = g_string_new("");
-    g_string_append_printf(t, "| distance m | view deg | max pos err mm | max att err deg | pos bias mm | pos spread mm "
-                              "| att bias deg | att spread deg | range scale %% | reproj px |\n");
+    g_string_append_printf(t,
+                           "| distance m | view deg | max pos err mm | max att err deg | pos bias mm | pos spread mm "
+                           "| att bias deg | att spread deg | range scale %% | reproj px |\n");
     g_string_append(t, "|---|---|---|---|---|---|---|---|---|---|\n");
     for (int di = 0; di < ND; di++)
         for (int ai = 0; ai < NA; ai++) {
@@ -407,9 +409,15 @@ START_TEST(test_border_gate_rule)
         double u, v;
         int keep;
     } c[] = {
-        {x0 + m, y0 + m, 1},           {x1 - 1 - m - L, y1 - 1 - m - L, 1}, {x0 + m - 0.1, 200, 0},
-        {200, y0 + m - 0.1, 0},        {x1 - 1 - m - L + 0.1, 200, 0},     {200, y1 - 1 - m - L + 0.1, 0},
-        {x0 - 30, 200, 0},             {200, 200, 1},                       {NAN, 200, 0},
+        {x0 + m, y0 + m, 1},
+        {x1 - 1 - m - L, y1 - 1 - m - L, 1},
+        {x0 + m - 0.1, 200, 0},
+        {200, y0 + m - 0.1, 0},
+        {x1 - 1 - m - L + 0.1, 200, 0},
+        {200, y1 - 1 - m - L + 0.1, 0},
+        {x0 - 30, 200, 0},
+        {200, 200, 1},
+        {NAN, 200, 0},
     };
     const int n = (int)(sizeof c / sizeof c[0]);
     camera_detection_t det[16];
@@ -514,8 +522,8 @@ START_TEST(test_border_cut_tags_not_used)
                 ck_assert_int_eq(camera_project(&r.K, hil_xform_apply(T, camera_tag_corner_M(&white, j)), &u, &v), 0);
                 /* (1) the tag's white border is in the image */
                 ck_assert_msg(u >= 0 && v >= 0 && u <= W - 1 && v <= H - 1,
-                              "view %d: tag %d accepted, its white border's corner %d at (%.1f, %.1f) px", k,
-                              det[i].id, j, u, v);
+                              "view %d: tag %d accepted, its white border's corner %d at (%.1f, %.1f) px", k, det[i].id,
+                              j, u, v);
                 X[j] = camera_tag_corner_M(&r.bundle.tag[t], j);
             }
             double uv[8];
@@ -549,8 +557,7 @@ START_TEST(test_border_cut_tags_not_used)
             double uv[8];
             camera_project_points_cv(&r.K, T, X, 4, uv);
             for (int j = 0; j < 4; j++)
-                worst_ungated =
-                    fmax(worst_ungated, hypot(all[i].c[j][0] - uv[2 * j], all[i].c[j][1] - uv[2 * j + 1]));
+                worst_ungated = fmax(worst_ungated, hypot(all[i].c[j][0] - uv[2 * j], all[i].c[j][1] - uv[2 * j + 1]));
         }
         cut = na - camera_gate_border(0, 0, W, H, all, na, NULL);
         cut_frames += cut > 0;
@@ -564,8 +571,7 @@ START_TEST(test_border_cut_tags_not_used)
         if (pose.n_tags == 0) {
             ck_assert_int_eq(st, CAMERA_NO_DETECTION);
             lost_cut += cut > 0;
-        }
-        else if (pose.n_tags == 1)
+        } else if (pose.n_tags == 1)
             ck_assert_msg(st == CAMERA_OK || st == CAMERA_AMBIGUOUS, "view %d: one tag, status %d", k, st);
         else
             ck_assert_msg(st == CAMERA_OK, "view %d: %d tags, status %d", k, pose.n_tags, st);
@@ -726,7 +732,8 @@ START_TEST(test_single_tag_ambiguity_and_continuity)
     /* One small tag: IPPE_SQUARE gives two solutions. With the threshold
      * above any ratio every view is ambiguous; a prior near the truth must
      * pick the right solution, a prior far from both must not pick any. */
-    s.bundle = (camera_bundle_t){.n = 1, .tag = {{.id = 4, .size = 0.04, .x = 0, .y = 0}}, .plate_w = 0.1, .plate_h = 0.1};
+    s.bundle =
+        (camera_bundle_t){.n = 1, .tag = {{.id = 4, .size = 0.04, .x = 0, .y = 0}}, .plate_w = 0.1, .plate_h = 0.1};
     s.pose_cfg.min_ambiguity = 1e4;
     GError *err = NULL;
     s.sim = camera_sim_create(&s.K, &s.bundle, &s.scene, &err);
@@ -848,17 +855,22 @@ START_TEST(test_config_errors_are_one_line)
         int bundle;
         const char *want;
     } bad[] = {
-        {"[camera]\nwidth = 1280\nheight = 960\nfx = -3\nfy = 1000\ncx = 639.5\ncy = 479.5\nk1 = 0\nk2 = 0\np1 = 0\np2 = 0\n",
+        {"[camera]\nwidth = 1280\nheight = 960\nfx = -3\nfy = 1000\ncx = 639.5\ncy = 479.5\nk1 = 0\nk2 = 0\np1 = 0\np2 "
+         "= 0\n",
          0, ":4: [camera] fx:"},
-        {"[camera]\nwidth = 1280\nheight = 960\nfx = 1000\nfy = 1000\ncx = 2000\ncy = 479.5\nk1 = 0\nk2 = 0\np1 = 0\np2 = 0\n",
+        {"[camera]\nwidth = 1280\nheight = 960\nfx = 1000\nfy = 1000\ncx = 2000\ncy = 479.5\nk1 = 0\nk2 = 0\np1 = "
+         "0\np2 = 0\n",
          0, ":6: [camera] cx:"},
-        {"[camera]\nwidth = 1280\nheight = 960\nfx = 1000\nfy = 1000\ncx = 639.5\ncy = 479.5\nk1 = -0.9\nk2 = 0\np1 = 0\np2 = 0\n",
+        {"[camera]\nwidth = 1280\nheight = 960\nfx = 1000\nfy = 1000\ncx = 639.5\ncy = 479.5\nk1 = -0.9\nk2 = 0\np1 = "
+         "0\np2 = 0\n",
          0, ":8: [camera] k1: expected distortion"},
         {"[bundle]\nplate_w = 0.3\nplate_h = 0.3\n", 1, ":1: [tag0]: expected at least one tag"},
-        {"[bundle]\nplate_w = 0.3\nplate_h = 0.3\n[tag0]\nid = 1\nsize = 0.05\ncenter = 0; 0\n[tag1]\nid = 2\nsize = 0.05\n"
+        {"[bundle]\nplate_w = 0.3\nplate_h = 0.3\n[tag0]\nid = 1\nsize = 0.05\ncenter = 0; 0\n[tag1]\nid = 2\nsize = "
+         "0.05\n"
          "center = 0.06; 0\n",
          1, ":11: [tag1] center: expected a tag that does not overlap"},
-        {"[bundle]\nplate_w = 0.3\nplate_h = 0.3\n[tag0]\nid = 1\nsize = 0.05\ncenter = 0; 0\n[tag1]\nid = 1\nsize = 0.05\n"
+        {"[bundle]\nplate_w = 0.3\nplate_h = 0.3\n[tag0]\nid = 1\nsize = 0.05\ncenter = 0; 0\n[tag1]\nid = 1\nsize = "
+         "0.05\n"
          "center = 0.1; 0\n",
          1, ":9: [tag1] id: expected an id no other tag"},
     };

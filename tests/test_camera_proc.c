@@ -74,8 +74,7 @@ static const char *g_cfg_path;
 
 /* A lockstep run of hil-rigfeed (rate_arg, batch_arg: its options, batch_arg may be NULL) and hil-camera;
  * pin: the camera (both its threads) on CPU 0. */
-static void run_lockstep(int port, const char *seed, const char *rate_arg, const char *batch_arg, int pin,
-                         run_t *res)
+static void run_lockstep(int port, const char *seed, const char *rate_arg, const char *batch_arg, int pin, run_t *res)
 {
     memset(res, 0, sizeof *res);
     char *url = tp_url(port);
@@ -225,25 +224,22 @@ static void random_samples(uint64_t seed, camera_rig_sample_t *s, int n)
     hil_quat_t qm = hil_quat_exp(hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng), hil_rand_normal(&rng)));
     for (int i = 0; i < n; i++) {
         t += 1 + (int64_t)(hil_rand_uniform(&rng) * 8000);
-        qc = hil_quat_mul(qc, hil_quat_exp(hil_v3_scale(hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng),
-                                                               hil_rand_normal(&rng)), 0.3)));
-        qm = hil_quat_mul(qm, hil_quat_exp(hil_v3_scale(hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng),
-                                                               hil_rand_normal(&rng)), 0.3)));
-        s[i] = (camera_rig_sample_t){.utime = t,
-                                     .p_LC = hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng), hil_rand_normal(&rng)),
-                                     .p_LM = hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng), hil_rand_normal(&rng)),
-                                     /* sign flips: the interpolation takes the shorter arc anyway */
-                                     .q_LC = hil_rand_uniform(&rng) < 0.5 ? qc : hil_quat(-qc.w, -qc.x, -qc.y, -qc.z),
-                                     .q_LM = qm,
-                                     .state = hil_rand_uniform(&rng) < 0.8 ? HIL_RIG_STATE_T_STATE_TRACKING
-                                                                         : HIL_RIG_STATE_T_STATE_SAFE};
+        qc = hil_quat_mul(qc, hil_quat_exp(hil_v3_scale(
+                                  hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng), hil_rand_normal(&rng)), 0.3)));
+        qm = hil_quat_mul(qm, hil_quat_exp(hil_v3_scale(
+                                  hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng), hil_rand_normal(&rng)), 0.3)));
+        s[i] = (camera_rig_sample_t){
+            .utime = t,
+            .p_LC = hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng), hil_rand_normal(&rng)),
+            .p_LM = hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng), hil_rand_normal(&rng)),
+            /* sign flips: the interpolation takes the shorter arc anyway */
+            .q_LC = hil_rand_uniform(&rng) < 0.5 ? qc : hil_quat(-qc.w, -qc.x, -qc.y, -qc.z),
+            .q_LM = qm,
+            .state = hil_rand_uniform(&rng) < 0.8 ? HIL_RIG_STATE_T_STATE_TRACKING : HIL_RIG_STATE_T_STATE_SAFE};
     }
 }
 
-static double rot_err(hil_mat3_t A, hil_quat_t q)
-{
-    return hil_quat_angle_between(hil_mat3_to_quat(A), q);
-}
+static double rot_err(hil_mat3_t A, hil_quat_t q) { return hil_quat_angle_between(hil_mat3_to_quat(A), q); }
 
 START_TEST(ring_interpolates_exact_at_stamps_and_holds_across_gaps)
 {
@@ -375,8 +371,12 @@ static void feed_rig(lcm_t *lcm, int8_t state, double seconds, int64_t *seq, pos
 {
     int64_t end = tp_mono_us() + (int64_t)(seconds * 1e6);
     while (tp_mono_us() < end) {
-        hil_rig_state_t m = {.utime = g_get_real_time(), .seq = (*seq)++, .q_LC = {1, 0, 0, 0},
-                             .q_LM = {1, 0, 0, 0}, .p_LM = {0, 0, 0.5}, .state = state};
+        hil_rig_state_t m = {.utime = g_get_real_time(),
+                             .seq = (*seq)++,
+                             .q_LC = {1, 0, 0, 0},
+                             .q_LM = {1, 0, 0, 0},
+                             .p_LM = {0, 0, 0.5},
+                             .state = state};
         uint8_t buf[512];
         int len = hil_rig_state_t_encode(buf, 0, sizeof buf, &m);
         ck_assert_int_eq(lcm_publish(lcm, "RIG_STATE", buf, len), 0);
@@ -582,8 +582,8 @@ START_TEST(sigterm_with_a_frame_in_the_worker)
     lcm_subscribe(lcm, "CAMERA_POSE", on_pose, &poses);
     int line;
     /* (a latency below the 50 ms period) */
-    char *fast = config_with2(dir, "fast.ini", "rate = 4\n", "rate = 20\n", "latency = 0.200\n", "latency = 0.030\n",
-                              &line);
+    char *fast =
+        config_with2(dir, "fast.ini", "rate = 4\n", "rate = 20\n", "latency = 0.200\n", "latency = 0.030\n", &line);
     char url_arg[128], cfg[600], bundle[512];
     g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
     g_snprintf(cfg, sizeof cfg, "--config=%s", fast);

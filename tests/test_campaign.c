@@ -102,17 +102,17 @@ START_TEST(bad_campaign_files_name_file_and_line)
     const struct {
         const char *vary, *expect;
     } cases[] = {
-        {"truth.m0 = uniform 740 560\n", "[vary] truth.m0"},           /* lo > hi */
-        {"truth.m0 = gaussian 1 2\n", "[vary] truth.m0"},              /* unknown distribution */
-        {"truth.b0 = uniform 0 1; uniform 0 1\n", "[vary] truth.b0"},  /* 2 of 3 components */
-        {"truth.mass = fixed 3\n", "[vary] truth.mass"},               /* not in the scenario */
-        {"m0 = fixed 3\n", "[vary] m0"},                               /* no group */
-        {"truth.m0 = fixed 3\n[extra]\nx = 1\n", "[extra]"},           /* a group nobody reads */
-        {"truth.m0 = loguniform 0 10\n", "[vary] truth.m0"},           /* log-uniform from 0 */
-        {"truth.m0 = loguniform 10 1\n", "[vary] truth.m0"},           /* lo > hi */
-        {"truth.m0 = target.v * uniform 1 2\n", "[vary] truth.m0"},    /* 3 components for 1 */
-        {"truth.m0 = truth.mass * fixed 2\n", "[vary] truth.m0"},      /* no such key */
-        {"truth.m0 = truth.m0 - fixed 2\n", "[vary] truth.m0"},        /* no such op */
+        {"truth.m0 = uniform 740 560\n", "[vary] truth.m0"},          /* lo > hi */
+        {"truth.m0 = gaussian 1 2\n", "[vary] truth.m0"},             /* unknown distribution */
+        {"truth.b0 = uniform 0 1; uniform 0 1\n", "[vary] truth.b0"}, /* 2 of 3 components */
+        {"truth.mass = fixed 3\n", "[vary] truth.mass"},              /* not in the scenario */
+        {"m0 = fixed 3\n", "[vary] m0"},                              /* no group */
+        {"truth.m0 = fixed 3\n[extra]\nx = 1\n", "[extra]"},          /* a group nobody reads */
+        {"truth.m0 = loguniform 0 10\n", "[vary] truth.m0"},          /* log-uniform from 0 */
+        {"truth.m0 = loguniform 10 1\n", "[vary] truth.m0"},          /* lo > hi */
+        {"truth.m0 = target.v * uniform 1 2\n", "[vary] truth.m0"},   /* 3 components for 1 */
+        {"truth.m0 = truth.mass * fixed 2\n", "[vary] truth.m0"},     /* no such key */
+        {"truth.m0 = truth.m0 - fixed 2\n", "[vary] truth.m0"},       /* no such op */
         {"truth.b0 = truth.m0 + fixed 1; fixed 0; fixed 0\ntruth.m0 = fixed 3\n", "[vary] truth.b0"}, /* drawn below */
     };
     for (size_t i = 0; i < G_N_ELEMENTS(cases); i++) {
@@ -242,12 +242,11 @@ START_TEST(span_campaign_draws_stay_in_the_span)
                           "seed %" G_GUINT64_FORMAT " run %ld: not repeatable", seed, k);
             double m = a[im][0], ratio = a[inm][0] / m;
             ck_assert_msg(m >= 150.0 && m <= 2000.0, "seed %" G_GUINT64_FORMAT " run %ld: m0 %g", seed, k, m);
-            ck_assert_msg(ratio >= 0.5 && ratio <= 1.5, "seed %" G_GUINT64_FORMAT " run %ld: nominal/true %g",
-                          seed, k, ratio);
+            ck_assert_msg(ratio >= 0.5 && ratio <= 1.5, "seed %" G_GUINT64_FORMAT " run %ld: nominal/true %g", seed, k,
+                          ratio);
             for (int i = 0; i < 3; i++) {
                 double db = a[inb][i] - a[ib][i];
-                ck_assert_msg(fabs(db) <= 0.3 + 1e-12, "seed %" G_GUINT64_FORMAT " run %ld: b0 offset %g", seed,
-                              k, db);
+                ck_assert_msg(fabs(db) <= 0.3 + 1e-12, "seed %" G_GUINT64_FORMAT " run %ld: b0 offset %g", seed, k, db);
                 ck_assert_msg(fabs(a[iv][i]) <= 0.005, "seed %" G_GUINT64_FORMAT " run %ld: drift %g", seed, k,
                               a[iv][i]);
                 db_max = fmax(db_max, fabs(db));
@@ -365,13 +364,15 @@ START_TEST(pre_run_check_command_and_verdict)
     char why[256];
     ck_assert_int_eq(campaign_check_verdict(0, "hil-controller: S.ini: capture pose reachable: ...\n", why, sizeof why),
                      CAMPAIGN_CHECK_OK);
-    ck_assert_int_eq(campaign_check_verdict(2, "hil-controller: S.ini: scenario refused: joint 6 comes within 2.7 deg "
-                                               "of its limit on the approach (required: 10.0 deg)\n",
+    ck_assert_int_eq(campaign_check_verdict(2,
+                                            "hil-controller: S.ini: scenario refused: joint 6 comes within 2.7 deg "
+                                            "of its limit on the approach (required: 10.0 deg)\n",
                                             why, sizeof why),
                      CAMPAIGN_CHECK_REFUSED);
     ck_assert_str_eq(why, "joint 6 comes within 2.7 deg of its limit on the approach (required: 10.0 deg)");
-    ck_assert_int_eq(campaign_check_verdict(2, "hil-controller: S.ini:22: [nominal] m0: expected a number in [1, "
-                                               "1e+06], got '-3'\n\n",
+    ck_assert_int_eq(campaign_check_verdict(2,
+                                            "hil-controller: S.ini:22: [nominal] m0: expected a number in [1, "
+                                            "1e+06], got '-3'\n\n",
                                             why, sizeof why),
                      CAMPAIGN_CHECK_ERROR);
     ck_assert_ptr_nonnull(strstr(why, "[nominal] m0"));
@@ -399,8 +400,8 @@ START_TEST(pre_run_check_command_and_verdict)
         ck_assert(g_spawn_sync(NULL, argv, NULL, G_SPAWN_DEFAULT, NULL, NULL, &out, &errout, &st, &err));
         char *both = g_strconcat(out, errout, NULL);
         int code = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
-        ck_assert_msg(campaign_check_verdict(code, both, why, sizeof why) == want[i], "%s: exit %d: %s", scn[i],
-                      code, both);
+        ck_assert_msg(campaign_check_verdict(code, both, why, sizeof why) == want[i], "%s: exit %d: %s", scn[i], code,
+                      both);
         if (want[i] == CAMPAIGN_CHECK_REFUSED)
             ck_assert_msg(why[0] && !strchr(why, '\n'), "why: '%s'", why);
         g_free(both);
@@ -543,7 +544,7 @@ START_TEST(chi2_quantile_and_wilson_interval)
     const struct {
         double p, k, q;
     } tab[] = {
-        {0.975, 40, 59.3417}, {0.025, 40, 24.4330}, {0.975, 1, 5.02389}, {0.025, 1, 0.000982069},
+        {0.975, 40, 59.3417}, {0.025, 40, 24.4330}, {0.975, 1, 5.02389},  {0.025, 1, 0.000982069},
         {0.95, 10, 18.3070},  {0.025, 12, 4.40379}, {0.975, 12, 23.3367}, {0.5, 200, 199.3345},
     };
     for (size_t i = 0; i < G_N_ELEMENTS(tab); i++) {

@@ -78,10 +78,7 @@ static double se_std_of(const gm_t *g, long n)
 {
     return g->sigma * sqrt((1.0 + g->rho * g->rho) / (2.0 * (double)n * (1.0 - g->rho * g->rho)));
 }
-static double se_rho_of(const gm_t *g, long n_lag)
-{
-    return sqrt((1.0 - g->rho * g->rho) / (double)n_lag);
-}
+static double se_rho_of(const gm_t *g, long n_lag) { return sqrt((1.0 - g->rho * g->rho) / (double)n_lag); }
 
 /* Over 150 seeded cases (1-3 runs, dropped frames, periods 0.05-0.25 s,
  * tau 0.5-50 periods, some white): every axis's bias, std, rho and tau
@@ -333,9 +330,9 @@ START_TEST(pairs_are_the_error_put_in)
             dphi[k] = rand_v3(&st, 1e-4);
         }
         for (int k = 39; k >= 0; k--) { /* out of order: sorted when paired */
-            hil_camera_pose_t c = camera_msg(&m, &fr, stamp[k], dp[k], dphi[k],
-                                             k == 7 ? HIL_CAMERA_POSE_T_STATUS_NO_DETECTION
-                                                    : HIL_CAMERA_POSE_T_STATUS_OK);
+            hil_camera_pose_t c =
+                camera_msg(&m, &fr, stamp[k], dp[k], dphi[k],
+                           k == 7 ? HIL_CAMERA_POSE_T_STATUS_NO_DETECTION : HIL_CAMERA_POSE_T_STATUS_OK);
             chainnoise_run_add_camera(r, &c);
         }
         chainnoise_counts_t cnt;
@@ -360,14 +357,17 @@ START_TEST(pairs_are_the_error_put_in)
             hil_mat3_t R_CM_meas = hil_m3_mul(hil_quat_to_mat3(hil_quat_exp(dphi[k])), T_CM.R);
             hil_vec3_t p_GM = fr.T_GM.p;
             hil_vec3_t pEG_true = hil_v3_add(
-                fr.T_EC.p, hil_m3_mul_v(fr.T_EC.R, hil_v3_sub(T_CM.p, hil_m3_mul_v(T_CM.R, hil_m3_tmul_v(fr.T_GM.R, p_GM)))));
+                fr.T_EC.p,
+                hil_m3_mul_v(fr.T_EC.R, hil_v3_sub(T_CM.p, hil_m3_mul_v(T_CM.R, hil_m3_tmul_v(fr.T_GM.R, p_GM)))));
             hil_vec3_t pEG_meas = hil_v3_add(
-                fr.T_EC.p, hil_m3_mul_v(fr.T_EC.R, hil_v3_sub(hil_v3_add(T_CM.p, dp[k]),
-                                                               hil_m3_mul_v(R_CM_meas, hil_m3_tmul_v(fr.T_GM.R, p_GM)))));
+                fr.T_EC.p,
+                hil_m3_mul_v(fr.T_EC.R, hil_v3_sub(hil_v3_add(T_CM.p, dp[k]),
+                                                   hil_m3_mul_v(R_CM_meas, hil_m3_tmul_v(fr.T_GM.R, p_GM)))));
             hil_vec3_t eI = hil_m3_mul_v(T_IE.R, hil_v3_sub(pEG_meas, pEG_true));
             hil_vec3_t dP = hil_v3_sub(T_IG.p, T_IE.p);
             for (int a = 0; a < 3; a++) {
-                ck_assert_msg(fabs(p->e_C[a] - hil_v3_get(dp[k], a)) < 1e-12, "k %d a %d diff %g", k, a, p->e_C[a] - hil_v3_get(dp[k], a));
+                ck_assert_msg(fabs(p->e_C[a] - hil_v3_get(dp[k], a)) < 1e-12, "k %d a %d diff %g", k, a,
+                              p->e_C[a] - hil_v3_get(dp[k], a));
                 ck_assert_double_eq_tol(p->e_I[a], hil_v3_get(eI, a), 1e-12);
                 ck_assert_double_eq_tol(p->dP_I[a], hil_v3_get(dP, a), 1e-12);
             }
@@ -492,7 +492,8 @@ START_TEST(apply_keeps_every_other_line)
         {"[estimator]\nsigma_camera = 1", "[estimator]\nsigma_camera = 0.000183\n# s, first-order Gauss-Markov "
                                           "correlation time of the camera error; 0 = white, the paper's "
                                           "assumption\ntau_camera = 7.13"},
-        {"[a]\nsigma_camera = 1\n[estimator]\n  sigma_camera=2\nsigma_camera_x = 3\ntau_camera   =  4 \n[b]\ntau_camera "
+        {"[a]\nsigma_camera = 1\n[estimator]\n  sigma_camera=2\nsigma_camera_x = 3\ntau_camera   =  4 "
+         "\n[b]\ntau_camera "
          "= 5\n",
          "[a]\nsigma_camera = 1\n[estimator]\n  sigma_camera=0.000183\nsigma_camera_x = 3\ntau_camera   =  7.13\n[b]\n"
          "tau_camera = 5\n"},
@@ -573,9 +574,9 @@ static void write_log(const char *path, hil_rand_t *st, const motion_t *m, const
                 put->e[i][a] = hil_v3_get(e_C, a);
                 put->e[i][3 + a] = hil_v3_get(e_I, a);
             }
-            hil_camera_pose_t c = camera_msg(m, fr, next_cam, e_C, hil_v3_zero(),
-                                             put->ok[i] ? HIL_CAMERA_POSE_T_STATUS_OK
-                                                        : HIL_CAMERA_POSE_T_STATUS_NO_DETECTION);
+            hil_camera_pose_t c =
+                camera_msg(m, fr, next_cam, e_C, hil_v3_zero(),
+                           put->ok[i] ? HIL_CAMERA_POSE_T_STATUS_OK : HIL_CAMERA_POSE_T_STATUS_NO_DETECTION);
             /* logged at publication */
             testlog_msg(log, "CAMERA_POSE", HIL_MSG(hil_camera_pose_t), &c, c.utime + 200000);
         }
@@ -870,8 +871,8 @@ START_TEST(tool_on_synthetic_logs)
     g_unlink(rlog);
     g_rmdir(cfg);
     g_rmdir(run);
-    char *paths[] = {man, rscn, rfrm, rlog, cfg, run, junk, noest, bare, cut, est, orig, sig, tau, csv, log1, log2,
-                     scn_path, frm_path};
+    char *paths[] = {man, rscn, rfrm, rlog, cfg, run,  junk, noest,    bare,    cut,
+                     est, orig, sig,  tau,  csv, log1, log2, scn_path, frm_path};
     for (size_t i = 0; i < G_N_ELEMENTS(paths); i++)
         g_free(paths[i]);
     g_free(bytes);

@@ -336,10 +336,7 @@ END_TEST
 /* ---- config API: every error path ---------------------------------------------- */
 
 static double got_d;
-static int get_x_double(hil_config_t *cfg, GError **err)
-{
-    return hil_config_get_double(cfg, "g", "x", &got_d, err);
-}
+static int get_x_double(hil_config_t *cfg, GError **err) { return hil_config_get_double(cfg, "g", "x", &got_d, err); }
 static int get_x_vec3(hil_config_t *cfg, GError **err)
 {
     double v[3];

@@ -66,10 +66,7 @@ static void load_fixture(fixture_t *f, const char *scenario)
     g_free(sp);
 }
 
-static hil_quat_t rand_quat(void)
-{
-    return hil_quat_normalize(hil_quat(rnd(), rnd(), rnd(), rnd()));
-}
+static hil_quat_t rand_quat(void) { return hil_quat_normalize(hil_quat(rnd(), rnd(), rnd(), rnd())); }
 
 static hil_vec3_t rand_vec(double s) { return hil_v3(s * rnd(), s * rnd(), s * rnd()); }
 
@@ -518,7 +515,7 @@ START_TEST(inputs_are_validated_by_reason)
     hil_quat_t q = hil_quat_identity();
     ck_assert_int_eq(ctl_set_camera(ctl, now, now, 1, hil_v3(0, NAN, 0.5), q), CTL_IN_NONFINITE);
     ck_assert_int_eq(ctl_set_camera(ctl, now, now, 1, hil_v3(0, 0, -0.5), q), CTL_IN_RANGE); /* behind */
-    ck_assert_int_eq(ctl_set_camera(ctl, now, now, 1, hil_v3(0, 0, 50.0), q), CTL_IN_RANGE);  /* too far */
+    ck_assert_int_eq(ctl_set_camera(ctl, now, now, 1, hil_v3(0, 0, 50.0), q), CTL_IN_RANGE); /* too far */
     ck_assert_int_eq(ctl_set_camera(ctl, now, now, 1, hil_v3(0, 0, 0.5), hil_quat(2, 0, 0, 0)), CTL_IN_RANGE);
     ck_assert_int_eq(ctl_set_camera(ctl, now, now - 3000000, 1, hil_v3(0, 0, 0.5), q), CTL_IN_STALE);
     ck_assert_int_eq(ctl_set_camera(ctl, now, now, 1, hil_v3(0, 0, 0.5), q), CTL_IN_OK);
@@ -787,8 +784,8 @@ START_TEST(identification_manoeuvre_is_checked)
         ck_assert_int_eq(ctl_check_scenario(&g.robot, &ci, &g.fr, &g.scn, &r), 0);
         printf("controller_test check_ident %s ok %d t_capture %.1f s margin %.1f deg (joint %d) sigma_min %.3f "
                "view %.3f..%.3f m %.1f deg peak_rate %.2f%s%s\n",
-               scn[k], r.ok, r.t_captured, r.min_margin / DEG, r.min_margin_joint, r.min_sigma, r.view_min,
-               r.view_max, r.view_angle / DEG, r.max_rate_ratio, r.ok ? "" : ": ", r.why);
+               scn[k], r.ok, r.t_captured, r.min_margin / DEG, r.min_margin_joint, r.min_sigma, r.view_min, r.view_max,
+               r.view_angle / DEG, r.max_rate_ratio, r.ok ? "" : ": ", r.why);
         if (k >= 3) {
             ck_assert(r.ok || strlen(r.why) > 0);
             continue;
@@ -812,16 +809,16 @@ END_TEST
 
 /* What the two-robot rig makes of a run of the controller on the model. */
 typedef struct rig_follow {
-    int faults;           /* supervisor faults raised */
-    char first[160];      /* the first one's text */
-    double t_fault;       /* s */
+    int faults;      /* supervisor faults raised */
+    char first[160]; /* the first one's text */
+    double t_fault;  /* s */
     int captured;
-    double t_captured;    /* s */
-    double acc_use[RIG_NJ];  /* robot A: peak joint acceleration of the actual joints / qdd_max */
-    double limit_min_deg; /* robot A: smallest distance of a joint to its limit */
-    int limit_joint;      /* which (1-6) */
-    double q5_min_deg;    /* robot A: smallest |q5| while tracking (the wrist singularity is q5 = 0) */
-    double step_max;      /* rad/s: largest change of a commanded joint rate from one cycle to the next, manoeuvre */
+    double t_captured;      /* s */
+    double acc_use[RIG_NJ]; /* robot A: peak joint acceleration of the actual joints / qdd_max */
+    double limit_min_deg;   /* robot A: smallest distance of a joint to its limit */
+    int limit_joint;        /* which (1-6) */
+    double q5_min_deg;      /* robot A: smallest |q5| while tracking (the wrist singularity is q5 = 0) */
+    double step_max;        /* rad/s: largest change of a commanded joint rate from one cycle to the next, manoeuvre */
 } rig_follow_t;
 
 /* The controller (config c) on the model of scn with the scenario's true
@@ -1092,9 +1089,9 @@ START_TEST(source_never_names_truth_or_rig_channels)
      * and no [truth] group (the process test below checks it live). The
      * first three name the camera (they are the files meant). */
     static const char *const files[] = {"controller/controller.c", "controller/main_controller.c",
-                                        "controller/controller.h",  "controller/ctl_internal.h",
-                                        "controller/ctl_motion.c",  "controller/ctl_mode.c",
-                                        "controller/ctl_est.c",     "controller/ctl_check.c"};
+                                        "controller/controller.h", "controller/ctl_internal.h",
+                                        "controller/ctl_motion.c", "controller/ctl_mode.c",
+                                        "controller/ctl_est.c",    "controller/ctl_check.c"};
     static const char *const banned[] = {"PLANT_TRUTH", "RIG_STATE", "ROBOT_A", "ROBOT_B", "\"truth\"", "plant_truth"};
     for (size_t i = 0; i < sizeof files / sizeof files[0]; i++) {
         char *p = root_path(files[i]), *text = NULL;
@@ -1194,7 +1191,10 @@ static int is_abort(const watch_t *w, const void *arg)
     return w->mode == HIL_CONTROLLER_STATUS_T_MODE_ABORT;
 }
 
-static void publish(lcm_t *lcm, const char *ch, const void *buf, int n) { ck_assert_int_eq(lcm_publish(lcm, ch, buf, n), 0); }
+static void publish(lcm_t *lcm, const char *ch, const void *buf, int n)
+{
+    ck_assert_int_eq(lcm_publish(lcm, ch, buf, n), 0);
+}
 
 START_TEST(process_counts_bad_input_holds_and_aborts)
 {
@@ -1229,7 +1229,7 @@ START_TEST(process_counts_bad_input_holds_and_aborts)
     hil_joint_state_t js = {.utime = now, .seq = 1};
     js.theta[0] = NAN;
     int n = hil_joint_state_t_encode(buf, 0, sizeof buf, &js);
-    publish(lcm, "JOINT_STATE", buf, n); /* NaN */
+    publish(lcm, "JOINT_STATE", buf, n);     /* NaN */
     publish(lcm, "JOINT_STATE", buf, n - 7); /* truncated */
     hil_gyro_t gy = {.utime = now, .seq = 1, .valid = 1, .q_IB = {1, 0, 0, 0}};
     int ng = hil_gyro_t_encode(buf, 0, sizeof buf, &gy);
@@ -1306,8 +1306,8 @@ START_TEST(bad_config_is_one_line_and_exit_2)
     char *cp = root_path("config/controller.ini"), *text = NULL;
     ck_assert(g_file_get_contents(cp, &text, NULL, NULL));
     static const char *const edits[][2] = {
-        {"[check]\n", "[check]\nmargn = 3\n"},          /* unknown key */
-        {"dwell = 3", "dwell = fast"},                  /* not a number */
+        {"[check]\n", "[check]\nmargn = 3\n"},         /* unknown key */
+        {"dwell = 3", "dwell = fast"},                 /* not a number */
         {"K = 0.3; 0.3; 0.3;", "K = 0.3; -0.3; 0.3;"}, /* out of range */
     };
     static const char *const names[] = {"margn", "dwell", "K"};

@@ -30,7 +30,7 @@
 #include "hil/hil_plant_truth_t.h"
 
 #define RUN_S 70.0
-#define IDENT_AFTER_S 60.0 /* s after the identification manoeuvre: the approach (about 25 s) and tracking */
+#define IDENT_AFTER_S 60.0     /* s after the identification manoeuvre: the approach (about 25 s) and tracking */
 #define IDENT_SIGMA_M0_KG 10.0 /* kg: measured 5.6-5.9 on seeds 3, 13, 23 (docs/CONTROLLER.md) */
 #define IDENT_SIGMA_B0_M 0.004 /* m: measured 1.5-2.4 mm */
 
@@ -41,13 +41,13 @@ typedef struct loop {
     double m0_true, b0_true[3]; /* the test reads [truth] (the controller does not) */
     /* truth */
     int n_truth;
-    double dP, dPhi;             /* m, rad: last true error */
+    double dP, dPhi; /* m, rad: last true error */
     double dP_at_capture, dPhi_at_capture;
-    double err_integral;         /* m s: integral of the true |Delta P| (approach error) */
+    double err_integral; /* m s: integral of the true |Delta P| (approach error) */
     int64_t last_truth_utime;
-    double min_margin;           /* rad, joints to their limits */
-    hil_vec3_t tail_sum;         /* sum of the true Delta P (in E) over the last 20 s */
-    double tail_sq;              /* sum of |Delta P|^2 there */
+    double min_margin;   /* rad, joints to their limits */
+    hil_vec3_t tail_sum; /* sum of the true Delta P (in E) over the last 20 s */
+    double tail_sq;      /* sum of |Delta P|^2 there */
     int tail_n;
     /* controller */
     int n_status, mode, reason, captured;
@@ -96,7 +96,8 @@ static void on_truth(const lcm_recv_buf_t *rbuf, const char *channel, void *user
     L->dP = dP;
     L->dPhi = dPhi;
     for (int i = 0; i < HIL_NJ; i++)
-        L->min_margin = fmin(L->min_margin, fmin(m.theta[i] - L->robot.theta_min[i], L->robot.theta_max[i] - m.theta[i]));
+        L->min_margin =
+            fmin(L->min_margin, fmin(m.theta[i] - L->robot.theta_min[i], L->robot.theta_max[i] - m.theta[i]));
     L->n_truth++;
     hil_plant_truth_t_decode_cleanup(&m);
 }
@@ -232,8 +233,8 @@ static void run_loop_ex(int port, const char *scenario, const char *ctl_cfg, con
         g_snprintf(fr2, sizeof fr2, "--frames=%s/config/frames.ini", tp_root());
         g_snprintf(rb, sizeof rb, "--robot=%s", robot_path);
         g_snprintf(sc2, sizeof sc2, "--scenario=%s", scn_path);
-        pid_t est = tp_spawnl(dir, "estimate", "hil-estimate", log, "--compare", "--out=/dev/null", ecfg, fr2, rb, sc2,
-                              NULL);
+        pid_t est =
+            tp_spawnl(dir, "estimate", "hil-estimate", log, "--compare", "--out=/dev/null", ecfg, fr2, rb, sc2, NULL);
         L->rc_compare = tp_wait(est, 120 * 1000000LL, NULL);
         char *o = tp_read(dir, "estimate", "out");
         char *line = strstr(o, "compare:");
@@ -260,8 +261,8 @@ static void run_loop_ex(int port, const char *scenario, const char *ctl_cfg, con
            "min_joint_margin_deg=%.1f m0_used=%.1f t_est_used_s=%.2f aborted=%d last20s_mean_mm=%.3f "
            "last20s_rms_mm=%.3f config=%s seed=%d\n",
            scenario, ctl_arg ? ctl_arg : "self-tuning", L->captured, L->t_capture, L->dP_at_capture * 1e3,
-           L->dPhi_at_capture * 180.0 / M_PI, L->dP * 1e3, L->dPhi * 180.0 / M_PI, L->err_integral,
-           L->max_rate_ratio, L->min_margin * 180.0 / M_PI, L->m0_used, L->t_est_used, L->aborted,
+           L->dPhi_at_capture * 180.0 / M_PI, L->dP * 1e3, L->dPhi * 180.0 / M_PI, L->err_integral, L->max_rate_ratio,
+           L->min_margin * 180.0 / M_PI, L->m0_used, L->t_est_used, L->aborted,
            L->tail_n ? hil_v3_norm(hil_v3_scale(L->tail_sum, 1.0 / L->tail_n)) * 1e3 : NAN,
            L->tail_n ? sqrt(L->tail_sq / L->tail_n) * 1e3 : NAN, ctl_cfg, seed);
     static const char *const mname[] = {"paper", "rls", "integral"};
@@ -272,8 +273,8 @@ static void run_loop_ex(int port, const char *scenario, const char *ctl_cfg, con
         printf("controller_loop_estimate scenario=%s controller=%s method=%s in_use=%d status=%d m0=%.1f "
                "m0_err=%.1f sigma_m0=%.1f b0_err_mm=%.1f;%.1f;%.1f sigma_b0_mm=%.1f;%.1f;%.1f n=%d config=%s "
                "seed=%d\n",
-               scenario, ctl_arg ? ctl_arg : "self-tuning", mname[k], e->in_use, e->status, e->m0,
-               e->m0 - L->m0_true, e->sigma_m0, (e->b0_B[0] - L->b0_true[0]) * 1e3, (e->b0_B[1] - L->b0_true[1]) * 1e3,
+               scenario, ctl_arg ? ctl_arg : "self-tuning", mname[k], e->in_use, e->status, e->m0, e->m0 - L->m0_true,
+               e->sigma_m0, (e->b0_B[0] - L->b0_true[0]) * 1e3, (e->b0_B[1] - L->b0_true[1]) * 1e3,
                (e->b0_B[2] - L->b0_true[2]) * 1e3, e->sigma_b0_B[0] * 1e3, e->sigma_b0_B[1] * 1e3,
                e->sigma_b0_B[2] * 1e3, e->n_samples, ctl_cfg, seed);
     }
@@ -311,10 +312,7 @@ static void assert_captured_at(const loop_t *L, const char *what, double at_capt
                   L->min_margin * 180.0 / M_PI);
 }
 
-static void assert_captured(const loop_t *L, const char *what)
-{
-    assert_captured_at(L, what, 2e-3);
-}
+static void assert_captured(const loop_t *L, const char *what) { assert_captured_at(L, what, 2e-3); }
 
 /* The estimate of the method in use is consistent with its own reported
  * uncertainty at the end of the run: |m0 error| <= 3 sigma_m0 and every
@@ -334,8 +332,8 @@ static void assert_estimate_consistent(const loop_t *L, const char *what)
         if (in_use)
             found = 1;
         if (e->sigma_m0 > 0.0 && isfinite(e->sigma_m0))
-            ck_assert_msg(fabs(e->m0 - L->m0_true) <= 3.0 * e->sigma_m0, "%s: method %d m0 error %.1f kg > 3 sigma (%.1f)",
-                          what, k, e->m0 - L->m0_true, e->sigma_m0);
+            ck_assert_msg(fabs(e->m0 - L->m0_true) <= 3.0 * e->sigma_m0,
+                          "%s: method %d m0 error %.1f kg > 3 sigma (%.1f)", what, k, e->m0 - L->m0_true, e->sigma_m0);
         for (int i = 0; i < 3; i++)
             if (e->sigma_b0_B[i] > 0.0 && isfinite(e->sigma_b0_B[i]))
                 ck_assert_msg(fabs(e->b0_B[i] - L->b0_true[i]) <= 3.0 * e->sigma_b0_B[i],
@@ -370,7 +368,7 @@ START_TEST(other_scenarios)
     /* the last two: carriers unlike the paper's (200 kg and 1700 kg, nominal
      * mass 50 % and 30 % off, b0 0.25 m and 0.2 m off): no kg gate refuses
      * them, the controller never aborts for an estimate */
-    static const char *const scn[] = {"config/scenario/offnominal.ini",     "config/scenario/heavy_drift.ini",
+    static const char *const scn[] = {"config/scenario/offnominal.ini",      "config/scenario/heavy_drift.ini",
                                       "config/scenario/light_crosswise.ini", "config/scenario/turned_carrier.ini",
                                       "config/scenario/light_carrier.ini",   "config/scenario/heavy_carrier.ini"};
     for (int k = 0; k < 6; k++) {

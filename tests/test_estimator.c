@@ -40,7 +40,8 @@ START_TEST(noise_free_recovery_each_method)
     est_synth_pt_t *pts = t_make_run(&rb, &c, &n);
     for (int m = 0; m < EST_NMETHODS; m++) {
         est_config_t cfg;
-        t_est_config(&cfg, (est_method_t)m, 1e-3, 0.0); /* no gyro noise in the run: none configured (the paper's bias correction) */
+        t_est_config(&cfg, (est_method_t)m, 1e-3,
+                     0.0); /* no gyro noise in the run: none configured (the paper's bias correction) */
         est_estimate_t e;
         /* the velocity-level methods get the exact v_e (Eq. 27), the
          * integral method only positions */
@@ -72,9 +73,9 @@ START_TEST(noise_free_recovery_random_truths)
     for (int trial = 0; trial < 8; trial++) {
         hil_robot_t truth = rb;
         double m0 = 648.0 * (0.7 + 0.6 * hil_rand_uniform(&r));
-        hil_vec3_t b0 = hil_v3_add(rb.b[0], hil_v3(0.12 * (hil_rand_uniform(&r) - 0.5),
-                                                   0.12 * (hil_rand_uniform(&r) - 0.5),
-                                                   0.12 * (hil_rand_uniform(&r) - 0.5)));
+        hil_vec3_t b0 =
+            hil_v3_add(rb.b[0], hil_v3(0.12 * (hil_rand_uniform(&r) - 0.5), 0.12 * (hil_rand_uniform(&r) - 0.5),
+                                       0.12 * (hil_rand_uniform(&r) - 0.5)));
         hil_robot_set_base(&truth, m0, b0);
         est_synth_cfg_t c;
         t_synth_manoeuvre(&c, 60.0);
@@ -85,7 +86,8 @@ START_TEST(noise_free_recovery_random_truths)
         est_synth_pt_t *pts = t_make_run(&truth, &c, &n);
         for (int m = 0; m < EST_NMETHODS; m++) {
             est_config_t cfg;
-            t_est_config(&cfg, (est_method_t)m, 1e-3, 0.0); /* no gyro noise in the run: none configured (the paper's bias correction) */
+            t_est_config(&cfg, (est_method_t)m, 1e-3,
+                         0.0); /* no gyro noise in the run: none configured (the paper's bias correction) */
             cfg.v_t_I = c.v_t_I;
             est_estimate_t e;
             t_run(&cfg, &rb, pts, n, 1, 0.0, 0.0, m != EST_METHOD_INTEGRAL, &e);
@@ -115,9 +117,9 @@ START_TEST(rls_exact_from_positions_with_rate_steps)
     for (int trial = 0; trial < 4; trial++) {
         hil_robot_t truth = rb;
         double m0 = 648.0 * (0.7 + 0.6 * hil_rand_uniform(&r));
-        hil_vec3_t b0 = hil_v3_add(rb.b[0], hil_v3(0.12 * (hil_rand_uniform(&r) - 0.5),
-                                                   0.12 * (hil_rand_uniform(&r) - 0.5),
-                                                   0.12 * (hil_rand_uniform(&r) - 0.5)));
+        hil_vec3_t b0 =
+            hil_v3_add(rb.b[0], hil_v3(0.12 * (hil_rand_uniform(&r) - 0.5), 0.12 * (hil_rand_uniform(&r) - 0.5),
+                                       0.12 * (hil_rand_uniform(&r) - 0.5)));
         hil_robot_set_base(&truth, m0, b0);
         est_synth_cfg_t c;
         t_synth_closed_loop(&c, 40.0, 0.0, 0);
@@ -167,7 +169,8 @@ START_TEST(paper_first_update_matches_eq55_57)
     int n;
     est_synth_pt_t *pts = t_make_run(&rb, &c, &n);
     est_config_t cfg;
-    t_est_config(&cfg, EST_METHOD_PAPER, 1e-3, 0.0); /* no gyro noise in the run: none configured (the paper's bias correction) */
+    t_est_config(&cfg, EST_METHOD_PAPER, 1e-3,
+                 0.0); /* no gyro noise in the run: none configured (the paper's bias correction) */
     est_t *est = est_create(&cfg, &rb, T_M0_NOM, t_b0_nom());
     ck_assert_ptr_nonnull(est);
     double Mm = hil_robot_arm_mass(&rb);
@@ -184,10 +187,10 @@ START_TEST(paper_first_update_matches_eq55_57)
         hil_kin_t kin;
         ck_assert_int_eq(hil_kin_compute(&nom, hil_quat_to_mat3(s.q_IB), hil_v3_zero(), s.theta, &kin), 0);
         hil_vec3_t b0_I = kin.b[0];
-        hil_vec3_t vh = hil_model_v_hat(&kin, b0_I, s.theta_dot, s.omega0_I);            /* Eq. 43 */
-        hil_vec3_t wh = hil_model_omega_hat(&kin, g_nom, s.omega0_I);                     /* Eq. 46 */
-        hil_vec3_t f = hil_model_v_e_eq27(&kin, g_nom, b0_I, s.theta_dot, s.omega0_I);    /* Eq. 27 */
-        hil_mat3_t W = hil_m3_mul(hil_m3_skew(wh), hil_quat_to_mat3(s.q_IB)); /* d/d b0_B */
+        hil_vec3_t vh = hil_model_v_hat(&kin, b0_I, s.theta_dot, s.omega0_I);          /* Eq. 43 */
+        hil_vec3_t wh = hil_model_omega_hat(&kin, g_nom, s.omega0_I);                  /* Eq. 46 */
+        hil_vec3_t f = hil_model_v_e_eq27(&kin, g_nom, b0_I, s.theta_dot, s.omega0_I); /* Eq. 27 */
+        hil_mat3_t W = hil_m3_mul(hil_m3_skew(wh), hil_quat_to_mat3(s.q_IB));          /* d/d b0_B */
         double Phi[3][4];
         for (int r = 0; r < 3; r++) {
             Phi[r][0] = hil_v3_get(vh, r);
@@ -246,8 +249,8 @@ START_TEST(relative_pose_matches_geometry)
         }
         hil_quat_t q_IB = rand_quat(&r);
         est_frames_t fr = {
-            .T_EC = hil_xform(hil_quat_to_mat3(rand_quat(&r)), hil_v3(hil_rand_normal(&r) * 0.2,
-                                                                        hil_rand_normal(&r) * 0.2, 0.1)),
+            .T_EC = hil_xform(hil_quat_to_mat3(rand_quat(&r)),
+                              hil_v3(hil_rand_normal(&r) * 0.2, hil_rand_normal(&r) * 0.2, 0.1)),
             .T_GM = hil_xform(hil_quat_to_mat3(rand_quat(&r)), hil_v3(0.05 * hil_rand_normal(&r), 0.0, 0.02)),
         };
         hil_kin_t kin;
@@ -316,7 +319,8 @@ START_TEST(bad_samples_skipped_and_counted)
     est_synth_pt_t *pts = t_make_run(&rb, &c, &n);
     for (int m = 0; m < EST_NMETHODS; m++) {
         est_config_t cfg;
-        t_est_config(&cfg, (est_method_t)m, 1e-3, 0.0); /* no gyro noise in the run: none configured (the paper's bias correction) */
+        t_est_config(&cfg, (est_method_t)m, 1e-3,
+                     0.0); /* no gyro noise in the run: none configured (the paper's bias correction) */
         est_t *est = est_create(&cfg, &rb, T_M0_NOM, t_b0_nom());
         est_estimate_t e, before;
         unsigned long expect[EST_SKIP_COUNT] = {0};
@@ -331,17 +335,10 @@ START_TEST(bad_samples_skipped_and_counted)
             est_sample_t bad = s;
             int why = 1 + (k / 17) % 5;
             switch (why) {
-            case EST_SKIP_INVALID:
-                bad.valid = 0;
-                break;
-            case EST_SKIP_NONFINITE:
-                bad.theta[2] = NAN;
-                break;
-            case EST_SKIP_QUAT:
-                bad.q_IB = hil_quat(2, 0, 0, 0);
-                break;
-            case EST_SKIP_TIME:
-                break; /* the same time again */
+            case EST_SKIP_INVALID: bad.valid = 0; break;
+            case EST_SKIP_NONFINITE: bad.theta[2] = NAN; break;
+            case EST_SKIP_QUAT: bad.q_IB = hil_quat(2, 0, 0, 0); break;
+            case EST_SKIP_TIME: break; /* the same time again */
             case EST_SKIP_RANGE:
                 bad.t += 0.01;
                 bad.dP_I = hil_v3(10, 0, 0);
@@ -388,8 +385,8 @@ START_TEST(v_t_estimated_when_unknown)
         t_synth_manoeuvre(&c, 60.0);
         int n;
         est_synth_pt_t *pts = t_make_run(&truth, &c, &n);
-        hil_vec3_t wrong = hil_v3_add(c.v_t_I, hil_v3(0.004 * hil_rand_normal(&r), 0.004 * hil_rand_normal(&r),
-                                                     0.004 * hil_rand_normal(&r)));
+        hil_vec3_t wrong = hil_v3_add(
+            c.v_t_I, hil_v3(0.004 * hil_rand_normal(&r), 0.004 * hil_rand_normal(&r), 0.004 * hil_rand_normal(&r)));
         est_config_t known, unknown;
         t_est_config(&known, EST_METHOD_INTEGRAL, 1e-3, 0.0);
         known.v_t_I = wrong;
@@ -704,8 +701,8 @@ START_TEST(excitation_within_limits_and_returns)
         }
     }
     for (int i = 0; i < 6; i++)
-        ck_assert_double_le(fabs(angle[i]), 1e-3 * (peak[i] + 1e-9) + 1e-6); /* back where it started */
-    ck_assert_double_gt(peak[0], 1.5); /* joint 1 sweeps more than 1.5 rad */
+        ck_assert_double_le(fabs(angle[i]), 1e-3 * (peak[i] + 1e-9) + 1e-6);   /* back where it started */
+    ck_assert_double_gt(peak[0], 1.5);                                         /* joint 1 sweeps more than 1.5 rad */
     ck_assert(est_excite_rates(&ex, &rb, 10.0, rates) == 1 && rates[0] < 0.0); /* away from its +limit first */
     ex.enabled = 0;
     ck_assert_int_eq(est_excite_rates(&ex, &rb, 10.0, rates), 0);

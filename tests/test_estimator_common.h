@@ -51,13 +51,12 @@ void t_est_config(est_config_t *c, est_method_t m, double sigma_p, double sigma_
  * with camera noise sigma_p, gyro noise sigma_w and joint-rate noise
  * sigma_jr (rad/s, each measured rate) drawn from seed; the last estimate
  * into *out. */
-void t_run_jr(const est_config_t *cfg, const hil_robot_t *robot, const est_synth_pt_t *pts, int n,
-              uint64_t seed, double sigma_p, double sigma_w, double sigma_jr, int give_v_e,
-              est_estimate_t *out);
+void t_run_jr(const est_config_t *cfg, const hil_robot_t *robot, const est_synth_pt_t *pts, int n, uint64_t seed,
+              double sigma_p, double sigma_w, double sigma_jr, int give_v_e, est_estimate_t *out);
 
 /* t_run_jr without joint-rate noise. */
-void t_run(const est_config_t *cfg, const hil_robot_t *robot, const est_synth_pt_t *pts, int n,
-           uint64_t seed, double sigma_p, double sigma_w, int give_v_e, est_estimate_t *out);
+void t_run(const est_config_t *cfg, const hil_robot_t *robot, const est_synth_pt_t *pts, int n, uint64_t seed,
+           double sigma_p, double sigma_w, int give_v_e, est_estimate_t *out);
 
 /* The synthetic run of *c for the true robot *truth into a new array (g_free). */
 est_synth_pt_t *t_make_run(const hil_robot_t *truth, const est_synth_cfg_t *c, int *n);

@@ -31,10 +31,7 @@ typedef struct msg {
     hil_quat_t q_CM;
 } msg_t;
 
-static hil_quat_t q_IG_fixed(void)
-{
-    return hil_quat_normalize(hil_quat(0.9, 0.1, -0.2, 0.3));
-}
+static hil_quat_t q_IG_fixed(void) { return hil_quat_normalize(hil_quat(0.9, 0.1, -0.2, 0.3)); }
 
 static void load_frames(est_frames_t *fr)
 {
@@ -98,17 +95,13 @@ static msg_t *make_messages(const hil_robot_t *rb, const est_frames_t *fr, est_s
 static void deliver(est_asm_t *a, const msg_t *m)
 {
     switch (m->kind) {
-    case M_JOINT:
-        est_asm_joint(a, m->t, m->p->theta, m->p->theta_dot);
-        break;
+    case M_JOINT: est_asm_joint(a, m->t, m->p->theta, m->p->theta_dot); break;
     case M_GYRO: {
         hil_vec3_t w_B = hil_m3_tmul_v(hil_quat_to_mat3(m->p->q_IB), m->p->omega0_I);
         est_asm_gyro(a, m->t, m->p->q_IB, w_B);
         break;
     }
-    case M_CAM:
-        est_asm_camera(a, m->t, m->p_CM, m->q_CM);
-        break;
+    case M_CAM: est_asm_camera(a, m->t, m->p_CM, m->q_CM); break;
     }
 }
 
@@ -276,8 +269,8 @@ static int run_tool(const char *const *args, char **out)
     int status = -1;
     GError *err = NULL;
     char *err_out = NULL;
-    gboolean ok = g_spawn_sync(tp_root(), (char **)argv->pdata, NULL, G_SPAWN_DEFAULT, NULL, NULL, out, &err_out,
-                               &status, &err);
+    gboolean ok =
+        g_spawn_sync(tp_root(), (char **)argv->pdata, NULL, G_SPAWN_DEFAULT, NULL, NULL, out, &err_out, &status, &err);
     ck_assert_msg(ok, "spawn %s: %s", bin, err ? err->message : "?");
     g_free(err_out);
     g_ptr_array_free(argv, TRUE);
@@ -350,7 +343,7 @@ START_TEST(hil_estimate_reproduces_the_library)
     for (int k = 0; k < EST_NMETHODS; k++) {
         gchar **f = g_strsplit(lines[nl - EST_NMETHODS + k], ",", -1);
         ck_assert_str_eq(f[1], est_method_name(k));
-        ck_assert(g_ascii_strtod(f[6], NULL) == last[k].m0);   /* %.17g round-trips */
+        ck_assert(g_ascii_strtod(f[6], NULL) == last[k].m0); /* %.17g round-trips */
         ck_assert(g_ascii_strtod(f[7], NULL) == last[k].b0_B.x);
         ck_assert_int_eq(atoi(f[4]), k == (int)in_use);
         g_strfreev(f);

@@ -13,8 +13,8 @@
 #include "common/hil_model.h"
 
 #define N_TRIALS 200
-#define SIGMA_P 1e-3  /* m, the paper's camera */
-#define SIGMA_W 3e-5  /* rad/s, config/gyro.ini arw at 100 Hz */
+#define SIGMA_P 1e-3 /* m, the paper's camera */
+#define SIGMA_W 3e-5 /* rad/s, config/gyro.ini arw at 100 Hz */
 #define N_CL_TRIALS 40
 
 typedef struct stats {
@@ -78,8 +78,8 @@ START_TEST(monte_carlo_200_trials)
     for (int m = 0; m < EST_NMETHODS; m++)
         for (int i = 0; i < 4; i++)
             printf("%-9s %-9s %10.3f %10.3f %10.3f %12.3f %10.2f %10.2f\n", est_method_name(m), ax[i],
-                   mean(&st[m], i) * sc[i], sdev(&st[m], i) * sc[i], msig(best, i) * sc[i],
-                   msig(&st[m], i) * sc[i], sdev(&st[m], i) / msig(best, i), sdev(&st[m], i) / msig(&st[m], i));
+                   mean(&st[m], i) * sc[i], sdev(&st[m], i) * sc[i], msig(best, i) * sc[i], msig(&st[m], i) * sc[i],
+                   sdev(&st[m], i) / msig(best, i), sdev(&st[m], i) / msig(&st[m], i));
     for (int m = 0; m < EST_NMETHODS; m++)
         printf("%-9s Appendix A (k=3): m0 inside %d/%d, b0 inside %d/%d; last bound m0 %.0f kg, b0 %.0f mm\n",
                est_method_name(m), st[m].inside_m0, N_TRIALS, st[m].inside_b0, N_TRIALS, last[m].bound_m0,
@@ -218,8 +218,8 @@ START_TEST(sensitivity_to_systematic_errors)
             run_with_error(&rb, pts, n, (est_method_t)m, errs[k].kind, 2.0 * errs[k].size, &e2);
             double d1 = e1.m0 - e0.m0, d2 = e2.m0 - e0.m0;
             hil_vec3_t db = hil_v3_sub(e1.b0_B, e0.b0_B);
-            printf("  %-34s %-9s dm0 %+8.2f kg  db0 (%+6.2f %+6.2f %+6.2f) mm\n", errs[k].what,
-                   est_method_name(m), d1, db.x * 1e3, db.y * 1e3, db.z * 1e3);
+            printf("  %-34s %-9s dm0 %+8.2f kg  db0 (%+6.2f %+6.2f %+6.2f) mm\n", errs[k].what, est_method_name(m), d1,
+                   db.x * 1e3, db.y * 1e3, db.z * 1e3);
             /* the error does move the estimate, and (small errors) proportionally */
             ck_assert_double_gt(fabs(d1), 1e-3);
             if (m == EST_METHOD_INTEGRAL)
@@ -257,8 +257,8 @@ START_TEST(manoeuvre_buys_information)
         printf("CRB %-32s 1 mm: m0 %6.1f kg, b0 (%5.1f %5.1f %5.1f) mm; 0.3 mm: m0 %5.1f kg, b0 (%4.1f %4.1f %4.1f) "
                "mm; carrier rotation %.3f rad\n",
                name[w], e[w].sigma_m0, e[w].sigma_b0_B[0] * 1e3, e[w].sigma_b0_B[1] * 1e3, e[w].sigma_b0_B[2] * 1e3,
-               0.3 * e[w].sigma_m0, 0.3e3 * e[w].sigma_b0_B[0], 0.3e3 * e[w].sigma_b0_B[1],
-               0.3e3 * e[w].sigma_b0_B[2], e[w].carrier_rot_rad);
+               0.3 * e[w].sigma_m0, 0.3e3 * e[w].sigma_b0_B[0], 0.3e3 * e[w].sigma_b0_B[1], 0.3e3 * e[w].sigma_b0_B[2],
+               e[w].carrier_rot_rad);
         g_free(pts);
     }
     ck_assert_double_lt(e[1].sigma_m0, 0.5 * e[0].sigma_m0);

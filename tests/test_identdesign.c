@@ -225,8 +225,8 @@ END_TEST
 
 typedef struct limits_seen {
     const hil_robot_t *robot;
-    double margin_min;   /* rad, over every cycle and joint */
-    double rate_ratio;   /* largest |commanded rate| / limit during the manoeuvre */
+    double margin_min; /* rad, over every cycle and joint */
+    double rate_ratio; /* largest |commanded rate| / limit during the manoeuvre */
     int cycles;
 } limits_seen_t;
 
@@ -302,8 +302,8 @@ START_TEST(design_keeps_the_limits_and_is_no_worse_on_seeded_scenarios)
         }
         printf("identdesign_test seeded %d (%s, nominal %.0f kg, drift %.1f; %.1f; %.1f mm/s): start %s score %.3f, "
                "design %s score %.3f, duration %.0f s\n",
-               k, name, scn.m0_nom, scn.v_t_I.x * 1e3, scn.v_t_I.y * 1e3, scn.v_t_I.z * 1e3,
-               ev0->ok ? "ok" : "refused", ev0->score, ev->ok ? "ok" : "refused", ev->score, best.man_duration);
+               k, name, scn.m0_nom, scn.v_t_I.x * 1e3, scn.v_t_I.y * 1e3, scn.v_t_I.z * 1e3, ev0->ok ? "ok" : "refused",
+               ev0->score, ev->ok ? "ok" : "refused", ev->score, best.man_duration);
         if (ev->ok) {
             feasible++;
             ctl_check_t r;
@@ -312,15 +312,15 @@ START_TEST(design_keeps_the_limits_and_is_no_worse_on_seeded_scenarios)
             for (int j = 0; j < sp.n_factor; j++) {
                 hil_robot_t plant;
                 ctl_design_plant(&f.robot, sp.factor[j] * scn.m0_nom, scn.b0_nom_B, &plant);
-                ck_assert_double_eq_tol(plant.I[0].m[0][0] / f.robot.I[0].m[0][0], sp.factor[j] * scn.m0_nom /
-                                        f.robot.m[0], 1e-12);
+                ck_assert_double_eq_tol(plant.I[0].m[0][0] / f.robot.I[0].m[0][0],
+                                        sp.factor[j] * scn.m0_nom / f.robot.m[0], 1e-12);
                 limits_seen_t w = {.robot = &f.robot, .margin_min = INFINITY};
                 ctl_check_opts_t o = {.plant = &plant, .observe = watch_limits, .user = &w};
                 ck_assert_int_eq(ctl_check_run(&f.robot, &best, &f.fr, &scn, &o, &r), 0);
                 ck_assert_int_gt(w.cycles, 100);
                 /* the design's rule for a carrier off the nominal one */
-                ck_assert_msg(w.margin_min >= sp.robust_joint_margin, "seeded %d x%.1f: a joint %.2f deg from its limit",
-                              k, sp.factor[j], w.margin_min / DEG);
+                ck_assert_msg(w.margin_min >= sp.robust_joint_margin,
+                              "seeded %d x%.1f: a joint %.2f deg from its limit", k, sp.factor[j], w.margin_min / DEG);
                 ck_assert_double_le(w.rate_ratio, best.man_rate_fraction * (1.0 + 1e-9));
                 ck_assert_double_eq_tol(w.margin_min, ev->c[j].check.min_margin, 1e-12);
             }
@@ -534,14 +534,13 @@ START_TEST(tool_evaluates_designs_and_writes)
     g_free(o);
     const char *const bad[] = {bin, "--mass-factors=0,x", NULL};
     ck_assert_int_eq(tp_wait(tp_spawn_argv(dir, "bad", bad, cwd), 20000000, NULL), 2);
-    const char *const ev[] = {bin, "--evaluate", "--no-rig", "--mass-factors=1", "--b0-offsets=0,0,0",
-                              cfg, scn, NULL};
+    const char *const ev[] = {bin, "--evaluate", "--no-rig", "--mass-factors=1", "--b0-offsets=0,0,0", cfg, scn, NULL};
     ck_assert_int_eq(tp_wait(tp_spawn_argv(dir, "ev", ev, cwd), 60000000, NULL), 0);
     o = tp_read(dir, "ev", "out");
     ck_assert_msg(strstr(o, "worst score") && strstr(o, "bound m0") && strstr(o, "capture 142.5 s"), "%s", o);
     g_free(o);
-    const char *const des[] = {bin, "--no-rig", "--mass-factors=1", "--b0-offsets=0,0,0",
-                               "--iterations=1", cfg, scn, out, NULL};
+    const char *const des[] = {bin, "--no-rig", "--mass-factors=1", "--b0-offsets=0,0,0", "--iterations=1", cfg, scn,
+                               out, NULL};
     ck_assert_int_eq(tp_wait(tp_spawn_argv(dir, "des", des, cwd), 60000000, NULL), 0);
     o = tp_read(dir, "des", "out");
     ck_assert_msg(strstr(o, "before (the config's manoeuvre)") && strstr(o, "after (designed)") &&

@@ -21,9 +21,8 @@
 
 /* The channels of the lane table and a few of lane 0. */
 static const char *const kChannels[] = {
-    "CLOCK",         "CLOCK_ACK", "PLANT_TRUTH",  "RIG_STATE",         "ROBOT_A_CMD", "ROBOT_A_STATE",
-    "ROBOT_B_CMD",   "ROBOT_B_STATE", "GYRO",     "JOINT_STATE",       "JOINT_TORQUE", "HEARTBEAT",
-    "CAMERA_POSE",   "JOINT_CMD", "LANES_OTHER",
+    "CLOCK", "CLOCK_ACK",   "PLANT_TRUTH",  "RIG_STATE", "ROBOT_A_CMD", "ROBOT_A_STATE", "ROBOT_B_CMD", "ROBOT_B_STATE",
+    "GYRO",  "JOINT_STATE", "JOINT_TORQUE", "HEARTBEAT", "CAMERA_POSE", "JOINT_CMD",     "LANES_OTHER",
 };
 #define N_CH ((int)G_N_ELEMENTS(kChannels))
 
@@ -419,16 +418,10 @@ static void same_payloads(const char *set, const char *duration, long min_lane_m
     tp_dir_remove(dir);
 }
 
-START_TEST(lanes_plant_side_same_payloads)
-{
-    same_payloads("config/sets/plant-side.ini", "5", 1000);
-}
+START_TEST(lanes_plant_side_same_payloads) { same_payloads("config/sets/plant-side.ini", "5", 1000); }
 END_TEST
 
-START_TEST(lanes_capture_same_payloads)
-{
-    same_payloads("config/sets/capture.ini", "6", 2000);
-}
+START_TEST(lanes_capture_same_payloads) { same_payloads("config/sets/capture.ini", "6", 2000); }
 END_TEST
 
 static Suite *lanes_suite(void)

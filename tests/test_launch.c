@@ -38,10 +38,7 @@ static void rm_tree(const char *path)
     }
 }
 
-static void setup(void)
-{
-    tmpdir = tp_dir_new("hil-test-launch");
-}
+static void setup(void) { tmpdir = tp_dir_new("hil-test-launch"); }
 
 static void teardown(void)
 {
@@ -112,8 +109,8 @@ static void assert_no_orphans(const char *run_dir)
             int64_t end = tp_mono_us() + 2000000; /* init reaps what was killed */
             while (kill(-pid, 0) == 0 && tp_mono_us() < end)
                 usleep(10000);
-            ck_assert_msg(kill(-pid, 0) != 0 && errno == ESRCH, "%s: process group %d still has a process",
-                          groups[g], pid);
+            ck_assert_msg(kill(-pid, 0) != 0 && errno == ESRCH, "%s: process group %d still has a process", groups[g],
+                          pid);
             checked++;
         }
         g_strfreev(p);
@@ -196,13 +193,18 @@ END_TEST
 START_TEST(dry_run_shows_the_expanded_commands)
 {
     char *u = url_arg(14);
-    const char *args[] = {"config/sets/plant-side.ini", "--dry-run", "--seed=8", "--scenario=my-scenario.ini",
-                          "--duration=12.5", u, NULL};
+    const char *args[] = {"config/sets/plant-side.ini",
+                          "--dry-run",
+                          "--seed=8",
+                          "--scenario=my-scenario.ini",
+                          "--duration=12.5",
+                          u,
+                          NULL};
     ck_assert_int_eq(tp_wait(launch("dry", args), 20000000, NULL), 0);
     char *out = tp_read(tmpdir, "dry", "out");
-    const char *want[] = {"hil-joints: ",  "--seed=8\n",
-                          "--seed=9",     "--scenario=my-scenario.ini",
-                          "--duration=12.5", "--participants=hil-record,hil-plant,hil-joints,hil-gyro,hil-jog",
+    const char *want[] = {"hil-joints: ",     "--seed=8\n",
+                          "--seed=9",         "--scenario=my-scenario.ini",
+                          "--duration=12.5",  "--participants=hil-record,hil-plant,hil-joints,hil-gyro,hil-jog",
                           "--clock=lockstep", u};
     for (size_t i = 0; i < G_N_ELEMENTS(want); i++)
         ck_assert_msg(strstr(out, want[i]) != NULL, "'%s' missing:\n%s", want[i], out);
@@ -334,12 +336,12 @@ END_TEST
  * the duration: the run is truncated, not done. */
 START_TEST(clock_stopped_early_is_not_done)
 {
-    char *set = write_set("early.ini",
-                          "[set]\nmode = lockstep\nduration = 50\n"
-                          "[process ghost]\nexec = /bin/sleep\nargs = 30\nlockstep = true\nready = started\n"
-                          "silence = 0\n"
-                          "[process hil-clock]\nexec = hil-clock\nrole = clock\nready = started\nafter = ghost\n"
-                          "args = --lcm-url={lcm_url} --participants={participants} --duration={duration} --timeout=60\n");
+    char *set = write_set(
+        "early.ini", "[set]\nmode = lockstep\nduration = 50\n"
+                     "[process ghost]\nexec = /bin/sleep\nargs = 30\nlockstep = true\nready = started\n"
+                     "silence = 0\n"
+                     "[process hil-clock]\nexec = hil-clock\nrole = clock\nready = started\nafter = ghost\n"
+                     "args = --lcm-url={lcm_url} --participants={participants} --duration={duration} --timeout=60\n");
     char *rd = g_strdup_printf("%s/early-run", tmpdir);
     char *rd_arg = g_strdup_printf("--run-dir=%s", rd);
     char *url = tp_url(13);
@@ -449,14 +451,14 @@ END_TEST
 
 START_TEST(sigterm_stops_in_order_and_leaves_nothing)
 {
-    char *set = write_set("stop.ini",
-                          "[set]\nmode = realtime\ndrain = 0.2\n"
-                          "[process rec]\nexec = /bin/sh\nrole = recorder\nready = started\nsilence = 0\n"
-                          "args = -c 'trap \"echo rec got TERM; exit 0\" TERM; while :; do sleep 0.05; done'\n"
-                          "[process stubborn]\nexec = /bin/sh\nready = started\nsilence = 0\nstop_grace = 0.5\n"
-                          "after = rec\nargs = -c 'trap \"\" TERM; sleep 60 & wait; sleep 60'\n"
-                          "[process plain]\nexec = /bin/sleep\nargs = 60\nready = started\nsilence = 0\n"
-                          "after = stubborn\n");
+    char *set =
+        write_set("stop.ini", "[set]\nmode = realtime\ndrain = 0.2\n"
+                              "[process rec]\nexec = /bin/sh\nrole = recorder\nready = started\nsilence = 0\n"
+                              "args = -c 'trap \"echo rec got TERM; exit 0\" TERM; while :; do sleep 0.05; done'\n"
+                              "[process stubborn]\nexec = /bin/sh\nready = started\nsilence = 0\nstop_grace = 0.5\n"
+                              "after = rec\nargs = -c 'trap \"\" TERM; sleep 60 & wait; sleep 60'\n"
+                              "[process plain]\nexec = /bin/sleep\nargs = 60\nready = started\nsilence = 0\n"
+                              "after = stubborn\n");
     char *rd = g_strdup_printf("%s/stop-run", tmpdir);
     char *rd_arg = g_strdup_printf("--run-dir=%s", rd);
     char *u = url_arg(6);
@@ -787,8 +789,9 @@ static void assert_nothing_lost(const tally_t *t, long min_truth, long slack, in
         ck_assert_msg(b->len > 0 && l->len > 0, "%s: %u on the bus, %u in the log", kData[c], b->len, l->len);
         int64_t first = g_array_index(l, int64_t, 0);
         if (from_start)
-            ck_assert_msg(first == g_array_index(b, int64_t, 0), "%s: the log starts at seq %" G_GINT64_FORMAT
-                          ", the bus at %" G_GINT64_FORMAT, kData[c], first, g_array_index(b, int64_t, 0));
+            ck_assert_msg(first == g_array_index(b, int64_t, 0),
+                          "%s: the log starts at seq %" G_GINT64_FORMAT ", the bus at %" G_GINT64_FORMAT, kData[c],
+                          first, g_array_index(b, int64_t, 0));
         guint k = 0;
         while (k < b->len && g_array_index(b, int64_t, k) != first)
             k++;

@@ -20,9 +20,9 @@ START_TEST(exit_statuses_are_distinct_per_failure)
     ck_assert_int_eq(launch_exit_status(LAUNCH_END_DONE), 0);
     ck_assert_int_eq(launch_exit_status(LAUNCH_END_DURATION), 0);
     ck_assert_int_eq(launch_exit_status(LAUNCH_END_FINISHED), 0);
-    launch_end_t fail[] = {LAUNCH_END_ABORT,    LAUNCH_END_TIMEOUT, LAUNCH_END_CRASHED,     LAUNCH_END_SILENT,
-                           LAUNCH_END_NEVER_READY, LAUNCH_END_LOCKSTEP, LAUNCH_END_BUSY, LAUNCH_END_INTERRUPTED,
-                           LAUNCH_END_FAILURE};
+    launch_end_t fail[] = {LAUNCH_END_ABORT,  LAUNCH_END_TIMEOUT,     LAUNCH_END_CRASHED,
+                           LAUNCH_END_SILENT, LAUNCH_END_NEVER_READY, LAUNCH_END_LOCKSTEP,
+                           LAUNCH_END_BUSY,   LAUNCH_END_INTERRUPTED, LAUNCH_END_FAILURE};
     for (size_t i = 0; i < G_N_ELEMENTS(fail); i++) {
         int st = launch_exit_status(fail[i]);
         ck_assert_msg(st != 0 && st != 2, "%s: %d", launch_end_name(fail[i]), st);
@@ -78,8 +78,13 @@ START_TEST(health_from_heartbeats)
     /* a lockstep participant on a slow run: 5 s of wall without a beat, but
      * simulated time moved only 0.5 s: not silent; once it moves on by more
      * than the silence without a beat from it, silent */
-    launch_watch_t ls = {.started_us = 0, .running = 1, .sim_paced = 1, .first_hb_us = 1000000,
-                         .last_hb_us = 1000000, .sim_last_hb_s = 10.0, .sim_now_s = 10.5};
+    launch_watch_t ls = {.started_us = 0,
+                         .running = 1,
+                         .sim_paced = 1,
+                         .first_hb_us = 1000000,
+                         .last_hb_us = 1000000,
+                         .sim_last_hb_s = 10.0,
+                         .sim_now_s = 10.5};
     ck_assert_int_eq(launch_health(&q, &ls, 6000000), LAUNCH_HEALTH_OK);
     ls.sim_now_s = 11.2;
     ck_assert_int_eq(launch_health(&q, &ls, 6000000), LAUNCH_HEALTH_SILENT);
@@ -246,7 +251,7 @@ START_TEST(config_files_given_are_copied)
     ck_assert(g_file_set_contents(out_in_run, "x", 1, NULL));
     char *args[] = {"--clock=lockstep", opt, out_opt, "/bin/sh", "--seed=3", "no-such-file.ini", NULL};
     GError *err = NULL;
-    ck_assert_int_eq(launch_copy_configs(run, args, &err), 1); /* the profile only */
+    ck_assert_int_eq(launch_copy_configs(run, args, &err), 1);   /* the profile only */
     char *copy = g_build_filename(run, "config", cfg + 1, NULL); /* absolute: the leading / dropped */
     char *text = NULL;
     ck_assert_msg(g_file_get_contents(copy, &text, NULL, NULL), "no copy at %s", copy);
@@ -280,8 +285,8 @@ START_TEST(status_line_shows_what_is_known)
 {
     const char *names[] = {"hil-plant", "hil-camera"};
     launch_health_t h[] = {LAUNCH_HEALTH_OK, LAUNCH_HEALTH_SILENT};
-    launch_status_t s = {.sim_s = 12.34, .rtf = 28.04, .dP_m = 0.41234, .m0_kg = 671.25, .n = 2, .names = names,
-                         .health = h};
+    launch_status_t s = {
+        .sim_s = 12.34, .rtf = 28.04, .dP_m = 0.41234, .m0_kg = 671.25, .n = 2, .names = names, .health = h};
     char *line = launch_status_format(&s);
     ck_assert_ptr_nonnull(strstr(line, "t 12.3 s"));
     ck_assert_ptr_nonnull(strstr(line, "RTF 28.0"));
@@ -316,11 +321,11 @@ static void judge_base(launch_judge_in_t *in, launch_judge_proc_t *q)
 {
     q[1] = (launch_judge_proc_t){.p = &kClock, .w = {.started_us = NOW_US - 10000000, .running = 1}, .running = 1};
     q[0] = (launch_judge_proc_t){.p = &kPlant,
-                               .w = {.started_us = NOW_US - 10000000,
-                                     .first_hb_us = NOW_US - 9000000,
-                                     .last_hb_us = NOW_US - 100000,
-                                     .running = 1},
-                               .running = 1};
+                                 .w = {.started_us = NOW_US - 10000000,
+                                       .first_hb_us = NOW_US - 9000000,
+                                       .last_hb_us = NOW_US - 100000,
+                                       .running = 1},
+                                 .running = 1};
     *in = (launch_judge_in_t){.now_us = NOW_US,
                               .t0_us = NOW_US - 10000000,
                               .mode = HIL_SET_LOCKSTEP,

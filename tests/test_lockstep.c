@@ -12,15 +12,9 @@
 
 static char *tmpdir;
 
-static void tmp_setup(void)
-{
-    tmpdir = tp_dir_new("hil-test-lockstep");
-}
+static void tmp_setup(void) { tmpdir = tp_dir_new("hil-test-lockstep"); }
 
-static void tmp_teardown(void)
-{
-    tp_dir_remove(tmpdir);
-}
+static void tmp_teardown(void) { tp_dir_remove(tmpdir); }
 
 /* ---- watching the bus ------------------------------------------------------ */
 
@@ -204,8 +198,9 @@ START_TEST(ring_is_deterministic)
         double acks_per_step = -1;
         const char *line = strstr(out, "hil-clock: ");
         ck_assert_ptr_nonnull(line);
-        ck_assert_int_eq(sscanf(line, "hil-clock: %lld steps, sim %*f s, wall %*f s, real-time factor %*f, %*f steps/s, "
-                                      "%lld resends, %lf acks/step",
+        ck_assert_int_eq(sscanf(line,
+                                "hil-clock: %lld steps, sim %*f s, wall %*f s, real-time factor %*f, %*f steps/s, "
+                                "%lld resends, %lf acks/step",
                                 &steps, &resends, &acks_per_step),
                          3);
         ck_assert_int_eq(steps, want_steps);

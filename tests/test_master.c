@@ -92,8 +92,8 @@ START_TEST(random_runs_match_the_reference)
             int due[MAX_P], n_due = 0;
             for (int i = 0; i < n; i++) {
                 int work = seq > 0 && next[i] <= t;
-                due[i] = seq == 0 || work || (follower[i] && fence_nonempty) ||
-                         seq - last_ack[i] >= HIL_MASTER_ACK_WINDOW;
+                due[i] =
+                    seq == 0 || work || (follower[i] && fence_nonempty) || seq - last_ack[i] >= HIL_MASTER_ACK_WINDOW;
                 n_due += due[i];
                 skipped += !due[i];
                 ck_assert_int_eq(hil_master_is_due(m, i), due[i]);

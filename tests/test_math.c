@@ -16,10 +16,7 @@
 
 /* ---- helpers ------------------------------------------------------------------ */
 
-static hil_vec3_t rnd_v3(double scale)
-{
-    return hil_v3(scale * rnd(), scale * rnd(), scale * rnd());
-}
+static hil_vec3_t rnd_v3(double scale) { return hil_v3(scale * rnd(), scale * rnd(), scale * rnd()); }
 static hil_vec3_t rnd_unit(void)
 {
     for (;;) {
@@ -39,14 +36,8 @@ static hil_quat_t rnd_quat(void)
             return hil_quat(q.w / n, q.x / n, q.y / n, q.z / n);
     }
 }
-static double v3_dist(hil_vec3_t a, hil_vec3_t b)
-{
-    return hil_v3_norm(hil_v3_sub(a, b));
-}
-static double m3_dist(hil_mat3_t A, hil_mat3_t B)
-{
-    return hil_m3_norm(hil_m3_sub(A, B));
-}
+static double v3_dist(hil_vec3_t a, hil_vec3_t b) { return hil_v3_norm(hil_v3_sub(a, b)); }
+static double m3_dist(hil_mat3_t A, hil_mat3_t B) { return hil_m3_norm(hil_m3_sub(A, B)); }
 static double q_dist(hil_quat_t a, hil_quat_t b)
 {
     return sqrt((a.w - b.w) * (a.w - b.w) + (a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y) +
@@ -430,10 +421,7 @@ END_TEST
 
 /* ---- transforms ------------------------------------------------------------------- */
 
-static hil_xform_t rnd_xform(void)
-{
-    return hil_xform(hil_quat_to_mat3(rnd_quat()), rnd_v3(10.0));
-}
+static hil_xform_t rnd_xform(void) { return hil_xform(hil_quat_to_mat3(rnd_quat()), rnd_v3(10.0)); }
 
 START_TEST(xform_compose_inverse)
 {

@@ -30,15 +30,9 @@ static uint64_t splitmix64(rng_t *r)
 }
 
 /* Uniform in [lo, hi). */
-static double uni(rng_t *r, double lo, double hi)
-{
-    return lo + (hi - lo) * (double)(splitmix64(r) >> 11) * 0x1.0p-53;
-}
+static double uni(rng_t *r, double lo, double hi) { return lo + (hi - lo) * (double)(splitmix64(r) >> 11) * 0x1.0p-53; }
 
-static hil_vec3_t rand_v3(rng_t *r, double a)
-{
-    return hil_v3(uni(r, -a, a), uni(r, -a, a), uni(r, -a, a));
-}
+static hil_vec3_t rand_v3(rng_t *r, double a) { return hil_v3(uni(r, -a, a), uni(r, -a, a), uni(r, -a, a)); }
 
 static hil_quat_t rand_quat(rng_t *r)
 {
@@ -449,14 +443,8 @@ static double det_at(const sample_t *s, double th5, double g)
 }
 
 /* The controller's nominal mass properties (Eq. 58). */
-static double gamma_nom(void)
-{
-    return -1.0 / (680.0 + 33.6);
-}
-static hil_vec3_t b0_nom_I(hil_quat_t q_IB)
-{
-    return hil_quat_rotate(q_IB, hil_v3(0.5, 0.0, 0.8));
-}
+static double gamma_nom(void) { return -1.0 / (680.0 + 33.6); }
+static hil_vec3_t b0_nom_I(hil_quat_t q_IB) { return hil_quat_rotate(q_IB, hil_v3(0.5, 0.0, 0.8)); }
 
 START_TEST(test_ik_round_trip)
 {

@@ -177,8 +177,8 @@ START_TEST(negative_lengths_fail)
                 }
                 memcpy(w.b + at, keep, 4);
                 /* unterminated: the NUL replaced */
-                uint32_t sl = (uint32_t)w.b[at] << 24 | (uint32_t)w.b[at + 1] << 16 | (uint32_t)w.b[at + 2] << 8 |
-                              w.b[at + 3];
+                uint32_t sl =
+                    (uint32_t)w.b[at] << 24 | (uint32_t)w.b[at + 1] << 16 | (uint32_t)w.b[at + 2] << 8 | w.b[at + 3];
                 w.b[at + 4 + sl - 1] = 'x';
                 ck_assert_int_eq(hil_msg_check(t, w.b, w.len), HIL_MSG_ERR_STRING);
                 strings++;
@@ -242,8 +242,8 @@ START_TEST(peek_refuses_short_and_unknown)
     uint64_t fp = (uint64_t)HIL_MSG(hil_joint_cmd_t)->get_hash();
     for (int i = 0; i < 8; i++)
         b[i] = (uint8_t)(fp >> (56 - 8 * i));
-    b[8 + 7] = 5;  /* utime 5 */
-    b[16] = 0xff;  /* seq negative */
+    b[8 + 7] = 5; /* utime 5 */
+    b[16] = 0xff; /* seq negative */
     ck_assert_int_eq(hil_msg_peek(b, 23, &pk), -1);
     ck_assert_int_eq(pk.fingerprint, fp);
     ck_assert_int_eq(hil_msg_peek(b, 24, &pk), 0);

@@ -251,16 +251,10 @@ static void run_rejects(const char *url)
     hil_node_destroy(node);
 }
 
-START_TEST(rejects_memq)
-{
-    run_rejects("memq://");
-}
+START_TEST(rejects_memq) { run_rejects("memq://"); }
 END_TEST
 
-START_TEST(rejects_udp)
-{
-    run_rejects(UDP_URL);
-}
+START_TEST(rejects_udp) { run_rejects(UDP_URL); }
 END_TEST
 
 START_TEST(publish_typed)
@@ -304,10 +298,7 @@ END_TEST
 /* ---- signals --------------------------------------------------------------- */
 
 static pthread_t main_thread;
-static void on_usr1(int sig)
-{
-    (void)sig;
-}
+static void on_usr1(int sig) { (void)sig; }
 
 static void *kick(void *arg)
 {
@@ -502,8 +493,8 @@ START_TEST(fence_counts_from_heard_ticks)
         int hb = 0;
         ck_assert_int_eq(hil_node_subscribe_raw(node, "HEARTBEAT", on_raw_count, &hb), 0);
         hil_node_fence_enable(node);
-        int64_t applied = (int64_t)((rnd() + 1.0) * 5.0);           /* 0 .. 9 */
-        int64_t h = applied + (int64_t)((rnd() + 1.0) * 3.0);       /* heard ahead by 0 .. 5 */
+        int64_t applied = (int64_t)((rnd() + 1.0) * 5.0);     /* 0 .. 9 */
+        int64_t h = applied + (int64_t)((rnd() + 1.0) * 3.0); /* heard ahead by 0 .. 5 */
         for (int64_t k = 1; k <= applied; k++)
             hil_node_fence_allow(node, 0, NULL, NULL, k);
         hil_node_fence_heard(node, h);

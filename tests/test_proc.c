@@ -169,10 +169,7 @@ static int finish(hil_proc_t *p, void *app, int status)
     return a->finish_override ? a->finish_override : status;
 }
 
-static void destroy(void *app)
-{
-    ((app_t *)app)->n_destroy++;
-}
+static void destroy(void *app) { ((app_t *)app)->n_destroy++; }
 
 static const hil_proc_sub_t subs[] = {
     {"TEST_IN", HIL_MSG(hil_joint_cmd_t), on_in, 0},
@@ -191,7 +188,10 @@ static int run_def(app_t *a, const char *extra, int with_parsed, int poll_mode, 
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
     const hil_proc_def_t def = {
-        .cli = {.prog = "test-proc", .parameter = "- test", .entries = entries, .options = HIL_CLI_NODE,
+        .cli = {.prog = "test-proc",
+                .parameter = "- test",
+                .entries = entries,
+                .options = HIL_CLI_NODE,
                 .max_positional = 1},
         .subs = subs,
         .parsed = with_parsed ? parsed : NULL,
@@ -215,10 +215,7 @@ static int run_def(app_t *a, const char *extra, int with_parsed, int poll_mode, 
     return rc;
 }
 
-static int run(app_t *a, const char *extra)
-{
-    return run_def(a, extra, 0, 0, "memq://");
-}
+static int run(app_t *a, const char *extra) { return run_def(a, extra, 0, 0, "memq://"); }
 
 static void app_init(app_t *a, int64_t steps, int64_t period_us)
 {

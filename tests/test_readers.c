@@ -68,10 +68,14 @@ static const bad_case_t kScenarioCases[] = {
 };
 
 static const reader_t kFramesReaders[] = {
-    {"hil-controller", "--frames", {NULL}, 0},  {"hil-estimate", "--frames", {NOLOG, NULL}, 0},
-    {"hil-fakecam", "--frames", {NULL}, 0},     {"hil-report", "--frames", {NOLOG, NULL}, 0},
-    {"hil-chainnoise", "--frames", {NOLOG, NULL}, 0}, {"hil-identdesign", "--frames", {NULL}, 0},
-    {"hil-rig", "--frames", {NULL}, 0},         {NULL, NULL, {NULL}, 0},
+    {"hil-controller", "--frames", {NULL}, 0},
+    {"hil-estimate", "--frames", {NOLOG, NULL}, 0},
+    {"hil-fakecam", "--frames", {NULL}, 0},
+    {"hil-report", "--frames", {NOLOG, NULL}, 0},
+    {"hil-chainnoise", "--frames", {NOLOG, NULL}, 0},
+    {"hil-identdesign", "--frames", {NULL}, 0},
+    {"hil-rig", "--frames", {NULL}, 0},
+    {NULL, NULL, {NULL}, 0},
 };
 static const bad_case_t kFramesCases[] = {
     {"q_EC = 0.5; -0.5; -0.5; 0.5", "q_EC = 0.5; -0.5; -0.5; 0.5000001", "[hand_eye] q_EC", 0},
@@ -97,9 +101,12 @@ static const bad_case_t kEstimatorCases[] = {
 };
 
 static const reader_t kRobotReaders[] = {
-    {"hil-plant", "--robot", {NULL}, 0},      {"hil-joints", "--robot", {NULL}, 0},
-    {"hil-jog", "--robot", {NULL}, 0},        {"hil-controller", "--robot", {NULL}, 0},
-    {"hil-estimate", "--robot", {NOLOG, NULL}, 0}, {"hil-identdesign", "--robot", {NULL}, 0},
+    {"hil-plant", "--robot", {NULL}, 0},
+    {"hil-joints", "--robot", {NULL}, 0},
+    {"hil-jog", "--robot", {NULL}, 0},
+    {"hil-controller", "--robot", {NULL}, 0},
+    {"hil-estimate", "--robot", {NOLOG, NULL}, 0},
+    {"hil-identdesign", "--robot", {NULL}, 0},
     {NULL, NULL, {NULL}, 0},
 };
 static const bad_case_t kRobotCases[] = {
@@ -161,8 +168,7 @@ static const reader_t kGyroReaders[] = {{"hil-gyro", "--config", {NULL}, 0}, {NU
 static const bad_case_t kGyroCases[] = {{"rate = 100", "rate = 100\nrat = 1", "[gyro] rat", 0}, {NULL, NULL, NULL, 0}};
 static const reader_t kSetReaders[] = {{"hil-launch", NULL, {"--dry-run", NULL}, 0}, {NULL, NULL, {NULL}, 0}};
 static const bad_case_t kSetCases[] = {{"mode = lockstep", "mode = lockstop", "[set] mode", 0}, {NULL, NULL, NULL, 0}};
-static const reader_t kCampaignReaders[] = {{"hil-campaign", NULL, {"--check-only", NULL}, 0},
-                                            {NULL, NULL, {NULL}, 0}};
+static const reader_t kCampaignReaders[] = {{"hil-campaign", NULL, {"--check-only", NULL}, 0}, {NULL, NULL, {NULL}, 0}};
 static const bad_case_t kCampaignCases[] = {{"runs = 50", "runs = 0", "[campaign] runs", 0}, {NULL, NULL, NULL, 0}};
 
 static const kind_t kKinds[] = {
@@ -261,14 +267,14 @@ static void check_case(const char *dir, const kind_t *k, int ci)
         char *loc = g_strdup_printf("%s:", path);
         ck_assert_msg(g_str_has_prefix(msg, loc) && g_ascii_isdigit(msg[strlen(loc)]),
                       "%s case %d: %s names no FILE:LINE: '%s'", k->name, ci, r->bin, msg);
-        ck_assert_msg(strstr(msg, c->where) != NULL, "%s case %d: %s: no '%s' in '%s'", k->name, ci, r->bin,
-                      c->where, msg);
+        ck_assert_msg(strstr(msg, c->where) != NULL, "%s case %d: %s: no '%s' in '%s'", k->name, ci, r->bin, c->where,
+                      msg);
         if (!first) {
             first = g_strdup(msg);
             first_bin = r->bin;
         } else {
-            ck_assert_msg(strcmp(first, msg) == 0, "%s case %d: %s and %s differ:\n  %s\n  %s", k->name, ci,
-                          first_bin, r->bin, first, msg);
+            ck_assert_msg(strcmp(first, msg) == 0, "%s case %d: %s and %s differ:\n  %s\n  %s", k->name, ci, first_bin,
+                          r->bin, first, msg);
         }
         g_free(loc);
         g_free(prefix);

@@ -25,15 +25,9 @@
 
 static char *tmpdir;
 
-static void setup(void)
-{
-    tmpdir = tp_dir_new("test_record");
-}
+static void setup(void) { tmpdir = tp_dir_new("test_record"); }
 
-static void teardown(void)
-{
-    tp_dir_remove(tmpdir);
-}
+static void teardown(void) { tp_dir_remove(tmpdir); }
 
 static uint64_t tr_next(uint64_t *s)
 {

@@ -29,9 +29,9 @@
 
 #define RUN_S "10"
 
-static char *s_dir;        /* the live run's directory */
-static char *s_log;        /* its log */
-static char s_why[512];    /* why the live run failed ("" if it did not) */
+static char *s_dir;     /* the live run's directory */
+static char *s_log;     /* its log */
+static char s_why[512]; /* why the live run failed ("" if it did not) */
 static char s_ctl_cfg[600], s_robot[600], s_scen[600], s_frames[600], s_est[600];
 
 /* The controller's command line, live and replayed (cfg: --config=...). */
@@ -194,10 +194,10 @@ START_TEST(estimator_replay_equals_live)
     const char *live[] = {"--live", "--compare", out_live, est_cfg, s_frames, s_robot, s_scen, url_arg, NULL};
     pid_t est = tp_spawn(dir, "live", "hil-estimate", live);
     wait_heartbeat(lcm, "hil-estimate", est);
-    const char *player = g_file_test("/usr/bin/lcm-logplayer", G_FILE_TEST_IS_EXECUTABLE) ? "/usr/bin/lcm-logplayer"
-                                                                                          : "lcm-logplayer";
-    const char *play[] = {player, "-s", "4", "-e", "^(CLOCK|JOINT_STATE|GYRO|CAMERA_POSE|MASS_ESTIMATE)$",
-                          "-l", url, s_log, NULL};
+    const char *player =
+        g_file_test("/usr/bin/lcm-logplayer", G_FILE_TEST_IS_EXECUTABLE) ? "/usr/bin/lcm-logplayer" : "lcm-logplayer";
+    const char *play[] = {player, "-s", "4",   "-e", "^(CLOCK|JOINT_STATE|GYRO|CAMERA_POSE|MASS_ESTIMATE)$",
+                          "-l",   url,  s_log, NULL};
     ck_assert_int_eq(tp_wait(tp_spawn_argv(dir, "player", play, NULL), 120 * 1000000LL, NULL), 0);
     int rc = tp_wait(est, 60 * 1000000LL, NULL);
     o = tp_read(dir, "live", "out");
@@ -259,8 +259,12 @@ static int replay_controller(const char *dir, const char *url, const char *cfg_a
     const char *ctl[12];
     ctl_args(ctl, cfg_arg, url_arg);
     pid_t c = tp_spawn(dir, "ctl", "hil-controller", ctl);
-    const char *rp[] = {s_log, "--participants=hil-controller", "--compare=JOINT_CMD|CONTROLLER_STATUS|MASS_ESTIMATE",
-                        "--timeout=60", url_arg, NULL};
+    const char *rp[] = {s_log,
+                        "--participants=hil-controller",
+                        "--compare=JOINT_CMD|CONTROLLER_STATUS|MASS_ESTIMATE",
+                        "--timeout=60",
+                        url_arg,
+                        NULL};
     int rc = tp_wait(tp_spawn(dir, "replay", "hil-replay", rp), 300 * 1000000LL, rec->lcm);
     *ctl_rc = tp_wait(c, 30 * 1000000LL, rec->lcm);
     tp_recorder_stop(rec, 200);
@@ -296,8 +300,8 @@ START_TEST(controller_replay_equals_live)
     g_snprintf(line, sizeof line, "compare CONTROLLER_STATUS: %u recorded, %u replayed, %u identical\n", st->len,
                st->len, st->len);
     ck_assert_msg(strstr(out, line), "%s", out);
-    g_snprintf(line, sizeof line, "compare MASS_ESTIMATE: %u recorded, %u replayed, %u identical\n", me->len,
-               me->len, me->len);
+    g_snprintf(line, sizeof line, "compare MASS_ESTIMATE: %u recorded, %u replayed, %u identical\n", me->len, me->len,
+               me->len);
     ck_assert_msg(strstr(out, line), "%s", out);
     printf("replay hil-controller: %s", out);
     g_free(out);
@@ -321,8 +325,8 @@ START_TEST(controller_replay_equals_live)
     rc = replay_controller(dir, url, cfg_arg, &rec2, &out, &ctl_rc);
     ck_assert_msg(rc == 1, "hil-replay exited %d: %s", rc, out);
     ck_assert_int_eq(ctl_rc, 0);
-    ck_assert_msg(strstr(out, "compare JOINT_CMD: ") && strstr(strstr(out, "compare JOINT_CMD: "), "DIFFERENT"),
-                  "%s", out);
+    ck_assert_msg(strstr(out, "compare JOINT_CMD: ") && strstr(strstr(out, "compare JOINT_CMD: "), "DIFFERENT"), "%s",
+                  out);
     ck_assert_int_eq(tp_recorder_result(&rec2, "JOINT_CMD", got), (long)cmd->len);
     ck_assert_str_ne(got, want);
     printf("replay hil-controller, v_max changed: %s", out);

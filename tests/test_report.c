@@ -179,7 +179,7 @@ START_TEST(camera_error_at_the_stamp_between_rig_samples)
             for (; next_cam < t; next_cam += 250000) { /* stamps 2 ms after a sample, once the next one is in */
                 double tc = (double)next_cam * 1e-6;
                 hil_xform_t T_LMc = hil_xform(hil_m3_mul(hil_quat_to_mat3(hil_quat_exp(hil_v3_scale(w, tc))), T_LM0.R),
-                                             hil_v3_add(T_LM0.p, hil_v3_scale(v, tc)));
+                                              hil_v3_add(T_LM0.p, hil_v3_scale(v, tc)));
                 hil_xform_t T_CM = hil_xform_mul(hil_xform_inverse(T_LC), T_LMc);
                 hil_camera_pose_t c;
                 memset(&c, 0, sizeof c);
@@ -295,9 +295,17 @@ START_TEST(estimates_per_method_and_json)
     ck_assert(report_captured(r));
     ck_assert_double_eq_tol(report_capture_time(r), 20.0, 1e-9);
     char *j = summary_of(r, 1);
-    const char *keys[] = {"\"captured\": true", "\"capture_time_s\": 20", "\"final_dP_m\": null",
-                          "\"m0_true_kg\": 648", "\"m0_est_kg\": {\"paper\": ", "\"rls\": ", "\"b0_err_m\": {",
-                          "\"sim_s\": 25", "\"rtf\": null", "\"rejects\": 0", "\"faults\": 0",
+    const char *keys[] = {"\"captured\": true",
+                          "\"capture_time_s\": 20",
+                          "\"final_dP_m\": null",
+                          "\"m0_true_kg\": 648",
+                          "\"m0_est_kg\": {\"paper\": ",
+                          "\"rls\": ",
+                          "\"b0_err_m\": {",
+                          "\"sim_s\": 25",
+                          "\"rtf\": null",
+                          "\"rejects\": 0",
+                          "\"faults\": 0",
                           "\"method_in_use\": \"rls\""};
     for (size_t i = 0; i < G_N_ELEMENTS(keys); i++)
         ck_assert_msg(strstr(j, keys[i]), "JSON lacks %s:\n%s", keys[i], j);
@@ -404,8 +412,8 @@ START_TEST(estimates_against_their_own_sigma)
                 if (u < 0.15)
                     sig[k][i] = u < 0.05 ? 0.0 : -1.0; /* none (yet) */
                 /* |error| of 0..2.9 sigma or 3.1..8 sigma, either sign */
-                double nz = hil_rand_uniform(&st) < 0.7 ? 2.9 * hil_rand_uniform(&st)
-                                                         : 3.1 + 4.9 * hil_rand_uniform(&st);
+                double nz =
+                    hil_rand_uniform(&st) < 0.7 ? 2.9 * hil_rand_uniform(&st) : 3.1 + 4.9 * hil_rand_uniform(&st);
                 double s = sig[k][i] > 0 ? sig[k][i] : (i ? 1e-2 : 10.0);
                 est[k][i] = truth + (hil_rand_uniform(&st) < 0.5 ? -nz : nz) * s;
                 double v = hil_rand_uniform(&st);
@@ -444,8 +452,8 @@ START_TEST(estimates_against_their_own_sigma)
                 e.m0 = last ? est[k][0] : m0 + 100.0 * hil_rand_normal(&st);
                 e.sigma_m0 = last ? sig[k][0] : (step < 2 ? -1.0 : 3.0);
                 e.gamma = -1.0 / (e.m0 + M_M);
-                e.sigma_gamma = last && sig_gamma[k] > 0.0 ? sig_gamma[k]
-                                : (step < 2 || k == 0 ? -1.0 : 3.0 * e.gamma * e.gamma);
+                e.sigma_gamma =
+                    last && sig_gamma[k] > 0.0 ? sig_gamma[k] : (step < 2 || k == 0 ? -1.0 : 3.0 * e.gamma * e.gamma);
                 e.crb_m0 = last ? crb[k][0] : 0.5;
                 for (int a = 0; a < 3; a++) {
                     e.b0_B[a] = last ? est[k][1 + a] : b0[a] + 0.1 * hil_rand_normal(&st);
@@ -469,8 +477,8 @@ START_TEST(estimates_against_their_own_sigma)
                         "sigma_m0_kg", names[k]);
             for (int a = 0; a < 3; a++) {
                 check_value(campaign_json_number(j, "z_b0", names[k], a), want_z[k][1 + a], "z_b0", names[k]);
-                check_value(campaign_json_number(j, "efficiency_b0", names[k], a), want_eff[k][1 + a],
-                            "efficiency_b0", names[k]);
+                check_value(campaign_json_number(j, "efficiency_b0", names[k], a), want_eff[k][1 + a], "efficiency_b0",
+                            names[k]);
                 check_value(campaign_json_number(j, "crb_b0_m", names[k], a), crb[k][1 + a] > 0 ? crb[k][1 + a] : NAN,
                             "crb_b0_m", names[k]);
                 check_value(campaign_json_number(j, "b0_err_m", names[k], a), est[k][1 + a] - b0[a], "b0_err_m",
@@ -526,8 +534,8 @@ START_TEST(estimates_against_their_own_sigma)
                         cc = strcmp(head[c], crb_cols[i]) ? cc : c;
                         ce = strcmp(head[c], err_cols[i]) ? ce : c;
                     }
-                    ck_assert_msg(cs >= 0 && cc >= 0 && ce >= 0, "%s lacks %s, %s or %s", csv, sig_cols[i],
-                                  crb_cols[i], err_cols[i]);
+                    ck_assert_msg(cs >= 0 && cc >= 0 && ce >= 0, "%s lacks %s, %s or %s", csv, sig_cols[i], crb_cols[i],
+                                  err_cols[i]);
                     check_value(g_ascii_strtod(last[cs], NULL), want_sig_csv[k][i], sig_cols[i], names[k]);
                     check_value(g_ascii_strtod(last[cc], NULL), want_crb_csv[k][i], crb_cols[i], names[k]);
                     double truth = i ? b0[i - 1] : m0;

@@ -19,10 +19,7 @@ static const char *root(void)
     return r && *r ? r : ".";
 }
 
-static char *path_of(const char *rel)
-{
-    return g_build_filename(root(), rel, NULL);
-}
+static char *path_of(const char *rel) { return g_build_filename(root(), rel, NULL); }
 
 static int load_files(const char *rig_ini, const char *robot_ini, rig_config_t *cfg, GError **err)
 {
@@ -43,10 +40,7 @@ static void load_default(rig_config_t *cfg)
     g_free(ro);
 }
 
-static double pose_err_m(hil_xform_t A, hil_xform_t B)
-{
-    return hil_v3_norm(hil_v3_sub(A.p, B.p));
-}
+static double pose_err_m(hil_xform_t A, hil_xform_t B) { return hil_v3_norm(hil_v3_sub(A.p, B.p)); }
 
 static hil_xform_t random_xform(double scale)
 {

@@ -26,10 +26,7 @@ static rig_robot_t kr16(void)
 }
 
 /* uniform in [lo, hi] */
-static double urange(double lo, double hi)
-{
-    return lo + (rnd() + 1.0) * 0.5 * (hi - lo);
-}
+static double urange(double lo, double hi) { return lo + (rnd() + 1.0) * 0.5 * (hi - lo); }
 
 static void random_q(const rig_robot_t *r, double q[6])
 {
@@ -42,8 +39,8 @@ static void random_q(const rig_robot_t *r, double q[6])
 static hil_xform_t chain_fk(const rig_robot_t *r, const double q[6])
 {
     const hil_vec3_t axis[6] = {{0, 0, 1}, {0, 1, 0}, {0, 1, 0}, {0, 0, 1}, {0, 1, 0}, {0, 0, 1}};
-    const hil_vec3_t link[7] = {{0, 0, 0},      {r->a1, 0, r->c1}, {0, 0, r->c2}, {r->a2, 0, r->c3},
-                                {0, 0, 0},      {0, 0, 0},         {0, 0, r->c4}};
+    const hil_vec3_t link[7] = {{0, 0, 0}, {r->a1, 0, r->c1}, {0, 0, r->c2}, {r->a2, 0, r->c3},
+                                {0, 0, 0}, {0, 0, 0},         {0, 0, r->c4}};
     hil_quat_t qa = hil_quat_identity();
     hil_vec3_t p = hil_v3_zero();
     for (int j = 0; j < 6; j++) {
@@ -125,8 +122,7 @@ START_TEST(test_ik_all_solutions)
         for (int j = 0; j < 6; j++)
             ck_assert_double_le(fabs(qn[j] - q[j]), 1e-6);
     }
-    printf("rig_kin ik_10000 max_fk_err %.3e mean_solutions %.2f with_8 %d\n", worst, (double)nsol / 10000.0,
-           n_eight);
+    printf("rig_kin ik_10000 max_fk_err %.3e mean_solutions %.2f with_8 %d\n", worst, (double)nsol / 10000.0, n_eight);
     ck_assert_int_gt(n_eight, 5000);
 }
 END_TEST

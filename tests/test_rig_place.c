@@ -34,10 +34,7 @@ static const char *root(void)
     return r && *r ? r : ".";
 }
 
-static char *path_of(const char *rel)
-{
-    return g_build_filename(root(), rel, NULL);
-}
+static char *path_of(const char *rel) { return g_build_filename(root(), rel, NULL); }
 
 static void load_shipped(rig_config_t *cfg)
 {

@@ -53,8 +53,8 @@ static void file_args(char out[4][600], const char *rig_ini)
 START_TEST(test_bad_config_and_cli)
 {
     char *dir = tp_dir_new("hil-test-rig");
-    char *ini = copy_with(dir, "config/rig/rig.ini", "q_FE = 0.809016994375; 0; 0.587785252292; 0",
-                          "q_FE = 0.7; 0; 0.7; 0");
+    char *ini =
+        copy_with(dir, "config/rig/rig.ini", "q_FE = 0.809016994375; 0; 0.587785252292; 0", "q_FE = 0.7; 0; 0.7; 0");
     char fa[4][600];
     file_args(fa, ini);
     const char *args[] = {fa[0], fa[1], fa[2], fa[3], "--script", NULL};
@@ -70,8 +70,9 @@ START_TEST(test_bad_config_and_cli)
     const char *help[] = {"--help", NULL};
     ck_assert_int_eq(tp_wait(tp_spawn(dir, "help", "hil-rig", help), 20000000, NULL), 0);
     char *out = tp_read(dir, "help", "out");
-    const char *must[] = {"--config", "--robot", "--frames", "--scenario", "--script", "--log", "--draw",
-                          "--reset",  "--lcm-url", "--clock", "--name", "RIG_RESET", "Exit:", "--per-cycle", "truth_rate_hz"};
+    const char *must[] = {"--config", "--robot",   "--frames", "--scenario",  "--script",
+                          "--log",    "--draw",    "--reset",  "--lcm-url",   "--clock",
+                          "--name",   "RIG_RESET", "Exit:",    "--per-cycle", "truth_rate_hz"};
     for (size_t i = 0; i < sizeof must / sizeof must[0]; i++)
         ck_assert_msg(strstr(out, must[i]) != NULL, "--help lacks %s", must[i]);
     g_free(out);
@@ -168,7 +169,7 @@ static void on_hb(const lcm_recv_buf_t *rb, const char *ch, void *u)
     if (hil_heartbeat_t_decode(rb->data, 0, (int)rb->data_size, &m) < 0)
         return;
     if (strcmp(m.name, "hil-rig") == 0)
-        memcpy(((watch_t *)u)->rejects, m.rejects, sizeof ((watch_t *)u)->rejects);
+        memcpy(((watch_t *)u)->rejects, m.rejects, sizeof((watch_t *)u)->rejects);
     hil_heartbeat_t_decode_cleanup(&m);
 }
 
@@ -307,8 +308,8 @@ static void run_lockstep(int port, int per_cycle, long count[3], char digest[3][
     g_free(ini1);
     file_args(fa, ini);
     const char *plant[] = {"--clock=lockstep", robot, scen, url_arg, NULL};
-    const char *rig[] = {"--clock=lockstep", fa[0], fa[1], fa[2], fa[3], url_arg, per_cycle ? "--per-cycle" : NULL,
-                         NULL};
+    const char *rig[] = {
+        "--clock=lockstep", fa[0], fa[1], fa[2], fa[3], url_arg, per_cycle ? "--per-cycle" : NULL, NULL};
     const char *clk[] = {"--participants=hil-plant,hil-rig", "--duration=3", "--timeout=20", url_arg, NULL};
     pid_t pp = tp_spawn(dir, "plant", "hil-plant", plant), pr = tp_spawn(dir, "rig", "hil-rig", rig);
     pid_t master = tp_spawn(dir, "clock", "hil-clock", clk);
@@ -448,8 +449,8 @@ static void feed_run(feed_t *f, int port, int per_cycle, long *steps)
     file_args(fa, ini);
     g_snprintf(scen_arg, sizeof scen_arg, "--scenario=%s", scn);
     g_snprintf(q_arg, sizeof q_arg, "--step-us=%lld", (long long)f->quantum);
-    const char *rig[] = {"--clock=lockstep", fa[0], fa[1], fa[2], scen_arg, url_arg, per_cycle ? "--per-cycle" : NULL,
-                         NULL};
+    const char *rig[] = {
+        "--clock=lockstep", fa[0], fa[1], fa[2], scen_arg, url_arg, per_cycle ? "--per-cycle" : NULL, NULL};
     const char *clk[] = {"--participants=hil-rig,test-feed", "--duration=3.6", "--timeout=20", q_arg, url_arg, NULL};
 
     GError *err = NULL;
@@ -461,8 +462,7 @@ static void feed_run(feed_t *f, int port, int per_cycle, long *steps)
     ck_assert_ptr_nonnull(node);
     f->rec.channels = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, tp_channel_free);
     f->valid = g_array_new(FALSE, FALSE, sizeof(int64_t));
-    ck_assert_int_eq(hil_node_subscribe_raw(node, "RIG_STATE|RIG_FAULT|ROBOT_._CMD|ROBOT_._STATE", feed_on_raw, f),
-                     0);
+    ck_assert_int_eq(hil_node_subscribe_raw(node, "RIG_STATE|RIG_FAULT|ROBOT_._CMD|ROBOT_._STATE", feed_on_raw, f), 0);
     hil_node_set_queue_capacity(node, 100000);
     hil_clock_t *clk_p = hil_clock_create(node, HIL_CLOCK_LOCKSTEP, &err);
     ck_assert_ptr_nonnull(clk_p);
@@ -518,7 +518,10 @@ static void feed_run(feed_t *f, int port, int per_cycle, long *steps)
         }
         if (ir < f->nreset && now >= f->resets[ir]) {
             ck_assert_int_eq(now, f->resets[ir]); /* on the rig's wake grid */
-            hil_rig_fault_t r = {.utime = now, .seq = rseq++, .robot = -1, .code = HIL_RIG_FAULT_T_CODE_RESET,
+            hil_rig_fault_t r = {.utime = now,
+                                 .seq = rseq++,
+                                 .robot = -1,
+                                 .code = HIL_RIG_FAULT_T_CODE_RESET,
                                  .text = (char *)"test reset"};
             ck_assert_int_eq(HIL_PUBLISH(node, "RIG_RESET", hil_rig_fault_t, &r), 0);
             ir++;
@@ -554,8 +557,8 @@ static void feed_free(feed_t *f)
  * the resets are taken. */
 START_TEST(test_lockstep_feed_property)
 {
-    static const char *const ch[] = {"RIG_STATE", "RIG_FAULT", "ROBOT_A_CMD", "ROBOT_B_CMD", "ROBOT_A_STATE",
-                                     "ROBOT_B_STATE"};
+    static const char *const ch[] = {"RIG_STATE",   "RIG_FAULT",     "ROBOT_A_CMD",
+                                     "ROBOT_B_CMD", "ROBOT_A_STATE", "ROBOT_B_STATE"};
     for (uint64_t seed = 1; seed <= 10; seed++) {
         feed_t fb, fp;
         long sb, sp;

@@ -45,8 +45,8 @@ START_TEST(test_oracle_catches)
     rig_config_t cfg;
     sup_load_default(&cfg);
     double q0[2][RIG_NJ], qd0[2][RIG_NJ] = {{0}};
-    ck_assert(sup_place(&cfg, cfg.T_LG0, hil_xform_mul(cfg.T_LG0, hil_xform(hil_m3_identity(), hil_v3(0.3, 0, 0))),
-                        q0));
+    ck_assert(
+        sup_place(&cfg, cfg.T_LG0, hil_xform_mul(cfg.T_LG0, hil_xform(hil_m3_identity(), hil_v3(0.3, 0, 0))), q0));
     ck_assert_int_eq(sup_oracle(&cfg, q0, qd0, q0, NULL), 0);
     double q[2][RIG_NJ];
     memcpy(q, q0, sizeof q);

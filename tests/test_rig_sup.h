@@ -33,7 +33,7 @@ typedef struct sup_stats {
     long targets, forwarded, unsafe, realigned, unplaced;
     long by_code[16];
     long kind_code[SUP_NKIND][16]; /* the first fault of each stream, by kind */
-    double worst_clearance; /* m, smallest oracle clearance seen outside the corridor */
+    double worst_clearance;        /* m, smallest oracle clearance seen outside the corridor */
 } sup_stats_t;
 
 void sup_load_default(rig_config_t *cfg);
@@ -47,8 +47,8 @@ typedef struct sup_pts {
     hil_mat3_t R_LG;
 } sup_pts_t;
 
-int sup_oracle(const rig_config_t *cfg, double q_prev[2][RIG_NJ], double qd_prev[2][RIG_NJ],
-               double q[2][RIG_NJ], const char **why);
+int sup_oracle(const rig_config_t *cfg, double q_prev[2][RIG_NJ], double qd_prev[2][RIG_NJ], double q[2][RIG_NJ],
+               const char **why);
 
 /* Run nstreams streams of ncyc cycles each from seed; accumulate into *st. */
 void sup_run_streams(const rig_config_t *cfg0, long nstreams, int ncyc, uint64_t seed, sup_stats_t *st);

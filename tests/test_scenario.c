@@ -25,15 +25,9 @@ static char *paper_path(void)
 
 static char *g_dir;
 
-static void setup(void)
-{
-    g_dir = tp_dir_new("hil-test-scenario");
-}
+static void setup(void) { g_dir = tp_dir_new("hil-test-scenario"); }
 
-static void teardown(void)
-{
-    tp_dir_remove(g_dir);
-}
+static void teardown(void) { tp_dir_remove(g_dir); }
 
 static char *write_file(const char *name, const char *text)
 {
@@ -155,8 +149,8 @@ START_TEST(finish_checks_owned_groups_and_catches_typos)
             GError *err = NULL;
             int rc = read_owned(f, owned, &err);
             int want_fail = (owned & kBits[gi]) != 0;
-            ck_assert_msg(rc == (want_fail ? -1 : 0), "key %s in [%s], owned 0x%x: rc %d (%s)", key, kGroups[gi],
-                          owned, rc, err ? err->message : "");
+            ck_assert_msg(rc == (want_fail ? -1 : 0), "key %s in [%s], owned 0x%x: rc %d (%s)", key, kGroups[gi], owned,
+                          rc, err ? err->message : "");
             if (want_fail) {
                 /* renamed: the reader names the missing key's group; twin:
                  * the finish names the twin and its line */
@@ -255,14 +249,9 @@ START_TEST(truth_inertia_refused_unless_a_rigid_body)
             d[i] = fmin(d[i], d[(i + 1) % 3] + d[(i + 2) % 3]);
         GString *v = g_string_new(NULL);
         switch (kind) {
-        case K_NONPOS:
-            d[j] = seed % 2 ? 0.0 : -d[j];
-            break;
-        case K_TRIANGLE:
-            d[j] = (d[(j + 1) % 3] + d[(j + 2) % 3]) * (1.0 + 1e-6 + (rnd() + 1.0));
-            break;
-        default:
-            break;
+        case K_NONPOS: d[j] = seed % 2 ? 0.0 : -d[j]; break;
+        case K_TRIANGLE: d[j] = (d[(j + 1) % 3] + d[(j + 2) % 3]) * (1.0 + 1e-6 + (rnd() + 1.0)); break;
+        default: break;
         }
         for (int i = 0; i < 3; i++) {
             if (kind == K_NONFINITE && i == j)

@@ -65,10 +65,7 @@ static void setup(void)
     ck_assert_int_eq(plant_global_init(), PLANT_OK);
 }
 
-static void teardown(void)
-{
-    plant_global_close();
-}
+static void teardown(void) { plant_global_close(); }
 
 typedef struct run_stats {
     double theta_lo_margin[HIL_NJ]; /* rad, closest approach to theta_min (negative: crossed) */
@@ -160,8 +157,8 @@ START_TEST(test_jog_joint3_to_limit)
             ck_assert_double_lt(st.rate_max[i], 0.05 * robot.theta_dot_max[i]);
         }
     }
-    ck_assert_double_lt(st.tau_max_frac, 0.5); /* far from saturating */
-    ck_assert_double_lt(st.rate_end_max, 1e-3);  /* at rest after the hold */
+    ck_assert_double_lt(st.tau_max_frac, 0.5);  /* far from saturating */
+    ck_assert_double_lt(st.rate_end_max, 1e-3); /* at rest after the hold */
 }
 END_TEST
 
@@ -184,7 +181,6 @@ START_TEST(test_jog_all_to_limits)
     ck_assert_double_lt(st.rate_end_max, 1e-3);
 }
 END_TEST
-
 
 /* ---- defect 4: producers that fall silent ---------------------------------------- */
 
@@ -344,8 +340,8 @@ END_TEST
 /* ---- the property test ------------------------------------------------------- */
 
 #define PROP_RUNS t_cases(1000) /* tests/testscale.h */
-#define PROP_SEGMENT_US 250000 /* a new random command every controller cycle */
-#define PROP_JOG_US 1000000    /* random commands, then MODE_HOLD */
+#define PROP_SEGMENT_US 250000  /* a new random command every controller cycle */
+#define PROP_JOG_US 1000000     /* random commands, then MODE_HOLD */
 #define PROP_END_US 1750000
 
 /* One seeded run: a random configuration inside the limits (each joint
@@ -491,7 +487,6 @@ START_TEST(test_mass_matrix_vs_plant)
     ck_assert_double_lt(worst, 1e-3);
 }
 END_TEST
-
 
 /* joints_bias_torque() against the plant: drive the arm from rest (zero
  * momentum) to random rates, then with zero torque the plant's joint

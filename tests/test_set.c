@@ -18,22 +18,13 @@ static const char *root(void)
     return r && *r ? r : ".";
 }
 
-static char *shipped(const char *name)
-{
-    return g_strdup_printf("%s/config/sets/%s", root(), name);
-}
+static char *shipped(const char *name) { return g_strdup_printf("%s/config/sets/%s", root(), name); }
 
 static char *tmpdir;
 
-static void setup(void)
-{
-    tmpdir = tp_dir_new("hil-test-set");
-}
+static void setup(void) { tmpdir = tp_dir_new("hil-test-set"); }
 
-static void teardown(void)
-{
-    tp_dir_remove(tmpdir);
-}
+static void teardown(void) { tp_dir_remove(tmpdir); }
 
 /* Write text to tmpdir/name; the caller frees the path. */
 static char *write_set(const char *name, const char *text)
@@ -78,7 +69,8 @@ START_TEST(capture_set_has_the_whole_rig)
     GError *err = NULL;
     hil_set_t *s = hil_set_load(p, NULL, &err);
     ck_assert_ptr_nonnull(s);
-    const char *rig[] = {"hil-plant", "hil-joints", "hil-gyro", "hil-rig", "hil-camera", "hil-controller", "hil-record"};
+    const char *rig[] = {"hil-plant",  "hil-joints",     "hil-gyro",  "hil-rig",
+                         "hil-camera", "hil-controller", "hil-record"};
     for (size_t k = 0; k < G_N_ELEMENTS(rig); k++)
         ck_assert_msg(hil_set_find(s, rig[k]) != NULL, "capture set lacks %s", rig[k]);
     ck_assert_int_eq(s->mode, HIL_SET_LOCKSTEP);
@@ -136,7 +128,8 @@ START_TEST(plant_side_set_is_the_old_run_script)
     ck_assert(g_strv_contains((const char *const *)a, "--seed=2"));
     g_strfreev(a);
     a = hil_set_argv(s, hil_set_find(s, "hil-clock"), &v, &err);
-    ck_assert(g_strv_contains((const char *const *)a, "--participants=hil-record,hil-plant,hil-joints,hil-gyro,hil-jog"));
+    ck_assert(
+        g_strv_contains((const char *const *)a, "--participants=hil-record,hil-plant,hil-joints,hil-gyro,hil-jog"));
     ck_assert(g_strv_contains((const char *const *)a, "--duration=32"));
     g_strfreev(a);
     a = hil_set_argv(s, hil_set_find(s, "hil-record"), &v, &err);
@@ -280,8 +273,7 @@ END_TEST
 START_TEST(duplicate_name_is_named)
 {
     const char *parts[] = {"bad.ini:4:", "[process a]", "given twice (line 2)", NULL};
-    expect_error("[set]\n[process a]\nexec = /bin/true\n[process a]\nexec = /bin/false\n", HIL_SET_ERROR_SYNTAX,
-                 parts);
+    expect_error("[set]\n[process a]\nexec = /bin/true\n[process a]\nexec = /bin/false\n", HIL_SET_ERROR_SYNTAX, parts);
     const char *parts2[] = {"bad.ini:4:", "[process a]", "exec", "given twice", NULL};
     expect_error("[set]\n[process a]\nexec = /bin/true\nexec = /bin/false\n", HIL_SET_ERROR_SYNTAX, parts2);
 }

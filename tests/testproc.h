@@ -23,10 +23,7 @@
 #include "common/hil_node.h"
 #include "common/hil_time.h"
 
-static inline int64_t tp_mono_us(void)
-{
-    return hil_mono_us();
-}
+static inline int64_t tp_mono_us(void) { return hil_mono_us(); }
 
 /* Path of an executable; the caller must g_free() it. */
 char *tp_bin(const char *name);

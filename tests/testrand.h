@@ -8,10 +8,7 @@
 
 extern uint64_t rng_state;
 
-static inline void rng_seed(uint64_t s)
-{
-    rng_state = s ? s : 1;
-}
+static inline void rng_seed(uint64_t s) { rng_state = s ? s : 1; }
 
 /* xorshift64*: uniform in [-1, 1) */
 static inline double rnd(void)

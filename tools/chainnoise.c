@@ -289,8 +289,8 @@ int chainnoise_stats(GArray *const *runs, int n_runs, chainnoise_stats_t *out)
     for (int r = 0; r < n_runs; r++) {
         out->n += (long)runs[r]->len;
         for (guint j = 1; j < runs[r]->len; j++) {
-            double d = g_array_index(runs[r], chainnoise_pair_t, j).t_s -
-                       g_array_index(runs[r], chainnoise_pair_t, j - 1).t_s;
+            double d =
+                g_array_index(runs[r], chainnoise_pair_t, j).t_s - g_array_index(runs[r], chainnoise_pair_t, j - 1).t_s;
             if (d > 0.0)
                 g_array_append_val(dts, d);
         }
@@ -348,10 +348,7 @@ const char *chainnoise_format(char buf[G_ASCII_DTOSTR_BUF_SIZE], double v)
 #define TAU_COMMENT                                                                                                    \
     "# s, first-order Gauss-Markov correlation time of the camera error; 0 = white, the paper's assumption"
 
-static GQuark apply_quark(void)
-{
-    return g_quark_from_static_string("chainnoise-apply");
-}
+static GQuark apply_quark(void) { return g_quark_from_static_string("chainnoise-apply"); }
 
 /* The key of an INI line "  key = value" into key (at most n - 1 bytes),
  * and the offset of its value; -1 for a comment, group or other line. */
@@ -448,8 +445,8 @@ char *chainnoise_apply_ini(const char *text, double sigma_m, double tau_s, int *
     if (inserted)
         *inserted = !n_tau;
     if (!n_tau) {
-        char *ins = g_strdup_printf("%s%s%stau_camera = %s%s", sigma_last ? eol_style : "", TAU_COMMENT, eol_style,
-                                    vt, sigma_last ? "" : eol_style);
+        char *ins = g_strdup_printf("%s%s%stau_camera = %s%s", sigma_last ? eol_style : "", TAU_COMMENT, eol_style, vt,
+                                    sigma_last ? "" : eol_style);
         g_string_insert(o, sigma_end, ins);
         g_free(ins);
     }

@@ -36,10 +36,10 @@ static int load_frames(input_t *in)
     /* [target] of the scenario, for p_TG and q_TG (hil_scenario_load()) */
     hil_scenario_t s;
     hil_frames_t f;
-    int rc = hil_scenario_load(in->scenario, HIL_SCN_TARGET, &s, &err) == 0 &&
-                     hil_frames_load(in->frames, &f, &err) == 0
-                 ? 0
-                 : -1;
+    int rc =
+        hil_scenario_load(in->scenario, HIL_SCN_TARGET, &s, &err) == 0 && hil_frames_load(in->frames, &f, &err) == 0
+            ? 0
+            : -1;
     if (rc) {
         fprintf(stderr, PROG ": %s\n", err->message);
     } else {
@@ -149,8 +149,8 @@ static void print_axis(const char *name, const chainnoise_axis_t *x, int with_bi
 
 static void print_stats(const chainnoise_stats_t *s)
 {
-    printf("%-6s %6s %6s %8s %7s %7s %7s %7s %7s %7s %7s %-13s %7s %7s %6s\n", "axis", "n", "n_lag", "bias_mm",
-           "se_mm", "std_mm", "se_mm", "rho1", "se", "tau_s", "se_s", "tau_95%_s", "n_eff", "white", "bound");
+    printf("%-6s %6s %6s %8s %7s %7s %7s %7s %7s %7s %7s %-13s %7s %7s %6s\n", "axis", "n", "n_lag", "bias_mm", "se_mm",
+           "std_mm", "se_mm", "rho1", "se", "tau_s", "se_s", "tau_95%_s", "n_eff", "white", "bound");
     for (int a = 0; a < CHAINNOISE_NAXES; a++)
         print_axis(kAxis[a], &s->axis[a], 1);
     print_axis("I.iso", &s->iso, 0);
@@ -168,8 +168,7 @@ static int write_in_place(const char *path, const char *text)
         return -1;
     }
     GError *err = NULL;
-    int rc = g_file_set_contents_full(real, text, -1, G_FILE_SET_CONTENTS_CONSISTENT, (int)(st.st_mode & 07777),
-                                      &err)
+    int rc = g_file_set_contents_full(real, text, -1, G_FILE_SET_CONTENTS_CONSISTENT, (int)(st.st_mode & 07777), &err)
                  ? 0
                  : -1;
     if (rc) {
@@ -224,8 +223,8 @@ static int print_runs(const input_t *in, int n_in, const chainnoise_tool_opts_t 
             /* a bias that differs between runs is variance, and correlation, of the pool */
             printf("  bias in C %+.4f %+.4f %+.4f mm, in I %+.4f %+.4f %+.4f mm; isotropic in I: sigma %.4f mm, "
                    "rho1 %.4f, tau %.2f s (se %.2f)\n",
-                   x[0].bias * 1e3, x[1].bias * 1e3, x[2].bias * 1e3, x[3].bias * 1e3, x[4].bias * 1e3,
-                   x[5].bias * 1e3, one.iso.std * 1e3, one.iso.rho, one.iso.tau_s, one.iso.se_tau);
+                   x[0].bias * 1e3, x[1].bias * 1e3, x[2].bias * 1e3, x[3].bias * 1e3, x[4].bias * 1e3, x[5].bias * 1e3,
+                   one.iso.std * 1e3, one.iso.rho, one.iso.tau_s, one.iso.se_tau);
         }
         runs[(*n_runs)++] = p;
     }
@@ -307,8 +306,8 @@ int chainnoise_tool_run(const chainnoise_tool_opts_t *o, char *const *inputs, in
     int n_runs = 0;
     for (int i = 0; i < n_in && rc != CHAINNOISE_EXIT_USAGE; i++) {
         in[i].arg = inputs[i];
-        int r = locate(&in[i], o->scenario, o->frames) != 0 ? CHAINNOISE_EXIT_USAGE
-                                                             : read_log(&in[i], o->from_s, o->to_s);
+        int r =
+            locate(&in[i], o->scenario, o->frames) != 0 ? CHAINNOISE_EXIT_USAGE : read_log(&in[i], o->from_s, o->to_s);
         if (r == CHAINNOISE_EXIT_USAGE)
             rc = CHAINNOISE_EXIT_USAGE;
         else if (r == CHAINNOISE_EXIT_DAMAGED && rc == CHAINNOISE_EXIT_OK)

@@ -153,9 +153,8 @@ int clock_app_run(const clock_app_opts_t *o, const char *lcm_url)
         return HIL_EXIT_USAGE;
     const int64_t step_us = o->step_us;
     /* inf (or beyond what int64 us hold): no end, no timeout */
-    const int64_t duration_us = o->duration_s * 1e6 >= 9e18
-                                    ? INT64_MAX
-                                    : (int64_t)llround(o->duration_s * 1e6 / (double)step_us) * step_us;
+    const int64_t duration_us =
+        o->duration_s * 1e6 >= 9e18 ? INT64_MAX : (int64_t)llround(o->duration_s * 1e6 / (double)step_us) * step_us;
     const int64_t timeout_us = o->timeout_s * 1e6 >= 9e18 ? INT64_MAX / 2 : (int64_t)llround(o->timeout_s * 1e6);
     master_t m = {0};
     m.core = hil_master_create(names, (int)g_strv_length(names), step_us, o->max_step_us, duration_us);

@@ -28,9 +28,8 @@ int fakecam_app_parsed(hil_proc_t *p, void *app, GError **err)
 {
     (void)p;
     fakecam_app_t *a = app;
-    if (!(a->rate > 0.0 && a->rate <= 1000.0) || !(a->phase >= 0.0) || !(a->sigma_p >= 0.0) ||
-        !(a->sigma_deg >= 0.0) || !(a->fov_deg > 0.0 && a->fov_deg < 90.0) || !(a->range > 0.0) ||
-        !(a->max_age > 0.0)) {
+    if (!(a->rate > 0.0 && a->rate <= 1000.0) || !(a->phase >= 0.0) || !(a->sigma_p >= 0.0) || !(a->sigma_deg >= 0.0) ||
+        !(a->fov_deg > 0.0 && a->fov_deg < 90.0) || !(a->range > 0.0) || !(a->max_age > 0.0)) {
         g_set_error(err, G_OPTION_ERROR, G_OPTION_ERROR_BAD_VALUE,
                     "--rate, --phase, --sigma-*, --fov-deg, --range, --max-age out of range");
         return HIL_EXIT_USAGE;

@@ -19,9 +19,9 @@ extern "C" {
 
 typedef struct fakecam_app {
     /* the command line (main sets the defaults); strings NULL until given (the skeleton frees them) */
-    gchar *frames_path;   /* --frames, NULL: config/frames.ini */
-    gchar *scenario_path; /* --scenario, NULL: config/scenario/paper.ini */
-    double rate, phase;   /* Hz, s */
+    gchar *frames_path;                                 /* --frames, NULL: config/frames.ini */
+    gchar *scenario_path;                               /* --scenario, NULL: config/scenario/paper.ini */
+    double rate, phase;                                 /* Hz, s */
     double sigma_p, sigma_deg, fov_deg, range, max_age; /* m, deg, deg, m, s */
 
     fakecam_geom_t g;

@@ -14,11 +14,9 @@ static double joint_rate(const jog_joint_t *j, double t)
             r = j->seg_rate[k];
         return r;
     }
-    case JOG_SINE:
-        return j->offset + j->amplitude * sin(2.0 * M_PI * j->frequency * t + j->phase);
+    case JOG_SINE: return j->offset + j->amplitude * sin(2.0 * M_PI * j->frequency * t + j->phase);
     case JOG_ZERO:
-    default:
-        return 0.0;
+    default: return 0.0;
     }
 }
 

@@ -47,7 +47,7 @@ int64_t jog_app_step(hil_proc_t *p, void *app, int64_t now)
         a->t0 = now;
         a->started = 1;
     }
-    if (a->held) /* lockstep only: nothing more to do until the master stops */
+    if (a->held)              /* lockstep only: nothing more to do until the master stops */
         return INT64_MAX / 2; /* halved so the master's rounding cannot overflow */
     hil_joint_cmd_t m = {.utime = now, .seq = a->seq++, .mode = HIL_JOINT_CMD_T_MODE_RATE};
     if (!jog_eval(&a->prof, (double)(now - a->t0) * 1e-6, m.theta_dot_d)) {

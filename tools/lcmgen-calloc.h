@@ -15,8 +15,5 @@
  * process on (found by fuzz/fuzz_node.c with a camera_image_t of size 0).
  * A zero-size array gets a 1-byte block instead; decode_cleanup frees it. */
 #include <lcm/lcm_coretypes.h> /* its lcm_malloc defined before the macro */
-static inline void *hil_lcm_malloc_nonnull(size_t sz)
-{
-    return calloc(1, sz ? sz : 1);
-}
+static inline void *hil_lcm_malloc_nonnull(size_t sz) { return calloc(1, sz ? sz : 1); }
 #define lcm_malloc(n) hil_lcm_malloc_nonnull(n)

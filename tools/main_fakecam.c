@@ -14,8 +14,8 @@ static const hil_proc_sub_t subs[] = {
 
 int main(int argc, char **argv)
 {
-    fakecam_app_t a = {.rate = 4.0, .phase = 0.15, .sigma_p = 0.001, .sigma_deg = 1.0, .fov_deg = 40.0,
-                       .range = 3.0, .max_age = 0.1};
+    fakecam_app_t a = {
+        .rate = 4.0, .phase = 0.15, .sigma_p = 0.001, .sigma_deg = 1.0, .fov_deg = 40.0, .range = 3.0, .max_age = 0.1};
     GOptionEntry entries[] = {
         {"frames", 'f', 0, G_OPTION_ARG_FILENAME, &a.frames_path, "Mounting transforms (default config/frames.ini)",
          "FILE"},
@@ -23,8 +23,7 @@ int main(int argc, char **argv)
          "Scenario whose [target] p_TG, q_TG place G (default config/scenario/paper.ini)", "FILE"},
         {"rate", 0, 0, G_OPTION_ARG_DOUBLE, &a.rate, "Measurements per second (default 4, the paper's)", "HZ"},
         {"phase", 0, 0, G_OPTION_ARG_DOUBLE, &a.phase, "Time of the first measurement, s (default 0.15)", "S"},
-        {"sigma-p", 0, 0, G_OPTION_ARG_DOUBLE, &a.sigma_p, "Position noise per axis of p_CM, m (default 0.001)",
-         "M"},
+        {"sigma-p", 0, 0, G_OPTION_ARG_DOUBLE, &a.sigma_p, "Position noise per axis of p_CM, m (default 0.001)", "M"},
         {"sigma-deg", 0, 0, G_OPTION_ARG_DOUBLE, &a.sigma_deg, "Attitude noise per axis, deg (default 1)", "DEG"},
         {"fov-deg", 0, 0, G_OPTION_ARG_DOUBLE, &a.fov_deg,
          "Half-angle of the view cone; M outside it is not detected (default 40)", "DEG"},

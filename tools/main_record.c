@@ -20,8 +20,7 @@ int main(int argc, char **argv)
     GOptionEntry entries[] = {
         {"out", 'o', 0, G_OPTION_ARG_FILENAME, &r.out, "Log file to write (required; an existing file is replaced)",
          "FILE"},
-        {"channels", 'e', 0, G_OPTION_ARG_STRING, &r.regex, "Channels to record, a POSIX regex (default .*)",
-         "REGEX"},
+        {"channels", 'e', 0, G_OPTION_ARG_STRING, &r.regex, "Channels to record, a POSIX regex (default .*)", "REGEX"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
     const hil_proc_def_t def = {

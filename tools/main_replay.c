@@ -43,18 +43,17 @@ int main(int argc, char **argv)
     g_auto(hil_cli_t) cli = {
         .prog = PROG,
         .parameter = "LOG - replay a recorded lockstep run into live lockstep participants",
-        .summary =
-            "Plays the CLOCK ticks of a lockstep LOG (hil-record --clock=lockstep) and its messages on the\n"
-            "played channels, in log order, to live participants started with --clock=lockstep (not their\n"
-            "master: hil-replay is), waiting before each next tick for the acks of those due at the tick\n"
-            "(the rule hil-clock uses, docs/LOCKSTEP.md) and for what they published. A participant's work at\n"
-            "step k depends only on the messages of steps < k, which the log holds after tick k, so it does\n"
-            "what it did in the recorded run, at its own pace. --compare checks its outputs bit for bit.\n"
-            "A played channel must not be published by a participant, and a participant must get every\n"
-            "channel it subscribes (its fence waits 5 s for a missing one, then it exits 1).\n"
-            "Exit: 0 replayed (and identical); 1 a difference, a participant missed --timeout (ABORT sent),\n"
-            "LCM failed; 2 bad command line, unreadable or damaged log, not a lockstep log; 130 SIGINT/SIGTERM\n"
-            "(STOP sent: the participants end in order; no comparison).",
+        .summary = "Plays the CLOCK ticks of a lockstep LOG (hil-record --clock=lockstep) and its messages on the\n"
+                   "played channels, in log order, to live participants started with --clock=lockstep (not their\n"
+                   "master: hil-replay is), waiting before each next tick for the acks of those due at the tick\n"
+                   "(the rule hil-clock uses, docs/LOCKSTEP.md) and for what they published. A participant's work at\n"
+                   "step k depends only on the messages of steps < k, which the log holds after tick k, so it does\n"
+                   "what it did in the recorded run, at its own pace. --compare checks its outputs bit for bit.\n"
+                   "A played channel must not be published by a participant, and a participant must get every\n"
+                   "channel it subscribes (its fence waits 5 s for a missing one, then it exits 1).\n"
+                   "Exit: 0 replayed (and identical); 1 a difference, a participant missed --timeout (ABORT sent),\n"
+                   "LCM failed; 2 bad command line, unreadable or damaged log, not a lockstep log; 130 SIGINT/SIGTERM\n"
+                   "(STOP sent: the participants end in order; no comparison).",
         .entries = entries,
         .options = HIL_CLI_LCM_URL,
         .max_positional = 1,

@@ -69,8 +69,8 @@ int record_app_finish(hil_proc_t *p, void *app, int status)
     } else if (status != HIL_EXIT_OK) {
         fprintf(stderr, "%s: the log holds what came before\n", name);
     }
-    fprintf(stderr, "%s: %" G_GINT64_FORMAT " events, %" G_GINT64_FORMAT " bytes in %s\n", name,
-            rec_log_events(r->log), rec_log_bytes(r->log), r->out);
+    fprintf(stderr, "%s: %" G_GINT64_FORMAT " events, %" G_GINT64_FORMAT " bytes in %s\n", name, rec_log_events(r->log),
+            rec_log_bytes(r->log), r->out);
     GError *err = NULL;
     if (rec_log_close(r->log, status == HIL_EXIT_OK ? &err : NULL) != 0 && status == HIL_EXIT_OK) {
         fprintf(stderr, "%s: %s\n", name, err->message);

@@ -19,10 +19,7 @@ struct rec_log {
     GByteArray *buf;
 };
 
-static GQuark rec_error_quark(void)
-{
-    return g_quark_from_static_string("hil-record-error");
-}
+static GQuark rec_error_quark(void) { return g_quark_from_static_string("hil-record-error"); }
 
 rec_log_t *rec_log_open(const char *path, GError **err)
 {
@@ -51,9 +48,9 @@ static int fail(rec_log_t *w, int e)
 {
     w->failed = -e;
     g_free(w->error);
-    w->error = g_strdup_printf("%s: %s after %" G_GINT64_FORMAT " events (%" G_GINT64_FORMAT " bytes)", w->path,
-                               e == EBADE ? "file size differs from what was written" : strerror(e), w->events,
-                               w->size);
+    w->error =
+        g_strdup_printf("%s: %s after %" G_GINT64_FORMAT " events (%" G_GINT64_FORMAT " bytes)", w->path,
+                        e == EBADE ? "file size differs from what was written" : strerror(e), w->events, w->size);
     /* keep the log readable: cut a partial event off (if the file allows) */
     if (ftruncate(w->fd, (off_t)w->size) != 0) {
         /* nothing more to do: the reader reports the partial event as damage */
@@ -123,19 +120,7 @@ int rec_log_close(rec_log_t *w, GError **err)
     return rc;
 }
 
-int64_t rec_log_events(const rec_log_t *w)
-{
-    return w->events;
-}
-int64_t rec_log_bytes(const rec_log_t *w)
-{
-    return w->size;
-}
-int rec_log_failed(const rec_log_t *w)
-{
-    return w->failed;
-}
-const char *rec_log_error(const rec_log_t *w)
-{
-    return w->error;
-}
+int64_t rec_log_events(const rec_log_t *w) { return w->events; }
+int64_t rec_log_bytes(const rec_log_t *w) { return w->size; }
+int rec_log_failed(const rec_log_t *w) { return w->failed; }
+const char *rec_log_error(const rec_log_t *w) { return w->error; }

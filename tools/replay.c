@@ -51,7 +51,7 @@ typedef struct replay {
     int64_t join_end; /* wall time is counted from the end of the join, as hil-clock does */
     GBytes *tick;     /* the current tick as recorded */
     long ticks, played;
-    int stopped;      /* the recorded STOP or ABORT was played */
+    int stopped; /* the recorded STOP or ABORT was played */
 } replay_t;
 
 static void cmp_free(gpointer p)
@@ -155,8 +155,8 @@ static int wait_step(replay_t *r, GBytes *tick, int64_t timeout_us)
             return 1; /* the caller says so */
         int64_t now = hil_mono_us();
         if (now - start > timeout_us) {
-            fprintf(stderr, PROG ": step %" G_GINT64_FORMAT " (t=%.6f s): nothing from %s within %.3g s\n",
-                    r->cur_seq, (double)r->cur_utime * 1e-6, missing, (double)timeout_us * 1e-6);
+            fprintf(stderr, PROG ": step %" G_GINT64_FORMAT " (t=%.6f s): nothing from %s within %.3g s\n", r->cur_seq,
+                    (double)r->cur_utime * 1e-6, missing, (double)timeout_us * 1e-6);
             return 1;
         }
         if (now - sent_at >= resend) {
@@ -175,10 +175,7 @@ static int wait_step(replay_t *r, GBytes *tick, int64_t timeout_us)
 
 /* Recorded against replayed, per compared channel; the number of channels
  * that differ. */
-static gint by_name(gconstpointer a, gconstpointer b)
-{
-    return strcmp(a, b);
-}
+static gint by_name(gconstpointer a, gconstpointer b) { return strcmp(a, b); }
 
 static int report_compare(const replay_t *r)
 {
@@ -213,7 +210,6 @@ static int report_compare(const replay_t *r)
     g_list_free(keys);
     return bad;
 }
-
 
 static void replay_clear(replay_t *r)
 {
@@ -304,8 +300,10 @@ static int play_tick(replay_t *r, const hil_log_event_t *ev)
     if (state == HIL_CLOCK_TICK_T_STATE_RUN && seq <= r->cur_seq)
         return HIL_EXIT_OK; /* a resend in the recording */
     if (state == HIL_CLOCK_TICK_T_STATE_RUN && seq != r->cur_seq + 1) {
-        fprintf(stderr, PROG ": %s: tick %" G_GINT64_FORMAT " follows tick %" G_GINT64_FORMAT
-                " (not a complete lockstep recording)\n", r->path, seq, r->cur_seq);
+        fprintf(stderr,
+                PROG ": %s: tick %" G_GINT64_FORMAT " follows tick %" G_GINT64_FORMAT
+                     " (not a complete lockstep recording)\n",
+                r->path, seq, r->cur_seq);
         return HIL_EXIT_USAGE;
     }
     /* the step before is done: its acks and outputs are in */
@@ -387,8 +385,8 @@ static int replay_end(replay_t *r, const replay_opts_t *o, int status)
 {
     const int interrupted = hil_node_should_stop(r->node);
     if (interrupted) {
-        fprintf(stderr, PROG ": interrupted at step %" G_GINT64_FORMAT " (t=%.6f s): STOP, no comparison\n",
-                r->cur_seq, (double)r->cur_utime * 1e-6);
+        fprintf(stderr, PROG ": interrupted at step %" G_GINT64_FORMAT " (t=%.6f s): STOP, no comparison\n", r->cur_seq,
+                (double)r->cur_utime * 1e-6);
         status = HIL_EXIT_OK; /* the participants end in order (STOP) */
     }
     if (status == HIL_EXIT_OK && !interrupted && r->cur_seq < 0) {
@@ -404,8 +402,8 @@ static int replay_end(replay_t *r, const replay_opts_t *o, int status)
         /* STOP ends the participants (status 0) after a replay, ABORT (status 1) after a failure */
         hil_clock_tick_t end = {.utime = r->cur_utime,
                                 .seq = r->cur_seq + 1,
-                                .state = status == HIL_EXIT_OK ? HIL_CLOCK_TICK_T_STATE_STOP
-                                                               : HIL_CLOCK_TICK_T_STATE_ABORT};
+                                .state =
+                                    status == HIL_EXIT_OK ? HIL_CLOCK_TICK_T_STATE_STOP : HIL_CLOCK_TICK_T_STATE_ABORT};
         for (int i = 0; i < END_REPEATS; i++) {
             if (status == HIL_EXIT_OK && r->stopped && !stop_now) {
                 gsize len;

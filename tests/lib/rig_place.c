@@ -47,8 +47,7 @@ double place_sigma_min(const rig_robot_t *r, const double q[RIG_NJ])
         qm[j] -= h;
         hil_xform_t Fp = rig_fk(r, qp), Fm = rig_fk(r, qm);
         hil_vec3_t v = hil_v3_scale(hil_v3_sub(Fp.p, Fm.p), 0.5 / h);
-        hil_vec3_t w =
-            hil_v3_scale(hil_quat_log(hil_mat3_to_quat(hil_m3_mul(Fp.R, hil_m3_transpose(Fm.R)))), 0.5 / h);
+        hil_vec3_t w = hil_v3_scale(hil_quat_log(hil_mat3_to_quat(hil_m3_mul(Fp.R, hil_m3_transpose(Fm.R)))), 0.5 / h);
         J[0][j] = v.x, J[1][j] = v.y, J[2][j] = v.z, J[3][j] = w.x, J[4][j] = w.y, J[5][j] = w.z;
     }
     for (int a = 0; a < RIG_NJ; a++)
@@ -144,8 +143,7 @@ int place_eval_pose(const rig_config_t *cfg, place_eval_t *ev, hil_xform_t T_GE,
     return 0;
 }
 
-void place_eval_env(const rig_config_t *cfg, const place_env_t *e, int n, uint64_t seed,
-                    place_eval_t *ev)
+void place_eval_env(const rig_config_t *cfg, const place_env_t *e, int n, uint64_t seed, place_eval_t *ev)
 {
     place_eval_init(cfg, ev);
     if (ev->unreachable)

@@ -1,8 +1,7 @@
 /* E in G at a scenario's start and along the manoeuvre (tests/rig_place_scn.h). */
 #include "tests/rig_place_scn.h"
 
-int place_scenario_T_GE(const char *robot_path, const char *scenario_path, hil_xform_t *T_GE,
-                        GError **err)
+int place_scenario_T_GE(const char *robot_path, const char *scenario_path, hil_xform_t *T_GE, GError **err)
 {
     hil_robot_t robot;
     ctl_scenario_t scn;
@@ -16,8 +15,7 @@ int place_scenario_T_GE(const char *robot_path, const char *scenario_path, hil_x
     return 0;
 }
 
-int place_manoeuvre_poses(const char *robot_path, const char *ctl_path, int n, hil_xform_t *T_GD,
-                          GError **err)
+int place_manoeuvre_poses(const char *robot_path, const char *ctl_path, int n, hil_xform_t *T_GD, GError **err)
 {
     hil_robot_t robot;
     if (hil_robot_load(robot_path, &robot, err) != 0)

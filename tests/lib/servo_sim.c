@@ -1,8 +1,7 @@
 /* The joint simulator driving the plant without a bus (tests/servo_sim.h). */
 #include "tests/servo_sim.h"
 
-void servo_sim_init(servo_sim_t *s, plant_t *p, joints_t *j, const hil_robot_t *robot,
-                    int64_t joint_period_us)
+void servo_sim_init(servo_sim_t *s, plant_t *p, joints_t *j, const hil_robot_t *robot, int64_t joint_period_us)
 {
     memset(s, 0, sizeof(*s));
     s->plant = p;

@@ -80,9 +80,8 @@ void t_est_config(est_config_t *c, est_method_t m, double sigma_p, double sigma_
     c->gap_max_s = 0.6;
 }
 
-void t_run_jr(const est_config_t *cfg, const hil_robot_t *robot, const est_synth_pt_t *pts, int n,
-              uint64_t seed, double sigma_p, double sigma_w, double sigma_jr, int give_v_e,
-              est_estimate_t *out)
+void t_run_jr(const est_config_t *cfg, const hil_robot_t *robot, const est_synth_pt_t *pts, int n, uint64_t seed,
+              double sigma_p, double sigma_w, double sigma_jr, int give_v_e, est_estimate_t *out)
 {
     est_t *est = est_create(cfg, robot, T_M0_NOM, t_b0_nom());
     ck_assert_ptr_nonnull(est);
@@ -90,10 +89,10 @@ void t_run_jr(const est_config_t *cfg, const hil_robot_t *robot, const est_synth
     hil_rand_seed(&r, seed, 11);
     hil_rand_seed(&rj, seed, 12);
     for (int k = 0; k < n; k++) {
-        hil_vec3_t np = hil_v3(sigma_p * hil_rand_normal(&r), sigma_p * hil_rand_normal(&r),
-                               sigma_p * hil_rand_normal(&r));
-        hil_vec3_t nw = hil_v3(sigma_w * hil_rand_normal(&r), sigma_w * hil_rand_normal(&r),
-                               sigma_w * hil_rand_normal(&r));
+        hil_vec3_t np =
+            hil_v3(sigma_p * hil_rand_normal(&r), sigma_p * hil_rand_normal(&r), sigma_p * hil_rand_normal(&r));
+        hil_vec3_t nw =
+            hil_v3(sigma_w * hil_rand_normal(&r), sigma_w * hil_rand_normal(&r), sigma_w * hil_rand_normal(&r));
         est_sample_t s;
         est_synth_sample(&pts[k], np, nw, give_v_e, &s);
         for (int i = 0; sigma_jr > 0.0 && i < HIL_NJ; i++)
@@ -103,8 +102,8 @@ void t_run_jr(const est_config_t *cfg, const hil_robot_t *robot, const est_synth
     est_destroy(est);
 }
 
-void t_run(const est_config_t *cfg, const hil_robot_t *robot, const est_synth_pt_t *pts, int n,
-           uint64_t seed, double sigma_p, double sigma_w, int give_v_e, est_estimate_t *out)
+void t_run(const est_config_t *cfg, const hil_robot_t *robot, const est_synth_pt_t *pts, int n, uint64_t seed,
+           double sigma_p, double sigma_w, int give_v_e, est_estimate_t *out)
 {
     t_run_jr(cfg, robot, pts, n, seed, sigma_p, sigma_w, 0.0, give_v_e, out);
 }

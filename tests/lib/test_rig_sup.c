@@ -3,8 +3,8 @@
 
 const char *sup_kind_name(int k)
 {
-    static const char *const n[] = {"smooth",  "nan", "jump",   "outside", "unreach",
-                                    "collide", "fast", "random", "reset", "limit"};
+    static const char *const n[] = {"smooth",  "nan",  "jump",   "outside", "unreach",
+                                    "collide", "fast", "random", "reset",   "limit"};
     return k >= 0 && k < SUP_NKIND ? n[k] : "?";
 }
 
@@ -126,17 +126,14 @@ static int sup_oracle_c(const rig_config_t *cfg, const double q_prev[2][RIG_NJ],
     return bad;
 }
 
-int sup_oracle(const rig_config_t *cfg, double q_prev[2][RIG_NJ], double qd_prev[2][RIG_NJ],
-               double q[2][RIG_NJ], const char **why)
+int sup_oracle(const rig_config_t *cfg, double q_prev[2][RIG_NJ], double qd_prev[2][RIG_NJ], double q[2][RIG_NJ],
+               const char **why)
 {
     return sup_oracle_c(cfg, (const double(*)[RIG_NJ])q_prev, (const double(*)[RIG_NJ])qd_prev,
                         (const double(*)[RIG_NJ])q, why, NULL);
 }
 
-static double urand(double lo, double hi)
-{
-    return lo + (rnd() + 1.0) * 0.5 * (hi - lo);
-}
+static double urand(double lo, double hi) { return lo + (rnd() + 1.0) * 0.5 * (hi - lo); }
 
 static hil_vec3_t rand_dir(void)
 {
@@ -268,8 +265,8 @@ void sup_run_streams(const rig_config_t *cfg0, long nstreams, int ncyc, uint64_t
             st->worst_clearance = fmin(st->worst_clearance, clear);
             if (bad) {
                 if (st->unsafe < 10)
-                    fprintf(stderr, "unsafe command: stream %ld (%s) cycle %d: %s (state %d)\n", n,
-                            sup_kind_name(kind), k, why, s.state);
+                    fprintf(stderr, "unsafe command: stream %ld (%s) cycle %d: %s (state %d)\n", n, sup_kind_name(kind),
+                            k, why, s.state);
                 st->unsafe++;
             }
             for (int r = 0; r < 2; r++)

@@ -166,7 +166,4 @@ void tp_recorder_stop(tp_recorder_t *r, int drain_ms)
     r->lcm = NULL;
 }
 
-void tp_recorder_free(tp_recorder_t *r)
-{
-    g_hash_table_destroy(r->channels);
-}
+void tp_recorder_free(tp_recorder_t *r) { g_hash_table_destroy(r->channels); }
