@@ -528,7 +528,7 @@ END_TEST
  * check it would pick a busy one three times in four). */
 START_TEST(auto_url_avoids_a_busy_port)
 {
-    int lo = 7800 + (int)(getpid() % 200) * 16 + 12;
+    int lo = tp_port_base() + 12;
     lcm_t *busy[3];
     for (int k = 0; k < 3; k++) {
         char *bu = g_strdup_printf("udpm://239.255.76.67:%d?ttl=0", lo + k);

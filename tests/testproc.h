@@ -104,12 +104,22 @@ void tp_recorder_stop(tp_recorder_t *r, int drain_ms);
 
 void tp_recorder_free(tp_recorder_t *r);
 
+/* The first of the test's 16 multicast ports: one block per test process,
+ * and per slot of tools/run-tests.sh (HIL_TEST_SLOT: two tests running at
+ * once never share a block, whatever their pids). */
+static inline int tp_port_base(void)
+{
+    const char *slot = getenv("HIL_TEST_SLOT");
+    int s = slot ? atoi(slot) : 0;
+    return 7800 + ((int)(getpid() % 100) * 2 + (s & 1)) * 16;
+}
+
 /* An LCM URL of the test's own (ttl=0 stays on this host): a multicast
  * port per test and per test process (offsets 0..15), so that runs never
  * hear each other, not even two test suites running at once. */
 static inline char *tp_url(int port_offset)
 {
-    return g_strdup_printf("udpm://239.255.76.69:%d?ttl=0", 7800 + (int)(getpid() % 200) * 16 + port_offset);
+    return g_strdup_printf("udpm://239.255.76.69:%d?ttl=0", tp_port_base() + port_offset);
 }
 
 /* tp_url()'s lane (common/hil_node.h, docs/LOCKSTEP.md "Lanes"): where a
@@ -117,6 +127,5 @@ static inline char *tp_url(int port_offset)
  * (hil-launch's default in lockstep). */
 static inline char *tp_url_lane(int port_offset, int lane)
 {
-    return g_strdup_printf("udpm://239.255.76.69:%d?ttl=0",
-                           7800 + (int)(getpid() % 200) * 16 + port_offset + lane * HIL_NODE_LANE_STRIDE);
+    return g_strdup_printf("udpm://239.255.76.69:%d?ttl=0", tp_port_base() + port_offset + lane * HIL_NODE_LANE_STRIDE);
 }
