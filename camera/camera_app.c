@@ -1,4 +1,6 @@
-/* The hil-camera process (camera/camera_app.h). */
+/* The hil-camera process (camera/camera_app.h). Over 600 lines: the render
+ * worker thread and the bus side share one state and its locking, kept in one
+ * file so that every access to it can be read together. */
 #include "camera/camera_app.h"
 
 #include <dirent.h>

@@ -1,4 +1,6 @@
-/* One testbed process on the LCM bus (common/hil_node.h). */
+/* One testbed process on the LCM bus (common/hil_node.h). Over 600 lines:
+ * the lanes (one LCM instance per port) wrap every subscription, publication
+ * and receive path, which cannot be split from them. */
 #include "common/hil_node.h"
 #include "common/hil_fence.h"
 #include "common/hil_time.h"

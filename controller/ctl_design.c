@@ -1,4 +1,6 @@
-/* The identification manoeuvre designed for information (ctl_design.h). */
+/* The identification manoeuvre designed for information (ctl_design.h).
+ * Over 600 lines: one case's run (the check, the estimator, the rig model)
+ * and the search over candidates share the case's context and scoring. */
 #include "controller/ctl_design.h"
 
 #include <math.h>

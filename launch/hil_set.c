@@ -1,4 +1,6 @@
 /* Process-set files (launch/hil_set.h, config/sets/README.md).
+ * Over 600 lines: the line-numbered scan, the validation and the
+ * command-line expansion of one file format, each using the others' tables.
  *
  * GKeyFile holds the values but merges a group given twice (two processes
  * of one name) and reports no line numbers, so the text is scanned here

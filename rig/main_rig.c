@@ -5,9 +5,8 @@
  * cycles, RIG_FAULT on a fault and a reset (in lockstep several cycles per
  * wake, rig/rig_app.h). One-shot, without node and clock (rig_app_parsed):
  * --reset, and offline (no bus) --script or --log with --draw. Exit: 0 on
- * SIGINT/SIGTERM or the clock's STOP (or an offline run within the
- * limits); 2 on a bad command line or config; 1 when LCM fails, on a clock
- * ABORT, or an offline fault. */
+ * SIGINT/SIGTERM or the clock's STOP (or an offline run within the limits);
+ * 2 on a bad command line or config; 1 on LCM, a clock ABORT, a fault. */
 #include "common/hil_proc.h"
 #include "hil/hil_plant_truth_t.h"
 #include "hil/hil_rig_fault_t.h"

@@ -7,15 +7,18 @@
  *    estimator's agree);
  *  - property, seeded scenarios (random nominal mass, centroid, drift): a
  *    design the search calls feasible keeps every joint of the model, cycle
- *    by cycle (counted here, not by the check), at least the check's margin
- *    from its limits, its rates within the manoeuvre's rate fraction, and
+ *    by cycle (counted here, not by the check), at least the design's
+ *    margin for a carrier off the nominal one (robust_joint_margin) from
+ *    its limits, its rates within the manoeuvre's rate fraction, and
  *    passes hil-controller's own pre-run check; it is no worse than the
  *    manoeuvre it started from; the search is deterministic for a seed;
  *  - the shipped designs (config/controller_ident_light.ini,
  *    _heavy.ini) are no worse than config/controller_ident.ini on
- *    light_carrier and heavy_carrier, reach the wanted bound on the nominal
- *    centroid at 0.5-1.5x the nominal mass with the rig model (no fault,
- *    the rig camera's bias within 2 bounds), and pass the check there;
+ *    light_carrier and heavy_carrier over the design's 21 carriers with
+ *    the rig model (no fault, the rig camera's bias within 3 bounds on the
+ *    nominal centroid), pass the check there, and on the scenario's true
+ *    carrier light's reaches the wanted bound, heavy's is no worse than
+ *    controller_ident.ini's (docs/CONTROLLER.md: 5-6 mm on b0);
  *  - the section writer round-trips through the config loader; the tool's
  *    exit codes and output. */
 #include "tests/testproc.h"
