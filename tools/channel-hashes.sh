@@ -8,12 +8,48 @@
 #
 #   tools/channel-hashes.sh BIN_DIR [DURATION_S] [LCM_URL]
 #   tools/channel-hashes.sh --log RUN.lcmlog
+#   tools/channel-hashes.sh --compare A.lcmlog B.lcmlog
 #
 # Output: one line per channel, "CHANNEL COUNT SHA256". Exit 0, or the
 # first non-zero exit status of a process of the run. With --log, the same
 # for every channel of an existing log (e.g. a hil-launch run directory's
 # run.lcmlog), HEARTBEAT, CLOCK, CLOCK_ACK and LCM_SELF_TEST left out.
+# With --compare, two logs of the same set and seed (e.g. before and after
+# a refactoring) message for message per channel: "CHANNEL N_A N_B common N
+# identical" or "DIFFER at K" (the first differing message); the counts may
+# differ after a run's wall-clock stop (after CAPTURED). Exit 1 on a
+# difference.
 set -euo pipefail
+if [ "${1:-}" = --compare ]; then
+  exec python3 - "${2:?usage: channel-hashes.sh --compare A.lcmlog B.lcmlog}" "${3:?B.lcmlog}" <<'EOF'
+import struct, sys
+skip = {"HEARTBEAT", "CLOCK", "CLOCK_ACK", "LCM_SELF_TEST"}
+def read(path):
+    data = open(path, "rb").read()
+    off, ch = 0, {}
+    while off + 28 <= len(data):
+        sync, _num, _ts, clen, dlen = struct.unpack_from(">IqqII", data, off)
+        if sync != 0xEDA1DA01:
+            sys.exit("%s: bad sync word at offset %d" % (path, off))
+        off += 28
+        c = data[off:off + clen].decode()
+        off += clen
+        if c not in skip:
+            ch.setdefault(c, []).append(data[off:off + dlen])
+        off += dlen
+    return ch
+a, b = read(sys.argv[1]), read(sys.argv[2])
+bad = 0
+for c in sorted(set(a) | set(b)):
+    x, y = a.get(c, []), b.get(c, [])
+    n = min(len(x), len(y))
+    first = next((i for i in range(n) if x[i] != y[i]), None)
+    bad += first is not None or n == 0
+    what = "identical" if first is None and n else ("DIFFER at %d" % first if first is not None else "MISSING")
+    print("%-20s %6d %6d common %6d %s" % (c, len(x), len(y), n, what))
+sys.exit(1 if bad else 0)
+EOF
+fi
 if [ "${1:-}" = --log ]; then
   exec python3 - "${2:?usage: channel-hashes.sh --log RUN.lcmlog}" <<'EOF'
 import hashlib, struct, sys
