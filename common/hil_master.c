@@ -129,6 +129,21 @@ int hil_master_advance(hil_master_t *m)
     return run;
 }
 
+void hil_master_set_step(hil_master_t *m, int64_t seq, int64_t utime, int n_fence)
+{
+    hil_seqlist_take(m->collect, &m->fence_ch, &m->fence_seq);
+    m->n_fence = 0;
+    m->seq = seq;
+    m->utime = utime;
+    m->n_acked = 0;
+    m->n_due = 0;
+    for (int i = 0; i < m->n; i++) {
+        participant_t *p = &m->p[i];
+        p->due = hil_master_due(seq, utime, p->next_utime, p->acked_seq, n_fence);
+        m->n_due += p->due;
+    }
+}
+
 int hil_master_fence(const hil_master_t *m, char *const **channels, const int64_t **seqs)
 {
     *channels = m->fence_ch;

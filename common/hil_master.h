@@ -11,6 +11,10 @@
  *       if (hil_master_advance(m)) publish RUN tick (seq, utime, fence)
  *       else                       publish STOP (seq, utime = duration, fence)
  *   hil_master_destroy(m);
+ *
+ * A master whose ticks are given (hil-replay: a log's) calls
+ * hil_master_set_step() for each instead of hil_master_advance(). The loop
+ * around either (send, resend, time-out, end) is common/hil_master_loop.h.
  */
 #pragma once
 
@@ -83,6 +87,12 @@ int hil_master_all_acked(const hil_master_t *m);
  * it would pass the duration: then utime is the duration and the tick is
  * the STOP (carrying the last step's fence). */
 int hil_master_advance(hil_master_t *m);
+
+/* Instead of hil_master_advance(), for ticks given from elsewhere: step seq
+ * at utime, whose tick carries n_fence fence entries, becomes the current
+ * one; who is due at it follows hil_master_due(). What the acks listed is
+ * dropped (the given tick has its own fence: hil_master_fence() returns 0). */
+void hil_master_set_step(hil_master_t *m, int64_t seq, int64_t utime, int n_fence);
 
 /* The fence the current tick carries: per channel, sorted by name, the
  * largest seq the acks of the step before listed. The arrays belong to m

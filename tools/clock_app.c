@@ -4,9 +4,9 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
-#include <time.h>
 
 #include "common/hil_master.h"
+#include "common/hil_master_loop.h"
 #include "common/hil_node.h"
 #include "common/hil_proc.h"
 #include "common/hil_time.h"
@@ -14,16 +14,12 @@
 #include "hil/hil_clock_tick_t.h"
 #include "hil/hil_heartbeat_t.h"
 
-#define RESEND_START_US 100000 /* tick 0, until everyone has started */
-#define RESEND_STEP_US 200000  /* later ticks with acks missing */
-#define END_REPEATS 3          /* STOP / ABORT are sent this many times */
-
 typedef struct master {
     hil_node_t *node;
     hil_master_t *core;
+    hil_master_loop_t loop;
     int64_t acks_heard; /* CLOCK_ACKs after the join, for the summary */
     int64_t join_end;   /* wall time, us: the summary counts from here */
-    int64_t resends;    /* after the join: lost packets */
 } master_t;
 
 static hil_reject_t on_ack(const void *msg, int64_t recv_utime, void *user)
@@ -43,8 +39,9 @@ static hil_reject_t on_ack(const void *msg, int64_t recv_utime, void *user)
     return hil_master_ack(m->core, &ack);
 }
 
-static int publish_tick(master_t *m, int8_t state)
+static int publish_tick(void *user, int8_t state)
 {
+    master_t *m = user;
     char *const *ch;
     const int64_t *seq;
     int n = hil_master_fence(m->core, &ch, &seq);
@@ -57,14 +54,7 @@ static int publish_tick(master_t *m, int8_t state)
     return HIL_PUBLISH(m->node, "CLOCK", hil_clock_tick_t, &t);
 }
 
-static void publish_end(master_t *m, int8_t state)
-{
-    for (int i = 0; i < END_REPEATS; i++) {
-        publish_tick(m, state);
-        struct timespec ts = {0, 5 * 1000 * 1000};
-        nanosleep(&ts, NULL);
-    }
-}
+static int all_acked(void *user) { return hil_master_all_acked(((master_t *)user)->core); }
 
 /* Every name of the comma-separated list once and not empty: the names
  * (the caller must g_strfreev() them), or NULL (said on stderr). */
@@ -89,60 +79,41 @@ static gchar **split_names(const char *list)
 
 /* Tick, wait for the acks (resending), advance, until the end. The exit
  * status. */
-static int run_loop(master_t *m, const clock_app_opts_t *o, int64_t timeout_us)
+static int run_loop(master_t *m, const clock_app_opts_t *o)
 {
-    const int64_t wall_start = hil_mono_us();
-    int64_t sent_at = wall_start, step_start = wall_start;
-    m->join_end = wall_start;
-    publish_tick(m, HIL_CLOCK_TICK_T_STATE_RUN);
-
+    hil_master_loop_t *l = &m->loop;
+    m->join_end = hil_mono_us();
+    hil_master_loop_tick(l, 0, 0);
     for (;;) {
-        int64_t wall = hil_mono_us();
-        int64_t seq = hil_master_seq(m->core);
-        /* once per wall second, stamped with simulated time like a waiting
-         * participant's (lcmtypes/heartbeat_t.lcm) */
-        hil_node_heartbeat_idle(m->node, hil_master_utime(m->core), 1000000);
-        if (hil_node_should_stop(m->node)) {
+        const int64_t seq = hil_master_seq(m->core);
+        switch (hil_master_loop_wait(l)) {
+        case HIL_MASTER_LOOP_STOPPED:
             fprintf(stderr, "hil-clock: interrupted at step %" G_GINT64_FORMAT " (t=%.6f s): STOP\n", seq,
                     (double)hil_master_utime(m->core) * 1e-6);
-            publish_end(m, HIL_CLOCK_TICK_T_STATE_STOP);
+            hil_master_loop_end(l, HIL_CLOCK_TICK_T_STATE_STOP);
             return HIL_EXIT_OK;
-        }
-        if (hil_master_all_acked(m->core)) {
-            if (seq == 0)
-                m->join_end = hil_mono_us();
-            if (!hil_master_advance(m->core)) {
-                publish_end(m, HIL_CLOCK_TICK_T_STATE_STOP);
-                return HIL_EXIT_OK;
-            }
-            publish_tick(m, HIL_CLOCK_TICK_T_STATE_RUN);
-            sent_at = step_start = hil_mono_us();
-            continue;
-        }
-        if (wall - step_start >= timeout_us) {
+        case HIL_MASTER_LOOP_TIMEOUT: {
             g_autofree char *missing = hil_master_missing(m->core);
             fprintf(stderr,
                     "hil-clock: ABORT: no ack within %.3g s for step %" G_GINT64_FORMAT " (t=%.6f s) from: %s\n",
                     o->timeout_s, seq, (double)hil_master_utime(m->core) * 1e-6, missing);
-            publish_end(m, HIL_CLOCK_TICK_T_STATE_ABORT);
+            hil_master_loop_end(l, HIL_CLOCK_TICK_T_STATE_ABORT);
             return HIL_EXIT_FAILURE;
         }
-        int64_t resend = seq == 0 ? RESEND_START_US : RESEND_STEP_US;
-        if (wall - sent_at >= resend) {
-            if (seq > 0)
-                m->resends++;
-            publish_tick(m, HIL_CLOCK_TICK_T_STATE_RUN);
-            sent_at = wall;
-        }
-        int64_t wake = sent_at + resend;
-        if (step_start + timeout_us < wake)
-            wake = step_start + timeout_us;
-        int64_t left_ms = (wake - hil_mono_us() + 999) / 1000;
-        if (hil_node_handle(m->node, left_ms > 0 ? (int)left_ms : 0) < 0) {
+        case HIL_MASTER_LOOP_FAILED:
             fprintf(stderr, "hil-clock: LCM failure\n");
-            publish_end(m, HIL_CLOCK_TICK_T_STATE_ABORT);
+            hil_master_loop_end(l, HIL_CLOCK_TICK_T_STATE_ABORT);
             return HIL_EXIT_FAILURE;
+        default: /* HIL_MASTER_LOOP_DONE */
+            break;
         }
+        if (seq == 0)
+            m->join_end = hil_mono_us();
+        if (!hil_master_advance(m->core)) {
+            hil_master_loop_end(l, HIL_CLOCK_TICK_T_STATE_STOP);
+            return HIL_EXIT_OK;
+        }
+        hil_master_loop_tick(l, hil_master_seq(m->core), hil_master_utime(m->core));
     }
 }
 
@@ -178,8 +149,10 @@ int clock_app_run(const clock_app_opts_t *o, const char *lcm_url)
         return hil_node_error_exit(err);
     }
     hil_node_set_state(m.node, HIL_HEARTBEAT_T_STATE_RUNNING, "lockstep master");
+    m.loop = (hil_master_loop_t){
+        .node = m.node, .timeout_us = timeout_us, .send = publish_tick, .complete = all_acked, .user = &m};
 
-    const int status = run_loop(&m, o, timeout_us);
+    const int status = run_loop(&m, o);
 
     /* ticks 1 .. seq-1 were work steps (0 is the join, seq the STOP/missing one) */
     int64_t seq = hil_master_seq(m.core);
@@ -190,7 +163,7 @@ int clock_app_run(const clock_app_opts_t *o, const char *lcm_url)
         printf("hil-clock: %" G_GINT64_FORMAT " steps, sim %.6f s, wall %.3f s, real-time factor %.2f, %.0f steps/s, "
                "%" G_GINT64_FORMAT " resends, %.2f acks/step\n",
                steps, sim_s, wall_s, wall_s > 0 ? sim_s / wall_s : 0.0, wall_s > 0 ? (double)steps / wall_s : 0.0,
-               m.resends, steps > 0 ? (double)m.acks_heard / (double)steps : 0.0);
+               m.loop.resends, steps > 0 ? (double)m.acks_heard / (double)steps : 0.0);
     fflush(stdout);
     hil_node_destroy(m.node);
     hil_master_destroy(m.core);

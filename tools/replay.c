@@ -5,10 +5,10 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
-#include <time.h>
 
 #include "common/hil_log.h"
 #include "common/hil_master.h"
+#include "common/hil_master_loop.h"
 #include "common/hil_msg.h"
 #include "common/hil_node.h"
 #include "common/hil_proc.h"
@@ -18,9 +18,6 @@
 #include "hil/hil_heartbeat_t.h"
 
 #define PROG "hil-replay"
-#define RESEND_START_US 100000 /* tick 0, until every participant has started (as hil-clock) */
-#define RESEND_STEP_US 200000  /* later ticks whose acks are missing */
-#define END_REPEATS 3          /* STOP is sent this many times, 5 ms apart */
 
 /* One compared channel: the recorded payloads and the replayed ones, in order. */
 typedef struct cmp_ch {
@@ -35,12 +32,11 @@ typedef struct replay {
     gchar **names;
     int n;
     int64_t cur_seq, cur_utime; /* the tick being acknowledged; -1 before the first */
-    int *acked;
-    /* per participant, from its last ack: its next due time and that ack's
-     * seq; and whether it is due at the current tick (hil_master_due(), the
-     * rule hil-clock and the participants share: only those ack) */
-    int64_t *next_utime, *last_ack_seq;
-    int *due;
+    /* who acks which tick (hil_master_due(), the rule hil-clock and the
+     * participants share), its steps set from the log's ticks */
+    hil_master_t *core;
+    hil_master_loop_t loop; /* sends, resends, times out, ends */
+    int end_recorded;       /* the end sent is the recorded STOP or ABORT (r->tick) */
     GRegex *play_re, *cmp_re;
     GHashTable *cmp; /* channel -> cmp_ch_t */
     long bad_acks;
@@ -80,26 +76,33 @@ static hil_reject_t on_ack(const void *msg, int64_t recv_utime, void *user)
     (void)recv_utime;
     const hil_clock_ack_t *a = msg;
     replay_t *r = user;
-    if (a->seq != r->cur_seq)
+    if (r->cur_seq < 0 || a->seq != r->cur_seq)
         return HIL_ACCEPT; /* an older step's, or a resend's repeat */
-    for (int i = 0; i < r->n; i++) {
-        if (strcmp(a->name, r->names[i]) != 0 || r->acked[i] || !r->due[i])
-            continue; /* a repeat, or an ack not due (ignored, as hil-clock does) */
-        if (a->utime != r->cur_utime || a->n_pub < 0) {
-            r->bad_acks++;
-            return HIL_REJECT_RANGE;
-        }
-        r->acked[i] = 1;
-        r->next_utime[i] = a->next_utime;
-        r->last_ack_seq[i] = a->seq;
-        /* what it published in this step: wait for it before going on */
-        for (int k = 0; k < a->n_pub; k++)
-            if (g_regex_match(r->cmp_re, a->pub_channel[k], 0, NULL)) {
-                cmp_ch_t *c = cmp_get(r, a->pub_channel[k]);
-                if (a->pub_seq[k] > c->expect_seq)
-                    c->expect_seq = a->pub_seq[k];
-            }
+    const int n = hil_master_n(r->core);
+    int i = 0;
+    while (i < n && strcmp(a->name, hil_master_name(r->core, i)) != 0)
+        i++;
+    if (i == n || hil_master_acked(r->core, i) || !hil_master_is_due(r->core, i))
+        return HIL_ACCEPT; /* a monitor, a repeat, or an ack not due (ignored, as hil-clock does) */
+    const hil_master_ack_t ack = {.name = a->name,
+                                  .seq = a->seq,
+                                  .utime = a->utime,
+                                  .next_utime = a->next_utime,
+                                  .n_pub = a->n_pub,
+                                  .pub_channel = a->pub_channel,
+                                  .pub_seq = a->pub_seq};
+    const hil_reject_t rc = hil_master_ack(r->core, &ack);
+    if (rc != HIL_ACCEPT) {
+        r->bad_acks++;
+        return rc;
     }
+    /* what it published in this step: wait for it before going on */
+    for (int k = 0; k < a->n_pub; k++)
+        if (g_regex_match(r->cmp_re, a->pub_channel[k], 0, NULL)) {
+            cmp_ch_t *c = cmp_get(r, a->pub_channel[k]);
+            if (a->pub_seq[k] > c->expect_seq)
+                c->expect_seq = a->pub_seq[k];
+        }
     return HIL_ACCEPT;
 }
 
@@ -116,9 +119,9 @@ static void on_output(const lcm_recv_buf_t *rbuf, const char *channel, void *use
 
 static int all_in(const replay_t *r, const char **missing)
 {
-    for (int i = 0; i < r->n; i++)
-        if (r->due[i] && !r->acked[i]) {
-            *missing = r->names[i];
+    for (int i = 0; i < hil_master_n(r->core); i++)
+        if (hil_master_is_due(r->core, i) && !hil_master_acked(r->core, i)) {
+            *missing = hil_master_name(r->core, i);
             return 0;
         }
     GHashTableIter it;
@@ -139,38 +142,41 @@ static int publish(replay_t *r, const char *channel, const void *data, int len)
     return hil_node_publish_raw(r->node, channel, data, (unsigned)len);
 }
 
+static int step_complete(void *user)
+{
+    const char *missing;
+    return all_in(user, &missing);
+}
+
+/* The current tick (the recorded one), or for the end, unless it is the
+ * recorded STOP or ABORT, a STOP or ABORT after the last step. */
+static int send_tick(void *user, int8_t state)
+{
+    replay_t *r = user;
+    if (state == HIL_CLOCK_TICK_T_STATE_RUN || r->end_recorded) {
+        gsize len;
+        const void *d = g_bytes_get_data(r->tick, &len);
+        return publish(r, "CLOCK", d, (int)len);
+    }
+    hil_clock_tick_t end = {.utime = r->cur_utime, .seq = r->cur_seq + 1, .state = state};
+    return HIL_PUBLISH(r->node, "CLOCK", hil_clock_tick_t, &end);
+}
+
 /* Wait until every participant has acked the current tick (resent as
  * hil-clock resends it) and its outputs on compared channels are in.
  * 0, or 1 on a time-out, LCM failure or signal (said on stderr). */
-static int wait_step(replay_t *r, GBytes *tick, int64_t timeout_us)
+static int wait_step(replay_t *r)
 {
-    const int64_t start = hil_mono_us();
-    int64_t sent_at = start;
-    const int64_t resend = r->cur_seq == 0 ? RESEND_START_US : RESEND_STEP_US;
-    const char *missing = NULL;
-    gsize len;
-    const void *data = g_bytes_get_data(tick, &len);
-    while (!all_in(r, &missing)) {
-        if (hil_node_should_stop(r->node))
-            return 1; /* the caller says so */
-        int64_t now = hil_mono_us();
-        if (now - start > timeout_us) {
-            fprintf(stderr, PROG ": step %" G_GINT64_FORMAT " (t=%.6f s): nothing from %s within %.3g s\n", r->cur_seq,
-                    (double)r->cur_utime * 1e-6, missing, (double)timeout_us * 1e-6);
-            return 1;
-        }
-        if (now - sent_at >= resend) {
-            if (publish(r, "CLOCK", data, (int)len) != 0)
-                return 1;
-            sent_at = now;
-        }
-        hil_node_heartbeat_idle(r->node, r->cur_utime, 1000000);
-        if (hil_node_handle(r->node, 10) < 0) {
-            fprintf(stderr, PROG ": LCM failure\n");
-            return 1;
-        }
+    const int rc = hil_master_loop_wait(&r->loop);
+    if (rc == HIL_MASTER_LOOP_TIMEOUT) {
+        const char *missing = NULL;
+        all_in(r, &missing);
+        fprintf(stderr, PROG ": step %" G_GINT64_FORMAT " (t=%.6f s): nothing from %s within %.3g s\n", r->cur_seq,
+                (double)r->cur_utime * 1e-6, missing, (double)r->timeout_us * 1e-6);
+    } else if (rc == HIL_MASTER_LOOP_FAILED) {
+        fprintf(stderr, PROG ": LCM failure\n");
     }
-    return 0;
+    return rc != HIL_MASTER_LOOP_DONE; /* a signal: the caller says so */
 }
 
 /* Recorded against replayed, per compared channel; the number of channels
@@ -217,10 +223,7 @@ static void replay_clear(replay_t *r)
     hil_log_close(r->log);
     if (r->cmp)
         g_hash_table_destroy(r->cmp);
-    g_free(r->acked);
-    g_free(r->due);
-    g_free(r->next_utime);
-    g_free(r->last_ack_seq);
+    hil_master_destroy(r->core);
     if (r->play_re)
         g_regex_unref(r->play_re);
     if (r->cmp_re)
@@ -257,12 +260,12 @@ static int replay_open(replay_t *r, const replay_opts_t *o)
         fprintf(stderr, PROG ": %s\n", err->message);
         return HIL_EXIT_USAGE;
     }
-    r->acked = g_new0(int, r->n);
-    r->due = g_new0(int, r->n);
-    r->next_utime = g_new0(int64_t, r->n);
-    r->last_ack_seq = g_new(int64_t, r->n);
+    /* a name given twice is one participant; step, cap and duration are the log's */
+    g_autoptr(GPtrArray) uniq = g_ptr_array_new();
     for (int i = 0; i < r->n; i++)
-        r->last_ack_seq[i] = -1;
+        if (!g_ptr_array_find_with_equal_func(uniq, r->names[i], g_str_equal, NULL))
+            g_ptr_array_add(uniq, r->names[i]);
+    r->core = hil_master_create((char *const *)uniq->pdata, (int)uniq->len, 1, 0, INT64_MAX);
     r->cmp = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, cmp_free);
     r->node = hil_node_create(PROG, o->lcm_url, &err);
     if (!r->node || hil_node_subscribe_flags(r->node, "CLOCK_ACK", HIL_MSG(hil_clock_ack_t), HIL_SUB_NO_SEQ_CHECK,
@@ -280,6 +283,8 @@ static int replay_open(replay_t *r, const replay_opts_t *o)
     }
     hil_node_set_state(r->node, HIL_HEARTBEAT_T_STATE_RUNNING, "replay master");
     r->timeout_us = (int64_t)llround(fmin(o->timeout_s, 1e9) * 1e6);
+    r->loop = (hil_master_loop_t){
+        .node = r->node, .timeout_us = r->timeout_us, .send = send_tick, .complete = step_complete, .user = r};
     r->join_end = hil_mono_us();
     return HIL_EXIT_OK;
 }
@@ -307,7 +312,7 @@ static int play_tick(replay_t *r, const hil_log_event_t *ev)
         return HIL_EXIT_USAGE;
     }
     /* the step before is done: its acks and outputs are in */
-    if (r->tick && wait_step(r, r->tick, r->timeout_us) != 0)
+    if (r->tick && wait_step(r) != 0)
         return HIL_EXIT_FAILURE;
     if (r->tick)
         g_bytes_unref(r->tick);
@@ -323,14 +328,10 @@ static int play_tick(replay_t *r, const hil_log_event_t *ev)
             r->join_end = hil_mono_us();
         r->cur_seq = seq;
         r->cur_utime = utime;
-        memset(r->acked, 0, sizeof(int) * (size_t)r->n);
-        for (int i = 0; i < r->n; i++)
-            r->due[i] = hil_master_due(seq, utime, r->next_utime[i], r->last_ack_seq[i], n_fence);
+        hil_master_set_step(r->core, seq, utime, n_fence);
     }
     int status = HIL_EXIT_OK;
-    gsize len;
-    const void *d = g_bytes_get_data(r->tick, &len);
-    if (publish(r, "CLOCK", d, (int)len) != 0) {
+    if (hil_master_loop_tick(&r->loop, r->cur_seq, r->cur_utime) != 0) {
         fprintf(stderr, PROG ": publish on CLOCK failed\n");
         status = HIL_EXIT_FAILURE;
     }
@@ -395,26 +396,15 @@ static int replay_end(replay_t *r, const replay_opts_t *o, int status)
         status = HIL_EXIT_USAGE;
     }
     if (status == HIL_EXIT_OK && !interrupted && !r->stopped && r->cur_seq >= 0 &&
-        wait_step(r, r->tick, r->timeout_us) != 0)
+        wait_step(r) != 0)
         status = hil_node_should_stop(r->node) ? HIL_EXIT_OK : HIL_EXIT_FAILURE; /* a log without STOP: the last step */
     const int stop_now = interrupted || hil_node_should_stop(r->node);
     if (r->cur_seq >= 0) {
-        /* STOP ends the participants (status 0) after a replay, ABORT (status 1) after a failure */
-        hil_clock_tick_t end = {.utime = r->cur_utime,
-                                .seq = r->cur_seq + 1,
-                                .state =
-                                    status == HIL_EXIT_OK ? HIL_CLOCK_TICK_T_STATE_STOP : HIL_CLOCK_TICK_T_STATE_ABORT};
-        for (int i = 0; i < END_REPEATS; i++) {
-            if (status == HIL_EXIT_OK && r->stopped && !stop_now) {
-                gsize len;
-                const void *d = g_bytes_get_data(r->tick, &len);
-                publish(r, "CLOCK", d, (int)len);
-            } else {
-                HIL_PUBLISH(r->node, "CLOCK", hil_clock_tick_t, &end);
-            }
-            struct timespec ts = {0, 5 * 1000 * 1000};
-            nanosleep(&ts, NULL);
-        }
+        /* STOP ends the participants (status 0) after a replay, ABORT (status 1) after a failure;
+         * a replay to its end sends the recorded STOP (or ABORT) */
+        r->end_recorded = status == HIL_EXIT_OK && r->stopped && !stop_now;
+        const int8_t state = status == HIL_EXIT_OK ? HIL_CLOCK_TICK_T_STATE_STOP : HIL_CLOCK_TICK_T_STATE_ABORT;
+        hil_master_loop_end(&r->loop, state);
     }
     double wall_s = (double)(hil_mono_us() - r->join_end) * 1e-6;
     printf(PROG ": %s: %ld ticks to t=%.6f s, %ld messages played, wall %.3f s, real-time factor %.2f%s\n", r->path,
