@@ -355,6 +355,46 @@ START_TEST(seqlist_keeps_max_sorted)
 }
 END_TEST
 
+/* Steps given from outside (hil-replay: a log's ticks): who is due follows
+ * hil_master_due() with the given fence's length, the acks' lists are
+ * dropped (no fence of the master's own). */
+START_TEST(given_steps_follow_the_due_rule)
+{
+    char *names[] = {"worker", "follower"};
+    hil_master_t *m = hil_master_create(names, 2, 1, 0, INT64_MAX);
+    ck_assert_ptr_nonnull(m);
+    char *ch[] = {"X"};
+    int64_t sq[] = {3};
+    hil_master_set_step(m, 0, 0, 0);
+    ck_assert_int_eq(hil_master_n_due(m), 2);
+    hil_master_ack_t w = {
+        .name = "worker", .seq = 0, .utime = 0, .next_utime = 5000, .n_pub = 1, .pub_channel = ch, .pub_seq = sq};
+    hil_master_ack_t f = {.name = "follower", .seq = 0, .utime = 0, .next_utime = HIL_MASTER_NEVER};
+    ck_assert_int_eq(hil_master_ack(m, &w), HIL_ACCEPT);
+    ck_assert_int_eq(hil_master_ack(m, &f), HIL_ACCEPT);
+    ck_assert(hil_master_all_acked(m));
+    /* at 4000, no fence: nobody due; at 5000 with a fence: both */
+    hil_master_set_step(m, 1, 4000, 0);
+    ck_assert_int_eq(hil_master_seq(m), 1);
+    ck_assert_int_eq(hil_master_utime(m), 4000);
+    ck_assert_int_eq(hil_master_n_due(m), 0);
+    ck_assert(hil_master_all_acked(m));
+    char *const *fc;
+    const int64_t *fs;
+    ck_assert_int_eq(hil_master_fence(m, &fc, &fs), 0);
+    hil_master_set_step(m, 2, 5000, 1);
+    ck_assert_int_eq(hil_master_n_due(m), 2);
+    ck_assert(!hil_master_all_acked(m));
+    w.seq = 2;
+    w.utime = 5000;
+    w.next_utime = 6000;
+    ck_assert_int_eq(hil_master_ack(m, &w), HIL_ACCEPT);
+    g_autofree char *missing = hil_master_missing(m);
+    ck_assert_str_eq(missing, "follower");
+    hil_master_destroy(m);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("master");
@@ -365,6 +405,7 @@ int main(void)
     tcase_add_test(tc, follower_due_when_fence_nonempty);
     tcase_add_test(tc, bad_acks_rejected_and_missing_named);
     tcase_add_test(tc, seqlist_keeps_max_sorted);
+    tcase_add_test(tc, given_steps_follow_the_due_rule);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);

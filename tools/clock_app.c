@@ -104,8 +104,7 @@ static int run_loop(master_t *m, const clock_app_opts_t *o)
             fprintf(stderr, "hil-clock: LCM failure\n");
             hil_master_loop_end(l, HIL_CLOCK_TICK_T_STATE_ABORT);
             return HIL_EXIT_FAILURE;
-        default: /* HIL_MASTER_LOOP_DONE */
-            break;
+        default: break; /* HIL_MASTER_LOOP_DONE: the step is complete */
         }
         if (seq == 0)
             m->join_end = hil_mono_us();

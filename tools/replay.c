@@ -395,8 +395,7 @@ static int replay_end(replay_t *r, const replay_opts_t *o, int status)
                 r->path);
         status = HIL_EXIT_USAGE;
     }
-    if (status == HIL_EXIT_OK && !interrupted && !r->stopped && r->cur_seq >= 0 &&
-        wait_step(r) != 0)
+    if (status == HIL_EXIT_OK && !interrupted && !r->stopped && r->cur_seq >= 0 && wait_step(r) != 0)
         status = hil_node_should_stop(r->node) ? HIL_EXIT_OK : HIL_EXIT_FAILURE; /* a log without STOP: the last step */
     const int stop_now = interrupted || hil_node_should_stop(r->node);
     if (r->cur_seq >= 0) {
