@@ -2,6 +2,8 @@
  * launch and report, P at a time, then the aggregate files. */
 #include "campaign/campaign_run.h"
 
+#include "common/hil_scenario.h"
+
 #include <errno.h>
 #include <fcntl.h>
 #include <glib.h>
@@ -174,8 +176,9 @@ static void fill_slot(run_ctx_t *x, long s)
     while (x->slots[s].pid <= 0 && x->next < c->runs && !g_stop) {
         long k = x->next++;
         char *scen = g_strdup_printf("%s/run-%04ld.ini", x->scen_dir, k);
-        if (campaign_write_scenario(c, k, scen, &err) != 0) {
-            fprintf(stderr, "hil-campaign: %s\n", err->message);
+        hil_scenario_t drawn; /* written, and taken by the plant's own loader: else never launched */
+        if (campaign_write_scenario(c, k, scen, &err) != 0 || hil_scenario_load(scen, HIL_SCN_ALL, &drawn, &err) != 0) {
+            fprintf(stderr, "hil-campaign: run %ld: %s\n", k, err->message);
             g_clear_error(&err);
             g_free(scen);
             x->rc = CAMPAIGN_EXIT_RUNTIME;

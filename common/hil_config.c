@@ -9,11 +9,13 @@
 #include "common/hil_config.h"
 
 #include <errno.h>
+#include <glib/gstdio.h>
 #include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
+#include <unistd.h>
 
 G_DEFINE_QUARK(hil - config - error - quark, hil_config_error)
 
@@ -553,4 +555,29 @@ int hil_config_get_unit_quat(hil_config_t *cfg, const char *group, const char *k
         return hil_config_error_value(cfg, group, key, "a unit quaternion w;x;y;z (norm 1 to 1e-6)", err);
     *out = hil_quat_normalize(u);
     return 0;
+}
+
+int hil_config_check_text(const char *text, int (*load)(const char *path, void *user, GError **err), void *user,
+                          GError **err)
+{
+    char *path = NULL;
+    int fd = g_file_open_tmp("hil-config-XXXXXX.ini", &path, err);
+    if (fd < 0)
+        return -1;
+    close(fd);
+    int rc = -1;
+    GError *e = NULL;
+    if (!g_file_set_contents(path, text, -1, &e) || load(path, user, &e) != 0) {
+        /* the scratch file's name means nothing to the user: "result" */
+        const char *m = e ? e->message : "?";
+        size_t n = strlen(path);
+        g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "the result would be refused: %s%s",
+                    strncmp(m, path, n) == 0 ? "result" : "", strncmp(m, path, n) == 0 ? m + n : m);
+        g_clear_error(&e);
+    } else {
+        rc = 0;
+    }
+    g_unlink(path);
+    g_free(path);
+    return rc;
 }

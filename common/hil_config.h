@@ -71,6 +71,15 @@ int hil_config_get_int_opt(hil_config_t *cfg, const char *group, const char *key
  * no getter asked for, or the first group none of whose keys were read. */
 int hil_config_finish(hil_config_t *cfg, GError **err);
 
+/* A config file's text checked by its loader before a tool writes it (the
+ * file writers: hil-chainnoise --apply, hil-identdesign --write,
+ * hil-campaign's drawn scenarios): text is written to a scratch file and
+ * load(scratch_path, user, err) is called on it. 0 when the loader accepts
+ * it; -1 with *err "the result would be refused: " and the loader's
+ * message (its line numbers are those of text). */
+int hil_config_check_text(const char *text, int (*load)(const char *path, void *user, GError **err), void *user,
+                          GError **err);
+
 /* hil_config_finish() for a reader that owns only some of a file's groups
  * (the controller reads [nominal] of a scenario, never [truth]): a group
  * not in known (NULL-terminated) is an error (a typo'd group name), a key

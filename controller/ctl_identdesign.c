@@ -271,6 +271,13 @@ static int evaluate(const design_t *d, const ctl_identdesign_opts_t *o)
     return status;
 }
 
+/* The controller's one loader on a file (hil_config_check_text()). */
+static int check_controller_file(const char *path, void *robot, GError **err)
+{
+    ctl_config_t c;
+    return ctl_config_read(path, robot, &c, err);
+}
+
 /* --write: the config with the designed [manoeuvre], under a header that
  * says how it was designed. 0, or CTL_IDENTDESIGN_EXIT_USAGE (said on stderr). */
 static int write_config(const design_t *d, const ctl_identdesign_opts_t *o, const ctl_config_t *best,
@@ -303,6 +310,11 @@ static int write_config(const design_t *d, const ctl_identdesign_opts_t *o, cons
                            o->seed, o->iterations, o->no_rig ? " --no-rig" : "", after->score, o->want_m0_pct,
                            o->want_b0_mm);
     g_string_append(hdr, out);
+    /* the controller's own loader must take what is written */
+    if (hil_config_check_text(hdr->str, check_controller_file, (void *)&d->robot, &err) != 0) {
+        fprintf(stderr, PROG ": --write %s: %s\n", o->write, err->message);
+        return CTL_IDENTDESIGN_EXIT_USAGE;
+    }
     if (!g_file_set_contents(o->write, hdr->str, (gssize)hdr->len, &err)) {
         fprintf(stderr, PROG ": %s\n", err->message);
         return CTL_IDENTDESIGN_EXIT_USAGE;

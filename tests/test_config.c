@@ -577,6 +577,40 @@ START_TEST(fixtures)
 }
 END_TEST
 
+/* hil_config_check_text(): a writer's text through a loader (here: one
+ * double [g] x in (0, 10), nothing else) before it is written; the
+ * loader's message names the line, the scratch file's name does not show. */
+static int load_g_x(const char *path, void *user, GError **err)
+{
+    hil_config_t *c = hil_config_load(path, err);
+    double x;
+    int rc = !c || hil_config_get_double_in(c, "g", "x", 0.0, 10.0, &x, err) != 0 || hil_config_finish(c, err) != 0;
+    if (!rc)
+        *(double *)user = x;
+    hil_config_destroy(c);
+    return rc ? -1 : 0;
+}
+
+START_TEST(writer_text_checked_by_its_loader)
+{
+    double x = -1.0;
+    GError *err = NULL;
+    ck_assert_int_eq(hil_config_check_text("[g]\nx = 2.5\n", load_g_x, &x, &err), 0);
+    ck_assert_double_eq(x, 2.5);
+    static const char *const bad[] = {"[g]\nx = 12\n", "[g]\nx = 1\ny = 2\n", "# c\n[g]\n\nx = nan\n", "[h]\nx = 1\n"};
+    static const int line[] = {2, 3, 4, 0}; /* a missing group: line 0 */
+    for (size_t k = 0; k < G_N_ELEMENTS(bad); k++) {
+        ck_assert_int_eq(hil_config_check_text(bad[k], load_g_x, &x, &err), -1);
+        ck_assert_ptr_nonnull(err);
+        char *want = g_strdup_printf("the result would be refused: result:%d:", line[k]);
+        ck_assert_msg(g_str_has_prefix(err->message, want), "case %zu: %s (want %s...)", k, err->message, want);
+        ck_assert_ptr_null(strstr(err->message, "hil-config-"));
+        g_free(want);
+        g_clear_error(&err);
+    }
+}
+END_TEST
+
 static Suite *config_suite(void)
 {
     Suite *s = suite_create("config");
@@ -605,6 +639,7 @@ static Suite *config_suite(void)
     tcase_add_test(tc, crlf_ok);
     tcase_add_test(tc, missing_file);
     tcase_add_test(tc, fixtures);
+    tcase_add_test(tc, writer_text_checked_by_its_loader);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -16,6 +16,7 @@
 #include "common/hil_log.h"
 #include "common/hil_msg.h"
 #include "tools/chainnoise.h"
+#include "estimator/estimator.h"
 #include "launch/run_dir.h"
 
 #define PROG "hil-chainnoise"
@@ -156,6 +157,14 @@ static void print_stats(const chainnoise_stats_t *s)
     print_axis("I.iso", &s->iso, 0);
 }
 
+/* The estimator's one loader on a file (hil_config_check_text()). */
+static int check_estimator_file(const char *path, void *user, GError **err)
+{
+    (void)user;
+    est_file_t ef;
+    return est_file_load(path, &ef, err);
+}
+
 /* Write text to path (a symbolic link: to its target) atomically, keeping
  * the file's mode. 0, or -1 with a line on stderr. */
 static int write_in_place(const char *path, const char *text)
@@ -282,6 +291,10 @@ static int print_model(GArray **runs, int n_runs, const char *apply, const gchar
     g_autoptr(GError) err = NULL;
     int inserted = 0;
     char *text = chainnoise_apply_ini(apply_text, s.iso.std, tau, &inserted, &err);
+    if (text && hil_config_check_text(text, check_estimator_file, NULL, &err) != 0) {
+        g_free(text); /* the estimator's own loader refuses it: the file is left as it was */
+        text = NULL;
+    }
     if (!text || write_in_place(apply, text) != 0) {
         if (!text)
             fprintf(stderr, PROG ": --apply %s: %s\n", apply, err->message);
