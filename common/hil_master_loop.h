@@ -19,11 +19,26 @@
 
 #include <stdint.h>
 
+#include "common/hil_master.h"
 #include "common/hil_node.h"
+#include "hil/hil_clock_ack_t.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/* A CLOCK_ACK as hil_master_ack() takes it (its arrays borrowed from a). */
+static inline hil_master_ack_t hil_master_ack_of(const hil_clock_ack_t *a)
+{
+    const hil_master_ack_t ack = {.name = a->name,
+                                  .seq = a->seq,
+                                  .utime = a->utime,
+                                  .next_utime = a->next_utime,
+                                  .n_pub = a->n_pub,
+                                  .pub_channel = a->pub_channel,
+                                  .pub_seq = a->pub_seq};
+    return ack;
+}
 
 #define HIL_MASTER_LOOP_RESEND_START_US 100000 /* tick 0, until every participant has started */
 #define HIL_MASTER_LOOP_RESEND_STEP_US 200000  /* later ticks whose acks are missing */

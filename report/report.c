@@ -142,3 +142,17 @@ GPtrArray *report_sorted_procs(const report_t *r)
     g_ptr_array_sort(names, str_cmp);
     return names;
 }
+
+const char *report_proc_state_name(int state)
+{
+    static const char *const states[] = {"starting", "running", "safe", "stopping", "error"};
+    return state >= 0 && state < (int)G_N_ELEMENTS(states) ? states[state] : "?";
+}
+
+int64_t report_proc_rejects(const proc_stats_t *s)
+{
+    int64_t rej = 0;
+    for (int k = 0; k < s->n_rejects; k++)
+        rej += s->rejects[k];
+    return rej;
+}

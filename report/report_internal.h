@@ -135,6 +135,11 @@ struct report {
 
 /* ---- shared computations (report.c) ------------------------------------------ */
 
+/* A process's last heartbeat state ("starting" .. "error", else "?") and
+ * the sum of its reject counts, for the text and JSON summaries. */
+const char *report_proc_state_name(int state);
+int64_t report_proc_rejects(const proc_stats_t *s);
+
 /* A method's name: "paper", "rls", "integral", else "methodK". */
 const char *report_method_name(int k);
 

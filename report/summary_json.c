@@ -183,16 +183,13 @@ void report_write_json(const report_t *r, FILE *f)
         fputs("null", f);
     fputs(",\n  \"processes\": {", f);
     GPtrArray *names = report_sorted_procs(r);
-    static const char *const states[] = {"starting", "running", "safe", "stopping", "error"};
     for (unsigned i = 0; i < names->len; i++) {
         const proc_stats_t *s = g_hash_table_lookup(r->procs, g_ptr_array_index(names, i));
-        int64_t rej = 0;
-        for (int k = 0; k < s->n_rejects; k++)
-            rej += s->rejects[k];
+        int64_t rej = report_proc_rejects(s);
         fputs(i ? ", " : "", f);
         jstr(f, s->name);
         fprintf(f, ": {\"state\": ");
-        jstr(f, (s->state >= 0 && s->state < 5) ? states[s->state] : "?");
+        jstr(f, report_proc_state_name(s->state));
         fprintf(f, ", \"rejects\": %" G_GINT64_FORMAT "}", rej);
     }
     g_ptr_array_free(names, TRUE);

@@ -149,15 +149,12 @@ void report_print_summary(const report_t *r, FILE *out)
     GPtrArray *names = report_sorted_procs(r);
     if (names->len)
         fprintf(out, "processes (last heartbeat):\n");
-    static const char *const states[] = {"starting", "running", "safe", "stopping", "error"};
     for (unsigned i = 0; i < names->len; i++) {
         const proc_stats_t *s = g_hash_table_lookup(r->procs, g_ptr_array_index(names, i));
-        int64_t rej = 0;
-        for (int k = 0; k < s->n_rejects; k++)
-            rej += s->rejects[k];
+        int64_t rej = report_proc_rejects(s);
         fprintf(out,
                 "  %-14s %-8s in %-8" G_GINT64_FORMAT " out %-8" G_GINT64_FORMAT " rejects %" G_GINT64_FORMAT "%s%s\n",
-                s->name, (s->state >= 0 && s->state < 5) ? states[s->state] : "?", s->msgs_in, s->msgs_out, rej,
+                s->name, report_proc_state_name(s->state), s->msgs_in, s->msgs_out, rej,
                 (s->detail && *s->detail) ? "  " : "", s->detail ? s->detail : "");
     }
     g_ptr_array_free(names, TRUE);

@@ -27,13 +27,7 @@ static hil_reject_t on_ack(const void *msg, int64_t recv_utime, void *user)
     (void)recv_utime;
     const hil_clock_ack_t *a = msg;
     master_t *m = user;
-    const hil_master_ack_t ack = {.name = a->name,
-                                  .seq = a->seq,
-                                  .utime = a->utime,
-                                  .next_utime = a->next_utime,
-                                  .n_pub = a->n_pub,
-                                  .pub_channel = a->pub_channel,
-                                  .pub_seq = a->pub_seq};
+    const hil_master_ack_t ack = hil_master_ack_of(a);
     if (a->seq > 0)
         m->acks_heard++;
     return hil_master_ack(m->core, &ack);

@@ -84,13 +84,7 @@ static hil_reject_t on_ack(const void *msg, int64_t recv_utime, void *user)
         i++;
     if (i == n || hil_master_acked(r->core, i) || !hil_master_is_due(r->core, i))
         return HIL_ACCEPT; /* a monitor, a repeat, or an ack not due (ignored, as hil-clock does) */
-    const hil_master_ack_t ack = {.name = a->name,
-                                  .seq = a->seq,
-                                  .utime = a->utime,
-                                  .next_utime = a->next_utime,
-                                  .n_pub = a->n_pub,
-                                  .pub_channel = a->pub_channel,
-                                  .pub_seq = a->pub_seq};
+    const hil_master_ack_t ack = hil_master_ack_of(a);
     const hil_reject_t rc = hil_master_ack(r->core, &ack);
     if (rc != HIL_ACCEPT) {
         r->bad_acks++;
