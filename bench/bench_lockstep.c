@@ -37,9 +37,9 @@
  * Needs $HIL_BIN (make bench sets it); $HIL_BENCH_LCM_URL overrides the
  * bus. Run from the repository root. */
 #include <errno.h>
-#include <fcntl.h>
 #include <glib.h>
 #include <glib/gstdio.h>
+#include "launch/launch_child.h"
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -121,21 +121,23 @@ static int run_set(const char *bin, const char *label, const char *set, int unti
     struct rusage before, after;
     getrusage(RUSAGE_CHILDREN, &before);
     int rc = 1;
-    pid_t pid = fork();
+    /* the set's stats file: the launcher passes its environment to hil-clock */
+    setenv("HIL_CLOCK_STATS", stats_path, 1);
+    gchar *argv0 = g_find_program_in_path(argv[0]);
+    GError *err = NULL;
+    pid_t pid = -1;
+    if (argv0) {
+        argv[0] = argv0;
+        pid = launch_child_spawn_plain(argv, "/dev/null", NULL, NULL, 0, &err);
+    }
+    unsetenv("HIL_CLOCK_STATS");
     if (pid < 0) {
-        fprintf(stderr, "bench_lockstep: fork: %s\n", strerror(errno));
+        fprintf(stderr, "bench_lockstep: cannot start %s: %s\n", launch, err ? err->message : "not found");
+        g_clear_error(&err);
+        g_free(argv0);
         goto out;
     }
-    if (pid == 0) {
-        setenv("HIL_CLOCK_STATS", stats_path, 1);
-        int devnull = open("/dev/null", O_WRONLY);
-        if (devnull >= 0) {
-            dup2(devnull, STDOUT_FILENO);
-            close(devnull);
-        }
-        execvp(argv[0], (char *const *)argv);
-        _exit(127);
-    }
+    g_free(argv0);
     int status = 0;
     while (waitpid(pid, &status, 0) < 0 && errno == EINTR)
         ;
