@@ -16,7 +16,7 @@
  *       fences, acks, input handlers); LCM's receive threads are in
  *       neither (the lines' other_cpu_us), but in cpu_s, the user + sys
  *       time of every process of the run (hil-launch and hil-clock
- *       included), from wait4();
+ *       included), from getrusage(RUSAGE_CHILDREN) around the run;
  *   overhead     wall_s / work_cpu_s - 1: the wall time of the run against
  *       the sum of the processes' compute (0: the run took exactly as long
  *       as its work done one after another; negative when work of
