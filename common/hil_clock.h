@@ -33,6 +33,13 @@
 extern "C" {
 #endif
 
+/* s: a lockstep run goes on this long in simulated time past the
+ * controller's verdict (CAPTURED or ABORT) before the launcher stops it
+ * (every message of the verdict's step has passed the recorder's fence by
+ * then); the report takes its headline figures at the verdict and this
+ * long after it, so that the same run repeats them to the last digit. */
+#define HIL_VERDICT_AFTER_S 0.1
+
 typedef enum hil_clock_mode {
     HIL_CLOCK_REALTIME = 0,
     HIL_CLOCK_LOCKSTEP = 1,

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "common/hil_clock.h"
 #include "hil/hil_clock_tick_t.h"
 #include "hil/hil_controller_status_t.h"
 #include "hil/hil_heartbeat_t.h"
@@ -18,7 +19,6 @@
 /* launch_on_tick() this late: hil-launch itself did not run (stopped, or starved) */
 #define STALL_US 1000000
 #define RESTART_DELAY_US 500000
-#define LAUNCH_DONE_AFTER_S 0.1 /* lockstep: simulated time run on after the controller's verdict */
 
 /* ---- console ---------------------------------------------------------------- */
 
@@ -279,9 +279,9 @@ static hil_reject_t on_clock(const void *msg, int64_t recv_utime, void *user)
     int64_t now = launch_mono_us();
     if (t > L->sim_s || !isfinite(L->sim_s))
         L->sim_s = t;
-    /* A tick LAUNCH_DONE_AFTER_S past the verdict: every message of the
+    /* A tick HIL_VERDICT_AFTER_S past the verdict: every message of the
      * verdict's step has passed the recorder's fence by now. */
-    if (L->pending != LAUNCH_END_NONE && !L->stopping && t >= L->pending_sim_s + LAUNCH_DONE_AFTER_S)
+    if (L->pending != LAUNCH_END_NONE && !L->stopping && t >= L->pending_sim_s + HIL_VERDICT_AFTER_S)
         end_run(L, L->pending, launch_judge_verdict_detail(L->pending, L->pending_sim_s));
     if (!L->last_rtf_us) {
         L->last_rtf_us = now;

@@ -21,7 +21,7 @@ int report_fig8_estimation(const report_t *r, const char *dir, int *written)
     panel_t *p = g_new0(panel_t, 4 * (nt ? nt : 1));
     for (int m = 0; m < nt; m++) {
         report_est_check_t c;
-        report_est_check(t[m], &c);
+        report_est_check(t[m], report_headline_time(r), &c);
         for (int i = 0; i < 4; i++) {
             panel_t *pa = &p[i * nt + m];
             char z[16], eff[16];

@@ -2,6 +2,7 @@
  * computations that several of the outputs share (report_internal.h). */
 #include "report/report_internal.h"
 
+#include "common/hil_clock.h"
 #include "estimator/estimator.h"
 
 #include <string.h>
@@ -35,22 +36,49 @@ double report_max_linear_momentum(const report_t *r) { return r->p_lin_max; }
 double report_angular_momentum_drift(const report_t *r) { return r->h_drift; }
 int report_captured(const report_t *r) { return r->captured; }
 double report_capture_time(const report_t *r) { return r->capture_time; }
-double report_final_dP(const report_t *r)
+double report_headline_time(const report_t *r)
 {
-    long n = table_rows(&r->fig7);
-    return n ? table_at(&r->fig7, n - 1, 7) * 1e-3 : NAN;
+    if (r->captured)
+        return r->capture_time;
+    if (r->aborted)
+        return r->abort_time;
+    return INFINITY;
 }
+long report_row_at(const table_t *t, double time)
+{
+    long i = table_rows(t) - 1;
+    while (i >= 0 && !(table_at(t, i, 0) <= time + 1e-9))
+        i--;
+    return i;
+}
+/* Column col of t's row at time (scaled), NaN without one. */
+static double value_at(const table_t *t, double time, int col, double scale)
+{
+    long i = report_row_at(t, time);
+    return i >= 0 ? table_at(t, i, col) * scale : NAN;
+}
+double report_final_dP(const report_t *r) { return value_at(&r->fig7, report_headline_time(r), 7, 1e-3); }
 double report_final_dPhi(const report_t *r)
 {
-    long n = table_rows(&r->fig7);
-    return n ? table_at(&r->fig7, n - 1, 8) / REPORT_RAD2DEG : NAN;
+    return value_at(&r->fig7, report_headline_time(r), 8, 1.0 / REPORT_RAD2DEG);
 }
+/* The figure HIL_VERDICT_AFTER_S past the verdict: NaN without a verdict,
+ * or when the log ends before (a run stopped from outside). */
+static double after_value(const report_t *r, int col, double scale)
+{
+    double t = report_headline_time(r) + HIL_VERDICT_AFTER_S;
+    long n = table_rows(&r->fig7);
+    if (!isfinite(t) || !n || table_at(&r->fig7, n - 1, 0) < t - 1e-9)
+        return NAN;
+    return value_at(&r->fig7, t, col, scale);
+}
+double report_after_dP(const report_t *r) { return after_value(r, 7, 1e-3); }
+double report_after_dPhi(const report_t *r) { return after_value(r, 8, 1.0 / REPORT_RAD2DEG); }
 double report_final_m0(const report_t *r, int method)
 {
     if (method < 0 || method >= N_METHODS)
         return NAN;
-    long n = table_rows(&r->est[method]);
-    return n ? table_at(&r->est[method], n - 1, 10) : NAN;
+    return value_at(&r->est[method], report_headline_time(r), 10, 1.0);
 }
 
 const char *report_method_name(int k)
@@ -62,14 +90,14 @@ const char *report_method_name(int k)
 
 /* Settling time of method k's estimate: the first time after which m0 stays
  * within 1 % and every b0 axis within 5 mm of its final value. NaN if none. */
-double report_settle_time(const table_t *e)
+double report_settle_time(const table_t *e, double t)
 {
-    long n = table_rows(e);
-    if (!n)
+    long f = report_row_at(e, t);
+    if (f < 0)
         return NAN;
-    double m_f = table_at(e, n - 1, 1), b_f[3] = {table_at(e, n - 1, 2), table_at(e, n - 1, 3), table_at(e, n - 1, 4)};
-    double m0_f = table_at(e, n - 1, 10);
-    long i = n - 1;
+    double m_f = table_at(e, f, 1), b_f[3] = {table_at(e, f, 2), table_at(e, f, 3), table_at(e, f, 4)};
+    double m0_f = table_at(e, f, 10);
+    long i = f;
     while (i > 0) {
         long j = i - 1;
         int in = fabs(table_at(e, j, 1) - m_f) <= 0.01 * fabs(m0_f);
@@ -82,20 +110,20 @@ double report_settle_time(const table_t *e)
     return table_at(e, i, 0);
 }
 
-void report_est_check(const table_t *e, report_est_check_t *c)
+void report_est_check(const table_t *e, double t, report_est_check_t *c)
 {
-    long n = table_rows(e);
+    long f = report_row_at(e, t);
     for (int i = 0; i < 4; i++) {
         int a = i - 1;
-        c->err[i] = n ? table_at(e, n - 1, i ? EST_DB0 + a : EST_DM0) : NAN;
-        c->sigma[i] = n ? table_at(e, n - 1, i ? EST_SIG_B0 + a : EST_SIG_M0) : NAN;
-        c->crb[i] = n ? table_at(e, n - 1, i ? EST_CRB_B0 + a : EST_CRB_M0) : NAN;
+        c->err[i] = f >= 0 ? table_at(e, f, i ? EST_DB0 + a : EST_DM0) : NAN;
+        c->sigma[i] = f >= 0 ? table_at(e, f, i ? EST_SIG_B0 + a : EST_SIG_M0) : NAN;
+        c->crb[i] = f >= 0 ? table_at(e, f, i ? EST_CRB_B0 + a : EST_CRB_M0) : NAN;
         c->eff[i] = c->sigma[i] / c->crb[i];
         c->z[i] = c->err[i] / c->sigma[i];
     }
-    if (n && isfinite(c->z[0])) { /* m0 in gamma, where it is Gaussian (a log without sigma_gamma: as is) */
-        double m0 = table_at(e, n - 1, EST_M0);
-        double zg = est_m0_z(table_at(e, n - 1, EST_GAMMA), table_at(e, n - 1, EST_SIG_GAMMA), m0, m0 - c->err[0]);
+    if (f >= 0 && isfinite(c->z[0])) { /* m0 in gamma, where it is Gaussian (a log without sigma_gamma: as is) */
+        double m0 = table_at(e, f, EST_M0);
+        double zg = est_m0_z(table_at(e, f, EST_GAMMA), table_at(e, f, EST_SIG_GAMMA), m0, m0 - c->err[0]);
         if (isfinite(zg))
             c->z[0] = zg;
     }

@@ -100,11 +100,22 @@ double report_angular_momentum_drift(const report_t *r);
  * time (s since the start of the log) or NaN. */
 int report_captured(const report_t *r);
 double report_capture_time(const report_t *r);
-/* Last relative pose of G to E from PLANT_TRUTH and the scene (|Delta P| m,
- * |Delta Phi| rad); NaN without truth or capture frame. */
+/* The headline figures are taken at a simulated instant the run defines,
+ * not where the stop after the verdict lands (the wall clock's): the
+ * controller's CAPTURED decision, else its ABORT, else the end of the log
+ * (INFINITY: the last sample), in s since the start of the log. */
+double report_headline_time(const report_t *r);
+/* The relative pose of G to E from PLANT_TRUTH and the scene at the
+ * headline time (|Delta P| m, |Delta Phi| rad); NaN without truth or
+ * capture frame. */
 double report_final_dP(const report_t *r);
 double report_final_dPhi(const report_t *r);
-/* Last m0 estimate of method (mass_estimate_t.METHOD_*); NaN if none. */
+/* The same HIL_VERDICT_AFTER_S (common/hil_clock.h) past the verdict: NaN
+ * without one, or when the log ends before. */
+double report_after_dP(const report_t *r);
+double report_after_dPhi(const report_t *r);
+/* m0 estimate of method (mass_estimate_t.METHOD_*) at the headline time;
+ * NaN if none. */
 double report_final_m0(const report_t *r, int method);
 
 /* ---- hil-report -------------------------------------------------------------- */

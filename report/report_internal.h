@@ -121,6 +121,9 @@ struct report {
     long cmd_count;
     int captured, aborted;
     double capture_time, abort_time;
+    /* message time HIL_VERDICT_AFTER_S past the controller's verdict
+     * (INT64_MAX before one): the tables end there (report_read_log) */
+    int64_t window_end;
     int8_t last_mode;
     int method_in_use;
     long rig_faults;
@@ -143,11 +146,16 @@ int64_t report_proc_rejects(const proc_stats_t *s);
 /* A method's name: "paper", "rls", "integral", else "methodK". */
 const char *report_method_name(int k);
 
-/* Settling time of method k's estimate: the first time after which m0 stays
- * within 1 % and every b0 axis within 5 mm of its final value. NaN if none. */
-double report_settle_time(const table_t *e);
+/* The row of t (time in column 0) at time: the last one at or before it,
+ * -1 if none. */
+long report_row_at(const table_t *t, double time);
 
-/* The final estimate of a method against its own uncertainty, per
+/* Settling time of method k's estimate: the first time after which m0 stays
+ * within 1 % and every b0 axis within 5 mm of its value at t (the headline
+ * time, report_headline_time()). NaN if none. */
+double report_settle_time(const table_t *e, double t);
+
+/* The estimate of a method at t (the headline time) against its own uncertainty, per
  * component (m0 in kg, then b0 x, y, z in mm): z = error / sigma (NaN
  * without a sigma) and the efficiency sigma / CRB (NaN without either).
  * m0's interval is asymmetric (est_sigma_m0_sides()): its z is measured
@@ -157,7 +165,7 @@ double report_settle_time(const table_t *e);
 typedef struct report_est_check {
     double err[4], sigma[4], crb[4], z[4], eff[4];
 } report_est_check_t;
-void report_est_check(const table_t *e, report_est_check_t *c);
+void report_est_check(const table_t *e, double t, report_est_check_t *c);
 
 /* "INCONSISTENT" when some |z| > 3 (the truth outside the 3 sigma band),
  * else "no sigma" when a component has no z, else "consistent". */

@@ -5,6 +5,7 @@
 
 #include <string.h>
 
+#include "common/hil_clock.h"
 #include "common/hil_msg.h"
 #include "estimator/estimator.h"
 
@@ -137,6 +138,7 @@ report_t *report_create(void)
     r->rig_poses = g_array_new(FALSE, FALSE, sizeof(stamped_t));
     r->com_drift = r->p_lin_max = r->h_drift = NAN;
     r->capture_time = r->abort_time = NAN;
+    r->window_end = INT64_MAX;
     r->last_mode = -1;
     r->method_in_use = -1;
     r->rtf = NAN;
@@ -312,6 +314,8 @@ void report_add_controller(report_t *r, const hil_controller_status_t *m)
         r->aborted = 1;
         r->abort_time = t;
     }
+    if ((r->captured || r->aborted) && r->window_end == INT64_MAX)
+        r->window_end = m->utime + (int64_t)(HIL_VERDICT_AFTER_S * 1e6 + 0.5);
     r->last_mode = m->mode;
 }
 
@@ -469,8 +473,12 @@ void report_read_log(report_t *r, hil_log_t *log, const char *path, report_csv_t
             }
             if (hil_msg_decode(pk.type, ev.data, ev.datalen, msg) == 0) {
                 decoded = 1;
+                /* The run's tables end HIL_VERDICT_AFTER_S past the verdict:
+                 * what follows is the stop, which the wall clock places; only
+                 * the processes' last heartbeats are read on. */
+                int in_window = utime <= r->window_end;
                 for (size_t i = 0; i < G_N_ELEMENTS(kAdders); i++)
-                    if (kAdders[i].type == pk.type)
+                    if (kAdders[i].type == pk.type && (in_window || pk.type == HIL_MSG(hil_heartbeat_t)))
                         kAdders[i].add(r, msg);
                 report_csv_add(csv, ev.channel, pk.type, msg, rc);
                 pk.type->decode_cleanup(msg);

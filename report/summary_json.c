@@ -32,24 +32,24 @@ static void jmethods(FILE *f, const report_t *r, const char *key, int col, doubl
     fputs(": {", f);
     int first = 1;
     for (int k = 0; k < N_METHODS; k++) {
-        long n = table_rows(&r->est[k]);
-        if (!n)
+        long n = report_row_at(&r->est[k], report_headline_time(r)); /* the headline row */
+        if (n < 0)
             continue;
         fputs(first ? "" : ", ", f);
         first = 0;
         jstr(f, report_method_name(k));
         fputs(": ", f);
         if (col < 0) {
-            jnum(f, report_settle_time(&r->est[k]));
+            jnum(f, report_settle_time(&r->est[k], report_headline_time(r)));
         } else if (vec) {
             fputc('[', f);
             for (int a = 0; a < 3; a++) {
                 fputs(a ? ", " : "", f);
-                jnum(f, table_at(&r->est[k], n - 1, col + a) * scale);
+                jnum(f, table_at(&r->est[k], n, col + a) * scale);
             }
             fputc(']', f);
         } else {
-            jnum(f, table_at(&r->est[k], n - 1, col) * scale);
+            jnum(f, table_at(&r->est[k], n, col) * scale);
         }
     }
     fputc('}', f);
@@ -67,7 +67,7 @@ static void jchecks(FILE *f, const report_t *r, const char *key, int which, int 
         if (!table_rows(&r->est[k]))
             continue;
         report_est_check_t c;
-        report_est_check(&r->est[k], &c);
+        report_est_check(&r->est[k], report_headline_time(r), &c);
         const double *v = which ? c.eff : c.z;
         fputs(first ? "" : ", ", f);
         first = 0;
@@ -98,6 +98,12 @@ void report_write_json(const report_t *r, FILE *f)
     jnum(f, report_final_dP(r));
     fputs(",\n  \"final_dPhi_deg\": ", f);
     jnum(f, report_final_dPhi(r) * REPORT_RAD2DEG);
+    fputs(",\n  \"headline_time_s\": ", f); /* where the final figures are taken */
+    jnum(f, isfinite(report_headline_time(r)) ? report_headline_time(r) : report_sim_seconds(r));
+    fputs(",\n  \"after_verdict_dP_m\": ", f);
+    jnum(f, report_after_dP(r));
+    fputs(",\n  \"after_verdict_dPhi_deg\": ", f);
+    jnum(f, report_after_dPhi(r) * REPORT_RAD2DEG);
     fputs(",\n  \"m0_true_kg\": ", f);
     jnum(f, r->scene.have_mass ? r->scene.m0 : NAN);
     fputs(",\n  \"b0_true_m\": ", f);
@@ -121,7 +127,7 @@ void report_write_json(const report_t *r, FILE *f)
         if (!table_rows(&r->est[k]))
             continue;
         report_est_check_t c;
-        report_est_check(&r->est[k], &c);
+        report_est_check(&r->est[k], report_headline_time(r), &c);
         fputs(first ? "" : ", ", f);
         first = 0;
         jstr(f, report_method_name(k));

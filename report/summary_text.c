@@ -79,12 +79,14 @@ void report_print_summary(const report_t *r, FILE *out)
             print_num(out, "abort_time_s", r->abort_time, 2);
         print_num(out, "final_dP_mm (truth)", report_final_dP(r) * 1e3, 3);
         print_num(out, "final_dPhi_deg (truth)", report_final_dPhi(r) * REPORT_RAD2DEG, 3);
-        long nc = table_rows(&r->ctl);
-        if (nc) {
+        print_num(out, "after_verdict_dP_mm (truth, verdict + 0.1 s)", report_after_dP(r) * 1e3, 3);
+        print_num(out, "after_verdict_dPhi_deg (truth, verdict + 0.1 s)", report_after_dPhi(r) * REPORT_RAD2DEG, 3);
+        long nc = report_row_at(&r->ctl, report_headline_time(r));
+        if (nc >= 0) {
             double d[3], a[3];
             for (int i = 0; i < 3; i++) {
-                d[i] = table_at(&r->ctl, nc - 1, 1 + i);
-                a[i] = table_at(&r->ctl, nc - 1, 4 + i);
+                d[i] = table_at(&r->ctl, nc, 1 + i);
+                a[i] = table_at(&r->ctl, nc, 4 + i);
             }
             print_num(out, "final_dP_mm (controller)", sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]), 3);
             print_num(out, "final_dPhi_deg (controller)", sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]), 3);
@@ -94,24 +96,25 @@ void report_print_summary(const report_t *r, FILE *out)
     for (int k = 0; k < N_METHODS; k++)
         any_est |= table_rows(&r->est[k]) > 0;
     if (any_est) {
-        fprintf(out, "estimates (final, against the scenario's [truth]; settle: within 1 %% / 5 mm of final):\n");
+        fprintf(
+            out,
+            "estimates (at the verdict, against the scenario's [truth]; settle: within 1 %% / 5 mm of that value):\n");
         fprintf(out, "  %-9s %10s %10s %9s %9s %9s %9s %9s %9s\n", "method", "m0_kg", "dm0_kg", "sig_m0", "db0x_mm",
                 "db0y_mm", "db0z_mm", "sig_b0_mm", "settle_s");
         for (int k = 0; k < N_METHODS; k++) {
-            long n = table_rows(&r->est[k]);
-            if (!n)
+            long n = report_row_at(&r->est[k], report_headline_time(r)); /* the headline row */
+            if (n < 0)
                 continue;
             const table_t *e = &r->est[k];
-            double sb = fmax(table_at(e, n - 1, 6), fmax(table_at(e, n - 1, 7), table_at(e, n - 1, 8)));
+            double sb = fmax(table_at(e, n, 6), fmax(table_at(e, n, 7), table_at(e, n, 8)));
             char sm[24], sbs[24];
             fprintf(out, "  %-9s %10.2f %10.2f %9s %9.2f %9.2f %9.2f %9s %9.2f%s\n", report_method_name(k),
-                    table_at(e, n - 1, 10), table_at(e, n - 1, 1), fmt_num(sm, sizeof sm, table_at(e, n - 1, 5), 2, 0),
-                    table_at(e, n - 1, 2), table_at(e, n - 1, 3), table_at(e, n - 1, 4),
-                    fmt_num(sbs, sizeof sbs, sb, 2, 0), report_settle_time(e),
-                    k == r->method_in_use ? "  (in use)" : "");
+                    table_at(e, n, 10), table_at(e, n, 1), fmt_num(sm, sizeof sm, table_at(e, n, 5), 2, 0),
+                    table_at(e, n, 2), table_at(e, n, 3), table_at(e, n, 4), fmt_num(sbs, sizeof sbs, sb, 2, 0),
+                    report_settle_time(e, report_headline_time(r)), k == r->method_in_use ? "  (in use)" : "");
         }
         fprintf(out,
-                "estimates against their own sigma (final; z = error / sigma, |z| > %g: INCONSISTENT; "
+                "estimates against their own sigma (at the verdict; z = error / sigma, |z| > %g: INCONSISTENT; "
                 "efficiency = sigma / CRB of the same data):\n",
                 Z_LIMIT);
         fprintf(out, "  %-9s %7s %7s %7s %7s %7s %7s %7s %7s  %s\n", "method", "z_m0", "z_b0x", "z_b0y", "z_b0z",
@@ -120,7 +123,7 @@ void report_print_summary(const report_t *r, FILE *out)
             if (!table_rows(&r->est[k]))
                 continue;
             report_est_check_t c;
-            report_est_check(&r->est[k], &c);
+            report_est_check(&r->est[k], report_headline_time(r), &c);
             char b[8][24];
             fprintf(out, "  %-9s %7s %7s %7s %7s %7s %7s %7s %7s  %s\n", report_method_name(k),
                     fmt_num(b[0], sizeof b[0], c.z[0], 2, 1), fmt_num(b[1], sizeof b[1], c.z[1], 2, 1),

@@ -509,18 +509,18 @@ START_TEST(summary_parser_reads_report_json)
     ck_assert_str_eq(res.method, "integral");
     ck_assert_double_eq_tol(res.capture_time_s, 10.0, 1e-9);
     ck_assert_double_eq_tol(res.m0_true_kg, 648.0, 1e-9);
-    ck_assert_double_eq_tol(res.m0_err_kg, 0.0, 1e-6);
+    ck_assert_double_eq_tol(res.m0_err_kg, 30.0 - 0.5 * 40, 1e-6); /* at the CAPTURED decision, k = 40 */
     ck_assert_double_eq_tol(res.b0_err_m[0], 0.003, 1e-9);
     ck_assert_double_eq_tol(res.b0_err_m[1], -0.001, 1e-9);
     ck_assert_double_eq_tol(res.m0_err_at[0], 30.0 - 0.5 * 20, 1e-6);
     ck_assert_double_eq_tol(res.m0_err_at[1], 30.0 - 0.5 * 40, 1e-6);
     ck_assert(isnan(res.final_dP_m)); /* no truth in this run: null */
-    /* every method's final error, sigma and bound */
+    /* every method's error, sigma and bound at the CAPTURED decision (k = 40) */
     const campaign_est_t *in = &res.est[2], *pa = &res.est[0];
     ck_assert(in->present && pa->present && !res.est[1].present);
-    ck_assert_double_eq_tol(in->err[0], 0.0, 1e-6);
-    ck_assert_double_eq_tol(in->sigma[0], 65.0, 1e-6);
-    ck_assert_double_eq_tol(in->crb[0], 64.0, 1e-6);
+    ck_assert_double_eq_tol(in->err[0], 30.0 - 0.5 * 40, 1e-6);
+    ck_assert_double_eq_tol(in->sigma[0], 5.0 + 40, 1e-6);
+    ck_assert_double_eq_tol(in->crb[0], 4.0 + 40, 1e-6);
     ck_assert_double_eq_tol(in->err[1], 0.003, 1e-9);
     ck_assert_double_eq_tol(in->err[2], -0.001, 1e-9);
     for (int i = 0; i < 3; i++) {

@@ -289,8 +289,10 @@ START_TEST(estimates_per_method_and_json)
         c.mode = k >= 80 ? HIL_CONTROLLER_STATUS_T_MODE_CAPTURED : HIL_CONTROLLER_STATUS_T_MODE_APPROACH;
         report_add_controller(r, &c);
     }
-    ck_assert_double_eq_tol(report_final_m0(r, 0), 648.0 + 32.0 * exp(-10.0), 1e-9);
-    ck_assert_double_eq_tol(report_final_m0(r, 1), 648.0 + 2.0 * exp(-10.0), 1e-9);
+    /* the headline is the estimate at the CAPTURED decision (k = 80), not the log's last */
+    ck_assert_double_eq_tol(report_headline_time(r), 20.0, 1e-9);
+    ck_assert_double_eq_tol(report_final_m0(r, 0), 648.0 + 32.0 * exp(-8.0), 1e-9);
+    ck_assert_double_eq_tol(report_final_m0(r, 1), 648.0 + 2.0 * exp(-8.0), 1e-9);
     ck_assert(isnan(report_final_m0(r, 2)));
     ck_assert(report_captured(r));
     ck_assert_double_eq_tol(report_capture_time(r), 20.0, 1e-9);
