@@ -377,6 +377,11 @@ int camera_app_configure(hil_proc_t *p, void *app, GError **err)
     if (hil_proc_read_config(a->cfg_path ? a->cfg_path : "config/camera/camera.ini", read_camera, a, err) != 0 ||
         hil_proc_read_config(a->bundle_path ? a->bundle_path : "config/camera/bundle.ini", read_bundle, a, err) != 0)
         return HIL_EXIT_USAGE;
+    hil_scenario_t scn;
+    if (a->scenario_path && hil_scenario_load(a->scenario_path, HIL_SCN_BLACKOUT, &scn, err) != 0)
+        return HIL_EXIT_USAGE;
+    if (a->scenario_path)
+        a->blackout = scn.blackout;
     a->half_exp_us = llround(0.5e6 * a->sensor.exposure_s);
     if (a->save_dir && !g_file_test(a->save_dir, G_FILE_TEST_IS_DIR)) {
         g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "--save-frames: '%s' is not a directory",
@@ -434,6 +439,10 @@ static void take_frame(app_t *a, int64_t t_e)
     camera_frame_t *f = &a->frame;
     *f = (camera_frame_t){.active = 1, .t_e = t_e, .t_mid = t_e - a->half_exp_us, .t_pub = t_e + a->latency_us};
     a->n_frames++;
+    if (hil_scn_blackout_at(&a->blackout, (double)(f->t_mid - a->t_start) * 1e-6)) {
+        f->blackout = 1; /* the scenario's blackout: no tag in view, nothing to render */
+        return;
+    }
     camera_rig_view_t v;
     int have = camera_ring_at(&a->ring, f->t_mid, a->rig_timeout_us, &v) == 0;
     if (!have || f->t_mid - v.t0 > a->rig_timeout_us) {
@@ -492,7 +501,9 @@ static void publish_frame(hil_proc_t *p, app_t *a)
         .utime = f->t_mid, .seq = a->seq++, .frame_seq = -1, .q_CM = {1, 0, 0, 0}, .exposure_s = a->sensor.exposure_s};
     int32_t ids[CAMERA_MAX_DETECTIONS];
     m.tag_ids = ids;
-    if (!f->rendered) {
+    if (f->blackout) {
+        m.status = HIL_CAMERA_POSE_T_STATUS_NO_DETECTION;
+    } else if (!f->rendered) {
         m.status = HIL_CAMERA_POSE_T_STATUS_STALE_INPUT;
         hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE, f->state_detail);
     } else {
@@ -564,6 +575,7 @@ int64_t camera_app_step(hil_proc_t *p, void *app, int64_t now)
     app_t *a = app;
     if (!a->started) {
         a->started = 1;
+        a->t_start = now;
         a->next_te = (now + a->period_us - 1) / a->period_us * a->period_us;
     }
     if (a->frame.active && now >= a->frame.t_pub)

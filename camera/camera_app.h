@@ -16,6 +16,7 @@
 
 #include "camera/camera.h"
 #include "common/hil_proc.h"
+#include "common/hil_scenario.h"
 #include "common/hil_valid.h"
 
 #ifdef __cplusplus
@@ -63,15 +64,17 @@ typedef struct camera_worker camera_worker_t;
 typedef struct camera_frame {
     int active;
     int64_t t_e, t_mid, t_pub; /* us: exposure end, mid-exposure (the stamp), publication */
-    int rendered;              /* 0: STALE_INPUT, no job for the worker */
+    int rendered;              /* 0: STALE_INPUT (or a blackout's NO_DETECTION), no job for the worker */
+    int blackout;              /* 1: in the scenario's [blackout]: NO_DETECTION */
     const char *state_detail;  /* heartbeat text for a STALE_INPUT frame */
 } camera_frame_t;
 
 typedef struct camera_app {
     /* the command line; strings NULL until given (the skeleton frees them) */
-    gchar *cfg_path;    /* --config, NULL: config/camera/camera.ini */
-    gchar *bundle_path; /* --bundle, NULL: config/camera/bundle.ini */
-    gchar *save_dir;    /* --save-frames DIR */
+    gchar *cfg_path;      /* --config, NULL: config/camera/camera.ini */
+    gchar *bundle_path;   /* --bundle, NULL: config/camera/bundle.ini */
+    gchar *save_dir;      /* --save-frames DIR */
+    gchar *scenario_path; /* --scenario: its [blackout], NULL: none */
 
     /* config */
     camera_intrinsics_t K;
@@ -80,6 +83,7 @@ typedef struct camera_app {
     camera_detector_cfg_t det_cfg;
     camera_pose_cfg_t pose_cfg;
     camera_bundle_t bundle;
+    hil_scn_blackout_t blackout;                       /* the scenario's [blackout] (none without --scenario) */
     double rate_hz, rig_timeout, latency, input_delay; /* Hz, s, s, s */
     long image_every, image_scale;
     int64_t period_us, half_exp_us, latency_us, input_delay_us, rig_timeout_us;
@@ -90,6 +94,7 @@ typedef struct camera_app {
     camera_worker_t *worker;
     camera_frame_t frame; /* in flight: taken, not published yet */
     int started;
+    int64_t t_start; /* us, the first step: the blackout's time origin (the set's start in lockstep) */
     int64_t next_te; /* us, exposure end of the next frame to take */
     int64_t seq, frame_seq, img_seq;
     int64_t last_ok; /* mid-exposure of the last OK pose, INT64_MIN: none */

@@ -24,6 +24,8 @@ int main(int argc, char **argv)
          "FILE"},
         {"bundle", 'b', 0, G_OPTION_ARG_FILENAME, &a->bundle_path, "Tag bundle (default config/camera/bundle.ini)",
          "FILE"},
+        {"scenario", 's', 0, G_OPTION_ARG_FILENAME, &a->scenario_path,
+         "Scenario whose [blackout] the camera honours (no tag seen; default: none)", "FILE"},
         {"save-frames", 'f', 0, G_OPTION_ARG_FILENAME, &a->save_dir,
          "Write every frame as DIR/frame_NNNNNN.png (the directory must exist)", "DIR"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},

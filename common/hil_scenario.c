@@ -4,8 +4,9 @@
 #include <math.h>
 #include <string.h>
 
-static const char *const kGroups[] = {"truth", "nominal", "initial", "target", "plant", NULL};
-static const unsigned kBits[] = {HIL_SCN_TRUTH, HIL_SCN_NOMINAL, HIL_SCN_INITIAL, HIL_SCN_TARGET, HIL_SCN_PLANT};
+static const char *const kGroups[] = {"truth", "nominal", "initial", "target", "plant", "blackout", NULL};
+static const unsigned kBits[] = {HIL_SCN_TRUTH,  HIL_SCN_NOMINAL, HIL_SCN_INITIAL,
+                                 HIL_SCN_TARGET, HIL_SCN_PLANT,   HIL_SCN_BLACKOUT};
 
 /* As the robot file's inertias (common/hil_robot.c): the triangle
  * inequality allows rounding of the printed values. */
@@ -90,6 +91,17 @@ int hil_scenario_read_plant(hil_config_t *cfg, hil_scn_plant_t *out, GError **er
     return 0;
 }
 
+int hil_scenario_read_blackout(hil_config_t *cfg, hil_scn_blackout_t *out, GError **err)
+{
+    memset(out, 0, sizeof *out);
+    if (!hil_config_has_group(cfg, "blackout"))
+        return 0;
+    return hil_config_get_double_in(cfg, "blackout", "start", 0.0, 1e6, &out->start, err) != 0 ||
+                   hil_config_get_double_in(cfg, "blackout", "duration", 0.0, 1e6, &out->duration, err) != 0
+               ? -1
+               : 0;
+}
+
 int hil_scenario_finish(hil_config_t *cfg, unsigned owned, GError **err)
 {
     const char *own[G_N_ELEMENTS(kBits) + 1] = {NULL};
@@ -111,6 +123,7 @@ int hil_scenario_load(const char *path, unsigned groups, hil_scenario_t *out, GE
                      ((groups & HIL_SCN_INITIAL) && hil_scenario_read_initial(c, &out->initial, err) != 0) ||
                      ((groups & HIL_SCN_TARGET) && hil_scenario_read_target(c, &out->target, err) != 0) ||
                      ((groups & HIL_SCN_PLANT) && hil_scenario_read_plant(c, &out->plant, err) != 0) ||
+                     ((groups & HIL_SCN_BLACKOUT) && hil_scenario_read_blackout(c, &out->blackout, err) != 0) ||
                      hil_scenario_finish(c, groups, err) != 0
                  ? -1
                  : 0;

@@ -31,7 +31,8 @@ extern "C" {
 #define HIL_SCN_INITIAL 0x04u
 #define HIL_SCN_TARGET 0x08u
 #define HIL_SCN_PLANT 0x10u
-#define HIL_SCN_ALL 0x1fu
+#define HIL_SCN_BLACKOUT 0x20u
+#define HIL_SCN_ALL 0x3fu
 
 /* [truth]: the carrier's true mass properties (the plant only). */
 typedef struct hil_scn_truth {
@@ -78,6 +79,21 @@ typedef struct hil_scn_plant {
     double brake_torque[6]; /* N m, each in [0, 1e5]: holding torque of each joint's brake */
 } hil_scn_plant_t;
 
+/* [blackout] (optional group; both keys required when it is there): the
+ * camera sees no tag from start for duration s (the bundle occluded, or
+ * out of view): hil-camera and hil-fakecam publish STATUS_NO_DETECTION
+ * frames. Without the group: none (duration 0). */
+typedef struct hil_scn_blackout {
+    double start;    /* s of simulated time, in [0, 1e6] */
+    double duration; /* s, in [0, 1e6] */
+} hil_scn_blackout_t;
+
+/* 1 when t (s since the start) is inside the blackout. */
+static inline int hil_scn_blackout_at(const hil_scn_blackout_t *b, double t)
+{
+    return b->duration > 0.0 && t >= b->start && t < b->start + b->duration;
+}
+
 /* The groups a reader asked hil_scenario_load() for; the others are zero. */
 typedef struct hil_scenario {
     hil_scn_truth_t truth;
@@ -85,11 +101,12 @@ typedef struct hil_scenario {
     hil_scn_initial_t initial;
     hil_scn_target_t target;
     hil_scn_plant_t plant;
+    hil_scn_blackout_t blackout;
 } hil_scenario_t;
 
 /* The one loader of a scenario file, for every process and tool that reads
  * one: load path, read the groups in `groups` (HIL_SCN_*) with the readers
- * below, in the order truth, nominal, initial, target, plant, and finish
+ * below, in the order truth, nominal, initial, target, plant, blackout, and finish
  * them (hil_scenario_finish()). A group not asked for is never read (the
  * controller's [truth]) and stays zero in *out. 0, or -1 with *err set to
  * one line "FILE:LINE: [group] key: ..."; the same defect gives the same
@@ -102,6 +119,7 @@ int hil_scenario_read_nominal(hil_config_t *cfg, hil_scn_nominal_t *out, GError 
 int hil_scenario_read_initial(hil_config_t *cfg, hil_scn_initial_t *out, GError **err);
 int hil_scenario_read_target(hil_config_t *cfg, hil_scn_target_t *out, GError **err);
 int hil_scenario_read_plant(hil_config_t *cfg, hil_scn_plant_t *out, GError **err);
+int hil_scenario_read_blackout(hil_config_t *cfg, hil_scn_blackout_t *out, GError **err);
 
 /* After the readers: owned is the HIL_SCN_* groups the caller read. An
  * unknown group, or a key of an owned group that no reader asked for, is

@@ -66,6 +66,7 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
         get_pos(cfg, IN, "camera_timeout", 10.0, &c->camera_timeout, err) ||
         get_pos(cfg, IN, "future_slack", 10.0, &c->future_slack, err) ||
         get_pos(cfg, IN, "camera_range_max", 100.0, &c->camera_range_max, err) ||
+        hil_config_get_double_in(cfg, IN, "dead_reckon", 0.0, 600.0, &c->dead_reckon, err) ||
         get_pos(cfg, AB, "target_lost", 600.0, &c->target_lost, err) ||
         get_pos(cfg, AB, "input_lost", 600.0, &c->input_lost, err) ||
         get_pos(cfg, "estimate", "use_sigma_m0_rel", 1.0, &c->use_sigma_m0_rel, err) ||

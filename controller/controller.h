@@ -37,14 +37,15 @@ extern "C" {
 
 /* Why the controller is not commanding (controller_status_t.reason). */
 #define CTL_WHY_NONE 0
-#define CTL_WHY_NO_JOINTS 1   /* no fresh JOINT_STATE */
-#define CTL_WHY_NO_GYRO 2     /* no fresh valid GYRO */
-#define CTL_WHY_NO_CAMERA 3   /* no fresh camera measurement */
-#define CTL_WHY_TARGET_LOST 4 /* abort: no camera measurement for [abort] target_lost */
-#define CTL_WHY_INPUT_LOST 5  /* abort: joints or gyro missing for [abort] input_lost */
-#define CTL_WHY_ESTIMATE 6    /* not used since estimates are refused, never a reason to abort */
-#define CTL_WHY_NONFINITE 7   /* abort: the command would not be finite */
-#define CTL_WHY_JOINT_LIMIT 8 /* abort: a joint came within [abort] joint_margin of its limit */
+#define CTL_WHY_NO_JOINTS 1      /* no fresh JOINT_STATE */
+#define CTL_WHY_NO_GYRO 2        /* no fresh valid GYRO */
+#define CTL_WHY_NO_CAMERA 3      /* no fresh camera measurement */
+#define CTL_WHY_TARGET_LOST 4    /* abort: no camera measurement for [abort] target_lost */
+#define CTL_WHY_INPUT_LOST 5     /* abort: joints or gyro missing for [abort] input_lost */
+#define CTL_WHY_ESTIMATE 6       /* not used since estimates are refused, never a reason to abort */
+#define CTL_WHY_NONFINITE 7      /* abort: the command would not be finite */
+#define CTL_WHY_JOINT_LIMIT 8    /* abort: a joint came within [abort] joint_margin of its limit */
+#define CTL_WHY_DEAD_RECKONING 9 /* approach: no fresh camera measurement, the relative pose dead-reckoned */
 
 /* Input validation (the process maps these onto its reject reasons). */
 typedef enum ctl_input {
@@ -98,6 +99,10 @@ typedef struct ctl_config {
     double joint_timeout, gyro_timeout, camera_timeout; /* s, input freshness */
     double future_slack;                                /* s, an input stamped later than now + this is rejected */
     double camera_range_max;                            /* m, |p_CM| beyond this is implausible */
+    /* s, camera outages up to this long (past camera_timeout) are bridged
+     * by dead reckoning (ctl_dead_reckon()): 0 holds as soon as the camera
+     * is stale */
+    double dead_reckon;
     double target_lost;      /* s, abort after this long without a camera measurement (after the first) */
     double input_lost;       /* s, abort after this long without joints or gyro, or waiting at start */
     double use_sigma_m0_rel; /* an estimate is used only when its sigma of m0 is at most this share of its m0 */

@@ -64,6 +64,15 @@ struct ctl {
     int man_started, man_done;   /* identification manoeuvre ([manoeuvre]) */
     int64_t man_t0;              /* us, its start: the first commanding cycle */
     double td_prev[HIL_NJ];      /* rad/s, the last commanded rates (zero while holding) */
+    /* dead reckoning's reference (ctl_dead_reckon()): the first cycle that
+     * used the camera measurement of dr_utime, its configuration and the
+     * relative pose it gave */
+    int dr_have;
+    int64_t dr_utime, dr_t_us;
+    double dr_theta[HIL_NJ];
+    hil_quat_t dr_q_IB;
+    hil_vec3_t dr_dP_I;
+    hil_mat3_t dr_R_IG;
 };
 
 /* ---- ctl_motion.c --------------------------------------------------------- */
@@ -79,6 +88,20 @@ int ctl_kinematics(ctl_t *ctl, hil_kin_t *kin, hil_mat3_t *R_IB, ctl_output_t *o
  * fills out's v_d, omega_d, v_i, omega_i, ik and theta_dot_d (and
  * ctl->td_prev). 0, or -1 when the command would not be finite. */
 int ctl_command(ctl_t *ctl, const hil_kin_t *kin, hil_mat3_t R_IB, int man, double tm, ctl_output_t *out);
+
+/* Dead reckoning (ctl_motion.c). After ctl_kinematics() of a cycle with a
+ * fresh camera measurement: keep it as the reference (once per
+ * measurement). With a stale one: the relative pose now from the
+ * reference, written into out->dP_I and out->dPhi_I; -1 without a
+ * reference or a finite result. The attitude needs no mass properties
+ * (the gyro's and the joints' R_IE, the target not turning); the position
+ * is where the carrier's m0 and b0 enter: with zero linear momentum the
+ * system centroid stays put, so P_e - r_g is a function of the
+ * configuration and of m0, b0 (Eq. 8, hil_kin_compute_from_rg()), and E's
+ * displacement since the reference is its change, evaluated with the mass
+ * properties in use; the target moves at v_t. */
+void ctl_dead_reckon_ref(ctl_t *ctl, const hil_kin_t *kin, int64_t now_us, const ctl_output_t *out);
+int ctl_dead_reckon(ctl_t *ctl, const hil_kin_t *kin, int64_t now_us, ctl_output_t *out);
 
 /* ---- ctl_est.c ------------------------------------------------------------ */
 

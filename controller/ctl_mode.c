@@ -23,8 +23,9 @@ const char *ctl_why_name(int why)
                                         "joints or gyro lost",
                                         "estimate implausible",
                                         "non-finite command",
-                                        "joint near its limit"};
-    return why >= 0 && why <= 8 ? names[why] : "?";
+                                        "joint near its limit",
+                                        "dead reckoning (no fresh CAMERA_POSE)"};
+    return why >= 0 && why <= 9 ? names[why] : "?";
 }
 
 /* Mean of the dwell window: 1 when the camera covered the whole window
@@ -98,14 +99,23 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
             hold(ctl, out, idle, !fresh_j ? CTL_WHY_NO_JOINTS : CTL_WHY_NO_GYRO);
         return 0;
     }
+    /* A stale camera: dead reckoning for up to dead_reckon s past
+     * camera_timeout on the approach (never in the manoeuvre, whose error
+     * is to a moving pose), else holding; aborted when lost for long. */
+    int dr = 0;
     if (!fresh_c) {
         /* lost since the last measurement, or since start-up if none came */
         double since = (double)(now_us - (ctl->m.have_camera ? ctl->m.camera_utime : ctl->t_first)) * US;
-        if (since > (ctl->m.have_camera ? c->target_lost : c->input_lost))
+        int in_man = c->man_enabled && !ctl->man_done;
+        dr = ctl->dr_have && !in_man && !ctl->captured && since <= c->camera_timeout + c->dead_reckon;
+        if (since > (ctl->m.have_camera ? c->target_lost : c->input_lost)) {
             hold(ctl, out, CTL_MODE_ABORT, CTL_WHY_TARGET_LOST);
-        else
+            return 0;
+        }
+        if (!dr) {
             hold(ctl, out, idle, CTL_WHY_NO_CAMERA);
-        return 0;
+            return 0;
+        }
     }
     for (int i = 0; i < HIL_NJ; i++)
         if (ctl->m.theta[i] < c->theta_min[i] + c->joint_margin ||
@@ -116,10 +126,12 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
 
     hil_kin_t kin;
     hil_mat3_t R_IB;
-    if (ctl_kinematics(ctl, &kin, &R_IB, out) != 0) {
+    if (ctl_kinematics(ctl, &kin, &R_IB, out) != 0 || (dr && ctl_dead_reckon(ctl, &kin, now_us, out) != 0)) {
         hold(ctl, out, CTL_MODE_ABORT, CTL_WHY_NONFINITE);
         return 0;
     }
+    if (!dr)
+        ctl_dead_reckon_ref(ctl, &kin, now_us, out);
 
     /* The identification manoeuvre (identification mode): from the first
      * commanding cycle for man_duration s the motion law tracks its D(t)
@@ -153,7 +165,7 @@ int ctl_cycle(ctl_t *ctl, int64_t now_us, ctl_output_t *out)
         out->dPhi_mean <= c->tol_attitude)
         ctl->captured = 1;
     ctl->mode = out->mode = ctl->captured ? CTL_MODE_CAPTURED : CTL_MODE_APPROACH;
-    ctl->why = out->why = CTL_WHY_NONE;
+    ctl->why = out->why = dr ? CTL_WHY_DEAD_RECKONING : CTL_WHY_NONE;
     out->hold = 0;
     return 0;
 }

@@ -170,3 +170,50 @@ int ctl_command(ctl_t *ctl, const hil_kin_t *kin, hil_mat3_t R_IB, int man, doub
     memcpy(ctl->td_prev, out->theta_dot_d, sizeof ctl->td_prev);
     return 0;
 }
+
+/* ---- dead reckoning ----------------------------------------------------------- */
+
+void ctl_dead_reckon_ref(ctl_t *ctl, const hil_kin_t *kin, int64_t now_us, const ctl_output_t *out)
+{
+    if (ctl->dr_have && ctl->dr_utime == ctl->m.camera_utime)
+        return;
+    ctl->dr_have = 1;
+    ctl->dr_utime = ctl->m.camera_utime;
+    ctl->dr_t_us = now_us;
+    memcpy(ctl->dr_theta, ctl->m.theta, sizeof ctl->dr_theta);
+    ctl->dr_q_IB = ctl->m.q_IB;
+    ctl->dr_dP_I = out->dP_I;
+    ctl->dr_R_IG = hil_m3_mul(kin->R_IE, hil_quat_to_mat3(hil_quat_exp(ctl->dPhi_E)));
+}
+
+/* P_e - r_g of the configuration (theta, q_IB) for a carrier of m0, b0_B. */
+static int ee_from_centroid(const hil_robot_t *robot, const double *theta, hil_quat_t q_IB, hil_vec3_t *P)
+{
+    hil_kin_t k;
+    if (hil_kin_compute_from_rg(robot, hil_quat_to_mat3(q_IB), hil_v3_zero(), theta, &k) != 0)
+        return -1;
+    *P = k.P_e;
+    return 0;
+}
+
+int ctl_dead_reckon(ctl_t *ctl, const hil_kin_t *kin, int64_t now_us, ctl_output_t *out)
+{
+    if (!ctl->dr_have)
+        return -1;
+    double m0 = -1.0 / out->gamma - hil_robot_arm_mass(&ctl->robot); /* Eq. 59 */
+    hil_robot_t rob = ctl->robot;
+    hil_robot_set_base(&rob, m0, out->b0_B);
+    hil_vec3_t P_ref, P_now;
+    if (!(m0 > 0.0) || ee_from_centroid(&rob, ctl->dr_theta, ctl->dr_q_IB, &P_ref) != 0 ||
+        ee_from_centroid(&rob, ctl->m.theta, ctl->m.q_IB, &P_now) != 0)
+        return -1;
+    double dt = (double)(now_us - ctl->dr_t_us) * US;
+    hil_vec3_t dP = hil_v3_sub(hil_v3_add(ctl->dr_dP_I, hil_v3_scale(ctl->v_t_I, dt)), hil_v3_sub(P_now, P_ref));
+    hil_mat3_t R_EG = hil_m3_mul(hil_m3_transpose(kin->R_IE), ctl->dr_R_IG);
+    hil_vec3_t dPhi = hil_m3_mul_v(kin->R_IE, hil_quat_log(hil_mat3_to_quat(R_EG))); /* Eq. 28-29 */
+    if (!hil_v3_isfinite(dP) || !hil_v3_isfinite(dPhi))
+        return -1;
+    out->dP_I = ctl->m.dP_I = dP;
+    out->dPhi_I = ctl->m.dPhi_I = dPhi;
+    return 0;
+}

@@ -18,6 +18,7 @@
 #include "tests/rig_place.h"
 #include "tests/testproc.h"
 #include "tests/testrand.h"
+#include "tests/testscale.h"
 
 #include <math.h>
 
@@ -289,6 +290,87 @@ START_TEST(model_loop_captures_from_random_offsets)
 }
 END_TEST
 
+START_TEST(dead_reckoning_follows_the_free_floating_motion)
+{
+    /* Property over 24 seeded random starts: the camera blacks out after 1
+     * to 6 s of the approach, for camera_timeout + dead_reckon s. The
+     * controller goes on commanding; its dead-reckoned relative pose
+     * (position level, through the system centroid, ctl_dead_reckon()) is
+     * compared with the model run forward at the velocity level (ctl_sim:
+     * the generalized Jacobian's base twist, Euler steps of 10 ms), an
+     * independent computation. With the true m0 and b0 they agree within
+     * that integration's error; the attitude, which needs no mass
+     * properties, within rounding. With 25 % and 5 cm wrong ones the
+     * position error is the model's, far larger. After the blackout the
+     * camera's return is taken and the run captures. */
+    fixture_t f;
+    load_fixture(&f, "config/scenario/paper.ini");
+    ck_assert_double_gt(f.c.dead_reckon, 0.0);
+    rng_seed(77);
+    double worst[2] = {0, 0}, worst_att = 0;
+    int n = t_cases(24);
+    for (int k = 0; k < n; k++) {
+        ctl_scenario_t s = f.scn;
+        hil_kin_t kin;
+        ck_assert_int_eq(hil_kin_compute(&f.robot, hil_quat_to_mat3(s.q_IB), s.r0_I, s.theta, &kin), 0);
+        hil_vec3_t dir = hil_v3_normalize(hil_v3_add(hil_v3_neg(hil_m3_col(kin.R_IE, 0)), rand_vec(0.25)));
+        hil_quat_t q_IG = hil_quat_mul(hil_mat3_to_quat(kin.R_IE),
+                                       hil_quat_from_axis_angle(rand_vec(1.0), (12.5 + 7.5 * rnd()) * DEG));
+        s.q_IT = hil_quat_normalize(hil_quat_mul(q_IG, hil_quat_conj(s.q_TG)));
+        s.rt_I = hil_v3_sub(hil_v3_axpy(kin.P_e, 0.4 + 0.1 * rnd(), dir), hil_quat_rotate(s.q_IT, s.p_TG));
+        s.v_t_I = rand_vec(0.0017);
+        int wrong = k % 2;
+        ctl_t *ctl = ctl_create(&f.robot, &f.c, &f.fr, wrong ? 648.0 * 1.25 : 648.0,
+                                wrong ? hil_v3_add(f.robot.b[0], hil_v3(0.04, -0.03, 0.02)) : f.robot.b[0], s.v_t_I);
+        ck_assert_ptr_nonnull(ctl);
+        feed_t F = {0};
+        ctl_sim_init(&F.sim, &f.robot, &s);
+        int64_t off = (int64_t)llround((1.0 + 5.0 * (0.5 + 0.5 * rnd())) * 4.0) * 250000;
+        int64_t on = off + (int64_t)llround((f.c.camera_timeout + f.c.dead_reckon) * 4.0) * 250000;
+        int captured = 0, n_dr = 0;
+        for (int64_t t = 0; t <= on + 60000000 && !captured; t += 250000) {
+            if (t < off || t >= on) {
+                feed_ideal(ctl, &f.fr, &F, t);
+            } else {
+                hil_vec3_t w0;
+                ck_assert_int_eq(ctl_sim_base_rate(&F.sim, F.td, &w0), 0);
+                ck_assert_int_eq(ctl_set_joints(ctl, t, t, F.sim.theta, F.td), CTL_IN_OK);
+                ck_assert_int_eq(
+                    ctl_set_gyro(ctl, t, t, 1, hil_m3_tmul_v(hil_quat_to_mat3(F.sim.q_IB), w0), F.sim.q_IB), CTL_IN_OK);
+                ck_assert_int_eq(ctl_set_camera(ctl, t, t, 0, hil_v3_zero(), hil_quat_identity()), CTL_IN_OK);
+            }
+            ctl_output_t o;
+            ctl_cycle(ctl, t, &o);
+            ck_assert_msg(o.mode != CTL_MODE_ABORT, "start %d aborted: %s", k, ctl_why_name(o.why));
+            if (o.why == CTL_WHY_DEAD_RECKONING) {
+                ck_assert(t > off && t < on && !o.hold);
+                hil_xform_t T_IE;
+                ctl_sim_ee(&F.sim, &T_IE);
+                hil_vec3_t dP = hil_v3_sub(F.sim.T_IG.p, T_IE.p);
+                hil_vec3_t dPhi = hil_quat_log(hil_mat3_to_quat(hil_m3_mul(F.sim.T_IG.R, hil_m3_transpose(T_IE.R))));
+                worst[wrong] = fmax(worst[wrong], hil_v3_norm(hil_v3_sub(o.dP_I, dP)));
+                worst_att = fmax(worst_att, hil_v3_norm(hil_v3_sub(o.dPhi_I, dPhi)));
+                n_dr++;
+            }
+            captured = o.mode == CTL_MODE_CAPTURED;
+            memcpy(F.td, o.theta_dot_d, sizeof F.td);
+            ctl_sim_step(&F.sim, F.td, 0.25);
+        }
+        /* every blackout cycle past camera_timeout was dead-reckoned */
+        ck_assert_int_ge(n_dr, (int)floor(f.c.dead_reckon * 4.0) - 1);
+        ck_assert_msg(captured, "start %d not captured after the blackout", k);
+        ctl_destroy(ctl);
+    }
+    printf("controller_test dead_reckoning worst position error: true mass %.3g m, wrong %.3g m; attitude %.3g rad\n",
+           worst[0], worst[1], worst_att);
+    /* Euler's error over the blackout: h/2 |a| T with h = 10 ms, E's
+     * acceleration well below 0.01 m/s^2 on the approach and T = 4 s */
+    ck_assert_double_lt(worst[0], 2e-4);
+    ck_assert_double_lt(worst_att, 1e-9);
+    ck_assert_double_gt(worst[1], 10.0 * worst[0]);
+}
+END_TEST
+
 /* ---- modes -------------------------------------------------------------------- */
 
 static ctl_t *mode_ctl(fixture_t *f, feed_t *F)
@@ -378,7 +460,13 @@ START_TEST(lost_target_is_safe_then_abort)
             lost_at = t;
             break;
         }
-        if ((double)t * 1e-6 > f.c.camera_timeout + 0.25) {
+        double since = (double)t * 1e-6;
+        if (since > f.c.camera_timeout && since <= f.c.camera_timeout + f.c.dead_reckon) {
+            /* [inputs] dead_reckon bridges the outage: still approaching */
+            ck_assert_int_eq(o.mode, CTL_MODE_APPROACH);
+            ck_assert_int_eq(o.why, CTL_WHY_DEAD_RECKONING);
+            ck_assert(!o.hold);
+        } else if (since > f.c.camera_timeout + f.c.dead_reckon) {
             ck_assert_int_eq(o.mode, CTL_MODE_SAFE);
             ck_assert_int_eq(o.why, CTL_WHY_NO_CAMERA);
             assert_hold(&o);
@@ -1345,6 +1433,7 @@ int main(void)
     tcase_add_test(core, motion_is_K_e_plus_v_t_and_limits_keep_direction);
     tcase_add_test(core, ik_with_true_mass_properties_gives_the_commanded_twist);
     tcase_add_test(core, model_loop_captures_from_random_offsets);
+    tcase_add_test(core, dead_reckoning_follows_the_free_floating_motion);
     tcase_add_test(core, waits_for_every_input_then_approaches);
     tcase_add_test(core, waiting_too_long_aborts);
     tcase_add_test(core, lost_target_is_safe_then_abort);

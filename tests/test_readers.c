@@ -47,7 +47,8 @@ static const reader_t kScenarioReaders[] = {
     {"hil-controller", "--scenario", {NULL}, HIL_SCN_NOMINAL | HIL_SCN_INITIAL | HIL_SCN_TARGET},
     {"hil-controller", "--check-scenario", {NULL}, HIL_SCN_NOMINAL | HIL_SCN_INITIAL | HIL_SCN_TARGET},
     {"hil-estimate", "--scenario", {NOLOG, NULL}, HIL_SCN_NOMINAL | HIL_SCN_TARGET},
-    {"hil-fakecam", "--scenario", {NULL}, HIL_SCN_TARGET},
+    {"hil-fakecam", "--scenario", {NULL}, HIL_SCN_TARGET | HIL_SCN_BLACKOUT},
+    {"hil-camera", "--scenario", {NULL}, HIL_SCN_BLACKOUT},
     {"hil-report", "--scenario", {NOLOG, NULL}, HIL_SCN_TRUTH | HIL_SCN_TARGET},
     {"hil-chainnoise", "--scenario", {NOLOG, NULL}, HIL_SCN_TARGET},
     {"hil-identdesign", "--scenario", {NULL}, HIL_SCN_NOMINAL | HIL_SCN_INITIAL | HIL_SCN_TARGET | HIL_SCN_PLANT},
@@ -64,6 +65,8 @@ static const bad_case_t kScenarioCases[] = {
     {"inertia = 198; 198; 198", "inertia = 198; 198; 500", "[truth] inertia", HIL_SCN_TRUTH},
     {"truth_rate_hz = 100", "truth_rate_hz = 300", "[plant] truth_rate_hz", HIL_SCN_PLANT},
     {"p_TG = -0.6; 0; 0", "p_TG = -600; 0; 0", "[target] p_TG", HIL_SCN_TARGET},
+    {"[plant]\n", "[blackout]\nstart = 10\nduration = -2\n[plant]\n", "[blackout] duration", HIL_SCN_BLACKOUT},
+    {"[plant]\n", "[blackout]\nstart = 10\n[plant]\n", "[blackout] duration", HIL_SCN_BLACKOUT},
     {NULL, NULL, NULL, 0},
 };
 

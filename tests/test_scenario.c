@@ -194,6 +194,41 @@ START_TEST(nominal_alone)
 }
 END_TEST
 
+/* [blackout]: optional as a group (none without it), both keys required
+ * in it, and the window is [start, start + duration) over seeded times. */
+START_TEST(blackout_group_optional_keys_required)
+{
+    g_autofree char *path = paper_path();
+    hil_scenario_t s;
+    GError *err = NULL;
+    ck_assert_int_eq(hil_scenario_load(path, HIL_SCN_ALL, &s, &err), 0);
+    ck_assert(s.blackout.duration == 0.0 && !hil_scn_blackout_at(&s.blackout, 0.0));
+    g_autofree char *bo = g_build_filename(getenv("HIL_ROOT") && *getenv("HIL_ROOT") ? getenv("HIL_ROOT") : ".",
+                                           "config/scenario/blackout.ini", NULL);
+    ck_assert_msg(hil_scenario_load(bo, HIL_SCN_BLACKOUT, &s, &err) == 0, "%s", err ? err->message : "");
+    ck_assert(s.blackout.duration > 0.0);
+    rng_seed(9);
+    for (int k = 0; k < 1000; k++) {
+        hil_scn_blackout_t b = {.start = 50.0 * (rnd() + 1.0), .duration = 5.0 * (rnd() + 1.0)};
+        double t = 60.0 * (rnd() + 1.0);
+        ck_assert_int_eq(hil_scn_blackout_at(&b, t), t >= b.start && t - b.start < b.duration);
+        ck_assert(hil_scn_blackout_at(&b, b.start) && !hil_scn_blackout_at(&b, b.start + b.duration));
+    }
+    const char *cases[][2] = {
+        {"[blackout]\nstart = 3\n", "[blackout] duration"},
+        {"[blackout]\nduration = 3\n", "[blackout] start"},
+        {"[blackout]\nstart = -1\nduration = 3\n", "[blackout] start"},
+        {"[blackout]\nstart = 1\nduration = 3\nend = 4\n", "[blackout] end"},
+    };
+    for (size_t k = 0; k < G_N_ELEMENTS(cases); k++) {
+        g_autofree char *f = write_file("bo.ini", cases[k][0]);
+        ck_assert_int_eq(hil_scenario_load(f, HIL_SCN_BLACKOUT, &s, &err), -1);
+        ck_assert_msg(strstr(err->message, cases[k][1]), "case %zu: %s", k, err->message);
+        g_clear_error(&err);
+    }
+}
+END_TEST
+
 START_TEST(bad_values_are_one_line_errors)
 {
     const char *cases[][2] = {
@@ -334,6 +369,7 @@ int main(void)
     tcase_add_test(tc, finish_checks_owned_groups_and_catches_typos);
     tcase_add_test(tc, nominal_alone);
     tcase_add_test(tc, bad_values_are_one_line_errors);
+    tcase_add_test(tc, blackout_group_optional_keys_required);
     tcase_add_test(tc, truth_inertia_refused_unless_a_rigid_body);
     tcase_add_test(tc, vec3_and_quat_getters);
     suite_add_tcase(s, tc);

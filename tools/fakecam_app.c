@@ -43,6 +43,11 @@ int fakecam_app_configure(hil_proc_t *p, void *app, GError **err)
     if (fakecam_geom_load(a->frames_path ? a->frames_path : "config/frames.ini",
                           a->scenario_path ? a->scenario_path : "config/scenario/paper.ini", &a->g, err) != 0)
         return HIL_EXIT_USAGE;
+    hil_scenario_t scn;
+    if (hil_scenario_load(a->scenario_path ? a->scenario_path : "config/scenario/paper.ini", HIL_SCN_BLACKOUT, &scn,
+                          err) != 0)
+        return HIL_EXIT_USAGE;
+    a->blackout = scn.blackout;
     hil_rand_seed(&a->rng, (uint64_t)hil_proc_cli(p)->seed, hil_rand_hash("hil-fakecam"));
     a->period = (int64_t)llround(1e6 / a->rate);
     a->sigma_phi = a->sigma_deg * M_PI / 180.0;
@@ -56,6 +61,7 @@ int64_t fakecam_app_step(hil_proc_t *p, void *app, int64_t now)
     if (!a->started) {
         /* the first measurement at --phase after the start */
         a->started = 1;
+        a->t_start = now;
         a->next = now + (int64_t)llround(a->phase * 1e6);
         return a->next;
     }
@@ -70,7 +76,8 @@ int64_t fakecam_app_step(hil_proc_t *p, void *app, int64_t now)
         double d = hil_v3_norm(pc);
         m.utime = a->utime;
         m.latency_s = (double)(now - a->utime) * 1e-6;
-        if (front && d <= a->range && pc.z >= a->cos_fov * d) {
+        int blackout = hil_scn_blackout_at(&a->blackout, (double)(a->utime - a->t_start) * 1e-6);
+        if (front && d <= a->range && pc.z >= a->cos_fov * d && !blackout) {
             fakecam_noise(&a->rng, a->sigma_p, a->sigma_phi, &pc, &q);
             m.status = HIL_CAMERA_POSE_T_STATUS_OK;
             hil_v3_store(pc, m.p_CM);

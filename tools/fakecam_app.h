@@ -10,6 +10,7 @@
 #include <stdint.h>
 
 #include "common/hil_proc.h"
+#include "common/hil_scenario.h"
 #include "common/hil_valid.h"
 #include "tools/fakecam.h"
 
@@ -31,6 +32,8 @@ typedef struct fakecam_app {
 
     /* live */
     int started;
+    int64_t t_start;             /* us, the first step: the blackout's time origin */
+    hil_scn_blackout_t blackout; /* the scenario's [blackout] */
     int64_t next, seq;
     int have; /* a truth arrived */
     int64_t utime;
