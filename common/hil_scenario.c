@@ -4,9 +4,10 @@
 #include <math.h>
 #include <string.h>
 
-static const char *const kGroups[] = {"truth", "nominal", "initial", "target", "plant", "blackout", NULL};
-static const unsigned kBits[] = {HIL_SCN_TRUTH,  HIL_SCN_NOMINAL, HIL_SCN_INITIAL,
-                                 HIL_SCN_TARGET, HIL_SCN_PLANT,   HIL_SCN_BLACKOUT};
+static const char *const kGroups[] = {"truth", "nominal",  "initial",     "target",
+                                      "plant", "blackout", "mass_change", NULL};
+static const unsigned kBits[] = {HIL_SCN_TRUTH, HIL_SCN_NOMINAL,  HIL_SCN_INITIAL,    HIL_SCN_TARGET,
+                                 HIL_SCN_PLANT, HIL_SCN_BLACKOUT, HIL_SCN_MASS_CHANGE};
 
 /* As the robot file's inertias (common/hil_robot.c): the triangle
  * inequality allows rounding of the printed values. */
@@ -102,6 +103,18 @@ int hil_scenario_read_blackout(hil_config_t *cfg, hil_scn_blackout_t *out, GErro
                : 0;
 }
 
+int hil_scenario_read_mass_change(hil_config_t *cfg, hil_scn_mass_change_t *out, GError **err)
+{
+    memset(out, 0, sizeof *out);
+    if (!hil_config_has_group(cfg, "mass_change"))
+        return 0;
+    return hil_config_get_double_in(cfg, "mass_change", "start", 0.0, 1e6, &out->start, err) != 0 ||
+                   hil_config_get_double_in(cfg, "mass_change", "duration", 0.0, 1e6, &out->duration, err) != 0 ||
+                   hil_config_get_double_in(cfg, "mass_change", "dm0", -1e6, 1e6, &out->dm0, err) != 0
+               ? -1
+               : 0;
+}
+
 int hil_scenario_finish(hil_config_t *cfg, unsigned owned, GError **err)
 {
     const char *own[G_N_ELEMENTS(kBits) + 1] = {NULL};
@@ -118,15 +131,21 @@ int hil_scenario_load(const char *path, unsigned groups, hil_scenario_t *out, GE
     hil_config_t *c = hil_config_load(path, err);
     if (!c)
         return -1;
-    int rc = ((groups & HIL_SCN_TRUTH) && hil_scenario_read_truth(c, &out->truth, err) != 0) ||
-                     ((groups & HIL_SCN_NOMINAL) && hil_scenario_read_nominal(c, &out->nominal, err) != 0) ||
-                     ((groups & HIL_SCN_INITIAL) && hil_scenario_read_initial(c, &out->initial, err) != 0) ||
-                     ((groups & HIL_SCN_TARGET) && hil_scenario_read_target(c, &out->target, err) != 0) ||
-                     ((groups & HIL_SCN_PLANT) && hil_scenario_read_plant(c, &out->plant, err) != 0) ||
-                     ((groups & HIL_SCN_BLACKOUT) && hil_scenario_read_blackout(c, &out->blackout, err) != 0) ||
-                     hil_scenario_finish(c, groups, err) != 0
-                 ? -1
-                 : 0;
+    int rc =
+        ((groups & HIL_SCN_TRUTH) && hil_scenario_read_truth(c, &out->truth, err) != 0) ||
+                ((groups & HIL_SCN_NOMINAL) && hil_scenario_read_nominal(c, &out->nominal, err) != 0) ||
+                ((groups & HIL_SCN_INITIAL) && hil_scenario_read_initial(c, &out->initial, err) != 0) ||
+                ((groups & HIL_SCN_TARGET) && hil_scenario_read_target(c, &out->target, err) != 0) ||
+                ((groups & HIL_SCN_PLANT) && hil_scenario_read_plant(c, &out->plant, err) != 0) ||
+                ((groups & HIL_SCN_BLACKOUT) && hil_scenario_read_blackout(c, &out->blackout, err) != 0) ||
+                ((groups & HIL_SCN_MASS_CHANGE) && hil_scenario_read_mass_change(c, &out->mass_change, err) != 0) ||
+                ((groups & HIL_SCN_TRUTH) && (groups & HIL_SCN_MASS_CHANGE) &&
+                 !(out->truth.m0 + out->mass_change.dm0 >= 1.0) &&
+                 hil_config_error_value(c, "mass_change", "dm0", "a change that leaves the carrier 1 kg or more",
+                                        err) != 0) ||
+                hil_scenario_finish(c, groups, err) != 0
+            ? -1
+            : 0;
     hil_config_destroy(c);
     if (rc != 0)
         memset(out, 0, sizeof *out);

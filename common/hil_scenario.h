@@ -32,7 +32,8 @@ extern "C" {
 #define HIL_SCN_TARGET 0x08u
 #define HIL_SCN_PLANT 0x10u
 #define HIL_SCN_BLACKOUT 0x20u
-#define HIL_SCN_ALL 0x3fu
+#define HIL_SCN_MASS_CHANGE 0x40u
+#define HIL_SCN_ALL 0x7fu
 
 /* [truth]: the carrier's true mass properties (the plant only). */
 typedef struct hil_scn_truth {
@@ -94,6 +95,30 @@ static inline int hil_scn_blackout_at(const hil_scn_blackout_t *b, double t)
     return b->duration > 0.0 && t >= b->start && t < b->start + b->duration;
 }
 
+/* [mass_change] (optional group; every key required when it is there): the
+ * carrier's true mass changes by dm0 from start over duration s, linearly
+ * (0: a step) - propellant used (dm0 < 0) or a payload taken on (> 0) at
+ * the carrier's centroid, its inertia scaling with its mass (uniform
+ * density) and b0 unchanged; the mass leaves or joins at the carrier's own
+ * velocity, so no impulse acts (the plant keeps the bodies' velocities).
+ * NOT IN THE PAPER. Without the group: none. */
+typedef struct hil_scn_mass_change {
+    double start;    /* s of simulated time since the start, in [0, 1e6] */
+    double duration; /* s, in [0, 1e6] */
+    double dm0;      /* kg, in [-1e6, 1e6]; [truth] m0 + dm0 >= 1 */
+} hil_scn_mass_change_t;
+
+/* The true carrier mass at t (s since the start) for a carrier of m0 at
+ * the start. */
+static inline double hil_scn_m0_at(double m0, const hil_scn_mass_change_t *c, double t)
+{
+    if (c->dm0 == 0.0 || t <= c->start)
+        return m0;
+    if (c->duration <= 0.0 || t >= c->start + c->duration)
+        return m0 + c->dm0;
+    return m0 + c->dm0 * (t - c->start) / c->duration;
+}
+
 /* The groups a reader asked hil_scenario_load() for; the others are zero. */
 typedef struct hil_scenario {
     hil_scn_truth_t truth;
@@ -102,11 +127,13 @@ typedef struct hil_scenario {
     hil_scn_target_t target;
     hil_scn_plant_t plant;
     hil_scn_blackout_t blackout;
+    hil_scn_mass_change_t mass_change;
 } hil_scenario_t;
 
 /* The one loader of a scenario file, for every process and tool that reads
  * one: load path, read the groups in `groups` (HIL_SCN_*) with the readers
- * below, in the order truth, nominal, initial, target, plant, blackout, and finish
+ * below, in the order truth, nominal, initial, target, plant, blackout,
+ * mass_change (with [truth] too: m0 + dm0 >= 1 kg), and finish
  * them (hil_scenario_finish()). A group not asked for is never read (the
  * controller's [truth]) and stays zero in *out. 0, or -1 with *err set to
  * one line "FILE:LINE: [group] key: ..."; the same defect gives the same
@@ -120,6 +147,7 @@ int hil_scenario_read_initial(hil_config_t *cfg, hil_scn_initial_t *out, GError 
 int hil_scenario_read_target(hil_config_t *cfg, hil_scn_target_t *out, GError **err);
 int hil_scenario_read_plant(hil_config_t *cfg, hil_scn_plant_t *out, GError **err);
 int hil_scenario_read_blackout(hil_config_t *cfg, hil_scn_blackout_t *out, GError **err);
+int hil_scenario_read_mass_change(hil_config_t *cfg, hil_scn_mass_change_t *out, GError **err);
 
 /* After the readers: owned is the HIL_SCN_* groups the caller read. An
  * unknown group, or a key of an owned group that no reader asked for, is

@@ -25,9 +25,12 @@ struct plant {
     double tau_last[HIL_NJ]; /* torques of the last step taken */
     double theta[HIL_NJ];    /* unwrapped joint angles after the last step */
     plant_safety_t safety;
-    int64_t torque_timeout_us; /* 0: brakes off */
-    int64_t t_torque_us;       /* plant time of the last plant_set_torques() */
-    int braking;               /* the last step was braked */
+    int64_t torque_timeout_us;         /* 0: brakes off */
+    int64_t t_torque_us;               /* plant time of the last plant_set_torques() */
+    int braking;                       /* the last step was braked */
+    hil_scn_mass_change_t mass_change; /* plant_set_mass_change() */
+    double m0_start;                   /* kg, the carrier's mass when it was set */
+    hil_mat3_t I0_start;               /* its inertia then */
 };
 
 GQuark plant_error_quark(void) { return g_quark_from_static_string("plant-error-quark"); }
@@ -341,8 +344,36 @@ static void update_theta(plant_t *p)
     }
 }
 
+/* The carrier's mass for the step from t_us (plant_set_mass_change()). */
+static void apply_mass_change(plant_t *p)
+{
+    double m0 = hil_scn_m0_at(p->m0_start, &p->mass_change, (double)p->t_us * 1e-6);
+    if (m0 == p->robot.m[0])
+        return;
+    hil_mat3_t I0 = hil_m3_scale(p->I0_start, m0 / p->m0_start);
+    if (set_mass(p->body[0], m0, I0) != 0)
+        return; /* checked by plant_set_mass_change(): cannot happen */
+    p->M += m0 - p->robot.m[0];
+    p->robot.m[0] = m0;
+    p->robot.I[0] = I0;
+}
+
+int plant_set_mass_change(plant_t *plant, const hil_scn_mass_change_t *mc)
+{
+    if (!(plant->robot.m[0] + mc->dm0 >= 1.0) || !(mc->start >= 0.0) || !(mc->duration >= 0.0))
+        return PLANT_EINVAL;
+    plant->mass_change = *mc;
+    plant->m0_start = plant->robot.m[0];
+    plant->I0_start = plant->robot.I[0];
+    return PLANT_OK;
+}
+
+double plant_carrier_mass(const plant_t *plant) { return plant->robot.m[0]; }
+
 static void step_us(plant_t *p, int64_t h_us)
 {
+    if (p->mass_change.dm0 != 0.0)
+        apply_mass_change(p);
     int brake = p->torque_timeout_us > 0 && p->t_us - p->t_torque_us > p->torque_timeout_us;
     if (brake != p->braking)
         set_brakes(p, brake);
@@ -587,6 +618,7 @@ int plant_scenario_load(const char *path, plant_scenario_t *scn, GError **err)
     scn->dt = pl.dt;
     scn->truth_rate_hz = pl.truth_rate_hz;
     scn->tau_abs_max = pl.tau_abs_max;
+    scn->mass_change = s.mass_change;
     scn->safety.torque_timeout = pl.torque_timeout;
     memcpy(scn->safety.brake_torque, pl.brake_torque, sizeof scn->safety.brake_torque);
     return 0;

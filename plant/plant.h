@@ -28,6 +28,7 @@
 
 #include "common/hil_math.h"
 #include "common/hil_robot.h"
+#include "common/hil_scenario.h"
 #include "common/hil_valid.h"
 
 #ifdef __cplusplus
@@ -174,23 +175,33 @@ const hil_robot_t *plant_robot(const plant_t *plant);
 /* Validate a JOINT_TORQUE before it is queued: finite (else
  * HIL_REJECT_NONFINITE), |tau_i| <= tau_abs_max and utime >= 0 (else
  * HIL_REJECT_RANGE); HIL_ACCEPT. */
+/* The carrier's true mass from now on follows hil_scn_m0_at() of its mass
+ * at this call and mc, in plant time (s since plant_create()): before each
+ * step its mass is set to that value and its inertia scaled with it
+ * (b0 unchanged; the bodies keep their velocities). PLANT_OK, or
+ * PLANT_EINVAL for a change that would leave less than 1 kg. */
+int plant_set_mass_change(plant_t *plant, const hil_scn_mass_change_t *mc);
+/* The carrier's true mass now, kg. */
+double plant_carrier_mass(const plant_t *plant);
+
 hil_reject_t plant_check_torque(const double tau[HIL_NJ], int64_t utime, double tau_abs_max);
 
 /* ---- scenario file (config/scenario/paper.ini, docs/PLANT.md) ----------- */
 
 typedef struct plant_scenario {
-    double m0_true;        /* kg, [truth] m0: true carrier mass */
-    hil_vec3_t b0_true_B;  /* m, [truth] b0: true carrier centroid to joint 1, in B */
-    hil_mat3_t I0_true_B;  /* kg m^2, [truth] inertia: true carrier inertia about its centroid, in B */
-    double m0_nom;         /* kg, [nominal] m0 (Eq. 58; for the controller) */
-    hil_vec3_t b0_nom_B;   /* m, [nominal] b0 */
-    plant_init_t init;     /* [initial] and [target] */
-    hil_vec3_t p_TG;       /* m, [target] capture point G in T */
-    hil_quat_t q_TG;       /* [target] capture frame G relative to T */
-    double dt;             /* s, [plant] internal step */
-    double truth_rate_hz;  /* Hz, [plant] PLANT_TRUTH publication rate */
-    double tau_abs_max;    /* N m, [plant] JOINT_TORQUE sanity bound on |tau_i| */
-    plant_safety_t safety; /* [plant] torque_timeout, brake_torque */
+    double m0_true;                    /* kg, [truth] m0: true carrier mass */
+    hil_vec3_t b0_true_B;              /* m, [truth] b0: true carrier centroid to joint 1, in B */
+    hil_mat3_t I0_true_B;              /* kg m^2, [truth] inertia: true carrier inertia about its centroid, in B */
+    double m0_nom;                     /* kg, [nominal] m0 (Eq. 58; for the controller) */
+    hil_vec3_t b0_nom_B;               /* m, [nominal] b0 */
+    plant_init_t init;                 /* [initial] and [target] */
+    hil_vec3_t p_TG;                   /* m, [target] capture point G in T */
+    hil_quat_t q_TG;                   /* [target] capture frame G relative to T */
+    double dt;                         /* s, [plant] internal step */
+    double truth_rate_hz;              /* Hz, [plant] PLANT_TRUTH publication rate */
+    double tau_abs_max;                /* N m, [plant] JOINT_TORQUE sanity bound on |tau_i| */
+    plant_safety_t safety;             /* [plant] torque_timeout, brake_torque */
+    hil_scn_mass_change_t mass_change; /* [mass_change] (none without the group) */
 } plant_scenario_t;
 
 /* Load a scenario file: every key of the groups [truth], [nominal],

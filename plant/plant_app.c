@@ -116,7 +116,8 @@ int plant_app_configure(hil_proc_t *p, void *app, GError **err)
         g_error_free(perr);
         return HIL_EXIT_USAGE;
     }
-    plant_set_safety(a->plant, &scn.safety); /* checked by plant_scenario_load */
+    plant_set_safety(a->plant, &scn.safety);           /* checked by plant_scenario_load */
+    plant_set_mass_change(a->plant, &scn.mass_change); /* and this */
     a->period_us = (int64_t)llround(1e6 / scn.truth_rate_hz);
     return 0;
 }

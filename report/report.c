@@ -81,6 +81,14 @@ double report_final_m0(const report_t *r, int method)
     return value_at(&r->est[method], report_headline_time(r), 10, 1.0);
 }
 
+double report_true_m0(const report_t *r)
+{
+    if (!r->scene.have_mass)
+        return NAN;
+    double t = report_headline_time(r);
+    return hil_scn_m0_at(r->scene.m0, &r->scene.mass_change, isfinite(t) ? t : report_sim_seconds(r));
+}
+
 const char *report_method_name(int k)
 {
     static const char *const names[] = {"paper", "rls", "integral"};

@@ -15,6 +15,7 @@
 #include <stdio.h>
 
 #include "common/hil_math.h"
+#include "common/hil_scenario.h"
 #include "hil/hil_camera_pose_t.h"
 #include "hil/hil_controller_status_t.h"
 #include "hil/hil_gyro_t.h"
@@ -34,14 +35,15 @@ typedef struct report report_t;
 
 /* What the run was set up with, for the errors against truth. */
 typedef struct report_scene {
-    int have_mass;    /* scenario [truth]: m0, b0_B */
-    double m0;        /* kg */
-    double b0_B[3];   /* m */
-    int have_capture; /* scenario [target]: p_TG, q_TG */
-    hil_xform_t T_TG; /* capture frame G in the target body T */
-    int have_frames;  /* config/frames.ini */
-    hil_xform_t T_EC; /* camera C in the end-effector E */
-    hil_xform_t T_GM; /* tag bundle M in the capture frame G */
+    int have_mass;                     /* scenario [truth]: m0, b0_B */
+    double m0;                         /* kg, at the start */
+    double b0_B[3];                    /* m */
+    hil_scn_mass_change_t mass_change; /* scenario [mass_change]: m0 at t is hil_scn_m0_at() */
+    int have_capture;                  /* scenario [target]: p_TG, q_TG */
+    hil_xform_t T_TG;                  /* capture frame G in the target body T */
+    int have_frames;                   /* config/frames.ini */
+    hil_xform_t T_EC;                  /* camera C in the end-effector E */
+    hil_xform_t T_GM;                  /* tag bundle M in the capture frame G */
 } report_scene_t;
 
 /* The caller must call report_destroy(). */
@@ -117,6 +119,9 @@ double report_after_dPhi(const report_t *r);
 /* m0 estimate of method (mass_estimate_t.METHOD_*) at the headline time;
  * NaN if none. */
 double report_final_m0(const report_t *r, int method);
+/* The true carrier mass at the headline time ([truth] m0 with its
+ * [mass_change]); NaN without a scenario. */
+double report_true_m0(const report_t *r);
 
 /* ---- hil-report -------------------------------------------------------------- */
 

@@ -332,9 +332,10 @@ void report_add_estimate(report_t *r, const hil_mass_estimate_t *m)
     double t = rel_t(r, m->utime);
     if (!r->scene.have_mass)
         return;
-    /* Eq. 60 */
+    /* Eq. 60, against the true mass at the estimate's time (a [mass_change]) */
+    double m0_true = hil_scn_m0_at(r->scene.m0, &r->scene.mass_change, t);
     double row[G_N_ELEMENTS(kEstCols)] = {t,
-                                          m->m0 - r->scene.m0,
+                                          m->m0 - m0_true,
                                           (m->b0_B[0] - r->scene.b0_B[0]) * 1e3,
                                           (m->b0_B[1] - r->scene.b0_B[1]) * 1e3,
                                           (m->b0_B[2] - r->scene.b0_B[2]) * 1e3,

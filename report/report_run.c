@@ -14,18 +14,19 @@
 #include "common/hil_scenario.h"
 #include "launch/run_dir.h"
 
-/* The scenario's [truth] m0, b0 and [target] p_TG, q_TG (hil_scenario_load()
- * of [truth] and [target]). */
+/* The scenario's [truth] m0, b0, [mass_change] and [target] p_TG, q_TG
+ * (hil_scenario_load() of those groups). */
 static int load_scenario(const char *path, report_scene_t *s)
 {
     GError *err = NULL;
     hil_scenario_t f;
-    if (hil_scenario_load(path, HIL_SCN_TRUTH | HIL_SCN_TARGET, &f, &err) != 0) {
+    if (hil_scenario_load(path, HIL_SCN_TRUTH | HIL_SCN_TARGET | HIL_SCN_MASS_CHANGE, &f, &err) != 0) {
         fprintf(stderr, "hil-report: %s\n", err->message);
         g_error_free(err);
         return -1;
     }
     s->m0 = f.truth.m0;
+    s->mass_change = f.mass_change;
     hil_v3_store(f.truth.b0_B, s->b0_B);
     s->T_TG = hil_xform(hil_quat_to_mat3(f.target.q_TG), f.target.p_TG);
     s->have_mass = s->have_capture = 1;

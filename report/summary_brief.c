@@ -13,8 +13,8 @@ void report_print_brief(const report_t *r, FILE *out)
     fprintf(out, "  %-34s %.3f mm\n", "final |Delta P| (truth)", report_final_dP(r) * 1e3);
     fprintf(out, "  %-34s %.3f deg\n", "final |Delta Phi| (truth)", report_final_dPhi(r) * REPORT_RAD2DEG);
     if (r->scene.have_mass)
-        fprintf(out, "  %-34s m0 %.1f kg, b0 %.1f; %.1f; %.1f mm\n", "true carrier (scenario [truth])", r->scene.m0,
-                r->scene.b0_B[0] * 1e3, r->scene.b0_B[1] * 1e3, r->scene.b0_B[2] * 1e3);
+        fprintf(out, "  %-34s m0 %.1f kg, b0 %.1f; %.1f; %.1f mm\n", "true carrier (scenario [truth])",
+                report_true_m0(r), r->scene.b0_B[0] * 1e3, r->scene.b0_B[1] * 1e3, r->scene.b0_B[2] * 1e3);
     for (int k = 0; k < N_METHODS; k++) {
         const table_t *e = &r->est[k];
         long n = table_rows(e);

@@ -105,7 +105,7 @@ void report_write_json(const report_t *r, FILE *f)
     fputs(",\n  \"after_verdict_dPhi_deg\": ", f);
     jnum(f, report_after_dPhi(r) * REPORT_RAD2DEG);
     fputs(",\n  \"m0_true_kg\": ", f);
-    jnum(f, r->scene.have_mass ? r->scene.m0 : NAN);
+    jnum(f, report_true_m0(r)); /* at the headline time */
     fputs(",\n  \"b0_true_m\": ", f);
     if (r->scene.have_mass)
         fprintf(f, "[%.9g, %.9g, %.9g]", r->scene.b0_B[0], r->scene.b0_B[1], r->scene.b0_B[2]);

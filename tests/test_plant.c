@@ -257,6 +257,64 @@ START_TEST(test_conservation)
 }
 END_TEST
 
+/* A mass change ([mass_change], plant_set_mass_change()) over 12 seeded
+ * cases, steps and ramps, propellant used and payload taken on, while the
+ * arm moves: the carrier's mass follows hil_scn_m0_at() step by step, and
+ * the system's linear momentum changes only by the mass that left or
+ * joined at the carrier's velocity: p(t) = sum over steps of dm_k v0_k
+ * (zero at the start; v0 ODE's own, which the step keeps), computed by the test from the states between
+ * steps, against the plant's own sum of m_i v_i. */
+START_TEST(test_mass_change_momentum)
+{
+    hil_robot_t r;
+    table1_robot(&r);
+    plant_init_t in;
+    default_init(&in);
+    uint64_t seed = 0x5eedULL;
+    for (int k = 0; k < 12; k++) {
+        seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+        double u1 = (double)(seed >> 11) * 0x1.0p-53;
+        seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+        double u2 = (double)(seed >> 11) * 0x1.0p-53;
+        hil_scn_mass_change_t mc = {.start = 0.5 + 2.0 * u1,
+                                    .duration = k % 3 == 0 ? 0.0 : 0.2 + 3.0 * u2,
+                                    .dm0 = (k % 2 ? -1.0 : 1.0) * (50.0 + 300.0 * u2)};
+        plant_t *p = make_plant(&r, &in);
+        ck_assert_int_eq(plant_set_mass_change(p, &mc), PLANT_OK);
+        hil_vec3_t p_exp = hil_v3_zero();
+        double m_prev = plant_carrier_mass(p), p_scale = 0.0;
+        for (int step = 0; step < 6000; step++) {
+            plant_state_t s;
+            plant_get_state(p, &s);
+            double tau[HIL_NJ];
+            servo_torques(&s, (double)plant_time_us(p) * 1e-6, tau);
+            ck_assert_int_eq(plant_set_torques(p, tau), PLANT_OK);
+            plant_body_t b0;
+            plant_get_body_ode(p, 0, &b0);
+            double t_step = (double)plant_time_us(p) * 1e-6;
+            plant_step(p);
+            double m_now = plant_carrier_mass(p);
+            ck_assert_double_eq_tol(m_now, hil_scn_m0_at(648.0, &mc, t_step), 1e-9);
+            p_exp = hil_v3_axpy(p_exp, m_now - m_prev, b0.v_I);
+            p_scale = fmax(p_scale, 648.0 * hil_v3_norm(b0.v_I));
+            m_prev = m_now;
+        }
+        plant_state_t s;
+        plant_get_state(p, &s);
+        ck_assert_double_eq_tol(plant_carrier_mass(p), 648.0 + mc.dm0, 1e-9);
+        ck_assert_msg(hil_v3_norm(hil_v3_sub(s.p_lin_I, p_exp)) < 1e-9 * p_scale + 1e-12,
+                      "case %d: momentum %g %g %g, expected %g %g %g", k, s.p_lin_I.x, s.p_lin_I.y, s.p_lin_I.z,
+                      p_exp.x, p_exp.y, p_exp.z);
+        ck_assert_double_gt(hil_v3_norm(p_exp), 0.0); /* the carrier moved while its mass changed */
+        plant_destroy(p);
+    }
+    hil_scn_mass_change_t bad = {.start = 1, .duration = 0, .dm0 = -648.0};
+    plant_t *p = make_plant(&r, &in);
+    ck_assert_int_eq(plant_set_mass_change(p, &bad), PLANT_EINVAL);
+    plant_destroy(p);
+}
+END_TEST
+
 /* ODE against the paper's kinematics: two independent implementations. */
 START_TEST(test_eq27)
 {
@@ -710,6 +768,7 @@ int main(void)
     TCase *tc = tcase_create("core");
     tcase_set_timeout(tc, 60);
     tcase_add_test(tc, test_conventions);
+    tcase_add_test(tc, test_mass_change_momentum);
     tcase_add_test(tc, test_theta_unwrap);
     tcase_add_test(tc, test_initial_rates);
     tcase_add_test(tc, test_advance_exact);

@@ -49,7 +49,7 @@ static const reader_t kScenarioReaders[] = {
     {"hil-estimate", "--scenario", {NOLOG, NULL}, HIL_SCN_NOMINAL | HIL_SCN_TARGET},
     {"hil-fakecam", "--scenario", {NULL}, HIL_SCN_TARGET | HIL_SCN_BLACKOUT},
     {"hil-camera", "--scenario", {NULL}, HIL_SCN_BLACKOUT},
-    {"hil-report", "--scenario", {NOLOG, NULL}, HIL_SCN_TRUTH | HIL_SCN_TARGET},
+    {"hil-report", "--scenario", {NOLOG, NULL}, HIL_SCN_TRUTH | HIL_SCN_TARGET | HIL_SCN_MASS_CHANGE},
     {"hil-chainnoise", "--scenario", {NOLOG, NULL}, HIL_SCN_TARGET},
     {"hil-identdesign", "--scenario", {NULL}, HIL_SCN_NOMINAL | HIL_SCN_INITIAL | HIL_SCN_TARGET | HIL_SCN_PLANT},
     {"hil-rig", "--scenario", {NULL}, HIL_SCN_TARGET | HIL_SCN_PLANT},
@@ -67,6 +67,9 @@ static const bad_case_t kScenarioCases[] = {
     {"p_TG = -0.6; 0; 0", "p_TG = -600; 0; 0", "[target] p_TG", HIL_SCN_TARGET},
     {"[plant]\n", "[blackout]\nstart = 10\nduration = -2\n[plant]\n", "[blackout] duration", HIL_SCN_BLACKOUT},
     {"[plant]\n", "[blackout]\nstart = 10\n[plant]\n", "[blackout] duration", HIL_SCN_BLACKOUT},
+    {"[plant]\n", "[mass_change]\nstart = 10\nduration = 0\ndm0 = -700\n[plant]\n", "[mass_change] dm0",
+     HIL_SCN_MASS_CHANGE},
+    {"[plant]\n", "[mass_change]\nstart = 10\ndm0 = 50\n[plant]\n", "[mass_change] duration", HIL_SCN_MASS_CHANGE},
     {NULL, NULL, NULL, 0},
 };
 
