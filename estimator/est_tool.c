@@ -253,9 +253,14 @@ static uint8_t *encode(const hil_mass_estimate_t *m, int *len)
 
 /* Compare the MASS_ESTIMATE messages of the log (or the bus) with ours:
  * the one of the same (utime, method) must be the same message, payload
- * for payload (seq and every field). Returns the number of differences. */
+ * for payload (seq and every field). Returns the number of differences (1
+ * when there is none to compare). */
 static long compare(const char *where, const GArray *logged, const GArray *mine)
 {
+    if (!logged->len) { /* nothing compared is no agreement */
+        printf("compare: no MASS_ESTIMATE %s: nothing to compare\n", where);
+        return 1;
+    }
     long matched = 0, missing = 0, differ = 0;
     double dmax = 0.0;
     for (guint i = 0; i < logged->len; i++) {

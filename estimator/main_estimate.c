@@ -5,7 +5,7 @@
  *   hil-estimate LOG [--method M] [--out FILE.csv] [--compare] ...
  *   hil-estimate --live [--lcm-url URL] [--out FILE.csv] [--compare] ...
  *
- * Exit status: 0 ok; 1 --compare found a difference, or live: messages
+ * Exit status: 0 ok; 1 --compare found a difference or nothing to compare, or live: messages
  * were missed or LCM failed; 2 bad command line, config or log. */
 #include "estimator/estimate_app.h"
 
@@ -56,7 +56,8 @@ int main(int argc, char **argv)
                     "Output: one CSV row per method per camera sample: t_s, method, status, skip_reason, in_use,\n"
                     "gamma [1/kg], m0 [kg], b0_B [m], the Cramer-Rao sigmas, cond(A), the Appendix A bounds,\n"
                     "residual, n_samples, window_s, carrier_rot_rad. With --out a per-method summary goes to stdout.\n"
-                    "Exit status: 0 ok; 1 --compare found a difference, or --live missed or rejected messages or LCM\n"
+                    "Exit status: 0 ok; 1 --compare found a difference or nothing to compare, or --live missed or "
+                    "rejected messages or LCM\n"
                     "failed; 2 bad command line, config, or a damaged or unreadable log.\n",
                 .entries = entries,
                 .options = HIL_CLI_LCM_URL,

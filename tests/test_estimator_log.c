@@ -356,6 +356,12 @@ START_TEST(hil_estimate_reproduces_the_library)
     ck_assert_int_eq(run_tool(args2, &out), 0);
     ck_assert_ptr_nonnull(strstr(out, " 0 not reproduced, 0 differ"));
     g_free(out);
+    /* a log without MASS_ESTIMATE: nothing to compare is no agreement */
+    write_log(logp, m, nm, live, 0);
+    ck_assert_int_eq(run_tool(args2, &out), 1);
+    ck_assert_msg(strstr(out, "nothing to compare"), "%s", out);
+    g_free(out);
+    write_log(logp, m, nm, live, nlive);
     const double m0_kept = live[nlive / 2].m0;
     live[nlive / 2].m0 += 1e-9;
     write_log(logp, m, nm, live, nlive);

@@ -751,6 +751,24 @@ START_TEST(truthdiff_finds_known_differences)
     const char *bad[] = {pa, NULL};
     pid = tp_spawn(dir, "bad", "hil-truthdiff", bad);
     ck_assert_int_eq(tp_wait(pid, 30 * 1000000LL, NULL), 2);
+    /* a damaged log: the figures over what was read, and exit 3, never 0 */
+    gchar *text = NULL;
+    gsize len = 0;
+    ck_assert(g_file_get_contents(pb, &text, &len, NULL));
+    /* an event header past a third of the file: its data length beyond the file */
+    gsize k = len / 3;
+    while (k + 28 < len && !((guchar)text[k] == 0xED && (guchar)text[k + 1] == 0xA1 && (guchar)text[k + 2] == 0xDA &&
+                             (guchar)text[k + 3] == 0x01))
+        k++;
+    ck_assert(k + 28 < len);
+    memset(text + k + 24, 0x7f, 4);
+    ck_assert(g_file_set_contents(pb, text, (gssize)len, NULL));
+    g_free(text);
+    pid = tp_spawn(dir, "damaged", "hil-truthdiff", args);
+    ck_assert_int_eq(tp_wait(pid, 30 * 1000000LL, NULL), 3);
+    o = tp_read(dir, "damaged", "out");
+    ck_assert_msg(strstr(o, "common samples: ") && strstr(o, "a log is damaged"), "%s", o);
+    g_free(o);
     g_free(pa);
     g_free(pb);
     tp_dir_remove(dir);

@@ -8,7 +8,7 @@
  * and target position differences over the samples both logs hold, and
  * when each occurred. This is its command line; the comparison is
  * tools/truthdiff.h's. Exit: 0; 2 bad command line, unreadable log or no
- * common samples.
+ * common samples; 3 a log is damaged (the figures cover what was read).
  */
 #include <glib.h>
 #include <stdio.h>
@@ -24,7 +24,8 @@ int main(int argc, char **argv)
     };
     g_autoptr(GOptionContext) ctx = g_option_context_new("LOG_A LOG_B - differences of two runs' PLANT_TRUTH");
     g_option_context_set_description(ctx, "Samples are matched by their utime (simulated time in lockstep runs).\n"
-                                          "Exit: 0; 2 bad command line, unreadable log or no common samples.\n");
+                                          "Exit: 0; 2 bad command line, unreadable log or no common samples; 3 a log "
+                                          "is damaged (the figures cover what was read).\n");
     g_option_context_add_main_entries(ctx, entries, NULL);
     g_autoptr(GError) err = NULL;
     if (!g_option_context_parse(ctx, &argc, &argv, &err) || argc != 3) {

@@ -18,8 +18,9 @@ typedef struct sample {
     double q_IB[4];
 } sample_t;
 
-/* The PLANT_TRUTH samples of path, in time order (later duplicates dropped). */
-static GArray *read_truth(const char *path)
+/* The PLANT_TRUTH samples of path, in time order (later duplicates
+ * dropped); *damaged set when the log had damaged stretches. */
+static GArray *read_truth(const char *path, int *damaged)
 {
     GError *err = NULL;
     hil_log_t *log = hil_log_open(path, &err);
@@ -47,9 +48,11 @@ static GArray *read_truth(const char *path)
         }
         hil_plant_truth_t_decode_cleanup(&m);
     }
-    if (hil_log_damaged_count(log))
+    if (hil_log_damaged_count(log)) {
         fprintf(stderr, "hil-truthdiff: %s: %" G_GINT64_FORMAT " damaged stretch(es) skipped\n", path,
                 hil_log_damaged_count(log));
+        *damaged = 1;
+    }
     hil_log_close(log);
     return a;
 }
@@ -61,7 +64,8 @@ static double dist3(const double *a, const double *b)
 
 int truthdiff_run(const char *log_a, const char *log_b, const char *csv_path)
 {
-    GArray *a = read_truth(log_a), *b = a ? read_truth(log_b) : NULL;
+    int damaged = 0;
+    GArray *a = read_truth(log_a, &damaged), *b = a ? read_truth(log_b, &damaged) : NULL;
     if (!a || !b) {
         if (a)
             g_array_free(a, TRUE);
@@ -120,5 +124,7 @@ int truthdiff_run(const char *log_a, const char *log_b, const char *csv_path)
     printf("max |pe_A - pe_B| (end-effector):    %.3e m at t = %.2f s\n", m_pe, t_pe);
     printf("max carrier attitude difference:     %.3e rad at t = %.2f s\n", m_q, t_q);
     printf("max |rt_A - rt_B| (target):          %.3e m at t = %.2f s\n", m_rt, t_rt);
-    return 0;
+    if (damaged) /* the figures cover what could be read, not the whole runs */
+        printf("a log is damaged: the comparison covers only the samples read around the damage\n");
+    return damaged ? 3 : 0;
 }

@@ -15,7 +15,8 @@ extern "C" {
  * csv_path (or NULL) also the differences per common sample into that
  * file. Returns the exit status: 0, or 2 for an unreadable log, an
  * unwritable csv_path or no common samples (messages start with
- * "hil-truthdiff: "). */
+ * "hil-truthdiff: "), or 3 when a log is damaged (the figures are printed,
+ * over what could be read). */
 int truthdiff_run(const char *log_a, const char *log_b, const char *csv_path);
 
 #ifdef __cplusplus
