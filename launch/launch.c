@@ -6,6 +6,8 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "hil/hil_controller_status_t.h"
+
 static const struct {
     const char *name;
     int status;
@@ -272,6 +274,13 @@ int launch_copy_configs(const char *run_dir, char *const *args, GError **err)
         n += rc;
     }
     return n;
+}
+
+double launch_status_dP(int mode, const double dP_I[3])
+{
+    if (mode != HIL_CONTROLLER_STATUS_T_MODE_APPROACH && mode != HIL_CONTROLLER_STATUS_T_MODE_CAPTURED)
+        return NAN;
+    return sqrt(dP_I[0] * dP_I[0] + dP_I[1] * dP_I[1] + dP_I[2] * dP_I[2]);
 }
 
 char *launch_status_format(const launch_status_t *s)

@@ -151,6 +151,11 @@ typedef struct launch_status {
 } launch_status_t;
 /* One line, no newline; g_free(). */
 char *launch_status_format(const launch_status_t *s);
+/* The status line's |Delta P| from a CONTROLLER_STATUS of mode with
+ * relative position dP_I: only while the controller commands on a
+ * measurement (APPROACH, CAPTURED); held (WAIT, SAFE, ABORT) its status
+ * carries zeros, which are no distance: NAN. */
+double launch_status_dP(int mode, const double dP_I[3]);
 
 #ifdef __cplusplus
 }

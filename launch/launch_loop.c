@@ -249,7 +249,7 @@ static hil_reject_t on_controller(const void *msg, int64_t recv_utime, void *use
     (void)recv_utime;
     const hil_controller_status_t *s = msg;
     launcher_t *L = user;
-    L->dP = sqrt(s->dP_I[0] * s->dP_I[0] + s->dP_I[1] * s->dP_I[1] + s->dP_I[2] * s->dP_I[2]);
+    L->dP = launch_status_dP(s->mode, s->dP_I);
     if (L->o->until && !L->stopping && L->pending == LAUNCH_END_NONE) {
         launch_end_t e = launch_until_done(s->mode);
         if (e != LAUNCH_END_NONE && L->mode == HIL_SET_LOCKSTEP) {

@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "hil/hil_controller_status_t.h"
 #include "launch/launch.h"
 #include "launch/launch_judge.h"
 
@@ -302,6 +303,13 @@ START_TEST(status_line_shows_what_is_known)
     ck_assert_ptr_nonnull(strstr(line, "|dP| -"));
     ck_assert_ptr_nonnull(strstr(line, "m0 -"));
     g_free(line);
+    /* a held controller's zeros are no distance; commanding, its |Delta P| */
+    const double dP[3] = {0.3, 0.0, 0.4}, zero[3] = {0, 0, 0};
+    ck_assert_double_eq_tol(launch_status_dP(HIL_CONTROLLER_STATUS_T_MODE_APPROACH, dP), 0.5, 1e-15);
+    ck_assert_double_eq_tol(launch_status_dP(HIL_CONTROLLER_STATUS_T_MODE_CAPTURED, dP), 0.5, 1e-15);
+    ck_assert(isnan(launch_status_dP(HIL_CONTROLLER_STATUS_T_MODE_SAFE, zero)));
+    ck_assert(isnan(launch_status_dP(HIL_CONTROLLER_STATUS_T_MODE_WAIT, zero)));
+    ck_assert(isnan(launch_status_dP(HIL_CONTROLLER_STATUS_T_MODE_ABORT, dP)));
 }
 END_TEST
 
