@@ -31,6 +31,21 @@ void report_set_damage(report_t *r, int64_t offset, const char *reason)
     r->damage_reason = g_strdup(reason);
 }
 
+void report_set_run_end(report_t *r, const char *reason, int status, const char *detail)
+{
+    g_free(r->end_reason);
+    g_free(r->end_detail);
+    r->end_reason = g_strdup(reason);
+    r->end_detail = g_strdup(detail);
+    r->end_status = status;
+}
+
+int report_run_failed(const report_t *r)
+{
+    /* the launcher's exit 0 (captured, duration, finished) and 130 (stopped by the user) are no fault */
+    return r->end_reason && r->end_status != 0 && r->end_status != 130;
+}
+
 double report_com_drift(const report_t *r) { return r->com_drift; }
 double report_max_linear_momentum(const report_t *r) { return r->p_lin_max; }
 double report_angular_momentum_drift(const report_t *r) { return r->h_drift; }

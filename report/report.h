@@ -60,6 +60,12 @@ void report_set_rtf(report_t *r, double rtf);
 void report_set_sample_times(report_t *r, const double *t_s, int n);
 /* The log was first damaged at byte offset (the events around it were read). */
 void report_set_damage(report_t *r, int64_t offset, const char *reason);
+/* How the run ended, from its manifest ([run] exit_reason, exit_status,
+ * exit_detail as hil-launch wrote them; NULL reason: not known). */
+void report_set_run_end(report_t *r, const char *reason, int status, const char *detail);
+/* 1 when the manifest says the run ended on a fault (anything but
+ * captured, duration, finished, interrupted... see report.c) */
+int report_run_failed(const report_t *r);
 
 /* Count one log event on channel (any channel, decoded or not). */
 void report_count(report_t *r, const char *channel, int64_t utime, int decoded);

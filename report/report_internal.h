@@ -134,6 +134,8 @@ struct report {
     double times[8];
     int64_t damage_offset;
     char *damage_reason;
+    char *end_reason, *end_detail; /* report_set_run_end(); NULL: no manifest */
+    int end_status;
 };
 
 /* ---- shared computations (report.c) ------------------------------------------ */

@@ -161,6 +161,8 @@ void report_destroy(report_t *r)
     g_array_free(r->rig_poses, TRUE);
     g_free(r->first_fault);
     g_free(r->damage_reason);
+    g_free(r->end_reason);
+    g_free(r->end_detail);
     g_free(r);
 }
 

@@ -70,6 +70,28 @@ static double run_rtf(const char *dir)
     return v;
 }
 
+/* How the run ended, from RUN_DIR/manifest.ini's [run] (none without one,
+ * or while the launcher still runs: exit_reason "running"). */
+static void run_end(report_t *r, const char *dir)
+{
+    g_autofree char *p = g_build_filename(dir, "manifest.ini", NULL);
+    g_autoptr(GKeyFile) kf = g_key_file_new();
+    if (!g_key_file_load_from_file(kf, p, G_KEY_FILE_NONE, NULL))
+        return;
+    g_autofree char *reason = g_key_file_get_string(kf, "run", "exit_reason", NULL);
+    g_autofree char *detail = g_key_file_get_string(kf, "run", "exit_detail", NULL);
+    GError *e = NULL;
+    int status = g_key_file_get_integer(kf, "run", "exit_status", &e);
+    if (!reason || e) {
+        g_clear_error(&e);
+        return;
+    }
+    report_set_run_end(r, reason, status, detail);
+    if (report_run_failed(r))
+        fprintf(stderr, "hil-report: %s: the run ended on a fault: %s (launcher exit %d)%s%s\n", dir, reason, status,
+                detail && *detail ? ": " : "", detail ? detail : "");
+}
+
 /* --at T1,T2,...: up to 8 times into times; their number, or -1 (said on stderr). */
 static int parse_times(const char *at, double times[8])
 {
@@ -153,8 +175,10 @@ int report_run(const report_args_t *a)
     report_t *r = report_create();
     report_set_scene(r, &scene);
     report_set_sample_times(r, times, n_times);
-    if (run_dir)
+    if (run_dir) {
         report_set_rtf(r, run_rtf(run_dir));
+        run_end(r, run_dir);
+    }
 
     int rc = REPORT_EXIT_OK;
     if (out_dir && g_mkdir_with_parents(out_dir, 0755) != 0) {

@@ -48,6 +48,10 @@ void report_print_brief(const report_t *r, FILE *out)
     fprintf(out, "  %-34s %" G_GINT64_FORMAT "\n", "rejects (all processes)", report_total_rejects(r));
     fprintf(out, "  %-34s %ld%s%s\n", "rig faults", r->rig_faults, r->first_fault ? "  first: " : "",
             r->first_fault ? r->first_fault : "");
+    if (r->end_reason)
+        fprintf(out, "  %-34s %s (launcher exit %d)%s%s\n", report_run_failed(r) ? "RUN ENDED ON A FAULT" : "run ended",
+                r->end_reason, r->end_status, r->end_detail && *r->end_detail ? ": " : "",
+                r->end_detail ? r->end_detail : "");
     if (r->damage_offset >= 0)
         fprintf(out, "  %-34s at byte %" G_GINT64_FORMAT " (%s)\n", "LOG DAMAGED", r->damage_offset,
                 r->damage_reason ? r->damage_reason : "");

@@ -182,6 +182,17 @@ void report_write_json(const report_t *r, FILE *f)
     jnum(f, col_max_abs(&r->rig, 1));
     fputs(",\n  \"com_drift_m\": ", f);
     jnum(f, r->com_drift);
+    fputs(",\n  \"run_end\": ", f);
+    if (r->end_reason) {
+        fputs("{\"reason\": ", f);
+        jstr(f, r->end_reason);
+        fprintf(f, ", \"status\": %d, \"failed\": %s, \"detail\": ", r->end_status,
+                report_run_failed(r) ? "true" : "false");
+        jstr(f, r->end_detail ? r->end_detail : "");
+        fputc('}', f);
+    } else {
+        fputs("null", f);
+    }
     fputs(",\n  \"log_damaged_at\": ", f);
     if (r->damage_offset >= 0)
         fprintf(f, "%" G_GINT64_FORMAT, r->damage_offset);

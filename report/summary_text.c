@@ -32,6 +32,10 @@ static double col_mean(const table_t *t, int col)
 
 void report_print_summary(const report_t *r, FILE *out)
 {
+    if (r->end_reason)
+        fprintf(out, "run: ended %s%s (launcher exit %d)%s%s\n", report_run_failed(r) ? "ON A FAULT: " : "",
+                r->end_reason, r->end_status, r->end_detail && *r->end_detail ? ": " : "",
+                r->end_detail ? r->end_detail : "");
     if (r->damage_offset >= 0)
         fprintf(out, "log: DAMAGED at byte %" G_GINT64_FORMAT " (%s); the events that could be read are reported\n",
                 r->damage_offset, r->damage_reason ? r->damage_reason : "");

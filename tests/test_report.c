@@ -709,6 +709,39 @@ START_TEST(report_process_exit_codes)
     g_free(o);
     g_free(copy);
 
+    /* A run directory whose manifest says the run crashed: the report says so
+     * (text, brief, JSON); one that captured is no fault. */
+    const struct {
+        const char *reason, *detail;
+        int status, failed;
+    } ends[] = {{"crashed", "hil-camera: killed by signal 9", 5, 1}, {"captured", "CAPTURED at t=24.000 s", 0, 0}};
+    for (size_t k = 0; k < G_N_ELEMENTS(ends); k++) {
+        char *rd = g_build_filename(dir, ends[k].reason, NULL);
+        ck_assert_int_eq(g_mkdir_with_parents(rd, 0755), 0);
+        char *lp = g_build_filename(rd, "run.lcmlog", NULL);
+        ck_assert(g_file_set_contents(lp, all, (gssize)len, NULL));
+        char *mp = g_build_filename(rd, "manifest.ini", NULL);
+        char *mtext = g_strdup_printf("[run]\nexit_reason=%s\nexit_detail=%s\nexit_status=%d\n", ends[k].reason,
+                                      ends[k].detail, ends[k].status);
+        ck_assert(g_file_set_contents(mp, mtext, -1, NULL));
+        const char *ab[] = {rd, "--brief", "--no-figures", NULL};
+        ck_assert_int_eq(run_report(dir, ends[k].reason, ab), 0);
+        o = tp_read(dir, ends[k].reason, "out");
+        ck_assert_msg(strstr(o, ends[k].failed ? "RUN ENDED ON A FAULT" : "run ended") && strstr(o, ends[k].detail),
+                      "%s", o);
+        g_free(o);
+        char *jp = g_build_filename(rd, "report", "summary.json", NULL);
+        gchar *j = NULL;
+        ck_assert(g_file_get_contents(jp, &j, NULL, NULL));
+        ck_assert_msg(strstr(j, ends[k].failed ? "\"failed\": true" : "\"failed\": false"), "%s", j);
+        g_free(j);
+        g_free(jp);
+        g_free(mtext);
+        g_free(mp);
+        g_free(lp);
+        g_free(rd);
+    }
+
     const char *a5[] = {"--bogus", NULL};
     ck_assert_int_eq(run_report(dir, "usage", a5), 2);
     g_free(all);
