@@ -13,6 +13,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "common/hil_scenario.h"
 #include "hil/hil_heartbeat_t.h"
 #include "launch/launch_internal.h"
 #include "launch/launch_rundir.h"
@@ -289,6 +290,12 @@ static int prepare_and_run(launcher_t *L, const char *set_file)
     /* the launcher's own node and, through the environment, every process */
     g_setenv("HIL_LCM_LANES", L->lanes ? "on" : "off", TRUE);
     if (hil_set_select(L->set, L->mode, o->only, o->host, &err) < 0)
+        goto fail;
+    /* The scenario, every group, with the processes' own loader: a bad
+     * value is a bad command line (exit 2) before anything starts, not a
+     * process that dies after the set is up. */
+    hil_scenario_t scn;
+    if (hil_scenario_load(o->scenario ? o->scenario : "config/scenario/paper.ini", HIL_SCN_ALL, &scn, &err) != 0)
         goto fail;
     double dur = o->duration > 0 ? o->duration : L->set->duration_s;
     L->duration_arg = dur > 0 ? g_strdup_printf("%g", dur) : g_strdup("1e7");

@@ -175,6 +175,38 @@ START_TEST(bad_set_starts_nothing)
     ck_assert_msg(strstr(err, "noexec.ini:3: [process a] exec:") != NULL, "%s", err);
     ck_assert(!g_file_test(rd, G_FILE_TEST_EXISTS));
     g_free(err);
+    /* a bad scenario value, a missing group, a non-number: refused with its
+     * line before anything starts (issue 20: it once started the set and
+     * ended as exit 5) */
+    gchar *paper = NULL;
+    ck_assert(g_file_get_contents("config/scenario/paper.ini", &paper, NULL, NULL));
+    char *good_text = g_strdup_printf("[set]\nmode = realtime\n[process a]\nexec = /bin/touch\nargs = %s\n", marker);
+    char *good = write_set("good.ini", good_text);
+    const char *bad_scn[][3] = {{"m0 = 648", "m0 = -5", "[truth] m0"},
+                                {"m0 = 648", "m0 = nan", "[truth] m0"},
+                                {"[truth]", "[truths]", "[truth]"}};
+    for (size_t k = 0; k < G_N_ELEMENTS(bad_scn); k++) {
+        char *at = strstr(paper, bad_scn[k][0]);
+        ck_assert_ptr_nonnull(at);
+        char *txt = g_strdup_printf("%.*s%s%s", (int)(at - paper), paper, bad_scn[k][1], at + strlen(bad_scn[k][0]));
+        char *scn = write_set("bad_scenario.ini", txt);
+        char *scn_arg = g_strdup_printf("--scenario=%s", scn);
+        const char *args4[] = {good, scn_arg, rd_arg, u, "--probe=0", NULL};
+        char *tag = g_strdup_printf("badscn%zu", k);
+        ck_assert_int_eq(tp_wait(launch(tag, args4), 20000000, NULL), 2);
+        err = tp_read(tmpdir, tag, "err");
+        ck_assert_msg(strstr(err, "bad_scenario.ini:") && strstr(err, bad_scn[k][2]), "%s", err);
+        ck_assert(!g_file_test(marker, G_FILE_TEST_EXISTS));
+        ck_assert(!g_file_test(rd, G_FILE_TEST_EXISTS));
+        g_free(err);
+        g_free(tag);
+        g_free(scn_arg);
+        g_free(scn);
+        g_free(txt);
+    }
+    g_free(paper);
+    g_free(good);
+    g_free(good_text);
     /* and a bad command line */
     const char *args3[] = {set2, "--until=forever", NULL};
     ck_assert_int_eq(tp_wait(launch("badcli", args3), 20000000, NULL), 2);
@@ -196,14 +228,14 @@ START_TEST(dry_run_shows_the_expanded_commands)
     const char *args[] = {"config/sets/plant-side.ini",
                           "--dry-run",
                           "--seed=8",
-                          "--scenario=my-scenario.ini",
+                          "--scenario=config/scenario/offnominal.ini",
                           "--duration=12.5",
                           u,
                           NULL};
     ck_assert_int_eq(tp_wait(launch("dry", args), 20000000, NULL), 0);
     char *out = tp_read(tmpdir, "dry", "out");
     const char *want[] = {"hil-joints: ",     "--seed=8\n",
-                          "--seed=9",         "--scenario=my-scenario.ini",
+                          "--seed=9",         "--scenario=config/scenario/offnominal.ini",
                           "--duration=12.5",  "--participants=hil-record,hil-plant,hil-joints,hil-gyro,hil-jog",
                           "--clock=lockstep", u};
     for (size_t i = 0; i < G_N_ELEMENTS(want); i++)
