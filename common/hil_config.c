@@ -66,10 +66,10 @@ static int fail(const hil_config_t *cfg, const char *group, const char *key, int
     char *msg = g_strdup_vprintf(fmt, ap);
     va_end(ap);
     if (key)
-        g_set_error(err, HIL_CONFIG_ERROR, code, "%s:%d: [%s] %s: %s", cfg->path, key_line(cfg, group, key), group, key,
-                    msg);
+        g_set_error(err, HIL_CONFIG_ERROR, code, "%s:%d: [%.80s] %.80s: %s", cfg->path, key_line(cfg, group, key),
+                    group, key, msg);
     else
-        g_set_error(err, HIL_CONFIG_ERROR, code, "%s:%d: [%s]: %s", cfg->path, entry_line(cfg, group, NULL), group,
+        g_set_error(err, HIL_CONFIG_ERROR, code, "%s:%d: [%.80s]: %s", cfg->path, entry_line(cfg, group, NULL), group,
                     msg);
     g_free(msg);
     return -1;
@@ -105,7 +105,7 @@ static gboolean scan_lines(hil_config_t *cfg, const char *text, GError **err)
             char *end = strrchr(s, ']');
             if (!end || end[1] != '\0' || end == s + 1 || !valid_name(s + 1, end)) {
                 g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_SYNTAX,
-                            "%s:%d: syntax error: expected a group header '[name]', got '%s'", cfg->path, lineno, s);
+                            "%s:%d: syntax error: expected a group header '[name]', got '%.80s'", cfg->path, lineno, s);
                 ok = FALSE;
                 break;
             }
@@ -116,7 +116,7 @@ static gboolean scan_lines(hil_config_t *cfg, const char *text, GError **err)
             char *eq = strchr(s, '=');
             if (!eq || eq == s) {
                 g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_SYNTAX,
-                            "%s:%d: syntax error: expected '[group]', 'key = value' or a '#' comment, got '%s'",
+                            "%s:%d: syntax error: expected '[group]', 'key = value' or a '#' comment, got '%.80s'",
                             cfg->path, lineno, s);
                 ok = FALSE;
                 break;
@@ -124,15 +124,16 @@ static gboolean scan_lines(hil_config_t *cfg, const char *text, GError **err)
             char *key = g_strstrip(g_strndup(s, (gsize)(eq - s)));
             if (!group) {
                 g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_SYNTAX,
-                            "%s:%d: syntax error: key '%s' before the first [group]", cfg->path, lineno, key);
+                            "%s:%d: syntax error: key '%.80s' before the first [group]", cfg->path, lineno, key);
                 g_free(key);
                 ok = FALSE;
                 break;
             }
             if (!valid_name(key, key + strlen(key))) {
-                g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_SYNTAX,
-                            "%s:%d: syntax error: expected a key name without '[', ']' or control characters, got '%s'",
-                            cfg->path, lineno, key);
+                g_set_error(
+                    err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_SYNTAX,
+                    "%s:%d: syntax error: expected a key name without '[', ']' or control characters, got '%.80s'",
+                    cfg->path, lineno, key);
                 g_free(key);
                 ok = FALSE;
                 break;
@@ -147,7 +148,7 @@ static gboolean scan_lines(hil_config_t *cfg, const char *text, GError **err)
             if (sep)
                 *sep = '\0';
             g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_SYNTAX,
-                        "%s:%d: [%s]%s%s: given twice (first at line %d)", cfg->path, lineno, id, sep ? " " : "",
+                        "%s:%d: [%.80s]%s%.80s: given twice (first at line %d)", cfg->path, lineno, id, sep ? " " : "",
                         sep ? sep + 1 : "", first);
             g_free(id);
             ok = FALSE;
@@ -298,9 +299,9 @@ static int get_double(hil_config_t *cfg, const char *group, const char *key, gbo
     num_status_t st = parse_double(v, &d);
     int rc = 0;
     if (st == NUM_NONFINITE)
-        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected a finite number, got '%s'", v);
+        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected a finite number, got '%.80s'", v);
     else if (st == NUM_BAD)
-        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected a number, got '%s'", v);
+        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected a number, got '%.80s'", v);
     else
         *out = d;
     g_free(v);
@@ -326,7 +327,7 @@ int hil_config_get_double_in(hil_config_t *cfg, const char *group, const char *k
         return -1;
     if (!(d >= lo && d <= hi)) {
         char *v = g_key_file_get_value(cfg->kf, group, key, NULL);
-        fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected a number in [%.17g, %.17g], got '%s'", lo, hi,
+        fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected a number in [%.17g, %.17g], got '%.80s'", lo, hi,
              g_strstrip(v));
         g_free(v);
         return -1;
@@ -352,13 +353,14 @@ int hil_config_get_doubles(hil_config_t *cfg, const char *group, const char *key
     int rc = 0;
     double *tmp = g_new(double, n); /* *out stays untouched on error */
     if (count != n) {
-        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected %s (found %d), got '%s'", expected, count, v);
+        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected %s (found %d), got '%.80s'", expected, count,
+                  v);
     } else {
         for (int i = 0; rc == 0 && i < n; i++) {
             num_status_t st = parse_double(g_strstrip(items[i]), &tmp[i]);
             if (st != NUM_OK)
                 rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err,
-                          "expected %s (item %d is not a %snumber), got '%s'", expected, i + 1,
+                          "expected %s (item %d is not a %snumber), got '%.80s'", expected, i + 1,
                           st == NUM_NONFINITE ? "finite " : "", v);
         }
     }
@@ -386,10 +388,10 @@ static int get_int(hil_config_t *cfg, const char *group, const char *key, gboole
     gint64 i = g_ascii_strtoll(v, &end, 10);
     int rc = 0;
     if (*v == '\0' || end == v || *end != '\0')
-        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected an integer, got '%s'", v);
+        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected an integer, got '%.80s'", v);
     else if (errno == ERANGE || i < LONG_MIN || i > LONG_MAX)
-        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected an integer in [%ld, %ld], got '%s'", LONG_MIN,
-                  LONG_MAX, v);
+        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected an integer in [%ld, %ld], got '%.80s'",
+                  LONG_MIN, LONG_MAX, v);
     else
         *out = (long)i;
     g_free(v);
@@ -414,7 +416,7 @@ int hil_config_get_int_in(hil_config_t *cfg, const char *group, const char *key,
         return -1;
     if (i < lo || i > hi) {
         char *v = g_key_file_get_value(cfg->kf, group, key, NULL);
-        fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected an integer in [%ld, %ld], got '%s'", lo, hi,
+        fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected an integer in [%ld, %ld], got '%.80s'", lo, hi,
              g_strstrip(v));
         g_free(v);
         return -1;
@@ -434,7 +436,7 @@ int hil_config_get_bool(hil_config_t *cfg, const char *group, const char *key, i
     else if (strcmp(v, "false") == 0 || strcmp(v, "0") == 0)
         *out = 0;
     else
-        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected true or false, got '%s'", v);
+        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected true or false, got '%.80s'", v);
     g_free(v);
     return rc;
 }
@@ -449,10 +451,10 @@ int hil_config_get_string(hil_config_t *cfg, const char *group, const char *key,
     /* GKeyFile returns a string even with a bad escape, and says so in kerr. */
     char *s = g_key_file_get_string(cfg->kf, group, key, &kerr); /* unescaped */
     if (kerr || !s)
-        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected a UTF-8 string with valid escapes, got '%s'",
-                  v);
+        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err,
+                  "expected a UTF-8 string with valid escapes, got '%.80s'", v);
     else if (*g_strstrip(s) == '\0')
-        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected a non-empty string, got '%s'", v);
+        rc = fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected a non-empty string, got '%.80s'", v);
     if (rc == 0) {
         g_ptr_array_add(cfg->strings, s);
         *out = s;
@@ -469,7 +471,7 @@ int hil_config_error_value(const hil_config_t *cfg, const char *group, const cha
 {
     char *v = g_key_file_get_value(cfg->kf, group, key, NULL);
     if (v)
-        fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected %s, got '%s'", expected, g_strstrip(v));
+        fail(cfg, group, key, HIL_CONFIG_ERROR_VALUE, err, "expected %s, got '%.80s'", expected, g_strstrip(v));
     else
         fail(cfg, group, key, HIL_CONFIG_ERROR_MISSING, err, "expected %s, but the key is missing", expected);
     g_free(v);

@@ -38,7 +38,8 @@ char *launch_exit_table(void)
     GString *s = g_string_new("  0    captured, duration, finished\n");
     g_string_append_printf(s, "  %-4d %s: %s\n", kEnds[LAUNCH_END_FAILURE].status, kEnds[LAUNCH_END_FAILURE].name,
                            kEnds[LAUNCH_END_FAILURE].what);
-    g_string_append(s, "  2    bad command line, set file or scenario (one line names file, group, key): nothing started\n");
+    g_string_append(
+        s, "  2    bad command line, set file or scenario (one line names file, group, key): nothing started\n");
     for (int e = LAUNCH_END_ABORT; e < LAUNCH_END_FAILURE; e++)
         g_string_append_printf(s, "  %-4d %s: %s\n", kEnds[e].status, kEnds[e].name, kEnds[e].what);
     return g_string_free(s, FALSE);

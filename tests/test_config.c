@@ -398,6 +398,37 @@ START_TEST(bad_numbers)
 }
 END_TEST
 
+/* A 10 MB value, key or group line: the error is one bounded line (issue
+ * 20: such a line was once echoed in full, 31 MB of output), naming the
+ * file and line. */
+START_TEST(huge_lines_give_bounded_errors)
+{
+    const size_t big = 10u << 20;
+    char *junk = g_malloc(big + 1);
+    memset(junk, 'x', big);
+    junk[big] = '\0';
+    char *texts[] = {g_strdup_printf("[g]\nx = %s\n", junk), g_strdup_printf("[g]\n%s\n", junk),
+                     g_strdup_printf("[%s\n", junk), g_strdup_printf("[g]\n%s = 1\n", junk)};
+    for (size_t k = 0; k < G_N_ELEMENTS(texts); k++) {
+        char *p = write_tmp("huge.ini", texts[k]);
+        GError *e = NULL;
+        hil_config_t *cfg = hil_config_load(p, &e);
+        if (cfg) {
+            int rc = k == 0 ? get_x_double(cfg, &e) : hil_config_finish(cfg, &e);
+            ck_assert_int_eq(rc, -1);
+            hil_config_destroy(cfg);
+        }
+        ck_assert_ptr_nonnull(e);
+        ck_assert_msg(strlen(e->message) < 512 + strlen(p), "case %zu: %zu bytes of error", k, strlen(e->message));
+        ck_assert_msg(g_str_has_prefix(e->message, p) && !strchr(e->message, '\n'), "case %zu: %.200s", k, e->message);
+        g_error_free(e);
+        g_free(p);
+        g_free(texts[k]);
+    }
+    g_free(junk);
+}
+END_TEST
+
 START_TEST(bad_lists)
 {
     expect_get_error(G3("x = 1; 2"), get_x_vec3, HIL_CONFIG_ERROR_VALUE, 3, "g", "x",
@@ -630,6 +661,7 @@ static Suite *config_suite(void)
     tcase_add_checked_fixture(tc, tmp_setup, tmp_teardown);
     tcase_add_test(tc, getters_ok);
     tcase_add_test(tc, bad_numbers);
+    tcase_add_test(tc, huge_lines_give_bounded_errors);
     tcase_add_test(tc, bad_lists);
     tcase_add_test(tc, bad_other_types);
     tcase_add_test(tc, missing_key_and_group);
