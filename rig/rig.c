@@ -17,6 +17,7 @@ struct rig {
     int anchored, placed;
     int have_truth, rebase;
     rig_truth_t truth;
+    rig_truth_acc_t acc; /* of truth, from the sample before it (compensation) */
     int pending_jump;
     char jump_text[160];
     int64_t rejects[RIG_TRUTH_NREJ];
@@ -24,6 +25,9 @@ struct rig {
     double prev_qd[2][RIG_NJ];
     hil_vec3_t prev_flange[2];
     int have_prev;
+    double cmd_c[2][RIG_NJ], cmd_x[2][RIG_NJ]; /* compensation: this cycle's joint targets */
+    char comp_text[120];
+    int comp_robot;
     char text[160];
 };
 
@@ -77,6 +81,20 @@ static void truth_poses(const rig_config_t *cfg, const rig_truth_t *tr, double d
     *T_IG = hil_xform_mul(T_IT, cfg->T_TG);
 }
 
+/* The same predicted by h seconds with the accelerations too: positions to
+ * second order, attitudes by the mean rate over h (exact for a rotation
+ * about a fixed axis with constant angular acceleration). */
+static void truth_poses_ahead(const rig_config_t *cfg, const rig_truth_t *tr, const rig_truth_acc_t *ac, double h,
+                              hil_xform_t *T_IE, hil_xform_t *T_IG)
+{
+    hil_quat_t qE = hil_quat_integrate_I(tr->q_IE, hil_v3_axpy(tr->omegae_I, 0.5 * h, ac->alphae_I), h);
+    hil_quat_t qT = hil_quat_integrate_I(tr->q_IT, hil_v3_axpy(tr->omegat_I, 0.5 * h, ac->alphat_I), h);
+    hil_vec3_t pE = hil_v3_axpy(hil_v3_axpy(tr->pe_I, h, tr->ve_I), 0.5 * h * h, ac->ae_I);
+    hil_vec3_t pT = hil_v3_axpy(hil_v3_axpy(tr->rt_I, h, tr->vt_I), 0.5 * h * h, ac->at_I);
+    *T_IE = hil_xform(hil_quat_to_mat3(qE), pE);
+    *T_IG = hil_xform_mul(hil_xform(hil_quat_to_mat3(qT), pT), cfg->T_TG);
+}
+
 static double rot_angle(hil_mat3_t A, hil_mat3_t B)
 {
     return hil_quat_angle_between(hil_mat3_to_quat(A), hil_mat3_to_quat(B));
@@ -121,6 +139,16 @@ rig_truth_reject_t rig_set_truth(rig_t *rig, const rig_truth_t *tr)
         rig->rejects[rej]++;
         return rej;
     }
+    rig_truth_acc_t acc;
+    memset(&acc, 0, sizeof acc);
+    double dts = rig->have_truth ? (double)(tr->utime - rig->truth.utime) * 1e-6 : 0.0;
+    if (rig->have_truth && !rig->rebase && dts > 0.0 && dts <= rig->cfg.sup.truth_timeout) {
+        acc.ae_I = hil_v3_scale(hil_v3_sub(tr->ve_I, rig->truth.ve_I), 1.0 / dts);
+        acc.alphae_I = hil_v3_scale(hil_v3_sub(tr->omegae_I, rig->truth.omegae_I), 1.0 / dts);
+        acc.at_I = hil_v3_scale(hil_v3_sub(tr->vt_I, rig->truth.vt_I), 1.0 / dts);
+        acc.alphat_I = hil_v3_scale(hil_v3_sub(tr->omegat_I, rig->truth.omegat_I), 1.0 / dts);
+    }
+    rig->acc = acc;
     rig->truth = *tr;
     rig->truth.q_IE = hil_quat_normalize(tr->q_IE);
     rig->truth.q_IT = hil_quat_normalize(tr->q_IT);
@@ -193,6 +221,50 @@ static int place(rig_t *rig, hil_xform_t T_LE, hil_xform_t T_LG)
     return raised;
 }
 
+static int comp_fail(rig_t *rig, int r, int rc, const char *when)
+{
+    snprintf(rig->comp_text, sizeof rig->comp_text, "robot %c: flange target %s %s", 'A' + r, when,
+             rc == RIG_EUNREACHABLE ? "out of reach" : "reachable only beyond the joint limits");
+    rig->comp_robot = r;
+    return 0;
+}
+
+/* The compensated commands c[2] (rig_comp_weights() over the joints of the
+ * poses predicted to age + delay - i cycle) and the uncompensated joint
+ * targets x[2] (T_LE, T_LG, this cycle's), each by IK from the last
+ * command. 0 (comp_text, comp_robot filled) when one is out of reach or
+ * reachable only beyond the limits: the IK fault. */
+static int comp_targets(rig_t *rig, double age, hil_xform_t T_LE, hil_xform_t T_LG, double (*c)[RIG_NJ],
+                        double (*x)[RIG_NJ])
+{
+    const rig_config_t *cfg = &rig->cfg;
+    double w[RIG_COMP_NS];
+    const int ns = rig_comp_weights(&cfg->servo, w), nd = rig_servo_ndelay(&cfg->servo);
+    hil_xform_t T_bF[2];
+    rig_flange_targets(cfg, T_LE, T_LG, T_bF);
+    for (int r = 0; r < 2; r++) {
+        int rc = rig_ik_nearest(&cfg->robot[r], T_bF[r], rig->sup.q[r], x[r]);
+        if (rc != RIG_OK)
+            return comp_fail(rig, r, rc, "at this cycle");
+    }
+    memset(c, 0, sizeof(double) * 2 * RIG_NJ);
+    for (int i = 0; i < ns; i++) {
+        hil_xform_t T_IE, T_IG, T_LEp, T_LGp;
+        truth_poses_ahead(cfg, &rig->truth, &rig->acc, age + (nd - i) * cfg->servo.cycle, &T_IE, &T_IG);
+        rig_map(cfg, &rig->anchor, T_IE, T_IG, &T_LEp, &T_LGp);
+        rig_flange_targets(cfg, T_LEp, T_LGp, T_bF);
+        for (int r = 0; r < 2; r++) {
+            double q[RIG_NJ];
+            int rc = rig_ik_nearest(&cfg->robot[r], T_bF[r], x[r], q);
+            if (rc != RIG_OK)
+                return comp_fail(rig, r, rc, "predicted over the delay");
+            for (int j = 0; j < RIG_NJ; j++)
+                c[r][j] += w[i] * q[j];
+        }
+    }
+    return 1;
+}
+
 void rig_step(rig_t *rig, int64_t t_us, rig_out_t *out)
 {
     const rig_config_t *cfg = &rig->cfg;
@@ -231,7 +303,18 @@ void rig_step(rig_t *rig, int64_t t_us, rig_out_t *out)
                 raised = rp;
         }
     }
-    int r2 = rig_sup_step(&rig->sup, cfg, have_target, T_LE, T_LG, out->q_cmd);
+    int r2 = RIG_FAULT_NONE;
+    const int active_now = rig->sup.state == RIG_SUP_TRACKING || rig->sup.state == RIG_SUP_ALIGNING;
+    if (cfg->servo.compensate && active_now) {
+        int ok = have_target && raised == RIG_FAULT_NONE;
+        if (ok && !comp_targets(rig, fmax(age, -cfg->sup.truth_timeout), T_LE, T_LG, rig->cmd_c, rig->cmd_x)) {
+            rig_sup_fault(&rig->sup, RIG_FAULT_IK, rig->comp_robot, rig->comp_text);
+            raised = RIG_FAULT_IK;
+        }
+        r2 = rig_sup_step_joints(&rig->sup, cfg, have_target, (const double(*)[RIG_NJ])rig->cmd_c,
+                                 (const double(*)[RIG_NJ])rig->cmd_x, out->q_cmd);
+    } else
+        r2 = rig_sup_step(&rig->sup, cfg, have_target, T_LE, T_LG, out->q_cmd);
     if (raised == RIG_FAULT_NONE)
         raised = r2;
     memcpy(out->qd_cmd, rig->sup.qd, sizeof out->qd_cmd);

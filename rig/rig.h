@@ -16,6 +16,8 @@
  *  - rig_servo: an RSI-style joint position interface (4 ms cycle,
  *    transport delay, first or second order lag, rate and acceleration
  *    limits; rig_servo.c);
+ *  - rig_comp: delay and lag compensation, the servo model's exact inverse
+ *    applied to the poses predicted over the delay (rig_comp.c);
  *  - rig_sup: the safety supervisor between mapping and robots (rig_sup.c);
  *  - rig_t: all of it, one rig_step() per command cycle (rig.c).
  * The configuration is read in rig_config.c, the scripted approach is
@@ -94,6 +96,7 @@ typedef struct rig_servo_config {
     double tau;     /* s, first-order time constant */
     double omega_n; /* rad/s, second-order natural frequency */
     double zeta;    /* second-order damping ratio */
+    int compensate; /* 1: the rig commands the poses predicted over the delay through the lag's inverse (rig_comp) */
 } rig_servo_config_t;
 
 typedef struct rig_servo {
@@ -110,6 +113,33 @@ void rig_servo_init(rig_servo_t *s, const rig_servo_config_t *cfg, const rig_rob
  * command through the lag, never beyond the robot's rate and acceleration
  * limits. */
 void rig_servo_step(rig_servo_t *s, const double q_cmd[RIG_NJ]);
+/* The transport delay in whole cycles (as rig_servo_init() takes it). */
+int rig_servo_ndelay(const rig_servo_config_t *cfg);
+
+/* ---- delay and lag compensation (rig_comp.c; docs/RIG.md, "Delay compensation") ---- */
+
+#define RIG_COMP_NS 3 /* samples of the wanted trajectory one command needs (second order) */
+
+/* The exact inverse of rig_servo_step()'s lag, unsaturated: the delayed
+ * reference r_k = sum_i w[i] x_{k-i} (i < returned count, sum w = 1) makes
+ * the joints pass through x_k at every cycle k once they did at the cycles
+ * before. Order 0: r = x_k; order 1 (a = exp(-cycle / tau)):
+ * r = (x_k - a x_{k-1}) / (1 - a) = x_k + tau' (x_k - x_{k-1}) / cycle with
+ * tau' = a cycle / (1 - a) (tau - cycle / 2 to second order); order 2 (the
+ * servo's semi-implicit Euler step): r = x_{k-1} + (x_k - 2 x_{k-1} +
+ * x_{k-2}) / (omega_n cycle)^2 + 2 zeta (x_{k-1} - x_{k-2}) / (omega_n
+ * cycle), the discrete x + (2 zeta / omega_n) xdot + xddot / omega_n^2.
+ * The command sent at cycle m is r_{m + ndelay}: it needs x at
+ * t_m + delay - i cycle, i < count. Returns the count (1, 2 or 3). */
+int rig_comp_weights(const rig_servo_config_t *cfg, double w[RIG_COMP_NS]);
+
+/* Linear and angular accelerations of E and T, by finite differences of
+ * two successive truth samples' velocities (PLANT_TRUTH carries no
+ * accelerations); zero without a previous sample. */
+typedef struct rig_truth_acc {
+    hil_vec3_t ae_I, alphae_I; /* m/s^2, rad/s^2 */
+    hil_vec3_t at_I, alphat_I;
+} rig_truth_acc_t;
 
 /* ---- the rig's configuration ------------------------------------------------ */
 
@@ -209,6 +239,9 @@ typedef struct rig_sup {
     double q[2][RIG_NJ], qd[2][RIG_NJ]; /* last forwarded command and its rate */
     double tgt[2][RIG_NJ];              /* last IK target (aligning: its rate is fed forward) */
     int have_tgt;
+    /* rig_sup_step_joints(): the uncompensated targets of the last two cycles (ref_n of them) */
+    double ref_q[2][RIG_NJ], ref_qd[2][RIG_NJ];
+    int ref_n;
     int fault, fault_robot; /* latched */
     char fault_text[160];
     int64_t n_forwarded, n_refused;
@@ -228,6 +261,12 @@ typedef struct rig_geom {
 } rig_geom_t;
 void rig_geom_eval(const rig_config_t *cfg, const double (*q)[RIG_NJ], rig_geom_t *g);
 
+/* The commands y of joint j of robot r that pass the supervisor's joint
+ * checks in this cycle (rate, acceleration, the command and its braking
+ * point within the limits, from the last forwarded command): [*lo, *hi],
+ * shrunk by a rounding margin; *lo > *hi when none does. */
+void rig_sup_joint_bounds(const rig_sup_t *s, const rig_config_t *cfg, int r, int j, double *lo, double *hi);
+
 /* One cycle. have_target: T_LE, T_LG are this cycle's targets (else the
  * supervisor holds or, tracking, faults). Fills q_out[2] with the commands
  * to forward (always safe: in limits, or braking within them). Returns the
@@ -236,6 +275,17 @@ void rig_geom_eval(const rig_config_t *cfg, const double (*q)[RIG_NJ], rig_geom_
  * rig_sup_reset(). */
 int rig_sup_step(rig_sup_t *s, const rig_config_t *cfg, int have_target, hil_xform_t T_LE, hil_xform_t T_LG,
                  double (*q_out)[RIG_NJ]);
+/* The same cycle with joint targets instead of poses (the compensated
+ * commands of rig_comp; rig_step() found them by IK): c[2] the commands
+ * wanted, x[2] the uncompensated targets (the poses at this cycle's time).
+ * Tracking: x goes through every check of rig_sup_step() from the x of
+ * the cycles before (the reference faults where the uncompensated rig
+ * would), and each joint's command is c limited to rig_sup_joint_bounds()
+ * (the compensation's lead never makes a fault of its own). Aligning, the
+ * supervisor aligns to c. Every check of rig_sup_step() applies to the
+ * command sent as well. */
+int rig_sup_step_joints(rig_sup_t *s, const rig_config_t *cfg, int have_target, const double (*c)[RIG_NJ],
+                        const double (*x)[RIG_NJ], double (*q_out)[RIG_NJ]);
 /* Raise a fault from outside (watchdog, jump on input). */
 void rig_sup_fault(rig_sup_t *s, int code, int robot, const char *text);
 /* Clear a latched fault once both robots are at rest: the supervisor then
@@ -304,7 +354,11 @@ rig_truth_reject_t rig_set_truth(rig_t *rig, const rig_truth_t *tr);
 
 /* One command cycle at time t_us (every cfg->servo.cycle). The truth is
  * extrapolated to t_us with its velocities; older than truth_timeout, the
- * watchdog faults. */
+ * watchdog faults. With cfg->servo.compensate the commands are the
+ * servo's inverse (rig_comp_weights()) of the joints for the poses
+ * predicted to t_us + delay - i cycle (velocities and the accelerations of
+ * rig_truth_acc_t), through rig_sup_step_joints(); the equivalence error
+ * (rig_out_t.track_err_*) is measured as without. */
 void rig_step(rig_t *rig, int64_t t_us, rig_out_t *out);
 
 /* Operator reset (RIG_RESET): see rig_sup_reset(); the FOLLOW anchor is set

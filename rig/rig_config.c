@@ -129,7 +129,8 @@ static int load_rig(hil_config_t *c, rig_config_t *cfg, GError **err)
         hil_config_get_int_in(c, "servo", "order", 0, 2, &order, err) != 0 ||
         hil_config_get_double_in(c, "servo", "tau", 0.0, 1.0, &s->tau, err) != 0 ||
         hil_config_get_double_in(c, "servo", "omega_n", 0.0, 1e4, &s->omega_n, err) != 0 ||
-        hil_config_get_double_in(c, "servo", "zeta", 0.0, 10.0, &s->zeta, err) != 0)
+        hil_config_get_double_in(c, "servo", "zeta", 0.0, 10.0, &s->zeta, err) != 0 ||
+        hil_config_get_bool(c, "servo", "compensate", &s->compensate, err) != 0)
         return -1;
     s->order = (int)order;
     long every;

@@ -11,11 +11,16 @@ void rig_servo_init(rig_servo_t *s, const rig_servo_config_t *cfg, const rig_rob
     memset(s, 0, sizeof *s);
     s->cfg = *cfg;
     s->robot = robot;
-    long nd = lround(cfg->delay / cfg->cycle);
-    s->ndelay = nd < 0 ? 0 : (nd >= RIG_DELAY_MAX ? RIG_DELAY_MAX - 1 : (int)nd);
+    s->ndelay = rig_servo_ndelay(cfg);
     for (int k = 0; k <= s->ndelay; k++)
         memcpy(s->fifo[k], q0, sizeof(double) * RIG_NJ);
     memcpy(s->q, q0, sizeof(double) * RIG_NJ);
+}
+
+int rig_servo_ndelay(const rig_servo_config_t *cfg)
+{
+    long nd = lround(cfg->delay / cfg->cycle);
+    return nd < 0 ? 0 : (nd >= RIG_DELAY_MAX ? RIG_DELAY_MAX - 1 : (int)nd);
 }
 
 static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }

@@ -90,6 +90,8 @@ void rig_sup_init(rig_sup_t *s, const double (*q0)[RIG_NJ])
     s->state = RIG_SUP_IDLE;
     s->fault_robot = -1;
     memcpy(s->q, q0, sizeof s->q);
+    memcpy(s->ref_q, q0, sizeof s->ref_q);
+    s->ref_n = 2; /* at rest at q0 */
 }
 
 void rig_sup_fault(rig_sup_t *s, int code, int robot, const char *text)
@@ -114,6 +116,7 @@ int rig_sup_reset(rig_sup_t *s)
     s->fault_robot = -1;
     s->fault_text[0] = '\0';
     s->have_tgt = 0;
+    s->ref_n = 0;
     s->state = RIG_SUP_ALIGNING;
     return 0;
 }
@@ -213,15 +216,103 @@ static int check(const rig_sup_t *s, const rig_config_t *cfg, const double (*c)[
     return RIG_FAULT_NONE;
 }
 
+/* Braking-point bound: the largest rate v (upper: stop <= hi) or the
+ * smallest (lower: stop >= lo) with which the braking point of q + v dt
+ * stays within the bound b (brake_point(): q + 2 v dt + v |v| / (2 A)). */
+static double stop_rate_bound(double q, double b, double A, double dt, int upper)
+{
+    double e = upper ? b - q : q - b, v;
+    if (e >= 0.0)
+        v = A * (-2.0 * dt + sqrt(4.0 * dt * dt + 2.0 * e / A));
+    else
+        v = A * (2.0 * dt - sqrt(4.0 * dt * dt - 2.0 * e / A));
+    return upper ? v : -v;
+}
+
+void rig_sup_joint_bounds(const rig_sup_t *s, const rig_config_t *cfg, int r, int j, double *lo, double *hi)
+{
+    const double dt = cfg->servo.cycle;
+    const rig_robot_t *rb = &cfg->robot[r];
+    const rig_sup_config_t *sc = &cfg->sup;
+    const double q = s->q[r][j], qd = s->qd[r][j], A = rb->qdd_max[j];
+    const double R = sc->rate_frac * rb->qd_max[j];
+    const double ql = rb->q_min[j] + sc->limit_margin, qh = rb->q_max[j] - sc->limit_margin;
+    double vlo = fmax(fmax(-R, qd - A * dt), fmax((ql - q) / dt, stop_rate_bound(q, ql, A, dt, 0)));
+    double vhi = fmin(fmin(R, qd + A * dt), fmin((qh - q) / dt, stop_rate_bound(q, qh, A, dt, 1)));
+    /* rounding: the bounds are kept by check()'s own arithmetic */
+    const double eps = 1e-9 * (1.0 + fabs(q));
+    *lo = q + vlo * dt + eps;
+    *hi = q + vhi * dt - eps;
+}
+
+/* The cycle from the joint targets c[2] on (code: a fault already found
+ * for them, with robot and text): the commands (tracking: c, limited to
+ * rig_sup_joint_bounds() when limit; aligning: towards c), the checks, the
+ * latch. */
+static int sup_joints(rig_sup_t *s, const rig_config_t *cfg, int code, int robot, char *text, size_t ntext,
+                      double (*c)[RIG_NJ], int limit)
+{
+    const double dt = cfg->servo.cycle;
+    double cd[2][RIG_NJ];
+    if (code == RIG_FAULT_NONE) {
+        int done = 1;
+        for (int r = 0; r < 2; r++)
+            for (int j = 0; j < RIG_NJ; j++) {
+                if (s->state == RIG_SUP_TRACKING) {
+                    if (limit) {
+                        double lo, hi;
+                        rig_sup_joint_bounds(s, cfg, r, j, &lo, &hi);
+                        if (lo <= hi)
+                            c[r][j] = clamp(c[r][j], lo, hi);
+                    }
+                    cd[r][j] = (c[r][j] - s->q[r][j]) / dt;
+                    continue;
+                }
+                /* aligning: towards the target at align_frac of the limits */
+                double f = cfg->sup.align_frac, vm = f * cfg->sup.rate_frac * cfg->robot[r].qd_max[j];
+                double am = f * cfg->robot[r].qdd_max[j], e = c[r][j] - s->q[r][j];
+                /* the target's own rate fed forward, plus a braking-distance law on the error */
+                double v_ff = s->have_tgt ? clamp((c[r][j] - s->tgt[r][j]) / dt, -vm, vm) : 0.0;
+                double v = v_ff + copysign(sqrt(2.0 * am * fabs(e)), e);
+                if ((e >= 0.0 && v * dt > e) || (e < 0.0 && v * dt < e))
+                    v = e / dt; /* land on it */
+                v = clamp(clamp(v, -vm, vm), s->qd[r][j] - am * dt, s->qd[r][j] + am * dt);
+                cd[r][j] = v;
+                double target = c[r][j];
+                s->tgt[r][j] = target;
+                c[r][j] = s->q[r][j] + v * dt;
+                /* tracking may take over once the next step needs little acceleration */
+                if (fabs(target - c[r][j]) > 0.25 * cfg->robot[r].qdd_max[j] * dt * dt ||
+                    fabs(v - v_ff) > 0.25 * cfg->robot[r].qdd_max[j] * dt)
+                    done = 0;
+            }
+        code = check(s, cfg, (const double(*)[RIG_NJ])c, (const double(*)[RIG_NJ])cd, &robot, text, ntext);
+        if (code == RIG_FAULT_NONE) {
+            memcpy(s->q, c, sizeof s->q);
+            memcpy(s->qd, cd, sizeof s->qd);
+            if (s->state == RIG_SUP_ALIGNING && done)
+                s->state = RIG_SUP_TRACKING;
+            s->have_tgt = s->state == RIG_SUP_ALIGNING;
+        }
+    }
+    if (code != RIG_FAULT_NONE) {
+        rig_sup_fault(s, code, robot, text);
+        s->n_refused++;
+        brake(s, cfg);
+    } else {
+        s->n_forwarded++;
+    }
+    return code;
+}
+
 int rig_sup_step(rig_sup_t *s, const rig_config_t *cfg, int have_target, hil_xform_t T_LE, hil_xform_t T_LG,
                  double (*q_out)[RIG_NJ])
 {
-    const double dt = cfg->servo.cycle;
     int raised = RIG_FAULT_NONE;
     if (s->state == RIG_SUP_TRACKING || s->state == RIG_SUP_ALIGNING) {
         char text[160];
         int robot = -1, code = RIG_FAULT_NONE;
-        double c[2][RIG_NJ], cd[2][RIG_NJ];
+        double c[2][RIG_NJ];
         if (!have_target) {
             code = RIG_FAULT_INPUT_STALE;
             snprintf(text, sizeof text, "no target while %s", s->state == RIG_SUP_TRACKING ? "tracking" : "aligning");
@@ -248,49 +339,60 @@ int rig_sup_step(rig_sup_t *s, const rig_config_t *cfg, int have_target, hil_xfo
                          rc == RIG_EUNREACHABLE ? "out of reach" : "reachable only beyond the joint limits");
             }
         }
+        raised = sup_joints(s, cfg, code, robot, text, sizeof text, c, 0);
+    } else if (s->state == RIG_SUP_SAFE) {
+        brake(s, cfg);
+    }
+    memcpy(q_out, s->q, sizeof s->q);
+    return raised;
+}
+
+int rig_sup_step_joints(rig_sup_t *s, const rig_config_t *cfg, int have_target, const double (*c)[RIG_NJ],
+                        const double (*x)[RIG_NJ], double (*q_out)[RIG_NJ])
+{
+    int raised = RIG_FAULT_NONE;
+    if (s->state == RIG_SUP_TRACKING || s->state == RIG_SUP_ALIGNING) {
+        char text[160];
+        int robot = -1, code = RIG_FAULT_NONE;
+        double cc[2][RIG_NJ];
+        memcpy(cc, c, sizeof cc);
+        if (!have_target) {
+            code = RIG_FAULT_INPUT_STALE;
+            snprintf(text, sizeof text, "no target while %s", s->state == RIG_SUP_TRACKING ? "tracking" : "aligning");
+        }
+        for (int r = 0; r < 2 && code == RIG_FAULT_NONE; r++)
+            for (int j = 0; j < RIG_NJ; j++)
+                if (!isfinite(cc[r][j]) || !isfinite(x[r][j])) {
+                    code = RIG_FAULT_INPUT;
+                    robot = r;
+                    snprintf(text, sizeof text, "non-finite target");
+                    break;
+                }
+        /* the reference as the uncompensated supervisor would check it, from its own previous values */
+        const double dt = cfg->servo.cycle;
+        if (code == RIG_FAULT_NONE && s->state == RIG_SUP_TRACKING && s->ref_n >= 2) {
+            rig_sup_t ref = *s;
+            double xd[2][RIG_NJ];
+            memcpy(ref.q, s->ref_q, sizeof ref.q);
+            memcpy(ref.qd, s->ref_qd, sizeof ref.qd);
+            for (int r = 0; r < 2; r++)
+                for (int j = 0; j < RIG_NJ; j++)
+                    xd[r][j] = (x[r][j] - s->ref_q[r][j]) / dt;
+            char rtext[128];
+            code = check(&ref, cfg, x, (const double(*)[RIG_NJ])xd, &robot, rtext, sizeof rtext);
+            if (code != RIG_FAULT_NONE)
+                snprintf(text, sizeof text, "reference: %s", rtext);
+        }
         if (code == RIG_FAULT_NONE) {
-            int done = 1;
             for (int r = 0; r < 2; r++)
                 for (int j = 0; j < RIG_NJ; j++) {
-                    if (s->state == RIG_SUP_TRACKING) {
-                        cd[r][j] = (c[r][j] - s->q[r][j]) / dt;
-                        continue;
-                    }
-                    /* aligning: towards the target at align_frac of the limits */
-                    double f = cfg->sup.align_frac, vm = f * cfg->sup.rate_frac * cfg->robot[r].qd_max[j];
-                    double am = f * cfg->robot[r].qdd_max[j], e = c[r][j] - s->q[r][j];
-                    /* the target's own rate fed forward, plus a braking-distance law on the error */
-                    double v_ff = s->have_tgt ? clamp((c[r][j] - s->tgt[r][j]) / dt, -vm, vm) : 0.0;
-                    double v = v_ff + copysign(sqrt(2.0 * am * fabs(e)), e);
-                    if ((e >= 0.0 && v * dt > e) || (e < 0.0 && v * dt < e))
-                        v = e / dt; /* land on it */
-                    v = clamp(clamp(v, -vm, vm), s->qd[r][j] - am * dt, s->qd[r][j] + am * dt);
-                    cd[r][j] = v;
-                    double target = c[r][j];
-                    s->tgt[r][j] = target;
-                    c[r][j] = s->q[r][j] + v * dt;
-                    /* tracking may take over once the next step needs little acceleration */
-                    if (fabs(target - c[r][j]) > 0.25 * cfg->robot[r].qdd_max[j] * dt * dt ||
-                        fabs(v - v_ff) > 0.25 * cfg->robot[r].qdd_max[j] * dt)
-                        done = 0;
+                    if (s->ref_n >= 1)
+                        s->ref_qd[r][j] = (x[r][j] - s->ref_q[r][j]) / dt;
+                    s->ref_q[r][j] = x[r][j];
                 }
-            code = check(s, cfg, c, cd, &robot, text, sizeof text);
-            if (code == RIG_FAULT_NONE) {
-                memcpy(s->q, c, sizeof s->q);
-                memcpy(s->qd, cd, sizeof s->qd);
-                if (s->state == RIG_SUP_ALIGNING && done)
-                    s->state = RIG_SUP_TRACKING;
-                s->have_tgt = s->state == RIG_SUP_ALIGNING;
-            }
+            s->ref_n = s->ref_n < 2 ? s->ref_n + 1 : 2;
         }
-        if (code != RIG_FAULT_NONE) {
-            rig_sup_fault(s, code, robot, text);
-            raised = code;
-            s->n_refused++;
-            brake(s, cfg);
-        } else {
-            s->n_forwarded++;
-        }
+        raised = sup_joints(s, cfg, code, robot, text, sizeof text, cc, 1);
     } else if (s->state == RIG_SUP_SAFE) {
         brake(s, cfg);
     }
