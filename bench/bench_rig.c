@@ -93,43 +93,51 @@ int main(void)
     printf("bench_rig ik_all_us %.3f\n", t_all * 1e6);
     printf("bench_rig ik_nearest_us %.3f\n", t_near * 1e6);
 
-    rig_t *rig = rig_create(&cfg);
-    rig_script_t sc = rig_script_default(&cfg);
-    int64_t next_truth = 0;
     const int64_t cyc = llround(cfg.servo.cycle * 1e6);
-    long steps = 0;
-    t0 = now_s();
-    for (int64_t t = 0; t <= 60000000; t += cyc, steps++) {
-        while (next_truth <= t) {
-            rig_truth_t tr;
-            rig_script_truth(&sc, next_truth, &tr);
-            rig_set_truth(rig, &tr);
-            next_truth += 10000;
+    for (int comp = 1; comp >= 0; comp--) {
+        rig_config_t c = cfg;
+        c.servo.compensate = comp;
+        rig_t *rig = rig_create(&c);
+        rig_script_t sc = rig_script_default(&c);
+        int64_t next_truth = 0;
+        long steps = 0;
+        t0 = now_s();
+        for (int64_t t = 0; t <= 60000000; t += cyc, steps++) {
+            while (next_truth <= t) {
+                rig_truth_t tr;
+                rig_script_truth(&sc, next_truth, &tr);
+                rig_set_truth(rig, &tr);
+                next_truth += 10000;
+            }
+            rig_out_t o;
+            rig_step(rig, t, &o);
+            sink += o.q[0][0];
         }
-        rig_out_t o;
-        rig_step(rig, t, &o);
-        sink += o.q[0][0];
+        double t_step = (now_s() - t0) / (double)steps;
+        rig_destroy(rig);
+        printf("bench_rig rig_step_us %s %.3f (budget %.0f us, %.2f %% of the cycle)\n",
+               comp ? "compensated" : "uncompensated", t_step * 1e6, cfg.servo.cycle * 1e6,
+               100.0 * t_step / cfg.servo.cycle);
+        if (t_step > 0.5 * cfg.servo.cycle)
+            bad = 1;
     }
-    double t_step = (now_s() - t0) / (double)steps;
-    rig_destroy(rig);
-    printf("bench_rig rig_step_us %.3f (budget %.0f us, %.2f %% of the cycle)\n", t_step * 1e6, cfg.servo.cycle * 1e6,
-           100.0 * t_step / cfg.servo.cycle);
-    if (t_step > 0.5 * cfg.servo.cycle)
-        bad = 1;
 
     /* ---- equivalence error vs delay ---- */
-    printf("bench_rig delay_table lag | delay_ms | peak_mm | rms_mm | peak_deg | faults\n");
+    printf("bench_rig delay_table lag | delay_ms | compensate | peak_mm | rms_mm | peak_deg | faults\n");
     const int delays[] = {0, 1, 2, 3, 5, 10, 20, 30};
-    for (int lag = 0; lag < 2; lag++)
-        for (size_t k = 0; k < sizeof delays / sizeof delays[0]; k++) {
-            rig_config_t c = cfg;
-            c.servo.delay = delays[k] * c.servo.cycle;
-            if (lag == 0)
-                c.servo.order = 0;
-            run_t r = run_script(&c);
-            printf("bench_rig delay_table %s | %.0f | %.4f | %.4f | %.5f | %d\n", lag ? "first order 12 ms" : "none",
-                   c.servo.delay * 1e3, r.err_m * 1e3, r.rms_m * 1e3, r.err_rad * 180.0 / M_PI, r.faults);
-        }
+    for (int comp = 0; comp < 2; comp++)
+        for (int lag = 0; lag < 2; lag++)
+            for (size_t k = 0; k < sizeof delays / sizeof delays[0]; k++) {
+                rig_config_t c = cfg;
+                c.servo.delay = delays[k] * c.servo.cycle;
+                c.servo.compensate = comp;
+                if (lag == 0)
+                    c.servo.order = 0;
+                run_t r = run_script(&c);
+                printf("bench_rig delay_table %s | %.0f | %s | %.4f | %.4f | %.5f | %d\n",
+                       lag ? "first order 12 ms" : "none", c.servo.delay * 1e3, comp ? "on" : "off", r.err_m * 1e3,
+                       r.rms_m * 1e3, r.err_rad * 180.0 / M_PI, r.faults);
+            }
 
     /* ---- supervisor long run ---- */
     sup_stats_t st;

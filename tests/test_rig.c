@@ -55,6 +55,7 @@ START_TEST(test_config_default)
     rig_config_t cfg;
     load_default(&cfg);
     ck_assert_double_eq_tol(cfg.servo.cycle, 0.004, 1e-12);
+    ck_assert_int_eq(cfg.servo.compensate, 1);
     ck_assert_int_eq(cfg.mode, RIG_MODE_HOLD);
     /* placement (docs/RIG.md, "Placement"): the tool's axis -x_E is bent
      * 18 deg off z_F about y_F, its tip 0.35 m out along it; G's x axis
@@ -110,6 +111,8 @@ START_TEST(test_config_errors)
         {"config/rig/rig.ini", "mode = hold", "mode = hover", "[scene] mode: expected hold or follow"},
         {"config/rig/rig.ini", "delay = 0.012", "delay = 0.013", "[servo] delay: expected a whole number"},
         {"config/rig/rig.ini", "robot_every = 5", "robot_every = 0", "[servo] robot_every: expected a whole number"},
+        {"config/rig/rig.ini", "compensate = true", "compensate = maybe", "[servo] compensate: expected true or false"},
+        {"config/rig/rig.ini", "compensate = true\n", "", "[servo] compensate"},
         {"config/rig/rig.ini", "robot_every = 5", "robot_every = 2.5", "[servo] robot_every: expected an integer"},
         {"config/rig/rig.ini", "box_max = 4.0; 1.6; 2.4", "box_max = 4.0; -1.7; 2.4", "[supervisor] box_max"},
         {"config/rig/rig.ini", "align_frac = 0.2", "align_frac = 0.2\nbogus = 1", "bogus"},
@@ -314,6 +317,7 @@ START_TEST(test_equivalence_zero_delay)
     rig_config_t cfg;
     load_default(&cfg);
     cfg.servo.delay = 0.0;
+    cfg.servo.compensate = 0; /* the lag itself (compensated: tests/test_rig_comp.c) */
     for (int mode = 0; mode < 2; mode++) {
         cfg.mode = (rig_mode_t)mode;
         run_result_t r = run_script(&cfg, 95.0);
@@ -335,6 +339,7 @@ START_TEST(test_error_grows_with_delay)
 {
     rig_config_t cfg;
     load_default(&cfg);
+    cfg.servo.compensate = 0;
     double prev = 0.0;
     for (int nd = 0; nd <= 30; nd += 10) {
         cfg.servo.delay = nd * cfg.servo.cycle;
