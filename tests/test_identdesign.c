@@ -422,7 +422,7 @@ START_TEST(shipped_design_is_no_worse_than_the_shipped_manoeuvre)
         ck_assert_msg(ed->ok, "%s: %s", scns[n], ed->why);
         for (int k = 0; k < ed->n; k++) {
             ck_assert_int_eq(ed->c[k].rig_faults, 0);
-            /* the rig's bias (its uncompensated servo lag) inside the 3-sigma
+            /* the rig's bias (its servo lag, compensated by default) inside the 3-sigma
              * band on the nominal centroid at every mass: an estimate
              * consistent on average (heavy: 2.6 bounds at 1800 kg, the price
              * of its b0 precision; with b0 0.25 m off, up to 3.0 bounds:
