@@ -1,0 +1,592 @@
+/* hil-calibrate's work (camera/calib_tool.h). */
+#include "camera/calib_tool.h"
+
+#include <errno.h>
+#include <glib/gstdio.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "camera/camera_app.h"
+#include "common/hil_config.h"
+#include "common/hil_frames.h"
+#include "common/hil_proc.h"
+
+/* An image needs this many tags of the target to be used (16 corners: a
+ * view's six pose parameters and a margin over them). */
+#define MIN_TAGS 4
+/* Passes of corner refinement and calibration: the refinement straightens
+ * the tag edges with the distortion it is given, the nominal one first,
+ * then the calibrated one (the second pass moved fx by 0.02 px, the third
+ * by less than 1e-4 px: docs/CAMERA.md). */
+#define PASSES 3
+
+G_DEFINE_QUARK(camera - calib - error - quark, camera_calib_error)
+
+static const char *const kParam[CAMERA_CALIB_NPARAM] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"};
+
+/* One image of the target. */
+typedef struct shot {
+    char *name;
+    uint8_t *img;
+    hil_xform_t T_bF; /* hand-eye: robot A's flange in its base */
+    camera_detection_t raw[CAMERA_MAX_DETECTIONS];
+    int n_raw;
+} shot_t;
+
+/* A hil-camera config, read as hil-camera reads it. */
+typedef struct cam {
+    camera_app_t app; /* K, sensor, scene, det_cfg, pose_cfg, [output] */
+} cam_t;
+
+static int read_camera(hil_config_t *c, void *out, GError **err)
+{
+    camera_app_t *a = out;
+    return camera_config_load(c, &a->K, &a->sensor, &a->scene, &a->det_cfg, &a->pose_cfg, err) ||
+                   camera_app_output_load(c, a, err)
+               ? -1
+               : 0;
+}
+
+static int load_camera(const char *path, cam_t *c, GError **err)
+{
+    return hil_proc_read_config(path, read_camera, &c->app, err);
+}
+
+/* hil_config_check_text()'s loader for a written camera file. */
+static int check_camera_file(const char *path, void *user, GError **err)
+{
+    (void)user;
+    cam_t *c = g_new0(cam_t, 1);
+    int rc = load_camera(path, c, err);
+    g_free(c);
+    return rc;
+}
+
+static int check_frames_file(const char *path, void *user, GError **err)
+{
+    (void)user;
+    hil_frames_t f;
+    return hil_frames_load(path, &f, err);
+}
+
+static int read_bundle(hil_config_t *c, void *out, GError **err) { return camera_bundle_load(c, out, err); }
+
+/* [tool_a] p_FE, q_FE of a rig config: E on robot A's flange (the rig's own
+ * loader checks the rest of that file). */
+static int load_tool(const char *path, hil_xform_t *T_FE, GError **err)
+{
+    hil_config_t *c = hil_config_load(path, err);
+    hil_vec3_t p;
+    hil_quat_t q;
+    int rc = !c || hil_config_get_vec3(c, "tool_a", "p_FE", &p, err) ||
+             hil_config_get_unit_quat(c, "tool_a", "q_FE", &q, err);
+    hil_config_destroy(c);
+    if (!rc)
+        *T_FE = hil_xform(hil_quat_to_mat3(q), p);
+    return rc ? -1 : 0;
+}
+
+static void shots_free(GPtrArray *shots)
+{
+    for (guint i = 0; shots && i < shots->len; i++) {
+        shot_t *s = g_ptr_array_index(shots, i);
+        g_free(s->name);
+        g_free(s->img);
+        g_free(s);
+    }
+    if (shots)
+        g_ptr_array_free(shots, TRUE);
+}
+
+static int has_image_ext(const char *name)
+{
+    g_autofree gchar *l = g_ascii_strdown(name, -1);
+    return g_str_has_suffix(l, ".png") || g_str_has_suffix(l, ".jpg") || g_str_has_suffix(l, ".jpeg");
+}
+
+static int cmp_str(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
+
+/* Read one image, which must be K's size. */
+static shot_t *read_shot(const char *path, const char *name, const camera_intrinsics_t *K, GError **err)
+{
+    shot_t *s = g_new0(shot_t, 1);
+    int w = 0, h = 0;
+    if (camera_image_read(path, &s->img, &w, &h) != 0 || w != K->width || h != K->height) {
+        g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_FAILED,
+                    s->img ? "%s: the image is %dx%d, the camera's [camera] %dx%d" : "%s: cannot read the image", path,
+                    w, h, K->width, K->height);
+        g_free(s->img);
+        g_free(s);
+        return NULL;
+    }
+    s->name = g_strdup(name);
+    return s;
+}
+
+/* Every PNG/JPEG of dir, by name. */
+static GPtrArray *read_dir(const char *dir, const camera_intrinsics_t *K, GError **err)
+{
+    GDir *d = g_dir_open(dir, 0, err);
+    if (!d)
+        return NULL;
+    GPtrArray *names = g_ptr_array_new_with_free_func(g_free);
+    const char *e;
+    while ((e = g_dir_read_name(d)))
+        if (has_image_ext(e))
+            g_ptr_array_add(names, g_strdup(e));
+    g_dir_close(d);
+    qsort(names->pdata, names->len, sizeof(char *), cmp_str);
+    GPtrArray *shots = g_ptr_array_new();
+    for (guint i = 0; i < names->len; i++) {
+        g_autofree gchar *path = g_build_filename(dir, (char *)names->pdata[i], NULL);
+        shot_t *s = read_shot(path, names->pdata[i], K, err);
+        if (!s) {
+            shots_free(shots);
+            shots = NULL;
+            break;
+        }
+        g_ptr_array_add(shots, s);
+    }
+    if (shots && shots->len == 0) {
+        g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_NOENT, "%s: no PNG or JPEG image in this directory", dir);
+        shots_free(shots);
+        shots = NULL;
+    }
+    g_ptr_array_free(names, TRUE);
+    return shots;
+}
+
+/* The flange poses file: "IMAGE px py pz qw qx qy qz" a line (robot A's
+ * flange in its base, m; the image relative to the file's directory), '#'
+ * comments and blank lines skipped. The images are read. */
+static GPtrArray *read_poses(const char *path, const camera_intrinsics_t *K, GError **err)
+{
+    g_autofree gchar *text = NULL;
+    if (!g_file_get_contents(path, &text, NULL, err))
+        return NULL;
+    g_autofree gchar *dir = g_path_get_dirname(path);
+    g_auto(GStrv) lines = g_strsplit(text, "\n", -1);
+    GPtrArray *shots = g_ptr_array_new();
+    for (int ln = 0; lines[ln]; ln++) {
+        g_strstrip(lines[ln]);
+        if (!lines[ln][0] || lines[ln][0] == '#')
+            continue;
+        g_auto(GStrv) f = g_regex_split_simple("\\s+", lines[ln], 0, 0);
+        double v[7];
+        int ok = g_strv_length(f) == 8;
+        for (int k = 0; ok && k < 7; k++) {
+            char *end;
+            v[k] = g_ascii_strtod(f[k + 1], &end);
+            ok = *end == '\0' && end != f[k + 1] && isfinite(v[k]);
+        }
+        double qn = ok ? sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]) : 0;
+        if (!ok || fabs(qn - 1) > 1e-6) {
+            g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_INVAL,
+                        "%s:%d: expected IMAGE px py pz qw qx qy qz (the flange in robot A's base: m, a unit "
+                        "quaternion), got '%s'",
+                        path, ln + 1, lines[ln]);
+            shots_free(shots);
+            return NULL;
+        }
+        g_autofree gchar *img = g_path_is_absolute(f[0]) ? g_strdup(f[0]) : g_build_filename(dir, f[0], NULL);
+        shot_t *s = read_shot(img, f[0], K, err);
+        if (!s) {
+            g_prefix_error(err, "%s:%d: ", path, ln + 1);
+            shots_free(shots);
+            return NULL;
+        }
+        s->T_bF =
+            hil_xform(hil_quat_to_mat3(hil_quat(v[3] / qn, v[4] / qn, v[5] / qn, v[6] / qn)), hil_v3(v[0], v[1], v[2]));
+        g_ptr_array_add(shots, s);
+    }
+    if (shots->len == 0) {
+        g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_INVAL, "%s: no pose line", path);
+        shots_free(shots);
+        return NULL;
+    }
+    return shots;
+}
+
+/* The target rendered by the camera truth at T_CM[0..n), with its sensor's
+ * noise (seeded). */
+static GPtrArray *render_shots(const cam_t *truth, const camera_bundle_t *target, const hil_xform_t *T_CM, int n,
+                               long seed, GError **err)
+{
+    camera_sim_t *sim = camera_sim_create(&truth->app.K, target, &truth->app.scene, err);
+    if (!sim)
+        return NULL;
+    hil_rand_t rng;
+    hil_rand_seed(&rng, (uint64_t)seed, hil_rand_hash("hil-calibrate noise"));
+    GPtrArray *shots = g_ptr_array_new();
+    const int np = truth->app.K.width * truth->app.K.height;
+    for (int i = 0; i < n; i++) {
+        shot_t *s = g_new0(shot_t, 1);
+        s->name = g_strdup_printf("view_%03d.png", i);
+        s->img = g_malloc((size_t)np);
+        g_ptr_array_add(shots, s);
+        if (camera_sim_image(sim, T_CM[i], s->img) != 0) {
+            g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_FAILED, "rendering view %d failed", i);
+            shots_free(shots);
+            shots = NULL;
+            break;
+        }
+        camera_noise_apply(&truth->app.sensor, s->img, np, &rng);
+    }
+    camera_sim_destroy(sim);
+    return shots;
+}
+
+static int save_shots(const char *dir, GPtrArray *shots, const camera_intrinsics_t *K, int poses, GError **err)
+{
+    if (g_mkdir_with_parents(dir, 0755) != 0) {
+        g_set_error(err, G_FILE_ERROR, g_file_error_from_errno(errno), "--save-images %s: %s", dir, strerror(errno));
+        return -1;
+    }
+    GString *txt = g_string_new("# hil-calibrate hand-eye: robot A's flange F in its base for each image:\n"
+                                "# IMAGE px py pz (m) qw qx qy qz\n");
+    int rc = 0;
+    for (guint i = 0; i < shots->len && !rc; i++) {
+        shot_t *s = g_ptr_array_index(shots, i);
+        g_autofree gchar *path = g_build_filename(dir, s->name, NULL);
+        if (camera_image_write(path, s->img, K->width, K->height) != 0) {
+            g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_FAILED, "cannot write %s", path);
+            rc = -1;
+        }
+        hil_quat_t q = hil_mat3_to_quat(s->T_bF.R);
+        g_string_append_printf(txt, "%s %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", s->name, s->T_bF.p.x, s->T_bF.p.y,
+                               s->T_bF.p.z, q.w, q.x, q.y, q.z);
+    }
+    g_autofree gchar *pp = g_build_filename(dir, "flange_poses.txt", NULL);
+    if (!rc && poses && !g_file_set_contents(pp, txt->str, -1, err))
+        rc = -1;
+    g_string_free(txt, TRUE);
+    return rc;
+}
+
+/* AprilTag on every image, once (the refinement is redone per pass). */
+static void detect_all(GPtrArray *shots, const camera_detector_cfg_t *dc, int width, int height)
+{
+    camera_detector_t *d = camera_detector_create(dc);
+    for (guint i = 0; i < shots->len; i++) {
+        shot_t *s = g_ptr_array_index(shots, i);
+        s->n_raw = camera_detect(d, s->img, width, height, width, s->raw, CAMERA_MAX_DETECTIONS, NULL);
+    }
+    camera_detector_destroy(d);
+}
+
+static camera_detector_cfg_t detector_cfg(const cam_t *c, double decimate)
+{
+    camera_detector_cfg_t dc = c->app.det_cfg;
+    if (decimate > 0)
+        dc.quad_decimate = decimate;
+    dc.refine_corners = 1;
+    dc.roi = 0;
+    return dc;
+}
+
+/* Write text to path, after the file's own loader accepted it. */
+static int write_checked(const char *path, const char *text, int (*check)(const char *, void *, GError **),
+                         GError **err)
+{
+    if (hil_config_check_text(text, check, NULL, err) != 0)
+        return -1;
+    if (!g_file_set_contents(path, text, -1, err)) {
+        g_prefix_error(err, "--out: ");
+        return -1;
+    }
+    return 0;
+}
+
+/* ---- intrinsics ------------------------------------------------------------------- */
+
+static const char *param_unit(int k) { return k < 4 ? " px" : ""; }
+
+static int write_intrinsics(const camera_calib_opts_t *o, const camera_calib_result_t *r, const char *source,
+                            GError **err)
+{
+    g_autofree gchar *text = NULL;
+    if (!g_file_get_contents(o->camera, &text, NULL, err))
+        return -1;
+    char vals[CAMERA_CALIB_NPARAM][32], coms[CAMERA_CALIB_NPARAM][96];
+    const char *v[CAMERA_CALIB_NPARAM], *c[CAMERA_CALIB_NPARAM];
+    for (int k = 0; k < CAMERA_CALIB_NPARAM; k++) {
+        g_ascii_formatd(vals[k], sizeof vals[k], k < 4 ? "%.9f" : "%.12g", r->param[k]);
+        snprintf(coms[k], sizeof coms[k], "# hil-calibrate: 1 sigma %.3g%s", r->sigma[k], param_unit(k));
+        v[k] = vals[k];
+        c[k] = coms[k];
+    }
+    g_autofree gchar *head =
+        g_strdup_printf("# hil-calibrate intrinsics: %d images (%s), %d corners, reprojection RMS %.4f px;\n"
+                        "# hil-calibrate: fx..p2 below are cv::calibrateCamera's (k3 = 0), with its 1 sigma",
+                        r->n_views, source, r->n_points, r->rms_px);
+    g_autofree gchar *res = camera_calib_rewrite_ini(text, "camera", kParam, v, c, head, CAMERA_CALIB_NPARAM, err);
+    return res ? write_checked(o->out, res, check_camera_file, err) : -1;
+}
+
+static int run_intrinsics(const camera_calib_opts_t *o, FILE *out, camera_calib_outcome_t *res, GError **err)
+{
+    cam_t *nom = g_new0(cam_t, 1), *truth = NULL;
+    camera_bundle_t target;
+    GPtrArray *shots = NULL;
+    camera_calib_view_t *views = NULL;
+    hil_xform_t *T = NULL;
+    g_autofree gchar *source = NULL;
+    int rc = -1;
+    if (load_camera(o->camera, nom, err) || hil_proc_read_config(o->target, read_bundle, &target, err))
+        goto done;
+    if (o->images) {
+        shots = read_dir(o->images, &nom->app.K, err);
+        source = g_strdup_printf("from %s", o->images);
+    } else {
+        truth = g_new0(cam_t, 1);
+        if (load_camera(o->truth ? o->truth : o->camera, truth, err))
+            goto done;
+        if (truth->app.K.width != nom->app.K.width || truth->app.K.height != nom->app.K.height) {
+            g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_INVAL, "--truth %s: [camera] is %dx%d, --camera's %dx%d",
+                        o->truth, truth->app.K.width, truth->app.K.height, nom->app.K.width, nom->app.K.height);
+            goto done;
+        }
+        hil_rand_t rng;
+        hil_rand_seed(&rng, (uint64_t)o->seed, hil_rand_hash("hil-calibrate views"));
+        T = g_new0(hil_xform_t, o->views);
+        if (camera_calib_draw_views(&truth->app.K, &target, &camera_calib_view_cfg_default, &rng, T, o->views) != 0) {
+            g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_INVAL,
+                        "%s: no view of this target holds %d whole tags at 0.30-0.55 m (a target too large or small "
+                        "for the camera)",
+                        o->target, camera_calib_view_cfg_default.min_tags);
+            goto done;
+        }
+        shots = render_shots(truth, &target, T, o->views, o->seed, err);
+        source = g_strdup_printf("rendered, seed %ld", o->seed);
+        if (shots && o->save_images && save_shots(o->save_images, shots, &nom->app.K, 0, err))
+            goto done;
+    }
+    if (!shots)
+        goto done;
+    const camera_detector_cfg_t dc = detector_cfg(nom, o->decimate);
+    detect_all(shots, &dc, nom->app.K.width, nom->app.K.height);
+
+    views = g_new0(camera_calib_view_t, shots->len);
+    camera_calib_result_t r = {.K = nom->app.K};
+    int nv = 0;
+    for (int pass = 0; pass < PASSES; pass++) {
+        nv = 0;
+        for (guint i = 0; i < shots->len; i++) {
+            shot_t *s = g_ptr_array_index(shots, i);
+            if (camera_calib_view_from(&r.K, &target, s->img, s->raw, s->n_raw, &views[nv]) >= MIN_TAGS)
+                nv++;
+            else if (pass == 0)
+                fprintf(out, "%s: fewer than %d tags of the target found: not used\n", s->name, MIN_TAGS);
+        }
+        int crc = nv < 3 ? -1 : camera_calib_intrinsics(views, nv, &r.K, &r, NULL);
+        if (crc != 0) {
+            g_set_error(err, CAMERA_CALIB_ERROR, CAMERA_CALIB_ERROR_SOLVE,
+                        nv < 3 ? "%d of %u images hold %d tags of the target: at least 3 needed"
+                               : "cv::calibrateCamera failed on %d of %u images",
+                        nv, shots->len, MIN_TAGS);
+            goto done;
+        }
+    }
+    fprintf(out, "hil-calibrate intrinsics: %u images (%s), %d used, %d corners, reprojection RMS %.4f px\n",
+            shots->len, source, nv, r.n_points, r.rms_px);
+    const double tv[CAMERA_CALIB_NPARAM] = {truth ? truth->app.K.fx : 0, truth ? truth->app.K.fy : 0,
+                                            truth ? truth->app.K.cx : 0, truth ? truth->app.K.cy : 0,
+                                            truth ? truth->app.K.k1 : 0, truth ? truth->app.K.k2 : 0,
+                                            truth ? truth->app.K.p1 : 0, truth ? truth->app.K.p2 : 0};
+    fprintf(out, "%-4s %16s %12s%s\n", "", "value", "1 sigma",
+            truth ? "             true        error  error/sigma" : "");
+    for (int k = 0; k < CAMERA_CALIB_NPARAM; k++) {
+        fprintf(out, "%-4s %16.8g %12.4g", kParam[k], r.param[k], r.sigma[k]);
+        if (truth)
+            fprintf(out, " %16.8g %12.4g %12.2f", tv[k], r.param[k] - tv[k], (r.param[k] - tv[k]) / r.sigma[k]);
+        fprintf(out, "\n");
+    }
+    if (res) {
+        res->n_images = (int)shots->len;
+        res->n_used = nv;
+        res->intr = r;
+        res->have_truth = truth != NULL;
+        if (truth)
+            res->K_true = truth->app.K;
+    }
+    if (o->out && write_intrinsics(o, &r, source, err))
+        goto done;
+    if (o->out)
+        fprintf(out, "written: %s ([camera] fx, fy, cx, cy, k1, k2, p1, p2)\n", o->out);
+    rc = 0;
+done:
+    shots_free(shots);
+    g_free(views);
+    g_free(T);
+    g_free(nom);
+    g_free(truth);
+    return rc;
+}
+
+/* ---- hand-eye ---------------------------------------------------------------------- */
+
+/* The true target's place in robot A's base for rendered stations: 0.9 m
+ * ahead of the base at flange height (any fixed place: the mount does not
+ * depend on it). */
+static hil_xform_t rendered_T_bM(void)
+{
+    /* M's z (the tags face -z_M) towards the base: the target faces the robot */
+    return hil_xform(hil_quat_to_mat3(hil_quat_from_axis_angle(hil_v3(0, 1, 0), -M_PI / 2)), hil_v3(0.9, 0.1, 0.6));
+}
+
+static int write_hand_eye(const camera_calib_opts_t *o, hil_xform_t T_EC, int n, double spread_m, double spread_rad,
+                          const char *source, GError **err)
+{
+    g_autofree gchar *text = NULL;
+    if (!g_file_get_contents(o->frames, &text, NULL, err))
+        return -1;
+    hil_quat_t q = hil_mat3_to_quat(T_EC.R);
+    char pv[128], qv[160];
+    snprintf(pv, sizeof pv, "%.12g; %.12g; %.12g", T_EC.p.x, T_EC.p.y, T_EC.p.z);
+    snprintf(qv, sizeof qv, "%.12g; %.12g; %.12g; %.12g", q.w, q.x, q.y, q.z);
+    const char *keys[2] = {"p_EC", "q_EC"}, *vals[2] = {pv, qv};
+    g_autofree gchar *head = g_strdup_printf(
+        "# hil-calibrate hand-eye: %d stations (%s), cv::calibrateHandEye; the target's pose in the base\n"
+        "# hil-calibrate: from each station spreads by %.4f mm and %.5f deg RMS about their mean",
+        n, source, spread_m * 1e3, spread_rad * 180 / M_PI);
+    g_autofree gchar *res = camera_calib_rewrite_ini(text, "hand_eye", keys, vals, NULL, head, 2, err);
+    return res ? write_checked(o->out, res, check_frames_file, err) : -1;
+}
+
+static int run_hand_eye(const camera_calib_opts_t *o, FILE *out, camera_calib_outcome_t *res, GError **err)
+{
+    cam_t *cal = g_new0(cam_t, 1), *truth = NULL;
+    camera_bundle_t target;
+    hil_frames_t fr, fr_true;
+    hil_xform_t T_FE, *T = NULL, *T_bF = NULL, *T_CM = NULL;
+    GPtrArray *shots = NULL;
+    g_autofree gchar *source = NULL;
+    int rc = -1;
+    if (load_camera(o->camera, cal, err) || hil_proc_read_config(o->target, read_bundle, &target, err) ||
+        hil_frames_load(o->frames, &fr, err) || load_tool(o->rig, &T_FE, err))
+        goto done;
+    if (o->images) {
+        g_autofree gchar *pp = o->poses ? g_strdup(o->poses) : g_build_filename(o->images, "flange_poses.txt", NULL);
+        shots = read_poses(pp, &cal->app.K, err);
+        source = g_strdup_printf("from %s", pp);
+    } else {
+        truth = g_new0(cam_t, 1);
+        if (load_camera(o->truth ? o->truth : o->camera, truth, err) ||
+            hil_frames_load(o->truth_frames ? o->truth_frames : o->frames, &fr_true, err))
+            goto done;
+        hil_rand_t rng;
+        hil_rand_seed(&rng, (uint64_t)o->seed, hil_rand_hash("hil-calibrate stations"));
+        T = g_new0(hil_xform_t, o->views);
+        if (camera_calib_draw_views(&truth->app.K, &target, &camera_calib_view_cfg_default, &rng, T, o->views) != 0) {
+            g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_INVAL, "%s: no view of this target holds %d whole tags",
+                        o->target, camera_calib_view_cfg_default.min_tags);
+            goto done;
+        }
+        shots = render_shots(truth, &target, T, o->views, o->seed, err);
+        /* the flange where it puts the camera at T_CM: T_bF = T_bM T_CM^-1 (T_FE T_EC)^-1 */
+        const hil_xform_t T_FC = hil_xform_mul(T_FE, hil_frames_T_EC(&fr_true)), T_bM = rendered_T_bM();
+        for (guint i = 0; shots && i < shots->len; i++)
+            ((shot_t *)g_ptr_array_index(shots, i))->T_bF =
+                hil_xform_mul(hil_xform_mul(T_bM, hil_xform_inverse(T[i])), hil_xform_inverse(T_FC));
+        source = g_strdup_printf("rendered, seed %ld", o->seed);
+        if (shots && o->save_images && save_shots(o->save_images, shots, &cal->app.K, 1, err))
+            goto done;
+    }
+    if (!shots)
+        goto done;
+
+    /* the target's pose in each image: hil-camera's pipeline with the target as the bundle */
+    const camera_detector_cfg_t dc = detector_cfg(cal, o->decimate);
+    camera_measurer_t m = {.K = &cal->app.K,
+                           .bundle = &target,
+                           .det_cfg = &dc,
+                           .pose_cfg = &cal->app.pose_cfg,
+                           .det = camera_detector_create(&dc),
+                           .roi = 0};
+    T_bF = g_new0(hil_xform_t, shots->len);
+    T_CM = g_new0(hil_xform_t, shots->len);
+    int n = 0;
+    for (guint i = 0; i < shots->len; i++) {
+        shot_t *s = g_ptr_array_index(shots, i);
+        camera_detection_t det[CAMERA_MAX_DETECTIONS];
+        camera_pose_t pose;
+        int nd = 0;
+        int st = camera_measure(&m, s->img, NULL, det, &nd, NULL, &pose);
+        if (st != CAMERA_OK || pose.n_tags < MIN_TAGS) {
+            fprintf(out, "%s: no pose of the target (status %d, %d tags): not used\n", s->name, st, pose.n_tags);
+            continue;
+        }
+        T_bF[n] = s->T_bF;
+        T_CM[n++] = pose.T_CM;
+    }
+    camera_detector_destroy(m.det);
+    hil_xform_t T_FC;
+    if (n < 3 || camera_calib_hand_eye(T_bF, T_CM, n, o->method, &T_FC) != 0) {
+        g_set_error(err, CAMERA_CALIB_ERROR, CAMERA_CALIB_ERROR_SOLVE,
+                    n < 3 ? "%d of %u images give a pose of the target: at least 3 needed"
+                          : "cv::calibrateHandEye failed on %d of %u stations",
+                    n, shots->len);
+        goto done;
+    }
+    double sm, sr;
+    camera_calib_hand_eye_spread(T_bF, T_CM, n, T_FC, &sm, &sr);
+    const hil_xform_t T_EC = hil_xform_mul(hil_xform_inverse(T_FE), T_FC);
+    const hil_quat_t q = hil_mat3_to_quat(T_EC.R);
+    fprintf(out,
+            "hil-calibrate hand-eye: %u images (%s), %d stations used; target in the base spreads by %.4f mm, "
+            "%.5f deg RMS\n  camera C on the flange: p_FC %.6f %.6f %.6f m\n  [hand_eye] p_EC %.6f %.6f %.6f m, "
+            "q_EC %.9f %.9f %.9f %.9f\n",
+            shots->len, source, n, sm * 1e3, sr * 180 / M_PI, T_FC.p.x, T_FC.p.y, T_FC.p.z, T_EC.p.x, T_EC.p.y,
+            T_EC.p.z, q.w, q.x, q.y, q.z);
+    if (truth) {
+        const hil_xform_t Tt = hil_frames_T_EC(&fr_true);
+        fprintf(out, "  true p_EC %.6f %.6f %.6f m: error %.4f mm, %.5f deg\n", Tt.p.x, Tt.p.y, Tt.p.z,
+                hil_v3_norm(hil_v3_sub(T_EC.p, Tt.p)) * 1e3,
+                hil_quat_angle_between(q, hil_mat3_to_quat(Tt.R)) * 180 / M_PI);
+    }
+    if (res) {
+        res->n_images = (int)shots->len;
+        res->n_used = n;
+        res->T_EC = T_EC;
+        res->have_truth = truth != NULL;
+        if (truth)
+            res->T_EC_true = hil_frames_T_EC(&fr_true);
+        res->spread_m = sm;
+        res->spread_rad = sr;
+    }
+    if (o->out && write_hand_eye(o, T_EC, n, sm, sr, source, err))
+        goto done;
+    if (o->out)
+        fprintf(out, "written: %s ([hand_eye] p_EC, q_EC)\n", o->out);
+    rc = 0;
+done:
+    shots_free(shots);
+    g_free(T);
+    g_free(T_bF);
+    g_free(T_CM);
+    g_free(cal);
+    g_free(truth);
+    return rc;
+}
+
+int camera_calib_run(camera_calib_mode_t mode, const camera_calib_opts_t *opts, FILE *out, camera_calib_outcome_t *res,
+                     GError **err)
+{
+    camera_calib_opts_t d = *opts, *o = &d;
+    d.target = d.target ? d.target : "config/camera/calib_target.ini";
+    d.frames = d.frames ? d.frames : "config/frames.ini";
+    d.rig = d.rig ? d.rig : "config/rig/rig.ini";
+    d.views = d.views ? d.views : mode == CAMERA_CALIB_HAND_EYE ? 16 : 24;
+    if (!o->camera || (!o->images && !(o->views >= 3 && o->views <= 1000)) ||
+        !(o->decimate == 0 || (o->decimate >= 1 && o->decimate <= 8)) || (o->images && (o->truth || o->save_images)) ||
+        (int)o->method < 0 || o->method > CAMERA_HAND_EYE_DANIILIDIS) {
+        g_set_error(err, G_OPTION_ERROR, G_OPTION_ERROR_BAD_VALUE,
+                    "expected --camera, --views 3..1000 (rendered), --decimate 1..8, --method 0..4, and --truth or "
+                    "--save-images only without --images (see --help)");
+        return -1;
+    }
+    if (res)
+        memset(res, 0, sizeof *res);
+    return mode == CAMERA_CALIB_INTRINSICS ? run_intrinsics(o, out, res, err) : run_hand_eye(o, out, res, err);
+}
