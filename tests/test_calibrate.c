@@ -14,7 +14,9 @@
  *    reads back through hil_frames_load();
  *  - the real-image path: images saved by one run and read back from the
  *    directory (and the flange poses file) give the same result;
- *  - bad input gets one clear line. */
+ *  - bad input gets one clear line; the executable: --help, its exit
+ *    statuses, and a run from the repository writing a file hil-camera
+ *    loads. */
 #include <check.h>
 #include <glib/gstdio.h>
 #include <math.h>
@@ -23,8 +25,11 @@
 #include <string.h>
 
 #include "camera/calib_tool.h"
+#include "camera/camera_app.h"
 #include "camera/lsan_mesa.h"
 #include "common/hil_frames.h"
+#include "common/hil_proc.h"
+#include "tests/testproc.h"
 #include "tests/testrand.h"
 
 #define N_DRAWS 6
@@ -58,6 +63,24 @@ static camera_calib_opts_t base_opts(void)
                                  .views = N_VIEWS,
                                  .seed = 1,
                                  .method = CAMERA_HAND_EYE_PARK};
+}
+
+/* hil-camera's loader of a camera config (camera_config_load() and [output]). */
+static int read_all(hil_config_t *c, void *out, GError **err)
+{
+    camera_app_t *a = out;
+    return camera_config_load(c, &a->K, &a->sensor, &a->scene, &a->det_cfg, &a->pose_cfg, err) ||
+                   camera_app_output_load(c, a, err)
+               ? -1
+               : 0;
+}
+
+static int check_camera(const char *path, GError **err)
+{
+    camera_app_t *a = g_new0(camera_app_t, 1);
+    int rc = hil_proc_read_config(path, read_all, a, err);
+    g_free(a);
+    return rc;
 }
 
 static FILE *quiet(void) { return fopen("/dev/null", "w"); }
@@ -146,10 +169,11 @@ START_TEST(test_intrinsics_recovered_and_sigma_covers)
         }
         printf("\n");
         /* the file written reads back with hil-camera's loader, with the values printed */
+        GError *err = NULL;
+        ck_assert_msg(check_camera(out, &err) == 0, "%s", err ? err->message : "");
         hil_config_t *c = hil_config_load(out, NULL);
         ck_assert(c != NULL);
         camera_intrinsics_t Kr;
-        GError *err = NULL;
         ck_assert_msg(camera_intrinsics_load(c, &Kr, &err) == 0, "%s", err ? err->message : "");
         hil_config_destroy(c);
         for (int k = 0; k < CAMERA_CALIB_NPARAM; k++)
@@ -313,6 +337,49 @@ START_TEST(test_bad_input)
 }
 END_TEST
 
+/* hil-calibrate itself: exit 0 with --help and for a calibration whose file
+ * hil-camera's loader reads, 2 for a bad mode or option, 1 for too few
+ * usable images (a target no image holds). */
+START_TEST(test_executable)
+{
+    char *dir = tp_dir_new("calibrate");
+    g_autofree char *out = g_build_filename(dir, "cam.ini", NULL), *dir_imgs = g_build_filename(dir, "blank", NULL);
+    pid_t p = tp_spawnl(dir, "help", "hil-calibrate", "--help", NULL);
+    ck_assert_int_eq(tp_wait(p, 30000000, NULL), 0);
+    g_autofree char *help = tp_read(dir, "help", "out");
+    ck_assert(strstr(help, "intrinsics|hand-eye") && strstr(help, "--truth-frames"));
+    p = tp_spawnl(dir, "mode", "hil-calibrate", "bogus", "--camera", "config/camera/camera.ini", NULL);
+    ck_assert_int_eq(tp_wait(p, 30000000, NULL), 2);
+    g_autofree char *e = tp_read(dir, "mode", "err");
+    ck_assert_str_eq(e, "hil-calibrate: expected intrinsics or hand-eye (see --help)\n");
+    p = tp_spawnl(dir, "nocam", "hil-calibrate", "intrinsics", NULL);
+    ck_assert_int_eq(tp_wait(p, 30000000, NULL), 2);
+    /* blank images: no tag anywhere, exit 1 */
+    g_mkdir_with_parents(dir_imgs, 0755);
+    uint8_t *px = g_malloc0(1280 * 960);
+    for (int i = 0; i < 3; i++) {
+        g_autofree char *f = g_strdup_printf("%s/b%d.png", dir_imgs, i);
+        ck_assert_int_eq(camera_image_write(f, px, 1280, 960), 0);
+    }
+    g_free(px);
+    p = tp_spawnl(dir, "blank", "hil-calibrate", "intrinsics", "--camera", "config/camera/camera.ini", "--images",
+                  dir_imgs, NULL);
+    ck_assert_int_eq(tp_wait(p, 60000000, NULL), 1);
+    /* a real run, from the repository with its defaults */
+    const char *const argv[] = {"hil-calibrate", "intrinsics", "--camera", "config/camera/camera.ini", "--views", "8",
+                                "--out",         out,          NULL};
+    g_autofree char *bin = tp_bin("hil-calibrate");
+    const char *const argv_bin[] = {bin, argv[1], argv[2], argv[3], argv[4], argv[5], argv[6], argv[7], NULL};
+    p = tp_spawn_argv(dir, "run", argv_bin, tp_root());
+    ck_assert_int_eq(tp_wait(p, 120000000, NULL), 0);
+    g_autofree char *o = tp_read(dir, "run", "out");
+    ck_assert_msg(strstr(o, "hil-calibrate intrinsics: 8 images (rendered, seed 1), 8 used"), "%s", o);
+    GError *err = NULL;
+    ck_assert_msg(check_camera(out, &err) == 0, "%s", err ? err->message : "");
+    tp_dir_remove(dir);
+}
+END_TEST
+
 int main(void)
 {
     setenv("LP_NUM_THREADS", "1", 0);
@@ -324,6 +391,7 @@ int main(void)
     tcase_add_test(tc, test_hand_eye_recovered);
     tcase_add_test(tc, test_image_directory_matches_render);
     tcase_add_test(tc, test_bad_input);
+    tcase_add_test(tc, test_executable);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
