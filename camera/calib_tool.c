@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "camera/calib_images.h"
 #include "camera/camera_app.h"
 #include "common/hil_config.h"
 #include "common/hil_frames.h"
@@ -24,15 +25,6 @@
 G_DEFINE_QUARK(camera - calib - error - quark, camera_calib_error)
 
 static const char *const kParam[CAMERA_CALIB_NPARAM] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"};
-
-/* One image of the target. */
-typedef struct shot {
-    char *name;
-    uint8_t *img;
-    hil_xform_t T_bF; /* hand-eye: robot A's flange in its base */
-    camera_detection_t raw[CAMERA_MAX_DETECTIONS];
-    int n_raw;
-} shot_t;
 
 /* A hil-camera config, read as hil-camera reads it. */
 typedef struct cam {
@@ -85,194 +77,6 @@ static int load_tool(const char *path, hil_xform_t *T_FE, GError **err)
     if (!rc)
         *T_FE = hil_xform(hil_quat_to_mat3(q), p);
     return rc ? -1 : 0;
-}
-
-static void shots_free(GPtrArray *shots)
-{
-    for (guint i = 0; shots && i < shots->len; i++) {
-        shot_t *s = g_ptr_array_index(shots, i);
-        g_free(s->name);
-        g_free(s->img);
-        g_free(s);
-    }
-    if (shots)
-        g_ptr_array_free(shots, TRUE);
-}
-
-static int has_image_ext(const char *name)
-{
-    g_autofree gchar *l = g_ascii_strdown(name, -1);
-    return g_str_has_suffix(l, ".png") || g_str_has_suffix(l, ".jpg") || g_str_has_suffix(l, ".jpeg");
-}
-
-static int cmp_str(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
-
-/* Read one image, which must be K's size. */
-static shot_t *read_shot(const char *path, const char *name, const camera_intrinsics_t *K, GError **err)
-{
-    shot_t *s = g_new0(shot_t, 1);
-    int w = 0, h = 0;
-    if (camera_image_read(path, &s->img, &w, &h) != 0 || w != K->width || h != K->height) {
-        g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_FAILED,
-                    s->img ? "%s: the image is %dx%d, the camera's [camera] %dx%d" : "%s: cannot read the image", path,
-                    w, h, K->width, K->height);
-        g_free(s->img);
-        g_free(s);
-        return NULL;
-    }
-    s->name = g_strdup(name);
-    return s;
-}
-
-/* Every PNG/JPEG of dir, by name. */
-static GPtrArray *read_dir(const char *dir, const camera_intrinsics_t *K, GError **err)
-{
-    GDir *d = g_dir_open(dir, 0, err);
-    if (!d)
-        return NULL;
-    GPtrArray *names = g_ptr_array_new_with_free_func(g_free);
-    const char *e;
-    while ((e = g_dir_read_name(d)))
-        if (has_image_ext(e))
-            g_ptr_array_add(names, g_strdup(e));
-    g_dir_close(d);
-    qsort(names->pdata, names->len, sizeof(char *), cmp_str);
-    GPtrArray *shots = g_ptr_array_new();
-    for (guint i = 0; i < names->len; i++) {
-        g_autofree gchar *path = g_build_filename(dir, (char *)names->pdata[i], NULL);
-        shot_t *s = read_shot(path, names->pdata[i], K, err);
-        if (!s) {
-            shots_free(shots);
-            shots = NULL;
-            break;
-        }
-        g_ptr_array_add(shots, s);
-    }
-    if (shots && shots->len == 0) {
-        g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_NOENT, "%s: no PNG or JPEG image in this directory", dir);
-        shots_free(shots);
-        shots = NULL;
-    }
-    g_ptr_array_free(names, TRUE);
-    return shots;
-}
-
-/* The flange poses file: "IMAGE px py pz qw qx qy qz" a line (robot A's
- * flange in its base, m; the image relative to the file's directory), '#'
- * comments and blank lines skipped. The images are read. */
-static GPtrArray *read_poses(const char *path, const camera_intrinsics_t *K, GError **err)
-{
-    g_autofree gchar *text = NULL;
-    if (!g_file_get_contents(path, &text, NULL, err))
-        return NULL;
-    g_autofree gchar *dir = g_path_get_dirname(path);
-    g_auto(GStrv) lines = g_strsplit(text, "\n", -1);
-    GPtrArray *shots = g_ptr_array_new();
-    for (int ln = 0; lines[ln]; ln++) {
-        g_strstrip(lines[ln]);
-        if (!lines[ln][0] || lines[ln][0] == '#')
-            continue;
-        g_auto(GStrv) f = g_regex_split_simple("\\s+", lines[ln], 0, 0);
-        double v[7];
-        int ok = g_strv_length(f) == 8;
-        for (int k = 0; ok && k < 7; k++) {
-            char *end;
-            v[k] = g_ascii_strtod(f[k + 1], &end);
-            ok = *end == '\0' && end != f[k + 1] && isfinite(v[k]);
-        }
-        double qn = ok ? sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]) : 0;
-        if (!ok || fabs(qn - 1) > 1e-6) {
-            g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_INVAL,
-                        "%s:%d: expected IMAGE px py pz qw qx qy qz (the flange in robot A's base: m, a unit "
-                        "quaternion), got '%s'",
-                        path, ln + 1, lines[ln]);
-            shots_free(shots);
-            return NULL;
-        }
-        g_autofree gchar *img = g_path_is_absolute(f[0]) ? g_strdup(f[0]) : g_build_filename(dir, f[0], NULL);
-        shot_t *s = read_shot(img, f[0], K, err);
-        if (!s) {
-            g_prefix_error(err, "%s:%d: ", path, ln + 1);
-            shots_free(shots);
-            return NULL;
-        }
-        s->T_bF =
-            hil_xform(hil_quat_to_mat3(hil_quat(v[3] / qn, v[4] / qn, v[5] / qn, v[6] / qn)), hil_v3(v[0], v[1], v[2]));
-        g_ptr_array_add(shots, s);
-    }
-    if (shots->len == 0) {
-        g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_INVAL, "%s: no pose line", path);
-        shots_free(shots);
-        return NULL;
-    }
-    return shots;
-}
-
-/* The target rendered by the camera truth at T_CM[0..n), with its sensor's
- * noise (seeded). */
-static GPtrArray *render_shots(const cam_t *truth, const camera_bundle_t *target, const hil_xform_t *T_CM, int n,
-                               long seed, GError **err)
-{
-    camera_sim_t *sim = camera_sim_create(&truth->app.K, target, &truth->app.scene, err);
-    if (!sim)
-        return NULL;
-    hil_rand_t rng;
-    hil_rand_seed(&rng, (uint64_t)seed, hil_rand_hash("hil-calibrate noise"));
-    GPtrArray *shots = g_ptr_array_new();
-    const int np = truth->app.K.width * truth->app.K.height;
-    for (int i = 0; i < n; i++) {
-        shot_t *s = g_new0(shot_t, 1);
-        s->name = g_strdup_printf("view_%03d.png", i);
-        s->img = g_malloc((size_t)np);
-        g_ptr_array_add(shots, s);
-        if (camera_sim_image(sim, T_CM[i], s->img) != 0) {
-            g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_FAILED, "rendering view %d failed", i);
-            shots_free(shots);
-            shots = NULL;
-            break;
-        }
-        camera_noise_apply(&truth->app.sensor, s->img, np, &rng);
-    }
-    camera_sim_destroy(sim);
-    return shots;
-}
-
-static int save_shots(const char *dir, GPtrArray *shots, const camera_intrinsics_t *K, int poses, GError **err)
-{
-    if (g_mkdir_with_parents(dir, 0755) != 0) {
-        g_set_error(err, G_FILE_ERROR, g_file_error_from_errno(errno), "--save-images %s: %s", dir, strerror(errno));
-        return -1;
-    }
-    GString *txt = g_string_new("# hil-calibrate hand-eye: robot A's flange F in its base for each image:\n"
-                                "# IMAGE px py pz (m) qw qx qy qz\n");
-    int rc = 0;
-    for (guint i = 0; i < shots->len && !rc; i++) {
-        shot_t *s = g_ptr_array_index(shots, i);
-        g_autofree gchar *path = g_build_filename(dir, s->name, NULL);
-        if (camera_image_write(path, s->img, K->width, K->height) != 0) {
-            g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_FAILED, "cannot write %s", path);
-            rc = -1;
-        }
-        hil_quat_t q = hil_mat3_to_quat(s->T_bF.R);
-        g_string_append_printf(txt, "%s %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", s->name, s->T_bF.p.x, s->T_bF.p.y,
-                               s->T_bF.p.z, q.w, q.x, q.y, q.z);
-    }
-    g_autofree gchar *pp = g_build_filename(dir, "flange_poses.txt", NULL);
-    if (!rc && poses && !g_file_set_contents(pp, txt->str, -1, err))
-        rc = -1;
-    g_string_free(txt, TRUE);
-    return rc;
-}
-
-/* AprilTag on every image, once (the refinement is redone per pass). */
-static void detect_all(GPtrArray *shots, const camera_detector_cfg_t *dc, int width, int height)
-{
-    camera_detector_t *d = camera_detector_create(dc);
-    for (guint i = 0; i < shots->len; i++) {
-        shot_t *s = g_ptr_array_index(shots, i);
-        s->n_raw = camera_detect(d, s->img, width, height, width, s->raw, CAMERA_MAX_DETECTIONS, NULL);
-    }
-    camera_detector_destroy(d);
 }
 
 static camera_detector_cfg_t detector_cfg(const cam_t *c, double decimate)
@@ -336,7 +140,7 @@ static int run_intrinsics(const camera_calib_opts_t *o, FILE *out, camera_calib_
     if (load_camera(o->camera, nom, err) || hil_proc_read_config(o->target, read_bundle, &target, err))
         goto done;
     if (o->images) {
-        shots = read_dir(o->images, &nom->app.K, err);
+        shots = camera_calib_read_dir(o->images, &nom->app.K, err);
         source = g_strdup_printf("from %s", o->images);
     } else {
         truth = g_new0(cam_t, 1);
@@ -357,15 +161,16 @@ static int run_intrinsics(const camera_calib_opts_t *o, FILE *out, camera_calib_
                         o->target, camera_calib_view_cfg_default.min_tags);
             goto done;
         }
-        shots = render_shots(truth, &target, T, o->views, o->seed, err);
+        shots = camera_calib_render(&truth->app.K, &truth->app.sensor, &truth->app.scene, &target, T, o->views, o->seed,
+                                    err);
         source = g_strdup_printf("rendered, seed %ld", o->seed);
-        if (shots && o->save_images && save_shots(o->save_images, shots, &nom->app.K, 0, err))
+        if (shots && o->save_images && camera_calib_save(o->save_images, shots, &nom->app.K, 0, err))
             goto done;
     }
     if (!shots)
         goto done;
     const camera_detector_cfg_t dc = detector_cfg(nom, o->decimate);
-    detect_all(shots, &dc, nom->app.K.width, nom->app.K.height);
+    camera_calib_detect_all(shots, &dc, nom->app.K.width, nom->app.K.height);
 
     views = g_new0(camera_calib_view_t, shots->len);
     camera_calib_result_t r = {.K = nom->app.K};
@@ -416,7 +221,7 @@ static int run_intrinsics(const camera_calib_opts_t *o, FILE *out, camera_calib_
         fprintf(out, "written: %s ([camera] fx, fy, cx, cy, k1, k2, p1, p2)\n", o->out);
     rc = 0;
 done:
-    shots_free(shots);
+    camera_calib_shots_free(shots);
     g_free(views);
     g_free(T);
     g_free(nom);
@@ -463,12 +268,31 @@ static int run_hand_eye(const camera_calib_opts_t *o, FILE *out, camera_calib_ou
     GPtrArray *shots = NULL;
     g_autofree gchar *source = NULL;
     int rc = -1;
+    double noise_m = 0, noise_rad = 0;
+    if (o->flange_noise) {
+        double v[2];
+        char *end = NULL;
+        g_auto(GStrv) f = g_strsplit(o->flange_noise, ",", -1);
+        int ok = g_strv_length(f) == 2;
+        for (int k = 0; ok && k < 2; k++) {
+            v[k] = g_ascii_strtod(f[k], &end);
+            ok = end != f[k] && *end == '\0' && v[k] >= 0 && v[k] <= 100;
+        }
+        if (!ok || o->images) {
+            g_set_error(err, G_OPTION_ERROR, G_OPTION_ERROR_BAD_VALUE,
+                        "--flange-noise: expected MM,DEG (two numbers 0..100, rendered images only), got '%s'",
+                        o->flange_noise);
+            goto done;
+        }
+        noise_m = v[0] * 1e-3;
+        noise_rad = v[1] * M_PI / 180;
+    }
     if (load_camera(o->camera, cal, err) || hil_proc_read_config(o->target, read_bundle, &target, err) ||
         hil_frames_load(o->frames, &fr, err) || load_tool(o->rig, &T_FE, err))
         goto done;
     if (o->images) {
         g_autofree gchar *pp = o->poses ? g_strdup(o->poses) : g_build_filename(o->images, "flange_poses.txt", NULL);
-        shots = read_poses(pp, &cal->app.K, err);
+        shots = camera_calib_read_poses(pp, &cal->app.K, err);
         source = g_strdup_printf("from %s", pp);
     } else {
         truth = g_new0(cam_t, 1);
@@ -483,14 +307,26 @@ static int run_hand_eye(const camera_calib_opts_t *o, FILE *out, camera_calib_ou
                         o->target, camera_calib_view_cfg_default.min_tags);
             goto done;
         }
-        shots = render_shots(truth, &target, T, o->views, o->seed, err);
+        shots = camera_calib_render(&truth->app.K, &truth->app.sensor, &truth->app.scene, &target, T, o->views, o->seed,
+                                    err);
         /* the flange where it puts the camera at T_CM: T_bF = T_bM T_CM^-1 (T_FE T_EC)^-1 */
         const hil_xform_t T_FC = hil_xform_mul(T_FE, hil_frames_T_EC(&fr_true)), T_bM = rendered_T_bM();
         for (guint i = 0; shots && i < shots->len; i++)
             ((shot_t *)g_ptr_array_index(shots, i))->T_bF =
                 hil_xform_mul(hil_xform_mul(T_bM, hil_xform_inverse(T[i])), hil_xform_inverse(T_FC));
-        source = g_strdup_printf("rendered, seed %ld", o->seed);
-        if (shots && o->save_images && save_shots(o->save_images, shots, &cal->app.K, 1, err))
+        /* the robot reports its flange with its pose error: per axis N(0, sigma) in position and rotation */
+        hil_rand_seed(&rng, (uint64_t)o->seed, hil_rand_hash("hil-calibrate flange noise"));
+        for (guint i = 0; shots && i < shots->len && (noise_m > 0 || noise_rad > 0); i++) {
+            shot_t *s = g_ptr_array_index(shots, i);
+            hil_vec3_t dp = hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng), hil_rand_normal(&rng));
+            hil_vec3_t dr = hil_v3(hil_rand_normal(&rng), hil_rand_normal(&rng), hil_rand_normal(&rng));
+            s->T_bF.p = hil_v3_add(s->T_bF.p, hil_v3_scale(dp, noise_m));
+            s->T_bF.R = hil_m3_mul(hil_quat_to_mat3(hil_quat_exp(hil_v3_scale(dr, noise_rad))), s->T_bF.R);
+        }
+        source = noise_m > 0 || noise_rad > 0 ? g_strdup_printf("rendered, seed %ld, flange noise %g mm %g deg",
+                                                                o->seed, noise_m * 1e3, noise_rad * 180 / M_PI)
+                                              : g_strdup_printf("rendered, seed %ld", o->seed);
+        if (shots && o->save_images && camera_calib_save(o->save_images, shots, &cal->app.K, 1, err))
             goto done;
     }
     if (!shots)
@@ -561,7 +397,7 @@ static int run_hand_eye(const camera_calib_opts_t *o, FILE *out, camera_calib_ou
         fprintf(out, "written: %s ([hand_eye] p_EC, q_EC)\n", o->out);
     rc = 0;
 done:
-    shots_free(shots);
+    camera_calib_shots_free(shots);
     g_free(T);
     g_free(T_bF);
     g_free(T_CM);

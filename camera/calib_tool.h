@@ -39,6 +39,8 @@ typedef struct camera_calib_opts {
     int views;               /* rendered: how many images (0: 24, hand-eye 16) */
     long seed;               /* rendered: views and sensor noise */
     double decimate;         /* AprilTag quad_decimate; 0: the camera's [detector] */
+    const char *flange_noise; /* rendered hand-eye: "MM,DEG", 1 sigma per axis of the flange poses the robot
+                                 reports (its pose error), or NULL: exact */
     camera_hand_eye_method_t method;
 } camera_calib_opts_t;
 

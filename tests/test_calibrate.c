@@ -8,7 +8,8 @@
  *    values printed;
  *  - the stated standard deviations cover the errors: error / sigma over
  *    every parameter of every draw, no |z| > 4, RMS z in [0.3, 2];
- *  - hand-eye: seeded true mounts (5 mm, 1 deg off the nominal), the lab's
+ *  - hand-eye: seeded true mounts (5 mm, 1 deg off the nominal), flange
+ *    poses reported with a robot's repeatability, the lab's
  *    order (the camera calibrated first, its result measuring the target's
  *    poses): the mount within 0.5 mm and 0.05 deg, the frames file written
  *    reads back through hil_frames_load();
@@ -219,6 +220,8 @@ START_TEST(test_hand_eye_recovered)
         o.out = out;
         o.views = N_STATIONS;
         o.seed = 10 + d;
+        /* the robot reports its flange to about its repeatability (a KR 16's +-0.04 mm, 1 sigma 0.02 mm) */
+        o.flange_noise = "0.02,0.005";
         camera_calib_outcome_t r;
         GError *err = NULL;
         FILE *f = quiet();
@@ -290,6 +293,9 @@ START_TEST(test_bad_input)
     camera_calib_opts_t o = base_opts();
     o.views = 2;
     expect_error(CAMERA_CALIB_INTRINSICS, &o, "--views 3..1000");
+    o = base_opts();
+    o.flange_noise = "0.1";
+    expect_error(CAMERA_CALIB_HAND_EYE, &o, "--flange-noise: expected MM,DEG");
     o = base_opts();
     g_autofree char *none = tmp("no-such-dir");
     o.images = none;
