@@ -8,9 +8,9 @@
  * (camera_measure()'s value) */
 #define REFINE_MAX_SHIFT 1.5
 
-/* The target (config/camera/calib_target.ini, 0.27 m across) at 0.30-0.55 m
- * from the 1000 px camera fills 45-80 % of the image width, its 32 mm tags
- * 55-105 px; tilts of 10-40 deg make the focal lengths observable apart
+/* The target (config/camera/calib_target.ini, 0.265 m across its tags) at
+ * 0.30-0.55 m from the 1000 px camera spans 38-69 % of the image width, its
+ * 32 mm tags 58-107 px; tilts of 10-40 deg make the focal lengths observable apart
  * from the distance (AprilTag finds every tag at up to 40 deg:
  * docs/CAMERA.md); the centre over the whole image but its outer tenth puts
  * corners into every part of the field for the distortion. */

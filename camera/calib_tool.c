@@ -18,8 +18,8 @@
 #define MIN_TAGS 4
 /* Passes of corner refinement and calibration: the refinement straightens
  * the tag edges with the distortion it is given, the nominal one first,
- * then the calibrated one (the second pass moved fx by 0.02 px, the third
- * by less than 1e-4 px: docs/CAMERA.md). */
+ * then the calibrated one (on one truth the second pass moved fx by 0.02 px,
+ * the third by less than 0.01 px: docs/CAMERA.md). */
 #define PASSES 3
 
 G_DEFINE_QUARK(camera - calib - error - quark, camera_calib_error)

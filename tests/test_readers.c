@@ -81,6 +81,7 @@ static const reader_t kFramesReaders[] = {
     {"hil-chainnoise", "--frames", {NOLOG, NULL}, 0},
     {"hil-identdesign", "--frames", {NULL}, 0},
     {"hil-rig", "--frames", {NULL}, 0},
+    {"hil-calibrate", "--frames", {"hand-eye", "--camera=config/camera/camera.ini", NULL}, 0},
     {NULL, NULL, {NULL}, 0},
 };
 static const bad_case_t kFramesCases[] = {
@@ -154,10 +155,16 @@ static const bad_case_t kRigRobotCases[] = {
     {NULL, NULL, NULL, 0},
 };
 
-/* Kinds with one reader: still exit 2 and a located one-line message. */
-static const reader_t kCameraReaders[] = {{"hil-camera", "--config", {NULL}, 0}, {NULL, NULL, {NULL}, 0}};
+/* Kinds with one reader (hil-calibrate reads the camera and bundle files as
+ * hil-camera does): still exit 2 and a located one-line message. */
+static const reader_t kCameraReaders[] = {{"hil-camera", "--config", {NULL}, 0},
+                                          {"hil-calibrate", "--camera", {"intrinsics", NULL}, 0},
+                                          {NULL, NULL, {NULL}, 0}};
 static const bad_case_t kCameraCases[] = {{"fx = 1000", "fx = -1000", "[camera] fx", 0}, {NULL, NULL, NULL, 0}};
-static const reader_t kBundleReaders[] = {{"hil-camera", "--bundle", {NULL}, 0}, {NULL, NULL, {NULL}, 0}};
+static const reader_t kBundleReaders[] = {
+    {"hil-camera", "--bundle", {NULL}, 0},
+    {"hil-calibrate", "--target", {"intrinsics", "--camera=config/camera/camera.ini", NULL}, 0},
+    {NULL, NULL, {NULL}, 0}};
 static const bad_case_t kBundleCases[] = {{"plate_w = 0.30", "plate_w = 0.30\nplate_v = 1", "[bundle] plate_v", 0},
                                           {NULL, NULL, NULL, 0}};
 static const reader_t kJointsReaders[] = {
