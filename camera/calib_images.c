@@ -56,7 +56,8 @@ GPtrArray *camera_calib_read_dir(const char *dir, const camera_intrinsics_t *K, 
         if (has_image_ext(e))
             g_ptr_array_add(names, g_strdup(e));
     g_dir_close(d);
-    qsort(names->pdata, names->len, sizeof(char *), cmp_str);
+    if (names->len > 1)
+        qsort(names->pdata, names->len, sizeof(char *), cmp_str);
     GPtrArray *shots = g_ptr_array_new();
     for (guint i = 0; i < names->len; i++) {
         g_autofree gchar *path = g_build_filename(dir, (char *)names->pdata[i], NULL);
