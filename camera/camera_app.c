@@ -202,7 +202,7 @@ static gpointer worker_main(gpointer data)
     camera_worker_t *w = data;
     const app_t *a = w->a;
     GError *err = NULL;
-    w->sim = camera_sim_create(&a->K, &a->bundle, &a->scene, &err);
+    w->sim = camera_sim_create(&a->calerr.K_true, &a->bundle, &a->scene, &err);
     g_mutex_lock(&w->mu);
     if (!w->sim) {
         w->err = g_strdup(err->message);
@@ -378,6 +378,8 @@ int camera_app_configure(hil_proc_t *p, void *app, GError **err)
         hil_proc_read_config(a->bundle_path ? a->bundle_path : "config/camera/bundle.ini", read_bundle, a, err) != 0)
         return HIL_EXIT_USAGE;
     a->half_exp_us = llround(0.5e6 * a->sensor.exposure_s);
+    if (camera_app_calerr_setup(a, err) != 0)
+        return HIL_EXIT_USAGE;
     if (a->save_dir && !g_file_test(a->save_dir, G_FILE_TEST_IS_DIR)) {
         g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "--save-frames: '%s' is not a directory",
                     a->save_dir);
@@ -472,6 +474,11 @@ static void take_frame(app_t *a, int64_t t_e)
             w->T_CM_start = hil_xform_mul(hil_xform_inverse(v0.T_LC), v0.T_LM);
             w->T_CM_end = hil_xform_mul(w->T_CM, hil_xform_mul(hil_xform_inverse(w->T_CM_start), w->T_CM));
         }
+    }
+    if (a->calerr.enabled) { /* the true camera and bundle (camera/calerr.h) */
+        w->T_CM = camera_calerr_true_T_CM(&a->calerr, w->T_CM);
+        w->T_CM_start = camera_calerr_true_T_CM(&a->calerr, w->T_CM_start);
+        w->T_CM_end = camera_calerr_true_T_CM(&a->calerr, w->T_CM_end);
     }
     w->have_prior = a->last_ok != INT64_MIN && f->t_mid - a->last_ok <= 1000000;
     w->prior = a->last_T;

@@ -14,6 +14,7 @@
 
 #include <stdint.h>
 
+#include "camera/calerr.h"
 #include "camera/camera.h"
 #include "common/hil_proc.h"
 #include "common/hil_valid.h"
@@ -72,6 +73,7 @@ typedef struct camera_app {
     gchar *cfg_path;    /* --config, NULL: config/camera/camera.ini */
     gchar *bundle_path; /* --bundle, NULL: config/camera/bundle.ini */
     gchar *save_dir;    /* --save-frames DIR */
+    gchar *calerr_path; /* --calib-error FILE ([calibration_error]), NULL: none */
 
     /* config */
     camera_intrinsics_t K;
@@ -80,6 +82,7 @@ typedef struct camera_app {
     camera_detector_cfg_t det_cfg;
     camera_pose_cfg_t pose_cfg;
     camera_bundle_t bundle;
+    camera_calerr_t calerr; /* the run's draw: K_true renders, K measures (camera/calerr.h) */
     double rate_hz, rig_timeout, latency, input_delay; /* Hz, s, s, s */
     long image_every, image_scale;
     int64_t period_us, half_exp_us, latency_us, input_delay_us, rig_timeout_us;
@@ -105,6 +108,13 @@ typedef struct camera_app {
 /* [output] of a camera config: rate, rig_timeout, latency, input_delay,
  * image_every, image_scale (into a). 0, or -1 with *err (FILE:LINE). */
 int camera_app_output_load(hil_config_t *cfg, camera_app_t *a, GError **err);
+
+/* --calib-error: its [calibration_error] read, a->calerr drawn from the
+ * process's --seed (off without the option, or with enabled = false: the
+ * told intrinsics render, no mount error) and printed for the manifest
+ * (camera_calerr_print_manifest(), on stdout). After the camera config;
+ * 0, or -1 with *err. camera/calerr_app.c. */
+int camera_app_calerr_setup(camera_app_t *a, GError **err);
 
 /* hil_proc_def_t callbacks and the handler; app is a camera_app_t. */
 int camera_app_configure(hil_proc_t *p, void *app, GError **err);

@@ -24,6 +24,8 @@ int main(int argc, char **argv)
          "FILE"},
         {"bundle", 'b', 0, G_OPTION_ARG_FILENAME, &a->bundle_path, "Tag bundle (default config/camera/bundle.ini)",
          "FILE"},
+        {"calib-error", 'e', 0, G_OPTION_ARG_FILENAME, &a->calerr_path,
+         "Calibration error: [calibration_error] of FILE, drawn from --seed (default: none)", "FILE"},
         {"save-frames", 'f', 0, G_OPTION_ARG_FILENAME, &a->save_dir,
          "Write every frame as DIR/frame_NNNNNN.png (the directory must exist)", "DIR"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
@@ -38,8 +40,10 @@ int main(int argc, char **argv)
                            "[output] rate, and CAMERA_IMAGE (grey, downscaled) every [output] image_every frames. "
                            "A frame exposed until t is rendered from the rig at mid-exposure, its input taken at t + "
                            "[output] input_delay, and published at t + [output] latency; a worker thread computes it "
-                           "in between while the rest of the set runs on (docs/CAMERA.md). Counters at exit on "
-                           "stdout. Sets LP_NUM_THREADS=1 unless given.\n"
+                           "in between while the rest of the set runs on (docs/CAMERA.md). With --calib-error the "
+                           "image is rendered with the true intrinsics and mounts, drawn from --seed, and measured "
+                           "with the told ones; the draw is printed as 'manifest:' lines (hil-launch copies them into "
+                           "manifest.ini). Counters at exit on stdout. Sets LP_NUM_THREADS=1 unless given.\n"
                            "Exit: 0 on SIGINT/SIGTERM or the clock's STOP; 2 on a bad command line or config; 1 when "
                            "LCM or OSMesa fails or on a clock ABORT.",
                 .entries = entries,

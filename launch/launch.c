@@ -302,3 +302,28 @@ char *launch_status_format(const launch_status_t *s)
     }
     return g_string_free(g, FALSE);
 }
+
+int launch_manifest_line(const char *line, char **group, char **key, char **value)
+{
+    const char *prefix = "manifest: [";
+    if (!g_str_has_prefix(line, prefix))
+        return 0;
+    const char *g = line + strlen(prefix), *ge = strchr(g, ']');
+    if (!ge || ge == g || ge[1] != ' ')
+        return 0;
+    const char *k = ge + 2, *eq = strstr(k, " = ");
+    if (!eq || eq == k)
+        return 0;
+    char *gs = g_strndup(g, (gsize)(ge - g)), *ks = g_strndup(k, (gsize)(eq - k));
+    int ok =
+        strcmp(gs, "run") != 0 && !g_str_has_prefix(gs, "process ") && !strpbrk(gs, "[]\n") && !strpbrk(ks, "=[] \t");
+    if (!ok) {
+        g_free(gs);
+        g_free(ks);
+        return 0;
+    }
+    *group = gs;
+    *key = ks;
+    *value = g_strdup(eq + 3);
+    return 1;
+}

@@ -141,6 +141,13 @@ int launch_copy_file(const char *run_dir, const char *src, GError **err);
  * -1 with *err at the first failure. */
 int launch_copy_configs(const char *run_dir, char *const *args, GError **err);
 
+/* A line a process prints on stdout for the run's manifest.ini:
+ * "manifest: [GROUP] KEY = VALUE" (hil-camera's calibration error draw,
+ * docs/OPERATIONS.md). 1 with *group, *key, *value (g_free() each), or 0:
+ * not such a line, or one for a group the launcher writes itself ([run],
+ * [process NAME]), or a group or key GKeyFile cannot hold. */
+int launch_manifest_line(const char *line, char **group, char **key, char **value);
+
 /* The live status: simulated time, real-time factor, |Delta P|, m0 and the
  * health of every process; NAN for what is not known yet. */
 typedef struct launch_status {

@@ -55,6 +55,7 @@ typedef struct launcher {
     FILE *console;       /* launch.log */
     GHashTable *foreign; /* names of heartbeats not from this launch, warned once */
     char *start_iso;
+    GKeyFile *reported; /* the processes' "manifest:" lines (launch_manifest_line()), for manifest.ini */
 } launcher_t;
 
 /* "hil-launch: MSG" on stdout and in launch.log. */

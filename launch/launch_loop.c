@@ -52,6 +52,13 @@ void launch_on_child_line(void *user, launch_child_t *c, const char *line)
     fflush(stdout);
     if (L->console)
         fprintf(L->console, "%s | %s\n", c->p->name, line);
+    char *group, *key, *value;
+    if (L->reported && launch_manifest_line(line, &group, &key, &value)) {
+        g_key_file_set_value(L->reported, group, key, value);
+        g_free(group);
+        g_free(key);
+        g_free(value);
+    }
 }
 
 static void status_line(launcher_t *L, int force, const char *label)

@@ -180,7 +180,8 @@ static void write_manifest(launcher_t *L, const char *end_iso)
                            .end = L->end,
                            .end_detail = L->end_detail,
                            .c = L->c,
-                           .n = L->n};
+                           .n = L->n,
+                           .reported = L->reported};
     GError *e = NULL;
     if (launch_rundir_write_manifest(L->run_dir, &m, &e) < 0) {
         launch_say(L, "%s", e->message);
@@ -295,6 +296,7 @@ static int prepare_and_run(launcher_t *L, const char *set_file)
     L->participants = hil_set_participants(L->set, L->mode, o->only == NULL);
     L->loop = g_main_loop_new(NULL, FALSE);
     L->foreign = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, NULL);
+    L->reported = g_key_file_new();
     L->tty = isatty(STDOUT_FILENO);
 
     if (o->lcm_url && strcmp(o->lcm_url, "auto") == 0) {
@@ -360,6 +362,8 @@ int launch_run(const launch_opts_t *o, const char *set_file)
     g_free(L.start_iso);
     if (L.foreign)
         g_hash_table_destroy(L.foreign);
+    if (L.reported)
+        g_key_file_free(L.reported);
     if (L.loop)
         g_main_loop_unref(L.loop);
     hil_set_destroy(L.set);

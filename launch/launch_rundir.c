@@ -140,6 +140,20 @@ int launch_rundir_write_manifest(const char *run_dir, const launch_manifest_t *m
     for (int i = 0; i < m->n; i++)
         if (m->c[i].p->selected)
             manifest_process(kf, &m->c[i]);
+    if (m->reported) {
+        gsize ng = 0;
+        char **groups = g_key_file_get_groups(m->reported, &ng);
+        for (gsize i = 0; i < ng; i++) {
+            char **keys = g_key_file_get_keys(m->reported, groups[i], NULL, NULL);
+            for (char **k = keys; k && *k; k++) {
+                char *v = g_key_file_get_value(m->reported, groups[i], *k, NULL);
+                g_key_file_set_value(kf, groups[i], *k, v);
+                g_free(v);
+            }
+            g_strfreev(keys);
+        }
+        g_strfreev(groups);
+    }
     char *path = g_build_filename(run_dir, "manifest.ini", NULL);
     int rc = 0;
     if (!g_key_file_save_to_file(kf, path, NULL)) {

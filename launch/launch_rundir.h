@@ -43,10 +43,11 @@ typedef struct launch_manifest {
     const char *end_detail;
     const launch_child_t *c;
     int n;
+    GKeyFile *reported; /* groups the processes reported (launch_manifest_line()), or NULL */
 } launch_manifest_t;
 
 /* run_dir/manifest.ini, with the git commit and the package versions of
- * this host. -1 with *err when it cannot be written. */
+ * this host, and the groups the processes reported. -1 with *err when it cannot be written. */
 int launch_rundir_write_manifest(const char *run_dir, const launch_manifest_t *m, GError **err);
 
 #ifdef __cplusplus

@@ -506,6 +506,34 @@ START_TEST(judge_the_first_rule_wins)
 }
 END_TEST
 
+/* A process's "manifest:" lines: a group, a key and the rest as the value;
+ * nothing for the groups the launcher writes itself, or a malformed line. */
+START_TEST(manifest_lines_of_a_process)
+{
+    char *g, *k, *v;
+    ck_assert_int_eq(launch_manifest_line("manifest: [calibration_error] seed = 3", &g, &k, &v), 1);
+    ck_assert_str_eq(g, "calibration_error");
+    ck_assert_str_eq(k, "seed");
+    ck_assert_str_eq(v, "3");
+    g_free(g);
+    g_free(k);
+    g_free(v);
+    ck_assert_int_eq(launch_manifest_line("manifest: [a b] k = 1; 2 = 3", &g, &k, &v), 1);
+    ck_assert_str_eq(g, "a b");
+    ck_assert_str_eq(v, "1; 2 = 3");
+    g_free(g);
+    g_free(k);
+    g_free(v);
+    const char *refused[] = {"manifest: [run] seed = 3", "manifest: [process hil-camera] argv = x",
+                             "manifest: [] k = 1",       "manifest: [g] = 1",
+                             "manifest: [g] k k = 1",    "manifest: [g]k = 1",
+                             "manifest: [g] k=1",        "camera_frames 96 rendered 95",
+                             " manifest: [g] k = 1",     "manifest: [g"};
+    for (size_t i = 0; i < G_N_ELEMENTS(refused); i++)
+        ck_assert_msg(launch_manifest_line(refused[i], &g, &k, &v) == 0, "accepted '%s'", refused[i]);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("launch_core");
@@ -527,6 +555,7 @@ int main(void)
     tcase_add_test(tc, judge_wall_timeout_and_realtime_duration);
     tcase_add_test(tc, judge_every_process_ended_by_itself);
     tcase_add_test(tc, judge_the_first_rule_wins);
+    tcase_add_test(tc, manifest_lines_of_a_process);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
