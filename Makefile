@@ -140,9 +140,10 @@ endef
 USES_controller := estimator rig plant
 # the report and hil-chainnoise read a run directory's files through
 # launch/run_dir.h, the campaign reads sets through launch/hil_set.h; the
-# report's z of m0 is estimator/estimator.h's
+# report's z of m0 is estimator/estimator.h's, the calibration share of its
+# error budget camera/calerr.h's
 USES_tools      := launch estimator
-USES_report     := launch estimator
+USES_report     := launch estimator camera
 USES_campaign   := launch
 $(foreach m,$(MODULES),$(eval $(call module_rules,$(m))))
 

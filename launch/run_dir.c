@@ -44,6 +44,7 @@ static gboolean is_scenario(const char *path)
     return ini_with_group(path, "truth") && ini_with_group(path, "target");
 }
 static gboolean is_frames(const char *path) { return ini_with_group(path, "hand_eye"); }
+static gboolean is_bundle(const char *path) { return ini_with_group(path, "bundle"); }
 static gboolean is_log(const char *path) { return g_str_has_suffix(path, ".lcmlog"); }
 
 char *run_dir_find_log(const char *dir) { return find_file(dir, 1, is_log); }
@@ -68,3 +69,5 @@ char *run_dir_find_scenario(const char *dir)
 }
 
 char *run_dir_find_frames(const char *dir) { return find_file(dir, 2, is_frames); }
+
+char *run_dir_find_bundle(const char *dir) { return find_file(dir, 2, is_bundle); }

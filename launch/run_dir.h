@@ -1,5 +1,5 @@
 /* The files of a hil-launch run directory (docs/OPERATIONS.md): its log,
- * the scenario and frames copied into its config/, for the tools that read
+ * the scenario, frames and tag bundle copied into its config/, for the tools that read
  * a recorded run (hil-report, hil-chainnoise). Only found here: they are
  * read by their loaders (hil_scenario_load(), hil_frames_load()).
  */
@@ -23,6 +23,10 @@ char *run_dir_find_scenario(const char *dir);
 /* The first .ini at depth <= 2 with a [hand_eye] group (config/frames.ini),
  * or NULL. */
 char *run_dir_find_frames(const char *dir);
+
+/* The first .ini at depth <= 2 with a [bundle] group (the camera's tag
+ * bundle, config/camera/bundle.ini), or NULL. */
+char *run_dir_find_bundle(const char *dir);
 
 #ifdef __cplusplus
 }

@@ -14,6 +14,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "camera/calerr.h"
 #include "common/hil_math.h"
 #include "hil/hil_camera_pose_t.h"
 #include "hil/hil_controller_status_t.h"
@@ -42,6 +43,12 @@ typedef struct report_scene {
     int have_frames;  /* config/frames.ini */
     hil_xform_t T_EC; /* camera C in the end-effector E */
     hil_xform_t T_GM; /* tag bundle M in the capture frame G */
+    /* the camera's calibration error (manifest.ini [calibration_error]) and
+     * tag bundle, for the error budget's calibration share */
+    int have_calerr;
+    camera_calerr_t calerr;
+    int have_bundle;
+    camera_bundle_t bundle;
 } report_scene_t;
 
 /* The caller must call report_destroy(). */
@@ -106,6 +113,48 @@ double report_final_dP(const report_t *r);
 double report_final_dPhi(const report_t *r);
 /* Last m0 estimate of method (mass_estimate_t.METHOD_*); NaN if none. */
 double report_final_m0(const report_t *r, int method);
+
+/* ---- the error budget (report_budget.c, docs/CAMERA.md "Error budget") ------ */
+
+/* The sources of an OK camera frame's error against space truth (each a
+ * pose difference of M in C at the frame's stamp, position in C):
+ *   RIG          the rig's actual C and M (RIG_STATE, the nominal mounts on
+ *                the robots' actual flanges) against space truth (PLANT_TRUTH
+ *                with the nominal frames): kinematic equivalence;
+ *   CALIB        the pose the estimator computes without noise from the
+ *                true camera and bundle (the manifest's draw) with the told
+ *                intrinsics, against the rig's: calibration mismatch, the sum
+ *                of MOUNT (true against nominal mounts) and INTRINSICS (the
+ *                noise-free pose against the true pose);
+ *   NOISE        the measured pose against the noise-free one: camera noise,
+ *                blur, detection and PnP (the rig's pose when no draw);
+ *   LATENCY      space truth at publication (stamp + latency_s) against at
+ *                the stamp: what the delay costs a user of the newest
+ *                measurement who ignores its stamp;
+ *   TOTAL        the measured pose against space truth: RIG + CALIB + NOISE
+ *                (positions add exactly). */
+enum {
+    REPORT_SRC_RIG,
+    REPORT_SRC_CALIB,
+    REPORT_SRC_MOUNT,
+    REPORT_SRC_INTRINSICS,
+    REPORT_SRC_NOISE,
+    REPORT_SRC_LATENCY,
+    REPORT_SRC_TOTAL,
+    REPORT_SRC_N
+};
+/* "rig_equivalence", "calibration", ..., "total". */
+const char *report_budget_name(int source);
+
+typedef struct report_budget {
+    long n;             /* frames */
+    double pos_rms_mm;  /* RMS of |dp| */
+    double pos_max_mm;  /* largest |dp| */
+    double pos_bias_mm; /* |mean dp|: the share that does not average out */
+    double ang_rms_deg, ang_max_deg;
+} report_budget_t;
+/* Source's statistics over the run's OK frames (n = 0 and NaN without). */
+void report_budget(const report_t *r, int source, report_budget_t *out);
 
 /* ---- hil-report -------------------------------------------------------------- */
 

@@ -15,6 +15,7 @@
  *   fig_joints.c           joint rates and their tracking error
  *   fig_carrier_rate.c     the carrier's rate, true and measured
  *   fig_invariants.c       centroid and angular momentum drift of the free-floating plant
+ *   report_budget.c        the error budget: its table, figure and summaries
  *   summary_text.c         summary.txt (report_print_summary)
  *   summary_brief.c        the headline table (report_print_brief)
  *   summary_json.c         summary.json (report_write_json)
@@ -104,7 +105,7 @@ struct report {
     GHashTable *channels; /* name -> channel_stats_t */
     GHashTable *procs;    /* name -> proc_stats_t */
     report_scene_t scene;
-    table_t truth, fig7, ctl, js, gy, cam, rig;
+    table_t truth, fig7, ctl, js, gy, cam, rig, budget;
     table_t est[N_METHODS];
     GArray *truth_poses; /* stamped_t: a = T_IE, b = T_IG */
     GArray *rig_poses;   /* stamped_t: a = T_LC, b = T_LM */
@@ -273,3 +274,17 @@ int report_fig_rig_equivalence(const report_t *r, const char *dir, int *written)
 int report_fig_joints(const report_t *r, const char *dir, int *written);
 int report_fig_carrier_rate(const report_t *r, const char *dir, int *written);
 int report_fig_invariants(const report_t *r, const char *dir, int *written);
+int report_fig_error_budget(const report_t *r, const char *dir, int *written);
+
+/* ---- the error budget (report_budget.c) ------------------------------------ */
+
+/* The budget table's columns (r->budget). */
+void report_budget_init(table_t *t);
+/* One OK frame: meas, the rig's T_CM and space truth's at its stamp, and
+ * space truth's at its publication (NULL: not in the log). */
+void report_budget_add(report_t *r, double t, const hil_camera_pose_t *m, hil_xform_t meas, hil_xform_t T_rig,
+                       hil_xform_t T_space, const hil_xform_t *T_space_pub);
+/* The budget in summary.txt, and as the "error_budget" member of summary.json
+ * (",\n  \"error_budget\": {...}"). */
+void report_budget_print(const report_t *r, FILE *out);
+void report_budget_json(const report_t *r, FILE *f);

@@ -131,6 +131,7 @@ report_t *report_create(void)
     TABLE_INIT(r->gy, kGyCols);
     TABLE_INIT(r->cam, kCamCols);
     TABLE_INIT(r->rig, kRigCols);
+    report_budget_init(&r->budget);
     for (int i = 0; i < N_METHODS; i++)
         TABLE_INIT(r->est[i], kEstCols);
     r->truth_poses = g_array_new(FALSE, FALSE, sizeof(stamped_t));
@@ -150,7 +151,7 @@ void report_destroy(report_t *r)
         return;
     g_hash_table_destroy(r->channels);
     g_hash_table_destroy(r->procs);
-    table_t *all[] = {&r->truth, &r->fig7, &r->ctl, &r->js, &r->gy, &r->cam, &r->rig};
+    table_t *all[] = {&r->truth, &r->fig7, &r->ctl, &r->js, &r->gy, &r->cam, &r->rig, &r->budget};
     for (size_t i = 0; i < G_N_ELEMENTS(all); i++)
         table_free(all[i]);
     for (int i = 0; i < N_METHODS; i++)
@@ -393,9 +394,11 @@ void report_add_camera(report_t *r, const hil_camera_pose_t *m)
     double row[G_N_ELEMENTS(kCamCols)] = {t, NAN, NAN, NAN, NAN, NAN, NAN, (double)m->n_tags, m->reproj_rms_px};
     /* Against what the camera looked at: the rig's actual camera and mockup
      * at the stamp (mid-exposure). */
-    hil_xform_t A, B;
+    hil_xform_t A, B, T_rig, T_space, T_pub;
+    int have_rig = 0, have_space = 0, have_pub = 0;
     if (stamped_interp(r->rig_poses, m->utime, CAM_REF_GAP_US, &A, &B) == 0) {
-        hil_xform_t T_CM = hil_xform_mul(hil_xform_inverse(A), B);
+        hil_xform_t T_CM = T_rig = hil_xform_mul(hil_xform_inverse(A), B);
+        have_rig = 1;
         hil_vec3_t dp;
         double ang;
         pose_error(meas, T_CM, &dp, &ang);
@@ -407,14 +410,28 @@ void report_add_camera(report_t *r, const hil_camera_pose_t *m)
     /* End to end, against space truth: rig reproduction and camera together. */
     if (r->scene.have_frames && stamped_interp(r->truth_poses, m->utime, CAM_REF_GAP_US, &A, &B) == 0) {
         hil_xform_t T_EG = hil_xform_mul(hil_xform_inverse(A), B);
-        hil_xform_t T_CM = hil_xform_mul(hil_xform_mul(hil_xform_inverse(r->scene.T_EC), T_EG), r->scene.T_GM);
+        hil_xform_t T_CM = T_space =
+            hil_xform_mul(hil_xform_mul(hil_xform_inverse(r->scene.T_EC), T_EG), r->scene.T_GM);
+        have_space = 1;
         hil_vec3_t dp;
         double ang;
         pose_error(meas, T_CM, &dp, &ang);
         row[5] = hil_v3_norm(dp) * 1e3;
         row[6] = ang * REPORT_RAD2DEG;
+        /* space truth when the measurement is published (the log's PLANT_TRUTH must reach it) */
+        int64_t t_pub = m->utime + llround(m->latency_s * 1e6);
+        const stamped_t *last =
+            r->truth_poses->len ? &g_array_index(r->truth_poses, stamped_t, r->truth_poses->len - 1) : NULL;
+        if (m->latency_s >= 0 && last && last->utime >= t_pub &&
+            stamped_interp(r->truth_poses, t_pub, CAM_REF_GAP_US, &A, &B) == 0) {
+            T_pub = hil_xform_mul(
+                hil_xform_mul(hil_xform_inverse(r->scene.T_EC), hil_xform_mul(hil_xform_inverse(A), B)), r->scene.T_GM);
+            have_pub = 1;
+        }
     }
     table_row(&r->cam, row);
+    if (have_rig && have_space)
+        report_budget_add(r, t, m, meas, T_rig, T_space, have_pub ? &T_pub : NULL);
 }
 /* ---- the log ------------------------------------------------------------------- */
 

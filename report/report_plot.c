@@ -200,7 +200,7 @@ int report_figure(const char *dir, const char *name, const char *title, const pa
 /* In the order the figures are counted. */
 static int (*const kFigures[])(const report_t *, const char *, int *) = {
     report_fig7_closed_loop, report_fig8_estimation,  report_fig_camera_error, report_fig_rig_equivalence,
-    report_fig_joints,       report_fig_carrier_rate, report_fig_invariants,
+    report_fig_joints,       report_fig_carrier_rate, report_fig_invariants,   report_fig_error_budget,
 };
 
 int report_write_figures(report_t *r, const char *dir)

@@ -47,6 +47,38 @@ static int load_frames(const char *path, report_scene_t *s)
     return 0;
 }
 
+/* The camera's calibration error draw (manifest.ini [calibration_error],
+ * written by hil-launch from hil-camera's lines) and tag bundle (its copy in
+ * config/), for the error budget. A malformed draw or bundle is an error; a
+ * run without either has no calibration share. */
+static int load_calerr(const char *dir, report_scene_t *s)
+{
+    GError *err = NULL;
+    char *man = g_build_filename(dir, "manifest.ini", NULL);
+    GKeyFile *kf = g_key_file_new();
+    int rc = 0;
+    if (g_key_file_load_from_file(kf, man, G_KEY_FILE_NONE, NULL)) {
+        rc = camera_calerr_from_manifest(kf, man, &s->calerr, &err);
+        s->have_calerr = rc == 1;
+    }
+    g_key_file_free(kf);
+    g_free(man);
+    char *bundle = rc >= 0 ? run_dir_find_bundle(dir) : NULL;
+    if (bundle) {
+        hil_config_t *c = hil_config_load(bundle, &err);
+        rc = c && camera_bundle_load(c, &s->bundle, &err) == 0 ? 0 : -1;
+        s->have_bundle = rc == 0;
+        hil_config_destroy(c);
+        g_free(bundle);
+    }
+    if (rc < 0) {
+        fprintf(stderr, "hil-report: %s\n", err->message);
+        g_error_free(err);
+        return -1;
+    }
+    return 0;
+}
+
 /* The run's real-time factor: hil-clock's closing line in the run
  * directory's logs/hil-clock.log ("... real-time factor X, ..."). NaN when
  * absent (a real-time run, or a run without its clock's log). */
@@ -141,7 +173,8 @@ int report_run(const report_args_t *a)
         return REPORT_EXIT_USAGE;
     /* the configs before the log, as every process reads its configs first */
     report_scene_t scene = {0};
-    if ((scenario && load_scenario(scenario, &scene) != 0) || (frames && load_frames(frames, &scene) != 0))
+    if ((scenario && load_scenario(scenario, &scene) != 0) || (frames && load_frames(frames, &scene) != 0) ||
+        (run_dir && load_calerr(run_dir, &scene) != 0))
         return REPORT_EXIT_USAGE;
     g_autoptr(GError) err = NULL;
     hil_log_t *log = hil_log_open(log_path, &err);

@@ -174,6 +174,7 @@ void report_write_json(const report_t *r, FILE *f)
                 : NAN);
     fputs(",\n  \"rig_equivalence_err_max_mm\": ", f);
     jnum(f, col_max_abs(&r->rig, 1));
+    report_budget_json(r, f);
     fputs(",\n  \"com_drift_m\": ", f);
     jnum(f, r->com_drift);
     fputs(",\n  \"log_damaged_at\": ", f);

@@ -140,6 +140,7 @@ void report_print_summary(const report_t *r, FILE *out)
         print_num(out, "att_err_rms_deg (vs rig)", col_rms(&r->cam, 4), 3);
         print_num(out, "pos_err_rms_mm (vs space truth)", col_rms(&r->cam, 5), 3);
     }
+    report_budget_print(r, out);
     if (table_rows(&r->rig)) {
         fprintf(out, "rig:\n");
         print_num(out, "equivalence_err_max_mm", col_max_abs(&r->rig, 1), 3);

@@ -13,6 +13,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "camera/calerr.h"
 #include "common/hil_math.h"
 #include "common/hil_rand.h"
 #include "report/report.h"
@@ -259,6 +260,129 @@ START_TEST(camera_error_against_rig_and_truth)
     ck_assert_double_eq_tol(bx, 1.0, 2e-3);
     free(s);
     report_destroy(r);
+}
+END_TEST
+
+/* The error budget: a synthetic run whose every source is known. Space
+ * truth moves at a constant velocity in C (the latency share is |v| times
+ * latency_s), the rig is off it by a constant offset, the camera's
+ * calibration error is drawn (the manifest's draw) and the measurement is
+ * the noise-free pose the estimator computes from it plus a constant
+ * offset: each share is its own offset, and the total their vector sum.
+ * Without a draw the calibration share is zero and the noise share the
+ * measurement against the rig. */
+static double budget_rms(const report_t *r, int src)
+{
+    report_budget_t b;
+    report_budget(r, src, &b);
+    return b.pos_rms_mm;
+}
+
+START_TEST(error_budget_splits_into_its_sources)
+{
+    hil_rand_t st;
+    hil_rand_seed(&st, 0x5eed0019, 0);
+    const char *root = getenv("HIL_ROOT") && *getenv("HIL_ROOT") ? getenv("HIL_ROOT") : ".";
+    char *path = g_build_filename(root, "config/camera/bundle.ini", NULL);
+    GError *err = NULL;
+    hil_config_t *cfg = hil_config_load(path, &err);
+    ck_assert_msg(cfg != NULL, "%s", err ? err->message : "");
+    camera_bundle_t bundle;
+    ck_assert_int_eq(camera_bundle_load(cfg, &bundle, &err), 0);
+    hil_config_destroy(cfg);
+    g_free(path);
+    const camera_intrinsics_t K = {1280, 960, 1000, 1000, 639.5, 479.5, -0.05, 0.01, 0.0005, -0.0003};
+    const camera_calerr_cfg_t sig = {1,    0.001,           0.5, 6e-4, 9e-4, 2e-4, 2e-4, 5e-4, 0.1 * M_PI / 180,
+                                     5e-4, 0.1 * M_PI / 180};
+    for (int with_draw = 0; with_draw < 2; with_draw++)
+        for (int trial = 0; trial < 3; trial++) {
+            report_scene_t sc = {0};
+            sc.have_capture = sc.have_frames = sc.have_bundle = 1;
+            sc.T_TG = rand_xform(&st, 0.5);
+            sc.T_EC = rand_xform(&st, 0.2);
+            sc.T_GM = rand_xform(&st, 0.1);
+            sc.bundle = bundle;
+            const char *what;
+            ck_assert_int_eq(camera_calerr_draw(with_draw ? &sig : NULL, &K, 100 + (uint64_t)trial, &sc.calerr, &what),
+                             0);
+            sc.have_calerr = with_draw;
+            report_t *r = report_create();
+            report_set_scene(r, &sc);
+            hil_xform_t T_LC = rand_xform(&st, 1.0), T_IE = rand_xform(&st, 2.0);
+            hil_mat3_t R_CM = hil_quat_to_mat3(hil_quat_exp(rand_v3(&st, 0.2)));
+            hil_vec3_t p0 = hil_v3(0.02 * hil_rand_normal(&st), 0.02 * hil_rand_normal(&st), 0.5);
+            hil_vec3_t v = hil_v3_scale(hil_v3_normalize(rand_v3(&st, 1.0)), 0.04);
+            hil_vec3_t off_rig = rand_v3(&st, 0.0003), off_noise = rand_v3(&st, 0.00005);
+            /* truth every 10 ms, the rig every 4 ms, over 3 s */
+            for (int64_t t = 0; t <= 3000000; t += 2000) {
+                hil_xform_t T_CM = hil_xform(R_CM, hil_v3_add(p0, hil_v3_scale(v, (double)t * 1e-6)));
+                if (t % 10000 == 0) {
+                    hil_xform_t T_IG =
+                        hil_xform_mul(hil_xform_mul(hil_xform_mul(T_IE, sc.T_EC), T_CM), hil_xform_inverse(sc.T_GM));
+                    hil_xform_t T_IT = hil_xform_mul(T_IG, hil_xform_inverse(sc.T_TG));
+                    hil_plant_truth_t m = truth_at((double)t * 1e-6);
+                    hil_v3_store(T_IE.p, m.pe_I);
+                    hil_quat_store(hil_mat3_to_quat(T_IE.R), m.q_IE);
+                    hil_v3_store(T_IT.p, m.rt_I);
+                    hil_quat_store(hil_mat3_to_quat(T_IT.R), m.q_IT);
+                    report_add_truth(r, &m);
+                }
+                if (t % 4000 == 0) {
+                    hil_xform_t T_LM = hil_xform_mul(T_LC, hil_xform(R_CM, hil_v3_add(T_CM.p, off_rig)));
+                    hil_rig_state_t rs;
+                    memset(&rs, 0, sizeof rs);
+                    rs.utime = t;
+                    hil_v3_store(T_LC.p, rs.p_LC);
+                    hil_quat_store(hil_mat3_to_quat(T_LC.R), rs.q_LC);
+                    hil_v3_store(T_LM.p, rs.p_LM);
+                    hil_quat_store(hil_mat3_to_quat(T_LM.R), rs.q_LM);
+                    report_add_rig_state(r, &rs);
+                }
+            }
+            double ss_total = 0, ss_calib = 0;
+            int n = 0;
+            int32_t ids[5] = {0, 1, 2, 3, 4};
+            for (int64_t t = 500000; t <= 2500000; t += 250000, n++) {
+                hil_xform_t T_rig =
+                    hil_xform(R_CM, hil_v3_add(hil_v3_add(p0, hil_v3_scale(v, (double)t * 1e-6)), off_rig));
+                hil_xform_t nf = T_rig;
+                if (with_draw)
+                    ck_assert_int_eq(camera_calerr_noise_free_pose(&sc.calerr, &bundle, T_rig, ids, 5, &nf), CAMERA_OK);
+                hil_vec3_t calib = hil_v3_sub(nf.p, T_rig.p);
+                ss_calib += pow(hil_v3_norm(calib), 2);
+                ss_total += pow(hil_v3_norm(hil_v3_add(hil_v3_add(off_rig, calib), off_noise)), 2);
+                hil_camera_pose_t c;
+                memset(&c, 0, sizeof c);
+                c.utime = t;
+                c.status = HIL_CAMERA_POSE_T_STATUS_OK;
+                c.latency_s = 0.202;
+                c.n_tags = 5;
+                c.tag_ids = ids;
+                hil_v3_store(hil_v3_add(nf.p, off_noise), c.p_CM);
+                hil_quat_store(hil_mat3_to_quat(nf.R), c.q_CM);
+                report_add_camera(r, &c);
+            }
+            report_budget_t b;
+            report_budget(r, REPORT_SRC_TOTAL, &b);
+            ck_assert_int_eq(b.n, n);
+            ck_assert_double_eq_tol(budget_rms(r, REPORT_SRC_RIG), hil_v3_norm(off_rig) * 1e3, 1e-6);
+            ck_assert_double_eq_tol(budget_rms(r, REPORT_SRC_NOISE), hil_v3_norm(off_noise) * 1e3, 1e-6);
+            ck_assert_double_eq_tol(budget_rms(r, REPORT_SRC_LATENCY), 0.04 * 0.202 * 1e3, 1e-6);
+            ck_assert_double_eq_tol(budget_rms(r, REPORT_SRC_CALIB), sqrt(ss_calib / n) * 1e3, 1e-6);
+            ck_assert_double_eq_tol(b.pos_rms_mm, sqrt(ss_total / n) * 1e3, 1e-6);
+            if (with_draw) /* a lab's calibration error at 0.5 m: tenths of a millimetre to millimetres */
+                ck_assert_double_ge(budget_rms(r, REPORT_SRC_CALIB), 0.05);
+            else
+                ck_assert(budget_rms(r, REPORT_SRC_CALIB) == 0);
+            char *js = summary_of(r, 1);
+            ck_assert_ptr_nonnull(strstr(js, "\"error_budget\": {\"frames\": 9"));
+            ck_assert_ptr_nonnull(strstr(js, "\"camera_noise_blur\": {\"pos_rms_mm\": "));
+            free(js);
+            char *txt = summary_of(r, 0);
+            ck_assert_ptr_nonnull(strstr(txt, "error_budget (9 OK frames"));
+            free(txt);
+            report_destroy(r);
+        }
 }
 END_TEST
 
@@ -764,6 +888,7 @@ int main(void)
     tcase_add_test(tc, all_nan_truth_is_not_a_number);
     tcase_add_test(tc, relative_pose_from_truth_matches_composition);
     tcase_add_test(tc, camera_error_against_rig_and_truth);
+    tcase_add_test(tc, error_budget_splits_into_its_sources);
     tcase_add_test(tc, camera_error_at_the_stamp_between_rig_samples);
     tcase_add_test(tc, estimates_per_method_and_json);
     tcase_add_test(tc, estimates_against_their_own_sigma);
