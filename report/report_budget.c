@@ -46,8 +46,8 @@ static void diff(hil_xform_t a, hil_xform_t b, double *row)
     row[4] = hil_v3_norm(hil_quat_log(hil_mat3_to_quat(hil_m3_mul(hil_m3_transpose(b.R), a.R)))) * REPORT_RAD2DEG;
 }
 
-void report_budget_add(report_t *r, double t, const hil_camera_pose_t *m, hil_xform_t meas, hil_xform_t T_rig,
-                       hil_xform_t T_space, const hil_xform_t *T_space_pub)
+long report_budget_add(report_t *r, double t, const hil_camera_pose_t *m, hil_xform_t meas, hil_xform_t T_rig,
+                       hil_xform_t T_space)
 {
     double row[BUDGET_NCOL];
     row[0] = t;
@@ -80,10 +80,18 @@ void report_budget_add(report_t *r, double t, const hil_camera_pose_t *m, hil_xf
     }
     if (isfinite(src[REPORT_SRC_CALIB][0]))
         diff(meas, ref, src[REPORT_SRC_NOISE]);
-    if (T_space_pub)
-        diff(*T_space_pub, T_space, src[REPORT_SRC_LATENCY]);
     diff(meas, T_space, src[REPORT_SRC_TOTAL]);
     table_row(&r->budget, row);
+    return table_rows(&r->budget) - 1;
+}
+
+void report_budget_set_latency(report_t *r, long row, hil_xform_t T_space_pub, hil_xform_t T_space)
+{
+    double cells[BUDGET_PER];
+    diff(T_space_pub, T_space, cells);
+    for (int k = 0; k < BUDGET_PER; k++)
+        g_array_index(r->budget.v, double, (guint)(row * BUDGET_NCOL + 1 + BUDGET_PER * REPORT_SRC_LATENCY + k)) =
+            cells[k];
 }
 
 void report_budget(const report_t *r, int source, report_budget_t *out)

@@ -107,8 +107,10 @@ struct report {
     report_scene_t scene;
     table_t truth, fig7, ctl, js, gy, cam, rig, budget;
     table_t est[N_METHODS];
-    GArray *truth_poses; /* stamped_t: a = T_IE, b = T_IG */
-    GArray *rig_poses;   /* stamped_t: a = T_LC, b = T_LM */
+    GArray *truth_poses;    /* stamped_t: a = T_IE, b = T_IG */
+    GArray *rig_poses;      /* stamped_t: a = T_LC, b = T_LM */
+    GArray *budget_pending; /* budget_pending_t: rows whose latency share waits for PLANT_TRUTH at publication */
+    guint budget_pending_head;
     int have_h0;
     hil_vec3_t h0, com0;
     double com_drift, p_lin_max, h_drift;
@@ -280,10 +282,18 @@ int report_fig_error_budget(const report_t *r, const char *dir, int *written);
 
 /* The budget table's columns (r->budget). */
 void report_budget_init(table_t *t);
-/* One OK frame: meas, the rig's T_CM and space truth's at its stamp, and
- * space truth's at its publication (NULL: not in the log). */
-void report_budget_add(report_t *r, double t, const hil_camera_pose_t *m, hil_xform_t meas, hil_xform_t T_rig,
-                       hil_xform_t T_space, const hil_xform_t *T_space_pub);
+/* One OK frame: meas, the rig's T_CM and space truth's at its stamp; its
+ * latency share is set later (report_budget_set_latency()), once the log's
+ * PLANT_TRUTH reaches the publication time. The row's index. */
+long report_budget_add(report_t *r, double t, const hil_camera_pose_t *m, hil_xform_t meas, hil_xform_t T_rig,
+                       hil_xform_t T_space);
+/* Row's latency share: space truth at publication against at the stamp. */
+void report_budget_set_latency(report_t *r, long row, hil_xform_t T_space_pub, hil_xform_t T_space);
+typedef struct budget_pending {
+    long row;
+    int64_t t_pub; /* us */
+    hil_xform_t T_space;
+} budget_pending_t;
 /* The budget in summary.txt, and as the "error_budget" member of summary.json
  * (",\n  \"error_budget\": {...}"). */
 void report_budget_print(const report_t *r, FILE *out);

@@ -136,6 +136,7 @@ report_t *report_create(void)
         TABLE_INIT(r->est[i], kEstCols);
     r->truth_poses = g_array_new(FALSE, FALSE, sizeof(stamped_t));
     r->rig_poses = g_array_new(FALSE, FALSE, sizeof(stamped_t));
+    r->budget_pending = g_array_new(FALSE, FALSE, sizeof(budget_pending_t));
     r->com_drift = r->p_lin_max = r->h_drift = NAN;
     r->capture_time = r->abort_time = NAN;
     r->last_mode = -1;
@@ -158,6 +159,7 @@ void report_destroy(report_t *r)
         table_free(&r->est[i]);
     g_array_free(r->truth_poses, TRUE);
     g_array_free(r->rig_poses, TRUE);
+    g_array_free(r->budget_pending, TRUE);
     g_free(r->first_fault);
     g_free(r->damage_reason);
     g_free(r);
@@ -194,6 +196,33 @@ static hil_xform_t xform_of(const double p[3], const double q[4])
 {
     hil_xform_t T = {hil_quat_to_mat3(hil_quat_normalize(hil_quat_load(q))), hil_v3_load(p)};
     return T;
+}
+
+/* M in C by space truth at t (PLANT_TRUTH and the nominal frames). 0 or -1. */
+static int space_T_CM(const report_t *r, int64_t t, hil_xform_t *T_CM)
+{
+    hil_xform_t A, B;
+    if (!r->scene.have_frames || stamped_interp(r->truth_poses, t, CAM_REF_GAP_US, &A, &B) != 0)
+        return -1;
+    *T_CM = hil_xform_mul(hil_xform_mul(hil_xform_inverse(r->scene.T_EC), hil_xform_mul(hil_xform_inverse(A), B)),
+                          r->scene.T_GM);
+    return 0;
+}
+
+/* The budget rows published at or before the newest PLANT_TRUTH (at
+ * utime): their latency share, space truth at publication against at
+ * the stamp. */
+static void budget_resolve(report_t *r, int64_t utime)
+{
+    while (r->budget_pending_head < r->budget_pending->len) {
+        const budget_pending_t *p = &g_array_index(r->budget_pending, budget_pending_t, r->budget_pending_head);
+        if (p->t_pub > utime)
+            break;
+        hil_xform_t T_pub;
+        if (space_T_CM(r, p->t_pub, &T_pub) == 0)
+            report_budget_set_latency(r, p->row, T_pub, p->T_space);
+        r->budget_pending_head++;
+    }
 }
 
 void report_add_truth(report_t *r, const hil_plant_truth_t *m)
@@ -237,8 +266,10 @@ void report_add_truth(report_t *r, const hil_plant_truth_t *m)
                                          hil_v3_norm(dPhi) * REPORT_RAD2DEG};
     table_row(&r->fig7, f);
     stamped_t s = {m->utime, T_IE, T_IG};
-    if (!r->truth_poses->len || m->utime > g_array_index(r->truth_poses, stamped_t, r->truth_poses->len - 1).utime)
+    if (!r->truth_poses->len || m->utime > g_array_index(r->truth_poses, stamped_t, r->truth_poses->len - 1).utime) {
         g_array_append_val(r->truth_poses, s);
+        budget_resolve(r, m->utime);
+    }
 }
 
 void report_add_joint_state(report_t *r, const hil_joint_state_t *m)
@@ -394,8 +425,8 @@ void report_add_camera(report_t *r, const hil_camera_pose_t *m)
     double row[G_N_ELEMENTS(kCamCols)] = {t, NAN, NAN, NAN, NAN, NAN, NAN, (double)m->n_tags, m->reproj_rms_px};
     /* Against what the camera looked at: the rig's actual camera and mockup
      * at the stamp (mid-exposure). */
-    hil_xform_t A, B, T_rig, T_space, T_pub;
-    int have_rig = 0, have_space = 0, have_pub = 0;
+    hil_xform_t A, B, T_rig, T_space;
+    int have_rig = 0, have_space = 0;
     if (stamped_interp(r->rig_poses, m->utime, CAM_REF_GAP_US, &A, &B) == 0) {
         hil_xform_t T_CM = T_rig = hil_xform_mul(hil_xform_inverse(A), B);
         have_rig = 1;
@@ -418,20 +449,15 @@ void report_add_camera(report_t *r, const hil_camera_pose_t *m)
         pose_error(meas, T_CM, &dp, &ang);
         row[5] = hil_v3_norm(dp) * 1e3;
         row[6] = ang * REPORT_RAD2DEG;
-        /* space truth when the measurement is published (the log's PLANT_TRUTH must reach it) */
-        int64_t t_pub = m->utime + llround(m->latency_s * 1e6);
-        const stamped_t *last =
-            r->truth_poses->len ? &g_array_index(r->truth_poses, stamped_t, r->truth_poses->len - 1) : NULL;
-        if (m->latency_s >= 0 && last && last->utime >= t_pub &&
-            stamped_interp(r->truth_poses, t_pub, CAM_REF_GAP_US, &A, &B) == 0) {
-            T_pub = hil_xform_mul(
-                hil_xform_mul(hil_xform_inverse(r->scene.T_EC), hil_xform_mul(hil_xform_inverse(A), B)), r->scene.T_GM);
-            have_pub = 1;
-        }
     }
     table_row(&r->cam, row);
-    if (have_rig && have_space)
-        report_budget_add(r, t, m, meas, T_rig, T_space, have_pub ? &T_pub : NULL);
+    if (have_rig && have_space) {
+        /* the latency share once PLANT_TRUTH reaches the publication time */
+        budget_pending_t p = {report_budget_add(r, t, m, meas, T_rig, T_space),
+                              m->utime + llround(fmax(m->latency_s, 0.0) * 1e6), T_space};
+        g_array_append_val(r->budget_pending, p);
+        budget_resolve(r, g_array_index(r->truth_poses, stamped_t, r->truth_poses->len - 1).utime);
+    }
 }
 /* ---- the log ------------------------------------------------------------------- */
 
