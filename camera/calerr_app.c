@@ -4,6 +4,21 @@
 
 static int read_calerr(hil_config_t *c, void *out, GError **err) { return camera_calerr_cfg_load(c, out, err); }
 
+/* [camera] alone of a camera config (hil-calibrate's output, or a whole
+ * camera.ini: its other groups are hil-camera's --config's business, a
+ * group no camera config has is an error). */
+static int read_told(const char *path, camera_intrinsics_t *K, GError **err)
+{
+    hil_config_t *c = hil_config_load(path, err);
+    if (!c)
+        return -1;
+    static const char *const known[] = {"camera", "sensor", "scene", "detector", "pose", "output", NULL};
+    static const char *const owned[] = {"camera", NULL};
+    int rc = camera_intrinsics_load(c, K, err) != 0 || hil_config_finish_groups(c, known, owned, err) != 0 ? -1 : 0;
+    hil_config_destroy(c);
+    return rc;
+}
+
 int camera_app_calerr_setup(camera_app_t *a, GError **err)
 {
     camera_calerr_cfg_t cfg = {0};
@@ -16,7 +31,19 @@ int camera_app_calerr_setup(camera_app_t *a, GError **err)
                     a->calerr_path, what);
         return -1;
     }
-    if (a->calerr_path) {
+    if (a->told_path) {
+        camera_intrinsics_t told;
+        if (read_told(a->told_path, &told, err) != 0)
+            return -1;
+        if (told.width != a->K.width || told.height != a->K.height) {
+            g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE,
+                        "%s: [camera] width, height: expected the camera's %d x %d, got %d x %d", a->told_path,
+                        a->K.width, a->K.height, told.width, told.height);
+            return -1;
+        }
+        a->calerr.K_told = a->K = told;
+    }
+    if (a->calerr_path || a->told_path) {
         camera_calerr_print_manifest(&a->calerr, stdout);
         fflush(stdout);
     }

@@ -74,6 +74,7 @@ typedef struct camera_app {
     gchar *bundle_path; /* --bundle, NULL: config/camera/bundle.ini */
     gchar *save_dir;    /* --save-frames DIR */
     gchar *calerr_path; /* --calib-error FILE ([calibration_error]), NULL: none */
+    gchar *told_path;   /* --told-camera FILE: [camera] the pose estimator is told, NULL: --config's */
 
     /* config */
     camera_intrinsics_t K;
@@ -111,9 +112,11 @@ int camera_app_output_load(hil_config_t *cfg, camera_app_t *a, GError **err);
 
 /* --calib-error: its [calibration_error] read, a->calerr drawn from the
  * process's --seed (off without the option, or with enabled = false: the
- * told intrinsics render, no mount error) and printed for the manifest
- * (camera_calerr_print_manifest(), on stdout). After the camera config;
- * 0, or -1 with *err. camera/calerr_app.c. */
+ * config's intrinsics render, no mount error); --told-camera: the [camera]
+ * the pose estimator is told instead of the config's (a calibration's
+ * result: the truth stays the config's plus the draw), into a->K. Printed
+ * for the manifest (camera_calerr_print_manifest(), on stdout) when either
+ * is given. After the camera config; 0, or -1 with *err. camera/calerr_app.c. */
 int camera_app_calerr_setup(camera_app_t *a, GError **err);
 
 /* hil_proc_def_t callbacks and the handler; app is a camera_app_t. */

@@ -26,6 +26,8 @@ int main(int argc, char **argv)
          "FILE"},
         {"calib-error", 'e', 0, G_OPTION_ARG_FILENAME, &a->calerr_path,
          "Calibration error: [calibration_error] of FILE, drawn from --seed (default: none)", "FILE"},
+        {"told-camera", 't', 0, G_OPTION_ARG_FILENAME, &a->told_path,
+         "Intrinsics the pose estimator is told: [camera] of FILE (default: --config's)", "FILE"},
         {"save-frames", 'f', 0, G_OPTION_ARG_FILENAME, &a->save_dir,
          "Write every frame as DIR/frame_NNNNNN.png (the directory must exist)", "DIR"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
