@@ -28,6 +28,8 @@ int main(int argc, char **argv)
          "Calibration error: [calibration_error] of FILE, drawn from --seed (default: none)", "FILE"},
         {"told-camera", 't', 0, G_OPTION_ARG_FILENAME, &a->told_path,
          "Intrinsics the pose estimator is told: [camera] of FILE (default: --config's)", "FILE"},
+        {"scenario", 's', 0, G_OPTION_ARG_FILENAME, &a->scenario_path,
+         "Scenario whose [blackout] the camera honours (no tag seen; default: none)", "FILE"},
         {"save-frames", 'f', 0, G_OPTION_ARG_FILENAME, &a->save_dir,
          "Write every frame as DIR/frame_NNNNNN.png (the directory must exist)", "DIR"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},

@@ -16,6 +16,7 @@
 
 #include "camera/calerr.h"
 #include "common/hil_math.h"
+#include "common/hil_scenario.h"
 #include "hil/hil_camera_pose_t.h"
 #include "hil/hil_controller_status_t.h"
 #include "hil/hil_gyro_t.h"
@@ -35,14 +36,15 @@ typedef struct report report_t;
 
 /* What the run was set up with, for the errors against truth. */
 typedef struct report_scene {
-    int have_mass;    /* scenario [truth]: m0, b0_B */
-    double m0;        /* kg */
-    double b0_B[3];   /* m */
-    int have_capture; /* scenario [target]: p_TG, q_TG */
-    hil_xform_t T_TG; /* capture frame G in the target body T */
-    int have_frames;  /* config/frames.ini */
-    hil_xform_t T_EC; /* camera C in the end-effector E */
-    hil_xform_t T_GM; /* tag bundle M in the capture frame G */
+    int have_mass;                     /* scenario [truth]: m0, b0_B */
+    double m0;                         /* kg, at the start */
+    double b0_B[3];                    /* m */
+    hil_scn_mass_change_t mass_change; /* scenario [mass_change]: m0 at t is hil_scn_m0_at() */
+    int have_capture;                  /* scenario [target]: p_TG, q_TG */
+    hil_xform_t T_TG;                  /* capture frame G in the target body T */
+    int have_frames;                   /* config/frames.ini */
+    hil_xform_t T_EC;                  /* camera C in the end-effector E */
+    hil_xform_t T_GM;                  /* tag bundle M in the capture frame G */
     /* the camera's calibration error (manifest.ini [calibration_error]) and
      * tag bundle, for the error budget's calibration share */
     int have_calerr;
@@ -107,12 +109,26 @@ double report_angular_momentum_drift(const report_t *r);
  * time (s since the start of the log) or NaN. */
 int report_captured(const report_t *r);
 double report_capture_time(const report_t *r);
-/* Last relative pose of G to E from PLANT_TRUTH and the scene (|Delta P| m,
- * |Delta Phi| rad); NaN without truth or capture frame. */
+/* The headline figures are taken at a simulated instant the run defines,
+ * not where the stop after the verdict lands (the wall clock's): the
+ * controller's CAPTURED decision, else its ABORT, else the end of the log
+ * (INFINITY: the last sample), in s since the start of the log. */
+double report_headline_time(const report_t *r);
+/* The relative pose of G to E from PLANT_TRUTH and the scene at the
+ * headline time (|Delta P| m, |Delta Phi| rad); NaN without truth or
+ * capture frame. */
 double report_final_dP(const report_t *r);
 double report_final_dPhi(const report_t *r);
-/* Last m0 estimate of method (mass_estimate_t.METHOD_*); NaN if none. */
+/* The same HIL_VERDICT_AFTER_S (common/hil_clock.h) past the verdict: NaN
+ * without one, or when the log ends before. */
+double report_after_dP(const report_t *r);
+double report_after_dPhi(const report_t *r);
+/* m0 estimate of method (mass_estimate_t.METHOD_*) at the headline time;
+ * NaN if none. */
 double report_final_m0(const report_t *r, int method);
+/* The true carrier mass at the headline time ([truth] m0 with its
+ * [mass_change]); NaN without a scenario. */
+double report_true_m0(const report_t *r);
 
 /* ---- the error budget (report_budget.c, docs/CAMERA.md "Error budget") ------ */
 
