@@ -11,10 +11,12 @@
  *    from the told ones; the noise-free pose with the told intrinsics agrees
  *    with the pipeline's on that image;
  *  - the manifest lines read back bit for bit, through hil-launch's parser;
- *  - a bad key is one line naming the file. */
+ *  - a bad key is one line naming the file;
+ *  - hil-camera --calib-error prints the draw of its seed. */
 #include <check.h>
 #include <glib/gstdio.h>
 #include <math.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -24,6 +26,7 @@
 #include "camera/camera.h"
 #include "camera/lsan_mesa.h"
 #include "launch/launch.h"
+#include "tests/testproc.h"
 #include "tests/testrand.h"
 
 static const char *root(void)
@@ -421,6 +424,76 @@ START_TEST(test_config_errors_are_one_line)
 }
 END_TEST
 
+/* hil-camera itself: --calib-error prints the draw of its --seed, which
+ * reads back as camera_calerr_draw() of that seed; a bad file is one line
+ * and exit 2. */
+START_TEST(test_hil_camera_prints_the_draw_of_its_seed)
+{
+    camera_intrinsics_t K;
+    camera_calerr_cfg_t c;
+    load_shipped(&K, &c);
+    char *dir = tp_dir_new("test-calerr");
+    char *url = tp_url(0);
+    char *lcm = g_strdup_printf("--lcm-url=%s", url);
+    char *cfg = g_build_filename(tp_root(), "config/camera/calib_error.ini", NULL);
+    char *opt = g_strdup_printf("--calib-error=%s", cfg);
+    char *cam = g_build_filename(tp_root(), "config/camera/camera.ini", NULL);
+    char *copt = g_strdup_printf("--config=%s", cam);
+    char *bun = g_build_filename(tp_root(), "config/camera/bundle.ini", NULL);
+    char *bopt = g_strdup_printf("--bundle=%s", bun);
+    /* in lockstep without a clock it waits: the draw is printed at its start */
+    pid_t pid = tp_spawnl(dir, "cam", "hil-camera", "--clock=lockstep", lcm, "--seed=7", opt, copt, bopt, NULL);
+    char *out = NULL;
+    for (int i = 0; i < 300; i++) {
+        g_free(out);
+        out = tp_read(dir, "cam", "out");
+        if (strstr(out, "mockup_dphi_M_rad"))
+            break;
+        g_usleep(50000);
+    }
+    kill(pid, SIGTERM); /* 0, or 128 + SIGTERM before its handler is up */
+    int st = tp_wait(pid, 10000000, NULL);
+    ck_assert_msg(st == 0 || st == 128 + SIGTERM, "exit %d", st);
+    GKeyFile *kf = g_key_file_new();
+    char **lines = g_strsplit(out, "\n", -1);
+    for (char **l = lines; *l; l++) {
+        char *g, *k, *v;
+        if (launch_manifest_line(*l, &g, &k, &v)) {
+            g_key_file_set_value(kf, g, k, v);
+            g_free(g);
+            g_free(k);
+            g_free(v);
+        }
+    }
+    camera_calerr_t got, want;
+    GError *err = NULL;
+    ck_assert_msg(camera_calerr_from_manifest(kf, "hil-camera's output", &got, &err) == 1, "%s", out);
+    const char *what;
+    ck_assert_int_eq(camera_calerr_draw(&c, &K, 7, &want, &what), 0);
+    ck_assert(same_draw(&got, &want));
+    g_key_file_free(kf);
+    g_strfreev(lines);
+    g_free(out);
+    /* a file without the group: one line naming it, exit 2 */
+    char *bad = g_strdup_printf("--calib-error=%s", cam);
+    pid = tp_spawnl(dir, "bad", "hil-camera", "--clock=lockstep", lcm, bad, copt, bopt, NULL);
+    ck_assert_int_eq(tp_wait(pid, 30000000, NULL), 2);
+    char *e = tp_read(dir, "bad", "err");
+    ck_assert_msg(strstr(e, "[calibration_error] enabled") && strstr(e, "camera.ini"), "%s", e);
+    g_free(e);
+    g_free(bad);
+    g_free(bopt);
+    g_free(bun);
+    g_free(copt);
+    g_free(cam);
+    g_free(opt);
+    g_free(cfg);
+    g_free(lcm);
+    g_free(url);
+    tp_dir_remove(dir);
+}
+END_TEST
+
 int main(void)
 {
     setenv("LP_NUM_THREADS", "1", 0);
@@ -433,6 +506,7 @@ int main(void)
     tcase_add_test(tc, test_render_matches_the_drawn_projection);
     tcase_add_test(tc, test_manifest_lines_read_back_exactly);
     tcase_add_test(tc, test_config_errors_are_one_line);
+    tcase_add_test(tc, test_hil_camera_prints_the_draw_of_its_seed);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
