@@ -164,6 +164,8 @@ void report_destroy(report_t *r)
     g_array_free(r->budget_pending, TRUE);
     g_free(r->first_fault);
     g_free(r->damage_reason);
+    g_free(r->end_reason);
+    g_free(r->end_detail);
     g_free(r);
 }
 
