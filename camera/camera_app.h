@@ -14,6 +14,7 @@
 
 #include <stdint.h>
 
+#include "camera/calerr.h"
 #include "camera/camera.h"
 #include "common/hil_proc.h"
 #include "common/hil_scenario.h"
@@ -75,6 +76,8 @@ typedef struct camera_app {
     gchar *bundle_path;   /* --bundle, NULL: config/camera/bundle.ini */
     gchar *save_dir;      /* --save-frames DIR */
     gchar *scenario_path; /* --scenario: its [blackout], NULL: none */
+    gchar *calerr_path;   /* --calib-error FILE ([calibration_error]), NULL: none */
+    gchar *told_path;     /* --told-camera FILE: [camera] the pose estimator is told, NULL: --config's */
 
     /* config */
     camera_intrinsics_t K;
@@ -83,7 +86,8 @@ typedef struct camera_app {
     camera_detector_cfg_t det_cfg;
     camera_pose_cfg_t pose_cfg;
     camera_bundle_t bundle;
-    hil_scn_blackout_t blackout;                       /* the scenario's [blackout] (none without --scenario) */
+    camera_calerr_t calerr;      /* the run's draw: K_true renders, K measures (camera/calerr.h) */
+    hil_scn_blackout_t blackout; /* the scenario's [blackout] (none without --scenario) */
     double rate_hz, rig_timeout, latency, input_delay; /* Hz, s, s, s */
     long image_every, image_scale;
     int64_t period_us, half_exp_us, latency_us, input_delay_us, rig_timeout_us;
@@ -110,6 +114,15 @@ typedef struct camera_app {
 /* [output] of a camera config: rate, rig_timeout, latency, input_delay,
  * image_every, image_scale (into a). 0, or -1 with *err (FILE:LINE). */
 int camera_app_output_load(hil_config_t *cfg, camera_app_t *a, GError **err);
+
+/* --calib-error: its [calibration_error] read, a->calerr drawn from the
+ * process's --seed (off without the option, or with enabled = false: the
+ * config's intrinsics render, no mount error); --told-camera: the [camera]
+ * the pose estimator is told instead of the config's (a calibration's
+ * result: the truth stays the config's plus the draw), into a->K. Printed
+ * for the manifest (camera_calerr_print_manifest(), on stdout) when either
+ * is given. After the camera config; 0, or -1 with *err. camera/calerr_app.c. */
+int camera_app_calerr_setup(camera_app_t *a, GError **err);
 
 /* hil_proc_def_t callbacks and the handler; app is a camera_app_t. */
 int camera_app_configure(hil_proc_t *p, void *app, GError **err);

@@ -15,6 +15,7 @@
  *   fig_joints.c           joint rates and their tracking error
  *   fig_carrier_rate.c     the carrier's rate, true and measured
  *   fig_invariants.c       centroid and angular momentum drift of the free-floating plant
+ *   report_budget.c        the error budget: its table, figure and summaries
  *   summary_text.c         summary.txt (report_print_summary)
  *   summary_brief.c        the headline table (report_print_brief)
  *   summary_json.c         summary.json (report_write_json)
@@ -104,10 +105,12 @@ struct report {
     GHashTable *channels; /* name -> channel_stats_t */
     GHashTable *procs;    /* name -> proc_stats_t */
     report_scene_t scene;
-    table_t truth, fig7, ctl, js, gy, cam, rig;
+    table_t truth, fig7, ctl, js, gy, cam, rig, budget;
     table_t est[N_METHODS];
-    GArray *truth_poses; /* stamped_t: a = T_IE, b = T_IG */
-    GArray *rig_poses;   /* stamped_t: a = T_LC, b = T_LM */
+    GArray *truth_poses;    /* stamped_t: a = T_IE, b = T_IG */
+    GArray *rig_poses;      /* stamped_t: a = T_LC, b = T_LM */
+    GArray *budget_pending; /* budget_pending_t: rows whose latency share waits for PLANT_TRUTH at publication */
+    guint budget_pending_head;
     int have_h0;
     hil_vec3_t h0, com0;
     double com_drift, p_lin_max, h_drift;
@@ -283,3 +286,25 @@ int report_fig_rig_equivalence(const report_t *r, const char *dir, int *written)
 int report_fig_joints(const report_t *r, const char *dir, int *written);
 int report_fig_carrier_rate(const report_t *r, const char *dir, int *written);
 int report_fig_invariants(const report_t *r, const char *dir, int *written);
+int report_fig_error_budget(const report_t *r, const char *dir, int *written);
+
+/* ---- the error budget (report_budget.c) ------------------------------------ */
+
+/* The budget table's columns (r->budget). */
+void report_budget_init(table_t *t);
+/* One OK frame: meas, the rig's T_CM and space truth's at its stamp; its
+ * latency share is set later (report_budget_set_latency()), once the log's
+ * PLANT_TRUTH reaches the publication time. The row's index. */
+long report_budget_add(report_t *r, double t, const hil_camera_pose_t *m, hil_xform_t meas, hil_xform_t T_rig,
+                       hil_xform_t T_space);
+/* Row's latency share: space truth at publication against at the stamp. */
+void report_budget_set_latency(report_t *r, long row, hil_xform_t T_space_pub, hil_xform_t T_space);
+typedef struct budget_pending {
+    long row;
+    int64_t t_pub; /* us */
+    hil_xform_t T_space;
+} budget_pending_t;
+/* The budget in summary.txt, and as the "error_budget" member of summary.json
+ * (",\n  \"error_budget\": {...}"). */
+void report_budget_print(const report_t *r, FILE *out);
+void report_budget_json(const report_t *r, FILE *f);
