@@ -36,12 +36,31 @@ typedef struct camera_intrinsics {
 /* Sensor: the image is scene reflectance (0..1 of full scale) times the
  * full well, with shot (Poisson, as Gaussian) and read noise, quantised
  * to 8 bits. */
+typedef enum camera_blur_mode {
+    CAMERA_BLUR_OFF = 0,      /* one render at mid-exposure */
+    CAMERA_BLUR_FIXED = 1,    /* blur_slices renders over the exposure */
+    CAMERA_BLUR_ADAPTIVE = 2, /* per frame: the motion between slices at most blur_step_px, up to blur_slices */
+} camera_blur_mode_t;
+
+/* Sensor: a pixel collects reflectance x flux x exposure electrons (at
+ * most the full well), with shot (Poisson, as Gaussian) and read noise,
+ * times the gain in DN, quantised to 8 bits (docs/CAMERA.md, "Sensor
+ * effects"). With gain x flux x exposure = 255 DN a reflectance of 1 is
+ * DN 255: the defaults (gain 255 / full_well, flux full_well / exposure). */
 typedef struct camera_sensor {
-    double exposure_s;   /* s, exposure time; the pose is stamped at its middle */
-    double full_well_e;  /* electrons at DN 255 */
+    double exposure_s;   /* s, exposure time (the first frame's with auto_exposure); stamped at its middle */
+    double full_well_e;  /* electrons a pixel holds (saturation) */
     double read_noise_e; /* electrons, 1 sigma */
+    double gain_dn_e;    /* DN per electron */
+    double flux_e_s;     /* electrons per second at reflectance 1 (the scene's illumination) */
     int noise;           /* 0: noise-free image */
-    int blur_slices;     /* renders along the motion over the exposure, averaged; <= 1: one render at mid-exposure */
+    int blur_mode;       /* camera_blur_mode_t */
+    int blur_slices;     /* FIXED: renders over the exposure, averaged; ADAPTIVE: their largest number */
+    double blur_step_px; /* ADAPTIVE: px, the largest image motion between two slices */
+    int rolling;         /* 0: global shutter; 1: rolling, row r exposed line_time_s after row r - 1 */
+    double line_time_s;  /* s, rolling shutter's row-to-row delay */
+    int auto_exposure;   /* 1: each frame's exposure brings the image mean to ae_target_dn */
+    double ae_target_dn, exposure_min_s, exposure_max_s;
 } camera_sensor_t;
 
 /* Scene reflectances (0..1 of full scale). */
@@ -132,6 +151,9 @@ typedef struct camera_backend_ops {
     const char *name;
     /* T_CM: bundle M in camera C. 0 or -1. */
     int (*render)(camera_backend_t *be, hil_xform_t T_CM, uint8_t *out);
+    /* The same, rows [y0, y1) only (the rest of out untouched): a band of a
+     * rolling shutter. Those rows equal render()'s. */
+    int (*render_rows)(camera_backend_t *be, hil_xform_t T_CM, int y0, int y1, uint8_t *out);
     void (*destroy)(camera_backend_t *be);
 } camera_backend_ops_t;
 struct camera_backend {
@@ -146,6 +168,10 @@ camera_backend_t *camera_backend_osmesa_create(const camera_intrinsics_t *P, con
 static inline int camera_backend_render(camera_backend_t *be, hil_xform_t T_CM, uint8_t *out)
 {
     return be->ops->render(be, T_CM, out);
+}
+static inline int camera_backend_render_rows(camera_backend_t *be, hil_xform_t T_CM, int y0, int y1, uint8_t *out)
+{
+    return be->ops->render_rows(be, T_CM, y0, y1, out);
 }
 static inline void camera_backend_destroy(camera_backend_t *be)
 {
@@ -195,10 +221,85 @@ int camera_sim_image(camera_sim_t *s, hil_xform_t T_CM, uint8_t *out);
  * 0 or -1. */
 int camera_sim_image_blur(camera_sim_t *s, hil_xform_t T_start, hil_xform_t T_end, int n_sub, uint8_t *out);
 
+/* The pose T at the fraction t of the constant twist from T_start to T_end
+ * (t = 0: T_start, 1: T_end), as camera_sim_image_blur() moves the bundle. */
+hil_xform_t camera_twist_at(hil_xform_t T_start, hil_xform_t T_end, double t);
+
+/* A band of image rows exposed over one window: rows [y0, y1), the bundle
+ * moving from T_start to T_end over it in n_sub slices; n_sub = 1: one
+ * render at T_mid (the window's middle). */
+typedef struct camera_band {
+    int y0, y1;
+    hil_xform_t T_start, T_mid, T_end;
+    int n_sub;
+} camera_band_t;
+#define CAMERA_MAX_BANDS 64
+
+/* The image of a rolling shutter: each band's rows from its own renders
+ * (camera_sim_image_blur of the band's window, the back end rasterising
+ * those rows only), composed; rows in no band are left as they are. One
+ * band of every row is camera_sim_image_blur(). 0 or -1. */
+int camera_sim_image_bands(camera_sim_t *s, const camera_band_t *band, int n_band, uint8_t *out);
+
+/* px: the largest displacement in the image of a tag corner of b in front
+ * of the camera between T0 and T1 (0 if none is). */
+double camera_image_motion_px(const camera_intrinsics_t *K, const camera_bundle_t *b, hil_xform_t T0, hil_xform_t T1);
+
+/* ---- a frame's timing: shutter, blur, auto-exposure (camera/shutter.c) ---- */
+
+/* The rig's bundle M in the camera C at time t_us (interpolated from the
+ * rig's samples): 0, or -1 when nothing is known at t_us. */
+typedef int (*camera_pose_at_fn)(void *user, int64_t t_us, hil_xform_t *T_CM);
+
+/* us from the stamp (mid-exposure of the centre row, (H - 1) / 2) to the
+ * frame's end (the last row's exposure end): exposure / 2, plus
+ * (H - 1) / 2 line times with a rolling shutter. */
+int64_t camera_stamp_to_end_us(const camera_sensor_t *s, const camera_intrinsics_t *K, double exposure_s);
+
+/* What a frame's plan takes: renders, the largest image motion of the
+ * bundle over a band's exposure, and over the rolling shutter's readout. */
+typedef struct camera_plan_stats {
+    int renders;
+    double motion_px, readout_px;
+} camera_plan_stats_t;
+
+/* The frame exposed for exposure_s and ending at t_e_us as bands for
+ * camera_sim_image_bands(), its pose T_mid at the stamp *t_mid_us (which
+ * the caller has checked):
+ *  - global shutter: one band of every row; rolling: as many bands as keep
+ *    the image motion over a band's rows below blur_step_px (the motion of
+ *    the readout, (H - 1) line times, up to CAMERA_MAX_BANDS), each at its
+ *    centre row's time t_mid + (row - (H - 1) / 2) line_time;
+ *  - blur off: one render at the band's mid-exposure; on: from the band's
+ *    exposure start (at) to its end mirrored through its middle (constant
+ *    motion over the exposure: the rig's sample after the frame's end is
+ *    often not in when the frame is taken), FIXED blur_slices renders,
+ *    ADAPTIVE ceil(motion / blur_step_px), 1 to blur_slices, per band.
+ * No start of exposure known: the still scene. Returns the number of bands,
+ * or -1 when at() knows nothing at *t_mid_us. *st (may be NULL): what the
+ * plan takes. */
+int camera_frame_plan(const camera_sensor_t *s, const camera_intrinsics_t *K, const camera_bundle_t *b,
+                      double exposure_s, int64_t t_e_us, camera_pose_at_fn at, void *user, camera_band_t *band,
+                      int64_t *t_mid_us, camera_plan_stats_t *st);
+
+/* The exposure of the next frame: with s->auto_exposure, exposure_s scaled
+ * by ae_target_dn / mean_dn (the last image's mean; the step at most a
+ * factor 2 either way), within [exposure_min_s, exposure_max_s], to whole
+ * microseconds; else exposure_s. */
+double camera_ae_next(const camera_sensor_t *s, double exposure_s, double mean_dn);
+/* The mean of n pixels, DN. */
+double camera_image_mean(const uint8_t *img, size_t n);
+
 /* ---- sensor noise ---------------------------------------------------------- */
 
-/* Shot + read noise on a K-sized image in place, quantised, from rng. */
+/* The sensor on a K-sized image of scene reflectance (DN 255 = 1) in place:
+ * the mean signal reflectance x flux x exposure electrons (clipped at the
+ * full well) times the gain, with shot + read noise (s->noise), quantised,
+ * from rng. With gain x flux x exposure = 255 and the noise off, the image
+ * is unchanged. */
 void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_t *rng);
+/* DN per unit of rendered level (1 at the defaults): gain x flux x exposure / 255. */
+double camera_sensor_scale(const camera_sensor_t *s);
 
 /* ---- detection (AprilTag 3.3, tag36h11) ------------------------------------ */
 

@@ -93,12 +93,15 @@ struct camera_worker {
     gchar *name, *err;
 
     /* the job, set by the process while W_IDLE */
-    hil_xform_t T_CM, prior;
-    hil_xform_t T_CM_start, T_CM_end; /* exposure start and end (blur_slices > 1) */
+    hil_xform_t prior;
+    camera_band_t band[CAMERA_MAX_BANDS]; /* the frame's rows and their renders (camera_frame_plan) */
+    int n_band;
+    camera_sensor_t sensor; /* the frame's: its exposure */
     int have_prior, want_image;
     int64_t frame_seq;
     /* the result, read by the process after W_DONE */
     int render_failed, status;
+    double mean_dn; /* the image's mean (the auto-exposure's input) */
     int64_t cpu_us; /* the frame's CPU time: the worker's and its helpers' */
     camera_pose_t *pose;
     uint8_t *small; /* CAMERA_IMAGE data (want_image) */
@@ -175,14 +178,11 @@ static int64_t worker_cpu_us(const camera_worker_t *w)
 static void worker_frame(camera_worker_t *w)
 {
     const app_t *a = w->a;
-    if (a->sensor.blur_slices > 1)
-        w->render_failed =
-            camera_sim_image_blur(w->sim, w->T_CM_start, w->T_CM_end, a->sensor.blur_slices, w->img) != 0;
-    else
-        w->render_failed = camera_sim_image(w->sim, w->T_CM, w->img) != 0;
+    w->render_failed = camera_sim_image_bands(w->sim, w->band, w->n_band, w->img) != 0;
     if (w->render_failed)
         return;
-    camera_noise_apply(&a->sensor, w->img, a->K.width * a->K.height, &w->rng);
+    camera_noise_apply(&w->sensor, w->img, a->K.width * a->K.height, &w->rng);
+    w->mean_dn = camera_image_mean(w->img, (size_t)a->K.width * (size_t)a->K.height);
     int n_det = 0, n_drop = 0;
     w->status = camera_measure(&w->meas, w->img, w->have_prior ? &w->prior : NULL, w->det, &n_det, &n_drop, w->pose);
     w->tags_kept += n_det;
@@ -351,7 +351,7 @@ int camera_app_output_load(hil_config_t *c, app_t *a, GError **err)
                                                  a->input_delay, 1.0 / a->rate_hz);
         return hil_config_error_value(c, "output", "latency", want, err);
     }
-    return 0;
+    return camera_app_frame_check(c, a, err);
 }
 
 static int read_camera(hil_config_t *c, void *out, GError **err)
@@ -382,7 +382,7 @@ int camera_app_configure(hil_proc_t *p, void *app, GError **err)
         return HIL_EXIT_USAGE;
     if (a->scenario_path)
         a->blackout = scn.blackout;
-    a->half_exp_us = llround(0.5e6 * a->sensor.exposure_s);
+    a->exposure_s = a->sensor.exposure_s;
     if (a->save_dir && !g_file_test(a->save_dir, G_FILE_TEST_IS_DIR)) {
         g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "--save-frames: '%s' is not a directory",
                     a->save_dir);
@@ -437,7 +437,11 @@ hil_reject_t camera_app_on_rig(const void *msg, int64_t recv_utime, void *user)
 static void take_frame(app_t *a, int64_t t_e)
 {
     camera_frame_t *f = &a->frame;
-    *f = (camera_frame_t){.active = 1, .t_e = t_e, .t_mid = t_e - a->half_exp_us, .t_pub = t_e + a->latency_us};
+    *f = (camera_frame_t){.active = 1,
+                          .t_e = t_e,
+                          .t_mid = t_e - camera_stamp_to_end_us(&a->sensor, &a->K, a->exposure_s),
+                          .t_pub = t_e + a->latency_us,
+                          .exposure_s = a->exposure_s};
     a->n_frames++;
     if (hil_scn_blackout_at(&a->blackout, (double)(f->t_mid - a->t_start) * 1e-6)) {
         f->blackout = 1; /* the scenario's blackout: no tag in view, nothing to render */
@@ -467,21 +471,9 @@ static void take_frame(app_t *a, int64_t t_e)
         a->n_held++;
     camera_worker_t *w = a->worker;
     f->rendered = 1;
-    w->T_CM = hil_xform_mul(hil_xform_inverse(v.T_LC), v.T_LM);
-    w->T_CM_start = w->T_CM_end = w->T_CM;
-    if (a->sensor.blur_slices > 1) {
-        /* Motion blur: the scene at the exposure's start from the ring,
-         * and its end mirrored through mid-exposure (constant motion over
-         * the exposure, as camera_sim_image_blur() assumes), so the blur
-         * is centred where the pose is stamped. The ring's sample after
-         * the exposure end is often not in by the input step; holding the
-         * last one would shift the blur early. No start: the still scene. */
-        camera_rig_view_t v0;
-        if (camera_ring_at(&a->ring, t_e - 2 * a->half_exp_us, a->rig_timeout_us, &v0) == 0) {
-            w->T_CM_start = hil_xform_mul(hil_xform_inverse(v0.T_LC), v0.T_LM);
-            w->T_CM_end = hil_xform_mul(w->T_CM, hil_xform_mul(hil_xform_inverse(w->T_CM_start), w->T_CM));
-        }
-    }
+    camera_app_plan(a, f, w->band, &w->n_band);
+    w->sensor = a->sensor;
+    w->sensor.exposure_s = f->exposure_s;
     w->have_prior = a->last_ok != INT64_MIN && f->t_mid - a->last_ok <= 1000000;
     w->prior = a->last_T;
     w->frame_seq = a->frame_seq++;
@@ -498,7 +490,7 @@ static void publish_frame(hil_proc_t *p, app_t *a)
     const int realtime = hil_proc_cli(p)->clock == HIL_CLOCK_REALTIME;
     f->active = 0;
     hil_camera_pose_t m = {
-        .utime = f->t_mid, .seq = a->seq++, .frame_seq = -1, .q_CM = {1, 0, 0, 0}, .exposure_s = a->sensor.exposure_s};
+        .utime = f->t_mid, .seq = a->seq++, .frame_seq = -1, .q_CM = {1, 0, 0, 0}, .exposure_s = f->exposure_s};
     int32_t ids[CAMERA_MAX_DETECTIONS];
     m.tag_ids = ids;
     if (f->blackout) {
@@ -525,6 +517,7 @@ static void publish_frame(hil_proc_t *p, app_t *a)
             hil_proc_fail(p, "render failed");
             return;
         }
+        a->exposure_s = camera_ae_next(&a->sensor, f->exposure_s, w->mean_dn);
         const camera_pose_t *pose = w->pose;
         int st = w->status;
         m.frame_seq = w->frame_seq;
@@ -610,6 +603,7 @@ int camera_app_finish(hil_proc_t *p, void *app, int status)
     if (a->worker)
         printf("camera_tags kept %lld dropped %lld\n", (long long)a->worker->tags_kept,
                (long long)a->worker->tags_dropped);
+    camera_app_print_effects(a);
     printf("camera_worker waited %lld wait_ms %.1f overruns %lld late_max_ms %.1f cpu_ms %.1f\n",
            (long long)a->n_waited, a->wait_ms, (long long)a->n_overrun, a->max_late_ms, a->worker_cpu_ms);
     fflush(stdout);

@@ -67,6 +67,7 @@ typedef struct camera_frame {
     int rendered;              /* 0: STALE_INPUT (or a blackout's NO_DETECTION), no job for the worker */
     int blackout;              /* 1: in the scenario's [blackout]: NO_DETECTION */
     const char *state_detail;  /* heartbeat text for a STALE_INPUT frame */
+    double exposure_s;         /* s, this frame's exposure (auto_exposure changes it) */
 } camera_frame_t;
 
 typedef struct camera_app {
@@ -86,7 +87,7 @@ typedef struct camera_app {
     hil_scn_blackout_t blackout;                       /* the scenario's [blackout] (none without --scenario) */
     double rate_hz, rig_timeout, latency, input_delay; /* Hz, s, s, s */
     long image_every, image_scale;
-    int64_t period_us, half_exp_us, latency_us, input_delay_us, rig_timeout_us;
+    int64_t period_us, latency_us, input_delay_us, rig_timeout_us;
 
     /* live */
     hil_proc_t *proc;
@@ -99,17 +100,31 @@ typedef struct camera_app {
     int64_t seq, frame_seq, img_seq;
     int64_t last_ok; /* mid-exposure of the last OK pose, INT64_MIN: none */
     hil_xform_t last_T;
+    double exposure_s; /* s, the next frame's exposure ([sensor] exposure, then the auto-exposure's) */
 
     /* counters, printed at the end (camera_app_finish) */
     int64_t n_frames, n_stale, n_held, n_interp, n_skipped, n_overrun, n_waited;
     double wait_ms;       /* lockstep: wall ms the process waited for the worker at publication */
     double max_late_ms;   /* real time: largest publication after t_pub */
     double worker_cpu_ms; /* CPU of the frames joined (the worker's and llvmpipe's threads) */
+    /* the sensor's effects (camera_app_print_effects) */
+    int64_t n_renders, max_renders, max_bands;
+    double max_motion_px, max_readout_px; /* the bundle's image motion over an exposure, over a readout */
+    double exposure_lo_s, exposure_hi_s; /* s, the range of the frames' exposures (0: none yet) */
 } camera_app_t;
 
 /* [output] of a camera config: rate, rig_timeout, latency, input_delay,
  * image_every, image_scale (into a). 0, or -1 with *err (FILE:LINE). */
 int camera_app_output_load(hil_config_t *cfg, camera_app_t *a, GError **err);
+
+/* The sensor's effects in the process (camera/camera_effects.c): the frame
+ * fits its period (exposure_max, plus the readout of a rolling shutter,
+ * below 1/rate: 0, or -1 with *err); the frame's bands from the ring
+ * (camera_frame_plan on the rig's poses, f->t_mid already checked), counted;
+ * the counters at exit (camera_exposure ...). */
+int camera_app_frame_check(hil_config_t *cfg, const camera_app_t *a, GError **err);
+void camera_app_plan(camera_app_t *a, const camera_frame_t *f, camera_band_t *band, int *n_band);
+void camera_app_print_effects(const camera_app_t *a);
 
 /* hil_proc_def_t callbacks and the handler; app is a camera_app_t. */
 int camera_app_configure(hil_proc_t *p, void *app, GError **err);

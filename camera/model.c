@@ -80,16 +80,97 @@ int camera_pose_cfg_load(hil_config_t *cfg, camera_pose_cfg_t *pose, GError **er
                : 0;
 }
 
+/* An optional key read by get (hil_config_get_string or _bool): 1 when
+ * present (read into out), 0 when absent, -1 on a bad value. */
+static int get_opt(hil_config_t *cfg, const char *group, const char *key, int is_bool, void *out, GError **err)
+{
+    GError *e = NULL;
+    int rc = is_bool ? hil_config_get_bool(cfg, group, key, out, &e)
+                     : hil_config_get_string(cfg, group, key, (const char **)out, &e);
+    if (rc == 0)
+        return 1;
+    if (g_error_matches(e, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_MISSING)) {
+        g_error_free(e);
+        return 0;
+    }
+    g_propagate_error(err, e);
+    return -1;
+}
+
+/* [sensor] beyond exposure, full well, read noise and noise: the gain, the
+ * motion blur, the shutter and the auto-exposure, each optional with the
+ * default of config/camera/camera.ini's comments (the camera before them:
+ * DN 255 at the full well, one render at mid-exposure, global shutter,
+ * fixed exposure). [scene] flux with them. */
+static int sensor_effects_load(hil_config_t *cfg, camera_sensor_t *s, GError **err)
+{
+    long blur;
+    const char *mode = NULL, *shutter = NULL;
+    int has_mode, has_shutter, has_ae;
+    if (hil_config_get_double_opt(cfg, "sensor", "gain", 255.0 / s->full_well_e, &s->gain_dn_e, err) ||
+        hil_config_get_double_opt(cfg, "scene", "flux", s->full_well_e / s->exposure_s, &s->flux_e_s, err) ||
+        hil_config_get_int_opt(cfg, "sensor", "blur_slices", 1, &blur, err) ||
+        (has_mode = get_opt(cfg, "sensor", "blur", 0, &mode, err)) < 0 ||
+        hil_config_get_double_opt(cfg, "sensor", "blur_step", 0.5, &s->blur_step_px, err) ||
+        (has_shutter = get_opt(cfg, "sensor", "shutter", 0, &shutter, err)) < 0 ||
+        hil_config_get_double_opt(cfg, "sensor", "line_time", 0, &s->line_time_s, err) ||
+        (has_ae = get_opt(cfg, "sensor", "auto_exposure", 1, &s->auto_exposure, err)) < 0 ||
+        hil_config_get_double_opt(cfg, "sensor", "ae_target", 128, &s->ae_target_dn, err) ||
+        hil_config_get_double_opt(cfg, "sensor", "exposure_min", s->exposure_s, &s->exposure_min_s, err) ||
+        hil_config_get_double_opt(cfg, "sensor", "exposure_max", s->exposure_s, &s->exposure_max_s, err))
+        return -1;
+    if (!(s->gain_dn_e > 0 && s->gain_dn_e * s->full_well_e >= 1 && s->gain_dn_e <= 255))
+        return hil_config_error_value(cfg, "sensor", "gain", "DN per electron, > 0, at most 255 and at least 1 DN "
+                                      "at the full well", err);
+    if (!(s->flux_e_s > 0 && s->flux_e_s <= 1e12))
+        return hil_config_error_value(cfg, "scene", "flux", "electrons per second at reflectance 1, in (0, 1e12]",
+                                      err);
+    if (blur < 0 || blur > 64)
+        return hil_config_error_value(cfg, "sensor", "blur_slices", "0 to 64 renders per exposure", err);
+    s->blur_slices = (int)blur;
+    if (!has_mode)
+        s->blur_mode = blur > 1 ? CAMERA_BLUR_FIXED : CAMERA_BLUR_OFF;
+    else if (!strcmp(mode, "off"))
+        s->blur_mode = CAMERA_BLUR_OFF;
+    else if (!strcmp(mode, "fixed"))
+        s->blur_mode = CAMERA_BLUR_FIXED;
+    else if (!strcmp(mode, "adaptive"))
+        s->blur_mode = CAMERA_BLUR_ADAPTIVE;
+    else
+        return hil_config_error_value(cfg, "sensor", "blur", "off, fixed or adaptive", err);
+    if (s->blur_mode == CAMERA_BLUR_ADAPTIVE && s->blur_slices < 1)
+        return hil_config_error_value(cfg, "sensor", "blur_slices", "1 to 64 (the adaptive blur's most)", err);
+    if (!(s->blur_step_px >= 0.01 && s->blur_step_px <= 100))
+        return hil_config_error_value(cfg, "sensor", "blur_step", "px, 0.01 to 100", err);
+    if (!has_shutter || !strcmp(shutter, "global"))
+        s->rolling = 0;
+    else if (!strcmp(shutter, "rolling"))
+        s->rolling = 1;
+    else
+        return hil_config_error_value(cfg, "sensor", "shutter", "global or rolling", err);
+    if (s->rolling ? !(s->line_time_s >= 1e-7 && s->line_time_s <= 1e-3) : !(s->line_time_s >= 0 && s->line_time_s <= 1e-3))
+        return hil_config_error_value(cfg, "sensor", "line_time",
+                                      s->rolling ? "s, 1e-7 to 1e-3 with shutter = rolling" : "s, 0 to 1e-3", err);
+    if (!has_ae)
+        s->auto_exposure = 0;
+    if (!(s->ae_target_dn >= 10 && s->ae_target_dn <= 245))
+        return hil_config_error_value(cfg, "sensor", "ae_target", "DN, 10 to 245", err);
+    if (!(s->exposure_min_s >= 1e-6 && s->exposure_min_s <= s->exposure_s))
+        return hil_config_error_value(cfg, "sensor", "exposure_min", "s, 1e-6 to [sensor] exposure", err);
+    if (!(s->exposure_max_s >= s->exposure_s && s->exposure_max_s <= 0.1))
+        return hil_config_error_value(cfg, "sensor", "exposure_max", "s, [sensor] exposure to 0.1", err);
+    return 0;
+}
+
 int camera_config_load(hil_config_t *cfg, camera_intrinsics_t *K, camera_sensor_t *sensor, camera_scene_t *scene,
                        camera_detector_cfg_t *det, camera_pose_cfg_t *pose, GError **err)
 {
-    long v, blur;
+    long v;
     if (camera_intrinsics_load(cfg, K, err) ||
         hil_config_get_double_in(cfg, "sensor", "exposure", 1e-6, 0.1, &sensor->exposure_s, err) ||
         hil_config_get_double_in(cfg, "sensor", "full_well", 100, 1e7, &sensor->full_well_e, err) ||
         hil_config_get_double_in(cfg, "sensor", "read_noise", 0, 1e4, &sensor->read_noise_e, err) ||
-        hil_config_get_bool(cfg, "sensor", "noise", &sensor->noise, err) ||
-        hil_config_get_int_opt(cfg, "sensor", "blur_slices", 1, &blur, err) ||
+        hil_config_get_bool(cfg, "sensor", "noise", &sensor->noise, err) || sensor_effects_load(cfg, sensor, err) ||
         hil_config_get_double_in(cfg, "scene", "white", 0, 1, &scene->white, err) ||
         hil_config_get_double_in(cfg, "scene", "black", 0, 1, &scene->black, err) ||
         hil_config_get_double_in(cfg, "scene", "background", 0, 1, &scene->background, err) ||
@@ -104,9 +185,6 @@ int camera_config_load(hil_config_t *cfg, camera_intrinsics_t *K, camera_sensor_
         camera_pose_cfg_load(cfg, pose, err))
         return -1;
     det->max_hamming = (int)v;
-    if (blur < 0 || blur > 64)
-        return hil_config_error_value(cfg, "sensor", "blur_slices", "0 to 64 renders per exposure", err);
-    sensor->blur_slices = (int)blur;
     if (scene->white <= scene->black + 0.1)
         return hil_config_error_value(cfg, "scene", "white", "white > black + 0.1", err);
     return 0;
@@ -359,23 +437,44 @@ static double inv_norm(double p)
            (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1);
 }
 
-static inline uint8_t noisy(uint8_t v, const float *sig, const float *z, unsigned bits)
+static inline uint8_t noisy(uint8_t v, const float *mu, const float *sig, const float *z, unsigned bits)
 {
-    int q = (int)((float)v + sig[v] * z[bits & (NOISE_BINS - 1)] + 256.5f) - 256;
+    int q = (int)(mu[v] + sig[v] * z[bits & (NOISE_BINS - 1)] + 256.5f) - 256;
     return (uint8_t)(q < 0 ? 0 : q > 255 ? 255 : q);
 }
 
+double camera_sensor_scale(const camera_sensor_t *s) { return s->gain_dn_e * s->flux_e_s * s->exposure_s / 255.0; }
+
 void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_t *rng)
 {
-    if (!s->noise)
+    /* mu[v]: the mean signal in DN at rendered level v (electrons clipped at
+     * the full well); sig[v]: the noise in DN there (a saturated pixel has
+     * only its read noise). At the defaults mu[v] = v. */
+    float mu[256], sig[256];
+    const double scale = camera_sensor_scale(s), e_per_dn = 1.0 / s->gain_dn_e;
+    int identity = 1;
+    for (int v = 0; v < 256; v++) {
+        double e = v * scale * e_per_dn, shot = e;
+        if (e > s->full_well_e * (1 + 1e-9))
+            e = s->full_well_e, shot = 0;
+        mu[v] = (float)(e / e_per_dn);
+        sig[v] = (float)(sqrt(shot + s->read_noise_e * s->read_noise_e) / e_per_dn);
+        identity = identity && mu[v] == (float)v;
+    }
+    if (!s->noise) {
+        if (!identity) {
+            uint8_t lut[256];
+            for (int v = 0; v < 256; v++)
+                lut[v] = (uint8_t)fminf(floorf(mu[v] + 0.5f), 255.0f);
+            for (int k = 0; k < n; k++)
+                img[k] = lut[img[k]];
+        }
         return;
-    /* z[k]: the quantile of bin k; sig[v]: the noise in DN at level v */
-    float z[NOISE_BINS], sig[256];
+    }
+    /* z[k]: the quantile of bin k */
+    float z[NOISE_BINS];
     for (int k = 0; k < NOISE_BINS; k++)
         z[k] = (float)inv_norm((k + 0.5) / NOISE_BINS);
-    const double e_per_dn = s->full_well_e / 255.0;
-    for (int v = 0; v < 256; v++)
-        sig[v] = (float)(sqrt(v * e_per_dn + s->read_noise_e * s->read_noise_e) / e_per_dn);
     /* Rounding to nearest as floor(dn + 0.5) on dn + 256 > 0 (|noise| <
      * 3.5 sigma, far below 256 DN): a truncating conversion, where lrintf()
      * is a libm call per pixel that cost more than the rest of the loop. */
@@ -383,11 +482,11 @@ void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_
     for (; k + 4 <= n; k += 4) {
         uint64_t r = hil_rand_u64(rng);
         for (int j = 0; j < 4; j++)
-            img[k + j] = noisy(img[k + j], sig, z, (unsigned)(r >> (16 * j)));
+            img[k + j] = noisy(img[k + j], mu, sig, z, (unsigned)(r >> (16 * j)));
     }
     if (k < n) {
         uint64_t r = hil_rand_u64(rng);
         for (int j = 0; k + j < n; j++)
-            img[k + j] = noisy(img[k + j], sig, z, (unsigned)(r >> (16 * j)));
+            img[k + j] = noisy(img[k + j], mu, sig, z, (unsigned)(r >> (16 * j)));
     }
 }

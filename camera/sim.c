@@ -1,6 +1,7 @@
 /* The image chain of camera.h: a back end renders the camera's distorted
  * image directly (CAMERA_SIM_DIRECT), or a pinhole canvas that the
  * distortion map then resamples (CAMERA_SIM_WARP, the cross-check). */
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -14,6 +15,7 @@ struct camera_sim {
     uint8_t *canvas;        /* P-sized: the back end's last render */
     uint8_t *sub;           /* K-sized: one sub-exposure (camera_sim_image_blur) */
     uint16_t *acc;          /* K-sized: their sum */
+    uint8_t *full;          /* K-sized: a whole image for a band's rows (WARP) */
 };
 
 camera_sim_t *camera_sim_create_mode(const camera_intrinsics_t *K, const camera_bundle_t *b,
@@ -50,6 +52,7 @@ void camera_sim_destroy(camera_sim_t *s)
     free(s->canvas);
     free(s->sub);
     free(s->acc);
+    free(s->full);
     free(s);
 }
 
@@ -71,30 +74,90 @@ int camera_sim_image(camera_sim_t *s, hil_xform_t T_CM, uint8_t *out)
     return 0;
 }
 
-int camera_sim_image_blur(camera_sim_t *s, hil_xform_t T_start, hil_xform_t T_end, int n_sub, uint8_t *out)
+hil_xform_t camera_twist_at(hil_xform_t T_start, hil_xform_t T_end, double t)
 {
-    if (n_sub < 1 || n_sub > 256)
-        return -1;
-    const size_t np = (size_t)s->K.width * (size_t)s->K.height;
-    if (!s->sub) {
-        s->sub = malloc(np);
-        s->acc = malloc(np * sizeof *s->acc);
-    }
-    memset(s->acc, 0, np * sizeof *s->acc);
     /* the relative motion as a constant twist: rotation about the axis of
      * R_start^T R_end (in M), position along the straight line */
     hil_vec3_t phi = hil_quat_log(hil_mat3_to_quat(hil_m3_mul(hil_m3_transpose(T_start.R), T_end.R)));
-    for (int i = 0; i < n_sub; i++) {
-        double t = (i + 0.5) / n_sub; /* the middle of slice i of the exposure */
-        hil_xform_t T = {hil_m3_mul(T_start.R, hil_quat_to_mat3(hil_quat_exp(hil_v3_scale(phi, t)))),
+    return (hil_xform_t){hil_m3_mul(T_start.R, hil_quat_to_mat3(hil_quat_exp(hil_v3_scale(phi, t)))),
                          hil_v3_add(hil_v3_scale(T_start.p, 1 - t), hil_v3_scale(T_end.p, t))};
-        if (camera_sim_image(s, T, s->sub) != 0)
+}
+
+/* Rows [y0, y1) of the K image at T_CM into out: the back end's rows (DIRECT),
+ * or the whole canvas resampled (WARP) and those rows copied. */
+static int image_rows(camera_sim_t *s, hil_xform_t T_CM, int y0, int y1, uint8_t *out)
+{
+    const size_t W = (size_t)s->K.width;
+    if (s->mode == CAMERA_SIM_DIRECT && (y0 > 0 || y1 < s->K.height)) {
+        if (camera_backend_render_rows(s->be, T_CM, y0, y1, s->canvas) != 0)
             return -1;
-        for (size_t k = 0; k < np; k++)
+        memcpy(out + (size_t)y0 * W, s->canvas + (size_t)y0 * W, (size_t)(y1 - y0) * W);
+        return 0;
+    }
+    if (y0 == 0 && y1 == s->K.height)
+        return camera_sim_image(s, T_CM, out);
+    if (!s->full)
+        s->full = malloc(W * (size_t)s->K.height);
+    if (camera_sim_image(s, T_CM, s->full) != 0)
+        return -1;
+    memcpy(out + (size_t)y0 * W, s->full + (size_t)y0 * W, (size_t)(y1 - y0) * W);
+    return 0;
+}
+
+/* Rows [y0, y1) of the blurred image (camera_sim_image_blur) into out. */
+static int blur_rows(camera_sim_t *s, hil_xform_t T_start, hil_xform_t T_end, int n_sub, int y0, int y1,
+                     uint8_t *out)
+{
+    if (n_sub < 1 || n_sub > 256 || y0 < 0 || y1 > s->K.height || y0 >= y1)
+        return -1;
+    const size_t W = (size_t)s->K.width, off = (size_t)y0 * W, np = (size_t)(y1 - y0) * W;
+    if (!s->sub) {
+        s->sub = malloc(W * (size_t)s->K.height);
+        s->acc = malloc(W * (size_t)s->K.height * sizeof *s->acc);
+    }
+    memset(s->acc + off, 0, np * sizeof *s->acc);
+    for (int i = 0; i < n_sub; i++) {
+        /* the middle of slice i of the exposure */
+        if (image_rows(s, camera_twist_at(T_start, T_end, (i + 0.5) / n_sub), y0, y1, s->sub) != 0)
+            return -1;
+        for (size_t k = off; k < off + np; k++)
             s->acc[k] = (uint16_t)(s->acc[k] + s->sub[k]);
     }
     const uint32_t half = (uint32_t)n_sub / 2;
-    for (size_t k = 0; k < np; k++)
+    for (size_t k = off; k < off + np; k++)
         out[k] = (uint8_t)((s->acc[k] + half) / (uint32_t)n_sub);
     return 0;
+}
+
+int camera_sim_image_blur(camera_sim_t *s, hil_xform_t T_start, hil_xform_t T_end, int n_sub, uint8_t *out)
+{
+    return blur_rows(s, T_start, T_end, n_sub, 0, s->K.height, out);
+}
+
+int camera_sim_image_bands(camera_sim_t *s, const camera_band_t *band, int n_band, uint8_t *out)
+{
+    for (int b = 0; b < n_band; b++) {
+        const camera_band_t *d = &band[b];
+        if (d->y0 < 0 || d->y1 > s->K.height || d->y0 >= d->y1)
+            return -1;
+        int rc = d->n_sub > 1 ? blur_rows(s, d->T_start, d->T_end, d->n_sub, d->y0, d->y1, out)
+                              : image_rows(s, d->T_mid, d->y0, d->y1, out);
+        if (rc != 0)
+            return -1;
+    }
+    return 0;
+}
+
+double camera_image_motion_px(const camera_intrinsics_t *K, const camera_bundle_t *b, hil_xform_t T0, hil_xform_t T1)
+{
+    double d = 0;
+    for (int i = 0; i < b->n; i++)
+        for (int j = 0; j < 4; j++) {
+            hil_vec3_t X = camera_tag_corner_M(&b->tag[i], j);
+            double u0, v0, u1, v1;
+            if (camera_project(K, hil_xform_apply(T0, X), &u0, &v0) == 0 &&
+                camera_project(K, hil_xform_apply(T1, X), &u1, &v1) == 0)
+                d = fmax(d, hypot(u1 - u0, v1 - v0));
+        }
+    return d;
 }

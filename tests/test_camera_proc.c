@@ -467,7 +467,7 @@ static char *config_with(const char *dir, const char *name, const char *from, co
     return config_with2(dir, name, from, to, NULL, NULL, line);
 }
 
-/* Motion blur on the bus ([sensor] blur_slices): the camera renders the
+/* Motion blur on the bus ([sensor] blur = fixed, blur_slices 4): the camera renders the
  * scripted approach (0.1 m/s, 0.4 mm over the 4 ms exposure) from the rig
  * at the exposure's start to its end, averaged. The same frames come out
  * with the same statuses, the images differ (the payloads are not the still
@@ -477,8 +477,11 @@ START_TEST(motion_blur_on_the_bus)
 {
     char *dir = tp_dir_new("hil-test-camera-blur");
     int line;
-    char *cfg = config_with(dir, "blur.ini", "blur_slices = 1", "blur_slices = 4", &line);
+    char *still_cfg = config_with(dir, "still.ini", "blur = adaptive", "blur = off", &line);
+    char *cfg = config_with2(dir, "blur.ini", "blur = adaptive", "blur = fixed", "blur_slices = 16", "blur_slices = 4",
+                             &line);
     run_t still, blur;
+    g_cfg_path = still_cfg;
     run_lockstep(10, "6", "--rate=250", NULL, 0, &still);
     g_cfg_path = cfg;
     run_lockstep(11, "6", "--rate=250", NULL, 0, &blur);
@@ -502,6 +505,7 @@ START_TEST(motion_blur_on_the_bus)
     }
     ck_assert_int_ge(n_ok, 6);
     g_free(cfg);
+    g_free(still_cfg);
     tp_dir_remove(dir);
 }
 END_TEST
