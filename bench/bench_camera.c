@@ -3,7 +3,8 @@
  * copy), noise, detect (AprilTag 3.3, whole image), refine (sub-pixel
  * edges), undistort (corner points), pose (IPPE_SQUARE + LM + covariance);
  * render_warp + distort_warp: the former chain (pinhole canvas, then the
- * distortion map); image_blur4: motion blur of 4 slices (camera_sim_image_blur). Medians over 40 frames at 0.3-0.8 m of the process's CPU
+ * distortion map); image_blur4: motion blur of 4 slices (camera_sim_image_blur); image_bands8: a rolling
+ * shutter's frame in 8 bands of rows (camera_sim_image_bands). Medians over 40 frames at 0.3-0.8 m of the process's CPU
  * time (llvmpipe renders in its own thread; the machine may be shared) and
  * wall time; detection also at quad_decimate 1 and 3 (tags found counted);
  * detect..pose as hil-camera runs them (camera_measure() in the region of a
@@ -63,13 +64,14 @@ enum {
     S_RENDER_WARP,
     S_DISTORT_WARP,
     S_BLUR4,
+    S_BANDS8,
     NS
 };
 static const char *kStage[NS] = {"render",       "distort",          "noise",
                                  "detect",       "refine",           "undistort",
                                  "pose",         "detect_decimate1", "detect_decimate3",
                                  "measure_roi",  "measure_roi_off",  "render_warp",
-                                 "distort_warp", "image_blur4"};
+                                 "distort_warp", "image_blur4",      "image_bands8"};
 
 static void on_pose(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
@@ -228,6 +230,16 @@ int main(void)
                 hil_xform_t t1 = {hil_m3_mul(hil_quat_to_mat3(hil_quat_exp(hil_v3(0, 0.017, 0))), T.R),
                                   hil_v3_add(T.p, hil_v3(0.005, 0, 0))};
                 camera_sim_image_blur(sim, T, t1, 4, img_warp);
+                break;
+            }
+            case S_BANDS8: {
+                /* a rolling shutter's frame in 8 bands of 120 rows (scissored renders), 5 mm over the readout */
+                camera_band_t bd[8];
+                for (int i = 0; i < 8; i++) {
+                    hil_xform_t Ti = {T.R, hil_v3_add(T.p, hil_v3(0.005 * (i - 3.5) / 8, 0, 0))};
+                    bd[i] = (camera_band_t){i * K.height / 8, (i + 1) * K.height / 8, Ti, Ti, Ti, 1};
+                }
+                camera_sim_image_bands(sim, bd, 8, img_warp);
                 break;
             }
             case S_DETECT3:

@@ -110,7 +110,7 @@ typedef struct camera_app {
     /* the sensor's effects (camera_app_print_effects) */
     int64_t n_renders, max_renders, max_bands;
     double max_motion_px, max_readout_px; /* the bundle's image motion over an exposure, over a readout */
-    double exposure_lo_s, exposure_hi_s; /* s, the range of the frames' exposures (0: none yet) */
+    double exposure_lo_s, exposure_hi_s;  /* s, the range of the frames' exposures (0: none yet) */
 } camera_app_t;
 
 /* [output] of a camera config: rate, rig_timeout, latency, input_delay,

@@ -14,9 +14,9 @@ int camera_app_frame_check(hil_config_t *cfg, const camera_app_t *a, GError **er
     double frame = (s->auto_exposure ? s->exposure_max_s : s->exposure_s) + readout;
     if (frame < 1.0 / a->rate_hz)
         return 0;
-    g_autofree gchar *want =
-        g_strdup_printf("a frame (its longest exposure %g s + readout %g s) shorter than the frame period 1/rate (%g s)",
-                        frame - readout, readout, 1.0 / a->rate_hz);
+    g_autofree gchar *want = g_strdup_printf(
+        "a frame (its longest exposure %g s + readout %g s) shorter than the frame period 1/rate (%g s)",
+        frame - readout, readout, 1.0 / a->rate_hz);
     return hil_config_error_value(cfg, "sensor", s->rolling ? "line_time" : "exposure_max", want, err);
 }
 

@@ -120,11 +120,12 @@ static int sensor_effects_load(hil_config_t *cfg, camera_sensor_t *s, GError **e
         hil_config_get_double_opt(cfg, "sensor", "exposure_max", s->exposure_s, &s->exposure_max_s, err))
         return -1;
     if (!(s->gain_dn_e > 0 && s->gain_dn_e * s->full_well_e >= 1 && s->gain_dn_e <= 255))
-        return hil_config_error_value(cfg, "sensor", "gain", "DN per electron, > 0, at most 255 and at least 1 DN "
-                                      "at the full well", err);
-    if (!(s->flux_e_s > 0 && s->flux_e_s <= 1e12))
-        return hil_config_error_value(cfg, "scene", "flux", "electrons per second at reflectance 1, in (0, 1e12]",
+        return hil_config_error_value(cfg, "sensor", "gain",
+                                      "DN per electron, > 0, at most 255 and at least 1 DN "
+                                      "at the full well",
                                       err);
+    if (!(s->flux_e_s > 0 && s->flux_e_s <= 1e12))
+        return hil_config_error_value(cfg, "scene", "flux", "electrons per second at reflectance 1, in (0, 1e12]", err);
     if (blur < 0 || blur > 64)
         return hil_config_error_value(cfg, "sensor", "blur_slices", "0 to 64 renders per exposure", err);
     s->blur_slices = (int)blur;
@@ -148,7 +149,8 @@ static int sensor_effects_load(hil_config_t *cfg, camera_sensor_t *s, GError **e
         s->rolling = 1;
     else
         return hil_config_error_value(cfg, "sensor", "shutter", "global or rolling", err);
-    if (s->rolling ? !(s->line_time_s >= 1e-7 && s->line_time_s <= 1e-3) : !(s->line_time_s >= 0 && s->line_time_s <= 1e-3))
+    if (s->rolling ? !(s->line_time_s >= 1e-7 && s->line_time_s <= 1e-3)
+                   : !(s->line_time_s >= 0 && s->line_time_s <= 1e-3))
         return hil_config_error_value(cfg, "sensor", "line_time",
                                       s->rolling ? "s, 1e-7 to 1e-3 with shutter = rolling" : "s, 0 to 1e-3", err);
     if (!has_ae)

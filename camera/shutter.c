@@ -15,8 +15,8 @@ int64_t camera_stamp_to_end_us(const camera_sensor_t *s, const camera_intrinsics
 }
 
 /* Bands of a rolling shutter: the readout's image motion over blur_step_px. */
-static int n_bands(const camera_sensor_t *s, const camera_intrinsics_t *K, const camera_bundle_t *b,
-                   hil_xform_t T_mid, int64_t t_mid, camera_pose_at_fn at, void *user, double *readout_px)
+static int n_bands(const camera_sensor_t *s, const camera_intrinsics_t *K, const camera_bundle_t *b, hil_xform_t T_mid,
+                   int64_t t_mid, camera_pose_at_fn at, void *user, double *readout_px)
 {
     *readout_px = 0;
     if (!s->rolling)

@@ -105,8 +105,7 @@ static int image_rows(camera_sim_t *s, hil_xform_t T_CM, int y0, int y1, uint8_t
 }
 
 /* Rows [y0, y1) of the blurred image (camera_sim_image_blur) into out. */
-static int blur_rows(camera_sim_t *s, hil_xform_t T_start, hil_xform_t T_end, int n_sub, int y0, int y1,
-                     uint8_t *out)
+static int blur_rows(camera_sim_t *s, hil_xform_t T_start, hil_xform_t T_end, int n_sub, int y0, int y1, uint8_t *out)
 {
     if (n_sub < 1 || n_sub > 256 || y0 < 0 || y1 > s->K.height || y0 >= y1)
         return -1;

@@ -478,8 +478,8 @@ START_TEST(motion_blur_on_the_bus)
     char *dir = tp_dir_new("hil-test-camera-blur");
     int line;
     char *still_cfg = config_with(dir, "still.ini", "blur = adaptive", "blur = off", &line);
-    char *cfg = config_with2(dir, "blur.ini", "blur = adaptive", "blur = fixed", "blur_slices = 16", "blur_slices = 4",
-                             &line);
+    char *cfg =
+        config_with2(dir, "blur.ini", "blur = adaptive", "blur = fixed", "blur_slices = 16", "blur_slices = 4", &line);
     run_t still, blur;
     g_cfg_path = still_cfg;
     run_lockstep(10, "6", "--rate=250", NULL, 0, &still);
