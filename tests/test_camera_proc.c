@@ -37,7 +37,7 @@ typedef struct poses {
     int n;
     int8_t status[MAX_POSES];
     int64_t utime[MAX_POSES];
-    double z[MAX_POSES], latency[MAX_POSES];
+    double z[MAX_POSES], latency[MAX_POSES], exposure[MAX_POSES];
     int16_t n_tags[MAX_POSES];
 } poses_t;
 
@@ -52,6 +52,7 @@ static void on_pose(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
     p->utime[p->n] = m.utime;
     p->z[p->n] = m.p_CM[2];
     p->latency[p->n] = m.latency_s;
+    p->exposure[p->n] = m.exposure_s;
     p->n_tags[p->n] = m.n_tags;
     p->n++;
     hil_camera_pose_t_decode_cleanup(&m);
@@ -510,6 +511,44 @@ START_TEST(motion_blur_on_the_bus)
 }
 END_TEST
 
+/* Auto-exposure and a rolling shutter on the bus: each frame's exposure
+ * follows the image (between exposure_min and exposure_max), and each pose
+ * is stamped at its own frame's centre row mid-exposure: exposure / 2 +
+ * (H - 1) / 2 line times before the exposure end on the 4 Hz grid; the
+ * latency is counted from that stamp. */
+START_TEST(auto_exposure_and_rolling_shutter_stamps)
+{
+    char *dir = tp_dir_new("hil-test-camera-ae");
+    int line;
+    char *cfg = config_with2(dir, "ae.ini", "auto_exposure = false", "auto_exposure = true", "shutter = global",
+                             "shutter = rolling", &line);
+    run_t r;
+    g_cfg_path = cfg;
+    run_lockstep(13, "6", "--rate=250", NULL, 0, &r);
+    g_cfg_path = NULL;
+    ck_assert_int_eq(r.rc_clock, 0);
+    ck_assert_int_eq(r.rc_cam, 0);
+    const int64_t readout_half_us = 9590; /* 959 / 2 x 20 us (config/camera/camera.ini) */
+    int n_ok = 0, n_changed = 0;
+    for (int i = 0; i < r.poses.n; i++) {
+        double e = r.poses.exposure[i];
+        ck_assert_double_ge(e, 0.001 - 1e-9);
+        ck_assert_double_le(e, 0.008 + 1e-9);
+        int64_t to_end = llround(0.5e6 * e) + readout_half_us;
+        ck_assert_msg((r.poses.utime[i] + to_end) % 250000 == 0, "frame %d: stamp %lld, exposure %.6f", i,
+                      (long long)r.poses.utime[i], e);
+        ck_assert_double_eq_tol(r.poses.latency[i], LATENCY_S + to_end * 1e-6, 1e-9);
+        n_changed += i > 0 && e != r.poses.exposure[i - 1];
+        n_ok += r.poses.status[i] == HIL_CAMERA_POSE_T_STATUS_OK;
+    }
+    ck_assert_int_ge(n_ok, 6);
+    ck_assert_int_ge(n_changed, 2);
+    ck_assert_ptr_nonnull(strstr(r.counters, "camera_exposure renders"));
+    g_free(cfg);
+    tp_dir_remove(dir);
+}
+END_TEST
+
 /* The worker's CPU is the camera's work in HIL_CLOCK_STATS
  * (docs/LOCKSTEP.md, "Cost"), not the wait: in real time the process's
  * thread sleeps in hil_clock_wait() while the worker computes the frame,
@@ -748,6 +787,7 @@ int main(void)
     tcase_add_test(tc, bad_rig_state_counted_and_stale_input);
     tcase_add_test(tc, rig_not_tracking_gives_no_pose);
     tcase_add_test(tc, motion_blur_on_the_bus);
+    tcase_add_test(tc, auto_exposure_and_rolling_shutter_stamps);
     tcase_add_test(tc, worker_cpu_is_counted_as_work);
     tcase_add_test(tc, sigterm_with_a_frame_in_the_worker);
     tcase_add_test(tc, bad_config_is_one_line_and_help);
