@@ -130,7 +130,7 @@ int controller_app_configure(hil_proc_t *p, void *app, GError **err)
     est_file_t ef;
     if (est_file_load(a->est_path ? a->est_path : "config/estimator.ini", &ef, err) != 0)
         return HIL_EXIT_USAGE;
-    a->in_use = ef.in_use;
+    a->in_use = a->method ? (est_method_t)est_method_from_name(a->method) : ef.in_use; /* checked when parsed */
     est_config_t *ecfg = ef.cfg;
     const double gap = ef.stream_gap_max_s;
     /* One v_t for the whole controller (Eq. 30 in the estimator, Eq. 33 here). */
@@ -258,5 +258,9 @@ int controller_app_parsed(hil_proc_t *p, void *app, GError **err)
 {
     (void)err;
     app_t *a = app;
+    if (a->method && est_method_from_name(a->method) < 0) {
+        fprintf(stderr, "%s: --method: expected paper, rls or integral, got '%s'\n", hil_proc_name(p), a->method);
+        return HIL_EXIT_USAGE;
+    }
     return a->check_path ? check_only(a, hil_proc_name(p)) : HIL_PROC_CONTINUE;
 }

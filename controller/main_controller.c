@@ -34,6 +34,10 @@ int main(int argc, char **argv)
          "FILE"},
         {"estimator", 'e', 0, G_OPTION_ARG_FILENAME, &a.est_path,
          "Estimator settings, every method (default config/estimator.ini)", "FILE"},
+        {"method", 0, 0, G_OPTION_ARG_STRING, &a.method,
+         "The estimator method whose estimate the controller uses: paper, rls or integral (default: the estimator "
+         "file's [estimator] method)",
+         "NAME"},
         {"fixed-nominal", 'N', 0, G_OPTION_ARG_NONE, &a.fixed_nominal,
          "Estimator off: the nominal gamma and b0 (Eq. 58) in Eq. 37, whatever the config says", NULL},
         {"check-scenario", 'C', 0, G_OPTION_ARG_FILENAME, &a.check_path,

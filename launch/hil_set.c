@@ -750,6 +750,41 @@ const hil_set_proc_t *hil_set_find(const hil_set_t *set, const char *name)
     return NULL;
 }
 
+int hil_set_append_args(hil_set_t *set, const char *spec, GError **err)
+{
+    const char *colon = spec ? strchr(spec, ':') : NULL;
+    if (!colon || colon == spec) {
+        g_set_error(err, HIL_SET_ERROR, HIL_SET_ERROR_VALUE, "--append-args: expected PROCESS:ARGS, got '%s'",
+                    spec ? spec : "");
+        return -1;
+    }
+    char *name = g_strndup(spec, (gsize)(colon - spec));
+    hil_set_proc_t *p = (hil_set_proc_t *)hil_set_find(set, name);
+    int rc = -1;
+    gchar **split = NULL;
+    GError *perr = NULL;
+    if (!p) {
+        GString *names = g_string_new(NULL);
+        for (int i = 0; i < set->n; i++)
+            g_string_append_printf(names, "%s%s", i ? ", " : "", set->procs[i].name);
+        g_set_error(err, HIL_SET_ERROR, HIL_SET_ERROR_SELECT, "--append-args: %s has no process '%s' (it has %s)",
+                    set->path, name, names->str);
+        g_string_free(names, TRUE);
+    } else if (colon[1] && !g_shell_parse_argv(colon + 1, NULL, &split, &perr)) {
+        g_set_error(err, HIL_SET_ERROR, HIL_SET_ERROR_VALUE, "--append-args: %s: '%s': %s", name, colon + 1,
+                    perr->message);
+        g_error_free(perr);
+    } else {
+        char *args = *p->args ? g_strdup_printf("%s %s", p->args, colon + 1) : g_strdup(colon + 1);
+        g_free(p->args);
+        p->args = args;
+        rc = 0;
+    }
+    g_strfreev(split);
+    g_free(name);
+    return rc;
+}
+
 int hil_set_select(hil_set_t *set, unsigned mode, const char *only, const char *host, GError **err)
 {
     char **names = only ? g_strsplit(only, ",", -1) : NULL;

@@ -113,6 +113,12 @@ void hil_set_destroy(hil_set_t *set);
 
 const hil_set_proc_t *hil_set_find(const hil_set_t *set, const char *name);
 
+/* hil-launch --append-args=PROCESS:ARGS: ARGS (shell-quoted, placeholders
+ * allowed) appended to process PROCESS's args template. 0, or -1 with *err
+ * (HIL_SET_ERROR_SELECT: no process of that name, the set's names listed;
+ * HIL_SET_ERROR_VALUE: no "PROCESS:", or ARGS a shell would not split). */
+int hil_set_append_args(hil_set_t *set, const char *spec, GError **err);
+
 /* Mark what runs here: processes whose modes include mode, and of those
  * the names in only (comma-separated, NULL: all) and the host tag host
  * (NULL: all). -1 with *err on an unknown name in only or when nothing is

@@ -32,6 +32,7 @@ void launch_opts_clear(launch_opts_t *o)
     g_free(o->bin);
     g_free(o->auto_ports);
     g_free(o->lanes);
+    g_strfreev(o->append_args);
 }
 
 int launch_opts_check(launch_opts_t *o, GError **err)
@@ -280,6 +281,9 @@ static int prepare_and_run(launcher_t *L, const char *set_file)
     g_free(bin);
     if (!L->set)
         goto fail;
+    for (gchar **a = o->append_args; a && *a; a++)
+        if (hil_set_append_args(L->set, *a, &err) != 0)
+            goto fail;
     L->mode = o->lockstep ? HIL_SET_LOCKSTEP : o->realtime ? HIL_SET_REALTIME : L->set->mode;
     L->lanes = lanes_on(o, L->set, L->mode);
     if (L->lanes < 0) {

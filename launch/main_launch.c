@@ -37,6 +37,8 @@ int main(int argc, char **argv)
          "on: the busiest channels on ports of their own (HIL_LCM_LANES, docs/LOCKSTEP.md); off: one port; "
          "auto: on in lockstep (default: the set's [set] lanes, else auto)",
          "on|off|auto"},
+        {"append-args", 0, 0, G_OPTION_ARG_STRING_ARRAY, &o->append_args,
+         "Append ARGS to process PROCESS's args (repeatable; hil-campaign's arms)", "PROCESS:ARGS"},
         {"seed", 's', 0, G_OPTION_ARG_INT64, &o->seed, "Seed for {seed} and {seed+N} (default 1)", "N"},
         {"bin", 0, 0, G_OPTION_ARG_FILENAME, &o->bin,
          "Where executables named without '/' are found first (default: hil-launch's directory)", "DIR"},

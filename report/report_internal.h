@@ -18,6 +18,8 @@
  *   summary_text.c         summary.txt (report_print_summary)
  *   summary_brief.c        the headline table (report_print_brief)
  *   summary_json.c         summary.json (report_write_json)
+ *   report_metrics.c       the per-run metrics of the arms' comparison (issue 18): peak |Delta P|,
+ *                          the carrier's attitude, joint effort, the approach error integral, b0 at times
  *   report_run.c           hil-report: a run directory or log in, the files out (report_run)
  */
 #pragma once
@@ -105,6 +107,11 @@ struct report {
     GHashTable *procs;    /* name -> proc_stats_t */
     report_scene_t scene;
     table_t truth, fig7, ctl, js, gy, cam, rig;
+    /* the arms' metrics (report_metrics.c), from PLANT_TRUTH: t, the
+     * carrier's rotation from its first attitude, sum |theta_dot|, sum |tau| */
+    table_t perf;
+    int have_q0;
+    double q0_IB[4];
     table_t est[N_METHODS];
     GArray *truth_poses; /* stamped_t: a = T_IE, b = T_IG */
     GArray *rig_poses;   /* stamped_t: a = T_LC, b = T_LM */
@@ -213,6 +220,15 @@ static inline double col_max_abs(const table_t *t, int col)
 
 /* The processes' names (keys of r->procs), sorted; g_ptr_array_free(, TRUE) it. */
 GPtrArray *report_sorted_procs(const report_t *r);
+
+/* ---- the arms' metrics (report_metrics.c) --------------------------------- */
+
+/* One PLANT_TRUTH sample into r->perf (report_add_truth calls it). */
+void report_metrics_add_truth(report_t *r, double t, const hil_plant_truth_t *m);
+/* The metrics' block of summary.json (",\n  \"key\": ..." lines; report_write_json
+ * calls it) and of summary.txt (report_print_summary calls it). */
+void report_metrics_json(const report_t *r, FILE *f);
+void report_metrics_text(const report_t *r, FILE *out);
 
 /* ---- the log (report_log.c) and its CSV exports (report_csv.c) ------------- */
 

@@ -107,6 +107,7 @@ static const char *const kEstCols[] = {"t_s",
 static const char *const kCamCols[] = {"t_s",        "ex_mm",       "ey_mm",  "ez_mm",    "eang_deg",
                                        "e2e_pos_mm", "e2e_ang_deg", "n_tags", "reproj_px"};
 static const char *const kRigCols[] = {"t_s", "track_err_mm", "track_err_deg", "state"};
+static const char *const kPerfCols[] = {"t_s", "carrier_angle_deg", "sum_abs_theta_dot_rad_s", "sum_abs_tau_Nm"};
 
 enum { TR_T, TR_COM, TR_PLIN, TR_H, TR_W0 };
 
@@ -132,6 +133,7 @@ report_t *report_create(void)
     TABLE_INIT(r->gy, kGyCols);
     TABLE_INIT(r->cam, kCamCols);
     TABLE_INIT(r->rig, kRigCols);
+    TABLE_INIT(r->perf, kPerfCols);
     for (int i = 0; i < N_METHODS; i++)
         TABLE_INIT(r->est[i], kEstCols);
     r->truth_poses = g_array_new(FALSE, FALSE, sizeof(stamped_t));
@@ -152,7 +154,7 @@ void report_destroy(report_t *r)
         return;
     g_hash_table_destroy(r->channels);
     g_hash_table_destroy(r->procs);
-    table_t *all[] = {&r->truth, &r->fig7, &r->ctl, &r->js, &r->gy, &r->cam, &r->rig};
+    table_t *all[] = {&r->truth, &r->fig7, &r->ctl, &r->js, &r->gy, &r->cam, &r->rig, &r->perf};
     for (size_t i = 0; i < G_N_ELEMENTS(all); i++)
         table_free(all[i]);
     for (int i = 0; i < N_METHODS; i++)
@@ -218,6 +220,7 @@ void report_add_truth(report_t *r, const hil_plant_truth_t *m)
     double t = rel_t(r, m->utime);
     double row[G_N_ELEMENTS(kTruthCols)] = {t, dc, pl, dh, m->omega0_B[0], m->omega0_B[1], m->omega0_B[2]};
     table_row(&r->truth, row);
+    report_metrics_add_truth(r, t, m);
 
     if (!r->scene.have_capture)
         return;

@@ -164,6 +164,7 @@ void report_write_json(const report_t *r, FILE *f)
         }
         fputc('}', f);
     }
+    report_metrics_json(r, f); /* issue 18's metrics: report_metrics.c */
     fputs(",\n  \"method_in_use\": ", f);
     if (r->method_in_use >= 0)
         jstr(f, report_method_name(r->method_in_use));

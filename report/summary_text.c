@@ -92,6 +92,7 @@ void report_print_summary(const report_t *r, FILE *out)
             print_num(out, "final_dPhi_deg (controller)", sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]), 3);
         }
     }
+    report_metrics_text(r, out); /* issue 18's metrics: report_metrics.c */
     int any_est = 0;
     for (int k = 0; k < N_METHODS; k++)
         any_est |= table_rows(&r->est[k]) > 0;
