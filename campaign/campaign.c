@@ -1,4 +1,5 @@
-/* Monte Carlo campaign core (campaign/campaign.h; the consistency tables: campaign_consistency.c). */
+/* Monte Carlo campaign core (campaign/campaign.h; the consistency tables: campaign_consistency.c; the
+ * summary parser: campaign_summary.c; the arms: campaign_arms.c, their statistics: campaign_stats.c). */
 #include "campaign/campaign.h"
 
 #include <math.h>
@@ -6,10 +7,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "campaign/campaign_internal.h"
 #include "common/hil_config.h"
 #include "launch/hil_set.h"
 
-static void var_clear(campaign_var_t *v)
+void campaign_var_clear(campaign_var_t *v)
 {
     g_free(v->group);
     g_free(v->key);
@@ -20,8 +22,9 @@ void campaign_destroy(campaign_t *c)
     if (!c)
         return;
     for (int i = 0; i < c->n_vars; i++)
-        var_clear(&c->vars[i]);
+        campaign_var_clear(&c->vars[i]);
     g_free(c->vars);
+    campaign_arms_destroy(c);
     g_free(c->path);
     g_free(c->scenario);
     g_free(c->set);
@@ -111,6 +114,56 @@ static const char *resolve_ref(const campaign_t *c, hil_config_t *base, gchar **
     return bad;
 }
 
+int campaign_parse_var(campaign_t *c, hil_config_t *cfg, hil_config_t *base, const char *group, const char *k,
+                       gchar **below, campaign_var_t *out, GError **err)
+{
+    const char *val = NULL;
+    if (hil_config_get_string(cfg, group, k, &val, err))
+        return -1;
+    const char *dot = strchr(k, '.');
+    if (!dot || dot == k || !dot[1]) {
+        hil_config_error_value(cfg, group, k, "a key named GROUP.KEY of the scenario", err);
+        return -1;
+    }
+    campaign_var_t v = {0};
+    v.group = g_strndup(k, (gsize)(dot - k));
+    v.key = g_strdup(dot + 1);
+    gchar **parts = g_strsplit(val, ";", -1);
+    v.n = (int)g_strv_length(parts);
+    int bad = v.n < 1 || v.n > CAMPAIGN_MAX_COMPONENTS;
+    char *refs[CAMPAIGN_MAX_COMPONENTS] = {NULL};
+    for (int i = 0; !bad && i < v.n; i++)
+        bad = parse_component(parts[i], &refs[i], &v.op[i], &v.dist[i], &v.a[i], &v.b[i]) != 0;
+    g_strfreev(parts);
+    double probe[CAMPAIGN_MAX_COMPONENTS];
+    if (bad) {
+        hil_config_error_value(cfg, group, k,
+                               "one '[GROUP.KEY +|*] DIST' per component, DIST 'uniform LO HI', 'loguniform LO "
+                               "HI' (0 < LO), 'normal MEAN SD' or 'fixed VALUE'",
+                               err);
+    } else if (hil_config_get_doubles(base, v.group, v.key, probe, v.n, NULL) != 0) {
+        char *want = g_strdup_printf("a key of %s with %d component(s)", c->scenario, v.n);
+        hil_config_error_value(cfg, group, k, want, err);
+        g_free(want);
+        bad = 1;
+    }
+    for (int i = 0; !bad && i < v.n; i++) {
+        const char *why = refs[i] ? resolve_ref(c, base, below, &v, i, refs[i]) : NULL;
+        if (why) {
+            hil_config_error_value(cfg, group, k, why, err);
+            bad = 1;
+        }
+    }
+    for (int i = 0; i < CAMPAIGN_MAX_COMPONENTS; i++)
+        g_free(refs[i]);
+    if (bad) {
+        campaign_var_clear(&v);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
 campaign_t *campaign_load(const char *path, GError **err)
 {
     hil_config_t *cfg = hil_config_load(path, err);
@@ -154,63 +207,27 @@ campaign_t *campaign_load(const char *path, GError **err)
     gchar **keys = NULL;
     if (g_key_file_load_from_file(kf, path, G_KEY_FILE_NONE, NULL))
         keys = g_key_file_get_keys(kf, "vary", NULL, NULL);
-    g_key_file_free(kf);
 
     /* [vary]: every key is GROUP.KEY with a distribution per component. */
     hil_config_t *base = hil_config_load(c->scenario, err);
     if (!base) {
         g_strfreev(keys);
+        g_key_file_free(kf);
         goto fail;
     }
     for (gchar **k = keys; k && *k; k++) {
-        const char *val = NULL;
-        if (hil_config_get_string(cfg, "vary", *k, &val, err))
-            break;
-        char *dot = strchr(*k, '.');
-        if (!dot || dot == *k || !dot[1]) {
-            hil_config_error_value(cfg, "vary", *k, "a key named GROUP.KEY of the scenario", err);
-            break;
-        }
         campaign_var_t v = {0};
-        v.group = g_strndup(*k, (gsize)(dot - *k));
-        v.key = g_strdup(dot + 1);
-        gchar **parts = g_strsplit(val, ";", -1);
-        v.n = (int)g_strv_length(parts);
-        int bad = v.n < 1 || v.n > CAMPAIGN_MAX_COMPONENTS;
-        char *refs[CAMPAIGN_MAX_COMPONENTS] = {NULL};
-        for (int i = 0; !bad && i < v.n; i++)
-            bad = parse_component(parts[i], &refs[i], &v.op[i], &v.dist[i], &v.a[i], &v.b[i]) != 0;
-        g_strfreev(parts);
-        double probe[CAMPAIGN_MAX_COMPONENTS];
-        if (bad) {
-            hil_config_error_value(cfg, "vary", *k,
-                                   "one '[GROUP.KEY +|*] DIST' per component, DIST 'uniform LO HI', 'loguniform LO "
-                                   "HI' (0 < LO), 'normal MEAN SD' or 'fixed VALUE'",
-                                   err);
-        } else if (hil_config_get_doubles(base, v.group, v.key, probe, v.n, NULL) != 0) {
-            char *want = g_strdup_printf("a key of %s with %d component(s)", c->scenario, v.n);
-            hil_config_error_value(cfg, "vary", *k, want, err);
-            g_free(want);
-            bad = 1;
-        }
-        for (int i = 0; !bad && i < v.n; i++) {
-            const char *why = refs[i] ? resolve_ref(c, base, k + 1, &v, i, refs[i]) : NULL;
-            if (why) {
-                hil_config_error_value(cfg, "vary", *k, why, err);
-                bad = 1;
-            }
-        }
-        for (int i = 0; i < CAMPAIGN_MAX_COMPONENTS; i++)
-            g_free(refs[i]);
-        if (bad) {
-            var_clear(&v);
+        if (campaign_parse_var(c, cfg, base, "vary", *k, k + 1, &v, err) != 0)
             break;
-        }
         c->vars = g_renew(campaign_var_t, c->vars, c->n_vars + 1);
         c->vars[c->n_vars++] = v;
     }
     int incomplete = keys && (int)g_strv_length(keys) != c->n_vars;
+    /* [arm NAME] sections (campaign_arms.c) */
+    if (!incomplete && campaign_load_arms(c, cfg, kf, base, err) != 0)
+        incomplete = 1;
     g_strfreev(keys);
+    g_key_file_free(kf);
     hil_config_destroy(base);
     if (incomplete || hil_config_finish(cfg, err) != 0)
         goto fail;
@@ -222,34 +239,50 @@ fail:
     return NULL;
 }
 
-void campaign_draw(const campaign_t *c, long k, double out[][CAMPAIGN_MAX_COMPONENTS])
+void campaign_draw_vars(const campaign_var_t *vars, int n, hil_rand_t *rng, double drawn[][CAMPAIGN_MAX_COMPONENTS],
+                        double out[][CAMPAIGN_MAX_COMPONENTS])
 {
-    /* One stream per run: run k's values do not depend on the other runs. */
-    hil_rand_t rng;
-    hil_rand_seed(&rng, c->seed, (uint64_t)k);
-    for (int v = 0; v < c->n_vars; v++)
-        for (int i = 0; i < c->vars[v].n; i++) {
-            const campaign_var_t *var = &c->vars[v];
+    for (int v = 0; v < n; v++)
+        for (int i = 0; i < vars[v].n; i++) {
+            const campaign_var_t *var = &vars[v];
             double x;
             switch (var->dist[i]) {
-            case CAMPAIGN_UNIFORM: x = var->a[i] + (var->b[i] - var->a[i]) * hil_rand_uniform(&rng); break;
+            case CAMPAIGN_UNIFORM: x = var->a[i] + (var->b[i] - var->a[i]) * hil_rand_uniform(rng); break;
             case CAMPAIGN_LOGUNIFORM:
-                x = exp(log(var->a[i]) + (log(var->b[i]) - log(var->a[i])) * hil_rand_uniform(&rng));
+                x = exp(log(var->a[i]) + (log(var->b[i]) - log(var->a[i])) * hil_rand_uniform(rng));
                 x = fmin(fmax(x, var->a[i]), var->b[i]); /* exp(log(a)) may miss a by an ulp */
                 break;
-            case CAMPAIGN_NORMAL: x = var->a[i] + var->b[i] * hil_rand_normal(&rng); break;
+            case CAMPAIGN_NORMAL: x = var->a[i] + var->b[i] * hil_rand_normal(rng); break;
             default: x = var->a[i];
             }
             if (var->op[i] != CAMPAIGN_OP_NONE) {
-                /* a var drawn above this one: its value of this run is already in out */
-                double ref = var->ref_var[i] >= 0 ? out[var->ref_var[i]][var->ref_comp[i]] : var->ref_base[i];
+                /* a var of the draw: its value of this run is already in drawn */
+                double ref = var->ref_var[i] >= 0 ? drawn[var->ref_var[i]][var->ref_comp[i]] : var->ref_base[i];
                 x = var->op[i] == CAMPAIGN_OP_ADD ? ref + x : ref * x;
             }
             out[v][i] = x;
         }
 }
 
-int campaign_write_scenario(const campaign_t *c, long k, const char *path, GError **err)
+void campaign_draw(const campaign_t *c, long k, double out[][CAMPAIGN_MAX_COMPONENTS])
+{
+    /* One stream per run: run k's values do not depend on the other runs. */
+    hil_rand_t rng;
+    hil_rand_seed(&rng, c->seed, (uint64_t)k);
+    campaign_draw_vars(c->vars, c->n_vars, &rng, out, out);
+}
+
+/* Set var's values (%.17g: the drawn value, exactly) in kf. */
+static void set_values(GKeyFile *kf, const campaign_var_t *var, const double *vals)
+{
+    GString *s = g_string_new(NULL);
+    for (int i = 0; i < var->n; i++)
+        g_string_append_printf(s, "%s%.17g", i ? "; " : "", vals[i]);
+    g_key_file_set_value(kf, var->group, var->key, s->str);
+    g_string_free(s, TRUE);
+}
+
+int campaign_write_scenario(const campaign_t *c, long k, int a, const char *path, GError **err)
 {
     GKeyFile *kf = g_key_file_new();
     g_key_file_set_list_separator(kf, ';');
@@ -258,17 +291,23 @@ int campaign_write_scenario(const campaign_t *c, long k, const char *path, GErro
         double(*vals)[CAMPAIGN_MAX_COMPONENTS] =
             g_malloc0(sizeof(double[CAMPAIGN_MAX_COMPONENTS]) * (gsize)(c->n_vars ? c->n_vars : 1));
         campaign_draw(c, k, vals);
-        for (int v = 0; v < c->n_vars; v++) {
-            /* %.17g: the drawn value, exactly */
-            GString *s = g_string_new(NULL);
-            for (int i = 0; i < c->vars[v].n; i++)
-                g_string_append_printf(s, "%s%.17g", i ? "; " : "", vals[v][i]);
-            g_key_file_set_value(kf, c->vars[v].group, c->vars[v].key, s->str);
-            g_string_free(s, TRUE);
-        }
+        for (int v = 0; v < c->n_vars; v++)
+            set_values(kf, &c->vars[v], vals[v]);
         g_free(vals);
+        const campaign_arm_t *arm = c->n_arms > 0 && a >= 0 && a < c->n_arms ? &c->arms[a] : NULL;
+        if (arm && arm->n_over) {
+            double(*ov)[CAMPAIGN_MAX_COMPONENTS] =
+                g_malloc0(sizeof(double[CAMPAIGN_MAX_COMPONENTS]) * (gsize)arm->n_over);
+            campaign_draw_arm(c, k, a, ov);
+            for (int o = 0; o < arm->n_over; o++)
+                set_values(kf, &arm->over[o], ov[o]);
+            g_free(ov);
+        }
         char *comment =
-            g_strdup_printf(" Drawn by hil-campaign from %s: run %ld, seed %" G_GUINT64_FORMAT, c->path, k, c->seed);
+            arm ? g_strdup_printf(" Drawn by hil-campaign from %s: run %ld, arm %s, seed %" G_GUINT64_FORMAT, c->path,
+                                  k, arm->name, c->seed)
+                : g_strdup_printf(" Drawn by hil-campaign from %s: run %ld, seed %" G_GUINT64_FORMAT, c->path, k,
+                                  c->seed);
         g_key_file_set_comment(kf, NULL, NULL, comment, NULL);
         g_free(comment);
         rc = g_key_file_save_to_file(kf, path, err) ? 0 : -1;
@@ -279,9 +318,20 @@ int campaign_write_scenario(const campaign_t *c, long k, const char *path, GErro
 
 char **campaign_check_argv(const campaign_t *c, const char *scenario, const char *bin_dir, GError **err)
 {
+    return campaign_check_argv_arm(c, -1, scenario, bin_dir, err);
+}
+
+char **campaign_check_argv_arm(const campaign_t *c, int arm, const char *scenario, const char *bin_dir, GError **err)
+{
     hil_set_t *set = hil_set_load(c->set, bin_dir, err);
     if (!set)
         return NULL;
+    /* the arm's args, as hil-launch --append-args gives them */
+    for (char **p = c->n_arms > 0 && arm >= 0 && arm < c->n_arms ? c->arms[arm].append : NULL; p && *p; p++)
+        if (hil_set_append_args(set, *p, err) != 0) {
+            hil_set_destroy(set);
+            return NULL;
+        }
     char **argv = NULL;
     const hil_set_proc_t *ctl = hil_set_find(set, "hil-controller");
     if (ctl) {
@@ -347,123 +397,6 @@ const char *campaign_check_name(campaign_check_t v)
 const char *const campaign_method_names[CAMPAIGN_N_METHODS] = {"paper", "rls", "integral"};
 const char *const campaign_comp_names[CAMPAIGN_N_COMPS] = {"m0", "b0x", "b0y", "b0z"};
 
-/* Where the value of "key" starts (after the colon), or NULL. */
-static const char *json_value(const char *json, const char *key)
-{
-    char *pat = g_strdup_printf("\"%s\":", key);
-    const char *p = json ? strstr(json, pat) : NULL;
-    if (p)
-        p += strlen(pat);
-    g_free(pat);
-    while (p && (*p == ' ' || *p == '\n' || *p == '\t'))
-        p++;
-    return p;
-}
-
-double campaign_json_number(const char *json, const char *key, const char *sub, int idx)
-{
-    const char *p = json_value(json, key);
-    if (p && sub) {
-        if (*p != '{')
-            return NAN;
-        const char *end = strchr(p, '}');
-        char *obj = end ? g_strndup(p, (gsize)(end - p + 1)) : NULL;
-        const char *q = obj ? json_value(obj, sub) : NULL;
-        double v = NAN;
-        if (q) {
-            char *inner = g_strdup_printf("{\"x\": %s", q);
-            v = campaign_json_number(inner, "x", NULL, idx);
-            g_free(inner);
-        }
-        g_free(obj);
-        return v;
-    }
-    if (p && idx >= 0) {
-        if (*p != '[')
-            return NAN;
-        p++;
-        for (int i = 0; i < idx && p; i++) {
-            p = strpbrk(p, ",]");
-            if (!p || *p == ']')
-                return NAN;
-            p++;
-        }
-        while (p && *p == ' ')
-            p++;
-    }
-    if (!p || strncmp(p, "null", 4) == 0)
-        return NAN;
-    char *e = NULL;
-    double v = g_ascii_strtod(p, &e);
-    return e && e != p ? v : NAN;
-}
-
-int campaign_json_string(const char *json, const char *key, char *out, size_t n)
-{
-    const char *p = json_value(json, key);
-    if (!p || *p != '"')
-        return -1;
-    const char *e = strchr(p + 1, '"');
-    if (!e)
-        return -1;
-    g_strlcpy(out, p + 1, MIN(n, (size_t)(e - p)));
-    return 0;
-}
-
-void campaign_parse_summary(const char *json, campaign_result_t *r)
-{
-    int code = r->exit_code;
-    campaign_check_t check = r->check;
-    char why[sizeof r->why];
-    g_strlcpy(why, r->why, sizeof why);
-    memset(r, 0, sizeof *r);
-    r->exit_code = code;
-    r->check = check;
-    g_strlcpy(r->why, why, sizeof r->why);
-    r->capture_time_s = r->final_dP_m = r->final_dPhi_deg = r->m0_true_kg = r->m0_err_kg = NAN;
-    for (int i = 0; i < 3; i++)
-        r->b0_err_m[i] = NAN;
-    for (int i = 0; i < CAMPAIGN_MAX_TIMES; i++)
-        r->m0_err_at[i] = NAN;
-    for (int k = 0; k < CAMPAIGN_N_METHODS; k++)
-        for (int i = 0; i < CAMPAIGN_N_COMPS; i++)
-            r->est[k].err[i] = r->est[k].sigma[i] = r->est[k].crb[i] = NAN;
-    const char *cap = json_value(json, "captured");
-    if (!cap)
-        return;
-    r->ok = 1;
-    r->captured = strncmp(cap, "true", 4) == 0;
-    r->capture_time_s = campaign_json_number(json, "capture_time_s", NULL, -1);
-    r->final_dP_m = campaign_json_number(json, "final_dP_m", NULL, -1);
-    r->final_dPhi_deg = campaign_json_number(json, "final_dPhi_deg", NULL, -1);
-    r->m0_true_kg = campaign_json_number(json, "m0_true_kg", NULL, -1);
-    if (campaign_json_string(json, "method_in_use", r->method, sizeof r->method) == 0) {
-        r->m0_err_kg = campaign_json_number(json, "m0_est_kg", r->method, -1) - r->m0_true_kg;
-        for (int i = 0; i < 3; i++)
-            r->b0_err_m[i] = campaign_json_number(json, "b0_err_m", r->method, i);
-        for (int i = 0; i < CAMPAIGN_MAX_TIMES; i++)
-            r->m0_err_at[i] = campaign_json_number(json, "m0_err_at_kg", r->method, i);
-    }
-    for (int k = 0; k < CAMPAIGN_N_METHODS; k++) {
-        campaign_est_t *e = &r->est[k];
-        const char *m = campaign_method_names[k];
-        double m0 = campaign_json_number(json, "m0_est_kg", m, -1);
-        e->present = isfinite(m0); /* hil-report writes every method it has estimates of */
-        if (!e->present)
-            continue;
-        e->err[0] = m0 - r->m0_true_kg;
-        e->sigma[0] = campaign_json_number(json, "sigma_m0_kg", m, -1);
-        e->crb[0] = campaign_json_number(json, "crb_m0_kg", m, -1);
-        e->z_m0 = campaign_json_number(json, "z_m0", m, -1);
-        e->have_z_m0 = isfinite(e->z_m0);
-        for (int i = 0; i < 3; i++) {
-            e->err[1 + i] = campaign_json_number(json, "b0_err_m", m, i);
-            e->sigma[1 + i] = campaign_json_number(json, "sigma_b0_m", m, i);
-            e->crb[1 + i] = campaign_json_number(json, "crb_b0_m", m, i);
-        }
-    }
-}
-
 static int cmp_double(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -508,7 +441,28 @@ static void row(FILE *out, const char *name, const double *x, long n, double sca
     g_free(a);
 }
 
+static void print_table_one(const campaign_t *c, const campaign_result_t *res, long n, FILE *out);
+
 void campaign_print_table(const campaign_t *c, const campaign_result_t *res, long n, FILE *out)
+{
+    if (c->n_arms <= 0) {
+        print_table_one(c, res, n, out);
+        return;
+    }
+    /* per arm: its jobs are every campaign_n_arms(c)-th from its index */
+    int na = c->n_arms;
+    campaign_result_t *sub = g_new(campaign_result_t, n / na + 1);
+    for (int a = 0; a < na; a++) {
+        long m = 0;
+        for (long j = a; j < n; j += na)
+            sub[m++] = res[j];
+        fprintf(out, "arm %s:\n", c->arms[a].name);
+        print_table_one(c, sub, m, out);
+    }
+    g_free(sub);
+}
+
+static void print_table_one(const campaign_t *c, const campaign_result_t *res, long n, FILE *out)
 {
     long ok = 0, captured = 0;
     double tcap = 0;

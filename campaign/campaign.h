@@ -23,6 +23,17 @@
  *   truth.m0 = uniform 550 750
  *   truth.b0 = uniform 0.49 0.59; uniform -0.02 0.02; uniform 0.78 0.85
  *   nominal.m0 = truth.m0 * uniform 0.5 1.5
+ *   [arm NAME]                             (any number; none: one implicit arm, as before arms)
+ *   args.PROCESS = EXTRA ARGS              appended to that process's args in the set
+ *                                          (hil-launch --append-args=PROCESS:ARGS)
+ *   GROUP.KEY = ...                        a scenario override in the [vary] grammar, applied
+ *                                          after the draw; a REF is the run's drawn value
+ *
+ * With arms, every draw k runs under every arm on common random numbers:
+ * the same drawn scenario (then the arm's overrides) and the same --seed.
+ * [campaign] baseline = NAME (optional, default the first arm) is the arm
+ * the others are compared with (campaign_stats.c: paired differences over
+ * the draws where both ran, bootstrap intervals, Wilson success rates).
  *
  * Before a run is launched, the set's hil-controller checks its scenario
  * alone (hil-controller --check-scenario, the model-only approach that it
@@ -66,6 +77,14 @@ typedef struct campaign_var {
     double ref_base[CAMPAIGN_MAX_COMPONENTS];
 } campaign_var_t;
 
+/* One [arm NAME] section. */
+typedef struct campaign_arm {
+    char *name;
+    char **append; /* NULL-terminated "PROCESS:ARGS", hil-launch --append-args */
+    int n_over;
+    campaign_var_t *over; /* scenario overrides after the draw; refs index the draw's vars */
+} campaign_arm_t;
+
 typedef struct campaign {
     char *path;     /* the campaign file */
     char *scenario; /* base scenario file */
@@ -76,7 +95,21 @@ typedef struct campaign {
     double times[CAMPAIGN_MAX_TIMES];
     int n_vars;
     campaign_var_t *vars;
+    int n_arms; /* [arm] sections; 0: one implicit arm */
+    campaign_arm_t *arms;
+    int baseline; /* index of the baseline arm */
 } campaign_t;
+
+/* Arms a run of c has: n_arms, or 1 (the implicit arm). A campaign's job j
+ * is draw j / campaign_n_arms(c) under arm j % campaign_n_arms(c). */
+static inline int campaign_n_arms(const campaign_t *c) { return c->n_arms > 0 ? c->n_arms : 1; }
+/* hil-launch --seed of job j: the draw's, the same under every arm (common random numbers). */
+static inline uint64_t campaign_job_seed(const campaign_t *c, long j)
+{
+    return c->seed * 100000 + (uint64_t)(j / campaign_n_arms(c));
+}
+/* Arm a's name, "" for the implicit arm. */
+const char *campaign_arm_name(const campaign_t *c, int a);
 
 /* Load and check a campaign file; NULL with *err set (FILE:LINE: [group]
  * key: ... as hil_config has it) on any error. Every [vary] key must exist
@@ -89,9 +122,14 @@ void campaign_destroy(campaign_t *c);
  * (seed, k) always draws the same values, whatever the other runs. */
 void campaign_draw(const campaign_t *c, long k, double out[][CAMPAIGN_MAX_COMPONENTS]);
 
-/* Write the base scenario with run k's values to path (comments kept).
- * Returns 0, or -1 with *err set. */
-int campaign_write_scenario(const campaign_t *c, long k, const char *path, GError **err);
+/* Arm a's overrides of run k: out[o][i] for override o of c->arms[a],
+ * component i (nothing when there are no arms). A random override is drawn
+ * from a stream of its own (the campaign's seed, the arm's name, k). */
+void campaign_draw_arm(const campaign_t *c, long k, int a, double out[][CAMPAIGN_MAX_COMPONENTS]);
+
+/* Write the base scenario with run k's values, then arm a's overrides, to
+ * path (comments kept). Returns 0, or -1 with *err set. */
+int campaign_write_scenario(const campaign_t *c, long k, int a, const char *path, GError **err);
 
 /* The pre-run check of a run's scenario. */
 typedef enum campaign_check {
@@ -109,6 +147,8 @@ typedef enum campaign_check {
  * the set has no hil-controller (nothing to check with). The caller must
  * g_strfreev() it. */
 char **campaign_check_argv(const campaign_t *c, const char *scenario, const char *bin_dir, GError **err);
+/* The same with arm a's args appended (a < 0: none). */
+char **campaign_check_argv_arm(const campaign_t *c, int a, const char *scenario, const char *bin_dir, GError **err);
 
 /* The verdict of a check from its exit status and output: OK on exit 0,
  * REFUSED on the controller's "scenario refused: WHY" (WHY into why),
@@ -151,6 +191,13 @@ typedef struct campaign_result {
     double m0_err_kg, b0_err_m[3];          /* final, of the method in use */
     double m0_err_at[CAMPAIGN_MAX_TIMES];   /* at the campaign's times, of the method in use */
     campaign_est_t est[CAMPAIGN_N_METHODS]; /* every method's final estimate, sigma and bound */
+    /* the arms' metrics (hil-report's summary.json, report/report_metrics.c) */
+    double peak_dP_m;                           /* largest |Delta P| from 1 s to the verdict */
+    double carrier_peak_deg, carrier_final_deg; /* the carrier's rotation from its first attitude */
+    double effort_rate_rad, effort_tau_Nms;     /* integrals of sum |theta_dot| and sum |tau| */
+    double cost_dP_m_s, cost_dPhi_rad_s;        /* the approach error integral (capture cost) */
+    double faults;                              /* rig faults */
+    double b0_err_at[CAMPAIGN_MAX_TIMES][3];    /* b0's error at the campaign's times, of the method in use */
 } campaign_result_t;
 
 /* The number value of "key" in a JSON text, or of "key": {"sub": value}
@@ -169,6 +216,57 @@ void campaign_parse_summary(const char *json, campaign_result_t *r);
  * and of |m0 error| at each time, mean time to capture, printed as a table;
  * then each run the pre-run check did not let through, with its sentence. */
 void campaign_print_table(const campaign_t *c, const campaign_result_t *res, long n, FILE *out);
+
+/* ---- arms (campaign_stats.c) ------------------------------------------------ */
+
+/* The metrics compared between arms, per (draw, arm). */
+typedef enum campaign_metric {
+    CAMPAIGN_M_CAPTURED,      /* 1 / 0 */
+    CAMPAIGN_M_TCAP,          /* s, time to capture (pairs where both captured) */
+    CAMPAIGN_M_FINAL_DP,      /* mm */
+    CAMPAIGN_M_FINAL_DPHI,    /* deg */
+    CAMPAIGN_M_PEAK_DP,       /* mm, after the first second */
+    CAMPAIGN_M_COST_DP,       /* mm s, the approach error integral: the capture cost */
+    CAMPAIGN_M_COST_DPHI,     /* deg s */
+    CAMPAIGN_M_CARRIER_PEAK,  /* deg */
+    CAMPAIGN_M_CARRIER_FINAL, /* deg */
+    CAMPAIGN_M_EFFORT_RATE,   /* rad */
+    CAMPAIGN_M_EFFORT_TAU,    /* N m s */
+    CAMPAIGN_M_FAULTS,
+    CAMPAIGN_N_METRICS
+} campaign_metric_t;
+const char *campaign_metric_name(int m); /* "time_to_capture_s", ... (the CSV column) */
+/* Metric m of r in its unit above; NaN when r has none (no summary; not captured for TCAP). */
+double campaign_metric(const campaign_result_t *r, int m);
+
+/* Percentile bootstrap interval of the mean of d[0..n) (the finite values):
+ * B resamples with replacement drawn from (seed, stream), the level's
+ * (e.g. 0.95) two-sided percentiles of the resampled means. NaN when fewer
+ * than 2 values. */
+#define CAMPAIGN_BOOT_B 2000
+void campaign_bootstrap_mean(const double *d, long n, long B, uint64_t seed, uint64_t stream, double level,
+                             double *mean, double *lo, double *hi);
+
+/* A paired comparison of arm a with the baseline arm b on metric m: the
+ * draws where both have a finite value. */
+typedef struct campaign_pair {
+    int arm, metric;
+    long n;                 /* pairs */
+    double base_mean, mean; /* the baseline's mean over the pairs; mean of (arm - baseline) */
+    double lo, hi;          /* its bootstrap 95 % interval */
+    int sign;               /* -1: the interval below 0, +1: above, 0: contains 0 (no difference shown) */
+} campaign_pair_t;
+/* res has c->runs * campaign_n_arms(c) entries (job order). */
+void campaign_pair(const campaign_t *c, const campaign_result_t *res, int arm, int metric, campaign_pair_t *out);
+
+/* The arms' table: per arm the success rate (Wilson 95 %) and the medians,
+ * then per metric each arm's paired difference with the baseline, then the
+ * one-line verdict. Nothing without [arm] sections. */
+void campaign_print_arms(const campaign_t *c, const campaign_result_t *res, FILE *out);
+/* arms.csv: one row per (draw, arm), every metric; pairs.csv: one row per
+ * (arm, metric) of campaign_pair(). */
+void campaign_write_arms_csv(const campaign_t *c, const campaign_result_t *res, FILE *out);
+void campaign_write_pairs_csv(const campaign_t *c, const campaign_result_t *res, FILE *out);
 
 /* p-quantile (0..1) of the finite values among v[0..n) (linear between
  * order statistics); NaN when none. */

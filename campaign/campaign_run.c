@@ -89,17 +89,17 @@ static int manifest_exit_status(const char *run_dir)
 /* The pre-run check of run k's scenario scen (the set's hil-controller
  * --check-scenario, output into DIR/run-K.check.log) into r->check and
  * r->why; 1 when the run is to be launched. */
-static int check_run(const campaign_t *c, long k, const char *scen, const char *bin, const char *out,
+static int check_run(const campaign_t *c, const char *job, int arm, const char *scen, const char *bin, const char *out,
                      campaign_result_t *r)
 {
     GError *err = NULL;
-    char **argv = campaign_check_argv(c, scen, bin, &err);
+    char **argv = campaign_check_argv_arm(c, arm, scen, bin, &err);
     if (!argv) {
         r->check = CAMPAIGN_CHECK_ERROR;
         g_strlcpy(r->why, err ? err->message : "the set has no hil-controller", sizeof r->why);
         g_clear_error(&err);
     } else {
-        char *log = g_strdup_printf("%s/run-%04ld.check.log", out, k);
+        char *log = g_strdup_printf("%s/%s.check.log", out, job);
         int st = run_sync(argv, log);
         gchar *text = NULL;
         g_file_get_contents(log, &text, NULL, NULL);
@@ -110,7 +110,7 @@ static int check_run(const campaign_t *c, long k, const char *scen, const char *
     }
     if (r->check == CAMPAIGN_CHECK_OK)
         return 1;
-    printf("run %4ld: %s (not launched): %s\n", k,
+    printf("%s: %s (not launched): %s\n", job,
            r->check == CAMPAIGN_CHECK_REFUSED ? "not capturable by the model" : "could not be checked", r->why);
     fflush(stdout);
     return 0;
@@ -164,71 +164,84 @@ typedef struct run_ctx {
     int checked; /* the set has a hil-controller: every draw is checked before launch */
     campaign_result_t *res;
     slot_t *slots;
+    long jobs; /* c->runs draws x campaign_n_arms(c) arms: job j is draw j / arms under arm j % arms */
     long next, done;
     int rc;
 } run_ctx_t;
+
+/* Job j's name: run-K, or with arms run-K-ARM (its scenario, run directory and files). */
+static char *job_name(const campaign_t *c, long j)
+{
+    int na = campaign_n_arms(c);
+    if (c->n_arms <= 0)
+        return g_strdup_printf("run-%04ld", j);
+    return g_strdup_printf("run-%04ld-%s", j / na, c->arms[j % na].name);
+}
 
 /* Fill slot s: a draw the check refuses frees it again for the next one. */
 static void fill_slot(run_ctx_t *x, long s)
 {
     campaign_t *c = x->c;
     GError *err = NULL;
-    while (x->slots[s].pid <= 0 && x->next < c->runs && !g_stop) {
-        long k = x->next++;
-        char *scen = g_strdup_printf("%s/run-%04ld.ini", x->scen_dir, k);
+    int na = campaign_n_arms(c);
+    while (x->slots[s].pid <= 0 && x->next < x->jobs && !g_stop) {
+        long j = x->next++, k = j / na;
+        int arm = c->n_arms > 0 ? (int)(j % na) : -1;
+        char *job = job_name(c, j);
+        char *scen = g_strdup_printf("%s/%s.ini", x->scen_dir, job);
         hil_scenario_t drawn; /* written, and taken by the plant's own loader: else never launched */
-        if (campaign_write_scenario(c, k, scen, &err) != 0 || hil_scenario_load(scen, HIL_SCN_ALL, &drawn, &err) != 0) {
-            fprintf(stderr, "hil-campaign: run %ld: %s\n", k, err->message);
+        if (campaign_write_scenario(c, k, arm, scen, &err) != 0 ||
+            hil_scenario_load(scen, HIL_SCN_ALL, &drawn, &err) != 0) {
+            fprintf(stderr, "hil-campaign: %s: %s\n", job, err->message);
             g_clear_error(&err);
             g_free(scen);
+            g_free(job);
             x->rc = CAMPAIGN_EXIT_RUNTIME;
             x->done++;
             continue;
         }
-        if (x->checked && !check_run(c, k, scen, x->bin, x->out, &x->res[k])) {
-            if (x->res[k].check == CAMPAIGN_CHECK_ERROR)
+        if (x->checked && !check_run(c, job, arm, scen, x->bin, x->out, &x->res[j])) {
+            if (x->res[j].check == CAMPAIGN_CHECK_ERROR)
                 x->rc = CAMPAIGN_EXIT_RUNTIME;
             g_free(scen);
+            g_free(job);
             x->done++;
             continue;
         }
         if (x->o->check_only) {
-            printf("run %4ld: %s\n", k, x->checked ? "passed the pre-run check" : "not checked");
+            printf("%s: %s\n", job, x->checked ? "passed the pre-run check" : "not checked");
             g_free(scen);
+            g_free(job);
             x->done++;
             continue;
         }
-        char *run_dir = g_strdup_printf("%s/run-%04ld", x->out, k);
-        char *seed = g_strdup_printf("%" G_GUINT64_FORMAT, c->seed * 100000 + (uint64_t)k);
+        char *run_dir = g_strdup_printf("%s/%s", x->out, job);
+        /* the same seed for every arm of a draw: common random numbers */
+        char *seed = g_strdup_printf("%" G_GUINT64_FORMAT, campaign_job_seed(c, j));
         /* A port of its own per run: hil-launch --lcm-url auto takes one that
          * is quiet (other builders' sets and tests), each slot from a share
          * of the range of its own so that two runs of this campaign
          * starting together cannot take the same one. */
         long span = (kAutoHi - kAutoLo + 1) / c->parallel;
         char *ports = g_strdup_printf("--auto-ports=%ld-%ld", kAutoLo + s * span, kAutoLo + (s + 1) * span - 1);
-        char *log = g_strdup_printf("%s/run-%04ld.launch.log", x->out, k);
+        char *log = g_strdup_printf("%s/%s.launch.log", x->out, job);
         if (x->o->report_only) {
             /* a stand-in child that exits at once with the launcher's recorded status 0 */
             char *args0[] = {(char *)"/bin/true", NULL};
             x->slots[s].pid = start(args0, "/dev/null");
-            x->slots[s].run = k;
+            x->slots[s].run = j;
         } else {
-            char *args[] = {(char *)x->launch,
-                            c->set,
-                            (char *)"--scenario",
-                            scen,
-                            (char *)"--lockstep",
-                            (char *)"--until",
-                            (char *)"done",
-                            (char *)"--run-dir",
-                            run_dir,
-                            (char *)"--seed",
-                            seed,
-                            (char *)"--lcm-url=auto",
-                            ports,
-                            NULL};
-            x->slots[s].pid = start(args, log);
-            x->slots[s].run = k;
+            GPtrArray *args = g_ptr_array_new_with_free_func(g_free);
+            const char *fixed[] = {x->launch,   c->set,  "--scenario", scen, "--lockstep",     "--until", "done",
+                                   "--run-dir", run_dir, "--seed",     seed, "--lcm-url=auto", ports};
+            for (size_t i = 0; i < G_N_ELEMENTS(fixed); i++)
+                g_ptr_array_add(args, g_strdup(fixed[i]));
+            for (char **p = arm >= 0 ? c->arms[arm].append : NULL; p && *p; p++)
+                g_ptr_array_add(args, g_strdup_printf("--append-args=%s", *p));
+            g_ptr_array_add(args, NULL);
+            x->slots[s].pid = start((char **)args->pdata, log);
+            x->slots[s].run = j;
+            g_ptr_array_free(args, TRUE);
             if (x->slots[s].pid < 0) {
                 x->rc = CAMPAIGN_EXIT_RUNTIME;
                 x->done++;
@@ -236,6 +249,7 @@ static void fill_slot(run_ctx_t *x, long s)
             }
         }
         g_free(scen);
+        g_free(job);
         g_free(run_dir);
         g_free(seed);
         g_free(ports);
@@ -250,14 +264,15 @@ static void reap(run_ctx_t *x, pid_t pid, int st)
     for (long s = 0; s < x->c->parallel; s++) {
         if (x->slots[s].pid != pid)
             continue;
-        long k = x->slots[s].run;
+        long k = x->slots[s].run; /* the job */
         campaign_result_t *r = &x->res[k];
         x->slots[s].pid = 0;
         r->exit_code = wait_status(st);
-        char *run_dir = g_strdup_printf("%s/run-%04ld", x->out, k);
+        char *job = job_name(x->c, k);
+        char *run_dir = g_strdup_printf("%s/%s", x->out, job);
         if (x->o->report_only) /* the launcher's status as its manifest recorded it */
             r->exit_code = manifest_exit_status(run_dir);
-        char *json = g_strdup_printf("%s/run-%04ld.json", x->out, k);
+        char *json = g_strdup_printf("%s/%s.json", x->out, job);
         char *rargs[] = {(char *)x->report,
                          run_dir,
                          (char *)"--json",
@@ -270,13 +285,14 @@ static void reap(run_ctx_t *x, pid_t pid, int st)
         if (g_file_get_contents(json, &text, NULL, NULL))
             campaign_parse_summary(text, r);
         if (!r->ok || (rrc != 0 && rrc != 3)) {
-            fprintf(stderr, "hil-campaign: run %ld: no summary (launcher exit %d, report exit %d; see %s)\n", k,
+            fprintf(stderr, "hil-campaign: %s: no summary (launcher exit %d, report exit %d; see %s)\n", job,
                     r->exit_code, rrc, json);
             x->rc = CAMPAIGN_EXIT_RUNTIME;
         }
-        printf("run %4ld: launcher exit %d, %s, |dP| %.3f mm, m0 error %.2f kg\n", k, r->exit_code,
+        printf("%s: launcher exit %d, %s, |dP| %.3f mm, m0 error %.2f kg\n", job, r->exit_code,
                r->captured ? "captured" : "not captured", r->final_dP_m * 1e3, r->m0_err_kg);
         fflush(stdout);
+        g_free(job);
         g_free(text);
         g_free(json);
         g_free(run_dir);
@@ -288,11 +304,13 @@ static void reap(run_ctx_t *x, pid_t pid, int st)
 static void run_all(run_ctx_t *x)
 {
     campaign_t *c = x->c;
-    while (x->done < c->runs) {
+    while (x->done < x->jobs) {
         for (long s = 0; s < c->parallel; s++)
             fill_slot(x, s);
-        if (g_stop && x->next < c->runs) {
-            c->runs = x->next; /* launch no more */
+        if (g_stop && x->next < x->jobs) {
+            /* launch no more: the last draw's arms not launched stay without a summary */
+            x->jobs = x->next;
+            c->runs = (x->next + campaign_n_arms(c) - 1) / campaign_n_arms(c);
             x->rc = CAMPAIGN_EXIT_RUNTIME;
             for (long s = 0; s < c->parallel; s++)
                 if (x->slots[s].pid > 0)
@@ -309,8 +327,9 @@ static void run_all(run_ctx_t *x)
     }
 }
 
-/* results.csv: one row per run, the draws then the outcome; and the
- * histograms drawn from it. 0, or -1 when it cannot be written. */
+/* results.csv: one row per run (per draw and arm with arms: then an arm
+ * column after the run's), the draws then the outcome; and the histograms
+ * drawn from it. 0, or -1 when it cannot be written. */
 static int write_results(const campaign_t *c, const campaign_result_t *res, const char *out)
 {
     char *csv = g_build_filename(out, "results.csv", NULL);
@@ -320,20 +339,24 @@ static int write_results(const campaign_t *c, const campaign_result_t *res, cons
         g_free(csv);
         return -1;
     }
-    fprintf(f, "run");
+    int na = campaign_n_arms(c), arms = c->n_arms > 0;
+    fprintf(f, "run%s", arms ? ",arm" : "");
     for (int v = 0; v < c->n_vars; v++)
         for (int i = 0; i < c->vars[v].n; i++)
             fprintf(f, ",%s.%s_%d", c->vars[v].group, c->vars[v].key, i);
     fprintf(f, ",exit,captured,capture_time_s,final_dP_mm,final_dPhi_deg,m0_err_kg,b0_err_mm,check,why\n");
     double(*vals)[CAMPAIGN_MAX_COMPONENTS] =
         g_malloc0(sizeof(double[CAMPAIGN_MAX_COMPONENTS]) * (gsize)(c->n_vars ? c->n_vars : 1));
-    for (long k = 0; k < c->runs; k++) {
+    for (long j = 0; j < c->runs * na; j++) {
+        long k = j / na;
         campaign_draw(c, k, vals);
         fprintf(f, "%ld", k);
+        if (arms)
+            fprintf(f, ",%s", c->arms[j % na].name);
         for (int v = 0; v < c->n_vars; v++)
             for (int i = 0; i < c->vars[v].n; i++)
                 fprintf(f, ",%.9g", vals[v][i]);
-        const campaign_result_t *r = &res[k];
+        const campaign_result_t *r = &res[j];
         double b =
             sqrt(r->b0_err_m[0] * r->b0_err_m[0] + r->b0_err_m[1] * r->b0_err_m[1] + r->b0_err_m[2] * r->b0_err_m[2]);
         fprintf(f, ",%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%s,\"", r->exit_code, r->captured, r->capture_time_s,
@@ -348,7 +371,7 @@ static int write_results(const campaign_t *c, const campaign_result_t *res, cons
     g_free(vals);
     fclose(f);
     g_free(csv);
-    int col0 = 1; /* results.csv column of the last draw */
+    int col0 = 1 + arms; /* results.csv column of the last draw */
     for (int v = 0; v < c->n_vars; v++)
         col0 += c->vars[v].n;
     histogram(out, "hist_final_dP", "Final |Delta P| over the runs", col0 + 4, "mm");
@@ -357,24 +380,65 @@ static int write_results(const campaign_t *c, const campaign_result_t *res, cons
     return 0;
 }
 
-/* campaign.txt (also printed), the consistency table as CSV and Markdown,
- * and every run's estimates. 0, or -1 when one of the last three cannot be
- * written. */
+/* A box plot per arm of arms.csv's metric m (campaign_stats.c), as the
+ * histograms: NAME.gp, drawn by gnuplot into NAME.png. */
+static void boxplot(const char *dir, int m, const char *title, const char *ylabel)
+{
+    const int col = 6 + m; /* arms.csv: run, arm, seed, exit, check, then the metrics */
+    char *name = g_strdup_printf("box_%s", campaign_metric_name(m));
+    char *path = g_strdup_printf("%s/%s.gp", dir, name);
+    FILE *f = fopen(path, "w");
+    if (f) {
+        fprintf(f,
+                "# %s: a box plot per arm over the draws, from arms.csv column %d (the box: quartiles, the\n"
+                "# whiskers 1.5 interquartile ranges, the points beyond them). Remake %s.png: gnuplot %s.gp\n"
+                "set datafile separator ','\n"
+                "set terminal pngcairo size 800,480 font ',11'\n"
+                "set output '%s.png'\n"
+                "set title '%s'\nset ylabel '%s'\nset grid ytics\nset style fill solid 0.4\n"
+                "set style data boxplot\nset style boxplot sorted\nset xtics nomirror\n"
+                "plot 'arms.csv' skip 1 using (1.0):%d:(0.5):2 lc rgb '#1f77b4' notitle\n",
+                title, col, name, name, name, title, ylabel, col);
+        fclose(f);
+        char *gp = g_strdup_printf("%s.gp", name);
+        gchar *argv[] = {(gchar *)"gnuplot", gp, NULL};
+        gint status = 0;
+        gchar *err_out = NULL;
+        if (!g_spawn_sync(dir, argv, NULL, G_SPAWN_SEARCH_PATH | G_SPAWN_STDOUT_TO_DEV_NULL, NULL, NULL, NULL, &err_out,
+                          &status, NULL) ||
+            !g_spawn_check_wait_status(status, NULL))
+            fprintf(stderr, "hil-campaign: gnuplot could not draw %s/%s.png (no finite values?)\n", dir, name);
+        g_free(err_out);
+        g_free(gp);
+    }
+    g_free(path);
+    g_free(name);
+}
+
+/* campaign.txt (also printed: the table, per arm with arms, then the arms'
+ * comparison, then the consistency table over every run), the consistency
+ * table as CSV and Markdown, every run's estimates, and with arms arms.csv,
+ * pairs.csv and the box plots. 0, or -1 when a file cannot be written. */
 static int write_tables(const campaign_t *c, const campaign_result_t *res, const char *out)
 {
     int rc = 0;
+    long jobs = c->runs * campaign_n_arms(c);
     char *table = g_build_filename(out, "campaign.txt", NULL);
-    campaign_print_table(c, res, c->runs, stdout);
-    campaign_print_consistency(res, c->runs, 0, stdout);
     FILE *t = fopen(table, "w");
-    if (t) {
-        campaign_print_table(c, res, c->runs, t);
-        campaign_print_consistency(res, c->runs, 0, t);
-        fclose(t);
+    FILE *outs[2] = {stdout, t};
+    for (int i = 0; i < 2; i++) {
+        if (!outs[i])
+            continue;
+        campaign_print_table(c, res, jobs, outs[i]);
+        campaign_print_arms(c, res, outs[i]);
+        campaign_print_consistency(res, jobs, 0, outs[i]);
     }
+    if (t)
+        fclose(t);
     g_free(table);
-    static const char *const names[] = {"estimator_consistency.csv", "estimator_consistency.md", "estimates.csv"};
-    for (int i = 0; i < 3; i++) {
+    static const char *const names[] = {"estimator_consistency.csv", "estimator_consistency.md", "estimates.csv",
+                                        "arms.csv", "pairs.csv"};
+    for (int i = 0; i < (c->n_arms > 0 ? 5 : 3); i++) {
         char *path = g_build_filename(out, names[i], NULL);
         FILE *g = fopen(path, "w");
         if (!g) {
@@ -382,14 +446,25 @@ static int write_tables(const campaign_t *c, const campaign_result_t *res, const
             rc = -1;
         } else {
             if (i == 0)
-                campaign_write_consistency_csv(res, c->runs, g);
+                campaign_write_consistency_csv(res, jobs, g);
             else if (i == 1)
-                campaign_print_consistency(res, c->runs, 1, g);
+                campaign_print_consistency(res, jobs, 1, g);
+            else if (i == 2)
+                campaign_write_estimates_csv(res, jobs, g);
+            else if (i == 3)
+                campaign_write_arms_csv(c, res, g);
             else
-                campaign_write_estimates_csv(res, c->runs, g);
+                campaign_write_pairs_csv(c, res, g);
             fclose(g);
         }
         g_free(path);
+    }
+    if (c->n_arms > 0) {
+        boxplot(out, CAMPAIGN_M_TCAP, "Time to capture per arm", "s");
+        boxplot(out, CAMPAIGN_M_FINAL_DP, "Final |Delta P| per arm", "mm");
+        boxplot(out, CAMPAIGN_M_COST_DP, "Capture cost: integral of |Delta P| dt per arm", "mm s");
+        boxplot(out, CAMPAIGN_M_CARRIER_PEAK, "Carrier rotation, peak, per arm", "deg");
+        boxplot(out, CAMPAIGN_M_EFFORT_TAU, "Joint effort: integral of sum |tau| dt per arm", "N m s");
     }
     return rc;
 }
@@ -437,8 +512,9 @@ int campaign_run(campaign_t *c, const campaign_run_opts_t *o)
     GString *at = g_string_new(NULL);
     for (int i = 0; i < c->n_times; i++)
         g_string_append_printf(at, "%s%g", i ? "," : "", c->times[i]);
-    campaign_result_t *res = g_new0(campaign_result_t, c->runs);
-    for (long k = 0; k < c->runs; k++) { /* not launched (yet): no exit status, no values */
+    long jobs = c->runs * campaign_n_arms(c);
+    campaign_result_t *res = g_new0(campaign_result_t, jobs);
+    for (long k = 0; k < jobs; k++) { /* not launched (yet): no exit status, no values */
         res[k].exit_code = -1;
         campaign_parse_summary(NULL, &res[k]);
     }
@@ -453,9 +529,10 @@ int campaign_run(campaign_t *c, const campaign_run_opts_t *o)
                    .checked = checked,
                    .res = res,
                    .slots = g_new0(slot_t, c->parallel),
+                   .jobs = jobs,
                    .rc = CAMPAIGN_EXIT_OK};
-    printf("hil-campaign: %ld runs of %s (set %s), %ld at a time, into %s\n", c->runs, c->scenario, c->set, c->parallel,
-           out);
+    printf("hil-campaign: %ld runs of %s (set %s) x %d arm(s), %ld at a time, into %s\n", c->runs, c->scenario, c->set,
+           campaign_n_arms(c), c->parallel, out);
     fflush(stdout);
     run_all(&x);
 

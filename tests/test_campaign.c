@@ -63,7 +63,7 @@ START_TEST(draws_repeatable_in_range_and_written_exactly)
         if (k % 50 == 0) {
             /* The written scenario holds exactly the drawn values. */
             char *out = g_build_filename(dir, "run.ini", NULL);
-            ck_assert_int_eq(campaign_write_scenario(c, k, out, &err), 0);
+            ck_assert_int_eq(campaign_write_scenario(c, k, -1, out, &err), 0);
             hil_config_t *cfg = hil_config_load(out, &err);
             ck_assert_ptr_nonnull(cfg);
             double m0, b0[3], v[3];
@@ -169,7 +169,7 @@ START_TEST(relative_and_loguniform_draws)
         sl2 += log10(a[0][0]) * log10(a[0][0]);
         if (k % 100 == 0) {
             char *out = g_build_filename(dir, "run.ini", NULL);
-            ck_assert_int_eq(campaign_write_scenario(c, k, out, &err), 0);
+            ck_assert_int_eq(campaign_write_scenario(c, k, -1, out, &err), 0);
             hil_config_t *cfg = hil_config_load(out, &err);
             ck_assert_ptr_nonnull(cfg);
             double m0n, b0n[3];
