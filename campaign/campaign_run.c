@@ -459,7 +459,10 @@ static int write_tables(const campaign_t *c, const campaign_result_t *res, const
         }
         g_free(path);
     }
-    if (c->n_arms > 0) {
+    long with_summary = 0;
+    for (long j = 0; j < jobs; j++)
+        with_summary += res[j].ok;
+    if (c->n_arms > 0 && with_summary) { /* --check-only: nothing to draw */
         boxplot(out, CAMPAIGN_M_TCAP, "Time to capture per arm", "s");
         boxplot(out, CAMPAIGN_M_FINAL_DP, "Final |Delta P| per arm", "mm");
         boxplot(out, CAMPAIGN_M_COST_DP, "Capture cost: integral of |Delta P| dt per arm", "mm s");

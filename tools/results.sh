@@ -100,6 +100,9 @@ for h in hist_final_dP hist_m0_err hist_capture_time; do
 done
 
 # ---- the page ------------------------------------------------------------------
+# The arms' section (docs/OPERATIONS.md "Arms", issue 18) is kept as it is
+# between its markers: this script does not run that experiment yet.
+arms_block=$(sed -n '/^<!-- arms begin/,/^<!-- arms end -->/p' docs/RESULTS.md 2>/dev/null || true)
 {
   echo "# Results"
   echo
@@ -169,6 +172,10 @@ done
   for h in hist_final_dP hist_m0_err hist_capture_time; do
     [ -f "$img/$h.png" ] && echo "![${h#hist_}](img/results/$h.png)" && echo
   done
+  if [ -n "$arms_block" ]; then
+    echo "$arms_block"
+    echo
+  fi
 } >"$docs/RESULTS.md"
 say "wrote $docs/RESULTS.md and $img/"
 fi
