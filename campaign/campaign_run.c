@@ -396,7 +396,7 @@ static void boxplot(const char *dir, int m, const char *title, const char *ylabe
                 "set terminal pngcairo size 800,480 font ',11'\n"
                 "set output '%s.png'\n"
                 "set title '%s'\nset ylabel '%s'\nset grid ytics\nset style fill solid 0.4\n"
-                "set style data boxplot\nset style boxplot sorted\nset xtics nomirror\n"
+                "set style data boxplot\nset xtics nomirror\n"
                 "plot 'arms.csv' skip 1 using (1.0):%d:(0.5):2 lc rgb '#1f77b4' notitle\n",
                 title, col, name, name, name, title, ylabel, col);
         fclose(f);

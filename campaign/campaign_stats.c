@@ -137,9 +137,11 @@ void campaign_print_arms(const campaign_t *c, const campaign_result_t *res, FILE
     static const int shown[] = {CAMPAIGN_M_TCAP,       CAMPAIGN_M_FINAL_DP,     CAMPAIGN_M_PEAK_DP,
                                 CAMPAIGN_M_COST_DP,    CAMPAIGN_M_CARRIER_PEAK, CAMPAIGN_M_EFFORT_RATE,
                                 CAMPAIGN_M_EFFORT_TAU, CAMPAIGN_M_FAULTS};
+    static const char *const heads[] = {"t_cap_s",     "final_dP_mm", "peak_dP_mm",  "cost_mm_s",
+                                        "carrier_deg", "eff_rad",     "eff_tau_Nms", "faults"};
     for (size_t i = 0; i < G_N_ELEMENTS(shown); i++)
-        fprintf(out, " %12.12s", kMetrics[shown[i]].name);
-    fprintf(out, "   (medians)\n");
+        fprintf(out, " %12s", heads[i]);
+    fprintf(out, "   (medians; carrier: peak rotation; eff: int |theta_dot|, int |tau|)\n");
     for (int a = 0; a < na; a++) {
         long n = 0, k = 0;
         for (long j = 0; j < c->runs; j++) {
@@ -166,7 +168,19 @@ void campaign_print_arms(const campaign_t *c, const campaign_result_t *res, FILE
             "paired differences arm - %s (mean over the draws where both ran; 95 %% percentile bootstrap, %d "
             "resamples, seed %" G_GUINT64_FORMAT "):\n",
             c->arms[c->baseline].name, CAMPAIGN_BOOT_B, c->seed);
-    fprintf(out, "  %-30s %-12s %5s %12s %12s %25s  %s\n", "metric", "arm", "pairs", "baseline", "difference",
+    long min_pairs = -1;
+    for (int a = 0; a < na; a++) {
+        campaign_pair_t p;
+        campaign_pair(c, res, a, CAMPAIGN_M_CAPTURED, &p);
+        if (a != c->baseline && (min_pairs < 0 || p.n < min_pairs))
+            min_pairs = p.n;
+    }
+    if (min_pairs >= 0 && min_pairs < CAMPAIGN_MIN_RUNS)
+        fprintf(out,
+                "  (only %ld pairs: a percentile bootstrap of so few draws is narrower than the truth's spread; "
+                "take these intervals as a smoke test, not a result)\n",
+                min_pairs);
+    fprintf(out, "  %-36s %-12s %5s %12s %12s %25s  %s\n", "metric", "arm", "pairs", "baseline", "difference",
             "95 % interval", "");
     for (int m = 0; m < CAMPAIGN_N_METRICS; m++)
         for (int a = 0; a < na; a++) {
@@ -178,7 +192,7 @@ void campaign_print_arms(const campaign_t *c, const campaign_result_t *res, FILE
             g_snprintf(lab, sizeof lab, "%s%s%s%s", kMetrics[m].label, *kMetrics[m].unit ? " (" : "", kMetrics[m].unit,
                        *kMetrics[m].unit ? ")" : "");
             g_snprintf(ci, sizeof ci, "[%+.4g, %+.4g]", p.lo, p.hi);
-            fprintf(out, "  %-30s %-12s %5ld %12.4g %+12.4g %25s  %s\n", lab, c->arms[a].name, p.n, p.base_mean, p.mean,
+            fprintf(out, "  %-36s %-12s %5ld %12.4g %+12.4g %25s  %s\n", lab, c->arms[a].name, p.n, p.base_mean, p.mean,
                     isfinite(p.lo) ? ci : "n/a",
                     !isfinite(p.lo) ? "too few pairs"
                     : p.sign == 0   ? "no difference shown"
