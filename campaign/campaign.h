@@ -214,7 +214,8 @@ void campaign_parse_summary(const char *json, campaign_result_t *r);
 
 /* Aggregate: success rate, median and 95th percentile of the final errors
  * and of |m0 error| at each time, mean time to capture, printed as a table;
- * then each run the pre-run check did not let through, with its sentence. */
+ * then each run the pre-run check did not let through, with its sentence.
+ * With arms, res holds n jobs (job order) and a table is printed per arm. */
 void campaign_print_table(const campaign_t *c, const campaign_result_t *res, long n, FILE *out);
 
 /* ---- arms (campaign_stats.c) ------------------------------------------------ */

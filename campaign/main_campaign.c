@@ -32,6 +32,8 @@ int main(int argc, char **argv)
              "Each run is a lockstep run of hil-launch ... --until done; its summary comes from\n"
              "hil-report --json. Writes DIR/campaign.txt, DIR/results.csv, histogram PNGs and the\n"
              "estimator consistency table (DIR/estimator_consistency.csv and .md, DIR/estimates.csv).\n"
+             "[arm NAME] sections run every draw under each arm (same scenario draw, same --seed): per (draw,\n"
+             "arm) DIR/arms.csv, paired differences with bootstrap intervals DIR/pairs.csv, box plots.\n"
              "Before a run is launched the set's hil-controller checks its scenario (--check-scenario):\n"
              "a draw the model-only approach cannot capture is not launched, and is listed as not\n"
              "capturable by the model with the controller's reason (DIR/run-K.check.log).\n"
