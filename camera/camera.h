@@ -93,9 +93,9 @@ typedef struct camera_pose_cfg {
  * 0, or -1 with *err set (one line FILE:LINE: [group] key: ...). */
 int camera_config_load(hil_config_t *cfg, camera_intrinsics_t *K, camera_sensor_t *sensor, camera_scene_t *scene,
                        camera_detector_cfg_t *det, camera_pose_cfg_t *pose, GError **err);
-/* [pose] alone: the pose gates (hil-tagpose takes hil-camera's). */
+/* [pose] alone: the pose gates. */
 int camera_pose_cfg_load(hil_config_t *cfg, camera_pose_cfg_t *pose, GError **err);
-/* [camera] alone (hil-tagpose --camera). */
+/* [camera] alone (hil-tagpose --camera reads the whole file: camera_app_config_read()). */
 int camera_intrinsics_load(hil_config_t *cfg, camera_intrinsics_t *K, GError **err);
 /* A bundle file: [bundle] plate_w, plate_h; [tag0] .. [tag31] id, size, center.
  * Rejects an empty bundle, a repeated id and tags that overlap (their white
@@ -221,6 +221,14 @@ int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int heigh
 /* Set the detector's quad_decimate for the next detections (camera_measure()
  * switches between [detector] quad_decimate and roi_decimate). */
 void camera_detector_set_decimate(camera_detector_t *d, double quad_decimate);
+/* Set the detector's refine_edges for the next detections (hil-tagpose's passes). */
+void camera_detector_set_refine_edges(camera_detector_t *d, int refine_edges);
+/* Every detection AprilTag returns on img, in its order, none dropped (no
+ * hamming beyond the detector's max_hamming bits, no margin gate, no cap):
+ * *out allocated (g_free()), returns their number (a still's tags:
+ * camera/tagpose.h). */
+int camera_detect_all(camera_detector_t *d, const uint8_t *img, int width, int height, int stride,
+                      camera_detection_t **out);
 
 /* Sub-pixel corner refinement in the distorted image: each tag edge is
  * re-located along its normal at many points (the crossing of the local

@@ -363,6 +363,11 @@ static int read_camera(hil_config_t *c, void *out, GError **err)
                : 0;
 }
 
+int camera_app_config_read(const char *path, camera_app_t *a, GError **err)
+{
+    return hil_proc_read_config(path, read_camera, a, err);
+}
+
 static int read_bundle(hil_config_t *c, void *out, GError **err)
 {
     return camera_bundle_load(c, &((app_t *)out)->bundle, err);
@@ -374,7 +379,7 @@ int camera_app_configure(hil_proc_t *p, void *app, GError **err)
     a->proc = p;
     a->last_ok = INT64_MIN;
     a->last_T = hil_xform_identity();
-    if (hil_proc_read_config(a->cfg_path ? a->cfg_path : "config/camera/camera.ini", read_camera, a, err) != 0 ||
+    if (camera_app_config_read(a->cfg_path ? a->cfg_path : "config/camera/camera.ini", a, err) != 0 ||
         hil_proc_read_config(a->bundle_path ? a->bundle_path : "config/camera/bundle.ini", read_bundle, a, err) != 0)
         return HIL_EXIT_USAGE;
     a->half_exp_us = llround(0.5e6 * a->sensor.exposure_s);

@@ -105,6 +105,11 @@ typedef struct camera_app {
 /* [output] of a camera config: rate, rig_timeout, latency, input_delay,
  * image_every, image_scale (into a). 0, or -1 with *err (FILE:LINE). */
 int camera_app_output_load(hil_config_t *cfg, camera_app_t *a, GError **err);
+/* The camera config file at path, as hil-camera reads it: every group
+ * (camera_config_load(), [output]) into a, and a key or group nobody reads
+ * refused (hil_config_finish()). 0, or -1 with *err one line FILE:LINE
+ * (hil-camera --config, hil-tagpose --camera). */
+int camera_app_config_read(const char *path, camera_app_t *a, GError **err);
 
 /* hil_proc_def_t callbacks and the handler; app is a camera_app_t. */
 int camera_app_configure(hil_proc_t *p, void *app, GError **err);

@@ -42,6 +42,40 @@ void camera_detector_set_decimate(camera_detector_t *d, double quad_decimate)
     d->td->quad_decimate = (float)quad_decimate;
 }
 
+void camera_detector_set_refine_edges(camera_detector_t *d, int refine_edges)
+{
+    d->td->refine_edges = refine_edges != 0;
+}
+
+static void from_apriltag(const apriltag_detection_t *a, camera_detection_t *o)
+{
+    o->id = a->id;
+    o->hamming = a->hamming;
+    o->margin = a->decision_margin;
+    for (int j = 0; j < 4; j++) {
+        o->c[j][0] = a->p[j][0] - CAMERA_APRILTAG_CORNER_OFFSET;
+        o->c[j][1] = a->p[j][1] - CAMERA_APRILTAG_CORNER_OFFSET;
+        o->u[j][0] = o->c[j][0];
+        o->u[j][1] = o->c[j][1];
+    }
+}
+
+int camera_detect_all(camera_detector_t *d, const uint8_t *img, int width, int height, int stride,
+                      camera_detection_t **out)
+{
+    image_u8_t im = {.width = width, .height = height, .stride = stride, .buf = (uint8_t *)(uintptr_t)img};
+    zarray_t *dets = apriltag_detector_detect(d->td, &im);
+    int n = zarray_size(dets);
+    *out = g_new0(camera_detection_t, n > 0 ? n : 1);
+    for (int i = 0; i < n; i++) {
+        apriltag_detection_t *a;
+        zarray_get(dets, i, &a);
+        from_apriltag(a, &(*out)[i]);
+    }
+    apriltag_detections_destroy(dets);
+    return n;
+}
+
 int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int height, int stride, camera_detection_t *out,
                   int max, int *dropped)
 {
@@ -56,16 +90,7 @@ int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int heigh
             drop++;
             continue;
         }
-        camera_detection_t *o = &out[n++];
-        o->id = a->id;
-        o->hamming = a->hamming;
-        o->margin = a->decision_margin;
-        for (int j = 0; j < 4; j++) {
-            o->c[j][0] = a->p[j][0] - CAMERA_APRILTAG_CORNER_OFFSET;
-            o->c[j][1] = a->p[j][1] - CAMERA_APRILTAG_CORNER_OFFSET;
-            o->u[j][0] = o->c[j][0];
-            o->u[j][1] = o->c[j][1];
-        }
+        from_apriltag(a, &out[n++]);
     }
     apriltag_detections_destroy(dets);
     if (dropped)

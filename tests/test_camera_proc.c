@@ -702,7 +702,7 @@ START_TEST(tagpose_on_png_and_jpeg)
         pid_t p = tp_spawnl(dir, "tagpose", "hil-tagpose", path, cam_arg, bun_arg, "--json", NULL);
         ck_assert_int_eq(tp_wait(p, 60000000, NULL), 0);
         char *out = tp_read(dir, "tagpose", "out");
-        const char *bp = strstr(out, "\"bundle\": {\"status\": \"ok\", \"n_tags\": 5, \"pose\": {\"p\": [");
+        const char *bp = strstr(out, "\"bundle\": {\"status\": \"ok\", \"n_tags\": 5, \"pose\": {\"t\": [");
         ck_assert_msg(bp != NULL, "%s: %s", ext[k], out);
         double x, y, z;
         ck_assert_int_eq(sscanf(strchr(bp, '[') + 1, "%lf, %lf, %lf", &x, &y, &z), 3);
