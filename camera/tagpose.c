@@ -293,10 +293,11 @@ int camera_tagpose_run(const camera_tagpose_opts_t *o, const char *path, FILE *o
 
     GString *str = g_string_new("");
     if (o->json) {
+        g_autofree gchar *esc = g_strescape(path, NULL);
         g_string_append_printf(str,
                                "{\"image\": \"%s\", \"width\": %d, \"height\": %d, \"n_tags\": %d, \"n_ids\": %d, "
                                "\"below_min_margin\": %d, \"passes\": [",
-                               path, w, h, s.n, ids, below);
+                               esc, w, h, s.n, ids, below);
         for (int p = 0; p < s.n_pass; p++)
             g_string_append_printf(str, "%s{\"decimate\": %g, \"refine_edges\": %d, \"found\": %d, \"new\": %d}",
                                    p ? ", " : "", s.pass[p].decimate, s.pass[p].refine_edges, s.pass[p].found,
