@@ -6,6 +6,8 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "hil/hil_controller_status_t.h"
+
 static const struct {
     const char *name;
     int status;
@@ -36,7 +38,8 @@ char *launch_exit_table(void)
     GString *s = g_string_new("  0    captured, duration, finished\n");
     g_string_append_printf(s, "  %-4d %s: %s\n", kEnds[LAUNCH_END_FAILURE].status, kEnds[LAUNCH_END_FAILURE].name,
                            kEnds[LAUNCH_END_FAILURE].what);
-    g_string_append(s, "  2    bad command line or set file (one line names file, group, key): nothing started\n");
+    g_string_append(
+        s, "  2    bad command line, set file or scenario (one line names file, group, key): nothing started\n");
     for (int e = LAUNCH_END_ABORT; e < LAUNCH_END_FAILURE; e++)
         g_string_append_printf(s, "  %-4d %s: %s\n", kEnds[e].status, kEnds[e].name, kEnds[e].what);
     return g_string_free(s, FALSE);
@@ -272,6 +275,13 @@ int launch_copy_configs(const char *run_dir, char *const *args, GError **err)
         n += rc;
     }
     return n;
+}
+
+double launch_status_dP(int mode, const double dP_I[3])
+{
+    if (mode != HIL_CONTROLLER_STATUS_T_MODE_APPROACH && mode != HIL_CONTROLLER_STATUS_T_MODE_CAPTURED)
+        return NAN;
+    return sqrt(dP_I[0] * dP_I[0] + dP_I[1] * dP_I[1] + dP_I[2] * dP_I[2]);
 }
 
 char *launch_status_format(const launch_status_t *s)

@@ -25,9 +25,12 @@ struct plant {
     double tau_last[HIL_NJ]; /* torques of the last step taken */
     double theta[HIL_NJ];    /* unwrapped joint angles after the last step */
     plant_safety_t safety;
-    int64_t torque_timeout_us; /* 0: brakes off */
-    int64_t t_torque_us;       /* plant time of the last plant_set_torques() */
-    int braking;               /* the last step was braked */
+    int64_t torque_timeout_us;         /* 0: brakes off */
+    int64_t t_torque_us;               /* plant time of the last plant_set_torques() */
+    int braking;                       /* the last step was braked */
+    hil_scn_mass_change_t mass_change; /* plant_set_mass_change() */
+    double m0_start;                   /* kg, the carrier's mass when it was set */
+    hil_mat3_t I0_start;               /* its inertia then */
 };
 
 GQuark plant_error_quark(void) { return g_quark_from_static_string("plant-error-quark"); }
@@ -341,8 +344,36 @@ static void update_theta(plant_t *p)
     }
 }
 
+/* The carrier's mass for the step from t_us (plant_set_mass_change()). */
+static void apply_mass_change(plant_t *p)
+{
+    double m0 = hil_scn_m0_at(p->m0_start, &p->mass_change, (double)p->t_us * 1e-6);
+    if (m0 == p->robot.m[0])
+        return;
+    hil_mat3_t I0 = hil_m3_scale(p->I0_start, m0 / p->m0_start);
+    if (set_mass(p->body[0], m0, I0) != 0)
+        return; /* checked by plant_set_mass_change(): cannot happen */
+    p->M += m0 - p->robot.m[0];
+    p->robot.m[0] = m0;
+    p->robot.I[0] = I0;
+}
+
+int plant_set_mass_change(plant_t *plant, const hil_scn_mass_change_t *mc)
+{
+    if (!(plant->robot.m[0] + mc->dm0 >= 1.0) || !(mc->start >= 0.0) || !(mc->duration >= 0.0))
+        return PLANT_EINVAL;
+    plant->mass_change = *mc;
+    plant->m0_start = plant->robot.m[0];
+    plant->I0_start = plant->robot.I[0];
+    return PLANT_OK;
+}
+
+double plant_carrier_mass(const plant_t *plant) { return plant->robot.m[0]; }
+
 static void step_us(plant_t *p, int64_t h_us)
 {
+    if (p->mass_change.dm0 != 0.0)
+        apply_mass_change(p);
     int brake = p->torque_timeout_us > 0 && p->t_us - p->t_torque_us > p->torque_timeout_us;
     if (brake != p->braking)
         set_brakes(p, brake);
@@ -538,62 +569,4 @@ void plant_get_state(const plant_t *plant, plant_state_t *s)
         ke += 0.5 * (rb->m[i] * hil_v3_dot(b[i].v_I, b[i].v_I) + hil_v3_dot(b[i].omega_I, h_i));
     }
     s->kinetic_energy = ke;
-}
-
-/* ---- scenario file ------------------------------------------------------------------ */
-
-hil_reject_t plant_check_torque(const double tau[HIL_NJ], int64_t utime, double tau_abs_max)
-{
-    if (!hil_finite_n(tau, HIL_NJ))
-        return HIL_REJECT_NONFINITE;
-    for (int i = 0; i < HIL_NJ; i++)
-        if (fabs(tau[i]) > tau_abs_max)
-            return HIL_REJECT_RANGE;
-    if (utime < 0)
-        return HIL_REJECT_RANGE;
-    return HIL_ACCEPT;
-}
-
-int plant_scenario_load(const char *path, plant_scenario_t *scn, GError **err)
-{
-    memset(scn, 0, sizeof(*scn));
-    hil_scenario_t s;
-    if (hil_scenario_load(path, HIL_SCN_ALL, &s, err) != 0)
-        return -1;
-    const hil_scn_truth_t truth = s.truth;
-    const hil_scn_nominal_t nom = s.nominal;
-    const hil_scn_initial_t ini = s.initial;
-    const hil_scn_target_t tgt = s.target;
-    const hil_scn_plant_t pl = s.plant;
-    scn->m0_true = truth.m0;
-    scn->b0_true_B = truth.b0_B;
-    scn->I0_true_B = truth.I0_B;
-    scn->m0_nom = nom.m0;
-    scn->b0_nom_B = nom.b0_B;
-    plant_init_t *in = &scn->init;
-    memcpy(in->theta, ini.theta, sizeof in->theta);
-    memcpy(in->theta_dot, ini.theta_dot, sizeof in->theta_dot);
-    in->r0_I = ini.r0_I;
-    in->q_IB = ini.q_IB;
-    in->omega0_B = ini.omega0_B;
-    in->m_t = tgt.m;
-    in->I_t_T = tgt.I_T;
-    in->rt_I = tgt.r_I;
-    in->q_IT = tgt.q_IT;
-    in->vt_I = tgt.v_I;
-    in->omegat_I = tgt.omega_I;
-    scn->p_TG = tgt.p_TG;
-    scn->q_TG = tgt.q_TG;
-    scn->dt = pl.dt;
-    scn->truth_rate_hz = pl.truth_rate_hz;
-    scn->tau_abs_max = pl.tau_abs_max;
-    scn->safety.torque_timeout = pl.torque_timeout;
-    memcpy(scn->safety.brake_torque, pl.brake_torque, sizeof scn->safety.brake_torque);
-    return 0;
-}
-
-void plant_scenario_set_carrier(const plant_scenario_t *scn, hil_robot_t *robot)
-{
-    hil_robot_set_base(robot, scn->m0_true, scn->b0_true_B);
-    robot->I[0] = scn->I0_true_B;
 }

@@ -47,8 +47,9 @@ static const reader_t kScenarioReaders[] = {
     {"hil-controller", "--scenario", {NULL}, HIL_SCN_NOMINAL | HIL_SCN_INITIAL | HIL_SCN_TARGET},
     {"hil-controller", "--check-scenario", {NULL}, HIL_SCN_NOMINAL | HIL_SCN_INITIAL | HIL_SCN_TARGET},
     {"hil-estimate", "--scenario", {NOLOG, NULL}, HIL_SCN_NOMINAL | HIL_SCN_TARGET},
-    {"hil-fakecam", "--scenario", {NULL}, HIL_SCN_TARGET},
-    {"hil-report", "--scenario", {NOLOG, NULL}, HIL_SCN_TRUTH | HIL_SCN_TARGET},
+    {"hil-fakecam", "--scenario", {NULL}, HIL_SCN_TARGET | HIL_SCN_BLACKOUT},
+    {"hil-camera", "--scenario", {NULL}, HIL_SCN_BLACKOUT},
+    {"hil-report", "--scenario", {NOLOG, NULL}, HIL_SCN_TRUTH | HIL_SCN_TARGET | HIL_SCN_MASS_CHANGE},
     {"hil-chainnoise", "--scenario", {NOLOG, NULL}, HIL_SCN_TARGET},
     {"hil-identdesign", "--scenario", {NULL}, HIL_SCN_NOMINAL | HIL_SCN_INITIAL | HIL_SCN_TARGET | HIL_SCN_PLANT},
     {"hil-rig", "--scenario", {NULL}, HIL_SCN_TARGET | HIL_SCN_PLANT},
@@ -64,6 +65,11 @@ static const bad_case_t kScenarioCases[] = {
     {"inertia = 198; 198; 198", "inertia = 198; 198; 500", "[truth] inertia", HIL_SCN_TRUTH},
     {"truth_rate_hz = 100", "truth_rate_hz = 300", "[plant] truth_rate_hz", HIL_SCN_PLANT},
     {"p_TG = -0.6; 0; 0", "p_TG = -600; 0; 0", "[target] p_TG", HIL_SCN_TARGET},
+    {"[plant]\n", "[blackout]\nstart = 10\nduration = -2\n[plant]\n", "[blackout] duration", HIL_SCN_BLACKOUT},
+    {"[plant]\n", "[blackout]\nstart = 10\n[plant]\n", "[blackout] duration", HIL_SCN_BLACKOUT},
+    {"[plant]\n", "[mass_change]\nstart = 10\nduration = 0\ndm0 = -700\n[plant]\n", "[mass_change] dm0",
+     HIL_SCN_MASS_CHANGE},
+    {"[plant]\n", "[mass_change]\nstart = 10\ndm0 = 50\n[plant]\n", "[mass_change] duration", HIL_SCN_MASS_CHANGE},
     {NULL, NULL, NULL, 0},
 };
 
@@ -75,6 +81,7 @@ static const reader_t kFramesReaders[] = {
     {"hil-chainnoise", "--frames", {NOLOG, NULL}, 0},
     {"hil-identdesign", "--frames", {NULL}, 0},
     {"hil-rig", "--frames", {NULL}, 0},
+    {"hil-calibrate", "--frames", {"hand-eye", "--camera=config/camera/camera.ini", NULL}, 0},
     {NULL, NULL, {NULL}, 0},
 };
 static const bad_case_t kFramesCases[] = {
@@ -148,10 +155,16 @@ static const bad_case_t kRigRobotCases[] = {
     {NULL, NULL, NULL, 0},
 };
 
-/* Kinds with one reader: still exit 2 and a located one-line message. */
-static const reader_t kCameraReaders[] = {{"hil-camera", "--config", {NULL}, 0}, {NULL, NULL, {NULL}, 0}};
+/* Kinds with one reader (hil-calibrate reads the camera and bundle files as
+ * hil-camera does): still exit 2 and a located one-line message. */
+static const reader_t kCameraReaders[] = {{"hil-camera", "--config", {NULL}, 0},
+                                          {"hil-calibrate", "--camera", {"intrinsics", NULL}, 0},
+                                          {NULL, NULL, {NULL}, 0}};
 static const bad_case_t kCameraCases[] = {{"fx = 1000", "fx = -1000", "[camera] fx", 0}, {NULL, NULL, NULL, 0}};
-static const reader_t kBundleReaders[] = {{"hil-camera", "--bundle", {NULL}, 0}, {NULL, NULL, {NULL}, 0}};
+static const reader_t kBundleReaders[] = {
+    {"hil-camera", "--bundle", {NULL}, 0},
+    {"hil-calibrate", "--target", {"intrinsics", "--camera=config/camera/camera.ini", NULL}, 0},
+    {NULL, NULL, {NULL}, 0}};
 static const bad_case_t kBundleCases[] = {{"plate_w = 0.30", "plate_w = 0.30\nplate_v = 1", "[bundle] plate_v", 0},
                                           {NULL, NULL, NULL, 0}};
 static const reader_t kJointsReaders[] = {
