@@ -524,8 +524,13 @@ void report_read_log(report_t *r, hil_log_t *log, const char *path, report_csv_t
                 decoded = 1;
                 /* The run's tables end HIL_VERDICT_AFTER_S past the verdict:
                  * what follows is the stop, which the wall clock places; only
-                 * the processes' last heartbeats are read on. */
-                int in_window = utime <= r->window_end;
+                 * the processes' last heartbeats are read on. A message is in
+                 * by the time the recorder took it (the log's timestamp: the
+                 * simulated step in lockstep, deterministic), not by its own
+                 * stamp: a CAMERA_POSE stamped at mid-exposure is published
+                 * its latency later, an estimate a controller cycle after its
+                 * camera time, and either may fall after the stop. */
+                int in_window = ev.timestamp <= r->window_end;
                 for (size_t i = 0; i < G_N_ELEMENTS(kAdders); i++)
                     if (kAdders[i].type == pk.type && (in_window || pk.type == HIL_MSG(hil_heartbeat_t)))
                         kAdders[i].add(r, msg);

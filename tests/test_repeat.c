@@ -51,8 +51,10 @@ static char *run_summary(const char *dir, const char *set, int i)
         if (!wall)
             g_string_append_printf(kept, "%s\n", *l);
     }
-    ck_assert_msg(strstr(text, "\"captured\": true"), "run %d did not capture:\n%s", i, text);
-    ck_assert_msg(headline, "run %d: no finite final_dP_m in\n%s", i, text);
+    if (!strstr(text, "\"captured\": true") || !headline)
+        fprintf(stderr, "run %d's summary:\n%s\n", i, text);
+    ck_assert_msg(strstr(text, "\"captured\": true"), "run %d did not capture (its summary above)", i);
+    ck_assert_msg(headline, "run %d: no finite final_dP_m (its summary above)", i);
     g_strfreev(lines);
     g_free(text);
     g_free(path);
@@ -73,8 +75,15 @@ START_TEST(repeat_capture_same_summary)
     char *first = run_summary(dir, set, 0);
     for (int i = 1; i < n; i++) {
         char *s = run_summary(dir, set, i);
-        ck_assert_msg(strcmp(first, s) == 0, "%s: run %d's summary differs from run 0's\nrun 0:\n%s\nrun %d:\n%s", set,
-                      i, first, i, s);
+        if (strcmp(first, s) != 0) {
+            gchar **a = g_strsplit(first, "\n", -1), **b = g_strsplit(s, "\n", -1);
+            for (int l = 0; a[l] && b[l]; l++)
+                if (strcmp(a[l], b[l]) != 0)
+                    fprintf(stderr, "line %d differs:\n  run 0: %s\n  run %d: %s\n", l + 1, a[l], i, b[l]);
+            g_strfreev(a);
+            g_strfreev(b);
+        }
+        ck_assert_msg(strcmp(first, s) == 0, "%s: run %d's summary differs from run 0's (lines above)", set, i);
         g_free(s);
     }
     g_free(first);
