@@ -20,6 +20,7 @@
 #include "rig/rig.h"
 #include "tests/test_rig_sup.h"
 #include "tests/testrand.h"
+#include "tests/testscale.h"
 
 static double urand(double lo, double hi) { return lo + (rnd() + 1.0) * 0.5 * (hi - lo); }
 
@@ -111,7 +112,7 @@ START_TEST(test_servo_inverse_and_lag)
     rng_seed(1901);
     rig_robot_t r = fast_robot();
     double worst_inv = 0.0, worst_lag_ratio = 0.0;
-    for (int trial = 0; trial < 600; trial++) {
+    for (int trial = 0; trial < t_cases(600); trial++) {
         const int order = trial % 3;
         rig_servo_config_t c = random_servo(order);
         const int nd = rig_servo_ndelay(&c);
@@ -155,7 +156,7 @@ START_TEST(test_servo_inverse_and_lag)
             }
         }
     }
-    printf("rig_comp servo: 600 trajectories, compensated error %.2e rad, lag residual %.2f of its bound\n", worst_inv,
+    printf("rig_comp servo: %d trajectories, compensated error %.2e rad, lag residual %.2f of its bound\n", t_cases(600), worst_inv,
            worst_lag_ratio);
 }
 END_TEST
@@ -317,7 +318,7 @@ START_TEST(test_rig_tracks_within_taylor_bound)
     const double T = 0.010; /* s, the truth's period */
     double worst_ratio = 0.0, worst_on = 0.0, worst_off = 0.0, worst_resid_ratio = 0.0;
     int n = 0;
-    for (int trial = 0; trial < 36; trial++) {
+    for (int trial = 0; trial < t_cases(36); trial++) {
         const int order = trial % 3;
         rig_config_t cfg = cfg0;
         cfg.servo = random_servo(order);
@@ -388,7 +389,7 @@ START_TEST(test_compensated_commands_safe)
     sup_load_default(&cfg);
     rng_seed(1903);
     long on_faults = 0, off_faults = 0, unsafe = 0;
-    for (int trial = 0; trial < 60; trial++) {
+    for (int trial = 0; trial < t_cases(60); trial++) {
         motion_t mo;
         motion_draw(&mo, &cfg, urand(0.05, 0.3), urand(0.1, 1.0));
         cfg.servo.compensate = 1;
