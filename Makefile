@@ -13,7 +13,7 @@
 
 # In layer order: a module uses only modules before it (USES_<module>), so
 # libraries link in the reverse of this order without --start-group.
-MODULES := common plant camera estimator rig controller launch tools report campaign
+MODULES := common plant camera estimator rig calib controller launch tools report campaign
 
 ifeq ($(SANITIZE),1)
 BUILD ?= build/san
@@ -138,6 +138,9 @@ $$($(1)_LIB): $$($(1)_OBJ) $$($(1)_LIST)
 	rm -f $$@ && ar rcs $$@ $$(filter %.o,$$^)
 endef
 USES_controller := estimator rig plant
+# hil-calibrate: the camera's calibration core and the rig's loader (robot A's
+# tool on its flange, [tool_a] of rig.ini)
+USES_calib      := camera rig
 # the report and hil-chainnoise read a run directory's files through
 # launch/run_dir.h, the campaign reads sets through launch/hil_set.h; the
 # report's z of m0 is estimator/estimator.h's, the calibration share of its

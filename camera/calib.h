@@ -4,7 +4,7 @@
  * flange poses and the grid's poses in the camera (cv::calibrateHandEye).
  * The pure stages, no files and no globals: views drawn over the field of
  * view, the grid's corners found in an image, the two solves. The tool
- * around them is camera/calib_tool.h; docs/CAMERA.md, "Calibration".
+ * around them is calib/calib_tool.h; docs/CAMERA.md, "Calibration".
  *
  * The target is a tag bundle (camera_bundle_t, config/camera/calib_target.ini):
  * its tags' corners are the calibration points, in M (z = 0). */

@@ -1,4 +1,4 @@
-/* hil-calibrate's images of the target (camera/calib_tool.c): read from a
+/* hil-calibrate's images of the target (calib/calib_tool.c): read from a
  * directory or a flange poses file, or rendered with sensor noise; saved;
  * AprilTag run on each once. Private to the tool. */
 #pragma once

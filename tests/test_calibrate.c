@@ -1,4 +1,4 @@
-/* hil-calibrate (camera/calib.h, camera/calib_tool.h), on images rendered
+/* hil-calibrate (camera/calib.h, calib/calib_tool.h), on images rendered
  * with a known truth that differs from the nominal camera:
  *  - intrinsics: over seeded true cameras (fx, fy off by up to 0.5 %, the
  *    principal point by up to 3 px, other distortion) cv::calibrateCamera,
@@ -25,7 +25,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "camera/calib_tool.h"
+#include "calib/calib_tool.h"
 #include "camera/camera_app.h"
 #include "camera/lsan_mesa.h"
 #include "common/hil_frames.h"

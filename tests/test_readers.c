@@ -136,6 +136,7 @@ static const bad_case_t kControllerCases[] = {
 static const reader_t kRigReaders[] = {
     {"hil-rig", "--config", {NULL}, 0},
     {"hil-identdesign", "--rig", {NULL}, 0},
+    {"hil-calibrate", "--rig", {"hand-eye", "--camera=config/camera/camera.ini", NULL}, 0},
     {NULL, NULL, {NULL}, 0},
 };
 static const bad_case_t kRigCases[] = {

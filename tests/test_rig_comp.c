@@ -156,8 +156,8 @@ START_TEST(test_servo_inverse_and_lag)
             }
         }
     }
-    printf("rig_comp servo: %d trajectories, compensated error %.2e rad, lag residual %.2f of its bound\n", t_cases(600), worst_inv,
-           worst_lag_ratio);
+    printf("rig_comp servo: %d trajectories, compensated error %.2e rad, lag residual %.2f of its bound\n",
+           t_cases(600), worst_inv, worst_lag_ratio);
 }
 END_TEST
 

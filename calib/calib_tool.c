@@ -1,5 +1,5 @@
-/* hil-calibrate's work (camera/calib_tool.h). */
-#include "camera/calib_tool.h"
+/* hil-calibrate's work (calib/calib_tool.h). */
+#include "calib/calib_tool.h"
 
 #include <errno.h>
 #include <glib/gstdio.h>
@@ -12,6 +12,7 @@
 #include "common/hil_config.h"
 #include "common/hil_frames.h"
 #include "common/hil_proc.h"
+#include "rig/rig.h"
 
 /* An image needs this many tags of the target to be used (16 corners: a
  * view's six pose parameters and a margin over them). */
@@ -64,19 +65,17 @@ static int check_frames_file(const char *path, void *user, GError **err)
 
 static int read_bundle(hil_config_t *c, void *out, GError **err) { return camera_bundle_load(c, out, err); }
 
-/* [tool_a] p_FE, q_FE of a rig config: E on robot A's flange (the rig's own
- * loader checks the rest of that file). */
-static int load_tool(const char *path, hil_xform_t *T_FE, GError **err)
+/* E on robot A's flange ([tool_a] T_FE) from the rig config, through the
+ * rig's own loader (rig_config_load(): the whole file checked as hil-rig
+ * checks it, with the shipped robots and the paper scenario for the
+ * placement it also validates). */
+static int load_tool(const char *path, const char *frames, hil_xform_t *T_FE, GError **err)
 {
-    hil_config_t *c = hil_config_load(path, err);
-    hil_vec3_t p;
-    hil_quat_t q;
-    int rc = !c || hil_config_get_vec3(c, "tool_a", "p_FE", &p, err) ||
-             hil_config_get_unit_quat(c, "tool_a", "q_FE", &q, err);
-    hil_config_destroy(c);
-    if (!rc)
-        *T_FE = hil_xform(hil_quat_to_mat3(q), p);
-    return rc ? -1 : 0;
+    rig_config_t rc;
+    if (rig_config_load(path, "config/rig/kr16.ini", frames, "config/scenario/paper.ini", &rc, err) != 0)
+        return -1;
+    *T_FE = rc.T_FE;
+    return 0;
 }
 
 static camera_detector_cfg_t detector_cfg(const cam_t *c, double decimate)
@@ -288,7 +287,7 @@ static int run_hand_eye(const camera_calib_opts_t *o, FILE *out, camera_calib_ou
         noise_rad = v[1] * M_PI / 180;
     }
     if (load_camera(o->camera, cal, err) || hil_proc_read_config(o->target, read_bundle, &target, err) ||
-        hil_frames_load(o->frames, &fr, err) || load_tool(o->rig, &T_FE, err))
+        hil_frames_load(o->frames, &fr, err) || load_tool(o->rig, o->frames, &T_FE, err))
         goto done;
     if (o->images) {
         g_autofree gchar *pp = o->poses ? g_strdup(o->poses) : g_build_filename(o->images, "flange_poses.txt", NULL);

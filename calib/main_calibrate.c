@@ -1,12 +1,12 @@
 /* hil-calibrate: the camera calibrated as a lab calibrates it, intrinsics
  * (cv::calibrateCamera) and hand-eye (cv::calibrateHandEye), on rendered or
- * real images of the tag grid (camera/calib_tool.h; docs/OPERATIONS.md,
+ * real images of the tag grid (calib/calib_tool.h; docs/OPERATIONS.md,
  * "Calibrating the camera"). Exit: 0; 1 too few usable images or a solve
  * failed; 2 bad command line, config, image or poses file. */
 #include <stdio.h>
 #include <string.h>
 
-#include "camera/calib_tool.h"
+#include "calib/calib_tool.h"
 #include "camera/lsan_mesa.h"
 #include "common/hil_cli.h"
 

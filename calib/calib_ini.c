@@ -1,9 +1,9 @@
-/* The config writer of hil-calibrate (camera/calib_tool.h:
+/* The config writer of hil-calibrate (calib/calib_tool.h:
  * camera_calib_rewrite_ini()): the file's own lines kept, the calibrated
  * values put in place of the old ones. */
 #include <string.h>
 
-#include "camera/calib_tool.h"
+#include "calib/calib_tool.h"
 #include "common/hil_config.h"
 
 char *camera_calib_rewrite_ini(const char *text, const char *group, const char *const *keys, const char *const *values,

@@ -1,4 +1,4 @@
-/* hil-calibrate's work (camera/main_calibrate.c is its command line): the
+/* hil-calibrate's work (calib/main_calibrate.c is its command line): the
  * images of the calibration target, rendered or read from a directory,
  * its corners, the solves of camera/calib.h, the result printed and
  * written in the format of the file it belongs to (config/camera/camera.ini
