@@ -66,7 +66,7 @@ cleanup() {
   wait 2>/dev/null
   for ((i = 0; i < nhosts; i++)); do ip netns del "$prefix$id-$i" 2>/dev/null; done
   ip link del "$br" 2>/dev/null
-  rm -rf "$tmp"
+  [ -n "${DIST_KEEP:-}" ] || rm -rf "$tmp"
 }
 trap cleanup EXIT
 trap 'echo "check-distributed: interrupted"; exit 130' INT TERM
@@ -203,7 +203,7 @@ while off + 28 <= len(data):
     if ch == "HEARTBEAT":
         m = heartbeat_t.decode(p); hb.setdefault(m.name, []).append(m.state)
     elif ch == "CONTROLLER_STATUS":
-        m = cs.decode(p); status.append((m.mode, sum(x * x for x in m.dP_I) ** 0.5))
+        m = cs.decode(p); status.append((m.mode, sum(x * x for x in m.dP_I) ** 0.5, m.reason, m.utime))
 bad = []
 for c in want:
     print("  %-17s %6d messages" % (c, n.get(c, 0)))
@@ -213,13 +213,17 @@ for p in procs:
     if p not in hb: bad.append("no HEARTBEAT of %s reached the recorder's host" % p)
     elif heartbeat_t.STATE_ERROR in hb[p]: bad.append("%s reported ERROR" % p)
 if "CONTROLLER_STATUS" in want:
-    seen = sorted({modes[m] if 0 <= m < len(modes) else str(m) for m, _ in status})
-    dP = [d for m, d in status if m in (cs.MODE_APPROACH, cs.MODE_CAPTURED)]  # WAIT has no pose yet
+    seen = sorted({modes[m] if 0 <= m < len(modes) else str(m) for m, _, _, _ in status})
+    dP = [d for m, d, _, _ in status if m in (cs.MODE_APPROACH, cs.MODE_CAPTURED)]  # WAIT has no pose yet
     print("  controller: modes %s; |dP| %s" % (", ".join(seen), "%.4f m -> %.4f m over %d cycles" % (dP[0], dP[-1], len(dP))
                                                if dP else "never computed"))
     if not dP: bad.append("the controller never approached")
     elif not dP[-1] < dP[0]: bad.append("|dP| did not shrink")
-    if any(m in (cs.MODE_SAFE, cs.MODE_ABORT) for m, _ in status): bad.append("the controller went SAFE or ABORT")
+    held = [(m, r, t) for m, _, r, t in status if m in (cs.MODE_SAFE, cs.MODE_ABORT)]
+    if held:  # name when and why (controller_status_t REASON_*), for the one who reads the failure
+        t0 = status[0][3]
+        bad.append("the controller went SAFE or ABORT: first %s (reason %d) at %.2f s, %d cycles held" %
+                   (modes[held[0][0]], held[0][1], (held[0][2] - t0) * 1e-6, len(held)))
 for b in bad: print("check-distributed: " + b)
 sys.exit(1 if bad else 0)
 PY
