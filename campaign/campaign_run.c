@@ -121,6 +121,21 @@ typedef struct slot {
     long run;
 } slot_t;
 
+/* gnuplot DIR/NAME.gp in DIR (it writes NAME.png); a failure is said, not fatal. */
+static void draw(const char *dir, const char *name)
+{
+    char *gp = g_strdup_printf("%s.gp", name);
+    gchar *argv[] = {(gchar *)"gnuplot", gp, NULL};
+    gint status = 0;
+    gchar *err_out = NULL;
+    if (!g_spawn_sync(dir, argv, NULL, G_SPAWN_SEARCH_PATH | G_SPAWN_STDOUT_TO_DEV_NULL, NULL, NULL, NULL, &err_out,
+                      &status, NULL) ||
+        !g_spawn_check_wait_status(status, NULL))
+        fprintf(stderr, "hil-campaign: gnuplot could not draw %s/%s.png (no finite values?)\n", dir, name);
+    g_free(err_out);
+    g_free(gp);
+}
+
 static void histogram(const char *dir, const char *name, const char *title, int col, const char *xlabel)
 {
     char *path = g_strdup_printf("%s/%s.gp", dir, name);
@@ -143,16 +158,7 @@ static void histogram(const char *dir, const char *name, const char *title, int 
             "plot 'results.csv' skip 1 using (bin($%d)):(1.0) smooth freq with boxes lc rgb '#1f77b4' notitle\n",
             title, col, name, name, col, name, title, xlabel, col);
     fclose(f);
-    char *gp = g_strdup_printf("%s.gp", name);
-    gchar *argv[] = {(gchar *)"gnuplot", gp, NULL};
-    gint status = 0;
-    gchar *err_out = NULL;
-    if (!g_spawn_sync(dir, argv, NULL, G_SPAWN_SEARCH_PATH | G_SPAWN_STDOUT_TO_DEV_NULL, NULL, NULL, NULL, &err_out,
-                      &status, NULL) ||
-        !g_spawn_check_wait_status(status, NULL))
-        fprintf(stderr, "hil-campaign: gnuplot could not draw %s/%s.png (no finite values?)\n", dir, name);
-    g_free(err_out);
-    g_free(gp);
+    draw(dir, name);
     g_free(path);
 }
 
@@ -400,16 +406,7 @@ static void boxplot(const char *dir, int m, const char *title, const char *ylabe
                 "plot 'arms.csv' skip 1 using (1.0):%d:(0.5):2 lc rgb '#1f77b4' notitle\n",
                 title, col, name, name, name, title, ylabel, col);
         fclose(f);
-        char *gp = g_strdup_printf("%s.gp", name);
-        gchar *argv[] = {(gchar *)"gnuplot", gp, NULL};
-        gint status = 0;
-        gchar *err_out = NULL;
-        if (!g_spawn_sync(dir, argv, NULL, G_SPAWN_SEARCH_PATH | G_SPAWN_STDOUT_TO_DEV_NULL, NULL, NULL, NULL, &err_out,
-                          &status, NULL) ||
-            !g_spawn_check_wait_status(status, NULL))
-            fprintf(stderr, "hil-campaign: gnuplot could not draw %s/%s.png (no finite values?)\n", dir, name);
-        g_free(err_out);
-        g_free(gp);
+        draw(dir, name);
     }
     g_free(path);
     g_free(name);
