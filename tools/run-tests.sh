@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Run the Check test binaries, JOBS at a time (default 1; `make check -j2`
-# gives 2); print each one's summary with its wall time as it ends, then
-# the failed ones' output and a closing total.
+# gives 2); print each one's summary with its wall and CPU time (user+sys of
+# the test and the processes it waited for) as it ends, then the failed
+# ones' output and a closing total. The CPU time is what a test costs CI
+# whatever the machine's load; the wall time is what its slot waited.
 #   run-tests.sh [-j JOBS] BUILD_DIR TEST...
 # Each of the JOBS slots has an LCM URL of its own (LCM_DEFAULT_URL, and
 # HIL_TEST_SLOT for tests/testproc.h's per-test URLs), so that two tests
@@ -34,19 +36,33 @@ run_one() {
     "$t" >"$tmp/$name.out" 2>&1
   echo $? >"$tmp/$name.rc"
   echo $(( ($(date +%s%N) - t0) / 1000000 )) >"$tmp/$name.ms"
+  # this subshell's children (the test and what it reaped): user and sys
+  # (`times` itself, not in a pipeline: a forked shell has no children yet)
+  times >"$tmp/$name.times"
+  tail -n 1 "$tmp/$name.times" | cpu_ms >"$tmp/$name.cpu"
+}
+
+# "0m1.250s 0m0.040s" (bash's `times`) -> 1290 (ms, user+sys)
+cpu_ms() {
+  local u s
+  read -r u s
+  awk -v u="$u" -v s="$s" 'function ms(t, m) { m = t; sub(/m.*/, "", m); sub(/^[0-9]*m/, "", t); sub(/s$/, "", t)
+    return (m * 60 + t) * 1000 } BEGIN { printf "%d\n", ms(u) + ms(s) }'
 }
 
 # Print one finished test's line (and its output if it failed).
-pass=0; fail=0; failed=()
+pass=0; fail=0; failed=(); cpu_total=0
 report() {
-  local name=$1 rc ms out summary n f nf
-  rc=$(cat "$tmp/$name.rc"); ms=$(cat "$tmp/$name.ms")
+  local name=$1 rc ms cpu out summary n f nf
+  rc=$(cat "$tmp/$name.rc"); ms=$(cat "$tmp/$name.ms"); cpu=$(cat "$tmp/$name.cpu")
+  cpu_total=$((cpu_total + cpu))
   out=$(cat "$tmp/$name.out")
   summary=$(printf '%s\n' "$out" | grep -E '^[0-9]+%: Checks:' | tail -n 1)
   n=$(printf '%s' "$summary" | sed -n 's/.*Checks: \([0-9]*\).*/\1/p')
   f=$(printf '%s' "$summary" | sed -n 's/.*Failures: \([0-9]*\), Errors: \([0-9]*\).*/\1 \2/p')
   nf=0; [ -n "$f" ] && nf=$(( ${f% *} + ${f#* } ))
-  local secs; secs=$(printf '%d.%d s' $((ms / 1000)) $((ms % 1000 / 100)))
+  local secs; secs=$(printf '%d.%d s, %d.%d s CPU' $((ms / 1000)) $((ms % 1000 / 100)) \
+    $((cpu / 1000)) $((cpu % 1000 / 100)))
   if [ "$rc" -ne 0 ] || [ -z "$summary" ]; then
     printf '%s\n' "$out"
     echo "FAIL $name (exit $rc, $secs)"
@@ -79,5 +95,6 @@ while [ ${#next[@]} -gt 0 ] || [ ${#slot_pid[@]} -gt 0 ]; do
     fi
   done
 done
-echo "$pass passed, $fail failed ($(( $(date +%s) - start )) s wall, $jobs at a time)"
+echo "tests: $(( $(date +%s) - start )) s wall, $((cpu_total / 1000)) s CPU, $jobs at a time"
+echo "$pass passed, $fail failed"
 [ ${#failed[@]} -eq 0 ] || { echo "failed: ${failed[*]}"; exit 1; }
