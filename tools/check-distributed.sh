@@ -26,6 +26,10 @@
 #      controller's CONTROLLER_STATUS: in APPROACH or CAPTURED, never SAFE or
 #      ABORT, |dP| smaller at the end than at the start. A real-time capture
 #      itself (CAPTURED) takes about 24 s and is not required here.
+#      A run on a loaded machine may exceed the rig's real-time margin (its
+#      supervisor stops on late PLANT_TRUTH: input_stale, accel, jump): then
+#      the set must fail safe, the controller holding no earlier than the
+#      rig's stop (docs/OPERATIONS.md, "Across hosts").
 #
 # Every run is inside the namespaces, so nothing here hears or disturbs an
 # LCM set on this machine's own network (or another check-distributed).
@@ -190,13 +194,15 @@ import re, struct, sys
 sys.path.insert(0, sys.argv[1])
 from hil.heartbeat_t import heartbeat_t
 from hil.controller_status_t import controller_status_t as cs
+from hil.rig_fault_t import rig_fault_t
+from hil.plant_truth_t import plant_truth_t
 want = [l.split()[0] for l in open(sys.argv[3])]
 procs = [m.group(1) for m in re.finditer(r"^\[process ([^\]]+)\]", open(sys.argv[4]).read(), re.M)]
 modes = ["wait", "approach", "captured", "safe", "abort"]
-n, hb, status = {}, {}, []
+n, hb, status, faults, truth = {}, {}, [], [], []
 data = open(sys.argv[2], "rb").read(); off = 0
 while off + 28 <= len(data):
-    sync, _, _, cl, dl = struct.unpack_from(">IqqII", data, off)
+    sync, _, ts, cl, dl = struct.unpack_from(">IqqII", data, off)
     if sync != 0xEDA1DA01: sys.exit("bad sync word at %d" % off)
     off += 28; ch = data[off:off + cl].decode(); off += cl; p = data[off:off + dl]; off += dl
     n[ch] = n.get(ch, 0) + 1
@@ -204,6 +210,11 @@ while off + 28 <= len(data):
         m = heartbeat_t.decode(p); hb.setdefault(m.name, []).append(m.state)
     elif ch == "CONTROLLER_STATUS":
         m = cs.decode(p); status.append((m.mode, sum(x * x for x in m.dP_I) ** 0.5, m.reason, m.utime))
+    elif ch == "RIG_FAULT":
+        m = rig_fault_t.decode(p)
+        if m.code != rig_fault_t.CODE_RESET: faults.append((m.utime, m.code, m.text))
+    elif ch == "PLANT_TRUTH":  # its stamp and when the recorder (on the rig's host) had it
+        truth.append((plant_truth_t.decode(p).utime, ts))
 bad = []
 for c in want:
     print("  %-17s %6d messages" % (c, n.get(c, 0)))
@@ -212,18 +223,46 @@ for p in procs:
     if p == "hil-clock" and p not in hb: continue  # the lockstep master: not run in real time
     if p not in hb: bad.append("no HEARTBEAT of %s reached the recorder's host" % p)
     elif heartbeat_t.STATE_ERROR in hb[p]: bad.append("%s reported ERROR" % p)
+# The rig's supervisor stops the robots (a controlled stop, RIG_FAULT) when
+# its input comes too late: PLANT_TRUTH silent past [supervisor]
+# truth_timeout, or the reference it extrapolates from late samples beyond a
+# limit (accel, jump). On a loaded 2-core machine a real-time run may exceed
+# that margin (docs/OPERATIONS.md, "check-distributed"); what the set must
+# then do is fail safe: the camera stops measuring a rig that does not track,
+# and the controller holds, never before the rig's stop. Any other rig fault,
+# or a hold of the controller before one, is a failure.
+margin = {rig_fault_t.CODE_INPUT_STALE, rig_fault_t.CODE_ACCEL_LIMIT, rig_fault_t.CODE_JUMP}
+t_stop = None
+if faults:
+    late = max((r - u) * 1e-3 for u, r in truth) if truth else float("nan")
+    gap = max(((b[0] - a[0]) * 1e-3 for a, b in zip(truth, truth[1:])), default=float("nan"))
+    load = open("/proc/loadavg").read().split()[0]
+    t_rt0 = status[0][3] if status else faults[0][0]
+    print("  rig: stopped at %.2f s: %s (PLANT_TRUTH at the rig's host: at most %.1f ms late, %.1f ms between "
+          "stamps; load average %s)" % ((faults[0][0] - t_rt0) * 1e-6, faults[0][2], late, gap, load))
+    if faults[0][1] in margin:
+        t_stop = faults[0][0]
+        print("check-distributed: real-time margin exceeded on this machine: the rig stopped on late input; "
+              "asserting that the set failed safe")
+    else:
+        bad.append("the rig faulted: %s" % faults[0][2])
 if "CONTROLLER_STATUS" in want:
     seen = sorted({modes[m] if 0 <= m < len(modes) else str(m) for m, _, _, _ in status})
     dP = [d for m, d, _, _ in status if m in (cs.MODE_APPROACH, cs.MODE_CAPTURED)]  # WAIT has no pose yet
     print("  controller: modes %s; |dP| %s" % (", ".join(seen), "%.4f m -> %.4f m over %d cycles" % (dP[0], dP[-1], len(dP))
                                                if dP else "never computed"))
-    if not dP: bad.append("the controller never approached")
-    elif not dP[-1] < dP[0]: bad.append("|dP| did not shrink")
     held = [(m, r, t) for m, _, r, t in status if m in (cs.MODE_SAFE, cs.MODE_ABORT)]
+    if t_stop is None or (held and held[0][2] < t_stop):
+        if not dP: bad.append("the controller never approached")
+        elif not dP[-1] < dP[0]: bad.append("|dP| did not shrink")
     if held:  # name when and why (controller_status_t REASON_*), for the one who reads the failure
         t0 = status[0][3]
-        bad.append("the controller went SAFE or ABORT: first %s (reason %d) at %.2f s, %d cycles held" %
-                   (modes[held[0][0]], held[0][1], (held[0][2] - t0) * 1e-6, len(held)))
+        what = "first %s (reason %d) at %.2f s, %d cycles held" % (modes[held[0][0]], held[0][1],
+                                                                   (held[0][2] - t0) * 1e-6, len(held))
+        if t_stop is not None and held[0][2] >= t_stop:
+            print("  controller: held after the rig's stop: %s" % what)
+        else:
+            bad.append("the controller went SAFE or ABORT: " + what)
 for b in bad: print("check-distributed: " + b)
 sys.exit(1 if bad else 0)
 PY
