@@ -32,6 +32,7 @@
 #include "common/hil_proc.h"
 #include "tests/testproc.h"
 #include "tests/testrand.h"
+#include "tests/testscale.h"
 
 #define N_DRAWS 6
 #define N_VIEWS 20
@@ -150,7 +151,7 @@ START_TEST(test_intrinsics_recovered_and_sigma_covers)
 {
     double zz = 0, zmax = 0;
     int nz = 0;
-    for (int d = 0; d < N_DRAWS; d++) {
+    for (int d = 0; d < t_draws(N_DRAWS); d++) { /* tests/testscale.h */
         g_autofree char *out = tmp("cam_out.ini"), *truth = tmp("cam_truth.ini");
         camera_calib_outcome_t r = calibrate_draw(d, out, truth);
         const camera_intrinsics_t *K = &r.intr.K, *T = &r.K_true;
@@ -182,7 +183,8 @@ START_TEST(test_intrinsics_recovered_and_sigma_covers)
     }
     double rms_z = sqrt(zz / nz);
     printf("error / sigma over %d parameters: RMS %.2f, max |z| %.2f\n", nz, rms_z, zmax);
-    ck_assert_msg(zmax < 4 && rms_z > 0.3 && rms_z < 2, "z: RMS %g, max %g", rms_z, zmax);
+    if (t_stats()) /* the z statistic over all the draws: the plain pass's */
+        ck_assert_msg(zmax < 4 && rms_z > 0.3 && rms_z < 2, "z: RMS %g, max %g", rms_z, zmax);
 }
 END_TEST
 
@@ -207,7 +209,7 @@ static hil_xform_t write_true_frames(const char *path, int draw)
 
 START_TEST(test_hand_eye_recovered)
 {
-    for (int d = 0; d < 3; d++) {
+    for (int d = 0; d < t_draws(3); d++) {
         /* the lab's order: the intrinsics first, then the mount measured with them */
         g_autofree char *cam = tmp("he_cam.ini"), *truth = tmp("he_truth.ini"), *ft = tmp("he_frames_true.ini"),
                         *out = tmp("he_frames_out.ini");

@@ -7,10 +7,13 @@
  * the bound of its own data; the errors inside the Appendix A bound
  * (Eq. A8) in >= 95 % of the trials. Measures (printed, and asserted where
  * the physics says which way): the sensitivity to an error in v_t, to a
- * camera bias and a range-scale error, and what the manoeuvre buys. */
+ * camera bias and a range-scale error, and what the manoeuvre buys.
+ * Under the sanitizers a fifth of the trials, the statistics not asserted
+ * (tests/testscale.h: t_draws, t_stats). */
 #include "tests/test_estimator_common.h"
 
 #include "common/hil_model.h"
+#include "tests/testscale.h"
 
 #define N_TRIALS 200
 #define SIGMA_P 1e-3 /* m, the paper's camera */
@@ -57,7 +60,8 @@ START_TEST(monte_carlo_200_trials)
     stats_t st[EST_NMETHODS];
     memset(st, 0, sizeof st);
     est_estimate_t last[EST_NMETHODS];
-    for (int trial = 0; trial < N_TRIALS; trial++) {
+    const int trials = t_draws(N_TRIALS);
+    for (int trial = 0; trial < trials; trial++) {
         for (int m = 0; m < EST_NMETHODS; m++) {
             est_config_t cfg;
             t_est_config(&cfg, (est_method_t)m, SIGMA_P, SIGMA_W);
@@ -71,7 +75,7 @@ START_TEST(monte_carlo_200_trials)
     const double sc[4] = {1.0, 1e3, 1e3, 1e3};
     /* the bound of all the data: the whole-history position-level CRB */
     const stats_t *best = &st[EST_METHOD_INTEGRAL];
-    printf("estimator MC: %d trials, 60 s manoeuvre, camera %.1f mm, gyro %.0e rad/s\n", N_TRIALS, SIGMA_P * 1e3,
+    printf("estimator MC: %d trials, 60 s manoeuvre, camera %.1f mm, gyro %.0e rad/s\n", trials, SIGMA_P * 1e3,
            SIGMA_W);
     printf("%-9s %-9s %10s %10s %10s %12s %10s %10s\n", "method", "param", "mean err", "spread", "CRB(all)",
            "own sigma", "spr/CRB", "spr/sigma");
@@ -82,8 +86,12 @@ START_TEST(monte_carlo_200_trials)
                    sdev(&st[m], i) / msig(best, i), sdev(&st[m], i) / msig(&st[m], i));
     for (int m = 0; m < EST_NMETHODS; m++)
         printf("%-9s Appendix A (k=3): m0 inside %d/%d, b0 inside %d/%d; last bound m0 %.0f kg, b0 %.0f mm\n",
-               est_method_name(m), st[m].inside_m0, N_TRIALS, st[m].inside_b0, N_TRIALS, last[m].bound_m0,
+               est_method_name(m), st[m].inside_m0, trials, st[m].inside_b0, trials, last[m].bound_m0,
                last[m].bound_b0 * 1e3);
+    if (!t_stats()) { /* under the sanitizers: the trials ran, the statistics are the plain pass's */
+        g_free(pts);
+        return;
+    }
 
     for (int i = 0; i < 4; i++) {
         /* the best method: unbiased, spread within 1.5x of the CRB it reports */
@@ -105,8 +113,8 @@ START_TEST(monte_carlo_200_trials)
     ck_assert(sdev(best, 0) < sdev(&st[EST_METHOD_RLS], 0));
     ck_assert(sdev(best, 0) < sdev(&st[EST_METHOD_PAPER], 0));
     for (int m = 0; m < EST_NMETHODS; m++) {
-        ck_assert_int_ge(st[m].inside_m0, (95 * N_TRIALS + 99) / 100);
-        ck_assert_int_ge(st[m].inside_b0, (95 * N_TRIALS + 99) / 100);
+        ck_assert_int_ge(st[m].inside_m0, (95 * trials + 99) / 100);
+        ck_assert_int_ge(st[m].inside_b0, (95 * trials + 99) / 100);
     }
     g_free(pts);
 }
@@ -121,7 +129,7 @@ START_TEST(closed_loop_manoeuvre)
     stats_t st[EST_NMETHODS];
     memset(st, 0, sizeof st);
     int n_in3[EST_NMETHODS] = {0};
-    const int trials = N_CL_TRIALS;
+    const int trials = t_draws(N_CL_TRIALS);
     for (int trial = 0; trial < trials; trial++) {
         est_synth_cfg_t c;
         t_synth_closed_loop(&c, 60.0, SIGMA_P, 5000 + (uint64_t)trial);
@@ -145,6 +153,8 @@ START_TEST(closed_loop_manoeuvre)
                "%.2f %.2f %.2f\n",
                est_method_name(m), mean(&st[m], 0), sdev(&st[m], 0), msig(&st[m], 0), n_in3[m], trials,
                sdev(&st[m], 1) / msig(&st[m], 1), sdev(&st[m], 2) / msig(&st[m], 2), sdev(&st[m], 3) / msig(&st[m], 3));
+    if (!t_stats()) /* under the sanitizers: the trials ran, the statistics are the plain pass's */
+        return;
     /* RLS and the position-level method: the sigma each reports is its
      * spread, and their errors are inside 3 of it (RLS's five-point rows of
      * before, on 60 such runs at a 5 ms step: mean error -199 kg at a
