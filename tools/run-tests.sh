@@ -77,7 +77,16 @@ report() {
 # A pool of $jobs slots: start a test in each free slot, report each as it ends.
 declare -A slot_pid=() slot_name=()
 start=$(date +%s)
-next=("$@")
+# the longest tests first (tests/slow.txt), then the rest in the order given
+next=()
+if [ -f "$HIL_ROOT/tests/slow.txt" ]; then
+  while read -r slow; do
+    for t in "$@"; do [ "$(basename "$t")" = "$slow" ] && next+=("$t"); done
+  done < <(grep -v '^#' "$HIL_ROOT/tests/slow.txt")
+fi
+for t in "$@"; do
+  case " ${next[*]} " in *" $t "*) ;; *) next+=("$t") ;; esac
+done
 while [ ${#next[@]} -gt 0 ] || [ ${#slot_pid[@]} -gt 0 ]; do
   for ((s = 0; s < jobs; s++)); do
     if [ -z "${slot_pid[$s]:-}" ] && [ ${#next[@]} -gt 0 ]; then
