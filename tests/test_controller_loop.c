@@ -428,7 +428,12 @@ START_TEST(paper_identification_manoeuvre)
         loop_t st, fx;
         int seed = 3 + 10 * k;
         run_loop_ex(8, sc, cf, NULL, 0, seed, run_s, &st);
-        run_loop_ex(9, sc, cf, "--fixed-nominal", 0, seed, run_s, &fx);
+        /* under the sanitizers the self-tuning run alone (the comparison
+         * with fixed-nominal is the plain pass's, tests/testscale.h) */
+        if (T_SANITIZED)
+            fx = st;
+        else
+            run_loop_ex(9, sc, cf, "--fixed-nominal", 0, seed, run_s, &fx);
         printf("controller_loop compare ident scenario=%s seed=%d approach_err self_tuning=%.4f fixed_nominal=%.4f "
                "t_capture %.2f vs %.2f final_dP_mm %.3f vs %.3f m0_used %.1f vs %.1f t_est_used %.2f\n",
                sc, seed, st.err_integral, fx.err_integral, st.t_capture, fx.t_capture, st.dP * 1e3, fx.dP * 1e3,
@@ -446,6 +451,8 @@ START_TEST(paper_identification_manoeuvre)
         /* the estimate entered Eq. 37: self-tuning is no longer fixed-nominal */
         ck_assert_msg(st.t_est_used > 0.0 && fabs(st.m0_used - st.scn.m0_nom) > 1e-6,
                       "paper_ident seed %d: the estimate never entered Eq. 37", seed);
+        if (T_SANITIZED)
+            continue;
         ck_assert_double_eq_tol(fx.m0_used, fx.scn.m0_nom, 1e-9);
         ck_assert_msg(fabs(st.err_integral - fx.err_integral) > 0.0, "paper_ident: the two runs are identical");
     }
