@@ -430,8 +430,26 @@ int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xfo
 
 /* ---- images ---------------------------------------------------------------- */
 
+/* The largest image decoded, in pixels: 2^26 (8192 x 8192). hil-tagpose's
+ * detection takes up to 25 bytes a pixel (AprilTag's union-find and
+ * threshold images, the decoded and the grey copy: 436 MB peak on a 12 MP
+ * noise PNG, 215 MB on 3 MP, 140 MB of it the libraries), so this keeps a
+ * still under 2 GB; larger is refused from the file's header, before any
+ * decoding (a 431 KB PNG of 20000 x 20000 px took 4 GB). docs/CAMERA.md. */
+#define CAMERA_IMAGE_MAX_PX (1 << 26)
+/* The smallest image side a pose can come from: one tag36h11 tag, its white
+ * border included, at one pixel per cell (10 cells). */
+#define CAMERA_IMAGE_MIN_SIDE 10
+
+/* The width and height an image's header declares, without decoding it:
+ * PNG (IHDR) and JPEG (the first SOFn). 0, or -1 (another format, a
+ * truncated or zero-sized header). camera_image_size reads the file's first
+ * MiB. */
+int camera_image_header(const uint8_t *bytes, size_t n, int *width, int *height);
+int camera_image_size(const char *path, int *width, int *height);
 /* Write / read a grey image (PNG or JPEG by extension / content).
- * camera_image_read allocates *img (g_free()). 0 or -1. */
+ * camera_image_read allocates *img (g_free()). 0 or -1; -1 without
+ * decoding when the header's size is above CAMERA_IMAGE_MAX_PX. */
 int camera_image_write(const char *path, const uint8_t *img, int width, int height);
 int camera_image_read(const char *path, uint8_t **img, int *width, int *height);
 

@@ -60,9 +60,30 @@ static void from_apriltag(const apriltag_detection_t *a, camera_detection_t *o)
     }
 }
 
+/* AprilTag 3.3's apriltag_quad_thresh() reads out of bounds (a segfault,
+ * whatever the width) when the image it thresholds, the input decimated by
+ * quad_decimate (image_u8_decimate(): 1 + (n - 1) / (int)f pixels a side,
+ * n / 3 * 2 at 1.5; floor(n / f) - 1 is never more), has fewer than 3 rows;
+ * at 1.5 an image under 3 columns decimates to width 0 and the library
+ * divides by zero (SIGFPE). Measured on 1..12 x 1..100 px images at
+ * quad_decimate 1, 1.5, 2, 3: a crash exactly then. So little a picture
+ * holds no tag (the smallest tag36h11, its white border included, is
+ * 10 x 10 px at one pixel per cell): no detection, and the library is not
+ * called when either side decimates below 3. */
+static int too_small(const camera_detector_t *d, int width, int height)
+{
+    double f = d->td->quad_decimate;
+    double rows = f > 1 ? floor(height / f) - 1 : height, cols = f > 1 ? floor(width / f) - 1 : width;
+    return rows < 3 || cols < 3;
+}
+
 int camera_detect_all(camera_detector_t *d, const uint8_t *img, int width, int height, int stride,
                       camera_detection_t **out)
 {
+    if (too_small(d, width, height)) {
+        *out = g_new0(camera_detection_t, 1);
+        return 0;
+    }
     image_u8_t im = {.width = width, .height = height, .stride = stride, .buf = (uint8_t *)(uintptr_t)img};
     zarray_t *dets = apriltag_detector_detect(d->td, &im);
     int n = zarray_size(dets);
@@ -79,6 +100,10 @@ int camera_detect_all(camera_detector_t *d, const uint8_t *img, int width, int h
 int camera_detect(camera_detector_t *d, const uint8_t *img, int width, int height, int stride, camera_detection_t *out,
                   int max, int *dropped)
 {
+    if (dropped)
+        *dropped = 0;
+    if (too_small(d, width, height))
+        return 0;
     /* AprilTag does not write to the image; its struct is not const. */
     image_u8_t im = {.width = width, .height = height, .stride = stride, .buf = (uint8_t *)(uintptr_t)img};
     zarray_t *dets = apriltag_detector_detect(d->td, &im);

@@ -265,6 +265,26 @@ int camera_tagpose_run(const camera_tagpose_opts_t *o, const char *path, FILE *o
     }
     g_autofree uint8_t *img = NULL;
     int w = 0, h = 0;
+    /* the size from the header first: what no pose could come from, or what
+     * would not fit in memory, is refused before it is decoded */
+    if (camera_image_size(path, &w, &h) != 0) {
+        g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_FAILED,
+                    "%s: cannot read the image's size from its header (PNG or JPEG expected)", path);
+        return -1;
+    }
+    if (w < CAMERA_IMAGE_MIN_SIDE || h < CAMERA_IMAGE_MIN_SIDE) {
+        g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_FAILED,
+                    "%s: the image is %dx%d px, below %dx%d: too small for one tag (10 cells at 1 px a cell)", path, w,
+                    h, CAMERA_IMAGE_MIN_SIDE, CAMERA_IMAGE_MIN_SIDE);
+        return -1;
+    }
+    if ((double)w * h > CAMERA_IMAGE_MAX_PX) {
+        g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_FAILED,
+                    "%s: the image is %dx%d px (%.0f MP), above the %d MP a still is decoded at (memory: "
+                    "docs/CAMERA.md); scale it down",
+                    path, w, h, (double)w * h * 1e-6, CAMERA_IMAGE_MAX_PX / 1000000);
+        return -1;
+    }
     if (camera_image_read(path, &img, &w, &h) != 0) {
         g_set_error(err, G_FILE_ERROR, G_FILE_ERROR_FAILED, "%s: cannot read the image", path);
         return -1;
