@@ -137,7 +137,7 @@ $$($(1)_LIB): $$($(1)_OBJ) $$($(1)_LIST)
 	@mkdir -p $$(@D)
 	rm -f $$@ && ar rcs $$@ $$(filter %.o,$$^)
 endef
-USES_controller := estimator rig plant
+USES_controller := estimator rig plant camera
 # hil-calibrate: the camera's calibration core and the rig's loader (robot A's
 # tool on its flange, [tool_a] of rig.ini)
 USES_calib      := camera rig

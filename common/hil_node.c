@@ -165,6 +165,8 @@ const char *hil_reject_name(hil_reject_t r)
     case HIL_REJECT_FUTURE: return "future";
     case HIL_REJECT_SEQ_JUMP: return "seq_jump";
     case HIL_REJECT_OVERFLOW: return "overflow";
+    case HIL_REJECT_TAG_ID: return "tag_id";
+    case HIL_REJECT_JUMP: return "jump";
     case HIL_REJECT_N: break;
     }
     return "unknown";

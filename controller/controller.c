@@ -265,33 +265,51 @@ ctl_input_t ctl_set_gyro(ctl_t *ctl, int64_t now_us, int64_t utime, int valid, h
     return CTL_IN_OK;
 }
 
-ctl_input_t ctl_set_camera(ctl_t *ctl, int64_t now_us, int64_t utime, int ok, hil_vec3_t p_CM, hil_quat_t q_CM)
+ctl_input_t ctl_set_camera_in(ctl_t *ctl, int64_t now_us, const ctl_camera_in_t *in)
 {
-    if (!ok)
+    if (in->n_tags < 0 || (in->n_tags > 0 && !in->tag_ids))
+        return CTL_IN_RANGE;
+    if (in->tag_ids && !ctl_plaus_tags_ok(ctl, in->n_tags, in->tag_ids))
+        return CTL_IN_TAG_ID;
+    if (!in->ok)
         return CTL_IN_OK; /* a valid message without a measurement: the target is not seen */
+    const hil_vec3_t p_CM = in->p_CM;
+    const hil_quat_t q_CM = in->q_CM;
     if (!hil_v3_isfinite(p_CM) || !isfinite(q_CM.w) || !isfinite(q_CM.x) || !isfinite(q_CM.y) || !isfinite(q_CM.z))
         return CTL_IN_NONFINITE;
     /* In front of the camera, within range, a unit quaternion. */
     if (!(p_CM.z > 0.0) || hil_v3_norm(p_CM) > ctl->c.camera_range_max || fabs(hil_quat_norm(q_CM) - 1.0) > 1e-3)
         return CTL_IN_RANGE;
-    ctl_input_t r = check_time(ctl, now_us, utime, ctl->c.camera_timeout);
+    ctl_input_t r = check_time(ctl, now_us, in->utime, ctl->c.camera_timeout);
     if (r != CTL_IN_OK)
         return r;
-    if (ctl->m.have_camera && utime <= ctl->m.camera_utime)
+    if (ctl->m.have_camera && in->utime <= ctl->m.camera_utime)
         return CTL_IN_STALE;
+    if (in->cov) {
+        r = ctl_plaus_check(ctl, in, NULL);
+        if (r != CTL_IN_OK)
+            return r;
+        ctl_plaus_commit(ctl, in);
+    }
     ctl->m.have_camera = 1;
-    ctl->m.camera_utime = utime;
+    ctl->m.camera_utime = in->utime;
     ctl->m.p_CM = p_CM;
     ctl->m.q_CM = hil_quat_normalize(q_CM);
     ctl_relative_pose_E(&ctl->fr, p_CM, q_CM, &ctl->dP_E, &ctl->dPhi_E);
     win_sample_t *w = &ctl->win[ctl->win_head];
-    w->utime = utime;
+    w->utime = in->utime;
     w->dP_E = ctl->dP_E;
     w->dPhi_E = ctl->dPhi_E;
     ctl->win_head = (ctl->win_head + 1) % WIN_N;
     if (ctl->win_count < WIN_N)
         ctl->win_count++;
     return CTL_IN_OK;
+}
+
+ctl_input_t ctl_set_camera(ctl_t *ctl, int64_t now_us, int64_t utime, int ok, hil_vec3_t p_CM, hil_quat_t q_CM)
+{
+    ctl_camera_in_t in = {.utime = utime, .ok = ok, .p_CM = p_CM, .q_CM = q_CM};
+    return ctl_set_camera_in(ctl, now_us, &in);
 }
 
 void ctl_get_meas(const ctl_t *ctl, ctl_meas_t *m) { *m = ctl->m; }

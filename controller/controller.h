@@ -53,6 +53,8 @@ typedef enum ctl_input {
     CTL_IN_NONFINITE = 1, /* NaN or Inf */
     CTL_IN_RANGE = 2,     /* implausible value, or stamped in the future */
     CTL_IN_STALE = 3,     /* too old to use, or flagged invalid by its producer */
+    CTL_IN_TAG_ID = 4,    /* a camera pose naming a tag id outside the bundle */
+    CTL_IN_JUMP = 5,      /* a camera pose farther from the last accepted one than physics allows */
 } ctl_input_t;
 
 /* Mounting transforms of config/frames.ini. */
@@ -209,6 +211,72 @@ ctl_input_t ctl_set_joints(ctl_t *ctl, int64_t now_us, int64_t utime, const doub
 ctl_input_t ctl_set_gyro(ctl_t *ctl, int64_t now_us, int64_t utime, int valid, hil_vec3_t omega_B, hil_quat_t q_IB);
 /* ok = 0: the camera saw no target (a valid message, no measurement). */
 ctl_input_t ctl_set_camera(ctl_t *ctl, int64_t now_us, int64_t utime, int ok, hil_vec3_t p_CM, hil_quat_t q_CM);
+
+/* ---- Pose plausibility (ctl_plaus.c, docs/CONTROLLER.md "Pose plausibility") ----
+ * Off until ctl_plaus_configure(): then a camera pose naming a tag id not
+ * in ids[] is CTL_IN_TAG_ID, and one whose relative pose moved from the
+ * last accepted one by more than the bound of ctl_plaus_bound() (rates of
+ * ctl_plaus_rates() at both poses' configurations, the target's v_target,
+ * w_target, k_sigma of both covariances, half of both exposures) is
+ * CTL_IN_JUMP. The bound grows with the time since the last accepted pose,
+ * so a genuine pose after an outage is taken again. */
+#define CTL_PLAUS_MAX_IDS 32
+/* k of the measurement term: with Gaussian errors a 5-sigma excursion of
+ * one frame's difference has probability below 6e-7 (3 x 10^-4 over a
+ * 500-frame run, summed over the 6 components). */
+#define CTL_PLAUS_K_SIGMA 5.0
+typedef struct ctl_plaus_cfg {
+    int enabled;
+    int n_ids;
+    int32_t ids[CTL_PLAUS_MAX_IDS]; /* the bundle's tag ids (the camera's bundle file) */
+    double v_target;                /* m/s, bound on the speed of the bundle M: |v_t| + |omega_t| |r_TM| */
+    double w_target;                /* rad/s, bound on the target's angular rate */
+    double k_sigma;                 /* measurement term: k_sigma sqrt(tr cov_1 + tr cov_2), per block */
+} ctl_plaus_cfg_t;
+
+/* One camera pose as the controller receives it. */
+typedef struct ctl_camera_in {
+    int64_t utime; /* us, mid-exposure */
+    int ok;        /* 0: no measurement (the target is not seen) */
+    hil_vec3_t p_CM;
+    hil_quat_t q_CM;
+    const double *cov; /* 6x6 row-major (phi_C rad, p_CM m), camera_pose_t.cov */
+    double exposure_s;
+    int n_tags;
+    const int32_t *tag_ids;
+} ctl_camera_in_t;
+
+/* Why a pose was (or was not) a jump: distances and their bounds. */
+typedef struct ctl_plaus_why {
+    double dp, dp_max;     /* m */
+    double dphi, dphi_max; /* rad */
+    double t;              /* s, time between the poses with the exposures' halves */
+} ctl_plaus_why_t;
+
+void ctl_plaus_configure(ctl_t *ctl, const ctl_plaus_cfg_t *cfg);
+/* Bounds on the camera's speed (m/s) and angular rate (rad/s) at joint
+ * angles theta: sum over joints of theta_dot_max_i times the column norms of
+ * the generalized Jacobian J* (hil_genjac.h, zero momentum) carried to the
+ * camera (|v_E,i| + |omega_E,i| |p_EC|), the largest over carriers of 0.1 to
+ * 3 times the nominal mass (inertia scaled with it) and a fixed base. 0 or
+ * -1. */
+int ctl_plaus_rates(const hil_robot_t *robot, double m0_nom, hil_vec3_t b0_nom_B, const ctl_frames_t *fr,
+                    const double *theta, double *v_max, double *w_max);
+/* The motion bound over t seconds from a reference at distance p_ref (m)
+ * with relative speed bound v (m/s) and rate bound w (rad/s): *dp (m) on
+ * |p_CM(t) - p_CM(0)|, *dphi (rad) on the rotation angle. */
+void ctl_plaus_bound(double v, double w, double p_ref, double t, double *dp, double *dphi);
+/* 1 when every id is in the configured bundle (or plausibility is off). */
+int ctl_plaus_tags_ok(const ctl_t *ctl, int n_tags, const int32_t *ids);
+/* The jump check of a pose that passed every other: CTL_IN_OK, CTL_IN_JUMP,
+ * CTL_IN_NONFINITE / CTL_IN_RANGE for a bad covariance or exposure. *why
+ * may be NULL. */
+ctl_input_t ctl_plaus_check(ctl_t *ctl, const ctl_camera_in_t *in, ctl_plaus_why_t *why);
+/* Make an accepted pose the reference. */
+void ctl_plaus_commit(ctl_t *ctl, const ctl_camera_in_t *in);
+/* A camera pose through every check: range, time, order, tag ids, jump
+ * (ctl_set_camera() is this without ids, covariance and exposure). */
+ctl_input_t ctl_set_camera_in(ctl_t *ctl, int64_t now_us, const ctl_camera_in_t *in);
 
 /* The estimator's current (gamma, b0_B) with its 1-sigma uncertainty
  * (sigma_m0 in kg, sigma_b0_B in m; negative: unknown). Used in Eq. 37

@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "camera/camera.h"
 #include "estimator/est_msg.h"
 #include "hil/hil_camera_pose_t.h"
 #include "hil/hil_controller_status_t.h"
@@ -24,6 +25,8 @@ hil_reject_t controller_app_check_input(ctl_input_t r)
     case CTL_IN_OK: return HIL_ACCEPT;
     case CTL_IN_NONFINITE: return HIL_REJECT_NONFINITE;
     case CTL_IN_RANGE: return HIL_REJECT_RANGE;
+    case CTL_IN_TAG_ID: return HIL_REJECT_TAG_ID;
+    case CTL_IN_JUMP: return HIL_REJECT_JUMP;
     case CTL_IN_STALE:
     default: return HIL_REJECT_STALE;
     }
@@ -64,11 +67,39 @@ hil_reject_t controller_app_on_camera(const void *msg, int64_t recv_utime, void 
     if (m->status < HIL_CAMERA_POSE_T_STATUS_OK || m->status > HIL_CAMERA_POSE_T_STATUS_STALE_INPUT)
         return HIL_REJECT_RANGE;
     int ok = m->status == HIL_CAMERA_POSE_T_STATUS_OK;
-    ctl_input_t r =
-        ctl_set_camera(a->ctl, hil_proc_now(a->proc), m->utime, ok, hil_v3_load(m->p_CM), hil_quat_load(m->q_CM));
+    ctl_camera_in_t in = {.utime = m->utime,
+                          .ok = ok,
+                          .p_CM = hil_v3_load(m->p_CM),
+                          .q_CM = hil_quat_load(m->q_CM),
+                          .cov = m->cov,
+                          .exposure_s = m->exposure_s,
+                          .n_tags = m->n_tags,
+                          .tag_ids = m->tag_ids};
+    ctl_input_t r = ctl_set_camera_in(a->ctl, hil_proc_now(a->proc), &in);
     if (r == CTL_IN_OK && ok)
         ctl_est_camera(a->ce, m->utime, hil_v3_load(m->p_CM), hil_quat_load(m->q_CM));
     return controller_app_check_input(r);
+}
+
+static int read_bundle(hil_config_t *c, void *out, GError **err) { return camera_bundle_load(c, out, err); }
+
+/* The pose plausibility of docs/CONTROLLER.md: the camera's own bundle
+ * file's ids, the target's drift bound from the scenario, k_sigma 5. */
+static int plaus_config(const app_t *a, const ctl_frames_t *fr, const ctl_scenario_t *scn, hil_vec3_t v_t,
+                        ctl_plaus_cfg_t *pc, GError **err)
+{
+    camera_bundle_t b;
+    if (hil_proc_read_config(a->bundle_path ? a->bundle_path : "config/camera/bundle.ini", read_bundle, &b, err) != 0)
+        return -1;
+    *pc = (ctl_plaus_cfg_t){.enabled = 1, .n_ids = b.n, .k_sigma = CTL_PLAUS_K_SIGMA};
+    for (int i = 0; i < b.n && i < CTL_PLAUS_MAX_IDS; i++)
+        pc->ids[i] = b.tag[i].id;
+    /* the bundle M on the target: |r_TM| <= |p_TG| + |p_GM|; the target's
+     * rate as the scenario gives it (torque-free, constant in the plant) */
+    double w_t = hil_v3_norm(scn->omega_t_I), r_TM = hil_v3_norm(scn->p_TG) + hil_v3_norm(fr->T_GM.p);
+    pc->v_target = fmax(hil_v3_norm(v_t), hil_v3_norm(scn->v_t_I)) + w_t * r_TM;
+    pc->w_target = w_t;
+    return 0;
 }
 
 /* Load robot, controller config, frames and scenario. */
@@ -143,6 +174,10 @@ int controller_app_configure(hil_proc_t *p, void *app, GError **err)
                     "the config does not make a controller and estimator");
         return HIL_EXIT_USAGE;
     }
+    ctl_plaus_cfg_t pc;
+    if (plaus_config(a, &fr, &scn, v_t, &pc, err) != 0)
+        return HIL_EXIT_USAGE;
+    ctl_plaus_configure(a->ctl, &pc);
     a->period_us = (int64_t)llround(a->c.period * 1e6);
     a->M_m = hil_robot_arm_mass(&robot);
     return 0;

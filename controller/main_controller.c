@@ -34,6 +34,8 @@ int main(int argc, char **argv)
          "FILE"},
         {"estimator", 'e', 0, G_OPTION_ARG_FILENAME, &a.est_path,
          "Estimator settings, every method (default config/estimator.ini)", "FILE"},
+        {"bundle", 'b', 0, G_OPTION_ARG_FILENAME, &a.bundle_path,
+         "hil-camera's tag bundle: poses naming other ids are rejected (default config/camera/bundle.ini)", "FILE"},
         {"method", 0, 0, G_OPTION_ARG_STRING, &a.method,
          "The estimator method whose estimate the controller uses: paper, rls or integral (default: the estimator "
          "file's [estimator] method)",
