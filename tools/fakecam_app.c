@@ -83,6 +83,12 @@ int64_t fakecam_app_step(hil_proc_t *p, void *app, int64_t now)
             hil_v3_store(pc, m.p_CM);
             hil_quat_store(q, m.q_CM);
             m.ambiguity = 100.0;
+            /* its own noise as the covariance (phi_C, p_CM), as hil-camera's
+             * pose carries its own: the controller's jump bound adds it */
+            for (int k = 0; k < 3; k++) {
+                m.cov[k * 6 + k] = a->sigma_phi * a->sigma_phi;
+                m.cov[(k + 3) * 6 + k + 3] = a->sigma_p * a->sigma_p;
+            }
         }
         hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_RUNNING, NULL);
     } else {
