@@ -115,8 +115,8 @@ static void sim_init(sim_t *s, const fixture_t *f)
     s->st.q_IB = hil_quat(1, 0, 0, 0);
     for (int i = 0; i < HIL_NJ; i++) {
         s->st.theta[i] = f->scn.theta[i];
-        s->amp[i] = (rnd() + 1) * 0.5;          /* 0 .. 1 of the limit */
-        s->freq[i] = 0.2 + (rnd() + 1) * 0.9;   /* rad/s */
+        s->amp[i] = (rnd() + 1) * 0.5;        /* 0 .. 1 of the limit */
+        s->freq[i] = 0.2 + (rnd() + 1) * 0.9; /* rad/s */
         s->phase[i] = M_PI * rnd();
     }
     sim_rates(s);
@@ -125,7 +125,8 @@ static void sim_init(sim_t *s, const fixture_t *f)
     s->v_t = hil_v3_scale(hil_v3_normalize(hil_v3(rnd(), rnd(), rnd())), 0.005 * (rnd() + 1) * 0.5);
     s->w_t = hil_v3_scale(hil_v3_normalize(hil_v3(rnd(), rnd(), rnd())), 0.01 * (rnd() + 1) * 0.5);
     /* M 0.5 .. 0.9 m ahead of the camera */
-    hil_vec3_t r_M = hil_v3_add(s->r_C, hil_quat_rotate(s->q_IC, hil_v3(0.05 * rnd(), 0.05 * rnd(), 0.7 + 0.2 * rnd())));
+    hil_vec3_t r_M =
+        hil_v3_add(s->r_C, hil_quat_rotate(s->q_IC, hil_v3(0.05 * rnd(), 0.05 * rnd(), 0.7 + 0.2 * rnd())));
     s->r_T = hil_v3_sub(r_M, hil_quat_rotate(s->q_IT, hil_v3(R_TM, 0, 0)));
 }
 
@@ -193,8 +194,7 @@ START_TEST(genuine_never_jump_forged_always)
             if (s.t >= next_joint) {
                 ck_assert_int_eq(ctl_set_joints(ctl, us(s.t), us(s.t), s.st.theta, s.st.theta_dot), CTL_IN_OK);
                 double v, w;
-                ck_assert_int_eq(ctl_plaus_rates(&f.robot, f.scn.m0_nom, f.scn.b0_nom_B, &f.fr, s.st.theta, &v, &w),
-                                 0);
+                ck_assert_int_eq(ctl_plaus_rates(&f.robot, f.scn.m0_nom, f.scn.b0_nom_B, &f.fr, s.st.theta, &v, &w), 0);
                 v_bound_min = fmin(v_bound_min, v);
                 w_bound_min = fmin(w_bound_min, w);
                 next_joint += 0.025;
@@ -205,8 +205,8 @@ START_TEST(genuine_never_jump_forged_always)
                 hil_quat_t q;
                 double cov[36];
                 measure(&s, sig_r, sig_p, &p, &q, cov);
-                ctl_camera_in_t in = {.utime = us(s.t), .ok = 1, .p_CM = p, .q_CM = q, .cov = cov,
-                                      .exposure_s = exposure};
+                ctl_camera_in_t in = {
+                    .utime = us(s.t), .ok = 1, .p_CM = p, .q_CM = q, .cov = cov, .exposure_s = exposure};
                 int64_t now = us(s.t) + 50000;
                 if (k == forged_at) {
                     /* forged first, then the genuine one of the same time */
@@ -271,8 +271,8 @@ START_TEST(bound_grows_with_time)
         double a1, b1, a2, b2;
         ctl_plaus_bound(v, w, p, t1, &a1, &b1);
         ctl_plaus_bound(v, w, p, t2, &a2, &b2);
-        ck_assert_msg(a2 > a1 && b2 > b1 && a1 >= v * t1 && fabs(b1 - w * t1) < 1e-12, "v %g w %g p %g t %g %g: %g %g %g %g", v, w,
-                      p, t1, t2, a1, a2, b1, b2);
+        ck_assert_msg(a2 > a1 && b2 > b1 && a1 >= v * t1 && fabs(b1 - w * t1) < 1e-12,
+                      "v %g w %g p %g t %g %g: %g %g %g %g", v, w, p, t1, t2, a1, a2, b1, b2);
     }
     double a, b;
     ctl_plaus_bound(0.5, 0.0, 1.0, 2.0, &a, &b);
@@ -305,16 +305,27 @@ START_TEST(tag_ids_outside_the_bundle)
             }
         }
         int ok = i % 3 != 0; /* a message without a pose is checked too */
-        ctl_camera_in_t in = {.utime = t, .ok = ok, .p_CM = hil_v3(0, 0, 0.8), .q_CM = hil_quat(1, 0, 0, 0),
-                              .cov = cov, .exposure_s = 0.01, .n_tags = n, .tag_ids = ids};
+        ctl_camera_in_t in = {.utime = t,
+                              .ok = ok,
+                              .p_CM = hil_v3(0, 0, 0.8),
+                              .q_CM = hil_quat(1, 0, 0, 0),
+                              .cov = cov,
+                              .exposure_s = 0.01,
+                              .n_tags = n,
+                              .tag_ids = ids};
         ck_assert_int_eq(ctl_set_joints(ctl, t, t, th, thd), CTL_IN_OK);
         ctl_input_t r = ctl_set_camera_in(ctl, t + 10000, &in);
         ck_assert_int_eq(r, foreign ? CTL_IN_TAG_ID : CTL_IN_OK);
     }
     /* the forged id */
     int32_t bad = 9999;
-    ctl_camera_in_t in = {.utime = t, .ok = 1, .p_CM = hil_v3(0, 0, 0.8), .q_CM = hil_quat(1, 0, 0, 0),
-                          .cov = cov, .n_tags = 1, .tag_ids = &bad};
+    ctl_camera_in_t in = {.utime = t,
+                          .ok = 1,
+                          .p_CM = hil_v3(0, 0, 0.8),
+                          .q_CM = hil_quat(1, 0, 0, 0),
+                          .cov = cov,
+                          .n_tags = 1,
+                          .tag_ids = &bad};
     ck_assert_int_eq(ctl_set_camera_in(ctl, t + 10000, &in), CTL_IN_TAG_ID);
     ctl_destroy(ctl);
 }
