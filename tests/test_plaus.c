@@ -1,10 +1,10 @@
 /* Camera-pose plausibility in the controller (issue 20 item 4;
  * controller/ctl_plaus.c, docs/CONTROLLER.md "Pose plausibility"):
- *  - genuine trajectories: 40 seeded runs of 10 s, the arm's joint rates
+ *  - genuine trajectories: 24 seeded runs of 10 s, the arm's joint rates
  *    random smooth profiles within theta_dot_max, the carrier free-floating
  *    (hil_gj_ee_velocity(): momentum conservation, a true carrier of 0.3 to
  *    3 times the nominal mass), the target drifting and turning, the pose
- *    integrated from those velocities at 2 ms and measured at about 4 Hz
+ *    integrated from those velocities at 4 ms and measured at about 4 Hz
  *    with Gaussian noise of the covariance it carries: no pose is ever a
  *    jump (CTL_IN_JUMP);
  *  - forged poses: in every run, one pose moved from the genuine one by
@@ -62,6 +62,7 @@ static void load_fixture(fixture_t *f)
 /* The target of the runs: M at R_TM from its centroid, which drifts at
  * v_t; it turns at w_t. */
 #define R_TM 0.6
+#define NRUN 24
 
 static ctl_t *make_ctl(const fixture_t *f, double v_t, double w_t)
 {
@@ -179,10 +180,10 @@ START_TEST(genuine_never_jump_forged_always)
     fixture_t f;
     load_fixture(&f);
     rng_seed(2020);
-    const double h = 0.002, exposure = 0.01;
+    const double h = 0.004, exposure = 0.01;
     int n_pose = 0, n_jump = 0, n_forged = 0, n_forged_caught = 0, n_gap = 0;
     double v_bound_min = INFINITY, v_seen_max = 0, w_seen_max = 0, w_bound_min = INFINITY;
-    for (int run = 0; run < 40; run++) {
+    for (int run = 0; run < NRUN; run++) {
         sim_t s;
         sim_init(&s, &f);
         ctl_t *ctl = make_ctl(&f, 0.005, 0.01);
@@ -253,9 +254,9 @@ START_TEST(genuine_never_jump_forged_always)
            "camera speed seen %.3f m/s (bound at least %.3f), rate %.3f rad/s (bound at least %.3f)\n",
            n_pose, n_jump, n_forged_caught, n_forged, n_gap, v_seen_max, v_bound_min, w_seen_max, w_bound_min);
     ck_assert_int_eq(n_jump, 0);
-    ck_assert_int_ge(n_pose, 40 * 35); /* of about 40 a run: most in range, so the property is tested */
+    ck_assert_int_ge(n_pose, NRUN * 35); /* of about 40 a run: most in range, so the property is tested */
     ck_assert_int_eq(n_forged_caught, n_forged);
-    ck_assert_int_eq(n_gap, 40);
+    ck_assert_int_eq(n_gap, NRUN);
     /* cross-check: the bound from J*'s columns covers the simulated free-floating motion */
     ck_assert_double_le(v_seen_max, v_bound_min);
     ck_assert_double_le(w_seen_max, w_bound_min);

@@ -24,6 +24,14 @@
 
 #include "camera/camera.h"
 #include "tests/testproc.h"
+
+#ifdef __SANITIZE_ADDRESS__
+#define UNDER_ASAN 1
+#define RSS_MAX_KB (400 * 1024) /* the sanitizer's own; decoding 400 MP would add 400 MB at least */
+#else
+#define UNDER_ASAN 0
+#define RSS_MAX_KB (200 * 1024)
+#endif
 #include "tests/testrand.h"
 
 /* A grey PNG of w x h, every pixel v (OpenCV's encoder). A large image
@@ -49,7 +57,8 @@ static int run_tagpose(const char *dir, const char *img, const char *arg, rlim_t
     ck_assert_int_ge(p, 0);
     if (p == 0) {
         struct rlimit rl = {as_max, as_max};
-        setrlimit(RLIMIT_AS, &rl);
+        if (!UNDER_ASAN) /* AddressSanitizer reserves terabytes of shadow address space */
+            setrlimit(RLIMIT_AS, &rl);
         int fd = open(errp, O_WRONLY | O_CREAT | O_TRUNC, 0644), nul = open("/dev/null", O_WRONLY);
         dup2(fd, 2);
         dup2(nul, 1);
@@ -140,7 +149,7 @@ START_TEST(huge_header_refused_in_bounded_memory)
         int rc = run_tagpose(dir, png, with_cam ? cam_arg : NULL, (rlim_t)1 << 30, &e, &rss);
         ck_assert_msg(rc == 2 && e && strstr(e, "is 20000x20000 px (400 MP), above the 67 MP"), "exit %d: %s", rc,
                       e ? e : "");
-        ck_assert_msg(rss < 200 * 1024, "peak RSS %ld KiB", rss);
+        ck_assert_msg(rss < RSS_MAX_KB, "peak RSS %ld KiB", rss);
     }
     tp_dir_remove(dir);
 }
