@@ -12,6 +12,7 @@
 #include "launch/hil_set.h"
 #include "launch/launch.h"
 #include "launch/launch_child.h"
+#include "launch/launch_claim.h"
 #include "launch/launch_run.h"
 
 #define LAUNCH_PROG "hil-launch"
@@ -45,6 +46,7 @@ typedef struct launcher {
     int probing;
     int64_t last_tick_us; /* monotonic time of the last launch_on_tick() */
     char *busy;           /* who else is on the URL */
+    int claim_fd[LAUNCH_CLAIM_MAX], n_claim; /* the URL's claim on this host (launch/launch_claim.h) */
     long probe_msgs;
     /* status */
     double sim_s, rtf, dP, m0;

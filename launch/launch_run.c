@@ -7,6 +7,7 @@
 #include "launch/launch_run.h"
 
 #include <glib-unix.h>
+#include <errno.h>
 #include <glib/gstdio.h>
 #include <math.h>
 #include <stdio.h>
@@ -89,9 +90,30 @@ static void probe(launcher_t *L, double seconds)
     L->probing = 0;
 }
 
-/* --lcm-url auto: a port of its own in --auto-ports, with nothing heard on
- * it for the probe time; from a random port on, each port of the range is
- * tried once (at most 20). */
+/* Claim url on this host (launch/launch_claim.h) into L->claim_fd: 0, or
+ * -1 when another launcher holds it (*holder: who, g_free()), -2 on a
+ * failure (*holder: why). */
+static int claim_url(launcher_t *L, const char *url, char **holder)
+{
+    char *names[LAUNCH_CLAIM_MAX];
+    int n = launch_claim_names(url, L->lanes, L->o->host, names);
+    pid_t pid = 0;
+    int held = 0;
+    int rc = launch_claim(names, n, L->claim_fd, &pid, &held);
+    if (rc >= 0)
+        L->n_claim = rc;
+    else if (rc == -1)
+        *holder = launch_claim_holder(pid);
+    else
+        *holder = g_strdup_printf("cannot claim %s: %s", url, g_strerror(errno));
+    for (int k = 0; k < n; k++)
+        g_free(names[k]);
+    return rc < 0 ? rc : 0;
+}
+
+/* --lcm-url auto: a port of its own in --auto-ports, claimed on this host
+ * and with nothing heard on it for the probe time; from a random port on,
+ * each port of the range is tried once (at most 20). */
 static char *pick_url(launcher_t *L, GError **err)
 {
     int lo = L->o->auto_lo, hi = L->o->auto_hi;
@@ -102,6 +124,14 @@ static char *pick_url(launcher_t *L, GError **err)
     for (int attempt = 0; attempt < span && attempt < 20; attempt++) {
         int port = lo + (first + attempt) % span;
         char *url = g_strdup_printf("udpm://239.255.76.67:%d?ttl=0", port);
+        char *holder = NULL;
+        int claimed = claim_url(L, url, &holder);
+        if (claimed != 0) {
+            launch_say(L, "--lcm-url auto: port %d is claimed (%s); trying another", port, holder);
+            g_free(holder);
+            g_free(url);
+            continue;
+        }
         hil_node_t *node = hil_node_create(LAUNCH_PROG, url, err);
         if (!node) {
             g_free(url);
@@ -123,6 +153,8 @@ static char *pick_url(launcher_t *L, GError **err)
         if (L->probe_msgs == 0)
             return url;
         launch_say(L, "--lcm-url auto: port %d carries traffic (%ld messages); trying another", port, L->probe_msgs);
+        launch_claim_release(L->claim_fd, L->n_claim);
+        L->n_claim = 0;
         g_free(url);
     }
     g_set_error(err, HIL_SET_ERROR, 0, "--lcm-url auto: every port tried in %d-%d carries traffic", lo, hi);
@@ -319,6 +351,19 @@ static int prepare_and_run(launcher_t *L, const char *set_file)
         }
     } else {
         L->url = g_strdup(o->lcm_url && *o->lcm_url ? o->lcm_url : hil_node_default_url());
+        /* Two launchers started together on one URL: the claim decides at
+         * once, before either listens or creates anything. */
+        char *holder = NULL;
+        int claimed = o->dry_run ? 0 : claim_url(L, L->url, &holder);
+        if (claimed != 0) {
+            if (claimed == -1)
+                fprintf(stderr, LAUNCH_PROG ": %s is in use by another set on this host (%s); nothing started\n",
+                        L->url, holder);
+            else
+                fprintf(stderr, LAUNCH_PROG ": %s\n", holder);
+            g_free(holder);
+            return launch_exit_status(claimed == -1 ? LAUNCH_END_BUSY : LAUNCH_END_FAILURE);
+        }
     }
 
     if (o->dry_run)
@@ -357,6 +402,7 @@ int launch_run(const launch_opts_t *o, const char *set_file)
 {
     launcher_t L = {.o = o, .end = LAUNCH_END_NONE, .sim_s = NAN, .rtf = NAN, .dP = NAN, .m0 = NAN};
     int status = prepare_and_run(&L, set_file);
+    launch_claim_release(L.claim_fd, L.n_claim);
     hil_node_destroy(L.node);
     for (int i = 0; i < L.n; i++)
         launch_child_clear(&L.c[i]);

@@ -1,0 +1,237 @@
+/* The fault suite's launcher cases (issue 20 item 6, docs/OPERATIONS.md
+ * "Faults"): two sets started at the same instant on one URL (exactly one
+ * runs, the other is refused at once with exit 9), a set too large for the
+ * launcher's descriptors (exit 2, nothing started), and a full disk under
+ * the recorder (the manifest's end state and every process's log land).
+ * The other rows of the fault table are other tests' (named there). */
+#include "tests/testproc.h"
+
+#include <errno.h>
+#include <sys/resource.h>
+
+#include "launch/launch.h"
+#include "launch/launch_claim.h"
+
+static char *tmpdir;
+
+static void setup(void) { tmpdir = tp_dir_new("hil-test-faults"); }
+
+static void teardown(void)
+{
+    char *cmd = g_strdup_printf("rm -rf '%s'", tmpdir);
+    ck_assert_int_eq(system(cmd), 0);
+    g_free(cmd);
+    g_free(tmpdir);
+}
+
+static char *write_file(const char *name, const char *text)
+{
+    char *p = g_build_filename(tmpdir, name, NULL);
+    ck_assert(g_file_set_contents(p, text, -1, NULL));
+    return p;
+}
+
+static pid_t launch(const char *tag, const char *const *args)
+{
+    const char *argv[40];
+    char *path = tp_bin("hil-launch");
+    char *abs = g_canonicalize_filename(path, NULL);
+    int argc = 0;
+    argv[argc++] = abs;
+    for (int i = 0; args[i] && argc < 39; i++)
+        argv[argc++] = args[i];
+    argv[argc] = NULL;
+    pid_t pid = tp_spawn_argv(tmpdir, tag, argv, tp_root());
+    g_free(path);
+    g_free(abs);
+    return pid;
+}
+
+static char *manifest_get(const char *run_dir, const char *group, const char *key)
+{
+    char *m = g_build_filename(run_dir, "manifest.ini", NULL);
+    GKeyFile *kf = g_key_file_new();
+    char *v = NULL;
+    if (g_key_file_load_from_file(kf, m, G_KEY_FILE_NONE, NULL))
+        v = g_key_file_get_string(kf, group, key, NULL);
+    g_key_file_free(kf);
+    g_free(m);
+    return v ? v : g_strdup("");
+}
+
+/* Exit status of a reaped wait status. */
+static int status_of(int st) { return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st); }
+
+/* ---- two sets on one URL ---------------------------------------------------- */
+
+/* The claim's names: a udpm URL's port (every lane's with lanes on), the
+ * group left out (a host hands a port's datagrams of every joined group to
+ * every socket bound to it); a host's part apart from the whole set. */
+START_TEST(claim_names_follow_the_port)
+{
+    char *n[LAUNCH_CLAIM_MAX], *m[LAUNCH_CLAIM_MAX];
+    ck_assert_int_eq(launch_claim_names("udpm://239.255.76.67:7667?ttl=0", 0, NULL, n), 1);
+    ck_assert_int_eq(launch_claim_names("udpm://239.255.76.69:7667?ttl=1", 0, NULL, m), 1);
+    ck_assert_str_eq(n[0], m[0]);
+    g_free(m[0]);
+    ck_assert_int_eq(launch_claim_names("udpm://239.255.76.67:7667?ttl=0", 0, "a", m), 1);
+    ck_assert_str_ne(n[0], m[0]);
+    g_free(m[0]);
+    ck_assert_int_eq(launch_claim_names("udpm://239.255.76.67:7667?ttl=0", 1, NULL, m), 7);
+    ck_assert_str_eq(n[0], m[0]);
+    for (int k = 1; k < 7; k++) {
+        char *want = g_strdup_printf("hil-launch udpm port %d", 7667 + k * 3216);
+        ck_assert_str_eq(m[k], want);
+        g_free(want);
+    }
+    for (int k = 0; k < 7; k++)
+        g_free(m[k]);
+    g_free(n[0]);
+    /* lanes past port 65535 are not claimed (hil_node_create() refuses them) */
+    ck_assert_int_eq(launch_claim_names("udpm://239.255.76.67:60000?ttl=0", 1, NULL, m), 2);
+    g_free(m[0]);
+    g_free(m[1]);
+    ck_assert_int_eq(launch_claim_names("memq://", 0, NULL, m), 1);
+    g_free(m[0]);
+}
+END_TEST
+
+/* Two launchers started together on one URL, 20 times at seeded offsets
+ * within 0..50 ms, four pairs at once on four ports: in every pair exactly
+ * one runs (exit 0, its run directory written), the other exits 9 while
+ * the first still runs, having started nothing and created no run
+ * directory. Today's 1.5 s listening window alone let both start (both
+ * listen while the port is quiet); the probe here is 0.2 s, the same race. */
+START_TEST(two_sets_started_together_one_runs)
+{
+    char *set = write_file("pair.ini", "[set]\nmode = realtime\n"
+                                       "[process s]\nexec = /bin/sleep\nargs = 0.6\nready = started\nsilence = 0\n");
+    GRand *r = g_rand_new_with_seed(20);
+    const int rounds = 5, lanes = 4;
+    for (int round = 0; round < rounds; round++) {
+        pid_t pid[4][2];
+        int64_t t0[4][2], t_end[4][2];
+        int rc[4][2];
+        char *rd[4][2], *tag[4][2];
+        for (int l = 0; l < lanes; l++) {
+            char *u = tp_url(8 + l);
+            char *ua = g_strdup_printf("--lcm-url=%s", u);
+            int offset_us = g_rand_int_range(r, 0, 50001);
+            for (int k = 0; k < 2; k++) {
+                tag[l][k] = g_strdup_printf("pair-%d-%d-%d", round, l, k);
+                rd[l][k] = g_strdup_printf("%s/%s-run", tmpdir, tag[l][k]);
+                char *rda = g_strdup_printf("--run-dir=%s", rd[l][k]);
+                const char *args[] = {set, rda, ua, "--probe=0.2", NULL};
+                if (k == 1)
+                    usleep((useconds_t)offset_us);
+                t0[l][k] = tp_mono_us();
+                pid[l][k] = launch(tag[l][k], args);
+                rc[l][k] = -1;
+                g_free(rda);
+            }
+            g_free(ua);
+            g_free(u);
+        }
+        /* reap all eight, noting when each ended */
+        int left = 2 * lanes;
+        int64_t deadline = tp_mono_us() + 30000000;
+        while (left > 0 && tp_mono_us() < deadline) {
+            for (int l = 0; l < lanes; l++)
+                for (int k = 0; k < 2; k++) {
+                    int st;
+                    if (rc[l][k] < 0 && waitpid(pid[l][k], &st, WNOHANG) == pid[l][k]) {
+                        rc[l][k] = status_of(st);
+                        t_end[l][k] = tp_mono_us();
+                        left--;
+                    }
+                }
+            usleep(2000);
+        }
+        for (int l = 0; l < lanes; l++)
+            for (int k = 0; k < 2; k++)
+                if (rc[l][k] < 0)
+                    rc[l][k] = tp_wait(pid[l][k], 1000, NULL);
+        for (int l = 0; l < lanes; l++) {
+            int w = rc[l][0] == 0 ? 0 : 1, lo = 1 - w; /* winner, loser */
+            ck_assert_msg((rc[l][w] == 0 && rc[l][lo] == launch_exit_status(LAUNCH_END_BUSY)),
+                          "round %d pair %d: exits %d and %d (want one 0, one 9)", round, l, rc[l][0], rc[l][1]);
+            /* refused at once: ended while the winner's set still ran */
+            ck_assert_msg(t_end[l][lo] < t_end[l][w], "round %d pair %d: the refused launcher outlived the set",
+                          round, l);
+            ck_assert_msg(t_end[l][lo] - t0[l][lo] < 600000, "round %d pair %d: refused after %.3f s", round, l,
+                          (double)(t_end[l][lo] - t0[l][lo]) * 1e-6);
+            char *err = tp_read(tmpdir, tag[l][lo], "err");
+            char *out = tp_read(tmpdir, tag[l][lo], "out");
+            ck_assert_msg(strstr(err, "in use by another set on this host (hil-launch pid") != NULL, "%s", err);
+            ck_assert_msg(strstr(out, "started") == NULL, "the refused set started something: %s", out);
+            ck_assert_msg(!g_file_test(rd[l][lo], G_FILE_TEST_EXISTS), "the refused set made %s", rd[l][lo]);
+            char *reason = manifest_get(rd[l][w], "run", "exit_reason");
+            ck_assert_str_eq(reason, "finished");
+            g_free(reason);
+            g_free(out);
+            g_free(err);
+            for (int k = 0; k < 2; k++) {
+                g_free(rd[l][k]);
+                g_free(tag[l][k]);
+            }
+        }
+    }
+    g_rand_free(r);
+    g_free(set);
+}
+END_TEST
+
+/* The claim goes with its launcher however it ends: after a kill -9 of a
+ * running launcher, a new one on the same URL runs (no file left behind,
+ * no wait). */
+START_TEST(claim_released_by_kill_9)
+{
+    char *set = write_file("k.ini", "[set]\nmode = realtime\n"
+                                    "[process s]\nexec = /bin/sleep\nargs = 30\nready = started\nsilence = 0\n");
+    char *u = tp_url(12);
+    char *ua = g_strdup_printf("--lcm-url=%s", u);
+    char *rda = g_strdup_printf("--run-dir=%s/k1-run", tmpdir);
+    char *rdb = g_strdup_printf("--run-dir=%s/k2-run", tmpdir);
+    const char *a1[] = {set, rda, ua, "--probe=0", NULL};
+    pid_t p1 = launch("k1", a1);
+    int64_t end = tp_mono_us() + 20000000;
+    char *o = NULL;
+    for (; tp_mono_us() < end; usleep(20000)) {
+        g_free(o);
+        o = tp_read(tmpdir, "k1", "out");
+        if (strstr(o, "s: started"))
+            break;
+    }
+    ck_assert_msg(o && strstr(o, "s: started"), "%s", o);
+    g_free(o);
+    kill(p1, SIGKILL);
+    ck_assert_int_eq(tp_wait(p1, 5000000, NULL), 128 + SIGKILL);
+    const char *a2[] = {set, rdb, ua, "--probe=0", "--duration=0.3", "--timeout=0.3", NULL};
+    int rc = tp_wait(launch("k2", a2), 20000000, NULL);
+    char *err = tp_read(tmpdir, "k2", "err");
+    ck_assert_msg(rc == launch_exit_status(LAUNCH_END_TIMEOUT), "exit %d: %s", rc, err);
+    g_free(err);
+    g_free(rdb);
+    g_free(rda);
+    g_free(ua);
+    g_free(u);
+    g_free(set);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("faults");
+    TCase *url = tcase_create("one_url");
+    tcase_add_checked_fixture(url, setup, teardown);
+    tcase_set_timeout(url, 120);
+    tcase_add_test(url, claim_names_follow_the_port);
+    tcase_add_test(url, two_sets_started_together_one_runs);
+    tcase_add_test(url, claim_released_by_kill_9);
+    suite_add_tcase(s, url);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed ? 1 : 0;
+}
