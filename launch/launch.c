@@ -337,3 +337,23 @@ int launch_manifest_line(const char *line, char **group, char **key, char **valu
     *value = g_strdup(eq + 3);
     return 1;
 }
+
+int launch_set_fits(int n, unsigned long long nofile, unsigned long long nproc, int root, char **why)
+{
+    unsigned long long fds = (unsigned long long)n * LAUNCH_FDS_PER_PROC + LAUNCH_FDS_BASE;
+    unsigned long long tasks = (unsigned long long)n + LAUNCH_TASKS_BASE;
+    if (fds > nofile) {
+        *why = g_strdup_printf("a set of %d processes needs %llu open files (%d per process + %d), the limit is %llu "
+                               "(ulimit -n); at most %llu processes",
+                               n, fds, LAUNCH_FDS_PER_PROC, LAUNCH_FDS_BASE, nofile,
+                               nofile > LAUNCH_FDS_BASE ? (nofile - LAUNCH_FDS_BASE) / LAUNCH_FDS_PER_PROC : 0);
+        return -1;
+    }
+    if (!root && tasks > nproc) {
+        *why = g_strdup_printf("a set of %d processes needs %llu tasks (one per process + %d), the limit is %llu "
+                               "(ulimit -u); at most %llu processes",
+                               n, tasks, LAUNCH_TASKS_BASE, nproc, nproc > LAUNCH_TASKS_BASE ? nproc - LAUNCH_TASKS_BASE : 0);
+        return -1;
+    }
+    return 0;
+}

@@ -115,6 +115,22 @@ void launch_stopper_clear(launch_stopper_t *s);
 /* running[i]: set->procs[i] is alive. */
 launch_stop_do_t launch_stopper_next(launch_stopper_t *s, const int *running, int64_t now_us, int *who);
 
+/* How many processes one launcher can run: each process of a set holds
+ * LAUNCH_FDS_PER_PROC of the launcher's descriptors while it runs (its
+ * stdout and stderr pipes, its logs/NAME.log, GLib's pidfd for its exit),
+ * and the launcher itself LAUNCH_FDS_BASE (measured 14 with lanes off:
+ * stdio, LCM's sockets, launch.log, GLib's wake-up; lanes add 2 per lane,
+ * the URL's claim up to 8, a spawn or the manifest's git and dpkg-query
+ * calls a few pipes for a moment). Each process is at least one task of
+ * the user's RLIMIT_NPROC (not enforced for root), with LAUNCH_TASKS_BASE
+ * for the launcher's own and its helpers. 0 if n processes fit under
+ * nofile and nproc (RLIM_INFINITY: no limit), else -1 with *why (one
+ * line, g_free()). Pure: the caller reads the limits. */
+#define LAUNCH_FDS_PER_PROC 4
+#define LAUNCH_FDS_BASE 64
+#define LAUNCH_TASKS_BASE 16
+int launch_set_fits(int n, unsigned long long nofile, unsigned long long nproc, int root, char **why);
+
 /* Two sets on one URL. A launcher's own HEARTBEAT (name "hil-launch")
  * carries launch_detail() as its detail. A heartbeat that this launch did
  * not start belongs to the same distributed set, and is no reason to

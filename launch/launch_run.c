@@ -12,6 +12,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include "common/hil_scenario.h"
@@ -326,8 +327,20 @@ static int prepare_and_run(launcher_t *L, const char *set_file)
     }
     /* the launcher's own node and, through the environment, every process */
     g_setenv("HIL_LCM_LANES", L->lanes ? "on" : "off", TRUE);
-    if (hil_set_select(L->set, L->mode, o->only, o->host, &err) < 0)
+    int n_sel = hil_set_select(L->set, L->mode, o->only, o->host, &err);
+    if (n_sel < 0)
         goto fail;
+    /* A set larger than the launcher's descriptors and tasks allow: refused
+     * here, not thousands of processes later on "Too many open files". */
+    struct rlimit nofile, nproc;
+    char *why = NULL;
+    getrlimit(RLIMIT_NOFILE, &nofile);
+    getrlimit(RLIMIT_NPROC, &nproc);
+    if (launch_set_fits(n_sel, nofile.rlim_cur, nproc.rlim_cur, geteuid() == 0, &why) != 0) {
+        fprintf(stderr, LAUNCH_PROG ": %s: %s; nothing started\n", set_file, why);
+        g_free(why);
+        return 2;
+    }
     /* The scenario, every group, with the processes' own loader: a bad
      * value is a bad command line (exit 2) before anything starts, not a
      * process that dies after the set is up. */

@@ -219,6 +219,118 @@ START_TEST(claim_released_by_kill_9)
 }
 END_TEST
 
+/* ---- the set's size ------------------------------------------------------------ */
+
+/* A set of n processes that each sleep 0.3 s. */
+static char *many_set(const char *name, int n)
+{
+    GString *t = g_string_new("[set]\nmode = realtime\n");
+    for (int i = 0; i < n; i++)
+        g_string_append_printf(t, "[process p%d]\nexec = /bin/sleep\nargs = 0.3\nready = started\nsilence = 0\n", i);
+    char *p = write_file(name, t->str);
+    g_string_free(t, TRUE);
+    return p;
+}
+
+/* hil-launch under ulimit -n nofile, through sh. */
+static pid_t launch_limited(const char *tag, int nofile, const char *const *args)
+{
+    char *path = tp_bin("hil-launch");
+    char *abs = g_canonicalize_filename(path, NULL);
+    char *script = g_strdup_printf("ulimit -n %d && exec \"$0\" \"$@\"", nofile);
+    const char *argv[40] = {"/bin/sh", "-c", script, abs};
+    int argc = 4;
+    for (int i = 0; args[i] && argc < 39; i++)
+        argv[argc++] = args[i];
+    argv[argc] = NULL;
+    pid_t pid = tp_spawn_argv(tmpdir, tag, argv, tp_root());
+    g_free(script);
+    g_free(path);
+    g_free(abs);
+    return pid;
+}
+
+/* The limit is what the launcher needs, cross-checked both ways: with
+ * ulimit -n exactly n * LAUNCH_FDS_PER_PROC + LAUNCH_FDS_BASE a set of n
+ * runs to its end without one descriptor missing (lanes on: the most
+ * sockets), with one fewer it is refused with exit 2 before anything
+ * starts; for seeded n in 1..60. A 10,000-process set under ulimit -n
+ * 20000 (today's main started 3,326 of one, then failed on "Too many open
+ * files") is refused at once. */
+START_TEST(set_size_limit_from_descriptors)
+{
+    GRand *r = g_rand_new_with_seed(7);
+    for (int trial = 0; trial < 3; trial++) {
+        int n = g_rand_int_range(r, 1, 61);
+        char *name = g_strdup_printf("many-%d.ini", trial);
+        char *set = many_set(name, n);
+        int need = n * LAUNCH_FDS_PER_PROC + LAUNCH_FDS_BASE;
+        for (int fewer = 0; fewer < 2; fewer++) {
+            char *tag = g_strdup_printf("many-%d-%d", trial, fewer);
+            char *rd = g_strdup_printf("%s/%s-run", tmpdir, tag);
+            char *rda = g_strdup_printf("--run-dir=%s", rd);
+            char *u = tp_url(13);
+            char *ua = g_strdup_printf("--lcm-url=%s", u);
+            const char *args[] = {set, rda, ua, "--probe=0", "--lanes=on", NULL};
+            int rc = tp_wait(launch_limited(tag, need - fewer, args), 30000000, NULL);
+            char *out = tp_read(tmpdir, tag, "out");
+            char *err = tp_read(tmpdir, tag, "err");
+            if (fewer) {
+                ck_assert_msg(rc == 2, "n %d, ulimit -n %d: exit %d: %s", n, need - 1, rc, err);
+                char *want = g_strdup_printf("a set of %d processes needs %d open files", n, need);
+                ck_assert_msg(strstr(err, want) && strstr(err, "nothing started"), "%s", err);
+                ck_assert_msg(!g_file_test(rd, G_FILE_TEST_EXISTS) && !strstr(out, "started"), "%s", out);
+                g_free(want);
+            } else {
+                ck_assert_msg(rc == 0, "n %d, ulimit -n %d: exit %d: %s%s", n, need, rc, out, err);
+                ck_assert_msg(!strstr(out, "Too many open files") && !strstr(err, "Too many open files"), "%s", out);
+                char *reason = manifest_get(rd, "run", "exit_reason");
+                ck_assert_str_eq(reason, "finished");
+                g_free(reason);
+            }
+            g_free(err);
+            g_free(out);
+            g_free(ua);
+            g_free(u);
+            g_free(rda);
+            g_free(rd);
+            g_free(tag);
+        }
+        g_free(set);
+        g_free(name);
+    }
+    g_rand_free(r);
+    char *set = many_set("many-10000.ini", 10000);
+    char *rda = g_strdup_printf("--run-dir=%s/huge-run", tmpdir);
+    const char *args[] = {set, rda, "--probe=0", NULL};
+    int64_t t0 = tp_mono_us();
+    int rc = tp_wait(launch_limited("huge", 20000, args), 30000000, NULL);
+    char *err = tp_read(tmpdir, "huge", "err");
+    ck_assert_msg(rc == 2 && strstr(err, "a set of 10000 processes needs 40064 open files"), "exit %d: %s", rc, err);
+    ck_assert_msg(tp_mono_us() - t0 < 10000000, "refused after %.1f s", (double)(tp_mono_us() - t0) * 1e-6);
+    char *out = tp_read(tmpdir, "huge", "out");
+    ck_assert_msg(!strstr(out, "started"), "%s", out);
+    g_free(out);
+    g_free(err);
+    g_free(rda);
+    g_free(set);
+}
+END_TEST
+
+/* The task limit (RLIMIT_NPROC, not enforced for root) the same way, on
+ * the pure check. */
+START_TEST(set_size_limit_from_tasks)
+{
+    char *why = NULL;
+    ck_assert_int_eq(launch_set_fits(100, 1000000, 116, 0, &why), 0);
+    ck_assert_int_eq(launch_set_fits(101, 1000000, 116, 0, &why), -1);
+    ck_assert_msg(strstr(why, "needs 117 tasks") && strstr(why, "at most 100 processes"), "%s", why);
+    g_free(why);
+    ck_assert_int_eq(launch_set_fits(101, 1000000, 116, 1, &why), 0);
+    ck_assert_int_eq(launch_set_fits(10000, RLIM_INFINITY, RLIM_INFINITY, 0, &why), 0);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("faults");
@@ -229,6 +341,12 @@ int main(void)
     tcase_add_test(url, two_sets_started_together_one_runs);
     tcase_add_test(url, claim_released_by_kill_9);
     suite_add_tcase(s, url);
+    TCase *size = tcase_create("set_size");
+    tcase_add_checked_fixture(size, setup, teardown);
+    tcase_set_timeout(size, 120);
+    tcase_add_test(size, set_size_limit_from_descriptors);
+    tcase_add_test(size, set_size_limit_from_tasks);
+    suite_add_tcase(s, size);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
     int failed = srunner_ntests_failed(sr);
