@@ -352,7 +352,8 @@ int launch_set_fits(int n, unsigned long long nofile, unsigned long long nproc, 
     if (!root && tasks > nproc) {
         *why = g_strdup_printf("a set of %d processes needs %llu tasks (one per process + %d), the limit is %llu "
                                "(ulimit -u); at most %llu processes",
-                               n, tasks, LAUNCH_TASKS_BASE, nproc, nproc > LAUNCH_TASKS_BASE ? nproc - LAUNCH_TASKS_BASE : 0);
+                               n, tasks, LAUNCH_TASKS_BASE, nproc,
+                               nproc > LAUNCH_TASKS_BASE ? nproc - LAUNCH_TASKS_BASE : 0);
         return -1;
     }
     return 0;

@@ -36,8 +36,7 @@ void launch_child_clear(launch_child_t *c)
 {
     for (guint k = 0; c->pids && k < c->pids->len; k++)
         kill(-g_array_index(c->pids, GPid, k), SIGKILL); /* no orphans, whatever happened */
-    if (c->log)
-        fclose(c->log);
+    launch_sink_close(c->log);
     g_strfreev(c->argv);
     g_strfreev(c->env);
     if (c->pids)
@@ -99,8 +98,7 @@ static gboolean on_output(gint fd, GIOCondition cond, gpointer user)
     for (;;) {
         ssize_t n = read(fd, buf, sizeof buf);
         if (n > 0) {
-            if (c->log)
-                fwrite(buf, 1, (size_t)n, c->log); /* kept whole */
+            launch_sink_write(c->log, buf, (size_t)n); /* kept whole, written at once */
             for (ssize_t k = 0; k < n; k++) {
                 if (buf[k] == '\n') {
                     c->on_line(c->user, c, c->partial[r->which]->str);
@@ -115,8 +113,6 @@ static gboolean on_output(gint fd, GIOCondition cond, gpointer user)
             return G_SOURCE_CONTINUE;
         /* end of file: the process closed it (exited) */
         flush_partial(c, r->which);
-        if (c->log)
-            fflush(c->log);
         close(fd);
         c->fd[r->which] = -1;
         c->fd_src[r->which] = 0;

@@ -12,6 +12,7 @@
 
 #include "launch/hil_set.h"
 #include "launch/launch.h"
+#include "launch/launch_sink.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -42,7 +43,7 @@ struct launch_child {
     int fd[2];
     guint fd_src[2];
     GString *partial[2];
-    FILE *log; /* logs/NAME.log, its output kept whole; NULL: none */
+    launch_sink_t *log; /* logs/NAME.log, its output kept whole; NULL: none */
     int64_t restart_at;
     int64_t crashed_at; /* lockstep: a non-zero exit, judged a moment later */
     /* resources and rejects, for the manifest (make soak reads them) */

@@ -44,8 +44,8 @@ typedef struct launcher {
     int64_t clock_ended_at; /* the clock exited */
     int clock_status;       /* its wait status */
     int probing;
-    int64_t last_tick_us; /* monotonic time of the last launch_on_tick() */
-    char *busy;           /* who else is on the URL */
+    int64_t last_tick_us;                    /* monotonic time of the last launch_on_tick() */
+    char *busy;                              /* who else is on the URL */
     int claim_fd[LAUNCH_CLAIM_MAX], n_claim; /* the URL's claim on this host (launch/launch_claim.h) */
     long probe_msgs;
     /* status */
@@ -54,8 +54,8 @@ typedef struct launcher {
     int64_t last_status_us, last_rtf_us;
     int tty;
     int64_t last_rss_us;
-    FILE *console;       /* launch.log */
-    GHashTable *foreign; /* names of heartbeats not from this launch, warned once */
+    launch_sink_t *console; /* launch.log */
+    GHashTable *foreign;    /* names of heartbeats not from this launch, warned once */
     char *start_iso;
     GKeyFile *reported; /* the processes' "manifest:" lines (launch_manifest_line()), for manifest.ini */
 } launcher_t;

@@ -37,10 +37,7 @@ void launch_say(launcher_t *L, const char *fmt, ...)
     clear_status(L);
     fprintf(stdout, LAUNCH_PROG ": %s\n", msg);
     fflush(stdout);
-    if (L->console) {
-        fprintf(L->console, LAUNCH_PROG ": %s\n", msg);
-        fflush(L->console);
-    }
+    launch_sink_printf(L->console, LAUNCH_PROG ": %s\n", msg);
     g_free(msg);
 }
 
@@ -50,8 +47,7 @@ void launch_on_child_line(void *user, launch_child_t *c, const char *line)
     clear_status(L);
     fprintf(stdout, "%s | %s\n", c->p->name, line);
     fflush(stdout);
-    if (L->console)
-        fprintf(L->console, "%s | %s\n", c->p->name, line);
+    launch_sink_printf(L->console, "%s | %s\n", c->p->name, line);
     char *group, *key, *value;
     if (L->reported && launch_manifest_line(line, &group, &key, &value)) {
         g_key_file_set_value(L->reported, group, key, value);

@@ -264,6 +264,17 @@ static int run_set(launcher_t *L)
         return launch_exit_status(LAUNCH_END_BUSY);
     }
 
+    int n_logs = 0;
+    for (int i = 0; i < L->n; i++)
+        n_logs += L->c[i].p->selected;
+    if (launch_rundir_reserve(L->run_dir, n_logs, &err) != 0) {
+        fprintf(stderr, LAUNCH_PROG ": %s; nothing started\n", err->message);
+        g_error_free(err);
+        g_rmdir(L->run_dir); /* still empty */
+        for (int k = 0; k < n_lcm_fds; k++)
+            g_source_remove(lcm_src[k]);
+        return launch_exit_status(LAUNCH_END_FAILURE);
+    }
     L->start_iso = now_iso();
     L->console = launch_rundir_open_logs(L->run_dir, L->c, L->n);
     char **warn = launch_rundir_copy_configs(L->run_dir, L->set, L->c, L->n);
@@ -290,6 +301,13 @@ static int run_set(launcher_t *L)
     for (int k = 0; k < n_lcm_fds; k++)
         g_source_remove(lcm_src[k]);
 
+    /* Every process is stopped: the reserve's room is the logs' and the
+     * manifest's, whatever filled the disk. */
+    launch_rundir_unreserve(L->run_dir);
+    for (int i = 0; i < L->n; i++)
+        if (launch_sink_flush(L->c[i].log) != 0)
+            launch_say(L, "logs/%s.log: %s: its last %zu bytes could not be written", L->c[i].p->name,
+                       g_strerror(errno), L->c[i].log->held->len);
     char *end_iso = now_iso();
     status = launch_exit_status(L->end);
     write_manifest(L, end_iso);
@@ -421,8 +439,7 @@ int launch_run(const launch_opts_t *o, const char *set_file)
         launch_child_clear(&L.c[i]);
     g_free(L.c);
     launch_stopper_clear(&L.stopper);
-    if (L.console)
-        fclose(L.console);
+    launch_sink_close(L.console);
     g_free(L.url);
     g_free(L.run_dir);
     g_free(L.participants);

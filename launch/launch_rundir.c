@@ -1,8 +1,11 @@
 /* The run directory hil-launch writes (launch/launch_rundir.h). */
 #include "launch/launch_rundir.h"
 
+#include <errno.h>
+#include <fcntl.h>
 #include <glib/gstdio.h>
 #include <string.h>
+#include <unistd.h>
 
 char *launch_rundir_open(const char *given, GError **err)
 {
@@ -26,22 +29,46 @@ char *launch_rundir_open(const char *given, GError **err)
     return g_strdup(given);
 }
 
-FILE *launch_rundir_open_logs(const char *run_dir, launch_child_t *c, int n)
+launch_sink_t *launch_rundir_open_logs(const char *run_dir, launch_child_t *c, int n)
 {
     char *logs = g_build_filename(run_dir, "logs", NULL);
     g_mkdir_with_parents(logs, 0755);
     char *cl = g_build_filename(run_dir, "launch.log", NULL);
-    FILE *console = fopen(cl, "w");
+    launch_sink_t *console = launch_sink_open(cl);
     g_free(cl);
     for (int i = 0; i < n; i++) {
         if (!c[i].p->selected)
             continue;
         char *lp = g_strdup_printf("%s/%s.log", logs, c[i].p->name);
-        c[i].log = fopen(lp, "w");
+        c[i].log = launch_sink_open(lp);
         g_free(lp);
     }
     g_free(logs);
     return console;
+}
+
+int launch_rundir_reserve(const char *run_dir, int n_logs, GError **err)
+{
+    char *path = g_build_filename(run_dir, "space.reserve", NULL);
+    off_t size = (off_t)LAUNCH_MANIFEST_ROOM + (off_t)(n_logs + 1) * (LAUNCH_SINK_HELD_MAX + 256);
+    int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    int rc = fd < 0 ? errno : posix_fallocate(fd, 0, size);
+    if (fd >= 0)
+        close(fd);
+    if (rc != 0) {
+        g_unlink(path);
+        g_set_error(err, HIL_SET_ERROR, 0, "%s: cannot take %ld KiB for the end of the run: %s", run_dir,
+                    (long)(size / 1024), g_strerror(rc));
+    }
+    g_free(path);
+    return rc ? -1 : 0;
+}
+
+void launch_rundir_unreserve(const char *run_dir)
+{
+    char *path = g_build_filename(run_dir, "space.reserve", NULL);
+    g_unlink(path);
+    g_free(path);
 }
 
 char **launch_rundir_copy_configs(const char *run_dir, const hil_set_t *set, const launch_child_t *c, int n)

@@ -23,7 +23,19 @@ char *launch_rundir_open(const char *given, GError **err);
 
 /* run_dir/logs/NAME.log for each selected child (c->log) and
  * run_dir/launch.log, returned (NULL if it cannot be opened). */
-FILE *launch_rundir_open_logs(const char *run_dir, launch_child_t *c, int n);
+launch_sink_t *launch_rundir_open_logs(const char *run_dir, launch_child_t *c, int n);
+
+/* A full disk under the run (the recorder's log fills it): the room the
+ * end of the run needs is taken before anything starts, as
+ * run_dir/space.reserve, and given back at the end, once every process is
+ * stopped, for what must land then: each log's held bytes
+ * (LAUNCH_SINK_HELD_MAX, for n_logs logs and launch.log) and manifest.ini
+ * with the run's end (LAUNCH_MANIFEST_ROOM: measured 4 KB for the capture
+ * set's 8 processes, written beside the old one before the rename).
+ * -1 with *err when the disk has not that room now. */
+#define LAUNCH_MANIFEST_ROOM (64 * 1024)
+int launch_rundir_reserve(const char *run_dir, int n_logs, GError **err);
+void launch_rundir_unreserve(const char *run_dir);
 
 /* The set file and the config files each selected process is given,
  * copied into run_dir/config/. What could not be copied, one message each

@@ -7,10 +7,12 @@
 #include "tests/testproc.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <sys/resource.h>
 
 #include "launch/launch.h"
 #include "launch/launch_claim.h"
+#include "launch/launch_sink.h"
 
 static char *tmpdir;
 
@@ -156,8 +158,8 @@ START_TEST(two_sets_started_together_one_runs)
             ck_assert_msg((rc[l][w] == 0 && rc[l][lo] == launch_exit_status(LAUNCH_END_BUSY)),
                           "round %d pair %d: exits %d and %d (want one 0, one 9)", round, l, rc[l][0], rc[l][1]);
             /* refused at once: ended while the winner's set still ran */
-            ck_assert_msg(t_end[l][lo] < t_end[l][w], "round %d pair %d: the refused launcher outlived the set",
-                          round, l);
+            ck_assert_msg(t_end[l][lo] < t_end[l][w], "round %d pair %d: the refused launcher outlived the set", round,
+                          l);
             ck_assert_msg(t_end[l][lo] - t0[l][lo] < 600000, "round %d pair %d: refused after %.3f s", round, l,
                           (double)(t_end[l][lo] - t0[l][lo]) * 1e-6);
             char *err = tp_read(tmpdir, tag[l][lo], "err");
@@ -331,6 +333,172 @@ START_TEST(set_size_limit_from_tasks)
 }
 END_TEST
 
+/* ---- a full disk under the recorder ------------------------------------------ */
+
+/* The set on a 2 MiB tmpfs of a mount namespace of its own (unshare -m;
+ * unshare -rm unprivileged): hil-record writes run.lcmlog, a filler fills
+ * the disk 0.5 s in, a talker prints a line every 10 ms throughout. The
+ * recorder's next write fails and it exits 1: the run ends as crashed
+ * (exit 5) naming it, and although the disk stays full to the end,
+ * manifest.ini has the end, logs/rec.log the recorder's message, and
+ * logs/talker.log every line the launcher printed of it, in order, also
+ * those after the disk was full (cross-checked against the launcher's
+ * stdout, on another disk). Today's main left exit_reason=running and every
+ * log empty. */
+START_TEST(full_disk_under_the_recorder)
+{
+    char *mnt = g_build_filename(tmpdir, "disk", NULL);
+    char *keep = g_build_filename(tmpdir, "kept", NULL);
+    ck_assert_int_eq(g_mkdir(mnt, 0755), 0);
+    char *rec = tp_bin("hil-record");
+    char *rec_abs = g_canonicalize_filename(rec, NULL);
+    char *cam = tp_bin("hil-fakecam"); /* traffic: 500 CAMERA_POSE/s (NO_DETECTION, no truth) */
+    char *cam_abs = g_canonicalize_filename(cam, NULL);
+    char *text =
+        g_strdup_printf("[set]\nmode = realtime\ndrain = 0.2\n"
+                        "[process rec]\nexec = %s\nrole = recorder\nready_delay = 0.3\nready = started\nsilence = 0\n"
+                        "args = --out={run_dir}/run.lcmlog\n"
+                        "[process talker]\nexec = /bin/sh\nready = started\nsilence = 0\nafter = rec\n"
+                        "args = -c 'i=0; while [ $i -lt 3000 ]; do echo line $i; i=$((i+1)); sleep 0.01; done'\n"
+                        "[process cam]\nexec = %s\nready = started\nsilence = 0\nafter = rec\nargs = --rate=500\n"
+                        "[process filler]\nexec = /bin/sh\nready = started\nsilence = 0\nafter = rec\n"
+                        "args = -c 'sleep 0.5; cat /dev/zero > {run_dir}/filler 2>/dev/null; echo filled; sleep 30'\n",
+                        rec_abs, cam_abs);
+    char *set = write_file("full.ini", text);
+    char *launcher = tp_bin("hil-launch");
+    char *l_abs = g_canonicalize_filename(launcher, NULL);
+    char *u = tp_url(14);
+    char *script = g_strdup_printf("mount -t tmpfs -o size=2m none '%s' || exit 77; "
+                                   "'%s' '%s' --run-dir='%s/run' --lcm-url='%s' --probe=0 --timeout=20; rc=$?; "
+                                   "df '%s' | tail -1 >&2; cp -r '%s/run' '%s'; exit $rc",
+                                   mnt, l_abs, set, mnt, u, mnt, mnt, keep);
+    int rc = -1;
+    for (int unpriv = 0; unpriv < 2 && (rc < 0 || rc == 77 || rc == 1); unpriv++) {
+        const char *argv[] = {"/usr/bin/unshare", unpriv ? "-rm" : "-m", "/bin/sh", "-c", script, NULL};
+        rc = tp_wait(tp_spawn_argv(tmpdir, "full", argv, tp_root()), 40000000, NULL);
+        if (rc == 5)
+            break;
+    }
+    char *out = tp_read(tmpdir, "full", "out");
+    char *err = tp_read(tmpdir, "full", "err");
+    if (rc == 77 || !g_file_test(keep, G_FILE_TEST_IS_DIR)) {
+        fprintf(stderr, "full_disk_under_the_recorder: no mount namespace here (exit %d: %s); not run\n", rc, err);
+        ck_assert_msg(geteuid() != 0, "as root the tmpfs must be mountable: %s", err);
+        goto done;
+    }
+    ck_assert_msg(rc == launch_exit_status(LAUNCH_END_CRASHED), "exit %d: %s%s", rc, out, err);
+    /* the filler's cat ends only on ENOSPC; the disk stays full to the end
+     * but for the reserve the launcher gave back (df's last line: in err) */
+    char *reason = manifest_get(keep, "run", "exit_reason");
+    char *detail = manifest_get(keep, "run", "exit_detail");
+    char *status = manifest_get(keep, "run", "exit_status");
+    ck_assert_str_eq(reason, "crashed");
+    ck_assert_msg(strstr(detail, "rec exit status 1") != NULL, "%s", detail);
+    ck_assert_str_eq(status, "5");
+    char *p = g_build_filename(keep, "logs", "rec.log", NULL);
+    char *rlog = NULL;
+    ck_assert(g_file_get_contents(p, &rlog, NULL, NULL));
+    ck_assert_msg(strstr(rlog, "No space left on device") != NULL, "rec.log: %s", rlog);
+    g_free(p);
+    /* talker.log against the launcher's stdout */
+    GString *want = g_string_new(NULL);
+    int after_full = 0, filled = 0;
+    char **lines = g_strsplit(out, "\n", -1);
+    for (char **l = lines; *l; l++) {
+        if (g_str_has_prefix(*l, "filler | filled"))
+            filled = 1;
+        if (g_str_has_prefix(*l, "talker | ")) {
+            g_string_append_printf(want, "%s\n", *l + 9);
+            after_full += filled;
+        }
+    }
+    g_strfreev(lines);
+    ck_assert_msg(filled && after_full > 0, "no talker line after the disk was full: %s", out);
+    p = g_build_filename(keep, "logs", "talker.log", NULL);
+    char *tlog = NULL;
+    ck_assert(g_file_get_contents(p, &tlog, NULL, NULL));
+    ck_assert_msg(want->len > 0 && strcmp(tlog, want->str) == 0, "talker.log (%zu bytes) is not what it printed (%zu)",
+                  strlen(tlog), want->len);
+    g_free(p);
+    p = g_build_filename(keep, "space.reserve", NULL);
+    ck_assert_msg(!g_file_test(p, G_FILE_TEST_EXISTS), "the reserve was left");
+    g_free(p);
+    g_free(tlog);
+    g_string_free(want, TRUE);
+    g_free(rlog);
+    g_free(status);
+    g_free(detail);
+    g_free(reason);
+done:
+    g_free(err);
+    g_free(out);
+    g_free(script);
+    g_free(u);
+    g_free(l_abs);
+    g_free(launcher);
+    g_free(set);
+    g_free(text);
+    g_free(rec_abs);
+    g_free(rec);
+    g_free(cam_abs);
+    g_free(cam);
+    g_free(keep);
+    g_free(mnt);
+}
+END_TEST
+
+/* A log's file refusing writes (/dev/full: ENOSPC at once) holds the first
+ * LAUNCH_SINK_HELD_MAX bytes in order and counts the rest; when the file
+ * takes writes again (here: a regular file put in its place) the held
+ * bytes land, then one line naming how many were lost there, and later
+ * writes follow in order. Seeded chunk sizes. */
+START_TEST(sink_holds_what_a_full_disk_refuses)
+{
+    GRand *r = g_rand_new_with_seed(3);
+    for (int trial = 0; trial < 20; trial++) {
+        launch_sink_t *s = launch_sink_open("/dev/full");
+        ck_assert_ptr_nonnull(s);
+        GString *all = g_string_new(NULL);
+        size_t total = (size_t)g_rand_int_range(r, 1, 3 * LAUNCH_SINK_HELD_MAX);
+        while (all->len < total) {
+            size_t n = (size_t)g_rand_int_range(r, 1, 2000);
+            char *chunk = g_malloc(n);
+            for (size_t k = 0; k < n; k++)
+                chunk[k] = (char)('a' + (all->len + k) % 26);
+            launch_sink_write(s, chunk, n);
+            g_string_append_len(all, chunk, (gssize)n);
+            g_free(chunk);
+        }
+        size_t held = all->len < LAUNCH_SINK_HELD_MAX ? all->len : LAUNCH_SINK_HELD_MAX;
+        ck_assert_uint_eq(s->held->len, held);
+        ck_assert_int_eq(s->lost, (int64_t)(all->len - held));
+        ck_assert_int_eq(s->err, ENOSPC);
+        ck_assert_int_eq(launch_sink_flush(s), -1);
+        char *path = g_build_filename(tmpdir, "sink.log", NULL);
+        int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        ck_assert_int_ge(fd, 0);
+        ck_assert_int_ge(dup2(fd, s->fd), 0);
+        close(fd);
+        launch_sink_write(s, "after\n", 6);
+        launch_sink_close(s);
+        char *got = NULL;
+        gsize len = 0;
+        ck_assert(g_file_get_contents(path, &got, &len, NULL));
+        ck_assert_msg(len >= held && memcmp(got, all->str, held) == 0, "trial %d: the held bytes differ", trial);
+        char *note = all->len > held ? g_strdup_printf("\nhil-launch: %zu bytes of this log lost here (No space left "
+                                                       "on device)\nafter\n",
+                                                       all->len - held)
+                                     : g_strdup("after\n");
+        ck_assert_msg(strcmp(got + held, note) == 0, "trial %d: after the held bytes: '%s'", trial, got + held);
+        g_free(note);
+        g_free(got);
+        g_free(path);
+        g_string_free(all, TRUE);
+    }
+    g_rand_free(r);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("faults");
@@ -347,6 +515,12 @@ int main(void)
     tcase_add_test(size, set_size_limit_from_descriptors);
     tcase_add_test(size, set_size_limit_from_tasks);
     suite_add_tcase(s, size);
+    TCase *disk = tcase_create("full_disk");
+    tcase_add_checked_fixture(disk, setup, teardown);
+    tcase_set_timeout(disk, 120);
+    tcase_add_test(disk, sink_holds_what_a_full_disk_refuses);
+    tcase_add_test(disk, full_disk_under_the_recorder);
+    suite_add_tcase(s, disk);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
     int failed = srunner_ntests_failed(sr);
