@@ -538,10 +538,11 @@ START_TEST(second_set_on_a_url_refuses_naming_the_first)
     const char *args_b[] = {b, rdb, u, "--probe=2", NULL};
     ck_assert_int_eq(tp_wait(launch("second", args_b), 30000000, NULL), launch_exit_status(LAUNCH_END_BUSY));
     char *err = tp_read(tmpdir, "second", "err");
-    /* on one host the claim refuses it, naming the first's command line
-     * (the listening check is for sets across hosts) */
-    ck_assert_msg(strstr(err, "in use by another set on this host") != NULL && strstr(err, "first.ini") != NULL, "%s",
-                  err);
+    /* on one host the claim refuses it, naming the first launcher (the
+     * listening check is for sets across hosts) */
+    char *holder = g_strdup_printf("in use by another set on this host (hil-launch pid %d: ", (int)pa);
+    ck_assert_msg(strstr(err, holder) != NULL, "%s", err);
+    g_free(holder);
     char *out = tp_read(tmpdir, "second", "out");
     ck_assert_msg(strstr(out, "started") == NULL, "the second set started something: %s", out);
     ck_assert_int_eq(waitpid(pa, NULL, WNOHANG), 0); /* the first runs on */
