@@ -65,7 +65,8 @@ int main(int argc, char **argv)
                     "are those of --per-cycle. A RIG_RESET is taken at the first cycle of the next wake.\n"
                     "Offline (no bus): --script or --log LOG, with --draw FILE.png.\n"
                     "Exit: 0 on SIGINT/SIGTERM or the clock's STOP, or an offline run without a fault; 2 on a "
-                    "bad command line or config; 1 when LCM fails, on a clock ABORT, or an offline run faulted.",
+                    "bad command line or config; 1 when LCM fails, on a clock ABORT, or an offline run faulted; "
+                    "3 --log: the log is damaged (the margins cover the events that could be read).",
                 .entries = entries,
                 .options = HIL_CLI_NODE,
             },

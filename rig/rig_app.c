@@ -1,12 +1,11 @@
 /* The hil-rig process (rig/rig_app.h). */
 #include "rig/rig_app.h"
 
-#include <lcm/eventlog.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
-#include <sys/stat.h>
 
+#include "common/hil_log.h"
 #include "hil/hil_heartbeat_t.h"
 #include "hil/hil_plant_truth_t.h"
 #include "hil/hil_rig_fault_t.h"
@@ -353,52 +352,63 @@ static void offline_step_to(offline_t *o, int64_t until)
     }
 }
 
-/* The PLANT_TRUTH of a log, by its own utime. 0, or -1 (unreadable). */
+/* The PLANT_TRUTH of a log, by its own utime, read with common/hil_log.h
+ * (lengths checked against the file: a damaged header is damage named
+ * with its offset, never an allocation or a read past it; LCM's own
+ * reader crashed on a data length of 0x7fffffff). 0, -1 (unreadable or no
+ * usable truth), or 1: damaged, the margins cover what was read. */
 static int offline_log(offline_t *o, const char *path, const char *name)
 {
-    struct stat sb;
-    if (stat(path, &sb) != 0) {
-        fprintf(stderr, "%s: %s: cannot read the log\n", name, path);
-        return -1;
-    }
-    lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
+    GError *err = NULL;
+    hil_log_t *log = hil_log_open(path, &err);
     if (!log) {
-        fprintf(stderr, "%s: %s: cannot read the log\n", name, path);
+        fprintf(stderr, "%s: %s: cannot read the log: %s\n", name, path, err->message);
+        g_error_free(err);
         return -1;
     }
     int64_t n = 0, rejected = 0, first = -1;
-    lcm_eventlog_event_t *ev;
-    while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
-        if (ev->datalen >= 0 && (int64_t)ev->datalen <= (int64_t)sb.st_size &&
-            strcmp(ev->channel, "PLANT_TRUTH") == 0) {
-            hil_plant_truth_t m;
-            if (hil_plant_truth_t_decode(ev->data, 0, (int)ev->datalen, &m) >= 0) {
-                rig_truth_t tr;
-                truth_from_msg(&m, &tr);
-                if (first < 0) {
-                    first = m.utime;
-                    o->t = m.utime;
-                    for (int i = 0; i < o->ndraw; i++)
-                        o->draw_at[i] += (double)first * 1e-6;
-                }
-                offline_step_to(o, m.utime - 1);
-                if (rig_set_truth(o->rig, &tr) == RIG_TRUTH_OK)
-                    n++;
-                else
-                    rejected++;
-                hil_plant_truth_t_decode_cleanup(&m);
-            } else {
-                rejected++;
-            }
+    hil_log_event_t ev;
+    int rc;
+    while ((rc = hil_log_next(log, &ev)) != HIL_LOG_END) {
+        if (rc == HIL_LOG_DAMAGED) {
+            const hil_log_damage_t *d = hil_log_damage(log);
+            fprintf(stderr, "%s: %s: damaged at byte %" G_GINT64_FORMAT " (%" G_GINT64_FORMAT " bytes: %s)\n", name,
+                    path, d->offset, d->length, d->reason);
+            continue;
         }
-        lcm_eventlog_free_event(ev);
+        if (strcmp(ev.channel, "PLANT_TRUTH") != 0)
+            continue;
+        hil_plant_truth_t m;
+        if (hil_plant_truth_t_decode(ev.data, 0, ev.datalen, &m) >= 0) {
+            rig_truth_t tr;
+            truth_from_msg(&m, &tr);
+            if (first < 0) {
+                first = m.utime;
+                o->t = m.utime;
+                for (int i = 0; i < o->ndraw; i++)
+                    o->draw_at[i] += (double)first * 1e-6;
+            }
+            offline_step_to(o, m.utime - 1);
+            if (rig_set_truth(o->rig, &tr) == RIG_TRUTH_OK)
+                n++;
+            else
+                rejected++;
+            hil_plant_truth_t_decode_cleanup(&m);
+        } else {
+            rejected++;
+        }
     }
-    lcm_eventlog_destroy(log);
+    int64_t damaged = hil_log_damaged_count(log);
+    if (damaged)
+        fprintf(stderr, "%s: %s: %" G_GINT64_FORMAT " damaged stretch(es), %" G_GINT64_FORMAT
+                        " bytes: the margins cover the events that could be read\n",
+                name, path, damaged, hil_log_damaged_bytes(log));
+    hil_log_close(log);
     if (n > 0)
         offline_step_to(o, o->t); /* the last truth's cycle */
     printf("rig_log truth %lld rejected %lld span %.3f s\n", (long long)n, (long long)rejected,
            first < 0 ? 0.0 : (double)(o->t - first) * 1e-6);
-    return n > 0 ? 0 : -1;
+    return n == 0 ? -1 : damaged ? 1 : 0;
 }
 
 /* --script or --log, with --draw: the exit status. */
@@ -413,7 +423,7 @@ static int offline(app_t *a, const char *name)
     rig_t *rig = a->rig;
     offline_t o = {.rig = rig, .cyc = a->cyc, .ndraw = a->draw_path ? a->ntimes : 0};
     memcpy(o.draw_at, a->times, sizeof a->times);
-    int rc = 0;
+    int rc = 0, damaged = 0;
     if (a->script) {
         rig_script_t sc = rig_script_default(&a->cfg);
         int64_t end = llround((a->script_s > 0.0 ? a->script_s : sc.duration + 10.0) * 1e6);
@@ -424,7 +434,7 @@ static int offline(app_t *a, const char *name)
             rig_set_truth(rig, &tr);
         }
         offline_step_to(&o, end);
-    } else if (offline_log(&o, a->log_path, name) != 0) {
+    } else if ((damaged = offline_log(&o, a->log_path, name)) < 0) {
         fprintf(stderr, "%s: %s: no usable PLANT_TRUTH in the log\n", name, a->log_path);
         rc = 1;
     }
@@ -443,7 +453,7 @@ static int offline(app_t *a, const char *name)
             printf("rig_draw %s frames %d\n", a->draw_path, o.drawn);
         }
     }
-    return rc != 0 || o.faults ? HIL_EXIT_FAILURE : HIL_EXIT_OK;
+    return rc != 0 || o.faults ? HIL_EXIT_FAILURE : damaged > 0 ? RIG_EXIT_DAMAGED : HIL_EXIT_OK;
 }
 
 int rig_app_parsed(hil_proc_t *p, void *app, GError **err)

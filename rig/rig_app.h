@@ -70,6 +70,8 @@ typedef struct rig_app_truth {
 /* Most queued truths (one or two per wake with the plant at its scenario's
  * rate; more only when hil-plant and hil-rig were given different rates). */
 #define RIG_APP_QUEUE_MAX 4096
+/* hil-rig --log: exit status of a damaged log (the margins cover what was read) */
+#define RIG_EXIT_DAMAGED 3
 /* Most cycles per lockstep wake: a consumer gets a wake's messages in one
  * step, and LCM 1.3.1 drops beyond a subscription's queue (30 by default). */
 #define RIG_APP_BATCH_MAX 8
