@@ -499,6 +499,127 @@ START_TEST(sink_holds_what_a_full_disk_refuses)
 }
 END_TEST
 
+/* ---- damaged logs fed to every log reader -------------------------------------- */
+
+/* Event offsets of a whole log in memory. */
+static GArray *event_offsets(const guint8 *b, gsize len)
+{
+    GArray *o = g_array_new(FALSE, FALSE, sizeof(gsize));
+    gsize off = 0;
+    while (off + 28 <= len) {
+        guint32 cl = GUINT32_FROM_BE(*(const guint32 *)(b + off + 20));
+        guint32 dl = GUINT32_FROM_BE(*(const guint32 *)(b + off + 24));
+        g_array_append_val(o, off);
+        off += 28 + cl + dl;
+    }
+    return o;
+}
+
+/* Every tool that reads a recorded log, on a log damaged three ways at a
+ * seeded event of its middle: a data length of 0x7fffffff in the header,
+ * 64 garbage bytes over the header, the file cut inside the event. Each
+ * reads to the damage, names its byte offset (hil-truthdiff: that a log
+ * is damaged) and exits with its documented status for a damaged log,
+ * never 0 and never a signal; bounded in wall time. The log: a 4 s
+ * lockstep run of the fault suite's set (every channel of a capture).
+ * hil-replay checks the damage as it plays, to live participants; it is
+ * not run here. Today's main: hil-rig --log segfaulted on the first and
+ * read the other two as whole logs (exit 0). */
+START_TEST(damaged_logs_every_reader)
+{
+    char *rd = g_strdup_printf("%s/good-run", tmpdir);
+    char *rda = g_strdup_printf("--run-dir=%s", rd);
+    char *u = tp_url(15);
+    char *ua = g_strdup_printf("--lcm-url=%s", u);
+    const char *args[] = {"tests/data/sets/faults.ini", "--lockstep", "--duration=4", rda, ua, "--probe=0", NULL};
+    ck_assert_int_eq(tp_wait(launch("good", args), 60000000, NULL), 0);
+    char *good = g_build_filename(rd, "run.lcmlog", NULL);
+    guint8 *b = NULL;
+    gsize len = 0;
+    ck_assert(g_file_get_contents(good, (gchar **)&b, &len, NULL));
+    GArray *offs = event_offsets(b, len);
+    ck_assert_uint_gt(offs->len, 100);
+    GRand *r = g_rand_new_with_seed(11);
+    const char *kinds[] = {"length", "garbage", "cut"};
+    for (int kind = 0; kind < 3; kind++) {
+        guint ev = (guint)g_rand_int_range(r, (gint32)offs->len / 4, (gint32)(3 * offs->len / 4));
+        gsize at = g_array_index(offs, gsize, ev);
+        guint8 *d = g_memdup2(b, len);
+        gsize dlen = len;
+        if (kind == 0) {
+            guint32 big = GUINT32_TO_BE(0x7fffffffu);
+            memcpy(d + at + 24, &big, 4);
+        } else if (kind == 1) {
+            for (int k = 0; k < 64; k++)
+                d[at + 3 + k] = (guint8)g_rand_int(r);
+        } else {
+            dlen = at + 28 + (gsize)g_rand_int_range(r, 0, 8);
+        }
+        char *bad = g_strdup_printf("%s/bad-%s.lcmlog", tmpdir, kinds[kind]);
+        ck_assert(g_file_set_contents(bad, (const gchar *)d, (gssize)dlen, NULL));
+        g_free(d);
+        char *logarg = g_strdup_printf("--log=%s", bad);
+        struct {
+            const char *bin;
+            const char *args[6];
+            int want;
+            int names_offset;
+        } readers[] = {
+            {"hil-report", {bad, NULL}, 3, 1},
+            {"hil-estimate", {bad, NULL}, 2, 1},
+            {"hil-truthdiff", {bad, good, NULL}, 3, 0},
+            {"hil-chainnoise", {bad, NULL}, 3, 1},
+            {"hil-rig",
+             {logarg, "--config=config/rig/rig.ini", "--robot=config/rig/kr16.ini", "--frames=config/frames.ini", NULL},
+             3,
+             1},
+        };
+        enum { NR = sizeof readers / sizeof readers[0] };
+        pid_t pid[NR];
+        char *tag[NR];
+        for (int i = 0; i < NR; i++) {
+            tag[i] = g_strdup_printf("%s-%s", readers[i].bin, kinds[kind]);
+            char *path = tp_bin(readers[i].bin);
+            char *abs = g_canonicalize_filename(path, NULL);
+            const char *argv[8] = {abs};
+            int argc = 1;
+            for (int k = 0; readers[i].args[k]; k++)
+                argv[argc++] = readers[i].args[k];
+            argv[argc] = NULL;
+            pid[i] = tp_spawn_argv(tmpdir, tag[i], argv, tp_root());
+            g_free(abs);
+            g_free(path);
+        }
+        char *where = g_strdup_printf("damaged at byte %" G_GSIZE_FORMAT, at);
+        for (int i = 0; i < NR; i++) {
+            int rc = tp_wait(pid[i], 60000000, NULL);
+            char *o = tp_read(tmpdir, tag[i], "out");
+            char *e = tp_read(tmpdir, tag[i], "err");
+            char *both = g_strconcat(o, e, NULL);
+            ck_assert_msg(rc == readers[i].want, "%s on a log with a damaged %s at byte %zu: exit %d, want %d: %s",
+                          readers[i].bin, kinds[kind], at, rc, readers[i].want, both);
+            ck_assert_msg(readers[i].names_offset ? strstr(both, where) != NULL : strstr(both, "damaged") != NULL,
+                          "%s (%s): the damage at byte %zu not named: %s", readers[i].bin, kinds[kind], at, both);
+            g_free(both);
+            g_free(e);
+            g_free(o);
+            g_free(tag[i]);
+        }
+        g_free(where);
+        g_free(logarg);
+        g_free(bad);
+    }
+    g_rand_free(r);
+    g_array_free(offs, TRUE);
+    g_free(b);
+    g_free(good);
+    g_free(ua);
+    g_free(u);
+    g_free(rda);
+    g_free(rd);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("faults");
@@ -521,6 +642,11 @@ int main(void)
     tcase_add_test(disk, sink_holds_what_a_full_disk_refuses);
     tcase_add_test(disk, full_disk_under_the_recorder);
     suite_add_tcase(s, disk);
+    TCase *logs = tcase_create("damaged_logs");
+    tcase_add_checked_fixture(logs, setup, teardown);
+    tcase_set_timeout(logs, 180);
+    tcase_add_test(logs, damaged_logs_every_reader);
+    suite_add_tcase(s, logs);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
     int failed = srunner_ntests_failed(sr);
