@@ -400,8 +400,9 @@ static int offline_log(offline_t *o, const char *path, const char *name)
     }
     int64_t damaged = hil_log_damaged_count(log);
     if (damaged)
-        fprintf(stderr, "%s: %s: %" G_GINT64_FORMAT " damaged stretch(es), %" G_GINT64_FORMAT
-                        " bytes: the margins cover the events that could be read\n",
+        fprintf(stderr,
+                "%s: %s: %" G_GINT64_FORMAT " damaged stretch(es), %" G_GINT64_FORMAT
+                " bytes: the margins cover the events that could be read\n",
                 name, path, damaged, hil_log_damaged_bytes(log));
     hil_log_close(log);
     if (n > 0)
