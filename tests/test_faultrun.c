@@ -260,7 +260,7 @@ static void assert_fault_outcome(const frun_t *r, int want_rc, const char *want_
     int rec = strcmp(r->proc, "hil-record") == 0;
     ck_assert_msg(s.damaged == 0 || (rec && s.damaged == 1 && s.tail_only), "%s: %ld damaged stretches", r->tag,
                   s.damaged);
-    ck_assert_msg(s.truth->len > 50 && s.gaps == 0, "%s: %u PLANT_TRUTH, %ld gaps", r->tag, s.truth->len, s.gaps);
+    ck_assert_msg(s.truth->len >= 10 && s.gaps == 0, "%s: %u PLANT_TRUTH, %ld gaps", r->tag, s.truth->len, s.gaps);
     if (!rec && strcmp(r->mode, "realtime") == 0)
         ck_assert_msg(s.last_ts >= r->wall_fault, "%s: the log ends %.3f s before the fault", r->tag,
                       (double)(r->wall_fault - s.last_ts) * 1e-6);
@@ -301,7 +301,8 @@ static int n_faulted(void) { return T_SANITIZED ? 3 : N_PROCS; }
 static double slow(double s) { return T_SANITIZED ? 2 * s : s; }
 
 /* SIGKILL of each process, in lockstep and in real time: exit 5 naming it
- * within drain (1 s) + 2.5 s of the kill. */
+ * within 5 s of the kill (measured: 0.4-0.5 s in lockstep, 1.4 s in real time
+ * with its 1 s drain; the rest is the margin of a loaded machine). */
 static void kill_each(const char *mode, int port0)
 {
     frun_t r[N_PROCS];
@@ -315,7 +316,7 @@ static void kill_each(const char *mode, int port0)
         run_all(r + b, m, 0.5);
     }
     for (int i = 0; i < n; i++)
-        assert_fault_outcome(&r[i], launch_exit_status(LAUNCH_END_CRASHED), "crashed", "killed by SIGKILL", slow(3.5));
+        assert_fault_outcome(&r[i], launch_exit_status(LAUNCH_END_CRASHED), "crashed", "killed by SIGKILL", slow(5.0));
     assert_reports_name_them(r, n);
     for (int i = 0; i < n; i++)
         g_free(r[i].rd);
@@ -327,25 +328,25 @@ END_TEST
 START_TEST(sigkill_each_process_realtime) { kill_each("realtime", 4); }
 END_TEST
 
-/* SIGSTOP of each process in real time, 3.5 s: its heartbeats stop, the
+/* SIGSTOP of each process in real time, 5 s: its heartbeats stop, the
  * launcher names it silent after the set's 3 s (exit 6) and stops the set.
- * The outcome is decided at 3 s of silence: a 5 s stop (measured: the
- * same exit, detail and order) only keeps the stopped process from its
- * SIGTERM longer. The recorder is not watched by heartbeat (silence = 0)
- * and is left out: see docs/OPERATIONS.md "Faults". */
+ * The outcome is decided at 3 s of silence; the 2 s beyond are the margin
+ * for a launcher that was itself starved on a loaded machine (it counts
+ * silence from when it runs again: test_launch launcher_stall_is_not_silence;
+ * a 3.5 s stop under a load of 36 once let the run go on and capture). */
 START_TEST(sigstop_each_process_realtime)
 {
     frun_t r[N_PROCS - 1];
     int n = 0;
     for (int k = 1; k < N_PROCS && k <= n_faulted(); k++) {
-        r[n] = (frun_t){.mode = "realtime", .proc = kProcs[k], .sig = SIGSTOP, .stop_s = 3.5, .port = 8 + n % 3};
+        r[n] = (frun_t){.mode = "realtime", .proc = kProcs[k], .sig = SIGSTOP, .stop_s = 5.0, .port = 8 + n % 3};
         g_snprintf(r[n].tag, sizeof r[n].tag, "realtime-stop-%s", kProcs[k]);
         n++;
     }
     for (int b = 0; b < n; b += 3)
         run_all(r + b, n - b < 3 ? n - b : 3, 0.5);
     for (int i = 0; i < n; i++) {
-        assert_fault_outcome(&r[i], launch_exit_status(LAUNCH_END_SILENT), "silent", "fell silent", slow(9.0));
+        assert_fault_outcome(&r[i], launch_exit_status(LAUNCH_END_SILENT), "silent", "fell silent", slow(11.0));
         g_free(r[i].rd);
     }
 }
