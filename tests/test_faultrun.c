@@ -260,7 +260,10 @@ static void assert_fault_outcome(const frun_t *r, int want_rc, const char *want_
     int rec = strcmp(r->proc, "hil-record") == 0;
     ck_assert_msg(s.damaged == 0 || (rec && s.damaged == 1 && s.tail_only), "%s: %ld damaged stretches", r->tag,
                   s.damaged);
-    ck_assert_msg(s.truth->len >= 10 && s.gaps == 0, "%s: %u PLANT_TRUTH, %ld gaps", r->tag, s.truth->len, s.gaps);
+    /* a stopped recorder's log has the hole of its stop: the run is named
+     * silent for it, not claimed whole */
+    ck_assert_msg(s.truth->len >= 10 && (s.gaps == 0 || (rec && r->sig == SIGSTOP)), "%s: %u PLANT_TRUTH, %ld gaps",
+                  r->tag, s.truth->len, s.gaps);
     if (!rec && strcmp(r->mode, "realtime") == 0)
         ck_assert_msg(s.last_ts >= r->wall_fault, "%s: the log ends %.3f s before the fault", r->tag,
                       (double)(r->wall_fault - s.last_ts) * 1e-6);
@@ -333,18 +336,20 @@ END_TEST
  * The outcome is decided at 3 s of silence; the 2 s beyond are the margin
  * for a launcher that was itself starved on a loaded machine (it counts
  * silence from when it runs again: test_launch launcher_stall_is_not_silence;
- * a 3.5 s stop under a load of 36 once let the run go on and capture). */
+ * a 3.5 s stop under a load of 36 once let the run go on and capture).
+ * The recorder too: its heartbeats are watched (silence = 3 in the sets;
+ * with 0, a 5 s stop left a 4.7 s hole in a log of a run that "captured"). */
 START_TEST(sigstop_each_process_realtime)
 {
-    frun_t r[N_PROCS - 1];
+    frun_t r[N_PROCS];
     int n = 0;
-    for (int k = 1; k < N_PROCS && k <= n_faulted(); k++) {
-        r[n] = (frun_t){.mode = "realtime", .proc = kProcs[k], .sig = SIGSTOP, .stop_s = 5.0, .port = 8 + n % 3};
+    for (int k = 0; k < n_faulted(); k++) {
+        r[n] = (frun_t){.mode = "realtime", .proc = kProcs[k], .sig = SIGSTOP, .stop_s = 5.0, .port = 8 + n % 4};
         g_snprintf(r[n].tag, sizeof r[n].tag, "realtime-stop-%s", kProcs[k]);
         n++;
     }
-    for (int b = 0; b < n; b += 3)
-        run_all(r + b, n - b < 3 ? n - b : 3, 0.5);
+    for (int b = 0; b < n; b += 4)
+        run_all(r + b, n - b < 4 ? n - b : 4, 0.5);
     for (int i = 0; i < n; i++) {
         assert_fault_outcome(&r[i], launch_exit_status(LAUNCH_END_SILENT), "silent", "fell silent", slow(11.0));
         g_free(r[i].rd);
