@@ -18,6 +18,7 @@
 #include <sys/stat.h>
 
 #include "common/hil_log.h"
+#include "hil/hil_heartbeat_t.h"
 #include "hil/hil_plant_truth_t.h"
 #include "launch/launch.h"
 #include "tests/testscale.h"
@@ -50,7 +51,32 @@ typedef struct frun {
     int64_t t_up, t_fault, t_cont, t_end; /* monotonic us; 0: not yet */
     int64_t wall_fault;                   /* g_get_real_time() at the fault */
     int rc;
+    lcm_t *lcm;       /* the run's URL: HEARTBEATs */
+    unsigned beating; /* bit k: a HEARTBEAT from kProcs[k] was heard */
 } frun_t;
+
+static void on_heartbeat(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    frun_t *r = user;
+    hil_heartbeat_t hb;
+    if (hil_heartbeat_t_decode(rbuf->data, 0, (int)rbuf->data_size, &hb) < 0)
+        return;
+    for (int k = 0; k < N_PROCS; k++)
+        if (hb.name && strcmp(hb.name, kProcs[k]) == 0)
+            r->beating |= 1u << k;
+    hil_heartbeat_t_decode_cleanup(&hb);
+}
+
+/* Every process of the run has sent a heartbeat (is past its start: a
+ * process stopped before its first one is the launcher's ready_timeout's,
+ * another fault). */
+static int all_beating(frun_t *r)
+{
+    while (lcm_handle_timeout(r->lcm, 0) > 0)
+        ;
+    return r->beating == (1u << N_PROCS) - 1;
+}
 
 static char *out_of(const frun_t *r) { return tp_read(tmpdir, r->tag, "out"); }
 
@@ -79,6 +105,9 @@ static void start(frun_t *r, const char *const *extra)
     for (int k = 0; extra && extra[k] && argc < 15; k++)
         argv[argc++] = extra[k];
     argv[argc] = NULL;
+    r->lcm = lcm_create(u);
+    ck_assert_ptr_nonnull(r->lcm);
+    lcm_subscribe(r->lcm, "HEARTBEAT", on_heartbeat, r);
     r->pid = tp_spawn_argv(tmpdir, r->tag, argv, tp_root());
     r->rc = -1;
     g_free(mode);
@@ -109,7 +138,7 @@ static void run_all(frun_t *r, int n, double at_s)
                 char *log = g_build_filename(r[i].rd, "run.lcmlog", NULL);
                 struct stat sb;
                 int flowing = stat(log, &sb) == 0 && sb.st_size >= 100000;
-                if (flowing && started_pid(o, "hil-controller")) {
+                if (flowing && started_pid(o, "hil-controller") && all_beating(&r[i])) {
                     r[i].target = r[i].proc ? started_pid(o, r[i].proc) : 0;
                     r[i].t_up = now;
                 }
@@ -134,11 +163,14 @@ static void run_all(frun_t *r, int n, double at_s)
         }
         usleep(5000);
     }
-    for (int i = 0; i < n; i++)
+    for (int i = 0; i < n; i++) {
         if (r[i].rc < 0) {
             r[i].rc = tp_wait(r[i].pid, 1000, NULL);
             r[i].t_end = tp_mono_us();
         }
+        lcm_destroy(r[i].lcm);
+        r[i].lcm = NULL;
+    }
 }
 
 static char *manifest_get(const char *run_dir, const char *group, const char *key)
@@ -388,7 +420,7 @@ START_TEST(sigstop_each_in_turn_lockstep_captures_identically)
         char *o = out_of(&r[1]);
         char *log = g_build_filename(r[1].rd, "run.lcmlog", NULL);
         struct stat sb;
-        int up = stat(log, &sb) == 0 && sb.st_size >= 100000 && started_pid(o, "hil-controller");
+        int up = stat(log, &sb) == 0 && sb.st_size >= 100000 && started_pid(o, "hil-controller") && all_beating(&r[1]);
         for (int k = 0; up && k < N_PROCS; k++)
             pids[k] = started_pid(o, kProcs[k]);
         g_free(log);
@@ -406,8 +438,10 @@ START_TEST(sigstop_each_in_turn_lockstep_captures_identically)
         ck_assert_int_eq(kill(pids[k], SIGCONT), 0);
         usleep(100000);
     }
-    for (int i = 0; i < 2; i++)
+    for (int i = 0; i < 2; i++) {
         r[i].rc = tp_wait(r[i].pid, 90000000, NULL);
+        lcm_destroy(r[i].lcm);
+    }
     logsum_t s[2];
     for (int i = 0; i < 2; i++) {
         char *out = out_of(&r[i]);
