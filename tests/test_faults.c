@@ -2,8 +2,10 @@
  * "Faults"): two sets started at the same instant on one URL (exactly one
  * runs, the other is refused at once with exit 9), a set too large for the
  * launcher's descriptors (exit 2, nothing started), and a full disk under
- * the recorder (the manifest's end state and every process's log land).
- * The other rows of the fault table are other tests' (named there). */
+ * the recorder (the manifest's end state and every process's log land),
+ * and damaged logs fed to every tool that reads a log. The process faults
+ * are tests/test_faultrun.c's; the other rows of the fault table are
+ * other tests' (named there). */
 #include "tests/testproc.h"
 
 #include <errno.h>
