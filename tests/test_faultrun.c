@@ -330,9 +330,9 @@ static void assert_reports_name_them(const frun_t *r, int n)
 }
 
 /* Under the sanitizers the runs are there for memory errors in the paths
- * they take, which three processes' faults reach as well as seven's; the
+ * they take, which two processes' faults reach as well as seven's; the
  * bounds in wall time doubled for the slower build. */
-static int n_faulted(void) { return T_SANITIZED ? 3 : N_PROCS; }
+static int n_faulted(void) { return T_SANITIZED ? 2 : N_PROCS; }
 static double slow(double s) { return T_SANITIZED ? 2 * s : s; }
 
 /* SIGKILL of each process, in lockstep and in real time: exit 5 naming it

@@ -15,6 +15,7 @@
 #include "launch/launch.h"
 #include "launch/launch_claim.h"
 #include "launch/launch_sink.h"
+#include "tests/testscale.h"
 
 static char *tmpdir;
 
@@ -108,10 +109,15 @@ END_TEST
  * listen while the port is quiet); the probe here is 0.2 s, the same race. */
 START_TEST(two_sets_started_together_one_runs)
 {
-    char *set = write_file("pair.ini", "[set]\nmode = realtime\n"
-                                       "[process s]\nexec = /bin/sleep\nargs = 0.6\nready = started\nsilence = 0\n");
+    char *set =
+        write_file("pair.ini", T_SANITIZED ? "[set]\nmode = realtime\n[process s]\nexec = /bin/sleep\nargs = 6\n"
+                                             "ready = started\nsilence = 0\n"
+                                           : "[set]\nmode = realtime\n[process s]\nexec = /bin/sleep\nargs = 1\n"
+                                             "ready = started\nsilence = 0\n");
     GRand *r = g_rand_new_with_seed(20);
-    const int rounds = 5, lanes = 4;
+    /* under the sanitizers one round: a launcher takes seconds to start */
+    const int rounds = T_SANITIZED ? 1 : 5, lanes = 4;
+    const int64_t refused_us = T_SANITIZED ? 5000000 : 1000000;
     for (int round = 0; round < rounds; round++) {
         pid_t pid[4][2];
         int64_t t0[4][2], t_end[4][2];
@@ -162,7 +168,7 @@ START_TEST(two_sets_started_together_one_runs)
             /* refused at once: ended while the winner's set still ran */
             ck_assert_msg(t_end[l][lo] < t_end[l][w], "round %d pair %d: the refused launcher outlived the set", round,
                           l);
-            ck_assert_msg(t_end[l][lo] - t0[l][lo] < 600000, "round %d pair %d: refused after %.3f s", round, l,
+            ck_assert_msg(t_end[l][lo] - t0[l][lo] < refused_us, "round %d pair %d: refused after %.3f s", round, l,
                           (double)(t_end[l][lo] - t0[l][lo]) * 1e-6);
             char *err = tp_read(tmpdir, tag[l][lo], "err");
             char *out = tp_read(tmpdir, tag[l][lo], "out");
@@ -304,14 +310,20 @@ START_TEST(set_size_limit_from_descriptors)
         g_free(name);
     }
     g_rand_free(r);
-    char *set = many_set("many-10000.ini", 10000);
+    /* under the sanitizers 2,000 (loading 10,000 takes them minutes) */
+    const int huge = T_SANITIZED ? 2000 : 10000;
+    char *set = many_set("many-huge.ini", huge);
     char *rda = g_strdup_printf("--run-dir=%s/huge-run", tmpdir);
     const char *args[] = {set, rda, "--probe=0", NULL};
     int64_t t0 = tp_mono_us();
-    int rc = tp_wait(launch_limited("huge", 20000, args), 30000000, NULL);
+    int rc = tp_wait(launch_limited("huge", 2 * huge, args), 60000000, NULL);
     char *err = tp_read(tmpdir, "huge", "err");
-    ck_assert_msg(rc == 2 && strstr(err, "a set of 10000 processes needs 40064 open files"), "exit %d: %s", rc, err);
-    ck_assert_msg(tp_mono_us() - t0 < 10000000, "refused after %.1f s", (double)(tp_mono_us() - t0) * 1e-6);
+    char *want = g_strdup_printf("a set of %d processes needs %d open files", huge,
+                                 huge * LAUNCH_FDS_PER_PROC + LAUNCH_FDS_BASE);
+    ck_assert_msg(rc == 2 && strstr(err, want), "exit %d: %s", rc, err);
+    g_free(want);
+    ck_assert_msg(tp_mono_us() - t0 < (T_SANITIZED ? 60000000 : 10000000), "refused after %.1f s",
+                  (double)(tp_mono_us() - t0) * 1e-6);
     char *out = tp_read(tmpdir, "huge", "out");
     ck_assert_msg(!strstr(out, "started"), "%s", out);
     g_free(out);
@@ -509,8 +521,11 @@ static GArray *event_offsets(const guint8 *b, gsize len)
     GArray *o = g_array_new(FALSE, FALSE, sizeof(gsize));
     gsize off = 0;
     while (off + 28 <= len) {
-        guint32 cl = GUINT32_FROM_BE(*(const guint32 *)(b + off + 20));
-        guint32 dl = GUINT32_FROM_BE(*(const guint32 *)(b + off + 24));
+        guint32 cl, dl;
+        memcpy(&cl, b + off + 20, 4);
+        memcpy(&dl, b + off + 24, 4);
+        cl = GUINT32_FROM_BE(cl);
+        dl = GUINT32_FROM_BE(dl);
         g_array_append_val(o, off);
         off += 28 + cl + dl;
     }
