@@ -5,7 +5,9 @@
  * the recorder (the manifest's end state and every process's log land),
  * and damaged logs fed to every tool that reads a log. The process faults
  * are tests/test_faultrun.c's; the other rows of the fault table are
- * other tests' (named there). */
+ * other tests' (named there).
+ * Over 600 lines: the launcher's four fault cases share the helpers that
+ * start and read a launcher run; split, each file would repeat them. */
 #include "tests/testproc.h"
 
 #include <errno.h>
