@@ -7,10 +7,12 @@
 #include "launch/launch_run.h"
 
 #include <glib-unix.h>
+#include <errno.h>
 #include <glib/gstdio.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include "common/hil_scenario.h"
@@ -89,9 +91,30 @@ static void probe(launcher_t *L, double seconds)
     L->probing = 0;
 }
 
-/* --lcm-url auto: a port of its own in --auto-ports, with nothing heard on
- * it for the probe time; from a random port on, each port of the range is
- * tried once (at most 20). */
+/* Claim url on this host (launch/launch_claim.h) into L->claim_fd: 0, or
+ * -1 when another launcher holds it (*holder: who, g_free()), -2 on a
+ * failure (*holder: why). */
+static int claim_url(launcher_t *L, const char *url, char **holder)
+{
+    char *names[LAUNCH_CLAIM_MAX];
+    int n = launch_claim_names(url, L->lanes, L->o->host, names);
+    pid_t pid = 0;
+    int held = 0;
+    int rc = launch_claim(names, n, L->claim_fd, &pid, &held);
+    if (rc >= 0)
+        L->n_claim = rc;
+    else if (rc == -1)
+        *holder = launch_claim_holder(pid);
+    else
+        *holder = g_strdup_printf("cannot claim %s: %s", url, g_strerror(errno));
+    for (int k = 0; k < n; k++)
+        g_free(names[k]);
+    return rc < 0 ? rc : 0;
+}
+
+/* --lcm-url auto: a port of its own in --auto-ports, claimed on this host
+ * and with nothing heard on it for the probe time; from a random port on,
+ * each port of the range is tried once (at most 20). */
 static char *pick_url(launcher_t *L, GError **err)
 {
     int lo = L->o->auto_lo, hi = L->o->auto_hi;
@@ -102,6 +125,14 @@ static char *pick_url(launcher_t *L, GError **err)
     for (int attempt = 0; attempt < span && attempt < 20; attempt++) {
         int port = lo + (first + attempt) % span;
         char *url = g_strdup_printf("udpm://239.255.76.67:%d?ttl=0", port);
+        char *holder = NULL;
+        int claimed = claim_url(L, url, &holder);
+        if (claimed != 0) {
+            launch_say(L, "--lcm-url auto: port %d is claimed (%s); trying another", port, holder);
+            g_free(holder);
+            g_free(url);
+            continue;
+        }
         hil_node_t *node = hil_node_create(LAUNCH_PROG, url, err);
         if (!node) {
             g_free(url);
@@ -123,6 +154,8 @@ static char *pick_url(launcher_t *L, GError **err)
         if (L->probe_msgs == 0)
             return url;
         launch_say(L, "--lcm-url auto: port %d carries traffic (%ld messages); trying another", port, L->probe_msgs);
+        launch_claim_release(L->claim_fd, L->n_claim);
+        L->n_claim = 0;
         g_free(url);
     }
     g_set_error(err, HIL_SET_ERROR, 0, "--lcm-url auto: every port tried in %d-%d carries traffic", lo, hi);
@@ -231,6 +264,17 @@ static int run_set(launcher_t *L)
         return launch_exit_status(LAUNCH_END_BUSY);
     }
 
+    int n_logs = 0;
+    for (int i = 0; i < L->n; i++)
+        n_logs += L->c[i].p->selected;
+    if (launch_rundir_reserve(L->run_dir, n_logs, &err) != 0) {
+        fprintf(stderr, LAUNCH_PROG ": %s; nothing started\n", err->message);
+        g_error_free(err);
+        g_rmdir(L->run_dir); /* still empty */
+        for (int k = 0; k < n_lcm_fds; k++)
+            g_source_remove(lcm_src[k]);
+        return launch_exit_status(LAUNCH_END_FAILURE);
+    }
     L->start_iso = now_iso();
     L->console = launch_rundir_open_logs(L->run_dir, L->c, L->n);
     char **warn = launch_rundir_copy_configs(L->run_dir, L->set, L->c, L->n);
@@ -257,6 +301,13 @@ static int run_set(launcher_t *L)
     for (int k = 0; k < n_lcm_fds; k++)
         g_source_remove(lcm_src[k]);
 
+    /* Every process is stopped: the reserve's room is the logs' and the
+     * manifest's, whatever filled the disk. */
+    launch_rundir_unreserve(L->run_dir);
+    for (int i = 0; i < L->n; i++)
+        if (launch_sink_flush(L->c[i].log) != 0)
+            launch_say(L, "logs/%s.log: %s: its last %zu bytes could not be written", L->c[i].p->name,
+                       g_strerror(errno), L->c[i].log->held->len);
     char *end_iso = now_iso();
     status = launch_exit_status(L->end);
     write_manifest(L, end_iso);
@@ -294,8 +345,20 @@ static int prepare_and_run(launcher_t *L, const char *set_file)
     }
     /* the launcher's own node and, through the environment, every process */
     g_setenv("HIL_LCM_LANES", L->lanes ? "on" : "off", TRUE);
-    if (hil_set_select(L->set, L->mode, o->only, o->host, &err) < 0)
+    int n_sel = hil_set_select(L->set, L->mode, o->only, o->host, &err);
+    if (n_sel < 0)
         goto fail;
+    /* A set larger than the launcher's descriptors and tasks allow: refused
+     * here, not thousands of processes later on "Too many open files". */
+    struct rlimit nofile, nproc;
+    char *why = NULL;
+    getrlimit(RLIMIT_NOFILE, &nofile);
+    getrlimit(RLIMIT_NPROC, &nproc);
+    if (launch_set_fits(n_sel, nofile.rlim_cur, nproc.rlim_cur, geteuid() == 0, &why) != 0) {
+        fprintf(stderr, LAUNCH_PROG ": %s: %s; nothing started\n", set_file, why);
+        g_free(why);
+        return 2;
+    }
     /* The scenario, every group, with the processes' own loader: a bad
      * value is a bad command line (exit 2) before anything starts, not a
      * process that dies after the set is up. */
@@ -319,6 +382,19 @@ static int prepare_and_run(launcher_t *L, const char *set_file)
         }
     } else {
         L->url = g_strdup(o->lcm_url && *o->lcm_url ? o->lcm_url : hil_node_default_url());
+        /* Two launchers started together on one URL: the claim decides at
+         * once, before either listens or creates anything. */
+        char *holder = NULL;
+        int claimed = o->dry_run ? 0 : claim_url(L, L->url, &holder);
+        if (claimed != 0) {
+            if (claimed == -1)
+                fprintf(stderr, LAUNCH_PROG ": %s is in use by another set on this host (%s); nothing started\n",
+                        L->url, holder);
+            else
+                fprintf(stderr, LAUNCH_PROG ": %s\n", holder);
+            g_free(holder);
+            return launch_exit_status(claimed == -1 ? LAUNCH_END_BUSY : LAUNCH_END_FAILURE);
+        }
     }
 
     if (o->dry_run)
@@ -357,13 +433,13 @@ int launch_run(const launch_opts_t *o, const char *set_file)
 {
     launcher_t L = {.o = o, .end = LAUNCH_END_NONE, .sim_s = NAN, .rtf = NAN, .dP = NAN, .m0 = NAN};
     int status = prepare_and_run(&L, set_file);
+    launch_claim_release(L.claim_fd, L.n_claim);
     hil_node_destroy(L.node);
     for (int i = 0; i < L.n; i++)
         launch_child_clear(&L.c[i]);
     g_free(L.c);
     launch_stopper_clear(&L.stopper);
-    if (L.console)
-        fclose(L.console);
+    launch_sink_close(L.console);
     g_free(L.url);
     g_free(L.run_dir);
     g_free(L.participants);

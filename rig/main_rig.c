@@ -55,17 +55,17 @@ int main(int argc, char **argv)
                 .summary =
                     "Live: PLANT_TRUTH in; RIG_STATE every 4 ms, ROBOT_A_CMD, ROBOT_B_CMD, ROBOT_A_STATE and "
                     "ROBOT_B_STATE every [servo] robot_every cycles (config); RIG_FAULT on a fault (latched: both "
-                    "robots brake and hold) and on a reset. A reset is "
-                    "a RIG_RESET message (rig_fault_t, code CODE_RESET; `hil-rig --reset`) or a restart. The "
+                    "robots brake and hold) and on a reset. A reset is a RIG_RESET message (rig_fault_t, code "
+                    "CODE_RESET; `hil-rig --reset`) or a restart. The "
                     "margins to the robots' limits are printed at exit (docs/RIG.md).\n"
                     "Lockstep: hil-rig wakes only at the multiples of the truth period T (the scenario's [plant] "
                     "truth_rate_hz; at most 8 cycles apart; every cycle if the key is absent) and runs every cycle "
-                    "due by then, each "
-                    "stamped with its own cycle time and given the PLANT_TRUTH stamped before it: the payloads "
-                    "are those of --per-cycle. A RIG_RESET is taken at the first cycle of the next wake.\n"
+                    "due by then, each stamped with its own cycle time and given the PLANT_TRUTH stamped before it: "
+                    "the payloads are those of --per-cycle. A RIG_RESET is taken at the first cycle of the next wake.\n"
                     "Offline (no bus): --script or --log LOG, with --draw FILE.png.\n"
                     "Exit: 0 on SIGINT/SIGTERM or the clock's STOP, or an offline run without a fault; 2 on a "
-                    "bad command line or config; 1 when LCM fails, on a clock ABORT, or an offline run faulted.",
+                    "bad command line or config; 1 when LCM fails, on a clock ABORT, or an offline run faulted; "
+                    "3 --log: the log is damaged (the margins cover the events that could be read).",
                 .entries = entries,
                 .options = HIL_CLI_NODE,
             },
