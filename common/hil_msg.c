@@ -130,12 +130,28 @@ int hil_msg_peek(const void *buf, size_t len, hil_msg_peek_t *out)
         return -1;
     const uint8_t *b = buf;
     out->fingerprint = be_u(b, 8);
-    if (len < 24)
+    if (len < HIL_MSG_HEADER_BYTES)
         return -1;
     out->type = hil_msg_type_by_fingerprint(out->fingerprint);
     if (!out->type)
         return -1;
-    out->utime = be_s(b + 8, 8);
-    out->seq = be_s(b + 16, 8);
+    out->utime = be_s(b + HIL_MSG_OFF_UTIME, 8);
+    out->seq = be_s(b + HIL_MSG_OFF_SEQ, 8);
+    out->run_id = be_s(b + HIL_MSG_OFF_RUN_ID, 8);
+    out->sender = be_s(b + HIL_MSG_OFF_SENDER, 8);
+    out->mac = b + HIL_MSG_OFF_MAC;
     return 0;
+}
+
+static void put_be64(uint8_t *b, uint64_t v)
+{
+    for (int i = 7; i >= 0; i--, v >>= 8)
+        b[i] = (uint8_t)v;
+}
+
+void hil_msg_put_identity(void *buf, int64_t run_id, int64_t sender)
+{
+    uint8_t *b = buf;
+    put_be64(b + HIL_MSG_OFF_RUN_ID, (uint64_t)run_id);
+    put_be64(b + HIL_MSG_OFF_SENDER, (uint64_t)sender);
 }

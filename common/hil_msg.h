@@ -48,20 +48,36 @@ const char *hil_msg_error_name(int err);
  * up. */
 int hil_msg_decode(const hil_msg_type_t *t, const void *buf, int len, void *msg);
 
-/* The header every project type starts with: 8-byte fingerprint, then
- * int64 utime and int64 seq, big-endian. */
+/* The header every project type starts with (HIL_MSG_HEADER_BYTES),
+ * big-endian: 8-byte fingerprint, int64 utime, int64 seq, int64 run_id,
+ * int64 sender, int8 mac[32] (lcmtypes/X.lcm; the node fills run_id,
+ * sender and mac at publish: docs/ARCHITECTURE.md, "Identity"). */
+#define HIL_MSG_OFF_UTIME 8
+#define HIL_MSG_OFF_SEQ 16
+#define HIL_MSG_OFF_RUN_ID 24
+#define HIL_MSG_OFF_SENDER 32
+#define HIL_MSG_OFF_MAC 40
+#define HIL_MSG_MAC_BYTES 32
+#define HIL_MSG_HEADER_BYTES 72
 typedef struct hil_msg_peek {
     uint64_t fingerprint;
     const hil_msg_type_t *type; /* NULL: not a project type */
     int64_t utime;
     int64_t seq;
+    int64_t run_id;
+    int64_t sender;
+    const uint8_t *mac; /* HIL_MSG_MAC_BYTES bytes inside buf; NULL when peek fails */
 } hil_msg_peek_t;
 
-/* Fill *out from buf: 0 when buf is at least 24 bytes with the fingerprint
- * of one of the project's types (hil_msgtypes_all); -1 otherwise (then
- * fingerprint is set if len >= 8, type is NULL, utime and seq 0). Does not
- * validate the rest of the buffer. */
+/* Fill *out from buf: 0 when buf is at least HIL_MSG_HEADER_BYTES long with
+ * the fingerprint of one of the project's types (hil_msgtypes_all); -1
+ * otherwise (then fingerprint is set if len >= 8, type and mac are NULL,
+ * the integers 0). Does not validate the rest of the buffer. */
 int hil_msg_peek(const void *buf, size_t len, hil_msg_peek_t *out);
+
+/* Write run_id and sender into an encoded project message (buf at least
+ * HIL_MSG_HEADER_BYTES long), big-endian at their offsets. */
+void hil_msg_put_identity(void *buf, int64_t run_id, int64_t sender);
 
 /* The project type with this wire fingerprint, or NULL. */
 const hil_msg_type_t *hil_msg_type_by_fingerprint(uint64_t fingerprint);

@@ -13,6 +13,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/random.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -48,7 +49,11 @@ typedef struct hil_sub {
 
 struct hil_node {
     char *name;
-    lcm_t *lcm; /* lane 0: the URL as given */
+    /* identity (docs/ARCHITECTURE.md, "Identity"): written into every
+     * message this node publishes */
+    int64_t run_id; /* $HIL_RUN_ID; 0: outside any run */
+    int64_t sender; /* FNV-1a-32 of name << 32 | 32 random bits of this start */
+    lcm_t *lcm;     /* lane 0: the URL as given */
     /* lanes (docs/LOCKSTEP.md, "Lanes"): lane[i] on port + i * stride,
      * created when first used; recv: receiving set up */
     int lanes_on;
@@ -165,6 +170,8 @@ const char *hil_reject_name(hil_reject_t r)
     case HIL_REJECT_FUTURE: return "future";
     case HIL_REJECT_SEQ_JUMP: return "seq_jump";
     case HIL_REJECT_OVERFLOW: return "overflow";
+    case HIL_REJECT_FOREIGN_RUN: return "foreign_run";
+    case HIL_REJECT_SECOND_PUBLISHER: return "second_publisher";
     case HIL_REJECT_N: break;
     }
     return "unknown";
@@ -339,6 +346,67 @@ int hil_node_error_exit(const GError *err)
     return err && err->domain == hil_node_error_quark() && err->code == HIL_NODE_ERROR_CONFIG ? 2 : 1;
 }
 
+/* ---- identity (docs/ARCHITECTURE.md, "Identity") -------------------------- */
+
+int hil_run_id_parse(const char *text, int64_t *run_id)
+{
+    if (!text || strlen(text) != 16)
+        return -1;
+    uint64_t v = 0;
+    for (int i = 0; i < 16; i++) {
+        int d = g_ascii_xdigit_value(text[i]);
+        if (d < 0)
+            return -1;
+        v = v << 4 | (uint64_t)d;
+    }
+    *run_id = (int64_t)v;
+    return 0;
+}
+
+int hil_node_run_id_env(int64_t *run_id)
+{
+    const char *v = g_getenv("HIL_RUN_ID");
+    *run_id = 0;
+    if (!v || !*v)
+        return 0;
+    return hil_run_id_parse(v, run_id);
+}
+
+int64_t hil_node_sender_make(const char *name, uint32_t low)
+{
+    uint32_t h = 2166136261u; /* FNV-1a-32 */
+    for (const unsigned char *p = (const unsigned char *)(name ? name : ""); *p; p++)
+        h = (h ^ *p) * 16777619u;
+    return (int64_t)((uint64_t)h << 32 | (low ? low : 1u));
+}
+
+/* 32 bits from the kernel's generator, never 0 (a per-start draw: a
+ * restarted process is a new sender). */
+static uint32_t draw_u32(void)
+{
+    uint32_t v = 0;
+    for (int tries = 0; tries < 8 && v == 0; tries++)
+        if (getrandom(&v, sizeof v, 0) != (ssize_t)sizeof v)
+            v = 0;
+    if (v == 0) /* no getrandom (cannot happen on Linux >= 3.17): time and pid */
+        v = (uint32_t)(hil_mono_us() ^ ((uint64_t)getpid() << 16)) | 1u;
+    return v;
+}
+
+int64_t hil_node_run_id(const hil_node_t *node) { return node->run_id; }
+int64_t hil_node_sender(const hil_node_t *node) { return node->sender; }
+
+/* Where the message's MAC is computed (issue 20 item 2): buf[0..len) is
+ * the encoding with run_id and sender written; the mac bytes are set here.
+ * Today authentication is off: all zero. */
+static void node_seal(hil_node_t *node, const char *channel, uint8_t *buf, int len)
+{
+    (void)node;
+    (void)channel;
+    if (len >= HIL_MSG_HEADER_BYTES)
+        memset(buf + HIL_MSG_OFF_MAC, 0, HIL_MSG_MAC_BYTES);
+}
+
 hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
 {
     if (!url || !*url)
@@ -347,6 +415,13 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
     if (lanes < 0) {
         g_set_error(err, hil_node_error_quark(), HIL_NODE_ERROR_CONFIG,
                     "HIL_LCM_LANES: expected on or off (1 or 0), got '%s'", g_getenv("HIL_LCM_LANES"));
+        return NULL;
+    }
+    int64_t run_id = 0;
+    if (hil_node_run_id_env(&run_id) != 0) {
+        g_set_error(err, hil_node_error_quark(), HIL_NODE_ERROR_CONFIG,
+                    "HIL_RUN_ID: expected 16 hex digits (the run's id, as hil-launch draws it), got '%s'",
+                    g_getenv("HIL_RUN_ID"));
         return NULL;
     }
     hil_node_t probe = {0};
@@ -381,6 +456,8 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
 
     hil_node_t *node = g_new0(hil_node_t, 1);
     node->name = g_strdup(name);
+    node->run_id = run_id;
+    node->sender = hil_node_sender_make(name, draw_u32());
     node->lcm = lcm;
     node->lanes_on = probe.lanes_on;
     node->lane_host = probe.lane_host;
@@ -803,6 +880,11 @@ int hil_node_publish(hil_node_t *node, const char *channel, const hil_msg_type_t
     uint8_t stackbuf[4096];
     uint8_t *buf = size <= (int)sizeof stackbuf ? stackbuf : g_malloc((gsize)size);
     int n = type->encode(buf, 0, size, msg);
+    if (n == size && n >= HIL_MSG_HEADER_BYTES) {
+        /* the publisher's code never sets these: the node does */
+        hil_msg_put_identity(buf, node->run_id, node->sender);
+        node_seal(node, channel, buf, n);
+    }
     int rc = -1;
     lcm_t *lcm = lane_get(node, lane_of(node, channel), 0);
     if (n == size && lcm && lcm_publish(lcm, channel, buf, (unsigned int)n) == 0) {

@@ -201,6 +201,24 @@ int64_t hil_node_held_bytes(const hil_node_t *node);
  * next hil_node_handle() on, and names the channel on stderr once. */
 int64_t hil_node_foreign_msgs(const hil_node_t *node);
 
+/* Identity (docs/ARCHITECTURE.md, "Identity"). Every message the node
+ * publishes (hil_node_publish(); not _raw, which keeps a log's bytes)
+ * carries the node's run_id and sender in its header (common/hil_msg.h),
+ * whatever the caller's struct holds there. run_id comes from $HIL_RUN_ID
+ * (16 hex digits; malformed: hil_node_create() fails, HIL_NODE_ERROR_CONFIG;
+ * unset or empty: 0, outside any run). sender: FNV-1a-32 of the node's name
+ * in the high 32 bits, 32 random bits drawn at hil_node_create() (never 0)
+ * in the low. */
+int64_t hil_node_run_id(const hil_node_t *node);
+int64_t hil_node_sender(const hil_node_t *node);
+/* $HIL_RUN_ID into *run_id (0 when unset or empty): 0, or -1 if malformed. */
+int hil_node_run_id_env(int64_t *run_id);
+/* text: exactly 16 hex digits -> *run_id. 0 or -1. */
+int hil_run_id_parse(const char *text, int64_t *run_id);
+/* The sender id of a process named name whose per-start draw is low (0 is
+ * taken as 1). */
+int64_t hil_node_sender_make(const char *name, uint32_t low);
+
 /* Wall clock, us since the Unix epoch (CLOCK_REALTIME). */
 int64_t hil_wall_utime(void);
 

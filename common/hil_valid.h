@@ -20,10 +20,12 @@ typedef enum hil_reject {
     HIL_REJECT_DUPLICATE = 5,
     HIL_REJECT_REORDER = 6,
     HIL_REJECT_STALE = 7,
-    HIL_REJECT_FUTURE = 8,    /* utime more than the tolerance ahead of the local clock */
-    HIL_REJECT_SEQ_JUMP = 9,  /* seq far ahead of the last accepted (one forged 2^50 must not silence a producer) */
-    HIL_REJECT_OVERFLOW = 10, /* lockstep hold-back memory full */
-    HIL_REJECT_N = 11
+    HIL_REJECT_FUTURE = 8,       /* utime more than the tolerance ahead of the local clock */
+    HIL_REJECT_SEQ_JUMP = 9,     /* seq far ahead of the last accepted (one forged 2^50 must not silence a producer) */
+    HIL_REJECT_OVERFLOW = 10,    /* lockstep hold-back memory full */
+    HIL_REJECT_FOREIGN_RUN = 11, /* run_id of another run (this process is in a run: HIL_RUN_ID) */
+    HIL_REJECT_SECOND_PUBLISHER = 12, /* a command channel's message from a sender other than its owner */
+    HIL_REJECT_N = 13
 } hil_reject_t;
 
 /* A message stamped utime (us) is stale at now (us) when it is further

@@ -71,10 +71,10 @@ START_TEST(negative_string_length_rejected)
     for (int rep = 0; rep < 50; rep++) {
         int32_t neglen = -(int32_t)(1 + tr_next(&rng) % 100000);
         for (int i = 0; i < 4; i++) {
-            uint8_t b[64] = {0};
+            uint8_t b[128] = {0};
             int n = 0;
             put_be(b, (uint64_t)types[i]->get_hash(), 8);
-            n = 8 + 16; /* utime, seq */
+            n = 8 + 64; /* utime, seq, run_id, sender, mac */
             if (i == 0) {
                 b[n++] = 0;          /* state RUN */
                 put_be(b + n, 1, 2); /* n_fence 1 */

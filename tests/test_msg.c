@@ -233,25 +233,70 @@ END_TEST
 
 START_TEST(peek_refuses_short_and_unknown)
 {
-    uint8_t b[24] = {0};
+    uint8_t b[HIL_MSG_HEADER_BYTES] = {0};
     hil_msg_peek_t pk;
-    ck_assert_int_eq(hil_msg_peek(b, 24, &pk), -1); /* fingerprint 0: nobody's */
+    ck_assert_int_eq(hil_msg_peek(b, sizeof b, &pk), -1); /* fingerprint 0: nobody's */
     ck_assert_ptr_null(pk.type);
     ck_assert_int_eq(hil_msg_peek(b, 7, &pk), -1);
-    ck_assert_int_eq(hil_msg_peek(NULL, 24, &pk), -1);
+    ck_assert_int_eq(hil_msg_peek(NULL, sizeof b, &pk), -1);
     uint64_t fp = (uint64_t)HIL_MSG(hil_joint_cmd_t)->get_hash();
     for (int i = 0; i < 8; i++)
         b[i] = (uint8_t)(fp >> (56 - 8 * i));
     b[8 + 7] = 5; /* utime 5 */
     b[16] = 0xff; /* seq negative */
-    ck_assert_int_eq(hil_msg_peek(b, 23, &pk), -1);
+    hil_msg_put_identity(b, INT64_C(0x0123456789abcdef), INT64_MIN + 7);
+    ck_assert_int_eq(b[24], 0x01);
+    ck_assert_int_eq(b[31], 0xef);
+    ck_assert_int_eq(b[32], 0x80);
+    ck_assert_int_eq(b[39], 7);
+    ck_assert_int_eq(hil_msg_peek(b, sizeof b - 1, &pk), -1); /* the header is 72 bytes */
     ck_assert_int_eq(pk.fingerprint, fp);
-    ck_assert_int_eq(hil_msg_peek(b, 24, &pk), 0);
+    ck_assert_ptr_null(pk.mac);
+    ck_assert_int_eq(hil_msg_peek(b, sizeof b, &pk), 0);
     ck_assert_ptr_eq(pk.type, HIL_MSG(hil_joint_cmd_t));
     ck_assert_int_eq(pk.utime, 5);
     ck_assert_int_lt(pk.seq, 0);
+    ck_assert_int_eq(pk.run_id, INT64_C(0x0123456789abcdef));
+    ck_assert_int_eq(pk.sender, INT64_MIN + 7);
+    ck_assert_ptr_eq(pk.mac, b + HIL_MSG_OFF_MAC);
     ck_assert_int_eq(hil_msg_check(NULL, b, 24), HIL_MSG_ERR_ARGS);
     ck_assert_int_eq(hil_msg_check(HIL_MSG(hil_joint_cmd_t), b, -1), HIL_MSG_ERR_ARGS);
+}
+END_TEST
+
+/* The header every type shares is where hil_msg_peek() reads it: for every
+ * type, a message whose struct fields hold random identity values encodes
+ * them at the offsets peek uses. */
+START_TEST(header_offsets_match_every_type)
+{
+    uint64_t rng = 0x243f6a8885a308d3ULL;
+    wbuf_t w = {0};
+    for (int k = 0; k < hil_msgtypes_count; k++) {
+        const hil_msg_type_t *t = hil_msgtypes_all[k];
+        ck_assert_int_ge(t->n_fields, 5);
+        ck_assert_str_eq(t->fields[2].name, "run_id");
+        ck_assert_str_eq(t->fields[3].name, "sender");
+        ck_assert_str_eq(t->fields[4].name, "mac");
+        ck_assert_int_eq(t->fields[4].dim[0], HIL_MSG_MAC_BYTES);
+        for (int it = 0; it < 20; it++) {
+            build(t, &rng, &w);
+            void *msg = g_malloc0(t->size);
+            ck_assert_int_eq(hil_msg_decode(t, w.b, w.len, msg), 0);
+            hil_msg_peek_t pk;
+            ck_assert_int_eq(hil_msg_peek(w.b, (size_t)w.len, &pk), 0);
+            /* the struct: utime, seq, run_id, sender follow one another */
+            int64_t v[4];
+            memcpy(v, (const char *)msg + t->utime_offset, sizeof v);
+            ck_assert_int_eq(v[0], pk.utime);
+            ck_assert_int_eq(v[1], pk.seq);
+            ck_assert_int_eq(v[2], pk.run_id);
+            ck_assert_int_eq(v[3], pk.sender);
+            ck_assert_int_eq(memcmp((const char *)msg + t->utime_offset + sizeof v, pk.mac, HIL_MSG_MAC_BYTES), 0);
+            t->decode_cleanup(msg);
+            g_free(msg);
+        }
+    }
+    g_free(w.b);
 }
 END_TEST
 
@@ -265,6 +310,7 @@ static Suite *msg_suite(void)
     tcase_add_test(tc, negative_lengths_fail);
     tcase_add_test(tc, random_damage_consistent);
     tcase_add_test(tc, peek_refuses_short_and_unknown);
+    tcase_add_test(tc, header_offsets_match_every_type);
     suite_add_tcase(s, tc);
     return s;
 }

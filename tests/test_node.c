@@ -197,7 +197,7 @@ static void run_rejects(const char *url)
     hil_camera_pose_t_encode(pbuf, 0, pn, &p);
     publish_raw(pub, "POSE", pbuf, pn);
     pbuf[16 + 7] = 2; /* seq 2 */
-    pbuf[34] = 0x40;  /* n_tags 0x0040: 64 tags, 8 present */
+    pbuf[82] = 0x40;  /* n_tags 0x0040 (after the 72-byte header, frame_seq, status): 64 tags, 8 present */
     publish_raw(pub, "POSE", pbuf, pn);
     g_free(pbuf);
     expect += 2;
@@ -543,12 +543,12 @@ START_TEST(negative_count_rejected)
     ck_assert_int_gt(n, 0);
     uint8_t *buf = g_malloc((gsize)n);
     ck_assert_int_eq(hil_camera_pose_t_encode(buf, 0, n, &m), n);
-    /* n_tags follows fingerprint, utime, seq, frame_seq (8 bytes each) and
+    /* n_tags follows the 72-byte header (common/hil_msg.h), frame_seq (8) and
      * status (1): make it -5, big-endian (the encoder refuses to) */
-    ck_assert_int_eq(buf[33], 0);
-    ck_assert_int_eq(buf[34], 0);
-    buf[33] = 0xff;
-    buf[34] = 0xfb;
+    ck_assert_int_eq(buf[81], 0);
+    ck_assert_int_eq(buf[82], 0);
+    buf[81] = 0xff;
+    buf[82] = 0xfb;
     publish_raw(hil_node_lcm(node), "CAMERA_POSE", buf, n);
     ck_assert_int_ge(hil_node_handle(node, 0), 0);
     ck_assert_int_eq(seen.calls, 0);

@@ -180,16 +180,16 @@ START_TEST(bad_array_length_rejected)
     m.tag_ids = tag_ids;
     int n;
     uint8_t *buf = encode(HIL_MSG(hil_camera_pose_t), &m, &n);
-    /* n_tags sits after hash(8) utime(8) seq(8) frame_seq(8) status(1), big-endian int16 */
-    buf[33] = 0x7f;
-    buf[34] = 0xff;
+    /* n_tags sits after the 72-byte header (common/hil_msg.h), frame_seq(8), status(1), big-endian int16 */
+    buf[81] = 0x7f;
+    buf[82] = 0xff;
     hil_camera_pose_t back;
     ck_assert_int_lt(HIL_MSG(hil_camera_pose_t)->decode(buf, 0, n, &back), 0);
     g_free(buf);
 
     hil_clock_ack_t a = {.utime = 1, .seq = 2, .name = name_a, .next_utime = 3};
     buf = encode(HIL_MSG(hil_clock_ack_t), &a, &n);
-    buf[24 + 3] = 0x60; /* string length (incl. NUL) now 0x60 + ... > remaining */
+    buf[72 + 3] = 0x60; /* string length (incl. NUL) now 0x60 + ... > remaining */
     hil_clock_ack_t aback;
     ck_assert_int_lt(HIL_MSG(hil_clock_ack_t)->decode(buf, 0, n, &aback), 0);
     g_free(buf);

@@ -39,7 +39,7 @@ for f in "$@"; do
         /^[ \t]+[A-Za-z_]/ {
             ty = $1; nm = $2; k = kind(ty);
             if (k == "") { printf "gen-msgtypes.sh: %s: member %s: type %s not supported\n", src, nm, ty > "/dev/stderr"; exit 1 }
-            idx[nm] = n;
+            idx[nm] = n; hdr[n + 0] = nm " " ty;
             line = sprintf("    {\"%s\", %s, ", nm, k);
             nd = 0; dims = ""; refs = "";
             rest = $0; sub(/^[ \t]+[^ \t]+[ \t]+[^ \t]+/, "", rest);
@@ -53,12 +53,20 @@ for f in "$@"; do
                 }
                 nd++;
             }
+            if (n + 0 == 4) { macdims = $0; sub(/^[ \t]+[^ \t]+[ \t]+[^ \t]+[ \t]*/, "", macdims); sub(/[ \t]+$/, "", macdims) }
             if (nd > 4) { printf "gen-msgtypes.sh: %s: %s: more than 4 dimensions\n", src, nm > "/dev/stderr"; exit 1 }
             printf "%s%d, {%s}, {%s}},\n", line, nd, (dims == "" ? "0" : dims), (refs == "" ? "-1" : refs);
             n++;
             next
         }
-        END { if (n == 0) exit 1 }
+        END {
+            if (n == 0) exit 1
+            # the header every type shares (common/hil_msg.h, HIL_MSG_OFF_*): the node fills it at publish
+            if (hdr[0] != "utime int64_t" || hdr[1] != "seq int64_t" || hdr[2] != "run_id int64_t" ||
+                hdr[3] != "sender int64_t" || hdr[4] != "mac int8_t" || macdims != "[ (const) 32 ]") {
+                printf "gen-msgtypes.sh: %s: must start with int64_t utime, seq, run_id, sender; int8_t mac[32]\n", src > "/dev/stderr"; exit 1
+            }
+        }
     ' >"$layouts.${#types[@]}" || { echo "gen-msgtypes.sh: $f: cannot read its layout (lcm-gen -d)" >&2; exit 1; }
 done
 
