@@ -18,6 +18,7 @@
 #include <unistd.h>
 
 #include "common/hil_msg.h"
+#include "common/hil_seqtrack.h"
 #include "hil/hil_heartbeat_t.h"
 
 /* Set by the signal handler; one per process, as signals are. */
@@ -38,12 +39,8 @@ typedef struct hil_sub {
     unsigned flags;
     hil_handler_t handler;
     void *user;
-    void *msg; /* decode target, type->size bytes */
-    int have_seq;
-    int64_t last_seq;
-    int have_cand; /* a new sequence (restart?) seen, not yet confirmed */
-    int64_t cand_seq;
-    int cand_n;
+    void *msg;                                /* decode target, type->size bytes */
+    hil_seqtrack_t seq;                       /* per sender (common/hil_seqtrack.h) */
     lcm_subscription_t *lsub[HIL_NODE_LANES]; /* one per lane it listens on */
 } hil_sub_t;
 
@@ -53,7 +50,20 @@ struct hil_node {
      * message this node publishes */
     int64_t run_id; /* $HIL_RUN_ID; 0: outside any run */
     int64_t sender; /* FNV-1a-32 of name << 32 | 32 random bits of this start */
-    lcm_t *lcm;     /* lane 0: the URL as given */
+    int run_check;  /* reject messages of other runs (run_id != 0 and not hil_node_set_run_id(.., 0)) */
+    /* command channels: the owner latched per channel (channel -> int64 sender) */
+    GHashTable *owners;
+    char *intr_channel; /* the first second publisher seen: channel (NULL: none) */
+    int64_t intr_sender, intr_owner;
+    /* who is who, from the HEARTBEATs heard (nodes with a command channel) */
+    lcm_subscription_t *hb_lsub;
+    struct {
+        int64_t sender;
+        int32_t pid;
+        char name[48];
+    } who[32];
+    unsigned who_next;
+    lcm_t *lcm; /* lane 0: the URL as given */
     /* lanes (docs/LOCKSTEP.md, "Lanes"): lane[i] on port + i * stride,
      * created when first used; recv: receiving set up */
     int lanes_on;
@@ -457,6 +467,8 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
     hil_node_t *node = g_new0(hil_node_t, 1);
     node->name = g_strdup(name);
     node->run_id = run_id;
+    node->run_check = run_id != 0;
+    node->owners = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, g_free);
     node->sender = hil_node_sender_make(name, draw_u32());
     node->lcm = lcm;
     node->lanes_on = probe.lanes_on;
@@ -497,6 +509,10 @@ void hil_node_destroy(hil_node_t *node)
     for (guint i = 0; i < node->subs->len; i++)
         sub_free(node, g_ptr_array_index(node->subs, i));
     g_ptr_array_free(node->subs, TRUE);
+    if (node->hb_lsub)
+        lcm_unsubscribe(node->lcm, node->hb_lsub);
+    g_hash_table_destroy(node->owners);
+    g_free(node->intr_channel);
     g_hash_table_destroy(node->pubchk);
     g_queue_free_full(node->deferred, deferred_free);
     g_hash_table_destroy(node->allowed);
@@ -565,42 +581,131 @@ static void deliver(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channe
 /* Stamps that are the clock's own, or may be wall time in lockstep. */
 static int future_exempt(const char *channel) { return fence_exempt(channel) || strcmp(channel, "HEARTBEAT") == 0; }
 
-/* Is b within (a, a + HIL_NODE_SEQ_JUMP_MAX]? (no overflow for any a, b) */
-static int seq_ahead(int64_t a, int64_t b)
+/* ---- identity on receive (docs/ARCHITECTURE.md, "Identity") --------------- */
+
+int hil_node_is_command_channel(const char *channel)
 {
-    return b > a && (uint64_t)b - (uint64_t)a <= (uint64_t)HIL_NODE_SEQ_JUMP_MAX;
+    static const char *const k[] = {"JOINT_CMD", "JOINT_TORQUE", "ROBOT_A_CMD", "ROBOT_B_CMD", "CLOCK"};
+    for (size_t i = 0; i < G_N_ELEMENTS(k); i++)
+        if (strcmp(k[i], channel) == 0)
+            return 1;
+    return 0;
 }
 
-/* Sequence check of one subscription that has accepted before. Normal
- * traffic moves forward within the jump bound. Anything else (a forged seq
- * far ahead or behind, or a producer that restarted) starts or continues a
- * candidate sequence, adopted once HIL_NODE_SEQ_CONFIRM consecutive
- * messages continue it; seq 0 is a restart at once. */
-static hil_reject_t seq_verdict(hil_sub_t *s, int64_t seq)
+/* A HEARTBEAT heard: note who its sender is (name, pid), for naming a
+ * second publisher. */
+static void on_hb_note(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
-    if (seq == s->last_seq)
-        return HIL_REJECT_DUPLICATE;
-    if (seq_ahead(s->last_seq, seq) || seq == 0) {
-        s->have_cand = 0;
+    (void)channel;
+    hil_node_t *node = user;
+    hil_msg_peek_t pk;
+    if (rbuf->data_size > INT32_MAX || hil_msg_peek(rbuf->data, rbuf->data_size, &pk) != 0 || pk.sender == 0)
+        return;
+    unsigned slot = node->who_next % G_N_ELEMENTS(node->who);
+    for (unsigned i = 0; i < G_N_ELEMENTS(node->who); i++)
+        if (node->who[i].sender == pk.sender)
+            slot = i;
+    hil_heartbeat_t hb;
+    if (hil_msg_decode(HIL_MSG(hil_heartbeat_t), rbuf->data, (int)rbuf->data_size, &hb) != HIL_MSG_OK)
+        return;
+    if (node->who[slot].sender != pk.sender)
+        node->who_next++;
+    node->who[slot].sender = pk.sender;
+    node->who[slot].pid = hb.pid;
+    g_strlcpy(node->who[slot].name, hb.name ? hb.name : "?", sizeof node->who[slot].name);
+    HIL_MSG(hil_heartbeat_t)->decode_cleanup(&hb);
+}
+
+/* "0x... (NAME pid N)" or "0x... (no heartbeat heard from it)"; g_free(). */
+static char *describe_sender(const hil_node_t *node, int64_t sender)
+{
+    for (unsigned i = 0; i < G_N_ELEMENTS(node->who); i++)
+        if (node->who[i].sender == sender && sender != 0)
+            return g_strdup_printf("0x%016" G_GINT64_MODIFIER "x (%s pid %d)", sender, node->who[i].name,
+                                   (int)node->who[i].pid);
+    return g_strdup_printf("0x%016" G_GINT64_MODIFIER "x (no heartbeat heard from it)", sender);
+}
+
+char *hil_node_second_publisher_describe(const hil_node_t *node)
+{
+    if (!node->intr_channel)
+        return NULL;
+    char *a = describe_sender(node, node->intr_sender), *b = describe_sender(node, node->intr_owner);
+    char *d = g_strdup_printf("second publisher on %s: sender %s; its owner %s", node->intr_channel, a, b);
+    g_free(a);
+    g_free(b);
+    return d;
+}
+
+const char *hil_node_second_publisher(const hil_node_t *node, int64_t *sender)
+{
+    if (sender)
+        *sender = node->intr_channel ? node->intr_sender : 0;
+    return node->intr_channel;
+}
+
+void hil_node_set_run_id(hil_node_t *node, int64_t run_id, int check)
+{
+    node->run_id = run_id;
+    node->run_check = check && run_id != 0;
+}
+
+/* Identity before anything else (before the fence): HIL_ACCEPT, or why
+ * not. A message of a project type from another run is foreign (when this
+ * node is in a run). On a command channel (typed subscriptions, in a run)
+ * the first well-formed message's sender becomes the channel's owner; a
+ * well-formed message from any other sender is a second publisher: named
+ * once on stderr, and from then on the channel is closed (every message on
+ * it rejected), so that the process falls to its safe state as for a
+ * silent producer (hil_proc ends it with HIL_EXIT_SECOND_PUBLISHER). */
+static hil_reject_t identity_verdict(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channel)
+{
+    hil_node_t *node = s->node;
+    if (!node->run_check)
+        return HIL_ACCEPT;
+    hil_msg_peek_t pk;
+    if (hil_msg_peek(rbuf->data, rbuf->data_size, &pk) != 0)
+        return HIL_ACCEPT; /* not a project type: a typed subscription rejects it on its own */
+    if (pk.run_id != node->run_id)
+        return HIL_REJECT_FOREIGN_RUN;
+    if (!s->type || !hil_node_is_command_channel(channel))
+        return HIL_ACCEPT;
+    if (node->intr_channel && strcmp(node->intr_channel, channel) == 0)
+        return HIL_REJECT_SECOND_PUBLISHER;
+    if (rbuf->data_size > INT32_MAX || hil_msg_check(s->type, rbuf->data, (int)rbuf->data_size) != HIL_MSG_OK)
+        return HIL_ACCEPT; /* counted as damage by deliver() */
+    int64_t *owner = g_hash_table_lookup(node->owners, channel);
+    if (!owner) {
+        owner = g_new(int64_t, 1);
+        *owner = pk.sender;
+        g_hash_table_insert(node->owners, g_strdup(channel), owner);
         return HIL_ACCEPT;
     }
-    if (s->have_cand && seq_ahead(s->cand_seq, seq))
-        s->cand_n++;
-    else
-        s->cand_n = 1;
-    s->have_cand = 1;
-    s->cand_seq = seq;
-    if (s->cand_n >= HIL_NODE_SEQ_CONFIRM) {
-        s->have_cand = 0;
+    if (pk.sender == *owner)
         return HIL_ACCEPT;
+    if (!node->intr_channel) {
+        node->intr_channel = g_strdup(channel);
+        node->intr_sender = pk.sender;
+        node->intr_owner = *owner;
+        char *d = hil_node_second_publisher_describe(node);
+        fprintf(stderr, "%s: %s (its seq %" G_GINT64_FORMAT "): %s closed, going safe\n", node->name, d, pk.seq,
+                channel);
+        g_free(d);
+        if (strcmp(channel, "CLOCK") == 0)
+            node->stop_requested = 1; /* a lockstep participant: no tick is to be trusted; nothing moves without */
     }
-    return seq < s->last_seq ? HIL_REJECT_REORDER : HIL_REJECT_SEQ_JUMP;
+    return HIL_REJECT_SECOND_PUBLISHER;
 }
 
 static void on_raw(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
     hil_sub_t *s = user;
     hil_node_t *node = s->node;
+    hil_reject_t idr = identity_verdict(s, rbuf, channel);
+    if (idr != HIL_ACCEPT) {
+        hil_node_count_reject(node, idr);
+        return;
+    }
     int64_t seq;
     if (node->fence_on && !fence_exempt(channel) && raw_seq(rbuf, &seq)) {
         int64_t *allowed = map_get(node->allowed, channel);
@@ -672,8 +777,9 @@ static void deliver(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channe
     }
 
     int64_t seq = read_i64((const char *)s->msg + t->seq_offset);
-    if (!(s->flags & HIL_SUB_NO_SEQ_CHECK) && s->have_seq) {
-        hil_reject_t r = seq_verdict(s, seq);
+    int64_t sender = read_i64((const char *)s->msg + t->seq_offset + 2 * sizeof(int64_t));
+    if (!(s->flags & HIL_SUB_NO_SEQ_CHECK)) {
+        hil_reject_t r = hil_seqtrack_verdict(&s->seq, sender, seq, rbuf->recv_utime);
         if (r != HIL_ACCEPT) {
             t->decode_cleanup(s->msg);
             hil_node_count_reject(node, r);
@@ -685,8 +791,7 @@ static void deliver(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channe
     t->decode_cleanup(s->msg);
     if (r == HIL_ACCEPT) {
         node->msgs_in++;
-        s->have_seq = 1;
-        s->last_seq = seq;
+        hil_seqtrack_accepted(&s->seq, sender, seq, rbuf->recv_utime);
     } else {
         hil_node_count_reject(node, r);
     }
@@ -703,6 +808,13 @@ int hil_node_subscribe_flags(hil_node_t *node, const char *channel, const hil_ms
     s->handler = handler;
     s->user = user;
     s->msg = g_malloc0(type->size);
+    if (node->run_check && hil_node_is_command_channel(channel) && !node->hb_lsub) {
+        /* to name a second publisher by its heartbeat (HEARTBEAT is on lane 0) */
+        sigset_t o;
+        block_stop_signals(&o);
+        node->hb_lsub = lcm_subscribe(node->lcm, "HEARTBEAT", on_hb_note, node);
+        restore_signals(&o);
+    }
     int lane = lane_of(node, channel);
     lcm_t *lcm = lane_get(node, lane, 1);
     sigset_t old;
@@ -974,6 +1086,8 @@ int64_t hil_node_rejects(const hil_node_t *node, hil_reject_t reason)
 
 int64_t hil_node_msgs_in(const hil_node_t *node) { return node->msgs_in; }
 int64_t hil_node_msgs_out(const hil_node_t *node) { return node->msgs_out; }
+
+int8_t hil_node_state(const hil_node_t *node) { return node->state; }
 
 void hil_node_set_state(hil_node_t *node, int8_t state, const char *detail)
 {

@@ -88,14 +88,15 @@ char *hil_node_lane_url(const hil_node_t *node, int lane);
 int hil_node_fds(const hil_node_t *node, int *fds, int max);
 const char *hil_node_name(const hil_node_t *node);
 
-/* Subscribe channel with type; handler gets only messages that pass
- * hil_msg_check() (common/hil_msg.h: fingerprint, counts, string lengths)
- * before they are decoded, are not stamped too far ahead of the local clock
- * (hil_node_set_clock()), and carry a sequence number newer than the last
- * one this subscription accepted, by at most HIL_NODE_SEQ_JUMP_MAX. A
- * producer restart is accepted: seq 0 at once, any other new sequence once
- * HIL_NODE_SEQ_CONFIRM consecutive messages continue it (so one forged seq
- * far ahead or behind silences nobody). Tracking is per subscription.
+/* Subscribe channel with type; handler gets only messages that are of
+ * this run (hil_node_run_id(): a node in a run rejects other runs' as
+ * HIL_REJECT_FOREIGN_RUN), on a command channel (hil_node_is_command_channel())
+ * from its owner (else HIL_REJECT_SECOND_PUBLISHER), pass hil_msg_check()
+ * (common/hil_msg.h: fingerprint, counts, string lengths) before they are
+ * decoded, are not stamped too far ahead of the local clock
+ * (hil_node_set_clock()), and carry a sequence number its sender's stream
+ * takes (common/hil_seqtrack.h: per subscription and sender; a restarted
+ * producer is a new sender).
  * Returns 0, or -1 on LCM failure. The subscription lives until
  * hil_node_destroy(). A handler must not call hil_node_handle(). */
 int hil_node_subscribe(hil_node_t *node, const char *channel, const hil_msg_type_t *type, hil_handler_t handler,
@@ -149,6 +150,7 @@ int64_t hil_node_msgs_out(const hil_node_t *node);
  * by hil_node_destroy()'s last heartbeat, any other becomes STOPPING) and detail
  * text shown in it (copied; NULL: empty). */
 void hil_node_set_state(hil_node_t *node, int8_t state, const char *detail);
+int8_t hil_node_state(const hil_node_t *node);
 /* Publish HEARTBEAT if none was published yet, at least period_us passed
  * since the last one, or the state or detail changed. utime is the
  * process's clock "now". hil_node_destroy() publishes a last one with
@@ -169,9 +171,10 @@ int hil_node_subscribe_raw(hil_node_t *node, const char *regex, lcm_msg_handler_
  * listens on. 0, or -1 if there is no subscription. */
 int hil_node_set_queue_capacity(hil_node_t *node, int capacity);
 
-/* Sequence tracking of hil_node_subscribe(): a forward gap larger than
- * this is not believed from one message (SEQ_JUMP reject); a new sequence
- * (restart) is adopted after this many consecutive messages of it. */
+/* Sequence tracking of hil_node_subscribe() (common/hil_seqtrack.h): a
+ * forward gap larger than this is not believed from one message (SEQ_JUMP
+ * reject); of a sender 0 (raw encodings) a new sequence (restart) is
+ * adopted after this many consecutive messages of it. */
 #define HIL_NODE_SEQ_JUMP_MAX (INT64_C(1) << 20)
 #define HIL_NODE_SEQ_CONFIRM 3
 
@@ -218,6 +221,23 @@ int hil_run_id_parse(const char *text, int64_t *run_id);
 /* The sender id of a process named name whose per-start draw is low (0 is
  * taken as 1). */
 int64_t hil_node_sender_make(const char *name, uint32_t low);
+
+/* Instead of $HIL_RUN_ID: publish run_id from now on; check nonzero (and
+ * run_id != 0): also reject other runs' messages and own the command
+ * channels (a participant); 0: accept any run (hil-launch, which watches
+ * the bus for other sets). */
+void hil_node_set_run_id(hil_node_t *node, int64_t run_id, int check);
+
+/* The command channels: one owner each (JOINT_CMD, JOINT_TORQUE,
+ * ROBOT_A_CMD, ROBOT_B_CMD, CLOCK). */
+int hil_node_is_command_channel(const char *channel);
+/* The channel on which a second publisher was seen (its sender in
+ * *sender, may be NULL), or NULL. Once seen, the node rejects every
+ * message on that channel (a CLOCK: hil_node_should_stop() too). */
+const char *hil_node_second_publisher(const hil_node_t *node, int64_t *sender);
+/* "second publisher on CH: sender 0x... (NAME pid N); its owner 0x...
+ * (...)", names from the HEARTBEATs heard; NULL if none. g_free(). */
+char *hil_node_second_publisher_describe(const hil_node_t *node);
 
 /* Wall clock, us since the Unix epoch (CLOCK_REALTIME). */
 int64_t hil_wall_utime(void);

@@ -3,6 +3,9 @@
 
 #include <stdarg.h>
 #include <stdio.h>
+#include <string.h>
+
+#include "common/hil_time.h"
 
 #include "hil/hil_heartbeat_t.h"
 
@@ -14,7 +17,8 @@ struct hil_proc {
     hil_node_t *node;
     hil_clock_t *clk;
     int failed;
-    int nargs; /* the arguments after the options */
+    int64_t intruded_mono; /* when the node first reported a second publisher (0: never) */
+    int nargs;             /* the arguments after the options */
     char **args;
 };
 
@@ -84,6 +88,22 @@ static void free_option_strings(const GOptionEntry *e)
     }
 }
 
+/* A second publisher on a command channel (hil_node_second_publisher()):
+ * nonzero when the loop is to end, i.e. the process is safe: it reports
+ * SAFE (its watchdog on the closed channel), the channel was CLOCK
+ * (nothing moves without ticks), or HIL_PROC_SAFE_WAIT_US passed. */
+static int intruded_and_safe(hil_proc_t *p)
+{
+    const char *ch = hil_node_second_publisher(p->node, NULL);
+    if (!ch)
+        return 0;
+    int64_t now = hil_mono_us();
+    if (!p->intruded_mono)
+        p->intruded_mono = now;
+    return strcmp(ch, "CLOCK") == 0 || hil_node_state(p->node) == HIL_HEARTBEAT_T_STATE_SAFE ||
+           now - p->intruded_mono >= HIL_PROC_SAFE_WAIT_US;
+}
+
 /* The loop of a process driven by the bus (def->poll); returns the exit
  * status. */
 static int poll_loop(hil_proc_t *p, void *app, int64_t hb_us)
@@ -97,7 +117,7 @@ static int poll_loop(hil_proc_t *p, void *app, int64_t hb_us)
         int done = p->def->poll(p, app, now);
         if (p->failed)
             return HIL_EXIT_FAILURE;
-        if (done)
+        if (done || intruded_and_safe(p))
             break;
         hil_node_heartbeat(p->node, now, hb_us);
     }
@@ -117,7 +137,7 @@ static int clock_loop(hil_proc_t *p, void *app, int64_t hb_us)
         while ((rc = hil_clock_wait(p->clk, next)) == HIL_CLOCK_OK) {
             int64_t now = hil_clock_now(p->clk);
             next = def->step(p, app, now);
-            if (p->failed || next == HIL_PROC_DONE)
+            if (p->failed || next == HIL_PROC_DONE || intruded_and_safe(p))
                 break;
             hil_node_heartbeat(p->node, now, hb_us);
         }
@@ -164,9 +184,16 @@ static int run(hil_proc_t *p, void *app)
     const int64_t hb_us = def->heartbeat_us > 0 ? def->heartbeat_us : HIL_PROC_HEARTBEAT_US;
     hil_node_heartbeat(p->node, hil_proc_now(p), hb_us); /* up, signals handled */
     int status = def->poll ? poll_loop(p, app, hb_us) : clock_loop(p, app, hb_us);
+    char *intr = hil_node_second_publisher_describe(p->node);
+    if (intr && status != HIL_EXIT_FAILURE) {
+        fprintf(stderr, "%s: %s: safe, exiting %d\n", name, intr, HIL_EXIT_SECOND_PUBLISHER);
+        status = HIL_EXIT_SECOND_PUBLISHER;
+    }
     if (def->finish)
         status = def->finish(p, app, status);
-    hil_node_set_state(p->node, HIL_HEARTBEAT_T_STATE_STOPPING, NULL);
+    /* the last heartbeat names the intruder (hil-launch's manifest) */
+    hil_node_set_state(p->node, HIL_HEARTBEAT_T_STATE_STOPPING, intr);
+    g_free(intr);
     hil_node_heartbeat(p->node, hil_proc_now(p), 0);
     return status;
 }

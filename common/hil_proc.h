@@ -46,7 +46,8 @@
  * HIL_EXIT_OK on the clock's STOP, SIGINT/SIGTERM or a step's
  * HIL_PROC_DONE; HIL_EXIT_FAILURE on a run-time failure (LCM, a failed
  * publish, the clock's ABORT, hil_proc_fail()); HIL_EXIT_USAGE on a bad
- * command line or config. Messages on stderr start with the node name. */
+ * command line or config; HIL_EXIT_SECOND_PUBLISHER once safe after a
+ * second publisher on a command channel it receives. Messages on stderr start with the node name. */
 #pragma once
 
 #include <glib.h>
@@ -66,7 +67,17 @@ typedef enum hil_exit {
     HIL_EXIT_OK = 0,      /* clean end: STOP, SIGINT/SIGTERM, work done */
     HIL_EXIT_FAILURE = 1, /* run-time failure: LCM, publish, clock ABORT, write error */
     HIL_EXIT_USAGE = 2,   /* bad command line or config: nothing was run */
+    /* a second publisher on a command channel this process receives
+     * (hil_node_second_publisher()): the channel was closed, the process
+     * reached its safe state, named the sender on stderr and in its last
+     * heartbeat's detail, and ended */
+    HIL_EXIT_SECOND_PUBLISHER = 10,
 } hil_exit_t;
+
+/* After a second publisher, the longest wall time the loop waits for the
+ * process to report SAFE (its own watchdog on the closed channel) before it
+ * ends anyway. */
+#define HIL_PROC_SAFE_WAIT_US 2000000
 
 /* def->step's return value for "my work is over": the loop ends, exit 0. */
 #define HIL_PROC_DONE INT64_MIN

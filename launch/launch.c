@@ -25,6 +25,9 @@ static const struct {
     [LAUNCH_END_NEVER_READY] = {"never-ready", 7, "a process sent no heartbeat within its ready_timeout"},
     [LAUNCH_END_LOCKSTEP] = {"lockstep", 8, "the lockstep master aborted (a participant missed its ack)"},
     [LAUNCH_END_BUSY] = {"busy", 9, "another set is on the LCM URL (named): nothing started"},
+    [LAUNCH_END_SECOND_PUBLISHER] = {"second-publisher", 10,
+                                     "a second publisher on a command channel (sender named): its receiver went "
+                                     "safe"},
     [LAUNCH_END_INTERRUPTED] = {"interrupted", 130,
                                 "SIGINT/SIGTERM (or the clock stopped early): the run is truncated"},
 };

@@ -18,19 +18,20 @@ extern "C" {
 
 /* Why a run ended. The exit status of hil-launch is launch_exit_status(). */
 typedef enum launch_end {
-    LAUNCH_END_NONE = 0,    /* still running */
-    LAUNCH_END_DONE,        /* --until done: the controller reported CAPTURED */
-    LAUNCH_END_DURATION,    /* the duration ran out (lockstep: the clock's STOP) */
-    LAUNCH_END_FINISHED,    /* every process ended by itself with status 0 */
-    LAUNCH_END_ABORT,       /* --until done: the controller reported ABORT */
-    LAUNCH_END_TIMEOUT,     /* --timeout (wall) passed, or --until done and the duration ran out first */
-    LAUNCH_END_CRASHED,     /* a process died (non-zero status or a signal), restarts used up */
-    LAUNCH_END_SILENT,      /* a process's heartbeats stopped */
-    LAUNCH_END_NEVER_READY, /* a process sent no first heartbeat within its ready_timeout */
-    LAUNCH_END_LOCKSTEP,    /* the clock master aborted (a participant missed its ack) */
-    LAUNCH_END_BUSY,        /* another set is on the LCM URL: nothing started */
-    LAUNCH_END_INTERRUPTED, /* SIGINT/SIGTERM to hil-launch: the run is truncated */
-    LAUNCH_END_FAILURE,     /* hil-launch itself failed (LCM, the run directory, a spawn) */
+    LAUNCH_END_NONE = 0,         /* still running */
+    LAUNCH_END_DONE,             /* --until done: the controller reported CAPTURED */
+    LAUNCH_END_DURATION,         /* the duration ran out (lockstep: the clock's STOP) */
+    LAUNCH_END_FINISHED,         /* every process ended by itself with status 0 */
+    LAUNCH_END_ABORT,            /* --until done: the controller reported ABORT */
+    LAUNCH_END_TIMEOUT,          /* --timeout (wall) passed, or --until done and the duration ran out first */
+    LAUNCH_END_CRASHED,          /* a process died (non-zero status or a signal), restarts used up */
+    LAUNCH_END_SILENT,           /* a process's heartbeats stopped */
+    LAUNCH_END_NEVER_READY,      /* a process sent no first heartbeat within its ready_timeout */
+    LAUNCH_END_LOCKSTEP,         /* the clock master aborted (a participant missed its ack) */
+    LAUNCH_END_BUSY,             /* another set is on the LCM URL: nothing started */
+    LAUNCH_END_SECOND_PUBLISHER, /* a process saw a second publisher on a command channel, went safe, exited 10 */
+    LAUNCH_END_INTERRUPTED,      /* SIGINT/SIGTERM to hil-launch: the run is truncated */
+    LAUNCH_END_FAILURE,          /* hil-launch itself failed (LCM, the run directory, a spawn) */
     LAUNCH_END_N
 } launch_end_t;
 

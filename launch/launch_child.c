@@ -40,6 +40,7 @@ void launch_child_clear(launch_child_t *c)
         fclose(c->log);
     g_strfreev(c->argv);
     g_strfreev(c->env);
+    g_free(c->intr_detail);
     if (c->pids)
         g_array_free(c->pids, TRUE);
     for (int k = 0; k < 2; k++)

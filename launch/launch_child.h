@@ -49,7 +49,8 @@ struct launch_child {
     long rss_first_kib, rss_warm_kib, rss_last_kib, rss_max_kib;
     int64_t rejects; /* sum over reasons, from its last HEARTBEAT */
     int64_t msgs_in, msgs_out;
-    GArray *pids; /* every pid it had (process groups to clean up) */
+    char *intr_detail; /* its heartbeat's "second publisher on ..." detail, if it said one */
+    GArray *pids;      /* every pid it had (process groups to clean up) */
     launch_child_line_fn on_line;
     launch_child_exit_fn on_exit;
     void *user;

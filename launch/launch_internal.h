@@ -31,6 +31,8 @@ typedef struct launcher {
     int64_t t0_us; /* monotonic start of the run (first spawn) */
     launch_end_t end;
     char *end_detail;
+    int64_t run_id;       /* the run's identity (--run-id, or drawn) */
+    int end_detail_named; /* SECOND_PUBLISHER: end_detail is the process's own naming of the sender */
     /* lockstep --until done: the controller's verdict, acted on once the
      * clock has moved on past it (so the recorder has its step's messages) */
     launch_end_t pending;

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "common/hil_clock.h"
+#include "common/hil_proc.h"
 #include "hil/hil_clock_tick_t.h"
 #include "hil/hil_controller_status_t.h"
 #include "hil/hil_heartbeat_t.h"
@@ -132,12 +133,44 @@ static void begin_stop(launcher_t *L, launch_end_t why, const char *fmt, ...)
 
 /* ---- processes ------------------------------------------------------------- */
 
+/* detail, with the set's names of the pids it mentions ("pid N)") that
+ * this launch started: "...; pid N is [process NAME]". Takes detail. */
+static char *name_pids(launcher_t *L, char *detail)
+{
+    GString *s = g_string_new(detail);
+    for (int i = 0; i < L->n; i++)
+        for (guint k = 0; L->c[i].pids && k < L->c[i].pids->len; k++) {
+            char *needle = g_strdup_printf("pid %d)", (int)g_array_index(L->c[i].pids, GPid, k));
+            if (strstr(detail, needle))
+                g_string_append_printf(s, "; pid %d is [process %s]", (int)g_array_index(L->c[i].pids, GPid, k),
+                                       L->c[i].p->name);
+            g_free(needle);
+        }
+    g_free(detail);
+    return g_string_free(s, FALSE);
+}
+
 void launch_on_child_exit(void *user, launch_child_t *c)
 {
     launcher_t *L = user;
     int status = c->status;
     char *how = launch_child_describe_status(status);
     int ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+    if (WIFEXITED(status) && WEXITSTATUS(status) == HIL_EXIT_SECOND_PUBLISHER && !L->stopping) {
+        /* it went safe on a second publisher: the set stops, naming the sender (its heartbeat's words, if
+         * they came first; else they replace these when they come) */
+        L->end_detail_named = c->intr_detail != NULL;
+        if (c->intr_detail)
+            end_run(L, LAUNCH_END_SECOND_PUBLISHER,
+                    name_pids(L, g_strdup_printf("%s, seen by %s", c->intr_detail, c->p->name)));
+        else
+            begin_stop(L, LAUNCH_END_SECOND_PUBLISHER,
+                       "%s exited %d: a second publisher on a command channel (see "
+                       "logs/%s.log)",
+                       c->p->name, HIL_EXIT_SECOND_PUBLISHER, c->p->name);
+        g_free(how);
+        return;
+    }
     if (L->stopping) {
         launch_say(L, "%s: stopped (%s)", c->p->name, how);
         g_free(how);
@@ -212,6 +245,16 @@ static hil_reject_t on_heartbeat(const void *msg, int64_t recv_utime, void *user
     int ever = 0; /* a pid this launch gave it (its last heartbeat comes after its exit) */
     for (guint k = 0; c && k < c->pids->len; k++)
         ever |= g_array_index(c->pids, GPid, k) == hb->pid;
+    if (ever && hb->detail && g_str_has_prefix(hb->detail, "second publisher on ")) {
+        /* (its last heartbeat may come after its exit) */
+        g_free(c->intr_detail);
+        c->intr_detail = g_strdup(hb->detail);
+        if (L->end == LAUNCH_END_SECOND_PUBLISHER && !L->end_detail_named) {
+            L->end_detail_named = 1;
+            g_free(L->end_detail);
+            L->end_detail = name_pids(L, g_strdup_printf("%s, seen by %s", hb->detail, c->p->name));
+        }
+    }
     if (ever && !(c->state == LAUNCH_CHILD_RUNNING && c->pid == hb->pid))
         return HIL_ACCEPT;
     if (ever) {

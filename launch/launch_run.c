@@ -11,6 +11,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/random.h>
 #include <unistd.h>
 
 #include "common/hil_scenario.h"
@@ -33,6 +34,7 @@ void launch_opts_clear(launch_opts_t *o)
     g_free(o->bin);
     g_free(o->auto_ports);
     g_free(o->lanes);
+    g_free(o->run_id_hex);
     g_strfreev(o->append_args);
 }
 
@@ -51,6 +53,11 @@ int launch_opts_check(launch_opts_t *o, GError **err)
     if (o->auto_ports && (sscanf(o->auto_ports, "%d-%d", &o->auto_lo, &o->auto_hi) != 2 || o->auto_lo < 1024 ||
                           o->auto_hi > 65535 || o->auto_lo > o->auto_hi)) {
         g_set_error(err, HIL_SET_ERROR, 0, "--auto-ports: expected LO-HI within 1024-65535, got '%s'", o->auto_ports);
+        return -1;
+    }
+    o->run_id = 0;
+    if (o->run_id_hex && (hil_run_id_parse(o->run_id_hex, &o->run_id) != 0 || o->run_id == 0)) {
+        g_set_error(err, HIL_SET_ERROR, 0, "--run-id: expected 16 hex digits, not all zero, got '%s'", o->run_id_hex);
         return -1;
     }
     return 0;
@@ -107,6 +114,7 @@ static char *pick_url(launcher_t *L, GError **err)
             g_free(url);
             return NULL;
         }
+        hil_node_set_run_id(node, L->run_id, 0); /* it listens for any other set */
         L->node = node;
         L->probe_msgs = 0;
         hil_node_subscribe_raw(node, ".*", launch_on_raw, L);
@@ -177,6 +185,7 @@ static void write_manifest(launcher_t *L, const char *end_iso)
                            .host = L->o->host,
                            .only = L->o->only,
                            .lanes = L->lanes,
+                           .run_id = L->run_id,
                            .start_iso = L->start_iso,
                            .end_iso = end_iso,
                            .end = L->end,
@@ -211,6 +220,8 @@ static int run_set(launcher_t *L)
         g_error_free(err);
         return launch_exit_status(LAUNCH_END_FAILURE);
     }
+    /* its heartbeats carry the run; it hears every run (another set on the URL) */
+    hil_node_set_run_id(L->node, L->run_id, 0);
     if (launch_subscribe(L) != 0) {
         fprintf(stderr, LAUNCH_PROG ": cannot subscribe on %s\n", L->url);
         return launch_exit_status(LAUNCH_END_FAILURE);
@@ -271,6 +282,17 @@ static int run_set(launcher_t *L)
     return status;
 }
 
+/* A run id: 64 bits from the kernel's generator, never 0 (0 is "outside
+ * any run"). */
+static int64_t draw_run_id(void)
+{
+    uint64_t v = 0;
+    while (v == 0)
+        if (getrandom(&v, sizeof v, 0) != (ssize_t)sizeof v)
+            v = (uint64_t)g_get_real_time() ^ ((uint64_t)getpid() << 32);
+    return (int64_t)v;
+}
+
 /* The set, the URL, the run directory and every command line, so that
  * nothing starts if one cannot be made; then the run, or the dry run. */
 static int prepare_and_run(launcher_t *L, const char *set_file)
@@ -294,6 +316,11 @@ static int prepare_and_run(launcher_t *L, const char *set_file)
     }
     /* the launcher's own node and, through the environment, every process */
     g_setenv("HIL_LCM_LANES", L->lanes ? "on" : "off", TRUE);
+    /* the run's identity (docs/ARCHITECTURE.md, "Identity"): every process's HIL_RUN_ID */
+    L->run_id = o->run_id ? o->run_id : draw_run_id();
+    char run_hex[17];
+    g_snprintf(run_hex, sizeof run_hex, "%016" G_GINT64_MODIFIER "x", L->run_id);
+    g_setenv("HIL_RUN_ID", run_hex, TRUE);
     if (hil_set_select(L->set, L->mode, o->only, o->host, &err) < 0)
         goto fail;
     /* The scenario, every group, with the processes' own loader: a bad

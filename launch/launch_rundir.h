@@ -37,6 +37,7 @@ typedef struct launch_manifest {
     gint64 seed;
     const char *duration_arg, *until, *url, *host, *only;
     int lanes;
+    int64_t run_id; /* the run's identity (HIL_RUN_ID of every process) */
     const char *start_iso;
     const char *end_iso; /* NULL: the run is still going */
     launch_end_t end;

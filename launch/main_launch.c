@@ -40,6 +40,8 @@ int main(int argc, char **argv)
         {"append-args", 0, 0, G_OPTION_ARG_STRING_ARRAY, &o->append_args,
          "Append ARGS to process PROCESS's args (repeatable; hil-campaign's arms)", "PROCESS:ARGS"},
         {"seed", 's', 0, G_OPTION_ARG_INT64, &o->seed, "Seed for {seed} and {seed+N} (default 1)", "N"},
+        {"run-id", 0, 0, G_OPTION_ARG_STRING, &o->run_id_hex,
+         "The run's id, 16 hex digits (default: drawn); give every host's hil-launch of a set the same", "HEX"},
         {"bin", 0, 0, G_OPTION_ARG_FILENAME, &o->bin,
          "Where executables named without '/' are found first (default: hil-launch's directory)", "DIR"},
         {"probe", 0, 0, G_OPTION_ARG_DOUBLE, &o->probe,

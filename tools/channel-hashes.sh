@@ -19,9 +19,32 @@
 # identical" or "DIFFER at K" (the first differing message); the counts may
 # differ after a run's wall-clock stop (after CAPTURED). Exit 1 on a
 # difference.
+#
+# Identity (docs/ARCHITECTURE.md, "Identity"): every mode compares payloads
+# with the bytes that name the run and the sender masked, as they differ
+# between any two runs: of a project type's message (its fingerprint one of
+# this build's, build/gen/python) the fingerprint and bytes 24..72 (run_id,
+# sender, mac) are left out; of any other message the fingerprint (8
+# bytes). So a log recorded before the header existed compares with one
+# recorded after it, member for member.
 set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+export HIL_HASHES_PY="$here/build/gen/python"
+# shellcheck disable=SC2016
+norm='
+import os, sys
+sys.path.insert(0, os.environ["HIL_HASHES_PY"])
+try:
+    import hil
+    FPS = {getattr(hil, n)._get_packed_fingerprint() for n in dir(hil) if n.endswith("_t")}
+except ImportError:
+    sys.exit("channel-hashes.sh: no generated Python types in %s (make all first)" % os.environ["HIL_HASHES_PY"])
+def norm(p):
+    return p[8:24] + p[72:] if len(p) >= 72 and p[:8] in FPS else p[8:]
+'
 if [ "${1:-}" = --compare ]; then
-  exec python3 - "${2:?usage: channel-hashes.sh --compare A.lcmlog B.lcmlog}" "${3:?B.lcmlog}" <<'EOF'
+  exec python3 -c "$norm
+$(cat <<'EOF'
 import struct, sys
 skip = {"HEARTBEAT", "CLOCK", "CLOCK_ACK", "LCM_SELF_TEST"}
 def read(path):
@@ -35,7 +58,7 @@ def read(path):
         c = data[off:off + clen].decode()
         off += clen
         if c not in skip:
-            ch.setdefault(c, []).append(data[off:off + dlen])
+            ch.setdefault(c, []).append(norm(data[off:off + dlen]))
         off += dlen
     return ch
 a, b = read(sys.argv[1]), read(sys.argv[2])
@@ -49,9 +72,11 @@ for c in sorted(set(a) | set(b)):
     print("%-20s %6d %6d common %6d %s" % (c, len(x), len(y), n, what))
 sys.exit(1 if bad else 0)
 EOF
+)" "${2:?usage: channel-hashes.sh --compare A.lcmlog B.lcmlog}" "${3:?B.lcmlog}"
 fi
 if [ "${1:-}" = --log ]; then
-  exec python3 - "${2:?usage: channel-hashes.sh --log RUN.lcmlog}" <<'EOF'
+  exec python3 -c "$norm
+$(cat <<'EOF'
 import hashlib, struct, sys
 skip = {"HEARTBEAT", "CLOCK", "CLOCK_ACK", "LCM_SELF_TEST"}
 sums, count = {}, {}
@@ -65,17 +90,17 @@ while off + 28 <= len(data):
     ch = data[off:off + clen].decode()
     off += clen
     if ch not in skip:
-        sums.setdefault(ch, hashlib.sha256()).update(data[off:off + dlen])
+        sums.setdefault(ch, hashlib.sha256()).update(norm(data[off:off + dlen]))
         count[ch] = count.get(ch, 0) + 1
     off += dlen
 for c in sorted(sums):
     print(c, count[c], sums[c].hexdigest())
 EOF
+)" "${2:?usage: channel-hashes.sh --log RUN.lcmlog}"
 fi
 bin=${1:?usage: channel-hashes.sh BIN_DIR [DURATION_S] [LCM_URL]}
 duration=${2:-6}
 url=${3:-"udpm://239.255.76.67:$((7700 + RANDOM % 200))?ttl=0"}
-here=$(cd "$(dirname "$0")/.." && pwd)
 cd "$here"
 dir=$(mktemp -d /tmp/hil-hashes.XXXXXX)
 pids=()
@@ -108,7 +133,8 @@ fi
 # The lcm-logger format: per event sync word 0xEDA1DA01, int64 event
 # number, int64 timestamp, int32 channel length, int32 data length (all big
 # endian), channel, data.
-python3 - "$dir/run.lcmlog" <<'EOF'
+python3 -c "$norm
+$(cat <<'EOF'
 import hashlib, struct, sys
 keep = ["PLANT_TRUTH", "JOINT_TORQUE", "JOINT_STATE", "GYRO", "JOINT_CMD"]
 sums = {c: hashlib.sha256() for c in keep}
@@ -123,9 +149,10 @@ while off + 28 <= len(data):
     ch = data[off:off + clen].decode()
     off += clen
     if ch in sums:
-        sums[ch].update(data[off:off + dlen])
+        sums[ch].update(norm(data[off:off + dlen]))
         count[ch] += 1
     off += dlen
 for c in keep:
     print(c, count[c], sums[c].hexdigest())
 EOF
+)" "$dir/run.lcmlog"

@@ -1,0 +1,527 @@
+/* Run and source identity on every message (docs/ARCHITECTURE.md,
+ * "Identity"; issue 20 items 1 and 4):
+ *  - per-sender sequence tracking (common/hil_seqtrack.h) over many seeded
+ *    random interleavings of a genuine sender and another: each stream's
+ *    verdicts are exactly those of a tracker that hears that stream alone;
+ *    a same-sender seq far ahead never turns the genuine later ones into
+ *    duplicates; a flood of new senders never silences the genuine one;
+ *  - on the bus: a forged seq far ahead with the genuine sender's id is
+ *    rejected and the genuine stream goes on (no duplicate);
+ *  - a real-time hil-gyro in a run takes none of another run's PLANT_TRUTH
+ *    (counted as foreign_run), and its GYRO follows the genuine truth only;
+ *  - hil-launch: every message of a run carries the manifest's run id; a
+ *    second JOINT_CMD publisher in the plant-side set makes hil-joints go
+ *    safe and exit 10, and the set stops with exit 10 naming the sender;
+ *    a malformed --run-id or HIL_RUN_ID is a usage error (exit 2).
+ * Traffic on the test's own loopback ports (ttl=0), bounded in count. */
+#include <check.h>
+#include <glib.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "common/hil_log.h"
+#include "common/hil_msg.h"
+#include "common/hil_node.h"
+#include "common/hil_proc.h"
+#include "common/hil_seqtrack.h"
+#include "common/hil_time.h"
+#include "hil/hil_gyro_t.h"
+#include "hil/hil_heartbeat_t.h"
+#include "hil/hil_joint_cmd_t.h"
+#include "hil/hil_plant_truth_t.h"
+#include "launch/launch.h"
+#include "tests/testproc.h"
+
+static void rm_tree(const char *path)
+{
+    if (g_file_test(path, G_FILE_TEST_IS_DIR) && !g_file_test(path, G_FILE_TEST_IS_SYMLINK)) {
+        GDir *d = g_dir_open(path, 0, NULL);
+        const char *f;
+        while (d && (f = g_dir_read_name(d))) {
+            char *p = g_build_filename(path, f, NULL);
+            rm_tree(p);
+            g_free(p);
+        }
+        if (d)
+            g_dir_close(d);
+        g_rmdir(path);
+    } else {
+        g_unlink(path);
+    }
+}
+
+static uint64_t xs(uint64_t *s)
+{
+    *s ^= *s >> 12;
+    *s ^= *s << 25;
+    *s ^= *s >> 27;
+    return *s * 2685821657736338717ULL;
+}
+
+/* ---- per-sender tracking, pure ----------------------------------------------- */
+
+/* One message to a tracker: the verdict, and the accept noted as a node
+ * does (the handler accepts everything here). */
+static hil_reject_t feed(hil_seqtrack_t *t, int64_t sender, int64_t seq, int64_t us)
+{
+    hil_reject_t r = hil_seqtrack_verdict(t, sender, seq, us);
+    if (r == HIL_ACCEPT)
+        hil_seqtrack_accepted(t, sender, seq, us);
+    return r;
+}
+
+/* Two identified senders, interleaved at random: A genuine (seq +1 per
+ * message, some lost, a period of jittered microseconds), B anything (A's
+ * seqs, far ahead, behind, repeats). Every message's verdict in the mixed
+ * tracker equals that of a tracker fed its sender's stream alone (two
+ * independent computations), and A, which never repeats or jumps beyond
+ * what its time allows, is never rejected. */
+START_TEST(streams_are_independent)
+{
+    const int64_t A = INT64_C(0x1234567800000001), B = INT64_C(0x1234567800000002);
+    for (uint64_t seed = 1; seed <= 300; seed++) {
+        uint64_t s = seed * 0x9e3779b97f4a7c15ULL;
+        hil_seqtrack_t mix = {0}, only_a = {0}, only_b = {0};
+        int64_t us = 1000, a_seq = (int64_t)(xs(&s) % 1000), b_seq = 0;
+        int a_sent = 0;
+        for (int i = 0; i < 400; i++) {
+            us += 1 + (int64_t)(xs(&s) % 20000);
+            if (xs(&s) % 3) {
+                a_seq += 1 + (xs(&s) % 8 == 0 ? (int64_t)(xs(&s) % 5) : 0); /* a few lost */
+                hil_reject_t rm = feed(&mix, A, a_seq, us), ra = feed(&only_a, A, a_seq, us);
+                ck_assert_int_eq(rm, ra);
+                ck_assert_msg(rm == HIL_ACCEPT, "seed %llu: genuine seq %lld rejected as %s", (unsigned long long)seed,
+                              (long long)a_seq, hil_reject_name(rm));
+                a_sent++;
+            } else {
+                switch (xs(&s) % 5) {
+                case 0: b_seq = a_seq; break;
+                case 1: b_seq = a_seq + 1; break;
+                case 2: b_seq = a_seq + (int64_t)(xs(&s) % (UINT64_C(1) << 40)); break;
+                case 3: b_seq = a_seq - (int64_t)(xs(&s) % 100); break;
+                default: break; /* a repeat of its last */
+                }
+                ck_assert_int_eq(feed(&mix, B, b_seq, us), feed(&only_b, B, b_seq, us));
+            }
+        }
+        ck_assert_int_gt(a_sent, 100);
+    }
+}
+END_TEST
+
+/* The same sender id, forged: a seq further ahead than the time since the
+ * last accepted allows is a seq jump and moves nothing, so the genuine
+ * messages after it are all taken (none "duplicate"); and the allowance is
+ * what hil_seqtrack_allowed() says, to the message. */
+START_TEST(forged_far_ahead_silences_nobody)
+{
+    const int64_t A = INT64_C(0x0badcafe00000007);
+    for (uint64_t seed = 1; seed <= 300; seed++) {
+        uint64_t s = seed * 0xd1b54a32d192ed03ULL;
+        hil_seqtrack_t t = {0};
+        int64_t us = 5000, seq = 0, last_us = us;
+        ck_assert_int_eq(feed(&t, A, seq, us), HIL_ACCEPT);
+        int forged = 0;
+        for (int i = 0; i < 300; i++) {
+            us += 1 + (int64_t)(xs(&s) % 50000);
+            if (xs(&s) % 4 == 0) {
+                int64_t allowed = hil_seqtrack_allowed(us - last_us);
+                int64_t beyond = 1 + (int64_t)(xs(&s) % (UINT64_C(1) << (xs(&s) % 60)));
+                ck_assert_int_eq(feed(&t, A, seq + allowed + beyond, us), HIL_REJECT_SEQ_JUMP);
+                /* exactly at the allowance: believed (it is no forgery the order can tell) */
+                hil_seqtrack_t probe = t;
+                ck_assert_int_eq(hil_seqtrack_verdict(&probe, A, seq + allowed, us), HIL_ACCEPT);
+                forged++;
+                continue;
+            }
+            seq++;
+            ck_assert_int_eq(feed(&t, A, seq, us), HIL_ACCEPT);
+            ck_assert_int_eq(feed(&t, A, seq, us + 1), HIL_REJECT_DUPLICATE); /* a true duplicate still is one */
+            last_us = us;
+        }
+        ck_assert_int_gt(forged, 30);
+    }
+    ck_assert_int_eq(hil_seqtrack_allowed(0), HIL_SEQTRACK_SLACK);
+    ck_assert_int_eq(hil_seqtrack_allowed(INT64_MAX), HIL_SEQTRACK_JUMP_MAX);
+}
+END_TEST
+
+/* More senders than the tracker holds: the genuine one may be forgotten
+ * (then it is a new stream again), never rejected. */
+START_TEST(sender_flood_never_silences)
+{
+    const int64_t A = INT64_C(0x7777777700000001);
+    for (uint64_t seed = 1; seed <= 100; seed++) {
+        uint64_t s = seed;
+        hil_seqtrack_t t = {0};
+        int64_t us = 0;
+        for (int i = 0; i < 500; i++) {
+            us += 1000;
+            int n = (int)(xs(&s) % (2 * HIL_SEQTRACK_SENDERS));
+            for (int k = 0; k < n; k++)
+                feed(&t, (int64_t)(xs(&s) | 1), (int64_t)(xs(&s) >> 1), us);
+            ck_assert_int_eq(feed(&t, A, i, us), HIL_ACCEPT);
+        }
+    }
+}
+END_TEST
+
+/* Sender 0 (bytes not published by a node) keeps the rule of before
+ * identity: seq 0 is a restart at once, another new sequence after
+ * HIL_SEQTRACK_CONFIRM in a row. */
+START_TEST(sender_zero_keeps_the_old_rule)
+{
+    hil_seqtrack_t t = {0};
+    ck_assert_int_eq(feed(&t, 0, 10, 1), HIL_ACCEPT);
+    ck_assert_int_eq(feed(&t, 0, 10, 2), HIL_REJECT_DUPLICATE);
+    ck_assert_int_eq(feed(&t, 0, 0, 3), HIL_ACCEPT); /* restart */
+    ck_assert_int_eq(feed(&t, 0, 5000, 4), HIL_ACCEPT);
+    for (int k = 0; k < HIL_SEQTRACK_CONFIRM - 1; k++)
+        ck_assert_int_eq(feed(&t, 0, 100 + k, 5 + k), HIL_REJECT_REORDER);
+    ck_assert_int_eq(feed(&t, 0, 100 + HIL_SEQTRACK_CONFIRM - 1, 9), HIL_ACCEPT);
+    /* an identified sender has no such adoption: behind stays behind */
+    const int64_t A = 42;
+    ck_assert_int_eq(feed(&t, A, 1000, 10), HIL_ACCEPT);
+    for (int k = 0; k < 10; k++)
+        ck_assert_int_eq(feed(&t, A, 10 + k, 11 + k), HIL_REJECT_REORDER);
+}
+END_TEST
+
+/* ---- on the bus ------------------------------------------------------------------ */
+
+typedef struct cmd_seen {
+    int calls;
+    int64_t last_seq;
+    double last_rate0;
+} cmd_seen_t;
+
+static hil_reject_t on_cmd(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)recv_utime;
+    const hil_joint_cmd_t *m = msg;
+    cmd_seen_t *c = user;
+    c->calls++;
+    c->last_seq = m->seq;
+    c->last_rate0 = m->theta_dot_d[0];
+    return HIL_ACCEPT;
+}
+
+static void drain(hil_node_t *n, int ms)
+{
+    int64_t end = tp_mono_us() + (int64_t)ms * 1000;
+    while (tp_mono_us() < end)
+        hil_node_handle(n, 5);
+}
+
+/* A genuine publisher node and a forger that copies its sender id and
+ * stamps a seq 100000 ahead right after each genuine message: the receiver
+ * takes every genuine one (counted seq_jump for the forged, no duplicate,
+ * no reorder). Then a second sender on JOINT_CMD of the same run: rejected
+ * as second_publisher, the channel closed, named with its heartbeat. */
+START_TEST(forged_seq_on_the_bus)
+{
+    char *url = tp_url(0);
+    GError *err = NULL;
+    hil_node_t *rx = hil_node_create("test-rx", url, &err);
+    hil_node_t *tx = hil_node_create("test-tx", url, &err);
+    ck_assert_ptr_nonnull(rx);
+    ck_assert_ptr_nonnull(tx);
+    const int64_t run = INT64_C(0x5eed5eed5eed5eed);
+    hil_node_set_run_id(rx, run, 1);
+    hil_node_set_run_id(tx, run, 1);
+    cmd_seen_t seen = {0};
+    ck_assert_int_eq(hil_node_subscribe(rx, "JOINT_CMD", HIL_MSG(hil_joint_cmd_t), on_cmd, &seen), 0);
+    const int n = 60;
+    for (int i = 0; i < n; i++) {
+        hil_joint_cmd_t m = {.utime = i, .seq = i};
+        m.theta_dot_d[0] = 0.01;
+        ck_assert_int_eq(HIL_PUBLISH(tx, "JOINT_CMD", hil_joint_cmd_t, &m), 0);
+        /* the forgery: same run, same sender, seq far ahead, another rate */
+        hil_joint_cmd_t f = {.utime = i, .seq = i + 100000};
+        f.theta_dot_d[0] = 0.5;
+        uint8_t b[512];
+        int len = hil_joint_cmd_t_encode(b, 0, sizeof b, &f);
+        hil_msg_put_identity(b, run, hil_node_sender(tx));
+        ck_assert_int_eq(hil_node_publish_raw(tx, "JOINT_CMD", b, (unsigned)len), 0);
+        drain(rx, 2);
+    }
+    drain(rx, 200);
+    ck_assert_int_eq(seen.calls, n);
+    ck_assert_int_eq(seen.last_seq, n - 1);
+    ck_assert(seen.last_rate0 == 0.01);
+    ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_SEQ_JUMP), n);
+    ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_DUPLICATE), 0);
+    ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_REORDER), 0);
+    ck_assert_ptr_null(hil_node_second_publisher(rx, NULL));
+
+    /* a second publisher of the same run, heard by its heartbeat first */
+    hil_node_t *other = hil_node_create("test-other", url, &err);
+    ck_assert_ptr_nonnull(other);
+    hil_node_set_run_id(other, run, 1);
+    hil_node_heartbeat(other, 0, 1000000);
+    drain(rx, 100);
+    hil_joint_cmd_t o = {.utime = 1, .seq = 1};
+    ck_assert_int_eq(HIL_PUBLISH(other, "JOINT_CMD", hil_joint_cmd_t, &o), 0);
+    drain(rx, 100);
+    int64_t who = 0;
+    const char *ch = hil_node_second_publisher(rx, &who);
+    ck_assert_ptr_nonnull(ch);
+    ck_assert_str_eq(ch, "JOINT_CMD");
+    ck_assert_int_eq(who, hil_node_sender(other));
+    char *d = hil_node_second_publisher_describe(rx);
+    char *pid = g_strdup_printf("(test-other pid %d)", (int)getpid());
+    ck_assert_msg(strstr(d, pid) != NULL, "%s", d);
+    /* closed: the owner's next messages are rejected too */
+    hil_joint_cmd_t m = {.utime = n, .seq = n};
+    ck_assert_int_eq(HIL_PUBLISH(tx, "JOINT_CMD", hil_joint_cmd_t, &m), 0);
+    drain(rx, 100);
+    ck_assert_int_eq(seen.calls, n);
+    ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_SECOND_PUBLISHER), 2);
+    g_free(pid);
+    g_free(d);
+    hil_node_destroy(other);
+    hil_node_destroy(tx);
+    hil_node_destroy(rx);
+    g_free(url);
+}
+END_TEST
+
+/* ---- a real-time process takes nothing of another run ---------------------------- */
+
+typedef struct gyro_watch {
+    int n_valid;
+    double max_rate;
+    int64_t foreign; /* from hil-gyro's heartbeats */
+} gyro_watch_t;
+
+static hil_reject_t on_gyro(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)recv_utime;
+    const hil_gyro_t *g = msg;
+    gyro_watch_t *w = user;
+    if (g->valid) {
+        w->n_valid++;
+        w->max_rate = fmax(w->max_rate, fabs(g->omega_B[0]));
+    }
+    return HIL_ACCEPT;
+}
+
+static hil_reject_t on_hb(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)recv_utime;
+    const hil_heartbeat_t *hb = msg;
+    if (hb->name && strcmp(hb->name, "hil-gyro") == 0)
+        ((gyro_watch_t *)user)->foreign = hb->rejects[HIL_REJECT_FOREIGN_RUN];
+    return HIL_ACCEPT;
+}
+
+/* hil-gyro in real time in run R: the test plays PLANT_TRUTH of R at rest
+ * and, interleaved, another run's PLANT_TRUTH turning at 0.2 rad/s (as
+ * lcm-logplayer of an old log would). Every foreign message is counted as
+ * foreign_run and none reaches the gyro's output: GYRO stays at rest (its
+ * noise is 1e-4 rad/s, the foreign rate 2000 times that). */
+START_TEST(foreign_run_is_rejected_in_real_time)
+{
+    char *dir = tp_dir_new("hil-test-identity");
+    char *url = tp_url(1);
+    char *u = g_strdup_printf("--lcm-url=%s", url);
+    g_setenv("HIL_RUN_ID", "00000000000000a1", TRUE);
+    const char *args[] = {"--clock=realtime", u, "--config=config/gyro.ini", "--seed=3", NULL};
+    pid_t pid = tp_spawn(dir, "gyro", "hil-gyro", args);
+    g_unsetenv("HIL_RUN_ID");
+    GError *err = NULL;
+    hil_node_t *node = hil_node_create("test-truth", url, &err);
+    ck_assert_ptr_nonnull(node);
+    hil_node_set_run_id(node, 0xa1, 1);
+    gyro_watch_t w = {0};
+    ck_assert_int_eq(hil_node_subscribe(node, "GYRO", HIL_MSG(hil_gyro_t), on_gyro, &w), 0);
+    ck_assert_int_eq(
+        hil_node_subscribe_flags(node, "HEARTBEAT", HIL_MSG(hil_heartbeat_t), HIL_SUB_NO_SEQ_CHECK, on_hb, &w), 0);
+    drain(node, 700); /* its subscription is up */
+    const int n = 150;
+    const int64_t foreign_sender = hil_node_sender_make("hil-plant", 0x1234);
+    for (int i = 0; i < n; i++) {
+        hil_plant_truth_t m;
+        memset(&m, 0, sizeof m);
+        m.utime = hil_wall_utime();
+        m.seq = i;
+        m.q_IB[0] = 1;
+        m.q_IE[0] = m.q_IT[0] = 1;
+        ck_assert_int_eq(HIL_PUBLISH(node, "PLANT_TRUTH", hil_plant_truth_t, &m), 0);
+        m.omega0_B[0] = m.omega0_I[0] = 0.2;
+        m.seq = i + 7;
+        uint8_t b[2048];
+        int len = hil_plant_truth_t_encode(b, 0, sizeof b, &m);
+        ck_assert_int_gt(len, 0);
+        hil_msg_put_identity(b, 0x5151, foreign_sender); /* another run's */
+        ck_assert_int_eq(hil_node_publish_raw(node, "PLANT_TRUTH", b, (unsigned)len), 0);
+        drain(node, 10);
+    }
+    drain(node, 1500); /* its next heartbeat */
+    kill(pid, SIGTERM);
+    int rc = tp_wait(pid, 10000000, NULL);
+    ck_assert_int_eq(rc, 0);
+    ck_assert_int_gt(w.n_valid, n / 2);
+    ck_assert_msg(w.max_rate < 0.01, "GYRO moved: %g rad/s", w.max_rate);
+    ck_assert_msg(w.foreign >= n * 9 / 10 && w.foreign <= n, "foreign_run %lld of %d", (long long)w.foreign, n);
+    hil_node_destroy(node);
+    g_free(u);
+    g_free(url);
+    tp_dir_remove(dir);
+}
+END_TEST
+
+/* ---- hil-launch ------------------------------------------------------------------ */
+
+static char *manifest_get(const char *run_dir, const char *group, const char *key)
+{
+    char *path = g_build_filename(run_dir, "manifest.ini", NULL);
+    GKeyFile *kf = g_key_file_new();
+    ck_assert_msg(g_key_file_load_from_file(kf, path, G_KEY_FILE_NONE, NULL), "%s", path);
+    char *v = g_key_file_get_string(kf, group, key, NULL);
+    g_key_file_free(kf);
+    g_free(path);
+    return v ? v : g_strdup("");
+}
+
+static int launch_set(const char *dir, const char *tag, const char *const *extra)
+{
+    const char *argv[16];
+    char *path = tp_bin("hil-launch");
+    char *abs = g_canonicalize_filename(path, NULL);
+    int k = 0;
+    argv[k++] = abs;
+    for (int i = 0; extra[i] && k < 15; i++)
+        argv[k++] = extra[i];
+    argv[k] = NULL;
+    int rc = tp_wait(tp_spawn_argv(dir, tag, argv, tp_root()), 60000000, NULL);
+    g_free(path);
+    g_free(abs);
+    return rc;
+}
+
+/* The plant-side set (lockstep, 3 s) with a second hil-jog publishing
+ * JOINT_CMD in real time beside the set's own. hil-joints closes JOINT_CMD
+ * at the second sender's first message, goes safe, exits 10; hil-launch
+ * stops the set with exit 10 and the manifest names the sender (id, name,
+ * pid and the set's process). Every message in the log carries the
+ * manifest's run id, and each sender's high half is its process's name. */
+START_TEST(second_joint_cmd_publisher_stops_the_set)
+{
+    char *dir = tp_dir_new("hil-test-identity");
+    char *set_text = NULL;
+    ck_assert(g_file_get_contents("config/sets/plant-side.ini", &set_text, NULL, NULL));
+    char *text = g_strdup_printf("%s\n[process intruder]\nexec = hil-jog\n"
+                                 "args = --clock=realtime --lcm-url={lcm_url} --robot=config/robot/table1.ini "
+                                 "--config=config/jog/step.ini\nafter = hil-plant, hil-joints\nready = started\n"
+                                 "silence = 0\n",
+                                 set_text);
+    char *set = g_build_filename(dir, "intruder.ini", NULL);
+    ck_assert(g_file_set_contents(set, text, -1, NULL));
+    char *rd = g_build_filename(dir, "run", NULL);
+    char *rd_arg = g_strdup_printf("--run-dir=%s", rd);
+    char *url = tp_url(2);
+    char *u = g_strdup_printf("--lcm-url=%s", url);
+    const char *args[] = {set, rd_arg, u, "--probe=0", "--duration=3", NULL};
+    int rc = launch_set(dir, "launch", args);
+    char *out = tp_read(dir, "launch", "out");
+    ck_assert_msg(rc == HIL_EXIT_SECOND_PUBLISHER && rc == launch_exit_status(LAUNCH_END_SECOND_PUBLISHER),
+                  "exit %d\n%s", rc, out);
+    char *reason = manifest_get(rd, "run", "exit_reason");
+    char *detail = manifest_get(rd, "run", "exit_detail");
+    ck_assert_str_eq(reason, "second-publisher");
+    ck_assert_msg(strstr(detail, "second publisher on JOINT_CMD: sender 0x") && strstr(detail, "(hil-jog pid ") &&
+                      strstr(detail, "seen by hil-joints") && strstr(detail, "is [process intruder]") &&
+                      strstr(detail, "is [process hil-jog]"),
+                  "%s", detail);
+    char *jlog = g_build_filename(rd, "logs", "hil-joints.log", NULL);
+    char *jt = NULL;
+    ck_assert(g_file_get_contents(jlog, &jt, NULL, NULL));
+    ck_assert_msg(strstr(jt, "JOINT_CMD closed, going safe") && strstr(jt, "safe, exiting 10"), "%s", jt);
+
+    /* the run id: the manifest's, in every message of the log */
+    char *hex = manifest_get(rd, "run", "run_id");
+    int64_t run = 0;
+    ck_assert_int_eq(hil_run_id_parse(hex, &run), 0);
+    ck_assert(run != 0);
+    char *log_path = g_build_filename(rd, "run.lcmlog", NULL);
+    hil_log_t *log = hil_log_open(log_path, NULL);
+    ck_assert_ptr_nonnull(log);
+    hil_log_event_t ev;
+    int msgs = 0, hbs = 0;
+    while (hil_log_next(log, &ev) == HIL_LOG_EVENT) {
+        hil_msg_peek_t pk;
+        if (hil_msg_peek(ev.data, (size_t)ev.datalen, &pk) != 0)
+            continue;
+        ck_assert_msg(pk.run_id == run, "%s: run %llx", ev.channel, (unsigned long long)pk.run_id);
+        ck_assert(pk.sender != 0);
+        for (int b = 0; b < HIL_MSG_MAC_BYTES; b++)
+            ck_assert_int_eq(pk.mac[b], 0); /* authentication off */
+        msgs++;
+        if (strcmp(ev.channel, "HEARTBEAT") == 0) {
+            hil_heartbeat_t hb;
+            ck_assert_int_eq(hil_msg_decode(HIL_MSG(hil_heartbeat_t), ev.data, ev.datalen, &hb), 0);
+            ck_assert_int_eq((uint64_t)pk.sender >> 32, (uint64_t)hil_node_sender_make(hb.name, 1) >> 32);
+            HIL_MSG(hil_heartbeat_t)->decode_cleanup(&hb);
+            hbs++;
+        }
+    }
+    ck_assert_int_gt(msgs, 10);
+    ck_assert_int_gt(hbs, 0);
+    hil_log_close(log);
+
+    /* a malformed run id: nothing starts */
+    const char *bad[] = {set, "--probe=0", "--dry-run", "--run-id=12345", NULL};
+    ck_assert_int_eq(launch_set(dir, "badid", bad), 2);
+    g_setenv("HIL_RUN_ID", "not-hex", TRUE);
+    const char *jargs[] = {"--clock=realtime", u, NULL};
+    int jrc = tp_wait(tp_spawn(dir, "badenv", "hil-joints", jargs), 10000000, NULL);
+    g_unsetenv("HIL_RUN_ID");
+    ck_assert_int_eq(jrc, 2);
+    char *je = tp_read(dir, "badenv", "err");
+    ck_assert_msg(strstr(je, "HIL_RUN_ID") != NULL, "%s", je);
+
+    g_free(je);
+    g_free(log_path);
+    g_free(hex);
+    g_free(jt);
+    g_free(jlog);
+    g_free(detail);
+    g_free(reason);
+    g_free(out);
+    g_free(u);
+    g_free(url);
+    g_free(rd_arg);
+    g_free(rd);
+    g_free(set);
+    g_free(text);
+    g_free(set_text);
+    rm_tree(dir);
+    g_free(dir);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("identity");
+    TCase *pure = tcase_create("seqtrack");
+    tcase_add_test(pure, streams_are_independent);
+    tcase_add_test(pure, forged_far_ahead_silences_nobody);
+    tcase_add_test(pure, sender_flood_never_silences);
+    tcase_add_test(pure, sender_zero_keeps_the_old_rule);
+    suite_add_tcase(s, pure);
+    TCase *bus = tcase_create("bus");
+    tcase_set_timeout(bus, 60);
+    tcase_add_test(bus, forged_seq_on_the_bus);
+    tcase_add_test(bus, foreign_run_is_rejected_in_real_time);
+    tcase_add_test(bus, second_joint_cmd_publisher_stops_the_set);
+    suite_add_tcase(s, bus);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed ? 1 : 0;
+}
