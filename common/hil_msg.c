@@ -155,3 +155,24 @@ void hil_msg_put_identity(void *buf, int64_t run_id, int64_t sender)
     put_be64(b + HIL_MSG_OFF_RUN_ID, (uint64_t)run_id);
     put_be64(b + HIL_MSG_OFF_SENDER, (uint64_t)sender);
 }
+
+void hil_msg_masked_spans(const void *buf, size_t len, size_t *len1, size_t *off2)
+{
+    hil_msg_peek_t pk;
+    if (hil_msg_peek(buf, len, &pk) == 0) {
+        *len1 = HIL_MSG_OFF_RUN_ID;
+        *off2 = HIL_MSG_HEADER_BYTES;
+    } else {
+        *len1 = len;
+        *off2 = len;
+    }
+}
+
+int hil_msg_same_masked(const void *a, size_t alen, const void *b, size_t blen)
+{
+    size_t a1, a2, b1, b2;
+    hil_msg_masked_spans(a, alen, &a1, &a2);
+    hil_msg_masked_spans(b, blen, &b1, &b2);
+    const uint8_t *x = a, *y = b;
+    return alen == blen && a1 == b1 && a2 == b2 && memcmp(x, y, a1) == 0 && memcmp(x + a2, y + b2, alen - a2) == 0;
+}

@@ -79,6 +79,17 @@ int hil_msg_peek(const void *buf, size_t len, hil_msg_peek_t *out);
  * HIL_MSG_HEADER_BYTES long), big-endian at their offsets. */
 void hil_msg_put_identity(void *buf, int64_t run_id, int64_t sender);
 
+/* The bytes of buf that say what a message is, leaving out who sent it in
+ * which run: for a project type (hil_msg_peek() succeeds) the fingerprint
+ * and utime, seq, then everything from HIL_MSG_HEADER_BYTES on, i.e. bytes
+ * 24..72 (run_id, sender, mac) masked; any other buffer whole. Two
+ * lockstep runs of the same set publish the same masked bytes. The two
+ * spans: [0, *len1) and [off2, len) (len2 = len - off2; 0 for a non-project
+ * buffer). */
+void hil_msg_masked_spans(const void *buf, size_t len, size_t *len1, size_t *off2);
+/* Do a and b say the same apart from identity (hil_msg_masked_spans())? */
+int hil_msg_same_masked(const void *a, size_t alen, const void *b, size_t blen);
+
 /* The project type with this wire fingerprint, or NULL. */
 const hil_msg_type_t *hil_msg_type_by_fingerprint(uint64_t fingerprint);
 

@@ -116,10 +116,17 @@ static hil_reject_t on_seq(const void *msg, int64_t recv_utime, void *user)
     return HIL_ACCEPT;
 }
 
+/* A JOINT_CMD with seq of sender 0 (raw bytes no node encoded: the
+ * tracking rule of before identity, which these tests pin down; a producer
+ * that restarts here is the same stream). Identified senders, one stream
+ * each and no restart within one: tests/test_identity.c. */
 static void pub_cmd(hil_node_t *node, const char *ch, int64_t seq)
 {
     hil_joint_cmd_t m = {.utime = 1, .seq = seq};
-    ck_assert_int_eq(HIL_PUBLISH(node, ch, hil_joint_cmd_t, &m), 0);
+    uint8_t b[256];
+    int n = hil_joint_cmd_t_encode(b, 0, sizeof b, &m);
+    ck_assert_int_gt(n, 0);
+    ck_assert_int_eq(hil_node_publish_raw(node, ch, b, (unsigned)n), 0);
     drain(node);
 }
 

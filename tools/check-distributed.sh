@@ -108,10 +108,15 @@ recorder_host() {
        END { if (r) print h }' "$1"
 }
 
-# Per channel (all but the non-deterministic ones): count and SHA-256.
+# Per channel (all but the non-deterministic ones): count and SHA-256, the
+# identity bytes masked (run_id, sender, mac: bytes 24..72 of a project
+# type, common/hil_msg.h), as tools/channel-hashes.sh does.
 digest() {
-  python3 - "$1" <<'PY'
+  python3 - "$1" "$gen_py" <<'PY'
 import hashlib, struct, sys
+sys.path.insert(0, sys.argv[2])
+import hil
+fps = {getattr(hil, t)._get_packed_fingerprint() for t in dir(hil) if t.endswith("_t")}
 skip = {"HEARTBEAT", "CLOCK", "CLOCK_ACK", "LCM_SELF_TEST"}
 h, n = {}, {}
 data = open(sys.argv[1], "rb").read(); off = 0
@@ -120,6 +125,7 @@ while off + 28 <= len(data):
     if sync != 0xEDA1DA01: sys.exit("bad sync word at %d" % off)
     off += 28; ch = data[off:off + cl].decode(); off += cl; payload = data[off:off + dl]; off += dl
     if ch in skip: continue
+    if len(payload) >= 72 and payload[:8] in fps: payload = payload[:24] + payload[72:]
     h.setdefault(ch, hashlib.sha256()).update(payload); n[ch] = n.get(ch, 0) + 1
 for c in sorted(h): print(c, n[c], h[c].hexdigest())
 PY
@@ -132,9 +138,12 @@ run_hosts() {
   while [ "$1" != "--" ]; do tags+=("$1"); shift; done
   shift
   pids=()
+  # one run across the hosts: every host's hil-launch is given the same run id
+  local run_id
+  run_id=$(od -An -N8 -tx8 /dev/urandom | tr -d ' \n')
   for i in "${!tags[@]}"; do
     ip netns exec "$prefix$id-$i" "$bin/hil-launch" "$set_file" --host="${tags[$i]}" --lcm-url="$dist" \
-      --run-dir="$tmp/$label-${tags[$i]}" --probe=1 "$@" >"$tmp/$label-${tags[$i]}.out" 2>&1 &
+      --run-id="$run_id" --run-dir="$tmp/$label-${tags[$i]}" --probe=1 "$@" >"$tmp/$label-${tags[$i]}.out" 2>&1 &
     pids+=($!)
   done
   local rc=0 r

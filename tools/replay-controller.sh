@@ -45,6 +45,10 @@ for w in "${words[@]:1}"; do
     *) args+=("$w") ;;
   esac
 done
+# the recorded run's identity (docs/ARCHITECTURE.md, "Identity"): the
+# controller and hil-replay are in that run (a log of before run ids: none)
+run_id=$(awk '/^\[run\]/{p=1; next} /^\[/{p=0} p && /^run_id=/{sub(/^run_id=/, ""); print; exit}' "$manifest")
+if [ -n "$run_id" ]; then export HIL_RUN_ID=$run_id; else unset HIL_RUN_ID; fi
 out=$(mktemp "${TMPDIR:-/tmp}/replay-controller-XXXXXX")
 "$bin/hil-controller" "${args[@]}" "--lcm-url=$url" "$@" >"$out" 2>&1 &
 ctl=$!

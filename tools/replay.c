@@ -152,8 +152,21 @@ static int send_tick(void *user, int8_t state)
         const void *d = g_bytes_get_data(r->tick, &len);
         return publish(r, "CLOCK", d, (int)len);
     }
+    /* in the recorded clock's name (run and sender), so that participants
+     * given the log's run id take it from CLOCK's owner */
     hil_clock_tick_t end = {.utime = r->cur_utime, .seq = r->cur_seq + 1, .state = state};
-    return HIL_PUBLISH(r->node, "CLOCK", hil_clock_tick_t, &end);
+    uint8_t buf[256];
+    int n = hil_clock_tick_t_encode(buf, 0, sizeof buf, &end);
+    hil_msg_peek_t pk;
+    gsize tl = 0;
+    const void *td = r->tick ? g_bytes_get_data(r->tick, &tl) : NULL;
+    if (n < HIL_MSG_HEADER_BYTES)
+        return -1;
+    if (td && hil_msg_peek(td, tl, &pk) == 0)
+        hil_msg_put_identity(buf, pk.run_id, pk.sender);
+    else
+        hil_msg_put_identity(buf, hil_node_run_id(r->node), hil_node_sender(r->node));
+    return publish(r, "CLOCK", buf, n);
 }
 
 /* Wait until every participant has acked the current tick (resent as
@@ -186,7 +199,10 @@ static int report_compare(const replay_t *r)
         guint n = c->logged->len < c->replayed->len ? c->logged->len : c->replayed->len;
         guint same = 0, first = G_MAXUINT;
         for (guint i = 0; i < n; i++) {
-            if (g_bytes_equal(g_ptr_array_index(c->logged, i), g_ptr_array_index(c->replayed, i)))
+            gsize la, lb;
+            const void *a = g_bytes_get_data(g_ptr_array_index(c->logged, i), &la);
+            const void *b = g_bytes_get_data(g_ptr_array_index(c->replayed, i), &lb);
+            if (hil_msg_same_masked(a, la, b, lb)) /* the replay is another run, of other senders */
                 same++;
             else if (first == G_MAXUINT)
                 first = i;

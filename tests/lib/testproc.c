@@ -1,6 +1,7 @@
 /* Helpers for tests that run the executables as processes (tests/testproc.h). */
 #include "tests/testproc.h"
 
+#include "common/hil_msg.h"
 #include "launch/launch_child.h"
 
 char *tp_bin(const char *name)
@@ -132,7 +133,11 @@ void tp_on_message(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
         c->sum = g_checksum_new(G_CHECKSUM_SHA256);
         g_hash_table_insert(r->channels, g_strdup(channel), c);
     }
-    g_checksum_update(c->sum, rbuf->data, rbuf->data_size);
+    /* identity masked (run_id, sender, mac: common/hil_msg.h), which differs between any two runs */
+    size_t len1, off2;
+    hil_msg_masked_spans(rbuf->data, rbuf->data_size, &len1, &off2);
+    g_checksum_update(c->sum, rbuf->data, (gssize)len1);
+    g_checksum_update(c->sum, (const guchar *)rbuf->data + off2, (gssize)(rbuf->data_size - off2));
     c->count++;
     c->bytes += (long)rbuf->data_size;
 }
