@@ -51,7 +51,7 @@ struct hil_node {
     int64_t run_id; /* $HIL_RUN_ID; 0: outside any run */
     int64_t sender; /* FNV-1a-32 of name << 32 | 32 random bits of this start */
     int run_check;  /* reject messages of other runs (run_id != 0 and not hil_node_set_run_id(.., 0)) */
-    /* command channels: the owner latched per channel (channel -> int64 sender) */
+    /* command channels: the owner latched per channel (channel -> owner_t) */
     GHashTable *owners;
     char *intr_channel; /* the first second publisher seen: channel (NULL: none) */
     int64_t intr_sender, intr_owner;
@@ -592,6 +592,12 @@ int hil_node_is_command_channel(const char *channel)
     return 0;
 }
 
+/* A command channel's owner: its sender, and when it was last heard (monotonic us). */
+typedef struct owner {
+    int64_t sender;
+    int64_t last_us;
+} owner_t;
+
 /* A HEARTBEAT heard: note who its sender is (name, pid), for naming a
  * second publisher. */
 static void on_hb_note(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
@@ -653,8 +659,10 @@ void hil_node_set_run_id(hil_node_t *node, int64_t run_id, int check)
 /* Identity before anything else (before the fence): HIL_ACCEPT, or why
  * not. A message of a project type from another run is foreign (when this
  * node is in a run). On a command channel (typed subscriptions, in a run)
- * the first well-formed message's sender becomes the channel's owner; a
- * well-formed message from any other sender is a second publisher: named
+ * the first well-formed message's sender becomes the channel's owner (a
+ * new sender takes over from an owner silent for HIL_NODE_OWNER_HANDOVER_US:
+ * a restarted producer); a well-formed message from any other sender is a
+ * second publisher: named
  * once on stderr, and from then on the channel is closed (every message on
  * it rejected), so that the process falls to its safe state as for a
  * silent producer (hil_proc ends it with HIL_EXIT_SECOND_PUBLISHER). */
@@ -674,19 +682,32 @@ static hil_reject_t identity_verdict(hil_sub_t *s, const lcm_recv_buf_t *rbuf, c
         return HIL_REJECT_SECOND_PUBLISHER;
     if (rbuf->data_size > INT32_MAX || hil_msg_check(s->type, rbuf->data, (int)rbuf->data_size) != HIL_MSG_OK)
         return HIL_ACCEPT; /* counted as damage by deliver() */
-    int64_t *owner = g_hash_table_lookup(node->owners, channel);
+    owner_t *owner = g_hash_table_lookup(node->owners, channel);
+    int64_t now = hil_mono_us();
     if (!owner) {
-        owner = g_new(int64_t, 1);
-        *owner = pk.sender;
+        owner = g_new(owner_t, 1);
+        *owner = (owner_t){.sender = pk.sender, .last_us = now};
         g_hash_table_insert(node->owners, g_strdup(channel), owner);
         return HIL_ACCEPT;
     }
-    if (pk.sender == *owner)
+    if (pk.sender == owner->sender) {
+        owner->last_us = now;
         return HIL_ACCEPT;
+    }
+    if (now - owner->last_us >= HIL_NODE_OWNER_HANDOVER_US) {
+        /* the owner fell silent long enough ago to be gone: a restarted producer (a new sender) */
+        char *a = describe_sender(node, pk.sender), *b = describe_sender(node, owner->sender);
+        fprintf(stderr, "%s: %s now from %s (its owner %s silent %.2f s: a restarted producer)\n", node->name, channel,
+                a, b, (double)(now - owner->last_us) * 1e-6);
+        g_free(a);
+        g_free(b);
+        *owner = (owner_t){.sender = pk.sender, .last_us = now};
+        return HIL_ACCEPT;
+    }
     if (!node->intr_channel) {
         node->intr_channel = g_strdup(channel);
         node->intr_sender = pk.sender;
-        node->intr_owner = *owner;
+        node->intr_owner = owner->sender;
         char *d = hil_node_second_publisher_describe(node);
         fprintf(stderr, "%s: %s (its seq %" G_GINT64_FORMAT "): %s closed, going safe\n", node->name, d, pk.seq,
                 channel);

@@ -229,7 +229,13 @@ int64_t hil_node_sender_make(const char *name, uint32_t low);
 void hil_node_set_run_id(hil_node_t *node, int64_t run_id, int check);
 
 /* The command channels: one owner each (JOINT_CMD, JOINT_TORQUE,
- * ROBOT_A_CMD, ROBOT_B_CMD, CLOCK). */
+ * ROBOT_A_CMD, ROBOT_B_CMD, CLOCK): the first sender heard. A message from
+ * another sender while the owner is alive (heard within
+ * HIL_NODE_OWNER_HANDOVER_US) is a second publisher; after that long a new
+ * sender takes over (a producer restarted by hil-launch, which waits
+ * 0.5 s before it starts one again; every command channel's period is
+ * shorter: JOINT_CMD's is 250 ms). */
+#define HIL_NODE_OWNER_HANDOVER_US 500000
 int hil_node_is_command_channel(const char *channel);
 /* The channel on which a second publisher was seen (its sender in
  * *sender, may be NULL), or NULL. Once seen, the node rejects every

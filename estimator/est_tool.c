@@ -283,11 +283,12 @@ static long compare(const char *where, const GArray *logged, const GArray *mine)
         int la, lb;
         g_autofree uint8_t *ea = encode(a, &la);
         g_autofree uint8_t *eb = encode(b, &lb);
-        if (!ea || !eb || la != lb || memcmp(ea, eb, (size_t)la) != 0)
+        /* the log's run and sender are not this tool's: identity masked (common/hil_msg.h) */
+        if (!ea || !eb || !hil_msg_same_masked(ea, (size_t)la, eb, (size_t)lb))
             differ++;
     }
     printf("compare: %u MASS_ESTIMATE %s, %ld matched by (utime, method), %ld not reproduced, %ld differ "
-           "(payloads compared byte for byte; max |difference| of m0, b0 %.3g)\n",
+           "(payloads compared byte for byte, identity masked; max |difference| of m0, b0 %.3g)\n",
            logged->len, where, matched, missing, differ, dmax);
     return missing + differ;
 }

@@ -6,7 +6,9 @@
  *    a same-sender seq far ahead never turns the genuine later ones into
  *    duplicates; a flood of new senders never silences the genuine one;
  *  - on the bus: a forged seq far ahead with the genuine sender's id is
- *    rejected and the genuine stream goes on (no duplicate);
+ *    rejected and the genuine stream goes on (no duplicate); a command
+ *    channel has one owner, a restarted producer takes over from a silent
+ *    one;
  *  - a real-time hil-gyro in a run takes none of another run's PLANT_TRUTH
  *    (counted as foreign_run), and its GYRO follows the genuine truth only;
  *  - hil-launch: every message of a run carries the manifest's run id; a
@@ -289,6 +291,53 @@ START_TEST(forged_seq_on_the_bus)
 }
 END_TEST
 
+/* A producer restarted (hil-launch waits 0.5 s before it starts one again)
+ * is a new sender: it takes over a command channel whose owner has been
+ * silent for HIL_NODE_OWNER_HANDOVER_US; while the new owner is alive, a
+ * third sender is a second publisher. */
+START_TEST(restarted_producer_takes_over)
+{
+    char *url = tp_url(3);
+    GError *err = NULL;
+    const int64_t run = 77;
+    hil_node_t *rx = hil_node_create("test-rx", url, &err);
+    ck_assert_ptr_nonnull(rx);
+    hil_node_set_run_id(rx, run, 1);
+    cmd_seen_t seen = {0};
+    ck_assert_int_eq(hil_node_subscribe(rx, "JOINT_CMD", HIL_MSG(hil_joint_cmd_t), on_cmd, &seen), 0);
+    for (int gen = 0; gen < 2; gen++) {
+        hil_node_t *tx = hil_node_create("test-jog", url, &err);
+        ck_assert_ptr_nonnull(tx);
+        hil_node_set_run_id(tx, run, 1);
+        for (int i = 0; i < 5; i++) {
+            hil_joint_cmd_t m = {.utime = i, .seq = i}; /* a restart begins at 0 again */
+            ck_assert_int_eq(HIL_PUBLISH(tx, "JOINT_CMD", hil_joint_cmd_t, &m), 0);
+            drain(rx, 20);
+        }
+        hil_node_destroy(tx);
+        drain(rx, (int)(HIL_NODE_OWNER_HANDOVER_US / 1000) + 100); /* down, and the restart delay */
+    }
+    ck_assert_int_eq(seen.calls, 10);
+    ck_assert_ptr_null(hil_node_second_publisher(rx, NULL));
+    hil_node_t *a = hil_node_create("test-jog", url, &err), *b = hil_node_create("test-jog", url, &err);
+    hil_node_set_run_id(a, run, 1);
+    hil_node_set_run_id(b, run, 1);
+    hil_joint_cmd_t m = {.utime = 1, .seq = 1};
+    ck_assert_int_eq(HIL_PUBLISH(a, "JOINT_CMD", hil_joint_cmd_t, &m), 0);
+    drain(rx, 50);
+    ck_assert_int_eq(HIL_PUBLISH(b, "JOINT_CMD", hil_joint_cmd_t, &m), 0);
+    drain(rx, 50);
+    int64_t who = 0;
+    ck_assert_ptr_nonnull(hil_node_second_publisher(rx, &who));
+    ck_assert_int_eq(who, hil_node_sender(b));
+    ck_assert_int_eq(seen.calls, 11);
+    hil_node_destroy(a);
+    hil_node_destroy(b);
+    hil_node_destroy(rx);
+    g_free(url);
+}
+END_TEST
+
 /* ---- a real-time process takes nothing of another run ---------------------------- */
 
 typedef struct gyro_watch {
@@ -516,6 +565,7 @@ int main(void)
     TCase *bus = tcase_create("bus");
     tcase_set_timeout(bus, 60);
     tcase_add_test(bus, forged_seq_on_the_bus);
+    tcase_add_test(bus, restarted_producer_takes_over);
     tcase_add_test(bus, foreign_run_is_rejected_in_real_time);
     tcase_add_test(bus, second_joint_cmd_publisher_stops_the_set);
     suite_add_tcase(s, bus);

@@ -336,7 +336,7 @@ static char *log_hashes(const char *path, long *n_lane_msgs)
                 h = g_checksum_new(G_CHECKSUM_SHA256);
                 g_hash_table_insert(sums, g_strdup(c), h);
             }
-            g_checksum_update(h, ev->data, (gssize)ev->datalen);
+            tp_checksum_masked(h, ev->data, (size_t)ev->datalen);
             g_hash_table_insert(counts, g_strdup(c),
                                 GINT_TO_POINTER(GPOINTER_TO_INT(g_hash_table_lookup(counts, c)) + 1));
             if (hil_node_lane_of(c) > 0)

@@ -69,7 +69,7 @@ static void read_log(const char *path, run_t *res)
     while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
         for (size_t c = 0; c < N_CH; c++)
             if (strcmp(ev->channel, kChannels[c]) == 0) {
-                g_checksum_update(sum[c], ev->data, ev->datalen);
+                tp_checksum_masked(sum[c], ev->data, ev->datalen);
                 res->log_count[c]++;
             }
         lcm_eventlog_free_event(ev);

@@ -123,7 +123,7 @@ static void sha256_of(GPtrArray *a, char digest[65])
     for (guint i = 0; i < a->len; i++) {
         gsize n;
         const guchar *d = g_bytes_get_data(g_ptr_array_index(a, i), &n);
-        g_checksum_update(c, d, (gssize)n);
+        tp_checksum_masked(c, d, n);
     }
     g_strlcpy(digest, g_checksum_get_string(c), 65);
     g_checksum_free(c);

@@ -56,6 +56,11 @@ pid_t tp_spawnv(const char *dir, const char *tag, const char *name, va_list ap);
 /* tp_spawn() with the arguments in the call, ended by NULL. */
 pid_t tp_spawnl(const char *dir, const char *tag, const char *name, ...);
 
+/* g_checksum_update() with a message's identity bytes masked (run_id,
+ * sender, mac: hil_msg_masked_spans(), common/hil_msg.h), which differ
+ * between any two runs: what two runs' payload digests compare. */
+void tp_checksum_masked(GChecksum *c, const void *data, size_t len);
+
 /* Contents of dir/<tag>.<ext> ("" if absent); the caller must g_free() it. */
 char *tp_read(const char *dir, const char *tag, const char *ext);
 

@@ -124,6 +124,14 @@ void tp_channel_free(gpointer p)
     g_free(c);
 }
 
+void tp_checksum_masked(GChecksum *c, const void *data, size_t len)
+{
+    size_t len1, off2;
+    hil_msg_masked_spans(data, len, &len1, &off2);
+    g_checksum_update(c, data, (gssize)len1);
+    g_checksum_update(c, (const guchar *)data + off2, (gssize)(len - off2));
+}
+
 void tp_on_message(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
     tp_recorder_t *r = user;
@@ -133,11 +141,7 @@ void tp_on_message(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
         c->sum = g_checksum_new(G_CHECKSUM_SHA256);
         g_hash_table_insert(r->channels, g_strdup(channel), c);
     }
-    /* identity masked (run_id, sender, mac: common/hil_msg.h), which differs between any two runs */
-    size_t len1, off2;
-    hil_msg_masked_spans(rbuf->data, rbuf->data_size, &len1, &off2);
-    g_checksum_update(c->sum, rbuf->data, (gssize)len1);
-    g_checksum_update(c->sum, (const guchar *)rbuf->data + off2, (gssize)(rbuf->data_size - off2));
+    tp_checksum_masked(c->sum, rbuf->data, rbuf->data_size);
     c->count++;
     c->bytes += (long)rbuf->data_size;
 }
