@@ -56,8 +56,10 @@ int launch_opts_check(launch_opts_t *o, GError **err)
         return -1;
     }
     o->run_id = 0;
-    if (o->run_id_hex && (hil_run_id_parse(o->run_id_hex, &o->run_id) != 0 || o->run_id == 0)) {
-        g_set_error(err, HIL_SET_ERROR, 0, "--run-id: expected 16 hex digits, not all zero, got '%s'", o->run_id_hex);
+    o->no_run_id = o->run_id_hex && strcmp(o->run_id_hex, "none") == 0;
+    if (o->run_id_hex && !o->no_run_id && (hil_run_id_parse(o->run_id_hex, &o->run_id) != 0 || o->run_id == 0)) {
+        g_set_error(err, HIL_SET_ERROR, 0, "--run-id: expected 16 hex digits, not all zero, or none, got '%s'",
+                    o->run_id_hex);
         return -1;
     }
     return 0;
@@ -317,10 +319,13 @@ static int prepare_and_run(launcher_t *L, const char *set_file)
     /* the launcher's own node and, through the environment, every process */
     g_setenv("HIL_LCM_LANES", L->lanes ? "on" : "off", TRUE);
     /* the run's identity (docs/ARCHITECTURE.md, "Identity"): every process's HIL_RUN_ID */
-    L->run_id = o->run_id ? o->run_id : draw_run_id();
+    L->run_id = o->no_run_id ? 0 : o->run_id ? o->run_id : draw_run_id();
     char run_hex[17];
     g_snprintf(run_hex, sizeof run_hex, "%016" G_GINT64_MODIFIER "x", L->run_id);
-    g_setenv("HIL_RUN_ID", run_hex, TRUE);
+    if (L->run_id)
+        g_setenv("HIL_RUN_ID", run_hex, TRUE);
+    else
+        g_unsetenv("HIL_RUN_ID"); /* --run-id=none: outside any run */
     if (hil_set_select(L->set, L->mode, o->only, o->host, &err) < 0)
         goto fail;
     /* The scenario, every group, with the processes' own loader: a bad

@@ -16,8 +16,9 @@ extern "C" {
 /* The command line of hil-launch; the strings are GOption's (g_free()). */
 typedef struct launch_opts {
     gchar *scenario, *until, *only, *host, *run_dir, *lcm_url, *bin, *auto_ports, *lanes;
-    gchar *run_id_hex;    /* --run-id: 16 hex digits, the same on every host of a set (NULL: drawn) */
+    gchar *run_id_hex;    /* --run-id: 16 hex digits, the same on every host of a set (NULL: drawn), or none */
     gint64 run_id;        /* --run-id parsed by launch_opts_check(), 0 if not given */
+    gboolean no_run_id;   /* --run-id=none: the processes run outside any run (they take every run) */
     gchar **append_args;  /* --append-args PROCESS:ARGS, repeatable (hil_set_append_args) */
     int auto_lo, auto_hi; /* --auto-ports, set by launch_opts_check() */
     gboolean lockstep, realtime, dry_run;

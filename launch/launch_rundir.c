@@ -128,7 +128,7 @@ int launch_rundir_write_manifest(const char *run_dir, const launch_manifest_t *m
     g_key_file_set_string(kf, "run", "lanes", m->lanes ? "on" : "off");
     char run_hex[17];
     g_snprintf(run_hex, sizeof run_hex, "%016" G_GINT64_MODIFIER "x", m->run_id);
-    g_key_file_set_string(kf, "run", "run_id", run_hex);
+    g_key_file_set_string(kf, "run", "run_id", m->run_id ? run_hex : "none");
     g_key_file_set_string(kf, "run", "host", g_get_host_name());
     g_key_file_set_string(kf, "run", "host_tag", m->host ? m->host : "(all)");
     g_key_file_set_string(kf, "run", "only", m->only ? m->only : "(all)");

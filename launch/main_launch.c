@@ -41,7 +41,9 @@ int main(int argc, char **argv)
          "Append ARGS to process PROCESS's args (repeatable; hil-campaign's arms)", "PROCESS:ARGS"},
         {"seed", 's', 0, G_OPTION_ARG_INT64, &o->seed, "Seed for {seed} and {seed+N} (default 1)", "N"},
         {"run-id", 0, 0, G_OPTION_ARG_STRING, &o->run_id_hex,
-         "The run's id, 16 hex digits (default: drawn); give every host's hil-launch of a set the same", "HEX"},
+         "The run's id, 16 hex digits (default: drawn; give every host's hil-launch of a set the same), or none: "
+         "the processes take every run",
+         "HEX|none"},
         {"bin", 0, 0, G_OPTION_ARG_FILENAME, &o->bin,
          "Where executables named without '/' are found first (default: hil-launch's directory)", "DIR"},
         {"probe", 0, 0, G_OPTION_ARG_DOUBLE, &o->probe,

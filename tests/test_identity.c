@@ -11,7 +11,8 @@
  *    one;
  *  - a real-time hil-gyro in a run takes none of another run's PLANT_TRUTH
  *    (counted as foreign_run), and its GYRO follows the genuine truth only;
- *  - hil-launch: every message of a run carries the manifest's run id; a
+ *  - hil-launch: every message of a run carries the manifest's run id (as
+ *    --run-id gave it); a
  *    second JOINT_CMD publisher in the plant-side set makes hil-joints go
  *    safe and exit 10, and the set stops with exit 10 naming the sender;
  *    a malformed --run-id or HIL_RUN_ID is a usage error (exit 2).
@@ -474,7 +475,7 @@ START_TEST(second_joint_cmd_publisher_stops_the_set)
     char *rd_arg = g_strdup_printf("--run-dir=%s", rd);
     char *url = tp_url(2);
     char *u = g_strdup_printf("--lcm-url=%s", url);
-    const char *args[] = {set, rd_arg, u, "--probe=0", "--duration=3", NULL};
+    const char *args[] = {set, rd_arg, u, "--probe=0", "--duration=3", "--run-id=00c0ffee0000beef", NULL};
     int rc = launch_set(dir, "launch", args);
     char *out = tp_read(dir, "launch", "out");
     ck_assert_msg(rc == HIL_EXIT_SECOND_PUBLISHER && rc == launch_exit_status(LAUNCH_END_SECOND_PUBLISHER),
@@ -495,7 +496,7 @@ START_TEST(second_joint_cmd_publisher_stops_the_set)
     char *hex = manifest_get(rd, "run", "run_id");
     int64_t run = 0;
     ck_assert_int_eq(hil_run_id_parse(hex, &run), 0);
-    ck_assert(run != 0);
+    ck_assert_str_eq(hex, "00c0ffee0000beef"); /* as given (a multi-host set's hosts all are) */
     char *log_path = g_build_filename(rd, "run.lcmlog", NULL);
     hil_log_t *log = hil_log_open(log_path, NULL);
     ck_assert_ptr_nonnull(log);
@@ -525,6 +526,8 @@ START_TEST(second_joint_cmd_publisher_stops_the_set)
     /* a malformed run id: nothing starts */
     const char *bad[] = {set, "--probe=0", "--dry-run", "--run-id=12345", NULL};
     ck_assert_int_eq(launch_set(dir, "badid", bad), 2);
+    const char *none[] = {set, "--probe=0", "--dry-run", "--run-id=none", NULL};
+    ck_assert_int_eq(launch_set(dir, "noneid", none), 0);
     g_setenv("HIL_RUN_ID", "not-hex", TRUE);
     const char *jargs[] = {"--clock=realtime", u, NULL};
     int jrc = tp_wait(tp_spawn(dir, "badenv", "hil-joints", jargs), 10000000, NULL);
