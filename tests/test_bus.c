@@ -71,10 +71,10 @@ START_TEST(negative_string_length_rejected)
     for (int rep = 0; rep < 50; rep++) {
         int32_t neglen = -(int32_t)(1 + tr_next(&rng) % 100000);
         for (int i = 0; i < 4; i++) {
-            uint8_t b[64] = {0};
+            uint8_t b[128] = {0};
             int n = 0;
             put_be(b, (uint64_t)types[i]->get_hash(), 8);
-            n = 8 + 16; /* utime, seq */
+            n = 8 + 64; /* utime, seq, run_id, sender, mac */
             if (i == 0) {
                 b[n++] = 0;          /* state RUN */
                 put_be(b + n, 1, 2); /* n_fence 1 */
@@ -116,10 +116,17 @@ static hil_reject_t on_seq(const void *msg, int64_t recv_utime, void *user)
     return HIL_ACCEPT;
 }
 
+/* A JOINT_CMD with seq of sender 0 (raw bytes no node encoded: the
+ * tracking rule of before identity, which these tests pin down; a producer
+ * that restarts here is the same stream). Identified senders, one stream
+ * each and no restart within one: tests/test_identity.c. */
 static void pub_cmd(hil_node_t *node, const char *ch, int64_t seq)
 {
     hil_joint_cmd_t m = {.utime = 1, .seq = seq};
-    ck_assert_int_eq(HIL_PUBLISH(node, ch, hil_joint_cmd_t, &m), 0);
+    uint8_t b[256];
+    int n = hil_joint_cmd_t_encode(b, 0, sizeof b, &m);
+    ck_assert_int_gt(n, 0);
+    ck_assert_int_eq(hil_node_publish_raw(node, ch, b, (unsigned)n), 0);
     drain(node);
 }
 
