@@ -3,6 +3,7 @@
  * and receive path, which cannot be split from them. */
 #include "common/hil_node.h"
 #include "common/hil_fence.h"
+#include "common/hil_inflow.h"
 #include "common/hil_time.h"
 
 #include <errno.h>
@@ -44,6 +45,7 @@ typedef struct hil_sub {
     int64_t cand_seq;
     int cand_n;
     lcm_subscription_t *lsub[HIL_NODE_LANES]; /* one per lane it listens on */
+    hil_inflow_t *inflow;                     /* the channel's declared rate: rate check and queue (NULL: none) */
 } hil_sub_t;
 
 struct hil_node {
@@ -96,6 +98,11 @@ struct hil_node {
     int64_t (*now)(void *user);
     void *now_user;
     int64_t future_tol_us;
+
+    /* floods (common/hil_inflow.h): channel -> declared Hz (double *), and
+     * the receive queue of the subscriptions that have one */
+    GHashTable *rates;
+    hil_inq_t *inq;
 };
 
 /* A message held back by the fence: a copy, delivered when a tick allows it. */
@@ -165,6 +172,8 @@ const char *hil_reject_name(hil_reject_t r)
     case HIL_REJECT_FUTURE: return "future";
     case HIL_REJECT_SEQ_JUMP: return "seq_jump";
     case HIL_REJECT_OVERFLOW: return "overflow";
+    case HIL_REJECT_RATE: return "rate";
+    case HIL_REJECT_QUEUE: return "queue";
     case HIL_REJECT_N: break;
     }
     return "unknown";
@@ -404,6 +413,8 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
     node->hold_max_bytes = HIL_NODE_HOLD_MAX_BYTES;
     node->future_tol_us = HIL_NODE_FUTURE_TOLERANCE_US;
     node->pubchk = g_hash_table_new_full(g_str_hash, g_str_equal, NULL, pubchk_free);
+    node->rates = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, g_free);
+    node->inq = hil_inq_new();
     return node;
 }
 
@@ -417,9 +428,12 @@ void hil_node_destroy(hil_node_t *node)
             hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_STOPPING, node->detail);
         hil_node_heartbeat(node, node->hb_last_utime, INT64_MAX);
     }
+    hil_node_inflow_print(node, stderr);
     for (guint i = 0; i < node->subs->len; i++)
         sub_free(node, g_ptr_array_index(node->subs, i));
     g_ptr_array_free(node->subs, TRUE);
+    hil_inq_free(node->inq);
+    g_hash_table_destroy(node->rates);
     g_hash_table_destroy(node->pubchk);
     g_queue_free_full(node->deferred, deferred_free);
     g_hash_table_destroy(node->allowed);
@@ -484,6 +498,110 @@ static void map_set_max(GHashTable *h, const char *channel, int64_t v)
 }
 
 static void deliver(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channel);
+
+/* Upper bound on messages dispatched per call, so that a flood on the bus
+ * cannot keep the caller from its own work forever. */
+#define HIL_NODE_DRAIN_MAX 1000
+
+/* ---- floods (common/hil_inflow.h) --------------------------------------------- */
+
+static int64_t node_now(hil_node_t *node) { return node->now ? node->now(node->now_user) : hil_wall_utime(); }
+
+/* The rate check of a message of s's channel; counts a drop. 1: admitted. */
+static int inflow_admit(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channel, uint64_t *source)
+{
+    hil_node_t *node = s->node;
+    *source = hil_inflow_sender(rbuf->data, rbuf->data_size);
+    if (hil_inflow_admit(s->inflow, *source, node_now(node)))
+        return 1;
+    hil_node_count_reject(node, HIL_REJECT_RATE);
+    if (hil_inflow_source(s->inflow, *source)->rate_drops == 1)
+        fprintf(stderr,
+                "%s: %s: source %016" G_GINT64_MODIFIER "x above the declared %.4g Hz (x%.0f, burst %d): dropping "
+                "its excess (counted as rate)\n",
+                node->name, channel, (guint64)*source, s->inflow->rate_hz, HIL_INFLOW_RATE_TOL, s->inflow->burst);
+    return 0;
+}
+
+/* A message of a channel with a declared rate: rate check, then the
+ * channel's bounded queue (delivered before hil_node_handle() returns). */
+static void inflow_take(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channel)
+{
+    uint64_t source;
+    if (!inflow_admit(s, rbuf, channel, &source))
+        return;
+    if (hil_inq_push(s->node->inq, s, s->inflow, source, channel, rbuf->data, rbuf->data_size, rbuf->recv_utime))
+        hil_node_count_reject(s->node, HIL_REJECT_QUEUE);
+}
+
+static void inflow_flush(hil_node_t *node)
+{
+    hil_inq_item_t *it;
+    while ((it = hil_inq_pop(node->inq)) != NULL) {
+        lcm_recv_buf_t rb = {.data = it->data, .data_size = it->size, .recv_utime = it->recv_utime, .lcm = node->lcm};
+        deliver(it->key, &rb, it->channel);
+        hil_inq_item_free(it);
+    }
+}
+
+static void inflow_attach(hil_node_t *node, hil_sub_t *s)
+{
+    const double *hz = s->type ? g_hash_table_lookup(node->rates, s->channel) : NULL;
+    if (!hz)
+        return;
+    if (!s->inflow)
+        s->inflow = g_new0(hil_inflow_t, 1);
+    hil_inflow_init(s->inflow, *hz);
+    /* LCM's own queue (newest dropped, uncounted) holds what one
+     * hil_node_handle() drains, so that the counted rule above decides */
+    for (int i = 0; i < HIL_NODE_LANES; i++)
+        if (s->lsub[i])
+            lcm_subscription_set_queue_capacity(s->lsub[i], HIL_NODE_DRAIN_MAX);
+}
+
+int hil_node_declare_rate(hil_node_t *node, const char *channel, double rate_hz)
+{
+    if (!isfinite(rate_hz) || !(rate_hz > 0.0))
+        return -1;
+    double *hz = g_new(double, 1);
+    *hz = rate_hz;
+    g_hash_table_insert(node->rates, g_strdup(channel), hz);
+    for (guint i = 0; i < node->subs->len; i++) {
+        hil_sub_t *s = g_ptr_array_index(node->subs, i);
+        if (s->type && strcmp(s->channel, channel) == 0)
+            inflow_attach(node, s);
+    }
+    return 0;
+}
+
+int64_t hil_node_inflow_drops(const hil_node_t *node)
+{
+    int64_t n = 0;
+    for (guint i = 0; i < node->subs->len; i++) {
+        const hil_sub_t *s = g_ptr_array_index(node->subs, i);
+        if (s->inflow)
+            n += hil_inflow_drops(s->inflow);
+    }
+    return n;
+}
+
+void hil_node_inflow_print(const hil_node_t *node, FILE *f)
+{
+    for (guint i = 0; i < node->subs->len; i++) {
+        const hil_sub_t *s = g_ptr_array_index(node->subs, i);
+        if (!s->inflow || hil_inflow_drops(s->inflow) == 0)
+            continue;
+        for (int k = 0; k <= HIL_INFLOW_SOURCES; k++) {
+            const hil_inflow_source_t *src = &s->inflow->src[k];
+            if (k < s->inflow->n_sources || (k == HIL_INFLOW_SOURCES && src->accepted + src->rate_drops > 0))
+                fprintf(f,
+                        "%s: inflow %s declared %.4g Hz burst %d source %016" G_GINT64_MODIFIER
+                        "x accepted %" G_GINT64_FORMAT " rate %" G_GINT64_FORMAT " queue %" G_GINT64_FORMAT "\n",
+                        node->name, s->channel, s->inflow->rate_hz, s->inflow->burst, (guint64)src->id, src->accepted,
+                        src->rate_drops, src->queue_drops);
+        }
+    }
+}
 
 /* Stamps that are the clock's own, or may be wall time in lockstep. */
 static int future_exempt(const char *channel) { return fence_exempt(channel) || strcmp(channel, "HEARTBEAT") == 0; }
@@ -558,6 +676,10 @@ static void on_raw(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
             return;
         }
         map_set_max(node->seen, channel, seq);
+    }
+    if (s->inflow) {
+        inflow_take(s, rbuf, channel);
+        return;
     }
     deliver(s, rbuf, channel);
 }
@@ -639,6 +761,7 @@ int hil_node_subscribe_flags(hil_node_t *node, const char *channel, const hil_ms
         return -1;
     }
     g_ptr_array_add(node->subs, s);
+    inflow_attach(node, s);
     return 0;
 }
 
@@ -702,6 +825,8 @@ static void sub_free(hil_node_t *node, hil_sub_t *s)
         }
         l = next;
     }
+    hil_inq_forget(node->inq, s);
+    g_free(s->inflow);
     for (int i = 0; i < HIL_NODE_LANES; i++)
         if (s->lsub[i])
             lcm_unsubscribe(node->lane[i], s->lsub[i]);
@@ -823,11 +948,16 @@ int hil_node_publish_raw(hil_node_t *node, const char *channel, const void *data
     return lcm && lcm_publish(lcm, channel, data, size) == 0 ? 0 : -1;
 }
 
-/* Upper bound on messages dispatched per call, so that a flood on the bus
- * cannot keep the caller from its own work forever. */
-#define HIL_NODE_DRAIN_MAX 1000
+static int handle_lanes(hil_node_t *node, int timeout_ms);
 
 int hil_node_handle(hil_node_t *node, int timeout_ms)
+{
+    int n = handle_lanes(node, timeout_ms);
+    inflow_flush(node); /* what the channels with a declared rate admitted */
+    return n;
+}
+
+static int handle_lanes(hil_node_t *node, int timeout_ms)
 {
     int handled = 0;
     node->break_dispatch = 0;
@@ -1009,7 +1139,9 @@ void hil_node_fence_allow(hil_node_t *node, int n, char *const *channels, const 
             g_list_free_1(l);
             node->held_bytes -= d->size;
             map_set_max(node->seen, d->channel, seq);
-            deliver(d->sub, &rb, d->channel);
+            uint64_t source;
+            if (!d->sub->inflow || inflow_admit(d->sub, &rb, d->channel, &source))
+                deliver(d->sub, &rb, d->channel);
             deferred_free(d);
         } else if (tick_seq - d->since_tick >= 2 &&
                    (!node->lanes_on || hil_mono_us() - d->held_mono >= HIL_NODE_LANE_STALE_US)) {

@@ -15,6 +15,7 @@
 #include <glib.h>
 #include <lcm/lcm.h>
 #include <stddef.h>
+#include <stdio.h>
 #include <stdint.h>
 
 #include "common/hil_valid.h"
@@ -107,6 +108,24 @@ int hil_node_subscribe(hil_node_t *node, const char *channel, const hil_msg_type
            handler wants repeats (CLOCK resends, CLOCK_ACK) */
 int hil_node_subscribe_flags(hil_node_t *node, const char *channel, const hil_msg_type_t *type, unsigned flags,
                              hil_handler_t handler, void *user);
+
+/* Floods (common/hil_inflow.h, docs/OPERATIONS.md "Floods"): declare the
+ * rate at which each source publishes channel (from the set's own config,
+ * e.g. the camera's rate). Every typed subscription of this node on channel,
+ * made before or after, then rate-checks each source (beyond
+ * HIL_INFLOW_RATE_TOL x rate_hz sustained, or a burst of
+ * hil_inflow_burst(rate_hz): dropped, counted as HIL_REJECT_RATE) and
+ * queues what passes, at most that burst, the oldest dropped first
+ * (HIL_REJECT_QUEUE); the queue is delivered to the handler before
+ * hil_node_handle() returns, in arrival order. 0, or -1 for a rate that is
+ * not finite and > 0. */
+int hil_node_declare_rate(hil_node_t *node, const char *channel, double rate_hz);
+/* Messages the rate checks and queue bounds dropped, every channel. */
+int64_t hil_node_inflow_drops(const hil_node_t *node);
+/* One line per source of a channel that dropped any ("NAME: inflow CHANNEL
+ * declared R Hz burst B source ID accepted N rate N queue N"), as
+ * hil_node_destroy() prints them on stderr at the end. */
+void hil_node_inflow_print(const hil_node_t *node, FILE *f);
 
 /* Remove every subscription of this node on channel (made by this node's
  * subscribe functions). Never from inside a handler (LCM 1.3.1 overruns its

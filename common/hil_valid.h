@@ -23,7 +23,9 @@ typedef enum hil_reject {
     HIL_REJECT_FUTURE = 8,    /* utime more than the tolerance ahead of the local clock */
     HIL_REJECT_SEQ_JUMP = 9,  /* seq far ahead of the last accepted (one forged 2^50 must not silence a producer) */
     HIL_REJECT_OVERFLOW = 10, /* lockstep hold-back memory full */
-    HIL_REJECT_N = 11
+    HIL_REJECT_RATE = 11,     /* its source above the channel's declared rate (common/hil_inflow.h) */
+    HIL_REJECT_QUEUE = 12,    /* the oldest of a full channel queue (common/hil_inflow.h) */
+    HIL_REJECT_N = 13
 } hil_reject_t;
 
 /* A message stamped utime (us) is stale at now (us) when it is further
