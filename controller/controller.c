@@ -64,6 +64,7 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
         get_pos(cfg, IN, "joint_timeout", 10.0, &c->joint_timeout, err) ||
         get_pos(cfg, IN, "gyro_timeout", 10.0, &c->gyro_timeout, err) ||
         get_pos(cfg, IN, "camera_timeout", 10.0, &c->camera_timeout, err) ||
+        hil_config_get_double_opt(cfg, IN, "camera_rate", 1.0 / c->period, &c->camera_rate, err) ||
         get_pos(cfg, IN, "future_slack", 10.0, &c->future_slack, err) ||
         get_pos(cfg, IN, "camera_range_max", 100.0, &c->camera_range_max, err) ||
         hil_config_get_double_in(cfg, IN, "dead_reckon", 0.0, 600.0, &c->dead_reckon, err) ||
@@ -78,6 +79,9 @@ int ctl_config_load(hil_config_t *cfg, const hil_robot_t *robot, ctl_config_t *c
         hil_config_get_double_in(cfg, CH, "margin", 0.0, 1.5, &c->check_margin, err) ||
         hil_config_get_double_in(cfg, CH, "sigma_min", 0.0, 10.0, &c->check_sigma_min, err))
         return -1;
+    if (!isfinite(c->camera_rate) || !(c->camera_rate > 0.0))
+        return hil_config_error_value(cfg, IN, "camera_rate", "a positive rate in Hz (the camera's CAMERA_POSE rate)",
+                                      err);
     const char *MA = "manoeuvre";
     double vang_deg = 0.0;
     if (hil_config_get_bool(cfg, MA, "enabled", &c->man_enabled, err) ||

@@ -97,8 +97,12 @@ typedef struct ctl_config {
     double tol_attitude;                                /* rad, on the mean of |Delta Phi| */
     double dwell;                                       /* s */
     double joint_timeout, gyro_timeout, camera_timeout; /* s, input freshness */
-    double future_slack;                                /* s, an input stamped later than now + this is rejected */
-    double camera_range_max;                            /* m, |p_CM| beyond this is implausible */
+    /* Hz, the camera's declared CAMERA_POSE rate ([inputs] camera_rate,
+     * default 1 / period: one frame per cycle): the node's flood check
+     * (common/hil_inflow.h) holds each source to it */
+    double camera_rate;
+    double future_slack;     /* s, an input stamped later than now + this is rejected */
+    double camera_range_max; /* m, |p_CM| beyond this is implausible */
     /* s, camera outages up to this long (past camera_timeout) are bridged
      * by dead reckoning (ctl_dead_reckon()): 0 holds as soon as the camera
      * is stale */

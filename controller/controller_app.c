@@ -100,6 +100,16 @@ static void print_check(const char *prog, const char *scn_path, const ctl_check_
 
 /* ---- live ------------------------------------------------------------------------ */
 
+int controller_app_connect(hil_proc_t *p, void *app, GError **err)
+{
+    (void)err;
+    const app_t *a = app;
+    /* floods: each CAMERA_POSE source is held to the camera's rate (checked
+     * positive and finite by ctl_config_read()) */
+    hil_node_declare_rate(hil_proc_node(p), "CAMERA_POSE", a->c.camera_rate);
+    return 0;
+}
+
 int controller_app_configure(hil_proc_t *p, void *app, GError **err)
 {
     app_t *a = app;

@@ -53,6 +53,8 @@ hil_reject_t controller_app_check_input(ctl_input_t r);
  * process is a participant. */
 int controller_app_parsed(hil_proc_t *p, void *app, GError **err);
 int controller_app_configure(hil_proc_t *p, void *app, GError **err);
+/* The node's flood check of CAMERA_POSE at the configured camera_rate. */
+int controller_app_connect(hil_proc_t *p, void *app, GError **err);
 hil_reject_t controller_app_on_joints(const void *msg, int64_t recv_utime, void *app);
 hil_reject_t controller_app_on_gyro(const void *msg, int64_t recv_utime, void *app);
 hil_reject_t controller_app_on_camera(const void *msg, int64_t recv_utime, void *app);

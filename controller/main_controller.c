@@ -63,6 +63,7 @@ int main(int argc, char **argv)
         .subs = subs,
         .parsed = controller_app_parsed, /* --check-scenario: no participant */
         .configure = controller_app_configure,
+        .connect = controller_app_connect,
         .step = controller_app_step,
         .destroy = controller_app_destroy,
     };
