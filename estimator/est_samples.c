@@ -35,7 +35,11 @@ struct est_asm {
     int ng, hg;
     asm_cam_t cam[ASM_PENDING];
     int nc;
-    int n_overflow; /* invalid samples owed for dropped camera measurements */
+    /* invalid samples owed for dropped camera measurements: at most one, at
+     * the latest drop (the gap is the same however many went; one owed per
+     * drop made a flood a backlog that the controller's 8 samples per cycle
+     * drained for minutes, starving the estimators: issue 20 item 3) */
+    int n_overflow;
     double t_overflow;
 };
 
@@ -99,7 +103,7 @@ void est_asm_camera(est_asm_t *a, double t, hil_vec3_t p_CM, hil_quat_t q_CM)
     if (a->nc == ASM_PENDING) { /* the oldest never found its partners */
         memmove(a->cam, a->cam + 1, (ASM_PENDING - 1) * sizeof a->cam[0]);
         a->nc--;
-        a->n_overflow++;
+        a->n_overflow = 1;
         a->t_overflow = a->cam[0].t;
     }
     a->cam[a->nc++] = (asm_cam_t){.t = t, .p_CM = p_CM, .q_CM = q_CM};
