@@ -17,6 +17,7 @@
 #include "hil/hil_gyro_t.h"
 #include "hil/hil_joint_state_t.h"
 #include "tests/testproc.h"
+#include "tests/testrand.h"
 
 #define CAM_LATENCY_S 0.06 /* the camera publishes this long after mid-exposure */
 
@@ -191,6 +192,48 @@ START_TEST(silent_stream_gives_invalid_samples)
     ck_assert_int_gt(got, 0);
     ck_assert_int_eq(invalid, got);
     est_asm_destroy(a);
+}
+END_TEST
+
+/* A flood of camera poses without partners (issue 20 item 3) costs the
+ * stream no more than its pending queue: once joint and gyro data resume,
+ * a genuine pose comes out valid within a bounded number of samples,
+ * however many poses the flood brought (on main one invalid sample was owed
+ * per dropped pose, drained 8 per controller cycle: minutes). */
+START_TEST(flood_backlog_is_bounded)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    est_frames_t fr;
+    load_frames(&fr);
+    rng_seed(311);
+    for (int draw = 0; draw < 20; draw++) {
+        est_asm_t *a = est_asm_create(&rb, &fr, 0.2);
+        double th[6] = {0}, thd[6] = {0};
+        est_asm_joint(a, 0.0, th, thd);
+        est_asm_gyro(a, 0.0, hil_quat(1, 0, 0, 0), hil_v3_zero());
+        int n = 50 + (int)(5000.0 * 0.5 * (rnd() + 1.0));
+        for (int k = 1; k <= n; k++) /* 4000 Hz for n / 4000 s, nothing drained */
+            est_asm_camera(a, 1e-3 + 2.5e-4 * k, hil_v3(0, 0, 0.5), hil_quat(1, 0, 0, 0));
+        double t1 = 1e-3 + 2.5e-4 * n;
+        for (int k = 1; k <= 40; k++) { /* the streams resume at 100 Hz */
+            est_asm_joint(a, t1 + 0.01 * k, th, thd);
+            est_asm_gyro(a, t1 + 0.01 * k, hil_quat(1, 0, 0, 0), hil_v3_zero());
+        }
+        est_asm_camera(a, t1 + 0.2, hil_v3(0, 0, 0.5), hil_quat(1, 0, 0, 0));
+        est_sample_t s;
+        int out = 0, valid_at = -1;
+        while (est_asm_next(a, &s) && out < 100000) {
+            out++;
+            if (s.valid && valid_at < 0)
+                valid_at = out;
+        }
+        ck_assert_msg(valid_at > 0 && valid_at <= 2 + 16 + 1,
+                      "draw %d: flood of %d: the genuine pose came out as "
+                      "sample %d of %d",
+                      draw, n, valid_at, out);
+        est_asm_destroy(a);
+    }
 }
 END_TEST
 
@@ -429,6 +472,7 @@ static Suite *suite(void)
     tcase_set_timeout(tc, 120);
     tcase_add_test(tc, pairing_is_order_independent);
     tcase_add_test(tc, silent_stream_gives_invalid_samples);
+    tcase_add_test(tc, flood_backlog_is_bounded);
     tcase_add_test(tc, hil_estimate_reproduces_the_library);
     suite_add_tcase(s, tc);
     return s;
