@@ -70,6 +70,19 @@ void report_set_damage(report_t *r, int64_t offset, const char *reason);
 /* How the run ended, from its manifest ([run] exit_reason, exit_status,
  * exit_detail as hil-launch wrote them; NULL reason: not known). */
 void report_set_run_end(report_t *r, const char *reason, int status, const char *detail);
+/* One source of one channel that a receiver's flood check dropped messages
+ * of (common/hil_inflow.h): the line "NAME: inflow CHANNEL declared R Hz
+ * burst B source ID accepted N rate N queue N" its node prints at the end
+ * (logs/NAME.log). */
+typedef struct report_flood {
+    char process[64], channel[64], source[24];
+    double declared_hz;
+    int64_t accepted, rate, queue;
+} report_flood_t;
+/* Parse one such line: 0, or -1 when it is not one. */
+int report_flood_parse(const char *line, report_flood_t *out);
+void report_add_flood(report_t *r, const report_flood_t *f);
+
 /* 1 when the manifest says the run ended on a fault (anything but
  * captured, duration, finished, interrupted... see report.c) */
 int report_run_failed(const report_t *r);

@@ -146,6 +146,7 @@ struct report {
     char *damage_reason;
     char *end_reason, *end_detail; /* report_set_run_end(); NULL: no manifest */
     int end_status;
+    GArray *floods; /* of report_flood_t: the receivers' inflow lines (report_add_flood()) */
 };
 
 /* ---- shared computations (report.c) ------------------------------------------ */

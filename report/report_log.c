@@ -147,6 +147,7 @@ report_t *report_create(void)
     r->method_in_use = -1;
     r->rtf = NAN;
     r->damage_offset = -1;
+    r->floods = g_array_new(FALSE, FALSE, sizeof(report_flood_t));
     return r;
 }
 
@@ -168,8 +169,27 @@ void report_destroy(report_t *r)
     g_free(r->damage_reason);
     g_free(r->end_reason);
     g_free(r->end_detail);
+    g_array_free(r->floods, TRUE);
     g_free(r);
 }
+
+int report_flood_parse(const char *line, report_flood_t *out)
+{
+    report_flood_t f;
+    memset(&f, 0, sizeof f);
+    long long a, rt, q;
+    int burst;
+    if (sscanf(line, "%63[^:]: inflow %63s declared %lf Hz burst %d source %23s accepted %lld rate %lld queue %lld",
+               f.process, f.channel, &f.declared_hz, &burst, f.source, &a, &rt, &q) != 8)
+        return -1;
+    f.accepted = a;
+    f.rate = rt;
+    f.queue = q;
+    *out = f;
+    return 0;
+}
+
+void report_add_flood(report_t *r, const report_flood_t *f) { g_array_append_val(r->floods, *f); }
 
 /* Seconds since the first data message of the run (heartbeats and LCM's
  * self test are not data: hil-launch stamps its heartbeat with wall time). */

@@ -102,6 +102,42 @@ static double run_rtf(const char *dir)
     return v;
 }
 
+static gint by_name(gconstpointer a, gconstpointer b) { return strcmp(*(char *const *)a, *(char *const *)b); }
+
+/* Floods: every receiver's inflow lines in the run directory's logs/NAME.log
+ * (hil_node_inflow_print(), at each process's end), sorted by file name. */
+static void run_floods(report_t *r, const char *dir)
+{
+    g_autofree char *logs = g_build_filename(dir, "logs", NULL);
+    GDir *d = g_dir_open(logs, 0, NULL);
+    if (!d)
+        return;
+    GPtrArray *names = g_ptr_array_new_with_free_func(g_free);
+    const char *n;
+    while ((n = g_dir_read_name(d)) != NULL)
+        if (g_str_has_suffix(n, ".log"))
+            g_ptr_array_add(names, g_strdup(n));
+    g_dir_close(d);
+    g_ptr_array_sort(names, by_name);
+    for (guint i = 0; i < names->len; i++) {
+        g_autofree char *p = g_build_filename(logs, g_ptr_array_index(names, i), NULL);
+        gchar *text = NULL;
+        if (!g_file_get_contents(p, &text, NULL, NULL))
+            continue;
+        for (char *line = text; line && *line;) {
+            char *nl = strchr(line, '\n');
+            if (nl)
+                *nl = '\0';
+            report_flood_t f;
+            if (strstr(line, ": inflow ") && report_flood_parse(line, &f) == 0)
+                report_add_flood(r, &f);
+            line = nl ? nl + 1 : NULL;
+        }
+        g_free(text);
+    }
+    g_ptr_array_free(names, TRUE);
+}
+
 /* How the run ended, from RUN_DIR/manifest.ini's [run] (none without one,
  * or while the launcher still runs: exit_reason "running"). */
 static void run_end(report_t *r, const char *dir)
@@ -211,6 +247,7 @@ int report_run(const report_args_t *a)
     if (run_dir) {
         report_set_rtf(r, run_rtf(run_dir));
         run_end(r, run_dir);
+        run_floods(r, run_dir);
     }
 
     int rc = REPORT_EXIT_OK;

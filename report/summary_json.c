@@ -1,6 +1,8 @@
 /* The summary as one JSON object (report_write_json, summary.json). */
 #include "report/report_internal.h"
 
+#include "common/hil_node.h"
+
 /* JSON numbers: non-finite values are null. */
 static void jnum(FILE *f, double v)
 {
@@ -209,8 +211,30 @@ void report_write_json(const report_t *r, FILE *f)
         jstr(f, s->name);
         fprintf(f, ": {\"state\": ");
         jstr(f, report_proc_state_name(s->state));
-        fprintf(f, ", \"rejects\": %" G_GINT64_FORMAT "}", rej);
+        fprintf(f, ", \"rejects\": %" G_GINT64_FORMAT ", \"rejects_by_reason\": {", rej);
+        for (int k = 0, w = 0; k < s->n_rejects; k++)
+            if (s->rejects[k] > 0) {
+                fputs(w++ ? ", " : "", f);
+                jstr(f, hil_reject_name((hil_reject_t)k));
+                fprintf(f, ": %" G_GINT64_FORMAT, s->rejects[k]);
+            }
+        fputs("}}", f);
     }
     g_ptr_array_free(names, TRUE);
-    fputs("}\n}\n", f);
+    fputs("},\n  \"floods\": [", f);
+    for (guint i = 0; i < r->floods->len; i++) {
+        const report_flood_t *fl = &g_array_index(r->floods, report_flood_t, i);
+        fputs(i ? ", " : "", f);
+        fputs("{\"process\": ", f);
+        jstr(f, fl->process);
+        fputs(", \"channel\": ", f);
+        jstr(f, fl->channel);
+        fputs(", \"source\": ", f);
+        jstr(f, fl->source);
+        fprintf(f,
+                ", \"declared_hz\": %.9g, \"accepted\": %" G_GINT64_FORMAT ", \"rate\": %" G_GINT64_FORMAT
+                ", \"queue\": %" G_GINT64_FORMAT "}",
+                fl->declared_hz, fl->accepted, fl->rate, fl->queue);
+    }
+    fputs("]\n}\n", f);
 }

@@ -1,6 +1,8 @@
 /* The summary, human-readable (report_print_summary, summary.txt). */
 #include "report/report_internal.h"
 
+#include "common/hil_node.h"
+
 #include <string.h>
 
 /* key: v with prec decimals (scientific notation when prec < 0). */
@@ -161,10 +163,28 @@ void report_print_summary(const report_t *r, FILE *out)
     for (unsigned i = 0; i < names->len; i++) {
         const proc_stats_t *s = g_hash_table_lookup(r->procs, g_ptr_array_index(names, i));
         int64_t rej = report_proc_rejects(s);
+        char why[256] = "";
+        for (int k = 0, w = 0; k < s->n_rejects && rej > 0 && w < (int)sizeof why - 40; k++)
+            if (s->rejects[k] > 0)
+                w += g_snprintf(why + w, sizeof why - (size_t)w, "%s%s %" G_GINT64_FORMAT, w ? ", " : " (",
+                                hil_reject_name((hil_reject_t)k), s->rejects[k]);
+        if (*why)
+            g_strlcat(why, ")", sizeof why);
         fprintf(out,
-                "  %-14s %-8s in %-8" G_GINT64_FORMAT " out %-8" G_GINT64_FORMAT " rejects %" G_GINT64_FORMAT "%s%s\n",
-                s->name, report_proc_state_name(s->state), s->msgs_in, s->msgs_out, rej,
+                "  %-14s %-8s in %-8" G_GINT64_FORMAT " out %-8" G_GINT64_FORMAT " rejects %" G_GINT64_FORMAT
+                "%s%s%s\n",
+                s->name, report_proc_state_name(s->state), s->msgs_in, s->msgs_out, rej, why,
                 (s->detail && *s->detail) ? "  " : "", s->detail ? s->detail : "");
     }
     g_ptr_array_free(names, TRUE);
+    if (r->floods->len) {
+        fprintf(out, "floods (dropped by the receivers' rate check and queue bound; docs/OPERATIONS.md, Floods):\n");
+        for (guint i = 0; i < r->floods->len; i++) {
+            const report_flood_t *f = &g_array_index(r->floods, report_flood_t, i);
+            fprintf(out,
+                    "  %-14s %-14s declared %g Hz  source %s  accepted %" G_GINT64_FORMAT
+                    "  dropped: rate %" G_GINT64_FORMAT ", queue %" G_GINT64_FORMAT "\n",
+                    f->process, f->channel, f->declared_hz, f->source, f->accepted, f->rate, f->queue);
+        }
+    }
 }
