@@ -1,5 +1,6 @@
 /* Inflow control of one receiving channel (common/hil_inflow.h). */
 #include "common/hil_inflow.h"
+#include "common/hil_msg.h"
 
 #include <glib.h>
 #include <math.h>
@@ -7,11 +8,10 @@
 
 uint64_t hil_inflow_sender(const void *data, uint32_t size)
 {
-    /* ident's header (int64_t run_id; int64_t sender; after utime and seq)
-     * goes here: the big-endian int64 at offset 32 when size >= 40. */
-    (void)data;
-    (void)size;
-    return 0;
+    /* the header's sender (common/hil_msg.h); 0 for a buffer that is not
+     * one of the project's types */
+    hil_msg_peek_t pk;
+    return hil_msg_peek(data, size, &pk) == 0 ? (uint64_t)pk.sender : 0;
 }
 
 int hil_inflow_burst(double rate_hz)

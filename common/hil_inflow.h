@@ -22,9 +22,8 @@
  *   of invented identities cannot grow memory or buy fresh allowances.
  *
  * A source is the message header's sender (an opaque uint64: the
- * publisher's identity, issue 20 item 1). Until the header carries one,
- * every message is source 0: the rate check then bounds what the channel
- * as a whole delivers, but cannot tell the camera from a flooder. */
+ * publisher's identity, common/hil_msg.h; a flooder is a process of its
+ * own, so a sender of its own, and a forged sender is one more source). */
 #pragma once
 
 #include <stdint.h>
@@ -59,8 +58,7 @@ typedef struct hil_inflow {
 } hil_inflow_t;
 
 /* The source of an encoded message of one of the project's types: its
- * header's sender. 0 until the header carries one (issue 20 item 1: wire
- * offset 32..40, after utime, seq and run_id). */
+ * header's sender (wire offset 32..40); 0 for any other buffer. */
 uint64_t hil_inflow_sender(const void *data, uint32_t size);
 
 /* ceil(rate_hz x HIL_INFLOW_BURST_S) + 1, at least 2. */

@@ -3,8 +3,9 @@
  * sends and never drops a source within it, however another floods; the
  * channel queue drops the oldest first and counts every drop; the source
  * table stays bounded; and a node whose channel has a declared rate, under a
- * 1000-fold CAMERA_POSE flood, still hands its handler messages at the
- * camera's rate, reports the flood by reason and source, where a node
+ * 1000-fold CAMERA_POSE flood from a sender of its own, still hands its
+ * handler every one of the camera's messages and no more of the flood than
+ * its allowance, and reports the flood by reason and source, where a node
  * without one (main before the fix) hands the handler the whole flood. */
 #include <check.h>
 #include <glib.h>
@@ -16,6 +17,7 @@
 #include "common/hil_inflow.h"
 #include "common/hil_node.h"
 #include "hil/hil_camera_pose_t.h"
+#include "report/report.h"
 #include "tests/testrand.h"
 
 static double urand(double lo, double hi) { return lo + (hi - lo) * 0.5 * (rnd() + 1.0); }
@@ -153,9 +155,20 @@ static hil_reject_t on_pose(const void *msg, int64_t recv_utime, void *user)
     return HIL_ACCEPT;
 }
 
+#define CAM_SENDER INT64_C(0x1111222233334444)
+#define FLOOD_SENDER INT64_C(0x5555666677778888)
+
+static void publish_pose(hil_node_t *node, const hil_camera_pose_t *m)
+{
+    uint8_t buf[4096];
+    int n = hil_camera_pose_t_encode(buf, 0, (int)sizeof buf, m);
+    ck_assert_int_gt(n, 0);
+    ck_assert_int_eq(hil_node_publish_raw(node, "CAMERA_POSE", buf, (unsigned)n), 0);
+}
+
 /* T seconds of a 4 Hz camera with a 4000 Hz flood of valid-looking poses
- * (its own sequence from 0) on memq, the clock faked. declare: the node
- * declares CAMERA_POSE at the camera's rate. */
+ * (a sender and a sequence of its own) on memq, the clock faked. declare:
+ * the node declares CAMERA_POSE at the camera's rate. */
 static void flood_run(int declare, double T, got_t *g, hil_node_t **out)
 {
     GError *err = NULL;
@@ -173,11 +186,13 @@ static void flood_run(int declare, double T, got_t *g, hil_node_t **out)
         if (i % 1000 == 0) {
             m.seq = cam_seq++;
             m.frame_seq = m.seq;
+            m.sender = CAM_SENDER;
         } else {
             m.seq = flood_seq++;
             m.frame_seq = -1;
+            m.sender = FLOOD_SENDER;
         }
-        ck_assert_int_eq(HIL_PUBLISH(node, "CAMERA_POSE", hil_camera_pose_t, &m), 0);
+        publish_pose(node, &m);
         if (i % 100 == 0 || i % 1000 == 999) /* the receiver's dispatch: now and then, as a process's loop */
             ck_assert_int_ge(hil_node_handle(node, 0), 0);
     }
@@ -192,21 +207,46 @@ START_TEST(node_under_flood)
     hil_node_t *node;
     flood_run(1, T, &g, &node);
     int64_t rate = hil_node_rejects(node, HIL_REJECT_RATE), queue = hil_node_rejects(node, HIL_REJECT_QUEUE);
-    int64_t seqrej = hil_node_rejects(node, HIL_REJECT_DUPLICATE) + hil_node_rejects(node, HIL_REJECT_REORDER) +
-                     hil_node_rejects(node, HIL_REJECT_SEQ_JUMP);
-    /* the handler sees at most the allowance, at least the camera's rate */
-    ck_assert_msg(g.calls + seqrej <= allowance(4.0, T), "%d delivered + %lld seq rejects", g.calls, (long long)seqrej);
-    ck_assert_msg(g.calls >= (int)(4.0 * T * 0.9), "only %d delivered in %.0f s", g.calls, T);
+    int64_t other = 0;
+    for (int k = 0; k < HIL_REJECT_N; k++)
+        other += k == HIL_REJECT_RATE || k == HIL_REJECT_QUEUE ? 0 : hil_node_rejects(node, (hil_reject_t)k);
+    /* every camera message reaches the handler: the camera's rate, on the
+     * camera's messages */
+    ck_assert_int_eq(g.calls - g.flood, (int)(4.0 * T));
+    /* the flood gets no more than its allowance */
+    ck_assert_msg(g.flood + other <= allowance(4.0, T), "%lld flood messages delivered, %lld other rejects",
+                  (long long)g.flood, (long long)other);
     /* every message is accounted for: delivered, or dropped under a reason */
-    ck_assert_int_eq(g.calls + seqrej + rate + queue, (int64_t)(T * 4000.0));
+    ck_assert_int_eq(g.calls + other + rate + queue, (int64_t)(T * 4000.0));
     ck_assert_int_eq(hil_node_inflow_drops(node), rate + queue);
     char *text = NULL;
     size_t len = 0;
     FILE *f = open_memstream(&text, &len);
     hil_node_inflow_print(node, f);
     fclose(f);
-    ck_assert_msg(strstr(text, "test-flood: inflow CAMERA_POSE declared 4 Hz") != NULL, "%s", text);
-    ck_assert_msg(strstr(text, " rate ") != NULL, "%s", text);
+    /* one line per source of the flooded channel, by sender: the camera's
+     * with nothing dropped, the flooder's with every drop */
+    char want[160];
+    g_snprintf(want, sizeof want,
+               "test-flood: inflow CAMERA_POSE declared 4 Hz burst %d source %016" G_GINT64_MODIFIER
+               "x accepted %d rate 0 queue 0\n",
+               hil_inflow_burst(4.0), (guint64)CAM_SENDER, (int)(4.0 * T));
+    ck_assert_msg(strstr(text, want) != NULL, "%s", text);
+    g_snprintf(want, sizeof want, "source %016" G_GINT64_MODIFIER "x", (guint64)FLOOD_SENDER);
+    const char *line = strstr(text, want);
+    ck_assert_msg(line != NULL, "%s", text);
+    while (line > text && line[-1] != '\n')
+        line--;
+    /* hil-report reads the line back (its floods section): the same counts */
+    report_flood_t fl;
+    ck_assert_int_eq(report_flood_parse(line, &fl), 0);
+    ck_assert_str_eq(fl.process, "test-flood");
+    ck_assert_str_eq(fl.channel, "CAMERA_POSE");
+    ck_assert(fl.declared_hz == 4.0);
+    ck_assert_int_eq(fl.rate, rate);
+    ck_assert_int_eq(fl.queue, queue);
+    ck_assert_int_eq(fl.accepted, g.flood + other);
+    ck_assert_int_eq(report_flood_parse("hil-x: inflow CAMERA_POSE declared 4 Hz", &fl), -1);
     free(text);
     hil_node_destroy(node);
 

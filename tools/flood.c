@@ -1,6 +1,7 @@
 /* hil-flood (tools/flood.h). */
 #include "tools/flood.h"
 
+#include <glib.h>
 #include <lcm/lcm.h>
 #include <stdio.h>
 #include <string.h>
@@ -85,6 +86,7 @@ int flood_run(const flood_opts_t *o, flood_result_t *r)
     double period_us = 1e6 / o->rate;
     uint8_t buf[65536];
     int64_t seq = 0;
+    int64_t sender = hil_node_sender_make("hil-flood", (uint32_t)g_random_int());
     while (r->sent < o->count) {
         int64_t due = start + (int64_t)((double)r->sent * period_us);
         if (due >= end)
@@ -97,6 +99,9 @@ int flood_run(const flood_opts_t *o, flood_result_t *r)
         hil_camera_pose_t m = st.last;
         m.utime = st.last.utime + (hil_mono_us() - st.last_mono);
         m.seq = seq++;
+        /* the camera's run (a process of the set gone wrong), but a sender
+         * of its own: a flooder is another process, not a forger */
+        m.sender = sender;
         int n = hil_camera_pose_t_encode(buf, 0, (int)sizeof buf, &m);
         if (n <= 0 || lcm_publish(lcm, "CAMERA_POSE", buf, (unsigned)n) != 0)
             break;

@@ -1,6 +1,6 @@
 /* hil-flood: a TEST TOOL that floods one channel (issue 20 item 3): it
  * listens to CAMERA_POSE, and republishes the latest genuine pose, re-stamped
- * and under a sequence of its own, at --rate for at most --count messages and
+ * under a sequence and a sender of its own (in the camera's run), at --rate for at most --count messages and
  * --duration seconds (loopback sets only). Every message is a valid-looking
  * pose: it passes decoding, range and future checks, so only a receiver's
  * queue bound and rate check stand between it and the estimators. */
