@@ -60,11 +60,18 @@ int hil_inflow_admit(hil_inflow_t *f, uint64_t id, int64_t now_us)
     /* a clock that steps back (another time base) refills nothing */
     if (s->last_us == INT64_MIN || now_us > s->last_us)
         s->last_us = now_us;
-    if (s->tokens >= 1.0) {
+    /* a flooding source is heard again once its bucket is full: it kept
+     * within its allowance for a whole burst's worth of time */
+    if (s->flooding && s->tokens >= f->burst)
+        s->flooding = 0;
+    int ok = s->tokens >= 1.0;
+    if (ok)
         s->tokens -= 1.0;
+    if (ok && !s->flooding) {
         s->accepted++;
         return 1;
     }
+    s->flooding = 1;
     s->rate_drops++;
     return 0;
 }

@@ -11,8 +11,12 @@
  *   hil_inflow_burst(r) = ceil(r x HIL_INFLOW_BURST_S) + 1 messages (a token
  *   bucket of that depth, refilled at HIL_INFLOW_RATE_TOL x r per second of
  *   the receiver's clock). A message beyond it is dropped unseen, counted
- *   as HIL_REJECT_RATE against its source. One source's flood therefore
- *   costs no other source anything.
+ *   as HIL_REJECT_RATE against its source, and the source is flooding:
+ *   every further message of it is dropped the same way until its bucket
+ *   is full again (it kept within its allowance for a burst's worth of
+ *   time), so that a flood gets no steady share of the channel (its fresh
+ *   stamps would make the genuine source's frames look old). One source's
+ *   flood costs no other source anything.
  * - Queue: what passed the rate check waits in the channel's queue for the
  *   handler, at most hil_inflow_burst(r) messages; when it is full the
  *   oldest waiting message is dropped, counted as HIL_REJECT_QUEUE against
@@ -48,6 +52,7 @@ typedef struct hil_inflow_source {
     double tokens;
     int64_t last_us; /* receiver's clock at the last refill */
     int64_t accepted, rate_drops, queue_drops;
+    int flooding; /* beyond its allowance, not yet back within it */
 } hil_inflow_source_t;
 
 typedef struct hil_inflow {

@@ -25,8 +25,8 @@ typedef enum hil_reject {
     HIL_REJECT_OVERFLOW = 10,    /* lockstep hold-back memory full */
     HIL_REJECT_FOREIGN_RUN = 11, /* run_id of another run (this process is in a run: HIL_RUN_ID) */
     HIL_REJECT_SECOND_PUBLISHER = 12, /* a command channel's message from a sender other than its owner */
-    HIL_REJECT_RATE = 13,  /* its source above the channel's declared rate (common/hil_inflow.h) */
-    HIL_REJECT_QUEUE = 14, /* the oldest of a full channel queue (common/hil_inflow.h) */
+    HIL_REJECT_RATE = 13,             /* its source above the channel's declared rate (common/hil_inflow.h) */
+    HIL_REJECT_QUEUE = 14,            /* the oldest of a full channel queue (common/hil_inflow.h) */
     HIL_REJECT_N = 15
 } hil_reject_t;
 

@@ -64,6 +64,41 @@ START_TEST(rate_check_bounds_each_source)
 }
 END_TEST
 
+/* A source that floods is dropped until it keeps within its allowance for
+ * a burst's worth of time, then heard again at its rate: never later than
+ * burst / ((TOL - 1) x rate), about 1 s, after it calmed down (plus two
+ * periods). */
+START_TEST(flooding_source_recovers)
+{
+    rng_seed(901);
+    for (int draw = 0; draw < 200; draw++) {
+        double r = urand(0.5, 200.0), k = urand(3.0, 2000.0), Tf = urand(0.5, 5.0);
+        hil_inflow_t f;
+        ck_assert_int_eq(hil_inflow_init(&f, r), 0);
+        double t = 0.0;
+        int64_t during = 0;
+        for (; t < Tf; t += 1.0 / (k * r))
+            during += hil_inflow_admit(&f, 7, (int64_t)llround(t * 1e6));
+        /* until the bucket is empty (burst / ((k - TOL) r) s), then nothing */
+        ck_assert_int_le(during, (int64_t)(f.burst * k / (k - HIL_INFLOW_RATE_TOL)) + 1);
+        double first = -1.0;
+        int64_t after = 0, sent = 0;
+        for (double u = t + 1.0 / r; u < t + 20.0; u += 1.0 / r) { /* calm: at the declared rate */
+            int ok = hil_inflow_admit(&f, 7, (int64_t)llround(u * 1e6));
+            sent++;
+            after += ok;
+            if (ok && first < 0.0)
+                first = u - t;
+        }
+        /* at its rate the bucket gains (TOL - 1) x r per second */
+        double bound = f.burst / ((HIL_INFLOW_RATE_TOL - 1.0) * r) + 2.0 / r + 1e-6;
+        ck_assert_msg(first >= 0.0 && first <= bound, "draw %d: r %.3g: heard again after %.3f s, bound %.3f", draw, r,
+                      first, bound);
+        ck_assert_int_ge(after, sent - (int64_t)ceil(bound * r) - 1);
+    }
+}
+END_TEST
+
 /* The queue: more than the bound for one channel drops its oldest first,
  * each counted against the dropped message's source; another channel's
  * messages in the same queue are untouched; arrival order is kept. */
@@ -213,8 +248,8 @@ START_TEST(node_under_flood)
     /* every camera message reaches the handler: the camera's rate, on the
      * camera's messages */
     ck_assert_int_eq(g.calls - g.flood, (int)(4.0 * T));
-    /* the flood gets no more than its allowance */
-    ck_assert_msg(g.flood + other <= allowance(4.0, T), "%lld flood messages delivered, %lld other rejects",
+    /* the flood gets its first burst, then nothing (it is flooding) */
+    ck_assert_msg(g.flood + other <= hil_inflow_burst(4.0), "%lld flood messages delivered, %lld other rejects",
                   (long long)g.flood, (long long)other);
     /* every message is accounted for: delivered, or dropped under a reason */
     ck_assert_int_eq(g.calls + other + rate + queue, (int64_t)(T * 4000.0));
@@ -265,6 +300,7 @@ static Suite *inflow_suite(void)
     Suite *s = suite_create("inflow");
     TCase *tc = tcase_create("rule");
     tcase_add_test(tc, rate_check_bounds_each_source);
+    tcase_add_test(tc, flooding_source_recovers);
     tcase_add_test(tc, queue_drops_oldest_first);
     tcase_add_test(tc, sources_bounded);
     tcase_add_test(tc, node_under_flood);

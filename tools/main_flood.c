@@ -24,7 +24,8 @@ int main(int argc, char **argv)
         .prog = "hil-flood",
         .parameter = "- TEST TOOL: flood CAMERA_POSE with valid-looking poses",
         .summary = "Listens to CAMERA_POSE and republishes the latest genuine pose (status OK), its stamp moved on "
-                   "to the present, in the camera's run, under a sender of its own and a sequence of its own from 0, at --rate for at most --count messages and "
+                   "to the present, in the camera's run, under a sender of its own and a sequence of its own from 0, "
+                   "at --rate for at most --count messages and "
                    "--duration s. For fault tests on loopback (ttl=0) only.\n"
                    "Exit: 0 done (one line: sent, genuine heard, seconds); 1 LCM failure; 2 bad command line; 3 no "
                    "genuine pose within --wait.",
