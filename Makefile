@@ -199,13 +199,13 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(TESTHELP_LIB) $(ALL_LIBS)
 	$(CXX) $(LDFLAGS) $< $(TESTHELP_LIB) $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
-.PHONY: all check bench run checkout results soak check-distributed deps clean format format-check java spy types-java types-python
+.PHONY: all check bench run checkout results soak check-distributed check-flood deps clean format format-check java spy types-java types-python
 .DEFAULT_GOAL := all
 
 # The entry points first make sure the Debian packages are there (installing
 # them when root), then run themselves again, so that the pkg-config flags are
 # read after the install and nothing compiles before it.
-ENTRY_GOALS := all check bench run checkout results soak check-distributed
+ENTRY_GOALS := all check bench run checkout results soak check-distributed check-flood
 ifneq ($(HIL_DEPS_CHECKED),1)
 $(ENTRY_GOALS):
 	@tools/deps.sh ensure
@@ -252,6 +252,11 @@ soak: all
 # lockstep against one host and real time (root; says so otherwise).
 check-distributed: all
 	@tools/check-distributed.sh $(BUILD)
+
+# The real-time capture set under a 1000-fold CAMERA_POSE flood against the
+# same set undisturbed (docs/OPERATIONS.md, "Floods"; about 70 s).
+check-flood: all
+	@tools/check-flood.sh $(BUILD)
 endif
 
 java types-java: $(TYPES_JAR)
