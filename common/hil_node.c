@@ -1319,6 +1319,9 @@ static int receives(const hil_node_t *node, const char *channel)
 
 void hil_node_fence_allow(hil_node_t *node, int n, char *const *channels, const int64_t *seqs, int64_t tick_seq)
 {
+    /* what the flood-checked channels queued arrived before what is held
+     * back: delivered first, so that each channel stays in order */
+    inflow_flush(node);
     for (int i = 0; i < n; i++)
         map_set_max(node->allowed, channels[i], seqs[i]);
     for (GList *l = node->deferred->head; l;) {

@@ -18,6 +18,7 @@
 #include "common/hil_node.h"
 #include "hil/hil_camera_pose_t.h"
 #include "report/report.h"
+#include "tools/flood.h"
 #include "tests/testrand.h"
 
 static double urand(double lo, double hi) { return lo + (hi - lo) * 0.5 * (rnd() + 1.0); }
@@ -295,6 +296,19 @@ START_TEST(node_under_flood)
 }
 END_TEST
 
+/* hil-flood stays on this host: ttl=0 or none, memq; never ttl above 0. */
+START_TEST(flooder_loopback_only)
+{
+    ck_assert(flood_url_is_local("udpm://239.255.76.67:7667?ttl=0"));
+    ck_assert(flood_url_is_local("udpm://239.255.76.67:7667"));
+    ck_assert(flood_url_is_local("udpm://239.255.76.67:7667?recv_buf_size=1000&ttl=0"));
+    ck_assert(flood_url_is_local("memq://"));
+    ck_assert(!flood_url_is_local("udpm://239.255.76.67:7667?ttl=1"));
+    ck_assert(!flood_url_is_local("udpm://239.255.76.67:7667?ttl=01"));
+    ck_assert(!flood_url_is_local("tcpq://localhost:7700"));
+}
+END_TEST
+
 static Suite *inflow_suite(void)
 {
     Suite *s = suite_create("inflow");
@@ -304,6 +318,7 @@ static Suite *inflow_suite(void)
     tcase_add_test(tc, queue_drops_oldest_first);
     tcase_add_test(tc, sources_bounded);
     tcase_add_test(tc, node_under_flood);
+    tcase_add_test(tc, flooder_loopback_only);
     tcase_set_timeout(tc, 30);
     suite_add_tcase(s, tc);
     return s;

@@ -54,6 +54,18 @@ static void on_pose(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
     hil_camera_pose_t_decode_cleanup(&m);
 }
 
+int flood_url_is_local(const char *url)
+{
+    if (!url || !*url)
+        url = hil_node_default_url();
+    if (strncmp(url, "memq://", 7) == 0)
+        return 1;
+    if (strncmp(url, "udpm://", 7) != 0)
+        return 0;
+    const char *t = strstr(url, "ttl=");
+    return !t || (t[4] == '0' && (t[5] == '\0' || t[5] == '&'));
+}
+
 static void sleep_until_mono(int64_t t_us)
 {
     int64_t now = hil_mono_us();

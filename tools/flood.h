@@ -23,5 +23,9 @@ typedef struct flood_result {
     double seconds;  /* from the first flood message to the last */
 } flood_result_t;
 
+/* 1 when url (NULL: $LCM_DEFAULT_URL, else LCM's default) keeps the flood on
+ * this host: udpm with ttl=0 (LCM's default when no ttl is given) or memq. */
+int flood_url_is_local(const char *url);
+
 /* Run the flood. 0, 1 (LCM failure), 3 (no genuine pose within --wait). */
 int flood_run(const flood_opts_t *o, flood_result_t *r);

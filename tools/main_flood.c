@@ -39,6 +39,11 @@ int main(int argc, char **argv)
         return 2;
     }
     o.lcm_url = cli.lcm_url;
+    if (!flood_url_is_local(o.lcm_url)) {
+        fprintf(stderr, "hil-flood: %s: a flood stays on this host: only a udpm URL with ttl=0 (or none) is taken\n",
+                o.lcm_url);
+        return 2;
+    }
     flood_result_t r;
     int rc = flood_run(&o, &r);
     if (rc == 1)
