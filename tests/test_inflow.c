@@ -205,7 +205,7 @@ static void publish_pose(hil_node_t *node, const hil_camera_pose_t *m)
 /* T seconds of a 4 Hz camera with a 4000 Hz flood of valid-looking poses
  * (a sender and a sequence of its own) on memq, the clock faked. declare:
  * the node declares CAMERA_POSE at the camera's rate. */
-static void flood_run(int declare, double T, got_t *g, hil_node_t **out)
+static void node_flood(int declare, double T, got_t *g, hil_node_t **out)
 {
     GError *err = NULL;
     hil_node_t *node = hil_node_create("test-flood", "memq://", &err);
@@ -241,7 +241,7 @@ START_TEST(node_under_flood)
     const double T = 10.0;
     got_t g = {0};
     hil_node_t *node;
-    flood_run(1, T, &g, &node);
+    node_flood(1, T, &g, &node);
     int64_t rate = hil_node_rejects(node, HIL_REJECT_RATE), queue = hil_node_rejects(node, HIL_REJECT_QUEUE);
     int64_t other = 0;
     for (int k = 0; k < HIL_REJECT_N; k++)
@@ -289,7 +289,7 @@ START_TEST(node_under_flood)
     /* without a declared rate (main before the fix), the handler gets the
      * whole flood: 1000 times the camera's messages */
     got_t g0 = {0};
-    flood_run(0, 1.0, &g0, &node);
+    node_flood(0, 1.0, &g0, &node);
     ck_assert_int_gt(g0.flood, 100 * 4);
     ck_assert_int_eq(hil_node_inflow_drops(node), 0);
     hil_node_destroy(node);
