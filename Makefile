@@ -32,7 +32,8 @@ OPT ?= -O2 -g
 # module's and those of the modules it uses (USES_<module> below). Libraries
 # pkg-config would over-link (opencv4 names every OpenCV module) are given
 # by hand in LIBS_<module>. Tests and benchmarks link everything.
-PKGS_BASE       := lcm glib-2.0
+# libsodium: the bus's message MACs (common/hil_auth.h), in every process's node
+PKGS_BASE       := lcm glib-2.0 libsodium
 PKGS_common     := eigen3
 PKGS_plant      := ode
 PKGS_camera     := opencv4 apriltag osmesa
@@ -285,7 +286,7 @@ FUZZ_CI_SECONDS ?= 12
 FUZZ_DIR     := $(BUILD)/fuzz
 FUZZ_SRC     := $(wildcard fuzz/fuzz_*.c)
 FUZZ_BINS    := $(patsubst fuzz/%.c,$(FUZZ_DIR)/%,$(FUZZ_SRC))
-FUZZ_LIBSRC  := common/hil_msg.c common/hil_node.c common/hil_log.c common/hil_config.c common/hil_robot.c \
+FUZZ_LIBSRC  := common/hil_msg.c common/hil_node.c common/hil_auth.c common/hil_log.c common/hil_config.c common/hil_robot.c \
                 plant/joints.c plant/gyro.c common/hil_rand.c
 FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
 FUZZ_GEN_O   := $(patsubst $(BUILD)/gen/c/%.c,$(FUZZ_DIR)/gen/%.o,$(GEN_C) $(MSGTYPES_C))
@@ -297,7 +298,7 @@ $(FUZZ_DIR)/obj/%.o: %.c $(STAMP_C)
 	@mkdir -p $(@D)
 	$(FUZZ_CC) -std=c11 -g -O1 $(CWARN) $(FUZZ_SAN) -fsanitize=fuzzer-no-link -I. -I$(BUILD)/gen/c -D_GNU_SOURCE -MMD -MP $(call pkg_cflags,lcm glib-2.0) -c $< -o $@
 $(FUZZ_DIR)/fuzz_%: $(FUZZ_DIR)/obj/fuzz/fuzz_%.o $(FUZZ_LIB_O) $(FUZZ_GEN_O)
-	$(FUZZ_CC) $(FUZZ_SAN) -fsanitize=fuzzer $^ $(call pkg_libs,lcm glib-2.0) -lm -o $@
+	$(FUZZ_CC) $(FUZZ_SAN) -fsanitize=fuzzer $^ $(call pkg_libs,lcm glib-2.0 libsodium) -lm -o $@
 
 .PHONY: fuzz fuzz-ci fuzz-build
 fuzz-build: $(FUZZ_BINS)
