@@ -165,6 +165,7 @@ const char *hil_reject_name(hil_reject_t r)
     case HIL_REJECT_FUTURE: return "future";
     case HIL_REJECT_SEQ_JUMP: return "seq_jump";
     case HIL_REJECT_OVERFLOW: return "overflow";
+    case HIL_REJECT_BAD_MAC: return "bad_mac";
     case HIL_REJECT_N: break;
     }
     return "unknown";
@@ -923,7 +924,8 @@ static void publish_heartbeat(hil_node_t *node, int64_t utime)
     hb.msgs_in = node->msgs_in;
     /* count this heartbeat in the msgs_out it reports */
     hb.msgs_out = node->msgs_out + 1;
-    for (int i = 0; i < HIL_REJECT_N; i++)
+    /* the reasons heartbeat_t has room for (its REJECT_* constants) */
+    for (int i = 0; i < HIL_REJECT_N && i < (int)G_N_ELEMENTS(hb.rejects); i++)
         hb.rejects[i] = node->rejects[i];
     hb.detail = node->detail;
     if (HIL_PUBLISH(node, "HEARTBEAT", hil_heartbeat_t, &hb) != 0)

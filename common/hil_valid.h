@@ -23,7 +23,8 @@ typedef enum hil_reject {
     HIL_REJECT_FUTURE = 8,    /* utime more than the tolerance ahead of the local clock */
     HIL_REJECT_SEQ_JUMP = 9,  /* seq far ahead of the last accepted (one forged 2^50 must not silence a producer) */
     HIL_REJECT_OVERFLOW = 10, /* lockstep hold-back memory full */
-    HIL_REJECT_N = 11
+    HIL_REJECT_BAD_MAC = 11,  /* authenticated bus: the MAC is missing or wrong (common/hil_auth.h) */
+    HIL_REJECT_N = 12
 } hil_reject_t;
 
 /* A message stamped utime (us) is stale at now (us) when it is further

@@ -73,7 +73,7 @@ from hil.controller_status_t import controller_status_t as cs
 
 LIMIT_KIB = 1024
 REASONS = ["decode", "fingerprint", "nonfinite", "range", "size", "duplicate", "reorder", "stale", "future",
-           "seq_jump", "overflow"]
+           "seq_jump", "overflow", "bad_mac"]
 STATES = ["starting", "running", "safe", "stopping", "error"]
 MODES = ["wait", "approach", "captured", "safe", "abort"]
 bad = []
