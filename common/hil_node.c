@@ -2,6 +2,7 @@
  * the lanes (one LCM instance per port) wrap every subscription, publication
  * and receive path, which cannot be split from them. */
 #include "common/hil_node.h"
+#include "common/hil_auth.h"
 #include "common/hil_fence.h"
 #include "common/hil_time.h"
 
@@ -44,6 +45,10 @@ typedef struct hil_sub {
     int have_cand; /* a new sequence (restart?) seen, not yet confirmed */
     int64_t cand_seq;
     int cand_n;
+    /* authentication on: sender -> the highest seq of it that passed (int64
+     * keys and values, owned), so that no sender's old message is taken
+     * again (docs/OPERATIONS.md, "Authenticated buses") */
+    GHashTable *marks;
     lcm_subscription_t *lsub[HIL_NODE_LANES]; /* one per lane it listens on */
 } hil_sub_t;
 
@@ -53,6 +58,7 @@ struct hil_node {
      * message this node publishes */
     int64_t run_id; /* $HIL_RUN_ID; 0: outside any run */
     int64_t sender; /* FNV-1a-32 of name << 32 | 32 random bits of this start */
+    hil_auth_key_t *auth; /* $HIL_AUTH_KEY_FILE's key; NULL: authentication off */
     lcm_t *lcm;     /* lane 0: the URL as given */
     /* lanes (docs/LOCKSTEP.md, "Lanes"): lane[i] on port + i * stride,
      * created when first used; recv: receiving set up */
@@ -397,16 +403,20 @@ static uint32_t draw_u32(void)
 int64_t hil_node_run_id(const hil_node_t *node) { return node->run_id; }
 int64_t hil_node_sender(const hil_node_t *node) { return node->sender; }
 
-/* Where the message's MAC is computed (issue 20 item 2): buf[0..len) is
- * the encoding with run_id and sender written; the mac bytes are set here.
- * Today authentication is off: all zero. */
+/* The message's MAC (common/hil_auth.h): buf[0..len) is the encoding
+ * with run_id and sender written; the mac bytes are set here, all zero
+ * with authentication off. */
 static void node_seal(hil_node_t *node, const char *channel, uint8_t *buf, int len)
 {
-    (void)node;
-    (void)channel;
-    if (len >= HIL_MSG_HEADER_BYTES)
+    if (len < HIL_MSG_HEADER_BYTES)
+        return;
+    if (node->auth)
+        hil_auth_seal(node->auth, channel, buf, (size_t)len);
+    else
         memset(buf + HIL_MSG_OFF_MAC, 0, HIL_MSG_MAC_BYTES);
 }
+
+int hil_node_auth_on(const hil_node_t *node) { return node->auth != NULL; }
 
 hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
 {
@@ -425,9 +435,21 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
                     g_getenv("HIL_RUN_ID"));
         return NULL;
     }
+    hil_auth_key_t *auth = NULL;
+    const char *key_file = g_getenv(HIL_AUTH_ENV);
+    if (key_file && *key_file) {
+        GError *e = NULL;
+        if (!(auth = hil_auth_key_load(key_file, &e))) {
+            g_set_error(err, hil_node_error_quark(), HIL_NODE_ERROR_CONFIG, HIL_AUTH_ENV ": %s", e->message);
+            g_error_free(e);
+            return NULL;
+        }
+    }
     hil_node_t probe = {0};
-    if (lanes && lanes_parse(&probe, url, err) != 0)
+    if (lanes && lanes_parse(&probe, url, err) != 0) {
+        hil_auth_key_destroy(auth);
         return NULL;
+    }
     sigset_t old;
     block_stop_signals(&old);
     lcm_t *lcm = lcm_create(url);
@@ -442,6 +464,7 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
                     lcm ? " (multicast self test failed? ip route add 224.0.0.0/4 dev lo)" : "");
         if (lcm)
             lcm_destroy(lcm);
+        hil_auth_key_destroy(auth);
         g_free(probe.lane_host);
         g_free(probe.lane_opts);
         return NULL;
@@ -459,6 +482,7 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
     node->name = g_strdup(name);
     node->run_id = run_id;
     node->sender = hil_node_sender_make(name, draw_u32());
+    node->auth = auth;
     node->lcm = lcm;
     node->lanes_on = probe.lanes_on;
     node->lane_host = probe.lane_host;
@@ -509,6 +533,7 @@ void hil_node_destroy(hil_node_t *node)
         if (node->lane[i])
             lcm_destroy(node->lane[i]);
     lcm_destroy(node->lcm);
+    hil_auth_key_destroy(node->auth);
     g_free(node->lane_host);
     g_free(node->lane_opts);
     g_free(node->detail);
@@ -598,10 +623,46 @@ static hil_reject_t seq_verdict(hil_sub_t *s, int64_t seq)
     return seq < s->last_seq ? HIL_REJECT_REORDER : HIL_REJECT_SEQ_JUMP;
 }
 
+/* Authentication on: the MAC covers seq and sender, so an old seq of a
+ * sender is a captured packet sent again, never a restart (a restarted
+ * process is a new sender, its low 32 bits drawn anew). Refused: a seq at
+ * or below the highest this subscription took of that sender (at: allowed
+ * where repeats are the protocol, HIL_SUB_NO_SEQ_CHECK: CLOCK resends, a
+ * repeated CLOCK_ACK). The mark moves before the handler runs, so a
+ * message the handler refused is not taken later either. */
+static hil_reject_t replay_verdict(hil_sub_t *s, const lcm_recv_buf_t *rbuf, int64_t seq)
+{
+    hil_msg_peek_t pk;
+    if (hil_msg_peek(rbuf->data, rbuf->data_size, &pk) != 0)
+        return HIL_REJECT_DECODE; /* decoded already: cannot happen */
+    if (!s->marks)
+        s->marks = g_hash_table_new_full(g_int64_hash, g_int64_equal, g_free, g_free);
+    int64_t *mark = g_hash_table_lookup(s->marks, &pk.sender);
+    if (mark) {
+        int repeat_ok = (s->flags & HIL_SUB_NO_SEQ_CHECK) != 0;
+        if (seq < *mark || (seq == *mark && !repeat_ok))
+            return seq == *mark ? HIL_REJECT_DUPLICATE : HIL_REJECT_REORDER;
+        *mark = seq;
+        return HIL_ACCEPT;
+    }
+    int64_t *k = g_new(int64_t, 1), *v = g_new(int64_t, 1);
+    *k = pk.sender;
+    *v = seq;
+    g_hash_table_insert(s->marks, k, v);
+    return HIL_ACCEPT;
+}
+
 static void on_raw(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
     hil_sub_t *s = user;
     hil_node_t *node = s->node;
+    /* authentication first: nothing of a message that fails it is looked
+     * at (the fence's bookkeeping, the hold-back's memory, the counters of
+     * the checks below); a raw subscription (a recorder) takes it as is */
+    if (node->auth && s->type && hil_auth_verify(node->auth, channel, rbuf->data, rbuf->data_size) != 0) {
+        hil_node_count_reject(node, HIL_REJECT_BAD_MAC);
+        return;
+    }
     int64_t seq;
     if (node->fence_on && !fence_exempt(channel) && raw_seq(rbuf, &seq)) {
         int64_t *allowed = map_get(node->allowed, channel);
@@ -673,6 +734,14 @@ static void deliver(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channe
     }
 
     int64_t seq = read_i64((const char *)s->msg + t->seq_offset);
+    if (node->auth) {
+        hil_reject_t r = replay_verdict(s, rbuf, seq);
+        if (r != HIL_ACCEPT) {
+            t->decode_cleanup(s->msg);
+            hil_node_count_reject(node, r);
+            return;
+        }
+    }
     if (!(s->flags & HIL_SUB_NO_SEQ_CHECK) && s->have_seq) {
         hil_reject_t r = seq_verdict(s, seq);
         if (r != HIL_ACCEPT) {
@@ -785,6 +854,8 @@ static void sub_free(hil_node_t *node, hil_sub_t *s)
             lcm_unsubscribe(node->lane[i], s->lsub[i]);
     if (s->regex)
         g_regex_unref(s->regex);
+    if (s->marks)
+        g_hash_table_destroy(s->marks);
     g_free(s->msg);
     g_free(s->channel);
     g_free(s);

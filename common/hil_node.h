@@ -219,6 +219,19 @@ int hil_run_id_parse(const char *text, int64_t *run_id);
  * taken as 1). */
 int64_t hil_node_sender_make(const char *name, uint32_t low);
 
+/* Authenticated bus (common/hil_auth.h, docs/OPERATIONS.md "Authenticated
+ * buses"): with $HIL_AUTH_KEY_FILE set (hil-launch sets it when the set's
+ * authentication is on) hil_node_create() loads that key (a bad file: it
+ * fails, HIL_NODE_ERROR_CONFIG, the message naming the file), every
+ * hil_node_publish() seals its message, and every message of a typed
+ * subscription is verified before anything else: a missing or wrong MAC is
+ * counted as HIL_REJECT_BAD_MAC and goes no further. A sender's seq at or
+ * below the highest one a subscription took of it is refused (REORDER or
+ * DUPLICATE; at it allowed with HIL_SUB_NO_SEQ_CHECK), so a captured packet
+ * sent again is not taken. Raw subscriptions (recorders) receive every
+ * message as it is; hil_node_publish_raw() sends its bytes unchanged. */
+int hil_node_auth_on(const hil_node_t *node);
+
 /* Wall clock, us since the Unix epoch (CLOCK_REALTIME). */
 int64_t hil_wall_utime(void);
 

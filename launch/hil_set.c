@@ -411,7 +411,8 @@ char **hil_set_env(const hil_set_t *set, const hil_set_proc_t *proc, const hil_s
 
 /* ---- loading ------------------------------------------------------------------- */
 
-static const char *const kSetKeys[] = {"description", "mode", "duration", "drain", "safe_first", "lanes", NULL};
+static const char *const kSetKeys[] = {"description", "mode", "duration", "drain", "safe_first",
+                                       "lanes",       "auth", "key_file", NULL};
 static const char *const kProcKeys[] = {
     "exec",          "args",     "env",     "after",         "ready",       "ready_delay",
     "ready_timeout", "silence",  "restart", "restart_limit", "stop_signal", "stop_grace",
@@ -442,6 +443,9 @@ void hil_set_destroy(hil_set_t *set)
     g_free(set->name);
     g_free(set->description);
     g_strfreev(set->safe_first);
+    g_free(set->key_file);
+    g_free(set->auth_where);
+    g_free(set->key_file_where);
     g_free(set);
 }
 
@@ -642,6 +646,41 @@ static int check_templates(const hil_set_t *set, GError **err)
     return 0;
 }
 
+/* [set] auth and key_file. Whether auth = on (or auto on a URL that leaves
+ * the host) has its key is the launcher's to say, as hil-launch --key-file
+ * may give it. */
+static int read_auth(const loader_t *ld, const char *g, hil_set_t *set, GError **err)
+{
+    set->auth_where = g_strdup_printf("%s:%d: [%s] auth", ld->path, line_of(ld, g, "auth"), g);
+    set->key_file_where = g_strdup_printf("%s:%d: [%s] key_file", ld->path, line_of(ld, g, "key_file"), g);
+    char *auth = get_str(ld, g, "auth", "auto");
+    set->auth = strcmp(auth, "on") == 0     ? HIL_SET_AUTH_ON
+                : strcmp(auth, "off") == 0  ? HIL_SET_AUTH_OFF
+                : strcmp(auth, "auto") == 0 ? HIL_SET_AUTH_AUTO
+                                            : -1;
+    int rc = 0;
+    if (set->auth < 0) {
+        fail(ld, g, "auth", HIL_SET_ERROR_VALUE, err, "expected on, off or auto, got '%s'", auth);
+        rc = -1;
+    }
+    g_free(auth);
+    if (rc == 0 && has(ld, g, "key_file")) {
+        char *kf = get_str(ld, g, "key_file", "");
+        if (!*kf) {
+            fail(ld, g, "key_file", HIL_SET_ERROR_VALUE, err, "expected a path (the set's key: hil-keygen PATH)");
+            rc = -1;
+        } else if (g_path_is_absolute(kf)) {
+            set->key_file = g_strdup(kf);
+        } else {
+            char *dir = g_path_get_dirname(ld->path);
+            set->key_file = g_build_filename(dir, kf, NULL);
+            g_free(dir);
+        }
+        g_free(kf);
+    }
+    return rc;
+}
+
 hil_set_t *hil_set_load(const char *path, const char *bin_dir, GError **err)
 {
     char *text = NULL;
@@ -698,6 +737,8 @@ hil_set_t *hil_set_load(const char *path, const char *bin_dir, GError **err)
                 }
                 g_free(lanes);
             }
+            if (rc == 0)
+                rc = read_auth(&ld, g, set, err);
         } else if (g_str_has_prefix(g, PROC_PREFIX)) {
             hil_set_proc_t p = {0};
             rc = read_proc(&ld, g, bin_dir, &p, err);

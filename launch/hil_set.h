@@ -88,17 +88,23 @@ typedef struct hil_set_proc {
 
 /* [set] lanes (common/hil_node.h, docs/LOCKSTEP.md "Lanes"). */
 enum { HIL_SET_LANES_AUTO = 0, HIL_SET_LANES_ON = 1, HIL_SET_LANES_OFF = 2 };
+/* [set] auth (common/hil_auth.h, docs/OPERATIONS.md "Authenticated buses"). */
+enum { HIL_SET_AUTH_AUTO = 0, HIL_SET_AUTH_ON = 1, HIL_SET_AUTH_OFF = 2 };
 
 /* The set. Read-only for callers; owned by the set. */
 typedef struct hil_set {
     char *path;
-    char *name;        /* the file's base name without .ini */
-    char *description; /* [set] description */
-    unsigned mode;     /* [set] mode: the default clock mode (one HIL_SET_* bit) */
-    double duration_s; /* [set] duration, simulated s (0: until stopped) */
-    double drain_s;    /* [set] drain: wall s between the last producer's stop and the recorder's */
-    char **safe_first; /* [set] safe_first: stopped first, in this order, when a process fails */
-    int lanes;         /* [set] lanes: HIL_SET_LANES_* (auto: on in lockstep, off in real time) */
+    char *name;           /* the file's base name without .ini */
+    char *description;    /* [set] description */
+    unsigned mode;        /* [set] mode: the default clock mode (one HIL_SET_* bit) */
+    double duration_s;    /* [set] duration, simulated s (0: until stopped) */
+    double drain_s;       /* [set] drain: wall s between the last producer's stop and the recorder's */
+    char **safe_first;    /* [set] safe_first: stopped first, in this order, when a process fails */
+    int lanes;            /* [set] lanes: HIL_SET_LANES_* (auto: on in lockstep, off in real time) */
+    int auth;             /* [set] auth: HIL_SET_AUTH_* (auto: on when the LCM URL leaves the host, ttl > 0) */
+    char *key_file;       /* [set] key_file: absolute, or resolved against the set file's directory; NULL: none */
+    char *auth_where;     /* "FILE:LINE: [set] auth" (the [set] line when absent), for what the launcher finds */
+    char *key_file_where; /* "FILE:LINE: [set] key_file" likewise */
     int n;
     hil_set_proc_t *procs; /* in start order: every process after those it names in after,
                               otherwise in file order */

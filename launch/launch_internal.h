@@ -26,7 +26,9 @@ typedef struct launcher {
     hil_node_t *node;
     GMainLoop *loop;
     char *url, *run_dir, *participants, *duration_arg;
-    int lanes; /* HIL_LCM_LANES of the set's processes and of the launcher */
+    int lanes;      /* HIL_LCM_LANES of the set's processes and of the launcher */
+    int auth;       /* authenticated bus: HIL_AUTH_KEY_FILE of the set's processes and of the launcher */
+    char *key_file; /* its key file (absolute), NULL with auth off */
     hil_set_vars_t vars;
     int64_t t0_us; /* monotonic start of the run (first spawn) */
     launch_end_t end;

@@ -13,6 +13,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "common/hil_auth.h"
 #include "common/hil_scenario.h"
 #include "hil/hil_heartbeat_t.h"
 #include "launch/launch_internal.h"
@@ -33,6 +34,8 @@ void launch_opts_clear(launch_opts_t *o)
     g_free(o->bin);
     g_free(o->auto_ports);
     g_free(o->lanes);
+    g_free(o->auth);
+    g_free(o->key_file);
     g_strfreev(o->append_args);
 }
 
@@ -153,6 +156,55 @@ static int lanes_on(const launch_opts_t *o, const hil_set_t *set, unsigned mode)
     return lanes == HIL_SET_LANES_ON || (lanes == HIL_SET_LANES_AUTO && mode == HIL_SET_LOCKSTEP);
 }
 
+/* --auth and --key-file, else the set's [set] auth and key_file: is the
+ * bus on url authenticated (auto: when it leaves the host, ttl > 0), and
+ * with which key. The key file is read here, as every process will read
+ * it, so that a bad one stops the set before anything starts; then
+ * HIL_AUTH_KEY_FILE names it (absolute) for the launcher's node and every
+ * process, or is removed with authentication off. 0, or -1 with *err. */
+static int auth_setup(launcher_t *L, const char *url, GError **err)
+{
+    const launch_opts_t *o = L->o;
+    const hil_set_t *set = L->set;
+    int auth = set->auth;
+    if (o->auth)
+        auth = strcmp(o->auth, "on") == 0     ? HIL_SET_AUTH_ON
+               : strcmp(o->auth, "off") == 0  ? HIL_SET_AUTH_OFF
+               : strcmp(o->auth, "auto") == 0 ? HIL_SET_AUTH_AUTO
+                                              : -1;
+    if (auth < 0) {
+        g_set_error(err, HIL_SET_ERROR, HIL_SET_ERROR_VALUE, "--auth: expected on, off or auto, got '%s'", o->auth);
+        return -1;
+    }
+    L->auth = auth == HIL_SET_AUTH_ON || (auth == HIL_SET_AUTH_AUTO && hil_auth_url_crosses_hosts(url));
+    g_unsetenv(HIL_AUTH_ENV);
+    if (!L->auth)
+        return 0;
+    const char *key = o->key_file ? o->key_file : set->key_file;
+    const char *where = o->auth ? "--auth" : set->auth_where;
+    if (!key) {
+        g_set_error(err, HIL_SET_ERROR, HIL_SET_ERROR_VALUE,
+                    "%s: %s, but the set names no key file: [set] key_file = PATH or hil-launch --key-file=PATH "
+                    "(hil-keygen PATH makes one)%s",
+                    where,
+                    auth == HIL_SET_AUTH_ON ? "on" : "auto is on (the LCM URL's ttl > 0: the bus leaves the host)",
+                    auth == HIL_SET_AUTH_AUTO ? "; or auth = off" : "");
+        return -1;
+    }
+    GError *e = NULL;
+    hil_auth_key_t *k = hil_auth_key_load(key, &e);
+    if (!k) {
+        g_set_error(err, HIL_SET_ERROR, HIL_SET_ERROR_VALUE, "%s: %s", o->key_file ? "--key-file" : set->key_file_where,
+                    e->message);
+        g_error_free(e);
+        return -1;
+    }
+    hil_auth_key_destroy(k);
+    L->key_file = g_canonicalize_filename(key, NULL);
+    g_setenv(HIL_AUTH_ENV, L->key_file, TRUE);
+    return 0;
+}
+
 static void dry_run(const launcher_t *L)
 {
     printf("set %s (%s): %s, duration %s, LCM %s\n", L->set->name, L->set->description, L->vars.clock, L->duration_arg,
@@ -177,6 +229,8 @@ static void write_manifest(launcher_t *L, const char *end_iso)
                            .host = L->o->host,
                            .only = L->o->only,
                            .lanes = L->lanes,
+                           .auth = L->auth,
+                           .key_file = L->key_file,
                            .start_iso = L->start_iso,
                            .end_iso = end_iso,
                            .end = L->end,
@@ -241,8 +295,8 @@ static int run_set(launcher_t *L)
     char *detail = launch_detail(L->set->name, L->o->host, L->run_dir);
     hil_node_set_state(L->node, HIL_HEARTBEAT_T_STATE_RUNNING, detail);
     g_free(detail);
-    launch_say(L, "set %s, %s, %s s%s, LCM %s, run directory %s", L->set->name, L->vars.clock, L->duration_arg,
-               L->o->until ? ", until done" : "", L->url, L->run_dir);
+    launch_say(L, "set %s, %s, %s s%s, LCM %s%s, run directory %s", L->set->name, L->vars.clock, L->duration_arg,
+               L->o->until ? ", until done" : "", L->url, L->auth ? " (authenticated)" : "", L->run_dir);
 
     launch_stopper_init(&L->stopper, L->set);
     guint tick = g_timeout_add(LAUNCH_TICK_MS, launch_on_tick, L);
@@ -310,7 +364,15 @@ static int prepare_and_run(launcher_t *L, const char *set_file)
     L->reported = g_key_file_new();
     L->tty = isatty(STDOUT_FILENO);
 
-    if (o->lcm_url && strcmp(o->lcm_url, "auto") == 0) {
+    /* --lcm-url auto is on this host (ttl=0) */
+    int url_auto = o->lcm_url && strcmp(o->lcm_url, "auto") == 0;
+    if (auth_setup(L,
+                   url_auto                    ? "udpm://239.255.76.67:7700?ttl=0"
+                   : o->lcm_url && *o->lcm_url ? o->lcm_url
+                                               : hil_node_default_url(),
+                   &err) != 0)
+        goto fail;
+    if (url_auto) {
         if (o->dry_run) {
             L->url = g_strdup("udpm://239.255.76.67:(auto)?ttl=0");
         } else if (!(L->url = pick_url(L, &err))) {
@@ -365,6 +427,7 @@ int launch_run(const launch_opts_t *o, const char *set_file)
     if (L.console)
         fclose(L.console);
     g_free(L.url);
+    g_free(L.key_file);
     g_free(L.run_dir);
     g_free(L.participants);
     g_free(L.duration_arg);

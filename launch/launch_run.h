@@ -16,8 +16,9 @@ extern "C" {
 /* The command line of hil-launch; the strings are GOption's (g_free()). */
 typedef struct launch_opts {
     gchar *scenario, *until, *only, *host, *run_dir, *lcm_url, *bin, *auto_ports, *lanes;
-    gchar **append_args;  /* --append-args PROCESS:ARGS, repeatable (hil_set_append_args) */
-    int auto_lo, auto_hi; /* --auto-ports, set by launch_opts_check() */
+    gchar *auth, *key_file; /* --auth on|off|auto, --key-file PATH (over the set's [set] auth, key_file) */
+    gchar **append_args;    /* --append-args PROCESS:ARGS, repeatable (hil_set_append_args) */
+    int auto_lo, auto_hi;   /* --auto-ports, set by launch_opts_check() */
     gboolean lockstep, realtime, dry_run;
     gdouble duration, timeout, probe, warmup;
     gint64 seed;

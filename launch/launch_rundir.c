@@ -126,6 +126,9 @@ int launch_rundir_write_manifest(const char *run_dir, const launch_manifest_t *m
     g_key_file_set_string(kf, "run", "until", m->until ? m->until : "duration");
     g_key_file_set_string(kf, "run", "lcm_url", m->url);
     g_key_file_set_string(kf, "run", "lanes", m->lanes ? "on" : "off");
+    g_key_file_set_string(kf, "run", "auth", m->auth ? "on" : "off");
+    if (m->auth)
+        g_key_file_set_string(kf, "run", "key_file", m->key_file);
     g_key_file_set_string(kf, "run", "host", g_get_host_name());
     g_key_file_set_string(kf, "run", "host_tag", m->host ? m->host : "(all)");
     g_key_file_set_string(kf, "run", "only", m->only ? m->only : "(all)");

@@ -37,6 +37,8 @@ typedef struct launch_manifest {
     gint64 seed;
     const char *duration_arg, *until, *url, *host, *only;
     int lanes;
+    int auth;             /* authenticated bus */
+    const char *key_file; /* its key file (the path; the key is never written) */
     const char *start_iso;
     const char *end_iso; /* NULL: the run is still going */
     launch_end_t end;

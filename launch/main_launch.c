@@ -37,6 +37,12 @@ int main(int argc, char **argv)
          "on: the busiest channels on ports of their own (HIL_LCM_LANES, docs/LOCKSTEP.md); off: one port; "
          "auto: on in lockstep (default: the set's [set] lanes, else auto)",
          "on|off|auto"},
+        {"auth", 0, 0, G_OPTION_ARG_STRING, &o->auth,
+         "on: every message sealed and checked with the set's key; auto: on when the URL's ttl > 0 (default: the "
+         "set's [set] auth, else auto)",
+         "on|off|auto"},
+        {"key-file", 0, 0, G_OPTION_ARG_FILENAME, &o->key_file, "The set's key (hil-keygen; default [set] key_file)",
+         "PATH"},
         {"append-args", 0, 0, G_OPTION_ARG_STRING_ARRAY, &o->append_args,
          "Append ARGS to process PROCESS's args (repeatable; hil-campaign's arms)", "PROCESS:ARGS"},
         {"seed", 's', 0, G_OPTION_ARG_INT64, &o->seed, "Seed for {seed} and {seed+N} (default 1)", "N"},

@@ -3,7 +3,13 @@
  * many seeded random buffers and channels: the MAC is libsodium's
  * crypto_auth of (channel, NUL, buffer with the mac bytes zero), computed
  * here the plain way as a cross-check; any single bit flipped in the
- * buffer or the channel, another key, a cut or a longer buffer fail. */
+ * buffer or the channel, another key, a cut or a longer buffer fail.
+ * On a bus (UDP loopback, ttl=0; nodes of this process): with
+ * HIL_AUTH_KEY_FILE a node seals, and refuses a node without the key or
+ * with another (bad_mac), a captured packet sent again, altered or not, and
+ * an old sender's packet after its restart; a recorder's raw subscription
+ * takes everything. hil-launch --dry-run: [set] auth and key_file checked
+ * before anything starts, each error naming file and line. */
 #include <check.h>
 #include <errno.h>
 #include <fcntl.h>
@@ -16,6 +22,11 @@
 #include <unistd.h>
 
 #include "common/hil_auth.h"
+#include "common/hil_msg.h"
+#include "common/hil_node.h"
+#include "common/hil_time.h"
+#include "hil/hil_joint_cmd_t.h"
+#include "tests/testproc.h"
 #include "tests/testrand.h"
 
 static char *tmpdir;
@@ -297,6 +308,292 @@ START_TEST(url_ttl)
 }
 END_TEST
 
+/* ---- on a bus ------------------------------------------------------------------ */
+
+typedef struct bus_rec {
+    int calls; /* accepted by the typed handler */
+    int64_t seqs[64];
+    int raw;        /* the raw (recorder's) subscription */
+    GPtrArray *cap; /* captured packets (GBytes), when capturing */
+} bus_rec_t;
+
+static hil_reject_t on_cmd(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)recv_utime;
+    bus_rec_t *r = user;
+    if (r->calls < 64)
+        r->seqs[r->calls] = ((const hil_joint_cmd_t *)msg)->seq;
+    r->calls++;
+    return HIL_ACCEPT;
+}
+
+static void on_raw_rec(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    bus_rec_t *r = user;
+    r->raw++;
+    if (r->cap)
+        g_ptr_array_add(r->cap, g_bytes_new(rbuf->data, rbuf->data_size));
+}
+
+/* A node named name with key file key (NULL: none) in its environment. */
+static hil_node_t *node_with(const char *name, const char *key)
+{
+    if (key)
+        g_setenv(HIL_AUTH_ENV, key, TRUE);
+    else
+        g_unsetenv(HIL_AUTH_ENV);
+    GError *err = NULL;
+    hil_node_t *n = hil_node_create(name, hil_node_default_url(), &err);
+    g_unsetenv(HIL_AUTH_ENV);
+    ck_assert_msg(n != NULL, "%s: %s", name, err ? err->message : "?");
+    return n;
+}
+
+static void publish_cmd(hil_node_t *n, int64_t seq)
+{
+    hil_joint_cmd_t m = {0};
+    m.utime = 1000 + seq;
+    m.seq = seq;
+    ck_assert_int_eq(HIL_PUBLISH(n, "JOINT_CMD", hil_joint_cmd_t, &m), 0);
+}
+
+static int64_t rejects_all(const hil_node_t *n)
+{
+    int64_t t = 0;
+    for (int r = 0; r < HIL_REJECT_N; r++)
+        t += hil_node_rejects(n, (hil_reject_t)r);
+    return t;
+}
+
+/* Handle rx and cap until rx's raw subscription has seen raw_want messages
+ * and cap's cap_want (2 s at most: UDP is asynchronous). */
+static void pump(hil_node_t *rx, const bus_rec_t *r, int raw_want, hil_node_t *cap, const bus_rec_t *c, int cap_want)
+{
+    int64_t end = hil_mono_us() + 2000000;
+    while ((r->raw < raw_want || (cap && c->raw < cap_want)) && hil_mono_us() < end) {
+        ck_assert_int_ge(hil_node_handle(rx, 5), 0);
+        if (cap)
+            ck_assert_int_ge(hil_node_handle(cap, 0), 0);
+    }
+    ck_assert_int_ge(r->raw, raw_want);
+    if (cap)
+        ck_assert_int_ge(c->raw, cap_want);
+    /* what else is on the way is not expected: let it show */
+    hil_node_handle(rx, 20);
+}
+
+START_TEST(bus_refuses_unkeyed_and_replayed)
+{
+    char text[80];
+    g_snprintf(text, sizeof text, "%s\n", kHex);
+    char *key = key_file("set.key", text, 65, 0600);
+    char *other = g_build_filename(tmpdir, "other.key", NULL);
+    GError *err = NULL;
+    ck_assert_int_eq(hil_auth_keygen(other, &err), 0);
+
+    hil_node_t *rx = node_with("rx", key), *pub = node_with("hil-controller", key);
+    hil_node_t *nokey = node_with("intruder", NULL), *wrongkey = node_with("intruder2", other);
+    hil_node_t *cap = node_with("capture", NULL);
+    ck_assert(hil_node_auth_on(rx) && hil_node_auth_on(pub) && hil_node_auth_on(wrongkey));
+    ck_assert(!hil_node_auth_on(nokey) && !hil_node_auth_on(cap));
+    bus_rec_t r = {0}, c = {.cap = g_ptr_array_new_with_free_func((GDestroyNotify)g_bytes_unref)};
+    ck_assert_int_eq(hil_node_subscribe(rx, "JOINT_CMD", HIL_MSG(hil_joint_cmd_t), on_cmd, &r), 0);
+    ck_assert_int_eq(hil_node_subscribe_raw(rx, "JOINT_CMD", on_raw_rec, &r), 0);
+    ck_assert_int_eq(hil_node_subscribe_raw(cap, "JOINT_CMD", on_raw_rec, &c), 0);
+
+    /* the set's own: taken, and sealed (the MAC checks out here too) */
+    for (int64_t q = 0; q < 10; q++)
+        publish_cmd(pub, q);
+    pump(rx, &r, 10, cap, &c, 10);
+    ck_assert_int_eq(r.calls, 10);
+    ck_assert_int_eq(rejects_all(rx), 0);
+    for (guint i = 0; i < c.cap->len; i++) {
+        gsize n;
+        const void *d = g_bytes_get_data(g_ptr_array_index(c.cap, i), &n);
+        hil_auth_key_t *k = loaded(key);
+        ck_assert_int_eq(hil_auth_verify(k, "JOINT_CMD", d, n), 0);
+        hil_auth_key_destroy(k);
+    }
+
+    /* without the key, or with another: refused as bad_mac, never handled,
+     * though a recorder takes them */
+    for (int64_t q = 10; q < 15; q++) {
+        publish_cmd(nokey, q);
+        publish_cmd(wrongkey, q);
+    }
+    pump(rx, &r, 20, NULL, NULL, 0);
+    ck_assert_int_eq(r.calls, 10);
+    ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_BAD_MAC), 10);
+    ck_assert_int_eq(rejects_all(rx), 10);
+
+    /* the captured packets sent again (ten in a row: more than the
+     * HIL_NODE_SEQ_CONFIRM a restart takes without authentication) */
+    for (guint i = 0; i < 10; i++) {
+        gsize n;
+        const void *d = g_bytes_get_data(g_ptr_array_index(c.cap, i), &n);
+        ck_assert_int_eq(hil_node_publish_raw(cap, "JOINT_CMD", d, (unsigned)n), 0);
+    }
+    pump(rx, &r, 30, NULL, NULL, 0);
+    ck_assert_int_eq(r.calls, 10);
+    ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_REORDER), 9);
+    ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_DUPLICATE), 1);
+    /* one of them with its seq moved ahead: the MAC no longer fits */
+    gsize n5;
+    const void *p5 = g_bytes_get_data(g_ptr_array_index(c.cap, 5), &n5);
+    uint8_t *alt = g_memdup2(p5, n5);
+    alt[HIL_MSG_OFF_SEQ + 7] = 100;
+    ck_assert_int_eq(hil_node_publish_raw(cap, "JOINT_CMD", alt, (unsigned)n5), 0);
+    g_free(alt);
+    pump(rx, &r, 31, NULL, NULL, 0);
+    ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_BAD_MAC), 11);
+    ck_assert_int_eq(r.calls, 10);
+
+    /* the genuine stream goes on */
+    for (int64_t q = 10; q < 13; q++)
+        publish_cmd(pub, q);
+    pump(rx, &r, 34, cap, &c, 10 + 10 + 1 + 3);
+    ck_assert_int_eq(r.calls, 13);
+    ck_assert_int_eq(r.seqs[12], 12);
+
+    /* the publisher restarts: a new sender, taken from seq 0; the old
+     * one's last packet sent again after it is refused */
+    int64_t old_sender = hil_node_sender(pub);
+    hil_node_destroy(pub);
+    pub = node_with("hil-controller", key);
+    ck_assert(hil_node_sender(pub) != old_sender);
+    for (int64_t q = 0; q < 3; q++)
+        publish_cmd(pub, q);
+    pump(rx, &r, 37, NULL, NULL, 0);
+    ck_assert_int_eq(r.calls, 16);
+    gsize nl;
+    const void *last = g_bytes_get_data(g_ptr_array_index(c.cap, c.cap->len - 1), &nl);
+    ck_assert_int_eq(hil_node_publish_raw(cap, "JOINT_CMD", last, (unsigned)nl), 0);
+    pump(rx, &r, 38, NULL, NULL, 0);
+    ck_assert_int_eq(r.calls, 16);
+    ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_DUPLICATE), 2);
+    ck_assert_str_eq(hil_reject_name(HIL_REJECT_BAD_MAC), "bad_mac");
+
+    g_ptr_array_free(c.cap, TRUE);
+    hil_node_destroy(cap);
+    hil_node_destroy(wrongkey);
+    hil_node_destroy(nokey);
+    hil_node_destroy(pub);
+    hil_node_destroy(rx);
+    g_free(key);
+    g_free(other);
+}
+END_TEST
+
+/* A bad $HIL_AUTH_KEY_FILE stops the node at its creation: a usage error
+ * (exit 2) naming the variable and the file. */
+START_TEST(bus_bad_key_env)
+{
+    char text[80];
+    g_snprintf(text, sizeof text, "%s\n", kHex);
+    char *key = key_file("open.key", text, 65, 0644);
+    g_setenv(HIL_AUTH_ENV, key, TRUE);
+    GError *err = NULL;
+    hil_node_t *n = hil_node_create("x", hil_node_default_url(), &err);
+    g_unsetenv(HIL_AUTH_ENV);
+    ck_assert_ptr_null(n);
+    ck_assert_int_eq(hil_node_error_exit(err), 2);
+    ck_assert_ptr_nonnull(strstr(err->message, HIL_AUTH_ENV));
+    ck_assert_ptr_nonnull(strstr(err->message, key));
+    g_error_free(err);
+    g_free(key);
+}
+END_TEST
+
+/* ---- hil-launch's [set] auth and key_file (--dry-run: nothing starts) -------------- */
+
+/* hil-launch --dry-run on set text (written to tmpdir/tag.ini) with extra
+ * (NULL-terminated); the exit status, its stderr in *errout (g_free). */
+static int dry(const char *tag, const char *set_text, const char *const *extra, char **errout)
+{
+    char *name = g_strdup_printf("%s.ini", tag);
+    char *set = g_build_filename(tmpdir, name, NULL);
+    ck_assert(g_file_set_contents(set, set_text, -1, NULL));
+    const char *args[16];
+    int n = 0;
+    args[n++] = set;
+    args[n++] = "--dry-run";
+    for (int i = 0; extra && extra[i] && n < 15; i++)
+        args[n++] = extra[i];
+    args[n] = NULL;
+    char *abs = g_canonicalize_filename(tp_bin("hil-launch"), NULL);
+    const char *argv[18] = {abs};
+    for (int i = 0; i <= n; i++)
+        argv[i + 1] = args[i];
+    int st = tp_wait(tp_spawn_argv(tmpdir, tag, argv, tp_root()), 20000000, NULL);
+    *errout = tp_read(tmpdir, tag, "err");
+    g_free(abs);
+    g_free(set);
+    g_free(name);
+    return st;
+}
+
+#define SET_HEAD "[set]\ndescription = auth test\nmode = realtime\n"
+#define SET_PROC "[process a]\nexec = hil-keygen\nargs = --help\nready = started\n"
+
+START_TEST(launch_auth_config)
+{
+    char text[80];
+    g_snprintf(text, sizeof text, "%s\n", kHex);
+    g_free(key_file("k.key", text, 65, 0600));
+    g_free(key_file("open.key", text, 65, 0644));
+    char *e = NULL;
+    const char *ttl1[] = {"--lcm-url=udpm://239.255.76.68:7990?ttl=1", NULL};
+
+    /* on without a key: the file and the line of auth */
+    ck_assert_int_eq(dry("on-nokey", SET_HEAD "# a comment\nauth = on\n" SET_PROC, NULL, &e), 2);
+    ck_assert_msg(strstr(e, "on-nokey.ini:5: [set] auth: on, but the set names no key file") != NULL, "%s", e);
+    g_free(e);
+    /* auto on a URL that leaves the host (ttl=1): the same, at the [set] line when auth is not written */
+    ck_assert_int_eq(dry("auto-nokey", SET_HEAD SET_PROC, ttl1, &e), 2);
+    ck_assert_msg(strstr(e, "auto-nokey.ini:1: [set] auth: auto is on") != NULL, "%s", e);
+    g_free(e);
+    /* auto on this host (the default URL, ttl=0): off, no key needed */
+    ck_assert_int_eq(dry("auto-local", SET_HEAD SET_PROC, NULL, &e), 0);
+    g_free(e);
+    /* a bad value */
+    ck_assert_int_eq(dry("bogus", SET_HEAD "auth = yes\n" SET_PROC, NULL, &e), 2);
+    ck_assert_msg(strstr(e, "bogus.ini:4: [set] auth: expected on, off or auto, got 'yes'") != NULL, "%s", e);
+    g_free(e);
+    ck_assert_int_eq(dry("empty-key", SET_HEAD "key_file =\n" SET_PROC, NULL, &e), 2);
+    ck_assert_msg(strstr(e, "empty-key.ini:4: [set] key_file: expected a path") != NULL, "%s", e);
+    g_free(e);
+    /* key_file relative to the set file's directory (hil-launch runs in the repository) */
+    ck_assert_int_eq(dry("rel-key", SET_HEAD "auth = on\nkey_file = k.key\n" SET_PROC, NULL, &e), 0);
+    g_free(e);
+    ck_assert_int_eq(dry("auto-key", SET_HEAD "key_file = k.key\n" SET_PROC, ttl1, &e), 0);
+    g_free(e);
+    /* a key file others may read: refused with the key_file line and the path */
+    ck_assert_int_eq(dry("open-key", SET_HEAD "auth = on\nkey_file = open.key\n" SET_PROC, NULL, &e), 2);
+    ck_assert_msg(strstr(e, "open-key.ini:5: [set] key_file: ") != NULL &&
+                      strstr(e, "open.key: the key file's mode is 0644"),
+                  "%s", e);
+    g_free(e);
+    /* a missing one */
+    ck_assert_int_eq(dry("missing-key", SET_HEAD "auth = on\nkey_file = nowhere.key\n" SET_PROC, NULL, &e), 2);
+    ck_assert_msg(strstr(e, "nowhere.key: cannot open the key file") != NULL, "%s", e);
+    g_free(e);
+    /* the command line over the set: --auth=off needs none, --key-file gives one */
+    const char *off[] = {"--auth=off", NULL};
+    ck_assert_int_eq(dry("cl-off", SET_HEAD "auth = on\n" SET_PROC, off, &e), 0);
+    g_free(e);
+    char *kf = g_strdup_printf("--key-file=%s/k.key", tmpdir);
+    const char *given[] = {kf, NULL};
+    ck_assert_int_eq(dry("cl-key", SET_HEAD "auth = on\n" SET_PROC, given, &e), 0);
+    g_free(e);
+    g_free(kf);
+    const char *bad[] = {"--auth=maybe", NULL};
+    ck_assert_int_eq(dry("cl-bad", SET_HEAD SET_PROC, bad, &e), 2);
+    ck_assert_msg(strstr(e, "--auth: expected on, off or auto, got 'maybe'") != NULL, "%s", e);
+    g_free(e);
+}
+END_TEST
+
 static Suite *auth_suite(void)
 {
     Suite *s = suite_create("auth");
@@ -306,6 +603,13 @@ static Suite *auth_suite(void)
     tcase_add_test(tc, keygen_file);
     tcase_add_test(tc, seal_verify_property);
     tcase_add_test(tc, url_ttl);
+    tcase_set_timeout(tc, 60);
+    suite_add_tcase(s, tc);
+    tc = tcase_create("bus");
+    tcase_add_checked_fixture(tc, setup, teardown);
+    tcase_add_test(tc, bus_refuses_unkeyed_and_replayed);
+    tcase_add_test(tc, bus_bad_key_env);
+    tcase_add_test(tc, launch_auth_config);
     tcase_set_timeout(tc, 60);
     suite_add_tcase(s, tc);
     return s;
