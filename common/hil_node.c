@@ -56,10 +56,10 @@ struct hil_node {
     char *name;
     /* identity (docs/ARCHITECTURE.md, "Identity"): written into every
      * message this node publishes */
-    int64_t run_id; /* $HIL_RUN_ID; 0: outside any run */
-    int64_t sender; /* FNV-1a-32 of name << 32 | 32 random bits of this start */
+    int64_t run_id;       /* $HIL_RUN_ID; 0: outside any run */
+    int64_t sender;       /* FNV-1a-32 of name << 32 | 32 random bits of this start */
     hil_auth_key_t *auth; /* $HIL_AUTH_KEY_FILE's key; NULL: authentication off */
-    lcm_t *lcm;     /* lane 0: the URL as given */
+    lcm_t *lcm;           /* lane 0: the URL as given */
     /* lanes (docs/LOCKSTEP.md, "Lanes"): lane[i] on port + i * stride,
      * created when first used; recv: receiving set up */
     int lanes_on;
