@@ -17,7 +17,8 @@
 #   2. lockstep across the namespaces, seed 1: the recorder's log must carry
 #      the same payloads (count and SHA-256 per channel, every channel but
 #      HEARTBEAT, CLOCK, CLOCK_ACK and LCM_SELF_TEST, which carry pids, wall
-#      times and resends) as the one-host log;
+#      times and resends; the header's run_id, sender and mac, bytes 24..72,
+#      masked: they name the run and the process start) as the one-host log;
 #   3. real time across the namespaces (DIST_RT_S wall s, default 4; capture
 #      DIST_CAPTURE_RT_S, default 10): every hil-launch ends with status 0
 #      (none of its processes died or fell silent), every channel of the
@@ -26,6 +27,12 @@
 #      controller's CONTROLLER_STATUS: in APPROACH or CAPTURED, never SAFE or
 #      ABORT, |dP| smaller at the end than at the start. A real-time capture
 #      itself (CAPTURED) takes about 24 s and is not required here.
+#
+# The bus across the namespaces (ttl=1) is authenticated ([set] auth =
+# auto: on when ttl > 0) with a key made here (hil-keygen; --key-file), the
+# one-host run (ttl=0) is not: every message of every run across hosts must
+# carry a valid MAC, checked with Python's own HMAC-SHA512-256 (the first 32
+# bytes of HMAC-SHA512), not libsodium.
 #
 # Every run is inside the namespaces, so nothing here hears or disturbs an
 # LCM set on this machine's own network (or another check-distributed).
@@ -92,6 +99,8 @@ done
 port=${DIST_PORT:-$((7900 + id % 100))}
 one="udpm://239.255.76.71:$port?ttl=0"
 dist="udpm://239.255.76.71:$port?ttl=1"
+key="$tmp/set.key"
+"$bin/hil-keygen" "$key" >/dev/null || fail "cannot make the set's key"
 
 # Host tags of a set in order of first use ("main" when a process has none),
 # and the tag of its recorder.
@@ -120,8 +129,31 @@ while off + 28 <= len(data):
     if sync != 0xEDA1DA01: sys.exit("bad sync word at %d" % off)
     off += 28; ch = data[off:off + cl].decode(); off += cl; payload = data[off:off + dl]; off += dl
     if ch in skip: continue
-    h.setdefault(ch, hashlib.sha256()).update(payload); n[ch] = n.get(ch, 0) + 1
+    h.setdefault(ch, hashlib.sha256()).update(payload[:24] + payload[72:]); n[ch] = n.get(ch, 0) + 1
 for c in sorted(h): print(c, n[c], h[c].hexdigest())
+PY
+}
+
+# Every message of LOG (but LCM_SELF_TEST) carries the MAC of the key file
+# KEY: crypto_auth = HMAC-SHA512-256 over channel, NUL and the message with
+# its mac (bytes 40..72) zero (common/hil_auth.h).
+check_macs() {
+  python3 - "$1" "$2" <<'PY'
+import hashlib, hmac, struct, sys
+key = bytes.fromhex(open(sys.argv[2]).read().strip())
+ok, bad = 0, {}
+data = open(sys.argv[1], "rb").read(); off = 0
+while off + 28 <= len(data):
+    sync, _, _, cl, dl = struct.unpack_from(">IqqII", data, off)
+    if sync != 0xEDA1DA01: sys.exit("bad sync word at %d" % off)
+    off += 28; ch = data[off:off + cl]; off += cl; p = data[off:off + dl]; off += dl
+    if ch == b"LCM_SELF_TEST": continue
+    mac = hmac.new(key, ch + b"\0" + p[:40] + bytes(32) + p[72:], hashlib.sha512).digest()[:32]
+    if len(p) >= 72 and hmac.compare_digest(mac, p[40:72]): ok += 1
+    else: bad[ch.decode()] = bad.get(ch.decode(), 0) + 1
+print("  authenticated: %d messages, every MAC valid" % ok if not bad and ok else
+      "check-distributed: messages without a valid MAC: %s (%d valid)" % (bad, ok))
+sys.exit(1 if bad or not ok else 0)
 PY
 }
 
@@ -134,7 +166,7 @@ run_hosts() {
   pids=()
   for i in "${!tags[@]}"; do
     ip netns exec "$prefix$id-$i" "$bin/hil-launch" "$set_file" --host="${tags[$i]}" --lcm-url="$dist" \
-      --run-dir="$tmp/$label-${tags[$i]}" --probe=1 "$@" >"$tmp/$label-${tags[$i]}.out" 2>&1 &
+      --run-dir="$tmp/$label-${tags[$i]}" --probe=1 --key-file="$key" "$@" >"$tmp/$label-${tags[$i]}.out" 2>&1 &
     pids+=($!)
   done
   local rc=0 r
@@ -177,6 +209,7 @@ check_set() {
   cmp -s "$tmp/$name-one.sha" "$tmp/$name-dist.sha" ||
     { diff "$tmp/$name-one.sha" "$tmp/$name-dist.sha"; fail "$name: payloads differ from the one-host run"; }
   grep -h "steps, sim" "$tmp/$name-ls-"*/logs/hil-clock.log | sed 's/^/  /'
+  check_macs "$tmp/$name-ls-$rec/run.lcmlog" "$key" || fail "$name: the lockstep bus across hosts was not authenticated"
   echo "check-distributed: $name: lockstep ok: ${#tags[@]} hosts give the same payloads as one host on all" \
     "$(wc -l <"$tmp/$name-dist.sha") data channels ($(($(date +%s) - t0)) s wall)"
 
@@ -228,6 +261,7 @@ for b in bad: print("check-distributed: " + b)
 sys.exit(1 if bad else 0)
 PY
     fail "$name: the real-time run across hosts"
+  check_macs "$tmp/$name-rt-$rec/run.lcmlog" "$key" || fail "$name: the real-time bus across hosts was not authenticated"
   echo "check-distributed: $name: real time ok: every channel and heartbeat crossed the ${#tags[@]} hosts" \
     "($(($(date +%s) - t0)) s wall)"
 }
@@ -238,4 +272,5 @@ for s in "${sets[@]}"; do
   *) check_set "$s" "${DIST_S:-4}" "${DIST_RT_S:-4}" ;;
   esac
 done
-echo "check-distributed: ok: ${#sets[@]} sets; lockstep identical to one host, real time crosses every host"
+echo "check-distributed: ok: ${#sets[@]} sets; lockstep identical to one host, real time crosses every host," \
+  "every message across hosts authenticated"
