@@ -39,6 +39,7 @@ typedef struct launch_manifest {
     int lanes;
     int auth;             /* authenticated bus */
     const char *key_file; /* its key file (the path; the key is never written) */
+    int64_t run_id;       /* the run's identity (HIL_RUN_ID of every process) */
     const char *start_iso;
     const char *end_iso; /* NULL: the run is still going */
     launch_end_t end;
