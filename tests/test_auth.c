@@ -485,6 +485,44 @@ START_TEST(bus_refuses_unkeyed_and_replayed)
 }
 END_TEST
 
+/* In a run (HIL_RUN_ID; the command channels latch one owner): a forged
+ * JOINT_CMD of a process without the key, with the run's id copied, is a
+ * bad_mac and nothing else: it neither drives nor closes the channel (the
+ * MAC is checked before the owner is). */
+START_TEST(bus_forged_command_in_run)
+{
+    char text[80];
+    g_snprintf(text, sizeof text, "%s\n", kHex);
+    char *key = key_file("set.key", text, 65, 0600);
+    g_setenv("HIL_RUN_ID", "00000000c0ffee20", TRUE);
+    hil_node_t *rx = node_with("hil-joints", key), *pub = node_with("hil-controller", key);
+    hil_node_t *nokey = node_with("intruder", NULL);
+    g_unsetenv("HIL_RUN_ID");
+    bus_rec_t r = {0};
+    ck_assert_int_eq(hil_node_subscribe(rx, "JOINT_CMD", HIL_MSG(hil_joint_cmd_t), on_cmd, &r), 0);
+    ck_assert_int_eq(hil_node_subscribe_raw(rx, "JOINT_CMD", on_raw_rec, &r), 0);
+    for (int64_t q = 0; q < 3; q++)
+        publish_cmd(pub, q);
+    pump(rx, &r, 3, NULL, NULL, 0);
+    for (int64_t q = 3; q < 8; q++)
+        publish_cmd(nokey, q);
+    pump(rx, &r, 8, NULL, NULL, 0);
+    ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_BAD_MAC), 5);
+    ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_SECOND_PUBLISHER), 0);
+    ck_assert_ptr_null(hil_node_second_publisher(rx, NULL));
+    for (int64_t q = 3; q < 5; q++)
+        publish_cmd(pub, q);
+    pump(rx, &r, 10, NULL, NULL, 0);
+    ck_assert_int_eq(r.calls, 5);
+    ck_assert_int_eq(r.seqs[4], 4);
+    ck_assert_int_eq(rejects_all(rx), 5);
+    hil_node_destroy(nokey);
+    hil_node_destroy(pub);
+    hil_node_destroy(rx);
+    g_free(key);
+}
+END_TEST
+
 /* A bad $HIL_AUTH_KEY_FILE stops the node at its creation: a usage error
  * (exit 2) naming the variable and the file. */
 START_TEST(bus_bad_key_env)
@@ -608,6 +646,7 @@ static Suite *auth_suite(void)
     tc = tcase_create("bus");
     tcase_add_checked_fixture(tc, setup, teardown);
     tcase_add_test(tc, bus_refuses_unkeyed_and_replayed);
+    tcase_add_test(tc, bus_forged_command_in_run);
     tcase_add_test(tc, bus_bad_key_env);
     tcase_add_test(tc, launch_auth_config);
     tcase_set_timeout(tc, 60);
