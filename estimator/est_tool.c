@@ -253,7 +253,7 @@ static uint8_t *encode(const hil_mass_estimate_t *m, int *len)
 
 /* Compare the MASS_ESTIMATE messages of the log (or the bus) with ours:
  * the one of the same (utime, method) must be the same message, payload
- * for payload (seq and every field). Returns the number of differences (1
+ * for payload (seq and every field; the header's identity bytes aside). Returns the number of differences (1
  * when there is none to compare). */
 static long compare(const char *where, const GArray *logged, const GArray *mine)
 {
@@ -283,11 +283,12 @@ static long compare(const char *where, const GArray *logged, const GArray *mine)
         int la, lb;
         g_autofree uint8_t *ea = encode(a, &la);
         g_autofree uint8_t *eb = encode(b, &lb);
-        if (!ea || !eb || la != lb || memcmp(ea, eb, (size_t)la) != 0)
+        /* who sent it in which run (run_id, sender, mac) is no part of the estimate */
+        if (!ea || !eb || !hil_msg_same_masked(ea, (size_t)la, eb, (size_t)lb))
             differ++;
     }
     printf("compare: %u MASS_ESTIMATE %s, %ld matched by (utime, method), %ld not reproduced, %ld differ "
-           "(payloads compared byte for byte; max |difference| of m0, b0 %.3g)\n",
+           "(payloads compared byte for byte but run_id, sender and mac; max |difference| of m0, b0 %.3g)\n",
            logged->len, where, matched, missing, differ, dmax);
     return missing + differ;
 }
