@@ -559,7 +559,9 @@ static int dry(const char *tag, const char *set_text, const char *const *extra, 
     for (int i = 0; extra && extra[i] && n < 15; i++)
         args[n++] = extra[i];
     args[n] = NULL;
-    char *abs = g_canonicalize_filename(tp_bin("hil-launch"), NULL);
+    char *bin = tp_bin("hil-launch");
+    char *abs = g_canonicalize_filename(bin, NULL);
+    g_free(bin);
     const char *argv[18] = {abs};
     for (int i = 0; i <= n; i++)
         argv[i + 1] = args[i];
