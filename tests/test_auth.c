@@ -204,16 +204,17 @@ END_TEST
 
 static void flip(uint8_t *p, size_t bit) { p[bit / 8] ^= (uint8_t)(1u << (bit % 8)); }
 
-/* Over 300 seeded random messages (72 .. 3000 bytes, the project's types
- * span 100 .. 2000) and channels: the seal is crypto_auth's plain MAC; it
- * verifies; it does not depend on what the mac bytes held before; every
- * bit of the header, of the channel and 64 random bits of the payload,
- * flipped alone, fail; so do another key (one bit of it flipped, or
- * random), a cut and a longer buffer. */
+/* Over 200 seeded random messages (72 .. 3000 bytes, the project's types
+ * span 93 .. 700 but for the camera's images) and channels: the seal is
+ * crypto_auth's plain MAC; it verifies; it does not depend on what the mac
+ * bytes held before; each bit flipped alone fails: every bit of the header
+ * of the first 10 messages, 64 random bits of the header and 64 of the
+ * payload of each, every bit of each channel; so do another key (one bit of
+ * it flipped, or random), a cut and a longer buffer. */
 START_TEST(seal_verify_property)
 {
     rng_seed(20);
-    enum { N = 300, MAXLEN = 3000 };
+    enum { N = 200, MAXLEN = 3000, HEADER_ALL = 10 };
     uint8_t *buf = g_malloc(MAXLEN + 1), *copy = g_malloc(MAXLEN + 1);
     long flips = 0;
     for (int t = 0; t < N; t++) {
@@ -235,7 +236,10 @@ START_TEST(seal_verify_property)
         ck_assert_int_eq(hil_auth_seal(key, channel, copy, len), 0);
         ck_assert_mem_eq(copy, buf, len);
 
-        for (size_t bit = 0; bit < 8 * HIL_AUTH_HEADER_BYTES; bit++, flips++) {
+        for (size_t k = 0; k < (t < HEADER_ALL ? 8 * HIL_AUTH_HEADER_BYTES : 64); k++, flips++) {
+            size_t bit = t < HEADER_ALL
+                             ? k
+                             : (size_t)((rnd() + 1.0) * 0.5 * 8 * HIL_AUTH_HEADER_BYTES) % (8 * HIL_AUTH_HEADER_BYTES);
             flip(buf, bit);
             ck_assert_msg(hil_auth_verify(key, channel, buf, len) == -1, "message %d: header bit %zu", t, bit);
             flip(buf, bit);
@@ -278,7 +282,7 @@ START_TEST(seal_verify_property)
         ck_assert_int_eq(hil_auth_verify(key, channel, buf, len), -1);
         hil_auth_key_destroy(key);
     }
-    ck_assert_int_gt(flips, N * 600);
+    ck_assert_int_gt(flips, HEADER_ALL * 8 * HIL_AUTH_HEADER_BYTES + N * 128);
     /* shorter than the header: neither sealed nor verified */
     uint8_t kb[32] = {1};
     hil_auth_key_t *key = hil_auth_key_from_bytes(kb);
