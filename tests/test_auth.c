@@ -9,7 +9,9 @@
  * with another (bad_mac), a captured packet sent again, altered or not, and
  * an old sender's packet after its restart; a recorder's raw subscription
  * takes everything. hil-launch --dry-run: [set] auth and key_file checked
- * before anything starts, each error naming file and line. */
+ * before anything starts, each error naming file and line.
+ * Over 600 lines: the module, the bus and the launcher's checks share the
+ * key-file helpers and fixtures; split, each part would repeat them. */
 #include <check.h>
 #include <errno.h>
 #include <fcntl.h>
