@@ -29,7 +29,8 @@ typedef enum hil_reject {
     HIL_REJECT_JUMP = 14,     /* a pose farther from the last accepted one than motion and drift allow */
     HIL_REJECT_RATE = 15,             /* its source above the channel's declared rate (common/hil_inflow.h) */
     HIL_REJECT_QUEUE = 16,            /* the oldest of a full channel queue (common/hil_inflow.h) */
-    HIL_REJECT_N = 17
+    HIL_REJECT_BAD_MAC = 17,          /* authenticated bus: the MAC is missing or wrong (common/hil_auth.h) */
+    HIL_REJECT_N = 18
 } hil_reject_t;
 
 /* A message stamped utime (us) is stale at now (us) when it is further

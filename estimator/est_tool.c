@@ -253,7 +253,7 @@ static uint8_t *encode(const hil_mass_estimate_t *m, int *len)
 
 /* Compare the MASS_ESTIMATE messages of the log (or the bus) with ours:
  * the one of the same (utime, method) must be the same message, payload
- * for payload (seq and every field). Returns the number of differences (1
+ * for payload (seq and every field; the header's identity bytes aside). Returns the number of differences (1
  * when there is none to compare). */
 static long compare(const char *where, const GArray *logged, const GArray *mine)
 {
