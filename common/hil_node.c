@@ -1354,8 +1354,9 @@ static void publish_heartbeat(hil_node_t *node, int64_t utime)
     hb.msgs_in = node->msgs_in;
     /* count this heartbeat in the msgs_out it reports */
     hb.msgs_out = node->msgs_out + 1;
-    /* the reasons heartbeat_t has room for (its REJECT_* constants) */
-    for (int i = 0; i < HIL_REJECT_N && i < (int)G_N_ELEMENTS(hb.rejects); i++)
+    /* every reason travels: heartbeat_t has one slot per hil_reject_t (its REJECT_* constants) */
+    G_STATIC_ASSERT(G_N_ELEMENTS(hb.rejects) == HIL_REJECT_N);
+    for (int i = 0; i < HIL_REJECT_N; i++)
         hb.rejects[i] = node->rejects[i];
     hb.detail = node->detail;
     if (HIL_PUBLISH(node, "HEARTBEAT", hil_heartbeat_t, &hb) != 0)

@@ -81,7 +81,7 @@ typedef struct proc_stats {
     char *name;
     int8_t state;
     int64_t msgs_in, msgs_out;
-    int64_t rejects[16];
+    int64_t rejects[HIL_REJECT_N]; /* heartbeat_t.rejects, by hil_reject_t */
     int n_rejects;
     char *detail;
 } proc_stats_t;
