@@ -25,8 +25,8 @@ typedef enum hil_reject {
     HIL_REJECT_OVERFLOW = 10,    /* lockstep hold-back memory full */
     HIL_REJECT_FOREIGN_RUN = 11, /* run_id of another run (this process is in a run: HIL_RUN_ID) */
     HIL_REJECT_SECOND_PUBLISHER = 12, /* a command channel's message from a sender other than its owner */
-    HIL_REJECT_TAG_ID = 13,   /* a camera pose naming a tag id outside the bundle */
-    HIL_REJECT_JUMP = 14,     /* a pose farther from the last accepted one than motion and drift allow */
+    HIL_REJECT_TAG_ID = 13,           /* a camera pose naming a tag id outside the bundle */
+    HIL_REJECT_JUMP = 14,             /* a pose farther from the last accepted one than motion and drift allow */
     HIL_REJECT_RATE = 15,             /* its source above the channel's declared rate (common/hil_inflow.h) */
     HIL_REJECT_QUEUE = 16,            /* the oldest of a full channel queue (common/hil_inflow.h) */
     HIL_REJECT_BAD_MAC = 17,          /* authenticated bus: the MAC is missing or wrong (common/hil_auth.h) */
