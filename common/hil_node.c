@@ -738,10 +738,12 @@ int hil_node_is_command_channel(const char *channel)
     return 0;
 }
 
-/* A command channel's owner: its sender, and when it was last heard (monotonic us). */
+/* A channel's owner: its sender, and when it was last heard (monotonic us);
+ * named: a second sender on this data channel was reported on stderr. */
 typedef struct owner {
     int64_t sender;
     int64_t last_us;
+    int named;
 } owner_t;
 
 /* A HEARTBEAT heard: note who its sender is (name, pid), for naming a
@@ -811,7 +813,10 @@ void hil_node_set_run_id(hil_node_t *node, int64_t run_id, int check)
  * second publisher: named
  * once on stderr, and from then on the channel is closed (every message on
  * it rejected), so that the process falls to its safe state as for a
- * silent producer (hil_proc ends it with HIL_EXIT_SECOND_PUBLISHER). */
+ * silent producer (hil_proc ends it with HIL_EXIT_SECOND_PUBLISHER). A
+ * data channel of a sequence-checked subscription has an owner the same
+ * way; another sender's messages are rejected as second_publisher (named
+ * once on stderr) and the owner's stream goes on. */
 static hil_reject_t identity_verdict(hil_sub_t *s, const lcm_recv_buf_t *rbuf, const char *channel)
 {
     hil_node_t *node = s->node;
@@ -822,9 +827,12 @@ static hil_reject_t identity_verdict(hil_sub_t *s, const lcm_recv_buf_t *rbuf, c
         return HIL_ACCEPT; /* not a project type: a typed subscription rejects it on its own */
     if (pk.run_id != node->run_id)
         return HIL_REJECT_FOREIGN_RUN;
-    if (!s->type || !hil_node_is_command_channel(channel))
+    int command = hil_node_is_command_channel(channel);
+    /* a data channel several processes share by design (HIL_SUB_NO_SEQ_CHECK:
+     * HEARTBEAT, CLOCK_ACK, RIG_RESET) has no owner */
+    if (!s->type || (!command && (s->flags & HIL_SUB_NO_SEQ_CHECK)))
         return HIL_ACCEPT;
-    if (node->intr_channel && strcmp(node->intr_channel, channel) == 0)
+    if (command && node->intr_channel && strcmp(node->intr_channel, channel) == 0)
         return HIL_REJECT_SECOND_PUBLISHER;
     if (rbuf->data_size > INT32_MAX || hil_msg_check(s->type, rbuf->data, (int)rbuf->data_size) != HIL_MSG_OK)
         return HIL_ACCEPT; /* counted as damage by deliver() */
@@ -849,6 +857,20 @@ static hil_reject_t identity_verdict(hil_sub_t *s, const lcm_recv_buf_t *rbuf, c
         g_free(b);
         *owner = (owner_t){.sender = pk.sender, .last_us = now};
         return HIL_ACCEPT;
+    }
+    if (!command) {
+        /* a data channel (CAMERA_POSE, PLANT_TRUTH, ...): the owner's stream
+         * is kept, the other sender's messages are rejected and counted; the
+         * process goes on (nothing it does is driven by the intruder) */
+        if (!owner->named) {
+            owner->named = 1;
+            char *a = describe_sender(node, pk.sender), *b = describe_sender(node, owner->sender);
+            fprintf(stderr, "%s: %s from a second sender %s (its owner %s): rejected, the owner's stream kept\n",
+                    node->name, channel, a, b);
+            g_free(a);
+            g_free(b);
+        }
+        return HIL_REJECT_SECOND_PUBLISHER;
     }
     if (!node->intr_channel) {
         node->intr_channel = g_strdup(channel);
@@ -1033,7 +1055,7 @@ int hil_node_subscribe_flags(hil_node_t *node, const char *channel, const hil_ms
     s->handler = handler;
     s->user = user;
     s->msg = g_malloc0(type->size);
-    if (node->run_check && hil_node_is_command_channel(channel) && !node->hb_lsub) {
+    if (node->run_check && !node->hb_lsub) {
         /* to name a second publisher by its heartbeat (HEARTBEAT is on lane 0) */
         sigset_t o;
         block_stop_signals(&o);

@@ -31,6 +31,7 @@
 #include "common/hil_proc.h"
 #include "common/hil_seqtrack.h"
 #include "common/hil_time.h"
+#include "hil/hil_camera_pose_t.h"
 #include "hil/hil_gyro_t.h"
 #include "hil/hil_heartbeat_t.h"
 #include "hil/hil_joint_cmd_t.h"
@@ -288,6 +289,79 @@ START_TEST(forged_seq_on_the_bus)
     hil_node_destroy(other);
     hil_node_destroy(tx);
     hil_node_destroy(rx);
+    g_free(url);
+}
+END_TEST
+
+/* A data channel has an owner too: CAMERA_POSE forged by a second process
+ * of the same run (poses shifted by less than the controller's plausibility
+ * bound, sequence numbers ahead of the camera's), interleaved at random
+ * (seeded) with the camera's own frames: every genuine frame is taken, in
+ * order, none counted duplicate or reorder; every forged one is rejected as
+ * second_publisher; the channel stays open (a data channel does not stop
+ * the process). The forger speaks first in some seeds: the owner is the
+ * first sender heard, so there the forger owns the channel and the camera
+ * is the one rejected, and the counts say exactly that. */
+typedef struct pose_seen {
+    int calls;
+    int64_t last_seq;
+    int forged;
+} pose_seen_t;
+
+static hil_reject_t on_pose(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)recv_utime;
+    const hil_camera_pose_t *m = msg;
+    pose_seen_t *p = user;
+    p->calls++;
+    p->last_seq = m->seq;
+    p->forged += m->p_CM[0] != 0.0;
+    return HIL_ACCEPT;
+}
+
+START_TEST(forged_pose_of_a_second_sender_is_rejected)
+{
+    char *url = tp_url(0);
+    GError *err = NULL;
+    const int64_t run = INT64_C(0x0dd5eed0dd5eed01);
+    for (uint64_t seed = 1; seed <= 6; seed++) {
+        hil_node_t *rx = hil_node_create("test-ctl", url, &err);
+        hil_node_t *cam = hil_node_create("test-camera", url, &err);
+        hil_node_t *forger = hil_node_create("test-forger", url, &err);
+        ck_assert(rx && cam && forger);
+        hil_node_set_run_id(rx, run, 1);
+        hil_node_set_run_id(cam, run, 1);
+        hil_node_set_run_id(forger, run, 1);
+        pose_seen_t seen = {0};
+        ck_assert_int_eq(hil_node_subscribe(rx, "CAMERA_POSE", HIL_MSG(hil_camera_pose_t), on_pose, &seen), 0);
+        uint64_t st = seed * 0x9e3779b97f4a7c15ull;
+        int n_cam = 0, n_forged = 0, forger_first = -1;
+        for (int i = 0; i < 80; i++) {
+            int forge = (xs(&st) >> 11) % 3 == 0;
+            if (forger_first < 0)
+                forger_first = forge;
+            hil_camera_pose_t m = {.utime = i, .seq = forge ? 1000 + n_forged : n_cam, .status = 0};
+            m.p_CM[2] = 0.3;
+            m.p_CM[0] = forge ? 0.05 : 0.0; /* 5 cm: within any plausibility bound of one frame */
+            m.q_CM[0] = 1.0;
+            ck_assert_int_eq(HIL_PUBLISH(forge ? forger : cam, "CAMERA_POSE", hil_camera_pose_t, &m), 0);
+            n_forged += forge;
+            n_cam += !forge;
+            drain(rx, 2);
+        }
+        drain(rx, 200);
+        int kept = forger_first ? n_forged : n_cam, refused = forger_first ? n_cam : n_forged;
+        ck_assert_int_eq(seen.calls, kept);
+        ck_assert_int_eq(seen.forged, forger_first ? n_forged : 0);
+        ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_SECOND_PUBLISHER), refused);
+        ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_DUPLICATE), 0);
+        ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_REORDER), 0);
+        ck_assert_int_eq(hil_node_rejects(rx, HIL_REJECT_SEQ_JUMP), 0);
+        ck_assert_ptr_null(hil_node_second_publisher(rx, NULL)); /* not closed: a data channel */
+        hil_node_destroy(forger);
+        hil_node_destroy(cam);
+        hil_node_destroy(rx);
+    }
     g_free(url);
 }
 END_TEST
@@ -568,6 +642,7 @@ int main(void)
     TCase *bus = tcase_create("bus");
     tcase_set_timeout(bus, 60);
     tcase_add_test(bus, forged_seq_on_the_bus);
+    tcase_add_test(bus, forged_pose_of_a_second_sender_is_rejected);
     tcase_add_test(bus, restarted_producer_takes_over);
     tcase_add_test(bus, foreign_run_is_rejected_in_real_time);
     tcase_add_test(bus, second_joint_cmd_publisher_stops_the_set);
