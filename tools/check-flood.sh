@@ -13,8 +13,12 @@
 #     estimators' MASS_ESTIMATE rate within 10 % of the undisturbed run's;
 #   - the capture time, the joint-rate effort and the peak |dP| after 1 s
 #     within 10 % of the undisturbed run's;
-#   - the flood is in the flooded run's summary (floods: a source of
-#     CAMERA_POSE with rate drops) and nothing is in the undisturbed one's.
+#   - the flood is in the flooded run's summary: the controller's rejects of
+#     CAMERA_POSE under the identity and flood reasons (second_publisher:
+#     hil-flood is a second sender of the run, refused by the channel's
+#     owner rule before any rate check; rate, queue: a source beyond its
+#     declared rate) account for at least 90 % of what hil-flood sent, and
+#     the undisturbed run has none of them.
 # Too slow for make check (two real-time captures, about 30 s each, and a
 # flood on a shared machine); a documented manual check, like
 # check-distributed. A real-time capture on a heavily loaded machine may
@@ -64,8 +68,8 @@ run() { # NAME FLOOD(0|1)
     echo "check-flood: $1: hil-launch exit $rc; $(grep -m1 '^  capture_time_s' "$dir/report/summary.txt")"
 }
 
-compare() { # QUIET_DIR FLOOD_DIR: 0 when the flooded run holds
-    python3 - "$1" "$2" <<'PY'
+compare() { # QUIET_DIR FLOOD_DIR FLOOD_OUT: 0 when the flooded run holds
+    python3 - "$1" "$2" "$3" <<'PY'
 import json, re, sys
 q, f = (json.load(open(d + "/report/summary.json")) for d in sys.argv[1:3])
 bad = []
@@ -82,18 +86,22 @@ if not bad:
     me_q, me_f = rate(sys.argv[1], "MASS_ESTIMATE"), rate(sys.argv[2], "MASS_ESTIMATE")
     if abs(me_f - me_q) > 0.10 * me_q:
         bad.append(f"MASS_ESTIMATE rate: flooded {me_f} Hz, undisturbed {me_q} Hz (more than 10 %)")
-    fl = [x for x in f["floods"] if x["process"] == "hil-controller" and x["channel"] == "CAMERA_POSE"]
-    flooder = [x for x in fl if x["rate"] > 0]
-    camera = [x for x in fl if x["rate"] == 0 and x["queue"] == 0]
-    if not flooder:
-        bad.append("the flood is not in the flooded run's summary (floods: no CAMERA_POSE source with rate drops)")
-    frames = f["sim_s"] * 4.0
-    if not camera or abs(camera[0]["accepted"] - frames) > 0.10 * frames:
-        bad.append(f"the camera's source: {camera} against {frames:.0f} frames at 4 Hz")
-    if q["floods"]:
-        bad.append(f"floods reported in the undisturbed run: {q['floods']}")
+    why = ("second_publisher", "rate", "queue")
+    def refused(s):
+        r = s["processes"].get("hil-controller", {}).get("rejects_by_reason", {})
+        return {k: r.get(k, 0) for k in why}
+    m = re.search(r"sent (\d+) CAMERA_POSE", open(sys.argv[3]).read())
+    sent = int(m.group(1)) if m else 0
+    rf, rq = refused(f), refused(q)
+    if sent == 0:
+        bad.append("hil-flood sent nothing")
+    elif sum(rf.values()) < 0.9 * sent:
+        bad.append(f"the flood is not in the flooded run's summary: the controller refused {rf} of {sent} sent")
+    if sum(rq.values()) or q["floods"]:
+        bad.append(f"floods reported in the undisturbed run: {rq} {q['floods']}")
     print(f"check-flood: capture {q['capture_time_s']:.2f} s undisturbed, {f['capture_time_s']:.2f} s flooded; "
-          f"MASS_ESTIMATE {me_q} / {me_f} Hz; flood {flooder}; camera {camera}")
+          f"MASS_ESTIMATE {me_q} / {me_f} Hz; of {sent} flood poses the controller refused {rf}; "
+          f"floods {f['floods']}")
 for b in bad:
     print("check-flood: " + b, file=sys.stderr)
 sys.exit(1 if bad else 0)
@@ -109,7 +117,7 @@ for try in $(seq 1 "$tries"); do
         continue
     fi
     run flood 1
-    if compare "$out/quiet" "$out/flood"; then
+    if compare "$out/quiet" "$out/flood" "$out/flood.flood"; then
         verdict=0
         break
     fi
