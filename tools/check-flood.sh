@@ -113,7 +113,7 @@ for try in $(seq 1 "$tries"); do
     rm -rf "$out/quiet" "$out/flood"
     run quiet 0
     if ! grep -q '"captured": true' "$out/quiet/report/summary.json"; then
-        echo "check-flood: try $try: the undisturbed run did not capture (machine load?): $(uptime)" >&2
+        echo "check-flood: try $try: the undisturbed run did not capture (machine load?): load average $(cut -d" " -f1-3 /proc/loadavg)" >&2
         continue
     fi
     run flood 1
