@@ -291,7 +291,7 @@ FUZZ_CI_SECONDS ?= 12
 FUZZ_DIR     := $(BUILD)/fuzz
 FUZZ_SRC     := $(wildcard fuzz/fuzz_*.c)
 FUZZ_BINS    := $(patsubst fuzz/%.c,$(FUZZ_DIR)/%,$(FUZZ_SRC))
-FUZZ_LIBSRC  := common/hil_msg.c common/hil_node.c common/hil_seqtrack.c common/hil_auth.c common/hil_log.c common/hil_config.c common/hil_robot.c \
+FUZZ_LIBSRC  := common/hil_msg.c common/hil_node.c common/hil_seqtrack.c common/hil_inflow.c common/hil_auth.c common/hil_log.c common/hil_config.c common/hil_robot.c \
                 plant/joints.c plant/gyro.c common/hil_rand.c
 FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
 FUZZ_GEN_O   := $(patsubst $(BUILD)/gen/c/%.c,$(FUZZ_DIR)/gen/%.o,$(GEN_C) $(MSGTYPES_C))
