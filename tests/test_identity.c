@@ -39,24 +39,6 @@
 #include "launch/launch.h"
 #include "tests/testproc.h"
 
-static void rm_tree(const char *path)
-{
-    if (g_file_test(path, G_FILE_TEST_IS_DIR) && !g_file_test(path, G_FILE_TEST_IS_SYMLINK)) {
-        GDir *d = g_dir_open(path, 0, NULL);
-        const char *f;
-        while (d && (f = g_dir_read_name(d))) {
-            char *p = g_build_filename(path, f, NULL);
-            rm_tree(p);
-            g_free(p);
-        }
-        if (d)
-            g_dir_close(d);
-        g_rmdir(path);
-    } else {
-        g_unlink(path);
-    }
-}
-
 static uint64_t xs(uint64_t *s)
 {
     *s ^= *s >> 12;
@@ -625,7 +607,7 @@ START_TEST(second_joint_cmd_publisher_stops_the_set)
     g_free(set);
     g_free(text);
     g_free(set_text);
-    rm_tree(dir);
+    tp_tree_remove(dir);
     g_free(dir);
 }
 END_TEST

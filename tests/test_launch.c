@@ -20,29 +20,11 @@
 
 static char *tmpdir;
 
-static void rm_tree(const char *path)
-{
-    if (g_file_test(path, G_FILE_TEST_IS_DIR) && !g_file_test(path, G_FILE_TEST_IS_SYMLINK)) {
-        GDir *d = g_dir_open(path, 0, NULL);
-        const char *f;
-        while (d && (f = g_dir_read_name(d))) {
-            char *p = g_build_filename(path, f, NULL);
-            rm_tree(p);
-            g_free(p);
-        }
-        if (d)
-            g_dir_close(d);
-        g_rmdir(path);
-    } else {
-        g_unlink(path);
-    }
-}
-
 static void setup(void) { tmpdir = tp_dir_new("hil-test-launch"); }
 
 static void teardown(void)
 {
-    rm_tree(tmpdir);
+    tp_tree_remove(tmpdir);
     g_free(tmpdir);
 }
 

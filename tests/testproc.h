@@ -39,6 +39,8 @@ static inline const char *tp_root(void)
 char *tp_dir_new(const char *prefix);
 
 void tp_dir_remove(char *dir);
+/* Delete path and, for a directory, everything under it (symlinks not followed). */
+void tp_tree_remove(const char *path);
 
 /* Start argv (NULL-terminated, argv[0] the executable's path), stdout and
  * stderr into dir/<tag>.out and dir/<tag>.err, in directory cwd (NULL: this

@@ -34,6 +34,24 @@ void tp_dir_remove(char *dir)
     g_free(dir);
 }
 
+void tp_tree_remove(const char *path)
+{
+    if (g_file_test(path, G_FILE_TEST_IS_DIR) && !g_file_test(path, G_FILE_TEST_IS_SYMLINK)) {
+        GDir *d = g_dir_open(path, 0, NULL);
+        const char *f;
+        while (d && (f = g_dir_read_name(d))) {
+            char *p = g_build_filename(path, f, NULL);
+            tp_tree_remove(p);
+            g_free(p);
+        }
+        if (d)
+            g_dir_close(d);
+        g_rmdir(path);
+    } else {
+        g_unlink(path);
+    }
+}
+
 pid_t tp_spawn_argv(const char *dir, const char *tag, const char *const *argv, const char *cwd)
 {
     char *out = g_strdup_printf("%s/%s.out", dir, tag);
