@@ -18,6 +18,11 @@ MODULES := common plant camera estimator rig calib controller launch tools repor
 ifeq ($(SANITIZE),1)
 BUILD ?= build/san
 SANFLAGS := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+# -O1, as AddressSanitizer's documentation advises, and line tables only
+# (-g1: a report's stack names file and line): the sanitizer build compiles in
+# half the CPU time of -O2 -g (Eigen's decompositions in common/hil_linalg.cpp
+# alone took 100 s at -O2 -g), and CI builds it on every run.
+OPT ?= -O1 -g1
 else
 BUILD ?= build
 SANFLAGS :=
@@ -59,7 +64,11 @@ BASE_CFLAGS := $(call pkg_cflags,$(PKGS_BASE))
 ALL_CFLAGS  := $(call pkg_cflags,$(PKGS_ALL))
 # lcm-gen output warns under strict flags: it gets its own, quieter ones.
 GENFLAGS := -std=c11 $(OPT) -w $(SANFLAGS) -include tools/lcmgen-calloc.h $(BASE_CFLAGS)
-LDFLAGS  := $(SANFLAGS) $(LDFLAGS)
+# gold (binutils, with build-essential) links the 140 executables and tests,
+# each against every library, in a fifth of ld.bfd's CPU time; bfd where gold
+# is missing.
+FUSE_LD  := $(shell ld.gold --version >/dev/null 2>&1 && echo -fuse-ld=gold)
+LDFLAGS  := $(SANFLAGS) $(FUSE_LD) $(LDFLAGS)
 LIBS_ALL := $(call pkg_libs,$(PKGS_ALL)) -lm -lpthread
 
 # ---- generated LCM types ----------------------------------------------------

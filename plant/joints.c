@@ -65,7 +65,7 @@ int joints_config_load(hil_config_t *cfg, joints_config_t *out, GError **err)
     GET("limits", "latency", 0.0, 10.0, &out->limit_latency);
     GET("limits", "cmd_rate_reject", 1e-3, 100.0, &out->cmd_rate_reject);
     for (int i = 0; i < HIL_NJ; i++) {
-        char g[16];
+        char g[24]; // "joint" and any int
         snprintf(g, sizeof g, "joint%d", i + 1);
         joints_joint_config_t *jc = &out->joint[i];
         GET(g, "kt", 1e-4, 100.0, &jc->kt);

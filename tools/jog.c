@@ -86,7 +86,7 @@ int jog_profile_load(hil_config_t *cfg, const hil_robot_t *robot, jog_profile_t 
         hil_config_get_double_in(cfg, "profile", "rate", 0.1, 1000.0, &out->rate_hz, err) != 0)
         return -1;
     for (int i = 0; i < HIL_NJ; i++) {
-        char g[16];
+        char g[24]; // "joint" and any int
         snprintf(g, sizeof g, "joint%d", i + 1);
         if (!hil_config_has_group(cfg, g))
             continue;
