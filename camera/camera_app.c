@@ -388,6 +388,7 @@ int camera_app_configure(hil_proc_t *p, void *app, GError **err)
     if (a->scenario_path)
         a->blackout = scn.blackout;
     a->exposure_s = a->sensor.exposure_s;
+    hil_proc_publishes(p, "CAMERA_POSE", a->rate_hz); /* the set's receivers hold it to this */
     if (camera_app_calerr_setup(a, err) != 0)
         return HIL_EXIT_USAGE;
     if (a->save_dir && !g_file_test(a->save_dir, G_FILE_TEST_IS_DIR)) {
@@ -398,6 +399,8 @@ int camera_app_configure(hil_proc_t *p, void *app, GError **err)
     /* llvmpipe's threads: one (2 cores shared by the whole set; and one
      * thread keeps the image bit-identical run to run). Before any thread. */
     setenv("LP_NUM_THREADS", "1", 0);
+    if (hil_proc_rates_only(p))
+        return 0; /* --print-rates: no renderer needed */
     a->worker = worker_start(a, hil_proc_name(p), (uint64_t)hil_proc_cli(p)->seed, err);
     return a->worker ? 0 : HIL_EXIT_FAILURE;
 }

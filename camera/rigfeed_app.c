@@ -17,6 +17,7 @@ int rigfeed_app_parsed(hil_proc_t *p, void *app, GError **err)
         return HIL_EXIT_USAGE;
     }
     a->period = (int64_t)llround(1e6 / a->rate);
+    hil_proc_publishes(p, "RIG_STATE", a->rate); /* its batches: within the burst of a second */
     a->batch_us = (int64_t)llround(a->batch * 1e6);
     a->t0 = -1;
     return HIL_PROC_CONTINUE;

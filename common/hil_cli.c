@@ -9,6 +9,7 @@ int hil_cli_parse(hil_cli_t *cli, int *argc, char ***argv)
     cli->clock = cli->clock_default;
     cli->name = cli->prog;
     cli->seed = 1;
+    cli->print_rates = FALSE;
 
     g_autofree gchar *name_help = g_strdup_printf("Node and lockstep participant name (default %s)", cli->prog);
     const char *clock_help =
@@ -22,8 +23,12 @@ int hil_cli_parse(hil_cli_t *cli, int *argc, char ***argv)
          "MODE"},
         {"seed", 's', 0, G_OPTION_ARG_INT64, &cli->seed, cli->seed_help, "N"},
         {"name", 'n', 0, G_OPTION_ARG_STRING, &cli->name_arg, name_help, "NAME"},
+        {"print-rates", 0, 0, G_OPTION_ARG_NONE, &cli->print_rates,
+         "Print the rate of each channel this process publishes (CHANNEL HZ per line, from its config) and end; "
+         "hil-launch hands them to the set's receivers (docs/OPERATIONS.md, Floods)",
+         NULL},
     };
-    const unsigned bit[] = {HIL_CLI_LCM_URL, HIL_CLI_CLOCK, HIL_CLI_SEED, HIL_CLI_NAME};
+    const unsigned bit[] = {HIL_CLI_LCM_URL, HIL_CLI_CLOCK, HIL_CLI_SEED, HIL_CLI_NAME, HIL_CLI_RATES};
     GOptionEntry common[G_N_ELEMENTS(all) + 1] = {{0}}; /* the offered ones, NULL-terminated */
     size_t n = 0;
     for (size_t i = 0; i < G_N_ELEMENTS(all); i++)

@@ -30,6 +30,9 @@ extern "C" {
 #define HIL_CLI_SEED 0x4u    /* -s, --seed=N (default 1) */
 #define HIL_CLI_NAME 0x8u    /* -n, --name=NAME (default prog) */
 #define HIL_CLI_NODE (HIL_CLI_LCM_URL | HIL_CLI_CLOCK | HIL_CLI_NAME)
+/* --print-rates: print the rate of every channel the process publishes, from
+ * its config, and end (hil_proc.h; hil-launch asks each producer) */
+#define HIL_CLI_RATES 0x10u
 
 typedef struct hil_cli {
     /* Set by the caller (the strings are not copied and must outlive the parse). */
@@ -49,6 +52,7 @@ typedef struct hil_cli {
     hil_clock_mode_t clock;
     const char *name; /* --name, or prog */
     gint64 seed;
+    gboolean print_rates; /* --print-rates given (HIL_CLI_RATES) */
 
     gchar *clock_arg, *name_arg; /* private: the option strings */
 } hil_cli_t;

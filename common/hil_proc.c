@@ -1,6 +1,7 @@
 /* The process skeleton (common/hil_proc.h). */
 #include "common/hil_proc.h"
 
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
@@ -20,7 +21,37 @@ struct hil_proc {
     int64_t intruded_mono; /* when the node first reported a second publisher (0: never) */
     int nargs;             /* the arguments after the options */
     char **args;
+    GPtrArray *pub_ch; /* hil_proc_publishes(): channels (owned) */
+    GArray *pub_hz;    /* and their rates (double) */
 };
+
+void hil_proc_publishes(hil_proc_t *p, const char *channel, double rate_hz)
+{
+    if (!channel || !isfinite(rate_hz) || !(rate_hz > 0.0))
+        return;
+    for (guint i = 0; i < p->pub_ch->len; i++)
+        if (strcmp(g_ptr_array_index(p->pub_ch, i), channel) == 0) {
+            double *hz = &g_array_index(p->pub_hz, double, i);
+            if (rate_hz > *hz)
+                *hz = rate_hz;
+            return;
+        }
+    g_ptr_array_add(p->pub_ch, g_strdup(channel));
+    g_array_append_val(p->pub_hz, rate_hz);
+}
+
+int hil_proc_rates_only(const hil_proc_t *p) { return p->cli.print_rates; }
+
+/* --print-rates: what hil_proc_publishes() was told, "CHANNEL HZ" a line. */
+static int print_rates(const hil_proc_t *p)
+{
+    for (guint i = 0; i < p->pub_ch->len; i++) {
+        char hz[G_ASCII_DTOSTR_BUF_SIZE];
+        g_ascii_dtostr(hz, sizeof hz, g_array_index(p->pub_hz, double, i));
+        printf("%s %s\n", (const char *)g_ptr_array_index(p->pub_ch, i), hz);
+    }
+    return fflush(stdout) == 0 ? HIL_EXIT_OK : HIL_EXIT_FAILURE;
+}
 
 const hil_cli_t *hil_proc_cli(const hil_proc_t *p) { return &p->cli; }
 
@@ -201,6 +232,9 @@ static int run(hil_proc_t *p, void *app)
 int hil_proc_main(const hil_proc_def_t *def, void *app, int argc, char **argv)
 {
     hil_proc_t p = {.def = def, .cli = def->cli};
+    p.cli.options |= HIL_CLI_RATES;
+    p.pub_ch = g_ptr_array_new_with_free_func(g_free);
+    p.pub_hz = g_array_new(FALSE, FALSE, sizeof(double));
     int status;
     if (hil_cli_parse(&p.cli, &argc, &argv) != 0) {
         status = HIL_EXIT_USAGE;
@@ -225,6 +259,10 @@ int hil_proc_main(const hil_proc_def_t *def, void *app, int argc, char **argv)
             goto out_app;
         }
     }
+    if (p.cli.print_rates) {
+        status = print_rates(&p);
+        goto out_app;
+    }
     status = run(&p, app);
     if (p.clk)
         hil_clock_destroy(p.clk);
@@ -234,6 +272,8 @@ out_app:
     if (def->destroy)
         def->destroy(app);
 out_cli:
+    g_ptr_array_free(p.pub_ch, TRUE);
+    g_array_free(p.pub_hz, TRUE);
     hil_cli_clear(&p.cli);
     free_option_strings(def->cli.entries);
     return status;

@@ -171,6 +171,18 @@ int hil_proc_publish(hil_proc_t *p, const char *channel, const hil_msg_type_t *t
  * ends the loop after this step with HIL_EXIT_FAILURE. */
 void hil_proc_fail(hil_proc_t *p, const char *fmt, ...) G_GNUC_PRINTF(2, 3);
 
+/* From def->parsed or def->configure: the process publishes channel at
+ * most rate_hz (> 0, finite; from its config: the one line each producer
+ * has). hil-X --print-rates (HIL_CLI_RATES, offered by every process of the
+ * skeleton) prints them after configure, "CHANNEL HZ" a line, and ends
+ * with 0 before any bus; hil-launch collects them into the set's
+ * $HIL_RATES (common/hil_node.h), by which every receiver rate-checks
+ * each source of the channel. A channel said twice keeps the higher. */
+void hil_proc_publishes(hil_proc_t *p, const char *channel, double rate_hz);
+/* Nonzero when the process only prints its rates (--print-rates): a
+ * configure may skip what the run alone needs (a renderer, a worker). */
+int hil_proc_rates_only(const hil_proc_t *p);
+
 /* Load the config file at path, call read(cfg, out, err), then
  * hil_config_finish() (an unknown key is an error), and destroy it.
  * Returns 0, or -1 with *err set to the one-line message. */

@@ -189,6 +189,10 @@ int controller_app_configure(hil_proc_t *p, void *app, GError **err)
         return HIL_EXIT_USAGE;
     ctl_plaus_configure(a->ctl, &pc);
     a->period_us = (int64_t)llround(a->c.period * 1e6);
+    /* one command and status per cycle, up to 8 estimates of each method (controller_app_step()) */
+    hil_proc_publishes(p, "JOINT_CMD", 1.0 / a->c.period);
+    hil_proc_publishes(p, "CONTROLLER_STATUS", 1.0 / a->c.period);
+    hil_proc_publishes(p, "MASS_ESTIMATE", 8.0 * EST_NMETHODS / a->c.period);
     a->M_m = hil_robot_arm_mass(&robot);
     return 0;
 }

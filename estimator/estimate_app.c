@@ -51,6 +51,8 @@ static char *live_url(const char *url)
 int estimate_app_configure(hil_proc_t *p, void *app, GError **err)
 {
     app_t *a = app;
+    if (hil_proc_rates_only(p))
+        return 0; /* publishes nothing; its output is not to be made yet */
     a->tool = est_tool_create(&a->opts, err);
     if (!a->tool || est_tool_open_out(a->tool, err) != 0)
         return HIL_EXIT_USAGE;

@@ -42,6 +42,7 @@ int gyro_app_configure(hil_proc_t *p, void *app, GError **err)
         return HIL_EXIT_USAGE;
     }
     a->period_us = (int64_t)llround(1e6 / a->cfg.rate_hz);
+    hil_proc_publishes(p, "GYRO", a->cfg.rate_hz);
     a->last_sampled = INT64_MIN;
     return 0;
 }

@@ -64,6 +64,8 @@ int joints_app_configure(hil_proc_t *p, void *app, GError **err)
         return HIL_EXIT_USAGE;
     }
     a->period_us = (int64_t)llround(a->cfg.dt * 1e6);
+    hil_proc_publishes(p, "JOINT_TORQUE", 1.0 / a->cfg.dt); /* one of each per servo step */
+    hil_proc_publishes(p, "JOINT_STATE", 1.0 / a->cfg.dt);
     return 0;
 }
 

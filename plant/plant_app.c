@@ -119,6 +119,7 @@ int plant_app_configure(hil_proc_t *p, void *app, GError **err)
     plant_set_safety(a->plant, &scn.safety);           /* checked by plant_scenario_load */
     plant_set_mass_change(a->plant, &scn.mass_change); /* and this */
     a->period_us = (int64_t)llround(1e6 / scn.truth_rate_hz);
+    hil_proc_publishes(p, "PLANT_TRUTH", scn.truth_rate_hz); /* the set's receivers hold it to this */
     return 0;
 }
 

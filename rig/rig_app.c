@@ -197,6 +197,12 @@ int rig_app_configure(hil_proc_t *p, void *app, GError **err)
     if (st != 0)
         return st;
     a->batched = hil_proc_cli(p)->clock == HIL_CLOCK_LOCKSTEP && !a->per_cycle;
+    /* the rates the set's receivers hold its channels to: RIG_STATE every
+     * cycle, the robots' every robot_every cycles (publish_cycle()) */
+    static const char *const robot_ch[] = {"ROBOT_A_CMD", "ROBOT_B_CMD", "ROBOT_A_STATE", "ROBOT_B_STATE"};
+    hil_proc_publishes(p, "RIG_STATE", 1e6 / (double)a->cyc);
+    for (size_t i = 0; i < G_N_ELEMENTS(robot_ch); i++)
+        hil_proc_publishes(p, robot_ch[i], 1e6 / ((double)a->cyc * (a->cfg.robot_every > 1 ? a->cfg.robot_every : 1)));
     if (a->batched) {
         /* Without a known truth period the batched rig wakes every cycle
          * (still queueing the truth by stamp, which keeps it exact). */

@@ -33,13 +33,13 @@ static void mix(const link_state_t *st, int64_t t_us, double out[6])
 
 int chainlink_app_configure(hil_proc_t *p, void *app, GError **err)
 {
-    (void)p;
     link_state_t *st = app;
     if (!st->out_ch || st->period_us <= 0) {
         g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE,
                     "need --out, --period-us > 0, --clock lockstep|realtime (see --help)");
         return HIL_EXIT_USAGE;
     }
+    hil_proc_publishes(p, st->out_ch, 1e6 / (double)st->period_us);
     return 0;
 }
 

@@ -50,6 +50,7 @@ int fakecam_app_configure(hil_proc_t *p, void *app, GError **err)
     a->blackout = scn.blackout;
     hil_rand_seed(&a->rng, (uint64_t)hil_proc_cli(p)->seed, hil_rand_hash("hil-fakecam"));
     a->period = (int64_t)llround(1e6 / a->rate);
+    hil_proc_publishes(p, "CAMERA_POSE", a->rate);
     a->sigma_phi = a->sigma_deg * M_PI / 180.0;
     a->cos_fov = cos(a->fov_deg * M_PI / 180.0);
     return 0;

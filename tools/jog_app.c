@@ -28,6 +28,7 @@ int jog_app_configure(hil_proc_t *p, void *app, GError **err)
         hil_proc_read_config(a->cfg_path ? a->cfg_path : "config/jog/step.ini", read_profile, &l, err) != 0)
         return HIL_EXIT_USAGE;
     a->period_us = (int64_t)llround(1e6 / a->prof.rate_hz);
+    hil_proc_publishes(p, "JOINT_CMD", a->prof.rate_hz);
     return 0;
 }
 

@@ -36,6 +36,8 @@ int record_app_configure(hil_proc_t *p, void *app, GError **err)
         g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_MISSING, "--out FILE is required (see --help)");
         return HIL_EXIT_USAGE;
     }
+    if (hil_proc_rates_only(p))
+        return 0; /* publishes nothing; its log is not to be made yet */
     r->log = rec_log_open(r->out, err);
     if (!r->log)
         return HIL_EXIT_FAILURE;
