@@ -123,6 +123,7 @@ struct hil_node {
     /* floods (common/hil_inflow.h): channel -> declared Hz (double *), and
      * the receive queue of the subscriptions that have one */
     GHashTable *rates;
+    GHashTable *set_rates; /* $HIL_RATES (the producers' own): over rates */
     hil_inq_t *inq;
 };
 
@@ -456,6 +457,17 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
                     g_getenv("HIL_RUN_ID"));
         return NULL;
     }
+    GHashTable *set_rates = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, g_free);
+    char *bad = NULL;
+    if (hil_node_rates_parse(g_getenv(HIL_NODE_RATES_ENV), set_rates, &bad) != 0) {
+        g_set_error(err, hil_node_error_quark(), HIL_NODE_ERROR_CONFIG,
+                    HIL_NODE_RATES_ENV ": expected CHANNEL=HZ,... with each rate finite and > 0 (as hil-launch "
+                                       "sets it), got '%.80s'",
+                    bad);
+        g_free(bad);
+        g_hash_table_destroy(set_rates);
+        return NULL;
+    }
     hil_auth_key_t *auth = NULL;
     const char *key_file = g_getenv(HIL_AUTH_ENV);
     if (key_file && *key_file) {
@@ -463,12 +475,14 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
         if (!(auth = hil_auth_key_load(key_file, &e))) {
             g_set_error(err, hil_node_error_quark(), HIL_NODE_ERROR_CONFIG, HIL_AUTH_ENV ": %s", e->message);
             g_error_free(e);
+            g_hash_table_destroy(set_rates);
             return NULL;
         }
     }
     hil_node_t probe = {0};
     if (lanes && lanes_parse(&probe, url, err) != 0) {
         hil_auth_key_destroy(auth);
+        g_hash_table_destroy(set_rates);
         return NULL;
     }
     sigset_t old;
@@ -486,6 +500,7 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
         if (lcm)
             lcm_destroy(lcm);
         hil_auth_key_destroy(auth);
+        g_hash_table_destroy(set_rates);
         g_free(probe.lane_host);
         g_free(probe.lane_opts);
         return NULL;
@@ -530,6 +545,7 @@ hil_node_t *hil_node_create(const char *name, const char *url, GError **err)
     node->future_tol_us = HIL_NODE_FUTURE_TOLERANCE_US;
     node->pubchk = g_hash_table_new_full(g_str_hash, g_str_equal, NULL, pubchk_free);
     node->rates = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, g_free);
+    node->set_rates = set_rates;
     node->inq = hil_inq_new();
     return node;
 }
@@ -550,6 +566,7 @@ void hil_node_destroy(hil_node_t *node)
     g_ptr_array_free(node->subs, TRUE);
     hil_inq_free(node->inq);
     g_hash_table_destroy(node->rates);
+    g_hash_table_destroy(node->set_rates);
     if (node->hb_lsub)
         lcm_unsubscribe(node->lcm, node->hb_lsub);
     g_hash_table_destroy(node->owners);
@@ -665,14 +682,51 @@ static void inflow_flush(hil_node_t *node)
     }
 }
 
+/* The lockstep protocol's channels and HEARTBEAT: no producer's rate */
+static int rate_exempt(const char *channel) { return fence_exempt(channel); }
+
+double hil_node_declared_rate(const hil_node_t *node, const char *channel)
+{
+    if (rate_exempt(channel))
+        return 0.0;
+    const double *hz = g_hash_table_lookup(node->set_rates, channel);
+    if (!hz)
+        hz = g_hash_table_lookup(node->rates, channel);
+    return hz ? *hz : 0.0;
+}
+
+int hil_node_rates_parse(const char *text, GHashTable *table, char **why)
+{
+    *why = NULL;
+    if (!text || !*text)
+        return 0;
+    char **items = g_strsplit(text, ",", -1);
+    int rc = 0;
+    for (char **it = items; *it && rc == 0; it++) {
+        const char *eq = strchr(*it, '=');
+        char *end = NULL;
+        double hz = eq ? g_ascii_strtod(eq + 1, &end) : NAN;
+        if (!eq || eq == *it || !end || end == eq + 1 || *end || !isfinite(hz) || !(hz > 0.0)) {
+            *why = g_strdup(*it);
+            rc = -1;
+            break;
+        }
+        double *v = g_new(double, 1);
+        *v = hz;
+        g_hash_table_insert(table, g_strndup(*it, (gsize)(eq - *it)), v);
+    }
+    g_strfreev(items);
+    return rc;
+}
+
 static void inflow_attach(hil_node_t *node, hil_sub_t *s)
 {
-    const double *hz = s->type ? g_hash_table_lookup(node->rates, s->channel) : NULL;
-    if (!hz)
+    double hz = s->type ? hil_node_declared_rate(node, s->channel) : 0.0;
+    if (!(hz > 0.0))
         return;
     if (!s->inflow)
         s->inflow = g_new0(hil_inflow_t, 1);
-    hil_inflow_init(s->inflow, *hz);
+    hil_inflow_init(s->inflow, hz);
     /* LCM's own queue (newest dropped, uncounted) holds what one
      * hil_node_handle() drains, so that the counted rule above decides */
     for (int i = 0; i < HIL_NODE_LANES; i++)
@@ -687,6 +741,8 @@ int hil_node_declare_rate(hil_node_t *node, const char *channel, double rate_hz)
     double *hz = g_new(double, 1);
     *hz = rate_hz;
     g_hash_table_insert(node->rates, g_strdup(channel), hz);
+    if (g_hash_table_lookup(node->set_rates, channel))
+        return 0; /* the set's (the producer's own) rate holds */
     for (guint i = 0; i < node->subs->len; i++) {
         hil_sub_t *s = g_ptr_array_index(node->subs, i);
         if (s->type && strcmp(s->channel, channel) == 0)
@@ -746,14 +802,31 @@ typedef struct owner {
     int named;
 } owner_t;
 
+int64_t hil_node_owner_handover_us(double rate_hz)
+{
+    int64_t floor_us = HIL_NODE_OWNER_HANDOVER_US;
+    if (!(rate_hz > 0.0) || !isfinite(rate_hz))
+        return floor_us;
+    double us = HIL_NODE_OWNER_PERIODS * 1e6 / rate_hz;
+    return us > (double)floor_us ? (int64_t)ceil(us) : floor_us;
+}
+
 /* A HEARTBEAT heard: note who its sender is (name, pid), for naming a
  * second publisher. */
 static void on_hb_note(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
-    (void)channel;
     hil_node_t *node = user;
     hil_msg_peek_t pk;
     if (rbuf->data_size > INT32_MAX || hil_msg_peek(rbuf->data, rbuf->data_size, &pk) != 0 || pk.sender == 0)
+        return;
+    /* a name is believed only from the set's keyholders (authentication
+     * on), and only of this run: else a forger could pin its deed on a
+     * process of the set, or hide behind another name */
+    if (node->auth && hil_auth_verify(node->auth, channel, rbuf->data, rbuf->data_size) != 0) {
+        hil_node_count_reject(node, HIL_REJECT_BAD_MAC);
+        return;
+    }
+    if (node->run_check && pk.run_id != node->run_id)
         return;
     unsigned slot = node->who_next % G_N_ELEMENTS(node->who);
     for (unsigned i = 0; i < G_N_ELEMENTS(node->who); i++)
@@ -808,8 +881,9 @@ void hil_node_set_run_id(hil_node_t *node, int64_t run_id, int check)
  * not. A message of a project type from another run is foreign (when this
  * node is in a run). On a command channel (typed subscriptions, in a run)
  * the first well-formed message's sender becomes the channel's owner (a
- * new sender takes over from an owner silent for HIL_NODE_OWNER_HANDOVER_US:
- * a restarted producer); a well-formed message from any other sender is a
+ * new sender takes over from an owner silent for the channel's handover
+ * time, hil_node_owner_handover_us(): a restarted producer); a well-formed
+ * message from any other sender is a
  * second publisher: named
  * once on stderr, and from then on the channel is closed (every message on
  * it rejected), so that the process falls to its safe state as for a
@@ -848,7 +922,7 @@ static hil_reject_t identity_verdict(hil_sub_t *s, const lcm_recv_buf_t *rbuf, c
         owner->last_us = now;
         return HIL_ACCEPT;
     }
-    if (now - owner->last_us >= HIL_NODE_OWNER_HANDOVER_US) {
+    if (now - owner->last_us >= hil_node_owner_handover_us(hil_node_declared_rate(node, channel))) {
         /* the owner fell silent long enough ago to be gone: a restarted producer (a new sender) */
         char *a = describe_sender(node, pk.sender), *b = describe_sender(node, owner->sender);
         fprintf(stderr, "%s: %s now from %s (its owner %s silent %.2f s: a restarted producer)\n", node->name, channel,

@@ -121,6 +121,23 @@ int hil_node_subscribe_flags(hil_node_t *node, const char *channel, const hil_ms
  * hil_node_handle() returns, in arrival order. 0, or -1 for a rate that is
  * not finite and > 0. */
 int hil_node_declare_rate(hil_node_t *node, const char *channel, double rate_hz);
+/* The set's rates (docs/OPERATIONS.md, "Floods"): hil-launch asks each
+ * producer of the set for the rate of every channel it publishes, from its
+ * own config (hil-X --print-rates, common/hil_proc.h), and hands the table
+ * to every process as $HIL_RATES, "CHANNEL=HZ,CHANNEL=HZ,...". At
+ * hil_node_create() each entry is declared as by hil_node_declare_rate(),
+ * and wins over a process's own hil_node_declare_rate() of that channel
+ * (the producer's configured rate, not the receiver's idea of it). The
+ * lockstep protocol's channels (CLOCK, CLOCK_ACK) and HEARTBEAT are never
+ * rate-checked: their rate is the set's stepping, not a producer's config.
+ * Malformed: hil_node_create() fails (HIL_NODE_ERROR_CONFIG). */
+#define HIL_NODE_RATES_ENV "HIL_RATES"
+/* Parse text (the $HIL_RATES format) into table (channel -> double *, both
+ * g_free()d by the table); NULL or empty: nothing. 0, or -1 with *why (the
+ * bad entry; g_free()). */
+int hil_node_rates_parse(const char *text, GHashTable *table, char **why);
+/* The rate declared for channel (Hz; 0: none). */
+double hil_node_declared_rate(const hil_node_t *node, const char *channel);
 /* Messages the rate checks and queue bounds dropped, every channel. */
 int64_t hil_node_inflow_drops(const hil_node_t *node);
 /* One line per source of a channel that dropped any ("NAME: inflow CHANNEL
@@ -262,12 +279,25 @@ void hil_node_set_run_id(hil_node_t *node, int64_t run_id, int check);
 
 /* The command channels: one owner each (JOINT_CMD, JOINT_TORQUE,
  * ROBOT_A_CMD, ROBOT_B_CMD, CLOCK): the first sender heard. A message from
- * another sender while the owner is alive (heard within
- * HIL_NODE_OWNER_HANDOVER_US) is a second publisher; after that long a new
- * sender takes over (a producer restarted by hil-launch, which waits
- * 0.5 s before it starts one again; every command channel's period is
- * shorter: JOINT_CMD's is 250 ms). */
+ * another sender while the owner is alive (heard within the channel's
+ * handover time, hil_node_owner_handover_us()) is a second publisher; after
+ * that long a new sender takes over (a producer restarted by hil-launch).
+ *
+ * The handover time of a channel declared at r Hz is
+ * max(HIL_NODE_OWNER_HANDOVER_US, HIL_NODE_OWNER_PERIODS / r)
+ * (docs/ARCHITECTURE.md, "Identity"): a live owner is never silent for two
+ * periods (its own message and the next, the one late), so a sender heard
+ * within that is an intruder, whatever the rate; and never less than the
+ * floor, the longest stall a live process on a loaded host shows (92 ms
+ * between PLANT_TRUTH stamps measured under load, issue 20; a fivefold
+ * margin), which is also the launcher's restart delay (it waits at least
+ * the restarted process's longest handover: launch_rates_restart_us()), so
+ * that a restarted producer is never taken for an intruder. A channel
+ * without a declared rate has the floor. */
 #define HIL_NODE_OWNER_HANDOVER_US 500000
+#define HIL_NODE_OWNER_PERIODS 2.0
+/* The handover time of a channel declared at rate_hz (0 or less: none). */
+int64_t hil_node_owner_handover_us(double rate_hz);
 int hil_node_is_command_channel(const char *channel);
 /* The channel on which a second publisher was seen (its sender in
  * *sender, may be NULL), or NULL. Once seen, the node rejects every
