@@ -13,6 +13,7 @@
 #include "launch/launch.h"
 #include "launch/launch_child.h"
 #include "launch/launch_claim.h"
+#include "launch/launch_rates.h"
 #include "launch/launch_run.h"
 
 #define LAUNCH_PROG "hil-launch"
@@ -61,7 +62,9 @@ typedef struct launcher {
     launch_sink_t *console; /* launch.log */
     GHashTable *foreign;    /* names of heartbeats not from this launch, warned once */
     char *start_iso;
-    GKeyFile *reported; /* the processes' "manifest:" lines (launch_manifest_line()), for manifest.ini */
+    GKeyFile *reported;   /* the processes' "manifest:" lines (launch_manifest_line()), for manifest.ini */
+    char *bin_dir;        /* where the set's executables were looked for */
+    launch_rates_t rates; /* the set's rates, asked of its producers (launch/launch_rates.h) */
 } launcher_t;
 
 /* "hil-launch: MSG" on stdout and in launch.log. */

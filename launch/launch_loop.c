@@ -187,7 +187,13 @@ void launch_on_child_exit(void *user, launch_child_t *c)
             L->mode == HIL_SET_REALTIME) {
             c->restarts++;
             c->state = LAUNCH_CHILD_PENDING;
-            c->restart_at = launch_mono_us() + RESTART_DELAY_US;
+            /* past its channels' handover time (launch/launch_rates.h): its new
+             * sender is taken as a restart, not as a second publisher */
+            int64_t wait = RESTART_DELAY_US;
+            int ci = (int)(c - L->c);
+            if (ci >= 0 && ci < L->rates.n && L->rates.handover[ci] + 100000 > wait)
+                wait = L->rates.handover[ci] + 100000;
+            c->restart_at = launch_mono_us() + wait;
             launch_say(L, "%s: restart %d of %d", c->p->name, c->restarts, c->p->restart_limit);
         } else {
             begin_stop(L, LAUNCH_END_CRASHED, "%s %s%s", c->p->name, how, c->restarts ? " (restarts used up)" : "");

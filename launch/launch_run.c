@@ -248,6 +248,37 @@ static int auth_setup(launcher_t *L, const char *url, GError **err)
     return 0;
 }
 
+/* The producers' rates (launch/launch_rates.h) to every receiver as
+ * $HIL_RATES: in real time to all; in lockstep to the participants only
+ * (rates are checked on the receiver's clock, and a process outside the
+ * lockstep has only the wall clock, which a lockstep set outruns). Kept in
+ * the manifest's [rates]. */
+static void set_rates(launcher_t *L)
+{
+    char **warn = NULL;
+    launch_rates_collect(&L->rates, L->c, L->n, L->bin_dir, &warn);
+    for (int k = 0; warn[k]; k++)
+        fprintf(stderr, LAUNCH_PROG ": warning: %s\n", warn[k]);
+    g_strfreev(warn);
+    char *text = launch_rates_env(&L->rates);
+    for (int i = 0; i < L->n; i++) {
+        int give = *text && (L->mode == HIL_SET_REALTIME || L->c[i].p->lockstep);
+        L->c[i].env = give ? g_environ_setenv(L->c[i].env, HIL_NODE_RATES_ENV, text, TRUE)
+                           : g_environ_unsetenv(L->c[i].env, HIL_NODE_RATES_ENV);
+    }
+    GHashTableIter it;
+    gpointer k, v;
+    g_hash_table_iter_init(&it, L->rates.hz);
+    while (g_hash_table_iter_next(&it, &k, &v)) {
+        char hz[G_ASCII_DTOSTR_BUF_SIZE];
+        g_ascii_dtostr(hz, sizeof hz, *(const double *)v);
+        char *val = g_strdup_printf("%s (%s)", hz, (const char *)g_hash_table_lookup(L->rates.by, k));
+        g_key_file_set_value(L->reported, "rates", k, val);
+        g_free(val);
+    }
+    g_free(text);
+}
+
 static void dry_run(const launcher_t *L)
 {
     printf("set %s (%s): %s, duration %s, LCM %s\n", L->set->name, L->set->description, L->vars.clock, L->duration_arg,
@@ -407,9 +438,8 @@ static int prepare_and_run(launcher_t *L, const char *set_file)
     const launch_opts_t *o = L->o;
     GError *err = NULL;
     int status = 2;
-    char *bin = o->bin ? g_strdup(o->bin) : self_bin_dir();
-    L->set = hil_set_load(set_file, bin, &err);
-    g_free(bin);
+    L->bin_dir = o->bin ? g_strdup(o->bin) : self_bin_dir();
+    L->set = hil_set_load(set_file, L->bin_dir, &err);
     if (!L->set)
         goto fail;
     for (gchar **a = o->append_args; a && *a; a++)
@@ -516,6 +546,7 @@ static int prepare_and_run(launcher_t *L, const char *set_file)
         dry_run(L);
         return 0;
     }
+    set_rates(L);
     return run_set(L);
 fail:
     fprintf(stderr, LAUNCH_PROG ": %s\n", err->message);
@@ -549,5 +580,7 @@ int launch_run(const launch_opts_t *o, const char *set_file)
     if (L.loop)
         g_main_loop_unref(L.loop);
     hil_set_destroy(L.set);
+    launch_rates_clear(&L.rates);
+    g_free(L.bin_dir);
     return status;
 }
