@@ -22,9 +22,12 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <glib/gstdio.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "common/hil_inflow.h"
 #include "common/hil_log.h"
 #include "common/hil_msg.h"
 #include "common/hil_node.h"
@@ -395,6 +398,186 @@ START_TEST(restarted_producer_takes_over)
 }
 END_TEST
 
+/* ---- the set's rates and the handover (issue 20 items 2 and 3) ------------------- */
+
+static int64_t g_fake_us;
+static int64_t fake_now(void *user)
+{
+    (void)user;
+    return g_fake_us;
+}
+
+typedef struct gyro_count {
+    int calls;
+} gyro_count_t;
+
+static hil_reject_t on_gyro_count(const void *msg, int64_t recv_utime, void *user)
+{
+    (void)msg;
+    (void)recv_utime;
+    ((gyro_count_t *)user)->calls++;
+    return HIL_ACCEPT;
+}
+
+/* $HIL_RATES (hil-launch: the producers' own rates): parsed strictly (a bad
+ * entry fails the node, exit 2), declared on every typed subscription of
+ * its channels over the process's own declaration, never on the lockstep
+ * protocol's channels; a source beyond its rate is dropped as rate, over
+ * many seeded rates and flood factors, and a source within it loses
+ * nothing. */
+START_TEST(set_rates_bound_each_source)
+{
+    static const char *const bad[] = {"GYRO", "GYRO=", "=5", "GYRO=-1", "GYRO=0", "GYRO=nan", "GYRO=inf",
+                                      "GYRO=5Hz", "GYRO=5,", "GYRO=5,,X=1"};
+    for (size_t i = 0; i < G_N_ELEMENTS(bad); i++) {
+        GHashTable *t = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, g_free);
+        char *why = NULL;
+        ck_assert_msg(hil_node_rates_parse(bad[i], t, &why) == -1, "%s taken", bad[i]);
+        ck_assert_ptr_nonnull(why);
+        g_free(why);
+        g_hash_table_destroy(t);
+        g_setenv(HIL_NODE_RATES_ENV, bad[i], TRUE);
+        GError *err = NULL;
+        ck_assert_ptr_null(hil_node_create("test-rates", "memq://", &err));
+        ck_assert_int_eq(hil_node_error_exit(err), 2);
+        ck_assert_msg(strstr(err->message, HIL_NODE_RATES_ENV) != NULL, "%s", err->message);
+        g_error_free(err);
+    }
+    uint64_t seed = 20;
+    for (int draw = 0; draw < 24; draw++) {
+        double hz = 1.0 + (double)(xs(&seed) % 400);   /* the producer's configured rate */
+        double factor = 0.5 + (double)(xs(&seed) % 12); /* how fast the source really sends */
+        char *env = g_strdup_printf("CLOCK=5,GYRO=%g,JOINT_STATE=40", hz);
+        g_setenv(HIL_NODE_RATES_ENV, env, TRUE);
+        GError *err = NULL;
+        hil_node_t *rx = hil_node_create("test-rates", "memq://", &err);
+        ck_assert_ptr_nonnull(rx);
+        gyro_count_t got = {0};
+        ck_assert_int_eq(hil_node_subscribe(rx, "GYRO", HIL_MSG(hil_gyro_t), on_gyro_count, &got), 0);
+        /* the receiver's own guess does not override the producer's rate */
+        ck_assert_int_eq(hil_node_declare_rate(rx, "GYRO", 1000.0 * hz), 0);
+        ck_assert(hil_node_declared_rate(rx, "GYRO") == hz);
+        ck_assert(hil_node_declared_rate(rx, "JOINT_STATE") == 40.0);
+        ck_assert(hil_node_declared_rate(rx, "CLOCK") == 0.0);
+        ck_assert(hil_node_declared_rate(rx, "HEARTBEAT") == 0.0);
+        hil_node_set_clock(rx, fake_now, NULL);
+        const double T = 1.5, send_hz = factor * hz;
+        const int n = (int)(T * send_hz);
+        for (int i = 0; i < n; i++) {
+            g_fake_us = (int64_t)llround((double)i * 1e6 / send_hz);
+            hil_gyro_t m = {.utime = g_fake_us, .seq = i, .valid = 1, .q_IB = {1, 0, 0, 0}};
+            ck_assert_int_eq(HIL_PUBLISH(rx, "GYRO", hil_gyro_t, &m), 0);
+            if (i % 8 == 7)
+                ck_assert_int_ge(hil_node_handle(rx, 0), 0);
+        }
+        ck_assert_int_ge(hil_node_handle(rx, 0), 0);
+        int64_t rate = hil_node_rejects(rx, HIL_REJECT_RATE), queue = hil_node_rejects(rx, HIL_REJECT_QUEUE);
+        ck_assert_int_eq(got.calls + rate + queue, n);
+        if (factor <= 1.0) {
+            ck_assert_int_eq(rate + queue, 0); /* within its rate: nothing lost */
+        } else if (factor > HIL_INFLOW_RATE_TOL + 1.0) {
+            /* beyond it: at most the allowance of T s and one burst delivered */
+            ck_assert_int_gt(rate, 0);
+            ck_assert_msg(got.calls <= (int)ceil(HIL_INFLOW_RATE_TOL * hz * T) + hil_inflow_burst(hz),
+                          "%d delivered of %d at %g Hz declared %g", got.calls, n, send_hz, hz);
+        }
+        hil_node_destroy(rx);
+        g_free(env);
+    }
+    g_unsetenv(HIL_NODE_RATES_ENV);
+}
+END_TEST
+
+/* The handover time, over many rates: never below the floor (a loaded
+ * host's stall, the launcher's restart delay), never below two periods, and
+ * exactly the larger of the two. */
+START_TEST(handover_follows_the_period)
+{
+    ck_assert_int_eq(hil_node_owner_handover_us(0.0), HIL_NODE_OWNER_HANDOVER_US);
+    ck_assert_int_eq(hil_node_owner_handover_us(NAN), HIL_NODE_OWNER_HANDOVER_US);
+    uint64_t seed = 2;
+    for (int i = 0; i < 500; i++) {
+        double hz = exp(-4.0 + 12.0 * (double)(xs(&seed) % 100000) / 1e5); /* 0.02 .. 3000 Hz */
+        int64_t h = hil_node_owner_handover_us(hz);
+        double two = HIL_NODE_OWNER_PERIODS * 1e6 / hz;
+        ck_assert_int_ge(h, HIL_NODE_OWNER_HANDOVER_US);
+        ck_assert((double)h >= two);
+        ck_assert((double)h <= fmax(two + 1.0, (double)HIL_NODE_OWNER_HANDOVER_US));
+    }
+    /* every channel of the shipped sets is at 4 Hz or faster: today's 0.5 s */
+    ck_assert_int_eq(hil_node_owner_handover_us(4.0), HIL_NODE_OWNER_HANDOVER_US);
+}
+END_TEST
+
+/* On the bus: JOINT_CMD declared at 1 Hz (a slow controller). Its owner is
+ * silent 0.7 s between two commands, as at 1 Hz it always is; another
+ * sender then is a second publisher, not a restart (with the fixed 0.5 s it
+ * took the channel over). With authentication on, a HEARTBEAT without the
+ * key's MAC that claims the intruder's sender id under another name is
+ * refused (bad_mac): the intruder is named by its own heartbeat alone. */
+START_TEST(slow_channel_keeps_its_owner)
+{
+    char *dir = g_dir_make_tmp("test-identity-XXXXXX", NULL);
+    char *key = g_build_filename(dir, "bus.key", NULL);
+    ck_assert(g_file_set_contents(key, "00112233445566778899aabbccddeeff0123456789abcdeffedcba9876543210\n", -1,
+                                  NULL));
+    ck_assert_int_eq(chmod(key, 0600), 0);
+    char *url = tp_url(4);
+    GError *err = NULL;
+    const int64_t run = 99;
+    g_setenv(HIL_NODE_RATES_ENV, "JOINT_CMD=1", TRUE);
+    g_setenv("HIL_AUTH_KEY_FILE", key, TRUE);
+    hil_node_t *rx = hil_node_create("test-rx", url, &err);
+    hil_node_t *tx = hil_node_create("test-ctl", url, &err);
+    hil_node_t *other = hil_node_create("test-other", url, &err);
+    g_unsetenv("HIL_AUTH_KEY_FILE");
+    hil_node_t *forger = hil_node_create("test-forger", url, &err); /* without the key */
+    g_unsetenv(HIL_NODE_RATES_ENV);
+    ck_assert_ptr_nonnull(rx);
+    ck_assert_ptr_nonnull(tx);
+    ck_assert_ptr_nonnull(other);
+    ck_assert_ptr_nonnull(forger);
+    hil_node_set_run_id(rx, run, 1);
+    hil_node_set_run_id(tx, run, 1);
+    hil_node_set_run_id(other, run, 1);
+    hil_node_set_run_id(forger, run, 1);
+    ck_assert_int_eq(hil_node_auth_on(rx), 1);
+    cmd_seen_t seen = {0};
+    ck_assert_int_eq(hil_node_subscribe(rx, "JOINT_CMD", HIL_MSG(hil_joint_cmd_t), on_cmd, &seen), 0);
+    ck_assert(hil_node_declared_rate(rx, "JOINT_CMD") == 1.0);
+    hil_joint_cmd_t m = {.utime = 1, .seq = 0};
+    ck_assert_int_eq(HIL_PUBLISH(tx, "JOINT_CMD", hil_joint_cmd_t, &m), 0);
+    drain(rx, 50);
+    /* the framing heartbeat: the intruder's id, another name, no MAC */
+    hil_heartbeat_t hb = {.utime = 1, .name = (char *)"framed-name", .pid = 1, .detail = (char *)""};
+    uint8_t b[2048];
+    int len = hil_heartbeat_t_encode(b, 0, sizeof b, &hb);
+    ck_assert_int_gt(len, 0);
+    hil_msg_put_identity(b, run, hil_node_sender(other));
+    ck_assert_int_eq(hil_node_publish_raw(forger, "HEARTBEAT", b, (unsigned)len), 0);
+    drain(rx, 650); /* silent 0.7 s in all: beyond the floor, within two periods */
+    ck_assert_int_ge(hil_node_rejects(rx, HIL_REJECT_BAD_MAC), 1);
+    ck_assert_int_eq(HIL_PUBLISH(other, "JOINT_CMD", hil_joint_cmd_t, &m), 0);
+    drain(rx, 50);
+    int64_t who = 0;
+    ck_assert_ptr_nonnull(hil_node_second_publisher(rx, &who));
+    ck_assert_int_eq(who, hil_node_sender(other));
+    ck_assert_int_eq(seen.calls, 1);
+    char *d = hil_node_second_publisher_describe(rx);
+    ck_assert_msg(strstr(d, "framed-name") == NULL && strstr(d, "no heartbeat heard") != NULL, "%s", d);
+    g_free(d);
+    hil_node_destroy(forger);
+    hil_node_destroy(other);
+    hil_node_destroy(tx);
+    hil_node_destroy(rx);
+    ck_assert_int_eq(g_remove(key), 0);
+    ck_assert_int_eq(g_rmdir(dir), 0);
+    g_free(key);
+    g_free(dir);
+    g_free(url);
+}
+END_TEST
+
 /* ---- a real-time process takes nothing of another run ---------------------------- */
 
 typedef struct gyro_watch {
@@ -620,12 +803,15 @@ int main(void)
     tcase_add_test(pure, forged_far_ahead_silences_nobody);
     tcase_add_test(pure, sender_flood_never_silences);
     tcase_add_test(pure, sender_zero_keeps_the_old_rule);
+    tcase_add_test(pure, set_rates_bound_each_source);
+    tcase_add_test(pure, handover_follows_the_period);
     suite_add_tcase(s, pure);
     TCase *bus = tcase_create("bus");
     tcase_set_timeout(bus, 60);
     tcase_add_test(bus, forged_seq_on_the_bus);
     tcase_add_test(bus, forged_pose_of_a_second_sender_is_rejected);
     tcase_add_test(bus, restarted_producer_takes_over);
+    tcase_add_test(bus, slow_channel_keeps_its_owner);
     tcase_add_test(bus, foreign_run_is_rejected_in_real_time);
     tcase_add_test(bus, second_joint_cmd_publisher_stops_the_set);
     suite_add_tcase(s, bus);
