@@ -579,11 +579,16 @@ START_TEST(damaged_logs_every_reader)
         g_free(d);
         char *logarg = g_strdup_printf("--log=%s", bad);
         struct {
-            const char *bin;
+            const char *bin; /* in the build's bin, or a tools/ script */
             const char *args[6];
             int want;
             int names_offset;
         } readers[] = {
+            /* the Python readers (tools/hil_lcmlog.py): no hashes of a log read short */
+            {"tools/channel-hashes.sh", {"--log", bad, NULL}, 3, 1},
+            {"tools/channel-hashes.sh", {"--compare", good, bad, NULL}, 3, 1},
+            /* refused before a tick is played: no participant needed */
+            {"hil-replay", {bad, "--participants=hil-nobody", "--timeout=5", ua, NULL}, 2, 1},
             {"hil-report", {bad, NULL}, 3, 1},
             {"hil-estimate", {bad, NULL}, 2, 1},
             {"hil-truthdiff", {bad, good, NULL}, 3, 0},
@@ -594,11 +599,22 @@ START_TEST(damaged_logs_every_reader)
              1},
         };
         enum { NR = sizeof readers / sizeof readers[0] };
+        /* the scripts read the types of this build (plain or sanitizer) */
+        char *rb = tp_bin("hil-report"), *bd = g_path_get_dirname(rb), *bb = g_path_get_dirname(bd);
+        char *py = g_build_filename(bb, "gen", "python", NULL);
+        char *pya = g_canonicalize_filename(py, NULL);
+        g_setenv("HIL_HASHES_PY", pya, TRUE);
+        g_free(pya);
+        g_free(py);
+        g_free(bb);
+        g_free(bd);
+        g_free(rb);
         pid_t pid[NR];
         char *tag[NR];
         for (int i = 0; i < NR; i++) {
-            tag[i] = g_strdup_printf("%s-%s", readers[i].bin, kinds[kind]);
-            char *path = tp_bin(readers[i].bin);
+            tag[i] = g_strdup_printf("r%d-%s", i, kinds[kind]);
+            int script = g_str_has_prefix(readers[i].bin, "tools/");
+            char *path = script ? g_build_filename(tp_root(), readers[i].bin, NULL) : tp_bin(readers[i].bin);
             char *abs = g_canonicalize_filename(path, NULL);
             const char *argv[8] = {abs};
             int argc = 1;

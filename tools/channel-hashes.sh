@@ -19,6 +19,8 @@
 # identical" or "DIFFER at K" (the first differing message); the counts may
 # differ after a run's wall-clock stop (after CAPTURED). Exit 1 on a
 # difference.
+# A damaged log (tools/hil_lcmlog.py) is never read short: one line naming
+# the byte offset of the damage on stderr, exit 3.
 #
 # Identity (docs/ARCHITECTURE.md, "Identity"): every mode compares payloads
 # with the bytes that name the run and the sender masked, as they differ
@@ -29,11 +31,14 @@
 # recorded after it, member for member.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
-export HIL_HASHES_PY="$here/build/gen/python"
+export HIL_HASHES_PY="${HIL_HASHES_PY:-$here/build/gen/python}" # the build's generated types
+export HIL_TOOLS_PY="$here/tools"
 # shellcheck disable=SC2016
 norm='
 import os, sys
 sys.path.insert(0, os.environ["HIL_HASHES_PY"])
+sys.path.insert(0, os.environ["HIL_TOOLS_PY"])
+import hil_lcmlog
 try:
     import hil
     FPS = {getattr(hil, n)._get_packed_fingerprint() for n in dir(hil) if n.endswith("_t")}
@@ -48,20 +53,15 @@ $(cat <<'EOF'
 import struct, sys
 skip = {"HEARTBEAT", "CLOCK", "CLOCK_ACK", "LCM_SELF_TEST"}
 def read(path):
-    data = open(path, "rb").read()
-    off, ch = 0, {}
-    while off + 28 <= len(data):
-        sync, _num, _ts, clen, dlen = struct.unpack_from(">IqqII", data, off)
-        if sync != 0xEDA1DA01:
-            sys.exit("%s: bad sync word at offset %d" % (path, off))
-        off += 28
-        c = data[off:off + clen].decode()
-        off += clen
+    ch = {}
+    for _ts, c, payload, _off in hil_lcmlog.events(path):
         if c not in skip:
-            ch.setdefault(c, []).append(norm(data[off:off + dlen]))
-        off += dlen
+            ch.setdefault(c, []).append(norm(payload))
     return ch
-a, b = read(sys.argv[1]), read(sys.argv[2])
+try:
+    a, b = read(sys.argv[1]), read(sys.argv[2])
+except hil_lcmlog.Damaged as e:
+    hil_lcmlog.exit_damaged(e, "channel-hashes.sh")
 bad = 0
 for c in sorted(set(a) | set(b)):
     x, y = a.get(c, []), b.get(c, [])
@@ -80,19 +80,13 @@ $(cat <<'EOF'
 import hashlib, struct, sys
 skip = {"HEARTBEAT", "CLOCK", "CLOCK_ACK", "LCM_SELF_TEST"}
 sums, count = {}, {}
-data = open(sys.argv[1], "rb").read()
-off = 0
-while off + 28 <= len(data):
-    sync, _num, _ts, clen, dlen = struct.unpack_from(">IqqII", data, off)
-    if sync != 0xEDA1DA01:
-        sys.exit("bad sync word at offset %d" % off)
-    off += 28
-    ch = data[off:off + clen].decode()
-    off += clen
-    if ch not in skip:
-        sums.setdefault(ch, hashlib.sha256()).update(norm(data[off:off + dlen]))
-        count[ch] = count.get(ch, 0) + 1
-    off += dlen
+try:
+    for _ts, ch, payload, _off in hil_lcmlog.events(sys.argv[1]):
+        if ch not in skip:
+            sums.setdefault(ch, hashlib.sha256()).update(norm(payload))
+            count[ch] = count.get(ch, 0) + 1
+except hil_lcmlog.Damaged as e:
+    hil_lcmlog.exit_damaged(e, "channel-hashes.sh")
 for c in sorted(sums):
     print(c, count[c], sums[c].hexdigest())
 EOF
@@ -139,19 +133,13 @@ import hashlib, struct, sys
 keep = ["PLANT_TRUTH", "JOINT_TORQUE", "JOINT_STATE", "GYRO", "JOINT_CMD"]
 sums = {c: hashlib.sha256() for c in keep}
 count = dict.fromkeys(keep, 0)
-data = open(sys.argv[1], "rb").read()
-off = 0
-while off + 28 <= len(data):
-    sync, _num, _ts, clen, dlen = struct.unpack_from(">IqqII", data, off)
-    if sync != 0xEDA1DA01:
-        sys.exit("bad sync word at offset %d" % off)
-    off += 28
-    ch = data[off:off + clen].decode()
-    off += clen
-    if ch in sums:
-        sums[ch].update(norm(data[off:off + dlen]))
-        count[ch] += 1
-    off += dlen
+try:
+    for _ts, ch, payload, _off in hil_lcmlog.events(sys.argv[1]):
+        if ch in sums:
+            sums[ch].update(norm(payload))
+            count[ch] += 1
+except hil_lcmlog.Damaged as e:
+    hil_lcmlog.exit_damaged(e, "channel-hashes.sh")
 for c in keep:
     print(c, count[c], sums[c].hexdigest())
 EOF

@@ -52,6 +52,8 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 cd "$here"
 bin="$(cd "$build/bin" && pwd)"
 gen_py="$(cd "$build/gen/python" && pwd)"
+# the strict log reader of the Python readers below (a damaged log: exit 3)
+export PYTHONPATH="$here/tools${PYTHONPATH:+:$PYTHONPATH}"
 sets=("$@")
 [ ${#sets[@]} -gt 0 ] || sets=(config/sets/plant-side.ini config/sets/capture.ini)
 
@@ -131,15 +133,15 @@ sys.path.insert(0, sys.argv[2])
 import hil
 fps = {getattr(hil, t)._get_packed_fingerprint() for t in dir(hil) if t.endswith("_t")}
 skip = {"HEARTBEAT", "CLOCK", "CLOCK_ACK", "LCM_SELF_TEST"}
+import hil_lcmlog
 h, n = {}, {}
-data = open(sys.argv[1], "rb").read(); off = 0
-while off + 28 <= len(data):
-    sync, _, _, cl, dl = struct.unpack_from(">IqqII", data, off)
-    if sync != 0xEDA1DA01: sys.exit("bad sync word at %d" % off)
-    off += 28; ch = data[off:off + cl].decode(); off += cl; payload = data[off:off + dl]; off += dl
-    if ch in skip: continue
-    if len(payload) >= 72 and payload[:8] in fps: payload = payload[:24] + payload[72:]
-    h.setdefault(ch, hashlib.sha256()).update(payload); n[ch] = n.get(ch, 0) + 1
+try:
+    for _, ch, payload, _ in hil_lcmlog.events(sys.argv[1]):
+        if ch in skip: continue
+        if len(payload) >= 72 and payload[:8] in fps: payload = payload[:24] + payload[72:]
+        h.setdefault(ch, hashlib.sha256()).update(payload); n[ch] = n.get(ch, 0) + 1
+except hil_lcmlog.Damaged as e:
+    hil_lcmlog.exit_damaged(e, "check-distributed")
 for c in sorted(h): print(c, n[c], h[c].hexdigest())
 PY
 }
@@ -151,16 +153,16 @@ check_macs() {
   python3 - "$1" "$2" <<'PY'
 import hashlib, hmac, struct, sys
 key = bytes.fromhex(open(sys.argv[2]).read().strip())
+import hil_lcmlog
 ok, bad = 0, {}
-data = open(sys.argv[1], "rb").read(); off = 0
-while off + 28 <= len(data):
-    sync, _, _, cl, dl = struct.unpack_from(">IqqII", data, off)
-    if sync != 0xEDA1DA01: sys.exit("bad sync word at %d" % off)
-    off += 28; ch = data[off:off + cl]; off += cl; p = data[off:off + dl]; off += dl
-    if ch == b"LCM_SELF_TEST": continue
-    mac = hmac.new(key, ch + b"\0" + p[:40] + bytes(32) + p[72:], hashlib.sha512).digest()[:32]
-    if len(p) >= 72 and hmac.compare_digest(mac, p[40:72]): ok += 1
-    else: bad[ch.decode()] = bad.get(ch.decode(), 0) + 1
+try:
+    for _, ch, p, _ in hil_lcmlog.events(sys.argv[1]):
+        if ch == "LCM_SELF_TEST": continue
+        mac = hmac.new(key, ch.encode() + b"\0" + p[:40] + bytes(32) + p[72:], hashlib.sha512).digest()[:32]
+        if len(p) >= 72 and hmac.compare_digest(mac, p[40:72]): ok += 1
+        else: bad[ch] = bad.get(ch, 0) + 1
+except hil_lcmlog.Damaged as e:
+    hil_lcmlog.exit_damaged(e, "check-distributed")
 print("  authenticated: %d messages, every MAC valid" % ok if not bad and ok else
       "check-distributed: messages without a valid MAC: %s (%d valid)" % (bad, ok))
 sys.exit(1 if bad or not ok else 0)
@@ -241,12 +243,13 @@ from hil.plant_truth_t import plant_truth_t
 want = [l.split()[0] for l in open(sys.argv[3])]
 procs = [m.group(1) for m in re.finditer(r"^\[process ([^\]]+)\]", open(sys.argv[4]).read(), re.M)]
 modes = ["wait", "approach", "captured", "safe", "abort"]
+import hil_lcmlog
 n, hb, status, faults, truth = {}, {}, [], [], []
-data = open(sys.argv[2], "rb").read(); off = 0
-while off + 28 <= len(data):
-    sync, _, ts, cl, dl = struct.unpack_from(">IqqII", data, off)
-    if sync != 0xEDA1DA01: sys.exit("bad sync word at %d" % off)
-    off += 28; ch = data[off:off + cl].decode(); off += cl; p = data[off:off + dl]; off += dl
+try:
+    evs = list(hil_lcmlog.events(sys.argv[2]))
+except hil_lcmlog.Damaged as e:
+    hil_lcmlog.exit_damaged(e, "check-distributed")
+for ts, ch, p, _ in evs:
     n[ch] = n.get(ch, 0) + 1
     if ch == "HEARTBEAT":
         m = heartbeat_t.decode(p); hb.setdefault(m.name, []).append(m.state)

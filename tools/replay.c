@@ -245,6 +245,31 @@ static void replay_clear(replay_t *r)
 
 /* The participants, the channels' patterns, the log, the node and its
  * subscriptions. 0, or the exit status (said on stderr). */
+
+/* The whole log read once before anything is played: a damaged one is
+ * refused before the participants get a tick (an exact replay of it is
+ * impossible), not when the replay reaches the damage. 0, or -1 said. */
+static int log_damage_check(const char *path)
+{
+    g_autoptr(GError) err = NULL;
+    hil_log_t *log = hil_log_open(path, &err);
+    if (!log) {
+        fprintf(stderr, PROG ": %s\n", err->message);
+        return -1;
+    }
+    hil_log_event_t ev;
+    int rc;
+    while ((rc = hil_log_next(log, &ev)) == HIL_LOG_EVENT)
+        ;
+    if (rc == HIL_LOG_DAMAGED) {
+        const hil_log_damage_t *d = hil_log_damage(log);
+        fprintf(stderr, PROG ": %s: damaged at byte %" G_GINT64_FORMAT " (%s): an exact replay is impossible; "
+                "nothing played\n", path, d->offset, d->reason);
+    }
+    hil_log_close(log);
+    return rc == HIL_LOG_DAMAGED ? -1 : 0;
+}
+
 static int replay_open(replay_t *r, const replay_opts_t *o)
 {
     r->names = g_strsplit(o->participants, ",", -1);
@@ -270,6 +295,8 @@ static int replay_open(replay_t *r, const replay_opts_t *o)
         fprintf(stderr, PROG ": %s\n", err->message);
         return HIL_EXIT_USAGE;
     }
+    if (log_damage_check(o->log_path) != 0)
+        return HIL_EXIT_USAGE;
     /* a name given twice is one participant; step, cap and duration are the log's */
     g_autoptr(GPtrArray) uniq = g_ptr_array_new();
     for (int i = 0; i < r->n; i++)
