@@ -20,6 +20,7 @@
 #include "tests/testproc.h"
 
 #include <math.h>
+#include <sys/stat.h>
 
 #include "common/hil_log.h"
 #include "common/hil_msg.h"
@@ -33,6 +34,7 @@ static char *s_dir;     /* the live run's directory */
 static char *s_log;     /* its log */
 static char s_why[512]; /* why the live run failed ("" if it did not) */
 static char s_ctl_cfg[600], s_robot[600], s_scen[600], s_frames[600], s_est[600];
+static char *s_key; /* the live run's bus key: it ran authenticated (docs/OPERATIONS.md, "Authenticated buses") */
 
 /* The controller's command line, live and replayed (cfg: --config=...). */
 static void ctl_args(const char **a, const char *cfg, const char *url_arg)
@@ -55,6 +57,13 @@ static void record_live_run(void)
 {
     s_dir = tp_dir_new("hil-test-replay");
     s_log = g_build_filename(s_dir, "run.lcmlog", NULL);
+    /* every message of the run sealed: the replays below play MACs that a
+     * participant with the key verifies, and one without ignores */
+    s_key = g_build_filename(s_dir, "bus.key", NULL);
+    if (!g_file_set_contents(s_key, "3f1e9c0d5a7b2e4f6081a3c5e7f90b1d2c4e6a8b0d2f4a6c8e0b2d4f6a8c0e2f\n", -1, NULL) ||
+        chmod(s_key, 0600) != 0)
+        g_snprintf(s_why, sizeof s_why, "cannot write the key file %s", s_key);
+    g_setenv("HIL_AUTH_KEY_FILE", s_key, TRUE);
     char *url = tp_url(0);
     char url_arg[160], out_arg[600];
     g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
@@ -89,6 +98,7 @@ static void record_live_run(void)
         if (r != 0 && !s_why[0])
             g_snprintf(s_why, sizeof s_why, "live run: participant %d exited %d", i, r);
     }
+    g_unsetenv("HIL_AUTH_KEY_FILE");
     g_free(url);
 }
 
@@ -96,6 +106,8 @@ static void remove_live_run(void)
 {
     g_unlink(s_log);
     g_free(s_log);
+    g_unlink(s_key);
+    g_free(s_key);
     tp_dir_remove(s_dir);
 }
 
@@ -347,6 +359,49 @@ START_TEST(controller_replay_equals_live)
 }
 END_TEST
 
+/* hil-replay with authentication on (the key of the run, $HIL_AUTH_KEY_FILE
+ * for hil-replay and the controller): the log's messages keep their
+ * senders' MACs, hil-replay seals its own ticks, the controller verifies
+ * every one and replays the run byte for byte, refusing none. */
+START_TEST(controller_replay_authenticated)
+{
+    ck_assert_msg(!s_why[0], "%s", s_why);
+    /* the log is sealed: every project message carries a MAC (nonzero) */
+    GPtrArray *cmd = log_channel(s_log, "JOINT_CMD");
+    ck_assert_uint_ge(cmd->len, 40);
+    for (guint i = 0; i < cmd->len; i++) {
+        gsize n;
+        const uint8_t *b = g_bytes_get_data(cmd->pdata[i], &n);
+        int zero = 1;
+        for (int k = 0; k < HIL_MSG_MAC_BYTES && n >= HIL_MSG_HEADER_BYTES; k++)
+            zero &= b[HIL_MSG_OFF_MAC + k] == 0;
+        ck_assert_msg(!zero, "JOINT_CMD %u without a MAC", i);
+    }
+    char *dir = tp_dir_new("hil-test-replay-auth");
+    char *url = tp_url(4);
+    g_setenv("HIL_AUTH_KEY_FILE", s_key, TRUE);
+    tp_recorder_t rec = {0};
+    char *out;
+    int ctl_rc;
+    int rc = replay_controller(dir, url, s_ctl_cfg, &rec, &out, &ctl_rc);
+    g_unsetenv("HIL_AUTH_KEY_FILE");
+    char *err = tp_read(dir, "replay", "err"), *cerr = tp_read(dir, "ctl", "err");
+    ck_assert_msg(rc == 0, "hil-replay exited %d: %s%s\ncontroller: %s", rc, out, err, cerr);
+    ck_assert_int_eq(ctl_rc, 0);
+    char line[160];
+    g_snprintf(line, sizeof line, "compare JOINT_CMD: %u recorded, %u replayed, %u identical\n", cmd->len, cmd->len,
+               cmd->len);
+    ck_assert_msg(strstr(out, line), "%s", out);
+    ck_assert_ptr_null(strstr(out, "DIFFERENT"));
+    g_free(cerr);
+    g_free(err);
+    g_free(out);
+    g_ptr_array_free(cmd, TRUE);
+    tp_dir_remove(dir);
+    g_free(url);
+}
+END_TEST
+
 /* tools/replay-controller.sh on a run directory (manifest.ini + run.lcmlog,
  * as hil-launch leaves them): the controller's command line from the
  * manifest, the verdict from hil-replay. */
@@ -399,6 +454,7 @@ static Suite *suite(void)
     tcase_set_timeout(tc, 600);
     tcase_add_test(tc, estimator_replay_equals_live);
     tcase_add_test(tc, controller_replay_equals_live);
+    tcase_add_test(tc, controller_replay_authenticated);
     tcase_add_test(tc, replay_script_on_a_run_directory);
     suite_add_tcase(s, tc);
     return s;
