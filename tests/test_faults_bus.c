@@ -69,8 +69,8 @@ typedef struct logsum {
     int64_t run_id;
     int js, js_after; /* JOINT_STATE of the run; of them, after the intruder's first JOINT_CMD */
     hil_joint_state_t last_js;
-    double sp_prev;   /* max |setpoint| of the previous JOINT_STATE after the intrusion */
-    int sp_rises;     /* after the intrusion: JOINT_STATE whose setpoint grew (driven, not ramping down) */
+    double sp_prev; /* max |setpoint| of the previous JOINT_STATE after the intrusion */
+    int sp_rises;   /* after the intrusion: JOINT_STATE whose setpoint grew (driven, not ramping down) */
     int64_t intruder, first_intr_utime; /* the intruding sender, the utime of its first JOINT_CMD */
     int64_t owner;                      /* JOINT_CMD's first sender */
     int me, me_out_of_run;              /* MASS_ESTIMATE of the run; of them stamped outside [t0, t1] */
@@ -204,8 +204,7 @@ START_TEST(intruder_beside_the_controller_then_its_log_replayed)
     } producers[] = {
         {"hil-gyro", {"--config=config/gyro.ini", NULL}, "GYRO"},
         {"hil-joints", {"--config=config/joints.ini", "--robot=config/robot/table1.ini", NULL}, "JOINT_STATE"},
-        {"hil-plant", {"--robot=config/robot/table1.ini", "--scenario=config/scenario/paper.ini", NULL},
-         "PLANT_TRUTH"},
+        {"hil-plant", {"--robot=config/robot/table1.ini", "--scenario=config/scenario/paper.ini", NULL}, "PLANT_TRUTH"},
     };
     for (size_t i = 0; i < G_N_ELEMENTS(producers); i++) {
         const char *a[6] = {0};
@@ -222,8 +221,8 @@ START_TEST(intruder_beside_the_controller_then_its_log_replayed)
         double hz = g_ascii_strtod(line + strlen(want), NULL);
         char *m = manifest_get(rd, "rates", producers[i].channel);
         char *m_want = g_strdup_printf(" (%s)", producers[i].bin);
-        ck_assert_msg(hz > 0.0 && g_ascii_strtod(m, NULL) == hz && g_str_has_suffix(m, m_want), "%s: said %g, [rates] %s",
-                      producers[i].channel, hz, m);
+        ck_assert_msg(hz > 0.0 && g_ascii_strtod(m, NULL) == hz && g_str_has_suffix(m, m_want),
+                      "%s: said %g, [rates] %s", producers[i].channel, hz, m);
         g_free(m_want);
         g_free(m);
         g_free(want);

@@ -427,8 +427,8 @@ static hil_reject_t on_gyro_count(const void *msg, int64_t recv_utime, void *use
  * nothing. */
 START_TEST(set_rates_bound_each_source)
 {
-    static const char *const bad[] = {"GYRO", "GYRO=", "=5", "GYRO=-1", "GYRO=0", "GYRO=nan", "GYRO=inf",
-                                      "GYRO=5Hz", "GYRO=5,", "GYRO=5,,X=1"};
+    static const char *const bad[] = {"GYRO",     "GYRO=",    "=5",       "GYRO=-1", "GYRO=0",
+                                      "GYRO=nan", "GYRO=inf", "GYRO=5Hz", "GYRO=5,", "GYRO=5,,X=1"};
     for (size_t i = 0; i < G_N_ELEMENTS(bad); i++) {
         GHashTable *t = g_hash_table_new_full(g_str_hash, g_str_equal, g_free, g_free);
         char *why = NULL;
@@ -445,7 +445,7 @@ START_TEST(set_rates_bound_each_source)
     }
     uint64_t seed = 20;
     for (int draw = 0; draw < 24; draw++) {
-        double hz = 1.0 + (double)(xs(&seed) % 400);   /* the producer's configured rate */
+        double hz = 1.0 + (double)(xs(&seed) % 400);    /* the producer's configured rate */
         double factor = 0.5 + (double)(xs(&seed) % 12); /* how fast the source really sends */
         char *env = g_strdup_printf("CLOCK=5,GYRO=%g,JOINT_STATE=40", hz);
         g_setenv(HIL_NODE_RATES_ENV, env, TRUE);
@@ -519,8 +519,7 @@ START_TEST(slow_channel_keeps_its_owner)
 {
     char *dir = g_dir_make_tmp("test-identity-XXXXXX", NULL);
     char *key = g_build_filename(dir, "bus.key", NULL);
-    ck_assert(g_file_set_contents(key, "00112233445566778899aabbccddeeff0123456789abcdeffedcba9876543210\n", -1,
-                                  NULL));
+    ck_assert(g_file_set_contents(key, "00112233445566778899aabbccddeeff0123456789abcdeffedcba9876543210\n", -1, NULL));
     ck_assert_int_eq(chmod(key, 0600), 0);
     char *url = tp_url(4);
     GError *err = NULL;

@@ -263,8 +263,10 @@ static int log_damage_check(const char *path)
         ;
     if (rc == HIL_LOG_DAMAGED) {
         const hil_log_damage_t *d = hil_log_damage(log);
-        fprintf(stderr, PROG ": %s: damaged at byte %" G_GINT64_FORMAT " (%s): an exact replay is impossible; "
-                "nothing played\n", path, d->offset, d->reason);
+        fprintf(stderr,
+                PROG ": %s: damaged at byte %" G_GINT64_FORMAT " (%s): an exact replay is impossible; "
+                     "nothing played\n",
+                path, d->offset, d->reason);
     }
     hil_log_close(log);
     return rc == HIL_LOG_DAMAGED ? -1 : 0;
