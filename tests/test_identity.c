@@ -15,8 +15,16 @@
  *    --run-id gave it); a
  *    second JOINT_CMD publisher in the plant-side set makes hil-joints go
  *    safe and exit 10, and the set stops with exit 10 naming the sender;
- *    a malformed --run-id or HIL_RUN_ID is a usage error (exit 2).
- * Traffic on the test's own loopback ports (ttl=0), bounded in count. */
+ *    a malformed --run-id or HIL_RUN_ID is a usage error (exit 2);
+ *  - the set's rates ($HIL_RATES, issue 20 item 3): parsed strictly, each
+ *    source held to its producer's rate; the handover time follows the
+ *    channel's period (two periods, at least 0.5 s), so a 1 Hz channel
+ *    keeps its owner between messages; a heartbeat without the bus key's
+ *    MAC names nobody.
+ * Traffic on the test's own loopback ports (ttl=0), bounded in count.
+ * Over 600 lines: the tracker's properties, the node's identity rules and
+ * the launcher's cases share the counting handlers and the drain helper;
+ * split, each file would repeat them. */
 #include <check.h>
 #include <glib.h>
 #include <math.h>
