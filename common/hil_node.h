@@ -291,7 +291,7 @@ void hil_node_set_run_id(hil_node_t *node, int64_t run_id, int check);
  * floor, the longest stall a live process on a loaded host shows (92 ms
  * between PLANT_TRUTH stamps measured under load, issue 20; a fivefold
  * margin), which is also the launcher's restart delay (it waits at least
- * the restarted process's longest handover: launch_rates_restart_us()), so
+ * the restarted process's longest handover, launch/launch_rates.h), so
  * that a restarted producer is never taken for an intruder. A channel
  * without a declared rate has the floor. */
 #define HIL_NODE_OWNER_HANDOVER_US 500000

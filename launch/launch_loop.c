@@ -187,12 +187,13 @@ void launch_on_child_exit(void *user, launch_child_t *c)
             L->mode == HIL_SET_REALTIME) {
             c->restarts++;
             c->state = LAUNCH_CHILD_PENDING;
-            /* past its channels' handover time (launch/launch_rates.h): its new
-             * sender is taken as a restart, not as a second publisher */
+            /* at least its channels' handover time (launch/launch_rates.h): its
+             * owner is silent from its exit to past the restart's start, so
+             * its new sender is taken as a restart, not as a second publisher */
             int64_t wait = RESTART_DELAY_US;
             int ci = (int)(c - L->c);
-            if (ci >= 0 && ci < L->rates.n && L->rates.handover[ci] + 100000 > wait)
-                wait = L->rates.handover[ci] + 100000;
+            if (ci >= 0 && ci < L->rates.n && L->rates.handover[ci] > wait)
+                wait = L->rates.handover[ci];
             c->restart_at = launch_mono_us() + wait;
             launch_say(L, "%s: restart %d of %d", c->p->name, c->restarts, c->p->restart_limit);
         } else {
