@@ -16,6 +16,8 @@
 #include "tests/testproc.h"
 
 #include <math.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "common/hil_log.h"
 #include "common/hil_msg.h"
@@ -36,7 +38,7 @@ static void teardown(void)
     g_free(tmpdir);
 }
 
-static int launch_wait(const char *tag, const char *const *args, int64_t timeout_us)
+static pid_t launch_start(const char *tag, const char *const *args)
 {
     const char *argv[24];
     char *path = tp_bin("hil-launch");
@@ -46,10 +48,15 @@ static int launch_wait(const char *tag, const char *const *args, int64_t timeout
     for (int i = 0; args[i] && argc < 23; i++)
         argv[argc++] = args[i];
     argv[argc] = NULL;
-    int rc = tp_wait(tp_spawn_argv(tmpdir, tag, argv, tp_root()), timeout_us, NULL);
+    pid_t pid = tp_spawn_argv(tmpdir, tag, argv, tp_root());
     g_free(path);
     g_free(abs);
-    return rc;
+    return pid;
+}
+
+static int launch_wait(const char *tag, const char *const *args, int64_t timeout_us)
+{
+    return tp_wait(launch_start(tag, args), timeout_us, NULL);
 }
 
 static char *manifest_get(const char *run_dir, const char *group, const char *key)
@@ -230,19 +237,24 @@ START_TEST(intruder_beside_the_controller_then_its_log_replayed)
         g_free(tag);
     }
 
-    /* 2. that log played onto a second live run's URL, at once, four times
-     * as fast as it was recorded */
+    /* 2. that log played onto a second live run's URL, twice as fast as it
+     * was recorded, once the run is up (its log growing) */
     char *rd2 = g_build_filename(tmpdir, "replayed-into", NULL);
     char *rd2_arg = g_strdup_printf("--run-dir=%s", rd2);
     char *log1 = g_build_filename(rd, "run.lcmlog", NULL);
     char *player_out = g_build_filename(tmpdir, "player.out", NULL);
-    char *play = g_strdup_printf("sleep 1.5; exec lcm-logplayer --speed=4 --lcm-url='%s' '%s' >'%s' 2>&1", url, log1,
-                                 player_out);
+    char *play = g_strdup_printf("exec lcm-logplayer --speed=2 --lcm-url='%s' '%s' >'%s' 2>&1", url, log1, player_out);
+    const char *args2[] = {"tests/data/sets/faults.ini", "--realtime", rd2_arg, u, "--probe=0", "--duration=8", NULL};
+    pid_t live = launch_start("replayed-into", args2);
+    char *log2 = g_build_filename(rd2, "run.lcmlog", NULL);
+    int64_t until = tp_mono_us() + 40000000;
+    struct stat sb;
+    while (tp_mono_us() < until && !(stat(log2, &sb) == 0 && sb.st_size >= 200000))
+        usleep(20000);
     const char *sh[] = {"/bin/sh", "-c", play, NULL};
     pid_t player = tp_spawn_argv(tmpdir, "player", sh, tp_root());
-    const char *args2[] = {"tests/data/sets/faults.ini", "--realtime", rd2_arg, u, "--probe=0", "--duration=5", NULL};
-    int rc2 = launch_wait("replayed-into", args2, 60000000);
     int prc = tp_wait(player, 30000000, NULL);
+    int rc2 = tp_wait(live, 60000000, NULL);
     char *out2 = tp_read(tmpdir, "replayed-into", "out");
     ck_assert_msg(rc2 == 0, "the live run under the old log: exit %d\n%s", rc2, out2);
     ck_assert_int_eq(prc, 0);
@@ -261,6 +273,7 @@ START_TEST(intruder_beside_the_controller_then_its_log_replayed)
     ck_assert_msg(s2.me_out_of_run == 0, "%d of %d MASS_ESTIMATE stamped outside the run's truth", s2.me_out_of_run,
                   s2.me);
 
+    g_free(log2);
     g_free(hex2);
     g_free(out2);
     g_free(play);
