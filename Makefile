@@ -38,11 +38,12 @@ PKGS_common     := eigen3
 PKGS_plant      := ode
 PKGS_camera     := opencv4 apriltag osmesa
 LIBS_camera     := -lopencv_calib3d -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
-PKGS_rig        := opencv4
+# expat: the KUKA RSI packets (rig/rsi_xml.c)
+PKGS_rig        := opencv4 expat
 LIBS_rig        := -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
 PKGS_estimator  := eigen3
 PKGS_controller := eigen3
-PKGS_ALL        := $(PKGS_BASE) ode opencv4 apriltag osmesa eigen3 check
+PKGS_ALL        := $(PKGS_BASE) ode opencv4 apriltag osmesa eigen3 expat check
 
 # Dependencies' headers are system headers: our warnings must not fire in
 # them. Every pkg-config call is made once, when the Makefile is read

@@ -40,6 +40,7 @@ int main(int argc, char **argv)
          "FILE.png"},
         {"draw-times", 0, 0, G_OPTION_ARG_STRING, &a.draw_times,
          "Times (s from the start, ascending, up to 8) to draw (default 0,40,80)", "T1,T2,..."},
+        {"rsi", 0, 0, G_OPTION_ARG_FILENAME, &a.rsi_path, "Real time: drive robots A and B over KUKA RSI", "RSI.ini"},
         {"reset", 0, 0, G_OPTION_ARG_NONE, &a.reset, "Send one RIG_RESET request to a running hil-rig and exit", NULL},
         {"per-cycle", 0, 0, G_OPTION_ARG_NONE, &a.per_cycle,
          "Lockstep: wake at every 4 ms cycle instead of once per truth period (the reference for the batched "
@@ -52,20 +53,7 @@ int main(int argc, char **argv)
             {
                 .prog = "hil-rig",
                 .parameter = "- two-robot kinematic-equivalence rig (robot A: tool + camera, robot B: mockup)",
-                .summary =
-                    "Live: PLANT_TRUTH in; RIG_STATE every 4 ms, ROBOT_A_CMD, ROBOT_B_CMD, ROBOT_A_STATE and "
-                    "ROBOT_B_STATE every [servo] robot_every cycles (config); RIG_FAULT on a fault (latched: both "
-                    "robots brake and hold) and on a reset. A reset is a RIG_RESET message (rig_fault_t, code "
-                    "CODE_RESET; `hil-rig --reset`) or a restart. The "
-                    "margins to the robots' limits are printed at exit (docs/RIG.md).\n"
-                    "Lockstep: hil-rig wakes only at the multiples of the truth period T (the scenario's [plant] "
-                    "truth_rate_hz; at most 8 cycles apart; every cycle if the key is absent) and runs every cycle "
-                    "due by then, each stamped with its own cycle time and given the PLANT_TRUTH stamped before it: "
-                    "the payloads are those of --per-cycle. A RIG_RESET is taken at the first cycle of the next wake.\n"
-                    "Offline (no bus): --script or --log LOG, with --draw FILE.png.\n"
-                    "Exit: 0 on SIGINT/SIGTERM or the clock's STOP, or an offline run without a fault; 2 on a "
-                    "bad command line or config; 1 when LCM fails, on a clock ABORT, or an offline run faulted; "
-                    "3 --log: the log is damaged (the margins cover the events that could be read).",
+                .summary = rig_app_summary,
                 .entries = entries,
                 .options = HIL_CLI_NODE,
             },

@@ -29,6 +29,9 @@ struct rig {
     char comp_text[120];
     int comp_robot;
     char text[160];
+    double act_q[2][RIG_NJ], act_qd[2][RIG_NJ]; /* rig_set_actual(), for the next step */
+    int have_act[2];
+    double q0[2][RIG_NJ]; /* the placement */
 };
 
 const char *rig_truth_reject_name(rig_truth_reject_t r)
@@ -214,6 +217,7 @@ static int place(rig_t *rig, hil_xform_t T_LE, hil_xform_t T_LG)
     if (ok) {
         rig_sup_init(&rig->sup, q0);
         rig->sup.state = RIG_SUP_TRACKING;
+        memcpy(rig->q0, q0, sizeof rig->q0);
         for (int r = 0; r < 2; r++)
             rig_servo_init(&rig->servo[r], &cfg->servo, &cfg->robot[r], q0[r]);
     }
@@ -320,8 +324,9 @@ void rig_step(rig_t *rig, int64_t t_us, rig_out_t *out)
     memcpy(out->qd_cmd, rig->sup.qd, sizeof out->qd_cmd);
     for (int r = 0; r < 2; r++) {
         rig_servo_step(&rig->servo[r], out->q_cmd[r]);
-        memcpy(out->q[r], rig->servo[r].q, sizeof out->q[r]);
-        memcpy(out->qd[r], rig->servo[r].qd, sizeof out->qd[r]);
+        memcpy(out->q[r], rig->have_act[r] ? rig->act_q[r] : rig->servo[r].q, sizeof out->q[r]);
+        memcpy(out->qd[r], rig->have_act[r] ? rig->act_qd[r] : rig->servo[r].qd, sizeof out->qd[r]);
+        rig->have_act[r] = 0;
         out->T_bF[r] = rig_fk(&cfg->robot[r], out->q[r]);
     }
     rig_geom_t g;
@@ -349,6 +354,25 @@ void rig_step(rig_t *rig, int64_t t_us, rig_out_t *out)
         rig->prev_flange[r] = g.flange_L[r];
     }
     rig->have_prev = rig->placed;
+}
+
+void rig_set_actual(rig_t *rig, int r, const double q[RIG_NJ], const double qd[RIG_NJ])
+{
+    if (r < 0 || r > 1)
+        return;
+    memcpy(rig->act_q[r], q, sizeof rig->act_q[r]);
+    memcpy(rig->act_qd[r], qd, sizeof rig->act_qd[r]);
+    rig->have_act[r] = 1;
+}
+
+void rig_raise_fault(rig_t *rig, int code, int robot, const char *text) { rig_sup_fault(&rig->sup, code, robot, text); }
+
+int rig_start_pose(const rig_t *rig, double (*q0)[RIG_NJ])
+{
+    if (!rig->placed || rig->sup.state == RIG_SUP_IDLE)
+        return 0;
+    memcpy(q0, rig->q0, sizeof rig->q0);
+    return 1;
 }
 
 int rig_reset(rig_t *rig)

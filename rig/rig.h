@@ -188,6 +188,11 @@ typedef struct rig_config {
 int rig_config_load(const char *rig_path, const char *robot_path, const char *frames_path, const char *scenario_path,
                     rig_config_t *cfg, GError **err);
 
+/* Read the [servo] group of a rig file (cycle, delay, order, tau, omega_n,
+ * zeta, compensate, robot_every; hil-rsi-robot takes its servo model from
+ * it). 0 or -1 with *err. */
+int rig_servo_config_read(hil_config_t *c, rig_servo_config_t *s, int *robot_every, GError **err);
+
 /* Read a transform from keys p_KEY, q_KEY of group (quaternion within 1e-6
  * of unit). 0 or -1. */
 int rig_config_xform(hil_config_t *c, const char *group, const char *p_key, const char *q_key, hil_xform_t *T,
@@ -224,6 +229,7 @@ enum {
     RIG_FAULT_CLEARANCE = 8,
     RIG_FAULT_ACCEL = 9,
     RIG_FAULT_INPUT = 10, /* a target the supervisor got was not finite */
+    RIG_FAULT_RSI = 11,   /* an RSI robot: lost, late, off its start pose, or a command out of its envelope */
 };
 const char *rig_fault_name(int code);
 
@@ -360,6 +366,17 @@ rig_truth_reject_t rig_set_truth(rig_t *rig, const rig_truth_t *tr);
  * rig_truth_acc_t), through rig_sup_step_joints(); the equivalence error
  * (rig_out_t.track_err_*) is measured as without. */
 void rig_step(rig_t *rig, int64_t t_us, rig_out_t *out);
+
+/* RSI (rig/rsi.h): the actual joints (rad) and rates of robot r as the
+ * robot reported them, used by the next rig_step() instead of the
+ * emulated servo's (RIG_STATE, ROBOT_*_STATE, margins). */
+void rig_set_actual(rig_t *rig, int r, const double q[RIG_NJ], const double qd[RIG_NJ]);
+/* Raise a fault from outside the core (the RSI link's rules): latched as
+ * the supervisor's own (both robots brake and hold until a reset). */
+void rig_raise_fault(rig_t *rig, int code, int robot, const char *text);
+/* The joints both robots were placed at when tracking began (the start
+ * pose an operator jogs them to): 1, or 0 before the placement. */
+int rig_start_pose(const rig_t *rig, double (*q0)[RIG_NJ]);
 
 /* Operator reset (RIG_RESET): see rig_sup_reset(); the FOLLOW anchor is set
  * again so that G returns to T_LG0. 0 or -1. */

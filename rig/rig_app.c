@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "common/hil_log.h"
+#include "common/hil_time.h"
 #include "hil/hil_heartbeat_t.h"
 #include "hil/hil_plant_truth_t.h"
 #include "hil/hil_rig_fault_t.h"
@@ -15,6 +16,23 @@
 #include "rig/draw.h"
 
 typedef rig_app_t app_t;
+
+const char rig_app_summary[] =
+    "Live: PLANT_TRUTH in; RIG_STATE every 4 ms, ROBOT_A_CMD, ROBOT_B_CMD, ROBOT_A_STATE and "
+    "ROBOT_B_STATE every [servo] robot_every cycles (config); RIG_FAULT on a fault (latched: both "
+    "robots brake and hold) and on a reset. A reset is a RIG_RESET message (rig_fault_t, code "
+    "CODE_RESET; `hil-rig --reset`) or a restart. The "
+    "margins to the robots' limits are printed at exit (docs/RIG.md).\n"
+    "Lockstep: hil-rig wakes only at the multiples of the truth period T (the scenario's [plant] "
+    "truth_rate_hz; at most 8 cycles apart; every cycle if the key is absent) and runs every cycle "
+    "due by then, each stamped with its own cycle time and given the PLANT_TRUTH stamped before it: "
+    "the payloads are those of --per-cycle. A RIG_RESET is taken at the first cycle of the next wake.\n"
+    "Offline (no bus): --script or --log LOG, with --draw FILE.png.\n"
+    "Exit: 0 on SIGINT/SIGTERM or the clock's STOP, or an offline run without a fault; 2 on a "
+    "bad command line or config; 1 when LCM fails, on a clock ABORT, or an offline run faulted; "
+    "3 --log: the log is damaged (the margins cover the events that could be read).\n"
+    "--rsi FILE (config/rig/rsi.ini, docs/RIG.md \"RSI\"): the robots' axes are their actual joints, "
+    "the commands go out as axis corrections; a lost, late or out-of-envelope robot is a fault.";
 
 static void truth_from_msg(const hil_plant_truth_t *m, rig_truth_t *tr)
 {
@@ -196,6 +214,23 @@ int rig_app_configure(hil_proc_t *p, void *app, GError **err)
     int st = setup(a, err);
     if (st != 0)
         return st;
+    if (a->rsi_path) {
+        if (hil_proc_cli(p)->clock != HIL_CLOCK_REALTIME) {
+            g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE,
+                        "--rsi: the robots keep the RSI cycle on their own clock: real time only (--clock=realtime)");
+            return HIL_EXIT_USAGE;
+        }
+        if (rig_rsi_config_load(a->rsi_path, &a->cfg.robot[0], &a->rsi, err) != 0)
+            return HIL_EXIT_USAGE;
+        if (!(a->rsi_srv = rig_rsi_server_create(&a->rsi, err)))
+            return HIL_EXIT_FAILURE;
+        const int64_t t = hil_mono_us();
+        for (int r = 0; r < 2; r++)
+            rig_rsi_link_init(&a->rsi_link[r], t);
+        fprintf(stderr, "%s: RSI sensor '%s' on %s ports %d (robot A from %s) and %d (robot B from %s)\n",
+                hil_proc_name(p), a->rsi.sentype, a->rsi.bind, rig_rsi_server_port(a->rsi_srv, 0), a->rsi.robot[0].host,
+                rig_rsi_server_port(a->rsi_srv, 1), a->rsi.robot[1].host);
+    }
     a->batched = hil_proc_cli(p)->clock == HIL_CLOCK_LOCKSTEP && !a->per_cycle;
     if (a->batched) {
         /* Without a known truth period the batched rig wakes every cycle
@@ -207,6 +242,50 @@ int rig_app_configure(hil_proc_t *p, void *app, GError **err)
                     a->scenario_path ? a->scenario_path : "config/scenario/paper.ini");
     }
     return 0;
+}
+
+/* RSI, before the core's cycle: each robot's reported axes are its actual joints. */
+static void rsi_actuals(app_t *a)
+{
+    for (int r = 0; r < 2 && a->rsi_srv; r++) {
+        rig_rsi_status_t st;
+        double q[RIG_NJ], qd[RIG_NJ];
+        rig_rsi_server_poll(a->rsi_srv, r, &st);
+        if (rig_rsi_actual(&st, q, qd) == 0)
+            rig_set_actual(a->rig, r, q, qd);
+    }
+}
+
+/* RSI, after it: the lab's rules on each link, the corrections served; a
+ * broken rule latches the rig's fault (safe state) and says why. */
+static void rsi_serve(hil_proc_t *p, app_t *a, int64_t now, const rig_out_t *o)
+{
+    const int64_t t = hil_mono_us();
+    for (int r = 0; r < 2 && a->rsi_srv; r++) {
+        rig_rsi_status_t st;
+        rig_rsi_server_poll(a->rsi_srv, r, &st);
+        double ak[RIG_NJ];
+        char text[256];
+        int f = rig_rsi_link_step(&a->rsi_link[r], &a->rsi, r, o->q_cmd[r], o->state != RIG_SUP_IDLE, &st, t, ak, text,
+                                  sizeof text);
+        rig_rsi_server_set(a->rsi_srv, r, ak);
+        if (f != RIG_FAULT_NONE) {
+            fprintf(stderr, "%s: t=%.3f s fault %s: %s\n", hil_proc_name(p), (double)now * 1e-6, rig_fault_name(f),
+                    text);
+            rig_raise_fault(a->rig, f, r, text);
+            if (a->latched == RIG_FAULT_NONE) {
+                a->latched = f;
+                a->latched_robot = r;
+                publish_fault(p, now, &a->fault_seq, r, f, text);
+            }
+        }
+        if (st.foreign > a->rsi_foreign_told[r]) {
+            fprintf(stderr, "%s: RSI robot %c: refused %lld packet(s) from %s (not the robot's address), %lld in all\n",
+                    hil_proc_name(p), 'A' + r, (long long)(st.foreign - a->rsi_foreign_told[r]), st.foreign_from,
+                    (long long)st.foreign);
+            a->rsi_foreign_told[r] = st.foreign;
+        }
+    }
 }
 
 /* One RSI cycle at its grid time now: the pending reset, the core, the
@@ -222,12 +301,16 @@ static void run_cycle(hil_proc_t *p, app_t *a, int64_t now)
                           "reset: latched fault cleared, aligning to the targets");
             a->latched = RIG_FAULT_NONE;
             a->latched_robot = -1;
+            for (int r = 0; r < 2 && a->rsi_srv; r++)
+                rig_rsi_link_reset(&a->rsi_link[r], hil_mono_us());
         } else {
             fprintf(stderr, "%s: reset refused (no fault latched, or still braking)\n", name);
         }
     }
     rig_out_t o;
+    rsi_actuals(a);
     rig_step(a->rig, now, &o);
+    rsi_serve(p, a, now, &o);
     if (o.fault != RIG_FAULT_NONE) {
         a->latched = o.fault;
         a->latched_robot = o.fault_robot;
@@ -283,6 +366,20 @@ int64_t rig_app_step(hil_proc_t *p, void *app, int64_t wake)
     return a->next;
 }
 
+/* Where the robots were placed (the start pose an operator jogs them to,
+ * hil-rsi-robot --start), in KUKA's axes. */
+static void print_start(const rig_t *rig)
+{
+    double q0[2][RIG_NJ], a[RIG_NJ];
+    if (!rig_start_pose(rig, q0))
+        return;
+    for (int r = 0; r < 2; r++) {
+        rig_rsi_q_to_axes(q0[r], a);
+        printf("rig_start robot %c A1..A6 deg %.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", 'A' + r, a[0], a[1], a[2], a[3], a[4],
+               a[5]);
+    }
+}
+
 /* The margins and the truth rejects, on every end of a live run. */
 int rig_app_finish(hil_proc_t *p, void *app, int status)
 {
@@ -291,12 +388,26 @@ int rig_app_finish(hil_proc_t *p, void *app, int status)
     rig_margins_print(a->rig, stdout);
     for (int k = RIG_TRUTH_NONFINITE; k < RIG_TRUTH_NREJ; k++)
         printf("rig_reject %s %lld\n", rig_truth_reject_name(k), (long long)rig_truth_rejects(a->rig, k));
+    if (a->rsi_srv) {
+        print_start(a->rig);
+        for (int r = 0; r < 2; r++) {
+            rig_rsi_status_t st;
+            rig_rsi_server_poll(a->rsi_srv, r, &st);
+            printf("rig_rsi robot %c packets %lld answers %lld late %lld bad %lld foreign %lld%s%s answer_p50_us %lld "
+                   "answer_p99_us %lld answer_max_us %lld robot_delay %ld\n",
+                   'A' + r, (long long)st.packets, (long long)st.answers, (long long)st.late, (long long)st.bad,
+                   (long long)st.foreign, st.foreign ? " last_foreign " : "", st.foreign ? st.foreign_from : "",
+                   (long long)st.answer_us[0], (long long)st.answer_us[1], (long long)st.answer_us[2], st.last.delay);
+        }
+    }
     return status;
 }
 
 void rig_app_destroy(void *app)
 {
     app_t *a = app;
+    rig_rsi_server_destroy(a->rsi_srv);
+    a->rsi_srv = NULL;
     rig_destroy(a->rig);
     a->rig = NULL;
     if (a->queue)
@@ -440,6 +551,7 @@ static int offline(app_t *a, const char *name)
         rc = 1;
     }
     rig_margins_print(rig, stdout);
+    print_start(rig);
     for (int k = RIG_TRUTH_NONFINITE; k < RIG_TRUTH_NREJ; k++)
         if (rig_truth_rejects(rig, k))
             printf("rig_reject %s %lld\n", rig_truth_reject_name(k), (long long)rig_truth_rejects(rig, k));

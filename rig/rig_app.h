@@ -21,6 +21,7 @@
 #include "common/hil_proc.h"
 #include "common/hil_valid.h"
 #include "rig/rig.h"
+#include "rig/rsi.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -35,6 +36,7 @@ typedef struct rig_app {
     gchar *log_path;      /* --log: offline over a log's PLANT_TRUTH */
     gchar *draw_path;     /* --draw: offline picture */
     gchar *draw_times;    /* --draw-times, NULL: 0,40,80 */
+    gchar *rsi_path;      /* --rsi: serve both robots over RSI (real time; rig/rsi.h) */
     gboolean script, reset;
     gboolean per_cycle; /* --per-cycle: lockstep wakes every cycle */
     gdouble script_s;
@@ -59,6 +61,12 @@ typedef struct rig_app {
     int64_t wake_period; /* us, T: the wakes are its multiples; 0: every cycle */
     GArray *queue;       /* rig_app_truth_t by arrival (= stamp) order, not yet given to the core */
     int64_t queue_full;  /* truths dropped on a full queue */
+
+    /* RSI (--rsi): the robots are real (or hil-rsi-robot) and report their axes */
+    rig_rsi_config_t rsi;
+    rig_rsi_server_t *rsi_srv;
+    rig_rsi_link_t rsi_link[2];
+    int64_t rsi_foreign_told[2]; /* refused packets already reported */
 } rig_app_t;
 
 /* A queued PLANT_TRUTH: given to the core before the first cycle after at. */
@@ -75,6 +83,9 @@ typedef struct rig_app_truth {
 /* Most cycles per lockstep wake: a consumer gets a wake's messages in one
  * step, and LCM 1.3.1 drops beyond a subscription's queue (30 by default). */
 #define RIG_APP_BATCH_MAX 8
+
+/* hil-rig --help's summary. */
+extern const char rig_app_summary[];
 
 /* Checks of the inputs: HIL_ACCEPT or the reason. */
 hil_reject_t rig_app_check_truth(rig_truth_reject_t r);

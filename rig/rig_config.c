@@ -98,6 +98,35 @@ static int load_scenario(const char *path, rig_config_t *cfg, GError **err)
     return 0;
 }
 
+int rig_servo_config_read(hil_config_t *c, rig_servo_config_t *s, int *robot_every, GError **err)
+{
+    long order;
+    if (hil_config_get_double_in(c, "servo", "cycle", 1e-4, 0.1, &s->cycle, err) != 0 ||
+        hil_config_get_double_in(c, "servo", "delay", 0.0, 0.5, &s->delay, err) != 0 ||
+        hil_config_get_int_in(c, "servo", "order", 0, 2, &order, err) != 0 ||
+        hil_config_get_double_in(c, "servo", "tau", 0.0, 1.0, &s->tau, err) != 0 ||
+        hil_config_get_double_in(c, "servo", "omega_n", 0.0, 1e4, &s->omega_n, err) != 0 ||
+        hil_config_get_double_in(c, "servo", "zeta", 0.0, 10.0, &s->zeta, err) != 0 ||
+        hil_config_get_bool(c, "servo", "compensate", &s->compensate, err) != 0)
+        return -1;
+    s->order = (int)order;
+    long every;
+    if (hil_config_get_int_opt(c, "servo", "robot_every", 1, &every, err) != 0)
+        return -1;
+    if (every < 1 || every > 1000)
+        return hil_config_error_value(c, "servo", "robot_every", "a whole number of cycles, 1 to 1000", err);
+    *robot_every = (int)every;
+    double nd = s->delay / s->cycle;
+    if (fabs(nd - round(nd)) > 1e-6 || round(nd) >= RIG_DELAY_MAX)
+        return hil_config_error_value(c, "servo", "delay", "a whole number of cycles, fewer than 256", err);
+    if (s->order == 1 && !(s->tau > 0.0))
+        return hil_config_error_value(c, "servo", "tau", "a time constant > 0 s with order = 1", err);
+    if (s->order == 2 && !(s->omega_n > 0.0 && s->omega_n * s->cycle <= 0.5 && s->zeta > 0.0))
+        return hil_config_error_value(c, "servo", "omega_n",
+                                      "> 0 with omega_n * cycle <= 0.5 (and zeta > 0) for order = 2", err);
+    return 0;
+}
+
 static int load_rig(hil_config_t *c, rig_config_t *cfg, GError **err)
 {
     static const char *const rg[2] = {"robot_a", "robot_b"};
@@ -122,31 +151,8 @@ static int load_rig(hil_config_t *c, rig_config_t *cfg, GError **err)
     else
         return hil_config_error_value(c, "scene", "mode", "hold or follow", err);
 
-    rig_servo_config_t *s = &cfg->servo;
-    long order;
-    if (hil_config_get_double_in(c, "servo", "cycle", 1e-4, 0.1, &s->cycle, err) != 0 ||
-        hil_config_get_double_in(c, "servo", "delay", 0.0, 0.5, &s->delay, err) != 0 ||
-        hil_config_get_int_in(c, "servo", "order", 0, 2, &order, err) != 0 ||
-        hil_config_get_double_in(c, "servo", "tau", 0.0, 1.0, &s->tau, err) != 0 ||
-        hil_config_get_double_in(c, "servo", "omega_n", 0.0, 1e4, &s->omega_n, err) != 0 ||
-        hil_config_get_double_in(c, "servo", "zeta", 0.0, 10.0, &s->zeta, err) != 0 ||
-        hil_config_get_bool(c, "servo", "compensate", &s->compensate, err) != 0)
+    if (rig_servo_config_read(c, &cfg->servo, &cfg->robot_every, err) != 0)
         return -1;
-    s->order = (int)order;
-    long every;
-    if (hil_config_get_int_opt(c, "servo", "robot_every", 1, &every, err) != 0)
-        return -1;
-    if (every < 1 || every > 1000)
-        return hil_config_error_value(c, "servo", "robot_every", "a whole number of cycles, 1 to 1000", err);
-    cfg->robot_every = (int)every;
-    double nd = s->delay / s->cycle;
-    if (fabs(nd - round(nd)) > 1e-6 || round(nd) >= RIG_DELAY_MAX)
-        return hil_config_error_value(c, "servo", "delay", "a whole number of cycles, fewer than 256", err);
-    if (s->order == 1 && !(s->tau > 0.0))
-        return hil_config_error_value(c, "servo", "tau", "a time constant > 0 s with order = 1", err);
-    if (s->order == 2 && !(s->omega_n > 0.0 && s->omega_n * s->cycle <= 0.5 && s->zeta > 0.0))
-        return hil_config_error_value(c, "servo", "omega_n",
-                                      "> 0 with omega_n * cycle <= 0.5 (and zeta > 0) for order = 2", err);
 
     rig_sup_config_t *u = &cfg->sup;
     const char *g = "supervisor";

@@ -79,9 +79,9 @@ static int in_box(const rig_sup_config_t *sc, hil_vec3_t p, double m)
 
 const char *rig_fault_name(int code)
 {
-    static const char *const names[] = {"none", "input_stale",  "ik",        "joint_limit", "rate", "workspace",
-                                        "jump", "flange_speed", "clearance", "accel",       "input"};
-    return code >= 0 && code <= RIG_FAULT_INPUT ? names[code] : "?";
+    static const char *const names[] = {"none", "input_stale",  "ik",        "joint_limit", "rate",  "workspace",
+                                        "jump", "flange_speed", "clearance", "accel",       "input", "rsi"};
+    return code >= 0 && code <= RIG_FAULT_RSI ? names[code] : "?";
 }
 
 void rig_sup_init(rig_sup_t *s, const double (*q0)[RIG_NJ])
