@@ -201,13 +201,13 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(TESTHELP_LIB) $(ALL_LIBS)
 	$(CXX) $(LDFLAGS) $< $(TESTHELP_LIB) $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
-.PHONY: all check bench run checkout results soak check-distributed check-flood deps clean format format-check java spy types-java types-python
+.PHONY: all check bench run checkout results soak check-distributed check-flood check-rsi deps clean format format-check java spy types-java types-python
 .DEFAULT_GOAL := all
 
 # The entry points first make sure the Debian packages are there (installing
 # them when root), then run themselves again, so that the pkg-config flags are
 # read after the install and nothing compiles before it.
-ENTRY_GOALS := all check bench run checkout results soak check-distributed check-flood
+ENTRY_GOALS := all check bench run checkout results soak check-distributed check-flood check-rsi
 ifneq ($(HIL_DEPS_CHECKED),1)
 $(ENTRY_GOALS):
 	@tools/deps.sh ensure
@@ -259,6 +259,12 @@ check-distributed: all
 # same set undisturbed (docs/OPERATIONS.md, "Floods"; about 70 s).
 check-flood: all
 	@tools/check-flood.sh $(BUILD)
+
+# The real-time capture set with both robots behind KUKA RSI (two
+# hil-rsi-robot emulators, hil-rig --rsi) against the LCM rig in real time
+# (docs/RIG.md, "RSI"; about 70 s).
+check-rsi: all
+	@tools/check-rsi.sh $(BUILD)
 endif
 
 java types-java: $(TYPES_JAR)

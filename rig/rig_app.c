@@ -222,11 +222,25 @@ int rig_app_configure(hil_proc_t *p, void *app, GError **err)
         }
         if (rig_rsi_config_load(a->rsi_path, &a->cfg.robot[0], &a->rsi, err) != 0)
             return HIL_EXIT_USAGE;
+        /* A command reaches the robot with its next packet and the axes it
+         * moved to come back with the one after: on average one RSI cycle
+         * more than the servo's own delay, which the compensation then
+         * predicts over too (docs/RIG.md, "RSI"). */
+        rig_destroy(a->rig);
+        a->cfg.servo.delay += a->rsi.cycle;
+        if (!(a->rig = rig_create(&a->cfg))) {
+            g_set_error(err, HIL_CONFIG_ERROR, 0, "out of memory");
+            return HIL_EXIT_FAILURE;
+        }
         if (!(a->rsi_srv = rig_rsi_server_create(&a->rsi, err)))
             return HIL_EXIT_FAILURE;
         const int64_t t = hil_mono_us();
         for (int r = 0; r < 2; r++)
             rig_rsi_link_init(&a->rsi_link[r], t);
+        g_usleep(20000); /* the thread has set its priority */
+        if (a->rsi.rt_priority > 0 && !rig_rsi_server_realtime(a->rsi_srv))
+            fprintf(stderr, "%s: RSI rt_priority %d refused (no CAP_SYS_NICE?): answering at normal priority\n",
+                    hil_proc_name(p), a->rsi.rt_priority);
         fprintf(stderr, "%s: RSI sensor '%s' on %s ports %d (robot A from %s) and %d (robot B from %s)\n",
                 hil_proc_name(p), a->rsi.sentype, a->rsi.bind, rig_rsi_server_port(a->rsi_srv, 0), a->rsi.robot[0].host,
                 rig_rsi_server_port(a->rsi_srv, 1), a->rsi.robot[1].host);

@@ -68,7 +68,7 @@ static int get6(hil_config_t *c, const char *g, const char *k, double lo, double
 
 static int load(hil_config_t *c, const rig_robot_t *robot, rig_rsi_config_t *cfg, GError **err)
 {
-    long late, lost;
+    long late, lost, prio;
     if (get_str(c, "rsi", "bind", cfg->bind, sizeof cfg->bind, err) != 0 ||
         get_str(c, "rsi", "sentype", cfg->sentype, sizeof cfg->sentype, err) != 0 ||
         hil_config_get_double_in(c, "rsi", "cycle", 0.001, 0.1, &cfg->cycle, err) != 0 ||
@@ -77,8 +77,10 @@ static int load(hil_config_t *c, const rig_robot_t *robot, rig_rsi_config_t *cfg
         hil_config_get_double_in(c, "rsi", "connect_timeout", 0.1, 600.0, &cfg->connect_timeout, err) != 0 ||
         hil_config_get_double_in(c, "rsi", "start_tol_deg", 0.0, 10.0, &cfg->start_tol_deg, err) != 0 ||
         hil_config_get_bool(c, "rsi", "holdon", &cfg->holdon, err) != 0 || get_send(c, cfg, err) != 0 ||
+        hil_config_get_int_in(c, "rsi", "rt_priority", 0, 99, &prio, err) != 0 ||
         get6(c, "envelope", "ak_max_deg", 0.0, 360.0, cfg->ak_max_deg, err) != 0)
         return -1;
+    cfg->rt_priority = (int)prio;
     double ms = cfg->cycle * 1e3;
     if (fabs(ms - round(ms)) > 1e-9)
         return hil_config_error_value(c, "rsi", "cycle", "a whole number of ms (the IPOC counts ms): 0.004 or 0.012",

@@ -95,6 +95,7 @@ typedef struct rig_rsi_config {
     double start_tol_deg;           /* largest axis difference to the start pose at the start */
     int holdon;                     /* HOLDON="1": an AK attribute not sent keeps its last value */
     unsigned send;                  /* RIG_RSI_HAVE_* the robot sends (its <SEND><ELEMENTS>) */
+    int rt_priority;                /* SCHED_FIFO priority of the answering thread and the emulator, 0: normal */
     double ak_max_deg[6];           /* the robot's limit on the total correction, per axis */
     double ak_step_max_deg[6];      /* per cycle: the axis speed limit x cycle (kr16.ini qd_max) */
     rig_rsi_robot_config_t robot[2];
@@ -165,6 +166,11 @@ typedef struct rig_rsi_server rig_rsi_server_t;
  * set. The caller must call rig_rsi_server_destroy(). */
 rig_rsi_server_t *rig_rsi_server_create(const rig_rsi_config_t *cfg, GError **err);
 void rig_rsi_server_destroy(rig_rsi_server_t *s);
+/* Whether the answering thread got its rt_priority (1), or runs at
+ * normal priority (0: none asked, or refused without CAP_SYS_NICE). */
+int rig_rsi_server_realtime(rig_rsi_server_t *s);
+/* SCHED_FIFO at prio for the calling thread: 0, or -1 (errno). */
+int rig_rsi_set_realtime(int prio);
 /* The port robot r's packets go to (the bound one when the config said 0). */
 int rig_rsi_server_port(const rig_rsi_server_t *s, int r);
 /* The correction to answer robot r's next packets with (held until the next call). */
@@ -188,8 +194,9 @@ typedef struct rig_rsi_robot {
     int answered;        /* this cycle's answer came in time */
     int late_run;        /* consecutive late cycles */
     int64_t cycles, late, wrong_ipoc, bad, envelope;
-    int sensor_seen; /* the first answer came: late answers count from then */
-    int stopped;     /* 1: stopped as a robot does; why in stop_text */
+    int sensor_seen;  /* the first answer came: late answers count from then */
+    int stopped;      /* 1: stopped as a robot does; why in stop_text */
+    int stopped_late; /* the stop was the late limit: its last late_run cycles went unanswered */
     char stop_text[160];
     int64_t hist[RIG_RSI_HIST_BINS + 1];
     int64_t lat_n, lat_max_us;

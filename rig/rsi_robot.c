@@ -97,6 +97,7 @@ int rig_rsi_robot_cycle_end(rig_rsi_robot_t *e)
             snprintf(t, sizeof t, "RSI stop: %d late answers in a row (limit %d), %lld late in %lld cycles",
                      e->late_run, e->cfg->late_limit, (long long)e->late, (long long)e->cycles);
             stop(e, t);
+            e->stopped_late = 1;
             return 0;
         }
     }

@@ -76,9 +76,10 @@ static void report(const rig_rsi_robot_t *e, const char *prog, const char *stats
 {
     char line[512];
     snprintf(line, sizeof line,
-             "cycles %lld late %lld wrong_ipoc %lld bad %lld answers %lld answer_p50_us %lld answer_p99_us %lld "
-             "answer_max_us %lld stopped %d",
-             (long long)e->cycles, (long long)e->late, (long long)e->wrong_ipoc, (long long)e->bad, (long long)e->lat_n,
+             "cycles %lld late %lld late_before_stop %lld wrong_ipoc %lld bad %lld answers %lld answer_p50_us %lld "
+             "answer_p99_us %lld answer_max_us %lld stopped %d",
+             (long long)e->cycles, (long long)e->late, (long long)(e->late - (e->stopped_late ? e->late_run : 0)),
+             (long long)e->wrong_ipoc, (long long)e->bad, (long long)e->lat_n,
              (long long)rig_rsi_robot_latency(e, 0.50), (long long)rig_rsi_robot_latency(e, 0.99),
              (long long)rig_rsi_robot_latency(e, 1.0), e->stopped);
     printf("%s: robot %c rsi %s\n", prog, 'A' + e->r, line);
@@ -189,6 +190,9 @@ int rig_rsi_robot_main(const rig_rsi_robot_opts_t *o, const char *prog)
     struct sigaction sa = {.sa_handler = on_signal};
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
+    if (cfg.rt_priority > 0 && rig_rsi_set_realtime(cfg.rt_priority) != 0)
+        fprintf(stderr, "%s: rt_priority %d refused (%s): normal scheduling, late answers more likely\n", prog,
+                cfg.rt_priority, g_strerror(errno));
     const int64_t cyc = llround(cfg.cycle * 1e6);
     struct timespec next;
     clock_gettime(CLOCK_MONOTONIC, &next);

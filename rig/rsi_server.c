@@ -11,6 +11,7 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <pthread.h>
+#include <sched.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -36,6 +37,7 @@ struct rig_rsi_server {
     pthread_t thread;
     pthread_mutex_t mu;
     atomic_int stop;
+    atomic_int realtime;
     int started;
 };
 
@@ -145,6 +147,8 @@ static void serve(rig_rsi_server_t *s, peer_t *p)
 static void *loop(void *user)
 {
     rig_rsi_server_t *s = user;
+    if (s->cfg.rt_priority > 0 && rig_rsi_set_realtime(s->cfg.rt_priority) == 0)
+        atomic_store(&s->realtime, 1);
     struct pollfd pf[2] = {{.fd = s->peer[0].fd, .events = POLLIN}, {.fd = s->peer[1].fd, .events = POLLIN}};
     while (!atomic_load(&s->stop)) {
         int n = poll(pf, 2, 20); /* the stop flag is seen within 20 ms */
@@ -193,6 +197,7 @@ rig_rsi_server_t *rig_rsi_server_create(const rig_rsi_config_t *cfg, GError **er
     s->peer[0].fd = s->peer[1].fd = -1;
     pthread_mutex_init(&s->mu, NULL);
     atomic_init(&s->stop, 0);
+    atomic_init(&s->realtime, 0);
     if (open_port(s, 0, err) != 0 || open_port(s, 1, err) != 0) {
         rig_rsi_server_destroy(s);
         return NULL;
@@ -222,6 +227,17 @@ void rig_rsi_server_destroy(rig_rsi_server_t *s)
 }
 
 int rig_rsi_server_port(const rig_rsi_server_t *s, int r) { return s->peer[r].port; }
+
+int rig_rsi_server_realtime(rig_rsi_server_t *s) { return atomic_load(&s->realtime); }
+
+int rig_rsi_set_realtime(int prio)
+{
+    struct sched_param sp = {.sched_priority = prio};
+    int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    if (rc != 0)
+        errno = rc;
+    return rc == 0 ? 0 : -1;
+}
 
 void rig_rsi_server_set(rig_rsi_server_t *s, int r, const double ak[RIG_NJ])
 {

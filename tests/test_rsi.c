@@ -135,6 +135,7 @@ static void load_cfgs(rig_config_t *rc, rig_rsi_config_t *sc)
     ck_assert_msg(rig_rsi_config_load("config/rig/rsi.ini", &rc->robot[0], sc, &err) == 0, "%s",
                   err ? err->message : "");
     sc->robot[0].port = sc->robot[1].port = 0; /* tests take free ports */
+    sc->rt_priority = 0;
 }
 
 START_TEST(test_emulator_late_and_stop)
@@ -431,14 +432,15 @@ START_TEST(test_config_errors)
     const char *path = "/tmp/test_rsi_bad.ini";
     FILE *f = fopen(path, "w");
     ck_assert(f);
-    fputs("[rsi]\nbind = 127.0.0.1\nsentype = ImFree\ncycle = 0.004\nlate_limit = 10\nlost_cycles = 25\n"
-          "connect_timeout = 10\nstart_tol_deg = 0.5\nholdon = true\nsend = AIPos; IPOC\nreceive = AK\n"
-          "bogus_key = 1\n[envelope]\nak_max_deg = 9;9;9;9;9;9\n"
-          "[robot_a]\nport = 0\nhost = 127.0.0.1\n[robot_b]\nport = 0\nhost = 127.0.0.1\n",
-          f);
+    fputs(
+        "[rsi]\nbind = 127.0.0.1\nsentype = ImFree\ncycle = 0.004\nlate_limit = 10\nlost_cycles = 25\n"
+        "connect_timeout = 10\nstart_tol_deg = 0.5\nrt_priority = 0\nholdon = true\nsend = AIPos; IPOC\nreceive = AK\n"
+        "bogus_key = 1\n[envelope]\nak_max_deg = 9;9;9;9;9;9\n"
+        "[robot_a]\nport = 0\nhost = 127.0.0.1\n[robot_b]\nport = 0\nhost = 127.0.0.1\n",
+        f);
     fclose(f);
     ck_assert_int_ne(rig_rsi_config_load(path, &rb, &(rig_rsi_config_t){0}, &err), 0);
-    ck_assert_msg(strstr(err->message, "test_rsi_bad.ini:12") && strstr(err->message, "bogus_key"), "%s", err->message);
+    ck_assert_msg(strstr(err->message, "test_rsi_bad.ini:13") && strstr(err->message, "bogus_key"), "%s", err->message);
     g_clear_error(&err);
     unlink(path);
 }

@@ -1,0 +1,145 @@
+#!/usr/bin/env bash
+# make check-rsi (issue 22 items 1-2): the real-time capture set with both
+# robots behind KUKA RSI (config/sets/capture-rsi.ini: two hil-rsi-robot
+# emulators, hil-rig --rsi) against the LCM rig in real time
+# (config/sets/capture.ini --realtime), each on an LCM URL of its own
+# (--lcm-url=auto, loopback, ttl=0), the RSI packets on 127.0.0.1.
+# Passes when:
+#   - both runs capture;
+#   - the capture time, the joint-rate effort and the final |dP| (truth) of
+#     the RSI run within 10 % (|dP|: or 0.2 mm) of the LCM run's;
+#   - the RSI run's equivalence error (RIG_STATE track_err_m, p99 after the
+#     first 1.5 s, when the robots have settled from the operator's jog) is
+#     within the LCM run's plus the relative motion of one RSI cycle (the
+#     largest change of E relative to G over 4 ms in that run's truth, with
+#     the rotation's lever |dP|): an answer is served at the robot's next
+#     packet and the axes come back one packet later, and the compensation
+#     takes the mean of that (docs/RIG.md, "RSI");
+#   - no RSI answer late and no robot stop before the run's end (the stop
+#     after hil-rig has ended is the robots' own, late_before_stop excludes it);
+#     no packet refused, none malformed.
+# Prints the answer latency (p50, p99, max), both sides' late counts and the
+# equivalence errors. About 70 s (two real-time captures of about 25 s and
+# their start and stop); too slow for make check, like check-flood. A run on
+# a heavily loaded machine may fail undisturbed: the pair is tried again up
+# to CHECK_RSI_TRIES times (default 2); exit 2 (inconclusive) when the LCM
+# run did not capture.
+#
+#   tools/check-rsi.sh BUILD_DIR [OUT_DIR]   (default OUT_DIR: a fresh directory under /tmp, removed on success)
+set -uo pipefail
+build=${1:-build}
+out=${2:-}
+here=$(cd "$(dirname "$0")/.." && pwd)
+cd "$here" || exit 1
+keep=1
+if [ -z "$out" ]; then
+    out=$(mktemp -d /tmp/check-rsi.XXXXXX) || exit 1
+    keep=0
+fi
+tries=${CHECK_RSI_TRIES:-2}
+
+run() { # NAME SET [ARGS...]
+    local name=$1 set=$2
+    shift 2
+    "$build/bin/hil-launch" "$set" "$@" --until=done --timeout=150 --lcm-url=auto --run-dir="$out/$name" \
+        >"$out/$name.out" 2>&1
+    local rc=$?
+    "$build/bin/hil-report" "$out/$name" >"$out/$name.report" 2>&1 &&
+        "$build/bin/hil-report" "$out/$name" --csv=RIG_STATE -o "$out/$name/rig" >/dev/null 2>&1
+    echo "check-rsi: $name: hil-launch exit $rc"
+}
+
+compare() { # LCM_DIR RSI_DIR RSI_OUT
+    python3 - "$1" "$2" "$3" <<'PY'
+import csv, json, math, re, sys
+ld, rd, rout = sys.argv[1:4]
+l, r = (json.load(open(d + "/report/summary.json")) for d in (ld, rd))
+bad = []
+for name, s in (("LCM", l), ("RSI", r)):
+    if not s["captured"]:
+        bad.append(f"{name} run did not capture ({s['run_end']})")
+def err_p99(d):
+    rows = list(csv.DictReader(open(d + "/rig/RIG_STATE.csv")))
+    t0 = float(rows[0]["utime"])
+    e = sorted(float(x["track_err_m"]) for x in rows if float(x["track_err_m"]) >= 0 and float(x["utime"]) - t0 > 1.5e6)
+    return (e[int(0.99 * (len(e) - 1))], e[-1]) if e else (math.inf, math.inf)
+def one_cycle(d, cyc=0.004):
+    rows = list(csv.DictReader(open(d + "/report/fig7_closed_loop.csv")))
+    v = w = dpmax = 0.0
+    for a, b in zip(rows, rows[1:]):
+        dt = float(b["t_s"]) - float(a["t_s"])
+        if dt <= 0:
+            continue
+        v = max(v, math.dist([float(a[k]) for k in ("dPx_mm", "dPy_mm", "dPz_mm")],
+                             [float(b[k]) for k in ("dPx_mm", "dPy_mm", "dPz_mm")]) / dt)
+        w = max(w, math.radians(math.dist([float(a[k]) for k in ("dPhix_deg", "dPhiy_deg", "dPhiz_deg")],
+                                          [float(b[k]) for k in ("dPhix_deg", "dPhiy_deg", "dPhiz_deg")])) / dt)
+        dpmax = max(dpmax, float(a["dP_norm_mm"]))
+    return (v + w * dpmax) * cyc * 1e-3  # m
+if not bad:
+    for k, rel, ab in (("capture_time_s", 0.10, 0.0), ("effort_theta_dot_rad", 0.10, 0.0), ("final_dP_m", 0.10, 2e-4)):
+        if abs(r[k] - l[k]) > max(rel * abs(l[k]), ab):
+            bad.append(f"{k}: RSI {r[k]:.4g}, LCM {l[k]:.4g} (more than {rel * 100:.0f} %)")
+    (lp, lm), (rp, rm), c1 = err_p99(ld), err_p99(rd), one_cycle(rd)
+    if rp > lp + c1:
+        bad.append(f"equivalence error p99 {rp * 1e3:.3f} mm (RSI) beyond the LCM rig's {lp * 1e3:.3f} mm + one RSI "
+                   f"cycle's relative motion {c1 * 1e3:.3f} mm")
+    txt = open(rout).read()
+    stats = {}
+    for rb in ("a", "b"):
+        try:
+            stats[rb] = dict(x.strip().split("=", 1) for x in open(f"{rd}/rsi-robot-{rb}.stats"))
+        except OSError:
+            bad.append(f"no {rd}/rsi-robot-{rb}.stats")
+    for rb, s in stats.items():
+        if int(s["late_before_stop"]) or int(s["bad"]):
+            bad.append(f"robot {rb.upper()}: {s['late_before_stop']} late answers before the end, {s['bad']} malformed")
+    rig = re.findall(r"rig_rsi robot (\w) packets (\d+) answers (\d+) late (\d+) bad (\d+) foreign (\d+)", txt)
+    if len(rig) != 2:
+        bad.append("no rig_rsi lines in hil-rig's output")
+    for rb, pk, an, la, bd, fo in rig:
+        if int(la) or int(bd) or int(fo) or int(an) != int(pk):
+            bad.append(f"hil-rig robot {rb}: {pk} packets, {an} answers, {la} late, {bd} malformed, {fo} refused")
+    print(f"check-rsi: capture {l['capture_time_s']:.2f} s LCM, {r['capture_time_s']:.2f} s RSI; final |dP| "
+          f"{l['final_dP_m'] * 1e3:.3f} / {r['final_dP_m'] * 1e3:.3f} mm; equivalence error p99 {lp * 1e3:.3f} / "
+          f"{rp * 1e3:.3f} mm (max {lm * 1e3:.3f} / {rm * 1e3:.3f}), one RSI cycle {c1 * 1e3:.3f} mm")
+    for rb, s in stats.items():
+        print(f"check-rsi: robot {rb.upper()}: {s['cycles']} cycles, late {s['late_before_stop']} (before the end), "
+              f"answer latency p50 {s['answer_p50_us']} us, p99 {s['answer_p99_us']} us, max {s['answer_max_us']} us")
+for b in bad:
+    print("check-rsi: " + b, file=sys.stderr)
+sys.exit(1 if bad else 0)
+PY
+}
+
+verdict=2
+for try in $(seq 1 "$tries"); do
+    rm -rf "$out/lcm" "$out/rsi"
+    run lcm config/sets/capture.ini --realtime
+    if ! grep -q '"captured": true' "$out/lcm/report/summary.json" 2>/dev/null; then
+        echo "check-rsi: try $try: the LCM run did not capture (machine load?): load average $(cut -d" " -f1-3 /proc/loadavg)" >&2
+        continue
+    fi
+    run rsi config/sets/capture-rsi.ini
+    if compare "$out/lcm" "$out/rsi" "$out/rsi.out"; then
+        verdict=0
+        break
+    fi
+    verdict=1
+    echo "check-rsi: try $try failed" >&2
+done
+case $verdict in
+0)
+    echo "check-rsi: ok"
+    [ "$keep" = 1 ] || rm -rf "$out"
+    exit 0
+    ;;
+2)
+    echo "check-rsi: INCONCLUSIVE: no LCM run captured in $tries tries; runs kept in $out" >&2
+    exit 2
+    ;;
+*)
+    echo "check-rsi: FAIL (above); runs kept in $out" >&2
+    exit 1
+    ;;
+esac
