@@ -238,9 +238,12 @@ int rig_app_configure(hil_proc_t *p, void *app, GError **err)
         for (int r = 0; r < 2; r++)
             rig_rsi_link_init(&a->rsi_link[r], t);
         g_usleep(20000); /* the thread has set its priority */
-        if (a->rsi.rt_priority > 0 && !rig_rsi_server_realtime(a->rsi_srv))
-            fprintf(stderr, "%s: RSI rt_priority %d refused (no CAP_SYS_NICE?): answering at normal priority\n",
-                    hil_proc_name(p), a->rsi.rt_priority);
+        /* the cycle's commands too: one late by more than a cycle is served
+         * stale (held) and shows in the equivalence error */
+        if (a->rsi.rt_priority > 0 &&
+            (!rig_rsi_server_realtime(a->rsi_srv) || rig_rsi_set_realtime(a->rsi.rt_priority - 1) != 0))
+            fprintf(stderr, "%s: RSI rt_priority %d refused (no CAP_SYS_NICE?): normal scheduling\n", hil_proc_name(p),
+                    a->rsi.rt_priority);
         fprintf(stderr, "%s: RSI sensor '%s' on %s ports %d (robot A from %s) and %d (robot B from %s)\n",
                 hil_proc_name(p), a->rsi.sentype, a->rsi.bind, rig_rsi_server_port(a->rsi_srv, 0), a->rsi.robot[0].host,
                 rig_rsi_server_port(a->rsi_srv, 1), a->rsi.robot[1].host);

@@ -80,6 +80,8 @@ static int load(hil_config_t *c, const rig_robot_t *robot, rig_rsi_config_t *cfg
         hil_config_get_int_in(c, "rsi", "rt_priority", 0, 99, &prio, err) != 0 ||
         get6(c, "envelope", "ak_max_deg", 0.0, 360.0, cfg->ak_max_deg, err) != 0)
         return -1;
+    if (prio == 1)
+        return hil_config_error_value(c, "rsi", "rt_priority", "0 (normal scheduling) or 2..99", err);
     cfg->rt_priority = (int)prio;
     double ms = cfg->cycle * 1e3;
     if (fabs(ms - round(ms)) > 1e-9)
