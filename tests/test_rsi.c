@@ -11,7 +11,10 @@
  *    later (the same servo model, commands through the XML); a robot that
  *    falls silent, a command out of the envelope, a robot off its start
  *    pose put the rig in its safe state with the reason; a second sender
- *    is refused and counted, and the robot it imitated is not disturbed. */
+ *    is refused and counted, and the robot it imitated is not disturbed;
+ *  - the rules on made-up server states: late answers up to the limit
+ *    tolerated, one more is safe; a robot that never speaks; a reset's
+ *    re-check before a held link follows again. */
 #include <arpa/inet.h>
 #include <check.h>
 #include <math.h>
@@ -424,6 +427,55 @@ START_TEST(test_chain_envelope_and_start)
 }
 END_TEST
 
+/* The rules on a link with made-up server states: late answers past the
+ * limit, a robot that never speaks, a reset's re-check. */
+START_TEST(test_link_rules)
+{
+    rig_config_t rc;
+    rig_rsi_config_t sc;
+    load_cfgs(&rc, &sc);
+    rig_rsi_link_t l;
+    rig_rsi_status_t st;
+    double q[RIG_NJ], ak[RIG_NJ];
+    char text[256];
+    memcpy(q, rc.home[0], sizeof q);
+    const int64_t t0 = 1000000000;
+    /* never connected: fine while idle, safe connect_timeout s into tracking */
+    memset(&st, 0, sizeof st);
+    rig_rsi_link_init(&l, t0);
+    ck_assert_int_eq(rig_rsi_link_step(&l, &sc, 0, q, 0, &st, t0 + 100000000, ak, text, sizeof text), RIG_FAULT_NONE);
+    ck_assert_int_eq(rig_rsi_link_step(&l, &sc, 0, q, 1, &st, t0 + 1000, ak, text, sizeof text), RIG_FAULT_NONE);
+    ck_assert_int_eq(
+        rig_rsi_link_step(&l, &sc, 0, q, 1, &st, t0 + llround(sc.connect_timeout * 1e6) + 1000, ak, text, sizeof text),
+        RIG_FAULT_RSI);
+    ck_assert(strstr(text, "never sent"));
+    /* connected at the command: moving; late answers up to the limit are tolerated, one more is not */
+    rig_rsi_link_init(&l, t0);
+    st.connected = 1;
+    st.packets = 10;
+    rig_rsi_q_to_axes(q, st.first_aipos);
+    memcpy(st.last.aipos, st.first_aipos, sizeof st.last.aipos);
+    st.last_rx_us = t0;
+    for (int n = 0; n <= sc.late_limit; n++) {
+        st.late_run = n;
+        ck_assert_int_eq(rig_rsi_link_step(&l, &sc, 0, q, 1, &st, t0 + 1000, ak, text, sizeof text), RIG_FAULT_NONE);
+        for (int j = 0; j < RIG_NJ; j++)
+            ck_assert(fabs(ak[j]) < 1e-9);
+    }
+    st.late_run = sc.late_limit + 1;
+    ck_assert_int_eq(rig_rsi_link_step(&l, &sc, 0, q, 1, &st, t0 + 1000, ak, text, sizeof text), RIG_FAULT_RSI);
+    ck_assert(strstr(text, "late in a row"));
+    /* held: a new command is not followed until a reset, then re-checked against the robot */
+    q[0] += 0.002;
+    st.late_run = 0;
+    ck_assert_int_eq(rig_rsi_link_step(&l, &sc, 0, q, 1, &st, t0 + 2000, ak, text, sizeof text), RIG_FAULT_NONE);
+    ck_assert(fabs(ak[0]) < 1e-9);
+    rig_rsi_link_reset(&l, t0 + 3000);
+    ck_assert_int_eq(rig_rsi_link_step(&l, &sc, 0, q, 1, &st, t0 + 3000, ak, text, sizeof text), RIG_FAULT_NONE);
+    ck_assert(fabs(ak[0] + 0.002 * 180.0 / M_PI) < 1e-9); /* A1 = -q1 */
+}
+END_TEST
+
 START_TEST(test_config_errors)
 {
     rig_robot_t rb;
@@ -456,6 +508,7 @@ static Suite *suite(void)
     tcase_add_test(tc, test_emulator_late_and_stop);
     tcase_add_test(tc, test_chain_follows_reference);
     tcase_add_test(tc, test_chain_envelope_and_start);
+    tcase_add_test(tc, test_link_rules);
     tcase_add_test(tc, test_config_errors);
     suite_add_tcase(s, tc);
     return s;
