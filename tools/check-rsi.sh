@@ -36,6 +36,7 @@ if [ -z "$out" ]; then
     out=$(mktemp -d /tmp/check-rsi.XXXXXX) || exit 1
     keep=0
 fi
+mkdir -p "$out" || exit 1
 tries=${CHECK_RSI_TRIES:-2}
 
 run() { # NAME SET [ARGS...]
