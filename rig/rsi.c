@@ -187,7 +187,7 @@ int rig_rsi_link_step(rig_rsi_link_t *l, const rig_rsi_config_t *cfg, int r, con
     }
     if (!st->connected) {
         if (tracking && (double)(now_us - l->started_us) * 1e-6 > cfg->connect_timeout)
-            fault = trip(l, text, text_len, "RSI robot %c never sent a packet within %.1f s of tracking", R,
+            fault = trip(l, text, text_len, "RSI robot %c sent no packet within %.1f s of the start", R,
                          cfg->connect_timeout);
         return fault;
     }

@@ -91,7 +91,7 @@ typedef struct rig_rsi_config {
     double cycle;                   /* s: 0.004 (IPO_FAST) or 0.012 */
     int late_limit;                 /* consecutive late answers a robot tolerates */
     int lost_cycles;                /* cycles without a packet: the robot is lost */
-    double connect_timeout;         /* s: tracking without a packet from a robot that never spoke */
+    double connect_timeout;         /* s from the start: tracking without a packet from a robot that never spoke */
     double start_tol_deg;           /* largest axis difference to the start pose at the start */
     int holdon;                     /* HOLDON="1": an AK attribute not sent keeps its last value */
     unsigned send;                  /* RIG_RSI_HAVE_* the robot sends (its <SEND><ELEMENTS>) */

@@ -448,7 +448,7 @@ START_TEST(test_link_rules)
     ck_assert_int_eq(
         rig_rsi_link_step(&l, &sc, 0, q, 1, &st, t0 + llround(sc.connect_timeout * 1e6) + 1000, ak, text, sizeof text),
         RIG_FAULT_RSI);
-    ck_assert(strstr(text, "never sent"));
+    ck_assert(strstr(text, "sent no packet"));
     /* connected at the command: moving; late answers up to the limit are tolerated, one more is not */
     rig_rsi_link_init(&l, t0);
     st.connected = 1;
