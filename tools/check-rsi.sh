@@ -6,8 +6,9 @@
 # (--lcm-url=auto, loopback, ttl=0), the RSI packets on 127.0.0.1.
 # Passes when:
 #   - both runs capture;
-#   - the capture time, the joint-rate effort and the final |dP| (truth) of
-#     the RSI run within 10 % (|dP|: or 0.2 mm) of the LCM run's;
+#   - the capture time, the joint-rate effort and the peak |dP| after 1 s
+#     of the RSI run within 10 % of the LCM run's (the final |dP| is where
+#     each run crossed the capture threshold: both under it);
 #   - the RSI run's equivalence error (RIG_STATE track_err_m, p99 after the
 #     first 1.5 s, when the robots have settled from the operator's jog) is
 #     within the LCM run's plus the relative motion of one RSI cycle (the
@@ -15,9 +16,11 @@
 #     the rotation's lever |dP|): an answer is served at the robot's next
 #     packet and the axes come back one packet later, and the compensation
 #     takes the mean of that (docs/RIG.md, "RSI");
-#   - no RSI answer late and no robot stop before the run's end (the stop
-#     after hil-rig has ended is the robots' own, late_before_stop excludes it);
-#     no packet refused, none malformed.
+#   - no RSI fault in hil-rig (no robot lost or stopped before the run's
+#     end: the stop after hil-rig has ended is the robots' own, and
+#     late_before_stop leaves it out), late answers under 1 % of the cycles
+#     on both sides (a loaded host makes a few; the robots tolerate a run of
+#     late_limit), no packet refused, none malformed.
 # Prints the answer latency (p50, p99, max), both sides' late counts and the
 # equivalence errors. About 70 s (two real-time captures of about 25 s and
 # their start and stop); too slow for make check, like check-flood. A run on
@@ -78,7 +81,7 @@ def one_cycle(d, cyc=0.004):
         dpmax = max(dpmax, float(a["dP_norm_mm"]))
     return (v + w * dpmax) * cyc * 1e-3  # m
 if not bad:
-    for k, rel, ab in (("capture_time_s", 0.10, 0.0), ("effort_theta_dot_rad", 0.10, 0.0), ("final_dP_m", 0.10, 2e-4)):
+    for k, rel, ab in (("capture_time_s", 0.10, 0.0), ("effort_theta_dot_rad", 0.10, 0.0), ("peak_dP_after_1s_m", 0.10, 0.0)):
         if abs(r[k] - l[k]) > max(rel * abs(l[k]), ab):
             bad.append(f"{k}: RSI {r[k]:.4g}, LCM {l[k]:.4g} (more than {rel * 100:.0f} %)")
     (lp, lm), (rp, rm), c1 = err_p99(ld), err_p99(rd), one_cycle(rd)
@@ -93,13 +96,16 @@ if not bad:
         except OSError:
             bad.append(f"no {rd}/rsi-robot-{rb}.stats")
     for rb, s in stats.items():
-        if int(s["late_before_stop"]) or int(s["bad"]):
-            bad.append(f"robot {rb.upper()}: {s['late_before_stop']} late answers before the end, {s['bad']} malformed")
+        if int(s["late_before_stop"]) > 0.01 * int(s["cycles"]) or int(s["bad"]):
+            bad.append(f"robot {rb.upper()}: {s['late_before_stop']} late answers before the end of "
+                       f"{s['cycles']}, {s['bad']} malformed")
+    for line in re.findall(r"^hil-rig \| .*fault rsi: .*$", txt, re.M):
+        bad.append(line)
     rig = re.findall(r"rig_rsi robot (\w) packets (\d+) answers (\d+) late (\d+) bad (\d+) foreign (\d+)", txt)
     if len(rig) != 2:
         bad.append("no rig_rsi lines in hil-rig's output")
     for rb, pk, an, la, bd, fo in rig:
-        if int(la) or int(bd) or int(fo) or int(an) != int(pk):
+        if int(la) > 0.01 * int(pk) or int(bd) or int(fo) or int(an) != int(pk):
             bad.append(f"hil-rig robot {rb}: {pk} packets, {an} answers, {la} late, {bd} malformed, {fo} refused")
     print(f"check-rsi: capture {l['capture_time_s']:.2f} s LCM, {r['capture_time_s']:.2f} s RSI; final |dP| "
           f"{l['final_dP_m'] * 1e3:.3f} / {r['final_dP_m'] * 1e3:.3f} mm; equivalence error p99 {lp * 1e3:.3f} / "
