@@ -43,11 +43,12 @@ PKGS_common     := eigen3
 PKGS_plant      := ode
 PKGS_camera     := opencv4 apriltag osmesa
 LIBS_camera     := -lopencv_calib3d -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
-PKGS_rig        := opencv4
+# expat: the KUKA RSI packets (rig/rsi_xml.c)
+PKGS_rig        := opencv4 expat
 LIBS_rig        := -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
 PKGS_estimator  := eigen3
 PKGS_controller := eigen3
-PKGS_ALL        := $(PKGS_BASE) ode opencv4 apriltag osmesa eigen3 check
+PKGS_ALL        := $(PKGS_BASE) ode opencv4 apriltag osmesa eigen3 expat check
 
 # Dependencies' headers are system headers: our warnings must not fire in
 # them. Every pkg-config call is made once, when the Makefile is read
@@ -209,13 +210,13 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(TESTHELP_LIB) $(ALL_LIBS)
 	$(CXX) $(LDFLAGS) $< $(TESTHELP_LIB) $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
-.PHONY: all check bench run checkout results soak check-distributed check-flood deps clean format format-check java spy types-java types-python
+.PHONY: all check bench run checkout results soak check-distributed check-flood check-rsi deps clean format format-check java spy types-java types-python
 .DEFAULT_GOAL := all
 
 # The entry points first make sure the Debian packages are there (installing
 # them when root), then run themselves again, so that the pkg-config flags are
 # read after the install and nothing compiles before it.
-ENTRY_GOALS := all check bench run checkout results soak check-distributed check-flood
+ENTRY_GOALS := all check bench run checkout results soak check-distributed check-flood check-rsi
 ifneq ($(HIL_DEPS_CHECKED),1)
 $(ENTRY_GOALS):
 	@tools/deps.sh ensure
@@ -267,6 +268,12 @@ check-distributed: all
 # same set undisturbed (docs/OPERATIONS.md, "Floods"; about 70 s).
 check-flood: all
 	@tools/check-flood.sh $(BUILD)
+
+# The real-time capture set with both robots behind KUKA RSI (two
+# hil-rsi-robot emulators, hil-rig --rsi) against the LCM rig in real time
+# (docs/RIG.md, "RSI"; about 70 s).
+check-rsi: all
+	@tools/check-rsi.sh $(BUILD)
 endif
 
 java types-java: $(TYPES_JAR)
