@@ -13,7 +13,7 @@
 
 # In layer order: a module uses only modules before it (USES_<module>), so
 # libraries link in the reverse of this order without --start-group.
-MODULES := common plant camera estimator rig calib controller launch tools report campaign
+MODULES := common plant camera estimator rig calib controller launch tools report campaign mcap
 
 ifeq ($(SANITIZE),1)
 BUILD ?= build/san
@@ -74,7 +74,10 @@ MSGTYPES_H := $(BUILD)/gen/c/hil/hil_msgtypes.h
 # CSV writers per type (hil-report --csv), by tools/gen-csv.sh.
 CSV_C     := $(BUILD)/gen/c/hil_csv.c
 CSV_H     := $(BUILD)/gen/c/hil/hil_csv.h
-GEN_O     := $(GEN_C:.c=.o) $(MSGTYPES_C:.c=.o) $(CSV_C:.c=.o)
+# JSON Schemas and writers per type (hil-mcap), by tools/gen-json.sh.
+JSON_C    := $(BUILD)/gen/c/hil_json.c
+JSON_H    := $(BUILD)/gen/c/hil/hil_json.h
+GEN_O     := $(GEN_C:.c=.o) $(MSGTYPES_C:.c=.o) $(CSV_C:.c=.o) $(JSON_C:.c=.o)
 TYPES_LIB := $(BUILD)/lib/libhiltypes.a
 TYPES_JAR := $(BUILD)/share/java/hil_types.jar
 STAMP_C   := $(BUILD)/gen/c/.stamp
@@ -82,18 +85,19 @@ STAMP_C   := $(BUILD)/gen/c/.stamp
 # Generated into a scratch directory, then only the files whose content
 # changed are moved in, so that editing one .lcm file rebuilds only what
 # includes its header (tools/move-if-changed.sh).
-$(STAMP_C): $(LCM_SRC) tools/gen-msgtypes.sh tools/gen-csv.sh tools/move-if-changed.sh
+$(STAMP_C): $(LCM_SRC) tools/gen-msgtypes.sh tools/gen-csv.sh tools/gen-json.sh tools/move-if-changed.sh
 	@rm -rf $(BUILD)/gen/c.new && mkdir -p $(BUILD)/gen/c.new/hil $(BUILD)/gen/c/hil
 	lcm-gen -c --c-cpath $(BUILD)/gen/c.new --c-hpath $(BUILD)/gen/c.new/hil --cinclude hil $(LCM_SRC)
 	tools/gen-msgtypes.sh $(BUILD)/gen/c.new/hil/hil_msgtypes.h $(BUILD)/gen/c.new/hil_msgtypes.c $(LCM_SRC)
 	tools/gen-csv.sh $(BUILD)/gen/c.new/hil/hil_csv.h $(BUILD)/gen/c.new/hil_csv.c $(LCM_SRC)
+	tools/gen-json.sh $(BUILD)/gen/c.new/hil/hil_json.h $(BUILD)/gen/c.new/hil_json.c $(LCM_SRC)
 	@tools/move-if-changed.sh $(BUILD)/gen/c.new $(BUILD)/gen/c
 	@touch $@
 GEN_H     := $(patsubst lcmtypes/%.lcm,$(BUILD)/gen/c/hil/hil_%.h,$(LCM_SRC))
 # A recipe (not an empty one) so that make reads their times again after
 # the stamp's: the files lcm-gen left unchanged stay older than what was
 # built from them.
-$(GEN_C) $(GEN_H) $(MSGTYPES_C) $(MSGTYPES_H) $(CSV_C) $(CSV_H): $(STAMP_C)
+$(GEN_C) $(GEN_H) $(MSGTYPES_C) $(MSGTYPES_H) $(CSV_C) $(CSV_H) $(JSON_C) $(JSON_H): $(STAMP_C)
 	@:
 $(BUILD)/gen/c/hil_msgtypes.o: $(MSGTYPES_C) $(GEN_H) lcmtypes/hil_msgtype.h
 	$(CC) $(GENFLAGS) -I. -I$(BUILD)/gen/c -c $< -o $@
@@ -113,6 +117,20 @@ $(BUILD)/gen/python/.stamp: $(LCM_SRC)
 	@mkdir -p $(BUILD)/gen/python
 	lcm-gen -p --ppath $(BUILD)/gen/python $(LCM_SRC)
 	@touch $@
+
+# ---- Python: the MCAP writer of hil-mcap and the tests' MCAP reader -----------
+# The MCAP project's `mcap` package and its compressors, pinned in
+# deps/python.txt, in a venv of build/ (Debian 12 refuses a system pip);
+# made again when the list changes. One venv for plain and SANITIZE builds.
+VENV       := build/venv
+VENV_STAMP := $(VENV)/.stamp
+$(VENV_STAMP): deps/python.txt
+	rm -rf $(VENV) && python3 -m venv $(VENV)
+	$(VENV)/bin/pip install --disable-pip-version-check --no-input -q -r deps/python.txt
+	@touch $@
+# hil-mcap runs the venv's python on mcap/mcap_writer.py of this tree.
+$(BUILD)/obj/mcap/mcap_app.o: CPPFLAGS += -DHIL_MCAP_PYTHON='"$(CURDIR)/$(VENV)/bin/python3"' \
+    -DHIL_MCAP_WRITER='"$(CURDIR)/mcap/mcap_writer.py"'
 
 # ---- project code -------------------------------------------------------------
 # Objects need the generated headers to exist (order-only); which of them an
@@ -149,6 +167,9 @@ USES_calib      := camera rig
 USES_tools      := launch estimator
 USES_report     := launch estimator camera
 USES_campaign   := launch
+# hil-mcap: the run directory's files (launch/run_dir.h) and the camera's
+# intrinsics loader (camera/camera.h) for the scene
+USES_mcap       := launch camera
 $(foreach m,$(MODULES),$(eval $(call module_rules,$(m))))
 
 # Link order: the reverse of MODULES (each library before those it uses),
@@ -213,7 +234,7 @@ $(ENTRY_GOALS):
 	@$(MAKE) --no-print-directory HIL_DEPS_CHECKED=1 $@
 else
 # C only: javac is needed by `make java` (the types jar) and `make spy`.
-all: $(BINS) $(BUILD)/gen/python/.stamp
+all: $(BINS) $(BUILD)/gen/python/.stamp $(VENV_STAMP)
 
 # Tests run one binary at a time so that their LCM traffic and timing stay
 # apart; each prints Check's summary line. HIL_BIN lets them find the
