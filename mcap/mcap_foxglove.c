@@ -21,7 +21,7 @@
     "{\"title\":\"foxglove.Vector3\",\"type\":\"object\",\"properties\":{\"x\":" NUM_ ",\"y\":" NUM_ ",\"z\":" NUM_ "}}"
 #define POINT3_                                                                                                        \
     "{\"title\":\"foxglove.Point3\",\"type\":\"object\",\"properties\":{\"x\":" NUM_ ",\"y\":" NUM_ ",\"z\":" NUM_ "}" \
-                                                                                                                   "}"
+    "}"
 #define QUAT_                                                                                                          \
     "{\"title\":\"foxglove.Quaternion\",\"type\":\"object\",\"properties\":{\"x\":" NUM_ ",\"y\":" NUM_ ",\"z\":" NUM_ \
     ",\"w\":" NUM_ "}}"
@@ -64,13 +64,14 @@
     ",\"text\":" STR_ "}}"
 #define KV_                                                                                                            \
     "{\"title\":\"foxglove.KeyValuePair\",\"type\":\"object\",\"properties\":{\"key\":" STR_ ",\"value\":" STR_ "}}"
-#define ENTITY_                                                                                                        \
-    "{\"title\":\"foxglove.SceneEntity\",\"type\":\"object\",\"properties\":{\"timestamp\":" TIME_                     \
-    ",\"frame_id\":" STR_ ",\"id\":" STR_ ",\"lifetime\":" DURATION_ ",\"frame_locked\":" BOOL_                        \
-    ",\"metadata\":" ARR_(KV_) ",\"arrows\":" ARR_(ARROW_) ",\"cubes\":" ARR_(CUBE_) ",\"spheres\":" ARR_(             \
-        SPHERE_) ",\"cylinders\":" ARR_(CYLINDER_) ",\"lines\":" ARR_(LINE_) ",\"triangles\":" ARR_("{\"type\":"       \
-                                                                                                    "\"object\"}") "," \
-                                                                                                                   "\"texts\":" ARR_(TEXT_) ",\"models\":" ARR_("{\"type\":\"object\"}") "}}"
+#define ENTITY_                                                                                                                                                  \
+    "{\"title\":\"foxglove.SceneEntity\",\"type\":\"object\",\"properties\":{\"timestamp\":" TIME_                                                               \
+    ",\"frame_id\":" STR_ ",\"id\":" STR_ ",\"lifetime\":" DURATION_ ",\"frame_locked\":" BOOL_                                                                  \
+    ",\"metadata\":" ARR_(KV_) ",\"arrows\":" ARR_(ARROW_) ",\"cubes\":" ARR_(CUBE_) ",\"spheres\":" ARR_(                                                       \
+        SPHERE_) ",\"cylinders\":" ARR_(CYLINDER_) ",\"lines\":" ARR_(LINE_) ",\"triangles\":" ARR_("{\"type\":"                                                 \
+                                                                                                    "\"object\"}") ","                                           \
+                                                                                                                   "\"texts\":" ARR_(TEXT_) ",\"models\":" ARR_( \
+                                                                                                                       "{\"type\":\"object\"}") "}}"
 #define DELETION_                                                                                                      \
     "{\"title\":\"foxglove.SceneEntityDeletion\",\"type\":\"object\",\"properties\":{\"timestamp\":" TIME_             \
     ",\"type\":{\"title\":\"foxglove.SceneEntityDeletionType\",\"oneOf\":[{\"title\":\"MATCHING_ID\",\"const\":0},"    \
