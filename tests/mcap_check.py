@@ -1,0 +1,229 @@
+#!/usr/bin/env python3
+"""tests/test_mcap.c's independent reader: an MCAP file of hil-mcap read back
+with the MCAP project's Python reader (build/venv, deps/python.txt), checked
+against what the test wrote into the log (REF, JSON) and against the run's
+config files, read here with configparser. Nothing of hil-mcap's code is used:
+the expected transforms are recomputed from PLANT_TRUTH's and RIG_STATE's
+fields as docs/NOTATION.md defines them.
+
+Usage: mcap_check.py FILE.mcap REF.json      the full check, exit 0 or 1
+       mcap_check.py --counts FILE.mcap      prints {"topic": count} as JSON
+"""
+import base64
+import configparser
+import json
+import math
+import os
+import sys
+
+from mcap.reader import make_reader
+
+TOL = 1e-12
+
+
+def fail(msg):
+    sys.stderr.write("mcap_check: %s\n" % msg)
+    sys.exit(1)
+
+
+def read_all(path):
+    out = []
+    with open(path, "rb") as f:
+        r = make_reader(f)
+        for schema, channel, message in r.iter_messages():
+            out.append((schema, channel, message))
+        summary = r.get_summary()
+    if summary is None or summary.statistics is None:
+        fail("%s: no summary statistics" % path)
+    if summary.statistics.message_count != len(out):
+        fail("statistics say %d messages, %d read" % (summary.statistics.message_count, len(out)))
+    return out
+
+
+def ini(path):
+    c = configparser.ConfigParser()
+    c.read(path)
+    return c
+
+
+def nums(c, group, key):
+    return [float(x) for x in c[group][key].split(";")]
+
+
+def find_ini(root, *groups):
+    for d, _, files in sorted(os.walk(root)):
+        for f in sorted(files):
+            if f.endswith(".ini"):
+                c = configparser.ConfigParser(strict=False)
+                try:
+                    c.read(os.path.join(d, f))
+                except configparser.Error:
+                    continue
+                if all(c.has_section(g) for g in groups):
+                    return c
+    fail("no .ini with %s under %s" % (groups, root))
+
+
+# ---- quaternions (w, x, y, z) as docs/NOTATION.md ----
+def qmul(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+
+
+def qrot(q, v):
+    w, x, y, z = qmul(qmul(q, (0.0, v[0], v[1], v[2])), (q[0], -q[1], -q[2], -q[3]))
+    return (x, y, z)
+
+
+def qnorm(q):
+    n = math.sqrt(sum(c * c for c in q))
+    return tuple(c / n for c in q)
+
+
+def fox_q(r):  # Foxglove's {x, y, z, w}
+    return (r["w"], r["x"], r["y"], r["z"])
+
+
+def fox_v(v):
+    return (v["x"], v["y"], v["z"])
+
+
+def same_rot(a, b, tol, what):
+    d = abs(sum(x * y for x, y in zip(qnorm(a), qnorm(b))))
+    if 1 - d > tol:
+        fail("%s: rotation %s, expected %s" % (what, a, b))
+
+
+def same_vec(a, b, tol, what):
+    if len(a) != len(b) or max(abs(x - y) for x, y in zip(a, b)) > tol:
+        fail("%s: %s, expected %s" % (what, a, b))
+
+
+def main():
+    if len(sys.argv) == 3 and sys.argv[1] == "--counts":
+        counts = {}
+        for _, ch, _ in read_all(sys.argv[2]):
+            counts[ch.topic] = counts.get(ch.topic, 0) + 1
+        print(json.dumps(counts, sort_keys=True))
+        return 0
+    msgs = read_all(sys.argv[1])
+    ref = json.load(open(sys.argv[2]))
+    by_topic = {}
+    for s, ch, m in msgs:
+        by_topic.setdefault(ch.topic, []).append((s, ch, m))
+
+    # every LCM channel, each message once, in the log's order
+    for topic, n in ref["counts"].items():
+        got = len(by_topic.get(topic, []))
+        if got != n:
+            fail("%s: %d messages, the log has %d" % (topic, got, n))
+    # JSON messages: exactly the schema's properties, every one
+    for s, ch, m in msgs:
+        if ch.message_encoding == "json":
+            props = json.loads(s.data)["properties"]
+            obj = json.loads(m.data)
+            if set(obj) - set(props) or (s.name.startswith("hil.") and set(obj) != set(props)):
+                fail("%s: fields %s, schema %s" % (ch.topic, sorted(obj), sorted(props)))
+    # raw events: their bytes
+    raw = [m.data.hex() for _, ch, m in by_topic.get("FOREIGN", [])]
+    if raw != [r["hex"] for r in ref["raw"]]:
+        fail("FOREIGN: raw bytes differ")
+
+    # PLANT_TRUTH: every field back exactly, log time, publish time, sequence
+    truths = by_topic["PLANT_TRUTH"]
+    for (_, _, m), t in zip(truths, ref["truth"]):
+        j = json.loads(m.data)
+        for k in ("r0_I", "q_IB", "pe_I", "q_IE", "rt_I", "q_IT", "theta"):
+            if j[k] != t[k]:
+                fail("PLANT_TRUTH %s: %s, wrote %s" % (k, j[k], t[k]))
+        if m.log_time != t["log_us"] * 1000 or m.publish_time != max(t["utime"], 0) * 1000 or m.sequence != t["seq"]:
+            fail("PLANT_TRUTH times: %d %d %d" % (m.log_time, m.publish_time, m.sequence))
+
+    cfg = ref["config"]
+    scn = find_ini(cfg, "truth", "target")
+    p_TG, q_TG = nums(scn, "target", "p_TG"), qnorm(nums(scn, "target", "q_TG"))
+    rig = find_ini(cfg, "robot_a", "robot_b")
+    robot = find_ini(cfg, "robot", "link1")
+    cam = find_ini(cfg, "camera", "output")
+
+    # /tf: the transforms at each truth's time, recomputed from its fields
+    tf = {}
+    for _, _, m in by_topic["/tf"]:
+        for x in json.loads(m.data)["transforms"]:
+            tf[(x["parent_frame_id"], x["child_frame_id"], m.publish_time)] = x
+    n_checked = 0
+    for t in ref["truth"]:
+        pt = max(t["utime"], 0) * 1000
+        for parent, child, p, q in (("I", "B", t["r0_I"], t["q_IB"]), ("I", "E", t["pe_I"], t["q_IE"]),
+                                    ("I", "T", t["rt_I"], t["q_IT"]), ("T", "G", p_TG, q_TG)):
+            x = tf.get((parent, child, pt))
+            if x is None:
+                fail("/tf: no %s->%s at %d" % (parent, child, pt))
+            same_vec(fox_v(x["translation"]), p, TOL, "%s->%s" % (parent, child))
+            same_rot(fox_q(x["rotation"]), q, TOL, "%s->%s" % (parent, child))
+            n_checked += 1
+        # G in I through the file's chain I->T->G, against the truth's target pose
+        tt, tg = tf[("I", "T", pt)], tf[("T", "G", pt)]
+        g_file = [a + b for a, b in zip(fox_v(tt["translation"]), qrot(fox_q(tt["rotation"]), fox_v(tg["translation"])))]
+        g_truth = [a + b for a, b in zip(t["rt_I"], qrot(qnorm(t["q_IT"]), p_TG))]
+        same_vec(g_file, g_truth, 1e-9, "G in I")
+    for r in ref["rig"]:
+        pt = max(r["utime"], 0) * 1000
+        for parent, child, p, q in (("L", "C", r["p_LC"], r["q_LC"]), ("L", "M", r["p_LM"], r["q_LM"]),
+                                    ("L", "robot_A", nums(rig, "robot_a", "p_Lb"), nums(rig, "robot_a", "q_Lb")),
+                                    ("L", "robot_B", nums(rig, "robot_b", "p_Lb"), nums(rig, "robot_b", "q_Lb"))):
+            x = tf.get((parent, child, pt))
+            if x is None:
+                fail("/tf: no %s->%s at %d" % (parent, child, pt))
+            same_vec(fox_v(x["translation"]), p, TOL, "%s->%s" % (parent, child))
+            same_rot(fox_q(x["rotation"]), q, TOL, "%s->%s" % (parent, child))
+            n_checked += 1
+
+    # /scene/space: the arm's line starts at the carrier centroid r0 and its
+    # segments are the rigid links: |b0| then |a_i + b_i| of the robot file
+    lengths = [math.sqrt(sum(c * c for c in nums(robot, "base", "b")))]
+    for i in range(1, int(robot["robot"]["joints"]) + 1):
+        a, b = nums(robot, "link%d" % i, "a"), nums(robot, "link%d" % i, "b")
+        lengths.append(math.sqrt(sum((x + y) ** 2 for x, y in zip(a, b))))
+    space = by_topic["/scene/space"]
+    if len(space) != len(ref["truth"]):
+        fail("/scene/space: %d updates for %d truths" % (len(space), len(ref["truth"])))
+    for (_, _, m), t in zip(space, ref["truth"]):
+        ents = {e["id"]: e for e in json.loads(m.data)["entities"]}
+        for eid, frame in (("carrier", "B"), ("target", "T"), ("tag", "G"), ("end_effector", "E"), ("arm", "I")):
+            if ents.get(eid, {}).get("frame_id") != frame:
+                fail("/scene/space: entity %s not in frame %s" % (eid, frame))
+        pts = [fox_v(p) for p in ents["arm"]["lines"][0]["points"]]
+        same_vec(pts[0], t["r0_I"], TOL, "arm start")
+        seg = [math.dist(a, b) for a, b in zip(pts, pts[1:])]
+        same_vec(seg, lengths, 1e-9, "arm link lengths")
+        n_checked += 1
+
+    # /camera/image and /camera/calibration
+    s = int(cam["output"]["image_scale"])
+    fx, fy, cx, cy = (float(cam["camera"][k]) for k in ("fx", "fy", "cx", "cy"))
+    imgs, cals = by_topic.get("/camera/image", []), by_topic.get("/camera/calibration", [])
+    if len(imgs) != len(ref["images"]) or len(cals) != len(ref["images"]):
+        fail("camera: %d images, %d calibrations for %d" % (len(imgs), len(cals), len(ref["images"])))
+    for (_, _, m), (_, _, mc), im in zip(imgs, cals, ref["images"]):
+        j, c = json.loads(m.data), json.loads(mc.data)
+        w, h, st = im["width"], im["height"], im["stride"]
+        if (j["width"], j["height"], j["step"], j["encoding"], j["frame_id"]) != (w, h, st, "mono8", "C"):
+            fail("/camera/image header %s" % {k: j[k] for k in ("width", "height", "step", "encoding")})
+        want = bytes((x * 7 + y * 13 + im["seed"]) & 0xFF for y in range(h) for x in range(st))
+        if base64.b64decode(j["data"]) != want:
+            fail("/camera/image pixels")
+        # block means of s x s pixels: small pixel x is centred on full pixel s x + (s - 1) / 2
+        K = [fx / s, 0, (cx - (s - 1) / 2) / s, 0, fy / s, (cy - (s - 1) / 2) / s, 0, 0, 1]
+        same_vec(c["K"], K, 1e-12, "calibration K")
+        if (c["width"], c["height"]) != (w, h):
+            fail("calibration size")
+    print("mcap_check: %d messages read back; %d transforms and arm lines checked against PLANT_TRUTH and RIG_STATE"
+          % (len(msgs), n_checked))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
