@@ -82,10 +82,12 @@ void mcap_conv_stats(const mcap_conv_t *c, mcap_conv_stats_t *out);
 #define MCAP_TOPIC_RIG "/scene/rig"
 #define MCAP_TOPIC_IMAGE "/camera/image"
 #define MCAP_TOPIC_CALIB "/camera/calibration"
+/* Figure 7's |Delta P|, |Delta Phi| from PLANT_TRUTH and the scenario's G (schema hil.fig7) */
+#define MCAP_TOPIC_FIG7 "/fig7"
 
 /* Foxglove's JSON Schema of one of its message types ("foxglove.SceneUpdate",
  * "foxglove.FrameTransforms", "foxglove.RawImage", "foxglove.CameraCalibration"),
- * or NULL (mcap_foxglove.c). */
+ * or of the scene's "hil.fig7"; NULL for any other name (mcap_foxglove.c). */
 const char *mcap_foxglove_schema(const char *name);
 
 #ifdef __cplusplus

@@ -98,6 +98,12 @@ static const struct {
          NUM_) ",\"K\":{\"type\":\"array\",\"items\":" NUM_ ",\"minItems\":9,\"maxItems\":9},\"R\":{\"type\":"
                "\"array\",\"items\":" NUM_ ",\"minItems\":9,\"maxItems\":9},\"P\":{\"type\":\"array\",\"items\":" NUM_
                ",\"minItems\":12,\"maxItems\":12}}}"},
+    /* not Foxglove's: the scene's one derived series, Figure 7's errors from the truth */
+    {"hil.fig7", "{\"title\":\"hil.fig7\",\"description\":\"Figure 7: G relative to E in I from PLANT_TRUTH "
+                 "(Eq. 28, 29)\",\"type\":\"object\",\"properties\":{\"t_s\":{\"type\":\"number\",\"unit\":"
+                 "\"s\"},\"dP_mm\":{\"type\":\"array\",\"items\":" NUM_ ",\"unit\":\"mm\"},\"dPhi_deg\":{"
+                 "\"type\":\"array\",\"items\":" NUM_ ",\"unit\":\"deg\"},\"dP_norm_mm\":{\"type\":"
+                 "\"number\",\"unit\":\"mm\"},\"dPhi_norm_deg\":{\"type\":\"number\",\"unit\":\"deg\"}}}"},
 };
 
 const char *mcap_foxglove_schema(const char *name)

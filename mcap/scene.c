@@ -128,6 +128,24 @@ int mcap_scene_truth(mcap_conv_t *c, const hil_plant_truth_t *m, int64_t log_ns)
     if (mcap_emit_foxglove(c, MCAP_TOPIC_TF, "foxglove.FrameTransforms", o, log_ns, us > 0 ? us * 1000 : 0, seq) != 0)
         return -1;
 
+    if (cfg->have_target) {
+        /* Figure 7's errors (Eq. 28, 29), as hil-report computes them from the truth */
+        hil_xform_t T_IE = hil_xform(hil_quat_to_mat3(hil_quat_normalize(quat_of(m->q_IE))), vec_of(m->pe_I));
+        hil_xform_t T_IG = hil_xform_mul(
+            hil_xform(hil_quat_to_mat3(hil_quat_normalize(quat_of(m->q_IT))), vec_of(m->rt_I)), cfg->T_TG);
+        hil_vec3_t dP = hil_v3_scale(hil_v3_sub(T_IG.p, T_IE.p), 1e3);
+        hil_vec3_t dPhi =
+            hil_v3_scale(hil_quat_log(hil_mat3_to_quat(hil_m3_mul(T_IG.R, hil_m3_transpose(T_IE.R)))), 180.0 / M_PI);
+        g_string_truncate(o, 0);
+        g_string_append_printf(o,
+                               "{\"t_s\":%.6f,\"dP_mm\":[%.17g,%.17g,%.17g],\"dPhi_deg\":[%.17g,%.17g,%.17g],"
+                               "\"dP_norm_mm\":%.17g,\"dPhi_norm_deg\":%.17g}",
+                               (double)us * 1e-6, dP.x, dP.y, dP.z, dPhi.x, dPhi.y, dPhi.z, hil_v3_norm(dP),
+                               hil_v3_norm(dPhi));
+        if (mcap_emit_foxglove(c, MCAP_TOPIC_FIG7, "hil.fig7", o, log_ns, us > 0 ? us * 1000 : 0, seq) != 0)
+            return -1;
+    }
+
     g_string_truncate(o, 0);
     g_string_append(o, "{\"deletions\":[],\"entities\":[");
     hil_vec3_t size_B = cfg->have_robot ? cfg->robot.size_B : (hil_vec3_t){2, 2, 2};

@@ -181,6 +181,19 @@ def main():
             same_rot(fox_q(x["rotation"]), q, TOL, "%s->%s" % (parent, child))
             n_checked += 1
 
+    # /fig7: Figure 7's errors, G relative to E in I (Eq. 28, 29), from the truth's fields
+    fig7 = by_topic["/fig7"]
+    if len(fig7) != len(ref["truth"]):
+        fail("/fig7: %d for %d truths" % (len(fig7), len(ref["truth"])))
+    for (_, _, m), t in zip(fig7, ref["truth"]):
+        j = json.loads(m.data)
+        q_IT, q_IE = qnorm(t["q_IT"]), qnorm(t["q_IE"])
+        p_G = [a + b for a, b in zip(t["rt_I"], qrot(q_IT, p_TG))]
+        dP = math.dist(p_G, t["pe_I"]) * 1e3
+        q = qmul(qmul(q_IT, q_TG), (q_IE[0], -q_IE[1], -q_IE[2], -q_IE[3]))  # R_IG R_IE^T
+        chi = math.degrees(2 * math.acos(min(1.0, abs(qnorm(q)[0]))))
+        same_vec([j["dP_norm_mm"], j["dPhi_norm_deg"]], [dP, chi], 1e-6, "/fig7")
+
     # /scene/space: the arm's line starts at the carrier centroid r0 and its
     # segments are the rigid links: |b0| then |a_i + b_i| of the robot file
     lengths = [math.sqrt(sum(c * c for c in nums(robot, "base", "b")))]

@@ -191,10 +191,10 @@ static int write_run(const char *dir, uint64_t seed, int n_damage, long *damage_
     g_autofree char *cfg = g_build_filename(dir, "config", NULL);
     g_autofree char *ref = g_strdup_printf(
         "{\"config\":\"%s\",\"counts\":{\"PLANT_TRUTH\":%d,\"RIG_STATE\":%d,\"GYRO\":%d,\"CAMERA_IMAGE\":%d,"
-        "\"FOREIGN\":%d,\"/scene/space\":%d,\"/scene/rig\":%d,\"/tf\":%d,\"/camera/image\":%d},"
+        "\"FOREIGN\":%d,\"/scene/space\":%d,\"/scene/rig\":%d,\"/tf\":%d,\"/camera/image\":%d,\"/fig7\":%d},"
         "\"truth\":[%s],\"rig\":[%s],\"images\":[%s],\"raw\":[%s]}",
-        cfg, n_truth, n_rig, n_gyro, n_img, n_raw, n_truth, n_rig, n_truth + n_rig, n_img, truths->str, rigs->str,
-        images->str, raw->str);
+        cfg, n_truth, n_rig, n_gyro, n_img, n_raw, n_truth, n_rig, n_truth + n_rig, n_img, n_truth, truths->str,
+        rigs->str, images->str, raw->str);
     ck_assert(g_file_set_contents(ref_path, ref, -1, NULL));
     g_string_free(truths, TRUE);
     g_string_free(rigs, TRUE);
