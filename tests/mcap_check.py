@@ -8,6 +8,9 @@ fields as docs/NOTATION.md defines them.
 
 Usage: mcap_check.py FILE.mcap REF.json      the full check, exit 0 or 1
        mcap_check.py --counts FILE.mcap      prints {"topic": count} as JSON
+       mcap_check.py --layout FILE.mcap LAYOUT.json
+                                             every topic and field a Foxglove layout
+                                             plots or shows is in the file
 """
 import base64
 import configparser
@@ -108,6 +111,8 @@ def main():
             counts[ch.topic] = counts.get(ch.topic, 0) + 1
         print(json.dumps(counts, sort_keys=True))
         return 0
+    if len(sys.argv) == 4 and sys.argv[1] == "--layout":
+        return check_layout(sys.argv[2], sys.argv[3])
     msgs = read_all(sys.argv[1])
     ref = json.load(open(sys.argv[2]))
     by_topic = {}
@@ -235,6 +240,42 @@ def main():
             fail("calibration size")
     print("mcap_check: %d messages read back; %d transforms and arm lines checked against PLANT_TRUTH and RIG_STATE"
           % (len(msgs), n_checked))
+    return 0
+
+
+def check_layout(mcap_path, layout_path):
+    """Each panel's topic is in the file; each plotted path names a field
+    of a message on it (filters {k==v} applied, [i] indexing an array)."""
+    import re
+
+    first = {}
+    for _, ch, m in read_all(mcap_path):
+        first.setdefault(ch.topic, []).append(m)
+    layout = json.load(open(layout_path))
+    n = 0
+    for pid, cfg in layout["configById"].items():
+        if pid not in json.dumps(layout["layout"]):
+            fail("%s: panel %s is not in the layout tree" % (layout_path, pid))
+        for t in list(cfg.get("topics", {})) + [v for k, v in cfg.get("imageMode", {}).items() if k.endswith("Topic")]:
+            if t not in first:
+                fail("%s: %s shows %s, not in the file" % (layout_path, pid, t))
+            n += 1
+        for p in cfg.get("paths", []):
+            mt = re.fullmatch(r"(/?[^.{]+)((?:\{[a-z_]+==-?\d+\})*)\.([A-Za-z_0-9]+)(?:\[(\d+)\])?", p["value"])
+            if not mt or mt.group(1) not in first:
+                fail("%s: %s plots %s: no such topic" % (layout_path, pid, p["value"]))
+            filters = re.findall(r"\{([a-z_]+)==(-?\d+)\}", mt.group(2))
+            hits = [json.loads(m.data) for m in first[mt.group(1)]]
+            hits = [j for j in hits if all(j.get(k) == int(v) for k, v in filters)]
+            if not hits:
+                fail("%s: %s plots %s: no message passes the filter" % (layout_path, pid, p["value"]))
+            v = hits[-1].get(mt.group(3))
+            if mt.group(4) is not None:
+                v = v[int(mt.group(4))] if isinstance(v, list) and len(v) > int(mt.group(4)) else None
+            if not isinstance(v, (int, float)):
+                fail("%s: %s plots %s: not a number in the file" % (layout_path, pid, p["value"]))
+            n += 1
+    print("mcap_check: layout %s: %d topics and paths found in %s" % (layout_path, n, mcap_path))
     return 0
 
 

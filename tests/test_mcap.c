@@ -17,7 +17,9 @@
 #include "common/hil_math.h"
 #include "hil/hil_camera_image_t.h"
 #include "hil/hil_gyro_t.h"
+#include "hil/hil_controller_status_t.h"
 #include "hil/hil_json.h"
+#include "hil/hil_mass_estimate_t.h"
 #include "hil/hil_rig_state_t.h"
 #include "mcap/mcap.h"
 #include "testlog.h"
@@ -106,7 +108,7 @@ static int write_run(const char *dir, uint64_t seed, int n_damage, long *damage_
     lcm_eventlog_t *log = lcm_eventlog_create(path, "w");
     ck_assert_ptr_nonnull(log);
     GString *truths = g_string_new(""), *rigs = g_string_new(""), *images = g_string_new(""), *raw = g_string_new("");
-    int n_truth = 0, n_rig = 0, n_img = 0, n_gyro = 0, n_raw = 0, events = 0;
+    int n_truth = 0, n_rig = 0, n_img = 0, n_gyro = 0, n_raw = 0, n_est = 0, n_ctl = 0, events = 0;
     int n_steps = 60 + (int)(20 * (rnd() + 1));
     for (int k = 0; k < n_steps; k++) {
         int64_t t = 10000 * (int64_t)k; /* us: a 100 Hz truth, the rig twice per truth */
@@ -147,6 +149,28 @@ static int write_run(const char *dir, uint64_t seed, int n_damage, long *damage_
             g.seq = n_gyro++;
             rnd_vec(g.omega_B, 3, 0.01);
             testlog_msg(log, "GYRO", HIL_MSG(hil_gyro_t), &g, t + 2000);
+            events++;
+        }
+        if (k % 10 == 0) {
+            /* the estimates of Figure 8, one per method, and the controller's */
+            for (int meth = 0; meth < 3; meth++) {
+                hil_mass_estimate_t e;
+                memset(&e, 0, sizeof e);
+                e.utime = t;
+                e.seq = n_est++;
+                e.method = (int8_t)meth;
+                e.in_use = meth == 0;
+                e.m0 = 648 + 100 * rnd();
+                rnd_vec(e.b0_B, 3, 0.5);
+                testlog_msg(log, "MASS_ESTIMATE", HIL_MSG(hil_mass_estimate_t), &e, t + 2500);
+                events++;
+            }
+            hil_controller_status_t cs;
+            memset(&cs, 0, sizeof cs);
+            cs.utime = t;
+            cs.seq = n_ctl++;
+            cs.m0 = 648;
+            testlog_msg(log, "CONTROLLER_STATUS", HIL_MSG(hil_controller_status_t), &cs, t + 2600);
             events++;
         }
         if (k % 25 == 0) {
@@ -191,10 +215,11 @@ static int write_run(const char *dir, uint64_t seed, int n_damage, long *damage_
     g_autofree char *cfg = g_build_filename(dir, "config", NULL);
     g_autofree char *ref = g_strdup_printf(
         "{\"config\":\"%s\",\"counts\":{\"PLANT_TRUTH\":%d,\"RIG_STATE\":%d,\"GYRO\":%d,\"CAMERA_IMAGE\":%d,"
-        "\"FOREIGN\":%d,\"/scene/space\":%d,\"/scene/rig\":%d,\"/tf\":%d,\"/camera/image\":%d,\"/fig7\":%d},"
+        "\"FOREIGN\":%d,\"MASS_ESTIMATE\":%d,\"CONTROLLER_STATUS\":%d,\"/scene/space\":%d,\"/scene/rig\":%d,\"/"
+        "tf\":%d,\"/camera/image\":%d,\"/fig7\":%d},"
         "\"truth\":[%s],\"rig\":[%s],\"images\":[%s],\"raw\":[%s]}",
-        cfg, n_truth, n_rig, n_gyro, n_img, n_raw, n_truth, n_rig, n_truth + n_rig, n_img, n_truth, truths->str,
-        rigs->str, images->str, raw->str);
+        cfg, n_truth, n_rig, n_gyro, n_img, n_raw, n_est, n_ctl, n_truth, n_rig, n_truth + n_rig, n_img, n_truth,
+        truths->str, rigs->str, images->str, raw->str);
     ck_assert(g_file_set_contents(ref_path, ref, -1, NULL));
     g_string_free(truths, TRUE);
     g_string_free(rigs, TRUE);
@@ -272,7 +297,16 @@ START_TEST(round_trip_seeded_runs)
             ck_assert_msg(strstr(counts, want), "%s not in %s", want, counts);
             n++;
         }
-        ck_assert_int_eq(n, 5); /* PLANT_TRUTH RIG_STATE GYRO CAMERA_IMAGE FOREIGN */
+        ck_assert_int_eq(n, 7); /* PLANT_TRUTH RIG_STATE GYRO CAMERA_IMAGE FOREIGN MASS_ESTIMATE CONTROLLER_STATUS */
+        /* docs/foxglove-layout.json shows and plots what the file holds */
+        g_autofree char *layout = g_build_filename(tp_root(), "docs", "foxglove-layout.json", NULL);
+        const char *largs[] = {"--layout", out, layout};
+        g_autofree char *py2 = venv_python();
+        g_autofree char *script = g_build_filename(tp_root(), "tests", "mcap_check.py", NULL);
+        const char *argv[] = {py2, script, largs[0], largs[1], largs[2], NULL};
+        rc = tp_wait(tp_spawn_argv(dir, "layout", argv, NULL), 60 * 1000000LL, NULL);
+        g_autofree char *lerr = tp_read(dir, "layout", "err");
+        ck_assert_msg(rc == 0, "layout check: %s", lerr);
         g_hash_table_destroy(table);
         tp_tree_remove(dir);
         g_free(dir);
