@@ -106,13 +106,15 @@ static char *find_ini(const char *dir, int depth, const char *g1, const char *g2
     return found;
 }
 
-/* Read what the scene needs from the run's config files under dir; a file
- * that is not there leaves its part out (said on stderr), a file that is
- * there and wrong is an error (-1, its message on stderr). */
+/* Read what the scene needs from the run's config files under dir (NULL:
+ * none); a file that is not there leaves its part out (said on stderr), a
+ * file that is there and wrong is an error (-1, its message on stderr). */
 static int scene_load(const char *dir, mcap_scene_cfg_t *s)
 {
     memset(s, 0, sizeof *s);
     s->target_size = 1.0;
+    if (!dir)
+        return 0;
     g_autoptr(GError) err = NULL;
     g_autofree char *scn = run_dir_find_scenario(dir), *robot = find_ini(dir, 2, "robot", "link1");
     g_autofree char *rig = find_ini(dir, 2, "robot_a", "robot_b"), *cam = find_ini(dir, 2, "camera", "output");
@@ -212,7 +214,19 @@ int mcap_app_run(const mcap_app_opts_t *o)
         fprintf(stderr, "hil-mcap: %s: no .lcmlog in this directory or one below\n", o->input);
         return MCAP_EXIT_USAGE;
     }
+    /* a log's own directory is read for configs only when it is a run
+     * directory: not whatever else lies beside a log in /tmp */
     g_autofree char *cfg_dir = is_dir ? g_strdup(o->input) : g_path_get_dirname(o->input);
+    g_autofree char *manifest = g_build_filename(cfg_dir, "manifest.ini", NULL);
+    g_autofree char *config = g_build_filename(cfg_dir, "config", NULL);
+    if (!is_dir && !g_file_test(manifest, G_FILE_TEST_IS_REGULAR) && !g_file_test(config, G_FILE_TEST_IS_DIR)) {
+        fprintf(stderr,
+                "hil-mcap: %s is not in a run directory: the scene has no config files (no G, no arm links, "
+                "no robot frames, no calibration)\n",
+                o->input);
+        g_free(cfg_dir);
+        cfg_dir = NULL;
+    }
     mcap_scene_cfg_t scene;
     if (scene_load(cfg_dir, &scene) != 0)
         return MCAP_EXIT_USAGE;

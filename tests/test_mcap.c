@@ -463,6 +463,16 @@ START_TEST(help_and_bad_arguments)
     ck_assert_int_eq(tp_wait(tp_spawn(dir, "noout", "hil-mcap", none), 20 * 1000000LL, NULL), 2);
     const char *nolog[] = {dir, "-o", "/dev/null", NULL};
     ck_assert_int_eq(tp_wait(tp_spawn(dir, "nolog", "hil-mcap", nolog), 20 * 1000000LL, NULL), 2);
+    /* a log outside a run directory: converted, its scene without configs */
+    g_autofree char *empty = g_build_filename(dir, "empty.lcmlog", NULL);
+    ck_assert(g_file_set_contents(empty, "", 0, NULL));
+    g_autofree char *out = g_build_filename(dir, "empty.mcap", NULL);
+    ck_assert_int_eq(run_mcap(dir, "empty", empty, out), 0);
+    g_autofree char *err = tp_read(dir, "empty", "err");
+    ck_assert_ptr_nonnull(strstr(err, "not in a run directory"));
+    ck_assert_int_eq(run_check(dir, "ecounts", "--counts", out), 0);
+    g_autofree char *counts = tp_read(dir, "ecounts", "out");
+    ck_assert_str_eq(g_strstrip(counts), "{}");
     tp_tree_remove(dir);
     g_free(dir);
 }
