@@ -55,7 +55,8 @@ def main():
             if ch.topic == "/tf":
                 for x in j["transforms"]:
                     r, t = x["rotation"], x["translation"]
-                    tf[(x["child_frame_id"], m.publish_time)] = ((t["x"], t["y"], t["z"]), (r["w"], r["x"], r["y"], r["z"]))
+                    pose = ((t["x"], t["y"], t["z"]), (r["w"], r["x"], r["y"], r["z"]))
+                    tf[(x["child_frame_id"], m.publish_time)] = pose
             else:
                 scene.append((m.publish_time, j))
     if not scene:

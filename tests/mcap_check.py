@@ -171,7 +171,8 @@ def main():
             n_checked += 1
         # G in I through the file's chain I->T->G, against the truth's target pose
         tt, tg = tf[("I", "T", pt)], tf[("T", "G", pt)]
-        g_file = [a + b for a, b in zip(fox_v(tt["translation"]), qrot(fox_q(tt["rotation"]), fox_v(tg["translation"])))]
+        tg_I = qrot(fox_q(tt["rotation"]), fox_v(tg["translation"]))
+        g_file = [a + b for a, b in zip(fox_v(tt["translation"]), tg_I)]
         g_truth = [a + b for a, b in zip(t["rt_I"], qrot(qnorm(t["q_IT"]), p_TG))]
         same_vec(g_file, g_truth, 1e-9, "G in I")
     for r in ref["rig"]:
