@@ -35,8 +35,11 @@ typedef struct launcher {
     int64_t t0_us; /* monotonic start of the run (first spawn) */
     launch_end_t end;
     char *end_detail;
-    int64_t run_id;       /* the run's identity (--run-id, or drawn) */
-    int end_detail_named; /* SECOND_PUBLISHER: end_detail is the process's own naming of the sender */
+    int64_t run_id;               /* the run's identity (--run-id, or drawn) */
+    int64_t verdict_owner[3];     /* first sender of CONTROLLER_STATUS, MASS_ESTIMATE, CLOCK (launch_loop.c) */
+    int64_t verdict_owner_us[3];  /* when each owner was last heard (launch_mono_us) */
+    int verdict_intruder_said[3]; /* a second sender of them named once */
+    int end_detail_named;         /* SECOND_PUBLISHER: end_detail is the process's own naming of the sender */
     /* lockstep --until done: the controller's verdict, acted on once the
      * clock has moved on past it (so the recorder has its step's messages) */
     launch_end_t pending;

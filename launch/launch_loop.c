@@ -1,6 +1,7 @@
 /* A run of hil-launch while it goes (launch/launch_internal.h): the console,
  * the processes' exits, what the bus says, and the tick that starts, watches,
  * judges (launch/launch_judge.h) and stops the set. */
+#include <inttypes.h>
 #include <math.h>
 #include <signal.h>
 #include <stdio.h>
@@ -297,11 +298,41 @@ static hil_reject_t on_heartbeat(const void *msg, int64_t recv_utime, void *user
     return HIL_ACCEPT;
 }
 
+/* The launcher's node hears every run on the URL (it watches for other
+ * sets), so the channels it judges the run by take only this run's messages
+ * (a replayed or stray CONTROLLER_STATUS saying CAPTURED never ends it), and
+ * of each channel only its owner's: the first sender, handed over after the
+ * owner's silence as a participant's node does (hil_node_owner_handover_us(),
+ * the floor: a restarted controller is heard again). */
+static hil_reject_t own_sender(launcher_t *L, int idx, const char *channel, int64_t run_id, int64_t sender)
+{
+    if (L->run_id == 0)
+        return HIL_ACCEPT;
+    if (run_id != L->run_id)
+        return HIL_REJECT_FOREIGN_RUN;
+    int64_t now = launch_mono_us();
+    if (!L->verdict_owner[idx] || sender == L->verdict_owner[idx] ||
+        now - L->verdict_owner_us[idx] > hil_node_owner_handover_us(0.0)) {
+        L->verdict_owner[idx] = sender;
+        L->verdict_owner_us[idx] = now;
+        return HIL_ACCEPT;
+    }
+    if (!L->verdict_intruder_said[idx]) {
+        launch_say(L, "warning: %s from a second sender %016" PRIx64 " of this run ignored (owner %016" PRIx64 ")",
+                   channel, (uint64_t)sender, (uint64_t)L->verdict_owner[idx]);
+        L->verdict_intruder_said[idx] = 1;
+    }
+    return HIL_REJECT_SECOND_PUBLISHER;
+}
+
 static hil_reject_t on_controller(const void *msg, int64_t recv_utime, void *user)
 {
     (void)recv_utime;
     const hil_controller_status_t *s = msg;
     launcher_t *L = user;
+    hil_reject_t r = own_sender(L, 0, "CONTROLLER_STATUS", s->run_id, s->sender);
+    if (r != HIL_ACCEPT)
+        return r;
     L->dP = launch_status_dP(s->mode, s->dP_I);
     if (L->o->until && !L->stopping && L->pending == LAUNCH_END_NONE) {
         launch_end_t e = launch_until_done(s->mode);
@@ -318,14 +349,21 @@ static hil_reject_t on_controller(const void *msg, int64_t recv_utime, void *use
 static hil_reject_t on_mass(const void *msg, int64_t recv_utime, void *user)
 {
     (void)recv_utime;
-    ((launcher_t *)user)->m0 = ((const hil_mass_estimate_t *)msg)->m0;
-    return HIL_ACCEPT;
+    const hil_mass_estimate_t *m = msg;
+    hil_reject_t r = own_sender(user, 1, "MASS_ESTIMATE", m->run_id, m->sender);
+    if (r == HIL_ACCEPT)
+        ((launcher_t *)user)->m0 = m->m0;
+    return r;
 }
 
 static hil_reject_t on_clock(const void *msg, int64_t recv_utime, void *user)
 {
     (void)recv_utime;
     launcher_t *L = user;
+    hil_reject_t r =
+        own_sender(L, 2, "CLOCK", ((const hil_clock_tick_t *)msg)->run_id, ((const hil_clock_tick_t *)msg)->sender);
+    if (r != HIL_ACCEPT)
+        return r;
     double t = (double)((const hil_clock_tick_t *)msg)->utime * 1e-6;
     if (((const hil_clock_tick_t *)msg)->state == HIL_CLOCK_TICK_T_STATE_ABORT)
         L->clock_aborted = 1;

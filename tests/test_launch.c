@@ -9,6 +9,7 @@
  * Every test has a multicast port of its own (tests/testproc.h). */
 #include "tests/testproc.h"
 
+#include <inttypes.h>
 #include <errno.h>
 #include <lcm/eventlog.h>
 
@@ -589,18 +590,29 @@ START_TEST(auto_url_avoids_a_busy_port)
 }
 END_TEST
 
-static void publish_status(lcm_t *lcm, int8_t mode, int64_t seq)
+/* The run id until_done_with() gives its launcher, and its controller's sender. */
+#define UNTIL_RUN_ID INT64_C(0x5eed0000c0ffee01)
+#define UNTIL_SENDER INT64_C(0x0000c0de00000001)
+
+static void publish_status_as(lcm_t *lcm, int8_t mode, int64_t seq, int64_t run_id, int64_t sender)
 {
     hil_controller_status_t s;
     memset(&s, 0, sizeof s);
     s.utime = seq * 250000;
     s.seq = seq;
+    s.run_id = run_id;
+    s.sender = sender;
     s.mode = mode;
     s.dP_I[0] = 0.3;
     uint8_t buf[2048];
     int n = hil_controller_status_t_encode(buf, 0, sizeof buf, &s);
     ck_assert_int_gt(n, 0);
     lcm_publish(lcm, "CONTROLLER_STATUS", buf, n);
+}
+
+static void publish_status(lcm_t *lcm, int8_t mode, int64_t seq)
+{
+    publish_status_as(lcm, mode, seq, UNTIL_RUN_ID, UNTIL_SENDER);
 }
 
 static int until_done_with(int port, int8_t mode, const char *tag)
@@ -612,7 +624,8 @@ static int until_done_with(int port, int8_t mode, const char *tag)
     char *u = g_strdup_printf("--lcm-url=%s", url);
     lcm_t *lcm = lcm_create(url);
     ck_assert_ptr_nonnull(lcm);
-    const char *args[] = {set, rd, u, "--probe=0", "--until=done", "--timeout=30", NULL};
+    char *rid = g_strdup_printf("--run-id=%016" PRIx64, (uint64_t)UNTIL_RUN_ID);
+    const char *args[] = {set, rd, u, rid, "--probe=0", "--until=done", "--timeout=30", NULL};
     pid_t pid = launch(tag, args);
     ck_assert(wait_output(tag, "s: started", 20000000));
     int64_t seq = 1;
@@ -620,13 +633,23 @@ static int until_done_with(int port, int8_t mode, const char *tag)
     memset(&me, 0, sizeof me);
     me.utime = 250000;
     me.seq = 1;
+    me.run_id = UNTIL_RUN_ID;
+    me.sender = UNTIL_SENDER;
     me.m0 = 671.5;
     uint8_t buf[1024];
     int n = hil_mass_estimate_t_encode(buf, 0, sizeof buf, &me);
     ck_assert_int_gt(n, 0);
     lcm_publish(lcm, "MASS_ESTIMATE", buf, n);
     publish_status(lcm, 1, seq++); /* APPROACH: nothing happens */
-    usleep(300000);
+    /* The verdict mode from another run (a replayed log) or from a second
+     * sender of this run (a stray publisher beside the live controller)
+     * ends nothing: the launcher judges the run by its owner's messages. */
+    for (int k = 0; k < 3; k++) {
+        publish_status_as(lcm, mode, seq + k, UNTIL_RUN_ID ^ 1, UNTIL_SENDER);
+        publish_status_as(lcm, mode, seq + k, UNTIL_RUN_ID, UNTIL_SENDER + 1);
+        publish_status(lcm, 1, seq++); /* the owner stays alive */
+        usleep(100000);
+    }
     ck_assert_int_eq(waitpid(pid, NULL, WNOHANG), 0);
     int rc = -1;
     for (int k = 0; k < 100 && rc < 0; k++) {
@@ -640,6 +663,7 @@ static int until_done_with(int port, int8_t mode, const char *tag)
     if (rc < 0)
         rc = tp_wait(pid, 20000000, NULL);
     lcm_destroy(lcm);
+    g_free(rid);
     g_free(u);
     g_free(url);
     g_free(rd);
@@ -656,6 +680,8 @@ START_TEST(until_done_ends_on_captured_or_abort)
     ck_assert_msg(strstr(out, "at the end: ") != NULL && strstr(out, "|dP| 0.3000 m") != NULL &&
                       strstr(out, "m0 671.5 kg") != NULL,
                   "%s", out);
+    out = tp_read(tmpdir, "captured", "out");
+    ck_assert_msg(strstr(out, "CONTROLLER_STATUS from a second sender") != NULL, "%s", out);
     g_free(out);
     ck_assert_int_eq(until_done_with(9, LAUNCH_MODE_ABORT, "aborted"), launch_exit_status(LAUNCH_END_ABORT));
 }
