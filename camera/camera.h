@@ -151,9 +151,10 @@ typedef struct camera_backend_ops {
     const char *name;
     /* T_CM: bundle M in camera C. 0 or -1. */
     int (*render)(camera_backend_t *be, hil_xform_t T_CM, uint8_t *out);
-    /* The same, rows [y0, y1) only (the rest of out untouched): a band of a
-     * rolling shutter. Those rows equal render()'s. */
-    int (*render_rows)(camera_backend_t *be, hil_xform_t T_CM, int y0, int y1, uint8_t *out);
+    /* The same, the box [x0, x1) x [y0, y1) only (the rest of out
+     * untouched): a band of a rolling shutter, the region of the tags
+     * (camera_sim_set_region). Those pixels equal render()'s. */
+    int (*render_rect)(camera_backend_t *be, hil_xform_t T_CM, int x0, int y0, int x1, int y1, uint8_t *out);
     void (*destroy)(camera_backend_t *be);
 } camera_backend_ops_t;
 struct camera_backend {
@@ -169,9 +170,10 @@ static inline int camera_backend_render(camera_backend_t *be, hil_xform_t T_CM, 
 {
     return be->ops->render(be, T_CM, out);
 }
-static inline int camera_backend_render_rows(camera_backend_t *be, hil_xform_t T_CM, int y0, int y1, uint8_t *out)
+static inline int camera_backend_render_rect(camera_backend_t *be, hil_xform_t T_CM, int x0, int y0, int x1, int y1,
+                                             uint8_t *out)
 {
-    return be->ops->render_rows(be, T_CM, y0, y1, out);
+    return be->ops->render_rect(be, T_CM, x0, y0, x1, y1, out);
 }
 static inline void camera_backend_destroy(camera_backend_t *be)
 {
@@ -220,6 +222,15 @@ int camera_sim_image(camera_sim_t *s, hil_xform_t T_CM, uint8_t *out);
  * Noise goes on afterwards (the sensor integrates the whole exposure).
  * 0 or -1. */
 int camera_sim_image_blur(camera_sim_t *s, hil_xform_t T_start, hil_xform_t T_end, int n_sub, uint8_t *out);
+
+/* The region that camera_sim_image_blur() and camera_sim_image_bands()
+ * render: the box [x0, x1) x [y0, y1) (clipped to the image); the pixels
+ * outside it are left as they are. Its pixels equal those of the whole
+ * image's render (tests/test_camera_crop.c). camera_sim_clear_region(): the
+ * whole image (as created). camera_sim_image() and camera_sim_render()
+ * always render the whole image. */
+void camera_sim_set_region(camera_sim_t *s, int x0, int y0, int x1, int y1);
+void camera_sim_clear_region(camera_sim_t *s);
 
 /* The pose T at the fraction t of the constant twist from T_start to T_end
  * (t = 0: T_start, 1: T_end), as camera_sim_image_blur() moves the bundle. */
@@ -298,6 +309,12 @@ double camera_image_mean(const uint8_t *img, size_t n);
  * from rng. With gain x flux x exposure = 255 and the noise off, the image
  * is unchanged. */
 void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_t *rng);
+/* The same on a width x height image, only the box [x0, x1) x [y0, y1)
+ * (clipped) changed: its pixels get the values camera_noise_apply() gives
+ * them on the whole image, and rng ends where it does (the frame's numbers
+ * are drawn in pixel order, those of pixels outside unused). */
+void camera_noise_apply_region(const camera_sensor_t *s, uint8_t *img, int width, int height, int x0, int y0, int x1,
+                               int y1, hil_rand_t *rng);
 /* DN per unit of rendered level (1 at the defaults): gain x flux x exposure / 255. */
 double camera_sensor_scale(const camera_sensor_t *s);
 
@@ -427,6 +444,47 @@ typedef struct camera_measurer {
  * Returns the status (out->status). */
 int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior, camera_detection_t *det,
                    int *n_det, int *n_dropped, camera_pose_t *out);
+
+/* camera_measure_in_region()'s answer when the frame needs the whole image. */
+#define CAMERA_MEASURE_NEED_IMAGE (-2)
+
+/* The box [box[0], box[2]) x [box[1], box[3]) that camera_measure() first
+ * searches with prior (the bundle under it grown, as above): 0, or -1 when
+ * it would search the whole image from the start (no roi, no prior, no
+ * region, the region most of the image). */
+int camera_measure_region(const camera_measurer_t *m, const hil_xform_t *prior, int box[4]);
+/* camera_measure() when it reads no pixel outside that box: its status;
+ * CAMERA_MEASURE_NEED_IMAGE (nothing filled) when it would search the whole
+ * image (the region does not stand for the frame). */
+int camera_measure_in_region(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior,
+                             camera_detection_t *det, int *n_det, int *n_dropped, camera_pose_t *out);
+
+/* ---- one frame: image, sensor, measurement (camera/frame.c) ----------------- */
+
+/* What a frame cost and which path it took. */
+typedef struct camera_frame_cost {
+    int cropped;      /* 1: rendered and noised in the region only */
+    int fallback;     /* 1: the region did not stand: rendered again whole */
+    int box[4];       /* the region rendered (the whole image when not cropped) */
+    double render_s;  /* CPU s (the process's: llvmpipe's threads too) of the image's renders */
+    double noise_s;   /* of the sensor noise */
+    double measure_s; /* of detection, refinement and pose */
+} camera_frame_cost_t;
+
+/* One frame of hil-camera: the bands rendered (camera_sim_image_bands), the
+ * sensor's noise from rng, camera_measure() with prior (may be NULL) into
+ * det (CAMERA_MAX_DETECTIONS long), *n_det, *n_dropped and *pose; returns
+ * the status, or -1 when the render failed. crop: render and noise only
+ * the region camera_measure() searches first (camera_measure_region), when
+ * it has one, and the whole image only when the region does not stand for
+ * the frame; the pose, the detections and rng's state after the frame are
+ * those of crop = 0, and img equals crop = 0's image inside cost->box
+ * (outside it is stale: a caller that reads the whole image, to publish or
+ * save it or for the auto-exposure, passes crop = 0). cost may be NULL. */
+int camera_frame_measure(camera_sim_t *sim, const camera_measurer_t *m, const camera_sensor_t *sensor,
+                         const camera_band_t *band, int n_band, const hil_xform_t *prior, int crop, uint8_t *img,
+                         hil_rand_t *rng, camera_detection_t *det, int *n_det, int *n_dropped, camera_pose_t *pose,
+                         camera_frame_cost_t *cost);
 
 /* ---- images ---------------------------------------------------------------- */
 

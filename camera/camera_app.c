@@ -118,6 +118,7 @@ struct camera_worker {
      * (hamming, margin, cut by the image border); worker-owned, read after
      * the last join */
     int64_t tags_kept, tags_dropped;
+    int64_t n_cropped, n_fallback; /* frames rendered in the region only; of them, rendered again whole */
 };
 
 static void downscale(const app_t *a, const uint8_t *img, uint8_t *small, int w, int h)
@@ -178,13 +179,18 @@ static int64_t worker_cpu_us(const camera_worker_t *w)
 static void worker_frame(camera_worker_t *w)
 {
     const app_t *a = w->a;
-    w->render_failed = camera_sim_image_bands(w->sim, w->band, w->n_band, w->img) != 0;
+    /* the whole image only when something reads it (camera_frame_measure) */
+    const int whole = w->want_image || a->save_dir || w->sensor.auto_exposure;
+    int n_det = 0, n_drop = 0;
+    camera_frame_cost_t cost;
+    w->status = camera_frame_measure(w->sim, &w->meas, &w->sensor, w->band, w->n_band, w->have_prior ? &w->prior : NULL,
+                                     !whole, w->img, &w->rng, w->det, &n_det, &n_drop, w->pose, &cost);
+    w->render_failed = w->status < 0;
     if (w->render_failed)
         return;
-    camera_noise_apply(&w->sensor, w->img, a->K.width * a->K.height, &w->rng);
-    w->mean_dn = camera_image_mean(w->img, (size_t)a->K.width * (size_t)a->K.height);
-    int n_det = 0, n_drop = 0;
-    w->status = camera_measure(&w->meas, w->img, w->have_prior ? &w->prior : NULL, w->det, &n_det, &n_drop, w->pose);
+    w->n_cropped += cost.cropped;
+    w->n_fallback += cost.fallback;
+    w->mean_dn = whole ? camera_image_mean(w->img, (size_t)a->K.width * (size_t)a->K.height) : 0;
     w->tags_kept += n_det;
     w->tags_dropped += n_drop;
     if (a->save_dir) {
@@ -615,8 +621,9 @@ int camera_app_finish(hil_proc_t *p, void *app, int status)
     printf("camera_rig interpolated %lld held %lld exact %lld\n", (long long)a->n_interp, (long long)a->n_held,
            (long long)(a->frame_seq - a->n_interp - a->n_held));
     if (a->worker)
-        printf("camera_tags kept %lld dropped %lld\n", (long long)a->worker->tags_kept,
-               (long long)a->worker->tags_dropped);
+        printf("camera_tags kept %lld dropped %lld\ncamera_region cropped %lld whole_again %lld\n",
+               (long long)a->worker->tags_kept, (long long)a->worker->tags_dropped, (long long)a->worker->n_cropped,
+               (long long)a->worker->n_fallback);
     camera_app_print_effects(a);
     printf("camera_worker waited %lld wait_ms %.1f overruns %lld late_max_ms %.1f cpu_ms %.1f\n",
            (long long)a->n_waited, a->wait_ms, (long long)a->n_overrun, a->max_late_ms, a->worker_cpu_ms);

@@ -95,8 +95,20 @@ static int region_stands(const camera_bundle_t *b, const roi_pred_t *pred, const
     return near && found > 0 && found >= b->n - cut;
 }
 
-int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior, camera_detection_t *det,
-                   int *n_det, int *n_dropped, camera_pose_t *out)
+int camera_measure_region(const camera_measurer_t *m, const hil_xform_t *prior, int box[4])
+{
+    double min_edge;
+    roi_pred_t pred;
+    if (!m->roi || !prior)
+        return -1;
+    int region = roi_from_prior(m, prior, &box[0], &box[1], &box[2], &box[3], &min_edge, &pred);
+    return region == 0 ? 0 : -1;
+}
+
+/* camera_measure(); with region_only, CAMERA_MEASURE_NEED_IMAGE instead of
+ * any search of the whole image (nothing else changed on the way). */
+static int measure(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior, camera_detection_t *det,
+                   int *n_det, int *n_dropped, camera_pose_t *out, int region_only)
 {
     const camera_intrinsics_t *K = m->K;
     int n = -1, x0, y0, x1, y1, region, dropped = 0;
@@ -108,6 +120,8 @@ int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xfo
             x0 = y0 = 0;
             x1 = K->width;
             y1 = K->height;
+            if (region_only)
+                return CAMERA_MEASURE_NEED_IMAGE;
         }
         /* big enough tags: coarser segmentation (the refinement restores the corners) */
         int coarse = dec_roi != m->det_cfg->quad_decimate && min_edge >= CAMERA_ROI_MIN_DECIMATED_PX * dec_roi;
@@ -135,6 +149,8 @@ int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xfo
             n = -1;
     }
     if (n < 0) {
+        if (region_only)
+            return CAMERA_MEASURE_NEED_IMAGE;
         dropped = 0;
         n = camera_detect(m->det, img, K->width, K->height, K->width, det, CAMERA_MAX_DETECTIONS, &dropped);
     }
@@ -147,4 +163,16 @@ int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xfo
     camera_undistort_detections(K, det, n);
     *n_det = n;
     return camera_pose_estimate(K, m->bundle, m->pose_cfg, det, n, prior, out);
+}
+
+int camera_measure(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior, camera_detection_t *det,
+                   int *n_det, int *n_dropped, camera_pose_t *out)
+{
+    return measure(m, img, prior, det, n_det, n_dropped, out, 0);
+}
+
+int camera_measure_in_region(const camera_measurer_t *m, const uint8_t *img, const hil_xform_t *prior,
+                             camera_detection_t *det, int *n_det, int *n_dropped, camera_pose_t *out)
+{
+    return measure(m, img, prior, det, n_det, n_dropped, out, 1);
 }

@@ -447,12 +447,12 @@ static inline uint8_t noisy(uint8_t v, const float *mu, const float *sig, const 
 
 double camera_sensor_scale(const camera_sensor_t *s) { return s->gain_dn_e * s->flux_e_s * s->exposure_s / 255.0; }
 
-void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_t *rng)
+/* The sensor's tables: mu[v], the mean signal in DN at rendered level v
+ * (electrons clipped at the full well); sig[v], the noise in DN there (a
+ * saturated pixel has only its read noise); lut[v], the noise-free DN.
+ * Returns 1 when the noise-free image is the rendered one (mu[v] = v). */
+static int sensor_tables(const camera_sensor_t *s, float mu[256], float sig[256], uint8_t lut[256])
 {
-    /* mu[v]: the mean signal in DN at rendered level v (electrons clipped at
-     * the full well); sig[v]: the noise in DN there (a saturated pixel has
-     * only its read noise). At the defaults mu[v] = v. */
-    float mu[256], sig[256];
     const double scale = camera_sensor_scale(s), e_per_dn = 1.0 / s->gain_dn_e;
     int identity = 1;
     for (int v = 0; v < 256; v++) {
@@ -462,33 +462,81 @@ void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_
         mu[v] = (float)(e / e_per_dn);
         sig[v] = (float)(sqrt(shot + s->read_noise_e * s->read_noise_e) / e_per_dn);
         identity = identity && mu[v] == (float)v;
+        lut[v] = (uint8_t)fminf(floorf(mu[v] + 0.5f), 255.0f);
     }
-    if (!s->noise) {
-        if (!identity) {
-            uint8_t lut[256];
-            for (int v = 0; v < 256; v++)
-                lut[v] = (uint8_t)fminf(floorf(mu[v] + 0.5f), 255.0f);
-            for (int k = 0; k < n; k++)
-                img[k] = lut[img[k]];
+    return identity;
+}
+
+/* z[k]: the quantile of bin k, computed once (the same for every frame). */
+static float noise_z[NOISE_BINS];
+static gpointer noise_z_init(gpointer unused)
+{
+    (void)unused;
+    for (int k = 0; k < NOISE_BINS; k++)
+        noise_z[k] = (float)inv_norm((k + 0.5) / NOISE_BINS);
+    return NULL;
+}
+static const float *noise_quantiles(void)
+{
+    static GOnce once = G_ONCE_INIT;
+    g_once(&once, noise_z_init, NULL);
+    return noise_z;
+}
+
+void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_t *rng)
+{
+    camera_noise_apply_region(s, img, n, 1, 0, 0, n, 1, rng);
+}
+
+/* Pixels [k0, k1) of the image noised with the draws of pixel k: the
+ * 64-bit number k / 4 of the frame (16 bits a pixel), *next the index of
+ * the next number rng gives (numbers up to k0 / 4 skipped, drawn unused). */
+static void noise_span(uint8_t *img, size_t k0, size_t k1, const float *mu, const float *sig, const float *z,
+                       hil_rand_t *rng, size_t *next, uint64_t *r)
+{
+    for (size_t k = k0; k < k1; k++) {
+        if (k / 4 >= *next) {
+            while (*next <= k / 4) {
+                *r = hil_rand_u64(rng);
+                ++*next;
+            }
         }
+        img[k] = noisy(img[k], mu, sig, z, (unsigned)(*r >> (16 * (k % 4))));
+    }
+}
+
+void camera_noise_apply_region(const camera_sensor_t *s, uint8_t *img, int width, int height, int x0, int y0, int x1,
+                               int y1, hil_rand_t *rng)
+{
+    float mu[256], sig[256];
+    uint8_t lut[256];
+    const int identity = sensor_tables(s, mu, sig, lut);
+    x0 = x0 < 0 ? 0 : x0;
+    y0 = y0 < 0 ? 0 : y0;
+    x1 = x1 > width ? width : x1;
+    y1 = y1 > height ? height : y1;
+    if (!s->noise) {
+        if (!identity)
+            for (int y = y0; y < y1; y++)
+                for (int x = x0; x < x1; x++)
+                    img[(size_t)y * (size_t)width + (size_t)x] = lut[img[(size_t)y * (size_t)width + (size_t)x]];
         return;
     }
-    /* z[k]: the quantile of bin k */
-    float z[NOISE_BINS];
-    for (int k = 0; k < NOISE_BINS; k++)
-        z[k] = (float)inv_norm((k + 0.5) / NOISE_BINS);
+    const float *z = noise_quantiles();
     /* Rounding to nearest as floor(dn + 0.5) on dn + 256 > 0 (|noise| <
      * 3.5 sigma, far below 256 DN): a truncating conversion, where lrintf()
-     * is a libm call per pixel that cost more than the rest of the loop. */
-    int k = 0;
-    for (; k + 4 <= n; k += 4) {
-        uint64_t r = hil_rand_u64(rng);
-        for (int j = 0; j < 4; j++)
-            img[k + j] = noisy(img[k + j], mu, sig, z, (unsigned)(r >> (16 * j)));
-    }
-    if (k < n) {
-        uint64_t r = hil_rand_u64(rng);
-        for (int j = 0; k + j < n; j++)
-            img[k + j] = noisy(img[k + j], mu, sig, z, (unsigned)(r >> (16 * j)));
-    }
+     * is a libm call per pixel that cost more than the rest of the loop.
+     * The frame's numbers are drawn in pixel order whatever the region, so
+     * that a pixel's noise and the generator's state after the frame do
+     * not depend on it. */
+    const size_t n = (size_t)width * (size_t)height, n_draws = (n + 3) / 4;
+    size_t next = 0;
+    uint64_t r = 0;
+    if (x1 > x0)
+        for (int y = y0; y < y1; y++) {
+            size_t row = (size_t)y * (size_t)width;
+            noise_span(img, row + (size_t)x0, row + (size_t)x1, mu, sig, z, rng, &next, &r);
+        }
+    for (; next < n_draws; next++)
+        (void)hil_rand_u64(rng);
 }

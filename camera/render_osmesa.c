@@ -144,23 +144,25 @@ static void draw_rect(osmesa_backend_t *be, hil_xform_t T_CM, double x0, double 
     glDrawElements(GL_TRIANGLES, 6 * n * n, GL_UNSIGNED_INT, be->tri);
 }
 
-/* Rows [y0, y1) of the image (row 0 on top): the scissor box keeps the
- * clear and the rasteriser to them (window rows H - y1 .. H - y0 - 1: with
- * OSMESA_Y_UP = 0 the buffer's row 0 is the window's top row); only they
- * are copied out. The geometry and its coverage are the whole image's, so
- * the rows equal those of a whole render (tested). */
-static int osmesa_render_rows(camera_backend_t *base, hil_xform_t T_CM, int y0, int y1, uint8_t *out)
+/* The box [x0, x1) x [y0, y1) of the image (row 0 on top): the scissor box
+ * keeps the clear and the rasteriser to it (window rows H - y1 .. H - y0 - 1:
+ * with OSMESA_Y_UP = 0 the buffer's row 0 is the window's top row); only it
+ * is copied out. The geometry and its coverage are the whole image's (each
+ * fragment's value, its mipmap level from its 2 x 2 quad included, depends
+ * on its window position only), so the box equals that of a whole render
+ * (tests/test_camera_crop.c). */
+static int osmesa_render_rect(camera_backend_t *base, hil_xform_t T_CM, int x0, int y0, int x1, int y1, uint8_t *out)
 {
     osmesa_backend_t *be = (osmesa_backend_t *)base;
     const camera_intrinsics_t *P = &be->P;
-    if (y0 < 0 || y1 > P->height || y0 >= y1)
+    if (x0 < 0 || y0 < 0 || x1 > P->width || y1 > P->height || x0 >= x1 || y0 >= y1)
         return -1;
     make_current(be);
     glViewport(0, 0, P->width, P->height);
-    const int whole = y0 == 0 && y1 == P->height;
+    const int whole = x0 == 0 && y0 == 0 && x1 == P->width && y1 == P->height;
     if (!whole) {
         glEnable(GL_SCISSOR_TEST);
-        glScissor(0, P->height - y1, P->width, y1 - y0);
+        glScissor(x0, P->height - y1, x1 - x0, y1 - y0);
     }
     GLfloat bg = (GLfloat)be->scene.background;
     glClearColor(bg, bg, bg, 1.0f);
@@ -200,16 +202,19 @@ static int osmesa_render_rows(camera_backend_t *base, hil_xform_t T_CM, int y0, 
     if (!whole)
         glDisable(GL_SCISSOR_TEST);
     /* the green byte of each RGBA pixel (little-endian words) */
-    const size_t k0 = (size_t)y0 * (size_t)P->width, k1 = (size_t)y1 * (size_t)P->width;
     const uint32_t *px = (const uint32_t *)(const void *)be->rgba;
-    for (size_t k = k0; k < k1; k++)
-        out[k] = (uint8_t)(px[k] >> 8);
+    for (int y = y0; y < y1; y++) {
+        const size_t row = (size_t)y * (size_t)P->width;
+        for (size_t k = row + (size_t)x0; k < row + (size_t)x1; k++)
+            out[k] = (uint8_t)(px[k] >> 8);
+    }
     return glGetError() == GL_NO_ERROR ? 0 : -1;
 }
 
 static int osmesa_render(camera_backend_t *base, hil_xform_t T_CM, uint8_t *out)
 {
-    return osmesa_render_rows(base, T_CM, 0, ((osmesa_backend_t *)base)->P.height, out);
+    const camera_intrinsics_t *P = &((osmesa_backend_t *)base)->P;
+    return osmesa_render_rect(base, T_CM, 0, 0, P->width, P->height, out);
 }
 
 static void osmesa_destroy(camera_backend_t *base)
@@ -227,7 +232,7 @@ static void osmesa_destroy(camera_backend_t *base)
     free(be);
 }
 
-static const camera_backend_ops_t osmesa_ops = {"osmesa", osmesa_render, osmesa_render_rows, osmesa_destroy};
+static const camera_backend_ops_t osmesa_ops = {"osmesa", osmesa_render, osmesa_render_rect, osmesa_destroy};
 
 /* The tag's 10 x 10 image as texture levels of the scene's reflectances. */
 static int upload_tag(osmesa_backend_t *be, apriltag_family_t *tf, int id, GLuint tex)

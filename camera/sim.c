@@ -16,6 +16,7 @@ struct camera_sim {
     uint8_t *sub;           /* K-sized: one sub-exposure (camera_sim_image_blur) */
     uint16_t *acc;          /* K-sized: their sum */
     uint8_t *full;          /* K-sized: a whole image for a band's rows (WARP) */
+    int rx0, ry0, rx1, ry1; /* the region blur and bands render (camera_sim_set_region) */
 };
 
 camera_sim_t *camera_sim_create_mode(const camera_intrinsics_t *K, const camera_bundle_t *b,
@@ -34,6 +35,7 @@ camera_sim_t *camera_sim_create_mode(const camera_intrinsics_t *K, const camera_
         return NULL;
     }
     s->canvas = malloc((size_t)s->P.width * (size_t)s->P.height);
+    camera_sim_clear_region(s);
     return s;
 }
 
@@ -83,53 +85,83 @@ hil_xform_t camera_twist_at(hil_xform_t T_start, hil_xform_t T_end, double t)
                          hil_v3_add(hil_v3_scale(T_start.p, 1 - t), hil_v3_scale(T_end.p, t))};
 }
 
-/* Rows [y0, y1) of the K image at T_CM into out: the back end's rows (DIRECT),
- * or the whole canvas resampled (WARP) and those rows copied. */
-static int image_rows(camera_sim_t *s, hil_xform_t T_CM, int y0, int y1, uint8_t *out)
+/* The box [x0, x1) x [y0, y1) of the K image at T_CM into out: the back
+ * end's box (DIRECT), or the whole canvas resampled (WARP) and the box
+ * copied. */
+static int image_rect(camera_sim_t *s, hil_xform_t T_CM, int x0, int y0, int x1, int y1, uint8_t *out)
 {
     const size_t W = (size_t)s->K.width;
-    if (s->mode == CAMERA_SIM_DIRECT && (y0 > 0 || y1 < s->K.height)) {
-        if (camera_backend_render_rows(s->be, T_CM, y0, y1, s->canvas) != 0)
-            return -1;
-        memcpy(out + (size_t)y0 * W, s->canvas + (size_t)y0 * W, (size_t)(y1 - y0) * W);
-        return 0;
-    }
-    if (y0 == 0 && y1 == s->K.height)
+    if (s->mode == CAMERA_SIM_DIRECT)
+        return camera_backend_render_rect(s->be, T_CM, x0, y0, x1, y1, out);
+    if (x0 == 0 && y0 == 0 && x1 == s->K.width && y1 == s->K.height)
         return camera_sim_image(s, T_CM, out);
     if (!s->full)
         s->full = malloc(W * (size_t)s->K.height);
     if (camera_sim_image(s, T_CM, s->full) != 0)
         return -1;
-    memcpy(out + (size_t)y0 * W, s->full + (size_t)y0 * W, (size_t)(y1 - y0) * W);
+    for (int y = y0; y < y1; y++)
+        memcpy(out + (size_t)y * W + (size_t)x0, s->full + (size_t)y * W + (size_t)x0, (size_t)(x1 - x0));
     return 0;
 }
 
-/* Rows [y0, y1) of the blurred image (camera_sim_image_blur) into out. */
-static int blur_rows(camera_sim_t *s, hil_xform_t T_start, hil_xform_t T_end, int n_sub, int y0, int y1, uint8_t *out)
+/* The box of the blurred image (camera_sim_image_blur) into out. */
+static int blur_rect(camera_sim_t *s, hil_xform_t T_start, hil_xform_t T_end, int n_sub, int x0, int y0, int x1, int y1,
+                     uint8_t *out)
 {
-    if (n_sub < 1 || n_sub > 256 || y0 < 0 || y1 > s->K.height || y0 >= y1)
+    if (n_sub < 1 || n_sub > 256)
         return -1;
-    const size_t W = (size_t)s->K.width, off = (size_t)y0 * W, np = (size_t)(y1 - y0) * W;
+    if (n_sub == 1)
+        return image_rect(s, camera_twist_at(T_start, T_end, 0.5), x0, y0, x1, y1, out);
+    const size_t W = (size_t)s->K.width, bw = (size_t)(x1 - x0);
     if (!s->sub) {
         s->sub = malloc(W * (size_t)s->K.height);
         s->acc = malloc(W * (size_t)s->K.height * sizeof *s->acc);
     }
-    memset(s->acc + off, 0, np * sizeof *s->acc);
+    for (int y = y0; y < y1; y++)
+        memset(s->acc + (size_t)y * W + (size_t)x0, 0, bw * sizeof *s->acc);
     for (int i = 0; i < n_sub; i++) {
         /* the middle of slice i of the exposure */
-        if (image_rows(s, camera_twist_at(T_start, T_end, (i + 0.5) / n_sub), y0, y1, s->sub) != 0)
+        if (image_rect(s, camera_twist_at(T_start, T_end, (i + 0.5) / n_sub), x0, y0, x1, y1, s->sub) != 0)
             return -1;
-        for (size_t k = off; k < off + np; k++)
-            s->acc[k] = (uint16_t)(s->acc[k] + s->sub[k]);
+        for (int y = y0; y < y1; y++)
+            for (size_t k = (size_t)y * W + (size_t)x0; k < (size_t)y * W + (size_t)x1; k++)
+                s->acc[k] = (uint16_t)(s->acc[k] + s->sub[k]);
     }
     const uint32_t half = (uint32_t)n_sub / 2;
-    for (size_t k = off; k < off + np; k++)
-        out[k] = (uint8_t)((s->acc[k] + half) / (uint32_t)n_sub);
+    for (int y = y0; y < y1; y++)
+        for (size_t k = (size_t)y * W + (size_t)x0; k < (size_t)y * W + (size_t)x1; k++)
+            out[k] = (uint8_t)((s->acc[k] + half) / (uint32_t)n_sub);
     return 0;
+}
+
+void camera_sim_set_region(camera_sim_t *s, int x0, int y0, int x1, int y1)
+{
+    s->rx0 = x0 < 0 ? 0 : x0;
+    s->ry0 = y0 < 0 ? 0 : y0;
+    s->rx1 = x1 > s->K.width ? s->K.width : x1;
+    s->ry1 = y1 > s->K.height ? s->K.height : y1;
+}
+
+void camera_sim_clear_region(camera_sim_t *s) { camera_sim_set_region(s, 0, 0, s->K.width, s->K.height); }
+
+/* Rows [y0, y1) of the blurred image within the region; n_sub = 0: one
+ * render at T_start. */
+static int blur_rows(camera_sim_t *s, hil_xform_t T_start, hil_xform_t T_end, int n_sub, int y0, int y1, uint8_t *out)
+{
+    if (n_sub < 0 || n_sub > 256 || y0 < 0 || y1 > s->K.height || y0 >= y1)
+        return -1;
+    int r0 = y0 > s->ry0 ? y0 : s->ry0, r1 = y1 < s->ry1 ? y1 : s->ry1;
+    if (r0 >= r1 || s->rx0 >= s->rx1)
+        return 0; /* the band is outside the region */
+    if (n_sub == 0)
+        return image_rect(s, T_start, s->rx0, r0, s->rx1, r1, out);
+    return blur_rect(s, T_start, T_end, n_sub, s->rx0, r0, s->rx1, r1, out);
 }
 
 int camera_sim_image_blur(camera_sim_t *s, hil_xform_t T_start, hil_xform_t T_end, int n_sub, uint8_t *out)
 {
+    if (n_sub < 1)
+        return -1;
     return blur_rows(s, T_start, T_end, n_sub, 0, s->K.height, out);
 }
 
@@ -140,7 +172,7 @@ int camera_sim_image_bands(camera_sim_t *s, const camera_band_t *band, int n_ban
         if (d->y0 < 0 || d->y1 > s->K.height || d->y0 >= d->y1)
             return -1;
         int rc = d->n_sub > 1 ? blur_rows(s, d->T_start, d->T_end, d->n_sub, d->y0, d->y1, out)
-                              : image_rows(s, d->T_mid, d->y0, d->y1, out);
+                              : blur_rows(s, d->T_mid, d->T_mid, 0, d->y0, d->y1, out);
         if (rc != 0)
             return -1;
     }
