@@ -31,6 +31,11 @@
  *       runs on one CPU and all the work needs both;
  *   rtf_vs_goal_20, overhead_vs_goal_0.15  the figures against issue 9's
  *       goals (>= 1 and <= 1 meet them).
+ * capture_whole_frames: the capture set with $HIL_CAMERA_WHOLE_FRAMES=1
+ * (hil-camera's frames whole, as before the region of issue 21 item 2),
+ * then lockstep_capture_camera_work_ratio_whole_vs_region (hil-camera's
+ * work, whole / region), _rtf_bound_work_ratio_region_vs_whole and
+ * _rtf_ratio_region_vs_whole (unpinned runs).
  * The sets run with hil-launch's default lanes (on in lockstep); the
  * *_lanes_off runs (unpinned) are the same sets on one port
  * (docs/LOCKSTEP.md, "Lanes").
@@ -49,7 +54,8 @@
 
 typedef struct stats {
     double work_s, wait_s, total_s;
-    double max_work_s; /* the largest one process's work (the camera's in a capture) */
+    double max_work_s;    /* the largest one process's work (the camera's in a capture) */
+    double camera_work_s; /* hil-camera's */
     char max_name[128];
     int n;
 } stats_t;
@@ -73,6 +79,8 @@ static int read_stats(const char *path, stats_t *st)
                 st->max_work_s = (double)work * 1e-6;
                 g_strlcpy(st->max_name, name, sizeof st->max_name);
             }
+            if (g_str_has_prefix(name, "hil-camera"))
+                st->camera_work_s += (double)work * 1e-6;
             st->wait_s += (double)wait * 1e-6;
             st->total_s += (double)total * 1e-6;
             st->n++;
@@ -85,8 +93,13 @@ static int read_stats(const char *path, stats_t *st)
 
 static double tv_s(struct timeval tv) { return (double)tv.tv_sec + 1e-6 * (double)tv.tv_usec; }
 
+/* What run_set() measured, for the before/after ratios. */
+typedef struct run_out {
+    double sim_s, rtf, max_work_s, bound_rtf, frames_work_s;
+} run_out_t;
+
 static int run_set(const char *bin, const char *label, const char *set, int until_done, int one_cpu, const char *lanes,
-                   const char *url)
+                   const char *url, run_out_t *res)
 {
     char tmpl[] = "/tmp/bench-lockstep.XXXXXX";
     if (!g_mkdtemp(tmpl)) {
@@ -194,6 +207,8 @@ static int run_set(const char *bin, const char *label, const char *set, int unti
     printf("lockstep_%s%s_max_work_cpu_s %.3f\n", label, suffix, st.max_work_s);
     double bound = st.max_work_s > st.work_s / 2 ? st.max_work_s : st.work_s / 2;
     printf("lockstep_%s%s_rtf_bound_work %.2f\n", label, suffix, bound > 0 ? sim / bound : -1.0);
+    if (res)
+        *res = (run_out_t){sim, rtf, st.max_work_s, bound > 0 ? sim / bound : -1.0, st.camera_work_s};
     printf("lockstep_%s%s_rtf_vs_goal_20 %.3f\n", label, suffix, rtf / 20.0);
     printf("lockstep_%s%s_overhead_vs_goal_0.15 %.2f\n", label, suffix,
            st.work_s > 0 ? (wall / st.work_s - 1.0) / 0.15 : -1.0);
@@ -226,15 +241,30 @@ int main(void)
     if (!url || !*url)
         url = "udpm://239.255.76.71:7671?ttl=0"; /* a bus of its own, away from a running rig */
     int rc = 0;
+    run_out_t crop = {0}, whole = {0};
     for (int one_cpu = 0; one_cpu <= 1 && rc == 0; one_cpu++) {
-        rc = run_set(bin, "capture", "config/sets/capture.ini", 1, one_cpu, "auto", url);
+        rc = run_set(bin, "capture", "config/sets/capture.ini", 1, one_cpu, "auto", url, one_cpu ? NULL : &crop);
         if (rc == 0)
-            rc = run_set(bin, "plant_side", "config/sets/plant-side.ini", 0, one_cpu, "auto", url);
+            rc = run_set(bin, "plant_side", "config/sets/plant-side.ini", 0, one_cpu, "auto", url, NULL);
+    }
+    /* the camera as before issue 21 item 2: every frame rendered, noised
+     * and kept whole (HIL_CAMERA_WHOLE_FRAMES, which hil-launch passes on),
+     * against the capture above: the same log, less camera work */
+    if (rc == 0) {
+        setenv("HIL_CAMERA_WHOLE_FRAMES", "1", 1);
+        rc = run_set(bin, "capture_whole_frames", "config/sets/capture.ini", 1, 0, "auto", url, &whole);
+        unsetenv("HIL_CAMERA_WHOLE_FRAMES");
+    }
+    if (rc == 0 && crop.frames_work_s > 0) {
+        printf("lockstep_capture_camera_work_ratio_whole_vs_region %.2f\n", whole.frames_work_s / crop.frames_work_s);
+        printf("lockstep_capture_rtf_bound_work_ratio_region_vs_whole %.2f\n",
+               whole.bound_rtf > 0 ? crop.bound_rtf / whole.bound_rtf : -1.0);
+        printf("lockstep_capture_rtf_ratio_region_vs_whole %.2f\n", whole.rtf > 0 ? crop.rtf / whole.rtf : -1.0);
     }
     /* the same without lanes (docs/LOCKSTEP.md, "Lanes"), unpinned */
     if (rc == 0)
-        rc = run_set(bin, "capture_lanes_off", "config/sets/capture.ini", 1, 0, "off", url);
+        rc = run_set(bin, "capture_lanes_off", "config/sets/capture.ini", 1, 0, "off", url, NULL);
     if (rc == 0)
-        rc = run_set(bin, "plant_side_lanes_off", "config/sets/plant-side.ini", 0, 0, "off", url);
+        rc = run_set(bin, "plant_side_lanes_off", "config/sets/plant-side.ini", 0, 0, "off", url, NULL);
     return rc;
 }

@@ -180,7 +180,7 @@ static void worker_frame(camera_worker_t *w)
 {
     const app_t *a = w->a;
     /* the whole image only when something reads it (camera_frame_measure) */
-    const int whole = w->want_image || a->save_dir || w->sensor.auto_exposure;
+    const int whole = w->want_image || a->save_dir || w->sensor.auto_exposure || a->whole_frames;
     int n_det = 0, n_drop = 0;
     camera_frame_cost_t cost;
     w->status = camera_frame_measure(w->sim, &w->meas, &w->sensor, w->band, w->n_band, w->have_prior ? &w->prior : NULL,
@@ -190,7 +190,10 @@ static void worker_frame(camera_worker_t *w)
         return;
     w->n_cropped += cost.cropped;
     w->n_fallback += cost.fallback;
-    w->mean_dn = whole ? camera_image_mean(w->img, (size_t)a->K.width * (size_t)a->K.height) : 0;
+    /* the auto-exposure's input: nothing else reads it (whole_frames: as before) */
+    w->mean_dn = w->sensor.auto_exposure || a->whole_frames
+                     ? camera_image_mean(w->img, (size_t)a->K.width * (size_t)a->K.height)
+                     : 0;
     w->tags_kept += n_det;
     w->tags_dropped += n_drop;
     if (a->save_dir) {
@@ -394,6 +397,7 @@ int camera_app_configure(hil_proc_t *p, void *app, GError **err)
     if (a->scenario_path)
         a->blackout = scn.blackout;
     a->exposure_s = a->sensor.exposure_s;
+    a->whole_frames = g_strcmp0(g_getenv("HIL_CAMERA_WHOLE_FRAMES"), "1") == 0;
     if (camera_app_calerr_setup(a, err) != 0)
         return HIL_EXIT_USAGE;
     if (a->save_dir && !g_file_test(a->save_dir, G_FILE_TEST_IS_DIR)) {

@@ -91,6 +91,7 @@ typedef struct camera_app {
     hil_scn_blackout_t blackout; /* the scenario's [blackout] (none without --scenario) */
     double rate_hz, rig_timeout, latency, input_delay; /* Hz, s, s, s */
     long image_every, image_scale;
+    int whole_frames; /* $HIL_CAMERA_WHOLE_FRAMES=1: every frame rendered and noised whole (bench's before) */
     int64_t period_us, latency_us, input_delay_us, rig_timeout_us;
 
     /* live */

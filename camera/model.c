@@ -488,20 +488,89 @@ void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_
     camera_noise_apply_region(s, img, n, 1, 0, 0, n, 1, rng);
 }
 
-/* Pixels [k0, k1) of the image noised with the draws of pixel k: the
- * 64-bit number k / 4 of the frame (16 bits a pixel), *next the index of
- * the next number rng gives (numbers up to k0 / 4 skipped, drawn unused). */
+/* Skipping numbers of the generator: xoshiro256's state update is linear
+ * over GF(2), s' = M s, so d numbers on are M^d s. jump[k] holds the
+ * columns of M^(2^k) (column i: the state after 2^k updates of the state
+ * with bit i alone), made once by squaring; a skip of d numbers applies
+ * those of d's set bits (a few us for a whole image's 300 000 numbers,
+ * about 0.5 ms when drawn). */
+#define JUMP_LEVELS 32
+#define JUMP_MIN 4096 /* numbers: fewer are drawn */
+typedef struct gf2_matrix {
+    uint64_t col[256][4];
+} gf2_matrix_t;
+static gf2_matrix_t *jump_levels;
+
+static void gf2_apply(const gf2_matrix_t *m, const uint64_t v[4], uint64_t out[4])
+{
+    uint64_t o[4] = {0, 0, 0, 0};
+    for (int w = 0; w < 4; w++)
+        for (uint64_t bits = v[w]; bits; bits &= bits - 1) {
+            const uint64_t *c = m->col[64 * w + __builtin_ctzll(bits)];
+            o[0] ^= c[0], o[1] ^= c[1], o[2] ^= c[2], o[3] ^= c[3];
+        }
+    memcpy(out, o, sizeof o);
+}
+
+static gpointer jump_init(gpointer unused)
+{
+    (void)unused;
+    gf2_matrix_t *j = g_new(gf2_matrix_t, JUMP_LEVELS);
+    for (int i = 0; i < 256; i++) {
+        hil_rand_t r = {{0, 0, 0, 0}, 0, 0};
+        r.s[i / 64] = 1ull << (i % 64);
+        (void)hil_rand_u64(&r);
+        memcpy(j[0].col[i], r.s, sizeof r.s);
+    }
+    for (int k = 1; k < JUMP_LEVELS; k++)
+        for (int i = 0; i < 256; i++)
+            gf2_apply(&j[k - 1], j[k - 1].col[i], j[k].col[i]);
+    jump_levels = j;
+    return NULL;
+}
+
+/* rng d numbers on, as d calls of hil_rand_u64() leave it. */
+static void rand_skip(hil_rand_t *rng, uint64_t d)
+{
+    if (d < JUMP_MIN || d >> JUMP_LEVELS) {
+        for (; d > 0; d--)
+            (void)hil_rand_u64(rng);
+        return;
+    }
+    static GOnce once = G_ONCE_INIT;
+    g_once(&once, jump_init, NULL);
+    for (int k = 0; d; k++, d >>= 1)
+        if (d & 1)
+            gf2_apply(&jump_levels[k], rng->s, rng->s);
+}
+
+/* Pixels [k0, k1) of the image noised with the numbers of their frame:
+ * pixel k takes 16 bits of number k / 4 (as camera_noise_apply() on the
+ * whole image). *next: the index of the number rng gives next (those
+ * before the span's first are skipped), *r the last one drawn. */
 static void noise_span(uint8_t *img, size_t k0, size_t k1, const float *mu, const float *sig, const float *z,
                        hil_rand_t *rng, size_t *next, uint64_t *r)
 {
-    for (size_t k = k0; k < k1; k++) {
-        if (k / 4 >= *next) {
-            while (*next <= k / 4) {
-                *r = hil_rand_u64(rng);
-                ++*next;
-            }
+    size_t k = k0;
+    while (k < k1) {
+        if (k / 4 + 1 != *next) { /* not the number drawn last: the spans come in pixel order */
+            rand_skip(rng, k / 4 - *next);
+            *r = hil_rand_u64(rng);
+            *next = k / 4 + 1;
         }
-        img[k] = noisy(img[k], mu, sig, z, (unsigned)(*r >> (16 * (k % 4))));
+        if (k % 4 || k + 4 > k1) {
+            img[k] = noisy(img[k], mu, sig, z, (unsigned)(*r >> (16 * (k % 4))));
+            k++;
+            continue;
+        }
+        for (int j = 0; j < 4; j++)
+            img[k + j] = noisy(img[k + j], mu, sig, z, (unsigned)(*r >> (16 * j)));
+        for (k += 4; k + 4 <= k1; k += 4) {
+            *r = hil_rand_u64(rng);
+            ++*next;
+            for (int j = 0; j < 4; j++)
+                img[k + j] = noisy(img[k + j], mu, sig, z, (unsigned)(*r >> (16 * j)));
+        }
     }
 }
 
@@ -537,6 +606,5 @@ void camera_noise_apply_region(const camera_sensor_t *s, uint8_t *img, int width
             size_t row = (size_t)y * (size_t)width;
             noise_span(img, row + (size_t)x0, row + (size_t)x1, mu, sig, z, rng, &next, &r);
         }
-    for (; next < n_draws; next++)
-        (void)hil_rand_u64(rng);
+    rand_skip(rng, n_draws - next);
 }

@@ -59,6 +59,7 @@ typedef struct osmesa_backend {
     GLuint tex[CAMERA_MAX_TAGS];
     GLfloat *pos, *uv; /* (MAX_CELLS + 1)^2 vertices: clip coordinates, texture coordinates */
     GLuint *tri;       /* MAX_CELLS^2 * 6 indices */
+    int cull, box[4];  /* rendering the box [box[0], box[2]) x [box[1], box[3]) only: cells outside it left out */
 } osmesa_backend_t;
 
 static void make_current(osmesa_backend_t *be)
@@ -118,6 +119,30 @@ static int cells_for(const osmesa_backend_t *be, const hil_vec3_t c[4], double s
     return n < 1 ? 1 : n > MAX_CELLS ? MAX_CELLS : n;
 }
 
+/* Is the cell of clip-space corners a, b, d, f wholly outside the box
+ * being rendered? Its bounding box in window pixels (u + 0.5, v + 0.5: the
+ * pixel edges) more than a pixel away from the box's: no pixel in the box
+ * is one of its fragments, and a fragment's value depends on its own
+ * triangle only (its mipmap level too: llvmpipe takes the derivatives from
+ * the triangle's plane equations), so leaving it out changes no pixel of
+ * the box. A corner near or behind the camera: kept (the clipper's). */
+static int cell_outside(const osmesa_backend_t *be, const GLfloat *a, const GLfloat *b, const GLfloat *d,
+                        const GLfloat *f)
+{
+    const GLfloat *c[4] = {a, b, d, f};
+    double umin = 1e30, umax = -1e30, vmin = 1e30, vmax = -1e30;
+    for (int k = 0; k < 4; k++) {
+        if (!(c[k][3] > NEAR_M))
+            return 0;
+        double u = (c[k][0] / c[k][3] + 1) * 0.5 * be->P.width, v = (1 - c[k][1] / c[k][3]) * 0.5 * be->P.height;
+        umin = fmin(umin, u);
+        umax = fmax(umax, u);
+        vmin = fmin(vmin, v);
+        vmax = fmax(vmax, v);
+    }
+    return umax < be->box[0] - 1 || umin > be->box[2] + 1 || vmax < be->box[1] - 1 || vmin > be->box[3] + 1;
+}
+
 /* The rectangle [x0, x1] x [y0, y1] at z in M, texture (0, 0) at (x0, y0)
  * and (1, 1) at (x1, y1), as n x n cells of two triangles. */
 static void draw_rect(osmesa_backend_t *be, hil_xform_t T_CM, double x0, double y0, double x1, double y1, double z,
@@ -138,10 +163,13 @@ static void draw_rect(osmesa_backend_t *be, hil_xform_t T_CM, double x0, double 
     for (int j = 0; j < n; j++)
         for (int i = 0; i < n; i++) {
             GLuint a = (GLuint)(j * (n + 1) + i), b = a + 1, d = a + (GLuint)(n + 1), f = d + 1;
+            if (be->cull && cell_outside(be, &be->pos[4 * a], &be->pos[4 * b], &be->pos[4 * d], &be->pos[4 * f]))
+                continue;
             *e++ = a, *e++ = b, *e++ = f;
             *e++ = a, *e++ = f, *e++ = d;
         }
-    glDrawElements(GL_TRIANGLES, 6 * n * n, GL_UNSIGNED_INT, be->tri);
+    if (e > be->tri)
+        glDrawElements(GL_TRIANGLES, (GLsizei)(e - be->tri), GL_UNSIGNED_INT, be->tri);
 }
 
 /* The box [x0, x1) x [y0, y1) of the image (row 0 on top): the scissor box
@@ -160,6 +188,8 @@ static int osmesa_render_rect(camera_backend_t *base, hil_xform_t T_CM, int x0, 
     make_current(be);
     glViewport(0, 0, P->width, P->height);
     const int whole = x0 == 0 && y0 == 0 && x1 == P->width && y1 == P->height;
+    be->cull = !whole;
+    be->box[0] = x0, be->box[1] = y0, be->box[2] = x1, be->box[3] = y1;
     if (!whole) {
         glEnable(GL_SCISSOR_TEST);
         glScissor(x0, P->height - y1, x1 - x0, y1 - y0);
