@@ -3,7 +3,8 @@
  * the whole-image frame, no LCM, over seeded random inputs:
  *  - the region noise: inside the box the pixels camera_noise_apply() gives
  *    on the whole image, outside untouched, the generator's state after it
- *    the same, for odd sizes and boxes (cheap: small images);
+ *    the same, for odd sizes and boxes (small images, and some large
+ *    enough for the generator's jumps over the rows outside);
  *  - a region render (camera_sim_set_region + bands, blur or not, rolling
  *    bands or not) equals the whole render inside the box, outside
  *    untouched;
@@ -102,7 +103,8 @@ START_TEST(test_region_noise_is_the_whole_noise)
     fx_open(&f);
     rng_seed(2101);
     for (int k = 0; k < 200; k++) {
-        int W = 1 + (int)(60 * u01()), H = 1 + (int)(40 * u01());
+        /* small, and large enough for the generator's jumps (4096 numbers and more) */
+        int big = k % 10 == 1, W = 1 + (int)((big ? 1200 : 60) * u01()), H = 1 + (int)((big ? 400 : 40) * u01());
         camera_sensor_t s = f.sensor;
         s.noise = k % 5 != 0;
         s.exposure_s *= 0.5 + 1.5 * u01(); /* some saturate: the LUT, the read noise only */
