@@ -1,5 +1,6 @@
 /* Camera model: config loading, bundle geometry, OpenCV's distortion model,
- * projection, the distortion resampling map and sensor noise (camera.h). */
+ * projection and the distortion resampling map (camera.h; the sensor noise:
+ * noise.c). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -403,92 +404,5 @@ void camera_distort_apply(const camera_distort_t *d, const uint8_t *src, uint8_t
         uint32_t s = (uint32_t)w[0] * src[i] + (uint32_t)w[1] * src[i + 1] + (uint32_t)w[2] * src[i + d->pw] +
                      (uint32_t)w[3] * src[i + d->pw + 1];
         out[k] = (uint8_t)((s + 32767) / 65535);
-    }
-}
-
-/* ---- sensor noise -------------------------------------------------------------- */
-
-/* Standard normal quantiles at the centres of 4096 equal-probability bins
- * (Acklam's rational approximation of the inverse normal CDF, relative
- * error 1e-9), for drawing four deviates per 64-bit random number: the
- * noise of a 1.2 Mpx frame costs a few ms instead of tens with Box-Muller.
- * Binning the tails at 1/4096 caps |z| at 3.5, far beyond what 8-bit
- * quantisation of a few-DN noise resolves. */
-#define NOISE_BINS 4096
-static double inv_norm(double p)
-{
-    static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,  -2.759285104469687e+02,
-                               1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
-    static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
-                               6.680131188771972e+01, -1.328068155288572e+01};
-    static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
-                               -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
-    static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
-                               3.754408661907416e+00};
-    double q, r;
-    if (p < 0.02425) {
-        q = sqrt(-2 * log(p));
-        return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
-               ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
-    }
-    if (p > 1 - 0.02425)
-        return -inv_norm(1 - p);
-    q = p - 0.5;
-    r = q * q;
-    return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
-           (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1);
-}
-
-static inline uint8_t noisy(uint8_t v, const float *mu, const float *sig, const float *z, unsigned bits)
-{
-    int q = (int)(mu[v] + sig[v] * z[bits & (NOISE_BINS - 1)] + 256.5f) - 256;
-    return (uint8_t)(q < 0 ? 0 : q > 255 ? 255 : q);
-}
-
-double camera_sensor_scale(const camera_sensor_t *s) { return s->gain_dn_e * s->flux_e_s * s->exposure_s / 255.0; }
-
-void camera_noise_apply(const camera_sensor_t *s, uint8_t *img, int n, hil_rand_t *rng)
-{
-    /* mu[v]: the mean signal in DN at rendered level v (electrons clipped at
-     * the full well); sig[v]: the noise in DN there (a saturated pixel has
-     * only its read noise). At the defaults mu[v] = v. */
-    float mu[256], sig[256];
-    const double scale = camera_sensor_scale(s), e_per_dn = 1.0 / s->gain_dn_e;
-    int identity = 1;
-    for (int v = 0; v < 256; v++) {
-        double e = v * scale * e_per_dn, shot = e;
-        if (e > s->full_well_e * (1 + 1e-9))
-            e = s->full_well_e, shot = 0;
-        mu[v] = (float)(e / e_per_dn);
-        sig[v] = (float)(sqrt(shot + s->read_noise_e * s->read_noise_e) / e_per_dn);
-        identity = identity && mu[v] == (float)v;
-    }
-    if (!s->noise) {
-        if (!identity) {
-            uint8_t lut[256];
-            for (int v = 0; v < 256; v++)
-                lut[v] = (uint8_t)fminf(floorf(mu[v] + 0.5f), 255.0f);
-            for (int k = 0; k < n; k++)
-                img[k] = lut[img[k]];
-        }
-        return;
-    }
-    /* z[k]: the quantile of bin k */
-    float z[NOISE_BINS];
-    for (int k = 0; k < NOISE_BINS; k++)
-        z[k] = (float)inv_norm((k + 0.5) / NOISE_BINS);
-    /* Rounding to nearest as floor(dn + 0.5) on dn + 256 > 0 (|noise| <
-     * 3.5 sigma, far below 256 DN): a truncating conversion, where lrintf()
-     * is a libm call per pixel that cost more than the rest of the loop. */
-    int k = 0;
-    for (; k + 4 <= n; k += 4) {
-        uint64_t r = hil_rand_u64(rng);
-        for (int j = 0; j < 4; j++)
-            img[k + j] = noisy(img[k + j], mu, sig, z, (unsigned)(r >> (16 * j)));
-    }
-    if (k < n) {
-        uint64_t r = hil_rand_u64(rng);
-        for (int j = 0; k + j < n; j++)
-            img[k + j] = noisy(img[k + j], mu, sig, z, (unsigned)(r >> (16 * j)));
     }
 }

@@ -59,6 +59,7 @@ typedef struct osmesa_backend {
     GLuint tex[CAMERA_MAX_TAGS];
     GLfloat *pos, *uv; /* (MAX_CELLS + 1)^2 vertices: clip coordinates, texture coordinates */
     GLuint *tri;       /* MAX_CELLS^2 * 6 indices */
+    int cull, box[4];  /* rendering the box [box[0], box[2]) x [box[1], box[3]) only: cells outside it left out */
 } osmesa_backend_t;
 
 static void make_current(osmesa_backend_t *be)
@@ -118,6 +119,30 @@ static int cells_for(const osmesa_backend_t *be, const hil_vec3_t c[4], double s
     return n < 1 ? 1 : n > MAX_CELLS ? MAX_CELLS : n;
 }
 
+/* Is the cell of clip-space corners a, b, d, f wholly outside the box
+ * being rendered? Its bounding box in window pixels (u + 0.5, v + 0.5: the
+ * pixel edges) more than a pixel away from the box's: no pixel in the box
+ * is one of its fragments, and a fragment's value depends on its own
+ * triangle only (its mipmap level too: llvmpipe takes the derivatives from
+ * the triangle's plane equations), so leaving it out changes no pixel of
+ * the box. A corner near or behind the camera: kept (the clipper's). */
+static int cell_outside(const osmesa_backend_t *be, const GLfloat *a, const GLfloat *b, const GLfloat *d,
+                        const GLfloat *f)
+{
+    const GLfloat *c[4] = {a, b, d, f};
+    double umin = 1e30, umax = -1e30, vmin = 1e30, vmax = -1e30;
+    for (int k = 0; k < 4; k++) {
+        if (!(c[k][3] > NEAR_M))
+            return 0;
+        double u = (c[k][0] / c[k][3] + 1) * 0.5 * be->P.width, v = (1 - c[k][1] / c[k][3]) * 0.5 * be->P.height;
+        umin = fmin(umin, u);
+        umax = fmax(umax, u);
+        vmin = fmin(vmin, v);
+        vmax = fmax(vmax, v);
+    }
+    return umax < be->box[0] - 1 || umin > be->box[2] + 1 || vmax < be->box[1] - 1 || vmin > be->box[3] + 1;
+}
+
 /* The rectangle [x0, x1] x [y0, y1] at z in M, texture (0, 0) at (x0, y0)
  * and (1, 1) at (x1, y1), as n x n cells of two triangles. */
 static void draw_rect(osmesa_backend_t *be, hil_xform_t T_CM, double x0, double y0, double x1, double y1, double z,
@@ -138,29 +163,36 @@ static void draw_rect(osmesa_backend_t *be, hil_xform_t T_CM, double x0, double 
     for (int j = 0; j < n; j++)
         for (int i = 0; i < n; i++) {
             GLuint a = (GLuint)(j * (n + 1) + i), b = a + 1, d = a + (GLuint)(n + 1), f = d + 1;
+            if (be->cull && cell_outside(be, &be->pos[4 * a], &be->pos[4 * b], &be->pos[4 * d], &be->pos[4 * f]))
+                continue;
             *e++ = a, *e++ = b, *e++ = f;
             *e++ = a, *e++ = f, *e++ = d;
         }
-    glDrawElements(GL_TRIANGLES, 6 * n * n, GL_UNSIGNED_INT, be->tri);
+    if (e > be->tri)
+        glDrawElements(GL_TRIANGLES, (GLsizei)(e - be->tri), GL_UNSIGNED_INT, be->tri);
 }
 
-/* Rows [y0, y1) of the image (row 0 on top): the scissor box keeps the
- * clear and the rasteriser to them (window rows H - y1 .. H - y0 - 1: with
- * OSMESA_Y_UP = 0 the buffer's row 0 is the window's top row); only they
- * are copied out. The geometry and its coverage are the whole image's, so
- * the rows equal those of a whole render (tested). */
-static int osmesa_render_rows(camera_backend_t *base, hil_xform_t T_CM, int y0, int y1, uint8_t *out)
+/* The box [x0, x1) x [y0, y1) of the image (row 0 on top): the scissor box
+ * keeps the clear and the rasteriser to it (window rows H - y1 .. H - y0 - 1:
+ * with OSMESA_Y_UP = 0 the buffer's row 0 is the window's top row); only it
+ * is copied out. The geometry and its coverage are the whole image's (each
+ * fragment's value, its mipmap level from its 2 x 2 quad included, depends
+ * on its window position only), so the box equals that of a whole render
+ * (tests/test_camera_crop.c). */
+static int osmesa_render_rect(camera_backend_t *base, hil_xform_t T_CM, int x0, int y0, int x1, int y1, uint8_t *out)
 {
     osmesa_backend_t *be = (osmesa_backend_t *)base;
     const camera_intrinsics_t *P = &be->P;
-    if (y0 < 0 || y1 > P->height || y0 >= y1)
+    if (x0 < 0 || y0 < 0 || x1 > P->width || y1 > P->height || x0 >= x1 || y0 >= y1)
         return -1;
     make_current(be);
     glViewport(0, 0, P->width, P->height);
-    const int whole = y0 == 0 && y1 == P->height;
+    const int whole = x0 == 0 && y0 == 0 && x1 == P->width && y1 == P->height;
+    be->cull = !whole;
+    be->box[0] = x0, be->box[1] = y0, be->box[2] = x1, be->box[3] = y1;
     if (!whole) {
         glEnable(GL_SCISSOR_TEST);
-        glScissor(0, P->height - y1, P->width, y1 - y0);
+        glScissor(x0, P->height - y1, x1 - x0, y1 - y0);
     }
     GLfloat bg = (GLfloat)be->scene.background;
     glClearColor(bg, bg, bg, 1.0f);
@@ -200,16 +232,19 @@ static int osmesa_render_rows(camera_backend_t *base, hil_xform_t T_CM, int y0, 
     if (!whole)
         glDisable(GL_SCISSOR_TEST);
     /* the green byte of each RGBA pixel (little-endian words) */
-    const size_t k0 = (size_t)y0 * (size_t)P->width, k1 = (size_t)y1 * (size_t)P->width;
     const uint32_t *px = (const uint32_t *)(const void *)be->rgba;
-    for (size_t k = k0; k < k1; k++)
-        out[k] = (uint8_t)(px[k] >> 8);
+    for (int y = y0; y < y1; y++) {
+        const size_t row = (size_t)y * (size_t)P->width;
+        for (size_t k = row + (size_t)x0; k < row + (size_t)x1; k++)
+            out[k] = (uint8_t)(px[k] >> 8);
+    }
     return glGetError() == GL_NO_ERROR ? 0 : -1;
 }
 
 static int osmesa_render(camera_backend_t *base, hil_xform_t T_CM, uint8_t *out)
 {
-    return osmesa_render_rows(base, T_CM, 0, ((osmesa_backend_t *)base)->P.height, out);
+    const camera_intrinsics_t *P = &((osmesa_backend_t *)base)->P;
+    return osmesa_render_rect(base, T_CM, 0, 0, P->width, P->height, out);
 }
 
 static void osmesa_destroy(camera_backend_t *base)
@@ -227,7 +262,7 @@ static void osmesa_destroy(camera_backend_t *base)
     free(be);
 }
 
-static const camera_backend_ops_t osmesa_ops = {"osmesa", osmesa_render, osmesa_render_rows, osmesa_destroy};
+static const camera_backend_ops_t osmesa_ops = {"osmesa", osmesa_render, osmesa_render_rect, osmesa_destroy};
 
 /* The tag's 10 x 10 image as texture levels of the scene's reflectances. */
 static int upload_tag(osmesa_backend_t *be, apriltag_family_t *tf, int id, GLuint tex)
