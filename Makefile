@@ -36,13 +36,14 @@ OPT ?= -O2 -g
 PKGS_BASE       := lcm glib-2.0 libsodium
 PKGS_common     := eigen3
 PKGS_plant      := ode
-PKGS_camera     := opencv4 apriltag osmesa
-LIBS_camera     := -lopencv_calib3d -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
+# aravis-0.8: hil-camera's gige source (camera/source_gige.c); opencv_videoio its v4l2 and video files
+PKGS_camera     := opencv4 apriltag osmesa aravis-0.8
+LIBS_camera     := -lopencv_calib3d -lopencv_videoio -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
 PKGS_rig        := opencv4
 LIBS_rig        := -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
 PKGS_estimator  := eigen3
 PKGS_controller := eigen3
-PKGS_ALL        := $(PKGS_BASE) ode opencv4 apriltag osmesa eigen3 check
+PKGS_ALL        := $(PKGS_BASE) ode opencv4 apriltag osmesa aravis-0.8 eigen3 check
 
 # Dependencies' headers are system headers: our warnings must not fire in
 # them. Every pkg-config call is made once, when the Makefile is read

@@ -79,10 +79,11 @@ int camera_ring_at(const camera_ring_t *r, int64_t t, int64_t max_gap, camera_ri
 
 /* ---- the worker thread ----------------------------------------------------- */
 
-/* The frame's work, off the process's thread. The worker owns the image
- * chain (its OSMesa context is current in the worker only), the detector
- * and the noise generator: frames reach it one at a time in frame order,
- * so its draws do not depend on thread timing. */
+/* The frame's work, off the process's thread. The worker owns the frame
+ * source (camera/source.h; render's OSMesa context is current in the
+ * worker only, and its noise generator is the source's) and the detector:
+ * frames reach it one at a time in frame order, so its draws do not
+ * depend on thread timing. */
 struct camera_worker {
     GThread *thread;
     GMutex mu;
@@ -90,6 +91,7 @@ struct camera_worker {
     enum { W_STARTING, W_IDLE, W_JOB, W_DONE, W_FAILED } state;
     int quit;
     const app_t *a; /* config, read only */
+    uint64_t seed;  /* the render source's noise (--seed) */
     gchar *name, *err;
 
     /* the job, set by the process while W_IDLE */
@@ -97,23 +99,27 @@ struct camera_worker {
     camera_band_t band[CAMERA_MAX_BANDS]; /* the frame's rows and their renders (camera_frame_plan) */
     int n_band;
     camera_sensor_t sensor; /* the frame's: its exposure */
-    int have_prior, want_image;
+    int64_t prior_t;        /* the prior's stamp (INT64_MIN: none): used when within 1 s of the frame's */
+    int want_image;
     int64_t frame_seq;
+    int64_t t_mid, host_to_bus; /* us: the schedule's stamp; bus - host epoch clock at the request */
     /* the result, read by the process after W_DONE */
     int render_failed, status;
-    double mean_dn; /* the image's mean (the auto-exposure's input) */
-    int64_t cpu_us; /* the frame's CPU time: the worker's and its helpers' */
+    int no_frame;    /* the source had none (STALE_INPUT); src_err says why */
+    int64_t t_stamp; /* us, the frame's stamp: the source's (render: t_mid) */
+    gchar *src_err;  /* the source's message of the last failure or missing frame */
+    double mean_dn;  /* the image's mean (the auto-exposure's input) */
+    int64_t cpu_us;  /* the frame's CPU time: the worker's and its helpers' */
     camera_pose_t *pose;
     uint8_t *small; /* CAMERA_IMAGE data (want_image) */
     int small_w, small_h;
 
     /* owned by the thread */
     GArray *helpers; /* pid_t: llvmpipe's threads (they render while the worker waits) */
-    camera_sim_t *sim;
+    camera_source_t *src;
     camera_measurer_t meas;
     uint8_t *img;
     camera_detection_t *det;
-    hil_rand_t rng;
     /* tags of all frames: used, and dropped by the detector's gates
      * (hamming, margin, cut by the image border); worker-owned, read after
      * the last join */
@@ -178,13 +184,21 @@ static int64_t worker_cpu_us(const camera_worker_t *w)
 static void worker_frame(camera_worker_t *w)
 {
     const app_t *a = w->a;
-    w->render_failed = camera_sim_image_bands(w->sim, w->band, w->n_band, w->img) != 0;
-    if (w->render_failed)
+    const camera_source_req_t req = {w->band, w->n_band, &w->sensor, w->t_mid, w->host_to_bus};
+    GError *err = NULL;
+    int rc = camera_source_next(w->src, &req, w->img, &w->t_stamp, &err);
+    w->render_failed = rc < 0;
+    w->no_frame = rc > 0;
+    if (rc != 0) {
+        g_free(w->src_err);
+        w->src_err = g_strdup(err ? err->message : "no frame");
+        g_clear_error(&err);
         return;
-    camera_noise_apply(&w->sensor, w->img, a->K.width * a->K.height, &w->rng);
+    }
+    const int have_prior = w->prior_t != INT64_MIN && w->t_stamp - w->prior_t <= 1000000;
     w->mean_dn = camera_image_mean(w->img, (size_t)a->K.width * (size_t)a->K.height);
     int n_det = 0, n_drop = 0;
-    w->status = camera_measure(&w->meas, w->img, w->have_prior ? &w->prior : NULL, w->det, &n_det, &n_drop, w->pose);
+    w->status = camera_measure(&w->meas, w->img, have_prior ? &w->prior : NULL, w->det, &n_det, &n_drop, w->pose);
     w->tags_kept += n_det;
     w->tags_dropped += n_drop;
     if (a->save_dir) {
@@ -202,9 +216,9 @@ static gpointer worker_main(gpointer data)
     camera_worker_t *w = data;
     const app_t *a = w->a;
     GError *err = NULL;
-    w->sim = camera_sim_create(&a->calerr.K_true, &a->bundle, &a->scene, &err);
+    w->src = camera_source_open(&a->source, &a->calerr.K_true, &a->bundle, &a->scene, w->seed, &err);
     g_mutex_lock(&w->mu);
-    if (!w->sim) {
+    if (!w->src) {
         w->err = g_strdup(err->message);
         g_error_free(err);
         w->state = W_FAILED;
@@ -234,7 +248,7 @@ static gpointer worker_main(gpointer data)
     }
     g_mutex_unlock(&w->mu);
     camera_detector_destroy(w->meas.det);
-    camera_sim_destroy(w->sim);
+    camera_source_destroy(w->src);
     g_free(w->img);
     g_free(w->det);
     g_array_free(w->helpers, TRUE);
@@ -258,11 +272,12 @@ static void worker_stop(camera_worker_t *w)
     g_free(w->small);
     g_free(w->name);
     g_free(w->err);
+    g_free(w->src_err);
     g_free(w);
 }
 
-/* Start the worker and wait until its image chain is up: the worker, or
- * NULL with *err set (OSMesa failed). */
+/* Start the worker and wait until its frame source is up: the worker, or
+ * NULL with *err set (OSMesa failed, the device or files cannot be opened). */
 static camera_worker_t *worker_start(const app_t *a, const char *name, uint64_t seed, GError **err)
 {
     camera_worker_t *w = g_new0(camera_worker_t, 1);
@@ -274,7 +289,7 @@ static camera_worker_t *worker_start(const app_t *a, const char *name, uint64_t 
     w->small_w = a->K.width / (int)a->image_scale;
     w->small_h = a->K.height / (int)a->image_scale;
     w->small = g_malloc((size_t)w->small_w * (size_t)w->small_h);
-    hil_rand_seed(&w->rng, seed, hil_rand_hash("hil-camera"));
+    w->seed = seed;
     /* SIGINT/SIGTERM are the process thread's: its wait must see them. */
     sigset_t set, old;
     sigemptyset(&set);
@@ -358,7 +373,7 @@ static int read_camera(hil_config_t *c, void *out, GError **err)
 {
     app_t *a = out;
     return camera_config_load(c, &a->K, &a->sensor, &a->scene, &a->det_cfg, &a->pose_cfg, err) ||
-                   camera_app_output_load(c, a, err)
+                   camera_app_output_load(c, a, err) || camera_source_cfg_load(c, &a->source, err)
                ? -1
                : 0;
 }
@@ -439,6 +454,21 @@ hil_reject_t camera_app_on_rig(const void *msg, int64_t recv_utime, void *user)
     return camera_ring_push(&a->ring, &s) == 0 ? HIL_ACCEPT : HIL_REJECT_REORDER;
 }
 
+/* The frame's job (after its bands), handed to the worker. */
+static void submit_frame(app_t *a, const camera_frame_t *f)
+{
+    camera_worker_t *w = a->worker;
+    w->sensor = a->sensor;
+    w->sensor.exposure_s = f->exposure_s;
+    w->prior_t = a->last_ok;
+    w->prior = a->last_T;
+    w->t_mid = f->t_mid;
+    w->host_to_bus = hil_proc_now(a->proc) - g_get_real_time();
+    w->frame_seq = a->frame_seq++;
+    w->want_image = a->image_every > 0 && w->frame_seq % a->image_every == 0;
+    worker_submit(w);
+}
+
 /* The input step of the frame exposed until t_e: the rig at mid-exposure
  * from the ring, and the frame handed to the worker. */
 static void take_frame(app_t *a, int64_t t_e)
@@ -450,6 +480,13 @@ static void take_frame(app_t *a, int64_t t_e)
                           .t_pub = t_e + a->latency_us,
                           .exposure_s = a->exposure_s};
     a->n_frames++;
+    camera_worker_t *w = a->worker;
+    if (a->source.kind != CAMERA_SOURCE_RENDER) {
+        /* a device or recorded frames: the rig is not needed to get them */
+        f->rendered = 1;
+        submit_frame(a, f);
+        return;
+    }
     if (hil_scn_blackout_at(&a->blackout, (double)(f->t_mid - a->t_start) * 1e-6)) {
         f->blackout = 1; /* the scenario's blackout: no tag in view, nothing to render */
         return;
@@ -476,7 +513,6 @@ static void take_frame(app_t *a, int64_t t_e)
         a->n_interp++;
     else if (v.t0 != f->t_mid)
         a->n_held++;
-    camera_worker_t *w = a->worker;
     f->rendered = 1;
     camera_app_plan(a, f, w->band, &w->n_band);
     if (a->calerr.enabled) /* the true camera and bundle (camera/calerr.h) */
@@ -486,13 +522,7 @@ static void take_frame(app_t *a, int64_t t_e)
             bd->T_mid = camera_calerr_true_T_CM(&a->calerr, bd->T_mid);
             bd->T_end = camera_calerr_true_T_CM(&a->calerr, bd->T_end);
         }
-    w->sensor = a->sensor;
-    w->sensor.exposure_s = f->exposure_s;
-    w->have_prior = a->last_ok != INT64_MIN && f->t_mid - a->last_ok <= 1000000;
-    w->prior = a->last_T;
-    w->frame_seq = a->frame_seq++;
-    w->want_image = a->image_every > 0 && w->frame_seq % a->image_every == 0;
-    worker_submit(w);
+    submit_frame(a, f);
 }
 
 /* The publication step: the worker's result (waited for if need be) as
@@ -507,13 +537,8 @@ static void publish_frame(hil_proc_t *p, app_t *a)
         .utime = f->t_mid, .seq = a->seq++, .frame_seq = -1, .q_CM = {1, 0, 0, 0}, .exposure_s = f->exposure_s};
     int32_t ids[CAMERA_MAX_DETECTIONS];
     m.tag_ids = ids;
-    if (f->blackout) {
-        m.status = HIL_CAMERA_POSE_T_STATUS_NO_DETECTION;
-    } else if (!f->rendered) {
-        m.status = HIL_CAMERA_POSE_T_STATUS_STALE_INPUT;
-        hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE, f->state_detail);
-    } else {
-        camera_worker_t *w = a->worker;
+    camera_worker_t *w = a->worker;
+    if (f->rendered) {
         int64_t t0 = hil_mono_us();
         if (worker_join(p, a)) {
             if (realtime) {
@@ -528,9 +553,23 @@ static void publish_frame(hil_proc_t *p, app_t *a)
             }
         }
         if (w->render_failed) {
-            hil_proc_fail(p, "render failed");
+            hil_proc_fail(p, "%s", w->src_err);
             return;
         }
+    }
+    if (f->blackout) {
+        m.status = HIL_CAMERA_POSE_T_STATUS_NO_DETECTION;
+    } else if (!f->rendered) {
+        m.status = HIL_CAMERA_POSE_T_STATUS_STALE_INPUT;
+        hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE, f->state_detail);
+    } else if (w->no_frame) {
+        if (a->n_no_frame++ == 0)
+            fprintf(stderr, "%s: %s: CAMERA_POSE stale input (counted: camera_source at exit)\n", hil_proc_name(p),
+                    w->src_err);
+        m.status = HIL_CAMERA_POSE_T_STATUS_STALE_INPUT;
+        hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_SAFE, "no frame from the source: CAMERA_POSE stale input");
+    } else {
+        m.utime = w->t_stamp; /* the source's (render: the schedule's, t_mid) */
         a->exposure_s = camera_ae_next(&a->sensor, f->exposure_s, w->mean_dn);
         const camera_pose_t *pose = w->pose;
         int st = w->status;
@@ -548,7 +587,7 @@ static void publish_frame(hil_proc_t *p, app_t *a)
             memcpy(m.cov, pose->cov, sizeof m.cov);
         }
         if (st == CAMERA_OK) {
-            a->last_ok = f->t_mid;
+            a->last_ok = w->t_stamp;
             a->last_T = pose->T_CM;
         }
         hil_node_set_state(node, HIL_HEARTBEAT_T_STATE_RUNNING,
@@ -556,7 +595,7 @@ static void publish_frame(hil_proc_t *p, app_t *a)
                            : st == CAMERA_NO_DETECTION ? "bundle lost"
                                                        : "pose not valid");
         if (w->want_image) {
-            hil_camera_image_t im = {.utime = f->t_mid,
+            hil_camera_image_t im = {.utime = w->t_stamp,
                                      .seq = a->img_seq++,
                                      .frame_seq = w->frame_seq,
                                      .width = w->small_w,
@@ -573,7 +612,7 @@ static void publish_frame(hil_proc_t *p, app_t *a)
     int64_t pub = hil_proc_now(p);
     if (realtime && (double)(pub - f->t_pub) * 1e-3 > a->max_late_ms)
         a->max_late_ms = (double)(pub - f->t_pub) * 1e-3;
-    m.latency_s = (double)(pub - f->t_mid) * 1e-6;
+    m.latency_s = (double)(pub - m.utime) * 1e-6;
     HIL_PROC_PUBLISH(p, "CAMERA_POSE", hil_camera_pose_t, &m);
 }
 
@@ -618,6 +657,8 @@ int camera_app_finish(hil_proc_t *p, void *app, int status)
         printf("camera_tags kept %lld dropped %lld\n", (long long)a->worker->tags_kept,
                (long long)a->worker->tags_dropped);
     camera_app_print_effects(a);
+    if (a->source.kind != CAMERA_SOURCE_RENDER)
+        printf("camera_source %s no_frame %lld\n", camera_source_kind_name(a->source.kind), (long long)a->n_no_frame);
     printf("camera_worker waited %lld wait_ms %.1f overruns %lld late_max_ms %.1f cpu_ms %.1f\n",
            (long long)a->n_waited, a->wait_ms, (long long)a->n_overrun, a->max_late_ms, a->worker_cpu_ms);
     fflush(stdout);

@@ -16,6 +16,7 @@
 
 #include "camera/calerr.h"
 #include "camera/camera.h"
+#include "camera/source.h"
 #include "common/hil_proc.h"
 #include "common/hil_scenario.h"
 #include "common/hil_valid.h"
@@ -87,6 +88,7 @@ typedef struct camera_app {
     camera_detector_cfg_t det_cfg;
     camera_pose_cfg_t pose_cfg;
     camera_bundle_t bundle;
+    camera_source_cfg_t source;  /* [source]: where the frames come from (camera/source.h; default render) */
     camera_calerr_t calerr;      /* the run's draw: K_true renders, K measures (camera/calerr.h) */
     hil_scn_blackout_t blackout; /* the scenario's [blackout] (none without --scenario) */
     double rate_hz, rig_timeout, latency, input_delay; /* Hz, s, s, s */
@@ -108,6 +110,7 @@ typedef struct camera_app {
 
     /* counters, printed at the end (camera_app_finish) */
     int64_t n_frames, n_stale, n_held, n_interp, n_skipped, n_overrun, n_waited;
+    int64_t n_no_frame;   /* a source other than render had no frame (end of files, device timeout): STALE_INPUT */
     double wait_ms;       /* lockstep: wall ms the process waited for the worker at publication */
     double max_late_ms;   /* real time: largest publication after t_pub */
     double worker_cpu_ms; /* CPU of the frames joined (the worker's and llvmpipe's threads) */
