@@ -202,10 +202,16 @@ static void worker_frame(camera_worker_t *w)
     w->tags_kept += n_det;
     w->tags_dropped += n_drop;
     if (a->save_dir) {
-        char *path = g_strdup_printf("%s/frame_%06lld.png", a->save_dir, (long long)w->frame_seq);
+        char *name = camera_frames_name(w->frame_seq);
+        char *path = g_build_filename(a->save_dir, name, NULL);
         if (camera_image_write(path, w->img, a->K.width, a->K.height) != 0)
             fprintf(stderr, "%s: cannot write %s\n", w->name, path);
+        else if (a->save_index) {
+            fprintf(a->save_index, "%lld,%lld,%s\n", (long long)w->frame_seq, (long long)w->t_stamp, name);
+            fflush(a->save_index);
+        }
         g_free(path);
+        g_free(name);
     }
     if (w->want_image)
         downscale(a, w->img, w->small, w->small_w, w->small_h);
@@ -409,6 +415,15 @@ int camera_app_configure(hil_proc_t *p, void *app, GError **err)
         g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "--save-frames: '%s' is not a directory",
                     a->save_dir);
         return HIL_EXIT_USAGE;
+    }
+    if (a->save_dir) {
+        g_autofree gchar *index = g_build_filename(a->save_dir, CAMERA_FRAMES_INDEX, NULL);
+        a->save_index = fopen(index, "w");
+        if (!a->save_index) {
+            g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "--save-frames: cannot write %s", index);
+            return HIL_EXIT_USAGE;
+        }
+        fprintf(a->save_index, "frame_seq,utime_us,file\n");
     }
     /* llvmpipe's threads: one (2 cores shared by the whole set; and one
      * thread keeps the image bit-identical run to run). Before any thread. */
@@ -670,4 +685,7 @@ void camera_app_destroy(void *app)
     app_t *a = app;
     worker_stop(a->worker);
     a->worker = NULL;
+    if (a->save_index)
+        fclose(a->save_index);
+    a->save_index = NULL;
 }

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <stdint.h>
+#include <stdio.h>
 
 #include "camera/calerr.h"
 #include "camera/camera.h"
@@ -76,7 +77,7 @@ typedef struct camera_app {
     /* the command line; strings NULL until given (the skeleton frees them) */
     gchar *cfg_path;      /* --config, NULL: config/camera/camera.ini */
     gchar *bundle_path;   /* --bundle, NULL: config/camera/bundle.ini */
-    gchar *save_dir;      /* --save-frames DIR */
+    gchar *save_dir;      /* --save-frames DIR (with DIR/index.csv: the files source replays it) */
     gchar *scenario_path; /* --scenario: its [blackout], NULL: none */
     gchar *calerr_path;   /* --calib-error FILE ([calibration_error]), NULL: none */
     gchar *told_path;     /* --told-camera FILE: [camera] the pose estimator is told, NULL: --config's */
@@ -97,6 +98,7 @@ typedef struct camera_app {
 
     /* live */
     hil_proc_t *proc;
+    FILE *save_index; /* --save-frames' DIR/index.csv (camera/source.h), written by the worker */
     camera_ring_t ring;
     camera_worker_t *worker;
     camera_frame_t frame; /* in flight: taken, not published yet */

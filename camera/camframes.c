@@ -77,10 +77,12 @@ int camera_frames_extract(const char *log_path, const char *channel, const char 
         lcm_eventlog_destroy(log);
         return -1;
     }
+    /* the index written aside and moved in at the end: a failed extraction leaves a directory's index as it was */
     g_autofree char *index_path = g_build_filename(dir, CAMERA_FRAMES_INDEX, NULL);
-    FILE *index = fopen(index_path, "w");
+    g_autofree char *tmp_path = g_strconcat(index_path, ".new", NULL);
+    FILE *index = fopen(tmp_path, "w");
     if (!index) {
-        g_set_error(err, HIL_CONFIG_ERROR, 0, "%s: cannot write (%s)", index_path, g_strerror(errno));
+        g_set_error(err, HIL_CONFIG_ERROR, 0, "%s: cannot write (%s)", tmp_path, g_strerror(errno));
         lcm_eventlog_destroy(log);
         return -1;
     }
@@ -113,5 +115,11 @@ int camera_frames_extract(const char *log_path, const char *channel, const char 
                     (long long)st->n_bad);
         rc = -1;
     }
+    if (rc == 0 && g_rename(tmp_path, index_path) != 0) {
+        g_set_error(err, HIL_CONFIG_ERROR, 0, "%s: cannot write (%s)", index_path, g_strerror(errno));
+        rc = -1;
+    }
+    if (rc != 0)
+        g_unlink(tmp_path);
     return rc;
 }

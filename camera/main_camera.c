@@ -31,7 +31,9 @@ int main(int argc, char **argv)
         {"scenario", 's', 0, G_OPTION_ARG_FILENAME, &a->scenario_path,
          "Scenario whose [blackout] the camera honours (no tag seen; default: none)", "FILE"},
         {"save-frames", 'f', 0, G_OPTION_ARG_FILENAME, &a->save_dir,
-         "Write every frame as DIR/frame_NNNNNN.png (the directory must exist)", "DIR"},
+         "Write every frame as DIR/frame_NNNNNN.png at full resolution, with DIR/index.csv of their stamps (the "
+         "directory must exist): a record that [source] kind = files replays",
+         "DIR"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
     const hil_proc_def_t def = {

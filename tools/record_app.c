@@ -28,10 +28,26 @@ static void on_any(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
     hil_node_request_stop(node);
 }
 
+/* A run's largest messages (hil-camera's CAMERA_IMAGE at full resolution,
+ * 1.2 MB: [output] image_scale = 1) overflow the kernel's default socket
+ * buffer (208 KB) before the receive thread runs: on udpm ask for 4 MB
+ * (the kernel caps it at net.core.rmem_max) unless the URL sets one, as
+ * hil-estimate --live does. The caller must g_free() the result. */
+static char *big_buffer_url(const char *url)
+{
+    if (!url || !*url)
+        url = hil_node_default_url();
+    if (!g_str_has_prefix(url, "udpm://") || strstr(url, "recv_buf_size="))
+        return g_strdup(url);
+    return g_strdup_printf("%s%crecv_buf_size=4194304", url, strchr(url, '?') ? '&' : '?');
+}
+
 int record_app_configure(hil_proc_t *p, void *app, GError **err)
 {
     recorder_t *r = app;
     r->proc = p;
+    g_autofree char *url = big_buffer_url(hil_proc_cli(p)->lcm_url);
+    hil_proc_set_lcm_url(p, url);
     if (!r->out) {
         g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_MISSING, "--out FILE is required (see --help)");
         return HIL_EXIT_USAGE;
