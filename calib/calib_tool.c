@@ -36,7 +36,7 @@ static int read_camera(hil_config_t *c, void *out, GError **err)
 {
     camera_app_t *a = out;
     return camera_config_load(c, &a->K, &a->sensor, &a->scene, &a->det_cfg, &a->pose_cfg, err) ||
-                   camera_app_output_load(c, a, err)
+                   camera_app_output_load(c, a, err) || camera_source_cfg_load(c, &a->source, err)
                ? -1
                : 0;
 }

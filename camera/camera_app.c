@@ -666,8 +666,9 @@ int camera_app_finish(hil_proc_t *p, void *app, int status)
     }
     printf("camera_frames %lld rendered %lld stale %lld skipped %lld\n", (long long)a->n_frames,
            (long long)a->frame_seq, (long long)a->n_stale, (long long)a->n_skipped);
-    printf("camera_rig interpolated %lld held %lld exact %lld\n", (long long)a->n_interp, (long long)a->n_held,
-           (long long)(a->frame_seq - a->n_interp - a->n_held));
+    if (a->source.kind == CAMERA_SOURCE_RENDER) /* another source's frames do not come from the rig */
+        printf("camera_rig interpolated %lld held %lld exact %lld\n", (long long)a->n_interp, (long long)a->n_held,
+               (long long)(a->frame_seq - a->n_interp - a->n_held));
     if (a->worker)
         printf("camera_tags kept %lld dropped %lld\n", (long long)a->worker->tags_kept,
                (long long)a->worker->tags_dropped);

@@ -1,7 +1,7 @@
 /* hil-camframes (camera/main_camframes.c): a recorded run's CAMERA_IMAGE
  * frames out of its LCM log into a frames directory that hil-camera's
- * files source replays (camera/source.h, docs/CAMERA.md "Record and
- * replay"): DIR/frame_NNNNNN.png (NNNNNN the frame_seq, as hil-camera
+ * files source replays (camera/source.h, docs/CAMERA.md "Frame
+ * sources"): DIR/frame_NNNNNN.png (NNNNNN the frame_seq, as hil-camera
  * --save-frames names them) and DIR/index.csv (frame_seq, utime_us, file:
  * the frames' mid-exposure stamps, which the replay keeps). */
 #pragma once

@@ -1,6 +1,6 @@
 /* hil-camframes: a recorded run's CAMERA_IMAGE frames out of its LCM log
  * (run.lcmlog) into a frames directory for hil-camera's files source
- * (camera/camframes.h, docs/CAMERA.md "Record and replay"). Exit: 0 with
+ * (camera/camframes.h, docs/CAMERA.md "Frame sources"). Exit: 0 with
  * frames written; 2 on a bad command line; 1 when the log cannot be read,
  * holds no such frame or the directory cannot be written. */
 #include <stdio.h>

@@ -425,6 +425,72 @@ START_TEST(files_replay_reproduces_the_run)
 }
 END_TEST
 
+/* hil-camera end to end with [source] kind = gige: Aravis's fake camera
+ * (in this process, on 127.0.0.1) sends one rendered image; every
+ * CAMERA_POSE is OK, within 0.1 mm of the render source's pose of that
+ * image, and stamped from the camera's clock (not on the 4 Hz grid). */
+START_TEST(hil_camera_with_the_fake_gige_camera)
+{
+    setup_t s;
+    setup_open(&s);
+    const camera_app_t *a = s.a;
+    const int W = a->K.width, H = a->K.height;
+    GError *err = NULL;
+    camera_source_cfg_t rc = {.kind = CAMERA_SOURCE_RENDER};
+    camera_source_t *render = camera_source_open(&rc, &a->K, &a->bundle, &a->scene, 9, &err);
+    ck_assert_msg(render != NULL, "%s", err ? err->message : "");
+    hil_rand_t r;
+    hil_rand_seed(&r, 23, hil_rand_hash("test_camsource"));
+    hil_xform_t T = random_view(&r);
+    camera_band_t band = {0, H, T, T, T, 1};
+    camera_source_req_t req = {&band, 1, &a->sensor, 0, 0};
+    int64_t t;
+    fill_t f = {.w = W, .h = H};
+    g_mutex_init(&f.mu);
+    for (int i = 0; i < N_IMAGES; i++)
+        f.img[i] = g_malloc((size_t)W * (size_t)H);
+    ck_assert_int_eq(camera_source_next(render, &req, f.img[0], &t, &err), 0);
+    for (int i = 1; i < N_IMAGES; i++)
+        memcpy(f.img[i], f.img[0], (size_t)W * (size_t)H);
+    camera_source_destroy(render);
+    camera_pose_t want;
+    ck_assert_int_eq(measure(&s, f.img[0], &want), CAMERA_OK);
+
+    ArvGvFakeCamera *fake = arv_gv_fake_camera_new("127.0.0.1", "HILPROC");
+    ck_assert_msg(fake && arv_gv_fake_camera_is_running(fake), "the fake GigE Vision camera did not start");
+    arv_fake_camera_set_fill_pattern(arv_gv_fake_camera_get_fake_camera(fake), fill_cb, &f);
+    char *dir = tp_dir_new("hil-test-camsource-gige");
+    char *cfg = g_build_filename(dir, "gige.ini", NULL);
+    write_config(cfg, NULL, NULL, "\n[source]\nkind = gige\ndevice = 127.0.0.1\nframe_rate = 20\ntimeout = 3\n");
+    poses_t p;
+    char *out = NULL;
+    run_camera(14, cfg, 0, NULL, NULL, &p, &out);
+    g_object_unref(fake);
+    ck_assert_int_ge(p.n, 5); /* 2.2 s at 4 Hz */
+    double worst_mm = 0;
+    int off_grid = 0;
+    for (int i = 0; i < p.n; i++) {
+        ck_assert_msg(p.m[i].status == HIL_CAMERA_POSE_T_STATUS_OK, "pose %d: status %d", i, p.m[i].status);
+        hil_vec3_t d = hil_v3_sub(hil_v3_load(p.m[i].p_CM), want.T_CM.p);
+        worst_mm = fmax(worst_mm, hil_v3_norm(d) * 1e3);
+        off_grid += (p.m[i].utime + 2000) % 250000 != 0;
+    }
+    printf("hil-camera gige: %d poses OK, worst %.6f mm from the render pose, %d stamped off the 4 Hz grid\n%s", p.n,
+           worst_mm, off_grid, out);
+    ck_assert(worst_mm < 0.1);
+    ck_assert_int_ge(off_grid, p.n - 1); /* the device's stamps, not the schedule's */
+    ck_assert_ptr_nonnull(strstr(out, "camera_source gige no_frame 0"));
+    g_free(out);
+    poses_free(&p);
+    for (int i = 0; i < N_IMAGES; i++)
+        g_free(f.img[i]);
+    g_mutex_clear(&f.mu);
+    g_free(cfg);
+    tp_dir_remove(dir);
+    setup_close(&s);
+}
+END_TEST
+
 /* ---- v4l2 ---------------------------------------------------------------------- */
 
 START_TEST(v4l2_device_or_skip)
@@ -541,6 +607,7 @@ int main(void)
     tcase_add_test(tc, bad_source_config_is_one_line);
     tcase_add_test(tc, v4l2_device_or_skip);
     tcase_add_test(tc, gige_fake_camera_gives_the_render_pose);
+    tcase_add_test(tc, hil_camera_with_the_fake_gige_camera);
     tcase_add_test(tc, files_replay_reproduces_the_run);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);

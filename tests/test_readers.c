@@ -161,7 +161,9 @@ static const bad_case_t kRigRobotCases[] = {
 static const reader_t kCameraReaders[] = {{"hil-camera", "--config", {NULL}, 0},
                                           {"hil-calibrate", "--camera", {"intrinsics", NULL}, 0},
                                           {NULL, NULL, {NULL}, 0}};
-static const bad_case_t kCameraCases[] = {{"fx = 1000", "fx = -1000", "[camera] fx", 0}, {NULL, NULL, NULL, 0}};
+static const bad_case_t kCameraCases[] = {{"fx = 1000", "fx = -1000", "[camera] fx", 0},
+                                          {"kind = render", "kind = firewire", "[source] kind", 0},
+                                          {NULL, NULL, NULL, 0}};
 static const reader_t kBundleReaders[] = {
     {"hil-camera", "--bundle", {NULL}, 0},
     {"hil-calibrate", "--target", {"intrinsics", "--camera=config/camera/camera.ini", NULL}, 0},
