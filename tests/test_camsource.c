@@ -141,6 +141,7 @@ START_TEST(gige_fake_camera_gives_the_render_pose)
                   "Aravis's fake GigE Vision camera did not start on 127.0.0.1 (its GVCP port 3956 taken?)");
     arv_fake_camera_set_fill_pattern(arv_gv_fake_camera_get_fake_camera(fake), fill_cb, &f);
     camera_source_cfg_t gc = {.kind = CAMERA_SOURCE_GIGE, .device = "127.0.0.1", .timeout_s = 3, .frame_rate = 20};
+    const int64_t t_open = g_get_real_time(); /* the fake camera's clock is the host's */
     camera_source_t *gige = camera_source_open(&gc, &a->K, &a->bundle, &a->scene, 0, &err);
     ck_assert_msg(gige != NULL, "%s", err ? err->message : "");
     uint8_t *img = g_malloc((size_t)W * (size_t)H);
@@ -153,16 +154,20 @@ START_TEST(gige_fake_camera_gives_the_render_pose)
         int rc2 = camera_source_next(gige, &req, img, &t, &err);
         ck_assert_msg(rc2 == 0, "frame %d: %s", k, err ? err->message : "");
         int64_t now = g_get_real_time();
-        /* the device's clock mapped through the smallest delay: never after the arrival, and recent */
+        /* the device's clock mapped through the smallest delay: never after the arrival, never before
+         * the acquisition started */
         ck_assert_int_le(t, now);
-        ck_assert_int_gt(t, now - 500000);
+        ck_assert_int_ge(t, t_open);
         ck_assert_int_gt(t, last);
         last = t;
         int which = -1;
         for (int i = 0; i < N_IMAGES; i++)
             if (memcmp(img, f.img[i], (size_t)W * (size_t)H) == 0)
                 which = i;
-        ck_assert_msg(which >= 0, "frame %d is none of the rendered images", k);
+        ck_assert_msg(which >= 0, "frame %d is none of the rendered images (%ld filled%s)", k, f.filled,
+                      f.filled ? ""
+                               : ": another GigE Vision device answers on 127.0.0.1, a leftover "
+                                 "arv-fake-gv-camera-0.8?");
         seen[which]++;
         camera_pose_t got;
         ck_assert_int_eq(measure(&s, img, &got), CAMERA_OK);
@@ -304,12 +309,16 @@ static void run_camera(int port, const char *cfg, int with_feed, const char *ext
     g_free(url);
 }
 
-/* The shipped camera config with text appended and from replaced by to (from may be NULL), into path. */
+/* The shipped camera config with text appended (a [source] in it replacing the shipped one) and from
+ * replaced by to (from may be NULL), into path. */
 static void write_config(const char *path, const char *from, const char *to, const char *append)
 {
     char *src = g_build_filename(tp_root(), "config/camera/camera.ini", NULL), *text = NULL;
     ck_assert(g_file_get_contents(src, &text, NULL, NULL));
     GString *s = g_string_new(text);
+    char *group = strstr(append, "[source]") ? strstr(s->str, "\n[source]") : NULL;
+    if (group) /* the shipped [source] (the last group) gives way to the appended one */
+        g_string_truncate(s, (gsize)(group - s->str) + 1);
     if (from) {
         char *at = strstr(s->str, from);
         ck_assert_ptr_nonnull(at);
@@ -470,7 +479,11 @@ START_TEST(hil_camera_with_the_fake_gige_camera)
     double worst_mm = 0;
     int off_grid = 0;
     for (int i = 0; i < p.n; i++) {
-        ck_assert_msg(p.m[i].status == HIL_CAMERA_POSE_T_STATUS_OK, "pose %d: status %d", i, p.m[i].status);
+        ck_assert_msg(p.m[i].status == HIL_CAMERA_POSE_T_STATUS_OK, "pose %d: status %d (%ld filled%s)", i,
+                      p.m[i].status, f.filled,
+                      f.filled ? ""
+                               : ": another GigE Vision device answers on 127.0.0.1, a leftover "
+                                 "arv-fake-gv-camera-0.8?");
         hil_vec3_t d = hil_v3_sub(hil_v3_load(p.m[i].p_CM), want.T_CM.p);
         worst_mm = fmax(worst_mm, hil_v3_norm(d) * 1e3);
         off_grid += (p.m[i].utime + 2000) % 250000 != 0;
@@ -557,11 +570,13 @@ START_TEST(bad_source_config_is_one_line)
         {"\n[source]\nkind = gige\ntimeout = 0\n", "[source] timeout: expected a wait of 0 to 60 s"},
         {"\n[source]\nkind = v4l2\nstamp_to_mid = 3\n", "[source] stamp_to_mid: expected -1 to 1 s"},
     };
-    int lines = 0;
+    int lines = 0; /* the shipped file's lines before its [source] (which the cases replace) */
     {
         char *src = g_build_filename(tp_root(), "config/camera/camera.ini", NULL), *text = NULL;
         ck_assert(g_file_get_contents(src, &text, NULL, NULL));
-        for (char *q = text; *q; q++)
+        const char *end = strstr(text, "\n[source]");
+        ck_assert_ptr_nonnull(end);
+        for (const char *q = text; q < end; q++)
             lines += *q == '\n';
         g_free(text);
         g_free(src);
