@@ -41,8 +41,14 @@ OPT ?= -O2 -g
 PKGS_BASE       := lcm glib-2.0 libsodium
 PKGS_common     := eigen3
 PKGS_plant      := ode
+# aravis-0.8: hil-camera's gige source (camera/source_gige.c); opencv_videoio its v4l2 and video files.
+# Aravis's flags are its .pc's own Cflags and Libs with its public Requires: the .pc
+# also names libusb-1.0 (Requires.private), which Debian 12's libaravis-dev does not
+# pull in, and pkg-config would then refuse the module's whole list.
+XCFLAGS_camera  := -isystem /usr/include/aravis-0.8 $(call pkg_cflags,gio-2.0 gobject-2.0)
 PKGS_camera     := opencv4 apriltag osmesa
-LIBS_camera     := -lopencv_calib3d -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
+LIBS_camera     := -lopencv_calib3d -lopencv_videoio -lopencv_imgcodecs -lopencv_imgproc -lopencv_core \
+                   -laravis-0.8 $(call pkg_libs,gio-2.0 gobject-2.0)
 # expat: the KUKA RSI packets (rig/rsi_xml.c)
 PKGS_rig        := opencv4 expat
 LIBS_rig        := -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
@@ -62,7 +68,7 @@ CPPFLAGS := -I. -I$(BUILD)/gen/c -D_GNU_SOURCE -MMD -MP $(CPPFLAGS)
 CFLAGS   := -std=c11 $(OPT) $(CWARN) $(SANFLAGS) $(CFLAGS)
 CXXFLAGS := -std=c++17 $(OPT) $(WARN) $(SANFLAGS) $(CXXFLAGS)
 BASE_CFLAGS := $(call pkg_cflags,$(PKGS_BASE))
-ALL_CFLAGS  := $(call pkg_cflags,$(PKGS_ALL))
+ALL_CFLAGS  := $(call pkg_cflags,$(PKGS_ALL)) $(XCFLAGS_camera)
 # lcm-gen output warns under strict flags: it gets its own, quieter ones.
 GENFLAGS := -std=c11 $(OPT) -w $(SANFLAGS) -include tools/lcmgen-calloc.h $(BASE_CFLAGS)
 # gold (binutils, with build-essential) links the 140 executables and tests,
@@ -70,7 +76,7 @@ GENFLAGS := -std=c11 $(OPT) -w $(SANFLAGS) -include tools/lcmgen-calloc.h $(BASE
 # is missing.
 FUSE_LD  := $(shell ld.gold --version >/dev/null 2>&1 && echo -fuse-ld=gold)
 LDFLAGS  := $(SANFLAGS) $(FUSE_LD) $(LDFLAGS)
-LIBS_ALL := $(call pkg_libs,$(PKGS_ALL)) -lm -lpthread
+LIBS_ALL := $(call pkg_libs,$(PKGS_ALL)) -laravis-0.8 $(call pkg_libs,gio-2.0 gobject-2.0) -lm -lpthread
 
 # ---- generated LCM types ----------------------------------------------------
 # lcm-gen C per type, plus the typed descriptors (hil_msgtypes.h/.c by
@@ -152,7 +158,7 @@ $(1)_OBJ  := $$(patsubst %,$(BUILD)/obj/%.o,$$(basename $$($(1)_SRC)))
 $(1)_MAIN := $$(wildcard $(1)/main_*.c $(1)/main_*.cpp)
 $(1)_LIB  := $$(if $$($(1)_SRC),$(BUILD)/lib/lib$(1).a)
 $(1)_PKGS := $(PKGS_BASE) $$(sort $$(PKGS_$(1)) $$(foreach u,$$(USES_$(1)),$$(PKGS_$$(u))))
-$(1)_PKG_CFLAGS := $$(call pkg_cflags,$$($(1)_PKGS))
+$(1)_PKG_CFLAGS := $$(call pkg_cflags,$$($(1)_PKGS)) $$(XCFLAGS_$(1)) $$(foreach u,$$(USES_$(1)),$$(XCFLAGS_$$(u)))
 $(1)_PKG_LIBS := $$(call pkg_libs,$(PKGS_BASE) $$(filter-out opencv4,$$($(1)_PKGS))) \
                  $$(LIBS_$(1)) $$(foreach u,$$(USES_$(1)),$$(LIBS_$$(u))) -lm -lpthread
 $(BUILD)/obj/$(1)/%.o: MOD_CFLAGS := $$($(1)_PKG_CFLAGS)

@@ -13,9 +13,11 @@
 #pragma once
 
 #include <stdint.h>
+#include <stdio.h>
 
 #include "camera/calerr.h"
 #include "camera/camera.h"
+#include "camera/source.h"
 #include "common/hil_proc.h"
 #include "common/hil_scenario.h"
 #include "common/hil_valid.h"
@@ -75,7 +77,7 @@ typedef struct camera_app {
     /* the command line; strings NULL until given (the skeleton frees them) */
     gchar *cfg_path;      /* --config, NULL: config/camera/camera.ini */
     gchar *bundle_path;   /* --bundle, NULL: config/camera/bundle.ini */
-    gchar *save_dir;      /* --save-frames DIR */
+    gchar *save_dir;      /* --save-frames DIR (with DIR/index.csv: the files source replays it) */
     gchar *scenario_path; /* --scenario: its [blackout], NULL: none */
     gchar *calerr_path;   /* --calib-error FILE ([calibration_error]), NULL: none */
     gchar *told_path;     /* --told-camera FILE: [camera] the pose estimator is told, NULL: --config's */
@@ -87,6 +89,7 @@ typedef struct camera_app {
     camera_detector_cfg_t det_cfg;
     camera_pose_cfg_t pose_cfg;
     camera_bundle_t bundle;
+    camera_source_cfg_t source;  /* [source]: where the frames come from (camera/source.h; default render) */
     camera_calerr_t calerr;      /* the run's draw: K_true renders, K measures (camera/calerr.h) */
     hil_scn_blackout_t blackout; /* the scenario's [blackout] (none without --scenario) */
     double rate_hz, rig_timeout, latency, input_delay; /* Hz, s, s, s */
@@ -96,6 +99,7 @@ typedef struct camera_app {
 
     /* live */
     hil_proc_t *proc;
+    FILE *save_index; /* --save-frames' DIR/index.csv (camera/source.h), written by the worker */
     camera_ring_t ring;
     camera_worker_t *worker;
     camera_frame_t frame; /* in flight: taken, not published yet */
@@ -109,6 +113,7 @@ typedef struct camera_app {
 
     /* counters, printed at the end (camera_app_finish) */
     int64_t n_frames, n_stale, n_held, n_interp, n_skipped, n_overrun, n_waited;
+    int64_t n_no_frame;   /* a source other than render had no frame (end of files, device timeout): STALE_INPUT */
     double wait_ms;       /* lockstep: wall ms the process waited for the worker at publication */
     double max_late_ms;   /* real time: largest publication after t_pub */
     double worker_cpu_ms; /* CPU of the frames joined (the worker's and llvmpipe's threads) */

@@ -523,6 +523,8 @@ for ((k = 1; k <= id; k++)); do
   [ "${I_KIND[$k]}" = pyimport ] || continue
   m=${I_NAME[$k]}
   case "$m" in hil | hil.*) I_STATE[$k]=built I_NOTE[$k]="lcm-gen -p output, build/gen/python"; continue ;; esac
+  # the project's own modules beside the scripts that import them (tools/hil_lcmlog.py)
+  if [ -f "tools/$m.py" ] || [ -f "mcap/$m.py" ]; then I_STATE[$k]=built I_NOTE[$k]="the project's ${m}.py"; continue; fi
   o=$(awk -F'\t' -v m="$m" '$1 == m { print $2; exit }' "$tmp/pymods")
   case "$o" in
     "" | MISSING) I_STATE[$k]=notfound ;;
