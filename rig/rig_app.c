@@ -1,4 +1,6 @@
-/* The hil-rig process (rig/rig_app.h). */
+/* The hil-rig process (rig/rig_app.h). Over 600 lines: its configure now
+ * also starts the RSI outputs (rig/rsi.h) and declares its channels' rates;
+ * the cycle, the outputs and the faults share the app's state. */
 #include "rig/rig_app.h"
 
 #include <math.h>
