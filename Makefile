@@ -41,14 +41,9 @@ OPT ?= -O2 -g
 PKGS_BASE       := lcm glib-2.0 libsodium
 PKGS_common     := eigen3
 PKGS_plant      := ode
-# aravis-0.8: hil-camera's gige source (camera/source_gige.c); opencv_videoio its v4l2 and video files.
-# Aravis's flags are its .pc's own Cflags and Libs with its public Requires: the .pc
-# also names libusb-1.0 (Requires.private), which Debian 12's libaravis-dev does not
-# pull in, and pkg-config would then refuse the module's whole list.
-XCFLAGS_camera  := -isystem /usr/include/aravis-0.8 $(call pkg_cflags,gio-2.0 gobject-2.0)
+# opencv_videoio: hil-camera's v4l2 and video-file sources; aravis (below) its gige source
 PKGS_camera     := opencv4 apriltag osmesa
-LIBS_camera     := -lopencv_calib3d -lopencv_videoio -lopencv_imgcodecs -lopencv_imgproc -lopencv_core \
-                   -laravis-0.8 $(call pkg_libs,gio-2.0 gobject-2.0)
+LIBS_camera     := -lopencv_calib3d -lopencv_videoio -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
 # expat: the KUKA RSI packets (rig/rsi_xml.c)
 PKGS_rig        := opencv4 expat
 LIBS_rig        := -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
@@ -61,6 +56,12 @@ PKGS_ALL        := $(PKGS_BASE) ode opencv4 apriltag osmesa eigen3 expat check
 # (simply expanded variables), never per compile.
 pkg_cflags = $(shell pkg-config --cflags $(1) 2>/dev/null | sed -e 's/-I/-isystem /g')
 pkg_libs   = $(shell pkg-config --libs $(1) 2>/dev/null)
+# aravis-0.8 (camera/source_gige.c): its .pc's own Cflags and Libs with its public
+# Requires, by hand: the .pc also names libusb-1.0 (Requires.private), which Debian
+# 12's libaravis-dev does not pull in, and pkg-config would refuse the whole list.
+ARAVIS_LIBS     := -laravis-0.8 $(call pkg_libs,gio-2.0 gobject-2.0)
+XCFLAGS_camera  := -isystem /usr/include/aravis-0.8 $(call pkg_cflags,gio-2.0 gobject-2.0)
+LIBS_camera     += $(ARAVIS_LIBS)
 
 WARN     := -Wall -Wextra -Werror -Wshadow -Wpointer-arith -Wformat=2 -Wundef -Wvla
 CWARN    := $(WARN) -Wstrict-prototypes -Wmissing-prototypes -Wold-style-definition
@@ -76,7 +77,7 @@ GENFLAGS := -std=c11 $(OPT) -w $(SANFLAGS) -include tools/lcmgen-calloc.h $(BASE
 # is missing.
 FUSE_LD  := $(shell ld.gold --version >/dev/null 2>&1 && echo -fuse-ld=gold)
 LDFLAGS  := $(SANFLAGS) $(FUSE_LD) $(LDFLAGS)
-LIBS_ALL := $(call pkg_libs,$(PKGS_ALL)) -laravis-0.8 $(call pkg_libs,gio-2.0 gobject-2.0) -lm -lpthread
+LIBS_ALL := $(call pkg_libs,$(PKGS_ALL)) $(ARAVIS_LIBS) -lm -lpthread
 
 # ---- generated LCM types ----------------------------------------------------
 # lcm-gen C per type, plus the typed descriptors (hil_msgtypes.h/.c by
