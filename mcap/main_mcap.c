@@ -22,7 +22,7 @@ int main(int argc, char **argv)
         {"output", 'o', 0, G_OPTION_ARG_FILENAME, &out, "write the MCAP file FILE (required)", "FILE"},
         {"compression", 'c', 0, G_OPTION_ARG_STRING, &comp, "chunk compression: zstd (default), lz4 or none", "C"},
         {"python", 0, 0, G_OPTION_ARG_FILENAME, &python,
-         "the Python with the mcap package (default: env HIL_MCAP_PYTHON, else the build's venv)", "PATH"},
+         "the Python with the foxglove-sdk package (default: env HIL_MCAP_PYTHON, else the build's venv)", "PATH"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
     g_autoptr(GOptionContext) ctx = g_option_context_new("RUN_DIR_OR_LOG - a run's LCM log as MCAP for Foxglove");
@@ -32,7 +32,7 @@ int main(int argc, char **argv)
              "(JSON, schema hil.<type>; undecodable messages as encoding lcm), /tf (foxglove.FrameTransforms:\n"
              "I->B, E, T, T->G; L->C, M, robot_A, robot_B), /scene/space and /scene/rig (foxglove.SceneUpdate),\n"
              "/camera/image (foxglove.RawImage), /camera/calibration (foxglove.CameraCalibration).\n"
-             "Log time: the recorder's timestamp; publish time: the message's utime.\n"
+             "Log time and publish time: the recorder's timestamp (the message's utime is in its JSON).\n"
              "Exit: 0; 1 the writer failed; 2 bad command line, unreadable input or config; 3 the log is damaged\n"
              "(each damaged byte offset on stderr; the file holds what could be read).\n");
     g_option_context_add_main_entries(ctx, entries, NULL);

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""hil-mcap's file writer: the MCAP project's own writer (the `mcap` package
-of PyPI, pinned in deps/python.txt) fed by hil-mcap through a pipe.
+"""hil-mcap's file writer: the Foxglove SDK's MCAP writer (the `foxglove-sdk`
+package of PyPI, pinned in deps/python.txt) fed by hil-mcap through a pipe.
 
 Usage: mcap_writer.py OUT.mcap COMPRESSION   (zstd, lz4 or none)
 
@@ -10,18 +10,27 @@ Reads records from standard input, little-endian (mcap/mcap_app.c writes them):
   b'M' u16 channel, u32 seq, i64 log_ns, i64 publish_ns, u32 n, data
   b'E'                                                        the end
 Exit 0 when the end record came and the file is finished; 1 otherwise.
+
+The SDK takes a message's log time only: it writes the publish time equal
+to the log time and numbers each channel's messages itself (its sequence),
+so seq and publish_ns of the records are not in the file (each message's
+JSON keeps its utime and seq).
 """
+import os
 import struct
 import sys
 
-from mcap.writer import CompressionType, Writer
+import foxglove
+from foxglove import Schema
+from foxglove._foxglove_py import BaseChannel
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 
 def main():
     if len(sys.argv) != 3 or sys.argv[2] not in ("zstd", "lz4", "none"):
         sys.stderr.write("usage: mcap_writer.py OUT.mcap zstd|lz4|none\n")
         return 2
-    comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}[sys.argv[2]]
+    comp = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}[sys.argv[2]]
     inp = sys.stdin.buffer
 
     def take(n):
@@ -34,44 +43,42 @@ def main():
         (n,) = struct.unpack("<H" if width == 2 else "<I", take(width))
         return take(n)
 
-    schemas, channels = {0: 0}, {}
+    foxglove.set_log_level("ERROR")
+    schemas, channels = {0: None}, {}
     msg_head = struct.Struct("<HIqqI")
-    with open(sys.argv[1], "wb") as f:
-        w = Writer(f, compression=comp)
-        w.start(profile="", library="hil-mcap (mcap %s)" % _version())
-        try:
-            while True:
-                kind = take(1)
-                if kind == b"M":
-                    cid, seq, log_ns, pub_ns, n = msg_head.unpack(take(msg_head.size))
-                    w.add_message(channels[cid], log_ns, take(n), pub_ns, seq)
-                elif kind == b"S":
-                    (sid,) = struct.unpack("<H", take(2))
-                    name, enc, data = text(2).decode(), text(2).decode(), text(4)
-                    schemas[sid] = w.register_schema(name, enc, data)
-                elif kind == b"C":
-                    cid, sid = struct.unpack("<HH", take(4))
-                    topic, enc = text(2).decode(), text(2).decode()
-                    channels[cid] = w.register_channel(topic, enc, schemas[sid])
-                elif kind == b"E":
-                    break
-                else:
-                    raise ValueError("unknown record %r" % kind)
-        except (EOFError, KeyError, ValueError) as e:
-            sys.stderr.write("mcap_writer.py: %s\n" % e)
-            w.finish()
-            return 1
-        w.finish()
-    return 0
-
-
-def _version():
+    # 1 MiB chunks, with the summary, statistics and message indexes that
+    # Foxglove seeks with (the SDK's defaults); one compression thread: the
+    # machine's cores belong to the runs.
+    opts = MCAPWriteOptions(compression=comp, profile="", chunk_size=1 << 20, compression_threads=0)
+    if os.path.lexists(sys.argv[1]):
+        os.unlink(sys.argv[1])
+    w = foxglove.open_mcap(sys.argv[1], writer_options=opts)
     try:
-        from importlib.metadata import version
-
-        return version("mcap")
-    except Exception:  # noqa: BLE001 - only for the header's library string
-        return "?"
+        while True:
+            kind = take(1)
+            if kind == b"M":
+                cid, _seq, log_ns, _pub_ns, n = msg_head.unpack(take(msg_head.size))
+                channels[cid].log(take(n), log_ns)
+            elif kind == b"S":
+                (sid,) = struct.unpack("<H", take(2))
+                name, enc, data = text(2).decode(), text(2).decode(), text(4)
+                schemas[sid] = Schema(name=name, encoding=enc, data=data)
+            elif kind == b"C":
+                cid, sid = struct.unpack("<HH", take(4))
+                topic, enc = text(2).decode(), text(2).decode()
+                # the SDK's own channel (foxglove.Channel without its JSON-dict
+                # conveniences): any encoding, with or without a schema
+                channels[cid] = BaseChannel(topic, enc, schemas[sid], None)
+            elif kind == b"E":
+                break
+            else:
+                raise ValueError("unknown record %r" % kind)
+    except (EOFError, KeyError, ValueError) as e:
+        sys.stderr.write("mcap_writer.py: %s\n" % e)
+        w.close()
+        return 1
+    w.close()
+    return 0
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """tests/test_mcap.c's independent reader: an MCAP file of hil-mcap read back
-with the MCAP project's Python reader (build/venv, deps/python.txt), checked
+with the MCAP project's Python reader (build/venv, deps/python.txt), which
+shares no code with the file's writer (the Foxglove SDK's, in Rust), checked
 against what the test wrote into the log (REF, JSON) and against the run's
 config files, read here with configparser. Nothing of hil-mcap's code is used:
 the expected transforms are recomputed from PLANT_TRUTH's and RIG_STATE's
@@ -104,6 +105,53 @@ def same_vec(a, b, tol, what):
         fail("%s: %s, expected %s" % (what, a, b))
 
 
+# ---- the scene's JSON against the Foxglove SDK's own message types ----
+# Each key of a Foxglove message, the SDK class of its value (a list: of its
+# elements); the rest are scalars, strings or lists of numbers.
+FOX_FIELDS = {
+    "timestamp": "Timestamp", "lifetime": "Duration", "pose": "Pose", "position": "Vector3",
+    "orientation": "Quaternion", "rotation": "Quaternion", "translation": "Vector3", "size": "Vector3",
+    "color": "Color", "colors": "Color", "points": "Point3", "entities": "SceneEntity",
+    "deletions": "SceneEntityDeletion", "transforms": "FrameTransform", "metadata": "KeyValuePair",
+    "cubes": "CubePrimitive", "lines": "LinePrimitive", "cylinders": "CylinderPrimitive",
+    "spheres": "SpherePrimitive", "arrows": "ArrowPrimitive", "texts": "TextPrimitive",
+}
+FOX_ENUMS = {("LinePrimitive", "type"): "LinePrimitiveLineType", ("SceneEntityDeletion", "type"): "SceneEntityDeletionType"}
+
+
+def fox_build(cls_name, obj, where):
+    """The SDK's message cls_name (foxglove.messages) made from a JSON object
+    of the file: fails on a key the SDK's type lacks or a value of the wrong
+    type, so the scene's hand-written JSON Schemas (mcap/mcap_foxglove.c)
+    are checked against the SDK's definitions (the protobuf schemas Foxglove
+    publishes). Returns the message, encoded by the SDK as a last check."""
+    import foxglove.messages as fm
+
+    kw = {}
+    for k, v in obj.items():
+        enum = FOX_ENUMS.get((cls_name, k))
+        if enum:
+            members = [getattr(getattr(fm, enum), a) for a in dir(getattr(fm, enum)) if a[:1].isupper()]
+            hit = [e for e in members if int(e) == v]
+            if len(hit) != 1:
+                fail("%s: %s.%s = %r is no %s" % (where, cls_name, k, v, enum))
+            v = hit[0]
+        elif k == "data" and cls_name == "RawImage":
+            v = base64.b64decode(v)
+        elif k in FOX_FIELDS:
+            sub = FOX_FIELDS[k]
+            v = [fox_build(sub, x, where) for x in v] if isinstance(v, list) else fox_build(sub, v, where)
+        kw[k] = v
+    try:
+        cls = getattr(fm, cls_name)
+        msg = cls(kw["sec"], kw.get("nsec")) if cls_name in ("Timestamp", "Duration") else cls(**kw)
+        if hasattr(msg, "encode"):
+            msg.encode()
+    except (TypeError, ValueError, OverflowError, AttributeError) as e:
+        fail("%s: %s %s: not the Foxglove SDK's type: %s" % (where, cls_name, sorted(obj), e))
+    return msg
+
+
 def main():
     if len(sys.argv) == 3 and sys.argv[1] == "--counts":
         counts = {}
@@ -131,6 +179,14 @@ def main():
             obj = json.loads(m.data)
             if set(obj) - set(props) or (s.name.startswith("hil.") and set(obj) != set(props)):
                 fail("%s: fields %s, schema %s" % (ch.topic, sorted(obj), sorted(props)))
+    # the scene's messages: each one the Foxglove SDK's own type
+    n_fox = 0
+    for s, ch, m in msgs:
+        if s is not None and s.name.startswith("foxglove."):
+            fox_build(s.name[len("foxglove."):], json.loads(m.data), ch.topic)
+            n_fox += 1
+    if n_fox == 0:
+        fail("no Foxglove scene messages")
     # raw events: their bytes
     raw = [m.data.hex() for _, ch, m in by_topic.get("FOREIGN", [])]
     if raw != [r["hex"] for r in ref["raw"]]:
@@ -143,8 +199,12 @@ def main():
         for k in ("r0_I", "q_IB", "pe_I", "q_IE", "rt_I", "q_IT", "theta"):
             if j[k] != t[k]:
                 fail("PLANT_TRUTH %s: %s, wrote %s" % (k, j[k], t[k]))
-        if m.log_time != t["log_us"] * 1000 or m.publish_time != max(t["utime"], 0) * 1000 or m.sequence != t["seq"]:
-            fail("PLANT_TRUTH times: %d %d %d" % (m.log_time, m.publish_time, m.sequence))
+        # the Foxglove SDK writes the log time as the publish time; the
+        # message's own time and seq are in its JSON
+        if m.log_time != t["log_us"] * 1000 or m.publish_time != m.log_time:
+            fail("PLANT_TRUTH times: %d %d" % (m.log_time, m.publish_time))
+        if j["utime"] != t["utime"] or j["seq"] != t["seq"]:
+            fail("PLANT_TRUTH utime, seq: %d %d, wrote %d %d" % (j["utime"], j["seq"], t["utime"], t["seq"]))
 
     cfg = ref["config"]
     scn = find_ini(cfg, "truth", "target")
@@ -157,7 +217,8 @@ def main():
     tf = {}
     for _, _, m in by_topic["/tf"]:
         for x in json.loads(m.data)["transforms"]:
-            tf[(x["parent_frame_id"], x["child_frame_id"], m.publish_time)] = x
+            ts = x["timestamp"]
+            tf[(x["parent_frame_id"], x["child_frame_id"], ts["sec"] * 10**9 + ts["nsec"])] = x
     n_checked = 0
     for t in ref["truth"]:
         pt = max(t["utime"], 0) * 1000
