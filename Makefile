@@ -129,7 +129,7 @@ $(BUILD)/gen/python/.stamp: $(LCM_SRC)
 	@touch $@
 
 # ---- Python: the MCAP writer of hil-mcap and the tests' MCAP reader -----------
-# The MCAP project's `mcap` package and its compressors, pinned in
+# The Foxglove SDK (the writer) and the MCAP project's `mcap` reader, pinned in
 # deps/python.txt, in a venv of build/ (Debian 12 refuses a system pip);
 # made again when the list changes. One venv for plain and SANITIZE builds.
 VENV       := build/venv

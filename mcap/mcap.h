@@ -6,8 +6,8 @@
  *
  * The core is pure: mcap_conv_event() takes one log event and hands the
  * records it makes to a sink (schemas and channels once, before their
- * first message); the file itself is written by the MCAP project's own
- * writer behind the sink (mcap_app.h: the Python `mcap` package, fed
+ * first message); the file itself is written by the Foxglove SDK's MCAP
+ * writer behind the sink (mcap_app.h: its Python package, fed
  * through a pipe). No LCM handle, no clock, no globals.
  *
  *   mcap_conv_t *c = mcap_conv_create(&scene, &sink);

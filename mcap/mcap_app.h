@@ -1,7 +1,7 @@
 /* hil-mcap's process (mcap/main_mcap.c is its command line): a run
  * directory's or a log's events through the converter (mcap.h) into the
- * MCAP project's own writer, the Python `mcap` package of build/venv
- * (deps/python.txt), which runs as a child process fed through a pipe
+ * Foxglove SDK's MCAP writer, its Python package `foxglove-sdk` in
+ * build/venv (deps/python.txt), which runs as a child process fed through a pipe
  * (mcap/mcap_writer.py gives the records). */
 #pragma once
 

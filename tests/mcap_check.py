@@ -116,7 +116,10 @@ FOX_FIELDS = {
     "cubes": "CubePrimitive", "lines": "LinePrimitive", "cylinders": "CylinderPrimitive",
     "spheres": "SpherePrimitive", "arrows": "ArrowPrimitive", "texts": "TextPrimitive",
 }
-FOX_ENUMS = {("LinePrimitive", "type"): "LinePrimitiveLineType", ("SceneEntityDeletion", "type"): "SceneEntityDeletionType"}
+FOX_ENUMS = {
+    ("LinePrimitive", "type"): "LinePrimitiveLineType",
+    ("SceneEntityDeletion", "type"): "SceneEntityDeletionType",
+}
 
 
 def fox_build(cls_name, obj, where):

@@ -1,9 +1,10 @@
 /* hil-mcap (mcap/): the converter's records in order through a memory sink,
  * and the round trip: seeded random logs (PLANT_TRUTH, RIG_STATE,
  * CAMERA_IMAGE, GYRO, foreign bytes) in a run directory with the project's
- * config files, converted by hil-mcap, read back by the MCAP project's own
- * Python reader (tests/mcap_check.py, build/venv): every message, counts
- * equal to hil-report's channel table, PLANT_TRUTH's fields exactly, the
+ * config files, converted by hil-mcap (the Foxglove SDK's writer), read back
+ * by the MCAP project's own Python reader (tests/mcap_check.py, build/venv):
+ * every message, counts equal to hil-report's channel table, PLANT_TRUTH's
+ * fields exactly, each scene message as the SDK's own type, the
  * scene's transforms recomputed from PLANT_TRUTH and RIG_STATE, the arm's
  * links against the robot file; a damaged log: exit 3 naming the byte. */
 #include <check.h>
