@@ -76,6 +76,56 @@ static int pipe_message(void *user, int channel_id, uint32_t seq, int64_t log_ns
                : 0;
 }
 
+mcap_sink_t mcap_app_pipe_sink(FILE *pipe)
+{
+    mcap_sink_t s = {pipe_schema, pipe_channel, pipe_message, pipe};
+    return s;
+}
+
+const char *mcap_app_python(const char *python)
+{
+    return python ? python : g_getenv("HIL_MCAP_PYTHON") ? g_getenv("HIL_MCAP_PYTHON") : HIL_MCAP_PYTHON;
+}
+
+FILE *mcap_app_writer_start(const char *prog, const char *python, const char *const *args, GPid *pid)
+{
+    const char *writer = HIL_MCAP_WRITER;
+    if (!g_file_test(python, G_FILE_TEST_IS_EXECUTABLE) || !g_file_test(writer, G_FILE_TEST_IS_REGULAR)) {
+        fprintf(stderr, "%s: the writer needs %s (`make all` makes build/venv from deps/python.txt) and %s\n", prog,
+                python, writer);
+        return NULL;
+    }
+    GPtrArray *argv = g_ptr_array_new();
+    g_ptr_array_add(argv, (char *)python);
+    g_ptr_array_add(argv, (char *)writer);
+    for (int i = 0; args[i]; i++)
+        g_ptr_array_add(argv, (char *)args[i]);
+    g_ptr_array_add(argv, NULL);
+    g_autoptr(GError) err = NULL;
+    int in_fd = -1;
+    gboolean ok = g_spawn_async_with_pipes(NULL, (char **)argv->pdata, NULL, G_SPAWN_DO_NOT_REAP_CHILD, NULL, NULL, pid,
+                                           &in_fd, NULL, NULL, &err);
+    g_ptr_array_free(argv, TRUE);
+    if (!ok) {
+        fprintf(stderr, "%s: cannot start the writer: %s\n", prog, err->message);
+        return NULL;
+    }
+    FILE *pipe = fdopen(in_fd, "wb");
+    setvbuf(pipe, NULL, _IOFBF, 1 << 20);
+    return pipe;
+}
+
+int mcap_app_writer_end(FILE *pipe, GPid pid, int ok)
+{
+    int sent = ok && put(pipe, "E", 1) == 0;
+    sent = fclose(pipe) == 0 && sent;
+    int status = 0;
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    g_spawn_close_pid(pid);
+    return !sent ? -1 : WIFEXITED(status) && WEXITSTATUS(status) == 0 ? 0 : -2;
+}
+
 /* ---- the run's config files ---- */
 
 static int cmp_names(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
@@ -106,10 +156,7 @@ static char *find_ini(const char *dir, int depth, const char *g1, const char *g2
     return found;
 }
 
-/* Read what the scene needs from the run's config files under dir (NULL:
- * none); a file that is not there leaves its part out (said on stderr), a
- * file that is there and wrong is an error (-1, its message on stderr). */
-static int scene_load(const char *dir, mcap_scene_cfg_t *s)
+int mcap_app_scene_load(const char *dir, mcap_scene_cfg_t *s)
 {
     memset(s, 0, sizeof *s);
     s->target_size = 1.0;
@@ -228,7 +275,7 @@ int mcap_app_run(const mcap_app_opts_t *o)
         cfg_dir = NULL;
     }
     mcap_scene_cfg_t scene;
-    if (scene_load(cfg_dir, &scene) != 0)
+    if (mcap_app_scene_load(cfg_dir, &scene) != 0)
         return MCAP_EXIT_USAGE;
     g_autoptr(GError) err = NULL;
     hil_log_t *log = hil_log_open(log_path, &err);
@@ -236,46 +283,27 @@ int mcap_app_run(const mcap_app_opts_t *o)
         fprintf(stderr, "hil-mcap: %s\n", err->message);
         return MCAP_EXIT_USAGE;
     }
-    const char *python = o->python                     ? o->python
-                         : g_getenv("HIL_MCAP_PYTHON") ? g_getenv("HIL_MCAP_PYTHON")
-                                                       : HIL_MCAP_PYTHON;
-    const char *writer = o->writer ? o->writer : HIL_MCAP_WRITER;
-    if (!g_file_test(python, G_FILE_TEST_IS_EXECUTABLE) || !g_file_test(writer, G_FILE_TEST_IS_REGULAR)) {
-        fprintf(stderr, "hil-mcap: the writer needs %s (`make all` makes build/venv from deps/python.txt) and %s\n",
-                python, writer);
+    double t0 = now_s();
+    const char *args[] = {o->output, comp, NULL};
+    GPid pid;
+    FILE *pipe = mcap_app_writer_start("hil-mcap", mcap_app_python(o->python), args, &pid);
+    if (!pipe) {
         hil_log_close(log);
         return MCAP_EXIT_USAGE;
     }
-    double t0 = now_s();
-    char *argv[] = {(char *)python, (char *)writer, (char *)o->output, (char *)comp, NULL};
-    GPid pid;
-    int in_fd = -1;
-    if (!g_spawn_async_with_pipes(NULL, argv, NULL, G_SPAWN_DO_NOT_REAP_CHILD, NULL, NULL, &pid, &in_fd, NULL, NULL,
-                                  &err)) {
-        fprintf(stderr, "hil-mcap: cannot start the writer: %s\n", err->message);
-        hil_log_close(log);
-        return MCAP_EXIT_WRITER;
-    }
-    FILE *pipe = fdopen(in_fd, "wb");
-    setvbuf(pipe, NULL, _IOFBF, 1 << 20);
-    mcap_sink_t sink = {pipe_schema, pipe_channel, pipe_message, pipe};
+    mcap_sink_t sink = mcap_app_pipe_sink(pipe);
     mcap_conv_t *conv = mcap_conv_create(&scene, &sink);
     int64_t damaged = convert_log(log, log_path, conv);
-    int sent = damaged >= 0 && put(pipe, "E", 1) == 0;
-    sent = fclose(pipe) == 0 && sent;
-    int status = 0;
-    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-    }
-    g_spawn_close_pid(pid);
+    int end = mcap_app_writer_end(pipe, pid, damaged >= 0);
     double dt = now_s() - t0;
     mcap_conv_stats_t st;
     mcap_conv_stats(conv, &st);
     mcap_conv_destroy(conv);
     int64_t events = hil_log_events(log);
     hil_log_close(log);
-    if (!sent || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    if (end != 0) {
         fprintf(stderr, "hil-mcap: %s: the writer failed (%s): the file is incomplete\n", o->output,
-                !sent ? "it stopped reading" : "non-zero exit");
+                end == -1 ? "it stopped reading" : "non-zero exit");
         return MCAP_EXIT_WRITER;
     }
     struct stat sb;

@@ -1,8 +1,11 @@
 #!/usr/bin/env python3
-"""hil-mcap's file writer: the Foxglove SDK's MCAP writer (the `foxglove-sdk`
-package of PyPI, pinned in deps/python.txt) fed by hil-mcap through a pipe.
+"""hil-mcap's file writer and hil-foxglove's server: the Foxglove SDK (the
+`foxglove-sdk` package of PyPI, pinned in deps/python.txt) fed through a pipe.
 
-Usage: mcap_writer.py OUT.mcap COMPRESSION   (zstd, lz4 or none)
+Usage: mcap_writer.py OUT.mcap COMPRESSION   (zstd, lz4 or none): an MCAP file
+       mcap_writer.py --live HOST PORT        the SDK's WebSocket server, read-only
+                                              (no client publishing, services or
+                                              parameters), until the end record
 
 Reads records from standard input, little-endian (mcap/mcap_app.c writes them):
   b'S' u16 id, u16 n, name, u16 n, encoding, u32 n, data     a schema
@@ -27,10 +30,10 @@ from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 
 def main():
-    if len(sys.argv) != 3 or sys.argv[2] not in ("zstd", "lz4", "none"):
-        sys.stderr.write("usage: mcap_writer.py OUT.mcap zstd|lz4|none\n")
+    live = len(sys.argv) == 4 and sys.argv[1] == "--live" and sys.argv[3].isdigit()
+    if not live and (len(sys.argv) != 3 or sys.argv[2] not in ("zstd", "lz4", "none")):
+        sys.stderr.write("usage: mcap_writer.py OUT.mcap zstd|lz4|none | --live HOST PORT\n")
         return 2
-    comp = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}[sys.argv[2]]
     inp = sys.stdin.buffer
 
     def take(n):
@@ -46,13 +49,22 @@ def main():
     foxglove.set_log_level("ERROR")
     schemas, channels = {0: None}, {}
     msg_head = struct.Struct("<HIqqI")
-    # 1 MiB chunks, with the summary, statistics and message indexes that
-    # Foxglove seeks with (the SDK's defaults); one compression thread: the
-    # machine's cores belong to the runs.
-    opts = MCAPWriteOptions(compression=comp, profile="", chunk_size=1 << 20, compression_threads=0)
-    if os.path.lexists(sys.argv[1]):
-        os.unlink(sys.argv[1])
-    w = foxglove.open_mcap(sys.argv[1], writer_options=opts)
+    if live:
+        w = foxglove.start_server(name="hil-foxglove", host=sys.argv[2], port=int(sys.argv[3]))
+        sys.stderr.write("hil-foxglove: serving ws://%s:%d (Foxglove: Open connection, Foxglove WebSocket)\n"
+                         % (sys.argv[2], w.port))
+        sys.stderr.flush()
+        close = w.stop
+    else:
+        # 1 MiB chunks, with the summary, statistics and message indexes that
+        # Foxglove seeks with (the SDK's defaults); one compression thread:
+        # the machine's cores belong to the runs.
+        comp = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}[sys.argv[2]]
+        opts = MCAPWriteOptions(compression=comp, profile="", chunk_size=1 << 20, compression_threads=0)
+        if os.path.lexists(sys.argv[1]):
+            os.unlink(sys.argv[1])
+        w = foxglove.open_mcap(sys.argv[1], writer_options=opts)
+        close = w.close
     try:
         while True:
             kind = take(1)
@@ -75,9 +87,9 @@ def main():
                 raise ValueError("unknown record %r" % kind)
     except (EOFError, KeyError, ValueError) as e:
         sys.stderr.write("mcap_writer.py: %s\n" % e)
-        w.close()
+        close()
         return 1
-    w.close()
+    close()
     return 0
 
 

@@ -6,14 +6,18 @@
  * every message, counts equal to hil-report's channel table, PLANT_TRUTH's
  * fields exactly, each scene message as the SDK's own type, the
  * scene's transforms recomputed from PLANT_TRUTH and RIG_STATE, the arm's
- * links against the robot file; a damaged log: exit 3 naming the byte. */
+ * links against the robot file; a damaged log: exit 3 naming the byte;
+ * hil-foxglove's live scene through a WebSocket client. */
 #include <check.h>
 #include <glib.h>
 #include <glib/gstdio.h>
 #include <lcm/eventlog.h>
 #include <math.h>
+#include <signal.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
 
 #include "common/hil_math.h"
 #include "hil/hil_camera_image_t.h"
@@ -479,6 +483,75 @@ START_TEST(help_and_bad_arguments)
 }
 END_TEST
 
+/* hil-foxglove: PLANT_TRUTH published on the test's own bus reaches a
+ * WebSocket client (tests/foxglove_client.py, Foxglove's protocol) as /tf
+ * and /scene/space; /tf's I->T is exactly the rt_I of the truth of its
+ * timestamp. Bounded: at most 20 s of 50 Hz truths. */
+START_TEST(live_scene_over_websocket)
+{
+    char *dir = tp_dir_new("hil-foxglove");
+    static const char *const kConfigs[] = {"scenario/paper.ini", "robot/table1.ini", "rig/rig.ini",
+                                           "camera/camera.ini"};
+    for (size_t i = 0; i < G_N_ELEMENTS(kConfigs); i++)
+        copy_config(dir, kConfigs[i]);
+    g_autofree char *url = tp_url(0);
+    const char *args[] = {"--lcm-url", url, "--port", "0", "--run-dir", dir, NULL};
+    pid_t fg = tp_spawn(dir, "fg", "hil-foxglove", args);
+    int port = 0;
+    for (int64_t t0 = tp_mono_us(); !port && tp_mono_us() - t0 < 20 * 1000000LL; g_usleep(20000)) {
+        g_autofree char *e = tp_read(dir, "fg", "err");
+        const char *p = strstr(e, "serving ws://127.0.0.1:");
+        port = p ? atoi(p + strlen("serving ws://127.0.0.1:")) : 0;
+    }
+    ck_assert_int_gt(port, 0); /* bound to 127.0.0.1 by default */
+    g_autofree char *py = venv_python(), *ports = g_strdup_printf("%d", port);
+    g_autofree char *script = g_build_filename(tp_root(), "tests", "foxglove_client.py", NULL);
+    const char *cargv[] = {py, script, ports, "20", NULL};
+    pid_t client = tp_spawn_argv(dir, "client", cargv, NULL);
+    lcm_t *lcm = lcm_create(url);
+    ck_assert_ptr_nonnull(lcm);
+    enum { kMax = 1000 };
+    static hil_plant_truth_t sent[kMax];
+    rng_seed(23);
+    int k = 0, status = -1;
+    for (; k < kMax && status < 0; k++) {
+        sent[k] = rnd_truth(10000 * (int64_t)k, k);
+        ck_assert_int_eq(hil_plant_truth_t_publish(lcm, "PLANT_TRUTH", &sent[k]), 0);
+        g_usleep(20000);
+        int st;
+        if (waitpid(client, &st, WNOHANG) == client)
+            status = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+    }
+    if (status < 0)
+        status = tp_wait(client, 1000000, NULL);
+    lcm_destroy(lcm);
+    g_autofree char *cout = tp_read(dir, "client", "out"), *cerr = tp_read(dir, "client", "err");
+    ck_assert_msg(status == 0, "client exit %d after %d truths: %s", status, k, cerr);
+    ck_assert_ptr_nonnull(strstr(cout, "\"/tf\": \"foxglove.FrameTransforms\""));
+    ck_assert_ptr_nonnull(strstr(cout, "\"/scene/space\": \"foxglove.SceneUpdate\""));
+    for (const char *const *id = (const char *const[]){"carrier", "arm", "target", "tag", NULL}; *id; id++) {
+        g_autofree char *want = g_strdup_printf("\"id\": \"%s\"", *id);
+        ck_assert_msg(strstr(cout, want), "/scene/space has no entity %s", *id);
+    }
+    const char *it = strstr(cout, "\nIT ");
+    ck_assert_ptr_nonnull(it);
+    long long sec, nsec;
+    double p[3];
+    ck_assert_int_eq(sscanf(it, " IT %lld %lld %lf %lf %lf", &sec, &nsec, &p[0], &p[1], &p[2]), 5);
+    int64_t utime = sec * 1000000 + nsec / 1000;
+    ck_assert(utime % 10000 == 0 && utime / 10000 < k);
+    const hil_plant_truth_t *t = &sent[utime / 10000];
+    for (int i = 0; i < 3; i++)
+        ck_assert_msg(p[i] == t->rt_I[i], "I->T %d: %.17g, published %.17g", i, p[i], t->rt_I[i]);
+    kill(fg, SIGINT);
+    ck_assert_int_eq(tp_wait(fg, 10 * 1000000LL, NULL), 0);
+    g_autofree char *ferr = tp_read(dir, "fg", "err");
+    ck_assert_msg(strstr(ferr, "messages received"), "%s", ferr);
+    tp_tree_remove(dir);
+    g_free(dir);
+}
+END_TEST
+
 static Suite *mcap_suite(void)
 {
     Suite *s = suite_create("mcap");
@@ -489,6 +562,7 @@ static Suite *mcap_suite(void)
     tcase_add_test(tc, help_and_bad_arguments);
     tcase_add_test(tc, round_trip_seeded_runs);
     tcase_add_test(tc, damaged_log_names_offset);
+    tcase_add_test(tc, live_scene_over_websocket);
     suite_add_tcase(s, tc);
     return s;
 }
