@@ -22,6 +22,34 @@ static void on_any(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
     }
 }
 
+/* A running set's bus from its run directory's manifest.ini [run]
+ * (hil-launch writes it at the start): its URL unless --lcm-url names one,
+ * its lanes and its run id unless the environment sets them, so that every
+ * lane is heard and this node's HEARTBEAT is of the run (not a foreign
+ * run's, which the set's processes would count as rejects). */
+static void join_set(hil_proc_t *p, const char *run_dir)
+{
+    g_autofree char *path = g_build_filename(run_dir, "manifest.ini", NULL);
+    g_autoptr(GKeyFile) kf = g_key_file_new();
+    if (!g_key_file_load_from_file(kf, path, G_KEY_FILE_NONE, NULL))
+        return;
+    g_autofree char *url = g_key_file_get_string(kf, "run", "lcm_url", NULL);
+    g_autofree char *lanes = g_key_file_get_string(kf, "run", "lanes", NULL);
+    g_autofree char *run_id = g_key_file_get_string(kf, "run", "run_id", NULL);
+    if (url && !hil_proc_cli(p)->lcm_url)
+        hil_proc_set_lcm_url(p, url);
+    if (lanes && !g_getenv("HIL_LCM_LANES"))
+        g_setenv("HIL_LCM_LANES", lanes, TRUE);
+    if (run_id && !g_getenv("HIL_RUN_ID"))
+        g_setenv("HIL_RUN_ID", run_id, TRUE);
+    fprintf(stderr, "%s: the set of %s: %s, lanes %s, run %s\n", hil_proc_name(p), path,
+            hil_proc_cli(p)->lcm_url ? hil_proc_cli(p)->lcm_url
+            : url                    ? url
+                                     : "(default URL)",
+            g_getenv("HIL_LCM_LANES") ? g_getenv("HIL_LCM_LANES") : "off",
+            g_getenv("HIL_RUN_ID") ? g_getenv("HIL_RUN_ID") : "-");
+}
+
 int foxglove_app_configure(hil_proc_t *p, void *app, GError **err)
 {
     foxglove_app_t *a = app;
@@ -34,6 +62,8 @@ int foxglove_app_configure(hil_proc_t *p, void *app, GError **err)
         g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "--run-dir=%s: not a directory", a->run_dir);
         return HIL_EXIT_USAGE;
     }
+    if (a->run_dir)
+        join_set(p, a->run_dir);
     if (mcap_app_scene_load(a->run_dir, &a->scene) != 0)
         return HIL_EXIT_USAGE;
     g_autofree char *port = g_strdup_printf("%d", a->port);

@@ -9,7 +9,9 @@ int main(int argc, char **argv)
     foxglove_app_t a = {.port = 8765};
     GOptionEntry entries[] = {
         {"run-dir", 'd', 0, G_OPTION_ARG_FILENAME, &a.run_dir,
-         "the set's run directory (hil-launch --run-dir): the scene's scenario, robot, rig and camera files", "DIR"},
+         "the set's run directory (hil-launch --run-dir): the scene's scenario, robot, rig and camera files, and "
+         "from manifest.ini the set's LCM URL (unless --lcm-url), lanes and run id (unless set in the environment)",
+         "DIR"},
         {"host", 0, 0, G_OPTION_ARG_STRING, &a.host, "address to serve on (default 127.0.0.1: this host only)", "ADDR"},
         {"port", 'p', 0, G_OPTION_ARG_INT, &a.port, "TCP port (default 8765, Foxglove's; 0: any free one)", "N"},
         {"python", 0, 0, G_OPTION_ARG_FILENAME, &a.python,

@@ -122,6 +122,8 @@ def main():
                         if (x["parent_frame_id"], x["child_frame_id"]) == ("I", "T"):
                             v, ts = x["translation"], x["timestamp"]
                             print("IT %d %d %r %r %r" % (ts["sec"], ts["nsec"], v["x"], v["y"], v["z"]))
+                    s.sendall(bytes([0x88, 0x80]) + os.urandom(4))  # close, masked, no payload
+                    s.close()
                     return 0
     except (OSError, EOFError, ValueError) as e:
         sys.stderr.write("foxglove_client: %s\n" % e)
