@@ -680,7 +680,7 @@ START_TEST(until_done_ends_on_captured_or_abort)
     ck_assert_msg(strstr(out, "at the end: ") != NULL && strstr(out, "|dP| 0.3000 m") != NULL &&
                       strstr(out, "m0 671.5 kg") != NULL,
                   "%s", out);
-    out = tp_read(tmpdir, "captured", "out");
+    /* the stray sender of this run was named (the other run's, refused silently) */
     ck_assert_msg(strstr(out, "CONTROLLER_STATUS from a second sender") != NULL, "%s", out);
     g_free(out);
     ck_assert_int_eq(until_done_with(9, LAUNCH_MODE_ABORT, "aborted"), launch_exit_status(LAUNCH_END_ABORT));
