@@ -685,18 +685,7 @@ static char *manifest_get(const char *run_dir, const char *group, const char *ke
 
 static int launch_set(const char *dir, const char *tag, const char *const *extra)
 {
-    const char *argv[16];
-    char *path = tp_bin("hil-launch");
-    char *abs = g_canonicalize_filename(path, NULL);
-    int k = 0;
-    argv[k++] = abs;
-    for (int i = 0; extra[i] && k < 15; i++)
-        argv[k++] = extra[i];
-    argv[k] = NULL;
-    int rc = tp_wait(tp_spawn_argv(dir, tag, argv, tp_root()), 60000000, NULL);
-    g_free(path);
-    g_free(abs);
-    return rc;
+    return tp_wait(tp_spawn_in_root(dir, tag, "hil-launch", extra), 60000000, NULL);
 }
 
 /* The plant-side set (lockstep, 3 s) with a second hil-jog publishing

@@ -40,18 +40,7 @@ static char *write_set(const char *name, const char *text)
  * into tmpdir/<tag>.out and .err. */
 static pid_t launch(const char *tag, const char *const *args)
 {
-    const char *argv[40];
-    char *path = tp_bin("hil-launch");
-    char *abs = g_canonicalize_filename(path, NULL);
-    int argc = 0;
-    argv[argc++] = abs;
-    for (int i = 0; args[i] && argc < 39; i++)
-        argv[argc++] = args[i];
-    argv[argc] = NULL;
-    pid_t pid = tp_spawn_argv(tmpdir, tag, argv, tp_root());
-    g_free(path);
-    g_free(abs);
-    return pid;
+    return tp_spawn_in_root(tmpdir, tag, "hil-launch", args);
 }
 
 /* Wait until tmpdir/<tag>.out contains text; 0 on time-out. */

@@ -52,6 +52,11 @@ pid_t tp_spawn_argv(const char *dir, const char *tag, const char *const *argv, c
  * excluded), stdout and stderr into dir/<tag>.out and dir/<tag>.err. */
 pid_t tp_spawn(const char *dir, const char *tag, const char *name, const char *const *args);
 
+/* tp_spawn(), the executable by its absolute path, run in the project's
+ * root (tp_root(): relative config paths such as config/sets/capture.ini
+ * resolve there); hil-launch's tests start their sets this way. */
+pid_t tp_spawn_in_root(const char *dir, const char *tag, const char *name, const char *const *args);
+
 /* tp_spawn() with the arguments as a va_list of const char *, ended by NULL. */
 pid_t tp_spawnv(const char *dir, const char *tag, const char *name, va_list ap);
 

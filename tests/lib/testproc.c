@@ -78,6 +78,22 @@ pid_t tp_spawn(const char *dir, const char *tag, const char *name, const char *c
     return pid;
 }
 
+pid_t tp_spawn_in_root(const char *dir, const char *tag, const char *name, const char *const *args)
+{
+    const char *argv[40];
+    char *path = tp_bin(name);
+    char *abs = g_canonicalize_filename(path, NULL);
+    int argc = 0;
+    argv[argc++] = abs;
+    for (int i = 0; args && args[i] && argc < 39; i++)
+        argv[argc++] = args[i];
+    argv[argc] = NULL;
+    pid_t pid = tp_spawn_argv(dir, tag, argv, tp_root());
+    g_free(path);
+    g_free(abs);
+    return pid;
+}
+
 pid_t tp_spawnv(const char *dir, const char *tag, const char *name, va_list ap)
 {
     const char *args[40];
