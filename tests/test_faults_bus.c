@@ -69,7 +69,8 @@ typedef struct logsum {
     int sp_rises;   /* after the intrusion: JOINT_STATE whose setpoint grew (driven, not ramping down) */
     int64_t intruder, first_intr_utime; /* the intruding sender, the utime of its first JOINT_CMD */
     int64_t owner;                      /* JOINT_CMD's first sender */
-    int me, me_out_of_run;              /* MASS_ESTIMATE of the run; of them stamped outside [t0, t1] */
+    int me;                             /* MASS_ESTIMATE of the run */
+    int64_t me_min;                     /* the earliest MASS_ESTIMATE stamp (INT64_MAX: none) */
     int64_t t0, t1;                     /* PLANT_TRUTH stamps of the run: first, last */
     int foreign;                        /* messages of another run in the log (hil-record keeps none) */
     int64_t ctl_foreign;                /* hil-controller's foreign_run count, its last heartbeat */
@@ -82,6 +83,7 @@ static void read_log(const char *rd, int64_t run_id, logsum_t *s)
     s->run_id = run_id;
     s->first_intr_utime = INT64_MAX;
     s->t0 = INT64_MAX;
+    s->me_min = INT64_MAX;
     s->t1 = INT64_MIN;
     char *path = g_build_filename(rd, "run.lcmlog", NULL);
     hil_log_t *log = hil_log_open(path, NULL);
@@ -134,12 +136,7 @@ static void read_log(const char *rd, int64_t run_id, logsum_t *s)
     for (guint i = 0; i < me->len; i++) {
         int64_t u = *(int64_t *)me->pdata[i];
         s->me++;
-        /* an estimate is of the samples up to its stamp: within the run's
-         * truth, with 1 s of slack for what the recorder missed at its
-         * start on a loaded host (the old run's stamps are all older than
-         * the second run's start: its processes start after the first
-         * run ended) */
-        s->me_out_of_run += u < s->t0 - 1000000 || u > s->t1 + 1000000;
+        s->me_min = MIN(s->me_min, u);
     }
     g_ptr_array_free(me, TRUE);
     hil_log_close(log);
@@ -259,8 +256,14 @@ START_TEST(intruder_beside_the_controller_then_its_log_replayed)
                   (long long)s2.ctl_foreign, (long long)s2.joints_foreign);
     ck_assert_int_eq(s2.intruder, 0); /* one JOINT_CMD publisher in the live run */
     ck_assert_int_gt(s2.me, 0);
-    ck_assert_msg(s2.me_out_of_run == 0, "%d of %d MASS_ESTIMATE stamped outside the run's truth", s2.me_out_of_run,
-                  s2.me);
+    /* An estimate is of the samples up to its stamp. The old run's stamps
+     * all lie before its last truth, and the second run started after the
+     * first had ended: an estimate of the live run stamped that early was
+     * made of the replayed samples. (The live run's own truth span is no
+     * bound: on a loaded host its recorder may miss the first truths, and
+     * the estimator publishes past the plant's last one at the stop.) */
+    ck_assert_msg(s2.me_min > s1.t1, "a MASS_ESTIMATE of the live run stamped %.3f s, before the old run's end %.3f s",
+                  (double)s2.me_min * 1e-6, (double)s1.t1 * 1e-6);
 
     g_free(log2);
     g_free(hex2);
