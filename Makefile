@@ -18,6 +18,12 @@ MODULES := common plant camera estimator rig calib controller launch tools repor
 ifeq ($(SANITIZE),1)
 BUILD ?= build/san
 SANFLAGS := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+# Debian's gcc links --as-needed except under -fsanitize (its spec:
+# %{!fsanitize=*:--as-needed}), so without this every sanitized process and
+# test loads each library it names, about 250 with OpenCV's modules: 0.3 s
+# of CPU to start one hil-controller, and LeakSanitizer scans them all at the
+# exit of every forked check (test_linalg: 24 s of CPU, 2 s with it).
+SAN_LDFLAGS := -Wl,--as-needed
 # -O1, as AddressSanitizer's documentation advises, and line tables only
 # (-g1: a report's stack names file and line): the sanitizer build compiles in
 # half the CPU time of -O2 -g (Eigen's decompositions in common/hil_linalg.cpp
@@ -26,6 +32,7 @@ OPT ?= -O1 -g1
 else
 BUILD ?= build
 SANFLAGS :=
+SAN_LDFLAGS :=
 endif
 
 CC  ?= cc
@@ -76,7 +83,7 @@ GENFLAGS := -std=c11 $(OPT) -w $(SANFLAGS) -include tools/lcmgen-calloc.h $(BASE
 # each against every library, in a fifth of ld.bfd's CPU time; bfd where gold
 # is missing.
 FUSE_LD  := $(shell ld.gold --version >/dev/null 2>&1 && echo -fuse-ld=gold)
-LDFLAGS  := $(SANFLAGS) $(FUSE_LD) $(LDFLAGS)
+LDFLAGS  := $(SANFLAGS) $(SAN_LDFLAGS) $(FUSE_LD) $(LDFLAGS)
 LIBS_ALL := $(call pkg_libs,$(PKGS_ALL)) $(ARAVIS_LIBS) -lm -lpthread
 
 # ---- generated LCM types ----------------------------------------------------
