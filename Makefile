@@ -173,6 +173,10 @@ $$($(1)_LIB): $$($(1)_OBJ) $$($(1)_LIST)
 	@mkdir -p $$(@D)
 	rm -f $$@ && ar rcs $$@ $$(filter %.o,$$^)
 endef
+# the pose plausibility (estimator/est_plaus.h) reads the camera's bundle and
+# intrinsics with the camera's loaders and holds a pose's covariance to the
+# camera's floor (camera/pose_floor.h)
+USES_estimator  := camera
 USES_controller := estimator rig plant camera
 # hil-calibrate: the camera's calibration core and the rig's loader (robot A's
 # tool on its flange, [tool_a] of rig.ini)

@@ -15,6 +15,7 @@
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wshadow"
 #include "camera/camera.h"
+#include "camera/pose_floor.h"
 #pragma GCC diagnostic pop
 
 namespace
@@ -105,10 +106,11 @@ void covariance(const camera_intrinsics_t *K, const hil_xform_t &T, const std::v
             J.at<double>(i, k) = (rp[i] - rm[i]) / (2 * h);
     }
     // Per-coordinate variance from the residuals (dof-corrected), floored
-    // so that a noise-free image does not claim a zero covariance.
+    // so that a noise-free image does not claim a zero covariance (the
+    // floor receivers hold a pose's covariance to: camera/pose_floor.h).
     double n_pts = (double)X.size();
     double s2 = m > 6 ? rms * rms * n_pts / (double)(m - 6) : rms * rms;
-    s2 = std::max(s2, 1e-4);
+    s2 = std::max(s2, CAMERA_POSE_VAR_PX_MIN);
     cv::Mat C = (J.t() * J).inv(cv::DECOMP_SVD) * s2;
     for (int r = 0; r < 6; r++)
         for (int c = 0; c < 6; c++)

@@ -201,6 +201,7 @@ const char *hil_reject_name(hil_reject_t r)
     case HIL_REJECT_RATE: return "rate";
     case HIL_REJECT_QUEUE: return "queue";
     case HIL_REJECT_BAD_MAC: return "bad_mac";
+    case HIL_REJECT_COV_FLOOR: return "cov_floor";
     case HIL_REJECT_N: break;
     }
     return "unknown";

@@ -30,7 +30,8 @@ typedef enum hil_reject {
     HIL_REJECT_RATE = 15,             /* its source above the channel's declared rate (common/hil_inflow.h) */
     HIL_REJECT_QUEUE = 16,            /* the oldest of a full channel queue (common/hil_inflow.h) */
     HIL_REJECT_BAD_MAC = 17,          /* authenticated bus: the MAC is missing or wrong (common/hil_auth.h) */
-    HIL_REJECT_N = 18
+    HIL_REJECT_COV_FLOOR = 18, /* a camera pose's covariance below what the camera can have (camera/pose_floor.h) */
+    HIL_REJECT_N = 19
 } hil_reject_t;
 
 /* A message stamped utime (us) is stale at now (us) when it is further

@@ -20,6 +20,7 @@
 #include "common/hil_math.h"
 #include "common/hil_model.h"
 #include "common/hil_robot.h"
+#include "estimator/est_plaus.h"
 #include "estimator/estimator.h"
 
 #ifdef __cplusplus
@@ -55,6 +56,7 @@ typedef enum ctl_input {
     CTL_IN_STALE = 3,     /* too old to use, or flagged invalid by its producer */
     CTL_IN_TAG_ID = 4,    /* a camera pose naming a tag id outside the bundle */
     CTL_IN_JUMP = 5,      /* a camera pose farther from the last accepted one than physics allows */
+    CTL_IN_COV_FLOOR = 6, /* a camera pose's covariance below what the camera can have at that pose */
 } ctl_input_t;
 
 /* Mounting transforms of config/frames.ini. */
@@ -218,25 +220,18 @@ ctl_input_t ctl_set_camera(ctl_t *ctl, int64_t now_us, int64_t utime, int ok, hi
 
 /* ---- Pose plausibility (ctl_plaus.c, docs/CONTROLLER.md "Pose plausibility") ----
  * Off until ctl_plaus_configure(): then a camera pose naming a tag id not
- * in ids[] is CTL_IN_TAG_ID, and one whose relative pose moved from the
- * last accepted one by more than the bound of ctl_plaus_bound() (rates of
- * ctl_plaus_rates() at both poses' configurations, the target's v_target,
- * w_target, k_sigma of both covariances, half of both exposures) is
- * CTL_IN_JUMP. The bound grows with the time since the last accepted pose,
- * so a genuine pose after an outage is taken again. */
-#define CTL_PLAUS_MAX_IDS 32
-/* k of the measurement term: with Gaussian errors a 5-sigma excursion of
- * one frame's difference has probability below 6e-7 (3 x 10^-4 over a
- * 500-frame run, summed over the 6 components). */
-#define CTL_PLAUS_K_SIGMA 5.0
-typedef struct ctl_plaus_cfg {
-    int enabled;
-    int n_ids;
-    int32_t ids[CTL_PLAUS_MAX_IDS]; /* the bundle's tag ids (the camera's bundle file) */
-    double v_target;                /* m/s, bound on the speed of the bundle M: |v_t| + |omega_t| |r_TM| */
-    double w_target;                /* rad/s, bound on the target's angular rate */
-    double k_sigma;                 /* measurement term: k_sigma sqrt(tr cov_1 + tr cov_2), per block */
-} ctl_plaus_cfg_t;
+ * in ids[] is CTL_IN_TAG_ID, one whose covariance is below what the camera
+ * can have at that pose (cfg->cov_floor) CTL_IN_COV_FLOOR, and one whose
+ * relative pose moved from the last accepted one by more than the bound of
+ * ctl_plaus_bound() (rates of ctl_plaus_rates() at both poses'
+ * configurations, the target's v_target, w_target, k_sigma of both
+ * covariances, half of both exposures) is CTL_IN_JUMP. The bound grows with
+ * the time since the last accepted pose, so a genuine pose after an outage
+ * is taken again. The checks themselves are estimator/est_plaus.h's, which
+ * hil-estimate applies the same way. */
+#define CTL_PLAUS_MAX_IDS EST_PLAUS_MAX_IDS
+#define CTL_PLAUS_K_SIGMA EST_PLAUS_K_SIGMA
+typedef est_plaus_cfg_t ctl_plaus_cfg_t;
 
 /* One camera pose as the controller receives it. */
 typedef struct ctl_camera_in {
@@ -251,11 +246,7 @@ typedef struct ctl_camera_in {
 } ctl_camera_in_t;
 
 /* Why a pose was (or was not) a jump: distances and their bounds. */
-typedef struct ctl_plaus_why {
-    double dp, dp_max;     /* m */
-    double dphi, dphi_max; /* rad */
-    double t;              /* s, time between the poses with the exposures' halves */
-} ctl_plaus_why_t;
+typedef est_plaus_why_t ctl_plaus_why_t;
 
 void ctl_plaus_configure(ctl_t *ctl, const ctl_plaus_cfg_t *cfg);
 /* Bounds on the camera's speed (m/s) and angular rate (rad/s) at joint
@@ -273,8 +264,8 @@ void ctl_plaus_bound(double v, double w, double p_ref, double t, double *dp, dou
 /* 1 when every id is in the configured bundle (or plausibility is off). */
 int ctl_plaus_tags_ok(const ctl_t *ctl, int n_tags, const int32_t *ids);
 /* The jump check of a pose that passed every other: CTL_IN_OK, CTL_IN_JUMP,
- * CTL_IN_NONFINITE / CTL_IN_RANGE for a bad covariance or exposure. *why
- * may be NULL. */
+ * CTL_IN_COV_FLOOR, CTL_IN_NONFINITE / CTL_IN_RANGE for a bad covariance or
+ * exposure. *why may be NULL. */
 ctl_input_t ctl_plaus_check(ctl_t *ctl, const ctl_camera_in_t *in, ctl_plaus_why_t *why);
 /* Make an accepted pose the reference. */
 void ctl_plaus_commit(ctl_t *ctl, const ctl_camera_in_t *in);

@@ -27,6 +27,7 @@ hil_reject_t controller_app_check_input(ctl_input_t r)
     case CTL_IN_RANGE: return HIL_REJECT_RANGE;
     case CTL_IN_TAG_ID: return HIL_REJECT_TAG_ID;
     case CTL_IN_JUMP: return HIL_REJECT_JUMP;
+    case CTL_IN_COV_FLOOR: return HIL_REJECT_COV_FLOOR;
     case CTL_IN_STALE:
     default: return HIL_REJECT_STALE;
     }
@@ -81,24 +82,16 @@ hil_reject_t controller_app_on_camera(const void *msg, int64_t recv_utime, void 
     return controller_app_check_input(r);
 }
 
-static int read_bundle(hil_config_t *c, void *out, GError **err) { return camera_bundle_load(c, out, err); }
-
-/* The pose plausibility of docs/CONTROLLER.md: the camera's own bundle
- * file's ids, the target's drift bound from the scenario, k_sigma 5. */
+/* The pose plausibility of docs/CONTROLLER.md (estimator/est_plaus.h): the
+ * camera's own bundle and intrinsics (its ids, its covariance floor), the
+ * target's drift bound from the scenario, k_sigma 5. */
 static int plaus_config(const app_t *a, const ctl_frames_t *fr, const ctl_scenario_t *scn, hil_vec3_t v_t,
                         ctl_plaus_cfg_t *pc, GError **err)
 {
-    camera_bundle_t b;
-    if (hil_proc_read_config(a->bundle_path ? a->bundle_path : "config/camera/bundle.ini", read_bundle, &b, err) != 0)
+    if (est_plaus_cfg_load(a->camera_path ? a->camera_path : "config/camera/camera.ini",
+                           a->bundle_path ? a->bundle_path : "config/camera/bundle.ini", pc, err) != 0)
         return -1;
-    *pc = (ctl_plaus_cfg_t){.enabled = 1, .n_ids = b.n, .k_sigma = CTL_PLAUS_K_SIGMA};
-    for (int i = 0; i < b.n && i < CTL_PLAUS_MAX_IDS; i++)
-        pc->ids[i] = b.tag[i].id;
-    /* the bundle M on the target: |r_TM| <= |p_TG| + |p_GM|; the target's
-     * rate as the scenario gives it (torque-free, constant in the plant) */
-    double w_t = hil_v3_norm(scn->omega_t_I), r_TM = hil_v3_norm(scn->p_TG) + hil_v3_norm(fr->T_GM.p);
-    pc->v_target = fmax(hil_v3_norm(v_t), hil_v3_norm(scn->v_t_I)) + w_t * r_TM;
-    pc->w_target = w_t;
+    est_plaus_cfg_drift(pc, v_t, scn->v_t_I, scn->omega_t_I, scn->p_TG, fr->T_GM.p);
     return 0;
 }
 

@@ -27,6 +27,7 @@ typedef struct controller_app {
     gchar *check_path;  /* --check-scenario: check this scenario only */
     gchar *est_path;    /* --estimator, NULL: config/estimator.ini */
     gchar *bundle_path; /* --bundle, NULL: config/camera/bundle.ini (hil-camera's file: its tag ids) */
+    gchar *camera_path; /* --camera-config, NULL: config/camera/camera.ini (its [camera]: the covariance floor) */
     gchar *method;      /* --method: overrides the estimator file's [estimator] method; NULL: the file's */
     gboolean fixed_nominal, no_check;
 

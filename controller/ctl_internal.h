@@ -38,15 +38,6 @@ typedef struct win_sample {
     hil_vec3_t dP_E, dPhi_E;
 } win_sample_t;
 
-typedef struct ctl_plaus_ref {
-    int64_t utime;
-    hil_vec3_t p_CM;
-    hil_quat_t q_CM;
-    double tr_p, tr_r; /* traces of its covariance's position and rotation blocks */
-    double exposure_s;
-    double v, w; /* ctl_plaus_rates() at its configuration */
-} ctl_plaus_ref_t;
-
 struct ctl {
     hil_robot_t robot;
     ctl_config_t c;
@@ -82,10 +73,8 @@ struct ctl {
     hil_quat_t dr_q_IB;
     hil_vec3_t dr_dP_I;
     hil_mat3_t dr_R_IG;
-    /* pose plausibility (ctl_plaus.c): its config and the last accepted pose */
-    ctl_plaus_cfg_t pl;
-    int pl_have_ref;
-    ctl_plaus_ref_t pl_ref;
+    /* pose plausibility (ctl_plaus.c, estimator/est_plaus.h): its config and the last accepted pose */
+    est_plaus_t pl;
 };
 
 /* ---- ctl_motion.c --------------------------------------------------------- */

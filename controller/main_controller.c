@@ -36,6 +36,10 @@ int main(int argc, char **argv)
          "Estimator settings, every method (default config/estimator.ini)", "FILE"},
         {"bundle", 'b', 0, G_OPTION_ARG_FILENAME, &a.bundle_path,
          "hil-camera's tag bundle: poses naming other ids are rejected (default config/camera/bundle.ini)", "FILE"},
+        {"camera-config", 0, 0, G_OPTION_ARG_FILENAME, &a.camera_path,
+         "hil-camera's config, its [camera] read: poses whose covariance is below what that camera can have are "
+         "rejected (default config/camera/camera.ini)",
+         "FILE"},
         {"method", 0, 0, G_OPTION_ARG_STRING, &a.method,
          "The estimator method whose estimate the controller uses: paper, rls or integral (default: the estimator "
          "file's [estimator] method)",

@@ -8,10 +8,14 @@
 #include "common/hil_config.h"
 #include "common/hil_log.h"
 #include "common/hil_msg.h"
+#include "common/hil_node.h"
 #include "common/hil_robot.h"
 #include "common/hil_scenario.h"
 #include "estimator/est_msg.h"
+#include "estimator/est_plaus.h"
 #include "estimator/estimator.h"
+
+#define TOOL_JHIST 64 /* joint states kept for the plausibility's configuration (40 Hz: 1.6 s) */
 
 struct est_tool {
     est_tool_opts_t o;
@@ -27,6 +31,17 @@ struct est_tool {
     long samples;
     long cams;
     long decode_errors;
+    /* the controller's checks of a camera pose (ctl_set_camera_in()) */
+    hil_robot_t arm; /* the nominal carrier's: the rates' robot */
+    double m0_nom, r_EC;
+    hil_vec3_t b0_nom;
+    est_plaus_t pl;
+    int have_cam;
+    int64_t cam_utime; /* the last accepted pose's */
+    int nj, hj;        /* joint history: count, index of the newest */
+    int64_t j_utime[TOOL_JHIST];
+    double j_theta[TOOL_JHIST][HIL_NJ];
+    long rejects[HIL_REJECT_N];
 };
 
 static void csv_header(FILE *f)
@@ -81,6 +96,13 @@ static void drain(est_tool_t *r)
 /* The inputs, the same for a log and the bus. */
 void est_tool_joints(est_tool_t *r, const hil_joint_state_t *js)
 {
+    if (r->nj == 0 || js->utime > r->j_utime[r->hj]) {
+        r->hj = (r->hj + 1) % TOOL_JHIST;
+        r->j_utime[r->hj] = js->utime;
+        memcpy(r->j_theta[r->hj], js->theta, sizeof r->j_theta[0]);
+        if (r->nj < TOOL_JHIST)
+            r->nj++;
+    }
     est_asm_joint(r->as, (double)js->utime * 1e-6, js->theta, js->theta_dot);
     drain(r);
 }
@@ -92,14 +114,94 @@ void est_tool_gyro(est_tool_t *r, const hil_gyro_t *g)
     drain(r);
 }
 
+/* The joint angles at t as the controller takes them (ctl_meas_at(): the
+ * two states around t within 0.1 s, interpolated; else the newest): 0, or
+ * -1 when there is no joint state. */
+static int joints_at(const est_tool_t *r, int64_t t, double *theta)
+{
+    if (r->nj == 0)
+        return -1;
+    const int64_t near = 100000;
+    int a = -1, b = -1;
+    for (int k = 0; k < r->nj; k++) {
+        int i = (r->hj - k + TOOL_JHIST) % TOOL_JHIST;
+        if (r->j_utime[i] > t)
+            b = i;
+        else {
+            a = i;
+            break;
+        }
+    }
+    if ((a < 0 || t - r->j_utime[a] > near) && (b < 0 || r->j_utime[b] - t > near)) {
+        memcpy(theta, r->j_theta[r->hj], sizeof r->j_theta[0]);
+        return 0;
+    }
+    int ia = a >= 0 ? a : b, ib = b >= 0 ? b : a;
+    double s = a >= 0 && b >= 0 ? (double)(t - r->j_utime[ia]) / (double)(r->j_utime[ib] - r->j_utime[ia]) : 0.0;
+    for (int i = 0; i < HIL_NJ; i++)
+        theta[i] = r->j_theta[ia][i] + s * (r->j_theta[ib][i] - r->j_theta[ia][i]);
+    return 0;
+}
+
+static int rates_at(const est_tool_t *r, int64_t t, double *v, double *w)
+{
+    double th[HIL_NJ];
+    if (joints_at(r, t, th) != 0)
+        return -1;
+    return est_plaus_rates(&r->arm, r->m0_nom, r->b0_nom, r->r_EC, th, v, w);
+}
+
+/* hil-controller's checks of a camera pose (controller.c ctl_set_camera_in(),
+ * with est_plaus.h's): HIL_ACCEPT or the reason. */
+static hil_reject_t camera_check(est_tool_t *r, const hil_camera_pose_t *c)
+{
+    if (c->n_tags < 0)
+        return HIL_REJECT_SIZE;
+    if (c->status < HIL_CAMERA_POSE_T_STATUS_OK || c->status > HIL_CAMERA_POSE_T_STATUS_STALE_INPUT)
+        return HIL_REJECT_RANGE;
+    if (!est_plaus_tags_ok(&r->pl, c->n_tags, c->tag_ids))
+        return HIL_REJECT_TAG_ID;
+    if (c->status != HIL_CAMERA_POSE_T_STATUS_OK)
+        return HIL_ACCEPT; /* a valid message without a measurement */
+    hil_vec3_t p = hil_v3_load(c->p_CM);
+    hil_quat_t q = hil_quat_load(c->q_CM);
+    if (!hil_v3_isfinite(p) || !isfinite(q.w) || !isfinite(q.x) || !isfinite(q.y) || !isfinite(q.z))
+        return HIL_REJECT_NONFINITE;
+    if (!(p.z > 0.0) || fabs(hil_quat_norm(q) - 1.0) > 1e-3)
+        return HIL_REJECT_RANGE;
+    if (r->have_cam && c->utime <= r->cam_utime)
+        return HIL_REJECT_STALE;
+    est_plaus_pose_t in = {.utime = c->utime, .p_CM = p, .q_CM = q, .cov = c->cov, .exposure_s = c->exposure_s};
+    double v = 0.0, w = 0.0;
+    int have_vw = rates_at(r, c->utime, &v, &w) == 0;
+    switch (est_plaus_check(&r->pl, &in, have_vw, v, w, NULL)) {
+    case EST_PLAUS_OK: break;
+    case EST_PLAUS_NONFINITE: return HIL_REJECT_NONFINITE;
+    case EST_PLAUS_RANGE: return HIL_REJECT_RANGE;
+    case EST_PLAUS_TAG_ID: return HIL_REJECT_TAG_ID;
+    case EST_PLAUS_COV_FLOOR: return HIL_REJECT_COV_FLOOR;
+    case EST_PLAUS_JUMP:
+    default: return HIL_REJECT_JUMP;
+    }
+    est_plaus_commit(&r->pl, &in, have_vw, v, w);
+    r->have_cam = 1;
+    r->cam_utime = c->utime;
+    return HIL_ACCEPT;
+}
+
 void est_tool_camera(est_tool_t *r, const hil_camera_pose_t *c)
 {
-    if (c->status == HIL_CAMERA_POSE_T_STATUS_OK) {
+    hil_reject_t why = camera_check(r, c);
+    if (why != HIL_ACCEPT) {
+        r->rejects[why]++;
+    } else if (c->status == HIL_CAMERA_POSE_T_STATUS_OK) {
         est_asm_camera(r->as, (double)c->utime * 1e-6, hil_v3_load(c->p_CM), hil_quat_load(c->q_CM));
         r->cams++;
     }
     drain(r);
 }
+
+long est_tool_rejects(const est_tool_t *r, int why) { return why >= 0 && why < HIL_REJECT_N ? r->rejects[why] : 0; }
 
 void est_tool_logged(est_tool_t *r, const hil_mass_estimate_t *me) { g_array_append_val(r->logged, *me); }
 
@@ -144,14 +246,14 @@ void est_tool_event(est_tool_t *r, const char *channel, const void *data, int32_
 /* The scenario's [nominal] (Eq. 58) and [target] v, with the scenario's
  * one loader (hil_scenario_load()): hil-controller's default ([target]
  * v_t_from_scenario) takes v_t from there too. */
-static int load_scenario(const char *path, double *m0, hil_vec3_t *b0, hil_vec3_t *v_t, GError **err)
+static int load_scenario(const char *path, double *m0, hil_vec3_t *b0, hil_scn_target_t *target, GError **err)
 {
     hil_scenario_t s;
     if (hil_scenario_load(path, HIL_SCN_NOMINAL | HIL_SCN_TARGET, &s, err) != 0)
         return -1;
     *m0 = s.nominal.m0;
     *b0 = s.nominal.b0_B;
-    *v_t = s.target.v_I;
+    *target = s.target;
     return 0;
 }
 
@@ -188,14 +290,26 @@ est_tool_t *est_tool_create(const est_tool_opts_t *o, GError **err)
     hil_robot_t robot;
     est_frames_t frames;
     double gap = 0.0, m0_nom = 0.0;
-    hil_vec3_t b0_nom, v_t;
+    hil_vec3_t b0_nom;
+    hil_scn_target_t tg;
+    est_plaus_cfg_t pc;
     if (hil_robot_load(o->robot ? o->robot : "config/robot/table1.ini", &robot, err) != 0 ||
         est_frames_load(o->frames ? o->frames : "config/frames.ini", &frames, err) != 0 ||
         load_estimator(o->config ? o->config : "config/estimator.ini", r, &gap, err) != 0 ||
-        load_scenario(o->scenario ? o->scenario : "config/scenario/paper.ini", &m0_nom, &b0_nom, &v_t, err) != 0) {
+        load_scenario(o->scenario ? o->scenario : "config/scenario/paper.ini", &m0_nom, &b0_nom, &tg, err) != 0 ||
+        est_plaus_cfg_load(o->camera ? o->camera : "config/camera/camera.ini",
+                           o->bundle ? o->bundle : "config/camera/bundle.ini", &pc, err) != 0) {
         g_free(r);
         return NULL;
     }
+    const hil_vec3_t v_t = tg.v_I;
+    /* the controller's plausibility: its robot on the nominal carrier (Eq. 58) */
+    est_plaus_cfg_drift(&pc, v_t, v_t, tg.omega_I, tg.p_TG, frames.T_GM.p);
+    est_plaus_init(&r->pl, &pc);
+    r->arm = robot;
+    r->m0_nom = m0_nom;
+    r->b0_nom = b0_nom;
+    r->r_EC = hil_v3_norm(frames.T_EC.p);
     for (int m = 0; m < EST_NMETHODS; m++)
         r->ecfg[m].v_t_I = v_t; /* as hil-controller: one v_t, the scenario's */
     for (int m = 0; m < EST_NMETHODS; m++)
@@ -327,6 +441,16 @@ int est_tool_finish(est_tool_t *r, const char *head, const char *where, FILE *su
 {
     fprintf(sum, "%s%ld valid camera poses, %ld estimates, %ld undecodable\n", head, r->cams, r->rows,
             r->decode_errors);
+    /* what the controller's checks refused (est_plaus.h): a forged or damaged pose */
+    static const hil_reject_t shown[] = {HIL_REJECT_NONFINITE, HIL_REJECT_RANGE, HIL_REJECT_SIZE,     HIL_REJECT_STALE,
+                                         HIL_REJECT_TAG_ID,    HIL_REJECT_JUMP,  HIL_REJECT_COV_FLOOR};
+    long total = 0;
+    for (size_t k = 0; k < G_N_ELEMENTS(shown); k++)
+        total += r->rejects[shown[k]];
+    fprintf(sum, "camera poses refused: %ld (", total);
+    for (size_t k = 0; k < G_N_ELEMENTS(shown); k++)
+        fprintf(sum, "%s%s %ld", k ? ", " : "", hil_reject_name(shown[k]), r->rejects[shown[k]]);
+    fprintf(sum, ")\n");
     summary(r, sum);
     if (r->o.compare && compare(where, r->logged, r->mine) != 0 && status == 0)
         status = 1;

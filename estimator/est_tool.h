@@ -2,6 +2,10 @@
  * (JOINT_STATE, GYRO, CAMERA_POSE), from a recorded log or from the bus.
  * The messages are paired into samples with est_asm_* and each selected
  * method is updated with est_update, exactly as hil-controller does live;
+ * Each camera pose first passes the controller's checks (finite, in front,
+ * in order, and estimator/est_plaus.h: tag ids, covariance floor, jump),
+ * each refusal counted by reason and reported, so that a log with forged
+ * or damaged poses gives the estimates the controller made live;
  * the estimate history goes to a CSV, and --compare checks it against the
  * MASS_ESTIMATE messages of the log (or heard), payload for payload. The
  * result depends only on the messages, not on when they arrive. No LCM
@@ -29,7 +33,9 @@ typedef struct est_tool_opts {
     const char *config;   /* NULL: config/estimator.ini */
     const char *frames;   /* NULL: config/frames.ini */
     const char *robot;    /* NULL: config/robot/table1.ini */
-    const char *scenario; /* NULL: config/scenario/paper.ini ([nominal] m0, b0 and [target] v) */
+    const char *scenario; /* NULL: config/scenario/paper.ini ([nominal] m0, b0 and [target]) */
+    const char *bundle;   /* NULL: config/camera/bundle.ini (the camera's: its tag ids, the floor) */
+    const char *camera;   /* NULL: config/camera/camera.ini (its [camera]: the covariance floor) */
     int compare;          /* keep the MASS_ESTIMATE given, compare at the end */
     int fixed_nominal;    /* the run's controller had the estimator off: no estimate is in use */
 } est_tool_opts_t;
@@ -58,8 +64,12 @@ void est_tool_logged(est_tool_t *t, const hil_mass_estimate_t *me);
  * above, other channels ignored, undecodable ones counted. */
 void est_tool_event(est_tool_t *t, const char *channel, const void *data, int32_t len);
 
+/* Camera poses refused so far under reason r (hil_reject_t: nonfinite,
+ * range, stale, tag_id, jump, cov_floor). */
+long est_tool_rejects(const est_tool_t *t, int r);
+
 /* The end: on sum the counts (after head: "live: ", "log: FILE: N events,
- * ") and every method's last estimate with its bound; with --compare the
+ * "), the camera poses refused by reason, and every method's last estimate with its bound; with --compare the
  * comparison (where: "heard", "in the log"); the CSV closed. Returns the
  * exit status from status: 1 when --compare found a difference (and status
  * was 0), 2 when the CSV could not be written. */

@@ -28,6 +28,8 @@ int estimate_app_parsed(hil_proc_t *p, void *app, GError **err)
                                 .frames = a->frames_path,
                                 .robot = a->robot_path,
                                 .scenario = a->scenario,
+                                .bundle = a->bundle,
+                                .camera = a->camera,
                                 .compare = a->compare,
                                 .fixed_nominal = a->fixed_nominal};
     if (!a->live) /* the one-shot job: over the log, no bus */

@@ -23,7 +23,7 @@ extern "C" {
 
 typedef struct estimate_app {
     /* the command line; strings NULL until given (the skeleton frees them) */
-    gchar *method, *out, *config, *frames_path, *robot_path, *scenario;
+    gchar *method, *out, *config, *frames_path, *robot_path, *scenario, *bundle, *camera;
     gboolean compare, live, fixed_nominal;
 
     est_tool_opts_t opts;

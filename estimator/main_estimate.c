@@ -28,6 +28,10 @@ int main(int argc, char **argv)
          "the run's scenario: [nominal] m0, b0 start the estimator (Eq. 58), [target] v is v_t as in hil-controller "
          "(default config/scenario/paper.ini)",
          "FILE"},
+        {"bundle", 'b', 0, G_OPTION_ARG_FILENAME, &a.bundle,
+         "the camera's tag bundle (default config/camera/bundle.ini)", "FILE"},
+        {"camera-config", 0, 0, G_OPTION_ARG_FILENAME, &a.camera,
+         "the camera's config, [camera] read (default config/camera/camera.ini)", "FILE"},
         {"compare", 0, 0, G_OPTION_ARG_NONE, &a.compare,
          "check the result against the log's (or the bus's) MASS_ESTIMATE messages, payload for payload (exit 1 on a "
          "difference)",
@@ -46,7 +50,9 @@ int main(int argc, char **argv)
                 .summary =
                     "Runs the estimator of hil-controller (estimator/estimator.h; Li, Wang, Liu 2016, Section 3.4)\n"
                     "over an lcm-logger LOG with the log's own times: JOINT_STATE, GYRO and CAMERA_POSE are paired\n"
-                    "into samples exactly as hil-controller pairs them, and every selected method is updated.\n"
+                    "into samples exactly as hil-controller pairs them, and every selected method is updated. A\n"
+                    "camera pose first passes hil-controller's checks (tag ids of --bundle, the covariance floor of\n"
+                    "--camera-config, jumps beyond motion and drift): refusals are counted by reason and reported.\n"
                     "With --live the same messages come from the bus (a live run, or a log played with\n"
                     "lcm-logplayer -e 'JOINT_STATE|GYRO|CAMERA_POSE|CLOCK|MASS_ESTIMATE'): the result depends only on\n"
                     "the messages, so it is the log's as long as none is lost (seq gaps are counted). It ends at the\n"

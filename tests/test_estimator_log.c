@@ -254,11 +254,52 @@ static void write_event(lcm_eventlog_t *log, const char *channel, const hil_msg_
     g_free(buf);
 }
 
-static void write_log(const char *path, const msg_t *m, int nm, const hil_mass_estimate_t *est, int nest)
+/* Bad camera poses injected after a genuine one (write_log()'s inject): a
+ * forged tag id, a 0.5 m jump, a NaN position, a covariance far below the
+ * camera's floor, a pose behind the camera; each 1 cm or more off the
+ * genuine pose (taken, it would change the estimates). */
+enum { BAD_TAG_ID, BAD_JUMP, BAD_NAN, BAD_COV, BAD_BEHIND, BAD_KINDS };
+static const char *const bad_reason[BAD_KINDS] = {"tag_id", "jump", "nonfinite", "cov_floor", "range"};
+
+/* A genuine pose's covariance (phi_C, p_CM): 0.01 rad and 1 mm per axis,
+ * well above the camera's floor at these distances. */
+static void genuine_cov(double *cov)
+{
+    memset(cov, 0, 36 * sizeof *cov);
+    for (int k = 0; k < 3; k++) {
+        cov[k * 6 + k] = 1e-4;
+        cov[(k + 3) * 6 + k + 3] = 1e-6;
+    }
+}
+
+static void write_bad(lcm_eventlog_t *log, const hil_camera_pose_t *genuine, int kind, double t_recv)
+{
+    hil_camera_pose_t c = *genuine;
+    int32_t forged_id = 9999;
+    c.utime += 1000 + kind;
+    c.p_CM[0] += 0.01;
+    switch (kind) {
+    case BAD_TAG_ID:
+        c.n_tags = 1;
+        c.tag_ids = &forged_id;
+        break;
+    case BAD_JUMP: c.p_CM[0] += 0.5; break;
+    case BAD_NAN: c.p_CM[1] = NAN; break;
+    case BAD_COV:
+        for (int k = 0; k < 6; k++)
+            c.cov[k * 6 + k] = 1e-14;
+        break;
+    case BAD_BEHIND: c.p_CM[2] = -fabs(c.p_CM[2]); break;
+    }
+    write_event(log, "CAMERA_POSE", HIL_MSG(hil_camera_pose_t), &c, t_recv);
+}
+
+static void write_log_inject(const char *path, const msg_t *m, int nm, const hil_mass_estimate_t *est, int nest,
+                             int inject, int *n_bad)
 {
     lcm_eventlog_t *log = lcm_eventlog_create(path, "w");
     ck_assert_ptr_nonnull(log);
-    int ke = 0;
+    int ke = 0, ncam = 0;
     for (int i = 0; i < nm; i++) {
         const est_synth_pt_t *p = m[i].p;
         int64_t ut = (int64_t)llround(m[i].t * 1e6);
@@ -282,9 +323,16 @@ static void write_log(const char *path, const msg_t *m, int nm, const hil_mass_e
             memset(&c, 0, sizeof c);
             c.utime = ut;
             c.status = HIL_CAMERA_POSE_T_STATUS_OK;
+            c.exposure_s = 0.004;
+            genuine_cov(c.cov);
             hil_v3_store(m[i].p_CM, c.p_CM);
             hil_quat_store(m[i].q_CM, c.q_CM);
             write_event(log, "CAMERA_POSE", HIL_MSG(hil_camera_pose_t), &c, m[i].t_recv);
+            if (inject) { /* every bad kind in turn, one after each genuine pose */
+                int kind = ncam++ % BAD_KINDS;
+                write_bad(log, &c, kind, m[i].t_recv + 5e-5);
+                n_bad[kind]++;
+            }
             /* a rejected pose in between: must be ignored */
             c.status = HIL_CAMERA_POSE_T_STATUS_AMBIGUOUS;
             c.utime += 1000;
@@ -299,6 +347,11 @@ static void write_log(const char *path, const msg_t *m, int nm, const hil_mass_e
     }
     ck_assert_int_eq(ke, nest);
     lcm_eventlog_destroy(log);
+}
+
+static void write_log(const char *path, const msg_t *m, int nm, const hil_mass_estimate_t *est, int nest)
+{
+    write_log_inject(path, m, nm, est, nest, 0, NULL);
 }
 
 static int run_tool(const char *const *args, char **out)
@@ -465,6 +518,85 @@ START_TEST(hil_estimate_reproduces_the_library)
 }
 END_TEST
 
+/* A log with forged and damaged camera poses among the genuine ones (a
+ * controller refused them live, so its MASS_ESTIMATE are those of the
+ * genuine poses alone): hil-estimate refuses the same poses, counts each
+ * under its reason, and reproduces the live estimates byte for byte. */
+START_TEST(hil_estimate_refuses_what_the_controller_refuses)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    est_frames_t fr;
+    load_frames(&fr);
+    est_synth_pt_t *pts;
+    int nm;
+    msg_t *m = make_messages(&rb, &fr, &pts, 20.0, 50, &nm);
+    char *cp = t_repo_path("config/estimator.ini");
+    GError *e = NULL;
+    hil_config_t *cfg = hil_config_load(cp, &e);
+    ck_assert_ptr_nonnull(cfg);
+    est_method_t in_use;
+    ck_assert_int_eq(est_config_method_in_use(cfg, &in_use, &e), 0);
+    est_t *est[EST_NMETHODS];
+    for (int k = 0; k < EST_NMETHODS; k++) {
+        est_config_t c;
+        ck_assert_int_eq(est_config_load(cfg, (est_method_t)k, &c, &e), 0);
+        est[k] = est_create(&c, &rb, T_M0_NOM, t_b0_nom());
+    }
+    double gap;
+    ck_assert_int_eq(est_asm_config_load(cfg, &gap, &e), 0);
+    hil_config_destroy(cfg);
+    g_free(cp);
+    hil_robot_t arm = rb;
+    hil_robot_set_base(&arm, T_M0_NOM, t_b0_nom());
+    est_asm_t *a = est_asm_create(&arm, &fr, gap);
+    hil_mass_estimate_t *live = g_new0(hil_mass_estimate_t, 3 * nm);
+    int nlive = 0;
+    for (int i = 0; i < nm; i++) {
+        deliver(a, &m[i]);
+        est_sample_t s;
+        est_estimate_t last;
+        while (est_asm_next(a, &s))
+            for (int k = 0; k < EST_NMETHODS; k++) {
+                est_update(est[k], &s, &last);
+                est_to_mass_estimate(&last, k == (int)in_use, nlive, &live[nlive]);
+                nlive++;
+            }
+    }
+    est_asm_destroy(a);
+    for (int k = 0; k < EST_NMETHODS; k++)
+        est_destroy(est[k]);
+
+    char *dir = tp_dir_new("hil-test-estimate-bad");
+    char *logp = g_build_filename(dir, "run.lcmlog", NULL);
+    char *csvp = g_build_filename(dir, "est.csv", NULL);
+    int n_bad[BAD_KINDS] = {0};
+    write_log_inject(logp, m, nm, live, nlive, 1, n_bad);
+    char *out = NULL;
+    const char *args[] = {logp, "--compare", "--method", "all", "--out", csvp, NULL};
+    int rc = run_tool(args, &out);
+    ck_assert_msg(rc == 0 && strstr(out, " 0 not reproduced, 0 differ"), "exit %d: %s", rc, out);
+    long total = 0;
+    for (int k = 0; k < BAD_KINDS; k++) {
+        char want[64];
+        g_snprintf(want, sizeof want, "%s %d", bad_reason[k], n_bad[k]);
+        ck_assert_int_gt(n_bad[k], 0);
+        ck_assert_msg(strstr(out, want), "want '%s' in: %s", want, out);
+        total += n_bad[k];
+    }
+    char want[64];
+    g_snprintf(want, sizeof want, "camera poses refused: %ld (", total);
+    ck_assert_msg(strstr(out, want), "want '%s' in: %s", want, out);
+    g_free(out);
+    g_free(live);
+    g_free(logp);
+    g_free(csvp);
+    tp_dir_remove(dir);
+    g_free(m);
+    g_free(pts);
+}
+END_TEST
+
 static Suite *suite(void)
 {
     Suite *s = suite_create("estimator_log");
@@ -474,6 +606,7 @@ static Suite *suite(void)
     tcase_add_test(tc, silent_stream_gives_invalid_samples);
     tcase_add_test(tc, flood_backlog_is_bounded);
     tcase_add_test(tc, hil_estimate_reproduces_the_library);
+    tcase_add_test(tc, hil_estimate_refuses_what_the_controller_refuses);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -74,7 +74,7 @@ from hil.controller_status_t import controller_status_t as cs
 LIMIT_KIB = 1024
 REASONS = ["decode", "fingerprint", "nonfinite", "range", "size", "duplicate", "reorder", "stale", "future",
            "seq_jump", "overflow", "foreign_run", "second_publisher",
-           "tag_id", "jump", "rate", "queue", "bad_mac"]
+           "tag_id", "jump", "rate", "queue", "bad_mac", "cov_floor"]
 STATES = ["starting", "running", "safe", "stopping", "error"]
 MODES = ["wait", "approach", "captured", "safe", "abort"]
 bad = []
