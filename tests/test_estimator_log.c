@@ -588,6 +588,11 @@ START_TEST(hil_estimate_refuses_what_the_controller_refuses)
     g_snprintf(want, sizeof want, "camera poses refused: %ld (", total);
     ck_assert_msg(strstr(out, want), "want '%s' in: %s", want, out);
     g_free(out);
+    /* the case: --compare on an empty log (0 bytes) is no agreement either */
+    ck_assert(g_file_set_contents(logp, "", 0, NULL));
+    ck_assert_int_eq(run_tool(args, &out), 1);
+    ck_assert_msg(strstr(out, "0 events") && strstr(out, "nothing to compare"), "%s", out);
+    g_free(out);
     g_free(live);
     g_free(logp);
     g_free(csvp);
