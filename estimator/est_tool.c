@@ -15,6 +15,8 @@
 #include "estimator/est_plaus.h"
 #include "estimator/estimator.h"
 
+static const char *const OWNED[] = {"JOINT_STATE", "GYRO", "CAMERA_POSE", "MASS_ESTIMATE"};
+#define TOOL_NOWN 4
 #define TOOL_JHIST 64 /* joint states kept for the plausibility's configuration (40 Hz: 1.6 s) */
 
 struct est_tool {
@@ -42,6 +44,12 @@ struct est_tool {
     int64_t j_utime[TOOL_JHIST];
     double j_theta[TOOL_JHIST][HIL_NJ];
     long rejects[HIL_REJECT_N];
+    /* over a log: the node's owner rule (docs/ARCHITECTURE.md "Identity"), per input channel */
+    struct tool_owner {
+        int have;
+        int64_t sender, last_us, period_us; /* period: a running mean of the owner's intervals */
+        long refused;
+    } own[TOOL_NOWN];
 };
 
 static void csv_header(FILE *f)
@@ -205,9 +213,48 @@ long est_tool_rejects(const est_tool_t *r, int why) { return why >= 0 && why < H
 
 void est_tool_logged(est_tool_t *r, const hil_mass_estimate_t *me) { g_array_append_val(r->logged, *me); }
 
-/* One event of a log (or a message of the bus) by channel. */
-void est_tool_event(est_tool_t *r, const char *channel, const void *data, int32_t len)
+/* The node's owner rule over a log (hil-record keeps every sender of the
+ * run, the controller took only the owner's): the first sender of a channel
+ * owns it; another sender's message is refused (second_publisher) unless
+ * the owner has been silent for the handover time, max(0.5 s, 2 periods),
+ * the period the owner's own (a running mean of its intervals, on the
+ * log's receive stamps; hil_node_owner_handover_us() of the declared rate
+ * live). 1: take the message. */
+static int owner_takes(est_tool_t *r, const char *channel, const void *data, int32_t len, int64_t t_us)
 {
+    int ch = -1;
+    for (int k = 0; k < TOOL_NOWN && ch < 0; k++)
+        if (strcmp(channel, OWNED[k]) == 0)
+            ch = k;
+    hil_msg_peek_t pk;
+    if (ch < 0 || hil_msg_peek(data, (size_t)(len > 0 ? len : 0), &pk) != 0)
+        return 1; /* not an owned channel, or undecodable: the decoder counts it */
+    struct tool_owner *o = &r->own[ch];
+    if (o->have && pk.sender != o->sender) {
+        double handover = fmax((double)HIL_NODE_OWNER_HANDOVER_US, HIL_NODE_OWNER_PERIODS * (double)o->period_us);
+        if (!((double)(t_us - o->last_us) > handover)) {
+            o->refused++;
+            return 0;
+        }
+        o->have = 0; /* handed over */
+    }
+    if (o->have) {
+        int64_t d = t_us - o->last_us;
+        o->period_us = o->period_us ? o->period_us + (d - o->period_us) / 8 : d;
+    } else {
+        o->period_us = 0;
+    }
+    o->have = 1;
+    o->sender = pk.sender;
+    o->last_us = t_us;
+    return 1;
+}
+
+/* One event of a log by channel, received at t_us (the log's stamp). */
+void est_tool_event(est_tool_t *r, const char *channel, const void *data, int32_t len, int64_t t_us)
+{
+    if (!owner_takes(r, channel, data, len, t_us))
+        return;
     if (strcmp(channel, "JOINT_STATE") == 0) {
         hil_joint_state_t js;
         if (decode(data, len, HIL_MSG(hil_joint_state_t), &js) == 0) {
@@ -451,6 +498,10 @@ int est_tool_finish(est_tool_t *r, const char *head, const char *where, FILE *su
     for (size_t k = 0; k < G_N_ELEMENTS(shown); k++)
         fprintf(sum, "%s%s %ld", k ? ", " : "", hil_reject_name(shown[k]), r->rejects[shown[k]]);
     fprintf(sum, ")\n");
+    fprintf(sum, "other senders refused (a channel's first sender owns it):");
+    for (int k = 0; k < TOOL_NOWN; k++)
+        fprintf(sum, "%s %s %ld", k ? "," : "", OWNED[k], r->own[k].refused);
+    fprintf(sum, "\n");
     summary(r, sum);
     if (r->o.compare && compare(where, r->logged, r->mine) != 0 && status == 0)
         status = 1;
@@ -486,11 +537,19 @@ int est_tool_run_log(const est_tool_opts_t *o, const char *path, GError **err)
             continue;
         }
         events++;
-        est_tool_event(r, ev.channel, ev.data, ev.datalen);
+        est_tool_event(r, ev.channel, ev.data, ev.datalen, ev.timestamp);
     }
     hil_log_close(log);
     g_autofree gchar *head = g_strdup_printf("log: %s: %ld events, ", path, events);
     rc = est_tool_finish(r, head, "in the log", o->out ? stdout : stderr, rc);
     est_tool_destroy(r);
     return rc;
+}
+
+long est_tool_refused_sender(const est_tool_t *r, const char *channel)
+{
+    for (int k = 0; k < TOOL_NOWN; k++)
+        if (strcmp(channel, OWNED[k]) == 0)
+            return r->own[k].refused;
+    return 0;
 }

@@ -60,9 +60,14 @@ void est_tool_joints(est_tool_t *t, const hil_joint_state_t *js);
 void est_tool_gyro(est_tool_t *t, const hil_gyro_t *g);
 void est_tool_camera(est_tool_t *t, const hil_camera_pose_t *c);
 void est_tool_logged(est_tool_t *t, const hil_mass_estimate_t *me);
-/* An encoded message by its channel (a log event): decoded and fed as
- * above, other channels ignored, undecodable ones counted. */
-void est_tool_event(est_tool_t *t, const char *channel, const void *data, int32_t len);
+/* An encoded message by its channel (a log event received at t_us):
+ * held to the node's owner rule (a channel's first sender owns it; another
+ * sender's messages are refused until the owner has been silent for the
+ * handover time, docs/ARCHITECTURE.md "Identity"), then decoded and fed as
+ * above; other channels ignored, undecodable ones counted. */
+void est_tool_event(est_tool_t *t, const char *channel, const void *data, int32_t len, int64_t t_us);
+/* Messages of channel refused for their sender (not its owner). */
+long est_tool_refused_sender(const est_tool_t *t, const char *channel);
 
 /* Camera poses refused so far under reason r (hil_reject_t: nonfinite,
  * range, stale, tag_id, jump, cov_floor). */

@@ -11,6 +11,7 @@
 
 #include "common/hil_config.h"
 #include "common/hil_model.h"
+#include "common/hil_msg.h"
 #include "common/hil_node.h"
 #include "estimator/est_msg.h"
 #include "hil/hil_camera_pose_t.h"
@@ -239,12 +240,16 @@ END_TEST
 
 /* ---- hil-estimate over a log --------------------------------------------------------- */
 
-static void write_event(lcm_eventlog_t *log, const char *channel, const hil_msg_type_t *type, const void *msg,
-                        double t_recv)
+/* One event; sender 0 is a buffer no node encoded (the header's identity
+ * zero), another is written into the header as a node would. */
+static void write_event_as(lcm_eventlog_t *log, const char *channel, const hil_msg_type_t *type, const void *msg,
+                           double t_recv, int64_t sender)
 {
     int len = type->encoded_size(msg);
     void *buf = g_malloc(len);
     ck_assert_int_eq(type->encode(buf, 0, len, msg), len);
+    if (sender)
+        hil_msg_put_identity(buf, 0, sender);
     lcm_eventlog_event_t ev = {.timestamp = (int64_t)llround(t_recv * 1e6),
                                .channellen = (int32_t)strlen(channel),
                                .datalen = len,
@@ -254,12 +259,19 @@ static void write_event(lcm_eventlog_t *log, const char *channel, const hil_msg_
     g_free(buf);
 }
 
+static void write_event(lcm_eventlog_t *log, const char *channel, const hil_msg_type_t *type, const void *msg,
+                        double t_recv)
+{
+    write_event_as(log, channel, type, msg, t_recv, 0);
+}
+
 /* Bad camera poses injected after a genuine one (write_log()'s inject): a
  * forged tag id, a 0.5 m jump, a NaN position, a covariance far below the
- * camera's floor, a pose behind the camera; each 1 cm or more off the
- * genuine pose (taken, it would change the estimates). */
-enum { BAD_TAG_ID, BAD_JUMP, BAD_NAN, BAD_COV, BAD_BEHIND, BAD_KINDS };
-static const char *const bad_reason[BAD_KINDS] = {"tag_id", "jump", "nonfinite", "cov_floor", "range"};
+ * camera's floor, a pose behind the camera, a plausible pose (1 cm off)
+ * from a second sender of the run; each 1 cm or more off the genuine pose
+ * (taken, it would change the estimates). */
+enum { BAD_TAG_ID, BAD_JUMP, BAD_NAN, BAD_COV, BAD_BEHIND, BAD_SENDER, BAD_KINDS };
+static const char *const bad_reason[BAD_KINDS] = {"tag_id", "jump", "nonfinite", "cov_floor", "range", "CAMERA_POSE"};
 
 /* A genuine pose's covariance (phi_C, p_CM): 0.01 rad and 1 mm per axis,
  * well above the camera's floor at these distances. */
@@ -291,7 +303,8 @@ static void write_bad(lcm_eventlog_t *log, const hil_camera_pose_t *genuine, int
         break;
     case BAD_BEHIND: c.p_CM[2] = -fabs(c.p_CM[2]); break;
     }
-    write_event(log, "CAMERA_POSE", HIL_MSG(hil_camera_pose_t), &c, t_recv);
+    write_event_as(log, "CAMERA_POSE", HIL_MSG(hil_camera_pose_t), &c, t_recv,
+                   kind == BAD_SENDER ? (int64_t)0x464f524745440001 : 0);
 }
 
 static void write_log_inject(const char *path, const msg_t *m, int nm, const hil_mass_estimate_t *est, int nest,
@@ -521,7 +534,8 @@ END_TEST
 /* A log with forged and damaged camera poses among the genuine ones (a
  * controller refused them live, so its MASS_ESTIMATE are those of the
  * genuine poses alone): hil-estimate refuses the same poses, counts each
- * under its reason, and reproduces the live estimates byte for byte. */
+ * under its reason (a second sender's under the channel's owner rule), and
+ * reproduces the live estimates byte for byte. */
 START_TEST(hil_estimate_refuses_what_the_controller_refuses)
 {
     hil_robot_t rb;
@@ -582,7 +596,7 @@ START_TEST(hil_estimate_refuses_what_the_controller_refuses)
         g_snprintf(want, sizeof want, "%s %d", bad_reason[k], n_bad[k]);
         ck_assert_int_gt(n_bad[k], 0);
         ck_assert_msg(strstr(out, want), "want '%s' in: %s", want, out);
-        total += n_bad[k];
+        total += k == BAD_SENDER ? 0 : n_bad[k];
     }
     char want[64];
     g_snprintf(want, sizeof want, "camera poses refused: %ld (", total);
