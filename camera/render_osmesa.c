@@ -5,7 +5,8 @@
  * The distortion is in the geometry: each rectangle is tessellated finely
  * enough (SAG_PX) that the rasteriser's projective interpolation inside a
  * triangle follows the distorted image, and every vertex is projected with
- * OpenCV's model (clip_coords()). So the back end renders the camera's
+ * OpenCV's model (camera_gl_clip(), render_gl.c, which this back end shares
+ * with hil-report --video's outside views). So it renders the camera's
  * distorted image itself, with no canvas and no resampling. Pixel
  * convention as in docs/CAMERA.md (OpenCV pixel centres on integers): ndc_x
  * = 2 (u + 0.5) / W - 1, ndc_y = 1 - 2 (v + 0.5) / H, OSMESA_Y_UP = 0 so
@@ -29,6 +30,7 @@
 #include <string.h>
 
 #include "camera/camera.h"
+#include "camera/render_gl.h"
 
 #define CELL_TEXELS 64
 #define LOD_BIAS 0.5f
@@ -44,132 +46,23 @@
  * edges where they meet): only its outline against the background, which
  * nothing measures, may bend 25 times as far (0.25 px). */
 #define PLATE_SAG_PX 0.25
-#define MAX_CELLS 64
 #define NEAR_M 0.01
 
 typedef struct osmesa_backend {
     camera_backend_t base;
     OSMesaContext ctx;
     camera_intrinsics_t P;
-    int distorted;  /* P has distortion: tessellate and distort the vertices */
-    double r_clamp; /* normalised radius beyond which the distortion is frozen */
+    camera_gl_view_t view; /* the projection and the tessellation (render_gl.h) */
     camera_bundle_t bundle;
     camera_scene_t scene;
     uint8_t *rgba;
     GLuint tex[CAMERA_MAX_TAGS];
-    GLfloat *pos, *uv; /* (MAX_CELLS + 1)^2 vertices: clip coordinates, texture coordinates */
-    GLuint *tri;       /* MAX_CELLS^2 * 6 indices */
-    int cull, box[4];  /* rendering the box [box[0], box[2]) x [box[1], box[3]) only: cells outside it left out */
 } osmesa_backend_t;
 
 static void make_current(osmesa_backend_t *be)
 {
     OSMesaMakeCurrent(be->ctx, be->rgba, GL_UNSIGNED_BYTE, be->P.width, be->P.height);
     OSMesaPixelStore(OSMESA_Y_UP, 0);
-}
-
-/* Clip coordinates of X_C: the camera's projection with its distortion, w =
- * z_C (so that the rasteriser interpolates texture coordinates in
- * perspective), z_clip = w - 2 NEAR_M (the near plane at z_C = NEAR_M). The
- * distortion is the displacement of the point clamped to r_clamp, a radius
- * beyond the field of view: continuous, bounded, and it never folds a point
- * from far outside back into the image. Behind the camera (z_C <= 0, clipped
- * anyway) the pinhole. */
-static void clip_coords(const osmesa_backend_t *be, hil_vec3_t X, GLfloat out[4])
-{
-    const camera_intrinsics_t *P = &be->P;
-    double dx = 0, dy = 0;
-    if (be->distorted && X.z > 1e-9) {
-        double x = X.x / X.z, y = X.y / X.z, r = hypot(x, y), s = r > be->r_clamp ? be->r_clamp / r : 1.0;
-        double xd, yd;
-        camera_distort_normalized(P, x * s, y * s, &xd, &yd);
-        dx = xd - x * s;
-        dy = yd - y * s;
-    }
-    const double W = P->width, H = P->height;
-    /* ndc_x = 2 (u + 0.5) / W - 1, ndc_y = 1 - 2 (v + 0.5) / H (row 0 on top) */
-    out[0] = (GLfloat)(2 * P->fx / W * (X.x + dx * X.z) + (2 * (P->cx + 0.5) / W - 1) * X.z);
-    out[1] = (GLfloat)(-2 * P->fy / H * (X.y + dy * X.z) + (1 - 2 * (P->cy + 0.5) / H) * X.z);
-    out[2] = (GLfloat)(X.z - 2 * NEAR_M);
-    out[3] = (GLfloat)X.z;
-}
-
-/* Cells per side for the M-plane rectangle of corners c[4] (in C): cells
- * of at most sqrt(8 sag / kappa) px on the pinhole image, kappa bounding
- * the distortion's second derivatives at the rectangle's largest
- * normalised radius r (at a corner: r is convex):
- * (6 |k1| r + 20 |k2| r^3 + 6 (|p1| + |p2|)) / f. One without distortion. */
-static int cells_for(const osmesa_backend_t *be, const hil_vec3_t c[4], double sag_px)
-{
-    if (!be->distorted)
-        return 1;
-    const camera_intrinsics_t *P = &be->P;
-    double L = 0, r = 0;
-    for (int j = 0; j < 4; j++) {
-        hil_vec3_t a = c[j], b = c[(j + 1) % 4];
-        if (a.z < NEAR_M || b.z < NEAR_M)
-            return MAX_CELLS;
-        L = fmax(L, hypot(P->fx * (a.x / a.z - b.x / b.z), P->fy * (a.y / a.z - b.y / b.z)));
-        r = fmax(r, hypot(a.x / a.z, a.y / a.z));
-    }
-    r = fmin(r, be->r_clamp);
-    double kappa =
-        (6 * fabs(P->k1) * r + 20 * fabs(P->k2) * r * r * r + 6 * (fabs(P->p1) + fabs(P->p2))) / fmin(P->fx, P->fy);
-    int n = (int)ceil(L / sqrt(8 * sag_px / kappa));
-    return n < 1 ? 1 : n > MAX_CELLS ? MAX_CELLS : n;
-}
-
-/* Is the cell of clip-space corners a, b, d, f wholly outside the box
- * being rendered? Its bounding box in window pixels (u + 0.5, v + 0.5: the
- * pixel edges) more than a pixel away from the box's: no pixel in the box
- * is one of its fragments, and a fragment's value depends on its own
- * triangle only (its mipmap level too: llvmpipe takes the derivatives from
- * the triangle's plane equations), so leaving it out changes no pixel of
- * the box. A corner near or behind the camera: kept (the clipper's). */
-static int cell_outside(const osmesa_backend_t *be, const GLfloat *a, const GLfloat *b, const GLfloat *d,
-                        const GLfloat *f)
-{
-    const GLfloat *c[4] = {a, b, d, f};
-    double umin = 1e30, umax = -1e30, vmin = 1e30, vmax = -1e30;
-    for (int k = 0; k < 4; k++) {
-        if (!(c[k][3] > NEAR_M))
-            return 0;
-        double u = (c[k][0] / c[k][3] + 1) * 0.5 * be->P.width, v = (1 - c[k][1] / c[k][3]) * 0.5 * be->P.height;
-        umin = fmin(umin, u);
-        umax = fmax(umax, u);
-        vmin = fmin(vmin, v);
-        vmax = fmax(vmax, v);
-    }
-    return umax < be->box[0] - 1 || umin > be->box[2] + 1 || vmax < be->box[1] - 1 || vmin > be->box[3] + 1;
-}
-
-/* The rectangle [x0, x1] x [y0, y1] at z in M, texture (0, 0) at (x0, y0)
- * and (1, 1) at (x1, y1), as n x n cells of two triangles. */
-static void draw_rect(osmesa_backend_t *be, hil_xform_t T_CM, double x0, double y0, double x1, double y1, double z,
-                      double sag_px)
-{
-    hil_vec3_t c[4] = {hil_xform_apply(T_CM, hil_v3(x0, y0, z)), hil_xform_apply(T_CM, hil_v3(x1, y0, z)),
-                       hil_xform_apply(T_CM, hil_v3(x1, y1, z)), hil_xform_apply(T_CM, hil_v3(x0, y1, z))};
-    const int n = cells_for(be, c, sag_px);
-    for (int j = 0; j <= n; j++)
-        for (int i = 0; i <= n; i++) {
-            int k = j * (n + 1) + i;
-            double s = (double)i / n, t = (double)j / n;
-            clip_coords(be, hil_xform_apply(T_CM, hil_v3(x0 + (x1 - x0) * s, y0 + (y1 - y0) * t, z)), &be->pos[4 * k]);
-            be->uv[2 * k] = (GLfloat)s;
-            be->uv[2 * k + 1] = (GLfloat)t;
-        }
-    GLuint *e = be->tri;
-    for (int j = 0; j < n; j++)
-        for (int i = 0; i < n; i++) {
-            GLuint a = (GLuint)(j * (n + 1) + i), b = a + 1, d = a + (GLuint)(n + 1), f = d + 1;
-            if (be->cull && cell_outside(be, &be->pos[4 * a], &be->pos[4 * b], &be->pos[4 * d], &be->pos[4 * f]))
-                continue;
-            *e++ = a, *e++ = b, *e++ = f;
-            *e++ = a, *e++ = f, *e++ = d;
-        }
-    if (e > be->tri)
-        glDrawElements(GL_TRIANGLES, (GLsizei)(e - be->tri), GL_UNSIGNED_INT, be->tri);
 }
 
 /* The box [x0, x1) x [y0, y1) of the image (row 0 on top): the scissor box
@@ -188,8 +81,8 @@ static int osmesa_render_rect(camera_backend_t *base, hil_xform_t T_CM, int x0, 
     make_current(be);
     glViewport(0, 0, P->width, P->height);
     const int whole = x0 == 0 && y0 == 0 && x1 == P->width && y1 == P->height;
-    be->cull = !whole;
-    be->box[0] = x0, be->box[1] = y0, be->box[2] = x1, be->box[3] = y1;
+    be->view.cull = !whole;
+    be->view.box[0] = x0, be->view.box[1] = y0, be->view.box[2] = x1, be->view.box[3] = y1;
     if (!whole) {
         glEnable(GL_SCISSOR_TEST);
         glScissor(x0, P->height - y1, x1 - x0, y1 - y0);
@@ -197,15 +90,13 @@ static int osmesa_render_rect(camera_backend_t *base, hil_xform_t T_CM, int x0, 
     GLfloat bg = (GLfloat)be->scene.background;
     glClearColor(bg, bg, bg, 1.0f);
     glClear(GL_COLOR_BUFFER_BIT);
-    /* vertices come in clip coordinates (clip_coords()) */
+    /* vertices come in clip coordinates (camera_gl_clip()) */
     glMatrixMode(GL_PROJECTION);
     glLoadIdentity();
     glMatrixMode(GL_MODELVIEW);
     glLoadIdentity();
     glEnableClientState(GL_VERTEX_ARRAY);
     glEnableClientState(GL_TEXTURE_COORD_ARRAY);
-    glVertexPointer(4, GL_FLOAT, 0, be->pos);
-    glTexCoordPointer(2, GL_FLOAT, 0, be->uv);
 
     /* The plate, 1 mm behind the tag plane (into the mockup, +z_M), then the
      * tags over it. Seen from behind (the camera on the +z_M side) only the
@@ -215,7 +106,7 @@ static int osmesa_render_rect(camera_backend_t *base, hil_xform_t T_CM, int x0, 
     glDisable(GL_TEXTURE_2D);
     GLfloat wh = (GLfloat)be->scene.white;
     glColor3f(wh, wh, wh);
-    draw_rect(be, T_CM, -hw, -hh, hw, hh, 1e-3, PLATE_SAG_PX);
+    camera_gl_rect(&be->view, T_CM, -hw, -hh, hw, hh, 1e-3, PLATE_SAG_PX);
     hil_vec3_t cam_M = hil_xform_apply(hil_xform_inverse(T_CM), hil_v3_zero());
     if (cam_M.z < 0) {
         glEnable(GL_TEXTURE_2D);
@@ -225,7 +116,7 @@ static int osmesa_render_rect(camera_backend_t *base, hil_xform_t T_CM, int x0, 
             double s = 0.5 * tg->size * 10.0 / 8.0;
             glBindTexture(GL_TEXTURE_2D, be->tex[i]);
             /* texture row 0 = the tag image's top row = -y_M */
-            draw_rect(be, T_CM, tg->x - s, tg->y - s, tg->x + s, tg->y + s, 0, SAG_PX);
+            camera_gl_rect(&be->view, T_CM, tg->x - s, tg->y - s, tg->x + s, tg->y + s, 0, SAG_PX);
         }
     }
     glFinish();
@@ -256,9 +147,7 @@ static void osmesa_destroy(camera_backend_t *base)
         OSMesaDestroyContext(be->ctx);
     }
     free(be->rgba);
-    free(be->pos);
-    free(be->uv);
-    free(be->tri);
+    camera_gl_view_free(&be->view);
     free(be);
 }
 
@@ -302,19 +191,11 @@ camera_backend_t *camera_backend_osmesa_create(const camera_intrinsics_t *P, con
     be->P = *P;
     be->bundle = *b;
     be->scene = *scene;
-    be->distorted = P->k1 != 0 || P->k2 != 0 || P->p1 != 0 || P->p2 != 0;
-    /* 1.25 x the radius of the image's farthest corner, undistorted */
-    double xs = fmax(P->cx, P->width - 1 - P->cx) / P->fx, ys = fmax(P->cy, P->height - 1 - P->cy) / P->fy, x, y;
-    camera_undistort_normalized(P, xs, ys, &x, &y, NULL);
-    be->r_clamp = 1.25 * fmax(hypot(x, y), hypot(xs, ys));
+    camera_gl_view_init(&be->view, P, NEAR_M);
     be->rgba = malloc((size_t)P->width * (size_t)P->height * 4);
-    be->pos = malloc(sizeof(GLfloat) * 4 * (MAX_CELLS + 1) * (MAX_CELLS + 1));
-    be->uv = malloc(sizeof(GLfloat) * 2 * (MAX_CELLS + 1) * (MAX_CELLS + 1));
-    be->tri = malloc(sizeof(GLuint) * 6 * MAX_CELLS * MAX_CELLS);
     /* no depth buffer: the plate is drawn first, the tags over it */
-    be->ctx = OSMesaCreateContextExt(OSMESA_RGBA, 0, 0, 0, NULL);
+    be->ctx = camera_gl_context_create(0, err);
     if (!be->ctx) {
-        g_set_error(err, g_quark_from_static_string("camera-error"), 1, "OSMesa: cannot create a context");
         osmesa_destroy(&be->base);
         return NULL;
     }

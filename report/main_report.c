@@ -1,20 +1,20 @@
 /* hil-report: the summary and the paper's figures of a recorded run.
  *
  *   hil-report RUN_DIR_OR_LOG [--out DIR] [--scenario FILE] [--frames FILE]
- *              [--json] [--csv CHANNEL[,CHANNEL...]] [--no-figures]
+ *              [--json] [--csv CHANNEL[,CHANNEL...]] [--no-figures] [--video [--video-fps N] ...]
  *
  * Argument handling; the report is report_run() (report/report.h).
  */
 #include <glib.h>
 #include <stdio.h>
 
+#include "camera/lsan_mesa.h"
 #include "report/report.h"
 
 int main(int argc, char **argv)
 {
-    g_autofree char *out_dir = NULL;
-    g_autofree char *scenario = NULL;
-    g_autofree char *frames = NULL;
+    g_autofree char *out_dir = NULL, *scenario = NULL, *frames = NULL;
+    report_video_args_t video = REPORT_VIDEO_DEFAULTS;
     gboolean json = FALSE, no_figures = FALSE, brief = FALSE;
     g_autofree char *at = NULL;
     g_auto(GStrv) csv_channels = NULL;
@@ -59,6 +59,7 @@ int main(int argc, char **argv)
              "file or not an lcm-logger log; 3 the log is damaged (the report covers the events that could be "
              "read).\n");
     g_option_context_add_main_entries(ctx, entries, NULL);
+    report_video_add_options(ctx, &video);
     g_autoptr(GError) err = NULL;
     if (!g_option_context_parse(ctx, &argc, &argv, &err) || argc != 2) {
         fprintf(stderr, "hil-report: %s\n", err ? err->message : "expected exactly one RUN_DIR_OR_LOG (see --help)");
@@ -72,6 +73,7 @@ int main(int argc, char **argv)
                        .brief = brief,
                        .no_figures = no_figures,
                        .at = at,
-                       .csv_channels = csv_channels};
+                       .csv_channels = csv_channels,
+                       .video = &video};
     return report_run(&a);
 }

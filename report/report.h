@@ -11,6 +11,7 @@
  */
 #pragma once
 
+#include <glib.h>
 #include <stdint.h>
 #include <stdio.h>
 
@@ -196,14 +197,30 @@ void report_budget(const report_t *r, int source, report_budget_t *out);
 /* Exit status (docs/OPERATIONS.md). */
 enum { REPORT_EXIT_OK = 0, REPORT_EXIT_RUNTIME = 1, REPORT_EXIT_USAGE = 2, REPORT_EXIT_DAMAGED = 3 };
 
+/* --video (report/video.c): an MP4 of the run, OUT_DIR/video.mp4, with the
+ * views' cameras in OUT_DIR/video_views.ini. */
+typedef struct report_video_args {
+    gboolean enabled;
+    int width, height; /* px, even, width >= height */
+    double fps;        /* frames per second of simulated time (the video plays at the run's time) */
+} report_video_args_t;
+#define REPORT_VIDEO_DEFAULTS                                                                                          \
+    {                                                                                                                  \
+        FALSE, 1280, 720, 25.0                                                                                         \
+    }
+/* --video, --video-width, --video-height, --video-fps into ctx's main
+ * group, stored in v (which must outlive the parse). */
+void report_video_add_options(GOptionContext *ctx, report_video_args_t *v);
+
 /* hil-report's command line (report/main_report.c has its help). */
 typedef struct report_args {
     const char *input;             /* RUN_DIR_OR_LOG */
     const char *out_dir;           /* NULL: RUN_DIR/report for a run directory, no files for a log */
     const char *scenario, *frames; /* NULL: the run directory's copies */
     int json, brief, no_figures;
-    const char *at;      /* --at T1,T2,... (s), or NULL */
-    char **csv_channels; /* the --csv values (each comma-separated), NULL-terminated, or NULL */
+    const char *at;                   /* --at T1,T2,... (s), or NULL */
+    char **csv_channels;              /* the --csv values (each comma-separated), NULL-terminated, or NULL */
+    const report_video_args_t *video; /* NULL: no video */
 } report_args_t;
 
 /* The report of a run directory or log: the summary (text, brief or JSON)

@@ -22,6 +22,8 @@
  *   report_metrics.c       the per-run metrics of the arms' comparison (issue 18): peak |Delta P|,
  *                          the carrier's attitude, joint effort, the approach error integral, b0 at times
  *   report_run.c           hil-report: a run directory or log in, the files out (report_run)
+ *   video.c                --video: the MP4 (frame loop, ffmpeg); video_scene.c its views (OSMesa through
+ *                          camera/render_gl.h); video_text.cpp its text and camera inset (OpenCV); video.h
  */
 #pragma once
 
@@ -325,3 +327,11 @@ typedef struct budget_pending {
  * (",\n  \"error_budget\": {...}"). */
 void report_budget_print(const report_t *r, FILE *out);
 void report_budget_json(const report_t *r, FILE *f);
+
+/* ---- the video (video.c) ------------------------------------------------------ */
+
+/* --video: OUT_DIR/video.mp4 and OUT_DIR/video_views.ini of the log at
+ * log_path, read again (r: its report, read already; run_dir: its configs,
+ * or NULL). A REPORT_EXIT_* status, its problems on stderr. */
+int report_video_write(const report_t *r, const char *run_dir, const char *log_path, const char *out_dir,
+                       const report_video_args_t *a);

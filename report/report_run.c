@@ -303,6 +303,13 @@ int report_run(const report_args_t *a)
                 printf("  Figure 7: %s/fig7_closed_loop.png\n  Figure 8: %s/fig8_estimation.png\n", out_dir, out_dir);
         }
     }
+    if (a->video && a->video->enabled && rc != REPORT_EXIT_RUNTIME && rc != REPORT_EXIT_USAGE) {
+        int vrc = out_dir ? report_video_write(r, run_dir, log_path, out_dir, a->video) : REPORT_EXIT_USAGE;
+        if (!out_dir)
+            fprintf(stderr, "hil-report: --video needs an output directory (--out DIR, or a run directory)\n");
+        if (vrc != REPORT_EXIT_OK)
+            rc = vrc;
+    }
     report_destroy(r);
     return rc;
 }
