@@ -238,13 +238,13 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(TESTHELP_LIB) $(ALL_LIBS)
 	$(CXX) $(LDFLAGS) $< $(TESTHELP_LIB) $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
-.PHONY: all check bench run checkout results soak check-distributed check-flood check-rsi deps clean format format-check java spy types-java types-python
+.PHONY: all check bench run checkout results soak check-distributed check-flood check-rsi check-slurm deps clean format format-check java spy types-java types-python
 .DEFAULT_GOAL := all
 
 # The entry points first make sure the Debian packages are there (installing
 # them when root), then run themselves again, so that the pkg-config flags are
 # read after the install and nothing compiles before it.
-ENTRY_GOALS := all check bench run checkout results soak check-distributed check-flood check-rsi
+ENTRY_GOALS := all check bench run checkout results soak check-distributed check-flood check-rsi check-slurm
 ifneq ($(HIL_DEPS_CHECKED),1)
 $(ENTRY_GOALS):
 	@tools/deps.sh ensure
@@ -302,6 +302,17 @@ check-flood: all
 # (docs/RIG.md, "RSI"; about 70 s).
 check-rsi: all
 	@tools/check-rsi.sh $(BUILD)
+
+# hil-campaign's Slurm backend on a one-node cluster that the check starts
+# and stops itself (root; docs/OPERATIONS.md, "Campaigns on a cluster"):
+# a 4-draw campaign locally and as a job array, the runs and tables equal,
+# --report-only and --resume. Its exit 77 is a SKIP, said with the reason
+# (not root, no Slurm, a daemon that will not start); CHECK_SLURM_REQUIRED=1
+# makes it a failure.
+check-slurm: all
+	@tools/check-slurm.sh $(BUILD); rc=$$?; \
+	if [ $$rc -eq 77 ] && [ "$${CHECK_SLURM_REQUIRED:-0}" != 1 ]; then echo "SKIP check-slurm (the reason above)"; \
+	elif [ $$rc -ne 0 ]; then exit $$rc; fi
 endif
 
 java types-java: $(TYPES_JAR)

@@ -27,18 +27,6 @@ static void on_signal(int sig)
     g_stop = 1;
 }
 
-/* Directory of this executable: the other hil-* tools sit beside it. */
-static char *bin_dir(void)
-{
-    const char *env = g_getenv("HIL_BIN");
-    if (env && *env)
-        return g_strdup(env);
-    char *exe = g_file_read_link("/proc/self/exe", NULL);
-    char *dir = exe ? g_path_get_dirname(exe) : g_strdup(".");
-    g_free(exe);
-    return dir;
-}
-
 /* Start argv with stdout and stderr into log_path, in a process group of
  * its own (a stop reaches the whole set); the pid, or -1. */
 static pid_t start(char **argv, const char *log_path)
@@ -175,13 +163,16 @@ typedef struct run_ctx {
     int rc;
 } run_ctx_t;
 
-/* Job j's name: run-K, or with arms run-K-ARM (its scenario, run directory and files). */
-static char *job_name(const campaign_t *c, long j)
+/* Job j ended (complete: its summary read, or its draw refused by the
+ * check): its status file for --report-only DIR and --resume
+ * (campaign_status_write()); none for --check-only, which launches nothing. */
+static void job_status(const run_ctx_t *x, long j, int complete)
 {
-    int na = campaign_n_arms(c);
-    if (c->n_arms <= 0)
-        return g_strdup_printf("run-%04ld", j);
-    return g_strdup_printf("run-%04ld-%s", j / na, c->arms[j % na].name);
+    if (x->o->check_only)
+        return;
+    char *job = campaign_job_name(x->c, j);
+    campaign_status_write(x->out, job, &x->res[j], complete);
+    g_free(job);
 }
 
 /* Fill slot s: a draw the check refuses frees it again for the next one. */
@@ -193,13 +184,15 @@ static void fill_slot(run_ctx_t *x, long s)
     while (x->slots[s].pid <= 0 && x->next < x->jobs && !g_stop) {
         long j = x->next++, k = j / na;
         int arm = c->n_arms > 0 ? (int)(j % na) : -1;
-        char *job = job_name(c, j);
+        char *job = campaign_job_name(c, j);
         char *scen = g_strdup_printf("%s/%s.ini", x->scen_dir, job);
         hil_scenario_t drawn; /* written, and taken by the plant's own loader: else never launched */
         if (campaign_write_scenario(c, k, arm, scen, &err) != 0 ||
             hil_scenario_load(scen, HIL_SCN_ALL, &drawn, &err) != 0) {
             fprintf(stderr, "hil-campaign: %s: %s\n", job, err->message);
+            g_strlcpy(x->res[j].why, err->message, sizeof x->res[j].why);
             g_clear_error(&err);
+            job_status(x, j, 0);
             g_free(scen);
             g_free(job);
             x->rc = CAMPAIGN_EXIT_RUNTIME;
@@ -209,6 +202,7 @@ static void fill_slot(run_ctx_t *x, long s)
         if (x->checked && !check_run(c, job, arm, scen, x->bin, x->out, &x->res[j])) {
             if (x->res[j].check == CAMPAIGN_CHECK_ERROR)
                 x->rc = CAMPAIGN_EXIT_RUNTIME;
+            job_status(x, j, x->res[j].check == CAMPAIGN_CHECK_REFUSED);
             g_free(scen);
             g_free(job);
             x->done++;
@@ -231,6 +225,13 @@ static void fill_slot(run_ctx_t *x, long s)
         long span = (kAutoHi - kAutoLo + 1) / c->parallel;
         char *ports = g_strdup_printf("--auto-ports=%ld-%ld", kAutoLo + s * span, kAutoLo + (s + 1) * span - 1);
         char *log = g_strdup_printf("%s/%s.launch.log", x->out, job);
+        if (x->o->task && g_file_test(run_dir, G_FILE_TEST_EXISTS)) {
+            /* a failed or cut attempt of this job: kept aside, not mixed into the new run */
+            char *aside = g_strdup_printf("%s.attempt-%" G_GINT64_FORMAT, run_dir, g_get_real_time() / G_USEC_PER_SEC);
+            if (g_rename(run_dir, aside) == 0)
+                printf("%s: an earlier attempt's run directory moved to %s\n", job, aside);
+            g_free(aside);
+        }
         if (x->o->report_only) {
             /* a stand-in child that exits at once with the launcher's recorded status 0 */
             char *args0[] = {(char *)"/bin/true", NULL};
@@ -252,6 +253,7 @@ static void fill_slot(run_ctx_t *x, long s)
                 x->rc = CAMPAIGN_EXIT_RUNTIME;
                 x->done++;
                 x->slots[s].pid = 0;
+                job_status(x, j, 0);
             }
         }
         g_free(scen);
@@ -274,7 +276,7 @@ static void reap(run_ctx_t *x, pid_t pid, int st)
         campaign_result_t *r = &x->res[k];
         x->slots[s].pid = 0;
         r->exit_code = wait_status(st);
-        char *job = job_name(x->c, k);
+        char *job = campaign_job_name(x->c, k);
         char *run_dir = g_strdup_printf("%s/%s", x->out, job);
         if (x->o->report_only) /* the launcher's status as its manifest recorded it */
             r->exit_code = manifest_exit_status(run_dir);
@@ -290,11 +292,13 @@ static void reap(run_ctx_t *x, pid_t pid, int st)
         gchar *text = NULL;
         if (g_file_get_contents(json, &text, NULL, NULL))
             campaign_parse_summary(text, r);
-        if (!r->ok || (rrc != 0 && rrc != 3)) {
+        int complete = r->ok && (rrc == 0 || rrc == 3);
+        if (!complete) {
             fprintf(stderr, "hil-campaign: %s: no summary (launcher exit %d, report exit %d; see %s)\n", job,
                     r->exit_code, rrc, json);
             x->rc = CAMPAIGN_EXIT_RUNTIME;
         }
+        job_status(x, k, complete);
         printf("%s: launcher exit %d, %s, |dP| %.3f mm, m0 error %.2f kg\n", job, r->exit_code,
                r->captured ? "captured" : "not captured", r->final_dP_m * 1e3, r->m0_err_kg);
         fflush(stdout);
@@ -469,6 +473,14 @@ static int write_tables(const campaign_t *c, const campaign_result_t *res, const
     return rc;
 }
 
+int campaign_write_outputs(const campaign_t *c, const campaign_result_t *res, const char *out)
+{
+    int rc = write_results(c, res, out);
+    if (write_tables(c, res, out) != 0)
+        rc = -1;
+    return rc;
+}
+
 int campaign_run(campaign_t *c, const campaign_run_opts_t *o)
 {
     char *out = NULL;
@@ -486,14 +498,31 @@ int campaign_run(campaign_t *c, const campaign_run_opts_t *o)
         g_free(out);
         return CAMPAIGN_EXIT_RUNTIME;
     }
+    long jobs = c->runs * campaign_n_arms(c);
+    if (o->task && (o->task_job < 0 || o->task_job >= jobs)) {
+        fprintf(stderr, "hil-campaign: --task %ld: the campaign in %s has jobs 0..%ld\n", o->task_job, out, jobs - 1);
+        g_free(scen_dir);
+        g_free(out);
+        return CAMPAIGN_EXIT_USAGE;
+    }
+    GError *err = NULL;
+    /* the record of a campaign that launches (--report-only DIR and --resume read it) */
+    if (!o->task && !o->report_only && !o->check_only && campaign_dir_save(c, out, "local", &err) != 0) {
+        fprintf(stderr, "hil-campaign: %s\n", err->message);
+        g_error_free(err);
+        g_free(scen_dir);
+        g_free(out);
+        return CAMPAIGN_EXIT_RUNTIME;
+    }
+    if (o->task) /* one job, alone in its Slurm task */
+        c->parallel = 1;
     struct sigaction sa = {0};
     sa.sa_handler = on_signal;
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
 
-    char *bin = bin_dir();
+    char *bin = campaign_bin_dir();
     /* The pre-run check needs the set's hil-controller: without one, runs go unchecked. */
-    GError *err = NULL;
     char **probe = campaign_check_argv(c, c->scenario, bin, &err);
     int checked = probe != NULL;
     g_strfreev(probe);
@@ -512,7 +541,6 @@ int campaign_run(campaign_t *c, const campaign_run_opts_t *o)
     GString *at = g_string_new(NULL);
     for (int i = 0; i < c->n_times; i++)
         g_string_append_printf(at, "%s%g", i ? "," : "", c->times[i]);
-    long jobs = c->runs * campaign_n_arms(c);
     campaign_result_t *res = g_new0(campaign_result_t, jobs);
     for (long k = 0; k < jobs; k++) { /* not launched (yet): no exit status, no values */
         res[k].exit_code = -1;
@@ -531,16 +559,24 @@ int campaign_run(campaign_t *c, const campaign_run_opts_t *o)
                    .slots = g_new0(slot_t, c->parallel),
                    .jobs = jobs,
                    .rc = CAMPAIGN_EXIT_OK};
-    printf("hil-campaign: %ld runs of %s (set %s) x %d arm(s), %ld at a time, into %s\n", c->runs, c->scenario, c->set,
-           campaign_n_arms(c), c->parallel, out);
+    if (o->task) {
+        x.next = x.done = o->task_job;
+        x.jobs = o->task_job + 1;
+        char *job = campaign_job_name(c, o->task_job);
+        printf("hil-campaign: job %ld (%s) of %s, into %s\n", o->task_job, job, c->path, out);
+        g_free(job);
+    } else {
+        printf("hil-campaign: %ld runs of %s (set %s) x %d arm(s), %ld at a time, into %s\n", c->runs, c->scenario,
+               c->set, campaign_n_arms(c), c->parallel, out);
+    }
     fflush(stdout);
     run_all(&x);
 
-    if (write_results(c, res, out) != 0)
+    /* a task leaves its run and status: --report-only DIR aggregates them all */
+    if (!o->task && campaign_write_outputs(c, res, out) != 0)
         x.rc = CAMPAIGN_EXIT_RUNTIME;
-    if (write_tables(c, res, out) != 0)
-        x.rc = CAMPAIGN_EXIT_RUNTIME;
-    printf("campaign: %s\n", out);
+    if (!o->task)
+        printf("campaign: %s\n", out);
     g_string_free(at, TRUE);
     g_free(res);
     g_free(x.slots);
