@@ -24,7 +24,8 @@ const char campaign_cli_description[] =
     "writes DIR/campaign.sbatch, one array task per (draw, arm) job, each `hil-campaign --task=J DIR`\n"
     "on any node (DIR, this directory and the executables on a path every node sees), and sbatches it;\n"
     "  hil-campaign --report-only DIR      aggregates what the jobs left (either backend; no process)\n"
-    "  hil-campaign --resume DIR           submits again only the jobs that failed or never ended\n"
+    "  hil-campaign --resume DIR           submits (or, for a local campaign, runs) again only the jobs\n"
+    "                                      that failed or never ended, then aggregates\n"
     "(so does the same --backend=slurm command again). A run is the same whichever backend runs it.\n"
     "\n"
     "Exit: 0 every run was checked, and launched and reported unless refused by the check\n"
@@ -74,8 +75,9 @@ int campaign_cli(const campaign_cli_t *a, const char *arg)
         rc = campaign_run(c, &o);
     } else if (from_dir && a->report_only) {
         rc = campaign_aggregate(c, abs_dir);
-    } else if (from_dir && strcmp(backend, "slurm") != 0) {
-        rc = usage("--resume is for a campaign of --backend=slurm; a local campaign runs again whole");
+    } else if (from_dir && strcmp(backend, "slurm") != 0) { /* a local campaign resumed here */
+        campaign_run_opts_t o = {.out = abs_dir, .resume = 1};
+        rc = campaign_run(c, &o);
     } else if (from_dir || slurm) {
         g_autofree char *stamp = NULL;
         if (!from_dir && !dir) {

@@ -185,6 +185,12 @@ static void fill_slot(run_ctx_t *x, long s)
         long j = x->next++, k = j / na;
         int arm = c->n_arms > 0 ? (int)(j % na) : -1;
         char *job = campaign_job_name(c, j);
+        campaign_result_t earlier = {0};
+        if (x->o->resume && campaign_status_read(x->out, job, &earlier) == 1) { /* complete: kept */
+            g_free(job);
+            x->done++;
+            continue;
+        }
         char *scen = g_strdup_printf("%s/%s.ini", x->scen_dir, job);
         hil_scenario_t drawn; /* written, and taken by the plant's own loader: else never launched */
         if (campaign_write_scenario(c, k, arm, scen, &err) != 0 ||
@@ -225,7 +231,7 @@ static void fill_slot(run_ctx_t *x, long s)
         long span = (kAutoHi - kAutoLo + 1) / c->parallel;
         char *ports = g_strdup_printf("--auto-ports=%ld-%ld", kAutoLo + s * span, kAutoLo + (s + 1) * span - 1);
         char *log = g_strdup_printf("%s/%s.launch.log", x->out, job);
-        if (x->o->task && g_file_test(run_dir, G_FILE_TEST_EXISTS)) {
+        if ((x->o->task || x->o->resume) && g_file_test(run_dir, G_FILE_TEST_EXISTS)) {
             /* a failed or cut attempt of this job: kept aside, not mixed into the new run */
             char *aside = g_strdup_printf("%s.attempt-%" G_GINT64_FORMAT, run_dir, g_get_real_time() / G_USEC_PER_SEC);
             if (g_rename(run_dir, aside) == 0)
@@ -507,7 +513,7 @@ int campaign_run(campaign_t *c, const campaign_run_opts_t *o)
     }
     GError *err = NULL;
     /* the record of a campaign that launches (--report-only DIR and --resume read it) */
-    if (!o->task && !o->report_only && !o->check_only && campaign_dir_save(c, out, "local", &err) != 0) {
+    if (!o->task && !o->resume && !o->report_only && !o->check_only && campaign_dir_save(c, out, "local", &err) != 0) {
         fprintf(stderr, "hil-campaign: %s\n", err->message);
         g_error_free(err);
         g_free(scen_dir);
@@ -572,11 +578,16 @@ int campaign_run(campaign_t *c, const campaign_run_opts_t *o)
     fflush(stdout);
     run_all(&x);
 
-    /* a task leaves its run and status: --report-only DIR aggregates them all */
-    if (!o->task && campaign_write_outputs(c, res, out) != 0)
-        x.rc = CAMPAIGN_EXIT_RUNTIME;
-    if (!o->task)
+    /* a task leaves its run and status: --report-only DIR aggregates them all, as a resumed campaign does */
+    if (o->resume) {
+        int arc = campaign_aggregate(c, out);
+        if (arc != CAMPAIGN_EXIT_OK)
+            x.rc = arc;
+    } else if (!o->task) {
+        if (campaign_write_outputs(c, res, out) != 0)
+            x.rc = CAMPAIGN_EXIT_RUNTIME;
         printf("campaign: %s\n", out);
+    }
     g_string_free(at, TRUE);
     g_free(res);
     g_free(x.slots);

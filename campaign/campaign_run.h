@@ -37,6 +37,7 @@ typedef struct campaign_run_opts {
     const char *out; /* campaign directory; NULL: campaigns/<UTC time>-<pid> */
     int report_only; /* launch nothing: remake each run's summary from out/run-K/ (out required) */
     int check_only;  /* launch nothing: only the pre-run check of every draw */
+    int resume;      /* launch only the jobs without a complete status, then aggregate them all from the files */
     int task;        /* only job task_job (a Slurm array task, campaign_slurm.c): no aggregate files */
     long task_job;
 } campaign_run_opts_t;

@@ -33,7 +33,7 @@ int main(int argc, char **argv)
         {"sbatch-args", 0, 0, G_OPTION_ARG_STRING, &a.sbatch_args,
          "slurm: more sbatch options, e.g. '--partition=sim --time=10'", "ARGS"},
         {"resume", 0, 0, G_OPTION_ARG_NONE, &a.resume,
-         "DIR: submit again only the jobs of DIR's Slurm campaign that failed or never ended", NULL},
+         "DIR: run (local) or submit (slurm) again only the jobs that failed or never ended", NULL},
         {"task", 0, 0, G_OPTION_ARG_INT64, &a.task, "DIR: run job J of DIR's campaign only (a Slurm array task)", "J"},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
