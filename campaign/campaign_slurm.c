@@ -176,7 +176,7 @@ static int submit(const campaign_slurm_opts_t *o, const char *dir, long offset, 
         fprintf(f, "%s %ld %s\n", *id, offset, tasks);
         fclose(f);
     }
-    printf("hil-campaign: Slurm array %s: %ld task(s), jobs %ld + %s\n", *id, n, offset, tasks);
+    printf("hil-campaign: Slurm array %s: %ld task(s) %s, job offset %ld\n", *id, n, tasks, offset);
     return CAMPAIGN_EXIT_OK;
 }
 
@@ -249,9 +249,11 @@ int campaign_slurm_submit(campaign_t *c, const campaign_slurm_opts_t *o)
                dir, dir);
     fflush(stdout);
     if (rc == CAMPAIGN_EXIT_OK && o->wait) {
+        /* squeue each second at first (a short array's end seen soon), then each 15 s (a cluster's controller spared) */
+        long polls = 0;
         for (guint i = 0; i < submitted->len; i++)
             while (tasks_alive(g_ptr_array_index(submitted, i)) > 0)
-                g_usleep(G_USEC_PER_SEC);
+                g_usleep((polls++ < 60 ? 1 : 15) * G_USEC_PER_SEC);
         rc = campaign_aggregate(c, dir);
     }
     g_ptr_array_free(submitted, TRUE);

@@ -149,8 +149,9 @@ static void fake_slurm(const char *bin, const char *calls, const char *alive)
 
 /* Each --array=LIST[%N] with its HIL_JOB_OFFSET in calls: the jobs they
  * name counted into seen[0..jobs). The task ids stay within Slurm's
- * default MaxArraySize (0..1000); with throttle each array has %throttle. */
-static void count_submitted(const char *calls, long jobs, long throttle, int *seen)
+ * default MaxArraySize (0..1000); with throttle each array has %throttle;
+ * extra (--sbatch-args) is in each call. */
+static void count_submitted(const char *calls, long jobs, long throttle, const char *extra, int *seen)
 {
     g_autofree char *text = NULL;
     ck_assert(g_file_get_contents(calls, &text, NULL, NULL));
@@ -158,6 +159,7 @@ static void count_submitted(const char *calls, long jobs, long throttle, int *se
     for (gchar **l = lines; *l && **l; l++) {
         const char *arr = strstr(*l, "--array="), *off = strstr(*l, "HIL_JOB_OFFSET=");
         ck_assert_msg(arr && off && strstr(*l, "--parsable") && strstr(*l, "campaign.sbatch"), "%s", *l);
+        ck_assert_msg(!extra || strstr(*l, extra), "%s: without --sbatch-args' %s", *l, extra);
         long offset = atol(off + strlen("HIL_JOB_OFFSET="));
         g_autofree char *list = g_strndup(arr + 8, strcspn(arr + 8, " %"));
         const char *pct = arr + 8 + strlen(list);
@@ -221,14 +223,15 @@ START_TEST(submits_exactly_the_jobs_not_complete)
             }
         }
         g_unlink(calls);
-        campaign_slurm_opts_t o = {.dir = cdir, .throttle = throttle};
+        const char *extra = trial % 2 ? "--partition=sim --time=5" : NULL;
+        campaign_slurm_opts_t o = {.dir = cdir, .throttle = throttle, .sbatch_args = extra};
         ck_assert_int_eq(campaign_slurm_submit(c, &o), CAMPAIGN_EXIT_OK);
         int *seen = g_new0(int, jobs);
         long want = 0;
         for (long j = 0; j < jobs; j++)
             want += state[j] != 1;
         if (want)
-            count_submitted(calls, jobs, throttle, seen);
+            count_submitted(calls, jobs, throttle, extra, seen);
         else
             ck_assert(!g_file_test(calls, G_FILE_TEST_EXISTS));
         for (long j = 0; j < jobs; j++)

@@ -164,7 +164,7 @@ camp --backend=slurm --shared-dir "$tmp/slurm" --wait "$tmp/c.ini" >"$tmp/log/sl
   { cat "$tmp/log/slurm.out" "$tmp"/slurm/slurm/*.out 2>/dev/null; fail "the Slurm campaign failed"; }
 t3=$(date +%s)
 echo "check-slurm: local campaign $((t2 - t1)) s, Slurm array $((t3 - t2)) s"
-grep -q "Slurm array [0-9]*: 4 task(s), jobs 0 + 0-3" "$tmp/log/slurm.out" ||
+grep -q "Slurm array [0-9]*: 4 task(s) 0-3, job offset 0" "$tmp/log/slurm.out" ||
   { cat "$tmp/log/slurm.out"; fail "the first submission was not one array of tasks 0-3"; }
 ntask=$(ls "$tmp"/slurm/slurm/*.out 2>/dev/null | wc -l)
 [ "$ntask" -eq 4 ] || fail "expected 4 task outputs in $tmp/slurm/slurm/, found $ntask"
@@ -202,7 +202,7 @@ sed -i 's/^complete=1/complete=0/' "$tmp/slurm/run-0001.status.ini"
 rm -rf "$tmp/slurm/run-0002" "$tmp/slurm/run-0002.status.ini" "$tmp/slurm/run-0002.json"
 camp --resume "$tmp/slurm" --wait >"$tmp/log/resume.out" 2>&1 ||
   { cat "$tmp/log/resume.out"; fail "--resume failed"; }
-grep -q "Slurm array [0-9]*: 2 task(s), jobs 0 + 1-2" "$tmp/log/resume.out" ||
+grep -q "Slurm array [0-9]*: 2 task(s) 1-2, job offset 0" "$tmp/log/resume.out" ||
   { cat "$tmp/log/resume.out"; fail "--resume did not submit exactly jobs 1 and 2"; }
 ls -d "$tmp"/slurm/run-0001.attempt-* >/dev/null 2>&1 || fail "the failed job's earlier run directory was not kept aside"
 same_runs
