@@ -121,7 +121,8 @@ EOF
 export SLURM_CONF="$conf"
 slurmctld -D -f "$conf" >"$tmp/log/slurmctld.out" 2>&1 &
 daemons+=($!)
-slurmd -D -f "$conf" >"$tmp/log/slurmd.out" 2>&1 &
+# niced as the local campaign is: the tasks inherit it (a test shares the machine)
+nice -n 10 slurmd -D -f "$conf" >"$tmp/log/slurmd.out" 2>&1 &
 daemons+=($!)
 state=""
 for _ in $(seq 60); do
