@@ -75,7 +75,8 @@ int campaign_cli(const campaign_cli_t *a, const char *arg)
         rc = campaign_run(c, &o);
     } else if (from_dir && a->report_only) {
         rc = campaign_aggregate(c, abs_dir);
-    } else if (from_dir && strcmp(backend, "slurm") != 0) { /* a local campaign resumed here */
+    } else if (from_dir && !(a->backend ? slurm : strcmp(backend, "slurm") == 0)) {
+        /* a local campaign resumed here (its record's backend, unless --backend says otherwise) */
         campaign_run_opts_t o = {.out = abs_dir, .resume = 1};
         rc = campaign_run(c, &o);
     } else if (from_dir || slurm) {

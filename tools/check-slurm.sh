@@ -13,6 +13,8 @@
 #   3. every run's log channel for channel identical to the local one's
 #      (tools/channel-hashes.sh --compare: payloads, the header's run
 #      identity masked) and S's campaign.txt and results.csv equal to L's;
+#      tasks that ran at the same time (their manifests' start and end) on
+#      URLs of their own;
 #   4. hil-campaign --report-only S: the same tables again from the files;
 #   5. a run made to fail (its status) and one made to vanish (its status and
 #      run directory removed): hil-campaign --resume S --wait submits exactly
@@ -170,6 +172,15 @@ grep -q "Slurm array [0-9]*: 4 task(s) 0-3, job offset 0" "$tmp/log/slurm.out" |
 ntask=$(ls "$tmp"/slurm/slurm/*.out 2>/dev/null | wc -l)
 [ "$ntask" -eq 4 ] || fail "expected 4 task outputs in $tmp/slurm/slurm/, found $ntask"
 
+# A run's URL and its start and end (ms since the epoch), from its manifest.
+url_span() {
+  local url st en
+  url=$(sed -n 's/^lcm_url=//p' "$1" | head -n 1)
+  st=$(date -d "$(sed -n 's/^start_time=//p' "$1" | head -n 1)" +%s%3N)
+  en=$(date -d "$(sed -n 's/^end_time=//p' "$1" | head -n 1)" +%s%3N)
+  echo "$url $st $en"
+}
+
 # Each run's log against the local one's, then the tables.
 same_runs() {
   local k
@@ -192,8 +203,22 @@ same_tables() {
 }
 same_runs
 same_tables "the Slurm campaign"
+# The URL rule: tasks that ran at the same time on the node had URLs of their own.
+overlap=0
+for a in 0 1 2 3; do
+  for b in 0 1 2 3; do
+    [ $a -lt $b ] || continue
+    read -r ua sa ea < <(url_span "$tmp/slurm/run-000$a/manifest.ini")
+    read -r ub sb eb < <(url_span "$tmp/slurm/run-000$b/manifest.ini")
+    if [ "$sa" -lt "$eb" ] && [ "$sb" -lt "$ea" ]; then
+      overlap=$((overlap + 1))
+      [ "$ua" != "$ub" ] || fail "run-000$a and run-000$b ran at the same time on one URL, $ua"
+    fi
+  done
+done
 nch=$(wc -l <"$tmp/log/cmp-0000")
-echo "check-slurm: 4 runs identical to the local ones ($nch channels each), campaign.txt and results.csv equal"
+echo "check-slurm: 4 runs identical to the local ones ($nch channels each), campaign.txt and results.csv equal;" \
+  "$overlap pair(s) of tasks ran at once, each on a URL of its own"
 
 camp --report-only "$tmp/slurm" >"$tmp/log/report.out" 2>&1 || { cat "$tmp/log/report.out"; fail "--report-only failed"; }
 same_tables "--report-only"
