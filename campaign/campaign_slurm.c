@@ -249,7 +249,8 @@ int campaign_slurm_submit(campaign_t *c, const campaign_slurm_opts_t *o)
                dir, dir);
     fflush(stdout);
     if (rc == CAMPAIGN_EXIT_OK && o->wait) {
-        /* squeue each second at first (a short array's end seen soon), then each 15 s (a cluster's controller spared) */
+        /* squeue each second at first (a short array's end seen soon),
+         * then each 15 s (a cluster's controller spared) */
         long polls = 0;
         for (guint i = 0; i < submitted->len; i++)
             while (tasks_alive(g_ptr_array_index(submitted, i)) > 0)

@@ -27,7 +27,8 @@
 #   tools/check-slurm.sh BUILD_DIR
 #   CHECK_SLURM_PORT: slurmctld's port (slurmd's the next; default 16800 + 2 * (pid % 50))
 #   CHECK_SLURM_KEEP=1: keep the temporary directory (its path is printed)
-#   Wall time measured here (2 cores shared with other runs): see docs/OPERATIONS.md.
+#   Wall time measured here (2 cores shared with 6 other agents, load 20-47): 64-220 s, the cluster up in 1-2 s
+#   (docs/OPERATIONS.md, "Campaigns on a cluster").
 set -uo pipefail
 build=${1:-build}
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -43,7 +44,8 @@ fail() {
   exit 1
 }
 
-[ "$(id -u)" -eq 0 ] || skip "the test cluster's daemons (munged, slurmctld, slurmd) run as root here; run as root, as CI does"
+[ "$(id -u)" -eq 0 ] ||
+  skip "the test cluster's daemons (munged, slurmctld, slurmd) run as root here; run as root, as CI does"
 for p in munged munge unmunge slurmctld slurmd sbatch squeue sinfo; do
   command -v "$p" >/dev/null || skip "no $p on PATH (Debian packages slurm-wlm and munge, deps/debian.txt: make deps)"
 done
@@ -79,7 +81,8 @@ munged -F --socket="$sock" --key-file="$tmp/munge/munge.key" --log-file="$tmp/lo
 daemons+=($!)
 for _ in $(seq 50); do [ -S "$sock" ] && break; sleep 0.1; done
 munge -n -S "$sock" 2>/dev/null | unmunge -S "$sock" >/dev/null 2>&1 ||
-  skip "munged would not start or encode: $(tail -n 2 "$tmp/log/munged.log" "$tmp/log/munged.out" 2>/dev/null | tr '\n' ' ')"
+  skip "munged would not start or encode: $(tail -qn 2 "$tmp/log/munged.log" "$tmp/log/munged.out" 2>/dev/null |
+    tr '\n' ' ')"
 
 # ---- slurm.conf, slurmctld, slurmd ----------------------------------------------
 node=$(hostname -s)
@@ -132,17 +135,20 @@ for _ in $(seq 60); do
   [ "$state" = idle ] && break
   for p in "${daemons[@]}"; do
     kill -0 "$p" 2>/dev/null ||
-      skip "a Slurm daemon exited at start: $(tail -n 3 "$tmp"/log/slurm*.log "$tmp"/log/slurm*.out 2>/dev/null | grep -v '^$' | tail -n 4 | tr '\n' ' ')"
+      skip "a Slurm daemon exited at start: $(tail -qn 3 "$tmp"/log/slurm*.log "$tmp"/log/slurm*.out 2>/dev/null |
+        grep -v '^$' | tail -n 4 | tr '\n' ' ')"
   done
   sleep 0.5
 done
 [ "$state" = idle ] ||
-  skip "the node did not come up idle in 30 s (sinfo: '${state:-no answer}'): $(tail -n 3 "$tmp/log/slurmd.log" 2>/dev/null | tr '\n' ' ')"
+  skip "the node did not come up idle in 30 s (sinfo: '${state:-no answer}'):" \
+    "$(tail -n 3 "$tmp/log/slurmd.log" 2>/dev/null | tr '\n' ' ')"
 echo "check-slurm: one-node cluster up ($node, $cpus CPUs, ports $port-$((port + 1))) in $(($(date +%s) - t0)) s"
 
 # ---- the campaign: 4 draws of the capture set, cut short ----------------------
 sed "s/^duration *=.*/duration = ${CHECK_SLURM_S:-2}/" config/sets/capture.ini >"$tmp/capture-short.ini"
-grep -q "^duration = ${CHECK_SLURM_S:-2}\$" "$tmp/capture-short.ini" || fail "config/sets/capture.ini has no [set] duration to cut"
+grep -q "^duration = ${CHECK_SLURM_S:-2}\$" "$tmp/capture-short.ini" ||
+  fail "config/sets/capture.ini has no [set] duration to cut"
 cat >"$tmp/c.ini" <<EOF
 # tools/check-slurm.sh's campaign: 4 draws of the capture set cut short
 [campaign]
@@ -161,7 +167,8 @@ export HIL_BIN="$bin"
 camp() { timeout 240 nice -n 10 "$bin/hil-campaign" "$@"; }
 
 t1=$(date +%s)
-camp --out "$tmp/local" "$tmp/c.ini" >"$tmp/log/local.out" 2>&1 || { cat "$tmp/log/local.out"; fail "the local campaign failed"; }
+camp --out "$tmp/local" "$tmp/c.ini" >"$tmp/log/local.out" 2>&1 ||
+  { cat "$tmp/log/local.out"; fail "the local campaign failed"; }
 t2=$(date +%s)
 camp --backend=slurm --shared-dir "$tmp/slurm" --wait "$tmp/c.ini" >"$tmp/log/slurm.out" 2>&1 ||
   { cat "$tmp/log/slurm.out" "$tmp"/slurm/slurm/*.out 2>/dev/null; fail "the Slurm campaign failed"; }
@@ -186,9 +193,11 @@ same_runs() {
   local k
   for k in 0000 0001 0002 0003; do
     [ -s "$tmp/slurm/run-$k/run.lcmlog" ] || fail "run-$k: no log from its Slurm task"
-    tools/channel-hashes.sh --compare "$tmp/local/run-$k/run.lcmlog" "$tmp/slurm/run-$k/run.lcmlog" >"$tmp/log/cmp-$k" 2>&1 ||
+    tools/channel-hashes.sh --compare "$tmp/local/run-$k/run.lcmlog" "$tmp/slurm/run-$k/run.lcmlog" \
+      >"$tmp/log/cmp-$k" 2>&1 ||
       { cat "$tmp/log/cmp-$k"; fail "run-$k: the Slurm task's log differs from the local run's"; }
-    grep -q ' 0 common\| DIFFER' "$tmp/log/cmp-$k" && { cat "$tmp/log/cmp-$k"; fail "run-$k: a channel differs or is empty"; }
+    grep -q ' 0 common\| DIFFER' "$tmp/log/cmp-$k" &&
+      { cat "$tmp/log/cmp-$k"; fail "run-$k: a channel differs or is empty"; }
     # every channel in full: both stop at the set's duration, not on a wall clock
     awk '$2 != $3 { bad = 1 } END { exit bad }' "$tmp/log/cmp-$k" ||
       { cat "$tmp/log/cmp-$k"; fail "run-$k: channel counts differ"; }
@@ -220,7 +229,8 @@ nch=$(wc -l <"$tmp/log/cmp-0000")
 echo "check-slurm: 4 runs identical to the local ones ($nch channels each), campaign.txt and results.csv equal;" \
   "$overlap pair(s) of tasks ran at once, each on a URL of its own"
 
-camp --report-only "$tmp/slurm" >"$tmp/log/report.out" 2>&1 || { cat "$tmp/log/report.out"; fail "--report-only failed"; }
+camp --report-only "$tmp/slurm" >"$tmp/log/report.out" 2>&1 ||
+  { cat "$tmp/log/report.out"; fail "--report-only failed"; }
 same_tables "--report-only"
 
 # A failed job and a vanished one: --resume submits those two only.
@@ -230,7 +240,8 @@ camp --resume "$tmp/slurm" --wait >"$tmp/log/resume.out" 2>&1 ||
   { cat "$tmp/log/resume.out"; fail "--resume failed"; }
 grep -q "Slurm array [0-9]*: 2 task(s) 1-2, job offset 0" "$tmp/log/resume.out" ||
   { cat "$tmp/log/resume.out"; fail "--resume did not submit exactly jobs 1 and 2"; }
-ls -d "$tmp"/slurm/run-0001.attempt-* >/dev/null 2>&1 || fail "the failed job's earlier run directory was not kept aside"
+ls -d "$tmp"/slurm/run-0001.attempt-* >/dev/null 2>&1 ||
+  fail "the failed job's earlier run directory was not kept aside"
 same_runs
 same_tables "after --resume"
 echo "check-slurm: --report-only equal; --resume submitted jobs 1-2 only, tables equal again"
