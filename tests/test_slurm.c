@@ -97,7 +97,8 @@ START_TEST(record_reads_back_from_anywhere_with_the_same_draws)
     g_free(path);
     g_free(cdir);
     g_free(root);
-    tp_dir_remove(dir);
+    tp_tree_remove(dir);
+    g_free(dir);
 }
 END_TEST
 
@@ -276,7 +277,8 @@ START_TEST(submits_exactly_the_jobs_not_complete)
     g_free(calls);
     g_free(alive);
     g_free(bin);
-    tp_dir_remove(dir);
+    tp_tree_remove(dir);
+    g_free(dir);
 }
 END_TEST
 
