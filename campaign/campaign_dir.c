@@ -123,10 +123,15 @@ void campaign_status_write(const char *dir, const char *job, const campaign_resu
     GError *err = NULL;
     gsize len = 0;
     g_autofree char *text = g_key_file_to_data(kf, &len, NULL);
-    /* atomic (a reader sees the old one or this), not synced: a job is redone when its status is lost */
-    if (!g_file_set_contents_full(path, text, (gssize)len, G_FILE_SET_CONTENTS_CONSISTENT, 0644, &err)) {
+    /* atomic (a reader sees the old one or this: a file of its own, renamed), not synced (a job whose
+     * status a crash lost is run again; no fsync per job on a shared file system) */
+    g_autofree char *tmp = g_strdup_printf("%s.%d.tmp", path, (int)getpid());
+    if (!g_file_set_contents_full(tmp, text, (gssize)len, G_FILE_SET_CONTENTS_NONE, 0644, &err)) {
         fprintf(stderr, "hil-campaign: %s\n", err->message);
         g_error_free(err);
+    } else if (g_rename(tmp, path) != 0) {
+        fprintf(stderr, "hil-campaign: cannot rename %s to %s: %s\n", tmp, path, g_strerror(errno));
+        g_unlink(tmp);
     }
     g_key_file_free(kf);
 }
