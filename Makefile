@@ -348,7 +348,8 @@ check-deps-selftest:
 # ---- fuzzing: clang libFuzzer + ASan/UBSan (fuzz/fuzz_<x>.c -> build/fuzz/fuzz_<x>) ----
 # `make fuzz` runs each target FUZZ_SECONDS (default 60) from its committed
 # seeds (fuzz/corpus/<x>/) into build/fuzz/corpus/<x>/; `make fuzz-ci` runs
-# each FUZZ_CI_SECONDS (default 12; three targets, under 60 s in all).
+# each FUZZ_CI_SECONDS (default 12), FUZZ_JOBS at a time (default: the cores;
+# three targets on two cores: about 25 s).
 # Project sources the targets exercise are compiled again with clang's
 # coverage instrumentation (tools/fuzz.sh prints executions and coverage).
 FUZZ_CC      ?= clang
