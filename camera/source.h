@@ -130,6 +130,22 @@ camera_source_t *camera_source_files_open(const camera_source_cfg_t *cfg, int wi
 #define CAMERA_FRAMES_INDEX "index.csv"
 char *camera_frames_name(int64_t frame_seq); /* g_free() */
 
+/* A frames directory may hold its frames as one lossless video instead of
+ * images (hil-camframes --video): then every row of index.csv names that
+ * video (a name ending in .mkv or .avi), its k-th row the video's k-th
+ * frame. The video is FFV1 (lossless, 8-bit grey) through OpenCV's FFmpeg
+ * backend; frame k is at k / fps s in the video's own time, so that the
+ * bare video, replayed without its index, keeps the recorded spacing when
+ * the frames were evenly spaced at fps. */
+int camera_video_name_ok(const char *name); /* 1: .mkv or .avi (case-insensitive) */
+typedef struct camera_video_writer camera_video_writer_t;
+/* NULL with *err when OpenCV's FFmpeg backend cannot write FFV1 into path. */
+camera_video_writer_t *camera_video_writer_open(const char *path, int width, int height, double fps, GError **err);
+/* One width x height grey frame (rows of width bytes). 0, or -1 with *err. */
+int camera_video_writer_add(camera_video_writer_t *w, const uint8_t *img, GError **err);
+/* Closes the file (NULL: nothing). */
+void camera_video_writer_close(camera_video_writer_t *w);
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,11 +1,14 @@
 // The OpenCV sources (camera/source.h): files (a frames directory read
-// with camera_image_read, or a video file through cv::VideoCapture) and
-// v4l2 (cv::VideoCapture with cv::CAP_V4L2). Frames in another size than
-// the [camera]'s are refused with both sizes named.
+// with camera_image_read, its frames as images or as one video named by
+// its index.csv, or a bare video file, through cv::VideoCapture) and v4l2
+// (cv::VideoCapture with cv::CAP_V4L2); and hil-camframes' video writer
+// (FFV1 through OpenCV's FFmpeg backend). Frames in another size than the
+// [camera]'s are refused with both sizes named.
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -25,6 +28,7 @@ namespace
 struct frame_file {
     std::string path;
     int64_t utime; // us, the recorded stamp (index.csv), INT64_MIN: none
+    int video;     // path is a video (camera_video_name_ok): the row is its next frame
 };
 
 struct cv_source {
@@ -38,6 +42,8 @@ struct cv_source {
     int have_offset = 0;
     // video files and v4l2
     cv::VideoCapture cap;
+    std::string cap_path; // the index's video cap has open ("": a bare video or v4l2)
+    long cap_frames = 0;  // read from it
     camera_stamp_map_t map{};
     double stamp_to_mid_s = 0;
 };
@@ -72,6 +78,7 @@ int read_index(cv_source *s, const char *dir, const char *index, GError **err)
     gchar **lines = g_strsplit(text, "\n", -1);
     g_free(text);
     int rc = 0;
+    std::vector<std::string> videos; // in the order of their rows: a video's rows are consecutive
     for (int i = 1; lines[i] && rc == 0; i++) {
         if (!*lines[i])
             continue;
@@ -84,7 +91,18 @@ int read_index(cv_source *s, const char *dir, const char *index, GError **err)
             break;
         }
         g_autofree gchar *p = g_build_filename(dir, name, nullptr);
-        s->files.push_back({p, (int64_t)ut});
+        int video = camera_video_name_ok(name);
+        if (video && (videos.empty() || videos.back() != name)) {
+            if (std::find(videos.begin(), videos.end(), name) != videos.end()) {
+                g_set_error(err, HIL_CONFIG_ERROR, 0,
+                            "%s:%d: video %s named again after %s (a video's frames are consecutive rows)", index,
+                            i + 1, name, videos.back().c_str());
+                rc = -1;
+                break;
+            }
+            videos.push_back(name);
+        }
+        s->files.push_back({p, (int64_t)ut, video});
         if (s->files.size() > 1 && s->files[s->files.size() - 2].utime >= ut) {
             g_set_error(err, HIL_CONFIG_ERROR, 0, "%s:%d: stamps must increase", index, i + 1);
             rc = -1;
@@ -110,7 +128,7 @@ int list_dir(cv_source *s, const char *dir, GError **err)
     std::sort(names.begin(), names.end());
     for (const auto &nm : names) {
         g_autofree gchar *p = g_build_filename(dir, nm.c_str(), nullptr);
-        s->files.push_back({p, INT64_MIN});
+        s->files.push_back({p, INT64_MIN, 0});
     }
     return 0;
 }
@@ -146,6 +164,52 @@ int grey_into(cv_source *s, const cv::Mat &m, uint8_t *img, GError **err)
 
 cv_source *of(camera_source_t *src);
 
+// The next frame of the index's video f.path into img (opened at its first row): 0, or -1 with *err (the
+// video cannot be opened, or ends before its rows do).
+int video_frame(cv_source *s, const frame_file &f, uint8_t *img, GError **err)
+{
+    cv::Mat m;
+    try {
+        if (s->cap_path != f.path) {
+            s->cap.release();
+            s->cap_frames = 0;
+            s->cap_path = f.path;
+            if (!s->cap.open(f.path, cv::CAP_FFMPEG)) {
+                g_set_error(err, HIL_CONFIG_ERROR, 0, "files source: OpenCV cannot open %s as a video", f.path.c_str());
+                return -1;
+            }
+        }
+        if (!s->cap.read(m) || m.empty()) {
+            g_set_error(err, HIL_CONFIG_ERROR, 0, "files source: %s ends after %ld frames, before its rows in %s do",
+                        f.path.c_str(), s->cap_frames, CAMERA_FRAMES_INDEX);
+            return -1;
+        }
+    } catch (const cv::Exception &e) {
+        g_set_error(err, HIL_CONFIG_ERROR, 0, "files source %s: %s", f.path.c_str(), e.what());
+        return -1;
+    }
+    s->cap_frames++;
+    return grey_into(s, m, img, err);
+}
+
+// The image file f.path into img: 0, or -1 with *err.
+int image_frame(cv_source *s, const frame_file &f, uint8_t *img, GError **err)
+{
+    uint8_t *buf = nullptr;
+    int w = 0, h = 0;
+    if (camera_image_read(f.path.c_str(), &buf, &w, &h) != 0) {
+        g_set_error(err, HIL_CONFIG_ERROR, 0, "files source: cannot read %s", f.path.c_str());
+        return -1;
+    }
+    if (w != s->base->width || h != s->base->height) {
+        g_free(buf);
+        return size_error(s, w, h, f.path.c_str(), err);
+    }
+    std::memcpy(img, buf, (size_t)w * (size_t)h);
+    g_free(buf);
+    return 0;
+}
+
 int cv_next(camera_source_t *src, const camera_source_req_t *req, uint8_t *img, int64_t *t_mid_us, GError **err)
 {
     cv_source *s = of(src);
@@ -157,18 +221,8 @@ int cv_next(camera_source_t *src, const camera_source_req_t *req, uint8_t *img, 
             return 1;
         }
         const frame_file &f = s->files[s->next++];
-        uint8_t *buf = nullptr;
-        int w = 0, h = 0;
-        if (camera_image_read(f.path.c_str(), &buf, &w, &h) != 0) {
-            g_set_error(err, HIL_CONFIG_ERROR, 0, "files source: cannot read %s", f.path.c_str());
+        if ((f.video ? video_frame(s, f, img, err) : image_frame(s, f, img, err)) != 0)
             return -1;
-        }
-        if (w != s->base->width || h != s->base->height) {
-            g_free(buf);
-            return size_error(s, w, h, f.path.c_str(), err);
-        }
-        std::memcpy(img, buf, (size_t)w * (size_t)h);
-        g_free(buf);
         rec = f.utime;
     } else {
         cv::Mat m;
@@ -193,7 +247,7 @@ int cv_next(camera_source_t *src, const camera_source_req_t *req, uint8_t *img, 
                 camera_stamp_map_apply(&s->map, dev, host, req->host_to_bus_us) + (int64_t)(s->stamp_to_mid_s * 1e6);
             return 0;
         }
-        rec = ms >= 0 ? (int64_t)(ms * 1e3) : INT64_MIN; // a video's frame time
+        rec = ms >= 0 ? (int64_t)std::llround(ms * 1e3) : INT64_MIN; // a video's frame time
     }
     if (rec == INT64_MIN) {
         *t_mid_us = req->t_mid_us; // no recorded time: the schedule's
@@ -300,4 +354,72 @@ extern "C" camera_source_t *camera_source_v4l2_open(const camera_source_cfg_t *c
         return nullptr;
     }
     return s->base;
+}
+
+// ---- hil-camframes' video writer ---------------------------------------------
+
+struct camera_video_writer {
+    cv::VideoWriter w;
+    std::string path;
+    int width, height;
+};
+
+extern "C" int camera_video_name_ok(const char *name)
+{
+    const char *dot = std::strrchr(name, '.');
+    if (!dot)
+        return 0;
+    g_autofree gchar *ext = g_ascii_strdown(dot + 1, -1);
+    return !std::strcmp(ext, "mkv") || !std::strcmp(ext, "avi");
+}
+
+extern "C" camera_video_writer_t *camera_video_writer_open(const char *path, int width, int height, double fps,
+                                                           GError **err)
+{
+    if (!camera_video_name_ok(path)) {
+        g_set_error(err, HIL_CONFIG_ERROR, 0, "%s: a video of FFV1 frames is a .mkv or .avi file", path);
+        return nullptr;
+    }
+    if (!(fps > 0 && fps <= 1000) || width <= 0 || height <= 0) {
+        g_set_error(err, HIL_CONFIG_ERROR, 0, "%s: %d x %d px at %g Hz is no video", path, width, height, fps);
+        return nullptr;
+    }
+    auto *v = new camera_video_writer{cv::VideoWriter(), path, width, height};
+    try {
+        v->w.open(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('F', 'F', 'V', '1'), fps, cv::Size(width, height),
+                  false);
+    } catch (const cv::Exception &e) {
+        g_set_error(err, HIL_CONFIG_ERROR, 0, "%s: %s", path, e.what());
+        delete v;
+        return nullptr;
+    }
+    if (!v->w.isOpened()) {
+        g_set_error(err, HIL_CONFIG_ERROR, 0,
+                    "%s: OpenCV's FFmpeg backend cannot write FFV1 there (no FFmpeg in this OpenCV, or the "
+                    "directory is not writable)",
+                    path);
+        delete v;
+        return nullptr;
+    }
+    return v;
+}
+
+extern "C" int camera_video_writer_add(camera_video_writer_t *v, const uint8_t *img, GError **err)
+{
+    try {
+        const cv::Mat m(v->height, v->width, CV_8UC1, const_cast<uint8_t *>(img));
+        v->w.write(m);
+    } catch (const cv::Exception &e) {
+        g_set_error(err, HIL_CONFIG_ERROR, 0, "%s: %s", v->path.c_str(), e.what());
+        return -1;
+    }
+    return 0;
+}
+
+extern "C" void camera_video_writer_close(camera_video_writer_t *v)
+{
+    if (!v)
+        return;
+    v->w.release();
+    delete v;
 }

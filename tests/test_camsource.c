@@ -11,6 +11,12 @@
  *    hil-camera's files source reproduce the run's CAMERA_POSE payloads,
  *    frame for frame, with the recorded spacing of the stamps; then the
  *    source's end is STALE_INPUT, counted;
+ *  - files from a video: the same frames written by hil-camframes --video
+ *    as one FFV1 video (lossless): through its index every frame is the
+ *    PNG's pixel for pixel with the recorded stamps, the bare video's
+ *    frames too at k / fps, and hil-camera replaying the bare video
+ *    reproduces the run's CAMERA_POSE payloads exactly, the stamps one
+ *    offset from the recorded ones (the run's frames are evenly spaced);
  *  - v4l2: on a /dev/video* device three frames with increasing stamps;
  *    without one the test prints why it is skipped (and a missing device
  *    is a clear error);
@@ -20,6 +26,7 @@
 #include "tests/testproc.h"
 
 #include <arv.h>
+#include <glib/gstdio.h>
 #include <glob.h>
 #include <lcm/eventlog.h>
 #include <math.h>
@@ -340,6 +347,100 @@ static int pose_equal(const hil_camera_pose_t *x, const hil_camera_pose_t *y)
            x->reproj_rms_px == y->reproj_rms_px && !memcmp(x->cov, y->cov, sizeof x->cov);
 }
 
+/* The bytes of the files in dir (not below). */
+static long long dir_bytes(const char *dir)
+{
+    GDir *d = g_dir_open(dir, 0, NULL);
+    ck_assert_ptr_nonnull(d);
+    long long n = 0;
+    const char *name;
+    while ((name = g_dir_read_name(d)) != NULL) {
+        g_autofree char *p = g_build_filename(dir, name, NULL);
+        GStatBuf st;
+        if (g_stat(p, &st) == 0)
+            n += (long long)st.st_size;
+    }
+    g_dir_close(d);
+    return n;
+}
+
+/* Every frame of a files source on path (a directory or a video), its images appended to *imgs (W x H each)
+ * and its stamps to *t, asked at 1000 us: the count. */
+static int read_all(const char *path, int W, int H, GPtrArray *imgs, GArray *t)
+{
+    camera_source_cfg_t c = {.kind = CAMERA_SOURCE_FILES};
+    g_strlcpy(c.path, path, sizeof c.path);
+    GError *err = NULL;
+    camera_source_t *src = camera_source_files_open(&c, W, H, &err);
+    ck_assert_msg(src != NULL, "%s: %s", path, err ? err->message : "");
+    int n = 0, rc;
+    for (;;) {
+        uint8_t *img = g_malloc((size_t)W * (size_t)H);
+        camera_source_req_t req = {NULL, 0, NULL, 1000, 0};
+        int64_t ts;
+        rc = camera_source_next(src, &req, img, &ts, &err);
+        if (rc != 0) {
+            g_free(img);
+            break;
+        }
+        g_ptr_array_add(imgs, img);
+        g_array_append_val(t, ts);
+        n++;
+    }
+    ck_assert_msg(rc == 1, "%s: %s", path, err ? err->message : ""); /* the end, not a failure */
+    g_clear_error(&err);
+    camera_source_destroy(src);
+    return n;
+}
+
+/* The run's frames as one video (hil-camframes --video) into dir/video: through its index and bare, the frames
+ * of the PNG directory png (pixel for pixel: FFV1 is lossless) with the index's stamps, resp. at k / fps. */
+static void check_video(const char *log, const char *png, const char *dir, int W, int H)
+{
+    char *vdir = g_build_filename(dir, "video", NULL), *tmp = tp_dir_new("hil-test-camframes-video");
+    pid_t x = tp_spawnl(tmp, "video", "hil-camframes", log, "--out", vdir, "--video=frames.mkv", "--width=1280",
+                        "--height=960", NULL);
+    ck_assert_int_eq(tp_wait(x, 60 * 1000000LL, NULL), 0);
+    char *out = tp_read(tmp, "video", "out");
+    double fps = 0;
+    long n_uneven = -1;
+    const char *at = strstr(out, " fps ");
+    ck_assert_msg(at && sscanf(at, " fps %lf uneven %ld", &fps, &n_uneven) == 2, "%s", out);
+    ck_assert_int_eq(n_uneven, 0); /* lockstep frames at the camera's rate */
+    /* a name that is no .mkv or .avi is refused */
+    x = tp_spawnl(tmp, "badname", "hil-camframes", log, "--out", vdir, "--video=frames.mp4", NULL);
+    ck_assert_int_eq(tp_wait(x, 60 * 1000000LL, NULL), 1);
+    g_free(out);
+    tp_dir_remove(tmp);
+
+    GPtrArray *a = g_ptr_array_new_with_free_func(g_free), *b = g_ptr_array_new_with_free_func(g_free),
+              *c = g_ptr_array_new_with_free_func(g_free);
+    GArray *ta = g_array_new(FALSE, FALSE, sizeof(int64_t)), *tb = g_array_new(FALSE, FALSE, sizeof(int64_t)),
+           *tc = g_array_new(FALSE, FALSE, sizeof(int64_t));
+    char *bare = g_build_filename(vdir, "frames.mkv", NULL);
+    int n = read_all(png, W, H, a, ta);
+    ck_assert_int_ge(n, 6);
+    ck_assert_int_eq(read_all(vdir, W, H, b, tb), n);
+    ck_assert_int_eq(read_all(bare, W, H, c, tc), n);
+    for (int k = 0; k < n; k++) {
+        ck_assert_msg(memcmp(a->pdata[k], b->pdata[k], (size_t)W * (size_t)H) == 0, "video frame %d differs", k);
+        ck_assert_msg(memcmp(a->pdata[k], c->pdata[k], (size_t)W * (size_t)H) == 0, "bare video frame %d differs", k);
+        /* the index's stamps (the PNGs'), and the bare video's k / fps from the first request */
+        ck_assert_int_eq(g_array_index(tb, int64_t, k), g_array_index(ta, int64_t, k));
+        ck_assert_int_eq(g_array_index(tc, int64_t, k), 1000 + llround(k * 1e6 / fps));
+    }
+    printf("files video: %d frames in FFV1 at %.3f Hz, pixel for pixel the PNGs'; %lld bytes of PNGs, %lld of video\n",
+           n, fps, dir_bytes(png), dir_bytes(vdir));
+    g_ptr_array_free(a, TRUE);
+    g_ptr_array_free(b, TRUE);
+    g_ptr_array_free(c, TRUE);
+    g_array_free(ta, TRUE);
+    g_array_free(tb, TRUE);
+    g_array_free(tc, TRUE);
+    g_free(bare);
+    g_free(vdir);
+}
+
 START_TEST(files_replay_reproduces_the_run)
 {
     char *dir = tp_dir_new("hil-test-camsource-files");
@@ -381,6 +482,7 @@ START_TEST(files_replay_reproduces_the_run)
     x = tp_spawnl(tmp, "frames_small", "hil-camframes", log, "--out", frames, "--width=320", "--height=240", NULL);
     ck_assert_int_eq(tp_wait(x, 60 * 1000000LL, NULL), 1);
     tp_dir_remove(tmp);
+    check_video(log, frames, dir, 1280, 960);
 
     /* the replay: the files source in place of the render, no rig */
     char *cfg2 = g_build_filename(dir, "replay.ini", NULL);
@@ -418,6 +520,19 @@ START_TEST(files_replay_reproduces_the_run)
     ck_assert_int_eq(rep2.n, rep.n);
     for (int i = 0; i < rep.n; i++)
         ck_assert(pose_equal(&rep.m[i], &rep2.m[i]) && rep.m[i].utime == rep2.m[i].utime);
+    g_free(out2);
+    poses_free(&rep2);
+    /* the bare video (no index: the video's own times) replays the same poses, the stamps one offset from the
+     * recorded */
+    g_autofree char *src3 = g_strdup_printf("\n[source]\nkind = files\npath = %s/video/frames.mkv\n", dir);
+    write_config(cfg2, NULL, NULL, src3);
+    run_camera(15, cfg2, 0, NULL, NULL, &rep2, &out2);
+    ck_assert_int_eq(rep2.n, rep.n);
+    for (int i = 0; i < rep.n; i++)
+        ck_assert_msg(pose_equal(&rep.m[i], &rep2.m[i]) && rep2.m[i].utime - rep.m[i].utime == 0,
+                      "pose %d: status %d z %.6f at %lld, from the PNGs %d z %.6f at %lld", i, rep2.m[i].status,
+                      rep2.m[i].p_CM[2], (long long)rep2.m[i].utime, rep.m[i].status, rep.m[i].p_CM[2],
+                      (long long)rep.m[i].utime);
     g_free(out2);
     poses_free(&rep2);
     printf("files: %d recorded frames replayed, poses identical, stamps offset %lld us, then %d stale\n", n_rendered,
