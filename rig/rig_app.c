@@ -224,12 +224,19 @@ int rig_app_configure(hil_proc_t *p, void *app, GError **err)
         }
         if (rig_rsi_config_load(a->rsi_path, &a->cfg.robot[0], &a->rsi, err) != 0)
             return HIL_EXIT_USAGE;
-        /* A command reaches the robot with its next packet and the axes it
-         * moved to come back with the one after: on average one RSI cycle
-         * more than the servo's own delay, which the compensation then
-         * predicts over too (docs/RIG.md, "RSI"). */
+        /* The rig's cycle c sets a correction; the robot takes it with its
+         * next packet k (d1 later, up to an RSI cycle), moves with it over
+         * its cycle and reports the axes it reached with packet k + 1, one
+         * RSI cycle on; the rig reads them at its first cycle after that
+         * (d2 later, up to a rig cycle). The emulated servo shows the same
+         * motion at cycle c itself, so the RSI rig sees its robots later by
+         * T_rsi + d1 + d2, on average T_rsi + (T_rsi + T_rig) / 2: two
+         * cycles when they are equal (then exactly: d1 + d2 = T for a
+         * constant phase). The compensation predicts over that too
+         * (docs/RIG.md, "RSI"), in whole rig cycles. */
         rig_destroy(a->rig);
-        a->cfg.servo.delay += a->rsi.cycle;
+        const double extra = a->rsi.cycle + 0.5 * (a->rsi.cycle + a->cfg.servo.cycle);
+        a->cfg.servo.delay += (double)lround(extra / a->cfg.servo.cycle) * a->cfg.servo.cycle;
         if (!(a->rig = rig_create(&a->cfg))) {
             g_set_error(err, HIL_CONFIG_ERROR, 0, "out of memory");
             return HIL_EXIT_FAILURE;

@@ -216,6 +216,9 @@ typedef struct chain {
     char text[256];
     double dq_max; /* largest |emulated robot - reference robot one cycle before|, rad */
     double ref_prev[2][RIG_NJ];
+    double seen_max; /* largest |axes the rig read - reference robot two cycles before|, rad */
+    double ref_prev2[2][RIG_NJ];
+    int n_seen;
 } chain_t;
 
 static int connect_to(int port)
@@ -256,6 +259,7 @@ static void chain_init(chain_t *c, const double start_off_deg)
         c->alive[r] = 1;
         rig_rsi_link_init(&c->link[r], hil_mono_us());
         memcpy(c->ref_prev[r], o.q[r], sizeof o.q[r]);
+        memcpy(c->ref_prev2[r], o.q[r], sizeof o.q[r]);
     }
     c->fault = RIG_FAULT_NONE;
 }
@@ -299,8 +303,17 @@ static rig_out_t chain_cycle(chain_t *c)
         double q[RIG_NJ], qd[RIG_NJ];
         /* the server answered before the robot read it: its state is there */
         rig_rsi_server_poll(c->srv, r, &st[r]);
-        if (rig_rsi_actual(&st[r], q, qd) == 0)
+        if (rig_rsi_actual(&st[r], q, qd) == 0) {
             rig_set_actual(c->rig, r, q, qd);
+            /* what the rig reads at this cycle is the reference's robot two cycles before: the command of
+             * cycle c - 2 reached the robot with its packet of cycle c - 1, which reports the axes it moved
+             * to with its packet of cycle c (rig_app.c predicts over these two cycles) */
+            if (c->fault == RIG_FAULT_NONE && c->alive[r]) {
+                for (int j = 0; j < RIG_NJ; j++)
+                    c->seen_max = fmax(c->seen_max, fabs(q[j] - c->ref_prev2[r][j]));
+                c->n_seen++;
+            }
+        }
     }
     rig_out_t o, oref;
     rig_step(c->rig, c->t, &o);
@@ -323,6 +336,7 @@ static rig_out_t chain_cycle(chain_t *c)
         if (c->fault == RIG_FAULT_NONE && c->alive[r])
             for (int j = 0; j < RIG_NJ; j++)
                 c->dq_max = fmax(c->dq_max, fabs(c->emu[r].servo.q[j] - c->ref_prev[r][j]));
+        memcpy(c->ref_prev2[r], c->ref_prev[r], sizeof c->ref_prev2[r]);
         memcpy(c->ref_prev[r], oref.q[r], sizeof oref.q[r]);
     }
     return o;
@@ -343,14 +357,18 @@ START_TEST(test_chain_follows_reference)
     ck_assert_int_eq(o.state, RIG_SUP_TRACKING);
     /* the XML carries 1e-6 deg: the robot is the reference a cycle late to that */
     ck_assert_msg(c.dq_max < 1e-6 * M_PI / 180.0 * 4, "emulated robot off the reference by %g rad", c.dq_max);
+    ck_assert_msg(c.seen_max < 1e-6 * M_PI / 180.0 * 4, "the rig's robot off the reference two cycles before by %g rad",
+                  c.seen_max);
+    ck_assert_int_ge(c.n_seen, 2 * 1400);
     rig_rsi_status_t st;
     rig_rsi_server_poll(c.srv, 0, &st);
     ck_assert_int_eq(st.packets, 1500);
     ck_assert_int_eq(st.answers, 1500);
     ck_assert_int_eq(st.foreign + st.bad, 0);
-    printf("rsi chain: 1500 cycles, robots within %.2g rad of the emulated rig one cycle earlier, equivalence error "
-           "peak %.4f mm, answer p50 %lld us max %lld us\n",
-           c.dq_max, err_peak * 1e3, (long long)st.answer_us[0], (long long)st.answer_us[2]);
+    printf("rsi chain: 1500 cycles, robots within %.2g rad of the emulated rig one cycle earlier, the rig's view of "
+           "them within %.2g rad of it two cycles earlier, equivalence error peak %.4f mm, answer p50 %lld us max %lld "
+           "us\n",
+           c.dq_max, c.seen_max, err_peak * 1e3, (long long)st.answer_us[0], (long long)st.answer_us[2]);
 
     /* a second sender on the robot's port: refused, counted, not answered */
     int rogue = connect_to(rig_rsi_server_port(c.srv, 0));

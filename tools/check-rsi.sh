@@ -9,13 +9,18 @@
 #   - the capture time, the joint-rate effort and the peak |dP| after 1 s
 #     of the RSI run within 10 % of the LCM run's (the final |dP| is where
 #     each run crossed the capture threshold: both under it);
-#   - the RSI run's equivalence error (RIG_STATE track_err_m, p99 after the
-#     first 1.5 s, when the robots have settled from the operator's jog) is
-#     within the LCM run's plus the relative motion of one RSI cycle (the
-#     largest change of E relative to G over 4 ms in that run's truth, with
-#     the rotation's lever |dP|): an answer is served at the robot's next
-#     packet and the axes come back one packet later, and the compensation
-#     takes the mean of that (docs/RIG.md, "RSI");
+#   - the RSI run's equivalence error (RIG_STATE track_err_m = |p_EG
+#     actual - p_EG truth|, G's position in E; p99 after the first 1.5 s,
+#     when the robots have settled from the operator's jog) is within the
+#     LCM run's plus the relative motion of one RSI cycle: the largest rate
+#     of that same p_EG in that run's PLANT_TRUTH (E and the target's G =
+#     T p_TG of the run's scenario copy) after 1.5 s, times the cycle. The
+#     robots' axes reach the rig two cycles after the command the emulated
+#     servo shows at once (the answer at the robot's next packet, the axes
+#     it moved to with the one after, read at the rig's next cycle); the
+#     compensation predicts over those, so what is left is timing jitter:
+#     a late answer or a late rig cycle holds the last correction for a
+#     cycle (docs/RIG.md, "RSI");
 #   - no RSI fault in hil-rig (no robot lost or stopped before the run's
 #     end: the stop after hil-rig has ended is the robots' own, and
 #     late_before_stop leaves it out), late answers under 1 % of the cycles
@@ -49,7 +54,8 @@ run() { # NAME SET [ARGS...]
         >"$out/$name.out" 2>&1
     local rc=$?
     "$build/bin/hil-report" "$out/$name" >"$out/$name.report" 2>&1 &&
-        "$build/bin/hil-report" "$out/$name" --csv=RIG_STATE -o "$out/$name/rig" >/dev/null 2>&1
+        "$build/bin/hil-report" "$out/$name" --csv=RIG_STATE -o "$out/$name/rig" >/dev/null 2>&1 &&
+        "$build/bin/hil-report" "$out/$name" --csv=PLANT_TRUTH -o "$out/$name/truth" >/dev/null 2>&1
     echo "check-rsi: $name: hil-launch exit $rc"
 }
 
@@ -67,24 +73,41 @@ def err_p99(d):
     t0 = float(rows[0]["utime"])
     e = sorted(float(x["track_err_m"]) for x in rows if float(x["track_err_m"]) >= 0 and float(x["utime"]) - t0 > 1.5e6)
     return (e[int(0.99 * (len(e) - 1))], e[-1]) if e else (math.inf, math.inf)
-def one_cycle(d, cyc=0.004):
-    rows = list(csv.DictReader(open(d + "/report/fig7_closed_loop.csv")))
-    v = w = dpmax = 0.0
-    for a, b in zip(rows, rows[1:]):
-        dt = float(b["t_s"]) - float(a["t_s"])
-        if dt <= 0:
-            continue
-        v = max(v, math.dist([float(a[k]) for k in ("dPx_mm", "dPy_mm", "dPz_mm")],
-                             [float(b[k]) for k in ("dPx_mm", "dPy_mm", "dPz_mm")]) / dt)
-        w = max(w, math.radians(math.dist([float(a[k]) for k in ("dPhix_deg", "dPhiy_deg", "dPhiz_deg")],
-                                          [float(b[k]) for k in ("dPhix_deg", "dPhiy_deg", "dPhiz_deg")])) / dt)
-        dpmax = max(dpmax, float(a["dP_norm_mm"]))
-    return (v + w * dpmax) * cyc * 1e-3  # m
+def rot(q):  # (w, x, y, z) -> rows of R
+    w, x, y, z = q
+    return [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+def p_TG(d):  # [target] p_TG of the run's copy of its scenario
+    scn = re.search(r"^scenario=(.*)$", open(d + "/manifest.ini").read(), re.M).group(1)
+    grp = None
+    for line in open(d + "/config/scenario/" + scn.split("/")[-1]):
+        line = line.split("#")[0].strip()
+        if line.startswith("["):
+            grp = line
+        elif grp == "[target]" and line.split("=")[0].strip() == "p_TG":
+            return [float(x) for x in line.split("=", 1)[1].split(";")]
+    raise SystemExit(f"check-rsi: no [target] p_TG in {d}'s scenario")
+def rsi_cycle(d):  # s, [rsi] cycle of the run's copy of config/rig/rsi.ini
+    m = re.search(r"^cycle\s*=\s*([0-9.eE+-]+)", open(d + "/config/rig/rsi.ini").read(), re.M)
+    return float(m.group(1))
+def one_cycle(d, cyc):  # m: the largest rate of p_EG (in E) after 1.5 s, times the cycle
+    t0 = float(next(csv.DictReader(open(d + "/rig/RIG_STATE.csv")))["utime"]) + 1.5e6
+    g, prev, vmax = p_TG(d), None, 0.0
+    for x in csv.DictReader(open(d + "/truth/PLANT_TRUTH.csv")):
+        f = lambda k, n: [float(x[f"{k}_{i}"]) for i in range(n)]
+        pe, RE, pt, RT = f("pe_I", 3), rot(f("q_IE", 4)), f("rt_I", 3), rot(f("q_IT", 4))
+        d_I = [pt[i] + sum(RT[i][j] * g[j] for j in range(3)) - pe[i] for i in range(3)]
+        p = ([sum(RE[j][i] * d_I[j] for j in range(3)) for i in range(3)], float(x["utime"]))
+        if prev and p[1] > prev[1] and p[1] > t0:
+            vmax = max(vmax, math.dist(p[0], prev[0]) / ((p[1] - prev[1]) * 1e-6))
+        prev = p
+    return vmax * cyc
 if not bad:
     for k, rel, ab in (("capture_time_s", 0.10, 0.0), ("effort_theta_dot_rad", 0.10, 0.0), ("peak_dP_after_1s_m", 0.10, 0.0)):
         if abs(r[k] - l[k]) > max(rel * abs(l[k]), ab):
             bad.append(f"{k}: RSI {r[k]:.4g}, LCM {l[k]:.4g} (more than {rel * 100:.0f} %)")
-    (lp, lm), (rp, rm), c1 = err_p99(ld), err_p99(rd), one_cycle(rd)
+    (lp, lm), (rp, rm), c1 = err_p99(ld), err_p99(rd), one_cycle(rd, rsi_cycle(rd))
     if rp > lp + c1:
         bad.append(f"equivalence error p99 {rp * 1e3:.3f} mm (RSI) beyond the LCM rig's {lp * 1e3:.3f} mm + one RSI "
                    f"cycle's relative motion {c1 * 1e3:.3f} mm")
