@@ -293,13 +293,16 @@ static void rsi_actuals(app_t *a)
 static void rsi_serve(hil_proc_t *p, app_t *a, int64_t now, const rig_out_t *o)
 {
     const int64_t t = hil_mono_us();
+    /* the links follow once the rig has placed its robots (tracking, aligning, or braking from there); a fault
+     * before the placement (a robot lost while the rig waits for its first truth) leaves the others waiting, AK 0 */
+    double q0[2][RIG_NJ];
+    const int placed = rig_start_pose(a->rig, q0);
     for (int r = 0; r < 2 && a->rsi_srv; r++) {
         rig_rsi_status_t st;
         rig_rsi_server_poll(a->rsi_srv, r, &st);
         double ak[RIG_NJ];
         char text[256];
-        int f = rig_rsi_link_step(&a->rsi_link[r], &a->rsi, r, o->q_cmd[r], o->state != RIG_SUP_IDLE, &st, t, ak, text,
-                                  sizeof text);
+        int f = rig_rsi_link_step(&a->rsi_link[r], &a->rsi, r, o->q_cmd[r], placed, &st, t, ak, text, sizeof text);
         rig_rsi_server_set(a->rsi_srv, r, ak);
         if (f != RIG_FAULT_NONE) {
             fprintf(stderr, "%s: t=%.3f s fault %s: %s\n", hil_proc_name(p), (double)now * 1e-6, rig_fault_name(f),

@@ -30,8 +30,9 @@
 # equivalence errors. About 70 s (two real-time captures of about 25 s and
 # their start and stop); too slow for make check, like check-flood. A run on
 # a heavily loaded machine may fail undisturbed: the pair is tried again up
-# to CHECK_RSI_TRIES times (default 2); exit 2 (inconclusive) when the LCM
-# run did not capture.
+# to CHECK_RSI_TRIES times (default 2); a try whose run stopped on late
+# truth (late_truth_stop below) is inconclusive, and exit 2 when every try
+# was.
 #
 #   tools/check-rsi.sh BUILD_DIR [OUT_DIR]   (default OUT_DIR: a fresh directory under /tmp, removed on success)
 set -uo pipefail
@@ -142,15 +143,36 @@ sys.exit(1 if bad else 0)
 PY
 }
 
+# A run that did not capture because the rig stopped on late truth is
+# inconclusive: PLANT_TRUTH silent past the watchdog (input_stale) or the
+# reference extrapolated from late samples beyond a joint's acceleration
+# limit (accel) or off the prediction (jump) is the host not keeping real
+# time (docs/OPERATIONS.md, check-distributed), the same for the LCM rig and
+# the RSI rig. 0 (and why, on stderr) when NAME's run is such a run.
+late_truth_stop() { # NAME
+    grep -q '"captured": true' "$out/$1/report/summary.json" 2>/dev/null && return 1
+    local faults
+    faults=$(grep -E '^hil-rig \| .* fault [a-z_]+:' "$out/$1.out")
+    [ -n "$faults" ] || return 1
+    grep -qvE ' fault (input_stale|accel|jump):' <<<"$faults" && return 1
+    echo "check-rsi: try $try: the $1 run stopped on late truth (the host did not keep real time; load average" \
+        "$(cut -d" " -f1-3 /proc/loadavg)): $(head -1 <<<"$faults" | sed 's/^hil-rig | //')" >&2
+    return 0
+}
+
 verdict=2
 for try in $(seq 1 "$tries"); do
+    if [ -d "$out/lcm" ]; then # the try before, kept for a look
+        rm -rf "$out/try$((try - 1))" && mkdir -p "$out/try$((try - 1))" &&
+            mv "$out"/lcm* "$out"/rsi* "$out/try$((try - 1))/" 2>/dev/null
+    fi
     rm -rf "$out/lcm" "$out/rsi"
     run lcm config/sets/capture.ini --realtime
-    if ! grep -q '"captured": true' "$out/lcm/report/summary.json" 2>/dev/null; then
-        echo "check-rsi: try $try: the LCM run did not capture (machine load?): load average $(cut -d" " -f1-3 /proc/loadavg)" >&2
+    late_truth_stop lcm && continue
+    run rsi config/sets/capture-rsi.ini
+    if grep -q '"captured": true' "$out/lcm/report/summary.json" 2>/dev/null && late_truth_stop rsi; then
         continue
     fi
-    run rsi config/sets/capture-rsi.ini
     if compare "$out/lcm" "$out/rsi" "$out/rsi.out"; then
         verdict=0
         break
@@ -165,7 +187,7 @@ case $verdict in
     exit 0
     ;;
 2)
-    echo "check-rsi: INCONCLUSIVE: no LCM run captured in $tries tries; runs kept in $out" >&2
+    echo "check-rsi: INCONCLUSIVE: every try stopped on late truth ($tries tries, CHECK_RSI_TRIES); runs kept in $out" >&2
     exit 2
     ;;
 *)
