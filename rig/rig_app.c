@@ -303,7 +303,9 @@ static void rsi_serve(hil_proc_t *p, app_t *a, int64_t now, const rig_out_t *o)
         double ak[RIG_NJ];
         char text[256];
         int f = rig_rsi_link_step(&a->rsi_link[r], &a->rsi, r, o->q_cmd[r], placed, &st, t, ak, text, sizeof text);
-        rig_rsi_server_set(a->rsi_srv, r, ak);
+        double corr[RIG_NJ];
+        rig_rsi_correction(&a->rsi, &a->cfg.robot[r], &a->rsi_link[r], ak, corr);
+        rig_rsi_server_set(a->rsi_srv, r, corr);
         if (f != RIG_FAULT_NONE) {
             fprintf(stderr, "%s: t=%.3f s fault %s: %s\n", hil_proc_name(p), (double)now * 1e-6, rig_fault_name(f),
                     text);

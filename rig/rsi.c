@@ -48,8 +48,13 @@ static int get_send(hil_config_t *c, rig_rsi_config_t *cfg, GError **err)
     const char *rcv;
     if (hil_config_get_string(c, "rsi", "receive", &rcv, err) != 0)
         return -1;
-    if (strcmp(rcv, "AK") != 0)
-        return hil_config_error_value(c, "rsi", "receive", "AK (axis corrections AK.A1 .. AK.A6)", err);
+    if (strcmp(rcv, "AK") == 0)
+        cfg->receive = RIG_RSI_HAVE_AK;
+    else if (strcmp(rcv, "RKorr") == 0)
+        cfg->receive = RIG_RSI_HAVE_RKORR;
+    else
+        return hil_config_error_value(
+            c, "rsi", "receive", "AK (axis corrections AK.A1 .. AK.A6) or RKorr (Cartesian, RKorr.X .. RKorr.C)", err);
     return 0;
 }
 
@@ -147,6 +152,25 @@ void rig_rsi_link_reset(rig_rsi_link_t *l, int64_t now_us)
     if (l->state == RIG_RSI_HOLDING)
         l->state = l->have_ref ? RIG_RSI_RECHECK : RIG_RSI_WAITING;
     l->started_us = now_us;
+}
+
+void rig_rsi_correction(const rig_rsi_config_t *cfg, const rig_robot_t *robot, const rig_rsi_link_t *l,
+                        const double ak[6], double corr[6])
+{
+    if (cfg->receive != RIG_RSI_HAVE_RKORR) {
+        memcpy(corr, ak, sizeof(double) * 6);
+        return;
+    }
+    memset(corr, 0, sizeof(double) * 6);
+    if (!l->have_ref)
+        return;
+    double a[RIG_NJ], q0[RIG_NJ], q[RIG_NJ];
+    for (int j = 0; j < RIG_NJ; j++)
+        a[j] = l->ref_deg[j] + ak[j];
+    rig_rsi_axes_to_q(l->ref_deg, q0);
+    rig_rsi_axes_to_q(a, q);
+    hil_xform_t T0 = rig_fk(robot, q0), T = rig_fk(robot, q);
+    rig_rsi_xform_to_xyzabc(hil_xform(hil_m3_mul(T.R, hil_m3_transpose(T0.R)), hil_v3_sub(T.p, T0.p)), corr);
 }
 
 int rig_rsi_actual(const rig_rsi_status_t *st, double q[RIG_NJ], double qd[RIG_NJ])

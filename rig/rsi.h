@@ -36,7 +36,8 @@ extern "C" {
 #define RIG_RSI_HAVE_AIPOS 0x2u
 #define RIG_RSI_HAVE_DELAY 0x4u
 #define RIG_RSI_HAVE_IPOC 0x8u
-#define RIG_RSI_HAVE_AK 0x10u /* all six AK attributes */
+#define RIG_RSI_HAVE_AK 0x10u    /* all six AK attributes */
+#define RIG_RSI_HAVE_RKORR 0x20u /* all six RKorr attributes */
 
 /* Robot to sensor, every cycle. */
 typedef struct rig_rsi_rob {
@@ -48,12 +49,16 @@ typedef struct rig_rsi_rob {
     unsigned have;               /* RIG_RSI_HAVE_* */
 } rig_rsi_rob_t;
 
-/* Sensor to robot, within the cycle. ak_mask: bit i set when AK's A(i+1)
- * was given (HOLDON: a robot keeps the last value of the others). */
+/* Sensor to robot, within the cycle: axis corrections (AK) or Cartesian
+ * ones (RKorr), as the robot's <RECEIVE> names. ak_mask (rkorr_mask): bit i
+ * set when the i-th attribute was given (HOLDON: a robot keeps the last
+ * value of the others). */
 typedef struct rig_rsi_sen {
     char type[RIG_RSI_TYPE_MAX]; /* <Sen Type>, the robot's SENTYPE */
     double ak[6];                /* deg, axis corrections from the start pose */
     unsigned ak_mask;
+    double rkorr[6]; /* mm, deg: X Y Z A B C, the flange's correction from the start pose (rig_rsi_correction) */
+    unsigned rkorr_mask;
     uint64_t ipoc; /* the robot's, echoed */
     unsigned have;
 } rig_rsi_sen_t;
@@ -72,8 +77,9 @@ int rig_rsi_write_sen(const rig_rsi_sen_t *p, char *buf, size_t cap);
  * q5 = A5, q6 = -A6). */
 void rig_rsi_q_to_axes(const double q[RIG_NJ], double a_deg[RIG_NJ]);
 void rig_rsi_axes_to_q(const double a_deg[RIG_NJ], double q[RIG_NJ]);
-/* KUKA's A, B, C (deg: R = Rz(A) Ry(B) Rx(C)) and mm of a flange pose. */
+/* KUKA's A, B, C (deg: R = Rz(A) Ry(B) Rx(C)) and mm of a flange pose, and back. */
 void rig_rsi_xform_to_xyzabc(hil_xform_t T, double xyzabc[6]);
+hil_xform_t rig_rsi_xyzabc_to_xform(const double xyzabc[6]);
 
 /* ---- configuration (rsi.c; config/rig/rsi.ini) ------------------------------------ */
 
@@ -95,6 +101,7 @@ typedef struct rig_rsi_config {
     double start_tol_deg;           /* largest axis difference to the start pose at the start */
     int holdon;                     /* HOLDON="1": an AK attribute not sent keeps its last value */
     unsigned send;                  /* RIG_RSI_HAVE_* the robot sends (its <SEND><ELEMENTS>) */
+    unsigned receive;               /* RIG_RSI_HAVE_AK or RIG_RSI_HAVE_RKORR: what it takes (<RECEIVE>) */
     int rt_priority;                /* SCHED_FIFO priority of the answering thread and the emulator, 0: normal */
     double ak_max_deg[6];           /* the robot's limit on the total correction, per axis */
     double ak_step_max_deg[6];      /* per cycle: the axis speed limit x cycle (kr16.ini qd_max) */
@@ -154,6 +161,16 @@ void rig_rsi_link_reset(rig_rsi_link_t *l, int64_t now_us);
  * braking). */
 int rig_rsi_link_step(rig_rsi_link_t *l, const rig_rsi_config_t *cfg, int r, const double q_cmd[RIG_NJ], int tracking,
                       const rig_rsi_status_t *st, int64_t now_us, double ak[RIG_NJ], char *text, size_t text_len);
+/* What robot r is answered with for the axis correction ak (deg) of its
+ * link: ak itself (receive = AK), or (receive = RKorr) the Cartesian
+ * correction of the flange from the start pose (the link's reference) to
+ * start + ak: X Y Z its displacement in the robot's base (mm), A B C those
+ * of R(start + ak) R(start)^T (deg, Rz(A) Ry(B) Rx(C): a rotation in the
+ * base about the flange's point). Zero before the link has its reference.
+ * The robot side (rig_rsi_robot_answer) takes it back through the inverse
+ * kinematics, nearest to its joints. */
+void rig_rsi_correction(const rig_rsi_config_t *cfg, const rig_robot_t *robot, const rig_rsi_link_t *l,
+                        const double ak[6], double corr[6]);
 /* The robot's actual joints (rad) and their rate (rad/s, from the last two
  * packets' IPOC) of st: 0, or -1 without a packet. */
 int rig_rsi_actual(const rig_rsi_status_t *st, double q[RIG_NJ], double qd[RIG_NJ]);
@@ -173,7 +190,8 @@ int rig_rsi_server_realtime(rig_rsi_server_t *s);
 int rig_rsi_set_realtime(int prio);
 /* The port robot r's packets go to (the bound one when the config said 0). */
 int rig_rsi_server_port(const rig_rsi_server_t *s, int r);
-/* The correction to answer robot r's next packets with (held until the next call). */
+/* The correction to answer robot r's next packets with (held until the next
+ * call): rig_rsi_correction()'s, AK or RKorr as the config's receive says. */
 void rig_rsi_server_set(rig_rsi_server_t *s, int r, const double ak[RIG_NJ]);
 /* A copy of what the server saw of robot r. */
 void rig_rsi_server_poll(rig_rsi_server_t *s, int r, rig_rsi_status_t *st);
@@ -189,7 +207,8 @@ typedef struct rig_rsi_robot {
     int r;
     rig_servo_t servo;   /* the KR16's joints: config/rig/rig.ini [servo], kr16.ini limits */
     double start_deg[6]; /* its start pose, A1..A6 */
-    double ak[6];        /* the last correction taken (HOLDON) */
+    double ak[6];        /* the last correction taken (HOLDON), deg; with RKorr the axes it came to */
+    double rkorr[6];     /* receive = RKorr: the last Cartesian correction taken (HOLDON) */
     uint64_t ipoc;       /* this cycle's */
     int answered;        /* this cycle's answer came in time */
     int late_run;        /* consecutive late cycles */

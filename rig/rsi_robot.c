@@ -65,7 +65,28 @@ int rig_rsi_robot_answer(rig_rsi_robot_t *e, const char *buf, size_t len, int64_
         e->lat_max_us = latency_us;
     if ((double)latency_us * 1e-6 > e->cfg->cycle)
         return 0; /* counted late at the cycle's end */
-    double ak[6];
+    double ak[6], rk[6] = {0};
+    if (e->cfg->receive == RIG_RSI_HAVE_RKORR) {
+        /* the flange at the start pose's moved by RKorr, through the inverse kinematics nearest to the joints */
+        for (int j = 0; j < 6; j++)
+            rk[j] = (s.rkorr_mask & (1u << j)) ? s.rkorr[j] : e->cfg->holdon ? e->rkorr[j] : 0.0;
+        double q0[RIG_NJ], q[RIG_NJ], a[RIG_NJ];
+        rig_rsi_axes_to_q(e->start_deg, q0);
+        hil_xform_t T0 = rig_fk(e->servo.robot, q0), C = rig_rsi_xyzabc_to_xform(rk);
+        hil_xform_t T = hil_xform(hil_m3_mul(C.R, T0.R), hil_v3_add(T0.p, C.p));
+        if (rig_ik_nearest(e->servo.robot, T, e->servo.q, q) != 0) {
+            char t[200];
+            snprintf(t, sizeof t, "RSI stop: RKorr %.3f, %.3f, %.3f mm, %.3f, %.3f, %.3f deg out of reach", rk[0],
+                     rk[1], rk[2], rk[3], rk[4], rk[5]);
+            e->envelope++;
+            stop(e, t);
+            return 0;
+        }
+        rig_rsi_q_to_axes(q, a);
+        for (int j = 0; j < 6; j++)
+            s.ak[j] = a[j] - e->start_deg[j];
+        s.ak_mask = 0x3fu;
+    }
     for (int j = 0; j < 6; j++) {
         ak[j] = (s.ak_mask & (1u << j)) ? s.ak[j] : e->cfg->holdon ? e->ak[j] : 0.0;
         char t[160];
@@ -78,6 +99,8 @@ int rig_rsi_robot_answer(rig_rsi_robot_t *e, const char *buf, size_t len, int64_
         }
     }
     memcpy(e->ak, ak, sizeof ak);
+    if (e->cfg->receive == RIG_RSI_HAVE_RKORR)
+        memcpy(e->rkorr, rk, sizeof rk);
     e->answered = 1;
     e->sensor_seen = 1;
     return 1;

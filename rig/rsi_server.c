@@ -119,9 +119,15 @@ static void serve(rig_rsi_server_t *s, peer_t *p)
     p->st.last = rob;
     p->st.last_rx_us = t_rx;
     p->st.packets++;
-    rig_rsi_sen_t sen = {.ipoc = rob.ipoc, .ak_mask = 0x3fu, .have = RIG_RSI_HAVE_AK | RIG_RSI_HAVE_IPOC};
+    rig_rsi_sen_t sen = {.ipoc = rob.ipoc, .have = s->cfg.receive | RIG_RSI_HAVE_IPOC};
     g_strlcpy(sen.type, s->cfg.sentype, sizeof sen.type);
-    memcpy(sen.ak, p->ak, sizeof sen.ak);
+    if (s->cfg.receive == RIG_RSI_HAVE_RKORR) {
+        memcpy(sen.rkorr, p->ak, sizeof sen.rkorr); /* rig_rsi_server_set had rig_rsi_correction()'s */
+        sen.rkorr_mask = 0x3fu;
+    } else {
+        memcpy(sen.ak, p->ak, sizeof sen.ak);
+        sen.ak_mask = 0x3fu;
+    }
     pthread_mutex_unlock(&s->mu);
 
     char out[RIG_RSI_PACKET_MAX];

@@ -105,6 +105,12 @@ static void XMLCALL on_start(void *user, const XML_Char *name, const XML_Char **
         p->sen->ak_mask = mask;
         if (mask == 0x3fu)
             p->sen->have |= RIG_RSI_HAVE_AK;
+    } else if (p->sen && strcmp(name, "RKorr") == 0) {
+        if (attrs6(at, XYZABC, p->sen->rkorr, &mask) != 0)
+            fail(p, "<%s>: X, Y, Z, A, B, C must be numbers", name);
+        p->sen->rkorr_mask = mask;
+        if (mask == 0x3fu)
+            p->sen->have |= RIG_RSI_HAVE_RKORR;
     }
 }
 
@@ -242,6 +248,8 @@ int rig_rsi_write_sen(const rig_rsi_sen_t *p, char *buf, size_t cap)
     g_free(type);
     if (p->ak_mask)
         put6(s, "AK", AXES, p->ak, p->ak_mask);
+    if (p->rkorr_mask)
+        put6(s, "RKorr", XYZABC, p->rkorr, p->rkorr_mask);
     g_string_append_printf(s, "<IPOC>%" G_GUINT64_FORMAT "</IPOC></Sen>", p->ipoc);
     return finish(s, buf, cap);
 }
@@ -273,4 +281,15 @@ void rig_rsi_xform_to_xyzabc(hil_xform_t T, double v[6])
     v[3] = atan2(T.R.m[1][0], T.R.m[0][0]) * d;
     v[4] = atan2(-T.R.m[2][0], hypot(T.R.m[0][0], T.R.m[1][0])) * d;
     v[5] = atan2(T.R.m[2][1], T.R.m[2][2]) * d;
+}
+
+hil_xform_t rig_rsi_xyzabc_to_xform(const double v[6])
+{
+    const double r = M_PI / 180.0;
+    const double ca = cos(v[3] * r), sa = sin(v[3] * r), cb = cos(v[4] * r), sb = sin(v[4] * r), cc = cos(v[5] * r),
+                 sc = sin(v[5] * r);
+    hil_mat3_t R = {{{ca * cb, ca * sb * sc - sa * cc, ca * sb * cc + sa * sc},
+                     {sa * cb, sa * sb * sc + ca * cc, sa * sb * cc - ca * sc},
+                     {-sb, cb * sc, cb * cc}}};
+    return hil_xform(R, hil_v3(v[0] * 1e-3, v[1] * 1e-3, v[2] * 1e-3));
 }

@@ -2,7 +2,8 @@
  *  - packets: seeded random <Rob> and <Sen> written and parsed back through
  *    expat equal the originals to the printed precision; every strict
  *    prefix of a packet, a wrong root, a non-number, a DOCTYPE are refused;
- *  - the axis conversion and KUKA's A, B, C against independent rotations;
+ *  - the axis conversion and KUKA's A, B, C against independent rotations,
+ *    and back;
  *  - the emulator counts late answers (none, a wrong IPOC, one past the
  *    cycle) and stops past the late limit, and stops on a correction past
  *    its envelope;
@@ -12,6 +13,8 @@
  *    falls silent, a command out of the envelope, a robot off its start
  *    pose put the rig in its safe state with the reason; a second sender
  *    is refused and counted, and the robot it imitated is not disturbed;
+ *    the same chain with Cartesian corrections (receive = RKorr): the
+ *    robots, through their inverse kinematics, follow the same joints;
  *  - the rules on made-up server states: late answers up to the limit
  *    tolerated, one more is safe; a robot that never speaks; a reset's
  *    re-check before a held link follows again. */
@@ -58,17 +61,28 @@ START_TEST(test_packet_roundtrip)
         ck_assert_int_ne(rig_rsi_parse_rob(buf, cut, &b, why, sizeof why), 0);
 
         rig_rsi_sen_t s = {.ak_mask = (unsigned)urand(1.0, 63.99), .ipoc = a.ipoc};
+        if (trial % 2) { /* RKorr instead */
+            s.rkorr_mask = s.ak_mask;
+            s.ak_mask = 0;
+        }
         g_strlcpy(s.type, "ImFree", sizeof s.type);
-        for (int j = 0; j < 6; j++)
+        for (int j = 0; j < 6; j++) {
             s.ak[j] = urand(-90.0, 90.0);
+            s.rkorr[j] = urand(-900.0, 900.0);
+        }
         n = rig_rsi_write_sen(&s, buf, sizeof buf);
         rig_rsi_sen_t t;
         ck_assert_msg(rig_rsi_parse_sen(buf, (size_t)n, &t, why, sizeof why) == 0, "%s", why);
         ck_assert_uint_eq(s.ak_mask, t.ak_mask);
-        ck_assert(t.ipoc == s.ipoc && ((t.have & RIG_RSI_HAVE_AK) != 0) == (s.ak_mask == 0x3fu));
-        for (int j = 0; j < 6; j++)
+        ck_assert_uint_eq(s.rkorr_mask, t.rkorr_mask);
+        ck_assert(t.ipoc == s.ipoc && ((t.have & RIG_RSI_HAVE_AK) != 0) == (s.ak_mask == 0x3fu) &&
+                  ((t.have & RIG_RSI_HAVE_RKORR) != 0) == (s.rkorr_mask == 0x3fu));
+        for (int j = 0; j < 6; j++) {
             if (s.ak_mask & (1u << j))
                 ck_assert(fabs(s.ak[j] - t.ak[j]) <= 5.1e-7);
+            if (s.rkorr_mask & (1u << j))
+                ck_assert(fabs(s.rkorr[j] - t.rkorr[j]) <= 5.1e-7);
+        }
     }
     /* what is refused, and why it says */
     static const char *const bad[] = {
@@ -125,6 +139,12 @@ START_TEST(test_axes_and_abc)
         rig_rsi_xform_to_xyzabc(T, v);
         ck_assert(fabs(v[0] - T.p.x * 1e3) < 1e-9 && fabs(v[3] - A) < 1e-7 && fabs(v[4] - B) < 1e-7 &&
                   fabs(v[5] - C) < 1e-7);
+        /* and back: the same pose */
+        hil_xform_t T2 = rig_rsi_xyzabc_to_xform(v);
+        ck_assert(hil_v3_norm(hil_v3_sub(T2.p, T.p)) < 1e-12);
+        for (int i = 0; i < 3; i++)
+            for (int k = 0; k < 3; k++)
+                ck_assert(fabs(T2.R.m[i][k] - T.R.m[i][k]) < 1e-12);
     }
 }
 END_TEST
@@ -230,10 +250,12 @@ static int connect_to(int port)
     return fd;
 }
 
-static void chain_init(chain_t *c, const double start_off_deg)
+/* receive: RIG_RSI_HAVE_AK or RIG_RSI_HAVE_RKORR, the robots' <RECEIVE>. */
+static void chain_init(chain_t *c, const double start_off_deg, unsigned receive)
 {
     memset(c, 0, sizeof *c);
     load_cfgs(&c->rc, &c->sc);
+    c->sc.receive = receive;
     c->rig = rig_create(&c->rc);
     c->ref = rig_create(&c->rc);
     GError *err = NULL;
@@ -323,7 +345,9 @@ static rig_out_t chain_cycle(chain_t *c)
         char text[256];
         int f = rig_rsi_link_step(&c->link[r], &c->sc, r, o.q_cmd[r], o.state != RIG_SUP_IDLE, &st[r], hil_mono_us(),
                                   ak, text, sizeof text);
-        rig_rsi_server_set(c->srv, r, ak);
+        double corr[RIG_NJ];
+        rig_rsi_correction(&c->sc, &c->rc.robot[r], &c->link[r], ak, corr);
+        rig_rsi_server_set(c->srv, r, corr);
         if (f != RIG_FAULT_NONE) {
             rig_raise_fault(c->rig, f, r, text);
             if (c->fault == RIG_FAULT_NONE) {
@@ -345,7 +369,7 @@ static rig_out_t chain_cycle(chain_t *c)
 START_TEST(test_chain_follows_reference)
 {
     static chain_t c;
-    chain_init(&c, 0.0);
+    chain_init(&c, 0.0, RIG_RSI_HAVE_AK);
     rig_out_t o;
     double err_peak = 0.0;
     for (int k = 0; k < 1500; k++) { /* 6 s of the approach */
@@ -409,11 +433,47 @@ START_TEST(test_chain_follows_reference)
 }
 END_TEST
 
+/* The same chain with Cartesian corrections: the rig sends RKorr (the
+ * flange's correction from the start pose), each robot takes it back
+ * through its inverse kinematics nearest its joints: the same joints as the
+ * axis corrections give, to the XML's 1e-6 mm and 1e-6 deg carried through
+ * the kinematics. */
+START_TEST(test_chain_rkorr)
+{
+    static chain_t c;
+    chain_init(&c, 0.0, RIG_RSI_HAVE_RKORR);
+    rig_out_t o;
+    double err_peak = 0.0;
+    for (int k = 0; k < 1500; k++) {
+        o = chain_cycle(&c);
+        ck_assert_msg(c.fault == RIG_FAULT_NONE, "fault: %s", c.text);
+        ck_assert_msg(!c.emu[0].stopped && !c.emu[1].stopped, "robot stopped: %s%s", c.emu[0].stop_text,
+                      c.emu[1].stop_text);
+        if (k > 10)
+            err_peak = fmax(err_peak, o.track_err_m);
+    }
+    ck_assert_int_eq(o.state, RIG_SUP_TRACKING);
+    /* the robots really moved: the corrections were not zero */
+    double moved = 0.0;
+    for (int r = 0; r < 2; r++)
+        for (int j = 0; j < 6; j++)
+            moved = fmax(moved, fabs(c.emu[r].ak[j]));
+    ck_assert(moved > 0.1); /* deg: 1e4 times the bound below */
+    ck_assert_msg(c.dq_max < 1e-6 * M_PI / 180.0 * 4, "emulated robot off the reference by %g rad", c.dq_max);
+    ck_assert_msg(c.seen_max < 1e-6 * M_PI / 180.0 * 4, "the rig's robot off the reference two cycles before by %g rad",
+                  c.seen_max);
+    printf("rsi chain RKorr: 1500 cycles, robots within %.2g rad of the emulated rig one cycle earlier (%.2g rad as "
+           "the rig read them), largest axis correction %.1f deg, equivalence error peak %.4f mm\n",
+           c.dq_max, c.seen_max, moved, err_peak * 1e3);
+    chain_free(&c);
+}
+END_TEST
+
 START_TEST(test_chain_envelope_and_start)
 {
     static chain_t c;
     /* a robot 1 deg off the start pose on A2: safe at the first motion, no correction sent */
-    chain_init(&c, 1.0);
+    chain_init(&c, 1.0, RIG_RSI_HAVE_AK);
     rig_out_t o = chain_cycle(&c);
     ck_assert_msg(c.fault == RIG_FAULT_RSI && strstr(c.text, "off the rig's start pose on A2"), "%s", c.text);
     o = chain_cycle(&c);
@@ -423,7 +483,7 @@ START_TEST(test_chain_envelope_and_start)
     chain_free(&c);
 
     /* an envelope smaller than the approach: safe when the command leaves it, the last correction held */
-    chain_init(&c, 0.0);
+    chain_init(&c, 0.0, RIG_RSI_HAVE_AK);
     for (int j = 0; j < 6; j++)
         c.sc.ak_max_deg[j] = 0.5;
     int k = 0;
@@ -512,6 +572,30 @@ START_TEST(test_config_errors)
     ck_assert_int_ne(rig_rsi_config_load(path, &rb, &(rig_rsi_config_t){0}, &err), 0);
     ck_assert_msg(strstr(err->message, "test_rsi_bad.ini:13") && strstr(err->message, "bogus_key"), "%s", err->message);
     g_clear_error(&err);
+    /* receive: AK or RKorr, anything else one line FILE:LINE */
+    static const char *const rcv[3] = {"RKorr", "AK", "Korr"};
+    for (int i = 0; i < 3; i++) {
+        f = fopen(path, "w");
+        ck_assert(f);
+        fprintf(f,
+                "[rsi]\nbind = 127.0.0.1\nsentype = ImFree\ncycle = 0.004\nlate_limit = 10\nlost_cycles = 25\n"
+                "connect_timeout = 10\nstart_tol_deg = 0.5\nrt_priority = 0\nholdon = true\nsend = AIPos; IPOC\n"
+                "receive = %s\n[envelope]\nak_max_deg = 9;9;9;9;9;9\n"
+                "[robot_a]\nport = 0\nhost = 127.0.0.1\n[robot_b]\nport = 0\nhost = 127.0.0.1\n",
+                rcv[i]);
+        fclose(f);
+        rig_rsi_config_t cfg = {0};
+        int rc = rig_rsi_config_load(path, &rb, &cfg, &err);
+        if (i < 2) {
+            ck_assert_msg(rc == 0, "%s", err ? err->message : "");
+            ck_assert_uint_eq(cfg.receive, i == 0 ? RIG_RSI_HAVE_RKORR : RIG_RSI_HAVE_AK);
+        } else {
+            ck_assert_int_ne(rc, 0);
+            ck_assert_msg(strstr(err->message, "test_rsi_bad.ini:12") && strstr(err->message, "RKorr"), "%s",
+                          err->message);
+            g_clear_error(&err);
+        }
+    }
     unlink(path);
 }
 END_TEST
@@ -525,6 +609,7 @@ static Suite *suite(void)
     tcase_add_test(tc, test_axes_and_abc);
     tcase_add_test(tc, test_emulator_late_and_stop);
     tcase_add_test(tc, test_chain_follows_reference);
+    tcase_add_test(tc, test_chain_rkorr);
     tcase_add_test(tc, test_chain_envelope_and_start);
     tcase_add_test(tc, test_link_rules);
     tcase_add_test(tc, test_config_errors);
