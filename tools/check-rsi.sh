@@ -32,7 +32,10 @@
 # a heavily loaded machine may fail undisturbed: the pair is tried again up
 # to CHECK_RSI_TRIES times (default 2); a try whose run stopped on late
 # truth (late_truth_stop below) is inconclusive, and exit 2 when every try
-# was.
+# was. On a host others load, give the sets priority as a lab's RSI host
+# does: `chrt --rr 10 make check-rsi` (every process of both sets real-time
+# round-robin, the RSI threads FIFO rt_priority above them; docs/RIG.md,
+# "RSI timing and equivalence").
 #
 #   tools/check-rsi.sh BUILD_DIR [OUT_DIR]   (default OUT_DIR: a fresh directory under /tmp, removed on success)
 set -uo pipefail
