@@ -190,7 +190,8 @@ case $verdict in
     exit 0
     ;;
 2)
-    echo "check-rsi: INCONCLUSIVE: every try stopped on late truth ($tries tries, CHECK_RSI_TRIES); runs kept in $out" >&2
+    echo "check-rsi: INCONCLUSIVE: every try stopped on late truth ($tries tries, CHECK_RSI_TRIES);" \
+        "runs kept in $out" >&2
     exit 2
     ;;
 *)
