@@ -41,7 +41,8 @@ int main(int argc, char **argv)
         .prog = "hil-rsi-robot",
         .parameter = "- an emulated KUKA robot controller on RSI (one robot)",
         .summary = "Sends the robot's RSI packet (RIst, AIPos, Delay, IPOC) every cycle, integrates the sensor's axis "
-                   "corrections (AK, from the start pose) with the KR16's limits, counts late answers (no answer "
+                   "corrections (AK, from the start pose; or with [rsi] receive = RKorr the flange's Cartesian ones, "
+                   "through the inverse kinematics) with the KR16's limits, counts late answers (no answer "
                    "echoing the IPOC within the cycle; from the sensor's first answer on) and stops past the late "
                    "limit. At the end it prints its figures: cycles, late answers, answer latency p50, p99, max.\n"
                    "Exit: 0 on SIGINT/SIGTERM, --seconds or --cycles; 1 stopped (late limit, envelope), no sensor "
