@@ -224,12 +224,19 @@ int rig_app_configure(hil_proc_t *p, void *app, GError **err)
         }
         if (rig_rsi_config_load(a->rsi_path, &a->cfg.robot[0], &a->rsi, err) != 0)
             return HIL_EXIT_USAGE;
-        /* A command reaches the robot with its next packet and the axes it
-         * moved to come back with the one after: on average one RSI cycle
-         * more than the servo's own delay, which the compensation then
-         * predicts over too (docs/RIG.md, "RSI"). */
+        /* The rig's cycle c sets a correction; the robot takes it with its
+         * next packet k (d1 later, up to an RSI cycle), moves with it over
+         * its cycle and reports the axes it reached with packet k + 1, one
+         * RSI cycle on; the rig reads them at its first cycle after that
+         * (d2 later, up to a rig cycle). The emulated servo shows the same
+         * motion at cycle c itself, so the RSI rig sees its robots later by
+         * T_rsi + d1 + d2, on average T_rsi + (T_rsi + T_rig) / 2: two
+         * cycles when they are equal (then exactly: d1 + d2 = T for a
+         * constant phase). The compensation predicts over that too
+         * (docs/RIG.md, "RSI"), in whole rig cycles. */
         rig_destroy(a->rig);
-        a->cfg.servo.delay += a->rsi.cycle;
+        const double extra = a->rsi.cycle + 0.5 * (a->rsi.cycle + a->cfg.servo.cycle);
+        a->cfg.servo.delay += (double)lround(extra / a->cfg.servo.cycle) * a->cfg.servo.cycle;
         if (!(a->rig = rig_create(&a->cfg))) {
             g_set_error(err, HIL_CONFIG_ERROR, 0, "out of memory");
             return HIL_EXIT_FAILURE;
@@ -286,14 +293,19 @@ static void rsi_actuals(app_t *a)
 static void rsi_serve(hil_proc_t *p, app_t *a, int64_t now, const rig_out_t *o)
 {
     const int64_t t = hil_mono_us();
+    /* the links follow once the rig has placed its robots (tracking, aligning, or braking from there); a fault
+     * before the placement (a robot lost while the rig waits for its first truth) leaves the others waiting, AK 0 */
+    double q0[2][RIG_NJ];
+    const int placed = rig_start_pose(a->rig, q0);
     for (int r = 0; r < 2 && a->rsi_srv; r++) {
         rig_rsi_status_t st;
         rig_rsi_server_poll(a->rsi_srv, r, &st);
         double ak[RIG_NJ];
         char text[256];
-        int f = rig_rsi_link_step(&a->rsi_link[r], &a->rsi, r, o->q_cmd[r], o->state != RIG_SUP_IDLE, &st, t, ak, text,
-                                  sizeof text);
-        rig_rsi_server_set(a->rsi_srv, r, ak);
+        int f = rig_rsi_link_step(&a->rsi_link[r], &a->rsi, r, o->q_cmd[r], placed, &st, t, ak, text, sizeof text);
+        double corr[RIG_NJ];
+        rig_rsi_correction(&a->rsi, &a->cfg.robot[r], &a->rsi_link[r], ak, corr);
+        rig_rsi_server_set(a->rsi_srv, r, corr);
         if (f != RIG_FAULT_NONE) {
             fprintf(stderr, "%s: t=%.3f s fault %s: %s\n", hil_proc_name(p), (double)now * 1e-6, rig_fault_name(f),
                     text);
