@@ -1059,7 +1059,10 @@ START_TEST(manoeuvre_stays_within_the_rig)
 {
     static const char *const scn[] = {"config/scenario/paper.ini", "config/scenario/offnominal.ini",
                                       "config/scenario/turned_carrier.ini"};
-    for (size_t k = 0; k < sizeof scn / sizeof scn[0]; k++) {
+    /* each scenario is a 150 s manoeuvre through the rig model: under the
+     * sanitizers the first one (the same code paths; tests/testscale.h) */
+    const size_t n_scn = T_SANITIZED ? 1 : sizeof scn / sizeof scn[0];
+    for (size_t k = 0; k < n_scn; k++) {
         fixture_t f;
         load_fixture(&f, scn[k]);
         ctl_config_t ci;
@@ -1079,6 +1082,8 @@ START_TEST(manoeuvre_stays_within_the_rig)
         ck_assert_double_le(r.step_max, ci.man_accel_max * ci.period * (1.0 + 1e-9));
         ck_assert_double_gt(r.step_max, 0.5 * ci.man_accel_max * ci.period); /* the bound is reached: it acts */
     }
+    if (T_SANITIZED) /* the two runs below repeat the paths above: the plain pass's */
+        return;
     fixture_t f;
     load_fixture(&f, "config/scenario/paper.ini");
     ctl_config_t old;

@@ -392,7 +392,9 @@ START_TEST(shipped_design_is_no_worse_than_the_shipped_manoeuvre)
     load_ctl(&f, "config/controller_ident.ini", &old);
     static const char *const scns[] = {"config/scenario/light_carrier.ini", "config/scenario/heavy_carrier.ini"};
     static const char *const cfgs[] = {"config/controller_ident_light.ini", "config/controller_ident_heavy.ini"};
-    for (int n = 0; n < 2; n++) {
+    /* under the sanitizers the light carrier's design only: the heavy one's
+     * evaluation runs the same code (tests/testscale.h) */
+    for (int n = 0; n < (T_SANITIZED ? 1 : 2); n++) {
         ctl_config_t des;
         load_ctl(&f, cfgs[n], &des);
         ck_assert_int_eq(des.man_enabled, 1);
