@@ -306,6 +306,11 @@ static int apply_fence(hil_clock_t *clk, int64_t tick_seq)
     while (!hil_node_fence_satisfied(clk->node, n, ch, seq, &missing)) {
         if (hil_node_should_stop(clk->node))
             return HIL_CLOCK_STOP;
+        /* a channel closed on a second publisher delivers nothing more: the
+         * process goes safe now (hil_proc: exit 10), not at the timeout below */
+        const char *closed = hil_node_second_publisher(clk->node, NULL);
+        if (closed && missing && strcmp(closed, missing) == 0)
+            return HIL_CLOCK_STOP;
         if (hil_mono_us() - start > HIL_CLOCK_FENCE_TIMEOUT_US) {
             fprintf(stderr, "%s: step %" G_GINT64_FORMAT ": no %s within %d s (lost on the way?)\n",
                     hil_node_name(clk->node), tick_seq, missing, HIL_CLOCK_FENCE_TIMEOUT_US / 1000000);

@@ -47,7 +47,7 @@ typedef enum hil_clock_mode {
 
 /* hil_clock_wait() results. */
 #define HIL_CLOCK_OK 0
-#define HIL_CLOCK_STOP 1     /* SIGINT/SIGTERM, or the master's orderly STOP */
+#define HIL_CLOCK_STOP 1 /* SIGINT/SIGTERM, the master's orderly STOP, or a fenced input closed on a second publisher */
 #define HIL_CLOCK_ABORT (-1) /* the master aborted, or an LCM failure */
 
 /* A deadline for a participant with no work of its own (a recorder, a
