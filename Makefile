@@ -249,13 +249,13 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(TESTHELP_LIB) $(ALL_LIBS)
 	$(CXX) $(LDFLAGS) $< $(TESTHELP_LIB) $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
-.PHONY: all check bench run checkout results soak check-distributed check-flood check-rsi check-slurm deps clean format format-check java spy types-java types-python
+.PHONY: all check check-build bench run checkout results soak check-distributed check-flood check-rsi check-slurm deps clean format format-check java spy types-java types-python
 .DEFAULT_GOAL := all
 
 # The entry points first make sure the Debian packages are there (installing
 # them when root), then run themselves again, so that the pkg-config flags are
 # read after the install and nothing compiles before it.
-ENTRY_GOALS := all check bench run checkout results soak check-distributed check-flood check-rsi check-slurm
+ENTRY_GOALS := all check check-build bench run checkout results soak check-distributed check-flood check-rsi check-slurm
 ifneq ($(HIL_DEPS_CHECKED),1)
 $(ENTRY_GOALS):
 	@tools/deps.sh ensure
@@ -272,6 +272,9 @@ all: $(BINS) $(BUILD)/gen/python/.stamp $(VENV_STAMP)
 TEST_JOBS = $(or $(patsubst -j%,%,$(filter -j%,$(MAKEFLAGS))),1)
 check: all $(TESTS)
 	@tools/run-tests.sh -j $(TEST_JOBS) $(BUILD) $(TESTS)
+# what `make check` builds, without running it (.ci/run builds the sanitizer
+# pass this way, at the lowest priority, while the plain pass's tests run)
+check-build: all $(TESTS)
 
 bench: all $(BENCHES)
 	@set -e; for b in $(BENCHES); do echo "== $$b"; HIL_BIN=$(BUILD)/bin HIL_ROOT=$(CURDIR) $$b; done

@@ -347,13 +347,18 @@ START_TEST(paper_scenario_self_tuning_and_fixed_nominal)
 {
     loop_t st, fx;
     run_loop(1, "config/scenario/paper.ini", NULL, 1, &st);
-    run_loop(2, "config/scenario/paper.ini", "--fixed-nominal", 0, &fx);
     assert_captured(&st, "paper self-tuning");
-    assert_captured(&fx, "paper fixed-nominal");
     assert_estimate_consistent(&st, "paper self-tuning");
     ck_assert_int_eq(st.rc_record, 0);
     ck_assert_msg(st.rc_compare == 0 && strstr(st.compare_out, " 0 not reproduced, 0 differ"),
                   "hil-estimate does not reproduce the live MASS_ESTIMATE (%d): %s", st.rc_compare, st.compare_out);
+    /* under the sanitizers the self-tuning run alone: fixed-nominal drives
+     * the same processes (tests/testscale.h), its comparison is the plain
+     * pass's */
+    if (T_SANITIZED)
+        return;
+    run_loop(2, "config/scenario/paper.ini", "--fixed-nominal", 0, &fx);
+    assert_captured(&fx, "paper fixed-nominal");
     /* fixed-nominal: the estimator runs for the record, nothing is in use */
     for (int k = 0; k < 3; k++)
         ck_assert_int_eq(fx.est[k].in_use, 0);
@@ -373,9 +378,9 @@ START_TEST(other_scenarios)
                                       "config/scenario/light_carrier.ini",   "config/scenario/heavy_carrier.ini"};
     for (int k = 0; k < 6; k++) {
         /* under the sanitizers (a pass for memory errors and undefined
-         * behaviour in the processes, tests/testscale.h) two of them: one
-         * near the paper's carrier and the heaviest new one */
-        if (T_SANITIZED && k != 0 && k != 5)
+         * behaviour in the processes, tests/testscale.h) the heaviest new
+         * carrier only; the paper's runs in the case above */
+        if (T_SANITIZED && k != 5)
             continue;
         loop_t L;
         run_loop(3 + k, scn[k], NULL, 0, &L);
