@@ -46,6 +46,9 @@ static gboolean is_scenario(const char *path)
 static gboolean is_frames(const char *path) { return ini_with_group(path, "hand_eye"); }
 static gboolean is_bundle(const char *path) { return ini_with_group(path, "bundle"); }
 static gboolean is_log(const char *path) { return g_str_has_suffix(path, ".lcmlog"); }
+static gboolean is_robot(const char *path) { return ini_with_group(path, "robot") && ini_with_group(path, "link1"); }
+static gboolean is_rig(const char *path) { return ini_with_group(path, "robot_a") && ini_with_group(path, "robot_b"); }
+static gboolean is_camera(const char *path) { return ini_with_group(path, "camera") && ini_with_group(path, "output"); }
 
 char *run_dir_find_log(const char *dir) { return find_file(dir, 1, is_log); }
 
@@ -71,3 +74,9 @@ char *run_dir_find_scenario(const char *dir)
 char *run_dir_find_frames(const char *dir) { return find_file(dir, 2, is_frames); }
 
 char *run_dir_find_bundle(const char *dir) { return find_file(dir, 2, is_bundle); }
+
+char *run_dir_find_robot(const char *dir) { return find_file(dir, 2, is_robot); }
+
+char *run_dir_find_rig(const char *dir) { return find_file(dir, 2, is_rig); }
+
+char *run_dir_find_camera(const char *dir) { return find_file(dir, 2, is_camera); }

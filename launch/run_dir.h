@@ -28,6 +28,13 @@ char *run_dir_find_frames(const char *dir);
  * bundle, config/camera/bundle.ini), or NULL. */
 char *run_dir_find_bundle(const char *dir);
 
+/* The first .ini at depth <= 2 with [robot] and [link1] (config/robot.ini),
+ * with [robot_a] and [robot_b] (config/rig/rig.ini), with [camera] and
+ * [output] (config/camera/camera.ini); NULL if none. */
+char *run_dir_find_robot(const char *dir);
+char *run_dir_find_rig(const char *dir);
+char *run_dir_find_camera(const char *dir);
+
 #ifdef __cplusplus
 }
 #endif

@@ -128,34 +128,6 @@ int mcap_app_writer_end(FILE *pipe, GPid pid, int ok)
 
 /* ---- the run's config files ---- */
 
-static int cmp_names(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
-
-/* The first .ini under dir (depth <= 2, names sorted) with both groups. */
-static char *find_ini(const char *dir, int depth, const char *g1, const char *g2)
-{
-    g_autoptr(GDir) d = g_dir_open(dir, 0, NULL);
-    if (!d)
-        return NULL;
-    GPtrArray *names = g_ptr_array_new_with_free_func(g_free);
-    for (const char *n; (n = g_dir_read_name(d)) != NULL;)
-        g_ptr_array_add(names, g_strdup(n));
-    g_ptr_array_sort(names, cmp_names);
-    char *found = NULL;
-    for (int pass = 0; pass < 2 && !found; pass++)
-        for (guint i = 0; i < names->len && !found; i++) {
-            g_autofree char *p = g_build_filename(dir, (const char *)names->pdata[i], NULL);
-            if (pass == 0 && g_str_has_suffix(p, ".ini") && g_file_test(p, G_FILE_TEST_IS_REGULAR)) {
-                g_autoptr(GKeyFile) kf = g_key_file_new();
-                if (g_key_file_load_from_file(kf, p, G_KEY_FILE_NONE, NULL) && g_key_file_has_group(kf, g1) &&
-                    g_key_file_has_group(kf, g2))
-                    found = g_steal_pointer(&p);
-            } else if (pass == 1 && depth > 0 && g_file_test(p, G_FILE_TEST_IS_DIR))
-                found = find_ini(p, depth - 1, g1, g2);
-        }
-    g_ptr_array_free(names, TRUE);
-    return found;
-}
-
 int mcap_app_scene_load(const char *dir, mcap_scene_cfg_t *s)
 {
     memset(s, 0, sizeof *s);
@@ -163,8 +135,8 @@ int mcap_app_scene_load(const char *dir, mcap_scene_cfg_t *s)
     if (!dir)
         return 0;
     g_autoptr(GError) err = NULL;
-    g_autofree char *scn = run_dir_find_scenario(dir), *robot = find_ini(dir, 2, "robot", "link1");
-    g_autofree char *rig = find_ini(dir, 2, "robot_a", "robot_b"), *cam = find_ini(dir, 2, "camera", "output");
+    g_autofree char *scn = run_dir_find_scenario(dir), *robot = run_dir_find_robot(dir);
+    g_autofree char *rig = run_dir_find_rig(dir), *cam = run_dir_find_camera(dir);
     if (scn) {
         hil_scenario_t sc;
         if (hil_scenario_load(scn, HIL_SCN_TARGET, &sc, &err) != 0)

@@ -10,40 +10,13 @@
 
 #include "common/hil_config.h"
 #include "common/hil_model.h"
+#include "launch/run_dir.h"
 
 #define VIEW_NEAR_M 0.05
 #define VIEW_ELEVATION_RAD (25.0 * M_PI / 180.0)
 #define VIEW_HFOV_RAD (50.0 * M_PI / 180.0)
 
 /* ---- the run's configs: what the views draw beyond the log ---- */
-
-static int cmp_names(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
-
-/* The first .ini under dir (depth <= 2, names sorted) with both groups
- * (as hil-mcap finds the run's robot and rig.ini). */
-static char *find_ini(const char *dir, int depth, const char *g1, const char *g2)
-{
-    g_autoptr(GDir) d = g_dir_open(dir, 0, NULL);
-    if (!d)
-        return NULL;
-    g_autoptr(GPtrArray) names = g_ptr_array_new_with_free_func(g_free);
-    for (const char *n; (n = g_dir_read_name(d)) != NULL;)
-        g_ptr_array_add(names, g_strdup(n));
-    g_ptr_array_sort(names, cmp_names);
-    char *found = NULL;
-    for (int pass = 0; pass < 2 && !found; pass++)
-        for (guint i = 0; i < names->len && !found; i++) {
-            g_autofree char *p = g_build_filename(dir, (const char *)names->pdata[i], NULL);
-            if (pass == 0 && g_str_has_suffix(p, ".ini") && g_file_test(p, G_FILE_TEST_IS_REGULAR)) {
-                g_autoptr(GKeyFile) kf = g_key_file_new();
-                if (g_key_file_load_from_file(kf, p, G_KEY_FILE_NONE, NULL) && g_key_file_has_group(kf, g1) &&
-                    g_key_file_has_group(kf, g2))
-                    found = g_steal_pointer(&p);
-            } else if (pass == 1 && depth > 0 && g_file_test(p, G_FILE_TEST_IS_DIR))
-                found = find_ini(p, depth - 1, g1, g2);
-        }
-    return found;
-}
 
 /* The robot and rig.ini under run_dir (NULL: none), the target's G and the
  * bundle from the report's scene. 0, or -1 (said on stderr) for a file
@@ -62,7 +35,7 @@ int video_cfg_load(const report_t *r, const char *run_dir, video_cfg_t *c)
     if (!run_dir)
         return 0;
     g_autoptr(GError) err = NULL;
-    g_autofree char *robot = find_ini(run_dir, 2, "robot", "link1"), *rig = find_ini(run_dir, 2, "robot_a", "robot_b");
+    g_autofree char *robot = run_dir_find_robot(run_dir), *rig = run_dir_find_rig(run_dir);
     if (robot) {
         if (hil_robot_load(robot, &c->robot, &err) != 0)
             goto fail;
