@@ -387,10 +387,14 @@ fuzz-ci: $(FUZZ_BINS)
 FORMAT_SRC := $(sort $(foreach m,$(MODULES) tests tests/lib bench fuzz lcmtypes,$(wildcard $(m)/*.c $(m)/*.cpp $(m)/*.h)))
 format:
 	clang-format -i $(FORMAT_SRC)
+# one clang-format over every file (a process per file took 20 s in CI); each
+# file it would change named once, any other failure shown as it came
 format-check:
-	@bad=0; for f in $(FORMAT_SRC); do clang-format --dry-run -Werror $$f >/dev/null 2>&1 || \
-	  { echo "format-check: $$f is not formatted (make format)"; bad=1; }; done; \
-	[ $$bad = 0 ] && echo "format-check: $(words $(FORMAT_SRC)) files formatted"
+	@out=$$(clang-format --dry-run -Werror $(FORMAT_SRC) 2>&1); rc=$$?; \
+	bad=$$(printf '%s\n' "$$out" | sed -n 's/^\(.*\):[0-9]*:[0-9]*: error: code should be clang-formatted.*/\1/p' | sort -u); \
+	for f in $$bad; do echo "format-check: $$f is not formatted (make format)"; done; \
+	if [ $$rc != 0 ] && [ -z "$$bad" ]; then printf '%s\n' "$$out"; fi; \
+	[ $$rc = 0 ] && echo "format-check: $(words $(FORMAT_SRC)) files formatted"
 
 clean:
 	rm -rf build
