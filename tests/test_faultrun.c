@@ -2,7 +2,7 @@
  * "Faults"): every process of the capture rig (tests/data/sets/faults.ini:
  * capture.ini with the test camera) SIGKILLed in the middle of a lockstep
  * and of a real-time run, SIGSTOPped in the middle of a real-time run, and
- * SIGSTOPped one after the other in one lockstep run. Each run asserts its
+ * SIGSTOPped for 5 s one after the other in one lockstep run. Each run asserts its
  * outcome: the named exit status and the process named in the manifest
  * and by hil-report (which claims no capture), the end within a bound of
  * the fault, the log whole up to the fault (no damage, no sequence gap on
@@ -400,13 +400,14 @@ static int truth_equal(const hil_plant_truth_t *a, const hil_plant_truth_t *b)
            !memcmp(a->rt_I, b->rt_I, sizeof a->rt_I) && !memcmp(a->q_IT, b->q_IT, sizeof a->q_IT);
 }
 
-/* Lockstep: each of the seven processes SIGSTOPped for 0.7 s in turn, in
+/* Lockstep: each of the seven processes SIGSTOPped for 5 s in turn, in
  * one run: the clock waits for the stopped participant (its ack timeout is
- * 30 s, so any stop below it is this one; the launcher counts a lockstep
- * process's silence in simulated time, which stands still), and the run
+ * 30 s; the launcher counts a lockstep process's silence in simulated
+ * time, which stands still), and the run
  * captures exactly as an undisturbed one run beside it: the same verdict
  * at the same simulated time, PLANT_TRUTH identical message for message
  * up to it, no gap, no damage, no process left. */
+#define LOCKSTEP_STOP_US 5000000 /* the fault suite's 5 s stop (issue: shared bus, item 6) */
 START_TEST(sigstop_each_in_turn_lockstep_captures_identically)
 {
     frun_t r[2] = {{.mode = "lockstep", .port = 11}, {.mode = "lockstep", .port = 12}};
@@ -434,7 +435,7 @@ START_TEST(sigstop_each_in_turn_lockstep_captures_identically)
     for (int k = 0; k < N_PROCS; k++) {
         ck_assert_int_gt(pids[k], 1);
         ck_assert_int_eq(kill(pids[k], SIGSTOP), 0);
-        usleep(700000);
+        usleep(LOCKSTEP_STOP_US);
         ck_assert_int_eq(kill(pids[k], SIGCONT), 0);
         usleep(100000);
     }
