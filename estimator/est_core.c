@@ -30,6 +30,7 @@ void est_config_default(est_config_t *cfg)
     cfg->min_samples = 20;
     cfg->sigma_camera_m = 1e-3;
     cfg->tau_camera_s = 0.0;
+    cfg->sigma_attitude_rad = 0.0;
     cfg->sigma_gyro_rad_s = 3e-5;
     cfg->sigma_joint_rate_rad_s = 0.0;
     cfg->bound_k_sigma = 3.0;
@@ -63,6 +64,10 @@ int est_config_check(const est_config_t *cfg, const char **why)
         w = "sigma_camera";
     else if (!(cfg->tau_camera_s >= 0.0) || !isfinite(cfg->tau_camera_s))
         w = "tau_camera";
+    else if (!(cfg->sigma_attitude_rad >= 0.0) || !isfinite(cfg->sigma_attitude_rad))
+        w = "sigma_attitude";
+    else if (cfg->sigma_attitude_rad > 0.0 && cfg->tau_camera_s > 0.0)
+        w = "sigma_attitude (> 0 only with tau_camera = 0: the two noise models are not combined)";
     else if (!(cfg->sigma_gyro_rad_s >= 0.0) || !isfinite(cfg->sigma_gyro_rad_s))
         w = "sigma_gyro";
     else if (!(cfg->sigma_joint_rate_rad_s >= 0.0) || !isfinite(cfg->sigma_joint_rate_rad_s))
@@ -109,6 +114,7 @@ int est_config_load(hil_config_t *cfg, est_method_t method, est_config_t *out, G
     if (est_config_method_in_use(cfg, &in_use, err) != 0 ||
         hil_config_get_double_in(cfg, E, "sigma_camera", 1e-12, 1.0, &c.sigma_camera_m, err) != 0 ||
         hil_config_get_double_in(cfg, E, "tau_camera", 0.0, 1e6, &c.tau_camera_s, err) != 0 ||
+        hil_config_get_double_opt(cfg, E, "sigma_attitude", 0.0, &c.sigma_attitude_rad, err) != 0 ||
         hil_config_get_double_in(cfg, E, "sigma_gyro", 0.0, 1.0, &c.sigma_gyro_rad_s, err) != 0 ||
         hil_config_get_double_in(cfg, E, "sigma_joint_rate", 0.0, 1.0, &c.sigma_joint_rate_rad_s, err) != 0 ||
         hil_config_get_double_in(cfg, E, "bound_k_sigma", 1e-3, 100.0, &c.bound_k_sigma, err) != 0 ||
@@ -122,6 +128,11 @@ int est_config_load(hil_config_t *cfg, est_method_t method, est_config_t *out, G
         return -1;
     if (!isfinite(v[0]) || !isfinite(v[1]) || !isfinite(v[2]))
         return hil_config_error_value(cfg, E, "v_t", "3 finite numbers (m/s)", err);
+    if (!(c.sigma_attitude_rad >= 0.0 && c.sigma_attitude_rad <= 1.0))
+        return hil_config_error_value(cfg, E, "sigma_attitude", "0 to 1 (rad)", err);
+    if (c.sigma_attitude_rad > 0.0 && c.tau_camera_s > 0.0)
+        return hil_config_error_value(cfg, E, "sigma_attitude",
+                                      "0 while tau_camera > 0 (the two noise models are not combined)", err);
     c.v_t_I = hil_v3_load(v);
     c.min_samples = (int)ms;
     switch (method) {
@@ -345,6 +356,7 @@ static void accumulate(est_t *est)
     memcpy(Phi, raw_Phi, sizeof Phi);
     memcpy(y, raw_y, sizeof y);
     est_whiten_pos(est, est->have_prev ? est->prev_Phi : NULL, est->prev_y, p->t - est->prev_t, Phi, y);
+    est_whiten_att(est, p, Phi, y);
     memcpy(est->prev_Phi, raw_Phi, sizeof raw_Phi);
     memcpy(est->prev_y, raw_y, sizeof raw_y);
     est->prev_t = p->t;
@@ -404,6 +416,7 @@ int est_update(est_t *est, const est_sample_t *sample, est_estimate_t *out)
         double Phi[3 * NPP_MAX], y[3];
         est_row_pos(est, &p, Phi, y);
         est_whiten_pos(est, est->prev_Phi, est->prev_y, p.t - est->prev_t, Phi, y);
+        est_whiten_att(est, &p, Phi, y);
         int bad = est_row_outlier(est, est->np, Phi, y, est->cfg.sigma_camera_m * est->cfg.sigma_camera_m);
         if (est->have_suspect) {
             est->have_suspect = 0;

@@ -164,6 +164,7 @@ void est_row_pos_abs(const est_t *est, const est_pt_t *p, double *Phi, double *y
 void est_row_pos(const est_t *est, const est_pt_t *p, double *Phi, double *y);
 double est_cam_corr(const est_t *est, long ga, double ta, long gb, double tb);
 void est_whiten_pos(const est_t *est, const double *Phi_prev, const double *y_prev, double dt, double *Phi, double *y);
+void est_whiten_att(const est_t *est, const est_pt_t *p, double *Phi, double *y);
 void est_appendix_a_terms(const est_t *est, const est_pt_t *p, hil_vec3_t v_e, double sig_v, double gamma_tem,
                           hil_vec3_t b0_tem_B, est_normal_t *ne);
 double est_sigma_m0_of(double gamma, double sigma_gamma);

@@ -180,6 +180,48 @@ void est_whiten_pos(const est_t *est, const double *Phi_prev, const double *y_pr
         y[i] = k * (y[i] - rho * y_prev[i]);
 }
 
+/* Weight a position-level row (Phi, y, 3 x np) for the attitude
+ * solution's white error (sigma_attitude, per axis, independent between
+ * samples; 0 leaves the row as it is). Every vector of the row but v_t and
+ * d is R_IB times one in B, so an error dphi of q_IB moves the residual by
+ * -dphi x w with w = Delta P + L_1e + gamma L_hat_1e + R_IB c_B = P_G - r_g
+ * (the capture point from the system centroid, Eq. 9, at the current
+ * estimate): the row's noise covariance is sigma_c^2 E + sigma_a^2
+ * (|w|^2 E - w w^T), sigma_c along w and sigma_c^2 + sigma_a^2 |w|^2
+ * across it. W = w_hat w_hat^T + alpha (E - w_hat w_hat^T), alpha = sigma_c /
+ * sqrt(sigma_c^2 + sigma_a^2 |w|^2), leaves it white with sigma_c, so every
+ * sum, sigma, bound and gate built for the camera's white noise holds as
+ * it is (generalised least squares). The reference row's error is W_k
+ * times a constant: absorbed by the offset d, whose column W_k E is. */
+void est_whiten_att(const est_t *est, const est_pt_t *p, double *Phi, double *y)
+{
+    double sa = est->cfg.sigma_attitude_rad, sc = est->cfg.sigma_camera_m;
+    if (!(sa > 0.0))
+        return;
+    hil_vec3_t c_B = hil_v3_scale(est->b0_B, 1.0 + est->gamma * est->M_m);
+    hil_vec3_t w = hil_v3_add(hil_v3_add(p->dP, p->L_1e),
+                              hil_v3_add(hil_v3_scale(p->L_hat_1e, est->gamma), hil_m3_mul_v(p->R_IB, c_B)));
+    double n2 = hil_v3_dot(w, w);
+    if (!(n2 > 0.0) || !isfinite(n2))
+        return;
+    double alpha = sc / sqrt(sc * sc + sa * sa * n2), u[3] = {w.x, w.y, w.z};
+    double W[9];
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+            W[r * 3 + c] = (1.0 - alpha) * u[r] * u[c] / n2 + (r == c ? alpha : 0.0);
+    int np = est->np;
+    for (int c = 0; c < np; c++) {
+        double col[3];
+        for (int r = 0; r < 3; r++)
+            col[r] = Phi[r * np + c];
+        for (int r = 0; r < 3; r++)
+            Phi[r * np + c] = W[r * 3] * col[0] + W[r * 3 + 1] * col[1] + W[r * 3 + 2] * col[2];
+    }
+    double yy[3] = {y[0], y[1], y[2]};
+    for (int r = 0; r < 3; r++)
+        y[r] = W[r * 3] * yy[0] + W[r * 3 + 1] * yy[1] + W[r * 3 + 2] * yy[2];
+}
+
 /* Squared first-order noise terms of one velocity-level block for
  * Appendix A: dA = dPhi^T Phi + Phi^T dPhi and dB = dPhi^T y + Phi^T dy for
  * a gyro error on each axis (Phi and y are affine in omega0, so
@@ -449,6 +491,7 @@ void est_window_pos_normal(const est_t *est, double scale, est_normal_t *ne)
         memcpy(raw_Phi, Phi, sizeof Phi);
         memcpy(raw_y, y, sizeof y);
         est_whiten_pos(est, i > 0 ? prev_Phi : NULL, prev_y, i > 0 ? est->pts[i].t - est->pts[i - 1].t : 0.0, Phi, y);
+        est_whiten_att(est, &est->pts[i], Phi, y);
         memcpy(prev_Phi, raw_Phi, sizeof raw_Phi);
         memcpy(prev_y, raw_y, sizeof raw_y);
         for (int j = 0; j < 3 * est->np; j++)

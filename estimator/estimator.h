@@ -93,15 +93,16 @@ typedef enum est_skip {
 
 typedef struct est_config {
     est_method_t method;
-    double window_s;         /* s, Delta t of Eq. 50 (PAPER, INTEGRAL); INTEGRAL: 0 = whole history */
-    double update_period_s;  /* s, a solve at most this often (0: every sample) */
-    int gn_iterations;       /* PAPER: relinearisations per solve (1 = the paper: one step from gamma_tem, b0_tem) */
-    double forgetting;       /* RLS: per-sample forgetting factor lambda in (0, 1]; 1 = none */
-    double cond_max;         /* refuse a solve when cond(A) of the equilibrated normal matrix exceeds this */
-    int min_samples;         /* refuse before this many samples are in the data */
-    double sigma_camera_m;   /* m, 1 sigma per axis of the camera position Delta P (stationary) */
-    double tau_camera_s;     /* s, first-order Gauss-Markov correlation time of that error; 0: white */
-    double sigma_gyro_rad_s; /* rad/s, 1 sigma per axis of the measured carrier rate omega0 */
+    double window_s;           /* s, Delta t of Eq. 50 (PAPER, INTEGRAL); INTEGRAL: 0 = whole history */
+    double update_period_s;    /* s, a solve at most this often (0: every sample) */
+    int gn_iterations;         /* PAPER: relinearisations per solve (1 = the paper: one step from gamma_tem, b0_tem) */
+    double forgetting;         /* RLS: per-sample forgetting factor lambda in (0, 1]; 1 = none */
+    double cond_max;           /* refuse a solve when cond(A) of the equilibrated normal matrix exceeds this */
+    int min_samples;           /* refuse before this many samples are in the data */
+    double sigma_camera_m;     /* m, 1 sigma per axis of the camera position Delta P (stationary) */
+    double tau_camera_s;       /* s, first-order Gauss-Markov correlation time of that error; 0: white */
+    double sigma_attitude_rad; /* rad, 1 sigma per axis of the attitude solution q_IB's error (white); 0: exact */
+    double sigma_gyro_rad_s;   /* rad/s, 1 sigma per axis of the measured carrier rate omega0 */
     double sigma_joint_rate_rad_s; /* rad/s, 1 sigma of each measured joint rate (PAPER's regressors) */
     double bound_k_sigma;          /* multiple of the noise used for epsilon_A, epsilon_B in Eq. A8-A9 */
     hil_vec3_t v_t_I;              /* m/s, target centroid velocity v_t in I (Eq. 30, 33; the paper: known) */

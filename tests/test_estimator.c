@@ -611,17 +611,24 @@ START_TEST(bad_config_one_line_errors)
     gchar *text = NULL;
     ck_assert(g_file_get_contents(p, &text, NULL, NULL));
     struct {
-        const char *from, *to, *group, *key;
+        const char *from, *to, *group, *key, *from2, *to2; /* from2 -> to2: a second replacement, or NULL */
     } cases[] = {
-        {"method = integral", "method = kalman", "[estimator] method", "paper, rls or integral"},
-        {"forgetting = 0.999", "forgetting = 1.5", "[rls] forgetting", NULL},
-        {"window_s = 30", "window_s = 0", "[paper] window_s", NULL},
-        {"amp_frac = -1; 1; 1; 0; 0; 0", "amp_frac = -1; 1; 2; 0; 0; 0", "[excitation] amp_frac", NULL},
+        {"method = integral", "method = kalman", "[estimator] method", "paper, rls or integral", NULL, NULL},
+        {"forgetting = 0.999", "forgetting = 1.5", "[rls] forgetting", NULL, NULL, NULL},
+        {"window_s = 30", "window_s = 0", "[paper] window_s", NULL, NULL, NULL},
+        {"sigma_attitude = 0\n", "sigma_attitude = -1e-5\n", "[estimator] sigma_attitude", NULL, NULL, NULL},
+        {"sigma_attitude = 0\n", "sigma_attitude = 5e-5\n", "[estimator] sigma_attitude", "tau_camera",
+         "tau_camera = 0\n", "tau_camera = 0.3\n"},
+        {"amp_frac = -1; 1; 1; 0; 0; 0", "amp_frac = -1; 1; 2; 0; 0; 0", "[excitation] amp_frac", NULL, NULL, NULL},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         ck_assert_ptr_nonnull(strstr(text, cases[i].from));
         GString *g = g_string_new(text);
         g_string_replace(g, cases[i].from, cases[i].to, 1);
+        if (cases[i].from2) {
+            ck_assert_ptr_nonnull(strstr(text, cases[i].from2));
+            g_string_replace(g, cases[i].from2, cases[i].to2, 1);
+        }
         char *tmp = write_tmp(g->str);
         GError *err = NULL;
         hil_config_t *cfg = hil_config_load(tmp, &err);

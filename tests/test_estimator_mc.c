@@ -278,6 +278,69 @@ START_TEST(manoeuvre_buys_information)
 }
 END_TEST
 
+/* The attitude solution's white error (config/gyro.ini [attitude] sigma,
+ * 5e-5 rad) moves every B-fixed vector of a position-level row, Delta P
+ * included (R_IE = R_IB R_BE), by dphi x v: with a 10 um camera it is ten
+ * times the camera's share of the row's error (|P_G - r_g| about 2 m). Over
+ * seeded draws of both noises on the 60 s manoeuvre, the integral method
+ * with sigma_attitude in its model is unbiased and its own sigma is its
+ * spread (0.75-1.3 per component, mean < 0.5 sigma); the same data with
+ * the camera-only model (sigma_attitude = 0) give a sigma less than half
+ * the spread: the cross-check that the weighting is what covers it. */
+START_TEST(attitude_noise_in_the_model)
+{
+    hil_robot_t rb;
+    t_robot(&rb);
+    est_synth_cfg_t c;
+    t_synth_manoeuvre(&c, 60.0);
+    int n;
+    est_synth_pt_t *pts = t_make_run(&rb, &c, &n);
+    const double sc = 1e-5, sa = 5e-5;
+    int trials = t_draws(100);
+    stats_t st[2];
+    memset(st, 0, sizeof st);
+    for (int w = 0; w < 2; w++) {
+        est_config_t cfg;
+        t_est_config(&cfg, EST_METHOD_INTEGRAL, sc, SIGMA_W);
+        cfg.sigma_attitude_rad = w == 0 ? sa : 0.0;
+        ck_assert_int_eq(est_config_check(&cfg, NULL), 0);
+        for (int k = 0; k < trials; k++) {
+            est_t *est = est_create(&cfg, &rb, T_M0_NOM, t_b0_nom());
+            ck_assert_ptr_nonnull(est);
+            hil_rand_t r;
+            hil_rand_seed(&r, 900 + (uint64_t)k, 3);
+            est_estimate_t e;
+            for (int i = 0; i < n; i++) {
+                hil_vec3_t dphi = hil_v3(sa * hil_rand_normal(&r), sa * hil_rand_normal(&r), sa * hil_rand_normal(&r));
+                hil_vec3_t np = hil_v3(sc * hil_rand_normal(&r), sc * hil_rand_normal(&r), sc * hil_rand_normal(&r));
+                est_sample_t s;
+                est_synth_sample(&pts[i], np, hil_v3_zero(), 0, &s);
+                s.q_IB = hil_quat_normalize(hil_quat_mul(hil_quat_exp(dphi), s.q_IB));
+                s.dP_I = hil_v3_add(s.dP_I, hil_v3_cross(dphi, s.dP_I));
+                ck_assert_int_eq(est_update(est, &s, &e), 0);
+            }
+            ck_assert(e.ever_updated);
+            add(&st[w], &e, &rb);
+            est_destroy(est);
+        }
+    }
+    for (int i = 0; i < 4; i++)
+        printf("attitude noise, component %d: spread / own sigma %.3f with it in the model, %.3f without; "
+               "mean error / sigma %+.3f\n",
+               i, sdev(&st[0], i) / msig(&st[0], i), sdev(&st[1], i) / msig(&st[1], i),
+               mean(&st[0], i) / msig(&st[0], i));
+    if (t_stats())
+        for (int i = 0; i < 4; i++) {
+            double q = sdev(&st[0], i) / msig(&st[0], i);
+            ck_assert_msg(q > 0.75 && q < 1.3, "component %d: spread / sigma %.3f with the attitude noise modelled", i,
+                          q);
+            ck_assert_double_lt(fabs(mean(&st[0], i)), 0.5 * msig(&st[0], i));
+            ck_assert_msg(sdev(&st[1], i) > 2.0 * msig(&st[1], i), "component %d: the camera-only model covers it", i);
+        }
+    g_free(pts);
+}
+END_TEST
+
 static Suite *suite(void)
 {
     Suite *s = suite_create("estimator_mc");
@@ -287,6 +350,7 @@ static Suite *suite(void)
     tcase_add_test(tc, closed_loop_manoeuvre);
     tcase_add_test(tc, sensitivity_to_systematic_errors);
     tcase_add_test(tc, manoeuvre_buys_information);
+    tcase_add_test(tc, attitude_noise_in_the_model);
     suite_add_tcase(s, tc);
     return s;
 }
