@@ -18,6 +18,12 @@ MODULES := common plant camera estimator rig calib controller launch tools repor
 ifeq ($(SANITIZE),1)
 BUILD ?= build/san
 SANFLAGS := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+# Debian's gcc links --as-needed except under -fsanitize (its spec:
+# %{!fsanitize=*:--as-needed}), so without this every sanitized process and
+# test loads each library it names, about 250 with OpenCV's modules: 0.3 s
+# of CPU to start one hil-controller, and LeakSanitizer scans them all at the
+# exit of every forked check (test_linalg: 24 s of CPU, 2 s with it).
+SAN_LDFLAGS := -Wl,--as-needed
 # -O1, as AddressSanitizer's documentation advises, and line tables only
 # (-g1: a report's stack names file and line): the sanitizer build compiles in
 # half the CPU time of -O2 -g (Eigen's decompositions in common/hil_linalg.cpp
@@ -26,6 +32,7 @@ OPT ?= -O1 -g1
 else
 BUILD ?= build
 SANFLAGS :=
+SAN_LDFLAGS :=
 endif
 
 CC  ?= cc
@@ -76,7 +83,7 @@ GENFLAGS := -std=c11 $(OPT) -w $(SANFLAGS) -include tools/lcmgen-calloc.h $(BASE
 # each against every library, in a fifth of ld.bfd's CPU time; bfd where gold
 # is missing.
 FUSE_LD  := $(shell ld.gold --version >/dev/null 2>&1 && echo -fuse-ld=gold)
-LDFLAGS  := $(SANFLAGS) $(FUSE_LD) $(LDFLAGS)
+LDFLAGS  := $(SANFLAGS) $(SAN_LDFLAGS) $(FUSE_LD) $(LDFLAGS)
 LIBS_ALL := $(call pkg_libs,$(PKGS_ALL)) $(ARAVIS_LIBS) -lm -lpthread
 
 # ---- generated LCM types ----------------------------------------------------
@@ -173,6 +180,10 @@ $$($(1)_LIB): $$($(1)_OBJ) $$($(1)_LIST)
 	@mkdir -p $$(@D)
 	rm -f $$@ && ar rcs $$@ $$(filter %.o,$$^)
 endef
+# the pose plausibility (estimator/est_plaus.h) reads the camera's bundle and
+# intrinsics with the camera's loaders and holds a pose's covariance to the
+# camera's floor (camera/pose_floor.h)
+USES_estimator  := camera
 USES_controller := estimator rig plant camera
 # hil-calibrate: the camera's calibration core and the rig's loader (robot A's
 # tool on its flange, [tool_a] of rig.ini)
@@ -238,13 +249,13 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(TESTHELP_LIB) $(ALL_LIBS)
 	$(CXX) $(LDFLAGS) $< $(TESTHELP_LIB) $(LINK_LIBS) -o $@
 
 # ---- targets -------------------------------------------------------------------
-.PHONY: all check bench run checkout results soak check-distributed check-flood check-rsi deps clean format format-check java spy types-java types-python
+.PHONY: all check bench run checkout results soak check-distributed check-flood check-rsi check-slurm deps clean format format-check java spy types-java types-python
 .DEFAULT_GOAL := all
 
 # The entry points first make sure the Debian packages are there (installing
 # them when root), then run themselves again, so that the pkg-config flags are
 # read after the install and nothing compiles before it.
-ENTRY_GOALS := all check bench run checkout results soak check-distributed check-flood check-rsi
+ENTRY_GOALS := all check bench run checkout results soak check-distributed check-flood check-rsi check-slurm
 ifneq ($(HIL_DEPS_CHECKED),1)
 $(ENTRY_GOALS):
 	@tools/deps.sh ensure
@@ -302,6 +313,17 @@ check-flood: all
 # (docs/RIG.md, "RSI"; about 70 s).
 check-rsi: all
 	@tools/check-rsi.sh $(BUILD)
+
+# hil-campaign's Slurm backend on a one-node cluster that the check starts
+# and stops itself (root; docs/OPERATIONS.md, "Campaigns on a cluster"):
+# a 4-draw campaign locally and as a job array, the runs and tables equal,
+# --report-only and --resume. Its exit 77 is a SKIP, said with the reason
+# (not root, no Slurm, a daemon that will not start); CHECK_SLURM_REQUIRED=1
+# makes it a failure.
+check-slurm: all
+	@tools/check-slurm.sh $(BUILD); rc=$$?; \
+	if [ $$rc -eq 77 ] && [ "$${CHECK_SLURM_REQUIRED:-0}" != 1 ]; then echo "SKIP check-slurm (the reason above)"; \
+	elif [ $$rc -ne 0 ]; then exit $$rc; fi
 endif
 
 java types-java: $(TYPES_JAR)
@@ -326,7 +348,8 @@ check-deps-selftest:
 # ---- fuzzing: clang libFuzzer + ASan/UBSan (fuzz/fuzz_<x>.c -> build/fuzz/fuzz_<x>) ----
 # `make fuzz` runs each target FUZZ_SECONDS (default 60) from its committed
 # seeds (fuzz/corpus/<x>/) into build/fuzz/corpus/<x>/; `make fuzz-ci` runs
-# each FUZZ_CI_SECONDS (default 12; three targets, under 60 s in all).
+# each FUZZ_CI_SECONDS (default 12), FUZZ_JOBS at a time (default: the cores;
+# three targets on two cores: about 25 s).
 # Project sources the targets exercise are compiled again with clang's
 # coverage instrumentation (tools/fuzz.sh prints executions and coverage).
 FUZZ_CC      ?= clang
