@@ -474,11 +474,12 @@ static void summary(const est_tool_t *r, FILE *sum)
         /* what these data can identify at all, whatever the method */
         if (e.crb_m0 > 0.0)
             fprintf(sum,
-                    "%-8s  bound (Cramer-Rao of its data, camera %.3g mm tau %.3g s) m0 %.2f kg, b0_B (%.1f %.1f "
-                    "%.1f) mm; efficiency sigma/bound m0 %.2f, b0 %.2f %.2f %.2f\n",
-                    est_method_name(m), r->ecfg[m].sigma_camera_m * 1e3, r->ecfg[m].tau_camera_s, e.crb_m0,
-                    e.crb_b0_B[0] * 1e3, e.crb_b0_B[1] * 1e3, e.crb_b0_B[2] * 1e3, e.sigma_m0 / e.crb_m0,
-                    e.sigma_b0_B[0] / e.crb_b0_B[0], e.sigma_b0_B[1] / e.crb_b0_B[1], e.sigma_b0_B[2] / e.crb_b0_B[2]);
+                    "%-8s  bound (Cramer-Rao of its data, camera %.3g mm tau %.3g s, attitude %.3g urad) m0 %.2f kg, "
+                    "b0_B (%.1f %.1f %.1f) mm; efficiency sigma/bound m0 %.2f, b0 %.2f %.2f %.2f\n",
+                    est_method_name(m), r->ecfg[m].sigma_camera_m * 1e3, r->ecfg[m].tau_camera_s,
+                    r->ecfg[m].sigma_attitude_rad * 1e6, e.crb_m0, e.crb_b0_B[0] * 1e3, e.crb_b0_B[1] * 1e3,
+                    e.crb_b0_B[2] * 1e3, e.sigma_m0 / e.crb_m0, e.sigma_b0_B[0] / e.crb_b0_B[0],
+                    e.sigma_b0_B[1] / e.crb_b0_B[1], e.sigma_b0_B[2] / e.crb_b0_B[2]);
         else
             fprintf(sum, "%-8s  bound: none (no accepted solve)\n", est_method_name(m));
     }
