@@ -17,7 +17,8 @@
 # 4. The estimator consistency campaigns: config/campaign/ident_span.ini
 #    (the identification manoeuvre with the test camera over the span of
 #    issue 17) and config/campaign/ident_rig.ini (its first draws on the full
-#    rig; RESULTS_RIG=0 skips it), each table with its command and wall time.
+#    rig; RESULTS_RIG=0 skips it, RESULTS_SPAN=0 ident_span), each table with
+#    its command and wall time.
 # QUICK=1: a small smoke run of the same steps (4 campaign runs, 8 draws of
 # ident_span, no ident_rig) whose pages go to runs/results-quick/ instead of
 # docs/ (the committed pages stay as they are).
@@ -241,7 +242,9 @@ consistency() {
 }
 
 if want estimator; then
-  consistency ident_span "${ident_runs[@]}"
+  if [ "${RESULTS_SPAN:-1}" = 1 ]; then
+    consistency ident_span "${ident_runs[@]}"
+  fi
   if [ "$rig" = 1 ]; then
     consistency ident_rig
   fi
