@@ -287,7 +287,7 @@ checkout: all
 
 # docs/RESULTS.md and docs/img/results/ from real runs (RESULTS_RUNS campaign runs),
 # and docs/ESTIMATOR.md's consistency tables (config/campaign/ident_span.ini,
-# ident_rig.ini; RESULTS_RIG=0 skips the rig's). PARTS=results or PARTS=estimator:
+# ident_rig.ini; RESULTS_RIG=0 skips the rig's, RESULTS_SPAN=0 ident_span). PARTS=results or PARTS=estimator:
 # one of the two. QUICK=1: a small smoke run into runs/results-quick/, docs/ untouched.
 results: all
 	@QUICK=$(QUICK) tools/results.sh $(BUILD) $(PARTS)

@@ -291,7 +291,7 @@ START_TEST(ident_campaigns_draw_the_span)
     campaign_t *span = campaign_load("config/campaign/span.ini", &err);
     ck_assert_msg(span, "%s", err ? err->message : "");
     const char *files[] = {"config/campaign/ident_span.ini", "config/campaign/ident_rig.ini"};
-    const char *sets[] = {"config/sets/ident-fakecam.ini", "config/sets/capture-ident.ini"};
+    const char *sets[] = {"config/sets/ident-fakecam.ini", "config/sets/capture-ident-light.ini"};
     for (int f = 0; f < 2; f++) {
         campaign_t *c = campaign_load(files[f], &err);
         ck_assert_msg(c, "%s", err ? err->message : "");
