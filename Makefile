@@ -275,9 +275,12 @@ checkout: all
 	@tools/run-default.sh $(BUILD) config/sets/plant-side.ini
 
 # docs/RESULTS.md and docs/img/results/ from real runs (RESULTS_RUNS campaign runs),
-# and docs/ESTIMATOR.md's consistency tables (config/campaign/ident_span.ini,
-# ident_rig.ini; RESULTS_RIG=0 skips the rig's). PARTS=results or PARTS=estimator:
-# one of the two. QUICK=1: a small smoke run into runs/results-quick/, docs/ untouched.
+# docs/ESTIMATOR.md's consistency tables (config/campaign/ident_span.ini,
+# ident_rig.ini; RESULTS_RIG=0 skips the rig's) and the scenario families
+# (config/campaign/family_*.ini; RESULTS_FAMILIES names them, RESULTS_REUSE=1
+# remakes their sections from runs/families/). PARTS=results, estimator or
+# families: one of the three. QUICK=1: a small smoke run into runs/results-quick/,
+# docs/ untouched.
 results: all
 	@QUICK=$(QUICK) tools/results.sh $(BUILD) $(PARTS)
 

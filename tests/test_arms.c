@@ -6,7 +6,8 @@
  * covers the true mean at its stated rate over many seeded synthetic
  * campaigns (within binomial bounds), and the pairing takes only the draws
  * where both arms ran; hil-report's arms' metrics against closed forms of a
- * synthetic run. */
+ * synthetic run; every shipped scenario family loads with its three arms
+ * and passes each arm's args to its pre-run check. */
 #include <check.h>
 #include <glib.h>
 #include <math.h>
@@ -256,6 +257,86 @@ START_TEST(an_added_arm_needs_no_code)
 }
 END_TEST
 
+/* Every shipped scenario family (config/campaign/family_*.ini, issue 18)
+ * loads; it opens with its physical reason ("# Family"), runs the
+ * experiment's three arms against the fixed nominal, and under the oracle
+ * the nominal m0 and b0 of a draw are its truth where under fixed nominal
+ * they are not; each arm's extra args reach its pre-run check, and the
+ * check of the first draw under each arm gives a verdict (its controller
+ * config loads: config/controller_fast.ini for the fast approach). */
+START_TEST(shipped_families_load_and_check)
+{
+    char *cwd = g_get_current_dir();
+    ck_assert_int_eq(chdir(tp_root()), 0);
+    char *dir = tp_dir_new("hil-families");
+    char *bin = tp_bin("");
+    GDir *d = g_dir_open("config/campaign", 0, NULL);
+    ck_assert_ptr_nonnull(d);
+    int families = 0;
+    for (const char *name; (name = g_dir_read_name(d));) {
+        if (!g_str_has_prefix(name, "family_") || !g_str_has_suffix(name, ".ini"))
+            continue;
+        families++;
+        char *path = g_build_filename("config/campaign", name, NULL);
+        gchar *text = NULL;
+        ck_assert(g_file_get_contents(path, &text, NULL, NULL));
+        ck_assert_msg(g_str_has_prefix(text, "# Family "), "%s: no physical reason on top", path);
+        GError *err = NULL;
+        campaign_t *c = campaign_load(path, &err);
+        ck_assert_msg(c, "%s", err ? err->message : "");
+        ck_assert_int_eq(c->n_arms, 3);
+        ck_assert_str_eq(campaign_arm_name(c, c->baseline), "fixed");
+        for (int a = 0; a < c->n_arms; a++) {
+            const char *an = campaign_arm_name(c, a);
+            ck_assert_msg(!strcmp(an, "fixed") || !strcmp(an, "integral") || !strcmp(an, "oracle"), "%s: arm %s", path,
+                          an);
+            char *scen = g_build_filename(dir, "run.ini", NULL);
+            ck_assert_int_eq(campaign_write_scenario(c, 0, a, scen, &err), 0);
+            GKeyFile *kf = g_key_file_new();
+            ck_assert(g_key_file_load_from_file(kf, scen, G_KEY_FILE_NONE, NULL));
+            double m_true = g_key_file_get_double(kf, "truth", "m0", NULL);
+            double m_nom = g_key_file_get_double(kf, "nominal", "m0", NULL);
+            if (!strcmp(an, "oracle"))
+                ck_assert_double_eq_tol(m_nom, m_true, 1e-9 * m_true);
+            else
+                ck_assert_msg(fabs(m_nom - m_true) > 1e-6 * m_true, "%s: arm %s has the true m0", path, an);
+            g_key_file_free(kf);
+            char **argv = campaign_check_argv_arm(c, a, scen, bin, &err);
+            ck_assert_msg(argv, "%s", err ? err->message : "");
+            for (char **p = c->arms[a].append; p && *p; p++) {
+                /* "hil-controller:ARGS": every extra arg is on the check's command line */
+                gchar **extra = g_strsplit(strchr(*p, ':') + 1, " ", -1);
+                for (gchar **x = extra; *x; x++)
+                    ck_assert_msg(!**x || g_strv_contains((const gchar *const *)argv, *x), "%s: %s", path, *x);
+                g_strfreev(extra);
+            }
+            gchar *out = NULL, *errout = NULL;
+            gint st = 0;
+            ck_assert(g_spawn_sync(NULL, argv, NULL, G_SPAWN_DEFAULT, NULL, NULL, &out, &errout, &st, &err));
+            char *both = g_strconcat(out, errout, NULL);
+            char why[256];
+            campaign_check_t v =
+                campaign_check_verdict(WIFEXITED(st) ? WEXITSTATUS(st) : 128, both, why, sizeof why);
+            ck_assert_msg(v == CAMPAIGN_CHECK_OK || v == CAMPAIGN_CHECK_REFUSED, "%s arm %s: %s", path, an, both);
+            g_free(both);
+            g_free(out);
+            g_free(errout);
+            g_strfreev(argv);
+            g_free(scen);
+        }
+        campaign_destroy(c);
+        g_free(text);
+        g_free(path);
+    }
+    g_dir_close(d);
+    ck_assert_int_ge(families, 5);
+    g_free(bin);
+    tp_dir_remove(dir);
+    ck_assert_int_eq(chdir(cwd), 0);
+    g_free(cwd);
+}
+END_TEST
+
 START_TEST(append_args_checks_the_process)
 {
     char *cwd = g_get_current_dir();
@@ -467,6 +548,7 @@ int main(void)
     tcase_add_test(tc, bad_arms_name_file_and_line);
     tcase_add_test(tc, an_added_arm_needs_no_code);
     tcase_add_test(tc, append_args_checks_the_process);
+    tcase_add_test(tc, shipped_families_load_and_check);
     tcase_add_test(tc, bootstrap_interval_covers_at_its_rate);
     tcase_add_test(tc, verdict_names_better_and_no_difference);
     tcase_add_test(tc, report_metrics_match_closed_forms);

@@ -2,7 +2,7 @@
 # make results: regenerate docs/RESULTS.md and its figures, and the generated
 # sections of docs/ESTIMATOR.md, from real runs.
 #
-#   tools/results.sh BUILD_DIR [PART...]     PART: results, estimator (default both)
+#   tools/results.sh BUILD_DIR [PART...]     PART: results, estimator, families (default all three)
 #
 # results (docs/RESULTS.md, figures in docs/img/results/):
 # 1. The capture run of the paper scenario (lockstep), its headline table and
@@ -18,14 +18,24 @@
 #    (the identification manoeuvre with the test camera over the span of
 #    issue 17) and config/campaign/ident_rig.ini (its first draws on the full
 #    rig; RESULTS_RIG=0 skips it), each table with its command and wall time.
+# families (docs/RESULTS.md, between <!-- family_NAME begin --> and
+# <!-- family_NAME end --> inside its "Scenario families" section):
+# 5. The scenario families of issue 18, config/campaign/family_NAME.ini for
+#    each NAME of RESULTS_FAMILIES (default: blackout offnominal carriers
+#    drift fast): the arms' table of each campaign with its command and wall
+#    time, and its box plots of the capture cost and the time to capture
+#    (docs/img/results/family_NAME_*.png). A campaign goes to
+#    runs/families/family_NAME/ (its wall time, exit, date and commit in
+#    runs/families/family_NAME.wall); RESULTS_REUSE=1 remakes the sections
+#    from the campaigns already there instead of running them again.
 # QUICK=1: a small smoke run of the same steps (4 campaign runs, 8 draws of
-# ident_span, no ident_rig) whose pages go to runs/results-quick/ instead of
-# docs/ (the committed pages stay as they are).
+# ident_span, no ident_rig, 2 draws per family) whose pages go to
+# runs/results-quick/ instead of docs/ (the committed pages stay as they are).
 # The runs themselves stay in runs/ (not committed).
 set -euo pipefail
 build=${1:-build}
 shift || true
-parts=${*:-results estimator}
+parts=${*:-results estimator families}
 bin="$build/bin"
 here=$(cd "$(dirname "$0")/.." && pwd)
 cd "$here"
@@ -34,13 +44,18 @@ quick=${QUICK:-0}
 if [ "$quick" = 1 ]; then
   runs=${RESULTS_RUNS:-4}
   ident_runs=(--runs=8)
+  family_runs=(--runs=2)
   rig=${RESULTS_RIG:-0}
   docs=runs/results-quick
+  famdir=runs/results-quick/families
   mkdir -p "$docs"
   cp docs/ESTIMATOR.md "$docs/ESTIMATOR.md"
+  cp docs/RESULTS.md "$docs/RESULTS.md"
 else
   runs=${RESULTS_RUNS:-20}
   ident_runs=()
+  family_runs=()
+  famdir=runs/families
   rig=${RESULTS_RIG:-1}
   docs=docs
 fi
@@ -50,7 +65,7 @@ mkdir -p "$img" runs
 say() { echo "results: $*" >&2; }
 want() { case " $parts " in *" $1 "*) return 0 ;; *) return 1 ;; esac; }
 for p in $parts; do
-  case $p in results | estimator) ;; *) say "unknown part '$p' (results, estimator)"; exit 2 ;; esac
+  case $p in results | estimator | families) ;; *) say "unknown part '$p' (results, estimator, families)"; exit 2 ;; esac
 done
 
 if want results; then
@@ -103,6 +118,8 @@ done
 # The arms' section (docs/OPERATIONS.md "Arms", issue 18) is kept as it is
 # between its markers: this script does not run that experiment yet.
 arms_block=$(sed -n '/^<!-- arms begin/,/^<!-- arms end -->/p' docs/RESULTS.md 2>/dev/null || true)
+# and so is the scenario families' section, whose family sections part 5 (families) writes
+families_block=$(sed -n '/^<!-- families begin/,/^<!-- families end -->/p' docs/RESULTS.md 2>/dev/null || true)
 {
   echo "# Results"
   echo
@@ -176,6 +193,10 @@ arms_block=$(sed -n '/^<!-- arms begin/,/^<!-- arms end -->/p' docs/RESULTS.md 2
     echo "$arms_block"
     echo
   fi
+  if [ -n "$families_block" ]; then
+    echo "$families_block"
+    echo
+  fi
 } >"$docs/RESULTS.md"
 say "wrote $docs/RESULTS.md and $img/"
 fi
@@ -245,4 +266,70 @@ if want estimator; then
   if [ "$rig" = 1 ]; then
     consistency ident_rig
   fi
+fi
+
+# ---- 5. scenario families -> docs/RESULTS.md ---------------------------------
+# family NAME: run config/campaign/family_NAME.ini into $famdir/family_NAME
+# (or, with RESULTS_REUSE=1, take the campaign already there), write its
+# section of RESULTS.md and copy its box plots.
+family() {
+  local name=family_$1
+  local file=config/campaign/$name.ini camp=$famdir/$name
+  local cmd="hil-campaign $file${family_runs[*]:+ ${family_runs[*]}}"
+  mkdir -p "$famdir"
+  if [ "${RESULTS_REUSE:-0}" = 1 ] && [ -f "$camp/campaign.txt" ] && [ -f "$camp.wall" ]; then
+    say "$cmd: reusing $camp"
+  else
+    say "$cmd (into $camp)"
+    rm -rf "$camp"
+    local t0 crc=0
+    t0=$(date +%s)
+    "$bin/hil-campaign" "$file" "${family_runs[@]}" --out="$camp" >"$camp.out" 2>&1 || crc=$?
+    echo "$(($(date +%s) - t0)) $crc $(date -u +%Y-%m-%d) $(git rev-parse --short HEAD 2>/dev/null || echo '?')" >"$camp.wall"
+  fi
+  local wall crc day commit
+  read -r wall crc day commit <"$camp.wall"
+  local pic
+  for pic in box_capture_cost_dP_mm_s box_time_to_capture_s box_final_dP_mm; do
+    [ -f "$camp/$pic.png" ] && cp "$camp/$pic.png" "$img/${name}_$pic.png"
+  done
+  local sec=$camp.section
+  {
+    echo "<!-- generated by tools/results.sh (make results): edits between these markers are overwritten -->"
+    echo
+    echo "\`$cmd\` ($day, commit $commit, $(nproc) cores shared with other work, two runs at a time):"
+    echo "wall time $wall s, hil-campaign exit $crc. Directory \`$camp\`; the family's physical reason and its draws:"
+    echo
+    echo '```'
+    sed -n '/^# Family/,/^$/p' "$file" | sed 's/^# \{0,1\}//'
+    echo '```'
+    echo
+    echo "The arms' table (\`$camp/campaign.txt\`; per-draw values in \`arms.csv\`):"
+    echo
+    echo '```'
+    sed -n '/^  pre-run check/p' "$camp/campaign.txt"
+    sed -n '/^arms (/,/^verdict/p' "$camp/campaign.txt"
+    echo '```'
+    echo
+    for pic in box_capture_cost_dP_mm_s box_time_to_capture_s box_final_dP_mm; do
+      [ -f "$img/${name}_$pic.png" ] && echo "![$1: ${pic#box_} per arm](img/results/${name}_$pic.png)" && echo
+    done
+  } >"$sec"
+  if ! grep -q '^<!-- families begin' "$docs/RESULTS.md"; then
+    printf '\n<!-- families begin: the scenario families of issue 18 (tools/results.sh part families) -->\n## Scenario families\n<!-- families end -->\n' >>"$docs/RESULTS.md"
+  fi
+  if ! grep -q "^<!-- $name begin" "$docs/RESULTS.md"; then
+    # a new family's markers go at the end of the families' section
+    awk -v name="$name" '/^<!-- families end -->/ { print "<!-- " name " begin -->"; print "<!-- " name " end -->" } { print }' \
+      "$docs/RESULTS.md" >"$docs/RESULTS.md.tmp"
+    mv "$docs/RESULTS.md.tmp" "$docs/RESULTS.md"
+  fi
+  splice "$docs/RESULTS.md" "$name" "$sec"
+  say "wrote the $name section of $docs/RESULTS.md (wall $wall s)"
+}
+
+if want families; then
+  for f in ${RESULTS_FAMILIES:-blackout offnominal carriers drift fast}; do
+    family "$f"
+  done
 fi
