@@ -307,7 +307,7 @@ family() {
     echo "The arms' table (\`$camp/campaign.txt\`; per-draw values in \`arms.csv\`):"
     echo
     echo '```'
-    sed -n '/^  pre-run check/p' "$camp/campaign.txt"
+    awk '/^arm [^ ]*:$/ { arm = $2 } /^  pre-run check/ { sub(/^  /, ""); print arm " " $0 }' "$camp/campaign.txt"
     sed -n '/^arms (/,/^verdict/p' "$camp/campaign.txt"
     echo '```'
     echo
