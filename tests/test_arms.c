@@ -315,8 +315,7 @@ START_TEST(shipped_families_load_and_check)
             ck_assert(g_spawn_sync(NULL, argv, NULL, G_SPAWN_DEFAULT, NULL, NULL, &out, &errout, &st, &err));
             char *both = g_strconcat(out, errout, NULL);
             char why[256];
-            campaign_check_t v =
-                campaign_check_verdict(WIFEXITED(st) ? WEXITSTATUS(st) : 128, both, why, sizeof why);
+            campaign_check_t v = campaign_check_verdict(WIFEXITED(st) ? WEXITSTATUS(st) : 128, both, why, sizeof why);
             ck_assert_msg(v == CAMPAIGN_CHECK_OK || v == CAMPAIGN_CHECK_REFUSED, "%s arm %s: %s", path, an, both);
             g_free(both);
             g_free(out);
