@@ -22,7 +22,7 @@
 # <!-- family_NAME end --> inside its "Scenario families" section):
 # 5. The scenario families of issue 18, config/campaign/family_NAME.ini for
 #    each NAME of RESULTS_FAMILIES (default: blackout offnominal carriers
-#    drift fast): the arms' table of each campaign with its command and wall
+#    drift fast drift_ident): the arms' table of each campaign with its command and wall
 #    time, and its box plots of the capture cost and the time to capture
 #    (docs/img/results/family_NAME_*.png). A campaign goes to
 #    runs/families/family_NAME/ (its wall time, exit, date and commit in
@@ -338,7 +338,7 @@ family() {
 }
 
 if want families; then
-  for f in ${RESULTS_FAMILIES:-blackout offnominal carriers drift fast}; do
+  for f in ${RESULTS_FAMILIES:-blackout offnominal carriers drift fast drift_ident}; do
     family "$f"
   done
 fi
