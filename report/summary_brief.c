@@ -24,13 +24,16 @@ void report_print_brief(const report_t *r, FILE *out)
                    k == r->method_in_use ? " (controller's method)" : "");
         report_est_check_t c;
         report_est_check(e, report_headline_time(r), &c);
-        char b[8][24];
-        fprintf(out,
-                "  %-34s dm0 %+.1f kg (sigma %s), db0 %+.1f; %+.1f; %+.1f mm (sigma %s; %s; %s), "
-                "settled at %.1f s\n",
-                buf, c.err[0], fmt_num(b[0], sizeof b[0], c.sigma[0], 1, 0), c.err[1], c.err[2], c.err[3],
+        char b[8][24], settle[48];
+        /* a method that never had a sigma kept the nominal values: nothing settled */
+        if (isfinite(c.sigma[0]) || isfinite(c.sigma[1]) || isfinite(c.sigma[2]) || isfinite(c.sigma[3]))
+            g_snprintf(settle, sizeof settle, "settled at %.1f s", report_settle_time(e, report_headline_time(r)));
+        else
+            g_strlcpy(settle, "uninformative: the nominal kept", sizeof settle);
+        fprintf(out, "  %-34s dm0 %+.1f kg (sigma %s), db0 %+.1f; %+.1f; %+.1f mm (sigma %s; %s; %s), %s\n", buf,
+                c.err[0], fmt_num(b[0], sizeof b[0], c.sigma[0], 1, 0), c.err[1], c.err[2], c.err[3],
                 fmt_num(b[1], sizeof b[1], c.sigma[1], 1, 0), fmt_num(b[2], sizeof b[2], c.sigma[2], 1, 0),
-                fmt_num(b[3], sizeof b[3], c.sigma[3], 1, 0), report_settle_time(e, report_headline_time(r)));
+                fmt_num(b[3], sizeof b[3], c.sigma[3], 1, 0), settle);
         g_snprintf(buf, sizeof buf, "consistency %s", report_method_name(k));
         fprintf(out, "  %-34s %s: z m0 %s, b0 %s; %s; %s (error / own sigma)", buf, report_est_verdict(&c),
                 fmt_num(b[0], sizeof b[0], c.z[0], 2, 1), fmt_num(b[1], sizeof b[1], c.z[1], 2, 1),
