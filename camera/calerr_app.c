@@ -4,21 +4,8 @@
 
 static int read_calerr(hil_config_t *c, void *out, GError **err) { return camera_calerr_cfg_load(c, out, err); }
 
-/* [camera] alone of a camera config (hil-calibrate's output, or a whole
- * camera.ini: its other groups are hil-camera's --config's business, a
- * group no camera config has is an error). */
-static int read_told(const char *path, camera_intrinsics_t *K, GError **err)
-{
-    hil_config_t *c = hil_config_load(path, err);
-    if (!c)
-        return -1;
-    static const char *const known[] = {"camera", "sensor", "scene", "detector", "pose", "output", NULL};
-    static const char *const owned[] = {"camera", NULL};
-    int rc = camera_intrinsics_load(c, K, err) != 0 || hil_config_finish_groups(c, known, owned, err) != 0 ? -1 : 0;
-    hil_config_destroy(c);
-    return rc;
-}
-
+/* --told-camera: [camera] alone of a camera config (hil-calibrate's output,
+ * or a whole camera.ini: camera_intrinsics_read()). */
 int camera_app_calerr_setup(camera_app_t *a, GError **err)
 {
     camera_calerr_cfg_t cfg = {0};
@@ -33,7 +20,7 @@ int camera_app_calerr_setup(camera_app_t *a, GError **err)
     }
     if (a->told_path) {
         camera_intrinsics_t told;
-        if (read_told(a->told_path, &told, err) != 0)
+        if (camera_intrinsics_read(a->told_path, &told, err) != 0)
             return -1;
         if (told.width != a->K.width || told.height != a->K.height) {
             g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE,

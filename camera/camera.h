@@ -116,6 +116,10 @@ int camera_config_load(hil_config_t *cfg, camera_intrinsics_t *K, camera_sensor_
 int camera_pose_cfg_load(hil_config_t *cfg, camera_pose_cfg_t *pose, GError **err);
 /* [camera] alone (hil-tagpose --camera reads the whole file: camera_app_config_read()). */
 int camera_intrinsics_load(hil_config_t *cfg, camera_intrinsics_t *K, GError **err);
+/* [camera] of the camera config file at path (the file's other groups are
+ * the camera's: known, not read; an unknown group is an error).
+ * hil-camera --told-camera, and the receivers' covariance floor. */
+int camera_intrinsics_read(const char *path, camera_intrinsics_t *K, GError **err);
 /* A bundle file: [bundle] plate_w, plate_h; [tag0] .. [tag31] id, size, center.
  * Rejects an empty bundle, a repeated id and tags that overlap (their white
  * borders included) or leave the plate. */

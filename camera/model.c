@@ -72,6 +72,19 @@ int camera_intrinsics_load(hil_config_t *cfg, camera_intrinsics_t *K, GError **e
     return 0;
 }
 
+int camera_intrinsics_read(const char *path, camera_intrinsics_t *K, GError **err)
+{
+    hil_config_t *c = hil_config_load(path, err);
+    if (!c)
+        return -1;
+    /* every group of config/camera/camera.ini (camera_app_config_read() reads them all) */
+    static const char *const known[] = {"camera", "sensor", "scene", "detector", "pose", "output", "source", NULL};
+    static const char *const owned[] = {"camera", NULL};
+    int rc = camera_intrinsics_load(c, K, err) != 0 || hil_config_finish_groups(c, known, owned, err) != 0 ? -1 : 0;
+    hil_config_destroy(c);
+    return rc;
+}
+
 int camera_pose_cfg_load(hil_config_t *cfg, camera_pose_cfg_t *pose, GError **err)
 {
     return hil_config_get_double_in(cfg, "pose", "max_reproj", 0.01, 100, &pose->max_reproj_px, err) ||

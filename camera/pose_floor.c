@@ -99,19 +99,12 @@ double camera_pose_cov_ratio(const camera_intrinsics_t *K, const camera_bundle_t
 int camera_pose_floor_load(const char *camera_path, const char *bundle_path, camera_intrinsics_t *K, camera_bundle_t *b,
                            GError **err)
 {
-    hil_config_t *c = hil_config_load(camera_path, err);
+    if (camera_intrinsics_read(camera_path, K, err) != 0)
+        return -1;
+    hil_config_t *c = hil_config_load(bundle_path, err);
     if (!c)
         return -1;
-    static const char *const known[] = {"camera", "sensor", "scene", "detector", "pose", "output", "source", NULL};
-    static const char *const owned[] = {"camera", NULL};
-    int rc = camera_intrinsics_load(c, K, err) != 0 || hil_config_finish_groups(c, known, owned, err) != 0 ? -1 : 0;
-    hil_config_destroy(c);
-    if (rc != 0)
-        return -1;
-    c = hil_config_load(bundle_path, err);
-    if (!c)
-        return -1;
-    rc = camera_bundle_load(c, b, err) != 0 || hil_config_finish(c, err) != 0 ? -1 : 0;
+    int rc = camera_bundle_load(c, b, err) != 0 || hil_config_finish(c, err) != 0 ? -1 : 0;
     hil_config_destroy(c);
     return rc;
 }

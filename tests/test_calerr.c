@@ -441,8 +441,15 @@ START_TEST(test_hil_camera_prints_the_draw_of_its_seed)
     char *copt = g_strdup_printf("--config=%s", cam);
     char *bun = g_build_filename(tp_root(), "config/camera/bundle.ini", NULL);
     char *bopt = g_strdup_printf("--bundle=%s", bun);
+    /* told the intrinsics of the shipped camera.ini itself, every group of
+     * which the told reader must know (it once refused [source]) */
+    char *topt = g_strdup_printf("--told-camera=%s", cam);
+    camera_intrinsics_t K_read;
+    GError *rerr = NULL;
+    ck_assert_msg(camera_intrinsics_read(cam, &K_read, &rerr) == 0, "%s", rerr ? rerr->message : "?");
+    ck_assert_int_eq(memcmp(&K_read, &K, sizeof K), 0); /* the whole file's reader gives the same [camera] */
     /* in lockstep without a clock it waits: the draw is printed at its start */
-    pid_t pid = tp_spawnl(dir, "cam", "hil-camera", "--clock=lockstep", lcm, "--seed=7", opt, copt, bopt, NULL);
+    pid_t pid = tp_spawnl(dir, "cam", "hil-camera", "--clock=lockstep", lcm, "--seed=7", opt, copt, bopt, topt, NULL);
     char *out = NULL;
     for (int i = 0; i < 300; i++) {
         g_free(out);
@@ -482,6 +489,7 @@ START_TEST(test_hil_camera_prints_the_draw_of_its_seed)
     ck_assert_msg(strstr(e, "[calibration_error] enabled") && strstr(e, "camera.ini"), "%s", e);
     g_free(e);
     g_free(bad);
+    g_free(topt);
     g_free(bopt);
     g_free(bun);
     g_free(copt);
