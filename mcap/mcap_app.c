@@ -227,6 +227,10 @@ int mcap_app_run(const mcap_app_opts_t *o)
         fprintf(stderr, "hil-mcap: --compression=%s: expected zstd, lz4 or none\n", comp);
         return MCAP_EXIT_USAGE;
     }
+    if (!g_file_test(o->input, G_FILE_TEST_EXISTS)) {
+        fprintf(stderr, "hil-mcap: %s: no such file or directory\n", o->input);
+        return MCAP_EXIT_USAGE;
+    }
     int is_dir = g_file_test(o->input, G_FILE_TEST_IS_DIR);
     g_autofree char *log_path = is_dir ? run_dir_find_log(o->input) : g_strdup(o->input);
     if (!log_path) {

@@ -468,6 +468,12 @@ START_TEST(help_and_bad_arguments)
     ck_assert_int_eq(tp_wait(tp_spawn(dir, "noout", "hil-mcap", none), 20 * 1000000LL, NULL), 2);
     const char *nolog[] = {dir, "-o", "/dev/null", NULL};
     ck_assert_int_eq(tp_wait(tp_spawn(dir, "nolog", "hil-mcap", nolog), 20 * 1000000LL, NULL), 2);
+    /* an input that is not there: said so, and nothing about run directories */
+    g_autofree char *gone = g_build_filename(dir, "no-such-run", NULL);
+    const char *missing[] = {gone, "-o", "/dev/null", NULL};
+    ck_assert_int_eq(tp_wait(tp_spawn(dir, "missing", "hil-mcap", missing), 20 * 1000000LL, NULL), 2);
+    g_autofree char *merr = tp_read(dir, "missing", "err");
+    ck_assert_msg(strstr(merr, "no-such-run: no such file or directory") && !strstr(merr, "run directory"), "%s", merr);
     /* a log outside a run directory: converted, its scene without configs */
     g_autofree char *empty = g_build_filename(dir, "empty.lcmlog", NULL);
     ck_assert(g_file_set_contents(empty, "", 0, NULL));
