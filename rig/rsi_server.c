@@ -201,7 +201,15 @@ rig_rsi_server_t *rig_rsi_server_create(const rig_rsi_config_t *cfg, GError **er
     }
     s->cfg = *cfg;
     s->peer[0].fd = s->peer[1].fd = -1;
-    pthread_mutex_init(&s->mu, NULL);
+    /* priority inheritance: the cycle thread runs SCHED_FIFO ([rsi]
+     * rt_priority); without it, a main thread preempted while it holds the
+     * lock (by a camera render at the set's own priority) made answers tens
+     * of ms late (priority inversion: 11 late in a row stopped a robot) */
+    pthread_mutexattr_t ma;
+    pthread_mutexattr_init(&ma);
+    pthread_mutexattr_setprotocol(&ma, PTHREAD_PRIO_INHERIT);
+    pthread_mutex_init(&s->mu, &ma);
+    pthread_mutexattr_destroy(&ma);
     atomic_init(&s->stop, 0);
     atomic_init(&s->realtime, 0);
     if (open_port(s, 0, err) != 0 || open_port(s, 1, err) != 0) {
