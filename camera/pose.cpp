@@ -79,19 +79,6 @@ double residuals(const camera_intrinsics_t *K, const hil_xform_t &T, const std::
     return std::sqrt(sse / (double)std::max<size_t>(1, X.size()));
 }
 
-// Small rotation phi (left, in C) then translation dp applied to T_CM.
-hil_xform_t perturb(const hil_xform_t &T, int k, double h)
-{
-    hil_xform_t P = T;
-    if (k < 3) {
-        hil_vec3_t phi = hil_v3(k == 0 ? h : 0, k == 1 ? h : 0, k == 2 ? h : 0);
-        P.R = hil_m3_mul(hil_quat_to_mat3(hil_quat_exp(phi)), T.R);
-    } else {
-        P.p = hil_v3_add(T.p, hil_v3(k == 3 ? h : 0, k == 4 ? h : 0, k == 5 ? h : 0));
-    }
-    return P;
-}
-
 void covariance(const camera_intrinsics_t *K, const hil_xform_t &T, const std::vector<hil_vec3_t> &X,
                 const std::vector<cv::Point2d> &uv, double rms, double cov[36])
 {
@@ -100,8 +87,8 @@ void covariance(const camera_intrinsics_t *K, const hil_xform_t &T, const std::v
     std::vector<double> rp(m), rm(m);
     for (int k = 0; k < 6; k++) {
         const double h = k < 3 ? 1e-6 : 1e-7;
-        residuals(K, perturb(T, k, h), X, uv, rp.data());
-        residuals(K, perturb(T, k, -h), X, uv, rm.data());
+        residuals(K, camera_pose_perturb(T, k, h), X, uv, rp.data());
+        residuals(K, camera_pose_perturb(T, k, -h), X, uv, rm.data());
         for (int i = 0; i < m; i++)
             J.at<double>(i, k) = (rp[i] - rm[i]) / (2 * h);
     }

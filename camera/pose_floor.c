@@ -8,9 +8,7 @@
 #include "common/hil_config.h"
 #include "common/hil_linalg.h"
 
-/* camera/pose.cpp's perturbation: a small left rotation phi (in C) of R,
- * or a shift of p. */
-static hil_xform_t perturb(hil_xform_t T, int k, double h)
+hil_xform_t camera_pose_perturb(hil_xform_t T, int k, double h)
 {
     hil_xform_t P = T;
     if (k < 3) {
@@ -37,8 +35,8 @@ int camera_pose_info_max(const camera_intrinsics_t *K, const camera_bundle_t *b,
             for (int k = 0; k < 6 && ok; k++) {
                 const double h = k < 3 ? 1e-6 : 1e-7; /* pose.cpp's steps */
                 double up, vp, um, vm;
-                ok = camera_project(K, hil_xform_apply(perturb(T_CM, k, h), X), &up, &vp) == 0 &&
-                     camera_project(K, hil_xform_apply(perturb(T_CM, k, -h), X), &um, &vm) == 0;
+                ok = camera_project(K, hil_xform_apply(camera_pose_perturb(T_CM, k, h), X), &up, &vp) == 0 &&
+                     camera_project(K, hil_xform_apply(camera_pose_perturb(T_CM, k, -h), X), &um, &vm) == 0;
                 J[0][k] = (up - um) / (2 * h);
                 J[1][k] = (vp - vm) / (2 * h);
             }

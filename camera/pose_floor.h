@@ -22,6 +22,12 @@ extern "C" {
  * (0.01 px 1-sigma: a noise-free image does not claim a zero covariance). */
 #define CAMERA_POSE_VAR_PX_MIN 1e-4
 
+/* The pose's coordinate k perturbed by h: k < 3 a small left rotation
+ * phi_C (axis k) of R, k >= 3 a shift of p along axis k - 3. One copy for
+ * the camera's covariance (camera/pose.cpp) and the floor, whose Jacobians
+ * must be the same. */
+hil_xform_t camera_pose_perturb(hil_xform_t T, int k, double h);
+
 /* A (6x6 row-major on (phi_C, p_CM)): the most information about the pose
  * T_CM the camera can have, J^T J / CAMERA_POSE_VAR_PX_MIN over every
  * corner of the bundle b in front of the camera, J by camera/pose.cpp's
