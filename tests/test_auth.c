@@ -374,6 +374,15 @@ static int64_t rejects_all(const hil_node_t *n)
 
 /* Handle rx and cap until rx's raw subscription has seen raw_want messages
  * and cap's cap_want (2 s at most: UDP is asynchronous). */
+/* an LCM int64 (big-endian) at p */
+static int64_t be64_at(const uint8_t *p)
+{
+    uint64_t v = 0;
+    for (int i = 0; i < 8; i++)
+        v = v << 8 | p[i];
+    return (int64_t)v;
+}
+
 static void pump(hil_node_t *rx, const bus_rec_t *r, int raw_want, hil_node_t *cap, const bus_rec_t *c, int cap_want)
 {
     int64_t end = hil_mono_us() + 2000000;
@@ -472,8 +481,25 @@ START_TEST(bus_refuses_unkeyed_and_replayed)
         publish_cmd(pub, q);
     pump(rx, &r, 37, NULL, NULL, 0);
     ck_assert_int_eq(r.calls, 16);
-    gsize nl;
-    const void *last = g_bytes_get_data(g_ptr_array_index(c.cap, c.cap->len - 1), &nl);
+    /* the old sender's last genuine packet (seq 12) as captured: the
+     * capture may still be hearing it, and packets it heard after it (its
+     * own altered one) are not it */
+    gsize nl = 0;
+    const void *last = NULL;
+    for (int64_t end = hil_mono_us() + 2000000; !last && hil_mono_us() < end;) {
+        for (guint i = c.cap->len; i-- > 0 && !last;) {
+            gsize n;
+            const uint8_t *d = g_bytes_get_data(g_ptr_array_index(c.cap, i), &n);
+            if (n > HIL_MSG_OFF_MAC && be64_at(d + HIL_MSG_OFF_SENDER) == old_sender &&
+                be64_at(d + HIL_MSG_OFF_SEQ) == 12) {
+                last = d;
+                nl = n;
+            }
+        }
+        if (!last)
+            ck_assert_int_ge(hil_node_handle(cap, 5), 0);
+    }
+    ck_assert_ptr_nonnull(last);
     ck_assert_int_eq(hil_node_publish_raw(cap, "JOINT_CMD", last, (unsigned)nl), 0);
     pump(rx, &r, 38, NULL, NULL, 0);
     ck_assert_int_eq(r.calls, 16);
