@@ -2,7 +2,6 @@
  *
  *   hil-report RUN_DIR_OR_LOG [--out DIR] [--scenario FILE] [--frames FILE]
  *              [--json] [--csv CHANNEL[,CHANNEL...]] [--no-figures] [--video [--video-fps N] ...]
- *
  * Argument handling; the report is report_run() (report/report.h).
  */
 #include <glib.h>
@@ -65,6 +64,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "hil-report: %s\n", err ? err->message : "expected exactly one RUN_DIR_OR_LOG (see --help)");
         return REPORT_EXIT_USAGE;
     }
+    if (video.enabled && report_video_check_args(&video) != 0)
+        return REPORT_EXIT_USAGE;
     report_args_t a = {.input = argv[1],
                        .out_dir = out_dir,
                        .scenario = scenario,

@@ -211,6 +211,9 @@ typedef struct report_video_args {
 /* --video, --video-width, --video-height, --video-fps into ctx's main
  * group, stored in v (which must outlive the parse). */
 void report_video_add_options(GOptionContext *ctx, report_video_args_t *v);
+/* 0 if the --video-* values are in range; else -1 after one line on stderr
+ * (hil-report checks them before it reads the log, report_video_write again). */
+int report_video_check_args(const report_video_args_t *v);
 
 /* hil-report's command line (report/main_report.c has its help). */
 typedef struct report_args {

@@ -421,7 +421,7 @@ static int write_views(const video_t *v, const char *path)
     return 0;
 }
 
-static int check_args(const report_video_args_t *a)
+int report_video_check_args(const report_video_args_t *a)
 {
     if (a->width < 64 || a->height < 48 || a->width % 2 || a->height % 2 || a->width < a->height || a->width > 7680 ||
         a->height > 4320) {
@@ -441,7 +441,7 @@ static int check_args(const report_video_args_t *a)
 int report_video_write(const report_t *r, const char *run_dir, const char *log_path, const char *out_dir,
                        const report_video_args_t *a)
 {
-    if (check_args(a) != 0)
+    if (report_video_check_args(a) != 0)
         return REPORT_EXIT_USAGE;
     video_t *v = g_new0(video_t, 1);
     v->r = r;

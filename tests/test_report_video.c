@@ -183,6 +183,33 @@ START_TEST(video_frames_size_duration_and_target_where_truth_projects)
 }
 END_TEST
 
+/* A --video-* value out of range is a usage error (exit 2, one line naming
+ * the option) found before the log is read: the output directory stays
+ * empty, whatever the other arguments would have produced. */
+START_TEST(bad_video_options_refused_before_anything_is_written)
+{
+    static const char *bad[] = {"--video-fps=0", "--video-fps=241", "--video-width=321", "--video-height=47",
+                                "--video-width=100"};
+    char *dir = tp_dir_new("hil-report-video-bad");
+    g_autofree char *log = g_build_filename(dir, "run.lcmlog", NULL);
+    g_autofree char *out = g_build_filename(dir, "out", NULL);
+    path_t p = {.p0 = hil_v3(4, 0, 0), .v = hil_v3_zero(), .w = hil_v3_zero()};
+    write_log(log, &p);
+    for (size_t i = 0; i < G_N_ELEMENTS(bad); i++) {
+        const char *args[] = {log, "--out", out, "--video", bad[i], NULL};
+        pid_t pid = tp_spawn(dir, "report", "hil-report", args);
+        int rc = tp_wait(pid, 30 * 1000000LL, NULL);
+        g_autofree char *err = tp_read(dir, "report", "err");
+        const char *opt = strchr(bad[i], '=') ? bad[i] + 2 : bad[i];
+        g_autofree char *name = g_strndup(opt, (gsize)(strchr(opt, '=') - opt));
+        ck_assert_msg(rc == 2, "%s: exit %d (want 2): %s", bad[i], rc, err);
+        ck_assert_msg(strstr(err, name) != NULL, "%s: the message does not name %s: %s", bad[i], name, err);
+        ck_assert_msg(!g_file_test(out, G_FILE_TEST_EXISTS), "%s: %s was written before the check", bad[i], out);
+    }
+    tp_dir_remove(dir);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("report_video");
@@ -190,6 +217,7 @@ int main(void)
     tcase_set_timeout(tc, 300);
     /* two seeded target paths: 14 positions checked */
     tcase_add_loop_test(tc, video_frames_size_duration_and_target_where_truth_projects, 0, 2);
+    tcase_add_test(tc, bad_video_options_refused_before_anything_is_written);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
