@@ -3,12 +3,15 @@
  * subscriber in this test. Same run twice -> byte-identical payloads; a
  * participant that never runs or dies -> the master names it and exits 2;
  * SIGTERM to a participant -> it exits 0 promptly; the links ack only the
- * steps they are due at (hil-clock's count against a brute-force schedule).
+ * steps they are due at (hil-clock's count against a brute-force schedule);
+ * the sparse schedule and a tick every quantum give the same payloads, and
+ * a link that depends on the schedule is caught.
  * Executables from $HIL_BIN (tools/run-tests.sh), else build/bin. Every
  * test has a multicast port of its own so that runs never cross. */
 #include "tests/testproc.h"
 
 #include "hil/hil_heartbeat_t.h"
+#include "tests/testrand.h"
 
 static char *tmpdir;
 
@@ -74,7 +77,6 @@ static void watch_stop(watch_t *w)
 static const char *const link_names[N_LINKS] = {"link_a", "link_b", "link_c"};
 static const char *const link_out[N_LINKS] = {"CHAIN_A", "CHAIN_B", "CHAIN_C"};
 static const char *const link_in[N_LINKS] = {"CHAIN_C", "CHAIN_A", "CHAIN_B"}; /* a ring */
-static const char *const link_period[N_LINKS] = {"1000", "2500", "4000"};
 
 typedef struct run_result {
     char digest[N_LINKS][65];
@@ -84,13 +86,27 @@ typedef struct run_result {
     char *master_out;
 } run_result_t;
 
-static pid_t spawn_master(const char *duration, const char *url_arg)
+/* The ring's variables: the links' periods (us), the master's --max-step-us
+ * (NULL: none, the sparse schedule) and the link that mixes in when it
+ * heard its input (hil-chainlink --mix-heard; -1: none). */
+typedef struct ring_cfg {
+    int64_t period_us[N_LINKS];
+    const char *max_step_us;
+    int heard;
+} ring_cfg_t;
+
+static const ring_cfg_t ring_default = {{1000, 2500, 4000}, NULL, -1};
+
+static pid_t spawn_master(const char *duration, const char *url_arg, const char *max_step_us)
 {
+    char cap[64];
+    g_snprintf(cap, sizeof cap, "--max-step-us=%s", max_step_us ? max_step_us : "0");
     return tp_spawnl(tmpdir, "master", "hil-clock", "--participants=link_a,link_b,link_c", "--step-us=500",
-                     "--duration", duration, "--timeout=3", url_arg, NULL);
+                     "--duration", duration, "--timeout=3", cap, url_arg, NULL);
 }
 
-static void run_ring(const char *url, int master_first, const char *duration, run_result_t *res)
+static void run_ring_cfg(const char *url, int master_first, const char *duration, const ring_cfg_t *cfg,
+                         run_result_t *res)
 {
     tp_recorder_t rec;
     tp_recorder_start(&rec, url, "CHAIN_.*");
@@ -99,13 +115,16 @@ static void run_ring(const char *url, int master_first, const char *duration, ru
     g_snprintf(url_arg, sizeof url_arg, "--lcm-url=%s", url);
     pid_t master = 0, links[N_LINKS];
     if (master_first)
-        master = spawn_master(duration, url_arg);
-    for (int i = 0; i < N_LINKS; i++)
+        master = spawn_master(duration, url_arg, cfg->max_step_us);
+    for (int i = 0; i < N_LINKS; i++) {
+        char period[32];
+        g_snprintf(period, sizeof period, "--period-us=%" G_GINT64_FORMAT, cfg->period_us[i]);
         links[i] = tp_spawnl(tmpdir, link_names[i], "hil-chainlink", "--name", link_names[i], "--in", link_in[i],
-                             "--out", link_out[i], "--period-us", link_period[i], url_arg, NULL);
+                             "--out", link_out[i], period, url_arg, cfg->heard == i ? "--mix-heard" : NULL, NULL);
+    }
     if (!master_first) {
         usleep(200000);
-        master = spawn_master(duration, url_arg);
+        master = spawn_master(duration, url_arg, cfg->max_step_us);
     }
     res->master_rc = tp_wait(master, 15000000, rec.lcm);
     for (int i = 0; i < N_LINKS; i++)
@@ -115,6 +134,11 @@ static void run_ring(const char *url, int master_first, const char *duration, ru
         res->count[i] = tp_recorder_result(&rec, link_out[i], res->digest[i]);
     tp_recorder_free(&rec);
     res->master_out = tp_read(tmpdir, "master", "out");
+}
+
+static void run_ring(const char *url, int master_first, const char *duration, run_result_t *res)
+{
+    run_ring_cfg(url, master_first, duration, &ring_default, res);
 }
 
 /* The ring's schedule by brute force from the protocol's rules
@@ -212,6 +236,101 @@ START_TEST(ring_is_deterministic)
     }
     g_free(r1.master_out);
     g_free(r2.master_out);
+}
+END_TEST
+
+/* hil-clock's step count from its summary line (-1 if absent). */
+static long long master_steps(const char *out)
+{
+    long long steps = -1;
+    const char *line = strstr(out, "hil-clock: ");
+    if (!line || sscanf(line, "hil-clock: %lld steps", &steps) != 1)
+        return -1;
+    return steps;
+}
+
+/* The sparse schedule's steps by brute force: every multiple of the
+ * quantum (500 us) in [0, duration] at which some link works (all work at
+ * 0, then on their period grid). */
+static long long sparse_steps(const ring_cfg_t *cfg, int64_t duration_us)
+{
+    long long n = 0;
+    for (int64_t t = 0; t <= duration_us; t += 500) {
+        int any = 0;
+        for (int i = 0; i < N_LINKS; i++)
+            any |= t % cfg->period_us[i] == 0;
+        n += any;
+    }
+    return n;
+}
+
+static void check_ring_ran(const run_result_t *r, const char *what)
+{
+    ck_assert_msg(r->master_rc == 0, "%s: master exit %d", what, r->master_rc);
+    for (int i = 0; i < N_LINKS; i++)
+        ck_assert_msg(r->link_rc[i] == 0, "%s: %s exit %d", what, link_names[i], r->link_rc[i]);
+}
+
+/* The schedule's grain does not change the run (docs/LOCKSTEP.md,
+ * "Schedule"): the ring under the sparse schedule (a tick only when some
+ * link has work) and under a tick every quantum (--max-step-us = the
+ * quantum: the dense schedule) or a random cap in between publishes the
+ * same messages, byte for byte, over random periods. A link whose output
+ * depends on when it heard its input (--mix-heard) is caught: the test's
+ * comparison can fail. */
+START_TEST(ring_same_at_any_grain)
+{
+    const char *url = url_arg(0) + strlen("--lcm-url=");
+    const int64_t duration_us = 500000;
+    rng_seed(2112);
+    for (int draw = 0; draw < 3; draw++) {
+        ring_cfg_t cfg = {.heard = -1};
+        for (int i = 0; i < N_LINKS; i++)
+            cfg.period_us[i] = 500 * (2 + (int64_t)((rnd() + 1.0) * 4.5)); /* 1 .. 5 ms, multiples of the quantum */
+        char cap[32] = "500";                                              /* draws 0 and 1: dense */
+        if (draw == 2)
+            g_snprintf(cap, sizeof cap, "%d", 500 * (2 + (int)((rnd() + 1.0) * 3.0))); /* 1 .. 3.5 ms */
+        run_result_t sparse, capped;
+        run_ring_cfg(url, 1, "0.5", &cfg, &sparse);
+        cfg.max_step_us = cap;
+        run_ring_cfg(url, 1, "0.5", &cfg, &capped);
+        check_ring_ran(&sparse, "sparse");
+        check_ring_ran(&capped, "capped");
+        /* the schedules differ: the comparison is not vacuous */
+        long long want_sparse = sparse_steps(&cfg, duration_us);
+        ck_assert_int_eq(master_steps(sparse.master_out), want_sparse);
+        if (draw < 2)
+            ck_assert_int_eq(master_steps(capped.master_out), duration_us / 500 + 1); /* a tick every quantum */
+        ck_assert_int_gt(master_steps(capped.master_out), want_sparse);
+        for (int i = 0; i < N_LINKS; i++) {
+            ck_assert_int_eq(sparse.count[i], 1 + duration_us / cfg.period_us[i]);
+            ck_assert_int_eq(capped.count[i], sparse.count[i]);
+            ck_assert_msg(strcmp(sparse.digest[i], capped.digest[i]) == 0,
+                          "draw %d (periods %lld, %lld, %lld us, cap %s us): %s differs between the schedules", draw,
+                          (long long)cfg.period_us[0], (long long)cfg.period_us[1], (long long)cfg.period_us[2], cap,
+                          link_out[i]);
+        }
+        fprintf(stderr,
+                "grain, draw %d: periods %lld, %lld, %lld us, cap %s us: %lld steps sparse, %lld capped, same\n", draw,
+                (long long)cfg.period_us[0], (long long)cfg.period_us[1], (long long)cfg.period_us[2], cap, want_sparse,
+                master_steps(capped.master_out));
+        g_free(sparse.master_out);
+        g_free(capped.master_out);
+    }
+    /* a link that depends on when it heard its input: caught */
+    ring_cfg_t bad = ring_default;
+    bad.heard = 1;
+    run_result_t sparse, dense;
+    run_ring_cfg(url, 1, "0.25", &bad, &sparse);
+    bad.max_step_us = "500";
+    run_ring_cfg(url, 1, "0.25", &bad, &dense);
+    check_ring_ran(&sparse, "sparse, --mix-heard");
+    check_ring_ran(&dense, "dense, --mix-heard");
+    ck_assert_int_eq(dense.count[1], sparse.count[1]);
+    ck_assert_msg(strcmp(sparse.digest[1], dense.digest[1]) != 0,
+                  "CHAIN_B of a link that mixes in when it heard its input is the same under both schedules");
+    g_free(sparse.master_out);
+    g_free(dense.master_out);
 }
 END_TEST
 
@@ -324,6 +443,11 @@ static Suite *lockstep_suite(void)
     tcase_add_test(tc, help_works);
     tcase_set_timeout(tc, 25);
     suite_add_tcase(s, tc);
+    TCase *grain = tcase_create("grain"); /* 8 runs of 0.25-0.5 s simulated, up to 1001 steps */
+    tcase_add_checked_fixture(grain, tmp_setup, tmp_teardown);
+    tcase_add_test(grain, ring_same_at_any_grain);
+    tcase_set_timeout(grain, 60);
+    suite_add_tcase(s, grain);
     return s;
 }
 

@@ -1,7 +1,9 @@
 /* The plant side of the rig as processes on one bus (issue: plant side):
  * hil-clock + hil-plant + hil-joints + hil-gyro + hil-jog in lockstep.
- *  - the same run twice gives byte-identical payloads on every channel, and
- *    another noise seed changes the telemetry (so identity is not vacuous);
+ *  - the same run twice, once under the sparse schedule (a tick only when
+ *    a participant has work) and once with a tick every 1 ms quantum,
+ *    gives byte-identical payloads on every channel, and another noise
+ *    seed changes the telemetry (so identity is not vacuous);
  *  - the run's physics holds across processes (centroid, momentum);
  *  - hil-record, a participant, logs exactly what was on the bus;
  *  - bad input to hil-joints and hil-plant is counted by reason in their
@@ -33,6 +35,7 @@ typedef struct run {
     char log_digest[N_CH][65]; /* the same, from hil-record's log */
     long log_count[N_CH];
     int rc_clock, rc[4], rc_record;
+    long long steps; /* hil-clock's summary line */
     /* physics seen on PLANT_TRUTH */
     double com_drift, p_lin_max;
     int have_com0;
@@ -82,8 +85,10 @@ static void read_log(const char *path, run_t *res)
 }
 
 /* The plant-side set as config/sets/plant-side.ini names it (processes,
- * arguments, the clock's participants), on the test's own URL and seed. */
-static void run_plantside(int port, const char *joint_seed, run_t *res)
+ * arguments, the clock's participants), on the test's own URL and seed;
+ * max_step_us (NULL: the set's) is appended to the clock's arguments as
+ * --max-step-us (docs/LOCKSTEP.md, "Schedule"). */
+static void run_plantside(int port, const char *joint_seed, const char *max_step_us, run_t *res)
 {
     memset(res, 0, sizeof *res);
     char *url = tp_url(port);
@@ -117,6 +122,12 @@ static void run_plantside(int port, const char *joint_seed, run_t *res)
         const hil_set_proc_t *p = &set->procs[i];
         char **argv = hil_set_argv(set, p, &v, &err);
         ck_assert_msg(argv != NULL, "%s", err ? err->message : "");
+        if (p->role == HIL_SET_ROLE_CLOCK && max_step_us) {
+            guint n = g_strv_length(argv);
+            argv = g_renew(char *, argv, n + 2);
+            argv[n] = g_strdup_printf("--max-step-us=%s", max_step_us);
+            argv[n + 1] = NULL;
+        }
         pid_t child = tp_spawn_argv(dir, p->name, (const char *const *)argv, tp_root()); /* in the repository root */
         if (p->role == HIL_SET_ROLE_CLOCK)
             master = child;
@@ -142,6 +153,11 @@ static void run_plantside(int port, const char *joint_seed, run_t *res)
     g_free(set_path);
     read_log(log, res);
     g_free(log);
+    char *out = tp_read(dir, "hil-clock", "out");
+    const char *line = strstr(out, "hil-clock: ");
+    if (!line || sscanf(line, "hil-clock: %lld steps", &res->steps) != 1)
+        res->steps = -1;
+    g_free(out);
     if (res->rc_clock != 0) {
         char *e = tp_read(dir, "hil-clock", "err");
         fprintf(stderr, "hil-clock failed (%d): %s\n", res->rc_clock, e);
@@ -162,15 +178,19 @@ static void run_plantside(int port, const char *joint_seed, run_t *res)
 START_TEST(lockstep_runs_are_byte_identical)
 {
     run_t a, b, c;
-    run_plantside(1, "11", &a);
-    run_plantside(2, "11", &b);
-    run_plantside(3, "12", &c);
+    run_plantside(1, "11", NULL, &a);
+    run_plantside(2, "11", "1000", &b); /* a tick every 1 ms quantum: the same log as the sparse schedule */
+    run_plantside(3, "12", NULL, &c);
     const run_t *runs[] = {&a, &b, &c};
     for (int k = 0; k < 3; k++) {
         ck_assert_int_eq(runs[k]->rc_clock, 0);
         for (int i = 0; i < 4; i++)
             ck_assert_msg(runs[k]->rc[i] == 0, "run %d: participant %d exited %d", k, i, runs[k]->rc[i]);
     }
+    /* the schedules: sparse (truth, gyro, joints and jog on their grids:
+     * 100 + 40 - 20 a second, jog's on the others) and a tick every 1 ms */
+    ck_assert_int_eq(b.steps, 6001);
+    ck_assert_msg(a.steps > 0 && a.steps < 1000, "sparse schedule: %lld steps", a.steps);
     /* 6 s: truth and gyro at 100 Hz, joints at 40 Hz, jog at 4 Hz */
     ck_assert_int_ge(a.count[0], 600);
     ck_assert_int_ge(a.count[1], 240);
@@ -179,8 +199,8 @@ START_TEST(lockstep_runs_are_byte_identical)
     ck_assert_int_ge(a.count[4], 24);
     for (size_t ch = 0; ch < N_CH; ch++) {
         ck_assert_msg(a.count[ch] == b.count[ch], "%s: %ld vs %ld messages", kChannels[ch], a.count[ch], b.count[ch]);
-        ck_assert_msg(strcmp(a.digest[ch], b.digest[ch]) == 0, "%s payloads differ between identical runs",
-                      kChannels[ch]);
+        ck_assert_msg(strcmp(a.digest[ch], b.digest[ch]) == 0,
+                      "%s payloads differ between the same run under the sparse and the dense schedule", kChannels[ch]);
     }
     /* hil-record wrote exactly what was on the bus */
     for (int k = 0; k < 3; k++) {

@@ -17,6 +17,7 @@ static hil_reject_t on_in(const void *msg, int64_t recv_utime, void *user)
         return HIL_REJECT_NONFINITE;
     memcpy(st->in, m->theta_dot_d, sizeof st->in);
     st->in_utime = m->utime;
+    st->in_heard = hil_proc_now(st->proc);
     st->n_in++;
     return HIL_ACCEPT;
 }
@@ -29,6 +30,8 @@ static void mix(const link_state_t *st, int64_t t_us, double out[6])
         out[i] = 0.5 * st->in[(i + 1) % 6] - 0.25 * st->in[i] + 1e-6 * (double)(t_us % 1000003) * (double)(i + 1);
     out[0] += (double)st->n_in;            /* how many inputs were handled */
     out[5] += 1e-6 * (double)st->in_utime; /* and the newest one's time */
+    if (st->mix_heard)
+        out[4] += 1e-6 * (double)st->in_heard; /* when it was handled: depends on the schedule */
 }
 
 int chainlink_app_configure(hil_proc_t *p, void *app, GError **err)
@@ -46,6 +49,7 @@ int chainlink_app_configure(hil_proc_t *p, void *app, GError **err)
 int chainlink_app_connect(hil_proc_t *p, void *app, GError **err)
 {
     link_state_t *st = app;
+    st->proc = p;
     if (st->in_ch && hil_node_subscribe(hil_proc_node(p), st->in_ch, HIL_MSG(hil_joint_cmd_t), on_in, st) != 0) {
         g_set_error(err, HIL_CONFIG_ERROR, HIL_CONFIG_ERROR_VALUE, "cannot subscribe %s", st->in_ch);
         return HIL_EXIT_FAILURE;

@@ -11,6 +11,10 @@ int main(int argc, char **argv)
         {"in", 'i', 0, G_OPTION_ARG_STRING, &a.in_ch, "Input channel (joint_cmd_t); none if absent", "CHANNEL"},
         {"out", 'o', 0, G_OPTION_ARG_STRING, &a.out_ch, "Output channel (joint_cmd_t), required", "CHANNEL"},
         {"period-us", 'p', 0, G_OPTION_ARG_INT64, &a.period_us, "Publish period in us (default 1000)", "US"},
+        {"mix-heard", 0, 0, G_OPTION_ARG_NONE, &a.mix_heard,
+         "Also mix in the simulated time at which the newest input was handled: a deliberately wrong "
+         "participant whose output depends on the clock's schedule (tests)",
+         NULL},
         {NULL, 0, 0, 0, NULL, NULL, NULL},
     };
     const hil_proc_def_t def = {
