@@ -22,7 +22,9 @@ int main(int argc, char **argv)
         {"step-us", 's', 0, G_OPTION_ARG_INT64, &o.step_us,
          "Time quantum in us; all times are multiples (default 1000)", "US"},
         {"max-step-us", 0, 0, G_OPTION_ARG_INT64, &o.max_step_us,
-         "Never advance more than this in one step (0: no limit)", "US"},
+         "Never advance more than this in one step (0: no limit); = --step-us: a tick every quantum, the "
+         "dense schedule, same payloads as without (docs/LOCKSTEP.md, \"Schedule\")",
+         "US"},
         {"duration", 'd', 0, G_OPTION_ARG_DOUBLE, &o.duration_s, "Simulated seconds to run, then STOP (default 10)",
          "S"},
         {"timeout", 't', 0, G_OPTION_ARG_DOUBLE, &o.timeout_s, "Wall seconds to wait for a step's acks (default 5)",
