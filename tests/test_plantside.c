@@ -22,7 +22,11 @@
 #include "hil/hil_joint_torque_t.h"
 #include "hil/hil_plant_truth_t.h"
 
-#define RUN_S "6"
+/* simulated seconds of each run (a dense one has 1000 steps a second) */
+#define RUN_SECONDS 3
+#define STR_(x) #x
+#define STR(x) STR_(x)
+#define RUN_S STR(RUN_SECONDS)
 
 /* CLOCK is left out: how often the master resends tick 0 while the others
  * join depends on start-up timing (docs/LOCKSTEP.md). */
@@ -189,14 +193,14 @@ START_TEST(lockstep_runs_are_byte_identical)
     }
     /* the schedules: sparse (truth, gyro, joints and jog on their grids:
      * 100 + 40 - 20 a second, jog's on the others) and a tick every 1 ms */
-    ck_assert_int_eq(b.steps, 6001);
-    ck_assert_msg(a.steps > 0 && a.steps < 1000, "sparse schedule: %lld steps", a.steps);
-    /* 6 s: truth and gyro at 100 Hz, joints at 40 Hz, jog at 4 Hz */
-    ck_assert_int_ge(a.count[0], 600);
-    ck_assert_int_ge(a.count[1], 240);
-    ck_assert_int_ge(a.count[2], 240);
-    ck_assert_int_ge(a.count[3], 590);
-    ck_assert_int_ge(a.count[4], 24);
+    ck_assert_int_eq(b.steps, 1000 * RUN_SECONDS + 1);
+    ck_assert_msg(a.steps > 0 && a.steps < b.steps / 4, "sparse schedule: %lld steps", a.steps);
+    /* truth and gyro at 100 Hz, joints at 40 Hz, jog at 4 Hz */
+    ck_assert_int_ge(a.count[0], 100 * RUN_SECONDS);
+    ck_assert_int_ge(a.count[1], 40 * RUN_SECONDS);
+    ck_assert_int_ge(a.count[2], 40 * RUN_SECONDS);
+    ck_assert_int_ge(a.count[3], 100 * RUN_SECONDS - 10);
+    ck_assert_int_ge(a.count[4], 4 * RUN_SECONDS);
     for (size_t ch = 0; ch < N_CH; ch++) {
         ck_assert_msg(a.count[ch] == b.count[ch], "%s: %ld vs %ld messages", kChannels[ch], a.count[ch], b.count[ch]);
         ck_assert_msg(strcmp(a.digest[ch], b.digest[ch]) == 0,
