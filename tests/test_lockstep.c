@@ -249,17 +249,18 @@ static long long master_steps(const char *out)
     return steps;
 }
 
-/* The sparse schedule's steps by brute force: every multiple of the
- * quantum (500 us) in [0, duration] at which some link works (all work at
- * 0, then on their period grid). */
-static long long sparse_steps(const ring_cfg_t *cfg, int64_t duration_us)
+/* The schedule's steps by brute force: from 0 (where all links work), the
+ * next multiple of some link's period, or t + cap_us if that is earlier
+ * (cap_us 0: none, the sparse schedule), while within the duration. The
+ * periods and the cap are multiples of the quantum. */
+static long long schedule_steps(const ring_cfg_t *cfg, int64_t cap_us, int64_t duration_us)
 {
     long long n = 0;
-    for (int64_t t = 0; t <= duration_us; t += 500) {
-        int any = 0;
+    for (int64_t t = 0; t <= duration_us; n++) {
+        int64_t next = INT64_MAX;
         for (int i = 0; i < N_LINKS; i++)
-            any |= t % cfg->period_us[i] == 0;
-        n += any;
+            next = MIN(next, (t / cfg->period_us[i] + 1) * cfg->period_us[i]);
+        t = cap_us > 0 ? MIN(next, t + cap_us) : next;
     }
     return n;
 }
@@ -282,26 +283,34 @@ START_TEST(ring_same_at_any_grain)
 {
     const char *url = url_arg(0) + strlen("--lcm-url=");
     const int64_t duration_us = 500000;
-    rng_seed(2112);
-    for (int draw = 0; draw < 3; draw++) {
+    rng_seed(2107); /* draws: 2.5, 1, 1.5 ms dense; 2, 2.5, 3 ms capped at 1.5 ms */
+    for (int draw = 0; draw < 2; draw++) {
         ring_cfg_t cfg = {.heard = -1};
-        for (int i = 0; i < N_LINKS; i++)
+        int64_t p_min = INT64_MAX;
+        for (int i = 0; i < N_LINKS; i++) {
             cfg.period_us[i] = 500 * (2 + (int64_t)((rnd() + 1.0) * 4.5)); /* 1 .. 5 ms, multiples of the quantum */
-        char cap[32] = "500";                                              /* draws 0 and 1: dense */
-        if (draw == 2)
-            g_snprintf(cap, sizeof cap, "%d", 500 * (2 + (int)((rnd() + 1.0) * 3.0))); /* 1 .. 3.5 ms */
+            p_min = MIN(p_min, cfg.period_us[i]);
+        }
+        /* draw 0: a tick every quantum (dense); draw 1: a random cap below
+         * the shortest period, so that it adds steps (between 0 and p_min) */
+        int64_t cap_us = draw == 0 ? 500 : 500 * (1 + (int64_t)((rnd() + 1.0) * 0.5 * (double)(p_min / 500 - 1)));
+        char cap[32];
+        g_snprintf(cap, sizeof cap, "%" G_GINT64_FORMAT, cap_us);
         run_result_t sparse, capped;
         run_ring_cfg(url, 1, "0.5", &cfg, &sparse);
         cfg.max_step_us = cap;
         run_ring_cfg(url, 1, "0.5", &cfg, &capped);
         check_ring_ran(&sparse, "sparse");
         check_ring_ran(&capped, "capped");
-        /* the schedules differ: the comparison is not vacuous */
-        long long want_sparse = sparse_steps(&cfg, duration_us);
+        /* the schedules are the brute-force ones, and they differ: the
+         * comparison is not vacuous */
+        long long want_sparse = schedule_steps(&cfg, 0, duration_us),
+                  want_capped = schedule_steps(&cfg, cap_us, duration_us);
         ck_assert_int_eq(master_steps(sparse.master_out), want_sparse);
-        if (draw < 2)
-            ck_assert_int_eq(master_steps(capped.master_out), duration_us / 500 + 1); /* a tick every quantum */
-        ck_assert_int_gt(master_steps(capped.master_out), want_sparse);
+        ck_assert_int_eq(master_steps(capped.master_out), want_capped);
+        if (draw == 0)
+            ck_assert_int_eq(want_capped, duration_us / 500 + 1); /* a tick every quantum */
+        ck_assert_int_gt(want_capped, want_sparse);
         for (int i = 0; i < N_LINKS; i++) {
             ck_assert_int_eq(sparse.count[i], 1 + duration_us / cfg.period_us[i]);
             ck_assert_int_eq(capped.count[i], sparse.count[i]);
@@ -313,7 +322,7 @@ START_TEST(ring_same_at_any_grain)
         fprintf(stderr,
                 "grain, draw %d: periods %lld, %lld, %lld us, cap %s us: %lld steps sparse, %lld capped, same\n", draw,
                 (long long)cfg.period_us[0], (long long)cfg.period_us[1], (long long)cfg.period_us[2], cap, want_sparse,
-                master_steps(capped.master_out));
+                want_capped);
         g_free(sparse.master_out);
         g_free(capped.master_out);
     }
@@ -443,7 +452,7 @@ static Suite *lockstep_suite(void)
     tcase_add_test(tc, help_works);
     tcase_set_timeout(tc, 25);
     suite_add_tcase(s, tc);
-    TCase *grain = tcase_create("grain"); /* 8 runs of 0.25-0.5 s simulated, up to 1001 steps */
+    TCase *grain = tcase_create("grain"); /* 6 runs of 0.25-0.5 s simulated, up to 1001 steps */
     tcase_add_checked_fixture(grain, tmp_setup, tmp_teardown);
     tcase_add_test(grain, ring_same_at_any_grain);
     tcase_set_timeout(grain, 60);
