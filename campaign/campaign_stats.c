@@ -95,6 +95,17 @@ void campaign_bootstrap_mean(const double *d, long n, long B, uint64_t seed, uin
     g_free(x);
 }
 
+/* Fewer than CAMPAIGN_MIN_RUNS pairs: no word on the difference. A
+ * percentile bootstrap of so few draws is narrower than the draws' spread
+ * (2 pairs of one sign give an interval that excludes 0 whatever the truth),
+ * so its interval is printed but not read as a result. */
+static int pair_few(const campaign_pair_t *p) { return !isfinite(p->lo) || p->n < CAMPAIGN_MIN_RUNS; }
+
+static const char *pair_word(const campaign_pair_t *p)
+{
+    return pair_few(p) ? "too few pairs" : p->sign == 0 ? "no difference shown" : p->sign < 0 ? "lower" : "higher";
+}
+
 void campaign_pair(const campaign_t *c, const campaign_result_t *res, int arm, int metric, campaign_pair_t *out)
 {
     int na = campaign_n_arms(c), b = c->baseline;
@@ -194,10 +205,7 @@ void campaign_print_arms(const campaign_t *c, const campaign_result_t *res, FILE
             g_snprintf(ci, sizeof ci, "[%+.4g, %+.4g]", p.lo, p.hi);
             fprintf(out, "  %-36s %-12s %5ld %12.4g %+12.4g %25s  %s\n", lab, c->arms[a].name, p.n, p.base_mean, p.mean,
                     isfinite(p.lo) ? ci : "n/a",
-                    !isfinite(p.lo) ? "too few pairs"
-                    : p.sign == 0   ? "no difference shown"
-                    : p.sign < 0    ? "lower"
-                                    : "higher");
+                    pair_word(&p));
         }
     /* the verdict: the capture cost (the approach error integral) and the
      * time to capture, lower is better */
@@ -209,14 +217,14 @@ void campaign_print_arms(const campaign_t *c, const campaign_result_t *res, FILE
         campaign_pair_t p, t;
         campaign_pair(c, res, a, CAMPAIGN_M_COST_DP, &p);
         campaign_pair(c, res, a, CAMPAIGN_M_TCAP, &t);
-        GString *g = !isfinite(p.lo) ? few : p.sign == 0 ? none : p.sign < 0 ? better : worse;
+        GString *g = pair_few(&p) ? few : p.sign == 0 ? none : p.sign < 0 ? better : worse;
         if (g == none || g == few) {
             g_string_append_printf(g, "%s%s", g->len ? ", " : "", c->arms[a].name);
             continue;
         }
         g_string_append_printf(g, "%s%s (cost %+.1f %% [%+.1f, %+.1f]", g->len ? "; " : "", c->arms[a].name,
                                100.0 * p.mean / p.base_mean, 100.0 * p.lo / p.base_mean, 100.0 * p.hi / p.base_mean);
-        if (isfinite(t.lo))
+        if (!pair_few(&t))
             g_string_append_printf(g, ", capture %+.2f s [%+.2f, %+.2f]", t.mean, t.lo, t.hi);
         g_string_append(g, ")");
     }
@@ -270,9 +278,6 @@ void campaign_write_pairs_csv(const campaign_t *c, const campaign_result_t *res,
             campaign_pair(c, res, a, m, &p);
             fprintf(out, "%s,%s,%s,%ld,%.9g,%.9g,%.9g,%.9g,%s\n", c->arms[a].name, c->arms[c->baseline].name,
                     kMetrics[m].name, p.n, p.base_mean, p.mean, p.lo, p.hi,
-                    !isfinite(p.lo) ? "too few pairs"
-                    : p.sign == 0   ? "no difference shown"
-                    : p.sign < 0    ? "lower"
-                                    : "higher");
+                    pair_word(&p));
         }
 }

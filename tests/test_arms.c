@@ -479,6 +479,44 @@ START_TEST(verdict_names_better_and_no_difference)
 }
 END_TEST
 
+/* Below CAMPAIGN_MIN_RUNS pairs no difference is read, however one-sided:
+ * draws of 2 to 9 with an arm 20 % lower on every one (an interval that
+ * excludes 0) give "too few pairs" in the verdict, the table and pairs.csv;
+ * CAMPAIGN_MIN_RUNS draws give "better" again. */
+START_TEST(too_few_pairs_give_no_verdict)
+{
+    for (long n = 2; n <= CAMPAIGN_MIN_RUNS; n++) {
+        campaign_t *c = synthetic(n, 5);
+        campaign_result_t *res = g_new0(campaign_result_t, 2 * n);
+        for (long k = 0; k < n; k++) {
+            double base = 1000.0 + 50.0 * (double)k;
+            set_value(&res[k * 2], base);
+            set_value(&res[k * 2 + 1], 0.8 * base);
+            for (int a = 0; a < 2; a++) {
+                res[k * 2 + a].captured = 1;
+                res[k * 2 + a].capture_time_s = 20.0 - a;
+            }
+        }
+        char *buf = NULL, *csv = NULL;
+        size_t len = 0, clen = 0;
+        FILE *f = open_memstream(&buf, &len);
+        campaign_print_arms(c, res, f);
+        fclose(f);
+        f = open_memstream(&csv, &clen);
+        campaign_write_pairs_csv(c, res, f);
+        fclose(f);
+        int few = n < CAMPAIGN_MIN_RUNS;
+        ck_assert_msg(!few == (strstr(buf, "better: tuned (cost -20.0 %") != NULL), "%ld pairs: %s", n, buf);
+        ck_assert_msg(few == (strstr(buf, "too few pairs: tuned") != NULL), "%ld pairs: %s", n, buf);
+        ck_assert_msg(few == (strstr(csv, "lower") == NULL), "%ld pairs: %s", n, csv);
+        free(buf);
+        free(csv);
+        g_free(res);
+        campaign_destroy(c);
+    }
+}
+END_TEST
+
 /* hil-report's arms' metrics against closed forms: the carrier turning at
  * w about z, the joints at constant rates and torques, |Delta P| falling
  * linearly, captured at 5 s. */
@@ -550,6 +588,7 @@ int main(void)
     tcase_add_test(tc, shipped_families_load_and_check);
     tcase_add_test(tc, bootstrap_interval_covers_at_its_rate);
     tcase_add_test(tc, verdict_names_better_and_no_difference);
+    tcase_add_test(tc, too_few_pairs_give_no_verdict);
     tcase_add_test(tc, report_metrics_match_closed_forms);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
