@@ -204,8 +204,7 @@ void campaign_print_arms(const campaign_t *c, const campaign_result_t *res, FILE
                        *kMetrics[m].unit ? ")" : "");
             g_snprintf(ci, sizeof ci, "[%+.4g, %+.4g]", p.lo, p.hi);
             fprintf(out, "  %-36s %-12s %5ld %12.4g %+12.4g %25s  %s\n", lab, c->arms[a].name, p.n, p.base_mean, p.mean,
-                    isfinite(p.lo) ? ci : "n/a",
-                    pair_word(&p));
+                    isfinite(p.lo) ? ci : "n/a", pair_word(&p));
         }
     /* the verdict: the capture cost (the approach error integral) and the
      * time to capture, lower is better */
@@ -277,7 +276,6 @@ void campaign_write_pairs_csv(const campaign_t *c, const campaign_result_t *res,
             campaign_pair_t p;
             campaign_pair(c, res, a, m, &p);
             fprintf(out, "%s,%s,%s,%ld,%.9g,%.9g,%.9g,%.9g,%s\n", c->arms[a].name, c->arms[c->baseline].name,
-                    kMetrics[m].name, p.n, p.base_mean, p.mean, p.lo, p.hi,
-                    pair_word(&p));
+                    kMetrics[m].name, p.n, p.base_mean, p.mean, p.lo, p.hi, pair_word(&p));
         }
 }
