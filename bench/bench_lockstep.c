@@ -31,6 +31,12 @@
  *       runs on one CPU and all the work needs both;
  *   rtf_vs_goal_20, overhead_vs_goal_0.15  the figures against issue 9's
  *       goals (>= 1 and <= 1 meet them).
+ * After the unpinned capture and plant-side runs, issue 21 item 3's
+ * targets from those two runs, "lockstep_target_NAME VALUE target>=G
+ * MET|NOT_MET": capture_rtf_vs_plant_side (>= 0.8), capture_rtf_vs_bound_work
+ * (the capture's rtf / its rtf_bound_work, >= 0.8), capture_rtf,
+ * plant_side_rtf and capture_rtf_bound_work against 25 (docs/PERFORMANCE.md;
+ * the campaign's runs per hour are bench_campaign's).
  * capture_whole_frames: the capture set with $HIL_CAMERA_WHOLE_FRAMES=1
  * (hil-camera's frames whole, as before the region of issue 21 item 2),
  * then lockstep_capture_camera_work_ratio_whole_vs_region (hil-camera's
@@ -230,6 +236,26 @@ out:
     return rc;
 }
 
+/* One target of issue 21 item 3: the value, what it is held to, met or not. */
+static void target(const char *name, double value, double goal)
+{
+    printf("lockstep_target_%s %.3f target>=%g %s\n", name, value, goal, value >= goal ? "MET" : "NOT_MET");
+}
+
+/* Issue 21 item 3's targets, from the unpinned capture and plant-side runs
+ * just made (docs/PERFORMANCE.md): the full set against the plant side
+ * alone and against the bound of its own serial work, and each RTF
+ * against 25x real time. */
+static void print_targets(const run_out_t *capture, const run_out_t *plant)
+{
+    target("capture_rtf_vs_plant_side", plant->rtf > 0 ? capture->rtf / plant->rtf : -1.0, 0.8);
+    target("capture_rtf_vs_bound_work", capture->bound_rtf > 0 ? capture->rtf / capture->bound_rtf : -1.0, 0.8);
+    target("capture_rtf", capture->rtf, 25);
+    target("plant_side_rtf", plant->rtf, 25);
+    target("capture_rtf_bound_work", capture->bound_rtf, 25);
+    fflush(stdout);
+}
+
 int main(void)
 {
     const char *bin = getenv("HIL_BIN");
@@ -241,11 +267,14 @@ int main(void)
     if (!url || !*url)
         url = "udpm://239.255.76.71:7671?ttl=0"; /* a bus of its own, away from a running rig */
     int rc = 0;
-    run_out_t crop = {0}, whole = {0};
+    run_out_t crop = {0}, whole = {0}, plant = {0};
     for (int one_cpu = 0; one_cpu <= 1 && rc == 0; one_cpu++) {
         rc = run_set(bin, "capture", "config/sets/capture.ini", 1, one_cpu, "auto", url, one_cpu ? NULL : &crop);
         if (rc == 0)
-            rc = run_set(bin, "plant_side", "config/sets/plant-side.ini", 0, one_cpu, "auto", url, NULL);
+            rc = run_set(bin, "plant_side", "config/sets/plant-side.ini", 0, one_cpu, "auto", url,
+                         one_cpu ? NULL : &plant);
+        if (rc == 0 && !one_cpu)
+            print_targets(&crop, &plant);
     }
     /* the camera as before issue 21 item 2: every frame rendered, noised
      * and kept whole (HIL_CAMERA_WHOLE_FRAMES, which hil-launch passes on),
