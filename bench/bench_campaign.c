@@ -19,10 +19,12 @@
  *   campaign_runs_per_hour_p1, _p2 3600 * runs / wall over both campaigns
  *   campaign_runs_per_hour_ratio_p2_vs_p1  (the issue's "twice today's"
  *       is >= 2 against one run at a time, MET or NOT_MET after the value)
- *   campaign_model_ratio_p2_vs_p1  what p1 alone predicts on 2 free CPUs:
- *       min(2, 2 * wall_per_run_p1 / cpu_per_run_p1) (a run at a time
+ *   campaign_model_ratio_p2_vs_p1  the most p1 alone predicts on 2 free
+ *       CPUs: min(2, 2 * wall_per_run_p1 / cpu_per_run_p1) (a run at a time
  *       leaves the CPU its critical path does not use; two runs at once
- *       are bound by the CPU of both): the cross-check of the measured ratio
+ *       are bound by the CPU of both; docs/PERFORMANCE.md has the lower
+ *       estimate, for runs whose idle phases coincide): met by the measured
+ *       ratio only where the other work leaves the CPUs idle
  *   campaign_pP_S_others_cpu_share the share of the machine's CPUs busy with
  *       other work during that campaign (/proc/stat's busy time less the
  *       campaign's own CPU, over CPUs x wall): the noise of the pair
