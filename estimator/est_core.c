@@ -314,6 +314,7 @@ static int make_pt(const est_t *est, const est_sample_t *s, est_pt_t *p)
             e[j] = 1.0;
             p->Jm[j] = hil_model_v_eo(&kin, e);
             p->Jhm[j] = hil_model_v_ec(&kin, e);
+            p->theta[j] = s->theta[j];
         }
     }
     p->has_v_e = s->has_v_e;

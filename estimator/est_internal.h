@@ -52,6 +52,7 @@ typedef struct est_pt {
     /* PAPER: v_eo and v_ec per unit rate of joint j (columns of J_m, J_hat_m,
      * Eq. 26): the measured joint rates' noise in its regressors */
     hil_vec3_t Jm[HIL_NJ], Jhm[HIL_NJ];
+    double theta[HIL_NJ]; /* PAPER: the measured joint angles (its rates over the five-point stencil) */
     int has_v_e;
     hil_vec3_t v_e;
 } est_pt_t;

@@ -104,6 +104,49 @@ int est_velocity_at(const est_t *est, const est_pt_t *pts, int n, int i, hil_vec
     return 1;
 }
 
+/* Sample i with its rate terms on the time base of its velocity. Eq. 30's
+ * five-point derivative of the camera's positions is not the velocity at
+ * t_i but its mean over [t_i - 2h, t_i + 2h] under the stencil's kernel,
+ * (8 [|s| < h] - 1) / 12h. The joint rates the controller commands step
+ * every cycle, and the carrier's rate with them (zero angular momentum),
+ * so Eq. 27 at the instant t_i with the measured rates is set against a
+ * velocity they did not make: an error in the regressor's variables that
+ * moves with the rates themselves, so no residual shows it, and on a heavy
+ * carrier, whose gamma and b0 terms are small, it decides the estimate
+ * (docs/ESTIMATOR.md, "What departs from the paper"). The same stencil on
+ * the joint angles and on the attitude gives those rates' means under the
+ * same kernel exactly (angles and attitude are the rates' integrals), so
+ * v_eo and v_ec are formed from the joint angles' five-point rates
+ * (Jm, Jhm at t_i: the kernel's second moment is zero, so their change
+ * over the stencil enters at third order) and omega0 from the attitude's
+ * (the rotation from q_IB(t_i) to each neighbour, in B, then to I). The
+ * rest of the sample stays at t_i. A given velocity (has_v_e) keeps its
+ * own rates. */
+static void paper_stencil_rates(const est_t *est, const est_pt_t *pts, int i, est_pt_t *out)
+{
+    static const double c[5] = {1.0, -8.0, 0.0, 8.0, -1.0};
+    *out = pts[i];
+    if (pts[i].has_v_e)
+        return;
+    double h = (pts[i + 2].t - pts[i - 2].t) / 4.0;
+    hil_vec3_t om = hil_v3_zero(), vo = hil_v3_zero(), vc = hil_v3_zero();
+    hil_quat_t qi_inv = hil_quat_conj(pts[i].q_IB);
+    for (int k = 0; k < 5; k++)
+        if (c[k] != 0.0)
+            om = hil_v3_axpy(om, c[k] / (12.0 * h), hil_quat_log(hil_quat_mul(qi_inv, pts[i - 2 + k].q_IB)));
+    for (int j = 0; j < est->robot.n; j++) {
+        double td = 0.0;
+        for (int k = 0; k < 5; k++)
+            td += c[k] * pts[i - 2 + k].theta[j];
+        td /= 12.0 * h;
+        vo = hil_v3_axpy(vo, td, pts[i].Jm[j]);
+        vc = hil_v3_axpy(vc, td, pts[i].Jhm[j]);
+    }
+    out->omega0 = hil_m3_mul_v(pts[i].R_IB, om);
+    out->v_eo = vo;
+    out->v_ec = vc;
+}
+
 /* One row of the paper's window with what its covariance needs. */
 typedef struct paper_row {
     int i;                                 /* index in est->pts */
@@ -182,12 +225,14 @@ int est_solve_paper(est_t *est, est_estimate_t *out, double *cov, int *have_cov)
                 t_first = est->pts[i].t;
             paper_row_t *r = &rows[nr++];
             r->i = i;
-            est_row_paper(est, &est->pts[i], est->pts[i].omega0, v_e, gamma_tem, b0_tem, r->Phi, r->y);
+            est_pt_t pk;
+            paper_stencil_rates(est, est->pts, i, &pk);
+            est_row_paper(est, &pk, pk.omega0, v_e, gamma_tem, b0_tem, r->Phi, r->y);
             est_normal_add(&ne, r->Phi, r->y); /* Eq. 55, 56 */
-            est_appendix_a_terms(est, &est->pts[i], v_e, sig_v, gamma_tem, b0_tem, &ne);
+            est_appendix_a_terms(est, &pk, v_e, sig_v, gamma_tem, b0_tem, &ne);
             for (int xi = 0; xi < NXI; xi++) {
                 double s2 = sigma_xi(est, xi) * sigma_xi(est, xi);
-                row_paper_d(est, &est->pts[i], xi, v_e, gamma_tem, b0_tem, r->Phi, r->y, r->dPhi[xi], r->dy[xi]);
+                row_paper_d(est, &pk, xi, v_e, gamma_tem, b0_tem, r->Phi, r->y, r->dPhi[xi], r->dy[xi]);
                 if (s2 == 0.0)
                     continue;
                 for (int a = 0; a < NPV; a++)

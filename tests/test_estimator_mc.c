@@ -19,6 +19,11 @@
 #define SIGMA_P 1e-3 /* m, the paper's camera */
 #define SIGMA_W 3e-5 /* rad/s, config/gyro.ini arw at 100 Hz */
 #define N_CL_TRIALS 40
+#define N_HEAVY_TRIALS 20
+/* m, the camera of the heavy-carrier runs, fed back in closed loop: a tenth
+ * of the paper's 1 mm (the rig's chain is 0.01 mm); at 1 mm the loop's own
+ * errors in variables (its rates answer the camera's noise) remain */
+#define SIGMA_HEAVY 1e-4
 
 typedef struct stats {
     double sum[4], sum2[4], sig[4];
@@ -175,6 +180,77 @@ START_TEST(closed_loop_manoeuvre)
     }
     /* the data hold more than RLS takes from them, and RLS knows it */
     ck_assert(msig(&st[EST_METHOD_INTEGRAL], 0) < msig(&st[EST_METHOD_RLS], 0));
+}
+END_TEST
+
+/* The paper's method on a heavy carrier (config/scenario/heavy_carrier.ini's:
+ * 1700 kg with Table 1's inertia scaled to it, b0 0.2 m off in z, nominal
+ * 1200 kg), closed loop as t_synth_closed_loop: over seeded runs its
+ * sigma must cover its error, judged as hil-report does (m0's z in gamma,
+ * est_m0_z; b0 error / sigma): RMS z at most 1.5 and at least 95 % of the
+ * components within 3 sigma. With the paper's sandwich of the modelled
+ * noises alone it was confidently wrong (as on heavy_carrier's recorded
+ * identification runs, b0 y at 4.8 and 6.0 sigma). */
+START_TEST(paper_sigma_covers_on_a_heavy_carrier)
+{
+    hil_robot_t rb, truth;
+    t_robot(&rb);
+    truth = rb;
+    hil_robot_set_base_scaled(&truth, 1700.0, hil_v3(0.52, -0.03, 1.0));
+    const int trials = t_draws(N_HEAVY_TRIALS);
+    int n_z = 0, n_in3 = 0, n_informative = 0;
+    double z2 = 0.0, z2_int = 0.0;
+    for (int trial = 0; trial < trials; trial++) {
+        est_synth_cfg_t c;
+        t_synth_closed_loop(&c, 60.0, SIGMA_HEAVY, 9000 + (uint64_t)trial);
+        int n;
+        est_synth_pt_t *pts = t_make_run(&truth, &c, &n);
+        const est_method_t ms[2] = {EST_METHOD_PAPER, EST_METHOD_INTEGRAL};
+        for (int k = 0; k < 2; k++) {
+            est_config_t cfg;
+            t_est_config(&cfg, ms[k], SIGMA_HEAVY, SIGMA_W);
+            est_t *est = est_create(&cfg, &rb, 1200.0, t_b0_nom());
+            ck_assert_ptr_nonnull(est);
+            hil_rand_t r;
+            hil_rand_seed(&r, 11000 + (uint64_t)trial, 11);
+            est_estimate_t e;
+            for (int j = 0; j < n; j++) {
+                hil_vec3_t nw =
+                    hil_v3(SIGMA_W * hil_rand_normal(&r), SIGMA_W * hil_rand_normal(&r), SIGMA_W * hil_rand_normal(&r));
+                est_sample_t s;
+                est_synth_sample(&pts[j], hil_v3_zero(), nw, 0, &s); /* camera noise: in the run */
+                ck_assert_int_eq(est_update(est, &s, &e), 0);
+            }
+            est_destroy(est);
+            if (!e.ever_updated)
+                continue; /* uninformative: the nominal kept, never confident */
+            double z[4] = {isfinite(e.sigma_m0) ? est_m0_z(e.gamma, e.sigma_gamma, e.m0, truth.m[0]) : 0.0,
+                           (e.b0_B.x - truth.b[0].x) / e.sigma_b0_B[0], (e.b0_B.y - truth.b[0].y) / e.sigma_b0_B[1],
+                           (e.b0_B.z - truth.b[0].z) / e.sigma_b0_B[2]};
+            for (int i = isfinite(e.sigma_m0) ? 0 : 1; i < 4; i++) {
+                if (k == 0) {
+                    z2 += z[i] * z[i];
+                    n_in3 += fabs(z[i]) <= 3.0;
+                    n_z++;
+                } else {
+                    z2_int += z[i] * z[i];
+                }
+            }
+            if (k == 0)
+                n_informative++;
+            else
+                ck_assert_msg(fabs(z[0]) <= 4.0, "integral: m0 z %g", z[0]);
+        }
+        g_free(pts);
+    }
+    double rms = n_z ? sqrt(z2 / n_z) : 0.0;
+    printf("heavy carrier, closed loop, %d trials: paper informative in %d, RMS z %.2f, %d of %d components within "
+           "3 sigma; integral RMS z %.2f\n",
+           trials, n_informative, rms, n_in3, n_z, sqrt(z2_int / (4.0 * trials)));
+    if (!t_stats())
+        return;
+    ck_assert_msg(rms <= 1.5, "paper: RMS z %.2f over %d components", rms, n_z);
+    ck_assert_msg(n_in3 >= (95 * n_z + 99) / 100, "paper: %d of %d within 3 sigma", n_in3, n_z);
 }
 END_TEST
 
@@ -348,6 +424,7 @@ static Suite *suite(void)
     tcase_set_timeout(tc, 300);
     tcase_add_test(tc, monte_carlo_200_trials);
     tcase_add_test(tc, closed_loop_manoeuvre);
+    tcase_add_test(tc, paper_sigma_covers_on_a_heavy_carrier);
     tcase_add_test(tc, sensitivity_to_systematic_errors);
     tcase_add_test(tc, manoeuvre_buys_information);
     tcase_add_test(tc, attitude_noise_in_the_model);
