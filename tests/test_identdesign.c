@@ -454,6 +454,21 @@ START_TEST(shipped_design_is_no_worse_than_the_shipped_manoeuvre)
             ck_assert_double_le(ct_d.score_precision, 1.0);
         else
             ck_assert(!ct_o.check.ok || ct_d.score_precision <= ct_o.score_precision);
+        if (n == 1) {
+            /* the slowed manoeuvre (config/controller_ident_heavy_slow.ini,
+             * refused on one of the 21 design carriers) meets the wanted
+             * precision on the true heavy carrier, as its runs do */
+            ctl_config_t slow;
+            load_ctl(&f, "config/controller_ident_heavy_slow.ini", &slow);
+            ctl_design_case_t ct_s;
+            ck_assert_int_eq(ctl_design_evaluate_case(&sp, &slow, 0, m0_t, hil_v3_load(b0_t), 1, &ct_s), 0);
+            printf("identdesign_test heavy true carrier, controller_ident_heavy_slow.ini: precision %.3f (bound m0 "
+                   "%.2f kg, b0 %.2f; %.2f; %.2f mm)\n",
+                   ct_s.score_precision, ct_s.crb_m0, ct_s.crb_b0_B[0] * 1e3, ct_s.crb_b0_B[1] * 1e3,
+                   ct_s.crb_b0_B[2] * 1e3);
+            ck_assert_msg(ct_s.check.ok && ct_s.rig_faults == 0, "slow design, true carrier: %s", ct_s.check.why);
+            ck_assert_double_le(ct_s.score_precision, 1.0);
+        }
         g_free(eo);
         g_free(ed);
         g_free(rp);
