@@ -179,9 +179,11 @@ static double ve_cov(const est_t *est, int i, int l)
 }
 
 /* The paper's update (Eq. 50-58) over the window held in est->pts, with
- * two repairs (docs/ESTIMATOR.md, "The paper's method, repaired"):
- *  - errors in variables: its regressors hold the measured joint rates and
- *    gyro rate; the expected products of their noise are taken out of the
+ * three repairs (docs/ESTIMATOR.md, "What departs from the paper"):
+ *  - its rates on the five-point time base of its velocity, from the
+ *    measured joint angles and attitude (paper_stencil_rates);
+ *  - errors in variables: its regressors hold those joint and carrier
+ *    rates; the expected products of their noise are taken out of the
  *    normal equations (bias-corrected least squares), A_c = A - sum
  *    sigma^2 dPhi^T dPhi, B_c = B - sum sigma^2 dPhi^T dy;
  *  - a step that leaves the physical range is halved until it does not
