@@ -375,6 +375,8 @@ $(FUZZ_DIR)/gen/%.o: $(BUILD)/gen/c/%.c $(STAMP_C) tools/lcmgen-calloc.h
 $(FUZZ_DIR)/obj/%.o: %.c $(STAMP_C)
 	@mkdir -p $(@D)
 	$(FUZZ_CC) -std=c11 -g -O1 $(CWARN) $(FUZZ_SAN) -fsanitize=fuzzer-no-link -I. -I$(BUILD)/gen/c -D_GNU_SOURCE -MMD -MP $(call pkg_cflags,lcm glib-2.0) -c $< -o $@
+# kept (not deleted as intermediates), so that fuzz-ci after fuzz-build (as .ci/run does) only runs
+.SECONDARY: $(FUZZ_LIB_O) $(FUZZ_GEN_O) $(patsubst fuzz/%.c,$(FUZZ_DIR)/obj/fuzz/%.o,$(FUZZ_SRC))
 $(FUZZ_DIR)/fuzz_%: $(FUZZ_DIR)/obj/fuzz/fuzz_%.o $(FUZZ_LIB_O) $(FUZZ_GEN_O)
 	$(FUZZ_CC) $(FUZZ_SAN) -fsanitize=fuzzer $^ $(call pkg_libs,lcm glib-2.0 libsodium) -lm -o $@
 
