@@ -212,6 +212,7 @@ typedef struct rig_rsi_robot {
     uint64_t ipoc;       /* this cycle's */
     int answered;        /* this cycle's answer came in time */
     int late_run;        /* consecutive late cycles */
+    int late_run_max;    /* the longest run of them so far (the lab's late_limit is against it) */
     int64_t cycles, late, wrong_ipoc, bad, envelope;
     int sensor_seen;  /* the first answer came: late answers count from then */
     int stopped;      /* 1: stopped as a robot does; why in stop_text */

@@ -115,7 +115,9 @@ int rig_rsi_robot_cycle_end(rig_rsi_robot_t *e)
         e->late_run = 0;
     } else if (e->sensor_seen) {
         e->late++;
-        if (++e->late_run > e->cfg->late_limit) {
+        if (++e->late_run > e->late_run_max)
+            e->late_run_max = e->late_run;
+        if (e->late_run > e->cfg->late_limit) {
             char t[160];
             snprintf(t, sizeof t, "RSI stop: %d late answers in a row (limit %d), %lld late in %lld cycles",
                      e->late_run, e->cfg->late_limit, (long long)e->late, (long long)e->cycles);

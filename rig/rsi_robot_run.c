@@ -76,10 +76,10 @@ static void report(const rig_rsi_robot_t *e, const char *prog, const char *stats
 {
     char line[512];
     snprintf(line, sizeof line,
-             "cycles %lld late %lld late_before_stop %lld wrong_ipoc %lld bad %lld answers %lld answer_p50_us %lld "
-             "answer_p99_us %lld answer_max_us %lld stopped %d",
+             "cycles %lld late %lld late_before_stop %lld late_run_max %d wrong_ipoc %lld bad %lld answers %lld "
+             "answer_p50_us %lld answer_p99_us %lld answer_max_us %lld stopped %d",
              (long long)e->cycles, (long long)e->late, (long long)(e->late - (e->stopped_late ? e->late_run : 0)),
-             (long long)e->wrong_ipoc, (long long)e->bad, (long long)e->lat_n,
+             e->late_run_max, (long long)e->wrong_ipoc, (long long)e->bad, (long long)e->lat_n,
              (long long)rig_rsi_robot_latency(e, 0.50), (long long)rig_rsi_robot_latency(e, 0.99),
              (long long)rig_rsi_robot_latency(e, 1.0), e->stopped);
     printf("%s: robot %c rsi %s\n", prog, 'A' + e->r, line);

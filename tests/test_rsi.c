@@ -178,7 +178,7 @@ START_TEST(test_emulator_late_and_stop)
     ck_assert_int_eq(e.late, 0);
     rng_seed(9);
     int64_t late = 0;
-    int run = 0;
+    int run = 0, run_max = 0;
     for (int k = 0; k < 400 && !e.stopped; k++) {
         int n = rig_rsi_robot_packet(&e, pkt, sizeof pkt);
         rig_rsi_rob_t p;
@@ -199,13 +199,15 @@ START_TEST(test_emulator_late_and_stop)
             run = 0;
         } else {
             late++;
-            run++;
+            run_max = ++run > run_max ? run : run_max;
         }
         ck_assert_int_eq(e.late, late);
+        ck_assert_int_eq(e.late_run_max, run_max); /* the longest run of late answers so far */
         ck_assert_int_eq(on, run <= sc.late_limit);
     }
     ck_assert(e.stopped && strstr(e.stop_text, "late"));
     ck_assert_int_eq(e.late_run, sc.late_limit + 1);
+    ck_assert_int_eq(e.late_run_max, sc.late_limit + 1);
     /* a correction beyond the envelope stops the robot */
     rig_rsi_robot_init(&e, &sc, 1, &rc.servo, &rc.robot[1], start, 0);
     rig_rsi_robot_packet(&e, pkt, sizeof pkt);
